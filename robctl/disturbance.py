@@ -15,25 +15,20 @@ from __future__ import annotations
 from typing import Annotated, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
 from .broadcast import per_joint
-
-PerJoint = float | list[float]
-
-
-class _Frozen(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+from .schema import PerJoint, SpecModel
 
 
-class ConstantDisturbance(_Frozen):
+class ConstantDisturbance(SpecModel):
     """d = value, N·m."""
 
     kind: Literal["constant"]
     value: PerJoint
 
 
-class SinusoidDisturbance(_Frozen):
+class SinusoidDisturbance(SpecModel):
     """d = amplitude · sin(omega t + phase), N·m."""
 
     kind: Literal["sinusoid"]
@@ -42,7 +37,7 @@ class SinusoidDisturbance(_Frozen):
     phase: PerJoint = 0.0
 
 
-class RandomDisturbance(_Frozen):
+class RandomDisturbance(SpecModel):
     """Band-limited Gaussian noise: white noise of std ``std`` low-passed at ``bandwidth`` Hz."""
 
     kind: Literal["random"]
@@ -50,7 +45,7 @@ class RandomDisturbance(_Frozen):
     bandwidth: float = Field(5.0, gt=0, description="Butterworth cut-off, Hz")
 
 
-class ErrorPolynomialDisturbance(_Frozen):
+class ErrorPolynomialDisturbance(SpecModel):
     """d = (Σ_i c_i ‖z‖^i) · direction, z = e = q_des − q, or z = [e; ė] with
     ``argument: state`` (the extended error z̄ of seed 000 [A4])."""
 

@@ -13,12 +13,11 @@ from typing import Any
 
 import numpy as np
 
+from .broadcast import per_joint
 from .controllers import REGISTRY, Controller, ControllerContext
 from .controllers.current_loop import adapt_to_actuators
-from .broadcast import per_joint
 from .errors import SpecError
-from .motors import (MotorParameters, build_motor_box, choose_motor_parameters, robot_motors,
-                     substeps_for_motors)
+from .motors import MotorParameters, build_motor_box, choose_motor_parameters, robot_motors, substeps_for_motors
 from .robots import Dynamics, Robot, load_robot
 from .spec import LoadedSpec
 from .trajectories import Reference, Trajectory, build_trajectory

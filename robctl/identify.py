@@ -58,19 +58,28 @@ import hashlib
 import time as _time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Any, Callable, Literal, Union
+from typing import TYPE_CHECKING, Any, Callable, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import Field, ValidationError
 
 from . import __version__
-from .controllers import REGISTRY
+from .controllers import ControllerSpec
 from .errors import SpecError
 from .robots import Robot
+from .schema import SpecModel
 from .sensors import SensorSpec
 from .trajectories import TrajectorySpec
-from .uncertainty import (PAYLOAD_GENERATOR, DisturbanceBox, ParameterChoice, ParameterZonotope,
-                          UncertaintySet, UncertaintySpec, build_uncertainty, uncertainty_from_dict)
+from .uncertainty import (
+    PAYLOAD_GENERATOR,
+    DisturbanceBox,
+    ParameterChoice,
+    ParameterZonotope,
+    UncertaintySet,
+    UncertaintySpec,
+    build_uncertainty,
+    uncertainty_from_dict,
+)
 
 if TYPE_CHECKING:
     from .experiment import Experiment
@@ -95,11 +104,7 @@ Progress = Callable[[str, int, int], None]
 
 # -- spec models ------------------------------------------------------------------
 
-class _Frozen(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
-
-
-class DerivativeFilter(_Frozen):
+class DerivativeFilter(SpecModel):
     """Zero-phase filtering and differentiation of measured positions (and torque).
 
     ``butterworth``: ``scipy.signal.sosfiltfilt`` of an order-``order``
@@ -122,7 +127,7 @@ class DerivativeFilter(_Frozen):
     trim_s: float | None = Field(None, ge=0, description="edge samples dropped, s; default 4/cutoff_hz")
 
 
-class FitOptions(_Frozen):
+class FitOptions(SpecModel):
     """How the bounds are fitted (``identification.fit`` of a spec; ``robctl identify`` options)."""
 
     structure: Literal["box", "uncertainty"] | UncertaintySpec = Field(
@@ -136,13 +141,9 @@ class FitOptions(_Frozen):
     test_end_levels: int = Field(0, ge=0, le=12, description="rows of the test-end table (0: none)")
 
 
-DrivingController = Annotated[
-    Union[tuple(cls.Params for cls in REGISTRY.values())],  # type: ignore[valid-type]
-    Field(discriminator="kind"),
-]
 
 
-class IdentificationSpec(_Frozen):
+class IdentificationSpec(SpecModel):
     """The ``identification:`` section: collect data on the true plant(s), fit, then run.
 
     The excitation trajectory (typically ``kind: fourier``) is tracked by the
@@ -154,7 +155,7 @@ class IdentificationSpec(_Frozen):
     """
 
     excitation: TrajectorySpec
-    controller: DrivingController
+    controller: ControllerSpec
     repeats: int = Field(1, ge=1, description="laps of the excitation per plant")
     plants: list[ParameterChoice] | int | None = Field(
         None, description="plant variations (default: the spec's plant); N: N random draws")

@@ -57,12 +57,13 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import Field, ValidationError
 
 from .broadcast import PerJointInterval, per_joint_intervals
 from .errors import SpecError
 from .integrators import InPlaceFriction, StageTable
 from .robots import Dynamics, Robot
+from .schema import SpecModel
 
 MOTOR_PARAM_NAMES = ("R", "L", "K_B", "K_T")
 #: RK4 steps per electrical time constant L/R (accuracy ~1e-6 per step at 0.2 L/R).
@@ -71,11 +72,7 @@ STEPS_PER_TIME_CONSTANT = 5
 MAX_STEP_TIME_CONSTANTS = 1.0
 
 
-class _Frozen(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
-
-
-class MotorSpec(_Frozen):
+class MotorSpec(SpecModel):
     """One joint's brushed DC motor in the sidecar ``motors:`` section (seed 004 eq. (2)-(3))."""
 
     R: float = Field(gt=0, description="armature resistance, Ω")
@@ -189,7 +186,7 @@ def _sidecar_file(robot: Robot) -> str:
 
 # -- uncertainty ------------------------------------------------------------------
 
-class MotorIntervals(_Frozen):
+class MotorIntervals(SpecModel):
     """``uncertainty.motors``: intervals on the motor parameters (others stay at the sidecar value).
 
     ``scale`` puts ± that fraction on every motor parameter first; an explicit

@@ -25,7 +25,6 @@ import numpy as np
 
 from . import __version__
 
-
 #: Rows per HDF5 chunk of a time series (writers should flush whole chunks).
 CHUNK_ROWS = 4096
 

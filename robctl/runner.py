@@ -20,8 +20,14 @@ import numpy as np
 from . import __version__
 from .controllers import Controller
 from .experiment import Experiment, build_experiment
-from .metrics import (bound_metrics, effort_metrics, electrical_metrics, timing_metrics, tracking_metrics,
-                      ultimate_metrics)
+from .metrics import (
+    bound_metrics,
+    effort_metrics,
+    electrical_metrics,
+    timing_metrics,
+    tracking_metrics,
+    ultimate_metrics,
+)
 from .motors import motor_param_names
 from .runlog import RunWriter, Series
 from .sim import SimResult, simulate

@@ -16,23 +16,20 @@ from __future__ import annotations
 from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
 from .controllers.base import Measurement
+from .schema import SpecModel
 
 
-class _Frozen(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
-
-
-class VelocityEstimator(_Frozen):
+class VelocityEstimator(SpecModel):
     """How q̇ is obtained: ``exact``, ``finite_difference`` or ``moving_average``."""
 
     kind: Literal["exact", "finite_difference", "moving_average"] = "exact"
     window: int = Field(5, ge=1, description="samples averaged by moving_average")
 
 
-class SensorSpec(_Frozen):
+class SensorSpec(SpecModel):
     """The ``sensors:`` section."""
 
     dt: float = Field(0.001, gt=0, description="controller sampling time, s")

@@ -10,33 +10,22 @@ controllers); this module composes them.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Any, Literal, Union
+from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from .controllers import REGISTRY
+from .controllers import ControllerSpec
 from .disturbance import DisturbanceSignal
 from .errors import SpecError
 from .identify import IdentificationSpec
+from .schema import PerJoint, SpecModel
 from .sensors import SensorSpec
-from .specio import (apply_overrides, dump_yaml, is_overridden, line_for, load_yaml,
-                     validation_error_to_spec_error)
+from .specio import apply_overrides, dump_yaml, is_overridden, line_for, load_yaml, validation_error_to_spec_error
 from .trajectories import TrajectorySpec
 from .uncertainty import ParameterChoice, UncertaintySpec
 
-ControllerSpec = Annotated[
-    Union[tuple(cls.Params for cls in REGISTRY.values())],  # type: ignore[valid-type]
-    Field(discriminator="kind"),
-]
 
-PerJoint = float | list[float]
-
-
-class _Frozen(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
-
-
-class InitialSpec(_Frozen):
+class InitialSpec(SpecModel):
     """Initial state; default: on the reference at t = 0."""
 
     q: PerJoint | Literal["reference"] = Field("reference", description="rad")
@@ -45,7 +34,7 @@ class InitialSpec(_Frozen):
     current: PerJoint = Field(0.0, description="armature current I(0), A (motor-driven robots only)")
 
 
-class ActuatorSpec(_Frozen):
+class ActuatorSpec(SpecModel):
     """Actuator limits: the robot's (sidecar) unless given; saturation is counted.
 
     On a motor-driven robot the torque limit is a current limit of the drive,
@@ -66,7 +55,7 @@ class ActuatorSpec(_Frozen):
         return value
 
 
-class SimulationSpec(_Frozen):
+class SimulationSpec(SpecModel):
     """Integration and run-end settings."""
 
     duration: float | None = Field(None, gt=0, description="s; default: the trajectory's")
@@ -76,7 +65,7 @@ class SimulationSpec(_Frozen):
     epsilon: float = Field(0.01, gt=0, description="ε-ball radius for the time-to-ε metric, rad")
 
 
-class ExperimentSpec(_Frozen):
+class ExperimentSpec(SpecModel):
     """A whole experiment (one YAML file)."""
 
     name: str = Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.\-]*$", max_length=100)

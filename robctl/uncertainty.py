@@ -22,12 +22,13 @@ from typing import Annotated, Any, Literal
 
 import numpy as np
 import pinocchio as pin
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import ConfigDict, Field, ValidationError
 
 from .broadcast import Interval, PerJointInterval, per_joint, per_joint_intervals
 from .errors import SpecError
 from .motors import MotorBox, MotorIntervals, build_motor_box, robot_motors
 from .robots import N_BODY_PARAMS, Robot
+from .schema import SpecModel
 
 PAYLOAD_GENERATOR = "payload.mass"
 
@@ -141,10 +142,6 @@ class UncertaintySet:
 
 # -- spec models ---------------------------------------------------------------
 
-class _Frozen(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
-
-
 def _check_interval(value: Interval, what: str) -> Interval:
     lo, hi = value
     if lo > hi:
@@ -152,7 +149,7 @@ def _check_interval(value: Interval, what: str) -> Interval:
     return value
 
 
-class PayloadSpec(_Frozen):
+class PayloadSpec(SpecModel):
     """A point-mass payload of unknown mass in [lo, hi] kg fixed in a link."""
 
     link: str = Field(description="URDF link carrying the payload")
@@ -165,7 +162,7 @@ class PayloadSpec(_Frozen):
             raise ValueError("payload mass must be non-negative")
 
 
-class InertiaIntervals(_Frozen):
+class InertiaIntervals(SpecModel):
     """Intervals on the rotational inertia about the centre of mass (link frame), kg·m²."""
 
     ixx: Interval | None = None
@@ -176,7 +173,7 @@ class InertiaIntervals(_Frozen):
     iyz: Interval | None = None
 
 
-class LinkIntervals(_Frozen):
+class LinkIntervals(SpecModel):
     """Intervals on a link's physical parameters; missing ones stay at the URDF value."""
 
     mass: Interval | None = None
@@ -187,7 +184,7 @@ class LinkIntervals(_Frozen):
 PerJointFloat = float | list[float]
 
 
-class FrictionIntervals(_Frozen):
+class FrictionIntervals(SpecModel):
     """Friction coefficient intervals, one for all joints or one per joint."""
 
     viscous: PerJointInterval | None = Field(None, description="N·m·s/rad")
@@ -195,14 +192,14 @@ class FrictionIntervals(_Frozen):
     armature: PerJointInterval | None = Field(None, description="kg·m²")
 
 
-class DisturbanceBound(_Frozen):
+class DisturbanceBound(SpecModel):
     """Disturbance box: ``|d_i - center_i| <= bound_i``, N·m."""
 
     bound: PerJointFloat
     center: PerJointFloat = 0.0
 
 
-class UncertaintySpec(_Frozen):
+class UncertaintySpec(SpecModel):
     """The ``uncertainty:`` section of a spec (see module docstring)."""
 
     from_file: Path | None = Field(None, alias="from", description="uncertainty YAML from `robctl identify`")
@@ -457,7 +454,7 @@ def _set_friction_box(builder: _Builder, robot: Robot, friction: FrictionInterva
 Named = Literal["center", "lower", "upper", "random", "urdf"]
 
 
-class DeltaChoice(_Frozen):
+class DeltaChoice(SpecModel):
     """Explicit generator coefficients, each in [-1, 1] (``vertex`` requires ±1)."""
 
     delta: list[float] | None = None

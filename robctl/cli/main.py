@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import typer
 
-from . import inspect as inspect_cmds
 from . import compare as compare_cmd
 from . import identify as identify_cmd
+from . import inspect as inspect_cmds
 from . import plot as plot_cmd
 from . import run as run_cmd
 

@@ -6,6 +6,10 @@ The spec's controller union and ``robctl list controllers`` are built from
 
 from __future__ import annotations
 
+from typing import Annotated, Union
+
+from pydantic import Field
+
 from .adaptive_sliding_mode import AdaptiveSlidingMode
 from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, StepOut
 from .classical_robust import ClassicalRobust
@@ -42,6 +46,13 @@ REGISTRY: dict[str, type[Controller]] = {
 }
 
 
+#: The spec's ``controller:`` entry: the parameter models of `REGISTRY`, told apart by ``kind``.
+ControllerSpec = Annotated[
+    Union[tuple(cls.Params for cls in REGISTRY.values())],  # type: ignore[valid-type]
+    Field(discriminator="kind"),
+]
+
+
 def controller_class(kind: str) -> type[Controller]:
     """The controller class registered under ``kind``."""
     return REGISTRY[kind]
@@ -53,4 +64,4 @@ def available_controllers() -> dict[str, str]:
 
 
 __all__ = ["Controller", "ControllerContext", "ControllerParams", "Measurement", "ReferenceSample",
-           "StepOut", "REGISTRY", "controller_class", "available_controllers"]
+           "StepOut", "REGISTRY", "ControllerSpec", "controller_class", "available_controllers"]

@@ -38,9 +38,9 @@ import numpy as np
 from pydantic import Field
 
 from ..errors import SpecError
+from ..schema import PerJoint
 from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, positive_per_joint
 
-PerJoint = float | list[float]
 N_GAINS = 3  # K̂0, K̂1, K̂2
 
 

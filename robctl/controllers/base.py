@@ -21,28 +21,27 @@ from dataclasses import dataclass, field
 from typing import Any, ClassVar, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
 from ..broadcast import per_joint, positive_per_joint  # noqa: F401  (re-exported for controllers)
 from ..motors import MotorParameters
 from ..offline_bounds import StateBox
 from ..robots import Dynamics, Robot
+from ..schema import SpecModel
 from ..uncertainty import UncertaintySet
 
 
-class CurrentLoopSpec(BaseModel):
+class CurrentLoopSpec(SpecModel):
     """``current_loop:`` of a torque controller on a motor-driven robot (`robctl.controllers.current_loop`).
 
     v = R0 I* + N K_B0 q̇ + kp (I* − I) + ki ∫(I* − I) dt with I* = τ / (N K_T0).
     """
 
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
-
     kp: float = Field(gt=0, description="proportional current gain, V/A")
     ki: float = Field(0.0, ge=0, description="integral current gain, V/(A·s)")
 
 
-class ControllerParams(BaseModel):
+class ControllerParams(SpecModel):
     """Base of every controller's validated parameters (frozen, no unknown keys).
 
     Subclasses add ``kind: Literal["..."]`` and their gains. ``label`` names
@@ -50,8 +49,6 @@ class ControllerParams(BaseModel):
     ``current_loop`` runs a torque controller on a motor-driven robot through
     a PI current loop (required there, rejected elsewhere).
     """
-
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     label: str | None = None
     current_loop: CurrentLoopSpec | None = None

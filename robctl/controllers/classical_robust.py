@@ -34,10 +34,9 @@ from pydantic import Field
 
 from ..errors import SpecError
 from ..offline_bounds import StateBox, StateBoxSpec, build_state_box, classical_robust_constants
+from ..schema import PerJoint
 from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, positive_per_joint
 from .ia_id import lyapunov_matrix, lyapunov_weights
-
-PerJoint = float | list[float]
 
 
 class ClassicalRobustParams(ControllerParams):

@@ -15,9 +15,8 @@ import pinocchio as pin
 from pydantic import Field
 
 from ..integrators import InPlaceFriction
+from ..schema import PerJoint
 from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, positive_per_joint
-
-PerJoint = float | list[float]
 
 
 class ComputedTorqueParams(ControllerParams):

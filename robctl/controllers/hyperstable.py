@@ -59,11 +59,10 @@ from scipy.linalg import solve_continuous_lyapunov
 
 from ..errors import SpecError
 from ..robots import Regressor, Robot
+from ..schema import PerJoint
 from ..trajectories import Reference
 from ..uncertainty import UncertaintySet
 from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, positive_per_joint
-
-PerJoint = float | list[float]
 
 VERTEX_LIMIT = 10
 """Largest number of generators for which set maxima are taken over all vertices."""

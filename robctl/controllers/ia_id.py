@@ -18,9 +18,8 @@ from scipy.linalg import solve_continuous_lyapunov
 
 from ..bounds import BoundSettings, perturbation_bound
 from ..errors import SpecError
+from ..schema import PerJoint
 from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, positive_per_joint
-
-PerJoint = float | list[float]
 
 
 class IaIdParams(ControllerParams, BoundSettings):

@@ -25,9 +25,9 @@ from pydantic import Field
 
 from ..bounds import BoundSettings, inertia_eigen_range, passivity_torque, perturbation_bound
 from ..errors import SpecError
+from ..schema import PerJoint
 from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, per_joint
 
-PerJoint = float | list[float]
 _ROBUST_PERFORMANCE_ONLY = ("kappa_i", "phi_i", "epsilon", "f", "f_constant", "integral_start", "integral_stop")
 
 

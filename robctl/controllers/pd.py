@@ -13,9 +13,8 @@ from typing import Literal
 import numpy as np
 from pydantic import Field
 
+from ..schema import PerJoint
 from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, positive_per_joint
-
-PerJoint = float | list[float]
 
 
 class PDParams(ControllerParams):

@@ -33,9 +33,8 @@ from pydantic import Field
 
 from ..errors import SpecError
 from ..offline_bounds import RAlphaBounds, StateBox, StateBoxSpec, build_state_box, r_alpha_bounds
+from ..schema import PerJoint
 from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, per_joint
-
-PerJoint = float | list[float]
 
 
 class RAlphaParams(ControllerParams):

@@ -91,9 +91,9 @@ from pydantic import Field
 
 from ..broadcast import non_negative_values
 from ..errors import SpecError
+from ..schema import PerJoint
 from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, positive_per_joint
 
-PerJoint = float | list[float]
 #: Time step of the central difference giving Ẏ_d along the reference, s.
 REGRESSOR_DIFF_STEP_S = 1e-6
 

@@ -29,10 +29,9 @@ from typing import Literal
 import numpy as np
 from pydantic import Field
 
+from ..schema import PerJoint
 from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, positive_per_joint
 from .rled_adaptive_backstepping import HighPassObserver, require_motors
-
-PerJoint = float | list[float]
 
 
 class RledPassivityObserverParams(ControllerParams):

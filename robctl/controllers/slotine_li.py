@@ -27,9 +27,8 @@ from pydantic import Field
 
 from ..bounds import PassivityRegressor
 from ..broadcast import non_negative_values
+from ..schema import PerJoint
 from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, positive_per_joint
-
-PerJoint = float | list[float]
 
 
 class SlidingReference:

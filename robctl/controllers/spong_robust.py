@@ -37,11 +37,10 @@ import numpy as np
 from pydantic import Field
 
 from ..bounds import PassivityRegressor
+from ..schema import PerJoint
 from ..uncertainty import ParameterZonotope
 from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, positive_per_joint
 from .slotine_li import SlidingReference
-
-PerJoint = float | list[float]
 
 VERTEX_LIMIT = 16
 """Largest number of generators for which ρ is the exact maximum over vertices."""

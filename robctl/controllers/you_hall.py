@@ -29,10 +29,9 @@ from pydantic import Field
 
 from ..bounds import passivity_torque
 from ..errors import SpecError
+from ..schema import PerJoint
 from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, positive_per_joint
 from .slotine_li import SlidingReference
-
-PerJoint = float | list[float]
 
 
 class YouHallParams(ControllerParams):
