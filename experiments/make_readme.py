@@ -24,7 +24,7 @@ from pathlib import Path
 
 
 from robctl.cli.render import HIDDEN, format_value, row_label_unit
-from robctl.runner import run_loaded
+from robctl.pipeline import run_spec
 from robctl.spec import load_spec
 
 HERE = Path(__file__).resolve().parent
@@ -58,7 +58,7 @@ def run_block(name: str, sets: list[str]) -> str:
     spec_name = name.split("@")[0]
     loaded = load_spec(HERE / f"{spec_name}.yaml", sets)
     out_dir = HERE.parent / "runs" / "readme"
-    results = run_loaded(loaded, out_dir=out_dir)
+    results = run_spec(loaded, out_dir=out_dir).runs
     table = markdown_table([r.summary for r in results], [r.controller for r in results],
                            [r.constant_units for r in results])
     set_args = "".join(f" --set {s}" for s in sets)

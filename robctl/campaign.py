@@ -305,6 +305,10 @@ def plan_campaign(loaded: LoadedSpec, directory: Path, samples: int | None = Non
         raise SpecError(f"unknown plant mode {plants!r} (expected one of: {', '.join(PLANT_MODES)})",
                         path="--plants")
     spec = loaded.spec
+    if spec.identification is not None:  # the runs of a campaign use a fixed set (robctl.pipeline identifies)
+        raise loaded.locate(SpecError("a campaign does not run the identification: step; run the spec once "
+                                      "with `robctl run`, then use the identified set "
+                                      "(uncertainty: {from: FILE}) in the campaign", path="identification"))
     robot = load_robot(spec.robot, loaded.base_dir)
     uset = build_uncertainty(spec.uncertainty, robot, loaded.base_dir)
     draws, notes = draw_plants(samples, plants, len(uset.generator_names), spec.seed)

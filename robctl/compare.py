@@ -6,7 +6,7 @@ root attributes ``plant_sha256`` and ``reference_sha256`` agree), then builds a
 the index of the best one (`robctl.metrics.METRIC_INFO` says whether lower
 is better). `compare_spec` runs several controllers of one spec on the
 identical plant, trajectory, disturbance and noise realisation
-(`robctl.runner.run_loaded` shares the seeds) and compares the results.
+(`robctl.pipeline.run_spec` shares the seeds) and compares the results.
 Nothing here prints; the CLI renders.
 """
 
@@ -257,16 +257,16 @@ def compare_spec(loaded: LoadedSpec, out_dir: Path, kinds: Sequence[str] = (),
     metrics : sequence of str, optional
         Metrics to tabulate.
     progress : callable, optional
-        ``progress(label, done, total)`` as for `run_loaded`.
+        ``progress(label, done, total)`` as for `robctl.pipeline.run_spec`.
     """
-    from .runner import run_loaded
+    from .pipeline import run_spec
 
     if kinds:
         loaded = with_controllers(loaded, kinds)
     if len(loaded.spec.controller_list) < 2:
         raise SpecError("the spec has one controller: list several under `controllers:` "
                         "or pass --controller KIND more than once", path="controllers")
-    results = run_loaded(loaded, out_dir=out_dir, progress=progress)
+    results = run_spec(loaded, out_dir=out_dir, progress=progress).runs
     return compare_runs([r.path for r in results], metrics)
 
 

@@ -86,11 +86,16 @@ def series_layout(exp: Experiment, controller: Controller) -> dict[str, Series]:
 
 def run_loaded(loaded: LoadedSpec, out_dir: Path | None = None, out_paths: list[Path] | None = None,
                progress: Progress | None = None, plant_theta: np.ndarray | None = None) -> list[RunResult]:
-    """Run every controller of a loaded spec; one run file each."""
-    exp = build_experiment(loaded, plant_theta)
-    if exp.spec.identification is not None:  # fit the set on collected data first (robctl.identify)
-        from .identify import identify_experiment
-        exp = identify_experiment(exp, out_dir or (out_paths[0].parent if out_paths else Path("runs")), progress)
+    """Run every controller of a loaded spec; one run file each.
+
+    A spec's ``identification:`` step is not run here: `robctl.pipeline.run_spec` runs it first.
+    """
+    return run_experiment(build_experiment(loaded, plant_theta), out_dir, out_paths, progress)
+
+
+def run_experiment(exp: Experiment, out_dir: Path | None = None, out_paths: list[Path] | None = None,
+                   progress: Progress | None = None) -> list[RunResult]:
+    """Run every controller of a built experiment; one run file each (``out_paths`` or in ``out_dir``)."""
     spec = exp.spec
     controllers = [exp.make_controller(i) for i in range(len(spec.controller_list))]
     results = []

@@ -17,7 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from .controllers import ControllerSpec
 from .disturbance import DisturbanceSignal
 from .errors import SpecError
-from .identify import IdentificationSpec
+from .identify.spec import IdentificationSpec
 from .schema import PerJoint, SpecModel
 from .sensors import SensorSpec
 from .specio import apply_overrides, dump_yaml, is_overridden, line_for, load_yaml, validation_error_to_spec_error

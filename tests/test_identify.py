@@ -15,7 +15,7 @@ from scipy.optimize import linprog
 from robctl import identify as ident
 from robctl.errors import SpecError
 from robctl.robots import load_robot
-from robctl.runner import run_loaded
+from robctl.pipeline import run_spec
 from robctl.spec import load_spec
 from robctl.uncertainty import UncertaintySpec, build_uncertainty, load_uncertainty_file, point_mass_parameters
 
@@ -50,7 +50,7 @@ def step(tmp_path_factory):
     folder = tmp_path_factory.mktemp("ident")
     spec = folder / "ident.yaml"
     spec.write_text(yaml.safe_dump(identification_spec(), sort_keys=False))
-    (result,) = run_loaded(load_spec(spec), out_dir=folder / "runs")
+    (result,) = run_spec(load_spec(spec), out_dir=folder / "runs").runs
     runs = folder / "runs"
     return {"folder": folder, "result": result, "train": sorted(runs.glob("ident-identify-train*.h5")),
             "validation": sorted(runs.glob("ident-identify-validation*.h5")),
@@ -330,7 +330,7 @@ def test_infeasible_prior_in_a_spec_names_the_fit(tmp_path):
     path = tmp_path / "spec.yaml"
     path.write_text(yaml.safe_dump(spec, sort_keys=False))
     with pytest.raises(SpecError, match="infeasible prior") as err:
-        run_loaded(load_spec(path), out_dir=tmp_path / "runs")
+        run_spec(load_spec(path), out_dir=tmp_path / "runs")
     assert err.value.path.startswith("identification.fit")
 
 
@@ -340,5 +340,5 @@ def test_collection_errors_point_at_the_identification_section(tmp_path):
     path = tmp_path / "spec.yaml"
     path.write_text(yaml.safe_dump(spec, sort_keys=False))
     with pytest.raises(SpecError) as err:
-        run_loaded(load_spec(path), out_dir=tmp_path / "runs")
+        run_spec(load_spec(path), out_dir=tmp_path / "runs")
     assert err.value.path == "identification.excitation.offset" and err.value.line is not None

@@ -15,7 +15,7 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
 from ..errors import SpecError
-from ..runner import run_loaded
+from ..pipeline import run_spec
 from ..spec import LoadedSpec, load_spec
 from .common import EXIT_FAILED, EXIT_OK, err_console, handles_errors, out_console, print_json
 from .render import format_value, summary_table
@@ -60,7 +60,7 @@ def run(spec: Path = SPEC_ARG,
         raise typer.Exit(_campaign(loaded, out, json_, samples, plants.value if plants else None,
                                    sweep or [], workers, scheduler, resume))
     with _ProgressBar() as bar:
-        results = run_loaded(loaded, out_dir=out, progress=bar.update)
+        results = run_spec(loaded, out_dir=out, progress=bar.update).runs
     if json_:
         print_json({"spec": str(spec), "runs": [
             {"file": str(r.path), "controller": r.controller, "kind": r.kind, "status": r.status,

@@ -1,0 +1,222 @@
+"""The identified set and its checks: containment, the report, the test-end table, the YAML file.
+
+Source: seeds/001_061f90cfaac33ab3.txt (Giusti, Liu, Althoff), §III-C
+(eq. (36); the test-end criterion) and §IV-D (safety factor β). Every
+containment figure is computed on the set itself, from its predicted
+interval (`predicted_interval`), independent of the solver's variables;
+a sample with a non-finite torque or bound counts as outside.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from .. import __version__
+from ..plain import to_plain
+from ..robots import Robot
+from ..uncertainty import PAYLOAD_GENERATOR, DisturbanceBox, ParameterZonotope, UncertaintySet, uncertainty_to_dict
+from .conformance import ConformanceProblem, ConformanceSolution, enforce_containment, highs_version, solve_conformance
+from .data import Samples, regressor_stack
+from .spec import FitOptions
+from .structure import Structure
+
+
+def identified_set(structure: Structure, sol: ConformanceSolution, beta: float,
+                   provenance: dict[str, Any]) -> UncertaintySet:
+    """``θ_c = θ0 + G c``, generators ``β·G_j·r_j`` (zero ones dropped), disturbance ``d_c ± β d_r``."""
+    center = structure.theta0 + structure.G @ sol.c
+    keep = np.flatnonzero(sol.r > 0)
+    G = structure.G[:, keep] * (beta * sol.r[keep])
+    names = tuple(structure.names[j] for j in keep)
+    payload = None
+    if PAYLOAD_GENERATOR in names and structure.payload_mid_kg is not None:
+        j = structure.names.index(PAYLOAD_GENERATOR)
+        payload = structure.payload_mid_kg + _payload_half(structure, j) * sol.c[j]
+    zonotope = ParameterZonotope(center, G, names, payload)
+    return UncertaintySet(zonotope, DisturbanceBox(sol.d_c.copy(), beta * sol.d_r), provenance, structure.motors)
+
+
+def _payload_half(structure: Structure, j: int) -> float:
+    """kg per unit coefficient of the payload generator (its mass entry)."""
+    column = structure.G[:, j]
+    return float(column[np.flatnonzero(column)[0]])
+
+
+def predicted_interval(uset: UncertaintySet, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Torque interval (lower, upper), each (M, n) N·m, of the set at regressors Y (M, n, p).
+
+    ``Y θ_c − d_c ∓ (|Y G|·1 + d_r)`` (sign convention τ = Yθ − d, DESIGN.md).
+    """
+    Z = uset.parameters
+    mid = Y @ Z.center - uset.disturbance.center
+    rad = np.abs(Y @ Z.generators).sum(axis=2) + uset.disturbance.radius
+    return mid - rad, mid + rad
+
+
+def containment(tau: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> dict[str, Any]:
+    """Fraction of (sample, joint) pairs inside, samples outside and the largest excess per joint."""
+    scale = max(1.0, float(np.max(np.abs(tau), initial=0.0)))
+    excess = np.maximum(lower - tau, tau - upper)
+    outside = excess > 1e-9 * scale
+    return {"samples": int(tau.shape[0]),
+            "contained_fraction": float(1.0 - outside.mean()) if outside.size else 1.0,
+            "samples_all_joints_inside": float(1.0 - outside.any(axis=1).mean()) if outside.size else 1.0,
+            "outside": outside.sum(axis=0).astype(int).tolist(),
+            "max_excess": np.maximum(excess.max(axis=0, initial=-np.inf), 0.0).tolist()}
+
+
+def end_of_testing_table(prob: ConformanceProblem, norm: int, levels: int,
+                         final: ConformanceSolution) -> list[dict[str, Any]]:
+    """Seed 001 §IV test-end criterion: fit on the first L samples, L = M/2^(levels−1) … M.
+
+    Per L: mean predicted width per joint over *all* M samples, summed
+    disturbance radius, and the fraction of all samples the L-fit contains
+    (before the safety factor); the bounds have stopped growing when more
+    data no longer changes them ("a sufficient number of tests L has been
+    conducted if the identification results are the same for all the
+    additional tests", §III-C). Nested fits warm-start from the previous
+    fit's tight rows.
+    """
+    M = prob.shape[0]
+    counts = sorted({max(2, int(round(M / 2 ** i))) for i in range(levels)})
+    rows, warm = [], None
+    for L in counts:
+        sol = final if L == M else solve_conformance(prob.head(L), norm, initial=warm)
+        if L != M:
+            enforce_containment(prob.head(L), sol)
+        width = 2.0 * (np.abs(prob.Z) @ sol.r + sol.d_r)
+        e = prob.b - prob.Z @ sol.c + sol.d_c
+        inside = np.abs(e) <= 0.5 * width + 1e-9 * max(1.0, float(np.abs(prob.b).max()))
+        tight = np.abs(np.abs(e) - 0.5 * width) <= 1e-6 * max(1.0, float(np.abs(prob.b).max()))
+        warm = np.flatnonzero(tight[:L].ravel())
+        rows.append({"samples": L, "mean_width": width.mean(axis=0).tolist(),
+                     "total_width_mean": float(width.sum(axis=1).mean()),
+                     "disturbance_radius_sum": float(sol.d_r.sum()),
+                     "contained_fraction_all": float(inside.mean())})
+    return rows
+
+
+def provenance_of(train: Samples, validation: Samples | None, structure: Structure, options: FitOptions,
+                sol: ConformanceSolution) -> dict[str, Any]:
+    """The set's provenance: method, data files (with SHA-256), options and the solver's account."""
+    return {
+        "method": "robctl identify: reachset conformance, seeds/001_061f90cfaac33ab3.txt §III-C eq. (36)",
+        "robctl_version": __version__,
+        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(),
+        "data": train.files,
+        "validation_data": validation.files if validation is not None else [],
+        "samples": int(train.m),
+        "structure": structure.description,
+        "norm": int(options.norm),
+        "safety_factor": float(options.safety_factor),
+        "objective": float(sol.objective),
+        "objective_unit": "N*m (sum of widths)" if options.norm == 1 else "(N*m)^2 (sum of squared widths)",
+        "filter": options.filter.model_dump(),
+        "stride": int(options.stride),
+        "solver": {"name": f"HiGHS {highs_version()}", "status": sol.status,
+                   "method": sol.method, "rounds": int(sol.rounds), "rows": int(sol.rows),
+                   "total_rows": int(sol.total_rows), "time_s": float(sol.solve_time_s),
+                   "tolerance_adjustment": [float(a) for a in sol.adjustment]},
+    }
+
+
+def identification_report(robot: Robot, structure: Structure, sol: ConformanceSolution, uset: UncertaintySet,
+            options: FitOptions, tau: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> dict[str, Any]:
+    """The JSON-ready report: identified vs prior intervals, disturbance, containment on (lower, upper)."""
+    beta = options.safety_factor
+    generators = [_generator_row(robot, structure, j, sol, beta) for j in range(structure.k)]
+    d_lo, d_hi = uset.disturbance.center - uset.disturbance.radius, uset.disturbance.center + uset.disturbance.radius
+    disturbance = [{"joint": name, "lower": float(d_lo[i]), "upper": float(d_hi[i]),
+                    "prior_lower": _num(structure.d_lower[i]), "prior_upper": _num(structure.d_upper[i])}
+                   for i, name in enumerate(robot.joint_names)]
+    warnings = []
+    body_mass = uset.parameters.center[: robot.n_body_params].reshape(-1, 10)[:, 0]
+    if np.any(body_mass <= 0):
+        warnings.append("a body mass of the identified centre is not positive: give a prior (--structure)")
+    if sol.identifiable < int(sol.excited.sum()):
+        warnings.append(f"the data determine {sol.identifiable} combinations of the {int(sol.excited.sum())} "
+                        "excited generators (base parameters): values along the others are the solver's choice")
+    if not sol.excited.all():
+        warnings.append(f"{int((~sol.excited).sum())} generator(s) not excited by the data: kept at the prior "
+                        "(zero radius where the prior is unbounded)")
+    return {
+        "robot": robot.name, "joints": robot.joint_names, "samples": int(tau.shape[0]),
+        "structure": structure.description, "norm": options.norm, "safety_factor": beta,
+        "objective": sol.objective, "solver": uset.provenance["solver"],
+        "generators": generators, "disturbance": disturbance,
+        "training": containment(tau, lower, upper),
+        "mean_width": (upper - lower).mean(axis=0).tolist(),
+        "validation": None, "test_end": [], "warnings": warnings,
+    }
+
+
+def _num(value: float) -> float | None:
+    """JSON-friendly bound: None for an infinite one."""
+    return float(value) if np.isfinite(value) else None
+
+
+def _generator_row(robot: Robot, structure: Structure, j: int, sol: ConformanceSolution,
+                   beta: float) -> dict[str, Any]:
+    """Identified and prior interval of generator j, in SI units where it has one."""
+    lo, hi = sol.c[j] - beta * sol.r[j], sol.c[j] + beta * sol.r[j]
+    plo, phi = structure.lower[j], structure.upper[j]
+    column = structure.G[:, j]
+    nonzero = np.flatnonzero(column)
+    name = structure.names[j]
+    if name == PAYLOAD_GENERATOR and structure.payload_mid_kg is not None:
+        offset, scale, unit, parameter = structure.payload_mid_kg, _payload_half(structure, j), "kg", "payload mass"
+    elif nonzero.size == 1:
+        i = int(nonzero[0])
+        offset, scale = structure.theta0[i], column[i]
+        parameter, unit = robot.param_names[i], _unit(robot.param_names[i])
+    else:
+        offset, scale, unit, parameter = 0.0, 1.0, "coefficient", name
+    values = sorted((offset + scale * lo, offset + scale * hi))
+    prior = sorted((offset + scale * plo if np.isfinite(plo) else -np.sign(scale) * np.inf,
+                    offset + scale * phi if np.isfinite(phi) else np.sign(scale) * np.inf))
+    return {"name": name, "parameter": parameter, "unit": unit, "lower": values[0], "upper": values[1],
+            "prior_lower": _num(prior[0]), "prior_upper": _num(prior[1]),
+            "excited": bool(sol.excited[j])}
+
+
+def _unit(param: str) -> str:
+    """SI unit of a parameter by its name (robctl.robots layout)."""
+    suffix = param.rsplit(".", 1)[-1]
+    if suffix == "m":
+        return "kg"
+    if suffix in ("mx", "my", "mz"):
+        return "kg*m"
+    return {"armature": "kg*m^2", "viscous": "N*m*s/rad", "coulomb": "N*m"}.get(suffix, "kg*m^2")
+
+
+def check_conformance(uset: UncertaintySet, robot: Robot, samples: Samples, worst: int = 20) -> dict[str, Any]:
+    """Which samples fall outside the set's predicted interval, and by how much (``--check``)."""
+    Y = regressor_stack(robot, samples)
+    lower, upper = predicted_interval(uset, Y)
+    report = containment(samples.tau, lower, upper)
+    excess = np.maximum(lower - samples.tau, samples.tau - upper)
+    flat = np.argsort(-excess, axis=None)[:worst]
+    rows = []
+    for f in flat:
+        k, i = np.unravel_index(f, excess.shape)
+        if excess[k, i] <= 1e-9 * max(1.0, float(np.abs(samples.tau).max())):
+            break
+        rows.append({"file": samples.files[samples.segment[k]]["file"], "t": float(samples.t[k]),
+                     "joint": robot.joint_names[i], "tau": float(samples.tau[k, i]),
+                     "lower": float(lower[k, i]), "upper": float(upper[k, i]), "excess": float(excess[k, i])})
+    report.update(robot=robot.name, joints=robot.joint_names, files=samples.files, worst=rows,
+                  mean_width=(upper - lower).mean(axis=0).tolist())
+    return report
+
+
+def write_uncertainty_yaml(uset: UncertaintySet, robot: Robot, path: Path) -> None:
+    """Write the set as an uncertainty file (`robctl.uncertainty.uncertainty_to_dict`, with provenance)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    text = yaml.safe_dump(to_plain(uncertainty_to_dict(uset, robot)), sort_keys=False, allow_unicode=True)
+    header = "# Identified by robctl identify (reachset conformance, seed 001 §III-C); provenance below.\n"
+    path.write_text(header + text)
