@@ -42,7 +42,7 @@ def plot_torque_intervals(time: np.ndarray, tau: np.ndarray, lower: np.ndarray, 
     n = tau.shape[1]
     step = max(1, time.size // MAX_POINTS)
     t, tm, lo, hi = time[::step], tau[::step], lower[::step], upper[::step]
-    tol = 1e-9 * max(1.0, float(np.max(np.abs(tau), initial=0.0)))
+    tol = 1e-9 * max(1.0, float(np.max(np.abs(tau[np.isfinite(tau)]), initial=0.0)))
     fig = Figure(figsize=(7.5, 0.8 + 1.7 * n), dpi=DPI, layout="constrained")
     FigureCanvasAgg(fig)
     axes = fig.subplots(n, 1, sharex=True, squeeze=False)[:, 0]
@@ -50,7 +50,7 @@ def plot_torque_intervals(time: np.ndarray, tau: np.ndarray, lower: np.ndarray, 
         ax.fill_between(t, lo[:, i], hi[:, i], color="tab:blue", alpha=0.3, linewidth=0,
                         label="predicted [τ*]")
         ax.plot(t, tm[:, i], color="black", linewidth=0.8, label="measured τ")
-        out = np.maximum(lo[:, i] - tm[:, i], tm[:, i] - hi[:, i]) > tol  # tol: as robctl.identify.containment
+        out = ~(np.maximum(lo[:, i] - tm[:, i], tm[:, i] - hi[:, i]) <= tol)  # NaN is outside, as in containment
         if out.any():
             ax.plot(t[out], tm[out, i], "o", color="tab:red", markersize=3, label="outside")
         ax.set_ylabel(f"{joint_names[i]}\nN·m", fontsize=8)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import csv
 import hashlib
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -27,6 +28,8 @@ MIN_SAMPLES = 20
 """Fewest samples a data file must keep after the filter's edge trimming."""
 SAVGOL_ORDER = 5
 """Polynomial order of the Savitzky–Golay filter."""
+RUN_SUFFIXES = (".h5", ".hdf5")
+"""File name suffixes read as robctl run files (anything else is read as CSV)."""
 
 
 @dataclass(frozen=True)
@@ -110,16 +113,38 @@ def load_data(path: Path, robot: Robot) -> RawData:
     Raises
     ------
     SpecError
-        No torque, joint count different from the robot's, unreadable or
-        non-uniformly sampled data, an incomplete run.
+        No torque, joint count different from the robot's, unreadable,
+        non-finite or non-uniformly sampled data, an incomplete run (status
+        not ok, or an unfinished ``.h5.partial`` file).
     """
     path = Path(path)
-    if not path.is_file():
-        raise SpecError(f"data file not found: {path}")
-    is_run = path.suffix.lower() in (".h5", ".hdf5")
+    check_data_path(path)
+    is_run = path.suffix.lower() in RUN_SUFFIXES
     t, q, tau = _read_run_file(path, robot) if is_run else _read_csv(path, robot)
     _check_uniform(t, path)
     return RawData(path, file_sha256(path), t, q, tau)
+
+
+def check_data_path(path: Path) -> None:
+    """Refuse a missing file and an unfinished run file (``.h5.partial``) with a clear message."""
+    if not path.is_file():
+        raise SpecError(f"data file not found: {path}")
+    if path.suffix.lower() == ".partial" and Path(path.stem).suffix.lower() in RUN_SUFFIXES:
+        raise SpecError(f"{path}: an unfinished run file (.partial: its run is still being written, or was "
+                        "interrupted or killed); identify from complete run files (.h5)")
+
+
+def _check_finite(path: Path, t: np.ndarray, named: dict[str, np.ndarray], joints: list[str] | None,
+                  where: Callable[[int], str]) -> None:
+    """Refuse non-finite samples, naming the first one: its series, sample (``where``) and joint."""
+    for name, values in {"time": t[:, None], **named}.items():
+        bad = ~np.isfinite(values)
+        if bad.any():
+            k, j = (int(i) for i in np.argwhere(bad)[0])
+            joint = "" if name == "time" or joints is None else f", joint {joints[j]}"
+            at = f" (t = {t[k]:g} s)" if np.isfinite(t[k]) else ""
+            raise SpecError(f"{path}: non-finite value {values[k, j]} in {name} at {where(k)}{at}{joint}; "
+                            "identification needs finite data")
 
 
 def _read_run_file(path: Path, robot: Robot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -138,8 +163,9 @@ def _read_run_file(path: Path, robot: Robot) -> tuple[np.ndarray, np.ndarray, np
         raise SpecError(f"{path}: no /time or /q_meas in this run file")
     if q.ndim != 2 or q.shape[1] != robot.n:
         raise SpecError(f"{path}: {q.shape[-1]} joints in the data, robot {robot.name} has {robot.n}")
-    if not np.all(np.isfinite(tau)):
+    if np.all(np.isnan(tau)):
         raise SpecError(f"{path}: measured torque has NaN values (not measured by this run's sensors)")
+    _check_finite(path, t, {"/q_meas": q, "/tau_meas": tau}, robot.joint_names, lambda k: f"sample {k}")
     if run.attrs.get("command_kind") == "voltage":  # motor-driven: N K_T I sampled at t_k
         return t[1:-1], q[1:-1], tau[1:-1]
     tau_sync = 0.5 * (tau[1:-1] + tau[2:])
@@ -149,9 +175,11 @@ def _read_run_file(path: Path, robot: Robot) -> tuple[np.ndarray, np.ndarray, np
 def _read_csv(path: Path, robot: Robot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     try:
         with path.open(newline="") as stream:
-            rows = [row for row in csv.reader(stream) if row]
+            reader = csv.reader(stream)
+            numbered = [(reader.line_num, row) for row in reader if row]
     except (OSError, UnicodeDecodeError, csv.Error) as err:
         raise SpecError(f"{path}: cannot read the data file ({err})") from None
+    rows = [row for _, row in numbered]
     if not rows or rows[0][0].strip().lower() != "t":
         raise SpecError(f"{path}:1: the first row must be a header starting with the column t")
     names = [name.strip().lower() for name in rows[0][1:]]
@@ -169,8 +197,10 @@ def _read_csv(path: Path, robot: Robot) -> tuple[np.ndarray, np.ndarray, np.ndar
         raise SpecError(f"{path}: not a number ({err})") from None
     if data.ndim != 2 or data.shape[1] != len(rows[0]):
         raise SpecError(f"{path}: every row needs {len(rows[0])} values")
-    if not np.all(np.isfinite(data)):
-        raise SpecError(f"{path}: NaN or infinite values")
+    line = [number for number, _ in numbered[1:]]
+    header = rows[0]
+    _check_finite(path, data[:, 0], {header[c].strip(): data[:, [c]] for c in q_cols + tau_cols}, None,
+                  lambda k: f"line {line[k]}")
     return data[:, 0], data[:, q_cols], data[:, tau_cols]
 
 
@@ -248,10 +278,19 @@ def prepare_samples(paths: list[Path], robot: Robot, filt: DerivativeFilter, str
     """Load, filter, differentiate and concatenate data files (in the given order)."""
     if not paths:
         raise SpecError("no data files given")
-    parts, files = [], []
+    parts, files, seen = [], [], {}
     for index, path in enumerate(paths):
         raw = load_data(path, robot)
-        t, q, dq, ddq, tau = (a[::stride] for a in estimate_derivatives(raw, filt))
+        same = seen.get(Path(path).resolve()) or seen.get(raw.sha256)
+        if same is not None:
+            raise SpecError(f"{path}: the same data as {same} (a file given twice would count twice)")
+        seen[Path(path).resolve()] = seen[raw.sha256] = path
+        filtered = estimate_derivatives(raw, filt)
+        t, q, dq, ddq, tau = (a[::stride] for a in filtered)
+        if t.size < MIN_SAMPLES:
+            raise SpecError(f"{path}: {t.size} samples left after stride {stride} (of {filtered[0].size} after "
+                            f"the filter's edge trimming), need at least {MIN_SAMPLES}: lower the stride or "
+                            "record longer data", path="stride")
         parts.append((t, q, dq, ddq, tau, np.full(t.size, index)))
         files.append({"file": str(path), "sha256": raw.sha256, "samples": int(t.size)})
     arrays = [np.concatenate(column) for column in zip(*parts)]
@@ -263,7 +302,9 @@ def resolve_data_robot(paths: list[Path], ref: str | None) -> Robot:
     if ref is not None:
         return load_robot(ref, Path.cwd())
     first = Path(paths[0]) if paths else None
-    if first is not None and first.suffix.lower() in (".h5", ".hdf5") and first.is_file():
+    if first is not None:
+        check_data_path(first)
+    if first is not None and first.suffix.lower() in RUN_SUFFIXES:
         name = read_run(first).attrs.get("robot")
         if name:
             try:

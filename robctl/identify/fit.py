@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import SpecError
 from ..robots import Robot
 from ..uncertainty import UncertaintySet
 from .conformance import ConformanceSolution, build_problem, enforce_containment, solve_conformance
@@ -79,4 +80,10 @@ def identify_files(paths: list[Path], robot: Robot, structure: Structure, option
     """`identify` on data files (run files or CSV)."""
     train = prepare_samples(paths, robot, options.filter, options.stride)
     validation = prepare_samples(validate, robot, options.filter, options.stride) if validate else None
+    if validation is not None:
+        fitted = {row["sha256"]: row["file"] for row in train.files}
+        for row in validation.files:
+            if row["sha256"] in fitted:
+                raise SpecError(f"{row['file']}: the same data as training file {fitted[row['sha256']]}; "
+                                "validation data must be held out")
     return identify(robot, train, structure, options, validation, method)

@@ -58,11 +58,25 @@ def predicted_interval(uset: UncertaintySet, Y: np.ndarray) -> tuple[np.ndarray,
     return mid - rad, mid + rad
 
 
+def sample_excess(tau: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> tuple[np.ndarray, float]:
+    """Excess of each torque over its interval, N·m (≤ 0 inside), and the tolerance (N·m) of "outside".
+
+    A non-finite torque or bound gives an infinite excess: NaN is never inside.
+    """
+    finite = np.abs(tau[np.isfinite(tau)])
+    tol = 1e-9 * max(1.0, float(np.max(finite, initial=0.0)))
+    with np.errstate(invalid="ignore"):
+        excess = np.maximum(lower - tau, tau - upper)
+    return np.where(np.isnan(excess), np.inf, excess), tol
+
+
 def containment(tau: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> dict[str, Any]:
-    """Fraction of (sample, joint) pairs inside, samples outside and the largest excess per joint."""
-    scale = max(1.0, float(np.max(np.abs(tau), initial=0.0)))
-    excess = np.maximum(lower - tau, tau - upper)
-    outside = excess > 1e-9 * scale
+    """Fraction of (sample, joint) pairs inside, samples outside and the largest excess per joint.
+
+    Computed from the torques and the interval, never assumed; NaN counts as outside (`sample_excess`).
+    """
+    excess, tol = sample_excess(tau, lower, upper)
+    outside = excess > tol
     return {"samples": int(tau.shape[0]),
             "contained_fraction": float(1.0 - outside.mean()) if outside.size else 1.0,
             "samples_all_joints_inside": float(1.0 - outside.any(axis=1).mean()) if outside.size else 1.0,
@@ -199,12 +213,12 @@ def check_conformance(uset: UncertaintySet, robot: Robot, samples: Samples, wors
     Y = regressor_stack(robot, samples)
     lower, upper = predicted_interval(uset, Y)
     report = containment(samples.tau, lower, upper)
-    excess = np.maximum(lower - samples.tau, samples.tau - upper)
+    excess, tol = sample_excess(samples.tau, lower, upper)
     flat = np.argsort(-excess, axis=None)[:worst]
     rows = []
     for f in flat:
         k, i = np.unravel_index(f, excess.shape)
-        if excess[k, i] <= 1e-9 * max(1.0, float(np.abs(samples.tau).max())):
+        if excess[k, i] <= tol:
             break
         rows.append({"file": samples.files[samples.segment[k]]["file"], "t": float(samples.t[k]),
                      "joint": robot.joint_names[i], "tau": float(samples.tau[k, i]),

@@ -14,7 +14,7 @@ import numpy as np
 from pydantic import ValidationError
 
 from ..errors import SpecError
-from ..robots import Robot
+from ..robots import Robot, load_robot
 from ..specio import load_yaml, validation_error_to_spec_error
 from ..uncertainty import UncertaintySet, UncertaintySpec, build_uncertainty, uncertainty_from_dict
 
@@ -102,6 +102,8 @@ def load_structure(ref: str | None, robot: Robot) -> Structure:
         uset = uncertainty_from_dict(data, robot, str(path))
         return structure_from_set(uset, True, f"set of {path.name}")
     nested = "robot" in data or "uncertainty" in data
+    if data.get("robot") is not None:
+        _check_same_robot(load_robot(str(data["robot"]), path.resolve().parent), robot, path)
     section = (data.get("uncertainty") or {}) if nested else data
     if nested:
         marks = {key[1:]: line for key, line in marks.items() if key[:1] == ("uncertainty",)}
@@ -110,3 +112,10 @@ def load_structure(ref: str | None, robot: Robot) -> Structure:
     except ValidationError as err:
         raise validation_error_to_spec_error(err, marks, str(path), model=UncertaintySpec) from None
     return structure_from_spec(spec, robot, path.resolve().parent, f"uncertainty of {path.name}")
+
+
+def _check_same_robot(theirs: Robot, ours: Robot, path: Path) -> None:
+    """Refuse a structure written for another robot than the data's."""
+    if theirs.name != ours.name or theirs.param_names != ours.param_names:
+        raise SpecError(f"structure is a spec for robot {theirs.name!r} ({theirs.n} joints), but the data are "
+                        f"of robot {ours.name!r} ({ours.n} joints)", file=str(path))
