@@ -40,3 +40,11 @@ class SpecError(ValueError, RobctlError):
             where = f"{file}:{line}: " if line else f"{file}: "
         key = f"{path}: " if path else ""
         return f"{where}{key}{message}"
+
+
+class RunWriteError(RobctlError):
+    """A run file could not be written (full disk, I/O error, file-size limit, read-only file system).
+
+    The run is stopped and its partial file removed, so no unreadable file is
+    left behind; the message names the file and the system's reason.
+    """

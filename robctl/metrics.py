@@ -1,11 +1,15 @@
 """Run metrics: tracking, effort, chattering, timing. Pure functions of logged arrays.
 
 Every metric name carries its unit (``_rad``, ``_Nm``, ``_s``…); `METRIC_INFO`
-describes them for tables and ``robctl compare``.
+describes them for tables and ``robctl compare``. A metric over a window the
+run never reached (the "after settling" ones of a run that ended before
+``settle_time``) is NaN — "—" in tables, null in JSON — never computed from
+other samples.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -63,7 +67,8 @@ def tracking_metrics(time: np.ndarray, e: np.ndarray, settle_time: float,
     """Error metrics from time (N,) s and tracking error e (N, n) rad.
 
     ``time_to_epsilon_s`` is the first time after which ‖e‖ stays below
-    ``epsilon`` (rad) until the end (NaN if it never does).
+    ``epsilon`` (rad) until the end (NaN if it never does). The "settled"
+    metrics, over ``time >= settle_time`` s, are NaN if no sample is there.
     """
     if len(time) == 0:
         return {}
@@ -76,16 +81,17 @@ def tracking_metrics(time: np.ndarray, e: np.ndarray, settle_time: float,
         t_eps = float(time[outside[-1] + 1])
     else:
         t_eps = float("nan")
+    reached = settled.size > 0
     return {
         "rms_error_rad": _rms(norm),
         "max_error_rad": float(norm.max()),
-        "rms_error_settled_rad": _rms(settled),
-        "max_error_settled_rad": float(settled.max()),
+        "rms_error_settled_rad": _rms(settled) if reached else math.nan,
+        "max_error_settled_rad": float(settled.max()) if reached else math.nan,
         "final_error_rad": float(norm[-1]),
         "epsilon_rad": float(epsilon),
         "settle_time_s": float(settle_time),
         "time_to_epsilon_s": t_eps,
-        "within_epsilon_settled": float(np.mean(settled < epsilon)),
+        "within_epsilon_settled": float(np.mean(settled < epsilon)) if reached else math.nan,
     }
 
 
@@ -163,11 +169,15 @@ def ultimate_metrics(name: str, time: np.ndarray, signal: np.ndarray, settle_tim
 
     ``signal`` (N,) is the logged scalar ``name`` the theory bounds ultimately (e.g.
     ‖r‖ of seed 001 §III-B); the observed value is its maximum over
-    ``time >= settle_time`` s (the last sample if none).
+    ``time >= settle_time`` s (NaN, and so is the verdict, if the run ended before).
     """
     if len(time) == 0:
         return {}
-    observed = float(np.max(_after(time, signal, settle_time)))
+    settled = _after(time, signal, settle_time)
+    if settled.size == 0:
+        return {"ultimate_signal": name, "ultimate_bound": float(bound), "ultimate_observed": math.nan,
+                "ultimate_within_bound": math.nan}
+    observed = float(np.max(settled))
     return {"ultimate_signal": name, "ultimate_bound": float(bound), "ultimate_observed": observed,
             "ultimate_within_bound": bool(observed <= bound)}
 
@@ -182,8 +192,8 @@ def _rms_per_joint(x: np.ndarray) -> np.ndarray:
 
 
 def _after(time: np.ndarray, x: np.ndarray, settle_time: float) -> np.ndarray:
-    """The samples of x (N, ...) at ``time >= settle_time`` s (the last sample if none)."""
-    return x[time >= settle_time] if np.any(time >= settle_time) else x[-1:]
+    """The samples of x (N, ...) at ``time >= settle_time`` s (none if the run ended before)."""
+    return x[time >= settle_time]
 
 
 def _variation_rate(time: np.ndarray, command: np.ndarray) -> float:

@@ -11,10 +11,20 @@ The file is written as ``<name>.h5.partial`` with rows flushed in blocks,
 and renamed to ``<name>.h5`` when the run ends — whatever its status — so an
 interrupted or diverged run leaves a readable file with ``complete = False``.
 An existing file is never overwritten.
+
+Write failures (full disk, I/O error, file-size limit) never reach HDF5:
+the library writes through `_GuardedFile`, which records the first failed
+write and drops the later ones, so HDF5's state stays consistent and the
+file closes cleanly. The writer then removes the partial file, which may be
+inconsistent on disk, and raises `RunWriteError`: a run file on disk is
+always readable. While it is written, the partial file holds an exclusive
+lock: `read_run` says that it is still being written.
 """
 
 from __future__ import annotations
 
+import errno
+import fcntl
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,6 +34,7 @@ import h5py
 import numpy as np
 
 from . import __version__
+from .errors import RunWriteError, SpecError
 
 #: Rows per HDF5 chunk of a time series (writers should flush whole chunks).
 CHUNK_ROWS = 4096
@@ -74,12 +85,12 @@ class RunWriter:
 
     def __init__(self, path: Path, n_samples: int, series: dict[str, Series],
                  attrs: dict[str, Any], groups: dict[str, dict[str, Any]]) -> None:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        self.path = unique_path(path)
+        self.path = unique_path(_output_dir(path))
         self.partial = self.path.with_name(self.path.name + ".partial")
         self.buffers = {name: np.zeros((n_samples, *s.shape)) for name, s in series.items()}
         self.flushed = 0
-        self.file = h5py.File(self.partial, "x")
+        self.io = _GuardedFile.create(self.partial)
+        self.file = h5py.File(self.io, "w")
         for key, value in {"robctl_version": __version__, **attrs, "complete": False, "status": "running"}.items():
             self.file.attrs[key] = _attr(value)
         for group, group_attrs in groups.items():
@@ -91,6 +102,7 @@ class RunWriter:
                                           compression="gzip", compression_opts=4, shuffle=True)
             ds.attrs["unit"] = s.unit
         self.file.flush()
+        self._check("create")
 
     def write_group(self, group: str, group_attrs: dict[str, Any]) -> None:
         """Create (or extend) an attribute-only group."""
@@ -108,10 +120,14 @@ class RunWriter:
             ds[self.flushed:upto] = buf[self.flushed:upto]
         self.flushed = upto
         self.file.flush()
+        self._check("write")
 
     def finish(self, status: str, n_rows: int, attrs: dict[str, Any],
                summary: dict[str, Any]) -> Path:
-        """Flush ``n_rows`` rows, set status and summary, close, rename; returns the path."""
+        """Flush ``n_rows`` rows, set status and summary, close, rename; returns the path.
+
+        Raises `RunWriteError` (the partial file removed) if any of it fails to reach the disk.
+        """
         self.flush(n_rows)
         self.write_group("summary", summary)
         for key, value in attrs.items():
@@ -119,24 +135,130 @@ class RunWriter:
         self.file.attrs["status"] = status
         self.file.attrs["complete"] = status == "ok"
         self.file.close()
+        self._check("finish")
+        self.io.close()
         return self._publish()
 
     def abort(self, status: str, n_rows: int, attrs: dict[str, Any]) -> Path:
-        """Best-effort close after an error: rows so far, ``complete = False``."""
+        """Close after an error: rows so far, ``complete = False``; `RunWriteError` if that fails to reach the disk."""
         try:
             self.flush(n_rows)
             for key, value in {**attrs, "status": status, "complete": False}.items():
                 self.file.attrs[key] = _attr(value)
         finally:
             self.file.close()
+        self._check("finish")
+        self.io.close()
         return self._publish()
+
+    def discard(self) -> None:
+        """Close without keeping anything: the partial file is removed."""
+        try:
+            self.file.close()
+        except Exception:  # HDF5's own complaint after a dropped write; the file goes anyway
+            pass
+        self.io.close()
+        self.partial.unlink(missing_ok=True)
+
+    def _check(self, doing: str) -> None:
+        """Raise `RunWriteError`, after discarding the file, if a write has failed."""
+        err = self.io.error
+        if err is not None:
+            self.discard()
+            raise RunWriteError(f"cannot {doing} run file {self.partial}: {err.strerror or err} "
+                                "(the partial file was removed)")
 
     def _publish(self) -> Path:
         final = unique_path(self.path, reserved=self.partial)
-        os.link(self.partial, final)  # fails rather than overwrite
+        try:
+            os.link(self.partial, final)  # fails rather than overwrite
+        except OSError as err:
+            self.partial.unlink(missing_ok=True)
+            raise RunWriteError(f"cannot name run file {final}: {err.strerror or err} "
+                                "(the partial file was removed)") from None
         os.unlink(self.partial)
         self.path = final
         return final
+
+
+#: errno values that mean "this directory cannot take files": a bad ``--out``, not a failed write.
+_UNWRITABLE = {errno.EACCES, errno.EPERM, errno.EROFS, errno.ENOTDIR}
+
+
+def _output_dir(path: Path) -> Path:
+    """``path``, after creating its directory; `SpecError` (``--out``) if it cannot hold files."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise SpecError(f"cannot create the output directory {path.parent}: {err.strerror or err}",
+                        path="--out") from None
+    if not os.access(path.parent, os.W_OK | os.X_OK):
+        raise SpecError(f"{path.parent}: output directory is not writable", path="--out")
+    return path
+
+
+class _GuardedFile:
+    """The run file as HDF5 writes it (h5py's file-object driver), shielding HDF5 from write failures.
+
+    Reads, seeks and writes go to an unbuffered file opened exclusively
+    (``x``) and locked with ``flock`` (HDF5 readers cannot open it). The first
+    failed write, truncate or flush is kept in `error`; it and every later
+    write are then reported to HDF5 as done, so HDF5 never meets an error
+    it cannot recover from (it would leave the file open and crash at exit).
+    """
+
+    def __init__(self, raw: Any) -> None:
+        self.raw = raw
+        self.error: OSError | None = None
+
+    @classmethod
+    def create(cls, path: Path) -> "_GuardedFile":
+        """Create ``path`` (never overwriting) and lock it; `SpecError` if the directory refuses, else `RunWriteError`."""
+        try:
+            raw = open(path, "x+b", buffering=0)
+        except OSError as err:
+            if err.errno in _UNWRITABLE:
+                raise SpecError(f"cannot create {path}: {err.strerror or err}", path="--out") from None
+            raise RunWriteError(f"cannot create run file {path}: {err.strerror or err}") from None
+        fcntl.flock(raw.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        return cls(raw)
+
+    def seek(self, offset: int, whence: int = 0) -> int:
+        return self.raw.seek(offset, whence)
+
+    def tell(self) -> int:
+        return self.raw.tell()
+
+    def readinto(self, buffer: Any) -> int:
+        return self.raw.readinto(buffer)
+
+    def read(self, size: int = -1) -> bytes:
+        return self.raw.read(size)
+
+    def write(self, data: Any) -> int:
+        view = memoryview(data).cast("B")
+        size = len(view)
+        while self.error is None and len(view):
+            try:
+                view = view[self.raw.write(view):]  # an unbuffered write may be short
+            except OSError as err:
+                self.error = err
+        return size
+
+    def truncate(self, size: int | None = None) -> int:
+        if self.error is None:
+            try:
+                return self.raw.truncate(size)
+            except OSError as err:
+                self.error = err
+        return self.raw.tell() if size is None else size
+
+    def flush(self) -> None:
+        return None  # unbuffered: every write went to the OS already
+
+    def close(self) -> None:
+        """Close (and unlock) the file."""
+        self.raw.close()
 
 
 def _attr(value: Any) -> Any:
@@ -174,15 +296,24 @@ def read_run(path: Path, series: bool | list[str] = False) -> RunData:
     """Read a run file; ``series=True`` loads every time series, a list loads those.
 
     Raises `FileNotFoundError` (exit code 2 in the CLI) for a file that is not
-    a readable robctl run file.
+    a readable robctl run file: not HDF5, still being written (a live
+    ``.partial``), without a root attribute of `REQUIRED_ATTRS`, or without a
+    requested series of `REQUIRED_SERIES` or with one of another length than ``/time``.
     """
     try:
         f = h5py.File(path, "r")
     except OSError as err:
+        if _is_lock_error(err):
+            raise FileNotFoundError(f"{path}: still being written by a running robctl "
+                                    "(its file is complete when the run ends)") from None
         raise FileNotFoundError(f"{path}: not a readable robctl run file ({err})") from None
     with f:
         if "robctl_version" not in f.attrs:
             raise FileNotFoundError(f"{path}: not a robctl run file (an HDF5 file without robctl's attributes)")
+        missing = [key for key in REQUIRED_ATTRS if key not in f.attrs]
+        if missing:
+            raise FileNotFoundError(f"{path}: malformed robctl run file (no root attribute "
+                                    f"{', '.join(missing)})")
         attrs = {k: _py(v) for k, v in f.attrs.items()}
         groups: dict[str, dict[str, Any]] = {}
         data: dict[str, np.ndarray] = {}
@@ -194,7 +325,34 @@ def read_run(path: Path, series: bool | list[str] = False) -> RunData:
                 data[name] = obj[()]
 
         f.visititems(visit)
+    _check_series(Path(path), data, series)
     return RunData(Path(path), attrs, groups, data)
+
+
+#: Root attributes every run file has from its first flush (readers rely on them).
+REQUIRED_ATTRS = ("status", "complete", "controller", "n_joints")
+#: Series every run file has; the others (controller signals, bounds, motors) depend on the run.
+REQUIRED_SERIES = ("time", "q", "dq", "q_des", "dq_des", "ddq_des", "tau", "tau_command", "saturated",
+                   "disturbance", "q_meas", "dq_meas", "tau_meas")
+
+
+def _check_series(path: Path, data: dict[str, np.ndarray], requested: bool | list[str]) -> None:
+    """`FileNotFoundError` if a requested required series is missing or a series' length is not ``/time``'s."""
+    wanted = REQUIRED_SERIES if requested is True else [s for s in requested or [] if s in REQUIRED_SERIES]
+    missing = [name for name in wanted if name not in data]
+    if missing:
+        raise FileNotFoundError(f"{path}: malformed robctl run file (no dataset /{', /'.join(missing)})")
+    rows = len(data["time"]) if "time" in data else None
+    for name in REQUIRED_SERIES:
+        values = data.get(name)
+        if rows is not None and values is not None and (values.ndim == 0 or len(values) != rows):
+            raise FileNotFoundError(f"{path}: malformed robctl run file (/{name} has "
+                                    f"{len(values) if values.ndim else 0} rows, /time {rows})")
+
+
+def _is_lock_error(err: OSError) -> bool:
+    """Whether opening failed because a writer holds the file's lock."""
+    return err.errno in (errno.EAGAIN, errno.EWOULDBLOCK) or "lock" in str(err).lower()
 
 
 def _py(value: Any) -> Any:

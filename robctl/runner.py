@@ -3,6 +3,9 @@
 `run_loaded` is the library entry point behind ``robctl run``; it never
 prints. Each controller of a spec runs on the identical plant, reference,
 disturbance and noise realisation (same seeds) and writes its own file.
+SIGINT or SIGTERM ends the current controller's run as ``interrupted`` and
+starts no further controller; so does a failed write (status ``error``, the
+partial file removed: `robctl.runlog`).
 """
 
 from __future__ import annotations
@@ -19,7 +22,9 @@ import numpy as np
 
 from . import __version__
 from .controllers import Controller
+from .errors import RunWriteError
 from .experiment import Experiment, build_experiment
+from .interrupts import StopRequest, stop_on_signals
 from .metrics import (
     bound_metrics,
     effort_metrics,
@@ -38,7 +43,11 @@ Progress = Callable[[str, int, int], None]
 
 @dataclass
 class RunResult:
-    """One finished run: where it is, how it ended, its metrics."""
+    """One finished run: where it is, how it ended, its metrics.
+
+    A run whose file could not be written has status ``error``, the reason
+    in `reason`, no metrics, and no file at `path`.
+    """
 
     path: Path
     controller: str
@@ -95,36 +104,58 @@ def run_loaded(loaded: LoadedSpec, out_dir: Path | None = None, out_paths: list[
 
 def run_experiment(exp: Experiment, out_dir: Path | None = None, out_paths: list[Path] | None = None,
                    progress: Progress | None = None) -> list[RunResult]:
-    """Run every controller of a built experiment; one run file each (``out_paths`` or in ``out_dir``)."""
+    """Run every controller of a built experiment; one run file each (``out_paths`` or in ``out_dir``).
+
+    Stops after a run that was interrupted (SIGINT, SIGTERM) or could not
+    be written: the returned list then holds the runs made, the last of
+    them the interrupted or failed one; later controllers are not started.
+    """
     spec = exp.spec
     controllers = [exp.make_controller(i) for i in range(len(spec.controller_list))]
-    results = []
+    results: list[RunResult] = []
     multi = len(controllers) > 1
-    for i, controller in enumerate(controllers):
-        label = controller.params.display_name
-        if out_paths is not None:
-            path = out_paths[i]
-        else:
-            path = default_output_path(out_dir or Path("runs"), spec.name, label if multi else None)
-        cb = (lambda k, total, _l=label: progress(_l, k, total)) if progress else None
-        results.append(run_controller(exp, controller, path, cb))
+    with stop_on_signals() as stop:
+        for i, controller in enumerate(controllers):
+            if results and (stop.is_set() or results[-1].status == "error"):
+                break
+            label = controller.params.display_name
+            if out_paths is not None:
+                path = out_paths[i]
+            else:
+                path = default_output_path(out_dir or Path("runs"), spec.name, label if multi else None)
+            cb = (lambda k, total, _l=label: progress(_l, k, total)) if progress else None
+            results.append(run_controller(exp, controller, path, cb, stop))
     return results
 
 
 def run_controller(exp: Experiment, controller: Controller, path: Path,
-                   progress: Callable[[int, int], None] | None = None) -> RunResult:
-    """Simulate one controller on ``exp`` and write its run file."""
-    layout = series_layout(exp, controller)
-    writer = RunWriter(path, exp.n_samples, layout, _root_attrs(exp, controller), _groups(exp, controller))
+                   progress: Callable[[int, int], None] | None = None,
+                   stop: StopRequest | None = None) -> RunResult:
+    """Simulate one controller on ``exp`` and write its run file.
+
+    ``stop`` is checked once per sample (`robctl.sim.simulate`; without one,
+    SIGINT and SIGTERM are caught during the simulation). A write failure
+    gives a result with status ``error`` and no file (`RunResult`).
+    """
+    try:
+        writer = RunWriter(path, exp.n_samples, series_layout(exp, controller), _root_attrs(exp, controller),
+                           _groups(exp, controller))
+    except RunWriteError as err:
+        return _unwritten(controller, path, err)
     buffers = writer.buffers
     _fill_reference(exp, buffers)
     wall0 = _time.perf_counter()
     try:
-        result = simulate(exp, controller, buffers, writer.flush, progress)
+        result = simulate(exp, controller, buffers, writer.flush, progress, stop)
+    except RunWriteError as err:
+        return _unwritten(controller, writer.path, err)
     except BaseException as err:  # an error inside a controller: keep what was logged
         rows = int(np.count_nonzero(buffers["controller/step_time_s"]))
-        writer.abort("error", rows, {"error": f"{type(err).__name__}: {err}",
-                                     "wall_time_s": _time.perf_counter() - wall0})
+        try:
+            writer.abort("error", rows, {"error": f"{type(err).__name__}: {err}",
+                                         "wall_time_s": _time.perf_counter() - wall0})
+        except RunWriteError:
+            pass  # the partial file is removed; the controller's error is the one to report
         raise
     summary = compute_summary(exp, controller, buffers, result)
     attrs = {"wall_time_s": _time.perf_counter() - wall0, "n_samples": result.n_rows}
@@ -132,9 +163,19 @@ def run_controller(exp: Experiment, controller: Controller, path: Path,
         attrs["diverged_at_s"] = result.diverged_at_s
     if result.reason:
         attrs["reason"] = result.reason
-    final = writer.finish(result.status, result.n_rows, attrs, summary)
+    try:
+        final = writer.finish(result.status, result.n_rows, attrs, summary)
+    except RunWriteError as err:
+        return _unwritten(controller, writer.path, err)
     return RunResult(final, controller.params.display_name, controller.params.kind, result.status,
                      summary, controller.constants(), result.reason, dict(controller.constant_units))
+
+
+def _unwritten(controller: Controller, path: Path, err: RunWriteError) -> RunResult:
+    """The result of a run whose file could not be written (status ``error``, no metrics)."""
+    name = controller.params.display_name
+    return RunResult(path, name, controller.params.kind, "error", {"status": "error", "controller": name},
+                     reason=str(err))
 
 
 def _fill_reference(exp: Experiment, buffers: dict[str, np.ndarray]) -> None:

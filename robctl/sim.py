@@ -5,9 +5,11 @@ the disturbance d_k is evaluated (and held over the sample), the controller
 computes its command, the actuators saturate it, the row is logged, and the
 plant is integrated over [t_k, t_k + dt] with ``substeps`` RK4 steps of
 ``M(q)q̈ + C q̇ + g + f(q̇) = τ + d`` (Pinocchio ABA, armature included;
-`robctl.integrators.RK4`). A non-finite state or ‖q̇‖ above the limit ends
-the run as ``diverged``; Ctrl-C ends it as ``interrupted``. The simulator
-never raises for either.
+`robctl.integrators.RK4`). ‖q̇‖ above ``simulation.velocity_limit`` ends the
+run as ``diverged``, and so does lost tracking: a tracking error norm
+‖q_d − q‖ above ``simulation.max_error`` (rad) or a non-finite state.
+SIGINT and SIGTERM end it as ``interrupted`` (`robctl.interrupts`). The
+simulator never raises for any of these.
 
 A motor-driven robot (`Experiment.plant_motors`) is commanded in armature
 voltage: the command is saturated at the motors' voltage limits, the
@@ -26,12 +28,10 @@ benchmarks/sim_speed.py measures it against a bare Pinocchio loop.
 from __future__ import annotations
 
 import math
-import signal
-import threading
 import time as _time
-from contextlib import contextmanager
+from contextlib import nullcontext
 from dataclasses import dataclass
-from typing import Callable, Iterator
+from typing import Callable
 
 import numpy as np
 
@@ -40,6 +40,7 @@ from .controllers import Controller, Measurement, ReferenceSample
 from .disturbance import Disturbance
 from .experiment import STREAM_DISTURBANCE, STREAM_SENSORS, STREAM_VOLTAGE_DISTURBANCE, Experiment, rng_for
 from .integrators import RK4, InPlaceFriction
+from .interrupts import StopRequest, stop_on_signals
 from .motors import ElectromechanicalRK4
 from .robots import Dynamics
 from .runlog import CHUNK_ROWS
@@ -67,13 +68,15 @@ class SimResult:
 
 def simulate(exp: Experiment, controller: Controller, buffers: dict[str, np.ndarray],
              flush: Callable[[int], None] = lambda k: None,
-             progress: Callable[[int, int], None] | None = None) -> SimResult:
+             progress: Callable[[int, int], None] | None = None, stop: StopRequest | None = None) -> SimResult:
     """Run the closed loop of ``exp`` with ``controller``, writing rows into ``buffers``.
 
     ``buffers`` maps run-log series names to preallocated (N, ...) arrays
     (see `series_layout`); ``flush(k)`` is called every `FLUSH_EVERY` rows.
     Rows of series the run leaves constant (the disturbance when there is
     none, the saturation flags without limits) are set once, up front.
+    ``stop`` is the caller's `StopRequest` (checked once per sample); without
+    one, SIGINT and SIGTERM are caught for the duration of the call.
     """
     spec, n, dt = exp.spec, exp.robot.n, exp.dt
     drive = (_MotorDrive if exp.plant_motors is not None else _TorqueDrive)(exp, controller, buffers)
@@ -93,8 +96,8 @@ def simulate(exp: Experiment, controller: Controller, buffers: dict[str, np.ndar
     step_time, d_log = buffers["controller/step_time_s"], buffers["disturbance"]
     q_log, dq_log = buffers["q"], buffers["dq"]
     qm_log, dqm_log, taum_log = buffers["q_meas"], buffers["dq_meas"], buffers["tau_meas"]
-    vlimit = spec.simulation.velocity_limit
-    vlimit2 = vlimit * vlimit
+    vlimit, max_error = spec.simulation.velocity_limit, spec.simulation.max_error
+    vlimit2, max_error2 = vlimit * vlimit, max_error * max_error
     times, clock = exp.time, _time.perf_counter
     step, measure, load_reference = controller.step, sensors.measure, reference.load
     sample_torque, apply, integrate = drive.sample_torque, drive.apply, drive.integrate
@@ -102,18 +105,21 @@ def simulate(exp: Experiment, controller: Controller, buffers: dict[str, np.ndar
     sensors.reset(q, v)
     start = clock()
     k = 0
-    with _sigint_sets_flag() as interrupted:
+    with (stop_on_signals() if stop is None else nullcontext(stop)) as interrupted:
         try:
             for k in range(exp.n_samples):
                 if interrupted.is_set():
-                    return SimResult("interrupted", k, clock() - start, None, "interrupted by user")
+                    return SimResult("interrupted", k, clock() - start, None, interrupted.reason)
                 t = times[k]
+                load_reference(k)
+                np.subtract(sample.q, q, out=e)
+                error2 = e.dot(e)
+                if not error2 <= max_error2:  # NaN fails too
+                    return SimResult("diverged", k, clock() - start, float(t), _lost_tracking(error2, max_error))
                 q_log[k], dq_log[k] = q, v
                 meas = measure(q, v, sample_torque(), drive.current)
                 qm_log[k], dqm_log[k], taum_log[k] = meas.q, meas.dq, meas.tau
-                load_reference(k)
                 if need_error:
-                    np.subtract(sample.q, q, out=e)
                     np.subtract(sample.dq, v, out=de)
                 if disturbance.active:
                     d = disturbance(k, t, e, de)
@@ -129,39 +135,27 @@ def simulate(exp: Experiment, controller: Controller, buffers: dict[str, np.ndar
                 integrate(d if disturbance.active else None)
                 speed2 = v.dot(v)
                 if not (speed2 <= vlimit2 and math.isfinite(q.dot(q))):  # NaN fails both
-                    why = f"‖q̇‖ > {vlimit:g} rad/s" if math.isfinite(speed2) else "non-finite state"
+                    why = f"‖q̇‖ > {vlimit:g} rad/s" if math.isfinite(speed2) else _lost_tracking(math.nan, max_error)
                     return SimResult("diverged", k + 1, clock() - start, float(t + dt), why)
                 if (k + 1) % FLUSH_EVERY == 0:
                     flush(k + 1)
                 if progress is not None and (k + 1) % PROGRESS_EVERY == 0:
                     progress(k + 1, exp.n_samples)
-        except KeyboardInterrupt:  # raised by code that runs its own handler
-            return SimResult("interrupted", k, clock() - start, None, "interrupted by user")
+        except KeyboardInterrupt:  # raised by code that runs its own SIGINT handler
+            interrupted.set("SIGINT")
+            return SimResult("interrupted", k, clock() - start, None, interrupted.reason)
     if interrupted.is_set():
-        return SimResult("interrupted", exp.n_samples, clock() - start, None, "interrupted by user")
+        return SimResult("interrupted", exp.n_samples, clock() - start, None, interrupted.reason)
     if progress is not None:
         progress(exp.n_samples, exp.n_samples)
     return SimResult("ok", exp.n_samples, clock() - start)
 
 
-@contextmanager
-def _sigint_sets_flag() -> Iterator[threading.Event]:
-    """While active, Ctrl-C (SIGINT) sets the yielded flag instead of raising.
-
-    The loop checks the flag once per sample, so an interrupt always ends the
-    run between samples with consistent buffers (a KeyboardInterrupt raised
-    at an arbitrary bytecode could be swallowed or tear a row). Outside the
-    main thread (e.g. Dask workers) no handler is installed.
-    """
-    flag = threading.Event()
-    if threading.current_thread() is not threading.main_thread():
-        yield flag
-        return
-    previous = signal.signal(signal.SIGINT, lambda *_: flag.set())
-    try:
-        yield flag
-    finally:
-        signal.signal(signal.SIGINT, previous)
+def _lost_tracking(error2: float, max_error: float) -> str:
+    """The ``reason`` of a run that lost tracking, from ‖e‖² (rad², NaN: a non-finite state)."""
+    if not math.isfinite(error2):
+        return "lost tracking (non-finite state)"
+    return f"lost tracking (‖e‖ = {math.sqrt(error2):.3g} rad > simulation.max_error = {max_error:g} rad)"
 
 
 class _ReferenceRows:

@@ -9,6 +9,7 @@ controllers); this module composes them.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any, Literal
 
@@ -63,6 +64,8 @@ class SimulationSpec(SpecModel):
     velocity_limit: float = Field(1e3, gt=0, description="‖q̇‖ beyond this ends the run as diverged, rad/s")
     settle_time: float = Field(0.0, ge=0, description="metrics 'after settling' start here, s")
     epsilon: float = Field(0.01, gt=0, description="ε-ball radius for the time-to-ε metric, rad")
+    max_error: float = Field(math.pi, gt=0, description="‖q_d − q‖ beyond this ends the run as diverged "
+                                                         "(lost tracking), rad; .inf disables the check")
 
 
 class ExperimentSpec(SpecModel):

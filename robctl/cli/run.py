@@ -15,6 +15,7 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
 from ..errors import SpecError
+from ..interrupts import sigterm_as_keyboard_interrupt
 from ..pipeline import run_spec
 from ..spec import LoadedSpec, load_spec
 from .common import EXIT_FAILED, EXIT_OK, err_console, handles_errors, out_console, print_json
@@ -59,19 +60,32 @@ def run(spec: Path = SPEC_ARG,
     if samples is not None or plants or sweep or workers > 1 or scheduler or resume is not None:
         raise typer.Exit(_campaign(loaded, out, json_, samples, plants.value if plants else None,
                                    sweep or [], workers, scheduler, resume))
-    with _ProgressBar() as bar:
+    with sigterm_as_keyboard_interrupt(), _ProgressBar() as bar:
         results = run_spec(loaded, out_dir=out, progress=bar.update).runs
+    not_run = [c.display_name for c in loaded.spec.controller_list[len(results):]]
     if json_:
         print_json({"spec": str(spec), "runs": [
-            {"file": str(r.path), "controller": r.controller, "kind": r.kind, "status": r.status,
-             "summary": r.summary} for r in results]})
+            {"file": str(r.path) if r.path.exists() else None, "controller": r.controller, "kind": r.kind,
+             "status": r.status, "reason": r.reason, "summary": r.summary} for r in results],
+            "not_run": not_run})
     else:
         out_console.print(summary_table([r.summary for r in results], [r.controller for r in results],
                                         title=f"{loaded.spec.name}", units=[r.constant_units for r in results]))
-    for r in results:
-        err_console.print(f"wrote {r.path} ({r.status}{': ' + r.reason if r.reason else ''})")
+    _report_files(results, not_run)
     failed = [r for r in results if r.status != "ok"]
-    raise typer.Exit(EXIT_FAILED if failed else EXIT_OK)
+    raise typer.Exit(EXIT_FAILED if failed or not_run else EXIT_OK)
+
+
+def _report_files(results: list, not_run: list[str]) -> None:
+    """One line per run on stderr (its file and status, or why it has none), and the controllers not run."""
+    for r in results:
+        if r.path.exists():
+            err_console.print(f"wrote {_escape(str(r.path))} ({r.status}{': ' + _escape(r.reason) if r.reason else ''})")
+        else:
+            err_console.print(f"[bold red]error:[/] {_escape(r.reason)}")
+    if not_run:
+        why = "interrupted" if results[-1].status == "interrupted" else "stopped after the failed write"
+        err_console.print(f"[yellow]not run ({why}):[/] {_escape(', '.join(not_run))}")
 
 
 @handles_errors
