@@ -21,6 +21,10 @@ Kinds (file names in the output directory):
 Existing files are never overwritten: when a name is taken, all the plots of
 the call get one suffix, ``-1``, ``-2``… (``tracking_error-1.png``).
 
+A run that did not complete is marked in every legend and title where it
+appears: ``pd (interrupted at 0.41 s)``, ``pd (diverged at 0.65 s)``
+(`run_label`).
+
 matplotlib is imported inside the functions (robctl's import stays fast)
 and figures are drawn on their own Agg canvas, never through pyplot's
 global state.
@@ -75,7 +79,8 @@ def plot_comparison(paths: Sequence[Path], out_dir: Path) -> list[Path]:
         The PNG files written.
     """
     runs = [load_for_plot(p) for p in paths]
-    names = column_names(runs)
+    columns = column_names(runs)
+    names = [run_label(run, name) for run, name in zip(runs, columns)]
     figures: list[tuple[str, Callable[[], Any]]] = [
         ("tracking_error", lambda: tracking_error_figure(runs, names)),
         ("torques", lambda: torque_figure(runs, names))]
@@ -84,11 +89,21 @@ def plot_comparison(paths: Sequence[Path], out_dir: Path) -> list[Path]:
         motor_runs, motor_names = [r for r, _ in motor], [m for _, m in motor]
         figures += [("currents", lambda: current_figure(motor_runs, motor_names)),
                     ("voltages", lambda: voltage_figure(motor_runs, motor_names))]
-    for run, name in zip(runs, names):
+    for run, name, column in zip(runs, names, columns):
         if "perturbation/true" in run.series and len(run.series["perturbation/true"]):
-            figures.append((f"bounds-{_slug(name)}", lambda run=run, name=name: bound_figure(run, name)))
+            figures.append((f"bounds-{_slug(column)}", lambda run=run, name=name: bound_figure(run, name)))
     targets = unique_pngs(Path(out_dir), [stem for stem, _ in figures])
     return [_save(make(), path) for (_, make), path in zip(figures, targets)]
+
+
+def run_label(run: RunData, name: str) -> str:
+    """``name``, marked with the run's status and last time when the run did not complete."""
+    status = str(run.attrs.get("status", "?"))
+    if status == "ok" and run.attrs.get("complete") is True:
+        return name
+    time = run.series.get("time")
+    end = run.attrs.get("diverged_at_s", float(time[-1]) if time is not None and len(time) else 0.0)
+    return f"{name} ({status} at {float(end):.3g} s)"
 
 
 def unique_pngs(out_dir: Path, stems: Sequence[str]) -> list[Path]:

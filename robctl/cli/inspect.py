@@ -7,6 +7,7 @@ from enum import Enum
 from pathlib import Path
 
 import typer
+from rich.markup import escape as _escape
 from rich.table import Table
 
 from ..runlog import read_run
@@ -23,11 +24,17 @@ class What(str, Enum):
 @handles_errors
 def show(run_file: Path = typer.Argument(..., help="run file (.h5)", exists=True, dir_okay=False),
          json_: bool = typer.Option(False, "--json", help="print the summary as JSON on stdout")) -> None:
-    """Print the summary of a finished (or interrupted) run."""
+    """Print the summary of a finished (or interrupted) run.
+
+    A live ``.partial`` (a run still writing it) is refused with exit 2; one
+    left by a killed run has no summary (exit 1).
+    """
     data = read_run(run_file)
     if "summary" not in data.groups:
-        err_console.print(f"[yellow]{run_file}: no summary (status {data.attrs.get('status', '?')}, "
-                          f"complete={data.attrs.get('complete')})[/]")
+        status = data.attrs.get("status", "?")
+        why = (" — left by a run that was killed before it could finish the file" if status == "running" else "")
+        err_console.print(f"[yellow]{_escape(str(run_file))}: no summary (status {status}, "
+                          f"complete={data.attrs.get('complete')}){why}[/]")
         if json_:
             print_json({"file": str(run_file), "attrs": _public_attrs(data.attrs), "summary": {}})
         raise typer.Exit(EXIT_FAILED)
