@@ -96,7 +96,7 @@ def simulate(exp: Experiment, controller: Controller, buffers: dict[str, np.ndar
     step_time, d_log = buffers["controller/step_time_s"], buffers["disturbance"]
     q_log, dq_log = buffers["q"], buffers["dq"]
     qm_log, dqm_log, taum_log = buffers["q_meas"], buffers["dq_meas"], buffers["tau_meas"]
-    vlimit, max_error = spec.simulation.velocity_limit, spec.simulation.max_error
+    vlimit, max_error = spec.simulation.velocity_limit, spec.simulation.max_error or math.inf
     vlimit2, max_error2 = vlimit * vlimit, max_error * max_error
     times, clock = exp.time, _time.perf_counter
     step, measure, load_reference = controller.step, sensors.measure, reference.load

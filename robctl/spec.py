@@ -64,8 +64,8 @@ class SimulationSpec(SpecModel):
     velocity_limit: float = Field(1e3, gt=0, description="‖q̇‖ beyond this ends the run as diverged, rad/s")
     settle_time: float = Field(0.0, ge=0, description="metrics 'after settling' start here, s")
     epsilon: float = Field(0.01, gt=0, description="ε-ball radius for the time-to-ε metric, rad")
-    max_error: float = Field(math.pi, gt=0, description="‖q_d − q‖ beyond this ends the run as diverged "
-                                                         "(lost tracking), rad; .inf disables the check")
+    max_error: float | None = Field(math.pi, gt=0, description="‖q_d − q‖ beyond this ends the run as diverged "
+                                                                "(lost tracking), rad; null: no limit")
 
 
 class ExperimentSpec(SpecModel):

@@ -167,3 +167,212 @@ def test_signal_stops_every_remaining_controller(robctl, write_spec, tmp_path, s
     assert statuses["first"][:2] == ("diverged", False) and statuses["first"][2].startswith("lost tracking")
     assert set(statuses) == {"first", "second"}, err
     assert "not run (interrupted): third" in err
+
+
+# -- write failures --------------------------------------------------------------------
+
+def _file_size_limit(limit: int):
+    """A preexec_fn: writes past ``limit`` bytes fail with EFBIG (SIGXFSZ ignored), as on a full disk."""
+
+    def apply() -> None:
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+    return apply
+
+
+def _assert_left_files_readable(directory: Path) -> None:
+    """Every file robctl left opens with h5py; none claims to be complete."""
+    for path in directory.glob("*"):
+        with h5py.File(path, "r") as f:
+            assert f.attrs["complete"] is not True and not f.attrs["complete"], path
+
+
+def test_write_failures_end_as_error_without_corrupt_files(robctl, write_spec, tmp_path):
+    """A file-size limit at creation, mid-run and near the end: exit 1, one clear line, no corrupt file.
+
+    The complete run's file size S is measured first; the limits are 4 kB
+    (the file cannot even be created), S/2 (a row flush fails) and S − 4 kB
+    (the rows fit, the last flush or the summary does not).
+    """
+    spec = write_spec(small_spec(trajectory={"kind": "sinusoid", "amplitude": [0.5, 0.4], "omega": [2.0, 3.0],
+                                             "duration": 20.0}))
+    full = robctl("run", spec, "--out", tmp_path / "full")
+    code, _, err = full.finish()
+    assert code == 0, err
+    [done] = (tmp_path / "full").glob("*.h5")
+    size = done.stat().st_size
+    for limit in (4096, size // 2, size - 4096):
+        out = tmp_path / f"limit{limit}"
+        run = robctl("run", spec, "--out", out, preexec_fn=_file_size_limit(limit))
+        code, stdout, err = run.finish()
+        assert code == 1, (limit, err)
+        assert "Traceback" not in err and "Exception" not in err, err
+        [line] = [line for line in err.splitlines() if line.startswith("error:")]
+        assert "File too large" in line and "the partial file was removed" in line, line
+        assert "error" in stdout  # the summary table's status row
+        _assert_left_files_readable(out)
+        assert not list(out.glob("*.h5")) and not list(out.glob("*.partial"))
+
+
+def test_write_failure_stops_the_remaining_controllers(robctl, write_spec, tmp_path):
+    """The first controller's file cannot be written: the others are not started, and robctl says so."""
+    spec = small_spec(controllers=[{"kind": "computed_torque", "kp": 400, "kd": 40, "label": "a"},
+                                   {"kind": "pd", "kp": 400, "kd": 40, "label": "b"}])
+    del spec["controller"]
+    out = tmp_path / "out"
+    run = robctl("run", write_spec(spec), "--out", out, "--json", preexec_fn=_file_size_limit(4096))
+    code, stdout, err = run.finish()
+    assert code == 1 and "Traceback" not in err, err
+    data = json.loads(stdout)
+    assert [r["status"] for r in data["runs"]] == ["error"] and data["runs"][0]["file"] is None
+    assert "File too large" in data["runs"][0]["reason"] and data["not_run"] == ["b"]
+    assert "not run (stopped after the failed write): b" in err
+    assert not list(out.iterdir())
+
+
+def test_unwritable_output_directory_is_bad_input(cli, write_spec, tmp_path):
+    """--out under a regular file: exit 2, one line naming --out."""
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    result = cli("run", write_spec(small_spec()), "--out", blocker / "runs")
+    assert result.exit_code == 2, result.stderr
+    assert "--out" in result.stderr and "Traceback" not in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
+
+
+# -- lost tracking -----------------------------------------------------------------------
+
+def test_lost_tracking_ends_the_run_as_diverged(cli, write_spec, tmp_path):
+    """No torque: the arm falls; ‖e‖ passes max_error (default π rad) long before ‖q̇‖ passes its limit."""
+    spec = small_spec(controller={"kind": "pd", "kp": 1e-9, "kd": 0.0},
+                      trajectory={"kind": "constant", "position": [1.5, 0.0], "duration": 10.0})
+    result = cli("run", write_spec(spec), "--out", tmp_path, "--json")
+    assert result.exit_code == 1, result.stderr
+    [run] = json.loads(result.stdout)["runs"]
+    assert run["status"] == "diverged" and run["reason"].startswith("lost tracking")
+    assert "simulation.max_error = 3.14159 rad" in run["reason"]
+    with h5py.File(run["file"]) as f:
+        rows = f["time"].shape[0]
+        e = np.linalg.norm(f["q_des"][()] - f["q"][()], axis=1)
+        assert 0 < rows < 10_000 and f.attrs["diverged_at_s"] == pytest.approx(rows * 1e-3)
+        assert e.max() <= np.pi < e.max() + 0.1  # the last logged row is within the limit, just
+        assert np.max(np.abs(f["dq"][()])) < 1e3
+
+
+def test_non_finite_state_is_lost_tracking(write_spec, tmp_path):
+    """A NaN command makes the state non-finite: diverged, 'lost tracking (non-finite state)'."""
+    exp = build_experiment(load_spec(write_spec(small_spec())))
+    result = run_controller(exp, _NaNAt(exp.spec.controller, exp.controller_context()), tmp_path / "run.h5")
+    assert result.status == "diverged" and result.reason == "lost tracking (non-finite state)"
+    assert result.summary["diverged_at_s"] == pytest.approx(0.101)
+
+
+def test_max_error_null_disables_the_check(write_spec, tmp_path):
+    spec = small_spec(controller={"kind": "pd", "kp": 1e-9, "kd": 0.0},
+                      trajectory={"kind": "constant", "position": [1.5, 0.0], "duration": 3.0},
+                      simulation={"max_error": None})
+    [result] = run_loaded(load_spec(write_spec(spec)), out_dir=tmp_path)
+    assert result.status == "ok" and result.summary["max_error_rad"] > np.pi
+
+
+class _NaNAt(Controller):
+    """Zero torque, then NaN from t = 0.1 s."""
+
+    def compute(self, t, meas, ref):
+        self.command[:] = np.nan if t >= 0.1 else 0.0
+
+
+# -- partial results ----------------------------------------------------------------------
+
+def test_show_on_a_live_partial_says_it_is_being_written(robctl, write_spec, tmp_path):
+    out = tmp_path / "out"
+    run = robctl("run", write_spec(long_spec()), "--out", out)
+    run.wait_for("%")
+    [partial] = out.glob("*.h5.partial")
+    show = subprocess.run([sys.executable, "-m", "robctl", "show", str(partial)], capture_output=True, text=True,
+                          timeout=DEADLINE_S, env={**os.environ, "COLUMNS": "200"})
+    run.proc.send_signal(signal.SIGINT)
+    code, _, err = run.finish()
+    assert code == 1, err
+    assert show.returncode == 2, show.stderr
+    assert "still being written by a running robctl" in show.stderr and "Traceback" not in show.stderr
+    assert len(show.stderr.strip().splitlines()) == 1
+
+
+def test_show_on_a_killed_runs_partial(robctl, write_spec, tmp_path, cli):
+    """SIGKILL leaves a partial marked running: show reads it and says what happened (exit 1)."""
+    out = tmp_path / "out"
+    run = robctl("run", write_spec(long_spec()), "--out", out)
+    run.wait_for("%")
+    run.proc.kill()
+    run.finish()
+    [partial] = out.glob("*.h5.partial")
+    result = cli("show", partial)
+    assert result.exit_code == 1 and "killed" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_unreached_window_metrics_are_absent(write_spec, tmp_path, cli):
+    """Interrupted at 0.2 s with settle_time 0.3 s: the "after settling" metrics are NaN, — and null."""
+    exp = build_experiment(load_spec(write_spec(small_spec(simulation={"settle_time": 0.3}))))
+    result = run_controller(exp, _InterruptAt(exp.spec.controller, exp.controller_context()), tmp_path / "run.h5")
+    assert result.status == "interrupted"
+    for key in ("rms_error_settled_rad", "max_error_settled_rad", "within_epsilon_settled"):
+        assert np.isnan(result.summary[key]), key
+    assert np.isfinite(result.summary["rms_error_rad"])
+    shown = cli("show", result.path, "--json")
+    summary = json.loads(shown.stdout)["summary"]
+    assert summary["rms_error_settled_rad"] is None and summary["max_error_settled_rad"] is None
+    table = cli("show", result.path).stdout
+    [row] = [line for line in table.splitlines() if "RMS ‖e‖ after settling" in line]
+    assert "—" in row
+
+
+class _InterruptAt(Controller):
+    """Zero torque, then a KeyboardInterrupt at t = 0.2 s (as Ctrl-C under another SIGINT handler)."""
+
+    def compute(self, t, meas, ref):
+        if t >= 0.2:
+            raise KeyboardInterrupt
+        self.command[:] = 0.0
+
+
+def test_plot_marks_incomplete_runs(write_spec, tmp_path):
+    from robctl.plots import load_for_plot, run_label, tracking_error_figure
+
+    spec = small_spec(controller={"kind": "pd", "kp": 1e-9, "kd": 0.0},
+                      trajectory={"kind": "constant", "position": [1.5, 0.0], "duration": 3.0},
+                      simulation={"max_error": 0.5})
+    [falls] = run_loaded(load_spec(write_spec(spec)), out_dir=tmp_path)
+    [tracks] = run_loaded(load_spec(write_spec(small_spec(), "ok.yaml")), out_dir=tmp_path)
+    runs = [load_for_plot(falls.path), load_for_plot(tracks.path)]
+    names = [run_label(r, n) for r, n in zip(runs, ["pd", "computed_torque"])]
+    assert names == [f"pd (diverged at {falls.summary['diverged_at_s']:.3g} s)", "computed_torque"]
+    fig = tracking_error_figure(runs, names)
+    legend = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert legend == names
+
+
+@pytest.mark.parametrize("damage", ["attr:status", "attr:controller", "dataset:q", "dataset:time", "rows:q"])
+def test_malformed_run_file_is_refused_cleanly(write_spec, tmp_path, cli, damage):
+    """A robctl-like file with an attribute or dataset removed (or cut short): exit 2 and one line, for show,
+    plot and compare."""
+    [a, b] = run_loaded(load_spec(write_spec(small_spec(controllers=[
+        {"kind": "computed_torque", "kp": 400, "kd": 40}, {"kind": "pd", "kp": 400, "kd": 40}], controller=None))),
+        out_dir=tmp_path)
+    what, name = damage.split(":")
+    with h5py.File(a.path, "r+") as f:
+        if what == "attr":
+            del f.attrs[name]
+        elif what == "dataset":
+            del f[name]
+        else:
+            f[name].resize(10, axis=0)
+    commands = [("plot", a.path, "--out", tmp_path / "plots")]
+    if what == "attr":  # show and compare read the attributes and the summary only
+        commands += [("show", a.path), ("compare", a.path, b.path)]
+    for command in commands:
+        result = cli(*command)
+        assert result.exit_code == 2, (command, result.stderr, result.stdout)
+        assert "malformed robctl run file" in result.stderr and "Traceback" not in result.stderr
+        assert len(result.stderr.strip().splitlines()) == 1, result.stderr
