@@ -1,7 +1,8 @@
 """Shared CLI plumbing: consoles, error → exit-code mapping, JSON output.
 
-Exit codes (an interface for scripts): 0 success; 1 the experiment ran but
-failed or diverged (or crashed); 2 bad input.
+Exit codes (an interface for scripts, README "What robctl guarantees"): 0
+success; 1 the experiment ran but failed, diverged, was interrupted (SIGINT,
+SIGTERM) or could not be written; 2 bad input.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from typing import Any, Callable, TypeVar
 import typer
 from rich.console import Console
 
-from ..errors import RobctlError, SpecError
+from ..errors import RobctlError, RunWriteError, SpecError
 from ..plain import to_plain
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
@@ -38,6 +39,9 @@ def handles_errors(func: F) -> F:
         except SpecError as err:
             print_spec_error(err)
             raise typer.Exit(EXIT_BAD_INPUT) from None
+        except RunWriteError as err:  # the experiment ran, its file could not be written
+            err_console.print(f"[bold red]error:[/] {_escape(str(err))}")
+            raise typer.Exit(EXIT_FAILED) from None
         except (RobctlError, FileNotFoundError, IsADirectoryError, NotADirectoryError, PermissionError) as err:
             err_console.print(f"[bold red]error:[/] {_escape(str(err))}")
             raise typer.Exit(EXIT_BAD_INPUT) from None
