@@ -23,6 +23,7 @@ lock: `read_run` says that it is still being written.
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import fcntl
 import os
@@ -153,10 +154,8 @@ class RunWriter:
 
     def discard(self) -> None:
         """Close without keeping anything: the partial file is removed."""
-        try:
+        with contextlib.suppress(OSError, RuntimeError):  # HDF5's complaint after a dropped write: the file goes
             self.file.close()
-        except Exception:  # HDF5's own complaint after a dropped write; the file goes anyway
-            pass
         self.io.close()
         self.partial.unlink(missing_ok=True)
 

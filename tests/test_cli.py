@@ -3,17 +3,11 @@
 from __future__ import annotations
 
 import json
-import os
-import signal
-import subprocess
-import sys
-import time
 from pathlib import Path
 
 import h5py
 import pytest
 import yaml
-
 from conftest import ROOT, small_spec
 
 
@@ -167,26 +161,3 @@ def _assert_clean_error(result, key: str, line: int | None, hint: str) -> None:
         assert f"spec.yaml:{line}:" in text, text
     assert hint in text, text
     assert len(text.splitlines()) <= 20
-
-
-def test_ctrl_c_leaves_readable_file(write_spec, tmp_path):
-    """A real SIGINT to `robctl run`: exit 1, an interrupted file with the rows so far."""
-    spec = small_spec(robot="ur5", uncertainty=None, plant="center",
-                      trajectory={"kind": "sinusoid", "amplitude": 0.3, "omega": 1.0, "duration": 120.0})
-    path = write_spec(spec)
-    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-    proc = subprocess.Popen([sys.executable, "-m", "robctl", "run", str(path), "--out", str(tmp_path)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, text=True)
-    deadline = time.monotonic() + 60
-    while not list(tmp_path.glob("*.partial")) and time.monotonic() < deadline:
-        time.sleep(0.05)
-    time.sleep(1.0)
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 1, err
-    assert "Traceback" not in err
-    [run_file] = list(tmp_path.glob("*.h5"))
-    with h5py.File(run_file) as f:
-        assert f.attrs["status"] == "interrupted" and not f.attrs["complete"]
-        assert 0 < f["time"].shape[0] < 120000
-        assert f["q"].shape[0] == f["time"].shape[0]

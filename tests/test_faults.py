@@ -15,19 +15,18 @@ import os
 import pty
 import re
 import resource
-import select
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
 import h5py
 import numpy as np
 import pytest
-import yaml
-
 from conftest import small_spec
+
 from robctl.controllers import Controller
 from robctl.experiment import build_experiment
 from robctl.runner import run_controller, run_loaded
@@ -38,7 +37,11 @@ ANSI = re.compile(r"\x1b\[[0-9;?]*[A-Za-z]")  # terminal control sequences (colo
 
 
 class Robctl:
-    """A ``robctl`` subprocess with stdout piped and stderr on a pseudo-terminal."""
+    """A ``robctl`` subprocess with stdout piped and stderr on a pseudo-terminal.
+
+    A thread drains the terminal all along, so that robctl never blocks
+    writing its progress bar.
+    """
 
     def __init__(self, args: list[str], cwd: Path, preexec_fn=None) -> None:
         master, slave = pty.openpty()
@@ -51,18 +54,18 @@ class Robctl:
         os.close(slave)
         self.master = master
         self.raw = b""
+        self.reader = threading.Thread(target=self._drain, daemon=True)
+        self.reader.start()
 
-    def _read(self, timeout: float) -> bool:
-        """Append what the terminal shows within ``timeout`` s; False at its end."""
-        ready, _, _ = select.select([self.master], [], [], timeout)
-        if not ready:
-            return True
-        try:
-            chunk = os.read(self.master, 65536)
-        except OSError:  # EIO: the child closed the terminal
-            return False
-        self.raw += chunk
-        return bool(chunk)
+    def _drain(self) -> None:
+        while True:
+            try:
+                chunk = os.read(self.master, 65536)
+            except OSError:  # EIO: the child closed the terminal
+                return
+            if not chunk:
+                return
+            self.raw += chunk
 
     @property
     def err(self) -> str:
@@ -74,20 +77,24 @@ class Robctl:
         end = time.monotonic() + deadline_s
         while text not in self.err:
             assert time.monotonic() < end, f"no {text!r} on stderr within {deadline_s} s: {self.err[-2000:]}"
-            assert self._read(0.2) or text in self.err, f"robctl ended before {text!r}: {self.err[-2000:]}"
+            assert self.proc.poll() is None or self.reader.is_alive(), f"robctl ended: {self.err[-2000:]}"
+            time.sleep(0.05)
 
     def finish(self, deadline_s: float = DEADLINE_S) -> tuple[int, str, str]:
         """Exit code, stdout and stderr once the process has ended."""
         out, _ = self.proc.communicate(timeout=deadline_s)
-        while self._read(0.5):
-            pass
-        os.close(self.master)
+        self.kill()
         return self.proc.returncode, out, self.err
 
     def kill(self) -> None:
+        """Kill robctl if it still runs; close the terminal."""
         if self.proc.poll() is None:
             self.proc.kill()
             self.proc.wait(timeout=30)
+        self.reader.join(timeout=30)
+        if self.master >= 0:
+            os.close(self.master)
+            self.master = -1
 
 
 @pytest.fixture
@@ -291,7 +298,7 @@ def test_show_on_a_live_partial_says_it_is_being_written(robctl, write_spec, tmp
     run.wait_for("%")
     [partial] = out.glob("*.h5.partial")
     show = subprocess.run([sys.executable, "-m", "robctl", "show", str(partial)], capture_output=True, text=True,
-                          timeout=DEADLINE_S, env={**os.environ, "COLUMNS": "200"})
+                          check=False, timeout=DEADLINE_S, env={**os.environ, "COLUMNS": "200"})
     run.proc.send_signal(signal.SIGINT)
     code, _, err = run.finish()
     assert code == 1, err
