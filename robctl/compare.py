@@ -20,7 +20,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from .errors import RobctlError, SpecError
+from .errors import RobctlError, RunWriteError, SpecError
 from .metrics import METRIC_INFO
 from .runlog import RunData, read_run
 from .spec import LoadedSpec, spec_from_data
@@ -258,6 +258,10 @@ def compare_spec(loaded: LoadedSpec, out_dir: Path, kinds: Sequence[str] = (),
         Metrics to tabulate.
     progress : callable, optional
         ``progress(label, done, total)`` as for `robctl.pipeline.run_spec`.
+
+    Raises `RunWriteError` if a run file could not be written, and
+    KeyboardInterrupt if a signal stopped the runs before the second
+    controller (the controllers that ran are compared otherwise).
     """
     from .pipeline import run_spec
 
@@ -267,6 +271,10 @@ def compare_spec(loaded: LoadedSpec, out_dir: Path, kinds: Sequence[str] = (),
         raise SpecError("the spec has one controller: list several under `controllers:` "
                         "or pass --controller KIND more than once", path="controllers")
     results = run_spec(loaded, out_dir=out_dir, progress=progress).runs
+    if results[-1].status == "error" and not results[-1].path.exists():
+        raise RunWriteError(results[-1].reason)
+    if len(results) < 2:  # a signal stopped the run before the second controller
+        raise KeyboardInterrupt
     return compare_runs([r.path for r in results], metrics)
 
 

@@ -238,6 +238,16 @@ def test_write_failure_stops_the_remaining_controllers(robctl, write_spec, tmp_p
     assert not list(out.iterdir())
 
 
+def test_compare_spec_reports_a_write_failure(robctl, write_spec, tmp_path):
+    spec = small_spec(controllers=[{"kind": "computed_torque", "kp": 400, "kd": 40}, {"kind": "pd", "kp": 400, "kd": 40}])
+    del spec["controller"]
+    run = robctl("compare", write_spec(spec), "--out", tmp_path / "out", preexec_fn=_file_size_limit(4096))
+    code, _, err = run.finish()
+    assert code == 1 and "Traceback" not in err, err
+    [line] = [line for line in err.splitlines() if line.strip()]
+    assert line.startswith("error: cannot create run file") and "File too large" in line
+
+
 def test_unwritable_output_directory_is_bad_input(cli, write_spec, tmp_path):
     """--out under a regular file: exit 2, one line naming --out."""
     blocker = tmp_path / "file"
