@@ -329,31 +329,6 @@ def test_show_on_a_killed_runs_partial(robctl, write_spec, tmp_path, cli):
     assert result.exit_code == 1 and "killed" in result.stderr and "Traceback" not in result.stderr
 
 
-def test_unreached_window_metrics_are_absent(write_spec, tmp_path, cli):
-    """Interrupted at 0.2 s with settle_time 0.3 s: the "after settling" metrics are NaN, — and null."""
-    exp = build_experiment(load_spec(write_spec(small_spec(simulation={"settle_time": 0.3}))))
-    result = run_controller(exp, _InterruptAt(exp.spec.controller, exp.controller_context()), tmp_path / "run.h5")
-    assert result.status == "interrupted"
-    for key in ("rms_error_settled_rad", "max_error_settled_rad", "within_epsilon_settled"):
-        assert np.isnan(result.summary[key]), key
-    assert np.isfinite(result.summary["rms_error_rad"])
-    shown = cli("show", result.path, "--json")
-    summary = json.loads(shown.stdout)["summary"]
-    assert summary["rms_error_settled_rad"] is None and summary["max_error_settled_rad"] is None
-    table = cli("show", result.path).stdout
-    [row] = [line for line in table.splitlines() if "RMS ‖e‖ after settling" in line]
-    assert "—" in row
-
-
-class _InterruptAt(Controller):
-    """Zero torque, then a KeyboardInterrupt at t = 0.2 s (as Ctrl-C under another SIGINT handler)."""
-
-    def compute(self, t, meas, ref):
-        if t >= 0.2:
-            raise KeyboardInterrupt
-        self.command[:] = 0.0
-
-
 def test_plot_marks_incomplete_runs(write_spec, tmp_path):
     from robctl.plots import load_for_plot, run_label, tracking_error_figure
 

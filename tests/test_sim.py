@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -79,6 +81,22 @@ def test_interrupted_run_leaves_readable_file(write_spec, tmp_path):
     assert data.attrs["complete"] is False and data.attrs["status"] == "interrupted"
     assert len(data.series["time"]) == 200
     assert np.all(np.isfinite(data.series["q"]))
+
+
+def test_unreached_window_metrics_are_absent(write_spec, tmp_path, cli):
+    """Interrupted at 0.2 s with settle_time 0.3 s: the "after settling" metrics are NaN, — and null."""
+    exp = build_experiment(load_spec(write_spec(small_spec(simulation={"settle_time": 0.3}))))
+    result = run_controller(exp, _InterruptAt(exp.spec.controller, exp.controller_context()), tmp_path / "run.h5")
+    assert result.status == "interrupted"
+    for key in ("rms_error_settled_rad", "max_error_settled_rad", "within_epsilon_settled"):
+        assert np.isnan(result.summary[key]), key
+    assert np.isfinite(result.summary["rms_error_rad"])
+    shown = cli("show", result.path, "--json")
+    summary = json.loads(shown.stdout)["summary"]
+    assert summary["rms_error_settled_rad"] is None and summary["max_error_settled_rad"] is None
+    table = cli("show", result.path).stdout
+    [row] = [line for line in table.splitlines() if "RMS ‖e‖ after settling" in line]
+    assert "—" in row
 
 
 def test_zero_order_hold_and_substeps(write_spec, tmp_path):
