@@ -152,30 +152,36 @@ class RunWriter:
         self.io.close()
         return self._publish()
 
-    def discard(self) -> None:
-        """Close without keeping anything: the partial file is removed."""
+    def discard(self) -> str:
+        """Close without keeping anything; returns what became of the partial file (for messages)."""
         with contextlib.suppress(OSError, RuntimeError):  # HDF5's complaint after a dropped write: the file goes
             self.file.close()
         self.io.close()
-        self.partial.unlink(missing_ok=True)
+        return self._remove_partial()
+
+    def _remove_partial(self) -> str:
+        try:
+            self.partial.unlink(missing_ok=True)
+        except OSError as err:  # e.g. the file system turned read-only
+            return f"the partial file could not be removed: {err.strerror or err}; do not use it"
+        return "the partial file was removed"
 
     def _check(self, doing: str) -> None:
         """Raise `RunWriteError`, after discarding the file, if a write has failed."""
         err = self.io.error
         if err is not None:
-            self.discard()
-            raise RunWriteError(f"cannot {doing} run file {self.partial}: {err.strerror or err} "
-                                "(the partial file was removed)")
+            note = self.discard()
+            raise RunWriteError(f"cannot {doing} run file {self.partial}: {err.strerror or err} ({note})")
 
     def _publish(self) -> Path:
         final = unique_path(self.path, reserved=self.partial)
         try:
             os.link(self.partial, final)  # fails rather than overwrite
         except OSError as err:
-            self.partial.unlink(missing_ok=True)
-            raise RunWriteError(f"cannot name run file {final}: {err.strerror or err} "
-                                "(the partial file was removed)") from None
-        os.unlink(self.partial)
+            note = self._remove_partial()
+            raise RunWriteError(f"cannot name run file {final}: {err.strerror or err} ({note})") from None
+        with contextlib.suppress(OSError):  # the run file is complete under its final name either way
+            os.unlink(self.partial)
         self.path = final
         return final
 
@@ -219,7 +225,8 @@ class _GuardedFile:
             if err.errno in _UNWRITABLE:
                 raise SpecError(f"cannot create {path}: {err.strerror or err}", path="--out") from None
             raise RunWriteError(f"cannot create run file {path}: {err.strerror or err}") from None
-        fcntl.flock(raw.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        with contextlib.suppress(OSError):  # a file system without locks: readers then see a partial file
+            fcntl.flock(raw.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         return cls(raw)
 
     def seek(self, offset: int, whence: int = 0) -> int:
