@@ -134,7 +134,7 @@ def simulate(exp: Experiment, controller: Controller, buffers: dict[str, np.ndar
                     bound_log(k, d)
                 integrate(d if disturbance.active else None)
                 speed2 = v.dot(v)
-                if not (speed2 <= vlimit2 and math.isfinite(q.dot(q))):  # NaN fails both
+                if not speed2 <= vlimit2:  # NaN fails too; a non-finite q fails the next sample's error check
                     why = f"‖q̇‖ > {vlimit:g} rad/s" if math.isfinite(speed2) else _lost_tracking(math.nan, max_error)
                     return SimResult("diverged", k + 1, clock() - start, float(t + dt), why)
                 if (k + 1) % FLUSH_EVERY == 0:
