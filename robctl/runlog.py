@@ -306,12 +306,15 @@ def read_run(path: Path, series: bool | list[str] = False) -> RunData:
     ``.partial``), without a root attribute of `REQUIRED_ATTRS`, or without a
     requested series of `REQUIRED_SERIES` or with one of another length than ``/time``.
     """
+    busy = FileNotFoundError(f"{path}: still being written by a running robctl (its file is complete "
+                             "when the run ends)")
+    if _being_written(Path(path)):
+        raise busy
     try:
         f = h5py.File(path, "r")
     except OSError as err:
         if _is_lock_error(err):
-            raise FileNotFoundError(f"{path}: still being written by a running robctl "
-                                    "(its file is complete when the run ends)") from None
+            raise busy from None
         raise FileNotFoundError(f"{path}: not a readable robctl run file ({err})") from None
     with f:
         if "robctl_version" not in f.attrs:
@@ -354,6 +357,18 @@ def _check_series(path: Path, data: dict[str, np.ndarray], requested: bool | lis
         if rows is not None and values is not None and (values.ndim == 0 or len(values) != rows):
             raise FileNotFoundError(f"{path}: malformed robctl run file (/{name} has "
                                     f"{len(values) if values.ndim else 0} rows, /time {rows})")
+
+
+def _being_written(path: Path) -> bool:
+    """Whether a `RunWriter` holds the file's lock (whatever HDF5's own file locking is set to)."""
+    try:
+        with open(path, "rb") as f:
+            fcntl.flock(f.fileno(), fcntl.LOCK_SH | fcntl.LOCK_NB)  # released when f closes
+    except BlockingIOError:
+        return True
+    except OSError:  # missing, unreadable, no locks: h5py's open says what is wrong
+        return False
+    return False
 
 
 def _is_lock_error(err: OSError) -> bool:
