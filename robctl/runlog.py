@@ -195,8 +195,10 @@ def _output_dir(path: Path) -> Path:
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
     except OSError as err:
-        raise SpecError(f"cannot create the output directory {path.parent}: {err.strerror or err}",
-                        path="--out") from None
+        message = f"cannot create the output directory {path.parent}: {err.strerror or err}"
+        if err.errno in _UNWRITABLE | {errno.EEXIST, errno.ENOENT}:  # a file in the way, a pseudo file system
+            raise SpecError(message, path="--out") from None
+        raise RunWriteError(message) from None
     if not os.access(path.parent, os.W_OK | os.X_OK):
         raise SpecError(f"{path.parent}: output directory is not writable", path="--out")
     return path
