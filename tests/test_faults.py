@@ -112,9 +112,10 @@ def robctl(tmp_path):
 
 
 def long_spec(**overrides) -> dict:
-    """A planar2 run long enough (120 s simulated) to be interrupted."""
+    """A planar2 run that takes minutes (120 s simulated, 20 RK4 substeps per sample) unless interrupted."""
+    simulation = {"substeps": 20, **overrides.pop("simulation", {})}
     return small_spec(trajectory={"kind": "sinusoid", "amplitude": [0.5, 0.4], "omega": [2.0, 3.0],
-                                  "duration": 120.0}, **overrides)
+                                  "duration": 120.0}, simulation=simulation, **overrides)
 
 
 def _runs(directory: Path) -> tuple[list[Path], list[Path]]:
@@ -203,7 +204,7 @@ def test_write_failures_end_as_error_without_corrupt_files(robctl, write_spec, t
     (the rows fit, the last flush or the summary does not).
     """
     spec = write_spec(small_spec(trajectory={"kind": "sinusoid", "amplitude": [0.5, 0.4], "omega": [2.0, 3.0],
-                                             "duration": 20.0}))
+                                             "duration": 10.0}))
     full = robctl("run", spec, "--out", tmp_path / "full")
     code, _, err = full.finish()
     assert code == 0, err
