@@ -190,18 +190,19 @@ def _file_size_limit(limit: int):
 
 
 def _assert_left_files_readable(directory: Path) -> None:
-    """Every file robctl left opens with h5py; none claims to be complete."""
+    """Every file robctl left opens with h5py, and none claims to be complete."""
     for path in directory.glob("*"):
         with h5py.File(path, "r") as f:
-            assert f.attrs["complete"] is not True and not f.attrs["complete"], path
+            assert not f.attrs["complete"], path
 
 
 def test_write_failures_end_as_error_without_corrupt_files(robctl, write_spec, tmp_path):
     """A file-size limit at creation, mid-run and near the end: exit 1, one clear line, no corrupt file.
 
-    The complete run's file size S is measured first; the limits are 4 kB
-    (the file cannot even be created), S/2 (a row flush fails) and S − 4 kB
-    (the rows fit, the last flush or the summary does not).
+    The complete run's file size S (about 1.5 MB, varying by about 1 kB from
+    run to run with the logged step times) is measured first; the limits are
+    4 kB (the file cannot even be created), S/2 (a row flush fails) and
+    S − 16 kB (the run's last write, when it finishes the file, fails).
     """
     spec = write_spec(small_spec(trajectory={"kind": "sinusoid", "amplitude": [0.5, 0.4], "omega": [2.0, 3.0],
                                              "duration": 10.0}))
@@ -210,7 +211,7 @@ def test_write_failures_end_as_error_without_corrupt_files(robctl, write_spec, t
     assert code == 0, err
     [done] = (tmp_path / "full").glob("*.h5")
     size = done.stat().st_size
-    for limit in (4096, size // 2, size - 4096):
+    for limit in (4096, size // 2, size - 16384):
         out = tmp_path / f"limit{limit}"
         run = robctl("run", spec, "--out", out, preexec_fn=_file_size_limit(limit))
         code, stdout, err = run.finish()
@@ -220,7 +221,7 @@ def test_write_failures_end_as_error_without_corrupt_files(robctl, write_spec, t
         assert "File too large" in line and "the partial file was removed" in line, line
         assert "error" in stdout  # the summary table's status row
         _assert_left_files_readable(out)
-        assert not list(out.glob("*.h5")) and not list(out.glob("*.partial"))
+        assert not list(out.glob("*.h5")) and not list(out.glob("*.partial"))  # robctl removes them
 
 
 def test_write_failure_stops_the_remaining_controllers(robctl, write_spec, tmp_path):
