@@ -33,6 +33,8 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from .errors import SpecError
+from .specio import validation_error_to_spec_error
+from .yamlio import load_yaml
 
 N_BODY_PARAMS = 10
 BODY_PARAM_NAMES = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
@@ -393,7 +395,6 @@ def load_sidecar(urdf_path: Path) -> RobotSidecar:
     path = _sidecar_path(urdf_path)
     if not path.exists():
         return RobotSidecar()
-    from .specio import load_yaml, validation_error_to_spec_error  # local: avoid a cycle
     data, marks = load_yaml(path)
     try:
         return RobotSidecar.model_validate(data or {})

@@ -20,9 +20,10 @@ from .errors import SpecError
 from .identify.spec import IdentificationSpec
 from .schema import PerJoint, SpecModel
 from .sensors import SensorSpec
-from .specio import apply_overrides, dump_yaml, is_overridden, line_for, load_yaml, validation_error_to_spec_error
+from .specio import apply_overrides, validation_error_to_spec_error
 from .trajectories import TrajectorySpec
 from .uncertainty import ParameterChoice, UncertaintySpec
+from .yamlio import dump_yaml, is_overridden, line_for, load_yaml
 
 
 class InitialSpec(SpecModel):

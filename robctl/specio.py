@@ -1,12 +1,12 @@
-"""YAML side of spec loading: safe parsing with line marks, overrides, errors.
+"""Schema side of spec loading: walking pydantic models, errors, ``--set`` overrides.
 
-This module knows nothing about the spec schema. It reads YAML with a safe
-loader and remembers where every key and list item came from (`Marks`),
-maps pydantic error locations back to those lines, applies Hydra-style
-``--set a.b=value`` overrides, and dumps a resolved spec deterministically.
-
-A key path is a tuple of mapping keys (``str``, or whatever scalar type the
-YAML key had) and list indices (``int``); ``()`` is the document root.
+Given the line marks `robctl.yamlio` collected, this module walks pydantic
+model classes along error locations (`field_names_at`), suggests the key a
+typo meant (`did_you_mean`), turns a `pydantic.ValidationError` into one
+``file:line: key.path: message`` line per problem
+(`validation_error_to_spec_error`) and applies Hydra-style
+``--set a.b=value`` overrides (`apply_overrides`), creating an omitted
+section the schema defaults.
 """
 
 from __future__ import annotations
@@ -17,308 +17,27 @@ import re
 import types
 import typing
 from collections.abc import Callable, Mapping, Sequence
-from pathlib import Path
 from typing import Any, Literal, Union
 
 import pydantic
-import yaml
-from yaml.nodes import MappingNode, Node, SequenceNode
 
-from robctl.errors import SpecError
+from .errors import SpecError
+from .yamlio import OVERRIDDEN, KeyPath, format_path, has_mark, load_yaml, load_yaml_text, match_marks
 
 __all__ = [
-    "OVERRIDDEN",
-    "KeyPath",
-    "Marks",
+    "MAX_ERRORS",
     "apply_overrides",
     "did_you_mean",
-    "dump_yaml",
     "field_names_at",
-    "format_path",
-    "is_overridden",
-    "line_for",
-    "load_yaml",
-    "load_yaml_text",
+    "load_yaml",  # re-exported: callers validate a file with load_yaml, then validation_error_to_spec_error
     "validation_error_to_spec_error",
 ]
-
-KeyPath = tuple[Any, ...]
-"""Key path: mapping keys (usually ``str``) and list indices (``int``)."""
-
-Marks = dict[KeyPath, int]
-"""1-based line of every node, by key path (for a mapping entry: its key)."""
-
-HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
-"""First bytes of an HDF5 file (a run file given where a spec is expected)."""
-
-OVERRIDDEN = 0
-"""Mark of a value set by `apply_overrides`: it has no line in the file."""
 
 MAX_ERRORS = 12
 """Validation errors shown before ``... and N more``."""
 
 MAX_MESSAGE = 160
 """Longest message (characters) of one rendered error line."""
-
-_MERGE_TAG = "tag:yaml.org,2002:merge"
-
-# YAML 1.1 (PyYAML) reads ``1e-3`` and ``1.0e3`` as strings; specs are full of
-# them (``dt: 1e-3``), so both loader and dumper also resolve exponent floats.
-_EXP_FLOAT = re.compile(r"^[-+]?[0-9][0-9_]*(?:\.[0-9_]*)?[eE][-+]?[0-9]+$")
-_FLOAT_TAG = "tag:yaml.org,2002:float"
-
-
-class _SpecLoader(yaml.SafeLoader):
-    """`yaml.SafeLoader` that also reads ``1e-3`` as a float."""
-
-
-class _SpecDumper(yaml.SafeDumper):
-    """`yaml.SafeDumper` that quotes strings `_SpecLoader` would read as floats."""
-
-
-for _cls in (_SpecLoader, _SpecDumper):
-    _cls.add_implicit_resolver(_FLOAT_TAG, _EXP_FLOAT, list("-+0123456789"))
-
-
-# --------------------------------------------------------------------------
-# loading
-
-
-def load_yaml(path: Path) -> tuple[Any, Marks]:
-    """Read a YAML file with the safe loader, keeping line marks.
-
-    Parameters
-    ----------
-    path : Path
-        The file (UTF-8; a byte-order mark is ignored).
-
-    Returns
-    -------
-    data : Any
-        Plain Python data (dict, list, str, int, float, bool, None, date).
-    marks : Marks
-        1-based line of every mapping key and list item, by key path.
-
-    Raises
-    ------
-    SpecError
-        File not found or unreadable, not UTF-8, empty, a YAML syntax error,
-        a duplicate key, or a tag the safe loader does not construct
-        (``!!python/object`` ...).
-    """
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise SpecError("file not found", file=str(path)) from None
-    except IsADirectoryError:
-        raise SpecError("is a directory, not a YAML file", file=str(path)) from None
-    except UnicodeDecodeError as err:
-        if path.read_bytes()[:8] == HDF5_SIGNATURE:
-            raise SpecError("an HDF5 file (a run file?), not a YAML spec: see it with robctl show",
-                            file=str(path)) from None
-        raise SpecError(f"not UTF-8 text (byte {err.start})", file=str(path)) from None
-    except OSError as err:
-        raise SpecError(f"cannot read file: {err.strerror}", file=str(path)) from None
-    return load_yaml_text(text, str(path))
-
-
-def load_yaml_text(text: str, filename: str) -> tuple[Any, Marks]:
-    """Parse YAML text with the safe loader, keeping line marks.
-
-    Parameters
-    ----------
-    text : str
-        The YAML document (exactly one).
-    filename : str
-        Name used in error messages.
-
-    Returns
-    -------
-    data : Any
-        Plain Python data.
-    marks : Marks
-        1-based line of every mapping key and list item, by key path.
-
-    Raises
-    ------
-    SpecError
-        Empty text, a YAML syntax error, a duplicate key, or an unsafe tag.
-    """
-    try:
-        loader = _SpecLoader(text)
-    except yaml.YAMLError as err:
-        raise _yaml_error(err, filename, text) from None
-    try:
-        node = loader.get_single_node()
-        if node is None:
-            raise SpecError("empty file (no YAML document)", file=filename)
-        marks: Marks = {(): node.start_mark.line + 1}
-        _collect_marks(loader, node, (), marks, set(), filename)
-        data = loader.construct_document(node)
-    except yaml.YAMLError as err:
-        raise _yaml_error(err, filename, text) from None
-    finally:
-        loader.dispose()
-    return data, marks
-
-
-def _collect_marks(loader: yaml.SafeLoader, node: Node, path: KeyPath,
-                   marks: Marks, active: set[int], filename: str) -> None:
-    """Record the line of every child of `node`; reject duplicate keys."""
-    if id(node) in active:  # recursive alias: its lines are already known
-        return
-    active.add(id(node))
-    if isinstance(node, MappingNode):
-        _check_duplicates(loader, node, path, filename)
-        loader.flatten_mapping(node)  # resolve ``<<`` merge keys
-        for key_node, value_node in node.value:
-            key = loader.construct_object(key_node, deep=True)
-            marks[path + (key,)] = key_node.start_mark.line + 1
-            _collect_marks(loader, value_node, path + (key,), marks, active, filename)
-    elif isinstance(node, SequenceNode):
-        for index, item in enumerate(node.value):
-            marks[path + (index,)] = item.start_mark.line + 1
-            _collect_marks(loader, item, path + (index,), marks, active, filename)
-    active.discard(id(node))
-
-
-def _check_duplicates(loader: yaml.SafeLoader, node: MappingNode,
-                      path: KeyPath, filename: str) -> None:
-    """Raise `SpecError` if a key occurs twice in the mapping `node`."""
-    seen: dict[Any, int] = {}
-    for key_node, _ in node.value:
-        if key_node.tag == _MERGE_TAG:
-            continue
-        line = key_node.start_mark.line + 1
-        key = loader.construct_object(key_node, deep=True)
-        try:
-            hash(key)
-        except TypeError:
-            raise SpecError("a mapping key must be a plain scalar",
-                            path=format_path(path) or None, file=filename,
-                            line=line) from None
-        if key in seen:
-            raise SpecError(f"duplicate key {key!r} (first on line {seen[key]})",
-                            path=format_path(path + (key,)), file=filename,
-                            line=line)
-        seen[key] = line
-
-
-def _yaml_error(err: yaml.YAMLError, filename: str, text: str) -> SpecError:
-    """Turn a PyYAML error into a one-line `SpecError` with its line."""
-    if not isinstance(err, yaml.MarkedYAMLError):
-        position = getattr(err, "position", None)  # yaml.reader.ReaderError
-        line = text.count("\n", 0, position) + 1 if isinstance(position, int) else None
-        return SpecError(f"invalid YAML: {str(err).splitlines()[0]}",
-                         file=filename, line=line)
-    problem = err.problem or "invalid YAML"
-    mark, context = err.problem_mark, err.context
-    if context == "while scanning a simple key" and err.context_mark is not None:
-        mark, context = err.context_mark, None  # the key that lacks its ':'
-    if mark is None:
-        mark = err.context_mark
-    line = mark.line + 1 if mark is not None else None
-    if isinstance(err, yaml.constructor.ConstructorError):
-        return SpecError(_constructor_message(problem), file=filename, line=line)
-    if "'\\t'" in problem:
-        return SpecError("invalid YAML: tab character (indent with spaces)",
-                         file=filename, line=line)
-    if problem == "but found another document":
-        return SpecError("invalid YAML: more than one document ('---')",
-                         file=filename, line=line)
-    message = f"invalid YAML: {problem}"
-    if context:
-        cline = err.context_mark.line + 1 if err.context_mark else None
-        message += f" ({context} on line {cline})" if cline and cline != line \
-            else f" ({context})"
-    return SpecError(message, file=filename, line=line)
-
-
-def _constructor_message(problem: str) -> str:
-    """Short message for a tag the safe loader refuses."""
-    found = re.search(r"for the tag '([^']*)'", problem)
-    if not found:
-        return f"invalid YAML: {problem}"
-    tag = found.group(1).replace("tag:yaml.org,2002:", "!!")
-    return (f"unsupported YAML tag '{tag}' (specs hold plain data only: "
-            "mappings, lists, strings, numbers, booleans, null)")
-
-
-# --------------------------------------------------------------------------
-# locations
-
-
-def format_path(path: Sequence[Any]) -> str:
-    """Render a key path as ``controller.kp[1]`` (``''`` for the root).
-
-    Parameters
-    ----------
-    path : sequence of str or int
-        Mapping keys and list indices.
-
-    Returns
-    -------
-    str
-        Dotted keys, list indices in brackets.
-    """
-    text = ""
-    for elem in path:
-        if isinstance(elem, int) and not isinstance(elem, bool):
-            text += f"[{elem}]"
-        else:
-            text += f".{elem}" if text else str(elem)
-    return text
-
-
-def _match_marks(marks: Mapping[KeyPath, int], loc: Sequence[Any]) -> KeyPath:
-    """Longest data path along `loc`, skipping elements absent from `marks`.
-
-    Notes
-    -----
-    Greedy: each element of `loc` is appended if the extended path has a mark
-    and skipped otherwise, so union tags (``'pd'``), union member labels
-    (``'list[float]'``, ``'function-after[...]'``) and ``'[key]'`` drop out,
-    while the walk carries on with the rest of `loc`.
-    """
-    path: KeyPath = ()
-    for elem in loc:
-        if _has_mark(marks, path + (elem,)):
-            path = path + (elem,)
-    return path
-
-
-def _has_mark(marks: Mapping[KeyPath, int], path: KeyPath) -> bool:
-    """Whether `path` is marked (unhashable pieces are never marked)."""
-    try:
-        return path in marks
-    except TypeError:
-        return False
-
-
-def line_for(marks: Mapping[KeyPath, int], loc: Sequence[Any]) -> int | None:
-    """1-based line of the deepest marked path along a pydantic `loc`.
-
-    Parameters
-    ----------
-    marks : Marks
-        From `load_yaml`.
-    loc : sequence of str or int
-        A pydantic error location; elements not in the data (union tags,
-        member labels) are skipped and matching continues after them.
-
-    Returns
-    -------
-    int or None
-        The line; None if not even the root is marked, or if the value was
-        set by `apply_overrides` (mark `OVERRIDDEN`).
-    """
-    return marks.get(_match_marks(marks, loc)) or None
-
-
-def is_overridden(marks: Mapping[KeyPath, int], loc: Sequence[Any]) -> bool:
-    """Whether the deepest marked path along `loc` was set by `apply_overrides` (``--set``)."""
-    return marks.get(_match_marks(marks, loc)) == OVERRIDDEN
 
 
 # --------------------------------------------------------------------------
@@ -552,14 +271,14 @@ def _error_path(error: Mapping[str, Any], marks: Mapping[KeyPath, int],
     loc = tuple(error["loc"])
     if not loc:
         return ()
-    head, last = _match_marks(marks, loc[:-1]), loc[-1]
+    head, last = match_marks(marks, loc[:-1]), loc[-1]
     path = head
-    if _has_mark(marks, head + (last,)) or error["type"] == "missing" \
+    if has_mark(marks, head + (last,)) or error["type"] == "missing" \
             or last in (allowed_here(loc[:-1]) or []):
         path = head + (last,)
     if error["type"] == "union_tag_invalid":
         key = str((error.get("ctx") or {}).get("discriminator", "")).strip("'")
-        if _has_mark(marks, path + (key,)):
+        if has_mark(marks, path + (key,)):
             path = path + (key,)  # point at the ``kind:`` line
     return path
 
@@ -605,7 +324,7 @@ def validation_error_to_spec_error(
         loc = tuple(error["loc"])
         path = _error_path(error, marks, allowed_here)
         message, got = _error_message(error, allowed_here(loc[:-1]) if loc else None)
-        mark = marks.get(_match_marks(marks, path))
+        mark = marks.get(match_marks(marks, path))
         messages, gots = entries.setdefault(
             (format_path(tuple(prefix) + path), mark or None), ([], []))
         if message not in messages:  # union alternatives share one line
@@ -830,35 +549,3 @@ def _apply_one(data: dict, override: str, marks: dict[KeyPath, int] | None,
         parent[key] = _merge(parent[key], value, done + (key,), replaced)
     for path in replaced if marks is not None else []:
         _mark_overridden(marks, path)
-
-
-# --------------------------------------------------------------------------
-# dumping
-
-
-def _plain(data: Any) -> Any:
-    """`data` with tuples as lists, so the safe dumper can write it."""
-    if isinstance(data, dict):
-        return {key: _plain(value) for key, value in data.items()}
-    if isinstance(data, (list, tuple)):
-        return [_plain(value) for value in data]
-    return data
-
-
-def dump_yaml(data: Any) -> str:
-    """Deterministic YAML text of plain data, e.g. a resolved spec.
-
-    Parameters
-    ----------
-    data : Any
-        Dicts (key order kept), lists, tuples (written as lists), str, int,
-        float, bool, None.
-
-    Returns
-    -------
-    str
-        Block style with short lists of scalars in flow style, unicode
-        kept; `load_yaml_text` reads it back to equal data.
-    """
-    return yaml.dump(_plain(data), Dumper=_SpecDumper, sort_keys=False,
-                     default_flow_style=None, allow_unicode=True, width=100)

@@ -29,6 +29,7 @@ from .errors import SpecError
 from .motors import MotorBox, MotorIntervals, build_motor_box, robot_motors
 from .robots import N_BODY_PARAMS, Robot
 from .schema import SpecModel
+from .yamlio import load_yaml
 
 PAYLOAD_GENERATOR = "payload.mass"
 
@@ -580,8 +581,6 @@ def uncertainty_from_dict(data: dict[str, Any], robot: Robot, source: str = "") 
 
 def load_uncertainty_file(path: Path, robot: Robot) -> UncertaintySet:
     """Read an uncertainty YAML written by `uncertainty_to_dict`."""
-    from .specio import load_yaml
-
     data, _ = load_yaml(path)
     if not isinstance(data, dict):
         raise SpecError("not a robctl uncertainty file", file=str(path))

@@ -1,4 +1,4 @@
-"""Tests of robctl.specio: safe YAML with line marks, error rendering, overrides."""
+"""Tests of robctl.yamlio and robctl.specio: safe YAML with line marks, error rendering, overrides."""
 
 from __future__ import annotations
 
@@ -10,19 +10,8 @@ import pytest
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from robctl.errors import SpecError
-from robctl.specio import (
-    MAX_ERRORS,
-    OVERRIDDEN,
-    apply_overrides,
-    did_you_mean,
-    dump_yaml,
-    field_names_at,
-    format_path,
-    line_for,
-    load_yaml,
-    load_yaml_text,
-    validation_error_to_spec_error,
-)
+from robctl.specio import MAX_ERRORS, apply_overrides, did_you_mean, field_names_at, validation_error_to_spec_error
+from robctl.yamlio import OVERRIDDEN, dump_yaml, format_path, line_for, load_yaml, load_yaml_text
 
 
 def load(text: str) -> tuple[object, dict]:

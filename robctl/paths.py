@@ -1,0 +1,158 @@
+"""The file-system boundary: files robctl reads, names and folders it writes.
+
+* `check_input_file`: a file robctl reads (a spec, a sidecar, a trajectory
+  CSV) must be a regular file under a size cap. A device, FIFO or folder is
+  refused from `os.stat` alone, before it is opened: reading ``/dev/zero``
+  never ends and opening a FIFO blocks.
+* `safe_filename`: the one function that turns user strings (spec name,
+  controller label, sweep values) into a file-name part. The result has no
+  path separator and is never ``.`` or ``..``, so ``out_dir / name`` stays
+  inside ``out_dir``.
+* `check_output_dir`: ``--out`` must be, or be creatable as, a folder robctl
+  can write in (a read-only, device or regular-file ``--out`` is refused).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import stat
+import tempfile
+from pathlib import Path
+
+from .errors import SpecError
+
+MAX_NAME_CHARS = 100
+"""Longest name part `safe_filename` returns (file systems allow 255 bytes)."""
+
+_UNSAFE = re.compile(r"[^A-Za-z0-9_.=+,-]+")
+
+
+def check_input_file(path: Path, max_bytes: int, what: str = "file") -> int:
+    """Refuse anything but a regular file of at most `max_bytes`; return its size.
+
+    Parameters
+    ----------
+    path : Path
+        The file to read.
+    max_bytes : int
+        Size cap, bytes.
+    what : str
+        What the file is, for messages (``spec``, ``trajectory file``).
+
+    Returns
+    -------
+    int
+        The size, bytes.
+
+    Raises
+    ------
+    SpecError
+        Not found, a folder, a device, FIFO or socket, or larger than the cap
+        (``file`` is set to `path`).
+    """
+    try:
+        info = os.stat(path)
+    except FileNotFoundError:
+        raise SpecError("file not found", file=str(path)) from None
+    except OSError as err:
+        raise SpecError(f"cannot read file: {err.strerror}", file=str(path)) from None
+    if stat.S_ISDIR(info.st_mode):
+        raise SpecError(f"is a directory, not a {what}", file=str(path))
+    if not stat.S_ISREG(info.st_mode):
+        raise SpecError(f"not a regular file ({_file_kind(info.st_mode)}): a {what} must be a file on disk",
+                        file=str(path))
+    if info.st_size > max_bytes:
+        raise SpecError(f"{info.st_size} bytes: larger than the {max_bytes // 2**20} MiB a {what} may have",
+                        file=str(path))
+    return info.st_size
+
+
+def _file_kind(mode: int) -> str:
+    """``a FIFO``, ``a character device``... for a non-regular file mode."""
+    kinds = ((stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+             (stat.S_ISSOCK, "a socket"))
+    return next((name for test, name in kinds if test(mode)), "not a regular file")
+
+
+def read_input_bytes(path: Path, max_bytes: int, what: str = "file") -> bytes:
+    """The bytes of a regular file of at most `max_bytes` (see `check_input_file`).
+
+    The read itself stops after ``max_bytes + 1`` bytes, so a file that grows
+    after the check is refused too.
+    """
+    check_input_file(path, max_bytes, what)
+    try:
+        with open(path, "rb") as stream:
+            data = stream.read(max_bytes + 1)
+    except OSError as err:
+        raise SpecError(f"cannot read file: {err.strerror}", file=str(path)) from None
+    if len(data) > max_bytes:
+        raise SpecError(f"larger than the {max_bytes // 2**20} MiB a {what} may have", file=str(path))
+    return data
+
+
+def safe_filename(text: str, fallback: str = "unnamed") -> str:
+    """A file-name part made from a user string: ``[A-Za-z0-9_.=+,-]`` only, never ``.``/``..``.
+
+    Parameters
+    ----------
+    text : str
+        A spec name, controller label or sweep setting (``kp=100``).
+    fallback : str
+        Returned when nothing usable is left (``"/../"``).
+
+    Returns
+    -------
+    str
+        Runs of other characters (``/``, spaces, ``\\``, non-ASCII...) become
+        one ``_``; leading dots and underscores are dropped (no hidden
+        files, no ``..``); at most `MAX_NAME_CHARS` characters.
+
+    Examples
+    --------
+    >>> safe_filename("/../../x")
+    'x'
+    >>> safe_filename("pd (kp=100, kd=10)")
+    'pd_kp=100,_kd=10'
+    """
+    name = _UNSAFE.sub("_", str(text)).lstrip("._")[:MAX_NAME_CHARS].rstrip("._")
+    return name or fallback
+
+
+def check_output_dir(path: Path, option: str = "--out") -> Path:
+    """Create `path` if needed and check robctl can write files in it.
+
+    Parameters
+    ----------
+    path : Path
+        The output folder.
+    option : str
+        The command-line option it came from, for messages.
+
+    Returns
+    -------
+    Path
+        `path`, now an existing writable folder.
+
+    Raises
+    ------
+    SpecError
+        It is a file or device, cannot be created, or is not writable
+        (read-only file system, permissions): tried with a real temporary file.
+    """
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise SpecError(f"{path} exists and is not a directory", path=option)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except (FileExistsError, NotADirectoryError):
+        raise SpecError(f"cannot create {path}: a parent is not a directory", path=option) from None
+    except OSError as err:
+        raise SpecError(f"cannot create {path}: {err.strerror}", path=option) from None
+    try:
+        with tempfile.TemporaryFile(dir=path, prefix=".robctl-probe-"):
+            pass
+    except OSError as err:
+        raise SpecError(f"cannot write in {path}: {err.strerror}", path=option) from None
+    return path
