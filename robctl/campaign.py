@@ -52,6 +52,7 @@ from .compare import best_index, plain_value, scalar_score
 from .controllers import REGISTRY
 from .errors import SpecError
 from .experiment import STREAM_MOTORS, STREAM_PLANT, rng_for
+from .limits import RunLimits
 from .metrics import METRIC_INFO
 from .robots import load_robot
 from .runlog import read_run
@@ -121,6 +122,7 @@ class RunTask:
     base_dir: str | None
     path: str
     spec_sha256: str
+    limits: RunLimits = RunLimits()
 
 
 @dataclass
@@ -338,7 +340,7 @@ def plan_campaign(loaded: LoadedSpec, directory: Path, samples: int | None = Non
                 stems.add(stem)
                 tasks.append(RunTask(len(tasks), plant.index, group, name, tuple(applied), data,
                                      loaded.filename, str(loaded.base_dir) if loaded.base_dir else None,
-                                     str(path), _sha256(task_loaded.resolved_yaml)))
+                                     str(path), _sha256(task_loaded.resolved_yaml), loaded.limits))
     options = {"samples": samples, "plants": plants, "sweep": list(sweeps)}
     return CampaignPlan(Path(directory).resolve(), spec.name, str(loaded.path or loaded.filename), options,
                         draws, settings, tasks, notes)
@@ -409,7 +411,7 @@ def _short(target: str, value: str) -> str:
 
 def _validate(data: dict[str, Any], loaded: LoadedSpec, setting: tuple[str, ...]) -> LoadedSpec:
     try:
-        return spec_from_data(data, {}, loaded.filename, loaded.base_dir, None, loaded.path)
+        return spec_from_data(data, {}, loaded.filename, loaded.base_dir, None, loaded.path, loaded.limits)
     except SpecError as err:
         where = f"--sweep {', '.join(setting)}: " if setting else ""
         raise SpecError(err.message, path=err.path, errors=[where + line for line in err.errors]) from None
@@ -480,7 +482,8 @@ def execute_task(task: RunTask) -> dict[str, Any]:
     start, cpu = _time.perf_counter(), _time.process_time()
     record = _record_head(task)
     try:
-        loaded = spec_from_data(task.data, {}, task.filename, Path(task.base_dir) if task.base_dir else None)
+        loaded = spec_from_data(task.data, {}, task.filename, Path(task.base_dir) if task.base_dir else None,
+                                limits=task.limits)
         (result,) = run_loaded(loaded, out_paths=[Path(task.path)])
     except Exception as err:  # recorded, the campaign goes on
         message = "; ".join(err.errors) if isinstance(err, SpecError) else str(err)

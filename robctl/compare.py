@@ -238,7 +238,7 @@ def with_controllers(loaded: LoadedSpec, kinds: Sequence[str]) -> LoadedSpec:
     marks = dict(loaded.marks or {})
     for key in [k for k in marks if k and k[0] in ("controller", "controllers")]:
         del marks[key]
-    return spec_from_data(data, marks, loaded.filename, loaded.base_dir, None, loaded.path)
+    return spec_from_data(data, marks, loaded.filename, loaded.base_dir, None, loaded.path, loaded.limits)
 
 
 def compare_spec(loaded: LoadedSpec, out_dir: Path, kinds: Sequence[str] = (),

@@ -17,6 +17,7 @@ from .broadcast import per_joint
 from .controllers import REGISTRY, Controller, ControllerContext
 from .controllers.current_loop import adapt_to_actuators
 from .errors import SpecError
+from .limits import check_run_size
 from .motors import MotorParameters, build_motor_box, choose_motor_parameters, robot_motors, substeps_for_motors
 from .robots import Dynamics, Robot, load_robot
 from .spec import LoadedSpec
@@ -122,15 +123,17 @@ def _build(loaded: LoadedSpec, plant_theta: np.ndarray | None) -> Experiment:
     trajectory = build_trajectory(spec.trajectory, robot.n, loaded.base_dir)
     dt = spec.sensors.dt
     duration = spec.simulation.duration or trajectory.duration
-    n_samples = int(round(duration / dt))
-    if n_samples < 1:
+    samples = duration / dt  # a float: checked against the caps before any int or array is made of it
+    if samples < 0.5:
         raise SpecError(f"duration {duration} s is shorter than one sample ({dt} s)", path="simulation.duration")
     plant_motors, nominal_motors = _motors(spec, robot, uset)
-    current0 = _initial_current(spec, plant_motors, robot.n)
     if plant_motors is None:
-        substeps = spec.simulation.substeps or max(1, int(np.ceil(dt / MAX_SUBSTEP_S - 1e-9)))
+        substeps = spec.simulation.substeps or max(1, int(np.ceil(min(dt / MAX_SUBSTEP_S, 2.0**62) - 1e-9)))
     else:
         substeps = substeps_for_motors(dt, plant_motors, MAX_SUBSTEP_S, spec.simulation.substeps)
+    check_run_size(samples, substeps, robot.n, loaded.limits, plant_motors is not None, len(spec.disturbance_list))
+    n_samples = int(round(samples))
+    current0 = _initial_current(spec, plant_motors, robot.n)
     time = np.arange(n_samples) * dt
     reference = trajectory.evaluate(time)
     q0, dq0 = _initial_state(spec, reference, robot.n)

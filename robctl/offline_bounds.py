@@ -42,10 +42,11 @@ from typing import Iterator, Literal
 
 import numpy as np
 import pinocchio as pin
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
 from .errors import SpecError
 from .robots import Robot
+from .schema import SpecModel
 from .uncertainty import UncertaintySet
 
 Interval = tuple[float, float]
@@ -62,7 +63,7 @@ STATES_PER_CHUNK = 250
 
 # -- the state box --------------------------------------------------------------
 
-class StateBoxSpec(BaseModel):
+class StateBoxSpec(SpecModel):
     """Where the offline constants are sampled: joint positions, velocities, Q_M.
 
     ``reference`` takes the per-joint range of the experiment's desired
@@ -71,8 +72,6 @@ class StateBoxSpec(BaseModel):
     ``ddq_norm`` is Q_M of seed 001 §IV-A-1, ``max_t ‖q̈_d(t)‖`` of the
     reference unless given, rad/s².
     """
-
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     q: Literal["reference", "full"] | list[Interval] = Field("reference", description="joint positions, rad")
     q_margin: float = Field(0.2, ge=0, description="added to both ends of the reference's q range, rad")

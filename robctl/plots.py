@@ -35,6 +35,7 @@ import numpy as np
 
 from .compare import column_names
 from .metrics import bound_metrics
+from .paths import safe_filename
 from .runlog import RunData, read_run
 
 DPI = 90
@@ -86,7 +87,7 @@ def plot_comparison(paths: Sequence[Path], out_dir: Path) -> list[Path]:
                     ("voltages", lambda: voltage_figure(motor_runs, motor_names))]
     for run, name in zip(runs, names):
         if "perturbation/true" in run.series and len(run.series["perturbation/true"]):
-            figures.append((f"bounds-{_slug(name)}", lambda run=run, name=name: bound_figure(run, name)))
+            figures.append((f"bounds-{safe_filename(name)}", lambda run=run, name=name: bound_figure(run, name)))
     targets = unique_pngs(Path(out_dir), [stem for stem, _ in figures])
     return [_save(make(), path) for (_, make), path in zip(figures, targets)]
 
@@ -337,6 +338,3 @@ def _group_tick(rows: Sequence[dict[str, Any]], group: str) -> str:
     ok = sum(r.get("status") == "ok" for r in members)
     return group if ok == len(members) else f"{group} — {ok}/{len(members)} completed"
 
-
-def _slug(name: str) -> str:
-    return "".join(c if c.isalnum() or c in "-_." else "_" for c in name)

@@ -23,6 +23,7 @@ columns into a preallocated buffer.
 from __future__ import annotations
 
 import difflib
+from xml.etree import ElementTree
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -30,21 +31,23 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import Field, ValidationError
 
 from .errors import SpecError
+from .paths import check_input_file
+from .schema import SpecModel
 from .specio import validation_error_to_spec_error
 from .yamlio import load_yaml
 
 N_BODY_PARAMS = 10
+MAX_URDF_BYTES = 32 * 2**20
+"""Largest URDF read (a bundled one is a few kB; meshes are separate files)."""
 BODY_PARAM_NAMES = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
 JOINT_PARAM_NAMES = ("armature", "viscous", "coulomb")
 
 
-class JointSidecar(BaseModel):
+class JointSidecar(SpecModel):
     """Per-joint data the URDF does not carry."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
 
     viscous: float = Field(0.0, ge=0, description="viscous friction, N·m·s/rad")
     coulomb: float = Field(0.0, ge=0, description="Coulomb friction level, N·m")
@@ -52,15 +55,13 @@ class JointSidecar(BaseModel):
     torque_limit: float | None = Field(None, gt=0, description="|tau| limit, N·m")
 
 
-class RobotSidecar(BaseModel):
+class RobotSidecar(SpecModel):
     """Contents of ``robots/<name>.yaml``: friction, armature, limits, gravity.
 
     ``uncertainty`` (the robot's default uncertainty set, same schema as a
     spec's ``uncertainty:``) and ``motors`` are kept raw here and validated
     by the modules that own them.
     """
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
 
     description: str = ""
     source: str = ""
@@ -112,8 +113,16 @@ class Robot:
                             f" (joints: {', '.join(self.joint_names)})",
                             path=f"joints.{name0}", file=str(_sidecar_path(self.urdf_path)))
         joint_data = [sidecar.joints.get(j, JointSidecar()) for j in self.joint_names]
-        self.torque_limit = np.array([np.inf if jd.torque_limit is None else jd.torque_limit
-                                      for jd in joint_data])
+        urdf_effort = _urdf_limits(self.model.effortLimit)
+        self.torque_limit = np.array([effort if jd.torque_limit is None else jd.torque_limit
+                                      for jd, effort in zip(joint_data, urdf_effort)])
+        """|τ| limit per joint, N·m: the sidecar's, else the URDF's ``effort``, else inf."""
+        sources = ["sidecar" if jd.torque_limit is not None else "URDF" if np.isfinite(effort) else "none"
+                   for jd, effort in zip(joint_data, urdf_effort)]
+        self.torque_limit_source = sources[0] if len(set(sources)) == 1 else ", ".join(sources)
+        """Where `torque_limit` came from (``sidecar``, ``URDF``, ``none``, or one word per joint)."""
+        self.velocity_limit = _urdf_limits(self.model.velocityLimit)
+        """|q̇| limit per joint from the URDF's ``velocity``, rad/s (inf where not given); not enforced."""
         self.coulomb_velocity_scale = sidecar.coulomb_velocity_scale
         self.n_body_params = N_BODY_PARAMS * len(self.bodies)
         self.n_params = self.n_body_params + len(JOINT_PARAM_NAMES) * self.n
@@ -310,7 +319,91 @@ class Regressor(RegressorWorkspace):
 
 # -- loading ------------------------------------------------------------------
 
+def _urdf_limits(values: np.ndarray) -> np.ndarray:
+    """URDF ``effort``/``velocity`` limits (n,), inf where not given (0, as the bundled URDFs write it)."""
+    values = np.array(values, dtype=float)
+    values[~(values > 0) | (values > 1e300)] = np.inf  # also Pinocchio's "no limit" (max double)
+    return values
+
+
+def check_inertials(path: Path) -> None:
+    """Refuse a URDF whose ``<inertial>`` is not physically possible, naming the link.
+
+    Each given mass must be finite and positive, the origin finite, and the
+    rotational inertia about the centre of mass finite, positive definite
+    and satisfying the triangle inequality of its principal moments
+    (I₁ + I₂ ≥ I₃ for every order: a rigid body's mass lies somewhere).
+
+    Raises
+    ------
+    SpecError
+        Not parseable as XML, or the first inconsistent link.
+    """
+    try:
+        root = ElementTree.parse(path).getroot()
+    except (ElementTree.ParseError, OSError) as err:
+        raise SpecError(f"cannot load URDF {path}: {err}", path="robot") from None
+    for link in root.iter("link"):
+        inertial = link.find("inertial")
+        if inertial is None:
+            continue
+        problem = _inertial_problem(inertial)
+        if problem:
+            raise SpecError(f"URDF {path}: link {link.get('name', '?')!r}: {problem}", path="robot")
+
+
+def _inertial_problem(inertial: ElementTree.Element) -> str | None:
+    """What is physically wrong with one ``<inertial>`` element (None: nothing)."""
+    mass = _attr_floats(inertial.find("mass"), ("value",))
+    if mass is None or not (np.isfinite(mass[0]) and mass[0] > 0):
+        return f"mass must be finite and positive (got {_raw(inertial.find('mass'), 'value')})"
+    origin = inertial.find("origin")
+    for key in ("xyz", "rpy"):
+        raw = origin.get(key) if origin is not None else None
+        if raw is not None and not _finite_text(raw):
+            return f"inertial origin {key}={raw!r} is not finite"
+    moments = _attr_floats(inertial.find("inertia"), ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"))
+    if moments is None or not np.all(np.isfinite(moments)):
+        return "inertia must give six finite values ixx ixy ixz iyy iyz izz"
+    ixx, ixy, ixz, iyy, iyz, izz = moments
+    principal = np.linalg.eigvalsh(np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]]))
+    scale = max(float(np.max(np.abs(principal))), 1e-300)
+    if principal[0] <= 0:
+        return f"inertia is not positive definite (principal moments {_moments(principal)} kg·m²)"
+    if principal[0] + principal[1] < principal[2] * (1 - 1e-9) - 1e-12 * scale:
+        return (f"inertia breaks the triangle inequality I₁ + I₂ ≥ I₃ (principal moments "
+                f"{_moments(principal)} kg·m²)")
+    return None
+
+
+def _attr_floats(element: ElementTree.Element | None, keys: tuple[str, ...]) -> np.ndarray | None:
+    """The attributes `keys` of `element` as floats (None if the element or one is missing or not a number)."""
+    if element is None:
+        return None
+    try:
+        return np.array([float(element.get(key, "")) for key in keys])
+    except ValueError:
+        return None
+
+
+def _raw(element: ElementTree.Element | None, key: str) -> str:
+    return "nothing" if element is None else repr(element.get(key))
+
+
+def _finite_text(text: str) -> bool:
+    try:
+        return bool(np.all(np.isfinite([float(v) for v in text.split()])))
+    except ValueError:
+        return False
+
+
+def _moments(values: np.ndarray) -> str:
+    return ", ".join(f"{v:.4g}" for v in values)
+
+
 def _load_urdf(path: Path) -> pin.Model:
+    check_input_file(path, MAX_URDF_BYTES, "URDF")
+    check_inertials(path)
     try:
         model = pin.buildModelFromUrdf(str(path))
     except Exception as exc:  # Pinocchio raises plain RuntimeError/ValueError

@@ -29,6 +29,7 @@ from .metrics import (
     ultimate_metrics,
 )
 from .motors import motor_param_names
+from .paths import safe_filename
 from .runlog import RunWriter, Series
 from .sim import SimResult, simulate
 from .spec import LoadedSpec
@@ -51,10 +52,14 @@ class RunResult:
 
 
 def default_output_path(out_dir: Path, name: str, label: str | None = None) -> Path:
-    """``<out_dir>/<name>[-<label>]-<UTC timestamp>.h5``."""
+    """``<out_dir>/<name>[-<label>]-<UTC timestamp>.h5``, inside `out_dir` whatever the strings.
+
+    `name` and `label` pass through `robctl.paths.safe_filename`, so a label
+    like ``/../../x`` cannot leave `out_dir`.
+    """
     stamp = _dt.datetime.now(_dt.timezone.utc).strftime("%Y%m%dT%H%M%S.%fZ")
-    middle = f"-{label}" if label else ""
-    return out_dir / f"{name}{middle}-{stamp}.h5"
+    middle = f"-{safe_filename(label)}" if label else ""
+    return out_dir / f"{safe_filename(name)}{middle}-{stamp}.h5"
 
 
 def series_layout(exp: Experiment, controller: Controller) -> dict[str, Series]:

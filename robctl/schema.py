@@ -1,19 +1,79 @@
 """Shared building blocks of the spec models (pydantic v2).
 
 Every section of a spec is a `SpecModel`: frozen, unknown keys refused,
-NaN and inf refused. Scalar-or-per-joint settings are typed `PerJoint` and
-broadcast to (n,) arrays at construction (`robctl.broadcast.per_joint`).
+NaN and inf refused, and no boolean where a number is expected (pydantic's
+lax mode would read ``kp: true`` as 1.0). Scalar-or-per-joint settings are
+typed `PerJoint` and broadcast to (n,) arrays at construction
+(`robctl.broadcast.per_joint`).
 """
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict, GetCoreSchemaHandler
+from pydantic_core import CoreSchema, core_schema
+
+SEED_MAX = 2**63 - 1
+"""Largest seed: numpy's `SeedSequence` takes any non-negative int, an HDF5 attribute an int64."""
+
+
+_SCHEMA_KEYS = ("schema", "items_schema", "keys_schema", "values_schema", "lax_schema", "strict_schema")
+_SCHEMA_LISTS = ("items_schema", "choices", "steps")
+
+
+def _refuse_bool(value: Any) -> Any:
+    """Before-validator of every number: a boolean is an error, anything else goes on."""
+    if isinstance(value, bool):
+        raise ValueError("expected a number, not a boolean")  # noqa: TRY004 (pydantic reports ValueError)
+    return value
+
+
+def refuse_bools(schema: CoreSchema, root: bool = True) -> CoreSchema:
+    """`schema` with every ``float`` and ``int`` schema behind `_refuse_bool`.
+
+    Parameters
+    ----------
+    schema : pydantic_core.CoreSchema
+        A model's core schema (its fields, unions, lists, tuples, defaults,
+        validators are followed; a nested model's schema is left to its class).
+    root : bool
+        Whether `schema` is the model's own (a nested ``model`` schema is not entered).
+
+    Returns
+    -------
+    CoreSchema
+        The same dictionaries, numbers wrapped.
+    """
+    kind = schema.get("type")
+    if kind in ("float", "int"):
+        return core_schema.no_info_before_validator_function(_refuse_bool, schema)
+    if kind == "model" and not root:
+        return schema
+    for key in _SCHEMA_KEYS:
+        if isinstance(schema.get(key), dict):
+            schema[key] = refuse_bools(schema[key], False)  # type: ignore[literal-required]
+    for key in _SCHEMA_LISTS:
+        if isinstance(schema.get(key), list):
+            schema[key] = [(refuse_bools(c[0], False), *c[1:]) if isinstance(c, tuple) else refuse_bools(c, False)
+                           for c in schema[key]]  # type: ignore[literal-required]
+    if kind == "tagged-union":
+        schema["choices"] = {tag: refuse_bools(c, False) for tag, c in schema["choices"].items()}  # type: ignore
+    if kind == "model-fields":
+        for field in schema["fields"].values():  # type: ignore[typeddict-item]
+            field["schema"] = refuse_bools(field["schema"], False)
+    return schema
 
 
 class SpecModel(BaseModel):
-    """Base of every spec section: frozen, ``extra="forbid"``, finite numbers only."""
+    """Base of every spec section: frozen, ``extra="forbid"``, finite numbers, no bool for a number."""
 
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+    @classmethod
+    def __get_pydantic_core_schema__(cls, source: type[BaseModel], handler: GetCoreSchemaHandler) -> CoreSchema:
+        """The model's schema with booleans refused wherever a number is expected (`refuse_bools`)."""
+        return refuse_bools(handler(source))
 
 
 #: One value for every joint, or one per joint.

@@ -18,7 +18,8 @@ from .controllers import ControllerSpec
 from .disturbance import DisturbanceSignal
 from .errors import SpecError
 from .identify.spec import IdentificationSpec
-from .schema import PerJoint, SpecModel
+from .limits import RunLimits
+from .schema import SEED_MAX, PerJoint, SpecModel
 from .sensors import SensorSpec
 from .specio import apply_overrides, validation_error_to_spec_error
 from .trajectories import TrajectorySpec
@@ -71,7 +72,7 @@ class ExperimentSpec(SpecModel):
 
     name: str = Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.\-]*$", max_length=100)
     description: str = ""
-    seed: int = Field(0, ge=0)
+    seed: int = Field(0, ge=0, le=SEED_MAX, description="seeds every random stream (0 to 2⁶³ − 1)")
     robot: str = Field(min_length=1, description="bundled robot name or URDF path")
     uncertainty: UncertaintySpec | None = None
     nominal: ParameterChoice = "center"
@@ -131,6 +132,7 @@ class LoadedSpec(BaseModel):
     data: dict[str, Any]
     marks: Any = None
     filename: str = "<spec>"
+    limits: RunLimits = RunLimits()
 
     def locate(self, err: SpecError) -> SpecError:
         """``err`` with this spec's file name and the YAML line of ``err.path`` filled in.
@@ -147,15 +149,19 @@ class LoadedSpec(BaseModel):
         return SpecError(message, path=err.path, file=self.filename, line=line)
 
 
-def load_spec(path: Path, overrides: list[str] | None = None) -> LoadedSpec:
-    """Read, override and validate a spec file; raises `SpecError` on any problem."""
+def load_spec(path: Path, overrides: list[str] | None = None, limits: RunLimits | None = None) -> LoadedSpec:
+    """Read, override and validate a spec file; raises `SpecError` on any problem.
+
+    `limits` (default `RunLimits()`) caps the size of its runs (robctl.limits).
+    """
     path = Path(path)
     data, marks = load_yaml(path)
-    return spec_from_data(data, marks, str(path), path.resolve().parent, overrides, path)
+    return spec_from_data(data, marks, str(path), path.resolve().parent, overrides, path, limits)
 
 
 def spec_from_data(data: Any, marks: Any, filename: str, base_dir: Path | None,
-                   overrides: list[str] | None = None, path: Path | None = None) -> LoadedSpec:
+                   overrides: list[str] | None = None, path: Path | None = None,
+                   limits: RunLimits | None = None) -> LoadedSpec:
     """Validate already-loaded spec data (used by `load_spec` and campaigns)."""
     if not isinstance(data, dict):
         raise SpecError("a spec must be a YAML mapping of keys (name, robot, trajectory, …)",
@@ -167,7 +173,7 @@ def spec_from_data(data: Any, marks: Any, filename: str, base_dir: Path | None,
     except ValidationError as err:
         raise validation_error_to_spec_error(err, marks, filename, model=ExperimentSpec) from None
     return LoadedSpec(spec=spec, path=path, base_dir=base_dir, resolved_yaml=dump_yaml(data), data=data,
-                      marks=marks, filename=filename)
+                      marks=marks, filename=filename, limits=limits or RunLimits())
 
 
 def path_to_loc(path: str) -> tuple[str | int, ...]:

@@ -320,9 +320,9 @@ def validation_error_to_spec_error(
         return field_names_at(model, loc) if model is not None else None
 
     entries: dict[tuple[str, int | None], tuple[list[str], list[str]]] = {}
-    for error in err.errors():
+    located = [(error, _error_path(error, marks, allowed_here)) for error in err.errors()]
+    for error, path in _relevant(located):
         loc = tuple(error["loc"])
-        path = _error_path(error, marks, allowed_here)
         message, got = _error_message(error, allowed_here(loc[:-1]) if loc else None)
         mark = marks.get(match_marks(marks, path))
         messages, gots = entries.setdefault(
@@ -331,6 +331,31 @@ def validation_error_to_spec_error(
             messages.append(message)
         gots.append(got + (" (from --set)" if mark == OVERRIDDEN else ""))
     return _spec_error(entries, file)
+
+
+_TYPE_MISMATCH = {"float_type", "int_type", "list_type", "tuple_type", "string_type", "dict_type",
+                  "model_type", "model_attributes_type", "float_parsing", "int_parsing", "bool_type"}
+_BOOL_REFUSED = "expected a number, not a boolean"  # robctl.schema.refuse_bools
+
+
+def _relevant(located: list[tuple[Any, KeyPath]]) -> list[tuple[Any, KeyPath]]:
+    """Errors worth a line: a union alternative's type mismatch is dropped where a better one exists.
+
+    ``kp: true`` on ``float | list[float]`` fails both members; the line says
+    the boolean is refused, not also that it is no list. ``kd: [1, true]``
+    fails the float member on the list and the list member on item 1: only
+    ``kd[1]`` is shown.
+    """
+    bool_paths = {path for error, path in located if _BOOL_REFUSED in str(error["msg"])}
+
+    def superseded(error: Any, path: KeyPath) -> bool:
+        if error["type"] not in _TYPE_MISMATCH:
+            return False
+        deeper = any(len(other) > len(path) and other[: len(path)] == path for _, other in located)
+        return deeper or path in bool_paths
+
+    kept = [(error, path) for error, path in located if not superseded(error, path)]
+    return kept or located
 
 
 def _spec_error(entries: dict[tuple[str, int | None], tuple[list[str], list[str]]],

@@ -37,10 +37,11 @@ from pathlib import Path
 from typing import Annotated, Literal, Protocol, Union
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
+from pydantic import BaseModel, Field, ValidationInfo, field_validator, model_validator
 from scipy.interpolate import BSpline, make_interp_spline
 
 from .errors import SpecError
+from .schema import SpecModel
 
 Positive = Annotated[float, Field(gt=0)]
 PerJoint = Union[float, list[float]]
@@ -383,10 +384,8 @@ class Repeated:
 # Specs
 
 
-class _TrajectoryModel(BaseModel):
+class _TrajectoryModel(SpecModel):
     """Fields and settings shared by every trajectory spec."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     repeat: int = Field(1, ge=1, description="run the trajectory this many times back to back")
 

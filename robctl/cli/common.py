@@ -16,6 +16,7 @@ import typer
 from rich.console import Console
 
 from ..errors import RobctlError, SpecError
+from ..limits import DEFAULT_MAX_MEMORY, DEFAULT_MAX_STEPS, RunLimits, parse_count, parse_size
 from ..plain import to_plain
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
@@ -52,6 +53,21 @@ def handles_errors(func: F) -> F:
             raise typer.Exit(EXIT_FAILED) from None
 
     return wrapper  # type: ignore[return-value]
+
+
+MAX_MEMORY_OPT = typer.Option(
+    None, "--max-memory", metavar="SIZE",
+    help=f"cap on one run's estimated memory, e.g. 8G (default {DEFAULT_MAX_MEMORY // 2**30}G)")
+MAX_STEPS_OPT = typer.Option(
+    None, "--max-steps", metavar="N",
+    help=f"cap on one run's RK4 steps, samples × substeps (default {DEFAULT_MAX_STEPS:.0e})")
+
+
+def run_limits(max_memory: str | None, max_steps: str | None) -> RunLimits:
+    """The caps of ``--max-memory`` and ``--max-steps`` (defaults where not given)."""
+    defaults = RunLimits()
+    return RunLimits(parse_size(max_memory) if max_memory is not None else defaults.max_memory,
+                     parse_count(max_steps) if max_steps is not None else defaults.max_steps)
 
 
 def print_spec_error(err: SpecError, limit: int = 15) -> None:

@@ -11,7 +11,18 @@ from rich.table import Table
 from ..compare import Comparison, compare_runs, compare_spec
 from ..errors import SpecError
 from ..spec import load_spec
-from .common import EXIT_FAILED, EXIT_OK, err_console, handles_errors, out_console, print_json
+from ..paths import check_output_dir
+from .common import (
+    EXIT_FAILED,
+    EXIT_OK,
+    MAX_MEMORY_OPT,
+    MAX_STEPS_OPT,
+    err_console,
+    handles_errors,
+    out_console,
+    print_json,
+    run_limits,
+)
 from .render import format_value
 
 SPEC_SUFFIXES = (".yaml", ".yml")
@@ -31,6 +42,8 @@ def compare(inputs: list[Path] = typer.Argument(..., help="two or more run files
             set_: Optional[list[str]] = typer.Option(None, "--set", help="with a spec: override KEY.PATH=VALUE"),
             out: Path = typer.Option(Path("runs"), "--out", file_okay=False,
                                             help="with a spec: output directory for run files"),
+            max_memory: Optional[str] = MAX_MEMORY_OPT,
+            max_steps: Optional[str] = MAX_STEPS_OPT,
             ) -> None:
     """Compare runs side by side (best value per metric highlighted).
 
@@ -42,7 +55,8 @@ def compare(inputs: list[Path] = typer.Argument(..., help="two or more run files
     if specs:
         if len(inputs) != 1:
             raise SpecError("give either run files or a single spec, not both", path="INPUTS")
-        loaded = load_spec(specs[0], set_ or [])
+        loaded = load_spec(specs[0], set_ or [], run_limits(max_memory, max_steps))
+        check_output_dir(out)
         comparison, runs = compare_spec(loaded, out, controller or [], metric)
         for r in runs:
             err_console.print(f"wrote {r.path} ({r.attrs.get('status')})")

@@ -8,6 +8,7 @@ from enum import Enum
 from pathlib import Path
 from typing import Optional
 
+import numpy as np
 import typer
 from rich.console import Group
 from rich.markup import escape as _escape
@@ -17,7 +18,18 @@ from rich.table import Table
 from ..errors import SpecError
 from ..pipeline import run_spec
 from ..spec import LoadedSpec, load_spec
-from .common import EXIT_FAILED, EXIT_OK, err_console, handles_errors, out_console, print_json
+from ..paths import check_output_dir
+from .common import (
+    EXIT_FAILED,
+    EXIT_OK,
+    MAX_MEMORY_OPT,
+    MAX_STEPS_OPT,
+    err_console,
+    handles_errors,
+    out_console,
+    print_json,
+    run_limits,
+)
 from .render import format_value, summary_table
 
 
@@ -48,6 +60,8 @@ def run(spec: Path = SPEC_ARG,
                                                 help="campaign: address of a Dask scheduler, tcp://host:port"),
         resume: Optional[Path] = typer.Option(None, "--resume", file_okay=False,
                                               help="campaign: continue the campaign in this directory"),
+        max_memory: Optional[str] = MAX_MEMORY_OPT,
+        max_steps: Optional[str] = MAX_STEPS_OPT,
         ) -> None:
     """Run an experiment: simulate, write one HDF5 file per controller, print the summary.
 
@@ -55,7 +69,8 @@ def run(spec: Path = SPEC_ARG,
     it runs a campaign: every (plant, setting, controller) in a directory
     with campaign.json, then prints aggregate statistics.
     """
-    loaded = load_spec(spec, set_ or [])
+    loaded = load_spec(spec, set_ or [], run_limits(max_memory, max_steps))
+    check_output_dir(resume if resume is not None and resume.is_dir() else out)
     if samples is not None or plants or sweep or workers > 1 or scheduler or resume is not None:
         raise typer.Exit(_campaign(loaded, out, json_, samples, plants.value if plants else None,
                                    sweep or [], workers, scheduler, resume))
@@ -75,17 +90,41 @@ def run(spec: Path = SPEC_ARG,
 
 
 @handles_errors
-def validate(spec: Path = SPEC_ARG, set_: Optional[list[str]] = SET_OPT) -> None:
-    """Check a spec (schema, files, robot, set, controller constants) without running it."""
+def validate(spec: Path = SPEC_ARG, set_: Optional[list[str]] = SET_OPT,
+             max_memory: Optional[str] = MAX_MEMORY_OPT, max_steps: Optional[str] = MAX_STEPS_OPT) -> None:
+    """Check a spec (schema, files, robot, set, controller constants, size caps) without running it.
+
+    Prints what was read: the robot's joints, torque and velocity limits,
+    gravity and parameter count, and the run's samples.
+    """
     from ..experiment import build_experiment
 
-    loaded = load_spec(spec, set_ or [])
+    loaded = load_spec(spec, set_ or [], run_limits(max_memory, max_steps))
     exp = build_experiment(loaded)
     for i in range(len(loaded.spec.controller_list)):
         exp.make_controller(i)
-    err_console.print(f"[green]ok[/]: {spec} — robot {exp.robot.name} ({exp.robot.n} joint{'s' if exp.robot.n != 1 else ''}), "
-                      f"{exp.n_samples} samples at {exp.dt:g} s, "
+    robot = exp.robot
+    err_console.print(f"[green]ok[/]: {spec} — robot {robot.name} ({robot.n} joint{'s' if robot.n != 1 else ''}), "
+                      f"{exp.n_samples} samples at {exp.dt:g} s × {exp.substeps} substep(s), "
                       f"{len(loaded.spec.controller_list)} controller(s)")
+    err_console.print(f"  robot {_escape(str(robot.urdf_path))}: {robot.n_params} parameters, gravity "
+                      f"{format_value(robot.model.gravity.linear)} m/s²")
+    err_console.print(f"  torque limit {_limits_text(exp.torque_limit, 'N·m', _limit_source(loaded, robot))}, "
+                      f"velocity limit {_limits_text(robot.velocity_limit, 'rad/s', 'URDF')}")
+
+
+def _limits_text(values: np.ndarray, unit: str, source: str) -> str:
+    """``[150, 150, inf] N·m (sidecar)``, or ``none`` when no joint has a limit."""
+    if not np.isfinite(values).any():
+        return "none"
+    return "[" + ", ".join(f"{v:g}" for v in values) + f"] {unit} ({source})"
+
+
+def _limit_source(loaded: LoadedSpec, robot) -> str:
+    """Where the torque limits came from: the spec, the sidecar or the URDF."""
+    if loaded.spec.actuators.torque_limit is not None:
+        return "actuators.torque_limit"
+    return robot.torque_limit_source
 
 
 class _ProgressBar:
