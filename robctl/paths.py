@@ -146,8 +146,6 @@ def check_output_dir(path: Path, option: str = "--out") -> Path:
         raise SpecError(f"{path} exists and is not a directory", path=option)
     try:
         path.mkdir(parents=True, exist_ok=True)
-    except (FileExistsError, NotADirectoryError):
-        raise SpecError(f"cannot create {path}: a parent is not a directory", path=option) from None
     except OSError as err:
         raise SpecError(f"cannot create {path}: {err.strerror}", path=option) from None
     try:

@@ -29,7 +29,7 @@ def _refuse_bool(value: Any) -> Any:
     return value
 
 
-def refuse_bools(schema: CoreSchema, root: bool = True) -> CoreSchema:
+def refuse_bools(schema: CoreSchema, owner: type | None = None) -> CoreSchema:
     """`schema` with every ``float`` and ``int`` schema behind `_refuse_bool`.
 
     Parameters
@@ -37,8 +37,9 @@ def refuse_bools(schema: CoreSchema, root: bool = True) -> CoreSchema:
     schema : pydantic_core.CoreSchema
         A model's core schema (its fields, unions, lists, tuples, defaults,
         validators are followed; a nested model's schema is left to its class).
-    root : bool
-        Whether `schema` is the model's own (a nested ``model`` schema is not entered).
+    owner : type, optional
+        The model class `schema` belongs to: a ``model`` schema of another
+        class (a nested model) is left to that class.
 
     Returns
     -------
@@ -48,20 +49,20 @@ def refuse_bools(schema: CoreSchema, root: bool = True) -> CoreSchema:
     kind = schema.get("type")
     if kind in ("float", "int"):
         return core_schema.no_info_before_validator_function(_refuse_bool, schema)
-    if kind == "model" and not root:
+    if kind == "model" and schema.get("cls") is not owner:
         return schema
     for key in _SCHEMA_KEYS:
         if isinstance(schema.get(key), dict):
-            schema[key] = refuse_bools(schema[key], False)  # type: ignore[literal-required]
+            schema[key] = refuse_bools(schema[key], owner)  # type: ignore[literal-required]
     for key in _SCHEMA_LISTS:
         if isinstance(schema.get(key), list):
-            schema[key] = [(refuse_bools(c[0], False), *c[1:]) if isinstance(c, tuple) else refuse_bools(c, False)
+            schema[key] = [(refuse_bools(c[0], owner), *c[1:]) if isinstance(c, tuple) else refuse_bools(c, owner)
                            for c in schema[key]]  # type: ignore[literal-required]
     if kind == "tagged-union":
-        schema["choices"] = {tag: refuse_bools(c, False) for tag, c in schema["choices"].items()}  # type: ignore
+        schema["choices"] = {tag: refuse_bools(c, owner) for tag, c in schema["choices"].items()}  # type: ignore
     if kind == "model-fields":
         for field in schema["fields"].values():  # type: ignore[typeddict-item]
-            field["schema"] = refuse_bools(field["schema"], False)
+            field["schema"] = refuse_bools(field["schema"], owner)
     return schema
 
 
@@ -73,7 +74,7 @@ class SpecModel(BaseModel):
     @classmethod
     def __get_pydantic_core_schema__(cls, source: type[BaseModel], handler: GetCoreSchemaHandler) -> CoreSchema:
         """The model's schema with booleans refused wherever a number is expected (`refuse_bools`)."""
-        return refuse_bools(handler(source))
+        return refuse_bools(handler(source), source)
 
 
 #: One value for every joint, or one per joint.
