@@ -131,7 +131,8 @@ def _build(loaded: LoadedSpec, plant_theta: np.ndarray | None) -> Experiment:
         substeps = spec.simulation.substeps or max(1, int(np.ceil(min(dt / MAX_SUBSTEP_S, 2.0**62) - 1e-9)))
     else:
         substeps = substeps_for_motors(dt, plant_motors, MAX_SUBSTEP_S, spec.simulation.substeps)
-    check_run_size(samples, substeps, robot.n, loaded.limits, plant_motors is not None, len(spec.disturbance_list))
+    check_run_size(samples, substeps, robot.n, loaded.limits, plant_motors is not None, len(spec.disturbance_list),
+                   _samples_key(spec))
     n_samples = int(round(samples))
     current0 = _initial_current(spec, plant_motors, robot.n)
     time = np.arange(n_samples) * dt
@@ -149,6 +150,13 @@ def _build(loaded: LoadedSpec, plant_theta: np.ndarray | None) -> Experiment:
     return Experiment(loaded, robot, uset, plant, nominal, in_set,
                       trajectory, dt, substeps, time, reference, q0, dq0, limit,
                       plant_motors, nominal_motors, current0, current_limit)
+
+
+def _samples_key(spec: Any) -> str:
+    """The key that set the sample count: an explicit duration, else an explicit dt, else the trajectory's."""
+    if spec.simulation.duration is not None:
+        return "simulation.duration"
+    return "sensors.dt" if "dt" in spec.sensors.model_fields_set else "trajectory.duration"
 
 
 def _motors(spec: Any, robot: Robot, uset: UncertaintySet) -> tuple[MotorParameters | None,

@@ -112,7 +112,7 @@ def estimate_run_bytes(n_samples: int, n_joints: int, motors: bool = False, n_di
 
 
 def check_run_size(n_samples: float, substeps: float, n_joints: int, limits: RunLimits,
-                   motors: bool = False, n_disturbances: int = 0) -> None:
+                   motors: bool = False, n_disturbances: int = 0, path: str = "simulation.duration") -> None:
     """Refuse a run whose arrays or integration work exceed `limits`.
 
     Parameters
@@ -127,6 +127,8 @@ def check_run_size(n_samples: float, substeps: float, n_joints: int, limits: Run
         The caps.
     motors, n_disturbances
         As for `estimate_run_bytes`.
+    path : str
+        The key the memory error is attached to (the one that set the sample count).
 
     Raises
     ------
@@ -137,8 +139,7 @@ def check_run_size(n_samples: float, substeps: float, n_joints: int, limits: Run
     if need > limits.max_memory:
         raise SpecError(f"{n_samples:.3g} samples need about {_size(need)} of memory, over the "
                         f"{_size(limits.max_memory)} cap: shorten simulation.duration (or the trajectory's "
-                        "duration), raise sensors.dt, or raise the cap with --max-memory",
-                        path="simulation.duration")
+                        "duration), raise sensors.dt, or raise the cap with --max-memory", path=path)
     steps = float(n_samples) * float(substeps)
     if steps > limits.max_steps:
         raise SpecError(f"{n_samples:.3g} samples × {substeps:.3g} substeps = {steps:.3g} RK4 steps, over the "

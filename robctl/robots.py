@@ -473,7 +473,8 @@ def resolve_robot_path(ref: str, spec_dir: Path | None) -> Path:
         if not path.is_absolute() and spec_dir is not None:
             path = spec_dir / path
         if not path.is_file():
-            raise SpecError(f"URDF file not found: {path}", path="robot")
+            found = "not a regular file" if path.exists() else "URDF file not found"
+            raise SpecError(f"{found}: {path}", path="robot")
         return path
     for folder in robot_search_dirs(spec_dir):
         if (folder / f"{ref}.urdf").is_file():

@@ -237,6 +237,8 @@ def _error_message(error: Mapping[str, Any],
                 + did_you_mean(str(ctx["tag"]), expected)), ""
     if kind == "missing":
         return "required key missing", ""
+    if kind == "int_parsing_size":
+        return "integer too large", _error_got(error)
     if kind == "union_tag_not_found":
         what = str(ctx.get("discriminator", "tag")).strip("'")
         return f"required key '{what}' missing (it selects the type)", ""

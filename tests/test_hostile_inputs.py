@@ -120,7 +120,7 @@ SPEC_CASES: list[tuple[str, str | None, dict[str, str | bytes], list[str], tuple
     ("duration-1e9", spec_text(simulation={"duration": 1e9}), {}, ["validate", "{spec}"],
      ("simulation.duration", "samples need about", "--max-memory")),
     ("dt-1e-12", spec_text(sensors={"dt": 1e-12}), {}, ["validate", "{spec}"],
-     ("sensors.dt", "--max-memory")),
+     ("spec.yaml:26: sensors.dt", "--max-memory")),
     ("substeps-1e9", spec_text(simulation={"substeps": 10**9}), {}, ["validate", "{spec}"],
      ("simulation.substeps", "RK4 steps", "--max-steps")),
     ("trajectory-duration-1e12", spec_text(trajectory={"kind": "sinusoid", "amplitude": 0.1, "omega": 1.0,
@@ -160,7 +160,7 @@ SPEC_CASES: list[tuple[str, str | None, dict[str, str | bytes], list[str], tuple
     ("duration-string", spec_text(simulation={"duration": "long"}), {}, ["validate", "{spec}"],
      ("simulation.duration",)),
     # -- seeds: the range numpy and HDF5 accept
-    ("seed-1e23", spec_text(seed=1e23), {}, ["validate", "{spec}"], ("seed",)),
+    ("seed-1e23", spec_text(seed=1e23), {}, ["validate", "{spec}"], ("seed", "integer too large")),
     ("seed-2-63", spec_text(seed=2**63), {}, ["validate", "{spec}"], ("seed", "9223372036854775807")),
     ("seed-negative", spec_text(seed=-1), {}, ["validate", "{spec}"], ("seed", "greater than or equal to 0")),
     ("seed-fraction", spec_text(seed=1.5), {}, ["validate", "{spec}"], ("seed",)),
@@ -198,7 +198,7 @@ SPEC_CASES: list[tuple[str, str | None, dict[str, str | bytes], list[str], tuple
      ("robot", "cannot load URDF")),
     ("urdf-missing", spec_text(robot="absent.urdf"), {}, ["validate", "{spec}"], ("robot", "URDF file not found")),
     ("urdf-is-directory", spec_text(robot="adir.urdf"), {"adir.urdf/.keep": ""}, ["validate", "{spec}"],
-     ("robot", "adir.urdf")),
+     ("robot", "not a regular file", "adir.urdf")),
     # -- --out: unusable output directories
     ("out-is-dev-null", spec_text(), {}, ["run", "{spec}", "--out", "/dev/null"], ("--out", "/dev/null")),
     ("out-under-a-file", spec_text(), {"afile": "x"}, ["run", "{spec}", "--out", "{tmp}/afile/sub"],
