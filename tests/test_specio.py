@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import textwrap
 from pathlib import Path
-from typing import Annotated, Literal, Optional, Union
+from typing import Annotated, Literal
 
 import pytest
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError, model_validator
@@ -46,7 +46,7 @@ class PD(_Strict):
     kd: float = 1.0
 
     @model_validator(mode="after")
-    def _kd_small(self) -> "PD":
+    def _kd_small(self) -> PD:
         if self.kd > 100:
             raise ValueError("kd above 100")
         return self
@@ -65,11 +65,11 @@ class Link(_Strict):
 class Spec(_Strict):
     name: str
     seed: int = 0
-    controller: Annotated[Union[PD, CT], Field(discriminator="kind")]
+    controller: Annotated[PD | CT, Field(discriminator="kind")]
     links: list[Link] = []
-    extra: Optional[Link] = None
+    extra: Link | None = None
     by_name: dict[str, Link] = {}
-    either: Union[int, list[int]] = 0
+    either: int | list[int] = 0
 
 
 def rendered(text: str, **kwargs: object) -> list[str]:
@@ -328,9 +328,9 @@ def test_field_names_at_uses_aliases_and_tags() -> None:
         return "a" if isinstance(v, dict) and "gain" in v else "b"
 
     class Top(_Strict):
-        part: Annotated[Union[Annotated[A, Tag("a")], Annotated[B, Tag("b")]],
+        part: Annotated[Annotated[A, Tag("a")] | Annotated[B, Tag("b")],
                         Discriminator(pick)]
-        parts: Optional[list[tuple[A, B]]] = None
+        parts: list[tuple[A, B]] | None = None
 
     assert field_names_at(Top, ("part", "a")) == ["gain"]
     assert field_names_at(Top, ("part", "b")) == ["other"]
@@ -588,3 +588,49 @@ def test_dump_is_deterministic_and_round_trips() -> None:
     loaded, _ = load_yaml_text(text, "dump")
     assert loaded == {**data, "a": {**data["a"], "t": [1, 2]}}
     assert loaded["a"]["text"] == "1e-3"  # quoted: stays a string
+
+
+# --------------------------------------------------------------------------
+# bounds: aliases and nesting (robctl.yamlio)
+
+
+def test_alias_marks_are_not_expanded() -> None:
+    data, marks = load("""\
+        base: &b {x: 1, y: [2, 3]}
+        one: *b
+        two: *b
+        """)
+    assert data["one"] is data["two"] is data["base"]
+    assert marks[("base", "y", 1)] == 1
+    assert marks[("one",)] == 2 and ("one", "x") not in marks  # the alias's own line only
+
+
+def test_alias_bomb_is_refused_while_composing() -> None:
+    levels = ['a0: &a0 [x, x, x, x, x, x, x, x, x, x]']
+    levels += [f"a{i}: &a{i} [{', '.join([f'*a{i - 1}'] * 10)}]" for i in range(1, 7)]
+    err = spec_error("\n".join(levels) + "\n")
+    assert "aliases expand to more than" in err.message and err.line == 6
+
+
+def test_nesting_is_bounded_as_written_and_expanded() -> None:
+    from robctl.yamlio import MAX_DEPTH
+
+    load("a: " + "[" * (MAX_DEPTH - 1) + "]" * (MAX_DEPTH - 1) + "\n")  # just inside
+    assert "nested deeper" in spec_error("a: " + "[" * (MAX_DEPTH + 1) + "]" * (MAX_DEPTH + 1) + "\n").message
+    chain = "c0: &c0 [1]\n" + "".join(f"c{i}: &c{i} [*c{i - 1}]\n" for i in range(1, MAX_DEPTH + 2))
+    assert "aliases expanded" in spec_error(chain).message
+
+
+def test_special_files_are_refused_before_reading(tmp_path: Path) -> None:
+    import os
+
+    os.mkfifo(tmp_path / "fifo.yaml")
+    with pytest.raises(SpecError, match="FIFO"):
+        load_yaml(tmp_path / "fifo.yaml")  # would block forever if opened
+    with pytest.raises(SpecError, match="character device"):
+        load_yaml(Path("/dev/zero"))
+    big = tmp_path / "big.yaml"
+    with open(big, "wb") as stream:
+        stream.truncate(5 * 2**20)
+    with pytest.raises(SpecError, match="larger than"):
+        load_yaml(big)
