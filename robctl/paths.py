@@ -28,7 +28,7 @@ MAX_NAME_CHARS = 100
 _UNSAFE = re.compile(r"[^A-Za-z0-9_.=+,-]+")
 
 
-def check_input_file(path: Path, max_bytes: int, what: str = "file") -> int:
+def check_input_file(path: Path, max_bytes: int, what: str = "file", key: str | None = None) -> int:
     """Refuse anything but a regular file of at most `max_bytes`; return its size.
 
     Parameters
@@ -39,6 +39,9 @@ def check_input_file(path: Path, max_bytes: int, what: str = "file") -> int:
         Size cap, bytes.
     what : str
         What the file is, for messages (``spec``, ``trajectory file``).
+    key : str, optional
+        The spec key that named the file (``trajectory.file``): the error is
+        then ``<path>: <message>`` on that key, so the spec's line is added.
 
     Returns
     -------
@@ -49,22 +52,23 @@ def check_input_file(path: Path, max_bytes: int, what: str = "file") -> int:
     ------
     SpecError
         Not found, a folder, a device, FIFO or socket, or larger than the cap
-        (``file`` is set to `path`).
+        (``file`` is set to `path`, unless `key` is given).
     """
+    def refuse(message: str) -> SpecError:
+        return SpecError(f"{path}: {message}", path=key) if key else SpecError(message, file=str(path))
+
     try:
         info = os.stat(path)
     except FileNotFoundError:
-        raise SpecError("file not found", file=str(path)) from None
+        raise refuse(f"cannot read the {what}: file not found" if key else "file not found") from None
     except OSError as err:
-        raise SpecError(f"cannot read file: {err.strerror}", file=str(path)) from None
+        raise refuse(f"cannot read file: {err.strerror}") from None
     if stat.S_ISDIR(info.st_mode):
-        raise SpecError(f"is a directory, not a {what}", file=str(path))
+        raise refuse(f"is a directory, not a {what}")
     if not stat.S_ISREG(info.st_mode):
-        raise SpecError(f"not a regular file ({_file_kind(info.st_mode)}): a {what} must be a file on disk",
-                        file=str(path))
+        raise refuse(f"not a regular file ({_file_kind(info.st_mode)}): a {what} must be a file on disk")
     if info.st_size > max_bytes:
-        raise SpecError(f"{info.st_size} bytes: larger than the {max_bytes // 2**20} MiB a {what} may have",
-                        file=str(path))
+        raise refuse(f"{info.st_size} bytes: larger than the {max_bytes // 2**20} MiB a {what} may have")
     return info.st_size
 
 

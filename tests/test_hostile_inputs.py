@@ -224,8 +224,10 @@ SPEC_CASES: list[tuple[str, str | None, dict[str, str | bytes], list[str], tuple
     ("negative-trajectory-duration", spec_text(trajectory={"kind": "sinusoid", "amplitude": 0.1, "omega": 1.0,
                                                            "duration": -1}), {}, ["validate", "{spec}"],
      ("trajectory.duration",)),
-    ("trajectory-file-is-fifo-name", spec_text(trajectory={"kind": "from_file", "file": "nowhere.csv"}), {},
-     ["validate", "{spec}"], ("trajectory.file",)),
+    ("trajectory-file-missing", spec_text(trajectory={"kind": "from_file", "file": "nowhere.csv"}), {},
+     ["validate", "{spec}"], ("trajectory.file", "nowhere.csv", "file not found")),
+    ("trajectory-file-directory", spec_text(trajectory={"kind": "from_file", "file": "adir"}), {"adir/.keep": ""},
+     ["validate", "{spec}"], ("trajectory.file", "is a directory")),
     ("bad-name", spec_text(name="../../etc/x"), {}, ["validate", "{spec}"], ("name",)),
     ("set-without-equals", spec_text(), {}, ["validate", "{spec}", "--set", "seed"], ("--set seed", "KEY.PATH=VALUE")),
     ("set-unknown-key", spec_text(), {}, ["validate", "{spec}", "--set", "sensorz.dt=0.01"], ("sensorz",)),
@@ -294,10 +296,18 @@ def _write(text: str):
     return make
 
 
+def _fifo_trajectory(tmp: Path) -> str:
+    os.mkfifo(tmp / "q.csv")
+    return _write(spec_text(trajectory={"kind": "from_file", "file": "q.csv"}))(tmp)
+
+
 SUBPROCESS_CASES = [
     ("dev-zero-spec", lambda tmp: "/dev/zero", ["validate"], ("/dev/zero", "character device")),
     ("fifo-spec", _fifo, ["validate"], ("spec.yaml", "FIFO")),
     ("oversized-spec", _big, ["validate"], ("spec.yaml", "larger than the 4 MiB")),
+    ("trajectory-file-dev-zero", _write(spec_text(trajectory={"kind": "from_file", "file": "/dev/zero"})),
+     ["validate"], ("spec.yaml:", "trajectory.file", "character device")),
+    ("trajectory-file-fifo", _fifo_trajectory, ["validate"], ("trajectory.file", "q.csv", "FIFO")),
     ("alias-bomb", _write(alias_bomb()), ["validate"], ("spec.yaml:", "aliases expand to more than")),
     ("memory-duration-1e9", _write(spec_text(simulation={"duration": 1e9})), ["run", "--out", "runs"],
      ("simulation.duration", "--max-memory")),

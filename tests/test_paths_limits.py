@@ -67,7 +67,7 @@ def test_refuse_bools_covers_nested_containers_not_other_models() -> None:
         x: float = 0.0
 
     class Outer(SpecModel):
-        pairs: list[tuple[float, float]] = []
+        pairs: list[tuple[float, float]] | None = None
         inner: Inner = Inner()
         maybe: int | None = None
 
