@@ -27,6 +27,10 @@ from .uncertainty import ParameterChoice, UncertaintySpec
 from .yamlio import dump_yaml, is_overridden, line_for, load_yaml
 
 
+MAX_CONTROLLERS = 64
+"""Most controllers one spec may list (each is a run and a file; a campaign multiplies them)."""
+
+
 class InitialSpec(SpecModel):
     """Initial state; default: on the reference at t = 0."""
 
@@ -85,7 +89,7 @@ class ExperimentSpec(SpecModel):
     sensors: SensorSpec = SensorSpec()
     actuators: ActuatorSpec = ActuatorSpec()
     controller: ControllerSpec | None = None
-    controllers: list[ControllerSpec] | None = Field(None, min_length=1)
+    controllers: list[ControllerSpec] | None = Field(None, min_length=1, max_length=MAX_CONTROLLERS)
     simulation: SimulationSpec = SimulationSpec()
     identification: IdentificationSpec | None = Field(
         None, description="collect data, fit the bounds (seed 001 §III-C), run with the identified set")

@@ -228,6 +228,8 @@ SPEC_CASES: list[tuple[str, str | None, dict[str, str | bytes], list[str], tuple
      ["validate", "{spec}"], ("trajectory.file", "nowhere.csv", "file not found")),
     ("trajectory-file-directory", spec_text(trajectory={"kind": "from_file", "file": "adir"}), {"adir/.keep": ""},
      ["validate", "{spec}"], ("trajectory.file", "is a directory")),
+    ("too-many-controllers", spec_text(controller=None, controllers=[{"kind": "pd", "kp": 1, "kd": 1}] * 65), {},
+     ["validate", "{spec}"], ("controllers", "at most 64")),
     ("bad-name", spec_text(name="../../etc/x"), {}, ["validate", "{spec}"], ("name",)),
     ("set-without-equals", spec_text(), {}, ["validate", "{spec}", "--set", "seed"], ("--set seed", "KEY.PATH=VALUE")),
     ("set-unknown-key", spec_text(), {}, ["validate", "{spec}", "--set", "sensorz.dt=0.01"], ("sensorz",)),
