@@ -24,6 +24,10 @@ import h5py
 import numpy as np
 
 from . import __version__
+from .paths import check_input_file
+
+MAX_RUN_FILE_BYTES = 2**40
+"""Largest run file read (1 TiB: a guard against devices, not a limit on real runs)."""
 
 #: Rows per HDF5 chunk of a time series (writers should flush whole chunks).
 CHUNK_ROWS = 4096
@@ -174,8 +178,10 @@ def read_run(path: Path, series: bool | list[str] = False) -> RunData:
     """Read a run file; ``series=True`` loads every time series, a list loads those.
 
     Raises `FileNotFoundError` (exit code 2 in the CLI) for a file that is not
-    a readable robctl run file.
+    a readable robctl run file, `SpecError` for one that is no regular file (a
+    FIFO would block the open forever).
     """
+    check_input_file(path, MAX_RUN_FILE_BYTES, "run file")
     try:
         f = h5py.File(path, "r")
     except OSError as err:

@@ -303,6 +303,11 @@ def _fifo_trajectory(tmp: Path) -> str:
     return _write(spec_text(trajectory={"kind": "from_file", "file": "q.csv"}))(tmp)
 
 
+def _fifo_run_file(tmp: Path) -> str:
+    os.mkfifo(tmp / "run.h5")
+    return str(tmp / "run.h5")
+
+
 SUBPROCESS_CASES = [
     ("dev-zero-spec", lambda tmp: "/dev/zero", ["validate"], ("/dev/zero", "character device")),
     ("fifo-spec", _fifo, ["validate"], ("spec.yaml", "FIFO")),
@@ -310,6 +315,8 @@ SUBPROCESS_CASES = [
     ("trajectory-file-dev-zero", _write(spec_text(trajectory={"kind": "from_file", "file": "/dev/zero"})),
      ["validate"], ("spec.yaml:", "trajectory.file", "character device")),
     ("trajectory-file-fifo", _fifo_trajectory, ["validate"], ("trajectory.file", "q.csv", "FIFO")),
+    ("show-fifo-run-file", _fifo_run_file, ["show"], ("run.h5", "FIFO")),
+    ("plot-fifo-run-file", _fifo_run_file, ["plot", "--out", "plots"], ("run.h5", "FIFO")),
     ("alias-bomb", _write(alias_bomb()), ["validate"], ("spec.yaml:", "aliases expand to more than")),
     ("memory-duration-1e9", _write(spec_text(simulation={"duration": 1e9})), ["run", "--out", "runs"],
      ("simulation.duration", "--max-memory")),
