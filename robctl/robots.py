@@ -23,10 +23,10 @@ columns into a preallocated buffer.
 from __future__ import annotations
 
 import difflib
-from xml.etree import ElementTree
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+from xml.etree import ElementTree
 
 import numpy as np
 import pinocchio as pin

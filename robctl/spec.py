@@ -26,7 +26,6 @@ from .trajectories import TrajectorySpec
 from .uncertainty import ParameterChoice, UncertaintySpec
 from .yamlio import dump_yaml, is_overridden, line_for, load_yaml
 
-
 MAX_CONTROLLERS = 64
 """Most controllers one spec may list (each is a run and a file; a campaign multiplies them)."""
 

@@ -116,7 +116,7 @@ class _SpecLoader(yaml.SafeLoader):
         size = 1 + sum(e[0] for e in extents)
         depth = 1 + max((e[1] for e in extents), default=0)
         if size > MAX_NODES:
-            raise _LimitError(problem=f"aliases expand to more than {MAX_NODES} nodes",
+            raise _LimitError(problem=f"document too large: more than {MAX_NODES} nodes with aliases expanded",
                               problem_mark=node.start_mark)
         if depth > MAX_DEPTH:
             raise _LimitError(problem=f"nested deeper than {MAX_DEPTH} levels (aliases expanded)",

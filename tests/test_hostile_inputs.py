@@ -317,7 +317,7 @@ SUBPROCESS_CASES = [
     ("trajectory-file-fifo", _fifo_trajectory, ["validate"], ("trajectory.file", "q.csv", "FIFO")),
     ("show-fifo-run-file", _fifo_run_file, ["show"], ("run.h5", "FIFO")),
     ("plot-fifo-run-file", _fifo_run_file, ["plot", "--out", "plots"], ("run.h5", "FIFO")),
-    ("alias-bomb", _write(alias_bomb()), ["validate"], ("spec.yaml:", "aliases expand to more than")),
+    ("alias-bomb", _write(alias_bomb()), ["validate"], ("spec.yaml:", "more than 200000 nodes with aliases expanded")),
     ("memory-duration-1e9", _write(spec_text(simulation={"duration": 1e9})), ["run", "--out", "runs"],
      ("simulation.duration", "--max-memory")),
     ("memory-dt-1e-12", _write(spec_text(sensors={"dt": 1e-12})), ["run", "--out", "runs"],

@@ -609,7 +609,7 @@ def test_alias_bomb_is_refused_while_composing() -> None:
     levels = ['a0: &a0 [x, x, x, x, x, x, x, x, x, x]']
     levels += [f"a{i}: &a{i} [{', '.join([f'*a{i - 1}'] * 10)}]" for i in range(1, 7)]
     err = spec_error("\n".join(levels) + "\n")
-    assert "aliases expand to more than" in err.message and err.line == 6
+    assert "more than 200000 nodes with aliases expanded" in err.message and err.line == 6
 
 
 def test_nesting_is_bounded_as_written_and_expanded() -> None:

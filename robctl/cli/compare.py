@@ -10,8 +10,8 @@ from rich.table import Table
 
 from ..compare import Comparison, compare_runs, compare_spec
 from ..errors import SpecError
-from ..spec import load_spec
 from ..paths import check_output_dir
+from ..spec import load_spec
 from .common import (
     EXIT_FAILED,
     EXIT_OK,

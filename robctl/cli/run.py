@@ -16,9 +16,9 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
 from ..errors import SpecError
+from ..paths import check_output_dir
 from ..pipeline import run_spec
 from ..spec import LoadedSpec, load_spec
-from ..paths import check_output_dir
 from .common import (
     EXIT_FAILED,
     EXIT_OK,
