@@ -131,8 +131,8 @@ def _build(loaded: LoadedSpec, plant_theta: np.ndarray | None) -> Experiment:
         substeps = spec.simulation.substeps or max(1, int(np.ceil(min(dt / MAX_SUBSTEP_S, 2.0**62) - 1e-9)))
     else:
         substeps = substeps_for_motors(dt, plant_motors, MAX_SUBSTEP_S, spec.simulation.substeps)
-    check_run_size(samples, substeps, robot.n, loaded.limits, plant_motors is not None, len(spec.disturbance_list),
-                   _samples_key(spec))
+    check_run_size(samples, substeps, robot.n, loaded.limits, robot.n_params, plant_motors is not None,
+                   len(spec.disturbance_list), _samples_key(spec))
     n_samples = int(round(samples))
     current0 = _initial_current(spec, plant_motors, robot.n)
     time = np.arange(n_samples) * dt

@@ -28,8 +28,12 @@ BYTES_PER_VALUE = 8
 BOUND_SERIES = 3
 """Per-joint perturbation series of a bounding controller (true, lower, upper)."""
 
-SIGNAL_ALLOWANCE = 4
-"""Per-joint controller signals allowed for in the estimate (the bundled controllers log at most 3)."""
+SIGNAL_ALLOWANCE = 8
+"""Per-joint controller signals allowed for, plus as many scalars and one per parameter.
+
+The bundled controllers log at most 6 per-joint signals, 4 scalars and one
+parameter estimate (at most one value per robot parameter).
+"""
 
 _UNITS = {"": 1, "b": 1, "k": 2**10, "kb": 2**10, "kib": 2**10, "m": 2**20, "mb": 2**20, "mib": 2**20,
           "g": 2**30, "gb": 2**30, "gib": 2**30, "t": 2**40, "tb": 2**40, "tib": 2**40}
@@ -84,7 +88,8 @@ def parse_count(text: str, option: str = "--max-steps") -> int:
     return int(value)
 
 
-def estimate_run_bytes(n_samples: int, n_joints: int, motors: bool = False, n_disturbances: int = 0) -> int:
+def estimate_run_bytes(n_samples: int, n_joints: int, n_params: int = 0, motors: bool = False,
+                       n_disturbances: int = 0) -> int:
     """Bytes of a run's arrays on its time grid (an estimate, within the caps' purpose).
 
     Parameters
@@ -93,6 +98,8 @@ def estimate_run_bytes(n_samples: int, n_joints: int, motors: bool = False, n_di
         Controller samples.
     n_joints : int
         Joints n.
+    n_params : int
+        The robot's parameters p (room for a logged parameter estimate).
     motors : bool
         Motor-driven robot (current and voltage series).
     n_disturbances : int
@@ -102,16 +109,17 @@ def estimate_run_bytes(n_samples: int, n_joints: int, motors: bool = False, n_di
     -------
     int
         ``8 × n_samples × columns``: time and step time, the reference (4n),
-        the 12 logged per-joint series, `BOUND_SERIES` and
-        `SIGNAL_ALLOWANCE` per joint, 5 more per joint on a motor-driven
-        robot, 2 per joint and disturbance.
+        the 12 logged per-joint series, `BOUND_SERIES` per joint,
+        controller signals (`SIGNAL_ALLOWANCE` per joint and as scalars, and
+        p), 5 more per joint on a motor-driven robot, 2 per joint and
+        disturbance.
     """
     per_joint = 4 + 12 + BOUND_SERIES + SIGNAL_ALLOWANCE + (5 if motors else 0) + 2 * n_disturbances
-    columns = 3 + per_joint * n_joints
+    columns = 3 + SIGNAL_ALLOWANCE + n_params + per_joint * n_joints
     return BYTES_PER_VALUE * int(n_samples) * columns
 
 
-def check_run_size(n_samples: float, substeps: float, n_joints: int, limits: RunLimits,
+def check_run_size(n_samples: float, substeps: float, n_joints: int, limits: RunLimits, n_params: int = 0,
                    motors: bool = False, n_disturbances: int = 0, path: str = "simulation.duration") -> None:
     """Refuse a run whose arrays or integration work exceed `limits`.
 
@@ -125,7 +133,7 @@ def check_run_size(n_samples: float, substeps: float, n_joints: int, limits: Run
         Joints n.
     limits : RunLimits
         The caps.
-    motors, n_disturbances
+    n_params, motors, n_disturbances
         As for `estimate_run_bytes`.
     path : str
         The key the memory error is attached to (the one that set the sample count).
@@ -135,7 +143,7 @@ def check_run_size(n_samples: float, substeps: float, n_joints: int, limits: Run
     SpecError
         Past a cap, saying by how much and which keys (and option) change it.
     """
-    need = estimate_run_bytes(min(n_samples, 2**62), n_joints, motors, n_disturbances)
+    need = estimate_run_bytes(min(n_samples, 2**62), n_joints, n_params, motors, n_disturbances)
     if need > limits.max_memory:
         raise SpecError(f"{n_samples:.3g} samples need about {_size(need)} of memory, over the "
                         f"{_size(limits.max_memory)} cap: shorten simulation.duration (or the trajectory's "

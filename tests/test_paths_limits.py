@@ -4,12 +4,17 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
+from conftest import ROOT
 
 from robctl.errors import SpecError
+from robctl.experiment import build_experiment
 from robctl.limits import RunLimits, check_run_size, estimate_run_bytes, parse_count, parse_size
 from robctl.paths import check_output_dir, safe_filename
+from robctl.runner import series_layout
 from robctl.schema import SpecModel, refuse_bools
+from robctl.spec import load_spec
 
 
 @pytest.mark.parametrize(("text", "name"), [
@@ -51,7 +56,8 @@ def test_parse_count() -> None:
 
 
 def test_run_size_estimate_and_caps() -> None:
-    assert estimate_run_bytes(1000, 2) == 8 * 1000 * (3 + 23 * 2)
+    assert estimate_run_bytes(1000, 2) == 8 * 1000 * (3 + 8 + 27 * 2)
+    assert estimate_run_bytes(1000, 2, n_params=26) - estimate_run_bytes(1000, 2) == 8 * 1000 * 26
     check_run_size(1e4, 4, 6, RunLimits())  # a bundled experiment's size
     with pytest.raises(SpecError, match="--max-memory") as info:
         check_run_size(1e12, 1, 2, RunLimits(), path="sensors.dt")
@@ -76,3 +82,18 @@ def test_refuse_bools_covers_nested_containers_not_other_models() -> None:
         with pytest.raises(ValueError, match="not a boolean"):
             Outer.model_validate(bad)
     assert refuse_bools({"type": "str"}) == {"type": "str"}
+
+
+@pytest.mark.parametrize("name", ["quickstart", "trusca_rled_adaptive", "you_adaptive_bounds_vs_pd"])
+def test_estimate_bounds_the_arrays_a_run_allocates(name: str) -> None:
+    """The time-grid arrays of every controller's run (reference plus logged series) fit the estimate."""
+    loaded = load_spec(ROOT / "experiments" / f"{name}.yaml", ["simulation.duration=0.05"])
+    exp = build_experiment(loaded)
+    estimate = estimate_run_bytes(exp.n_samples, exp.robot.n, exp.robot.n_params, exp.plant_motors is not None,
+                                  len(loaded.spec.disturbance_list))
+    reference = sum(a.nbytes for a in (exp.time, exp.reference.q, exp.reference.dq, exp.reference.ddq,
+                                       exp.reference.dddq))
+    for i in range(len(loaded.spec.controller_list)):
+        layout = series_layout(exp, exp.make_controller(i))
+        logged = 8 * exp.n_samples * sum(int(np.prod(s.shape)) for s in layout.values())
+        assert reference + logged <= estimate
