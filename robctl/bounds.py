@@ -52,7 +52,7 @@ import pinocchio as pin
 from pydantic import Field
 
 from .robots import N_BODY_PARAMS, RegressorWorkspace, Robot
-from .schema import SEED_MAX, SpecModel
+from .schema import Seed, SpecModel
 from .uncertainty import UncertaintySet
 
 BoundMethod = Literal["exact", "interval_rnea", "sampling"]
@@ -64,7 +64,7 @@ class BoundSettings(SpecModel):
     bounds: BoundMethod = Field("exact", description="exact | interval_rnea | sampling (not a guarantee)")
     inflate: float = Field(1.0, ge=1.0, description="β: enlarge the told set about its centre (§IV-D)")
     bound_samples: int = Field(1000, ge=1, le=1_000_000, description="parameter samples of `sampling`")
-    bound_seed: int = Field(0, ge=0, le=SEED_MAX, description="seed of the `sampling` parameter draw")
+    bound_seed: Seed = Field(0, description="seed of the `sampling` parameter draw")
 
 
 # -- regressors -------------------------------------------------------------------

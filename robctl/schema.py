@@ -9,9 +9,9 @@ typed `PerJoint` and broadcast to (n,) arrays at construction
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Annotated, Any
 
-from pydantic import BaseModel, ConfigDict, GetCoreSchemaHandler
+from pydantic import BaseModel, ConfigDict, Field, GetCoreSchemaHandler
 from pydantic_core import CoreSchema, core_schema
 
 SEED_MAX = 2**63 - 1
@@ -79,3 +79,6 @@ class SpecModel(BaseModel):
 
 #: One value for every joint, or one per joint.
 PerJoint = float | list[float]
+
+#: A random seed, 0 … `SEED_MAX`.
+Seed = Annotated[int, Field(ge=0, le=SEED_MAX)]

@@ -19,7 +19,7 @@ from .disturbance import DisturbanceSignal
 from .errors import SpecError
 from .identify.spec import IdentificationSpec
 from .limits import RunLimits
-from .schema import SEED_MAX, PerJoint, SpecModel
+from .schema import PerJoint, Seed, SpecModel
 from .sensors import SensorSpec
 from .specio import apply_overrides, validation_error_to_spec_error
 from .trajectories import TrajectorySpec
@@ -75,7 +75,7 @@ class ExperimentSpec(SpecModel):
 
     name: str = Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.\-]*$", max_length=100)
     description: str = ""
-    seed: int = Field(0, ge=0, le=SEED_MAX, description="seeds every random stream (0 to 2⁶³ − 1)")
+    seed: Seed = Field(0, description="seeds every random stream (0 to 2⁶³ − 1)")
     robot: str = Field(min_length=1, description="bundled robot name or URDF path")
     uncertainty: UncertaintySpec | None = None
     nominal: ParameterChoice = "center"

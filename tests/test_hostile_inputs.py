@@ -165,6 +165,10 @@ SPEC_CASES: list[tuple[str, str | None, dict[str, str | bytes], list[str], tuple
     ("seed-negative", spec_text(seed=-1), {}, ["validate", "{spec}"], ("seed", "greater than or equal to 0")),
     ("seed-fraction", spec_text(seed=1.5), {}, ["validate", "{spec}"], ("seed",)),
     ("set-seed-1e30", spec_text(), {}, ["validate", "{spec}", "--set", "seed=1e30"], ("seed", "(from --set)")),
+    ("controller-seed-1e30", spec_text(controller={"kind": "classical_robust", "seed": 1e30}), {},
+     ["validate", "{spec}"], ("controller.seed", "integer too large")),
+    ("bound-seed-2-64", spec_text(controller={"kind": "ia_pb", "bound_seed": 2**64}), {},
+     ["validate", "{spec}"], ("controller.bound_seed", "less than or equal to 9223372036854775807")),
     # -- URDF inertials: physically consistent, the message names the link
     ("urdf-nan-mass", spec_text(robot="bad.urdf"), {"bad.urdf": bad_urdf(LINK2_MASS, '<mass value="nan"/>')},
      ["validate", "{spec}"], ("robot", "link 'link2'", "mass must be finite and positive")),

@@ -34,7 +34,7 @@ from pydantic import Field
 
 from ..errors import SpecError
 from ..offline_bounds import StateBox, StateBoxSpec, build_state_box, classical_robust_constants
-from ..schema import PerJoint
+from ..schema import PerJoint, Seed
 from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, positive_per_joint
 from .ia_id import lyapunov_matrix, lyapunov_weights
 
@@ -51,7 +51,7 @@ class ClassicalRobustParams(ControllerParams):
     nominal_inertia: Literal["scalar", "model"] = Field(
         "scalar", description="the scalar M0 = 2/(B_M + B_m) I of seed 001 footnote 5, or M0 = M(q, θ0)")
     samples: int = Field(100_000, ge=1, description="(state, parameter) samples for the offline constants")
-    seed: int = Field(0, ge=0, description="seed of the offline sampling")
+    seed: Seed = Field(0, description="seed of the offline sampling")
     state_box: StateBoxSpec = Field(StateBoxSpec(), description="where the constants are sampled")
 
 

@@ -33,7 +33,7 @@ from pydantic import Field
 
 from ..errors import SpecError
 from ..offline_bounds import RAlphaBounds, StateBox, StateBoxSpec, build_state_box, r_alpha_bounds
-from ..schema import PerJoint
+from ..schema import PerJoint, Seed
 from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, per_joint
 
 
@@ -48,7 +48,7 @@ class RAlphaParams(ControllerParams):
     delta: float | None = Field(None, description="δ, N·m·rad/s (units of ρ‖r‖); default and maximum "
                                 "(α r)² λ_min(Q) β0/β1")
     samples: int = Field(100_000, ge=1, description="(state, parameter) samples for β0…β3")
-    seed: int = Field(0, ge=0, description="seed of the offline sampling")
+    seed: Seed = Field(0, description="seed of the offline sampling")
     state_box: StateBoxSpec = Field(StateBoxSpec(), description="where β0…β3 are sampled")
 
 
