@@ -337,24 +337,21 @@ def validation_error_to_spec_error(
 
 _TYPE_MISMATCH = {"float_type", "int_type", "list_type", "tuple_type", "string_type", "dict_type",
                   "model_type", "model_attributes_type", "float_parsing", "int_parsing", "bool_type"}
-_BOOL_REFUSED = "expected a number, not a boolean"  # robctl.schema.refuse_bools
-
-
 def _relevant(located: list[tuple[Any, KeyPath]]) -> list[tuple[Any, KeyPath]]:
-    """Errors worth a line: a union alternative's type mismatch is dropped where a better one exists.
+    """Errors worth a line: a union member's type mismatch is dropped where another member says more.
 
-    ``kp: true`` on ``float | list[float]`` fails both members; the line says
-    the boolean is refused, not also that it is no list. ``kd: [1, true]``
-    fails the float member on the list and the list member on item 1: only
-    ``kd[1]`` is shown.
+    ``kp: true`` or ``kp: -1`` on ``float | list[float]`` fails both members;
+    the line gives the float member's complaint (a boolean, not positive),
+    not also that the value is no list. ``kd: [1, true]`` fails the float
+    member on the list and the list member on item 1: only ``kd[1]`` is shown.
     """
-    bool_paths = {path for error, path in located if _BOOL_REFUSED in str(error["msg"])}
+    informative = {path for error, path in located if error["type"] not in _TYPE_MISMATCH}
 
     def superseded(error: Any, path: KeyPath) -> bool:
         if error["type"] not in _TYPE_MISMATCH:
             return False
         deeper = any(len(other) > len(path) and other[: len(path)] == path for _, other in located)
-        return deeper or path in bool_paths
+        return deeper or path in informative
 
     kept = [(error, path) for error, path in located if not superseded(error, path)]
     return kept or located
