@@ -193,7 +193,8 @@ def collect_data(exp: Experiment, plants: list[Any] | int | None, role: str, out
         label = f"identify-{role}{i + 1}"
         cb = (lambda k, total, _w=label: progress(_w, k, total)) if progress else None
         try:
-            sub = build_experiment(spec_from_data(data, None, f"{loaded.filename}: {where}", loaded.base_dir))
+            sub = build_experiment(spec_from_data(data, None, f"{loaded.filename}: {where}", loaded.base_dir,
+                                                  limits=loaded.limits))
             result = run_controller(sub, sub.make_controller(0),
                                     default_output_path(out_dir, exp.spec.name, label), cb)
         except SpecError as err:
