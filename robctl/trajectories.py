@@ -34,7 +34,7 @@ from __future__ import annotations
 import csv
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Literal, Protocol, Union
+from typing import Annotated, Literal, Protocol
 
 import numpy as np
 from pydantic import BaseModel, Field, ValidationInfo, field_validator, model_validator
@@ -42,11 +42,10 @@ from scipy.interpolate import BSpline, make_interp_spline
 
 from .errors import SpecError
 from .paths import check_input_file
-from .schema import SpecModel
+from .schema import PerJoint, SpecModel
 
 Positive = Annotated[float, Field(gt=0)]
-PerJoint = Union[float, list[float]]
-PositivePerJoint = Union[Positive, list[Positive]]
+PositivePerJoint = Positive | list[Positive]
 
 SPLINE_DEGREE = 5
 """Degree of the ``from_file`` and ``quintic`` (``spline``) splines: C4, dddq continuous."""
@@ -491,8 +490,7 @@ class ConstantSpec(_TrajectoryModel):
 
 
 TrajectorySpec = Annotated[
-    Union[SinusoidSpec, CriticallyDampedStepSpec, QuinticSpec, FourierSpec, FromFileSpec,
-          ConstantSpec],
+    SinusoidSpec | CriticallyDampedStepSpec | QuinticSpec | FourierSpec | FromFileSpec | ConstantSpec,
     Field(discriminator="kind")]
 """The ``trajectory:`` key of an experiment spec, chosen by ``kind``."""
 
@@ -637,12 +635,10 @@ def read_trajectory_csv(path: Path, n: int) -> tuple[np.ndarray, np.ndarray]:
     if not rows or rows[0][0].strip() != "t":
         raise _file_error(path, "the first row must be a header starting with the column t", 1)
     if len(rows[0]) != n + 1:
-        raise _file_error(
-            path, f"header has {len(rows[0]) - 1} joint columns, the robot has {n} joints", 1)
+        raise _file_error(path, f"header has {len(rows[0]) - 1} joint columns, the robot has {n} joints", 1)
     samples = _parse_samples(rows[1:], n, path)
     if samples.shape[0] < SPLINE_DEGREE + 1:
-        raise _file_error(
-            path, f"need at least {SPLINE_DEGREE + 1} samples, got {samples.shape[0]}")
+        raise _file_error(path, f"need at least {SPLINE_DEGREE + 1} samples, got {samples.shape[0]}")
     bad = np.flatnonzero(np.diff(samples[:, 0]) <= 0.0)
     if bad.size:
         raise _file_error(path, "times must be strictly increasing", int(bad[0]) + 3)
