@@ -17,6 +17,7 @@ from .broadcast import per_joint
 from .controllers import REGISTRY, Controller, ControllerContext
 from .controllers.current_loop import adapt_to_actuators
 from .errors import SpecError
+from .limits import check_run_size
 from .motors import MotorParameters, build_motor_box, choose_motor_parameters, robot_motors, substeps_for_motors
 from .robots import Dynamics, Robot, load_robot
 from .spec import LoadedSpec
@@ -122,15 +123,18 @@ def _build(loaded: LoadedSpec, plant_theta: np.ndarray | None) -> Experiment:
     trajectory = build_trajectory(spec.trajectory, robot.n, loaded.base_dir)
     dt = spec.sensors.dt
     duration = spec.simulation.duration or trajectory.duration
-    n_samples = int(round(duration / dt))
-    if n_samples < 1:
+    samples = duration / dt  # a float: checked against the caps before any int or array is made of it
+    if samples < 0.5:
         raise SpecError(f"duration {duration} s is shorter than one sample ({dt} s)", path="simulation.duration")
     plant_motors, nominal_motors = _motors(spec, robot, uset)
-    current0 = _initial_current(spec, plant_motors, robot.n)
     if plant_motors is None:
-        substeps = spec.simulation.substeps or max(1, int(np.ceil(dt / MAX_SUBSTEP_S - 1e-9)))
+        substeps = spec.simulation.substeps or max(1, int(np.ceil(min(dt / MAX_SUBSTEP_S, 2.0**62) - 1e-9)))
     else:
         substeps = substeps_for_motors(dt, plant_motors, MAX_SUBSTEP_S, spec.simulation.substeps)
+    check_run_size(samples, substeps, robot.n, loaded.limits, robot.n_params, plant_motors is not None,
+                   len(spec.disturbance_list), _samples_key(spec))
+    n_samples = int(round(samples))
+    current0 = _initial_current(spec, plant_motors, robot.n)
     time = np.arange(n_samples) * dt
     reference = trajectory.evaluate(time)
     q0, dq0 = _initial_state(spec, reference, robot.n)
@@ -146,6 +150,13 @@ def _build(loaded: LoadedSpec, plant_theta: np.ndarray | None) -> Experiment:
     return Experiment(loaded, robot, uset, plant, nominal, in_set,
                       trajectory, dt, substeps, time, reference, q0, dq0, limit,
                       plant_motors, nominal_motors, current0, current_limit)
+
+
+def _samples_key(spec: Any) -> str:
+    """The key that set the sample count: an explicit duration, else an explicit dt, else the trajectory's."""
+    if spec.simulation.duration is not None:
+        return "simulation.duration"
+    return "sensors.dt" if "dt" in spec.sensors.model_fields_set else "trajectory.duration"
 
 
 def _motors(spec: Any, robot: Robot, uset: UncertaintySet) -> tuple[MotorParameters | None,

@@ -39,6 +39,7 @@ import numpy as np
 
 from .compare import column_names
 from .metrics import bound_metrics
+from .paths import safe_filename
 from .runlog import RunData, read_run
 
 DPI = 90
@@ -91,7 +92,7 @@ def plot_comparison(paths: Sequence[Path], out_dir: Path) -> list[Path]:
                     ("voltages", lambda: voltage_figure(motor_runs, motor_names))]
     for run, name, column in zip(runs, names, columns):
         if "perturbation/true" in run.series and len(run.series["perturbation/true"]):
-            figures.append((f"bounds-{_slug(column)}", lambda run=run, name=name: bound_figure(run, name)))
+            figures.append((f"bounds-{safe_filename(column)}", lambda run=run, name=name: bound_figure(run, name)))
     targets = unique_pngs(Path(out_dir), [stem for stem, _ in figures])
     return [_save(make(), path) for (_, make), path in zip(figures, targets)]
 
@@ -352,6 +353,3 @@ def _group_tick(rows: Sequence[dict[str, Any]], group: str) -> str:
     ok = sum(r.get("status") == "ok" for r in members)
     return group if ok == len(members) else f"{group} — {ok}/{len(members)} completed"
 
-
-def _slug(name: str) -> str:
-    return "".join(c if c.isalnum() or c in "-_." else "_" for c in name)

@@ -36,6 +36,10 @@ import numpy as np
 
 from . import __version__
 from .errors import RunWriteError, SpecError
+from .paths import check_input_file
+
+MAX_RUN_FILE_BYTES = 2**40
+"""Largest run file read (1 TiB: a guard against devices, not a limit on real runs)."""
 
 #: Rows per HDF5 chunk of a time series (writers should flush whole chunks).
 CHUNK_ROWS = 4096
@@ -306,8 +310,10 @@ def read_run(path: Path, series: bool | list[str] = False) -> RunData:
     Raises `FileNotFoundError` (exit code 2 in the CLI) for a file that is not
     a readable robctl run file: not HDF5, still being written (a live
     ``.partial``), without a root attribute of `REQUIRED_ATTRS`, or without a
-    requested series of `REQUIRED_SERIES` or with one of another length than ``/time``.
+    requested series of `REQUIRED_SERIES` or with one of another length than ``/time``;
+    `SpecError` for one that is no regular file (a FIFO would block the open forever).
     """
+    check_input_file(path, MAX_RUN_FILE_BYTES, "run file")
     busy = FileNotFoundError(f"{path}: still being written by a running robctl (its file is complete "
                              "when the run ends)")
     if _being_written(Path(path)):

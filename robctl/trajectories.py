@@ -34,17 +34,18 @@ from __future__ import annotations
 import csv
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Literal, Protocol, Union
+from typing import Annotated, Literal, Protocol
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
+from pydantic import BaseModel, Field, ValidationInfo, field_validator, model_validator
 from scipy.interpolate import BSpline, make_interp_spline
 
 from .errors import SpecError
+from .paths import check_input_file
+from .schema import PerJoint, SpecModel
 
 Positive = Annotated[float, Field(gt=0)]
-PerJoint = Union[float, list[float]]
-PositivePerJoint = Union[Positive, list[Positive]]
+PositivePerJoint = Positive | list[Positive]
 
 SPLINE_DEGREE = 5
 """Degree of the ``from_file`` and ``quintic`` (``spline``) splines: C4, dddq continuous."""
@@ -383,10 +384,8 @@ class Repeated:
 # Specs
 
 
-class _TrajectoryModel(BaseModel):
+class _TrajectoryModel(SpecModel):
     """Fields and settings shared by every trajectory spec."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     repeat: int = Field(1, ge=1, description="run the trajectory this many times back to back")
 
@@ -491,8 +490,7 @@ class ConstantSpec(_TrajectoryModel):
 
 
 TrajectorySpec = Annotated[
-    Union[SinusoidSpec, CriticallyDampedStepSpec, QuinticSpec, FourierSpec, FromFileSpec,
-          ConstantSpec],
+    SinusoidSpec | CriticallyDampedStepSpec | QuinticSpec | FourierSpec | FromFileSpec | ConstantSpec,
     Field(discriminator="kind")]
 """The ``trajectory:`` key of an experiment spec, chosen by ``kind``."""
 
@@ -584,7 +582,8 @@ def _file_error(path: Path, message: str, line: int | None = None) -> SpecError:
 
 
 def _read_rows(path: Path) -> list[list[str]]:
-    """Non-blank rows of the CSV at ``path``, header included."""
+    """Non-blank rows of the CSV at ``path`` (a regular file of at most 64 MiB), header included."""
+    check_input_file(path, 64 * 2**20, "trajectory file", key="trajectory.file")
     try:
         with path.open(newline="") as stream:
             return [row for row in csv.reader(stream) if row]
@@ -636,12 +635,10 @@ def read_trajectory_csv(path: Path, n: int) -> tuple[np.ndarray, np.ndarray]:
     if not rows or rows[0][0].strip() != "t":
         raise _file_error(path, "the first row must be a header starting with the column t", 1)
     if len(rows[0]) != n + 1:
-        raise _file_error(
-            path, f"header has {len(rows[0]) - 1} joint columns, the robot has {n} joints", 1)
+        raise _file_error(path, f"header has {len(rows[0]) - 1} joint columns, the robot has {n} joints", 1)
     samples = _parse_samples(rows[1:], n, path)
     if samples.shape[0] < SPLINE_DEGREE + 1:
-        raise _file_error(
-            path, f"need at least {SPLINE_DEGREE + 1} samples, got {samples.shape[0]}")
+        raise _file_error(path, f"need at least {SPLINE_DEGREE + 1} samples, got {samples.shape[0]}")
     bad = np.flatnonzero(np.diff(samples[:, 0]) <= 0.0)
     if bad.size:
         raise _file_error(path, "times must be strictly increasing", int(bad[0]) + 3)
