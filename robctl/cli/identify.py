@@ -12,8 +12,9 @@ from ..errors import SpecError
 from .common import EXIT_FAILED, EXIT_OK, err_console, handles_errors, out_console, print_json
 from .render import format_value
 
-DATA_ARG = typer.Argument(..., help="run files (.h5, uses /q_meas, /tau_meas) or CSV (t, q…, tau… columns)",
-                          exists=True, dir_okay=False, readable=True)
+DATA_ARG = typer.Argument(..., help="run files (.h5, uses /q_meas, /tau_meas), ROS 2 bag directories "
+                                    "(sensor_msgs/msg/JointState, sqlite3 or MCAP) or CSV (t, q…, tau… columns)",
+                          exists=True, readable=True)
 
 
 @handles_errors
@@ -27,7 +28,7 @@ def identify(
         norm: int = typer.Option(1, "--norm", help="1: summed width (LP); 2: summed squared width (QP)"),
         safety_factor: float = typer.Option(1.0, "--safety-factor", help="β ≥ 1: enlarge the fitted set"),
         validate: Optional[list[Path]] = typer.Option(
-            None, "--validate", exists=True, dir_okay=False, help="held-out data to check; repeatable"),
+            None, "--validate", exists=True, help="held-out data to check; repeatable"),
         out: Optional[Path] = typer.Option(None, "--out", dir_okay=False,
                                            help="write the set here (uncertainty YAML for `uncertainty: {from: …}`)"),
         force: bool = typer.Option(False, "--force", help="overwrite --out if it exists"),
@@ -40,6 +41,7 @@ def identify(
         test_end: int = typer.Option(4, "--test-end", help="rows of the test-end table (0: none)"),
         plot: Optional[Path] = typer.Option(None, "--plot", dir_okay=False,
                                             help="PNG of measured torque in the predicted band (seed 001 Fig. 6)"),
+        topic: str = typer.Option("/joint_states", "--topic", help="ROS 2 bags: the JointState topic"),
         json_: bool = typer.Option(False, "--json", help="print the report as JSON on stdout")) -> None:
     """Fit the tightest parameter and disturbance set that contains every measured torque.
 
@@ -51,10 +53,10 @@ def identify(
     options = _options(norm, safety_factor, cutoff, filter_, stride, test_end)
     rob = ident.resolve_data_robot(data, robot)
     if check is not None:
-        raise typer.Exit(_check(ident, check, data, rob, options, json_))
+        raise typer.Exit(_check(ident, check, data, rob, options, json_, topic))
     if out is not None and out.exists() and not force:
         raise SpecError(f"{out} exists (use --force to overwrite)", path="--out")
-    result = ident.identify_files(data, rob, ident.load_structure(structure, rob), options, validate)
+    result = ident.identify_files(data, rob, ident.load_structure(structure, rob), options, validate, topic=topic)
     if out is not None:
         ident.write_uncertainty_yaml(result.uset, rob, out)
         result.report["file"] = str(out)
@@ -89,11 +91,11 @@ def _options(norm: int, beta: float, cutoff: float, method: str, stride: int, te
         raise SpecError(first["msg"], path=option.get(str(first["loc"][-1]), str(first["loc"][-1]))) from None
 
 
-def _check(ident: Any, check: Path, data: list[Path], rob: Any, options: Any, json_: bool) -> int:
+def _check(ident: Any, check: Path, data: list[Path], rob: Any, options: Any, json_: bool, topic: str) -> int:
     from ..uncertainty import load_uncertainty_file
 
     uset = load_uncertainty_file(check, rob)
-    samples = ident.prepare_samples(data, rob, options.filter, options.stride)
+    samples = ident.prepare_samples(data, rob, options.filter, options.stride, topic)
     report = ident.check_conformance(uset, rob, samples)
     report["set"] = str(check)
     if json_:

@@ -22,6 +22,7 @@ from scipy import signal
 from ..errors import SpecError
 from ..robots import Robot, load_robot
 from ..runlog import read_run
+from .bags import DEFAULT_TOPIC, bag_sha256, is_bag, read_bag
 from .spec import DerivativeFilter
 
 MIN_SAMPLES = 20
@@ -98,8 +99,8 @@ def file_sha256(path: Path) -> str:
     return digest.hexdigest()
 
 
-def load_data(path: Path, robot: Robot) -> RawData:
-    """Read a robctl run file (``.h5``) or a CSV of t, q…, τ… columns.
+def load_data(path: Path, robot: Robot, topic: str = DEFAULT_TOPIC) -> RawData:
+    """Read a robctl run file (``.h5``), a ROS 2 bag directory or a CSV of t, q…, τ… columns.
 
     Run files give ``/time``, ``/q_meas`` and ``/tau_meas``. robctl's
     ``/tau_meas[k]`` is the torque applied over the previous interval
@@ -108,7 +109,8 @@ def load_data(path: Path, robot: Robot) -> RawData:
     ``(tau_meas[k] + tau_meas[k+1]) / 2``, for k = 1…N−2 (on a motor-driven
     robot ``/tau_meas`` is N K_T I sampled at t_k and is used as is). CSV rows are
     taken as synchronous: header ``t, <n position columns>, <n columns whose
-    names start with tau>``.
+    names start with tau>``. A ROS 2 bag gives the JointState messages on
+    ``topic`` (`robctl.identify.bags`), also taken as synchronous.
 
     Raises
     ------
@@ -119,6 +121,10 @@ def load_data(path: Path, robot: Robot) -> RawData:
     """
     path = Path(path)
     check_data_path(path)
+    if is_bag(path):
+        t, q, tau = read_bag(path, robot, topic)
+        _check_uniform(t, path)
+        return RawData(path, bag_sha256(path), t, q, tau)
     is_run = path.suffix.lower() in RUN_SUFFIXES
     t, q, tau = _read_run_file(path, robot) if is_run else _read_csv(path, robot)
     _check_uniform(t, path)
@@ -126,8 +132,10 @@ def load_data(path: Path, robot: Robot) -> RawData:
 
 
 def check_data_path(path: Path) -> None:
-    """Refuse a missing file and an unfinished run file (``.h5.partial``) with a clear message."""
-    if not path.is_file():
+    """Refuse a missing file, a directory that is not a bag and an unfinished run file (``.h5.partial``)."""
+    if path.is_dir() and not is_bag(path):
+        raise SpecError(f"{path}: a directory, but not a ROS 2 bag (no metadata.yaml)")
+    if not path.exists():
         raise SpecError(f"data file not found: {path}")
     if path.suffix.lower() == ".partial" and Path(path.stem).suffix.lower() in RUN_SUFFIXES:
         raise SpecError(f"{path}: an unfinished run file (.partial: its run is still being written, or was "
@@ -210,7 +218,8 @@ def _check_uniform(t: np.ndarray, path: Path) -> None:
     steps = np.diff(t)
     dt = float(np.median(steps))
     if dt <= 0 or np.max(np.abs(steps - dt)) > 1e-6 * dt + 1e-12:
-        raise SpecError(f"{path}: samples must be uniformly spaced in time (zero-phase filtering)")
+        raise SpecError(f"{path}: samples must be uniformly spaced in time (zero-phase filtering); largest "
+                        f"deviation from the median step {dt:g} s: {np.max(np.abs(steps - dt)):g} s")
 
 
 def _trim_count(filt: DerivativeFilter, dt: float) -> int:
@@ -274,13 +283,14 @@ def _savgol_window(filt: DerivativeFilter, dt: float, size: int) -> int:
     return window
 
 
-def prepare_samples(paths: list[Path], robot: Robot, filt: DerivativeFilter, stride: int = 1) -> Samples:
-    """Load, filter, differentiate and concatenate data files (in the given order)."""
+def prepare_samples(paths: list[Path], robot: Robot, filt: DerivativeFilter, stride: int = 1,
+                    topic: str = DEFAULT_TOPIC) -> Samples:
+    """Load, filter, differentiate and concatenate data files (in the given order; bags: ``topic``)."""
     if not paths:
         raise SpecError("no data files given")
     parts, files, seen = [], [], {}
     for index, path in enumerate(paths):
-        raw = load_data(path, robot)
+        raw = load_data(path, robot, topic)
         same = seen.get(Path(path).resolve()) or seen.get(raw.sha256)
         if same is not None:
             raise SpecError(f"{path}: the same data as {same} (a file given twice would count twice)")
@@ -312,7 +322,7 @@ def resolve_data_robot(paths: list[Path], ref: str | None) -> Robot:
             except SpecError:
                 raise SpecError(f"{first} was recorded on robot {name!r}, which is not found here; "
                                 "give --robot NAME|URDF", path="--robot") from None
-    raise SpecError("give the robot: --robot NAME|URDF (CSV data does not name it)", path="--robot")
+    raise SpecError("give the robot: --robot NAME|URDF (CSV data and bags do not name it)", path="--robot")
 
 
 def regressor_stack(robot: Robot, samples: Samples) -> np.ndarray:

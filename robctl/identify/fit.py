@@ -15,6 +15,7 @@ import numpy as np
 from ..errors import SpecError
 from ..robots import Robot
 from ..uncertainty import UncertaintySet
+from .bags import DEFAULT_TOPIC
 from .conformance import ConformanceSolution, build_problem, enforce_containment, solve_conformance
 from .data import Samples, prepare_samples, regressor_stack
 from .report import (
@@ -76,10 +77,11 @@ def identify(robot: Robot, train: Samples, structure: Structure, options: FitOpt
 
 
 def identify_files(paths: list[Path], robot: Robot, structure: Structure, options: FitOptions,
-                   validate: list[Path] | None = None, method: str = "generation") -> IdentificationResult:
-    """`identify` on data files (run files or CSV)."""
-    train = prepare_samples(paths, robot, options.filter, options.stride)
-    validation = prepare_samples(validate, robot, options.filter, options.stride) if validate else None
+                   validate: list[Path] | None = None, method: str = "generation",
+                   topic: str = DEFAULT_TOPIC) -> IdentificationResult:
+    """`identify` on data files (run files, CSV or ROS 2 bags, whose JointState messages are on ``topic``)."""
+    train = prepare_samples(paths, robot, options.filter, options.stride, topic)
+    validation = prepare_samples(validate, robot, options.filter, options.stride, topic) if validate else None
     if validation is not None:
         fitted = {row["sha256"]: row["file"] for row in train.files}
         for row in validation.files:

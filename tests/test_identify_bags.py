@@ -1,0 +1,84 @@
+"""ROS 2 bags (issue 12): identify from sensor_msgs/msg/JointState in sqlite3 and MCAP bags."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
+import test_identify_input
+from test_identify import PRIOR
+from test_identify_input import refused
+
+from robctl.identify import load_data
+from robctl.robots import load_robot
+
+TYPES = get_typestore(Stores.ROS2_HUMBLE)
+JointState = TYPES.types["sensor_msgs/msg/JointState"]
+Header, Time = TYPES.types["std_msgs/msg/Header"], TYPES.types["builtin_interfaces/msg/Time"]
+EPOCH_NS = 1_734_000_000_000_000_000  # a wall-clock stamp: must not cost precision
+run_file = test_identify_input.run_file  # the run-file fixture
+
+
+def write_bag(path: Path, t: np.ndarray, q: np.ndarray, tau: np.ndarray, names: list[str],
+              storage: StoragePlugin, topic: str = "/joint_states", order: list[int] | None = None) -> Path:
+    """A bag of JointState messages (joints in ``order``, plus an extra joint) stamped EPOCH_NS + t."""
+    order = order if order is not None else list(range(len(names)))
+    with Writer(path, version=9, storage_plugin=storage) as writer:
+        connection = writer.add_connection(topic, JointState.__msgtype__, typestore=TYPES)
+        for k in range(t.size):
+            ns = EPOCH_NS + int(round(t[k] * 1e9))
+            msg = JointState(header=Header(stamp=Time(sec=ns // 10**9, nanosec=ns % 10**9), frame_id=""),
+                             name=[names[i] for i in order] + ["gripper"],
+                             position=np.r_[q[k, order], 0.0], velocity=np.zeros(len(order) + 1),
+                             effort=np.r_[tau[k, order], 0.0])
+            writer.write(connection, ns, TYPES.serialize_cdr(msg, JointState.__msgtype__))
+    return path
+
+
+def bag_of_run(run_path: Path, folder: Path, storage: StoragePlugin, **kwargs) -> Path:
+    """The run file's measured data (its torque aligned to the stamps, `load_data`) as a bag."""
+    robot = load_robot("planar2")
+    raw = load_data(run_path, robot)
+    return write_bag(folder / f"bag-{storage.name.lower()}", raw.t, raw.q, raw.tau, robot.joint_names, storage,
+                     **kwargs)
+
+
+@pytest.mark.parametrize("storage", [StoragePlugin.SQLITE3, StoragePlugin.MCAP])
+def test_a_bag_gives_the_set_of_its_run_file(storage, run_file, cli, tmp_path):
+    bag = bag_of_run(run_file, tmp_path, storage, order=[1, 0])  # joints in another order than the URDF's
+    prior = tmp_path / "prior.yaml"
+    prior.write_text(yaml.safe_dump(PRIOR))
+    common = ("--structure", prior, "--json", "--test-end", "0")
+    from_run = json.loads(cli("identify", run_file, *common).stdout)
+    result = cli("identify", bag, "--robot", "planar2", *common)
+    assert result.exit_code == 0, result.stderr
+    from_bag = json.loads(result.stdout)
+    assert from_bag["samples"] == from_run["samples"]
+    assert from_bag["objective"] == pytest.approx(from_run["objective"], rel=0.01)
+    for a, b in zip(from_bag["generators"], from_run["generators"]):
+        assert a["lower"] == pytest.approx(b["lower"], rel=1e-3) and a["upper"] == pytest.approx(b["upper"], rel=1e-3)
+
+
+def test_a_missing_joint_is_refused(run_file, cli, tmp_path):
+    robot = load_robot("planar2")
+    raw = load_data(run_file, robot)
+    bag = write_bag(tmp_path / "bag", raw.t, raw.q, raw.tau, ["joint1", "elbow"], StoragePlugin.SQLITE3)
+    message = refused(cli, bag, "--robot", "planar2")
+    assert "no joint joint2" in message
+
+
+def test_another_topic_and_irregular_stamps_are_refused(run_file, cli, tmp_path):
+    robot = load_robot("planar2")
+    raw = load_data(run_file, robot)
+    bag = write_bag(tmp_path / "bag", raw.t, raw.q, raw.tau, robot.joint_names, StoragePlugin.MCAP, topic="/js")
+    assert "no sensor_msgs/msg/JointState on topic /joint_states" in refused(cli, bag, "--robot", "planar2")
+    t = raw.t.copy()
+    t[100:] += 0.001  # one late message
+    jittery = write_bag(tmp_path / "jittery", t, raw.q, raw.tau, robot.joint_names, StoragePlugin.SQLITE3)
+    assert "uniformly spaced" in refused(cli, jittery, "--robot", "planar2")
+    assert "not a ROS 2 bag" in refused(cli, tmp_path, "--robot", "planar2")
