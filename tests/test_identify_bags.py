@@ -7,10 +7,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import test_identify_input
 import yaml
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
-import test_identify_input
 from test_identify import PRIOR
 from test_identify_input import refused
 
