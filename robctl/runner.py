@@ -102,8 +102,11 @@ def run_loaded(loaded: LoadedSpec, out_dir: Path | None = None, out_paths: list[
                progress: Progress | None = None, plant_theta: np.ndarray | None = None) -> list[RunResult]:
     """Run every controller of a loaded spec; one run file each.
 
-    A spec's ``identification:`` step is not run here: `robctl.pipeline.run_spec` runs it first.
+    A spec's ``identification:`` step is not run here: `robctl.pipeline.run_spec` runs it first,
+    and a spec that has one is refused rather than run with its prior set.
     """
+    if loaded.spec.identification is not None:
+        raise ValueError("run_loaded does not run a spec's identification step; use robctl.pipeline.run_spec")
     return run_experiment(build_experiment(loaded, plant_theta), out_dir, out_paths, progress)
 
 
