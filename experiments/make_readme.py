@@ -42,7 +42,7 @@ def markdown_table(summaries: list[dict], names: list[str], units: list[dict[str
              "|---|---|" + "---:|" * len(names),
              "| status | | " + " | ".join(str(s.get("status")) for s in summaries) + " |"]
     for key in keys:
-        label, unit = row_label_unit(key, units)
+        label, unit = row_label_unit(key, units, summaries)
         cells = [format_value(s[key]) if key in s else "" for s in summaries]
         lines.append(f"| {_cell(label)} | {_cell(unit)} | " + " | ".join(cells) + " |")
     return "\n".join(lines)

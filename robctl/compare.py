@@ -21,7 +21,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from .errors import RobctlError, RunWriteError, SpecError
-from .metrics import METRIC_INFO
+from .metrics import METRIC_INFO, metric_unit
 from .runlog import RunData, read_run
 from .spec import LoadedSpec, spec_from_data
 from .specio import did_you_mean
@@ -29,7 +29,7 @@ from .specio import did_you_mean
 IDENTITY_ATTRS = {"plant_sha256": "plants", "reference_sha256": "trajectories"}
 """Root attributes that must agree for a fair comparison, and what they identify."""
 
-NOT_METRICS = {"status", "controller", "plant_in_set", "bound_method"}
+NOT_METRICS = {"status", "controller", "plant_in_set", "bound_method", "ultimate_unit"}
 """Summary entries that are descriptions, not metrics."""
 
 
@@ -160,7 +160,7 @@ def build_comparison(summaries: Sequence[dict[str, Any]], names: Sequence[str],
         info = METRIC_INFO.get(key)
         values = [plain_value(s.get(key)) for s in summaries]
         best = best_index(values, info.lower_is_better) if info else None
-        rows.append(MetricRow(key, info.label if info else key, info.unit if info else "", values, best))
+        rows.append(MetricRow(key, info.label if info else key, metric_unit(key, summaries), values, best))
     statuses = [str(s.get("status", "?")) for s in summaries]
     return Comparison(list(names), list(files) or [""] * len(names), statuses, rows)
 
@@ -231,14 +231,36 @@ def _refuse_repeats(paths: Sequence[Path]) -> None:
 
 
 def with_controllers(loaded: LoadedSpec, kinds: Sequence[str]) -> LoadedSpec:
-    """The spec with its controllers replaced by ``kinds`` (default parameters each)."""
+    """The spec with its controllers replaced by ``kinds``.
+
+    A kind the spec already lists (under ``controller:`` or ``controllers:``)
+    keeps the spec's first entry of that kind, with its parameters; any other
+    kind runs with default parameters.
+    """
     data = copy.deepcopy(loaded.data)
-    data.pop("controller", None)
-    data["controllers"] = [{"kind": kind} for kind in kinds]
+    entries = [data.pop("controller", None)] + list(data.pop("controllers", None) or [])
+    by_kind: dict[str, Any] = {}
+    for entry in entries:
+        if isinstance(entry, dict) and isinstance(entry.get("kind"), str):
+            by_kind.setdefault(entry["kind"], entry)
+    data["controllers"] = [copy.deepcopy(by_kind.get(kind, {"kind": kind})) for kind in kinds]
     marks = dict(loaded.marks or {})
     for key in [k for k in marks if k and k[0] in ("controller", "controllers")]:
         del marks[key]
     return spec_from_data(data, marks, loaded.filename, loaded.base_dir, None, loaded.path, loaded.limits)
+
+
+def check_metric_names(metrics: Sequence[str] | None) -> None:
+    """`SpecError` for a ``--metric`` name that no run can have, before anything runs.
+
+    Names are checked against `METRIC_INFO`; controller constants
+    (``const.<name>``) depend on the controller and are checked against the
+    runs' summaries by `build_comparison`.
+    """
+    known = list(METRIC_INFO)
+    for name in metrics or ():
+        if name not in METRIC_INFO and not name.startswith("const."):
+            raise SpecError(f"unknown metric '{name}'" + did_you_mean(name, known), path="--metric")
 
 
 def compare_spec(loaded: LoadedSpec, out_dir: Path, kinds: Sequence[str] = (),
@@ -253,7 +275,8 @@ def compare_spec(loaded: LoadedSpec, out_dir: Path, kinds: Sequence[str] = (),
     out_dir : Path
         Where the run files go.
     kinds : sequence of str, optional
-        Controller kinds to run with default parameters instead.
+        Controller kinds to run instead (`with_controllers`: the spec's entry
+        of a kind when it has one, default parameters otherwise).
     metrics : sequence of str, optional
         Metrics to tabulate.
     progress : callable, optional
@@ -265,6 +288,7 @@ def compare_spec(loaded: LoadedSpec, out_dir: Path, kinds: Sequence[str] = (),
     """
     from .pipeline import run_spec
 
+    check_metric_names(metrics)
     if kinds:
         loaded = with_controllers(loaded, kinds)
     if len(loaded.spec.controller_list) < 2:

@@ -11,22 +11,30 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
 
 @dataclass(frozen=True)
 class MetricInfo:
-    """How a metric is shown: label, unit, and whether lower is better."""
+    """How a metric is shown: label, unit, and whether lower is better.
+
+    ``unit_key`` names the summary entry that holds the unit when it depends
+    on the run (the ultimate bound's signal); ``unit`` is then empty.
+    """
 
     label: str
     unit: str
     lower_is_better: bool = True
+    unit_key: str = ""
 
 
 METRIC_INFO: dict[str, MetricInfo] = {
     "rms_error_rad": MetricInfo("RMS ‖e‖", "rad"),
+    "rms_error_per_joint_rad": MetricInfo("RMS |e_i| per joint", "rad"),
     "max_error_rad": MetricInfo("max ‖e‖", "rad"),
+    "max_abs_error_per_joint_rad": MetricInfo("max |e_i| per joint", "rad"),
     "rms_error_settled_rad": MetricInfo("RMS ‖e‖ after settling", "rad"),
     "max_error_settled_rad": MetricInfo("max ‖e‖ after settling", "rad"),
     "final_error_rad": MetricInfo("final ‖e‖", "rad"),
@@ -49,8 +57,8 @@ METRIC_INFO: dict[str, MetricInfo] = {
     "max_voltage_V": MetricInfo("max |armature voltage| per joint", "V"),
     "voltage_chattering_V_per_s": MetricInfo("voltage command total variation per second", "V/s"),
     "ultimate_signal": MetricInfo("signal with an ultimate bound", ""),
-    "ultimate_bound": MetricInfo("its ultimate bound (theory)", "its unit"),
-    "ultimate_observed": MetricInfo("its max after settling", "its unit"),
+    "ultimate_bound": MetricInfo("its ultimate bound (theory)", "", unit_key="ultimate_unit"),
+    "ultimate_observed": MetricInfo("its max after settling", "", unit_key="ultimate_unit"),
     "ultimate_within_bound": MetricInfo("observed ≤ theoretical ultimate bound", "", lower_is_better=False),
     "bound_soundness": MetricInfo("samples with true perturbation in bound", "fraction", lower_is_better=False),
     "bound_conservatism": MetricInfo("bound width / (2|true|), median", "×"),
@@ -62,10 +70,49 @@ METRIC_INFO: dict[str, MetricInfo] = {
 }
 
 
+def metric_unit(key: str, summaries: Sequence[Mapping[str, Any]] = ()) -> str:
+    """The unit of metric ``key`` (`METRIC_INFO`); a run-dependent unit is read from the summaries.
+
+    Distinct run-dependent units (two controllers bounding different signals)
+    are joined with " / ".
+    """
+    info = METRIC_INFO.get(key)
+    if info is None:
+        return ""
+    if not info.unit_key:
+        return info.unit
+    return " / ".join(dict.fromkeys(str(s[info.unit_key]) for s in summaries if s.get(info.unit_key)))
+
+
+def format_value(value: Any) -> str:
+    """Compact, unit-free text of a metric value (scalars and per-joint arrays); None is "—"."""
+    if value is None:
+        return "—"
+    if isinstance(value, (list, tuple, np.ndarray)):
+        arr = np.asarray(value, dtype=float).ravel()
+        return "[" + ", ".join(format_value(float(v)) for v in arr) + "]"
+    if isinstance(value, (bool, np.bool_)):
+        return "yes" if value else "no"
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    if isinstance(value, (float, np.floating)):
+        v = float(value)
+        if math.isnan(v):
+            return "—"
+        if v == 0:
+            return "0"
+        return f"{v:.4g}" if 1e-3 <= abs(v) < 1e5 else f"{v:.3e}"
+    return str(value)
+
+
 def tracking_metrics(time: np.ndarray, e: np.ndarray, settle_time: float,
                      epsilon: float) -> dict[str, float]:
     """Error metrics from time (N,) s and tracking error e (N, n) rad.
 
+    The norms ‖e‖ (``rms_error_rad``, ``max_error_rad``…) sit beside the
+    per-joint figures ``rms_error_per_joint_rad`` and
+    ``max_abs_error_per_joint_rad`` ((n,): RMS and max over time of |e_i|,
+    the figure seed 003 §5 reports as "the maximum error … for the three joints").
     ``time_to_epsilon_s`` is the first time after which ‖e‖ stays below
     ``epsilon`` (rad) until the end (NaN if it never does). The "settled"
     metrics, over ``time >= settle_time`` s, are NaN if no sample is there.
@@ -84,7 +131,9 @@ def tracking_metrics(time: np.ndarray, e: np.ndarray, settle_time: float,
     reached = settled.size > 0
     return {
         "rms_error_rad": _rms(norm),
+        "rms_error_per_joint_rad": _rms_per_joint(e),
         "max_error_rad": float(norm.max()),
+        "max_abs_error_per_joint_rad": np.abs(e).max(axis=0),
         "rms_error_settled_rad": _rms(settled) if reached else math.nan,
         "max_error_settled_rad": float(settled.max()) if reached else math.nan,
         "final_error_rad": float(norm[-1]),
@@ -164,22 +213,22 @@ def bound_metrics(true: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> dic
 
 
 def ultimate_metrics(name: str, time: np.ndarray, signal: np.ndarray, settle_time: float,
-                     bound: float) -> dict[str, object]:
+                     bound: float, unit: str = "") -> dict[str, object]:
     """A theoretical ultimate bound next to the observed one.
 
-    ``signal`` (N,) is the logged scalar ``name`` the theory bounds ultimately (e.g.
-    ‖r‖ of seed 001 §III-B); the observed value is its maximum over
-    ``time >= settle_time`` s (NaN, and so is the verdict, if the run ended before).
+    ``signal`` (N,) is the logged scalar ``name`` (unit ``unit``) the theory
+    bounds ultimately (e.g. ‖r‖ of seed 001 §III-B); the observed value is its
+    maximum over ``time >= settle_time`` s (NaN, and so is the verdict, if the
+    run ended before).
     """
     if len(time) == 0:
         return {}
     settled = _after(time, signal, settle_time)
+    head = {"ultimate_signal": name, "ultimate_unit": unit, "ultimate_bound": float(bound)}
     if settled.size == 0:
-        return {"ultimate_signal": name, "ultimate_bound": float(bound), "ultimate_observed": math.nan,
-                "ultimate_within_bound": math.nan}
+        return {**head, "ultimate_observed": math.nan, "ultimate_within_bound": math.nan}
     observed = float(np.max(settled))
-    return {"ultimate_signal": name, "ultimate_bound": float(bound), "ultimate_observed": observed,
-            "ultimate_within_bound": bool(observed <= bound)}
+    return {**head, "ultimate_observed": observed, "ultimate_within_bound": bool(observed <= bound)}
 
 
 def _rms(x: np.ndarray) -> float:

@@ -270,7 +270,10 @@ def campaign_figure(rows: Sequence[dict[str, Any]], metrics: Sequence[tuple[str,
         for y, d in zip(positions, data):
             ax.plot(d, y + rng.uniform(-0.15, 0.15, d.size), ".", ms=4, alpha=0.7)
         if _spans_decades(data):
+            from matplotlib.ticker import NullFormatter
+
             ax.set_xscale("log")
+            ax.xaxis.set_minor_formatter(NullFormatter())  # labelled minor ticks overlap on a short span
         ax.set_xlabel(f"{label} [{unit}]", fontsize=8)
         ax.set_title(f"{label} over plants", fontsize=9)
         ax.grid(axis="x", alpha=0.3)
@@ -284,7 +287,7 @@ def campaign_figure(rows: Sequence[dict[str, Any]], metrics: Sequence[tuple[str,
 
 # -- helpers --------------------------------------------------------------------
 
-def _figure(nrows: int, height: float, ncols: int = 1, width: float = 7.5,
+def _figure(nrows: int, height: float, ncols: int = 1, width: float = 9.0,
             sharey: bool = False) -> tuple[Any, list[Any]]:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -301,12 +304,15 @@ def _label_joint_axes(axes: Sequence[Any], run: RunData, n: int, symbol: str, un
                       framealpha: float | None = None) -> None:
     """Y labels "<symbol> <joint> [<unit>]" on the last n axes; title and legend on the first; time below.
 
+    The legend sits beside the first axes (outside them), so it never covers data.
+
     ``framealpha`` is the legend's (None: matplotlib's default).
     """
     for ax, joint in zip(axes[-n:], _joint_names(run, n)):
         ax.set_ylabel(f"{symbol} {joint} [{unit}]", fontsize=8)
     axes[0].set_title(_title(run, title), fontsize=9)
-    axes[0].legend(fontsize=7, loc="upper right", framealpha=framealpha)
+    axes[0].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0,
+                   framealpha=framealpha)  # beside the axes, never over the data
     axes[-1].set_xlabel("time [s]", fontsize=8)
 
 

@@ -43,7 +43,7 @@ def plot_torque_intervals(time: np.ndarray, tau: np.ndarray, lower: np.ndarray, 
     step = max(1, time.size // MAX_POINTS)
     t, tm, lo, hi = time[::step], tau[::step], lower[::step], upper[::step]
     tol = 1e-9 * max(1.0, float(np.max(np.abs(tau[np.isfinite(tau)]), initial=0.0)))
-    fig = Figure(figsize=(7.5, 0.8 + 1.7 * n), dpi=DPI, layout="constrained")
+    fig = Figure(figsize=(9.0, 0.8 + 1.7 * n), dpi=DPI, layout="constrained")
     FigureCanvasAgg(fig)
     axes = fig.subplots(n, 1, sharex=True, squeeze=False)[:, 0]
     for i, ax in enumerate(axes):
@@ -53,10 +53,10 @@ def plot_torque_intervals(time: np.ndarray, tau: np.ndarray, lower: np.ndarray, 
         out = ~(np.maximum(lo[:, i] - tm[:, i], tm[:, i] - hi[:, i]) <= tol)  # NaN is outside, as in containment
         if out.any():
             ax.plot(t[out], tm[out, i], "o", color="tab:red", markersize=3, label="outside")
-        ax.set_ylabel(f"{joint_names[i]}\nN·m", fontsize=8)
-        ax.tick_params(labelsize=8)
-    axes[0].legend(loc="upper right", fontsize=7, ncol=3)
-    axes[-1].set_xlabel("time, s")
+        ax.set_ylabel(f"τ {joint_names[i]} [N·m]", fontsize=8)  # the labels of robctl.plots
+        ax.tick_params(labelsize=7)
+    axes[0].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)  # beside the data
+    axes[-1].set_xlabel("time [s]", fontsize=8)
     if title:
         fig.suptitle(title, fontsize=9)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -44,6 +44,9 @@ MAX_URDF_BYTES = 32 * 2**20
 """Largest URDF read (a bundled one is a few kB; meshes are separate files)."""
 BODY_PARAM_NAMES = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
 JOINT_PARAM_NAMES = ("armature", "viscous", "coulomb")
+THETA_UNITS = ("per parameter (names in /plant param_names): kg (m), kg*m (mx, my, mz), kg*m^2 (inertias, "
+               "armature), N*m*s/rad (viscous), N*m (coulomb)")
+"""The ``units`` text of a logged parameter vector θ (mixed units, in `Robot.param_names` order)."""
 
 
 class JointSidecar(SpecModel):

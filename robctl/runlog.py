@@ -3,7 +3,8 @@
 Layout: root attributes (``robctl_version``, ``spec_yaml``, ``spec_sha256``,
 ``seed``, ``created``, ``complete``, ``status``, ``wall_time_s``...), time
 series ``/time`` (N,), ``/q`` (N, n)…, ``/controller/<signal>``,
-``/perturbation/{true,lower,upper}``, each with a ``unit`` attribute, and
+``/perturbation/{true,lower,upper}``, each with a ``units`` attribute (the
+CF name; older files have ``unit``, still read), and
 attribute-only groups ``/plant``, ``/nominal``, ``/uncertainty``,
 ``/summary``.
 
@@ -27,7 +28,7 @@ import contextlib
 import errno
 import fcntl
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -47,10 +48,11 @@ CHUNK_ROWS = 4096
 
 @dataclass(frozen=True)
 class Series:
-    """A logged time series: per-sample shape and unit."""
+    """A logged time series: per-sample shape, unit, and dtype (``"f8"``, or ``"bool"`` for flags)."""
 
     shape: tuple[int, ...]
     unit: str
+    dtype: str = "f8"
 
 
 def unique_path(path: Path, reserved: Path | None = None) -> Path:
@@ -92,7 +94,7 @@ class RunWriter:
                  attrs: dict[str, Any], groups: dict[str, dict[str, Any]]) -> None:
         self.path = unique_path(_output_dir(path))
         self.partial = self.path.with_name(self.path.name + ".partial")
-        self.buffers = {name: np.zeros((n_samples, *s.shape)) for name, s in series.items()}
+        self.buffers = {name: np.zeros((n_samples, *s.shape), dtype=s.dtype) for name, s in series.items()}
         self.flushed = 0
         self.io = _GuardedFile.create(self.partial)
         self.file = h5py.File(self.io, "w")
@@ -103,9 +105,9 @@ class RunWriter:
         for name, s in series.items():
             chunk_rows = max(1, min(n_samples, CHUNK_ROWS))
             ds = self.file.create_dataset(name, shape=(0, *s.shape), maxshape=(None, *s.shape),
-                                          dtype="f8", chunks=(chunk_rows, *s.shape),
+                                          dtype=s.dtype, chunks=(chunk_rows, *s.shape),
                                           compression="gzip", compression_opts=4, shuffle=True)
-            ds.attrs["unit"] = s.unit
+            ds.attrs["units"] = s.unit
         self.file.flush()
         self._check("create")
 
@@ -291,12 +293,13 @@ def _attr(value: Any) -> Any:
 
 @dataclass
 class RunData:
-    """A run file read back: root attributes, groups' attributes, series (on request)."""
+    """A run file read back: root attributes, groups' attributes, series (on request), every series' unit."""
 
     path: Path
     attrs: dict[str, Any]
     groups: dict[str, dict[str, Any]]
     series: dict[str, np.ndarray]
+    units: dict[str, str] = field(default_factory=dict)
 
     @property
     def summary(self) -> dict[str, Any]:
@@ -334,16 +337,19 @@ def read_run(path: Path, series: bool | list[str] = False) -> RunData:
         attrs = {k: _py(v) for k, v in f.attrs.items()}
         groups: dict[str, dict[str, Any]] = {}
         data: dict[str, np.ndarray] = {}
+        units: dict[str, str] = {}
 
         def visit(name: str, obj: Any) -> None:
             if isinstance(obj, h5py.Group) and len(obj.attrs):
                 groups[name] = {k: _py(v) for k, v in obj.attrs.items()}
-            elif isinstance(obj, h5py.Dataset) and (series is True or (series and name in series)):
-                data[name] = obj[()]
+            elif isinstance(obj, h5py.Dataset):
+                units[name] = str(_py(obj.attrs.get("units", obj.attrs.get("unit", ""))))  # "unit": older files
+                if series is True or (series and name in series):
+                    data[name] = obj[()]
 
         f.visititems(visit)
     _check_series(Path(path), data, series)
-    return RunData(Path(path), attrs, groups, data)
+    return RunData(Path(path), attrs, groups, data, units)
 
 
 #: Root attributes every run file has from its first flush (readers rely on them).

@@ -79,7 +79,7 @@ def series_layout(exp: Experiment, controller: Controller) -> dict[str, Series]:
         "time": Series((), "s"),
         "q": Series(js, "rad"), "dq": Series(js, "rad/s"),
         "q_des": Series(js, "rad"), "dq_des": Series(js, "rad/s"), "ddq_des": Series(js, "rad/s^2"),
-        "tau": Series(js, "N*m"), "tau_command": Series(js, "N*m"), "saturated": Series(js, "bool"),
+        "tau": Series(js, "N*m"), "tau_command": Series(js, "N*m"), "saturated": Series(js, "1", "bool"),
         "disturbance": Series(js, "N*m"),
         "q_meas": Series(js, "rad"), "dq_meas": Series(js, "rad/s"), "tau_meas": Series(js, "N*m"),
         "controller/step_time_s": Series((), "s"),
@@ -217,7 +217,8 @@ def compute_summary(exp: Experiment, controller: Controller, buffers: dict[str, 
     ultimate = getattr(controller, "ultimate_signal", None)
     if ultimate and rows:
         summary.update(ultimate_metrics(ultimate, time, buffers[f"controller/{ultimate}"][:rows],
-                                        sim_spec.settle_time, controller.ultimate_bound))
+                                        sim_spec.settle_time, controller.ultimate_bound,
+                                        getattr(controller, "signal_units", {}).get(ultimate, "")))
     box = controller.state_box()
     if box is not None and rows:  # the offline constants hold only inside their state box
         ddq = buffers["ddq_des"][:rows] if controller.state_box_covers_ddq else None

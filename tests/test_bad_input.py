@@ -238,5 +238,8 @@ def test_list_with_a_bad_word(cli):
 
 def test_show_repeats_the_run_summary_in_the_same_order(files, cli):
     shown = cli("show", files["run"]).stdout
-    rows = [line.split("│")[1].strip() for line in shown.splitlines() if line.startswith("│")]
-    assert rows[:4] == ["status", "RMS ‖e‖", "max ‖e‖", "RMS ‖e‖ after settling"], rows
+    lines = shown.splitlines()
+    start = next(i for i, line in enumerate(lines) if line.strip().startswith("status"))
+    rows = [re.split(r"\s{2,}", line.strip())[0] for line in lines[start:start + 6]]
+    assert rows == ["status", "RMS ‖e‖", "RMS |e_i| per joint", "max ‖e‖", "max |e_i| per joint",
+                    "RMS ‖e‖ after settling"], rows

@@ -27,7 +27,7 @@ def test_run_writes_layout_and_show_repeats_summary(cli, write_spec, tmp_path):
         n = f["time"].shape[0]
         assert n == 500
         for name in ("q", "dq", "q_des", "dq_des", "ddq_des", "tau", "q_meas", "dq_meas", "tau_meas"):
-            assert f[name].shape == (n, 2) and "unit" in f[name].attrs, name
+            assert f[name].shape == (n, 2) and "units" in f[name].attrs, name
         assert f["controller/step_time_s"].shape == (n,)
         assert f["plant"].attrs["theta"].shape == (26,)
         assert "gravity" in f["plant"].attrs and "theta" in f["nominal"].attrs

@@ -15,6 +15,7 @@ from typing import Any, Callable, TypeVar
 
 import typer
 from rich.console import Console
+from typer.core import TyperCommand, TyperGroup
 
 from ..errors import RobctlError, RunWriteError, SpecError
 from ..limits import DEFAULT_MAX_MEMORY, DEFAULT_MAX_STEPS, RunLimits, parse_count, parse_size
@@ -26,6 +27,28 @@ err_console = Console(stderr=True, highlight=False, soft_wrap=True)
 out_console = Console(highlight=False)
 
 F = TypeVar("F", bound=Callable[..., Any])
+
+
+def _flags_without_metavar(params: list[Any]) -> list[Any]:
+    """Boolean flags (``--json``, ``--help``) shown as flags in help, not as ``--json <bool>``."""
+    for param in params:
+        if getattr(param, "is_flag", False) and param.metavar is None:
+            param.metavar = ""
+    return params
+
+
+class FlagCommand(TyperCommand):
+    """A typer command whose help shows boolean flags without a ``<bool>`` value."""
+
+    def get_params(self, ctx: Any) -> list[Any]:
+        return _flags_without_metavar(super().get_params(ctx))
+
+
+class FlagGroup(TyperGroup):
+    """The top-level group, with flags shown as for `FlagCommand`."""
+
+    def get_params(self, ctx: Any) -> list[Any]:
+        return _flags_without_metavar(super().get_params(ctx))
 
 
 def handles_errors(func: F) -> F:

@@ -3,15 +3,14 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Optional
+from typing import TYPE_CHECKING, Optional
 
 import typer
+from rich import box
 from rich.table import Table
 
-from ..compare import Comparison, compare_runs, compare_spec
 from ..errors import SpecError
 from ..paths import check_output_dir
-from ..spec import load_spec
 from .common import (
     EXIT_FAILED,
     EXIT_OK,
@@ -23,7 +22,10 @@ from .common import (
     print_json,
     run_limits,
 )
-from .render import format_value
+from .render import format_compact
+
+if TYPE_CHECKING:
+    from ..compare import Comparison
 
 SPEC_SUFFIXES = (".yaml", ".yml")
 
@@ -32,10 +34,13 @@ SPEC_SUFFIXES = (".yaml", ".yml")
 def compare(inputs: list[Path] = typer.Argument(..., help="two or more run files (.h5), or one spec (.yaml)",
                                                 exists=True, dir_okay=False, readable=True),
             controller: Optional[list[str]] = typer.Option(
-                None, "--controller", help="with a spec: run this controller kind (default parameters); repeatable"),
+                None, "--controller", help="with a spec: run this controller kind (the spec's entry of that kind "
+                                           "if it has one, else default parameters); repeatable"),
             metric: Optional[list[str]] = typer.Option(None, "--metric", help="show only this metric; repeatable"),
             plot: Optional[Path] = typer.Option(None, "--plot", file_okay=False,
                                                  help="write comparison plots (PNG) to this directory"),
+            report: Optional[Path] = typer.Option(None, "--report", dir_okay=False,
+                                                  help="write a self-contained HTML report of the comparison"),
             json_: bool = typer.Option(False, "--json", help="print the comparison as JSON on stdout"),
             allow_different: bool = typer.Option(
                 False, "--allow-different", help="compare runs even if their plant or trajectory differ"),
@@ -50,11 +55,20 @@ def compare(inputs: list[Path] = typer.Argument(..., help="two or more run files
     With run files, they must share plant and trajectory (unless --allow-different).
     With a spec, each controller runs on the identical plant, trajectory,
     disturbance and noise realisation, then the runs are compared.
+    Every option is checked before anything runs.
     """
+    from ..compare import check_metric_names, compare_runs, compare_spec
+    from ..report import check_report_target
+
+    check_metric_names(metric)
+    if report is not None:
+        check_report_target(report, "--report")
     specs = [p for p in inputs if p.suffix.lower() in SPEC_SUFFIXES]
     if specs:
         if len(inputs) != 1:
             raise SpecError("give either run files or a single spec, not both", path="INPUTS")
+        from ..spec import load_spec
+
         loaded = load_spec(specs[0], set_ or [], run_limits(max_memory, max_steps))
         check_output_dir(out)
         comparison, runs = compare_spec(loaded, out, controller or [], metric)
@@ -71,6 +85,11 @@ def compare(inputs: list[Path] = typer.Argument(..., help="two or more run files
 
         for path in plot_comparison([r.path for r in runs], plot):
             err_console.print(f"wrote {path}")
+    if report is not None:
+        from ..report import write_report
+
+        write_report([r.path for r in runs], report, comparison=comparison)
+        err_console.print(f"wrote {report}")
     if json_:
         print_json(comparison.to_dict())
     else:
@@ -93,7 +112,7 @@ def best_cell(text: str, is_best: bool, mark: str) -> str:
 def comparison_table(comparison: Comparison) -> Table:
     """Rich table: one row per metric, one column per run, best value in bold green (``*`` without colour)."""
     mark, legend = best_marking()
-    table = Table(title=f"comparison ({legend}, per row)", title_justify="left")
+    table = Table(title=f"comparison ({legend}, per row)", title_justify="left", box=box.SIMPLE_HEAD, pad_edge=False)
     table.add_column("metric")
     table.add_column("unit", style="dim")
     for name in comparison.names:
@@ -103,7 +122,7 @@ def comparison_table(comparison: Comparison) -> Table:
     for row in comparison.rows:
         cells = []
         for i, value in enumerate(row.values):
-            text = "—" if value is None else format_value(value)
+            text = format_compact(value)  # None: "—"
             cells.append(best_cell(text, i == row.best, mark))
         table.add_row(row.label, row.unit, *cells)
     return table

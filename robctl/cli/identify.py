@@ -125,6 +125,34 @@ def _interval(lo: float | None, hi: float | None) -> str:
     return f"[{low}, {high}]"
 
 
+def print_identification_step(report: dict[str, Any], train_files: list[Path], validation_files: list[Path],
+                               set_file: Path) -> None:
+    """The fit report of a spec's ``identification:`` step (``robctl run``), on stdout.
+
+    The files collected, the identified intervals against their priors, the
+    containment on training and validation data, the test-end table and
+    where the set was written. Takes plain values (an
+    `robctl.identify.IdentifiedStep`'s fields), so any caller that has them can print it.
+    """
+    files = Table(title="identification: data collected", title_justify="left")
+    files.add_column("role")
+    files.add_column("run file", overflow="fold")
+    for role, paths in (("training", train_files), ("validation", validation_files)):
+        for path in paths:
+            files.add_row(role, str(path))
+    out_console.print(files)
+    _print_report(report)
+    if not report.get("test_end"):
+        out_console.print("test-end table: not computed (set identification.fit.test_end_levels, e.g. 4)")
+    train, valid = report["training"], report.get("validation")
+    out_console.print(f"containment of the identified set: training {train['contained_fraction']:.4%} of "
+                      f"{train['samples']} samples" + (f", validation {valid['contained_fraction']:.4%} of "
+                                                       f"{valid['samples']}" if valid else ", no validation data"))
+    out_console.print(f"identified set written to {set_file} (the controllers below run with it)")
+    for line in report.get("warnings", []):
+        err_console.print(f"[yellow]warning:[/] {line}")
+
+
 def _print_report(report: dict[str, Any]) -> None:
     solver = report["solver"]
     out_console.print(

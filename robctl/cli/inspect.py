@@ -10,7 +10,6 @@ import typer
 from rich.markup import escape as _escape
 from rich.table import Table
 
-from ..runlog import read_run
 from .common import EXIT_FAILED, err_console, handles_errors, out_console, print_json
 from .render import summary_table
 
@@ -21,6 +20,10 @@ class What(str, Enum):
     trajectories = "trajectories"
 
 
+SINGULAR = {What.controllers: "controller", What.robots: "robot", What.trajectories: "trajectory"}
+"""Column header of each listing."""
+
+
 @handles_errors
 def show(run_file: Path = typer.Argument(..., help="run file (.h5)", exists=True, dir_okay=False),
          json_: bool = typer.Option(False, "--json", help="print the summary as JSON on stdout")) -> None:
@@ -29,6 +32,8 @@ def show(run_file: Path = typer.Argument(..., help="run file (.h5)", exists=True
     A live ``.partial`` (a run still writing it) is refused with exit 2; one
     left by a killed run has no summary (exit 1).
     """
+    from ..runlog import read_run
+
     data = read_run(run_file)
     if "summary" not in data.groups:
         status = data.attrs.get("status", "?")
@@ -62,7 +67,7 @@ def list_available(what: What = typer.Argument(..., help="controllers | robots |
     else:
         from ..trajectories import available_trajectories as items
     table = Table(show_header=True)
-    table.add_column(what.value[:-1])
+    table.add_column(SINGULAR[what])
     table.add_column("description")
     for name, desc in items().items():
         table.add_row(name, desc)

@@ -1,14 +1,22 @@
-"""Thin main: one typer app, each command in its own module."""
+"""Thin main: one typer app, each command in its own module.
+
+The command modules import only light modules at the top (typer, rich,
+robctl's errors/metrics); numerics (pinocchio, scipy, h5py, matplotlib,
+dask, highspy) are imported inside the commands, so ``--help`` is fast.
+"""
 
 from __future__ import annotations
 
 import typer
 
+from .. import __version__
 from . import compare as compare_cmd
 from . import identify as identify_cmd
 from . import inspect as inspect_cmds
 from . import plot as plot_cmd
+from . import report as report_cmd
 from . import run as run_cmd
+from .common import FlagCommand, FlagGroup
 
 app = typer.Typer(
     name="robctl",
@@ -16,14 +24,26 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    cls=FlagGroup,
 )
-app.command("run")(run_cmd.run)
-app.command("validate")(run_cmd.validate)
-app.command("show")(inspect_cmds.show)
-app.command("list")(inspect_cmds.list_available)
-app.command("compare")(compare_cmd.compare)
-app.command("plot")(plot_cmd.plot)
-app.command("identify")(identify_cmd.identify)
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        typer.echo(f"robctl {__version__}")
+        raise typer.Exit(0)
+
+
+@app.callback()
+def _root(version: bool = typer.Option(False, "--version", is_eager=True, callback=_print_version,
+                                       help="print the version and exit")) -> None:
+    """Experiment runner for robust tracking control of robot manipulators."""
+
+
+for _name, _func in (("run", run_cmd.run), ("validate", run_cmd.validate), ("show", inspect_cmds.show),
+                     ("list", inspect_cmds.list_available), ("compare", compare_cmd.compare),
+                     ("plot", plot_cmd.plot), ("report", report_cmd.report), ("identify", identify_cmd.identify)):
+    app.command(_name, cls=FlagCommand)(_func)
 
 
 def main() -> None:

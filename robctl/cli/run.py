@@ -6,7 +6,7 @@ import sys
 import time
 from enum import Enum
 from pathlib import Path
-from typing import Optional
+from typing import TYPE_CHECKING, Any, Optional
 
 import numpy as np
 import typer
@@ -18,8 +18,6 @@ from rich.table import Table
 from ..errors import SpecError
 from ..interrupts import sigterm_as_keyboard_interrupt
 from ..paths import check_output_dir
-from ..pipeline import run_spec
-from ..spec import LoadedSpec, load_spec
 from .common import (
     EXIT_FAILED,
     EXIT_OK,
@@ -31,7 +29,11 @@ from .common import (
     print_json,
     run_limits,
 )
+from .identify import print_identification_step
 from .render import format_value, summary_table
+
+if TYPE_CHECKING:
+    from ..spec import LoadedSpec
 
 
 class PlantChoice(str, Enum):
@@ -70,22 +72,31 @@ def run(spec: Path = SPEC_ARG,
     it runs a campaign: every (plant, setting, controller) in a directory
     with campaign.json, then prints aggregate statistics.
     """
+    from ..pipeline import run_spec
+    from ..spec import load_spec
+
     loaded = load_spec(spec, set_ or [], run_limits(max_memory, max_steps))
     check_output_dir(resume if resume is not None and resume.is_dir() else out)
     if samples is not None or plants or sweep or workers > 1 or scheduler or resume is not None:
         raise typer.Exit(_campaign(loaded, out, json_, samples, plants.value if plants else None,
                                    sweep or [], workers, scheduler, resume))
     with sigterm_as_keyboard_interrupt(), _ProgressBar() as bar:
-        results = run_spec(loaded, out_dir=out, progress=bar.update).runs
+        outcome = run_spec(loaded, out_dir=out, progress=bar.update)
+    results, step = outcome.runs, outcome.identification  # step: robctl.pipeline.IdentificationOutcome
     not_run = [c.display_name for c in loaded.spec.controller_list[len(results):]]
     if json_:
-        print_json({"spec": str(spec), "runs": [
-            {"file": str(r.path) if r.path.exists() else None, "controller": r.controller, "kind": r.kind,
-             "status": r.status, "reason": r.reason, "summary": r.summary} for r in results],
-            "not_run": not_run})
+        print_json({"spec": str(spec), **({"identification": identification_json(step)} if step else {}),
+                    "runs": [{"file": str(r.path) if r.path.exists() else None, "controller": r.controller,
+                              "kind": r.kind, "status": r.status, "reason": r.reason, "summary": r.summary}
+                             for r in results],
+                    "not_run": not_run})
     else:
+        if step is not None:
+            print_identification_step(step.report, list(step.train_files), list(step.validation_files),
+                                      step.set_path)
         out_console.print(summary_table([r.summary for r in results], [r.controller for r in results],
-                                        title=f"{loaded.spec.name}", units=[r.constant_units for r in results]))
+                                        title=f"{loaded.spec.name}", units=[r.constant_units for r in results],
+                                        identified=step is not None))
     _report_files(results, not_run)
     failed = [r for r in results if r.status != "ok"]
     raise typer.Exit(EXIT_FAILED if failed or not_run else EXIT_OK)
@@ -103,6 +114,19 @@ def _report_files(results: list, not_run: list[str]) -> None:
         err_console.print(f"[yellow]not run ({why}):[/] {_escape(', '.join(not_run))}")
 
 
+def identification_json(step: Any) -> dict[str, Any]:
+    """The ``identification`` entry of ``run --json`` (a `robctl.pipeline.IdentificationOutcome`).
+
+    The files collected, the containment on training and validation data, the
+    set's file, and the fit report (as ``robctl identify --json``).
+    """
+    return {"train_files": [str(p) for p in step.train_files],
+            "validation_files": [str(p) for p in step.validation_files],
+            "training_containment": step.training_containment,
+            "validation_containment": step.validation_containment,
+            "set_file": str(step.set_path), "report": {**step.report, "file": str(step.set_path)}}
+
+
 @handles_errors
 def validate(spec: Path = SPEC_ARG, set_: Optional[list[str]] = SET_OPT,
              max_memory: Optional[str] = MAX_MEMORY_OPT, max_steps: Optional[str] = MAX_STEPS_OPT) -> None:
@@ -112,6 +136,7 @@ def validate(spec: Path = SPEC_ARG, set_: Optional[list[str]] = SET_OPT,
     gravity and parameter count, and the run's samples.
     """
     from ..experiment import build_experiment
+    from ..spec import load_spec
 
     loaded = load_spec(spec, set_ or [], run_limits(max_memory, max_steps))
     exp = build_experiment(loaded)

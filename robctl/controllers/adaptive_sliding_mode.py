@@ -88,7 +88,7 @@ class AdaptiveSlidingMode(Controller):
 
     Params = AdaptiveSlidingModeParams
     description = "adaptive sliding mode, no model, no a priori bounds (seed 001 §IV-A-3, eq. (37))"
-    signal_units = {"e": "rad", "r_norm": "rad/s", "k_hat": "", "rho": "N*m"}
+    signal_units = {"e": "rad", "r_norm": "rad/s", "k_hat": "N*m, N*m per ‖ξ‖, N*m per ‖ξ‖² (K̂0, K̂1, K̂2)", "rho": "N*m"}
 
     def __init__(self, params: AdaptiveSlidingModeParams, ctx: ControllerContext) -> None:
         super().__init__(params, ctx)

@@ -67,7 +67,7 @@ class ClassicalRobust(Controller):
 
     Params = ClassicalRobustParams
     description = "classical robust inverse dynamics, Spong–Vidyasagar, sampled bounds (seed 001 §IV-A-1)"
-    signal_units = {"e": "rad", "rho": "rad/s^2", "z_norm": ""}
+    signal_units = {"e": "rad", "rho": "rad/s^2", "z_norm": "‖B^T P ξ‖ (ξ mixes rad, rad/s)"}
     constant_units = {"bound_method": "", "samples": "count", "B_m": "1/(kg*m^2)", "B_M": "1/(kg*m^2)",
                       "alpha_cr": "", "eta_cr": "N*m", "Q_M": "rad/s^2", "beta_d": "N*m",
                       "rho_cr_0": "rad/s^2", "rho_cr_per_xi": "rad/s^2 per ‖ξ‖", "M0_scalar": "kg*m^2",

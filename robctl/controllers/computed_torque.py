@@ -32,6 +32,7 @@ class ComputedTorque(Controller):
 
     Params = ComputedTorqueParams
     description = "nominal inverse dynamics + PD outer loop (computed torque)"
+    signal_units = {"e": "rad"}
 
     def __init__(self, params: ComputedTorqueParams, ctx: ControllerContext) -> None:
         super().__init__(params, ctx)

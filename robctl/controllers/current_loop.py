@@ -59,6 +59,7 @@ class CurrentLoop(Controller):
         self.signals = dict(inner.signals)
         self._out.signals = self.signals
         self.current_des = self.add_signal("current_des", (self.n,))
+        self.signal_units = {**getattr(inner, "signal_units", {}), "current_des": "A"}
         self._error = np.zeros(self.n)
 
     def __getattr__(self, name: str) -> Any:

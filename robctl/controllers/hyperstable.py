@@ -395,6 +395,7 @@ class Hyperstable(Controller):
 
     Params = HyperstableParams
     description = "hyperstable robust inverse dynamics, unit-vector term, c1…c4 from the set (seed 003)"
+    signal_units = {"u0": "rad/s^2", "u0_norm": "rad/s^2", "v": "B^T P e (e mixes rad, rad/s)"}
 
     def __init__(self, params: HyperstableParams, ctx: ControllerContext) -> None:
         super().__init__(params, ctx)

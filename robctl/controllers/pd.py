@@ -31,6 +31,7 @@ class PD(Controller):
 
     Params = PDParams
     description = "PD, optionally with nominal gravity compensation"
+    signal_units = {"e": "rad"}
 
     def __init__(self, params: PDParams, ctx: ControllerContext) -> None:
         super().__init__(params, ctx)

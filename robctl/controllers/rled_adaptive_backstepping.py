@@ -91,6 +91,7 @@ from pydantic import Field
 
 from ..broadcast import non_negative_values
 from ..errors import SpecError
+from ..robots import THETA_UNITS
 from ..schema import PerJoint
 from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, positive_per_joint
 
@@ -244,6 +245,7 @@ class RledAdaptiveBackstepping(Controller):
         self.electrical_hat = self.add_signal("electrical_hat", (3 * n,))
         self.signal_units = {"e": "rad", "dq_hat": "rad/s", "current_des": "A", "current_error": "A",
                              "inv_torque_constant_hat": "A/(N*m)",
+                             "theta_hat": THETA_UNITS,
                              "electrical_hat": "[ohm]*n, [V*s/rad]*n, [H]*n"}
 
     def reset(self) -> None:

@@ -27,6 +27,7 @@ from pydantic import Field
 
 from ..bounds import PassivityRegressor
 from ..broadcast import non_negative_values
+from ..robots import THETA_UNITS
 from ..schema import PerJoint
 from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, positive_per_joint
 
@@ -87,6 +88,7 @@ class SlotineLi(Controller):
 
     Params = SlotineLiParams
     description = "Slotine-Li adaptive control on the full parameter vector (seed 004 P3)"
+    signal_units = {"s": "rad/s", "theta_hat": THETA_UNITS}
 
     def __init__(self, params: SlotineLiParams, ctx: ControllerContext) -> None:
         super().__init__(params, ctx)

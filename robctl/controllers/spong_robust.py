@@ -100,6 +100,7 @@ class SpongRobust(Controller):
 
     Params = SpongRobustParams
     description = "Spong (1992) regressor-based robust control, ρ from the set (seed 002 §5)"
+    signal_units = {"sigma": "rad/s", "yts_norm": "‖Yᵀσ‖ (mixed units)", "u_r_norm": "‖u_r‖ (θ's mixed units)"}
 
     def __init__(self, params: SpongRobustParams, ctx: ControllerContext) -> None:
         super().__init__(params, ctx)

@@ -88,6 +88,7 @@ class YouHall(Controller):
 
     Params = YouHallParams
     description = "You & Hall feedforward + PD + VS postcompensation, known or adaptive bounds (seed 000)"
+    signal_units = {"e_s": "rad/s", "c_hat": "N*m per ‖z̄‖^i, i = 0…m (φ = U_sᵀĉ)", "phi_hat": "N*m"}
 
     def __init__(self, params: YouHallParams, ctx: ControllerContext) -> None:
         super().__init__(params, ctx)

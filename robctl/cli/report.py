@@ -1,0 +1,37 @@
+"""``robctl report``: one self-contained HTML page of runs or of a campaign."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from ..errors import SpecError
+from .common import err_console, handles_errors
+
+
+@handles_errors
+def report(inputs: list[Path] = typer.Argument(..., help="run files (.h5), or a campaign directory / campaign.json",
+                                               exists=True, readable=True),
+           out: Path = typer.Option(Path("report.html"), "--out", dir_okay=False, help="the HTML file to write"),
+           force: bool = typer.Option(False, "--force", help="overwrite --out if it exists"),
+           allow_different: bool = typer.Option(
+               False, "--allow-different", help="report runs even if their plant or trajectory differ")) -> None:
+    """Write one self-contained HTML page (no network access, figures embedded) of runs or a campaign.
+
+    The page holds the resolved spec, the robot, plant, nominal and
+    uncertainty set in words, the metrics table (best value per row
+    marked), the guarantee checks and the plots; for a campaign, the
+    distributions, the worst runs and every run with a link to its file.
+    """
+    from ..report import check_report_target, write_campaign_report, write_report
+
+    check_report_target(out, "--out", force)
+    campaign = [p for p in inputs if p.is_dir() or p.suffix == ".json"]
+    if campaign:
+        if len(inputs) != 1:
+            raise SpecError("give run files or one campaign, not both", path="INPUTS")
+        write_campaign_report(campaign[0], out)
+    else:
+        write_report(inputs, out, allow_different=allow_different)
+    err_console.print(f"wrote {out}")

@@ -1,0 +1,509 @@
+"""``robctl report``: one self-contained HTML page of runs, a comparison or a campaign.
+
+The page of runs holds the setup in words (robot, reference, true plant,
+nominal model, uncertainty set, controllers), the metrics table (units in
+their own column, best value per row marked, `robctl.compare`), the
+guarantee checks (bound soundness, the theoretical ultimate bound — GUUB —
+against the observed one, the state box of the offline constants), the
+constants per controller, the plots of `robctl.plots` (tracking error,
+torques, bound bands, currents and voltages) and the resolved spec,
+collapsible. A campaign's page holds its aggregate statistics, the
+distributions over plants, the worst runs and every run with a relative
+link to its file. The page fetches nothing (`robctl.report_html`).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+import yaml
+
+from . import __version__
+from .compare import (
+    Comparison,
+    IncomparableRunsError,
+    best_index,
+    build_comparison,
+    check_comparable,
+    column_names,
+    scalar_score,
+)
+from .errors import SpecError
+from .metrics import METRIC_INFO, format_value
+from .report_html import Cell, collapsible, definition_list, esc, figure, page, preformatted, table
+from .runlog import RunData
+
+CAMPAIGN_FILE = "campaign.json"
+WORST_RUNS = 5
+"""Rows of the campaign page's worst-runs table."""
+WORST_METRIC = "max_error_rad"
+"""The metric the worst runs are ranked by (the largest ‖e‖ of the run)."""
+RUN_TABLE_METRICS = ("rms_error_rad", "max_error_rad", "max_abs_error_per_joint_rad", "max_torque_Nm",
+                     "bound_soundness")
+"""Columns of the campaign page's table of every run."""
+
+
+def check_report_target(path: Path, option: str, force: bool = False) -> None:
+    """`SpecError` unless ``path`` can be written: its directory exists and (without ``force``) it does not."""
+    path = Path(path)
+    if path.exists() and not force:
+        raise SpecError(f"{path} exists (use --force to overwrite)" if option == "--out"
+                        else f"{path} exists: choose another file name", path=option)
+    if path.is_dir():
+        raise SpecError(f"{path} is a directory", path=option)
+    if not path.parent.is_dir():
+        raise SpecError(f"{path.parent}: no such directory", path=option)
+
+
+# -- runs and comparisons ----------------------------------------------------------------
+
+def write_report(paths: Sequence[Path], out: Path, comparison: Comparison | None = None,
+                 allow_different: bool = False) -> Path:
+    """Write the page of run files ``paths`` to ``out``; returns ``out``.
+
+    Parameters
+    ----------
+    paths : sequence of Path
+        Run files (``.h5``); one or more.
+    out : Path
+        The HTML file.
+    comparison : Comparison, optional
+        The table to show (``robctl compare --report``); built from the runs' summaries otherwise.
+    allow_different : bool
+        Report runs whose plant or trajectory differ (a warning on the page).
+    """
+    from .plots import load_for_plot
+
+    runs = [load_for_plot(Path(p)) for p in paths]
+    problems = check_comparable(runs) if len(runs) > 1 else []
+    if problems and not allow_different and comparison is None:
+        raise IncomparableRunsError("; ".join(problems) + " — not a like-for-like comparison "
+                                    "(pass --allow-different to report them anyway)")
+    names = column_names(runs)
+    if comparison is None:
+        comparison = build_comparison([r.summary for r in runs], names, [str(r.path) for r in runs])
+    out = Path(out)
+    title = _title(runs, len(runs) > 1)
+    sections = [("Setup", setup_section(runs, names, out)),
+                ("Metrics", metrics_section(comparison, problems)),
+                ("Guarantee checks", guarantees_section(runs, names)),
+                ("Plots", plots_section(runs, names)),
+                ("Controller constants", constants_section(runs, names)),
+                ("Resolved spec", spec_section(runs))]
+    meta = (f"robctl {__version__} · {len(runs)} run{'s' if len(runs) != 1 else ''} · "
+            f"created {runs[0].attrs.get('created', '?')}")
+    out.write_text(page(title, meta, sections), encoding="utf-8")
+    return out
+
+
+def _title(runs: Sequence[RunData], several: bool) -> str:
+    spec = str(runs[0].attrs.get("spec_name", runs[0].path.stem))
+    return f"{spec}: {'comparison' if several else 'run'} on {runs[0].attrs.get('robot', '?')}"
+
+
+def setup_section(runs: Sequence[RunData], names: Sequence[str], out: Path) -> str:
+    """The setup in words, then the files (relative links)."""
+    run = runs[0]
+    spec = _spec_data(run)
+    items = [("Robot", _robot_words(run)), ("Reference", _reference_words(spec, run)),
+             ("True plant", _plant_words(spec, run)), ("Nominal model", _nominal_words(spec, run)),
+             ("Uncertainty set", _uncertainty_words(spec, run))]
+    if spec.get("disturbance") is not None:
+        items.append(("Disturbance", f"`disturbance: {_inline(spec['disturbance'])}`"))
+    items += [(f"Controller {name}", _controller_words(r)) for name, r in zip(names, runs)]
+    files = table(["run", "file", "status"], [[name, Cell(r.path.name, href=relative_link(r.path, out)),
+                                               str(r.attrs.get("status", "?"))] for name, r in zip(names, runs)])
+    return definition_list(items) + "<h3>Files</h3>" + files
+
+
+def _robot_words(run: RunData) -> str:
+    joints = ", ".join(run.attrs.get("joint_names") or [])
+    motor = " driven by DC motors (RLED: armature current and voltage are logged)" \
+        if "motors" in run.groups.get("plant", {}) else ""
+    return (f"`{run.attrs.get('robot', '?')}`, {run.attrs.get('n_joints', '?')} joints ({joints}){motor}; "
+            f"controller sample time {format_value(run.attrs.get('dt'))} s, "
+            f"{run.attrs.get('substeps', '?')} integration substeps per sample")
+
+
+def _reference_words(spec: dict[str, Any], run: RunData) -> str:
+    traj = spec.get("trajectory") or {}
+    kind = traj.get("kind", "?") if isinstance(traj, dict) else traj
+    simulated = run.summary.get("simulated_time_s")
+    return (f"`{kind}` trajectory (`trajectory: {_inline(traj)}`); "
+            f"{format_value(simulated)} s simulated" if simulated is not None else f"`{kind}` trajectory")
+
+
+def _plant_words(spec: dict[str, Any], run: RunData) -> str:
+    plant = run.groups.get("plant", {})
+    theta = np.atleast_1d(np.asarray(plant.get("theta", []), dtype=float))
+    inside = "inside" if plant.get("in_set", True) else "outside"
+    return (f"`plant: {_inline(spec.get('plant', 'center'))}` — {theta.size} dynamic parameters, "
+            f"{inside} the uncertainty set the controllers are told")
+
+
+def _nominal_words(spec: dict[str, Any], run: RunData) -> str:
+    true = np.atleast_1d(np.asarray(run.groups.get("plant", {}).get("theta", []), dtype=float))
+    nominal = np.atleast_1d(np.asarray(run.groups.get("nominal", {}).get("theta", []), dtype=float))
+    words = f"`nominal: {_inline(spec.get('nominal', 'center'))}` — the model the controllers use"
+    if true.size and true.size == nominal.size and np.linalg.norm(true) > 0:
+        rel = np.linalg.norm(nominal - true) / np.linalg.norm(true)
+        words += f"; ‖θ₀ − θ‖ / ‖θ‖ = {rel:.1%} against the true plant"
+    return words
+
+
+def _uncertainty_words(spec: dict[str, Any], run: RunData) -> str:
+    unc = run.groups.get("uncertainty", {})
+    generators = np.asarray(unc.get("generators", np.zeros((0, 0))), dtype=float)
+    k = generators.shape[1] if generators.ndim == 2 else 0
+    radius = unc.get("disturbance_radius")
+    told = f"`uncertainty: {_inline(spec.get('uncertainty'))}`"
+    if spec.get("identification") is not None:
+        told = f"identified by the spec's `identification:` step (prior {told})"
+    words = f"{told} — parameters in a zonotope of {k} generator{'s' if k != 1 else ''} about its centre"
+    if radius is not None and np.any(np.asarray(radius, dtype=float) > 0):
+        centre = format_value(unc.get("disturbance_center"))
+        words += f"; disturbance torque within ±{format_value(radius)} N·m of {centre}"
+    else:
+        words += "; no disturbance bound"
+    provenance = _provenance(run)
+    if provenance:
+        words += "; " + _provenance_words(provenance)
+    return words
+
+
+def _provenance(run: RunData) -> dict[str, Any]:
+    """The uncertainty set's provenance (``/uncertainty`` attribute, JSON text), {} when it has none."""
+    raw = run.groups.get("uncertainty", {}).get("provenance")
+    if isinstance(raw, str):
+        try:
+            raw = json.loads(raw)
+        except json.JSONDecodeError:
+            return {"method": raw}
+    return raw if isinstance(raw, dict) else {}
+
+
+def _provenance_words(provenance: dict[str, Any]) -> str:
+    """Where the set came from, in a sentence (an identified set: its data and containment)."""
+    words = f"from {provenance.get('method', 'a file')}"
+    data, held = provenance.get("data") or [], provenance.get("validation_data") or []
+    if data:
+        words += f", fitted on {len(data)} data file{'s' if len(data) != 1 else ''}"
+    for key, what in (("training_containment", "training"), ("validation_containment", "validation")):
+        if isinstance(provenance.get(key), (int, float)):
+            words += f"; contains {provenance[key]:.4%} of the {what} samples"
+    if held and "validation_containment" not in provenance:
+        words += f" ({len(held)} validation files)"
+    if provenance.get("file"):
+        words += f"; written to `{Path(str(provenance['file'])).name}`"
+    return words
+
+
+def _controller_words(run: RunData) -> str:
+    params = json.loads(run.groups.get("controller", {}).get("params_json", "{}"))
+    kind = params.pop("kind", run.attrs.get("controller_kind", "?"))
+    params.pop("label", None)
+    settings = ", ".join(f"{k} = {_inline(v)}" for k, v in params.items() if v is not None)
+    return f"`{kind}` ({settings})" if settings else f"`{kind}`"
+
+
+def metrics_section(comparison: Comparison, problems: Sequence[str] = ()) -> str:
+    """The metrics table: label, unit, one column per run; the best value per row highlighted."""
+    rows: list[list[Cell | str]] = [["status", Cell("", "unit"), *[Cell(s, "num") for s in comparison.statuses]]]
+    for row in comparison.rows:
+        if row.name.startswith("const."):
+            continue  # the constants have their own section
+        kind = "num vec" if any(isinstance(v, list) for v in row.values) else "num"
+        best = tied_best(row.values, row.best)
+        cells = [Cell(format_value(v), f"{kind} best" if i in best else kind) for i, v in enumerate(row.values)]
+        rows.append([row.label, Cell(row.unit, "unit"), *cells])
+    warnings = "".join(f'<p class="legend">warning: {esc(p)}</p>' for p in (*problems, *comparison.warnings))
+    legend = ('<p class="legend">Best value per row highlighted (lowest, or highest where higher is better; '
+              "per-joint values ranked by their largest joint). — : not available.</p>")
+    return warnings + table(["metric", "unit", *comparison.names], rows) + legend
+
+
+def tied_best(values: Sequence[Any], best: int | None) -> set[int]:
+    """Every index whose value scores as the best one (`robctl.compare.scalar_score`); a tie marks them all."""
+    if best is None:
+        return set()
+    top = scalar_score(values[best])
+    return {i for i, v in enumerate(values) if scalar_score(v) == top}
+
+
+def guarantee_rows(run: RunData, name: str) -> list[list[Cell | str]]:
+    """Rows (controller, check, expected, observed, verdict) of one run's guarantee checks."""
+    s = run.summary
+    rows: list[list[Cell | str]] = []
+    if "bound_soundness" in s:
+        guaranteed = s.get("bound_guaranteed") is not False
+        sound = float(s["bound_soundness"])
+        verdict = _verdict(sound >= 1.0, guaranteed, "sampled bound: not a guarantee")
+        rows.append([name, f"perturbation bound soundness ({s.get('bound_method', '?')})",
+                     "1 (every sample)" if guaranteed else "— (sampling)", Cell(format_value(sound), "num"), verdict])
+    if "ultimate_bound" in s:
+        unit = s.get("ultimate_unit", "")
+        rows.append([name, f"ultimate bound (GUUB) of {s.get('ultimate_signal', '?')}",
+                     f"≤ {format_value(s['ultimate_bound'])} {unit}",
+                     Cell(f"{format_value(s.get('ultimate_observed'))} {unit}", "num"),
+                     _verdict(bool(s.get("ultimate_within_bound")), True, "")])
+    if "state_box_inside" in s:
+        inside = float(s["state_box_inside"])
+        rows.append([name, "true (q, q̇) in the state box of the offline constants", "1 (always inside)",
+                     Cell(format_value(inside), "num"),
+                     Cell("pass", "pass") if inside >= 1.0 else Cell("left the box: constants not valid there",
+                                                                     "fail")])
+    return rows
+
+
+def _verdict(ok: bool, guaranteed: bool, info: str) -> Cell:
+    if not guaranteed:
+        return Cell(info, "info")
+    return Cell("pass", "pass") if ok else Cell("FAIL", "fail")
+
+
+def guarantees_section(runs: Sequence[RunData], names: Sequence[str]) -> str:
+    """Bound soundness, GUUB bound against the observed one, state box; and whether the plant is in the set."""
+    rows: list[list[Cell | str]] = []
+    starts = []
+    for run, name in zip(runs, names):
+        starts.append(len(rows))
+        rows += guarantee_rows(run, name)
+    outside = [name for run, name in zip(runs, names) if not run.groups.get("plant", {}).get("in_set", True)]
+    note = ""
+    if outside:
+        note = (f'<p class="legend">The true plant is outside the told uncertainty set for {esc(", ".join(outside))}: '
+                "the guarantees assume it inside, so a failure here is not a contradiction.")
+        if any(str(_provenance(r).get("method", "")).startswith("robctl identify") for r in runs):
+            note += (" The set was identified from measured torques: reachset conformance (seed 001 §III-C) "
+                     "asks it to contain every measured torque, not the true parameters, so a true plant "
+                     "outside the parameter set is expected and not by itself a failure.")
+        note += "</p>"
+    if not rows:
+        return note + ("<p>None of these controllers states a checkable guarantee "
+                       "(bound, ultimate bound or state box).</p>")
+    return table(["controller", "check", "expected", "observed", "verdict"], rows, starts) + note
+
+
+def constants_section(runs: Sequence[RunData], names: Sequence[str]) -> str:
+    """The offline constants of each controller, with their units, grouped per controller."""
+    rows: list[list[Cell | str]] = []
+    starts = []
+    for run, name in zip(runs, names):
+        group = run.groups.get("controller", {})
+        units = json.loads(group.get("constant_units_json", "{}"))
+        constants = [(k.removeprefix("const."), v) for k, v in group.items() if k.startswith("const.")]
+        starts.append(len(rows))
+        rows += [[name if j == 0 else "", key, Cell(units.get(key, ""), "unit"), Cell(format_value(v), "num")]
+                 for j, (key, v) in enumerate(constants)]
+    if not rows:
+        return "<p>No offline constants.</p>"
+    return table(["controller", "constant", "unit", "value"], rows, starts)
+
+
+def plots_section(runs: Sequence[RunData], names: Sequence[str]) -> str:
+    """Tracking error, torques, (motor-driven) currents and voltages, and each bounding run's bound band."""
+    from .plots import bound_figure, current_figure, torque_figure, tracking_error_figure, voltage_figure
+
+    parts = [figure(tracking_error_figure(runs, names), "Tracking error: ‖e‖ and e_i = q_des,i − q_i per joint"),
+             figure(torque_figure(runs, names), "Applied joint torques")]
+    motor = [(r, n) for r, n in zip(runs, names) if "current" in r.series]
+    if motor:
+        motor_runs, motor_names = [r for r, _ in motor], [n for _, n in motor]
+        parts += [figure(current_figure(motor_runs, motor_names), "Armature currents (desired dashed)"),
+                  figure(voltage_figure(motor_runs, motor_names), "Armature voltages")]
+    for run, name in zip(runs, names):
+        if len(run.series.get("perturbation/true", [])):
+            parts.append(figure(bound_figure(run, name), f"{name}: online perturbation bound band"))
+    return "".join(parts)
+
+
+def spec_section(runs: Sequence[RunData]) -> str:
+    """The resolved spec of each distinct spec among the runs, collapsible."""
+    seen: dict[str, list[str]] = {}
+    for run in runs:
+        seen.setdefault(str(run.attrs.get("spec_yaml", "")), []).append(run.path.name)
+    several = len(seen) > 1
+    return "".join(collapsible(f"resolved spec{' of ' + ', '.join(files) if several else ''} (YAML, click to open)",
+                               preformatted(text)) for text, files in seen.items())
+
+
+def _spec_data(run: RunData) -> dict[str, Any]:
+    try:
+        data = yaml.safe_load(str(run.attrs.get("spec_yaml", ""))) or {}
+    except yaml.YAMLError:
+        return {}
+    return data if isinstance(data, dict) else {}
+
+
+def _inline(value: Any) -> str:
+    """Compact YAML-like text of a spec value."""
+    if isinstance(value, str):
+        return value
+    return _shorten(json.dumps(value, ensure_ascii=False, default=str).replace('"', ""), 160)
+
+
+def _shorten(text: str, limit: int) -> str:
+    return text if len(text) <= limit else text[:limit - 1] + "…"
+
+
+def relative_link(target: Path, page_path: Path) -> str:
+    """``target`` relative to the page's directory (a relative link keeps working if both move together)."""
+    return Path(os.path.relpath(Path(target).resolve(), Path(page_path).resolve().parent)).as_posix()
+
+
+# -- campaigns ---------------------------------------------------------------------------
+
+def read_campaign_file(path: Path) -> tuple[Path, dict[str, Any]]:
+    """The campaign directory and its ``campaign.json`` (given the directory or the file).
+
+    A small reader of its own: the page needs only the file's documented
+    fields (``spec_name``, ``options``, ``runs``, ``aggregate``).
+    """
+    path = Path(path)
+    file = path / CAMPAIGN_FILE if path.is_dir() else path
+    try:
+        data = json.loads(file.read_text())
+    except FileNotFoundError:
+        raise SpecError(f"{file}: no campaign here (campaign.json missing)", path="INPUTS") from None
+    except json.JSONDecodeError as err:
+        raise SpecError(f"{file}: not a campaign file ({err})", path="INPUTS") from None
+    if not isinstance(data, dict) or not isinstance(data.get("runs"), list):
+        raise SpecError(f"{file}: not a campaign file (no runs)", path="INPUTS")
+    return file.parent, data
+
+
+def run_file(directory: Path, record: dict[str, Any]) -> Path:
+    """A campaign run's file: under the campaign's ``runs/`` when it is there (the campaign may have moved)."""
+    recorded = Path(str(record.get("file", "")))
+    local = directory / "runs" / recorded.name
+    return local if local.exists() else recorded
+
+
+def write_campaign_report(path: Path, out: Path) -> Path:
+    """Write the page of a campaign (its directory or ``campaign.json``) to ``out``; returns ``out``."""
+    directory, data = read_campaign_file(path)
+    records = data["runs"]
+    out = Path(out)
+    ok = [r for r in records if r.get("status") == "ok"]
+    sections = [("Campaign", campaign_overview(data, records)),
+                ("Statistics over plants", aggregate_section(data.get("aggregate") or [])),
+                ("Distributions", distributions_section(records)),
+                ("Worst runs", worst_section(directory, records, out)),
+                ("Every run", every_run_section(directory, records, out))]
+    meta = (f"robctl {__version__} · campaign {directory.name} · {len(records)} runs, {len(ok)} completed · "
+            f"updated {data.get('updated', '?')}")
+    out.write_text(page(f"{data.get('spec_name', directory.name)}: campaign", meta, sections), encoding="utf-8")
+    return out
+
+
+def campaign_overview(data: dict[str, Any], records: Sequence[dict[str, Any]]) -> str:
+    """The campaign in words: spec, options, plants, settings, counts per status."""
+    options = data.get("options") or {}
+    statuses: dict[str, int] = {}
+    for r in records:
+        statuses[str(r.get("status"))] = statuses.get(str(r.get("status")), 0) + 1
+    items = [("Spec", f"`{data.get('spec_file', '?')}` (`{data.get('spec_name', '?')}`)"),
+             ("Plants", f"{len(data.get('plants') or [])} true plants drawn from the uncertainty set "
+                        f"(`--plants {options.get('plants', '?')}`, `--samples {options.get('samples')}`)"),
+             ("Settings", "; ".join(" ".join(s) or "(the spec's)" for s in data.get("settings") or [[]])),
+             ("Runs", ", ".join(f"{n} {s}" for s, n in statuses.items()))]
+    notes = "".join(f'<p class="legend">note: {esc(n)}</p>' for n in data.get("notes") or [])
+    return definition_list(items) + notes
+
+
+def aggregate_section(rows: Sequence[dict[str, Any]]) -> str:
+    """Median, p95 (bad side) and worst per metric and group; the best group per statistic highlighted."""
+    if not rows:
+        return "<p>No statistics yet.</p>"
+    counts = table(["controller (setting)", "runs", "completed", "diverged", "failed", "guarantee broken"],
+                   [[str(r["group"]), *[Cell(str(r.get(k, 0)), "num" + (" fail" if r.get(k) and k in
+                                                                       ("diverged", "failed", "violated") else ""))
+                                        for k in ("runs", "ok", "diverged", "failed", "violated")]] for r in rows])
+    keys = list(dict.fromkeys(k for r in rows for k in r.get("stats", {})))
+    body: list[list[Cell | str]] = []
+    starts = []
+    for key in keys:
+        info = METRIC_INFO.get(key)
+        lower = info.lower_is_better if info else True
+        present = [i for i, r in enumerate(rows) if key in r.get("stats", {})]
+        best = {stat: best_index([rows[i]["stats"][key][stat] for i in present], lower)
+                for stat in ("median", "p95", "worst")}
+        starts.append(len(body))
+        best = {stat: tied_best([rows[i]["stats"][key][stat] for i in present], b) for stat, b in best.items()}
+        for j, i in enumerate(present):
+            values = rows[i]["stats"][key]
+            body.append([info.label if info and j == 0 else (key if j == 0 else ""),
+                         Cell(info.unit if info and j == 0 else "", "unit"), str(rows[i]["group"]),
+                         *[Cell(format_value(values[stat]), "num best" if j in best[stat] else "num")
+                           for stat in ("median", "p95", "worst")]])
+    stats = table(["metric", "unit", "controller (setting)", "median", "p95 (bad side)", "worst"], body, starts)
+    legend = '<p class="legend">Over the completed runs; the best group per metric and statistic highlighted.</p>'
+    return counts + stats + legend
+
+
+def distributions_section(records: Sequence[dict[str, Any]]) -> str:
+    """The error distributions over plants (`robctl.plots.campaign_figure`)."""
+    from .plots import CAMPAIGN_METRICS, campaign_figure
+
+    rows = [{**{k: v for k, v in r.items() if k != "metrics"}, **(r.get("metrics") or {})} for r in records]
+    return figure(campaign_figure(rows, CAMPAIGN_METRICS), "Tracking-error metrics over the campaign's plants "
+                                                         "(one box per controller and setting)")
+
+
+def worst_runs(records: Sequence[dict[str, Any]], limit: int = WORST_RUNS) -> list[dict[str, Any]]:
+    """Runs that did not complete, then the completed ones with the largest `WORST_METRIC`, at most ``limit``."""
+    bad = [r for r in records if r.get("status") not in ("ok", "pending")]
+    ok = [r for r in records if r.get("status") == "ok"
+          and np.isfinite(scalar_score((r.get("metrics") or {}).get(WORST_METRIC)))]
+    ok.sort(key=lambda r: -scalar_score(r["metrics"][WORST_METRIC]))
+    return (bad + ok)[:limit]
+
+
+def worst_section(directory: Path, records: Sequence[dict[str, Any]], out: Path) -> str:
+    """The worst runs in a table, and the tracking error of the worst completed run of each group."""
+    from .plots import load_for_plot, tracking_error_figure
+
+    worst = worst_runs(records)
+    label = METRIC_INFO[WORST_METRIC]
+    rows = [[Cell(str(r.get("index")), "num"), str(r.get("group")), Cell(str(r.get("plant")), "num"),
+             str(r.get("status")), Cell(format_value((r.get("metrics") or {}).get(WORST_METRIC)), "num"),
+             _shorten(str(r.get("error") or r.get("reason") or ""), 160), _file_cell(directory, r, out)]
+            for r in worst]
+    text = table(["run", "controller (setting)", "plant", "status", f"{label.label} [{label.unit}]", "error",
+                  "file"], rows)
+    per_group: dict[str, dict[str, Any]] = {}
+    for r in worst_runs([r for r in records if r.get("status") == "ok"], len(records)):
+        per_group.setdefault(str(r["group"]), r)
+    runs = [load_for_plot(run_file(directory, r)) for r in per_group.values() if run_file(directory, r).exists()]
+    if runs:
+        names = [f"{g} (plant {r['plant']})" for g, r in per_group.items() if run_file(directory, r).exists()]
+        text += figure(tracking_error_figure(runs, names), "Tracking error of the worst completed run "
+                                                          f"of each group (by {label.label})")
+    return text
+
+
+def every_run_section(directory: Path, records: Sequence[dict[str, Any]], out: Path) -> str:
+    """Every run: identity, status, a few metrics (those any run has), wall time, a relative link to its file."""
+    keys = [k for k in RUN_TABLE_METRICS if any((r.get("metrics") or {}).get(k) is not None for r in records)]
+    headers = ["run", "controller (setting)", "plant", "status"]
+    headers += [f"{METRIC_INFO[k].label} [{METRIC_INFO[k].unit}]" for k in keys]
+    headers += ["wall time [s]", "file"]
+    rows = []
+    for r in records:
+        metrics = r.get("metrics") or {}
+        rows.append([Cell(str(r.get("index")), "num"), str(r.get("group")), Cell(str(r.get("plant")), "num"),
+                     Cell(str(r.get("status")), "" if r.get("status") == "ok" else "fail"),
+                     *[Cell(format_value(metrics.get(k)), "num") for k in keys],
+                     Cell(format_value(r.get("wall_time_s")), "num"), _file_cell(directory, r, out)])
+    return table(headers, rows)
+
+
+def _file_cell(directory: Path, record: dict[str, Any], out: Path) -> Cell:
+    path = run_file(directory, record)
+    if not path.exists():
+        return Cell(f"{path.name} (missing)")
+    return Cell(path.name, href=relative_link(path, out))

@@ -1,0 +1,227 @@
+"""robctl report and compare --report: one self-contained HTML page, and compare's checks before running."""
+
+from __future__ import annotations
+
+import base64
+import json
+import re
+from html.parser import HTMLParser
+from pathlib import Path
+
+import pytest
+from conftest import ROOT, small_spec
+
+from robctl.runlog import read_run
+
+PUMA = ROOT / "experiments" / "mahmoud_hc_puma560.yaml"
+PUMA_NAMES = ["HC", "RNC_delta0.01", "RNC_delta0.1", "CT"]
+EXTERNAL = re.compile(r"(?i)\b(?:https?|ftp|wss?):|(?:src|href|url)\s*[=(]\s*[\"']?\s*//|@import")
+"""A network reference: a scheme, a protocol-relative link, a CSS import."""
+
+
+class Page(HTMLParser):
+    """The parts of a page the tests look at: tables (rows of (text, class)), images, links, details."""
+
+    def __init__(self, text: str) -> None:
+        super().__init__()
+        self.tables: list[list[list[tuple[str, str]]]] = []
+        self.images: list[str] = []
+        self.links: list[str] = []
+        self.details: list[str] = []
+        self._cell: list[str] | None = None
+        self._cls = ""
+        self._in_details = 0
+        self.feed(text)
+
+    def handle_starttag(self, tag, attrs):
+        a = dict(attrs)
+        if tag == "table":
+            self.tables.append([])
+        elif tag == "tr":
+            self.tables[-1].append([])
+        elif tag in ("td", "th"):
+            self._cell, self._cls = [], a.get("class") or ""
+        elif tag == "img":
+            self.images.append(a.get("src", ""))
+        elif tag == "a":
+            self.links.append(a.get("href", ""))
+        elif tag == "details":
+            self._in_details += 1
+            self.details.append("")
+
+    def handle_endtag(self, tag):
+        if tag in ("td", "th") and self._cell is not None:
+            self.tables[-1][-1].append(("".join(self._cell).strip(), self._cls))
+            self._cell = None
+        elif tag == "details":
+            self._in_details -= 1
+
+    def handle_data(self, data):
+        if self._cell is not None:
+            self._cell.append(data)
+        if self._in_details:
+            self.details[-1] += data
+
+    def table_with(self, *headers: str) -> list[list[tuple[str, str]]]:
+        """The first table whose header row starts with ``headers``."""
+        for t in self.tables:
+            if t and [text for text, _ in t[0][:len(headers)]] == list(headers):
+                return t
+        raise AssertionError(f"no table with headers {headers}")
+
+    def table_having(self, header: str) -> list[list[tuple[str, str]]]:
+        """The first table with a column ``header``."""
+        return next(t for t in self.tables if t and header in [text for text, _ in t[0]])
+
+
+def check_self_contained(text: str, page: Page, out: Path, min_figures: int = 2) -> None:
+    assert not EXTERNAL.search(text), EXTERNAL.search(text).group(0)
+    figures = [src for src in page.images if src.startswith("data:image/png;base64,")]
+    assert len(figures) >= min_figures and len(figures) == len(page.images)
+    for src in figures:
+        assert base64.b64decode(src.split(",", 1)[1])[:8] == b"\x89PNG\r\n\x1a\n"
+    for href in page.links:  # relative links to files that exist
+        assert not href.startswith("/") and (out.parent / href).exists(), href
+
+
+@pytest.fixture(scope="module")
+def puma_runs(tmp_path_factory):
+    from typer.testing import CliRunner
+
+    from robctl.cli import app
+
+    out = tmp_path_factory.mktemp("puma")
+    result = CliRunner().invoke(app, ["run", str(PUMA), "--set", "simulation.duration=0.1", "--out", str(out),
+                                      "--json"], catch_exceptions=False)
+    assert result.exit_code == 0, result.stderr
+    return [Path(r["file"]) for r in json.loads(result.stdout)["runs"]]
+
+
+def test_report_of_the_puma560_runs(cli, puma_runs, tmp_path):
+    out = tmp_path / "page" / "report.html"
+    out.parent.mkdir()
+    result = cli("report", *puma_runs, "--out", out)
+    assert result.exit_code == 0, result.stderr
+    text = out.read_text()
+    page = Page(text)
+    check_self_contained(text, page, out)
+    metrics = page.table_with("metric", "unit", *PUMA_NAMES)
+    rows = {cells[0][0]: cells for cells in metrics[1:]}
+    assert rows["RMS ‖e‖"][1] == ("rad", "unit") and rows["max |e_i| per joint"][1][0] == "rad"
+    summaries = [read_run(p).summary for p in puma_runs]
+    best = [i for i, (_, cls) in enumerate(rows["max ‖e‖"][2:]) if "best" in cls]
+    assert best == [min(range(4), key=lambda i: summaries[i]["max_error_rad"])]
+    for cells in metrics[1:]:  # values only: no unit inside a value cell
+        for value, _ in cells[2:]:
+            assert not re.search(r"\d\s*(rad|N·m|s)$", value), (cells[0], value)
+    assert not any(cells[0][0].startswith("const.") for cells in metrics)
+    constants = page.table_with("controller", "constant", "unit", "value")
+    assert ("c1", "") in [c[1] for c in constants[1:]] and ("HC", "") in [c[0] for c in constants[1:]]
+    checks = page.table_with("controller", "check", "expected", "observed", "verdict")
+    assert any("state box" in cells[1][0] for cells in checks[1:])
+    assert any("name: mahmoud_hc_puma560" in d for d in page.details)  # the resolved spec, collapsible
+    for word in ("puma560", "nominal: 0.8", "uncertainty:", "plant: urdf"):
+        assert word in text, word
+    again = cli("report", *puma_runs, "--out", out)
+    assert again.exit_code == 2 and "--force" in again.stderr
+    assert cli("report", *puma_runs, "--out", out, "--force").exit_code == 0
+
+
+def test_report_of_a_bounding_run_checks_its_bound(cli, write_spec, tmp_path):
+    spec = small_spec(controller={"kind": "ia_pb"}, plant="center",
+                      uncertainty={"payload": {"link": "tool", "mass": [0.0, 0.5]}, "disturbance": {"bound": 0.1}})
+    spec["trajectory"]["duration"] = 0.1
+    run = cli("run", write_spec(spec), "--out", tmp_path, "--json")
+    assert run.exit_code in (0, 1), run.stderr
+    path = json.loads(run.stdout)["runs"][0]["file"]
+    out = tmp_path / "bound.html"
+    assert cli("report", path, "--out", out).exit_code == 0
+    page = Page(out.read_text())
+    checks = page.table_with("controller", "check", "expected", "observed", "verdict")
+    kinds = [cells[1][0] for cells in checks[1:]]
+    assert any("soundness" in k for k in kinds) and any("GUUB" in k for k in kinds)
+    assert len(page.images) >= 3  # error, torques and the bound band
+
+
+@pytest.fixture
+def campaign_dir(cli, write_spec, tmp_path):
+    spec = small_spec(controllers=[{"kind": "pd", "kp": 400, "kd": 40, "gravity_compensation": True},
+                                   {"kind": "computed_torque", "kp": 400, "kd": 40}])
+    del spec["controller"]
+    spec["trajectory"]["duration"] = 0.2
+    result = cli("run", write_spec(spec), "--samples", "3", "--out", tmp_path / "c", "--json")
+    assert result.exit_code == 0, result.stderr
+    return Path(json.loads(result.stdout)["campaign"]).parent
+
+
+def test_report_of_a_campaign_directory(cli, campaign_dir, tmp_path):
+    out = tmp_path / "campaign.html"
+    result = cli("report", campaign_dir, "--out", out)
+    assert result.exit_code == 0, result.stderr
+    text = out.read_text()
+    page = Page(text)
+    check_self_contained(text, page, out)
+    records = json.loads((campaign_dir / "campaign.json").read_text())["runs"]
+    every = page.table_having("wall time [s]")
+    assert len(every) - 1 == len(records) == 6
+    linked = sorted(Path(h).name for h in page.links)
+    assert all(Path(r["file"]).name in linked for r in records)
+    stats = page.table_with("metric", "unit", "controller (setting)", "median", "p95 (bad side)", "worst")
+    assert any("best" in cls for cells in stats[1:] for _, cls in cells)
+    assert "Worst runs" in text and "Distributions" in text
+
+
+def test_report_bad_input_exits_2(cli, tmp_path, write_spec):
+    not_a_run = tmp_path / "x.h5"
+    not_a_run.write_text("no")
+    result = cli("report", not_a_run, "--out", tmp_path / "r.html")
+    assert result.exit_code == 2 and "Traceback" not in result.stderr and not (tmp_path / "r.html").exists()
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    result = cli("report", empty, "--out", tmp_path / "r.html")
+    assert result.exit_code == 2 and "campaign.json" in result.stderr
+
+
+# -- compare: options checked first, --report, --controller takes the spec's entry ---------------
+
+def _two(tmp_path, write_spec) -> Path:
+    spec = small_spec(controllers=[{"kind": "pd", "kp": 123, "kd": 21, "label": "mine"},
+                                   {"kind": "computed_torque", "kp": 400, "kd": 40}])
+    del spec["controller"]
+    spec["trajectory"]["duration"] = 0.1
+    return write_spec(spec)
+
+
+def test_compare_refuses_a_bad_metric_before_running(cli, write_spec, tmp_path):
+    out = tmp_path / "runs"
+    result = cli("compare", _two(tmp_path, write_spec), "--metric", "nonsense", "--out", out,
+                 "--report", tmp_path / "c.html")
+    assert result.exit_code == 2 and "unknown metric 'nonsense'" in result.stderr
+    assert not out.exists() and not (tmp_path / "c.html").exists()
+    result = cli("compare", _two(tmp_path, write_spec), "--controller", "pd", "--controller", "nonsense",
+                 "--out", out)
+    assert result.exit_code == 2 and "nonsense" in result.stderr and not out.exists()
+    taken = tmp_path / "taken.html"
+    taken.write_text("")
+    result = cli("compare", _two(tmp_path, write_spec), "--report", taken, "--out", out)
+    assert result.exit_code == 2 and not out.exists()
+
+
+def test_compare_report_writes_the_page(cli, write_spec, tmp_path):
+    out = tmp_path / "c.html"
+    result = cli("compare", _two(tmp_path, write_spec), "--out", tmp_path / "runs", "--report", out)
+    assert result.exit_code == 0, result.stderr
+    text = out.read_text()
+    page = Page(text)
+    check_self_contained(text, page, out)
+    page.table_with("metric", "unit", "mine", "computed_torque")
+
+
+def test_compare_controller_takes_the_specs_entry_of_that_kind(cli, write_spec, tmp_path):
+    result = cli("compare", _two(tmp_path, write_spec), "--controller", "pd", "--controller", "slotine_li",
+                 "--out", tmp_path / "runs", "--json")
+    assert result.exit_code in (0, 1), result.stderr
+    runs = [read_run(Path(r["file"])) for r in json.loads(result.stdout)["runs"]]
+    params = [json.loads(r.groups["controller"]["params_json"]) for r in runs]
+    assert params[0]["kp"] == 123 and params[0]["label"] == "mine"  # the spec's pd entry
+    assert params[1]["kind"] == "slotine_li"  # not in the spec: default parameters
