@@ -57,7 +57,7 @@ def compare(inputs: list[Path] = typer.Argument(..., help="two or more run files
     disturbance and noise realisation, then the runs are compared.
     Every option is checked before anything runs.
     """
-    from ..compare import check_metric_names, compare_runs, compare_spec
+    from ..compare import check_metric_names, compare_runs, compare_spec, with_controllers
     from ..report import check_report_target
 
     check_metric_names(metric)
@@ -70,8 +70,10 @@ def compare(inputs: list[Path] = typer.Argument(..., help="two or more run files
         from ..spec import load_spec
 
         loaded = load_spec(specs[0], set_ or [], run_limits(max_memory, max_steps))
+        if controller:  # checked (unknown kinds refused) before the output directory is made
+            loaded = with_controllers(loaded, controller)
         check_output_dir(out)
-        comparison, runs = compare_spec(loaded, out, controller or [], metric)
+        comparison, runs = compare_spec(loaded, out, (), metric)
         for r in runs:
             err_console.print(f"wrote {r.path} ({r.attrs.get('status')})")
     else:
