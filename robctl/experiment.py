@@ -78,13 +78,13 @@ class Experiment:
     def controller_context(self) -> ControllerContext:
         """What controllers may see: nominal model, told set, dt, limits; no plant.
 
-        ``extras["reference"]`` is the desired trajectory on the time grid (a
-        `Reference`), for controllers whose offline constants depend on the
-        range of the motion (robctl.offline_bounds).
+        ``reference`` is the desired trajectory on the time grid, for
+        controllers whose offline constants depend on the range of the motion
+        (robctl.offline_bounds).
         """
         nominal = Dynamics(self.robot, self.nominal.theta)  # a private copy
         return ControllerContext(self.robot, nominal, self.uncertainty, self.dt, self.torque_limit.copy(),
-                                 extras={"reference": self.reference}, motors=self.nominal_motors)
+                                 reference=self.reference, motors=self.nominal_motors)
 
     def make_controller(self, index: int) -> Controller:
         """Controller ``index`` of the spec, constructed (not yet reset).

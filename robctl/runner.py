@@ -87,7 +87,7 @@ def series_layout(exp: Experiment, controller: Controller) -> dict[str, Series]:
     for name, value in controller.signals.items():
         if name in ("perturbation_lower", "perturbation_upper"):
             continue
-        layout[f"controller/{name}"] = Series(value.shape, getattr(controller, "signal_units", {}).get(name, ""))
+        layout[f"controller/{name}"] = Series(value.shape, controller.signal_units.get(name, ""))
     if controller.bounds_perturbation:
         for part in ("true", "lower", "upper"):
             layout[f"perturbation/{part}"] = Series(js, "N*m")
@@ -212,9 +212,9 @@ def compute_summary(exp: Experiment, controller: Controller, buffers: dict[str, 
     if controller.bounds_perturbation and rows:
         summary.update(bound_metrics(buffers["perturbation/true"][:rows], buffers["perturbation/lower"][:rows],
                                      buffers["perturbation/upper"][:rows]))
-        summary["bound_method"] = str(getattr(controller.params, "bounds", "exact"))
+        summary["bound_method"] = controller.bound_method
         summary["bound_guaranteed"] = summary["bound_method"] != "sampling"
-    ultimate = getattr(controller, "ultimate_signal", None)
+    ultimate = controller.ultimate_signal
     if ultimate and rows:
         summary.update(ultimate_metrics(ultimate, time, buffers[f"controller/{ultimate}"][:rows],
                                         sim_spec.settle_time, controller.ultimate_bound))

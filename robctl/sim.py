@@ -263,7 +263,7 @@ class _MotorDrive:
         self.d2 = Disturbance(spec.voltage_disturbance_list, n, exp.dt, exp.n_samples,
                               rng_for(spec.seed, STREAM_VOLTAGE_DISTURBANCE))
         self.needs_error = self.d2.active
-        self.torque_command = getattr(controller, "torque_command", None)
+        self.torque_command = controller.torque_command
         self.logs = (buffers["current"], buffers["voltage"], buffers["voltage_command"],
                      buffers["voltage_disturbance"], buffers["saturated"], buffers["tau_command"],
                      buffers["current_meas"], buffers["tau"])

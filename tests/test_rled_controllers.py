@@ -138,7 +138,7 @@ def test_controllers_receive_only_q_and_current(write_spec, tmp_path, cls):
     np.testing.assert_array_equal(ctx.motors.vector(), exp.nominal_motors.vector())
     assert not np.allclose(ctx.motors.vector(), exp.plant_motors.vector())
     np.testing.assert_array_equal(ctx.nominal.theta, exp.nominal.theta)
-    field_values = [getattr(ctx, f.name) for f in dataclasses.fields(ctx)] + list(ctx.extras.values())
+    field_values = [getattr(ctx, f.name) for f in dataclasses.fields(ctx)]  # the reference is a field
     assert not any(v is exp.plant or v is exp.plant_motors for v in field_values)
     spy = _Spy()
     result = run_controller(exp, spy.wrap(controller), tmp_path / "spy.h5")

@@ -1,23 +1,71 @@
-"""The one controller interface.
+"""The one controller interface: everything the runner and the simulator read from a controller.
 
-A controller is built from its validated, frozen parameters (``<Class>Params``)
-and a `ControllerContext` — the nominal model, the uncertainty set it is
-told and the sampling time, never the true plant. ``reset()`` creates the
-per-run state; ``step(t, meas, ref)`` maps one sample to a command (joint
-torque, or armature voltage for motor-driven robots) and updates the
-internal signals it logs. Signal names and shapes are fixed at
-construction; ``step`` returns views into buffers that stay valid until the
-next call (the run log copies them).
+Life cycle
+----------
+A controller is built from its validated, frozen parameters (``<Class>Params``,
+a `ControllerParams`) and a `ControllerContext` — the nominal model, the
+uncertainty set it is told, the sampling time, the limits and the desired
+trajectory, never the true plant. Everything that depends only on those is
+computed in ``__init__`` (offline constants, gains broadcast to (n,), signal
+buffers); a wrong spec raises `robctl.errors.SpecError` naming the field.
+Checks that do not need the joint count live in the Params model as pydantic
+validators. ``reset()`` creates the per-run state (integrators, estimates)
+and forgets the last run; ``step(t, meas, ref)`` calls ``compute``, which
+fills ``self.command`` (n,) — joint torque N·m, or armature voltage V for
+``command_kind = "voltage"`` — and the signal buffers, and returns a
+`StepOut` of views into buffers that stay valid until the next call (the run
+log copies them). ``Measurement`` and ``ReferenceSample`` are buffers the
+simulator refills every sample: copy what you keep across samples.
+``compute`` is the hot path: it allocates nothing (preallocate in
+``__init__``, use ``out=`` and the in-place kernels of `robctl.kernels`).
+
+What the runner and the simulator read (declared on `Controller`)
+------------------------------------------------------------------
+Class attributes (set in the class body; an instance may override them)::
+
+    Params                type[ControllerParams]      required
+    description           str                         ""          one line for `robctl list controllers`
+    command_kind          "torque" | "voltage"        "torque"
+    measures              tuple[str, ...]             all four    Measurement channels read (others NaN)
+    bounds_perturbation   bool                        False       log the true perturbation next to the bound
+    state_box_covers_ddq  bool                        False       the state box also bounds ‖q̈_d‖
+    signal_units          dict[str, str]              {}          unit of each signal ("" if absent)
+    constant_units        dict[str, str]              {}          unit of each key of constants()
+    ultimate_signal       str | None                  None        signal with a theoretical ultimate bound
+    ultimate_bound        float                       nan         that bound, in the signal's unit
+    bound_method          str                         "exact"     how the logged bound is computed
+                                                                  (exact | interval_rnea | sampling; sampling
+                                                                  is not a guarantee)
+
+Instance attributes (set by ``Controller.__init__``)::
+
+    params   ControllerParams    the validated parameters
+    ctx      ControllerContext   what the controller may know
+    n        int                 number of joints
+    command  ndarray (n,)        the command buffer ``compute`` fills
+    signals  dict[str, ndarray]  the logged signal buffers (`add_signal`)
+    state    Any                 per-run state (None before ``reset()``)
+    torque_command  ndarray (n,) or None   voltage controllers: the torque they asked for, N·m,
+                                           logged as ``/tau_command`` (None: the applied torque is)
+
+Methods with defaults: ``constants()`` (offline constants to show and log,
+default none), ``state_box()`` (the state box they rest on, default None),
+``perturbation_point()`` (where the last step bounded its perturbation,
+default None).
 
 Signals named ``perturbation_lower`` / ``perturbation_upper`` are the bound a
 controller used on its perturbation; the run log stores them under
 ``/perturbation``. Everything else goes under ``/controller``.
+
+Adding a controller: subclass `ControllerParams` (with ``kind:
+Literal["..."]`` for a built-in one) and `Controller`, set ``Params``, and
+register the class in `robctl.controllers`.
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, ClassVar, Literal
 
 import numpy as np
@@ -28,6 +76,7 @@ from ..motors import MotorParameters
 from ..offline_bounds import StateBox
 from ..robots import Dynamics, Robot
 from ..schema import SpecModel
+from ..trajectories import Reference
 from ..uncertainty import UncertaintySet
 
 
@@ -61,7 +110,7 @@ class ControllerParams(SpecModel):
 
 @dataclass(frozen=True)
 class ControllerContext:
-    """What a controller may know: the nominal model, the told set, the sample time.
+    """What a controller may know: the nominal model, the told set, the sample time, the reference.
 
     Attributes
     ----------
@@ -75,6 +124,10 @@ class ControllerContext:
         Sampling time, s.
     torque_limit : ndarray, shape (n,)
         Actuator torque limits, N·m (inf where none).
+    reference : Reference or None
+        The desired trajectory on the run's time grid (``q, dq, ddq, dddq``
+        each (N, n)), for controllers whose offline constants depend on the
+        range of the motion (robctl.offline_bounds); None when unknown.
     motors : MotorParameters or None
         The nominal motor parameters of a motor-driven robot (None: torque-driven).
     """
@@ -84,7 +137,7 @@ class ControllerContext:
     uncertainty: UncertaintySet
     dt: float
     torque_limit: np.ndarray
-    extras: dict[str, Any] = field(default_factory=dict)
+    reference: Reference | None = None
     motors: MotorParameters | None = None
 
     @property
@@ -154,6 +207,23 @@ class Controller(ABC):
         where no SI unit fits, what the quantity is).
     state_box_covers_ddq : bool
         Whether the `state_box` also bounds ‖q̈_d‖ (its ``ddq_norm_max``).
+    signal_units : dict of str to str
+        Unit of every signal (absent: ``""``); an instance may assign its own dict.
+    ultimate_signal : str or None
+        Name of a signal the theory bounds ultimately (after the settle time);
+        the summary compares its observed maximum with `ultimate_bound`.
+    ultimate_bound : float
+        That bound, in the signal's unit (NaN when unknown).
+    bound_method : str
+        How the logged perturbation bound is computed (``exact``,
+        ``interval_rnea`` or ``sampling``: not a guarantee); read only when
+        `bounds_perturbation`.
+
+    Instance attributes
+    -------------------
+    torque_command : ndarray, shape (n,), or None
+        For voltage controllers, the torque they asked for (N·m), logged as
+        ``/tau_command``; None: the simulator logs the applied torque there.
     """
 
     Params: ClassVar[type[ControllerParams]]
@@ -163,12 +233,17 @@ class Controller(ABC):
     measures: ClassVar[tuple[str, ...]] = ("q", "dq", "tau", "current")
     constant_units: ClassVar[dict[str, str]] = {}
     state_box_covers_ddq: ClassVar[bool] = False
+    signal_units: dict[str, str] = {}
+    ultimate_signal: str | None = None
+    ultimate_bound: float = float("nan")
+    bound_method: str = "exact"
 
     def __init__(self, params: ControllerParams, ctx: ControllerContext) -> None:
         self.params = params
         self.ctx = ctx
         self.n = ctx.n
         self.command = np.zeros(self.n)
+        self.torque_command: np.ndarray | None = None
         self.signals: dict[str, np.ndarray] = {}
         self.state: Any = None
         self._out = StepOut(self.command, self.signals)

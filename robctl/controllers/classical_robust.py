@@ -82,7 +82,7 @@ class ClassicalRobust(Controller):
             raise SpecError("the boundary layer must be positive", path="delta")
         P = lyapunov_matrix(self.kp, self.kd, lyapunov_weights(params.q_weights, n))
         self.P_e, self.P_de = P[n:, :n].copy(), P[n:, n:].copy()  # z = BᵀPξ = P_e e + P_de ė
-        box = build_state_box(params.state_box, n, ctx.extras.get("reference"))
+        box = build_state_box(params.state_box, n, ctx.reference)
         self.box = box
         scalar = params.nominal_inertia == "scalar"
         self.bounds = classical_robust_constants(ctx.robot, ctx.uncertainty, box, ctx.nominal.theta,

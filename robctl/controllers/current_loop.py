@@ -16,9 +16,9 @@ integration). With a torque limit τ_max (``ctx.torque_limit``) the desired
 current is limited to the drive's current limit, nominally τ_max / (N K_T0)
 (robctl.motors, "Actuator limits"), so the PI loop does not chase a
 current the drive will not deliver. The wrapper presents the inner controller's parameters,
-signals, constants and perturbation bound as its own, adds the signal
-``current_des`` (I*, A), and exposes the inner torque as ``torque_command``
-(logged as ``/tau_command``).
+signals (and their units), constants, state box, ultimate bound and perturbation bound as its
+own, each delegated explicitly, adds the signal ``current_des`` (I*, A), and exposes the inner
+torque as ``torque_command`` (logged as ``/tau_command``).
 """
 
 from __future__ import annotations
@@ -48,6 +48,9 @@ class CurrentLoop(Controller):
         self.description = inner.description
         self.constant_units = {**inner.constant_units, "current_loop_kp": "V/A", "current_loop_ki": "V/(A*s)"}
         self.state_box_covers_ddq = inner.state_box_covers_ddq
+        self.signal_units = {**inner.signal_units, "current_des": "A"}
+        self.ultimate_signal, self.ultimate_bound = inner.ultimate_signal, inner.ultimate_bound
+        self.bound_method = inner.bound_method
         motors = ctx.motors
         self.kp, self.ki = spec.kp, spec.ki
         self.kt, self.kb, self.R = motors.torque_constant, motors.emf_constant, motors.R.copy()
@@ -60,12 +63,6 @@ class CurrentLoop(Controller):
         self._out.signals = self.signals
         self.current_des = self.add_signal("current_des", (self.n,))
         self._error = np.zeros(self.n)
-
-    def __getattr__(self, name: str) -> Any:
-        """Attributes the wrapper lacks (``ultimate_signal``, …) are the inner controller's."""
-        if name == "inner":
-            raise AttributeError(name)
-        return getattr(self.inner, name)
 
     def reset(self) -> None:
         """Reset the inner controller; the current integral starts at zero."""

@@ -406,7 +406,7 @@ class Hyperstable(Controller):
         A, B = error_model(self.A0, self.A1)
         self.P = lyapunov_solution(A, np.diag(np.broadcast_to(Q, (2 * n,))))
         self._BtP = (B.T @ self.P).copy()
-        reference = ctx.extras.get("reference")
+        reference = ctx.reference
         if reference is None:
             raise SpecError("needs the desired trajectory in the controller context (c4, eq. (20))")
         A0A1 = float(np.linalg.norm(np.hstack([np.diag(self.A0), np.diag(self.A1)]), 2))

@@ -81,6 +81,7 @@ class IaInverseDynamics(Controller):
         self._model, self._data, self._friction = nominal.model, nominal.model.createData(), nominal.friction
         self._theta0 = nominal.theta
         self.bound = perturbation_bound(ctx.robot, ctx.uncertainty, nominal.theta, params)
+        self.bound_method = params.bounds
         self.e = self.add_signal("e", (n,))
         self.lower = self.add_signal("perturbation_lower", (n,))
         self.upper = self.add_signal("perturbation_upper", (n,))

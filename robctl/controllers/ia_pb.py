@@ -88,6 +88,7 @@ class IaPassivityBased(Controller):
         self._theta0 = nominal.theta
         self.bound = perturbation_bound(ctx.robot, ctx.uncertainty, nominal.theta, params)
         self.lambda_m, self.lambda_M = inertia_eigen_range(ctx.robot, ctx.uncertainty)
+        self.bound_method = params.bounds
         self.ultimate_bound = (float(np.sqrt(self.lambda_M / self.lambda_m) / params.kappa_p)
                                if self.lambda_m > 0 else float("nan"))
         self.e = self.add_signal("e", (n,))

@@ -81,7 +81,7 @@ class RAlpha(Controller):
             raise SpecError("the convergence rate must be positive", path="alpha")
         if params.r <= 0:
             raise SpecError("the tolerance must be positive", path="r")
-        self.box = build_state_box(params.state_box, n, ctx.extras.get("reference"))
+        self.box = build_state_box(params.state_box, n, ctx.reference)
         self.beta = r_alpha_bounds(ctx.robot, ctx.uncertainty, self.box, params.samples, params.seed)
         if not self.beta.beta0 > 0:
             raise SpecError("the sampled λ_min(M) is not positive: the set admits a singular inertia",
