@@ -41,16 +41,21 @@ three calls to Pinocchio's ``computeJointTorqueRegressor``. This equals
 Pinocchio's ``computeCoriolisMatrix`` (which ``Dynamics.passivity_inverse_dynamics``
 uses) because that matrix is the Christoffel one: ``C(q, v) w = C(q, w) v``
 (checked in tests/test_bounds.py on planar2, puma560 and ur5).
+
+The exact hull shares its regressor with the nominal law: the IA controllers
+apply ``Y θ0`` (`PerturbationBound.nominal`) from the Y the bound was built from.
 """
 
 from __future__ import annotations
 
+import math
 from typing import Literal
 
 import numpy as np
 import pinocchio as pin
 from pydantic import Field
 
+from .kernels.inertia_regressors import BodyRegressor, mass_regressor
 from .robots import N_BODY_PARAMS, RegressorWorkspace, Robot
 from .schema import Seed, SpecModel
 from .uncertainty import UncertaintySet
@@ -85,16 +90,17 @@ class PassivityRegressor(RegressorWorkspace):
     def __init__(self, robot: Robot) -> None:
         super().__init__(robot)
         n = robot.n
-        self._plus, self._minus = np.zeros(n), np.zeros(n)
-        self._a2, self._a2neg, self._zero = np.zeros(n), np.zeros(n), np.zeros(n)
+        self._plus, self._minus, self._zero = np.zeros(n), np.zeros(n), np.zeros(n)
+        self._accelerations = np.zeros((2, n))  # 2 a_a and -2 a_a, from one multiply
+        self._a2, self._a2neg = self._accelerations
+        self._two = np.array([[2.0], [-2.0]])
 
     def __call__(self, q: np.ndarray, v: np.ndarray, v_a: np.ndarray, a_a: np.ndarray) -> np.ndarray:
         """Y (n, p) at q (rad), v (rad/s), v_a (rad/s), a_a (rad/s²), each (n,)."""
         m, d = self.model, self.data
         np.add(v, v_a, out=self._plus)
         np.subtract(v, v_a, out=self._minus)
-        np.multiply(a_a, 2.0, out=self._a2)
-        np.negative(self._a2, out=self._a2neg)
+        np.multiply(a_a, self._two, out=self._accelerations)
         np.subtract(pin.computeJointTorqueRegressor(m, d, q, self._plus, self._a2),
                     pin.computeJointTorqueRegressor(m, d, q, self._minus, self._a2neg), out=self._body)
         self._body *= 0.25
@@ -158,11 +164,11 @@ def exact_hull(Y: np.ndarray, G: np.ndarray, dtheta: np.ndarray, d_center: np.nd
     work : ndarray, shape (n, k)
         Scratch buffer.
     """
-    np.matmul(Y, dtheta, out=center)
+    np.dot(Y, dtheta, out=center)
     center -= d_center
-    np.matmul(Y, G, out=work)
+    np.dot(Y, G, out=work)
     np.abs(work, out=work)
-    work.sum(axis=1, out=radius)
+    np.add.reduce(work, axis=1, out=radius)
     radius += d_radius
 
 
@@ -345,7 +351,10 @@ class PerturbationBound:
     `inverse_dynamics`, ``[Phi_PB]`` of eq. (24)/(35) via `passivity`, and the
     worst-case measure ``rho = max(|lower|, |upper|)`` of eq. (8)/(25). The
     method (module docstring) is fixed at construction; buffers are
-    preallocated and overwritten by each call.
+    preallocated and overwritten by each call. With the regressor methods
+    (`uses_regressor`: exact, sampling) each call also leaves `nominal`
+    (n,) N·m, ``Y θ0``: the nominal passivity (or inverse-dynamics) torque at
+    the bounded point, friction and armature included.
 
     Parameters
     ----------
@@ -369,15 +378,19 @@ class PerturbationBound:
         n = robot.n
         self.method, self.inflate, self.n = method, inflate, n
         self.guaranteed = method != "sampling"
+        self.uses_regressor = method != "interval_rnea"
+        self._exact = method == "exact"
         Z = uset.parameters
         self.G = np.ascontiguousarray(Z.generators)
-        self.dtheta = Z.center - np.asarray(theta0, dtype=float)
+        self.theta0 = np.array(theta0, dtype=float)
+        self.dtheta = Z.center - self.theta0
         self.d_center = uset.disturbance.center.copy()
         self.d_radius = uset.disturbance.radius.copy()
         self.regressor = PassivityRegressor(robot)
         self.lower, self.upper, self.rho = np.zeros(n), np.zeros(n), np.zeros(n)
         self.center, self.radius = np.zeros(n), np.zeros(n)
         self._work = np.zeros((n, Z.k))
+        self.nominal = np.zeros(n)
         if method == "interval_rnea":
             self.ianea = IntervalRNEA(robot, self.dtheta, Z.radius)
         if method == "sampling":
@@ -388,38 +401,26 @@ class PerturbationBound:
 
     def passivity(self, q: np.ndarray, v: np.ndarray, v_a: np.ndarray, a_a: np.ndarray) -> None:
         """Bound ``w_PB`` (eq. (23)) at q (rad), v, v_a (rad/s), a_a (rad/s²), each (n,)."""
-        if self.method == "interval_rnea":
-            self._from_interval(*self.ianea(q, v, v_a, a_a))
-        else:
+        if self.uses_regressor:
             self._from_regressor(self.regressor(q, v, v_a, a_a))
+        else:
+            self._from_interval(*self.ianea(q, v, v_a, a_a))
 
     def inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> None:
         """Bound ``w_ID`` (eq. (7)) at q (rad), v (rad/s) and the outer-loop acceleration a (rad/s²)."""
-        if self.method == "interval_rnea":
-            self._from_interval(*self.ianea(q, v, v, a))
-        else:
+        if self.uses_regressor:
             self._from_regressor(self.regressor.inverse_dynamics(q, v, a))
-
-    @property
-    def uses_regressor(self) -> bool:
-        """Whether the last call filled `regressor.Y` (exact and sampling methods)."""
-        return self.method != "interval_rnea"
-
-    def torque(self, theta: np.ndarray, out: np.ndarray) -> np.ndarray:
-        """``Y θ`` (n,) N·m at the last bounded point, e.g. the nominal law at theta_0.
-
-        Only when `uses_regressor`; the passivity (or inverse-dynamics) torque
-        of ``theta`` with friction and armature.
-        """
-        return np.matmul(self.regressor.Y, theta, out=out)
+        else:
+            self._from_interval(*self.ianea(q, v, v, a))
 
     @property
     def rho_norm(self) -> float:
         """‖rho‖ (N·m) of the last bound."""
-        return float(np.sqrt(self.rho @ self.rho))
+        return math.sqrt(self.rho.dot(self.rho))
 
     def _from_regressor(self, Y: np.ndarray) -> None:
-        if self.method == "exact":
+        np.dot(Y, self.theta0, out=self.nominal)
+        if self._exact:
             exact_hull(Y, self.G, self.dtheta, self.d_center, self.d_radius, self.center, self.radius, self._work)
             self._from_center_radius()
             return
@@ -466,14 +467,10 @@ def inertia_eigen_range(robot: Robot, uncertainty: UncertaintySet, n_configurati
     lo = np.maximum(model.lowerPositionLimit, -np.pi)
     hi = np.minimum(model.upperPositionLimit, np.pi)
     qs = rng.uniform(lo, hi, (n_configurations, n))
-    reg = PassivityRegressor(robot)
-    zero, eye = np.zeros(n), np.eye(n)
-    # M(q) e_j = (Y(q, 0, e_j) - Y(q, 0, 0)) theta
-    Mreg = np.empty((n_configurations, n, n, robot.n_params))
+    body = BodyRegressor(model)
+    Mreg = np.empty((n_configurations, n, n, robot.n_params))  # M(q) e_j = Mreg[s, :, j] theta
     for s, q in enumerate(qs):
-        g = reg.inverse_dynamics(q, zero, zero).copy()
-        for j in range(n):
-            Mreg[s, :, j] = reg.inverse_dynamics(q, zero, eye[j]) - g
+        mass_regressor(body, q, body(q, body.zero, body.zero), Mreg[s])
     Z = uncertainty.parameters
     Mc = Mreg @ Z.center  # (S, n, n)
     Mk = np.moveaxis(Mreg @ Z.generators, -1, 1)  # (S, k, n, n)

@@ -61,7 +61,8 @@ from pydantic import Field, ValidationError
 
 from .broadcast import PerJointInterval, per_joint_intervals
 from .errors import SpecError
-from .integrators import InPlaceFriction, StageTable
+from .kernels.friction import InPlaceFriction
+from .kernels.rk4 import StageTable
 from .robots import Dynamics, Robot
 from .schema import SpecModel
 
@@ -353,7 +354,7 @@ class ElectromechanicalRK4:
         self.kt, self.emf, self.R, self.L = motors.torque_constant, motors.emf_constant, motors.R, motors.L
         table = StageTable(n, 5, 3, h)  # row i: [q_i, I_i, v_i, İ_i, a_i]: x_i = row[:3n], k_i = row[2n:]
         self._x, self._k, self._c, self._parts = table.x, table.k, table.c, table.parts
-        self._h6, self._two, self._sum, self._sum2 = table.h6, table.two, table.total, table.pair
+        self._combine = table.combine
         self.state = self._x[0]
         self.q, self.current, self.v = self._parts[0][:3]
         self._tau, self._emf_v = np.zeros(n), np.zeros(n)
@@ -394,7 +395,7 @@ class ElectromechanicalRK4:
 
     def step(self, voltage: np.ndarray, tau_d: np.ndarray | None) -> None:
         """Advance the state by h under the armature voltage v + d₂ (n,) V and joint torque d₁ (n,) N·m."""
-        x, (_, x2, x3, x4), (k1, k2, k3, k4), (c2, c3, c4) = self.state, self._x, self._k, self._c
+        x, (_, x2, x3, x4), (k1, k2, k3, _), (c2, c3, c4) = self.state, self._x, self._k, self._c
         s1, s2, s3, s4 = self._parts
         derivatives = self._derivatives
         derivatives(s1, voltage, tau_d)
@@ -407,13 +408,7 @@ class ElectromechanicalRK4:
         np.multiply(k3, c4, out=x4)  # x4 = x + h k3
         x4 += x
         derivatives(s4, voltage, tau_d)
-        total, pair = self._sum, self._sum2  # x += h/6 ((k1 + k4) + 2 (k2 + k3))
-        np.add(k2, k3, out=pair)
-        pair *= self._two
-        np.add(k1, k4, out=total)
-        total += pair
-        total *= self._h6
-        x += total
+        self._combine()  # x += h/6 ((k1 + k4) + 2 (k2 + k3))
         if self.current_limit is not None:
             np.clip(self.current, self._lower_limit, self.current_limit, out=self.current)
             np.greater_equal(np.abs(self.current, out=self._abs), self.current_limit, out=self.at_limit)

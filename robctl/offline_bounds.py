@@ -41,10 +41,10 @@ from dataclasses import dataclass
 from typing import Iterator, Literal
 
 import numpy as np
-import pinocchio as pin
 from pydantic import Field
 
 from .errors import SpecError
+from .kernels.inertia_regressors import BodyRegressor, christoffel_regressor, mass_regressor
 from .robots import Robot
 from .schema import SpecModel
 from .uncertainty import UncertaintySet
@@ -279,60 +279,34 @@ def _evaluate(tensors: "_RegressorTensors", q: np.ndarray, dq: np.ndarray, theta
 class _RegressorTensors:
     """Per-state regressor tensors whose products with θ give M, g + f, n and Γ.
 
-    `fill` writes the body-parameter columns (and the armature pattern of YM,
-    the friction columns of Ygf, Yn); the other columns of its outputs must
-    be zero on entry, as `_evaluate` allocates them.
+    `fill` writes YM, the body and friction columns of Ygf and Yn, and the
+    body columns of YC (robctl.kernels.inertia_regressors); the other
+    columns of Ygf, Yn and YC must be zero on entry, as `_evaluate`
+    allocates them.
     """
 
     def __init__(self, robot: Robot) -> None:
         self.robot = robot
         n = robot.n
         self.n, self.nb, self.p = n, robot.n_body_params, robot.n_params
-        self.model = robot.model.copy()
-        self.model.armature = np.zeros(n)
-        self.data = self.model.createData()
-        self._zero = np.zeros(n)
-        eye = np.eye(n)
-        self._j, self._k = np.triu_indices(n, 1)
-        self._velocities = np.vstack([eye, eye[self._j] + eye[self._k]])  # e_j, then e_j + e_k (j < k)
-        self._h = np.empty((len(self._velocities), n, self.nb))
+        self.body = BodyRegressor(robot.model)
         self._diag = np.arange(n)
         self._viscous = self.nb + n
         self._coulomb = self.nb + 2 * n
 
-    def _body(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
-        return pin.computeJointTorqueRegressor(self.model, self.data, q, v, a)
-
     def fill(self, q: np.ndarray, dq: np.ndarray, YM: np.ndarray, Ygf: np.ndarray, Yn: np.ndarray,
              YC: np.ndarray | None) -> None:
         """Fill YM (n, n, p), Ygf (n, p), Yn (n, p) and, if given, YC (n, n, n, p) at (q, q̇)."""
-        n, nb, zero, idx = self.n, self.nb, self._zero, self._diag
-        g = self._body(q, zero, zero)
-        for j in range(n):
-            YM[:, j, :nb] = self._body(q, zero, self._velocities[j])
-            YM[:, j, :nb] -= g
-        YM[idx, idx, nb + idx] = 1.0  # armature: M += diag(a)
+        nb, idx, body = self.nb, self._diag, self.body
+        g = body(q, body.zero, body.zero)
+        mass_regressor(body, q, g, YM)
         Ygf[:, :nb] = g
         Ygf[idx, self._viscous + idx] = dq
         Ygf[idx, self._coulomb + idx] = np.tanh(dq / self.robot.coulomb_velocity_scale)
         Yn[...] = Ygf
-        Yn[:, :nb] = self._body(q, dq, zero)
+        Yn[:, :nb] = body(q, dq, body.zero)
         if YC is not None:
-            self._christoffel(q, g, YC)
-
-    def _christoffel(self, q: np.ndarray, g: np.ndarray, YC: np.ndarray) -> None:
-        """YC[i, j, k] @ θ = Γ[i, j, k]: C(q, e_k) e_j by polarisation of h(v) = C(q, v) v."""
-        n, nb, zero, h, j, k = self.n, self.nb, self._zero, self._h, self._j, self._k
-        for m, v in enumerate(self._velocities):
-            h[m] = self._body(q, v, zero)
-        h -= g
-        diag, mixed = h[:n], h[n:]
-        mixed -= diag[j]
-        mixed -= diag[k]
-        mixed *= 0.5
-        YC[:, self._diag, self._diag, :nb] = np.moveaxis(diag, 0, 1)
-        YC[:, j, k, :nb] = np.moveaxis(mixed, 0, 1)
-        YC[:, k, j, :nb] = np.moveaxis(mixed, 0, 1)
+            christoffel_regressor(body, q, g, YC)
 
 
 # -- the constants ----------------------------------------------------------------

@@ -34,6 +34,7 @@ import yaml
 from pydantic import Field, ValidationError
 
 from .errors import SpecError
+from .kernels.friction import InPlaceFriction
 from .paths import check_input_file
 from .schema import SpecModel
 from .specio import validation_error_to_spec_error
@@ -223,22 +224,26 @@ class Dynamics:
         self.v_s = robot.coulomb_velocity_scale
         self.has_friction = bool(np.any(self.viscous) or np.any(self.coulomb))
         self.data = self.model.createData()
-        self._zero = np.zeros(self.n)
+        self._friction = InPlaceFriction(self)
         self._tau = np.zeros(self.n)
 
     def friction(self, v: np.ndarray) -> np.ndarray:
-        """Joint friction torque f(v), N·m, for velocity v (n,) rad/s."""
-        if not self.has_friction:
-            return self._zero
-        return self.viscous * v + self.coulomb * np.tanh(v / self.v_s)
+        """Joint friction torque f(v), N·m, for velocity v (n,) rad/s: a new array.
+
+        Hot paths use `robctl.kernels.friction.InPlaceFriction` (the same
+        operations, into a buffer) instead.
+        """
+        return self._friction(v).copy()
 
     def inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """tau (n,) N·m = M(q) a + C(q, v) v + g(q) + f(v)."""
-        return pin.rnea(self.model, self.data, q, v, a) + self.friction(v)
+        tau = pin.rnea(self.model, self.data, q, v, a)
+        tau += self._friction(v)
+        return tau
 
     def forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Joint acceleration (n,) rad/s² under applied torque tau (n,) N·m (ABA)."""
-        np.subtract(tau, self.friction(v), out=self._tau)
+        np.subtract(tau, self._friction(v), out=self._tau)
         return pin.aba(self.model, self.data, q, v, self._tau)
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
@@ -256,7 +261,9 @@ class Dynamics:
 
     def nonlinear_effects(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """C(q, v) v + g(q) + f(v), N·m."""
-        return pin.nonLinearEffects(self.model, self.data, q, v) + self.friction(v)
+        tau = pin.nonLinearEffects(self.model, self.data, q, v)
+        tau += self._friction(v)
+        return tau
 
     def passivity_inverse_dynamics(self, q: np.ndarray, v: np.ndarray, v_a: np.ndarray,
                                    a_a: np.ndarray) -> np.ndarray:

@@ -33,10 +33,12 @@ import pinocchio as pin
 from pydantic import Field
 
 from ..errors import SpecError
+from ..kernels.friction import InPlaceFriction
+from ..kernels.lyapunov import lyapunov_matrix
 from ..offline_bounds import StateBox, StateBoxSpec, build_state_box, classical_robust_constants
 from ..schema import PerJoint, Seed
 from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, positive_per_joint
-from .ia_id import lyapunov_matrix, lyapunov_weights
+from .ia_id import lyapunov_weights
 
 
 class ClassicalRobustParams(ControllerParams):
@@ -98,7 +100,7 @@ class ClassicalRobust(Controller):
         self.rho_xi = scale * b.alpha * gain_norm
         self._model = ctx.nominal.model
         self._data = self._model.createData()
-        self._friction = ctx.nominal.friction
+        self._friction = InPlaceFriction(ctx.nominal)
         self._de = np.zeros(n)
         self._y = np.zeros(n)
         self._z = np.zeros(n)
@@ -127,7 +129,8 @@ class ClassicalRobust(Controller):
             self.command[:] = pin.rnea(self._model, self._data, meas.q, meas.dq, y)
         else:
             self.command[:] = pin.nonLinearEffects(self._model, self._data, meas.q, meas.dq)
-            self.command += self.bounds.scalar_inertia * y
+            np.multiply(y, self.bounds.scalar_inertia, out=self._tmp)
+            self.command += self._tmp
         self.command += self._friction(meas.dq)
         self.rho[...] = rho
         self.z_norm[...] = np.sqrt(z.dot(z))

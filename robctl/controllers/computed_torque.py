@@ -14,7 +14,7 @@ import numpy as np
 import pinocchio as pin
 from pydantic import Field
 
-from ..integrators import InPlaceFriction
+from ..kernels.friction import InPlaceFriction
 from ..schema import PerJoint
 from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, positive_per_joint
 

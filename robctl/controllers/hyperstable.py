@@ -55,9 +55,11 @@ from typing import Literal
 import numpy as np
 import pinocchio as pin
 from pydantic import Field
-from scipy.linalg import solve_continuous_lyapunov
 
 from ..errors import SpecError
+from ..kernels.friction import InPlaceFriction
+from ..kernels.inertia_regressors import BodyRegressor, christoffel_regressor, mass_regressor
+from ..kernels.lyapunov import error_model, lyapunov_solution
 from ..robots import Regressor, Robot
 from ..schema import PerJoint
 from ..trajectories import Reference
@@ -90,23 +92,6 @@ class HyperstableParams(ControllerParams):
 
 
 # -- the equations -------------------------------------------------------------------
-
-def error_model(A0: np.ndarray, A1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """A (2n, 2n) and B (2n, n) of the error model (16), (22), from diagonal gains (n,)."""
-    n = A0.size
-    A = np.zeros((2 * n, 2 * n))
-    A[:n, n:] = np.eye(n)
-    A[n:, :n] = -np.diag(A0)
-    A[n:, n:] = -np.diag(A1)
-    B = np.vstack([np.zeros((n, n)), np.eye(n)])
-    return A, B
-
-
-def lyapunov_solution(A: np.ndarray, Q: np.ndarray) -> np.ndarray:
-    """P = Pᵀ > 0 with P A + Aᵀ P = −Q (27), for Hurwitz A."""
-    P = solve_continuous_lyapunov(A.T, -Q)
-    return 0.5 * (P + P.T)
-
 
 def unit_vector_term(v: np.ndarray, e_norm: float, c: tuple[float, float, float, float],
                      boundary_layer: float, out: np.ndarray) -> np.ndarray:
@@ -168,31 +153,24 @@ class HyperstableConstants:
 
 
 class _RegressorParts:
-    """Mass, Christoffel and full regressors of one robot at a configuration."""
+    """Mass, Christoffel and full regressors of one robot at a configuration (robctl.kernels.inertia_regressors)."""
 
     def __init__(self, robot: Robot) -> None:
         self.robot = robot
         self.reg = Regressor(robot)
-        self.n, self.nb = robot.n, robot.n_body_params
+        self.body = BodyRegressor(robot.model)
+        self.n, self.nb, self.p = robot.n, robot.n_body_params, robot.n_params
         self.zero = np.zeros(self.n)
 
     def mass(self, q: np.ndarray) -> np.ndarray:
         """YM (n, n, p): D(q, θ)[:, j] = YM[:, j, :] θ (armature included)."""
-        Yg = self.reg(q, self.zero, self.zero).copy()
-        return np.stack([self.reg(q, self.zero, e) - Yg for e in np.eye(self.n)], axis=1)
+        gravity = self.body(q, self.zero, self.zero)
+        return mass_regressor(self.body, q, gravity, np.empty((self.n, self.n, self.p)))
 
     def christoffel(self, q: np.ndarray) -> np.ndarray:
         """YC (n, n, n, p_body): Γ(q; e_j, e_k)_i = YC[i, j, k, :] θ_body (body columns only)."""
-        n, nb, eye = self.n, self.nb, np.eye(self.n)
-        Yg = self.reg(q, self.zero, self.zero)[:, :nb].copy()
-        h = [self.reg(q, e, self.zero)[:, :nb] - Yg for e in eye]
-        out = np.zeros((n, n, n, nb))
-        for j in range(n):
-            out[:, j, j] = h[j]
-            for k in range(j + 1, n):
-                both = self.reg(q, eye[j] + eye[k], self.zero)[:, :nb] - Yg
-                out[:, j, k] = out[:, k, j] = 0.5 * (both - h[j] - h[k])
-        return out
+        gravity = self.body(q, self.zero, self.zero)
+        return christoffel_regressor(self.body, q, gravity, np.empty((self.n, self.n, self.n, self.nb)))
 
     def full(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
         """Y(q, q̇, q̈) (n, p), a copy."""
@@ -416,7 +394,7 @@ class Hyperstable(Controller):
         self.c = (b.c1, b.c2, b.c3, b.c4)
         nominal = ctx.nominal
         self._model, self._data = nominal.model, nominal.model.createData()
-        self._friction, self._has_friction = nominal.friction, bool(nominal.has_friction)
+        self._friction = InPlaceFriction(nominal)
         self._e = np.zeros(2 * n)
         self._y = np.zeros(n)
         self.u0 = self.add_signal("u0", (n,))
@@ -435,7 +413,7 @@ class Hyperstable(Controller):
         np.subtract(ref.ddq, y, out=y)               # a = q̈_d − A1 e2 − A0 e1 (9a)
         y += self.u0
         self.command[:] = pin.rnea(self._model, self._data, meas.q, meas.dq, y)  # (10)
-        if self._has_friction:
+        if self._friction.active:
             self.command += self._friction(meas.dq)
         self.u0_norm[...] = np.sqrt(self.u0.dot(self.u0))
 

@@ -9,15 +9,17 @@ A, B of eq. (12), P from Aᵀ P + P A = −Q (eq. (13)), ρ of eq. (8) over
 
 from __future__ import annotations
 
+import math
 from typing import Any, Literal
 
 import numpy as np
 import pinocchio as pin
 from pydantic import Field
-from scipy.linalg import solve_continuous_lyapunov
 
 from ..bounds import BoundSettings, perturbation_bound
 from ..errors import SpecError
+from ..kernels.friction import InPlaceFriction
+from ..kernels.lyapunov import lyapunov_matrix
 from ..schema import PerJoint
 from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, positive_per_joint
 
@@ -31,27 +33,6 @@ class IaIdParams(ControllerParams, BoundSettings):
     q_weights: list[float] = Field([10.0, 1.0], min_length=2,
                                    description="Q = diag: 2 values (e block, ė block) or 2n values")
     kappa_p: float = Field(3.0, gt=0, description="κP of eq. (17), 1/(N·m)²")
-
-
-def lyapunov_matrix(kp: np.ndarray, kd: np.ndarray, q_diag: np.ndarray) -> np.ndarray:
-    """P (2n, 2n) with Aᵀ P + P A = −Q, A = [[0, I], [−KP, −KD]] (seed 001 eq. (12), (13)).
-
-    Parameters
-    ----------
-    kp : ndarray, shape (n,)
-        KP diagonal, 1/s².
-    kd : ndarray, shape (n,)
-        KD diagonal, 1/s.
-    q_diag : ndarray, shape (2n,)
-        Diagonal of Q.
-    """
-    n = kp.size
-    A = np.zeros((2 * n, 2 * n))
-    A[:n, n:] = np.eye(n)
-    A[n:, :n] = -np.diag(kp)
-    A[n:, n:] = -np.diag(kd)
-    P = solve_continuous_lyapunov(A.T, -np.diag(q_diag))
-    return 0.5 * (P + P.T)
 
 
 class IaInverseDynamics(Controller):
@@ -78,39 +59,42 @@ class IaInverseDynamics(Controller):
             raise SpecError("Aᵀ P + P A = −Q has no positive definite solution for these gains", path="kp")
         self.P21, self.P22 = self.P[n:, :n].copy(), self.P[n:, n:].copy()
         nominal = ctx.nominal
-        self._model, self._data, self._friction = nominal.model, nominal.model.createData(), nominal.friction
-        self._theta0 = nominal.theta
+        self._model, self._data, self._friction = nominal.model, nominal.model.createData(), InPlaceFriction(nominal)
         self.bound = perturbation_bound(ctx.robot, ctx.uncertainty, nominal.theta, params)
         self.bound_method = params.bounds
         self.e = self.add_signal("e", (n,))
-        self.lower = self.add_signal("perturbation_lower", (n,))
-        self.upper = self.add_signal("perturbation_upper", (n,))
+        self.signals["perturbation_lower"] = self.bound.lower  # the bound's own buffers, no copy per step
+        self.signals["perturbation_upper"] = self.bound.upper
         self.rho_norm = self.add_signal("rho_norm")
         self.de, self.y, self.z = np.zeros(n), np.zeros(n), np.zeros(n)
-        self._q, self._dq = np.zeros(n), np.zeros(n)
+        self._q, self._dq, self._tmp, self._rnea = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
 
     def compute(self, t: float, meas: Measurement, ref: ReferenceSample) -> None:
-        e, de, y, z = self.e, self.de, self.y, self.z
+        e, de, y, z, tmp, bound = self.e, self.de, self.y, self.z, self._tmp, self.bound
         np.subtract(ref.q, meas.q, out=e)
         np.subtract(ref.dq, meas.dq, out=de)
         np.multiply(self.kp, e, out=y)
-        y += self.kd * de
+        np.multiply(self.kd, de, out=tmp)
+        y += tmp
         y += ref.ddq
-        self._q[:], self._dq[:] = meas.q, meas.dq
-        bound = self.bound
+        np.copyto(self._q, meas.q)
+        np.copyto(self._dq, meas.dq)
         bound.inverse_dynamics(self._q, self._dq, y)
-        self.lower[:], self.upper[:] = bound.lower, bound.upper
-        rho2 = float(bound.rho @ bound.rho)
-        self.rho_norm[...] = np.sqrt(rho2)
-        np.matmul(self.P21, e, out=z)
-        z += self.P22 @ de
-        command = self.command
-        if bound.uses_regressor:  # M0 y + n0 = Y(q, q̇, y) θ0
-            bound.torque(self._theta0, command)
-        else:
-            command[:] = pin.rnea(self._model, self._data, self._q, self._dq, y)
-            command += self._friction(self._dq)
-        command += (self.params.kappa_p * rho2) * z
+        rho2 = float(bound.rho.dot(bound.rho))
+        self.rho_norm[...] = math.sqrt(rho2)
+        np.dot(self.P21, e, out=z)
+        np.dot(self.P22, de, out=tmp)
+        z += tmp
+        np.multiply(z, self.params.kappa_p * rho2, out=tmp)
+        np.add(self._nominal_torque(y), tmp, out=self.command)
+
+    def _nominal_torque(self, y: np.ndarray) -> np.ndarray:
+        """M0 y + n0 (n,) N·m: Y(q, q̇, y) θ0 when the bound built Y, else RNEA."""
+        if self.bound.uses_regressor:
+            return self.bound.nominal
+        self._rnea[:] = pin.rnea(self._model, self._data, self._q, self._dq, y)
+        self._rnea += self._friction(self._dq)
+        return self._rnea
 
     def perturbation_point(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(q, q̇, q̇, y) of the last step: w_ID of eq. (7) in passivity form."""

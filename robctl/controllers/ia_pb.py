@@ -18,6 +18,7 @@ only choice for which eq. (21) follows from (19)).
 
 from __future__ import annotations
 
+import math
 from typing import Any, Literal
 
 import numpy as np
@@ -25,6 +26,7 @@ from pydantic import Field
 
 from ..bounds import BoundSettings, inertia_eigen_range, passivity_torque, perturbation_bound
 from ..errors import SpecError
+from ..kernels.friction import InPlaceFriction
 from ..schema import PerJoint
 from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, per_joint
 
@@ -84,30 +86,31 @@ class IaPassivityBased(Controller):
         self.alpha = params.f_constant if params.f_constant is not None else params.epsilon
         self.t_stop = np.inf if params.integral_stop is None else params.integral_stop
         nominal = ctx.nominal
-        self._model, self._data, self._friction = nominal.model, nominal.model.createData(), nominal.friction
-        self._theta0 = nominal.theta
+        self._model, self._data, self._friction = nominal.model, nominal.model.createData(), InPlaceFriction(nominal)
         self.bound = perturbation_bound(ctx.robot, ctx.uncertainty, nominal.theta, params)
         self.lambda_m, self.lambda_M = inertia_eigen_range(ctx.robot, ctx.uncertainty)
         self.bound_method = params.bounds
         self.ultimate_bound = (float(np.sqrt(self.lambda_M / self.lambda_m) / params.kappa_p)
                                if self.lambda_m > 0 else float("nan"))
         self.e = self.add_signal("e", (n,))
-        self.lower = self.add_signal("perturbation_lower", (n,))
-        self.upper = self.add_signal("perturbation_upper", (n,))
+        self.signals["perturbation_lower"] = self.bound.lower  # the bound's own buffers, no copy per step
+        self.signals["perturbation_upper"] = self.bound.upper
         self.rho_norm = self.add_signal("rho_norm")
         self.r_norm = self.add_signal("r_norm")
         self.kappa = self.add_signal("kappa")
         self.phi = self.add_signal("phi")
         self.de, self.r, self.dq_a, self.ddq_a = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
         self._q, self._dq, self._work = np.zeros(n), np.zeros(n), np.zeros((n, 4))
+        self._robust_term, self._passivity = np.zeros(n), np.zeros(n)
 
     def reset(self) -> None:
         """Zero the integral of f(‖e‖) (κ = κP, φ = φP)."""
         self.state = {"integral": 0.0}
 
     def compute(self, t: float, meas: Measurement, ref: ReferenceSample) -> None:
-        p, e, de, r = self.params, self.e, self.de, self.r
-        self._q[:], self._dq[:] = meas.q, meas.dq
+        p, e, de, r, bound = self.params, self.e, self.de, self.r, self.bound
+        np.copyto(self._q, meas.q)
+        np.copyto(self._dq, meas.dq)
         np.subtract(ref.q, self._q, out=e)
         np.subtract(ref.dq, self._dq, out=de)
         np.multiply(self.k_r, e, out=r)
@@ -115,29 +118,28 @@ class IaPassivityBased(Controller):
         r += de  # eq. (22)
         np.multiply(self.k_r, de, out=self.ddq_a)
         self.ddq_a += ref.ddq
-        self.bound.passivity(self._q, self._dq, self.dq_a, self.ddq_a)
-        self.lower[:], self.upper[:] = self.bound.lower, self.bound.upper
-        rho_norm = self.bound.rho_norm
+        bound.passivity(self._q, self._dq, self.dq_a, self.ddq_a)
+        rho_norm = bound.rho_norm
         integral = self.state["integral"]
         kappa = p.kappa_p + p.kappa_i * integral if self.robust else p.kappa_p
         phi = p.phi_p + p.phi_i * integral if self.robust else p.phi_p
-        command = self._nominal_torque()
-        command += (kappa * rho_norm + phi) * r  # − v_PB, eq. (29) / (30)
+        np.multiply(r, kappa * rho_norm + phi, out=self._robust_term)  # − v_PB, eq. (29) / (30)
+        np.add(self._nominal_torque(), self._robust_term, out=self.command)
         self.rho_norm[...], self.kappa[...], self.phi[...] = rho_norm, kappa, phi
-        self.r_norm[...] = np.sqrt(r @ r)
+        self.r_norm[...] = math.sqrt(r.dot(r))
         if self.robust and p.integral_start <= t < self.t_stop:
-            e_norm = float(np.sqrt(e @ e))
+            e_norm = math.sqrt(e.dot(e))
             if e_norm >= p.epsilon:
                 self.state["integral"] = integral + (e_norm if p.f == "norm" else self.alpha) * self.ctx.dt
 
     def _nominal_torque(self) -> np.ndarray:
-        """M0 q̈_a + C0 q̇_a + f0 + g0 into the command buffer: Y θ0 when the bound built Y."""
+        """M0 q̈_a + C0 q̇_a + f0 + g0 (n,) N·m: Y θ0 when the bound built Y, else RNEA by polarisation."""
         if self.bound.uses_regressor:
-            return self.bound.torque(self._theta0, self.command)
-        command = passivity_torque(self._model, self._data, self._q, self._dq, self.dq_a, self.ddq_a,
-                                   self.command, self._work)
-        command += self._friction(self._dq)
-        return command
+            return self.bound.nominal
+        torque = passivity_torque(self._model, self._data, self._q, self._dq, self.dq_a, self.ddq_a,
+                                  self._passivity, self._work)
+        torque += self._friction(self._dq)
+        return torque
 
     def perturbation_point(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(q, q̇, q̇_a, q̈_a) of the last step: w_PB of eq. (23)."""

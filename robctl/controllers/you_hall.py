@@ -29,6 +29,7 @@ from pydantic import Field
 
 from ..bounds import passivity_torque
 from ..errors import SpecError
+from ..kernels.friction import InPlaceFriction
 from ..schema import PerJoint
 from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, positive_per_joint
 from .slotine_li import SlidingReference
@@ -111,7 +112,7 @@ class YouHall(Controller):
             self.P_s = np.zeros(self.c0.size)
         nominal = ctx.nominal
         self._model, self._data = nominal.model, nominal.model.createData()
-        self._friction, self._has_friction = nominal.friction, bool(nominal.has_friction)
+        self._friction = InPlaceFriction(nominal)
         self._work = np.zeros((n, 4))
         self._tn, self._k_es = np.zeros(n), np.zeros(n)
         self._U = np.zeros(self.c0.size)
@@ -129,7 +130,7 @@ class YouHall(Controller):
         sliding.update(meas, ref)                    # e_p = q − q_d, ė_r = q̇_d − F e_p, ë_r, e_s = q̇ − ė_r
         e, de = sliding.e, sliding.de
         passivity_torque(self._model, self._data, ref.q, ref.dq, sliding.v, sliding.a, self.command, self._work)
-        if self._has_friction:
+        if self._friction.active:
             self.command += self._friction(ref.dq)
         self.command -= np.multiply(self.K, self.e_s, out=self._k_es)  # T̄_m (2)
         c = self.state["c"]
