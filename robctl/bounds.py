@@ -49,6 +49,7 @@ apply ``Y θ0`` (`PerturbationBound.nominal`) from the Y the bound was built fro
 from __future__ import annotations
 
 import math
+from collections.abc import Collection
 from typing import Literal
 
 import numpy as np
@@ -56,7 +57,7 @@ import pinocchio as pin
 from pydantic import Field
 
 from .kernels.inertia_regressors import BodyRegressor, mass_regressor
-from .robots import N_BODY_PARAMS, RegressorWorkspace, Robot
+from .robots import JOINT_PARAM_NAMES, N_BODY_PARAMS, RegressorWorkspace, Robot
 from .schema import Seed, SpecModel
 from .uncertainty import UncertaintySet
 
@@ -85,11 +86,17 @@ class PassivityRegressor(RegressorWorkspace):
     Parameters
     ----------
     robot : Robot
+    joint_columns : collection of str
+        The joint-parameter kinds (``armature``, ``viscous``, ``coulomb``)
+        whose columns are filled; the others stay zero. A user that only
+        multiplies Y by parameter vectors that are zero there (the bound of a
+        set without Coulomb friction) skips their per-call work.
     """
 
-    def __init__(self, robot: Robot) -> None:
+    def __init__(self, robot: Robot, joint_columns: Collection[str] = JOINT_PARAM_NAMES) -> None:
         super().__init__(robot)
         n = robot.n
+        self._fill = tuple(kind in joint_columns for kind in JOINT_PARAM_NAMES)
         self._plus, self._minus, self._zero = np.zeros(n), np.zeros(n), np.zeros(n)
         self._accelerations = np.zeros((2, n))  # 2 a_a and -2 a_a, from one multiply
         self._a2, self._a2neg = self._accelerations
@@ -115,10 +122,14 @@ class PassivityRegressor(RegressorWorkspace):
         return self.Y
 
     def _joint_columns(self, v: np.ndarray, a_a: np.ndarray) -> None:
-        np.copyto(self._armature, a_a)
-        np.copyto(self._viscous, v)
-        np.divide(v, self.robot.coulomb_velocity_scale, out=self._coulomb)
-        np.tanh(self._coulomb, out=self._coulomb)
+        armature, viscous, coulomb = self._fill
+        if armature:
+            np.copyto(self._armature, a_a)
+        if viscous:
+            np.copyto(self._viscous, v)
+        if coulomb:
+            np.divide(v, self.robot.coulomb_velocity_scale, out=self._coulomb)
+            np.tanh(self._coulomb, out=self._coulomb)
 
 
 def passivity_torque(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray, v_a: np.ndarray,
@@ -386,7 +397,7 @@ class PerturbationBound:
         self.dtheta = Z.center - self.theta0
         self.d_center = uset.disturbance.center.copy()
         self.d_radius = uset.disturbance.radius.copy()
-        self.regressor = PassivityRegressor(robot)
+        self.regressor = PassivityRegressor(robot, _joint_kinds_used(robot, self.theta0, self.dtheta, self.G))
         self.lower, self.upper, self.rho = np.zeros(n), np.zeros(n), np.zeros(n)
         self.center, self.radius = np.zeros(n), np.zeros(n)
         self._work = np.zeros((n, Z.k))
@@ -441,6 +452,16 @@ class PerturbationBound:
         np.add(self.center, self.radius, out=self.upper)
         np.abs(self.center, out=self.rho)  # max(|c - r|, |c + r|) = |c| + r for r >= 0
         self.rho += self.radius
+
+
+def _joint_kinds_used(robot: Robot, *thetas: np.ndarray) -> tuple[str, ...]:
+    """The joint-parameter kinds on which some of ``thetas`` (p,) or (p, k) is non-zero.
+
+    Y's other joint columns multiply zeros in every product the bound forms
+    (Y θ0, Y dθ, Y G, Y θ_s), so leaving them zero changes no result.
+    """
+    return tuple(kind for kind in JOINT_PARAM_NAMES
+                 if any(np.any(theta[robot.joint_param_slice(kind)]) for theta in thetas))
 
 
 def perturbation_bound(robot: Robot, uncertainty: UncertaintySet, theta0: np.ndarray,

@@ -30,7 +30,7 @@ from typing import Literal
 
 import numpy as np
 import pinocchio as pin
-from pydantic import Field
+from pydantic import Field, field_validator
 
 from ..errors import SpecError
 from ..kernels.friction import InPlaceFriction
@@ -56,6 +56,13 @@ class ClassicalRobustParams(ControllerParams):
     seed: Seed = Field(0, description="seed of the offline sampling")
     state_box: StateBoxSpec = Field(StateBoxSpec(), description="where the constants are sampled")
 
+    @field_validator("delta")
+    @classmethod
+    def _positive_layer(cls, value: float) -> float:
+        if value <= 0:
+            raise ValueError("the boundary layer must be positive")
+        return value
+
 
 def boundary_layer_term(z: np.ndarray, rho: float, delta: float, out: np.ndarray) -> np.ndarray:
     """ν_cr of seed 001 §IV-A-1 into ``out`` (n,): ρ z/‖z‖ for ‖z‖ ≥ δ, ρ z/δ inside."""
@@ -80,8 +87,6 @@ class ClassicalRobust(Controller):
         super().__init__(params, ctx)
         n = self.n
         self.kp, self.kd = positive_per_joint({"kp": params.kp, "kd": params.kd}, n)
-        if params.delta <= 0:
-            raise SpecError("the boundary layer must be positive", path="delta")
         P = lyapunov_matrix(self.kp, self.kd, lyapunov_weights(params.q_weights, n))
         self.P_e, self.P_de = P[n:, :n].copy(), P[n:, n:].copy()  # z = BᵀPξ = P_e e + P_de ė
         box = build_state_box(params.state_box, n, ctx.reference)

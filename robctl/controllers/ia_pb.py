@@ -22,10 +22,9 @@ import math
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, ValidationInfo, field_validator
 
 from ..bounds import BoundSettings, inertia_eigen_range, passivity_torque, perturbation_bound
-from ..errors import SpecError
 from ..kernels.friction import InPlaceFriction
 from ..schema import PerJoint
 from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, per_joint
@@ -49,6 +48,28 @@ class IaPbParams(ControllerParams, BoundSettings):
     f_constant: float | None = Field(None, gt=0, description="α of footnote 4, rad (default ε)")
     integral_start: float = Field(0.0, ge=0, description="integrals of κ(t), φ(t) start here, s")
     integral_stop: float | None = Field(None, gt=0, description="and stop here, s (default never)")
+
+    @field_validator("k_r")
+    @classmethod
+    def _positive_definite(cls, value: PerJoint) -> PerJoint:
+        if any(v <= 0 for v in (value if isinstance(value, list) else [value])):
+            raise ValueError("Kr must be positive definite: every k_r > 0")
+        return value
+
+    @field_validator(*_ROBUST_PERFORMANCE_ONLY)
+    @classmethod
+    def _robust_performance_only(cls, value: Any, info: ValidationInfo) -> Any:
+        if info.data.get("variant") == "guub":
+            raise ValueError(f"{info.field_name} is only used by variant: robust_performance")
+        return value
+
+    @field_validator("integral_stop")
+    @classmethod
+    def _stop_after_start(cls, value: float | None, info: ValidationInfo) -> float | None:
+        start = info.data.get("integral_start")
+        if value is not None and start is not None and value <= start:
+            raise ValueError("integral_stop must come after integral_start")
+        return value
 
 
 class IaPassivityBased(Controller):
@@ -79,10 +100,7 @@ class IaPassivityBased(Controller):
         super().__init__(params, ctx)
         n = self.n
         self.k_r = per_joint(params.k_r, n, "k_r")
-        if np.any(self.k_r <= 0):
-            raise SpecError("Kr must be positive definite: every k_r > 0", path="k_r")
         self.robust = params.variant == "robust_performance"
-        _check_variant(params)
         self.alpha = params.f_constant if params.f_constant is not None else params.epsilon
         self.t_stop = np.inf if params.integral_stop is None else params.integral_stop
         nominal = ctx.nominal
@@ -92,14 +110,18 @@ class IaPassivityBased(Controller):
         self.bound_method = params.bounds
         self.ultimate_bound = (float(np.sqrt(self.lambda_M / self.lambda_m) / params.kappa_p)
                                if self.lambda_m > 0 else float("nan"))
-        self.e = self.add_signal("e", (n,))
+        self._errors = np.zeros((2, n))  # (e, ė): one multiply gives (Kr e, Kr ė)
+        self._gained = np.zeros((2, n))
+        self._kr_e, self._kr_de = self._gained
+        self.e, self.de = self._errors
+        self.signals["e"] = self.e
         self.signals["perturbation_lower"] = self.bound.lower  # the bound's own buffers, no copy per step
         self.signals["perturbation_upper"] = self.bound.upper
         self.rho_norm = self.add_signal("rho_norm")
         self.r_norm = self.add_signal("r_norm")
         self.kappa = self.add_signal("kappa")
         self.phi = self.add_signal("phi")
-        self.de, self.r, self.dq_a, self.ddq_a = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
+        self.r, self.dq_a, self.ddq_a = np.zeros(n), np.zeros(n), np.zeros(n)
         self._q, self._dq, self._work = np.zeros(n), np.zeros(n), np.zeros((n, 4))
         self._robust_term, self._passivity = np.zeros(n), np.zeros(n)
 
@@ -113,11 +135,10 @@ class IaPassivityBased(Controller):
         np.copyto(self._dq, meas.dq)
         np.subtract(ref.q, self._q, out=e)
         np.subtract(ref.dq, self._dq, out=de)
-        np.multiply(self.k_r, e, out=r)
-        np.add(ref.dq, r, out=self.dq_a)  # eq. (20)
-        r += de  # eq. (22)
-        np.multiply(self.k_r, de, out=self.ddq_a)
-        self.ddq_a += ref.ddq
+        np.multiply(self.k_r, self._errors, out=self._gained)
+        np.add(ref.dq, self._kr_e, out=self.dq_a)  # eq. (20)
+        np.add(self._kr_e, de, out=r)  # eq. (22)
+        np.add(self._kr_de, ref.ddq, out=self.ddq_a)
         bound.passivity(self._q, self._dq, self.dq_a, self.ddq_a)
         rho_norm = bound.rho_norm
         integral = self.state["integral"]
@@ -151,11 +172,3 @@ class IaPassivityBased(Controller):
         """λm, λM (estimated over the told set, kg·m²) behind the ultimate bound, and β."""
         return {"lambda_m": self.lambda_m, "lambda_M": self.lambda_M, "inflate": self.params.inflate}
 
-
-def _check_variant(params: IaPbParams) -> None:
-    if params.variant == "guub":
-        extra = [name for name in _ROBUST_PERFORMANCE_ONLY if name in params.model_fields_set]
-        if extra:
-            raise SpecError(f"{extra[0]} is only used by variant: robust_performance", path=extra[0])
-    if params.integral_stop is not None and params.integral_stop <= params.integral_start:
-        raise SpecError("integral_stop must come after integral_start", path="integral_stop")

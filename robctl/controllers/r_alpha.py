@@ -29,7 +29,7 @@ from __future__ import annotations
 from typing import Literal
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, field_validator
 
 from ..errors import SpecError
 from ..offline_bounds import RAlphaBounds, StateBox, StateBoxSpec, build_state_box, r_alpha_bounds
@@ -50,6 +50,20 @@ class RAlphaParams(ControllerParams):
     samples: int = Field(100_000, ge=1, description="(state, parameter) samples for β0…β3")
     seed: Seed = Field(0, description="seed of the offline sampling")
     state_box: StateBoxSpec = Field(StateBoxSpec(), description="where β0…β3 are sampled")
+
+    @field_validator("alpha")
+    @classmethod
+    def _positive_rate(cls, value: float) -> float:
+        if value <= 0:
+            raise ValueError("the convergence rate must be positive")
+        return value
+
+    @field_validator("r")
+    @classmethod
+    def _positive_tolerance(cls, value: float) -> float:
+        if value <= 0:
+            raise ValueError("the tolerance must be positive")
+        return value
 
 
 def r_alpha_delta_max(alpha: float, r: float, q_min: float, bounds: RAlphaBounds) -> float:
@@ -77,10 +91,6 @@ class RAlpha(Controller):
     def __init__(self, params: RAlphaParams, ctx: ControllerContext) -> None:
         super().__init__(params, ctx)
         n = self.n
-        if params.alpha <= 0:
-            raise SpecError("the convergence rate must be positive", path="alpha")
-        if params.r <= 0:
-            raise SpecError("the tolerance must be positive", path="r")
         self.box = build_state_box(params.state_box, n, ctx.reference)
         self.beta = r_alpha_bounds(ctx.robot, ctx.uncertainty, self.box, params.samples, params.seed)
         if not self.beta.beta0 > 0:

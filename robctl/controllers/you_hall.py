@@ -22,10 +22,10 @@ the only (m+1)×(m+1) gain of the law.
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, ValidationInfo, field_validator
 
 from ..bounds import passivity_torque
 from ..errors import SpecError
@@ -33,6 +33,8 @@ from ..kernels.friction import InPlaceFriction
 from ..schema import PerJoint
 from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, positive_per_joint
 from .slotine_li import SlidingReference
+
+_ADAPTIVE_ONLY = ("P_s", "omega_s", "c_hat0")
 
 
 class YouHallParams(ControllerParams):
@@ -50,6 +52,30 @@ class YouHallParams(ControllerParams):
     P_s: list[float] = Field([15.0, 5.0, 5.0], min_length=1, description="adaptation gains (diagonal)")
     omega_s: float = Field(0.1, ge=0, description="σ-modification leakage ω_s of (5)")
     c_hat0: list[float] | None = Field(None, description="ĉ(0) (default zeros)")
+
+    @field_validator("c")
+    @classmethod
+    def _known_bounds(cls, value: list[float] | None, info: ValidationInfo) -> list[float] | None:
+        if value is not None and info.data.get("adaptive"):
+            raise ValueError("known bound coefficients are only used with adaptive: false "
+                             "(the adaptive law starts from c_hat0)")
+        if value is not None and any(v < 0 for v in value):
+            raise ValueError("bound coefficients must be non-negative")
+        return value
+
+    @field_validator(*_ADAPTIVE_ONLY)
+    @classmethod
+    def _adaptive_only(cls, value: Any, info: ValidationInfo) -> Any:
+        if info.data.get("adaptive") is False:
+            raise ValueError(f"{info.field_name} is only used with adaptive: true")
+        return value
+
+    @field_validator("P_s")
+    @classmethod
+    def _positive_gains(cls, value: list[float]) -> list[float]:
+        if any(v <= 0 for v in value):
+            raise ValueError("adaptation gains must be positive")
+        return value
 
 
 def postcompensation(e_s: np.ndarray, phi: float, eta: float, out: np.ndarray) -> np.ndarray:
@@ -70,20 +96,6 @@ def bound_regressor(z_norm: float, out: np.ndarray) -> np.ndarray:
     return out
 
 
-_ADAPTIVE_ONLY = ("P_s", "omega_s", "c_hat0")
-
-
-def _check_variant(params: YouHallParams) -> None:
-    """SpecError for a parameter the chosen variant ignores (a typed-in value must not be dropped)."""
-    if params.adaptive and params.c is not None:
-        raise SpecError("known bound coefficients are only used with adaptive: false "
-                        "(the adaptive law starts from c_hat0)", path="c")
-    if not params.adaptive:
-        extra = [name for name in _ADAPTIVE_ONLY if name in params.model_fields_set]
-        if extra:
-            raise SpecError(f"{extra[0]} is only used with adaptive: true", path=extra[0])
-
-
 class YouHall(Controller):
     """Feedforward on q_d + PD on e_s + robust term with known or adaptive bounds, N·m (seed 000)."""
 
@@ -94,11 +106,8 @@ class YouHall(Controller):
         super().__init__(params, ctx)
         n = self.n
         self.K, self.F = positive_per_joint({"K": params.K, "epsilon": params.epsilon}, n)
-        _check_variant(params)
         if params.adaptive:
             self.P_s = np.asarray(params.P_s, dtype=float)
-            if np.any(self.P_s <= 0):
-                raise SpecError("adaptation gains must be positive", path="P_s")
             m1 = self.P_s.size
             self.c0 = np.zeros(m1) if params.c_hat0 is None else np.asarray(params.c_hat0, dtype=float)
             if self.c0.shape != (m1,):
@@ -107,8 +116,6 @@ class YouHall(Controller):
             if params.c is None:
                 raise SpecError("the non-adaptive controller needs the bound coefficients `c`", path="c")
             self.c0 = np.asarray(params.c, dtype=float)
-            if np.any(self.c0 < 0):
-                raise SpecError("bound coefficients must be non-negative", path="c")
             self.P_s = np.zeros(self.c0.size)
         nominal = ctx.nominal
         self._model, self._data = nominal.model, nominal.model.createData()
