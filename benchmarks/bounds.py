@@ -7,8 +7,14 @@ once per bound method. Printed per method: median and p99 µs of a whole
 control step (bound + law, as the simulator times it) and the floor, a bare
 loop of the same Pinocchio calls (exact: 3 joint-torque regressors; the
 nominal law is Y θ0 from the same regressor); then the median width ratio interval_rnea / exact (and
-sampling / exact, < 1: not a guarantee) over steps and joints. Target
-(issue 3): exact median under 50 µs.
+sampling / exact, < 1: not a guarantee) over steps and joints; finally
+where the time of an exact step goes: the median µs of each part of the step,
+timed alone at the same points (the three Pinocchio regressor calls, the
+numpy assembly of Y around them, the hull with the interval and ρ, and the
+rest: the law's arithmetic and signal writes, the step's Python overhead).
+Targets (issue 13): exact median < 25 µs and p99 < 60 µs (as logged by a
+run in ``/controller/step_time_s``; this loop has no simulator around it).
+The machine's load average is printed.
 
     python benchmarks/bounds.py [--steps 5000]
 """
@@ -16,6 +22,7 @@ sampling / exact, < 1: not a guarantee) over steps and joints. Target
 from __future__ import annotations
 
 import argparse
+import os
 import time
 from pathlib import Path
 
@@ -52,6 +59,48 @@ def step_times(method: str, steps: int) -> tuple[np.ndarray, np.ndarray, int]:
     return times, widths, exp.uncertainty.parameters.k
 
 
+def step_breakdown(steps: int) -> dict[str, float]:
+    """Median µs of each part of the exact ia_pb step (module docstring), timed alone at the same points."""
+    exp = build_experiment(load_spec(SPEC))
+    controller = exp.make_controller(0)
+    controller.reset()
+    bound, reg = controller.bound, controller.bound.regressor
+    model, data = reg.model, reg.data
+    rng = np.random.default_rng(0)
+    ref, n = exp.reference, exp.robot.n
+    zero = np.zeros(n)
+    meas = Measurement(np.zeros(n), np.zeros(n), np.zeros(n))
+    parts: dict[str, list[float]] = {"step": [], "bound": [], "regressor": [], "pinocchio": [], "hull": []}
+    clock = time.perf_counter
+    for k in np.linspace(0, exp.n_samples - 1, steps).astype(int):
+        meas.q[:] = ref.q[k] + rng.normal(0.0, 0.01, n)
+        meas.dq[:] = ref.dq[k] + rng.normal(0.0, 0.05, n)
+        sample = ReferenceSample(ref.q[k], ref.dq[k], ref.ddq[k], ref.dddq[k])
+        t0 = clock()
+        controller.step(float(exp.time[k]), meas, sample)
+        t1 = clock()
+        q, v, v_a, a_a = controller.perturbation_point()
+        bound.passivity(q, v, v_a, a_a)
+        t2 = clock()
+        Y = reg(q, v, v_a, a_a)
+        t3 = clock()
+        pin.computeJointTorqueRegressor(model, data, q, v, a_a)
+        pin.computeJointTorqueRegressor(model, data, q, v, a_a)
+        pin.computeJointTorqueRegressor(model, data, q, zero, zero)
+        t4 = clock()
+        bound.from_regressor(Y)
+        t5 = clock()
+        for name, dt in zip(parts, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4)):
+            parts[name].append(dt * 1e6)
+    med = {name: float(np.median(times)) for name, times in parts.items()}
+    return {"3 Pinocchio regressor calls": med["pinocchio"],
+            "Y assembly (numpy around them)": med["regressor"] - med["pinocchio"],
+            "hull, interval, Y θ0": med["hull"],
+            "bound's Python overhead": med["bound"] - med["regressor"] - med["hull"],
+            "law, signals, step overhead": med["step"] - med["bound"],
+            "whole step": med["step"]}
+
+
 def floor_times(steps: int) -> np.ndarray:
     """Per-step times of a bare loop with the exact ia_pb step's Pinocchio calls."""
     exp = build_experiment(load_spec(SPEC))
@@ -82,13 +131,19 @@ def main() -> None:
         print(f"{method:<15}{np.median(us):9.1f}{np.percentile(us, 99):9.1f}"
               f"{np.median(us) / np.median(floor):9.2f}")
     print(f"{'floor':<15}{np.median(floor):9.1f}{np.percentile(floor, 99):9.1f}    (bare Pinocchio calls of exact)")
-    print(f"generators k = {k}; target: exact median < 50 µs")
+    print(f"generators k = {k}; targets: exact median < 25 µs, p99 < 60 µs (in a run)")
     exact = widths["exact"]
     for method in ("interval_rnea", "sampling"):
         ratio = widths[method] / exact
         print(f"width ratio {method}/exact: median {np.median(ratio):.3f}, "
               f"per joint {np.array2string(np.median(ratio, axis=0), precision=3)}, "
               f"min {ratio.min():.3f}, max {ratio.max():.3f}")
+    breakdown = step_breakdown(args.steps)
+    whole = breakdown["whole step"]
+    print("where an exact step's time goes (median µs of each part, timed alone):")
+    for name, us in breakdown.items():
+        print(f"  {name:<32}{us:7.2f}{100 * us / whole:6.0f} %")
+    print("load average (1, 5, 15 min): " + ", ".join(f"{x:.2f}" for x in os.getloadavg()))
 
 
 if __name__ == "__main__":

@@ -101,6 +101,7 @@ class PassivityRegressor(RegressorWorkspace):
         self._accelerations = np.zeros((2, n))  # 2 a_a and -2 a_a, from one multiply
         self._a2, self._a2neg = self._accelerations
         self._two = np.array([[2.0], [-2.0]])
+        self._polarised = np.zeros((n, robot.n_body_params))
 
     def __call__(self, q: np.ndarray, v: np.ndarray, v_a: np.ndarray, a_a: np.ndarray) -> np.ndarray:
         """Y (n, p) at q (rad), v (rad/s), v_a (rad/s), a_a (rad/s²), each (n,)."""
@@ -108,10 +109,11 @@ class PassivityRegressor(RegressorWorkspace):
         np.add(v, v_a, out=self._plus)
         np.subtract(v, v_a, out=self._minus)
         np.multiply(a_a, self._two, out=self._accelerations)
+        polarised = self._polarised  # contiguous: numpy is ~3x slower on the strided body block of Y
         np.subtract(pin.computeJointTorqueRegressor(m, d, q, self._plus, self._a2),
-                    pin.computeJointTorqueRegressor(m, d, q, self._minus, self._a2neg), out=self._body)
-        self._body *= 0.25
-        self._body += pin.computeJointTorqueRegressor(m, d, q, self._zero, self._zero)
+                    pin.computeJointTorqueRegressor(m, d, q, self._minus, self._a2neg), out=polarised)
+        polarised *= 0.25
+        np.add(polarised, pin.computeJointTorqueRegressor(m, d, q, self._zero, self._zero), out=self._body)
         self._joint_columns(v, a_a)
         return self.Y
 
@@ -413,14 +415,14 @@ class PerturbationBound:
     def passivity(self, q: np.ndarray, v: np.ndarray, v_a: np.ndarray, a_a: np.ndarray) -> None:
         """Bound ``w_PB`` (eq. (23)) at q (rad), v, v_a (rad/s), a_a (rad/s²), each (n,)."""
         if self.uses_regressor:
-            self._from_regressor(self.regressor(q, v, v_a, a_a))
+            self.from_regressor(self.regressor(q, v, v_a, a_a))
         else:
             self._from_interval(*self.ianea(q, v, v_a, a_a))
 
     def inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> None:
         """Bound ``w_ID`` (eq. (7)) at q (rad), v (rad/s) and the outer-loop acceleration a (rad/s²)."""
         if self.uses_regressor:
-            self._from_regressor(self.regressor.inverse_dynamics(q, v, a))
+            self.from_regressor(self.regressor.inverse_dynamics(q, v, a))
         else:
             self._from_interval(*self.ianea(q, v, v, a))
 
@@ -429,7 +431,8 @@ class PerturbationBound:
         """‖rho‖ (N·m) of the last bound."""
         return math.sqrt(self.rho.dot(self.rho))
 
-    def _from_regressor(self, Y: np.ndarray) -> None:
+    def from_regressor(self, Y: np.ndarray) -> None:
+        """The bound (and `nominal`) from the regressor Y (n, p) of the bounded point (regressor methods)."""
         np.dot(Y, self.theta0, out=self.nominal)
         if self._exact:
             exact_hull(Y, self.G, self.dtheta, self.d_center, self.d_radius, self.center, self.radius, self._work)

@@ -81,17 +81,16 @@ class IaInverseDynamics(Controller):
         np.copyto(self._dq, meas.dq)
         bound.inverse_dynamics(self._q, self._dq, y)
         rho2 = float(bound.rho.dot(bound.rho))
-        self.rho_norm[...] = math.sqrt(rho2)
+        self.rho_norm[()] = math.sqrt(rho2)
         np.dot(self.P21, e, out=z)
         np.dot(self.P22, de, out=tmp)
         z += tmp
         np.multiply(z, self.params.kappa_p * rho2, out=tmp)
-        np.add(self._nominal_torque(y), tmp, out=self.command)
+        nominal = bound.nominal if bound.uses_regressor else self._rnea_nominal(y)  # M0 y + n0
+        np.add(nominal, tmp, out=self.command)
 
-    def _nominal_torque(self, y: np.ndarray) -> np.ndarray:
-        """M0 y + n0 (n,) N·m: Y(q, q̇, y) θ0 when the bound built Y, else RNEA."""
-        if self.bound.uses_regressor:
-            return self.bound.nominal
+    def _rnea_nominal(self, y: np.ndarray) -> np.ndarray:
+        """M0 y + n0 (n,) N·m by RNEA (when the bound built no Y)."""
         self._rnea[:] = pin.rnea(self._model, self._data, self._q, self._dq, y)
         self._rnea += self._friction(self._dq)
         return self._rnea

@@ -145,18 +145,17 @@ class IaPassivityBased(Controller):
         kappa = p.kappa_p + p.kappa_i * integral if self.robust else p.kappa_p
         phi = p.phi_p + p.phi_i * integral if self.robust else p.phi_p
         np.multiply(r, kappa * rho_norm + phi, out=self._robust_term)  # − v_PB, eq. (29) / (30)
-        np.add(self._nominal_torque(), self._robust_term, out=self.command)
-        self.rho_norm[...], self.kappa[...], self.phi[...] = rho_norm, kappa, phi
-        self.r_norm[...] = math.sqrt(r.dot(r))
+        nominal = bound.nominal if bound.uses_regressor else self._rnea_nominal()
+        np.add(nominal, self._robust_term, out=self.command)
+        self.rho_norm[()], self.kappa[()], self.phi[()] = rho_norm, kappa, phi  # [()]: the fastest 0-d write
+        self.r_norm[()] = math.sqrt(r.dot(r))
         if self.robust and p.integral_start <= t < self.t_stop:
             e_norm = math.sqrt(e.dot(e))
             if e_norm >= p.epsilon:
                 self.state["integral"] = integral + (e_norm if p.f == "norm" else self.alpha) * self.ctx.dt
 
-    def _nominal_torque(self) -> np.ndarray:
-        """M0 q̈_a + C0 q̇_a + f0 + g0 (n,) N·m: Y θ0 when the bound built Y, else RNEA by polarisation."""
-        if self.bound.uses_regressor:
-            return self.bound.nominal
+    def _rnea_nominal(self) -> np.ndarray:
+        """M0 q̈_a + C0 q̇_a + f0 + g0 (n,) N·m by RNEA and polarisation (when the bound built no Y)."""
         torque = passivity_torque(self._model, self._data, self._q, self._dq, self.dq_a, self.ddq_a,
                                   self._passivity, self._work)
         torque += self._friction(self._dq)
