@@ -12,7 +12,7 @@ contiguous views of it: the velocity is stored once and serves as part of
 the state and of the derivative. Every stage update ``x_{i+1} = x + c·k_i``
 is two numpy calls on 2n-vectors instead of a pair of calls for q and for
 q̇, and the final ``x += h/6 (k_1 + 2k_2 + 2k_3 + k_4)`` is the table's
-`combine` (five calls). Row 0 is the integrated state itself: `RK4.q` and
+`combine` (one bound method shared with robctl.motors). Row 0 is the integrated state itself: `RK4.q` and
 `RK4.v` are views of it, updated in place by every step.
 
 **The same floating-point operations.** Each element goes through exactly

@@ -10,8 +10,11 @@ cheaper than an array-by-Python-float one).
 
 `StageTable.combine` performs ``x += h/6 ((k1 + k4) + 2 (k2 + k3))`` with
 the textbook's floating-point operations in the textbook's order (bitwise
-equal, tests/test_sim_equivalence.py), in five numpy calls: both pair sums
-come from one call on the (2, m) strided views ``(k1, k2) + (k4, k3)``.
+equal, tests/test_sim_equivalence.py), in place, with no arguments: a bound
+method whose buffers are bound at construction, so sharing it costs the
+integrators one Python call per step and nothing else (benchmarks/sim_speed.py).
+One numpy call on the (2, m) views ``(k1, k2) + (k4, k3)`` instead of two was
+tried and is not faster: numpy is slower on strided 2-D operands.
 """
 
 from __future__ import annotations
@@ -54,19 +57,17 @@ class StageTable:
         self.x = tuple(row[:m] for row in rows)
         self.k = tuple(row[start:] for row in rows)
         self.c = (np.full(m, 0.5 * h), np.full(m, 0.5 * h), np.full(m, h))
-        derivatives = rows[:, start:]
-        self._k12, self._k43 = derivatives[0:2], derivatives[3:1:-1]  # (k1, k2) and (k4, k3)
-        self._pairs = np.zeros((2, m))  # (k1 + k4, k2 + k3)
-        self._outer, self._inner = self._pairs
-        self._h6, self._two = np.full(m, h / 6.0), np.full(m, 2.0)
-        self._total = np.zeros(m)
+        self._k1, self._k2, self._k3, self._k4 = self.k
         self._state = self.x[0]
+        self._h6, self._two = np.full(m, h / 6.0), np.full(m, 2.0)
+        self._total, self._pair = np.zeros(m), np.zeros(m)
 
     def combine(self) -> None:
         """x ← x + h/6 ((k1 + k4) + 2 (k2 + k3)), in place on the integrated state ``x[0]``."""
-        total, inner = self._total, self._inner
-        np.add(self._k12, self._k43, out=self._pairs)
-        inner *= self._two
-        np.add(self._outer, inner, out=total)
+        total, pair = self._total, self._pair
+        np.add(self._k2, self._k3, out=pair)
+        pair *= self._two
+        np.add(self._k1, self._k4, out=total)
+        total += pair
         total *= self._h6
         self._state += total
