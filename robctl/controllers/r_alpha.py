@@ -29,7 +29,7 @@ from __future__ import annotations
 from typing import Literal
 
 import numpy as np
-from pydantic import Field, field_validator
+from pydantic import Field, ValidationInfo, field_validator
 
 from ..errors import SpecError
 from ..offline_bounds import RAlphaBounds, StateBox, StateBoxSpec, build_state_box, r_alpha_bounds
@@ -51,18 +51,12 @@ class RAlphaParams(ControllerParams):
     seed: Seed = Field(0, description="seed of the offline sampling")
     state_box: StateBoxSpec = Field(StateBoxSpec(), description="where β0…β3 are sampled")
 
-    @field_validator("alpha")
+    @field_validator("alpha", "r")
     @classmethod
-    def _positive_rate(cls, value: float) -> float:
+    def _positive(cls, value: float, info: ValidationInfo) -> float:
         if value <= 0:
-            raise ValueError("the convergence rate must be positive")
-        return value
-
-    @field_validator("r")
-    @classmethod
-    def _positive_tolerance(cls, value: float) -> float:
-        if value <= 0:
-            raise ValueError("the tolerance must be positive")
+            what = "convergence rate" if info.field_name == "alpha" else "tolerance"
+            raise ValueError(f"the {what} must be positive")
         return value
 
 

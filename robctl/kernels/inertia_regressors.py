@@ -78,16 +78,9 @@ def christoffel_regressor(body: BodyRegressor, q: np.ndarray, gravity: np.ndarra
     """YC with ``Γ(q; e_j, e_k)_i = YC[i, j, k, :n_body] θ_body`` into ``out`` (n, n, n, ≥ n_body).
 
     By polarisation of h(v) = C(q, v) v (module docstring); symmetric in
-    (j, k). Only the body columns ``out[..., :n_body]`` are written.
-
-    Parameters
-    ----------
-    body : BodyRegressor
-    q : ndarray, shape (n,)
-        Configuration, rad.
-    gravity : ndarray, shape (n, n_body)
-        ``body(q, 0, 0)``.
-    out : ndarray, shape (n, n, n, m), m ≥ n_body
+    (j, k). ``body``, ``q`` and ``gravity`` as for `mass_regressor`; ``out``
+    has shape (n, n, n, m), m ≥ n_body, and only its body columns
+    ``out[..., :n_body]`` are written.
     """
     n, nb = body.n, body.nb
     j, k = body.pairs
