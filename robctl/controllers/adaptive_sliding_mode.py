@@ -99,7 +99,7 @@ class AdaptiveSlidingMode(Controller):
         self._de = np.zeros(n)
         self._r = np.zeros(n)
         self._sgn = np.zeros(n)
-        self._rate = np.zeros(N_GAINS)
+        self._rate, self._step = np.zeros(N_GAINS), np.zeros(N_GAINS)
         self.e = self.add_signal("e", (n,))
         self.r_norm = self.add_signal("r_norm")
         self.k_hat = self.add_signal("k_hat", (N_GAINS,))
@@ -130,7 +130,7 @@ class AdaptiveSlidingMode(Controller):
         self.command += self._sgn
         self.rho[...] = rho
         adaptation_rate(k_hat, r_norm, xi_norm, self.alpha, self.params.adaptation_law, self._rate)
-        k_hat += self.ctx.dt * self._rate
+        k_hat += np.multiply(self._rate, self.ctx.dt, out=self._step)
 
     constant_units = {"Lambda": "N*m*s/rad", "Q": "1/s", "alpha_adapt": "adaptation rates of K̂_0…K̂_2",
                       "k_hat0": "K̂_0(0), K̂_1(0), K̂_2(0) (N·m, N·m/‖ξ‖, N·m/‖ξ‖²)",

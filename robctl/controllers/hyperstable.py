@@ -396,7 +396,7 @@ class Hyperstable(Controller):
         self._model, self._data = nominal.model, nominal.model.createData()
         self._friction = InPlaceFriction(nominal)
         self._e = np.zeros(2 * n)
-        self._y = np.zeros(n)
+        self._y, self._tmp = np.zeros(n), np.zeros(n)
         self.u0 = self.add_signal("u0", (n,))
         self.v = self.add_signal("v", (n,))
         self.u0_norm = self.add_signal("u0_norm")
@@ -409,7 +409,7 @@ class Hyperstable(Controller):
         unit_vector_term(self.v, float(np.sqrt(e.dot(e))), self.c, self.params.boundary_layer, self.u0)
         y = self._y
         np.multiply(self.A1, e[n:], out=y)
-        y += self.A0 * e[:n]
+        y += np.multiply(self.A0, e[:n], out=self._tmp)
         np.subtract(ref.ddq, y, out=y)               # a = q̈_d − A1 e2 − A0 e1 (9a)
         y += self.u0
         self.command[:] = pin.rnea(self._model, self._data, meas.q, meas.dq, y)  # (10)

@@ -36,10 +36,13 @@ class PD(Controller):
         super().__init__(params, ctx)
         self.kp, self.kd = positive_per_joint({"kp": params.kp, "kd": params.kd}, self.n, allow_zero=True)
         self.e = self.add_signal("e", (self.n,))
+        self._de = np.zeros(self.n)
 
     def compute(self, t: float, meas: Measurement, ref: ReferenceSample) -> None:
         np.subtract(ref.q, meas.q, out=self.e)
         np.multiply(self.kp, self.e, out=self.command)
-        self.command += self.kd * (ref.dq - meas.dq)
+        de = np.subtract(ref.dq, meas.dq, out=self._de)
+        de *= self.kd
+        self.command += de
         if self.params.gravity_compensation:
             self.command += self.ctx.nominal.gravity(meas.q)

@@ -98,7 +98,7 @@ class SlotineLi(Controller):
         Z = ctx.uncertainty.parameters
         self.lower, self.upper = Z.center - Z.radius, Z.center + Z.radius
         self.regressor = PassivityRegressor(ctx.robot)
-        self._w, self._ks = np.zeros(p), np.zeros(n)
+        self._w, self._ks, self._dtw = np.zeros(p), np.zeros(n), np.zeros(p)
         self.s = self.add_signal("s", (n,))
         self.sliding = SlidingReference(self.Lambda, self.s)
         self.theta_hat = self.add_signal("theta_hat", (p,))
@@ -120,6 +120,6 @@ class SlotineLi(Controller):
         self.theta_hat[:] = theta
         w = np.dot(self.s, Y, out=self._w)
         w *= self.gamma
-        theta -= self.ctx.dt * w                     # θ̂̇ = −ΓYᵀs
+        theta -= np.multiply(w, self.ctx.dt, out=self._dtw)  # θ̂̇ = −ΓYᵀs
         if self.params.projection:
             np.clip(theta, self.lower, self.upper, out=theta)

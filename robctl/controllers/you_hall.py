@@ -123,6 +123,8 @@ class YouHall(Controller):
         self._work = np.zeros((n, 4))
         self._tn, self._k_es = np.zeros(n), np.zeros(n)
         self._U = np.zeros(self.c0.size)
+        self._rate, self._leak = np.zeros(self.c0.size), np.zeros(self.c0.size)
+        self._dt_P_s = ctx.dt * self.P_s  # Δt P_s of the Euler step of (5)
         self.e_s = self.add_signal("e_s", (n,))
         self.sliding = SlidingReference(self.F, self.e_s)  # e_p, ė_p, ė_r, ë_r, e_s of §2 (Λ = F)
         self.c_hat = self.add_signal("c_hat", (self.c0.size,))
@@ -149,4 +151,7 @@ class YouHall(Controller):
         self.phi_hat[...] = phi
         if p.adaptive:                               # ĉ̇ = P_s(U_sᵀ‖e_s‖ − ω_s ĉ) (5)
             s_norm = float(np.sqrt(self.e_s.dot(self.e_s)))
-            c += self.ctx.dt * self.P_s * (U * s_norm - p.omega_s * c)
+            rate = np.multiply(U, s_norm, out=self._rate)
+            rate -= np.multiply(c, p.omega_s, out=self._leak)
+            rate *= self._dt_P_s
+            c += rate
