@@ -155,36 +155,6 @@ def passivity_torque(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndar
 
 # -- the exact hull -----------------------------------------------------------------
 
-def exact_hull(Y: np.ndarray, G: np.ndarray, dtheta: np.ndarray, d_center: np.ndarray, d_radius: np.ndarray,
-               center: np.ndarray, radius: np.ndarray, work: np.ndarray) -> None:
-    """Interval hull of ``{Y (theta - theta_0) - d}`` over the zonotope and disturbance box.
-
-    centre ``Y dtheta - d_c``, radius ``|Y G| 1 + d_r`` (DESIGN.md), written
-    into ``center`` and ``radius`` (n,) N·m.
-
-    Parameters
-    ----------
-    Y : ndarray, shape (n, p)
-        Regressor at the bounded point.
-    G : ndarray, shape (p, k)
-        Generators of the (inflated) parameter zonotope.
-    dtheta : ndarray, shape (p,)
-        ``theta_c - theta_0``.
-    d_center, d_radius : ndarray, shape (n,)
-        Disturbance box, N·m.
-    center, radius : ndarray, shape (n,)
-        Outputs, N·m.
-    work : ndarray, shape (n, k)
-        Scratch buffer.
-    """
-    np.dot(Y, dtheta, out=center)
-    center -= d_center
-    np.dot(Y, G, out=work)
-    np.abs(work, out=work)
-    np.add.reduce(work, axis=1, out=radius)
-    radius += d_radius
-
-
 # -- interval RNEA (the paper's IANEA) ------------------------------------------------
 
 def _skew(x: np.ndarray) -> np.ndarray:
@@ -403,6 +373,7 @@ class PerturbationBound:
         self.lower, self.upper, self.rho = np.zeros(n), np.zeros(n), np.zeros(n)
         self.center, self.radius = np.zeros(n), np.zeros(n)
         self._work = np.zeros((n, Z.k))
+        self._hull_buffers = (self.center, self.radius, self._work, self.lower, self.upper, self.rho)
         self.nominal = np.zeros(n)
         if method == "interval_rnea":
             self.ianea = IntervalRNEA(robot, self.dtheta, Z.radius)
@@ -435,8 +406,7 @@ class PerturbationBound:
         """The bound (and `nominal`) from the regressor Y (n, p) of the bounded point (regressor methods)."""
         np.dot(Y, self.theta0, out=self.nominal)
         if self._exact:
-            exact_hull(Y, self.G, self.dtheta, self.d_center, self.d_radius, self.center, self.radius, self._work)
-            self._from_center_radius()
+            self._exact_hull(Y)
             return
         np.matmul(Y, self.samples, out=self._sampled)
         self._sampled.min(axis=1, out=self.lower)
@@ -444,6 +414,25 @@ class PerturbationBound:
         self.lower -= self.d_center + self.d_radius
         self.upper += self.d_radius - self.d_center
         np.maximum(np.abs(self.lower), np.abs(self.upper), out=self.rho)
+
+    def _exact_hull(self, Y: np.ndarray) -> None:
+        """Interval hull of ``{Y (theta - theta_0) - d}`` over the zonotope and the disturbance box.
+
+        Centre ``Y dtheta - d_c``, radius ``|Y G| 1 + d_r`` (DESIGN.md), then
+        ``[lower, upper] = centre ∓ radius`` and ``rho = |centre| + radius``,
+        all (n,) N·m, in straight-line code (the hot path of the IA controllers).
+        """
+        center, radius, work, lower, upper, rho = self._hull_buffers
+        np.dot(Y, self.dtheta, out=center)
+        center -= self.d_center
+        np.dot(Y, self.G, out=work)
+        np.abs(work, out=work)
+        np.add.reduce(work, axis=1, out=radius)
+        radius += self.d_radius
+        np.subtract(center, radius, out=lower)
+        np.add(center, radius, out=upper)
+        np.abs(center, out=rho)  # max(|c - r|, |c + r|) = |c| + r for r >= 0
+        rho += radius
 
     def _from_interval(self, center: np.ndarray, radius: np.ndarray) -> None:
         np.subtract(center, self.d_center, out=self.center)

@@ -77,8 +77,7 @@ class IaInverseDynamics(Controller):
         np.multiply(self.kd, de, out=tmp)
         y += tmp
         y += ref.ddq
-        np.copyto(self._q, meas.q)
-        np.copyto(self._dq, meas.dq)
+        self._q, self._dq = meas.q, meas.dq  # no copy: read within this sample (perturbation_point)
         bound.inverse_dynamics(self._q, self._dq, y)
         rho2 = float(bound.rho.dot(bound.rho))
         self.rho_norm[()] = math.sqrt(rho2)
@@ -96,7 +95,7 @@ class IaInverseDynamics(Controller):
         return self._rnea
 
     def perturbation_point(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(q, q̇, q̇, y) of the last step: w_ID of eq. (7) in passivity form."""
+        """(q, q̇, q̇, y) of the last step: w_ID of eq. (7) in passivity form; q, q̇ are the measurement's buffers."""
         return self._q, self._dq, self._dq, self.y
 
     constant_units = {"P_eig_min": "eigenvalue of the Lyapunov P (weights ξ = (e, ė))",

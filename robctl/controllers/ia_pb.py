@@ -122,37 +122,46 @@ class IaPassivityBased(Controller):
         self.kappa = self.add_signal("kappa")
         self.phi = self.add_signal("phi")
         self.r, self.dq_a, self.ddq_a = np.zeros(n), np.zeros(n), np.zeros(n)
-        self._q, self._dq, self._work = np.zeros(n), np.zeros(n), np.zeros((n, 4))
+        self._q, self._dq, self._work = np.zeros(n), np.zeros(n), np.zeros((n, 4))  # views of the last meas
         self._robust_term, self._passivity = np.zeros(n), np.zeros(n)
+        self._buffers = (self.e, self.de, self.r, self.dq_a, self.ddq_a, self._errors, self._gained,
+                         self._kr_e, self._kr_de, self._robust_term)
+        self._gains = (params.kappa_p, params.kappa_i, params.phi_p, params.phi_i)
+        self._window = (params.integral_start, self.t_stop)  # [start, stop) of the integrals, s
 
     def reset(self) -> None:
         """Zero the integral of f(‖e‖) (κ = κP, φ = φP)."""
         self.state = {"integral": 0.0}
 
     def compute(self, t: float, meas: Measurement, ref: ReferenceSample) -> None:
-        p, e, de, r, bound = self.params, self.e, self.de, self.r, self.bound
-        np.copyto(self._q, meas.q)
-        np.copyto(self._dq, meas.dq)
-        np.subtract(ref.q, self._q, out=e)
-        np.subtract(ref.dq, self._dq, out=de)
-        np.multiply(self.k_r, self._errors, out=self._gained)
-        np.add(ref.dq, self._kr_e, out=self.dq_a)  # eq. (20)
-        np.add(self._kr_e, de, out=r)  # eq. (22)
-        np.add(self._kr_de, ref.ddq, out=self.ddq_a)
-        bound.passivity(self._q, self._dq, self.dq_a, self.ddq_a)
+        e, de, r, dq_a, ddq_a, errors, gained, kr_e, kr_de, robust_term = self._buffers
+        self._q, self._dq = q, dq = meas.q, meas.dq  # no copy: read within this sample (perturbation_point)
+        np.subtract(ref.q, q, out=e)
+        np.subtract(ref.dq, dq, out=de)
+        np.multiply(self.k_r, errors, out=gained)
+        np.add(ref.dq, kr_e, out=dq_a)  # eq. (20)
+        np.add(kr_e, de, out=r)  # eq. (22)
+        np.add(kr_de, ref.ddq, out=ddq_a)
+        bound = self.bound
+        bound.passivity(q, dq, dq_a, ddq_a)
         rho_norm = bound.rho_norm
         integral = self.state["integral"]
-        kappa = p.kappa_p + p.kappa_i * integral if self.robust else p.kappa_p
-        phi = p.phi_p + p.phi_i * integral if self.robust else p.phi_p
-        np.multiply(r, kappa * rho_norm + phi, out=self._robust_term)  # − v_PB, eq. (29) / (30)
+        kappa_p, kappa_i, phi_p, phi_i = self._gains
+        kappa = kappa_p + kappa_i * integral if self.robust else kappa_p
+        phi = phi_p + phi_i * integral if self.robust else phi_p
+        np.multiply(r, kappa * rho_norm + phi, out=robust_term)  # − v_PB, eq. (29) / (30)
         nominal = bound.nominal if bound.uses_regressor else self._rnea_nominal()
-        np.add(nominal, self._robust_term, out=self.command)
+        np.add(nominal, robust_term, out=self.command)
         self.rho_norm[()], self.kappa[()], self.phi[()] = rho_norm, kappa, phi  # [()]: the fastest 0-d write
         self.r_norm[()] = math.sqrt(r.dot(r))
-        if self.robust and p.integral_start <= t < self.t_stop:
-            e_norm = math.sqrt(e.dot(e))
-            if e_norm >= p.epsilon:
-                self.state["integral"] = integral + (e_norm if p.f == "norm" else self.alpha) * self.ctx.dt
+        if self.robust and self._window[0] <= t < self._window[1]:
+            self._integrate(integral, math.sqrt(e.dot(e)))
+
+    def _integrate(self, integral: float, e_norm: float) -> None:
+        """∫ f(‖e‖) dτ by the rectangle rule: f = 0 inside the ε-ball, ‖e‖ or α outside (eq. (30))."""
+        p = self.params
+        if e_norm >= p.epsilon:
+            self.state["integral"] = integral + (e_norm if p.f == "norm" else self.alpha) * self.ctx.dt
 
     def _rnea_nominal(self) -> np.ndarray:
         """M0 q̈_a + C0 q̇_a + f0 + g0 (n,) N·m by RNEA and polarisation (when the bound built no Y)."""
@@ -162,7 +171,7 @@ class IaPassivityBased(Controller):
         return torque
 
     def perturbation_point(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(q, q̇, q̇_a, q̈_a) of the last step: w_PB of eq. (23)."""
+        """(q, q̇, q̇_a, q̈_a) of the last step: w_PB of eq. (23); q, q̇ are the measurement's buffers."""
         return self._q, self._dq, self.dq_a, self.ddq_a
 
     constant_units = {"lambda_m": "kg*m^2", "lambda_M": "kg*m^2", "inflate": ""}
