@@ -29,7 +29,7 @@ Class attributes (set in the class body; an instance may override them)::
     measures              tuple[str, ...]             all four    Measurement channels read (others NaN)
     bounds_perturbation   bool                        False       log the true perturbation next to the bound
     state_box_covers_ddq  bool                        False       the state box also bounds ‖q̈_d‖
-    signal_units          dict[str, str]              {}          unit of each signal ("" if absent)
+    signal_units          Mapping[str, str]           {}          unit of each signal ("" if absent)
     constant_units        dict[str, str]              {}          unit of each key of constants()
     ultimate_signal       str | None                  None        signal with a theoretical ultimate bound
     ultimate_bound        float                       nan         that bound, in the signal's unit
@@ -65,7 +65,9 @@ register the class in `robctl.controllers`.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Mapping
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Any, ClassVar, Literal
 
 import numpy as np
@@ -207,8 +209,8 @@ class Controller(ABC):
         where no SI unit fits, what the quantity is).
     state_box_covers_ddq : bool
         Whether the `state_box` also bounds ‖q̈_d‖ (its ``ddq_norm_max``).
-    signal_units : dict of str to str
-        Unit of every signal (absent: ``""``); an instance may assign its own dict.
+    signal_units : mapping of str to str
+        Unit of every signal (absent: ``""``); a class or an instance assigns its own dict.
     ultimate_signal : str or None
         Name of a signal the theory bounds ultimately (after the settle time);
         the summary compares its observed maximum with `ultimate_bound`.
@@ -233,7 +235,7 @@ class Controller(ABC):
     measures: ClassVar[tuple[str, ...]] = ("q", "dq", "tau", "current")
     constant_units: ClassVar[dict[str, str]] = {}
     state_box_covers_ddq: ClassVar[bool] = False
-    signal_units: dict[str, str] = {}
+    signal_units: Mapping[str, str] = MappingProxyType({})  # read-only; assign a dict to set
     ultimate_signal: str | None = None
     ultimate_bound: float = float("nan")
     bound_method: str = "exact"
