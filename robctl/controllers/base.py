@@ -289,6 +289,8 @@ class Controller(ABC):
 
         The simulator evaluates the true perturbation
         ``w = M(q) a_a + C(q, v) v_a + g(q) + f(v)`` (true minus nominal, minus
-        the disturbance) there, for the soundness check of the run log.
+        the disturbance) there, for the soundness check of the run log. The
+        arrays may be buffers of the controller or of the last `Measurement`:
+        valid until the next sample.
         """
         return None
