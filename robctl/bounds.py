@@ -41,17 +41,23 @@ three calls to Pinocchio's ``computeJointTorqueRegressor``. This equals
 Pinocchio's ``computeCoriolisMatrix`` (which ``Dynamics.passivity_inverse_dynamics``
 uses) because that matrix is the Christoffel one: ``C(q, v) w = C(q, w) v``
 (checked in tests/test_bounds.py on planar2, puma560 and ur5).
+
+The exact hull shares its regressor with the nominal law: the IA controllers
+apply ``Y θ0`` (`PerturbationBound.nominal`) from the Y the bound was built from.
 """
 
 from __future__ import annotations
 
+import math
+from collections.abc import Collection
 from typing import Literal
 
 import numpy as np
 import pinocchio as pin
 from pydantic import Field
 
-from .robots import N_BODY_PARAMS, RegressorWorkspace, Robot
+from .kernels.inertia_regressors import BodyRegressor, mass_regressor
+from .robots import JOINT_PARAM_NAMES, N_BODY_PARAMS, RegressorWorkspace, Robot
 from .schema import Seed, SpecModel
 from .uncertainty import UncertaintySet
 
@@ -80,25 +86,34 @@ class PassivityRegressor(RegressorWorkspace):
     Parameters
     ----------
     robot : Robot
+    joint_columns : collection of str
+        The joint-parameter kinds (``armature``, ``viscous``, ``coulomb``)
+        whose columns are filled; the others stay zero. A user that only
+        multiplies Y by parameter vectors that are zero there (the bound of a
+        set without Coulomb friction) skips their per-call work.
     """
 
-    def __init__(self, robot: Robot) -> None:
+    def __init__(self, robot: Robot, joint_columns: Collection[str] = JOINT_PARAM_NAMES) -> None:
         super().__init__(robot)
         n = robot.n
-        self._plus, self._minus = np.zeros(n), np.zeros(n)
-        self._a2, self._a2neg, self._zero = np.zeros(n), np.zeros(n), np.zeros(n)
+        self._fill = tuple(kind in joint_columns for kind in JOINT_PARAM_NAMES)
+        self._plus, self._minus, self._zero = np.zeros(n), np.zeros(n), np.zeros(n)
+        self._accelerations = np.zeros((2, n))  # 2 a_a and -2 a_a, from one multiply
+        self._a2, self._a2neg = self._accelerations
+        self._two = np.array([[2.0], [-2.0]])
+        self._polarised = np.zeros((n, robot.n_body_params))
 
     def __call__(self, q: np.ndarray, v: np.ndarray, v_a: np.ndarray, a_a: np.ndarray) -> np.ndarray:
         """Y (n, p) at q (rad), v (rad/s), v_a (rad/s), a_a (rad/s²), each (n,)."""
         m, d = self.model, self.data
         np.add(v, v_a, out=self._plus)
         np.subtract(v, v_a, out=self._minus)
-        np.multiply(a_a, 2.0, out=self._a2)
-        np.negative(self._a2, out=self._a2neg)
+        np.multiply(a_a, self._two, out=self._accelerations)
+        polarised = self._polarised  # contiguous: numpy is ~3x slower on the strided body block of Y
         np.subtract(pin.computeJointTorqueRegressor(m, d, q, self._plus, self._a2),
-                    pin.computeJointTorqueRegressor(m, d, q, self._minus, self._a2neg), out=self._body)
-        self._body *= 0.25
-        self._body += pin.computeJointTorqueRegressor(m, d, q, self._zero, self._zero)
+                    pin.computeJointTorqueRegressor(m, d, q, self._minus, self._a2neg), out=polarised)
+        polarised *= 0.25
+        np.add(polarised, pin.computeJointTorqueRegressor(m, d, q, self._zero, self._zero), out=self._body)
         self._joint_columns(v, a_a)
         return self.Y
 
@@ -109,10 +124,14 @@ class PassivityRegressor(RegressorWorkspace):
         return self.Y
 
     def _joint_columns(self, v: np.ndarray, a_a: np.ndarray) -> None:
-        np.copyto(self._armature, a_a)
-        np.copyto(self._viscous, v)
-        np.divide(v, self.robot.coulomb_velocity_scale, out=self._coulomb)
-        np.tanh(self._coulomb, out=self._coulomb)
+        armature, viscous, coulomb = self._fill
+        if armature:
+            np.copyto(self._armature, a_a)
+        if viscous:
+            np.copyto(self._viscous, v)
+        if coulomb:
+            np.divide(v, self.robot.coulomb_velocity_scale, out=self._coulomb)
+            np.tanh(self._coulomb, out=self._coulomb)
 
 
 def passivity_torque(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray, v_a: np.ndarray,
@@ -135,36 +154,6 @@ def passivity_torque(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndar
 
 
 # -- the exact hull -----------------------------------------------------------------
-
-def exact_hull(Y: np.ndarray, G: np.ndarray, dtheta: np.ndarray, d_center: np.ndarray, d_radius: np.ndarray,
-               center: np.ndarray, radius: np.ndarray, work: np.ndarray) -> None:
-    """Interval hull of ``{Y (theta - theta_0) - d}`` over the zonotope and disturbance box.
-
-    centre ``Y dtheta - d_c``, radius ``|Y G| 1 + d_r`` (DESIGN.md), written
-    into ``center`` and ``radius`` (n,) N·m.
-
-    Parameters
-    ----------
-    Y : ndarray, shape (n, p)
-        Regressor at the bounded point.
-    G : ndarray, shape (p, k)
-        Generators of the (inflated) parameter zonotope.
-    dtheta : ndarray, shape (p,)
-        ``theta_c - theta_0``.
-    d_center, d_radius : ndarray, shape (n,)
-        Disturbance box, N·m.
-    center, radius : ndarray, shape (n,)
-        Outputs, N·m.
-    work : ndarray, shape (n, k)
-        Scratch buffer.
-    """
-    np.matmul(Y, dtheta, out=center)
-    center -= d_center
-    np.matmul(Y, G, out=work)
-    np.abs(work, out=work)
-    work.sum(axis=1, out=radius)
-    radius += d_radius
-
 
 # -- interval RNEA (the paper's IANEA) ------------------------------------------------
 
@@ -345,7 +334,10 @@ class PerturbationBound:
     `inverse_dynamics`, ``[Phi_PB]`` of eq. (24)/(35) via `passivity`, and the
     worst-case measure ``rho = max(|lower|, |upper|)`` of eq. (8)/(25). The
     method (module docstring) is fixed at construction; buffers are
-    preallocated and overwritten by each call.
+    preallocated and overwritten by each call. With the regressor methods
+    (`uses_regressor`: exact, sampling) each call also leaves `nominal`
+    (n,) N·m, ``Y θ0``: the nominal passivity (or inverse-dynamics) torque at
+    the bounded point, friction and armature included.
 
     Parameters
     ----------
@@ -369,15 +361,20 @@ class PerturbationBound:
         n = robot.n
         self.method, self.inflate, self.n = method, inflate, n
         self.guaranteed = method != "sampling"
+        self.uses_regressor = method != "interval_rnea"
+        self._exact = method == "exact"
         Z = uset.parameters
         self.G = np.ascontiguousarray(Z.generators)
-        self.dtheta = Z.center - np.asarray(theta0, dtype=float)
+        self.theta0 = np.array(theta0, dtype=float)
+        self.dtheta = Z.center - self.theta0
         self.d_center = uset.disturbance.center.copy()
         self.d_radius = uset.disturbance.radius.copy()
-        self.regressor = PassivityRegressor(robot)
+        self.regressor = PassivityRegressor(robot, _joint_kinds_used(robot, self.theta0, self.dtheta, self.G))
         self.lower, self.upper, self.rho = np.zeros(n), np.zeros(n), np.zeros(n)
         self.center, self.radius = np.zeros(n), np.zeros(n)
         self._work = np.zeros((n, Z.k))
+        self._hull_buffers = (self.center, self.radius, self._work, self.lower, self.upper, self.rho)
+        self.nominal = np.zeros(n)
         if method == "interval_rnea":
             self.ianea = IntervalRNEA(robot, self.dtheta, Z.radius)
         if method == "sampling":
@@ -388,40 +385,28 @@ class PerturbationBound:
 
     def passivity(self, q: np.ndarray, v: np.ndarray, v_a: np.ndarray, a_a: np.ndarray) -> None:
         """Bound ``w_PB`` (eq. (23)) at q (rad), v, v_a (rad/s), a_a (rad/s²), each (n,)."""
-        if self.method == "interval_rnea":
-            self._from_interval(*self.ianea(q, v, v_a, a_a))
+        if self.uses_regressor:
+            self.from_regressor(self.regressor(q, v, v_a, a_a))
         else:
-            self._from_regressor(self.regressor(q, v, v_a, a_a))
+            self._from_interval(*self.ianea(q, v, v_a, a_a))
 
     def inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> None:
         """Bound ``w_ID`` (eq. (7)) at q (rad), v (rad/s) and the outer-loop acceleration a (rad/s²)."""
-        if self.method == "interval_rnea":
-            self._from_interval(*self.ianea(q, v, v, a))
+        if self.uses_regressor:
+            self.from_regressor(self.regressor.inverse_dynamics(q, v, a))
         else:
-            self._from_regressor(self.regressor.inverse_dynamics(q, v, a))
-
-    @property
-    def uses_regressor(self) -> bool:
-        """Whether the last call filled `regressor.Y` (exact and sampling methods)."""
-        return self.method != "interval_rnea"
-
-    def torque(self, theta: np.ndarray, out: np.ndarray) -> np.ndarray:
-        """``Y θ`` (n,) N·m at the last bounded point, e.g. the nominal law at theta_0.
-
-        Only when `uses_regressor`; the passivity (or inverse-dynamics) torque
-        of ``theta`` with friction and armature.
-        """
-        return np.matmul(self.regressor.Y, theta, out=out)
+            self._from_interval(*self.ianea(q, v, v, a))
 
     @property
     def rho_norm(self) -> float:
         """‖rho‖ (N·m) of the last bound."""
-        return float(np.sqrt(self.rho @ self.rho))
+        return math.sqrt(self.rho.dot(self.rho))
 
-    def _from_regressor(self, Y: np.ndarray) -> None:
-        if self.method == "exact":
-            exact_hull(Y, self.G, self.dtheta, self.d_center, self.d_radius, self.center, self.radius, self._work)
-            self._from_center_radius()
+    def from_regressor(self, Y: np.ndarray) -> None:
+        """The bound (and `nominal`) from the regressor Y (n, p) of the bounded point (regressor methods)."""
+        np.dot(Y, self.theta0, out=self.nominal)
+        if self._exact:
+            self._exact_hull(Y)
             return
         np.matmul(Y, self.samples, out=self._sampled)
         self._sampled.min(axis=1, out=self.lower)
@@ -429,6 +414,25 @@ class PerturbationBound:
         self.lower -= self.d_center + self.d_radius
         self.upper += self.d_radius - self.d_center
         np.maximum(np.abs(self.lower), np.abs(self.upper), out=self.rho)
+
+    def _exact_hull(self, Y: np.ndarray) -> None:
+        """Interval hull of ``{Y (theta - theta_0) - d}`` over the zonotope and the disturbance box.
+
+        Centre ``Y dtheta - d_c``, radius ``|Y G| 1 + d_r`` (DESIGN.md), then
+        ``[lower, upper] = centre ∓ radius`` and ``rho = |centre| + radius``,
+        all (n,) N·m, in straight-line code (the hot path of the IA controllers).
+        """
+        center, radius, work, lower, upper, rho = self._hull_buffers
+        np.dot(Y, self.dtheta, out=center)
+        center -= self.d_center
+        np.dot(Y, self.G, out=work)
+        np.abs(work, out=work)
+        np.add.reduce(work, axis=1, out=radius)
+        radius += self.d_radius
+        np.subtract(center, radius, out=lower)
+        np.add(center, radius, out=upper)
+        np.abs(center, out=rho)  # max(|c - r|, |c + r|) = |c| + r for r >= 0
+        rho += radius
 
     def _from_interval(self, center: np.ndarray, radius: np.ndarray) -> None:
         np.subtract(center, self.d_center, out=self.center)
@@ -440,6 +444,16 @@ class PerturbationBound:
         np.add(self.center, self.radius, out=self.upper)
         np.abs(self.center, out=self.rho)  # max(|c - r|, |c + r|) = |c| + r for r >= 0
         self.rho += self.radius
+
+
+def _joint_kinds_used(robot: Robot, *thetas: np.ndarray) -> tuple[str, ...]:
+    """The joint-parameter kinds on which some of ``thetas`` (p,) or (p, k) is non-zero.
+
+    Y's other joint columns multiply zeros in every product the bound forms
+    (Y θ0, Y dθ, Y G, Y θ_s), so leaving them zero changes no result.
+    """
+    return tuple(kind for kind in JOINT_PARAM_NAMES
+                 if any(np.any(theta[robot.joint_param_slice(kind)]) for theta in thetas))
 
 
 def perturbation_bound(robot: Robot, uncertainty: UncertaintySet, theta0: np.ndarray,
@@ -466,14 +480,10 @@ def inertia_eigen_range(robot: Robot, uncertainty: UncertaintySet, n_configurati
     lo = np.maximum(model.lowerPositionLimit, -np.pi)
     hi = np.minimum(model.upperPositionLimit, np.pi)
     qs = rng.uniform(lo, hi, (n_configurations, n))
-    reg = PassivityRegressor(robot)
-    zero, eye = np.zeros(n), np.eye(n)
-    # M(q) e_j = (Y(q, 0, e_j) - Y(q, 0, 0)) theta
-    Mreg = np.empty((n_configurations, n, n, robot.n_params))
+    body = BodyRegressor(model)
+    Mreg = np.empty((n_configurations, n, n, robot.n_params))  # M(q) e_j = Mreg[s, :, j] theta
     for s, q in enumerate(qs):
-        g = reg.inverse_dynamics(q, zero, zero).copy()
-        for j in range(n):
-            Mreg[s, :, j] = reg.inverse_dynamics(q, zero, eye[j]) - g
+        mass_regressor(body, q, body(q, body.zero, body.zero), Mreg[s])
     Z = uncertainty.parameters
     Mc = Mreg @ Z.center  # (S, n, n)
     Mk = np.moveaxis(Mreg @ Z.generators, -1, 1)  # (S, k, n, n)

@@ -30,13 +30,15 @@ from typing import Literal
 
 import numpy as np
 import pinocchio as pin
-from pydantic import Field
+from pydantic import Field, field_validator
 
 from ..errors import SpecError
+from ..kernels.friction import InPlaceFriction
+from ..kernels.lyapunov import lyapunov_matrix
 from ..offline_bounds import StateBox, StateBoxSpec, build_state_box, classical_robust_constants
 from ..schema import PerJoint, Seed
 from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, positive_per_joint
-from .ia_id import lyapunov_matrix, lyapunov_weights
+from .ia_id import lyapunov_weights
 
 
 class ClassicalRobustParams(ControllerParams):
@@ -53,6 +55,13 @@ class ClassicalRobustParams(ControllerParams):
     samples: int = Field(100_000, ge=1, description="(state, parameter) samples for the offline constants")
     seed: Seed = Field(0, description="seed of the offline sampling")
     state_box: StateBoxSpec = Field(StateBoxSpec(), description="where the constants are sampled")
+
+    @field_validator("delta")
+    @classmethod
+    def _positive_layer(cls, value: float) -> float:
+        if value <= 0:
+            raise ValueError("the boundary layer must be positive")
+        return value
 
 
 def boundary_layer_term(z: np.ndarray, rho: float, delta: float, out: np.ndarray) -> np.ndarray:
@@ -78,11 +87,9 @@ class ClassicalRobust(Controller):
         super().__init__(params, ctx)
         n = self.n
         self.kp, self.kd = positive_per_joint({"kp": params.kp, "kd": params.kd}, n)
-        if params.delta <= 0:
-            raise SpecError("the boundary layer must be positive", path="delta")
         P = lyapunov_matrix(self.kp, self.kd, lyapunov_weights(params.q_weights, n))
         self.P_e, self.P_de = P[n:, :n].copy(), P[n:, n:].copy()  # z = BᵀPξ = P_e e + P_de ė
-        box = build_state_box(params.state_box, n, ctx.extras.get("reference"))
+        box = build_state_box(params.state_box, n, ctx.reference)
         self.box = box
         scalar = params.nominal_inertia == "scalar"
         self.bounds = classical_robust_constants(ctx.robot, ctx.uncertainty, box, ctx.nominal.theta,
@@ -98,7 +105,7 @@ class ClassicalRobust(Controller):
         self.rho_xi = scale * b.alpha * gain_norm
         self._model = ctx.nominal.model
         self._data = self._model.createData()
-        self._friction = ctx.nominal.friction
+        self._friction = InPlaceFriction(ctx.nominal)
         self._de = np.zeros(n)
         self._y = np.zeros(n)
         self._z = np.zeros(n)
@@ -127,7 +134,8 @@ class ClassicalRobust(Controller):
             self.command[:] = pin.rnea(self._model, self._data, meas.q, meas.dq, y)
         else:
             self.command[:] = pin.nonLinearEffects(self._model, self._data, meas.q, meas.dq)
-            self.command += self.bounds.scalar_inertia * y
+            np.multiply(y, self.bounds.scalar_inertia, out=self._tmp)
+            self.command += self._tmp
         self.command += self._friction(meas.dq)
         self.rho[...] = rho
         self.z_norm[...] = np.sqrt(z.dot(z))

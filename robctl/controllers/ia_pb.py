@@ -18,13 +18,14 @@ only choice for which eq. (21) follows from (19)).
 
 from __future__ import annotations
 
+import math
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, ValidationInfo, field_validator
 
 from ..bounds import BoundSettings, inertia_eigen_range, passivity_torque, perturbation_bound
-from ..errors import SpecError
+from ..kernels.friction import InPlaceFriction
 from ..schema import PerJoint
 from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, per_joint
 
@@ -47,6 +48,28 @@ class IaPbParams(ControllerParams, BoundSettings):
     f_constant: float | None = Field(None, gt=0, description="α of footnote 4, rad (default ε)")
     integral_start: float = Field(0.0, ge=0, description="integrals of κ(t), φ(t) start here, s")
     integral_stop: float | None = Field(None, gt=0, description="and stop here, s (default never)")
+
+    @field_validator("k_r")
+    @classmethod
+    def _positive_definite(cls, value: PerJoint) -> PerJoint:
+        if any(v <= 0 for v in (value if isinstance(value, list) else [value])):
+            raise ValueError("Kr must be positive definite: every k_r > 0")
+        return value
+
+    @field_validator(*_ROBUST_PERFORMANCE_ONLY)
+    @classmethod
+    def _robust_performance_only(cls, value: Any, info: ValidationInfo) -> Any:
+        if info.data.get("variant") == "guub":
+            raise ValueError(f"{info.field_name} is only used by variant: robust_performance")
+        return value
+
+    @field_validator("integral_stop")
+    @classmethod
+    def _stop_after_start(cls, value: float | None, info: ValidationInfo) -> float | None:
+        start = info.data.get("integral_start")
+        if value is not None and start is not None and value <= start:
+            raise ValueError("integral_stop must come after integral_start")
+        return value
 
 
 class IaPassivityBased(Controller):
@@ -77,69 +100,78 @@ class IaPassivityBased(Controller):
         super().__init__(params, ctx)
         n = self.n
         self.k_r = per_joint(params.k_r, n, "k_r")
-        if np.any(self.k_r <= 0):
-            raise SpecError("Kr must be positive definite: every k_r > 0", path="k_r")
         self.robust = params.variant == "robust_performance"
-        _check_variant(params)
         self.alpha = params.f_constant if params.f_constant is not None else params.epsilon
         self.t_stop = np.inf if params.integral_stop is None else params.integral_stop
         nominal = ctx.nominal
-        self._model, self._data, self._friction = nominal.model, nominal.model.createData(), nominal.friction
-        self._theta0 = nominal.theta
+        self._model, self._data, self._friction = nominal.model, nominal.model.createData(), InPlaceFriction(nominal)
         self.bound = perturbation_bound(ctx.robot, ctx.uncertainty, nominal.theta, params)
         self.lambda_m, self.lambda_M = inertia_eigen_range(ctx.robot, ctx.uncertainty)
+        self.bound_method = params.bounds
         self.ultimate_bound = (float(np.sqrt(self.lambda_M / self.lambda_m) / params.kappa_p)
                                if self.lambda_m > 0 else float("nan"))
-        self.e = self.add_signal("e", (n,))
-        self.lower = self.add_signal("perturbation_lower", (n,))
-        self.upper = self.add_signal("perturbation_upper", (n,))
+        self._errors = np.zeros((2, n))  # (e, ė): one multiply gives (Kr e, Kr ė)
+        self._gained = np.zeros((2, n))
+        self._kr_e, self._kr_de = self._gained
+        self.e, self.de = self._errors
+        self.signals["e"] = self.e
+        self.signals["perturbation_lower"] = self.bound.lower  # the bound's own buffers, no copy per step
+        self.signals["perturbation_upper"] = self.bound.upper
         self.rho_norm = self.add_signal("rho_norm")
         self.r_norm = self.add_signal("r_norm")
         self.kappa = self.add_signal("kappa")
         self.phi = self.add_signal("phi")
-        self.de, self.r, self.dq_a, self.ddq_a = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
-        self._q, self._dq, self._work = np.zeros(n), np.zeros(n), np.zeros((n, 4))
+        self.r, self.dq_a, self.ddq_a = np.zeros(n), np.zeros(n), np.zeros(n)
+        self._q, self._dq, self._work = np.zeros(n), np.zeros(n), np.zeros((n, 4))  # views of the last meas
+        self._robust_term, self._passivity = np.zeros(n), np.zeros(n)
+        self._buffers = (self.e, self.de, self.r, self.dq_a, self.ddq_a, self._errors, self._gained,
+                         self._kr_e, self._kr_de, self._robust_term)
+        self._gains = (params.kappa_p, params.kappa_i, params.phi_p, params.phi_i)
+        self._window = (params.integral_start, self.t_stop)  # [start, stop) of the integrals, s
 
     def reset(self) -> None:
         """Zero the integral of f(‖e‖) (κ = κP, φ = φP)."""
         self.state = {"integral": 0.0}
 
     def compute(self, t: float, meas: Measurement, ref: ReferenceSample) -> None:
-        p, e, de, r = self.params, self.e, self.de, self.r
-        self._q[:], self._dq[:] = meas.q, meas.dq
-        np.subtract(ref.q, self._q, out=e)
-        np.subtract(ref.dq, self._dq, out=de)
-        np.multiply(self.k_r, e, out=r)
-        np.add(ref.dq, r, out=self.dq_a)  # eq. (20)
-        r += de  # eq. (22)
-        np.multiply(self.k_r, de, out=self.ddq_a)
-        self.ddq_a += ref.ddq
-        self.bound.passivity(self._q, self._dq, self.dq_a, self.ddq_a)
-        self.lower[:], self.upper[:] = self.bound.lower, self.bound.upper
-        rho_norm = self.bound.rho_norm
+        e, de, r, dq_a, ddq_a, errors, gained, kr_e, kr_de, robust_term = self._buffers
+        self._q, self._dq = q, dq = meas.q, meas.dq  # no copy: read within this sample (perturbation_point)
+        np.subtract(ref.q, q, out=e)
+        np.subtract(ref.dq, dq, out=de)
+        np.multiply(self.k_r, errors, out=gained)
+        np.add(ref.dq, kr_e, out=dq_a)  # eq. (20)
+        np.add(kr_e, de, out=r)  # eq. (22)
+        np.add(kr_de, ref.ddq, out=ddq_a)
+        bound = self.bound
+        bound.passivity(q, dq, dq_a, ddq_a)
+        rho_norm = bound.rho_norm
         integral = self.state["integral"]
-        kappa = p.kappa_p + p.kappa_i * integral if self.robust else p.kappa_p
-        phi = p.phi_p + p.phi_i * integral if self.robust else p.phi_p
-        command = self._nominal_torque()
-        command += (kappa * rho_norm + phi) * r  # − v_PB, eq. (29) / (30)
-        self.rho_norm[...], self.kappa[...], self.phi[...] = rho_norm, kappa, phi
-        self.r_norm[...] = np.sqrt(r @ r)
-        if self.robust and p.integral_start <= t < self.t_stop:
-            e_norm = float(np.sqrt(e @ e))
-            if e_norm >= p.epsilon:
-                self.state["integral"] = integral + (e_norm if p.f == "norm" else self.alpha) * self.ctx.dt
+        kappa_p, kappa_i, phi_p, phi_i = self._gains
+        kappa = kappa_p + kappa_i * integral if self.robust else kappa_p
+        phi = phi_p + phi_i * integral if self.robust else phi_p
+        np.multiply(r, kappa * rho_norm + phi, out=robust_term)  # − v_PB, eq. (29) / (30)
+        nominal = bound.nominal if bound.uses_regressor else self._rnea_nominal()
+        np.add(nominal, robust_term, out=self.command)
+        self.rho_norm[()], self.kappa[()], self.phi[()] = rho_norm, kappa, phi  # [()]: the fastest 0-d write
+        self.r_norm[()] = math.sqrt(r.dot(r))
+        if self.robust and self._window[0] <= t < self._window[1]:
+            self._integrate(integral, math.sqrt(e.dot(e)))
 
-    def _nominal_torque(self) -> np.ndarray:
-        """M0 q̈_a + C0 q̇_a + f0 + g0 into the command buffer: Y θ0 when the bound built Y."""
-        if self.bound.uses_regressor:
-            return self.bound.torque(self._theta0, self.command)
-        command = passivity_torque(self._model, self._data, self._q, self._dq, self.dq_a, self.ddq_a,
-                                   self.command, self._work)
-        command += self._friction(self._dq)
-        return command
+    def _integrate(self, integral: float, e_norm: float) -> None:
+        """∫ f(‖e‖) dτ by the rectangle rule: f = 0 inside the ε-ball, ‖e‖ or α outside (eq. (30))."""
+        p = self.params
+        if e_norm >= p.epsilon:
+            self.state["integral"] = integral + (e_norm if p.f == "norm" else self.alpha) * self.ctx.dt
+
+    def _rnea_nominal(self) -> np.ndarray:
+        """M0 q̈_a + C0 q̇_a + f0 + g0 (n,) N·m by RNEA and polarisation (when the bound built no Y)."""
+        torque = passivity_torque(self._model, self._data, self._q, self._dq, self.dq_a, self.ddq_a,
+                                  self._passivity, self._work)
+        torque += self._friction(self._dq)
+        return torque
 
     def perturbation_point(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(q, q̇, q̇_a, q̈_a) of the last step: w_PB of eq. (23)."""
+        """(q, q̇, q̇_a, q̈_a) of the last step: w_PB of eq. (23); q, q̇ are the measurement's buffers."""
         return self._q, self._dq, self.dq_a, self.ddq_a
 
     constant_units = {"lambda_m": "kg*m^2", "lambda_M": "kg*m^2", "inflate": ""}
@@ -148,11 +180,3 @@ class IaPassivityBased(Controller):
         """λm, λM (estimated over the told set, kg·m²) behind the ultimate bound, and β."""
         return {"lambda_m": self.lambda_m, "lambda_M": self.lambda_M, "inflate": self.params.inflate}
 
-
-def _check_variant(params: IaPbParams) -> None:
-    if params.variant == "guub":
-        extra = [name for name in _ROBUST_PERFORMANCE_ONLY if name in params.model_fields_set]
-        if extra:
-            raise SpecError(f"{extra[0]} is only used by variant: robust_performance", path=extra[0])
-    if params.integral_stop is not None and params.integral_stop <= params.integral_start:
-        raise SpecError("integral_stop must come after integral_start", path="integral_stop")
