@@ -25,7 +25,7 @@ def _writer(path, rows: int = ROWS, seed: int = 0) -> RunWriter:
     writer = RunWriter(path, rows, _layout(), {"controller": "pd", "n_joints": N_JOINTS, "seed": seed},
                        {"plant": {"theta": np.arange(3.0)}})
     rng = np.random.default_rng(seed)
-    for name, buf in writer.buffers.items():
+    for buf in writer.buffers.values():
         buf[:] = rng.normal(size=buf.shape)
     writer.buffers["time"][:] = np.arange(rows) * 0.1
     return writer

@@ -8,14 +8,13 @@ import re
 
 import numpy as np
 import pytest
+from conftest import small_spec
 
 from robctl.experiment import build_experiment
 from robctl.runlog import REQUIRED_SERIES, read_run
 from robctl.runner import compute_summary, default_output_path, run_controller, run_loaded, series_layout
 from robctl.sim import SimResult
 from robctl.spec import spec_from_data
-
-from conftest import small_spec
 
 PHYSICAL_UNITS = {"time": "s", "q": "rad", "dq": "rad/s", "q_des": "rad", "dq_des": "rad/s", "ddq_des": "rad/s^2",
                   "tau": "N*m", "tau_command": "N*m", "disturbance": "N*m", "q_meas": "rad", "dq_meas": "rad/s",
@@ -105,7 +104,7 @@ def test_summary_of_a_partial_run_uses_only_its_rows(tmp_path):
     controller = exp.make_controller(0)
     data = read_run(run_controller(exp, controller, tmp_path / "run.h5").path, series=True)
     partial = compute_summary(exp, controller, dict(data.series), SimResult("interrupted", 120, 0.01))
-    s, norm = _norms(data, 120)
+    _, norm = _norms(data, 120)
     assert partial["status"] == "interrupted"
     assert partial["max_error_rad"] == pytest.approx(norm.max())
     assert partial["final_error_rad"] == pytest.approx(norm[-1])
@@ -130,6 +129,11 @@ def test_summary_of_a_bounding_controller(tmp_path):
     assert result.summary["ultimate_observed"] == pytest.approx(observed)
     assert result.summary["ultimate_bound"] == pytest.approx(controller.ultimate_bound)
     assert result.summary["ultimate_within_bound"] is bool(observed <= controller.ultimate_bound)
+    constants = controller.constants()
+    assert constants and result.constants == constants
+    for key, value in constants.items():
+        np.testing.assert_equal(result.summary[f"const.{key}"], value)
+        np.testing.assert_equal(data.summary[f"const.{key}"], value)
 
 
 def test_default_output_path_names_spec_label_and_utc_time(tmp_path):
