@@ -194,3 +194,42 @@ def test_controller_contexts_are_private_copies():
     ctx.torque_limit[:] = 0.0
     np.testing.assert_array_equal(exp.torque_limit, [30.0, 30.0])
     assert exp.controller_context().nominal is not ctx.nominal
+
+
+MOTOR_BOX = {"motors": {"R": [4.0, 6.0], "L": [0.02, 0.03], "K_B": [0.81, 0.99], "K_T": [0.81, 0.99]}}
+
+
+def _rled(**overrides):
+    data = {"name": "rled", "seed": 2, "robot": "rled1", "plant": "center", "nominal": "center",
+            "uncertainty": MOTOR_BOX,
+            "trajectory": {"kind": "sinusoid", "offset": 1.0, "amplitude": 1.0, "omega": 1.0, "duration": 0.05},
+            "controller": {"kind": "pd", "kp": 40, "kd": 4, "current_loop": {"kp": 20.0, "ki": 100.0}}}
+    data.update(overrides)
+    return build_experiment(spec_from_data(data, None, "<test>", None))
+
+
+def test_motor_choices_pick_points_of_the_motor_box():
+    """φ = [R, L, K_B, K_T]: upper is the box's upper corner, the nominal its centre; outside is outside."""
+    exp = _rled(plant="upper", actuators={"torque_limit": 1.8})
+    np.testing.assert_allclose(exp.plant_motors.vector(), [6.0, 0.03, 0.99, 0.99], rtol=1e-15)
+    np.testing.assert_allclose(exp.nominal_motors.vector(), [5.0, 0.025, 0.9, 0.9], rtol=1e-15)
+    np.testing.assert_allclose(exp.current_limit, [1.8 / 0.99], rtol=1e-15)  # τ_max / (N K_T), N = 1, true K_T
+    assert exp.plant_in_set
+    np.testing.assert_allclose(_rled(plant={"vertex": [1, -1, 1, -1]}).plant_motors.vector(),
+                               [6.0, 0.02, 0.99, 0.81], rtol=1e-15)
+    outside = _rled(plant={"theta": {"joint1.R": 7.0}})
+    np.testing.assert_allclose(outside.plant_motors.vector(), [7.0, 0.025, 0.9, 0.9], rtol=1e-15)
+    assert not outside.plant_in_set
+
+
+def test_motor_settings_are_refused_where_they_cannot_hold():
+    with pytest.raises(SpecError, match="exceeds the current limit") as err:
+        _rled(actuators={"torque_limit": 1.8}, initial={"current": 3.0})  # 3 A > 1.8 / 0.9 A
+    assert err.value.path == "initial.current"
+    for overrides, path in (({"initial": {"current": 1.0}}, "initial.current"),
+                            ({"actuators": {"voltage_limit": 12.0}}, "actuators.voltage_limit"),
+                            ({"voltage_disturbance": {"kind": "sinusoid", "amplitude": 0.5, "omega": 7.0}},
+                             "voltage_disturbance")):
+        with pytest.raises(SpecError, match="no motors") as err:
+            _build(**overrides)  # planar2 is torque-driven
+        assert err.value.path == path
