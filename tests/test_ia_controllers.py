@@ -74,9 +74,11 @@ def test_sampling_bound_is_flagged_and_misses_a_vertex_plant(write_spec, tmp_pat
 
 
 def test_ia_id_beats_the_nominal_law_without_robust_term(write_spec, tmp_path):
-    ia = _run(write_spec, tmp_path, _spec({"kind": "ia_id"}, plant="upper"), "a.yaml")
+    """At 1 ms (at 4 ms eq. (17)'s gain is too high for this set and IA-ID diverges), both runs whole."""
+    ia = _run(write_spec, tmp_path, _spec({"kind": "ia_id"}, plant="upper", sensors={"dt": 0.001}), "a.yaml")
     nominal = _run(write_spec, tmp_path, _spec({"kind": "computed_torque", "kp": 225, "kd": 19.5},
-                                               plant="upper"), "b.yaml")
+                                               plant="upper", sensors={"dt": 0.001}), "b.yaml")
+    assert ia.status == "ok" and nominal.status == "ok"
     assert ia.summary["rms_error_rad"] < 0.8 * nominal.summary["rms_error_rad"]
 
 
