@@ -102,25 +102,57 @@ class Experiment:
             raise self.loaded.locate(SpecError(err.message, path=path)) from None
 
 
-def build_experiment(loaded: LoadedSpec, plant_theta: np.ndarray | None = None) -> Experiment:
-    """Build the experiment of a loaded spec; ``plant_theta`` overrides ``plant:`` (campaigns)."""
+@dataclass(frozen=True)
+class SharedParts:
+    """The plant-independent parts of an experiment that are costly to build: robot, set, trajectory.
+
+    Campaigns build them once per worker and spec (`build_shared`) and reuse
+    them for every plant.
+    """
+
+    robot: Robot
+    uncertainty: UncertaintySet
+    trajectory: Trajectory
+
+
+def build_shared(loaded: LoadedSpec) -> SharedParts:
+    """Robot, uncertainty set and trajectory of a spec (the parts every plant shares)."""
     try:
-        return _build(loaded, plant_theta)
+        return _shared(loaded)
     except SpecError as err:
         raise loaded.locate(err) from None
 
 
-def _build(loaded: LoadedSpec, plant_theta: np.ndarray | None) -> Experiment:
+def build_experiment(loaded: LoadedSpec, plant_theta: np.ndarray | None = None,
+                     shared: SharedParts | None = None) -> Experiment:
+    """Build the experiment of a loaded spec.
+
+    ``plant_theta`` overrides ``plant:``; ``shared``: parts already built by
+    `build_shared` for a spec with the same robot, uncertainty and
+    trajectory sections (campaigns).
+    """
+    try:
+        return _build(loaded, plant_theta, shared or _shared(loaded))
+    except SpecError as err:
+        raise loaded.locate(err) from None
+
+
+def _shared(loaded: LoadedSpec) -> SharedParts:
     spec = loaded.spec
     robot = load_robot(spec.robot, loaded.base_dir)
     uset = build_uncertainty(spec.uncertainty, robot, loaded.base_dir)
+    return SharedParts(robot, uset, build_trajectory(spec.trajectory, robot.n, loaded.base_dir))
+
+
+def _build(loaded: LoadedSpec, plant_theta: np.ndarray | None, shared: SharedParts) -> Experiment:
+    spec = loaded.spec
+    robot, uset, trajectory = shared.robot, shared.uncertainty, shared.trajectory
     if plant_theta is None:
         plant_theta = choose_parameters(spec.plant, uset, robot, rng_for(spec.seed, STREAM_PLANT), None, "plant")
     nominal_theta = choose_parameters(spec.nominal, uset, robot, rng_for(spec.seed, STREAM_PLANT),
                                       plant_theta, "nominal")
     plant = _dynamics(robot, plant_theta, "plant")
     nominal = _dynamics(robot, nominal_theta, "nominal")
-    trajectory = build_trajectory(spec.trajectory, robot.n, loaded.base_dir)
     dt = spec.sensors.dt
     duration = spec.simulation.duration or trajectory.duration
     samples = duration / dt  # a float: checked against the caps before any int or array is made of it

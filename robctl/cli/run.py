@@ -58,7 +58,9 @@ def run(spec: Path = SPEC_ARG,
         sweep: Optional[list[str]] = typer.Option(
             None, "--sweep", help="campaign: KEY.PATH=V1,V2,... (e.g. controller.kp=100,400); repeatable, "
                                   "settings are the cartesian product"),
-        workers: int = typer.Option(1, "--workers", min=1, help="campaign: parallel worker processes (Dask)"),
+        workers: str = typer.Option("1", "--workers",
+                                    help="campaign: worker processes (Dask) or 'auto' (one per core when the "
+                                         "campaign is long enough to pay for starting them)"),
         scheduler: Optional[str] = typer.Option(None, "--scheduler",
                                                 help="campaign: address of a Dask scheduler, tcp://host:port"),
         resume: Optional[Path] = typer.Option(None, "--resume", file_okay=False,
@@ -75,11 +77,12 @@ def run(spec: Path = SPEC_ARG,
     from ..pipeline import run_spec
     from ..spec import load_spec
 
+    count = _workers(workers)
     loaded = load_spec(spec, set_ or [], run_limits(max_memory, max_steps))
     check_output_dir(resume if resume is not None and resume.is_dir() else out)
-    if samples is not None or plants or sweep or workers > 1 or scheduler or resume is not None:
+    if samples is not None or plants or sweep or count != 1 or scheduler or resume is not None:
         raise typer.Exit(_campaign(loaded, out, json_, samples, plants.value if plants else None,
-                                   sweep or [], workers, scheduler, resume))
+                                   sweep or [], count, scheduler, resume))
     with sigterm_as_keyboard_interrupt(), _ProgressBar() as bar:
         outcome = run_spec(loaded, out_dir=out, progress=bar.update)
     results, step = outcome.runs, outcome.identification  # step: robctl.pipeline.IdentificationOutcome
@@ -201,28 +204,17 @@ MAX_ERRORS_SHOWN = 10
 
 
 def _campaign(loaded: LoadedSpec, out: Path, json_: bool, samples: int | None, plants: str | None, sweep: list[str],
-              workers: int, scheduler: str | None, resume: Path | None) -> int:
-    """Plan, run and summarise a campaign; exit code 1 if a run failed, diverged or broke a guarantee."""
-    from ..campaign import campaign_directory, plan_campaign, read_campaign, run_campaign
+              workers: int | str, scheduler: str | None, resume: Path | None) -> int:
+    """Plan, run and summarise a campaign; exit code 1 if a run failed, diverged or broke a guarantee.
 
-    if resume is not None:
-        if not resume.is_dir():
-            raise SpecError(f"{resume}: no such campaign directory", path="--resume")
-        stored = read_campaign(resume)
-        if stored.get("spec_name") != loaded.spec.name:
-            raise SpecError(f"{resume} is a campaign of spec '{stored.get('spec_name')}', "
-                            f"not '{loaded.spec.name}'", path="--resume")
-        options = stored.get("options", {})
-        samples = samples if samples is not None else options.get("samples")
-        plants = plants or options.get("plants")
-        sweep = sweep or options.get("sweep", [])
-        directory = resume
-    else:
-        directory = campaign_directory(out, loaded.spec.name)
-    plan = plan_campaign(loaded, directory, samples, plants or "random", sweep)
+    Also 1 when interrupted (Ctrl-C, SIGTERM): ``--resume DIR`` continues it.
+    """
+    from ..campaign import prepare_campaign, run_campaign
+
+    plan = prepare_campaign(loaded, out, samples, plants, sweep, resume)
     for note in plan.notes:
         err_console.print(f"[yellow]note:[/] {note}")
-    where = f"scheduler {scheduler}" if scheduler else f"{workers} worker{'s' if workers > 1 else ''}"
+    where = f"scheduler {scheduler}" if scheduler else f"{workers} worker{'s' if workers != 1 else ''}"
     err_console.print(f"campaign {plan.directory}: {len(plan.plants)} plant(s) × {len(plan.settings)} "
                       f"setting(s) → {len(plan.tasks)} runs on {where}")
     with _ProgressBar() as bar:
@@ -230,7 +222,8 @@ def _campaign(loaded: LoadedSpec, out: Path, json_: bool, samples: int | None, p
                               lambda done, total, _r: bar.update("runs", done, total))
     if json_:
         print_json({"campaign": str(result.path), "ran": result.ran, "skipped": result.skipped,
-                    "interrupted": result.interrupted, "aggregate": result.aggregate, "runs": result.records})
+                    "interrupted": result.interrupted, "workers": result.workers,
+                    "aggregate": result.aggregate, "runs": result.records})
     else:
         out_console.print(campaign_table(result.aggregate, f"{loaded.spec.name}: {len(plan.tasks)} runs "
                                          f"({result.ran} run now, {result.skipped} resumed)"))
@@ -245,6 +238,19 @@ def _campaign(loaded: LoadedSpec, out: Path, json_: bool, samples: int | None, p
         err_console.print(f"[yellow]interrupted[/]: continue with --resume {plan.directory}")
     bad = any(r["failed"] or r["diverged"] or r["violated"] or r["pending"] for r in result.aggregate)
     return EXIT_FAILED if bad or result.interrupted else EXIT_OK
+
+
+def _workers(text: str) -> int | str:
+    """``--workers``: a positive integer or ``auto``."""
+    if text.strip().lower() == "auto":
+        return "auto"
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise SpecError(f"expected a positive integer or 'auto' (got {text!r})", path="--workers")
+    return value
 
 
 CAMPAIGN_METRICS = [("rms_error_rad", "RMS ‖e‖", "rad"), ("max_error_settled_rad", "max ‖e‖ after settling", "rad"),

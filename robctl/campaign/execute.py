@@ -1,0 +1,229 @@
+"""Running campaign tasks: one run, a batch of runs, the per-process caches, stop requests.
+
+These functions run wherever a task runs: in the client process
+(``--workers 1``) or on a Dask worker. A task is plain data (`RunTask`); the
+worker builds what it needs and keeps it for the next tasks of the same
+campaign:
+
+- the plant-independent parts of the experiment (robot, set, reference),
+  cached by the hash of the spec sections they come from
+  (`RunTask.shared_key`), so a worker builds them once per spec, not per task;
+- the constructed controller, cached by its parameters and everything its
+  context holds (nominal model, set, reference, sampling time, limits). A
+  controller's ``reset()`` forgets the last run (the contract test
+  ``test_reset_and_rebuild_reproduce_the_run``), so a cached controller
+  runs exactly as a fresh one, and expensive offline constants (sampled
+  β0…β3 of the r-α tracker) are computed once per worker, not per plant.
+
+A task owns its output path: a retried task (Dask reschedules a task whose
+worker died) first takes over a finished run file of its own, else removes
+its own leftovers (the dead attempt's ``.partial``) and runs again, so a
+retry never writes a second copy. A stop request (`request_stop`, sent to
+every worker by the client on Ctrl-C or SIGTERM) ends the running run
+between two samples as ``interrupted`` and the rest of its batch is not run.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import threading
+import time as _time
+from collections import OrderedDict
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..controllers import Controller
+from ..errors import SpecError
+from ..experiment import Experiment, SharedParts, build_experiment, build_shared
+from ..runner import run_controller, run_loaded
+from ..spec import LoadedSpec, spec_from_data
+from .plan import RunTask
+from .store import finished_record, record_head, summary_metrics
+
+TARGET_TASK_S = 0.5
+"""Runs estimated shorter than this are batched into one Dask task up to this estimated cost, s."""
+TASKS_PER_WORKER = 4
+"""Batching keeps at least this many tasks per worker, so work stays balanced."""
+CACHE_SIZE = 16
+"""Built experiments and controllers kept per process (least recently used dropped)."""
+
+
+@dataclass(frozen=True)
+class Batch:
+    """Runs of one campaign executed as one task, in order; ``campaign`` identifies stop requests."""
+
+    campaign: str
+    tasks: tuple[RunTask, ...]
+
+
+def batch_tasks(campaign: str, tasks: Sequence[RunTask], workers: int) -> list[Batch]:
+    """Consecutive tasks grouped so that each batch costs about `TARGET_TASK_S` (estimated).
+
+    A run estimated longer is a batch of its own; the limit shrinks so that
+    there are at least `TASKS_PER_WORKER` batches per worker.
+    """
+    total = sum(t.cost_s for t in tasks)
+    limit = min(TARGET_TASK_S, total / (TASKS_PER_WORKER * max(1, workers)))
+    batches: list[Batch] = []
+    current: list[RunTask] = []
+    cost = 0.0
+    for task in tasks:
+        if current and cost + task.cost_s > limit:
+            batches.append(Batch(campaign, tuple(current)))
+            current, cost = [], 0.0
+        current.append(task)
+        cost += task.cost_s
+    if current:
+        batches.append(Batch(campaign, tuple(current)))
+    return batches
+
+
+# -- stop requests -----------------------------------------------------------------
+
+_STOP_LOCK = threading.Lock()
+_STOPPED: set[str] = set()
+
+
+def request_stop(campaign: str) -> None:
+    """Ask the runs of ``campaign`` in this process to end (they finish as ``interrupted``)."""
+    with _STOP_LOCK:
+        _STOPPED.add(campaign)
+
+
+def stop_requested(campaign: str) -> bool:
+    """Whether `request_stop` was called for ``campaign`` in this process."""
+    return campaign in _STOPPED
+
+
+# -- running -----------------------------------------------------------------------
+
+def execute_batch(batch: Batch) -> list[dict[str, Any]]:
+    """Run a batch's tasks in order; records of the runs that ran (stops early on a stop request)."""
+    records = []
+    for task in batch.tasks:
+        if stop_requested(batch.campaign):
+            break
+        record = execute_task(task, lambda: stop_requested(batch.campaign))
+        records.append(record)
+        if record["status"] == "interrupted":
+            break
+    return records
+
+
+def execute_task(task: RunTask, should_stop: Callable[[], bool] | None = None) -> dict[str, Any]:
+    """Run one campaign task; never raises for a failed run.
+
+    Parameters
+    ----------
+    task : RunTask
+    should_stop : callable, optional
+        Polled during the run; True ends it between samples as ``interrupted``.
+
+    Returns
+    -------
+    dict
+        The run's record: identity, ``status`` (``ok`` / ``diverged`` /
+        ``interrupted`` / ``error``), ``error`` text, ``wall_time_s``,
+        ``cpu_time_s`` (of the executing process, its other threads
+        included) and the summary metrics (plain floats and lists).
+    """
+    start, cpu = _time.perf_counter(), _time.process_time()
+    done = finished_record(task)
+    if done is not None:  # a retry of a task whose run had finished: take it over, do not run it twice
+        done["resumed"] = False
+        return done
+    record = record_head(task)
+    try:
+        _discard_leftovers(Path(task.path))
+        result = _run(task, _stop_callback(should_stop))
+    except Exception as err:  # recorded, the campaign goes on
+        message = "; ".join(err.errors) if isinstance(err, SpecError) else str(err)
+        record.update(status="error", error=f"{type(err).__name__}: {message}")
+    else:
+        record.update(status=result.status, file=str(result.path), reason=result.reason,
+                      metrics=summary_metrics(result.summary))
+    record.update(wall_time_s=_time.perf_counter() - start, cpu_time_s=_time.process_time() - cpu)
+    return record
+
+
+def _discard_leftovers(path: Path) -> None:
+    """Remove this task's own unfinished files (an earlier attempt that died), so a retry reuses its name."""
+    path.with_name(path.name + ".partial").unlink(missing_ok=True)
+    path.unlink(missing_ok=True)
+
+
+def _stop_callback(should_stop: Callable[[], bool] | None) -> Callable[[int, int], None] | None:
+    """A progress callback that ends the run (KeyboardInterrupt, caught by the simulator) on request."""
+    if should_stop is None:
+        return None
+
+    def check(_done: int, _total: int) -> None:
+        if should_stop():
+            raise KeyboardInterrupt
+
+    return check
+
+
+def _run(task: RunTask, progress: Callable[[int, int], None] | None) -> Any:
+    loaded = spec_from_data(task.data, {}, task.filename, Path(task.base_dir) if task.base_dir else None)
+    if loaded.spec.identification is not None:  # fits its own set per plant: nothing to share
+        (result,) = run_loaded(loaded, out_paths=[Path(task.path)],
+                               progress=(lambda _l, k, n: progress(k, n)) if progress else None)
+        return result
+    shared_key = f"{task.shared_key}:{task.base_dir}"
+    exp = build_experiment(loaded, shared=_cached(_EXPERIMENTS, shared_key, lambda: build_shared(loaded)))
+    controller = _cached(_CONTROLLERS, _controller_key(loaded, exp, shared_key), lambda: exp.make_controller(0))
+    return run_controller(exp, controller, Path(task.path), progress)
+
+
+# -- caches ------------------------------------------------------------------------
+
+_EXPERIMENTS: OrderedDict[str, SharedParts] = OrderedDict()
+_CONTROLLERS: OrderedDict[str, Controller] = OrderedDict()
+_CACHE_LOCK = threading.Lock()
+
+
+def _cached(cache: OrderedDict[str, Any], key: str, build: Callable[[], Any]) -> Any:
+    """``cache[key]``, built on first use; at most `CACHE_SIZE` entries, least recently used dropped."""
+    with _CACHE_LOCK:
+        if key in cache:
+            cache.move_to_end(key)
+            return cache[key]
+    value = build()
+    with _CACHE_LOCK:
+        cache[key] = value
+        while len(cache) > CACHE_SIZE:
+            cache.popitem(last=False)
+    return value
+
+
+def _controller_key(loaded: LoadedSpec, exp: Experiment, shared_key: str) -> str:
+    """Hash of everything a controller is built from: its parameters and its context's contents.
+
+    ``shared_key`` stands for the robot, set and reference (`SharedParts`).
+    """
+    digest = hashlib.sha256(shared_key.encode())
+    digest.update(loaded.spec.controller.model_dump_json().encode())
+    digest.update(loaded.spec.actuators.model_dump_json().encode())
+    for part in _context_arrays(exp):
+        digest.update(np.ascontiguousarray(part, dtype=float).tobytes())
+    return digest.hexdigest()
+
+
+def _context_arrays(exp: Experiment) -> list[np.ndarray]:
+    """The arrays of `Experiment.controller_context` that vary between tasks sharing parts."""
+    arrays = [exp.nominal.theta, exp.torque_limit, np.array([exp.dt])]
+    if exp.nominal_motors is not None:
+        arrays.append(exp.nominal_motors.vector())
+    return arrays
+
+
+def clear_caches() -> None:
+    """Drop the cached experiments and controllers of this process."""
+    with _CACHE_LOCK:
+        _EXPERIMENTS.clear()
+        _CONTROLLERS.clear()

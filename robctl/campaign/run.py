@@ -1,0 +1,223 @@
+"""Running a planned campaign: resume bookkeeping, execution, ``campaign.json``, interrupts.
+
+`run_campaign` skips (on resume) the runs whose files are finished runs of
+the same task, executes the rest in this process (one worker) or on Dask
+(`robctl.campaign.cluster`), records every run as it completes and rewrites
+``campaign.json`` at most every `SAVE_EVERY_S` seconds and at the end.
+SIGTERM is handled like Ctrl-C (SIGINT): the open runs end as
+``interrupted``, ``campaign.json`` is written, and the result says
+``interrupted`` (the CLI exits with code 1).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import signal
+import threading
+import time as _time
+import uuid
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ..errors import SpecError
+from .aggregate import aggregate
+from .execute import Batch, batch_tasks, execute_task
+from .plan import CampaignPlan, RunTask
+from .store import CAMPAIGN_FILE, CampaignWriteError, record_head, resumable, write_campaign
+
+SAVE_EVERY_S = 1.0
+AUTO_MIN_TOTAL_S = 10.0
+"""``--workers auto`` starts a cluster only for campaigns estimated longer than this, s (start-up ~1-2 s)."""
+
+Progress = Callable[[int, int, dict[str, Any]], None]
+
+
+@dataclass
+class CampaignResult:
+    """Records of every run (plan order) and the aggregate statistics per group."""
+
+    plan: CampaignPlan
+    records: list[dict[str, Any]]
+    aggregate: list[dict[str, Any]]
+    ran: int
+    skipped: int
+    interrupted: bool = False
+    workers: int = 1
+
+    @property
+    def path(self) -> Path:
+        """The ``campaign.json`` file."""
+        return self.plan.directory / CAMPAIGN_FILE
+
+
+def choose_workers(requested: int | str, tasks: Sequence[RunTask]) -> int:
+    """The number of worker processes: ``requested``, or for ``"auto"`` one per free core when worth it.
+
+    ``auto``: 1 (in process) for fewer than two runs or an estimated total
+    under `AUTO_MIN_TOTAL_S`; else the usable cores, at most one per run.
+    """
+    if requested == "auto":
+        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+        if len(tasks) < 2 or sum(t.cost_s for t in tasks) < AUTO_MIN_TOTAL_S:
+            return 1
+        return max(1, min(cores, len(tasks)))
+    if not isinstance(requested, int) or requested < 1:
+        raise SpecError(f"must be a positive integer or 'auto' (got {requested!r})", path="--workers")
+    return requested
+
+
+def run_campaign(plan: CampaignPlan, workers: int | str = 1, scheduler: str | None = None,
+                 resume: bool = False, progress: Progress | None = None) -> CampaignResult:
+    """Execute a planned campaign and write ``campaign.json``.
+
+    Parameters
+    ----------
+    plan : CampaignPlan
+        From `plan_campaign` (or `prepare_campaign`).
+    workers : int or "auto"
+        1: in process; more: a dask.distributed `LocalCluster` with this many
+        single-threaded worker processes (ignored with ``scheduler``);
+        ``"auto"``: `choose_workers`.
+    scheduler : str, optional
+        Address of a running Dask scheduler (``tcp://host:port``); its
+        workers must see the campaign directory and the spec's files.
+    resume : bool
+        Skip tasks whose run file is a finished run of the same spec
+        (`finished_record`); move other existing files aside.
+    progress : callable, optional
+        ``progress(done, total, record)`` after each run (and once for the
+        skipped runs).
+
+    Returns
+    -------
+    CampaignResult
+        On Ctrl-C or SIGTERM, the runs completed so far with ``interrupted = True``.
+    """
+    (plan.directory / "runs").mkdir(parents=True, exist_ok=True)
+    records: list[dict[str, Any]] = [record_head(t) for t in plan.tasks]
+    if resume:
+        todo = resumable(plan, records)
+    else:
+        clash = [t.path for t in plan.tasks if Path(t.path).exists()]
+        if clash:
+            raise SpecError(f"{plan.directory} already holds runs ({Path(clash[0]).name}…): "
+                            "use --resume to continue it", path="--resume")
+        todo = list(plan.tasks)
+    count = 1 if scheduler is None and not todo else choose_workers(workers, todo)
+    saver = _Saver(plan, records)
+    saver.save(force=True)
+    state = _Progress(plan, records, progress, len(plan.tasks) - len(todo))
+    with _sigterm_as_sigint():
+        state.interrupted = _execute(todo, count, scheduler, plan, state, saver)
+    result = CampaignResult(plan, records, aggregate(records), state.done - state.skipped, state.skipped,
+                            state.interrupted, count)
+    saver.save(force=True, aggregate_rows=result.aggregate)
+    return result
+
+
+class _Progress:
+    """Records runs as they complete and reports them."""
+
+    def __init__(self, plan: CampaignPlan, records: list[dict[str, Any]], progress: Progress | None,
+                 skipped: int) -> None:
+        self.plan, self.records, self.progress = plan, records, progress
+        self.skipped = self.done = skipped
+        self.interrupted = False
+        if progress is not None:
+            progress(self.done, len(plan.tasks), {})
+
+    def add(self, batch_records: list[dict[str, Any]]) -> bool:
+        """Store a batch's records; True if one of them was interrupted."""
+        stopped = False
+        for record in batch_records:
+            self.records[record["index"]] = record
+            self.done += 1
+            stopped |= record["status"] == "interrupted"
+            if self.progress is not None:
+                self.progress(self.done, len(self.plan.tasks), record)
+        return stopped
+
+
+def _execute(todo: list[RunTask], workers: int, scheduler: str | None, plan: CampaignPlan,
+             state: _Progress, saver: _Saver) -> bool:
+    """Run ``todo``; True if the campaign was interrupted."""
+    if not todo:
+        return False
+    if scheduler is None and workers == 1:
+        try:
+            for task in todo:
+                if state.add([execute_task(task)]):
+                    return True
+                saver.save()
+        except KeyboardInterrupt:
+            return True
+        return False
+    from .cluster import DaskExecutor
+
+    campaign = f"{plan.directory}#{uuid.uuid4().hex[:8]}"
+    with DaskExecutor(workers, scheduler, plan.directory) as executor:
+        try:
+            for batch_records in executor.run(batch_tasks(campaign, todo, workers)):
+                if state.add(batch_records):
+                    raise KeyboardInterrupt  # a worker was interrupted: stop the others too
+                saver.save()
+        except KeyboardInterrupt:
+            with contextlib.suppress(KeyboardInterrupt):  # a second Ctrl-C stops waiting
+                for batch_records in executor.drain(campaign):
+                    state.add(batch_records)
+            return True
+    return False
+
+
+@contextlib.contextmanager
+def _sigterm_as_sigint() -> Iterator[None]:
+    """While active (main thread only), SIGTERM does what SIGINT does at that moment.
+
+    Inside a run the simulator's Ctrl-C handler ends the run as
+    ``interrupted``; elsewhere it raises KeyboardInterrupt.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def forward(_signum: int, frame: Any) -> None:
+        handler = signal.getsignal(signal.SIGINT)
+        if not callable(handler):
+            raise KeyboardInterrupt
+        handler(signal.SIGINT, frame)
+
+    previous = signal.signal(signal.SIGTERM, forward)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+class _Saver:
+    """Writes ``campaign.json``, at most every `SAVE_EVERY_S` unless forced.
+
+    A failed periodic write is retried at the next save (the previous file
+    stays whole); a failed forced write raises `CampaignWriteError`.
+    """
+
+    def __init__(self, plan: CampaignPlan, records: list[dict[str, Any]]) -> None:
+        self.plan, self.records, self.last = plan, records, -math.inf
+
+    def save(self, force: bool = False, aggregate_rows: list[dict[str, Any]] | None = None) -> None:
+        now = _time.monotonic()
+        if not force and now - self.last < SAVE_EVERY_S:
+            return
+        self.last = now
+        try:
+            write_campaign(self.plan, self.records, aggregate_rows if aggregate_rows is not None
+                           else aggregate(self.records))
+        except CampaignWriteError:
+            if force:
+                raise
+
+
+__all__ = ["Batch", "CampaignResult", "choose_workers", "run_campaign"]
