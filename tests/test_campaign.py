@@ -365,3 +365,173 @@ def test_random_nominal_of_a_motor_robot_is_pinned_in_campaigns(write_spec, tmp_
     np.testing.assert_array_equal(task.nominal.theta, single.nominal.theta)
     np.testing.assert_array_equal(task.nominal_motors.vector(), single.nominal_motors.vector())
     assert not np.allclose(single.nominal_motors.vector(), single.uncertainty.motors.center)
+
+
+# -- caches, batching, worker count ------------------------------------------------------
+
+def test_cached_experiments_and_controllers_run_exactly_as_fresh_ones(write_spec, tmp_path, monkeypatch):
+    """A worker builds the robot, set, reference and each controller once; the runs equal fresh single runs."""
+    from robctl.campaign.execute import clear_caches
+    from robctl.campaign.store import summary_metrics
+    from robctl.experiment import Experiment
+    from robctl.runner import run_loaded
+    from robctl.spec import spec_from_data
+
+    spec = _spec(controllers=[{"kind": "adaptive_sliding_mode", "Lambda": 100, "Q": 25, "alpha": [0.07, 0.3, 0.3]},
+                              {"kind": "slotine_li", "Lambda": 5.0, "K": 40.0, "gamma": 0.5},
+                              {"kind": "r_alpha", "r": 0.3, "alpha": 2},
+                              {"kind": "computed_torque", "kp": 400, "kd": 40}])
+    del spec["controller"]
+    plan = plan_campaign(load_spec(write_spec(spec)), tmp_path / "c", 3)
+    built = []
+    original = Experiment.make_controller
+    monkeypatch.setattr(Experiment, "make_controller", lambda self, i: built.append(i) or original(self, i))
+    clear_caches()
+    result = run_campaign(plan)
+    assert [r["status"] for r in result.records] == ["ok"] * 12
+    assert len(built) == 4  # one construction per controller, not per (plant, controller)
+    for task, record in zip(result.plan.tasks, result.records):
+        fresh_loaded = spec_from_data(task.data, {}, task.filename, Path(task.base_dir))
+        (fresh,) = run_loaded(fresh_loaded, out_paths=[tmp_path / "fresh" / Path(task.path).name])
+        assert deterministic_metrics(summary_metrics(fresh.summary)) == deterministic_metrics(record["metrics"])
+        np.testing.assert_array_equal(read_run(fresh.path, ["tau"]).series["tau"],
+                                      read_run(record["file"], ["tau"]).series["tau"])
+
+
+def test_short_runs_are_batched_by_estimated_cost():
+    from robctl.campaign import RunTask, batch_tasks
+
+    def tasks(costs):
+        return [RunTask(i, i, "g", "pd", (), {}, "<spec>", None, f"/x/{i}.h5", "0", "k", c)
+                for i, c in enumerate(costs)]
+
+    short = batch_tasks("c", tasks([0.05] * 40), workers=2)
+    assert [len(b.tasks) for b in short] == [5] * 8  # 0.25 s each: at least 4 batches per worker
+    assert [t.index for b in short for t in b.tasks] == list(range(40))  # plan order kept
+    long = batch_tasks("c", tasks([1.0] * 6), workers=2)
+    assert [len(b.tasks) for b in long] == [1] * 6
+    mixed = batch_tasks("c", tasks([0.1] * 5 + [3.0] + [0.1] * 20), workers=1)
+    assert all(sum(t.cost_s for t in b.tasks) <= 0.5 + 1e-9 or len(b.tasks) == 1 for b in mixed)
+    assert sum(len(b.tasks) for b in mixed) == 26
+
+
+def test_workers_auto_picks_in_process_for_short_campaigns():
+    from robctl.campaign import RunTask, choose_workers
+
+    def tasks(n, cost):
+        return [RunTask(i, i, "g", "pd", (), {}, "<spec>", None, f"/x/{i}.h5", "0", "k", cost) for i in range(n)]
+
+    cores = len(os.sched_getaffinity(0))
+    assert choose_workers("auto", tasks(8, 0.2)) == 1
+    assert choose_workers("auto", tasks(1, 100.0)) == 1
+    assert choose_workers("auto", tasks(32, 1.0)) == min(cores, 32)
+    assert choose_workers(3, tasks(2, 1.0)) == 3
+    with pytest.raises(SpecError):
+        choose_workers(0, tasks(2, 1.0))
+
+
+def test_workers_option(cli, write_spec, tmp_path):
+    spec = write_spec(_spec())
+    result, report = _campaign(cli, spec, tmp_path / "a", "--samples", "2", "--workers", "auto")
+    assert result.exit_code == 0, result.stderr
+    assert report["workers"] == 1 and len(report["runs"]) == 2
+    bad = cli("run", spec, "--out", tmp_path / "b", "--samples", "2", "--workers", "two")
+    assert bad.exit_code == 2 and "--workers" in bad.stderr
+
+
+# -- idempotent tasks, identity, campaign.json ----------------------------------------------
+
+def test_a_retried_task_owns_its_path(write_spec, tmp_path):
+    """A dead attempt's .partial is overwritten (no -1 copy); a finished file of the task is taken over."""
+    from robctl.campaign import execute_task
+
+    plan = plan_campaign(load_spec(write_spec(_spec())), tmp_path / "c", 2)
+    task = plan.tasks[0]
+    path = Path(task.path)
+    path.parent.mkdir(parents=True)
+    path.with_name(path.name + ".partial").write_bytes(b"\x89HDF left by a killed worker")
+    first = execute_task(task)
+    assert first["status"] == "ok" and first["file"] == task.path
+    assert sorted(p.name for p in path.parent.iterdir()) == [path.name]
+    stamp = path.stat().st_mtime_ns
+    again = execute_task(task)  # Dask retried the task after its worker died having finished the run
+    assert sorted(p.name for p in path.parent.iterdir()) == [path.name] and path.stat().st_mtime_ns == stamp
+    assert deterministic_metrics(again["metrics"]) == deterministic_metrics(first["metrics"])
+
+
+def test_resume_of_another_campaign_is_refused_and_changes_nothing(cli, write_spec, tmp_path):
+    spec = write_spec(_spec())
+    _, report = _campaign(cli, spec, tmp_path, "--samples", "3")
+    directory = Path(report["campaign"]).parent
+    stored = (directory / "campaign.json").read_bytes()
+    files = {f.name: f.stat().st_mtime_ns for f in directory.glob("runs/*")}
+    edited = _spec()
+    edited["controller"]["kp"] = 300
+    cases = [(write_spec(edited, "edited.yaml"), [], "controller.kp"),
+             (spec, ["--set", "controller.kd=30"], "controller.kd"),
+             (spec, ["--samples", "2"], "--samples: the campaign has 3, this resume 2"),
+             (spec, ["--plants", "vertices"], "--plants: the campaign has random, this resume vertices")]
+    for path, extra, what in cases:
+        result = cli("run", path, "--out", tmp_path, "--resume", directory, *extra)
+        assert result.exit_code == 2, (extra, result.stderr)
+        assert "refusing to resume" in result.stderr and what in result.stderr, result.stderr
+        assert "Traceback" not in result.stderr
+    assert (directory / "campaign.json").read_bytes() == stored
+    assert {f.name: f.stat().st_mtime_ns for f in directory.glob("runs/*")} == files
+    assert not (directory / "stale").exists()
+    same = cli("run", spec, "--out", tmp_path, "--resume", directory, "--json")
+    assert same.exit_code == 0 and json.loads(same.stdout)["skipped"] == 3
+
+
+def test_resume_of_a_campaign_without_identity_checks_the_run_hashes(cli, write_spec, tmp_path):
+    """campaign.json of an older robctl (no identity): an edited spec is still refused, by the runs' hashes."""
+    spec = write_spec(_spec())
+    _, report = _campaign(cli, spec, tmp_path, "--samples", "2")
+    path = Path(report["campaign"])
+    stored = json.loads(path.read_text())
+    del stored["identity"], stored["spec"]
+    path.write_text(json.dumps(stored))
+    refused = cli("run", spec, "--out", tmp_path, "--resume", path.parent, "--set", "controller.kp=300")
+    assert refused.exit_code == 2 and "the spec differs" in refused.stderr
+    accepted = cli("run", spec, "--out", tmp_path, "--resume", path.parent, "--json")
+    assert accepted.exit_code == 0 and json.loads(accepted.stdout)["skipped"] == 2
+
+
+def test_malformed_campaign_json_is_a_clear_error(cli, write_spec, tmp_path):
+    spec = write_spec(_spec())
+    for text in ("[1, 2]", '{"runs": 3}', "{", '{"spec_name": "small", "runs": [1]}'):
+        directory = tmp_path / f"c{len(text)}"
+        directory.mkdir()
+        (directory / "campaign.json").write_text(text)
+        result = cli("run", spec, "--out", tmp_path, "--resume", directory)
+        assert result.exit_code == 2 and "not a campaign file" in result.stderr, result.stderr
+        assert "Traceback" not in result.stderr
+
+
+def test_campaign_json_write_failure_keeps_the_old_file(write_spec, tmp_path):
+    """A real write failure (RLIMIT_FSIZE in a subprocess): no truncated campaign.json, no .tmp left."""
+    loaded = load_spec(write_spec(_spec()))
+    plan = plan_campaign(loaded, tmp_path / "c", 4)
+    run_campaign(plan)
+    path = plan.directory / "campaign.json"
+    before = path.read_bytes()
+    assert len(before) > 4096
+    script = (
+        "import resource, sys\n"
+        "from pathlib import Path\n"
+        "from robctl.campaign import plan_campaign, read_campaign, write_campaign, CampaignWriteError\n"
+        "from robctl.spec import load_spec\n"
+        f"plan = plan_campaign(load_spec(Path({str(loaded.path)!r})), Path({str(plan.directory)!r}), 4)\n"
+        f"records = read_campaign(plan.directory)['runs']\n"
+        "resource.setrlimit(resource.RLIMIT_FSIZE, (4096, 4096))\n"
+        "try:\n"
+        "    write_campaign(plan, records + records, [])\n"
+        "except CampaignWriteError as err:\n"
+        "    print(err)\n"
+        "    sys.exit(3)\n")
+    done = subprocess.run([sys.executable, "-c", script], cwd=ROOT, capture_output=True, text=True, timeout=60,
+                          env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    assert done.returncode == 3, done.stderr
+    assert "cannot write the campaign file" in done.stdout and "previous one is kept" in done.stdout
+    assert path.read_bytes() == before
+    assert sorted(p.name for p in plan.directory.iterdir()) == ["campaign.json", "runs"]
