@@ -1,31 +1,39 @@
-"""Campaign throughput: runs per minute with 1 worker (in-process) and 2 Dask worker processes.
+"""Campaign throughput: runs per minute in process (W = 1), on 2 local Dask workers, on an external scheduler.
 
 Usage::
 
-    .venv/bin/python benchmarks/campaign_scaling.py [--runs 8] [--duration 40] [--workers 1 2]
+    .venv/bin/python benchmarks/campaign_scaling.py [--runs 32] [--duration 37] [--modes 1 2 external]
 
 Each run is planar2 with an unknown 0-5 kg payload under computed torque,
-``--duration`` simulated seconds at 1 kHz (a few wall seconds per run); the
-campaign draws ``--runs`` random plants. Printed per worker count:
+``--duration`` simulated seconds at 1 kHz (37 s: about one wall second per
+run on an idle core); the campaign draws ``--runs`` random plants. Modes:
 
-- end to end: runs / wall time of `run_campaign`, including (for W > 1)
+- ``1``: in process (`run_campaign` with one worker);
+- ``2``: a dask.distributed `LocalCluster` of 2 single-threaded worker processes;
+- ``external``: a real ``dask scheduler`` and two ``dask worker`` processes on
+  127.0.0.1, started before the clock starts (as a cluster would be), through
+  ``--scheduler``.
+
+Printed per mode:
+
+- end to end: runs / wall time of `run_campaign`, including (for W = 2)
   starting the LocalCluster and importing robctl in every worker;
 - steady state: runs after the first W completions / time between the W-th
   and the last completion (the rate once every worker is busy);
-- wall and CPU seconds per run (median; CPU of the executing process, so a
-  Dask worker's own threads count): equal CPU per run at W = 1 and W = 2
-  means the workers add no overhead and the speed-up is bounded by the free
-  cores only.
+- wall and CPU seconds per run (median; CPU of the executing process).
 
-The speed-up is relative to W = 1. The machine's other load shows in the
-numbers: run it on an idle machine for the figure of merit (target: ≥ 1.7×
-at W = 2 on 2 cores for runs of a few seconds).
+The speed-up is relative to W = 1; the target is ≥ 1.7× at W = 2 on 2 cores.
+The machine's other load shows in the numbers (the load average is printed
+before and after): measure on an idle machine for the figure of merit.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import socket
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -49,13 +57,13 @@ def spec_data(duration: float) -> dict:
     }
 
 
-def measure(workers: int, runs: int, duration: float, root: Path) -> dict[str, float]:
+def measure(workers: int, scheduler: str | None, runs: int, duration: float, root: Path) -> dict[str, float]:
     """Run one campaign; end-to-end and steady-state runs per minute."""
     loaded = spec_from_data(spec_data(duration), {}, "<benchmark>", None)
     plan = plan_campaign(loaded, root, runs)
     stamps: list[float] = []
     start = time.perf_counter()
-    result = run_campaign(plan, workers, progress=lambda done, total, record: record and stamps.append(
+    result = run_campaign(plan, workers, scheduler, progress=lambda done, total, record: record and stamps.append(
         time.perf_counter()))
     total = time.perf_counter() - start
     bad = [r for r in result.records if r["status"] != "ok"]
@@ -69,26 +77,63 @@ def measure(workers: int, runs: int, duration: float, root: Path) -> dict[str, f
             "cpu_s": cpu_per_run}
 
 
+class ExternalCluster:
+    """A ``dask scheduler`` and ``workers`` ``dask worker`` processes on 127.0.0.1 (free port)."""
+
+    def __init__(self, workers: int) -> None:
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", 0))
+            port = s.getsockname()[1]
+        self.address = f"tcp://127.0.0.1:{port}"
+        env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
+        quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "env": env}
+        self.procs = [subprocess.Popen([sys.executable, "-m", "dask", "scheduler", "--host", "127.0.0.1",
+                                        "--port", str(port), "--no-dashboard"], **quiet)]
+        self.procs += [subprocess.Popen([sys.executable, "-m", "dask", "worker", self.address, "--nworkers", "1",
+                                         "--nthreads", "1", "--host", "127.0.0.1", "--no-dashboard"], **quiet)
+                       for _ in range(workers)]
+        from distributed import Client
+
+        with Client(self.address, timeout="60s") as client:
+            client.wait_for_workers(workers, timeout=120)
+            client.run(lambda: __import__("robctl.campaign.execute"))  # as a long-lived cluster would have
+
+    def close(self) -> None:
+        for proc in self.procs[::-1]:
+            proc.terminate()
+        for proc in self.procs:
+            proc.wait(timeout=60)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=int, default=16, help="plants (runs) per campaign")
-    parser.add_argument("--duration", type=float, default=150.0,
-                        help="simulated seconds per run (150 s: runs of about 4 s)")
-    parser.add_argument("--workers", type=int, nargs="+", default=[1, 2])
+    parser.add_argument("--runs", type=int, default=32, help="plants (runs) per campaign")
+    parser.add_argument("--duration", type=float, default=37.0,
+                        help="simulated seconds per run (37 s: runs of about 1 s)")
+    parser.add_argument("--modes", nargs="+", default=["1", "2", "external"])
     args = parser.parse_args()
     print(f"campaign of {args.runs} runs, {args.duration:g} s simulated each (planar2, computed torque, 1 kHz); "
-          f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f}")
+          f"{os.cpu_count()} CPUs, load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     rows = {}
     with tempfile.TemporaryDirectory(prefix="robctl-bench-") as tmp:
-        for w in args.workers:
-            rows[w] = measure(w, args.runs, args.duration, Path(tmp) / f"campaign{len(rows)}")
-    base = rows[min(rows)]
-    print(f"{'W':>3} {'runs/min end-to-end':>20} {'speed-up':>9} {'runs/min steady':>16} {'speed-up':>9} "
+        for mode in args.modes:
+            where = Path(tmp) / f"campaign-{mode}"
+            if mode == "external":
+                cluster = ExternalCluster(2)
+                try:
+                    rows["external (2)"] = measure(2, cluster.address, args.runs, args.duration, where)
+                finally:
+                    cluster.close()
+            else:
+                rows[mode] = measure(int(mode), None, args.runs, args.duration, where)
+    base = rows.get("1", next(iter(rows.values())))
+    print(f"{'W':>12} {'runs/min end-to-end':>20} {'speed-up':>9} {'runs/min steady':>16} {'speed-up':>9} "
           f"{'wall s':>7} {'s per run':>10} {'CPU s per run':>14}")
     for w, r in rows.items():
-        print(f"{w:>3} {r['end_to_end']:>20.1f} {r['end_to_end'] / base['end_to_end']:>8.2f}× "
+        print(f"{w:>12} {r['end_to_end']:>20.1f} {r['end_to_end'] / base['end_to_end']:>8.2f}× "
               f"{r['steady']:>16.1f} {r['steady'] / base['steady']:>8.2f}× {r['total_s']:>7.1f} {r['run_s']:>10.2f} "
               f"{r['cpu_s']:>14.2f}")
+    print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 
 if __name__ == "__main__":

@@ -25,6 +25,7 @@ from typing import Any
 
 from ..errors import SpecError
 from .aggregate import aggregate
+from .cluster import DaskExecutor
 from .execute import Batch, batch_tasks, execute_task
 from .plan import CampaignPlan, RunTask
 from .store import CAMPAIGN_FILE, CampaignWriteError, record_head, resumable, write_campaign
@@ -156,8 +157,6 @@ def _execute(todo: list[RunTask], workers: int, scheduler: str | None, plan: Cam
         except KeyboardInterrupt:
             return True
         return False
-    from .cluster import DaskExecutor
-
     campaign = f"{plan.directory}#{uuid.uuid4().hex[:8]}"
     with DaskExecutor(workers, scheduler, plan.directory) as executor:
         try:
