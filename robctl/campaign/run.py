@@ -6,7 +6,9 @@ the same task, executes the rest in this process (one worker) or on Dask
 ``campaign.json`` at most every `SAVE_EVERY_S` seconds and at the end.
 SIGTERM is handled like Ctrl-C (SIGINT): the open runs end as
 ``interrupted``, ``campaign.json`` is written, and the result says
-``interrupted`` (the CLI exits with code 1).
+``interrupted`` (the CLI exits with code 1). In process, the signal sets a
+flag the run polls; with Dask it interrupts the client's wait, which then
+stops the workers (`robctl.campaign.cluster.DaskExecutor.drain`).
 """
 
 from __future__ import annotations
@@ -149,14 +151,15 @@ def _execute(todo: list[RunTask], workers: int, scheduler: str | None, plan: Cam
     if not todo:
         return False
     if scheduler is None and workers == 1:
-        try:
-            for task in todo:
-                if state.add([execute_task(task)]):
-                    return True
-                saver.save()
-        except KeyboardInterrupt:
-            return True
-        return False
+        with _interrupt_flag() as stop:
+            try:
+                for task in todo:
+                    if stop.is_set() or state.add([execute_task(task, stop.is_set)]):
+                        return True
+                    saver.save()
+            except KeyboardInterrupt:  # raised by a progress callback or a handler of the caller's
+                return True
+            return stop.is_set()
     campaign = f"{plan.directory}#{uuid.uuid4().hex[:8]}"
     with DaskExecutor(workers, scheduler, plan.directory) as executor:
         try:
@@ -170,6 +173,26 @@ def _execute(todo: list[RunTask], workers: int, scheduler: str | None, plan: Cam
                     state.add(batch_records)
             return True
     return False
+
+
+@contextlib.contextmanager
+def _interrupt_flag() -> Iterator[threading.Event]:
+    """While active (main thread only), Ctrl-C sets the yielded flag instead of raising.
+
+    The run in progress polls it (`execute_task`'s ``should_stop``) and ends
+    between two samples as ``interrupted``, whenever the signal came: before
+    its simulation started, or during it (where the simulator's own handler
+    ends it the same way).
+    """
+    flag = threading.Event()
+    if threading.current_thread() is not threading.main_thread():
+        yield flag
+        return
+    previous = signal.signal(signal.SIGINT, lambda *_: flag.set())
+    try:
+        yield flag
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 @contextlib.contextmanager
