@@ -161,8 +161,8 @@ def _stop_callback(should_stop: Callable[[], bool] | None) -> Callable[[int, int
     if should_stop is None:
         return None
 
-    def check(_done: int, _total: int) -> None:
-        if should_stop():
+    def check(done: int, total: int) -> None:
+        if done < total and should_stop():  # the last call comes after the simulator's loop: let it finish
             raise KeyboardInterrupt
 
     return check
