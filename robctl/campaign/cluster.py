@@ -28,6 +28,7 @@ import socket
 import threading
 import time as _time
 import uuid
+import warnings
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
@@ -86,7 +87,10 @@ class DaskExecutor:
                 raise SpecError(f"cannot reach the Dask scheduler at {self.scheduler}: {err}",
                                 path="--scheduler") from None
         # no dashboard, so no use for the workers' statistical profiler (it samples the run's stack every 10 ms)
-        with dask.config.set({"distributed.worker.profile.enabled": False}), _sigint_ignored():
+        with dask.config.set({"distributed.worker.profile.enabled": False}), _sigint_ignored(), \
+                warnings.catch_warnings():
+            # the scheduler's HTTP server (unused: no dashboard) moves to a free port when 8787 is taken
+            warnings.filterwarnings("ignore", message=r"(?s)Port \d+ is already in use")
             self.cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
                                         host="127.0.0.1", dashboard_address=None, silence_logs=logging.ERROR)
         return Client(self.cluster)
