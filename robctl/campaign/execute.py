@@ -15,6 +15,10 @@ campaign:
   runs exactly as a fresh one, and expensive offline constants (sampled
   β0…β3 of the r-α tracker) are computed once per worker, not per plant.
 
+Both caches are scoped to one campaign execution (a long-lived worker reads
+the spec's files again for the next campaign) and hold at most `CACHE_SIZE`
+entries each.
+
 A task owns its output path: a retried task (Dask reschedules a task whose
 worker died) first takes over a finished run file of its own, else removes
 its own leftovers (the dead attempt's ``.partial``) and runs again, so a
@@ -107,14 +111,14 @@ def execute_batch(batch: Batch) -> list[dict[str, Any]]:
     for task in batch.tasks:
         if stop_requested(batch.campaign):
             break
-        record = execute_task(task, lambda: stop_requested(batch.campaign))
+        record = execute_task(task, lambda: stop_requested(batch.campaign), batch.campaign)
         records.append(record)
         if record["status"] == "interrupted":
             break
     return records
 
 
-def execute_task(task: RunTask, should_stop: Callable[[], bool] | None = None) -> dict[str, Any]:
+def execute_task(task: RunTask, should_stop: Callable[[], bool] | None = None, scope: str = "") -> dict[str, Any]:
     """Run one campaign task; never raises for a failed run.
 
     Parameters
@@ -122,6 +126,10 @@ def execute_task(task: RunTask, should_stop: Callable[[], bool] | None = None) -
     task : RunTask
     should_stop : callable, optional
         Polled during the run; True ends it between samples as ``interrupted``.
+    scope : str
+        Cached experiments and controllers are reused only within one scope
+        (one campaign execution), so a file edited between two campaigns on a
+        long-lived worker (a URDF) is read again.
 
     Returns
     -------
@@ -139,7 +147,7 @@ def execute_task(task: RunTask, should_stop: Callable[[], bool] | None = None) -
     record = record_head(task)
     try:
         _discard_leftovers(Path(task.path))
-        result = _run(task, _stop_callback(should_stop))
+        result = _run(task, _stop_callback(should_stop), scope)
     except Exception as err:  # recorded, the campaign goes on
         message = "; ".join(err.errors) if isinstance(err, SpecError) else str(err)
         record.update(status="error", error=f"{type(err).__name__}: {message}")
@@ -168,13 +176,13 @@ def _stop_callback(should_stop: Callable[[], bool] | None) -> Callable[[int, int
     return check
 
 
-def _run(task: RunTask, progress: Callable[[int, int], None] | None) -> Any:
+def _run(task: RunTask, progress: Callable[[int, int], None] | None, scope: str) -> Any:
     loaded = spec_from_data(task.data, {}, task.filename, Path(task.base_dir) if task.base_dir else None)
     if loaded.spec.identification is not None:  # fits its own set per plant: nothing to share
         (result,) = run_loaded(loaded, out_paths=[Path(task.path)],
                                progress=(lambda _l, k, n: progress(k, n)) if progress else None)
         return result
-    shared_key = f"{task.shared_key}:{task.base_dir}"
+    shared_key = f"{scope}:{task.shared_key}:{task.base_dir}"
     exp = build_experiment(loaded, shared=_cached(_EXPERIMENTS, shared_key, lambda: build_shared(loaded)))
     controller = _cached(_CONTROLLERS, _controller_key(loaded, exp, shared_key), lambda: exp.make_controller(0))
     return run_controller(exp, controller, Path(task.path), progress)

@@ -28,7 +28,7 @@ from typing import Any
 from ..errors import SpecError
 from .aggregate import aggregate
 from .cluster import DaskExecutor
-from .execute import Batch, batch_tasks, execute_task
+from .execute import Batch, batch_tasks, clear_caches, execute_task
 from .plan import CampaignPlan, RunTask
 from .store import CAMPAIGN_FILE, CampaignWriteError, record_head, resumable, write_campaign
 
@@ -150,17 +150,19 @@ def _execute(todo: list[RunTask], workers: int, scheduler: str | None, plan: Cam
     """Run ``todo``; True if the campaign was interrupted."""
     if not todo:
         return False
+    campaign = f"{plan.directory}#{uuid.uuid4().hex[:8]}"
     if scheduler is None and workers == 1:
         with _interrupt_flag() as stop:
             try:
                 for task in todo:
-                    if stop.is_set() or state.add([execute_task(task, stop.is_set)]):
+                    if stop.is_set() or state.add([execute_task(task, stop.is_set, campaign)]):
                         return True
                     saver.save()
             except KeyboardInterrupt:  # raised by a progress callback or a handler of the caller's
                 return True
+            finally:
+                clear_caches()
             return stop.is_set()
-    campaign = f"{plan.directory}#{uuid.uuid4().hex[:8]}"
     with DaskExecutor(workers, scheduler, plan.directory) as executor:
         try:
             for batch_records in executor.run(batch_tasks(campaign, todo, workers)):
