@@ -23,8 +23,10 @@ A task owns its output path: a retried task (Dask reschedules a task whose
 worker died) first takes over a finished run file of its own, else removes
 its own leftovers (the dead attempt's ``.partial``) and runs again, so a
 retry never writes a second copy. A stop request (`request_stop`, sent to
-every worker by the client on Ctrl-C or SIGTERM) ends the running run
-between two samples as ``interrupted`` and the rest of its batch is not run.
+every worker by the client on Ctrl-C or SIGTERM) sets the campaign's
+`robctl.interrupts.StopRequest`, which the simulator checks once per
+sample: the running run ends as ``interrupted`` and the rest of its batch
+is not run.
 """
 
 from __future__ import annotations
@@ -43,7 +45,8 @@ import numpy as np
 from ..controllers import Controller
 from ..errors import SpecError
 from ..experiment import Experiment, SharedParts, build_experiment, build_shared
-from ..runner import run_controller, run_loaded
+from ..interrupts import StopRequest
+from ..runner import run_controller
 from ..spec import LoadedSpec, spec_from_data
 from .plan import RunTask
 from .store import finished_record, record_head, summary_metrics
@@ -89,18 +92,18 @@ def batch_tasks(campaign: str, tasks: Sequence[RunTask], workers: int) -> list[B
 # -- stop requests -----------------------------------------------------------------
 
 _STOP_LOCK = threading.Lock()
-_STOPPED: set[str] = set()
+_STOPS: dict[str, StopRequest] = {}
+
+
+def campaign_stop(campaign: str) -> StopRequest:
+    """The `StopRequest` of ``campaign`` in this process (one per campaign execution)."""
+    with _STOP_LOCK:
+        return _STOPS.setdefault(campaign, StopRequest())
 
 
 def request_stop(campaign: str) -> None:
     """Ask the runs of ``campaign`` in this process to end (they finish as ``interrupted``)."""
-    with _STOP_LOCK:
-        _STOPPED.add(campaign)
-
-
-def stop_requested(campaign: str) -> bool:
-    """Whether `request_stop` was called for ``campaign`` in this process."""
-    return campaign in _STOPPED
+    campaign_stop(campaign).set("campaign stopped")
 
 
 # -- running -----------------------------------------------------------------------
@@ -108,24 +111,26 @@ def stop_requested(campaign: str) -> bool:
 def execute_batch(batch: Batch) -> list[dict[str, Any]]:
     """Run a batch's tasks in order; records of the runs that ran (stops early on a stop request)."""
     records = []
+    stop = campaign_stop(batch.campaign)
     for task in batch.tasks:
-        if stop_requested(batch.campaign):
+        if stop.is_set():
             break
-        record = execute_task(task, lambda: stop_requested(batch.campaign), batch.campaign)
+        record = execute_task(task, stop, batch.campaign)
         records.append(record)
         if record["status"] == "interrupted":
             break
     return records
 
 
-def execute_task(task: RunTask, should_stop: Callable[[], bool] | None = None, scope: str = "") -> dict[str, Any]:
+def execute_task(task: RunTask, stop: StopRequest | None = None, scope: str = "") -> dict[str, Any]:
     """Run one campaign task; never raises for a failed run.
 
     Parameters
     ----------
     task : RunTask
-    should_stop : callable, optional
-        Polled during the run; True ends it between samples as ``interrupted``.
+    stop : StopRequest, optional
+        Checked once per sample: once set, the run ends as ``interrupted``
+        (without one, SIGINT and SIGTERM are caught during the simulation).
     scope : str
         Cached experiments and controllers are reused only within one scope
         (one campaign execution), so a file edited between two campaigns on a
@@ -147,13 +152,15 @@ def execute_task(task: RunTask, should_stop: Callable[[], bool] | None = None, s
     record = record_head(task)
     try:
         _discard_leftovers(Path(task.path))
-        result = _run(task, _stop_callback(should_stop), scope)
+        result = _run(task, stop, scope)
     except Exception as err:  # recorded, the campaign goes on
         message = "; ".join(err.errors) if isinstance(err, SpecError) else str(err)
         record.update(status="error", error=f"{type(err).__name__}: {message}")
     else:
         record.update(status=result.status, file=str(result.path), reason=result.reason,
                       metrics=summary_metrics(result.summary))
+        if result.status == "error":  # the run file could not be written (robctl.runner)
+            record["error"] = result.reason
     record.update(wall_time_s=_time.perf_counter() - start, cpu_time_s=_time.process_time() - cpu)
     return record
 
@@ -164,28 +171,13 @@ def _discard_leftovers(path: Path) -> None:
     path.unlink(missing_ok=True)
 
 
-def _stop_callback(should_stop: Callable[[], bool] | None) -> Callable[[int, int], None] | None:
-    """A progress callback that ends the run (KeyboardInterrupt, caught by the simulator) on request."""
-    if should_stop is None:
-        return None
-
-    def check(done: int, total: int) -> None:
-        if done < total and should_stop():  # the last call comes after the simulator's loop: let it finish
-            raise KeyboardInterrupt
-
-    return check
-
-
-def _run(task: RunTask, progress: Callable[[int, int], None] | None, scope: str) -> Any:
-    loaded = spec_from_data(task.data, {}, task.filename, Path(task.base_dir) if task.base_dir else None)
-    if loaded.spec.identification is not None:  # fits its own set per plant: nothing to share
-        (result,) = run_loaded(loaded, out_paths=[Path(task.path)],
-                               progress=(lambda _l, k, n: progress(k, n)) if progress else None)
-        return result
+def _run(task: RunTask, stop: StopRequest | None, scope: str) -> Any:
+    loaded = spec_from_data(task.data, {}, task.filename, Path(task.base_dir) if task.base_dir else None,
+                            limits=task.limits)
     shared_key = f"{scope}:{task.shared_key}:{task.base_dir}"
     exp = build_experiment(loaded, shared=_cached(_EXPERIMENTS, shared_key, lambda: build_shared(loaded)))
     controller = _cached(_CONTROLLERS, _controller_key(loaded, exp, shared_key), lambda: exp.make_controller(0))
-    return run_controller(exp, controller, Path(task.path), progress)
+    return run_controller(exp, controller, Path(task.path), None, stop)
 
 
 # -- caches ------------------------------------------------------------------------

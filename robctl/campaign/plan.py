@@ -34,6 +34,7 @@ import numpy as np
 from ..controllers import REGISTRY
 from ..errors import SpecError
 from ..experiment import STREAM_MOTORS, STREAM_PLANT, build_experiment, rng_for
+from ..limits import RunLimits
 from ..robots import load_robot
 from ..spec import ExperimentSpec, LoadedSpec, path_to_loc, spec_from_data
 from ..specio import apply_overrides, did_you_mean, format_path
@@ -90,7 +91,8 @@ class RunTask:
     seeds, paths; no class objects), so it pickles to any worker, plugin
     controllers included. ``shared_key`` is the hash of the spec sections
     that workers cache built experiments by (`SHARED_SECTIONS`); ``cost_s``
-    an estimate of the run's wall time, s, for batching.
+    an estimate of the run's wall time, s, for batching; ``limits`` the run
+    size caps (``--max-memory``, ``--max-steps``).
     """
 
     index: int
@@ -105,6 +107,7 @@ class RunTask:
     spec_sha256: str
     shared_key: str = ""
     cost_s: float = DEFAULT_COST_S
+    limits: RunLimits = RunLimits()
 
 
 @dataclass
@@ -322,6 +325,10 @@ def plan_campaign(loaded: LoadedSpec, directory: Path, samples: int | None = Non
         raise SpecError(f"unknown plant mode {plants!r} (expected one of: {', '.join(PLANT_MODES)})",
                         path="--plants")
     spec = loaded.spec
+    if spec.identification is not None:  # the runs of a campaign use a fixed set (robctl.pipeline identifies)
+        raise loaded.locate(SpecError("a campaign does not run the identification: step; run the spec once "
+                                      "with `robctl run`, then use the identified set "
+                                      "(uncertainty: {from: FILE}) in the campaign", path="identification"))
     robot = load_robot(spec.robot, loaded.base_dir)
     uset = build_uncertainty(spec.uncertainty, robot, loaded.base_dir)
     draws, notes = draw_plants(samples, plants, len(uset.generator_names), spec.seed)
@@ -354,7 +361,7 @@ def plan_campaign(loaded: LoadedSpec, directory: Path, samples: int | None = Non
                 tasks.append(RunTask(len(tasks), plant.index, group, name, tuple(applied), data,
                                      loaded.filename, str(loaded.base_dir) if loaded.base_dir else None,
                                      str(path), sha256_text(task_loaded.resolved_yaml), shared_key(data),
-                                     costs[group]))
+                                     costs[group], loaded.limits))
     options = {"samples": samples, "plants": plants, "sweep": list(sweeps)}
     return CampaignPlan(Path(directory).resolve(), spec.name, str(loaded.path or loaded.filename), options,
                         draws, settings, tasks, notes, campaign_identity(loaded, options), loaded.data)
@@ -427,7 +434,7 @@ def _task_data(base: dict[str, Any], spec: Any, c: int, setting: tuple[str, ...]
 
 def _validate(data: dict[str, Any], loaded: LoadedSpec, setting: tuple[str, ...]) -> LoadedSpec:
     try:
-        return spec_from_data(data, {}, loaded.filename, loaded.base_dir, None, loaded.path)
+        return spec_from_data(data, {}, loaded.filename, loaded.base_dir, None, loaded.path, loaded.limits)
     except SpecError as err:
         where = f"--sweep {', '.join(setting)}: " if setting else ""
         raise SpecError(err.message, path=err.path, errors=[where + line for line in err.errors]) from None

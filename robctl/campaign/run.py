@@ -6,9 +6,11 @@ the same task, executes the rest in this process (one worker) or on Dask
 ``campaign.json`` at most every `SAVE_EVERY_S` seconds and at the end.
 SIGTERM is handled like Ctrl-C (SIGINT): the open runs end as
 ``interrupted``, ``campaign.json`` is written, and the result says
-``interrupted`` (the CLI exits with code 1). In process, the signal sets a
-flag the run polls; with Dask it interrupts the client's wait, which then
-stops the workers (`robctl.campaign.cluster.DaskExecutor.drain`).
+``interrupted`` (the CLI exits with code 1). In process, the signal sets
+the campaign's `robctl.interrupts.StopRequest`, which the simulator checks
+once per sample and the loop before each run; with Dask it interrupts the
+client's wait (KeyboardInterrupt), which then stops the workers
+(`robctl.campaign.cluster.DaskExecutor.drain`).
 """
 
 from __future__ import annotations
@@ -16,16 +18,15 @@ from __future__ import annotations
 import contextlib
 import math
 import os
-import signal
-import threading
 import time as _time
 import uuid
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from ..errors import SpecError
+from ..interrupts import sigterm_as_keyboard_interrupt, stop_on_signals
 from .aggregate import aggregate
 from .cluster import DaskExecutor
 from .execute import Batch, batch_tasks, clear_caches, execute_task
@@ -114,8 +115,7 @@ def run_campaign(plan: CampaignPlan, workers: int | str = 1, scheduler: str | No
     saver = _Saver(plan, records)
     saver.save(force=True)
     state = _Progress(plan, records, progress, len(plan.tasks) - len(todo))
-    with _sigterm_as_sigint():
-        state.interrupted = _execute(todo, count, scheduler, plan, state, saver)
+    state.interrupted = _execute(todo, count, scheduler, plan, state, saver)
     result = CampaignResult(plan, records, aggregate(records), state.done - state.skipped, state.skipped,
                             state.interrupted, count)
     saver.save(force=True, aggregate_rows=result.aggregate)
@@ -152,10 +152,10 @@ def _execute(todo: list[RunTask], workers: int, scheduler: str | None, plan: Cam
         return False
     campaign = f"{plan.directory}#{uuid.uuid4().hex[:8]}"
     if scheduler is None and workers == 1:
-        with _interrupt_flag() as stop:
+        with stop_on_signals() as stop:
             try:
                 for task in todo:
-                    if stop.is_set() or state.add([execute_task(task, stop.is_set, campaign)]):
+                    if stop.is_set() or state.add([execute_task(task, stop, campaign)]):
                         return True
                     saver.save()
             except KeyboardInterrupt:  # raised by a progress callback or a handler of the caller's
@@ -163,7 +163,7 @@ def _execute(todo: list[RunTask], workers: int, scheduler: str | None, plan: Cam
             finally:
                 clear_caches()
             return stop.is_set()
-    with DaskExecutor(workers, scheduler, plan.directory) as executor:
+    with sigterm_as_keyboard_interrupt(), DaskExecutor(workers, scheduler, plan.directory) as executor:
         try:
             for batch_records in executor.run(batch_tasks(campaign, todo, workers)):
                 if state.add(batch_records):
@@ -175,50 +175,6 @@ def _execute(todo: list[RunTask], workers: int, scheduler: str | None, plan: Cam
                     state.add(batch_records)
             return True
     return False
-
-
-@contextlib.contextmanager
-def _interrupt_flag() -> Iterator[threading.Event]:
-    """While active (main thread only), Ctrl-C sets the yielded flag instead of raising.
-
-    The run in progress polls it (`execute_task`'s ``should_stop``) and ends
-    between two samples as ``interrupted``, whenever the signal came: before
-    its simulation started, or during it (where the simulator's own handler
-    ends it the same way).
-    """
-    flag = threading.Event()
-    if threading.current_thread() is not threading.main_thread():
-        yield flag
-        return
-    previous = signal.signal(signal.SIGINT, lambda *_: flag.set())
-    try:
-        yield flag
-    finally:
-        signal.signal(signal.SIGINT, previous)
-
-
-@contextlib.contextmanager
-def _sigterm_as_sigint() -> Iterator[None]:
-    """While active (main thread only), SIGTERM does what SIGINT does at that moment.
-
-    Inside a run the simulator's Ctrl-C handler ends the run as
-    ``interrupted``; elsewhere it raises KeyboardInterrupt.
-    """
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def forward(_signum: int, frame: Any) -> None:
-        handler = signal.getsignal(signal.SIGINT)
-        if not callable(handler):
-            raise KeyboardInterrupt
-        handler(signal.SIGINT, frame)
-
-    previous = signal.signal(signal.SIGTERM, forward)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
 
 
 class _Saver:
