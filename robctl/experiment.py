@@ -29,6 +29,9 @@ MAX_SUBSTEP_S = 1e-3
 # Independent random streams, one per purpose, derived from the spec's seed.
 STREAM_PLANT, STREAM_SENSORS, STREAM_DISTURBANCE, STREAM_CONTROLLER = range(4)
 STREAM_MOTORS, STREAM_VOLTAGE_DISTURBANCE = 4, 5  # motor-driven robots
+# A random nominal model has streams of its own: with the plant's, ``plant: random`` and
+# ``nominal: random`` would draw the same parameters.
+STREAM_NOMINAL, STREAM_NOMINAL_MOTORS = 6, 7
 
 
 def rng_for(seed: int, stream: int) -> np.random.Generator:
@@ -149,7 +152,7 @@ def _build(loaded: LoadedSpec, plant_theta: np.ndarray | None, shared: SharedPar
     robot, uset, trajectory = shared.robot, shared.uncertainty, shared.trajectory
     if plant_theta is None:
         plant_theta = choose_parameters(spec.plant, uset, robot, rng_for(spec.seed, STREAM_PLANT), None, "plant")
-    nominal_theta = choose_parameters(spec.nominal, uset, robot, rng_for(spec.seed, STREAM_PLANT),
+    nominal_theta = choose_parameters(spec.nominal, uset, robot, rng_for(spec.seed, STREAM_NOMINAL),
                                       plant_theta, "nominal")
     plant = _dynamics(robot, plant_theta, "plant")
     nominal = _dynamics(robot, nominal_theta, "nominal")
@@ -211,7 +214,7 @@ def _motors(spec: Any, robot: Robot, uset: UncertaintySet) -> tuple[MotorParamet
     plant_phi = choose_motor_parameters(spec.plant, box, sidecar.vector(), k,
                                         rng_for(spec.seed, STREAM_MOTORS), None, "plant")
     nominal_phi = choose_motor_parameters(spec.nominal, box, sidecar.vector(), k,
-                                          rng_for(spec.seed, STREAM_MOTORS), plant_phi, "nominal")
+                                          rng_for(spec.seed, STREAM_NOMINAL_MOTORS), plant_phi, "nominal")
     for phi, path in ((plant_phi, "plant"), (nominal_phi, "nominal")):
         if not np.all(np.isfinite(phi)) or np.any(phi <= 0):
             raise SpecError("motor parameters must be finite and positive", path=path)

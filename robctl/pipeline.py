@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from .errors import SpecError
-from .experiment import STREAM_PLANT, Experiment, build_experiment, rng_for
+from .experiment import STREAM_NOMINAL, Experiment, build_experiment, rng_for
 from .identify import (
     FitOptions,
     Structure,
@@ -140,7 +140,7 @@ def identification_step(exp: Experiment, out_dir: Path,
                                  ("training", "validation", "mean_width", "disturbance", "warnings")}
     set_path = _write_set(uset, exp.robot, out_dir, exp.spec.name)
     try:
-        nominal = choose_parameters(exp.spec.nominal, uset, exp.robot, rng_for(exp.spec.seed, STREAM_PLANT),
+        nominal = choose_parameters(exp.spec.nominal, uset, exp.robot, rng_for(exp.spec.seed, STREAM_NOMINAL),
                                     exp.plant.theta, "nominal")
     except SpecError as err:
         raise loaded.locate(err) from None

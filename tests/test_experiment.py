@@ -233,3 +233,11 @@ def test_motor_settings_are_refused_where_they_cannot_hold():
         with pytest.raises(SpecError, match="no motors") as err:
             _build(**overrides)  # planar2 is torque-driven
         assert err.value.path == path
+
+
+def test_a_random_nominal_is_not_the_random_plant():
+    """`plant: random` and `nominal: random` draw from streams of their own (they once coincided)."""
+    exp = _build(plant="random", nominal="random")
+    assert exp.uncertainty.parameters.contains(exp.nominal.theta)
+    assert not np.allclose(exp.plant.theta, exp.nominal.theta)
+    assert np.array_equal(exp.nominal.theta, _build(plant="center", nominal="random").nominal.theta)

@@ -33,7 +33,7 @@ import numpy as np
 
 from ..controllers import REGISTRY
 from ..errors import SpecError
-from ..experiment import STREAM_MOTORS, STREAM_PLANT, build_experiment, rng_for
+from ..experiment import STREAM_NOMINAL, STREAM_NOMINAL_MOTORS, build_experiment, rng_for
 from ..limits import RunLimits
 from ..robots import load_robot
 from ..spec import ExperimentSpec, LoadedSpec, path_to_loc, spec_from_data
@@ -395,15 +395,15 @@ def _slug(name: str) -> str:
 def _pinned_base(loaded: LoadedSpec, k: int, k_motors: int) -> dict[str, Any]:
     """Spec data with a ``random`` nominal model pinned to the draw the single run would make.
 
-    ``k`` zonotope coefficients from the plant stream, then ``k_motors``
-    motor-box coefficients from the motor stream (as `robctl.experiment`
+    ``k`` zonotope coefficients from the nominal stream, then ``k_motors``
+    motor-box coefficients from the nominal motor stream (as `robctl.experiment`
     draws them).
     """
     data = copy.deepcopy(loaded.data)
     if loaded.spec.nominal == "random":
         seed = loaded.spec.seed
-        delta = np.concatenate([rng_for(seed, STREAM_PLANT).uniform(-1.0, 1.0, k),
-                                rng_for(seed, STREAM_MOTORS).uniform(-1.0, 1.0, k_motors)])
+        delta = np.concatenate([rng_for(seed, STREAM_NOMINAL).uniform(-1.0, 1.0, k),
+                                rng_for(seed, STREAM_NOMINAL_MOTORS).uniform(-1.0, 1.0, k_motors)])
         data["nominal"] = {"delta": delta.tolist()}
     return data
 
