@@ -23,6 +23,7 @@ import numpy as np
 import yaml
 
 from . import __version__
+from .campaign.store import read_campaign
 from .compare import (
     Comparison,
     IncomparableRunsError,
@@ -37,7 +38,6 @@ from .metrics import METRIC_INFO, format_value
 from .report_html import Cell, collapsible, definition_list, esc, figure, page, preformatted, table
 from .runlog import RunData
 
-CAMPAIGN_FILE = "campaign.json"
 WORST_RUNS = 5
 """Rows of the campaign page's worst-runs table."""
 WORST_METRIC = "max_error_rad"
@@ -358,22 +358,10 @@ def relative_link(target: Path, page_path: Path) -> str:
 # -- campaigns ---------------------------------------------------------------------------
 
 def read_campaign_file(path: Path) -> tuple[Path, dict[str, Any]]:
-    """The campaign directory and its ``campaign.json`` (given the directory or the file).
-
-    A small reader of its own: the page needs only the file's documented
-    fields (``spec_name``, ``options``, ``runs``, ``aggregate``).
-    """
+    """The campaign directory and its ``campaign.json`` (given the directory or the file)."""
     path = Path(path)
-    file = path / CAMPAIGN_FILE if path.is_dir() else path
-    try:
-        data = json.loads(file.read_text())
-    except FileNotFoundError:
-        raise SpecError(f"{file}: no campaign here (campaign.json missing)", path="INPUTS") from None
-    except json.JSONDecodeError as err:
-        raise SpecError(f"{file}: not a campaign file ({err})", path="INPUTS") from None
-    if not isinstance(data, dict) or not isinstance(data.get("runs"), list):
-        raise SpecError(f"{file}: not a campaign file (no runs)", path="INPUTS")
-    return file.parent, data
+    data = read_campaign(path)
+    return (path if path.is_dir() else path.parent), data
 
 
 def run_file(directory: Path, record: dict[str, Any]) -> Path:

@@ -23,7 +23,6 @@ import copy
 import hashlib
 import itertools
 import json
-import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -35,6 +34,7 @@ from ..controllers import REGISTRY
 from ..errors import SpecError
 from ..experiment import STREAM_NOMINAL, STREAM_NOMINAL_MOTORS, build_experiment, rng_for
 from ..limits import RunLimits
+from ..paths import safe_filename
 from ..robots import load_robot
 from ..spec import ExperimentSpec, LoadedSpec, path_to_loc, spec_from_data
 from ..specio import apply_overrides, did_you_mean, format_path
@@ -355,7 +355,7 @@ def plan_campaign(loaded: LoadedSpec, directory: Path, samples: int | None = Non
                 seen.add((plant.index, group))
                 if group not in costs:  # the first plant: construct once per (setting, controller)
                     costs[group] = _check_constructs(task_loaded, loaded, c, setting, listed)
-                stem = f"p{plant.index:03d}-{_slug(group)}"
+                stem = f"p{plant.index:03d}-{safe_filename(group)}"
                 path = run_dir / (f"{stem}.h5" if stem not in stems else f"{stem}-{len(tasks)}.h5")
                 stems.add(stem)
                 tasks.append(RunTask(len(tasks), plant.index, group, name, tuple(applied), data,
@@ -385,11 +385,6 @@ def shared_key(data: dict[str, Any]) -> str:
 def sha256_text(text: str) -> str:
     """SHA-256 hex digest of a text (UTF-8)."""
     return hashlib.sha256(text.encode()).hexdigest()
-
-
-def _slug(name: str) -> str:
-    """A group label as a file-name part (runs of other characters than ``A-Za-z0-9_.=+-`` → ``_``)."""
-    return re.sub(r"[^A-Za-z0-9_.=+-]+", "_", name).strip("_")[:120]
 
 
 def _pinned_base(loaded: LoadedSpec, k: int, k_motors: int) -> dict[str, Any]:
