@@ -4,7 +4,7 @@ Rows (1 kHz control, RK4 with one substep per sample, ``--seconds`` of
 simulated time each):
 
 - planar2, puma560, ur5 with computed torque (issue 2);
-- ur5 with IA-PB and exact bounds (DESIGN.md's headline case: the
+- ur5 with IA-PB and exact bounds (the headline case of docs/architecture.md: the
   ``ia_pb`` controller and uncertainty set of
   experiments/giusti_ia_pb_vs_benchmarks.yaml at 1 kHz instead of 4 ms,
   with its friction, quantised encoder, moving-average velocity and

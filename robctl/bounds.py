@@ -13,8 +13,7 @@ and ``Y(q, v, q̇_a, q̈_a)`` its passivity form (IA-PB, eq. (23)). Over the
 uncertainty set ``theta = theta_c + G delta``, ``delta ∈ [-1, 1]^k``,
 ``d ∈ d_c ± d_r`` (robctl/uncertainty.py) robctl offers three interval
 enclosures ``[Phi] = [lower, upper]`` (n,) N·m, one function family used by
-every bounding controller (DESIGN.md, "The one idea that makes it exact and
-fast"):
+every bounding controller (docs/architecture.md, "The one idea"):
 
 ``exact``
     The interval hull of the image of the zonotope: centre
@@ -35,7 +34,7 @@ fast"):
 centre before bounding (seed 001, §IV-D).
 
 The passivity regressor uses the polarisation identity of the Christoffel
-form (DESIGN.md): with ``h(x) = C(q, x) x``, ``C(q, v) w = (h(v+w) - h(v-w))/4``,
+form (docs/architecture.md): with ``h(x) = C(q, x) x``, ``C(q, v) w = (h(v+w) - h(v-w))/4``,
 so ``M a + C(q, v) w + g = (rnea(q, v+w, 2a) - rnea(q, v-w, -2a))/4 + g(q)``,
 three calls to Pinocchio's ``computeJointTorqueRegressor``. This equals
 Pinocchio's ``computeCoriolisMatrix`` (which ``Dynamics.passivity_inverse_dynamics``
@@ -418,7 +417,7 @@ class PerturbationBound:
     def _exact_hull(self, Y: np.ndarray) -> None:
         """Interval hull of ``{Y (theta - theta_0) - d}`` over the zonotope and the disturbance box.
 
-        Centre ``Y dtheta - d_c``, radius ``|Y G| 1 + d_r`` (DESIGN.md), then
+        Centre ``Y dtheta - d_c``, radius ``|Y G| 1 + d_r`` (docs/architecture.md), then
         ``[lower, upper] = centre ∓ radius`` and ``rho = |centre| + radius``,
         all (n,) N·m, in straight-line code (the hot path of the IA controllers).
         """

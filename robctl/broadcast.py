@@ -1,6 +1,6 @@
 """Scalar-or-per-joint settings broadcast to (n,) arrays once, at construction.
 
-(robosuite's ``nums2array``; STYLE.md "Scalar-or-per-joint settings".)
+(robosuite's ``nums2array``; the house convention for scalar-or-per-joint settings.)
 """
 
 from __future__ import annotations

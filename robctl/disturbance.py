@@ -1,6 +1,6 @@
 """Applied disturbance signals d(t) added to the plant's joint torque.
 
-The plant obeys M(q)q̈ + C(q, q̇)q̇ + g(q) + f(q̇) = τ + d (DESIGN.md: τ = Yπ − d).
+The plant obeys M(q)q̈ + C(q, q̇)q̇ + g(q) + f(q̇) = τ + d (docs/architecture.md: τ = Yπ − d).
 The signal is evaluated once per controller sample from the sampled true
 state and held over the sample interval, so that the logged true
 perturbation and the applied one agree. Kinds: ``constant``, ``sinusoid``,

@@ -23,7 +23,7 @@ parameters" (§IV-B, §IV-C); robctl does the same, vectorised:
   θ-dependence is one batched matrix product: M(q, θ) e_j = [Y(q, 0, e_j) −
   Y(q, 0, 0)] θ, g(q) + f(q̇) = [Y(q, 0, 0) + Y_f(q̇)] θ, n(q, q̇) = C q̇ + g + f
   = Y(q, q̇, 0) θ, and the Christoffel tensor by polarisation of h(v) = C(q, v) v
-  (DESIGN.md; C(q, v) w is symmetric in v and w for the Christoffel form).
+  (docs/architecture.md; C(q, v) w is symmetric in v and w for the Christoffel form).
 
 A sampled supremum under-approximates the true one: these constants are
 what the papers used, not a guarantee (robctl's exact, sound bounds are in

@@ -1,6 +1,6 @@
 """Robots: URDF (via Pinocchio) plus a YAML sidecar, and the parameter layout.
 
-A robot's dynamics are linear in one parameter vector ``theta`` (DESIGN.md,
+A robot's dynamics are linear in one parameter vector ``theta`` (docs/architecture.md,
 "The one idea that makes it exact and fast")::
 
     theta = [pi_1 ... pi_nb,  armature (n),  viscous (n),  coulomb (n)]

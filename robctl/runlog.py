@@ -1,4 +1,4 @@
-"""The HDF5 run file (DESIGN.md, "Interfaces other tools rely on"). Only module importing h5py.
+"""The HDF5 run file (docs/architecture.md, "The run file"). Only module importing h5py.
 
 Layout: root attributes (``robctl_version``, ``spec_yaml``, ``spec_sha256``,
 ``seed``, ``created``, ``complete``, ``status``, ``wall_time_s``...), time

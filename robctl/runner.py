@@ -72,7 +72,7 @@ def default_output_path(out_dir: Path, name: str, label: str | None = None) -> P
 
 
 def series_layout(exp: Experiment, controller: Controller) -> dict[str, Series]:
-    """The time series a run of ``controller`` logs (DESIGN.md layout)."""
+    """The time series a run of ``controller`` logs (docs/architecture.md, "The run file")."""
     n = exp.robot.n
     js = (n,)
     layout = {

@@ -1,7 +1,7 @@
 """Uncertainty sets: a parameter zonotope and a disturbance box.
 
-One representation serves every controller, bound and fit (DESIGN.md, "The
-one idea that makes it exact and fast")::
+One representation serves every controller, bound and fit (docs/architecture.md, "The
+one idea")::
 
     theta = theta_c + G · delta,   delta ∈ [-1, 1]^k
     d     ∈ d_c ± d_r                          (per joint, N·m)

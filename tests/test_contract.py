@@ -4,7 +4,7 @@ Each kind of `robctl.controllers.REGISTRY` is built on a small natural robot
 — planar2 (0–0.5 kg payload, a disturbance box) for torque controllers, rled1
 (its sidecar's link and motor set) for voltage controllers — from its default
 parameters, and checked against the interface of `robctl.controllers.base`
-and STYLE.md: strict frozen parameters, step before reset raises, finite
+and the house conventions: strict frozen parameters, step before reset raises, finite
 (n,) commands, fixed signal buffers, unmutated inputs, reset and rebuild
 reproduce a run, no true plant in the context, cited and documented sources.
 """

@@ -50,7 +50,7 @@ def _payload_half(structure: Structure, j: int) -> float:
 def predicted_interval(uset: UncertaintySet, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Torque interval (lower, upper), each (M, n) N·m, of the set at regressors Y (M, n, p).
 
-    ``Y θ_c − d_c ∓ (|Y G|·1 + d_r)`` (sign convention τ = Yθ − d, DESIGN.md).
+    ``Y θ_c − d_c ∓ (|Y G|·1 + d_r)`` (sign convention τ = Yθ − d, docs/architecture.md).
     """
     Z = uset.parameters
     mid = Y @ Z.center - uset.disturbance.center
