@@ -59,7 +59,10 @@ def _public_attrs(attrs: dict) -> dict:
 
 @handles_errors
 def list_available(what: What = typer.Argument(..., help="controllers | robots | trajectories")) -> None:
-    """List the available controllers, robots or trajectory kinds."""
+    """List the available controllers, robots or trajectory kinds.
+
+    Controllers cite their paper as "seed 00N"; docs/papers.md in the repository is the key.
+    """
     if what is What.controllers:
         from ..controllers import available_controllers as items
     elif what is What.robots:
