@@ -22,7 +22,6 @@ import re
 import sys
 from pathlib import Path
 
-
 from robctl.cli.render import HIDDEN, format_value, row_label_unit
 from robctl.pipeline import run_spec
 from robctl.spec import load_spec

@@ -15,9 +15,9 @@ from pathlib import Path
 import h5py
 import pytest
 import yaml
+from conftest import small_spec
 from typer.testing import CliRunner
 
-from conftest import small_spec
 from robctl.controllers import REGISTRY
 
 MAX_LINES = 20

@@ -6,8 +6,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from robctl.bounds import (IntervalRNEA, PassivityRegressor, PerturbationBound, inertia_eigen_range,
-                           passivity_torque)
+from robctl.bounds import IntervalRNEA, PassivityRegressor, PerturbationBound, inertia_eigen_range, passivity_torque
 from robctl.robots import load_robot
 from robctl.uncertainty import UncertaintySpec, build_uncertainty
 

@@ -13,10 +13,18 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-
 from conftest import ROOT, small_spec
-from robctl.campaign import (aggregate, deterministic_metrics, draw_plants, expand_sweeps, parse_sweep,
-                             plan_campaign, read_campaign, run_campaign)
+
+from robctl.campaign import (
+    aggregate,
+    deterministic_metrics,
+    draw_plants,
+    expand_sweeps,
+    parse_sweep,
+    plan_campaign,
+    read_campaign,
+    run_campaign,
+)
 from robctl.errors import SpecError
 from robctl.runlog import read_run
 from robctl.spec import load_spec

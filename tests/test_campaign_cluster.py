@@ -17,8 +17,8 @@ from pathlib import Path
 
 import pytest
 import yaml
-
 from conftest import ROOT, small_spec
+
 from robctl.campaign import deterministic_metrics, plan_campaign, read_campaign, run_campaign
 from robctl.runlog import read_run
 from robctl.spec import load_spec

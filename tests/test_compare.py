@@ -8,8 +8,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from conftest import small_spec
+
 from robctl.cli.render import format_value
 from robctl.compare import best_index, build_comparison, check_comparable, scalar_score
 from robctl.runlog import read_run

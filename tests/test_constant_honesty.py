@@ -13,16 +13,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import small_spec
 from rich.console import Console
+from test_contract import KINDS, experiment, robot_for
 
 from robctl.cli.render import row_label_unit, summary_table
 from robctl.controllers import REGISTRY
 from robctl.offline_bounds import StateBox
 from robctl.runner import run_loaded
 from robctl.spec import load_spec
-
-from conftest import small_spec
-from test_contract import KINDS, experiment, robot_for
 
 TRAJ = {"kind": "sinusoid", "amplitude": [0.5, 0.4], "omega": [2.0, 3.0], "duration": 0.3}
 TINY = {"q": [[0.0, 0.01], [0.0, 0.01]], "dq": [[0.0, 0.01], [0.0, 0.01]]}
@@ -100,10 +99,10 @@ def test_summary_tables_show_constant_units(write_spec, tmp_path):
 
 
 def test_the_current_loop_wrapper_forwards_box_and_units():
+    from test_contract import SPECS
+
     from robctl.experiment import build_experiment
     from robctl.spec import spec_from_data
-
-    from test_contract import SPECS
 
     data = {**SPECS["rled1"], "controller": {"kind": "classical_robust", "samples": 300, "current_loop": {"kp": 5.0}}}
     exp = build_experiment(spec_from_data(data, None, "<wrapper>", None))

@@ -21,9 +21,9 @@ import numpy as np
 import pytest
 from pydantic import BaseModel, ValidationError
 
-from robctl.plain import to_plain
 from robctl.controllers import REGISTRY, ControllerParams, Measurement, ReferenceSample
 from robctl.experiment import Experiment, build_experiment
+from robctl.plain import to_plain
 from robctl.robots import Dynamics
 from robctl.spec import spec_from_data
 

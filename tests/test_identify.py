@@ -14,8 +14,8 @@ from scipy.optimize import linprog
 
 from robctl import identify as ident
 from robctl.errors import SpecError
-from robctl.robots import load_robot
 from robctl.pipeline import run_spec
+from robctl.robots import load_robot
 from robctl.spec import load_spec
 from robctl.uncertainty import UncertaintySpec, build_uncertainty, load_uncertainty_file, point_mass_parameters
 

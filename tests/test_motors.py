@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from conftest import ROOT, small_spec
 
 from robctl.controllers.base import Controller
 from robctl.errors import SpecError
@@ -19,8 +20,6 @@ from robctl.runner import run_controller, run_loaded
 from robctl.sensors import Sensors, SensorSpec
 from robctl.spec import load_spec
 from robctl.uncertainty import build_uncertainty
-
-from conftest import ROOT, small_spec
 
 
 def rled_spec(**overrides) -> dict:

@@ -7,8 +7,8 @@ import struct
 from pathlib import Path
 
 import numpy as np
-
 from conftest import small_spec
+
 from robctl.runlog import RunWriter, Series
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"

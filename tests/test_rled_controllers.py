@@ -7,6 +7,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from conftest import small_spec
 
 from robctl.controllers.rled_adaptive_backstepping import HighPassObserver, RledAdaptiveBackstepping
 from robctl.controllers.rled_passivity_observer import RledPassivityObserver
@@ -15,8 +16,6 @@ from robctl.experiment import build_experiment
 from robctl.runlog import read_run
 from robctl.runner import run_controller, run_loaded
 from robctl.spec import load_spec
-
-from conftest import small_spec
 
 ADAPTIVE = {"kind": "rled_adaptive_backstepping", "k1": 4.0, "gamma1": 20, "gamma2": 2, "gamma3": 5}
 PASSIVITY = {"kind": "rled_passivity_observer", "kd": 3.6}

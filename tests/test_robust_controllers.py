@@ -11,9 +11,16 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import small_spec
 
-from robctl.controllers.hyperstable import (error_model, hyperstable_constants, lyapunov_solution,
-                                            max_norm_affine, max_norm_affine_matrix, unit_vector_term)
+from robctl.controllers.hyperstable import (
+    error_model,
+    hyperstable_constants,
+    lyapunov_solution,
+    max_norm_affine,
+    max_norm_affine_matrix,
+    unit_vector_term,
+)
 from robctl.controllers.spong_robust import parameter_deviation_bound, spong_robust_term
 from robctl.controllers.you_hall import bound_regressor, postcompensation
 from robctl.disturbance import Disturbance, ErrorPolynomialDisturbance
@@ -22,8 +29,6 @@ from robctl.runlog import read_run
 from robctl.runner import run_loaded
 from robctl.spec import load_spec
 from robctl.uncertainty import ParameterZonotope
-
-from conftest import small_spec
 
 HYPERSTABLE = {"kind": "hyperstable", "kp": 100, "kd": 20, "Q": [1000, 100000, 10, 100],
                "bound_samples": 40}

@@ -6,14 +6,13 @@ import json
 
 import numpy as np
 import pytest
+from conftest import small_spec
 
 from robctl.controllers.base import Controller
 from robctl.experiment import build_experiment
 from robctl.runlog import read_run
 from robctl.runner import run_controller, run_loaded
 from robctl.spec import load_spec
-
-from conftest import small_spec
 
 
 def test_energy_is_conserved_without_torque_or_friction(write_spec, tmp_path):

@@ -22,11 +22,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import yaml
+from conftest import ROOT, small_spec
 
 from robctl.controllers import Measurement, ReferenceSample
 from robctl.disturbance import Disturbance
-from robctl.experiment import (STREAM_DISTURBANCE, STREAM_SENSORS, STREAM_VOLTAGE_DISTURBANCE, build_experiment,
-                               rng_for)
+from robctl.experiment import STREAM_DISTURBANCE, STREAM_SENSORS, STREAM_VOLTAGE_DISTURBANCE, build_experiment, rng_for
 from robctl.integrators import RK4, InPlaceFriction
 from robctl.motors import ElectromechanicalRK4
 from robctl.robots import load_robot
@@ -34,8 +34,6 @@ from robctl.runner import series_layout
 from robctl.sensors import Sensors, SensorSpec
 from robctl.sim import _BoundLog, simulate
 from robctl.spec import load_spec
-
-from conftest import ROOT, small_spec
 
 
 def identical(a: np.ndarray, b: np.ndarray) -> bool:

@@ -9,12 +9,7 @@ import pytest
 from pydantic import TypeAdapter, ValidationError
 
 from robctl.errors import SpecError
-from robctl.trajectories import (
-    Reference,
-    TrajectorySpec,
-    available_trajectories,
-    build_trajectory,
-)
+from robctl.trajectories import Reference, TrajectorySpec, available_trajectories, build_trajectory
 
 SPEC = TypeAdapter(TrajectorySpec)
 N = 3

@@ -8,8 +8,14 @@ import pytest
 
 from robctl.errors import SpecError
 from robctl.robots import load_robot
-from robctl.uncertainty import (DeltaChoice, UncertaintySpec, build_uncertainty, choose_parameters,
-                                load_uncertainty_file, uncertainty_to_dict)
+from robctl.uncertainty import (
+    DeltaChoice,
+    UncertaintySpec,
+    build_uncertainty,
+    choose_parameters,
+    load_uncertainty_file,
+    uncertainty_to_dict,
+)
 
 
 @pytest.fixture(scope="module")

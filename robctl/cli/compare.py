@@ -11,17 +11,8 @@ from rich.table import Table
 
 from ..errors import SpecError
 from ..paths import check_output_dir
-from .common import (
-    EXIT_FAILED,
-    EXIT_OK,
-    MAX_MEMORY_OPT,
-    MAX_STEPS_OPT,
-    err_console,
-    handles_errors,
-    out_console,
-    print_json,
-    run_limits,
-)
+from .common import (EXIT_FAILED, EXIT_OK, MAX_MEMORY_OPT, MAX_STEPS_OPT, err_console, handles_errors, out_console,
+                     print_json, run_limits)
 from .render import format_compact
 
 if TYPE_CHECKING:

@@ -18,17 +18,8 @@ from rich.table import Table
 from ..errors import SpecError
 from ..interrupts import sigterm_as_keyboard_interrupt
 from ..paths import check_output_dir
-from .common import (
-    EXIT_FAILED,
-    EXIT_OK,
-    MAX_MEMORY_OPT,
-    MAX_STEPS_OPT,
-    err_console,
-    handles_errors,
-    out_console,
-    print_json,
-    run_limits,
-)
+from .common import (EXIT_FAILED, EXIT_OK, MAX_MEMORY_OPT, MAX_STEPS_OPT, err_console, handles_errors, out_console,
+                     print_json, run_limits)
 from .identify import print_identification_step
 from .render import format_value, summary_table
 

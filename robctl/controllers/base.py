@@ -74,6 +74,7 @@ import numpy as np
 from pydantic import Field
 
 from ..broadcast import per_joint, positive_per_joint  # noqa: F401  (re-exported for controllers)
+from ..errors import SpecError
 from ..motors import MotorParameters
 from ..offline_bounds import StateBox
 from ..robots import Dynamics, Robot
@@ -197,7 +198,7 @@ class Controller(ABC):
     description : str
         One line for ``robctl list controllers``.
     command_kind : "torque" or "voltage"
-        What ``step`` returns.
+        What ``step`` returns. A voltage controller needs a motor-driven robot (refused otherwise).
     bounds_perturbation : bool
         True for controllers that bound a perturbation (the simulator then
         logs the true perturbation next to the bound).
@@ -241,6 +242,9 @@ class Controller(ABC):
     bound_method: str = "exact"
 
     def __init__(self, params: ControllerParams, ctx: ControllerContext) -> None:
+        if self.command_kind == "voltage" and ctx.motors is None:
+            raise SpecError(f"{type(self).__name__} commands armature voltages; robot {ctx.robot.name} "
+                            "declares no motors (sidecar `motors:`)")
         self.params = params
         self.ctx = ctx
         self.n = ctx.n

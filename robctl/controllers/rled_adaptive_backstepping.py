@@ -90,7 +90,6 @@ import numpy as np
 from pydantic import Field
 
 from ..broadcast import non_negative_values
-from ..errors import SpecError
 from ..robots import THETA_UNITS
 from ..schema import PerJoint
 from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, positive_per_joint
@@ -147,13 +146,6 @@ class HighPassObserver:
         return self.out
 
 
-def require_motors(ctx: ControllerContext, kind: str) -> None:
-    """Raise `SpecError` unless the context's robot is motor-driven."""
-    if ctx.motors is None:
-        raise SpecError(f"{kind} controls a motor-driven robot; robot {ctx.robot.name} declares no "
-                        "motors (sidecar `motors:`)")
-
-
 class RledAdaptiveBacksteppingParams(ControllerParams):
     """Gains of `RledAdaptiveBackstepping` (seed 004 §III-A)."""
 
@@ -180,7 +172,6 @@ class RledAdaptiveBackstepping(Controller):
 
     def __init__(self, params: RledAdaptiveBacksteppingParams, ctx: ControllerContext) -> None:
         super().__init__(params, ctx)
-        require_motors(ctx, params.kind)
         n = self.n
         self.p, self.k0, self.k1, self.k2 = positive_per_joint(
             {"p": params.p, "k0": params.k0, "k1": params.k1, "k2": params.k2}, n)

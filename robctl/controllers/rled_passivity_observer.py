@@ -31,7 +31,7 @@ from pydantic import Field
 
 from ..schema import PerJoint
 from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, positive_per_joint
-from .rled_adaptive_backstepping import HighPassObserver, require_motors
+from .rled_adaptive_backstepping import HighPassObserver
 
 
 class RledPassivityObserverParams(ControllerParams):
@@ -54,7 +54,6 @@ class RledPassivityObserver(Controller):
 
     def __init__(self, params: RledPassivityObserverParams, ctx: ControllerContext) -> None:
         super().__init__(params, ctx)
-        require_motors(ctx, params.kind)
         n = self.n
         self.p, self.k0, self.kd, self.k2 = positive_per_joint(
             {"p": params.p, "k0": params.k0, "kd": params.kd, "k2": params.k2}, n)
