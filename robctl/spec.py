@@ -15,7 +15,8 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from .controllers import ControllerSpec
+from .controllers import REGISTRY, ControllerSpec
+from .controllers.plugins import resolve_plugin_entries
 from .disturbance import DisturbanceSignal
 from .errors import SpecError
 from .identify.spec import IdentificationSpec
@@ -174,8 +175,9 @@ def spec_from_data(data: Any, marks: Any, filename: str, base_dir: Path | None,
                         file=filename, line=1)
     if overrides:
         data = apply_overrides(data, overrides, marks, ExperimentSpec)
+    checked = resolve_plugin_entries(data, ExperimentSpec, marks, filename, REGISTRY)
     try:
-        spec = ExperimentSpec.model_validate(data)
+        spec = ExperimentSpec.model_validate(checked)
     except ValidationError as err:
         raise validation_error_to_spec_error(err, marks, filename, model=ExperimentSpec) from None
     return LoadedSpec(spec=spec, path=path, base_dir=base_dir, resolved_yaml=dump_yaml(data), data=data,

@@ -30,7 +30,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from ..controllers import REGISTRY
+from ..controllers import controller_class
 from ..errors import SpecError
 from ..experiment import STREAM_NOMINAL, STREAM_NOMINAL_MOTORS, build_experiment, rng_for
 from ..limits import RunLimits
@@ -260,7 +260,7 @@ def _override_target(loc: tuple[str | int, ...], listed: bool, c: int, kind: str
     if loc[0] == "controllers" and len(loc) > 1 and isinstance(loc[1], int):
         return loc if loc[1] == c else None
     if loc[0] == "controller" and len(loc) > 1:
-        if loc[1] not in REGISTRY[kind].Params.model_fields:
+        if loc[1] not in controller_class(kind).Params.model_fields:
             return None
         return ("controllers", c, *loc[1:])
     return loc
@@ -288,7 +288,7 @@ def _check_sweep_keys(sweeps: Sequence[str], spec: Any, listed: bool) -> None:
             raise SpecError(f"'{key}': the spec has {len(kinds)} controllers", path="--sweep")
         if loc[:1] == ("controller",) and len(loc) > 1:
             name = str(loc[1])
-            fields = sorted({f for k in kinds for f in REGISTRY[k].Params.model_fields})
+            fields = sorted({f for k in kinds for f in controller_class(k).Params.model_fields})
             if name not in fields:
                 raise SpecError(f"no controller of the spec has parameter '{name}'" + did_you_mean(name, fields),
                                 path="--sweep")

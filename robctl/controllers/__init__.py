@@ -1,15 +1,19 @@
 """The controller registry: ``kind`` → (parameter model, controller class).
 
 The spec's controller union and ``robctl list controllers`` are built from
-`REGISTRY`; a new controller is one module plus one line here.
+`REGISTRY`; a new built-in controller is one module plus one line here.
+Controllers outside robctl are plugins (`robctl.controllers.plugins`): a
+``kind`` of the form ``package.module:ClassName`` or the name of an entry
+point in the group ``robctl.controllers``.
 """
 
 from __future__ import annotations
 
 from typing import Annotated, Union
 
-from pydantic import Field
+from pydantic import Field, WrapValidator
 
+from ..errors import SpecError
 from .adaptive_sliding_mode import AdaptiveSlidingMode
 from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, StepOut
 from .classical_robust import ClassicalRobust
@@ -18,6 +22,7 @@ from .hyperstable import Hyperstable
 from .ia_id import IaInverseDynamics
 from .ia_pb import IaPassivityBased
 from .pd import PD
+from .plugins import entry_points, load_plugin, passthrough_plugin_params
 from .r_alpha import RAlpha
 from .rled_adaptive_backstepping import RledAdaptiveBackstepping
 from .rled_passivity_observer import RledPassivityObserver
@@ -46,21 +51,35 @@ REGISTRY: dict[str, type[Controller]] = {
 }
 
 
-#: The spec's ``controller:`` entry: the parameter models of `REGISTRY`, told apart by ``kind``.
+#: The spec's ``controller:`` entry: the parameter models of `REGISTRY`, told apart by ``kind``;
+#: plugin parameters, validated beforehand (`robctl.controllers.plugins.resolve_plugin_entries`), pass.
 ControllerSpec = Annotated[
     Union[tuple(cls.Params for cls in REGISTRY.values())],  # type: ignore[valid-type]
     Field(discriminator="kind"),
+    WrapValidator(passthrough_plugin_params),
 ]
 
 
 def controller_class(kind: str) -> type[Controller]:
-    """The controller class registered under ``kind``."""
-    return REGISTRY[kind]
+    """The controller class of ``kind``: built-in, ``module:Class`` or an entry-point name.
+
+    Raises
+    ------
+    SpecError
+        A plugin kind that does not load (`robctl.controllers.plugins.load_plugin`).
+    """
+    return REGISTRY[kind] if kind in REGISTRY else load_plugin(kind)
 
 
 def available_controllers() -> dict[str, str]:
-    """kind → one-line description."""
-    return {kind: cls.description for kind, cls in REGISTRY.items()}
+    """kind → one-line description: the built-ins, then the installed plugins (entry points)."""
+    found = {kind: cls.description for kind, cls in REGISTRY.items()}
+    for name, ep in sorted(entry_points().items()):
+        try:
+            found[name] = f"{load_plugin(name).description} (plugin {ep.value})"
+        except SpecError as err:
+            found[name] = f"(plugin {ep.value}: {err.message})"
+    return found
 
 
 __all__ = ["Controller", "ControllerContext", "ControllerParams", "Measurement", "ReferenceSample",

@@ -1,0 +1,211 @@
+"""Controller plugins: controllers that live outside robctl.
+
+A spec's ``kind`` may name a controller class as ``"package.module:ClassName"``,
+or by the name an installed distribution registers it under in the
+entry-point group ``robctl.controllers`` (its ``pyproject.toml``:
+``[project.entry-points."robctl.controllers"] my_pd = "my_controller:MyPD"``).
+
+`resolve_plugin_entries` runs on the plain spec data before validation: it
+imports every plugin a controller entry names and validates the entry with
+the plugin's ``Params`` (extended by ``kind: Literal[<the kind written>]``),
+so a plugin's parameters are checked like a built-in's — unknown keys with
+their YAML line and a did-you-mean, types, bounds. The validated parameters
+take the entry's place in a copy of the data; the spec's controller union
+lets them through (`passthrough_plugin_params`). Only plain data travels (a
+campaign task carries the spec data; each Dask worker resolves the plugin
+itself, so a worker that cannot import it reports so).
+"""
+
+from __future__ import annotations
+
+import copy
+import functools
+import importlib
+import importlib.metadata
+import sys
+import types
+import typing
+from collections.abc import Callable, Mapping
+from typing import Any, Literal
+
+import pydantic
+
+from ..errors import SpecError
+from ..specio import KeyPath, format_path, line_for, validation_error_to_spec_error
+from .base import Controller, ControllerParams
+
+ENTRY_POINT_GROUP = "robctl.controllers"
+"""The entry-point group installed distributions register controllers under."""
+
+
+def is_module_kind(kind: str) -> bool:
+    """Whether ``kind`` has the ``package.module:ClassName`` form."""
+    module, sep, name = kind.partition(":")
+    return bool(sep and module and name)
+
+
+def entry_points() -> dict[str, importlib.metadata.EntryPoint]:
+    """name → entry point of every controller registered in `ENTRY_POINT_GROUP`."""
+    return {ep.name: ep for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP)}
+
+
+def plugin_target(kind: str) -> str | None:
+    """``module:Class`` a plugin kind refers to (None: ``kind`` is no plugin)."""
+    if is_module_kind(kind):
+        return kind
+    found = entry_points().get(kind)
+    return found.value if found is not None else None
+
+
+@functools.lru_cache(maxsize=None)
+def load_plugin(kind: str) -> type[Controller]:
+    """The controller class a plugin ``kind`` names (``module:Class`` or an entry-point name).
+
+    Raises
+    ------
+    SpecError
+        Without a path (the caller adds it): the kind names nothing, its
+        module does not import in this Python, it has no such attribute, or
+        the attribute is not a `Controller` subclass with a ``Params`` model.
+    """
+    target = plugin_target(kind)
+    if target is None:
+        raise SpecError(f"unknown kind '{kind}' (no built-in controller, no '{ENTRY_POINT_GROUP}' entry point, "
+                        "not 'package.module:ClassName')")
+    module_name, _, attr = target.partition(":")
+    try:
+        module = importlib.import_module(module_name)
+    except Exception as err:  # any failure while importing the user's module is bad input
+        raise SpecError(f"cannot import module '{module_name}' of controller '{kind}' in {sys.executable} "
+                        f"({type(err).__name__}: {err})") from None
+    obj: Any = module
+    for part in attr.split("."):
+        obj = getattr(obj, part, None)
+    if obj is None:
+        raise SpecError(f"module '{module_name}' has no attribute '{attr}' (controller '{kind}')")
+    if not (isinstance(obj, type) and issubclass(obj, Controller)):
+        raise SpecError(f"'{target}' in module '{module_name}' is not a robctl.Controller subclass")
+    params = getattr(obj, "Params", None)
+    if not (isinstance(params, type) and issubclass(params, ControllerParams)):
+        raise SpecError(f"'{target}' in module '{module_name}' has no Params (a robctl.ControllerParams subclass)")
+    return obj
+
+
+@functools.lru_cache(maxsize=None)
+def plugin_params_model(kind: str) -> type[ControllerParams]:
+    """The plugin's ``Params`` with ``kind: Literal[kind]`` added (or replaced), for validation."""
+    cls = load_plugin(kind)
+    model = pydantic.create_model(cls.Params.__name__, __base__=cls.Params, __module__=cls.Params.__module__,
+                                  kind=(Literal[kind], kind))  # type: ignore[valid-type]
+    _PLUGIN_MODELS.add(model)
+    return model
+
+
+_PLUGIN_MODELS: set[type[ControllerParams]] = set()
+
+
+def passthrough_plugin_params(value: Any, handler: Callable[[Any], Any]) -> Any:
+    """Wrap validator of the controller union: already validated plugin parameters pass as they are."""
+    if type(value) in _PLUGIN_MODELS:
+        return value
+    return handler(value)
+
+
+def validate_entry(entry: Mapping[str, Any], kind: str, marks: Mapping[KeyPath, int] | None,
+                   filename: str, where: KeyPath) -> ControllerParams:
+    """Validate one controller entry (mapping with ``kind: <plugin>``) found at key path ``where``.
+
+    Raises
+    ------
+    SpecError
+        Naming ``where.kind`` for a plugin that does not load, else one line
+        per parameter error (key path and YAML line as for built-ins).
+    """
+    try:
+        model = plugin_params_model(kind)
+    except SpecError as err:
+        path = where + ("kind",)
+        raise SpecError(err.message, path=format_path(path), file=filename,
+                        line=line_for(marks, path) if marks else None) from None
+    sub_marks = {p[len(where):]: line for p, line in (marks or {}).items() if p[:len(where)] == where}
+    try:
+        return model.model_validate(dict(entry))
+    except pydantic.ValidationError as err:
+        raise validation_error_to_spec_error(err, sub_marks, filename, where, model=model) from None
+
+
+def resolve_plugin_entries(data: dict[str, Any], model: type[pydantic.BaseModel],
+                           marks: Mapping[KeyPath, int] | None, filename: str,
+                           builtin: Mapping[str, Any]) -> dict[str, Any]:
+    """A copy of spec ``data`` with every plugin controller entry replaced by its validated parameters.
+
+    Parameters
+    ----------
+    data : dict
+        Plain spec data (as loaded from YAML, overrides applied).
+    model : type[pydantic.BaseModel]
+        The model ``data`` is for; fields typed with the controller union
+        (alone, optional or in a list) are controller entries, nested models
+        are searched too.
+    marks : Marks or None
+        YAML lines of ``data`` (None: none known).
+    filename : str
+        For the messages.
+    builtin : mapping
+        The built-in kinds (left to the union).
+
+    Returns
+    -------
+    dict
+        ``data`` itself if it names no plugin, else a copy.
+    """
+    found: list[tuple[KeyPath, dict[str, Any]]] = []
+    _collect(data, model, (), found, builtin)
+    if not found:
+        return data
+    resolved = copy.deepcopy(data)
+    for path, entry in found:
+        params = validate_entry(entry, entry["kind"], marks, filename, path)
+        parent = resolved
+        for key in path[:-1]:
+            parent = parent[key]
+        parent[path[-1]] = params
+    return resolved
+
+
+def _collect(data: Any, model: type[pydantic.BaseModel], where: KeyPath,
+             found: list[tuple[KeyPath, dict[str, Any]]], builtin: Mapping[str, Any]) -> None:
+    """Append (key path, entry) of every plugin controller entry under ``data``."""
+    if not isinstance(data, dict):
+        return
+    for name, info in model.model_fields.items():
+        if name not in data:
+            continue
+        value, tp = data[name], _strip_optional(info.annotation)
+        if _is_controller_union(tp, info.metadata):
+            _add_if_plugin(value, where + (name,), found, builtin)
+        elif typing.get_origin(tp) is list and _is_controller_union(typing.get_args(tp)[0], []):
+            for i, item in enumerate(value if isinstance(value, list) else []):
+                _add_if_plugin(item, where + (name, i), found, builtin)
+        elif isinstance(tp, type) and issubclass(tp, pydantic.BaseModel):
+            _collect(value, tp, where + (name,), found, builtin)
+
+
+def _add_if_plugin(entry: Any, path: KeyPath, found: list[tuple[KeyPath, dict[str, Any]]],
+                   builtin: Mapping[str, Any]) -> None:
+    if isinstance(entry, dict) and isinstance(entry.get("kind"), str) and entry["kind"] not in builtin \
+            and plugin_target(entry["kind"]) is not None:
+        found.append((path, entry))
+
+
+def _strip_optional(tp: Any) -> Any:
+    args = [a for a in typing.get_args(tp) if a is not type(None)]
+    if typing.get_origin(tp) in (typing.Union, types.UnionType) and len(args) == 1:
+        return args[0]
+    return tp
+
+
+def _is_controller_union(tp: Any, metadata: list[Any]) -> bool:
+    """Whether a field type (or its pydantic metadata) carries `passthrough_plugin_params`."""
+    extra = list(getattr(tp, "__metadata__", ())) + list(metadata)
+    return any(getattr(m, "func", None) is passthrough_plugin_params for m in extra)
