@@ -10,6 +10,7 @@ from __future__ import annotations
 import typer
 
 from .. import __version__
+from . import check as check_cmd
 from . import compare as compare_cmd
 from . import identify as identify_cmd
 from . import inspect as inspect_cmds
@@ -42,7 +43,8 @@ def _root(version: bool = typer.Option(False, "--version", is_eager=True, callba
 
 for _name, _func in (("run", run_cmd.run), ("validate", run_cmd.validate), ("show", inspect_cmds.show),
                      ("list", inspect_cmds.list_available), ("compare", compare_cmd.compare),
-                     ("plot", plot_cmd.plot), ("report", report_cmd.report), ("identify", identify_cmd.identify)):
+                     ("plot", plot_cmd.plot), ("report", report_cmd.report), ("identify", identify_cmd.identify),
+                     ("check-controller", check_cmd.check_controller)):
     app.command(_name, cls=FlagCommand)(_func)
 
 

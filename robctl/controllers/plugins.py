@@ -76,8 +76,9 @@ def load_plugin(kind: str) -> type[Controller]:
     try:
         module = importlib.import_module(module_name)
     except Exception as err:  # any failure while importing the user's module is bad input
-        raise SpecError(f"cannot import module '{module_name}' of controller '{kind}' in {sys.executable} "
-                        f"({type(err).__name__}: {err})") from None
+        raise SpecError(f"cannot import module '{module_name}' of controller '{kind}' "
+                        f"({type(err).__name__}: {err}) in {sys.executable}; it must be importable where the run "
+                        "executes (on a Dask worker: in the worker's environment)") from None
     obj: Any = module
     for part in attr.split("."):
         obj = getattr(obj, part, None)

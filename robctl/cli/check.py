@@ -1,0 +1,41 @@
+"""``robctl check-controller``: run the controller contract (`robctl.contract`) on one controller."""
+
+from __future__ import annotations
+
+from typing import Optional
+
+import typer
+from rich.table import Table
+
+from ..errors import SpecError
+from .common import EXIT_FAILED, EXIT_OK, handles_errors, out_console, print_json
+
+
+@handles_errors
+def check_controller(
+        target: str = typer.Argument(..., help="package.module:ClassName, an entry-point name or a built-in kind"),
+        robot: Optional[str] = typer.Option(None, "--robot", help="robot name or URDF (default: planar2, "
+                                                                  "rled1 for voltage controllers)"),
+        json_: bool = typer.Option(False, "--json", help="print the results as JSON on stdout")) -> None:
+    """Check a controller against the interface: reset, shapes, finite outputs, allocation, no true plant.
+
+    Exit 0 if every check passes, 1 if one fails, 2 if the controller does not load.
+    """
+    from ..contract import run_contract
+    from ..controllers import controller_class
+
+    try:
+        cls = controller_class(target)
+    except SpecError as err:
+        raise SpecError(err.message, path="TARGET") from None
+    results = run_contract(cls, robot)
+    if json_:
+        print_json({"controller": target, "checks": [r.__dict__ for r in results]})
+    else:
+        table = Table(title=f"contract of {target}", title_justify="left")
+        for column in ("check", "result", "why"):
+            table.add_column(column)
+        for r in results:
+            table.add_row(r.name, "[green]pass[/]" if r.passed else "[bold red]FAIL[/]", r.message)
+        out_console.print(table)
+    raise typer.Exit(EXIT_OK if all(r.passed for r in results) else EXIT_FAILED)

@@ -1,0 +1,351 @@
+"""The controller contract: checks every controller must pass (cf. sklearn's ``check_estimator``).
+
+A controller class is built on a small natural robot — planar2 (0–0.5 kg
+payload, a disturbance box) for torque controllers, rled1 (its sidecar's link
+and motor set) for voltage controllers, or a robot of the caller's choice
+(±20 % on every body parameter) — from its default parameters, and checked
+against the interface of `robctl.controllers.base`: strict frozen
+parameters, step before reset raises, finite (n,) commands, fixed signal
+buffers, unmutated inputs, reset and rebuild reproduce a run, no growth in
+allocated memory per step (`tracemalloc`), no true plant in the context or
+the controller, a cited source and documented parameters.
+
+`run_contract` runs them all (``robctl check-controller``);
+``tests/test_contract.py`` runs each on every built-in controller. A check
+raises `ContractError` naming what failed.
+"""
+
+from __future__ import annotations
+
+import functools
+import inspect
+import json
+import re
+import sys
+import tracemalloc
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from pydantic import BaseModel, ValidationError
+
+from .controllers import Controller, ControllerParams, Measurement, ReferenceSample
+from .experiment import Experiment, build_experiment
+from .plain import to_plain
+from .robots import Dynamics
+from .spec import spec_from_data
+
+STEPS = 25
+"""Steps of the reproduction and output checks."""
+ALLOC_WARMUP, ALLOC_STEPS = 50, 400
+"""Steps before, and steps over which, traced memory must not grow."""
+ALLOC_BYTES_PER_STEP = 8.0
+"""Largest mean growth of traced memory per step, bytes (a leaked float per step is 24)."""
+CHANNELS = ("q", "dq", "tau", "current")
+
+SPECS: dict[str, dict[str, Any]] = {
+    "planar2": {
+        "name": "contract", "robot": "planar2",
+        "uncertainty": {"payload": {"link": "tool", "mass": [0.0, 0.5]}, "disturbance": {"bound": 0.2}},
+        "nominal": "center", "plant": "upper",
+        "trajectory": {"kind": "sinusoid", "amplitude": [0.5, 0.4], "omega": [2.0, 3.0], "duration": 0.05},
+        "controller": {"kind": "pd"},
+    },
+    "rled1": {  # the sidecar's set: viscous, armature, payload, R, L, K_B, K_T
+        "name": "contract", "robot": "rled1", "nominal": "center",
+        "plant": {"vertex": [-1, 1, 1, 1, -1, -1, -1]},
+        "trajectory": {"kind": "sinusoid", "offset": 1.0, "amplitude": 1.0, "omega": 1.0, "duration": 0.05},
+        "controller": {"kind": "rled_passivity_observer"},
+    },
+}
+"""The natural robots' experiments (their controller entry is not used)."""
+
+SEED_CITATION = re.compile(r"seeds/00\d_|seed 00\d")
+PLACE_CITATION = re.compile(r"eq\.|§|\bSec\.|\bFig\.|\bproperty P\d|\bAssumption")
+
+
+class ContractError(AssertionError):
+    """A controller broke the contract (the message says how)."""
+
+
+@dataclass(frozen=True)
+class CheckResult:
+    """Outcome of one check: its name, pass/fail and why it failed."""
+
+    name: str
+    passed: bool
+    message: str = ""
+
+
+@dataclass
+class Subject:
+    """A controller class under test and the experiment it is built in."""
+
+    cls: type[Controller]
+    exp: Experiment
+
+    def build(self) -> Controller:
+        """A fresh controller from default parameters (not yet reset)."""
+        return self.cls(self.cls.Params(), self.exp.controller_context())
+
+
+def natural_robot(cls: type[Controller]) -> str:
+    """The small robot a controller class is checked on by default."""
+    return "rled1" if cls.command_kind == "voltage" else "planar2"
+
+
+def robot_spec(robot: str) -> dict[str, Any]:
+    """Experiment data for ``robot``: a natural robot's, else ±20 % on every body parameter."""
+    if robot in SPECS:
+        return SPECS[robot]
+    return {"name": "contract", "robot": robot, "nominal": "center", "plant": "upper",
+            "uncertainty": {"scale": 0.2, "disturbance": {"bound": 0.2}},
+            "trajectory": {"kind": "sinusoid", "amplitude": 0.1, "omega": 2.0, "duration": 0.05},
+            "controller": {"kind": "pd"}}
+
+
+@functools.lru_cache(maxsize=None)
+def experiment(robot: str) -> Experiment:
+    """The (cached) experiment whose context controllers are built in on ``robot``."""
+    return build_experiment(spec_from_data(robot_spec(robot), None, f"<contract {robot}>", None))
+
+
+def subject(cls: type[Controller], robot: str | None = None) -> Subject:
+    """`Subject` of ``cls`` on ``robot`` (default: `natural_robot`)."""
+    return Subject(cls, experiment(robot or natural_robot(cls)))
+
+
+def _check(condition: bool, message: str) -> None:
+    if not condition:
+        raise ContractError(message)
+
+
+def inputs(exp: Experiment, controller: Controller, k: int) -> tuple[Measurement, ReferenceSample]:
+    """Sample k: the reference plus a small deterministic error; unmeasured channels NaN (as the sensors do)."""
+    n, ref = exp.robot.n, exp.reference
+    k = k % len(exp.time)
+    j = np.arange(n)
+    meas = Measurement(q=ref.q[k] + 0.02 * np.sin(0.3 * k + j), dq=ref.dq[k] + 0.05 * np.cos(0.2 * k + j),
+                       tau=np.full(n, 0.5), current=np.full(n, 0.3) if exp.plant_motors is not None else None)
+    for channel in CHANNELS:
+        if channel not in controller.measures and getattr(meas, channel) is not None:
+            getattr(meas, channel)[:] = np.nan
+    sample = ReferenceSample(ref.q[k].copy(), ref.dq[k].copy(), ref.ddq[k].copy(), ref.dddq[k].copy())
+    return meas, sample
+
+
+def run_log(controller: Controller, exp: Experiment, steps: int = STEPS) -> list[dict[str, np.ndarray]]:
+    """reset(), then ``steps`` steps; copies of command and signals per step."""
+    controller.reset()
+    log = []
+    for k in range(steps):
+        meas, ref = inputs(exp, controller, k)
+        out = controller.step(exp.time[k % len(exp.time)], meas, ref)
+        log.append({"command": out.command.copy(), **{name: np.copy(v) for name, v in out.signals.items()}})
+    return log
+
+
+# -- the checks ---------------------------------------------------------------------
+
+def check_params(s: Subject) -> None:
+    """Parameters: a frozen, strict `ControllerParams` model that round-trips; class attributes valid."""
+    cls = s.cls
+    _check(issubclass(cls.Params, ControllerParams), "Params is not a ControllerParams subclass")
+    config = cls.Params.model_config
+    _check(bool(config.get("frozen")) and config.get("extra") == "forbid" and config.get("allow_inf_nan") is False,
+           "Params must be frozen, refuse unknown keys and refuse NaN/inf (inherit ControllerParams' config)")
+    params = cls.Params()
+    try:
+        params.label = "renamed"
+    except ValidationError:
+        pass
+    else:
+        raise ContractError("Params accepted an assignment (not frozen)")
+    try:
+        cls.Params(not_a_gain=1.0)
+    except ValidationError:
+        pass
+    else:
+        raise ContractError("Params accepted an unknown key")
+    _check(cls.Params.model_validate(params.model_dump()) == params, "Params do not round-trip through model_dump")
+    _check(bool(cls.description) and "\n" not in cls.description, "description must be one non-empty line")
+    _check(cls.command_kind in ("torque", "voltage"), f"command_kind {cls.command_kind!r} is not torque/voltage")
+    _check(set(cls.measures) <= set(CHANNELS) and "q" in cls.measures,
+           f"measures {cls.measures} must include 'q' and only name {CHANNELS}")
+
+
+def check_step_before_reset(s: Subject) -> None:
+    """``step`` before ``reset`` raises RuntimeError."""
+    controller = s.build()
+    meas, ref = inputs(s.exp, controller, 0)
+    try:
+        controller.step(0.0, meas, ref)
+    except RuntimeError as err:
+        _check("reset" in str(err), f"step before reset raised without saying 'reset': {err}")
+    else:
+        raise ContractError("step before reset() did not raise RuntimeError")
+
+
+def check_outputs(s: Subject) -> None:
+    """Finite (n,) float64 commands in the same buffer, fixed finite signals, unmutated inputs."""
+    controller, exp = s.build(), s.exp
+    n = exp.robot.n
+    buffers = dict(controller.signals)  # the simulator captures these objects before reset()
+    shapes = {name: np.shape(buf) for name, buf in buffers.items()}
+    controller.reset()
+    for k in range(STEPS):
+        meas, ref = inputs(exp, controller, k)
+        arrays = [a for a in (meas.q, meas.dq, meas.tau, meas.current, ref.q, ref.dq, ref.ddq, ref.dddq)
+                  if a is not None]
+        before = [np.copy(a) for a in arrays]
+        out = controller.step(exp.time[k], meas, ref)
+        for old, new in zip(before, arrays):
+            _check(np.array_equal(old, new, equal_nan=True), f"step {k}: the controller mutated its inputs")
+        _check(out.command.shape == (n,) and out.command.dtype == np.float64,
+               f"step {k}: command has shape {out.command.shape}, dtype {out.command.dtype} (want ({n},) float64)")
+        _check(bool(np.all(np.isfinite(out.command))), f"step {k}: non-finite command {out.command}")
+        _check(out.command is controller.command, "step returned a new command array (fill self.command)")
+        _check(list(out.signals) == list(buffers), "signal names changed after construction")
+        for name, buf in buffers.items():
+            _check(out.signals[name] is buf, f"signal {name} rebound (the log would go stale)")
+            _check(np.shape(buf) == shapes[name] and bool(np.all(np.isfinite(buf))),
+                   f"step {k}: signal {name} changed shape or is not finite: {buf}")
+        if controller.bounds_perturbation:
+            _check(bool(np.all(buffers["perturbation_lower"] <= buffers["perturbation_upper"])),
+                   f"step {k}: perturbation_lower > perturbation_upper")
+            point = controller.perturbation_point()
+            _check(point is not None and len(point) == 4
+                   and all(np.shape(x) == (n,) and np.all(np.isfinite(x)) for x in point),
+                   f"step {k}: perturbation_point is not four finite ({n},) arrays")
+    _check(controller.bounds_perturbation == ({"perturbation_lower", "perturbation_upper"} <= set(buffers)),
+           "bounds_perturbation must match the perturbation_lower/upper signals")
+    json.dumps(to_plain(controller.constants()))  # constants are logged and shown
+
+
+def check_reset_reproduces(s: Subject) -> None:
+    """``reset`` forgets the last run and a rebuilt controller gives the same run (commands vary)."""
+    controller = s.build()
+    first, again, rebuilt = run_log(controller, s.exp), run_log(controller, s.exp), run_log(s.build(), s.exp)
+    for k, (a, b, c) in enumerate(zip(first, again, rebuilt)):
+        for name in a:
+            _check(np.array_equal(a[name], b[name], equal_nan=True), f"reset kept state ({name} differs at step {k})")
+            _check(np.array_equal(a[name], c[name], equal_nan=True),
+                   f"a rebuilt controller differs ({name} at step {k})")
+    _check(any(not np.array_equal(first[0]["command"], entry["command"], equal_nan=True) for entry in first),
+           "the command never changes along the run (the reproduction check would be vacuous)")
+
+
+def check_no_allocation_growth(s: Subject) -> None:
+    """Traced memory does not grow along many steps (nothing kept per step)."""
+    controller, exp = s.build(), s.exp
+    samples = [inputs(exp, controller, k) for k in range(len(exp.time))]
+    times = [float(t) for t in exp.time]
+    controller.reset()
+
+    def steps(first: int, count: int) -> None:
+        for k in range(first, first + count):
+            i = k % len(samples)
+            controller.step(times[i], *samples[i])
+
+    was_tracing = tracemalloc.is_tracing()
+    if not was_tracing:
+        tracemalloc.start()
+    try:
+        steps(0, ALLOC_WARMUP)
+        start = tracemalloc.get_traced_memory()[0]
+        steps(ALLOC_WARMUP, ALLOC_STEPS)
+        growth = tracemalloc.get_traced_memory()[0] - start
+    finally:
+        if not was_tracing:
+            tracemalloc.stop()
+    per_step = growth / ALLOC_STEPS
+    _check(per_step <= ALLOC_BYTES_PER_STEP,
+           f"traced memory grew by {growth} bytes over {ALLOC_STEPS} steps ({per_step:.0f} B/step): "
+           "something is kept per step")
+
+
+def _holds_plant(value: Any, exp: Experiment, depth: int = 0) -> bool:
+    """True if ``value`` is, or (two levels deep) holds, the true plant or its parameters."""
+    plant, motors = exp.plant, exp.plant_motors
+    if value is plant or (motors is not None and value is motors):
+        return True
+    if isinstance(value, Dynamics) and np.array_equal(value.theta, plant.theta):
+        return True
+    if motors is not None and type(value) is type(motors) and np.array_equal(value.vector(), motors.vector()):
+        return True
+    if depth >= 2:
+        return False
+    if isinstance(value, dict):
+        children = list(value.values())
+    elif isinstance(value, (list, tuple)):
+        children = list(value)
+    elif hasattr(value, "__dict__") and (depth == 0 or type(value).__module__.startswith("robctl")):
+        children = list(vars(value).values())
+    else:
+        return False
+    return any(_holds_plant(child, exp, depth + 1) for child in children)
+
+
+def check_no_true_plant(s: Subject) -> None:
+    """Neither the context nor the controller holds the true plant (or its parameters)."""
+    controller, exp = s.build(), s.exp
+    _check(not np.array_equal(exp.plant.theta, exp.nominal.theta), "plant equals nominal: the check is vacuous")
+    ctx = controller.ctx
+    _check(not [name for name in dir(ctx) if "plant" in name.lower()], "the context has a plant attribute")
+    _check(ctx.nominal is not exp.nominal and ctx.nominal.model is not exp.plant.model,
+           "the context shares the experiment's model objects")
+    _check(not _holds_plant(ctx, exp), "the context holds the true plant")
+    controller.reset()
+    _check(not _holds_plant(controller, exp), "the controller holds the true plant")
+
+
+def check_cites_source(s: Subject) -> None:
+    """The module docstring cites a seed file and an equation or section."""
+    doc = sys.modules[s.cls.__module__].__doc__ or ""
+    _check(bool(SEED_CITATION.search(doc)), "the module docstring cites no seed file (seeds/00N_… or seed 00N)")
+    _check(bool(PLACE_CITATION.search(doc)), "the module docstring cites no equation or section (eq., §, Sec.)")
+
+
+def check_params_documented(s: Subject) -> None:
+    """Each parameter has a description, or is quoted (```name``) in a docstring of its model."""
+    params_cls = s.cls.Params
+    docs = [inspect.getdoc(c) or "" for c in params_cls.__mro__ if issubclass(c, BaseModel) and c is not BaseModel]
+    missing = [name for name, info in params_cls.model_fields.items()
+               if not info.description and not any(re.search(rf"`{re.escape(name)}\b", doc) for doc in docs)]
+    _check(not missing, f"undocumented parameters {missing}")
+
+
+CHECKS: dict[str, Callable[[Subject], None]] = {
+    "params": check_params,
+    "step_before_reset": check_step_before_reset,
+    "outputs": check_outputs,
+    "reset_reproduces": check_reset_reproduces,
+    "no_allocation_growth": check_no_allocation_growth,
+    "no_true_plant": check_no_true_plant,
+    "cites_source": check_cites_source,
+    "params_documented": check_params_documented,
+}
+"""Check name → check, in the order ``robctl check-controller`` runs them."""
+
+
+def run_contract(cls: type[Controller], robot: str | None = None) -> list[CheckResult]:
+    """Run every check of `CHECKS` on ``cls``; an exception in a check is its failure.
+
+    Raises
+    ------
+    SpecError
+        ``robot`` is not a robot, or the controller cannot be built on it
+        (e.g. a voltage controller on a torque-driven robot).
+    """
+    s = subject(cls, robot)
+    results = []
+    for name, check in CHECKS.items():
+        try:
+            check(s)
+        except Exception as err:  # a failing check, whatever the controller raised
+            message = str(err) if isinstance(err, ContractError) else f"{type(err).__name__}: {err}"
+            results.append(CheckResult(name, False, message))
+        else:
+            results.append(CheckResult(name, True))
+    return results

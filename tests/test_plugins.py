@@ -1,0 +1,239 @@
+"""Controller plugins: examples/my_controller by entry point and by module:Class, campaigns, check-controller.
+
+The example is "installed" the way pip installs it for import and metadata:
+its source directory plus a ``my_controller-0.1.0.dist-info`` (METADATA and
+entry_points.txt written from the example's own pyproject.toml) on
+PYTHONPATH of a real robctl subprocess, so Dask workers inherit it.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+import time
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from conftest import ROOT
+from robctl.runlog import read_run
+
+EXAMPLE = ROOT / "examples" / "my_controller"
+TIMEOUT_S = 240
+
+SPEC = """\
+name: plug
+robot: planar2
+uncertainty: {payload: {link: tool, mass: [0.0, 2.0]}}
+trajectory: {kind: sinusoid, amplitude: [0.5, 0.4], omega: [2.0, 3.0], duration: 0.1}
+controller:
+  kind: KIND
+  kp: 300
+  kd: 30
+"""
+
+BROKEN = '''\
+"""Deliberately broken controllers (seed 001_061f90cfaac33ab3.txt Sec. II-B: the PD law, broken)."""
+
+import numpy as np
+
+from robctl import Controller, ControllerParams
+
+
+class Leaky(Controller):
+    """Keeps a copy of every measurement (memory grows per step)."""
+
+    Params = ControllerParams
+    description = "keeps every sample"
+
+    def reset(self):
+        super().reset()
+        self.history = []
+
+    def compute(self, t, meas, ref):
+        self.history.append(meas.q.copy())
+        self.command[:] = 10.0 * (ref.q - meas.q)
+
+
+class NaNs(Controller):
+    """Returns NaN commands."""
+
+    Params = ControllerParams
+    description = "returns NaN"
+
+    def compute(self, t, meas, ref):
+        self.command[:] = np.nan
+
+
+class NotAController:
+    """Not a robctl.Controller."""
+'''
+
+
+@pytest.fixture(scope="module")
+def site(tmp_path_factory) -> Path:
+    """A directory holding the example's dist-info (entry points from its pyproject) and the broken module."""
+    root = tmp_path_factory.mktemp("site")
+    project = tomllib.loads((EXAMPLE / "pyproject.toml").read_text())["project"]
+    info = root / f"my_controller-{project['version']}.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {project['name']}\nVersion: {project['version']}\n")
+    lines = ["[robctl.controllers]"] + [f"{k} = {v}" for k, v in project["entry-points"]["robctl.controllers"].items()]
+    (info / "entry_points.txt").write_text("\n".join(lines) + "\n")
+    (root / "broken_controllers.py").write_text(BROKEN)
+    return root
+
+
+def env_with(*paths: Path) -> dict[str, str]:
+    return {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), *map(str, paths)]), "MPLBACKEND": "Agg",
+            "COLUMNS": "200"}
+
+
+def robctl(site: Path, *args, cwd: Path | None = None, plugin: bool = True) -> subprocess.CompletedProcess:
+    paths = (EXAMPLE / "src", site) if plugin else (site,)
+    return subprocess.run([sys.executable, "-m", "robctl", *map(str, args)], env=env_with(*paths), cwd=cwd,
+                          capture_output=True, text=True, timeout=TIMEOUT_S)
+
+
+def write(tmp_path: Path, kind: str, text: str = SPEC) -> Path:
+    path = tmp_path / "spec.yaml"
+    path.write_text(text.replace("KIND", kind))
+    return path
+
+
+def test_entry_point_is_listed(site):
+    result = robctl(site, "list", "controllers")
+    assert result.returncode == 0, result.stderr
+    assert "my_pd" in result.stdout and "my_controller:MyPD" in result.stdout
+    assert "example plugin" in result.stdout
+
+
+@pytest.mark.parametrize("kind", ["my_pd", "my_controller:MyPD"])
+def test_runs_by_entry_point_name_and_by_module_class(site, tmp_path, kind):
+    result = robctl(site, "run", write(tmp_path, kind), "--out", tmp_path / "runs", "--json")
+    assert result.returncode == 0, result.stderr
+    [record] = json.loads(result.stdout)["runs"]
+    run = read_run(Path(record["file"]), series=True)
+    assert run.attrs["status"] == "ok" and run.attrs["controller_kind"] == kind
+    assert ":" not in Path(record["file"]).name
+    assert run.summary["rms_error_rad"] < 0.05  # it tracks: the law is applied
+    params = json.loads(run.groups["controller"]["params_json"])
+    assert params["kp"] == 300 and params["kd"] == 30 and params["kind"] == kind
+
+
+def test_typo_in_a_plugin_parameter_is_refused_with_its_line(site, tmp_path):
+    spec = write(tmp_path, "my_pd", SPEC.replace("  kd: 30", "  kdd: 30"))
+    result = robctl(site, "validate", spec)
+    assert result.returncode == 2
+    assert f"{spec}:8: controller.kdd: unknown key 'kdd' (did you mean 'kd'?)" in result.stderr
+    bad_type = robctl(site, "validate", write(tmp_path, "my_pd", SPEC.replace("kp: 300", "kp: fast")))
+    assert bad_type.returncode == 2 and "spec.yaml:7: controller.kp:" in bad_type.stderr
+    bound = robctl(site, "validate", write(tmp_path, "my_pd", SPEC.replace("kp: 300", "kp: -1")))
+    assert bound.returncode == 2 and "controller.kp: Input should be greater than 0" in bound.stderr
+
+
+def test_plugins_in_a_controllers_list_and_with_set(site, tmp_path):
+    text = SPEC.split("controller:")[0] + textwrap.dedent("""\
+        controllers:
+          - {kind: pd, kp: 300, kd: 30, gravity_compensation: true}
+          - {kind: my_pd, kp: 300, kd: 30}
+        """)
+    spec = write(tmp_path, "", text)
+    result = robctl(site, "validate", spec, "--set", "controllers[1].kpp=3")
+    assert result.returncode == 2 and "controllers[1].kpp: unknown key 'kpp' (did you mean 'kp'?)" in result.stderr
+    assert "(from --set)" in result.stderr
+    assert robctl(site, "validate", spec, "--set", "controllers[1].kp=50").returncode == 0
+
+
+@pytest.mark.parametrize("kind, says", [
+    ("no_such_module:MyPD", "cannot import module 'no_such_module'"),
+    ("my_controller:Missing", "module 'my_controller' has no attribute 'Missing'"),
+    ("broken_controllers:NotAController", "'broken_controllers:NotAController' in module 'broken_controllers' "
+                                          "is not a robctl.Controller subclass"),
+])
+def test_a_plugin_that_does_not_load_is_exit_2_naming_the_key_and_module(site, tmp_path, kind, says):
+    spec = write(tmp_path, kind)
+    result = robctl(site, "validate", spec)
+    assert result.returncode == 2
+    assert f"{spec}:6: controller.kind: " in result.stderr and says in result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_unregistered_name_is_still_an_unknown_kind(site, tmp_path):
+    result = robctl(site, "validate", write(tmp_path, "my_pdd"))
+    assert result.returncode == 2 and "controller.kind: unknown kind 'my_pdd'" in result.stderr
+
+
+def test_two_worker_campaign(site, tmp_path):
+    result = robctl(site, "run", write(tmp_path, "my_pd"), "--out", tmp_path / "c", "--samples", "4",
+                    "--workers", "2", "--json")
+    assert result.returncode == 0, result.stderr
+    runs = json.loads(result.stdout)["runs"]
+    assert len(runs) == 4 and all(r["status"] == "ok" for r in runs)
+    assert len({r["metrics"]["rms_error_rad"] for r in runs}) == 4  # four different plants
+    assert all(read_run(Path(r["file"])).attrs["controller_kind"] == "my_pd" for r in runs)
+
+
+def test_a_worker_that_cannot_import_the_plugin_says_so(site, tmp_path):
+    """A real scheduler and a real worker whose environment lacks the plugin."""
+    bare = env_with(site)  # the worker sees the dist-info but not the module
+    file = tmp_path / "scheduler.json"
+    dask = [sys.executable, "-m", "distributed.cli.dask_scheduler"]
+    scheduler = subprocess.Popen([*dask, "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                                  "--scheduler-file", str(file)], env=bare,
+                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    worker = None
+    try:
+        deadline = time.monotonic() + 60
+        while not file.exists() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        address = json.loads(file.read_text())["address"]
+        worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", "--scheduler-file",
+                                   str(file), "--nthreads", "1", "--no-nanny", "--no-dashboard"], env=bare,
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=tmp_path)
+        result = robctl(site, "run", write(tmp_path, "my_pd"), "--out", tmp_path / "c", "--samples", "2",
+                        "--scheduler", address, "--json")
+    finally:
+        for proc in (worker, scheduler):
+            if proc is not None:
+                proc.terminate()
+                proc.wait(timeout=30)
+    assert result.returncode == 1, result.stderr
+    runs = json.loads(result.stdout)["runs"]
+    assert len(runs) == 2 and all(r["status"] == "error" for r in runs)
+    assert all("cannot import module 'my_controller'" in r["error"] and "Dask worker" in r["error"] for r in runs)
+
+
+def test_check_controller_passes_on_the_example(site):
+    result = robctl(site, "check-controller", "my_controller:MyPD", "--json")
+    assert result.returncode == 0, result.stderr
+    checks = json.loads(result.stdout)["checks"]
+    assert {c["name"] for c in checks} >= {"params", "step_before_reset", "outputs", "reset_reproduces",
+                                           "no_allocation_growth", "no_true_plant"}
+    assert all(c["passed"] for c in checks), checks
+    on_ur5 = robctl(site, "check-controller", "my_pd", "--robot", "ur5")
+    assert on_ur5.returncode == 0, on_ur5.stdout
+    assert "pass" in on_ur5.stdout and "FAIL" not in on_ur5.stdout
+
+
+@pytest.mark.parametrize("target, failing", [
+    ("broken_controllers:Leaky", {"no_allocation_growth"}),
+    ("broken_controllers:NaNs", {"outputs", "reset_reproduces"}),
+])
+def test_check_controller_fails_naming_the_check(site, target, failing):
+    result = robctl(site, "check-controller", target, "--json")
+    assert result.returncode == 1, result.stderr
+    checks = {c["name"]: c for c in json.loads(result.stdout)["checks"]}
+    assert {name for name, c in checks.items() if not c["passed"]} == failing
+    table = robctl(site, "check-controller", target)
+    for name in failing:
+        assert any(name in line and "FAIL" in line for line in table.stdout.splitlines()), table.stdout
+
+
+def test_check_controller_of_a_module_that_does_not_import_is_exit_2(site):
+    result = robctl(site, "check-controller", "my_controller:MyPD", plugin=False)
+    assert result.returncode == 2 and "TARGET: cannot import module 'my_controller'" in result.stderr
