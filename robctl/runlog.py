@@ -3,10 +3,21 @@
 Layout: root attributes (``robctl_version``, ``spec_yaml``, ``spec_sha256``,
 ``seed``, ``created``, ``complete``, ``status``, ``wall_time_s``...), time
 series ``/time`` (N,), ``/q`` (N, n)…, ``/controller/<signal>``,
-``/perturbation/{true,lower,upper}``, each with a ``units`` attribute (the
-CF name; older files have ``unit``, still read), and
-attribute-only groups ``/plant``, ``/nominal``, ``/uncertainty``,
-``/summary``.
+``/perturbation/{true,lower,upper}``, each with a CF ``units`` attribute
+(files written before robctl 0.2 have ``unit``), and attribute-only groups
+``/plant``, ``/nominal``, ``/uncertainty``, ``/summary`` (a matrix
+attribute such as ``/uncertainty/generators`` is stored flattened, row-major,
+with its shape in ``<name>_shape``, since NetCDF attributes are 1-D; files
+written before robctl 0.2 hold it as a 2-D attribute; `read_run` gives the
+matrix either way).
+
+The file is also NetCDF-4: ``/time`` is the (unlimited) dimension ``time``
+and ``/joint`` (the URDF joint names) the dimension ``joint``, attached as
+HDF5 dimension scales to every series; other axes of controller signals get
+a netCDF dimension-only scale ``<signal>_dim<i>`` next to the signal. So
+``xarray.open_dataset(path, engine="h5netcdf")`` gives labelled dimensions
+(``group="controller"`` and ``group="perturbation"`` for the groups), and
+``ncdump -h`` reads the file.
 
 The file is written as ``<name>.h5.partial`` with rows flushed in blocks,
 and renamed to ``<name>.h5`` when the run ends — whatever its status — so an
@@ -30,7 +41,7 @@ import fcntl
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
 import h5py
 import numpy as np
@@ -44,6 +55,13 @@ MAX_RUN_FILE_BYTES = 2**40
 
 #: Rows per HDF5 chunk of a time series (writers should flush whole chunks).
 CHUNK_ROWS = 4096
+
+TIME_DIM, JOINT_DIM = "time", "joint"
+"""The NetCDF dimensions every series uses (the root datasets of these names are their scales)."""
+SHAPE_SUFFIX = "_shape"
+"""An attribute ``<name>_shape`` gives the shape of the matrix stored flattened (row-major) in ``<name>``."""
+NETCDF_DIMENSION_ONLY = "This is a netCDF dimension but not a netCDF variable."
+"""NAME of a scale that is only a dimension (netCDF-C's convention, followed by the length in %10d)."""
 
 
 @dataclass(frozen=True)
@@ -88,10 +106,13 @@ class RunWriter:
         Root attributes known at the start (``robctl_version`` is added if missing).
     groups : dict of str to dict
         Attribute-only groups (``plant``, ``nominal``, ``uncertainty``...).
+    joint_names : sequence of str, optional
+        The robot's joints: the ``joint`` coordinate (an axis of length n is
+        dimension ``joint``); without them, no ``joint`` dimension.
     """
 
-    def __init__(self, path: Path, n_samples: int, series: dict[str, Series],
-                 attrs: dict[str, Any], groups: dict[str, dict[str, Any]]) -> None:
+    def __init__(self, path: Path, n_samples: int, series: dict[str, Series], attrs: dict[str, Any],
+                 groups: dict[str, dict[str, Any]], joint_names: Sequence[str] = ()) -> None:
         self.path = unique_path(_output_dir(path))
         self.partial = self.path.with_name(self.path.name + ".partial")
         self.buffers = {name: np.zeros((n_samples, *s.shape), dtype=s.dtype) for name, s in series.items()}
@@ -108,6 +129,7 @@ class RunWriter:
                                           dtype=s.dtype, chunks=(chunk_rows, *s.shape),
                                           compression="gzip", compression_opts=4, shuffle=True)
             ds.attrs["units"] = s.unit
+        label_dimensions(self.file, joint_names)
         self.file.flush()
         self._check("create")
 
@@ -115,7 +137,11 @@ class RunWriter:
         """Create (or extend) an attribute-only group."""
         g = self.file[group] if group in self.file else self.file.create_group(group, track_order=True)
         for key, value in group_attrs.items():
-            g.attrs[key] = _attr(value)
+            value = _attr(value)
+            if isinstance(value, np.ndarray) and value.ndim > 1:  # NetCDF attributes are 1-D
+                g.attrs[key + SHAPE_SUFFIX] = np.array(value.shape, dtype=np.int64)
+                value = value.ravel()
+            g.attrs[key] = value
 
     def flush(self, upto: int) -> None:
         """Write buffered rows [flushed, upto) to the file and flush it."""
@@ -275,6 +301,39 @@ class _GuardedFile:
         self.raw.close()
 
 
+def label_dimensions(f: h5py.File, joint_names: Sequence[str]) -> None:
+    """Make ``/time`` and a new ``/joint`` dimension scales and attach them (and per-signal ones) to every series.
+
+    ``/time`` must exist; an axis of length ``len(joint_names)`` after the
+    first (time) is ``joint``, any other axis a dimension-only scale.
+    """
+    datasets: list[h5py.Dataset] = []
+    f.visititems(lambda _, obj: datasets.append(obj) if isinstance(obj, h5py.Dataset) else None)
+    time = f[TIME_DIM]
+    time.make_scale(TIME_DIM)
+    joint = None
+    if joint_names:
+        joint = f.create_dataset(JOINT_DIM, data=np.array(list(joint_names), dtype=h5py.string_dtype()))
+        joint.attrs["long_name"] = "joint name (URDF)"
+        joint.make_scale(JOINT_DIM)
+    for ds in datasets:
+        if ds.name == "/" + TIME_DIM:
+            continue
+        ds.dims[0].attach_scale(time)
+        for axis, size in enumerate(ds.shape[1:], start=1):
+            if joint is not None and axis == 1 and size == len(joint_names):
+                ds.dims[axis].attach_scale(joint)
+            else:
+                ds.dims[axis].attach_scale(_dimension_only(ds, axis, size))
+
+
+def _dimension_only(ds: h5py.Dataset, axis: int, size: int) -> h5py.Dataset:
+    """A netCDF dimension-only scale ``<signal>_dim<axis>`` next to ``ds``."""
+    scale = ds.parent.create_dataset(f"{ds.name.rsplit('/', 1)[-1]}_dim{axis}", shape=(size,), dtype="f4")
+    scale.make_scale(f"{NETCDF_DIMENSION_ONLY}{size:10d}")
+    return scale
+
+
 def _attr(value: Any) -> Any:
     """An HDF5-storable form of an attribute value."""
     if value is None:
@@ -341,15 +400,28 @@ def read_run(path: Path, series: bool | list[str] = False) -> RunData:
 
         def visit(name: str, obj: Any) -> None:
             if isinstance(obj, h5py.Group) and len(obj.attrs):
-                groups[name] = {k: _py(v) for k, v in obj.attrs.items()}
-            elif isinstance(obj, h5py.Dataset):
-                units[name] = str(_py(obj.attrs.get("units", obj.attrs.get("unit", ""))))  # "unit": older files
+                groups[name] = _unflatten({k: _py(v) for k, v in obj.attrs.items()})
+            elif isinstance(obj, h5py.Dataset) and not _is_dimension(obj, name):
+                units[name] = str(_py(obj.attrs.get("units", obj.attrs.get("unit", ""))))
                 if series is True or (series and name in series):
                     data[name] = obj[()]
 
         f.visititems(visit)
     _check_series(Path(path), data, series)
     return RunData(Path(path), attrs, groups, data, units)
+
+
+def _unflatten(attrs: dict[str, Any]) -> dict[str, Any]:
+    """Group attributes with every flattened matrix (``<name>_shape`` present) reshaped."""
+    for key in [k for k in attrs if k.endswith(SHAPE_SUFFIX) and k[:-len(SHAPE_SUFFIX)] in attrs]:
+        shape = attrs.pop(key)
+        attrs[key[:-len(SHAPE_SUFFIX)]] = np.reshape(attrs[key[:-len(SHAPE_SUFFIX)]], tuple(int(x) for x in shape))
+    return attrs
+
+
+def _is_dimension(ds: h5py.Dataset, name: str) -> bool:
+    """Whether ``ds`` is a dimension scale other than ``time`` (``joint``, dimension-only scales)."""
+    return name != TIME_DIM and _py(ds.attrs.get("CLASS", "")) == "DIMENSION_SCALE"
 
 
 #: Root attributes every run file has from its first flush (readers rely on them).

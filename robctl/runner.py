@@ -147,7 +147,7 @@ def run_controller(exp: Experiment, controller: Controller, path: Path,
     """
     try:
         writer = RunWriter(path, exp.n_samples, series_layout(exp, controller), _root_attrs(exp, controller),
-                           _groups(exp, controller))
+                           _groups(exp, controller), list(exp.robot.joint_names))
     except RunWriteError as err:
         return _unwritten(controller, path, err)
     buffers = writer.buffers
