@@ -6,7 +6,9 @@ The top level is the public interface, imported lazily (PEP 562) so that
 - writing a controller plugin: `Controller`, `ControllerParams`,
   `Measurement`, `ReferenceSample` (from `robctl.controllers.base`);
 - the Python API of `robctl.api` (the functions the CLI calls):
-  `load_spec`, `run`, `open_run`, `compare`, `identify`.
+  `load_spec`, `run`, `open_run`, `compare`, `identify`. The last two are
+  the modules `robctl.compare` and `robctl.identify`, callable as their API
+  functions (`robctl.callmodule`).
 """
 
 from __future__ import annotations
@@ -26,15 +28,16 @@ _LAZY = {
     "load_spec": "robctl.api",
     "run": "robctl.api",
     "open_run": "robctl.api",
-    "compare": "robctl.api",
-    "identify": "robctl.api",
 }
+_CALLABLE_MODULES = ("compare", "identify")
 
-__all__ = ["__version__", *_LAZY]
+__all__ = ["__version__", *_LAZY, *_CALLABLE_MODULES]
 
 
 def __getattr__(name: str) -> Any:
     """Import a public name on first use (PEP 562)."""
+    if name in _CALLABLE_MODULES:
+        return importlib.import_module(f"robctl.{name}")
     if name not in _LAZY:
         raise AttributeError(f"module 'robctl' has no attribute {name!r}")
     value = getattr(importlib.import_module(_LAZY[name]), name)

@@ -7,7 +7,8 @@ the index of the best one (`robctl.metrics.METRIC_INFO` says whether lower
 is better). `compare_spec` runs several controllers of one spec on the
 identical plant, trajectory, disturbance and noise realisation
 (`robctl.pipeline.run_spec` shares the seeds) and compares the results.
-Nothing here prints; the CLI renders.
+Nothing here prints; the CLI renders. `compare` is the Python API
+(``robctl.compare(...)``).
 """
 
 from __future__ import annotations
@@ -20,14 +21,18 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from .callmodule import make_callable
 from .errors import RobctlError, RunWriteError, SpecError
 from .metrics import METRIC_INFO, metric_unit
 from .runlog import RunData, read_run
-from .spec import LoadedSpec, spec_from_data
+from .spec import LoadedSpec, load_spec, spec_from_data
 from .specio import did_you_mean
 
 IDENTITY_ATTRS = {"plant_sha256": "plants", "reference_sha256": "trajectories"}
 """Root attributes that must agree for a fair comparison, and what they identify."""
+
+SPEC_SUFFIXES = (".yaml", ".yml")
+"""An input with one of these suffixes is a spec, else a run file."""
 
 NOT_METRICS = {"status", "controller", "plant_in_set", "bound_method", "ultimate_unit"}
 """Summary entries that are descriptions, not metrics."""
@@ -315,3 +320,42 @@ def plain_value(value: Any) -> Any:
         v = float(arr)
         return v if math.isfinite(v) else None
     return [float(v) if math.isfinite(v) else None for v in arr.ravel()]
+
+
+def compare(inputs: Path | str | Sequence[Path | str], *, metrics: Sequence[str] | None = None,
+            allow_different: bool = False, controllers: Sequence[str] = (),
+            overrides: Sequence[str] = (), out: Path | str = "runs") -> Comparison:
+    """Compare run files, or run one spec's controllers on the identical plant and compare (``robctl compare``).
+
+    Parameters
+    ----------
+    inputs : path or sequence of paths
+        Two or more run files, or one spec (``.yaml``/``.yml``).
+    metrics : sequence of str, optional
+        Only these metrics.
+    allow_different : bool
+        Compare run files even if their plant or trajectory differ.
+    controllers : sequence of str, optional
+        With a spec: run these kinds (default parameters) instead of its controllers.
+    overrides : sequence of str, optional
+        With a spec: ``--set`` overrides, ``"controllers[0].kp=50"``.
+    out : path
+        With a spec: directory of the run files.
+
+    Returns
+    -------
+    Comparison
+        ``names``, ``files``, ``statuses``, ``rows`` (one `MetricRow` per
+        metric, ``best`` its best column), ``warnings``; ``to_dict()`` is the
+        ``--json`` output.
+    """
+    paths = [Path(inputs)] if isinstance(inputs, (str, Path)) else [Path(p) for p in inputs]
+    if len(paths) == 1 and paths[0].suffix.lower() in SPEC_SUFFIXES:
+        comparison, _ = compare_spec(load_spec(paths[0], list(overrides)), Path(out), controllers, metrics)
+        return comparison
+    if controllers or overrides:
+        raise SpecError("controllers and overrides need a spec, not run files", path="controllers")
+    return compare_runs(paths, metrics, allow_different)[0]
+
+
+make_callable(__name__, compare)

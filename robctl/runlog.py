@@ -359,6 +359,8 @@ class RunData:
     groups: dict[str, dict[str, Any]]
     series: dict[str, np.ndarray]
     units: dict[str, str] = field(default_factory=dict)
+    labelled: bool = False
+    """Whether the file has NetCDF dimension scales (written by robctl ≥ 0.2)."""
 
     @property
     def summary(self) -> dict[str, Any]:
@@ -397,6 +399,7 @@ def read_run(path: Path, series: bool | list[str] = False) -> RunData:
         groups: dict[str, dict[str, Any]] = {}
         data: dict[str, np.ndarray] = {}
         units: dict[str, str] = {}
+        labelled = TIME_DIM in f and _py(f[TIME_DIM].attrs.get("CLASS", "")) == "DIMENSION_SCALE"
 
         def visit(name: str, obj: Any) -> None:
             if isinstance(obj, h5py.Group) and len(obj.attrs):
@@ -408,7 +411,7 @@ def read_run(path: Path, series: bool | list[str] = False) -> RunData:
 
         f.visititems(visit)
     _check_series(Path(path), data, series)
-    return RunData(Path(path), attrs, groups, data, units)
+    return RunData(Path(path), attrs, groups, data, units, labelled)
 
 
 def _unflatten(attrs: dict[str, Any]) -> dict[str, Any]:

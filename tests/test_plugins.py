@@ -13,8 +13,8 @@ import os
 import subprocess
 import sys
 import textwrap
+import re
 import time
-import tomllib
 from pathlib import Path
 
 import pytest
@@ -78,14 +78,22 @@ class NotAController:
 def site(tmp_path_factory) -> Path:
     """A directory holding the example's dist-info (entry points from its pyproject) and the broken module."""
     root = tmp_path_factory.mktemp("site")
-    project = tomllib.loads((EXAMPLE / "pyproject.toml").read_text())["project"]
+    project = toml_section(EXAMPLE / "pyproject.toml", "project")
     info = root / f"my_controller-{project['version']}.dist-info"
     info.mkdir()
     (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {project['name']}\nVersion: {project['version']}\n")
-    lines = ["[robctl.controllers]"] + [f"{k} = {v}" for k, v in project["entry-points"]["robctl.controllers"].items()]
+    points = toml_section(EXAMPLE / "pyproject.toml", 'project.entry-points."robctl.controllers"')
+    lines = ["[robctl.controllers]"] + [f"{k} = {v}" for k, v in points.items()]
     (info / "entry_points.txt").write_text("\n".join(lines) + "\n")
     (root / "broken_controllers.py").write_text(BROKEN)
     return root
+
+
+def toml_section(path: Path, header: str) -> dict[str, str]:
+    """The ``key = "string"`` lines of one ``[header]`` table (tomllib needs Python 3.11)."""
+    text = path.read_text()
+    body = text.split(f"[{header}]\n", 1)[1].split("\n[", 1)[0]
+    return dict(re.findall(r'^([\w.-]+) = "([^"]*)"$', body, flags=re.M))
 
 
 def env_with(*paths: Path) -> dict[str, str]:

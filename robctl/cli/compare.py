@@ -18,8 +18,6 @@ from .render import format_compact
 if TYPE_CHECKING:
     from ..compare import Comparison
 
-SPEC_SUFFIXES = (".yaml", ".yml")
-
 
 @handles_errors
 def compare(inputs: list[Path] = typer.Argument(..., help="two or more run files (.h5), or one spec (.yaml)",
@@ -48,7 +46,7 @@ def compare(inputs: list[Path] = typer.Argument(..., help="two or more run files
     disturbance and noise realisation, then the runs are compared.
     Every option is checked before anything runs.
     """
-    from ..compare import check_metric_names, compare_runs, compare_spec, with_controllers
+    from ..compare import SPEC_SUFFIXES, check_metric_names, compare_runs, compare_spec, with_controllers
     from ..report import check_report_target
 
     check_metric_names(metric)

@@ -15,12 +15,16 @@ Modules, in the order the data flow through them:
   generation with HiGHS;
 - `robctl.identify.report`: the identified set, containment checks on the
   set itself, the report, the test-end table, the YAML file;
-- `robctl.identify.fit`: `identify` and `identify_files`, the whole fit.
+- `robctl.identify.fit`: `identify` and `identify_files`, the whole fit;
+- `robctl.identify.api`: `identify_data`, ``robctl identify`` as a function
+  (the package itself is callable as it: ``robctl.identify(paths, ...)``).
 
 The spec's ``identification:`` step (collect data, fit, run) is
 `robctl.pipeline.run_spec`, above the runner.
 """
 
+from ..callmodule import make_callable
+from .api import identify_data
 from .conformance import (
     ConformanceProblem,
     ConformanceSolution,
@@ -56,5 +60,7 @@ __all__ = [
     "check_conformance", "conformance_objective", "containment", "end_of_testing_table", "enforce_containment",
     "estimate_derivatives", "identified_set", "identify", "identify_files", "load_data", "load_structure",
     "predicted_interval", "prepare_samples", "regressor_stack", "resolve_data_robot", "solve_conformance",
-    "structure_from_set", "structure_from_spec", "write_uncertainty_yaml",
+    "structure_from_set", "structure_from_spec", "write_uncertainty_yaml", "identify_data",
 ]
+
+make_callable(__name__, identify_data)
