@@ -1,0 +1,81 @@
+"""The tutorials run as written: docs/own_robot.md (files and commands) and docs/api.md (Python)."""
+
+from __future__ import annotations
+
+import glob
+import os
+import re
+import shlex
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+import robctl
+from conftest import ROOT
+from robctl.runlog import read_run
+
+FILE_BLOCK = re.compile(r"<!-- file: (\S+) -->\n```\w*\n(.*?)```", re.S)
+CONSOLE_BLOCK = re.compile(r"```console\n(.*?)```", re.S)
+PYTHON_BLOCK = re.compile(r"```python\n(.*?)```", re.S)
+
+
+def commands(text: str) -> list[str]:
+    return [line[2:] for block in CONSOLE_BLOCK.findall(text) for line in block.splitlines()
+            if line.startswith("$ ")]
+
+
+def run_command(line: str, cwd: Path) -> subprocess.CompletedProcess:
+    args = shlex.split(line.split("  #")[0])
+    assert args[0] == "robctl", line
+    expanded = [match for arg in args[1:] for match in (sorted(glob.glob(arg, root_dir=cwd)) or [arg])]
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg"}
+    return subprocess.run([sys.executable, "-m", "robctl", *expanded], cwd=cwd, env=env, capture_output=True,
+                          text=True, timeout=300)
+
+
+def test_own_robot_tutorial(tmp_path):
+    text = (ROOT / "docs" / "own_robot.md").read_text()
+    files = FILE_BLOCK.findall(text)
+    assert [name for name, _ in files] == ["my_arm/arm.urdf", "my_arm/arm.yaml", "track.yaml", "prior.yaml",
+                                           "robust.yaml"]
+    for name, body in files:
+        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / name).write_text(body)
+    lines = commands(text)
+    assert [line.split()[1] for line in lines] == ["validate", "run", "identify", "compare"]
+    for line in lines:
+        result = run_command(line, tmp_path)
+        assert result.returncode == 0, (line, result.stderr)
+    # the numbers the tutorial quotes
+    rms = {read_run(Path(p)).attrs["controller"]: read_run(Path(p)).summary["rms_error_rad"]
+           for p in glob.glob(str(tmp_path / "runs" / "my_arm_track-*.h5"))}
+    assert rms["pd"] == pytest.approx(0.037, rel=0.05) and rms["computed_torque"] == pytest.approx(0.014, rel=0.05)
+    fitted = yaml.safe_load((tmp_path / "my_arm_set.yaml").read_text())
+    assert fitted["robot"] == "arm"
+    compared = {read_run(Path(p)).attrs["controller"]: read_run(Path(p)).summary["rms_error_rad"]
+                for p in glob.glob(str(tmp_path / "runs" / "my_arm_robust-*.h5"))}
+    assert min(compared, key=compared.get) == "slotine_li"
+    assert compared["slotine_li"] == pytest.approx(3e-5, rel=0.3)
+    # the identified payload (1.198 kg for a 1.2 kg load), through the API on the same run file
+    [data] = glob.glob(str(tmp_path / "runs" / "my_arm_track-pd-*.h5"))
+    fit = robctl.identify(data, robot=str(tmp_path / "my_arm" / "arm.urdf"), structure=str(tmp_path / "prior.yaml"))
+    [payload] = [g for g in fit.report["generators"] if g["parameter"] == "payload mass"]
+    assert payload["unit"] == "kg" and np.allclose([payload["lower"], payload["upper"]], 1.198, atol=0.005), payload
+    assert fit.report["training"]["contained_fraction"] == 1.0
+
+
+def test_api_notebook(tmp_path, monkeypatch):
+    text = (ROOT / "docs" / "api.md").read_text()
+    (tmp_path / "experiments").symlink_to(ROOT / "experiments")
+    monkeypatch.chdir(tmp_path)
+    namespace: dict = {}
+    for block in PYTHON_BLOCK.findall(text):
+        exec(compile(block, "docs/api.md", "exec"), namespace)
+    assert namespace["fit"].report["training"]["contained_fraction"] == 1.0
+    assert (tmp_path / "identified.yaml").exists()
+    assert namespace["ds"].q.dims == ("time", "joint")
+    assert len(namespace["results"]) == 1 and namespace["results"][0].status == "ok"
