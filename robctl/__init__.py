@@ -31,7 +31,8 @@ _LAZY = {
 }
 _CALLABLE_MODULES = ("compare", "identify")
 
-__all__ = ["__version__", *_LAZY, *_CALLABLE_MODULES]
+__all__ = ["Controller", "ControllerContext", "ControllerParams", "Measurement", "ReferenceSample",
+           "SpecError", "__version__", "compare", "identify", "load_spec", "open_run", "run"]
 
 
 def __getattr__(name: str) -> Any:

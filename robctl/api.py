@@ -13,9 +13,8 @@ raise `robctl.errors.SpecError` with the same one-line messages the CLI prints.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Callable
 
 import xarray as xr
 

@@ -105,7 +105,7 @@ def robot_spec(robot: str) -> dict[str, Any]:
             "controller": {"kind": "pd"}}
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def experiment(robot: str) -> Experiment:
     """The (cached) experiment whose context controllers are built in on ``robot``."""
     return build_experiment(spec_from_data(robot_spec(robot), None, f"<contract {robot}>", None))
@@ -343,7 +343,7 @@ def run_contract(cls: type[Controller], robot: str | None = None) -> list[CheckR
     for name, check in CHECKS.items():
         try:
             check(s)
-        except Exception as err:  # a failing check, whatever the controller raised
+        except Exception as err:  # noqa: BLE001  (a failing check, whatever the controller raised)
             message = str(err) if isinstance(err, ContractError) else f"{type(err).__name__}: {err}"
             results.append(CheckResult(name, False, message))
         else:

@@ -9,9 +9,9 @@ import sys
 import numpy as np
 import pytest
 import yaml
+from conftest import ROOT, small_spec
 
 import robctl
-from conftest import ROOT, small_spec
 from robctl.errors import SpecError
 from robctl.runlog import read_run
 
@@ -33,7 +33,7 @@ def test_import_is_light_and_exports_the_interface():
     assert (robctl.Controller, robctl.ControllerParams, robctl.Measurement, robctl.ReferenceSample) == (
         Controller, ControllerParams, Measurement, ReferenceSample)
     with pytest.raises(AttributeError):
-        robctl.not_a_name
+        _ = robctl.not_a_name
 
 
 def test_load_spec_with_overrides_and_errors(tmp_path):

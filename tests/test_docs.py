@@ -13,14 +13,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from conftest import ROOT
 
 import robctl
-from conftest import ROOT
 from robctl.runlog import read_run
 
-FILE_BLOCK = re.compile(r"<!-- file: (\S+) -->\n```\w*\n(.*?)```", re.S)
-CONSOLE_BLOCK = re.compile(r"```console\n(.*?)```", re.S)
-PYTHON_BLOCK = re.compile(r"```python\n(.*?)```", re.S)
+FILE_BLOCK = re.compile(r"<!-- file: (\S+) -->\n```\w*\n(.*?)```", re.DOTALL)
+CONSOLE_BLOCK = re.compile(r"```console\n(.*?)```", re.DOTALL)
+PYTHON_BLOCK = re.compile(r"```python\n(.*?)```", re.DOTALL)
 
 
 def commands(text: str) -> list[str]:

@@ -8,18 +8,19 @@ PYTHONPATH of a real robctl subprocess, so Dask workers inherit it.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+import re
 import subprocess
 import sys
 import textwrap
-import re
 import time
 from pathlib import Path
 
 import pytest
-
 from conftest import ROOT
+
 from robctl.runlog import read_run
 
 EXAMPLE = ROOT / "examples" / "my_controller"
@@ -93,7 +94,7 @@ def toml_section(path: Path, header: str) -> dict[str, str]:
     """The ``key = "string"`` lines of one ``[header]`` table (tomllib needs Python 3.11)."""
     text = path.read_text()
     body = text.split(f"[{header}]\n", 1)[1].split("\n[", 1)[0]
-    return dict(re.findall(r'^([\w.-]+) = "([^"]*)"$', body, flags=re.M))
+    return dict(re.findall(r'^([\w.-]+) = "([^"]*)"$', body, flags=re.MULTILINE))
 
 
 def env_with(*paths: Path) -> dict[str, str]:
@@ -105,6 +106,14 @@ def robctl(site: Path, *args, cwd: Path | None = None, plugin: bool = True) -> s
     paths = (EXAMPLE / "src", site) if plugin else (site,)
     return subprocess.run([sys.executable, "-m", "robctl", *map(str, args)], env=env_with(*paths), cwd=cwd,
                           capture_output=True, text=True, timeout=TIMEOUT_S)
+
+
+@pytest.fixture
+def in_process(site, monkeypatch, cli):
+    """The CLI in this process with the example and the broken module importable (faster than a subprocess)."""
+    monkeypatch.syspath_prepend(str(EXAMPLE / "src"))
+    monkeypatch.syspath_prepend(str(site))
+    return cli
 
 
 def write(tmp_path: Path, kind: str, text: str = SPEC) -> Path:
@@ -135,45 +144,52 @@ def test_runs_by_entry_point_name_and_by_module_class(site, tmp_path, kind):
 
 def test_typo_in_a_plugin_parameter_is_refused_with_its_line(site, tmp_path):
     spec = write(tmp_path, "my_pd", SPEC.replace("  kd: 30", "  kdd: 30"))
-    result = robctl(site, "validate", spec)
+    result = robctl(site, "validate", spec)  # a real process: the installed entry point
     assert result.returncode == 2
     assert f"{spec}:8: controller.kdd: unknown key 'kdd' (did you mean 'kd'?)" in result.stderr
-    bad_type = robctl(site, "validate", write(tmp_path, "my_pd", SPEC.replace("kp: 300", "kp: fast")))
-    assert bad_type.returncode == 2 and "spec.yaml:7: controller.kp:" in bad_type.stderr
-    bound = robctl(site, "validate", write(tmp_path, "my_pd", SPEC.replace("kp: 300", "kp: -1")))
-    assert bound.returncode == 2 and "controller.kp: Input should be greater than 0" in bound.stderr
 
 
-def test_plugins_in_a_controllers_list_and_with_set(site, tmp_path):
+@pytest.mark.parametrize("kind", ["my_pd", "my_controller:MyPD"])
+def test_plugin_parameters_are_typed_and_bounded(in_process, tmp_path, kind):
+    typo = in_process("validate", write(tmp_path, kind, SPEC.replace("  kd: 30", "  kdd: 30")))
+    assert typo.exit_code == 2 and "spec.yaml:8: controller.kdd: unknown key 'kdd' (did you mean 'kd'?)" in typo.stderr
+    bad_type = in_process("validate", write(tmp_path, kind, SPEC.replace("kp: 300", "kp: fast")))
+    assert bad_type.exit_code == 2 and "spec.yaml:7: controller.kp:" in bad_type.stderr
+    bound = in_process("validate", write(tmp_path, kind, SPEC.replace("kp: 300", "kp: -1")))
+    assert bound.exit_code == 2 and "controller.kp: Input should be greater than 0" in bound.stderr
+    assert in_process("validate", write(tmp_path, kind)).exit_code == 0
+
+
+def test_plugins_in_a_controllers_list_and_with_set(in_process, tmp_path):
     text = SPEC.split("controller:")[0] + textwrap.dedent("""\
         controllers:
           - {kind: pd, kp: 300, kd: 30, gravity_compensation: true}
           - {kind: my_pd, kp: 300, kd: 30}
         """)
     spec = write(tmp_path, "", text)
-    result = robctl(site, "validate", spec, "--set", "controllers[1].kpp=3")
-    assert result.returncode == 2 and "controllers[1].kpp: unknown key 'kpp' (did you mean 'kp'?)" in result.stderr
+    result = in_process("validate", spec, "--set", "controllers[1].kpp=3")
+    assert result.exit_code == 2 and "controllers[1].kpp: unknown key 'kpp' (did you mean 'kp'?)" in result.stderr
     assert "(from --set)" in result.stderr
-    assert robctl(site, "validate", spec, "--set", "controllers[1].kp=50").returncode == 0
+    assert in_process("validate", spec, "--set", "controllers[1].kp=50").exit_code == 0
 
 
 @pytest.mark.parametrize("kind, says", [
     ("no_such_module:MyPD", "cannot import module 'no_such_module'"),
     ("my_controller:Missing", "module 'my_controller' has no attribute 'Missing'"),
-    ("broken_controllers:NotAController", "'broken_controllers:NotAController' in module 'broken_controllers' "
-                                          "is not a robctl.Controller subclass"),
+    ("broken_controllers:NotAController", ("'broken_controllers:NotAController' in module 'broken_controllers' "
+                                           "is not a robctl.Controller subclass")),
 ])
-def test_a_plugin_that_does_not_load_is_exit_2_naming_the_key_and_module(site, tmp_path, kind, says):
+def test_a_plugin_that_does_not_load_is_exit_2_naming_the_key_and_module(in_process, tmp_path, kind, says):
     spec = write(tmp_path, kind)
-    result = robctl(site, "validate", spec)
-    assert result.returncode == 2
+    result = in_process("validate", spec)
+    assert result.exit_code == 2
     assert f"{spec}:6: controller.kind: " in result.stderr and says in result.stderr
     assert "Traceback" not in result.stderr
 
 
-def test_unregistered_name_is_still_an_unknown_kind(site, tmp_path):
-    result = robctl(site, "validate", write(tmp_path, "my_pdd"))
-    assert result.returncode == 2 and "controller.kind: unknown kind 'my_pdd'" in result.stderr
+def test_unregistered_name_is_still_an_unknown_kind(in_process, tmp_path):
+    result = in_process("validate", write(tmp_path, "my_pdd"))
+    assert result.exit_code == 2 and "controller.kind: unknown kind 'my_pdd'" in result.stderr
 
 
 def test_two_worker_campaign(site, tmp_path):
@@ -186,45 +202,55 @@ def test_two_worker_campaign(site, tmp_path):
     assert all(read_run(Path(r["file"])).attrs["controller_kind"] == "my_pd" for r in runs)
 
 
-def test_a_worker_that_cannot_import_the_plugin_says_so(site, tmp_path):
-    """A real scheduler and a real worker whose environment lacks the plugin."""
-    bare = env_with(site)  # the worker sees the dist-info but not the module
+@contextlib.contextmanager
+def dask_cluster(tmp_path: Path, env: dict[str, str]):
+    """A real ``dask scheduler`` and one real ``dask worker`` process with ``env``; yields the address."""
     file = tmp_path / "scheduler.json"
-    dask = [sys.executable, "-m", "distributed.cli.dask_scheduler"]
-    scheduler = subprocess.Popen([*dask, "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-                                  "--scheduler-file", str(file)], env=bare,
-                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    worker = None
+    module = [sys.executable, "-m"]
+    procs = [subprocess.Popen([*module, "distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", "0",
+                               "--no-dashboard", "--scheduler-file", str(file)], env=env,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
     try:
         deadline = time.monotonic() + 60
         while not file.exists() and time.monotonic() < deadline:
             time.sleep(0.1)
-        address = json.loads(file.read_text())["address"]
-        worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", "--scheduler-file",
-                                   str(file), "--nthreads", "1", "--no-nanny", "--no-dashboard"], env=bare,
-                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=tmp_path)
+        procs.append(subprocess.Popen([*module, "distributed.cli.dask_worker", "--scheduler-file", str(file),
+                                       "--nthreads", "1", "--no-nanny", "--no-dashboard"], env=env, cwd=tmp_path,
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        yield json.loads(file.read_text())["address"]
+    finally:
+        for proc in reversed(procs):
+            proc.terminate()
+            proc.wait(timeout=30)
+
+
+@pytest.mark.parametrize("worker_has_plugin", [True, False])
+def test_external_scheduler(site, tmp_path, worker_has_plugin):
+    """Workers of an existing scheduler run the plugin, or say that they cannot import it."""
+    env = env_with(EXAMPLE / "src", site) if worker_has_plugin else env_with(site)
+    with dask_cluster(tmp_path, env) as address:
         result = robctl(site, "run", write(tmp_path, "my_pd"), "--out", tmp_path / "c", "--samples", "2",
                         "--scheduler", address, "--json")
-    finally:
-        for proc in (worker, scheduler):
-            if proc is not None:
-                proc.terminate()
-                proc.wait(timeout=30)
-    assert result.returncode == 1, result.stderr
     runs = json.loads(result.stdout)["runs"]
-    assert len(runs) == 2 and all(r["status"] == "error" for r in runs)
-    assert all("cannot import module 'my_controller'" in r["error"] and "Dask worker" in r["error"] for r in runs)
+    assert len(runs) == 2
+    if worker_has_plugin:
+        assert result.returncode == 0, result.stderr
+        assert all(r["status"] == "ok" for r in runs)
+    else:
+        assert result.returncode == 1, result.stderr
+        assert all(r["status"] == "error" and "cannot import module 'my_controller'" in r["error"]
+                   and "Dask worker" in r["error"] for r in runs)
 
 
-def test_check_controller_passes_on_the_example(site):
-    result = robctl(site, "check-controller", "my_controller:MyPD", "--json")
-    assert result.returncode == 0, result.stderr
+def test_check_controller_passes_on_the_example(in_process):
+    result = in_process("check-controller", "my_controller:MyPD", "--json")
+    assert result.exit_code == 0, result.stderr
     checks = json.loads(result.stdout)["checks"]
     assert {c["name"] for c in checks} >= {"params", "step_before_reset", "outputs", "reset_reproduces",
                                            "no_allocation_growth", "no_true_plant"}
     assert all(c["passed"] for c in checks), checks
-    on_ur5 = robctl(site, "check-controller", "my_pd", "--robot", "ur5")
-    assert on_ur5.returncode == 0, on_ur5.stdout
+    on_ur5 = in_process("check-controller", "my_pd", "--robot", "ur5")
+    assert on_ur5.exit_code == 0, on_ur5.stdout
     assert "pass" in on_ur5.stdout and "FAIL" not in on_ur5.stdout
 
 
@@ -232,12 +258,12 @@ def test_check_controller_passes_on_the_example(site):
     ("broken_controllers:Leaky", {"no_allocation_growth"}),
     ("broken_controllers:NaNs", {"outputs", "reset_reproduces"}),
 ])
-def test_check_controller_fails_naming_the_check(site, target, failing):
-    result = robctl(site, "check-controller", target, "--json")
-    assert result.returncode == 1, result.stderr
+def test_check_controller_fails_naming_the_check(in_process, target, failing):
+    result = in_process("check-controller", target, "--json")
+    assert result.exit_code == 1, result.stderr
     checks = {c["name"]: c for c in json.loads(result.stdout)["checks"]}
     assert {name for name, c in checks.items() if not c["passed"]} == failing
-    table = robctl(site, "check-controller", target)
+    table = in_process("check-controller", target)
     for name in failing:
         assert any(name in line and "FAIL" in line for line in table.stdout.splitlines()), table.stdout
 

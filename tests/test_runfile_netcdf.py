@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 import xarray as xr
 import yaml
-
 from conftest import ROOT
+
 from robctl import identify as ident
 from robctl.robots import load_robot
 from robctl.runlog import read_run

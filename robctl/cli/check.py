@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from typing import Optional
-
 import typer
 from rich.table import Table
 
@@ -14,7 +12,7 @@ from .common import EXIT_FAILED, EXIT_OK, handles_errors, out_console, print_jso
 @handles_errors
 def check_controller(
         target: str = typer.Argument(..., help="package.module:ClassName, an entry-point name or a built-in kind"),
-        robot: Optional[str] = typer.Option(None, "--robot", help="robot name or URDF (default: planar2, "
+        robot: str | None = typer.Option(None, "--robot", help="robot name or URDF (default: planar2, "
                                                                   "rled1 for voltage controllers)"),
         json_: bool = typer.Option(False, "--json", help="print the results as JSON on stdout")) -> None:
     """Check a controller against the interface: reset, shapes, finite outputs, allocation, no true plant.

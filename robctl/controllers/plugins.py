@@ -57,7 +57,7 @@ def plugin_target(kind: str) -> str | None:
     return found.value if found is not None else None
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def load_plugin(kind: str) -> type[Controller]:
     """The controller class a plugin ``kind`` names (``module:Class`` or an entry-point name).
 
@@ -75,7 +75,7 @@ def load_plugin(kind: str) -> type[Controller]:
     module_name, _, attr = target.partition(":")
     try:
         module = importlib.import_module(module_name)
-    except Exception as err:  # any failure while importing the user's module is bad input
+    except Exception as err:  # noqa: BLE001  (any failure importing the user's module is bad input)
         raise SpecError(f"cannot import module '{module_name}' of controller '{kind}' "
                         f"({type(err).__name__}: {err}) in {sys.executable}; it must be importable where the run "
                         "executes (on a Dask worker: in the worker's environment)") from None
@@ -92,7 +92,7 @@ def load_plugin(kind: str) -> type[Controller]:
     return obj
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def plugin_params_model(kind: str) -> type[ControllerParams]:
     """The plugin's ``Params`` with ``kind: Literal[kind]`` added (or replaced), for validation."""
     cls = load_plugin(kind)
