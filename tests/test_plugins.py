@@ -19,6 +19,7 @@ import time
 from pathlib import Path
 
 import pytest
+import yaml
 from conftest import ROOT
 
 from robctl.runlog import read_run
@@ -271,3 +272,18 @@ def test_check_controller_fails_naming_the_check(in_process, target, failing):
 def test_check_controller_of_a_module_that_does_not_import_is_exit_2(site):
     result = robctl(site, "check-controller", "my_controller:MyPD", plugin=False)
     assert result.returncode == 2 and "TARGET: cannot import module 'my_controller'" in result.stderr
+
+
+def test_a_plugin_drives_the_identification_section(in_process, tmp_path):
+    spec = yaml.safe_load(SPEC.replace("KIND", "my_pd"))
+    spec["identification"] = {"excitation": {"kind": "fourier", "base_frequency": 0.5, "harmonics": 2,
+                                             "amplitude": [0.3, 0.3], "seed": 1},
+                              "controller": {"kind": "my_pd", "kp": 300, "kdd": 30}}
+    path = tmp_path / "spec.yaml"
+    path.write_text(yaml.safe_dump(spec, sort_keys=False))
+    result = in_process("validate", path)
+    assert result.exit_code == 2
+    assert "identification.controller.kdd: unknown key 'kdd' (did you mean 'kd'?)" in result.stderr
+    spec["identification"]["controller"] = {"kind": "my_pd", "kp": 300, "kd": 30}
+    path.write_text(yaml.safe_dump(spec, sort_keys=False))
+    assert in_process("validate", path).exit_code == 0

@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 import xarray as xr
 import yaml
+import robctl
 from conftest import ROOT
 
 from robctl import identify as ident
@@ -126,3 +127,18 @@ def test_read_run_gives_units_of_old_and_new_files(files):
     assert old.units == new.units
     assert not old.labelled and new.labelled
     assert "joint" not in read_run(files["new"], series=True).series  # the coordinate is no series
+
+
+@pytest.mark.parametrize("group", [None, "controller"])
+def test_open_run_labels_old_and_new_files_alike(files, group):
+    old, new = robctl.open_run(files["old"], group=group), robctl.open_run(files["new"], group=group)
+    assert dict(old.sizes) == dict(new.sizes) and set(old.data_vars) == set(new.data_vars)
+    assert list(old.joint.values) == list(new.joint.values) == ["joint1", "joint2"]
+    raw = read_run(files["old"], series=True)
+    prefix = f"{group}/" if group else ""
+    for name in old.data_vars:
+        assert old[name].dims == new[name].dims, name
+        assert old[name].attrs["units"] == raw.units[prefix + name], name
+        np.testing.assert_array_equal(old[name].values, raw.series[prefix + name], err_msg=name)
+    assert old.q.attrs["units"] == new.q.attrs["units"] == "rad"
+    np.testing.assert_array_equal(old.time.values, raw.series["time"])
