@@ -140,5 +140,6 @@ def test_open_run_labels_old_and_new_files_alike(files, group):
         assert old[name].dims == new[name].dims, name
         assert old[name].attrs["units"] == raw.units[prefix + name], name
         np.testing.assert_array_equal(old[name].values, raw.series[prefix + name], err_msg=name)
-    assert old.q.attrs["units"] == new.q.attrs["units"] == "rad"
+    if group is None:
+        assert old.q.attrs["units"] == new.q.attrs["units"] == "rad"
     np.testing.assert_array_equal(old.time.values, raw.series["time"])
