@@ -124,7 +124,9 @@ def test_gain_table_covers_the_registry():
 
 def _controller_spec(kind: str, tmp_path: Path) -> tuple[Path, int]:
     """A short valid spec for ``kind`` on its natural robot, and the robot's joint count."""
-    from test_contract import SPECS, robot_for
+    from test_contract import robot_for
+
+    from robctl.contract import SPECS
 
     robot = robot_for(kind)
     spec = dict(SPECS[robot], controller={"kind": kind, **FAST.get(kind, {})})

@@ -15,9 +15,10 @@ import numpy as np
 import pytest
 from conftest import small_spec
 from rich.console import Console
-from test_contract import KINDS, experiment, robot_for
+from test_contract import KINDS, robot_for
 
 from robctl.cli.render import row_label_unit, summary_table
+from robctl.contract import SPECS, experiment
 from robctl.controllers import REGISTRY
 from robctl.offline_bounds import StateBox
 from robctl.runner import run_loaded

@@ -21,6 +21,11 @@ def subject(kind: str) -> contract.Subject:
     return contract.subject(REGISTRY[kind])
 
 
+def robot_for(kind: str) -> str:
+    """The natural small robot of a controller kind."""
+    return contract.natural_robot(REGISTRY[kind])
+
+
 @pytest.mark.parametrize("kind", KINDS)
 def test_params_are_frozen_strict_and_round_trip(kind):
     contract.check_params(subject(kind))
