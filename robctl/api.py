@@ -21,7 +21,8 @@ import xarray as xr
 from .compare import compare
 from .identify import identify_data as identify
 from .runlog import JOINT_DIM, TIME_DIM, RunData, read_run
-from .runner import RunResult, run_loaded
+from .pipeline import run_spec
+from .runner import RunResult
 from .spec import LoadedSpec
 from .spec import load_spec as _load_spec
 
@@ -39,7 +40,7 @@ def load_spec(path: Path | str, overrides: Sequence[str] = ()) -> LoadedSpec:
 
 def run(spec_or_path: LoadedSpec | Path | str, out: Path | str = "runs", overrides: Sequence[str] = (),
         progress: Callable[[str, int, int], None] | None = None) -> list[RunResult]:
-    """Run every controller of a spec (``robctl run`` without campaign options); one run file each.
+    """Run a spec (``robctl run`` without campaign options): its ``identification:`` step, then every controller.
 
     Parameters
     ----------
@@ -56,7 +57,9 @@ def run(spec_or_path: LoadedSpec | Path | str, out: Path | str = "runs", overrid
     -------
     list of RunResult
         Per controller: ``path`` (the run file), ``status`` (``ok`` /
-        ``diverged`` / ...), ``summary`` (the metrics), ``constants``.
+        ``diverged`` / ...), ``summary`` (the metrics), ``constants``. The
+        identification step's outcome (collection runs, the fitted set) is in
+        `robctl.pipeline.run_spec`'s result, which this returns the runs of.
     """
     if isinstance(spec_or_path, LoadedSpec):
         if overrides:
@@ -64,7 +67,7 @@ def run(spec_or_path: LoadedSpec | Path | str, out: Path | str = "runs", overrid
         loaded = spec_or_path
     else:
         loaded = load_spec(spec_or_path, overrides)
-    return run_loaded(loaded, out_dir=Path(out), progress=progress)
+    return run_spec(loaded, out_dir=Path(out), progress=progress).runs
 
 
 def open_run(path: Path | str, group: str | None = None) -> xr.Dataset:
