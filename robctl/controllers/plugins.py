@@ -22,6 +22,7 @@ import copy
 import functools
 import importlib
 import importlib.metadata
+import platform
 import sys
 import types
 import typing
@@ -77,7 +78,8 @@ def load_plugin(kind: str) -> type[Controller]:
         module = importlib.import_module(module_name)
     except Exception as err:  # noqa: BLE001  (any failure importing the user's module is bad input)
         raise SpecError(f"cannot import module '{module_name}' of controller '{kind}' "
-                        f"({type(err).__name__}: {err}) in {sys.executable}; it must be importable where the run "
+                        f"({type(err).__name__}: {err}) in {sys.executable} on host {platform.node()}; "
+                        "it must be importable where the run "
                         "executes (on a Dask worker: in the worker's environment)") from None
     obj: Any = module
     for part in attr.split("."):
