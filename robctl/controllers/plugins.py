@@ -32,7 +32,8 @@ from typing import Any, Literal
 import pydantic
 
 from ..errors import SpecError
-from ..specio import KeyPath, format_path, line_for, validation_error_to_spec_error
+from ..specio import validation_error_to_spec_error
+from ..yamlio import KeyPath, format_path, line_for
 from .base import Controller, ControllerParams
 
 ENTRY_POINT_GROUP = "robctl.controllers"
