@@ -47,9 +47,13 @@ def test_own_robot_tutorial(tmp_path):
         (tmp_path / name).write_text(body)
     lines = commands(text)
     assert [line.split()[1] for line in lines] == ["validate", "run", "identify", "compare"]
+    outputs = {}
     for line in lines:
         result = run_command(line, tmp_path)
         assert result.returncode == 0, (line, result.stderr)
+        outputs[line.split()[1]] = result.stdout + result.stderr
+    assert "26 parameters, gravity [0, 0, -9.81] m/s²" in outputs["validate"]
+    assert "torque limit [150, 60] N·m (sidecar), velocity limit [3, 4] rad/s (URDF)" in outputs["validate"]
     # the numbers the tutorial quotes
     rms = {read_run(Path(p)).attrs["controller"]: read_run(Path(p)).summary["rms_error_rad"]
            for p in glob.glob(str(tmp_path / "runs" / "my_arm_track-*.h5"))}
