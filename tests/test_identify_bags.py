@@ -82,3 +82,15 @@ def test_another_topic_and_irregular_stamps_are_refused(run_file, cli, tmp_path)
     jittery = write_bag(tmp_path / "jittery", t, raw.q, raw.tau, robot.joint_names, StoragePlugin.SQLITE3)
     assert "uniformly spaced" in refused(cli, jittery, "--robot", "planar2")
     assert "not a ROS 2 bag" in refused(cli, tmp_path, "--robot", "planar2")
+
+
+def test_the_python_api_reads_a_bag_with_its_topic(run_file, tmp_path):
+    import robctl
+
+    bag = bag_of_run(run_file, tmp_path, StoragePlugin.MCAP, topic="/arm/joint_states")
+    prior = tmp_path / "prior.yaml"
+    prior.write_text(yaml.safe_dump(PRIOR))
+    from_run = robctl.identify(run_file, structure=str(prior))
+    from_bag = robctl.identify(bag, robot="planar2", structure=str(prior), topic="/arm/joint_states")
+    assert from_bag.report["samples"] == from_run.report["samples"]
+    assert from_bag.report["objective"] == pytest.approx(from_run.report["objective"], rel=0.01)

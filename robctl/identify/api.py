@@ -25,14 +25,14 @@ from .structure import load_structure
 def identify_data(data: Path | str | list[Path | str], robot: str | None = None, structure: str | None = None, *,
                   norm: int = 1, safety_factor: float = 1.0, cutoff_hz: float = 10.0,
                   filter: Literal["butterworth", "savgol"] = "butterworth", stride: int = 1, test_end: int = 0,
-                  validate: list[Path | str] | None = None, out: Path | str | None = None,
-                  force: bool = False) -> IdentificationResult:
+                  validate: list[Path | str] | None = None, topic: str = "/joint_states",
+                  out: Path | str | None = None, force: bool = False) -> IdentificationResult:
     """``robctl identify`` as a function: fit the tightest set containing every measured torque.
 
     Parameters
     ----------
     data : path or list of paths
-        Run files (``/q_meas``, ``/tau_meas``) or CSV files.
+        Run files (``/q_meas``, ``/tau_meas``), ROS 2 bag directories or CSV files.
     robot : str, optional
         Robot name or URDF path (default: the robot the first run file names).
     structure : str, optional
@@ -42,6 +42,8 @@ def identify_data(data: Path | str | list[Path | str], robot: str | None = None,
         ``--stride``, ``--test-end``.
     validate : list of paths, optional
         Held-out data, only checked.
+    topic : str
+        The ``sensor_msgs/msg/JointState`` topic of ROS 2 bags (``--topic``).
     out : path, optional
         Write the set as an uncertainty YAML here (refused if it exists, unless ``force``).
 
@@ -61,7 +63,7 @@ def identify_data(data: Path | str | list[Path | str], robot: str | None = None,
     if out is not None and Path(out).exists() and not force:
         raise SpecError(f"{out} exists (pass force=True to overwrite)", path="out")
     result = identify_files(paths, rob, load_structure(structure, rob), options,
-                            [Path(p) for p in validate] if validate else None)
+                            [Path(p) for p in validate] if validate else None, topic=topic)
     if out is not None:
         write_uncertainty_yaml(result.uset, rob, Path(out))
         result.report["file"] = str(out)
