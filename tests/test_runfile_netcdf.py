@@ -105,8 +105,11 @@ def test_the_old_file_still_shows(files, cli):
     old, new = cli("show", files["old"], "--json"), cli("show", files["new"], "--json")
     assert old.exit_code == new.exit_code == 0
     a, b = json.loads(old.stdout)["summary"], json.loads(new.stdout)["summary"]
-    timing = {"step_time_median_us", "step_time_p99_us", "realtime_factor"}
-    assert {k: v for k, v in a.items() if k not in timing} == {k: v for k, v in b.items() if k not in timing}
+    assert set(a) <= set(b)  # newer versions add metrics
+    stored = read_run(files["old"]).summary
+    assert set(a) == set(stored)
+    for key, value in a.items():
+        assert value == stored[key] if isinstance(value, str) else np.allclose(value, stored[key]), key
 
 
 def test_the_old_file_still_compares_plots_and_is_identification_data(files, cli, tmp_path):
@@ -124,7 +127,7 @@ def test_the_old_file_still_compares_plots_and_is_identification_data(files, cli
 def test_read_run_gives_units_of_old_and_new_files(files):
     old, new = read_run(files["old"]), read_run(files["new"])
     assert old.units["q"] == new.units["q"] == "rad"
-    assert old.units == new.units
+    assert set(old.units) == set(new.units)  # the same series; newer versions declare more units
     assert not old.labelled and new.labelled
     assert "joint" not in read_run(files["new"], series=True).series  # the coordinate is no series
 
