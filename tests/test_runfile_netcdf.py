@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 import xarray as xr
 import yaml
-import robctl
 from conftest import ROOT
 
+import robctl
 from robctl import identify as ident
 from robctl.robots import load_robot
 from robctl.runlog import read_run
