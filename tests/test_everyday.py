@@ -15,10 +15,11 @@ import numpy as np
 import pytest
 from conftest import ROOT, small_spec
 from rich.console import Console
-from test_contract import KINDS, experiment, robot_for
+from test_contract import KINDS, robot_for
 
 from robctl import __version__
 from robctl.cli.render import format_compact, summary_table
+from robctl.contract import experiment
 from robctl.controllers import REGISTRY
 from robctl.metrics import tracking_metrics
 from robctl.runlog import read_run
