@@ -316,6 +316,7 @@ def label_dimensions(f: h5py.File, joint_names: Sequence[str]) -> None:
     if joint_names:
         joint = f.create_dataset(JOINT_DIM, data=np.array(list(joint_names), dtype=h5py.string_dtype()))
         joint.attrs["long_name"] = "joint name (URDF)"
+        joint.attrs["units"] = ""  # text: no unit, but every dataset has the attribute
         joint.make_scale(JOINT_DIM)
     for ds in datasets:
         if ds.name == "/" + TIME_DIM:
@@ -332,6 +333,7 @@ def _dimension_only(ds: h5py.Dataset, axis: int, size: int) -> h5py.Dataset:
     """A netCDF dimension-only scale ``<signal>_dim<axis>`` next to ``ds``."""
     scale = ds.parent.create_dataset(f"{ds.name.rsplit('/', 1)[-1]}_dim{axis}", shape=(size,), dtype="f4")
     scale.make_scale(f"{NETCDF_DIMENSION_ONLY}{size:10d}")
+    scale.attrs["units"] = ""  # an index: no unit
     return scale
 
 
