@@ -100,8 +100,6 @@ def test_summary_tables_show_constant_units(write_spec, tmp_path):
 
 
 def test_the_current_loop_wrapper_forwards_box_and_units():
-    from test_contract import SPECS
-
     from robctl.experiment import build_experiment
     from robctl.spec import spec_from_data
 
