@@ -165,7 +165,7 @@ def ramp_observer_step(eta0, x1_prev, x1_now, p, k0, dt) -> np.ndarray:
     out = []
     for e0, a, b, pj, kj in zip(eta0, x1_prev, x1_now, p, k0):
         c = pj * kj - kj * kj
-        integral, _ = quad(lambda s: np.exp(-kj * (dt - s)) * c * (a + (b - a) * s / dt), 0.0, dt,
+        integral, _ = quad(lambda s, kj=kj, c=c, a=a, b=b: np.exp(-kj * (dt - s)) * c * (a + (b - a) * s / dt), 0.0, dt,
                            epsabs=1e-15, epsrel=1e-13)
         out.append(np.exp(-kj * dt) * e0 + integral)
     return np.array(out)

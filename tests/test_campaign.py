@@ -7,13 +7,13 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import h5py
 import numpy as np
 import pytest
 from conftest import ROOT, small_spec
+from processes import wait_for
 
 from robctl.campaign import (
     aggregate,
@@ -274,15 +274,11 @@ def test_killed_campaign_resumes_with_only_the_missing_runs(cli, write_spec, tmp
                              "--samples", "8"], cwd=ROOT, env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
-        deadline = time.monotonic() + 30
-        while time.monotonic() < deadline:
-            done = list(out.glob("*/runs/*.h5"))
-            if len(done) >= 2:
-                break
-            time.sleep(0.05)
+        wait_for(lambda: len(list(out.glob("*/runs/*.h5"))) >= 2, "two finished campaign runs", proc)
         proc.send_signal(signal.SIGKILL)
     finally:
-        proc.wait(timeout=10)
+        proc.kill()
+        proc.wait(timeout=60)
     directory = next(out.glob("*-campaign-*"))
     before = {f.name: f.stat().st_mtime_ns for f in directory.glob("runs/*.h5")}
     assert 2 <= len(before) < 8, before

@@ -176,7 +176,7 @@ def test_classical_robust_is_the_lyapunov_redesign_of_seed_001_section_iv_a_1(in
 def test_r_alpha_is_seed_002_eq_8():
     """seed 002_116e717fbd0db67c.txt (8), seed 001 §IV-A-2: u = Q r + ρ² r/(ρ‖r‖ + δ),
     ρ = β1‖q̈_a‖ + β2‖q̇_a‖‖q̇‖ + β3, δ = (α r)² λmin(Q) β0/β1 by default, Λ = α, Q = α β1."""
-    exp, ctrl = controller(spec_for({"kind": "r_alpha", "alpha": 2.0, "r": 0.2, "samples": 300}))
+    _, ctrl = controller(spec_for({"kind": "r_alpha", "alpha": 2.0, "r": 0.2, "samples": 300}))
     c = ctrl.constants()
     b0, b1, b2, b3 = c["beta0"], c["beta1"], c["beta2"], c["beta3"]
     Lam, Q = 2.0, 2.0 * b1
@@ -194,7 +194,7 @@ def test_r_alpha_is_seed_002_eq_8():
 
 def test_r_alpha_with_given_gains():
     """seed 002 (8) with Λ, Q, δ given (diagonal Q, λmin(Q) in the δ limit of (9))."""
-    exp, ctrl = controller(spec_for({"kind": "r_alpha", "alpha": 1.0, "r": 0.3, "samples": 300,
+    _, ctrl = controller(spec_for({"kind": "r_alpha", "alpha": 1.0, "r": 0.3, "samples": 300,
                                      "Lambda": [3.0, 1.5], "Q": [400.0, 300.0], "delta": 0.01}))
     c = ctrl.constants()
     q, dq, qd, dqd, ddqd, _ = arrays(STATES[0])
@@ -234,7 +234,7 @@ def test_adaptive_sliding_mode_is_eq_37_with_its_adaptation(law):
 
 def test_adaptive_sliding_mode_without_the_adaptive_term_is_u_asm_1():
     """seed 001 §IV-C: adaptive: false gives u_asm,1 = Λ r only."""
-    exp, ctrl = controller(spec_for({"kind": "adaptive_sliding_mode", "adaptive": False}))
+    _, ctrl = controller(spec_for({"kind": "adaptive_sliding_mode", "adaptive": False}))
     q, dq, qd, dqd, ddqd, _ = arrays(STATES[0])
     close(step(ctrl, 0.5, q, dq, qd, dqd, ddqd), 25.0 * ((dqd - dq) + 25.0 * (qd - q)))
 
@@ -326,7 +326,7 @@ def test_hyperstable_is_seed_003_eq_10_with_the_unit_vector_term_31(boundary_lay
         err = np.concatenate([q - qd, dq - dqd])
         v = B.T @ P @ err
         gain = (c["c1"] * np.linalg.norm(err) + c["c2"] * np.linalg.norm(err) ** 2 + c["c4"]) / (1 - c["c3"])
-        u0 = -gain * v / (np.linalg.norm(v) if np.linalg.norm(v) > boundary_layer else boundary_layer)
+        u0 = -gain * v / max(np.linalg.norm(v), boundary_layer)
         a = ddqd - A1 * err[2:] - A0 * err[:2]
         expected = nominal.M(q) @ (a + u0) + nominal.C(q, dq) @ dq + nominal.g(q) + nominal.f(dq)
         close(step(ctrl, 0.0, q, dq, qd, dqd, ddqd), expected)
@@ -404,7 +404,7 @@ def rled_spec(ctrl: dict) -> dict:
 
 
 def rled_step(ctrl, t, state):
-    q, dq, qd, dqd, ddqd, dddqd, current = state
+    q, _, qd, dqd, ddqd, dddqd, current = state
     return step(ctrl, t, q, [np.nan], qd, dqd, ddqd, dddqd, current=current)
 
 
