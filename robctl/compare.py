@@ -34,6 +34,9 @@ IDENTITY_ATTRS = {"plant_sha256": "plants", "reference_sha256": "trajectories"}
 SPEC_SUFFIXES = (".yaml", ".yml")
 """An input with one of these suffixes is a spec, else a run file."""
 
+PLOT_IDENTITY_ATTRS = {"robot": "robots", "reference_sha256": "trajectories"}
+"""Root attributes that must agree for runs overlaid in one plot (joint by joint, on one time axis)."""
+
 NOT_METRICS = {"status", "controller", "plant_in_set", "bound_method", "ultimate_unit"}
 """Summary entries that are descriptions, not metrics."""
 
@@ -170,14 +173,15 @@ def build_comparison(summaries: Sequence[dict[str, Any]], names: Sequence[str],
     return Comparison(list(names), list(files) or [""] * len(names), statuses, rows)
 
 
-def check_comparable(runs: Sequence[RunData]) -> list[str]:
+def check_comparable(runs: Sequence[RunData], identity: dict[str, str] = IDENTITY_ATTRS) -> list[str]:
     """Why the runs are not a fair comparison (empty list: they are).
 
-    Runs must share the true plant (``plant_sha256``) and the reference
-    trajectory (``reference_sha256``).
+    Runs must share every root attribute of ``identity``: by default the
+    true plant (``plant_sha256``) and the reference trajectory
+    (``reference_sha256``); plots ask for `PLOT_IDENTITY_ATTRS`.
     """
     problems = []
-    for attr, what in IDENTITY_ATTRS.items():
+    for attr, what in identity.items():
         groups: dict[str, list[str]] = {}
         for run in runs:
             groups.setdefault(str(run.attrs.get(attr, "missing")), []).append(run.path.name)

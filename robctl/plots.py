@@ -37,7 +37,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from .compare import column_names
+from .compare import PLOT_IDENTITY_ATTRS, IncomparableRunsError, check_comparable, column_names
 from .metrics import bound_metrics
 from .paths import safe_filename
 from .runlog import RunData, read_run
@@ -63,7 +63,7 @@ def plot_run(path: Path, out_dir: Path) -> list[Path]:
     return plot_comparison([path], out_dir)
 
 
-def plot_comparison(paths: Sequence[Path], out_dir: Path) -> list[Path]:
+def plot_comparison(paths: Sequence[Path], out_dir: Path, allow_different: bool = False) -> list[Path]:
     """Tracking-error, torque, (motor-driven) current and voltage, and (per bounding run) bound plots.
 
     Parameters
@@ -73,13 +73,25 @@ def plot_comparison(paths: Sequence[Path], out_dir: Path) -> list[Path]:
     out_dir : Path
         Created if needed. Existing files are kept: if a name is taken,
         the call's plots all get a suffix ``-1``, ``-2``… (`unique_pngs`).
+    allow_different : bool
+        Overlay runs of different robots or trajectories anyway (the joints
+        of the first run's robot are drawn, each run on those it has).
 
     Returns
     -------
     list of Path
         The PNG files written.
+
+    Raises
+    ------
+    IncomparableRunsError
+        The runs have different robots or trajectories and ``allow_different`` is False.
     """
     runs = [load_for_plot(p) for p in paths]
+    problems = check_comparable(runs, PLOT_IDENTITY_ATTRS)
+    if problems and not allow_different:
+        raise IncomparableRunsError("; ".join(problems) + " — one plot would overlay unrelated joints "
+                                    "(pass --allow-different to plot anyway)")
     columns = column_names(runs)
     names = [run_label(run, name) for run, name in zip(runs, columns)]
     figures: list[tuple[str, Callable[[], Any]]] = [
@@ -130,7 +142,7 @@ def tracking_error_figure(runs: Sequence[RunData], names: Sequence[str]) -> Any:
     for run, name in zip(runs, names):
         t, e = _error(run)
         axes[0].plot(t, np.linalg.norm(e, axis=1), lw=1.0, label=name)
-        for j in range(n):
+        for j in range(min(n, e.shape[1])):  # another robot's run (--allow-different): shared joints
             axes[j + 1].plot(t, e[:, j], lw=0.9, label=name)
     axes[0].set_ylabel("‖e‖ [rad]", fontsize=8)
     for ax in axes[1:]:
@@ -146,7 +158,7 @@ def torque_figure(runs: Sequence[RunData], names: Sequence[str]) -> Any:
     for run, name in zip(runs, names):
         t, tau = _thin(run.series["time"], run.series["tau"])
         z = 2.0 - np.tanh(np.abs(np.diff(tau, axis=0)).sum() / max(np.abs(tau).sum(), 1e-12))
-        for j in range(n):  # chattering commands drawn behind smooth ones (z-order)
+        for j in range(min(n, tau.shape[1])):  # chattering commands drawn behind smooth ones (z-order)
             axes[j].plot(t, tau[:, j], lw=0.8, label=name, zorder=z)
     _label_joint_axes(axes, runs[0], n, "τ", "N·m", "applied joint torques", framealpha=0.9)
     return fig
@@ -164,11 +176,11 @@ def current_figure(runs: Sequence[RunData], names: Sequence[str]) -> Any:
     for i, (run, name) in enumerate(zip(runs, names)):
         t, current = _thin(run.series["time"], run.series["current"])
         desired = run.series.get("controller/current_des")
-        for j in range(n):
+        for j in range(min(n, current.shape[1])):
             axes[j].plot(t, current[:, j], lw=0.9, color=f"C{i}", label=f"{name}: I")
         if desired is not None:
             t, desired = _thin(run.series["time"], desired)
-            for j in range(n):
+            for j in range(min(n, desired.shape[1])):
                 axes[j].plot(t, desired[:, j], lw=0.8, ls="--", color=f"C{i}", label=f"{name}: I* (desired)")
     _limit_lines(axes, runs[0], "current_limit", "current limit")
     _label_joint_axes(axes, runs[0], n, "I", "A", "armature currents", framealpha=0.9)
@@ -187,7 +199,7 @@ def voltage_figure(runs: Sequence[RunData], names: Sequence[str]) -> Any:
         t, applied, command = _thin(run.series["time"], run.series["voltage"],
                                     run.series.get("voltage_command", run.series["voltage"]))
         clipped = bool(np.any(command != applied))
-        for j in range(n):
+        for j in range(min(n, applied.shape[1])):
             axes[j].plot(t, applied[:, j], lw=0.9, color=f"C{i}", label=f"{name}: v applied")
             if clipped:
                 axes[j].plot(t, command[:, j], lw=0.7, ls=":", color=f"C{i}", label=f"{name}: v commanded")

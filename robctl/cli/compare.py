@@ -74,7 +74,7 @@ def compare(inputs: list[Path] = typer.Argument(..., help="two or more run files
     if plot is not None:
         from ..plots import plot_comparison
 
-        for path in plot_comparison([r.path for r in runs], plot):
+        for path in plot_comparison([r.path for r in runs], plot, allow_different=True):  # checked above
             err_console.print(f"wrote {path}")
     if report is not None:
         from ..report import write_report

@@ -15,8 +15,13 @@ from .common import err_console, handles_errors
 def plot(inputs: list[Path] = typer.Argument(..., help="run files (.h5), or a campaign directory / campaign.json",
                                              exists=True, readable=True),
          out: Optional[Path] = typer.Option(None, "--out", file_okay=False,
-                                            help="output directory (default: next to the first input)")) -> None:
-    """Plot runs (tracking error, torques, bound band) or a campaign (error distributions), as PNG."""
+                                            help="output directory (default: next to the first input)"),
+         allow_different: bool = typer.Option(
+             False, "--allow-different", help="overlay runs even if their robot or trajectory differ")) -> None:
+    """Plot runs (tracking error, torques, bound band) or a campaign (error distributions), as PNG.
+
+    Run files plotted together must share robot and trajectory (unless --allow-different).
+    """
     from ..plots import plot_campaign, plot_comparison
 
     campaign = [p for p in inputs if p.is_dir() or p.suffix == ".json"]
@@ -30,6 +35,6 @@ def plot(inputs: list[Path] = typer.Argument(..., help="run files (.h5), or a ca
         written = plot_campaign(flat_rows(data["runs"]), out or directory / "plots")
     else:
         first = inputs[0]
-        written = plot_comparison(inputs, out or first.with_name(first.stem + "-plots"))
+        written = plot_comparison(inputs, out or first.with_name(first.stem + "-plots"), allow_different)
     for path in written:
         err_console.print(f"wrote {path}")
