@@ -220,7 +220,11 @@ def check_outputs(s: Subject) -> None:
                    f"step {k}: perturbation_point is not four finite ({n},) arrays")
     _check(controller.bounds_perturbation == ({"perturbation_lower", "perturbation_upper"} <= set(buffers)),
            "bounds_perturbation must match the perturbation_lower/upper signals")
-    json.dumps(to_plain(controller.constants()))  # constants are logged and shown
+    constants = to_plain(controller.constants())  # logged and shown: plain JSON, every one with a unit
+    _check(json.loads(json.dumps(constants, allow_nan=False)) == constants,
+           "constants() must be plain JSON values (no NaN, no arrays that do not round-trip)")
+    missing = sorted(set(constants) - set(controller.constant_units))
+    _check(not missing, f"constants without a unit in constant_units: {', '.join(missing)}")
 
 
 def check_reset_reproduces(s: Subject) -> None:

@@ -115,7 +115,10 @@ def test_best_index_direction_ties_and_missing():
     assert best_index([None, 1.0], lower_is_better=True) is None
     assert best_index([float("nan"), 1.0, 0.5], lower_is_better=True) == 2
     assert best_index([[1.0, -5.0], [2.0, 3.0]], lower_is_better=True) == 1  # by the worst joint
-    assert scalar_score("ok") != scalar_score("ok")  # NaN
+    for not_a_number in ("ok", None, True, []):
+        assert math.isnan(scalar_score(not_a_number)), not_a_number  # never best
+    assert scalar_score(2.5) == 2.5 and scalar_score([-1.5]) == -1.5  # a scalar keeps its sign
+    assert scalar_score([-4.0, 3.0]) == 4.0 and scalar_score([[1.0, -2.0], [0.5, 0.0]]) == 2.0  # worst |joint|
 
 
 def test_build_comparison_orders_and_ranks():
