@@ -7,7 +7,6 @@ import json
 
 import numpy as np
 import pytest
-
 from conftest import small_spec
 from test_plots import _bounding_run
 
