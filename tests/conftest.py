@@ -2,13 +2,20 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
 import yaml
+from hypothesis import Phase, settings
 from typer.testing import CliRunner
 
 ROOT = Path(__file__).resolve().parents[1]
+
+# benchmarks/mutation.py: a kill needs one failing example, not the smallest (no shrinking)
+settings.register_profile("mutation", phases=[Phase.explicit, Phase.reuse, Phase.generate], database=None)
+if os.environ.get("HYPOTHESIS_PROFILE"):
+    settings.load_profile(os.environ["HYPOTHESIS_PROFILE"])
 
 
 def small_spec(**overrides) -> dict:

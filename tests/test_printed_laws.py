@@ -363,18 +363,18 @@ def test_slotine_li_is_the_passivity_law_with_the_gradient_update(projection):
 
 # -- baselines ----------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("gravity", [False, True])
-def test_pd_is_kp_e_plus_kd_de_plus_optional_gravity(gravity):
-    """seed 001 §II-B sign convention, seed 000 §4 baseline: u = KP e + KD ė (+ g0(q))."""
-    exp, ctrl = controller(spec_for({"kind": "pd", "kp": [100.0, 60.0], "kd": [20.0, 7.0],
-                                     "gravity_compensation": gravity}))
+@pytest.mark.parametrize("gravity, kp", [(False, [100.0, 60.0]), (True, [100.0, 60.0]), (False, [0.0, 60.0])])
+def test_pd_is_kp_e_plus_kd_de_plus_optional_gravity(gravity, kp):
+    """seed 001 §II-B sign convention, seed 000 §4 baseline: u = KP e + KD ė (+ g0(q)); a zero gain is allowed."""
+    exp, ctrl = controller(spec_for({"kind": "pd", "kp": kp, "kd": [20.0, 7.0], "gravity_compensation": gravity}))
     nominal = Model(exp.robot, exp.nominal.theta)
     for state in STATES:
         q, dq, qd, dqd, ddqd, _ = arrays(state)
-        expected = np.array([100.0, 60.0]) * (qd - q) + np.array([20.0, 7.0]) * (dqd - dq)
+        expected = np.array(kp) * (qd - q) + np.array([20.0, 7.0]) * (dqd - dq)
         if gravity:
             expected = expected + nominal.g(q)
         close(step(ctrl, 0.0, q, dq, qd, dqd, ddqd), expected)
+        close(ctrl.signals["e"], qd - q)
 
 
 def test_computed_torque_is_seed_001_eq_4_without_the_robust_term():
@@ -491,3 +491,51 @@ def test_current_loop_is_the_pi_cascade_of_seed_004_eq_2_3():
         assert np.all(np.abs(expected) < mot.voltage_limit)
         integral = integral + exp.dt * (i_des - current)
     assert np.all(integral != 0)
+
+
+# -- the logged signals (an interface: run files name them) -------------------------------------
+
+SIGNALS = {
+    "ia_id": {"e": (2,), "perturbation_lower": (2,), "perturbation_upper": (2,), "rho_norm": ()},
+    "ia_pb": {"e": (2,), "kappa": (), "perturbation_lower": (2,), "perturbation_upper": (2,), "phi": (),
+              "r_norm": (), "rho_norm": ()},
+    "classical_robust": {"e": (2,), "rho": (), "z_norm": ()},
+    "r_alpha": {"e": (2,), "r_norm": (), "rho": ()},
+    "adaptive_sliding_mode": {"e": (2,), "k_hat": (3,), "r_norm": (), "rho": ()},
+    "spong_robust": {"sigma": (2,), "u_r_norm": (), "yts_norm": ()},
+    "you_hall": {"c_hat": (3,), "e_s": (2,), "phi_hat": ()},
+    "hyperstable": {"u0": (2,), "u0_norm": (), "v": (2,)},
+    "slotine_li": {"s": (2,), "theta_hat": (26,)},
+    "pd": {"e": (2,)},
+    "computed_torque": {"e": (2,)},
+}
+RLED_SIGNALS = {
+    "rled_adaptive_backstepping": {"current_des": (1,), "current_error": (1,), "dq_hat": (1,), "e": (1,),
+                                   "electrical_hat": (3,), "inv_torque_constant_hat": (1,), "theta_hat": (13,)},
+    "rled_passivity_observer": {"current_des": (1,), "current_error": (1,), "dq_hat": (1,), "e": (1,)},
+}
+FAST_CONSTANTS = {"classical_robust": {"samples": 200}, "r_alpha": {"samples": 200},
+                  "hyperstable": {"bound_samples": 10}}
+
+
+@pytest.mark.parametrize("kind", sorted(SIGNALS))
+def test_every_controller_logs_its_named_signals(kind):
+    """The names and shapes under /controller (perturbation_* go to /perturbation) of every controller."""
+    small = {"payload": {"link": "tool", "mass": [0.0, 0.3]}}
+    _, ctrl = controller(spec_for({"kind": kind, **FAST_CONSTANTS.get(kind, {})}, nominal="center",
+                                  uncertainty=small))
+    assert {name: np.shape(buf) for name, buf in ctrl.signals.items()} == SIGNALS[kind]
+    units = getattr(ctrl, "signal_units", {})
+    assert set(units) <= set(SIGNALS[kind])
+
+
+@pytest.mark.parametrize("kind", sorted(RLED_SIGNALS))
+def test_every_rled_controller_logs_its_named_signals(kind):
+    _, ctrl = controller(rled_spec({"kind": kind}))
+    assert {name: np.shape(buf) for name, buf in ctrl.signals.items()} == RLED_SIGNALS[kind]
+    assert set(ctrl.signal_units) <= set(RLED_SIGNALS[kind])
+
+
+def test_the_current_loop_adds_the_desired_current_to_the_inner_signals():
+    _, ctrl = controller(rled_spec({"kind": "pd", "current_loop": {"kp": 5.0}}))
+    assert {name: np.shape(buf) for name, buf in ctrl.signals.items()} == {"e": (1,), "current_des": (1,)}

@@ -189,7 +189,7 @@ def mutations(draw):
           suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(case=mutations())
 def test_random_spec_mutations_exit_2_with_a_message_never_a_traceback(cli, tmp_path, case):
-    data, key = case
+    data, _key = case
     path = tmp_path / "mutated.yaml"
     path.write_text(yaml.safe_dump(data, sort_keys=False, allow_unicode=True))
     result = cli("validate", path)

@@ -1,0 +1,126 @@
+"""Mutation testing of the laws, the bounds and the identification core (mutmut), one module at a time.
+
+On demand, never in CI: each module is mutated in a scratch copy of the
+repository (robctl/, tests/, robots/, experiments/, pyproject.toml) with its
+own ``[tool.mutmut]`` section — ``only_mutate`` that module and
+``pytest_add_cli_args_test_selection`` the tests that pin it (`MODULES`) — so
+the checkout is never touched and modules do not share state. mutmut runs
+under ``nice -n 19`` with ``--max-children`` workers. Printed per module:
+mutants, killed (timeouts count as killed), survived, without tests, and the
+score killed / (mutants − skipped); the survivors' names go to
+``<scratch>/<module>/survivors.txt`` (inspect one with ``mutmut show NAME``
+in that folder). docs/testing.md records the measured scores and the
+equivalent survivors.
+
+    python benchmarks/mutation.py [--module robctl/controllers/ia_id.py ...] [--children 1]
+        [--scratch /tmp/robctl-mutation] [--keep]
+
+Hypothesis tests run without shrinking here (profile ``mutation``, set in
+tests/conftest.py through ``HYPOTHESIS_PROFILE``): a kill needs one failing
+example, not the smallest one.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+LAW_TESTS = ["tests/test_printed_laws.py", "tests/test_defaults_pinned.py", "tests/test_contract.py"]
+CONTROLLER_TESTS = LAW_TESTS + ["tests/test_ia_controllers.py", "tests/test_robust_controllers.py",
+                                "tests/test_benchmark_controllers.py", "tests/test_rled_controllers.py",
+                                "tests/test_constant_honesty.py", "tests/test_bad_input.py"]
+BOUND_TESTS = ["tests/test_bounds.py", "tests/test_properties.py", "tests/test_printed_laws.py"]
+IDENTIFY_TESTS = ["tests/test_identify.py", "tests/test_identify_honesty.py", "tests/test_untested_paths.py"]
+
+MODULES: dict[str, list[str]] = {
+    **{f"robctl/controllers/{name}.py": CONTROLLER_TESTS for name in (
+        "ia_id", "ia_pb", "classical_robust", "r_alpha", "adaptive_sliding_mode", "spong_robust", "you_hall",
+        "hyperstable", "slotine_li", "pd", "computed_torque", "rled_adaptive_backstepping",
+        "rled_passivity_observer", "current_loop", "base")},
+    "robctl/bounds.py": BOUND_TESTS,
+    "robctl/offline_bounds.py": ["tests/test_benchmark_controllers.py", "tests/test_constant_honesty.py",
+                                 "tests/test_printed_laws.py"],
+    "robctl/identify.py": IDENTIFY_TESTS,
+}
+COPIED = ["robctl", "tests", "robots", "experiments", "README.md"]
+
+
+def identify_module() -> str:
+    """robctl/identify.py, or the package robctl/identify/ once it is one (its files, as a glob)."""
+    return "robctl/identify/*" if (ROOT / "robctl" / "identify").is_dir() else "robctl/identify.py"
+
+
+def scratch_copy(folder: Path, module: str, tests: list[str], children: int) -> None:
+    """A copy of the repository in ``folder`` whose pyproject mutates ``module`` against ``tests``."""
+    if folder.exists():
+        shutil.rmtree(folder)
+    folder.mkdir(parents=True)
+    for name in COPIED:
+        source = ROOT / name
+        if source.is_dir():
+            shutil.copytree(source, folder / name, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+        elif source.exists():
+            shutil.copy2(source, folder / name)
+    text = (ROOT / "pyproject.toml").read_text()
+    text = re.sub(r"\[tool\.mutmut\].*?(?=\n\[|\Z)", "", text, flags=re.S)
+    selection = ", ".join(json.dumps(t) for t in tests)
+    text += (f'\n[tool.mutmut]\nsource_paths = ["robctl/"]\nonly_mutate = [{json.dumps(module)}]\n'
+             f'also_copy = ["robots/", "experiments/", "README.md"]\n'
+             f'pytest_add_cli_args = ["-q", "-x"]\npytest_add_cli_args_test_selection = [{selection}]\n')
+    (folder / "pyproject.toml").write_text(text)
+
+
+def run_module(folder: Path, children: int) -> dict[str, int]:
+    """mutmut run (niced) in ``folder``; the counts of ``mutmut export-cicd-stats``."""
+    env = {**os.environ, "HYPOTHESIS_PROFILE": "mutation", "MPLBACKEND": "Agg", "PYTHONPATH": ""}
+    mutmut = str(Path(sys.executable).with_name("mutmut"))
+    subprocess.run(["nice", "-n", "19", mutmut, "run", "--max-children", str(children)], cwd=folder, env=env,
+                   check=False, stdout=subprocess.DEVNULL)
+    subprocess.run([mutmut, "export-cicd-stats"], cwd=folder, env=env, check=True, stdout=subprocess.DEVNULL)
+    stats = json.loads((folder / "mutants" / "mutmut-cicd-stats.json").read_text())
+    results = subprocess.run([mutmut, "results"], cwd=folder, env=env, check=True, capture_output=True,
+                             text=True).stdout
+    (folder / "survivors.txt").write_text(results)
+    return stats
+
+
+def score(stats: dict[str, int]) -> float:
+    """killed (timeouts included) / (mutants − skipped)."""
+    total = stats.get("total", 0) - stats.get("skipped", 0)
+    killed = stats.get("killed", 0) + stats.get("timeout", 0)
+    return killed / total if total else float("nan")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--module", action="append", help="module path (default: all of MODULES)")
+    parser.add_argument("--children", type=int, default=1, help="mutmut workers (the machine is shared)")
+    parser.add_argument("--scratch", type=Path, default=Path("/tmp/robctl-mutation"))
+    parser.add_argument("--keep", action="store_true", help="keep the scratch copies")
+    args = parser.parse_args()
+    modules = args.module or list(MODULES)
+    print(f"{'module':45s} {'mutants':>8s} {'killed':>7s} {'survived':>8s} {'no tests':>8s} {'score':>7s}")
+    for module in modules:
+        tests = MODULES.get(module) or MODULES.get("robctl/identify.py" if "identify" in module else "", [])
+        target = identify_module() if module == "robctl/identify.py" else module
+        folder = args.scratch / module.replace("/", "_")
+        scratch_copy(folder, target, tests or ["tests/"], args.children)
+        stats = run_module(folder, args.children)
+        killed = stats.get("killed", 0) + stats.get("timeout", 0)
+        print(f"{module:45s} {stats.get('total', 0):8d} {killed:7d} {stats.get('survived', 0):8d} "
+              f"{stats.get('no_tests', 0):8d} {score(stats):7.1%}", flush=True)
+        if not args.keep:
+            shutil.copy2(folder / "survivors.txt", args.scratch / f"{module.replace('/', '_')}-survivors.txt")
+            shutil.rmtree(folder)
+
+
+if __name__ == "__main__":
+    main()
