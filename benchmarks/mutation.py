@@ -68,7 +68,7 @@ def scratch_copy(folder: Path, module: str, tests: list[str], children: int) -> 
         elif source.exists():
             shutil.copy2(source, folder / name)
     text = (ROOT / "pyproject.toml").read_text()
-    text = re.sub(r"\[tool\.mutmut\].*?(?=\n\[|\Z)", "", text, flags=re.S)
+    text = re.sub(r"\[tool\.mutmut\].*?(?=\n\[|\Z)", "", text, flags=re.DOTALL)
     selection = ", ".join(json.dumps(t) for t in tests)
     text += (f'\n[tool.mutmut]\nsource_paths = ["robctl/"]\nonly_mutate = [{json.dumps(module)}]\n'
              f'also_copy = ["robots/", "experiments/", "README.md"]\n'
@@ -86,7 +86,15 @@ def run_module(folder: Path, children: int) -> dict[str, int]:
     stats = json.loads((folder / "mutants" / "mutmut-cicd-stats.json").read_text())
     results = subprocess.run([mutmut, "results"], cwd=folder, env=env, check=True, capture_output=True,
                              text=True).stdout
-    (folder / "survivors.txt").write_text(results)
+    diffs = []
+    for line in results.splitlines():
+        name, _, status = line.strip().rpartition(": ")
+        if status == "survived":
+            shown = subprocess.run([mutmut, "show", name], cwd=folder, env=env, capture_output=True, text=True,
+                                   check=False)
+            diffs.append(f"## {name}\n" + "\n".join(row for row in shown.stdout.splitlines()
+                                                      if row[:1] in "+-" and row[:3] not in ("+++", "---")))
+    (folder / "survivors.txt").write_text("\n\n".join(diffs) + "\n")
     return stats
 
 
