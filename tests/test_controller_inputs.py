@@ -51,3 +51,72 @@ def test_ia_id_constants_follow_the_gains_and_the_inflation():
     assert c == pytest.approx({"P_eig_min": np.linalg.eigvalsh(P)[0], "P_eig_max": np.linalg.eigvalsh(P)[-1],
                                "inflate": 1.5})
     assert set(c) == set(ctrl.constant_units)
+
+
+# -- IA-PB (seed 001 §III-B) ------------------------------------------------------------------------
+
+def test_ia_pb_with_interval_rnea_is_eq_19_around_its_own_enclosure():
+    """seed 001 eq. (19), (29) with the IANEA enclosure: nominal torque by RNEA polarisation (here: M, C, g)."""
+    from law_reference import Model, vertex_hull
+
+    exp, ctrl = controller(spec_for({"kind": "ia_pb", "variant": "guub", "bounds": "interval_rnea", "k_r": 15.0}))
+    q, dq, qd, dqd, ddqd, _ = arrays(STATES[0])
+    e, de = qd - q, dqd - dq
+    dq_a, ddq_a, r = dqd + 15.0 * e, ddqd + 15.0 * de, de + 15.0 * e
+    command = step(ctrl, 0.0, q, dq, qd, dqd, ddqd)
+    lower, upper = ctrl.signals["perturbation_lower"], ctrl.signals["perturbation_upper"]
+    exact_lo, exact_hi = vertex_hull(exp, lambda m: m.passivity(q, dq, dq_a, ddq_a))
+    assert np.all(lower <= exact_lo + 1e-9) and np.all(upper >= exact_hi - 1e-9)
+    rho = np.linalg.norm(np.maximum(np.abs(lower), np.abs(upper)))
+    nominal = Model(exp.robot, exp.nominal.theta)
+    close(command, nominal.passivity(q, dq, dq_a, ddq_a) + (rho + 1.0) * r)
+
+
+def test_ia_pb_integral_stops_at_integral_stop():
+    """seed 001 §IV-D practice: κ(t), φ(t) integrate only on [integral_start, integral_stop)."""
+    _, ctrl = controller(spec_for({"kind": "ia_pb", "integral_stop": 0.002, "epsilon": 0.01}, uncertainty=SMALL))
+    for t in (0.0, 0.001, 0.002, 0.003, 0.004):
+        step(ctrl, t, *STATES[0][:5])
+    e_norm = np.linalg.norm(np.subtract(STATES[0][2], STATES[0][0]))
+    integral = 2 * e_norm * 1e-3          # the samples at t = 0 and 0.001 only
+    close(ctrl.signals["kappa"], 1.0 + 2.0 * integral)
+    close(ctrl.signals["phi"], 1.0 + 500.0 * integral)
+
+
+def test_ia_pb_f_constant_defaults_to_epsilon():
+    """Footnote 4: f = α outside the ε-ball; without f_constant, α = ε."""
+    _, ctrl = controller(spec_for({"kind": "ia_pb", "f": "constant", "epsilon": 0.05}, uncertainty=SMALL))
+    step(ctrl, 0.0, *STATES[0][:5])
+    step(ctrl, 0.001, *STATES[0][:5])
+    close(ctrl.signals["kappa"], 1.0 + 2.0 * 0.05 * 1e-3)
+
+
+def test_ia_pb_ultimate_bound_is_sqrt_lambda_ratio_over_kappa_p():
+    """§III-B-1: ‖r‖ ≤ (1/κP) sqrt(λM/λm), λ over the set (payload: one generator, extremes at its ends)."""
+    _, ctrl = controller(spec_for({"kind": "ia_pb", "kappa_p": 2.0}, nominal="center", uncertainty=SMALL))
+    c = ctrl.constants()
+    assert 0 < c["lambda_m"] < c["lambda_M"] and c["inflate"] == 1.0
+    close(ctrl.ultimate_bound, np.sqrt(c["lambda_M"] / c["lambda_m"]) / 2.0)
+    assert set(c) == set(ctrl.constant_units)
+
+
+@pytest.mark.parametrize("ctrl, message, path", [
+    ({"kind": "ia_pb", "k_r": [15.0, 0.0]}, r"Kr must be positive definite: every k_r > 0", "controller.k_r"),
+    ({"kind": "ia_pb", "k_r": -1.0}, r"Kr must be positive definite", "controller.k_r"),
+    ({"kind": "ia_pb", "variant": "guub", "kappa_i": 3.0},
+     r"kappa_i is only used by variant: robust_performance", "controller.kappa_i"),
+    ({"kind": "ia_pb", "variant": "guub", "integral_stop": 3.0},
+     r"integral_stop is only used by variant: robust_performance", "controller.integral_stop"),
+    ({"kind": "ia_pb", "integral_start": 2.0, "integral_stop": 2.0},
+     r"integral_stop must come after integral_start", "controller.integral_stop"),
+])
+def test_ia_pb_refuses_inconsistent_parameters(ctrl, message, path):
+    refused(ctrl, message, path)
+
+
+def test_ia_pb_guub_accepts_its_own_parameters():
+    _, ctrl = controller(spec_for({"kind": "ia_pb", "variant": "guub", "kappa_p": 2.0, "phi_p": 3.0, "k_r": 5.0},
+                                  uncertainty=SMALL))
+    step(ctrl, 0.0, *STATES[0][:5])
+    step(ctrl, 0.001, *STATES[0][:5])
+    assert ctrl.signals["kappa"] == 2.0 and ctrl.signals["phi"] == 3.0   # no integral in the GUUB variant
