@@ -11,11 +11,12 @@ from test_printed_laws import STATES, arrays, close, spec_for, step
 from robctl.errors import SpecError
 
 SMALL = {"payload": {"link": "tool", "mass": [0.0, 0.3]}}
+UNCERTAINTY_WIDE = {"payload": {"link": "tool", "mass": [0.0, 5.0]}}  # α_cr 4.9 with M0 = M(q, θ0)
 
 
-def refused(ctrl: dict, match: str, path: str, **overrides) -> None:
+def refused(ctrl: dict, match: str, path: str, uncertainty_override: dict | None = None) -> None:
     with pytest.raises(SpecError, match=match) as err:
-        controller(spec_for(ctrl, nominal="center", uncertainty=SMALL, **overrides))
+        controller(spec_for(ctrl, nominal="center", uncertainty=uncertainty_override or SMALL))
     assert err.value.path == path, err.value.path
 
 
@@ -120,3 +121,46 @@ def test_ia_pb_guub_accepts_its_own_parameters():
     step(ctrl, 0.0, *STATES[0][:5])
     step(ctrl, 0.001, *STATES[0][:5])
     assert ctrl.signals["kappa"] == 2.0 and ctrl.signals["phi"] == 3.0   # no integral in the GUUB variant
+
+
+# -- refusals of the other controllers: one message naming the key ------------------------------------
+
+REFUSED = [
+    ({"kind": "classical_robust", "delta": 0.0, "samples": 50}, r"the boundary layer must be positive", "delta"),
+    ({"kind": "classical_robust", "nominal_inertia": "model", "samples": 200},
+     r"α_cr = max‖I − M⁻¹M0‖ = .* ≥ 1", "nominal_inertia"),
+    ({"kind": "r_alpha", "alpha": 0.0, "samples": 50}, r"the convergence rate must be positive", "alpha"),
+    ({"kind": "r_alpha", "r": -0.1, "samples": 50}, r"the tolerance must be positive", "r"),
+    ({"kind": "r_alpha", "alpha": 2.0, "Lambda": [2.0, 1.9], "samples": 50},
+     r"must be ≥ α = 2 on every joint \(seed 001 §IV-A-2\)", "Lambda"),
+    ({"kind": "r_alpha", "Q": 1e-3, "samples": 50}, r"must be ≥ α β1 = ", "Q"),
+    ({"kind": "r_alpha", "delta": 1e9, "samples": 50}, r"must satisfy 0 < δ ≤ \(α r\)² λ_min\(Q\) β0/β1 = ", "delta"),
+    ({"kind": "r_alpha", "delta": -1.0, "samples": 50}, r"must satisfy 0 < δ", "delta"),
+    ({"kind": "adaptive_sliding_mode", "alpha": [0.1, 0.2]}, r"expected one value or 3 \(for K̂0, K̂1, K̂2\), got 2",
+     "alpha"),
+    ({"kind": "adaptive_sliding_mode", "k_hat0": [0.1, 0.0, 0.1]}, r": must be positive$", "k_hat0"),
+    ({"kind": "adaptive_sliding_mode", "alpha": -0.1}, r": must be positive$", "alpha"),
+    ({"kind": "you_hall", "c": [1.0, 1.0, 1.0]}, r"known bound coefficients are only used with adaptive: false", "c"),
+    ({"kind": "you_hall", "adaptive": False, "c": [1.0], "P_s": [1.0]}, r"P_s is only used with adaptive: true",
+     "P_s"),
+    ({"kind": "you_hall", "adaptive": False, "c": [1.0], "omega_s": 0.2}, r"omega_s is only used with adaptive: true",
+     "omega_s"),
+    ({"kind": "you_hall", "adaptive": False, "c": [1.0], "c_hat0": [0.0]}, r"c_hat0 is only used with adaptive: true",
+     "c_hat0"),
+    ({"kind": "you_hall", "adaptive": False}, r"the non-adaptive controller needs the bound coefficients `c`", "c"),
+    ({"kind": "you_hall", "adaptive": False, "c": [1.0, -0.1]}, r"bound coefficients must be non-negative", "c"),
+    ({"kind": "you_hall", "P_s": [1.0, 0.0]}, r"adaptation gains must be positive", "P_s"),
+    ({"kind": "you_hall", "P_s": [1.0, 2.0], "c_hat0": [0.0]}, r"ĉ\(0\) needs 2 values \(one per entry of P_s\)",
+     "c_hat0"),
+    ({"kind": "hyperstable", "Q": [1.0, 2.0, 3.0], "bound_samples": 5}, r"Q needs one positive value or 4 \(2n\)", "Q"),
+    ({"kind": "hyperstable", "Q": 0.0, "bound_samples": 5}, r"Q needs one positive value or 4", "Q"),
+    ({"kind": "rled_passivity_observer"}, r"rled_passivity_observer controls a motor-driven robot; robot planar2",
+     None),
+    ({"kind": "rled_adaptive_backstepping"}, r"rled_adaptive_backstepping controls a motor-driven robot", None),
+]
+
+
+@pytest.mark.parametrize("ctrl, message, key", REFUSED, ids=[f"{c['kind']}-{k}" for c, _, k in REFUSED])
+def test_controllers_refuse_bad_parameters_naming_the_key(ctrl, message, key):
+    uncertainty = UNCERTAINTY_WIDE if ctrl.get("nominal_inertia") == "model" else SMALL
+    refused(ctrl, message, "controller" if key is None else f"controller.{key}", uncertainty_override=uncertainty)
