@@ -164,3 +164,98 @@ REFUSED = [
 def test_controllers_refuse_bad_parameters_naming_the_key(ctrl, message, key):
     uncertainty = UNCERTAINTY_WIDE if ctrl.get("nominal_inertia") == "model" else SMALL
     refused(ctrl, message, "controller" if key is None else f"controller.{key}", uncertainty_override=uncertainty)
+
+
+# -- constants and corner cases of the other laws ---------------------------------------------------
+
+def test_classical_robust_constants_are_the_rho_cr_of_section_iv_a_1():
+    _, ctrl = controller(spec_for({"kind": "classical_robust", "kp": [225.0, 100.0], "kd": [19.5, 30.0],
+                                   "samples": 300}, nominal="center", uncertainty=SMALL))
+    c = ctrl.constants()
+    gain_norm = np.linalg.norm(np.hstack([np.diag([225.0, 100.0]), np.diag([19.5, 30.0])]), 2)
+    a = c["alpha_cr"]
+    close(c["rho_cr_0"], (a * c["Q_M"] + c["B_M"] * (c["eta_cr"] + c["beta_d"])) / (1 - a))
+    close(c["rho_cr_per_xi"], a * gain_norm / (1 - a))
+    assert c["bound_method"] == "sampling" and c["samples"] == 300
+    assert set(c) <= set(ctrl.constant_units) and 0 < c["B_m"] <= c["B_M"]
+
+
+def test_r_alpha_constants_report_the_design():
+    _, ctrl = controller(spec_for({"kind": "r_alpha", "alpha": 1.5, "r": 0.2, "Lambda": [2.0, 3.0], "samples": 300},
+                                  nominal="center", uncertainty=SMALL))
+    c = ctrl.constants()
+    assert c["Lambda"] == [2.0, 3.0] and c["alpha"] == 1.5 and c["r"] == 0.2
+    close(c["Q"], [1.5 * c["beta1"]] * 2)
+    assert c["bound_method"] == "sampling" and c["samples"] == 300 and c["delta"] == c["delta_max"]
+    assert 0 < c["beta0"] <= c["beta1"] and set(c) <= set(ctrl.constant_units)
+
+
+def test_adaptive_sliding_mode_constants_and_one_value_for_three_gains():
+    _, ctrl = controller(spec_for({"kind": "adaptive_sliding_mode", "Lambda": [25.0, 40.0], "k_hat0": 0.2,
+                                   "alpha": 0.5}, uncertainty=SMALL))
+    assert ctrl.constants() == {"Lambda": [25.0, 40.0], "Q": [25.0, 25.0], "alpha_adapt": [0.5, 0.5, 0.5],
+                                "k_hat0": [0.2, 0.2, 0.2], "adaptation_law": "leakage"}
+    assert set(ctrl.constants()) == set(ctrl.constant_units)
+
+
+def test_spong_rho_with_many_generators_is_the_sound_triangle_bound():
+    """seed 002 §5: ρ ≥ ‖θ − θ0‖; beyond 16 generators ‖c − θ0‖ + min(Σ‖g_i‖, ‖G‖₂ √k)."""
+    exp, ctrl = controller(spec_for({"kind": "spong_robust", "rho_scale": 2.0}, nominal="lower",
+                                    uncertainty={"scale": 0.1, **UNCERTAINTY_WIDE,
+                                                 "friction": {"viscous": [0.1, 0.3], "coulomb": [0.0, 0.1],
+                                                              "armature": [0.0, 0.01]}}))
+    Z = exp.uncertainty.parameters
+    assert Z.k > 16
+    G = Z.generators
+    rho = np.linalg.norm(Z.center - exp.nominal.theta) + min(np.linalg.norm(G, axis=0).sum(),
+                                                             np.linalg.norm(G, 2) * np.sqrt(Z.k))
+    c = ctrl.constants()
+    assert c["rho_method"] == "triangle" and c["epsilon"] == 0.07
+    close(c["rho"], 2.0 * rho)
+
+
+def test_spong_rho_without_generators_is_the_offset_of_the_nominal_model():
+    exp, ctrl = controller(spec_for({"kind": "spong_robust"}, nominal={"theta": {"link2.m": 5.5}},
+                                    uncertainty={"disturbance": {"bound": 0.1}}))
+    assert exp.uncertainty.parameters.k == 0
+    c = ctrl.constants()
+    assert c["rho_method"] == "vertices"
+    close(c["rho"], np.linalg.norm(exp.uncertainty.parameters.center - exp.nominal.theta))
+    assert c["rho"] > 0
+
+
+def test_you_hall_postcompensation_is_zero_when_phi_and_eta_vanish():
+    """seed 000 (6) with Φ̂ = ĉ(0) U = 0 and σ = 0: 0/0 is taken as 0, T = T̄_m."""
+    from law_reference import Model
+
+    exp, ctrl = controller(spec_for({"kind": "you_hall", "sigma": 0.0}, uncertainty=SMALL))
+    nominal = Model(exp.robot, exp.nominal.theta)
+    q, dq, qd, dqd, ddqd, _ = arrays(STATES[0])
+    e_p, de_p = q - qd, dq - dqd
+    de_r, dde_r = dqd - 2.0 * e_p, ddqd - 2.0 * de_p
+    expected = (nominal.M(qd) @ dde_r + nominal.C(qd, dqd) @ de_r + nominal.g(qd) + nominal.f(dqd)
+                - 200.0 * (dq - de_r))
+    close(step(ctrl, 0.0, q, dq, qd, dqd, ddqd), expected)
+    assert ctrl.signals["phi_hat"] == 0.0
+
+
+def test_slotine_li_gamma_per_parameter():
+    """θ̂̇ = −Γ Yᵀ s with a diagonal Γ given per parameter (zero: that parameter is not adapted)."""
+    from law_reference import passivity_regressor
+
+    exp, ctrl = controller(spec_for({"kind": "slotine_li", "gamma": [0.0] * 25 + [3.0]}, uncertainty=SMALL))
+    q, dq, qd, dqd, ddqd, _ = arrays(STATES[0])
+    step(ctrl, 0.0, q, dq, qd, dqd, ddqd)
+    v, a = dqd - 5.0 * (q - qd), ddqd - 5.0 * (dq - dqd)
+    Y = passivity_regressor(exp.robot, exp.nominal.theta, q, dq, v, a)
+    step(ctrl, 0.001, q, dq, qd, dqd, ddqd)
+    expected = exp.nominal.theta.copy()
+    expected[25] -= 1e-3 * 3.0 * (Y.T @ (dq - v))[25]
+    close(ctrl.signals["theta_hat"], expected)
+
+
+def test_hyperstable_constants_have_units_and_a_sound_c3():
+    _, ctrl = controller(spec_for({"kind": "hyperstable", "bound_samples": 10}, nominal="center", uncertainty=SMALL))
+    c = ctrl.constants()
+    assert set(c) == set(ctrl.constant_units)
+    assert 0 <= c["c3_sampled"] <= c["c3"] < 1 and c["bound_samples"] >= 10 and c["bound_subboxes"] >= 1
