@@ -3,6 +3,8 @@ recomputed independently: the non-law parts the printed-law tests leave open (mu
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 from law_reference import controller, error_matrix, lyapunov
@@ -15,8 +17,9 @@ UNCERTAINTY_WIDE = {"payload": {"link": "tool", "mass": [0.0, 5.0]}}  # α_cr 4.
 
 
 def refused(ctrl: dict, match: str, path: str, uncertainty_override: dict | None = None) -> None:
-    with pytest.raises(SpecError, match=match) as err:
+    with pytest.raises(SpecError) as err:
         controller(spec_for(ctrl, nominal="center", uncertainty=uncertainty_override or SMALL))
+    assert re.fullmatch(match, err.value.message), err.value.message  # the whole message, not a part
     assert err.value.path == path, err.value.path
 
 
@@ -103,7 +106,7 @@ def test_ia_pb_ultimate_bound_is_sqrt_lambda_ratio_over_kappa_p():
 
 @pytest.mark.parametrize("ctrl, message, path", [
     ({"kind": "ia_pb", "k_r": [15.0, 0.0]}, r"Kr must be positive definite: every k_r > 0", "controller.k_r"),
-    ({"kind": "ia_pb", "k_r": -1.0}, r"Kr must be positive definite", "controller.k_r"),
+    ({"kind": "ia_pb", "k_r": -1.0}, r"Kr must be positive definite: every k_r > 0", "controller.k_r"),
     ({"kind": "ia_pb", "variant": "guub", "kappa_i": 3.0},
      r"kappa_i is only used by variant: robust_performance", "controller.kappa_i"),
     ({"kind": "ia_pb", "variant": "guub", "integral_stop": 3.0},
@@ -128,19 +131,22 @@ def test_ia_pb_guub_accepts_its_own_parameters():
 REFUSED = [
     ({"kind": "classical_robust", "delta": 0.0, "samples": 50}, r"the boundary layer must be positive", "delta"),
     ({"kind": "classical_robust", "nominal_inertia": "model", "samples": 200},
-     r"α_cr = max‖I − M⁻¹M0‖ = .* ≥ 1", "nominal_inertia"),
+     r"the sampled set gives α_cr = max‖I − M⁻¹M0‖ = 4\.9\d* ≥ 1; the design needs α_cr < 1 "
+     r"\(try nominal_inertia: scalar, footnote 5, or a smaller set\)", "nominal_inertia"),
     ({"kind": "r_alpha", "alpha": 0.0, "samples": 50}, r"the convergence rate must be positive", "alpha"),
     ({"kind": "r_alpha", "r": -0.1, "samples": 50}, r"the tolerance must be positive", "r"),
     ({"kind": "r_alpha", "alpha": 2.0, "Lambda": [2.0, 1.9], "samples": 50},
      r"must be ≥ α = 2 on every joint \(seed 001 §IV-A-2\)", "Lambda"),
-    ({"kind": "r_alpha", "Q": 1e-3, "samples": 50}, r"must be ≥ α β1 = ", "Q"),
-    ({"kind": "r_alpha", "delta": 1e9, "samples": 50}, r"must satisfy 0 < δ ≤ \(α r\)² λ_min\(Q\) β0/β1 = ", "delta"),
-    ({"kind": "r_alpha", "delta": -1.0, "samples": 50}, r"must satisfy 0 < δ", "delta"),
+    ({"kind": "r_alpha", "Q": 1e-3, "samples": 50}, r"must be ≥ α β1 = [0-9.]+ on every joint \(seed 001 §IV-A-2\)", "Q"),
+    ({"kind": "r_alpha", "delta": 1e9, "samples": 50}, r"must satisfy 0 < δ ≤ \(α r\)² λ_min\(Q\) β0/β1 = 0\.0\d+", "delta"),
+    ({"kind": "r_alpha", "delta": -1.0, "samples": 50}, r"must satisfy 0 < δ ≤ \(α r\)² λ_min\(Q\) β0/β1 = [0-9.]+",
+     "delta"),
     ({"kind": "adaptive_sliding_mode", "alpha": [0.1, 0.2]}, r"expected one value or 3 \(for K̂0, K̂1, K̂2\), got 2",
      "alpha"),
-    ({"kind": "adaptive_sliding_mode", "k_hat0": [0.1, 0.0, 0.1]}, r": must be positive$", "k_hat0"),
-    ({"kind": "adaptive_sliding_mode", "alpha": -0.1}, r": must be positive$", "alpha"),
-    ({"kind": "you_hall", "c": [1.0, 1.0, 1.0]}, r"known bound coefficients are only used with adaptive: false", "c"),
+    ({"kind": "adaptive_sliding_mode", "k_hat0": [0.1, 0.0, 0.1]}, r"must be positive", "k_hat0"),
+    ({"kind": "adaptive_sliding_mode", "alpha": -0.1}, r"must be positive", "alpha"),
+    ({"kind": "you_hall", "c": [1.0, 1.0, 1.0]}, r"known bound coefficients are only used with adaptive: false "
+     r"\(the adaptive law starts from c_hat0\)", "c"),
     ({"kind": "you_hall", "adaptive": False, "c": [1.0], "P_s": [1.0]}, r"P_s is only used with adaptive: true",
      "P_s"),
     ({"kind": "you_hall", "adaptive": False, "c": [1.0], "omega_s": 0.2}, r"omega_s is only used with adaptive: true",
@@ -152,11 +158,12 @@ REFUSED = [
     ({"kind": "you_hall", "P_s": [1.0, 0.0]}, r"adaptation gains must be positive", "P_s"),
     ({"kind": "you_hall", "P_s": [1.0, 2.0], "c_hat0": [0.0]}, r"ĉ\(0\) needs 2 values \(one per entry of P_s\)",
      "c_hat0"),
-    ({"kind": "hyperstable", "Q": [1.0, 2.0, 3.0], "bound_samples": 5}, r"Q needs one positive value or 4 \(2n\)", "Q"),
-    ({"kind": "hyperstable", "Q": 0.0, "bound_samples": 5}, r"Q needs one positive value or 4", "Q"),
-    ({"kind": "rled_passivity_observer"}, r"rled_passivity_observer controls a motor-driven robot; robot planar2",
-     None),
-    ({"kind": "rled_adaptive_backstepping"}, r"rled_adaptive_backstepping controls a motor-driven robot", None),
+    ({"kind": "hyperstable", "Q": [1.0, 2.0, 3.0], "bound_samples": 5}, r"Q needs one positive value or 4 \(2n\) positive values", "Q"),
+    ({"kind": "hyperstable", "Q": 0.0, "bound_samples": 5}, r"Q needs one positive value or 4 \(2n\) positive values", "Q"),
+    ({"kind": "rled_passivity_observer"}, r"rled_passivity_observer controls a motor-driven robot; robot planar2 "
+     r"declares no motors \(sidecar `motors:`\)", None),
+    ({"kind": "rled_adaptive_backstepping"}, r"rled_adaptive_backstepping controls a motor-driven robot; robot "
+     r"planar2 declares no motors \(sidecar `motors:`\)", None),
 ]
 
 
