@@ -131,8 +131,8 @@ def test_ia_pb_guub_accepts_its_own_parameters():
 REFUSED = [
     ({"kind": "classical_robust", "delta": 0.0, "samples": 50}, r"the boundary layer must be positive", "delta"),
     ({"kind": "classical_robust", "nominal_inertia": "model", "samples": 200},
-     r"the sampled set gives α_cr = max‖I − M⁻¹M0‖ = 4\.9\d* ≥ 1; the design needs α_cr < 1 "
-     r"\(try nominal_inertia: scalar, footnote 5, or a smaller set\)", "nominal_inertia"),
+     (r"the sampled set gives α_cr = max‖I − M⁻¹M0‖ = 4\.9\d* ≥ 1; the design needs α_cr < 1 "
+      r"\(try nominal_inertia: scalar, footnote 5, or a smaller set\)"), "nominal_inertia"),
     ({"kind": "r_alpha", "alpha": 0.0, "samples": 50}, r"the convergence rate must be positive", "alpha"),
     ({"kind": "r_alpha", "r": -0.1, "samples": 50}, r"the tolerance must be positive", "r"),
     ({"kind": "r_alpha", "alpha": 2.0, "Lambda": [2.0, 1.9], "samples": 50},
@@ -145,8 +145,8 @@ REFUSED = [
      "alpha"),
     ({"kind": "adaptive_sliding_mode", "k_hat0": [0.1, 0.0, 0.1]}, r"must be positive", "k_hat0"),
     ({"kind": "adaptive_sliding_mode", "alpha": -0.1}, r"must be positive", "alpha"),
-    ({"kind": "you_hall", "c": [1.0, 1.0, 1.0]}, r"known bound coefficients are only used with adaptive: false "
-     r"\(the adaptive law starts from c_hat0\)", "c"),
+    ({"kind": "you_hall", "c": [1.0, 1.0, 1.0]}, (r"known bound coefficients are only used with adaptive: false "
+                                                  r"\(the adaptive law starts from c_hat0\)"), "c"),
     ({"kind": "you_hall", "adaptive": False, "c": [1.0], "P_s": [1.0]}, r"P_s is only used with adaptive: true",
      "P_s"),
     ({"kind": "you_hall", "adaptive": False, "c": [1.0], "omega_s": 0.2}, r"omega_s is only used with adaptive: true",
@@ -158,12 +158,14 @@ REFUSED = [
     ({"kind": "you_hall", "P_s": [1.0, 0.0]}, r"adaptation gains must be positive", "P_s"),
     ({"kind": "you_hall", "P_s": [1.0, 2.0], "c_hat0": [0.0]}, r"ĉ\(0\) needs 2 values \(one per entry of P_s\)",
      "c_hat0"),
-    ({"kind": "hyperstable", "Q": [1.0, 2.0, 3.0], "bound_samples": 5}, r"Q needs one positive value or 4 \(2n\) positive values", "Q"),
-    ({"kind": "hyperstable", "Q": 0.0, "bound_samples": 5}, r"Q needs one positive value or 4 \(2n\) positive values", "Q"),
-    ({"kind": "rled_passivity_observer"}, r"rled_passivity_observer controls a motor-driven robot; robot planar2 "
-     r"declares no motors \(sidecar `motors:`\)", None),
-    ({"kind": "rled_adaptive_backstepping"}, r"rled_adaptive_backstepping controls a motor-driven robot; robot "
-     r"planar2 declares no motors \(sidecar `motors:`\)", None),
+    ({"kind": "hyperstable", "Q": [1.0, 2.0, 3.0], "bound_samples": 5}, r"Q needs one positive value or 4 \(2n\) positive values",
+     "Q"),
+    ({"kind": "hyperstable", "Q": 0.0, "bound_samples": 5}, r"Q needs one positive value or 4 \(2n\) positive values",
+     "Q"),
+    ({"kind": "rled_passivity_observer"}, (r"rled_passivity_observer controls a motor-driven robot; robot planar2 "
+                                           r"declares no motors \(sidecar `motors:`\)"), None),
+    ({"kind": "rled_adaptive_backstepping"}, (r"rled_adaptive_backstepping controls a motor-driven robot; robot "
+                                              r"planar2 declares no motors \(sidecar `motors:`\)"), None),
 ]
 
 
