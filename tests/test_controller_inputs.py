@@ -3,6 +3,7 @@ recomputed independently: the non-law parts the printed-law tests leave open (mu
 
 from __future__ import annotations
 
+import math
 import re
 
 import numpy as np
@@ -268,3 +269,20 @@ def test_hyperstable_constants_have_units_and_a_sound_c3():
     c = ctrl.constants()
     assert set(c) == set(ctrl.constant_units)
     assert 0 <= c["c3_sampled"] <= c["c3"] < 1 and c["bound_samples"] >= 10 and c["bound_subboxes"] >= 1
+
+
+def test_ia_pb_accepts_any_positive_k_r_and_integrates_on_the_epsilon_sphere():
+    """Kr > 0 (not ≥ 1) is all eq. (20) needs; f(‖e‖) acts from ‖e‖ = ε on (‖e‖ ≥ ε, eq. (30))."""
+    exp, ctrl = controller(spec_for({"kind": "ia_pb", "k_r": [0.5, 0.25], "epsilon": 0.5}, uncertainty=SMALL))
+    state = ([0.0, 0.3], [0.0, 0.0], [0.5, 0.3], [0.0, 0.0], [0.0, 0.0])   # ‖e‖ = 0.5 = ε exactly
+    step(ctrl, 0.0, *state)
+    step(ctrl, exp.dt, *state)
+    close(ctrl.signals["kappa"], 1.0 + 2.0 * 0.5 * exp.dt)
+
+
+def test_ia_pb_ultimate_bound_is_nan_when_the_set_holds_a_non_positive_inertia():
+    """λm ≤ 0 somewhere in the told set: (1/κP) sqrt(λM/λm) has no meaning, the bound is NaN."""
+    wide = {"links": {"link2": {"mass": [-8.0, 12.0]}}}
+    _, ctrl = controller(spec_for({"kind": "ia_pb"}, nominal="center", uncertainty=wide))
+    assert ctrl.constants()["lambda_m"] <= 0
+    assert math.isnan(ctrl.ultimate_bound)
