@@ -286,3 +286,21 @@ def test_ia_pb_ultimate_bound_is_nan_when_the_set_holds_a_non_positive_inertia()
     _, ctrl = controller(spec_for({"kind": "ia_pb"}, nominal="center", uncertainty=wide))
     assert ctrl.constants()["lambda_m"] <= 0
     assert math.isnan(ctrl.ultimate_bound)
+
+
+def test_r_alpha_refuses_a_zero_tolerance_or_boundary_layer_and_a_singular_set():
+    refused({"kind": "r_alpha", "r": 0.0, "samples": 50}, r"the tolerance must be positive", "controller.r")
+    refused({"kind": "r_alpha", "delta": 0.0, "samples": 50},
+            r"must satisfy 0 < δ ≤ \(α r\)² λ_min\(Q\) β0/β1 = [0-9.]+", "controller.delta")
+    refused({"kind": "r_alpha", "samples": 200},
+            r"the sampled λ_min\(M\) is not positive: the set admits a singular inertia", "controller.samples",
+            uncertainty_override={"links": {"link2": {"mass": [-8.0, 12.0]}}})
+
+
+def test_r_alpha_takes_an_explicit_state_box():
+    box = {"q": [[-1.0, 1.0], [0.0, 2.0]], "dq": [[-1.0, 1.0], [-2.0, 2.0]]}
+    _, ctrl = controller(spec_for({"kind": "r_alpha", "samples": 100, "state_box": box}, nominal="center",
+                                  uncertainty=SMALL))
+    b = ctrl.state_box()
+    np.testing.assert_array_equal(np.column_stack([b.q_lo, b.q_hi]), box["q"])
+    np.testing.assert_array_equal(np.column_stack([b.dq_lo, b.dq_hi]), box["dq"])
