@@ -304,3 +304,16 @@ def test_r_alpha_takes_an_explicit_state_box():
     b = ctrl.state_box()
     np.testing.assert_array_equal(np.column_stack([b.q_lo, b.q_hi]), box["q"])
     np.testing.assert_array_equal(np.column_stack([b.dq_lo, b.dq_hi]), box["dq"])
+
+
+def test_classical_robust_refuses_alpha_cr_just_above_one_and_takes_an_explicit_state_box():
+    """1/(1 − α_cr) needs α_cr < 1 strictly: a 0–1.5 kg payload with M0 = M(q, θ0) gives α_cr ≈ 1.5."""
+    refused({"kind": "classical_robust", "nominal_inertia": "model", "samples": 200},
+            r"the sampled set gives α_cr = max‖I − M⁻¹M0‖ = 1\.4\d* ≥ 1; .*", "controller.nominal_inertia",
+            uncertainty_override={"payload": {"link": "tool", "mass": [0.0, 1.5]}})
+    box = {"q": [[-1.0, 1.0], [0.0, 2.0]], "dq": [[-1.0, 1.0], [-2.0, 2.0]], "ddq_norm": 3.0}
+    _, ctrl = controller(spec_for({"kind": "classical_robust", "samples": 100, "state_box": box}, nominal="center",
+                                  uncertainty=SMALL))
+    b = ctrl.state_box()
+    np.testing.assert_array_equal(np.column_stack([b.q_lo, b.q_hi]), box["q"])
+    assert ctrl.constants()["Q_M"] == 3.0
