@@ -227,6 +227,8 @@ def test_adaptive_sliding_mode_is_eq_37_with_its_adaptation(law):
             expected = expected + (k_hat[0] + k_hat[1] * xi + k_hat[2] * xi ** 2) * np.sign(r)
         close(step(ctrl, t, q, dq, qd, dqd, ddqd), expected)
         close(ctrl.signals["k_hat"], k_hat)
+        rho = k_hat[0] + k_hat[1] * xi + k_hat[2] * xi ** 2 if t >= 0.001 else 0.0
+        close(ctrl.signals["rho"], rho)
         if t >= 0.001:
             leak = alpha * (k_hat if law == "leakage" else xi)
             k_hat = k_hat + exp.dt * (np.linalg.norm(r) * xi ** np.arange(3) - leak)
@@ -237,6 +239,7 @@ def test_adaptive_sliding_mode_without_the_adaptive_term_is_u_asm_1():
     _, ctrl = controller(spec_for({"kind": "adaptive_sliding_mode", "adaptive": False}))
     q, dq, qd, dqd, ddqd, _ = arrays(STATES[0])
     close(step(ctrl, 0.5, q, dq, qd, dqd, ddqd), 25.0 * ((dqd - dq) + 25.0 * (qd - q)))
+    assert ctrl.signals["rho"] == 0.0  # no switching gain without the adaptive term
 
 
 # -- seed 002 (Zenieh & Corless): Spong (1992) --------------------------------------------------
