@@ -14,19 +14,25 @@ robctl/robots.py.
 from __future__ import annotations
 
 import itertools
+import tempfile
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+import yaml
 from scipy.integrate import quad
 
 from robctl.controllers.base import Measurement, ReferenceSample
 from robctl.experiment import build_experiment
-from robctl.spec import spec_from_data
+from robctl.spec import load_spec
 
 
 def experiment(spec: dict):
-    """The experiment of a spec dict (the public path: spec_from_data → build_experiment)."""
-    return build_experiment(spec_from_data(spec, None, "<printed-law>", None))
+    """The experiment of a spec dict, by the public path: a spec file → load_spec → build_experiment."""
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "printed-law.yaml"
+        path.write_text(yaml.safe_dump(spec, sort_keys=False))
+        return build_experiment(load_spec(path))
 
 
 def controller(spec: dict, index: int = 0):

@@ -20,7 +20,8 @@ UNCERTAINTY_WIDE = {"payload": {"link": "tool", "mass": [0.0, 5.0]}}  # α_cr 4.
 def refused(ctrl: dict, match: str, path: str, uncertainty_override: dict | None = None) -> None:
     with pytest.raises(SpecError) as err:
         controller(spec_for(ctrl, nominal="center", uncertainty=uncertainty_override or SMALL))
-    assert re.fullmatch(match, err.value.message), err.value.message  # the whole message, not a part
+    # the whole message (a validator may add the offending value), not a part of it
+    assert re.fullmatch(match + r"( \(got [^)]*\))?", err.value.message), err.value.message
     assert err.value.path == path, err.value.path
 
 

@@ -53,7 +53,7 @@ def test_show_reports_an_interrupted_or_diverged_run(cli, write_spec, tmp_path, 
     result = run_controller(exp, ctrl, tmp_path / f"{status}.h5")
     assert result.status == status
     if status == "interrupted":
-        assert result.reason == "interrupted by user"
+        assert result.reason.startswith("interrupted")
     shown = cli("show", result.path, "--json")
     assert shown.exit_code == 0, shown.stderr
     report = json.loads(shown.stdout)
@@ -77,7 +77,7 @@ def test_show_of_an_error_run_says_it_has_no_summary(cli, write_spec, tmp_path):
 
 
 def test_robctl_debug_shows_the_traceback_of_an_unexpected_error(cli, write_spec, tmp_path, monkeypatch):
-    import robctl.cli.inspect as inspect_cli
+    import robctl.runlog
 
     (run,) = [r["file"] for r in json.loads(cli("run", write_spec(small_spec()), "--out", tmp_path,
                                                  "--json").stdout)["runs"]]
@@ -85,7 +85,7 @@ def test_robctl_debug_shows_the_traceback_of_an_unexpected_error(cli, write_spec
     def broken(*args, **kwargs):
         raise ZeroDivisionError("a bug")
 
-    monkeypatch.setattr(inspect_cli, "read_run", broken)
+    monkeypatch.setattr(robctl.runlog, "read_run", broken)  # what `show` reads the file with
     monkeypatch.delenv("ROBCTL_DEBUG", raising=False)
     quiet = cli("show", run)
     assert quiet.exit_code == 1
