@@ -318,3 +318,22 @@ def test_classical_robust_refuses_alpha_cr_just_above_one_and_takes_an_explicit_
     b = ctrl.state_box()
     np.testing.assert_array_equal(np.column_stack([b.q_lo, b.q_hi]), box["q"])
     assert ctrl.constants()["Q_M"] == 3.0
+
+
+def test_spong_rho_is_the_vertex_maximum_up_to_sixteen_generators():
+    """seed 002 §5: for k ≤ 16 generators ρ is the exact maximum of ‖θ − θ0‖ over the 2^k vertices."""
+    from law_reference import vertices
+
+    sixteen = {"scale": 0.1, "friction": {"viscous": [0.1, 0.3], "coulomb": [0.0, 0.1], "armature": [0.0, 0.01]}}
+    exp, ctrl = controller(spec_for({"kind": "spong_robust"}, nominal="lower", uncertainty=sixteen))
+    assert exp.uncertainty.parameters.k == 16
+    c = ctrl.constants()
+    assert c["rho_method"] == "vertices"
+    close(c["rho"], np.linalg.norm(vertices(exp) - exp.nominal.theta, axis=1).max())
+
+
+def test_you_hall_known_bounds_may_have_zero_coefficients():
+    _, ctrl = controller(spec_for({"kind": "you_hall", "adaptive": False, "c": [0.0, 2.0, 0.0]}, uncertainty=SMALL))
+    step(ctrl, 0.0, *STATES[0][:5])
+    e = np.concatenate([np.subtract(STATES[0][0], STATES[0][2]), np.subtract(STATES[0][1], STATES[0][3])])
+    close(ctrl.signals["phi_hat"], 2.0 * np.linalg.norm(e))

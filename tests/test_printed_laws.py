@@ -263,6 +263,7 @@ def test_spong_robust_is_seed_002_eq_11(epsilon):
         u_r = -rho * w / np.linalg.norm(w) if np.linalg.norm(w) > epsilon else -(rho / epsilon) * w
         close(step(ctrl, 0.0, q, dq, qd, dqd, ddqd), Y @ (theta0 + u_r) - K * sigma)
     close(ctrl.constants()["rho"], rho)
+    assert ctrl.constants()["rho_method"] == "vertices"
 
 
 # -- seed 000 (You & Hall) ----------------------------------------------------------------------
