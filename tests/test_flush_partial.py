@@ -14,7 +14,6 @@ import sys
 
 import numpy as np
 import yaml
-
 from conftest import ROOT, small_spec
 from processes import partial_rows, wait_for
 

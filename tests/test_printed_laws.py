@@ -15,10 +15,19 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from conftest import small_spec
-from law_reference import (Model, controller, error_matrix, joint_torque_regressor, lyapunov,
-                           passivity_regressor, ramp_observer_step, step, vertex_hull, vertices)
+from law_reference import (
+    Model,
+    controller,
+    error_matrix,
+    joint_torque_regressor,
+    lyapunov,
+    passivity_regressor,
+    ramp_observer_step,
+    step,
+    vertex_hull,
+    vertices,
+)
 
 UNCERTAINTY = {"payload": {"link": "tool", "mass": [0.0, 5.0]},
                "friction": {"viscous": [0.1, 0.3], "coulomb": [0.05, 0.2], "armature": [0.01, 0.02]},
