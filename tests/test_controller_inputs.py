@@ -337,3 +337,71 @@ def test_you_hall_known_bounds_may_have_zero_coefficients():
     step(ctrl, 0.0, *STATES[0][:5])
     e = np.concatenate([np.subtract(STATES[0][0], STATES[0][2]), np.subtract(STATES[0][1], STATES[0][3])])
     close(ctrl.signals["phi_hat"], 2.0 * np.linalg.norm(e))
+
+
+# -- the current loop around a torque controller (seed 004 eq. (2)-(3)) ---------------------------------
+
+def test_the_current_loop_presents_the_inner_controller_as_its_own():
+    from test_printed_laws import RLED_STATES, rled_spec
+
+    from robctl.controllers import REGISTRY
+
+    inner = {"kind": "ia_pb", "variant": "guub", "current_loop": {"kp": 5.0, "ki": 30.0}}
+    exp, ctrl = controller(rled_spec(inner))
+    assert ctrl.command_kind == "voltage" and ctrl.bounds_perturbation
+    assert ctrl.description == REGISTRY["ia_pb"].description
+    assert ctrl.measures == ("q", "dq", "tau", "current")
+    assert ctrl.constant_units["current_loop_kp"] == "V/A" and ctrl.constant_units["current_loop_ki"] == "V/(A*s)"
+    assert set(REGISTRY["ia_pb"].constant_units) <= set(ctrl.constant_units)
+    assert ctrl.signal_units["current_des"] == "A" and ctrl.signal_units["r_norm"] == "rad/s"
+    c = ctrl.constants()
+    assert c["current_loop_kp"] == 5.0 and c["current_loop_ki"] == 30.0 and "lambda_m" in c
+    assert ctrl.ultimate_signal == "r_norm" and ctrl.ultimate_bound > 0
+    q, _, qd, dqd, ddqd, _, current = RLED_STATES[0]
+    step(ctrl, 0.0, q, [0.2], qd, dqd, ddqd, current=current)
+    point = ctrl.perturbation_point()
+    assert point is not None and np.all(point[0] == q)
+    mot = exp.nominal_motors
+    close(ctrl.torque_command, ctrl.signals["current_des"] * mot.gear * mot.K_T)  # I* = τ/(N K_T0), unclipped
+    assert ctrl.state_box() is None
+
+
+def test_the_current_loop_limits_the_desired_current_and_freezes_its_integral_at_the_voltage_limit():
+    """I* = sat(τ/(N K_T0), ±τ_max/(N K_T0)); the integral only runs while |v| < v_max (conditional integration)."""
+    from test_printed_laws import rled_spec
+
+    gains = {"kind": "pd", "kp": 500.0, "kd": 0.0, "current_loop": {"kp": 200.0, "ki": 100.0}}
+    exp, ctrl = controller({**rled_spec(gains), "actuators": {"torque_limit": 0.5}})
+    mot = exp.nominal_motors
+    kt0, kb0, i_max = mot.gear * mot.K_T, mot.gear * mot.K_B, 0.5 / (mot.gear * mot.K_T)
+    integral, clipped, frozen = np.zeros(1), False, False
+    for t, (q, current) in zip([0.0, 1e-3, 2e-3], [([1.2], [0.0]), ([0.8], [0.5]), ([1.0], [0.55])]):
+        step(ctrl, t, q, [0.1], [1.0], [0.0], [0.0], current=current)
+        tau = 500.0 * (1.0 - q[0]) - 0.0
+        i_des = np.clip(tau / kt0, -i_max, i_max)
+        close(ctrl.signals["current_des"], i_des)
+        v = mot.R * i_des + kb0 * 0.1 + 200.0 * (i_des - current) + 100.0 * integral
+        close(ctrl.command, v)
+        free = np.abs(v) < mot.voltage_limit
+        integral = integral + np.where(free, exp.dt * (i_des - current), 0.0)
+        clipped |= bool(np.any(np.abs(i_des) == i_max))
+        frozen |= not bool(np.all(free))
+    assert clipped and frozen and np.all(integral != 0)  # every branch taken
+
+
+@pytest.mark.parametrize("spec_ctrl, robot, message, path", [
+    ({"kind": "pd"}, "rled1", r"robot rled1 is driven by DC motors and pd commands torques: give "
+     r"`current_loop: \{kp: \.\.\., ki: \.\.\.\}` \(V/A, V/\(A·s\)\)", "controller"),
+    ({"kind": "pd", "current_loop": {"kp": 5.0}}, "planar2",
+     r"robot planar2 is torque-driven \(no sidecar `motors:`\): remove current_loop", "controller.current_loop"),
+    ({"kind": "rled_passivity_observer", "current_loop": {"kp": 5.0}}, "rled1",
+     r"current_loop is for torque controllers; this one commands voltages", "controller.current_loop"),
+])
+def test_actuators_refuse_a_command_the_robot_cannot_take(spec_ctrl, robot, message, path):
+    from test_printed_laws import rled_spec
+
+    spec = rled_spec(spec_ctrl) if robot == "rled1" else spec_for(spec_ctrl, uncertainty=SMALL)
+    with pytest.raises(SpecError) as err:
+        controller(spec)
+    assert re.fullmatch(message, err.value.message), err.value.message
+    assert err.value.path == path
