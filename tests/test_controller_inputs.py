@@ -405,3 +405,21 @@ def test_actuators_refuse_a_command_the_robot_cannot_take(spec_ctrl, robot, mess
         controller(spec)
     assert re.fullmatch(message, err.value.message), err.value.message
     assert err.value.path == path
+
+
+def test_slotine_li_projection_starts_from_the_nominal_model_clipped_into_the_set():
+    """With projection, θ̂(0) is θ0 clipped to the set's interval hull (here θ0 = 0.8 θ_plant lies outside)."""
+    exp, ctrl = controller(spec_for({"kind": "slotine_li", "projection": True}, nominal=0.8, uncertainty=SMALL))
+    Z = exp.uncertainty.parameters
+    lo, hi = Z.center - np.abs(Z.generators).sum(axis=1), Z.center + np.abs(Z.generators).sum(axis=1)
+    assert np.any(exp.nominal.theta < lo) or np.any(exp.nominal.theta > hi)
+    step(ctrl, 0.0, *STATES[0][:5])
+    close(ctrl.signals["theta_hat"], np.clip(exp.nominal.theta, lo, hi))
+
+
+def test_slotine_li_refuses_a_gamma_of_the_wrong_length_naming_the_parameters():
+    with pytest.raises(SpecError) as err:
+        controller(spec_for({"kind": "slotine_li", "gamma": [1.0, 2.0]}, uncertainty=SMALL))
+    assert err.value.path == "controller.gamma"
+    assert err.value.message == "gamma needs one non-negative value or 26 (one per parameter: link1.m, link1.mx, " \
+                                "link1.my, …)"
