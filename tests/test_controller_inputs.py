@@ -390,8 +390,8 @@ def test_the_current_loop_limits_the_desired_current_and_freezes_its_integral_at
 
 
 @pytest.mark.parametrize("spec_ctrl, robot, message, path", [
-    ({"kind": "pd"}, "rled1", r"robot rled1 is driven by DC motors and pd commands torques: give "
-     r"`current_loop: \{kp: \.\.\., ki: \.\.\.\}` \(V/A, V/\(A·s\)\)", "controller"),
+    ({"kind": "pd"}, "rled1", (r"robot rled1 is driven by DC motors and pd commands torques: give "
+                               r"`current_loop: \{kp: \.\.\., ki: \.\.\.\}` \(V/A, V/\(A·s\)\)"), "controller"),
     ({"kind": "pd", "current_loop": {"kp": 5.0}}, "planar2",
      r"robot planar2 is torque-driven \(no sidecar `motors:`\): remove current_loop", "controller.current_loop"),
     ({"kind": "rled_passivity_observer", "current_loop": {"kp": 5.0}}, "rled1",
@@ -421,5 +421,5 @@ def test_slotine_li_refuses_a_gamma_of_the_wrong_length_naming_the_parameters():
     with pytest.raises(SpecError) as err:
         controller(spec_for({"kind": "slotine_li", "gamma": [1.0, 2.0]}, uncertainty=SMALL))
     assert err.value.path == "controller.gamma"
-    assert err.value.message == "gamma needs one non-negative value or 26 (one per parameter: link1.m, link1.mx, " \
-                                "link1.my, …)"
+    expected = "gamma needs one non-negative value or 26 (one per parameter: link1.m, link1.mx, link1.my, …)"
+    assert err.value.message == expected

@@ -444,6 +444,9 @@ def test_rled_passivity_observer_is_the_eq_18_observer_with_the_passivity_law_an
         expected = mot.R * current + kb0 * dq_hat + mot.L * di - 10.0 * (current - i_des)
         np.testing.assert_allclose(rled_step(ctrl, t, state), expected, rtol=1e-10, atol=1e-9)
         close(ctrl.signals["current_des"], i_des)
+        close(ctrl.signals["e"], -x1)
+        close(ctrl.signals["dq_hat"], dq_hat)
+        close(ctrl.signals["current_error"], current - i_des)
         x1_prev, i_prev = x1, i_des
 
 
@@ -527,6 +530,22 @@ RLED_SIGNALS = {
                                    "electrical_hat": (3,), "inv_torque_constant_hat": (1,), "theta_hat": (13,)},
     "rled_passivity_observer": {"current_des": (1,), "current_error": (1,), "dq_hat": (1,), "e": (1,)},
 }
+UNITS = {  # the SI units written next to the logged signals (descriptive ones are not pinned)
+    "ia_id": {"e": "rad", "rho_norm": "N*m", "perturbation_lower": "N*m", "perturbation_upper": "N*m"},
+    "ia_pb": {"e": "rad", "r_norm": "rad/s", "rho_norm": "N*m", "kappa": "s/rad per N*m", "phi": "N*m*s/rad"},
+    "classical_robust": {"e": "rad", "rho": "rad/s^2"},
+    "r_alpha": {"e": "rad", "r_norm": "rad/s", "rho": "N*m"},
+    "adaptive_sliding_mode": {"e": "rad", "r_norm": "rad/s", "rho": "N*m"},
+    "spong_robust": {"sigma": "rad/s"},
+    "you_hall": {"e_s": "rad/s", "phi_hat": "N*m"},
+    "hyperstable": {"u0": "rad/s^2", "u0_norm": "rad/s^2"},
+    "slotine_li": {"s": "rad/s"},
+    "pd": {"e": "rad"},
+    "computed_torque": {"e": "rad"},
+    "rled_adaptive_backstepping": {"current_des": "A", "current_error": "A", "dq_hat": "rad/s", "e": "rad",
+                                   "inv_torque_constant_hat": "A/(N*m)"},
+    "rled_passivity_observer": {"current_des": "A", "current_error": "A", "dq_hat": "rad/s", "e": "rad"},
+}
 FAST_CONSTANTS = {"classical_robust": {"samples": 200}, "r_alpha": {"samples": 200},
                   "hyperstable": {"bound_samples": 10}}
 
@@ -540,6 +559,7 @@ def test_every_controller_logs_its_named_signals(kind):
     assert {name: np.shape(buf) for name, buf in ctrl.signals.items()} == SIGNALS[kind]
     units = getattr(ctrl, "signal_units", {})
     assert set(units) <= set(SIGNALS[kind])
+    assert {name: units[name] for name in UNITS[kind]} == UNITS[kind]
 
 
 @pytest.mark.parametrize("kind", sorted(RLED_SIGNALS))
@@ -547,6 +567,7 @@ def test_every_rled_controller_logs_its_named_signals(kind):
     _, ctrl = controller(rled_spec({"kind": kind}))
     assert {name: np.shape(buf) for name, buf in ctrl.signals.items()} == RLED_SIGNALS[kind]
     assert set(ctrl.signal_units) <= set(RLED_SIGNALS[kind])
+    assert {name: ctrl.signal_units[name] for name in UNITS[kind]} == UNITS[kind]
 
 
 def test_the_current_loop_adds_the_desired_current_to_the_inner_signals():
