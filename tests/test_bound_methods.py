@@ -7,6 +7,7 @@ import itertools
 
 import numpy as np
 import pytest
+from conftest import small_spec
 from law_reference import Model, controller
 from test_printed_laws import STATES, UNCERTAINTY, arrays, spec_for, step
 
@@ -81,3 +82,34 @@ def test_inertia_eigen_range_is_the_extreme_eigenvalue_over_its_configurations_a
     lam_m, lam_M = inertia_eigen_range(robot, exp.uncertainty)
     assert lam_m == pytest.approx(eig[..., 0].min(), rel=1e-9)
     assert lam_M == pytest.approx(eig[..., -1].max(), rel=1e-9)
+
+
+def test_ia_pb_nominal_law_keeps_known_joint_terms_the_set_does_not_vary():
+    """seed 001 eq. (19) on puma560 (known armature, no friction uncertainty): M0 includes the armature
+    even though the set varies only body parameters, so Y θ0 needs the armature columns."""
+    spec = small_spec(robot="puma560", uncertainty={"scale": 0.1}, nominal="center", plant="center",
+                      trajectory={"kind": "sinusoid", "amplitude": 0.3, "omega": 1.0, "duration": 0.1},
+                      controller={"kind": "ia_pb", "variant": "guub", "k_r": 10.0})
+    exp, ctrl = controller(spec)
+    arm = exp.nominal.theta[exp.robot.joint_param_slice("armature")]
+    assert np.any(arm > 0) and not np.any(exp.uncertainty.parameters.generators[exp.robot.joint_param_slice("armature")])
+    q, dq, qd, dqd = np.array([0.1, -0.4, 0.3]), np.array([0.2, 0.1, -0.3]), np.array([0.0, -0.3, 0.5]), np.zeros(3)
+    ddqd = np.array([1.0, -2.0, 0.5])
+    e, de = qd - q, dqd - dq
+    dq_a, ddq_a, r = dqd + 10.0 * e, ddqd + 10.0 * de, de + 10.0 * e
+    command = step(ctrl, 0.0, q, dq, qd, dqd, ddqd)
+    rho = np.linalg.norm(np.maximum(np.abs(ctrl.signals["perturbation_lower"]),
+                                    np.abs(ctrl.signals["perturbation_upper"])))
+    expected = Model(exp.robot, exp.nominal.theta).passivity(q, dq, dq_a, ddq_a) + (rho + 1.0) * r
+    np.testing.assert_allclose(command, expected, rtol=1e-10, atol=1e-10)
+
+
+def test_the_default_bound_method_is_the_exact_hull():
+    exp, _ = controller(spec_for({"kind": "pd"}, uncertainty=SET))
+    default = PerturbationBound(exp.robot, exp.uncertainty, exp.nominal.theta)
+    exact = PerturbationBound(exp.robot, exp.uncertainty, exp.nominal.theta, "exact")
+    q, dq, qd, dqd, ddqd, _ = arrays(STATES[0])
+    default.passivity(q, dq, dqd, ddqd)
+    exact.passivity(q, dq, dqd, ddqd)
+    assert default.method == "exact"
+    np.testing.assert_array_equal(default.upper, exact.upper)
