@@ -37,13 +37,15 @@ def test_sampling_bound_is_the_min_max_over_its_documented_draw(samples, seed):
     q, dq, qd, dqd, ddqd, _ = arrays(STATES[0])
     e, de = qd - q, dqd - dq
     dq_a, ddq_a = dqd + 15.0 * e, ddqd + 15.0 * de
-    step(ctrl, 0.0, q, dq, qd, dqd, ddqd)
+    command = step(ctrl, 0.0, q, dq, qd, dqd, ddqd)
     image = passivity_image(exp, deltas, 1.0, q, dq, dq_a, ddq_a)
     d = exp.uncertainty.disturbance
-    np.testing.assert_allclose(ctrl.signals["perturbation_lower"], image.min(axis=1) - d.center - d.radius,
-                               rtol=1e-10, atol=1e-10)
-    np.testing.assert_allclose(ctrl.signals["perturbation_upper"], image.max(axis=1) - d.center + d.radius,
-                               rtol=1e-10, atol=1e-10)
+    lower, upper = image.min(axis=1) - d.center - d.radius, image.max(axis=1) - d.center + d.radius
+    np.testing.assert_allclose(ctrl.signals["perturbation_lower"], lower, rtol=1e-10, atol=1e-10)
+    np.testing.assert_allclose(ctrl.signals["perturbation_upper"], upper, rtol=1e-10, atol=1e-10)
+    rho = np.linalg.norm(np.maximum(np.abs(lower), np.abs(upper)))    # eq. (25) of the sampled interval
+    expected = Model(exp.robot, exp.nominal.theta).passivity(q, dq, dq_a, ddq_a) + (rho + 1.0) * (de + 15.0 * e)
+    np.testing.assert_allclose(command, expected, rtol=1e-10, atol=1e-10)
 
 
 def test_inflation_scales_generators_and_disturbance_radius_about_the_centre():
@@ -108,7 +110,7 @@ def test_the_default_bound_method_is_the_exact_hull():
     exp, _ = controller(spec_for({"kind": "pd"}, uncertainty=SET))
     default = PerturbationBound(exp.robot, exp.uncertainty, exp.nominal.theta)
     exact = PerturbationBound(exp.robot, exp.uncertainty, exp.nominal.theta, "exact")
-    q, dq, qd, dqd, ddqd, _ = arrays(STATES[0])
+    q, dq, _, dqd, ddqd, _ = arrays(STATES[0])
     default.passivity(q, dq, dqd, ddqd)
     exact.passivity(q, dq, dqd, ddqd)
     assert default.method == "exact"
