@@ -423,3 +423,29 @@ def test_slotine_li_refuses_a_gamma_of_the_wrong_length_naming_the_parameters():
     assert err.value.path == "controller.gamma"
     expected = "gamma needs one non-negative value or 26 (one per parameter: link1.m, link1.mx, link1.my, …)"
     assert err.value.message == expected
+
+
+def test_the_current_loop_passes_time_params_and_signals_through_and_integrates():
+    """The wrapper steps the inner controller at the same t, keeps its params, bound method, state-box
+    flag and signals, and accumulates ∫(I* − I) over free samples."""
+    from law_reference import Measurement, ReferenceSample
+    from test_printed_laws import rled_spec
+
+    inner = {"kind": "ia_pb", "epsilon": 1e-3, "integral_start": 0.001, "current_loop": {"kp": 1.0, "ki": 50.0}}
+    exp, ctrl = controller(rled_spec(inner))
+    assert ctrl.params.kind == "ia_pb" and ctrl.bound_method == "exact" and not ctrl.state_box_covers_ddq
+    mot = exp.nominal_motors
+    kt0, kb0 = mot.gear * mot.K_T, mot.gear * mot.K_B
+    integral, kappas = np.zeros(1), []
+    for t in (0.0, 0.001, 0.002, 0.003):
+        meas = Measurement(np.array([1.1]), np.array([0.1]), np.full(1, np.nan), np.array([0.2]))
+        out = ctrl.step(t, meas, ReferenceSample(np.array([1.0]), np.zeros(1), np.zeros(1), np.zeros(1)))
+        assert out.signals is ctrl.signals and "current_des" in out.signals and "kappa" in out.signals
+        i_des = ctrl.torque_command / kt0
+        close(out.command, mot.R * i_des + kb0 * 0.1 + 1.0 * (i_des - 0.2) + 50.0 * integral)
+        assert np.all(np.abs(out.command) < mot.voltage_limit)
+        integral = integral + exp.dt * (i_des - 0.2)
+        kappas.append(float(ctrl.signals["kappa"]))
+    assert kappas[0] == kappas[1] == 1.0 < kappas[2] < kappas[3]   # the inner integral starts at t = 0.001 s
+    _, classical = controller(rled_spec({"kind": "classical_robust", "samples": 100, "current_loop": {"kp": 1.0}}))
+    assert classical.state_box_covers_ddq and classical.state_box() is not None
