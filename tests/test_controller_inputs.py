@@ -164,9 +164,9 @@ REFUSED = [
      "Q"),
     ({"kind": "hyperstable", "Q": 0.0, "bound_samples": 5}, r"Q needs one positive value or 4 \(2n\) positive values",
      "Q"),
-    ({"kind": "rled_passivity_observer"}, (r"rled_passivity_observer controls a motor-driven robot; robot planar2 "
+    ({"kind": "rled_passivity_observer"}, (r"RledPassivityObserver commands armature voltages; robot planar2 "
                                            r"declares no motors \(sidecar `motors:`\)"), None),
-    ({"kind": "rled_adaptive_backstepping"}, (r"rled_adaptive_backstepping controls a motor-driven robot; robot "
+    ({"kind": "rled_adaptive_backstepping"}, (r"RledAdaptiveBackstepping commands armature voltages; robot "
                                               r"planar2 declares no motors \(sidecar `motors:`\)"), None),
 ]
 
