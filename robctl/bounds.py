@@ -359,7 +359,6 @@ class PerturbationBound:
         uset = uncertainty.inflate(inflate) if inflate != 1.0 else uncertainty
         n = robot.n
         self.method, self.inflate, self.n = method, inflate, n
-        self.guaranteed = method != "sampling"
         self.uses_regressor = method != "interval_rnea"
         self._exact = method == "exact"
         Z = uset.parameters

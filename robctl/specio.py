@@ -321,6 +321,7 @@ def validation_error_to_spec_error(
             return allowed_keys(loc)
         return field_names_at(model, loc) if model is not None else None
 
+    marks = marks or {}  # data that did not come from a file has no line marks
     entries: dict[tuple[str, int | None], tuple[list[str], list[str]]] = {}
     located = [(error, _error_path(error, marks, allowed_here)) for error in err.errors()]
     for error, path in _relevant(located):

@@ -169,3 +169,11 @@ def test_section_validators(write_spec):
     assert err.path == "actuators.torque_limit" and "positive" in err.message
     err = _error(write_spec, small_spec(name="no spaces"))
     assert err.path == "name"
+
+
+def test_data_without_line_marks_gets_a_spec_error_not_a_crash():
+    """`spec_from_data(data, None, ...)` (a notebook's dict): a schema error is a SpecError."""
+    with pytest.raises(SpecError, match="give exactly one of"):
+        spec_from_data(small_spec(controller=None), None, "<dict>", None)
+    with pytest.raises(SpecError, match="did you mean 'kp'"):
+        spec_from_data(small_spec(controller={"kind": "pd", "kpp": 1.0}), None, "<dict>", None)

@@ -48,7 +48,6 @@ class CurrentLoop(Controller):
         self.description = inner.description
         self.constant_units = {**inner.constant_units, "current_loop_kp": "V/A", "current_loop_ki": "V/(A*s)"}
         self.state_box_covers_ddq = inner.state_box_covers_ddq
-        self.signal_units = {**inner.signal_units, "current_des": "A"}
         self.ultimate_signal, self.ultimate_bound = inner.ultimate_signal, inner.ultimate_bound
         self.bound_method = inner.bound_method
         motors = ctx.motors
@@ -62,7 +61,7 @@ class CurrentLoop(Controller):
         self.signals = dict(inner.signals)
         self._out.signals = self.signals
         self.current_des = self.add_signal("current_des", (self.n,))
-        self.signal_units = {**getattr(inner, "signal_units", {}), "current_des": "A"}
+        self.signal_units = {**inner.signal_units, "current_des": "A"}
         self._error = np.zeros(self.n)
 
     def reset(self) -> None:
@@ -108,10 +107,7 @@ def adapt_to_actuators(controller: Controller, ctx: ControllerContext) -> Contro
     """
     loop = controller.params.current_loop
     name = ctx.robot.name
-    if controller.command_kind == "voltage":
-        if ctx.motors is None:
-            raise SpecError(f"{controller.params.kind} commands armature voltages, but robot {name} "
-                            "declares no motors (sidecar `motors:`)")
+    if controller.command_kind == "voltage":  # on a motor-driven robot (the Controller base checks)
         if loop is not None:
             raise SpecError("current_loop is for torque controllers; this one commands voltages",
                             path="current_loop")

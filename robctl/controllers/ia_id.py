@@ -54,9 +54,7 @@ class IaInverseDynamics(Controller):
         n = self.n
         self.kp, self.kd = positive_per_joint({"kp": params.kp, "kd": params.kd}, n)
         self.q_diag = lyapunov_weights(params.q_weights, n)
-        self.P = lyapunov_matrix(self.kp, self.kd, self.q_diag)
-        if np.linalg.eigvalsh(self.P)[0] <= 0:
-            raise SpecError("Aᵀ P + P A = −Q has no positive definite solution for these gains", path="kp")
+        self.P = lyapunov_matrix(self.kp, self.kd, self.q_diag)  # > 0: A is Hurwitz for kp, kd > 0, Q > 0
         self.P21, self.P22 = self.P[n:, :n].copy(), self.P[n:, n:].copy()
         nominal = ctx.nominal
         self._model, self._data, self._friction = nominal.model, nominal.model.createData(), InPlaceFriction(nominal)
