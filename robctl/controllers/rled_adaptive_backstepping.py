@@ -146,6 +146,13 @@ class HighPassObserver:
         return self.out
 
 
+class PositionCurrentVoltageController(Controller):
+    """Base of seed 004's controllers: an armature voltage, V, from link position q and current I only."""
+
+    command_kind = "voltage"
+    measures = ("q", "current")
+
+
 class RledAdaptiveBacksteppingParams(ControllerParams):
     """Gains of `RledAdaptiveBackstepping` (seed 004 §III-A)."""
 
@@ -162,14 +169,11 @@ class RledAdaptiveBacksteppingParams(ControllerParams):
     projection: bool = Field(True, description="keep the estimates in the told set")
 
 
-class RledAdaptiveBackstepping(Controller):
+class RledAdaptiveBackstepping(PositionCurrentVoltageController):
     """v = Y_E Θ̂_E − k2 x̄3 tracking I* = Θ̌_T w − k1 x̂̄2, V (seed 004 eq. (13)-(19), from q and I)."""
 
     Params = RledAdaptiveBacksteppingParams
     description = "adaptive backstepping for DC-motor-driven robots from q and I (seed 004 §III-A)"
-    command_kind = "voltage"
-    measures = ("q", "current")
-
     def __init__(self, params: RledAdaptiveBacksteppingParams, ctx: ControllerContext) -> None:
         super().__init__(params, ctx)
         n = self.n

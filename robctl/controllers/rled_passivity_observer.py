@@ -30,8 +30,8 @@ import numpy as np
 from pydantic import Field
 
 from ..schema import PerJoint
-from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, positive_per_joint
-from .rled_adaptive_backstepping import HighPassObserver
+from .base import ControllerContext, ControllerParams, Measurement, ReferenceSample, positive_per_joint
+from .rled_adaptive_backstepping import HighPassObserver, PositionCurrentVoltageController
 
 
 class RledPassivityObserverParams(ControllerParams):
@@ -44,13 +44,11 @@ class RledPassivityObserverParams(ControllerParams):
     k2: PerJoint = Field(10.0, description="current-error feedback of the voltage, V/A")
 
 
-class RledPassivityObserver(Controller):
+class RledPassivityObserver(PositionCurrentVoltageController):
     """v = R0 I + N K_B0 q̂̇ + L0 İ* − k2 (I − I*), I* = τ*/(N K_T0), V (seed 004 Fig. 1 comparison)."""
 
     Params = RledPassivityObserverParams
     description = "passivity-based tracking with the eq. (18) observer, nominal motor model (seed 004 Fig. 1)"
-    command_kind = "voltage"
-    measures = ("q", "current")
 
     def __init__(self, params: RledPassivityObserverParams, ctx: ControllerContext) -> None:
         super().__init__(params, ctx)
