@@ -37,7 +37,8 @@ LAW_TESTS = ["tests/test_printed_laws.py", "tests/test_defaults_pinned.py", "tes
 CONTROLLER_TESTS = LAW_TESTS + ["tests/test_controller_inputs.py", "tests/test_bad_input.py"]  # fast: not the closed-loop suites
 BOUND_TESTS = ["tests/test_bounds.py", "tests/test_bound_methods.py", "tests/test_properties.py",
                "tests/test_printed_laws.py"]
-IDENTIFY_TESTS = ["tests/test_identify.py", "tests/test_identify_honesty.py", "tests/test_untested_paths.py"]
+IDENTIFY_TESTS = ["tests/test_identify.py", "tests/test_identify_honesty.py", "tests/test_identify_input.py",
+                  "tests/test_untested_paths.py"]
 
 MODULES: dict[str, list[str]] = {
     **{f"robctl/controllers/{name}.py": CONTROLLER_TESTS for name in (
@@ -47,14 +48,10 @@ MODULES: dict[str, list[str]] = {
     "robctl/bounds.py": BOUND_TESTS,
     "robctl/offline_bounds.py": ["tests/test_benchmark_controllers.py", "tests/test_constant_honesty.py",
                                  "tests/test_printed_laws.py"],
-    "robctl/identify.py": IDENTIFY_TESTS,
+    "robctl/identify/conformance.py": IDENTIFY_TESTS,
+    "robctl/identify/report.py": IDENTIFY_TESTS,
 }
 COPIED = ["robctl", "tests", "robots", "experiments", "README.md"]
-
-
-def identify_module() -> str:
-    """robctl/identify.py, or the package robctl/identify/ once it is one (its files, as a glob)."""
-    return "robctl/identify/*" if (ROOT / "robctl" / "identify").is_dir() else "robctl/identify.py"
 
 
 def scratch_copy(folder: Path, module: str, tests: list[str], children: int) -> None:
@@ -116,10 +113,9 @@ def main() -> None:
     modules = args.module or list(MODULES)
     print(f"{'module':45s} {'mutants':>8s} {'killed':>7s} {'survived':>8s} {'no tests':>8s} {'score':>7s}")
     for module in modules:
-        tests = MODULES.get(module) or MODULES.get("robctl/identify.py" if "identify" in module else "", [])
-        target = identify_module() if module == "robctl/identify.py" else module
+        tests = MODULES.get(module, [])
         folder = args.scratch / module.replace("/", "_")
-        scratch_copy(folder, target, tests or ["tests/"], args.children)
+        scratch_copy(folder, module, tests or ["tests/"], args.children)
         stats = run_module(folder, args.children)
         killed = stats.get("killed", 0) + stats.get("timeout", 0)
         print(f"{module:45s} {stats.get('total', 0):8d} {killed:7d} {stats.get('survived', 0):8d} "
