@@ -62,6 +62,8 @@ from .uncertainty import UncertaintySet
 
 BoundMethod = Literal["exact", "interval_rnea", "sampling"]
 
+_joint_torque_regressor = pin.computeJointTorqueRegressor  # one lookup, not two, per call on the hot path
+
 
 class BoundSettings(SpecModel):
     """Bound options shared by every bounding controller (a mixin of its ``Params``)."""
@@ -96,38 +98,37 @@ class PassivityRegressor(RegressorWorkspace):
         super().__init__(robot)
         n = robot.n
         self._fill = tuple(kind in joint_columns for kind in JOINT_PARAM_NAMES)
-        self._plus, self._minus, self._zero = np.zeros(n), np.zeros(n), np.zeros(n)
-        self._accelerations = np.zeros((2, n))  # 2 a_a and -2 a_a, from one multiply
-        self._a2, self._a2neg = self._accelerations
-        self._two = np.array([[2.0], [-2.0]])
+        self._zero = np.zeros(n)
+        self._inputs = tuple(np.zeros((4, n)))  # v + v_a, v - v_a, 2 a_a, -2 a_a
         self._polarised = np.zeros((n, robot.n_body_params))
 
     def __call__(self, q: np.ndarray, v: np.ndarray, v_a: np.ndarray, a_a: np.ndarray) -> np.ndarray:
         """Y (n, p) at q (rad), v (rad/s), v_a (rad/s), a_a (rad/s²), each (n,)."""
-        m, d = self.model, self.data
-        np.add(v, v_a, out=self._plus)
-        np.subtract(v, v_a, out=self._minus)
-        np.multiply(a_a, self._two, out=self._accelerations)
+        m, d, regressor, zero = self.model, self.data, _joint_torque_regressor, self._zero
+        plus, minus, a2, a2neg = self._inputs
+        np.add(v, v_a, out=plus)
+        np.subtract(v, v_a, out=minus)
+        np.multiply(a_a, 2.0, out=a2)
+        np.multiply(a_a, -2.0, out=a2neg)
         polarised = self._polarised  # contiguous: numpy is ~3x slower on the strided body block of Y
-        np.subtract(pin.computeJointTorqueRegressor(m, d, q, self._plus, self._a2),
-                    pin.computeJointTorqueRegressor(m, d, q, self._minus, self._a2neg), out=polarised)
+        np.subtract(regressor(m, d, q, plus, a2), regressor(m, d, q, minus, a2neg), out=polarised)
         polarised *= 0.25
-        np.add(polarised, pin.computeJointTorqueRegressor(m, d, q, self._zero, self._zero), out=self._body)
+        np.add(polarised, regressor(m, d, q, zero, zero), out=self._body)
         self._joint_columns(v, a_a)
         return self.Y
 
     def inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """Y (n, p) of ``M(q) a + C(q, v) v + g(q) + f(v)`` (``v_a = v``): one Pinocchio call."""
-        self._body[:] = pin.computeJointTorqueRegressor(self.model, self.data, q, v, a)
+        self._body[:] = _joint_torque_regressor(self.model, self.data, q, v, a)
         self._joint_columns(v, a)
         return self.Y
 
     def _joint_columns(self, v: np.ndarray, a_a: np.ndarray) -> None:
         armature, viscous, coulomb = self._fill
         if armature:
-            np.copyto(self._armature, a_a)
+            self._armature[:] = a_a
         if viscous:
-            np.copyto(self._viscous, v)
+            self._viscous[:] = v
         if coulomb:
             np.divide(v, self.robot.coulomb_velocity_scale, out=self._coulomb)
             np.tanh(self._coulomb, out=self._coulomb)
@@ -402,7 +403,7 @@ class PerturbationBound:
 
     def from_regressor(self, Y: np.ndarray) -> None:
         """The bound (and `nominal`) from the regressor Y (n, p) of the bounded point (regressor methods)."""
-        np.dot(Y, self.theta0, out=self.nominal)
+        Y.dot(self.theta0, self.nominal)  # ndarray.dot: np.dot's result, without the module lookup
         if self._exact:
             self._exact_hull(Y)
             return
@@ -421,11 +422,11 @@ class PerturbationBound:
         all (n,) N·m, in straight-line code (the hot path of the IA controllers).
         """
         center, radius, work, lower, upper, rho = self._hull_buffers
-        np.dot(Y, self.dtheta, out=center)
+        Y.dot(self.dtheta, center)
         center -= self.d_center
-        np.dot(Y, self.G, out=work)
+        Y.dot(self.G, work)
         np.abs(work, out=work)
-        np.add.reduce(work, axis=1, out=radius)
+        work.sum(axis=1, out=radius)  # np.add.reduce's sum, with less call overhead
         radius += self.d_radius
         np.subtract(center, radius, out=lower)
         np.add(center, radius, out=upper)
