@@ -128,6 +128,7 @@ class IaPassivityBased(Controller):
                          self._kr_e, self._kr_de, self._robust_term)
         self._gains = (params.kappa_p, params.kappa_i, params.phi_p, params.phi_i)
         self._window = (params.integral_start, self.t_stop)  # [start, stop) of the integrals, s
+        self._f_settings = (params.epsilon, params.f == "norm", self.alpha, ctx.dt)  # ε, f, α, dt of eq. (30)
 
     def reset(self) -> None:
         """Zero the integral of f(‖e‖) (κ = κP, φ = φP)."""
@@ -144,11 +145,14 @@ class IaPassivityBased(Controller):
         np.add(kr_de, ref.ddq, out=ddq_a)
         bound = self.bound
         bound.passivity(q, dq, dq_a, ddq_a)
-        rho_norm = bound.rho_norm
-        integral = self.state["integral"]
+        rho = bound.rho
+        rho_norm = math.sqrt(rho.dot(rho))  # PerturbationBound.rho_norm, without the property call
         kappa_p, kappa_i, phi_p, phi_i = self._gains
-        kappa = kappa_p + kappa_i * integral if self.robust else kappa_p
-        phi = phi_p + phi_i * integral if self.robust else phi_p
+        if self.robust:
+            integral = self.state["integral"]
+            kappa, phi = kappa_p + kappa_i * integral, phi_p + phi_i * integral
+        else:
+            kappa, phi = kappa_p, phi_p
         np.multiply(r, kappa * rho_norm + phi, out=robust_term)  # − v_PB, eq. (29) / (30)
         nominal = bound.nominal if bound.uses_regressor else self._rnea_nominal()
         np.add(nominal, robust_term, out=self.command)
@@ -159,9 +163,9 @@ class IaPassivityBased(Controller):
 
     def _integrate(self, integral: float, e_norm: float) -> None:
         """∫ f(‖e‖) dτ by the rectangle rule: f = 0 inside the ε-ball, ‖e‖ or α outside (eq. (30))."""
-        p = self.params
-        if e_norm >= p.epsilon:
-            self.state["integral"] = integral + (e_norm if p.f == "norm" else self.alpha) * self.ctx.dt
+        epsilon, use_norm, alpha, dt = self._f_settings
+        if e_norm >= epsilon:
+            self.state["integral"] = integral + (e_norm if use_norm else alpha) * dt
 
     def _rnea_nominal(self) -> np.ndarray:
         """M0 q̈_a + C0 q̇_a + f0 + g0 (n,) N·m by RNEA and polarisation (when the bound built no Y)."""
