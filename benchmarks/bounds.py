@@ -5,11 +5,11 @@ The ``ia_pb`` controller of experiments/giusti_ia_pb_vs_benchmarks.yaml
 generators) is stepped along the spec's reference with a noisy measurement,
 once per bound method. Printed per method: median and p99 µs of a whole
 control step (bound + law, as the simulator times it) and the floor, a bare
-loop of the same Pinocchio calls (exact: 3 joint-torque regressors; the
+loop of the same Pinocchio calls (exact: 2 joint-torque regressors, gravity carried in both; the
 nominal law is Y θ0 from the same regressor); then the median width ratio interval_rnea / exact (and
 sampling / exact, < 1: not a guarantee) over steps and joints; finally
 where the time of an exact step goes: the median µs of each part of the step,
-timed alone at the same points (the three Pinocchio regressor calls, the
+timed alone at the same points (the two Pinocchio regressor calls, the
 numpy assembly of Y around them, the hull with the interval and ρ, and the
 rest: the law's arithmetic and signal writes, the step's Python overhead).
 Targets (issue 13): exact median < 25 µs and p99 < 60 µs (as logged by a
@@ -65,10 +65,9 @@ def step_breakdown(steps: int) -> dict[str, float]:
     controller = exp.make_controller(0)
     controller.reset()
     bound, reg = controller.bound, controller.bound.regressor
-    model, data = reg.model, reg.data
+    (m_plus, d_plus), (m_minus, d_minus) = reg.gravity_models
     rng = np.random.default_rng(0)
     ref, n = exp.reference, exp.robot.n
-    zero = np.zeros(n)
     meas = Measurement(np.zeros(n), np.zeros(n), np.zeros(n))
     parts: dict[str, list[float]] = {"step": [], "bound": [], "regressor": [], "pinocchio": [], "hull": []}
     clock = time.perf_counter
@@ -84,16 +83,15 @@ def step_breakdown(steps: int) -> dict[str, float]:
         t2 = clock()
         Y = reg(q, v, v_a, a_a)
         t3 = clock()
-        pin.computeJointTorqueRegressor(model, data, q, v, a_a)
-        pin.computeJointTorqueRegressor(model, data, q, v, a_a)
-        pin.computeJointTorqueRegressor(model, data, q, zero, zero)
+        pin.computeJointTorqueRegressor(m_plus, d_plus, q, v, a_a)
+        pin.computeJointTorqueRegressor(m_minus, d_minus, q, v, a_a)
         t4 = clock()
         bound.from_regressor(Y)
         t5 = clock()
         for name, dt in zip(parts, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4)):
             parts[name].append(dt * 1e6)
     med = {name: float(np.median(times)) for name, times in parts.items()}
-    return {"3 Pinocchio regressor calls": med["pinocchio"],
+    return {"2 Pinocchio regressor calls": med["pinocchio"],
             "Y assembly (numpy around them)": med["regressor"] - med["pinocchio"],
             "hull, interval, Y θ0": med["hull"],
             "bound's Python overhead": med["bound"] - med["regressor"] - med["hull"],
@@ -111,7 +109,7 @@ def floor_times(steps: int) -> np.ndarray:
     times = np.zeros(steps)
     for i in range(steps):
         t0 = time.perf_counter()
-        for _ in range(3):
+        for _ in range(2):
             pin.computeJointTorqueRegressor(model, data, q, v, a)
         times[i] = time.perf_counter() - t0
     return times

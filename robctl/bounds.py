@@ -35,8 +35,11 @@ centre before bounding (seed 001, §IV-D).
 
 The passivity regressor uses the polarisation identity of the Christoffel
 form (docs/architecture.md): with ``h(x) = C(q, x) x``, ``C(q, v) w = (h(v+w) - h(v-w))/4``,
-so ``M a + C(q, v) w + g = (rnea(q, v+w, 2a) - rnea(q, v-w, -2a))/4 + g(q)``,
-three calls to Pinocchio's ``computeJointTorqueRegressor``. This equals
+so ``M a + C(q, v) w + g = (rnea(q, v+w, 2a) - rnea(q, v-w, -2a))/4 + g(q)``.
+The regressor carries g in the same two calls, on two copies of the model
+with gravity ``2g`` and ``-2g`` (RNEA is linear in the acceleration and the
+gravity together): ``(Y(q, v+w, 2a; 2g) - Y(q, v-w, -2a; -2g))/4``, two calls
+to Pinocchio's ``computeJointTorqueRegressor``. This equals
 Pinocchio's ``computeCoriolisMatrix`` (which ``Dynamics.passivity_inverse_dynamics``
 uses) because that matrix is the Christoffel one: ``C(q, v) w = C(q, w) v``
 (checked in tests/test_bounds.py on planar2, puma560 and ur5).
@@ -81,8 +84,8 @@ class PassivityRegressor(RegressorWorkspace):
 
     ``Y @ theta == Dynamics(robot, theta).passivity_inverse_dynamics(q, v, v_a, a_a)``
     ``= M(q) a_a + C(q, v) v_a + g(q) + f(v)`` (seed 001 eq. (23)), built from
-    three Pinocchio regressor calls by polarisation (module docstring). The
-    returned array is a buffer overwritten by the next call.
+    two Pinocchio regressor calls by polarisation, gravity carried in both
+    (module docstring). The returned array is a buffer overwritten by the next call.
 
     Parameters
     ----------
@@ -92,28 +95,34 @@ class PassivityRegressor(RegressorWorkspace):
         whose columns are filled; the others stay zero. A user that only
         multiplies Y by parameter vectors that are zero there (the bound of a
         set without Coulomb friction) skips their per-call work.
+
+    Attributes
+    ----------
+    gravity_models : tuple of (pinocchio.Model, pinocchio.Data)
+        The two armature-free model copies with gravity ``2g`` and ``-2g``
+        that the polarised calls use, each with its own Data.
     """
 
     def __init__(self, robot: Robot, joint_columns: Collection[str] = JOINT_PARAM_NAMES) -> None:
         super().__init__(robot)
         n = robot.n
         self._fill = tuple(kind in joint_columns for kind in JOINT_PARAM_NAMES)
-        self._zero = np.zeros(n)
         self._inputs = tuple(np.zeros((4, n)))  # v + v_a, v - v_a, 2 a_a, -2 a_a
         self._polarised = np.zeros((n, robot.n_body_params))
+        self.gravity_models = tuple(_with_gravity(self.model, scale) for scale in (2.0, -2.0))
 
     def __call__(self, q: np.ndarray, v: np.ndarray, v_a: np.ndarray, a_a: np.ndarray) -> np.ndarray:
         """Y (n, p) at q (rad), v (rad/s), v_a (rad/s), a_a (rad/s²), each (n,)."""
-        m, d, regressor, zero = self.model, self.data, _joint_torque_regressor, self._zero
-        plus, minus, a2, a2neg = self._inputs
+        (m_plus, d_plus), (m_minus, d_minus) = self.gravity_models
+        regressor, (plus, minus, a2, a2neg) = _joint_torque_regressor, self._inputs
         np.add(v, v_a, out=plus)
         np.subtract(v, v_a, out=minus)
         np.multiply(a_a, 2.0, out=a2)
         np.multiply(a_a, -2.0, out=a2neg)
         polarised = self._polarised  # contiguous: numpy is ~3x slower on the strided body block of Y
-        np.subtract(regressor(m, d, q, plus, a2), regressor(m, d, q, minus, a2neg), out=polarised)
-        polarised *= 0.25
-        np.add(polarised, regressor(m, d, q, zero, zero), out=self._body)
+        np.subtract(regressor(m_plus, d_plus, q, plus, a2), regressor(m_minus, d_minus, q, minus, a2neg),
+                    out=polarised)
+        np.multiply(polarised, 0.25, out=self._body)
         self._joint_columns(v, a_a)
         return self.Y
 
@@ -132,6 +141,13 @@ class PassivityRegressor(RegressorWorkspace):
         if coulomb:
             np.divide(v, self.robot.coulomb_velocity_scale, out=self._coulomb)
             np.tanh(self._coulomb, out=self._coulomb)
+
+
+def _with_gravity(model: pin.Model, scale: float) -> tuple[pin.Model, pin.Data]:
+    """A copy of ``model`` with its gravity scaled by ``scale``, and the copy's own Data."""
+    copy = model.copy()
+    copy.gravity.linear = scale * model.gravity.linear
+    return copy, copy.createData()
 
 
 def passivity_torque(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray, v_a: np.ndarray,
