@@ -120,8 +120,10 @@ def test_the_old_file_still_compares_plots_and_is_identification_data(files, cli
     assert list(tmp_path.glob("*.png"))
     robot = load_robot("planar2", None)
     old, new = ident.load_data(files["old"], robot), ident.load_data(files["new"], robot)
-    np.testing.assert_array_equal(old.q, new.q)
-    np.testing.assert_array_equal(old.tau, new.tau)
+    # spong_robust's passivity regressor now carries gravity in its two Pinocchio calls (faster,
+    # on purpose), so a run today differs from the old file in the last bits only.
+    np.testing.assert_allclose(old.q, new.q, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(old.tau, new.tau, rtol=1e-12, atol=1e-12)
 
 
 def test_read_run_gives_units_of_old_and_new_files(files):
