@@ -35,7 +35,10 @@ its regressor column, and the centre coefficients are whitened with the
 eigen-decomposition of the column Gram matrix, so that the identifiable
 directions (base parameters) are well conditioned. The 2-norm QP is solved
 by Wolfe's minimum-norm-point algorithm with HiGHS's simplex as the linear
-oracle (`_min_norm_point`): HiGHS's own active-set QP solver stalls or
+oracle (`_min_norm_point`); the intermediate rounds stop at a loose gap
+(`WOLFE_RTOL_ROUNDS`: they only choose the rows to add) and the working set
+that is feasible for every row is then solved to `WOLFE_RTOL`, so the result
+carries the same optimality certificate. HiGHS's own active-set QP solver stalls or
 fails ("Solve error", 10⁵⁺ iterations) on this degenerate problem, measured
 on robctl data. `enforce_containment` then adds any residual excess of a
 training sample (solver tolerance, ~1e-12 N·m) to the disturbance radius.
@@ -61,6 +64,8 @@ EXCITED_RTOL = 1e-10
 """A generator whose regressor column RMS is below this × the largest is 'not excited'."""
 WOLFE_RTOL = 1e-9
 """Wolfe's algorithm stops when the optimality gap is below this × the objective."""
+WOLFE_RTOL_ROUNDS = 1e-4
+"""The gap of intermediate constraint-generation rounds: they only pick violated rows."""
 WOLFE_MAX_MAJOR = 5000
 """Major iterations of Wolfe's algorithm per working set."""
 FEASIBILITY_TOL = 1e-9
@@ -366,15 +371,19 @@ def solve_conformance(prob: ConformanceProblem, norm: int = 1, method: str = "ge
     lp.add(*scaled.rows(np.r_[flat, flat], np.r_[np.ones(flat.size), -np.ones(flat.size)]))
     batch = batch or max(200, 2 * scaled.nvar)
     rounds, x = 0, None
+    rtol = WOLFE_RTOL if method == "full" else WOLFE_RTOL_ROUNDS
     while True:  # constraint generation (one pass for method="full")
         rounds += 1
         if H is None:
             status, x = lp.solve()
         else:
-            status, x = _min_norm_point(lp, scaled, H, x)
+            status, x = _min_norm_point(lp, scaled, H, x, rtol)
         limited = not _check_status(status)
         v, sign = scaled.violations(x)
         bad = np.flatnonzero(v > tol)
+        if H is not None and bad.size == 0 and rtol > WOLFE_RTOL and not limited:
+            rtol = WOLFE_RTOL  # feasible for every row: now solve this working set exactly
+            continue
         if method == "full" or limited or bad.size == 0 or rounds >= max_rounds:
             break
         if bad.size > batch:
@@ -386,20 +395,21 @@ def solve_conformance(prob: ConformanceProblem, norm: int = 1, method: str = "ge
                      _time.perf_counter() - t0)
 
 
-def _min_norm_point(lp: _Highs, scaled: _Scaled, H: np.ndarray,
-                    x_prev: np.ndarray | None) -> tuple[str, np.ndarray]:
+def _min_norm_point(lp: _Highs, scaled: _Scaled, H: np.ndarray, x_prev: np.ndarray | None,
+                    rtol: float = WOLFE_RTOL) -> tuple[str, np.ndarray]:
     """Minimise wᵀHw (mean squared width) over the working set: Wolfe's algorithm, HiGHS as oracle.
 
     P. Wolfe, "Finding the nearest point in a polytope", Math. Programming
     11 (1976) 128–149, in the metric H: keep a corral S of LP vertices and
     the H-nearest point x of its convex hull; the oracle ``min (Hx_w)ᵀw``
     over the working set (an LP, warm-started) either certifies optimality
-    (gap ``x_wᵀHx_w − q_wᵀHx_w`` below `WOLFE_RTOL` × objective: first-order
+    (gap ``x_wᵀHx_w − q_wᵀHx_w`` below ``rtol`` × objective: first-order
     optimality of the convex QP) or returns a vertex q to add; minor cycles
     move x to the affine minimiser of S, dropping vertices. The centre part
     (c, d_c) of x is the same convex combination of the vertices', hence
     feasible. Start: the LP optimum (first round) or the oracle at the
-    previous round's point.
+    previous round's point (the cost is unchanged and only rows were added,
+    so the dual simplex restores feasibility from the previous basis).
     """
     wi = scaled.width_index
     cost = np.zeros(scaled.nvar)
@@ -409,7 +419,7 @@ def _min_norm_point(lp: _Highs, scaled: _Scaled, H: np.ndarray,
     else:
         cost[wi] = H @ x_prev[wi]
         lp.set_cost(cost)
-        status, q = lp.solve(primal=True)
+        status, q = lp.solve()
     if status != "Optimal":
         return status, q
     corral, lam = q[None, :], np.ones(1)
@@ -423,7 +433,7 @@ def _min_norm_point(lp: _Highs, scaled: _Scaled, H: np.ndarray,
             return status, x
         objective = float(x[wi] @ g)
         gap = objective - float(q[wi] @ g)
-        if gap <= WOLFE_RTOL * max(objective, 1e-300):
+        if gap <= rtol * max(objective, 1e-300):
             return "Optimal", x
         stalled = stalled + 1 if objective >= best else 0
         if stalled >= 3:  # no progress at the solver's precision
