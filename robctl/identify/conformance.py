@@ -254,7 +254,8 @@ class _Scaled:
 class _Highs:
     """The HiGHS LP of the working set: variables x, prior rows, eq.-(36) rows added in rounds."""
 
-    def __init__(self, scaled: _Scaled, cost: np.ndarray, time_limit_s: float | None) -> None:
+    def __init__(self, scaled: _Scaled, cost: np.ndarray, time_limit_s: float | None,
+                 rescale: bool = True) -> None:
         import highspy
 
         self.highspy = highspy
@@ -269,6 +270,8 @@ class _Highs:
         lower = np.r_[np.full(k, -inf), np.zeros(k), np.full(n, -inf), np.zeros(n)]
         h.addVars(scaled.nvar, lower, np.full(scaled.nvar, inf))
         h.setOptionValue("presolve", "off")  # re-solves start from the previous basis
+        if not rescale:  # the rows are normalised already (`_Scaled`)
+            h.setOptionValue("simplex_scale_strategy", 0)
         self.h = h
         self.set_cost(cost)
         for lo, hi, cols, vals in scaled.prior_rows():
@@ -365,7 +368,8 @@ def solve_conformance(prob: ConformanceProblem, norm: int = 1, method: str = "ge
     rms = np.sqrt(np.mean(prob.Z ** 2, axis=(0, 1))) if k_all else np.zeros(0)
     excited = rms > EXCITED_RTOL * max(float(rms.max(initial=0.0)), 1e-300)
     scaled = _Scaled(prob, excited)
-    lp = _Highs(scaled, scaled.lp_cost(), time_limit_s)
+    # the QP's oracle re-solves run faster without HiGHS's own scaling (measured, issue 13)
+    lp = _Highs(scaled, scaled.lp_cost(), time_limit_s, rescale=norm == 1)
     H = scaled.width_metric() if norm == 2 else None
     flat = np.arange(M * n) if method == "full" else _initial_rows(scaled, initial)
     lp.add(*scaled.rows(np.r_[flat, flat], np.r_[np.ones(flat.size), -np.ones(flat.size)]))
