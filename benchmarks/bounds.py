@@ -10,8 +10,9 @@ nominal law is Y θ0 from the same regressor); then the median width ratio inter
 sampling / exact, < 1: not a guarantee) over steps and joints; finally
 where the time of an exact step goes: the median µs of each part of the step,
 timed alone at the same points (the two Pinocchio regressor calls, the
-numpy assembly of Y around them, the hull with the interval and ρ, and the
-rest: the law's arithmetic and signal writes, the step's Python overhead).
+compiled assembly of Y around them, the compiled hull with the interval, ρ
+and Y θ0, and the rest: the law's arithmetic and signal writes, the step's
+Python overhead).
 Targets (issue 13): exact median < 25 µs and p99 < 60 µs (as logged by a
 run in ``/controller/step_time_s``; this loop has no simulator around it).
 The machine's load average is printed.
@@ -92,8 +93,8 @@ def step_breakdown(steps: int) -> dict[str, float]:
             parts[name].append(dt * 1e6)
     med = {name: float(np.median(times)) for name, times in parts.items()}
     return {"2 Pinocchio regressor calls": med["pinocchio"],
-            "Y assembly (numpy around them)": med["regressor"] - med["pinocchio"],
-            "hull, interval, Y θ0": med["hull"],
+            "Y assembly (compiled, around them)": med["regressor"] - med["pinocchio"],
+            "hull, interval, ρ, Y θ0 (compiled)": med["hull"],
             "bound's Python overhead": med["bound"] - med["regressor"] - med["hull"],
             "law, signals, step overhead": med["step"] - med["bound"],
             "whole step": med["step"]}
@@ -140,7 +141,7 @@ def main() -> None:
     whole = breakdown["whole step"]
     print("where an exact step's time goes (median µs of each part, timed alone):")
     for name, us in breakdown.items():
-        print(f"  {name:<32}{us:7.2f}{100 * us / whole:6.0f} %")
+        print(f"  {name:<36}{us:7.2f}{100 * us / whole:6.0f} %")
     print("load average (1, 5, 15 min): " + ", ".join(f"{x:.2f}" for x in os.getloadavg()))
 
 

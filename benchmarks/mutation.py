@@ -15,6 +15,8 @@ equivalent survivors.
     python benchmarks/mutation.py [--module robctl/controllers/ia_id.py ...] [--children 1]
         [--scratch /tmp/robctl-mutation] [--keep]
 
+The compiled kernels (robctl/kernels/compiled.py) run uncompiled here
+(``NUMBA_DISABLE_JIT=1``), as the Python functions that mutmut rewrites.
 Hypothesis tests run without shrinking here (profile ``mutation``, set in
 tests/conftest.py through ``HYPOTHESIS_PROFILE``): a kill needs one failing
 example, not the smallest one.
@@ -46,6 +48,8 @@ MODULES: dict[str, list[str]] = {
         "hyperstable", "slotine_li", "pd", "computed_torque", "rled_adaptive_backstepping",
         "rled_passivity_observer", "current_loop", "base")},
     "robctl/bounds.py": BOUND_TESTS,
+    **{f"robctl/kernels/{name}.py": BOUND_TESTS + ["tests/test_kernels.py"] for name in (
+        "zonotope_hull", "passivity_regressor", "passivity_reference")},
     "robctl/offline_bounds.py": ["tests/test_benchmark_controllers.py", "tests/test_constant_honesty.py",
                                  "tests/test_printed_laws.py"],
     "robctl/identify/conformance.py": IDENTIFY_TESTS,
@@ -76,7 +80,8 @@ def scratch_copy(folder: Path, module: str, tests: list[str], children: int) -> 
 
 def run_module(folder: Path, children: int) -> dict[str, int]:
     """mutmut run (niced) in ``folder``; the counts of ``mutmut export-cicd-stats``."""
-    env = {**os.environ, "HYPOTHESIS_PROFILE": "mutation", "MPLBACKEND": "Agg", "PYTHONPATH": ""}
+    env = {**os.environ, "HYPOTHESIS_PROFILE": "mutation", "MPLBACKEND": "Agg", "PYTHONPATH": "",
+           "NUMBA_DISABLE_JIT": "1"}  # the compiled kernels run as the Python that mutmut mutates
     mutmut = str(Path(sys.executable).with_name("mutmut"))
     subprocess.run(["nice", "-n", "19", mutmut, "run", "--max-children", str(children)], cwd=folder, env=env,
                    check=False, stdout=subprocess.DEVNULL)

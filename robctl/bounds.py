@@ -51,14 +51,17 @@ apply ``Y θ0`` (`PerturbationBound.nominal`) from the Y the bound was built fro
 from __future__ import annotations
 
 import math
-from collections.abc import Collection
+from collections.abc import Callable, Collection
 from typing import Literal
 
 import numpy as np
 import pinocchio as pin
 from pydantic import Field
 
+from .kernels.compiled import compile_kernel
 from .kernels.inertia_regressors import BodyRegressor, mass_regressor
+from .kernels.passivity_regressor import FILL_SIGNATURE, POLARISED_INPUTS_SIGNATURE, fill_regressor, polarised_inputs
+from .kernels.zonotope_hull import HULL_SIGNATURE, hull_columns, zonotope_hull
 from .robots import JOINT_PARAM_NAMES, N_BODY_PARAMS, RegressorWorkspace, Robot
 from .schema import Seed, SpecModel
 from .uncertainty import UncertaintySet
@@ -66,6 +69,13 @@ from .uncertainty import UncertaintySet
 BoundMethod = Literal["exact", "interval_rnea", "sampling"]
 
 _joint_torque_regressor = pin.computeJointTorqueRegressor  # one lookup, not two, per call on the hot path
+
+
+def _torque_regressor_for(n: int) -> Callable[..., np.ndarray]:
+    """Pinocchio's joint-torque regressor, always (n, 10·bodies): eigenpy returns a one-joint robot's as (p,)."""
+    if n > 1:
+        return _joint_torque_regressor
+    return lambda *args: _joint_torque_regressor(*args).reshape(1, -1)
 
 
 class BoundSettings(SpecModel):
@@ -105,42 +115,30 @@ class PassivityRegressor(RegressorWorkspace):
 
     def __init__(self, robot: Robot, joint_columns: Collection[str] = JOINT_PARAM_NAMES) -> None:
         super().__init__(robot)
-        n = robot.n
-        self._fill = tuple(kind in joint_columns for kind in JOINT_PARAM_NAMES)
-        self._inputs = tuple(np.zeros((4, n)))  # v + v_a, v - v_a, 2 a_a, -2 a_a
-        self._polarised = np.zeros((n, robot.n_body_params))
+        self._fill = np.array([kind in joint_columns for kind in JOINT_PARAM_NAMES])
+        self._inputs = np.zeros((4, robot.n))  # v + v_a, v - v_a, 2 a_a, -2 a_a
+        self._no_regressor = np.zeros((robot.n, robot.n_body_params))
+        self._coulomb_scale = float(robot.coulomb_velocity_scale)
         self.gravity_models = tuple(_with_gravity(self.model, scale) for scale in (2.0, -2.0))
+        self._pinocchio = _torque_regressor_for(robot.n)
+        self._polarise = compile_kernel(polarised_inputs, POLARISED_INPUTS_SIGNATURE)
+        self._fill_regressor = compile_kernel(fill_regressor, FILL_SIGNATURE)
 
     def __call__(self, q: np.ndarray, v: np.ndarray, v_a: np.ndarray, a_a: np.ndarray) -> np.ndarray:
         """Y (n, p) at q (rad), v (rad/s), v_a (rad/s), a_a (rad/s²), each (n,)."""
         (m_plus, d_plus), (m_minus, d_minus) = self.gravity_models
-        regressor, (plus, minus, a2, a2neg) = _joint_torque_regressor, self._inputs
-        np.add(v, v_a, out=plus)
-        np.subtract(v, v_a, out=minus)
-        np.multiply(a_a, 2.0, out=a2)
-        np.multiply(a_a, -2.0, out=a2neg)
-        polarised = self._polarised  # contiguous: numpy is ~3x slower on the strided body block of Y
-        np.subtract(regressor(m_plus, d_plus, q, plus, a2), regressor(m_minus, d_minus, q, minus, a2neg),
-                    out=polarised)
-        np.multiply(polarised, 0.25, out=self._body)
-        self._joint_columns(v, a_a)
+        inputs, pinocchio = self._inputs, self._pinocchio
+        self._polarise(v, v_a, a_a, inputs)
+        plus, minus, a2, a2neg = inputs
+        self._fill_regressor(pinocchio(m_plus, d_plus, q, plus, a2), pinocchio(m_minus, d_minus, q, minus, a2neg),
+                             0.25, v, a_a, self._coulomb_scale, self._fill, self.Y)
         return self.Y
 
     def inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """Y (n, p) of ``M(q) a + C(q, v) v + g(q) + f(v)`` (``v_a = v``): one Pinocchio call."""
-        self._body[:] = _joint_torque_regressor(self.model, self.data, q, v, a)
-        self._joint_columns(v, a)
+        self._fill_regressor(self._pinocchio(self.model, self.data, q, v, a), self._no_regressor,
+                             1.0, v, a, self._coulomb_scale, self._fill, self.Y)
         return self.Y
-
-    def _joint_columns(self, v: np.ndarray, a_a: np.ndarray) -> None:
-        armature, viscous, coulomb = self._fill
-        if armature:
-            self._armature[:] = a_a
-        if viscous:
-            self._viscous[:] = v
-        if coulomb:
-            np.divide(v, self.robot.coulomb_velocity_scale, out=self._coulomb)
-            np.tanh(self._coulomb, out=self._coulomb)
 
 
 def _with_gravity(model: pin.Model, scale: float) -> tuple[pin.Model, pin.Data]:
@@ -385,11 +383,14 @@ class PerturbationBound:
         self.d_center = uset.disturbance.center.copy()
         self.d_radius = uset.disturbance.radius.copy()
         self.regressor = PassivityRegressor(robot, _joint_kinds_used(robot, self.theta0, self.dtheta, self.G))
-        self.lower, self.upper, self.rho = np.zeros(n), np.zeros(n), np.zeros(n)
-        self.center, self.radius = np.zeros(n), np.zeros(n)
-        self._work = np.zeros((n, Z.k))
-        self._hull_buffers = (self.center, self.radius, self._work, self.lower, self.upper, self.rho)
-        self.nominal = np.zeros(n)
+        self._out = np.zeros((6, n))  # the exact hull's rows (robctl.kernels.zonotope_hull)
+        self.nominal, self.center, self.radius, self.lower, self.upper, self.rho = self._out
+        self._rho_norm = 0.0
+        if self._exact:
+            self._columns = hull_columns(self.theta0, self.dtheta, self.G)
+            self._products = np.zeros(self._columns.shape[1])
+            self._disturbance = np.array([self.d_center, self.d_radius])
+            self._hull = compile_kernel(zonotope_hull, HULL_SIGNATURE)
         if method == "interval_rnea":
             self.ianea = IntervalRNEA(robot, self.dtheta, Z.radius)
         if method == "sampling":
@@ -398,67 +399,55 @@ class PerturbationBound:
             self.samples = self.dtheta[:, None] + self.G @ delta  # (p, N): theta_s - theta_0
             self._sampled = np.zeros((n, samples))
 
-    def passivity(self, q: np.ndarray, v: np.ndarray, v_a: np.ndarray, a_a: np.ndarray) -> None:
-        """Bound ``w_PB`` (eq. (23)) at q (rad), v, v_a (rad/s), a_a (rad/s²), each (n,)."""
+    def passivity(self, q: np.ndarray, v: np.ndarray, v_a: np.ndarray, a_a: np.ndarray) -> float:
+        """Bound ``w_PB`` (eq. (23)) at q (rad), v, v_a (rad/s), a_a (rad/s²), each (n,); return ‖ρ‖ (N·m)."""
         if self.uses_regressor:
-            self.from_regressor(self.regressor(q, v, v_a, a_a))
-        else:
-            self._from_interval(*self.ianea(q, v, v_a, a_a))
+            return self.from_regressor(self.regressor(q, v, v_a, a_a))
+        return self._from_interval(*self.ianea(q, v, v_a, a_a))
 
-    def inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> None:
-        """Bound ``w_ID`` (eq. (7)) at q (rad), v (rad/s) and the outer-loop acceleration a (rad/s²)."""
+    def inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> float:
+        """Bound ``w_ID`` (eq. (7)) at q (rad), v (rad/s), the outer-loop acceleration a (rad/s²); return ‖ρ‖."""
         if self.uses_regressor:
-            self.from_regressor(self.regressor.inverse_dynamics(q, v, a))
-        else:
-            self._from_interval(*self.ianea(q, v, v, a))
+            return self.from_regressor(self.regressor.inverse_dynamics(q, v, a))
+        return self._from_interval(*self.ianea(q, v, v, a))
 
     @property
     def rho_norm(self) -> float:
         """‖rho‖ (N·m) of the last bound."""
-        return math.sqrt(self.rho.dot(self.rho))
+        return self._rho_norm
 
-    def from_regressor(self, Y: np.ndarray) -> None:
-        """The bound (and `nominal`) from the regressor Y (n, p) of the bounded point (regressor methods)."""
-        Y.dot(self.theta0, self.nominal)  # ndarray.dot: np.dot's result, without the module lookup
+    def from_regressor(self, Y: np.ndarray) -> float:
+        """The bound (and `nominal`) from the regressor Y (n, p) of the bounded point; return ‖ρ‖ (N·m).
+
+        ``exact``: the interval hull of ``{Y (theta - theta_0) - d}`` over the zonotope
+        and the disturbance box, centre ``Y dtheta - d_c`` and radius ``|Y G| 1 + d_r``,
+        in one compiled pass (`robctl.kernels.zonotope_hull`; docs/architecture.md).
+        ``sampling``: min and max over the drawn parameters.
+        """
         if self._exact:
-            self._exact_hull(Y)
-            return
+            self._rho_norm = rho_norm = self._hull(Y, self._columns, self._disturbance, self._products, self._out)
+            return rho_norm
+        Y.dot(self.theta0, self.nominal)  # ndarray.dot: np.dot's result, without the module lookup
         np.matmul(Y, self.samples, out=self._sampled)
         self._sampled.min(axis=1, out=self.lower)
         self._sampled.max(axis=1, out=self.upper)
         self.lower -= self.d_center + self.d_radius
         self.upper += self.d_radius - self.d_center
         np.maximum(np.abs(self.lower), np.abs(self.upper), out=self.rho)
+        return self._norm_of_rho()
 
-    def _exact_hull(self, Y: np.ndarray) -> None:
-        """Interval hull of ``{Y (theta - theta_0) - d}`` over the zonotope and the disturbance box.
-
-        Centre ``Y dtheta - d_c``, radius ``|Y G| 1 + d_r`` (docs/architecture.md), then
-        ``[lower, upper] = centre ∓ radius`` and ``rho = |centre| + radius``,
-        all (n,) N·m, in straight-line code (the hot path of the IA controllers).
-        """
-        center, radius, work, lower, upper, rho = self._hull_buffers
-        Y.dot(self.dtheta, center)
-        center -= self.d_center
-        Y.dot(self.G, work)
-        np.abs(work, out=work)
-        work.sum(axis=1, out=radius)  # np.add.reduce's sum, with less call overhead
-        radius += self.d_radius
-        np.subtract(center, radius, out=lower)
-        np.add(center, radius, out=upper)
-        np.abs(center, out=rho)  # max(|c - r|, |c + r|) = |c| + r for r >= 0
-        rho += radius
-
-    def _from_interval(self, center: np.ndarray, radius: np.ndarray) -> None:
+    def _from_interval(self, center: np.ndarray, radius: np.ndarray) -> float:
         np.subtract(center, self.d_center, out=self.center)
         np.add(radius, self.d_radius, out=self.radius)
-        self._from_center_radius()
-
-    def _from_center_radius(self) -> None:
         np.subtract(self.center, self.radius, out=self.lower)
         np.add(self.center, self.radius, out=self.upper)
         np.abs(self.center, out=self.rho)  # max(|c - r|, |c + r|) = |c| + r for r >= 0
         self.rho += self.radius
+        return self._norm_of_rho()
+
+    def _norm_of_rho(self) -> float:
+        self._rho_norm = rho_norm = math.sqrt(self.rho.dot(self.rho))
+        return rho_norm
 
 
 def _joint_kinds_used(robot: Robot, *thetas: np.ndarray) -> tuple[str, ...]:

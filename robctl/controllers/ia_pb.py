@@ -18,14 +18,15 @@ only choice for which eq. (21) follows from (19)).
 
 from __future__ import annotations
 
-import math
 from typing import Any, Literal
 
 import numpy as np
 from pydantic import Field, ValidationInfo, field_validator
 
 from ..bounds import BoundSettings, inertia_eigen_range, passivity_torque, perturbation_bound
+from ..kernels.compiled import compile_kernel
 from ..kernels.friction import InPlaceFriction
+from ..kernels.passivity_reference import REFERENCE_SIGNATURE, passivity_reference
 from ..schema import PerJoint
 from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, per_joint
 
@@ -110,10 +111,9 @@ class IaPassivityBased(Controller):
         self.bound_method = params.bounds
         self.ultimate_bound = (float(np.sqrt(self.lambda_M / self.lambda_m) / params.kappa_p)
                                if self.lambda_m > 0 else float("nan"))
-        self._errors = np.zeros((2, n))  # (e, ė): one multiply gives (Kr e, Kr ė)
-        self._gained = np.zeros((2, n))
-        self._kr_e, self._kr_de = self._gained
-        self.e, self.de = self._errors
+        self._rows = np.zeros((5, n))  # e, ė, r, q̇_a, q̈_a (robctl.kernels.passivity_reference)
+        self.e, self.de, self.r, self.dq_a, self.ddq_a = self._rows
+        self._reference = compile_kernel(passivity_reference, REFERENCE_SIGNATURE)
         self.signals["e"] = self.e
         self.signals["perturbation_lower"] = self.bound.lower  # the bound's own buffers, no copy per step
         self.signals["perturbation_upper"] = self.bound.upper
@@ -121,11 +121,8 @@ class IaPassivityBased(Controller):
         self.r_norm = self.add_signal("r_norm")
         self.kappa = self.add_signal("kappa")
         self.phi = self.add_signal("phi")
-        self.r, self.dq_a, self.ddq_a = np.zeros(n), np.zeros(n), np.zeros(n)
         self._q, self._dq, self._work = np.zeros(n), np.zeros(n), np.zeros((n, 4))  # views of the last meas
         self._robust_term, self._passivity = np.zeros(n), np.zeros(n)
-        self._buffers = (self.e, self.de, self.r, self.dq_a, self.ddq_a, self._errors, self._gained,
-                         self._kr_e, self._kr_de, self._robust_term)
         self._gains = (params.kappa_p, params.kappa_i, params.phi_p, params.phi_i)
         self._window = (params.integral_start, self.t_stop)  # [start, stop) of the integrals, s
         self._f_settings = (params.epsilon, params.f == "norm", self.alpha, ctx.dt)  # ε, f, α, dt of eq. (30)
@@ -135,31 +132,24 @@ class IaPassivityBased(Controller):
         self.state = {"integral": 0.0}
 
     def compute(self, t: float, meas: Measurement, ref: ReferenceSample) -> None:
-        e, de, r, dq_a, ddq_a, errors, gained, kr_e, kr_de, robust_term = self._buffers
         self._q, self._dq = q, dq = meas.q, meas.dq  # no copy: read within this sample (perturbation_point)
-        np.subtract(ref.q, q, out=e)
-        np.subtract(ref.dq, dq, out=de)
-        np.multiply(self.k_r, errors, out=gained)
-        np.add(ref.dq, kr_e, out=dq_a)  # eq. (20)
-        np.add(kr_e, de, out=r)  # eq. (22)
-        np.add(kr_de, ref.ddq, out=ddq_a)
+        e_norm, r_norm = self._reference(q, dq, ref.q, ref.dq, ref.ddq, self.k_r, self._rows)  # eq. (20), (22)
         bound = self.bound
-        bound.passivity(q, dq, dq_a, ddq_a)
-        rho = bound.rho
-        rho_norm = math.sqrt(rho.dot(rho))  # PerturbationBound.rho_norm, without the property call
+        rho_norm = bound.passivity(q, dq, self.dq_a, self.ddq_a)
         kappa_p, kappa_i, phi_p, phi_i = self._gains
         if self.robust:
             integral = self.state["integral"]
             kappa, phi = kappa_p + kappa_i * integral, phi_p + phi_i * integral
         else:
             kappa, phi = kappa_p, phi_p
-        np.multiply(r, kappa * rho_norm + phi, out=robust_term)  # − v_PB, eq. (29) / (30)
+        robust_term = self._robust_term
+        np.multiply(self.r, kappa * rho_norm + phi, out=robust_term)  # − v_PB, eq. (29) / (30)
         nominal = bound.nominal if bound.uses_regressor else self._rnea_nominal()
         np.add(nominal, robust_term, out=self.command)
         self.rho_norm[()], self.kappa[()], self.phi[()] = rho_norm, kappa, phi  # [()]: the fastest 0-d write
-        self.r_norm[()] = math.sqrt(r.dot(r))
+        self.r_norm[()] = r_norm
         if self.robust and self._window[0] <= t < self._window[1]:
-            self._integrate(integral, math.sqrt(e.dot(e)))
+            self._integrate(integral, e_norm)
 
     def _integrate(self, integral: float, e_norm: float) -> None:
         """∫ f(‖e‖) dτ by the rectangle rule: f = 0 inside the ε-ball, ‖e‖ or α outside (eq. (30))."""

@@ -1,0 +1,94 @@
+"""The compiled kernels (robctl/kernels/) equal the dense numpy formulas they replace, compiled or not."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from robctl.kernels import passivity_regressor as regressor_kernels
+from robctl.kernels.compiled import compile_kernel
+from robctl.kernels.passivity_reference import REFERENCE_SIGNATURE, passivity_reference
+from robctl.kernels.zonotope_hull import HULL_SIGNATURE, hull_columns, zonotope_hull
+
+COMPILED = pytest.mark.parametrize("compiled", [True, False], ids=["compiled", "python"])
+
+
+def _kernel(function, signature, compiled):
+    return compile_kernel(function, signature) if compiled else function
+
+
+def _sparse(rng: np.random.Generator, p: int, m: int, density: float) -> np.ndarray:
+    H = rng.normal(size=(p, m))
+    H[rng.random((p, m)) > density] = 0.0
+    return H
+
+
+@COMPILED
+@pytest.mark.parametrize("density", [0.05, 0.5, 1.0])
+def test_the_hull_is_the_dense_centre_and_radius(compiled, density):
+    rng = np.random.default_rng(2)
+    n, p, k = 6, 78, 40
+    Y, G = _sparse(rng, n, p, 0.5), _sparse(rng, p, k, density)  # zeros in Y too: they are skipped
+    theta0, dtheta = rng.normal(size=p), _sparse(rng, p, 1, density)[:, 0]
+    d_center, d_radius = rng.normal(size=n), rng.uniform(0.0, 1.0, n)
+    out = np.full((6, n), np.nan)
+    hull = _kernel(zonotope_hull, HULL_SIGNATURE, compiled)
+    H = hull_columns(theta0, dtheta, G)
+    rho_norm = hull(Y, H, np.array([d_center, d_radius]), np.zeros(k + 2), out)
+    center = Y @ dtheta - d_center
+    radius = np.abs(Y @ G).sum(axis=1) + d_radius
+    rho = np.maximum(np.abs(center - radius), np.abs(center + radius))
+    expected = np.array([Y @ theta0, center, radius, center - radius, center + radius, rho])
+    np.testing.assert_allclose(out, expected, rtol=1e-12, atol=1e-12)
+    assert rho_norm == pytest.approx(np.linalg.norm(rho), rel=1e-13)
+
+
+@COMPILED
+def test_the_hull_of_a_point_set_is_the_point(compiled):
+    """No generators, no disturbance: lower = upper = Y (θ_c − θ0), ρ its absolute value."""
+    rng = np.random.default_rng(3)
+    Y, theta0, dtheta = rng.normal(size=(3, 8)), rng.normal(size=8), rng.normal(size=8)
+    out = np.zeros((6, 3))
+    hull = _kernel(zonotope_hull, HULL_SIGNATURE, compiled)
+    hull(Y, hull_columns(theta0, dtheta, np.zeros((8, 0))), np.zeros((2, 3)), np.zeros(2), out)
+    np.testing.assert_allclose(out[3], Y @ dtheta, rtol=1e-13)
+    np.testing.assert_array_equal(out[3], out[4])
+    np.testing.assert_array_equal(out[2], 0.0)
+    np.testing.assert_allclose(out[5], np.abs(Y @ dtheta), rtol=1e-13)
+
+
+@COMPILED
+def test_the_polarised_inputs(compiled):
+    rng = np.random.default_rng(4)
+    v, v_a, a_a = rng.normal(size=(3, 5))
+    out = np.zeros((4, 5))
+    _kernel(regressor_kernels.polarised_inputs, regressor_kernels.POLARISED_INPUTS_SIGNATURE, compiled)(v, v_a, a_a, out)
+    np.testing.assert_array_equal(out, [v + v_a, v - v_a, 2 * a_a, -2 * a_a])
+
+
+@COMPILED
+@pytest.mark.parametrize("fill", [(True, True, True), (True, False, False), (False, True, True)])
+def test_the_regressor_fill(compiled, fill):
+    rng = np.random.default_rng(5)
+    n, nb = 4, 40
+    first, second = rng.normal(size=(2, n, nb))
+    v, a = rng.normal(size=(2, n))
+    Y = np.zeros((n, nb + 3 * n))
+    fill_regressor = _kernel(regressor_kernels.fill_regressor, regressor_kernels.FILL_SIGNATURE, compiled)
+    fill_regressor(first, second, 0.25, v, a, 0.3, np.array(fill), Y)
+    diagonals = [np.diag(a), np.diag(v), np.diag(np.tanh(v / 0.3))]
+    expected = np.hstack([(first - second) * 0.25] + [d if f else np.zeros((n, n)) for d, f in zip(diagonals, fill)])
+    np.testing.assert_allclose(Y, expected, rtol=1e-15, atol=0)
+
+
+@COMPILED
+def test_the_passivity_reference(compiled):
+    rng = np.random.default_rng(6)
+    q, dq, q_d, dq_d, ddq_d = rng.normal(size=(5, 6))
+    gain = rng.uniform(1.0, 20.0, 6)
+    out = np.zeros((5, 6))
+    e_norm, r_norm = _kernel(passivity_reference, REFERENCE_SIGNATURE, compiled)(q, dq, q_d, dq_d, ddq_d, gain, out)
+    e, de = q_d - q, dq_d - dq
+    expected = [e, de, de + gain * e, dq_d + gain * e, ddq_d + gain * de]
+    np.testing.assert_allclose(out, expected, rtol=1e-15, atol=1e-15)
+    assert (e_norm, r_norm) == pytest.approx((np.linalg.norm(e), np.linalg.norm(de + gain * e)), rel=1e-14)
