@@ -29,8 +29,8 @@ NOMINAL, CENTER, RADIUS, LOWER, UPPER, RHO = range(6)  # rows of the hull's outp
 
 
 def hull_columns(theta0: np.ndarray, dtheta: np.ndarray, G: np.ndarray) -> np.ndarray:
-    """``H = [θ0 | θ_c − θ0 | G]`` (p, k + 2), C-contiguous: the hull's parameter matrix."""
-    return np.ascontiguousarray(np.column_stack([theta0, dtheta, G]), dtype=float)
+    """``H = [θ0 | θ_c − θ0 | G]`` (p, k + 2), C-contiguous, from float arrays: the hull's parameter matrix."""
+    return np.ascontiguousarray(np.column_stack([theta0, dtheta, G]))
 
 
 def zonotope_hull(Y: np.ndarray, H: np.ndarray, disturbance: np.ndarray, products: np.ndarray,
