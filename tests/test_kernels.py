@@ -92,3 +92,23 @@ def test_the_passivity_reference(compiled):
     expected = [e, de, de + gain * e, dq_d + gain * e, ddq_d + gain * de]
     np.testing.assert_allclose(out, expected, rtol=1e-15, atol=1e-15)
     assert (e_norm, r_norm) == pytest.approx((np.linalg.norm(e), np.linalg.norm(de + gain * e)), rel=1e-14)
+
+
+def test_a_kernel_compiles_without_a_writable_cache(monkeypatch):
+    """numba refuses ``cache=True`` where no directory is writable; the kernel is then compiled per process."""
+    import numba
+
+    real_njit, asked = numba.njit, []
+
+    def njit(*args, cache=False, **options):
+        asked.append(cache)
+        if cache:
+            raise RuntimeError("cannot cache function 'polarised_inputs': no locator available")
+        return real_njit(*args, cache=cache, **options)
+
+    monkeypatch.setattr(numba, "njit", njit)
+    kernel = compile_kernel.__wrapped__(regressor_kernels.polarised_inputs, regressor_kernels.POLARISED_INPUTS_SIGNATURE)
+    out = np.zeros((4, 2))
+    kernel(np.array([1.0, 2.0]), np.array([0.5, 0.25]), np.array([3.0, -1.0]), out)
+    np.testing.assert_array_equal(out, [[1.5, 2.25], [0.5, 1.75], [6.0, -2.0], [-6.0, 2.0]])
+    assert asked == [True, False]

@@ -8,8 +8,9 @@ control step. numba is imported on first use (about 0.4 s), so commands
 that never build a bound do not pay for it. ``cache=True`` stores the
 machine code next to the module (or in the user's cache directory when
 that is read-only), so a new process loads it in milliseconds instead of
-compiling again; the signatures are given, so the compilation happens when
-the kernel is built, never inside a timed control step.
+compiling again; where neither is writable, each process compiles (about a
+second per kernel). The signatures are given, so the compilation happens
+when the kernel is built, never inside a timed control step.
 """
 
 from __future__ import annotations
@@ -24,4 +25,7 @@ def compile_kernel(function: Callable[..., Any], signature: str) -> Callable[...
     """``function`` compiled by ``numba.njit(signature, cache=True)``; one dispatcher per process."""
     import numba  # heavy (≈ 0.4 s): only when a compiled kernel is first needed
 
-    return numba.njit(signature, cache=True, nogil=True, boundscheck=False)(function)
+    try:
+        return numba.njit(signature, cache=True, nogil=True)(function)
+    except RuntimeError:  # numba: "cannot cache function …: no locator available" (no writable directory)
+        return numba.njit(signature, cache=False, nogil=True)(function)
