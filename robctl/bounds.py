@@ -385,7 +385,6 @@ class PerturbationBound:
         self.regressor = PassivityRegressor(robot, _joint_kinds_used(robot, self.theta0, self.dtheta, self.G))
         self._out = np.zeros((6, n))  # the exact hull's rows (robctl.kernels.zonotope_hull)
         self.nominal, self.center, self.radius, self.lower, self.upper, self.rho = self._out
-        self._rho_norm = 0.0
         if self._exact:
             self._columns = hull_columns(self.theta0, self.dtheta, self.G)
             self._products = np.zeros(self._columns.shape[1])
@@ -411,11 +410,6 @@ class PerturbationBound:
             return self.from_regressor(self.regressor.inverse_dynamics(q, v, a))
         return self._from_interval(*self.ianea(q, v, v, a))
 
-    @property
-    def rho_norm(self) -> float:
-        """‖rho‖ (N·m) of the last bound."""
-        return self._rho_norm
-
     def from_regressor(self, Y: np.ndarray) -> float:
         """The bound (and `nominal`) from the regressor Y (n, p) of the bounded point; return ‖ρ‖ (N·m).
 
@@ -425,8 +419,7 @@ class PerturbationBound:
         ``sampling``: min and max over the drawn parameters.
         """
         if self._exact:
-            self._rho_norm = rho_norm = self._hull(Y, self._columns, self._disturbance, self._products, self._out)
-            return rho_norm
+            return self._hull(Y, self._columns, self._disturbance, self._products, self._out)
         Y.dot(self.theta0, self.nominal)  # ndarray.dot: np.dot's result, without the module lookup
         np.matmul(Y, self.samples, out=self._sampled)
         self._sampled.min(axis=1, out=self.lower)
@@ -446,8 +439,7 @@ class PerturbationBound:
         return self._norm_of_rho()
 
     def _norm_of_rho(self) -> float:
-        self._rho_norm = rho_norm = math.sqrt(self.rho.dot(self.rho))
-        return rho_norm
+        return math.sqrt(self.rho.dot(self.rho))
 
 
 def _joint_kinds_used(robot: Robot, *thetas: np.ndarray) -> tuple[str, ...]:

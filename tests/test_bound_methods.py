@@ -115,3 +115,17 @@ def test_the_default_bound_method_is_the_exact_hull():
     exact.passivity(q, dq, dqd, ddqd)
     assert default.method == "exact"
     np.testing.assert_array_equal(default.upper, exact.upper)
+
+
+def test_the_bound_class_defaults_are_the_spec_defaults():
+    """PerturbationBound used directly (the Python API) draws the same sampling set as a spec would."""
+    import inspect
+
+    from robctl.bounds import BoundSettings
+
+    defaults = inspect.signature(PerturbationBound).parameters
+    fields = BoundSettings.model_fields
+    assert defaults["method"].default == fields["bounds"].default == "exact"
+    assert defaults["inflate"].default == fields["inflate"].default == 1.0
+    assert defaults["samples"].default == fields["bound_samples"].default == 1000
+    assert defaults["seed"].default == fields["bound_seed"].default == 0

@@ -178,3 +178,64 @@ def test_inertia_eigen_range_brackets_sampled_mass_matrices():
         eig.append(np.linalg.eigvalsh(dyn.mass_matrix(rng.uniform(-np.pi, np.pi, robot.n))))
     eig = np.array(eig)
     assert 0 < lam_m <= eig.min() * 1.05 and lam_M >= eig.max() * 0.95
+
+
+@pytest.mark.parametrize("form", ["passivity", "inverse_dynamics"])
+def test_the_regressor_of_a_one_joint_robot(form):
+    """rled1 has one joint, whose Pinocchio regressor eigenpy returns as (10,), not (1, 10)."""
+    robot = load_robot("rled1")
+    theta = robot.theta_urdf.copy()
+    theta[robot.n_body_params:] = [0.02, 0.3, 0.1]  # armature, viscous, Coulomb
+    reg = PassivityRegressor(robot)
+    q, v, v_a, a_a = np.array([0.4]), np.array([-0.7]), np.array([0.3]), np.array([1.1])
+    if form == "passivity":
+        Y, expected = reg(q, v, v_a, a_a), robot.dynamics(theta).passivity_inverse_dynamics(q, v, v_a, a_a)
+    else:
+        Y, expected = reg.inverse_dynamics(q, v, a_a), robot.dynamics(theta).inverse_dynamics(q, v, a_a)
+    assert Y.shape == (1, robot.n_params)
+    np.testing.assert_allclose(Y @ theta, expected, rtol=1e-12, atol=1e-12)
+
+
+AXES_URDF = """<robot name="axes">
+  <link name="base"/>
+  <link name="l1"><inertial><origin xyz="0.05 0.1 0.2"/><mass value="2.0"/>
+    <inertia ixx="0.05" ixy="0.004" ixz="-0.003" iyy="0.06" iyz="0.002" izz="0.04"/></inertial></link>
+  <link name="l2"><inertial><origin xyz="0.2 -0.05 0.03"/><mass value="1.5"/>
+    <inertia ixx="0.03" ixy="-0.002" ixz="0.001" iyy="0.02" iyz="0.003" izz="0.025"/></inertial></link>
+  <link name="l3"><inertial><origin xyz="-0.04 0.15 0.1"/><mass value="1.0"/>
+    <inertia ixx="0.02" ixy="0.001" ixz="0.002" iyy="0.015" iyz="-0.001" izz="0.018"/></inertial></link>
+  <link name="l4"><inertial><origin xyz="0.03 0.02 -0.05"/><mass value="0.7"/>
+    <inertia ixx="0.01" ixy="0.0" ixz="0.001" iyy="0.012" iyz="0.0" izz="0.009"/></inertial></link>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="1 0 0"/>
+    <origin xyz="0 0 0.1" rpy="0.1 0.2 0.3"/><limit effort="100" velocity="5" lower="-3" upper="3"/></joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/><axis xyz="0 1 0"/>
+    <origin xyz="0.1 0.2 0.3" rpy="-0.2 0.4 0.1"/><limit effort="100" velocity="5" lower="-3" upper="3"/></joint>
+  <joint name="j3" type="prismatic"><parent link="l2"/><child link="l3"/><axis xyz="0.6 0 0.8"/>
+    <origin xyz="0.3 -0.1 0.05" rpy="0.3 -0.1 0.2"/><limit effort="100" velocity="1" lower="-1" upper="1"/></joint>
+  <joint name="j4" type="revolute"><parent link="l3"/><child link="l4"/><axis xyz="0 0.6 0.8"/>
+    <origin xyz="0.05 0.1 0.2" rpy="0.5 0.1 -0.3"/><limit effort="100" velocity="5" lower="-3" upper="3"/></joint>
+</robot>
+"""
+
+
+def test_interval_rnea_on_joints_about_every_axis_and_a_prismatic_one(tmp_path):
+    """Joints about x, y, an unaligned axis and along one: point box = the torque difference, and
+    the interval contains 2000 sampled perturbations of a ±10 % set."""
+    path = tmp_path / "axes.urdf"
+    path.write_text(AXES_URDF)
+    robot = load_robot(str(path))
+    uset = build_uncertainty(UncertaintySpec.model_validate({"scale": 0.1}), robot)
+    rng = np.random.default_rng(8)
+    Z = uset.parameters
+    theta, theta0 = (Z.point(rng.uniform(-1, 1, Z.k)) for _ in range(2))
+    q, v, v_a, a_a = _point(rng, robot.n)
+    center, radius = IntervalRNEA(robot, theta - theta0, np.zeros(robot.n_params))(q, v, v_a, a_a)
+    expected = (robot.dynamics(theta).passivity_inverse_dynamics(q, v, v_a, a_a)
+                - robot.dynamics(theta0).passivity_inverse_dynamics(q, v, v_a, a_a))
+    np.testing.assert_allclose(center, expected, atol=1e-10)
+    assert np.all(radius == 0)
+    bound = PerturbationBound(robot, uset, theta0, "interval_rnea")
+    bound.passivity(q, v, v_a, a_a)
+    thetas = Z.center[:, None] + Z.generators @ rng.uniform(-1, 1, (Z.k, 2000))
+    w = PassivityRegressor(robot)(q, v, v_a, a_a) @ (thetas - theta0[:, None])
+    assert np.all(w >= bound.lower[:, None] - 1e-9) and np.all(w <= bound.upper[:, None] + 1e-9)
