@@ -11,7 +11,7 @@ from conftest import small_spec
 from law_reference import Model, controller
 from test_printed_laws import STATES, UNCERTAINTY, arrays, spec_for, step
 
-from robctl.bounds import PerturbationBound, inertia_eigen_range
+from robctl.bounds import BoundSettings, PerturbationBound, inertia_eigen_range
 
 SET = {"payload": {"link": "tool", "mass": [0.0, 5.0]}, "friction": {"viscous": [0.1, 0.3]},
        "disturbance": {"bound": [0.5, 0.3], "center": [0.1, -0.2]}}
@@ -118,14 +118,13 @@ def test_the_default_bound_method_is_the_exact_hull():
 
 
 def test_the_bound_class_defaults_are_the_spec_defaults():
-    """PerturbationBound used directly (the Python API) draws the same sampling set as a spec would."""
-    import inspect
-
-    from robctl.bounds import BoundSettings
-
-    defaults = inspect.signature(PerturbationBound).parameters
+    """PerturbationBound used directly (the Python API) bounds exactly, and samples as a spec would."""
+    exp, _ = controller(spec_for({"kind": "pd"}, uncertainty=SET))
+    args = (exp.robot, exp.uncertainty, exp.nominal.theta)
+    assert PerturbationBound(*args).method == "exact" and PerturbationBound(*args).inflate == 1.0
+    sampled = PerturbationBound(*args, "sampling")
     fields = BoundSettings.model_fields
-    assert defaults["method"].default == fields["bounds"].default == "exact"
-    assert defaults["inflate"].default == fields["inflate"].default == 1.0
-    assert defaults["samples"].default == fields["bound_samples"].default == 1000
-    assert defaults["seed"].default == fields["bound_seed"].default == 0
+    spec_default = PerturbationBound(*args, "sampling", samples=fields["bound_samples"].default,
+                                     seed=fields["bound_seed"].default)
+    assert sampled.samples.shape[1] == 1000
+    np.testing.assert_array_equal(sampled.samples, spec_default.samples)
