@@ -49,7 +49,7 @@ MODULES: dict[str, list[str]] = {
         "rled_passivity_observer", "current_loop", "base")},
     "robctl/bounds.py": BOUND_TESTS,
     **{f"robctl/kernels/{name}.py": BOUND_TESTS + ["tests/test_kernels.py"] for name in (
-        "zonotope_hull", "passivity_regressor", "passivity_reference")},
+        "zonotope_hull", "passivity_regressor", "tracking_errors")},
     "robctl/offline_bounds.py": ["tests/test_benchmark_controllers.py", "tests/test_constant_honesty.py",
                                  "tests/test_printed_laws.py"],
     "robctl/identify/conformance.py": IDENTIFY_TESTS,

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from robctl.kernels import passivity_regressor as regressor_kernels
+from robctl.kernels import tracking_errors
 from robctl.kernels.compiled import compile_kernel
-from robctl.kernels.passivity_reference import REFERENCE_SIGNATURE, passivity_reference
 from robctl.kernels.zonotope_hull import HULL_SIGNATURE, hull_columns, zonotope_hull
 
 COMPILED = pytest.mark.parametrize("compiled", [True, False], ids=["compiled", "python"])
@@ -62,7 +62,8 @@ def test_the_polarised_inputs(compiled):
     rng = np.random.default_rng(4)
     v, v_a, a_a = rng.normal(size=(3, 5))
     out = np.zeros((4, 5))
-    _kernel(regressor_kernels.polarised_inputs, regressor_kernels.POLARISED_INPUTS_SIGNATURE, compiled)(v, v_a, a_a, out)
+    polarise = _kernel(regressor_kernels.polarised_inputs, regressor_kernels.POLARISED_INPUTS_SIGNATURE, compiled)
+    polarise(v, v_a, a_a, out)
     np.testing.assert_array_equal(out, [v + v_a, v - v_a, 2 * a_a, -2 * a_a])
 
 
@@ -87,7 +88,8 @@ def test_the_passivity_reference(compiled):
     q, dq, q_d, dq_d, ddq_d = rng.normal(size=(5, 6))
     gain = rng.uniform(1.0, 20.0, 6)
     out = np.zeros((5, 6))
-    e_norm, r_norm = _kernel(passivity_reference, REFERENCE_SIGNATURE, compiled)(q, dq, q_d, dq_d, ddq_d, gain, out)
+    reference = _kernel(tracking_errors.passivity_reference, tracking_errors.REFERENCE_SIGNATURE, compiled)
+    e_norm, r_norm = reference(q, dq, q_d, dq_d, ddq_d, gain, out)
     e, de = q_d - q, dq_d - dq
     expected = [e, de, de + gain * e, dq_d + gain * e, ddq_d + gain * de]
     np.testing.assert_allclose(out, expected, rtol=1e-15, atol=1e-15)
@@ -107,8 +109,21 @@ def test_a_kernel_compiles_without_a_writable_cache(monkeypatch):
         return real_njit(*args, cache=cache, **options)
 
     monkeypatch.setattr(numba, "njit", njit)
-    kernel = compile_kernel.__wrapped__(regressor_kernels.polarised_inputs, regressor_kernels.POLARISED_INPUTS_SIGNATURE)
+    kernel = compile_kernel.__wrapped__(regressor_kernels.polarised_inputs,
+                                        regressor_kernels.POLARISED_INPUTS_SIGNATURE)
     out = np.zeros((4, 2))
     kernel(np.array([1.0, 2.0]), np.array([0.5, 0.25]), np.array([3.0, -1.0]), out)
     np.testing.assert_array_equal(out, [[1.5, 2.25], [0.5, 1.75], [6.0, -2.0], [-6.0, 2.0]])
     assert asked == [True, False]
+
+
+@COMPILED
+def test_the_outer_loop_acceleration(compiled):
+    rng = np.random.default_rng(7)
+    q, dq, q_d, dq_d, ddq_d = rng.normal(size=(5, 3))
+    kp, kd = rng.uniform(100.0, 300.0, 3), rng.uniform(5.0, 30.0, 3)
+    out = np.zeros((3, 3))
+    outer_loop = _kernel(tracking_errors.outer_loop_acceleration, tracking_errors.OUTER_LOOP_SIGNATURE, compiled)
+    outer_loop(q, dq, q_d, dq_d, ddq_d, kp, kd, out)
+    e, de = q_d - q, dq_d - dq
+    np.testing.assert_array_equal(out, [e, de, (kp * e + kd * de) + ddq_d])  # numpy's operations, in its order

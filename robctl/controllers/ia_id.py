@@ -18,8 +18,10 @@ from pydantic import Field
 
 from ..bounds import BoundSettings, perturbation_bound
 from ..errors import SpecError
+from ..kernels.compiled import compile_kernel
 from ..kernels.friction import InPlaceFriction
 from ..kernels.lyapunov import lyapunov_matrix
+from ..kernels.tracking_errors import OUTER_LOOP_SIGNATURE, outer_loop_acceleration
 from ..schema import PerJoint
 from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, positive_per_joint
 
@@ -60,21 +62,19 @@ class IaInverseDynamics(Controller):
         self._model, self._data, self._friction = nominal.model, nominal.model.createData(), InPlaceFriction(nominal)
         self.bound = perturbation_bound(ctx.robot, ctx.uncertainty, nominal.theta, params)
         self.bound_method = params.bounds
-        self.e = self.add_signal("e", (n,))
+        self._rows = np.zeros((3, n))  # e, ė, y (robctl.kernels.tracking_errors)
+        self.e, self.de, self.y = self._rows
+        self._outer_loop = compile_kernel(outer_loop_acceleration, OUTER_LOOP_SIGNATURE)
+        self.signals["e"] = self.e
         self.signals["perturbation_lower"] = self.bound.lower  # the bound's own buffers, no copy per step
         self.signals["perturbation_upper"] = self.bound.upper
         self.rho_norm = self.add_signal("rho_norm")
-        self.de, self.y, self.z = np.zeros(n), np.zeros(n), np.zeros(n)
+        self.z = np.zeros(n)
         self._q, self._dq, self._tmp, self._rnea = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
 
     def compute(self, t: float, meas: Measurement, ref: ReferenceSample) -> None:
         e, de, y, z, tmp, bound = self.e, self.de, self.y, self.z, self._tmp, self.bound
-        np.subtract(ref.q, meas.q, out=e)
-        np.subtract(ref.dq, meas.dq, out=de)
-        np.multiply(self.kp, e, out=y)
-        np.multiply(self.kd, de, out=tmp)
-        y += tmp
-        y += ref.ddq
+        self._outer_loop(meas.q, meas.dq, ref.q, ref.dq, ref.ddq, self.kp, self.kd, self._rows)  # eq. (4)
         self._q, self._dq = meas.q, meas.dq  # no copy: read within this sample (perturbation_point)
         bound.inverse_dynamics(self._q, self._dq, y)
         rho2 = float(bound.rho.dot(bound.rho))

@@ -26,7 +26,7 @@ from pydantic import Field, ValidationInfo, field_validator
 from ..bounds import BoundSettings, inertia_eigen_range, passivity_torque, perturbation_bound
 from ..kernels.compiled import compile_kernel
 from ..kernels.friction import InPlaceFriction
-from ..kernels.passivity_reference import REFERENCE_SIGNATURE, passivity_reference
+from ..kernels.tracking_errors import REFERENCE_SIGNATURE, passivity_reference
 from ..schema import PerJoint
 from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, per_joint
 
@@ -111,7 +111,7 @@ class IaPassivityBased(Controller):
         self.bound_method = params.bounds
         self.ultimate_bound = (float(np.sqrt(self.lambda_M / self.lambda_m) / params.kappa_p)
                                if self.lambda_m > 0 else float("nan"))
-        self._rows = np.zeros((5, n))  # e, ė, r, q̇_a, q̈_a (robctl.kernels.passivity_reference)
+        self._rows = np.zeros((5, n))  # e, ė, r, q̇_a, q̈_a (robctl.kernels.tracking_errors)
         self.e, self.de, self.r, self.dq_a, self.ddq_a = self._rows
         self._reference = compile_kernel(passivity_reference, REFERENCE_SIGNATURE)
         self.signals["e"] = self.e

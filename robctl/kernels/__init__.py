@@ -6,7 +6,7 @@
 - `robctl.kernels.rk4`: the RK4 stage table and its in-place combination.
 - `robctl.kernels.passivity_regressor`: robctl's regressor Y around Pinocchio's regressor calls (compiled).
 - `robctl.kernels.zonotope_hull`: the exact hull of Y (θ − θ0) − d and Y θ0 in one pass (compiled).
-- `robctl.kernels.passivity_reference`: e, ė, r, q̇_a, q̈_a of a passivity-based law (compiled).
+- `robctl.kernels.tracking_errors`: e, ė and IA-PB's r, q̇_a, q̈_a or IA-ID's y (compiled).
 - `robctl.kernels.compiled`: how those three are compiled (numba, cached on disk).
 
 The bounds that use them are `robctl.bounds`.
