@@ -128,3 +128,11 @@ def test_the_bound_class_defaults_are_the_spec_defaults():
                                      seed=fields["bound_seed"].default)
     assert sampled.samples.shape[1] == 1000
     np.testing.assert_array_equal(sampled.samples, spec_default.samples)
+
+
+@pytest.mark.parametrize("kind", ["ia_id", "ia_pb"])
+@pytest.mark.parametrize("method", ["exact", "interval_rnea", "sampling"])
+def test_a_bounding_controller_reports_the_method_it_bounds_with(kind, method):
+    """The run summary's bound_method (and bound_guaranteed) come from the controller's."""
+    _, ctrl = controller(spec_for({"kind": kind, "bounds": method, "bound_samples": 50}, uncertainty=SET))
+    assert ctrl.bound_method == method == ctrl.bound.method
