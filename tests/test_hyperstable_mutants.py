@@ -41,11 +41,18 @@ def sign_vectors(k: int) -> list[tuple[float, ...]]:
     return list(itertools.product([-1.0, 1.0], repeat=k))
 
 
+def at_vertices(L0: np.ndarray, Li: list[np.ndarray]) -> np.ndarray:
+    """L0 + Σ s_i L_i for every sign vector s ∈ {−1, 1}^k, stacked along a first axis."""
+    if not Li:
+        return L0[None]
+    return L0 + np.tensordot(np.array(sign_vectors(len(Li))), np.array(Li), axes=1)
+
+
 def affine_max(L0: np.ndarray, Li: list[np.ndarray], norm) -> float:
     """max over δ ∈ [−1, 1]^k of norm(L0 + Σ δ_i L_i): the vertices for k ≤ 10, else the interval hull."""
     if len(Li) > VERTEX_LIMIT:
         return norm(np.abs(L0) + sum(np.abs(x) for x in Li))
-    return max(norm(L0 + sum(s * x for s, x in zip(signs, Li))) for signs in sign_vectors(len(Li)))
+    return max(norm(value) for value in at_vertices(L0, Li))
 
 
 def quantities(m: Model, q, dq, ddq) -> dict[str, np.ndarray]:
@@ -67,8 +74,7 @@ class SubBox:
         if not Di:
             self.lam = np.linalg.eigvalsh(self.Dc)[0]
         elif len(Di) <= VERTEX_LIMIT:
-            self.lam = min(np.linalg.eigvalsh(self.Dc + sum(s * x for s, x in zip(signs, Di)))[0]
-                           for signs in sign_vectors(len(Di)))
+            self.lam = np.linalg.eigvalsh(at_vertices(self.Dc, Di))[:, 0].min()
         else:                                                   # Weyl
             self.lam = np.linalg.eigvalsh(self.Dc)[0] - spectral(sum(np.abs(x) for x in Di))
 
@@ -125,9 +131,9 @@ def reference_constants(exp, A0A1: float, max_samples: int, budget: int) -> dict
         q, dq, ddq = ref.q[i], ref.dq[i], ref.ddq[i]
         nom, cen = quantities(nominal, q, dq, ddq), quantities(centre, q, dq, ddq)
         diff = [{key: value - cen[key] for key, value in quantities(m, q, dq, ddq).items()} for m in plus]
-        for s in signs:                                          # ‖D⁻¹D0 − I‖ at the (sampled) vertices
-            D = cen["M"] + sum(si * x["M"] for si, x in zip(s, diff))
-            out["c3_sampled"] = max(out["c3_sampled"], spectral(np.linalg.solve(D, nom["M"]) - np.eye(robot.n)))
+        D = cen["M"] + np.tensordot(signs, np.array([x["M"] for x in diff]), axes=1) if k else cen["M"][None]
+        E = np.linalg.solve(D, np.broadcast_to(nom["M"], D.shape)) - np.eye(robot.n)   # at the (sampled) vertices
+        out["c3_sampled"] = max(out["c3_sampled"], max(spectral(x) for x in E))
         whole = SubBox(nom, cen, diff, np.zeros(k), 1.0)
         pieces = min(max_pieces, math.ceil(whole.beta / BETA_TARGET)) if k else 1
         mids = [-1.0 + (2 * j + 1) / pieces for j in range(pieces)]
@@ -155,6 +161,10 @@ CASES = {  # (uncertainty, nominal, extra gains): each reaches other branches of
     # k = 3, budget 64 = 4³ (the cube root rounds to 3.9999…: 4 pieces), β/0.1 asks for more
     "budget": ({"payload": {"link": "tool", "mass": [0.0, 0.6]}, "friction": {"viscous": [0.1, 0.3]}},
                {"delta": [0.2, -0.3, 0.4]}, {"subboxes": 64}),
+    # k = 10: still the vertices (2^10), no split (32^(1/10) < 2)
+    "ten generators": ({"links": {"link1": {"inertia": {"izz": [0.82, 0.85]}}, "link2": {"mass": [4.9, 5.1]}},
+                        "payload": {"link": "tool", "mass": [0.0, 0.1]},
+                        "friction": {"armature": [0.01, 0.02], **FRICTION}}, "upper", {"bound_samples": 3}),
     # k = 14 > 10: interval hulls, Weyl's λmin, 256 random vertices for c3_sampled
     "many generators": ({"scale": 0.03, "friction": {"viscous": [0.1, 0.3], "armature": [0.01, 0.02]},
                          "disturbance": DISTURBANCE}, "upper", {}),
@@ -163,7 +173,8 @@ CASES = {  # (uncertainty, nominal, extra gains): each reaches other branches of
 }
 
 
-K_AND_BOXES = {"sub-boxes": (4, 16), "budget": (3, 64), "many generators": (14, 1), "point": (0, 1)}
+K_AND_BOXES = {"sub-boxes": (4, 16), "budget": (3, 64), "many generators": (14, 1), "point": (0, 1),
+               "ten generators": (10, 1)}
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
