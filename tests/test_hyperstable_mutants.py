@@ -164,7 +164,8 @@ CASES = {  # (uncertainty, nominal, extra gains): each reaches other branches of
     # k = 10: still the vertices (2^10), no split (32^(1/10) < 2)
     "ten generators": ({"links": {"link1": {"inertia": {"izz": [0.82, 0.85]}}, "link2": {"mass": [4.9, 5.1]}},
                         "payload": {"link": "tool", "mass": [0.0, 0.1]},
-                        "friction": {"armature": [0.01, 0.02], **FRICTION}}, "upper", {"bound_samples": 3}),
+                        "friction": {"armature": [0.01, 0.02], "viscous": [[0.1, 0.3], [0.2, 0.2]],
+                                     "coulomb": FRICTION["coulomb"]}}, "upper", {"bound_samples": 3}),
     # k = 14 > 10: interval hulls, Weyl's λmin, 256 random vertices for c3_sampled
     "many generators": ({"scale": 0.03, "friction": {"viscous": [0.1, 0.3], "armature": [0.01, 0.02]},
                          "disturbance": DISTURBANCE}, "upper", {}),
