@@ -156,7 +156,6 @@ class _RegressorParts:
     """Mass, Christoffel and full regressors of one robot at a configuration (robctl.kernels.inertia_regressors)."""
 
     def __init__(self, robot: Robot) -> None:
-        self.robot = robot
         self.reg = Regressor(robot)
         self.body = BodyRegressor(robot.model)
         self.n, self.nb, self.p = robot.n, robot.n_body_params, robot.n_params
