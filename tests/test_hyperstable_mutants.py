@@ -161,6 +161,8 @@ CASES = {  # (uncertainty, nominal, extra gains): each reaches other branches of
     # k = 3, budget 64 = 4³ (the cube root rounds to 3.9999…: 4 pieces), β/0.1 asks for more
     "budget": ({"payload": {"link": "tool", "mass": [0.0, 0.6]}, "friction": {"viscous": [0.1, 0.3]}},
                {"delta": [0.2, -0.3, 0.4]}, {"subboxes": 64}),
+    # k = 1: a budget of 9 allows 9 pieces, β/0.1 asks for 5
+    "one generator": ({"payload": {"link": "tool", "mass": [0.0, 0.6]}}, {"delta": [0.3]}, {"subboxes": 9}),
     # k = 10: still the vertices (2^10), no split (32^(1/10) < 2)
     "ten generators": ({"links": {"link1": {"inertia": {"izz": [0.82, 0.85]}}, "link2": {"mass": [4.9, 5.1]}},
                         "payload": {"link": "tool", "mass": [0.0, 0.1]},
@@ -175,7 +177,7 @@ CASES = {  # (uncertainty, nominal, extra gains): each reaches other branches of
 
 
 K_AND_BOXES = {"sub-boxes": (4, 16), "budget": (3, 64), "many generators": (14, 1), "point": (0, 1),
-               "ten generators": (10, 1)}
+               "ten generators": (10, 1), "one generator": (1, 5)}
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
