@@ -199,13 +199,17 @@ def refusal(uncertainty: dict, nominal) -> SpecError:
     return err.value
 
 
-def test_a_set_violating_assumption_1_is_refused_with_the_sound_and_the_vertex_c3():
-    """seed 003 Assumption 1 (18): c3 < 1. A 0-0.8 kg payload with the nominal model at its lower end breaks it."""
-    uncertainty = {"payload": {"link": "tool", "mass": [0.0, 0.8]}}
-    expected = reference_constants(experiment(spec_for({"kind": "pd"}, nominal="lower", uncertainty=uncertainty)),
-                                   A0A1, GAINS["bound_samples"], 32)
-    assert expected["c3"] > expected["c3_sampled"] > 1.0
-    assert refusal(uncertainty, "lower").message == (
+@pytest.mark.parametrize("mass, nominal, budget", [(0.8, "lower", 32), (2.0, "center", 1)])
+def test_a_set_violating_assumption_1_is_refused_with_the_sound_and_the_vertex_c3(mass, nominal, budget):
+    """seed 003 Assumption 1 (18): c3 < 1. A 0-0.8 kg payload with the nominal model at its lower end breaks it;
+    so does a 0-2 kg one about the centre in one box, where β = max‖Dc⁻¹ΔD‖ > 1 leaves only max‖L‖/λmin."""
+    uncertainty = {"payload": {"link": "tool", "mass": [0.0, mass]}}
+    expected = reference_constants(experiment(spec_for({"kind": "pd"}, nominal=nominal, uncertainty=uncertainty)),
+                                   A0A1, GAINS["bound_samples"], budget)
+    assert expected["c3"] > 1.0
+    with pytest.raises(SpecError) as err:
+        controller(spec_for({**GAINS, "subboxes": budget}, nominal=nominal, uncertainty=uncertainty))
+    assert err.value.message == (
         f"c3 = max‖D⁻¹D0 − I‖ ≤ {expected['c3']:.3g} is not below 1 (seed 003 Assumption 1, eq. (18); at the "
         f"vertices: {expected['c3_sampled']:.3g}): the nominal model is too far from the set, or the set too wide, "
         "for the hyperstable controller")
