@@ -173,11 +173,14 @@ CASES = {  # (uncertainty, nominal, extra gains): each reaches other branches of
                          "disturbance": DISTURBANCE}, "upper", {}),
     # k = 0: a point set off the nominal model only through the disturbance
     "point": ({"disturbance": DISTURBANCE}, "center", {"bound_samples": 4}),
+    # k = 0 with the nominal model outside the set: 80 % of the plant (seed 003's choice), viscous friction known
+    "point, 80 % nominal": ({"friction": {"viscous": [0.2, 0.2]}}, 0.8, {"bound_samples": 4}),
 }
 
 
 K_AND_BOXES = {"sub-boxes": (4, 16), "budget": (3, 64), "many generators": (14, 1), "point": (0, 1),
-               "ten generators": (10, 1), "one generator": (1, 5)}
+               "ten generators": (10, 1), "one generator": (1, 5),
+               "point, 80 % nominal": (0, 1)}
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
