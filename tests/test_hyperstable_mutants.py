@@ -20,6 +20,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import small_spec
 from law_reference import Model, controller, error_matrix, experiment, lyapunov, step
 from test_printed_laws import close, spec_for
 
@@ -276,3 +277,40 @@ def test_inside_a_boundary_layer_below_one_the_term_is_v_over_delta():
     step(ctrl, 0.0, q, dq, qd, dqd, ddqd)
     close(ctrl.signals["u0"], -c4 * v / 0.5)
     close(ctrl.signals["v"], v)
+
+
+UR5_TRAJECTORY = {"kind": "sinusoid", "amplitude": [0.5, 0.4, 0.3, 0.3, 0.3, 0.3], "omega": [2.0, 3.0, 1.0, 1.0, 1.0, 1.0],
+                  "duration": 0.2}
+UR5_SETS = {  # D(q) of the 6-joint arm varies along many directions: 256 random vertices miss the largest ‖E‖
+    10: {"links": {"wrist_1_link": {"mass": [1.15, 1.25]}}, "payload": {"link": "tool", "mass": [0.0, 0.1]},
+         "friction": {"armature": [[0.01, 0.02]] * 2 + [[0.0, 0.0]] * 4}},
+    40: {"scale": 0.02},
+}
+
+
+@pytest.mark.parametrize("k", sorted(UR5_SETS))
+def test_the_vertex_estimate_of_c3_takes_every_vertex_up_to_ten_generators_else_256_seeded_ones(k):
+    """c3_sampled = max ‖D⁻¹D0 − I‖ (18) at the desired samples, over all 2^k vertices for k ≤ 10, else over
+    256 sign vectors of numpy's default_rng(0) (the documented lower estimate next to the sound c3); ur5."""
+    spec = small_spec(robot="ur5", uncertainty=UR5_SETS[k], nominal="upper" if k > VERTEX_LIMIT else "center",
+                      plant="center", trajectory=UR5_TRAJECTORY,
+                      controller={"kind": "hyperstable", "bound_samples": 2, "subboxes": 1})
+    exp, ctrl = controller(spec)
+    Z, ref = exp.uncertainty.parameters, exp.reference
+    assert Z.k == k
+    signs = (np.array(sign_vectors(k)) if k <= VERTEX_LIMIT
+             else np.random.default_rng(0).choice([-1.0, 1.0], size=(SAMPLED_VERTICES, k)))
+    nominal, centre = Model(exp.robot, exp.nominal.theta), Model(exp.robot, Z.center)
+    plus = [Model(exp.robot, Z.center + g) for g in Z.generators.T]
+    N = ref.q.shape[0]
+    samples = {0, N - 1, int(np.argmax(np.linalg.norm(ref.dq, axis=1))), int(np.argmax(np.linalg.norm(ref.ddq, axis=1)))}
+    worst = 0.0
+    for i in samples:
+        q = ref.q[i]
+        Dc = centre.M(q)
+        D = Dc + np.tensordot(signs, np.array([m.M(q) - Dc for m in plus]), axes=1)
+        E = np.linalg.solve(D, np.broadcast_to(nominal.M(q), D.shape)) - np.eye(6)
+        worst = max(worst, max(spectral(x) for x in E))
+    c = ctrl.constants()
+    assert c["bound_samples"] == len(samples)
+    assert c["c3_sampled"] == pytest.approx(worst, rel=1e-10)
