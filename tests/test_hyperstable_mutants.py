@@ -155,7 +155,7 @@ GAINS = {"kind": "hyperstable", "kp": [100.0, 80.0], "kd": [20.0, 25.0], "bound_
 A0A1 = max(math.hypot(100.0, 20.0), math.hypot(80.0, 25.0))   # ‖[diag A0, diag A1]‖₂ (c1 of (20))
 FRICTION = {"viscous": [0.1, 0.3], "coulomb": [[0.05, 0.2], [0.1, 0.1]]}
 DISTURBANCE = {"bound": [0.5, 0.3], "center": [0.1, -0.2]}
-CASES = {  # (uncertainty, nominal, extra gains): each reaches other branches of the procedure
+CASES = {  # (uncertainty, nominal, extra gains[, spec overrides]): each reaches other branches of the procedure
     # k = 4 ≤ 10: vertices; β > 0.1 splits the box (2 pieces per generator, 16 sub-boxes); θ0 off-centre
     "sub-boxes": ({"payload": {"link": "tool", "mass": [0.0, 0.5]}, "friction": FRICTION,
                    "disturbance": DISTURBANCE}, {"delta": [-0.4, 0.7, -0.5, 0.3]}, {}),
@@ -169,9 +169,12 @@ CASES = {  # (uncertainty, nominal, extra gains): each reaches other branches of
                         "payload": {"link": "tool", "mass": [0.0, 0.1]},
                         "friction": {"armature": [0.01, 0.02], "viscous": [[0.1, 0.3], [0.2, 0.2]],
                                      "coulomb": FRICTION["coulomb"]}}, "upper", {"bound_samples": 3}),
-    # k = 14 > 10: interval hulls, Weyl's λmin, 256 random vertices for c3_sampled
+    # k = 14 > 10: interval hulls, Weyl's λmin, 256 random vertices for c3_sampled; a phase-shifted motion
+    # whose largest ‖q̇_d‖ and ‖q̈_d‖ (samples 165 and 389) lie off the six evenly spaced samples
     "many generators": ({"scale": 0.03, "friction": {"viscous": [0.1, 0.3], "armature": [0.01, 0.02]},
-                         "disturbance": DISTURBANCE}, "upper", {}),
+                         "disturbance": DISTURBANCE}, "upper", {},
+                        {"trajectory": {"kind": "sinusoid", "amplitude": [0.5, 0.4], "omega": [4.0, 6.0],
+                                        "phase": [-1.5, -0.75], "duration": 0.5}}),
     # k = 0: a point set off the nominal model only through the disturbance
     "point": ({"disturbance": DISTURBANCE}, "center", {"bound_samples": 4}),
     # k = 0 with the nominal model outside the set: 80 % of the plant (seed 003's choice), viscous friction known
@@ -179,20 +182,20 @@ CASES = {  # (uncertainty, nominal, extra gains): each reaches other branches of
 }
 
 
-K_AND_BOXES = {"sub-boxes": (4, 16), "budget": (3, 64), "many generators": (14, 1), "point": (0, 1),
-               "ten generators": (10, 1), "one generator": (1, 5),
-               "point, 80 % nominal": (0, 1)}
+# generators, most sub-boxes, samples (the evenly spaced ones, plus the two largest-rate ones when they are off them)
+K_BOXES_SAMPLES = {"sub-boxes": (4, 16, 6), "budget": (3, 64, 6), "many generators": (14, 1, 8), "point": (0, 1, 4),
+                   "ten generators": (10, 1, 3), "one generator": (1, 5, 6), "point, 80 % nominal": (0, 1, 4)}
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_hyperstable_constants_are_the_documented_sound_procedure(case):
     """seed 003 (18)-(21): c1…c4, the vertex estimate of c3, the samples and the sub-boxes, to 1e-10."""
-    uncertainty, nominal, extra = CASES[case]
+    uncertainty, nominal, extra, *overrides = CASES[case]
     gains = {**GAINS, **extra}
-    exp, ctrl = controller(spec_for(gains, nominal=nominal, uncertainty=uncertainty))
+    exp, ctrl = controller(spec_for(gains, nominal=nominal, uncertainty=uncertainty, **(overrides or [{}])[0]))
     expected = reference_constants(exp, A0A1, gains["bound_samples"], gains.get("subboxes", 32))
     c = ctrl.constants() | {"c5": ctrl.bounds.c5}
-    assert (exp.uncertainty.parameters.k, expected["bound_subboxes"]) == K_AND_BOXES[case]
+    assert (exp.uncertainty.parameters.k, expected["bound_subboxes"], expected["bound_samples"]) == K_BOXES_SAMPLES[case]
     assert {key: c[key] for key in expected} == pytest.approx(expected, rel=1e-10, abs=1e-12)
 
 
