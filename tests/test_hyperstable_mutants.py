@@ -222,17 +222,32 @@ def test_a_set_violating_assumption_1_is_refused_with_the_sound_and_the_vertex_c
         "for the hyperstable controller")
 
 
-def test_a_set_admitting_a_singular_inertia_cannot_bound_the_inverse():
-    """β = max‖Dc⁻¹ΔD‖ ≥ 1 and min λmin(D) ≤ 0 at the first sample (q_d(0) = 0): no sound D⁻¹ bound."""
-    uncertainty = {"links": {"link2": {"mass": [-8.0, 12.0]}}}
-    exp = experiment(spec_for({"kind": "pd"}, nominal="center", uncertainty=uncertainty))
+RLED_WIDE = {"links": {"load": {"mass": [0.434 - 2.5 * 0.434, 0.434 + 2.5 * 0.434]}}}
+TOO_WIDE = {  # (spec, β range): planar2 with a link mass from −8 kg; the 1-joint rled1 (D scalar: λ ≤ 0 ⇔ β ≥ 1)
+    "planar2": (spec_for({**GAINS}, nominal="center", uncertainty={"links": {"link2": {"mass": [-8.0, 12.0]}}}),
+                (10.0, 20.0)),
+    "rled1": (small_spec(robot="rled1", uncertainty=RLED_WIDE, nominal="center", plant="center",
+                         trajectory={"kind": "sinusoid", "offset": 0.123456, "amplitude": 1.0, "omega": 1.0,
+                                     "duration": 0.5},
+                         controller={**GAINS, "kp": 100.0, "kd": 20.0, "current_loop": {"kp": 5.0}}), (1.0, 2.0)),
+}
+
+
+@pytest.mark.parametrize("case", sorted(TOO_WIDE))
+def test_a_set_admitting_a_singular_inertia_cannot_bound_the_inverse(case):
+    """β = max‖Dc⁻¹ΔD‖ ≥ 1 and min λmin(D) ≤ 0 at the first sample: no sound D⁻¹ bound (q shown to 3 decimals)."""
+    spec, (beta_lo, beta_hi) = TOO_WIDE[case]
+    exp = experiment({**spec, "controller": {"kind": "pd"}})
     Z, q = exp.uncertainty.parameters, exp.reference.q[0]
     zero = quantities(Model(exp.robot, Z.center), q, q, q)
     box = SubBox(zero, zero, [{key: value - zero[key] for key, value in
                                quantities(Model(exp.robot, Z.center + g), q, q, q).items()} for g in Z.generators.T],
                  np.zeros(Z.k), 1.0)
-    assert box.beta >= 1 and box.lam <= 0
-    assert refusal(uncertainty, "center").message == (
+    assert beta_lo <= box.beta < beta_hi and box.lam <= 0
+    with pytest.raises(SpecError) as err:
+        controller(spec)
+    assert err.value.path == "controller"
+    assert err.value.message == (
         f"the parameter set is too wide to bound D⁻¹ at q = {np.round(q, 3).tolist()} "
         f"(λmin(D) ≥ {box.lam:.3g}, ‖Dc⁻¹ΔD‖ ≤ {box.beta:.3g})")
 
