@@ -206,11 +206,20 @@ def refusal(uncertainty: dict, nominal) -> SpecError:
     return err.value
 
 
-@pytest.mark.parametrize("mass, nominal, budget", [(0.8, "lower", 32), (2.0, "center", 1)])
-def test_a_set_violating_assumption_1_is_refused_with_the_sound_and_the_vertex_c3(mass, nominal, budget):
+WIDE_TEN = {**CASES["ten generators"][0], "payload": {"link": "tool", "mass": [0.0, 2.0]}}
+VIOLATING = {  # (uncertainty, nominal, sub-box budget)
+    "0-0.8 kg, lower": ({"payload": {"link": "tool", "mass": [0.0, 0.8]}}, "lower", 32),
+    "0-2 kg, one box": ({"payload": {"link": "tool", "mass": [0.0, 2.0]}}, "center", 1),
+    "0-2 kg and nine more, one box": (WIDE_TEN, "center", 1),
+}
+
+
+@pytest.mark.parametrize("case", sorted(VIOLATING))
+def test_a_set_violating_assumption_1_is_refused_with_the_sound_and_the_vertex_c3(case):
     """seed 003 Assumption 1 (18): c3 < 1. A 0-0.8 kg payload with the nominal model at its lower end breaks it;
-    so does a 0-2 kg one about the centre in one box, where β = max‖Dc⁻¹ΔD‖ > 1 leaves only max‖L‖/λmin."""
-    uncertainty = {"payload": {"link": "tool", "mass": [0.0, mass]}}
+    so does a 0-2 kg one about the centre in one box (alone or with nine more generators), where
+    β = max‖Dc⁻¹ΔD‖ > 1 leaves only max‖L‖/min λmin(D)."""
+    uncertainty, nominal, budget = VIOLATING[case]
     expected = reference_constants(experiment(spec_for({"kind": "pd"}, nominal=nominal, uncertainty=uncertainty)),
                                    A0A1, GAINS["bound_samples"], budget)
     assert expected["c3"] > 1.0
