@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import shutil
 from pathlib import Path
 
 import pytest
@@ -33,6 +34,21 @@ def small_spec(**overrides) -> dict:
     }
     spec.update(overrides)
     return spec
+
+
+def motor_planar2(tmp_path: Path) -> Path:
+    """planar2 with a geared brushed DC motor per joint (a two-joint RLED robot)."""
+    urdf = tmp_path / "motor2.urdf"
+    shutil.copy(ROOT / "robots" / "planar2.urdf", urdf)
+    side = yaml.safe_load((ROOT / "robots" / "planar2.yaml").read_text())
+    side["joints"] = {"joint1": {"viscous": 0.5, "coulomb": 0.2, "armature": 0.05},
+                      "joint2": {"viscous": 0.3, "coulomb": 0.1, "armature": 0.02}}
+    side["motors"] = {"joint1": {"R": 2.0, "L": 0.02, "K_B": 0.1, "K_T": 0.1, "gear_ratio": 50.0},
+                      "joint2": {"R": 3.0, "L": 0.03, "K_B": 0.08, "K_T": 0.09, "gear_ratio": 30.0}}
+    side["uncertainty"] = {"payload": {"link": "tool", "mass": [0.0, 2.0]}, "scale": 0.05,
+                           "motors": {"scale": 0.1}}
+    urdf.with_suffix(".yaml").write_text(yaml.safe_dump(side))
+    return urdf
 
 
 @pytest.fixture

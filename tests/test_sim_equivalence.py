@@ -14,15 +14,12 @@ in another order on another BLAS), so those two are compared to 1e-12 of their s
 
 from __future__ import annotations
 
-import shutil
-from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 import pinocchio as pin
 import pytest
-import yaml
-from conftest import ROOT, small_spec
+from conftest import ROOT, motor_planar2, small_spec
 
 from robctl.controllers import Measurement, ReferenceSample
 from robctl.disturbance import Disturbance
@@ -244,21 +241,6 @@ def test_in_place_friction_equals_dynamics_friction_bitwise():
         friction = InPlaceFriction(plant)
         for v in np.random.default_rng(2).uniform(-3, 3, (100, robot.n)):
             assert identical(friction(v), plant.friction(v))
-
-
-def motor_planar2(tmp_path: Path) -> Path:
-    """planar2 with a geared brushed DC motor per joint (a two-joint RLED robot)."""
-    urdf = tmp_path / "motor2.urdf"
-    shutil.copy(ROOT / "robots" / "planar2.urdf", urdf)
-    side = yaml.safe_load((ROOT / "robots" / "planar2.yaml").read_text())
-    side["joints"] = {"joint1": {"viscous": 0.5, "coulomb": 0.2, "armature": 0.05},
-                      "joint2": {"viscous": 0.3, "coulomb": 0.1, "armature": 0.02}}
-    side["motors"] = {"joint1": {"R": 2.0, "L": 0.02, "K_B": 0.1, "K_T": 0.1, "gear_ratio": 50.0},
-                      "joint2": {"R": 3.0, "L": 0.03, "K_B": 0.08, "K_T": 0.09, "gear_ratio": 30.0}}
-    side["uncertainty"] = {"payload": {"link": "tool", "mass": [0.0, 2.0]}, "scale": 0.05,
-                           "motors": {"scale": 0.1}}
-    urdf.with_suffix(".yaml").write_text(yaml.safe_dump(side))
-    return urdf
 
 
 @pytest.mark.parametrize("robot_name", ["rled1", "motor2"])
