@@ -18,6 +18,8 @@ import pytest
 from conftest import motor_planar2, small_spec
 from law_reference import controller, joint_torque_regressor, ramp_observer_step, step
 
+from robctl.errors import SpecError
+
 # the motor box (per joint [lo, hi]) and the nominal coefficients: parameter generators
 # (payload, viscous ×2, armature ×2), then the motor ones (R ×2, L ×2, K_B ×2, K_T ×2)
 MOTORS = {"R": [[1.8, 2.2], [2.7, 3.3]], "L": [[0.018, 0.022], [0.027, 0.033]],
@@ -210,3 +212,16 @@ def test_a_nominal_model_outside_the_set_leaves_the_mechanical_estimate_unbounde
         moved = max(moved, float(np.abs(delta).max()))
     assert not ctrl.ctx.uncertainty.parameters.contains(ctrl.theta0)
     assert moved > 2.0, moved
+
+
+@pytest.mark.parametrize("key, bad, message", [
+    ("gamma1", [1.0, 2.0], "gamma1 needs one non-negative value or 5 (one per generator)"),
+    ("gamma1", -1.0, "gamma1 needs one non-negative value or 5 (one per generator)"),
+    ("gamma3", [1.0, 2.0], "gamma3 needs one non-negative value or 3 (one per motor parameter: R, K_B, L)"),
+    ("gamma3", [1.0, -2.0, 3.0], "gamma3 needs one non-negative value or 3 (one per motor parameter: R, K_B, L)")])
+def test_adaptation_gains_of_the_wrong_size_or_sign_are_refused_naming_the_key(tmp_path, key, bad, message):
+    """γ1 is one value or one per generator of the told set (k = 5 here), γ3 one or three (R, K_B, L)."""
+    with pytest.raises(SpecError) as err:
+        controller(motor_spec(tmp_path, {key: bad}))
+    assert err.value.message == message
+    assert err.value.path == f"controller.{key}"

@@ -183,7 +183,7 @@ class RledAdaptiveBackstepping(PositionCurrentVoltageController):
         self.G, self.theta0 = Z.generators, ctx.nominal.theta.copy()
         self.gamma1 = non_negative_values(params.gamma1, Z.k, "gamma1", "generator")
         self.gamma2 = params.gamma2
-        self.gamma3 = np.repeat(non_negative_values(params.gamma3, 3, "gamma3", "of R, K_B, L"), n)
+        self.gamma3 = np.repeat(non_negative_values(params.gamma3, 3, "gamma3", "motor parameter: R, K_B, L"), n)
         motors = ctx.motors
         self.theta_e0 = np.concatenate([motors.R, motors.emf_constant, motors.L])
         self.inv_kt0 = 1.0 / motors.torque_constant
