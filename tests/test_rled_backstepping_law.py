@@ -27,7 +27,7 @@ MOTORS = {"R": [[1.8, 2.2], [2.7, 3.3]], "L": [[0.018, 0.022], [0.027, 0.033]],
 UNCERTAINTY = {"payload": {"link": "tool", "mass": [0.0, 2.0]},
                "friction": {"viscous": [[0.4, 0.6], [0.2, 0.4]], "armature": [[0.04, 0.06], [0.01, 0.03]]},
                "motors": MOTORS}
-DELTA0 = [0.3, -0.5, 0.2, 0.6, -0.4]
+DELTA0 = [0.3, -0.5, 0.2, 0.6, -0.9]
 MOTOR_DELTA0 = [0.5, -0.5, 0.25, -0.25, 0.4, -0.2, -0.6, 0.3]
 GEAR = np.array([50.0, 30.0])   # tests/conftest.py motor_planar2
 
@@ -150,7 +150,7 @@ def assert_close(actual, expected, what):
     np.testing.assert_allclose(actual, expected, rtol=1e-8, atol=1e-9, err_msg=what)
 
 
-GAINS = {"p": 8.0, "k0": 150.0, "k1": 0.5, "k2": 5.0, "gamma1": [40.0, 2.0, 3.0, 5.0, 7.0], "gamma2": 0.02,
+GAINS = {"p": 8.0, "k0": 150.0, "k1": 0.5, "k2": 5.0, "gamma1": [40.0, 2.0, 3.0, 5.0, 1.0], "gamma2": 0.02,
          "gamma3": [30.0, 5.0, 2000.0]}
 
 
@@ -158,9 +158,12 @@ GAINS = {"p": 8.0, "k0": 150.0, "k1": 0.5, "k2": 5.0, "gamma1": [40.0, 2.0, 3.0,
 def test_four_samples_follow_eq_13_to_19_with_their_projection(tmp_path, projection):
     """seed 004 eq. (13), (15)-(19): command and every logged signal for four samples; with projection,
     δ̌ stays in the set's coefficient box, Θ̌_T in [1/(N K_T,max), 1/(N K_T,min)] (its rate frozen where it is
-    clamped) and Θ̂_E in the motor box — the gains drive each onto a bound within the four samples."""
+    clamped) and Θ̂_E in the motor box — the gains drive each onto a bound within the four samples. δ̌'s last
+    coefficient is clipped to −1 − δ0 and then to 1 − δ0: had the auxiliary δ̂ not moved with the first clip,
+    the third sample would leave it inside and the command would differ."""
     delta0 = np.array(DELTA0)
     hit = {"delta": False, "theta_t": False, "theta_e": False}
+    on_bound = []
     box = motor_box()
     for j, ctrl, command, v, signals, clamped in run_both(tmp_path, GAINS, projection, box,
                                                           (-1 - delta0, 1 - delta0)):
@@ -168,13 +171,16 @@ def test_four_samples_follow_eq_13_to_19_with_their_projection(tmp_path, project
         for name, value in signals.items():
             assert_close(ctrl.signals[name], value, f"{name} at sample {j}")
         coefficients = np.linalg.lstsq(ctrl.G, signals["theta_hat"] - ctrl.theta0, rcond=None)[0] + delta0
-        hit["delta"] |= bool(np.any(np.isclose(np.abs(coefficients), 1.0)))
+        on_bound.append(np.isclose(np.abs(coefficients), 1.0))
+        hit["delta"] |= bool(on_bound[-1].any())
         hit["theta_t"] |= bool(clamped.any())
         e_lo = np.concatenate([box[0][0], GEAR * box[0][1], box[0][3]])
         e_hi = np.concatenate([box[1][0], GEAR * box[1][1], box[1][3]])
         hit["theta_e"] |= bool(np.any(np.isclose(signals["electrical_hat"], e_lo)
                                       | np.isclose(signals["electrical_hat"], e_hi)))
     assert hit == {"delta": projection, "theta_t": projection, "theta_e": projection}
+    assert [bool(flags[-1]) for flags in on_bound] == [False, projection, projection, projection]
+    assert ctrl.signal_units["electrical_hat"] == "[ohm]*n, [V*s/rad]*n, [H]*n"
     assert ctrl.constants()["n_estimates"] == 5 + 4 * 2
     np.testing.assert_array_equal(ctrl.constants()["observer_pole_per_s"], [150.0, 150.0])
 
