@@ -190,3 +190,34 @@ def test_r_alpha_bounds_are_the_extremes_over_the_vertex_samples(case, joint_map
     assert vars(got) == pytest.approx(expected, rel=1e-9, abs=1e-12)
     if case == "rled1":   # below the initial values a wrong start of the running maxima would show
         assert got.beta1 < 1 and got.beta2 == 0 and got.beta3 < 1
+
+
+# -- the state box ----------------------------------------------------------------------------
+
+def test_contains_allows_a_relative_slack_of_1e_12_at_both_ends():
+    """slack = 1e-12 (1 + max(|lo|, |hi|)) per joint, inclusive; ‖q̈‖ ≤ Q_M (1 + 1e-12) + 1e-12."""
+    box = StateBox(np.array([-1.0, 0.0]), np.array([2.0, 0.5]), np.array([0.0, -3.0]), np.array([1.0, 3.0]), 0.0)
+    slack = 1e-12 * (1.0 + 2.0)   # joint 1: max(|−1|, |2|) = 2
+    inside_dq = np.array([[0.5, 0.0]])
+    for q1, inside in ((-1.0, True), (2.0, True), (-1.0 - slack, True), (2.0 + slack, True),
+                       (-1.0 - 2e-12, True), (2.0 + 2e-12, True), (-1.0 - 3.5e-12, False), (2.0 + 3.5e-12, False)):
+        assert box.contains(np.array([[q1, 0.25]]), inside_dq)[0] == inside, q1
+    # Q_M = 0: the ddq test is ‖q̈‖ ≤ 1e-12, inclusive
+    q = np.array([[0.0, 0.25]] * 3)
+    ddq = np.array([[0.5e-12, 0.0], [1e-12, 0.0], [2e-12, 0.0]])
+    assert box.contains(q, np.tile(inside_dq, (3, 1)), ddq).tolist() == [True, True, False]
+
+
+def test_explicit_intervals_and_their_errors():
+    box = build_state_box(StateBoxSpec(q=[[0.5, 0.5], [-1.0, 2.0]], dq=[[-3.0, -1.0], [0.0, 4.0]], ddq_norm=1.5),
+                          2, None)
+    np.testing.assert_array_equal([box.q_lo, box.q_hi, box.dq_lo, box.dq_hi],
+                                  [[0.5, -1.0], [0.5, 2.0], [-3.0, 0.0], [-1.0, 4.0]])   # lo = hi allowed
+    for spec, path, message in (
+            (StateBoxSpec(q=[[0.0, 1.0]], dq=[[0.0, 1.0]] * 2, ddq_norm=1.0), "state_box.q",
+             "expected 2 intervals [lo, hi] (one per joint), got 1"),
+            (StateBoxSpec(q=[[0.0, 1.0]] * 2, dq=[[0.0, 1.0], [2.0, 1.0]], ddq_norm=1.0), "state_box.dq",
+             "an interval has its lower bound above its upper bound")):
+        with pytest.raises(SpecError) as err:
+            build_state_box(spec, 2, None)
+        assert (err.value.path, err.value.message) == (path, message)
