@@ -221,3 +221,17 @@ def test_explicit_intervals_and_their_errors():
         with pytest.raises(SpecError) as err:
             build_state_box(spec, 2, None)
         assert (err.value.path, err.value.message) == (path, message)
+
+
+def test_reference_entries_without_a_reference_and_a_negative_q_m_are_refused_naming_the_key():
+    explicit = [[0.0, 1.0]] * 2
+    message = "'reference' needs the experiment's reference trajectory; give explicit per-joint intervals"
+    for spec, path, text in ((StateBoxSpec(q=explicit, dq="reference", ddq_norm=1.0), "box.dq", message),
+                             (StateBoxSpec(q=explicit, dq=explicit), "box.ddq_norm", message),
+                             (StateBoxSpec(q=explicit, dq=explicit, ddq_norm=-0.5), "box.ddq_norm",
+                              "must be non-negative")):
+        with pytest.raises(SpecError) as err:
+            build_state_box(spec, 2, None, path="box")
+        assert (err.value.path, err.value.message) == (path, text)
+    for q_m in (0.0, 0.5):   # zero and below one are fine
+        assert build_state_box(StateBoxSpec(q=explicit, dq=explicit, ddq_norm=q_m), 2, None).ddq_norm_max == q_m
