@@ -40,19 +40,27 @@ CONTROLLER_TESTS = LAW_TESTS + ["tests/test_controller_inputs.py", "tests/test_b
                                 "tests/test_hyperstable_mutants.py", "tests/test_controller_base.py"]  # fast: not the closed-loop suites
 BOUND_TESTS = ["tests/test_bounds.py", "tests/test_bound_methods.py", "tests/test_properties.py",
                "tests/test_printed_laws.py"]
+# test_benchmark_controllers.py's offline-constant tests, not its closed-loop runs (half of its 8 s)
+OFFLINE_BOUND_TESTS = ["tests/test_offline_bounds.py", "tests/test_constant_honesty.py", "tests/test_printed_laws.py"] + [
+    f"tests/test_benchmark_controllers.py::{name}" for name in (
+        "test_sampled_terms_match_pinocchio_on_ur5_with_friction",
+        "test_offline_constants_are_deterministic_and_bound_every_sample",
+        "test_scalar_nominal_inertia_of_footnote_5_gives_alpha_below_one",
+        "test_r_alpha_bounds_reproduce_seed_002_section_6_in_its_coordinates",
+        "test_state_box_from_reference_and_its_errors")]
 IDENTIFY_TESTS = ["tests/test_identify.py", "tests/test_identify_honesty.py", "tests/test_identify_input.py",
                   "tests/test_untested_paths.py"]
 
 MODULES: dict[str, list[str]] = {
     **{f"robctl/controllers/{name}.py": CONTROLLER_TESTS for name in (
         "ia_id", "ia_pb", "classical_robust", "r_alpha", "adaptive_sliding_mode", "spong_robust", "you_hall",
-        "hyperstable", "slotine_li", "pd", "computed_torque", "rled_adaptive_backstepping",
-        "rled_passivity_observer", "current_loop", "base")},
+        "hyperstable", "slotine_li", "pd", "computed_torque", "rled_passivity_observer", "current_loop",
+        "base")},
     "robctl/bounds.py": BOUND_TESTS,
     **{f"robctl/kernels/{name}.py": BOUND_TESTS + ["tests/test_kernels.py"] for name in (
         "zonotope_hull", "passivity_regressor", "tracking_errors")},
-    "robctl/offline_bounds.py": ["tests/test_benchmark_controllers.py", "tests/test_constant_honesty.py",
-                                 "tests/test_printed_laws.py"],
+    "robctl/controllers/rled_adaptive_backstepping.py": CONTROLLER_TESTS + ["tests/test_rled_backstepping_law.py"],
+    "robctl/offline_bounds.py": OFFLINE_BOUND_TESTS,
     "robctl/identify/conformance.py": IDENTIFY_TESTS,
     "robctl/identify/report.py": IDENTIFY_TESTS,
 }
