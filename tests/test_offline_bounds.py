@@ -160,6 +160,23 @@ def test_classical_robust_constants_are_the_extremes_over_the_samples(case, scal
         assert got.eta < 1
 
 
+def expected_r_alpha(robot, uset, box, samples, seed, T, all_vertices=True) -> dict[str, float]:
+    """β0…β3 over the replayed samples: seed 002 §3 Assumption and §4 (seed 001 §IV-A-2)."""
+    eig, christoffel_norm, gfd = [], [], []
+    for q_c, dq_c, theta_c, d_c, _ in replayed_draw(robot, uset, box, samples, seed, all_vertices):
+        for q, dq, thetas, ds in zip(q_c, dq_c, theta_c, d_c):
+            for index, (theta, d) in enumerate(zip(thetas, ds)):
+                model = Model(robot, theta)
+                eig.append(np.linalg.eigvalsh(T.T @ model.M(q) @ T))
+                gfd.append(np.linalg.norm(T.T @ (model.g(q) + model.f(dq) - d)))
+                if index < CHRISTOFFEL_PARAMS_PER_STATE:
+                    gamma = christoffel(model, q, T)
+                    L = [gamma[i].T for i in range(robot.n)]
+                    christoffel_norm.append(np.sqrt(sum(np.abs(np.linalg.eigvalsh(Li)).max() ** 2 for Li in L)))
+    eig = np.array(eig)
+    return {"beta0": eig.min(), "beta1": eig.max(), "beta2": max(christoffel_norm), "beta3": max(gfd)}
+
+
 @pytest.mark.parametrize("joint_map", [None, [[1.0, 0.0], [-1.0, 1.0]]])
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_r_alpha_bounds_are_the_extremes_over_the_vertex_samples(case, joint_map):
@@ -174,22 +191,31 @@ def test_r_alpha_bounds_are_the_extremes_over_the_vertex_samples(case, joint_map
     box = box_of(q_box, dq_box)
     T = np.eye(robot.n) if joint_map is None else np.array(joint_map)
     got = r_alpha_bounds(robot, uset, box, samples, 5, joint_map=joint_map)
-    eig, christoffel_norm, gfd = [], [], []
-    for q_c, dq_c, theta_c, d_c, _ in replayed_draw(robot, uset, box, samples, 5, all_vertices=True):
-        for q, dq, thetas, ds in zip(q_c, dq_c, theta_c, d_c):
-            for index, (theta, d) in enumerate(zip(thetas, ds)):
-                model = Model(robot, theta)
-                eig.append(np.linalg.eigvalsh(T.T @ model.M(q) @ T))
-                gfd.append(np.linalg.norm(T.T @ (model.g(q) + model.f(dq) - d)))
-                if index < CHRISTOFFEL_PARAMS_PER_STATE:
-                    gamma = christoffel(model, q, T)
-                    L = [gamma[i].T for i in range(robot.n)]
-                    christoffel_norm.append(np.sqrt(sum(np.abs(np.linalg.eigvalsh(Li)).max() ** 2 for Li in L)))
-    eig = np.array(eig)
-    expected = {"beta0": eig.min(), "beta1": eig.max(), "beta2": max(christoffel_norm), "beta3": max(gfd)}
+    expected = expected_r_alpha(robot, uset, box, samples, 5, T)
     assert vars(got) == pytest.approx(expected, rel=1e-9, abs=1e-12)
     if case == "rled1":   # below the initial values a wrong start of the running maxima would show
         assert got.beta1 < 1 and got.beta2 == 0 and got.beta3 < 1
+
+
+def test_r_alpha_bounds_put_every_parameter_vector_on_a_vertex():
+    """One state, two parameter vectors: the second one, pushed to its vertex, sets β1…β3 (seed 2)."""
+    robot, uset = robot_and_set("planar2", PLANAR2_SET)
+    box = box_of(*CASES["planar2"][2])
+    got = r_alpha_bounds(robot, uset, box, 2, 2)
+    expected = expected_r_alpha(robot, uset, box, 2, 2, np.eye(2))
+    assert vars(got) == pytest.approx(expected, rel=1e-9)
+    half_inside = expected_r_alpha(robot, uset, box, 2, 2, np.eye(2), all_vertices=False)
+    assert all(half_inside[key] < expected[key] - 0.5 for key in ("beta1", "beta2", "beta3"))
+
+
+def test_r_alpha_christoffel_bound_on_six_joints():
+    """β2 of seed 002 §4 on ur5: each ‖L_i‖ is the largest |eigenvalue| of L_i (on two joints the
+    maximum over i or over the eigenvalue index gives the same sum, on six it does not)."""
+    robot, uset = robot_and_set("ur5", {"scale": 0.1})
+    box = box_of([[-1.0, 1.0]] * 6, [[-1.0, 1.0]] * 6)
+    got = r_alpha_bounds(robot, uset, box, PARAMS_PER_STATE, 2)
+    assert vars(got) == pytest.approx(expected_r_alpha(robot, uset, box, PARAMS_PER_STATE, 2, np.eye(6)),
+                                      rel=1e-9)
 
 
 # -- the state box ----------------------------------------------------------------------------
