@@ -37,7 +37,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 LAW_TESTS = ["tests/test_printed_laws.py", "tests/test_defaults_pinned.py", "tests/test_contract.py"]
 CONTROLLER_TESTS = LAW_TESTS + ["tests/test_controller_inputs.py", "tests/test_bad_input.py",
-                                "tests/test_hyperstable_mutants.py", "tests/test_controller_base.py"]  # fast: not the closed-loop suites
+                                "tests/test_hyperstable_mutants.py", "tests/test_controller_base.py",
+                                "tests/test_law_details.py"]  # fast: not the closed-loop suites
 BOUND_TESTS = ["tests/test_bounds.py", "tests/test_bound_methods.py", "tests/test_properties.py",
                "tests/test_printed_laws.py"]
 # test_benchmark_controllers.py's offline-constant tests, not its closed-loop runs (half of its 8 s)
