@@ -47,3 +47,18 @@ def test_spong_rho_takes_the_spectral_term_for_many_generators_of_equal_norm():
     rho, method = parameter_deviation_bound(ParameterZonotope(center, G), theta0)
     assert method == "triangle"
     assert rho == pytest.approx(0.5 + 0.5 * np.sqrt(20), rel=1e-12)
+
+
+def test_slotine_li_projection_starts_from_the_nominal_model_clipped_into_the_box():
+    """θ̂(0) = θ0 clipped to the set's interval hull: a nominal model of 1.5 × the plant's parameters lies above
+    it (the first command and θ̂ use the clipped vector)."""
+    exp, ctrl = controller(spec_for({"kind": "slotine_li", "projection": True}, nominal=1.5))
+    Z = exp.uncertainty.parameters
+    radius = np.abs(Z.generators).sum(axis=1)
+    theta = np.clip(exp.nominal.theta, Z.center - radius, Z.center + radius)
+    assert np.any(exp.nominal.theta > Z.center + radius + 1e-9)
+    q, dq, qd, dqd, ddqd, _ = arrays(STATES[0])
+    v, a = dqd - 5.0 * (q - qd), ddqd - 5.0 * (dq - dqd)
+    Y = passivity_regressor(exp.robot, exp.nominal.theta, q, dq, v, a)
+    close(step(ctrl, 0.0, q, dq, qd, dqd, ddqd), Y @ theta - 20.0 * (dq - v))
+    close(ctrl.signals["theta_hat"], theta)
