@@ -62,3 +62,11 @@ def test_slotine_li_projection_starts_from_the_nominal_model_clipped_into_the_bo
     Y = passivity_regressor(exp.robot, exp.nominal.theta, q, dq, v, a)
     close(step(ctrl, 0.0, q, dq, qd, dqd, ddqd), Y @ theta - 20.0 * (dq - v))
     close(ctrl.signals["theta_hat"], theta)
+
+
+@pytest.mark.parametrize("method", ["exact", "interval_rnea", "sampling"])
+def test_ia_id_reports_the_bound_method_the_run_summary_records(method):
+    """`bound_method` (robctl/controllers/base.py) is what a run's summary records, with
+    `bound_guaranteed` false for the sampled bound of seed 001 §IV-B."""
+    _, ctrl = controller(spec_for({"kind": "ia_id", "bounds": method, "bound_samples": 50}, nominal="center"))
+    assert ctrl.bound_method == method
