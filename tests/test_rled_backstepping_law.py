@@ -1,4 +1,4 @@
-"""Seed 004 §III-A adaptive backstepping over several samples, recomputed independently.
+"""Seed 004 (004_7707b4f7c75821ae.txt) §III-A adaptive backstepping over several samples, recomputed independently.
 
 tests/test_printed_laws.py checks the first sample of
 `robctl.controllers.rled_adaptive_backstepping`; here four samples of a two-joint motor robot
