@@ -70,3 +70,14 @@ def test_ia_id_reports_the_bound_method_the_run_summary_records(method):
     `bound_guaranteed` false for the sampled bound of seed 001 §IV-B."""
     _, ctrl = controller(spec_for({"kind": "ia_id", "bounds": method, "bound_samples": 50}, nominal="center"))
     assert ctrl.bound_method == method
+
+
+def test_a_torque_controller_has_no_torque_command_and_refuses_a_step_before_reset():
+    """robctl/controllers/base.py: `torque_command` is None unless a voltage controller asked for a torque
+    (the simulator then logs the applied torque as /tau_command); `step` needs `reset` first."""
+    exp, ctrl = controller(spec_for({"kind": "pd"}, nominal="center"))
+    assert ctrl.torque_command is None
+    fresh = exp.make_controller(0)
+    q, dq, qd, dqd, ddqd, _ = arrays(STATES[0])
+    with pytest.raises(RuntimeError, match=r"^PD\.step called before reset\(\)$"):
+        step(fresh, 0.0, q, dq, qd, dqd, ddqd)
