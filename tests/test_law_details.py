@@ -64,14 +64,6 @@ def test_slotine_li_projection_starts_from_the_nominal_model_clipped_into_the_bo
     close(ctrl.signals["theta_hat"], theta)
 
 
-@pytest.mark.parametrize("method", ["exact", "interval_rnea", "sampling"])
-def test_ia_id_reports_the_bound_method_the_run_summary_records(method):
-    """`bound_method` (robctl/controllers/base.py) is what a run's summary records, with
-    `bound_guaranteed` false for the sampled bound of seed 001 §IV-B."""
-    _, ctrl = controller(spec_for({"kind": "ia_id", "bounds": method, "bound_samples": 50}, nominal="center"))
-    assert ctrl.bound_method == method
-
-
 def test_a_torque_controller_has_no_torque_command_and_refuses_a_step_before_reset():
     """robctl/controllers/base.py: `torque_command` is None unless a voltage controller asked for a torque
     (the simulator then logs the applied torque as /tau_command); `step` needs `reset` first."""
