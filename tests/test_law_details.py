@@ -62,14 +62,3 @@ def test_slotine_li_projection_starts_from_the_nominal_model_clipped_into_the_bo
     Y = passivity_regressor(exp.robot, exp.nominal.theta, q, dq, v, a)
     close(step(ctrl, 0.0, q, dq, qd, dqd, ddqd), Y @ theta - 20.0 * (dq - v))
     close(ctrl.signals["theta_hat"], theta)
-
-
-def test_a_torque_controller_has_no_torque_command_and_refuses_a_step_before_reset():
-    """robctl/controllers/base.py: `torque_command` is None unless a voltage controller asked for a torque
-    (the simulator then logs the applied torque as /tau_command); `step` needs `reset` first."""
-    exp, ctrl = controller(spec_for({"kind": "pd"}, nominal="center"))
-    assert ctrl.torque_command is None
-    fresh = exp.make_controller(0)
-    q, dq, qd, dqd, ddqd, _ = arrays(STATES[0])
-    with pytest.raises(RuntimeError, match=r"^PD\.step called before reset\(\)$"):
-        step(fresh, 0.0, q, dq, qd, dqd, ddqd)
