@@ -49,7 +49,8 @@ OFFLINE_BOUND_TESTS = ["tests/test_offline_bounds.py", "tests/test_constant_hone
         "test_scalar_nominal_inertia_of_footnote_5_gives_alpha_below_one",
         "test_r_alpha_bounds_reproduce_seed_002_section_6_in_its_coordinates",
         "test_state_box_from_reference_and_its_errors")]
-IDENTIFY_TESTS = ["tests/test_identify.py", "tests/test_identify_honesty.py", "tests/test_identify_input.py",
+IDENTIFY_TESTS = ["tests/test_identify.py", "tests/test_identify_conformance.py", "tests/test_identify_honesty.py",
+                  "tests/test_identify_input.py",
                   "tests/test_untested_paths.py"]
 
 MODULES: dict[str, list[str]] = {

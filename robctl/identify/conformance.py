@@ -255,28 +255,32 @@ class _Highs:
     """The HiGHS LP of the working set: variables x, prior rows, eq.-(36) rows added in rounds."""
 
     def __init__(self, scaled: _Scaled, cost: np.ndarray, time_limit_s: float | None,
-                 rescale: bool = True) -> None:
+                 rescale: bool) -> None:
         import highspy
 
         self.highspy = highspy
         self.nvar = scaled.nvar
-        h = _new_highs()
+        self.h = h = _new_highs()
         for option in ("primal_feasibility_tolerance", "dual_feasibility_tolerance"):
-            h.setOptionValue(option, FEASIBILITY_TOL)
+            self.option(option, FEASIBILITY_TOL)
         if time_limit_s is not None:
-            h.setOptionValue("time_limit", float(time_limit_s))
+            self.option("time_limit", float(time_limit_s))
         inf = highspy.kHighsInf
         k, n = scaled.k, scaled.n
         lower = np.r_[np.full(k, -inf), np.zeros(k), np.full(n, -inf), np.zeros(n)]
         h.addVars(scaled.nvar, lower, np.full(scaled.nvar, inf))
-        h.setOptionValue("presolve", "off")  # re-solves start from the previous basis
+        self.option("presolve", "off")  # re-solves start from the previous basis
         if not rescale:  # the rows are normalised already (`_Scaled`)
-            h.setOptionValue("simplex_scale_strategy", 0)
-        self.h = h
+            self.option("simplex_scale_strategy", 0)
         self.set_cost(cost)
         for lo, hi, cols, vals in scaled.prior_rows():
             h.addRow(_inf(lo, inf), _inf(hi, inf), cols.size, cols, vals)
         self.n_prior = h.getNumRow()
+
+    def option(self, name: str, value: Any) -> None:
+        """Set a HiGHS option; HiGHS answers an unknown name or a bad value with a status, not an exception."""
+        if self.h.setOptionValue(name, value) != self.highspy.HighsStatus.kOk:
+            raise RuntimeError(f"HiGHS refused the option {name} = {value!r}")
 
     def add(self, lower: np.ndarray, starts: np.ndarray, index: np.ndarray, values: np.ndarray) -> None:
         """Add rows ``lower ≤ a·x``."""
@@ -290,7 +294,7 @@ class _Highs:
     def solve(self, primal: bool = False) -> tuple[str, np.ndarray]:
         """Run HiGHS from the current basis: dual simplex after adding rows, primal after a cost change."""
         h = self.h
-        h.setOptionValue("simplex_strategy", 4 if primal else 1)
+        self.option("simplex_strategy", 4 if primal else 1)
         h.run()
         return h.modelStatusToString(h.getModelStatus()), np.array(h.getSolution().col_value)
 
