@@ -1,0 +1,312 @@
+"""The identification report (robctl/identify/report.py) on small hand-checkable cases.
+
+Source: seeds/001_061f90cfaac33ab3.txt §III-C (eq. (36), the test-end
+criterion) and §IV-D (safety factor β). Expected values are written out by
+hand: a disturbance-only fit of L samples is the box [min τ, max τ] per joint
+(unique), so the test-end table, the containment figures and the report rows
+follow from sorting the data; set intervals come from the set's own centre
+and generators.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import yaml
+
+from robctl.identify import (
+    ConformanceProblem,
+    ConformanceSolution,
+    FitOptions,
+    Samples,
+    Structure,
+    end_of_testing_table,
+    report,
+)
+from robctl.identify import solve_conformance as solve
+from robctl.robots import load_robot
+from robctl.uncertainty import DisturbanceBox, ParameterZonotope, UncertaintySet
+
+INF = np.inf
+
+
+def disturbance_only(b: np.ndarray) -> ConformanceProblem:
+    """No generators: the fit is the per-joint box of the torques."""
+    M, n = b.shape
+    return ConformanceProblem(np.zeros((M, n, 0)), b, np.zeros(0), np.zeros(0), np.full(n, -INF),
+                              np.full(n, INF))
+
+
+def growing_torques(M: int = 64, scale: float = 1.0) -> np.ndarray:
+    """Two joints whose range grows with the sample index (later samples leave earlier boxes)."""
+    rng = np.random.default_rng(4)
+    k = np.arange(M)[:, None]
+    return scale * (np.array([0.5, -0.2]) + (1 + k / M) * rng.uniform(-1, 1, (M, 2)) * np.array([1.0, 0.3]))
+
+
+def box_row(b: np.ndarray, L: int, tol: float) -> dict:
+    """The test-end row of the box fitted to the first L samples, by hand."""
+    lo, hi = b[:L].min(axis=0), b[:L].max(axis=0)
+    d_r, mid = (hi - lo) / 2, (hi + lo) / 2
+    inside = np.abs(b - mid) <= d_r + tol
+    return {"samples": L, "mean_width": (2 * d_r).tolist(), "total_width_mean": float(2 * d_r.sum()),
+            "disturbance_radius_sum": float(d_r.sum()), "contained_fraction_all": float(inside.mean())}
+
+
+def assert_rows(rows: list[dict], expected: list[dict]) -> None:
+    assert [r["samples"] for r in rows] == [e["samples"] for e in expected]
+    for row, exp in zip(rows, expected):
+        assert set(row) == set(exp)
+        assert row["contained_fraction_all"] == exp["contained_fraction_all"]
+        for key in ("mean_width", "total_width_mean", "disturbance_radius_sum"):
+            np.testing.assert_allclose(row[key], exp[key], rtol=1e-9, atol=1e-12)
+
+
+def full_fit(prob: ConformanceProblem, norm: int = 1) -> ConformanceSolution:
+    sol = solve(prob, norm)
+    report.enforce_containment(prob, sol)
+    return sol
+
+
+@pytest.mark.parametrize("levels, counts", [(3, [16, 32, 64]), (7, [2, 4, 8, 16, 32, 64])])
+def test_test_end_table_is_the_box_of_each_data_prefix(levels, counts):
+    """L = M/2^(levels−1) … M (at least 2); per L: widths over all M samples, fraction of them inside."""
+    b = growing_torques()
+    prob = disturbance_only(b)
+    rows = end_of_testing_table(prob, 1, levels, full_fit(prob))
+    tol = 1e-9 * max(1.0, float(np.abs(b).max()))
+    assert_rows(rows, [box_row(b, L, tol) for L in counts])
+    assert rows[0]["contained_fraction_all"] < 1.0 == rows[-1]["contained_fraction_all"]
+
+
+def test_the_full_row_is_the_given_final_fit():
+    """The L = M row reports ``final`` as given (the fit the set is built from), not a new solve."""
+    b = growing_torques()
+    prob = disturbance_only(b)
+    final = full_fit(prob)
+    final.d_r = final.d_r * 2.0  # a recognisably different final fit
+    row = end_of_testing_table(prob, 1, 2, final)[-1]
+    lo, hi = b.min(axis=0), b.max(axis=0)
+    assert row["disturbance_radius_sum"] == pytest.approx(float((hi - lo).sum()), rel=1e-9)
+
+
+@pytest.mark.parametrize("scale, gap, fraction", [
+    (1e3, 1e-7, 1.0),        # 1e-7 < 1e-9 · max|τ| = 1e-6: inside
+    (0.5, 0.5e-9, 1.0),      # below 1 N·m the tolerance is 1e-9 N·m: inside
+    (0.5, 1.5e-9, 31 / 32),  # ... and 1.5e-9 N·m is outside
+])
+def test_test_end_containment_tolerance_scales_with_the_largest_torque(scale, gap, fraction):
+    """One sample ``gap`` above the half-data box: inside iff gap ≤ 1e-9 · max(1, max|τ|) N·m."""
+    b = np.zeros((16, 2))
+    b[:8, 0] = scale * np.linspace(-1.0, 1.0, 8)
+    b[8:, 0] = scale * np.linspace(-0.9, 0.9, 8)
+    b[12, 0] = scale + gap
+    prob = disturbance_only(b)
+    first, last = end_of_testing_table(prob, 1, 2, full_fit(prob))
+    assert first["samples"] == 8 and first["contained_fraction_all"] == fraction
+    assert last["contained_fraction_all"] == 1.0
+
+
+def test_partial_fits_are_widened_to_contain_their_own_samples(monkeypatch):
+    """A solver excess in a partial fit is enforced away, as in the final fit (`enforce_containment`)."""
+    b = growing_torques()
+    prob = disturbance_only(b)
+    final = full_fit(prob)
+    real = report.solve_conformance
+
+    def short(*args, **kwargs):
+        sol = real(*args, **kwargs)
+        sol.d_r = sol.d_r - 0.01  # 0.01 N·m too narrow on both joints
+        return sol
+
+    monkeypatch.setattr(report, "solve_conformance", short)
+    rows = end_of_testing_table(prob, 1, 3, final)
+    expected = [box_row(b, L, 1e-9) for L in (16, 32, 64)]
+    assert [r["contained_fraction_all"] for r in rows] == [e["contained_fraction_all"] for e in expected]
+    for row, exp in zip(rows, expected):
+        np.testing.assert_allclose(row["mean_width"], exp["mean_width"], rtol=1e-8)
+
+
+def test_test_end_fits_use_the_given_norm():
+    """With a generator the 1- and 2-norm fits differ; each row is the fit of its prefix in the given norm."""
+    rng = np.random.default_rng(7)
+    M = 64
+    Z = rng.normal(size=(M, 2, 1)) * np.array([2.0, 0.5])[None, :, None]
+    b = Z[:, :, 0] * (1 + 0.5 * rng.uniform(-1, 1, (M, 1))) + 0.3 * rng.uniform(-1, 1, (M, 2))
+    prob = ConformanceProblem(Z, b, np.full(1, -INF), np.full(1, INF), np.full(2, -INF), np.full(2, INF))
+    tables = {norm: end_of_testing_table(prob, norm, 2, full_fit(prob, norm)) for norm in (1, 2)}
+    for norm, (half, _) in tables.items():
+        fit = full_fit(prob.head(32), norm)  # the prefix fit (checked against linprog in test_identify_conformance)
+        width = 2 * (np.abs(Z) @ fit.r + fit.d_r)
+        np.testing.assert_allclose(half["mean_width"], width.mean(axis=0), rtol=1e-6)
+    assert not np.allclose(tables[1][0]["mean_width"], tables[2][0]["mean_width"], rtol=1e-3)
+
+
+def planar2_set(provenance: dict) -> tuple:
+    robot = load_robot("planar2")
+    G = np.zeros((robot.n_params, 1))
+    G[robot.param_index("link2.m"), 0] = 0.25
+    uset = UncertaintySet(ParameterZonotope(robot.theta_urdf.copy(), G, ("link2.m",)),
+                          DisturbanceBox(np.array([0.1, -0.2]), np.array([0.3, 0.4])), provenance)
+    return robot, uset
+
+
+def test_the_yaml_file_keeps_order_unicode_and_its_header(tmp_path):
+    robot, uset = planar2_set({"method": "seed 001 §III-C eq. (36)", "zeta": 1, "alpha": 2})
+    path = tmp_path / "deep" / "er" / "set.yaml"  # parent folders are created
+    report.write_uncertainty_yaml(uset, robot, path)
+    text = path.read_text(encoding="utf-8")
+    assert text.startswith("# Identified by robctl identify (reachset conformance, seed 001 §III-C); "
+                           "provenance below.\n")
+    assert "method: seed 001 §III-C eq. (36)" in text  # unicode as is, not escaped
+    data = yaml.safe_load(text)
+    assert list(data) == ["robot", "parameters", "payload_mid_kg", "disturbance", "provenance"]
+    assert list(data["provenance"]) == ["method", "zeta", "alpha"]  # insertion order, not sorted
+    assert data["disturbance"] == {"center": [0.1, -0.2], "radius": [0.3, 0.4]}
+    assert data["parameters"]["generators"] == [{"name": "link2.m", "column": {"link2.m": 0.25}}]
+
+
+def hand_structure(robot) -> Structure:
+    """planar2 with a payload generator (mass first), single-parameter generators and a combination."""
+    p = robot.n_params
+    idx = robot.param_index
+    G = np.zeros((p, 5))
+    G[[idx("link2.m"), idx("link2.mx")], 0] = [2.0, 1.4]  # payload.mass: 2 kg per unit, at 0.7 m
+    G[idx("link1.m"), 1] = -0.5                            # a negative scale flips the interval
+    G[idx("joint1.viscous"), 2] = 0.1
+    G[[idx("link1.Izz"), idx("link2.Izz")], 3] = [1.0, 1.0]  # a combination: no SI unit
+    G[idx("link2.mx"), 4] = 0.2
+    return Structure(robot.theta_urdf.copy(), G, ("payload.mass", "link1.m", "joint1.viscous", "both Izz", "link2.mx"),
+                     lower=np.array([-1.0, -2.0, -INF, -3.0, -1.0]), upper=np.array([1.0, 4.0, 5.0, INF, 1.0]),
+                     d_lower=np.array([-1.0, -INF]), d_upper=np.array([2.0, INF]), payload_mid_kg=3.0,
+                     description="hand")
+
+
+def hand_solution(structure: Structure) -> ConformanceSolution:
+    c = np.array([0.2, 1.0, -2.0, 0.5, 0.0])
+    r = np.array([0.3, 0.5, 1.0, 0.25, 0.0])  # the last generator is not needed: dropped from the set
+    sol = ConformanceSolution(c, r, np.array([0.1, -0.2]), np.array([0.3, 0.4]), 12.5, "Optimal", 1, "generation",
+                              3, 40, 400, 0.01, np.array([True, True, True, True, False]), identifiable=3)
+    sol.adjustment = np.array([1e-12, 0.0])
+    return sol
+
+
+def test_identified_set_scales_the_radii_by_beta_and_moves_the_payload():
+    robot = load_robot("planar2")
+    structure, beta = hand_structure(robot), 1.5
+    sol = hand_solution(structure)
+    uset = report.identified_set(structure, sol, beta, {"x": 1})
+    Z = uset.parameters
+    np.testing.assert_allclose(Z.center, structure.theta0 + structure.G @ sol.c, rtol=0, atol=1e-15)
+    assert Z.names == ("payload.mass", "link1.m", "joint1.viscous", "both Izz")
+    np.testing.assert_allclose(Z.generators, structure.G[:, :4] * (1.5 * np.array([0.3, 0.5, 1.0, 0.25])))
+    assert Z.payload_mid_kg == pytest.approx(3.0 + 2.0 * 0.2)  # 2 kg per unit coefficient, c = 0.2
+    np.testing.assert_array_equal(uset.disturbance.center, [0.1, -0.2])
+    np.testing.assert_allclose(uset.disturbance.radius, [0.45, 0.6])
+    assert uset.provenance == {"x": 1}
+    without = Structure(structure.theta0, structure.G, structure.names, structure.lower, structure.upper,
+                        structure.d_lower, structure.d_upper, payload_mid_kg=None)
+    assert report.identified_set(without, sol, beta, {}).parameters.payload_mid_kg is None
+
+
+def hand_samples(robot, M: int = 30) -> Samples:
+    t = np.arange(M) * 0.01
+    q = np.c_[np.sin(t), np.cos(2 * t)]
+    dq, ddq = np.c_[np.cos(t), -2 * np.sin(2 * t)], np.c_[-np.sin(t), -4 * np.cos(2 * t)]
+    dyn = robot.dynamics(robot.theta_urdf)
+    tau = np.array([dyn.inverse_dynamics(*x) for x in zip(q, dq, ddq)])
+    return Samples(t, q, dq, ddq, tau, np.r_[np.zeros(M // 2, int), np.ones(M - M // 2, int)],
+                   [{"file": "a.csv", "sha256": "0" * 64, "samples": M // 2},
+                    {"file": "b.csv", "sha256": "1" * 64, "samples": M - M // 2}])
+
+
+def test_report_rows_are_the_identified_intervals_in_si_units():
+    robot = load_robot("planar2")
+    structure = hand_structure(robot)
+    sol = hand_solution(structure)
+    options = FitOptions(safety_factor=2.0)
+    uset = report.identified_set(structure, sol, 2.0, {"solver": {"status": "Optimal"}})
+    samples = hand_samples(robot)
+    lower, upper = report.predicted_interval(uset, report.regressor_stack(robot, samples))
+    rep = report.identification_report(robot, structure, sol, uset, options, samples.tau, lower, upper)
+    th = robot.theta_urdf
+    m1, visc = th[robot.param_index("link1.m")], th[robot.param_index("joint1.viscous")]
+    rows = {row["name"]: row for row in rep["generators"]}
+    expected = {  # (parameter, unit, lower, upper, prior lower, prior upper): θ0 + scale · (c ∓ β r), sorted
+        "payload.mass": ("payload mass", "kg", 3 + 2 * (0.2 - 0.6), 3 + 2 * (0.2 + 0.6), 1.0, 5.0),
+        "link1.m": ("link1.m", "kg", m1 - 0.5 * (1.0 + 1.0), m1 - 0.5 * (1.0 - 1.0), m1 - 2.0, m1 + 1.0),
+        "joint1.viscous": ("joint1.viscous", "N*m*s/rad", visc + 0.1 * (-2 - 2), visc + 0.1 * (-2 + 2), None,
+                           visc + 0.5),
+        "both Izz": ("both Izz", "coefficient", 0.5 - 0.5, 0.5 + 0.5, -3.0, None),
+        "link2.mx": ("link2.mx", "kg*m", th[robot.param_index("link2.mx")], th[robot.param_index("link2.mx")],
+                     th[robot.param_index("link2.mx")] - 0.2, th[robot.param_index("link2.mx")] + 0.2),
+    }
+    assert list(rows) == list(expected)
+    for name, (parameter, unit, lo, hi, plo, phi) in expected.items():
+        row = rows[name]
+        assert (row["parameter"], row["unit"]) == (parameter, unit)
+        assert row["lower"] == pytest.approx(lo, abs=1e-12) and row["upper"] == pytest.approx(hi, abs=1e-12)
+        for got, want in ((row["prior_lower"], plo), (row["prior_upper"], phi)):
+            assert got == (None if want is None else pytest.approx(want, abs=1e-12))
+        assert row["excited"] is (name != "link2.mx")
+    assert rep["disturbance"] == [
+        {"joint": robot.joint_names[0], "lower": pytest.approx(0.1 - 0.6), "upper": pytest.approx(0.1 + 0.6),
+         "prior_lower": -1.0, "prior_upper": 2.0},
+        {"joint": robot.joint_names[1], "lower": pytest.approx(-0.2 - 0.8), "upper": pytest.approx(-0.2 + 0.8),
+         "prior_lower": None, "prior_upper": None}]
+    assert (rep["robot"], rep["joints"], rep["samples"], rep["structure"]) == ("planar2", robot.joint_names, 30,
+                                                                               "hand")
+    assert (rep["norm"], rep["safety_factor"], rep["objective"]) == (1, 2.0, 12.5)
+    assert rep["solver"] == {"status": "Optimal"} and rep["validation"] is None and rep["test_end"] == []
+    np.testing.assert_allclose(rep["mean_width"], (upper - lower).mean(axis=0))
+    assert rep["training"]["samples"] == 30
+    assert rep["warnings"] == [
+        ("the data determine 3 combinations of the 4 excited generators (base parameters): values along the "
+        "others are the solver's choice"),
+        "1 generator(s) not excited by the data: kept at the prior (zero radius where the prior is unbounded)"]
+
+
+@pytest.mark.parametrize("param, unit", [
+    ("link1.m", "kg"), ("link1.mx", "kg*m"), ("link1.my", "kg*m"), ("link1.mz", "kg*m"), ("link1.Ixy", "kg*m^2"),
+    ("joint1.armature", "kg*m^2"), ("joint2.viscous", "N*m*s/rad"), ("joint1.coulomb", "N*m")])
+def test_parameter_units_by_name(param, unit):
+    assert report._unit(param) == unit
+
+
+def test_a_non_positive_identified_mass_is_warned_about():
+    robot = load_robot("planar2")
+    structure = hand_structure(robot)
+    sol = hand_solution(structure)
+    sol.c[1] = 2 * robot.theta_urdf[robot.param_index("link1.m")] / 0.5  # θ0 − 0.5 c = −m1 < 0
+    sol.identifiable, sol.excited = 5, np.ones(5, bool)
+    uset = report.identified_set(structure, sol, 1.0, {"solver": {}})
+    tau = np.zeros((3, 2))
+    rep = report.identification_report(robot, structure, sol, uset, FitOptions(), tau, tau - 1, tau + 1)
+    assert rep["warnings"] == ["a body mass of the identified centre is not positive: give a prior (--structure)"]
+    sol.c[1] = 0.0
+    uset = report.identified_set(structure, sol, 1.0, {"solver": {}})
+    assert report.identification_report(robot, structure, sol, uset, FitOptions(), tau, tau - 1, tau + 1)[
+        "warnings"] == []
+
+
+def test_containment_counts_by_hand_and_nan_is_outside():
+    """Per (sample, joint): inside when lower − tol ≤ τ ≤ upper + tol, tol = 1e-9 · max(1, max|τ|)."""
+    tau = np.array([[0.0, 5.0], [2.0, np.nan], [-1.0, 1.0], [0.5, 2.0 + 4e-9]])
+    lower = np.array([[-1.0, 4.0], [-1.0, 0.0], [-0.5, 0.0], [0.0, 0.0]])
+    upper = np.array([[1.0, 6.0], [1.0, 9.0], [0.5, 2.0], [1.0, 2.0]])
+    got = report.containment(tau, lower, upper)
+    # outside: (1, 0) by 1.0, (1, 1) NaN, (2, 0) by 0.5; (3, 1) is 4e-9 above, within 5e-9 = 1e-9 · 5
+    assert got == {"samples": 4, "contained_fraction": 5 / 8, "samples_all_joints_inside": 0.5,
+                   "outside": [2, 1], "max_excess": [1.0, np.inf]}
+    got = report.containment(tau[[0, 3]], lower[[0, 3]], upper[[0, 3]] - [[0, 0], [0, 2e-9]])
+    assert got["outside"] == [0, 1] and got["max_excess"][0] == 0.0  # 6e-9 > tol: outside; excess ≥ 0
+    empty = report.containment(np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)))
+    assert empty["contained_fraction"] == 1.0 and empty["samples_all_joints_inside"] == 1.0
+
+
+def test_sample_excess_and_its_tolerance():
+    tau = np.array([[3.0, -200.0], [np.inf, 0.0]])
+    excess, tol = report.sample_excess(tau, np.array([[0.0, -100.0], [0.0, 1.0]]), np.array([[1.0, 0.0], [1.0, 2.0]]))
+    np.testing.assert_array_equal(excess, [[2.0, 100.0], [np.inf, 1.0]])
+    assert tol == 200.0 * 1e-9  # the largest finite |τ|
+    assert report.sample_excess(np.array([[0.5]]), np.zeros((1, 1)), np.ones((1, 1)))[1] == 1e-9
