@@ -10,10 +10,13 @@ and generators.
 
 from __future__ import annotations
 
+from datetime import datetime, timedelta, timezone
+
 import numpy as np
 import pytest
 import yaml
 
+import robctl
 from robctl.identify import (
     ConformanceProblem,
     ConformanceSolution,
@@ -209,15 +212,15 @@ def test_identified_set_scales_the_radii_by_beta_and_moves_the_payload():
     assert report.identified_set(without, sol, beta, {}).parameters.payload_mid_kg is None
 
 
-def hand_samples(robot, M: int = 30) -> Samples:
+def hand_samples(robot, M: int = 30, files: tuple[str, str] = ("a.csv", "b.csv")) -> Samples:
     t = np.arange(M) * 0.01
     q = np.c_[np.sin(t), np.cos(2 * t)]
     dq, ddq = np.c_[np.cos(t), -2 * np.sin(2 * t)], np.c_[-np.sin(t), -4 * np.cos(2 * t)]
     dyn = robot.dynamics(robot.theta_urdf)
     tau = np.array([dyn.inverse_dynamics(*x) for x in zip(q, dq, ddq)])
     return Samples(t, q, dq, ddq, tau, np.r_[np.zeros(M // 2, int), np.ones(M - M // 2, int)],
-                   [{"file": "a.csv", "sha256": "0" * 64, "samples": M // 2},
-                    {"file": "b.csv", "sha256": "1" * 64, "samples": M - M // 2}])
+                   [{"file": files[0], "sha256": "0" * 64, "samples": M // 2},
+                    {"file": files[1], "sha256": "1" * 64, "samples": M - M // 2}])
 
 
 def test_report_rows_are_the_identified_intervals_in_si_units():
@@ -310,3 +313,50 @@ def test_sample_excess_and_its_tolerance():
     np.testing.assert_array_equal(excess, [[2.0, 100.0], [np.inf, 1.0]])
     assert tol == 200.0 * 1e-9  # the largest finite |τ|
     assert report.sample_excess(np.array([[0.5]]), np.zeros((1, 1)), np.ones((1, 1)))[1] == 1e-9
+
+
+def test_check_lists_the_worst_samples_first_and_at_most_twenty_by_default():
+    """τ of joint 0 shifted by 0.01 k + 0.005 N·m at sample k, set radius 0.03 N·m: samples k ≥ 3 are outside."""
+    robot = load_robot("planar2")
+    samples = hand_samples(robot)
+    true_tau = samples.tau.copy()
+    samples.tau[:, 0] += 0.01 * np.arange(30) + 0.005
+    uset = UncertaintySet(ParameterZonotope(robot.theta_urdf.copy(), np.zeros((robot.n_params, 0))),
+                          DisturbanceBox(np.zeros(2), np.array([0.03, 0.5])))
+    got = report.check_conformance(uset, robot, samples)
+    assert got["outside"] == [27, 0] and got["contained_fraction"] == pytest.approx(33 / 60)
+    assert (got["robot"], got["joints"], got["files"]) == ("planar2", robot.joint_names, samples.files)
+    np.testing.assert_allclose(got["mean_width"], [0.06, 1.0], rtol=1e-12)
+    assert len(got["worst"]) == 20
+    top = got["worst"][0]
+    assert (top["file"], top["joint"]) == ("b.csv", robot.joint_names[0]) and top["t"] == pytest.approx(0.29)
+    assert top["tau"] == pytest.approx(true_tau[29, 0] + 0.295, abs=1e-12)
+    assert top["lower"] == pytest.approx(true_tau[29, 0] - 0.03, abs=1e-12)
+    assert top["upper"] == pytest.approx(true_tau[29, 0] + 0.03, abs=1e-12)
+    assert top["excess"] == pytest.approx(0.265, abs=1e-12)
+    assert [row["t"] for row in got["worst"]] == pytest.approx(0.01 * np.arange(29, 9, -1))
+    every = report.check_conformance(uset, robot, samples, worst=40)["worst"]
+    assert len(every) == 27 and every[-1]["t"] == pytest.approx(0.03) and every[-1]["file"] == "a.csv"
+
+
+def test_provenance_records_the_data_options_and_the_solver():
+    robot = load_robot("planar2")
+    structure = hand_structure(robot)
+    sol = hand_solution(structure)
+    train, validation = hand_samples(robot), hand_samples(robot, 10, ("v.csv", "w.csv"))
+    options = FitOptions(norm=2, safety_factor=1.5, stride=3)
+    prov = report.provenance_of(train, validation, structure, options, sol)
+    created = prov.pop("created")
+    assert datetime.fromisoformat(created).utcoffset() == timedelta(0)
+    assert abs(datetime.fromisoformat(created) - datetime.now(timezone.utc)) < timedelta(minutes=5)
+    solver = prov.pop("solver")
+    assert solver.pop("name").startswith("HiGHS 1.")
+    assert solver == {"status": "Optimal", "method": "generation", "rounds": 3, "rows": 40, "total_rows": 400,
+                      "time_s": 0.01, "tolerance_adjustment": [1e-12, 0.0]}
+    assert prov == {
+        "method": "robctl identify: reachset conformance, seeds/001_061f90cfaac33ab3.txt §III-C eq. (36)",
+        "robctl_version": robctl.__version__, "data": train.files, "validation_data": validation.files,
+        "samples": 30, "structure": "hand", "norm": 2, "safety_factor": 1.5, "objective": 12.5,
+        "objective_unit": "(N*m)^2 (sum of squared widths)", "filter": options.filter.model_dump(), "stride": 3}
+    one = report.provenance_of(train, None, structure, FitOptions(), sol)
+    assert one["validation_data"] == [] and one["objective_unit"] == "N*m (sum of widths)" and one["norm"] == 1
