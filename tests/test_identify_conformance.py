@@ -10,6 +10,8 @@ do not excite, the default batch of constraint generation).
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 from scipy.optimize import linprog
@@ -17,6 +19,7 @@ from scipy.optimize import linprog
 from robctl.errors import SpecError
 from robctl.identify import ConformanceProblem, ConformanceSolution, conformance_objective, enforce_containment
 from robctl.identify import solve_conformance as solve
+from robctl.identify.conformance import _min_norm_point, _wolfe_minor
 
 INF = np.inf
 
@@ -274,3 +277,90 @@ def test_enforce_containment_widens_each_joint_by_its_excess():
     assert sol.adjustment[1] == 0.0  # joint 1: |e| − w = 2 − 2 and 0.1 − 1.25
     np.testing.assert_allclose(sol.d_r, [0.4 + sol.adjustment[0], 1.0], rtol=0, atol=0)
     assert worst_excess(prob, sol.c, sol.r, sol.d_c, sol.d_r) <= 0.0
+
+
+class VertexOracle:
+    """An exact LP oracle over the convex hull of a few points (min cost·q is attained at one of them)."""
+
+    def __init__(self, points) -> None:
+        self.points = np.asarray(points, dtype=float)
+        self.cost = np.zeros(self.points.shape[1])
+        self.primal: list[bool] = []
+
+    def set_cost(self, cost) -> None:
+        self.cost = np.array(cost, dtype=float)
+
+    def solve(self, primal: bool = False):
+        self.primal.append(primal)
+        return "Optimal", self.points[np.argmin(self.points @ self.cost)].copy()
+
+
+class StuckOracle(VertexOracle):
+    """An oracle at the end of its precision (H = I): for the cost g = x it offers
+    ``g + far·u − gap·e₂`` with u ⊥ g, a point whose gap stays ≈ ``gap`` while the step towards it
+    lowers the objective by ~(gap/far)², nothing in floating point."""
+
+    def __init__(self, x0, far: float, gap: float) -> None:
+        super().__init__([x0])
+        self.far, self.gap = far, gap
+
+    def solve(self, primal: bool = False):
+        self.primal.append(primal)
+        if len(self.primal) == 1:
+            return "Optimal", self.points[0].copy()
+        g = self.cost[1:]
+        u = np.array([g[1], -g[0]]) / np.linalg.norm(g)
+        return "Optimal", np.r_[0.0, g + self.far * u - self.gap * np.array([0.0, 1.0])]
+
+
+WIDTHS = SimpleNamespace(width_index=np.array([1, 2]), nvar=3, lp_cost=lambda: np.array([0.0, 1.0, 1.0]))
+H2 = np.array([[2.0, 0.5], [0.5, 1.0]])
+
+
+def min_norm_over_hull(points: np.ndarray, H: np.ndarray) -> float:
+    """min wᵀHw over the convex hull of 2-D points not containing 0: the best point of any edge, by hand."""
+    best = np.inf
+    for p in points:
+        for q in points:
+            d = q - p
+            t = 0.0 if not d.any() else float(np.clip(-(p @ H @ d) / (d @ H @ d), 0.0, 1.0))
+            w = p + t * d
+            best = min(best, float(w @ H @ w))
+    return best
+
+
+@pytest.mark.parametrize("start", [None, np.array([0.0, 4.0, 4.0])])
+def test_wolfe_finds_the_min_norm_point_of_a_polytope(start):
+    """Wolfe's algorithm with an exact oracle: the H-nearest point of a hexagon's hull, to 1e-9."""
+    w = np.array([[3.0, 1.0], [1.0, 3.0], [4.0, 4.0], [2.0, 0.5], [0.6, 2.5], [1.5, 1.2]])
+    points = np.c_[np.arange(6.0), w]  # coordinate 0: a centre variable, carried along
+    oracle = VertexOracle(points)
+    status, x = _min_norm_point(oracle, WIDTHS, H2, start)
+    assert status == "Optimal"
+    assert float(x[1:] @ H2 @ x[1:]) == pytest.approx(min_norm_over_hull(w, H2), rel=1e-9)
+    weights = np.linalg.lstsq(np.r_[points.T, np.ones((1, 6))], np.r_[x, 1.0], rcond=None)[0]
+    assert np.allclose(np.r_[points.T, np.ones((1, 6))] @ weights, np.r_[x, 1.0])  # x is in the affine hull
+    # the first solve follows added rows (dual simplex), the others a cost change (primal)
+    assert oracle.primal[0] is False and all(oracle.primal[1:]) and len(oracle.primal) >= 3
+
+
+@pytest.mark.parametrize("gap, status", [(1e-7, "Optimal"), (1e-5, "Iteration limit reached")])
+def test_wolfe_stops_after_three_rounds_without_progress(gap, status):
+    """The oracle offers a point whose gap never closes at machine precision: three stalled rounds, then stop;
+    "Optimal" when the gap is below 1e-6 × objective."""
+    oracle = StuckOracle(np.array([0.0, 0.0, 1.0]), 1e6, gap)  # objective wᵀ H w = 1
+    got, x = _min_norm_point(oracle, WIDTHS, np.eye(2), None)
+    assert got == status
+    assert len(oracle.primal) == 1 + 4  # the start, one round that sets the best, three stalled rounds
+    assert float(x[1:] @ x[1:]) == pytest.approx(1.0, rel=1e-9)
+
+
+def test_wolfe_minor_cycle_drops_the_point_with_negative_weight():
+    """Corral {A, B} with x their H-nearest point and a new C: the affine minimiser of {A, B, C} (the origin)
+    lies outside the triangle, so a point is dropped and x becomes the nearest point of the remaining edge."""
+    A, B, C = np.array([2.0, 1.0]), np.array([-2.0, 1.0]), np.array([3.0, 0.5])
+    corral = np.c_[np.zeros(3), np.array([A, B, C])]
+    corral, lam = _wolfe_minor(corral, np.array([0.5, 0.5, 0.0]), np.eye(2), np.array([1, 2]))
+    assert corral.shape[0] == 2 and np.all(lam > 0) and lam.sum() == pytest.approx(1.0, rel=1e-15)
+    x = lam @ corral[:, 1:]
+    assert float(x @ x) == pytest.approx(min_norm_over_hull(np.array([A, B, C]), np.eye(2)), rel=1e-12)
