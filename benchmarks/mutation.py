@@ -49,9 +49,9 @@ OFFLINE_BOUND_TESTS = ["tests/test_offline_bounds.py", "tests/test_constant_hone
         "test_scalar_nominal_inertia_of_footnote_5_gives_alpha_below_one",
         "test_r_alpha_bounds_reproduce_seed_002_section_6_in_its_coordinates",
         "test_state_box_from_reference_and_its_errors")]
-IDENTIFY_TESTS = ["tests/test_identify.py", "tests/test_identify_conformance.py", "tests/test_identify_honesty.py",
-                  "tests/test_identify_input.py",
-                  "tests/test_untested_paths.py"]
+IDENTIFY_CORE_TESTS = ["tests/test_identify_conformance.py", "tests/test_identify_report.py",
+                       "tests/test_identify_honesty.py", "tests/test_identify.py"]  # fast: small problems
+IDENTIFY_TESTS = IDENTIFY_CORE_TESTS + ["tests/test_identify_input.py", "tests/test_untested_paths.py"]
 
 MODULES: dict[str, list[str]] = {
     **{f"robctl/controllers/{name}.py": CONTROLLER_TESTS for name in (
@@ -63,8 +63,9 @@ MODULES: dict[str, list[str]] = {
         "zonotope_hull", "passivity_regressor", "tracking_errors")},
     "robctl/controllers/rled_adaptive_backstepping.py": CONTROLLER_TESTS + ["tests/test_rled_backstepping_law.py"],
     "robctl/offline_bounds.py": OFFLINE_BOUND_TESTS,
-    "robctl/identify/conformance.py": IDENTIFY_TESTS,
-    "robctl/identify/report.py": IDENTIFY_TESTS,
+    "robctl/identify/conformance.py": IDENTIFY_CORE_TESTS,
+    "robctl/identify/report.py": IDENTIFY_CORE_TESTS,
+    "robctl/identify/fit.py": IDENTIFY_TESTS,
 }
 COPIED = ["robctl", "tests", "robots", "experiments", "README.md"]
 

@@ -10,6 +10,7 @@ do not excite, the default batch of constraint generation).
 
 from __future__ import annotations
 
+import os
 from types import SimpleNamespace
 
 import numpy as np
@@ -19,7 +20,7 @@ from scipy.optimize import linprog
 from robctl.errors import SpecError
 from robctl.identify import ConformanceProblem, ConformanceSolution, conformance_objective, enforce_containment
 from robctl.identify import solve_conformance as solve
-from robctl.identify.conformance import _min_norm_point, _wolfe_minor
+from robctl.identify.conformance import _check_status, _min_norm_point, _wolfe_minor
 
 INF = np.inf
 
@@ -364,3 +365,25 @@ def test_wolfe_minor_cycle_drops_the_point_with_negative_weight():
     assert corral.shape[0] == 2 and np.all(lam > 0) and lam.sum() == pytest.approx(1.0, rel=1e-15)
     x = lam @ corral[:, 1:]
     assert float(x @ x) == pytest.approx(min_norm_over_hull(np.array([A, B, C]), np.eye(2)), rel=1e-12)
+
+
+def test_building_a_solver_leaves_stdout_and_stderr_as_they_were(capfd):
+    """HiGHS's banner goes to /dev/null while the solver is built; fds 1 and 2 are restored afterwards."""
+    solve(problem(), 1)
+    solve(problem(), 2)
+    os.write(1, b"out\n")
+    os.write(2, b"err\n")
+    captured = capfd.readouterr()
+    assert (captured.out, captured.err) == ("out\n", "err\n")
+
+
+@pytest.mark.parametrize("status, expected", [
+    ("Optimal", True), ("Time limit reached", False), ("Iteration limit reached", False),
+    ("Infeasible", SpecError), ("Primal infeasible or unbounded", SpecError), ("Unbounded", RuntimeError),
+    ("Solve error", RuntimeError)])
+def test_solver_status_is_optimal_limited_or_an_error(status, expected):
+    if isinstance(expected, bool):
+        assert _check_status(status) is expected
+    else:
+        with pytest.raises(expected, match="infeasible prior" if expected is SpecError else f"status: {status}"):
+            _check_status(status)
