@@ -26,6 +26,7 @@ from robctl.identify import (
     end_of_testing_table,
     report,
 )
+from robctl.identify import identify
 from robctl.identify import solve_conformance as solve
 from robctl.robots import load_robot
 from robctl.uncertainty import DisturbanceBox, ParameterZonotope, UncertaintySet
@@ -360,3 +361,35 @@ def test_provenance_records_the_data_options_and_the_solver():
         "objective_unit": "(N*m)^2 (sum of squared widths)", "filter": options.filter.model_dump(), "stride": 3}
     one = report.provenance_of(train, None, structure, FitOptions(), sol)
     assert one["validation_data"] == [] and one["objective_unit"] == "N*m (sum of widths)" and one["norm"] == 1
+
+
+def noisy_samples(robot, M: int, seed: int, files: tuple[str, str]) -> Samples:
+    """`hand_samples` with ±0.1 N·m of uniform torque noise (a disturbance to identify)."""
+    s = hand_samples(robot, M, files)
+    tau = s.tau + np.random.default_rng(seed).uniform(-0.1, 0.1, s.tau.shape)
+    return Samples(s.t, s.q, s.dq, s.ddq, tau, s.segment, s.files)
+
+
+def test_identify_passes_its_options_and_checks_on_the_set():
+    """`identify`: method, norm, time limit and test-end levels reach the fit; every figure is computed on the
+    set it returns (training interval, validation containment and width, the provenance's copies)."""
+    robot = load_robot("planar2")
+    structure = hand_structure(robot)
+    train, validation = noisy_samples(robot, 40, 1, ("a", "b")), noisy_samples(robot, 20, 2, ("c", "d"))
+    options = FitOptions(norm=2, test_end_levels=2)
+    result = identify(robot, train, structure, options, validation, method="full")
+    assert (result.solution.method, result.solution.norm, result.solution.rounds) == ("full", 2, 1)
+    assert result.uset.provenance["solver"]["method"] == "full" and result.report["norm"] == 2
+    assert result.structure is structure and result.training is train
+    for interval, got in zip(report.predicted_interval(result.uset, report.regressor_stack(robot, train)),
+                             result.training_interval):
+        np.testing.assert_array_equal(got, interval)
+    lo_v, hi_v = report.predicted_interval(result.uset, report.regressor_stack(robot, validation))
+    val = result.report["validation"]
+    assert val == {**report.containment(validation.tau, lo_v, hi_v), "mean_width": (hi_v - lo_v).mean(axis=0).tolist()}
+    assert result.uset.provenance["validation_containment"] == val["contained_fraction"]
+    assert result.uset.provenance["training_containment"] == result.report["training"]["contained_fraction"] == 1.0
+    assert [row["samples"] for row in result.report["test_end"]] == [20, 40]
+    alone = identify(robot, train, structure, FitOptions(), time_limit_s=0.0)
+    assert alone.solution.status == "Time limit reached" and alone.report["test_end"] == []
+    assert alone.report["validation"] is None and alone.uset.provenance["validation_containment"] is None
