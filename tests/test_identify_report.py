@@ -24,9 +24,9 @@ from robctl.identify import (
     Samples,
     Structure,
     end_of_testing_table,
+    identify,
     report,
 )
-from robctl.identify import identify
 from robctl.identify import solve_conformance as solve
 from robctl.robots import load_robot
 from robctl.uncertainty import DisturbanceBox, ParameterZonotope, UncertaintySet
