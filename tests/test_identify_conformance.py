@@ -20,6 +20,7 @@ from scipy.optimize import linprog
 from robctl.errors import SpecError
 from robctl.identify import ConformanceProblem, ConformanceSolution, conformance_objective, enforce_containment
 from robctl.identify import solve_conformance as solve
+from robctl.identify import conformance
 from robctl.identify.conformance import _check_status, _min_norm_point, _wolfe_minor
 
 INF = np.inf
@@ -287,9 +288,11 @@ class VertexOracle:
         self.points = np.asarray(points, dtype=float)
         self.cost = np.zeros(self.points.shape[1])
         self.primal: list[bool] = []
+        self.costs: list[np.ndarray] = []
 
     def set_cost(self, cost) -> None:
         self.cost = np.array(cost, dtype=float)
+        self.costs.append(self.cost)
 
     def solve(self, primal: bool = False):
         self.primal.append(primal)
@@ -343,17 +346,45 @@ def test_wolfe_finds_the_min_norm_point_of_a_polytope(start):
     assert np.allclose(np.r_[points.T, np.ones((1, 6))] @ weights, np.r_[x, 1.0])  # x is in the affine hull
     # the first solve follows added rows (dual simplex), the others a cost change (primal)
     assert oracle.primal[0] is False and all(oracle.primal[1:]) and len(oracle.primal) >= 3
+    # the start: the LP cost (first round) or the linearised cost at the previous round's point
+    first = WIDTHS.lp_cost() if start is None else np.r_[0.0, H2 @ start[1:]]
+    np.testing.assert_array_equal(oracle.costs[0], first)
 
 
-@pytest.mark.parametrize("gap, status", [(1e-7, "Optimal"), (1e-5, "Iteration limit reached")])
-def test_wolfe_stops_after_three_rounds_without_progress(gap, status):
-    """The oracle offers a point whose gap never closes at machine precision: three stalled rounds, then stop;
+def test_wolfe_reports_its_major_iteration_limit(monkeypatch):
+    monkeypatch.setattr(conformance, "WOLFE_MAX_MAJOR", 1)
+    w = np.array([[3.0, 1.0], [1.0, 3.0], [4.0, 4.0], [2.0, 0.5], [0.6, 2.5], [1.5, 1.2]])
+    status, _ = _min_norm_point(VertexOracle(np.c_[np.zeros(6), w]), WIDTHS, H2, None)
+    assert status == "Iteration limit reached"
+
+
+@pytest.mark.parametrize("size, gap, status, solves", [
+    (1.0, 1e-7, "Optimal", 5), (1.0, 1e-5, "Iteration limit reached", 5),
+    (10.0, 1e-10, "Optimal", 2),     # objective 100: gap 1e-9 ≤ 1e-9 × 100 at once
+    (10.0, 1e-7, "Optimal", 5),      # gap 1e-6 ≤ 1e-6 × 100 after the stall
+    (0.1, 1e-9, "Optimal", 5),       # objective 0.01: gap 1e-10 > 1e-9 × 0.01, stalls, ≤ 1e-6 × 0.01
+])
+def test_wolfe_stops_on_its_gap_or_after_three_rounds_without_progress(size, gap, status, solves):
+    """The oracle's offer never closes the gap (gap × size, relative to the objective size²) at machine
+    precision: stop at once when the gap is below 1e-9 × objective; otherwise after three stalled rounds,
     "Optimal" when the gap is below 1e-6 × objective."""
-    oracle = StuckOracle(np.array([0.0, 0.0, 1.0]), 1e6, gap)  # objective wᵀ H w = 1
+    oracle = StuckOracle(np.array([0.0, 0.0, size]), 1e6, gap)
     got, x = _min_norm_point(oracle, WIDTHS, np.eye(2), None)
     assert got == status
-    assert len(oracle.primal) == 1 + 4  # the start, one round that sets the best, three stalled rounds
-    assert float(x[1:] @ x[1:]) == pytest.approx(1.0, rel=1e-9)
+    assert len(oracle.primal) == solves  # the start, one round that sets the best, three stalled rounds
+    assert float(x[1:] @ x[1:]) == pytest.approx(size ** 2, rel=1e-9)
+
+
+def test_wolfe_minor_cycle_drops_an_old_point_whose_weight_reaches_zero():
+    """Corral {A, B} at x = (0, 2), their nearest point (weights 1/4, 3/4), and a new C = (1, −0.5): the origin,
+    the affine minimiser of {A, B, C}, lies beyond edge BC, so A is dropped and x becomes the nearest point of
+    BC, B + t (C − B) with t = −B·(C − B)/|C − B|² = 7/10.25."""
+    A, B, C = np.array([3.0, 2.0]), np.array([-1.0, 2.0]), np.array([1.0, -0.5])
+    corral = np.c_[np.arange(3.0), np.array([A, B, C])]
+    corral, lam = _wolfe_minor(corral, np.array([0.25, 0.75, 0.0]), np.eye(2), np.array([1, 2]))
+    np.testing.assert_array_equal(corral[:, 0], [1.0, 2.0])  # B and C remain
+    t = 7 / 10.25
+    np.testing.assert_allclose(lam, [1 - t, t], rtol=1e-12)
 
 
 def test_wolfe_minor_cycle_drops_the_point_with_negative_weight():

@@ -274,7 +274,7 @@ class _Highs:
             self.option("simplex_scale_strategy", 0)
         self.set_cost(cost)
         for lo, hi, cols, vals in scaled.prior_rows():
-            h.addRow(_inf(lo, inf), _inf(hi, inf), cols.size, cols, vals)
+            h.addRow(float(lo), float(hi), cols.size, cols, vals)  # highspy.kHighsInf is np.inf
         self.n_prior = h.getNumRow()
 
     def option(self, name: str, value: Any) -> None:
@@ -326,11 +326,6 @@ def highs_version() -> str:
     import highspy
 
     return f"{highspy.HIGHS_VERSION_MAJOR}.{highspy.HIGHS_VERSION_MINOR}.{highspy.HIGHS_VERSION_PATCH}"
-
-
-def _inf(value: float, inf: float) -> float:
-    """``value``, or HiGHS's ±infinity for an infinite one."""
-    return float(value) if np.isfinite(value) else float(np.copysign(inf, value))
 
 
 def solve_conformance(prob: ConformanceProblem, norm: int = 1, method: str = "generation",
