@@ -18,9 +18,14 @@ import pytest
 from scipy.optimize import linprog
 
 from robctl.errors import SpecError
-from robctl.identify import ConformanceProblem, ConformanceSolution, conformance_objective, enforce_containment
+from robctl.identify import (
+    ConformanceProblem,
+    ConformanceSolution,
+    conformance,
+    conformance_objective,
+    enforce_containment,
+)
 from robctl.identify import solve_conformance as solve
-from robctl.identify import conformance
 from robctl.identify.conformance import _check_status, _min_norm_point, _wolfe_minor
 
 INF = np.inf
