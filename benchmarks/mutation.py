@@ -51,7 +51,8 @@ OFFLINE_BOUND_TESTS = ["tests/test_offline_bounds.py", "tests/test_constant_hone
         "test_state_box_from_reference_and_its_errors")]
 IDENTIFY_CORE_TESTS = ["tests/test_identify_conformance.py", "tests/test_identify_report.py",
                        "tests/test_identify_honesty.py", "tests/test_identify.py"]  # fast: small problems
-IDENTIFY_TESTS = IDENTIFY_CORE_TESTS + ["tests/test_identify_input.py", "tests/test_untested_paths.py"]
+IDENTIFY_TESTS = IDENTIFY_CORE_TESTS + ["tests/test_identify_input.py", "tests/test_identify_bags.py",
+                                       "tests/test_untested_paths.py"]
 
 MODULES: dict[str, list[str]] = {
     **{f"robctl/controllers/{name}.py": CONTROLLER_TESTS for name in (

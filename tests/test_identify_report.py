@@ -15,8 +15,10 @@ from datetime import datetime, timedelta, timezone
 import numpy as np
 import pytest
 import yaml
+from test_identify import PRIOR, synthetic_csv
 
 import robctl
+from robctl.errors import SpecError
 from robctl.identify import (
     ConformanceProblem,
     ConformanceSolution,
@@ -25,11 +27,13 @@ from robctl.identify import (
     Structure,
     end_of_testing_table,
     identify,
+    identify_files,
     report,
+    structure_from_spec,
 )
 from robctl.identify import solve_conformance as solve
 from robctl.robots import load_robot
-from robctl.uncertainty import DisturbanceBox, ParameterZonotope, UncertaintySet
+from robctl.uncertainty import DisturbanceBox, ParameterZonotope, UncertaintySet, UncertaintySpec
 
 INF = np.inf
 
@@ -392,4 +396,24 @@ def test_identify_passes_its_options_and_checks_on_the_set():
     assert [row["samples"] for row in result.report["test_end"]] == [20, 40]
     alone = identify(robot, train, structure, FitOptions(), time_limit_s=0.0)
     assert alone.solution.status == "Time limit reached" and alone.report["test_end"] == []
+    assert alone.solution.method == "generation"
     assert alone.report["validation"] is None and alone.uset.provenance["validation_containment"] is None
+
+
+def test_identify_files_fits_training_files_and_checks_held_out_ones(tmp_path):
+    robot = load_robot("planar2")
+    train, held_out = synthetic_csv(tmp_path / "a.csv", 2.0), synthetic_csv(tmp_path / "v.csv", 2.0, noise=0.01)
+    structure = structure_from_spec(UncertaintySpec.model_validate(PRIOR), robot, None)
+    options = FitOptions(structure=PRIOR)
+    result = identify_files([train], robot, structure, options, validate=[held_out])
+    prov = result.uset.provenance
+    assert [f["file"] for f in prov["data"]] == [str(train)]
+    assert [f["file"] for f in prov["validation_data"]] == [str(held_out)]
+    assert prov["solver"]["method"] == "generation" == result.solution.method
+    assert result.report["validation"]["samples"] == result.report["samples"]  # same length, same filter
+    assert identify_files([train], robot, structure, options, method="full").solution.method == "full"
+    copy = tmp_path / "copy.csv"
+    copy.write_bytes(train.read_bytes())
+    with pytest.raises(SpecError, match=f"{copy}: the same data as training file {train}; validation data must "
+                                        "be held out"):
+        identify_files([train], robot, structure, options, validate=[copy])
