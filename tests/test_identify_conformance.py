@@ -143,9 +143,9 @@ def test_qp_with_a_binding_prior_is_feasible_and_first_order_optimal(case):
         assert sol.objective == pytest.approx(4.0 * np.sum((np.abs(prob.Z) @ sol.r + sol.d_r) ** 2), rel=1e-12)
 
 
-@pytest.mark.parametrize("scale", [1e-6, 1e5])
+@pytest.mark.parametrize("scale", [1e-9, 1e5])
 def test_torque_units_do_not_matter(scale):
-    """The tolerance is relative to rms(τ − Yθ0): μN·m and 10⁵ N·m data give the same (scaled) optimum."""
+    """The tolerance is relative to rms(τ − Yθ0): nN·m and 10⁵ N·m data give the same (scaled) optimum."""
     prob = PRIORS["all"]
     scaled = ConformanceProblem(prob.Z, scale * prob.b, scale * prob.lower, scale * prob.upper,
                                 scale * prob.d_lower, scale * prob.d_upper)

@@ -10,6 +10,7 @@ and generators.
 
 from __future__ import annotations
 
+import warnings
 from datetime import datetime, timedelta, timezone
 
 import numpy as np
@@ -212,6 +213,10 @@ def test_identified_set_scales_the_radii_by_beta_and_moves_the_payload():
     np.testing.assert_array_equal(uset.disturbance.center, [0.1, -0.2])
     np.testing.assert_allclose(uset.disturbance.radius, [0.45, 0.6])
     assert uset.provenance == {"x": 1}
+    motors = object()  # the motor box of a motor-driven robot, passed through as is
+    with_motors = Structure(structure.theta0, structure.G, structure.names, structure.lower, structure.upper,
+                            structure.d_lower, structure.d_upper, motors=motors)
+    assert report.identified_set(with_motors, sol, beta, {}).motors is motors and uset.motors is None
     without = Structure(structure.theta0, structure.G, structure.names, structure.lower, structure.upper,
                         structure.d_lower, structure.d_upper, payload_mid_kg=None)
     assert report.identified_set(without, sol, beta, {}).parameters.payload_mid_kg is None
@@ -279,6 +284,7 @@ def test_report_rows_are_the_identified_intervals_in_si_units():
     ("joint1.armature", "kg*m^2"), ("joint2.viscous", "N*m*s/rad"), ("joint1.coulomb", "N*m")])
 def test_parameter_units_by_name(param, unit):
     assert report._unit(param) == unit
+    assert report._unit(f"arm.{param}") == unit  # a link name with a dot: the unit is the last part's
 
 
 def test_a_non_positive_identified_mass_is_warned_about():
@@ -291,10 +297,14 @@ def test_a_non_positive_identified_mass_is_warned_about():
     tau = np.zeros((3, 2))
     rep = report.identification_report(robot, structure, sol, uset, FitOptions(), tau, tau - 1, tau + 1)
     assert rep["warnings"] == ["a body mass of the identified centre is not positive: give a prior (--structure)"]
-    sol.c[1] = 0.0
-    uset = report.identified_set(structure, sol, 1.0, {"solver": {}})
-    assert report.identification_report(robot, structure, sol, uset, FitOptions(), tau, tau - 1, tau + 1)[
-        "warnings"] == []
+    m1 = robot.theta_urdf[robot.param_index("link1.m")]
+    for mass, warned in ((0.0, True), (0.5, False), (m1, False)):  # θ0 − 0.5 c = mass
+        sol.c[1] = (m1 - mass) / 0.5
+        uset = report.identified_set(structure, sol, 1.0, {"solver": {}})
+        warnings = report.identification_report(robot, structure, sol, uset, FitOptions(), tau, tau - 1, tau + 1)[
+            "warnings"]
+        assert uset.parameters.center[robot.param_index("link1.m")] == mass
+        assert bool(warnings) is warned
 
 
 def test_containment_counts_by_hand_and_nan_is_outside():
@@ -306,10 +316,20 @@ def test_containment_counts_by_hand_and_nan_is_outside():
     # outside: (1, 0) by 1.0, (1, 1) NaN, (2, 0) by 0.5; (3, 1) is 4e-9 above, within 5e-9 = 1e-9 · 5
     assert got == {"samples": 4, "contained_fraction": 5 / 8, "samples_all_joints_inside": 0.5,
                    "outside": [2, 1], "max_excess": [1.0, np.inf]}
+    assert all(type(count) is int for count in got["outside"])  # counts, "2" not "2.0" in the JSON report
     got = report.containment(tau[[0, 3]], lower[[0, 3]], upper[[0, 3]] - [[0, 0], [0, 2e-9]])
     assert got["outside"] == [0, 1] and got["max_excess"][0] == 0.0  # 6e-9 > tol: outside; excess ≥ 0
     empty = report.containment(np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)))
     assert empty["contained_fraction"] == 1.0 and empty["samples_all_joints_inside"] == 1.0
+
+
+def test_infinite_torques_and_bounds_count_as_outside_without_a_warning():
+    tau = np.array([[np.inf, 1.0], [np.nan, -np.inf]])
+    lower, upper = np.array([[-np.inf, 0.0], [0.0, -np.inf]]), np.array([[np.inf, 2.0], [1.0, 0.0]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # inf − inf is NaN: no RuntimeWarning, just "outside"
+        got = report.containment(tau, lower, upper)
+    assert got["outside"] == [2, 1] and got["max_excess"] == [np.inf, np.inf]
 
 
 def test_sample_excess_and_its_tolerance():
@@ -417,3 +437,28 @@ def test_identify_files_fits_training_files_and_checks_held_out_ones(tmp_path):
     with pytest.raises(SpecError, match=f"{copy}: the same data as training file {train}; validation data must "
                                         "be held out"):
         identify_files([train], robot, structure, options, validate=[copy])
+
+
+@pytest.mark.parametrize("scale, gap, near_is_tight", [(1e3, 1e-5, True), (0.1, 0.5e-6, True),
+                                                      (0.1, 1.5e-6, False)])
+def test_each_nested_fit_starts_from_the_rows_the_previous_fit_touches(monkeypatch, scale, gap, near_is_tight):
+    """Warm start of the test-end fits: the flat ids (sample·n + joint) of the previous fit's tight rows, by hand
+    the samples at the minimum or maximum of each joint's box within 1e-6 · max(1, max|τ|) N·m."""
+    b = growing_torques(32, scale)
+    b[3, 1] = b[:8, 1].max() - gap  # near the box edge
+    prob = disturbance_only(b)
+    starts = []
+    real = report.solve_conformance
+
+    def recording(*args, **kwargs):
+        starts.append(kwargs.get("initial"))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(report, "solve_conformance", recording)
+    end_of_testing_table(prob, 1, 3, full_fit(prob))
+    assert starts[0] is None and len(starts) == 2
+    lo, hi = b[:8].min(axis=0), b[:8].max(axis=0)
+    edge = np.minimum(np.abs(b[:8] - lo), np.abs(b[:8] - hi))
+    tight = [int(k * 2 + i) for k, i in zip(*np.nonzero(edge <= 1e-6 * max(1.0, np.abs(b).max())))]
+    assert (3 * 2 + 1 in tight) is near_is_tight
+    assert starts[1].tolist() == tight

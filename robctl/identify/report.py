@@ -191,8 +191,7 @@ def _generator_row(robot: Robot, structure: Structure, j: int, sol: ConformanceS
     else:
         offset, scale, unit, parameter = 0.0, 1.0, "coefficient", name
     values = sorted((offset + scale * lo, offset + scale * hi))
-    prior = sorted((offset + scale * plo if np.isfinite(plo) else -np.sign(scale) * np.inf,
-                    offset + scale * phi if np.isfinite(phi) else np.sign(scale) * np.inf))
+    prior = sorted((offset + scale * plo, offset + scale * phi))  # scale ≠ 0: an infinite bound stays infinite
     return {"name": name, "parameter": parameter, "unit": unit, "lower": values[0], "upper": values[1],
             "prior_lower": _num(prior[0]), "prior_upper": _num(prior[1]),
             "excited": bool(sol.excited[j])}
@@ -205,7 +204,7 @@ def _unit(param: str) -> str:
         return "kg"
     if suffix in ("mx", "my", "mz"):
         return "kg*m"
-    return {"armature": "kg*m^2", "viscous": "N*m*s/rad", "coulomb": "N*m"}.get(suffix, "kg*m^2")
+    return {"viscous": "N*m*s/rad", "coulomb": "N*m"}.get(suffix, "kg*m^2")  # inertias and armature
 
 
 def check_conformance(uset: UncertaintySet, robot: Robot, samples: Samples, worst: int = 20) -> dict[str, Any]:
