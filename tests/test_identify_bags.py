@@ -94,3 +94,14 @@ def test_the_python_api_reads_a_bag_with_its_topic(run_file, tmp_path):
     from_bag = robctl.identify(bag, robot="planar2", structure=str(prior), topic="/arm/joint_states")
     assert from_bag.report["samples"] == from_run.report["samples"]
     assert from_bag.report["objective"] == pytest.approx(from_run.report["objective"], rel=0.01)
+
+
+def test_held_out_bags_are_read_with_the_same_topic(run_file, tmp_path):
+    import robctl
+
+    bag = bag_of_run(run_file, tmp_path, StoragePlugin.SQLITE3, topic="/arm/joint_states")
+    prior = tmp_path / "prior.yaml"
+    prior.write_text(yaml.safe_dump(PRIOR))
+    result = robctl.identify(run_file, structure=str(prior), validate=[bag], topic="/arm/joint_states")
+    assert result.report["validation"]["samples"] == result.report["samples"]
+    assert result.report["validation"]["contained_fraction"] > 0.95  # the same motion, as a bag

@@ -26,7 +26,7 @@ from robctl.identify import (
     enforce_containment,
 )
 from robctl.identify import solve_conformance as solve
-from robctl.identify.conformance import _check_status, _min_norm_point, _wolfe_minor
+from robctl.identify.conformance import _check_status, _Highs, _min_norm_point, _Scaled, _wolfe_minor
 
 INF = np.inf
 
@@ -423,3 +423,12 @@ def test_solver_status_is_optimal_limited_or_an_error(status, expected):
     else:
         with pytest.raises(expected, match="infeasible prior" if expected is SpecError else f"status: {status}"):
             _check_status(status)
+
+
+def test_an_option_highs_refuses_is_an_error_naming_it():
+    prob = problem()
+    lp = _Highs(_Scaled(prob, np.ones(2, bool)), np.zeros(8), None, rescale=True)
+    with pytest.raises(RuntimeError, match=r"^HiGHS refused the option no_such_option = 1$"):
+        lp.option("no_such_option", 1)
+    with pytest.raises(RuntimeError, match=r"^HiGHS refused the option simplex_strategy = 5$"):
+        lp.option("simplex_strategy", 5)

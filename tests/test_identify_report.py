@@ -26,6 +26,7 @@ from robctl.identify import (
     FitOptions,
     Samples,
     Structure,
+    build_problem,
     end_of_testing_table,
     identify,
     identify_files,
@@ -388,10 +389,13 @@ def test_provenance_records_the_data_options_and_the_solver():
 
 
 def noisy_samples(robot, M: int, seed: int, files: tuple[str, str]) -> Samples:
-    """`hand_samples` with ±0.1 N·m of uniform torque noise (a disturbance to identify)."""
+    """`hand_samples` of a payload that varies by ±0.5 kg about 3 kg (`hand_structure`'s generator 0) and
+    ±0.1 N·m of uniform torque noise: a parameter range and a disturbance to identify."""
     s = hand_samples(robot, M, files)
-    tau = s.tau + np.random.default_rng(seed).uniform(-0.1, 0.1, s.tau.shape)
-    return Samples(s.t, s.q, s.dq, s.ddq, tau, s.segment, s.files)
+    rng = np.random.default_rng(seed)
+    G = hand_structure(robot).G[:, 0]
+    tau = s.tau + report.regressor_stack(robot, s) @ G * rng.uniform(-0.25, 0.25, (M, 1))
+    return Samples(s.t, s.q, s.dq, s.ddq, tau + rng.uniform(-0.1, 0.1, s.tau.shape), s.segment, s.files)
 
 
 def test_identify_passes_its_options_and_checks_on_the_set():
@@ -414,6 +418,13 @@ def test_identify_passes_its_options_and_checks_on_the_set():
     assert result.uset.provenance["validation_containment"] == val["contained_fraction"]
     assert result.uset.provenance["training_containment"] == result.report["training"]["contained_fraction"] == 1.0
     assert [row["samples"] for row in result.report["test_end"]] == [20, 40]
+    prob = build_problem(report.regressor_stack(robot, train), train.tau, structure)
+    half = full_fit(prob.head(20), 2)  # the test-end fit in the options' norm
+    np.testing.assert_allclose(result.report["test_end"][0]["mean_width"],
+                               (2 * (np.abs(prob.Z) @ half.r + half.d_r)).mean(axis=0), rtol=1e-6)
+    lp = full_fit(prob.head(20), 1)
+    assert not np.allclose((np.abs(prob.Z) @ lp.r + lp.d_r).mean(axis=0),
+                           (np.abs(prob.Z) @ half.r + half.d_r).mean(axis=0), rtol=1e-3)
     alone = identify(robot, train, structure, FitOptions(), time_limit_s=0.0)
     assert alone.solution.status == "Time limit reached" and alone.report["test_end"] == []
     assert alone.solution.method == "generation"
@@ -424,13 +435,15 @@ def test_identify_files_fits_training_files_and_checks_held_out_ones(tmp_path):
     robot = load_robot("planar2")
     train, held_out = synthetic_csv(tmp_path / "a.csv", 2.0), synthetic_csv(tmp_path / "v.csv", 2.0, noise=0.01)
     structure = structure_from_spec(UncertaintySpec.model_validate(PRIOR), robot, None)
-    options = FitOptions(structure=PRIOR)
+    options = FitOptions(structure=PRIOR, stride=2)
     result = identify_files([train], robot, structure, options, validate=[held_out])
     prov = result.uset.provenance
     assert [f["file"] for f in prov["data"]] == [str(train)]
     assert [f["file"] for f in prov["validation_data"]] == [str(held_out)]
     assert prov["solver"]["method"] == "generation" == result.solution.method
-    assert result.report["validation"]["samples"] == result.report["samples"]  # same length, same filter
+    assert result.report["validation"]["samples"] == result.report["samples"]  # same length, filter, stride
+    assert result.report["samples"] == identify_files([train], robot, structure, FitOptions(structure=PRIOR)).report[
+        "samples"] // 2
     assert identify_files([train], robot, structure, options, method="full").solution.method == "full"
     copy = tmp_path / "copy.csv"
     copy.write_bytes(train.read_bytes())
