@@ -11,6 +11,7 @@ do not excite, the default batch of constraint generation).
 from __future__ import annotations
 
 import os
+import time
 from types import SimpleNamespace
 
 import numpy as np
@@ -240,7 +241,10 @@ def test_each_round_adds_batch_rows(k, batch):
     one = solve(prob, 1, batch=batch, max_rounds=1)
     two = solve(prob, 1, batch=batch, max_rounds=2)
     assert (one.rounds, two.rounds) == (1, 2)
-    expected = batch or max(200, 2 * (2 * k + 2 * 2))
+    nvar = 2 * k + 2 * 2
+    # the first working set: both joints of every stride-th sample, stride M // (4·nvar/n + 1): ≈ 4 rows a variable
+    assert one.rows == 2 * 2 * len(range(0, 3000, 3000 // ((4 * nvar) // 2 + 1)))
+    expected = batch or max(200, 2 * nvar)
     assert two.rows - one.rows == expected
     assert "round limit 2:" in two.status and "rows still violated" in two.status
 
@@ -253,9 +257,11 @@ def test_a_time_limit_is_passed_to_highs():
 
 def test_an_infeasible_prior_is_a_spec_error():
     prob = with_prior(problem(), lower=[0.0, 0.0], upper=[0.0, 0.0], d_lower=[0.0, 0.0], d_upper=[0.0, 0.0])
-    with pytest.raises(SpecError, match="infeasible prior") as err:
+    with pytest.raises(SpecError) as err:
         solve(prob)
     assert err.value.path == "structure"
+    assert str(err.value) == ("structure: infeasible prior: no parameter set inside the prior bounds (and disturbance "
+                              "bound) contains every measured torque; widen the prior or allow a disturbance")
 
 
 def test_objective_is_the_sum_of_widths_or_of_squared_widths():
@@ -432,3 +438,25 @@ def test_an_option_highs_refuses_is_an_error_naming_it():
         lp.option("no_such_option", 1)
     with pytest.raises(RuntimeError, match=r"^HiGHS refused the option simplex_strategy = 5$"):
         lp.option("simplex_strategy", 5)
+
+
+def test_a_small_problem_starts_with_every_row():
+    sol = solve(problem(M=20), 1, max_rounds=1)  # 20 samples ≤ 4·nvar/n + 1 = 17 + 1: stride 1
+    assert (sol.rounds, sol.rows, sol.status) == (1, sol.total_rows, "Optimal")
+
+
+def test_a_round_with_exactly_batch_violated_rows_adds_them_all():
+    prob = problem(M=3000)
+    first = solve(prob, 1, max_rounds=1)
+    e = prob.b - prob.Z @ first.c + first.d_c
+    excess = np.abs(e) - (np.abs(prob.Z) @ first.r + first.d_r)
+    violated = int(np.sum(excess > 1e-7 * np.sqrt(np.mean(prob.b ** 2))))  # tol is in units of rms(τ − Yθ0)
+    assert violated > 10
+    two = solve(prob, 1, batch=violated, max_rounds=2)
+    assert two.rows - first.rows == violated
+
+
+def test_solve_time_is_the_wall_clock_time_of_the_solve():
+    start = time.perf_counter()
+    sol = solve(problem(), 2)
+    assert 0.0 < sol.solve_time_s <= time.perf_counter() - start
