@@ -118,3 +118,12 @@ def test_the_spec_schema_does_not_load_the_solver():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                          cwd=ROOT.parent, timeout=120)
     assert out.stdout.split() == ["False", "False"]
+
+
+def test_a_run_or_a_campaign_worker_does_not_load_what_only_identification_needs():
+    """scipy.signal (the data filters, ≈ 0.5 s with scipy.stats), rosbags and numba (bounds) load on demand."""
+    code = ("import sys, robctl.campaign.execute, robctl.runner, robctl.cli.main; "
+            "print(*(m in sys.modules for m in ('scipy.signal', 'scipy.stats', 'rosbags', 'numba', 'highspy')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                         cwd=ROOT.parent, timeout=120)
+    assert out.stdout.split() == ["False"] * 5

@@ -19,9 +19,6 @@ import hashlib
 from pathlib import Path
 
 import numpy as np
-from rosbags.rosbag2 import Reader, ReaderError
-from rosbags.serde import SerdeError
-from rosbags.typesys import Stores, get_typestore
 
 from ..errors import SpecError
 from ..robots import Robot
@@ -53,6 +50,10 @@ def read_bag(path: Path, robot: Robot, topic: str = DEFAULT_TOPIC) -> tuple[np.n
         Not a readable bag, no JointState on ``topic``, a robot joint
         missing from a message, no effort, or stamps not increasing.
     """
+    from rosbags.rosbag2 import Reader, ReaderError  # only when a bag is read (≈ 0.1 s)
+    from rosbags.serde import SerdeError
+    from rosbags.typesys import Stores, get_typestore
+
     typestore = get_typestore(Stores.ROS2_HUMBLE)
     try:
         with Reader(path) as reader:

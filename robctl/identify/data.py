@@ -17,7 +17,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy import signal
 
 from ..errors import SpecError
 from ..robots import Robot, load_robot
@@ -243,6 +242,8 @@ def estimate_derivatives(raw: RawData, filt: DerivativeFilter) -> tuple[np.ndarr
         The cut-off is not below Nyquist, or fewer than `MIN_SAMPLES` samples
         remain after trimming.
     """
+    from scipy import signal  # heavy (it imports scipy.stats, ≈ 0.5 s): only when data are filtered
+
     dt = raw.dt
     nyquist = 0.5 / dt
     if filt.cutoff_hz >= nyquist:
