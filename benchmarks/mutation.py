@@ -70,7 +70,7 @@ MODULES: dict[str, list[str]] = {
     "robctl/identify/report.py": IDENTIFY_CORE_TESTS,
     "robctl/identify/fit.py": IDENTIFY_TESTS,
 }
-COPIED = ["robctl", "tests", "robots", "experiments", "README.md"]
+COPIED = ["robctl", "tests", "robots", "experiments", "examples", "README.md"]  # examples/: the plugin tests
 TIMEOUT_MULTIPLIER = 3.0
 """A mutant is a timeout (killed) after 2 × 3 × (its tests' time + 1 s) of CPU (mutmut's default 15 makes each
 mutant that loops forever, e.g. in constraint generation, cost minutes)."""
@@ -91,7 +91,7 @@ def scratch_copy(folder: Path, module: str, tests: list[str], children: int) -> 
     text = re.sub(r"\[tool\.mutmut\].*?(?=\n\[|\Z)", "", text, flags=re.DOTALL)
     selection = ", ".join(json.dumps(t) for t in tests)
     text += (f'\n[tool.mutmut]\nsource_paths = ["robctl/"]\nonly_mutate = [{json.dumps(module)}]\n'
-             f'also_copy = ["robots/", "experiments/", "README.md"]\n'
+             f'also_copy = ["robots/", "experiments/", "examples/", "README.md"]\n'
              f'pytest_add_cli_args = ["-q", "-x"]\npytest_add_cli_args_test_selection = [{selection}]\n'
              f'timeout_multiplier = {TIMEOUT_MULTIPLIER}\n')
     (folder / "pyproject.toml").write_text(text)
