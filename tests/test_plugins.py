@@ -287,3 +287,30 @@ def test_a_plugin_drives_the_identification_section(in_process, tmp_path):
     spec["identification"]["controller"] = {"kind": "my_pd", "kp": 300, "kd": 30}
     path.write_text(yaml.safe_dump(spec, sort_keys=False))
     assert in_process("validate", path).exit_code == 0
+
+
+@pytest.mark.parametrize("kind, is_module", [
+    ("my_controller:MyPD", True), ("pkg.mod:Outer.Inner", True), ("a:b:", True),  # the first ':' splits
+    (":MyPD", False), ("my_controller:", False), ("my_pd", False), (":", False)])
+def test_which_kinds_name_a_module_and_class(kind, is_module):
+    from robctl.controllers.plugins import is_module_kind
+
+    assert is_module_kind(kind) is is_module
+
+
+def test_spec_data_without_yaml_marks_reports_a_plugin_that_does_not_load():
+    """`spec_from_data(data, None, …)` (the Python API, campaign workers): no line, still one clear error."""
+    from conftest import small_spec
+
+    from robctl.errors import SpecError
+    from robctl.spec import spec_from_data
+
+    with pytest.raises(SpecError) as caught:
+        spec_from_data(small_spec(controller={"kind": "no_such_module:MyPD"}), None, "spec.yaml", None)
+    assert caught.value.line is None and "cannot import module 'no_such_module'" in caught.value.message
+
+
+def test_a_controllers_key_that_is_not_a_list_is_a_spec_error(in_process, tmp_path):
+    spec = write(tmp_path, "", SPEC.split("controller:")[0] + "controllers: 5\n")
+    result = in_process("validate", spec)
+    assert result.exit_code == 2 and "controllers:" in result.stderr and "Traceback" not in result.stderr
