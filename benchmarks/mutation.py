@@ -59,6 +59,8 @@ MODULES: dict[str, list[str]] = {
         "ia_id", "ia_pb", "classical_robust", "r_alpha", "adaptive_sliding_mode", "spong_robust", "you_hall",
         "hyperstable", "slotine_li", "pd", "computed_torque", "rled_passivity_observer", "current_loop",
         "base")},
+    "robctl/controllers/__init__.py": ["tests/test_plugins.py", "tests/test_spec.py", "tests/test_cli.py",
+                                       "-k", "not two_worker and not external_scheduler"],
     "robctl/controllers/plugins.py": ["tests/test_plugins.py", "tests/test_spec.py", "tests/test_contract.py",
                                       "-k", "not two_worker and not external_scheduler"],  # no Dask cluster here
     "robctl/bounds.py": BOUND_TESTS,

@@ -314,3 +314,22 @@ def test_a_controllers_key_that_is_not_a_list_is_a_spec_error(in_process, tmp_pa
     spec = write(tmp_path, "", SPEC.split("controller:")[0] + "controllers: 5\n")
     result = in_process("validate", spec)
     assert result.exit_code == 2 and "controllers:" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_the_list_of_controllers_names_each_plugin_and_why_one_does_not_load(in_process, tmp_path, monkeypatch):
+    """`robctl list controllers` in this process: a plugin's description and target, or its load error."""
+    from robctl.controllers import REGISTRY, available_controllers
+
+    info = tmp_path / "broken_plugin-1.0.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: broken_plugin\nVersion: 1.0\n")
+    (info / "entry_points.txt").write_text("[robctl.controllers]\nno_such_plugin = no_such_module:Missing\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    import my_controller
+
+    found = available_controllers()
+    assert found["my_pd"] == f"{my_controller.MyPD.description} (plugin my_controller:MyPD)"
+    said = found["no_such_plugin"]
+    assert said.startswith("(plugin no_such_module:Missing: cannot import module 'no_such_module' of controller "
+                           "'no_such_plugin' (ModuleNotFoundError") and said.endswith(")")
+    assert {kind: found[kind] for kind in REGISTRY} == {kind: cls.description for kind, cls in REGISTRY.items()}
