@@ -42,7 +42,8 @@ CONTROLLER_TESTS = LAW_TESTS + ["tests/test_controller_inputs.py", "tests/test_b
 BOUND_TESTS = ["tests/test_bounds.py", "tests/test_bound_methods.py", "tests/test_properties.py",
                "tests/test_printed_laws.py"]
 # test_benchmark_controllers.py's offline-constant tests, not its closed-loop runs (half of its 8 s)
-OFFLINE_BOUND_TESTS = ["tests/test_offline_bounds.py", "tests/test_constant_honesty.py", "tests/test_printed_laws.py"] + [
+OFFLINE_BOUND_TESTS = ["tests/test_offline_bounds.py", "tests/test_constant_honesty.py",
+                       "tests/test_printed_laws.py"] + [
     f"tests/test_benchmark_controllers.py::{name}" for name in (
         "test_sampled_terms_match_pinocchio_on_ur5_with_friction",
         "test_offline_constants_are_deterministic_and_bound_every_sample",
@@ -136,6 +137,8 @@ def main() -> None:
     parser.add_argument("--scratch", type=Path, default=Path("/tmp/robctl-mutation"))
     parser.add_argument("--keep", action="store_true", help="keep the scratch copies")
     args = parser.parse_args()
+    if not Path(sys.executable).with_name("mutmut").exists():
+        sys.exit("mutmut is not installed in this environment: .venv/bin/pip install 'mutmut>=3.10,<4'")
     modules = args.module or list(MODULES)
     print(f"{'module':45s} {'mutants':>8s} {'killed':>7s} {'survived':>8s} {'no tests':>8s} {'score':>7s}")
     for module in modules:

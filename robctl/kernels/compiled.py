@@ -1,7 +1,7 @@
 """Compile a kernel's plain-Python loop function with numba, once per process and cached on disk.
 
-The hot kernels (robctl.kernels.passivity_regressor, robctl.kernels.zonotope_hull)
-are written as plain Python loops over numpy arrays: readable, testable
+The hot kernels (robctl.kernels.passivity_regressor, robctl.kernels.zonotope_hull,
+robctl.kernels.tracking_errors) are written as plain Python loops over numpy arrays: readable, testable
 and mutable as Python (``NUMBA_DISABLE_JIT=1`` runs them uncompiled, as
 benchmarks/mutation.py does), and compiled by `compile_kernel` for the
 control step. numba is imported on first use (about 0.4 s), so commands
