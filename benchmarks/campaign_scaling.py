@@ -2,7 +2,7 @@
 
 Usage::
 
-    .venv/bin/python benchmarks/campaign_scaling.py [--runs 32] [--duration 37] [--modes 1 2 external]
+    .venv/bin/python benchmarks/campaign_scaling.py [--runs 32] [--duration 37] [--modes 1 2 external] [--repeat 1]
 
 Each run is planar2 with an unknown 0-5 kg payload under computed torque,
 ``--duration`` simulated seconds at 1 kHz (37 s: about one wall second per
@@ -24,7 +24,11 @@ Printed per mode:
 
 The speed-up is relative to W = 1; the target is ≥ 1.7× at W = 2 on 2 cores.
 The machine's other load shows in the numbers (the load average is printed
-before and after): measure on an idle machine for the figure of merit.
+before and after): measure on an idle machine for the figure of merit. A
+shared virtual machine also changes speed from one minute to the next, so
+``--repeat 3`` interleaves the modes (1, 2, external, 1, 2, ...) and prints
+each round and the median of each figure over the rounds (the speed-ups of the median line are
+ratios of medians).
 """
 
 from __future__ import annotations
@@ -109,31 +113,50 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=32, help="plants (runs) per campaign")
     parser.add_argument("--duration", type=float, default=37.0,
-                        help="simulated seconds per run (37 s: runs of about 1 s)")
+                        help="simulated seconds per run (37 s: about one wall second per run)")
     parser.add_argument("--modes", nargs="+", default=["1", "2", "external"])
+    parser.add_argument("--repeat", type=int, default=1,
+                        help="rounds of every mode, interleaved (1, 2, external, 1, 2, ...); the median is printed")
     args = parser.parse_args()
     print(f"campaign of {args.runs} runs, {args.duration:g} s simulated each (planar2, computed torque, 1 kHz); "
-          f"{os.cpu_count()} CPUs, load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
-    rows = {}
+          f"{os.cpu_count()} CPUs, load average {_load()}")
+    rounds: list[dict[str, dict[str, float]]] = []
     with tempfile.TemporaryDirectory(prefix="robctl-bench-") as tmp:
-        for mode in args.modes:
-            where = Path(tmp) / f"campaign-{mode}"
-            if mode == "external":
-                cluster = ExternalCluster(2)
-                try:
-                    rows["external (2)"] = measure(2, cluster.address, args.runs, args.duration, where)
-                finally:
-                    cluster.close()
-            else:
-                rows[mode] = measure(int(mode), None, args.runs, args.duration, where)
+        for i in range(args.repeat):
+            rows = {}
+            for mode in args.modes:
+                where = Path(tmp) / f"campaign-{mode}-{i}"
+                if mode == "external":
+                    cluster = ExternalCluster(2)
+                    try:
+                        rows["external (2)"] = measure(2, cluster.address, args.runs, args.duration, where)
+                    finally:
+                        cluster.close()
+                else:
+                    rows[mode] = measure(int(mode), None, args.runs, args.duration, where)
+            rounds.append(rows)
+            if args.repeat > 1:
+                print_table(f"round {i + 1} (load average {_load()})", rows)
+    median = {w: {k: float(np.median([r[w][k] for r in rounds])) for k in rounds[0][w]} for w in rounds[0]}
+    print_table("median of the rounds" if args.repeat > 1 else "", median)
+    print(f"load average after: {_load()}")
+
+
+def print_table(title: str, rows: dict[str, dict[str, float]]) -> None:
+    """Runs per minute and speed-up over W = 1 (the first mode if W = 1 was not run), one line per mode."""
     base = rows.get("1", next(iter(rows.values())))
+    if title:
+        print(title)
     print(f"{'W':>12} {'runs/min end-to-end':>20} {'speed-up':>9} {'runs/min steady':>16} {'speed-up':>9} "
           f"{'wall s':>7} {'s per run':>10} {'CPU s per run':>14}")
     for w, r in rows.items():
         print(f"{w:>12} {r['end_to_end']:>20.1f} {r['end_to_end'] / base['end_to_end']:>8.2f}× "
               f"{r['steady']:>16.1f} {r['steady'] / base['steady']:>8.2f}× {r['total_s']:>7.1f} {r['run_s']:>10.2f} "
               f"{r['cpu_s']:>14.2f}")
-    print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+
+
+def _load() -> str:
+    return " ".join(f"{x:.2f}" for x in os.getloadavg())
 
 
 if __name__ == "__main__":

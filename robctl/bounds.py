@@ -61,7 +61,7 @@ from pydantic import Field
 from .kernels.compiled import compile_kernel
 from .kernels.inertia_regressors import BodyRegressor, mass_regressor
 from .kernels.passivity_regressor import FILL_SIGNATURE, POLARISED_INPUTS_SIGNATURE, fill_regressor, polarised_inputs
-from .kernels.zonotope_hull import HULL_SIGNATURE, hull_columns, zonotope_hull
+from .kernels.zonotope_hull import HULL_SIGNATURE, hull_parameters, zonotope_hull
 from .robots import JOINT_PARAM_NAMES, N_BODY_PARAMS, RegressorWorkspace, Robot
 from .schema import Seed, SpecModel
 from .uncertainty import UncertaintySet
@@ -386,9 +386,9 @@ class PerturbationBound:
         self._out = np.zeros((6, n))  # the exact hull's rows (robctl.kernels.zonotope_hull)
         self.nominal, self.center, self.radius, self.lower, self.upper, self.rho = self._out
         if self._exact:
-            self._columns = hull_columns(self.theta0, self.dtheta, self.G)
-            self._products = np.zeros(self._columns.shape[1])
-            self._disturbance = np.array([self.d_center, self.d_radius])
+            parameters = hull_parameters(self.theta0, self.dtheta, self.G)
+            products = np.zeros(parameters.dense.shape[1])
+            self._hull_arguments = (*parameters, np.array([self.d_center, self.d_radius]), products, self._out)
             self._hull = compile_kernel(zonotope_hull, HULL_SIGNATURE)
         if method == "interval_rnea":
             self.ianea = IntervalRNEA(robot, self.dtheta, Z.radius)
@@ -419,7 +419,7 @@ class PerturbationBound:
         ``sampling``: min and max over the drawn parameters.
         """
         if self._exact:
-            return self._hull(Y, self._columns, self._disturbance, self._products, self._out)
+            return self._hull(Y, *self._hull_arguments)
         Y.dot(self.theta0, self.nominal)  # ndarray.dot: np.dot's result, without the module lookup
         np.matmul(Y, self.samples, out=self._sampled)
         self._sampled.min(axis=1, out=self.lower)

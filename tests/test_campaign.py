@@ -419,7 +419,7 @@ def test_short_runs_are_batched_by_estimated_cost():
     assert sum(len(b.tasks) for b in mixed) == 26
 
 
-def test_workers_auto_picks_in_process_for_short_campaigns():
+def test_workers_auto_picks_in_process_for_short_campaigns(monkeypatch):
     from robctl.campaign import RunTask, choose_workers
 
     def tasks(n, cost):
@@ -429,6 +429,11 @@ def test_workers_auto_picks_in_process_for_short_campaigns():
     assert choose_workers("auto", tasks(8, 0.2)) == 1
     assert choose_workers("auto", tasks(1, 100.0)) == 1
     assert choose_workers("auto", tasks(32, 1.0)) == min(cores, 32)
+    forked = sys.platform.startswith("linux") and cores >= 2  # 6 s: worth forked workers, not spawned ones
+    assert choose_workers("auto", tasks(2, 3.0)) == (2 if forked else 1)
+    monkeypatch.setenv("DASK_DISTRIBUTED__WORKER__MULTIPROCESSING_METHOD", "spawn")
+    assert choose_workers("auto", tasks(2, 3.0)) == 1
+    assert choose_workers("auto", tasks(2, 6.0)) == min(cores, 2)
     assert choose_workers(3, tasks(2, 1.0)) == 3
     with pytest.raises(SpecError):
         choose_workers(0, tasks(2, 1.0))

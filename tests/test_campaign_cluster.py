@@ -235,3 +235,65 @@ def _children_alive(session: int) -> bool:
             if int(fields[3]) == session and fields[0] != "Z":
                 return True
     return False
+
+
+# -- the local cluster's workers: forked, with a worker's signals --------------------
+
+def _worker_signals(client) -> dict[int, tuple]:
+    """Each worker's pid → its SIGINT and SIGTERM dispositions."""
+    pids = client.run(os.getpid)
+    sigint, sigterm = client.run(signal.getsignal, signal.SIGINT), client.run(signal.getsignal, signal.SIGTERM)
+    return {pids[a]: (sigint[a], sigterm[a]) for a in pids}
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="workers are forked on Linux only")
+def test_local_workers_are_forked_copies_with_a_workers_signals(tmp_path):
+    """Forked (they hold the client's modules), SIGINT ignored and SIGTERM default, a restarted worker too.
+
+    The client's SIGTERM handler (a campaign's) is in place while the workers
+    fork: without `_reset_worker_signals` they would keep it and SIGTERM would
+    not end them.
+    """
+    from robctl.campaign.cluster import DaskExecutor
+    from robctl.interrupts import sigterm_as_keyboard_interrupt
+
+    assert "conftest" in sys.modules  # pytest's, in this process: a spawned worker would not import it
+    with sigterm_as_keyboard_interrupt(), DaskExecutor(2, None, tmp_path) as executor:
+        client = executor.client
+        first = _worker_signals(client)
+        assert len(first) == 2
+        assert set(client.run(eval, "'conftest' in __import__('sys').modules").values()) == {True}
+        assert set(first.values()) == {(signal.SIG_IGN, signal.SIG_DFL)}
+        victim = next(iter(first))
+        os.kill(victim, signal.SIGKILL)  # the nanny forks a new worker, with the client's handlers installed
+        restarted = _wait_for(lambda: _replaced(client, victim), "the killed worker's replacement")
+        assert set(restarted.values()) == {(signal.SIG_IGN, signal.SIG_DFL)}
+        survivor = next(pid for pid in restarted if pid in first)
+        os.kill(survivor, signal.SIGTERM)  # a worker's SIGTERM ends it
+        _wait_for(lambda: _dead(survivor), "SIGTERM to end the worker")
+
+
+def _replaced(client, victim: int) -> dict[int, tuple] | None:
+    """`_worker_signals` once two workers answer and ``victim`` is not one of them (None meanwhile)."""
+    try:
+        now = _worker_signals(client)
+    except Exception:  # the dead worker's connection, while the scheduler notices
+        return None
+    return now if len(now) == 2 and victim not in now else None
+
+
+def _dead(pid: int) -> bool:
+    """The process ``pid`` has exited (gone, or a zombie not yet reaped)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().split(") ")[1][0] in "ZX"
+    except (FileNotFoundError, IndexError):
+        return True
+
+
+def test_workers_start_method_follows_the_users_dask_setting(monkeypatch):
+    from robctl.campaign.cluster import worker_start_method
+
+    monkeypatch.delenv("DASK_DISTRIBUTED__WORKER__MULTIPROCESSING_METHOD", raising=False)
+    assert worker_start_method() == ("fork" if sys.platform.startswith("linux") else "spawn")
+    monkeypatch.setenv("DASK_DISTRIBUTED__WORKER__MULTIPROCESSING_METHOD", "forkserver")
+    assert worker_start_method() == "forkserver"

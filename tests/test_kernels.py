@@ -8,7 +8,7 @@ import pytest
 from robctl.kernels import passivity_regressor as regressor_kernels
 from robctl.kernels import tracking_errors
 from robctl.kernels.compiled import compile_kernel
-from robctl.kernels.zonotope_hull import HULL_SIGNATURE, hull_columns, zonotope_hull
+from robctl.kernels.zonotope_hull import HULL_SIGNATURE, hull_parameters, zonotope_hull
 
 COMPILED = pytest.mark.parametrize("compiled", [True, False], ids=["compiled", "python"])
 
@@ -33,14 +33,53 @@ def test_the_hull_is_the_dense_centre_and_radius(compiled, density):
     d_center, d_radius = rng.normal(size=n), rng.uniform(0.0, 1.0, n)
     out = np.full((6, n), np.nan)
     hull = _kernel(zonotope_hull, HULL_SIGNATURE, compiled)
-    H = hull_columns(theta0, dtheta, G)
-    rho_norm = hull(Y, H, np.array([d_center, d_radius]), np.zeros(k + 2), out)
+    parameters = hull_parameters(theta0, dtheta, G)
+    rho_norm = hull(Y, *parameters, np.array([d_center, d_radius]), np.zeros(parameters.dense.shape[1]), out)
     center = Y @ dtheta - d_center
     radius = np.abs(Y @ G).sum(axis=1) + d_radius
     rho = np.maximum(np.abs(center - radius), np.abs(center + radius))
     expected = np.array([Y @ theta0, center, radius, center - radius, center + radius, rho])
     np.testing.assert_allclose(out, expected, rtol=1e-12, atol=1e-12)
     assert rho_norm == pytest.approx(np.linalg.norm(rho), rel=1e-13)
+
+
+def _full_product_hull(Y, theta0, dtheta, G, d_center, d_radius):
+    """The hull by the full product Y [θ0 | θ_c − θ0 | G], term by term in the kernel's order (no split)."""
+    H = np.column_stack([theta0, dtheta, G])
+    out = np.zeros((6, Y.shape[0]))
+    for i in range(Y.shape[0]):
+        products = np.zeros(H.shape[1])
+        for j in range(Y.shape[1]):
+            if Y[i, j] != 0.0:
+                for column in range(H.shape[1]):
+                    products[column] += Y[i, j] * H[j, column]
+        radius = 0.0
+        for column in range(2, H.shape[1]):
+            radius += abs(products[column])
+        center, radius = products[1] - d_center[i], radius + d_radius[i]
+        out[:, i] = products[0], center, radius, center - radius, center + radius, abs(center) + radius
+    return out
+
+
+@COMPILED
+def test_box_sides_and_dense_generators_give_the_full_products_bits(compiled):
+    """Box sides interleaved with dense generators: bit for bit the full product, in the generators' order."""
+    rng = np.random.default_rng(5)
+    n, p = 6, 30
+    G = np.zeros((p, 9))
+    for column in (0, 2, 3, 5, 8):  # box sides, some on the same parameter
+        G[rng.integers(p), column] = rng.normal()
+    G[:, [1, 4, 7]] = _sparse(rng, p, 3, 0.4)  # dense; column 6 stays zero
+    Y, theta0, dtheta = _sparse(rng, n, p, 0.5), rng.normal(size=p), rng.normal(size=p)
+    d_center, d_radius = rng.normal(size=n), rng.uniform(0.0, 1.0, n)
+    parameters = hull_parameters(theta0, dtheta, G)
+    assert list(parameters.dense_column) == [-1, 2, -1, -1, 3, -1, 4, 5, -1]
+    assert [int(r) for r, c in zip(parameters.box_row, range(9)) if c in (0, 2, 3, 5, 8)] == \
+        [int(np.flatnonzero(G[:, c])[0]) for c in (0, 2, 3, 5, 8)]
+    out = np.full((6, n), np.nan)
+    hull = _kernel(zonotope_hull, HULL_SIGNATURE, compiled)
+    hull(Y, *parameters, np.array([d_center, d_radius]), np.zeros(parameters.dense.shape[1]), out)
+    np.testing.assert_array_equal(out, _full_product_hull(Y, theta0, dtheta, G, d_center, d_radius))
 
 
 @COMPILED
@@ -50,7 +89,7 @@ def test_the_hull_of_a_point_set_is_the_point(compiled):
     Y, theta0, dtheta = rng.normal(size=(3, 8)), rng.normal(size=8), rng.normal(size=8)
     out = np.zeros((6, 3))
     hull = _kernel(zonotope_hull, HULL_SIGNATURE, compiled)
-    hull(Y, hull_columns(theta0, dtheta, np.zeros((8, 0))), np.zeros((2, 3)), np.zeros(2), out)
+    hull(Y, *hull_parameters(theta0, dtheta, np.zeros((8, 0))), np.zeros((2, 3)), np.zeros(2), out)
     np.testing.assert_allclose(out[3], Y @ dtheta, rtol=1e-13)
     np.testing.assert_array_equal(out[3], out[4])
     np.testing.assert_array_equal(out[2], 0.0)
@@ -127,3 +166,15 @@ def test_the_outer_loop_acceleration(compiled):
     outer_loop(q, dq, q_d, dq_d, ddq_d, kp, kd, out)
     e, de = q_d - q, dq_d - dq
     np.testing.assert_array_equal(out, [e, de, (kp * e + kd * de) + ddq_d])  # numpy's operations, in its order
+
+
+@COMPILED
+def test_the_robust_command(compiled):
+    """τ0 + s·g, bit for bit numpy's multiply-then-add (no fused multiply-add)."""
+    rng = np.random.default_rng(8)
+    nominal, direction = rng.normal(size=(2, 6)) * 10.0
+    gain = float(rng.uniform(0.5, 50.0))
+    out = np.full(6, np.nan)
+    _kernel(tracking_errors.robust_command, tracking_errors.ROBUST_COMMAND_SIGNATURE, compiled)(
+        nominal, direction, gain, out)
+    np.testing.assert_array_equal(out, np.add(nominal, np.multiply(direction, gain)))

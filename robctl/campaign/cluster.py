@@ -10,9 +10,18 @@ that cannot (no shared filesystem), or runs another robctl version, is
 refused with a `SpecError` naming it (see docs/cluster.md). Run files are
 never shipped back through Dask.
 
-Ctrl-C: the local workers are started with SIGINT ignored (a Ctrl-C in the
+On Linux the local cluster forks its workers from this process
+(`worker_start_method`): a forked worker already has robctl, numpy and
+Pinocchio imported, so the cluster is up in about 0.15 s instead of the
+1.5-2 s that spawned workers spend importing everything again (measured with
+`benchmarks/campaign_scaling.py`). Dask's own setting
+``distributed.worker.multiprocessing-method``, where the user set it, wins.
+
+Ctrl-C: the local workers run with SIGINT ignored (a Ctrl-C in the
 terminal reaches the whole process group, and must stop the campaign, not
-kill the workers with a traceback each). `DaskExecutor.drain` sends the stop
+kill the workers with a traceback each) and SIGTERM at its default: spawned
+workers inherit that from `_sigint_ignored`, forked ones (a restarted one
+included) get it from `_reset_worker_signals` right after the fork. `DaskExecutor.drain` sends the stop
 request to every worker (`robctl.campaign.execute.request_stop`): each open
 run ends between two samples as ``interrupted``, queued batches return
 without running, and their records are collected within `STOP_GRACE_S`.
@@ -25,6 +34,7 @@ import logging
 import os
 import signal
 import socket
+import sys
 import threading
 import time as _time
 import uuid
@@ -63,10 +73,11 @@ class DaskExecutor:
         self.workers = workers
         self.scheduler = scheduler
         self.directory = Path(directory)
+        self._settings = contextlib.ExitStack()  # the local cluster's Dask settings, until close()
 
     def __enter__(self) -> DaskExecutor:
-        self.client = self._connect()
         try:
+            self.client = self._connect()
             check_workers(self.client, self.directory, self.scheduler or "the local cluster")
         except BaseException:
             self.close()
@@ -87,8 +98,12 @@ class DaskExecutor:
                 raise SpecError(f"cannot reach the Dask scheduler at {self.scheduler}: {err}",
                                 path="--scheduler") from None
         # no dashboard, so no use for the workers' statistical profiler (it samples the run's stack every 10 ms)
-        with dask.config.set({"distributed.worker.profile.enabled": False}), _sigint_ignored(), \
-                warnings.catch_warnings():
+        # both for the cluster's lifetime: the nannies read them again to restart a worker that died
+        self._settings.enter_context(dask.config.set({"distributed.worker.profile.enabled": False,
+                                                      "distributed.worker.multiprocessing-method":
+                                                          worker_start_method()}))
+        _FORKING_WORKERS.add(id(self))
+        with _sigint_ignored(), warnings.catch_warnings():
             # the scheduler's HTTP server (unused: no dashboard) moves to a free port when 8787 is taken
             warnings.filterwarnings("ignore", message=r"(?s)Port \d+ is already in use")
             self.cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
@@ -132,6 +147,8 @@ class DaskExecutor:
             if closable is not None:
                 with contextlib.suppress(Exception):
                     closable.close()
+        _FORKING_WORKERS.discard(id(self))
+        self._settings.close()
         self.client = self.cluster = None
 
 
@@ -150,6 +167,47 @@ def _batch_records(future: Any, batch: Batch) -> list[dict[str, Any]]:
                 record["resumed"] = False
             records.append(record)
         return records
+
+
+def worker_start_method() -> str:
+    """How the local cluster starts its worker processes (a `multiprocessing` start method).
+
+    The user's own Dask setting ``distributed.worker.multiprocessing-method``
+    (a Dask config file or ``DASK_DISTRIBUTED__WORKER__MULTIPROCESSING_METHOD``)
+    if there is one; else ``fork`` on Linux, where forking a process that
+    holds only Dask's threads and idle BLAS threads is safe (Dask supports
+    it), and Dask's default ``spawn`` elsewhere (macOS's system libraries
+    are not fork-safe).
+    """
+    import dask
+    import dask.config
+
+    key = "distributed.worker.multiprocessing-method"
+    users = dask.config.get(key, None, config=dask.config.collect())
+    if users is not None:
+        return str(users)
+    if sys.platform.startswith("linux"):
+        return "fork"
+    return str(dask.config.get(key))
+
+
+_FORKING_WORKERS: set[int] = set()
+"""Ids of the open `DaskExecutor`s with a local cluster: their nannies fork workers from this process."""
+
+
+def _reset_worker_signals() -> None:
+    """In a process just forked while a local cluster is open: a worker's signals (SIGINT ignored, SIGTERM default).
+
+    Registered with `os.register_at_fork`; the forked copy would otherwise
+    keep the client's handlers (`robctl.interrupts`), and SIGTERM would not
+    end it.
+    """
+    if _FORKING_WORKERS:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+os.register_at_fork(after_in_child=_reset_worker_signals)
 
 
 @contextlib.contextmanager

@@ -28,14 +28,16 @@ from typing import Any
 from ..errors import SpecError
 from ..interrupts import sigterm_as_keyboard_interrupt, stop_on_signals
 from .aggregate import aggregate
-from .cluster import DaskExecutor
+from .cluster import DaskExecutor, worker_start_method
 from .execute import Batch, batch_tasks, clear_caches, execute_task
 from .plan import CampaignPlan, RunTask
 from .store import CAMPAIGN_FILE, CampaignWriteError, record_head, resumable, write_campaign
 
 SAVE_EVERY_S = 1.0
-AUTO_MIN_TOTAL_S = 10.0
-"""``--workers auto`` starts a cluster only for campaigns estimated longer than this, s (start-up ~1-2 s)."""
+AUTO_MIN_TOTAL_S = {"fork": 3.0, "spawn": 10.0}
+"""``--workers auto`` starts a cluster only for campaigns estimated longer than this, s, by how the local
+cluster starts its workers (`robctl.campaign.cluster.worker_start_method`): forked workers are up in
+about 0.2 s, spawned ones (or a forkserver's) in 1.5-2 s (benchmarks/campaign_scaling.py)."""
 
 Progress = Callable[[int, int, dict[str, Any]], None]
 
@@ -62,13 +64,17 @@ def choose_workers(requested: int | str, tasks: Sequence[RunTask]) -> int:
     """The number of worker processes: ``requested``, or for ``"auto"`` one per free core when worth it.
 
     ``auto``: 1 (in process) for fewer than two runs or an estimated total
-    under `AUTO_MIN_TOTAL_S`; else the usable cores, at most one per run.
+    under `AUTO_MIN_TOTAL_S` (of the workers' start method); else the
+    usable cores, at most one per run.
     """
     if requested == "auto":
         cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-        if len(tasks) < 2 or sum(t.cost_s for t in tasks) < AUTO_MIN_TOTAL_S:
+        total = sum(t.cost_s for t in tasks)
+        if len(tasks) < 2 or cores < 2 or total < min(AUTO_MIN_TOTAL_S.values()):
             return 1
-        return max(1, min(cores, len(tasks)))
+        if total < AUTO_MIN_TOTAL_S.get(worker_start_method(), max(AUTO_MIN_TOTAL_S.values())):
+            return 1
+        return min(cores, len(tasks))
     if not isinstance(requested, int) or requested < 1:
         raise SpecError(f"must be a positive integer or 'auto' (got {requested!r})", path="--workers")
     return requested

@@ -21,7 +21,8 @@ from ..errors import SpecError
 from ..kernels.compiled import compile_kernel
 from ..kernels.friction import InPlaceFriction
 from ..kernels.lyapunov import lyapunov_matrix
-from ..kernels.tracking_errors import OUTER_LOOP_SIGNATURE, outer_loop_acceleration
+from ..kernels.tracking_errors import (OUTER_LOOP_SIGNATURE, ROBUST_COMMAND_SIGNATURE, outer_loop_acceleration,
+                                      robust_command)
 from ..schema import PerJoint
 from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, positive_per_joint
 
@@ -65,6 +66,7 @@ class IaInverseDynamics(Controller):
         self._rows = np.zeros((3, n))  # e, ė, y (robctl.kernels.tracking_errors)
         self.e, self.de, self.y = self._rows
         self._outer_loop = compile_kernel(outer_loop_acceleration, OUTER_LOOP_SIGNATURE)
+        self._command = compile_kernel(robust_command, ROBUST_COMMAND_SIGNATURE)
         self.signals["e"] = self.e
         self.signals["perturbation_lower"] = self.bound.lower  # the bound's own buffers, no copy per step
         self.signals["perturbation_upper"] = self.bound.upper
@@ -82,9 +84,8 @@ class IaInverseDynamics(Controller):
         np.dot(self.P21, e, out=z)
         np.dot(self.P22, de, out=tmp)
         z += tmp
-        np.multiply(z, self.params.kappa_p * rho2, out=tmp)
         nominal = bound.nominal if bound.uses_regressor else self._rnea_nominal(y)  # M0 y + n0
-        np.add(nominal, tmp, out=self.command)
+        self._command(nominal, z, self.params.kappa_p * rho2, self.command)
 
     def _rnea_nominal(self, y: np.ndarray) -> np.ndarray:
         """M0 y + n0 (n,) N·m by RNEA (when the bound built no Y)."""

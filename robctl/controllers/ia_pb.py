@@ -26,7 +26,8 @@ from pydantic import Field, ValidationInfo, field_validator
 from ..bounds import BoundSettings, inertia_eigen_range, passivity_torque, perturbation_bound
 from ..kernels.compiled import compile_kernel
 from ..kernels.friction import InPlaceFriction
-from ..kernels.tracking_errors import REFERENCE_SIGNATURE, passivity_reference
+from ..kernels.tracking_errors import (REFERENCE_SIGNATURE, ROBUST_COMMAND_SIGNATURE, passivity_reference,
+                                      robust_command)
 from ..schema import PerJoint
 from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, per_joint
 
@@ -114,6 +115,7 @@ class IaPassivityBased(Controller):
         self._rows = np.zeros((5, n))  # e, ė, r, q̇_a, q̈_a (robctl.kernels.tracking_errors)
         self.e, self.de, self.r, self.dq_a, self.ddq_a = self._rows
         self._reference = compile_kernel(passivity_reference, REFERENCE_SIGNATURE)
+        self._command = compile_kernel(robust_command, ROBUST_COMMAND_SIGNATURE)
         self.signals["e"] = self.e
         self.signals["perturbation_lower"] = self.bound.lower  # the bound's own buffers, no copy per step
         self.signals["perturbation_upper"] = self.bound.upper
@@ -122,7 +124,7 @@ class IaPassivityBased(Controller):
         self.kappa = self.add_signal("kappa")
         self.phi = self.add_signal("phi")
         self._q, self._dq, self._work = np.zeros(n), np.zeros(n), np.zeros((n, 4))  # views of the last meas
-        self._robust_term, self._passivity = np.zeros(n), np.zeros(n)
+        self._passivity = np.zeros(n)
         self._gains = (params.kappa_p, params.kappa_i, params.phi_p, params.phi_i)
         self._window = (params.integral_start, self.t_stop)  # [start, stop) of the integrals, s
         self._f_settings = (params.epsilon, params.f == "norm", self.alpha, ctx.dt)  # ε, f, α, dt of eq. (30)
@@ -142,10 +144,8 @@ class IaPassivityBased(Controller):
             kappa, phi = kappa_p + kappa_i * integral, phi_p + phi_i * integral
         else:
             kappa, phi = kappa_p, phi_p
-        robust_term = self._robust_term
-        np.multiply(self.r, kappa * rho_norm + phi, out=robust_term)  # − v_PB, eq. (29) / (30)
         nominal = bound.nominal if bound.uses_regressor else self._rnea_nominal()
-        np.add(nominal, robust_term, out=self.command)
+        self._command(nominal, self.r, kappa * rho_norm + phi, self.command)  # nominal − v_PB, eq. (29) / (30)
         self.rho_norm[()], self.kappa[()], self.phi[()] = rho_norm, kappa, phi  # [()]: the fastest 0-d write
         self.r_norm[()] = r_norm
         if self.robust and self._window[0] <= t < self._window[1]:

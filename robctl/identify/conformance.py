@@ -68,6 +68,10 @@ WOLFE_RTOL_ROUNDS = 1e-4
 """The gap of intermediate constraint-generation rounds: they only pick violated rows."""
 WOLFE_MAX_MAJOR = 5000
 """Major iterations of Wolfe's algorithm per working set."""
+WOLFE_PROGRESS = 8 * float(np.finfo(float).eps)
+"""A major iteration makes progress only if it lowers the objective by more than this, relative: a
+smaller change is the rounding of the minor cycle's least-squares solve (which differs between LAPACK
+builds), not progress."""
 FEASIBILITY_TOL = 1e-9
 """HiGHS primal/dual feasibility tolerance (normalised units)."""
 
@@ -438,7 +442,7 @@ def _min_norm_point(lp: _Highs, scaled: _Scaled, H: np.ndarray, x_prev: np.ndarr
         gap = objective - float(q[wi] @ g)
         if gap <= rtol * max(objective, 1e-300):
             return "Optimal", x
-        stalled = stalled + 1 if objective >= best else 0
+        stalled = stalled + 1 if objective >= best * (1.0 - WOLFE_PROGRESS) else 0
         if stalled >= 3:  # no progress at the solver's precision
             return ("Optimal" if gap <= 1e-6 * objective else "Iteration limit reached"), x
         best = min(best, objective)

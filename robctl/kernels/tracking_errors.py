@@ -5,7 +5,10 @@ With e = q_d − q and ė = q̇_d − q̇ (rad, rad/s) and diagonal gains:
 - `passivity_reference` (IA-PB, Λ = Kr, 1/s): the reference velocity
   q̇_a = q̇_d + Λ e, its derivative q̈_a = q̈_d + Λ ė and the sliding variable
   r = ė + Λ e (seed 001_061f90cfaac33ab3.txt eq. (20), (22));
-- `outer_loop_acceleration` (IA-ID): y = q̈_d + K_D ė + K_P e (seed 001 eq. (4)).
+- `outer_loop_acceleration` (IA-ID): y = q̈_d + K_D ė + K_P e (seed 001 eq. (4));
+- `robust_command`: both laws' command τ = τ0 + s·g, the nominal torque plus
+  the robust term along s (IA-PB: s = r, g = κ‖ρ‖ + φ, eq. (29)/(30);
+  IA-ID: s = P21 e + P22 ė, g = κP ‖ρ‖², eq. (4), (17)).
 
 One compiled call replaces five or six numpy calls (robctl.kernels.compiled);
 each element is computed with the same floating-point operations as those
@@ -23,6 +26,8 @@ REFERENCE_SIGNATURE = ("UniTuple(float64, 2)(float64[:], float64[:], float64[:],
 
 OUTER_LOOP_SIGNATURE = ("void(float64[:], float64[:], float64[:], float64[:], float64[:], float64[:], float64[:], "
                         "float64[:, :])")
+
+ROBUST_COMMAND_SIGNATURE = "void(float64[:], float64[:], float64, float64[:])"
 
 E, DE, R, DQ_A, DDQ_A = range(5)  # rows of passivity_reference's output
 Y = 2  # row of outer_loop_acceleration's output after E, DE
@@ -59,3 +64,9 @@ def outer_loop_acceleration(q: np.ndarray, dq: np.ndarray, q_d: np.ndarray, dq_d
         de = dq_d[i] - dq[i]
         out[E, i], out[DE, i] = e, de
         out[Y, i] = (kp[i] * e + kd[i] * de) + ddq_d[i]
+
+
+def robust_command(nominal: np.ndarray, direction: np.ndarray, gain: float, out: np.ndarray) -> None:
+    """``out`` (n,) ← nominal + direction · gain (N·m): the nominal torque plus the robust term (module docstring)."""
+    for i in range(out.shape[0]):
+        out[i] = nominal[i] + direction[i] * gain
