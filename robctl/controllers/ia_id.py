@@ -21,8 +21,12 @@ from ..errors import SpecError
 from ..kernels.compiled import compile_kernel
 from ..kernels.friction import InPlaceFriction
 from ..kernels.lyapunov import lyapunov_matrix
-from ..kernels.tracking_errors import (OUTER_LOOP_SIGNATURE, ROBUST_COMMAND_SIGNATURE, outer_loop_acceleration,
-                                      robust_command)
+from ..kernels.tracking_errors import (
+    OUTER_LOOP_SIGNATURE,
+    ROBUST_COMMAND_SIGNATURE,
+    outer_loop_acceleration,
+    robust_command,
+)
 from ..schema import PerJoint
 from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, positive_per_joint
 

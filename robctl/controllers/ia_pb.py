@@ -26,8 +26,7 @@ from pydantic import Field, ValidationInfo, field_validator
 from ..bounds import BoundSettings, inertia_eigen_range, passivity_torque, perturbation_bound
 from ..kernels.compiled import compile_kernel
 from ..kernels.friction import InPlaceFriction
-from ..kernels.tracking_errors import (REFERENCE_SIGNATURE, ROBUST_COMMAND_SIGNATURE, passivity_reference,
-                                      robust_command)
+from ..kernels.tracking_errors import REFERENCE_SIGNATURE, ROBUST_COMMAND_SIGNATURE, passivity_reference, robust_command
 from ..schema import PerJoint
 from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, per_joint
 
