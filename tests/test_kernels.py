@@ -73,9 +73,11 @@ def test_box_sides_and_dense_generators_give_the_full_products_bits(compiled):
     Y, theta0, dtheta = _sparse(rng, n, p, 0.5), rng.normal(size=p), rng.normal(size=p)
     d_center, d_radius = rng.normal(size=n), rng.uniform(0.0, 1.0, n)
     parameters = hull_parameters(theta0, dtheta, G)
+    box = [0, 2, 3, 5, 8]
     assert list(parameters.dense_column) == [-1, 2, -1, -1, 3, -1, 4, 5, -1]
-    assert [int(r) for r, c in zip(parameters.box_row, range(9)) if c in (0, 2, 3, 5, 8)] == \
-        [int(np.flatnonzero(G[:, c])[0]) for c in (0, 2, 3, 5, 8)]
+    assert list(parameters.box_row) == [int(np.flatnonzero(G[:, c])[0]) if c in box else -1 for c in range(9)]
+    assert list(parameters.box_value) == [G[:, c].sum() if c in box else 0.0 for c in range(9)]
+    np.testing.assert_array_equal(parameters.dense, np.column_stack([theta0, dtheta, G[:, [1, 4, 6, 7]]]))
     out = np.full((6, n), np.nan)
     hull = _kernel(zonotope_hull, HULL_SIGNATURE, compiled)
     hull(Y, *parameters, np.array([d_center, d_radius]), np.zeros(parameters.dense.shape[1]), out)
@@ -178,3 +180,16 @@ def test_the_robust_command(compiled):
     _kernel(tracking_errors.robust_command, tracking_errors.ROBUST_COMMAND_SIGNATURE, compiled)(
         nominal, direction, gain, out)
     np.testing.assert_array_equal(out, np.add(nominal, np.multiply(direction, gain)))
+
+
+def test_hull_parameters_of_integer_arrays_are_the_kernels_float64():
+    """A set given as integers (a box of whole kg): the arrays the compiled hull takes, float64 and contiguous."""
+    G = np.array([[2, 0], [0, 1], [0, 3]])
+    parameters = hull_parameters(np.array([1, 2, 3]), np.array([0, 1, 0]), G)
+    assert parameters.dense.dtype == np.float64 and parameters.dense.flags.c_contiguous
+    assert parameters.box_value.dtype == np.float64 and parameters.box_row.dtype == np.int64
+    assert parameters.dense_column.dtype == np.int64
+    out = np.zeros((6, 1))
+    hull = compile_kernel(zonotope_hull, HULL_SIGNATURE)
+    hull(np.array([[1.0, 1.0, 1.0]]), *parameters, np.zeros((2, 1)), np.zeros(parameters.dense.shape[1]), out)
+    np.testing.assert_array_equal(out[:, 0], [6.0, 1.0, 6.0, -5.0, 7.0, 7.0])
