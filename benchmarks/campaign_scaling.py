@@ -17,7 +17,8 @@ run on an idle core); the campaign draws ``--runs`` random plants. Modes:
 Printed per mode:
 
 - end to end: runs / wall time of `run_campaign`, including (for W = 2)
-  starting the LocalCluster and importing robctl in every worker;
+  starting and closing the LocalCluster (on Linux its workers are forked
+  from this process and import nothing; spawned ones import robctl first);
 - steady state: runs after the first W completions / time between the W-th
   and the last completion (the rate once every worker is busy);
 - wall and CPU seconds per run (median; CPU of the executing process).

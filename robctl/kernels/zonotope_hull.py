@@ -69,7 +69,7 @@ def hull_parameters(theta0: np.ndarray, dtheta: np.ndarray, G: np.ndarray) -> Hu
     box_row = np.where(box, np.argmax(nonzero, axis=0), -1).astype(np.int64)
     box_value = np.where(box, G[np.maximum(box_row, 0), np.arange(k)], 0.0)
     dense_column = np.where(box, -1, 1 + np.cumsum(~box)).astype(np.int64)
-    dense = np.ascontiguousarray(np.column_stack([theta0, dtheta, G[:, ~box]]))  # float: G is
+    dense = np.ascontiguousarray(np.column_stack([theta0, dtheta, G[:, ~box]]))  # float64, as G is
     return HullParameters(dense, box_row, np.ascontiguousarray(box_value), dense_column)
 
 
