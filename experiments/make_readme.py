@@ -90,8 +90,13 @@ def _cpu() -> str:
     """The machine and the widest SIMD numpy dispatches to: numpy and OpenBLAS round by it."""
     import platform
 
-    from numpy._core._multiarray_umath import __cpu_features__ as features
-
+    try:  # numpy 2 (numpy._core), else numpy 1 (numpy.core): not public API, so read defensively
+        from numpy._core._multiarray_umath import __cpu_features__ as features
+    except ImportError:
+        try:
+            from numpy.core._multiarray_umath import __cpu_features__ as features
+        except ImportError:
+            return f"{platform.machine()} (SIMD level unknown)"
     widest = next((f for f in ("AVX512F", "AVX2", "NEON", "SSE2") if features.get(f)), "no SIMD")
     return f"{platform.machine()} ({widest})"
 

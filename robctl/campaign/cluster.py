@@ -21,8 +21,8 @@ Ctrl-C: the local workers run with SIGINT ignored (a Ctrl-C in the
 terminal reaches the whole process group, and must stop the campaign, not
 kill the workers with a traceback each) and SIGTERM at its default: spawned
 workers inherit that from `_sigint_ignored`, forked ones (a restarted one
-included) get it from `_reset_worker_signals` right after the fork. `DaskExecutor.drain` sends the stop
-request to every worker (`robctl.campaign.execute.request_stop`): each open
+included) get it from `_reset_worker_signals` right after the fork.
+`DaskExecutor.drain` sends the stop request to every worker (`robctl.campaign.execute.request_stop`): each open
 run ends between two samples as ``interrupted``, queued batches return
 without running, and their records are collected within `STOP_GRACE_S`.
 """
@@ -99,10 +99,11 @@ class DaskExecutor:
                                 path="--scheduler") from None
         # no dashboard, so no use for the workers' statistical profiler (it samples the run's stack every 10 ms)
         # both for the cluster's lifetime: the nannies read them again to restart a worker that died
+        method = worker_start_method()
         self._settings.enter_context(dask.config.set({"distributed.worker.profile.enabled": False,
-                                                      "distributed.worker.multiprocessing-method":
-                                                          worker_start_method()}))
-        _FORKING_WORKERS.add(id(self))
+                                                      "distributed.worker.multiprocessing-method": method}))
+        if method == "fork":
+            _FORKING_WORKERS.add(id(self))
         with _sigint_ignored(), warnings.catch_warnings():
             # the scheduler's HTTP server (unused: no dashboard) moves to a free port when 8787 is taken
             warnings.filterwarnings("ignore", message=r"(?s)Port \d+ is already in use")

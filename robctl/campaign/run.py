@@ -70,9 +70,9 @@ def choose_workers(requested: int | str, tasks: Sequence[RunTask]) -> int:
     if requested == "auto":
         cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
         total = sum(t.cost_s for t in tasks)
-        if len(tasks) < 2 or cores < 2 or total < min(AUTO_MIN_TOTAL_S.values()):
-            return 1
-        if total < AUTO_MIN_TOTAL_S.get(worker_start_method(), max(AUTO_MIN_TOTAL_S.values())):
+        if len(tasks) < 2 or cores < 2 or total < AUTO_MIN_TOTAL_S["fork"]:
+            return 1  # decided without importing Dask
+        if total < AUTO_MIN_TOTAL_S["fork" if worker_start_method() == "fork" else "spawn"]:
             return 1
         return min(cores, len(tasks))
     if not isinstance(requested, int) or requested < 1:
