@@ -6,6 +6,8 @@ One concern per module:
   settings, one self-contained single-controller spec per run (`RunTask`);
 - `robctl.campaign.execute`: running tasks, alone or batched, with the
   per-worker caches of built experiments and controllers;
+- `robctl.campaign.reuse`: reused controllers, one per thread, their
+  ``reset()`` verified before reuse;
 - `robctl.campaign.cluster`: Dask (a local cluster or ``--scheduler``),
   worker checks, stopping workers on an interrupt;
 - `robctl.campaign.store`: the campaign directory, ``campaign.json``, the
@@ -38,7 +40,9 @@ The campaign directory
     - ``runs``: one record per run in plan order: ``index``, ``plant``,
       ``group``, ``controller``, ``overrides``, ``file``, ``spec_sha256``,
       ``status`` (``pending`` / ``ok`` / ``diverged`` / ``interrupted`` /
-      ``error``), ``error``, ``reason``, ``resumed``, ``wall_time_s``,
+      ``error``), ``error``, ``reason``, ``warning`` (set on the run where a
+      worker found that the controller's ``reset()`` keeps state, so that
+      it is rebuilt per run: `robctl.campaign.reuse`), ``resumed``, ``wall_time_s``,
       ``cpu_time_s`` and ``metrics`` (the run's summary: floats, lists of
       floats, null for NaN);
     - ``aggregate``: per group, ``group``, ``controller``, the counts

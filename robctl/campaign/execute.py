@@ -9,15 +9,18 @@ campaign:
   cached by the hash of the spec sections they come from
   (`RunTask.shared_key`), so a worker builds them once per spec, not per task;
 - the constructed controller, cached by its parameters and everything its
-  context holds (nominal model, set, reference, sampling time, limits). A
-  controller's ``reset()`` forgets the last run (the contract test
-  ``test_reset_and_rebuild_reproduce_the_run``), so a cached controller
-  runs exactly as a fresh one, and expensive offline constants (sampled
-  β0…β3 of the r-α tracker) are computed once per worker, not per plant.
+  context holds (nominal model, set, reference, sampling time, limits), and
+  by thread (`robctl.campaign.reuse.ControllerCache`): each thread of a
+  worker steps its own instances, and a controller is reused only once its
+  ``reset()`` is verified to reproduce a fresh controller's first steps (a
+  controller that fails is rebuilt for every run, with a warning in the
+  run's record). So a cached controller runs exactly as a fresh one, and
+  expensive offline constants (sampled β0…β3 of the r-α tracker) are
+  computed once per worker thread, not per plant.
 
 Both caches are scoped to one campaign execution (a long-lived worker reads
 the spec's files again for the next campaign) and hold at most `CACHE_SIZE`
-entries each.
+entries each (controllers: per thread).
 
 A task owns its output path: a retried task (Dask reschedules a task whose
 worker died) first takes over a finished run file of its own, else removes
@@ -42,13 +45,13 @@ from typing import Any
 
 import numpy as np
 
-from ..controllers import Controller
 from ..errors import SpecError
 from ..experiment import Experiment, SharedParts, build_experiment, build_shared
 from ..interrupts import StopRequest
-from ..runner import run_controller
+from ..runner import RunResult, run_controller
 from ..spec import LoadedSpec, spec_from_data
 from .plan import RunTask
+from .reuse import ControllerCache
 from .store import finished_record, record_head, summary_metrics
 
 TARGET_TASK_S = 0.5
@@ -56,7 +59,7 @@ TARGET_TASK_S = 0.5
 TASKS_PER_WORKER = 4
 """Batching keeps at least this many tasks per worker, so work stays balanced."""
 CACHE_SIZE = 16
-"""Built experiments and controllers kept per process (least recently used dropped)."""
+"""Built experiments kept per process, and controllers per thread (least recently used dropped)."""
 
 
 @dataclass(frozen=True)
@@ -140,9 +143,11 @@ def execute_task(task: RunTask, stop: StopRequest | None = None, scope: str = ""
     -------
     dict
         The run's record: identity, ``status`` (``ok`` / ``diverged`` /
-        ``interrupted`` / ``error``), ``error`` text, ``wall_time_s``,
-        ``cpu_time_s`` (of the executing process, its other threads
-        included) and the summary metrics (plain floats and lists).
+        ``interrupted`` / ``error``), ``error`` text, ``warning`` (why the
+        controller was built afresh instead of reused, else ``""``),
+        ``wall_time_s``, ``cpu_time_s`` (of the executing process, its
+        other threads included) and the summary metrics (plain floats and
+        lists).
     """
     start, cpu = _time.perf_counter(), _time.process_time()
     done = finished_record(task)
@@ -152,12 +157,12 @@ def execute_task(task: RunTask, stop: StopRequest | None = None, scope: str = ""
     record = record_head(task)
     try:
         _discard_leftovers(Path(task.path))
-        result = _run(task, stop, scope)
+        result, warning = _run(task, stop, scope)
     except Exception as err:  # recorded, the campaign goes on
         message = "; ".join(err.errors) if isinstance(err, SpecError) else str(err)
         record.update(status="error", error=f"{type(err).__name__}: {message}")
     else:
-        record.update(status=result.status, file=str(result.path), reason=result.reason,
+        record.update(status=result.status, file=str(result.path), reason=result.reason, warning=warning,
                       metrics=summary_metrics(result.summary))
         if result.status == "error":  # the run file could not be written (robctl.runner)
             record["error"] = result.reason
@@ -171,19 +176,21 @@ def _discard_leftovers(path: Path) -> None:
     path.unlink(missing_ok=True)
 
 
-def _run(task: RunTask, stop: StopRequest | None, scope: str) -> Any:
+def _run(task: RunTask, stop: StopRequest | None, scope: str) -> tuple[RunResult, str]:
+    """The run of ``task`` and the warning of its record (``""``: none)."""
     loaded = spec_from_data(task.data, {}, task.filename, Path(task.base_dir) if task.base_dir else None,
                             limits=task.limits)
     shared_key = f"{scope}:{task.shared_key}:{task.base_dir}"
     exp = build_experiment(loaded, shared=_cached(_EXPERIMENTS, shared_key, lambda: build_shared(loaded)))
-    controller = _cached(_CONTROLLERS, _controller_key(loaded, exp, shared_key), lambda: exp.make_controller(0))
-    return run_controller(exp, controller, Path(task.path), None, stop)
+    lease = _CONTROLLERS.lease(_controller_key(loaded, exp, shared_key), exp)
+    return run_controller(exp, lease.controller, Path(task.path), None, stop), lease.warning
 
 
 # -- caches ------------------------------------------------------------------------
 
 _EXPERIMENTS: OrderedDict[str, SharedParts] = OrderedDict()
-_CONTROLLERS: OrderedDict[str, Controller] = OrderedDict()
+"""Plant-independent parts, shared by the threads of a process: they are only read (`robctl.campaign.reuse`)."""
+_CONTROLLERS = ControllerCache(CACHE_SIZE)
 _CACHE_LOCK = threading.Lock()
 
 
@@ -226,4 +233,4 @@ def clear_caches() -> None:
     """Drop the cached experiments and controllers of this process."""
     with _CACHE_LOCK:
         _EXPERIMENTS.clear()
-        _CONTROLLERS.clear()
+    _CONTROLLERS.clear()

@@ -59,6 +59,11 @@ class CampaignResult:
         """The ``campaign.json`` file."""
         return self.plan.directory / CAMPAIGN_FILE
 
+    @property
+    def warnings(self) -> list[str]:
+        """The distinct ``warning`` texts of the run records, in plan order (each worker reports its own)."""
+        return list(dict.fromkeys(r["warning"] for r in self.records if r.get("warning")))
+
 
 def choose_workers(requested: int | str, tasks: Sequence[RunTask]) -> int:
     """The number of worker processes: ``requested``, or for ``"auto"`` one per free core when worth it.

@@ -135,7 +135,7 @@ def record_head(task: RunTask) -> dict[str, Any]:
     """The record of a run not run yet (status ``pending``)."""
     return {"index": task.index, "plant": task.plant, "group": task.group, "controller": task.controller,
             "overrides": list(task.overrides), "file": task.path, "spec_sha256": task.spec_sha256,
-            "status": "pending", "error": "", "reason": "", "resumed": False, "wall_time_s": None,
+            "status": "pending", "error": "", "reason": "", "warning": "", "resumed": False, "wall_time_s": None,
             "cpu_time_s": None, "metrics": {}}
 
 

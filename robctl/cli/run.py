@@ -218,6 +218,8 @@ def _campaign(loaded: LoadedSpec, out: Path, json_: bool, samples: int | None, p
     else:
         out_console.print(campaign_table(result.aggregate, f"{loaded.spec.name}: {len(plan.tasks)} runs "
                                          f"({result.ran} run now, {result.skipped} resumed)"))
+    for warning in result.warnings:
+        err_console.print(f"[yellow]warning:[/] {_escape(warning)}")
     errors = [r for r in result.records if r["status"] == "error"]
     for record in errors[:MAX_ERRORS_SHOWN]:
         err_console.print(f"[red]run {record['index']} ({_escape(record['group'])}, plant {record['plant']}) "
