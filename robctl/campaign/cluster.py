@@ -229,6 +229,10 @@ def _sigint_ignored() -> Iterator[None]:
 def check_workers(client: Any, directory: Path, where: str) -> None:
     """Refuse workers that cannot write run files into ``directory`` or run another robctl.
 
+    Workers with several threads are accepted: each thread builds and steps
+    its own controllers (`robctl.campaign.reuse`), and what the threads share
+    is only read.
+
     Raises
     ------
     SpecError
