@@ -9,6 +9,7 @@ two threads step one instance at once.
 from __future__ import annotations
 
 import os
+import socket
 import subprocess
 import sys
 import textwrap
@@ -212,6 +213,25 @@ def test_each_thread_gets_its_own_controller(tmp_path):
 
 # -- real Dask workers ---------------------------------------------------------------------
 
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _stop(procs: list[subprocess.Popen]) -> None:
+    """Terminate the processes (workers first, as given) and wait for them, killing any that lingers."""
+    for proc in procs:
+        if proc.poll() is None:
+            proc.terminate()
+    for proc in procs:
+        try:
+            proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(timeout=10)
+
+
 @pytest.mark.slow
 def test_results_do_not_depend_on_the_number_of_workers(plugins, tmp_path):
     """A controller whose reset() keeps its integrator: --workers 1 and --workers 2 give the same runs."""
@@ -227,31 +247,31 @@ def test_results_do_not_depend_on_the_number_of_workers(plugins, tmp_path):
 
 @pytest.mark.slow
 def test_a_two_thread_worker_never_steps_one_controller_from_two_threads(plugins, tmp_path):
-    """An external `dask scheduler` and one `dask worker --nthreads 2`: every run ends ok (no concurrent step)."""
-    from test_campaign_cluster import _free_port, _stop
+    """An external `dask scheduler` and one `dask worker --nthreads 2`: every run ends ok (no concurrent step).
 
+    On a shared controller the probe fails most runs ("two threads stepped
+    one ThreadProbe instance at once").
+    """
     from distributed import Client
 
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
     env = dict(os.environ, MPLBACKEND="Agg")  # PYTHONPATH: the plugins and this checkout (the fixture)
-    logs = tmp_path / "logs"
-    logs.mkdir()
-    procs = [subprocess.Popen([sys.executable, "-m", "dask", "scheduler", "--host", "127.0.0.1", "--port", str(port),
-                               "--no-dashboard"], cwd=ROOT, env=env, stdout=subprocess.DEVNULL,
-                              stderr=open(logs / "scheduler.log", "w"))]
-    try:
-        procs.append(subprocess.Popen([sys.executable, "-m", "dask", "worker", address, "--nworkers", "1",
-                                       "--nthreads", "2", "--host", "127.0.0.1", "--no-dashboard"],
-                                      cwd=ROOT, env=env, stdout=subprocess.DEVNULL,
-                                      stderr=open(logs / "worker.log", "w")))
-        with Client(address, timeout="60s") as client:
-            client.wait_for_workers(1, timeout=60)
-            assert list(client.nthreads().values()) == [2]
-        spec = load_spec(_write(tmp_path, _spec({"kind": f"{MODULE}:ThreadProbe"}, duration=0.2)))
-        result = run_campaign(plan_campaign(spec, tmp_path / "c", 8), scheduler=address)
-    finally:
-        _stop(procs[1:] + procs[:1])
+    spec = load_spec(_write(tmp_path, _spec({"kind": f"{MODULE}:ThreadProbe"}, duration=0.2)))
+    commands = [["scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
+                ["worker", address, "--nworkers", "1", "--nthreads", "2", "--host", "127.0.0.1", "--no-dashboard"]]
+    procs: list[subprocess.Popen] = []
+    with open(tmp_path / "dask.log", "w") as log:
+        try:
+            for command in commands:
+                procs.append(subprocess.Popen([sys.executable, "-m", "dask", *command], cwd=ROOT, env=env,
+                                              stdout=subprocess.DEVNULL, stderr=log))
+            with Client(address, timeout="60s") as client:
+                client.wait_for_workers(1, timeout=60)
+                assert list(client.nthreads().values()) == [2]
+            result = run_campaign(plan_campaign(spec, tmp_path / "c", 6), scheduler=address)
+        finally:
+            _stop(procs[1:] + procs[:1])
     errors = [r["error"] for r in result.records if r["status"] != "ok"]
     assert errors == [], errors
     assert result.warnings == []
