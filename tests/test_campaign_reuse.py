@@ -211,6 +211,24 @@ def test_each_thread_gets_its_own_controller(tmp_path):
     assert cache.lease("key", exp).controller not in (got["a"][0], got["b"][0])  # this thread: a third one
 
 
+def test_a_controller_that_raises_in_the_reset_check_still_runs_fresh(tmp_path, monkeypatch):
+    """The check's steps raise: a fresh controller for the run and a warning naming the error, no exception."""
+    from robctl.campaign import reuse
+    from robctl.experiment import build_experiment
+
+    exp = build_experiment(load_spec(_write(tmp_path, _spec({"kind": "computed_torque", "kp": 400, "kd": 40}))))
+    cache = reuse.ControllerCache(4)
+
+    def boom(controller, exp):
+        raise FloatingPointError("boom")
+
+    monkeypatch.setattr(reuse, "_first_steps", boom)
+    first = cache.lease("key", exp)
+    assert "raised FloatingPointError: boom" in first.warning and "rebuilt for every run" in first.warning
+    second = cache.lease("key", exp)  # known: built afresh, no second warning
+    assert second.warning == "" and second.controller is not first.controller
+
+
 # -- real Dask workers ---------------------------------------------------------------------
 
 def _free_port() -> int:

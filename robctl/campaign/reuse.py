@@ -82,9 +82,22 @@ class ControllerCache:
     def lease(self, key: str, exp: Experiment) -> Lease:
         """The controller of ``key`` for a run of ``exp`` in the calling thread (controller 0 of ``exp``).
 
-        ``key`` must stand for everything the controller is built from (its
-        parameters and its context's contents); ``exp`` is the run's
-        experiment (its reference drives the reset check).
+        Parameters
+        ----------
+        key : str
+            Stands for everything the controller is built from: its
+            parameters and its context's contents (nominal model, set,
+            reference, sampling time, limits).
+        exp : Experiment
+            The run's experiment: builds the controller, and its reference
+            drives the reset check's steps.
+
+        Returns
+        -------
+        Lease
+            A controller no other thread steps, and the warning for this
+            run's record when the reset check failed here (``""`` otherwise,
+            also for the later runs that get a fresh controller for it).
         """
         with self._lock:
             verdict = self._verdicts.get(key)
@@ -98,14 +111,13 @@ class ControllerCache:
             controller = exp.make_controller(0)
             fresh = None
             if verdict is None:
-                fresh = _first_steps(controller, exp)
-                problem = _difference(fresh, _first_steps(controller, exp))
+                fresh, problem = _checked(controller, exp, None)
                 if problem:
                     return Lease(exp.make_controller(0), self._fail(key, controller, problem))
             self._store(key, _Entry(controller, fresh))
             return Lease(controller)
         if verdict is None and entry.fresh is not None:  # first reuse, after a whole run
-            problem = _difference(entry.fresh, _first_steps(entry.controller, exp))
+            _, problem = _checked(entry.controller, exp, entry.fresh)
             if problem:
                 return Lease(exp.make_controller(0), self._fail(key, entry.controller, problem))
             self._decide(key, _VERIFIED)
@@ -122,7 +134,7 @@ class ControllerCache:
 
     def _entries(self) -> OrderedDict[str, _Entry]:
         """The calling thread's controllers (lock held); the caches of threads that ended are dropped."""
-        ident = threading.get_ident()
+        ident = threading.get_ident()  # a new thread may get an ended one's ident: it then inherits its cache
         entries = self._threads.get(ident)
         if entries is None:
             alive = {t.ident for t in threading.enumerate()}
@@ -158,10 +170,26 @@ def reset_warning(controller: Controller, problem: str) -> str:
     """The warning recorded when ``controller`` is rebuilt per run because its reset keeps state."""
     params: Any = controller.params
     kind = getattr(params, "kind", type(controller).__name__)
-    return (f"controller {params.display_name!r} ({kind}): reset() does not reproduce a fresh controller's "
-            f"first steps ({problem}); it is rebuilt for every run instead of reused, so the results are "
-            f"those of fresh controllers, at the cost of a construction per run (`robctl check-controller "
-            f"{kind}` runs the contract's reset check)")
+    return (f"controller {params.display_name!r} ({kind}): {problem}; it is rebuilt for every run instead of "
+            f"reused, so the results are those of fresh controllers, at the cost of a construction per run "
+            f"(`robctl check-controller {kind}` runs the contract's reset check)")
+
+
+def _checked(controller: Controller, exp: Experiment, fresh: Log | None) -> tuple[Log, str]:
+    """The log of ``controller``'s first steps and how it differs from ``fresh`` (``""``: equal).
+
+    Without ``fresh`` (a new controller), the steps are made twice and the
+    second log compared with the first. A controller that raises during the
+    check's steps fails it (its runs then get fresh controllers, and a run
+    that raises is recorded as such).
+    """
+    try:
+        log = _first_steps(controller, exp)
+        if fresh is None:
+            fresh, log = log, _first_steps(controller, exp)
+    except Exception as err:  # noqa: BLE001  (any error of the controller's: the check failed, the run goes on)
+        return [], f"the reset check's steps raised {type(err).__name__}: {err}"
+    return fresh, _difference(fresh, log)
 
 
 def _first_steps(controller: Controller, exp: Experiment) -> Log:
@@ -172,9 +200,9 @@ def _first_steps(controller: Controller, exp: Experiment) -> Log:
 
 
 def _difference(expected: Log, got: Log) -> str:
-    """Where two step logs first differ (``""``: equal, NaN equal to NaN)."""
+    """Where the log ``got`` first differs from a fresh controller's (``""``: equal, NaN equal to NaN)."""
     for k, (a, b) in enumerate(zip(expected, got)):
         for name in a:
             if name not in b or not np.array_equal(a[name], b[name], equal_nan=True):
-                return f"{name} differs at step {k}"
+                return f"reset() does not reproduce a fresh controller's first steps ({name} differs at step {k})"
     return ""
