@@ -16,6 +16,7 @@ import numpy as np
 from .broadcast import per_joint
 from .controllers import Controller, ControllerContext, controller_class
 from .controllers.current_loop import adapt_to_actuators
+from .controllers.plugins import construct_controller
 from .errors import SpecError
 from .limits import check_run_size
 from .motors import MotorParameters, build_motor_box, choose_motor_parameters, robot_motors, substeps_for_motors
@@ -99,7 +100,7 @@ class Experiment:
         prefix = "controller" if self.spec.controller is not None else f"controllers[{index}]"
         try:
             ctx = self.controller_context()
-            return adapt_to_actuators(controller_class(cspec.kind)(cspec, ctx), ctx)
+            return adapt_to_actuators(construct_controller(controller_class(cspec.kind), cspec, ctx), ctx)
         except SpecError as err:
             path = f"{prefix}.{err.path}" if err.path else prefix
             raise self.loaded.locate(SpecError(err.message, path=path)) from None

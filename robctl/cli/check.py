@@ -6,7 +6,7 @@ import typer
 from rich.table import Table
 
 from ..errors import SpecError
-from .common import EXIT_FAILED, EXIT_OK, handles_errors, out_console, print_json
+from .common import EXIT_FAILED, EXIT_OK, handles_errors, out_console, print_json, styled
 
 
 @handles_errors
@@ -34,6 +34,6 @@ def check_controller(
         for column in ("check", "result", "why"):
             table.add_column(column)
         for r in results:
-            table.add_row(r.name, "[green]pass[/]" if r.passed else "[bold red]FAIL[/]", r.message)
+            table.add_row(r.name, styled("pass", "green") if r.passed else styled("FAIL", "bold red"), r.message)
         out_console.print(table)
     raise typer.Exit(EXIT_OK if all(r.passed for r in results) else EXIT_FAILED)

@@ -3,6 +3,12 @@
 Exit codes (an interface for scripts, README "What robctl guarantees"): 0
 success; 1 the experiment ran but failed, diverged, was interrupted (SIGINT,
 SIGTERM) or could not be written; 2 bad input.
+
+Text is printed as it is: both consoles have Rich markup and emoji codes
+off, so a message, a spec value, a file name, an exception or a plugin's
+description prints verbatim (``[bold]``, ``:x:`` and ``[/]`` included).
+Styling is explicit: `tagged` (``error:``, ``warning:``, …) and `styled`
+build `rich.text.Text` whose user parts are never parsed.
 """
 
 from __future__ import annotations
@@ -15,6 +21,7 @@ from typing import Any, Callable, TypeVar
 
 import typer
 from rich.console import Console
+from rich.text import Text
 from typer.core import TyperCommand, TyperGroup
 
 from ..errors import RobctlError, RunWriteError, SpecError
@@ -23,8 +30,23 @@ from ..plain import to_plain
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
-err_console = Console(stderr=True, highlight=False, soft_wrap=True)
-out_console = Console(highlight=False)
+err_console = Console(stderr=True, highlight=False, soft_wrap=True, markup=False, emoji=False)
+out_console = Console(highlight=False, markup=False, emoji=False)
+
+
+def styled(text: object, style: str) -> Text:
+    """``text`` (verbatim, never parsed as markup) in a Rich ``style``, e.g. ``styled(status, "green")``."""
+    return Text(str(text), style=style)
+
+
+def tagged(tag: str, text: object = "", style: str = "bold red") -> Text:
+    """``tag`` in ``style``, then ``text`` verbatim: ``tagged("error:", err)``, ``tagged("warning:", w, "yellow")``."""
+    return Text.assemble((tag, style), (" " + str(text)) if str(text) else "")
+
+
+def print_warning(text: object) -> None:
+    """``warning: text`` on stderr (``text`` verbatim)."""
+    err_console.print(tagged("warning:", text, "yellow"))
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -64,19 +86,18 @@ def handles_errors(func: F) -> F:
             print_spec_error(err)
             raise typer.Exit(EXIT_BAD_INPUT) from None
         except RunWriteError as err:  # the experiment ran, its file could not be written
-            err_console.print(f"[bold red]error:[/] {_escape(str(err))}")
+            err_console.print(tagged("error:", err))
             raise typer.Exit(EXIT_FAILED) from None
         except (RobctlError, FileNotFoundError, IsADirectoryError, NotADirectoryError, PermissionError) as err:
-            err_console.print(f"[bold red]error:[/] {_escape(str(err))}")
+            err_console.print(tagged("error:", err))
             raise typer.Exit(EXIT_BAD_INPUT) from None
         except KeyboardInterrupt:
-            err_console.print("[yellow]interrupted[/]")
+            err_console.print(styled("interrupted", "yellow"))
             raise typer.Exit(EXIT_FAILED) from None
         except Exception as err:  # a bug or a numerical failure: say so briefly
             if os.environ.get("ROBCTL_DEBUG"):
                 raise
-            err_console.print(f"[bold red]failed:[/] {type(err).__name__}: {_escape(str(err))}\n"
-                              "(set ROBCTL_DEBUG=1 for the traceback)")
+            err_console.print(tagged("failed:", f"{type(err).__name__}: {err}\n(set ROBCTL_DEBUG=1 for the traceback)"))
             raise typer.Exit(EXIT_FAILED) from None
 
     return wrapper  # type: ignore[return-value]
@@ -101,14 +122,9 @@ def print_spec_error(err: SpecError, limit: int = 15) -> None:
     """Print a SpecError's lines (``file:line: key.path: message``) to stderr."""
     lines = err.errors
     for line in lines[:limit]:
-        err_console.print(f"[bold red]error:[/] {_escape(line)}")
+        err_console.print(tagged("error:", line))
     if len(lines) > limit:
         err_console.print(f"... and {len(lines) - limit} more")
-
-
-def _escape(text: str) -> str:
-    from rich.markup import escape
-    return escape(text)
 
 
 def print_json(data: Any) -> None:

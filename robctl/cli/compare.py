@@ -8,11 +8,12 @@ from typing import TYPE_CHECKING, Optional
 import typer
 from rich import box
 from rich.table import Table
+from rich.text import Text
 
 from ..errors import SpecError
 from ..paths import check_output_dir
 from .common import (EXIT_FAILED, EXIT_OK, MAX_MEMORY_OPT, MAX_STEPS_OPT, err_console, handles_errors, out_console,
-                     print_json, run_limits)
+                     print_json, print_warning, run_limits, styled)
 from .render import format_compact
 
 if TYPE_CHECKING:
@@ -70,7 +71,7 @@ def compare(inputs: list[Path] = typer.Argument(..., help="two or more run files
             raise SpecError("--controller and --set need a spec, not run files", path="--controller")
         comparison, runs = compare_runs(inputs, metric, allow_different)
     for warning in comparison.warnings:
-        err_console.print(f"[yellow]warning:[/] {warning}")
+        print_warning(warning)
     if plot is not None:
         from ..plots import plot_comparison
 
@@ -95,9 +96,9 @@ def best_marking() -> tuple[str, str]:
     return "", "best in bold green"
 
 
-def best_cell(text: str, is_best: bool, mark: str) -> str:
+def best_cell(text: str, is_best: bool, mark: str) -> str | Text:
     """A table cell, styled as the best of its row if ``is_best``."""
-    return f"[bold green]{text}{mark}[/]" if is_best else text
+    return styled(f"{text}{mark}", "bold green") if is_best else text
 
 
 def comparison_table(comparison: Comparison) -> Table:
@@ -109,7 +110,7 @@ def comparison_table(comparison: Comparison) -> Table:
     for name in comparison.names:
         table.add_column(name, justify="right", overflow="fold")  # file stems that tell runs apart stay whole
     colors = {"ok": "green", "diverged": "red", "error": "red", "interrupted": "yellow"}
-    table.add_row("status", "", *[f"[{colors.get(s, 'white')}]{s}[/]" for s in comparison.statuses])
+    table.add_row("status", "", *[styled(s, colors.get(s, "white")) for s in comparison.statuses])
     for row in comparison.rows:
         cells = []
         for i, value in enumerate(row.values):

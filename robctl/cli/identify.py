@@ -7,9 +7,10 @@ from typing import Any, Optional
 
 import typer
 from rich.table import Table
+from rich.text import Text
 
 from ..errors import SpecError
-from .common import EXIT_FAILED, EXIT_OK, err_console, handles_errors, out_console, print_json
+from .common import EXIT_FAILED, EXIT_OK, err_console, handles_errors, out_console, print_json, print_warning, styled
 from .render import format_value
 
 DATA_ARG = typer.Argument(..., help="run files (.h5, uses /q_meas, /tau_meas), ROS 2 bag directories "
@@ -67,7 +68,7 @@ def identify(
     else:
         _print_report(result.report)
     for line in result.report["warnings"]:
-        err_console.print(f"[yellow]warning:[/] {line}")
+        print_warning(line)
     if out is not None:
         err_console.print(f"wrote {out}")
     elif not json_:
@@ -150,17 +151,17 @@ def print_identification_step(report: dict[str, Any], train_files: list[Path], v
                                                        f"{valid['samples']}" if valid else ", no validation data"))
     out_console.print(f"identified set written to {set_file} (the controllers below run with it)")
     for line in report.get("warnings", []):
-        err_console.print(f"[yellow]warning:[/] {line}")
+        print_warning(line)
 
 
 def _print_report(report: dict[str, Any]) -> None:
     solver = report["solver"]
-    out_console.print(
-        f"[bold]{report['robot']}[/]: {report['samples']} samples × {len(report['joints'])} joints, "
+    out_console.print(styled(report["robot"], "bold") + Text(
+        f": {report['samples']} samples × {len(report['joints'])} joints, "
         f"{report['structure']}, norm {report['norm']}, β = {format_value(report['safety_factor'])}\n"
         f"{solver['name']} {solver['status']} ({solver['method']}: {solver['rounds']} rounds, "
         f"{solver['rows']} of {solver['total_rows']} rows, {solver['time_s']:.2f} s); "
-        f"objective {format_value(report['objective'])}")
+        f"objective {format_value(report['objective'])}"))
     table = Table(title="parameters: identified vs prior", title_justify="left")
     for column in ("generator", "unit", "identified", "prior"):
         table.add_column(column, justify="left" if column != "identified" else "right")

@@ -7,10 +7,9 @@ from enum import Enum
 from pathlib import Path
 
 import typer
-from rich.markup import escape as _escape
 from rich.table import Table
 
-from .common import EXIT_FAILED, err_console, handles_errors, out_console, print_json
+from .common import EXIT_FAILED, err_console, handles_errors, out_console, print_json, print_warning, styled
 from .render import summary_table
 
 
@@ -38,8 +37,8 @@ def show(run_file: Path = typer.Argument(..., help="run file (.h5)", exists=True
     if "summary" not in data.groups:
         status = data.attrs.get("status", "?")
         why = (" — left by a run that was killed before it could finish the file" if status == "running" else "")
-        err_console.print(f"[yellow]{_escape(str(run_file))}: no summary (status {status}, "
-                          f"complete={data.attrs.get('complete')}){why}[/]")
+        err_console.print(styled(f"{run_file}: no summary (status {status}, "
+                                 f"complete={data.attrs.get('complete')}){why}", "yellow"))
         if json_:
             print_json({"file": str(run_file), "attrs": _public_attrs(data.attrs), "summary": {}})
         raise typer.Exit(EXIT_FAILED)
@@ -64,7 +63,12 @@ def list_available(what: What = typer.Argument(..., help="controllers | robots |
     Controllers cite their paper as "seed 00N"; docs/papers.md in the repository is the key.
     """
     if what is What.controllers:
+        from ..controllers import REGISTRY
         from ..controllers import available_controllers as items
+        from ..controllers.plugins import shadowing_warnings
+
+        for line in shadowing_warnings(REGISTRY):
+            print_warning(line)
     elif what is What.robots:
         from ..robots import available_robots as items
     else:

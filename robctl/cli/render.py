@@ -16,6 +16,7 @@ import numpy as np
 from rich import box
 from rich.console import Group, RenderableType
 from rich.table import Table
+from rich.text import Text
 
 from ..metrics import METRIC_INFO, format_value, metric_unit
 
@@ -93,7 +94,7 @@ def summary_table(summaries: Sequence[dict[str, Any]], names: Sequence[str], tit
     constants = constants_table(summaries, names, units)
     parts: list[RenderableType] = [metrics] + ([constants] if constants is not None else [])
     if identified and any(not s.get("plant_in_set", True) for s in summaries):
-        parts.append(f"[yellow]note:[/] {IDENTIFIED_NOTE}")
+        parts.append(Text.assemble(("note:", "yellow"), f" {IDENTIFIED_NOTE}"))
     return Group(*parts)
 
 
@@ -117,8 +118,8 @@ def metrics_table(summaries: Sequence[dict[str, Any]], names: Sequence[str], tit
         label, unit = row_label_unit(key, (), summaries)
         table.add_row(label, unit, *[format_compact(s[key]) if key in s else "" for s in summaries])
     if any(not s.get("plant_in_set", True) for s in summaries):
-        table.add_row("[yellow]plant outside the uncertainty set[/]", "",
-                      *["[yellow]yes[/]" if not s.get("plant_in_set", True) else "no" for s in summaries])
+        table.add_row(Text("plant outside the uncertainty set", "yellow"), "",
+                      *[Text("yes", "yellow") if not s.get("plant_in_set", True) else "no" for s in summaries])
     return table
 
 
@@ -141,6 +142,6 @@ def constants_table(summaries: Sequence[dict[str, Any]], names: Sequence[str],
     return table
 
 
-def _status(status: str) -> str:
+def _status(status: str) -> Text:
     color = {"ok": "green", "diverged": "red", "interrupted": "yellow", "error": "red"}.get(status, "white")
-    return f"[{color}]{status}[/]"
+    return Text(str(status), color)

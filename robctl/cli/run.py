@@ -11,7 +11,6 @@ from typing import TYPE_CHECKING, Any, Optional
 import numpy as np
 import typer
 from rich.console import Group
-from rich.markup import escape as _escape
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
@@ -19,7 +18,7 @@ from ..errors import SpecError
 from ..interrupts import sigterm_as_keyboard_interrupt
 from ..paths import check_output_dir
 from .common import (EXIT_FAILED, EXIT_OK, MAX_MEMORY_OPT, MAX_STEPS_OPT, err_console, handles_errors, out_console,
-                     print_json, run_limits)
+                     print_json, print_warning, run_limits, styled, tagged)
 from .identify import print_identification_step
 from .render import format_value, summary_table
 
@@ -100,12 +99,12 @@ def _report_files(results: list, not_run: list[str]) -> None:
     """One line per run on stderr (its file and status, or why it has none), and the controllers not run."""
     for r in results:
         if r.path.exists():
-            err_console.print(f"wrote {_escape(str(r.path))} ({r.status}{': ' + _escape(r.reason) if r.reason else ''})")
+            err_console.print(f"wrote {r.path} ({r.status}{': ' + r.reason if r.reason else ''})")
         else:
-            err_console.print(f"[bold red]error:[/] {_escape(r.reason)}")
+            err_console.print(tagged("error:", r.reason))
     if not_run:
         why = "interrupted" if results[-1].status == "interrupted" else "stopped after the failed write"
-        err_console.print(f"[yellow]not run ({why}):[/] {_escape(', '.join(not_run))}")
+        err_console.print(tagged(f"not run ({why}):", ", ".join(not_run), "yellow"))
 
 
 def identification_json(step: Any) -> dict[str, Any]:
@@ -137,10 +136,10 @@ def validate(spec: Path = SPEC_ARG, set_: Optional[list[str]] = SET_OPT,
     for i in range(len(loaded.spec.controller_list)):
         exp.make_controller(i)
     robot = exp.robot
-    err_console.print(f"[green]ok[/]: {spec} — robot {robot.name} ({robot.n} joint{'s' if robot.n != 1 else ''}), "
+    err_console.print(tagged("ok:", f"{spec} — robot {robot.name} ({robot.n} joint{'s' if robot.n != 1 else ''}), "
                       f"{exp.n_samples} samples at {exp.dt:g} s × {exp.substeps} substep(s), "
-                      f"{len(loaded.spec.controller_list)} controller(s)")
-    err_console.print(f"  robot {_escape(str(robot.urdf_path))}: {robot.n_params} parameters, gravity "
+                      f"{len(loaded.spec.controller_list)} controller(s)", "green"))
+    err_console.print(f"  robot {robot.urdf_path}: {robot.n_params} parameters, gravity "
                       f"{format_value(robot.model.gravity.linear)} m/s²")
     err_console.print(f"  torque limit {_limits_text(exp.torque_limit, 'N·m', _limit_source(loaded, robot))}, "
                       f"velocity limit {_limits_text(robot.velocity_limit, 'rad/s', 'URDF')}")
@@ -176,7 +175,7 @@ class _ProgressBar:
         if not self.enabled or (self.progress is None and time.monotonic() - self.start < 1.0):
             return
         if self.progress is None:
-            self.progress = Progress(TextColumn("{task.description}"), BarColumn(),
+            self.progress = Progress(TextColumn("{task.description}", markup=False), BarColumn(),
                                      TextColumn("{task.percentage:>3.0f}%"), TimeRemainingColumn(),
                                      console=err_console, transient=True)
             self.progress.start()
@@ -204,7 +203,7 @@ def _campaign(loaded: LoadedSpec, out: Path, json_: bool, samples: int | None, p
 
     plan = prepare_campaign(loaded, out, samples, plants, sweep, resume)
     for note in plan.notes:
-        err_console.print(f"[yellow]note:[/] {note}")
+        err_console.print(tagged("note:", note, "yellow"))
     where = f"scheduler {scheduler}" if scheduler else f"{workers} worker{'s' if workers != 1 else ''}"
     err_console.print(f"campaign {plan.directory}: {len(plan.plants)} plant(s) × {len(plan.settings)} "
                       f"setting(s) → {len(plan.tasks)} runs on {where}")
@@ -220,13 +219,13 @@ def _campaign(loaded: LoadedSpec, out: Path, json_: bool, samples: int | None, p
                                          f"({result.ran} run now, {result.skipped} resumed)"))
     errors = [r for r in result.records if r["status"] == "error"]
     for record in errors[:MAX_ERRORS_SHOWN]:
-        err_console.print(f"[red]run {record['index']} ({_escape(record['group'])}, plant {record['plant']}) "
-                          f"failed:[/] {_escape(record['error'])}")
+        err_console.print(tagged(f"run {record['index']} ({record['group']}, plant {record['plant']}) failed:",
+                                 record["error"], "red"))
     if len(errors) > MAX_ERRORS_SHOWN:
         err_console.print(f"... and {len(errors) - MAX_ERRORS_SHOWN} more failed runs (see {result.path})")
     err_console.print(f"wrote {result.path}")
     if result.interrupted:
-        err_console.print(f"[yellow]interrupted[/]: continue with --resume {plan.directory}")
+        err_console.print(tagged("interrupted:", f"continue with --resume {plan.directory}", "yellow"))
     bad = any(r["failed"] or r["diverged"] or r["violated"] or r["pending"] for r in result.aggregate)
     return EXIT_FAILED if bad or result.interrupted else EXIT_OK
 
@@ -269,8 +268,8 @@ def campaign_table(rows: list[dict], title: str) -> Group:
     for key in keys:
         counts.add_column(headers.get(key, key), justify="right")
     for r in rows:
-        counts.add_row(_escape(r["group"]), *[f"[red]{r[k]}[/]" if r[k] and k not in ("runs", "ok") else str(r[k])
-                                              for k in keys])
+        counts.add_row(r["group"], *[styled(r[k], "red") if r[k] and k not in ("runs", "ok") else str(r[k])
+                                     for k in keys])
     stats = Table(title=f"over the completed runs ({legend} per metric and column; p95 on the bad side)",
                   title_justify="left")
     for header, justify in (("metric", "left"), ("unit", "left"), ("controller (setting)", "left"),
@@ -281,7 +280,7 @@ def campaign_table(rows: list[dict], title: str) -> Group:
         best = {stat: best_groups(rows, key, stat) for stat in ("median", "p95", "worst")}
         for j, i in enumerate(present):
             values = rows[i]["stats"][key]
-            stats.add_row(label if j == 0 else "", unit if j == 0 else "", _escape(rows[i]["group"]),
+            stats.add_row(label if j == 0 else "", unit if j == 0 else "", rows[i]["group"],
                           *[best_cell(format_value(values[stat]), best[stat] == i, mark)
                             for stat in ("median", "p95", "worst")], end_section=j == len(present) - 1)
     return Group(counts, stats)

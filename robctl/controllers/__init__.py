@@ -74,7 +74,7 @@ def controller_class(kind: str) -> type[Controller]:
 def available_controllers() -> dict[str, str]:
     """kind → one-line description: the built-ins, then the installed plugins (entry points)."""
     found = {kind: cls.description for kind, cls in REGISTRY.items()}
-    for name, ep in sorted(entry_points().items()):
+    for name, ep in sorted(entry_points(REGISTRY).items()):  # one named like a built-in is ignored
         try:
             found[name] = f"{load_plugin(name).description} (plugin {ep.value})"
         except SpecError as err:

@@ -21,18 +21,19 @@ from __future__ import annotations
 import copy
 import functools
 import importlib
+import inspect
 import importlib.metadata
 import platform
 import sys
 import types
 import typing
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Collection, Mapping
 from typing import Any, Literal
 
 import pydantic
 
 from ..errors import SpecError
-from ..specio import validation_error_to_spec_error
+from ..specio import did_you_mean, validation_error_to_spec_error
 from ..yamlio import KeyPath, format_path, line_for
 from .base import Controller, ControllerParams
 
@@ -46,9 +47,34 @@ def is_module_kind(kind: str) -> bool:
     return bool(sep and module and name)
 
 
-def entry_points() -> dict[str, importlib.metadata.EntryPoint]:
-    """name → entry point of every controller registered in `ENTRY_POINT_GROUP`."""
-    return {ep.name: ep for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP)}
+def entry_points(builtin: Collection[str] = ()) -> dict[str, importlib.metadata.EntryPoint]:
+    """name → entry point of every controller registered in `ENTRY_POINT_GROUP`.
+
+    Parameters
+    ----------
+    builtin : collection of str
+        Built-in kinds: entry points of these names are left out (a built-in
+        kind always wins; `shadowing_entry_points` lists them).
+    """
+    return {ep.name: ep for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP)
+            if ep.name not in builtin}
+
+
+def shadowing_entry_points(builtin: Collection[str]) -> dict[str, importlib.metadata.EntryPoint]:
+    """name → entry point of the registered controllers named like a built-in kind (ignored)."""
+    return {ep.name: ep for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP) if ep.name in builtin}
+
+
+def shadowing_warnings(builtin: Collection[str]) -> list[str]:
+    """One line per entry point named like a built-in kind: it is ignored, and how to use it anyway."""
+    lines = []
+    for name, ep in sorted(shadowing_entry_points(builtin).items()):
+        dist = getattr(ep, "dist", None)
+        source = f" of distribution '{dist.name}'" if dist is not None and getattr(dist, "name", None) else ""
+        lines.append(f"entry point '{name}' = '{ep.value}'{source} in group '{ENTRY_POINT_GROUP}' is ignored: "
+                     f"'{name}' is a built-in controller kind, which always wins (name it with kind: "
+                     f"'{ep.value}', or register it under another name)")
+    return lines
 
 
 def plugin_target(kind: str) -> str | None:
@@ -59,9 +85,53 @@ def plugin_target(kind: str) -> str | None:
     return found.value if found is not None else None
 
 
+def unknown_kind_message(kind: str, builtin: Collection[str]) -> str:
+    """``unknown kind 'x'`` with a did-you-mean over built-in kinds and entry points.
+
+    A dotted name without a colon (``my_controller.MyPD``) is told the
+    ``package.module:ClassName`` form (``my_controller:MyPD``).
+    """
+    head = f"unknown kind '{kind}'"
+    module, dot, name = kind.rpartition(".")
+    if dot and module and name and ":" not in kind and kind not in builtin:
+        return (f"{head} (did you mean '{module}:{name}'? a class outside robctl is named "
+                "'package.module:ClassName', with a colon before the class)")
+    known = list(builtin) + sorted(set(entry_points(builtin)) - set(builtin))
+    return head + did_you_mean(kind, known)
+
+
+def abstract_methods(cls: type) -> list[str]:
+    """The abstract methods ``cls`` leaves unimplemented (empty: it can be instantiated as far as ABC goes)."""
+    return sorted(getattr(cls, "__abstractmethods__", ()) or ()) if inspect.isabstract(cls) else []
+
+
 @functools.cache
 def load_plugin(kind: str) -> type[Controller]:
     """The controller class a plugin ``kind`` names (``module:Class`` or an entry-point name).
+
+    Importing the module runs its top-level code: this happens wherever the
+    spec is read (``robctl validate`` too).
+
+    Raises
+    ------
+    SpecError
+        Without a path (the caller adds it): as `load_plugin_class`, or the
+        class is abstract (it leaves abstract methods, e.g. ``compute``,
+        unimplemented).
+    """
+    cls = load_plugin_class(kind)
+    missing = abstract_methods(cls)
+    if missing:
+        target = plugin_target(kind)
+        named = f"'{target}'" + (f" (controller '{kind}')" if target != kind else "")
+        raise SpecError(f"{named} is an abstract class: it does not implement {', '.join(missing)}, "
+                        "so it cannot be built")
+    return cls
+
+
+@functools.cache
+def load_plugin_class(kind: str) -> type[Controller]:
+    """The class a plugin ``kind`` names, abstract or not (``robctl check-controller`` checks it).
 
     Raises
     ------
@@ -72,8 +142,10 @@ def load_plugin(kind: str) -> type[Controller]:
     """
     target = plugin_target(kind)
     if target is None:
-        raise SpecError(f"unknown kind '{kind}' (no built-in controller, no '{ENTRY_POINT_GROUP}' entry point, "
-                        "not 'package.module:ClassName')")
+        from . import REGISTRY  # the package's registry (imported by now; no cycle at call time)
+
+        raise SpecError(unknown_kind_message(kind, list(REGISTRY)) + f"; a controller is a built-in kind, an "
+                        f"'{ENTRY_POINT_GROUP}' entry point or 'package.module:ClassName'")
     module_name, _, attr = target.partition(":")
     try:
         module = importlib.import_module(module_name)
@@ -93,6 +165,31 @@ def load_plugin(kind: str) -> type[Controller]:
     if not (isinstance(params, type) and issubclass(params, ControllerParams)):
         raise SpecError(f"'{target}' in module '{module_name}' has no Params (a robctl.ControllerParams subclass)")
     return obj
+
+
+def construct_controller(cls: type[Controller], params: ControllerParams, ctx: Any) -> Controller:
+    """``cls(params, ctx)``; a plugin whose constructor raises is bad input naming ``kind``.
+
+    Raises
+    ------
+    SpecError
+        With path ``kind`` (the caller prefixes the entry's path): a plugin
+        class (not a built-in) raised while being built, e.g. a ``TypeError``
+        from an ``__init__`` with another signature. A `SpecError` the
+        constructor raises passes as it is; a built-in's exception too (a bug).
+    """
+    from . import REGISTRY
+
+    if cls in REGISTRY.values():
+        return cls(params, ctx)
+    try:
+        return cls(params, ctx)
+    except SpecError:
+        raise
+    except Exception as err:  # noqa: BLE001  (whatever the user's class raised: its construction is broken)
+        target = f"{cls.__module__}:{cls.__qualname__}"
+        named = f"'{target}'" + (f" (controller '{params.kind}')" if params.kind != target else "")
+        raise SpecError(f"{named} cannot be built: {type(err).__name__}: {err}", path="kind") from None
 
 
 @functools.cache
@@ -164,7 +261,12 @@ def resolve_plugin_entries(data: dict[str, Any], model: type[pydantic.BaseModel]
         ``data`` itself if it names no plugin, else a copy.
     """
     found: list[tuple[KeyPath, dict[str, Any]]] = []
-    _collect(data, model, (), found, builtin)
+    try:
+        _collect(data, model, (), found, builtin)
+    except _UnknownKind as err:
+        path = err.path + ("kind",)
+        raise SpecError(err.message, path=format_path(path), file=filename,
+                        line=line_for(marks, path) if marks else None) from None
     if not found:
         return data
     resolved = copy.deepcopy(data)
@@ -197,9 +299,20 @@ def _collect(data: Any, model: type[pydantic.BaseModel], where: KeyPath,
 
 def _add_if_plugin(entry: Any, path: KeyPath, found: list[tuple[KeyPath, dict[str, Any]]],
                    builtin: Mapping[str, Any]) -> None:
-    if isinstance(entry, dict) and isinstance(entry.get("kind"), str) and entry["kind"] not in builtin \
-            and plugin_target(entry["kind"]) is not None:
-        found.append((path, entry))
+    """Append ``(path, entry)`` if ``entry`` names a plugin; an unknown string kind is an `_UnknownKind`."""
+    if not (isinstance(entry, dict) and isinstance(entry.get("kind"), str)) or entry["kind"] in builtin:
+        return
+    if plugin_target(entry["kind"]) is None:
+        raise _UnknownKind(path, unknown_kind_message(entry["kind"], list(builtin)))
+    found.append((path, entry))
+
+
+class _UnknownKind(Exception):
+    """A controller entry's kind names no built-in and no plugin (raised by `_collect`, located by the caller)."""
+
+    def __init__(self, path: KeyPath, message: str) -> None:
+        super().__init__(message)
+        self.path, self.message = path, message
 
 
 def _strip_optional(tp: Any) -> Any:
