@@ -4,9 +4,10 @@ A controller class is built on a small natural robot — planar2 (0–0.5 kg
 payload, a disturbance box) for torque controllers, rled1 (its sidecar's link
 and motor set) for voltage controllers, or a robot of the caller's choice
 (±20 % on every body parameter) — from its default parameters, and checked
-against the interface of `robctl.controllers.base`: strict frozen
-parameters, step before reset raises, finite (n,) commands, fixed signal
-buffers, unmutated inputs, reset and rebuild reproduce a run, no growth in
+against the interface of `robctl.controllers.base`: it can be built,
+strict frozen parameters, step before reset raises, finite (n,) commands
+and signals over the whole horizon (`HORIZON_S`), fixed signal buffers,
+unmutated inputs, reset and rebuild reproduce a run, no growth in
 allocated memory per step (`tracemalloc`), no true plant in the context or
 the controller, a cited source and documented parameters.
 
@@ -31,13 +32,16 @@ import numpy as np
 from pydantic import BaseModel, ValidationError
 
 from .controllers import Controller, ControllerParams, Measurement, ReferenceSample
+from .controllers.plugins import abstract_methods
 from .experiment import Experiment, build_experiment
 from .plain import to_plain
 from .robots import Dynamics
 from .spec import spec_from_data
 
 STEPS = 25
-"""Steps of the reproduction and output checks."""
+"""Default steps of `run_log` (a quick reproduction); the checks run the whole horizon."""
+HORIZON_S = 0.3
+"""Duration of the contract experiments' trajectories, s: 300 steps at 1 kHz, each checked for finiteness."""
 ALLOC_WARMUP, ALLOC_STEPS = 50, 400
 """Steps before, and steps over which, traced memory must not grow."""
 ALLOC_BYTES_PER_STEP = 8.0
@@ -49,20 +53,32 @@ SPECS: dict[str, dict[str, Any]] = {
         "name": "contract", "robot": "planar2",
         "uncertainty": {"payload": {"link": "tool", "mass": [0.0, 0.5]}, "disturbance": {"bound": 0.2}},
         "nominal": "center", "plant": "upper",
-        "trajectory": {"kind": "sinusoid", "amplitude": [0.5, 0.4], "omega": [2.0, 3.0], "duration": 0.05},
+        "trajectory": {"kind": "sinusoid", "amplitude": [0.5, 0.4], "omega": [2.0, 3.0], "duration": HORIZON_S},
         "controller": {"kind": "pd"},
     },
     "rled1": {  # the sidecar's set: viscous, armature, payload, R, L, K_B, K_T
         "name": "contract", "robot": "rled1", "nominal": "center",
         "plant": {"vertex": [-1, 1, 1, 1, -1, -1, -1]},
-        "trajectory": {"kind": "sinusoid", "offset": 1.0, "amplitude": 1.0, "omega": 1.0, "duration": 0.05},
+        "trajectory": {"kind": "sinusoid", "offset": 1.0, "amplitude": 1.0, "omega": 1.0, "duration": HORIZON_S},
         "controller": {"kind": "rled_passivity_observer"},
     },
 }
 """The natural robots' experiments (their controller entry is not used)."""
 
-SEED_CITATION = re.compile(r"seeds/00\d_|seed 00\d")
+SEED_CITATION = re.compile(r"seeds/00\d_|seed 00\d|\b00\d_[0-9a-f]{16}\.txt")
+"""A seed paper of this project (seeds/00N_… or seed 00N)."""
 PLACE_CITATION = re.compile(r"eq\.|§|\bSec\.|\bFig\.|\bproperty P\d|\bAssumption")
+"""A place in a paper: an equation, section, figure, property or assumption."""
+REFERENCE_CITATIONS: dict[str, re.Pattern[str]] = {
+    "DOI": re.compile(r"\b10\.\d{4,9}/\S+"),
+    "arXiv id": re.compile(r"\barXiv:\s*(?:\d{4}\.\d{4,5}|[a-z-]+(?:\.[A-Z]{2})?/\d{7})", re.IGNORECASE),
+    "URL": re.compile(r"\bhttps?://\S+"),
+    "Author (Year)": re.compile(r"\b[A-Z][\w'’-]+(?:(?:,| and| &)\s+[A-Z][\w'’-]+)*(?:\s+et al\.)?"
+                                r"(?:\s*\((?:1[89]|20)\d\d[a-z]?\)|,\s*(?:1[89]|20)\d\d[a-z]?\b)"),
+    "Author et al.": re.compile(r"\b[A-Z][\w'’-]+ et al\."),
+    "References section": re.compile(r"^\s*References\s*\n\s*-{3,}\s*\n\s*\S", re.MULTILINE),
+}
+"""References other than a seed file, any of which satisfies `check_cites_source`."""
 
 
 class ContractError(AssertionError):
@@ -71,11 +87,12 @@ class ContractError(AssertionError):
 
 @dataclass(frozen=True)
 class CheckResult:
-    """Outcome of one check: its name, pass/fail and why it failed."""
+    """Outcome of one check: its name, pass/fail and why it failed (``skipped``: not run, counts as failed)."""
 
     name: str
     passed: bool
     message: str = ""
+    skipped: bool = False
 
 
 @dataclass
@@ -101,7 +118,7 @@ def robot_spec(robot: str) -> dict[str, Any]:
         return SPECS[robot]
     return {"name": "contract", "robot": robot, "nominal": "center", "plant": "upper",
             "uncertainty": {"scale": 0.2, "disturbance": {"bound": 0.2}},
-            "trajectory": {"kind": "sinusoid", "amplitude": 0.1, "omega": 2.0, "duration": 0.05},
+            "trajectory": {"kind": "sinusoid", "amplitude": 0.1, "omega": 2.0, "duration": HORIZON_S},
             "controller": {"kind": "pd"}}
 
 
@@ -148,6 +165,22 @@ def run_log(controller: Controller, exp: Experiment, steps: int = STEPS) -> list
 
 # -- the checks ---------------------------------------------------------------------
 
+def check_instantiable(s: Subject) -> None:
+    """The class can be built: not abstract, default parameters valid, ``cls(params, ctx)`` does not raise."""
+    missing = abstract_methods(s.cls)
+    _check(not missing, f"abstract class: {', '.join(missing)} not implemented")
+    try:
+        params = s.cls.Params()
+    except ValidationError as err:
+        fields = sorted({str(e["loc"][0]) for e in err.errors() if e["loc"]})
+        raise ContractError(f"Params() without arguments fails (every parameter needs a default): "
+                            f"{', '.join(fields) or err.errors()[0]['msg']}") from None
+    try:
+        s.cls(params, s.exp.controller_context())
+    except Exception as err:  # noqa: BLE001  (whatever the constructor raised)
+        raise ContractError(f"cls(Params(), ctx) raised {type(err).__name__}: {err}") from None
+
+
 def check_params(s: Subject) -> None:
     """Parameters: a frozen, strict `ControllerParams` model that round-trips; class attributes valid."""
     cls = s.cls
@@ -187,14 +220,24 @@ def check_step_before_reset(s: Subject) -> None:
         raise ContractError("step before reset() did not raise RuntimeError")
 
 
+def horizon(exp: Experiment) -> int:
+    """Steps of the whole contract run: one per sample of the experiment's time grid."""
+    return len(exp.time)
+
+
 def check_outputs(s: Subject) -> None:
-    """Finite (n,) float64 commands in the same buffer, fixed finite signals, unmutated inputs."""
+    """Over the whole horizon: finite (n,) float64 commands in the same buffer, fixed finite signals, unmutated inputs.
+
+    Every step of `horizon` (300) is checked, so a controller that turns
+    non-finite late (an integrator that overflows, a division by a shrinking
+    error) fails, naming the step.
+    """
     controller, exp = s.build(), s.exp
     n = exp.robot.n
     buffers = dict(controller.signals)  # the simulator captures these objects before reset()
     shapes = {name: np.shape(buf) for name, buf in buffers.items()}
     controller.reset()
-    for k in range(STEPS):
+    for k in range(horizon(exp)):
         meas, ref = inputs(exp, controller, k)
         arrays = [a for a in (meas.q, meas.dq, meas.tau, meas.current, ref.q, ref.dq, ref.ddq, ref.dddq)
                   if a is not None]
@@ -228,9 +271,17 @@ def check_outputs(s: Subject) -> None:
 
 
 def check_reset_reproduces(s: Subject) -> None:
-    """``reset`` forgets the last run and a rebuilt controller gives the same run (commands vary)."""
-    controller = s.build()
-    first, again, rebuilt = run_log(controller, s.exp), run_log(controller, s.exp), run_log(s.build(), s.exp)
+    """``reset`` forgets the last run and a rebuilt controller gives the same run (commands vary).
+
+    A first run over the whole horizon builds up state (integrators,
+    adaptive estimates, filters, counters); after ``reset`` the run must
+    repeat it exactly, step by step and signal by signal, and so must a
+    freshly built controller. A ``reset`` that forgets to zero some state,
+    even state that only starts to change late in the run, fails here.
+    """
+    controller, steps = s.build(), horizon(s.exp)
+    first = run_log(controller, s.exp, steps)
+    again, rebuilt = run_log(controller, s.exp, steps), run_log(s.build(), s.exp, steps)
     for k, (a, b, c) in enumerate(zip(first, again, rebuilt)):
         for name in a:
             _check(np.array_equal(a[name], b[name], equal_nan=True), f"reset kept state ({name} differs at step {k})")
@@ -305,10 +356,27 @@ def check_no_true_plant(s: Subject) -> None:
 
 
 def check_cites_source(s: Subject) -> None:
-    """The module docstring cites a seed file and an equation or section."""
-    doc = sys.modules[s.cls.__module__].__doc__ or ""
-    _check(bool(SEED_CITATION.search(doc)), "the module docstring cites no seed file (seeds/00N_… or seed 00N)")
-    _check(bool(PLACE_CITATION.search(doc)), "the module docstring cites no equation or section (eq., §, Sec.)")
+    """The module or class docstring cites where the law comes from.
+
+    Any non-empty reference counts: a seed file of this project
+    (``seeds/00N_…`` or ``seed 00N``), a DOI (``10.1109/…``), an arXiv id
+    (``arXiv:2101.01234``), a URL, a paper as ``Author (Year)``,
+    ``Author and Other, Year`` or ``Author et al.``, or a numpydoc
+    ``References`` section. Only a seed citation must also name its place
+    (``eq.``, ``§``, ``Sec.``, ``Fig.``, a property or an assumption): the seeds
+    are in the repository and every law of robctl points at its equation.
+    For other references a place is good practice, not required.
+    """
+    module = sys.modules.get(s.cls.__module__)
+    module_doc = (module.__doc__ if module is not None else None) or ""
+    doc = module_doc + "\n" + (s.cls.__dict__.get("__doc__") or "")  # the class's own docstring, not inherited
+    if SEED_CITATION.search(doc):
+        _check(bool(PLACE_CITATION.search(doc)),
+               "the docstring cites a seed but no equation or section in it (eq., §, Sec., Fig.)")
+        return
+    _check(any(pattern.search(doc) for pattern in REFERENCE_CITATIONS.values()),
+           "neither the module nor the class docstring cites a source: give a seed file with its equation "
+           "(seeds/00N_… eq. (n)), a DOI, an arXiv id, a URL or a paper (Author (Year), Author et al.)")
 
 
 def check_params_documented(s: Subject) -> None:
@@ -321,6 +389,7 @@ def check_params_documented(s: Subject) -> None:
 
 
 CHECKS: dict[str, Callable[[Subject], None]] = {
+    "instantiable": check_instantiable,
     "params": check_params,
     "step_before_reset": check_step_before_reset,
     "outputs": check_outputs,
@@ -331,6 +400,9 @@ CHECKS: dict[str, Callable[[Subject], None]] = {
     "params_documented": check_params_documented,
 }
 """Check name → check, in the order ``robctl check-controller`` runs them."""
+
+WITHOUT_INSTANCE = frozenset({"instantiable", "params", "cites_source", "params_documented"})
+"""Checks that need no built controller: the only ones run when ``instantiable`` fails (the rest are skipped)."""
 
 
 def run_contract(cls: type[Controller], robot: str | None = None) -> list[CheckResult]:
@@ -343,8 +415,12 @@ def run_contract(cls: type[Controller], robot: str | None = None) -> list[CheckR
         (e.g. a voltage controller on a torque-driven robot).
     """
     s = subject(cls, robot)
-    results = []
+    results: list[CheckResult] = []
     for name, check in CHECKS.items():
+        if name not in WITHOUT_INSTANCE and any(r.name == "instantiable" and not r.passed for r in results):
+            results.append(CheckResult(name, False, "skipped (not instantiable)",
+                                       skipped=True))
+            continue
         try:
             check(s)
         except Exception as err:  # noqa: BLE001  (a failing check, whatever the controller raised)

@@ -6,7 +6,7 @@ import typer
 from rich.table import Table
 
 from ..errors import SpecError
-from .common import EXIT_FAILED, EXIT_OK, handles_errors, out_console, print_json, styled
+from .common import EXIT_FAILED, EXIT_OK, handles_errors, out_console, print_json, print_warning, styled
 
 
 @handles_errors
@@ -17,15 +17,20 @@ def check_controller(
         json_: bool = typer.Option(False, "--json", help="print the results as JSON on stdout")) -> None:
     """Check a controller against the interface: reset, shapes, finite outputs, allocation, no true plant.
 
-    Exit 0 if every check passes, 1 if one fails, 2 if the controller does not load.
+    Exit 0 if every check passes, 1 if one fails (a class that cannot be
+    built, e.g. an abstract one, fails ``instantiable``), 2 if the
+    controller does not load.
     """
     from ..contract import run_contract
-    from ..controllers import controller_class
+    from ..controllers import REGISTRY
+    from ..controllers.plugins import load_plugin_class, shadowing_warnings
 
     try:
-        cls = controller_class(target)
+        cls = REGISTRY[target] if target in REGISTRY else load_plugin_class(target)
     except SpecError as err:
         raise SpecError(err.message, path="TARGET") from None
+    for line in shadowing_warnings([target] if target in REGISTRY else []):
+        print_warning(line)
     results = run_contract(cls, robot)
     if json_:
         print_json({"controller": target, "checks": [r.__dict__ for r in results]})
@@ -34,6 +39,8 @@ def check_controller(
         for column in ("check", "result", "why"):
             table.add_column(column)
         for r in results:
-            table.add_row(r.name, styled("pass", "green") if r.passed else styled("FAIL", "bold red"), r.message)
+            result = (styled("pass", "green") if r.passed else styled("skip", "yellow") if r.skipped
+                      else styled("FAIL", "bold red"))
+            table.add_row(r.name, result, r.message)
         out_console.print(table)
     raise typer.Exit(EXIT_OK if all(r.passed for r in results) else EXIT_FAILED)
