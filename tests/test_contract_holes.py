@@ -213,7 +213,9 @@ def test_an_entry_point_named_like_a_built_in_is_ignored_with_a_warning(holes, t
     assert len(pd_rows) == 1 and REGISTRY["pd"].description.split()[0] in pd_rows[0], listed.stdout
     assert (f"warning: entry point 'pd' = '{MODULE}:PaperPD' of distribution 'byoctl' in group "
             "'robctl.controllers' is ignored: 'pd' is a built-in controller kind") in listed.stderr
-    assert holes("validate", write(tmp_path, "pd")).exit_code == 0  # the built-in
+    validated = holes("validate", write(tmp_path, "pd"))  # the built-in, with the warning
+    assert validated.exit_code == 0 and "warning: entry point 'pd'" in validated.stderr
+    assert "entry point" not in holes("validate", write(tmp_path, "computed_torque")).stderr
     checked = holes("check-controller", "pd", "--json")
     assert "entry point 'pd'" in checked.stderr and "is ignored" in checked.stderr
 

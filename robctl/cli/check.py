@@ -6,7 +6,7 @@ import typer
 from rich.table import Table
 
 from ..errors import SpecError
-from .common import EXIT_FAILED, EXIT_OK, handles_errors, out_console, print_json, print_warning, styled
+from .common import EXIT_FAILED, EXIT_OK, handles_errors, out_console, print_json, styled, warn_shadowed_kinds
 
 
 @handles_errors
@@ -23,14 +23,13 @@ def check_controller(
     """
     from ..contract import run_contract
     from ..controllers import REGISTRY
-    from ..controllers.plugins import load_plugin_class, shadowing_warnings
+    from ..controllers.plugins import load_plugin_class
 
     try:
         cls = REGISTRY[target] if target in REGISTRY else load_plugin_class(target)
     except SpecError as err:
         raise SpecError(err.message, path="TARGET") from None
-    for line in shadowing_warnings([target] if target in REGISTRY else []):
-        print_warning(line)
+    warn_shadowed_kinds([target])
     results = run_contract(cls, robot)
     if json_:
         print_json({"controller": target, "checks": [r.__dict__ for r in results]})

@@ -48,6 +48,15 @@ def print_warning(text: object) -> None:
     """``warning: text`` on stderr (``text`` verbatim)."""
     err_console.print(tagged("warning:", text, "yellow"))
 
+
+def warn_shadowed_kinds(kinds: Any) -> None:
+    """Warn about installed entry points named like the built-in ``kinds`` used (they are ignored)."""
+    from ..controllers import REGISTRY
+    from ..controllers.plugins import shadowing_warnings
+
+    for line in shadowing_warnings([k for k in kinds if isinstance(k, str) and k in REGISTRY]):
+        print_warning(line)
+
 F = TypeVar("F", bound=Callable[..., Any])
 
 

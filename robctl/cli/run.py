@@ -18,7 +18,7 @@ from ..errors import SpecError
 from ..interrupts import sigterm_as_keyboard_interrupt
 from ..paths import check_output_dir
 from .common import (EXIT_FAILED, EXIT_OK, MAX_MEMORY_OPT, MAX_STEPS_OPT, err_console, handles_errors, out_console,
-                     print_json, print_warning, run_limits, styled, tagged)
+                     print_json, run_limits, styled, tagged, warn_shadowed_kinds)
 from .identify import print_identification_step
 from .render import format_value, summary_table
 
@@ -69,6 +69,7 @@ def run(spec: Path = SPEC_ARG,
 
     count = _workers(workers)
     loaded = load_spec(spec, set_ or [], run_limits(max_memory, max_steps))
+    warn_shadowed_kinds(c.kind for c in loaded.spec.controller_list)
     check_output_dir(resume if resume is not None and resume.is_dir() else out)
     if samples is not None or plants or sweep or count != 1 or scheduler or resume is not None:
         raise typer.Exit(_campaign(loaded, out, json_, samples, plants.value if plants else None,
@@ -132,6 +133,7 @@ def validate(spec: Path = SPEC_ARG, set_: Optional[list[str]] = SET_OPT,
     from ..spec import load_spec
 
     loaded = load_spec(spec, set_ or [], run_limits(max_memory, max_steps))
+    warn_shadowed_kinds(c.kind for c in loaded.spec.controller_list)
     exp = build_experiment(loaded)
     for i in range(len(loaded.spec.controller_list)):
         exp.make_controller(i)

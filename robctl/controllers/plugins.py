@@ -21,8 +21,8 @@ from __future__ import annotations
 import copy
 import functools
 import importlib
-import inspect
 import importlib.metadata
+import inspect
 import platform
 import sys
 import types
