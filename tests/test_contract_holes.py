@@ -22,6 +22,7 @@ import pytest
 from conftest import ROOT
 
 from robctl import contract
+from robctl.controllers import REGISTRY
 
 DATA = ROOT / "tests" / "data"
 MODULE = "contract_holes"
@@ -200,7 +201,7 @@ def _install_entry_points(root: Path, name: str, points: dict[str, str]) -> None
 
 
 def test_an_entry_point_named_like_a_built_in_is_ignored_with_a_warning(holes, tmp_path, monkeypatch):
-    from robctl.controllers import REGISTRY, available_controllers
+    from robctl.controllers import available_controllers
 
     _install_entry_points(tmp_path, "byoctl", {"pd": f"{MODULE}:PaperPD", "holes_pd": f"{MODULE}:PaperPD"})
     monkeypatch.syspath_prepend(str(tmp_path))
@@ -271,3 +272,14 @@ def test_did_you_mean_knows_module_class_and_plugin_names(holes, tmp_path, monke
     assert "(did you mean 'pd'?)" in holes("validate", write(tmp_path, "pdd")).stderr
     target = holes("check-controller", f"{MODULE}.PaperPD")
     assert target.exit_code == 2 and f"did you mean '{MODULE}:PaperPD'?" in target.stderr
+
+
+def test_an_unknown_kind_from_set_says_so(holes, tmp_path):
+    result = holes("validate", write(tmp_path, "pd"), "--set", "controller.kind=pdd")
+    assert result.exit_code == 2
+    assert "controller.kind: unknown kind 'pdd' (did you mean 'pd'?) (from --set)" in result.stderr
+
+
+@pytest.mark.parametrize("kind", sorted(REGISTRY))
+def test_every_built_in_is_instantiable(kind):
+    contract.check_instantiable(contract.subject(REGISTRY[kind]))

@@ -34,7 +34,7 @@ import pydantic
 
 from ..errors import SpecError
 from ..specio import did_you_mean, validation_error_to_spec_error
-from ..yamlio import KeyPath, format_path, line_for
+from ..yamlio import KeyPath, format_path, is_overridden, line_for
 from .base import Controller, ControllerParams
 
 ENTRY_POINT_GROUP = "robctl.controllers"
@@ -225,9 +225,7 @@ def validate_entry(entry: Mapping[str, Any], kind: str, marks: Mapping[KeyPath, 
     try:
         model = plugin_params_model(kind)
     except SpecError as err:
-        path = where + ("kind",)
-        raise SpecError(err.message, path=format_path(path), file=filename,
-                        line=line_for(marks, path) if marks else None) from None
+        raise _located(err.message, where + ("kind",), marks, filename) from None
     sub_marks = {p[len(where):]: line for p, line in (marks or {}).items() if p[:len(where)] == where}
     try:
         return model.model_validate(dict(entry))
@@ -264,9 +262,7 @@ def resolve_plugin_entries(data: dict[str, Any], model: type[pydantic.BaseModel]
     try:
         _collect(data, model, (), found, builtin)
     except _UnknownKind as err:
-        path = err.path + ("kind",)
-        raise SpecError(err.message, path=format_path(path), file=filename,
-                        line=line_for(marks, path) if marks else None) from None
+        raise _located(err.message, err.path + ("kind",), marks, filename) from None
     if not found:
         return data
     resolved = copy.deepcopy(data)
@@ -277,6 +273,13 @@ def resolve_plugin_entries(data: dict[str, Any], model: type[pydantic.BaseModel]
             parent = parent[key]
         parent[path[-1]] = params
     return resolved
+
+
+def _located(message: str, path: KeyPath, marks: Mapping[KeyPath, int] | None, filename: str) -> SpecError:
+    """`SpecError` at key ``path`` with its YAML line, or ``(from --set)`` where an override set it."""
+    if marks and is_overridden(marks, path):
+        message += " (from --set)"
+    return SpecError(message, path=format_path(path), file=filename, line=line_for(marks, path) if marks else None)
 
 
 def _collect(data: Any, model: type[pydantic.BaseModel], where: KeyPath,
