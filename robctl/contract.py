@@ -66,7 +66,7 @@ SPECS: dict[str, dict[str, Any]] = {
 """The natural robots' experiments (their controller entry is not used)."""
 
 SEED_CITATION = re.compile(r"seeds/00\d_|seed 00\d|\b00\d_[0-9a-f]{16}\.txt")
-"""A seed paper of this project (seeds/00N_… or seed 00N)."""
+"""A seed paper of this project: seeds/00N_…, its file name 00N_<hash>.txt, or seed 00N."""
 PLACE_CITATION = re.compile(r"eq\.|§|\bSec\.|\bFig\.|\bproperty P\d|\bAssumption")
 """A place in a paper: an equation, section, figure, property or assumption."""
 REFERENCE_CITATIONS: dict[str, re.Pattern[str]] = {
