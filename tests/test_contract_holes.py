@@ -283,3 +283,9 @@ def test_an_unknown_kind_from_set_says_so(holes, tmp_path):
 @pytest.mark.parametrize("kind", sorted(REGISTRY))
 def test_every_built_in_is_instantiable(kind):
     contract.check_instantiable(contract.subject(REGISTRY[kind]))
+
+
+def test_check_controller_of_an_unknown_kind_suggests_a_built_in(holes):
+    result = holes("check-controller", "computed_torqe")
+    assert result.exit_code == 2 and "TARGET: unknown kind 'computed_torqe' (did you mean 'computed_torque'?)" \
+        in result.stderr

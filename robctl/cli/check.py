@@ -23,8 +23,11 @@ def check_controller(
     """
     from ..contract import run_contract
     from ..controllers import REGISTRY
-    from ..controllers.plugins import load_plugin_class
+    from ..controllers.plugins import ENTRY_POINT_GROUP, load_plugin_class, plugin_target, unknown_kind_message
 
+    if target not in REGISTRY and plugin_target(target) is None:
+        raise SpecError(unknown_kind_message(target, list(REGISTRY)) + f"; a controller is a built-in kind, an "
+                        f"'{ENTRY_POINT_GROUP}' entry point or 'package.module:ClassName'", path="TARGET")
     try:
         cls = REGISTRY[target] if target in REGISTRY else load_plugin_class(target)
     except SpecError as err:

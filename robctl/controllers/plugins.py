@@ -142,9 +142,7 @@ def load_plugin_class(kind: str) -> type[Controller]:
     """
     target = plugin_target(kind)
     if target is None:
-        from . import REGISTRY  # the package's registry (imported by now; no cycle at call time)
-
-        raise SpecError(unknown_kind_message(kind, list(REGISTRY)) + f"; a controller is a built-in kind, an "
+        raise SpecError(unknown_kind_message(kind, ()) + f"; a controller is a built-in kind, an "
                         f"'{ENTRY_POINT_GROUP}' entry point or 'package.module:ClassName'")
     module_name, _, attr = target.partition(":")
     try:
@@ -174,13 +172,12 @@ def construct_controller(cls: type[Controller], params: ControllerParams, ctx: A
     ------
     SpecError
         With path ``kind`` (the caller prefixes the entry's path): a plugin
-        class (not a built-in) raised while being built, e.g. a ``TypeError``
-        from an ``__init__`` with another signature. A `SpecError` the
-        constructor raises passes as it is; a built-in's exception too (a bug).
+        class (one defined outside robctl) raised while being built, e.g. a
+        ``TypeError`` from an ``__init__`` with another signature. A
+        `SpecError` the constructor raises passes as it is; a built-in's
+        exception too (a bug).
     """
-    from . import REGISTRY
-
-    if cls in REGISTRY.values():
+    if cls.__module__.partition(".")[0] == "robctl":
         return cls(params, ctx)
     try:
         return cls(params, ctx)
