@@ -12,7 +12,8 @@ z = [e; ė]: the polynomial-in-the-error unstructured uncertainty of seed
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+import copy
+from typing import Annotated, Literal, Sequence
 
 import numpy as np
 from pydantic import Field
@@ -75,10 +76,18 @@ class Disturbance:
         Samples in the run (the random signal is drawn once, up front).
     rng : numpy.random.Generator
         The run's disturbance stream.
+    paths : sequence of str, optional
+        The spec key of each signal, for errors (default ``disturbance[i]``).
+
+    Notes
+    -----
+    After construction only the output buffer ``out`` changes (the random
+    signals are drawn up front): `for_run` gives a run its own copy
+    sharing the read-only signal tables.
     """
 
     def __init__(self, signals: list, n: int, dt: float, n_samples: int,
-                 rng: np.random.Generator) -> None:
+                 rng: np.random.Generator, paths: Sequence[str] | None = None) -> None:
         self.n = n
         self.out = np.zeros(n)
         self.constant = np.zeros(n)
@@ -86,7 +95,7 @@ class Disturbance:
         self.polynomials = []
         self.random = np.zeros((0, n))
         for i, s in enumerate(signals):
-            path = f"disturbance[{i}]"
+            path = f"disturbance[{i}]" if paths is None else paths[i]
             if s.kind == "constant":
                 self.constant += per_joint(s.value, n, f"{path}.value")
             elif s.kind == "sinusoid":
@@ -101,6 +110,12 @@ class Disturbance:
                 self.polynomials.append((np.asarray(s.coefficients, dtype=float), direction,
                                          s.argument == "state"))
         self.active = bool(self.sinusoids or self.polynomials or self.random.size or np.any(self.constant))
+
+    def for_run(self) -> "Disturbance":
+        """A copy for one run: the same signals (shared, read-only), its own output buffer ``out``."""
+        run = copy.copy(self)
+        run.out = np.zeros(self.n)
+        return run
 
     def __call__(self, k: int, t: float, e: np.ndarray, de: np.ndarray | None = None) -> np.ndarray:
         """d (n,) N·m at sample k, time t (s), tracking error e (n,) rad and its rate de (n,) rad/s

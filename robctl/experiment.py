@@ -1,13 +1,22 @@
-"""Build an experiment from a validated spec: robot, set, plant, nominal model, reference.
+"""Build an experiment from a validated spec: robot, set, plant, nominal model, reference, simulation setup.
 
 Pure: spec in, objects out, no I/O beyond reading the files the spec names.
 The true plant (`Experiment.plant`, and `Experiment.plant_motors` for a
 motor-driven robot) is held here and by the simulator only; controllers get
 `Experiment.controller_context()`.
+
+The stages are spec → `Experiment` → `robctl.sim.simulate`: everything the
+simulator needs beyond plant and reference (sensors, the torque and voltage
+disturbances, the run limits) is built here into the experiment's
+`SimulationSetup` (`build_simulation_setup`), so the simulator never reads
+the spec. Sensors are stateful (noise stream, velocity filter): the setup
+hands out a fresh `Sensors` per run, so every run of an experiment (several
+controllers on one plant, a rerun) sees the same noise realisation.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -16,10 +25,12 @@ import numpy as np
 from .broadcast import per_joint
 from .controllers import Controller, ControllerContext, controller_class
 from .controllers.current_loop import adapt_to_actuators
+from .disturbance import Disturbance
 from .errors import SpecError
 from .limits import check_run_size
 from .motors import MotorParameters, build_motor_box, choose_motor_parameters, robot_motors, substeps_for_motors
 from .robots import Dynamics, Robot, load_robot
+from .sensors import Sensors, SensorSpec
 from .spec import LoadedSpec
 from .trajectories import Reference, Trajectory, build_trajectory
 from .uncertainty import UncertaintySet, build_uncertainty, choose_parameters
@@ -39,6 +50,145 @@ def rng_for(seed: int, stream: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence([seed, stream]))
 
 
+@dataclass(frozen=True)
+class SimulationLimits:
+    """The limits the simulator applies during a run (resolved from ``actuators:`` and ``simulation:``).
+
+    Attributes
+    ----------
+    velocity_limit : float
+        ‖q̇‖ beyond this ends the run as diverged, rad/s (``simulation.velocity_limit``).
+    max_error : float
+        ‖q_d − q‖ beyond this ends the run as diverged (lost tracking), rad;
+        inf: no limit (``simulation.max_error: null``).
+    torque_limit : ndarray, shape (n,)
+        The torque command is saturated at ±this, N·m: the experiment's torque
+        limit when ``actuators.saturate``, else inf (torque-driven robots).
+    voltage_limit : ndarray, shape (n,) or None
+        The voltage command is saturated at ±this, V: the true motors' voltage
+        limit when ``actuators.saturate``, else inf; None on a torque-driven robot.
+    current_limit : ndarray, shape (n,) or None
+        The drive holds |I| within this, A (`Experiment.current_limit`) when
+        ``actuators.saturate``; None without saturation or motors.
+    """
+
+    velocity_limit: float
+    max_error: float
+    torque_limit: np.ndarray
+    voltage_limit: np.ndarray | None = None
+    current_limit: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class SimulationSetup:
+    """What a run simulates besides plant and reference: sensors, disturbances, limits.
+
+    Built by `build_simulation_setup` with the experiment; the simulator
+    takes its per-run parts from here (`sensors`, `disturbance`,
+    `voltage_disturbance`) and reads nothing of the spec.
+
+    Attributes
+    ----------
+    limits : SimulationLimits
+        Run-end limits and saturation.
+    sensor_settings : SensorSpec
+        The sensor model (``sensors:``).
+    sensor_seed : int
+        Seed of the sensor-noise stream (`rng_for` with `STREAM_SENSORS`).
+    n : int
+        Joints.
+    motors : bool
+        Whether the robot is motor-driven (armature current measured).
+    torque_disturbance : Disturbance
+        d (n,) N·m added to the joint torque (``disturbance:``), its random
+        signals drawn (stream `STREAM_DISTURBANCE`); every run gets its own
+        copy (`disturbance`).
+    voltage_disturbance_template : Disturbance or None
+        d₂ (n,) V added to the armature voltage (``voltage_disturbance:``,
+        stream `STREAM_VOLTAGE_DISTURBANCE`); None on a torque-driven robot.
+    """
+
+    limits: SimulationLimits
+    sensor_settings: SensorSpec
+    sensor_seed: int
+    n: int
+    motors: bool
+    torque_disturbance: Disturbance
+    voltage_disturbance_template: Disturbance | None = None
+
+    def sensors(self, measures: tuple[str, ...]) -> Sensors:
+        """A fresh sensor model for one run, its noise stream at its start.
+
+        ``measures``: the channels the run's controller reads (`Controller.measures`).
+        """
+        return Sensors(self.sensor_settings, self.n, rng_for(self.sensor_seed, STREAM_SENSORS),
+                       motors=self.motors, measures=measures)
+
+    def disturbance(self) -> Disturbance:
+        """The joint-torque disturbance d of one run (its own output buffer)."""
+        return self.torque_disturbance.for_run()
+
+    def voltage_disturbance(self) -> Disturbance:
+        """The armature-voltage disturbance d₂ of one run (motor-driven robots only)."""
+        assert self.voltage_disturbance_template is not None, "a torque-driven robot has no voltage disturbance"
+        return self.voltage_disturbance_template.for_run()
+
+
+def build_simulation_setup(spec: Any, n: int, dt: float, n_samples: int, torque_limit: np.ndarray,
+                           plant_motors: MotorParameters | None = None,
+                           current_limit: np.ndarray | None = None) -> SimulationSetup:
+    """The `SimulationSetup` of a validated `ExperimentSpec`.
+
+    Parameters
+    ----------
+    spec : ExperimentSpec
+        The validated spec (its ``sensors``, ``disturbance``,
+        ``voltage_disturbance``, ``actuators.saturate``, ``simulation`` and ``seed``).
+    n : int
+        Joints.
+    dt : float
+        Controller sampling time, s.
+    n_samples : int
+        Controller samples in the run (random disturbances are drawn up front).
+    torque_limit : ndarray, shape (n,)
+        The experiment's torque limit, N·m (inf where none).
+    plant_motors : MotorParameters, optional
+        The true motors of a motor-driven robot (their voltage limit, V).
+    current_limit : ndarray, shape (n,), optional
+        The drive's current limit of a motor-driven robot, A.
+
+    Raises
+    ------
+    SpecError
+        A disturbance signal with the wrong number of joints (its key).
+    """
+    saturate = spec.actuators.saturate
+    voltage_limit = None
+    if plant_motors is not None:
+        voltage_limit = plant_motors.voltage_limit if saturate else np.full(n, np.inf)
+    limits = SimulationLimits(
+        velocity_limit=spec.simulation.velocity_limit,
+        max_error=spec.simulation.max_error or math.inf,
+        torque_limit=torque_limit if saturate else np.full(n, np.inf),
+        voltage_limit=voltage_limit,
+        current_limit=current_limit if saturate else None)
+    torque = Disturbance(spec.disturbance_list, n, dt, n_samples, rng_for(spec.seed, STREAM_DISTURBANCE),
+                         paths=_signal_paths(spec.disturbance, "disturbance"))
+    voltage = None
+    if plant_motors is not None:
+        voltage = Disturbance(spec.voltage_disturbance_list, n, dt, n_samples,
+                              rng_for(spec.seed, STREAM_VOLTAGE_DISTURBANCE),
+                              paths=_signal_paths(spec.voltage_disturbance, "voltage_disturbance"))
+    return SimulationSetup(limits, spec.sensors, spec.seed, n, plant_motors is not None, torque, voltage)
+
+
+def _signal_paths(value: Any, key: str) -> list[str]:
+    """The key of each signal of a one-or-list section: ``key[i]`` in a list, ``key`` for a single one."""
+    if isinstance(value, list):
+        return [f"{key}[{i}]" for i in range(len(value))]
+    return [] if value is None else [key]
+
+
 @dataclass
 class Experiment:
     """Everything a run needs, built once per spec (and per plant).
@@ -47,6 +197,8 @@ class Experiment:
     t = 0 and ``current_limit`` (n,) A the drive's current limit
     τ_max / (N K_T) of the true motors (inf where no torque limit; see
     `robctl.motors`, "Actuator limits"); both None on a torque-driven robot.
+    ``setup`` holds what the simulator needs besides plant and reference
+    (sensors, disturbances, run limits: `SimulationSetup`).
     """
 
     loaded: LoadedSpec
@@ -63,6 +215,7 @@ class Experiment:
     q0: np.ndarray
     dq0: np.ndarray
     torque_limit: np.ndarray
+    setup: SimulationSetup
     plant_motors: MotorParameters | None = None
     nominal_motors: MotorParameters | None = None
     current0: np.ndarray | None = None
@@ -182,8 +335,9 @@ def _build(loaded: LoadedSpec, plant_theta: np.ndarray | None, shared: SharedPar
                         path="initial.current")
     in_set = uset.parameters.contains(plant_theta) and (
         plant_motors is None or uset.motors is None or uset.motors.contains(plant_motors.vector()))
+    setup = build_simulation_setup(spec, robot.n, dt, n_samples, limit, plant_motors, current_limit)
     return Experiment(loaded, robot, uset, plant, nominal, in_set,
-                      trajectory, dt, substeps, time, reference, q0, dq0, limit,
+                      trajectory, dt, substeps, time, reference, q0, dq0, limit, setup,
                       plant_motors, nominal_motors, current0, current_limit)
 
 

@@ -11,6 +11,11 @@ run as ``diverged``, and so does lost tracking: a tracking error norm
 SIGINT and SIGTERM end it as ``interrupted`` (`robctl.interrupts`). The
 simulator never raises for any of these.
 
+The simulator takes a built `robctl.experiment.Experiment` and never reads
+the spec: sensors, disturbances and run limits come from the experiment's
+`robctl.experiment.SimulationSetup`, a fresh sensor model and disturbance
+buffer per run.
+
 A motor-driven robot (`Experiment.plant_motors`) is commanded in armature
 voltage: the command is saturated at the motors' voltage limits, the
 voltage disturbance d₂ is added, and (q, q̇, I) are integrated together
@@ -37,14 +42,12 @@ import numpy as np
 
 from .bounds import passivity_torque
 from .controllers import Controller, Measurement, ReferenceSample
-from .disturbance import Disturbance
-from .experiment import STREAM_DISTURBANCE, STREAM_SENSORS, STREAM_VOLTAGE_DISTURBANCE, Experiment, rng_for
+from .experiment import Experiment
 from .integrators import RK4, InPlaceFriction
 from .interrupts import StopRequest, stop_on_signals
 from .motors import ElectromechanicalRK4
 from .robots import Dynamics
 from .runlog import CHUNK_ROWS
-from .sensors import Sensors
 
 __all__ = ["RK4", "SimResult", "simulate"]
 
@@ -78,12 +81,11 @@ def simulate(exp: Experiment, controller: Controller, buffers: dict[str, np.ndar
     ``stop`` is the caller's `StopRequest` (checked once per sample); without
     one, SIGINT and SIGTERM are caught for the duration of the call.
     """
-    spec, n, dt = exp.spec, exp.robot.n, exp.dt
+    setup, n, dt = exp.setup, exp.robot.n, exp.dt
     drive = (_MotorDrive if exp.plant_motors is not None else _TorqueDrive)(exp, controller, buffers)
     q, v = drive.q, drive.v  # views of the integrated state, updated in place
-    sensors = Sensors(spec.sensors, n, rng_for(spec.seed, STREAM_SENSORS), motors=exp.plant_motors is not None,
-                      measures=controller.measures)
-    disturbance = Disturbance(spec.disturbance_list, n, dt, exp.n_samples, rng_for(spec.seed, STREAM_DISTURBANCE))
+    sensors = setup.sensors(controller.measures)  # fresh per run: its noise stream starts over
+    disturbance = setup.disturbance()
     d = disturbance.out  # zero unless active
     buffers["disturbance"][:] = 0.0
     reference = _ReferenceRows(exp)
@@ -96,7 +98,7 @@ def simulate(exp: Experiment, controller: Controller, buffers: dict[str, np.ndar
     step_time, d_log = buffers["controller/step_time_s"], buffers["disturbance"]
     q_log, dq_log = buffers["q"], buffers["dq"]
     qm_log, dqm_log, taum_log = buffers["q_meas"], buffers["dq_meas"], buffers["tau_meas"]
-    vlimit, max_error = spec.simulation.velocity_limit, spec.simulation.max_error or math.inf
+    vlimit, max_error = setup.limits.velocity_limit, setup.limits.max_error
     vlimit2, max_error2 = vlimit * vlimit, max_error * max_error
     times, clock = exp.time, _time.perf_counter
     step, measure, load_reference = controller.step, sensors.measure, reference.load
@@ -180,8 +182,8 @@ class _ReferenceRows:
 class _TorqueDrive:
     """Torque actuators and the rigid-body plant over one run.
 
-    Saturates the command at the torque limits (when ``actuators.saturate``
-    and a limit is finite), logs ``tau_command``, ``tau`` (the applied
+    Saturates the command at the torque limits (`SimulationLimits.torque_limit`,
+    where finite), logs ``tau_command``, ``tau`` (the applied
     torque) and ``saturated``, and integrates the plant under the applied
     torque plus the disturbance.
     """
@@ -197,7 +199,7 @@ class _TorqueDrive:
         self.substeps = exp.substeps
         self.tau = np.zeros(n)          # applied over the current sample, N·m
         self._tau_plant = np.zeros(n)   # plus the disturbance
-        limit = exp.torque_limit if exp.spec.actuators.saturate else np.full(n, np.inf)
+        limit = exp.setup.limits.torque_limit
         self.upper, self.lower = limit, -limit
         self.limited = bool(np.any(np.isfinite(limit)))
         self.commanded, self.applied, self.saturated = buffers["tau_command"], buffers["tau"], buffers["saturated"]
@@ -236,7 +238,7 @@ class _MotorDrive:
     Holds the armature current I (n,) A (``initial.current`` at t = 0; a view
     of the integrated state), saturates the commanded voltage at the motors'
     limits and holds the current within the current limit
-    (`Experiment.current_limit`; both when ``actuators.saturate``; a sample
+    (`SimulationLimits.voltage_limit` and ``current_limit``; a sample
     where either acts is flagged in ``saturated``), adds the voltage
     disturbance d₂ and logs
     ``current``, ``voltage``, ``voltage_command``, ``voltage_disturbance``,
@@ -245,9 +247,8 @@ class _MotorDrive:
     """
 
     def __init__(self, exp: Experiment, controller: Controller, buffers: dict[str, np.ndarray]) -> None:
-        spec, n, motors = exp.spec, exp.robot.n, exp.plant_motors
-        current_limit = exp.current_limit if spec.actuators.saturate else None
-        self.integrator = ElectromechanicalRK4(exp.plant, motors, exp.dt / exp.substeps, current_limit)
+        n, motors, limits = exp.robot.n, exp.plant_motors, exp.setup.limits
+        self.integrator = ElectromechanicalRK4(exp.plant, motors, exp.dt / exp.substeps, limits.current_limit)
         self.integrator.reset(exp.q0, exp.dq0, np.zeros(n) if exp.current0 is None else exp.current0)
         self.current_limited = self.integrator.current_limit is not None
         self._saturated_row = None
@@ -257,11 +258,10 @@ class _MotorDrive:
         self.tau = np.zeros(n)
         self.voltage = np.zeros(n)
         self.plant_voltage = np.zeros(n)
-        limit = motors.voltage_limit if spec.actuators.saturate else np.full(n, np.inf)
+        limit = limits.voltage_limit
         self.upper, self.lower = limit, -limit
         self.limited = bool(np.any(np.isfinite(limit)))
-        self.d2 = Disturbance(spec.voltage_disturbance_list, n, exp.dt, exp.n_samples,
-                              rng_for(spec.seed, STREAM_VOLTAGE_DISTURBANCE))
+        self.d2 = exp.setup.voltage_disturbance()
         self.needs_error = self.d2.active
         self.torque_command = controller.torque_command
         self.logs = (buffers["current"], buffers["voltage"], buffers["voltage_command"],
