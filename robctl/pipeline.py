@@ -15,13 +15,13 @@ built with `robctl.experiment.build_experiment` and run with
 
 from __future__ import annotations
 
-import copy
 import datetime as _dt
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from pydantic import ValidationError
 
 from .errors import SpecError
 from .experiment import STREAM_NOMINAL, Experiment, build_experiment, rng_for
@@ -37,8 +37,9 @@ from .identify import (
 from .robots import Dynamics, Robot
 from .runlog import unique_path
 from .runner import Progress, RunResult, default_output_path, run_controller, run_experiment
-from .spec import LoadedSpec, spec_from_data
+from .spec import InitialSpec, LoadedSpec, path_to_loc
 from .uncertainty import UncertaintySet, choose_parameters
+from .yamlio import dump_yaml, format_path
 
 
 @dataclass(frozen=True)
@@ -175,31 +176,32 @@ def collect_data(exp: Experiment, plants: list[Any] | int | None, role: str, out
                  progress: Progress | None = None) -> list[Path]:
     """Run the driving controller on the excitation for each plant; the run files' paths.
 
-    Each plant gets its own spec (the original with ``trajectory`` = the
-    excitation repeated ``repeats`` times, ``controller`` = the driving
-    controller, ``plant`` = the variation, a seed derived from the spec's
-    seed, plant index and role, ``sensors`` of the plan) so that every run
-    file records exactly how its data were made. Each is built and run
-    directly (`build_experiment`, `run_controller`).
+    Each plant gets its own spec (`collection_spec`: the original with
+    ``trajectory`` = the excitation repeated ``repeats`` times,
+    ``controller`` = the driving controller, ``plant`` = the variation, a
+    seed derived from the spec's seed, plant index and role, ``sensors`` of
+    the plan), derived from the validated spec, so that every run file
+    records exactly how its data were made (its ``spec_yaml``: the
+    collection spec dumped from the model). Each is built and run directly
+    (`build_experiment`, `run_controller`); an error names the
+    ``identification.…`` key it comes from, with its YAML line.
     """
-    loaded = exp.loaded
-    raw = loaded.data["identification"]
-    choices = _plant_choices(plants, raw.get("plants" if role == "train" else "validation_plants"),
-                             loaded.data.get("plant", "center"))
+    loaded, spec = exp.loaded, exp.spec
+    choices = _plant_choices(plants, spec.plant)
     paths = []
     for i, choice in enumerate(choices):
-        data = _collection_data(loaded.data, raw, choice, _collection_seed(exp.spec.seed, role, i))
         where = f"identification ({role} plant {i + 1}/{len(choices)})"
         label = f"identify-{role}{i + 1}"
         cb = (lambda k, total, _w=label: progress(_w, k, total)) if progress else None
+        sections = _collection_sections(spec.identification, plants, role, i)
         try:
-            sub = build_experiment(spec_from_data(data, None, f"{loaded.filename}: {where}", loaded.base_dir,
-                                                  limits=loaded.limits))
-            result = run_controller(sub, sub.make_controller(0),
-                                    default_output_path(out_dir, exp.spec.name, label), cb)
+            sub = collection_spec(loaded, choice, _collection_seed(spec.seed, role, i), f"{loaded.filename}: {where}")
+            sub_exp = build_experiment(sub)
+            result = run_controller(sub_exp, sub_exp.make_controller(0),
+                                    default_output_path(out_dir, spec.name, label), cb)
         except SpecError as err:
             raise loaded.locate(SpecError(f"{where}: {err.message}",
-                                          path=_collection_path(err.path, role, i))) from None
+                                          path=_source_path(err.path, sections))) from None
         if result.status != "ok":
             raise loaded.locate(SpecError(
                 f"data collection on {role} plant {i + 1} ended {result.status}"
@@ -209,42 +211,110 @@ def collect_data(exp: Experiment, plants: list[Any] | int | None, role: str, out
     return paths
 
 
-def _collection_path(path: str | None, role: str, index: int) -> str:
-    """Where in the spec an error of a collection run's spec comes from."""
-    head, _, rest = (path or "").partition(".")
-    plants = f"identification.{'plants' if role == 'train' else 'validation_plants'}[{index}]"
-    where = {"trajectory": "identification.excitation", "controller": "identification.controller",
-             "sensors": "identification.sensors", "plant": plants}.get(head)
-    if where is None:
-        return path or "identification"
-    return f"{where}.{rest}" if rest else where
+def collection_spec(loaded: LoadedSpec, plant: Any, seed: int, filename: str) -> LoadedSpec:
+    """The spec of one data-collection run, derived from the validated spec with ``model_copy``.
+
+    Parameters
+    ----------
+    loaded : LoadedSpec
+        The spec with an ``identification:`` section.
+    plant : ParameterChoice
+        The plant variation of this run (a validated ``plant:`` value).
+    seed : int
+        The run's seed (`_collection_seed`).
+    filename : str
+        How errors name the collection spec.
+
+    Returns
+    -------
+    LoadedSpec
+        The original spec with ``trajectory`` = the excitation with ``repeat``
+        multiplied by ``repeats``, ``controller`` = the driving controller
+        (``controllers``, ``identification`` and ``initial`` dropped,
+        ``simulation.duration`` unset: the excitation sets it), ``plant``,
+        ``seed``, ``sensors`` = ``identification.sensors`` when given, and
+        ``name`` ``<name>-identify``. Its ``resolved_yaml`` is that spec
+        dumped from the model (the keys set, as `load_spec` reads them back).
+
+    Raises
+    ------
+    SpecError
+        The repeated excitation does not validate (path ``trajectory…`` of
+        the collection spec).
+    """
+    spec = loaded.spec
+    ident = spec.identification
+    excitation = _validated(ident.excitation, {"repeat": ident.excitation.repeat * ident.repeats}, "trajectory")
+    update: dict[str, Any] = {
+        "name": f"{spec.name}-identify", "trajectory": excitation, "controller": ident.controller,
+        "controllers": None, "identification": None, "initial": InitialSpec(), "plant": plant, "seed": seed,
+    }
+    if spec.simulation.duration is not None:
+        update["simulation"] = _validated(spec.simulation, {}, "simulation", drop="duration")
+    if ident.sensors is not None:
+        update["sensors"] = ident.sensors
+    sub = spec.model_copy(update=update)
+    data = sub.model_dump(mode="json", by_alias=True, exclude_unset=True)
+    for key in ("controllers", "identification", "initial"):  # unset in the collection spec: dropped
+        data.pop(key, None)
+    return LoadedSpec(spec=sub, path=None, base_dir=loaded.base_dir, resolved_yaml=dump_yaml(data), data=data,
+                      marks=None, filename=filename, limits=loaded.limits)
 
 
-def _plant_choices(plants: list[Any] | int | None, raw: Any, default: Any) -> list[Any]:
+def _validated(model: Any, update: dict[str, Any], path: str, drop: str | None = None) -> Any:
+    """A validated copy of the spec model ``model`` with ``update`` and without the key ``drop``.
+
+    The copy has the keys set that ``model`` had (plus ``update``'s), so that
+    validators reading ``model_fields_set`` judge it as they judged ``model``.
+    """
+    data = {key: value for key, value in model.model_dump(by_alias=True, exclude_unset=True).items()
+            if key != drop}
+    try:
+        return type(model).model_validate({**data, **update})
+    except ValidationError as err:
+        first = err.errors()[0]
+        loc = format_path([path, *first["loc"]])
+        raise SpecError(first["msg"], path=loc) from None
+
+
+def _collection_sections(ident: Any, plants: list[Any] | int | None, role: str,
+                         index: int) -> dict[str, tuple[str | int, ...]]:
+    """Where each section of collection run ``index`` comes from in the spec (key-path tuples)."""
+    key = "plants" if role == "train" else "validation_plants"
+    if plants is None:
+        plant: tuple[str | int, ...] = ("plant",)
+    elif isinstance(plants, int):
+        plant = ("identification", key)
+    else:
+        plant = ("identification", key, index)
+    sections = {"trajectory": ("identification", "excitation"), "controller": ("identification", "controller"),
+                "plant": plant}
+    if ident.sensors is not None:
+        sections["sensors"] = ("identification", "sensors")
+    return sections
+
+
+def _source_path(path: str | None, sections: dict[str, tuple[str | int, ...]]) -> str:
+    """The spec key of an error at ``path`` of a collection spec (its section mapped by ``sections``)."""
+    loc = path_to_loc(path or "")
+    if not loc:
+        return "identification"
+    head = sections.get(loc[0])
+    return format_path(head + loc[1:]) if head is not None else path
+
+
+def _plant_choices(plants: list[Any] | int | None, default: Any) -> list[Any]:
+    """The plant choices of a collection: the validated ``plants`` list, N random draws, or the spec's plant."""
     if plants is None:
         return [default]
     if isinstance(plants, int):
         return ["random"] * plants
-    return list(raw)
+    return list(plants)
 
 
 def _collection_seed(seed: int, role: str, index: int) -> int:
     stream = 1000 + index if role == "train" else 2000 + index
     return int(np.random.SeedSequence([seed, stream]).generate_state(1)[0])
-
-
-def _collection_data(spec_data: dict[str, Any], raw: dict[str, Any], plant: Any, seed: int) -> dict[str, Any]:
-    data = {key: copy.deepcopy(value) for key, value in spec_data.items()
-            if key not in ("identification", "controllers", "controller", "initial")}
-    excitation = copy.deepcopy(raw["excitation"])
-    excitation["repeat"] = int(excitation.get("repeat", 1)) * int(raw.get("repeats", 1))
-    data.update(trajectory=excitation, controller=copy.deepcopy(raw["controller"]), plant=plant, seed=seed)
-    data["name"] = f"{spec_data['name']}-identify"
-    if raw.get("sensors") is not None:
-        data["sensors"] = copy.deepcopy(raw["sensors"])
-    if isinstance(data.get("simulation"), dict):
-        data["simulation"] = {k: v for k, v in data["simulation"].items() if k != "duration"}
-    return data
 
 
 def _write_set(uset: UncertaintySet, robot: Robot, out_dir: Path, name: str) -> Path:
