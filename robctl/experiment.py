@@ -312,8 +312,8 @@ def _build(loaded: LoadedSpec, plant_theta: np.ndarray | None, shared: SharedPar
     dt = spec.sensors.dt
     duration = spec.simulation.duration or trajectory.duration
     samples = duration / dt  # a float: checked against the caps before any int or array is made of it
-    if samples < 0.5:
-        raise SpecError(f"duration {duration} s is shorter than one sample ({dt} s)", path="simulation.duration")
+    if not samples > 0.5:  # 0.5 rounds to no sample
+        raise SpecError(f"duration {duration} s is shorter than one sample ({dt} s)", path=_samples_key(spec))
     plant_motors, nominal_motors = _motors(spec, robot, uset)
     if plant_motors is None:
         substeps = spec.simulation.substeps or max(1, int(np.ceil(min(dt / MAX_SUBSTEP_S, 2.0**62) - 1e-9)))

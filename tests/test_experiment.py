@@ -22,7 +22,7 @@ from robctl.experiment import (
 from robctl.robots import Dynamics, load_robot
 from robctl.runlog import read_run
 from robctl.runner import run_loaded
-from robctl.spec import spec_from_data
+from robctl.spec import load_spec, spec_from_data
 
 # A payload of 0–5 kg at (0.5, 0.2, 0) m from the tool, i.e. at (1.5, 0.2, 0) m in link2's frame (tool at x = 1 m).
 PAYLOAD = {"payload": {"link": "tool", "mass": [0.0, 5.0], "com": [0.5, 0.2, 0.0]}}
@@ -128,6 +128,11 @@ def test_the_time_grid_and_reference():
     with pytest.raises(SpecError, match="shorter than one sample") as err:
         _build(simulation={"duration": 1e-4})
     assert err.value.path == "simulation.duration"
+    with pytest.raises(SpecError, match="shorter than one sample") as err:  # the key that set the length
+        _build(sensors={"dt": 0.2})
+    assert err.value.path == "sensors.dt"
+    with pytest.raises(SpecError, match="shorter than one sample"):  # half a sample rounds to none
+        _build(sensors={"dt": 0.1})
 
 
 def test_the_initial_state_is_on_the_reference_plus_the_offset():
@@ -241,3 +246,60 @@ def test_a_random_nominal_is_not_the_random_plant():
     assert exp.uncertainty.parameters.contains(exp.nominal.theta)
     assert not np.allclose(exp.plant.theta, exp.nominal.theta)
     assert np.array_equal(exp.nominal.theta, _build(plant="center", nominal="random").nominal.theta)
+
+
+def test_the_simulation_setup_resolves_the_run_limits():
+    """velocity and error limits from ``simulation:``; saturation off: infinite torque limit; null: no limit."""
+    limits = _build(simulation={"velocity_limit": 7.0, "max_error": 0.25},
+                    actuators={"torque_limit": [30.0, 20.0]}).setup.limits
+    assert (limits.velocity_limit, limits.max_error) == (7.0, 0.25)
+    np.testing.assert_array_equal(limits.torque_limit, [30.0, 20.0])
+    assert limits.voltage_limit is None and limits.current_limit is None
+    free = _build(simulation={"max_error": None}, actuators={"torque_limit": 30.0, "saturate": False}).setup.limits
+    assert free.max_error == np.inf
+    np.testing.assert_array_equal(free.torque_limit, [np.inf, np.inf])
+    motor = _rled(actuators={"torque_limit": 1.8, "voltage_limit": 12.0}).setup.limits
+    np.testing.assert_array_equal(motor.voltage_limit, [12.0])
+    np.testing.assert_allclose(motor.current_limit, [1.8 / 0.9], rtol=1e-15)
+    unsaturated = _rled(actuators={"torque_limit": 1.8, "voltage_limit": 12.0, "saturate": False}).setup.limits
+    np.testing.assert_array_equal(unsaturated.voltage_limit, [np.inf])
+    assert unsaturated.current_limit is None
+
+
+def test_the_setup_hands_out_fresh_sensors_and_disturbances_per_run():
+    """Each run starts the noise stream over: two sensor models of one setup measure the same noise."""
+    exp = _build(sensors={"position_noise": 1e-3, "velocity": {"kind": "moving_average", "window": 3}},
+                 disturbance={"kind": "random", "std": 0.5})
+    q, dq, tau = np.array([0.1, 0.2]), np.array([0.0, 1.0]), np.zeros(2)
+    first, second = exp.setup.sensors(("q", "dq")), exp.setup.sensors(("q", "dq"))
+    assert first is not second
+    for sensors in (first, second):
+        sensors.reset(q, dq)
+    for _ in range(3):
+        a, b = first.measure(q, dq, tau), second.measure(q, dq, tau)
+        np.testing.assert_array_equal(a.q, b.q)
+        np.testing.assert_array_equal(a.dq, b.dq)
+    one, two = exp.setup.disturbance(), exp.setup.disturbance()
+    assert one.out is not two.out and one.active
+    e = np.zeros(2)
+    d1 = one(3, 0.003, e).copy()
+    two(7, 0.007, e)  # another run's sample leaves the first run's output alone
+    np.testing.assert_array_equal(one.out, d1)
+    np.testing.assert_array_equal(two(3, 0.003, e), d1)
+
+
+def test_a_disturbance_of_the_wrong_length_is_refused_at_build_with_its_key(write_spec):
+    """Checked when the experiment is built (before any run), naming the signal's own key and line."""
+    bad = {"kind": "constant", "value": [1.0, 2.0, 3.0]}  # planar2 has 2 joints
+    with pytest.raises(SpecError, match="3") as err:
+        _build(disturbance=[{"kind": "constant", "value": 0.1}, bad])
+    assert err.value.path == "disturbance[1].value"
+    with pytest.raises(SpecError) as err:
+        _build(disturbance=bad)
+    assert err.value.path == "disturbance.value"
+    with pytest.raises(SpecError) as err:
+        _rled(voltage_disturbance={"kind": "constant", "value": [1.0, 2.0]})  # rled1 has 1 joint
+    assert err.value.path == "voltage_disturbance.value"
+    with pytest.raises(SpecError) as err:
+        build_experiment(load_spec(write_spec(small_spec(disturbance=[bad]))))
+    assert err.value.path == "disturbance[0].value" and err.value.line is not None

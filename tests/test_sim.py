@@ -128,3 +128,73 @@ def test_saturation_is_counted(write_spec, tmp_path):
     data = read_run(result.path, series=["tau"])
     assert np.abs(data.series["tau"]).max(axis=0) == pytest.approx([20.0, 5.0])
     assert result.summary["saturation_fraction"] > 0.5
+
+
+def _simulate_in_memory(exp, controller):
+    """Run ``controller`` on ``exp`` into fresh in-memory buffers: (result, buffers)."""
+    from robctl.runner import series_layout
+    from robctl.sim import simulate
+
+    buffers = {name: np.zeros((exp.n_samples, *s.shape)) for name, s in series_layout(exp, controller).items()}
+    return simulate(exp, controller, buffers), buffers
+
+
+def test_the_simulator_reads_no_spec():
+    """`simulate` takes a built experiment; robctl/sim.py never touches a spec (only docs may name one)."""
+    import ast
+    import inspect
+
+    import robctl.sim as sim
+
+    assert not [p for p in inspect.signature(sim.simulate).parameters if "spec" in p]
+    tree = ast.parse(inspect.getsource(sim))
+    reads = [node.lineno for node in ast.walk(tree)
+             if (isinstance(node, ast.Attribute) and "spec" in node.attr)
+             or (isinstance(node, ast.Name) and "spec" in node.id)]
+    assert reads == []
+
+
+def test_the_simulator_takes_its_limits_from_the_experiment():
+    """A setup with a lower velocity limit than the spec's ends the run there: the setup is what counts."""
+    import dataclasses
+
+    from robctl.spec import spec_from_data
+
+    exp = build_experiment(spec_from_data(small_spec(), None, "<test>", None))
+    assert exp.spec.simulation.velocity_limit == 1e3
+    limits = dataclasses.replace(exp.setup.limits, velocity_limit=1e-3)
+    slow = dataclasses.replace(exp, setup=dataclasses.replace(exp.setup, limits=limits))
+    result, _ = _simulate_in_memory(slow, slow.make_controller(0))
+    assert result.status == "diverged" and "0.001 rad/s" in result.reason
+    assert _simulate_in_memory(exp, exp.make_controller(0))[0].status == "ok"
+
+
+@pytest.mark.parametrize("motors", [False, True])
+def test_runs_of_one_experiment_see_the_same_noise_and_disturbance(motors, tmp_path):
+    """Sensors and disturbances are fresh per run: a rerun, and a second controller, are bitwise the same."""
+    from conftest import motor_planar2
+
+    from robctl.spec import spec_from_data
+
+    spec = small_spec(sensors={"position_noise": 1e-4, "torque_noise": 0.01, "velocity_noise": 1e-3,
+                               "current_noise": 0.01 if motors else 0.0},
+                      disturbance=[{"kind": "random", "std": 0.2}, {"kind": "sinusoid", "amplitude": 0.1}],
+                      trajectory={"kind": "sinusoid", "amplitude": [0.5, 0.4], "omega": [2.0, 3.0],
+                                  "duration": 0.1})
+    if motors:
+        spec.update(robot=str(motor_planar2(tmp_path)), uncertainty=None, plant="center",
+                    voltage_disturbance={"kind": "random", "std": 0.1},
+                    controller={"kind": "pd", "kp": 40, "kd": 4, "current_loop": {"kp": 20.0, "ki": 100.0}})
+    exp = build_experiment(spec_from_data(spec, None, "<test>", None))
+    controller = exp.make_controller(0)
+    _, first = _simulate_in_memory(exp, controller)
+    _, again = _simulate_in_memory(exp, controller)  # the same controller, reset by the simulator
+    _, other = _simulate_in_memory(exp, exp.make_controller(0))
+    noisy = ["q_meas", "dq_meas", "tau_meas", "disturbance"] + (["current_meas", "voltage_disturbance"]
+                                                                 if motors else [])
+    for name in first:
+        if name != "controller/step_time_s":
+            np.testing.assert_array_equal(again[name], first[name], err_msg=name)
+            np.testing.assert_array_equal(other[name], first[name], err_msg=name)
+    for name in noisy:
+        assert np.ptp(first[name]) > 0, name  # the noise and disturbances are really there
