@@ -12,7 +12,6 @@ z = [e; ė]: the polynomial-in-the-error unstructured uncertainty of seed
 
 from __future__ import annotations
 
-import copy
 from typing import Annotated, Literal, Sequence
 
 import numpy as np
@@ -78,12 +77,6 @@ class Disturbance:
         The run's disturbance stream.
     paths : sequence of str, optional
         The spec key of each signal, for errors (default ``disturbance[i]``).
-
-    Notes
-    -----
-    After construction only the output buffer ``out`` changes (the random
-    signals are drawn up front): `for_run` gives a run its own copy
-    sharing the read-only signal tables.
     """
 
     def __init__(self, signals: list, n: int, dt: float, n_samples: int,
@@ -110,12 +103,6 @@ class Disturbance:
                 self.polynomials.append((np.asarray(s.coefficients, dtype=float), direction,
                                          s.argument == "state"))
         self.active = bool(self.sinusoids or self.polynomials or self.random.size or np.any(self.constant))
-
-    def for_run(self) -> "Disturbance":
-        """A copy for one run: the same signals (shared, read-only), its own output buffer ``out``."""
-        run = copy.copy(self)
-        run.out = np.zeros(self.n)
-        return run
 
     def __call__(self, k: int, t: float, e: np.ndarray, de: np.ndarray | None = None) -> np.ndarray:
         """d (n,) N·m at sample k, time t (s), tracking error e (n,) rad and its rate de (n,) rad/s

@@ -85,7 +85,9 @@ class SimulationSetup:
 
     Built by `build_simulation_setup` with the experiment; the simulator
     takes its per-run parts from here (`sensors`, `disturbance`,
-    `voltage_disturbance`) and reads nothing of the spec.
+    `voltage_disturbance`, each a fresh object per call: sensors and
+    disturbances hold per-run state, noise streams and buffers) and reads
+    nothing of the spec.
 
     Attributes
     ----------
@@ -93,45 +95,52 @@ class SimulationSetup:
         Run-end limits and saturation.
     sensor_settings : SensorSpec
         The sensor model (``sensors:``).
-    sensor_seed : int
-        Seed of the sensor-noise stream (`rng_for` with `STREAM_SENSORS`).
+    seed : int
+        The run's seed: the sensor-noise and disturbance streams are
+        `rng_for` (seed, `STREAM_SENSORS`, `STREAM_DISTURBANCE`, `STREAM_VOLTAGE_DISTURBANCE`).
     n : int
         Joints.
+    dt : float
+        Controller sampling time, s.
+    n_samples : int
+        Controller samples in the run.
     motors : bool
-        Whether the robot is motor-driven (armature current measured).
-    torque_disturbance : Disturbance
-        d (n,) N·m added to the joint torque (``disturbance:``), its random
-        signals drawn (stream `STREAM_DISTURBANCE`); every run gets its own
-        copy (`disturbance`).
-    voltage_disturbance_template : Disturbance or None
-        d₂ (n,) V added to the armature voltage (``voltage_disturbance:``,
-        stream `STREAM_VOLTAGE_DISTURBANCE`); None on a torque-driven robot.
+        Whether the robot is motor-driven (armature current measured, voltage disturbance applied).
+    disturbance_signals, voltage_disturbance_signals : tuple of DisturbanceSignal
+        d (N·m, on the joint torque) and d₂ (V, on the armature voltage).
+    disturbance_paths, voltage_disturbance_paths : tuple of str
+        Their spec keys.
     """
 
     limits: SimulationLimits
     sensor_settings: SensorSpec
-    sensor_seed: int
+    seed: int
     n: int
-    motors: bool
-    torque_disturbance: Disturbance
-    voltage_disturbance_template: Disturbance | None = None
+    dt: float
+    n_samples: int
+    motors: bool = False
+    disturbance_signals: tuple[Any, ...] = ()
+    disturbance_paths: tuple[str, ...] = ()
+    voltage_disturbance_signals: tuple[Any, ...] = ()
+    voltage_disturbance_paths: tuple[str, ...] = ()
 
     def sensors(self, measures: tuple[str, ...]) -> Sensors:
         """A fresh sensor model for one run, its noise stream at its start.
 
         ``measures``: the channels the run's controller reads (`Controller.measures`).
         """
-        return Sensors(self.sensor_settings, self.n, rng_for(self.sensor_seed, STREAM_SENSORS),
+        return Sensors(self.sensor_settings, self.n, rng_for(self.seed, STREAM_SENSORS),
                        motors=self.motors, measures=measures)
 
     def disturbance(self) -> Disturbance:
-        """The joint-torque disturbance d of one run (its own output buffer)."""
-        return self.torque_disturbance.for_run()
+        """A fresh joint-torque disturbance d for one run (random signals drawn from the stream's start)."""
+        return Disturbance(list(self.disturbance_signals), self.n, self.dt, self.n_samples,
+                           rng_for(self.seed, STREAM_DISTURBANCE), paths=self.disturbance_paths)
 
     def voltage_disturbance(self) -> Disturbance:
-        """The armature-voltage disturbance d₂ of one run (motor-driven robots only)."""
-        assert self.voltage_disturbance_template is not None, "a torque-driven robot has no voltage disturbance"
-        return self.voltage_disturbance_template.for_run()
+        """A fresh armature-voltage disturbance d₂ for one run (none on a torque-driven robot)."""
+        return Disturbance(list(self.voltage_disturbance_signals), self.n, self.dt, self.n_samples,
+                           rng_for(self.seed, STREAM_VOLTAGE_DISTURBANCE), paths=self.voltage_disturbance_paths)
 
 
 def build_simulation_setup(spec: Any, n: int, dt: float, n_samples: int, torque_limit: np.ndarray,
@@ -149,7 +158,7 @@ def build_simulation_setup(spec: Any, n: int, dt: float, n_samples: int, torque_
     dt : float
         Controller sampling time, s.
     n_samples : int
-        Controller samples in the run (random disturbances are drawn up front).
+        Controller samples in the run.
     torque_limit : ndarray, shape (n,)
         The experiment's torque limit, N·m (inf where none).
     plant_motors : MotorParameters, optional
@@ -172,14 +181,13 @@ def build_simulation_setup(spec: Any, n: int, dt: float, n_samples: int, torque_
         torque_limit=torque_limit if saturate else np.full(n, np.inf),
         voltage_limit=voltage_limit,
         current_limit=current_limit if saturate else None)
-    torque = Disturbance(spec.disturbance_list, n, dt, n_samples, rng_for(spec.seed, STREAM_DISTURBANCE),
-                         paths=_signal_paths(spec.disturbance, "disturbance"))
-    voltage = None
-    if plant_motors is not None:
-        voltage = Disturbance(spec.voltage_disturbance_list, n, dt, n_samples,
-                              rng_for(spec.seed, STREAM_VOLTAGE_DISTURBANCE),
-                              paths=_signal_paths(spec.voltage_disturbance, "voltage_disturbance"))
-    return SimulationSetup(limits, spec.sensors, spec.seed, n, plant_motors is not None, torque, voltage)
+    torque = tuple(spec.disturbance_list), tuple(_signal_paths(spec.disturbance, "disturbance"))
+    voltage = tuple(spec.voltage_disturbance_list), tuple(_signal_paths(spec.voltage_disturbance,
+                                                                        "voltage_disturbance"))
+    for signals, paths in (torque, voltage):  # checked here, before any run (no samples drawn)
+        Disturbance(list(signals), n, dt, 0, np.random.default_rng(0), paths=paths)
+    return SimulationSetup(limits, spec.sensors, spec.seed, n, dt, n_samples, plant_motors is not None,
+                           *torque, *voltage)
 
 
 def _signal_paths(value: Any, key: str) -> list[str]:
