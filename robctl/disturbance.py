@@ -12,7 +12,8 @@ z = [e; ė]: the polynomial-in-the-error unstructured uncertainty of seed
 
 from __future__ import annotations
 
-from typing import Annotated, Literal, Sequence
+from collections.abc import Sequence
+from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import Field

@@ -144,7 +144,7 @@ def test_the_simulator_reads_no_spec():
     import ast
     import inspect
 
-    import robctl.sim as sim
+    from robctl import sim
 
     assert not [p for p in inspect.signature(sim.simulate).parameters if "spec" in p]
     tree = ast.parse(inspect.getsource(sim))
