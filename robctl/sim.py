@@ -13,8 +13,8 @@ simulator never raises for any of these.
 
 The simulator takes a built `robctl.experiment.Experiment` and never reads
 the spec: sensors, disturbances and run limits come from the experiment's
-`robctl.experiment.SimulationSetup`, a fresh sensor model and disturbance
-buffer per run.
+`robctl.experiment.SimulationSetup`, which hands each run a fresh sensor
+model and fresh disturbances (their noise streams from the start).
 
 A motor-driven robot (`Experiment.plant_motors`) is commanded in armature
 voltage: the command is saturated at the motors' voltage limits, the
