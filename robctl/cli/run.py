@@ -18,7 +18,7 @@ from ..errors import SpecError
 from ..interrupts import sigterm_as_keyboard_interrupt
 from ..paths import check_output_dir
 from .common import (EXIT_FAILED, EXIT_OK, MAX_MEMORY_OPT, MAX_STEPS_OPT, err_console, handles_errors, out_console,
-                     print_json, run_limits, styled, tagged, warn_shadowed_kinds)
+                     print_json, print_warning, run_limits, styled, tagged, warn_shadowed_kinds)
 from .identify import print_identification_step
 from .render import format_value, summary_table
 
@@ -220,7 +220,7 @@ def _campaign(loaded: LoadedSpec, out: Path, json_: bool, samples: int | None, p
         out_console.print(campaign_table(result.aggregate, f"{loaded.spec.name}: {len(plan.tasks)} runs "
                                          f"({result.ran} run now, {result.skipped} resumed)"))
     for warning in result.warnings:
-        err_console.print(f"[yellow]warning:[/] {_escape(warning)}")
+        print_warning(warning)
     errors = [r for r in result.records if r["status"] == "error"]
     for record in errors[:MAX_ERRORS_SHOWN]:
         err_console.print(tagged(f"run {record['index']} ({record['group']}, plant {record['plant']}) failed:",
