@@ -13,6 +13,7 @@ this. Run: ``.venv/bin/python benchmarks/identify_qp_solvers.py [--samples N]``.
 from __future__ import annotations
 
 import argparse
+import importlib
 import tempfile
 import time
 from pathlib import Path
@@ -21,9 +22,10 @@ import numpy as np
 import scipy.sparse as sp
 from identify_speed import L_PAPER, collect
 
-from robctl import identify as ident
 from robctl.identify import conformance as core
 from robctl.robots import load_robot
+
+ident = importlib.import_module("robctl.identify")  # the package (robctl.identify is the API function)
 
 BIG = 1e20  # proxsuite's infinity
 

@@ -16,16 +16,18 @@ trend. Run: ``.venv/bin/python benchmarks/identify_speed.py``.
 from __future__ import annotations
 
 import argparse
+import importlib
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
-from robctl import identify as ident
 from robctl.robots import load_robot
 from robctl.runner import run_loaded
 from robctl.spec import spec_from_data
+
+ident = importlib.import_module("robctl.identify")  # the package (robctl.identify is the API function)
 
 L_PAPER = 22254
 PAYLOADS_KG = (0.0, 0.75, 1.5, 2.25, 3.0)

@@ -5,51 +5,84 @@
 >>> ds = robctl.open_run(result.path)            # an xarray.Dataset
 >>> ds.q.sel(joint="joint1").plot()
 
-`load_spec`, `run`, `open_run` live here; ``robctl.compare(...)`` is
-`robctl.compare.compare` and ``robctl.identify(...)`` is
-`robctl.identify.identify_data` (re-exported below). Errors in the input
-raise `robctl.errors.SpecError` with the same one-line messages the CLI prints.
+`load_spec`, `run`, `open_run`, `compare` and `identify` are the top level
+of `robctl` (``robctl.compare(...)`` is `compare` here, which calls
+`robctl.compare.compare`; ``robctl.identify(...)`` is `identify` here, which
+calls `robctl.identify.api.identify_data`). Every error they raise for bad
+input or a failed operation is a `robctl.errors.RobctlError` with the
+message the CLI prints (`robctl.errors.SpecError` for bad input, naming the
+key and, in a file, its line).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+import datetime as _dt
+import os
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
+from typing import Any, Literal
 
 import xarray as xr
 
-from .compare import compare
-from .identify import identify_data as identify
-from .runlog import JOINT_DIM, TIME_DIM, RunData, read_run
+from .compare import Comparison
+from .compare import compare as _compare
+from .errors import RunFileError, SpecError
+from .identify.api import identify_data as _identify_data
+from .identify.fit import IdentificationResult
 from .pipeline import run_spec
+from .runlog import JOINT_DIM, TIME_DIM, RunData, read_run
 from .runner import RunResult
-from .spec import LoadedSpec
+from .spec import LoadedSpec, spec_from_data
 from .spec import load_spec as _load_spec
+from .yamlio import dump_yaml, load_yaml_text
+
+Overrides = str | Sequence[str]
+"""``--set`` overrides: one (``"seed=3"``) or several (``["seed=3", "controller.kp=50"]``)."""
+
+DICT_SPEC_NAME = "<spec dict>"
+"""The name a spec given as a dict has in messages (it has no file)."""
 
 
-def load_spec(path: Path | str, overrides: Sequence[str] = ()) -> LoadedSpec:
-    """Read and validate a spec (``robctl validate``); ``overrides`` as ``--set``: ``["controller.kp=50"]``.
+def load_spec(path: Path | str, overrides: Overrides = ()) -> LoadedSpec:
+    """Read and validate a spec file, as ``robctl validate`` does.
+
+    Parameters
+    ----------
+    path : path
+        The spec (YAML).
+    overrides : str or sequence of str
+        ``--set`` overrides, one (``"controller.kp=50"``) or several; values
+        are parsed as YAML, unknown keys refused.
 
     Returns
     -------
     LoadedSpec
         ``.spec`` (the validated `ExperimentSpec`), ``.resolved_yaml``, ``.path``.
+
+    Raises
+    ------
+    SpecError
+        The file is missing or no spec, or a key is unknown or invalid (the
+        message names the key and its line).
     """
-    return _load_spec(Path(path), list(overrides))
+    return _load_spec(Path(path), _override_list(overrides))
 
 
-def run(spec_or_path: LoadedSpec | Path | str, out: Path | str = "runs", overrides: Sequence[str] = (),
-        progress: Callable[[str, int, int], None] | None = None) -> list[RunResult]:
+def run(spec_or_path: LoadedSpec | Mapping[str, Any] | Path | str, out: Path | str = "runs",
+        overrides: Overrides = (), progress: Callable[[str, int, int], None] | None = None) -> list[RunResult]:
     """Run a spec (``robctl run`` without campaign options): its ``identification:`` step, then every controller.
 
     Parameters
     ----------
-    spec_or_path : LoadedSpec or path
-        A spec from `load_spec`, or a spec file.
+    spec_or_path : LoadedSpec, dict or path
+        A spec from `load_spec`; a spec as data (the mapping a spec file
+        holds, validated as that file would be, relative paths in it taken
+        from the working directory); or a spec file.
     out : path
         Directory of the run files.
-    overrides : sequence of str
-        ``--set`` overrides (with a path only).
+    overrides : str or sequence of str
+        ``--set`` overrides, with a dict or a path (a `LoadedSpec` has its
+        overrides from `load_spec`).
     progress : callable, optional
         ``progress(controller_label, samples_done, samples_total)``.
 
@@ -60,28 +93,68 @@ def run(spec_or_path: LoadedSpec | Path | str, out: Path | str = "runs", overrid
         ``diverged`` / ...), ``summary`` (the metrics), ``constants``. The
         identification step's outcome (collection runs, the fitted set) is in
         `robctl.pipeline.run_spec`'s result, which this returns the runs of.
+
+    Raises
+    ------
+    SpecError
+        A bad spec (naming the key), a bad ``out`` or ``overrides``.
+    RunWriteError
+        A run file could not be written.
     """
+    override_list = _override_list(overrides)
     if isinstance(spec_or_path, LoadedSpec):
-        if overrides:
-            raise ValueError("overrides apply to a spec file; pass them to load_spec instead")
+        if override_list:
+            raise SpecError("overrides apply to a spec file or dict; pass them to load_spec for a LoadedSpec",
+                            path="overrides")
         loaded = spec_or_path
+    elif isinstance(spec_or_path, Mapping):
+        loaded = spec_from_dict(spec_or_path, override_list)
+    elif isinstance(spec_or_path, (str, Path)):
+        loaded = load_spec(spec_or_path, override_list)
     else:
-        loaded = load_spec(spec_or_path, overrides)
+        raise SpecError(f"expected a spec file, a LoadedSpec or a dict, not {type(spec_or_path).__name__}",
+                        path="spec_or_path")
     return run_spec(loaded, out_dir=Path(out), progress=progress).runs
 
 
 def open_run(path: Path | str, group: str | None = None) -> xr.Dataset:
     """A run file as an `xarray.Dataset` (loaded into memory, the file closed).
 
-    Dimensions ``time`` (s) and ``joint`` (coordinate: the joint names); the
-    root attributes as ``attrs``, ``units`` on every variable. ``group``
-    opens ``controller`` or ``perturbation`` (with the root's ``time`` and
-    ``joint`` coordinates). Files written before robctl 0.2, which have no
-    dimension scales, are labelled the same way from their layout.
+    Parameters
+    ----------
+    path : path
+        A run file (``.h5``).
+    group : str, optional
+        A group of the file: ``controller`` (the controller's signals),
+        ``perturbation`` (the true perturbation and its bounds), or an
+        attribute-only group (``summary``, ``plant``...); default the root.
+
+    Returns
+    -------
+    xarray.Dataset
+        Dimensions ``time`` (s) and ``joint`` (coordinate: the joint names);
+        the root's (or the group's) attributes as ``attrs``, ``units`` on
+        every variable. A group gets the root's ``time`` and ``joint``
+        coordinates. Files of layout 1 (robctl 0.1, no dimension scales) are
+        labelled the same way from their layout (`robctl.runlog`).
+
+    Raises
+    ------
+    RunFileError
+        The file is no robctl run file (the message says what it is), or has
+        no such group (the message lists those it has).
+    SpecError
+        The file is missing or no regular file.
     """
     path = Path(path)
     run = read_run(path, series=[TIME_DIM])
-    if not run.labelled:
+    if group is not None:
+        group = group.strip("/")
+        if group not in run_groups(run):
+            have = ", ".join(run_groups(run)) or "none"
+            raise RunFileError(f"no group {group!r} in this run file (its groups: {have})", path="group",
+                               file=str(path))
+    if run.layout == 1:
         return _dataset_from_layout(read_run(path, series=True), group)
     with xr.open_dataset(path, engine="h5netcdf", group=group) as ds:
         ds = ds.load()
@@ -90,8 +163,202 @@ def open_run(path: Path | str, group: str | None = None) -> xr.Dataset:
     return ds.assign_coords({k: v for k, v in coords.items() if k in ds.dims and k not in ds.coords})
 
 
+def compare(inputs: Path | str | Sequence[Path | str], *, metrics: Sequence[str] | None = None,
+            allow_different: bool = False, controllers: Sequence[str] = (), overrides: Overrides = (),
+            out: Path | str = "runs") -> Comparison:
+    """Compare run files, or run one spec's controllers on the identical plant and compare (``robctl compare``).
+
+    Parameters
+    ----------
+    inputs : path or sequence of paths
+        Two or more run files, or one spec (``.yaml``/``.yml``).
+    metrics : sequence of str, optional
+        Only these metrics (summary keys, ``rms_error_rad``).
+    allow_different : bool
+        Compare run files even if their plant or trajectory differ.
+    controllers : sequence of str, optional
+        With a spec: run these kinds (default parameters) instead of its controllers.
+    overrides : str or sequence of str
+        With a spec: ``--set`` overrides, ``"controllers[0].kp=50"``.
+    out : path
+        With a spec: directory of the run files.
+
+    Returns
+    -------
+    Comparison
+        ``names``, ``files``, ``statuses``, ``rows`` (one `MetricRow` per
+        metric, ``best`` its best column), ``warnings``; ``to_dict()`` is the
+        ``--json`` output.
+
+    Raises
+    ------
+    IncomparableRunsError
+        Run files of different plants or trajectories (unless ``allow_different``).
+    SpecError
+        A bad input file, spec, metric name or override.
+    """
+    return _compare(inputs, metrics=metrics, allow_different=allow_different, controllers=controllers,
+                    overrides=_override_list(overrides), out=out)
+
+
+def identify(data: Path | str | Sequence[Path | str], robot: str | None = None, structure: str | None = None, *,
+             norm: int = 1, safety_factor: float = 1.0, cutoff_hz: float = 10.0,
+             filter: Literal["butterworth", "savgol"] = "butterworth", stride: int = 1, test_end: int = 0,
+             validate: Sequence[Path | str] | None = None, topic: str = "/joint_states",
+             out: Path | str | None = None, force: bool = False) -> IdentificationResult:
+    """Fit the tightest parameter and disturbance set containing every measured torque (``robctl identify``).
+
+    Reachset conformance, seeds/001_061f90cfaac33ab3.txt §III-C, eq. (36):
+    an LP (``norm=1``) or QP (``norm=2``) solved globally with HiGHS.
+
+    Parameters
+    ----------
+    data : path or sequence of paths
+        Run files (``/q_meas``, ``/tau_meas``), ROS 2 bag directories or CSV files.
+    robot : str, optional
+        Robot name or URDF path (default: the robot the first run file names).
+    structure : str, optional
+        ``"box"`` (default), an uncertainty YAML, a spec or an uncertainty section.
+    norm : int
+        1 (LP, sum of the radii) or 2 (QP), ``--norm``.
+    safety_factor : float
+        Factor β ≥ 1 on the fitted radii (seed 001 §IV-D), ``--safety-factor``.
+    cutoff_hz : float
+        Cut-off frequency of the zero-phase derivative filter, Hz (``--cutoff``).
+    filter : {"butterworth", "savgol"}
+        The derivative filter (``--filter``).
+    stride : int
+        Use every ``stride``-th sample (``--stride``).
+    test_end : int
+        Rows of the test-end table (``--test-end``; 0: none).
+    validate : sequence of paths, optional
+        Held-out data, only checked.
+    topic : str
+        The ``sensor_msgs/msg/JointState`` topic of ROS 2 bags (``--topic``).
+    out : path, optional
+        Write the set as an uncertainty YAML here (refused if it exists, unless ``force``).
+    force : bool
+        Overwrite ``out`` if it exists.
+
+    Returns
+    -------
+    IdentificationResult
+        ``uset`` (the fitted `UncertaintySet`), ``report`` (what ``--json`` prints), ``solution``.
+
+    Raises
+    ------
+    SpecError
+        Bad data, robot, structure or option (naming it), ``out`` exists.
+    """
+    return _identify_data(data if isinstance(data, (str, Path)) else list(data), robot, structure, norm=norm,
+                          safety_factor=safety_factor, cutoff_hz=cutoff_hz, filter=filter, stride=stride,
+                          test_end=test_end, validate=None if validate is None else list(validate), topic=topic,
+                          out=out, force=force)
+
+
+# -- helpers ------------------------------------------------------------------------
+
+def spec_from_dict(data: Mapping[str, Any], overrides: Sequence[str] = ()) -> LoadedSpec:
+    """Validate a spec given as data exactly as the same spec in a file (through its YAML text).
+
+    Parameters
+    ----------
+    data : mapping
+        What a spec file holds: str keys; str, int, float, bool, None, dates,
+        lists (or tuples) and mappings as values (and paths, as str).
+    overrides : sequence of str
+        ``--set`` overrides.
+
+    Returns
+    -------
+    LoadedSpec
+        Named `DICT_SPEC_NAME` in messages, without a path; relative paths in
+        it are taken from the working directory.
+
+    Raises
+    ------
+    SpecError
+        A value YAML cannot hold (naming its key), or the spec's own errors (naming theirs).
+    """
+    where = _not_yaml(data, "")
+    if where is not None:
+        key, value = where
+        raise SpecError(f"a {type(value).__module__}.{type(value).__qualname__}, not YAML data (str, int, float, "
+                        "bool, None, a list or a mapping): convert it (float(x), array.tolist())",
+                        path=key or None, file=DICT_SPEC_NAME)
+    text = dump_yaml(_as_dict(data))
+    parsed, _ = load_yaml_text(text, DICT_SPEC_NAME)
+    return spec_from_data(parsed, {}, DICT_SPEC_NAME, Path.cwd(), list(overrides))
+
+
+def run_groups(run: RunData) -> list[str]:
+    """The groups `open_run` can open: those holding series or attributes.
+
+    Parameters
+    ----------
+    run : RunData
+        A file read by `robctl.runlog.read_run` (its series need not be loaded).
+
+    Returns
+    -------
+    list of str
+        Sorted group paths (``controller``, ``perturbation``, ``plant``, ``summary``...).
+    """
+    return sorted({name.rsplit("/", 1)[0] for name in run.units if "/" in name} | set(run.groups))
+
+
+def _override_list(overrides: Overrides | None) -> list[str]:
+    """``overrides`` as a list: one string is one override (not its characters)."""
+    if overrides is None:
+        return []
+    if isinstance(overrides, str):
+        return [overrides]
+    if isinstance(overrides, (bytes, Mapping)) or not isinstance(overrides, Sequence | set | frozenset):
+        raise SpecError(f"expected a str or a list of str (\"key.path=value\"), not {type(overrides).__name__}",
+                        path="overrides")
+    items = list(overrides)
+    bad = [item for item in items if not isinstance(item, str)]
+    if bad:
+        raise SpecError(f"expected str items (\"key.path=value\"), got {type(bad[0]).__name__} {bad[0]!r}",
+                        path="overrides")
+    return items
+
+
+_YAML_SCALARS = (str, int, float, bool, type(None), _dt.date)
+
+
+def _not_yaml(value: Any, key: str) -> tuple[str, Any] | None:
+    """The first (key path, value) in ``value`` that a YAML file cannot hold, or None."""
+    if isinstance(value, Mapping):
+        for k, v in value.items():
+            if not isinstance(k, str):
+                return key, k
+            found = _not_yaml(v, f"{key}.{k}" if key else k)
+            if found is not None:
+                return found
+        return None
+    if isinstance(value, (list, tuple)):
+        for i, v in enumerate(value):
+            found = _not_yaml(v, f"{key}[{i}]")
+            if found is not None:
+                return found
+        return None
+    return None if type(value) in _YAML_SCALARS or isinstance(value, (_dt.date, os.PathLike)) else (key, value)
+
+
+def _as_dict(value: Any) -> Any:
+    """``value`` with every mapping a plain dict (key order kept) and paths as str, for the YAML dumper."""
+    if isinstance(value, os.PathLike):
+        return os.fspath(value)
+    if isinstance(value, Mapping):
+        return {k: _as_dict(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_as_dict(v) for v in value]
+    return value
+
+
 def _dataset_from_layout(run: RunData, group: str | None) -> xr.Dataset:
-    """An old run file's series labelled by the robctl layout (time first, then joint where of length n)."""
+    """A layout-1 run file's series labelled by the robctl layout (time first, then joint where of length n)."""
     joints = list(run.attrs.get("joint_names") or [])
     prefix = f"{group}/" if group else ""
     variables = {}

@@ -21,7 +21,6 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from .callmodule import make_callable
 from .errors import RobctlError, RunWriteError, SpecError
 from .metrics import METRIC_INFO, metric_unit
 from .runlog import RunData, read_run
@@ -361,5 +360,3 @@ def compare(inputs: Path | str | Sequence[Path | str], *, metrics: Sequence[str]
         raise SpecError("controllers and overrides need a spec, not run files", path="controllers")
     return compare_runs(paths, metrics, allow_different)[0]
 
-
-make_callable(__name__, compare)

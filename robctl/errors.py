@@ -1,10 +1,20 @@
-"""Exception types. User errors are `SpecError`; the CLI maps them to exit code 2."""
+"""Exception types: every error robctl raises on purpose is a `RobctlError`.
+
+User errors are `SpecError` (the CLI maps them to exit code 2); a run file
+that cannot be written is `RunWriteError` (exit code 1). The Python API
+(`robctl.api`) raises the same errors as the CLI, with the same message.
+"""
 
 from __future__ import annotations
 
 
 class RobctlError(Exception):
-    """Base class of every error robctl raises on purpose."""
+    """Base class of every error robctl raises on purpose (bad input, a failed operation).
+
+    ``str(err)`` is the message the CLI prints after ``error:`` (one line per
+    problem); the CLI exits with code 2 (bad input) for it, or 1 where a
+    subclass says so (`RunWriteError`). Anything else that escapes robctl is a bug.
+    """
 
 
 class SpecError(ValueError, RobctlError):
@@ -20,6 +30,8 @@ class SpecError(ValueError, RobctlError):
         File the value came from.
     line : int, optional
         1-based line of the value in ``file``.
+    errors : list of str, optional
+        Every problem, one rendered line each (default: this one).
     """
 
     def __init__(self, message: str, path: str | None = None,
@@ -40,6 +52,16 @@ class SpecError(ValueError, RobctlError):
             where = f"{file}:{line}: " if line else f"{file}: "
         key = f"{path}: " if path else ""
         return f"{where}{key}{message}"
+
+
+class RunFileError(SpecError):
+    """A file given as a run file that is not a readable one (exit code 2 in the CLI).
+
+    Not HDF5 (a spec, a compressed file...), an HDF5 file without robctl's
+    attributes, a malformed run file, one still being written, one of a newer
+    layout, or a group the file does not have. The message names the file
+    and says what it is instead.
+    """
 
 
 class RunWriteError(RobctlError):

@@ -1,15 +1,30 @@
 """The HDF5 run file (docs/architecture.md, "The run file"). Only module importing h5py.
 
-Layout: root attributes (``robctl_version``, ``spec_yaml``, ``spec_sha256``,
-``seed``, ``created``, ``complete``, ``status``, ``wall_time_s``...), time
-series ``/time`` (N,), ``/q`` (N, n)…, ``/controller/<signal>``,
-``/perturbation/{true,lower,upper}``, each with a CF ``units`` attribute
-(files written before robctl 0.2 have ``unit``), and attribute-only groups
-``/plant``, ``/nominal``, ``/uncertainty``, ``/summary`` (a matrix
-attribute such as ``/uncertainty/generators`` is stored flattened, row-major,
-with its shape in ``<name>_shape``, since NetCDF attributes are 1-D; files
-written before robctl 0.2 hold it as a 2-D attribute; `read_run` gives the
-matrix either way).
+Layout: root attributes (``robctl_version``, ``layout_version``,
+``spec_yaml``, ``spec_sha256``, ``seed``, ``created``, ``complete``,
+``status``, ``wall_time_s``...), time series ``/time`` (N,), ``/q`` (N,
+n)…, ``/controller/<signal>``, ``/perturbation/{true,lower,upper}``, each
+with a CF ``units`` attribute, and attribute-only groups ``/plant``,
+``/nominal``, ``/uncertainty``, ``/summary`` (a matrix attribute such as
+``/uncertainty/generators`` is stored flattened, row-major, with its shape in
+``<name>_shape``, since NetCDF attributes are 1-D; `read_run` gives the
+matrix).
+
+Layout versions. The root attribute ``layout_version`` (an integer,
+`LAYOUT_VERSION`) says which layout a file has, so readers branch on it
+(`RunData.layout`) and not on the robctl version that wrote it:
+
+- **1**: no dimension scales (not NetCDF-4), a ``unit`` attribute per
+  series, matrix attributes stored 2-D. Written by robctl 0.1 before run
+  files were NetCDF-4; such files have no ``layout_version``.
+- **2**: today's layout, described here: dimension scales ``time`` and
+  ``joint``, CF ``units``, flattened matrix attributes with ``<name>_shape``.
+  Files of robctl 0.1 written after the NetCDF-4 change have this layout but
+  no attribute yet: a file without ``layout_version`` is layout 2 when
+  ``/time`` is a dimension scale, else 1.
+
+A file of a later layout than `LAYOUT_VERSION` is refused (`RunFileError`)
+rather than misread. `read_run` reads layouts 1 and 2 alike.
 
 The file is also NetCDF-4: ``/time`` is the (unlimited) dimension ``time``
 and ``/joint`` (the URDF joint names) the dimension ``joint``, attached as
@@ -48,8 +63,11 @@ import h5py
 import numpy as np
 
 from . import __version__
-from .errors import RunWriteError, SpecError
+from .errors import RunFileError, RunWriteError, SpecError
 from .paths import check_input_file
+
+LAYOUT_VERSION = 2
+"""The run-file layout this robctl writes (root attribute ``layout_version``; the module docstring defines each)."""
 
 MAX_RUN_FILE_BYTES = 2**40
 """Largest run file read (1 TiB: a guard against devices, not a limit on real runs)."""
@@ -104,7 +122,8 @@ class RunWriter:
     series : dict of str to Series
         Logged time series by HDF5 path (``q``, ``controller/rho_norm``).
     attrs : dict
-        Root attributes known at the start (``robctl_version`` is added if missing).
+        Root attributes known at the start (``robctl_version`` and
+        ``layout_version`` are added if missing).
     groups : dict of str to dict
         Attribute-only groups (``plant``, ``nominal``, ``uncertainty``...).
     joint_names : sequence of str, optional
@@ -120,7 +139,8 @@ class RunWriter:
         self.flushed = 0
         self.io = _GuardedFile.create(self.partial)
         self.file = h5py.File(self.io, "w")
-        for key, value in {"robctl_version": __version__, **attrs, "complete": False, "status": "running"}.items():
+        for key, value in {"robctl_version": __version__, "layout_version": LAYOUT_VERSION, **attrs,
+                           "complete": False, "status": "running"}.items():
             self.file.attrs[key] = _attr(value)
         for group, group_attrs in groups.items():
             self.write_group(group, group_attrs)
@@ -362,8 +382,13 @@ class RunData:
     groups: dict[str, dict[str, Any]]
     series: dict[str, np.ndarray]
     units: dict[str, str] = field(default_factory=dict)
-    labelled: bool = False
-    """Whether the file has NetCDF dimension scales (written by robctl ≥ 0.2)."""
+    layout: int = LAYOUT_VERSION
+    """The file's layout version (module docstring): 1 without dimension scales, 2 NetCDF-4."""
+
+    @property
+    def labelled(self) -> bool:
+        """Whether the file has NetCDF dimension scales (layout 2 and later)."""
+        return self.layout >= 2
 
     @property
     def summary(self) -> dict[str, Any]:
@@ -374,15 +399,35 @@ class RunData:
 def read_run(path: Path, series: bool | list[str] = False) -> RunData:
     """Read a run file; ``series=True`` loads every time series, a list loads those.
 
-    Raises `FileNotFoundError` (exit code 2 in the CLI) for a file that is not
-    a readable robctl run file: not HDF5, still being written (a live
-    ``.partial``), without a root attribute of `REQUIRED_ATTRS`, or without a
-    requested series of `REQUIRED_SERIES` or with one of another length than ``/time``;
-    `SpecError` for one that is no regular file (a FIFO would block the open forever).
+    Parameters
+    ----------
+    path : Path
+        The run file (``.h5``).
+    series : bool or list of str
+        Which time series to load: none, all, or these HDF5 paths (``q``,
+        ``controller/rho_norm``).
+
+    Returns
+    -------
+    RunData
+        Root and group attributes, the requested series, every series' unit
+        and the file's layout version.
+
+    Raises
+    ------
+    RunFileError
+        A file that is not a readable robctl run file (exit code 2 in the
+        CLI), saying what it is: not HDF5 (a spec, a compressed file, text),
+        an HDF5 file without robctl's attributes, still being written (a live
+        ``.partial``), of a later layout than `LAYOUT_VERSION`, without a root
+        attribute of `REQUIRED_ATTRS`, without a requested series of
+        `REQUIRED_SERIES` or with one of another length than ``/time``.
+    SpecError
+        Missing, or no regular file (a FIFO would block the open forever).
     """
     check_input_file(path, MAX_RUN_FILE_BYTES, "run file")
-    busy = FileNotFoundError(f"{path}: still being written by a running robctl (its file is complete "
-                             "when the run ends)")
+    busy = RunFileError("still being written by a running robctl (its file is complete when the run ends)",
+                        file=str(path))
     if _being_written(Path(path)):
         raise busy
     try:
@@ -390,19 +435,22 @@ def read_run(path: Path, series: bool | list[str] = False) -> RunData:
     except OSError as err:
         if _is_lock_error(err):
             raise busy from None
-        raise FileNotFoundError(f"{path}: not a readable robctl run file ({err})") from None
+        raise RunFileError(f"not a robctl run file: {describe_file(Path(path))}", file=str(path)) from None
     with f:
         if "robctl_version" not in f.attrs:
-            raise FileNotFoundError(f"{path}: not a robctl run file (an HDF5 file without robctl's attributes)")
+            raise RunFileError("not a robctl run file (an HDF5 file without robctl's attributes)", file=str(path))
+        layout = _layout(f)
+        if layout > LAYOUT_VERSION:
+            raise RunFileError(f"a run file of layout {layout}, written by robctl {_py(f.attrs['robctl_version'])}: "
+                               f"this robctl ({__version__}) reads layouts up to {LAYOUT_VERSION}; upgrade robctl",
+                               file=str(path))
         missing = [key for key in REQUIRED_ATTRS if key not in f.attrs]
         if missing:
-            raise FileNotFoundError(f"{path}: malformed robctl run file (no root attribute "
-                                    f"{', '.join(missing)})")
+            raise RunFileError(f"malformed robctl run file (no root attribute {', '.join(missing)})", file=str(path))
         attrs = {k: _py(v) for k, v in f.attrs.items()}
         groups: dict[str, dict[str, Any]] = {}
         data: dict[str, np.ndarray] = {}
         units: dict[str, str] = {}
-        labelled = TIME_DIM in f and _py(f[TIME_DIM].attrs.get("CLASS", "")) == "DIMENSION_SCALE"
 
         def visit(name: str, obj: Any) -> None:
             if isinstance(obj, h5py.Group) and len(obj.attrs):
@@ -414,7 +462,61 @@ def read_run(path: Path, series: bool | list[str] = False) -> RunData:
 
         f.visititems(visit)
     _check_series(Path(path), data, series)
-    return RunData(Path(path), attrs, groups, data, units, labelled)
+    return RunData(Path(path), attrs, groups, data, units, layout)
+
+
+def _layout(f: h5py.File) -> int:
+    """The file's ``layout_version``; without it (robctl 0.1), 2 if ``/time`` is a dimension scale, else 1."""
+    if "layout_version" in f.attrs:
+        return int(_py(f.attrs["layout_version"]))
+    return 2 if TIME_DIM in f and _py(f[TIME_DIM].attrs.get("CLASS", "")) == "DIMENSION_SCALE" else 1
+
+
+#: File signatures `describe_file` recognises (first bytes → what the file is).
+_SIGNATURES = {b"\x1f\x8b": "a gzip-compressed file (decompress it first: gunzip)",
+               b"PK\x03\x04": "a zip archive", b"CDF\x01": "a NetCDF-3 file", b"CDF\x02": "a NetCDF-3 file",
+               b"\x89PNG": "a PNG image", b"%PDF": "a PDF document"}
+
+
+def describe_file(path: Path) -> str:
+    """What a file that h5py cannot open is, for messages: ``a YAML spec (run it with robctl run)``.
+
+    Parameters
+    ----------
+    path : Path
+        A regular file.
+
+    Returns
+    -------
+    str
+        The kind of file, from its first bytes and, for text, its suffix
+        (``.yaml``/``.yml``: a spec or uncertainty file, ``.csv``, ``.json``).
+    """
+    try:
+        with open(path, "rb") as stream:
+            head = stream.read(4096)
+    except OSError as err:
+        return f"unreadable ({err.strerror or err})"
+    if head.startswith(b"\x89HDF"):
+        return "a damaged or truncated HDF5 file"
+    for signature, kind in _SIGNATURES.items():
+        if head.startswith(signature):
+            return kind
+    if not head:
+        return "an empty file"
+    try:
+        head.decode("utf-8")
+    except UnicodeDecodeError as err:
+        if err.start < len(head) - 4:  # not just a character cut at the end of the block
+            return "not an HDF5 file (binary data)"
+    suffix = path.suffix.lower()
+    if suffix in (".yaml", ".yml"):
+        return "a YAML file (a spec? run it with robctl run, or robctl.run)"
+    if suffix == ".csv":
+        return "a CSV file (measured data? robctl identify reads it)"
+    if suffix == ".json":
+        return "a JSON file (campaign.json? robctl report reads a campaign folder)"
+    return "a text file, not an HDF5 file"
 
 
 def _unflatten(attrs: dict[str, Any]) -> dict[str, Any]:
@@ -438,17 +540,17 @@ REQUIRED_SERIES = ("time", "q", "dq", "q_des", "dq_des", "ddq_des", "tau", "tau_
 
 
 def _check_series(path: Path, data: dict[str, np.ndarray], requested: bool | list[str]) -> None:
-    """`FileNotFoundError` if a requested required series is missing or a series' length is not ``/time``'s."""
+    """`RunFileError` if a requested required series is missing or a series' length is not ``/time``'s."""
     wanted = REQUIRED_SERIES if requested is True else [s for s in requested or [] if s in REQUIRED_SERIES]
     missing = [name for name in wanted if name not in data]
     if missing:
-        raise FileNotFoundError(f"{path}: malformed robctl run file (no dataset /{', /'.join(missing)})")
+        raise RunFileError(f"malformed robctl run file (no dataset /{', /'.join(missing)})", file=str(path))
     rows = len(data["time"]) if "time" in data else None
     for name in REQUIRED_SERIES:
         values = data.get(name)
         if rows is not None and values is not None and (values.ndim == 0 or len(values) != rows):
-            raise FileNotFoundError(f"{path}: malformed robctl run file (/{name} has "
-                                    f"{len(values) if values.ndim else 0} rows, /time {rows})")
+            raise RunFileError(f"malformed robctl run file (/{name} has {len(values) if values.ndim else 0} rows, "
+                               f"/time {rows})", file=str(path))
 
 
 def _being_written(path: Path) -> bool:

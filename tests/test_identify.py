@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+import importlib
 import json
 from pathlib import Path
 
@@ -12,12 +13,13 @@ import pytest
 import yaml
 from scipy.optimize import linprog
 
-from robctl import identify as ident
 from robctl.errors import SpecError
 from robctl.pipeline import run_spec
 from robctl.robots import load_robot
 from robctl.spec import load_spec
 from robctl.uncertainty import UncertaintySpec, build_uncertainty, load_uncertainty_file, point_mass_parameters
+
+ident = importlib.import_module("robctl.identify")  # the package (robctl.identify is the API function)
 
 TRUE_PAYLOAD_KG = (1.0, 3.0)
 PRIOR = {"payload": {"link": "tool", "mass": [0.0, 5.0]}}

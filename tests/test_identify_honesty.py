@@ -9,14 +9,16 @@ provenance must record the widening.
 
 from __future__ import annotations
 
+import importlib
 import numpy as np
 import pytest
 from test_identify import PRIOR, synthetic_csv
 
-from robctl import identify as ident
 from robctl.identify import fit
 from robctl.robots import load_robot
 from robctl.uncertainty import UncertaintySpec
+
+ident = importlib.import_module("robctl.identify")  # the package (robctl.identify is the API function)
 
 CUT = 0.01  # N·m taken off the optimal disturbance radius of joint 1
 

@@ -6,6 +6,7 @@ import h5py
 import numpy as np
 import pytest
 
+from robctl.errors import RunFileError
 from robctl.runlog import REQUIRED_SERIES, RunWriter, Series, read_run, unique_path
 
 N_JOINTS, ROWS = 2, 10
@@ -44,7 +45,7 @@ def test_a_run_is_written_as_partial_and_renamed_when_it_finishes(tmp_path):
     writer = _writer(tmp_path / "run.h5")
     assert writer.partial == tmp_path / "run.h5.partial" and writer.partial.exists()
     assert not (tmp_path / "run.h5").exists()
-    with pytest.raises(FileNotFoundError, match="still being written"):
+    with pytest.raises(RunFileError, match="still being written"):
         read_run(writer.partial)
     final = writer.finish("ok", ROWS, {"wall_time_s": 0.5}, {"rms_error_rad": 0.25})
     assert final == tmp_path / "run.h5" == writer.path
@@ -175,5 +176,5 @@ def test_a_series_shorter_than_time_is_refused(tmp_path):
     path = _writer(tmp_path / "run.h5").finish("ok", ROWS, {}, {})
     with h5py.File(path, "r+") as f:
         f["q"].resize(ROWS - 1, axis=0)
-    with pytest.raises(FileNotFoundError, match=r"/q has 9 rows, /time 10"):
+    with pytest.raises(RunFileError, match=r"/q has 9 rows, /time 10"):
         read_run(path, series=True)

@@ -23,7 +23,7 @@ from typing import Any
 
 from .. import __version__
 from ..compare import plain_value
-from ..errors import RobctlError, SpecError
+from ..errors import RobctlError, RunFileError, SpecError
 from ..runlog import read_run
 from ..spec import LoadedSpec
 from ..specio import format_path
@@ -152,7 +152,7 @@ def finished_record(task: RunTask) -> dict[str, Any] | None:
         return None
     try:
         run = read_run(path)
-    except (FileNotFoundError, OSError):
+    except (RunFileError, OSError):
         return None
     attrs = run.attrs
     if attrs.get("spec_sha256") != task.spec_sha256 or attrs.get("status") not in FINISHED:

@@ -48,7 +48,9 @@ def identify(
     Reachset conformance (seed 001 §III-C, eq. (36)) solved globally: an LP
     (--norm 1) or QP (--norm 2) with HiGHS, by constraint generation.
     """
-    from .. import identify as ident
+    import importlib
+
+    ident = importlib.import_module("robctl.identify")  # the package (robctl.identify is the API function)
 
     options = _options(norm, safety_factor, cutoff, filter_, stride, test_end)
     rob = ident.resolve_data_robot(data, robot)

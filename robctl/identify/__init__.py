@@ -17,51 +17,53 @@ Modules, in the order the data flow through them:
   set itself, the report, the test-end table, the YAML file;
 - `robctl.identify.fit`: `identify` and `identify_files`, the whole fit;
 - `robctl.identify.api`: `identify_data`, ``robctl identify`` as a function
-  (the package itself is callable as it: ``robctl.identify(paths, ...)``).
+  (``robctl.identify(paths, ...)`` of `robctl.api` calls it).
+
+The names below are imported on first use (PEP 562), so importing the
+package (which ``import robctl`` does, see `robctl`) stays light:
+``from robctl.identify import prepare_samples`` imports `robctl.identify.data`.
+Since ``robctl.identify`` is the API function, reach the package itself by
+``importlib.import_module("robctl.identify")`` (``import robctl.identify as
+m`` binds the package attribute, the function).
 
 The spec's ``identification:`` step (collect data, fit, run) is
 `robctl.pipeline.run_spec`, above the runner.
 """
 
-from ..callmodule import make_callable
-from .api import identify_data
-from .conformance import (
-    ConformanceProblem,
-    ConformanceSolution,
-    build_problem,
-    conformance_objective,
-    enforce_containment,
-    solve_conformance,
-)
-from .data import (
-    RawData,
-    Samples,
-    estimate_derivatives,
-    load_data,
-    prepare_samples,
-    regressor_stack,
-    resolve_data_robot,
-)
-from .fit import IdentificationResult, identify, identify_files
-from .report import (
-    check_conformance,
-    containment,
-    end_of_testing_table,
-    identified_set,
-    predicted_interval,
-    write_uncertainty_yaml,
-)
-from .spec import DerivativeFilter, FitOptions, IdentificationSpec
-from .structure import Structure, box_structure, load_structure, structure_from_set, structure_from_spec
+from __future__ import annotations
 
-__all__ = [
-    "ConformanceProblem", "ConformanceSolution", "DerivativeFilter", "FitOptions", "IdentificationResult",
-    "IdentificationSpec", "RawData", "Samples", "Structure", "box_structure", "build_problem",
-    "check_conformance", "conformance_objective", "containment", "end_of_testing_table", "enforce_containment",
-    "estimate_derivatives", "identified_set", "identify", "identify_data", "identify_files", "load_data",
-    "load_structure",
-    "predicted_interval", "prepare_samples", "regressor_stack", "resolve_data_robot", "solve_conformance",
-    "structure_from_set", "structure_from_spec", "write_uncertainty_yaml",
-]
+import importlib
+from typing import Any
 
-make_callable(__name__, identify_data)
+_EXPORTS = {
+    "api": ("identify_data",),
+    "conformance": ("ConformanceProblem", "ConformanceSolution", "build_problem", "conformance_objective",
+                    "enforce_containment", "solve_conformance"),
+    "data": ("RawData", "Samples", "estimate_derivatives", "load_data", "prepare_samples", "regressor_stack",
+             "resolve_data_robot"),
+    "fit": ("IdentificationResult", "identify", "identify_files"),
+    "report": ("check_conformance", "containment", "end_of_testing_table", "identified_set", "predicted_interval",
+               "write_uncertainty_yaml"),
+    "spec": ("DerivativeFilter", "FitOptions", "IdentificationSpec"),
+    "structure": ("Structure", "box_structure", "load_structure", "structure_from_set", "structure_from_spec"),
+}
+"""Submodule → the names the package re-exports from it."""
+_MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
+
+__all__ = sorted(_MODULE_OF)
+
+
+def __getattr__(name: str) -> Any:
+    """Import a re-exported name (or one of the submodules) on first use (PEP 562)."""
+    if name in _EXPORTS:
+        return importlib.import_module(f"{__name__}.{name}")  # the import binds it here
+    module = _MODULE_OF.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
