@@ -286,9 +286,10 @@ def spec_from_dict(data: Mapping[str, Any], overrides: Sequence[str] = ()) -> Lo
         raise SpecError(f"a {type(value).__module__}.{type(value).__qualname__}, not YAML data (str, int, float, "
                         "bool, None, a list or a mapping): convert it (float(x), array.tolist())",
                         path=key or None, file=DICT_SPEC_NAME)
-    text = dump_yaml(_as_dict(data))
-    parsed, _ = load_yaml_text(text, DICT_SPEC_NAME)
-    return spec_from_data(parsed, {}, DICT_SPEC_NAME, Path.cwd(), list(overrides))
+    parsed, marks = load_yaml_text(dump_yaml(_as_dict(data)), DICT_SPEC_NAME)
+    # The key paths tell the errors' keys from union tags; the lines are the generated text's: none shown.
+    keys_without_lines = {key: None for key in marks}
+    return spec_from_data(parsed, keys_without_lines, DICT_SPEC_NAME, Path.cwd(), list(overrides))
 
 
 def run_groups(run: RunData) -> list[str]:
