@@ -90,16 +90,16 @@ def run(spec_or_path: LoadedSpec | Mapping[str, Any] | Path | str, out: Path | s
     -------
     list of RunResult
         Per controller: ``path`` (the run file), ``status`` (``ok`` /
-        ``diverged`` / ...), ``summary`` (the metrics), ``constants``. The
-        identification step's outcome (collection runs, the fitted set) is in
-        `robctl.pipeline.run_spec`'s result, which this returns the runs of.
+        ``diverged`` / ...), ``summary`` (the metrics), ``constants``. A run
+        whose file could not be written has status ``error``, the reason in
+        ``reason``, and is the last. The identification step's outcome
+        (collection runs, the fitted set) is in `robctl.pipeline.run_spec`'s
+        result, which this returns the runs of.
 
     Raises
     ------
     SpecError
         A bad spec (naming the key), a bad ``out`` or ``overrides``.
-    RunWriteError
-        A run file could not be written.
     """
     override_list = _override_list(overrides)
     if isinstance(spec_or_path, LoadedSpec):
@@ -196,6 +196,8 @@ def compare(inputs: Path | str | Sequence[Path | str], *, metrics: Sequence[str]
         Run files of different plants or trajectories (unless ``allow_different``).
     SpecError
         A bad input file, spec, metric name or override.
+    RunWriteError
+        With a spec: a run file could not be written.
     """
     return _compare(inputs, metrics=metrics, allow_different=allow_different, controllers=controllers,
                     overrides=_override_list(overrides), out=out)

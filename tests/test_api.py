@@ -145,7 +145,7 @@ print("ok")
 @pytest.mark.parametrize("imports", list(IMPORT_ORDERS.values()), ids=list(IMPORT_ORDERS))
 def test_compare_and_identify_are_functions_whatever_was_imported_first(imports):
     done = subprocess.run([sys.executable, "-c", f"{imports}\n{CHECK_FUNCTIONS}"], capture_output=True, text=True,
-                          env={"PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg"})
+                          env={"PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg"}, check=False)
     assert done.returncode == 0 and done.stdout.strip() == "ok", done.stderr
 
 
@@ -157,6 +157,19 @@ def test_compare_and_identify_show_their_parameters():
     params = inspect.signature(robctl.identify).parameters
     assert list(params)[:3] == ["data", "robot", "structure"] and params["norm"].default == 1
     assert "metrics : sequence of str" in robctl.compare.__doc__
+
+
+def test_the_identification_package_gives_every_name_it_lists():
+    import importlib
+
+    package = importlib.import_module("robctl.identify")
+    assert sorted(package.__all__) == sorted(package._MODULE_OF)
+    for name in package.__all__:
+        value = getattr(package, name)
+        assert getattr(value, "__module__", "").startswith("robctl.identify."), name
+    assert package.fit is importlib.import_module("robctl.identify.fit")
+    with pytest.raises(AttributeError):
+        _ = package.not_a_name
 
 
 # -- overrides: one string or several ------------------------------------------------
@@ -272,9 +285,8 @@ def test_open_run_names_the_groups_a_file_has(tmp_path):
 # -- versions: the package's and the run file's layout ------------------------------------
 
 def test_the_package_version_has_one_source():
-    import tomllib
-
-    from setuptools.config.expand import read_attr
+    tomllib = pytest.importorskip("tomllib")  # Python 3.11
+    read_attr = pytest.importorskip("setuptools.config.expand").read_attr
 
     project = tomllib.loads((ROOT / "pyproject.toml").read_text())
     assert "version" not in project["project"] and "version" in project["project"]["dynamic"]

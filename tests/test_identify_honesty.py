@@ -10,6 +10,7 @@ provenance must record the widening.
 from __future__ import annotations
 
 import importlib
+
 import numpy as np
 import pytest
 from test_identify import PRIOR, synthetic_csv

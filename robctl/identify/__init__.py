@@ -50,7 +50,14 @@ _EXPORTS = {
 """Submodule → the names the package re-exports from it."""
 _MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
 
-__all__ = sorted(_MODULE_OF)
+__all__ = [
+    "ConformanceProblem", "ConformanceSolution", "DerivativeFilter", "FitOptions", "IdentificationResult",
+    "IdentificationSpec", "RawData", "Samples", "Structure", "box_structure", "build_problem", "check_conformance",
+    "conformance_objective", "containment", "end_of_testing_table", "enforce_containment", "estimate_derivatives",
+    "identified_set", "identify", "identify_data", "identify_files", "load_data", "load_structure",
+    "predicted_interval", "prepare_samples", "regressor_stack", "resolve_data_robot", "solve_conformance",
+    "structure_from_set", "structure_from_spec", "write_uncertainty_yaml",
+]
 
 
 def __getattr__(name: str) -> Any:
