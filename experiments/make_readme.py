@@ -22,7 +22,7 @@ import re
 import sys
 from pathlib import Path
 
-from robctl.cli.render import HIDDEN, format_value, row_label_unit
+from robctl.cli.render import format_value, row_label_unit, shown_in_summary
 from robctl.pipeline import run_spec
 from robctl.spec import load_spec
 
@@ -36,7 +36,7 @@ def markdown_table(summaries: list[dict], names: list[str], units: list[dict[str
     """A Markdown table: one row per metric, one column per run; ``units``: each run's constant units."""
     keys: list[str] = []
     for s in summaries:
-        keys += [k for k in s if k not in keys and k not in HIDDEN]
+        keys += [k for k in s if k not in keys and shown_in_summary(k)]
     lines = ["| metric | unit | " + " | ".join(names) + " |",
              "|---|---|" + "---:|" * len(names),
              "| status | | " + " | ".join(str(s.get("status")) for s in summaries) + " |"]

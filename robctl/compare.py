@@ -3,8 +3,8 @@
 `compare_runs` reads run files and checks that they can be compared (the
 root attributes ``plant_sha256`` and ``reference_sha256`` agree), then builds a
 `Comparison`: one row per metric with its unit, the value of every run and
-the index of the best one (`robctl.metrics.METRIC_INFO` says whether lower
-is better). `compare_spec` runs several controllers of one spec on the
+the index of the best one (the registry `robctl.metrics.METRICS` says which
+entries are compared and whether lower is better). `compare_spec` runs several controllers of one spec on the
 identical plant, trajectory, disturbance and noise realisation
 (`robctl.pipeline.run_spec` shares the seeds) and compares the results.
 Nothing here prints; the CLI renders. `compare` is the Python API
@@ -23,10 +23,12 @@ import numpy as np
 
 from .callmodule import make_callable
 from .errors import RobctlError, RunWriteError, SpecError
-from .metrics import METRIC_INFO, metric_unit
+from .metrics import METRICS, compared_names, is_compared, metric_unit
+from .plain import to_plain
 from .runlog import RunData, read_run
 from .spec import LoadedSpec, load_spec, spec_from_data
 from .specio import did_you_mean
+from .status import RunStatus
 
 IDENTITY_ATTRS = {"plant_sha256": "plants", "reference_sha256": "trajectories"}
 """Root attributes that must agree for a fair comparison, and what they identify."""
@@ -36,10 +38,6 @@ SPEC_SUFFIXES = (".yaml", ".yml")
 
 PLOT_IDENTITY_ATTRS = {"robot": "robots", "reference_sha256": "trajectories"}
 """Root attributes that must agree for runs overlaid in one plot (joint by joint, on one time axis)."""
-
-NOT_METRICS = {"status", "controller", "plant_in_set", "bound_method", "ultimate_unit"}
-"""Summary entries that are descriptions, not metrics."""
-
 
 class IncomparableRunsError(RobctlError):
     """Runs whose plant or trajectory differ (exit code 2 unless ``--allow-different``)."""
@@ -54,7 +52,7 @@ class MetricRow:
     name : str
         Summary key (``rms_error_rad``).
     label, unit : str
-        From `METRIC_INFO` (the key itself and ``""`` when unknown).
+        From `METRICS` (the key itself and ``""`` when unknown).
     values : list
         One value per run (float, per-joint ndarray, or None where missing).
     best : int or None
@@ -128,11 +126,12 @@ def best_index(values: Sequence[Any], lower_is_better: bool) -> int | None:
 
 
 def metric_names(summaries: Sequence[dict[str, Any]]) -> list[str]:
-    """Metric keys of the summaries (descriptions left out): `METRIC_INFO` order, then the others, constants last."""
+    """Metric keys of the summaries (descriptions left out, `is_compared`): `METRICS` order, then the others,
+    constants last."""
     keys: list[str] = []
     for s in summaries:
-        keys += [k for k in s if k not in keys and k not in NOT_METRICS]
-    order = {k: i for i, k in enumerate(METRIC_INFO)}
+        keys += [k for k in s if k not in keys and is_compared(k)]
+    order = {k: i for i, k in enumerate(METRICS)}
     return sorted(keys, key=lambda k: (order.get(k, len(order)), k.startswith("const."), keys.index(k)))
 
 
@@ -165,9 +164,9 @@ def build_comparison(summaries: Sequence[dict[str, Any]], names: Sequence[str],
         keys = available
     rows = []
     for key in keys:
-        info = METRIC_INFO.get(key)
+        info = METRICS.get(key)
         values = [plain_value(s.get(key)) for s in summaries]
-        best = best_index(values, info.lower_is_better) if info else None
+        best = best_index(values, info.lower_is_better) if info and info.ranked else None
         rows.append(MetricRow(key, info.label if info else key, metric_unit(key, summaries), values, best))
     statuses = [str(s.get("status", "?")) for s in summaries]
     return Comparison(list(names), list(files) or [""] * len(names), statuses, rows)
@@ -262,13 +261,13 @@ def with_controllers(loaded: LoadedSpec, kinds: Sequence[str]) -> LoadedSpec:
 def check_metric_names(metrics: Sequence[str] | None) -> None:
     """`SpecError` for a ``--metric`` name that no run can have, before anything runs.
 
-    Names are checked against `METRIC_INFO`; controller constants
+    Names are checked against the registry's compared metrics (`compared_names`); controller constants
     (``const.<name>``) depend on the controller and are checked against the
     runs' summaries by `build_comparison`.
     """
-    known = list(METRIC_INFO)
+    known = compared_names()
     for name in metrics or ():
-        if name not in METRIC_INFO and not name.startswith("const."):
+        if name not in known and not name.startswith("const."):
             raise SpecError(f"unknown metric '{name}'" + did_you_mean(name, known), path="--metric")
 
 
@@ -304,7 +303,7 @@ def compare_spec(loaded: LoadedSpec, out_dir: Path, kinds: Sequence[str] = (),
         raise SpecError("the spec has one controller: list several under `controllers:` "
                         "or pass --controller KIND more than once", path="controllers")
     results = run_spec(loaded, out_dir=out_dir, progress=progress).runs
-    if results[-1].status == "error" and not results[-1].path.exists():
+    if results[-1].status == RunStatus.ERROR and not results[-1].path.exists():
         raise RunWriteError(results[-1].reason)
     if len(results) < 2:  # a signal stopped the run before the second controller
         raise KeyboardInterrupt
@@ -312,18 +311,8 @@ def compare_spec(loaded: LoadedSpec, out_dir: Path, kinds: Sequence[str] = (),
 
 
 def plain_value(value: Any) -> Any:
-    """A summary value as float / list of float / str / None (NaN becomes None)."""
-    if value is None:
-        return None
-    if isinstance(value, (bool, np.bool_)):
-        return bool(value)
-    if isinstance(value, str):
-        return value
-    arr = np.asarray(value, dtype=float)
-    if arr.ndim == 0:
-        v = float(arr)
-        return v if math.isfinite(v) else None
-    return [float(v) if math.isfinite(v) else None for v in arr.ravel()]
+    """A summary value as plain data (`robctl.plain.to_plain`): number, list, str, bool, None (NaN becomes None)."""
+    return to_plain(value)
 
 
 def compare(inputs: Path | str | Sequence[Path | str], *, metrics: Sequence[str] | None = None,

@@ -1,7 +1,9 @@
 """Run metrics: tracking, effort, chattering, timing. Pure functions of logged arrays.
 
-Every metric name carries its unit (``_rad``, ``_Nm``, ``_s``…); `METRIC_INFO`
-describes them for tables and ``robctl compare``. A metric over a window the
+Every metric name carries its unit (``_rad``, ``_Nm``, ``_s``…); the registry
+`METRICS` describes every summary entry (label, unit, which way is better,
+where it is shown, how a campaign uses it) for the tables, ``robctl
+compare``, campaigns, plots and reports. A metric over a window the
 run never reached (the "after settling" ones of a run that ended before
 ``settle_time``) is NaN — "—" in tables, null in JSON — never computed from
 other samples.
@@ -11,72 +13,219 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from enum import Enum
 from typing import Any, Mapping, Sequence
 
 import numpy as np
 
 
-@dataclass(frozen=True)
-class MetricInfo:
-    """How a metric is shown: label, unit, and whether lower is better.
+class Better(str, Enum):
+    """Which way a metric is better: `LOWER`, `HIGHER`, or `NONE` (a setting, a text, a flag: never ranked)."""
 
-    ``unit_key`` names the summary entry that holds the unit when it depends
-    on the run (the ultimate bound's signal); ``unit`` is then empty.
+    LOWER = "lower"
+    HIGHER = "higher"
+    NONE = "none"
+
+    __str__ = str.__str__
+    __format__ = str.__format__
+
+
+class Shown(str, Enum):
+    """Where a summary entry is shown.
+
+    `ROW`: a row of a run's summary table and of ``robctl compare`` (and a
+    ``--metric`` name); `SUMMARY`: a row of a run's summary table only (a
+    description, not compared); `HIDDEN`: no row (it is a column header, the
+    status row, or the unit of another entry).
     """
 
+    ROW = "row"
+    SUMMARY = "summary"
+    HIDDEN = "hidden"
+
+    __str__ = str.__str__
+    __format__ = str.__format__
+
+
+class Campaign(str, Enum):
+    """How a campaign uses a metric; each level includes the ones before it.
+
+    `NONE`: not at all; `STATS`: its statistics over the plants (median,
+    p95, worst) are computed (``campaign.json`` ``aggregate``, the report
+    page); `TABLE`: also a row of the aggregate table ``robctl run --plants``
+    prints; `PLOT`: also a panel of the distributions plot
+    (``campaign_errors.png``, the report page).
+    """
+
+    NONE = "none"
+    STATS = "stats"
+    TABLE = "table"
+    PLOT = "plot"
+
+    __str__ = str.__str__
+    __format__ = str.__format__
+
+
+_CAMPAIGN_LEVEL = {Campaign.NONE: 0, Campaign.STATS: 1, Campaign.TABLE: 2, Campaign.PLOT: 3}
+
+
+@dataclass(frozen=True)
+class MetricInfo:
+    """One entry of the metric registry `METRICS`.
+
+    Attributes
+    ----------
+    key : str
+        The summary key (``rms_error_rad``): HDF5 ``/summary`` attribute, ``--json`` key, ``--metric`` name.
+    label : str
+        Row label in tables.
+    unit : str
+        Its unit (SI); empty for a text, a flag, or a run-dependent unit (``unit_key``).
+    better : Better
+        Whether lower or higher is better (`Better.NONE`: never ranked).
+    shown : Shown
+        Row of the summary and compare tables, of the summary table only, or none.
+    campaign : Campaign
+        Whether a campaign aggregates it, tabulates it, plots it.
+    campaign_order : int
+        Position in the campaign table and plot (ties keep registry order).
+    campaign_label : str
+        Shorter label in the campaign table (empty: ``label``).
+    unit_key : str
+        The summary entry that holds the unit when it depends on the run
+        (the ultimate bound's signal); ``unit`` is then empty.
+    """
+
+    key: str
     label: str
     unit: str
-    lower_is_better: bool = True
+    better: Better = Better.LOWER
+    shown: Shown = Shown.ROW
+    campaign: Campaign = Campaign.NONE
+    campaign_order: int = 0
+    campaign_label: str = ""
     unit_key: str = ""
 
+    @property
+    def lower_is_better(self) -> bool:
+        """True unless higher is better (`Better.NONE` is never ranked: see `ranked`)."""
+        return self.better is not Better.HIGHER
 
-METRIC_INFO: dict[str, MetricInfo] = {
-    "rms_error_rad": MetricInfo("RMS ‖e‖", "rad"),
-    "rms_error_per_joint_rad": MetricInfo("RMS |e_i| per joint", "rad"),
-    "max_error_rad": MetricInfo("max ‖e‖", "rad"),
-    "max_abs_error_per_joint_rad": MetricInfo("max |e_i| per joint", "rad"),
-    "rms_error_settled_rad": MetricInfo("RMS ‖e‖ after settling", "rad"),
-    "max_error_settled_rad": MetricInfo("max ‖e‖ after settling", "rad"),
-    "final_error_rad": MetricInfo("final ‖e‖", "rad"),
-    "epsilon_rad": MetricInfo("ε (ball radius, a setting)", "rad"),
-    "settle_time_s": MetricInfo("settling time (a setting)", "s"),
-    "time_to_epsilon_s": MetricInfo("time to stay in ε-ball", "s"),
-    "within_epsilon_settled": MetricInfo("‖e‖ < ε after settling", "fraction", lower_is_better=False),
-    "rms_torque_Nm": MetricInfo("RMS torque per joint", "N·m"),
-    "max_torque_Nm": MetricInfo("max |torque| per joint", "N·m"),
-    "saturation_fraction": MetricInfo("saturated samples", "fraction"),
-    "chattering_Nm_per_s": MetricInfo("command total variation per second", "N·m/s"),
-    "step_time_median_us": MetricInfo("controller step, median", "µs"),
-    "step_time_p99_us": MetricInfo("controller step, p99", "µs"),
-    "realtime_factor": MetricInfo("simulated s per wall s", "×", lower_is_better=False),
-    "simulated_time_s": MetricInfo("simulated time", "s", lower_is_better=False),
-    "diverged_at_s": MetricInfo("diverged at", "s", lower_is_better=False),
-    "rms_current_A": MetricInfo("RMS armature current per joint", "A"),
-    "max_current_A": MetricInfo("max |armature current| per joint", "A"),
-    "rms_voltage_V": MetricInfo("RMS armature voltage per joint", "V"),
-    "max_voltage_V": MetricInfo("max |armature voltage| per joint", "V"),
-    "voltage_chattering_V_per_s": MetricInfo("voltage command total variation per second", "V/s"),
-    "ultimate_signal": MetricInfo("signal with an ultimate bound", ""),
-    "ultimate_bound": MetricInfo("its ultimate bound (theory)", "", unit_key="ultimate_unit"),
-    "ultimate_observed": MetricInfo("its max after settling", "", unit_key="ultimate_unit"),
-    "ultimate_within_bound": MetricInfo("observed ≤ theoretical ultimate bound", "", lower_is_better=False),
-    "bound_soundness": MetricInfo("samples with true perturbation in bound", "fraction", lower_is_better=False),
-    "bound_conservatism": MetricInfo("bound width / (2|true|), median", "×"),
-    "bound_width_median_Nm": MetricInfo("bound width, median", "N·m"),
-    "bound_method": MetricInfo("perturbation bound method", ""),
-    "bound_guaranteed": MetricInfo("bound is a guarantee (not sampling)", "", lower_is_better=False),
-    "state_box_inside": MetricInfo("true (q, q̇) in the constants' state box", "fraction",
-                                   lower_is_better=False),
-}
+    @property
+    def ranked(self) -> bool:
+        """Whether tables mark the best value (a direction is known)."""
+        return self.better is not Better.NONE
+
+    @property
+    def short_label(self) -> str:
+        """The campaign table's label."""
+        return self.campaign_label or self.label
+
+
+def _registry(*entries: MetricInfo) -> dict[str, MetricInfo]:
+    return {m.key: m for m in entries}
+
+
+_L, _H, _N = Better.LOWER, Better.HIGHER, Better.NONE
+
+METRICS: dict[str, MetricInfo] = _registry(
+    # descriptions of the run (no rows of the metrics tables)
+    MetricInfo("status", "status", "", _N, Shown.HIDDEN),
+    MetricInfo("controller", "controller", "", _N, Shown.HIDDEN),
+    MetricInfo("plant_in_set", "true plant inside the uncertainty set", "", _N, Shown.HIDDEN),
+    # tracking (robctl.metrics.tracking_metrics)
+    MetricInfo("rms_error_rad", "RMS ‖e‖", "rad", campaign=Campaign.PLOT, campaign_order=1),
+    MetricInfo("rms_error_per_joint_rad", "RMS |e_i| per joint", "rad"),
+    MetricInfo("max_error_rad", "max ‖e‖", "rad", campaign=Campaign.PLOT, campaign_order=3),
+    MetricInfo("max_abs_error_per_joint_rad", "max |e_i| per joint", "rad"),
+    MetricInfo("rms_error_settled_rad", "RMS ‖e‖ after settling", "rad"),
+    MetricInfo("max_error_settled_rad", "max ‖e‖ after settling", "rad", campaign=Campaign.PLOT, campaign_order=2),
+    MetricInfo("final_error_rad", "final ‖e‖", "rad", campaign=Campaign.STATS),
+    MetricInfo("epsilon_rad", "ε (ball radius, a setting)", "rad", _N),
+    MetricInfo("settle_time_s", "settling time (a setting)", "s", _N),
+    MetricInfo("time_to_epsilon_s", "time to stay in ε-ball", "s"),
+    MetricInfo("within_epsilon_settled", "‖e‖ < ε after settling", "fraction", _H),
+    # effort
+    MetricInfo("rms_torque_Nm", "RMS torque per joint", "N·m"),
+    MetricInfo("max_torque_Nm", "max |torque| per joint", "N·m", campaign=Campaign.TABLE, campaign_order=4,
+               campaign_label="max |τ| (worst joint)"),
+    MetricInfo("saturation_fraction", "saturated samples", "fraction"),
+    MetricInfo("chattering_Nm_per_s", "command total variation per second", "N·m/s", campaign=Campaign.TABLE,
+               campaign_order=5, campaign_label="chattering"),
+    # timing
+    MetricInfo("step_time_median_us", "controller step, median", "µs"),
+    MetricInfo("step_time_p99_us", "controller step, p99", "µs"),
+    MetricInfo("realtime_factor", "simulated s per wall s", "×", _H),
+    MetricInfo("simulated_time_s", "simulated time", "s", _H),
+    MetricInfo("diverged_at_s", "diverged at", "s", _H),
+    # motor-driven robots
+    MetricInfo("rms_current_A", "RMS armature current per joint", "A"),
+    MetricInfo("max_current_A", "max |armature current| per joint", "A"),
+    MetricInfo("rms_voltage_V", "RMS armature voltage per joint", "V"),
+    MetricInfo("max_voltage_V", "max |armature voltage| per joint", "V"),
+    MetricInfo("voltage_chattering_V_per_s", "voltage command total variation per second", "V/s"),
+    # ultimate bound (theory against observation)
+    MetricInfo("ultimate_signal", "signal with an ultimate bound", "", _N),
+    MetricInfo("ultimate_unit", "unit of the ultimate-bound signal", "", _N, Shown.HIDDEN),
+    MetricInfo("ultimate_bound", "its ultimate bound (theory)", "", unit_key="ultimate_unit"),
+    MetricInfo("ultimate_observed", "its max after settling", "", unit_key="ultimate_unit"),
+    MetricInfo("ultimate_within_bound", "observed ≤ theoretical ultimate bound", "", _H),
+    # perturbation bounds
+    MetricInfo("bound_soundness", "samples with true perturbation in bound", "fraction", _H,
+               campaign=Campaign.TABLE, campaign_order=6, campaign_label="bound soundness"),
+    MetricInfo("bound_conservatism", "bound width / (2|true|), median", "×", campaign=Campaign.TABLE,
+               campaign_order=7, campaign_label="bound conservatism"),
+    MetricInfo("bound_width_median_Nm", "bound width, median", "N·m"),
+    MetricInfo("bound_method", "perturbation bound method", "", _N, Shown.SUMMARY),
+    MetricInfo("bound_guaranteed", "bound is a guarantee (not sampling)", "", _H),
+    MetricInfo("state_box_inside", "true (q, q̇) in the constants' state box", "fraction", _H),
+)
+"""The metric registry: every summary entry robctl writes, in table order.
+
+The summary tables, ``robctl compare``, the campaign statistics, table and
+plot, the report page and ``make_readme.py`` all read it. A summary key not
+listed (a plugin's, a ``const.*`` constant) is a row labelled by its key,
+never ranked.
+"""
+
+
+def shown_in_summary(key: str) -> bool:
+    """Whether ``key`` is a row of a run's summary table (unknown keys are)."""
+    info = METRICS.get(key)
+    return info is None or info.shown is not Shown.HIDDEN
+
+
+def is_compared(key: str) -> bool:
+    """Whether ``key`` is a row of ``robctl compare`` (unknown keys are; descriptions are not)."""
+    info = METRICS.get(key)
+    return info is None or info.shown is Shown.ROW
+
+
+def compared_names() -> list[str]:
+    """The registry's ``--metric`` names, in table order."""
+    return [k for k, m in METRICS.items() if m.shown is Shown.ROW]
+
+
+def campaign_metrics(level: Campaign = Campaign.STATS) -> list[MetricInfo]:
+    """The metrics a campaign uses at ``level`` or above.
+
+    `Campaign.STATS` (the aggregated ones) in registry order, the order of
+    ``campaign.json``'s statistics; `Campaign.TABLE` and `Campaign.PLOT`
+    in ``campaign_order``, the order of the campaign table and plot.
+    """
+    chosen = [m for m in METRICS.values() if _CAMPAIGN_LEVEL[m.campaign] >= _CAMPAIGN_LEVEL[level]]
+    if level is Campaign.STATS:
+        return chosen
+    return sorted(chosen, key=lambda m: m.campaign_order)
 
 
 def metric_unit(key: str, summaries: Sequence[Mapping[str, Any]] = ()) -> str:
-    """The unit of metric ``key`` (`METRIC_INFO`); a run-dependent unit is read from the summaries.
+    """The unit of metric ``key`` (`METRICS`); a run-dependent unit is read from the summaries.
 
     Distinct run-dependent units (two controllers bounding different signals)
     are joined with " / ".
     """
-    info = METRIC_INFO.get(key)
+    info = METRICS.get(key)
     if info is None:
         return ""
     if not info.unit_key:

@@ -38,6 +38,7 @@ from .robots import Dynamics, Robot
 from .runlog import unique_path
 from .runner import Progress, RunResult, default_output_path, run_controller, run_experiment
 from .spec import LoadedSpec, spec_from_data
+from .status import RunStatus
 from .uncertainty import UncertaintySet, choose_parameters
 
 
@@ -200,7 +201,7 @@ def collect_data(exp: Experiment, plants: list[Any] | int | None, role: str, out
         except SpecError as err:
             raise loaded.locate(SpecError(f"{where}: {err.message}",
                                           path=_collection_path(err.path, role, i))) from None
-        if result.status != "ok":
+        if result.status != RunStatus.OK:
             raise loaded.locate(SpecError(
                 f"data collection on {role} plant {i + 1} ended {result.status}"
                 f"{': ' + result.reason if result.reason else ''} (driving controller too weak, or excitation "

@@ -38,9 +38,10 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from .compare import PLOT_IDENTITY_ATTRS, IncomparableRunsError, check_comparable, column_names
-from .metrics import bound_metrics
+from .metrics import Campaign, bound_metrics, campaign_metrics
 from .paths import safe_filename
 from .runlog import RunData, read_run
+from .status import RunStatus
 
 DPI = 90
 MAX_POINTS = 4000
@@ -49,8 +50,8 @@ MAX_POINTS = 4000
 RUN_SERIES = ["time", "q", "q_des", "tau", "perturbation/true", "perturbation/lower", "perturbation/upper",
               "current", "voltage", "voltage_command", "controller/current_des"]
 
-CAMPAIGN_METRICS = [("rms_error_rad", "RMS ‖e‖", "rad"), ("max_error_settled_rad", "max ‖e‖ after settling", "rad"),
-                    ("max_error_rad", "max ‖e‖", "rad")]
+CAMPAIGN_METRICS = [(m.key, m.short_label, m.unit) for m in campaign_metrics(Campaign.PLOT)]
+"""Panels of the campaign plot, (key, label, unit): the registry's `Campaign.PLOT` metrics."""
 
 
 def load_for_plot(path: Path) -> RunData:
@@ -112,7 +113,7 @@ def plot_comparison(paths: Sequence[Path], out_dir: Path, allow_different: bool 
 def run_label(run: RunData, name: str) -> str:
     """``name``, marked with the run's status and last time when the run did not complete."""
     status = str(run.attrs.get("status", "?"))
-    if status == "ok" and run.attrs.get("complete") is True:
+    if status == RunStatus.OK and run.attrs.get("complete") is True:
         return name
     time = run.series.get("time")
     end = run.attrs.get("diverged_at_s", float(time[-1]) if time is not None and len(time) else 0.0)
@@ -275,7 +276,7 @@ def campaign_figure(rows: Sequence[dict[str, Any]], metrics: Sequence[tuple[str,
     rng = np.random.default_rng(0)  # jitter of the dots only
     positions = np.arange(len(groups), 0, -1)  # first group on top
     for ax, (key, label, unit) in zip(axes, metrics):
-        data = [np.array([r[key] for r in rows if str(r["group"]) == g and r.get("status") == "ok"
+        data = [np.array([r[key] for r in rows if str(r["group"]) == g and r.get("status") == RunStatus.OK
                           and r.get(key) is not None], dtype=float) for g in groups]
         ax.boxplot([d if d.size else [np.nan] for d in data], positions=positions, orientation="horizontal",
                    showfliers=False, widths=0.5)
@@ -290,8 +291,8 @@ def campaign_figure(rows: Sequence[dict[str, Any]], metrics: Sequence[tuple[str,
         ax.set_title(f"{label} over plants", fontsize=9)
         ax.grid(axis="x", alpha=0.3)
     axes[0].set_yticks(positions, [_group_tick(rows, g) for g in groups], fontsize=7)
-    diverged = sum(r.get("status") == "diverged" for r in rows)
-    failed = sum(r.get("status") not in ("ok", "diverged") for r in rows)
+    diverged = sum(r.get("status") == RunStatus.DIVERGED for r in rows)
+    failed = sum(r.get("status") not in (RunStatus.OK, RunStatus.DIVERGED) for r in rows)
     fig.suptitle(f"campaign: {len(rows)} runs, {diverged} diverged, {failed} failed "
                  "(boxes and dots: completed runs)", fontsize=9)
     return fig
@@ -368,6 +369,6 @@ def _spans_decades(data: Sequence[np.ndarray], ratio: float = 30.0) -> bool:
 def _group_tick(rows: Sequence[dict[str, Any]], group: str) -> str:
     """Tick label of a group: its name, plus how many runs completed when not all did."""
     members = [r for r in rows if str(r["group"]) == group]
-    ok = sum(r.get("status") == "ok" for r in members)
+    ok = sum(r.get("status") == RunStatus.OK for r in members)
     return group if ok == len(members) else f"{group} — {ok}/{len(members)} completed"
 

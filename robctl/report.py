@@ -34,9 +34,10 @@ from .compare import (
     scalar_score,
 )
 from .errors import SpecError
-from .metrics import METRIC_INFO, format_value
+from .metrics import METRICS, format_value
 from .report_html import Cell, collapsible, definition_list, esc, figure, page, preformatted, table
 from .runlog import RunData
+from .status import PENDING, RunStatus
 
 WORST_RUNS = 5
 """Rows of the campaign page's worst-runs table."""
@@ -376,7 +377,7 @@ def write_campaign_report(path: Path, out: Path) -> Path:
     directory, data = read_campaign_file(path)
     records = data["runs"]
     out = Path(out)
-    ok = [r for r in records if r.get("status") == "ok"]
+    ok = [r for r in records if r.get("status") == RunStatus.OK]
     sections = [("Campaign", campaign_overview(data, records)),
                 ("Statistics over plants", aggregate_section(data.get("aggregate") or [])),
                 ("Distributions", distributions_section(records)),
@@ -415,7 +416,7 @@ def aggregate_section(rows: Sequence[dict[str, Any]]) -> str:
     body: list[list[Cell | str]] = []
     starts = []
     for key in keys:
-        info = METRIC_INFO.get(key)
+        info = METRICS.get(key)
         lower = info.lower_is_better if info else True
         present = [i for i, r in enumerate(rows) if key in r.get("stats", {})]
         best = {stat: best_index([rows[i]["stats"][key][stat] for i in present], lower)
@@ -444,8 +445,8 @@ def distributions_section(records: Sequence[dict[str, Any]]) -> str:
 
 def worst_runs(records: Sequence[dict[str, Any]], limit: int = WORST_RUNS) -> list[dict[str, Any]]:
     """Runs that did not complete, then the completed ones with the largest `WORST_METRIC`, at most ``limit``."""
-    bad = [r for r in records if r.get("status") not in ("ok", "pending")]
-    ok = [r for r in records if r.get("status") == "ok"
+    bad = [r for r in records if r.get("status") not in (RunStatus.OK, PENDING)]
+    ok = [r for r in records if r.get("status") == RunStatus.OK
           and np.isfinite(scalar_score((r.get("metrics") or {}).get(WORST_METRIC)))]
     ok.sort(key=lambda r: -scalar_score(r["metrics"][WORST_METRIC]))
     return (bad + ok)[:limit]
@@ -456,7 +457,7 @@ def worst_section(directory: Path, records: Sequence[dict[str, Any]], out: Path)
     from .plots import load_for_plot, tracking_error_figure
 
     worst = worst_runs(records)
-    label = METRIC_INFO[WORST_METRIC]
+    label = METRICS[WORST_METRIC]
     rows = [[Cell(str(r.get("index")), "num"), str(r.get("group")), Cell(str(r.get("plant")), "num"),
              str(r.get("status")), Cell(format_value((r.get("metrics") or {}).get(WORST_METRIC)), "num"),
              _shorten(str(r.get("error") or r.get("reason") or ""), 160), _file_cell(directory, r, out)]
@@ -464,7 +465,7 @@ def worst_section(directory: Path, records: Sequence[dict[str, Any]], out: Path)
     text = table(["run", "controller (setting)", "plant", "status", f"{label.label} [{label.unit}]", "error",
                   "file"], rows)
     per_group: dict[str, dict[str, Any]] = {}
-    for r in worst_runs([r for r in records if r.get("status") == "ok"], len(records)):
+    for r in worst_runs([r for r in records if r.get("status") == RunStatus.OK], len(records)):
         per_group.setdefault(str(r["group"]), r)
     runs = [load_for_plot(run_file(directory, r)) for r in per_group.values() if run_file(directory, r).exists()]
     if runs:
@@ -478,13 +479,13 @@ def every_run_section(directory: Path, records: Sequence[dict[str, Any]], out: P
     """Every run: identity, status, a few metrics (those any run has), wall time, a relative link to its file."""
     keys = [k for k in RUN_TABLE_METRICS if any((r.get("metrics") or {}).get(k) is not None for r in records)]
     headers = ["run", "controller (setting)", "plant", "status"]
-    headers += [f"{METRIC_INFO[k].label} [{METRIC_INFO[k].unit}]" for k in keys]
+    headers += [f"{METRICS[k].label} [{METRICS[k].unit}]" for k in keys]
     headers += ["wall time [s]", "file"]
     rows = []
     for r in records:
         metrics = r.get("metrics") or {}
         rows.append([Cell(str(r.get("index")), "num"), str(r.get("group")), Cell(str(r.get("plant")), "num"),
-                     Cell(str(r.get("status")), "" if r.get("status") == "ok" else "fail"),
+                     Cell(str(r.get("status")), "" if r.get("status") == RunStatus.OK else "fail"),
                      *[Cell(format_value(metrics.get(k)), "num") for k in keys],
                      Cell(format_value(r.get("wall_time_s")), "num"), _file_cell(directory, r, out)])
     return table(headers, rows)

@@ -50,6 +50,7 @@ import numpy as np
 from . import __version__
 from .errors import RunWriteError, SpecError
 from .paths import check_input_file
+from .status import RunStatus
 
 MAX_RUN_FILE_BYTES = 2**40
 """Largest run file read (1 TiB: a guard against devices, not a limit on real runs)."""
@@ -166,8 +167,8 @@ class RunWriter:
         self.write_group("summary", summary)
         for key, value in attrs.items():
             self.file.attrs[key] = _attr(value)
-        self.file.attrs["status"] = status
-        self.file.attrs["complete"] = status == "ok"
+        self.file.attrs["status"] = _attr(status)
+        self.file.attrs["complete"] = status == RunStatus.OK
         self.file.close()
         self._check("finish")
         self.io.close()
@@ -341,6 +342,8 @@ def _attr(value: Any) -> Any:
     """An HDF5-storable form of an attribute value."""
     if value is None:
         return "none"
+    if isinstance(value, str):
+        return str(value)  # a str subclass (a RunStatus) as plain text: h5py stores exact str only
     if isinstance(value, (list, tuple)) and value and all(isinstance(v, str) for v in value):
         return np.array(value, dtype=h5py.string_dtype())
     if isinstance(value, (list, tuple)):

@@ -38,6 +38,7 @@ from .paths import safe_filename
 from .runlog import RunWriter, Series
 from .sim import SimResult, simulate
 from .spec import LoadedSpec
+from .status import RunStatus
 
 Progress = Callable[[str, int, int], None]
 
@@ -124,7 +125,7 @@ def run_experiment(exp: Experiment, out_dir: Path | None = None, out_paths: list
     multi = len(controllers) > 1
     with stop_on_signals() as stop:
         for i, controller in enumerate(controllers):
-            if results and (stop.is_set() or results[-1].status == "error"):
+            if results and (stop.is_set() or results[-1].status == RunStatus.ERROR):
                 break
             label = controller.params.display_name
             if out_paths is not None:
@@ -160,7 +161,7 @@ def run_controller(exp: Experiment, controller: Controller, path: Path,
     except BaseException as err:  # an error inside a controller: keep what was logged
         rows = int(np.count_nonzero(buffers["controller/step_time_s"]))
         try:
-            writer.abort("error", rows, {"error": f"{type(err).__name__}: {err}",
+            writer.abort(RunStatus.ERROR, rows, {"error": f"{type(err).__name__}: {err}",
                                          "wall_time_s": _time.perf_counter() - wall0})
         except RunWriteError:
             pass  # the partial file is removed; the controller's error is the one to report
@@ -182,7 +183,7 @@ def run_controller(exp: Experiment, controller: Controller, path: Path,
 def _unwritten(controller: Controller, path: Path, err: RunWriteError) -> RunResult:
     """The result of a run whose file could not be written (status ``error``, no metrics)."""
     name = controller.params.display_name
-    return RunResult(path, name, controller.params.kind, "error", {"status": "error", "controller": name},
+    return RunResult(path, name, controller.params.kind, RunStatus.ERROR, {"status": RunStatus.ERROR, "controller": name},
                      reason=str(err))
 
 

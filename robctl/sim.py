@@ -45,6 +45,7 @@ from .motors import ElectromechanicalRK4
 from .robots import Dynamics
 from .runlog import CHUNK_ROWS
 from .sensors import Sensors
+from .status import RunStatus
 
 __all__ = ["RK4", "SimResult", "simulate"]
 
@@ -59,7 +60,7 @@ PROGRESS_EVERY = 200  # rows between progress callbacks
 class SimResult:
     """How a simulation ended."""
 
-    status: str  # ok | diverged | interrupted
+    status: RunStatus  # ok | diverged | interrupted
     n_rows: int
     wall_time_s: float
     diverged_at_s: float | None = None
@@ -109,13 +110,13 @@ def simulate(exp: Experiment, controller: Controller, buffers: dict[str, np.ndar
         try:
             for k in range(exp.n_samples):
                 if interrupted.is_set():
-                    return SimResult("interrupted", k, clock() - start, None, interrupted.reason)
+                    return SimResult(RunStatus.INTERRUPTED, k, clock() - start, None, interrupted.reason)
                 t = times[k]
                 load_reference(k)
                 np.subtract(sample.q, q, out=e)
                 error2 = e.dot(e)
                 if not error2 <= max_error2:  # NaN fails too
-                    return SimResult("diverged", k, clock() - start, float(t), _lost_tracking(error2, max_error))
+                    return SimResult(RunStatus.DIVERGED, k, clock() - start, float(t), _lost_tracking(error2, max_error))
                 q_log[k], dq_log[k] = q, v
                 meas = measure(q, v, sample_torque(), drive.current)
                 qm_log[k], dqm_log[k], taum_log[k] = meas.q, meas.dq, meas.tau
@@ -136,19 +137,19 @@ def simulate(exp: Experiment, controller: Controller, buffers: dict[str, np.ndar
                 speed2 = v.dot(v)
                 if not speed2 <= vlimit2:  # NaN fails too; a non-finite q fails the next sample's error check
                     why = f"‖q̇‖ > {vlimit:g} rad/s" if math.isfinite(speed2) else _lost_tracking(math.nan, max_error)
-                    return SimResult("diverged", k + 1, clock() - start, float(t + dt), why)
+                    return SimResult(RunStatus.DIVERGED, k + 1, clock() - start, float(t + dt), why)
                 if (k + 1) % FLUSH_EVERY == 0:
                     flush(k + 1)
                 if progress is not None and (k + 1) % PROGRESS_EVERY == 0:
                     progress(k + 1, exp.n_samples)
         except KeyboardInterrupt:  # raised by code that runs its own SIGINT handler
             interrupted.set("SIGINT")
-            return SimResult("interrupted", k, clock() - start, None, interrupted.reason)
+            return SimResult(RunStatus.INTERRUPTED, k, clock() - start, None, interrupted.reason)
     if interrupted.is_set():
-        return SimResult("interrupted", exp.n_samples, clock() - start, None, interrupted.reason)
+        return SimResult(RunStatus.INTERRUPTED, exp.n_samples, clock() - start, None, interrupted.reason)
     if progress is not None:
         progress(exp.n_samples, exp.n_samples)
-    return SimResult("ok", exp.n_samples, clock() - start)
+    return SimResult(RunStatus.OK, exp.n_samples, clock() - start)
 
 
 def _lost_tracking(error2: float, max_error: float) -> str:

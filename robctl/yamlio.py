@@ -125,11 +125,12 @@ class _SpecLoader(yaml.SafeLoader):
 
 
 class _SpecDumper(yaml.SafeDumper):
-    """`yaml.SafeDumper` that quotes strings `_SpecLoader` would read as floats."""
+    """`yaml.SafeDumper` that quotes strings `_SpecLoader` would read as floats and writes tuples as lists."""
 
 
 for _cls in (_SpecLoader, _SpecDumper):
     _cls.add_implicit_resolver(_FLOAT_TAG, _EXP_FLOAT, list("-+0123456789"))
+_SpecDumper.add_representer(tuple, yaml.SafeDumper.represent_list)  # a tuple is written as a list
 
 
 # --------------------------------------------------------------------------
@@ -379,15 +380,6 @@ def is_overridden(marks: Mapping[KeyPath, int], loc: Sequence[Any]) -> bool:
 # dumping
 
 
-def _plain(data: Any) -> Any:
-    """`data` with tuples as lists, so the safe dumper can write it."""
-    if isinstance(data, dict):
-        return {key: _plain(value) for key, value in data.items()}
-    if isinstance(data, (list, tuple)):
-        return [_plain(value) for value in data]
-    return data
-
-
 def dump_yaml(data: Any) -> str:
     """Deterministic YAML text of plain data, e.g. a resolved spec.
 
@@ -403,5 +395,5 @@ def dump_yaml(data: Any) -> str:
         Block style with short lists of scalars in flow style, unicode
         kept; `load_yaml_text` reads it back to equal data.
     """
-    return yaml.dump(_plain(data), Dumper=_SpecDumper, sort_keys=False,
+    return yaml.dump(data, Dumper=_SpecDumper, sort_keys=False,
                      default_flow_style=None, allow_unicode=True, width=100)

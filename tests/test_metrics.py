@@ -8,10 +8,17 @@ import numpy as np
 import pytest
 
 from robctl.metrics import (
-    METRIC_INFO,
+    METRICS,
+    Better,
+    Campaign,
+    Shown,
     bound_metrics,
+    campaign_metrics,
+    compared_names,
     effort_metrics,
     electrical_metrics,
+    is_compared,
+    shown_in_summary,
     timing_metrics,
     tracking_metrics,
     ultimate_metrics,
@@ -178,7 +185,7 @@ def test_ultimate_metrics_of_an_unreached_window_are_nan():
 
 
 def test_every_metric_has_its_display_info():
-    """Tables and `robctl compare` label metrics from METRIC_INFO: no metric without an entry."""
+    """Tables and `robctl compare` label metrics from the registry METRICS: no metric without an entry."""
     t, x = TIME, ERROR
     produced = {
         **tracking_metrics(t, x, 0.2, 0.1), **effort_metrics(t, x, x, x > 1), **electrical_metrics(t, x, x, x),
@@ -187,5 +194,47 @@ def test_every_metric_has_its_display_info():
     for key in ("ultimate_signal", "ultimate_bound", "ultimate_observed", "ultimate_within_bound"):
         assert key in ultimate_metrics("r", t, x[:, 0], 0.0, 1.0)
         produced[key] = None
-    missing = sorted(set(produced) - set(METRIC_INFO))
+    missing = sorted(set(produced) - set(METRICS))
     assert not missing
+
+
+def test_the_registry_says_where_each_entry_is_shown():
+    """One registry: the summary table hides what compare hides, and compare also leaves out descriptions."""
+    for key in ("status", "controller", "plant_in_set", "ultimate_unit"):
+        assert not shown_in_summary(key) and not is_compared(key)
+    assert shown_in_summary("bound_method") and not is_compared("bound_method")  # a description of the run
+    assert "bound_method" not in compared_names() and "rms_error_rad" in compared_names()
+    assert shown_in_summary("a_plugin_metric") and is_compared("a_plugin_metric")  # unknown keys are rows
+    assert all(key == info.key for key, info in METRICS.items())
+
+
+def test_the_registry_says_which_way_is_better():
+    assert METRICS["rms_error_rad"].better is Better.LOWER and METRICS["rms_error_rad"].lower_is_better
+    assert METRICS["bound_soundness"].better is Better.HIGHER and not METRICS["bound_soundness"].lower_is_better
+    for key in ("epsilon_rad", "settle_time_s", "bound_method", "ultimate_signal"):  # settings and texts
+        assert not METRICS[key].ranked
+    assert {str(b) for b in Better} == {"lower", "higher", "none"}
+    assert {f"{s}" for s in Shown} == {"row", "summary", "hidden"}
+
+
+def test_campaign_metrics_come_from_the_registry_in_their_orders():
+    """Statistics in registry order (campaign.json's), the campaign table and plot in campaign order."""
+    stats = [m.key for m in campaign_metrics(Campaign.STATS)]
+    assert stats == ["rms_error_rad", "max_error_rad", "max_error_settled_rad", "final_error_rad",
+                     "max_torque_Nm", "chattering_Nm_per_s", "bound_soundness", "bound_conservatism"]
+    table = [(m.key, m.short_label) for m in campaign_metrics(Campaign.TABLE)]
+    assert table[:3] == [("rms_error_rad", "RMS ‖e‖"), ("max_error_settled_rad", "max ‖e‖ after settling"),
+                         ("max_error_rad", "max ‖e‖")]
+    assert ("max_torque_Nm", "max |τ| (worst joint)") in table and "final_error_rad" not in dict(table)
+    assert [m.key for m in campaign_metrics(Campaign.PLOT)] == [k for k, _ in table[:3]]
+
+
+def test_every_user_of_metric_lists_reads_the_registry():
+    """The campaign table, the plot panels and the aggregated metrics are the registry's, labels included."""
+    from robctl.campaign import AGGREGATE_METRICS
+    from robctl.cli.run import CAMPAIGN_METRICS as TABLE
+    from robctl.plots import CAMPAIGN_METRICS as PANELS
+
+    assert AGGREGATE_METRICS == tuple(m.key for m in campaign_metrics(Campaign.STATS))
+    for key, label, unit in [*TABLE, *PANELS]:
+        assert (label, unit) == (METRICS[key].short_label, METRICS[key].unit)

@@ -8,14 +8,15 @@ from typing import Any
 import numpy as np
 
 from ..compare import best_index, scalar_score
-from ..metrics import METRIC_INFO
+from ..metrics import METRICS, Campaign, campaign_metrics
+from ..status import FAILED, PENDING, RunStatus
 
 TIMING_METRICS = frozenset({"step_time_median_us", "step_time_p99_us", "realtime_factor"})
 """Metrics that depend on the machine and its load (not reproducible between executions)."""
 
-AGGREGATE_METRICS = ("rms_error_rad", "max_error_rad", "max_error_settled_rad", "final_error_rad",
-                     "max_torque_Nm", "chattering_Nm_per_s", "bound_soundness", "bound_conservatism")
-"""Metrics summarised over plants (median, p95, worst); per-joint ones by their largest joint."""
+AGGREGATE_METRICS = tuple(m.key for m in campaign_metrics(Campaign.STATS))
+"""Metrics summarised over plants (median, p95, worst; the registry's `Campaign.STATS` ones); per-joint ones by
+their largest joint."""
 
 
 def aggregate(records: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -36,12 +37,12 @@ def aggregate(records: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
         groups.setdefault(r["group"], []).append(r)
     rows = []
     for group, members in groups.items():
-        ok = [r for r in members if r["status"] == "ok"]
+        ok = [r for r in members if r["status"] == RunStatus.OK]
         row: dict[str, Any] = {
             "group": group, "controller": members[0]["controller"], "runs": len(members), "ok": len(ok),
-            "diverged": sum(r["status"] == "diverged" for r in members),
-            "failed": sum(r["status"] in ("error", "interrupted") for r in members),
-            "pending": sum(r["status"] == "pending" for r in members),
+            "diverged": sum(r["status"] == RunStatus.DIVERGED for r in members),
+            "failed": sum(r["status"] in FAILED for r in members),
+            "pending": sum(r["status"] == PENDING for r in members),
             "guaranteed": sum(_has_guarantee(r) for r in ok),
             "violated": sum(_violated(r) for r in ok),
             "stats": {},
@@ -71,8 +72,8 @@ def _violated(record: dict[str, Any]) -> bool:
 
 
 def _lower_is_better(key: str) -> bool:
-    info = METRIC_INFO.get(key)
-    return info.lower_is_better if info else key != "bound_soundness"
+    info = METRICS.get(key)
+    return info.lower_is_better if info else True
 
 
 def _stats(values: np.ndarray, lower_is_better: bool) -> dict[str, float]:

@@ -45,6 +45,7 @@ from typing import Any
 
 from .. import __version__
 from ..errors import SpecError
+from ..status import RunStatus
 from .execute import Batch, execute_batch, request_stop
 from .store import finished_record, record_head
 
@@ -163,7 +164,7 @@ def _batch_records(future: Any, batch: Batch) -> list[dict[str, Any]]:
             record = finished_record(task)
             if record is None:
                 record = record_head(task)
-                record.update(status="error", error=f"{type(err).__name__}: {err}")
+                record.update(status=RunStatus.ERROR, error=f"{type(err).__name__}: {err}")
             else:
                 record["resumed"] = False
             records.append(record)

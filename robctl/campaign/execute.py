@@ -48,6 +48,7 @@ from ..experiment import Experiment, SharedParts, build_experiment, build_shared
 from ..interrupts import StopRequest
 from ..runner import run_controller
 from ..spec import LoadedSpec, spec_from_data
+from ..status import RunStatus
 from .plan import RunTask
 from .store import finished_record, record_head, summary_metrics
 
@@ -117,7 +118,7 @@ def execute_batch(batch: Batch) -> list[dict[str, Any]]:
             break
         record = execute_task(task, stop, batch.campaign)
         records.append(record)
-        if record["status"] == "interrupted":
+        if record["status"] == RunStatus.INTERRUPTED:
             break
     return records
 
@@ -155,11 +156,11 @@ def execute_task(task: RunTask, stop: StopRequest | None = None, scope: str = ""
         result = _run(task, stop, scope)
     except Exception as err:  # recorded, the campaign goes on
         message = "; ".join(err.errors) if isinstance(err, SpecError) else str(err)
-        record.update(status="error", error=f"{type(err).__name__}: {message}")
+        record.update(status=RunStatus.ERROR, error=f"{type(err).__name__}: {message}")
     else:
         record.update(status=result.status, file=str(result.path), reason=result.reason,
                       metrics=summary_metrics(result.summary))
-        if result.status == "error":  # the run file could not be written (robctl.runner)
+        if result.status == RunStatus.ERROR:  # the run file could not be written (robctl.runner)
             record["error"] = result.reason
     record.update(wall_time_s=_time.perf_counter() - start, cpu_time_s=_time.process_time() - cpu)
     return record

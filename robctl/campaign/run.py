@@ -27,6 +27,7 @@ from typing import Any
 
 from ..errors import SpecError
 from ..interrupts import sigterm_as_keyboard_interrupt, stop_on_signals
+from ..status import RunStatus
 from .aggregate import aggregate
 from .cluster import DaskExecutor, worker_start_method
 from .execute import Batch, batch_tasks, clear_caches, execute_task
@@ -145,7 +146,7 @@ class _Progress:
         for record in batch_records:
             self.records[record["index"]] = record
             self.done += 1
-            stopped |= record["status"] == "interrupted"
+            stopped |= record["status"] == RunStatus.INTERRUPTED
             if self.progress is not None:
                 self.progress(self.done, len(self.plan.tasks), record)
         return stopped

@@ -27,10 +27,11 @@ from ..errors import RobctlError, SpecError
 from ..runlog import read_run
 from ..spec import LoadedSpec
 from ..specio import format_path
+from ..status import PENDING, RunStatus
 from .plan import CampaignPlan, PlantMode, RunTask, plan_campaign
 
 CAMPAIGN_FILE = "campaign.json"
-FINISHED = ("ok", "diverged")
+FINISHED = (RunStatus.OK, RunStatus.DIVERGED)
 """Run statuses that are results (rerunning reproduces them); others are rerun on resume."""
 MAX_DIFFERENCES_SHOWN = 5
 
@@ -135,7 +136,7 @@ def record_head(task: RunTask) -> dict[str, Any]:
     """The record of a run not run yet (status ``pending``)."""
     return {"index": task.index, "plant": task.plant, "group": task.group, "controller": task.controller,
             "overrides": list(task.overrides), "file": task.path, "spec_sha256": task.spec_sha256,
-            "status": "pending", "error": "", "reason": "", "resumed": False, "wall_time_s": None,
+            "status": PENDING, "error": "", "reason": "", "resumed": False, "wall_time_s": None,
             "cpu_time_s": None, "metrics": {}}
 
 
@@ -157,7 +158,7 @@ def finished_record(task: RunTask) -> dict[str, Any] | None:
     attrs = run.attrs
     if attrs.get("spec_sha256") != task.spec_sha256 or attrs.get("status") not in FINISHED:
         return None
-    if "summary" not in run.groups or (attrs.get("status") == "ok" and not attrs.get("complete")):
+    if "summary" not in run.groups or (attrs.get("status") == RunStatus.OK and not attrs.get("complete")):
         return None
     record = record_head(task)
     record.update(status=attrs["status"], reason=str(attrs.get("reason", "")), resumed=True,

@@ -11,6 +11,7 @@ from rich.table import Table
 
 from ..errors import SpecError
 from ..paths import check_output_dir
+from ..status import RunStatus, status_color
 from .common import (EXIT_FAILED, EXIT_OK, MAX_MEMORY_OPT, MAX_STEPS_OPT, err_console, handles_errors, out_console,
                      print_json, run_limits)
 from .render import format_compact
@@ -85,7 +86,7 @@ def compare(inputs: list[Path] = typer.Argument(..., help="two or more run files
         print_json(comparison.to_dict())
     else:
         out_console.print(comparison_table(comparison))
-    raise typer.Exit(EXIT_OK if all(s == "ok" for s in comparison.statuses) else EXIT_FAILED)
+    raise typer.Exit(EXIT_OK if all(s == RunStatus.OK for s in comparison.statuses) else EXIT_FAILED)
 
 
 def best_marking() -> tuple[str, str]:
@@ -108,8 +109,7 @@ def comparison_table(comparison: Comparison) -> Table:
     table.add_column("unit", style="dim")
     for name in comparison.names:
         table.add_column(name, justify="right", overflow="fold")  # file stems that tell runs apart stay whole
-    colors = {"ok": "green", "diverged": "red", "error": "red", "interrupted": "yellow"}
-    table.add_row("status", "", *[f"[{colors.get(s, 'white')}]{s}[/]" for s in comparison.statuses])
+    table.add_row("status", "", *[f"[{status_color(s)}]{s}[/]" for s in comparison.statuses])
     for row in comparison.rows:
         cells = []
         for i, value in enumerate(row.values):

@@ -17,12 +17,10 @@ from rich import box
 from rich.console import Group, RenderableType
 from rich.table import Table
 
-from ..metrics import METRIC_INFO, format_value, metric_unit
+from ..metrics import METRICS, format_value, metric_unit, shown_in_summary
+from ..status import status_color
 
-__all__ = ["HIDDEN", "format_compact", "format_value", "row_label_unit", "summary_table"]
-
-HIDDEN = {"status", "controller", "plant_in_set", "ultimate_unit"}
-"""Summary entries that are not rows of the metrics table."""
+__all__ = ["format_compact", "format_value", "row_label_unit", "shown_in_summary", "summary_table"]
 
 IDENTIFIED_NOTE = ("the plant is outside an identified set. Reachset conformance (seed 001 §III-C) asks the set "
                    "to contain every measured torque, not the true parameters, so a true plant outside the "
@@ -58,12 +56,12 @@ def _short_number(v: float) -> str:
 
 def row_label_unit(key: str, units: Sequence[dict[str, str]] = (),
                    summaries: Sequence[dict[str, Any]] = ()) -> tuple[str, str]:
-    """Label and unit of a summary row: `METRIC_INFO`, else a ``const.*`` key's declared unit.
+    """Label and unit of a summary row: the registry `METRICS`, else a ``const.*`` key's declared unit.
 
     ``units`` holds each run's controller ``constant_units`` (constant name
     → unit); ``summaries`` give run-dependent units (`robctl.metrics.metric_unit`).
     """
-    info = METRIC_INFO.get(key)
+    info = METRICS.get(key)
     if info:
         return info.label, metric_unit(key, summaries)
     name = key.removeprefix("const.")
@@ -98,10 +96,10 @@ def summary_table(summaries: Sequence[dict[str, Any]], names: Sequence[str], tit
 
 
 def metric_keys(summaries: Sequence[dict[str, Any]]) -> list[str]:
-    """The metric rows of the summaries, in first-seen order (constants and descriptions left out)."""
+    """The metric rows of the summaries, in first-seen order (constants and hidden entries left out)."""
     keys: list[str] = []
     for s in summaries:
-        keys += [k for k in s if k not in keys and k not in HIDDEN and not k.startswith("const.")]
+        keys += [k for k in s if k not in keys and shown_in_summary(k) and not k.startswith("const.")]
     return keys
 
 
@@ -142,5 +140,4 @@ def constants_table(summaries: Sequence[dict[str, Any]], names: Sequence[str],
 
 
 def _status(status: str) -> str:
-    color = {"ok": "green", "diverged": "red", "interrupted": "yellow", "error": "red"}.get(status, "white")
-    return f"[{color}]{status}[/]"
+    return f"[{status_color(status)}]{status}[/]"

@@ -17,7 +17,9 @@ from rich.table import Table
 
 from ..errors import SpecError
 from ..interrupts import sigterm_as_keyboard_interrupt
+from ..metrics import Campaign, campaign_metrics
 from ..paths import check_output_dir
+from ..status import RunStatus
 from .common import (EXIT_FAILED, EXIT_OK, MAX_MEMORY_OPT, MAX_STEPS_OPT, err_console, handles_errors, out_console,
                      print_json, run_limits)
 from .identify import print_identification_step
@@ -92,7 +94,7 @@ def run(spec: Path = SPEC_ARG,
                                         title=f"{loaded.spec.name}", units=[r.constant_units for r in results],
                                         identified=step is not None))
     _report_files(results, not_run)
-    failed = [r for r in results if r.status != "ok"]
+    failed = [r for r in results if r.status != RunStatus.OK]
     raise typer.Exit(EXIT_FAILED if failed or not_run else EXIT_OK)
 
 
@@ -104,7 +106,7 @@ def _report_files(results: list, not_run: list[str]) -> None:
         else:
             err_console.print(f"[bold red]error:[/] {_escape(r.reason)}")
     if not_run:
-        why = "interrupted" if results[-1].status == "interrupted" else "stopped after the failed write"
+        why = "interrupted" if results[-1].status == RunStatus.INTERRUPTED else "stopped after the failed write"
         err_console.print(f"[yellow]not run ({why}):[/] {_escape(', '.join(not_run))}")
 
 
@@ -218,7 +220,7 @@ def _campaign(loaded: LoadedSpec, out: Path, json_: bool, samples: int | None, p
     else:
         out_console.print(campaign_table(result.aggregate, f"{loaded.spec.name}: {len(plan.tasks)} runs "
                                          f"({result.ran} run now, {result.skipped} resumed)"))
-    errors = [r for r in result.records if r["status"] == "error"]
+    errors = [r for r in result.records if r["status"] == RunStatus.ERROR]
     for record in errors[:MAX_ERRORS_SHOWN]:
         err_console.print(f"[red]run {record['index']} ({_escape(record['group'])}, plant {record['plant']}) "
                           f"failed:[/] {_escape(record['error'])}")
@@ -244,11 +246,8 @@ def _workers(text: str) -> int | str:
     return value
 
 
-CAMPAIGN_METRICS = [("rms_error_rad", "RMS ‖e‖", "rad"), ("max_error_settled_rad", "max ‖e‖ after settling", "rad"),
-                    ("max_error_rad", "max ‖e‖", "rad"), ("max_torque_Nm", "max |τ| (worst joint)", "N·m"),
-                    ("chattering_Nm_per_s", "chattering", "N·m/s"), ("bound_soundness", "bound soundness", "fraction"),
-                    ("bound_conservatism", "bound conservatism", "×")]
-"""Metrics of the aggregate table, in order (``--json`` has every statistic)."""
+CAMPAIGN_METRICS = [(m.key, m.short_label, m.unit) for m in campaign_metrics(Campaign.TABLE)]
+"""Metrics of the aggregate table, in order: the registry's `Campaign.TABLE` ones (``--json`` has every statistic)."""
 
 
 def campaign_table(rows: list[dict], title: str) -> Group:

@@ -21,6 +21,7 @@ import numpy as np
 from ..errors import SpecError
 from ..robots import Robot, load_robot
 from ..runlog import read_run
+from ..status import RunStatus
 from .bags import DEFAULT_TOPIC, bag_sha256, is_bag, read_bag
 from .spec import DerivativeFilter
 
@@ -160,7 +161,7 @@ def _read_run_file(path: Path, robot: Robot) -> tuple[np.ndarray, np.ndarray, np
     if n_file is not None and int(n_file) != robot.n:
         raise SpecError(f"{path}: run of a {int(n_file)}-joint robot ({run.attrs.get('robot', '?')}), "
                         f"but robot {robot.name} has {robot.n} joints")
-    if run.attrs.get("status", "ok") != "ok":
+    if run.attrs.get("status", RunStatus.OK) != RunStatus.OK:
         raise SpecError(f"{path}: run did not complete (status {run.attrs.get('status')}); "
                         "identify from complete runs only")
     if "tau_meas" not in run.series:
