@@ -431,6 +431,23 @@ def test_solver_status_is_optimal_limited_or_an_error(status, expected):
             _check_status(status)
 
 
+@pytest.mark.parametrize("name, expected", [
+    ("kOptimal", True), ("kTimeLimit", False), ("kIterationLimit", False), ("kInfeasible", SpecError),
+    ("kUnboundedOrInfeasible", SpecError), ("kUnbounded", RuntimeError), ("kNotset", RuntimeError)])
+def test_solver_status_is_compared_as_highs_model_status(name, expected):
+    """The check takes `highspy.HighsModelStatus` values, and a text is read as one (not by substring)."""
+    import highspy
+
+    status = getattr(highspy.HighsModelStatus, name)
+    if isinstance(expected, bool):
+        assert _check_status(status) is expected
+    else:
+        with pytest.raises(expected):
+            _check_status(status)
+    with pytest.raises(RuntimeError, match="status: not infeasible"):  # no HiGHS status says this
+        _check_status("not infeasible")
+
+
 def test_an_option_highs_refuses_is_an_error_naming_it():
     prob = problem()
     lp = _Highs(_Scaled(prob, np.ones(2, bool)), np.zeros(8), None, rescale=True)

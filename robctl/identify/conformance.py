@@ -49,6 +49,7 @@ a spec (`robctl.identify.spec`) never loads the solver.
 
 from __future__ import annotations
 
+import functools
 import os
 import sys
 import time as _time
@@ -498,15 +499,47 @@ def _solution(prob: ConformanceProblem, scaled: _Scaled, x: np.ndarray, excited:
     return sol
 
 
-def _check_status(status: str) -> bool:
-    """True when optimal, False at a time or iteration limit; raises otherwise (infeasible: a user error)."""
-    if "nfeasible" in status:
+@functools.cache
+def _model_statuses() -> dict[str, Any]:
+    """HiGHS's text of each `highspy.HighsModelStatus` (what `_Highs.solve` reports) → the status."""
+    import highspy
+
+    h = _new_highs()
+    return {h.modelStatusToString(s): s for s in highspy.HighsModelStatus.__members__.values()}
+
+
+def _check_status(status: Any) -> bool:
+    """True when optimal, False at a time or iteration limit; raises otherwise (infeasible: a user error).
+
+    Parameters
+    ----------
+    status : highspy.HighsModelStatus or str
+        The model status, or HiGHS's text of it (``modelStatusToString``, as `_Highs.solve` returns it);
+        compared as `highspy.HighsModelStatus` values.
+
+    Returns
+    -------
+    bool
+        True for ``kOptimal``, False for ``kTimeLimit`` and ``kIterationLimit``.
+
+    Raises
+    ------
+    SpecError
+        ``kInfeasible`` or ``kUnboundedOrInfeasible``: the prior admits no conformant set.
+    RuntimeError
+        Any other status (or a text HiGHS does not give).
+    """
+    import highspy
+
+    model = highspy.HighsModelStatus
+    code = status if isinstance(status, model) else _model_statuses().get(status)
+    if code in (model.kInfeasible, model.kUnboundedOrInfeasible):
         raise SpecError("infeasible prior: no parameter set inside the prior bounds (and disturbance bound) "
                         "contains every measured torque; widen the prior or allow a disturbance",
                         path="structure")
-    if status in ("Time limit reached", "Iteration limit reached"):
+    if code in (model.kTimeLimit, model.kIterationLimit):
         return False
-    if status != "Optimal":
+    if code != model.kOptimal:
         raise RuntimeError(f"HiGHS did not solve the identification problem (status: {status})")
     return True
 
