@@ -2,79 +2,103 @@
 
 Every section of a spec is a `SpecModel`: frozen, unknown keys refused,
 NaN and inf refused, and no boolean where a number is expected (pydantic's
-lax mode would read ``kp: true`` as 1.0). Scalar-or-per-joint settings are
-typed `PerJoint` and broadcast to (n,) arrays at construction
-(`robctl.broadcast.per_joint`).
+lax mode would read ``kp: true`` as 1.0): every ``float`` in a field's type
+is pydantic's `StrictFloat`, which takes an int (``kp: 400``) but neither a
+boolean nor a string, and every ``int`` is `Int`: pydantic's lax int (an
+integral float such as ``1e3`` is read, ``1.5`` and ``1e23`` are refused
+with pydantic's messages) that refuses a boolean (`strict_numbers`). Scalar-or-per-joint settings are typed `PerJoint` and broadcast to
+(n,) arrays at construction (`robctl.broadcast.per_joint`).
 """
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+import collections.abc
+import types
+import typing
+from typing import Annotated, Any, Union
 
-from pydantic import BaseModel, ConfigDict, Field, GetCoreSchemaHandler
-from pydantic_core import CoreSchema, core_schema
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, Strict, StrictFloat
+
+__all__ = ["SEED_MAX", "Int", "PerJoint", "Seed", "SpecModel", "strict_numbers"]
 
 SEED_MAX = 2**63 - 1
 """Largest seed: numpy's `SeedSequence` takes any non-negative int, an HDF5 attribute an int64."""
 
 
-_SCHEMA_KEYS = ("schema", "items_schema", "keys_schema", "values_schema", "lax_schema", "strict_schema")
-_SCHEMA_LISTS = ("items_schema", "choices", "steps")
-
 
 def _refuse_bool(value: Any) -> Any:
-    """Before-validator of every number: a boolean is an error, anything else goes on."""
+    """A boolean is an error; anything else goes on to pydantic's int validation."""
     if isinstance(value, bool):
         raise ValueError("expected a number, not a boolean")  # noqa: TRY004 (pydantic reports ValueError)
     return value
 
 
-def refuse_bools(schema: CoreSchema, owner: type | None = None) -> CoreSchema:
-    """`schema` with every ``float`` and ``int`` schema behind `_refuse_bool`.
+_NO_BOOL = BeforeValidator(_refuse_bool)
+
+#: An integer setting: pydantic's lax int (an integral float is read) without booleans.
+Int = Annotated[int, _NO_BOOL]
+
+_STRICT: dict[Any, Any] = {float: StrictFloat, int: Int}
+_CONTAINERS = (list, tuple, dict, set, frozenset, collections.abc.Sequence, collections.abc.Mapping)
+
+
+def strict_numbers(tp: Any) -> Any:
+    """The type ``tp`` with every ``float`` as `StrictFloat` and every ``int`` as `Int`.
 
     Parameters
     ----------
-    schema : pydantic_core.CoreSchema
-        A model's core schema (its fields, unions, lists, tuples, defaults,
-        validators are followed; a nested model's schema is left to its class).
-    owner : type, optional
-        The model class `schema` belongs to: a ``model`` schema of another
-        class (a nested model) is left to that class.
+    tp : type or typing form
+        A field's annotation (as `pydantic.fields.FieldInfo.annotation` holds it).
+        ``Annotated`` metadata (``Field(gt=0)``…), unions, ``Optional`` and the
+        built-in containers (``list``, ``tuple`` (with ``...``), ``dict``, sets,
+        ``Sequence``, ``Mapping``) are kept and looked into; anything else
+        (models, ``Literal``, ``bool``, ``str``, enums) is returned as is, and
+        so is an ``Annotated`` type that carries `pydantic.Strict` (a field
+        may opt out with ``Annotated[float, Strict(False)]``).
 
     Returns
     -------
-    CoreSchema
-        The same dictionaries, numbers wrapped.
+    type or typing form
+        ``tp`` itself when it holds no ``float`` or ``int``.
     """
-    kind = schema.get("type")
-    if kind in ("float", "int"):
-        return core_schema.no_info_before_validator_function(_refuse_bool, schema)
-    if kind == "model" and schema.get("cls") is not owner:
-        return schema
-    for key in _SCHEMA_KEYS:
-        if isinstance(schema.get(key), dict):
-            schema[key] = refuse_bools(schema[key], owner)  # type: ignore[literal-required]
-    for key in _SCHEMA_LISTS:
-        if isinstance(schema.get(key), list):
-            schema[key] = [(refuse_bools(c[0], owner), *c[1:]) if isinstance(c, tuple) else refuse_bools(c, owner)
-                           for c in schema[key]]  # type: ignore[literal-required]
-    if kind == "tagged-union":
-        schema["choices"] = {tag: refuse_bools(c, owner) for tag, c in schema["choices"].items()}  # type: ignore
-    if kind == "model-fields":
-        for field in schema["fields"].values():  # type: ignore[typeddict-item]
-            field["schema"] = refuse_bools(field["schema"], owner)
-    return schema
+    if tp in _STRICT:
+        return _STRICT[tp]
+    origin, args = typing.get_origin(tp), typing.get_args(tp)
+    if origin is Annotated:
+        if any(isinstance(m, Strict) or m is _NO_BOOL for m in tp.__metadata__):
+            return tp  # decided already: `StrictFloat`, `Int`, or a field's own ``Strict(False)``
+        inner = strict_numbers(args[0])
+        return tp if inner is args[0] else Annotated[(inner, *tp.__metadata__)]
+    if origin in (Union, types.UnionType) or origin in _CONTAINERS:
+        new = tuple(a if a is Ellipsis else strict_numbers(a) for a in args)
+        if all(a is b for a, b in zip(new, args)):
+            return tp
+        return Union[new] if origin in (Union, types.UnionType) else origin[new]  # noqa: UP007 (a runtime type)
+    return tp
 
 
 class SpecModel(BaseModel):
-    """Base of every spec section: frozen, ``extra="forbid"``, finite numbers, no bool for a number."""
+    """Base of every spec section: frozen, ``extra="forbid"``, finite numbers, no bool for a number.
+
+    A subclass's numeric fields become strict (`strict_numbers`) when the
+    class is created, plugin controllers' parameters included: ``kp: true``
+    is an error naming the key ("expected a number, not a boolean",
+    `robctl.specio`), ``kp: 400`` is 400.0.
+    """
 
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     @classmethod
-    def __get_pydantic_core_schema__(cls, source: type[BaseModel], handler: GetCoreSchemaHandler) -> CoreSchema:
-        """The model's schema with booleans refused wherever a number is expected (`refuse_bools`)."""
-        return refuse_bools(handler(source), source)
+    def __pydantic_init_subclass__(cls, **kwargs: Any) -> None:
+        """Make the class's own ``float`` / ``int`` fields strict and rebuild its validator."""
+        super().__pydantic_init_subclass__(**kwargs)
+        changed = False
+        for field in cls.__pydantic_fields__.values():
+            strict = strict_numbers(field.annotation)
+            if strict is not field.annotation:
+                field.annotation, changed = strict, True
+        if changed:
+            cls.model_rebuild(force=True)
 
 
 #: One value for every joint, or one per joint.

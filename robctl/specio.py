@@ -245,6 +245,8 @@ def _error_message(error: Mapping[str, Any],
     if kind in ("model_attributes_type", "model_type", "dict_type"):
         got = " (got a list)" if isinstance(error.get("input"), list) else ""
         return "expected a mapping", _error_got(error) or got
+    if _bool_for_number(error):
+        return "expected a number, not a boolean", _error_got(error)
     message = str(error["msg"])
     for noise in ("Value error, ", "Assertion failed, "):
         message = message.removeprefix(noise)
@@ -338,6 +340,16 @@ def validation_error_to_spec_error(
 
 _TYPE_MISMATCH = {"float_type", "int_type", "list_type", "tuple_type", "string_type", "dict_type",
                   "model_type", "model_attributes_type", "float_parsing", "int_parsing", "bool_type"}
+def _bool_for_number(error: Mapping[str, Any]) -> bool:
+    """A boolean where a number is expected (`robctl.schema`'s strict float refused it)."""
+    return error["type"] == "float_type" and isinstance(error.get("input"), bool)
+
+
+def _mismatch(error: Mapping[str, Any]) -> bool:
+    """A type mismatch that says no more than "not this union member" (a boolean for a number says more)."""
+    return error["type"] in _TYPE_MISMATCH and not _bool_for_number(error)
+
+
 def _relevant(located: list[tuple[Any, KeyPath]]) -> list[tuple[Any, KeyPath]]:
     """Errors worth a line: a union member's type mismatch is dropped where another member says more.
 
@@ -346,10 +358,10 @@ def _relevant(located: list[tuple[Any, KeyPath]]) -> list[tuple[Any, KeyPath]]:
     not also that the value is no list. ``kd: [1, true]`` fails the float
     member on the list and the list member on item 1: only ``kd[1]`` is shown.
     """
-    informative = {path for error, path in located if error["type"] not in _TYPE_MISMATCH}
+    informative = {path for error, path in located if not _mismatch(error)}
 
     def superseded(error: Any, path: KeyPath) -> bool:
-        if error["type"] not in _TYPE_MISMATCH:
+        if not _mismatch(error):
             return False
         deeper = any(len(other) > len(path) and other[: len(path)] == path for _, other in located)
         return deeper or path in informative

@@ -13,7 +13,7 @@ from robctl.experiment import build_experiment
 from robctl.limits import RunLimits, check_run_size, estimate_run_bytes, parse_count, parse_size
 from robctl.paths import check_output_dir, safe_filename
 from robctl.runner import series_layout
-from robctl.schema import SpecModel, refuse_bools
+from robctl.schema import SpecModel, strict_numbers
 from robctl.spec import load_spec
 
 
@@ -67,7 +67,7 @@ def test_run_size_estimate_and_caps() -> None:
     check_run_size(1e3, 1e9, 2, RunLimits(max_steps=10**13))
 
 
-def test_refuse_bools_covers_nested_containers_not_other_models() -> None:
+def test_strict_numbers_cover_nested_containers_not_other_types() -> None:
     class Inner(SpecModel):
         flag: bool = False
         x: float = 0.0
@@ -79,9 +79,10 @@ def test_refuse_bools_covers_nested_containers_not_other_models() -> None:
 
     assert Outer.model_validate({"inner": {"flag": True}}).inner.flag is True
     for bad in ({"pairs": [[1.0, True]]}, {"maybe": False}, {"inner": {"x": True}}):
-        with pytest.raises(ValueError, match="not a boolean"):
+        with pytest.raises(ValueError, match="not a boolean|valid number .*input_type=bool"):
             Outer.model_validate(bad)
-    assert refuse_bools({"type": "str"}) == {"type": "str"}
+    assert Outer.model_validate({"pairs": [[1, 2]], "maybe": 3.0}).pairs == [(1.0, 2.0)]  # lax int→float, float→int
+    assert strict_numbers(str) is str and strict_numbers(bool) is bool and strict_numbers(Inner) is Inner
 
 
 @pytest.mark.parametrize("name", ["quickstart", "trusca_rled_adaptive", "you_adaptive_bounds_vs_pd"])

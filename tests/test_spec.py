@@ -177,3 +177,50 @@ def test_data_without_line_marks_gets_a_spec_error_not_a_crash():
         spec_from_data(small_spec(controller=None), None, "<dict>", None)
     with pytest.raises(SpecError, match="did you mean 'kp'"):
         spec_from_data(small_spec(controller={"kind": "pd", "kpp": 1.0}), None, "<dict>", None)
+
+
+def _spec_models() -> list[type]:
+    """Every `SpecModel` subclass robctl defines (the spec, its sections, the controllers' parameters)."""
+    import robctl.controllers  # the controllers' parameter models
+    import robctl.identify.spec  # noqa: F401
+    from robctl.schema import SpecModel
+
+    found: list[type] = []
+    todo = [SpecModel]
+    while todo:
+        for sub in todo.pop().__subclasses__():
+            found.append(sub)
+            todo.append(sub)
+    return found
+
+
+def test_every_spec_models_numbers_are_strict():
+    """No field of any spec model keeps a lax ``float`` or ``int`` (which would read ``true`` as 1)."""
+    from robctl.schema import strict_numbers
+
+    models = _spec_models()
+    assert len(models) > 30
+    lax = [f"{cls.__qualname__}.{name}" for cls in models for name, field in cls.model_fields.items()
+           if strict_numbers(field.annotation) is not field.annotation]
+    assert not lax
+
+
+def test_a_plugins_parameters_refuse_a_boolean_for_a_number(write_spec):
+    """A third-party `ControllerParams` subclass gets strict numbers without doing anything."""
+    from typing import Literal
+
+    from robctl.controllers.base import ControllerParams
+
+    class GainParams(ControllerParams):
+        kind: Literal["byo_gain"] = "byo_gain"
+        gain: float = 1.0
+        gains: list[float] | None = None
+        steps: int = 1
+
+    assert GainParams(gain=400, steps=3.0).gain == 400.0  # an int for a float, an integral float for an int
+    for bad in ({"gain": True}, {"gains": [1.0, False]}, {"steps": True}, {"gain": "1.0"}):
+        with pytest.raises(ValueError):
+            GainParams.model_validate(bad)
+    err = _error(write_spec, small_spec(controller={"kind": "pd", "kp": True, "kd": [1, False]}))
+    assert (err.path, err.message) == ("controller.kp", "expected a number, not a boolean (got true)")
+    assert any("controller.kd[1]: expected a number, not a boolean (got false)" in line for line in err.errors)
