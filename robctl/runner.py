@@ -183,8 +183,8 @@ def run_controller(exp: Experiment, controller: Controller, path: Path,
 def _unwritten(controller: Controller, path: Path, err: RunWriteError) -> RunResult:
     """The result of a run whose file could not be written (status ``error``, no metrics)."""
     name = controller.params.display_name
-    return RunResult(path, name, controller.params.kind, RunStatus.ERROR, {"status": RunStatus.ERROR, "controller": name},
-                     reason=str(err))
+    return RunResult(path, name, controller.params.kind, RunStatus.ERROR,
+                     {"status": str(RunStatus.ERROR), "controller": name}, reason=str(err))
 
 
 def _fill_reference(exp: Experiment, buffers: dict[str, np.ndarray]) -> None:
@@ -201,7 +201,7 @@ def compute_summary(exp: Experiment, controller: Controller, buffers: dict[str, 
     sim_spec = exp.spec.simulation
     time = buffers["time"][:rows]
     e = buffers["q_des"][:rows] - buffers["q"][:rows]
-    summary: dict[str, Any] = {"status": result.status, "controller": controller.params.display_name,
+    summary: dict[str, Any] = {"status": str(result.status), "controller": controller.params.display_name,
                                "plant_in_set": bool(exp.plant_in_set)}
     summary.update(tracking_metrics(time, e, sim_spec.settle_time, sim_spec.epsilon))
     summary.update(effort_metrics(time, buffers["tau"][:rows], buffers["tau_command"][:rows],
