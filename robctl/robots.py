@@ -57,6 +57,9 @@ class JointSidecar(SpecModel):
     coulomb: float = Field(0.0, ge=0, description="Coulomb friction level, N·m")
     armature: float = Field(0.0, ge=0, description="reflected rotor inertia, kg·m²")
     torque_limit: float | None = Field(None, gt=0, description="|tau| limit, N·m")
+    torque_per_amp: float | None = Field(
+        None, description="signed gain from logged motor current to joint torque (K_T × gear ratio), N·m/A; "
+                          "read by `robctl identify --effort current`")
 
 
 class RobotSidecar(SpecModel):

@@ -15,7 +15,8 @@ notes:
   - "Voltage limit 24 V: robctl's choice (a common supply; the benchmark gives none). Tracking 1 + sin(t) needs about 12 V."
   - "Default uncertainty (robctl's choice): an extra point mass of 0-0.2 kg at the load, viscous friction 0.01-0.025 N m s/rad, rotor inertia +-20 %, R and L +-20 %, K_B and K_T +-10 %."
 joints:
-  joint1: {armature: 1.625e-3, viscous: 16.25e-3, coulomb: 0.0}   # J and B0 of the benchmark
+  joint1: {armature: 1.625e-3, viscous: 16.25e-3, coulomb: 0.0,   # J and B0 of the benchmark
+           torque_per_amp: 0.9}   # N·m/A: K_T × gear ratio 1 (logs of motor current, `identify --effort current`)
 motors:
   joint1: {R: 5.0, L: 0.025, K_B: 0.9, K_T: 0.9, gear_ratio: 1.0, voltage_limit: 24.0}
 uncertainty:

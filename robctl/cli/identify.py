@@ -13,7 +13,8 @@ from .common import EXIT_FAILED, EXIT_OK, err_console, handles_errors, out_conso
 from .render import format_value
 
 DATA_ARG = typer.Argument(..., help="run files (.h5, uses /q_meas, /tau_meas), ROS 2 bag directories "
-                                    "(sensor_msgs/msg/JointState, sqlite3 or MCAP) or CSV (t, q…, tau… columns)",
+                                    "(sensor_msgs/msg/JointState, sqlite3 or MCAP) or CSV (columns t, "
+                                    "q_<joint>, tau_<joint>, in any order)",
                           exists=True, readable=True)
 
 
@@ -42,6 +43,17 @@ def identify(
         plot: Optional[Path] = typer.Option(None, "--plot", dir_okay=False,
                                             help="PNG of measured torque in the predicted band (seed 001 Fig. 6)"),
         topic: str = typer.Option("/joint_states", "--topic", help="ROS 2 bags: the JointState topic"),
+        rate: Optional[float] = typer.Option(
+            None, "--rate", help="resample jittered stamps onto this rate, Hz (default: the median step's)"),
+        max_gap: Optional[float] = typer.Option(
+            None, "--max-gap", help="a longer step splits the data into segments, s (default: 3 nominal steps)"),
+        window: Optional[str] = typer.Option(None, "--window", help="START:END, s: crop each file to this time"),
+        drop_nonfinite: bool = typer.Option(
+            False, "--drop-nonfinite", help="drop samples with NaN or Inf (a gap) instead of refusing the file"),
+        effort: str = typer.Option("torque", "--effort",
+                                   help="torque (N·m) | current (A, times --torque-per-amp or the sidecar's)"),
+        torque_per_amp: Optional[list[str]] = typer.Option(
+            None, "--torque-per-amp", help="JOINT=GAIN, signed N·m/A (K_T × gear ratio); repeatable"),
         json_: bool = typer.Option(False, "--json", help="print the report as JSON on stdout")) -> None:
     """Fit the tightest parameter and disturbance set that contains every measured torque.
 
@@ -51,12 +63,14 @@ def identify(
     from .. import identify as ident
 
     options = _options(norm, safety_factor, cutoff, filter_, stride, test_end)
+    ingest = _data_options(rate, max_gap, window, drop_nonfinite, effort, torque_per_amp)
     rob = ident.resolve_data_robot(data, robot)
     if check is not None:
-        raise typer.Exit(_check(ident, check, data, rob, options, json_, topic))
+        raise typer.Exit(_check(ident, check, data, rob, options, json_, topic, ingest))
     if out is not None and out.exists() and not force:
         raise SpecError(f"{out} exists (use --force to overwrite)", path="--out")
-    result = ident.identify_files(data, rob, ident.load_structure(structure, rob), options, validate, topic=topic)
+    result = ident.identify_files(data, rob, ident.load_structure(structure, rob), options, validate, topic=topic,
+                                  data=ingest)
     if out is not None:
         ident.write_uncertainty_yaml(result.uset, rob, out)
         result.report["file"] = str(out)
@@ -66,6 +80,9 @@ def identify(
         print_json(result.report)
     else:
         _print_report(result.report)
+        _print_ingest(result.report.get("data", []))
+    for line in result.report.get("notes", []):
+        err_console.print(f"note: {line}", markup=False)
     for line in result.report["warnings"]:
         err_console.print(f"[yellow]warning:[/] {line}")
     if out is not None:
@@ -91,11 +108,49 @@ def _options(norm: int, beta: float, cutoff: float, method: str, stride: int, te
         raise SpecError(first["msg"], path=option.get(str(first["loc"][-1]), str(first["loc"][-1]))) from None
 
 
-def _check(ident: Any, check: Path, data: list[Path], rob: Any, options: Any, json_: bool, topic: str) -> int:
+def _data_options(rate: float | None, max_gap: float | None, window: str | None, drop_nonfinite: bool,
+                  effort: str, torque_per_amp: list[str] | None) -> Any:
+    """`robctl.identify.DataOptions` from the ingest options (errors name the option)."""
+    from pydantic import ValidationError
+
+    from ..identify import DataOptions
+
+    span = None
+    if window is not None:
+        start, sep, end = window.partition(":")
+        try:
+            span = (float(start), float(end)) if sep else None
+        except ValueError:
+            span = None
+        if span is None:
+            raise SpecError(f"--window {window!r}: give START:END in seconds, e.g. 2.5:60", path="--window")
+    gains = {}
+    for item in torque_per_amp or []:
+        joint, sep, value = item.partition("=")
+        try:
+            gains[joint.strip()] = float(value)
+        except ValueError:
+            sep = ""
+        if not sep or not joint.strip():
+            raise SpecError(f"--torque-per-amp {item!r}: give JOINT=GAIN (signed N·m/A), e.g. joint1=0.9",
+                            path="--torque-per-amp")
+    try:
+        return DataOptions(rate_hz=rate, max_gap_s=max_gap, window=span, drop_nonfinite=drop_nonfinite,
+                           effort=effort, torque_per_amp=gains or None)
+    except ValidationError as err:
+        first = err.errors()[0]
+        option = {"rate_hz": "--rate", "max_gap_s": "--max-gap", "effort": "--effort",
+                  "torque_per_amp": "--torque-per-amp"}
+        loc = [str(part) for part in first["loc"]]
+        raise SpecError(first["msg"], path=next((option[p] for p in loc if p in option), "--window")) from None
+
+
+def _check(ident: Any, check: Path, data: list[Path], rob: Any, options: Any, json_: bool, topic: str,
+           ingest: Any) -> int:
     from ..uncertainty import load_uncertainty_file
 
     uset = load_uncertainty_file(check, rob)
-    samples = ident.prepare_samples(data, rob, options.filter, options.stride, topic)
+    samples = ident.prepare_samples(data, rob, options.filter, options.stride, topic, ingest)
     report = ident.check_conformance(uset, rob, samples)
     report["set"] = str(check)
     if json_:
@@ -201,6 +256,34 @@ def _test_end_table(report: dict[str, Any]) -> Table:
         table.add_row(str(row["samples"]), format_value(row["mean_width"]),
                       format_value(row["disturbance_radius_sum"]), f"{row['contained_fraction_all']:.4%}")
     return table
+
+
+def _print_ingest(files: list[dict[str, Any]]) -> None:
+    """What ingest did per file: stamps (median, p99, max step), segments, dropped and skipped samples."""
+    if not files:
+        return
+    table = Table(title="data: stamps and segments", title_justify="left")
+    for column in ("file", "samples", "step median / p99 / max, ms", "segments", "resampled", "duplicates",
+                   "non-finite dropped", "messages skipped"):
+        table.add_column(column, justify="left" if column == "file" else "right", overflow="fold")
+    for row in files:
+        stamps = row.get("stamps", {})
+        steps = " / ".join(f"{1e3 * stamps[k]:.3g}" for k in ("median_step_s", "p99_step_s", "max_step_s")
+                           if k in stamps)
+        table.add_row(Path(row["file"]).name, str(row["samples"]), steps, str(len(row.get("segments", []))),
+                      str(stamps.get("resampled_segments", 0)), str(row.get("duplicates", 0)),
+                      str(row.get("dropped_nonfinite", 0)), str(row.get("skipped_messages", 0)))
+    out_console.print(table)
+    several = [row for row in files if len(row.get("segments", [])) > 1]
+    if several:
+        segments = Table(title="segments (split at gaps; each filtered and trimmed on its own)", title_justify="left")
+        for column in ("file", "start, s", "end, s", "samples", "resampled"):
+            segments.add_column(column, justify="left" if column == "file" else "right")
+        for row in several:
+            for seg in row["segments"]:
+                segments.add_row(Path(row["file"]).name, f"{seg['start_s']:.6g}", f"{seg['end_s']:.6g}",
+                                 str(seg["samples"]), "yes" if seg["resampled"] else "no")
+        out_console.print(segments)
 
 
 def _print_check(report: dict[str, Any]) -> None:

@@ -8,8 +8,10 @@ Modules, in the order the data flow through them:
 
 - `robctl.identify.spec`: the ``identification:`` spec section and the fit
   options (schema only; `robctl.spec` imports it);
-- `robctl.identify.data`: run files and CSV, torque-timing alignment,
-  zero-phase filtering, derivatives (`Samples`);
+- `robctl.identify.data`: run files, CSV and bags read by joint name, the
+  ingest of real logs (finiteness, gaps, segments, resampling of jittered
+  stamps), torque-timing alignment, zero-phase filtering per segment,
+  derivatives (`Samples`);
 - `robctl.identify.structure`: generators and prior (`Structure`);
 - `robctl.identify.conformance`: the LP/QP of eq. (36), by constraint
   generation with HiGHS;
@@ -34,11 +36,18 @@ from .conformance import (
     solve_conformance,
 )
 from .data import (
+    IngestedFile,
+    Log,
     RawData,
     Samples,
+    attach_ingest,
     estimate_derivatives,
+    ingest,
     load_data,
+    load_segments,
     prepare_samples,
+    read_log,
+    resample_segment,
     regressor_stack,
     resolve_data_robot,
 )
@@ -51,15 +60,15 @@ from .report import (
     predicted_interval,
     write_uncertainty_yaml,
 )
-from .spec import DerivativeFilter, FitOptions, IdentificationSpec
+from .spec import DataOptions, DerivativeFilter, FitOptions, IdentificationSpec
 from .structure import Structure, box_structure, load_structure, structure_from_set, structure_from_spec
 
 __all__ = [
-    "ConformanceProblem", "ConformanceSolution", "DerivativeFilter", "FitOptions", "IdentificationResult",
-    "IdentificationSpec", "RawData", "Samples", "Structure", "box_structure", "build_problem",
+    "ConformanceProblem", "ConformanceSolution", "DataOptions", "DerivativeFilter", "FitOptions",
+    "IdentificationResult", "IdentificationSpec", "IngestedFile", "Log", "RawData", "Samples", "attach_ingest", "Structure", "box_structure", "build_problem",
     "check_conformance", "conformance_objective", "containment", "end_of_testing_table", "enforce_containment",
-    "estimate_derivatives", "identified_set", "identify", "identify_data", "identify_files", "load_data",
-    "load_structure",
+    "estimate_derivatives", "identified_set", "identify", "identify_data", "identify_files", "ingest", "load_data",
+    "load_segments", "load_structure", "read_log", "resample_segment",
     "predicted_interval", "prepare_samples", "regressor_stack", "resolve_data_robot", "solve_conformance",
     "structure_from_set", "structure_from_spec", "write_uncertainty_yaml",
 ]

@@ -18,7 +18,7 @@ from ..errors import SpecError
 from .data import resolve_data_robot
 from .fit import IdentificationResult, identify_files
 from .report import write_uncertainty_yaml
-from .spec import DerivativeFilter, FitOptions
+from .spec import DataOptions, DerivativeFilter, FitOptions
 from .structure import load_structure
 
 
@@ -26,7 +26,10 @@ def identify_data(data: Path | str | list[Path | str], robot: str | None = None,
                   norm: int = 1, safety_factor: float = 1.0, cutoff_hz: float = 10.0,
                   filter: Literal["butterworth", "savgol"] = "butterworth", stride: int = 1, test_end: int = 0,
                   validate: list[Path | str] | None = None, topic: str = "/joint_states",
-                  out: Path | str | None = None, force: bool = False) -> IdentificationResult:
+                  out: Path | str | None = None, force: bool = False, rate_hz: float | None = None,
+                  max_gap_s: float | None = None, window: tuple[float, float] | None = None,
+                  drop_nonfinite: bool = False, effort: Literal["torque", "current"] = "torque",
+                  torque_per_amp: dict[str, float] | None = None) -> IdentificationResult:
     """``robctl identify`` as a function: fit the tightest set containing every measured torque.
 
     Parameters
@@ -46,6 +49,10 @@ def identify_data(data: Path | str | list[Path | str], robot: str | None = None,
         The ``sensor_msgs/msg/JointState`` topic of ROS 2 bags (``--topic``).
     out : path, optional
         Write the set as an uncertainty YAML here (refused if it exists, unless ``force``).
+    rate_hz, max_gap_s, window, drop_nonfinite, effort, torque_per_amp
+        How the logs are ingested (`DataOptions`), as ``--rate`` (Hz), ``--max-gap`` (s),
+        ``--window START:END`` (s), ``--drop-nonfinite``, ``--effort``, ``--torque-per-amp``
+        (``{joint: N·m/A}``, signed).
 
     Returns
     -------
@@ -56,14 +63,16 @@ def identify_data(data: Path | str | list[Path | str], robot: str | None = None,
     try:
         options = FitOptions(structure="box", norm=norm, safety_factor=safety_factor, stride=stride,
                              test_end_levels=test_end, filter=DerivativeFilter(method=filter, cutoff_hz=cutoff_hz))
+        ingest = DataOptions(rate_hz=rate_hz, max_gap_s=max_gap_s, window=window, drop_nonfinite=drop_nonfinite,
+                             effort=effort, torque_per_amp=torque_per_amp)
     except ValidationError as err:
         first = err.errors()[0]
-        raise SpecError(first["msg"], path=str(first["loc"][-1])) from None
+        raise SpecError(first["msg"], path=str(first["loc"][-1]) if first["loc"] else "window") from None
     rob = resolve_data_robot(paths, robot)
     if out is not None and Path(out).exists() and not force:
         raise SpecError(f"{out} exists (pass force=True to overwrite)", path="out")
     result = identify_files(paths, rob, load_structure(structure, rob), options,
-                            [Path(p) for p in validate] if validate else None, topic=topic)
+                            [Path(p) for p in validate] if validate else None, topic=topic, data=ingest)
     if out is not None:
         write_uncertainty_yaml(result.uset, rob, Path(out))
         result.report["file"] = str(out)

@@ -2,20 +2,29 @@
 
 A bag is a directory with ``metadata.yaml`` and its storage files, sqlite3
 (``.db3``) or MCAP (``.mcap``). Of the JointState messages on one topic
-(default ``/joint_states``) robctl takes ``position`` (rad) and ``effort``
-(N·m) of the robot's joints, mapped by name (the message's order does not
-matter, other joints are ignored, a missing joint is an error), at the
-message's header stamp. ``velocity`` is not used: q̇ and q̈ come from the
-same zero-phase filtering and differentiation as for run files
+(default ``/joint_states``, every connection on it: several publishers are
+merged in time order) robctl takes ``position`` (rad) and ``effort`` (N·m, or
+A with ``--effort current``) of the robot's joints, mapped by name (the
+message's order does not matter, other joints are ignored). A message that
+does not carry all the robot's joints (a gripper publishing on the same
+topic) is skipped and counted; if no message carries them all, the missing
+joints are named. ``velocity`` is not used: q̇ and q̈ come from the same
+zero-phase filtering and differentiation as for run files
 (`robctl.identify.data`). The effort is taken as measured at the stamp
-(synchronous, as a CSV row). Sampling must be uniform in the header stamps
-(zero-phase filtering needs it): irregular sampling is rejected, not
-resampled, so that every sample fitted is a measured one.
+(synchronous, as a CSV row).
+
+Stamps: the header stamp of each message, in nanoseconds (exact for
+wall-clock epochs). Where header stamps are zero or go backwards (a driver
+that does not fill them, or publishers with unsynchronised clocks), the whole
+bag falls back to the receive time the recorder logged, with a warning. The
+common ingest (`robctl.identify.data.load_segments`) then drops duplicated
+stamps, splits at gaps and resamples jittered stamps onto a uniform grid.
 """
 
 from __future__ import annotations
 
 import hashlib
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +34,34 @@ from ..robots import Robot
 
 JOINT_STATE = "sensor_msgs/msg/JointState"
 DEFAULT_TOPIC = "/joint_states"
+
+
+@dataclass(frozen=True)
+class BagLog:
+    """The robot's JointState samples of one bag, in time order.
+
+    Attributes
+    ----------
+    t : ndarray, shape (N,)
+        Stamp, s after the first message's.
+    q : ndarray, shape (N, n)
+        Position, rad, in the robot's joint order.
+    effort : ndarray, shape (N, n)
+        Effort as logged (N·m, or A for a current log).
+    message : ndarray of int, shape (N,)
+        Index of each sample's message among the topic's messages (receive order).
+    skipped : int
+        Messages on the topic without all the robot's joints.
+    warnings : list of str
+        E.g. the fall-back to receive time.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    effort: np.ndarray
+    message: np.ndarray
+    skipped: int = 0
+    warnings: list[str] = field(default_factory=list)
 
 
 def is_bag(path: Path) -> bool:
@@ -37,56 +74,93 @@ def bag_sha256(path: Path) -> str:
     digest = hashlib.sha256()
     for item in sorted(p for p in path.iterdir() if p.is_file()):
         digest.update(item.name.encode())
-        digest.update(item.read_bytes())
+        with open(item, "rb") as stream:
+            for block in iter(lambda: stream.read(1 << 20), b""):
+                digest.update(block)
     return digest.hexdigest()
 
 
-def read_bag(path: Path, robot: Robot, topic: str = DEFAULT_TOPIC) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(t s, q rad, τ N·m) of the robot's joints from the JointState messages on ``topic``.
+def read_bag(path: Path, robot: Robot, topic: str = DEFAULT_TOPIC) -> BagLog:
+    """The robot's joints from the JointState messages on ``topic`` (`BagLog`), merged in time order.
 
     Raises
     ------
     SpecError
-        Not a readable bag, no JointState on ``topic``, a robot joint
-        missing from a message, no effort, or stamps not increasing.
+        Not a readable bag, no JointState on ``topic``, no message carrying
+        all the robot's joints, or one without position or effort.
     """
     from rosbags.rosbag2 import Reader, ReaderError  # only when a bag is read (≈ 0.1 s)
     from rosbags.serde import SerdeError
     from rosbags.typesys import Stores, get_typestore
 
     typestore = get_typestore(Stores.ROS2_HUMBLE)
+    header_ns, receive_ns, index, q, effort, source = [], [], [], [], [], []
+    skipped, seen_names = 0, set()
     try:
         with Reader(path) as reader:
             connections = [c for c in reader.connections if c.topic == topic and c.msgtype == JOINT_STATE]
             if not connections:
                 found = ", ".join(sorted(f"{c.topic} ({c.msgtype})" for c in reader.connections)) or "none"
                 raise SpecError(f"{path}: no {JOINT_STATE} on topic {topic} (topics: {found})", path="--topic")
-            rows = [_joint_row(path, typestore.deserialize_cdr(raw, c.msgtype), robot, k)
-                    for k, (c, _, raw) in enumerate(reader.messages(connections=connections))]
+            for k, (c, received, raw) in enumerate(reader.messages(connections=connections)):
+                msg = typestore.deserialize_cdr(raw, c.msgtype)
+                names = list(msg.name)
+                position = _columns(names, robot.joint_names)
+                if position is None:
+                    skipped += 1
+                    seen_names.update(names)
+                    continue
+                if len(msg.effort) != len(names) or len(msg.position) != len(names):
+                    raise SpecError(f"{path}: message {k} lacks position or effort for its joints "
+                                    "(identification needs measured torque)")
+                header_ns.append(int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec))
+                receive_ns.append(int(received))
+                index.append(k)
+                source.append(c.id)
+                q.append(np.asarray(msg.position, dtype=float)[position])
+                effort.append(np.asarray(msg.effort, dtype=float)[position])
     except SpecError:
         raise
     except (ReaderError, SerdeError, OSError, KeyError, ValueError) as err:  # a damaged or unsupported bag
         raise SpecError(f"{path}: cannot read the ROS 2 bag ({type(err).__name__}: {err})") from None
-    if not rows:
-        raise SpecError(f"{path}: no messages on topic {topic}")
-    stamps = np.array([row[0] for row in rows], dtype=np.int64)  # ns: exact, also for epoch stamps
-    t = (stamps - stamps[0]) * 1e-9
-    if np.any(np.diff(stamps) <= 0):
-        k = int(np.flatnonzero(np.diff(t) <= 0)[0]) + 1
-        raise SpecError(f"{path}: header stamps must increase (message {k} at {t[k]:.9f} s after the first)")
-    return t, np.array([row[1] for row in rows]), np.array([row[2] for row in rows])
+    if not index:
+        if not skipped:
+            raise SpecError(f"{path}: no messages on topic {topic}")
+        missing = [name for name in robot.joint_names if name not in seen_names]
+        raise SpecError(f"{path}: no message on {topic} carries all joints of robot {robot.name} "
+                        f"(no joint {', '.join(missing) or 'set complete in one message'}; "
+                        f"joints in the bag: {', '.join(sorted(seen_names)) or 'none'})")
+    stamps, warnings = _stamps(np.array(header_ns, dtype=np.int64), np.array(receive_ns, dtype=np.int64),
+                               np.array(index), np.array(source))
+    order = np.argsort(stamps, kind="stable")  # publishers merged by stamp (receive order on ties)
+    stamps = stamps[order]
+    t = (stamps - stamps[0]) * 1e-9  # ns differences are exact, also for epoch stamps
+    return BagLog(t, np.array(q)[order], np.array(effort)[order], np.array(index)[order], skipped, warnings)
 
 
-def _joint_row(path: Path, msg: object, robot: Robot, k: int) -> tuple[int, np.ndarray, np.ndarray]:
-    """(header stamp ns, q, τ) of message ``k`` in the robot's joint order."""
-    names = list(msg.name)
-    missing = [name for name in robot.joint_names if name not in names]
-    if missing:
-        raise SpecError(f"{path}: message {k} has no joint {', '.join(missing)} of robot {robot.name} "
-                        f"(joints in the bag: {', '.join(names) or 'none'})")
-    index = [names.index(name) for name in robot.joint_names]
-    if len(msg.effort) != len(names) or len(msg.position) != len(names):
-        raise SpecError(f"{path}: message {k} lacks position or effort for its joints "
-                        "(identification needs measured torque)")
-    stamp = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
-    return stamp, np.asarray(msg.position)[index], np.asarray(msg.effort)[index]
+def _columns(names: list[str], joints: list[str]) -> list[int] | None:
+    """Positions of ``joints`` in a message's ``names``, or None if one is missing."""
+    try:
+        return [names.index(name) for name in joints]
+    except ValueError:
+        return None
+
+
+def _stamps(header: np.ndarray, receive: np.ndarray, index: np.ndarray,
+            source: np.ndarray) -> tuple[np.ndarray, list[str]]:
+    """Header stamps (ns), or the receive times where a header stamp is zero or goes backwards.
+
+    "Backwards" is judged per connection (one recorded subscription, in
+    receive order); different connections are merged by stamp by the caller.
+    """
+    zero = np.flatnonzero(header == 0)
+    back = np.array([], dtype=int)
+    for c in np.unique(source):
+        mine = np.flatnonzero(source == c)
+        back = np.r_[back, mine[1:][np.diff(header[mine]) < 0]]
+    back.sort()
+    if not zero.size and not back.size:
+        return header, []
+    why = (f"header stamp zero in {zero.size} message(s) (first: message {index[zero[0]]})" if zero.size else
+           f"header stamps go backwards at message {index[back[0]]}")
+    return receive, [f"{why}: using the receive time the recorder logged for every message of this bag"]

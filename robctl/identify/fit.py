@@ -17,7 +17,7 @@ from ..robots import Robot
 from ..uncertainty import UncertaintySet
 from .bags import DEFAULT_TOPIC
 from .conformance import ConformanceSolution, build_problem, enforce_containment, solve_conformance
-from .data import Samples, prepare_samples, regressor_stack
+from .data import Samples, attach_ingest, prepare_samples, regressor_stack
 from .report import (
     containment,
     end_of_testing_table,
@@ -26,7 +26,7 @@ from .report import (
     predicted_interval,
     provenance_of,
 )
-from .spec import FitOptions
+from .spec import DataOptions, FitOptions
 from .structure import Structure
 
 
@@ -78,14 +78,19 @@ def identify(robot: Robot, train: Samples, structure: Structure, options: FitOpt
 
 def identify_files(paths: list[Path], robot: Robot, structure: Structure, options: FitOptions,
                    validate: list[Path] | None = None, method: str = "generation",
-                   topic: str = DEFAULT_TOPIC) -> IdentificationResult:
-    """`identify` on data files (run files, CSV or ROS 2 bags, whose JointState messages are on ``topic``)."""
-    train = prepare_samples(paths, robot, options.filter, options.stride, topic)
-    validation = prepare_samples(validate, robot, options.filter, options.stride, topic) if validate else None
+                   topic: str = DEFAULT_TOPIC, data: DataOptions | None = None) -> IdentificationResult:
+    """`identify` on data files (run files, CSV or ROS 2 bags, whose JointState messages are on ``topic``).
+
+    ``data``: how the logs are ingested (`DataOptions`: resampling, gaps, window, non-finite, current).
+    """
+    train = prepare_samples(paths, robot, options.filter, options.stride, topic, data)
+    validation = prepare_samples(validate, robot, options.filter, options.stride, topic, data) if validate else None
     if validation is not None:
         fitted = {row["sha256"]: row["file"] for row in train.files}
         for row in validation.files:
             if row["sha256"] in fitted:
                 raise SpecError(f"{row['file']}: the same data as training file {fitted[row['sha256']]}; "
                                 "validation data must be held out")
-    return identify(robot, train, structure, options, validation, method)
+    result = identify(robot, train, structure, options, validation, method)
+    attach_ingest(result.report, train, validation)  # what ingest did to each file (segments, stamps)
+    return result

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import Field
+from pydantic import Field, field_validator, model_validator
 
 from ..controllers import ControllerSpec
 from ..schema import SpecModel
@@ -53,6 +53,47 @@ class FitOptions(SpecModel):
     filter: DerivativeFilter = DerivativeFilter()
     stride: int = Field(1, ge=1, description="use every stride-th sample")
     test_end_levels: int = Field(0, ge=0, le=12, description="rows of the test-end table (0: none)")
+
+
+GAP_STEPS = 3.0
+"""Default ``max_gap_s``: a step longer than this many nominal sample times is a gap."""
+
+
+class DataOptions(SpecModel):
+    """How measured logs are read (``robctl identify`` options; `robctl.identify.data.load_segments`).
+
+    Ingest runs in one place, in this order: name-matched columns
+    (``effort``, ``torque_per_amp``), the ``window`` crop, finiteness
+    (``drop_nonfinite``), time order (duplicated stamps dropped, time going
+    backwards refused), segments split at gaps longer than ``max_gap_s``,
+    resampling of each segment onto a uniform grid of step ``1/rate_hz``
+    (default: the median step) where its stamps are not uniform, then the
+    zero-phase filter (`DerivativeFilter`) per segment.
+    """
+
+    rate_hz: float | None = Field(None, gt=0, description="resampling rate, Hz (default: the median step's)")
+    max_gap_s: float | None = Field(None, gt=0, description="longest step inside a segment, s "
+                                                            f"(default: {GAP_STEPS:g} nominal steps)")
+    window: tuple[float, float] | None = Field(None, description="crop each file to [start, end], s")
+    drop_nonfinite: bool = Field(False, description="drop non-finite samples (a gap) instead of refusing")
+    effort: Literal["torque", "current"] = Field("torque", description="what the effort columns hold: "
+                                                 "torque (N·m) or motor current (A, times torque_per_amp)")
+    torque_per_amp: dict[str, float] | None = Field(
+        None, description="signed N·m/A per joint (default: the sidecar's joints.<joint>.torque_per_amp)")
+
+    @field_validator("torque_per_amp")
+    @classmethod
+    def _nonzero_gains(cls, value: dict[str, float] | None) -> dict[str, float] | None:
+        for joint, gain in (value or {}).items():
+            if gain == 0:
+                raise ValueError(f"torque_per_amp of joint {joint} is 0: the gain is signed N·m/A, never zero")
+        return value
+
+    @model_validator(mode="after")
+    def _window_order(self) -> DataOptions:
+        if self.window is not None and not self.window[0] < self.window[1]:
+            raise ValueError(f"window start {self.window[0]:g} s is not before its end {self.window[1]:g} s")
+        return self
 
 
 class IdentificationSpec(SpecModel):
