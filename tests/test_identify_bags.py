@@ -72,16 +72,41 @@ def test_a_missing_joint_is_refused(run_file, cli, tmp_path):
     assert "no joint joint2" in message
 
 
-def test_another_topic_and_irregular_stamps_are_refused(run_file, cli, tmp_path):
+def test_another_topic_is_refused_and_irregular_stamps_resampled(run_file, cli, tmp_path):
     robot = load_robot("planar2")
     raw = load_data(run_file, robot)
     bag = write_bag(tmp_path / "bag", raw.t, raw.q, raw.tau, robot.joint_names, StoragePlugin.MCAP, topic="/js")
     assert "no sensor_msgs/msg/JointState on topic /joint_states" in refused(cli, bag, "--robot", "planar2")
     t = raw.t.copy()
-    t[100:] += 0.001  # one late message
+    t[100:] += 0.001  # one late message: refused before issue 21 ("uniformly spaced"), resampled now
     jittery = write_bag(tmp_path / "jittery", t, raw.q, raw.tau, robot.joint_names, StoragePlugin.SQLITE3)
-    assert "uniformly spaced" in refused(cli, jittery, "--robot", "planar2")
+    result = cli("identify", jittery, "--robot", "planar2", "--json", "--test-end", "0")
+    assert result.exit_code == 0, result.stderr
+    [data] = json.loads(result.stdout)["data"]
+    assert data["stamps"]["resampled_segments"] == 1 and len(data["segments"]) == 1
+    assert data["stamps"]["max_step_s"] == pytest.approx(0.005) and data["stamps"]["median_step_s"] == pytest.approx(0.004)
+    assert data["skipped_messages"] == 0  # the extra joint in each message is ignored, not a skip
     assert "not a ROS 2 bag" in refused(cli, tmp_path, "--robot", "planar2")
+
+
+def test_header_stamps_going_backwards_fall_back_to_the_receive_time(run_file, cli, tmp_path):
+    robot = load_robot("planar2")
+    raw = load_data(run_file, robot)
+    t = raw.t.copy()
+    t[200] = t[150]  # a header stamp from the past; the recorder's receive time is fine
+    bag = tmp_path / "back"
+    with Writer(bag, version=9, storage_plugin=StoragePlugin.SQLITE3) as writer:
+        connection = writer.add_connection("/joint_states", JointState.__msgtype__, typestore=TYPES)
+        for k in range(t.size):
+            ns = EPOCH_NS + int(round(t[k] * 1e9))
+            msg = JointState(header=Header(stamp=Time(sec=ns // 10**9, nanosec=ns % 10**9), frame_id=""),
+                             name=robot.joint_names, position=raw.q[k], velocity=np.zeros(2), effort=raw.tau[k])
+            writer.write(connection, EPOCH_NS + int(round(raw.t[k] * 1e9)) + 1000,
+                         TYPES.serialize_cdr(msg, JointState.__msgtype__))
+    result = cli("identify", bag, "--robot", "planar2", "--json", "--test-end", "0")
+    assert result.exit_code == 0, result.stderr
+    assert "go backwards at message 200" in result.stderr and "receive time" in result.stderr
+    assert json.loads(result.stdout)["data"][0]["stamps"]["resampled_segments"] == 0
 
 
 def test_the_python_api_reads_a_bag_with_its_topic(run_file, tmp_path):

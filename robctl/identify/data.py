@@ -381,7 +381,7 @@ def _csv_columns(path: Path, names: list[str], robot: Robot, effort: str) -> tup
         missing += ([f"q_{joint}"] if q_col is None else []) + ([f"{kinds[0]}_{joint}"] if e_col is None else [])
         q_cols.append(q_col)
         e_cols.append(e_col)
-    if all(col is None for col in e_cols):
+    if not any(k in kinds for k, _ in named):
         what = ("no torque columns (tau_<joint>, N·m): identification needs measured torque" if effort == "torque"
                 else "no current columns (i_<joint> or current_<joint>, A) for --effort current")
         other = [names[i] for (k, _), i in named.items() if k in (("i", "current") if effort == "torque" else ("tau",))]
