@@ -47,8 +47,8 @@ from .data import (
     load_segments,
     prepare_samples,
     read_log,
-    resample_segment,
     regressor_stack,
+    resample_segment,
     resolve_data_robot,
 )
 from .fit import IdentificationResult, identify, identify_files
