@@ -178,15 +178,18 @@ def test_a_jittered_bag_with_another_joint_order_and_a_gripper_publisher(storage
 
 
 def test_shuffled_csv_columns_give_the_same_set_and_extra_columns_a_note(arm7, cli, tmp_path):
-    joints, rows = arm7["robot"].joint_names, arm7["uniform"][:900]
+    """Before issue 21 the columns were taken by position: a shuffled header gave a wrong set with exit 0."""
+    joints, rows = arm7["robot"].joint_names, np.arange(0, 9000, 10)  # 0.9 s at 1 kHz, no gap
     ordered = write_csv(tmp_path / "ordered.csv", arm7["raw"], rows, joints)
-    shuffled = write_csv(tmp_path / "shuffled.csv", arm7["raw"], rows, joints, order=[3, 6, 0, 2, 5, 1, 4],
-                         extra=True)
+    shuffled = write_csv(tmp_path / "shuffled.csv", arm7["raw"], rows, joints, order=[3, 6, 0, 2, 5, 1, 4])
     common = ("--robot", arm7["urdf"], "--structure", arm7["prior"], *FIT)
     a, b = fit(cli, ordered, *common), fit(cli, shuffled, *common)
     assert a["objective"] == b["objective"] and a["generators"] == b["generators"]
     assert a["disturbance"] == b["disturbance"]
-    assert any("temperature_C" in note and "ignored" in note for note in b["notes"])
+    extra = fit(cli, write_csv(tmp_path / "extra.csv", arm7["raw"], rows, joints, order=[6, 5, 4, 3, 2, 1, 0],
+                               extra=True), *common)
+    assert extra["objective"] == a["objective"]
+    assert any("temperature_C" in note and "ignored" in note for note in extra["notes"])
 
 
 def test_a_csv_missing_a_joint_is_refused_naming_it(arm7, cli, tmp_path):

@@ -165,10 +165,17 @@ def _plot(result: Any, rob: Any, path: Path) -> None:
     from ..plots_identify import plot_torque_intervals
 
     [path] = unique_pngs(path.parent, [path.stem])  # never overwrite: name-1.png, name-2.png…
+    import numpy as np
+
     train, (lower, upper) = result.training, result.training_interval
     first = train.segment == 0
     name = Path(train.files[0]["file"]).name
-    plot_torque_intervals(train.t[first], train.tau[first], lower[first], upper[first], rob.joint_names,
+    t, series = train.t[first], [train.tau[first], lower[first], upper[first]]
+    steps = np.diff(t)
+    cuts = np.flatnonzero(steps > 1.5 * np.median(steps)) + 1 if steps.size else np.array([], dtype=int)
+    t = np.insert(t, cuts, np.nan)  # a gap between segments (and their trimmed edges) stays blank;
+    series = [np.insert(a, cuts, a[cuts - 1], axis=0) for a in series]  # finite values there: not "outside"
+    plot_torque_intervals(t, *series, rob.joint_names,
                           path, f"{rob.name}: measured torque in the identified interval\n{name}")
     err_console.print(f"wrote {path}")
 

@@ -247,11 +247,12 @@ def prepare_samples(paths: list[Path], robot: Robot, filt: DerivativeFilter, str
         warns = list(info["warnings"])
         if len(usable) < len(ingested.segments):
             short = len(ingested.segments) - len(usable)
-            warns.append(f"{Path(path).name}: {short} of {len(ingested.segments)} segments too short for the "
-                         f"filter's edge trimming ({2 * _trim_count(filt, ingested.segments[0].dt) + MIN_SAMPLES} "
-                         "samples): skipped")
+            need = 2 * _trim_count(filt, ingested.segments[0].dt) + MIN_SAMPLES
+            warns.append(f"{Path(path).name}: {short} of {len(ingested.segments)} segments shorter than the {need} "
+                         "samples the filter's edge trimming needs: skipped (raise --cutoff to keep shorter ones)")
         files.append({"file": str(path), "sha256": ingested.sha256, "samples": int(count), "segments": rows,
-                      "stamps": info["stamps"], "duplicates": info["duplicates"],
+                      "stamps": {**info["stamps"], "resampled_segments": sum(row["resampled"] for row in rows)},
+                      "duplicates": info["duplicates"],
                       "dropped_nonfinite": info["dropped_nonfinite"], "skipped_messages": info["skipped_messages"],
                       "skipped_segments": len(ingested.segments) - len(usable), "window_s": info["window_s"],
                       "notes": info["notes"], "warnings": warns})
