@@ -22,6 +22,7 @@ from scipy import signal
 from test_identify_input import refused
 
 from robctl import identify as ident
+from robctl.errors import SpecError
 from robctl.robots import load_robot
 from robctl.runner import run_loaded
 from robctl.spec import spec_from_data
@@ -407,3 +408,20 @@ def test_a_run_file_of_another_robot_is_refused_by_joint_name(planar_run, cli, t
     urdf.write_text(text.replace('"joint2"', '"elbow"'))
     message = refused(cli, planar_run, "--robot", urdf)
     assert "elbow" in message and "joint1, joint2" in message
+
+
+def test_the_python_api_takes_the_ingest_options(planar_run, tmp_path):
+    import robctl
+
+    robot = load_robot("planar2")
+    raw = ident.load_data(planar_run, robot)
+    rows = np.r_[np.arange(300), np.arange(305, raw.t.size)]  # a 24 ms hole in 4 ms samples
+    path = write_csv(tmp_path / "hole.csv", raw, rows, robot.joint_names)
+    split = robctl.identify(path, robot="planar2", test_end=0)
+    assert [len(f["segments"]) for f in split.report["data"]] == [2]  # default gap: 3 steps, 12 ms
+    bridged = robctl.identify(path, robot="planar2", test_end=0, max_gap_s=0.05, window=(0.2, 2.9))
+    [data] = bridged.report["data"]
+    assert len(data["segments"]) == 1 and data["segments"][0]["resampled"] and data["window_s"] == [0.2, 2.9]
+    assert data["stamps"]["max_step_s"] == pytest.approx(0.024)
+    with pytest.raises(SpecError, match="greater than 0"):
+        robctl.identify(path, robot="planar2", rate_hz=-1.0)
