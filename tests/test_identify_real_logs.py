@@ -425,3 +425,16 @@ def test_the_python_api_takes_the_ingest_options(planar_run, tmp_path):
     assert data["stamps"]["max_step_s"] == pytest.approx(0.024)
     with pytest.raises(SpecError, match="greater than 0"):
         robctl.identify(path, robot="planar2", rate_hz=-1.0)
+
+
+def test_a_set_with_non_finite_values_is_never_written():
+    from types import SimpleNamespace
+
+    from robctl.identify.api import refuse_nonfinite_set
+
+    finite = SimpleNamespace(parameters=SimpleNamespace(center=np.zeros(3), generators=np.eye(3)),
+                             disturbance=SimpleNamespace(center=np.zeros(2), radius=np.ones(2)))
+    refuse_nonfinite_set(SimpleNamespace(uset=finite, solution=SimpleNamespace(status="Optimal")))
+    finite.disturbance.radius[1] = np.nan
+    with pytest.raises(SpecError, match="disturbance radius.*not written"):
+        refuse_nonfinite_set(SimpleNamespace(uset=finite, solution=SimpleNamespace(status="Optimal")))

@@ -72,6 +72,9 @@ def identify(
     result = ident.identify_files(data, rob, ident.load_structure(structure, rob), options, validate, topic=topic,
                                   data=ingest)
     if out is not None:
+        from ..identify.api import refuse_nonfinite_set
+
+        refuse_nonfinite_set(result)
         ident.write_uncertainty_yaml(result.uset, rob, out)
         result.report["file"] = str(out)
     if plot is not None:

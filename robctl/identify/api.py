@@ -12,6 +12,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
+import numpy as np
 from pydantic import ValidationError
 
 from ..errors import SpecError
@@ -74,6 +75,21 @@ def identify_data(data: Path | str | list[Path | str], robot: str | None = None,
     result = identify_files(paths, rob, load_structure(structure, rob), options,
                             [Path(p) for p in validate] if validate else None, topic=topic, data=ingest)
     if out is not None:
+        refuse_nonfinite_set(result)
         write_uncertainty_yaml(result.uset, rob, Path(out))
         result.report["file"] = str(out)
     return result
+
+
+def refuse_nonfinite_set(result: IdentificationResult) -> None:
+    """Refuse to write a set with a non-finite centre, generator or disturbance (never a YAML of nulls).
+
+    Ingest (`robctl.identify.ingest`) hands the fit finite data only; this is the last line of defence.
+    """
+    uset = result.uset
+    parts = {"parameter centre": uset.parameters.center, "generators": uset.parameters.generators,
+             "disturbance centre": uset.disturbance.center, "disturbance radius": uset.disturbance.radius}
+    bad = [name for name, values in parts.items() if not np.all(np.isfinite(values))]
+    if bad:
+        raise SpecError(f"the identified set has non-finite values ({', '.join(bad)}; solver status "
+                        f"{result.solution.status}): not written")
