@@ -262,8 +262,7 @@ def test_a_nan_is_refused_naming_the_sample_or_dropped_and_counted(kind, planar_
     out = tmp_path / "set.yaml"
     report = fit(cli, path, "--robot", "planar2", "--drop-nonfinite", "--out", out, "--test-end", "0", "--json")
     [data] = report["data"]
-    expected = 2 if kind == "run" else 1  # a run file's q at one stamp, its torque averaged over two intervals
-    assert data["dropped_nonfinite"] == (1 if kind == "run" else expected)
+    assert data["dropped_nonfinite"] == 1  # (a run file's NaN torque would spoil two: it is averaged over two intervals)
     assert len(data["segments"]) == 2  # the dropped sample is a gap: never interpolated across
     assert np.isfinite(report["objective"]) and report["training"]["contained_fraction"] == 1.0
     assert ".nan" not in out.read_text().lower()
