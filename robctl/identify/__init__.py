@@ -8,8 +8,12 @@ Modules, in the order the data flow through them:
 
 - `robctl.identify.spec`: the ``identification:`` spec section and the fit
   options (schema only; `robctl.spec` imports it);
-- `robctl.identify.data`: run files and CSV, torque-timing alignment,
-  zero-phase filtering, derivatives (`Samples`);
+- `robctl.identify.readers`: run files, CSV and bags read by joint name
+  (`Log`);
+- `robctl.identify.ingest`: one rule for every reader: window, finiteness,
+  duplicated stamps, segments split at gaps, resampling of jittered stamps;
+- `robctl.identify.data`: torque-timing alignment, zero-phase filtering per
+  segment, derivatives (`Samples`);
 - `robctl.identify.structure`: generators and prior (`Structure`);
 - `robctl.identify.conformance`: the LP/QP of eq. (36), by constraint
   generation with HiGHS;
@@ -39,25 +43,19 @@ _EXPORTS = {
     "api": ("identify_data",),
     "conformance": ("ConformanceProblem", "ConformanceSolution", "build_problem", "conformance_objective",
                     "enforce_containment", "solve_conformance"),
-    "data": ("RawData", "Samples", "estimate_derivatives", "load_data", "prepare_samples", "regressor_stack",
+    "data": ("IngestedFile", "Log", "RawData", "Samples", "attach_ingest", "estimate_derivatives", "ingest",
+             "load_data", "load_segments", "prepare_samples", "read_log", "regressor_stack", "resample_segment",
              "resolve_data_robot"),
     "fit": ("IdentificationResult", "identify", "identify_files"),
     "report": ("check_conformance", "containment", "end_of_testing_table", "identified_set", "predicted_interval",
                "write_uncertainty_yaml"),
-    "spec": ("DerivativeFilter", "FitOptions", "IdentificationSpec"),
+    "spec": ("DataOptions", "DerivativeFilter", "FitOptions", "IdentificationSpec"),
     "structure": ("Structure", "box_structure", "load_structure", "structure_from_set", "structure_from_spec"),
 }
 """Submodule → the names the package re-exports from it."""
 _MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
 
-__all__ = [
-    "ConformanceProblem", "ConformanceSolution", "DerivativeFilter", "FitOptions", "IdentificationResult",
-    "IdentificationSpec", "RawData", "Samples", "Structure", "box_structure", "build_problem", "check_conformance",
-    "conformance_objective", "containment", "end_of_testing_table", "enforce_containment", "estimate_derivatives",
-    "identified_set", "identify", "identify_data", "identify_files", "load_data", "load_structure",
-    "predicted_interval", "prepare_samples", "regressor_stack", "resolve_data_robot", "solve_conformance",
-    "structure_from_set", "structure_from_spec", "write_uncertainty_yaml",
-]
+__all__ = sorted(_MODULE_OF)
 
 
 def __getattr__(name: str) -> Any:

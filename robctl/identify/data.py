@@ -1,18 +1,33 @@
-"""Measured data for identification: loading, torque-timing alignment, filtering, derivatives.
+"""Measured data for identification: reading, ingest, torque-timing alignment, filtering, derivatives.
 
 Source: seeds/001_061f90cfaac33ab3.txt (Giusti, Liu, Althoff), §IV: "the
 acceleration … is obtained through zero-phase-shift digital filtering". The
 measured torque goes through the same filter (standard practice in
 identification, Swevers et al. 1997, so that torque and acceleration see the
 same frequency response).
+
+Ingest runs in one place for run files, CSV and ROS 2 bags (DESIGN.md, "Real
+logs"; options: `robctl.identify.spec.DataOptions`), `load_segments`:
+
+1. name-matched columns (`robctl.identify.readers.read_log`: CSV ``q_<joint>``, ``tau_<joint>``;
+   run files by their joint names; bags by the message's names), motor
+   current times ``torque_per_amp`` where the effort is a current;
+2. (`robctl.identify.ingest.ingest`) the ``window`` crop, then finiteness: a NaN or Inf is refused naming the
+   file, sample and joint, or (``drop_nonfinite``) dropped, leaving a gap;
+3. time order: duplicated stamps keep the first sample (counted), time going
+   backwards is refused naming the sample;
+4. segments, split at gaps longer than ``max_gap_s`` (default `GAP_STEPS`
+   nominal steps) and at dropped samples: a gap is never interpolated across;
+5. per segment, resampling onto a uniform grid (`resample_segment`) where the
+   stamps are not uniform to rounding (`UNIFORM_RTOL`); uniform segments are
+   used as read, bit for bit;
+6. per segment, the zero-phase filter with its edge trimming
+   (`estimate_derivatives`), then concatenation (`prepare_samples`).
 """
 
 from __future__ import annotations
 
-import csv
-import hashlib
-from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -21,34 +36,23 @@ import numpy as np
 from ..errors import SpecError
 from ..robots import Robot, load_robot
 from ..runlog import read_run
-from ..status import RunStatus
-from .bags import DEFAULT_TOPIC, bag_sha256, is_bag, read_bag
-from .spec import DerivativeFilter
+from .bags import DEFAULT_TOPIC
+from .ingest import UNIFORM_RTOL, IngestedFile, Log, RawData, ingest, resample_segment
+from .readers import RUN_SUFFIXES, check_data_path, effort_gains, file_sha256, read_log
+
+__all__ = [  # the readers' and the ingest's names are also this module's (they lived here before issue 21)
+    "MIN_SAMPLES", "RUN_SUFFIXES", "SAVGOL_ORDER", "UNIFORM_RTOL", "IngestedFile", "Log", "RawData", "Samples",
+    "attach_ingest", "check_data_path", "effort_gains", "estimate_derivatives", "file_sha256", "ingest",
+    "load_data", "load_segments", "prepare_samples", "read_log", "regressor_stack", "resample_segment",
+    "resolve_data_robot",
+]
+from .spec import DataOptions, DerivativeFilter
 
 MIN_SAMPLES = 20
 """Fewest samples a data file must keep after the filter's edge trimming."""
 SAVGOL_ORDER = 5
 """Polynomial order of the Savitzky–Golay filter."""
-RUN_SUFFIXES = (".h5", ".hdf5")
-"""File name suffixes read as robctl run files (anything else is read as CSV)."""
-
-
-@dataclass(frozen=True)
-
-
-class RawData:
-    """One measured data file: uniformly sampled t (N,) s, q (N, n) rad, τ (N, n) N·m."""
-
-    path: Path
-    sha256: str
-    t: np.ndarray
-    q: np.ndarray
-    tau: np.ndarray
-
-    @property
-    def dt(self) -> float:
-        """Sampling time, s."""
-        return float(self.t[1] - self.t[0])
+_DEFAULT_DATA = DataOptions()
 
 
 @dataclass(frozen=True)
@@ -68,7 +72,13 @@ class Samples:
     segment : ndarray of int, shape (M,)
         Index into ``files`` of each sample.
     files : list of dict
-        ``{"file", "sha256", "samples"}`` per source file.
+        ``{"file", "sha256", "samples"}`` per source file, with what ingest
+        did to it: ``segments``, ``stamps`` (median, p99 and max step),
+        ``duplicates``, ``dropped_nonfinite``, ``skipped_messages``,
+        ``notes`` and ``warnings``.
+    segments : list of dict
+        ``{"file", "start_s", "end_s", "samples"}`` per contiguous segment
+        (split at gaps), in sample order.
     """
 
     t: np.ndarray
@@ -78,6 +88,7 @@ class Samples:
     tau: np.ndarray
     segment: np.ndarray
     files: list[dict[str, Any]]
+    segments: list[dict[str, Any]] = field(default_factory=list)
 
     @property
     def m(self) -> int:
@@ -87,139 +98,46 @@ class Samples:
     def head(self, count: int) -> Samples:
         """The first ``count`` samples."""
         return Samples(self.t[:count], self.q[:count], self.dq[:count], self.ddq[:count],
-                       self.tau[:count], self.segment[:count], self.files)
+                       self.tau[:count], self.segment[:count], self.files, self.segments)
 
 
-def file_sha256(path: Path) -> str:
-    """SHA-256 of a file's bytes (hex)."""
-    digest = hashlib.sha256()
-    with open(path, "rb") as stream:
-        for block in iter(lambda: stream.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
-def load_data(path: Path, robot: Robot, topic: str = DEFAULT_TOPIC) -> RawData:
-    """Read a robctl run file (``.h5``), a ROS 2 bag directory or a CSV of t, q…, τ… columns.
+def load_data(path: Path, robot: Robot, topic: str = DEFAULT_TOPIC, data: DataOptions | None = None) -> RawData:
+    """One data file as a single uniform `RawData` (`load_segments`; refused if it has gaps).
 
     Run files give ``/time``, ``/q_meas`` and ``/tau_meas``. robctl's
     ``/tau_meas[k]`` is the torque applied over the previous interval
     [t_{k-1}, t_k] (zero-order hold, `robctl.sensors`), so the torque at
     t_k is taken as the mean of the intervals before and after it,
     ``(tau_meas[k] + tau_meas[k+1]) / 2``, for k = 1…N−2 (on a motor-driven
-    robot ``/tau_meas`` is N K_T I sampled at t_k and is used as is). CSV rows are
-    taken as synchronous: header ``t, <n position columns>, <n columns whose
-    names start with tau>``. A ROS 2 bag gives the JointState messages on
-    ``topic`` (`robctl.identify.bags`), also taken as synchronous.
+    robot ``/tau_meas`` is N K_T I sampled at t_k and is used as is). CSV rows
+    and bag messages are taken as synchronous (`read_log`).
 
     Raises
     ------
     SpecError
-        No torque, joint count different from the robot's, unreadable,
-        non-finite or non-uniformly sampled data, an incomplete run (status
-        not ok, or an unfinished ``.h5.partial`` file).
+        As `load_segments`, and data split by gaps into several segments.
     """
-    path = Path(path)
-    check_data_path(path)
-    if is_bag(path):
-        t, q, tau = read_bag(path, robot, topic)
-        _check_uniform(t, path)
-        return RawData(path, bag_sha256(path), t, q, tau)
-    is_run = path.suffix.lower() in RUN_SUFFIXES
-    t, q, tau = _read_run_file(path, robot) if is_run else _read_csv(path, robot)
-    _check_uniform(t, path)
-    return RawData(path, file_sha256(path), t, q, tau)
+    ingested = load_segments(path, robot, topic, data)
+    if len(ingested.segments) != 1:
+        starts = ", ".join(f"{s['start_s']:g}–{s['end_s']:g} s" for s in ingested.info["segments"])
+        raise SpecError(f"{path}: {len(ingested.segments)} segments split at gaps ({starts}); "
+                        "read it with load_segments")
+    return ingested.segments[0]
 
 
-def check_data_path(path: Path) -> None:
-    """Refuse a missing file, a directory that is not a bag and an unfinished run file (``.h5.partial``)."""
-    if path.is_dir() and not is_bag(path):
-        raise SpecError(f"{path}: a directory, but not a ROS 2 bag (no metadata.yaml)")
-    if not path.exists():
-        raise SpecError(f"data file not found: {path}")
-    if path.suffix.lower() == ".partial" and Path(path.stem).suffix.lower() in RUN_SUFFIXES:
-        raise SpecError(f"{path}: an unfinished run file (.partial: its run is still being written, or was "
-                        "interrupted or killed); identify from complete run files (.h5)")
+def load_segments(path: Path, robot: Robot, topic: str = DEFAULT_TOPIC,
+                  data: DataOptions | None = None) -> IngestedFile:
+    """Read a data file (`read_log`) and ingest it into uniform segments (module docstring, steps 1–5).
 
-
-def _check_finite(path: Path, t: np.ndarray, named: dict[str, np.ndarray], joints: list[str] | None,
-                  where: Callable[[int], str]) -> None:
-    """Refuse non-finite samples, naming the first one: its series, sample (``where``) and joint."""
-    for name, values in {"time": t[:, None], **named}.items():
-        bad = ~np.isfinite(values)
-        if bad.any():
-            k, j = (int(i) for i in np.argwhere(bad)[0])
-            joint = "" if name == "time" or joints is None else f", joint {joints[j]}"
-            at = f" (t = {t[k]:g} s)" if np.isfinite(t[k]) else ""
-            raise SpecError(f"{path}: non-finite value {values[k, j]} in {name} at {where(k)}{at}{joint}; "
-                            "identification needs finite data")
-
-
-def _read_run_file(path: Path, robot: Robot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    run = read_run(path, series=["time", "q_meas", "tau_meas"])
-    n_file = run.attrs.get("n_joints")
-    if n_file is not None and int(n_file) != robot.n:
-        raise SpecError(f"{path}: run of a {int(n_file)}-joint robot ({run.attrs.get('robot', '?')}), "
-                        f"but robot {robot.name} has {robot.n} joints")
-    if run.attrs.get("status", RunStatus.OK) != RunStatus.OK:
-        raise SpecError(f"{path}: run did not complete (status {run.attrs.get('status')}); "
-                        "identify from complete runs only")
-    if "tau_meas" not in run.series:
-        raise SpecError(f"{path}: no measured torque (/tau_meas) in this run file")
-    t, q, tau = run.series.get("time"), run.series.get("q_meas"), run.series["tau_meas"]
-    if t is None or q is None:
-        raise SpecError(f"{path}: no /time or /q_meas in this run file")
-    if q.ndim != 2 or q.shape[1] != robot.n:
-        raise SpecError(f"{path}: {q.shape[-1]} joints in the data, robot {robot.name} has {robot.n}")
-    if np.all(np.isnan(tau)):
-        raise SpecError(f"{path}: measured torque has NaN values (not measured by this run's sensors)")
-    _check_finite(path, t, {"/q_meas": q, "/tau_meas": tau}, robot.joint_names, lambda k: f"sample {k}")
-    if run.attrs.get("command_kind") == "voltage":  # motor-driven: N K_T I sampled at t_k
-        return t[1:-1], q[1:-1], tau[1:-1]
-    tau_sync = 0.5 * (tau[1:-1] + tau[2:])
-    return t[1:-1], q[1:-1], tau_sync
-
-
-def _read_csv(path: Path, robot: Robot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    try:
-        with path.open(newline="") as stream:
-            reader = csv.reader(stream)
-            numbered = [(reader.line_num, row) for row in reader if row]
-    except (OSError, UnicodeDecodeError, csv.Error) as err:
-        raise SpecError(f"{path}: cannot read the data file ({err})") from None
-    rows = [row for _, row in numbered]
-    if not rows or rows[0][0].strip().lower() != "t":
-        raise SpecError(f"{path}:1: the first row must be a header starting with the column t")
-    names = [name.strip().lower() for name in rows[0][1:]]
-    tau_cols = [i + 1 for i, name in enumerate(names) if name.startswith("tau")]
-    q_cols = [i + 1 for i, name in enumerate(names) if not name.startswith("tau")]
-    if not tau_cols:
-        raise SpecError(f"{path}:1: no torque columns (names starting with 'tau'): "
-                        "identification needs measured torque")
-    if len(q_cols) != robot.n or len(tau_cols) != robot.n:
-        raise SpecError(f"{path}:1: {len(q_cols)} position and {len(tau_cols)} torque columns, "
-                        f"robot {robot.name} has {robot.n} joints")
-    try:
-        data = np.array([[float(v) for v in row] for row in rows[1:]], dtype=float)
-    except ValueError as err:
-        raise SpecError(f"{path}: not a number ({err})") from None
-    if data.ndim != 2 or data.shape[1] != len(rows[0]):
-        raise SpecError(f"{path}: every row needs {len(rows[0])} values")
-    line = [number for number, _ in numbered[1:]]
-    header = rows[0]
-    _check_finite(path, data[:, 0], {header[c].strip(): data[:, [c]] for c in q_cols + tau_cols}, None,
-                  lambda k: f"line {line[k]}")
-    return data[:, 0], data[:, q_cols], data[:, tau_cols]
-
-
-def _check_uniform(t: np.ndarray, path: Path) -> None:
-    if t.size < 3:
-        raise SpecError(f"{path}: too few samples ({t.size})")
-    steps = np.diff(t)
-    dt = float(np.median(steps))
-    if dt <= 0 or np.max(np.abs(steps - dt)) > 1e-6 * dt + 1e-12:
-        raise SpecError(f"{path}: samples must be uniformly spaced in time (zero-phase filtering); largest "
-                        f"deviation from the median step {dt:g} s: {np.max(np.abs(steps - dt)):g} s")
+    Raises
+    ------
+    SpecError
+        Unreadable data, columns that do not name the robot's joints,
+        non-finite values (without ``drop_nonfinite``), time going
+        backwards, too few samples.
+    """
+    data = data or _DEFAULT_DATA
+    return ingest(read_log(Path(path), robot, topic, data), data)
 
 
 def _trim_count(filt: DerivativeFilter, dt: float) -> int:
@@ -285,28 +203,72 @@ def _savgol_window(filt: DerivativeFilter, dt: float, size: int) -> int:
     return window
 
 
+def _filterable(raw: RawData, filt: DerivativeFilter) -> bool:
+    """Whether a segment is long enough for the filter's edge trimming (`estimate_derivatives`)."""
+    dt = raw.dt
+    return raw.t.size >= 2 * _trim_count(filt, dt) + MIN_SAMPLES and filt.cutoff_hz < 0.5 / dt
+
+
 def prepare_samples(paths: list[Path], robot: Robot, filt: DerivativeFilter, stride: int = 1,
-                    topic: str = DEFAULT_TOPIC) -> Samples:
-    """Load, filter, differentiate and concatenate data files (in the given order; bags: ``topic``)."""
+                    topic: str = DEFAULT_TOPIC, data: DataOptions | None = None) -> Samples:
+    """Ingest (`load_segments`), filter and differentiate each segment, and concatenate (in the given order).
+
+    A segment too short for the filter's edge trimming is skipped with a
+    warning when its file has longer ones; a file whose only segment is too
+    short is refused (`estimate_derivatives`).
+    """
     if not paths:
         raise SpecError("no data files given")
-    parts, files, seen = [], [], {}
+    parts, files, seen, segments = [], [], {}, []
     for index, path in enumerate(paths):
-        raw = load_data(path, robot, topic)
-        same = seen.get(Path(path).resolve()) or seen.get(raw.sha256)
+        ingested = load_segments(path, robot, topic, data)
+        same = seen.get(Path(path).resolve()) or seen.get(ingested.sha256)
         if same is not None:
             raise SpecError(f"{path}: the same data as {same} (a file given twice would count twice)")
-        seen[Path(path).resolve()] = seen[raw.sha256] = path
-        filtered = estimate_derivatives(raw, filt)
-        t, q, dq, ddq, tau = (a[::stride] for a in filtered)
-        if t.size < MIN_SAMPLES:
-            raise SpecError(f"{path}: {t.size} samples left after stride {stride} (of {filtered[0].size} after "
+        seen[Path(path).resolve()] = seen[ingested.sha256] = path
+        info = ingested.info
+        usable = [k for k, raw in enumerate(ingested.segments) if _filterable(raw, filt)]
+        if not usable:  # the first segment's own message (cut-off, too few samples)
+            longest = max(ingested.segments, key=lambda raw: raw.t.size)
+            estimate_derivatives(longest, filt)
+        count, before, rows = 0, 0, []
+        for k in usable:
+            filtered = estimate_derivatives(ingested.segments[k], filt)
+            t, q, dq, ddq, tau = (a[::stride] for a in filtered)
+            parts.append((t, q, dq, ddq, tau, np.full(t.size, index)))
+            row = info["segments"][k]
+            rows.append({"start_s": row["start_s"], "end_s": row["end_s"], "samples": int(t.size),
+                         "resampled": row["resampled"]})
+            count, before = count + t.size, before + filtered[0].size
+        if count < MIN_SAMPLES:
+            raise SpecError(f"{path}: {count} samples left after stride {stride} (of {before} after "
                             f"the filter's edge trimming), need at least {MIN_SAMPLES}: lower the stride or "
                             "record longer data", path="stride")
-        parts.append((t, q, dq, ddq, tau, np.full(t.size, index)))
-        files.append({"file": str(path), "sha256": raw.sha256, "samples": int(t.size)})
+        warns = list(info["warnings"])
+        if len(usable) < len(ingested.segments):
+            short = len(ingested.segments) - len(usable)
+            need = 2 * _trim_count(filt, ingested.segments[0].dt) + MIN_SAMPLES
+            warns.append(f"{Path(path).name}: {short} of {len(ingested.segments)} segments shorter than the {need} "
+                         "samples the filter's edge trimming needs: skipped (raise --cutoff to keep shorter ones)")
+        files.append({"file": str(path), "sha256": ingested.sha256, "samples": int(count), "segments": rows,
+                      "stamps": {**info["stamps"], "resampled_segments": sum(row["resampled"] for row in rows)},
+                      "duplicates": info["duplicates"],
+                      "dropped_nonfinite": info["dropped_nonfinite"], "skipped_messages": info["skipped_messages"],
+                      "skipped_segments": len(ingested.segments) - len(usable), "window_s": info["window_s"],
+                      "notes": info["notes"], "warnings": warns})
+        segments += [{"file": str(path), **row} for row in rows]
     arrays = [np.concatenate(column) for column in zip(*parts)]
-    return Samples(*arrays[:5], arrays[5].astype(int), files)
+    return Samples(*arrays[:5], arrays[5].astype(int), files, segments)
+
+
+def attach_ingest(report: dict[str, Any], train: Samples, validation: Samples | None = None) -> dict[str, Any]:
+    """Add what ingest did to a fit report: ``data`` (per training file), ``validation_data``, warnings, notes."""
+    report["data"] = train.files
+    report["validation_data"] = validation.files if validation is not None else []
+    every = train.files + (validation.files if validation is not None else [])
+    report["warnings"] = list(report.get("warnings", [])) + [w for row in every for w in row.get("warnings", [])]
+    report["notes"] = [note for row in every for note in row.get("notes", [])]
+    return report
 
 
 def resolve_data_robot(paths: list[Path], ref: str | None) -> Robot:
