@@ -7,8 +7,8 @@
 
 `load_spec`, `run`, `open_run`, `compare` and `identify` are the top level
 of `robctl` (``robctl.compare(...)`` is `compare` here, which calls
-`robctl.compare.compare`; ``robctl.identify(...)`` is `identify` here, which
-calls `robctl.identify.api.identify_data`). Every error they raise for bad
+`robctl.compare.compare`; ``robctl.identify(...)`` is
+`robctl.identify.api.identify_data`, re-exported here as `identify`). Every error they raise for bad
 input or a failed operation is a `robctl.errors.RobctlError` with the
 message the CLI prints (`robctl.errors.SpecError` for bad input, naming the
 key and, in a file, its line).
@@ -20,15 +20,14 @@ import datetime as _dt
 import os
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import xarray as xr
 
 from .compare import Comparison
 from .compare import compare as _compare
 from .errors import RunFileError, SpecError
-from .identify.api import identify_data as _identify_data
-from .identify.fit import IdentificationResult
+from .identify.api import identify_data as identify
 from .pipeline import run_spec
 from .runlog import JOINT_DIM, TIME_DIM, RunData, read_run
 from .runner import RunResult
@@ -201,61 +200,6 @@ def compare(inputs: Path | str | Sequence[Path | str], *, metrics: Sequence[str]
     """
     return _compare(inputs, metrics=metrics, allow_different=allow_different, controllers=controllers,
                     overrides=_override_list(overrides), out=out)
-
-
-def identify(data: Path | str | Sequence[Path | str], robot: str | None = None, structure: str | None = None, *,
-             norm: int = 1, safety_factor: float = 1.0, cutoff_hz: float = 10.0,
-             filter: Literal["butterworth", "savgol"] = "butterworth", stride: int = 1, test_end: int = 0,
-             validate: Sequence[Path | str] | None = None, topic: str = "/joint_states",
-             out: Path | str | None = None, force: bool = False) -> IdentificationResult:
-    """Fit the tightest parameter and disturbance set containing every measured torque (``robctl identify``).
-
-    Reachset conformance, seeds/001_061f90cfaac33ab3.txt §III-C, eq. (36):
-    an LP (``norm=1``) or QP (``norm=2``) solved globally with HiGHS.
-
-    Parameters
-    ----------
-    data : path or sequence of paths
-        Run files (``/q_meas``, ``/tau_meas``), ROS 2 bag directories or CSV files.
-    robot : str, optional
-        Robot name or URDF path (default: the robot the first run file names).
-    structure : str, optional
-        ``"box"`` (default), an uncertainty YAML, a spec or an uncertainty section.
-    norm : int
-        1 (LP, sum of the radii) or 2 (QP), ``--norm``.
-    safety_factor : float
-        Factor β ≥ 1 on the fitted radii (seed 001 §IV-D), ``--safety-factor``.
-    cutoff_hz : float
-        Cut-off frequency of the zero-phase derivative filter, Hz (``--cutoff``).
-    filter : {"butterworth", "savgol"}
-        The derivative filter (``--filter``).
-    stride : int
-        Use every ``stride``-th sample (``--stride``).
-    test_end : int
-        Rows of the test-end table (``--test-end``; 0: none).
-    validate : sequence of paths, optional
-        Held-out data, only checked.
-    topic : str
-        The ``sensor_msgs/msg/JointState`` topic of ROS 2 bags (``--topic``).
-    out : path, optional
-        Write the set as an uncertainty YAML here (refused if it exists, unless ``force``).
-    force : bool
-        Overwrite ``out`` if it exists.
-
-    Returns
-    -------
-    IdentificationResult
-        ``uset`` (the fitted `UncertaintySet`), ``report`` (what ``--json`` prints), ``solution``.
-
-    Raises
-    ------
-    SpecError
-        Bad data, robot, structure or option (naming it), ``out`` exists.
-    """
-    return _identify_data(data if isinstance(data, (str, Path)) else list(data), robot, structure, norm=norm,
-                          safety_factor=safety_factor, cutoff_hz=cutoff_hz, filter=filter, stride=stride,
-                          test_end=test_end, validate=None if validate is None else list(validate), topic=topic,
-                          out=out, force=force)
 
 
 # -- helpers ------------------------------------------------------------------------

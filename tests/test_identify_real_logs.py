@@ -8,6 +8,7 @@ reference takes every 10th sample (1 kHz) with the same gaps cut out.
 
 from __future__ import annotations
 
+import importlib
 import json
 import shutil
 from pathlib import Path
@@ -21,7 +22,7 @@ from rosbags.typesys import Stores, get_typestore
 from scipy import signal
 from test_identify_input import refused
 
-from robctl import identify as ident
+ident = importlib.import_module("robctl.identify")
 from robctl.errors import SpecError
 from robctl.robots import load_robot
 from robctl.runner import run_loaded

@@ -43,7 +43,7 @@ _EXPORTS = {
     "api": ("identify_data",),
     "conformance": ("ConformanceProblem", "ConformanceSolution", "build_problem", "conformance_objective",
                     "enforce_containment", "solve_conformance"),
-    "data": ("IngestedFile", "Log", "RawData", "Samples", "attach_ingest", "estimate_derivatives", "ingest",
+    "data": ("IngestedFile", "Log", "RawData", "Samples", "attach_ingest", "estimate_derivatives",
              "load_data", "load_segments", "prepare_samples", "read_log", "regressor_stack", "resample_segment",
              "resolve_data_robot"),
     "fit": ("IdentificationResult", "identify", "identify_files"),
