@@ -7,8 +7,10 @@ and motor set) for voltage controllers, or a robot of the caller's choice
 against the interface of `robctl.controllers.base`: strict frozen
 parameters, step before reset raises, finite (n,) commands, fixed signal
 buffers, unmutated inputs, reset and rebuild reproduce a run, no growth in
-allocated memory per step (`tracemalloc`), no true plant in the context or
-the controller, a cited source and documented parameters.
+allocated memory along a run and no per-step temporaries (`tracemalloc`),
+no true plant in the context or the controller, a cited source and
+documented parameters. A torque controller checked on a motor-driven robot
+is checked inside its current loop (`robctl.controllers.current_loop`).
 
 `run_contract` runs them all (``robctl check-controller``);
 ``tests/test_contract.py`` runs each on every built-in controller. A check
@@ -30,7 +32,9 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, ValidationError
 
-from .controllers import Controller, ControllerParams, Measurement, ReferenceSample
+from .controllers import BoundingController, Controller, ControllerParams, Measurement, ReferenceSample
+from .controllers.base import CHANNELS, CurrentLoopSpec
+from .controllers.current_loop import adapt_to_actuators
 from .experiment import Experiment, build_experiment
 from .plain import to_plain
 from .robots import Dynamics
@@ -40,9 +44,16 @@ STEPS = 25
 """Steps of the reproduction and output checks."""
 ALLOC_WARMUP, ALLOC_STEPS = 50, 400
 """Steps before, and steps over which, traced memory must not grow."""
+TEMPORARY_STEPS = 100
+"""Steps (after the warm-up) whose temporaries are measured one by one."""
 ALLOC_BYTES_PER_STEP = 8.0
 """Largest mean growth of traced memory per step, bytes (a leaked float per step is 24)."""
-CHANNELS = ("q", "dq", "tau", "current")
+TEMPORARY_BYTES_PER_STEP = 1024
+"""Largest traced-memory peak within one step above its start, bytes: room for a few Python floats and
+the small (n,) arrays Pinocchio's Python bindings return, not for an (n, 64) float64 scratch array
+(1024 bytes of data for n = 2, plus the array object)."""
+LOOP_GAINS = CurrentLoopSpec(kp=5.0, ki=30.0)
+"""The current loop a torque controller runs in on a motor-driven robot, V/A and V/(A·s)."""
 
 SPECS: dict[str, dict[str, Any]] = {
     "planar2": {
@@ -61,6 +72,7 @@ SPECS: dict[str, dict[str, Any]] = {
 }
 """The natural robots' experiments (their controller entry is not used)."""
 
+BOUND_METHODS = ("exact", "interval_rnea", "sampling")
 SEED_CITATION = re.compile(r"seeds/00\d_|seed 00\d")
 PLACE_CITATION = re.compile(r"eq\.|§|\bSec\.|\bFig\.|\bproperty P\d|\bAssumption")
 
@@ -80,19 +92,26 @@ class CheckResult:
 
 @dataclass
 class Subject:
-    """A controller class under test and the experiment it is built in."""
+    """A controller class under test and the experiment it is built in.
+
+    ``params`` are the class's defaults, with `LOOP_GAINS` as ``current_loop``
+    for a torque controller on a motor-driven robot; `build` then wraps the
+    controller in its current loop, as the runner does.
+    """
 
     cls: type[Controller]
     exp: Experiment
+    params: ControllerParams | None = None
 
     def build(self) -> Controller:
-        """A fresh controller from default parameters (not yet reset)."""
-        return self.cls(self.cls.Params(), self.exp.controller_context())
+        """A fresh controller from default parameters (not yet reset), adapted to the robot's actuators."""
+        ctx = self.exp.controller_context()
+        return adapt_to_actuators(self.cls(self.params or self.cls.Params(), ctx), ctx)
 
 
 def natural_robot(cls: type[Controller]) -> str:
     """The small robot a controller class is checked on by default."""
-    return "rled1" if cls.command_kind == "voltage" else "planar2"
+    return "rled1" if cls.tags.capability.command_kind == "voltage" else "planar2"
 
 
 def robot_spec(robot: str) -> dict[str, Any]:
@@ -113,7 +132,9 @@ def experiment(robot: str) -> Experiment:
 
 def subject(cls: type[Controller], robot: str | None = None) -> Subject:
     """`Subject` of ``cls`` on ``robot`` (default: `natural_robot`)."""
-    return Subject(cls, experiment(robot or natural_robot(cls)))
+    exp = experiment(robot or natural_robot(cls))
+    loop = exp.plant_motors is not None and cls.tags.capability.command_kind == "torque"
+    return Subject(cls, exp, cls.Params(current_loop=LOOP_GAINS) if loop else None)
 
 
 def _check(condition: bool, message: str) -> None:
@@ -129,7 +150,7 @@ def inputs(exp: Experiment, controller: Controller, k: int) -> tuple[Measurement
     meas = Measurement(q=ref.q[k] + 0.02 * np.sin(0.3 * k + j), dq=ref.dq[k] + 0.05 * np.cos(0.2 * k + j),
                        tau=np.full(n, 0.5), current=np.full(n, 0.3) if exp.plant_motors is not None else None)
     for channel in CHANNELS:
-        if channel not in controller.measures and getattr(meas, channel) is not None:
+        if channel not in controller.tags.capability.measures and getattr(meas, channel) is not None:
             getattr(meas, channel)[:] = np.nan
     sample = ReferenceSample(ref.q[k].copy(), ref.dq[k].copy(), ref.ddq[k].copy(), ref.dddq[k].copy())
     return meas, sample
@@ -169,10 +190,12 @@ def check_params(s: Subject) -> None:
     else:
         raise ContractError("Params accepted an unknown key")
     _check(cls.Params.model_validate(params.model_dump()) == params, "Params do not round-trip through model_dump")
-    _check(bool(cls.description) and "\n" not in cls.description, "description must be one non-empty line")
-    _check(cls.command_kind in ("torque", "voltage"), f"command_kind {cls.command_kind!r} is not torque/voltage")
-    _check(set(cls.measures) <= set(CHANNELS) and "q" in cls.measures,
-           f"measures {cls.measures} must include 'q' and only name {CHANNELS}")
+    tags = cls.tags
+    description, kind, measures = tags.description, tags.capability.command_kind, tags.capability.measures
+    _check(bool(description) and "\n" not in description, "tags.description must be one non-empty line")
+    _check(kind in ("torque", "voltage"), f"tags.capability.command_kind {kind!r} is not torque/voltage")
+    _check(set(measures) <= set(CHANNELS) and "q" in measures,
+           f"tags.capability.measures {measures} must include 'q' and only name {CHANNELS}")
 
 
 def check_step_before_reset(s: Subject) -> None:
@@ -211,20 +234,28 @@ def check_outputs(s: Subject) -> None:
             _check(out.signals[name] is buf, f"signal {name} rebound (the log would go stale)")
             _check(np.shape(buf) == shapes[name] and bool(np.all(np.isfinite(buf))),
                    f"step {k}: signal {name} changed shape or is not finite: {buf}")
-        if controller.bounds_perturbation:
-            _check(bool(np.all(buffers["perturbation_lower"] <= buffers["perturbation_upper"])),
+        if isinstance(controller, BoundingController):
+            _check(bool(np.all(controller.perturbation_lower <= controller.perturbation_upper)),
                    f"step {k}: perturbation_lower > perturbation_upper")
             point = controller.perturbation_point()
             _check(point is not None and len(point) == 4
                    and all(np.shape(x) == (n,) and np.all(np.isfinite(x)) for x in point),
                    f"step {k}: perturbation_point is not four finite ({n},) arrays")
-    _check(controller.bounds_perturbation == ({"perturbation_lower", "perturbation_upper"} <= set(buffers)),
-           "bounds_perturbation must match the perturbation_lower/upper signals")
+    method = controller.tags.theory.bound_method
+    if isinstance(controller, BoundingController):
+        _check(method in BOUND_METHODS, f"tags.theory.bound_method {method!r} is not one of {BOUND_METHODS} "
+               "(call add_bound in __init__)")
+        _check(all(buffers.get(name) is buf for name, buf in zip(
+            controller.BOUND_SIGNALS, (controller.perturbation_lower, controller.perturbation_upper))),
+               "the perturbation bound is not registered as signals (call add_bound in __init__)")
+    else:
+        _check(method is None, f"tags.theory.bound_method is {method!r} but the controller is no BoundingController")
+    _check(set(controller.signal_units) == set(buffers), "signals without a unit (register them with add_signal)")
     constants = to_plain(controller.constants())  # logged and shown: plain JSON, every one with a unit
     _check(json.loads(json.dumps(constants, allow_nan=False)) == constants,
            "constants() must be plain JSON values (no NaN, no arrays that do not round-trip)")
-    missing = sorted(set(constants) - set(controller.constant_units))
-    _check(not missing, f"constants without a unit in constant_units: {', '.join(missing)}")
+    missing = sorted(set(constants) - set(controller.tags.logging.constant_units))
+    _check(not missing, f"constants without a unit in tags.logging.constant_units: {', '.join(missing)}")
 
 
 def check_reset_reproduces(s: Subject) -> None:
@@ -267,6 +298,45 @@ def check_no_allocation_growth(s: Subject) -> None:
     _check(per_step <= ALLOC_BYTES_PER_STEP,
            f"traced memory grew by {growth} bytes over {ALLOC_STEPS} steps ({per_step:.0f} B/step): "
            "something is kept per step")
+
+
+def check_no_per_step_allocation(s: Subject) -> None:
+    """``step`` makes no temporaries: after warm-up, each step's traced-memory peak stays near its start.
+
+    `tracemalloc`'s peak is reset before every one of `TEMPORARY_STEPS`
+    steps (`tracemalloc.reset_peak`); the largest rise of the peak above
+    the memory traced when the step starts must not exceed
+    `TEMPORARY_BYTES_PER_STEP`. This catches a scratch array allocated and
+    dropped within a step, which `check_no_allocation_growth` cannot see.
+    """
+    controller, exp = s.build(), s.exp
+    samples = [inputs(exp, controller, k) for k in range(len(exp.time))]
+    times = [float(t) for t in exp.time]
+    controller.reset()
+    step = controller.step
+    was_tracing = tracemalloc.is_tracing()
+    if not was_tracing:
+        tracemalloc.start()
+    worst, worst_k = 0, 0
+    try:
+        for k in range(ALLOC_WARMUP):
+            i = k % len(samples)
+            step(times[i], *samples[i])
+        for k in range(ALLOC_WARMUP, ALLOC_WARMUP + TEMPORARY_STEPS):
+            i = k % len(samples)
+            t, (meas, ref) = times[i], samples[i]
+            tracemalloc.reset_peak()
+            start = tracemalloc.get_traced_memory()[0]
+            step(t, meas, ref)
+            rise = tracemalloc.get_traced_memory()[1] - start
+            if rise > worst:
+                worst, worst_k = rise, k
+    finally:
+        if not was_tracing:
+            tracemalloc.stop()
+    _check(worst <= TEMPORARY_BYTES_PER_STEP,
+           f"step {worst_k} allocated {worst} bytes of temporaries (traced-memory peak above the step's start; "
+           f"at most {TEMPORARY_BYTES_PER_STEP}): preallocate buffers in __init__ and use out= in compute")
 
 
 def _holds_plant(value: Any, exp: Experiment, depth: int = 0) -> bool:
@@ -326,6 +396,7 @@ CHECKS: dict[str, Callable[[Subject], None]] = {
     "outputs": check_outputs,
     "reset_reproduces": check_reset_reproduces,
     "no_allocation_growth": check_no_allocation_growth,
+    "no_per_step_allocation": check_no_per_step_allocation,
     "no_true_plant": check_no_true_plant,
     "cites_source": check_cites_source,
     "params_documented": check_params_documented,

@@ -21,7 +21,7 @@ from typing import Any, Callable
 import numpy as np
 
 from . import __version__
-from .controllers import Controller
+from .controllers import BoundingController, Controller
 from .errors import RunWriteError
 from .experiment import Experiment, build_experiment
 from .interrupts import StopRequest, stop_on_signals
@@ -84,11 +84,12 @@ def series_layout(exp: Experiment, controller: Controller) -> dict[str, Series]:
         "q_meas": Series(js, "rad"), "dq_meas": Series(js, "rad/s"), "tau_meas": Series(js, "N*m"),
         "controller/step_time_s": Series((), "s"),
     }
+    bounding = isinstance(controller, BoundingController)
     for name, value in controller.signals.items():
-        if name in ("perturbation_lower", "perturbation_upper"):
+        if bounding and name in controller.BOUND_SIGNALS:  # logged under /perturbation
             continue
-        layout[f"controller/{name}"] = Series(value.shape, controller.signal_units.get(name, ""))
-    if controller.bounds_perturbation:
+        layout[f"controller/{name}"] = Series(value.shape, controller.signal_units[name])
+    if bounding:
         for part in ("true", "lower", "upper"):
             layout[f"perturbation/{part}"] = Series(js, "N*m")
     if exp.plant_motors is not None:  # motor-driven: /tau is N K_T I, /saturated the voltage's
@@ -176,7 +177,7 @@ def run_controller(exp: Experiment, controller: Controller, path: Path,
     except RunWriteError as err:
         return _unwritten(controller, writer.path, err)
     return RunResult(final, controller.params.display_name, controller.params.kind, result.status,
-                     summary, controller.constants(), result.reason, dict(controller.constant_units))
+                     summary, controller.constants(), result.reason, dict(controller.tags.logging.constant_units))
 
 
 def _unwritten(controller: Controller, path: Path, err: RunWriteError) -> RunResult:
@@ -209,19 +210,20 @@ def compute_summary(exp: Experiment, controller: Controller, buffers: dict[str, 
         summary.update(electrical_metrics(time, buffers["voltage"][:rows], buffers["voltage_command"][:rows],
                                           buffers["current"][:rows]))
     summary.update(timing_metrics(buffers["controller/step_time_s"][:rows], rows * exp.dt, result.wall_time_s))
-    if controller.bounds_perturbation and rows:
+    theory = controller.tags.theory
+    if isinstance(controller, BoundingController) and rows:
         summary.update(bound_metrics(buffers["perturbation/true"][:rows], buffers["perturbation/lower"][:rows],
                                      buffers["perturbation/upper"][:rows]))
-        summary["bound_method"] = controller.bound_method
+        summary["bound_method"] = theory.bound_method
         summary["bound_guaranteed"] = summary["bound_method"] != "sampling"
-    ultimate = controller.ultimate_signal
+    ultimate = theory.ultimate_signal
     if ultimate and rows:
         summary.update(ultimate_metrics(ultimate, time, buffers[f"controller/{ultimate}"][:rows],
-                                        sim_spec.settle_time, controller.ultimate_bound,
-                                        getattr(controller, "signal_units", {}).get(ultimate, "")))
+                                        sim_spec.settle_time, theory.ultimate_bound,
+                                        controller.signal_units.get(ultimate, "")))
     box = controller.state_box()
     if box is not None and rows:  # the offline constants hold only inside their state box
-        ddq = buffers["ddq_des"][:rows] if controller.state_box_covers_ddq else None
+        ddq = buffers["ddq_des"][:rows] if theory.state_box_covers_ddq else None
         summary["state_box_inside"] = float(np.mean(box.contains(buffers["q"][:rows], buffers["dq"][:rows], ddq)))
     if result.diverged_at_s is not None:
         summary["diverged_at_s"] = result.diverged_at_s
@@ -243,7 +245,7 @@ def _root_attrs(exp: Experiment, controller: Controller) -> dict[str, Any]:
         "robot": exp.robot.name,
         "controller": controller.params.display_name,
         "controller_kind": controller.params.kind,
-        "command_kind": controller.command_kind,
+        "command_kind": controller.tags.capability.command_kind,
         "dt": exp.dt,
         "substeps": exp.substeps,
         "n_joints": exp.robot.n,
@@ -274,7 +276,8 @@ def _groups(exp: Experiment, controller: Controller) -> dict[str, dict[str, Any]
                         "disturbance_radius": uset.disturbance.radius,
                         **({"provenance": uset.provenance} if uset.provenance else {})},
         "controller": {"params_json": controller.params.model_dump_json(),
-                       "constant_units_json": json.dumps(controller.constant_units, ensure_ascii=False),
+                       "constant_units_json": json.dumps(dict(controller.tags.logging.constant_units),
+                                                         ensure_ascii=False),
                        **{f"const.{k}": v for k, v in controller.constants().items()}},
     }
     if exp.plant_motors is not None:  # motor parameters phi = [R, L, K_B, K_T] (robctl.motors)

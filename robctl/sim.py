@@ -36,7 +36,7 @@ from typing import Callable
 import numpy as np
 
 from .bounds import passivity_torque
-from .controllers import Controller, Measurement, ReferenceSample
+from .controllers import BoundingController, Controller, Measurement, ReferenceSample
 from .disturbance import Disturbance
 from .experiment import STREAM_DISTURBANCE, STREAM_SENSORS, STREAM_VOLTAGE_DISTURBANCE, Experiment, rng_for
 from .integrators import RK4, InPlaceFriction
@@ -82,7 +82,7 @@ def simulate(exp: Experiment, controller: Controller, buffers: dict[str, np.ndar
     drive = (_MotorDrive if exp.plant_motors is not None else _TorqueDrive)(exp, controller, buffers)
     q, v = drive.q, drive.v  # views of the integrated state, updated in place
     sensors = Sensors(spec.sensors, n, rng_for(spec.seed, STREAM_SENSORS), motors=exp.plant_motors is not None,
-                      measures=controller.measures)
+                      measures=controller.tags.capability.measures)
     disturbance = Disturbance(spec.disturbance_list, n, dt, exp.n_samples, rng_for(spec.seed, STREAM_DISTURBANCE))
     d = disturbance.out  # zero unless active
     buffers["disturbance"][:] = 0.0
@@ -92,7 +92,7 @@ def simulate(exp: Experiment, controller: Controller, buffers: dict[str, np.ndar
     need_error = disturbance.active or drive.needs_error
     signal_buffers = [(buffers[f"controller/{name}"], value)
                       for name, value in controller.signals.items() if f"controller/{name}" in buffers]
-    bound_log = _BoundLog(exp, controller, buffers) if controller.bounds_perturbation else None
+    bound_log = _BoundLog(exp, controller, buffers) if isinstance(controller, BoundingController) else None
     step_time, d_log = buffers["controller/step_time_s"], buffers["disturbance"]
     q_log, dq_log = buffers["q"], buffers["dq"]
     qm_log, dqm_log, taum_log = buffers["q_meas"], buffers["dq_meas"], buffers["tau_meas"]
@@ -318,7 +318,7 @@ class _BoundLog:
     """Logs a controller's perturbation bound and the true perturbation it bounds.
 
     The true perturbation at the controller's point (q, q̇, q̇_a, q̈_a)
-    (`Controller.perturbation_point`) is
+    (`BoundingController.perturbation_point`) is
     ``w = P_plant − P_nominal − d`` with ``P = M(q) q̈_a + C(q, q̇) q̇_a + g(q) + f(q̇)``
     (seed 001 eq. (23)), each P by polarisation of Pinocchio's RNEA
     (`robctl.bounds.passivity_torque`, three Pinocchio calls; equal to the
@@ -331,7 +331,7 @@ class _BoundLog:
         self.controller = controller
         self.plant = _PassivityTorque(exp.plant)
         self.nominal = _PassivityTorque(exp.nominal)
-        self.lower, self.upper = controller.signals["perturbation_lower"], controller.signals["perturbation_upper"]
+        self.lower, self.upper = controller.perturbation_lower, controller.perturbation_upper
         self.lower_log, self.upper_log = buffers["perturbation/lower"], buffers["perturbation/upper"]
         self.true_log = buffers["perturbation/true"]
         self._p_nominal = np.zeros(n)

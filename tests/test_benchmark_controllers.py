@@ -288,7 +288,7 @@ def test_asm_step_is_eq_37_and_integrates_the_law(write_spec):
     rho = 1.0 + 2.0 * xi + 3.0 * xi ** 2
     np.testing.assert_allclose(u, np.array([30, 20]) * r + rho * np.sign(r), rtol=1e-12)
     rate = np.linalg.norm(r) * xi ** np.arange(3) - np.array([0.07, 0.3, 0.3]) * np.array([1.0, 2.0, 3.0])
-    np.testing.assert_allclose(ctrl.state["k_hat"], [1.0, 2.0, 3.0] + 1e-3 * rate, rtol=1e-12)
+    np.testing.assert_allclose(ctrl.state.k_hat, [1.0, 2.0, 3.0] + 1e-3 * rate, rtol=1e-12)
 
 
 # -- parameter validation ------------------------------------------------------------

@@ -135,4 +135,4 @@ def test_the_bound_class_defaults_are_the_spec_defaults():
 def test_a_bounding_controller_reports_the_method_it_bounds_with(kind, method):
     """The run summary's bound_method (and bound_guaranteed) come from the controller's."""
     _, ctrl = controller(spec_for({"kind": kind, "bounds": method, "bound_samples": 50}, uncertainty=SET))
-    assert ctrl.bound_method == method == ctrl.bound.method
+    assert ctrl.tags.theory.bound_method == method == ctrl.bound.method

@@ -1,7 +1,7 @@
 """What the offline constants rest on: the state box they were sampled over, and their units.
 
 `Controller.state_box` / ``state_box_inside`` (robctl.runner.compute_summary)
-and `Controller.constant_units` (shown in the summary tables of
+and `ControllerTags.logging.constant_units` (shown in the summary tables of
 robctl.cli.render and experiments/make_readme.py).
 """
 
@@ -79,7 +79,7 @@ def _small_params(cls):
 def test_every_constant_has_a_declared_unit(kind):
     cls = REGISTRY[kind]
     controller = cls(_small_params(cls), experiment(robot_for(kind)).controller_context())
-    missing = set(controller.constants()) - set(controller.constant_units)
+    missing = set(controller.constants()) - set(controller.tags.logging.constant_units)
     assert not missing, f"{kind}: constants without a unit in constant_units: {sorted(missing)}"
 
 
@@ -107,5 +107,5 @@ def test_the_current_loop_wrapper_forwards_box_and_units():
     exp = build_experiment(spec_from_data(data, None, "<wrapper>", None))
     controller = exp.make_controller(0)
     assert controller.state_box() is controller.inner.state_box() is not None
-    assert controller.state_box_covers_ddq
-    assert set(controller.constants()) <= set(controller.constant_units)
+    assert controller.tags.theory.state_box_covers_ddq
+    assert set(controller.constants()) <= set(controller.tags.logging.constant_units)

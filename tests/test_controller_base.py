@@ -9,7 +9,15 @@ import pytest
 from law_reference import experiment
 from test_printed_laws import spec_for
 
-from robctl.controllers.base import Controller, ControllerParams, Measurement, ReferenceSample
+from robctl.controllers.base import (
+    BoundingController,
+    Controller,
+    ControllerParams,
+    ControllerTags,
+    Measurement,
+    NoState,
+    ReferenceSample,
+)
 
 
 class EchoParams(ControllerParams):
@@ -54,9 +62,8 @@ def test_a_new_controller_has_zero_buffers_and_the_documented_defaults():
     assert ctrl.command.dtype == float and np.array_equal(ctrl.command, np.zeros(2))
     assert ctrl.torque_command is None and ctrl.state is None
     assert list(ctrl.signals) == ["dq_d"] and np.array_equal(ctrl.signals["dq_d"], np.zeros(2))
-    assert ctrl.constants() == {} and ctrl.state_box() is None and ctrl.perturbation_point() is None
-    scalar = ctrl.add_signal("scalar")
-    assert scalar.shape == () and scalar == 0.0 and ctrl.signals["scalar"] is scalar
+    assert ctrl.constants() == {} and ctrl.state_box() is None and not isinstance(ctrl, BoundingController)
+    assert ctrl.signal_units == {"dq_d": ""} and ctrl.tags is Echo.tags == ControllerTags()
 
 
 def test_step_needs_reset_and_returns_views_of_the_buffers():
@@ -67,7 +74,7 @@ def test_step_needs_reset_and_returns_views_of_the_buffers():
         ctrl.step(0.0, meas, ref)
     assert str(err.value) == "Echo.step called before reset()"
     ctrl.reset()
-    assert ctrl.state == {}
+    assert ctrl.state == NoState()
     out = ctrl.step(1.0, meas, ref)
     assert out.command is ctrl.command and out.signals is ctrl.signals
     np.testing.assert_array_equal(out.command, [1.1, 1.2])

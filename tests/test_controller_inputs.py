@@ -11,6 +11,7 @@ import pytest
 from law_reference import controller, error_matrix, lyapunov
 from test_printed_laws import STATES, arrays, close, spec_for, step
 
+from robctl.controllers.base import BoundingController
 from robctl.errors import SpecError
 
 SMALL = {"payload": {"link": "tool", "mass": [0.0, 0.3]}}
@@ -56,7 +57,7 @@ def test_ia_id_constants_follow_the_gains_and_the_inflation():
     c = ctrl.constants()
     assert c == pytest.approx({"P_eig_min": np.linalg.eigvalsh(P)[0], "P_eig_max": np.linalg.eigvalsh(P)[-1],
                                "inflate": 1.5})
-    assert set(c) == set(ctrl.constant_units)
+    assert set(c) == set(ctrl.tags.logging.constant_units)
 
 
 # -- IA-PB (seed 001 §III-B) ------------------------------------------------------------------------
@@ -102,8 +103,8 @@ def test_ia_pb_ultimate_bound_is_sqrt_lambda_ratio_over_kappa_p():
     _, ctrl = controller(spec_for({"kind": "ia_pb", "kappa_p": 2.0}, nominal="center", uncertainty=SMALL))
     c = ctrl.constants()
     assert 0 < c["lambda_m"] < c["lambda_M"] and c["inflate"] == 1.0
-    close(ctrl.ultimate_bound, np.sqrt(c["lambda_M"] / c["lambda_m"]) / 2.0)
-    assert set(c) == set(ctrl.constant_units)
+    close(ctrl.tags.theory.ultimate_bound, np.sqrt(c["lambda_M"] / c["lambda_m"]) / 2.0)
+    assert set(c) == set(ctrl.tags.logging.constant_units)
 
 
 @pytest.mark.parametrize("ctrl, message, path", [
@@ -188,7 +189,7 @@ def test_classical_robust_constants_are_the_rho_cr_of_section_iv_a_1():
     close(c["rho_cr_0"], (a * c["Q_M"] + c["B_M"] * (c["eta_cr"] + c["beta_d"])) / (1 - a))
     close(c["rho_cr_per_xi"], a * gain_norm / (1 - a))
     assert c["bound_method"] == "sampling" and c["samples"] == 300
-    assert set(c) <= set(ctrl.constant_units) and 0 < c["B_m"] <= c["B_M"]
+    assert set(c) <= set(ctrl.tags.logging.constant_units) and 0 < c["B_m"] <= c["B_M"]
 
 
 def test_r_alpha_constants_report_the_design():
@@ -198,7 +199,7 @@ def test_r_alpha_constants_report_the_design():
     assert c["Lambda"] == [2.0, 3.0] and c["alpha"] == 1.5 and c["r"] == 0.2
     close(c["Q"], [1.5 * c["beta1"]] * 2)
     assert c["bound_method"] == "sampling" and c["samples"] == 300 and c["delta"] == c["delta_max"]
-    assert 0 < c["beta0"] <= c["beta1"] and set(c) <= set(ctrl.constant_units)
+    assert 0 < c["beta0"] <= c["beta1"] and set(c) <= set(ctrl.tags.logging.constant_units)
 
 
 def test_adaptive_sliding_mode_constants_and_one_value_for_three_gains():
@@ -206,7 +207,7 @@ def test_adaptive_sliding_mode_constants_and_one_value_for_three_gains():
                                    "alpha": 0.5}, uncertainty=SMALL))
     assert ctrl.constants() == {"Lambda": [25.0, 40.0], "Q": [25.0, 25.0], "alpha_adapt": [0.5, 0.5, 0.5],
                                 "k_hat0": [0.2, 0.2, 0.2], "adaptation_law": "leakage"}
-    assert set(ctrl.constants()) == set(ctrl.constant_units)
+    assert set(ctrl.constants()) == set(ctrl.tags.logging.constant_units)
 
 
 def test_spong_rho_with_many_generators_is_the_sound_triangle_bound():
@@ -268,7 +269,7 @@ def test_slotine_li_gamma_per_parameter():
 def test_hyperstable_constants_have_units_and_a_sound_c3():
     _, ctrl = controller(spec_for({"kind": "hyperstable", "bound_samples": 10}, nominal="center", uncertainty=SMALL))
     c = ctrl.constants()
-    assert set(c) == set(ctrl.constant_units)
+    assert set(c) == set(ctrl.tags.logging.constant_units)
     assert 0 <= c["c3_sampled"] <= c["c3"] < 1 and c["bound_samples"] >= 10 and c["bound_subboxes"] >= 1
 
 
@@ -286,7 +287,7 @@ def test_ia_pb_ultimate_bound_is_nan_when_the_set_holds_a_non_positive_inertia()
     wide = {"links": {"link2": {"mass": [-8.0, 12.0]}}}
     _, ctrl = controller(spec_for({"kind": "ia_pb"}, nominal="center", uncertainty=wide))
     assert ctrl.constants()["lambda_m"] <= 0
-    assert math.isnan(ctrl.ultimate_bound)
+    assert math.isnan(ctrl.tags.theory.ultimate_bound)
 
 
 def test_r_alpha_refuses_a_zero_tolerance_or_boundary_layer_and_a_singular_set():
@@ -348,15 +349,16 @@ def test_the_current_loop_presents_the_inner_controller_as_its_own():
 
     inner = {"kind": "ia_pb", "variant": "guub", "current_loop": {"kp": 5.0, "ki": 30.0}}
     exp, ctrl = controller(rled_spec(inner))
-    assert ctrl.command_kind == "voltage" and ctrl.bounds_perturbation
-    assert ctrl.description == REGISTRY["ia_pb"].description
-    assert ctrl.measures == ("q", "dq", "tau", "current")
-    assert ctrl.constant_units["current_loop_kp"] == "V/A" and ctrl.constant_units["current_loop_ki"] == "V/(A*s)"
-    assert set(REGISTRY["ia_pb"].constant_units) <= set(ctrl.constant_units)
+    assert ctrl.tags.capability.command_kind == "voltage" and isinstance(ctrl, BoundingController)
+    assert ctrl.tags.description == REGISTRY["ia_pb"].tags.description
+    assert ctrl.tags.capability.measures == ("q", "dq", "tau", "current")
+    assert ctrl.tags.logging.constant_units["current_loop_kp"] == "V/A"
+    assert ctrl.tags.logging.constant_units["current_loop_ki"] == "V/(A*s)"
+    assert set(REGISTRY["ia_pb"].tags.logging.constant_units) <= set(ctrl.tags.logging.constant_units)
     assert ctrl.signal_units["current_des"] == "A" and ctrl.signal_units["r_norm"] == "rad/s"
     c = ctrl.constants()
     assert c["current_loop_kp"] == 5.0 and c["current_loop_ki"] == 30.0 and "lambda_m" in c
-    assert ctrl.ultimate_signal == "r_norm" and ctrl.ultimate_bound > 0
+    assert ctrl.tags.theory.ultimate_signal == "r_norm" and ctrl.tags.theory.ultimate_bound > 0
     q, _, qd, dqd, ddqd, _, current = RLED_STATES[0]
     step(ctrl, 0.0, q, [0.2], qd, dqd, ddqd, current=current)
     point = ctrl.perturbation_point()
@@ -433,7 +435,7 @@ def test_the_current_loop_passes_time_params_and_signals_through_and_integrates(
 
     inner = {"kind": "ia_pb", "epsilon": 1e-3, "integral_start": 0.001, "current_loop": {"kp": 1.0, "ki": 50.0}}
     exp, ctrl = controller(rled_spec(inner))
-    assert ctrl.params.kind == "ia_pb" and ctrl.bound_method == "exact" and not ctrl.state_box_covers_ddq
+    assert ctrl.params.kind == "ia_pb" and ctrl.tags.theory.bound_method == "exact" and not ctrl.tags.theory.state_box_covers_ddq
     mot = exp.nominal_motors
     kt0, kb0 = mot.gear * mot.K_T, mot.gear * mot.K_B
     integral, kappas = np.zeros(1), []
@@ -448,4 +450,4 @@ def test_the_current_loop_passes_time_params_and_signals_through_and_integrates(
         kappas.append(float(ctrl.signals["kappa"]))
     assert kappas[0] == kappas[1] == 1.0 < kappas[2] < kappas[3]   # the inner integral starts at t = 0.001 s
     _, classical = controller(rled_spec({"kind": "classical_robust", "samples": 100, "current_loop": {"kp": 1.0}}))
-    assert classical.state_box_covers_ddq and classical.state_box() is not None
+    assert classical.tags.theory.state_box_covers_ddq and classical.state_box() is not None

@@ -99,7 +99,7 @@ def test_every_controller_signal_has_a_declared_unit(kind):
 
     cls = REGISTRY[kind]
     controller = cls(_small_params(cls), experiment(robot_for(kind)).controller_context())
-    units = getattr(controller, "signal_units", {})
+    units = controller.signal_units
     missing = [name for name in controller.signals if not units.get(name)]
     assert not missing, f"{kind}: signals without a unit in signal_units: {missing}"
 

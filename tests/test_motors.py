@@ -10,7 +10,7 @@ import pytest
 import yaml
 from conftest import ROOT, small_spec
 
-from robctl.controllers.base import Controller
+from robctl.controllers.base import CapabilityTags, Controller, ControllerTags
 from robctl.errors import SpecError
 from robctl.experiment import build_experiment
 from robctl.motors import MotorParameters, build_motor_box, robot_motors
@@ -34,8 +34,7 @@ def rled_spec(**overrides) -> dict:
 class ConstantVoltage(Controller):
     """Test stand-in: v = constant on every joint, no feedback."""
 
-    command_kind = "voltage"
-    measures = ("q", "current")
+    tags = ControllerTags(capability=CapabilityTags(command_kind="voltage", measures=("q", "current")))
     volts = 0.0
 
     def compute(self, t, meas, ref):

@@ -44,13 +44,14 @@ BROKEN = '''\
 import numpy as np
 
 from robctl import Controller, ControllerParams
+from robctl.controllers.base import ControllerTags
 
 
 class Leaky(Controller):
     """Keeps a copy of every measurement (memory grows per step)."""
 
     Params = ControllerParams
-    description = "keeps every sample"
+    tags = ControllerTags(description="keeps every sample")
 
     def reset(self):
         super().reset()
@@ -65,7 +66,7 @@ class NaNs(Controller):
     """Returns NaN commands."""
 
     Params = ControllerParams
-    description = "returns NaN"
+    tags = ControllerTags(description="returns NaN")
 
     def compute(self, t, meas, ref):
         self.command[:] = np.nan
@@ -328,8 +329,8 @@ def test_the_list_of_controllers_names_each_plugin_and_why_one_does_not_load(in_
     import my_controller
 
     found = available_controllers()
-    assert found["my_pd"] == f"{my_controller.MyPD.description} (plugin my_controller:MyPD)"
+    assert found["my_pd"] == f"{my_controller.MyPD.tags.description} (plugin my_controller:MyPD)"
     said = found["no_such_plugin"]
     assert said.startswith("(plugin no_such_module:Missing: cannot import module 'no_such_module' of controller "
                            "'no_such_plugin' (ModuleNotFoundError") and said.endswith(")")
-    assert {kind: found[kind] for kind in REGISTRY} == {kind: cls.description for kind, cls in REGISTRY.items()}
+    assert {kind: found[kind] for kind in REGISTRY} == {kind: cls.tags.description for kind, cls in REGISTRY.items()}

@@ -557,7 +557,7 @@ def test_every_controller_logs_its_named_signals(kind):
     _, ctrl = controller(spec_for({"kind": kind, **FAST_CONSTANTS.get(kind, {})}, nominal="center",
                                   uncertainty=small))
     assert {name: np.shape(buf) for name, buf in ctrl.signals.items()} == SIGNALS[kind]
-    units = getattr(ctrl, "signal_units", {})
+    units = ctrl.signal_units
     assert set(units) <= set(SIGNALS[kind])
     assert {name: units[name] for name in UNITS[kind]} == UNITS[kind]
 

@@ -46,7 +46,8 @@ def test_observer_converges_to_the_true_velocity_on_a_known_trajectory():
     errors = []
     for k0 in (100.0, 400.0):
         obs = HighPassObserver(p, np.array([k0]), dt)
-        estimate = np.array([obs.estimate(np.array([x]))[0] - p[0] * x for x in x1])  # ẋ̄1 = x̂̄2 − p x̄1
+        st = obs.initial_state()
+        estimate = np.array([obs.estimate(np.array([x]), st)[0] - p[0] * x for x in x1])  # ẋ̄1 = x̂̄2 − p x̄1
         late = t > 1.0
         errors.append(np.abs(estimate[late] - dx1[late]).max())
         # x̂̄2 = k0/(s + k0) x̄2: the steady error is |(jω)/(jω + k0)| |x̄2| ≤ ω/k0 · max|x̄2|
@@ -131,7 +132,7 @@ def test_controllers_receive_only_q_and_current(write_spec, tmp_path, cls):
     exp = build_experiment(loaded)
     index = 0 if cls is RledAdaptiveBackstepping else 1
     controller = exp.make_controller(index)
-    assert type(controller) is cls and set(cls.measures) == {"q", "current"}
+    assert type(controller) is cls and set(cls.tags.capability.measures) == {"q", "current"}
     ctx = controller.ctx
     # the context carries the nominal (lower) motors and model, never the plant's (upper)
     np.testing.assert_array_equal(ctx.motors.vector(), exp.nominal_motors.vector())

@@ -127,8 +127,8 @@ def test_summary_of_a_bounding_controller(tmp_path):
     observed = s["controller/r_norm"][s["time"] >= 0.2].max()
     assert result.summary["ultimate_signal"] == "r_norm"
     assert result.summary["ultimate_observed"] == pytest.approx(observed)
-    assert result.summary["ultimate_bound"] == pytest.approx(controller.ultimate_bound)
-    assert result.summary["ultimate_within_bound"] is bool(observed <= controller.ultimate_bound)
+    assert result.summary["ultimate_bound"] == pytest.approx(controller.tags.theory.ultimate_bound)
+    assert result.summary["ultimate_within_bound"] is bool(observed <= controller.tags.theory.ultimate_bound)
     constants = controller.constants()
     assert constants and result.constants == constants
     for key, value in constants.items():

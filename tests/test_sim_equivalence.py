@@ -141,7 +141,7 @@ def textbook_closed_loop(exp, controller) -> dict[str, np.ndarray]:
     """The closed loop of robctl/sim.py's docstring for a torque-driven robot, written plainly."""
     spec, n, N = exp.spec, exp.robot.n, exp.n_samples
     h = exp.dt / exp.substeps
-    sensors = TextbookSensors(spec.sensors, n, rng_for(spec.seed, STREAM_SENSORS), False, controller.measures)
+    sensors = TextbookSensors(spec.sensors, n, rng_for(spec.seed, STREAM_SENSORS), False, controller.tags.capability.measures)
     disturbance = Disturbance(spec.disturbance_list, n, exp.dt, N, rng_for(spec.seed, STREAM_DISTURBANCE))
     limit = exp.torque_limit if spec.actuators.saturate else np.full(n, np.inf)
     log = {name: np.zeros((N, n)) for name in ("q", "dq", "q_meas", "dq_meas", "tau_meas", "tau", "tau_command",
@@ -174,7 +174,7 @@ def textbook_motor_closed_loop(exp, controller) -> dict[str, np.ndarray]:
     """The closed loop of robctl/sim.py's docstring for a motor-driven robot, written plainly."""
     spec, n, N, motors = exp.spec, exp.robot.n, exp.n_samples, exp.plant_motors
     h = exp.dt / exp.substeps
-    sensors = TextbookSensors(spec.sensors, n, rng_for(spec.seed, STREAM_SENSORS), True, controller.measures)
+    sensors = TextbookSensors(spec.sensors, n, rng_for(spec.seed, STREAM_SENSORS), True, controller.tags.capability.measures)
     d1 = Disturbance(spec.disturbance_list, n, exp.dt, N, rng_for(spec.seed, STREAM_DISTURBANCE))
     d2 = Disturbance(spec.voltage_disturbance_list, n, exp.dt, N, rng_for(spec.seed, STREAM_VOLTAGE_DISTURBANCE))
     limit = motors.voltage_limit if spec.actuators.saturate else np.full(n, np.inf)
@@ -350,7 +350,7 @@ def test_logged_true_perturbation_equals_the_matrix_form():
     assert exp.plant.has_friction
     n, rng = exp.robot.n, np.random.default_rng(4)
     point = [rng.uniform(-1, 1, n) for _ in range(4)]
-    controller = SimpleNamespace(signals={"perturbation_lower": -np.ones(n), "perturbation_upper": np.ones(n)},
+    controller = SimpleNamespace(perturbation_lower=-np.ones(n), perturbation_upper=np.ones(n),
                                  perturbation_point=lambda: tuple(point))
     buffers = {f"perturbation/{part}": np.zeros((3, n)) for part in ("true", "lower", "upper")}
     log = _BoundLog(exp, controller, buffers)

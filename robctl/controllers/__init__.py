@@ -15,7 +15,19 @@ from pydantic import Field, WrapValidator
 
 from ..errors import SpecError
 from .adaptive_sliding_mode import AdaptiveSlidingMode
-from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, StepOut
+from .base import (
+    BoundingController,
+    CapabilityTags,
+    Controller,
+    ControllerContext,
+    ControllerParams,
+    ControllerTags,
+    LoggingTags,
+    Measurement,
+    ReferenceSample,
+    StepOut,
+    TheoryTags,
+)
 from .classical_robust import ClassicalRobust
 from .computed_torque import ComputedTorque
 from .hyperstable import Hyperstable
@@ -73,14 +85,14 @@ def controller_class(kind: str) -> type[Controller]:
 
 def available_controllers() -> dict[str, str]:
     """kind → one-line description: the built-ins, then the installed plugins (entry points)."""
-    found = {kind: cls.description for kind, cls in REGISTRY.items()}
+    found = {kind: cls.tags.description for kind, cls in REGISTRY.items()}
     for name, ep in sorted(entry_points().items()):
         try:
-            found[name] = f"{load_plugin(name).description} (plugin {ep.value})"
+            found[name] = f"{load_plugin(name).tags.description} (plugin {ep.value})"
         except SpecError as err:
             found[name] = f"(plugin {ep.value}: {err.message})"
     return found
 
 
 __all__ = ["Controller", "ControllerContext", "ControllerParams", "Measurement", "ReferenceSample",
-           "StepOut", "REGISTRY", "ControllerSpec", "controller_class", "available_controllers"]
+           "StepOut", "ControllerTags", "CapabilityTags", "LoggingTags", "TheoryTags", "BoundingController", "REGISTRY", "ControllerSpec", "controller_class", "available_controllers"]

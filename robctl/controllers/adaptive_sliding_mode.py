@@ -32,6 +32,7 @@ as is. Both are integrated by explicit Euler over each sample (ZOH).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
@@ -39,7 +40,16 @@ from pydantic import Field
 
 from ..errors import SpecError
 from ..schema import PerJoint
-from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, positive_per_joint
+from .base import (
+    Controller,
+    ControllerContext,
+    ControllerParams,
+    ControllerTags,
+    LoggingTags,
+    Measurement,
+    ReferenceSample,
+    positive_per_joint,
+)
 
 N_GAINS = 3  # K̂0, K̂1, K̂2
 
@@ -83,12 +93,22 @@ def adaptation_rate(k_hat: np.ndarray, r_norm: float, xi_norm: float, alpha: np.
     return out
 
 
+@dataclass(slots=True)
+class AdaptiveSlidingModeState:
+    """Per-run state of `AdaptiveSlidingMode`: the estimates K̂ (3,) (K̂0, K̂1, K̂2), updated in place."""
+
+    k_hat: np.ndarray
+
+
 class AdaptiveSlidingMode(Controller):
     """u = Λ r + ρ(t) sgn(r), N·m, ρ from adaptive K̂ (seed 001 eq. (37))."""
 
     Params = AdaptiveSlidingModeParams
-    description = "adaptive sliding mode, no model, no a priori bounds (seed 001 §IV-A-3, eq. (37))"
-    signal_units = {"e": "rad", "r_norm": "rad/s", "k_hat": "N*m, N*m per ‖ξ‖, N*m per ‖ξ‖² (K̂0, K̂1, K̂2)", "rho": "N*m"}
+    tags = ControllerTags(
+        description="adaptive sliding mode, no model, no a priori bounds (seed 001 §IV-A-3, eq. (37))",
+        logging=LoggingTags(constant_units={
+            "Lambda": "N*m*s/rad", "Q": "1/s", "alpha_adapt": "adaptation rates of K̂_0…K̂_2",
+            "k_hat0": "K̂_0(0), K̂_1(0), K̂_2(0) (N·m, N·m/‖ξ‖, N·m/‖ξ‖²)", "adaptation_law": ""}))
 
     def __init__(self, params: AdaptiveSlidingModeParams, ctx: ControllerContext) -> None:
         super().__init__(params, ctx)
@@ -100,14 +120,14 @@ class AdaptiveSlidingMode(Controller):
         self._r = np.zeros(n)
         self._sgn = np.zeros(n)
         self._rate, self._step = np.zeros(N_GAINS), np.zeros(N_GAINS)
-        self.e = self.add_signal("e", (n,))
-        self.r_norm = self.add_signal("r_norm")
-        self.k_hat = self.add_signal("k_hat", (N_GAINS,))
-        self.rho = self.add_signal("rho")
+        self.e = self.add_signal("e", (n,), unit="rad")
+        self.r_norm = self.add_signal("r_norm", unit="rad/s")
+        self.k_hat = self.add_signal("k_hat", (N_GAINS,), unit="N*m, N*m per ‖ξ‖, N*m per ‖ξ‖² (K̂0, K̂1, K̂2)")
+        self.rho = self.add_signal("rho", unit="N*m")
 
-    def reset(self) -> None:
-        """K̂ back to K̂(0)."""
-        self.state = {"k_hat": self.k_hat0.copy()}
+    def initial_state(self) -> AdaptiveSlidingModeState:
+        """K̂ = K̂(0)."""
+        return AdaptiveSlidingModeState(k_hat=self.k_hat0.copy())
 
     def compute(self, t: float, meas: Measurement, ref: ReferenceSample) -> None:
         e, de, r = self.e, self._de, self._r
@@ -116,7 +136,7 @@ class AdaptiveSlidingMode(Controller):
         np.multiply(self.Q, e, out=r)
         r += de
         np.multiply(self.Lambda, r, out=self.command)
-        k_hat = self.state["k_hat"]
+        k_hat = self.state.k_hat
         self.k_hat[:] = k_hat
         r_norm = float(np.sqrt(r.dot(r)))
         self.r_norm[...] = r_norm
@@ -131,10 +151,6 @@ class AdaptiveSlidingMode(Controller):
         self.rho[...] = rho
         adaptation_rate(k_hat, r_norm, xi_norm, self.alpha, self.params.adaptation_law, self._rate)
         k_hat += np.multiply(self._rate, self.ctx.dt, out=self._step)
-
-    constant_units = {"Lambda": "N*m*s/rad", "Q": "1/s", "alpha_adapt": "adaptation rates of K̂_0…K̂_2",
-                      "k_hat0": "K̂_0(0), K̂_1(0), K̂_2(0) (N·m, N·m/‖ξ‖, N·m/‖ξ‖²)",
-                      "adaptation_law": ""}
 
     def constants(self) -> dict[str, object]:
         """The design: Λ, Q, α, K̂(0), adaptation law."""

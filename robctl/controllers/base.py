@@ -7,35 +7,41 @@ a `ControllerParams`) and a `ControllerContext` — the nominal model, the
 uncertainty set it is told, the sampling time, the limits and the desired
 trajectory, never the true plant. Everything that depends only on those is
 computed in ``__init__`` (offline constants, gains broadcast to (n,), signal
-buffers); a wrong spec raises `robctl.errors.SpecError` naming the field.
-Checks that do not need the joint count live in the Params model as pydantic
-validators. ``reset()`` creates the per-run state (integrators, estimates)
-and forgets the last run; ``step(t, meas, ref)`` calls ``compute``, which
-fills ``self.command`` (n,) — joint torque N·m, or armature voltage V for
-``command_kind = "voltage"`` — and the signal buffers, and returns a
-`StepOut` of views into buffers that stay valid until the next call (the run
-log copies them). ``Measurement`` and ``ReferenceSample`` are buffers the
-simulator refills every sample: copy what you keep across samples.
-``compute`` is the hot path: it allocates nothing (preallocate in
-``__init__``, use ``out=`` and the in-place kernels of `robctl.kernels`).
+buffers, the instance's `ControllerTags`); a wrong spec raises
+`robctl.errors.SpecError` naming the field. Checks that do not need the joint
+count live in the Params model as pydantic validators.
 
-What the runner and the simulator read (declared on `Controller`)
-------------------------------------------------------------------
-Class attributes (set in the class body; an instance may override them)::
+``reset()`` creates the per-run state: a fresh object from
+``initial_state()`` (a typed dataclass per family, e.g.
+``IaPbState(integral)``; cf. Drake's Context, scikit-learn's learned
+attributes) stored in ``self.state``. Everything a run changes lives in that
+object and nowhere else, so a reset forgets the last run whole and one built
+controller serves many runs. ``step(t, meas, ref)`` calls ``compute``, which
+reads and updates ``self.state``, fills ``self.command`` (n,) — joint torque
+N·m, or armature voltage V for ``tags.capability.command_kind = "voltage"`` —
+and the signal buffers, and returns a `StepOut` of views into buffers that
+stay valid until the next call (the run log copies them). ``Measurement`` and
+``ReferenceSample`` are buffers the simulator refills every sample: copy what
+you keep across samples. ``compute`` is the hot path: it allocates nothing
+(preallocate in ``__init__``, use ``out=`` and the in-place kernels of
+`robctl.kernels`); the contract measures it (``no_per_step_allocation``).
 
-    Params                type[ControllerParams]      required
-    description           str                         ""          one line for `robctl list controllers`
-    command_kind          "torque" | "voltage"        "torque"
-    measures              tuple[str, ...]             all four    Measurement channels read (others NaN)
-    bounds_perturbation   bool                        False       log the true perturbation next to the bound
-    state_box_covers_ddq  bool                        False       the state box also bounds ‖q̈_d‖
-    signal_units          Mapping[str, str]           {}          unit of each signal ("" if absent)
-    constant_units        dict[str, str]              {}          unit of each key of constants()
-    ultimate_signal       str | None                  None        signal with a theoretical ultimate bound
-    ultimate_bound        float                       nan         that bound, in the signal's unit
-    bound_method          str                         "exact"     how the logged bound is computed
-                                                                  (exact | interval_rnea | sampling; sampling
-                                                                  is not a guarantee)
+What the runner and the simulator read
+--------------------------------------
+``Params`` (class attribute, required) and ``tags``, a frozen
+`ControllerTags` (class attribute; ``__init__`` may replace it once with
+instance values, ``self.tags = dataclasses.replace(self.tags, ...)``; it is
+read-only after construction)::
+
+    description                       str       one line for `robctl list controllers`
+    capability.command_kind           "torque" | "voltage"
+    capability.measures               tuple     Measurement channels read (others NaN)
+    logging.constant_units            mapping   unit of each key of constants()
+    theory.ultimate_signal            str|None  signal with a theoretical ultimate bound
+    theory.ultimate_bound             float     that bound, in the signal's unit (NaN: unknown)
+    theory.state_box_covers_ddq       bool      the state box also bounds ‖q̈_d‖
+    theory.bound_method               str|None  how the perturbation bound is computed (exact |
+                                                interval_rnea | sampling; None: no bound)
 
 Instance attributes (set by ``Controller.__init__``)::
 
@@ -43,30 +49,36 @@ Instance attributes (set by ``Controller.__init__``)::
     ctx      ControllerContext   what the controller may know
     n        int                 number of joints
     command  ndarray (n,)        the command buffer ``compute`` fills
-    signals  dict[str, ndarray]  the logged signal buffers (`add_signal`)
-    state    Any                 per-run state (None before ``reset()``)
+    signals  mapping str → ndarray   the logged signal buffers (read-only; `add_signal`)
+    signal_units  mapping str → str  the unit of each signal, given to `add_signal`
+    state    per-run state object    None before ``reset()``
     torque_command  ndarray (n,) or None   voltage controllers: the torque they asked for, N·m,
                                            logged as ``/tau_command`` (None: the applied torque is)
 
-Methods with defaults: ``constants()`` (offline constants to show and log,
-default none), ``state_box()`` (the state box they rest on, default None),
-``perturbation_point()`` (where the last step bounded its perturbation,
-default None).
+Methods with defaults: ``initial_state()`` (the per-run state, default an
+empty `NoState`), ``constants()`` (offline constants to show and log, default
+none), ``state_box()`` (the state box they rest on, default None).
 
-Signals named ``perturbation_lower`` / ``perturbation_upper`` are the bound a
-controller used on its perturbation; the run log stores them under
-``/perturbation``. Everything else goes under ``/controller``.
+A controller that bounds its perturbation derives from `BoundingController`
+as well: it registers the bound's buffers with ``add_bound`` (the signals
+``perturbation_lower`` / ``perturbation_upper``, N·m, which the run log
+stores under ``/perturbation``) and implements ``perturbation_point()``; the
+simulator and the run log recognise it by ``isinstance``.
 
 Adding a controller: subclass `ControllerParams` (with ``kind:
-Literal["..."]`` for a built-in one) and `Controller`, set ``Params``, and
-register the class in `robctl.controllers`.
+Literal["..."]`` for a built-in one) and `Controller`, set ``Params`` and
+``tags``, and register the class in `robctl.controllers`. The flat class
+attributes of earlier versions (``description``, ``command_kind``,
+``measures``, ``signal_units``, …) are refused at class creation with the
+new spelling.
 """
 
 from __future__ import annotations
 
-from abc import ABC, abstractmethod
+import dataclasses
+from abc import ABC, ABCMeta, abstractmethod
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any, ClassVar, Literal
 
@@ -81,6 +93,126 @@ from ..robots import Dynamics, Robot
 from ..schema import SpecModel
 from ..trajectories import Reference
 from ..uncertainty import UncertaintySet
+
+CHANNELS = ("q", "dq", "tau", "current")
+"""The `Measurement` channels."""
+
+
+@dataclass(frozen=True)
+class CapabilityTags:
+    """What a controller commands and reads.
+
+    Attributes
+    ----------
+    command_kind : {"torque", "voltage"}
+        What ``step`` returns: joint torques, N·m, or armature voltages, V
+        (a voltage controller needs a motor-driven robot; refused otherwise).
+    measures : tuple of str
+        The `Measurement` channels the controller may read (``q``, ``dq``,
+        ``tau``, ``current``); the sensors set the others to NaN.
+    """
+
+    command_kind: Literal["torque", "voltage"] = "torque"
+    measures: tuple[str, ...] = CHANNELS
+
+
+@dataclass(frozen=True)
+class LoggingTags:
+    """How a controller's constants are labelled in the run file and the tables.
+
+    Attributes
+    ----------
+    constant_units : mapping of str to str
+        Unit of every key `Controller.constants` returns (``""``:
+        dimensionless or text; where no SI unit fits, what the quantity is).
+        The units of the signals are given with each signal (`Controller.add_signal`).
+    """
+
+    constant_units: Mapping[str, str] = field(default_factory=lambda: MappingProxyType({}))
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "constant_units", MappingProxyType(dict(self.constant_units)))
+
+
+@dataclass(frozen=True)
+class TheoryTags:
+    """What the theory behind a controller promises, for the run summary.
+
+    Attributes
+    ----------
+    ultimate_signal : str or None
+        Name of a signal the theory bounds ultimately (after the settle
+        time); the summary compares its observed maximum with `ultimate_bound`.
+    ultimate_bound : float
+        That bound, in the signal's unit (NaN when unknown).
+    state_box_covers_ddq : bool
+        Whether the `Controller.state_box` also bounds ‖q̈_d‖ (its ``ddq_norm_max``).
+    bound_method : str or None
+        How the logged perturbation bound of a `BoundingController` is
+        computed (``exact``, ``interval_rnea`` or ``sampling``: not a
+        guarantee); None for a controller that bounds no perturbation.
+    """
+
+    ultimate_signal: str | None = None
+    ultimate_bound: float = float("nan")
+    state_box_covers_ddq: bool = False
+    bound_method: str | None = None
+
+
+@dataclass(frozen=True)
+class ControllerTags:
+    """Everything the runner, the simulator and the contract read about a controller, in one frozen object.
+
+    After scikit-learn's estimator tags (``sklearn/utils/_tags.py``): a
+    class declares its tags as a class attribute; values that depend on the
+    instance (an ultimate bound computed from the set, the bound method from
+    the parameters) are set once in ``__init__`` with `dataclasses.replace`
+    (or `ControllerTags.replace`), never later.
+
+    Attributes
+    ----------
+    description : str
+        One line for ``robctl list controllers``.
+    capability : CapabilityTags
+        Command kind and measured channels.
+    logging : LoggingTags
+        Units of the constants.
+    theory : TheoryTags
+        Ultimate bound, state box, perturbation bound method.
+    """
+
+    description: str = ""
+    capability: CapabilityTags = CapabilityTags()
+    logging: LoggingTags = LoggingTags()
+    theory: TheoryTags = TheoryTags()
+
+    def replace(self, *, description: str | None = None, **groups: Mapping[str, Any]) -> ControllerTags:
+        """A copy with fields of the named groups replaced: ``tags.replace(theory={"ultimate_bound": 2.0})``."""
+        changes: dict[str, Any] = {} if description is None else {"description": description}
+        for group, values in groups.items():
+            changes[group] = dataclasses.replace(getattr(self, group), **values)
+        return dataclasses.replace(self, **changes)
+
+
+FLAT_ATTRIBUTES = {
+    "description": "tags = ControllerTags(description=...)",
+    "command_kind": "tags = ControllerTags(capability=CapabilityTags(command_kind=...))",
+    "measures": "tags = ControllerTags(capability=CapabilityTags(measures=...))",
+    "constant_units": "tags = ControllerTags(logging=LoggingTags(constant_units=...))",
+    "signal_units": "add_signal(name, shape, unit=...)",
+    "ultimate_signal": "tags = ControllerTags(theory=TheoryTags(ultimate_signal=...))",
+    "ultimate_bound": "tags = ControllerTags(theory=TheoryTags(ultimate_bound=...)) "
+                      "(or self.tags = self.tags.replace(theory={...}) in __init__)",
+    "state_box_covers_ddq": "tags = ControllerTags(theory=TheoryTags(state_box_covers_ddq=...))",
+    "bound_method": "BoundingController.add_bound(lower, upper, method)",
+    "bounds_perturbation": "derive from BoundingController and call add_bound(lower, upper, method)",
+}
+"""The flat class attributes of robctl < 0.2 and their new spelling (refused at class creation)."""
+
+
+@dataclass(frozen=True)
+class NoState:
+    """The per-run state of a controller that keeps none between samples."""
 
 
 class CurrentLoopSpec(SpecModel):
@@ -157,7 +289,7 @@ class Measurement:
     N·m (measured applied torque of the previous interval; N K_T I for a
     motor-driven robot), current (n,) A (armature current) for motor-driven
     robots, else None. A channel the controller does not measure (see
-    `Controller.measures`) is NaN.
+    ``Controller.tags.capability.measures``) is NaN.
     """
 
     q: np.ndarray
@@ -188,61 +320,79 @@ class StepOut:
     signals: dict[str, np.ndarray]
 
 
-class Controller(ABC):
+class _ControllerMeta(ABCMeta):
+    """Seals an instance's `ControllerTags` and signals once its ``__init__`` has returned."""
+
+    def __call__(cls, *args: Any, **kwargs: Any) -> Any:
+        obj = super().__call__(*args, **kwargs)
+        obj.__dict__["_sealed"] = True
+        return obj
+
+
+class _Tags:
+    """The ``tags`` attribute: the class's `ControllerTags`, or the instance's, set in ``__init__`` only."""
+
+    def __get__(self, obj: Any, owner: type) -> ControllerTags:
+        if obj is not None:
+            found = obj.__dict__.get("_tags")
+            if found is not None:
+                return found
+        return owner._class_tags
+
+    def __set__(self, obj: Any, value: ControllerTags) -> None:
+        if obj.__dict__.get("_sealed"):
+            raise AttributeError(f"{type(obj).__name__}.tags are fixed once the controller is built "
+                                 "(replace them in __init__)")
+        if not isinstance(value, ControllerTags):
+            raise TypeError(f"{type(obj).__name__}.tags must be a ControllerTags")
+        obj.__dict__["_tags"] = value
+
+
+class Controller(ABC, metaclass=_ControllerMeta):
     """Base class: construction from (params, ctx), ``reset()``, ``step()``.
 
     Class attributes
     ----------------
     Params : type[ControllerParams]
         The validated-parameter model of this controller.
-    description : str
-        One line for ``robctl list controllers``.
-    command_kind : "torque" or "voltage"
-        What ``step`` returns. A voltage controller needs a motor-driven robot (refused otherwise).
-    bounds_perturbation : bool
-        True for controllers that bound a perturbation (the simulator then
-        logs the true perturbation next to the bound).
-    measures : tuple of str
-        The `Measurement` channels the controller may read (``q``, ``dq``,
-        ``tau``, ``current``); the sensors set the others to NaN.
-    constant_units : dict of str to str
-        Unit of every key `constants` returns (``""``: dimensionless or text;
-        where no SI unit fits, what the quantity is).
-    state_box_covers_ddq : bool
-        Whether the `state_box` also bounds ‖q̈_d‖ (its ``ddq_norm_max``).
-    signal_units : mapping of str to str
-        Unit of every signal (absent: ``""``); a class or an instance assigns its own dict.
-    ultimate_signal : str or None
-        Name of a signal the theory bounds ultimately (after the settle time);
-        the summary compares its observed maximum with `ultimate_bound`.
-    ultimate_bound : float
-        That bound, in the signal's unit (NaN when unknown).
-    bound_method : str
-        How the logged perturbation bound is computed (``exact``,
-        ``interval_rnea`` or ``sampling``: not a guarantee); read only when
-        `bounds_perturbation`.
+    tags : ControllerTags
+        What the runner and the simulator read (see the module docstring);
+        ``__init__`` may replace it with instance values, nothing later.
 
     Instance attributes
     -------------------
+    signals : mapping of str to ndarray
+        The logged signal buffers, registered with `add_signal` (read-only mapping).
+    signal_units : mapping of str to str
+        The unit of each signal, as given to `add_signal`.
+    state : object or None
+        The per-run state `reset` creates (`initial_state`); None before.
     torque_command : ndarray, shape (n,), or None
         For voltage controllers, the torque they asked for (N·m), logged as
         ``/tau_command``; None: the simulator logs the applied torque there.
     """
 
     Params: ClassVar[type[ControllerParams]]
-    description: ClassVar[str] = ""
-    command_kind: ClassVar[Literal["torque", "voltage"]] = "torque"
-    bounds_perturbation: ClassVar[bool] = False
-    measures: ClassVar[tuple[str, ...]] = ("q", "dq", "tau", "current")
-    constant_units: ClassVar[dict[str, str]] = {}
-    state_box_covers_ddq: ClassVar[bool] = False
-    signal_units: Mapping[str, str] = MappingProxyType({})  # read-only; assign a dict to set
-    ultimate_signal: str | None = None
-    ultimate_bound: float = float("nan")
-    bound_method: str = "exact"
+    _class_tags: ClassVar[ControllerTags] = ControllerTags()
+    tags = _Tags()
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        old = [name for name in FLAT_ATTRIBUTES if name in vars(cls)]
+        if old:
+            spelled = "; ".join(f"{name} → {FLAT_ATTRIBUTES[name]}" for name in old)
+            raise TypeError(f"controller class {cls.__module__}.{cls.__qualname__} sets the class attribute(s) "
+                            f"{', '.join(old)}, which robctl no longer reads; write instead: {spelled}")
+        declared = vars(cls).get("tags")
+        if declared is not None and not isinstance(declared, _Tags):
+            if not isinstance(declared, ControllerTags):
+                raise TypeError(f"{cls.__qualname__}.tags must be a robctl ControllerTags, "
+                                f"not {type(declared).__name__}")
+            cls._class_tags = declared
+            cls.tags = _TAGS
 
     def __init__(self, params: ControllerParams, ctx: ControllerContext) -> None:
-        if self.command_kind == "voltage" and ctx.motors is None:
+        if self.tags.capability.command_kind == "voltage" and ctx.motors is None:
             raise SpecError(f"{type(self).__name__} commands armature voltages; robot {ctx.robot.name} "
                             "declares no motors (sidecar `motors:`)")
         self.params = params
@@ -250,19 +400,49 @@ class Controller(ABC):
         self.n = ctx.n
         self.command = np.zeros(self.n)
         self.torque_command: np.ndarray | None = None
-        self.signals: dict[str, np.ndarray] = {}
+        self._signals: dict[str, np.ndarray] = {}
+        self._signal_units: dict[str, str] = {}
+        self.signals: Mapping[str, np.ndarray] = MappingProxyType(self._signals)
+        self.signal_units: Mapping[str, str] = MappingProxyType(self._signal_units)
         self.state: Any = None
         self._out = StepOut(self.command, self.signals)
 
-    def add_signal(self, name: str, shape: tuple[int, ...] = ()) -> np.ndarray:
-        """Allocate a logged signal buffer (call in ``__init__`` only)."""
-        buf = np.zeros(shape)
-        self.signals[name] = buf
+    def add_signal(self, name: str, shape: tuple[int, ...] = (), unit: str = "",
+                   buffer: np.ndarray | None = None) -> np.ndarray:
+        """Register a logged signal (call in ``__init__`` only); the one way to declare a signal.
+
+        Parameters
+        ----------
+        name : str
+            The signal's name (``/controller/<name>`` in the run file).
+        shape : tuple of int
+            Shape of one sample (``()`` for a scalar); ignored when ``buffer`` is given.
+        unit : str
+            Its unit (``""``: dimensionless; where no SI unit fits, what the quantity is).
+        buffer : ndarray, optional
+            An existing float64 buffer to log (a view the controller fills); default a new zero buffer.
+
+        Returns
+        -------
+        ndarray
+            The buffer, which ``compute`` fills in place.
+        """
+        if self.__dict__.get("_sealed"):
+            raise RuntimeError(f"{type(self).__name__}.add_signal({name!r}) after construction")
+        if name in self._signals:
+            raise ValueError(f"signal {name!r} registered twice")
+        buf = np.zeros(shape) if buffer is None else buffer
+        self._signals[name] = buf
+        self._signal_units[name] = unit
         return buf
 
+    def initial_state(self) -> Any:
+        """The per-run state at the start of a run (a fresh object each call); default `NoState`."""
+        return NoState()
+
     def reset(self) -> None:
-        """Create the per-run state (integrators, estimates, filters), forgetting the last run."""
-        self.state = {}
+        """Create the per-run state (``initial_state()``), forgetting the last run."""
+        self.state = self.initial_state()
 
     def step(self, t: float, meas: Measurement, ref: ReferenceSample) -> StepOut:
         """The command for sample time t (s); see `compute`."""
@@ -273,7 +453,7 @@ class Controller(ABC):
 
     @abstractmethod
     def compute(self, t: float, meas: Measurement, ref: ReferenceSample) -> None:
-        """Fill ``self.command`` (n,) and the signal buffers for one sample."""
+        """Fill ``self.command`` (n,) and the signal buffers for one sample, updating ``self.state``."""
 
     def constants(self) -> dict[str, Any]:
         """Offline constants worth showing and logging (bounds, gains); default none."""
@@ -283,13 +463,52 @@ class Controller(ABC):
         """The state box the offline constants were computed over, if they rest on one.
 
         Their guarantee holds only while the true (q, q̇) stay inside (and
-        ‖q̈_d‖ ≤ its Q_M when `state_box_covers_ddq`); the run summary
-        reports the fraction of samples that do (``state_box_inside``).
+        ‖q̈_d‖ ≤ its Q_M when ``tags.theory.state_box_covers_ddq``); the run
+        summary reports the fraction of samples that do (``state_box_inside``).
         """
         return None
 
-    def perturbation_point(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
-        """(q, v, v_a, a_a) at which the last step bounded its perturbation, if any.
+
+_TAGS = Controller.__dict__["tags"]
+
+
+class BoundingController(ABC):
+    """Mixin of a `Controller` that bounds its perturbation: it owns the perturbation signals.
+
+    In ``__init__`` (after ``Controller.__init__``) call `add_bound` with the
+    bound's own buffers and how they are computed; implement
+    `perturbation_point`. The simulator then logs the true perturbation next
+    to the bound (``/perturbation/true``, ``lower``, ``upper``) for the
+    soundness check; the run log recognises such a controller by
+    ``isinstance(controller, BoundingController)``.
+
+    Attributes
+    ----------
+    perturbation_lower, perturbation_upper : ndarray, shape (n,)
+        The bound's buffers, N·m (also the signals of `BOUND_SIGNALS`).
+    """
+
+    BOUND_SIGNALS: ClassVar[tuple[str, str]] = ("perturbation_lower", "perturbation_upper")
+    """The names under which `add_bound` registers the bound's buffers."""
+
+    perturbation_lower: np.ndarray
+    perturbation_upper: np.ndarray
+
+    def add_bound(self, lower: np.ndarray, upper: np.ndarray, method: str) -> None:
+        """Register the bound's buffers (n,) N·m, refilled by each step, and its method (call in ``__init__``).
+
+        ``method`` is ``exact``, ``interval_rnea`` or ``sampling`` (not a
+        guarantee); it becomes ``tags.theory.bound_method``.
+        """
+        assert isinstance(self, Controller), "BoundingController is a mixin of Controller"
+        low_name, up_name = self.BOUND_SIGNALS
+        self.perturbation_lower = self.add_signal(low_name, unit="N*m", buffer=lower)
+        self.perturbation_upper = self.add_signal(up_name, unit="N*m", buffer=upper)
+        self.tags = self.tags.replace(theory={"bound_method": method})
+
+    @abstractmethod
+    def perturbation_point(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(q, v, v_a, a_a) at which the last step bounded its perturbation.
 
         The simulator evaluates the true perturbation
         ``w = M(q) a_a + C(q, v) v_a + g(q) + f(v)`` (true minus nominal, minus
@@ -297,4 +516,3 @@ class Controller(ABC):
         arrays may be buffers of the controller or of the last `Measurement`:
         valid until the next sample.
         """
-        return None

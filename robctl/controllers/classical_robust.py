@@ -37,7 +37,17 @@ from ..kernels.friction import InPlaceFriction
 from ..kernels.lyapunov import lyapunov_matrix
 from ..offline_bounds import StateBox, StateBoxSpec, build_state_box, classical_robust_constants
 from ..schema import PerJoint, Seed
-from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, positive_per_joint
+from .base import (
+    Controller,
+    ControllerContext,
+    ControllerParams,
+    ControllerTags,
+    LoggingTags,
+    Measurement,
+    ReferenceSample,
+    TheoryTags,
+    positive_per_joint,
+)
 from .ia_id import lyapunov_weights
 
 
@@ -75,13 +85,14 @@ class ClassicalRobust(Controller):
     """u = M0(q)(q̈_d + K_D ė + K_P e + ν_cr) + n0(q, q̇), N·m (seed 001 §IV-A-1)."""
 
     Params = ClassicalRobustParams
-    description = "classical robust inverse dynamics, Spong–Vidyasagar, sampled bounds (seed 001 §IV-A-1)"
-    signal_units = {"e": "rad", "rho": "rad/s^2", "z_norm": "‖B^T P ξ‖ (ξ mixes rad, rad/s)"}
-    constant_units = {"bound_method": "", "samples": "count", "B_m": "1/(kg*m^2)", "B_M": "1/(kg*m^2)",
-                      "alpha_cr": "", "eta_cr": "N*m", "Q_M": "rad/s^2", "beta_d": "N*m",
-                      "rho_cr_0": "rad/s^2", "rho_cr_per_xi": "rad/s^2 per ‖ξ‖", "M0_scalar": "kg*m^2",
-                      **StateBox.CONSTANT_UNITS}
-    state_box_covers_ddq = True  # Q_M bounds ‖q̈_d‖
+    tags = ControllerTags(
+        description="classical robust inverse dynamics, Spong–Vidyasagar, sampled bounds (seed 001 §IV-A-1)",
+        logging=LoggingTags(constant_units={
+            "bound_method": "", "samples": "count", "B_m": "1/(kg*m^2)", "B_M": "1/(kg*m^2)",
+            "alpha_cr": "", "eta_cr": "N*m", "Q_M": "rad/s^2", "beta_d": "N*m",
+            "rho_cr_0": "rad/s^2", "rho_cr_per_xi": "rad/s^2 per ‖ξ‖", "M0_scalar": "kg*m^2",
+            **StateBox.CONSTANT_UNITS}),
+        theory=TheoryTags(state_box_covers_ddq=True))  # Q_M bounds ‖q̈_d‖
 
     def __init__(self, params: ClassicalRobustParams, ctx: ControllerContext) -> None:
         super().__init__(params, ctx)
@@ -111,9 +122,9 @@ class ClassicalRobust(Controller):
         self._z = np.zeros(n)
         self._nu = np.zeros(n)
         self._tmp = np.zeros(n)
-        self.e = self.add_signal("e", (n,))
-        self.rho = self.add_signal("rho")
-        self.z_norm = self.add_signal("z_norm")
+        self.e = self.add_signal("e", (n,), unit="rad")
+        self.rho = self.add_signal("rho", unit="rad/s^2")
+        self.z_norm = self.add_signal("z_norm", unit="‖B^T P ξ‖ (ξ mixes rad, rad/s)")
 
     def compute(self, t: float, meas: Measurement, ref: ReferenceSample) -> None:
         e, de, y, z = self.e, self._de, self._y, self._z

@@ -16,7 +16,15 @@ from pydantic import Field
 
 from ..kernels.friction import InPlaceFriction
 from ..schema import PerJoint
-from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, positive_per_joint
+from .base import (
+    Controller,
+    ControllerContext,
+    ControllerParams,
+    ControllerTags,
+    Measurement,
+    ReferenceSample,
+    positive_per_joint,
+)
 
 
 class ComputedTorqueParams(ControllerParams):
@@ -31,15 +39,14 @@ class ComputedTorque(Controller):
     """u = M0(q)(q̈_d + KD ė + KP e) + n0(q, q̇), N·m, computed as one nominal RNEA call."""
 
     Params = ComputedTorqueParams
-    description = "nominal inverse dynamics + PD outer loop (computed torque)"
-    signal_units = {"e": "rad"}
+    tags = ControllerTags(description="nominal inverse dynamics + PD outer loop (computed torque)")
 
     def __init__(self, params: ComputedTorqueParams, ctx: ControllerContext) -> None:
         super().__init__(params, ctx)
         self.kp, self.kd = positive_per_joint({"kp": params.kp, "kd": params.kd}, self.n)
         nominal = ctx.nominal
         self._model, self._data = nominal.model, nominal.model.createData()
-        self.e = self.add_signal("e", (self.n,))
+        self.e = self.add_signal("e", (self.n,), unit="rad")
         self.y, self._de = np.zeros(self.n), np.zeros(self.n)
         self._friction = InPlaceFriction(nominal)
 

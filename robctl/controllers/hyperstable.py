@@ -64,7 +64,16 @@ from ..robots import Regressor, Robot
 from ..schema import PerJoint
 from ..trajectories import Reference
 from ..uncertainty import UncertaintySet
-from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, positive_per_joint
+from .base import (
+    Controller,
+    ControllerContext,
+    ControllerParams,
+    ControllerTags,
+    LoggingTags,
+    Measurement,
+    ReferenceSample,
+    positive_per_joint,
+)
 
 VERTEX_LIMIT = 10
 """Largest number of generators for which set maxima are taken over all vertices."""
@@ -371,8 +380,11 @@ class Hyperstable(Controller):
     """T = D0(q)[a + u0] + C0 q̇ + g0 (+ f0), N·m (seed 003 eq. (10), (24)-(31))."""
 
     Params = HyperstableParams
-    description = "hyperstable robust inverse dynamics, unit-vector term, c1…c4 from the set (seed 003)"
-    signal_units = {"u0": "rad/s^2", "u0_norm": "rad/s^2", "v": "B^T P e (e mixes rad, rad/s)"}
+    tags = ControllerTags(
+        description="hyperstable robust inverse dynamics, unit-vector term, c1…c4 from the set (seed 003)",
+        logging=LoggingTags(constant_units={
+            "c1": "rad/s^2 per ‖e‖ (e mixes rad, rad/s)", "c2": "rad/s^2 per ‖e‖²", "c3": "", "c4": "rad/s^2",
+            "c3_sampled": "", "bound_samples": "count", "bound_subboxes": "count"}))
 
     def __init__(self, params: HyperstableParams, ctx: ControllerContext) -> None:
         super().__init__(params, ctx)
@@ -397,9 +409,9 @@ class Hyperstable(Controller):
         self._friction = InPlaceFriction(nominal)
         self._e = np.zeros(2 * n)
         self._y, self._tmp = np.zeros(n), np.zeros(n)
-        self.u0 = self.add_signal("u0", (n,))
-        self.v = self.add_signal("v", (n,))
-        self.u0_norm = self.add_signal("u0_norm")
+        self.u0 = self.add_signal("u0", (n,), unit="rad/s^2")
+        self.v = self.add_signal("v", (n,), unit="B^T P e (e mixes rad, rad/s)")
+        self.u0_norm = self.add_signal("u0_norm", unit="rad/s^2")
 
     def compute(self, t: float, meas: Measurement, ref: ReferenceSample) -> None:
         n, e = self.n, self._e
@@ -416,10 +428,6 @@ class Hyperstable(Controller):
         if self._friction.active:
             self.command += self._friction(meas.dq)
         self.u0_norm[...] = np.sqrt(self.u0.dot(self.u0))
-
-    constant_units = {"c1": "rad/s^2 per ‖e‖ (e mixes rad, rad/s)", "c2": "rad/s^2 per ‖e‖²",
-                      "c3": "", "c4": "rad/s^2", "c3_sampled": "", "bound_samples": "count",
-                      "bound_subboxes": "count"}
 
     def constants(self) -> dict[str, object]:
         """c1…c4 of eq. (19), the vertex estimate of c3, the number of motion samples."""

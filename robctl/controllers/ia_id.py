@@ -28,7 +28,17 @@ from ..kernels.tracking_errors import (
     robust_command,
 )
 from ..schema import PerJoint
-from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, positive_per_joint
+from .base import (
+    BoundingController,
+    Controller,
+    ControllerContext,
+    ControllerParams,
+    ControllerTags,
+    LoggingTags,
+    Measurement,
+    ReferenceSample,
+    positive_per_joint,
+)
 
 
 class IaIdParams(ControllerParams, BoundSettings):
@@ -42,7 +52,7 @@ class IaIdParams(ControllerParams, BoundSettings):
     kappa_p: float = Field(3.0, gt=0, description="κP of eq. (17), 1/(N·m)²")
 
 
-class IaInverseDynamics(Controller):
+class IaInverseDynamics(Controller, BoundingController):
     """IA-ID: u = M0 y + n0 + κP ‖ρ‖² (P21 e + P22 ė), N·m (seed 001 eq. (4), (17)).
 
     Bᵀ P ξ = P21 e + P22 ė with P partitioned in n×n blocks. The perturbation
@@ -52,9 +62,11 @@ class IaInverseDynamics(Controller):
     """
 
     Params = IaIdParams
-    description = "interval-arithmetic inverse dynamics, GUUB (Giusti et al., seed 001 eq. (4), (17))"
-    bounds_perturbation = True
-    signal_units = {"e": "rad", "rho_norm": "N*m", "perturbation_lower": "N*m", "perturbation_upper": "N*m"}
+    tags = ControllerTags(
+        description="interval-arithmetic inverse dynamics, GUUB (Giusti et al., seed 001 eq. (4), (17))",
+        logging=LoggingTags(constant_units={"P_eig_min": "eigenvalue of the Lyapunov P (weights ξ = (e, ė))",
+                                            "P_eig_max": "eigenvalue of the Lyapunov P (weights ξ = (e, ė))",
+                                            "inflate": ""}))
 
     def __init__(self, params: IaIdParams, ctx: ControllerContext) -> None:
         super().__init__(params, ctx)
@@ -66,15 +78,13 @@ class IaInverseDynamics(Controller):
         nominal = ctx.nominal
         self._model, self._data, self._friction = nominal.model, nominal.model.createData(), InPlaceFriction(nominal)
         self.bound = perturbation_bound(ctx.robot, ctx.uncertainty, nominal.theta, params)
-        self.bound_method = params.bounds
         self._rows = np.zeros((3, n))  # e, ė, y (robctl.kernels.tracking_errors)
         self.e, self.de, self.y = self._rows
         self._outer_loop = compile_kernel(outer_loop_acceleration, OUTER_LOOP_SIGNATURE)
         self._command = compile_kernel(robust_command, ROBUST_COMMAND_SIGNATURE)
-        self.signals["e"] = self.e
-        self.signals["perturbation_lower"] = self.bound.lower  # the bound's own buffers, no copy per step
-        self.signals["perturbation_upper"] = self.bound.upper
-        self.rho_norm = self.add_signal("rho_norm")
+        self.add_signal("e", unit="rad", buffer=self.e)
+        self.add_bound(self.bound.lower, self.bound.upper, params.bounds)  # the bound's own buffers, no copy
+        self.rho_norm = self.add_signal("rho_norm", unit="N*m")
         self.z = np.zeros(n)
         self._q, self._dq, self._tmp, self._rnea = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
 
@@ -100,9 +110,6 @@ class IaInverseDynamics(Controller):
     def perturbation_point(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(q, q̇, q̇, y) of the last step: w_ID of eq. (7) in passivity form; q, q̇ are the measurement's buffers."""
         return self._q, self._dq, self._dq, self.y
-
-    constant_units = {"P_eig_min": "eigenvalue of the Lyapunov P (weights ξ = (e, ė))",
-                      "P_eig_max": "eigenvalue of the Lyapunov P (weights ξ = (e, ė))", "inflate": ""}
 
     def constants(self) -> dict[str, Any]:
         """Extreme eigenvalues of P and the set's inflation β."""

@@ -18,6 +18,7 @@ only choice for which eq. (21) follows from (19)).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
@@ -28,7 +29,18 @@ from ..kernels.compiled import compile_kernel
 from ..kernels.friction import InPlaceFriction
 from ..kernels.tracking_errors import REFERENCE_SIGNATURE, ROBUST_COMMAND_SIGNATURE, passivity_reference, robust_command
 from ..schema import PerJoint
-from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, per_joint
+from .base import (
+    BoundingController,
+    Controller,
+    ControllerContext,
+    ControllerParams,
+    ControllerTags,
+    LoggingTags,
+    Measurement,
+    ReferenceSample,
+    TheoryTags,
+    per_joint,
+)
 
 _ROBUST_PERFORMANCE_ONLY = ("kappa_i", "phi_i", "epsilon", "f", "f_constant", "integral_start", "integral_stop")
 
@@ -73,7 +85,14 @@ class IaPbParams(ControllerParams, BoundSettings):
         return value
 
 
-class IaPassivityBased(Controller):
+@dataclass(slots=True)
+class IaPbState:
+    """Per-run state of `IaPassivityBased`: ∫ f(‖e‖) dτ of eq. (30), rad·s (0 at the start)."""
+
+    integral: float = 0.0
+
+
+class IaPassivityBased(Controller, BoundingController):
     """IA-PB: u = M0 q̈_a + C0 q̇_a + f0 + g0 + (κ ‖ρ‖ + φ) r, N·m (seed 001 eq. (19), (29), (30)).
 
     The perturbation is bounded at (q, q̇, q̇_a, q̈_a), which is also
@@ -81,7 +100,7 @@ class IaPassivityBased(Controller):
     bound's regressor at that point, or, for ``interval_rnea``, Pinocchio
     RNEA by polarisation (`robctl.bounds.passivity_torque`). κ(t), φ(t) use
     the rectangle rule: the integral of f up to the previous sample.
-    ``ultimate_bound`` = (1/κP) sqrt(λM/λm) (§III-B-1; also valid for the
+    ``tags.theory.ultimate_bound`` = (1/κP) sqrt(λM/λm) (§III-B-1; also valid for the
     robust-performance variant since κ(t) ≥ κP and ρ includes the told
     disturbance box) with λm, λM of M(q, θ) estimated over the told set (the
     plant's, by assumption; ``inflate`` only enlarges the bound) by
@@ -91,11 +110,11 @@ class IaPassivityBased(Controller):
     """
 
     Params = IaPbParams
-    description = "interval-arithmetic passivity-based, GUUB / robust performance (Giusti et al., seed 001 (19), (29), (30))"
-    bounds_perturbation = True
-    ultimate_signal = "r_norm"
-    signal_units = {"e": "rad", "r_norm": "rad/s", "rho_norm": "N*m", "kappa": "s/rad per N*m",
-                    "phi": "N*m*s/rad", "perturbation_lower": "N*m", "perturbation_upper": "N*m"}
+    tags = ControllerTags(
+        description="interval-arithmetic passivity-based, GUUB / robust performance "
+                    "(Giusti et al., seed 001 (19), (29), (30))",
+        logging=LoggingTags(constant_units={"lambda_m": "kg*m^2", "lambda_M": "kg*m^2", "inflate": ""}),
+        theory=TheoryTags(ultimate_signal="r_norm"))
 
     def __init__(self, params: IaPbParams, ctx: ControllerContext) -> None:
         super().__init__(params, ctx)
@@ -108,29 +127,27 @@ class IaPassivityBased(Controller):
         self._model, self._data, self._friction = nominal.model, nominal.model.createData(), InPlaceFriction(nominal)
         self.bound = perturbation_bound(ctx.robot, ctx.uncertainty, nominal.theta, params)
         self.lambda_m, self.lambda_M = inertia_eigen_range(ctx.robot, ctx.uncertainty)
-        self.bound_method = params.bounds
-        self.ultimate_bound = (float(np.sqrt(self.lambda_M / self.lambda_m) / params.kappa_p)
-                               if self.lambda_m > 0 else float("nan"))
+        self.tags = self.tags.replace(theory={"ultimate_bound": (
+            float(np.sqrt(self.lambda_M / self.lambda_m) / params.kappa_p) if self.lambda_m > 0 else float("nan"))})
         self._rows = np.zeros((5, n))  # e, ė, r, q̇_a, q̈_a (robctl.kernels.tracking_errors)
         self.e, self.de, self.r, self.dq_a, self.ddq_a = self._rows
         self._reference = compile_kernel(passivity_reference, REFERENCE_SIGNATURE)
         self._command = compile_kernel(robust_command, ROBUST_COMMAND_SIGNATURE)
-        self.signals["e"] = self.e
-        self.signals["perturbation_lower"] = self.bound.lower  # the bound's own buffers, no copy per step
-        self.signals["perturbation_upper"] = self.bound.upper
-        self.rho_norm = self.add_signal("rho_norm")
-        self.r_norm = self.add_signal("r_norm")
-        self.kappa = self.add_signal("kappa")
-        self.phi = self.add_signal("phi")
+        self.add_signal("e", unit="rad", buffer=self.e)
+        self.add_bound(self.bound.lower, self.bound.upper, params.bounds)  # the bound's own buffers, no copy
+        self.rho_norm = self.add_signal("rho_norm", unit="N*m")
+        self.r_norm = self.add_signal("r_norm", unit="rad/s")
+        self.kappa = self.add_signal("kappa", unit="s/rad per N*m")
+        self.phi = self.add_signal("phi", unit="N*m*s/rad")
         self._q, self._dq, self._work = np.zeros(n), np.zeros(n), np.zeros((n, 4))  # views of the last meas
         self._passivity = np.zeros(n)
         self._gains = (params.kappa_p, params.kappa_i, params.phi_p, params.phi_i)
         self._window = (params.integral_start, self.t_stop)  # [start, stop) of the integrals, s
         self._f_settings = (params.epsilon, params.f == "norm", self.alpha, ctx.dt)  # ε, f, α, dt of eq. (30)
 
-    def reset(self) -> None:
-        """Zero the integral of f(‖e‖) (κ = κP, φ = φP)."""
-        self.state = {"integral": 0.0}
+    def initial_state(self) -> IaPbState:
+        """The integral of f(‖e‖) at zero (κ = κP, φ = φP)."""
+        return IaPbState(integral=0.0)
 
     def compute(self, t: float, meas: Measurement, ref: ReferenceSample) -> None:
         self._q, self._dq = q, dq = meas.q, meas.dq  # no copy: read within this sample (perturbation_point)
@@ -139,7 +156,7 @@ class IaPassivityBased(Controller):
         rho_norm = bound.passivity(q, dq, self.dq_a, self.ddq_a)
         kappa_p, kappa_i, phi_p, phi_i = self._gains
         if self.robust:
-            integral = self.state["integral"]
+            integral = self.state.integral
             kappa, phi = kappa_p + kappa_i * integral, phi_p + phi_i * integral
         else:
             kappa, phi = kappa_p, phi_p
@@ -154,7 +171,7 @@ class IaPassivityBased(Controller):
         """∫ f(‖e‖) dτ by the rectangle rule: f = 0 inside the ε-ball, ‖e‖ or α outside (eq. (30))."""
         epsilon, use_norm, alpha, dt = self._f_settings
         if e_norm >= epsilon:
-            self.state["integral"] = integral + (e_norm if use_norm else alpha) * dt
+            self.state.integral = integral + (e_norm if use_norm else alpha) * dt
 
     def _rnea_nominal(self) -> np.ndarray:
         """M0 q̈_a + C0 q̇_a + f0 + g0 (n,) N·m by RNEA and polarisation (when the bound built no Y)."""
@@ -166,8 +183,6 @@ class IaPassivityBased(Controller):
     def perturbation_point(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(q, q̇, q̇_a, q̈_a) of the last step: w_PB of eq. (23); q, q̇ are the measurement's buffers."""
         return self._q, self._dq, self.dq_a, self.ddq_a
-
-    constant_units = {"lambda_m": "kg*m^2", "lambda_M": "kg*m^2", "inflate": ""}
 
     def constants(self) -> dict[str, Any]:
         """λm, λM (estimated over the told set, kg·m²) behind the ultimate bound, and β."""

@@ -14,7 +14,15 @@ import numpy as np
 from pydantic import Field
 
 from ..schema import PerJoint
-from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, positive_per_joint
+from .base import (
+    Controller,
+    ControllerContext,
+    ControllerParams,
+    ControllerTags,
+    Measurement,
+    ReferenceSample,
+    positive_per_joint,
+)
 
 
 class PDParams(ControllerParams):
@@ -30,13 +38,12 @@ class PD(Controller):
     """Independent-joint PD, u = KP e + KD ė [+ g0(q)], N·m."""
 
     Params = PDParams
-    description = "PD, optionally with nominal gravity compensation"
-    signal_units = {"e": "rad"}
+    tags = ControllerTags(description="PD, optionally with nominal gravity compensation")
 
     def __init__(self, params: PDParams, ctx: ControllerContext) -> None:
         super().__init__(params, ctx)
         self.kp, self.kd = positive_per_joint({"kp": params.kp, "kd": params.kd}, self.n, allow_zero=True)
-        self.e = self.add_signal("e", (self.n,))
+        self.e = self.add_signal("e", (self.n,), unit="rad")
         self._de = np.zeros(self.n)
 
     def compute(self, t: float, meas: Measurement, ref: ReferenceSample) -> None:

@@ -34,7 +34,16 @@ from pydantic import Field, ValidationInfo, field_validator
 from ..errors import SpecError
 from ..offline_bounds import RAlphaBounds, StateBox, StateBoxSpec, build_state_box, r_alpha_bounds
 from ..schema import PerJoint, Seed
-from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, per_joint
+from .base import (
+    Controller,
+    ControllerContext,
+    ControllerParams,
+    ControllerTags,
+    LoggingTags,
+    Measurement,
+    ReferenceSample,
+    per_joint,
+)
 
 
 class RAlphaParams(ControllerParams):
@@ -75,12 +84,12 @@ class RAlpha(Controller):
     """u = Q r + ρ² r/(ρ‖r‖ + δ), N·m (seed 002 (8); seed 001 §IV-A-2)."""
 
     Params = RAlphaParams
-    description = "Zenieh–Corless r-α robust tracker, sampled β0…β3 (seed 002 §3, seed 001 §IV-A-2)"
-    signal_units = {"e": "rad", "r_norm": "rad/s", "rho": "N*m"}
-    constant_units = {"bound_method": "", "samples": "count", "beta0": "kg*m^2", "beta1": "kg*m^2",
-                      "beta2": "kg*m^2", "beta3": "N*m", "alpha": "1/s", "r": "rad", "Lambda": "1/s",
-                      "Q": "N*m*s/rad", "delta": "N*m*rad/s", "delta_max": "N*m*rad/s",
-                      **StateBox.CONSTANT_UNITS}
+    tags = ControllerTags(
+        description="Zenieh–Corless r-α robust tracker, sampled β0…β3 (seed 002 §3, seed 001 §IV-A-2)",
+        logging=LoggingTags(constant_units={
+            "bound_method": "", "samples": "count", "beta0": "kg*m^2", "beta1": "kg*m^2",
+            "beta2": "kg*m^2", "beta3": "N*m", "alpha": "1/s", "r": "rad", "Lambda": "1/s",
+            "Q": "N*m*s/rad", "delta": "N*m*rad/s", "delta_max": "N*m*rad/s", **StateBox.CONSTANT_UNITS}))
 
     def __init__(self, params: RAlphaParams, ctx: ControllerContext) -> None:
         super().__init__(params, ctx)
@@ -101,9 +110,9 @@ class RAlpha(Controller):
         self._r = np.zeros(n)
         self._dq_a = np.zeros(n)
         self._ddq_a = np.zeros(n)
-        self.e = self.add_signal("e", (n,))
-        self.r_norm = self.add_signal("r_norm")
-        self.rho = self.add_signal("rho")
+        self.e = self.add_signal("e", (n,), unit="rad")
+        self.r_norm = self.add_signal("r_norm", unit="rad/s")
+        self.rho = self.add_signal("rho", unit="N*m")
 
     def _gain(self, value: PerJoint | None, default: float, minimum: float, name: str, what: str) -> np.ndarray:
         gain = np.full(self.n, default) if value is None else per_joint(value, self.n, name)

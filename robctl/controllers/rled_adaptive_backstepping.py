@@ -84,6 +84,7 @@ Measurements: q and I only (``measures``); q̇ reaches the controller as NaN.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
@@ -92,10 +93,29 @@ from pydantic import Field
 from ..broadcast import non_negative_values
 from ..robots import THETA_UNITS
 from ..schema import PerJoint
-from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, positive_per_joint
+from .base import (
+    CapabilityTags,
+    Controller,
+    ControllerContext,
+    ControllerParams,
+    ControllerTags,
+    LoggingTags,
+    Measurement,
+    ReferenceSample,
+    positive_per_joint,
+)
 
 #: Time step of the central difference giving Ẏ_d along the reference, s.
 REGRESSOR_DIFF_STEP_S = 1e-6
+
+
+@dataclass(slots=True)
+class ObserverState:
+    """Per-run state of a `HighPassObserver`: η (n,), x̄1 of the last sample (n,) rad, started."""
+
+    eta: np.ndarray
+    x1_prev: np.ndarray
+    started: bool = False
 
 
 class HighPassObserver:
@@ -103,7 +123,9 @@ class HighPassObserver:
 
     Discretised ramp-invariantly: exact when x̄1 is linear between samples
     (a zero-order hold would lag by half a sample, an error k0·dt/2·|ẋ̄1|).
-    Starts at x̂̄2 = p x̄1 (ẋ̄1(0) assumed zero).
+    Starts at x̂̄2 = p x̄1 (ẋ̄1(0) assumed zero). The observer holds its
+    constants and scratch buffers; its per-run state is an `ObserverState`
+    (`initial_state`) that the controller keeps in its own state.
 
     Parameters
     ----------
@@ -120,37 +142,35 @@ class HighPassObserver:
         i0 = (1.0 - a) / k0                       # ∫₀^dt e^{−k0(dt−τ)} dτ
         i1 = (dt / k0 - (1.0 - a) / k0**2) / dt   # ∫₀^dt e^{−k0(dt−τ)} τ dτ / dt
         self.a, self.b_prev, self.b_new = a, c * (i0 - i1), c * i1
-        self.eta = np.zeros(p.size)
-        self.x1_prev = np.zeros(p.size)
+        self.p_minus_k0 = p - k0
         self.out = np.zeros(p.size)
         self._input = np.zeros(p.size)
-        self.started = False
 
-    def reset(self) -> None:
-        """Forget the last run; the next `estimate` starts the observer."""
-        self.started = False
+    def initial_state(self) -> ObserverState:
+        """A fresh state: the next `estimate` starts the observer."""
+        return ObserverState(eta=np.zeros(self.p.size), x1_prev=np.zeros(self.p.size))
 
-    def estimate(self, x1: np.ndarray) -> np.ndarray:
+    def estimate(self, x1: np.ndarray, state: ObserverState) -> np.ndarray:
         """x̂̄2 (n,) rad/s at the sample where x̄1 = x1 (n,) rad (buffer, valid until the next call)."""
-        if self.started:
-            self.eta *= self.a
-            u = np.multiply(self.b_prev, self.x1_prev, out=self._input)  # b_prev x̄1[k−1] + b_new x̄1[k]
+        eta = state.eta
+        if state.started:
+            eta *= self.a
+            u = np.multiply(self.b_prev, state.x1_prev, out=self._input)  # b_prev x̄1[k−1] + b_new x̄1[k]
             u += np.multiply(self.b_new, x1, out=self.out)
-            self.eta += u
+            eta += u
         else:
-            self.eta[:] = (self.p - self.k0) * x1
-            self.started = True
-        self.x1_prev[:] = x1
+            np.multiply(self.p_minus_k0, x1, out=eta)
+            state.started = True
+        state.x1_prev[:] = x1
         np.multiply(self.k0, x1, out=self.out)
-        self.out += self.eta
+        self.out += eta
         return self.out
 
 
 class PositionCurrentVoltageController(Controller):
     """Base of seed 004's controllers: an armature voltage, V, from link position q and current I only."""
 
-    command_kind = "voltage"
-    measures = ("q", "current")
+    tags = ControllerTags(capability=CapabilityTags(command_kind="voltage", measures=("q", "current")))
 
 
 class RledAdaptiveBacksteppingParams(ControllerParams):
@@ -169,11 +189,30 @@ class RledAdaptiveBacksteppingParams(ControllerParams):
     projection: bool = Field(True, description="keep the estimates in the told set")
 
 
+@dataclass(slots=True)
+class RledAdaptiveBacksteppingState:
+    """Per-run state of `RledAdaptiveBackstepping`: the observer's, and the estimates' auxiliary states.
+
+    ``delta`` (k,) is δ̂ (the mechanical estimate's coordinates), ``theta_t``
+    (n,) Θ̂_T, A/(N·m), ``theta_e`` (3n,) Θ̂_E (R, N K_B, L); ``started``
+    once the auxiliary states were initialised at the first sample.
+    """
+
+    observer: ObserverState
+    delta: np.ndarray
+    theta_t: np.ndarray
+    theta_e: np.ndarray
+    started: bool = False
+
+
 class RledAdaptiveBackstepping(PositionCurrentVoltageController):
     """v = Y_E Θ̂_E − k2 x̄3 tracking I* = Θ̌_T w − k1 x̂̄2, V (seed 004 eq. (13)-(19), from q and I)."""
 
     Params = RledAdaptiveBacksteppingParams
-    description = "adaptive backstepping for DC-motor-driven robots from q and I (seed 004 §III-A)"
+    tags = PositionCurrentVoltageController.tags.replace(
+        description="adaptive backstepping for DC-motor-driven robots from q and I (seed 004 §III-A)",
+        logging={"constant_units": {"n_estimates": "count", "observer_pole_per_s": "1/s"}})
+
     def __init__(self, params: RledAdaptiveBacksteppingParams, ctx: ControllerContext) -> None:
         super().__init__(params, ctx)
         n = self.n
@@ -231,23 +270,19 @@ class RledAdaptiveBackstepping(PositionCurrentVoltageController):
         self._theta_e_step_rows = self._theta_e_step.reshape(3, n)   # rows R, K_B, L
         self._shifted = np.zeros((6, n))    # reference ± h·(q̇_d, q̈_d, q⃛_d) for Ẏ_d
         self._Y_plus = np.zeros((n, p))
-        self.e = self.add_signal("e", (n,))
-        self.dq_hat = self.add_signal("dq_hat", (n,))
-        self.current_des = self.add_signal("current_des", (n,))
-        self.current_error = self.add_signal("current_error", (n,))
-        self.theta_hat = self.add_signal("theta_hat", (p,))
-        self.inv_torque_constant_hat = self.add_signal("inv_torque_constant_hat", (n,))
-        self.electrical_hat = self.add_signal("electrical_hat", (3 * n,))
-        self.signal_units = {"e": "rad", "dq_hat": "rad/s", "current_des": "A", "current_error": "A",
-                             "inv_torque_constant_hat": "A/(N*m)",
-                             "theta_hat": THETA_UNITS,
-                             "electrical_hat": "[ohm]*n, [V*s/rad]*n, [H]*n"}
+        self.e = self.add_signal("e", (n,), unit="rad")
+        self.dq_hat = self.add_signal("dq_hat", (n,), unit="rad/s")
+        self.current_des = self.add_signal("current_des", (n,), unit="A")
+        self.current_error = self.add_signal("current_error", (n,), unit="A")
+        self.theta_hat = self.add_signal("theta_hat", (p,), unit=THETA_UNITS)
+        self.inv_torque_constant_hat = self.add_signal("inv_torque_constant_hat", (n,), unit="A/(N*m)")
+        self.electrical_hat = self.add_signal("electrical_hat", (3 * n,), unit="[ohm]*n, [V*s/rad]*n, [H]*n")
 
-    def reset(self) -> None:
+    def initial_state(self) -> RledAdaptiveBacksteppingState:
         """Estimates at the nominal values; the observer and the auxiliary states start at the first sample."""
-        self.observer.reset()
-        self.state = {"started": False, "delta": np.zeros(self.G.shape[1]), "theta_t": self.inv_kt0.copy(),
-                      "theta_e": self.theta_e0.copy()}
+        return RledAdaptiveBacksteppingState(observer=self.observer.initial_state(),
+                                             delta=np.zeros(self.G.shape[1]), theta_t=self.inv_kt0.copy(),
+                                             theta_e=self.theta_e0.copy())
 
     def _desired_regressor(self, ref: ReferenceSample) -> None:
         """Y_dG, y0 and their time derivatives along the reference (into buffers)."""
@@ -271,29 +306,29 @@ class RledAdaptiveBackstepping(PositionCurrentVoltageController):
     def compute(self, t: float, meas: Measurement, ref: ReferenceSample) -> None:
         st, x1, Yd, w, n, work = self.state, self.x1, self.Yd, self.w, self.n, self._n_work
         np.subtract(meas.q, ref.q, out=x1)
-        x2h = self.observer.estimate(x1)
+        x2h = self.observer.estimate(x1, st.observer)
         self._desired_regressor(ref)
         psi_m = np.multiply(self._two_g1, np.dot(Yd.T, x1, out=self._psi_m), out=self._psi_m)  # Ψ_M
-        if not st["started"]:  # auxiliary states such that the corrected estimates start nominal
-            st["delta"] += psi_m
-            st["theta_t"] += np.multiply(self._two_g2 * x1, self.y0, out=work)
-            st["started"] = True
+        if not st.started:  # auxiliary states such that the corrected estimates start nominal
+            st.delta += psi_m
+            st.theta_t += np.multiply(self._two_g2 * x1, self.y0, out=work)
+            st.started = True
         delta = self.delta_used
-        np.subtract(st["delta"], psi_m, out=delta)                        # δ̌ = δ̂ − Ψ_M
+        np.subtract(st.delta, psi_m, out=delta)                        # δ̌ = δ̂ − Ψ_M
         if self.params.projection:  # project the corrected estimate, move the auxiliary with it
             np.clip(delta, *self.delta_bounds, out=delta)
-            np.add(delta, psi_m, out=st["delta"])
+            np.add(delta, psi_m, out=st.delta)
         np.add(self.y0, np.dot(Yd, delta, out=work), out=w)               # w = y0 + Y_d δ̌
         psi_t = np.multiply(x1, self._two_g2, out=self._psi_t)            # Ψ_T = 2γ2 x̄1 ∘ w
         psi_t *= w
-        theta_t = np.subtract(st["theta_t"], psi_t, out=self._theta_t)   # Θ̌_T = Θ̂_T − Ψ_T
+        theta_t = np.subtract(st.theta_t, psi_t, out=self._theta_t)   # Θ̌_T = Θ̂_T − Ψ_T
         if self.params.projection:
             lo, hi = self.theta_t_bounds
             free = np.greater(theta_t, lo, out=self._free)
             free &= np.less(theta_t, hi, out=self._clamped)
             np.logical_not(free, out=self._clamped)
             np.clip(theta_t, lo, hi, out=theta_t)
-            np.add(theta_t, psi_t, out=st["theta_t"])
+            np.add(theta_t, psi_t, out=st.theta_t)
         current_des = self.current_des
         np.multiply(theta_t, w, out=current_des)
         current_des -= np.multiply(self.k1, x2h, out=work)               # (13)
@@ -306,11 +341,11 @@ class RledAdaptiveBackstepping(PositionCurrentVoltageController):
         dtheta_t_c = np.multiply(x2h, self._neg_g2, out=self._dtheta_t)
         dtheta_t_c *= w
         if self.params.projection:
-            dtheta_t_c[self._clamped] = 0.0                               # frozen where Θ̌_T is clamped
+            np.copyto(dtheta_t_c, 0.0, where=self._clamped)               # frozen where Θ̌_T is clamped
         di_des = dtheta_t_c                                               # İ*_c, in place
         di_des *= w
         di_des += np.multiply(theta_t, self.dw, out=work)
-        y_e, theta_e = self.y_e, st["theta_e"]
+        y_e, theta_e = self.y_e, st.theta_e
         y_e[:n], y_e[2 * n:] = meas.current, di_des
         y_dq = y_e[n:2 * n]
         np.multiply(self.p, x1, out=y_dq)
@@ -335,7 +370,7 @@ class RledAdaptiveBackstepping(PositionCurrentVoltageController):
         step -= px1
         step += yd_x2h
         step *= self._dt_g1
-        st["delta"] += step
+        st.delta += step
         rate = np.multiply(self._two_p, x1, out=self._rate)               # (16)
         np.subtract(x2h, rate, out=rate)
         rate *= w
@@ -343,7 +378,7 @@ class RledAdaptiveBackstepping(PositionCurrentVoltageController):
         two_x1 *= self.dw
         rate += two_x1
         rate *= self._dt_g2
-        st["theta_t"] += rate
+        st.theta_t += rate
         change = np.multiply(self._dt_g3, self.y_e, out=self._theta_e_step)  # (17)
         self._theta_e_step_rows *= x3                                     # x̄3 once for each of R, K_B, L
         theta_e -= change
@@ -359,8 +394,6 @@ class RledAdaptiveBackstepping(PositionCurrentVoltageController):
         self.theta_hat += self.theta0
         self.inv_torque_constant_hat[:] = theta_t
         self.electrical_hat[:] = theta_e
-
-    constant_units = {"n_estimates": "count", "observer_pole_per_s": "1/s"}
 
     def constants(self) -> dict[str, Any]:
         """The number of adapted parameters (k + n + 3n) and the observer pole."""

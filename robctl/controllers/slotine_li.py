@@ -20,6 +20,7 @@ estimate is logged as ``theta_hat`` (p,).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
@@ -29,7 +30,15 @@ from ..bounds import PassivityRegressor
 from ..broadcast import non_negative_values
 from ..robots import THETA_UNITS
 from ..schema import PerJoint
-from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, positive_per_joint
+from .base import (
+    Controller,
+    ControllerContext,
+    ControllerParams,
+    ControllerTags,
+    Measurement,
+    ReferenceSample,
+    positive_per_joint,
+)
 
 
 class SlidingReference:
@@ -83,12 +92,18 @@ class SlotineLiParams(ControllerParams):
     projection: bool = Field(False, description="clip θ̂ to the told set's interval hull")
 
 
+@dataclass(slots=True)
+class SlotineLiState:
+    """Per-run state of `SlotineLi`: the estimate θ̂ (p,), updated in place."""
+
+    theta: np.ndarray
+
+
 class SlotineLi(Controller):
     """τ = Y(q, q̇, q̇_r, q̈_r) θ̂ − K_D s with θ̂̇ = −ΓYᵀs, N·m (Slotine & Li 1987; seed 004 P3)."""
 
     Params = SlotineLiParams
-    description = "Slotine-Li adaptive control on the full parameter vector (seed 004 P3)"
-    signal_units = {"s": "rad/s", "theta_hat": THETA_UNITS}
+    tags = ControllerTags(description="Slotine-Li adaptive control on the full parameter vector (seed 004 P3)")
 
     def __init__(self, params: SlotineLiParams, ctx: ControllerContext) -> None:
         super().__init__(params, ctx)
@@ -101,21 +116,21 @@ class SlotineLi(Controller):
         self.lower, self.upper = Z.center - Z.radius, Z.center + Z.radius
         self.regressor = PassivityRegressor(ctx.robot)
         self._w, self._ks, self._dtw = np.zeros(p), np.zeros(n), np.zeros(p)
-        self.s = self.add_signal("s", (n,))
+        self.s = self.add_signal("s", (n,), unit="rad/s")
         self.sliding = SlidingReference(self.Lambda, self.s)
-        self.theta_hat = self.add_signal("theta_hat", (p,))
+        self.theta_hat = self.add_signal("theta_hat", (p,), unit=THETA_UNITS)
 
-    def reset(self) -> None:
+    def initial_state(self) -> SlotineLiState:
         """θ̂ = θ0 (projected when asked)."""
         theta = self.theta0.copy()
         if self.params.projection:
             np.clip(theta, self.lower, self.upper, out=theta)
-        self.state = {"theta": theta}
+        return SlotineLiState(theta=theta)
 
     def compute(self, t: float, meas: Measurement, ref: ReferenceSample) -> None:
         sliding = self.sliding
         sliding.update(meas, ref)
-        theta = self.state["theta"]
+        theta = self.state.theta
         Y = self.regressor(meas.q, meas.dq, sliding.v, sliding.a)
         np.dot(Y, theta, out=self.command)
         self.command -= np.multiply(self.K, self.s, out=self._ks)

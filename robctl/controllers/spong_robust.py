@@ -39,7 +39,16 @@ from pydantic import Field
 from ..bounds import PassivityRegressor
 from ..schema import PerJoint
 from ..uncertainty import ParameterZonotope
-from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, positive_per_joint
+from .base import (
+    Controller,
+    ControllerContext,
+    ControllerParams,
+    ControllerTags,
+    LoggingTags,
+    Measurement,
+    ReferenceSample,
+    positive_per_joint,
+)
 from .slotine_li import SlidingReference
 
 VERTEX_LIMIT = 16
@@ -99,8 +108,10 @@ class SpongRobust(Controller):
     """u = Y(q, q̇, v, a)(θ0 + u_r) − Kσ, N·m (seed 002 §5, eq. (11); Spong 1992)."""
 
     Params = SpongRobustParams
-    description = "Spong (1992) regressor-based robust control, ρ from the set (seed 002 §5)"
-    signal_units = {"sigma": "rad/s", "yts_norm": "‖Yᵀσ‖ (mixed units)", "u_r_norm": "‖u_r‖ (θ's mixed units)"}
+    tags = ControllerTags(
+        description="Spong (1992) regressor-based robust control, ρ from the set (seed 002 §5)",
+        logging=LoggingTags(constant_units={"rho": "‖θ − θ0‖ (θ's mixed units)", "rho_method": "",
+                                            "epsilon": "on ‖Yᵀσ‖ (mixed units)"}))
 
     def __init__(self, params: SpongRobustParams, ctx: ControllerContext) -> None:
         super().__init__(params, ctx)
@@ -113,10 +124,10 @@ class SpongRobust(Controller):
         self._u_r = np.zeros(self.theta0.size)
         self._w = np.zeros(self.theta0.size)
         self._k_sigma = np.zeros(self.n)
-        self.sigma = self.add_signal("sigma", (self.n,))
+        self.sigma = self.add_signal("sigma", (self.n,), unit="rad/s")
         self.sliding = SlidingReference(self.Lambda, self.sigma)  # v, a, σ of seed 002 eq. (5)
-        self.yts_norm = self.add_signal("yts_norm")
-        self.u_r_norm = self.add_signal("u_r_norm")
+        self.yts_norm = self.add_signal("yts_norm", unit="‖Yᵀσ‖ (mixed units)")
+        self.u_r_norm = self.add_signal("u_r_norm", unit="‖u_r‖ (θ's mixed units)")
 
     def compute(self, t: float, meas: Measurement, ref: ReferenceSample) -> None:
         sliding = self.sliding
@@ -129,9 +140,6 @@ class SpongRobust(Controller):
         self.command -= np.multiply(self.K, self.sigma, out=self._k_sigma)
         self.yts_norm[...] = np.sqrt(w.dot(w))
         self.u_r_norm[...] = np.sqrt(self._u_r.dot(self._u_r))
-
-    constant_units = {"rho": "‖θ − θ0‖ (θ's mixed units)", "rho_method": "",
-                      "epsilon": "on ‖Yᵀσ‖ (mixed units)"}
 
     def constants(self) -> dict[str, object]:
         """ρ (in robctl's θ coordinates) and how it was computed."""

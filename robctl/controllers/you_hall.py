@@ -22,6 +22,7 @@ the only (m+1)×(m+1) gain of the law.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
@@ -31,7 +32,15 @@ from ..bounds import passivity_torque
 from ..errors import SpecError
 from ..kernels.friction import InPlaceFriction
 from ..schema import PerJoint
-from .base import Controller, ControllerContext, ControllerParams, Measurement, ReferenceSample, positive_per_joint
+from .base import (
+    Controller,
+    ControllerContext,
+    ControllerParams,
+    ControllerTags,
+    Measurement,
+    ReferenceSample,
+    positive_per_joint,
+)
 from .slotine_li import SlidingReference
 
 _ADAPTIVE_ONLY = ("P_s", "omega_s", "c_hat0")
@@ -96,12 +105,19 @@ def bound_regressor(z_norm: float, out: np.ndarray) -> np.ndarray:
     return out
 
 
+@dataclass(slots=True)
+class YouHallState:
+    """Per-run state of `YouHall`: the bound coefficients ĉ (m+1,), updated in place by (5)."""
+
+    c: np.ndarray
+
+
 class YouHall(Controller):
     """Feedforward on q_d + PD on e_s + robust term with known or adaptive bounds, N·m (seed 000)."""
 
     Params = YouHallParams
-    description = "You & Hall feedforward + PD + VS postcompensation, known or adaptive bounds (seed 000)"
-    signal_units = {"e_s": "rad/s", "c_hat": "N*m per ‖z̄‖^i, i = 0…m (φ = U_sᵀĉ)", "phi_hat": "N*m"}
+    tags = ControllerTags(
+        description="You & Hall feedforward + PD + VS postcompensation, known or adaptive bounds (seed 000)")
 
     def __init__(self, params: YouHallParams, ctx: ControllerContext) -> None:
         super().__init__(params, ctx)
@@ -126,14 +142,14 @@ class YouHall(Controller):
         self._U = np.zeros(self.c0.size)
         self._rate, self._leak = np.zeros(self.c0.size), np.zeros(self.c0.size)
         self._dt_P_s = ctx.dt * self.P_s  # Δt P_s of the Euler step of (5)
-        self.e_s = self.add_signal("e_s", (n,))
+        self.e_s = self.add_signal("e_s", (n,), unit="rad/s")
         self.sliding = SlidingReference(self.F, self.e_s)  # e_p, ė_p, ė_r, ë_r, e_s of §2 (Λ = F)
-        self.c_hat = self.add_signal("c_hat", (self.c0.size,))
-        self.phi_hat = self.add_signal("phi_hat")
+        self.c_hat = self.add_signal("c_hat", (self.c0.size,), unit="N*m per ‖z̄‖^i, i = 0…m (φ = U_sᵀĉ)")
+        self.phi_hat = self.add_signal("phi_hat", unit="N*m")
 
-    def reset(self) -> None:
+    def initial_state(self) -> YouHallState:
         """ĉ = ĉ(0) (adaptive) or c (known)."""
-        self.state = {"c": self.c0.copy()}
+        return YouHallState(c=self.c0.copy())
 
     def compute(self, t: float, meas: Measurement, ref: ReferenceSample) -> None:
         p, sliding = self.params, self.sliding
@@ -143,7 +159,7 @@ class YouHall(Controller):
         if self._friction.active:
             self.command += self._friction(ref.dq)
         self.command -= np.multiply(self.K, self.e_s, out=self._k_es)  # T̄_m (2)
-        c = self.state["c"]
+        c = self.state.c
         U = bound_regressor(float(np.sqrt(e.dot(e) + de.dot(de))), self._U)
         phi = float(U.dot(c))
         eta = p.sigma * np.exp(-p.kappa * t)

@@ -11,9 +11,11 @@ Use it in a spec as ``kind: my_pd`` once installed (entry point), or as
 
 from __future__ import annotations
 
+import numpy as np
 from pydantic import Field
 
 from robctl import Controller, ControllerParams, Measurement, ReferenceSample
+from robctl.controllers.base import CapabilityTags, ControllerTags
 
 
 class MyPDParams(ControllerParams):
@@ -27,10 +29,19 @@ class MyPD(Controller):
     """PD with nominal gravity compensation."""
 
     Params = MyPDParams
-    description = "PD with nominal gravity (example plugin)"
-    measures = ("q", "dq")
+    tags = ControllerTags(description="PD with nominal gravity (example plugin)",
+                          capability=CapabilityTags(measures=("q", "dq")))
+
+    def __init__(self, params: MyPDParams, ctx) -> None:
+        super().__init__(params, ctx)
+        self.e = self.add_signal("e", (self.n,), unit="rad")  # logged as /controller/e
+        self._de = np.zeros(self.n)  # scratch: compute allocates nothing
 
     def compute(self, t: float, meas: Measurement, ref: ReferenceSample) -> None:
         """τ = kp (q_d − q) + kd (q̇_d − q̇) + ĝ(q), N·m, into ``self.command``."""
-        self.command[:] = (self.params.kp * (ref.q - meas.q) + self.params.kd * (ref.dq - meas.dq)
-                           + self.ctx.nominal.gravity(meas.q))
+        np.subtract(ref.q, meas.q, out=self.e)
+        np.multiply(self.e, self.params.kp, out=self.command)
+        np.subtract(ref.dq, meas.dq, out=self._de)
+        self._de *= self.params.kd
+        self.command += self._de
+        self.command += self.ctx.nominal.gravity(meas.q)
