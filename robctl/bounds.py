@@ -117,7 +117,9 @@ class PassivityRegressor(RegressorWorkspace):
         super().__init__(robot)
         self._fill = np.array([kind in joint_columns for kind in JOINT_PARAM_NAMES])
         self._inputs = np.zeros((4, robot.n))  # v + v_a, v - v_a, 2 a_a, -2 a_a
+        self._input_rows = tuple(self._inputs)  # views made once (unpacking the array per call makes four)
         self._no_regressor = np.zeros((robot.n, robot.n_body_params))
+        self._first = np.zeros((robot.n, robot.n_body_params))  # the first polarised regressor
         self._coulomb_scale = float(robot.coulomb_velocity_scale)
         self.gravity_models = tuple(_with_gravity(self.model, scale) for scale in (2.0, -2.0))
         self._pinocchio = _torque_regressor_for(robot.n)
@@ -129,8 +131,10 @@ class PassivityRegressor(RegressorWorkspace):
         (m_plus, d_plus), (m_minus, d_minus) = self.gravity_models
         inputs, pinocchio = self._inputs, self._pinocchio
         self._polarise(v, v_a, a_a, inputs)
-        plus, minus, a2, a2neg = inputs
-        self._fill_regressor(pinocchio(m_plus, d_plus, q, plus, a2), pinocchio(m_minus, d_minus, q, minus, a2neg),
+        plus, minus, a2, a2neg = self._input_rows
+        first = self._first
+        first[:] = pinocchio(m_plus, d_plus, q, plus, a2)  # one of Pinocchio's returned copies alive at a time
+        self._fill_regressor(first, pinocchio(m_minus, d_minus, q, minus, a2neg),
                              0.25, v, a_a, self._coulomb_scale, self._fill, self.Y)
         return self.Y
 

@@ -48,10 +48,11 @@ TEMPORARY_STEPS = 100
 """Steps (after the warm-up) whose temporaries are measured one by one."""
 ALLOC_BYTES_PER_STEP = 8.0
 """Largest mean growth of traced memory per step, bytes (a leaked float per step is 24)."""
-TEMPORARY_BYTES_PER_STEP = 1024
-"""Largest traced-memory peak within one step above its start, bytes: room for a few Python floats and
-the small (n,) arrays Pinocchio's Python bindings return, not for an (n, 64) float64 scratch array
-(1024 bytes of data for n = 2, plus the array object)."""
+TEMPORARY_BYTES_PER_STEP = 640
+"""Largest rise of the traced-memory peak within one step above its start, bytes, on top of numpy's own
+bookkeeping (`numpy_overhead`): room for Python floats and for the arrays Pinocchio's Python bindings
+return (a planar2 joint-torque regressor (2, 20): 448 bytes), not for an (n, 64) float64 scratch array
+(1 KiB of data for n = 2, plus the array object)."""
 LOOP_GAINS = CurrentLoopSpec(kp=5.0, ki=30.0)
 """The current loop a torque controller runs in on a motor-driven robot, V/A and V/(A·s)."""
 
@@ -300,16 +301,46 @@ def check_no_allocation_growth(s: Subject) -> None:
            "something is kept per step")
 
 
+@functools.cache
+def numpy_overhead(n: int) -> int:
+    """Traced bytes numpy itself allocates and frees within one in-place operation on (n,) float64 arrays.
+
+    The larger peak of ``np.multiply(a, b, out=a)`` and ``np.clip(a, lo, hi, out=a)`` (its
+    bookkeeping, no array data): about 0.2 and 0.5 KiB for n ≥ 2, and about 1.2 and 1.8 KiB for
+    n = 1, where numpy's overlap handling of in-place operations goes through its iterator.
+    """
+    a, b, lo, hi = np.ones(n), np.ones(n), np.full(n, -2.0), np.full(n, 2.0)
+    was_tracing = tracemalloc.is_tracing()
+    if not was_tracing:
+        tracemalloc.start()
+    try:
+        worst = 0
+        for _ in range(3):
+            for op in (lambda: np.multiply(a, b, out=a), lambda: np.clip(a, lo, hi, out=a)):
+                op()
+                tracemalloc.reset_peak()
+                start = tracemalloc.get_traced_memory()[0]
+                op()
+                worst = max(worst, tracemalloc.get_traced_memory()[1] - start)
+    finally:
+        if not was_tracing:
+            tracemalloc.stop()
+    return worst
+
+
 def check_no_per_step_allocation(s: Subject) -> None:
     """``step`` makes no temporaries: after warm-up, each step's traced-memory peak stays near its start.
 
     `tracemalloc`'s peak is reset before every one of `TEMPORARY_STEPS`
     steps (`tracemalloc.reset_peak`); the largest rise of the peak above
     the memory traced when the step starts must not exceed
-    `TEMPORARY_BYTES_PER_STEP`. This catches a scratch array allocated and
-    dropped within a step, which `check_no_allocation_growth` cannot see.
+    `TEMPORARY_BYTES_PER_STEP` plus numpy's own bookkeeping for arrays of
+    the robot's size (`numpy_overhead`). This catches a scratch array
+    allocated and dropped within a step, which `check_no_allocation_growth`
+    cannot see.
     """
     controller, exp = s.build(), s.exp
+    limit = TEMPORARY_BYTES_PER_STEP + numpy_overhead(exp.robot.n)
     samples = [inputs(exp, controller, k) for k in range(len(exp.time))]
     times = [float(t) for t in exp.time]
     controller.reset()
@@ -334,9 +365,10 @@ def check_no_per_step_allocation(s: Subject) -> None:
     finally:
         if not was_tracing:
             tracemalloc.stop()
-    _check(worst <= TEMPORARY_BYTES_PER_STEP,
+    _check(worst <= limit,
            f"step {worst_k} allocated {worst} bytes of temporaries (traced-memory peak above the step's start; "
-           f"at most {TEMPORARY_BYTES_PER_STEP}): preallocate buffers in __init__ and use out= in compute")
+           f"at most {limit} = {TEMPORARY_BYTES_PER_STEP} + numpy's own {limit - TEMPORARY_BYTES_PER_STEP}): "
+           "preallocate buffers in __init__ and use out= in compute")
 
 
 def _holds_plant(value: Any, exp: Experiment, depth: int = 0) -> bool:

@@ -9,10 +9,12 @@ the same checks on a plugin (tests/test_plugins.py).
 from __future__ import annotations
 
 import pytest
+from conftest import motor_planar2
 from pydantic import ValidationError
 
 from robctl import contract
-from robctl.controllers import REGISTRY
+from robctl.controllers import REGISTRY, BoundingController
+from robctl.controllers.current_loop import CurrentLoop
 
 KINDS = sorted(REGISTRY)
 
@@ -56,6 +58,27 @@ def test_no_allocation_growth_per_step(kind):
 
 
 @pytest.mark.parametrize("kind", KINDS)
+def test_no_temporaries_per_step(kind):
+    contract.check_no_per_step_allocation(subject(kind))
+
+
+def test_the_temporaries_limit_leaves_no_room_for_an_n_by_64_array():
+    n = 2  # planar2, where torque controllers are checked
+    assert contract.TEMPORARY_BYTES_PER_STEP + contract.numpy_overhead(n) < n * 64 * 8
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", ["pd", "computed_torque", "ia_pb"])
+def test_a_torque_controller_in_its_current_loop_passes_the_contract_on_rled1(kind):
+    s = contract.subject(REGISTRY[kind], "rled1")
+    built = s.build()
+    assert isinstance(built, CurrentLoop) and built.inner.params.current_loop == contract.LOOP_GAINS
+    assert isinstance(built, BoundingController) == (kind == "ia_pb")
+    results = contract.run_contract(REGISTRY[kind], "rled1")
+    assert all(r.passed for r in results), [r for r in results if not r.passed]
+
+
+@pytest.mark.parametrize("kind", KINDS)
 def test_context_and_controller_hold_no_true_plant(kind):
     contract.check_no_true_plant(subject(kind))
 
@@ -73,3 +96,13 @@ def test_every_params_field_is_documented(kind):
 def test_the_checks_are_the_ones_run_here():
     tested = {name.removeprefix("check_") for name in dir(contract) if name.startswith("check_")}
     assert set(contract.CHECKS.values()) == {getattr(contract, f"check_{n}") for n in tested}
+
+
+@pytest.mark.slow
+def test_the_current_loop_makes_no_temporaries_on_a_two_joint_motor_robot(tmp_path):
+    """On n = 2 numpy's own bookkeeping is small, so the limit is tight (rled1's n = 1 is not)."""
+    s = contract.subject(REGISTRY["computed_torque"], str(motor_planar2(tmp_path)))
+    assert isinstance(s.build(), CurrentLoop)
+    contract.check_no_per_step_allocation(s)
+    contract.check_outputs(s)
+    contract.check_reset_reproduces(s)

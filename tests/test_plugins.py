@@ -72,6 +72,19 @@ class NaNs(Controller):
         self.command[:] = np.nan
 
 
+class Temporaries(Controller):
+    """The PD law of Leaky without the leak, but with a new (n, 64) scratch array every step."""
+
+    Params = ControllerParams
+    tags = ControllerTags(description="allocates a scratch array per step")
+
+    def compute(self, t, meas, ref):
+        scratch = np.zeros((self.n, 64))
+        np.subtract(ref.q, meas.q, out=self.command)
+        self.command *= 10.0
+        self.command += scratch[:, 0]
+
+
 class NotAController:
     """Not a robctl.Controller."""
 '''
@@ -259,6 +272,7 @@ def test_check_controller_passes_on_the_example(in_process):
 @pytest.mark.parametrize("target, failing", [
     ("broken_controllers:Leaky", {"no_allocation_growth"}),
     ("broken_controllers:NaNs", {"outputs", "reset_reproduces"}),
+    ("broken_controllers:Temporaries", {"no_per_step_allocation"}),
 ])
 def test_check_controller_fails_naming_the_check(in_process, target, failing):
     result = in_process("check-controller", target, "--json")

@@ -97,7 +97,7 @@ class CurrentLoop(Controller):
             self.add_bound(inner.perturbation_lower, inner.perturbation_upper, inner.tags.theory.bound_method)
         self.current_des = self.add_signal("current_des", (self.n,), unit="A")
         self._error, self._term, self._step = np.zeros(self.n), np.zeros(self.n), np.zeros(self.n)
-        self._free = np.zeros(self.n, dtype=bool)
+        self._free, self._held = np.zeros(self.n, dtype=bool), np.zeros(self.n, dtype=bool)
 
     def initial_state(self) -> CurrentLoopState:
         """The inner controller's initial state; the current integral at zero."""
@@ -111,8 +111,9 @@ class CurrentLoop(Controller):
     def compute(self, t: float, meas: Measurement, ref: ReferenceSample) -> None:
         tau = self.inner.step(t, meas, ref).command
         np.divide(tau, self.kt, out=self.current_des)
-        if self.limit_current:
-            np.clip(self.current_des, self._current_floor, self.current_limit, out=self.current_des)
+        if self.limit_current:  # sat(): np.clip's operations, without its temporaries
+            np.maximum(self.current_des, self._current_floor, out=self.current_des)
+            np.minimum(self.current_des, self.current_limit, out=self.current_des)
         error, term = self._error, self._term
         np.subtract(self.current_des, meas.current, out=error)
         integral = self.state.integral
@@ -121,8 +122,10 @@ class CurrentLoop(Controller):
         v += np.multiply(self.kb, meas.dq, out=term)
         v += np.multiply(self.kp, error, out=term)
         v += np.multiply(self.ki, integral, out=term)
-        free = np.less(np.abs(v, out=term), self.voltage_limit, out=self._free)  # conditional integration
-        np.add(integral, np.multiply(self.dt, error, out=self._step), out=integral, where=free)
+        free = np.less(np.abs(v, out=term), self.voltage_limit, out=self._free)  # conditional integration:
+        step = np.multiply(self.dt, error, out=self._step)                      # dt (I* − I) where |v| is
+        np.copyto(step, 0.0, where=np.logical_not(free, out=self._held))      # below the limit, else 0
+        integral += step
 
     def constants(self) -> dict[str, Any]:
         """The inner controller's constants plus the current-loop gains."""
