@@ -17,6 +17,7 @@ from robctl.controllers.base import (
     Measurement,
     NoState,
     ReferenceSample,
+    TheoryTags,
 )
 
 
@@ -80,3 +81,88 @@ def test_step_needs_reset_and_returns_views_of_the_buffers():
     np.testing.assert_array_equal(out.command, [1.1, 1.2])
     np.testing.assert_array_equal(out.signals["dq_d"], [0.5, -0.5])
     assert ctrl.step(2.0, meas, ref) is out and out.command[0] == 2.1
+
+
+def test_a_class_with_the_old_flat_attributes_is_refused_naming_the_new_spelling():
+    with pytest.raises(TypeError) as err:
+        class Old(Controller):  # noqa: F841  (robctl < 0.2 style)
+            Params = EchoParams
+            description = "old style"
+            measures = ("q",)
+
+            def compute(self, t, meas, ref):
+                pass
+    message = str(err.value)
+    assert "Old sets the class attribute(s) description, measures" in message
+    assert "tags = ControllerTags(description=...)" in message
+    assert "CapabilityTags(measures=...)" in message
+    with pytest.raises(TypeError, match="must be a robctl ControllerTags"):
+        class Wrong(Controller):  # noqa: F841
+            tags = {"description": "a dict"}
+
+            def compute(self, t, meas, ref):
+                pass
+
+
+def test_tags_and_signals_are_fixed_once_built():
+    class Tagged(Echo):
+        tags = ControllerTags(description="tagged", theory=TheoryTags(ultimate_signal="dq_d"))
+
+        def __init__(self, params, ctx):
+            super().__init__(params, ctx)
+            self.tags = self.tags.replace(theory={"ultimate_bound": 2.0 * self.n})
+
+    ctrl = Tagged(EchoParams(), context())
+    assert ctrl.tags.theory == TheoryTags(ultimate_signal="dq_d", ultimate_bound=4.0)
+    assert Tagged.tags.theory.ultimate_bound != 4.0 and Echo.tags == ControllerTags()  # the class's are untouched
+    with pytest.raises(AttributeError, match="fixed once the controller is built"):
+        ctrl.tags = ControllerTags()
+    with pytest.raises(RuntimeError, match="after construction"):
+        ctrl.add_signal("late")
+    with pytest.raises(TypeError):
+        ctrl.signals["sneaked"] = np.zeros(2)  # the one way to register a signal is add_signal
+    with pytest.raises(TypeError):
+        ctrl.tags.logging.constant_units["x"] = ""
+
+
+def test_reset_makes_a_fresh_state_object_each_run():
+    from robctl.controllers import REGISTRY
+
+    ctx = context()
+    ctrl = REGISTRY["adaptive_sliding_mode"](REGISTRY["adaptive_sliding_mode"].Params(), ctx)
+    ctrl.reset()
+    first = ctrl.state
+    first.k_hat += 1.0
+    ctrl.reset()
+    assert ctrl.state is not first and type(ctrl.state).__name__ == "AdaptiveSlidingModeState"
+    np.testing.assert_array_equal(ctrl.state.k_hat, ctrl.k_hat0)
+    assert ctrl.state.k_hat is not ctrl.k_hat0  # the estimates never alias the constants
+
+
+def test_a_bounding_controller_registers_its_bound_as_signals_with_units():
+    from robctl.controllers import REGISTRY
+
+    ctx = experiment(spec_for({"kind": "ia_pb"}, nominal="center")).controller_context()
+    ctrl = REGISTRY["ia_pb"](REGISTRY["ia_pb"].Params(bounds="sampling", bound_samples=20), ctx)
+    assert isinstance(ctrl, BoundingController) and ctrl.tags.theory.bound_method == "sampling"
+    assert ctrl.signals["perturbation_lower"] is ctrl.perturbation_lower is ctrl.bound.lower
+    assert ctrl.signals["perturbation_upper"] is ctrl.perturbation_upper is ctrl.bound.upper
+    assert ctrl.signal_units["perturbation_lower"] == ctrl.signal_units["perturbation_upper"] == "N*m"
+    assert REGISTRY["ia_pb"].tags.theory.bound_method is None  # set by add_bound, on the instance
+
+
+def test_a_plugin_written_for_the_flat_attributes_does_not_load_and_says_why(tmp_path, monkeypatch):
+    from robctl.controllers import controller_class
+    from robctl.errors import SpecError
+
+    (tmp_path / "old_style_plugin.py").write_text(
+        "from robctl import Controller, ControllerParams\n\n"
+        "class Old(Controller):\n"
+        "    Params = ControllerParams\n"
+        "    command_kind = 'torque'\n\n"
+        "    def compute(self, t, meas, ref):\n"
+        "        pass\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    with pytest.raises(SpecError) as err:
+        controller_class("old_style_plugin:Old")
+    assert "command_kind" in err.value.message and "CapabilityTags(command_kind=...)" in err.value.message
