@@ -91,7 +91,7 @@ class StateBox:
     ddq_norm_max: float
 
     CONSTANT_UNITS = {"box_q_lo": "rad", "box_q_hi": "rad", "box_dq_lo": "rad/s", "box_dq_hi": "rad/s"}
-    """Units of `as_constants`' keys (for a controller's ``constant_units``)."""
+    """Units of `as_constants`' keys (for a controller's ``tags.logging.constant_units``)."""
 
     def contains(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray | None = None) -> np.ndarray:
         """Which samples lie in the box: q, dq (N, n) rad, rad/s; with ddq (N, n) rad/s² also ‖q̈‖ ≤ Q_M.

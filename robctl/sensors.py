@@ -7,7 +7,7 @@ position, or ``moving_average`` of the last ``window`` finite differences
 applied over the previous interval plus Gaussian noise (logged as
 ``/tau_meas`` for identification). Armature current (motor-driven robots):
 the true current plus Gaussian noise. A channel the controller does not
-measure (`Controller.measures`) is NaN, so it cannot be used by mistake
+measure (`ControllerTags.capability.measures`) is NaN, so it cannot be used by mistake
 (seed 004_7707b4f7c75821ae.txt: feedback from q and I only).
 """
 
@@ -60,7 +60,7 @@ class Sensors:
     motors : bool
         Whether the robot is motor-driven (``current`` is measured).
     measures : tuple of str
-        The channels the controller reads (`Controller.measures`); the others are NaN.
+        The channels the controller reads (``controller.tags.capability.measures``); the others are NaN.
 
     Notes
     -----
