@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import ClassVar, Literal
 
 import numpy as np
 import pytest
@@ -85,7 +85,7 @@ def test_step_needs_reset_and_returns_views_of_the_buffers():
 
 def test_a_class_with_the_old_flat_attributes_is_refused_naming_the_new_spelling():
     with pytest.raises(TypeError) as err:
-        class Old(Controller):  # noqa: F841  (robctl < 0.2 style)
+        class Old(Controller):  # robctl < 0.2 style
             Params = EchoParams
             description = "old style"
             measures = ("q",)
@@ -97,8 +97,8 @@ def test_a_class_with_the_old_flat_attributes_is_refused_naming_the_new_spelling
     assert "tags = ControllerTags(description=...)" in message
     assert "CapabilityTags(measures=...)" in message
     with pytest.raises(TypeError, match="must be a robctl ControllerTags"):
-        class Wrong(Controller):  # noqa: F841
-            tags = {"description": "a dict"}
+        class Wrong(Controller):
+            tags: ClassVar = {"description": "a dict"}
 
             def compute(self, t, meas, ref):
                 pass
@@ -166,3 +166,25 @@ def test_a_plugin_written_for_the_flat_attributes_does_not_load_and_says_why(tmp
     with pytest.raises(SpecError) as err:
         controller_class("old_style_plugin:Old")
     assert "command_kind" in err.value.message and "CapabilityTags(command_kind=...)" in err.value.message
+
+
+def test_a_built_controller_copies_with_its_own_buffers_and_state():
+    import copy
+    import pickle
+
+    from robctl.controllers import REGISTRY
+
+    ctx = context()
+    ctrl = REGISTRY["adaptive_sliding_mode"](REGISTRY["adaptive_sliding_mode"].Params(), ctx)
+    ctrl.reset()
+    meas = Measurement(np.array([0.1, 0.2]), np.array([0.3, -0.1]), np.full(2, np.nan))
+    ref = ReferenceSample(np.zeros(2), np.array([0.5, -0.5]), np.zeros(2), np.zeros(2))
+    twin = copy.deepcopy(ctrl)
+    assert twin.state is not ctrl.state and twin.signals["k_hat"] is twin.k_hat is not ctrl.k_hat
+    assert repr(twin.tags) == repr(ctrl.tags) == repr(pickle.loads(pickle.dumps(ctrl.tags)))  # (NaN bound)
+    a, b = ctrl.step(0.5, meas, ref), twin.step(0.5, meas, ref)
+    assert b.command is twin.command and b.signals is twin.signals
+    np.testing.assert_array_equal(a.command, b.command)
+    np.testing.assert_array_equal(ctrl.state.k_hat, twin.state.k_hat)
+    with pytest.raises(AttributeError):
+        twin.tags = ControllerTags()

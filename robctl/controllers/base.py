@@ -133,6 +133,9 @@ class LoggingTags:
     def __post_init__(self) -> None:
         object.__setattr__(self, "constant_units", MappingProxyType(dict(self.constant_units)))
 
+    def __reduce__(self) -> tuple[type, tuple[dict[str, str]]]:
+        return type(self), (dict(self.constant_units),)  # a read-only mapping does not pickle
+
 
 @dataclass(frozen=True)
 class TheoryTags:
@@ -406,6 +409,16 @@ class Controller(ABC, metaclass=_ControllerMeta):
         self.signal_units: Mapping[str, str] = MappingProxyType(self._signal_units)
         self.state: Any = None
         self._out = StepOut(self.command, self.signals)
+
+    def __getstate__(self) -> dict[str, Any]:
+        """The instance's attributes without the read-only views (rebuilt by ``__setstate__``): copy and pickle."""
+        return {k: v for k, v in self.__dict__.items() if k not in ("signals", "signal_units", "_out")}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self.__dict__["signals"] = MappingProxyType(self._signals)
+        self.__dict__["signal_units"] = MappingProxyType(self._signal_units)
+        self.__dict__["_out"] = StepOut(self.command, self.signals)
 
     def add_signal(self, name: str, shape: tuple[int, ...] = (), unit: str = "",
                    buffer: np.ndarray | None = None) -> np.ndarray:

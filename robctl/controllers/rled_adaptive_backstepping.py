@@ -99,7 +99,6 @@ from .base import (
     ControllerContext,
     ControllerParams,
     ControllerTags,
-    LoggingTags,
     Measurement,
     ReferenceSample,
     positive_per_joint,
