@@ -44,13 +44,14 @@ BROKEN = '''\
 import numpy as np
 
 from robctl import Controller, ControllerParams
+from robctl.controllers.base import ControllerTags
 
 
 class Leaky(Controller):
     """Keeps a copy of every measurement (memory grows per step)."""
 
     Params = ControllerParams
-    description = "keeps every sample"
+    tags = ControllerTags(description="keeps every sample")
 
     def reset(self):
         super().reset()
@@ -65,10 +66,23 @@ class NaNs(Controller):
     """Returns NaN commands."""
 
     Params = ControllerParams
-    description = "returns NaN"
+    tags = ControllerTags(description="returns NaN")
 
     def compute(self, t, meas, ref):
         self.command[:] = np.nan
+
+
+class Temporaries(Controller):
+    """The PD law of Leaky without the leak, but with a new (n, 64) scratch array every step."""
+
+    Params = ControllerParams
+    tags = ControllerTags(description="allocates a scratch array per step")
+
+    def compute(self, t, meas, ref):
+        scratch = np.zeros((self.n, 64))
+        np.subtract(ref.q, meas.q, out=self.command)
+        self.command *= 10.0
+        self.command += scratch[:, 0]
 
 
 class NotAController:
@@ -258,6 +272,7 @@ def test_check_controller_passes_on_the_example(in_process):
 @pytest.mark.parametrize("target, failing", [
     ("broken_controllers:Leaky", {"no_allocation_growth"}),
     ("broken_controllers:NaNs", {"outputs", "reset_reproduces"}),
+    ("broken_controllers:Temporaries", {"no_per_step_allocation"}),
 ])
 def test_check_controller_fails_naming_the_check(in_process, target, failing):
     result = in_process("check-controller", target, "--json")
@@ -328,8 +343,8 @@ def test_the_list_of_controllers_names_each_plugin_and_why_one_does_not_load(in_
     import my_controller
 
     found = available_controllers()
-    assert found["my_pd"] == f"{my_controller.MyPD.description} (plugin my_controller:MyPD)"
+    assert found["my_pd"] == f"{my_controller.MyPD.tags.description} (plugin my_controller:MyPD)"
     said = found["no_such_plugin"]
     assert said.startswith("(plugin no_such_module:Missing: cannot import module 'no_such_module' of controller "
                            "'no_such_plugin' (ModuleNotFoundError") and said.endswith(")")
-    assert {kind: found[kind] for kind in REGISTRY} == {kind: cls.description for kind, cls in REGISTRY.items()}
+    assert {kind: found[kind] for kind in REGISTRY} == {kind: cls.tags.description for kind, cls in REGISTRY.items()}
