@@ -36,6 +36,7 @@ PLUGINS = textwrap.dedent('''\
     from pydantic import Field
 
     from robctl import Controller, ControllerParams
+    from robctl.controllers.base import ControllerTags
 
 
     class LeakyPIParams(ControllerParams):
@@ -51,15 +52,14 @@ PLUGINS = textwrap.dedent('''\
         """τ = kp e + kd ė + ki ∫e dt; reset() forgets to zero the integral (the bug under test)."""
 
         Params = LeakyPIParams
-        description = "PID whose reset() keeps the integrator (test plugin)"
+        tags = ControllerTags(description="PID whose reset() keeps the integrator (test plugin)")
 
         def __init__(self, params, ctx):
             super().__init__(params, ctx)
             self.integral = np.zeros(self.n)
             self._e = np.zeros(self.n)
 
-        def reset(self):
-            super().reset()  # self.integral is not zeroed
+        # no initial_state(): self.integral is per instance and reset() does not zero it
 
         def compute(self, t, meas, ref):
             p = self.params
@@ -81,7 +81,7 @@ PLUGINS = textwrap.dedent('''\
         """PD that raises when a second thread steps this instance while a first one is inside compute."""
 
         Params = ThreadProbeParams
-        description = "PD that detects concurrent steps of one instance (test plugin)"
+        tags = ControllerTags(description="PD that detects concurrent steps of one instance (test plugin)")
 
         def __init__(self, params, ctx):
             super().__init__(params, ctx)

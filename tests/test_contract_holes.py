@@ -206,7 +206,7 @@ def test_an_entry_point_named_like_a_built_in_is_ignored_with_a_warning(holes, t
     _install_entry_points(tmp_path, "byoctl", {"pd": f"{MODULE}:PaperPD", "holes_pd": f"{MODULE}:PaperPD"})
     monkeypatch.syspath_prepend(str(tmp_path))
     found = available_controllers()
-    assert found["pd"] == REGISTRY["pd"].description  # the built-in's, which is what runs
+    assert found["pd"] == REGISTRY["pd"].tags.description  # the built-in's, which is what runs
     assert found["holes_pd"].endswith(f"(plugin {MODULE}:PaperPD)")
     listed = holes("list", "controllers")
     assert listed.exit_code == 0

@@ -7,10 +7,13 @@ broken on purpose where the class docstring says so. None cites a seed of this p
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from pydantic import Field
 
 from robctl import Controller, ControllerParams
+from robctl.controllers.base import CapabilityTags, ControllerTags
 
 NAN_FROM_STEP = 100
 """`LateNaN` turns NaN at this step (0-based)."""
@@ -29,8 +32,8 @@ class PaperPD(Controller):
     """A correct third-party controller: PD with nominal gravity, citing a paper (not a seed)."""
 
     Params = PaperPDParams
-    description = "PD with nominal gravity (Kelly et al. 2005)"
-    measures = ("q", "dq")
+    tags = ControllerTags(description="PD with nominal gravity (Kelly et al. 2005)",
+                          capability=CapabilityTags(measures=("q", "dq")))
 
     def __init__(self, params, ctx):
         super().__init__(params, ctx)
@@ -48,17 +51,23 @@ class PaperPD(Controller):
 class LateNaN(PaperPD):
     """Broken: the command turns NaN from step `NAN_FROM_STEP` on (the old 25-step check missed it)."""
 
-    description = "NaN after step 100"
+    tags = PaperPD.tags.replace(description="NaN after step 100")
 
-    def reset(self):
-        super().reset()
-        self.steps_done = 0
+    def initial_state(self):
+        return Steps()
 
     def compute(self, t, meas, ref):
         super().compute(t, meas, ref)
-        if self.steps_done >= NAN_FROM_STEP:
+        if self.state.done >= NAN_FROM_STEP:
             self.command[:] = np.nan
-        self.steps_done += 1
+        self.state.done += 1
+
+
+@dataclass
+class Steps:
+    """`LateNaN`'s per-run state: steps done."""
+
+    done: int = 0
 
 
 class ForgetfulResetParams(PaperPDParams):
@@ -71,7 +80,7 @@ class ForgetfulReset(PaperPD):
     """Broken: PID whose reset() forgets to zero the integrator (integral action starts at `INTEGRATE_FROM_S`)."""
 
     Params = ForgetfulResetParams
-    description = "PID with an incomplete reset"
+    tags = PaperPD.tags.replace(description="PID with an incomplete reset")
 
     def __init__(self, params, ctx):
         super().__init__(params, ctx)
@@ -91,10 +100,10 @@ class Abstract(Controller):
     """Broken: forgets to implement compute (an abstract class)."""
 
     Params = PaperPDParams
-    description = "abstract"
+    tags = ControllerTags(description="abstract")
 
 
 class Marked(PaperPD):
     """A controller whose texts carry Rich markup and an emoji code, to be printed verbatim."""
 
-    description = "PD [bold]x[/] :x: [/] raises:X:"
+    tags = PaperPD.tags.replace(description="PD [bold]x[/] :x: [/] raises:X:")
