@@ -211,7 +211,7 @@ def test_an_entry_point_named_like_a_built_in_is_ignored_with_a_warning(holes, t
     listed = holes("list", "controllers")
     assert listed.exit_code == 0
     pd_rows = [line for line in listed.stdout.splitlines() if [c.strip() for c in line.split("│")[1:2]] == ["pd"]]
-    assert len(pd_rows) == 1 and REGISTRY["pd"].description.split()[0] in pd_rows[0], listed.stdout
+    assert len(pd_rows) == 1 and REGISTRY["pd"].tags.description.split()[0] in pd_rows[0], listed.stdout
     assert (f"warning: entry point 'pd' = '{MODULE}:PaperPD' of distribution 'byoctl' in group "
             "'robctl.controllers' is ignored: 'pd' is a built-in controller kind") in listed.stderr
     validated = holes("validate", write(tmp_path, "pd"))  # the built-in, with the warning
