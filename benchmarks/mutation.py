@@ -7,10 +7,10 @@ own ``[tool.mutmut]`` section — ``only_mutate`` that module and
 the checkout is never touched and modules do not share state. mutmut runs
 under ``nice -n 19`` with ``--max-children`` workers. Printed per module:
 mutants, killed (timeouts count as killed), survived, without tests, and the
-score killed / (mutants − skipped); the survivors' names go to
-``<scratch>/<module>/survivors.txt`` (inspect one with ``mutmut show NAME``
-in that folder). docs/testing.md records the measured scores and the
-equivalent survivors.
+score killed / (mutants − skipped); the survivors' names and diffs go to
+``<scratch>/<module>-survivors.txt`` (with ``--keep``, also
+``<scratch>/<module>/survivors.txt``: inspect one with ``mutmut show NAME``
+in that folder). docs/testing.md says how to read them.
 
     python benchmarks/mutation.py [--module robctl/controllers/ia_id.py ...] [--children 1]
         [--scratch /tmp/robctl-mutation] [--keep]
