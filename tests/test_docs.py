@@ -83,3 +83,55 @@ def test_api_notebook(tmp_path, monkeypatch):
     assert (tmp_path / "identified.yaml").exists()
     assert namespace["ds"].q.dims == ("time", "joint")
     assert len(namespace["results"]) == 1 and namespace["results"][0].status == "ok"
+
+
+LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)\)")
+HEADING = re.compile(r"^#+ (.+)$", re.MULTILINE)
+
+
+def _anchor(heading: str) -> str:
+    """GitHub's anchor of a Markdown heading: lower case, punctuation dropped, spaces as hyphens."""
+    return re.sub(r"[^\w\- ]", "", heading.strip().lower()).replace(" ", "-")
+
+
+def _pages() -> list[Path]:
+    return [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")), ROOT / "experiments" / "README.md",
+            *sorted((ROOT / "examples").glob("*/README.md"))]
+
+
+def broken_links(page: Path, root: Path = ROOT) -> list[str]:
+    """The relative links of ``page`` that do not point at a file (or heading) inside ``root``."""
+    text = page.read_text()
+    broken = []
+    for match in LINK.finditer(text):
+        target = match.group(1)
+        if re.match(r"[a-z][a-z0-9+.-]*:", target):  # https:, mailto: …
+            continue
+        path, _, anchor = target.partition("#")
+        resolved = (page.parent / path).resolve() if path else page
+        where = f"{page.relative_to(root)}:{text.count(chr(10), 0, match.start()) + 1}: {target}"
+        if not resolved.exists() or not resolved.is_relative_to(root):
+            broken.append(where)
+        elif anchor and resolved.suffix == ".md" and anchor not in {
+                _anchor(h) for h in HEADING.findall(resolved.read_text())}:
+            broken.append(where + " (no such heading)")
+    return broken
+
+
+def test_every_link_of_the_readme_and_the_docs_points_into_the_repository():
+    pages = _pages()
+    assert ROOT / "docs" / "testing.md" in pages and len(pages) >= 8
+    assert [where for page in pages for where in broken_links(page)] == []
+
+
+def test_a_broken_link_or_heading_is_found(tmp_path):
+    (tmp_path / "docs").mkdir()
+    (tmp_path / "docs" / "api.md").write_text("# The Python API\n")
+    (tmp_path / "x.md").write_text("outside the docs, inside the root\n")
+    page = tmp_path / "docs" / "page.md"
+    page.write_text("# Here it is\n[ok](api.md) [ok](api.md#the-python-api) [ok](#here-it-is) [ok](../x.md)\n"
+                    "[web](https://example.org) [gone](missing.md) ![out](../../x.md)\n"
+                    "[head](#nowhere) [head](api.md#nowhere)\n")
+    assert broken_links(page, tmp_path) == ["docs/page.md:3: missing.md", "docs/page.md:3: ../../x.md",
+                                            "docs/page.md:4: #nowhere (no such heading)",
+                                            "docs/page.md:4: api.md#nowhere (no such heading)"]
