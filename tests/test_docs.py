@@ -37,6 +37,7 @@ def run_command(line: str, cwd: Path) -> subprocess.CompletedProcess:
                           text=True, timeout=300)
 
 
+@pytest.mark.slow  # runs the tutorial's robctl commands as subprocesses
 def test_own_robot_tutorial(tmp_path):
     text = (ROOT / "docs" / "own_robot.md").read_text()
     files = FILE_BLOCK.findall(text)
