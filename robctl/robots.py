@@ -23,7 +23,9 @@ columns into a preallocated buffer.
 from __future__ import annotations
 
 import difflib
-from dataclasses import dataclass
+import importlib.metadata
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 from xml.etree import ElementTree
@@ -36,6 +38,7 @@ from pydantic import Field, ValidationError
 from .errors import SpecError
 from .kernels.friction import InPlaceFriction
 from .paths import check_input_file
+from .robot_spec import COLLECTION_PREFIX, RobotRef
 from .schema import SpecModel
 from .specio import validation_error_to_spec_error
 from .yamlio import load_yaml
@@ -98,19 +101,32 @@ class Robot:
         Friction, armature, limits and gravity.
     name : str
         Short name (``planar2``).
+    lock : mapping of str to float, optional
+        Joints held fixed (rad or m) and removed from the model
+        (`build_model`); the robot's joints, ``n`` and parameter layout are
+        the reduced model's.
+    reference : str or dict, optional
+        The robot reference this was loaded from (`load_robot`), kept as
+        `reference` (default: the URDF path).
     """
 
-    def __init__(self, urdf_path: Path, sidecar: RobotSidecar, name: str) -> None:
+    def __init__(self, urdf_path: Path, sidecar: RobotSidecar, name: str,
+                 lock: Mapping[str, float] | None = None, reference: str | dict | None = None) -> None:
         self.name = name
         self.urdf_path = Path(urdf_path)
         self.sidecar = sidecar
-        self.model = _load_urdf(self.urdf_path)
+        self.model, self.readout = build_model(self.urdf_path, lock)
+        """Pinocchio model and `UrdfReadout` (joint types, merged links, locked joints)."""
+        self.locked = dict(lock or {})
+        """Locked joints → position held, rad or m (removed from the model)."""
+        self.reference = reference if reference is not None else str(self.urdf_path)
+        """The reference it was loaded from: a string, or ``{urdf|name: ..., lock: {...}}``."""
         self.model.gravity.linear = np.asarray(sidecar.gravity, dtype=float)
         self.n = self.model.nv
         self.joint_names = [self.model.names[j] for j in range(1, self.model.njoints)]
         self.bodies = [BodyInfo(j, self.model.names[j], _link_of_joint(self.model, j))
                        for j in range(1, self.model.njoints)]
-        unknown = set(sidecar.joints) - set(self.joint_names)
+        unknown = set(sidecar.joints) - set(self.joint_names) - set(self.locked)
         if unknown:
             name0 = sorted(unknown)[0]
             raise SpecError(f"unknown joint {name0!r}{_did_you_mean(name0, self.joint_names)}"
@@ -336,49 +352,140 @@ def _urdf_limits(values: np.ndarray) -> np.ndarray:
     return values
 
 
-def check_inertials(path: Path) -> None:
+MOVING_TYPES = ("revolute", "continuous", "prismatic")
+"""URDF joint types robctl models (1 DoF each); ``fixed`` joints merge their child into the parent body."""
+
+
+@dataclass(frozen=True)
+class UrdfReadout:
+    """What robctl read from a URDF besides the model: shown by ``robctl validate``.
+
+    Attributes
+    ----------
+    joint_types : dict[str, str]
+        URDF type of each joint of the model (``revolute``, ``continuous``,
+        ``prismatic``), in model order.
+    merged_links : tuple[tuple[str, str, float, str], ...]
+        Links on fixed joints (frames, flanges, TCPs, hands) merged into
+        their parent body as Pinocchio does: (link, fixed joint, mass kg,
+        the moving joint whose body it joins, "" when fixed to the base).
+    locked : dict[str, float]
+        Joints removed by `lock` and the positions they are held at (rad or m).
+    """
+
+    joint_types: dict[str, str]
+    merged_links: tuple[tuple[str, str, float, str], ...] = ()
+    locked: dict[str, float] = field(default_factory=dict)
+
+    def lines(self) -> list[str]:
+        """One-line texts: joints and types, continuous joints, locked joints, merged links."""
+        types = ", ".join(f"{j} ({t})" for j, t in self.joint_types.items())
+        out = [f"joints: {types}"]
+        continuous = [j for j, t in self.joint_types.items() if t == "continuous"]
+        if continuous:
+            out.append(f"continuous (revolute, no position limits): {', '.join(continuous)}")
+        if self.locked:
+            out.append("locked: " + ", ".join(f"{j} = {v:g}" for j, v in self.locked.items()))
+        moving = [m for m in self.merged_links if m[3]]
+        massless = [f"{link} (into {into})" for link, _, mass, into in moving if mass == 0]
+        massive = [f"{link} ({mass:g} kg, into {into})" for link, _, mass, into in moving if mass != 0]
+        base = [link for link, _, _, into in self.merged_links if not into]
+        if massless:
+            out.append(f"massless links on fixed joints merged: {', '.join(massless)}")
+        if massive:
+            out.append(f"links on fixed joints merged into their parent body: {', '.join(massive)}")
+        if base:
+            out.append(f"fixed to the base (not modelled): {', '.join(base)}")
+        return out
+
+
+def _parent_joints(root: ElementTree.Element) -> dict[str, tuple[str, str]]:
+    """Child link → (joint name, URDF type) of the robot's top-level ``<joint>`` elements."""
+    out = {}
+    for joint in root.findall("joint"):
+        child = joint.find("child")
+        if child is not None and child.get("link"):
+            out[child.get("link")] = (joint.get("name", "?"), joint.get("type", "?"))
+    return out
+
+
+def check_inertials(path: Path | str, root: ElementTree.Element | None = None,
+                    locked: Iterable[str] = ()) -> None:
     """Refuse a URDF whose ``<inertial>`` is not physically possible, naming the link.
 
-    Each given mass must be finite and positive, the origin finite, and the
-    rotational inertia about the centre of mass finite, positive definite
-    and satisfying the triangle inequality of its principal moments
+    A link that moves (its parent joint is revolute, continuous or
+    prismatic and not locked) needs a finite positive mass and a rotational
+    inertia about the centre of mass that is finite, positive definite and
+    satisfies the triangle inequality of its principal moments
     (I₁ + I₂ ≥ I₃ for every order: a rigid body's mass lies somewhere).
+    A link on a fixed (or locked) joint, or the root link, is merged into
+    its parent body as Pinocchio does: it may be a massless frame
+    (``mass 0`` with zero inertia: it adds nothing) or a point mass (zero
+    inertia), else the same checks hold with positive semi-definite
+    inertia. The origin must be finite everywhere.
+
+    Parameters
+    ----------
+    path : Path or str
+        The URDF (named in the messages; parsed when `root` is not given).
+    root : xml.etree.ElementTree.Element, optional
+        The parsed ``<robot>`` element.
+    locked : iterable of str
+        Joints that will be locked (their child links count as fixed).
 
     Raises
     ------
     SpecError
         Not parseable as XML, or the first inconsistent link.
     """
-    try:
-        root = ElementTree.parse(path).getroot()
-    except (ElementTree.ParseError, OSError) as err:
-        raise SpecError(f"cannot load URDF {path}: {err}", path="robot") from None
+    if root is None:
+        try:
+            root = ElementTree.parse(path).getroot()
+        except (ElementTree.ParseError, OSError) as err:
+            raise SpecError(f"cannot load URDF {path}: {err}", path="robot") from None
+    parents, locked = _parent_joints(root), set(locked)
     for link in root.iter("link"):
         inertial = link.find("inertial")
         if inertial is None:
             continue
-        problem = _inertial_problem(inertial)
+        joint, kind = parents.get(link.get("name", ""), (None, None))
+        moving = kind in MOVING_TYPES and joint not in locked
+        problem = _inertial_problem(inertial, moving)
+        if problem and moving:
+            problem += (f" — it moves with joint {joint!r} ({kind}); only links on fixed joints may be "
+                        "massless frames")
         if problem:
             raise SpecError(f"URDF {path}: link {link.get('name', '?')!r}: {problem}", path="robot")
 
 
-def _inertial_problem(inertial: ElementTree.Element) -> str | None:
-    """What is physically wrong with one ``<inertial>`` element (None: nothing)."""
+def _inertial_problem(inertial: ElementTree.Element, moving: bool = True) -> str | None:
+    """What is physically wrong with one ``<inertial>`` element (None: nothing).
+
+    ``moving=False`` (a link on a fixed joint) also accepts ``mass 0`` with
+    zero inertia and a point mass (zero inertia).
+    """
     mass = _attr_floats(inertial.find("mass"), ("value",))
-    if mass is None or not (np.isfinite(mass[0]) and mass[0] > 0):
-        return f"mass must be finite and positive (got {_raw(inertial.find('mass'), 'value')})"
+    if mass is None or not (np.isfinite(mass[0]) and (mass[0] > 0 or (not moving and mass[0] == 0))):
+        wanted = "finite and positive" if moving else "finite and non-negative"
+        return f"mass must be {wanted} (got {_raw(inertial.find('mass'), 'value')})"
     origin = inertial.find("origin")
     for key in ("xyz", "rpy"):
         raw = origin.get(key) if origin is not None else None
         if raw is not None and not _finite_text(raw):
             return f"inertial origin {key}={raw!r} is not finite"
     moments = _attr_floats(inertial.find("inertia"), ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"))
+    if moments is None and not moving and inertial.find("inertia") is None:
+        moments = np.zeros(6)  # a point mass, or nothing
     if moments is None or not np.all(np.isfinite(moments)):
         return "inertia must give six finite values ixx ixy ixz iyy iyz izz"
+    if not moving and not np.any(moments):
+        return None  # a massless frame or a point mass on a fixed joint: merged into the parent body
+    if not moving and mass[0] == 0:
+        return "a massless link must have zero inertia (mass 0 with a non-zero inertia)"
     ixx, ixy, ixz, iyy, iyz, izz = moments
     principal = np.linalg.eigvalsh(np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]]))
     scale = max(float(np.max(np.abs(principal))), 1e-300)
-    if principal[0] <= 0:
+    if principal[0] <= 0 if moving else principal[0] < -1e-12 * scale:
         return f"inertia is not positive definite (principal moments {_moments(principal)} kg·m²)"
     if principal[0] + principal[1] < principal[2] * (1 - 1e-9) - 1e-12 * scale:
         return (f"inertia breaks the triangle inequality I₁ + I₂ ≥ I₃ (principal moments "
@@ -411,21 +518,188 @@ def _moments(values: np.ndarray) -> str:
     return ", ".join(f"{v:.4g}" for v in values)
 
 
-def _load_urdf(path: Path) -> pin.Model:
-    check_input_file(path, MAX_URDF_BYTES, "URDF")
-    check_inertials(path)
+XACRO_SUFFIX = ".xacro"
+XACRO_INSTALL = "pip install xacro"
+
+
+def _urdf_text(path: Path) -> str | None:
+    """The URDF text of a ``.xacro`` file expanded with the xacro package (None for a plain URDF).
+
+    Raises
+    ------
+    SpecError
+        xacro is not installed (the message says how to install it) or the expansion fails.
+    """
+    if not path.name.endswith(XACRO_SUFFIX):
+        return None
     try:
-        model = pin.buildModelFromUrdf(str(path))
+        import xacro  # noqa: PLC0415 (optional: only a .xacro robot needs it)
+    except ImportError:
+        raise SpecError(f"{path} is a xacro file and the xacro package is not installed: install it "
+                        f"({XACRO_INSTALL}) or expand the file yourself (xacro {path.name} > robot.urdf)",
+                        path="robot") from None
+    try:
+        return xacro.process_file(str(path)).toprettyxml(indent="  ")
+    except Exception as exc:  # xacro raises its own XacroException, xml errors, OSError...  # noqa: BLE001
+        raise SpecError(f"cannot expand xacro file {path}: {str(exc).strip().splitlines()[0] if str(exc) else exc!r}",
+                        path="robot") from None
+
+
+def _continuous_as_revolute(root: ElementTree.Element) -> list[str]:
+    """Rewrite ``continuous`` joints to ``revolute`` in place; their names.
+
+    Pinocchio models a continuous joint as JointModelRUB with nq = 2
+    (cos θ, sin θ); robctl's q is one angle per joint, so a continuous joint
+    becomes a revolute joint whose position limits the caller sets to ±inf
+    after the build (urdfdom needs a ``<limit>`` on a revolute joint: one
+    is added with effort and velocity 0, "no limit", when absent).
+    """
+    names = []
+    for joint in root.findall("joint"):
+        if joint.get("type") != "continuous":
+            continue
+        joint.set("type", "revolute")
+        limit = joint.find("limit")
+        if limit is None:
+            limit = ElementTree.SubElement(joint, "limit", {"effort": "0", "velocity": "0"})
+        limit.set("lower", "0")
+        limit.set("upper", "0")
+        names.append(joint.get("name", "?"))
+    return names
+
+
+def build_model(path: Path, lock: Mapping[str, float] | None = None) -> tuple[pin.Model, UrdfReadout]:
+    """The Pinocchio model robctl uses for a URDF, and what was read.
+
+    Fixed joints merge their child link into the parent body (Pinocchio's
+    URDF parser: a massless frame adds nothing); ``continuous`` joints
+    become revolute joints with infinite position limits
+    (`_continuous_as_revolute`); ``lock`` joints are removed by
+    ``pinocchio.buildReducedModel`` at the given positions (rad or m: a
+    locked body's inertia is added to its parent's at that position);
+    ``mimic`` joints are refused unless locked. Meshes, ``package://`` URIs
+    and ``<visual>``/``<collision>`` are never opened: only the kinematic and
+    inertial model is built. A ``.urdf.xacro`` is expanded first
+    (`_urdf_text`).
+
+    Parameters
+    ----------
+    path : Path
+        URDF or ``.urdf.xacro`` file.
+    lock : mapping of str to float, optional
+        Joint name → position held, rad (revolute) or m (prismatic).
+
+    Returns
+    -------
+    model : pinocchio.Model
+        Fixed-base chain of 1-DoF joints (nq = nv = n).
+    readout : UrdfReadout
+
+    Raises
+    ------
+    SpecError
+        Unreadable or inconsistent URDF, an unknown or bad lock, a mimic joint
+        not locked, a joint robctl does not model, a moving body without mass.
+    """
+    lock = dict(lock or {})
+    check_input_file(path, MAX_URDF_BYTES, "URDF")
+    text = _urdf_text(path)
+    try:
+        root = ElementTree.fromstring(text) if text is not None else ElementTree.parse(path).getroot()
+    except (ElementTree.ParseError, OSError) as err:
+        raise SpecError(f"cannot load URDF {path}: {err}", path="robot") from None
+    check_inertials(path, root, lock)
+    joints = {j.get("name", "?"): j for j in root.findall("joint")}
+    urdf_types = {name: j.get("type", "?") for name, j in joints.items()}
+    _check_lock_names(lock, urdf_types, path)
+    for name, joint in joints.items():
+        if joint.find("mimic") is not None and name not in lock:
+            leader = joint.find("mimic").get("joint", "?")
+            raise SpecError(f"URDF {path}: joint {name!r} mimics {leader!r}; robctl does not model mimic "
+                            f"joints: lock it (robot: {{urdf: ..., lock: {{{name}: 0.0}}}})", path="robot.lock")
+    continuous = _continuous_as_revolute(root)
+    try:
+        if continuous or text is not None:
+            model = pin.buildModelFromXML(ElementTree.tostring(root, encoding="unicode"))
+        else:  # the bundled robots: built exactly as before
+            model = pin.buildModelFromUrdf(str(path))
     except Exception as exc:  # Pinocchio raises plain RuntimeError/ValueError
         raise SpecError(f"cannot load URDF {path}: {str(exc).strip().splitlines()[0]}") from None
+    for name in continuous:
+        if model.existJointName(name):
+            index = model.idx_qs[model.getJointId(name)]
+            model.lowerPositionLimit[index] = -np.inf
+            model.upperPositionLimit[index] = np.inf
     bad = [model.names[j] for j in range(1, model.njoints) if model.joints[j].nq != model.joints[j].nv
            or model.joints[j].nv != 1]
     if bad:
         raise SpecError(f"URDF {path}: joint {bad[0]!r} is not a 1-DoF revolute/prismatic joint "
                         "(robctl supports fixed-base serial chains of such joints)")
+    if lock:
+        model = _locked_model(model, lock, path)
     if model.nv == 0:
-        raise SpecError(f"URDF {path} has no moving joints")
-    return model
+        raise SpecError(f"URDF {path} has no moving joints" + (" (all are locked)" if lock else ""))
+    _check_body_masses(model, path)
+    names = [model.names[j] for j in range(1, model.njoints)]
+    types = {j: ("continuous" if j in continuous else urdf_types.get(j, "?")) for j in names}
+    parents = _parent_joints(root)
+    merged = tuple((link.get("name", "?"), parents[link.get("name")][0], _link_mass(link),
+                    _body_of_link(model, link.get("name", "")))
+                   for link in root.findall("link")
+                   if link.get("name") in parents and parents[link.get("name")][1] == "fixed")
+    return model, UrdfReadout(types, merged, lock)
+
+
+def _body_of_link(model: pin.Model, link: str) -> str:
+    """The moving joint whose body a link belongs to ("" for a link fixed to the base)."""
+    frames = [f for f in model.frames if f.name == link and f.type == pin.FrameType.BODY]
+    return model.names[frames[0].parentJoint] if frames and frames[0].parentJoint > 0 else ""
+
+
+def _link_mass(link: ElementTree.Element) -> float:
+    mass = _attr_floats(link.find("inertial/mass"), ("value",))
+    return 0.0 if mass is None else float(mass[0])
+
+
+def _check_lock_names(lock: Mapping[str, float], urdf_types: Mapping[str, str], path: Path) -> None:
+    moving = [name for name, kind in urdf_types.items() if kind in MOVING_TYPES]
+    for name in lock:
+        if name not in urdf_types:
+            raise SpecError(f"cannot lock joint {name!r}: no such joint in {path.name}"
+                            f"{_did_you_mean(name, moving)} (moving joints: {', '.join(moving)})",
+                            path=f"robot.lock.{name}")
+        if urdf_types[name] not in MOVING_TYPES:
+            raise SpecError(f"cannot lock joint {name!r}: it is {urdf_types[name]!r}, not a moving joint",
+                            path=f"robot.lock.{name}")
+
+
+def _locked_model(model: pin.Model, lock: Mapping[str, float], path: Path) -> pin.Model:
+    """``pinocchio.buildReducedModel`` with `lock`'s joints held at their positions."""
+    q_ref = pin.neutral(model)
+    ids = []
+    for name, value in lock.items():
+        joint_id = model.getJointId(name)
+        index = model.idx_qs[joint_id]
+        lo, hi = model.lowerPositionLimit[index], model.upperPositionLimit[index]
+        if lo < hi and not lo - 1e-12 <= value <= hi + 1e-12:
+            raise SpecError(f"lock position {value:g} of joint {name!r} is outside its URDF limits "
+                            f"[{lo:g}, {hi:g}]", path=f"robot.lock.{name}")
+        q_ref[index] = value
+        ids.append(joint_id)
+    try:
+        return pin.buildReducedModel(model, sorted(ids), q_ref)
+    except Exception as exc:  # Pinocchio raises plain ValueError/RuntimeError  # noqa: BLE001
+        raise SpecError(f"URDF {path}: Pinocchio cannot lock {', '.join(lock)}: "
+                        f"{str(exc).strip().splitlines()[0]}", path="robot.lock") from None
+
+
+def _check_body_masses(model: pin.Model, path: Path) -> None:
+    """Refuse a moving body without mass (its links and fixed children together), naming link and joint."""
+    for j in range(1, model.njoints):
+        if not model.inertias[j].mass > 0:
+            raise SpecError(f"URDF {path}: the body of joint {model.names[j]!r} (link "
+                            f"{_link_of_joint(model, j)!r}) has no mass: a moving body needs a positive mass "
+                            "(give the link an <inertial>)", path="robot")
 
 
 def _link_of_joint(model: pin.Model, joint_id: int) -> str:
@@ -476,22 +750,148 @@ def available_robots() -> dict[str, str]:
     return out
 
 
+# -- Pinocchio's robot collection (example-robot-data) -------------------------
+
+COLLECTION_DIST = "example-robot-data"
+COLLECTION_INSTALL = "pip install 'robctl[robots]' (or pip install example-robot-data)"
+COLLECTION_SCALE = 0.1
+"""Default uncertainty of a collection robot: ± this fraction on every body parameter ..."""
+COLLECTION_PAYLOAD_FRACTION = 0.1
+"""... and a payload of 0 to this fraction of the moving mass at the last body's frame origin, kg/kg."""
+
+
+@dataclass(frozen=True)
+class CollectionRobot:
+    """One arm of example-robot-data: its URDF (relative to the package's ``robots/``) and defaults."""
+
+    urdf: str
+    description: str
+    lock: tuple[tuple[str, float], ...] = ()
+
+
+COLLECTION: dict[str, CollectionRobot] = {
+    "panda": CollectionRobot("panda_description/urdf/panda.urdf",
+                             "Franka Emika Panda, 7 DoF (fingers locked at 0 m)",
+                             (("panda_finger_joint1", 0.0), ("panda_finger_joint2", 0.0))),
+    "kinova": CollectionRobot("kinova_description/robots/kinova.urdf",
+                              "Kinova Jaco 2 j2s6s200, 6 DoF (joints 1, 4, 6 continuous)"),
+    "xarm7": CollectionRobot("xarm_description/urdf/xarm7.urdf", "UFactory xArm 7, 7 DoF"),
+    "ur3": CollectionRobot("ur_description/urdf/ur3_robot.urdf", "Universal Robots UR3, 6 DoF (ur_description)"),
+    "ur5": CollectionRobot("ur_description/urdf/ur5_robot.urdf", "Universal Robots UR5, 6 DoF (ur_description)"),
+    "ur10": CollectionRobot("ur_description/urdf/ur10_robot.urdf",
+                            "Universal Robots UR10, 6 DoF (ur_description)"),
+    "z1": CollectionRobot("z1_description/urdf/z1.urdf", "Unitree Z1, 6 DoF (gripper locked at 0 rad)",
+                          (("jointGripper", 0.0),)),
+    "so101": CollectionRobot("so_arm_description/urdf/so101.urdf",
+                             "SO-ARM101, 5 DoF (gripper locked at 0 rad)", (("gripper", 0.0),)),
+    "double_pendulum": CollectionRobot("double_pendulum_description/urdf/double_pendulum.urdf",
+                                       "double pendulum, 2 DoF"),
+    "double_pendulum_continuous": CollectionRobot(
+        "double_pendulum_description/urdf/double_pendulum_continuous.urdf",
+        "double pendulum, 2 continuous joints"),
+}
+"""The fixed-base arms of example-robot-data robctl knows (names as ``example-robot-data:NAME``)."""
+
+
+def collection_dir() -> Path | None:
+    """example-robot-data's ``robots/`` folder, or None where the package is not installed.
+
+    The PyPI wheel ships the data under ``cmeel.prefix/share/example-robot-data``
+    (no Python module); a build with the loaders module
+    (``example_robot_data``) is found through it too. Nothing is imported
+    that builds meshes.
+    """
+    try:
+        dist = importlib.metadata.distribution(COLLECTION_DIST)
+    except importlib.metadata.PackageNotFoundError:
+        dist = None
+    candidates = []
+    if dist is not None:
+        candidates.append(Path(str(dist.locate_file("cmeel.prefix/share/example-robot-data/robots"))))
+    try:
+        from example_robot_data.path import EXAMPLE_ROBOT_DATA_MODEL_DIR  # noqa: PLC0415 (optional)
+        candidates.append(Path(EXAMPLE_ROBOT_DATA_MODEL_DIR))
+    except Exception:  # not installed, or a version without that module  # noqa: BLE001
+        pass
+    return next((c for c in candidates if c.is_dir()), None)
+
+
+def collection_version() -> str | None:
+    """The installed example-robot-data version (None: not installed)."""
+    try:
+        return importlib.metadata.version(COLLECTION_DIST)
+    except importlib.metadata.PackageNotFoundError:
+        return None
+
+
+def collection_robots() -> dict[str, str]:
+    """``example-robot-data:NAME`` → description of the collection's arms robctl knows (installed or not)."""
+    return {COLLECTION_PREFIX + name: entry.description for name, entry in COLLECTION.items()}
+
+
+def _collection_entry(ref: str) -> tuple[str, CollectionRobot, Path]:
+    """Name, entry and URDF path of ``example-robot-data:NAME``."""
+    name = ref[len(COLLECTION_PREFIX):]
+    if name not in COLLECTION:
+        raise SpecError(f"unknown robot {ref!r}{_did_you_mean(name, list(COLLECTION))}; Pinocchio's "
+                        f"collection (example-robot-data) offers: {', '.join(COLLECTION)}", path="robot")
+    root = collection_dir()
+    if root is None:
+        raise SpecError(f"robot {ref!r} needs Pinocchio's robot collection, which is not installed: "
+                        f"{COLLECTION_INSTALL}", path="robot")
+    path = root / COLLECTION[name].urdf
+    if not path.is_file():
+        raise SpecError(f"robot {ref!r}: {path} is not in the installed example-robot-data "
+                        f"{collection_version() or '?'}", path="robot")
+    return name, COLLECTION[name], path
+
+
+def collection_sidecar(name: str, entry: CollectionRobot, model: pin.Model) -> RobotSidecar:
+    """The defaults of a collection robot, which ships without a robctl sidecar.
+
+    No friction or armature; torque limits from the URDF's ``<limit effort>``
+    (none where it is 0 or absent); g = 9.81 m/s² along −z; default
+    uncertainty: ± `COLLECTION_SCALE` on every body parameter and a payload of
+    0 to `COLLECTION_PAYLOAD_FRACTION` × the moving mass at the origin of the
+    last body's link frame.
+    """
+    last = _link_of_joint(model, model.njoints - 1)
+    moving_mass = float(sum(model.inertias[j].mass for j in range(1, model.njoints)))
+    payload = round(COLLECTION_PAYLOAD_FRACTION * moving_mass, 3)
+    return RobotSidecar(
+        description=entry.description,
+        source=f"example-robot-data {collection_version() or '?'}: {entry.urdf}",
+        uncertainty={"scale": COLLECTION_SCALE, "payload": {"link": last, "mass": [0.0, payload]}},
+        notes=["No robctl sidecar ships with example-robot-data: no friction or armature, torque limits from the "
+               "URDF's effort limits, default uncertainty ±10 % on every body parameter plus a payload of 0 to "
+               "10 % of the moving mass at the last link."])
+
+
+# -- references ------------------------------------------------------------------
+
 def resolve_robot_path(ref: str, spec_dir: Path | None) -> Path:
-    """URDF path for a robot reference: a bundled name or a path (relative to the spec)."""
-    if ref.endswith(".urdf") or "/" in ref:
-        path = Path(ref).expanduser()
-        if not path.is_absolute() and spec_dir is not None:
-            path = spec_dir / path
-        if not path.is_file():
-            found = "not a regular file" if path.exists() else "URDF file not found"
-            raise SpecError(f"{found}: {path}", path="robot")
-        return path
+    """URDF path for a robot reference: a bundled name, ``example-robot-data:NAME`` or a path (relative to the spec)."""
+    if ref.startswith(COLLECTION_PREFIX):
+        return _collection_entry(ref)[2]
+    if ref.endswith((".urdf", XACRO_SUFFIX)) or "/" in ref:
+        return _urdf_file(ref, spec_dir, "robot")
     for folder in robot_search_dirs(spec_dir):
         if (folder / f"{ref}.urdf").is_file():
             return folder / f"{ref}.urdf"
     names = list(available_robots())
     raise SpecError(f"unknown robot {ref!r}{_did_you_mean(ref, names)}; "
-                    f"available: {', '.join(names)}, or give a .urdf path", path="robot")
+                    f"available: {', '.join(names)}, {COLLECTION_PREFIX}NAME (robctl list robots), "
+                    "or give a .urdf path", path="robot")
+
+
+def _urdf_file(ref: str, spec_dir: Path | None, key: str) -> Path:
+    path = Path(ref).expanduser()
+    if not path.is_absolute() and spec_dir is not None:
+        path = spec_dir / path
+    if not path.is_file():
+        found = "not a regular file" if path.exists() else "URDF file not found"
+        raise SpecError(f"{found}: {path}", path=key)
+    return path
 
 
 def load_sidecar(urdf_path: Path) -> RobotSidecar:
@@ -506,7 +906,60 @@ def load_sidecar(urdf_path: Path) -> RobotSidecar:
         raise validation_error_to_spec_error(err, marks, str(path), model=RobotSidecar) from None
 
 
-def load_robot(ref: str, spec_dir: Path | None = None) -> Robot:
-    """Load a robot by bundled name or URDF path (relative paths from ``spec_dir``)."""
-    path = resolve_robot_path(ref, spec_dir)
-    return Robot(path, load_sidecar(path), name=path.stem)
+def parse_robot_ref(ref: Any) -> str | RobotRef:
+    """A robot reference as `load_robot` takes it: a string, a `RobotRef`, or its mapping.
+
+    A string that starts with ``{`` is read as a YAML flow mapping
+    (``--robot "{name: example-robot-data:panda, lock: {}}"``).
+    """
+    if isinstance(ref, RobotRef):
+        return ref
+    if isinstance(ref, str) and ref.lstrip().startswith("{"):
+        try:
+            ref = yaml.safe_load(ref)
+        except yaml.YAMLError as err:
+            raise SpecError(f"robot reference {ref!r} is not a YAML mapping: {err}", path="robot") from None
+    if isinstance(ref, dict):
+        try:
+            return RobotRef.model_validate(ref)
+        except ValidationError as err:
+            raise validation_error_to_spec_error(err, {}, "<robot>", ("robot",), model=RobotRef) from None
+    if not isinstance(ref, str) or not ref:
+        raise SpecError(f"a robot reference is a name, a URDF path or a mapping (got {ref!r})", path="robot")
+    return ref
+
+
+def load_robot(ref: str | RobotRef | dict, spec_dir: Path | None = None) -> Robot:
+    """Load a robot from a reference (relative paths from ``spec_dir``).
+
+    Parameters
+    ----------
+    ref : str, RobotRef or dict
+        A bundled name, a URDF (or ``.urdf.xacro``) path, ``example-robot-data:NAME``,
+        or ``{urdf: PATH | name: NAME, lock: {joint: value}}`` (`robctl.robot_spec`).
+    spec_dir : Path, optional
+        Folder relative paths and ``robots/`` searches start from.
+
+    Raises
+    ------
+    SpecError
+        Naming the key (``robot``, ``robot.lock.JOINT``, ...).
+    """
+    ref = parse_robot_ref(ref)
+    source, lock = (ref, None) if isinstance(ref, str) else (ref.source, ref.lock)
+    if isinstance(ref, RobotRef) and ref.urdf is not None:
+        path = _urdf_file(ref.urdf, spec_dir, "robot.urdf")
+    else:
+        try:
+            path = resolve_robot_path(source, spec_dir)
+        except SpecError as err:
+            raise SpecError(err.message, path="robot" if isinstance(ref, str) else "robot.name") from None
+    reference = ref if isinstance(ref, str) else ref.model_dump(exclude_none=True)
+    if source.startswith(COLLECTION_PREFIX):
+        name, entry, _ = _collection_entry(source)
+        lock = dict(entry.lock) if lock is None else lock
+        robot = Robot(path, RobotSidecar(), name=name, lock=lock, reference=reference)
+        sidecar = collection_sidecar(name, entry, robot.model)
+        return Robot(path, sidecar, name=name, lock=lock, reference=reference)
+    stem = path.name[:-len(XACRO_SUFFIX)] if path.name.endswith(XACRO_SUFFIX) else path.name
+    return Robot(path, load_sidecar(path), name=Path(stem).stem, lock=lock, reference=reference)

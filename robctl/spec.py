@@ -21,6 +21,7 @@ from .disturbance import DisturbanceSignal
 from .errors import SpecError
 from .identify.spec import IdentificationSpec
 from .limits import RunLimits
+from .robot_spec import RobotReference
 from .schema import PerJoint, Seed, SpecModel
 from .sensors import SensorSpec
 from .specio import apply_overrides, validation_error_to_spec_error
@@ -80,7 +81,8 @@ class ExperimentSpec(SpecModel):
     name: str = Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.\-]*$", max_length=100)
     description: str = ""
     seed: Seed = Field(0, description="seeds every random stream (0 to 2⁶³ − 1)")
-    robot: str = Field(min_length=1, description="bundled robot name or URDF path")
+    robot: RobotReference = Field(description="bundled robot name, URDF path, example-robot-data:NAME, or "
+                                                "{urdf: PATH | name: NAME, lock: {joint: value}} (robctl.robot_spec)")
     uncertainty: UncertaintySpec | None = None
     nominal: ParameterChoice = "center"
     plant: ParameterChoice = "center"
