@@ -616,7 +616,8 @@ def build_model(path: Path, lock: Mapping[str, float] | None = None) -> tuple[pi
         if joint.find("mimic") is not None and name not in lock:
             leader = joint.find("mimic").get("joint", "?")
             raise SpecError(f"URDF {path}: joint {name!r} mimics {leader!r}; robctl does not model mimic "
-                            f"joints: lock it (robot: {{urdf: ..., lock: {{{name}: 0.0}}}})", path="robot.lock")
+                            f"joints: lock it (robot: {{urdf: PATH or name: NAME, lock: {{{name}: POSITION}}}})",
+                            path="robot.lock")
     continuous = _continuous_as_revolute(root)
     try:
         if continuous or text is not None:
@@ -776,10 +777,10 @@ COLLECTION: dict[str, CollectionRobot] = {
     "kinova": CollectionRobot("kinova_description/robots/kinova.urdf",
                               "Kinova Jaco 2 j2s6s200, 6 DoF (joints 1, 4, 6 continuous)"),
     "xarm7": CollectionRobot("xarm_description/urdf/xarm7.urdf", "UFactory xArm 7, 7 DoF"),
-    "ur3": CollectionRobot("ur_description/urdf/ur3_robot.urdf", "Universal Robots UR3, 6 DoF (ur_description)"),
-    "ur5": CollectionRobot("ur_description/urdf/ur5_robot.urdf", "Universal Robots UR5, 6 DoF (ur_description)"),
+    "ur3": CollectionRobot("ur_description/urdf/ur3_robot.urdf", "Universal Robots UR3, 6 DoF"),
+    "ur5": CollectionRobot("ur_description/urdf/ur5_robot.urdf", "Universal Robots UR5, 6 DoF"),
     "ur10": CollectionRobot("ur_description/urdf/ur10_robot.urdf",
-                            "Universal Robots UR10, 6 DoF (ur_description)"),
+                            "Universal Robots UR10, 6 DoF"),
     "z1": CollectionRobot("z1_description/urdf/z1.urdf", "Unitree Z1, 6 DoF (gripper locked at 0 rad)",
                           (("jointGripper", 0.0),)),
     "so101": CollectionRobot("so_arm_description/urdf/so101.urdf",
@@ -833,7 +834,7 @@ def _collection_entry(ref: str) -> tuple[str, CollectionRobot, Path]:
     """Name, entry and URDF path of ``example-robot-data:NAME``."""
     name = ref[len(COLLECTION_PREFIX):]
     if name not in COLLECTION:
-        raise SpecError(f"unknown robot {ref!r}{_did_you_mean(name, list(COLLECTION))}; Pinocchio's "
+        raise SpecError(f"unknown robot {ref!r}{_did_you_mean(ref, list(collection_robots()))}; Pinocchio's "
                         f"collection (example-robot-data) offers: {', '.join(COLLECTION)}", path="robot")
     root = collection_dir()
     if root is None:
@@ -963,3 +964,21 @@ def load_robot(ref: str | RobotRef | dict, spec_dir: Path | None = None) -> Robo
         return Robot(path, sidecar, name=name, lock=lock, reference=reference)
     stem = path.name[:-len(XACRO_SUFFIX)] if path.name.endswith(XACRO_SUFFIX) else path.name
     return Robot(path, load_sidecar(path), name=Path(stem).stem, lock=lock, reference=reference)
+
+
+def run_robot_reference(attrs: Mapping[str, Any]) -> str | dict:
+    """The robot reference to rebuild a run file's robot from its root attributes.
+
+    A run stores the robot's name (``robot``) and the resolved spec
+    (``spec_yaml``): a spec whose ``robot:`` is a mapping (locked joints) or
+    an ``example-robot-data:`` name is rebuilt from that, any other from the
+    name (a bundled robot, or a URDF found next to the run file), as before.
+    """
+    name = str(attrs.get("robot", ""))
+    try:
+        spec_robot = (yaml.safe_load(str(attrs.get("spec_yaml", ""))) or {}).get("robot")
+    except (yaml.YAMLError, AttributeError):
+        return name
+    if isinstance(spec_robot, dict) or (isinstance(spec_robot, str) and spec_robot.startswith(COLLECTION_PREFIX)):
+        return spec_robot
+    return name

@@ -70,8 +70,24 @@ def list_available(what: What = typer.Argument(..., help="controllers | robots |
     else:
         from ..trajectories import available_trajectories as items
     table = Table(show_header=True)
-    table.add_column(SINGULAR[what])
+    table.add_column(SINGULAR[what], overflow="fold")
     table.add_column("description")
     for name, desc in items().items():
         table.add_row(name, desc)
+    if what is What.robots:
+        _add_collection_rows(table)
     out_console.print(table)
+
+
+def _add_collection_rows(table: Table) -> None:
+    """The arms of Pinocchio's collection (example-robot-data), or how to install it."""
+    from ..robots import COLLECTION_INSTALL, collection_dir, collection_robots, collection_version
+
+    if collection_dir() is None:
+        table.add_row("example-robot-data:NAME",
+                      _escape(f"Pinocchio's robot collection (panda, kinova, xarm7, ur3, ur10, z1, so101, ...): "
+                              f"not installed; {COLLECTION_INSTALL}"))
+        return
+    version = collection_version() or "?"
+    for name, desc in collection_robots().items():
+        table.add_row(name, _escape(f"{desc} (example-robot-data {version})"))

@@ -126,8 +126,9 @@ def validate(spec: Path = SPEC_ARG, set_: Optional[list[str]] = SET_OPT,
              max_memory: Optional[str] = MAX_MEMORY_OPT, max_steps: Optional[str] = MAX_STEPS_OPT) -> None:
     """Check a spec (schema, files, robot, set, controller constants, size caps) without running it.
 
-    Prints what was read: the robot's joints, torque and velocity limits,
-    gravity and parameter count, and the run's samples.
+    Prints what was read: the robot's joints and their types, locked joints,
+    links merged into their parent body, torque and velocity limits, gravity
+    and parameter count, and the run's samples.
     """
     from ..experiment import build_experiment
     from ..spec import load_spec
@@ -142,6 +143,8 @@ def validate(spec: Path = SPEC_ARG, set_: Optional[list[str]] = SET_OPT,
                       f"{len(loaded.spec.controller_list)} controller(s)")
     err_console.print(f"  robot {_escape(str(robot.urdf_path))}: {robot.n_params} parameters, gravity "
                       f"{format_value(robot.model.gravity.linear)} m/s²")
+    for line in robot.readout.lines():  # joints and types, locked joints, merged links (robctl.robots)
+        err_console.print(f"  {_escape(line)}")
     err_console.print(f"  torque limit {_limits_text(exp.torque_limit, 'N·m', _limit_source(loaded, robot))}, "
                       f"velocity limit {_limits_text(robot.velocity_limit, 'rad/s', 'URDF')}")
 

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import SpecError
-from ..robots import Robot, load_robot
+from ..robots import Robot, load_robot, run_robot_reference
 from ..runlog import read_run
 from .bags import DEFAULT_TOPIC, bag_sha256, is_bag, read_bag
 from .spec import DerivativeFilter
@@ -316,10 +316,11 @@ def resolve_data_robot(paths: list[Path], ref: str | None) -> Robot:
     if first is not None:
         check_data_path(first)
     if first is not None and first.suffix.lower() in RUN_SUFFIXES:
-        name = read_run(first).attrs.get("robot")
+        attrs = read_run(first).attrs
+        name = attrs.get("robot")
         if name:
             try:
-                return load_robot(str(name), first.resolve().parent)
+                return load_robot(run_robot_reference(attrs), first.resolve().parent)
             except SpecError:
                 raise SpecError(f"{first} was recorded on robot {name!r}, which is not found here; "
                                 "give --robot NAME|URDF", path="--robot") from None

@@ -103,7 +103,7 @@ def load_structure(ref: str | None, robot: Robot) -> Structure:
         return structure_from_set(uset, True, f"set of {path.name}")
     nested = "robot" in data or "uncertainty" in data
     if data.get("robot") is not None:
-        _check_same_robot(load_robot(str(data["robot"]), path.resolve().parent), robot, path)
+        _check_same_robot(load_robot(data["robot"], path.resolve().parent), robot, path)
     section = (data.get("uncertainty") or {}) if nested else data
     if nested:
         marks = {key[1:]: line for key, line in marks.items() if key[:1] == ("uncertainty",)}
