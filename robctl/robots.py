@@ -967,12 +967,12 @@ def load_robot(ref: str | RobotRef | dict, spec_dir: Path | None = None) -> Robo
 
 
 def run_robot_reference(attrs: Mapping[str, Any]) -> str | dict:
-    """The robot reference to rebuild a run file's robot from its root attributes.
+    """The robot reference a run file's root attributes give (the first `load_run_robot` tries).
 
     A run stores the robot's name (``robot``) and the resolved spec
     (``spec_yaml``): a spec whose ``robot:`` is a mapping (locked joints) or
-    an ``example-robot-data:`` name is rebuilt from that, any other from the
-    name (a bundled robot, or a URDF found next to the run file), as before.
+    an ``example-robot-data:`` name gives that, any other the name (a
+    bundled robot, or a URDF found in a ``robots/`` folder), as before.
     """
     name = str(attrs.get("robot", ""))
     try:
@@ -982,3 +982,31 @@ def run_robot_reference(attrs: Mapping[str, Any]) -> str | dict:
     if isinstance(spec_robot, dict) or (isinstance(spec_robot, str) and spec_robot.startswith(COLLECTION_PREFIX)):
         return spec_robot
     return name
+
+
+def load_run_robot(attrs: Mapping[str, Any], run_dir: Path) -> Robot:
+    """Rebuild the robot of a run file from its root attributes (``robot``, ``spec_yaml``).
+
+    Tries `run_robot_reference` relative to the run file's folder; a
+    mapping whose ``urdf:`` is not found there (a path relative to the
+    spec, which the run does not store) is tried next as the robot's name
+    with the same ``lock`` (``robots/NAME.urdf`` next to the run file or
+    in a parent folder, or a bundled robot).
+
+    Raises
+    ------
+    SpecError
+        The first candidate's error when none loads.
+    """
+    ref = run_robot_reference(attrs)
+    try:
+        return load_robot(ref, run_dir)
+    except SpecError:
+        if not (isinstance(ref, dict) and "urdf" in ref and attrs.get("robot")):
+            raise
+        fallback = {"name": str(attrs["robot"]), **({"lock": ref["lock"]} if "lock" in ref else {})}
+        try:
+            return load_robot(fallback, run_dir)
+        except SpecError:
+            pass
+        raise

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import SpecError
-from ..robots import Robot, load_robot, run_robot_reference
+from ..robots import Robot, load_robot, load_run_robot
 from ..runlog import read_run
 from .bags import DEFAULT_TOPIC, bag_sha256, is_bag, read_bag
 from .spec import DerivativeFilter
@@ -320,7 +320,7 @@ def resolve_data_robot(paths: list[Path], ref: str | None) -> Robot:
         name = attrs.get("robot")
         if name:
             try:
-                return load_robot(run_robot_reference(attrs), first.resolve().parent)
+                return load_run_robot(attrs, first.resolve().parent)
             except SpecError:
                 raise SpecError(f"{first} was recorded on robot {name!r}, which is not found here; "
                                 "give --robot NAME|URDF", path="--robot") from None
