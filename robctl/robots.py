@@ -22,13 +22,10 @@ columns into a preallocated buffer.
 
 from __future__ import annotations
 
-import difflib
-import importlib.metadata
-from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, field
+from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
-from xml.etree import ElementTree
 
 import numpy as np
 import pinocchio as pin
@@ -37,15 +34,22 @@ from pydantic import Field, ValidationError
 
 from .errors import SpecError
 from .kernels.friction import InPlaceFriction
-from .paths import check_input_file
+from .robot_collection import (
+    COLLECTION_PAYLOAD_FRACTION,
+    COLLECTION_SCALE,
+    CollectionRobot,
+    collection_entry,
+    collection_version,
+)
 from .robot_spec import COLLECTION_PREFIX, RobotRef
 from .schema import SpecModel
 from .specio import validation_error_to_spec_error
+from .urdf import MAX_URDF_BYTES, XACRO_SUFFIX, UrdfReadout, build_model, check_inertials, did_you_mean, link_of_joint
 from .yamlio import load_yaml
 
+__all__ = ["MAX_URDF_BYTES", "UrdfReadout", "build_model", "check_inertials"]  # re-exported from robctl.urdf
+
 N_BODY_PARAMS = 10
-MAX_URDF_BYTES = 32 * 2**20
-"""Largest URDF read (a bundled one is a few kB; meshes are separate files)."""
 BODY_PARAM_NAMES = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
 JOINT_PARAM_NAMES = ("armature", "viscous", "coulomb")
 THETA_UNITS = ("per parameter (names in /plant param_names): kg (m), kg*m (mx, my, mz), kg*m^2 (inertias, "
@@ -124,12 +128,12 @@ class Robot:
         self.model.gravity.linear = np.asarray(sidecar.gravity, dtype=float)
         self.n = self.model.nv
         self.joint_names = [self.model.names[j] for j in range(1, self.model.njoints)]
-        self.bodies = [BodyInfo(j, self.model.names[j], _link_of_joint(self.model, j))
+        self.bodies = [BodyInfo(j, self.model.names[j], link_of_joint(self.model, j))
                        for j in range(1, self.model.njoints)]
         unknown = set(sidecar.joints) - set(self.joint_names) - set(self.locked)
         if unknown:
             name0 = sorted(unknown)[0]
-            raise SpecError(f"unknown joint {name0!r}{_did_you_mean(name0, self.joint_names)}"
+            raise SpecError(f"unknown joint {name0!r}{did_you_mean(name0, self.joint_names)}"
                             f" (joints: {', '.join(self.joint_names)})",
                             path=f"joints.{name0}", file=str(_sidecar_path(self.urdf_path)))
         joint_data = [sidecar.joints.get(j, JointSidecar()) for j in self.joint_names]
@@ -186,7 +190,7 @@ class Robot:
         if not self.model.existFrame(link) or link == "universe":
             names = [f.name for f in self.model.frames if f.type == pin.FrameType.BODY]
             raise KeyError(f"no link {link!r} in robot {self.name}"
-                           f"{_did_you_mean(link, names)}")
+                           f"{did_you_mean(link, names)}")
         return self.model.getFrameId(link)
 
     def joint_param_slice(self, kind: str) -> slice:
@@ -200,7 +204,7 @@ class Robot:
         try:
             return self.param_names.index(name)
         except ValueError:
-            raise KeyError(f"no parameter {name!r}{_did_you_mean(name, self.param_names)}") from None
+            raise KeyError(f"no parameter {name!r}{did_you_mean(name, self.param_names)}") from None
 
     def dynamics(self, theta: np.ndarray) -> "Dynamics":
         """A `Dynamics` bound to parameter vector ``theta``."""
@@ -352,371 +356,8 @@ def _urdf_limits(values: np.ndarray) -> np.ndarray:
     return values
 
 
-MOVING_TYPES = ("revolute", "continuous", "prismatic")
-"""URDF joint types robctl models (1 DoF each); ``fixed`` joints merge their child into the parent body."""
-
-
-@dataclass(frozen=True)
-class UrdfReadout:
-    """What robctl read from a URDF besides the model: shown by ``robctl validate``.
-
-    Attributes
-    ----------
-    joint_types : dict[str, str]
-        URDF type of each joint of the model (``revolute``, ``continuous``,
-        ``prismatic``), in model order.
-    merged_links : tuple[tuple[str, str, float, str], ...]
-        Links on fixed joints (frames, flanges, TCPs, hands) merged into
-        their parent body as Pinocchio does: (link, fixed joint, mass kg,
-        the moving joint whose body it joins, "" when fixed to the base).
-    locked : dict[str, float]
-        Joints removed by `lock` and the positions they are held at (rad or m).
-    """
-
-    joint_types: dict[str, str]
-    merged_links: tuple[tuple[str, str, float, str], ...] = ()
-    locked: dict[str, float] = field(default_factory=dict)
-
-    def lines(self) -> list[str]:
-        """One-line texts: joints and types, continuous joints, locked joints, merged links."""
-        types = ", ".join(f"{j} ({t})" for j, t in self.joint_types.items())
-        out = [f"joints: {types}"]
-        continuous = [j for j, t in self.joint_types.items() if t == "continuous"]
-        if continuous:
-            out.append(f"continuous (revolute, no position limits): {', '.join(continuous)}")
-        if self.locked:
-            out.append("locked: " + ", ".join(f"{j} = {v:g}" for j, v in self.locked.items()))
-        moving = [m for m in self.merged_links if m[3]]
-        massless = [f"{link} (into {into})" for link, _, mass, into in moving if mass == 0]
-        massive = [f"{link} ({mass:g} kg, into {into})" for link, _, mass, into in moving if mass != 0]
-        base = [link for link, _, _, into in self.merged_links if not into]
-        if massless:
-            out.append(f"massless links on fixed joints merged: {', '.join(massless)}")
-        if massive:
-            out.append(f"links on fixed joints merged into their parent body: {', '.join(massive)}")
-        if base:
-            out.append(f"fixed to the base (not modelled): {', '.join(base)}")
-        return out
-
-
-def _parent_joints(root: ElementTree.Element) -> dict[str, tuple[str, str]]:
-    """Child link → (joint name, URDF type) of the robot's top-level ``<joint>`` elements."""
-    out = {}
-    for joint in root.findall("joint"):
-        child = joint.find("child")
-        if child is not None and child.get("link"):
-            out[child.get("link")] = (joint.get("name", "?"), joint.get("type", "?"))
-    return out
-
-
-def check_inertials(path: Path | str, root: ElementTree.Element | None = None,
-                    locked: Iterable[str] = ()) -> None:
-    """Refuse a URDF whose ``<inertial>`` is not physically possible, naming the link.
-
-    A link that moves (its parent joint is revolute, continuous or
-    prismatic and not locked) needs a finite positive mass and a rotational
-    inertia about the centre of mass that is finite, positive definite and
-    satisfies the triangle inequality of its principal moments
-    (I₁ + I₂ ≥ I₃ for every order: a rigid body's mass lies somewhere).
-    A link on a fixed (or locked) joint, or the root link, is merged into
-    its parent body as Pinocchio does: it may be a massless frame
-    (``mass 0`` with zero inertia: it adds nothing) or a point mass (zero
-    inertia), else the same checks hold with positive semi-definite
-    inertia. The origin must be finite everywhere.
-
-    Parameters
-    ----------
-    path : Path or str
-        The URDF (named in the messages; parsed when `root` is not given).
-    root : xml.etree.ElementTree.Element, optional
-        The parsed ``<robot>`` element.
-    locked : iterable of str
-        Joints that will be locked (their child links count as fixed).
-
-    Raises
-    ------
-    SpecError
-        Not parseable as XML, or the first inconsistent link.
-    """
-    if root is None:
-        try:
-            root = ElementTree.parse(path).getroot()
-        except (ElementTree.ParseError, OSError) as err:
-            raise SpecError(f"cannot load URDF {path}: {err}", path="robot") from None
-    parents, locked = _parent_joints(root), set(locked)
-    for link in root.iter("link"):
-        inertial = link.find("inertial")
-        if inertial is None:
-            continue
-        joint, kind = parents.get(link.get("name", ""), (None, None))
-        moving = kind in MOVING_TYPES and joint not in locked
-        problem = _inertial_problem(inertial, moving)
-        if problem and moving:
-            problem += (f" — it moves with joint {joint!r} ({kind}); only links on fixed joints may be "
-                        "massless frames")
-        if problem:
-            raise SpecError(f"URDF {path}: link {link.get('name', '?')!r}: {problem}", path="robot")
-
-
-def _inertial_problem(inertial: ElementTree.Element, moving: bool = True) -> str | None:
-    """What is physically wrong with one ``<inertial>`` element (None: nothing).
-
-    ``moving=False`` (a link on a fixed joint) also accepts ``mass 0`` with
-    zero inertia and a point mass (zero inertia).
-    """
-    mass = _attr_floats(inertial.find("mass"), ("value",))
-    if mass is None or not (np.isfinite(mass[0]) and (mass[0] > 0 or (not moving and mass[0] == 0))):
-        wanted = "finite and positive" if moving else "finite and non-negative"
-        return f"mass must be {wanted} (got {_raw(inertial.find('mass'), 'value')})"
-    origin = inertial.find("origin")
-    for key in ("xyz", "rpy"):
-        raw = origin.get(key) if origin is not None else None
-        if raw is not None and not _finite_text(raw):
-            return f"inertial origin {key}={raw!r} is not finite"
-    moments = _attr_floats(inertial.find("inertia"), ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"))
-    if moments is None and not moving and inertial.find("inertia") is None:
-        moments = np.zeros(6)  # a point mass, or nothing
-    if moments is None or not np.all(np.isfinite(moments)):
-        return "inertia must give six finite values ixx ixy ixz iyy iyz izz"
-    if not moving and not np.any(moments):
-        return None  # a massless frame or a point mass on a fixed joint: merged into the parent body
-    if not moving and mass[0] == 0:
-        return "a massless link must have zero inertia (mass 0 with a non-zero inertia)"
-    ixx, ixy, ixz, iyy, iyz, izz = moments
-    principal = np.linalg.eigvalsh(np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]]))
-    scale = max(float(np.max(np.abs(principal))), 1e-300)
-    if principal[0] <= 0 if moving else principal[0] < -1e-12 * scale:
-        return f"inertia is not positive definite (principal moments {_moments(principal)} kg·m²)"
-    if principal[0] + principal[1] < principal[2] * (1 - 1e-9) - 1e-12 * scale:
-        return (f"inertia breaks the triangle inequality I₁ + I₂ ≥ I₃ (principal moments "
-                f"{_moments(principal)} kg·m²)")
-    return None
-
-
-def _attr_floats(element: ElementTree.Element | None, keys: tuple[str, ...]) -> np.ndarray | None:
-    """The attributes `keys` of `element` as floats (None if the element or one is missing or not a number)."""
-    if element is None:
-        return None
-    try:
-        return np.array([float(element.get(key, "")) for key in keys])
-    except ValueError:
-        return None
-
-
-def _raw(element: ElementTree.Element | None, key: str) -> str:
-    return "nothing" if element is None else repr(element.get(key))
-
-
-def _finite_text(text: str) -> bool:
-    try:
-        return bool(np.all(np.isfinite([float(v) for v in text.split()])))
-    except ValueError:
-        return False
-
-
-def _moments(values: np.ndarray) -> str:
-    return ", ".join(f"{v:.4g}" for v in values)
-
-
-XACRO_SUFFIX = ".xacro"
-XACRO_INSTALL = "pip install xacro"
-
-
-def _urdf_text(path: Path) -> str | None:
-    """The URDF text of a ``.xacro`` file expanded with the xacro package (None for a plain URDF).
-
-    Raises
-    ------
-    SpecError
-        xacro is not installed (the message says how to install it) or the expansion fails.
-    """
-    if not path.name.endswith(XACRO_SUFFIX):
-        return None
-    try:
-        import xacro  # noqa: PLC0415 (optional: only a .xacro robot needs it)
-    except ImportError:
-        raise SpecError(f"{path} is a xacro file and the xacro package is not installed: install it "
-                        f"({XACRO_INSTALL}) or expand the file yourself (xacro {path.name} > robot.urdf)",
-                        path="robot") from None
-    try:
-        return xacro.process_file(str(path)).toprettyxml(indent="  ")
-    except Exception as exc:  # xacro raises its own XacroException, xml errors, OSError...  # noqa: BLE001
-        raise SpecError(f"cannot expand xacro file {path}: {str(exc).strip().splitlines()[0] if str(exc) else exc!r}",
-                        path="robot") from None
-
-
-def _continuous_as_revolute(root: ElementTree.Element) -> list[str]:
-    """Rewrite ``continuous`` joints to ``revolute`` in place; their names.
-
-    Pinocchio models a continuous joint as JointModelRUB with nq = 2
-    (cos θ, sin θ); robctl's q is one angle per joint, so a continuous joint
-    becomes a revolute joint whose position limits the caller sets to ±inf
-    after the build (urdfdom needs a ``<limit>`` on a revolute joint: one
-    is added with effort and velocity 0, "no limit", when absent).
-    """
-    names = []
-    for joint in root.findall("joint"):
-        if joint.get("type") != "continuous":
-            continue
-        joint.set("type", "revolute")
-        limit = joint.find("limit")
-        if limit is None:
-            limit = ElementTree.SubElement(joint, "limit", {"effort": "0", "velocity": "0"})
-        limit.set("lower", "0")
-        limit.set("upper", "0")
-        names.append(joint.get("name", "?"))
-    return names
-
-
-def build_model(path: Path, lock: Mapping[str, float] | None = None) -> tuple[pin.Model, UrdfReadout]:
-    """The Pinocchio model robctl uses for a URDF, and what was read.
-
-    Fixed joints merge their child link into the parent body (Pinocchio's
-    URDF parser: a massless frame adds nothing); ``continuous`` joints
-    become revolute joints with infinite position limits
-    (`_continuous_as_revolute`); ``lock`` joints are removed by
-    ``pinocchio.buildReducedModel`` at the given positions (rad or m: a
-    locked body's inertia is added to its parent's at that position);
-    ``mimic`` joints are refused unless locked. Meshes, ``package://`` URIs
-    and ``<visual>``/``<collision>`` are never opened: only the kinematic and
-    inertial model is built. A ``.urdf.xacro`` is expanded first
-    (`_urdf_text`).
-
-    Parameters
-    ----------
-    path : Path
-        URDF or ``.urdf.xacro`` file.
-    lock : mapping of str to float, optional
-        Joint name → position held, rad (revolute) or m (prismatic).
-
-    Returns
-    -------
-    model : pinocchio.Model
-        Fixed-base chain of 1-DoF joints (nq = nv = n).
-    readout : UrdfReadout
-
-    Raises
-    ------
-    SpecError
-        Unreadable or inconsistent URDF, an unknown or bad lock, a mimic joint
-        not locked, a joint robctl does not model, a moving body without mass.
-    """
-    lock = dict(lock or {})
-    check_input_file(path, MAX_URDF_BYTES, "URDF")
-    text = _urdf_text(path)
-    try:
-        root = ElementTree.fromstring(text) if text is not None else ElementTree.parse(path).getroot()
-    except (ElementTree.ParseError, OSError) as err:
-        raise SpecError(f"cannot load URDF {path}: {err}", path="robot") from None
-    check_inertials(path, root, lock)
-    joints = {j.get("name", "?"): j for j in root.findall("joint")}
-    urdf_types = {name: j.get("type", "?") for name, j in joints.items()}
-    _check_lock_names(lock, urdf_types, path)
-    for name, joint in joints.items():
-        if joint.find("mimic") is not None and name not in lock:
-            leader = joint.find("mimic").get("joint", "?")
-            raise SpecError(f"URDF {path}: joint {name!r} mimics {leader!r}; robctl does not model mimic "
-                            f"joints: lock it (robot: {{urdf: PATH or name: NAME, lock: {{{name}: POSITION}}}})",
-                            path="robot.lock")
-    continuous = _continuous_as_revolute(root)
-    try:
-        if continuous or text is not None:
-            model = pin.buildModelFromXML(ElementTree.tostring(root, encoding="unicode"))
-        else:  # the bundled robots: built exactly as before
-            model = pin.buildModelFromUrdf(str(path))
-    except Exception as exc:  # Pinocchio raises plain RuntimeError/ValueError
-        raise SpecError(f"cannot load URDF {path}: {str(exc).strip().splitlines()[0]}") from None
-    for name in continuous:
-        if model.existJointName(name):
-            index = model.idx_qs[model.getJointId(name)]
-            model.lowerPositionLimit[index] = -np.inf
-            model.upperPositionLimit[index] = np.inf
-    bad = [model.names[j] for j in range(1, model.njoints) if model.joints[j].nq != model.joints[j].nv
-           or model.joints[j].nv != 1]
-    if bad:
-        raise SpecError(f"URDF {path}: joint {bad[0]!r} is not a 1-DoF revolute/prismatic joint "
-                        "(robctl supports fixed-base serial chains of such joints)")
-    if lock:
-        model = _locked_model(model, lock, path)
-    if model.nv == 0:
-        raise SpecError(f"URDF {path} has no moving joints" + (" (all are locked)" if lock else ""))
-    _check_body_masses(model, path)
-    names = [model.names[j] for j in range(1, model.njoints)]
-    types = {j: ("continuous" if j in continuous else urdf_types.get(j, "?")) for j in names}
-    parents = _parent_joints(root)
-    merged = tuple((link.get("name", "?"), parents[link.get("name")][0], _link_mass(link),
-                    _body_of_link(model, link.get("name", "")))
-                   for link in root.findall("link")
-                   if link.get("name") in parents and parents[link.get("name")][1] == "fixed")
-    return model, UrdfReadout(types, merged, lock)
-
-
-def _body_of_link(model: pin.Model, link: str) -> str:
-    """The moving joint whose body a link belongs to ("" for a link fixed to the base)."""
-    frames = [f for f in model.frames if f.name == link and f.type == pin.FrameType.BODY]
-    return model.names[frames[0].parentJoint] if frames and frames[0].parentJoint > 0 else ""
-
-
-def _link_mass(link: ElementTree.Element) -> float:
-    mass = _attr_floats(link.find("inertial/mass"), ("value",))
-    return 0.0 if mass is None else float(mass[0])
-
-
-def _check_lock_names(lock: Mapping[str, float], urdf_types: Mapping[str, str], path: Path) -> None:
-    moving = [name for name, kind in urdf_types.items() if kind in MOVING_TYPES]
-    for name in lock:
-        if name not in urdf_types:
-            raise SpecError(f"cannot lock joint {name!r}: no such joint in {path.name}"
-                            f"{_did_you_mean(name, moving)} (moving joints: {', '.join(moving)})",
-                            path=f"robot.lock.{name}")
-        if urdf_types[name] not in MOVING_TYPES:
-            raise SpecError(f"cannot lock joint {name!r}: it is {urdf_types[name]!r}, not a moving joint",
-                            path=f"robot.lock.{name}")
-
-
-def _locked_model(model: pin.Model, lock: Mapping[str, float], path: Path) -> pin.Model:
-    """``pinocchio.buildReducedModel`` with `lock`'s joints held at their positions."""
-    q_ref = pin.neutral(model)
-    ids = []
-    for name, value in lock.items():
-        joint_id = model.getJointId(name)
-        index = model.idx_qs[joint_id]
-        lo, hi = model.lowerPositionLimit[index], model.upperPositionLimit[index]
-        if lo < hi and not lo - 1e-12 <= value <= hi + 1e-12:
-            raise SpecError(f"lock position {value:g} of joint {name!r} is outside its URDF limits "
-                            f"[{lo:g}, {hi:g}]", path=f"robot.lock.{name}")
-        q_ref[index] = value
-        ids.append(joint_id)
-    try:
-        return pin.buildReducedModel(model, sorted(ids), q_ref)
-    except Exception as exc:  # Pinocchio raises plain ValueError/RuntimeError  # noqa: BLE001
-        raise SpecError(f"URDF {path}: Pinocchio cannot lock {', '.join(lock)}: "
-                        f"{str(exc).strip().splitlines()[0]}", path="robot.lock") from None
-
-
-def _check_body_masses(model: pin.Model, path: Path) -> None:
-    """Refuse a moving body without mass (its links and fixed children together), naming link and joint."""
-    for j in range(1, model.njoints):
-        if not model.inertias[j].mass > 0:
-            raise SpecError(f"URDF {path}: the body of joint {model.names[j]!r} (link "
-                            f"{_link_of_joint(model, j)!r}) has no mass: a moving body needs a positive mass "
-                            "(give the link an <inertial>)", path="robot")
-
-
-def _link_of_joint(model: pin.Model, joint_id: int) -> str:
-    for frame in model.frames:
-        if frame.type == pin.FrameType.BODY and frame.parentJoint == joint_id:
-            return frame.name
-    return model.names[joint_id]
-
-
 def _sidecar_path(urdf_path: Path) -> Path:
     return urdf_path.with_suffix(".yaml")
-
-
-def _did_you_mean(word: str, candidates: list[str]) -> str:
-    close = difflib.get_close_matches(word, candidates, n=1)
-    return f" (did you mean {close[0]!r}?)" if close else ""
 
 
 def robot_search_dirs(spec_dir: Path | None) -> list[Path]:
@@ -751,102 +392,6 @@ def available_robots() -> dict[str, str]:
     return out
 
 
-# -- Pinocchio's robot collection (example-robot-data) -------------------------
-
-COLLECTION_DIST = "example-robot-data"
-COLLECTION_INSTALL = "pip install 'robctl[robots]' (or pip install example-robot-data)"
-COLLECTION_SCALE = 0.1
-"""Default uncertainty of a collection robot: ± this fraction on every body parameter ..."""
-COLLECTION_PAYLOAD_FRACTION = 0.1
-"""... and a payload of 0 to this fraction of the moving mass at the last body's frame origin, kg/kg."""
-
-
-@dataclass(frozen=True)
-class CollectionRobot:
-    """One arm of example-robot-data: its URDF (relative to the package's ``robots/``) and defaults."""
-
-    urdf: str
-    description: str
-    lock: tuple[tuple[str, float], ...] = ()
-
-
-COLLECTION: dict[str, CollectionRobot] = {
-    "panda": CollectionRobot("panda_description/urdf/panda.urdf",
-                             "Franka Emika Panda, 7 DoF (fingers locked at 0 m)",
-                             (("panda_finger_joint1", 0.0), ("panda_finger_joint2", 0.0))),
-    "kinova": CollectionRobot("kinova_description/robots/kinova.urdf",
-                              "Kinova Jaco 2 j2s6s200, 6 DoF (joints 1, 4, 6 continuous)"),
-    "xarm7": CollectionRobot("xarm_description/urdf/xarm7.urdf", "UFactory xArm 7, 7 DoF"),
-    "ur3": CollectionRobot("ur_description/urdf/ur3_robot.urdf", "Universal Robots UR3, 6 DoF"),
-    "ur5": CollectionRobot("ur_description/urdf/ur5_robot.urdf", "Universal Robots UR5, 6 DoF"),
-    "ur10": CollectionRobot("ur_description/urdf/ur10_robot.urdf",
-                            "Universal Robots UR10, 6 DoF"),
-    "z1": CollectionRobot("z1_description/urdf/z1.urdf", "Unitree Z1, 6 DoF (gripper locked at 0 rad)",
-                          (("jointGripper", 0.0),)),
-    "so101": CollectionRobot("so_arm_description/urdf/so101.urdf",
-                             "SO-ARM101, 5 DoF (gripper locked at 0 rad)", (("gripper", 0.0),)),
-    "double_pendulum": CollectionRobot("double_pendulum_description/urdf/double_pendulum.urdf",
-                                       "double pendulum, 2 DoF"),
-    "double_pendulum_continuous": CollectionRobot(
-        "double_pendulum_description/urdf/double_pendulum_continuous.urdf",
-        "double pendulum, 2 continuous joints"),
-}
-"""The fixed-base arms of example-robot-data robctl knows (names as ``example-robot-data:NAME``)."""
-
-
-def collection_dir() -> Path | None:
-    """example-robot-data's ``robots/`` folder, or None where the package is not installed.
-
-    The PyPI wheel ships the data under ``cmeel.prefix/share/example-robot-data``
-    (no Python module); a build with the loaders module
-    (``example_robot_data``) is found through it too. Nothing is imported
-    that builds meshes.
-    """
-    try:
-        dist = importlib.metadata.distribution(COLLECTION_DIST)
-    except importlib.metadata.PackageNotFoundError:
-        dist = None
-    candidates = []
-    if dist is not None:
-        candidates.append(Path(str(dist.locate_file("cmeel.prefix/share/example-robot-data/robots"))))
-    try:
-        from example_robot_data.path import EXAMPLE_ROBOT_DATA_MODEL_DIR  # noqa: PLC0415 (optional)
-        candidates.append(Path(EXAMPLE_ROBOT_DATA_MODEL_DIR))
-    except Exception:  # not installed, or a version without that module  # noqa: BLE001
-        pass
-    return next((c for c in candidates if c.is_dir()), None)
-
-
-def collection_version() -> str | None:
-    """The installed example-robot-data version (None: not installed)."""
-    try:
-        return importlib.metadata.version(COLLECTION_DIST)
-    except importlib.metadata.PackageNotFoundError:
-        return None
-
-
-def collection_robots() -> dict[str, str]:
-    """``example-robot-data:NAME`` → description of the collection's arms robctl knows (installed or not)."""
-    return {COLLECTION_PREFIX + name: entry.description for name, entry in COLLECTION.items()}
-
-
-def _collection_entry(ref: str) -> tuple[str, CollectionRobot, Path]:
-    """Name, entry and URDF path of ``example-robot-data:NAME``."""
-    name = ref[len(COLLECTION_PREFIX):]
-    if name not in COLLECTION:
-        raise SpecError(f"unknown robot {ref!r}{_did_you_mean(ref, list(collection_robots()))}; Pinocchio's "
-                        f"collection (example-robot-data) offers: {', '.join(COLLECTION)}", path="robot")
-    root = collection_dir()
-    if root is None:
-        raise SpecError(f"robot {ref!r} needs Pinocchio's robot collection, which is not installed: "
-                        f"{COLLECTION_INSTALL}", path="robot")
-    path = root / COLLECTION[name].urdf
-    if not path.is_file():
-        raise SpecError(f"robot {ref!r}: {path} is not in the installed example-robot-data "
-                        f"{collection_version() or '?'}", path="robot")
-    return name, COLLECTION[name], path
-
-
 def collection_sidecar(name: str, entry: CollectionRobot, model: pin.Model) -> RobotSidecar:
     """The defaults of a collection robot, which ships without a robctl sidecar.
 
@@ -856,7 +401,7 @@ def collection_sidecar(name: str, entry: CollectionRobot, model: pin.Model) -> R
     0 to `COLLECTION_PAYLOAD_FRACTION` × the moving mass at the origin of the
     last body's link frame.
     """
-    last = _link_of_joint(model, model.njoints - 1)
+    last = link_of_joint(model, model.njoints - 1)
     moving_mass = float(sum(model.inertias[j].mass for j in range(1, model.njoints)))
     payload = round(COLLECTION_PAYLOAD_FRACTION * moving_mass, 3)
     return RobotSidecar(
@@ -873,14 +418,14 @@ def collection_sidecar(name: str, entry: CollectionRobot, model: pin.Model) -> R
 def resolve_robot_path(ref: str, spec_dir: Path | None) -> Path:
     """URDF path for a robot reference: a bundled name, ``example-robot-data:NAME`` or a path (relative to the spec)."""
     if ref.startswith(COLLECTION_PREFIX):
-        return _collection_entry(ref)[2]
+        return collection_entry(ref)[2]
     if ref.endswith((".urdf", XACRO_SUFFIX)) or "/" in ref:
         return _urdf_file(ref, spec_dir, "robot")
     for folder in robot_search_dirs(spec_dir):
         if (folder / f"{ref}.urdf").is_file():
             return folder / f"{ref}.urdf"
     names = list(available_robots())
-    raise SpecError(f"unknown robot {ref!r}{_did_you_mean(ref, names)}; "
+    raise SpecError(f"unknown robot {ref!r}{did_you_mean(ref, names)}; "
                     f"available: {', '.join(names)}, {COLLECTION_PREFIX}NAME (robctl list robots), "
                     "or give a .urdf path", path="robot")
 
@@ -957,12 +502,12 @@ def load_robot(ref: str | RobotRef | dict, spec_dir: Path | None = None) -> Robo
             raise SpecError(err.message, path="robot" if isinstance(ref, str) else "robot.name") from None
     reference = ref if isinstance(ref, str) else ref.model_dump(exclude_none=True)
     if source.startswith(COLLECTION_PREFIX):
-        name, entry, _ = _collection_entry(source)
+        name, entry, _ = collection_entry(source)
         lock = dict(entry.lock) if lock is None else lock
         robot = Robot(path, RobotSidecar(), name=name, lock=lock, reference=reference)
         sidecar = collection_sidecar(name, entry, robot.model)
         return Robot(path, sidecar, name=name, lock=lock, reference=reference)
-    stem = path.name[:-len(XACRO_SUFFIX)] if path.name.endswith(XACRO_SUFFIX) else path.name
+    stem = path.name.removesuffix(XACRO_SUFFIX)
     return Robot(path, load_sidecar(path), name=Path(stem).stem, lock=lock, reference=reference)
 
 

@@ -9,6 +9,9 @@ that every body is physically consistent with the published masses.
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -221,3 +224,51 @@ def test_puma_wrist_lumped_into_link3():
     link3 = robot.model.inertias[robot.bodies[2].joint_id]
     assert link3.mass == pytest.approx(4.8 + 0.82 + 0.34 + 0.09)
     assert robot.body_index("link6") == robot.body_index("tool") == 2
+
+
+# -- bitwise: the bundled robots build the model and θ they built before issue 22 (vendor URDF support) ----------
+
+BUNDLED_MODEL_SHA256 = {  # from /work/baseline (main before issue 22); see _model_digest
+    "planar2": "929cc3f81309a8445b2b688a8bce0fb7",
+    "puma560": "b56755eabf2131968244d7c917d2b0b3",
+    "rled1": "44fae211ec0cbdb0106155010dc77c36",
+    "ur5": "f6bacb069d15c2672f42c5246983f5ba",
+}
+BASELINE = Path("/work/baseline")
+
+
+def _model_digest(robot) -> str:
+    """sha256 (32 hex) of θ, torque/velocity/position limits, joint placements, joint and parameter names."""
+    import hashlib
+    m, h = robot.model, hashlib.sha256()
+    for values in (robot.theta_urdf, robot.torque_limit, robot.velocity_limit, m.lowerPositionLimit,
+                   m.upperPositionLimit):
+        h.update(np.asarray(values).tobytes())
+    for j in range(m.njoints):
+        h.update(m.jointPlacements[j].homogeneous.tobytes())
+    h.update("|".join(robot.joint_names + robot.param_names).encode())
+    return h.hexdigest()[:32]
+
+
+@pytest.mark.parametrize("name", sorted(BUNDLED_MODEL_SHA256))
+def test_bundled_robot_model_is_bitwise_unchanged(name):
+    assert _model_digest(load_robot(name)) == BUNDLED_MODEL_SHA256[name]
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not (BASELINE / "robctl").is_dir(), reason="no baseline checkout at /work/baseline")
+def test_bundled_robot_theta_equals_baseline_checkout(tmp_path):
+    """θ and joint names equal those of the baseline checkout, computed in a subprocess with its code."""
+    import json
+    import subprocess
+    import sys
+    names = sorted(BUNDLED_MODEL_SHA256)
+    script = ("import json; from robctl.robots import load_robot; import robctl; "
+              f"assert robctl.__file__.startswith({str(BASELINE)!r}); "
+              "print(json.dumps({n: [load_robot(n).theta_urdf.tobytes().hex(), load_robot(n).joint_names] "
+              f"for n in {names!r}}}))")
+    out = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, capture_output=True, text=True, check=True,
+                         env={**os.environ, "PYTHONPATH": str(BASELINE)})
+    for name, (theta_hex, joints) in json.loads(out.stdout).items():
+        robot = load_robot(name)
+        assert robot.theta_urdf.tobytes().hex() == theta_hex and robot.joint_names == joints, name

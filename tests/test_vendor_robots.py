@@ -19,7 +19,8 @@ import yaml
 from robctl.errors import SpecError
 from robctl.experiment import build_experiment
 from robctl.identify.data import resolve_data_robot
-from robctl.robots import COLLECTION, collection_dir, load_robot, parse_robot_ref
+from robctl.robot_collection import COLLECTION, collection_dir
+from robctl.robots import load_robot, parse_robot_ref
 from robctl.runner import run_loaded
 from robctl.spec import load_spec
 

@@ -81,7 +81,7 @@ def list_available(what: What = typer.Argument(..., help="controllers | robots |
 
 def _add_collection_rows(table: Table) -> None:
     """The arms of Pinocchio's collection (example-robot-data), or how to install it."""
-    from ..robots import COLLECTION_INSTALL, collection_dir, collection_robots, collection_version
+    from ..robot_collection import COLLECTION_INSTALL, collection_dir, collection_robots, collection_version
 
     if collection_dir() is None:
         table.add_row("example-robot-data:NAME",
