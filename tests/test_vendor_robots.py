@@ -324,3 +324,23 @@ def test_list_robots_lists_the_collection_or_how_to_install(cli):
         assert "pip install" in text
     else:
         assert "example-robot-data:panda" in text and "example-robot-data:so101" in text
+
+
+def test_identify_a_locked_robot_from_its_log(tmp_path, cli):
+    """A vendor URDF with its fingers locked identifies from a 2-joint log (--robot as a YAML mapping)."""
+    (tmp_path / "vendor.urdf").write_text(vendor_urdf())
+    spec = tmp_path / "spec.yaml"
+    data = _spec({"urdf": "vendor.urdf", "lock": LOCK}, {"offset": [0.0, 0.3], "amplitude": 0.5,
+                                                            "omega": [3.0, 4.0]}, duration=1.2)
+    data["sensors"]["dt"] = 0.002
+    spec.write_text(yaml.safe_dump(data))
+    [result] = run_loaded(load_spec(spec), tmp_path / "runs")
+    ref = f"{{urdf: {tmp_path / 'vendor.urdf'}, lock: {{finger_joint1: 0.02, finger_joint2: 0.02}}}}"
+    out, prior = tmp_path / "set.yaml", tmp_path / "prior.yaml"
+    prior.write_text("payload: {link: tcp, mass: [0.0, 1.0]}\n")  # a small structure: the fit stays quick
+    identified = cli("identify", result.path, "--robot", ref, "--structure", prior, "--out", out)
+    assert identified.exit_code == 0, identified.stderr
+    fitted = yaml.safe_load(out.read_text())
+    assert fitted["robot"] == "vendor" and all(not name.startswith("finger") for name in fitted["parameters"]["center"])
+    unlocked = cli("identify", result.path, "--robot", str(tmp_path / "vendor.urdf"), "--out", tmp_path / "x.yaml")
+    assert unlocked.exit_code == 2 and "mimics" in unlocked.stderr
