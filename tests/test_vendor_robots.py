@@ -344,3 +344,13 @@ def test_identify_a_locked_robot_from_its_log(tmp_path, cli):
     assert fitted["robot"] == "vendor" and all(not name.startswith("finger") for name in fitted["parameters"]["center"])
     unlocked = cli("identify", result.path, "--robot", str(tmp_path / "vendor.urdf"), "--out", tmp_path / "x.yaml")
     assert unlocked.exit_code == 2 and "mimics" in unlocked.stderr
+
+
+def test_collection_not_installed_says_how(monkeypatch, cli):
+    import robctl.robot_collection as collection
+    monkeypatch.setattr(collection, "collection_dir", lambda: None)
+    with pytest.raises(SpecError, match=r"not installed: pip install 'robctl\[robots\]'") as err:
+        load_robot("example-robot-data:panda")
+    assert err.value.path == "robot"
+    listed = cli("list", "robots")
+    assert listed.exit_code == 0 and "not installed" in listed.stdout and "robctl[robots]" in listed.stdout
