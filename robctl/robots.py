@@ -14,6 +14,12 @@ the viscous friction coefficient (N·m·s/rad) and the Coulomb friction level
 sidecar's ``coulomb_velocity_scale`` ``v_s`` so that the plant is Lipschitz
 and the regressor stays exact.
 
+A robot is named by a reference (`robctl.robot_spec`): a bundled name, a
+URDF path, ``example-robot-data:NAME`` (`robctl.robot_collection`) or a
+mapping with locked joints; `load_robot` resolves it and `robctl.urdf`
+builds the Pinocchio model (massless frames merged, continuous joints as
+revolute, locked joints reduced away).
+
 `Robot` is the constant description (like ``pinocchio.Model``); `Dynamics`
 is one parameter vector bound to its own Pinocchio model copy and workspace;
 `Regressor` evaluates the joint-torque regressor with friction and armature
@@ -44,10 +50,16 @@ from .robot_collection import (
 from .robot_spec import COLLECTION_PREFIX, RobotRef
 from .schema import SpecModel
 from .specio import validation_error_to_spec_error
-from .urdf import MAX_URDF_BYTES, XACRO_SUFFIX, UrdfReadout, build_model, check_inertials, did_you_mean, link_of_joint
+from .urdf import (  # MAX_URDF_BYTES, UrdfReadout, check_inertials: re-exported from robctl.urdf
+    MAX_URDF_BYTES,  # noqa: F401
+    XACRO_SUFFIX,
+    UrdfReadout,  # noqa: F401
+    build_model,
+    check_inertials,  # noqa: F401
+    did_you_mean,
+    link_of_joint,
+)
 from .yamlio import load_yaml
-
-__all__ = ["MAX_URDF_BYTES", "UrdfReadout", "build_model", "check_inertials"]  # re-exported from robctl.urdf
 
 N_BODY_PARAMS = 10
 BODY_PARAM_NAMES = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
