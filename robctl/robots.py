@@ -14,6 +14,12 @@ the viscous friction coefficient (N·m·s/rad) and the Coulomb friction level
 sidecar's ``coulomb_velocity_scale`` ``v_s`` so that the plant is Lipschitz
 and the regressor stays exact.
 
+A robot is named by a reference (`robctl.robot_spec`): a bundled name, a
+URDF path, ``example-robot-data:NAME`` (`robctl.robot_collection`) or a
+mapping with locked joints; `load_robot` resolves it and `robctl.urdf`
+builds the Pinocchio model (massless frames merged, continuous joints as
+revolute, locked joints reduced away).
+
 `Robot` is the constant description (like ``pinocchio.Model``); `Dynamics`
 is one parameter vector bound to its own Pinocchio model copy and workspace;
 `Regressor` evaluates the joint-torque regressor with friction and armature
@@ -22,11 +28,10 @@ columns into a preallocated buffer.
 
 from __future__ import annotations
 
-import difflib
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
-from xml.etree import ElementTree
 
 import numpy as np
 import pinocchio as pin
@@ -35,14 +40,28 @@ from pydantic import Field, ValidationError
 
 from .errors import SpecError
 from .kernels.friction import InPlaceFriction
-from .paths import check_input_file
+from .robot_collection import (
+    COLLECTION_PAYLOAD_FRACTION,
+    COLLECTION_SCALE,
+    CollectionRobot,
+    collection_entry,
+    collection_version,
+)
+from .robot_spec import COLLECTION_PREFIX, RobotRef
 from .schema import SpecModel
 from .specio import validation_error_to_spec_error
+from .urdf import (  # MAX_URDF_BYTES, UrdfReadout, check_inertials: re-exported from robctl.urdf
+    MAX_URDF_BYTES,  # noqa: F401
+    XACRO_SUFFIX,
+    UrdfReadout,  # noqa: F401
+    build_model,
+    check_inertials,  # noqa: F401
+    did_you_mean,
+    link_of_joint,
+)
 from .yamlio import load_yaml
 
 N_BODY_PARAMS = 10
-MAX_URDF_BYTES = 32 * 2**20
-"""Largest URDF read (a bundled one is a few kB; meshes are separate files)."""
 BODY_PARAM_NAMES = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
 JOINT_PARAM_NAMES = ("armature", "viscous", "coulomb")
 THETA_UNITS = ("per parameter (names in /plant param_names): kg (m), kg*m (mx, my, mz), kg*m^2 (inertias, "
@@ -101,22 +120,35 @@ class Robot:
         Friction, armature, limits and gravity.
     name : str
         Short name (``planar2``).
+    lock : mapping of str to float, optional
+        Joints held fixed (rad or m) and removed from the model
+        (`build_model`); the robot's joints, ``n`` and parameter layout are
+        the reduced model's.
+    reference : str or dict, optional
+        The robot reference this was loaded from (`load_robot`), kept as
+        `reference` (default: the URDF path).
     """
 
-    def __init__(self, urdf_path: Path, sidecar: RobotSidecar, name: str) -> None:
+    def __init__(self, urdf_path: Path, sidecar: RobotSidecar, name: str,
+                 lock: Mapping[str, float] | None = None, reference: str | dict | None = None) -> None:
         self.name = name
         self.urdf_path = Path(urdf_path)
         self.sidecar = sidecar
-        self.model = _load_urdf(self.urdf_path)
+        self.model, self.readout = build_model(self.urdf_path, lock)
+        """Pinocchio model and `UrdfReadout` (joint types, merged links, locked joints)."""
+        self.locked = dict(lock or {})
+        """Locked joints → position held, rad or m (removed from the model)."""
+        self.reference = reference if reference is not None else str(self.urdf_path)
+        """The reference it was loaded from: a string, or ``{urdf|name: ..., lock: {...}}``."""
         self.model.gravity.linear = np.asarray(sidecar.gravity, dtype=float)
         self.n = self.model.nv
         self.joint_names = [self.model.names[j] for j in range(1, self.model.njoints)]
-        self.bodies = [BodyInfo(j, self.model.names[j], _link_of_joint(self.model, j))
+        self.bodies = [BodyInfo(j, self.model.names[j], link_of_joint(self.model, j))
                        for j in range(1, self.model.njoints)]
-        unknown = set(sidecar.joints) - set(self.joint_names)
+        unknown = set(sidecar.joints) - set(self.joint_names) - set(self.locked)
         if unknown:
             name0 = sorted(unknown)[0]
-            raise SpecError(f"unknown joint {name0!r}{_did_you_mean(name0, self.joint_names)}"
+            raise SpecError(f"unknown joint {name0!r}{did_you_mean(name0, self.joint_names)}"
                             f" (joints: {', '.join(self.joint_names)})",
                             path=f"joints.{name0}", file=str(_sidecar_path(self.urdf_path)))
         joint_data = [sidecar.joints.get(j, JointSidecar()) for j in self.joint_names]
@@ -173,7 +205,7 @@ class Robot:
         if not self.model.existFrame(link) or link == "universe":
             names = [f.name for f in self.model.frames if f.type == pin.FrameType.BODY]
             raise KeyError(f"no link {link!r} in robot {self.name}"
-                           f"{_did_you_mean(link, names)}")
+                           f"{did_you_mean(link, names)}")
         return self.model.getFrameId(link)
 
     def joint_param_slice(self, kind: str) -> slice:
@@ -187,7 +219,7 @@ class Robot:
         try:
             return self.param_names.index(name)
         except ValueError:
-            raise KeyError(f"no parameter {name!r}{_did_you_mean(name, self.param_names)}") from None
+            raise KeyError(f"no parameter {name!r}{did_you_mean(name, self.param_names)}") from None
 
     def dynamics(self, theta: np.ndarray) -> "Dynamics":
         """A `Dynamics` bound to parameter vector ``theta``."""
@@ -339,112 +371,8 @@ def _urdf_limits(values: np.ndarray) -> np.ndarray:
     return values
 
 
-def check_inertials(path: Path) -> None:
-    """Refuse a URDF whose ``<inertial>`` is not physically possible, naming the link.
-
-    Each given mass must be finite and positive, the origin finite, and the
-    rotational inertia about the centre of mass finite, positive definite
-    and satisfying the triangle inequality of its principal moments
-    (I₁ + I₂ ≥ I₃ for every order: a rigid body's mass lies somewhere).
-
-    Raises
-    ------
-    SpecError
-        Not parseable as XML, or the first inconsistent link.
-    """
-    try:
-        root = ElementTree.parse(path).getroot()
-    except (ElementTree.ParseError, OSError) as err:
-        raise SpecError(f"cannot load URDF {path}: {err}", path="robot") from None
-    for link in root.iter("link"):
-        inertial = link.find("inertial")
-        if inertial is None:
-            continue
-        problem = _inertial_problem(inertial)
-        if problem:
-            raise SpecError(f"URDF {path}: link {link.get('name', '?')!r}: {problem}", path="robot")
-
-
-def _inertial_problem(inertial: ElementTree.Element) -> str | None:
-    """What is physically wrong with one ``<inertial>`` element (None: nothing)."""
-    mass = _attr_floats(inertial.find("mass"), ("value",))
-    if mass is None or not (np.isfinite(mass[0]) and mass[0] > 0):
-        return f"mass must be finite and positive (got {_raw(inertial.find('mass'), 'value')})"
-    origin = inertial.find("origin")
-    for key in ("xyz", "rpy"):
-        raw = origin.get(key) if origin is not None else None
-        if raw is not None and not _finite_text(raw):
-            return f"inertial origin {key}={raw!r} is not finite"
-    moments = _attr_floats(inertial.find("inertia"), ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"))
-    if moments is None or not np.all(np.isfinite(moments)):
-        return "inertia must give six finite values ixx ixy ixz iyy iyz izz"
-    ixx, ixy, ixz, iyy, iyz, izz = moments
-    principal = np.linalg.eigvalsh(np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]]))
-    scale = max(float(np.max(np.abs(principal))), 1e-300)
-    if principal[0] <= 0:
-        return f"inertia is not positive definite (principal moments {_moments(principal)} kg·m²)"
-    if principal[0] + principal[1] < principal[2] * (1 - 1e-9) - 1e-12 * scale:
-        return (f"inertia breaks the triangle inequality I₁ + I₂ ≥ I₃ (principal moments "
-                f"{_moments(principal)} kg·m²)")
-    return None
-
-
-def _attr_floats(element: ElementTree.Element | None, keys: tuple[str, ...]) -> np.ndarray | None:
-    """The attributes `keys` of `element` as floats (None if the element or one is missing or not a number)."""
-    if element is None:
-        return None
-    try:
-        return np.array([float(element.get(key, "")) for key in keys])
-    except ValueError:
-        return None
-
-
-def _raw(element: ElementTree.Element | None, key: str) -> str:
-    return "nothing" if element is None else repr(element.get(key))
-
-
-def _finite_text(text: str) -> bool:
-    try:
-        return bool(np.all(np.isfinite([float(v) for v in text.split()])))
-    except ValueError:
-        return False
-
-
-def _moments(values: np.ndarray) -> str:
-    return ", ".join(f"{v:.4g}" for v in values)
-
-
-def _load_urdf(path: Path) -> pin.Model:
-    check_input_file(path, MAX_URDF_BYTES, "URDF")
-    check_inertials(path)
-    try:
-        model = pin.buildModelFromUrdf(str(path))
-    except Exception as exc:  # Pinocchio raises plain RuntimeError/ValueError
-        raise SpecError(f"cannot load URDF {path}: {str(exc).strip().splitlines()[0]}") from None
-    bad = [model.names[j] for j in range(1, model.njoints) if model.joints[j].nq != model.joints[j].nv
-           or model.joints[j].nv != 1]
-    if bad:
-        raise SpecError(f"URDF {path}: joint {bad[0]!r} is not a 1-DoF revolute/prismatic joint "
-                        "(robctl supports fixed-base serial chains of such joints)")
-    if model.nv == 0:
-        raise SpecError(f"URDF {path} has no moving joints")
-    return model
-
-
-def _link_of_joint(model: pin.Model, joint_id: int) -> str:
-    for frame in model.frames:
-        if frame.type == pin.FrameType.BODY and frame.parentJoint == joint_id:
-            return frame.name
-    return model.names[joint_id]
-
-
 def _sidecar_path(urdf_path: Path) -> Path:
     return urdf_path.with_suffix(".yaml")
-
-
-def _did_you_mean(word: str, candidates: list[str]) -> str:
-    close = difflib.get_close_matches(word, candidates, n=1)
-    return f" (did you mean {close[0]!r}?)" if close else ""
 
 
 def robot_search_dirs(spec_dir: Path | None) -> list[Path]:
@@ -479,22 +407,52 @@ def available_robots() -> dict[str, str]:
     return out
 
 
+def collection_sidecar(name: str, entry: CollectionRobot, model: pin.Model) -> RobotSidecar:
+    """The defaults of a collection robot, which ships without a robctl sidecar.
+
+    No friction or armature; torque limits from the URDF's ``<limit effort>``
+    (none where it is 0 or absent); g = 9.81 m/s² along −z; default
+    uncertainty: ± `COLLECTION_SCALE` on every body parameter and a payload of
+    0 to `COLLECTION_PAYLOAD_FRACTION` × the moving mass at the origin of the
+    last body's link frame.
+    """
+    last = link_of_joint(model, model.njoints - 1)
+    moving_mass = float(sum(model.inertias[j].mass for j in range(1, model.njoints)))
+    payload = round(COLLECTION_PAYLOAD_FRACTION * moving_mass, 3)
+    return RobotSidecar(
+        description=entry.description,
+        source=f"example-robot-data {collection_version() or '?'}: {entry.urdf}",
+        uncertainty={"scale": COLLECTION_SCALE, "payload": {"link": last, "mass": [0.0, payload]}},
+        notes=["No robctl sidecar ships with example-robot-data: no friction or armature, torque limits from the "
+               "URDF's effort limits, default uncertainty ±10 % on every body parameter plus a payload of 0 to "
+               "10 % of the moving mass at the last link."])
+
+
+# -- references ------------------------------------------------------------------
+
 def resolve_robot_path(ref: str, spec_dir: Path | None) -> Path:
-    """URDF path for a robot reference: a bundled name or a path (relative to the spec)."""
-    if ref.endswith(".urdf") or "/" in ref:
-        path = Path(ref).expanduser()
-        if not path.is_absolute() and spec_dir is not None:
-            path = spec_dir / path
-        if not path.is_file():
-            found = "not a regular file" if path.exists() else "URDF file not found"
-            raise SpecError(f"{found}: {path}", path="robot")
-        return path
+    """URDF path for a robot reference: a bundled name, ``example-robot-data:NAME`` or a path (relative to the spec)."""
+    if ref.startswith(COLLECTION_PREFIX):
+        return collection_entry(ref)[2]
+    if ref.endswith((".urdf", XACRO_SUFFIX)) or "/" in ref:
+        return _urdf_file(ref, spec_dir, "robot")
     for folder in robot_search_dirs(spec_dir):
         if (folder / f"{ref}.urdf").is_file():
             return folder / f"{ref}.urdf"
     names = list(available_robots())
-    raise SpecError(f"unknown robot {ref!r}{_did_you_mean(ref, names)}; "
-                    f"available: {', '.join(names)}, or give a .urdf path", path="robot")
+    raise SpecError(f"unknown robot {ref!r}{did_you_mean(ref, names)}; "
+                    f"available: {', '.join(names)}, {COLLECTION_PREFIX}NAME (robctl list robots), "
+                    "or give a .urdf path", path="robot")
+
+
+def _urdf_file(ref: str, spec_dir: Path | None, key: str) -> Path:
+    path = Path(ref).expanduser()
+    if not path.is_absolute() and spec_dir is not None:
+        path = spec_dir / path
+    if not path.is_file():
+        found = "not a regular file" if path.exists() else "URDF file not found"
+        raise SpecError(f"{found}: {path}", path=key)
+    return path
 
 
 def load_sidecar(urdf_path: Path) -> RobotSidecar:
@@ -509,7 +467,106 @@ def load_sidecar(urdf_path: Path) -> RobotSidecar:
         raise validation_error_to_spec_error(err, marks, str(path), model=RobotSidecar) from None
 
 
-def load_robot(ref: str, spec_dir: Path | None = None) -> Robot:
-    """Load a robot by bundled name or URDF path (relative paths from ``spec_dir``)."""
-    path = resolve_robot_path(ref, spec_dir)
-    return Robot(path, load_sidecar(path), name=path.stem)
+def parse_robot_ref(ref: Any) -> str | RobotRef:
+    """A robot reference as `load_robot` takes it: a string, a `RobotRef`, or its mapping.
+
+    A string that starts with ``{`` is read as a YAML flow mapping
+    (``--robot "{name: example-robot-data:panda, lock: {}}"``).
+    """
+    if isinstance(ref, RobotRef):
+        return ref
+    if isinstance(ref, str) and ref.lstrip().startswith("{"):
+        try:
+            ref = yaml.safe_load(ref)
+        except yaml.YAMLError as err:
+            raise SpecError(f"robot reference {ref!r} is not a YAML mapping: {err}", path="robot") from None
+    if isinstance(ref, dict):
+        try:
+            return RobotRef.model_validate(ref)
+        except ValidationError as err:
+            raise validation_error_to_spec_error(err, {}, "<robot>", ("robot",), model=RobotRef) from None
+    if not isinstance(ref, str) or not ref:
+        raise SpecError(f"a robot reference is a name, a URDF path or a mapping (got {ref!r})", path="robot")
+    return ref
+
+
+def load_robot(ref: str | RobotRef | dict, spec_dir: Path | None = None) -> Robot:
+    """Load a robot from a reference (relative paths from ``spec_dir``).
+
+    Parameters
+    ----------
+    ref : str, RobotRef or dict
+        A bundled name, a URDF (or ``.urdf.xacro``) path, ``example-robot-data:NAME``,
+        or ``{urdf: PATH | name: NAME, lock: {joint: value}}`` (`robctl.robot_spec`).
+    spec_dir : Path, optional
+        Folder relative paths and ``robots/`` searches start from.
+
+    Raises
+    ------
+    SpecError
+        Naming the key (``robot``, ``robot.lock.JOINT``, ...).
+    """
+    ref = parse_robot_ref(ref)
+    source, lock = (ref, None) if isinstance(ref, str) else (ref.source, ref.lock)
+    if isinstance(ref, RobotRef) and ref.urdf is not None:
+        path = _urdf_file(ref.urdf, spec_dir, "robot.urdf")
+    else:
+        try:
+            path = resolve_robot_path(source, spec_dir)
+        except SpecError as err:
+            raise SpecError(err.message, path="robot" if isinstance(ref, str) else "robot.name") from None
+    reference = ref if isinstance(ref, str) else ref.model_dump(exclude_none=True)
+    if source.startswith(COLLECTION_PREFIX):
+        name, entry, _ = collection_entry(source)
+        lock = dict(entry.lock) if lock is None else lock
+        robot = Robot(path, RobotSidecar(), name=name, lock=lock, reference=reference)
+        sidecar = collection_sidecar(name, entry, robot.model)
+        return Robot(path, sidecar, name=name, lock=lock, reference=reference)
+    stem = path.name.removesuffix(XACRO_SUFFIX)
+    return Robot(path, load_sidecar(path), name=Path(stem).stem, lock=lock, reference=reference)
+
+
+def run_robot_reference(attrs: Mapping[str, Any]) -> str | dict:
+    """The robot reference a run file's root attributes give (the first `load_run_robot` tries).
+
+    A run stores the robot's name (``robot``) and the resolved spec
+    (``spec_yaml``): a spec whose ``robot:`` is a mapping (locked joints) or
+    an ``example-robot-data:`` name gives that, any other the name (a
+    bundled robot, or a URDF found in a ``robots/`` folder), as before.
+    """
+    name = str(attrs.get("robot", ""))
+    try:
+        spec_robot = (yaml.safe_load(str(attrs.get("spec_yaml", ""))) or {}).get("robot")
+    except (yaml.YAMLError, AttributeError):
+        return name
+    if isinstance(spec_robot, dict) or (isinstance(spec_robot, str) and spec_robot.startswith(COLLECTION_PREFIX)):
+        return spec_robot
+    return name
+
+
+def load_run_robot(attrs: Mapping[str, Any], run_dir: Path) -> Robot:
+    """Rebuild the robot of a run file from its root attributes (``robot``, ``spec_yaml``).
+
+    Tries `run_robot_reference` relative to the run file's folder; a
+    mapping whose ``urdf:`` is not found there (a path relative to the
+    spec, which the run does not store) is tried next as the robot's name
+    with the same ``lock`` (``robots/NAME.urdf`` next to the run file or
+    in a parent folder, or a bundled robot).
+
+    Raises
+    ------
+    SpecError
+        The first candidate's error when none loads.
+    """
+    ref = run_robot_reference(attrs)
+    try:
+        return load_robot(ref, run_dir)
+    except SpecError:
+        if not (isinstance(ref, dict) and "urdf" in ref and attrs.get("robot")):
+            raise
+        fallback = {"name": str(attrs["robot"]), **({"lock": ref["lock"]} if "lock" in ref else {})}
+        try:
+            return load_robot(fallback, run_dir)
+        except SpecError:
+            pass
+        raise
