@@ -89,9 +89,9 @@ def _add_collection_rows(table: Table) -> None:
 
     if collection_dir() is None:
         table.add_row("example-robot-data:NAME",
-                      _escape(f"Pinocchio's robot collection (panda, kinova, xarm7, ur3, ur10, z1, so101, ...): "
-                              f"not installed; {COLLECTION_INSTALL}"))
+                      f"Pinocchio's robot collection (panda, kinova, xarm7, ur3, ur10, z1, so101, ...): "
+                      f"not installed; {COLLECTION_INSTALL}")
         return
     version = collection_version() or "?"
     for name, desc in collection_robots().items():
-        table.add_row(name, _escape(f"{desc} (example-robot-data {version})"))
+        table.add_row(name, f"{desc} (example-robot-data {version})")

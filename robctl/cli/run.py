@@ -147,7 +147,7 @@ def validate(spec: Path = SPEC_ARG, set_: Optional[list[str]] = SET_OPT,
     err_console.print(f"  robot {robot.urdf_path}: {robot.n_params} parameters, gravity "
                       f"{format_value(robot.model.gravity.linear)} m/s²")
     for line in robot.readout.lines():  # joints and types, locked joints, merged links (robctl.robots)
-        err_console.print(f"  {_escape(line)}")
+        err_console.print(f"  {line}")
     err_console.print(f"  torque limit {_limits_text(exp.torque_limit, 'N·m', _limit_source(loaded, robot))}, "
                       f"velocity limit {_limits_text(robot.velocity_limit, 'rad/s', 'URDF')}")
 
