@@ -41,19 +41,38 @@ def identify_data(data: Path | str | list[Path | str], robot: str | None = None,
         Robot name or URDF path (default: the robot the first run file names).
     structure : str, optional
         ``"box"`` (default), an uncertainty YAML, a spec or an uncertainty section.
-    norm, safety_factor, cutoff_hz, filter, stride, test_end
-        As ``--norm``, ``--safety-factor``, ``--cutoff`` (Hz), ``--filter``,
-        ``--stride``, ``--test-end``.
+    norm : int
+        1 (LP, sum of the radii) or 2 (QP), ``--norm``.
+    safety_factor : float
+        Factor β ≥ 1 on the fitted radii (seed 001 §IV-D), ``--safety-factor``.
+    cutoff_hz : float
+        Cut-off frequency of the zero-phase derivative filter, Hz (``--cutoff``).
+    filter : {"butterworth", "savgol"}
+        The derivative filter (``--filter``).
+    stride : int
+        Use every ``stride``-th sample (``--stride``).
+    test_end : int
+        Rows of the test-end table (``--test-end``; 0: none).
     validate : list of paths, optional
         Held-out data, only checked.
     topic : str
         The ``sensor_msgs/msg/JointState`` topic of ROS 2 bags (``--topic``).
     out : path, optional
         Write the set as an uncertainty YAML here (refused if it exists, unless ``force``).
-    rate_hz, max_gap_s, window, drop_nonfinite, effort, torque_per_amp
-        How the logs are ingested (`DataOptions`), as ``--rate`` (Hz), ``--max-gap`` (s),
-        ``--window START:END`` (s), ``--drop-nonfinite``, ``--effort``, ``--torque-per-amp``
-        (``{joint: N·m/A}``, signed).
+    force : bool
+        Overwrite ``out`` if it exists.
+    rate_hz : float, optional
+        Resampling rate of jittered stamps, Hz (``--rate``; default the median step's).
+    max_gap_s : float, optional
+        Longer gaps split the data into segments, s (``--max-gap``; default three nominal steps).
+    window : (float, float), optional
+        Crop each file to [start, end], s (``--window START:END``).
+    drop_nonfinite : bool
+        Drop non-finite samples (a gap, counted) instead of refusing them (``--drop-nonfinite``).
+    effort : {"torque", "current"}
+        What the logged effort is (``--effort``); current is scaled by ``torque_per_amp``.
+    torque_per_amp : dict of str to float, optional
+        Signed gain per joint, N·m/A (``--torque-per-amp JOINT=GAIN``; default the sidecar's).
 
     Returns
     -------
