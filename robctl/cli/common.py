@@ -8,7 +8,10 @@ Text is printed as it is: both consoles have Rich markup and emoji codes
 off, so a message, a spec value, a file name, an exception or a plugin's
 description prints verbatim (``[bold]``, ``:x:`` and ``[/]`` included).
 Styling is explicit: `tagged` (``error:``, ``warning:``, …) and `styled`
-build `rich.text.Text` whose user parts are never parsed.
+build `rich.text.Text` whose user parts are never parsed. Control
+characters are escaped (`robctl.text`): the consoles are `SafeConsole`, and
+`styled`/`tagged` escape what they wrap, so an ``ESC`` from a label, a run
+file or a path prints as ``\\x1b``.
 """
 
 from __future__ import annotations
@@ -20,28 +23,28 @@ import sys
 from typing import Any, Callable, TypeVar
 
 import typer
-from rich.console import Console
 from rich.text import Text
 from typer.core import TyperCommand, TyperGroup
 
 from ..errors import RobctlError, RunWriteError, SpecError
 from ..limits import DEFAULT_MAX_MEMORY, DEFAULT_MAX_STEPS, RunLimits, parse_count, parse_size
 from ..plain import to_plain
+from ..text import SafeConsole, escape_control
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
-err_console = Console(stderr=True, highlight=False, soft_wrap=True, markup=False, emoji=False)
-out_console = Console(highlight=False, markup=False, emoji=False)
+err_console = SafeConsole(stderr=True, highlight=False, soft_wrap=True, markup=False, emoji=False)
+out_console = SafeConsole(highlight=False, markup=False, emoji=False)
 
 
 def styled(text: object, style: str) -> Text:
     """``text`` (verbatim, never parsed as markup) in a Rich ``style``, e.g. ``styled(status, "green")``."""
-    return Text(str(text), style=style)
+    return Text(escape_control(text), style=style)
 
 
 def tagged(tag: str, text: object = "", style: str = "bold red") -> Text:
     """``tag`` in ``style``, then ``text`` verbatim: ``tagged("error:", err)``, ``tagged("warning:", w, "yellow")``."""
-    return Text.assemble((tag, style), (" " + str(text)) if str(text) else "")
+    return Text.assemble((tag, style), (" " + escape_control(text)) if str(text) else "")
 
 
 def print_warning(text: object) -> None:
