@@ -29,7 +29,7 @@ from pathlib import Path
 from .errors import RunWriteError, SpecError
 
 __all__ = ["OutputWriteError", "atomic_save", "atomic_write", "atomic_write_bytes", "atomic_write_text",
-           "check_output_file"]
+           "check_output_file", "refuse_non_regular"]
 
 
 class OutputWriteError(RunWriteError):
@@ -61,23 +61,31 @@ def check_output_file(path: Path, option: str = "--out", force: bool = False) ->
         ``force``), exists without ``force``, or its directory does not exist.
     """
     path = Path(path)
-    try:
-        info = os.stat(path)
-    except FileNotFoundError:
-        info = None
-    except OSError as err:
-        raise SpecError(f"{path}: cannot check the output file: {err.strerror or err}", path=option) from None
-    if info is not None:
-        if stat.S_ISDIR(info.st_mode):
-            raise SpecError(f"{path} is a directory, not a file to write", path=option)
-        if not stat.S_ISREG(info.st_mode):
-            raise SpecError(f"{path} exists and is not a regular file ({_kind(info.st_mode)}): "
-                            "robctl writes only regular files, even with --force", path=option)
-        if not force:
-            raise SpecError(f"{path} exists (use --force to overwrite)", path=option)
+    if refuse_non_regular(path, option) and not force:
+        raise SpecError(f"{path} exists (use --force to overwrite)", path=option)
     if not path.parent.is_dir():
         raise SpecError(f"{path.parent}: no such directory", path=option)
     return path
+
+
+def refuse_non_regular(path: Path, option: str = "--out") -> bool:
+    """Whether ``path`` exists (as a regular file); `SpecError` if it exists as anything else.
+
+    A directory, FIFO (opening it to write blocks until a reader comes),
+    device or socket is refused, whatever ``--force`` says.
+    """
+    try:
+        info = os.stat(path)
+    except FileNotFoundError:
+        return False
+    except OSError as err:
+        raise SpecError(f"{path}: cannot check the output file: {err.strerror or err}", path=option) from None
+    if stat.S_ISDIR(info.st_mode):
+        raise SpecError(f"{path} is a directory, not a file to write", path=option)
+    if not stat.S_ISREG(info.st_mode):
+        raise SpecError(f"{path} exists and is not a regular file ({_kind(info.st_mode)}): "
+                        "robctl writes only regular files, even with --force", path=option)
+    return True
 
 
 def _kind(mode: int) -> str:
@@ -120,6 +128,7 @@ def atomic_write(path: Path, what: str = "file") -> Iterator[Path]:
     os.close(fd)
     tmp = Path(name)
     try:
+        os.chmod(tmp, 0o666 & ~_umask())  # as open() would create it (mkstemp makes it 0600)
         yield tmp
         _fsync(tmp)
         _refuse_special(path)
@@ -163,6 +172,12 @@ def _refuse_special(path: Path) -> None:
         mode = os.stat(path).st_mode
         if not stat.S_ISREG(mode):
             raise SpecError(f"{path} exists and is not a regular file ({_kind(mode)})", path=str(path))
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 def _fsync(path: Path) -> None:

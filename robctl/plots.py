@@ -37,6 +37,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from .atomic import atomic_save
 from .compare import PLOT_IDENTITY_ATTRS, IncomparableRunsError, check_comparable, column_names
 from .metrics import Campaign, bound_metrics, campaign_metrics
 from .paths import safe_filename
@@ -330,8 +331,7 @@ def _label_joint_axes(axes: Sequence[Any], run: RunData, n: int, symbol: str, un
 
 
 def _save(fig: Any, path: Path) -> Path:
-    fig.savefig(path, format="png", dpi=DPI)
-    return path
+    return atomic_save(path, lambda tmp: fig.savefig(tmp, format="png", dpi=DPI), "plot")
 
 
 def _thin(time: np.ndarray, *series: np.ndarray) -> tuple[np.ndarray, ...]:

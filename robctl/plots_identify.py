@@ -16,6 +16,8 @@ from typing import Sequence
 
 import numpy as np
 
+from .atomic import atomic_save
+
 DPI = 90
 MAX_POINTS = 4000
 """Samples drawn per joint; longer records are strided (plot only)."""
@@ -60,5 +62,4 @@ def plot_torque_intervals(time: np.ndarray, tau: np.ndarray, lower: np.ndarray, 
     if title:
         fig.suptitle(title, fontsize=9)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    return path
+    return atomic_save(path, lambda tmp: fig.savefig(tmp, format=path.suffix.lstrip(".") or None), "plot")

@@ -23,6 +23,7 @@ import numpy as np
 import yaml
 
 from . import __version__
+from .atomic import atomic_write_text, refuse_non_regular
 from .campaign.store import read_campaign
 from .compare import (
     Comparison,
@@ -51,7 +52,7 @@ RUN_TABLE_METRICS = ("rms_error_rad", "max_error_rad", "max_abs_error_per_joint_
 def check_report_target(path: Path, option: str, force: bool = False) -> None:
     """`SpecError` unless ``path`` can be written: its directory exists and (without ``force``) it does not."""
     path = Path(path)
-    if path.exists() and not force:
+    if refuse_non_regular(path, option) and not force:  # a FIFO or device is refused even with force
         raise SpecError(f"{path} exists (use --force to overwrite)" if option == "--out"
                         else f"{path} exists: choose another file name", path=option)
     if path.is_dir():
@@ -97,7 +98,7 @@ def write_report(paths: Sequence[Path], out: Path, comparison: Comparison | None
                 ("Resolved spec", spec_section(runs))]
     meta = (f"robctl {__version__} · {len(runs)} run{'s' if len(runs) != 1 else ''} · "
             f"created {runs[0].attrs.get('created', '?')}")
-    out.write_text(page(title, meta, sections), encoding="utf-8")
+    atomic_write_text(out, page(title, meta, sections), "report")
     return out
 
 
@@ -385,7 +386,7 @@ def write_campaign_report(path: Path, out: Path) -> Path:
                 ("Every run", every_run_section(directory, records, out))]
     meta = (f"robctl {__version__} · campaign {directory.name} · {len(records)} runs, {len(ok)} completed · "
             f"updated {data.get('updated', '?')}")
-    out.write_text(page(f"{data.get('spec_name', directory.name)}: campaign", meta, sections), encoding="utf-8")
+    atomic_write_text(out, page(f"{data.get('spec_name', directory.name)}: campaign", meta, sections), "report")
     return out
 
 

@@ -69,6 +69,7 @@ _MERGE_TAG = "tag:yaml.org,2002:merge"
 # them (``dt: 1e-3``), so both loader and dumper also resolve exponent floats.
 _EXP_FLOAT = re.compile(r"^[-+]?[0-9][0-9_]*(?:\.[0-9_]*)?[eE][-+]?[0-9]+$")
 _FLOAT_TAG = "tag:yaml.org,2002:float"
+_SURROGATE = re.compile("[\ud800-\udfff]")
 
 
 class _LimitError(yaml.MarkedYAMLError):
@@ -112,6 +113,9 @@ class _SpecLoader(yaml.SafeLoader):
             children = list(node.value)
         else:
             children = []
+            if isinstance(node.value, str) and _SURROGATE.search(node.value):  # "\ud800": no text can hold it
+                raise _LimitError(problem="a lone surrogate (\\u" + f"{ord(_SURROGATE.search(node.value).group()):04x}"
+                                  + ") in a string: not valid text", problem_mark=node.start_mark)
         extents = [self._extent.get(id(child), (1, 1)) for child in children]  # absent: a recursive alias
         size = 1 + sum(e[0] for e in extents)
         depth = 1 + max((e[1] for e in extents), default=0)

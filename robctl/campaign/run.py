@@ -32,7 +32,7 @@ from .aggregate import aggregate
 from .cluster import DaskExecutor, worker_start_method
 from .execute import Batch, batch_tasks, clear_caches, execute_task
 from .plan import CampaignPlan, RunTask
-from .store import CAMPAIGN_FILE, CampaignWriteError, record_head, resumable, write_campaign
+from .store import CAMPAIGN_FILE, CampaignWriteError, lock_campaign, record_head, resumable, write_campaign
 
 SAVE_EVERY_S = 1.0
 AUTO_MIN_TOTAL_S = {"fork": 3.0, "spawn": 10.0}
@@ -112,7 +112,27 @@ def run_campaign(plan: CampaignPlan, workers: int | str = 1, scheduler: str | No
     -------
     CampaignResult
         On Ctrl-C or SIGTERM, the runs completed so far with ``interrupted = True``.
+
+    Raises
+    ------
+    SpecError
+        Another process runs the campaign of this directory (its lock,
+        `robctl.campaign.store.lock_campaign`, names the PID), or new runs
+        would replace existing files.
+
+    Notes
+    -----
+    The campaign directory is locked from the first file looked at to the
+    last ``campaign.json`` written, so two resumes of one directory never
+    run at once (no run file twice, no record overwritten by another process).
     """
+    with lock_campaign(plan.directory):
+        return _run_locked(plan, workers, scheduler, resume, progress)
+
+
+def _run_locked(plan: CampaignPlan, workers: int | str, scheduler: str | None, resume: bool,
+                progress: Progress | None) -> CampaignResult:
+    """`run_campaign` with the directory's lock held."""
     (plan.directory / "runs").mkdir(parents=True, exist_ok=True)
     records: list[dict[str, Any]] = [record_head(t) for t in plan.tasks]
     if resume:

@@ -12,18 +12,23 @@ refused resume never changes ``campaign.json``.
 
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
+import errno
+import fcntl
 import json
 import os
 import shutil
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
 from .. import __version__
 from ..compare import plain_value
-from ..errors import RobctlError, RunFileError, SpecError
+from ..atomic import OutputWriteError, atomic_write_text, refuse_non_regular
+from ..errors import RunFileError, SpecError
+from ..paths import read_input_bytes
 from ..runlog import read_run
 from ..spec import LoadedSpec
 from ..specio import format_path
@@ -31,13 +36,17 @@ from ..status import PENDING, RunStatus
 from .plan import CampaignPlan, PlantMode, RunTask, plan_campaign
 
 CAMPAIGN_FILE = "campaign.json"
+LOCK_FILE = "campaign.lock"
+"""The campaign's lock file (`lock_campaign`): holds the PID of the robctl running the campaign."""
+MAX_CAMPAIGN_BYTES = 256 * 2**20
+"""Largest ``campaign.json`` read (a record is about 1 kB; `robctl.campaign.plan.MAX_RUNS` of them fit)."""
 FINISHED = (RunStatus.OK, RunStatus.DIVERGED)
 """Run statuses that are results (rerunning reproduces them); others are rerun on resume."""
 MAX_DIFFERENCES_SHOWN = 5
 
 
-class CampaignWriteError(RobctlError):
-    """``campaign.json`` could not be written (full disk, read-only directory); the previous one is kept."""
+class CampaignWriteError(OutputWriteError):
+    """``campaign.json`` could not be written (full disk, read-only directory); the previous one is kept (exit 1)."""
 
 
 def campaign_directory(out_dir: Path, name: str) -> Path:
@@ -198,6 +207,84 @@ def resumable(plan: CampaignPlan, records: list[dict[str, Any]]) -> list[RunTask
     return todo
 
 
+# -- the lock ------------------------------------------------------------------------
+
+@contextlib.contextmanager
+def lock_campaign(directory: Path) -> Iterator[Path]:
+    """Hold the campaign directory's advisory lock for the block; refuse if another process holds it.
+
+    The lock is ``fcntl.flock`` on `LOCK_FILE` in the directory, which holds
+    the holder's PID. The kernel releases it when the holder exits, however
+    it exits (a SIGKILL included), so a dead holder's lock is simply taken
+    over. The file is removed, still locked, when the block ends; a process
+    that locked a file just removed sees that its inode is no longer the
+    directory's and tries again.
+
+    Parameters
+    ----------
+    directory : Path
+        The campaign directory (created if needed).
+
+    Yields
+    ------
+    Path
+        The lock file.
+
+    Raises
+    ------
+    SpecError
+        Another process holds the lock (``--resume``, naming its PID), or the
+        lock file cannot be created.
+    """
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    path = directory / LOCK_FILE
+    while True:
+        try:
+            fd = os.open(path, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o644)
+        except OSError as err:
+            raise SpecError(f"{path}: cannot create the campaign's lock file: {err.strerror or err}",
+                            path="--resume") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as err:
+            holder = _lock_holder(fd)
+            os.close(fd)
+            if err.errno not in (errno.EAGAIN, errno.EWOULDBLOCK, errno.EACCES):
+                raise SpecError(f"{path}: cannot lock the campaign directory: {err.strerror or err}",
+                                path="--resume") from None
+            raise SpecError(f"{directory} is in use by another robctl (PID {holder}, lock file {path}): "
+                            "wait for it to finish, or stop it, then resume", path="--resume") from None
+        try:
+            same = os.path.samestat(os.fstat(fd), os.stat(path, follow_symlinks=False))
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        os.close(fd)  # removed (or replaced) by the holder that just finished: lock the new one
+    try:
+        os.ftruncate(fd, 0)
+        os.write(fd, f"{os.getpid()}\n".encode())
+        os.fsync(fd)
+    except OSError:
+        pass  # the lock holds without the PID; a refused process then shows "unknown"
+    try:
+        yield path
+    finally:
+        with contextlib.suppress(OSError):
+            os.unlink(path)
+        os.close(fd)
+
+
+def _lock_holder(fd: int) -> str:
+    """The PID written in a lock file (``unknown`` if unreadable)."""
+    try:
+        text = os.pread(fd, 32, 0).decode("ascii", "replace").strip()
+    except OSError:
+        return "unknown"
+    return text if text.isdigit() else "unknown"
+
+
 # -- campaign.json -------------------------------------------------------------------
 
 def write_campaign(plan: CampaignPlan, records: list[dict[str, Any]], aggregate_rows: list[dict[str, Any]]) -> Path:
@@ -224,18 +311,12 @@ def write_campaign(plan: CampaignPlan, records: list[dict[str, Any]], aggregate_
         "aggregate": aggregate_rows,
     }
     path = plan.directory / CAMPAIGN_FILE
-    tmp = path.with_name(path.name + ".tmp")
     text = json.dumps(data, indent=1, allow_nan=False, default=str)
     try:
-        with open(tmp, "w", encoding="utf-8") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except OSError as err:
-        tmp.unlink(missing_ok=True)
-        raise CampaignWriteError(f"{path}: cannot write the campaign file ({err.strerror or err}); "
-                                 "the previous one is kept") from None
+        refuse_non_regular(path, str(path))
+        atomic_write_text(path, text, "campaign file")
+    except (OutputWriteError, SpecError) as err:
+        raise CampaignWriteError(f"{err}; the previous one is kept") from None
     return path
 
 
@@ -245,16 +326,21 @@ def read_campaign(directory: Path) -> dict[str, Any]:
     Raises
     ------
     SpecError
-        Missing, not JSON, or not a campaign file (no ``runs`` list).
+        Missing, not a regular file (a FIFO would block the read), larger
+        than `MAX_CAMPAIGN_BYTES`, not JSON, nested too deep, or not a
+        campaign file (no ``runs`` list).
     """
     path = Path(directory)
     path = path / CAMPAIGN_FILE if path.is_dir() else path
+    if not path.exists() and not path.is_symlink():
+        raise SpecError(f"{path}: no campaign here (campaign.json missing)")
+    text = read_input_bytes(path, MAX_CAMPAIGN_BYTES, "campaign file")
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise SpecError(f"{path}: no campaign here (campaign.json missing)") from None
+        data = json.loads(text.decode("utf-8"))
     except (json.JSONDecodeError, UnicodeDecodeError) as err:
         raise SpecError(f"{path}: not a campaign file ({err})") from None
+    except RecursionError:
+        raise SpecError(f"{path}: not a campaign file (nested too deep)") from None
     if not isinstance(data, dict) or not isinstance(data.get("runs"), list) or not all(
             isinstance(r, dict) for r in data["runs"]):
         raise SpecError(f"{path}: not a campaign file (no list of run records)")

@@ -9,6 +9,7 @@ import typer
 from rich.table import Table
 from rich.text import Text
 
+from ..atomic import refuse_non_regular
 from ..errors import SpecError
 from .common import EXIT_FAILED, EXIT_OK, err_console, handles_errors, out_console, print_json, print_warning, styled
 from .render import format_value
@@ -57,7 +58,7 @@ def identify(
     rob = ident.resolve_data_robot(data, robot)
     if check is not None:
         raise typer.Exit(_check(ident, check, data, rob, options, json_, topic))
-    if out is not None and out.exists() and not force:
+    if out is not None and refuse_non_regular(out, "--out") and not force:  # a FIFO: refused even with --force
         raise SpecError(f"{out} exists (use --force to overwrite)", path="--out")
     result = ident.identify_files(data, rob, ident.load_structure(structure, rob), options, validate, topic=topic)
     if out is not None:

@@ -71,7 +71,7 @@ from types import MappingProxyType
 from typing import Any, ClassVar, Literal
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, field_validator
 
 from ..broadcast import per_joint, positive_per_joint  # noqa: F401  (re-exported for controllers)
 from ..errors import SpecError
@@ -79,6 +79,7 @@ from ..motors import MotorParameters
 from ..offline_bounds import StateBox
 from ..robots import Dynamics, Robot
 from ..schema import SpecModel
+from ..text import control_characters
 from ..trajectories import Reference
 from ..uncertainty import UncertaintySet
 
@@ -104,6 +105,15 @@ class ControllerParams(SpecModel):
 
     label: str | None = None
     current_loop: CurrentLoopSpec | None = None
+
+    @field_validator("label")
+    @classmethod
+    def _printable_label(cls, label: str | None) -> str | None:
+        """A label is printed and names files: no control characters, NUL or lone surrogates (`robctl.text`)."""
+        bad = control_characters(label) if label is not None else []
+        if bad:
+            raise ValueError(f"a label may not hold control characters ({', '.join(bad)})")
+        return label
 
     @property
     def display_name(self) -> str:

@@ -14,6 +14,7 @@ from typing import Literal
 
 from pydantic import ValidationError
 
+from ..atomic import refuse_non_regular
 from ..errors import SpecError
 from .data import resolve_data_robot
 from .fit import IdentificationResult, identify_files
@@ -60,7 +61,7 @@ def identify_data(data: Path | str | list[Path | str], robot: str | None = None,
         first = err.errors()[0]
         raise SpecError(first["msg"], path=str(first["loc"][-1])) from None
     rob = resolve_data_robot(paths, robot)
-    if out is not None and Path(out).exists() and not force:
+    if out is not None and refuse_non_regular(Path(out), "out") and not force:  # a FIFO: even with force
         raise SpecError(f"{out} exists (pass force=True to overwrite)", path="out")
     result = identify_files(paths, rob, load_structure(structure, rob), options,
                             [Path(p) for p in validate] if validate else None, topic=topic)

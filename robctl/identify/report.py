@@ -17,6 +17,7 @@ import numpy as np
 import yaml
 
 from .. import __version__
+from ..atomic import atomic_write_text
 from ..plain import to_plain
 from ..robots import Robot
 from ..uncertainty import PAYLOAD_GENERATOR, DisturbanceBox, ParameterZonotope, UncertaintySet, uncertainty_to_dict
@@ -232,4 +233,4 @@ def write_uncertainty_yaml(uset: UncertaintySet, robot: Robot, path: Path) -> No
     path.parent.mkdir(parents=True, exist_ok=True)
     text = yaml.safe_dump(to_plain(uncertainty_to_dict(uset, robot)), sort_keys=False, allow_unicode=True)
     header = "# Identified by robctl identify (reachset conformance, seed 001 §III-C); provenance below.\n"
-    path.write_text(header + text)
+    atomic_write_text(path, header + text, "identified set")
