@@ -20,7 +20,6 @@ from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
-import yaml
 
 from . import __version__
 from .atomic import atomic_write_text, refuse_non_regular
@@ -37,7 +36,7 @@ from .compare import (
 from .errors import SpecError
 from .metrics import METRICS, format_value
 from .report_html import Cell, collapsible, definition_list, esc, figure, page, preformatted, table
-from .runlog import RunData
+from .runlog import RunData, run_spec_data
 from .status import PENDING, RunStatus
 
 WORST_RUNS = 5
@@ -334,11 +333,7 @@ def spec_section(runs: Sequence[RunData]) -> str:
 
 
 def _spec_data(run: RunData) -> dict[str, Any]:
-    try:
-        data = yaml.safe_load(str(run.attrs.get("spec_yaml", ""))) or {}
-    except yaml.YAMLError:
-        return {}
-    return data if isinstance(data, dict) else {}
+    return run_spec_data(run)  # the bounded loader: an alias bomb in a run file is refused
 
 
 def _inline(value: Any) -> str:

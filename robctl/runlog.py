@@ -73,6 +73,20 @@ LAYOUT_VERSION = 2
 MAX_RUN_FILE_BYTES = 2**40
 """Largest run file read (1 TiB: a guard against devices, not a limit on real runs)."""
 
+MAX_JOINTS = 1024
+"""Most joints a run file may declare (``n_joints``; the bundled robots have at most 7)."""
+
+MAX_EXPANSION = 1100
+"""Most bytes of data a run file may declare per byte it holds (gzip cannot compress more than 1032:1).
+
+A run file's datasets are written whole, so what they declare is what
+they hold, compressed. A file declaring more (chunked datasets of 2²⁸ rows
+never written, in a file of 136 kB) is refused before anything is read.
+"""
+
+MAX_DECLARED_SLACK = 64 * 2**20
+"""Bytes a run file may declare beyond `MAX_EXPANSION` times its size (small files, unwritten scales)."""
+
 #: Rows per HDF5 chunk of a time series (writers should flush whole chunks).
 CHUNK_ROWS = 4096
 
@@ -387,6 +401,9 @@ class RunData:
     units: dict[str, str] = field(default_factory=dict)
     layout: int = LAYOUT_VERSION
     """The file's layout version (module docstring): 1 without dimension scales, 2 NetCDF-4."""
+    abandoned: bool = False
+    """The file says ``running`` but no robctl writes it: its writer was killed (``status`` then reads
+    ``interrupted``, with a ``reason``)."""
 
     @property
     def labelled(self) -> bool:
@@ -442,6 +459,7 @@ def read_run(path: Path, series: bool | list[str] = False) -> RunData:
     with f:
         if "robctl_version" not in f.attrs:
             raise RunFileError("not a robctl run file (an HDF5 file without robctl's attributes)", file=str(path))
+        _check_links(f, Path(path))
         layout = _layout(f)
         if layout > LAYOUT_VERSION:
             raise RunFileError(f"a run file of layout {layout}, written by robctl {_py(f.attrs['robctl_version'])}: "
@@ -451,13 +469,14 @@ def read_run(path: Path, series: bool | list[str] = False) -> RunData:
         if missing:
             raise RunFileError(f"malformed robctl run file (no root attribute {', '.join(missing)})", file=str(path))
         attrs = {k: _py(v) for k, v in f.attrs.items()}
+        _check_layout(f, Path(path), attrs)
         groups: dict[str, dict[str, Any]] = {}
         data: dict[str, np.ndarray] = {}
         units: dict[str, str] = {}
 
         def visit(name: str, obj: Any) -> None:
             if isinstance(obj, h5py.Group) and len(obj.attrs):
-                groups[name] = _unflatten({k: _py(v) for k, v in obj.attrs.items()})
+                groups[name] = _unflatten({k: _py(v) for k, v in obj.attrs.items()}, Path(path), name)
             elif isinstance(obj, h5py.Dataset) and not _is_dimension(obj, name):
                 units[name] = str(_py(obj.attrs.get("units", obj.attrs.get("unit", ""))))
                 if series is True or (series and name in series):
@@ -465,7 +484,116 @@ def read_run(path: Path, series: bool | list[str] = False) -> RunData:
 
         f.visititems(visit)
     _check_series(Path(path), data, series)
-    return RunData(Path(path), attrs, groups, data, units, layout)
+    abandoned = attrs.get("status") == "running"  # not locked (checked above): its writer is gone
+    if abandoned:
+        attrs["status"] = RunStatus.INTERRUPTED.value
+        attrs.setdefault("reason", "the robctl writing this file was killed before it could finish it")
+    return RunData(Path(path), attrs, groups, data, units, layout, abandoned)
+
+
+def _check_layout(f: h5py.File, path: Path, attrs: dict[str, Any]) -> None:
+    """`RunFileError` unless the file's structure is one robctl writes, checked before any data is read.
+
+    Refused: an external or soft link (following one may open any file, a
+    FIFO included, and block), a virtual dataset (its sources are other
+    files), a dataset of another dtype than numbers or flags (or text, for
+    dimension scales), an ``n_joints`` that is not an integer in
+    [1, `MAX_JOINTS`], a required series whose shape is not ``(N,)`` for
+    ``/time`` or ``(N, n_joints)`` (N = the rows of ``/time``), another
+    series whose rows are not N, and more declared data than the file can
+    hold (`MAX_EXPANSION`, `MAX_DECLARED_SLACK`).
+    """
+    def refuse(message: str) -> RunFileError:
+        return RunFileError(f"malformed robctl run file ({message})", file=str(path))
+
+    n_joints = attrs.get("n_joints")
+    if isinstance(n_joints, bool) or not isinstance(n_joints, (int, np.integer)) or not 1 <= n_joints <= MAX_JOINTS:
+        raise refuse(f"root attribute n_joints is {_short(n_joints)}, not a joint count from 1 to {MAX_JOINTS}")
+    datasets: list[tuple[str, h5py.Dataset]] = []
+    f.visititems(lambda name, obj: datasets.append((name, obj)) if isinstance(obj, h5py.Dataset) else None)
+    rows = None
+    if TIME_DIM in f and isinstance(f[TIME_DIM], h5py.Dataset):
+        time_shape = f[TIME_DIM].shape
+        if time_shape is None or len(time_shape) != 1:
+            raise refuse(f"/{TIME_DIM} has shape {time_shape}, not (N,)")
+        rows = time_shape[0]
+    declared = 0
+    for name, ds in datasets:
+        if ds.is_virtual:
+            raise refuse(f"/{name} is a virtual dataset (its data are in other files); run files have none")
+        shape = ds.shape or ()
+        kind = ds.dtype.kind
+        dimension = _is_dimension(ds, name)
+        if kind not in "fiub" and not (dimension and kind in "OSU"):
+            raise refuse(f"/{name} has dtype {ds.dtype}, not numbers")
+        if rows is not None and not dimension and name != TIME_DIM and (not shape or shape[0] != rows):
+            raise refuse(f"/{name} has {shape[0] if shape else 0} rows, /{TIME_DIM} {rows}")
+        if name in REQUIRED_SERIES and name != TIME_DIM and shape[1:] != (n_joints,):
+            raise refuse(f"/{name} has shape {shape}, not ({rows}, {n_joints}) for n_joints = {n_joints}")
+        declared += int(np.prod(shape, dtype=object)) * ds.dtype.itemsize
+    size = os.stat(path).st_size
+    if declared > MAX_EXPANSION * size + MAX_DECLARED_SLACK:
+        raise refuse(f"its datasets declare {_size(declared)} of data, more than a file of {_size(size)} can hold")
+
+
+def _check_links(f: h5py.File, path: Path) -> None:
+    """`RunFileError` if the file has an external or soft link (read before anything follows one)."""
+    links: list[tuple[str, Any]] = []
+    f.visititems_links(lambda name, link: links.append((name, link)) if len(links) < 100_000 else True)
+    for name, link in links:
+        if isinstance(link, h5py.ExternalLink):
+            raise RunFileError(f"malformed robctl run file (/{name} is an external link to {link.filename}:"
+                               f"{link.path}; run files have no links, and robctl does not follow one)", file=str(path))
+        if isinstance(link, h5py.SoftLink):
+            raise RunFileError(f"malformed robctl run file (/{name} is a soft link to {link.path}; run files "
+                               "have no links)", file=str(path))
+
+
+def _short(value: Any) -> str:
+    """A value for a message, cut to 40 characters."""
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+def _size(n_bytes: float) -> str:
+    for unit, scale in (("EiB", 2**60), ("PiB", 2**50), ("TiB", 2**40), ("GiB", 2**30), ("MiB", 2**20),
+                        ("KiB", 2**10)):
+        if n_bytes >= scale:
+            return f"{n_bytes / scale:.3g} {unit}"
+    return f"{int(n_bytes)} B"
+
+
+def run_spec_data(run: RunData) -> dict[str, Any]:
+    """The run's resolved spec (root attribute ``spec_yaml``), parsed with the bounded loader.
+
+    Parameters
+    ----------
+    run : RunData
+        From `read_run`.
+
+    Returns
+    -------
+    dict
+        The spec as plain data; ``{}`` without a ``spec_yaml`` or when it is no mapping.
+
+    Raises
+    ------
+    RunFileError
+        ``spec_yaml`` is not YAML, or past the loader's bounds (an alias
+        bomb, nesting deeper than `robctl.yamlio.MAX_DEPTH`): naming the file
+        and the attribute. `yaml.safe_load` would expand a bomb without limit.
+    """
+    from .yamlio import load_yaml_text
+
+    text = str(run.attrs.get("spec_yaml", ""))
+    if not text.strip():
+        return {}
+    try:
+        data, _ = load_yaml_text(text, f"{run.path} (spec_yaml)")
+    except SpecError as err:
+        raise RunFileError(f"malformed robctl run file (root attribute spec_yaml: {err.message})",
+                           file=str(run.path), line=err.line) from None
+    return data if isinstance(data, dict) else {}
 
 
 def _layout(f: h5py.File) -> int:
@@ -522,11 +650,24 @@ def describe_file(path: Path) -> str:
     return "a text file, not an HDF5 file"
 
 
-def _unflatten(attrs: dict[str, Any]) -> dict[str, Any]:
-    """Group attributes with every flattened matrix (``<name>_shape`` present) reshaped."""
+def _unflatten(attrs: dict[str, Any], path: Path | None = None, group: str = "") -> dict[str, Any]:
+    """Group attributes with every flattened matrix (``<name>_shape`` present) reshaped.
+
+    `RunFileError` (naming the file and ``group/key``) if a ``<name>_shape``
+    is not a list of non-negative integers whose product is the size of ``<name>``.
+    """
     for key in [k for k in attrs if k.endswith(SHAPE_SUFFIX) and k[:-len(SHAPE_SUFFIX)] in attrs]:
-        shape = attrs.pop(key)
-        attrs[key[:-len(SHAPE_SUFFIX)]] = np.reshape(attrs[key[:-len(SHAPE_SUFFIX)]], tuple(int(x) for x in shape))
+        name = key[:-len(SHAPE_SUFFIX)]
+        shape, value = attrs.pop(key), attrs[name]
+        try:
+            dims = tuple(int(x) for x in np.atleast_1d(np.asarray(shape)).tolist())
+            if any(d < 0 for d in dims) or len(dims) > 8:
+                raise ValueError
+            attrs[name] = np.reshape(np.asarray(value), dims)
+        except (TypeError, ValueError, OverflowError):
+            raise RunFileError(f"malformed robctl run file (/{group} attribute {key} = {_short(shape)} is not "
+                               f"the shape of {name}, {np.size(value)} values)",
+                               file=str(path) if path else None) from None
     return attrs
 
 
@@ -569,8 +710,11 @@ def _being_written(path: Path) -> bool:
 
 
 def _is_lock_error(err: OSError) -> bool:
-    """Whether opening failed because a writer holds the file's lock."""
-    return err.errno in (errno.EAGAIN, errno.EWOULDBLOCK) or "lock" in str(err).lower()
+    """Whether opening failed because a writer holds the file's lock.
+
+    HDF5 says ``unable to lock file``; a truncated file's ``sblock`` (superblock) message is no lock error.
+    """
+    return err.errno in (errno.EAGAIN, errno.EWOULDBLOCK) or "unable to lock file" in str(err).lower()
 
 
 def _py(value: Any) -> Any:

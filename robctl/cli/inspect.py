@@ -29,14 +29,16 @@ def show(run_file: Path = typer.Argument(..., help="run file (.h5)", exists=True
     """Print the summary of a finished (or interrupted) run.
 
     A live ``.partial`` (a run still writing it) is refused with exit 2; one
-    left by a killed run has no summary (exit 1).
+    left by a killed run has no summary (exit 1). Text from the file (spec
+    name, labels, attributes) is printed with control characters escaped
+    (``\x1b``): the consoles are `robctl.text.SafeConsole`.
     """
     from ..runlog import read_run
 
     data = read_run(run_file)
     if "summary" not in data.groups:
-        status = data.attrs.get("status", "?")
-        why = (" — left by a run that was killed before it could finish the file" if status == "running" else "")
+        status = "running" if data.abandoned else data.attrs.get("status", "?")
+        why = " — left by a run that was killed before it could finish the file" if data.abandoned else ""
         err_console.print(styled(f"{run_file}: no summary (status {status}, "
                                  f"complete={data.attrs.get('complete')}){why}", "yellow"))
         if json_:
