@@ -153,9 +153,8 @@ def atomic_write_text(path: Path, text: str, what: str = "file") -> Path:
 
 def atomic_write_bytes(path: Path, data: bytes, what: str = "file") -> Path:
     """Write ``data`` to ``path`` atomically (`atomic_write`); returns ``path``."""
-    with atomic_write(path, what) as tmp:
-        with open(tmp, "wb") as stream:
-            stream.write(data)
+    with atomic_write(path, what) as tmp, open(tmp, "wb") as stream:
+        stream.write(data)
     return Path(path)
 
 

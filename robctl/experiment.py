@@ -329,7 +329,7 @@ def _build(loaded: LoadedSpec, plant_theta: np.ndarray | None, shared: SharedPar
     else:
         substeps = substeps_for_motors(dt, plant_motors, MAX_SUBSTEP_S, spec.simulation.substeps)
     check_run_size(samples, substeps, robot.n, loaded.limits, robot.n_params, plant_motors is not None,
-                   len(spec.disturbance_list), _samples_key(spec))
+                   len(spec.disturbance_list), _samples_key(spec), spec.sensors.velocity_estimator.window)
     n_samples = int(round(samples))
     current0 = _initial_current(spec, plant_motors, robot.n)
     time = np.arange(n_samples) * dt

@@ -120,7 +120,8 @@ def estimate_run_bytes(n_samples: int, n_joints: int, n_params: int = 0, motors:
 
 
 def check_run_size(n_samples: float, substeps: float, n_joints: int, limits: RunLimits, n_params: int = 0,
-                   motors: bool = False, n_disturbances: int = 0, path: str = "simulation.duration") -> None:
+                   motors: bool = False, n_disturbances: int = 0, path: str = "simulation.duration",
+                   window: int = 0) -> None:
     """Refuse a run whose arrays or integration work exceed `limits`.
 
     Parameters
@@ -137,13 +138,21 @@ def check_run_size(n_samples: float, substeps: float, n_joints: int, limits: Run
         As for `estimate_run_bytes`.
     path : str
         The key the memory error is attached to (the one that set the sample count).
+    window : int
+        ``sensors.velocity.window``: the velocity filter holds ``(window, n)``
+        float64 differences (allocated whatever the estimator kind).
 
     Raises
     ------
     SpecError
         Past a cap, saying by how much and which keys (and option) change it.
     """
-    need = estimate_run_bytes(min(n_samples, 2**62), n_joints, n_params, motors, n_disturbances)
+    window_bytes = BYTES_PER_VALUE * int(window) * int(n_joints)
+    if window_bytes > limits.max_memory // 2:  # the filter alone: name its key, not the duration's
+        raise SpecError(f"a velocity filter of {int(window)} samples needs about {_size(window_bytes)} of memory, "
+                        f"over half the {_size(limits.max_memory)} cap: use a shorter window (a few samples), or "
+                        "raise the cap with --max-memory", path="sensors.velocity.window")
+    need = estimate_run_bytes(min(n_samples, 2**62), n_joints, n_params, motors, n_disturbances) + window_bytes
     if need > limits.max_memory:
         raise SpecError(f"{n_samples:.3g} samples need about {_size(need)} of memory, over the "
                         f"{_size(limits.max_memory)} cap: shorten simulation.duration (or the trajectory's "
@@ -155,9 +164,56 @@ def check_run_size(n_samples: float, substeps: float, n_joints: int, limits: Run
                         "or raise the cap with --max-steps", path="simulation.substeps")
 
 
-def _size(n_bytes: float) -> str:
-    """``3.2 GiB`` and the like."""
-    for unit, scale in (("TiB", 2**40), ("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
-        if n_bytes >= scale:
-            return f"{n_bytes / scale:.3g} {unit}"
-    return f"{int(n_bytes)} B"
+def check_campaign_size(samples: int | None, sweep_sizes: list[int], n_controllers: int, max_runs: int) -> None:
+    """Refuse a campaign of more than ``max_runs`` runs from its counts alone, before any plant or setting is made.
+
+    Parameters
+    ----------
+    samples : int or None
+        ``--samples`` (None: one plant, or the set's vertices, checked where they are drawn).
+    sweep_sizes : list of int
+        Values of each ``--sweep`` (the settings are their product).
+    n_controllers : int
+        Controllers of the spec.
+    max_runs : int
+        The cap (`robctl.campaign.plan.MAX_RUNS`).
+
+    Raises
+    ------
+    SpecError
+        Past the cap, on ``--samples`` if it alone exceeds it, else on ``--sweep``.
+    """
+    plants = 1 if samples is None else int(samples)
+    if plants > max_runs:
+        raise SpecError(f"{plants} plants: more than the {max_runs} runs a campaign may have", path="--samples")
+    settings = 1
+    for size in sweep_sizes:
+        settings *= max(1, int(size))
+    total = plants * settings * max(1, int(n_controllers))
+    if total > max_runs:
+        where = f"{plants} plant(s) × " if samples is not None else ""
+        raise SpecError(f"{where}{settings} sweep setting(s) × {n_controllers} controller(s) = {total} runs: more "
+                        f"than the {max_runs} a campaign may have", path="--sweep" if settings > 1 else "--samples")
+
+
+_UNIT_NAMES = ("B", "KiB", "MiB", "GiB", "TiB", "PiB", "EiB", "ZiB", "YiB")
+
+
+def format_size(n_bytes: float) -> str:
+    """A memory size as people write it: ``512 B``, ``3.2 GiB``, ``4 ZiB``; past YiB, ``2.5e+06 YiB``.
+
+    Examples
+    --------
+    >>> format_size(3 * 2**30)
+    '3 GiB'
+    >>> format_size(2**72)
+    '4 ZiB'
+    """
+    value, unit = float(n_bytes), 0
+    while value >= 1024 and unit < len(_UNIT_NAMES) - 1:
+        value /= 1024
+        unit += 1
+    return f"{int(value)} B" if unit == 0 else f"{value:.3g} {_UNIT_NAMES[unit]}"
+
+
+_size = format_size

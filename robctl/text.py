@@ -17,6 +17,7 @@ U+2066-U+2069: "trojan source" reordering) and lone surrogates
 
 from __future__ import annotations
 
+import itertools
 import re
 from collections.abc import Iterator
 from typing import Any
@@ -105,7 +106,7 @@ def _runs(text: Text) -> list[tuple[int, int, Any]]:
     """``(start, end, style)`` runs covering ``text`` (unstyled gaps with style None)."""
     cuts = sorted({0, len(text.plain), *(s.start for s in text.spans), *(s.end for s in text.spans)})
     runs = []
-    for start, end in zip(cuts, cuts[1:]):
+    for start, end in itertools.pairwise(cuts):
         styles = [s.style for s in text.spans if s.start <= start and s.end >= end]
         runs.append((start, end, styles[-1] if styles else None))
     return runs

@@ -33,7 +33,7 @@ import numpy as np
 from ..controllers import controller_class
 from ..errors import SpecError
 from ..experiment import STREAM_NOMINAL, STREAM_NOMINAL_MOTORS, build_experiment, rng_for
-from ..limits import RunLimits
+from ..limits import RunLimits, check_campaign_size
 from ..paths import safe_filename
 from ..robots import load_robot
 from ..spec import ExperimentSpec, LoadedSpec, path_to_loc, spec_from_data
@@ -166,6 +166,8 @@ def draw_plants(samples: int | None, mode: PlantMode, k: int, spec_seed: int) ->
     notes: list[str] = []
     if samples is not None and samples < 1:
         raise SpecError("must be at least 1", path="--samples")
+    if samples is not None and samples > MAX_RUNS:  # before a single draw is made
+        raise SpecError(f"{samples} plants: more than the {MAX_RUNS} runs a campaign may have", path="--samples")
     if samples is None and mode == "random":
         return [PlantDraw(0, None, spec_seed, "spec")], notes
     if k == 0:
@@ -325,6 +327,7 @@ def plan_campaign(loaded: LoadedSpec, directory: Path, samples: int | None = Non
         raise SpecError(f"unknown plant mode {plants!r} (expected one of: {', '.join(PLANT_MODES)})",
                         path="--plants")
     spec = loaded.spec
+    check_campaign_size(samples, [len(parse_sweep(s)) for s in sweeps], len(spec.controller_list), MAX_RUNS)
     if spec.identification is not None:  # the runs of a campaign use a fixed set (robctl.pipeline identifies)
         raise loaded.locate(SpecError("a campaign does not run the identification: step; run the spec once "
                                       "with `robctl run`, then use the identified set "

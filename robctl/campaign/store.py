@@ -25,8 +25,8 @@ from pathlib import Path
 from typing import Any
 
 from .. import __version__
-from ..compare import plain_value
 from ..atomic import OutputWriteError, atomic_write_text, refuse_non_regular
+from ..compare import plain_value
 from ..errors import RunFileError, SpecError
 from ..paths import read_input_bytes
 from ..runlog import read_run
