@@ -20,7 +20,7 @@ from typing import Any
 
 import yaml
 from yaml.events import AliasEvent
-from yaml.nodes import MappingNode, Node, SequenceNode
+from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 
 from .errors import SpecError
 from .paths import read_input_bytes
@@ -113,9 +113,6 @@ class _SpecLoader(yaml.SafeLoader):
             children = list(node.value)
         else:
             children = []
-            if isinstance(node.value, str) and _SURROGATE.search(node.value):  # "\ud800": no text can hold it
-                raise _LimitError(problem="a lone surrogate (\\u" + f"{ord(_SURROGATE.search(node.value).group()):04x}"
-                                  + ") in a string: not valid text", problem_mark=node.start_mark)
         extents = [self._extent.get(id(child), (1, 1)) for child in children]  # absent: a recursive alias
         size = 1 + sum(e[0] for e in extents)
         depth = 1 + max((e[1] for e in extents), default=0)
@@ -227,10 +224,13 @@ def _collect_marks(loader: yaml.SafeLoader, node: Node, path: KeyPath,
     if id(node) in visited:
         return
     visited.add(id(node))
+    if isinstance(node, ScalarNode):
+        _check_text(node, path, filename)
     if isinstance(node, MappingNode):
         _check_duplicates(loader, node, path, filename)
         loader.flatten_mapping(node)  # resolve ``<<`` merge keys
         for key_node, value_node in node.value:
+            _check_text(key_node, path, filename)
             key = loader.construct_object(key_node, deep=True)
             marks[path + (key,)] = key_node.start_mark.line + 1
             _collect_marks(loader, value_node, path + (key,), marks, visited, filename)
@@ -238,6 +238,14 @@ def _collect_marks(loader: yaml.SafeLoader, node: Node, path: KeyPath,
         for index, item in enumerate(node.value):
             marks[path + (index,)] = item.start_mark.line + 1
             _collect_marks(loader, item, path + (index,), marks, visited, filename)
+
+
+def _check_text(node: Node, path: KeyPath, filename: str) -> None:
+    """`SpecError` on the key if a scalar holds a lone surrogate (``"\\ud800"``): no text encoding holds one."""
+    found = _SURROGATE.search(node.value) if isinstance(node, ScalarNode) and isinstance(node.value, str) else None
+    if found is not None:
+        raise SpecError(f"a lone surrogate (\\u{ord(found.group()):04x}) in a string: not valid text",
+                        path=format_path(path) or None, file=filename, line=node.start_mark.line + 1)
 
 
 def _check_duplicates(loader: yaml.SafeLoader, node: MappingNode,
