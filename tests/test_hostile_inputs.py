@@ -128,6 +128,25 @@ SPEC_CASES: list[tuple[str, str | None, dict[str, str | bytes], list[str], tuple
      ("simulation.duration", "--max-memory")),
     ("set-duration-1e9", spec_text(), {}, ["validate", "{spec}", "--set", "simulation.duration=1e9"],
      ("simulation.duration", "(from --set)")),
+    ("velocity-window-1e9", spec_text(sensors={"velocity": {"kind": "moving_average", "window": 10**9}}), {},
+     ["validate", "{spec}"], ("sensors.velocity.window", "14.9 GiB", "--max-memory")),
+    ("samples-1e9", spec_text(), {}, ["run", "{spec}", "--samples", "1000000000", "--out", "{tmp}/runs"],
+     ("--samples", "more than the 100000 runs")),
+    ("sweep-1000-cubed", spec_text(), {}, ["run", "{spec}", "--out", "{tmp}/runs",
+                                           *[a for k in ("kp", "kd", "label") for a in
+                                             ("--sweep", f"controller.{k}=" + ",".join(map(str, range(1, 1001))))]],
+     ("--sweep", "1000000000 sweep setting(s)")),
+    # -- terminal safety: labels hold no control characters; no lone surrogate anywhere
+    ("label-nul", with_controller(label="a\x00b"), {}, ["validate", "{spec}"],
+     ("controller.label", "control characters", "\\x00")),
+    ("label-escape-sequence", with_controller(label="\x1b]0;owned\x07"), {}, ["validate", "{spec}"],
+     ("controller.label", "\\x1b", "\\x07")),
+    ("label-lone-surrogate", with_controller(label="a\ud800"), {}, ["validate", "{spec}"],
+     ("controller.label", "lone surrogate")),
+    ("description-lone-surrogate", spec_text(description="x\udc00"), {}, ["validate", "{spec}"],
+     ("description", "lone surrogate")),
+    ("set-lone-surrogate", spec_text(), {}, ["validate", "{spec}", "--set", 'description="\\ud800"'],
+     ("--set", "lone surrogate")),
     ("raised-cap-still-short", spec_text(simulation={"duration": 1e9}), {},
      ["validate", "{spec}", "--max-memory", "1T"], ("over the 1 TiB cap",)),
     ("bad-max-memory", spec_text(), {}, ["validate", "{spec}", "--max-memory", "lots"], ("--max-memory", "lots")),
@@ -322,6 +341,24 @@ def _fifo_run_file(tmp: Path) -> str:
     return str(tmp / "run.h5")
 
 
+def _external_link_run_file(tmp: Path) -> str:
+    import h5py
+
+    os.mkfifo(tmp / "pipe")
+    with h5py.File(tmp / "run.h5", "w") as f:
+        for key, value in {"robctl_version": "0.1", "layout_version": 2, "status": "ok", "complete": True,
+                           "controller": "pd", "n_joints": 2}.items():
+            f.attrs[key] = value
+        f["time"] = h5py.ExternalLink(str(tmp / "pipe"), "/time")  # following it would block on the FIFO
+    return str(tmp / "run.h5")
+
+
+def _fifo_campaign(tmp: Path) -> str:
+    (tmp / "c").mkdir()
+    os.mkfifo(tmp / "c" / "campaign.json")
+    return str(tmp / "c")
+
+
 SUBPROCESS_CASES = [
     ("dev-zero-spec", lambda tmp: "/dev/zero", ["validate"], ("/dev/zero", "character device")),
     ("fifo-spec", _fifo, ["validate"], ("spec.yaml", "FIFO")),
@@ -332,6 +369,10 @@ SUBPROCESS_CASES = [
     ("show-fifo-run-file", _fifo_run_file, ["show"], ("run.h5", "FIFO")),
     ("plot-fifo-run-file", _fifo_run_file, ["plot", "--out", "plots"], ("run.h5", "FIFO")),
     ("alias-bomb", _write(alias_bomb()), ["validate"], ("spec.yaml:", "more than 200000 nodes with aliases expanded")),
+    ("show-external-link-to-fifo", _external_link_run_file, ["show"], ("run.h5", "external link")),
+    ("report-external-link-to-fifo", _external_link_run_file, ["report", "--out", "r.html"],
+     ("run.h5", "external link")),
+    ("report-fifo-campaign-json", _fifo_campaign, ["report", "--out", "r.html"], ("campaign.json", "FIFO")),
     ("memory-duration-1e9", _write(spec_text(simulation={"duration": 1e9})), ["run", "--out", "runs"],
      ("simulation.duration", "--max-memory")),
     ("memory-dt-1e-12", _write(spec_text(sensors={"dt": 1e-12})), ["run", "--out", "runs"],
