@@ -10,6 +10,8 @@
   inside ``out_dir``.
 * `check_output_dir`: ``--out`` must be, or be creatable as, a folder robctl
   can write in (a read-only, device or regular-file ``--out`` is refused).
+* `describe_file`: what a file given as a run file is when it is not one
+  (a spec, a gzip archive, a truncated HDF5 file), for messages.
 """
 
 from __future__ import annotations
@@ -158,3 +160,50 @@ def check_output_dir(path: Path, option: str = "--out") -> Path:
     except OSError as err:
         raise SpecError(f"cannot write in {path}: {err.strerror}", path=option) from None
     return path
+
+
+#: File signatures `describe_file` recognises (first bytes → what the file is).
+_SIGNATURES = {b"\x1f\x8b": "a gzip-compressed file (decompress it first: gunzip)",
+               b"PK\x03\x04": "a zip archive", b"CDF\x01": "a NetCDF-3 file", b"CDF\x02": "a NetCDF-3 file",
+               b"\x89PNG": "a PNG image", b"%PDF": "a PDF document"}
+
+
+def describe_file(path: Path) -> str:
+    """What a file that h5py cannot open is, for messages: ``a YAML spec (run it with robctl run)``.
+
+    Parameters
+    ----------
+    path : Path
+        A regular file.
+
+    Returns
+    -------
+    str
+        The kind of file, from its first bytes and, for text, its suffix
+        (``.yaml``/``.yml``: a spec or uncertainty file, ``.csv``, ``.json``).
+    """
+    try:
+        with open(path, "rb") as stream:
+            head = stream.read(4096)
+    except OSError as err:
+        return f"unreadable ({err.strerror or err})"
+    if head.startswith(b"\x89HDF"):
+        return "a damaged or truncated HDF5 file"
+    for signature, kind in _SIGNATURES.items():
+        if head.startswith(signature):
+            return kind
+    if not head:
+        return "an empty file"
+    try:
+        head.decode("utf-8")
+    except UnicodeDecodeError as err:
+        if err.start < len(head) - 4:  # not just a character cut at the end of the block
+            return "not an HDF5 file (binary data)"
+    suffix = path.suffix.lower()
+    if suffix in (".yaml", ".yml"):
+        return "a YAML file (a spec? run it with robctl run, or robctl.run)"
+    if suffix == ".csv":
+        return "a CSV file (measured data? robctl identify reads it)"
+    if suffix == ".json":
+        return "a JSON file (campaign.json? robctl report reads a campaign folder)"
+    return "a text file, not an HDF5 file"

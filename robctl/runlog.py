@@ -64,7 +64,8 @@ import numpy as np
 
 from . import __version__
 from .errors import RunFileError, RunWriteError, SpecError
-from .paths import check_input_file
+from .limits import format_size
+from .paths import check_input_file, describe_file
 from .status import RunStatus
 
 LAYOUT_VERSION = 2
@@ -533,7 +534,7 @@ def _check_layout(f: h5py.File, path: Path, attrs: dict[str, Any]) -> None:
         declared += int(np.prod(shape, dtype=object)) * ds.dtype.itemsize
     size = os.stat(path).st_size
     if declared > MAX_EXPANSION * size + MAX_DECLARED_SLACK:
-        raise refuse(f"its datasets declare {_size(declared)} of data, more than a file of {_size(size)} can hold")
+        raise refuse(f"its datasets declare {format_size(declared)} of data, more than a file of {format_size(size)} can hold")
 
 
 def _check_links(f: h5py.File, path: Path) -> None:
@@ -553,14 +554,6 @@ def _short(value: Any) -> str:
     """A value for a message, cut to 40 characters."""
     text = repr(value)
     return text if len(text) <= 40 else text[:37] + "..."
-
-
-def _size(n_bytes: float) -> str:
-    for unit, scale in (("EiB", 2**60), ("PiB", 2**50), ("TiB", 2**40), ("GiB", 2**30), ("MiB", 2**20),
-                        ("KiB", 2**10)):
-        if n_bytes >= scale:
-            return f"{n_bytes / scale:.3g} {unit}"
-    return f"{int(n_bytes)} B"
 
 
 def run_spec_data(run: RunData) -> dict[str, Any]:
@@ -601,53 +594,6 @@ def _layout(f: h5py.File) -> int:
     if "layout_version" in f.attrs:
         return int(_py(f.attrs["layout_version"]))
     return 2 if TIME_DIM in f and _py(f[TIME_DIM].attrs.get("CLASS", "")) == "DIMENSION_SCALE" else 1
-
-
-#: File signatures `describe_file` recognises (first bytes → what the file is).
-_SIGNATURES = {b"\x1f\x8b": "a gzip-compressed file (decompress it first: gunzip)",
-               b"PK\x03\x04": "a zip archive", b"CDF\x01": "a NetCDF-3 file", b"CDF\x02": "a NetCDF-3 file",
-               b"\x89PNG": "a PNG image", b"%PDF": "a PDF document"}
-
-
-def describe_file(path: Path) -> str:
-    """What a file that h5py cannot open is, for messages: ``a YAML spec (run it with robctl run)``.
-
-    Parameters
-    ----------
-    path : Path
-        A regular file.
-
-    Returns
-    -------
-    str
-        The kind of file, from its first bytes and, for text, its suffix
-        (``.yaml``/``.yml``: a spec or uncertainty file, ``.csv``, ``.json``).
-    """
-    try:
-        with open(path, "rb") as stream:
-            head = stream.read(4096)
-    except OSError as err:
-        return f"unreadable ({err.strerror or err})"
-    if head.startswith(b"\x89HDF"):
-        return "a damaged or truncated HDF5 file"
-    for signature, kind in _SIGNATURES.items():
-        if head.startswith(signature):
-            return kind
-    if not head:
-        return "an empty file"
-    try:
-        head.decode("utf-8")
-    except UnicodeDecodeError as err:
-        if err.start < len(head) - 4:  # not just a character cut at the end of the block
-            return "not an HDF5 file (binary data)"
-    suffix = path.suffix.lower()
-    if suffix in (".yaml", ".yml"):
-        return "a YAML file (a spec? run it with robctl run, or robctl.run)"
-    if suffix == ".csv":
-        return "a CSV file (measured data? robctl identify reads it)"
-    if suffix == ".json":
-        return "a JSON file (campaign.json? robctl report reads a campaign folder)"
-    return "a text file, not an HDF5 file"
 
 
 def _unflatten(attrs: dict[str, Any], path: Path | None = None, group: str = "") -> dict[str, Any]:
