@@ -58,6 +58,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import SpecError
+from .stream import ChunkedProblem
 from .structure import Structure
 
 EXCITED_RTOL = 1e-10
@@ -255,6 +256,121 @@ class _Scaled:
         return c, r, x[2 * k:2 * k + n] * self.s_b, x[2 * k + n:] * self.s_b
 
 
+def _chunk_sums(Y: np.ndarray, Z: np.ndarray, b: np.ndarray) -> tuple[Any, ...]:
+    """One chunk's sums for `_StreamScaled`: Σb², max|b|, ΣZ² (k,), ZᵀZ, Σ|Z| (k,), |Z|ᵀ|Z|, Σ_samples |Z| (n, k)."""
+    flat = Z.reshape(-1, Z.shape[2])
+    A = np.abs(flat)
+    return (float(np.sum(b * b)), float(np.max(np.abs(b), initial=0.0)), np.sum(flat * flat, axis=0),
+            flat.T @ flat, A.sum(axis=0), A.T @ A, np.abs(Z).sum(axis=0))
+
+
+def problem_sums(prob: ChunkedProblem) -> tuple[Any, ...]:
+    """`_chunk_sums` over every chunk (one pass), kept on the problem for the later passes."""
+    if not hasattr(prob, "_sums"):
+        parts = prob.map(_chunk_sums)
+        total = [sum(part[i] for part in parts) for i in range(7)]
+        total[1] = max(part[1] for part in parts)
+        object.__setattr__(prob, "_sums", tuple(total))
+    return prob._sums  # type: ignore[attr-defined]
+
+
+def _chunk_violation(Y: np.ndarray, Z: np.ndarray, b: np.ndarray, excited: np.ndarray | None, a: np.ndarray,
+                     rr: np.ndarray, d_c: np.ndarray, d_r: np.ndarray, s_b: float) -> tuple[np.ndarray, np.ndarray]:
+    """(|e| − w, e ≥ 0) of one chunk's rows, flattened (`_Scaled.violations`, in SI-scaled form)."""
+    Ze = Z if excited is None else Z[:, :, excited]
+    e = b / s_b - Ze @ a + d_c
+    w = np.abs(Ze) @ rr + d_r
+    return (np.abs(e) - w).ravel(), (e >= 0).ravel()
+
+
+class _StreamScaled(_Scaled):
+    """`_Scaled` of a `ChunkedProblem`: the same normalisation from sums over chunks, rows gathered on demand.
+
+    The sums are those of `_Scaled` accumulated chunk by chunk (`problem_sums`),
+    so the normalised problem is the same up to rounding; a violation pass
+    computes ``Ẑ T c̃`` as ``Z (T c̃ / σ)`` (a matrix-vector product per chunk),
+    and the rows added to the working set are rebuilt from their samples'
+    regressors (`ChunkedProblem.gather`).
+    """
+
+    def __init__(self, prob: ChunkedProblem, excited: np.ndarray) -> None:
+        sb2, _, _, ZtZ, Asum, AtA, Ajoint = problem_sums(prob)
+        M, n, _ = prob.shape
+        k = int(excited.sum())
+        self.prob, self.excited = prob, excited
+        self.M, self.n, self.k = M, n, k
+        R = M * n
+        self.s_b = float(np.sqrt(sb2 / R)) or 1.0
+        zz = problem_sums(prob)[2][excited]
+        self.sigma = np.sqrt(zz / R)
+        outer = np.outer(self.sigma, self.sigma)
+        gram = ZtZ[np.ix_(excited, excited)] / outer / R
+        lam, V = np.linalg.eigh(gram)
+        good = lam > 1e-12 * max(float(lam.max(initial=0.0)), 1e-300)
+        scale = np.where(good, 1.0 / np.sqrt(np.where(good, lam, 1.0)), 1.0)
+        self.T = V * scale
+        self.rank = int(good.sum())
+        self._abs_mean = Asum[excited] / self.sigma / R
+        self._AtA = AtA[np.ix_(excited, excited)] / outer
+        self._Ajoint = Ajoint[:, excited] / self.sigma
+        self.lower = prob.lower[excited] * self.sigma / self.s_b
+        self.upper = prob.upper[excited] * self.sigma / self.s_b
+        self.d_lower, self.d_upper = prob.d_lower / self.s_b, prob.d_upper / self.s_b
+        self.nvar = 2 * k + 2 * n
+
+    def lp_cost(self) -> np.ndarray:
+        """Mean width (normalised) as a linear cost on x."""
+        k, n = self.k, self.n
+        cost = np.zeros(self.nvar)
+        cost[k:2 * k] = 2.0 * self._abs_mean
+        cost[2 * k + n:] = 2.0 / n
+        return cost
+
+    def width_metric(self) -> np.ndarray:
+        """H (k+n, k+n) with wᵀHw = mean squared width (normalised), from the chunk sums."""
+        k, n, R = self.k, self.n, self.M * self.n
+        H = np.zeros((k + n, k + n))
+        H[:k, :k] = self._AtA
+        H[:k, k:] = self._Ajoint.T
+        H[k:, :k] = H[:k, k:].T
+        H[k:, k:] = self.M * np.eye(n)
+        return H * (4.0 / R)
+
+    def violations(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(|e| − w, ±1 as int8) per (sample, joint), flattened: one pass over the chunks."""
+        k, n = self.k, self.n
+        excited = None if self.excited.all() else self.excited
+        parts = self.prob.map(_chunk_violation, excited, (self.T @ x[:k]) / self.sigma, x[k:2 * k] / self.sigma,
+                              x[2 * k:2 * k + n], x[2 * k + n:], self.s_b)
+        v = np.concatenate([part[0] for part in parts])
+        sign = np.concatenate([part[1] for part in parts]).view(np.int8)
+        sign = sign * np.int8(2) - np.int8(1)
+        return v, sign
+
+    def rows(self, flat: np.ndarray, side: np.ndarray) -> tuple[np.ndarray, ...]:
+        """CSR data of eq.-(36) rows (`_Scaled.rows`) rebuilt from the regressors of their samples."""
+        k, n = self.k, self.n
+        sample, joint = np.divmod(flat, n)
+        unique, inverse = np.unique(sample, return_inverse=True)
+        Z, b = self.prob.gather(unique)
+        Zn = Z[:, :, self.excited] / self.sigma
+        W, absZ = Zn @ self.T, np.abs(Zn)
+        side = np.asarray(side, dtype=float)
+        width = 2 * k + 2
+        values = np.empty((flat.size, width))
+        values[:, :k] = side[:, None] * W[inverse, joint]
+        values[:, k:2 * k] = absZ[inverse, joint]
+        values[:, 2 * k] = -side
+        values[:, 2 * k + 1] = 1.0
+        index = np.empty((flat.size, width), dtype=np.int32)
+        index[:, :2 * k] = np.arange(2 * k)
+        index[:, 2 * k] = 2 * k + joint
+        index[:, 2 * k + 1] = 2 * k + n + joint
+        starts = np.arange(0, values.size, width, dtype=np.int32)
+        return side * (b[inverse, joint] / self.s_b), starts, index.ravel(), values.ravel()
+
+
+
 class _Highs:
     """The HiGHS LP of the working set: variables x, prior rows, eq.-(36) rows added in rounds."""
 
@@ -332,14 +448,16 @@ def highs_version() -> str:
     return f"{highspy.HIGHS_VERSION_MAJOR}.{highspy.HIGHS_VERSION_MINOR}.{highspy.HIGHS_VERSION_PATCH}"
 
 
-def solve_conformance(prob: ConformanceProblem, norm: int = 1, method: str = "generation",
+def solve_conformance(prob: ConformanceProblem | ChunkedProblem, norm: int = 1, method: str = "generation",
                       batch: int | None = None, max_rounds: int = 500, tol: float = 1e-7,
                       time_limit_s: float | None = None, initial: np.ndarray | None = None) -> ConformanceSolution:
     """Minimum-width reachset-conformant set (seed 001 eq. (36), cost after it, Remark 5).
 
     Parameters
     ----------
-    prob : ConformanceProblem
+    prob : ConformanceProblem or ChunkedProblem
+        In memory, or (a long recording) by chunk: each round's violation
+        check is then one pass over the chunks (`robctl.identify.stream`).
     norm : {1, 2}
         1: minimise the summed interval width (LP); 2: the summed squared
         width (the paper's cost; QP, by `_min_norm_point` on each working set).
@@ -368,9 +486,12 @@ def solve_conformance(prob: ConformanceProblem, norm: int = 1, method: str = "ge
     """
     t0 = _time.perf_counter()
     M, n, k_all = prob.shape
-    rms = np.sqrt(np.mean(prob.Z ** 2, axis=(0, 1))) if k_all else np.zeros(0)
+    if isinstance(prob, ChunkedProblem):  # a long recording: sums and violations chunk by chunk
+        rms = np.sqrt(problem_sums(prob)[2] / (M * n)) if k_all else np.zeros(0)
+    else:
+        rms = np.sqrt(np.mean(prob.Z ** 2, axis=(0, 1))) if k_all else np.zeros(0)
     excited = rms > EXCITED_RTOL * max(float(rms.max(initial=0.0)), 1e-300)
-    scaled = _Scaled(prob, excited)
+    scaled = _StreamScaled(prob, excited) if isinstance(prob, ChunkedProblem) else _Scaled(prob, excited)
     # the QP's oracle re-solves run faster without HiGHS's own scaling (measured, issue 13)
     lp = _Highs(scaled, scaled.lp_cost(), time_limit_s, rescale=norm == 1)
     H = scaled.width_metric() if norm == 2 else None
@@ -479,7 +600,7 @@ def _initial_rows(scaled: _Scaled, initial: np.ndarray | None) -> np.ndarray:
     return flat if initial is None else np.union1d(flat, initial[initial < M * n])
 
 
-def _solution(prob: ConformanceProblem, scaled: _Scaled, x: np.ndarray, excited: np.ndarray, status: str,
+def _solution(prob: ConformanceProblem | ChunkedProblem, scaled: _Scaled, x: np.ndarray, excited: np.ndarray, status: str,
               norm: int, method: str, rounds: int, rows: int, elapsed: float) -> ConformanceSolution:
     """SI solution for all k generators and the paper's objective.
 
@@ -511,15 +632,37 @@ def _check_status(status: str) -> bool:
     return True
 
 
-def conformance_objective(prob: ConformanceProblem, sol: ConformanceSolution, norm: int) -> float:
+def _chunk_si(Y: np.ndarray, Z: np.ndarray, b: np.ndarray, c: np.ndarray, r: np.ndarray, d_c: np.ndarray,
+              d_r: np.ndarray) -> tuple[float, float, np.ndarray]:
+    """One chunk's Σ widths, Σ widths² (SI) and largest excess per joint (n,) of the solution (c, r, d_c, d_r)."""
+    w = np.abs(Z) @ r + d_r
+    width = 2.0 * w
+    excess = np.max(np.abs(b - Z @ c + d_c) - w, axis=0, initial=-np.inf)
+    return float(width.sum()), float((width ** 2).sum()), excess
+
+
+def _si_pass(prob: ChunkedProblem, sol: ConformanceSolution) -> tuple[float, float, np.ndarray]:
+    """`_chunk_si` over every chunk: (Σ widths, Σ widths², largest excess per joint)."""
+    parts = prob.map(_chunk_si, sol.c, sol.r, sol.d_c, sol.d_r)
+    return (sum(part[0] for part in parts), sum(part[1] for part in parts),
+            np.max([part[2] for part in parts], axis=0))
+
+
+def conformance_objective(prob: ConformanceProblem | ChunkedProblem, sol: ConformanceSolution, norm: int) -> float:
     """The paper's cost of ``sol`` on ``prob``: Σ widths (norm 1) or Σ widths² (norm 2), SI."""
+    if isinstance(prob, ChunkedProblem):
+        total, squares, _ = _si_pass(prob, sol)
+        return float(total if norm == 1 else squares)
     width = 2.0 * (np.abs(prob.Z) @ sol.r + sol.d_r)
     return float(width.sum() if norm == 1 else (width ** 2).sum())
 
 
-def enforce_containment(prob: ConformanceProblem, sol: ConformanceSolution) -> None:
+def enforce_containment(prob: ConformanceProblem | ChunkedProblem, sol: ConformanceSolution) -> None:
     """Widen ``d_r`` per joint by any residual excess (solver tolerance), so every sample is inside."""
-    e = prob.b - prob.Z @ sol.c + sol.d_c
-    excess = np.max(np.abs(e) - (np.abs(prob.Z) @ sol.r + sol.d_r), axis=0)
+    if isinstance(prob, ChunkedProblem):
+        excess = _si_pass(prob, sol)[2]
+    else:
+        e = prob.b - prob.Z @ sol.c + sol.d_c
+        excess = np.max(np.abs(e) - (np.abs(prob.Z) @ sol.r + sol.d_r), axis=0)
     sol.adjustment = np.maximum(excess, 0.0) * (1 + 1e-9)
     sol.d_r = sol.d_r + sol.adjustment

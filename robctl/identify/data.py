@@ -327,9 +327,13 @@ def resolve_data_robot(paths: list[Path], ref: str | None) -> Robot:
 
 
 def regressor_stack(robot: Robot, samples: Samples) -> np.ndarray:
-    """Y (M, n, p) at every sample (`robctl.robots.Regressor`, friction/armature columns)."""
+    """Y (M, n, p) at every sample (`robctl.robots.Regressor`, friction/armature columns).
+
+    ``samples`` is anything with ``q``, ``dq``, ``ddq`` arrays (M, n): a `Samples`
+    or one chunk of them (`robctl.identify.stream`).
+    """
     reg = robot.regressor()
-    Y = np.empty((samples.m, robot.n, robot.n_params))
-    for k in range(samples.m):
-        Y[k] = reg(samples.q[k], samples.dq[k], samples.ddq[k])
+    Y = np.empty((samples.q.shape[0], robot.n, robot.n_params))
+    for out, q, dq, ddq in zip(Y, samples.q, samples.dq, samples.ddq):
+        out[...] = reg(q, dq, ddq)
     return Y

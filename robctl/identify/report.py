@@ -20,9 +20,17 @@ from .. import __version__
 from ..plain import to_plain
 from ..robots import Robot
 from ..uncertainty import PAYLOAD_GENERATOR, DisturbanceBox, ParameterZonotope, UncertaintySet, uncertainty_to_dict
-from .conformance import ConformanceProblem, ConformanceSolution, enforce_containment, highs_version, solve_conformance
+from .conformance import (
+    ConformanceProblem,
+    ConformanceSolution,
+    enforce_containment,
+    highs_version,
+    problem_sums,
+    solve_conformance,
+)
 from .data import Samples, regressor_stack
 from .spec import FitOptions
+from .stream import CHUNK_SAMPLES, IN_MEMORY_SAMPLES, ChunkedProblem, SampleRows
 from .structure import Structure
 
 
@@ -58,6 +66,27 @@ def predicted_interval(uset: UncertaintySet, Y: np.ndarray) -> tuple[np.ndarray,
     return mid - rad, mid + rad
 
 
+def interval_of(uset: UncertaintySet, robot: Robot, samples: Samples,
+                prob: ChunkedProblem | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """`predicted_interval` of the set at every sample, (lower, upper) each (M, n) N·m, chunk by chunk.
+
+    Up to `IN_MEMORY_SAMPLES` samples the regressor stack is built whole (as
+    before); beyond, `CHUNK_SAMPLES` at a time (from ``prob``'s regressor
+    cache where given), so memory stays one chunk's plus the (M, n) result.
+    """
+    M = samples.m
+    if M <= IN_MEMORY_SAMPLES and prob is None:
+        return predicted_interval(uset, regressor_stack(robot, samples))
+    lower, upper = np.empty((M, robot.n)), np.empty((M, robot.n))
+    for start in range(0, M, CHUNK_SAMPLES if prob is None else prob.chunk):
+        stop = min(M, start + (CHUNK_SAMPLES if prob is None else prob.chunk))
+        Y = (prob.regressors(start, stop) if prob is not None
+             else regressor_stack(robot, SampleRows(samples.q[start:stop], samples.dq[start:stop],
+                                                    samples.ddq[start:stop])))
+        lower[start:stop], upper[start:stop] = predicted_interval(uset, Y)
+    return lower, upper
+
+
 def sample_excess(tau: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> tuple[np.ndarray, float]:
     """Excess of each torque over its interval, N·m (≤ 0 inside), and the tolerance (N·m) of "outside".
 
@@ -84,7 +113,7 @@ def containment(tau: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> dict[s
             "max_excess": np.maximum(excess.max(axis=0, initial=-np.inf), 0.0).tolist()}
 
 
-def end_of_testing_table(prob: ConformanceProblem, norm: int, levels: int,
+def end_of_testing_table(prob: ConformanceProblem | ChunkedProblem, norm: int, levels: int,
                          final: ConformanceSolution) -> list[dict[str, Any]]:
     """Seed 001 §IV test-end criterion: fit on the first L samples, L = M/2^(levels−1) … M.
 
@@ -94,25 +123,46 @@ def end_of_testing_table(prob: ConformanceProblem, norm: int, levels: int,
     data no longer changes them ("a sufficient number of tests L has been
     conducted if the identification results are the same for all the
     additional tests", §III-C). Nested fits warm-start from the previous
-    fit's tight rows.
+    fit's tight rows. A `ChunkedProblem` is checked chunk by chunk
+    (`_chunk_test_end`), with the same tolerances.
     """
     M = prob.shape[0]
     counts = sorted({max(2, int(round(M / 2 ** i))) for i in range(levels)})
+    chunked = isinstance(prob, ChunkedProblem)
+    scale = max(1.0, problem_sums(prob)[1] if chunked else float(np.abs(prob.b).max()))
     rows, warm = [], None
     for L in counts:
         sol = final if L == M else solve_conformance(prob.head(L), norm, initial=warm)
         if L != M:
             enforce_containment(prob.head(L), sol)
-        width = 2.0 * (np.abs(prob.Z) @ sol.r + sol.d_r)
-        e = prob.b - prob.Z @ sol.c + sol.d_c
-        inside = np.abs(e) <= 0.5 * width + 1e-9 * max(1.0, float(np.abs(prob.b).max()))
-        tight = np.abs(np.abs(e) - 0.5 * width) <= 1e-6 * max(1.0, float(np.abs(prob.b).max()))
-        warm = np.flatnonzero(tight[:L].ravel())
-        rows.append({"samples": L, "mean_width": width.mean(axis=0).tolist(),
-                     "total_width_mean": float(width.sum(axis=1).mean()),
+        if chunked:
+            parts = prob.map(_chunk_test_end, sol.c, sol.r, sol.d_c, sol.d_r, scale)
+            width_sum = np.sum([part[0] for part in parts], axis=0)
+            total, inside = sum(part[1] for part in parts), sum(part[2] for part in parts)
+            tight = np.concatenate([part[3] for part in parts])
+            mean_width, total_mean, fraction = width_sum / M, total / M, inside / (M * prob.shape[1])
+        else:
+            width = 2.0 * (np.abs(prob.Z) @ sol.r + sol.d_r)
+            e = prob.b - prob.Z @ sol.c + sol.d_c
+            inside_rows = np.abs(e) <= 0.5 * width + 1e-9 * scale
+            tight = (np.abs(np.abs(e) - 0.5 * width) <= 1e-6 * scale).ravel()
+            mean_width, total_mean, fraction = width.mean(axis=0), width.sum(axis=1).mean(), inside_rows.mean()
+        warm = np.flatnonzero(tight[:L * prob.shape[1]])
+        rows.append({"samples": L, "mean_width": mean_width.tolist(),
+                     "total_width_mean": float(total_mean),
                      "disturbance_radius_sum": float(sol.d_r.sum()),
-                     "contained_fraction_all": float(inside.mean())})
+                     "contained_fraction_all": float(fraction)})
     return rows
+
+
+def _chunk_test_end(Y: np.ndarray, Z: np.ndarray, b: np.ndarray, c: np.ndarray, r: np.ndarray, d_c: np.ndarray,
+                    d_r: np.ndarray, scale: float) -> tuple[np.ndarray, float, int, np.ndarray]:
+    """One chunk's Σ width per joint (n,), Σ total width, rows inside, tight rows (flat mask) for the test end."""
+    width = 2.0 * (np.abs(Z) @ r + d_r)
+    e = np.abs(b - Z @ c + d_c)
+    inside = e <= 0.5 * width + 1e-9 * scale
+    tight = np.abs(e - 0.5 * width) <= 1e-6 * scale
+    return width.sum(axis=0), float(width.sum()), int(inside.sum()), tight.ravel()
 
 
 def provenance_of(train: Samples, validation: Samples | None, structure: Structure, options: FitOptions,
@@ -209,8 +259,7 @@ def _unit(param: str) -> str:
 
 def check_conformance(uset: UncertaintySet, robot: Robot, samples: Samples, worst: int = 20) -> dict[str, Any]:
     """Which samples fall outside the set's predicted interval, and by how much (``--check``)."""
-    Y = regressor_stack(robot, samples)
-    lower, upper = predicted_interval(uset, Y)
+    lower, upper = interval_of(uset, robot, samples)
     report = containment(samples.tau, lower, upper)
     excess, tol = sample_excess(samples.tau, lower, upper)
     flat = np.argsort(-excess, axis=None)[:worst]

@@ -1,0 +1,195 @@
+"""Eq. (36) of a long recording, chunk by chunk: the regressor stack is never held whole.
+
+Source: seeds/001_061f90cfaac33ab3.txt (Giusti, Liu, Althoff), §III-C, eq. (36).
+The rows of the conformance problem at samples ``s … e`` need only the
+regressors ``Y_k`` of those samples (`robctl.identify.data.regressor_stack`),
+so every quantity the fit needs from *all* rows is a sum or a per-row value
+computed one chunk of `CHUNK_SAMPLES` samples at a time: the scaling sums of
+`robctl.identify.conformance._StreamScaled`, the violations of a
+constraint-generation round, the objective, the containment adjustment, the
+predicted interval, the test-end table. Memory is the chunk's (≈ 8 arrays
+of chunk × n × p float64) plus per-row scalars (M × n), independent of
+M × n × p.
+
+A `ChunkedProblem` computes a chunk's regressors where it is asked for:
+
+- in this process (default); with ``cache_dir``, each chunk's regressors are
+  computed once and kept in a file there (``np.save``, read back whole per
+  chunk, so resident memory stays one chunk), since the Pinocchio regressor
+  (≈ 6–10 µs per sample from Python) costs more than the rest of a pass;
+- on a Dask cluster (``client``): the samples are scattered to the workers
+  once, chunk by chunk, and each pass sends one task per chunk that computes
+  the chunk's regressors there and returns only the chunk's result (per-row
+  scalars or sums).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .structure import Structure
+
+CHUNK_SAMPLES = 8192
+"""Samples per chunk: ≈ 30 MB per chunk × n × p array for a 6-DoF arm (p = 78)."""
+IN_MEMORY_SAMPLES = 32768
+"""Up to this many samples the problem is built whole (`robctl.identify.conformance.build_problem`), as before."""
+
+
+@dataclass(frozen=True)
+class SampleRows:
+    """Joint samples (q, dq, ddq: (m, n) rad, rad/s, rad/s²) of one chunk, what `regressor_stack` reads."""
+
+    q: np.ndarray
+    dq: np.ndarray
+    ddq: np.ndarray
+
+    @property
+    def m(self) -> int:
+        """Number of samples."""
+        return self.q.shape[0]
+
+
+def chunk_regressors(robot: Any, rows: SampleRows) -> np.ndarray:
+    """Y (m, n, p) of one chunk (`robctl.identify.data.regressor_stack`)."""
+    from .data import regressor_stack
+
+    return regressor_stack(robot, rows)
+
+
+def chunk_block(robot: Any, rows: SampleRows, tau: np.ndarray, G: np.ndarray,
+                theta0: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(Y (m, n, p), Z = Y G (m, n, k), b = τ − Y θ0 (m, n)) of one chunk, as `build_problem` computes them."""
+    Y = chunk_regressors(robot, rows)
+    return Y, times_generators(Y, G), tau - Y @ theta0
+
+
+def times_generators(Y: np.ndarray, G: np.ndarray) -> np.ndarray:
+    """``Y G`` (m, n, k); Y itself when G is the identity (the box structure: the product is Y, up to −0)."""
+    if G.shape[0] == G.shape[1] and np.array_equal(G, np.eye(G.shape[0])):
+        return Y
+    return Y @ G
+
+
+def _remote(func: Callable[..., Any], robot: Any, rows: SampleRows, tau: np.ndarray, G: np.ndarray,
+            theta0: np.ndarray, args: tuple[Any, ...]) -> Any:
+    """A Dask task: the chunk's regressors on the worker, then ``func(Y, Z, b, *args)``."""
+    return func(*chunk_block(robot, rows, tau, G, theta0), *args)
+
+
+@dataclass
+class ChunkedProblem:
+    """The conformance problem of `robctl.identify.conformance.ConformanceProblem`, rows computed by chunk.
+
+    Attributes
+    ----------
+    robot : robctl.robots.Robot
+        Gives the regressor (`Robot.regressor`).
+    q, dq, ddq : ndarray, shape (M, n)
+        Samples, rad, rad/s, rad/s².
+    tau : ndarray, shape (M, n)
+        Measured torque, N·m.
+    structure : Structure
+        ``θ = θ0 + G δ`` and the prior.
+    chunk : int
+        Samples per chunk.
+    cache_dir : Path, optional
+        Keep each chunk's regressors in a file here (computed once).
+    client : dask.distributed.Client, optional
+        Run each pass's chunk tasks on this cluster.
+    """
+
+    robot: Any
+    q: np.ndarray
+    dq: np.ndarray
+    ddq: np.ndarray
+    tau: np.ndarray
+    structure: Structure
+    chunk: int = CHUNK_SAMPLES
+    cache_dir: Path | None = None
+    client: Any = None
+    scattered: list[Any] = field(default_factory=list, init=False, repr=False, compare=False)
+    """The robot's and the chunks' futures on the cluster (scattered at the first pass)."""
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        """(M samples, n joints, k generators)."""
+        return self.tau.shape[0], self.tau.shape[1], self.structure.G.shape[1]
+
+    @property
+    def lower(self) -> np.ndarray:
+        """Prior lower bound of the coefficients (k,)."""
+        return self.structure.lower
+
+    @property
+    def upper(self) -> np.ndarray:
+        """Prior upper bound of the coefficients (k,)."""
+        return self.structure.upper
+
+    @property
+    def d_lower(self) -> np.ndarray:
+        """Prior lower bound of the disturbance (n,), N·m."""
+        return self.structure.d_lower
+
+    @property
+    def d_upper(self) -> np.ndarray:
+        """Prior upper bound of the disturbance (n,), N·m."""
+        return self.structure.d_upper
+
+    def head(self, count: int) -> ChunkedProblem:
+        """The problem on the first ``count`` samples (same chunk boundaries, so a cache is shared)."""
+        return replace(self, q=self.q[:count], dq=self.dq[:count], ddq=self.ddq[:count], tau=self.tau[:count])
+
+    def ranges(self) -> list[tuple[int, int]]:
+        """(start, stop) sample ranges of the chunks."""
+        M = self.shape[0]
+        return [(s, min(s + self.chunk, M)) for s in range(0, M, self.chunk)]
+
+    def _rows(self, index: slice | np.ndarray) -> SampleRows:
+        return SampleRows(self.q[index], self.dq[index], self.ddq[index])
+
+    def regressors(self, start: int, stop: int) -> np.ndarray:
+        """Y (stop − start, n, p) of samples start … stop − 1 (from the cache where kept)."""
+        if self.cache_dir is None:
+            return chunk_regressors(self.robot, self._rows(slice(start, stop)))
+        path = Path(self.cache_dir) / f"Y-{start}-{stop}.npy"
+        if path.exists():
+            return np.load(path)
+        Y = chunk_regressors(self.robot, self._rows(slice(start, stop)))
+        np.save(path, Y)
+        return Y
+
+    def block(self, start: int, stop: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(Y, Z, b) of samples start … stop − 1."""
+        Y = self.regressors(start, stop)
+        return Y, times_generators(Y, self.structure.G), self.tau[start:stop] - Y @ self.structure.theta0
+
+    def gather(self, samples: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(Z, b) at the given sample indices (their regressors computed afresh: a few rows)."""
+        _, Z, b = chunk_block(self.robot, self._rows(samples), self.tau[samples], self.structure.G,
+                              self.structure.theta0)
+        return Z, b
+
+    def map(self, func: Callable[..., Any], *args: Any) -> list[Any]:
+        """``[func(Y, Z, b, *args)`` per chunk``]``, in chunk order (on the cluster when ``client`` is set)."""
+        if self.client is None:
+            return [func(*self.block(s, e), *args) for s, e in self.ranges()]
+        return _on_cluster(self, func, args)
+
+
+def _on_cluster(prob: ChunkedProblem, func: Callable[..., Any], args: tuple[Any, ...]) -> list[Any]:
+    """Run ``func`` over the chunks as Dask tasks (samples scattered once per problem, kept by the workers)."""
+    client = prob.client
+    if not prob.scattered:
+        prob.scattered.append(client.scatter(prob.robot, broadcast=True))
+        prob.scattered.extend((client.scatter(prob._rows(slice(s, e))), client.scatter(prob.tau[s:e]))
+                              for s, e in prob.ranges())
+    robot, chunks = prob.scattered[0], prob.scattered[1:]
+    G, theta0 = prob.structure.G, prob.structure.theta0
+    futures = [client.submit(_remote, func, robot, rows, tau, G, theta0, args, pure=False)
+               for rows, tau in chunks]
+    return client.gather(futures)
