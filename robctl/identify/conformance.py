@@ -73,6 +73,10 @@ WOLFE_PROGRESS = 8 * float(np.finfo(float).eps)
 """A major iteration makes progress only if it lowers the objective by more than this, relative: a
 smaller change is the rounding of the minor cycle's least-squares solve (which differs between LAPACK
 builds), not progress."""
+POOL_BATCHES = 128
+"""A chunked problem keeps this many batches of the most violated rows of its last full pass (the pool)."""
+POOL_BATCH_FACTOR = 4
+"""A chunked problem adds this many times the batch per round."""
 FEASIBILITY_TOL = 1e-9
 """HiGHS primal/dual feasibility tolerance (normalised units)."""
 
@@ -145,6 +149,8 @@ class ConformanceSolution:
     excited: np.ndarray
     identifiable: int = 0
     adjustment: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    passes: int = 0
+    """Violation checks over every row: one per round in memory; a chunked problem's full passes."""
 
 
 class _Scaled:
@@ -256,22 +262,43 @@ class _Scaled:
         return c, r, x[2 * k:2 * k + n] * self.s_b, x[2 * k + n:] * self.s_b
 
 
-def _chunk_sums(Y: np.ndarray, Z: np.ndarray, b: np.ndarray) -> tuple[Any, ...]:
-    """One chunk's sums for `_StreamScaled`: Σb², max|b|, ΣZ² (k,), ZᵀZ, Σ|Z| (k,), |Z|ᵀ|Z|, Σ_samples |Z| (n, k)."""
-    flat = Z.reshape(-1, Z.shape[2])
-    A = np.abs(flat)
-    return (float(np.sum(b * b)), float(np.max(np.abs(b), initial=0.0)), np.sum(flat * flat, axis=0),
-            flat.T @ flat, A.sum(axis=0), A.T @ A, np.abs(Z).sum(axis=0))
+def _chunk_sums(Y: np.ndarray, Z: np.ndarray, b: np.ndarray, second: bool) -> tuple[Any, ...]:
+    """One chunk's sums for `_StreamScaled`: Σb², max|b|, ΣZ² (k, diagonal of ZᵀZ), ZᵀZ, Σ|Z| (k,), |Z|ᵀ|Z|,
+    Σ_samples |Z| (n, k).
+
+    |Z|ᵀ|Z| (the QP's width metric) only when ``second`` (else None). The
+    Gram matrices are summed joint by joint over the columns that joint's
+    rows use (a serial chain's regressor is zero for the bodies before the
+    joint), which is the same sum without the zero products.
+    """
+    k = Z.shape[2]
+    A = np.abs(Z)
+    Ajoint = A.sum(axis=0)
+    ZtZ = np.zeros((k, k))
+    AtA = np.zeros((k, k)) if second else None
+    for i in range(Z.shape[1]):
+        used = np.flatnonzero(Ajoint[i] > 0)
+        Zi = Z[:, i, used]
+        ZtZ[np.ix_(used, used)] += Zi.T @ Zi
+        if AtA is not None:
+            Ai = np.abs(Zi)
+            AtA[np.ix_(used, used)] += Ai.T @ Ai
+    return (float(np.sum(b * b)), float(np.max(np.abs(b), initial=0.0)), np.diag(ZtZ).copy(), ZtZ,
+            Ajoint.sum(axis=0), AtA, Ajoint)
 
 
-def problem_sums(prob: ChunkedProblem) -> tuple[Any, ...]:
+def problem_sums(prob: ChunkedProblem, second: bool = False) -> tuple[Any, ...]:
     """`_chunk_sums` over every chunk (one pass), kept on the problem for the later passes."""
-    if not hasattr(prob, "_sums"):
-        parts = prob.map(_chunk_sums)
-        total = [sum(part[i] for part in parts) for i in range(7)]
-        total[1] = max(part[1] for part in parts)
-        object.__setattr__(prob, "_sums", tuple(total))
-    return prob._sums  # type: ignore[attr-defined]
+    held = getattr(prob, "_sums", None)
+    if held is None or (second and held[5] is None):
+        parts = prob.map(_chunk_sums, second)
+        total = [None if part is None else part for part in parts[0]]
+        for part in parts[1:]:
+            total = [None if t is None else (max(t, p) if i == 1 else t + p) for i, (t, p) in
+                     enumerate(zip(total, part))]
+        held = tuple(total)
+        object.__setattr__(prob, "_sums", held)
+    return held
 
 
 def _chunk_violation(Y: np.ndarray, Z: np.ndarray, b: np.ndarray, excited: np.ndarray | None, a: np.ndarray,
@@ -293,8 +320,9 @@ class _StreamScaled(_Scaled):
     regressors (`ChunkedProblem.gather`).
     """
 
-    def __init__(self, prob: ChunkedProblem, excited: np.ndarray) -> None:
-        sb2, _, _, ZtZ, Asum, AtA, Ajoint = problem_sums(prob)
+    def __init__(self, prob: ChunkedProblem, excited: np.ndarray, second: bool = False) -> None:
+        """The normalisation of ``prob`` from its chunk sums (|Z|ᵀ|Z| too when ``second``: the QP)."""
+        sb2, _, _, ZtZ, Asum, AtA, Ajoint = problem_sums(prob, second)
         M, n, _ = prob.shape
         k = int(excited.sum())
         self.prob, self.excited = prob, excited
@@ -311,12 +339,14 @@ class _StreamScaled(_Scaled):
         self.T = V * scale
         self.rank = int(good.sum())
         self._abs_mean = Asum[excited] / self.sigma / R
-        self._AtA = AtA[np.ix_(excited, excited)] / outer
+        self._AtA = None if AtA is None else AtA[np.ix_(excited, excited)] / outer
         self._Ajoint = Ajoint[:, excited] / self.sigma
         self.lower = prob.lower[excited] * self.sigma / self.s_b
         self.upper = prob.upper[excited] * self.sigma / self.s_b
         self.d_lower, self.d_upper = prob.d_lower / self.s_b, prob.d_upper / self.s_b
         self.nvar = 2 * k + 2 * n
+        self.pool_size = 0
+        self._pool: tuple[np.ndarray, ...] | None = None
 
     def lp_cost(self) -> np.ndarray:
         """Mean width (normalised) as a linear cost on x."""
@@ -345,7 +375,39 @@ class _StreamScaled(_Scaled):
         v = np.concatenate([part[0] for part in parts])
         sign = np.concatenate([part[1] for part in parts]).view(np.int8)
         sign = sign * np.int8(2) - np.int8(1)
+        if self.pool_size:
+            self._refresh_pool(v)
         return v, sign
+
+    def _refresh_pool(self, v: np.ndarray) -> None:
+        """Keep the ``pool_size`` rows of largest violation ``v`` (their normalised row data, gathered by chunk)."""
+        size = self.pool_size
+        if v.size <= size:
+            ids = np.arange(v.size)
+        else:  # the size-th largest violation as a threshold: no (M·n) index array
+            threshold = np.partition(v, v.size - size)[v.size - size]
+            ids = np.flatnonzero(v >= threshold)[:size]
+        sample, joint = np.divmod(ids, self.n)
+        k = self.k
+        W, A, b = np.empty((ids.size, k)), np.empty((ids.size, k)), np.empty(ids.size)
+        step = self.prob.chunk * self.n  # rows of about one chunk's samples at a time
+        for lo in range(0, ids.size, step):
+            part = slice(lo, lo + step)
+            unique, inverse = np.unique(sample[part], return_inverse=True)
+            Z, bz = self.prob.gather(unique)
+            Zn = Z[:, :, self.excited][inverse, joint[part]] / self.sigma
+            W[part], A[part], b[part] = Zn @ self.T, np.abs(Zn), bz[inverse, joint[part]] / self.s_b
+        self._pool = (ids, joint, W, A, b)
+
+    def pool_violations(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(row ids, |e| − w, ±1) of the pool's rows at x (`violations` without a pass; empty before one)."""
+        if self._pool is None:
+            return np.zeros(0, dtype=int), np.zeros(0), np.zeros(0, dtype=np.int8)
+        k, n = self.k, self.n
+        ids, joint, W, A, b = self._pool
+        e = b - W @ x[:k] + x[2 * k:2 * k + n][joint]
+        w = A @ x[k:2 * k] + x[2 * k + n:][joint]
+        return ids, np.abs(e) - w, np.where(e >= 0, 1, -1).astype(np.int8)
 
     def rows(self, flat: np.ndarray, side: np.ndarray) -> tuple[np.ndarray, ...]:
         """CSR data of eq.-(36) rows (`_Scaled.rows`) rebuilt from the regressors of their samples."""
@@ -487,19 +549,26 @@ def solve_conformance(prob: ConformanceProblem | ChunkedProblem, norm: int = 1, 
     t0 = _time.perf_counter()
     M, n, k_all = prob.shape
     if isinstance(prob, ChunkedProblem):  # a long recording: sums and violations chunk by chunk
-        rms = np.sqrt(problem_sums(prob)[2] / (M * n)) if k_all else np.zeros(0)
+        rms = np.sqrt(problem_sums(prob, norm == 2)[2] / (M * n)) if k_all else np.zeros(0)
     else:
         rms = np.sqrt(np.mean(prob.Z ** 2, axis=(0, 1))) if k_all else np.zeros(0)
     excited = rms > EXCITED_RTOL * max(float(rms.max(initial=0.0)), 1e-300)
-    scaled = _StreamScaled(prob, excited) if isinstance(prob, ChunkedProblem) else _Scaled(prob, excited)
+    if isinstance(prob, ChunkedProblem):
+        scaled: _Scaled = _StreamScaled(prob, excited, norm == 2)
+    else:
+        scaled = _Scaled(prob, excited)
     # the QP's oracle re-solves run faster without HiGHS's own scaling (measured, issue 13)
     lp = _Highs(scaled, scaled.lp_cost(), time_limit_s, rescale=norm == 1)
     H = scaled.width_metric() if norm == 2 else None
     flat = np.arange(M * n) if method == "full" else _initial_rows(scaled, initial)
     lp.add(*scaled.rows(np.r_[flat, flat], np.r_[np.ones(flat.size), -np.ones(flat.size)]))
     batch = batch or max(200, 2 * scaled.nvar)
-    rounds, x = 0, None
+    rounds, passes, x = 0, 0, None
     rtol = WOLFE_RTOL if method == "full" else WOLFE_RTOL_ROUNDS
+    pooled = isinstance(scaled, _StreamScaled) and method != "full"
+    if pooled:  # a full pass costs more than a solve: keep a pool, add more rows per round
+        scaled.pool_size = POOL_BATCHES * batch
+        batch *= POOL_BATCH_FACTOR
     while True:  # constraint generation (one pass for method="full")
         rounds += 1
         if H is None:
@@ -507,7 +576,16 @@ def solve_conformance(prob: ConformanceProblem | ChunkedProblem, norm: int = 1, 
         else:
             status, x = _min_norm_point(lp, scaled, H, x, rtol)
         limited = not _check_status(status)
+        if pooled and not limited and rounds < max_rounds:  # a chunked problem: the pool before a full pass
+            ids, v, sign = scaled.pool_violations(x)
+            bad = np.flatnonzero(v > tol)
+            if bad.size:
+                if bad.size > batch:
+                    bad = bad[np.argpartition(-v[bad], batch)[:batch]]
+                lp.add(*scaled.rows(ids[bad], sign[bad]))
+                continue
         v, sign = scaled.violations(x)
+        passes += 1
         bad = np.flatnonzero(v > tol)
         if H is not None and bad.size == 0 and rtol > WOLFE_RTOL and not limited:
             rtol = WOLFE_RTOL  # feasible for every row: now solve this working set exactly
@@ -519,8 +597,9 @@ def solve_conformance(prob: ConformanceProblem | ChunkedProblem, norm: int = 1, 
         lp.add(*scaled.rows(bad, sign[bad]))
     if bad.size and method != "full" and not limited:
         status = f"{status} (round limit {max_rounds}: {bad.size} rows still violated)"
-    return _solution(prob, scaled, x, excited, status, norm, method, rounds, lp.n_rows,
-                     _time.perf_counter() - t0)
+    sol = _solution(prob, scaled, x, excited, status, norm, method, rounds, lp.n_rows, _time.perf_counter() - t0)
+    sol.passes = passes
+    return sol
 
 
 def _min_norm_point(lp: _Highs, scaled: _Scaled, H: np.ndarray, x_prev: np.ndarray | None,
@@ -642,10 +721,16 @@ def _chunk_si(Y: np.ndarray, Z: np.ndarray, b: np.ndarray, c: np.ndarray, r: np.
 
 
 def _si_pass(prob: ChunkedProblem, sol: ConformanceSolution) -> tuple[float, float, np.ndarray]:
-    """`_chunk_si` over every chunk: (Σ widths, Σ widths², largest excess per joint)."""
+    """`_chunk_si` over every chunk: (Σ widths, Σ widths², largest excess per joint); kept for the same sol."""
+    key = b"".join(np.ascontiguousarray(a, dtype=float).tobytes() for a in (sol.c, sol.r, sol.d_c, sol.d_r))
+    held = getattr(prob, "_si", None)
+    if held is not None and held[0] == key:
+        return held[1]
     parts = prob.map(_chunk_si, sol.c, sol.r, sol.d_c, sol.d_r)
-    return (sum(part[0] for part in parts), sum(part[1] for part in parts),
-            np.max([part[2] for part in parts], axis=0))
+    out = (sum(part[0] for part in parts), sum(part[1] for part in parts),
+           np.max([part[2] for part in parts], axis=0))
+    object.__setattr__(prob, "_si", (key, out))
+    return out
 
 
 def conformance_objective(prob: ConformanceProblem | ChunkedProblem, sol: ConformanceSolution, norm: int) -> float:

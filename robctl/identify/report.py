@@ -83,8 +83,26 @@ def interval_of(uset: UncertaintySet, robot: Robot, samples: Samples,
         Y = (prob.regressors(start, stop) if prob is not None
              else regressor_stack(robot, SampleRows(samples.q[start:stop], samples.dq[start:stop],
                                                     samples.ddq[start:stop])))
-        lower[start:stop], upper[start:stop] = predicted_interval(uset, Y)
+        lower[start:stop], upper[start:stop] = _interval_chunk(uset, Y)
     return lower, upper
+
+
+def _interval_chunk(uset: UncertaintySet, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """`predicted_interval`, with ``Y G`` as a scaled column selection when each generator has one entry.
+
+    Then ``(Y G)_ij = Y_i,row(j) · G_row(j),j`` exactly (one product per entry,
+    the rest adds zeros), so the interval is the same as the matrix product's.
+    """
+    Z = uset.parameters
+    G = Z.generators
+    nonzero = G != 0
+    if G.size == 0 or np.any(nonzero.sum(axis=0) > 1):
+        return predicted_interval(uset, Y)
+    rows = np.argmax(nonzero, axis=0)
+    values = G[rows, np.arange(G.shape[1])]
+    mid = Y @ Z.center - uset.disturbance.center
+    rad = np.abs(Y[:, :, rows] * values).sum(axis=2) + uset.disturbance.radius
+    return mid - rad, mid + rad
 
 
 def sample_excess(tau: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> tuple[np.ndarray, float]:

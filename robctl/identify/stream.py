@@ -164,9 +164,16 @@ class ChunkedProblem:
         return Y
 
     def block(self, start: int, stop: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(Y, Z, b) of samples start … stop − 1."""
+        """(Y, Z, b) of samples start … stop − 1 (b kept in the cache beside Y)."""
         Y = self.regressors(start, stop)
-        return Y, times_generators(Y, self.structure.G), self.tau[start:stop] - Y @ self.structure.theta0
+        path = None if self.cache_dir is None else Path(self.cache_dir) / f"b-{start}-{stop}.npy"
+        if path is not None and path.exists():
+            b = np.load(path)
+        else:
+            b = self.tau[start:stop] - Y @ self.structure.theta0
+            if path is not None:
+                np.save(path, b)
+        return Y, times_generators(Y, self.structure.G), b
 
     def gather(self, samples: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(Z, b) at the given sample indices (their regressors computed afresh: a few rows)."""
