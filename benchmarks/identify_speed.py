@@ -212,7 +212,7 @@ def run_one(laps: list[Path], duration_s: float, noise: float, reference: bool) 
 
 def main_scale(args: argparse.Namespace) -> None:
     """The long-recording benchmark (``--mode scale``): one child process per duration."""
-    laps = make_laps(Path(args.cache))
+    make_laps(Path(args.cache))
     print(f"load: {Path('/proc/loadavg').read_text().split()[:3]} (1, 5, 15 min)")
     print(f"{'duration':>9s} {'samples':>9s} {'time':>8s} {'peak RSS':>9s} {'rounds':>6s} {'passes':>6s} "
           f"{'rows':>6s}  objective")

@@ -342,3 +342,135 @@ def test_collection_errors_point_at_the_identification_section(tmp_path):
     with pytest.raises(SpecError) as err:
         run_spec(load_spec(path), out_dir=tmp_path / "runs")
     assert err.value.path == "identification.excitation.offset" and err.value.line is not None
+
+
+# -- long recordings: the chunked problem (issue 21, bounded memory) -----------------------------------------------
+
+def chunked_and_whole(step, samples: int = 600):
+    """(in-memory problem, the same as a ChunkedProblem of 97-sample chunks, the samples) on planar2, box."""
+    from robctl.identify.stream import ChunkedProblem
+
+    robot = load_robot("planar2")
+    data = ident.prepare_samples(step["train"], robot, ident.DerivativeFilter()).head(samples)
+    structure = ident.box_structure(robot)
+    whole = ident.build_problem(ident.regressor_stack(robot, data), data.tau, structure)
+    chunked = ChunkedProblem(robot, data.q, data.dq, data.ddq, data.tau, structure, chunk=97)
+    return whole, chunked, data
+
+
+def test_regressor_stack_of_a_chunk_is_the_rows_of_the_whole_stack(step):
+    from robctl.identify.stream import SampleRows
+
+    robot = load_robot("planar2")
+    data = ident.prepare_samples(step["train"], robot, ident.DerivativeFilter()).head(300)
+    whole = ident.regressor_stack(robot, data)
+    part = ident.regressor_stack(robot, SampleRows(data.q[100:200], data.dq[100:200], data.ddq[100:200]))
+    assert np.array_equal(part, whole[100:200])
+
+
+@pytest.mark.parametrize("norm", [1, 2])
+def test_chunked_problem_has_the_optimum_of_the_whole_problem(step, norm):
+    whole, chunked, _ = chunked_and_whole(step)
+    assert chunked.shape == whole.shape
+    a, b = ident.solve_conformance(whole, norm), ident.solve_conformance(chunked, norm)
+    assert b.status == "Optimal" and b.passes >= 1
+    assert b.objective == pytest.approx(a.objective, rel=1e-9)
+    assert np.array_equal(a.excited, b.excited) and a.identifiable == b.identifiable
+    assert b.objective == pytest.approx(ident.conformance_objective(whole, b, norm), rel=1e-12)
+    ident.enforce_containment(chunked, b)
+    e = whole.b - whole.Z @ b.c + b.d_c
+    assert np.all(np.abs(e) <= np.abs(whole.Z) @ b.r + b.d_r)  # the chunked adjustment contains every sample
+
+
+def test_chunked_test_end_table_is_the_whole_problems(step):
+    whole, chunked, _ = chunked_and_whole(step)
+    a, b = ident.solve_conformance(whole, 1), ident.solve_conformance(chunked, 1)
+    ident.enforce_containment(whole, a)
+    ident.enforce_containment(chunked, b)
+    rows_a = ident.end_of_testing_table(whole, 1, 3, a)
+    rows_b = ident.end_of_testing_table(chunked, 1, 3, b)
+    assert [r["samples"] for r in rows_a] == [r["samples"] for r in rows_b]
+    for ra, rb in zip(rows_a, rows_b):
+        assert rb["total_width_mean"] == pytest.approx(ra["total_width_mean"], rel=1e-7)
+        assert rb["mean_width"] == pytest.approx(ra["mean_width"], rel=1e-7)
+        assert rb["contained_fraction_all"] == pytest.approx(ra["contained_fraction_all"], abs=2e-3)
+
+
+def test_a_long_recording_is_fitted_without_its_regressor_stack(step, monkeypatch, tmp_path):
+    """Past IN_MEMORY_SAMPLES no call builds more than a chunk's regressors; the set and checks are the same."""
+    from robctl.identify import data as data_module
+    from robctl.identify import fit, report, stream
+
+    robot = load_robot("planar2")
+    train = ident.prepare_samples(step["train"], robot, ident.DerivativeFilter()).head(900)
+    options = ident.FitOptions(structure="box", norm=1, test_end_levels=2)
+    whole = ident.identify(robot, train, ident.box_structure(robot), options)
+    sizes, real = [], data_module.regressor_stack
+
+    def recording(robot_, samples):
+        sizes.append(samples.q.shape[0])
+        return real(robot_, samples)
+
+    monkeypatch.setattr(data_module, "regressor_stack", recording)
+    monkeypatch.setattr(fit, "regressor_stack", recording)
+    monkeypatch.setattr(report, "regressor_stack", recording)
+    for module in (fit, report, stream):
+        monkeypatch.setattr(module, "IN_MEMORY_SAMPLES", 200)
+    monkeypatch.setattr(stream, "CHUNK_SAMPLES", 128)
+    monkeypatch.setattr(report, "CHUNK_SAMPLES", 128)
+    monkeypatch.setattr(fit, "CHUNK_SAMPLES", 128)
+    chunked = ident.identify(robot, train, ident.box_structure(robot), options)
+    assert sizes and max(sizes) <= 128
+    assert chunked.solution.objective == pytest.approx(whole.solution.objective, rel=1e-9)
+    assert chunked.report["training"]["contained_fraction"] == 1.0
+    for got, want in zip(chunked.training_interval, whole.training_interval):
+        assert got == pytest.approx(want, rel=1e-6, abs=1e-6)
+    assert len(chunked.report["test_end"]) == len(whole.report["test_end"]) == 2
+    sizes.clear()
+    check = ident.check_conformance(chunked.uset, robot, train)
+    assert max(sizes) <= 128 and check["contained_fraction"] == 1.0
+
+
+def test_regressor_cache_is_read_back_identically(step, tmp_path):
+    from robctl.identify.stream import ChunkedProblem
+
+    whole, chunked, data = chunked_and_whole(step, 300)
+    cached = ChunkedProblem(chunked.robot, data.q, data.dq, data.ddq, data.tau, chunked.structure, 97, tmp_path)
+    first = [block for block in (cached.block(s, e) for s, e in cached.ranges())]
+    assert sorted(p.name for p in tmp_path.iterdir())[:2] == ["Y-0-97.npy", "Y-194-291.npy"]
+    again = [cached.block(s, e) for s, e in cached.ranges()]
+    for (Y1, Z1, b1), (Y2, Z2, b2) in zip(first, again):
+        assert np.array_equal(Y1, Y2) and np.array_equal(Z1, Z2) and np.array_equal(b1, b2)
+    assert np.array_equal(np.concatenate([Z for _, Z, _ in again]), whole.Z)
+    assert np.array_equal(np.concatenate([b for _, _, b in again]), whole.b)
+
+
+@pytest.mark.slow
+def test_violation_checks_on_a_dask_cluster_give_the_local_fit(step):
+    """A LocalCluster of two worker processes runs the chunk passes; the fit is the local one."""
+    distributed = pytest.importorskip("distributed")
+    whole, chunked, data = chunked_and_whole(step, 400)
+    local = ident.solve_conformance(chunked, 1)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+        from robctl.identify.stream import ChunkedProblem
+
+        remote = ChunkedProblem(chunked.robot, data.q, data.dq, data.ddq, data.tau, chunked.structure, 97,
+                                client=client)
+        on_cluster = ident.solve_conformance(remote, 1)
+        robot = load_robot("planar2")
+        result = ident.identify(robot, data, ident.box_structure(robot),
+                                ident.FitOptions(structure="box", norm=1), scheduler=client)
+    assert on_cluster.objective == local.objective  # the same chunk functions on the same data
+    assert result.solution.objective == pytest.approx(ident.solve_conformance(whole, 1).objective, rel=1e-9)
+    assert result.report["training"]["contained_fraction"] == 1.0
+
+
+def test_an_unreachable_scheduler_is_exit_2_naming_the_option(step, cli, tmp_path):
+    import dask
+
+    with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
+        result = cli("identify", step["train"][0], "--robot", "planar2", "--structure", "box",
+                     "--scheduler", "tcp://127.0.0.1:9", "--test-end", "0")
+    assert result.exit_code == 2
+    assert "--scheduler" in result.stderr and "Dask scheduler" in result.stderr

@@ -42,6 +42,9 @@ def identify(
         plot: Optional[Path] = typer.Option(None, "--plot", dir_okay=False,
                                             help="PNG of measured torque in the predicted band (seed 001 Fig. 6)"),
         topic: str = typer.Option("/joint_states", "--topic", help="ROS 2 bags: the JointState topic"),
+        scheduler: Optional[str] = typer.Option(
+            None, "--scheduler", help="address of a Dask scheduler, tcp://host:port: run the violation checks "
+                                      "of the fit there, chunk by chunk"),
         json_: bool = typer.Option(False, "--json", help="print the report as JSON on stdout")) -> None:
     """Fit the tightest parameter and disturbance set that contains every measured torque.
 
@@ -56,7 +59,8 @@ def identify(
         raise typer.Exit(_check(ident, check, data, rob, options, json_, topic))
     if out is not None and out.exists() and not force:
         raise SpecError(f"{out} exists (use --force to overwrite)", path="--out")
-    result = ident.identify_files(data, rob, ident.load_structure(structure, rob), options, validate, topic=topic)
+    result = ident.identify_files(data, rob, ident.load_structure(structure, rob), options, validate, topic=topic,
+                                  scheduler=scheduler)
     if out is not None:
         ident.write_uncertainty_yaml(result.uset, rob, out)
         result.report["file"] = str(out)

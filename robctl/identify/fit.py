@@ -67,18 +67,20 @@ def _dask_client(scheduler: Any) -> Iterator[Any]:
         client.close()
 
 
-def training_problem(robot: Robot, train: Samples, structure: Structure, chunk: int = CHUNK_SAMPLES,
+def training_problem(robot: Robot, train: Samples, structure: Structure, chunk: int | None = None,
                      cache_dir: Path | None = None,
                      client: Any = None) -> tuple[ConformanceProblem | ChunkedProblem, np.ndarray | None]:
     """The conformance problem of ``train``: whole (and its regressor stack) up to `IN_MEMORY_SAMPLES` samples.
 
-    Beyond that, or on a Dask ``client``, a `ChunkedProblem` (regressor stack
-    never held whole; ``cache_dir`` keeps its chunks' regressors) and None.
+    Beyond that, or on a Dask ``client``, a `ChunkedProblem` of ``chunk``
+    samples per chunk (default `CHUNK_SAMPLES`; regressor stack never held
+    whole; ``cache_dir`` keeps its chunks' regressors) and None.
     """
     if train.m <= IN_MEMORY_SAMPLES and client is None:
         Y = regressor_stack(robot, train)
         return build_problem(Y, train.tau, structure), Y
-    return ChunkedProblem(robot, train.q, train.dq, train.ddq, train.tau, structure, chunk, cache_dir, client), None
+    return ChunkedProblem(robot, train.q, train.dq, train.ddq, train.tau, structure, chunk or CHUNK_SAMPLES,
+                          cache_dir, client), None
 
 
 def identify(robot: Robot, train: Samples, structure: Structure, options: FitOptions,

@@ -176,10 +176,12 @@ class ChunkedProblem:
         return Y, times_generators(Y, self.structure.G), b
 
     def gather(self, samples: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(Z, b) at the given sample indices (their regressors computed afresh: a few rows)."""
-        _, Z, b = chunk_block(self.robot, self._rows(samples), self.tau[samples], self.structure.G,
-                              self.structure.theta0)
-        return Z, b
+        """(Z, b) at the given sample indices (their regressors computed afresh, at most a chunk at a time)."""
+        parts = [chunk_block(self.robot, self._rows(part), self.tau[part], self.structure.G, self.structure.theta0)
+                 for part in np.array_split(samples, max(1, -(-samples.size // self.chunk)))]
+        if len(parts) == 1:
+            return parts[0][1], parts[0][2]
+        return np.concatenate([part[1] for part in parts]), np.concatenate([part[2] for part in parts])
 
     def map(self, func: Callable[..., Any], *args: Any) -> list[Any]:
         """``[func(Y, Z, b, *args)`` per chunk``]``, in chunk order (on the cluster when ``client`` is set)."""
