@@ -168,22 +168,29 @@ def make_laps(cache: Path) -> list[Path]:
 
 
 def long_samples(laps: list[Path], duration_s: float, noise: float) -> ident.Samples:
-    """``duration_s`` of samples: the laps in turn, repetitions after the first with fresh torque noise."""
+    """``duration_s`` of samples: the laps in turn, repetitions after the first with fresh torque noise.
+
+    Filled into arrays allocated once (the samples are part of the measured memory; no second copy).
+    """
     data = [dict(np.load(path)) for path in laps]
-    target = int(round(duration_s * RATE_HZ * sum(d["t"].size for d in data) / (len(data) * LAP_S * RATE_HZ)))
+    target = int(round(duration_s * sum(d["t"].size for d in data) / (len(data) * LAP_S)))
+    n = data[0]["q"].shape[1]
+    t, segment = np.empty(target), np.empty(target, dtype=int)
+    q, dq, ddq, tau = (np.empty((target, n)) for _ in range(4))
     rng = np.random.default_rng(2026)
-    parts, files, total, j = [], [], 0, 0
+    files, total, j = [], 0, 0
     while total < target:
         d = data[j % len(data)]
         take = min(d["t"].size, target - total)
-        tau = d["tau"][:take]
+        part = slice(total, total + take)
+        t[part], q[part], dq[part], ddq[part] = d["t"][:take], d["q"][:take], d["dq"][:take], d["ddq"][:take]
+        tau[part] = d["tau"][:take]
         if j >= len(data):
-            tau = tau + rng.normal(0.0, noise, tau.shape)
-        parts.append((d["t"][:take], d["q"][:take], d["dq"][:take], d["ddq"][:take], tau, np.full(take, j)))
+            tau[part] += rng.normal(0.0, noise, (take, n))
+        segment[part] = j
         files.append({"file": f"lap-{j % len(data)}-repeat-{j // len(data)}", "sha256": "", "samples": take})
         total, j = total + take, j + 1
-    arrays = [np.concatenate(column) for column in zip(*parts)]
-    return ident.Samples(*arrays[:5], arrays[5], files)
+    return ident.Samples(t, q, dq, ddq, tau, segment, files)
 
 
 def run_one(laps: list[Path], duration_s: float, noise: float, reference: bool) -> dict:

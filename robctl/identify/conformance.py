@@ -271,12 +271,12 @@ def _chunk_sums(Y: np.ndarray, Z: np.ndarray, b: np.ndarray, second: bool) -> tu
     rows use (a serial chain's regressor is zero for the bodies before the
     joint), which is the same sum without the zero products.
     """
-    k = Z.shape[2]
-    A = np.abs(Z)
-    Ajoint = A.sum(axis=0)
+    n, k = Z.shape[1:]
+    Ajoint = np.empty((n, k))
     ZtZ = np.zeros((k, k))
     AtA = np.zeros((k, k)) if second else None
-    for i in range(Z.shape[1]):
+    for i in range(n):
+        Ajoint[i] = np.abs(Z[:, i]).sum(axis=0)
         used = np.flatnonzero(Ajoint[i] > 0)
         Zi = Z[:, i, used]
         ZtZ[np.ix_(used, used)] += Zi.T @ Zi
