@@ -36,6 +36,7 @@ Run: ``.venv/bin/python benchmarks/identify_speed.py [--mode scale]``.
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import resource
 import subprocess
@@ -46,10 +47,11 @@ from pathlib import Path
 
 import numpy as np
 
-from robctl import identify as ident
 from robctl.robots import load_robot
 from robctl.runner import run_loaded
 from robctl.spec import spec_from_data
+
+ident = importlib.import_module("robctl.identify")  # the package (robctl.identify is the API function)
 
 L_PAPER = 22254
 PAYLOADS_KG = (0.0, 0.75, 1.5, 2.25, 3.0)
@@ -173,7 +175,7 @@ def long_samples(laps: list[Path], duration_s: float, noise: float) -> ident.Sam
     Filled into arrays allocated once (the samples are part of the measured memory; no second copy).
     """
     data = [dict(np.load(path)) for path in laps]
-    target = int(round(duration_s * sum(d["t"].size for d in data) / (len(data) * LAP_S)))
+    target = round(duration_s * sum(d["t"].size for d in data) / (len(data) * LAP_S))
     n = data[0]["q"].shape[1]
     t, segment = np.empty(target), np.empty(target, dtype=int)
     q, dq, ddq, tau = (np.empty((target, n)) for _ in range(4))

@@ -12,6 +12,7 @@ z = [e; ė]: the polynomial-in-the-error unstructured uncertainty of seed
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Annotated, Literal
 
 import numpy as np
@@ -75,10 +76,12 @@ class Disturbance:
         Samples in the run (the random signal is drawn once, up front).
     rng : numpy.random.Generator
         The run's disturbance stream.
+    paths : sequence of str, optional
+        The spec key of each signal, for errors (default ``disturbance[i]``).
     """
 
     def __init__(self, signals: list, n: int, dt: float, n_samples: int,
-                 rng: np.random.Generator) -> None:
+                 rng: np.random.Generator, paths: Sequence[str] | None = None) -> None:
         self.n = n
         self.out = np.zeros(n)
         self.constant = np.zeros(n)
@@ -86,7 +89,7 @@ class Disturbance:
         self.polynomials = []
         self.random = np.zeros((0, n))
         for i, s in enumerate(signals):
-            path = f"disturbance[{i}]"
+            path = f"disturbance[{i}]" if paths is None else paths[i]
             if s.kind == "constant":
                 self.constant += per_joint(s.value, n, f"{path}.value")
             elif s.kind == "sinusoid":

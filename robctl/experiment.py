@@ -1,13 +1,22 @@
-"""Build an experiment from a validated spec: robot, set, plant, nominal model, reference.
+"""Build an experiment from a validated spec: robot, set, plant, nominal model, reference, simulation setup.
 
 Pure: spec in, objects out, no I/O beyond reading the files the spec names.
 The true plant (`Experiment.plant`, and `Experiment.plant_motors` for a
 motor-driven robot) is held here and by the simulator only; controllers get
 `Experiment.controller_context()`.
+
+The stages are spec → `Experiment` → `robctl.sim.simulate`: everything the
+simulator needs beyond plant and reference (sensors, the torque and voltage
+disturbances, the run limits) is built here into the experiment's
+`SimulationSetup` (`build_simulation_setup`), so the simulator never reads
+the spec. Sensors are stateful (noise stream, velocity filter): the setup
+hands out a fresh `Sensors` per run, so every run of an experiment (several
+controllers on one plant, a rerun) sees the same noise realisation.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -16,10 +25,13 @@ import numpy as np
 from .broadcast import per_joint
 from .controllers import Controller, ControllerContext, controller_class
 from .controllers.current_loop import adapt_to_actuators
+from .controllers.plugins import construct_controller
+from .disturbance import Disturbance
 from .errors import SpecError
 from .limits import check_run_size
 from .motors import MotorParameters, build_motor_box, choose_motor_parameters, robot_motors, substeps_for_motors
 from .robots import Dynamics, Robot, load_robot
+from .sensors import Sensors, SensorSpec
 from .spec import LoadedSpec
 from .trajectories import Reference, Trajectory, build_trajectory
 from .uncertainty import UncertaintySet, build_uncertainty, choose_parameters
@@ -39,6 +51,153 @@ def rng_for(seed: int, stream: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence([seed, stream]))
 
 
+@dataclass(frozen=True)
+class SimulationLimits:
+    """The limits the simulator applies during a run (resolved from ``actuators:`` and ``simulation:``).
+
+    Attributes
+    ----------
+    velocity_limit : float
+        ‖q̇‖ beyond this ends the run as diverged, rad/s (``simulation.velocity_limit``).
+    max_error : float
+        ‖q_d − q‖ beyond this ends the run as diverged (lost tracking), rad;
+        inf: no limit (``simulation.max_error: null``).
+    torque_limit : ndarray, shape (n,)
+        The torque command is saturated at ±this, N·m: the experiment's torque
+        limit when ``actuators.saturate``, else inf (torque-driven robots).
+    voltage_limit : ndarray, shape (n,) or None
+        The voltage command is saturated at ±this, V: the true motors' voltage
+        limit when ``actuators.saturate``, else inf; None on a torque-driven robot.
+    current_limit : ndarray, shape (n,) or None
+        The drive holds |I| within this, A (`Experiment.current_limit`) when
+        ``actuators.saturate``; None without saturation or motors.
+    """
+
+    velocity_limit: float
+    max_error: float
+    torque_limit: np.ndarray
+    voltage_limit: np.ndarray | None = None
+    current_limit: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class SimulationSetup:
+    """What a run simulates besides plant and reference: sensors, disturbances, limits.
+
+    Built by `build_simulation_setup` with the experiment; the simulator
+    takes its per-run parts from here (`sensors`, `disturbance`,
+    `voltage_disturbance`, each a fresh object per call: sensors and
+    disturbances hold per-run state, noise streams and buffers) and reads
+    nothing of the spec.
+
+    Attributes
+    ----------
+    limits : SimulationLimits
+        Run-end limits and saturation.
+    sensor_settings : SensorSpec
+        The sensor model (``sensors:``).
+    seed : int
+        The run's seed: the sensor-noise and disturbance streams are
+        `rng_for` (seed, `STREAM_SENSORS`, `STREAM_DISTURBANCE`, `STREAM_VOLTAGE_DISTURBANCE`).
+    n : int
+        Joints.
+    dt : float
+        Controller sampling time, s.
+    n_samples : int
+        Controller samples in the run.
+    motors : bool
+        Whether the robot is motor-driven (armature current measured, voltage disturbance applied).
+    disturbance_signals, voltage_disturbance_signals : tuple of DisturbanceSignal
+        d (N·m, on the joint torque) and d₂ (V, on the armature voltage).
+    disturbance_paths, voltage_disturbance_paths : tuple of str
+        Their spec keys.
+    """
+
+    limits: SimulationLimits
+    sensor_settings: SensorSpec
+    seed: int
+    n: int
+    dt: float
+    n_samples: int
+    motors: bool = False
+    disturbance_signals: tuple[Any, ...] = ()
+    disturbance_paths: tuple[str, ...] = ()
+    voltage_disturbance_signals: tuple[Any, ...] = ()
+    voltage_disturbance_paths: tuple[str, ...] = ()
+
+    def sensors(self, measures: tuple[str, ...]) -> Sensors:
+        """A fresh sensor model for one run, its noise stream at its start.
+
+        ``measures``: the channels the run's controller reads (`Controller.measures`).
+        """
+        return Sensors(self.sensor_settings, self.n, rng_for(self.seed, STREAM_SENSORS),
+                       motors=self.motors, measures=measures)
+
+    def disturbance(self) -> Disturbance:
+        """A fresh joint-torque disturbance d for one run (random signals drawn from the stream's start)."""
+        return Disturbance(list(self.disturbance_signals), self.n, self.dt, self.n_samples,
+                           rng_for(self.seed, STREAM_DISTURBANCE), paths=self.disturbance_paths)
+
+    def voltage_disturbance(self) -> Disturbance:
+        """A fresh armature-voltage disturbance d₂ for one run (none on a torque-driven robot)."""
+        return Disturbance(list(self.voltage_disturbance_signals), self.n, self.dt, self.n_samples,
+                           rng_for(self.seed, STREAM_VOLTAGE_DISTURBANCE), paths=self.voltage_disturbance_paths)
+
+
+def build_simulation_setup(spec: Any, n: int, dt: float, n_samples: int, torque_limit: np.ndarray,
+                           plant_motors: MotorParameters | None = None,
+                           current_limit: np.ndarray | None = None) -> SimulationSetup:
+    """The `SimulationSetup` of a validated `ExperimentSpec`.
+
+    Parameters
+    ----------
+    spec : ExperimentSpec
+        The validated spec (its ``sensors``, ``disturbance``,
+        ``voltage_disturbance``, ``actuators.saturate``, ``simulation`` and ``seed``).
+    n : int
+        Joints.
+    dt : float
+        Controller sampling time, s.
+    n_samples : int
+        Controller samples in the run.
+    torque_limit : ndarray, shape (n,)
+        The experiment's torque limit, N·m (inf where none).
+    plant_motors : MotorParameters, optional
+        The true motors of a motor-driven robot (their voltage limit, V).
+    current_limit : ndarray, shape (n,), optional
+        The drive's current limit of a motor-driven robot, A.
+
+    Raises
+    ------
+    SpecError
+        A disturbance signal with the wrong number of joints (its key).
+    """
+    saturate = spec.actuators.saturate
+    voltage_limit = None
+    if plant_motors is not None:
+        voltage_limit = plant_motors.voltage_limit if saturate else np.full(n, np.inf)
+    limits = SimulationLimits(
+        velocity_limit=spec.simulation.velocity_limit,
+        max_error=spec.simulation.max_error or math.inf,
+        torque_limit=torque_limit if saturate else np.full(n, np.inf),
+        voltage_limit=voltage_limit,
+        current_limit=current_limit if saturate else None)
+    torque = tuple(spec.disturbance_list), tuple(_signal_paths(spec.disturbance, "disturbance"))
+    voltage = tuple(spec.voltage_disturbance_list), tuple(_signal_paths(spec.voltage_disturbance,
+                                                                        "voltage_disturbance"))
+    for signals, paths in (torque, voltage):  # checked here, before any run (no samples drawn)
+        Disturbance(list(signals), n, dt, 0, np.random.default_rng(0), paths=paths)
+    return SimulationSetup(limits, spec.sensors, spec.seed, n, dt, n_samples, plant_motors is not None,
+                           *torque, *voltage)
+
+
+def _signal_paths(value: Any, key: str) -> list[str]:
+    """The key of each signal of a one-or-list section: ``key[i]`` in a list, ``key`` for a single one."""
+    if isinstance(value, list):
+        return [f"{key}[{i}]" for i in range(len(value))]
+    return [] if value is None else [key]
+
+
 @dataclass
 class Experiment:
     """Everything a run needs, built once per spec (and per plant).
@@ -47,6 +206,8 @@ class Experiment:
     t = 0 and ``current_limit`` (n,) A the drive's current limit
     τ_max / (N K_T) of the true motors (inf where no torque limit; see
     `robctl.motors`, "Actuator limits"); both None on a torque-driven robot.
+    ``setup`` holds what the simulator needs besides plant and reference
+    (sensors, disturbances, run limits: `SimulationSetup`).
     """
 
     loaded: LoadedSpec
@@ -63,6 +224,7 @@ class Experiment:
     q0: np.ndarray
     dq0: np.ndarray
     torque_limit: np.ndarray
+    setup: SimulationSetup
     plant_motors: MotorParameters | None = None
     nominal_motors: MotorParameters | None = None
     current0: np.ndarray | None = None
@@ -99,7 +261,7 @@ class Experiment:
         prefix = "controller" if self.spec.controller is not None else f"controllers[{index}]"
         try:
             ctx = self.controller_context()
-            return adapt_to_actuators(controller_class(cspec.kind)(cspec, ctx), ctx)
+            return adapt_to_actuators(construct_controller(controller_class(cspec.kind), cspec, ctx), ctx)
         except SpecError as err:
             path = f"{prefix}.{err.path}" if err.path else prefix
             raise self.loaded.locate(SpecError(err.message, path=path)) from None
@@ -159,8 +321,8 @@ def _build(loaded: LoadedSpec, plant_theta: np.ndarray | None, shared: SharedPar
     dt = spec.sensors.dt
     duration = spec.simulation.duration or trajectory.duration
     samples = duration / dt  # a float: checked against the caps before any int or array is made of it
-    if samples < 0.5:
-        raise SpecError(f"duration {duration} s is shorter than one sample ({dt} s)", path="simulation.duration")
+    if not samples > 0.5:  # 0.5 rounds to no sample
+        raise SpecError(f"duration {duration} s is shorter than one sample ({dt} s)", path=_samples_key(spec))
     plant_motors, nominal_motors = _motors(spec, robot, uset)
     if plant_motors is None:
         substeps = spec.simulation.substeps or max(1, int(np.ceil(min(dt / MAX_SUBSTEP_S, 2.0**62) - 1e-9)))
@@ -182,8 +344,9 @@ def _build(loaded: LoadedSpec, plant_theta: np.ndarray | None, shared: SharedPar
                         path="initial.current")
     in_set = uset.parameters.contains(plant_theta) and (
         plant_motors is None or uset.motors is None or uset.motors.contains(plant_motors.vector()))
+    setup = build_simulation_setup(spec, robot.n, dt, n_samples, limit, plant_motors, current_limit)
     return Experiment(loaded, robot, uset, plant, nominal, in_set,
-                      trajectory, dt, substeps, time, reference, q0, dq0, limit,
+                      trajectory, dt, substeps, time, reference, q0, dq0, limit, setup,
                       plant_motors, nominal_motors, current0, current_limit)
 
 

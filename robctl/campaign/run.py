@@ -27,6 +27,7 @@ from typing import Any
 
 from ..errors import SpecError
 from ..interrupts import sigterm_as_keyboard_interrupt, stop_on_signals
+from ..status import RunStatus
 from .aggregate import aggregate
 from .cluster import DaskExecutor, worker_start_method
 from .execute import Batch, batch_tasks, clear_caches, execute_task
@@ -58,6 +59,11 @@ class CampaignResult:
     def path(self) -> Path:
         """The ``campaign.json`` file."""
         return self.plan.directory / CAMPAIGN_FILE
+
+    @property
+    def warnings(self) -> list[str]:
+        """The distinct ``warning`` texts of the run records, in plan order (each worker reports its own)."""
+        return list(dict.fromkeys(r["warning"] for r in self.records if r.get("warning")))
 
 
 def choose_workers(requested: int | str, tasks: Sequence[RunTask]) -> int:
@@ -145,7 +151,7 @@ class _Progress:
         for record in batch_records:
             self.records[record["index"]] = record
             self.done += 1
-            stopped |= record["status"] == "interrupted"
+            stopped |= record["status"] == RunStatus.INTERRUPTED
             if self.progress is not None:
                 self.progress(self.done, len(self.plan.tasks), record)
         return stopped

@@ -20,7 +20,7 @@ from ..robots import Robot
 from ..uncertainty import UncertaintySet
 from .bags import DEFAULT_TOPIC
 from .conformance import ConformanceProblem, ConformanceSolution, build_problem, enforce_containment, solve_conformance
-from .data import Samples, prepare_samples, regressor_stack
+from .data import Samples, attach_ingest, prepare_samples, regressor_stack
 from .report import (
     containment,
     end_of_testing_table,
@@ -30,7 +30,7 @@ from .report import (
     predicted_interval,
     provenance_of,
 )
-from .spec import FitOptions
+from .spec import DataOptions, FitOptions
 from .stream import CHUNK_SAMPLES, IN_MEMORY_SAMPLES, ChunkedProblem
 from .structure import Structure
 
@@ -136,17 +136,21 @@ def identify(robot: Robot, train: Samples, structure: Structure, options: FitOpt
 
 def identify_files(paths: list[Path], robot: Robot, structure: Structure, options: FitOptions,
                    validate: list[Path] | None = None, method: str = "generation",
-                   topic: str = DEFAULT_TOPIC, scheduler: str | None = None) -> IdentificationResult:
+                   topic: str = DEFAULT_TOPIC, data: DataOptions | None = None,
+                   scheduler: str | None = None) -> IdentificationResult:
     """`identify` on data files (run files, CSV or ROS 2 bags, whose JointState messages are on ``topic``).
 
+    ``data``: how the logs are ingested (`DataOptions`: resampling, gaps, window, non-finite, current).
     ``scheduler``: a Dask scheduler address for the violation checks of a long recording (`identify`).
     """
-    train = prepare_samples(paths, robot, options.filter, options.stride, topic)
-    validation = prepare_samples(validate, robot, options.filter, options.stride, topic) if validate else None
+    train = prepare_samples(paths, robot, options.filter, options.stride, topic, data)
+    validation = prepare_samples(validate, robot, options.filter, options.stride, topic, data) if validate else None
     if validation is not None:
         fitted = {row["sha256"]: row["file"] for row in train.files}
         for row in validation.files:
             if row["sha256"] in fitted:
                 raise SpecError(f"{row['file']}: the same data as training file {fitted[row['sha256']]}; "
                                 "validation data must be held out")
-    return identify(robot, train, structure, options, validation, method, scheduler=scheduler)
+    result = identify(robot, train, structure, options, validation, method, scheduler=scheduler)
+    attach_ingest(result.report, train, validation)  # what ingest did to each file (segments, stamps)
+    return result
