@@ -16,7 +16,8 @@ trend.
 (`robctl.identify.identify`, norm 1, no test-end table) of 200 s, 1,000 s
 and 3,600 s of 1 kHz 6-DoF data, each in its own process, printing wall
 time, the solver's account and the peak resident memory of that process
-(``resource.getrusage``, which includes the samples themselves). The data
+(``resource.getrusage``, which includes the samples themselves) and the
+CPU time of the fit (wall time on a shared machine is larger). The data
 are made cheaply but realistically: five 40 s laps of the same ``ur5``
 set-up at 1 kHz (payloads 0, 0.75, 1.5, 2.25, 3 kg, each its own Fourier
 excitation seed), simulated once and kept, filtered, in ``--cache`` (default:
@@ -201,11 +202,11 @@ def run_one(laps: list[Path], duration_s: float, noise: float, reference: bool) 
     samples = long_samples(laps, duration_s, noise)
     options = ident.FitOptions(structure="box", norm=1, test_end_levels=0)
     structure = ident.box_structure(robot)
-    t0 = time.perf_counter()
+    t0, cpu0 = time.perf_counter(), time.process_time()
     result = ident.identify(robot, samples, structure, options)
-    elapsed = time.perf_counter() - t0
+    elapsed, cpu = time.perf_counter() - t0, time.process_time() - cpu0
     sol = result.solution
-    out = {"duration_s": duration_s, "samples": samples.m, "time_s": elapsed, "objective": sol.objective,
+    out = {"duration_s": duration_s, "samples": samples.m, "time_s": elapsed, "cpu_s": cpu, "objective": sol.objective,
            "rounds": sol.rounds, "passes": sol.passes, "rows": sol.rows, "status": sol.status, "solve_time_s": sol.solve_time_s,
            "training_containment": result.report["training"]["contained_fraction"],
            "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}
@@ -223,7 +224,7 @@ def main_scale(args: argparse.Namespace) -> None:
     """The long-recording benchmark (``--mode scale``): one child process per duration."""
     make_laps(Path(args.cache))
     print(f"load: {Path('/proc/loadavg').read_text().split()[:3]} (1, 5, 15 min)")
-    print(f"{'duration':>9s} {'samples':>9s} {'time':>8s} {'peak RSS':>9s} {'rounds':>6s} {'passes':>6s} "
+    print(f"{'duration':>9s} {'samples':>9s} {'time':>8s} {'CPU':>8s} {'peak RSS':>9s} {'rounds':>6s} {'passes':>6s} "
           f"{'rows':>6s}  objective")
     for duration in args.durations:
         command = [sys.executable, __file__, "--one", str(duration), "--cache", str(args.cache),
@@ -233,7 +234,8 @@ def main_scale(args: argparse.Namespace) -> None:
             print(done.stderr)
             raise SystemExit(done.returncode)
         row = json.loads(done.stdout.strip().splitlines()[-1])
-        print(f"{row['duration_s']:8.0f}s {row['samples']:9d} {row['time_s']:7.1f}s {row['peak_rss_mb']:7.0f}MB "
+        print(f"{row['duration_s']:8.0f}s {row['samples']:9d} {row['time_s']:7.1f}s {row['cpu_s']:7.1f}s "
+              f"{row['peak_rss_mb']:7.0f}MB "
               f"{row['rounds']:6d} {row['passes']:6d} {row['rows']:6d}  {row['objective']:.15e} N·m ({row['status']}, training "
               f"containment {row['training_containment']:.4%})", flush=True)
         if "reference_objective" in row:

@@ -28,7 +28,17 @@ Scale (L = 22254 samples × 6 joints ≈ 2.7·10⁵ two-sided rows in the paper)
 both problems are solved by constraint generation — solve on a subset of
 rows, add the most violated rows, repeat until no row is violated; the
 result is the optimum of the full problem (each round's optimum is a lower
-bound, the last one is feasible for all rows).
+bound, the last one is feasible for all rows). A long recording
+(`robctl.identify.stream.ChunkedProblem`, past
+`robctl.identify.stream.IN_MEMORY_SAMPLES` samples) is never held whole:
+the scaling sums and each violation check are passes over chunks of
+samples (`_StreamScaled`), the rows added are rebuilt from their samples'
+regressors, and since a pass costs more than a solve, the most violated
+rows of the last pass are kept in a pool (`POOL_BATCHES` batches) that the
+next rounds check first, `POOL_BATCH_FACTOR` batches at a time; a full
+pass that finds no violated row still ends the generation, so the result
+is the same optimum (within the solver's tolerance: 1e-13 relative on the
+200 s benchmark of `benchmarks/identify_speed.py`).
 
 Numerics: torques are scaled by rms(τ − Yθ0), each generator by the RMS of
 its regressor column, and the centre coefficients are whitened with the

@@ -109,12 +109,19 @@ def sample_excess(tau: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> tupl
     """Excess of each torque over its interval, N·m (≤ 0 inside), and the tolerance (N·m) of "outside".
 
     A non-finite torque or bound gives an infinite excess: NaN is never inside.
+    Computed with one (M, n) temporary besides the result (long recordings).
     """
-    finite = np.abs(tau[np.isfinite(tau)])
-    tol = 1e-9 * max(1.0, float(np.max(finite, initial=0.0)))
+    rows = max(1, (1 << 20) // max(1, tau.shape[-1] if tau.ndim else 1))
+    largest = 0.0
+    for start in range(0, max(1, len(tau)), rows):  # max |τ| over finite torques, a block at a time
+        block = np.abs(tau[start:start + rows])
+        largest = max(largest, float(np.max(block, where=np.isfinite(block), initial=0.0)))
+    tol = 1e-9 * max(1.0, largest)
     with np.errstate(invalid="ignore"):
-        excess = np.maximum(lower - tau, tau - upper)
-    return np.where(np.isnan(excess), np.inf, excess), tol
+        excess = np.subtract(lower, tau)
+        np.maximum(excess, np.subtract(tau, upper), out=excess)
+    excess[np.isnan(excess)] = np.inf
+    return excess, tol
 
 
 def containment(tau: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> dict[str, Any]:
