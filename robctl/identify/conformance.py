@@ -230,6 +230,15 @@ class _Scaled:
         w = self.absZ @ x[k:2 * k] + x[2 * k + n:]
         return (np.abs(e) - w).ravel(), np.where(e >= 0, 1.0, -1.0).ravel()
 
+    @staticmethod
+    def select(v: np.ndarray, tol: float, batch: int) -> tuple[int, np.ndarray]:
+        """(number of rows violated by more than ``tol``, flat ids of at most ``batch`` most violated)."""
+        bad = np.flatnonzero(v > tol)
+        count = bad.size
+        if bad.size > batch:
+            bad = bad[np.argpartition(-v[bad], batch)[:batch]]
+        return count, bad
+
     def rows(self, flat: np.ndarray, side: np.ndarray) -> tuple[np.ndarray, ...]:
         """CSR data of eq.-(36) rows (lower bounds, starts, indices, values) for (sample·n + joint, ±1)."""
         k, n = self.k, self.n
@@ -302,11 +311,10 @@ def problem_sums(prob: ChunkedProblem, second: bool = False) -> tuple[Any, ...]:
     """`_chunk_sums` over every chunk (one pass), kept on the problem for the later passes."""
     held = getattr(prob, "_sums", None)
     if held is None or (second and held[5] is None):
-        parts = prob.map(_chunk_sums, second)
-        total = [None if part is None else part for part in parts[0]]
-        for part in parts[1:]:
-            total = [None if t is None else (max(t, p) if i == 1 else t + p) for i, (t, p) in
-                     enumerate(zip(total, part))]
+        total = None
+        for part in prob.map(_chunk_sums, second):
+            total = list(part) if total is None else [
+                None if t is None else (max(t, p) if i == 1 else t + p) for i, (t, p) in enumerate(zip(total, part))]
         held = tuple(total)
         object.__setattr__(prob, "_sums", held)
     return held
@@ -314,11 +322,15 @@ def problem_sums(prob: ChunkedProblem, second: bool = False) -> tuple[Any, ...]:
 
 def _chunk_violation(Y: np.ndarray, Z: np.ndarray, b: np.ndarray, excited: np.ndarray | None, a: np.ndarray,
                      rr: np.ndarray, d_c: np.ndarray, d_r: np.ndarray, s_b: float) -> tuple[np.ndarray, np.ndarray]:
-    """(|e| − w, e ≥ 0) of one chunk's rows, flattened (`_Scaled.violations`, in SI-scaled form)."""
+    """(|e| − w as float32, ±1 as int8) of one chunk's rows, flattened (`_Scaled.violations`, SI-scaled form).
+
+    float32 halves the (M·n) array a long recording keeps per pass; the violations only choose rows (the
+    test against the tolerance, the most violated), the last pass still finds none above it.
+    """
     Ze = Z if excited is None else Z[:, :, excited]
     e = b / s_b - Ze @ a + d_c
     w = np.abs(Ze) @ rr + d_r
-    return (np.abs(e) - w).ravel(), (e >= 0).ravel()
+    return (np.abs(e) - w).astype(np.float32).ravel(), np.where(e >= 0, 1, -1).astype(np.int8).ravel()
 
 
 class _StreamScaled(_Scaled):
@@ -378,17 +390,28 @@ class _StreamScaled(_Scaled):
         return H * (4.0 / R)
 
     def violations(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(|e| − w, ±1 as int8) per (sample, joint), flattened: one pass over the chunks."""
+        """(|e| − w as float32, ±1 as int8) per (sample, joint), flattened: one pass over the chunks."""
         k, n = self.k, self.n
         excited = None if self.excited.all() else self.excited
-        parts = self.prob.map(_chunk_violation, excited, (self.T @ x[:k]) / self.sigma, x[k:2 * k] / self.sigma,
-                              x[2 * k:2 * k + n], x[2 * k + n:], self.s_b)
-        v = np.concatenate([part[0] for part in parts])
-        sign = np.concatenate([part[1] for part in parts]).view(np.int8)
-        sign = sign * np.int8(2) - np.int8(1)
+        v, sign = np.empty(self.M * n, dtype=np.float32), np.empty(self.M * n, dtype=np.int8)
+        start = 0
+        for part_v, part_sign in self.prob.map(_chunk_violation, excited, (self.T @ x[:k]) / self.sigma,
+                                               x[k:2 * k] / self.sigma, x[2 * k:2 * k + n], x[2 * k + n:],
+                                               self.s_b):
+            v[start:start + part_v.size], sign[start:start + part_v.size] = part_v, part_sign
+            start += part_v.size
         if self.pool_size:
             self._refresh_pool(v)
         return v, sign
+
+    @staticmethod
+    def select(v: np.ndarray, tol: float, batch: int) -> tuple[int, np.ndarray]:
+        """`_Scaled.select` without (M·n) index arrays: the batch-th largest violation as a threshold."""
+        count = int(np.count_nonzero(v > tol))
+        if count <= batch:
+            return count, np.flatnonzero(v > tol)
+        threshold = np.partition(v, v.size - batch)[v.size - batch]
+        return count, np.flatnonzero(v >= threshold)[:batch]
 
     def _refresh_pool(self, v: np.ndarray) -> None:
         """Keep the ``pool_size`` rows of largest violation ``v`` (their normalised row data, gathered by chunk)."""
@@ -597,17 +620,16 @@ def solve_conformance(prob: ConformanceProblem | ChunkedProblem, norm: int = 1, 
                 continue
         v, sign = scaled.violations(x)
         passes += 1
-        bad = np.flatnonzero(v > tol)
-        if H is not None and bad.size == 0 and rtol > WOLFE_RTOL and not limited:
+        count, bad = scaled.select(v, tol, batch)
+        del v
+        if H is not None and count == 0 and rtol > WOLFE_RTOL and not limited:
             rtol = WOLFE_RTOL  # feasible for every row: now solve this working set exactly
             continue
-        if method == "full" or limited or bad.size == 0 or rounds >= max_rounds:
+        if method == "full" or limited or count == 0 or rounds >= max_rounds:
             break
-        if bad.size > batch:
-            bad = bad[np.argpartition(-v[bad], batch)[:batch]]
         lp.add(*scaled.rows(bad, sign[bad]))
-    if bad.size and method != "full" and not limited:
-        status = f"{status} (round limit {max_rounds}: {bad.size} rows still violated)"
+    if count and method != "full" and not limited:
+        status = f"{status} (round limit {max_rounds}: {count} rows still violated)"
     sol = _solution(prob, scaled, x, excited, status, norm, method, rounds, lp.n_rows, _time.perf_counter() - t0)
     sol.passes = passes
     return sol
@@ -769,7 +791,7 @@ def _si_pass(prob: ChunkedProblem, sol: ConformanceSolution) -> tuple[float, flo
     held = getattr(prob, "_si", None)
     if held is not None and held[0] == key:
         return held[1]
-    parts = prob.map(_chunk_si, sol.c, sol.r, sol.d_c, sol.d_r)
+    parts = list(prob.map(_chunk_si, sol.c, sol.r, sol.d_c, sol.d_r))
     out = (sum(part[0] for part in parts), sum(part[1] for part in parts),
            np.max([part[2] for part in parts], axis=0))
     object.__setattr__(prob, "_si", (key, out))

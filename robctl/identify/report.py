@@ -161,7 +161,7 @@ def end_of_testing_table(prob: ConformanceProblem | ChunkedProblem, norm: int, l
         if L != M:
             enforce_containment(prob.head(L), sol)
         if chunked:
-            parts = prob.map(_chunk_test_end, sol.c, sol.r, sol.d_c, sol.d_r, scale)
+            parts = list(prob.map(_chunk_test_end, sol.c, sol.r, sol.d_c, sol.d_r, scale))
             width_sum = np.sum([part[0] for part in parts], axis=0)
             total, inside = sum(part[1] for part in parts), sum(part[2] for part in parts)
             tight = np.concatenate([part[3] for part in parts])

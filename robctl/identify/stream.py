@@ -25,7 +25,7 @@ A `ChunkedProblem` computes a chunk's regressors where it is asked for:
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -183,11 +183,14 @@ class ChunkedProblem:
             return parts[0][1], parts[0][2]
         return np.concatenate([part[1] for part in parts]), np.concatenate([part[2] for part in parts])
 
-    def map(self, func: Callable[..., Any], *args: Any) -> list[Any]:
-        """``[func(Y, Z, b, *args)`` per chunk``]``, in chunk order (on the cluster when ``client`` is set)."""
+    def map(self, func: Callable[..., Any], *args: Any) -> Iterator[Any]:
+        """``func(Y, Z, b, *args)`` per chunk, in chunk order (on the cluster when ``client`` is set).
+
+        Locally an iterator: one chunk's arrays at a time.
+        """
         if self.client is None:
-            return [func(*self.block(s, e), *args) for s, e in self.ranges()]
-        return _on_cluster(self, func, args)
+            return (func(*self.block(s, e), *args) for s, e in self.ranges())
+        return iter(_on_cluster(self, func, args))
 
 
 def _on_cluster(prob: ChunkedProblem, func: Callable[..., Any], args: tuple[Any, ...]) -> list[Any]:
