@@ -99,7 +99,8 @@ def identify(robot: Robot, train: Samples, structure: Structure, options: FitOpt
     samples is fitted chunk by chunk (`robctl.identify.stream`): memory
     stays bounded by a chunk and the working set. ``cache`` keeps each
     chunk's regressors in a temporary directory for the later passes
-    (about M × n × p × 8 bytes on disk, removed at the end); ``scheduler``
+    (about M × n × p × 8 bytes on disk, e.g. 13.5 GB for an hour of a
+    6-DoF arm at 1 kHz, under ``TMPDIR``; removed at the end); ``scheduler``
     (a Dask scheduler address, ``tcp://host:port``, or a
     ``distributed.Client``) runs the violation checks on that cluster, also
     for a short recording.
