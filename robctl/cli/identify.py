@@ -56,6 +56,9 @@ def identify(
                                    help="torque (N·m) | current (A, times --torque-per-amp or the sidecar's)"),
         torque_per_amp: Optional[list[str]] = typer.Option(
             None, "--torque-per-amp", help="JOINT=GAIN, signed N·m/A (K_T × gear ratio); repeatable"),
+        scheduler: Optional[str] = typer.Option(
+            None, "--scheduler", help="address of a Dask scheduler, tcp://host:port: run the violation checks "
+                                      "of the fit there, chunk by chunk"),
         json_: bool = typer.Option(False, "--json", help="print the report as JSON on stdout")) -> None:
     """Fit the tightest parameter and disturbance set that contains every measured torque.
 
@@ -74,7 +77,7 @@ def identify(
     if out is not None and refuse_non_regular(out, "--out") and not force:  # a FIFO: refused even with --force
         raise SpecError(f"{out} exists (use --force to overwrite)", path="--out")
     result = ident.identify_files(data, rob, ident.load_structure(structure, rob), options, validate, topic=topic,
-                                  data=ingest)
+                                  data=ingest, scheduler=scheduler)
     if out is not None:
         from ..identify.api import refuse_nonfinite_set
 

@@ -28,7 +28,17 @@ Scale (L = 22254 samples × 6 joints ≈ 2.7·10⁵ two-sided rows in the paper)
 both problems are solved by constraint generation — solve on a subset of
 rows, add the most violated rows, repeat until no row is violated; the
 result is the optimum of the full problem (each round's optimum is a lower
-bound, the last one is feasible for all rows).
+bound, the last one is feasible for all rows). A long recording
+(`robctl.identify.stream.ChunkedProblem`, past
+`robctl.identify.stream.IN_MEMORY_SAMPLES` samples) is never held whole:
+the scaling sums and each violation check are passes over chunks of
+samples (`_StreamScaled`), the rows added are rebuilt from their samples'
+regressors, and since a pass costs more than a solve, the most violated
+rows of the last pass are kept in a pool (`POOL_BATCHES` batches) that the
+next rounds check first, `POOL_BATCH_FACTOR` batches at a time; a full
+pass that finds no violated row still ends the generation, so the result
+is the same optimum (within the solver's tolerance: 1e-13 relative on the
+200 s benchmark of `benchmarks/identify_speed.py`).
 
 Numerics: torques are scaled by rms(τ − Yθ0), each generator by the RMS of
 its regressor column, and the centre coefficients are whitened with the
@@ -59,6 +69,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import SpecError
+from .stream import ChunkedProblem
 from .structure import Structure
 
 EXCITED_RTOL = 1e-10
@@ -73,6 +84,10 @@ WOLFE_PROGRESS = 8 * float(np.finfo(float).eps)
 """A major iteration makes progress only if it lowers the objective by more than this, relative: a
 smaller change is the rounding of the minor cycle's least-squares solve (which differs between LAPACK
 builds), not progress."""
+POOL_BATCHES = 128
+"""A chunked problem keeps this many batches of the most violated rows of its last full pass (the pool)."""
+POOL_BATCH_FACTOR = 4
+"""A chunked problem adds this many times the batch per round."""
 FEASIBILITY_TOL = 1e-9
 """HiGHS primal/dual feasibility tolerance (normalised units)."""
 
@@ -145,6 +160,8 @@ class ConformanceSolution:
     excited: np.ndarray
     identifiable: int = 0
     adjustment: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    passes: int = 0
+    """Violation checks over every row: one per round in memory; a chunked problem's full passes."""
 
 
 class _Scaled:
@@ -213,6 +230,15 @@ class _Scaled:
         w = self.absZ @ x[k:2 * k] + x[2 * k + n:]
         return (np.abs(e) - w).ravel(), np.where(e >= 0, 1.0, -1.0).ravel()
 
+    @staticmethod
+    def select(v: np.ndarray, tol: float, batch: int) -> tuple[int, np.ndarray]:
+        """(number of rows violated by more than ``tol``, flat ids of at most ``batch`` most violated)."""
+        bad = np.flatnonzero(v > tol)
+        count = bad.size
+        if bad.size > batch:
+            bad = bad[np.argpartition(-v[bad], batch)[:batch]]
+        return count, bad
+
     def rows(self, flat: np.ndarray, side: np.ndarray) -> tuple[np.ndarray, ...]:
         """CSR data of eq.-(36) rows (lower bounds, starts, indices, values) for (sample·n + joint, ±1)."""
         k, n = self.k, self.n
@@ -254,6 +280,191 @@ class _Scaled:
         c = self.T @ x[:k] * self.s_b / self.sigma
         r = x[k:2 * k] * self.s_b / self.sigma
         return c, r, x[2 * k:2 * k + n] * self.s_b, x[2 * k + n:] * self.s_b
+
+
+def _chunk_sums(Y: np.ndarray, Z: np.ndarray, b: np.ndarray, second: bool) -> tuple[Any, ...]:
+    """One chunk's sums for `_StreamScaled`: Σb², max|b|, ΣZ² (k, diagonal of ZᵀZ), ZᵀZ, Σ|Z| (k,), |Z|ᵀ|Z|,
+    Σ_samples |Z| (n, k).
+
+    |Z|ᵀ|Z| (the QP's width metric) only when ``second`` (else None). The
+    Gram matrices are summed joint by joint over the columns that joint's
+    rows use (a serial chain's regressor is zero for the bodies before the
+    joint), which is the same sum without the zero products.
+    """
+    n, k = Z.shape[1:]
+    Ajoint = np.empty((n, k))
+    ZtZ = np.zeros((k, k))
+    AtA = np.zeros((k, k)) if second else None
+    for i in range(n):
+        Ajoint[i] = np.abs(Z[:, i]).sum(axis=0)
+        used = np.flatnonzero(Ajoint[i] > 0)
+        Zi = Z[:, i, used]
+        ZtZ[np.ix_(used, used)] += Zi.T @ Zi
+        if AtA is not None:
+            Ai = np.abs(Zi)
+            AtA[np.ix_(used, used)] += Ai.T @ Ai
+    return (float(np.sum(b * b)), float(np.max(np.abs(b), initial=0.0)), np.diag(ZtZ).copy(), ZtZ,
+            Ajoint.sum(axis=0), AtA, Ajoint)
+
+
+def problem_sums(prob: ChunkedProblem, second: bool = False) -> tuple[Any, ...]:
+    """`_chunk_sums` over every chunk (one pass), kept on the problem for the later passes."""
+    held = getattr(prob, "_sums", None)
+    if held is None or (second and held[5] is None):
+        total = None
+        for part in prob.map(_chunk_sums, second):
+            total = list(part) if total is None else [
+                None if t is None else (max(t, p) if i == 1 else t + p) for i, (t, p) in enumerate(zip(total, part))]
+        held = tuple(total)
+        object.__setattr__(prob, "_sums", held)
+    return held
+
+
+def _chunk_violation(Y: np.ndarray, Z: np.ndarray, b: np.ndarray, excited: np.ndarray | None, a: np.ndarray,
+                     rr: np.ndarray, d_c: np.ndarray, d_r: np.ndarray, s_b: float) -> tuple[np.ndarray, np.ndarray]:
+    """(|e| − w as float32, ±1 as int8) of one chunk's rows, flattened (`_Scaled.violations`, SI-scaled form).
+
+    float32 halves the (M·n) array a long recording keeps per pass; the violations only choose rows (the
+    test against the tolerance, the most violated), the last pass still finds none above it.
+    """
+    Ze = Z if excited is None else Z[:, :, excited]
+    e = b / s_b - Ze @ a + d_c
+    w = np.abs(Ze) @ rr + d_r
+    return (np.abs(e) - w).astype(np.float32).ravel(), np.where(e >= 0, 1, -1).astype(np.int8).ravel()
+
+
+class _StreamScaled(_Scaled):
+    """`_Scaled` of a `ChunkedProblem`: the same normalisation from sums over chunks, rows gathered on demand.
+
+    The sums are those of `_Scaled` accumulated chunk by chunk (`problem_sums`),
+    so the normalised problem is the same up to rounding; a violation pass
+    computes ``Ẑ T c̃`` as ``Z (T c̃ / σ)`` (a matrix-vector product per chunk),
+    and the rows added to the working set are rebuilt from their samples'
+    regressors (`ChunkedProblem.gather`).
+    """
+
+    def __init__(self, prob: ChunkedProblem, excited: np.ndarray, second: bool = False) -> None:
+        """The normalisation of ``prob`` from its chunk sums (|Z|ᵀ|Z| too when ``second``: the QP)."""
+        sb2, _, _, ZtZ, Asum, AtA, Ajoint = problem_sums(prob, second)
+        M, n, _ = prob.shape
+        k = int(excited.sum())
+        self.prob, self.excited = prob, excited
+        self.M, self.n, self.k = M, n, k
+        R = M * n
+        self.s_b = float(np.sqrt(sb2 / R)) or 1.0
+        zz = problem_sums(prob)[2][excited]
+        self.sigma = np.sqrt(zz / R)
+        outer = np.outer(self.sigma, self.sigma)
+        gram = ZtZ[np.ix_(excited, excited)] / outer / R
+        lam, V = np.linalg.eigh(gram)
+        good = lam > 1e-12 * max(float(lam.max(initial=0.0)), 1e-300)
+        scale = np.where(good, 1.0 / np.sqrt(np.where(good, lam, 1.0)), 1.0)
+        self.T = V * scale
+        self.rank = int(good.sum())
+        self._abs_mean = Asum[excited] / self.sigma / R
+        self._AtA = None if AtA is None else AtA[np.ix_(excited, excited)] / outer
+        self._Ajoint = Ajoint[:, excited] / self.sigma
+        self.lower = prob.lower[excited] * self.sigma / self.s_b
+        self.upper = prob.upper[excited] * self.sigma / self.s_b
+        self.d_lower, self.d_upper = prob.d_lower / self.s_b, prob.d_upper / self.s_b
+        self.nvar = 2 * k + 2 * n
+        self.pool_size = 0
+        self._pool: tuple[np.ndarray, ...] | None = None
+
+    def lp_cost(self) -> np.ndarray:
+        """Mean width (normalised) as a linear cost on x."""
+        k, n = self.k, self.n
+        cost = np.zeros(self.nvar)
+        cost[k:2 * k] = 2.0 * self._abs_mean
+        cost[2 * k + n:] = 2.0 / n
+        return cost
+
+    def width_metric(self) -> np.ndarray:
+        """H (k+n, k+n) with wᵀHw = mean squared width (normalised), from the chunk sums."""
+        k, n, R = self.k, self.n, self.M * self.n
+        H = np.zeros((k + n, k + n))
+        H[:k, :k] = self._AtA
+        H[:k, k:] = self._Ajoint.T
+        H[k:, :k] = H[:k, k:].T
+        H[k:, k:] = self.M * np.eye(n)
+        return H * (4.0 / R)
+
+    def violations(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(|e| − w as float32, ±1 as int8) per (sample, joint), flattened: one pass over the chunks."""
+        k, n = self.k, self.n
+        excited = None if self.excited.all() else self.excited
+        v, sign = np.empty(self.M * n, dtype=np.float32), np.empty(self.M * n, dtype=np.int8)
+        start = 0
+        for part_v, part_sign in self.prob.map(_chunk_violation, excited, (self.T @ x[:k]) / self.sigma,
+                                               x[k:2 * k] / self.sigma, x[2 * k:2 * k + n], x[2 * k + n:],
+                                               self.s_b):
+            v[start:start + part_v.size], sign[start:start + part_v.size] = part_v, part_sign
+            start += part_v.size
+        if self.pool_size:
+            self._refresh_pool(v)
+        return v, sign
+
+    @staticmethod
+    def select(v: np.ndarray, tol: float, batch: int) -> tuple[int, np.ndarray]:
+        """`_Scaled.select` without (M·n) index arrays: the batch-th largest violation as a threshold."""
+        count = int(np.count_nonzero(v > tol))
+        if count <= batch:
+            return count, np.flatnonzero(v > tol)
+        threshold = np.partition(v, v.size - batch)[v.size - batch]
+        return count, np.flatnonzero(v >= threshold)[:batch]
+
+    def _refresh_pool(self, v: np.ndarray) -> None:
+        """Keep the ``pool_size`` rows of largest violation ``v`` (their normalised row data, gathered by chunk)."""
+        size = self.pool_size
+        if v.size <= size:
+            ids = np.arange(v.size)
+        else:  # the size-th largest violation as a threshold: no (M·n) index array
+            threshold = np.partition(v, v.size - size)[v.size - size]
+            ids = np.flatnonzero(v >= threshold)[:size]
+        sample, joint = np.divmod(ids, self.n)
+        k = self.k
+        W, A, b = np.empty((ids.size, k)), np.empty((ids.size, k)), np.empty(ids.size)
+        step = self.prob.chunk * self.n  # rows of about one chunk's samples at a time
+        for lo in range(0, ids.size, step):
+            part = slice(lo, lo + step)
+            unique, inverse = np.unique(sample[part], return_inverse=True)
+            Z, bz = self.prob.gather(unique)
+            Zn = Z[:, :, self.excited][inverse, joint[part]] / self.sigma
+            W[part], A[part], b[part] = Zn @ self.T, np.abs(Zn), bz[inverse, joint[part]] / self.s_b
+        self._pool = (ids, joint, W, A, b)
+
+    def pool_violations(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(row ids, |e| − w, ±1) of the pool's rows at x (`violations` without a pass; empty before one)."""
+        if self._pool is None:
+            return np.zeros(0, dtype=int), np.zeros(0), np.zeros(0, dtype=np.int8)
+        k, n = self.k, self.n
+        ids, joint, W, A, b = self._pool
+        e = b - W @ x[:k] + x[2 * k:2 * k + n][joint]
+        w = A @ x[k:2 * k] + x[2 * k + n:][joint]
+        return ids, np.abs(e) - w, np.where(e >= 0, 1, -1).astype(np.int8)
+
+    def rows(self, flat: np.ndarray, side: np.ndarray) -> tuple[np.ndarray, ...]:
+        """CSR data of eq.-(36) rows (`_Scaled.rows`) rebuilt from the regressors of their samples."""
+        k, n = self.k, self.n
+        sample, joint = np.divmod(flat, n)
+        unique, inverse = np.unique(sample, return_inverse=True)
+        Z, b = self.prob.gather(unique)
+        Zn = Z[:, :, self.excited] / self.sigma
+        W, absZ = Zn @ self.T, np.abs(Zn)
+        side = np.asarray(side, dtype=float)
+        width = 2 * k + 2
+        values = np.empty((flat.size, width))
+        values[:, :k] = side[:, None] * W[inverse, joint]
+        values[:, k:2 * k] = absZ[inverse, joint]
+        values[:, 2 * k] = -side
+        values[:, 2 * k + 1] = 1.0
+        index = np.empty((flat.size, width), dtype=np.int32)
+        index[:, :2 * k] = np.arange(2 * k)
+        index[:, 2 * k] = 2 * k + joint
+        index[:, 2 * k + 1] = 2 * k + n + joint
+        starts = np.arange(0, values.size, width, dtype=np.int32)
+        return side * (b[inverse, joint] / self.s_b), starts, index.ravel(), values.ravel()
+
 
 
 class _Highs:
@@ -333,14 +544,16 @@ def highs_version() -> str:
     return f"{highspy.HIGHS_VERSION_MAJOR}.{highspy.HIGHS_VERSION_MINOR}.{highspy.HIGHS_VERSION_PATCH}"
 
 
-def solve_conformance(prob: ConformanceProblem, norm: int = 1, method: str = "generation",
+def solve_conformance(prob: ConformanceProblem | ChunkedProblem, norm: int = 1, method: str = "generation",
                       batch: int | None = None, max_rounds: int = 500, tol: float = 1e-7,
                       time_limit_s: float | None = None, initial: np.ndarray | None = None) -> ConformanceSolution:
     """Minimum-width reachset-conformant set (seed 001 eq. (36), cost after it, Remark 5).
 
     Parameters
     ----------
-    prob : ConformanceProblem
+    prob : ConformanceProblem or ChunkedProblem
+        In memory, or (a long recording) by chunk: each round's violation
+        check is then one pass over the chunks (`robctl.identify.stream`).
     norm : {1, 2}
         1: minimise the summed interval width (LP); 2: the summed squared
         width (the paper's cost; QP, by `_min_norm_point` on each working set).
@@ -369,17 +582,27 @@ def solve_conformance(prob: ConformanceProblem, norm: int = 1, method: str = "ge
     """
     t0 = _time.perf_counter()
     M, n, k_all = prob.shape
-    rms = np.sqrt(np.mean(prob.Z ** 2, axis=(0, 1))) if k_all else np.zeros(0)
+    if isinstance(prob, ChunkedProblem):  # a long recording: sums and violations chunk by chunk
+        rms = np.sqrt(problem_sums(prob, norm == 2)[2] / (M * n)) if k_all else np.zeros(0)
+    else:
+        rms = np.sqrt(np.mean(prob.Z ** 2, axis=(0, 1))) if k_all else np.zeros(0)
     excited = rms > EXCITED_RTOL * max(float(rms.max(initial=0.0)), 1e-300)
-    scaled = _Scaled(prob, excited)
+    if isinstance(prob, ChunkedProblem):
+        scaled: _Scaled = _StreamScaled(prob, excited, norm == 2)
+    else:
+        scaled = _Scaled(prob, excited)
     # the QP's oracle re-solves run faster without HiGHS's own scaling (measured, issue 13)
     lp = _Highs(scaled, scaled.lp_cost(), time_limit_s, rescale=norm == 1)
     H = scaled.width_metric() if norm == 2 else None
     flat = np.arange(M * n) if method == "full" else _initial_rows(scaled, initial)
     lp.add(*scaled.rows(np.r_[flat, flat], np.r_[np.ones(flat.size), -np.ones(flat.size)]))
     batch = batch or max(200, 2 * scaled.nvar)
-    rounds, x = 0, None
+    rounds, passes, x = 0, 0, None
     rtol = WOLFE_RTOL if method == "full" else WOLFE_RTOL_ROUNDS
+    pooled = isinstance(scaled, _StreamScaled) and method != "full"
+    if pooled:  # a full pass costs more than a solve: keep a pool, add more rows per round
+        scaled.pool_size = POOL_BATCHES * batch
+        batch *= POOL_BATCH_FACTOR
     while True:  # constraint generation (one pass for method="full")
         rounds += 1
         if H is None:
@@ -387,20 +610,29 @@ def solve_conformance(prob: ConformanceProblem, norm: int = 1, method: str = "ge
         else:
             status, x = _min_norm_point(lp, scaled, H, x, rtol)
         limited = not _check_status(status)
+        if pooled and not limited and rounds < max_rounds:  # a chunked problem: the pool before a full pass
+            ids, v, sign = scaled.pool_violations(x)
+            bad = np.flatnonzero(v > tol)
+            if bad.size:
+                if bad.size > batch:
+                    bad = bad[np.argpartition(-v[bad], batch)[:batch]]
+                lp.add(*scaled.rows(ids[bad], sign[bad]))
+                continue
         v, sign = scaled.violations(x)
-        bad = np.flatnonzero(v > tol)
-        if H is not None and bad.size == 0 and rtol > WOLFE_RTOL and not limited:
+        passes += 1
+        count, bad = scaled.select(v, tol, batch)
+        del v
+        if H is not None and count == 0 and rtol > WOLFE_RTOL and not limited:
             rtol = WOLFE_RTOL  # feasible for every row: now solve this working set exactly
             continue
-        if method == "full" or limited or bad.size == 0 or rounds >= max_rounds:
+        if method == "full" or limited or count == 0 or rounds >= max_rounds:
             break
-        if bad.size > batch:
-            bad = bad[np.argpartition(-v[bad], batch)[:batch]]
         lp.add(*scaled.rows(bad, sign[bad]))
-    if bad.size and method != "full" and not limited:
-        status = f"{status} (round limit {max_rounds}: {bad.size} rows still violated)"
-    return _solution(prob, scaled, x, excited, status, norm, method, rounds, lp.n_rows,
-                     _time.perf_counter() - t0)
+    if count and method != "full" and not limited:
+        status = f"{status} (round limit {max_rounds}: {count} rows still violated)"
+    sol = _solution(prob, scaled, x, excited, status, norm, method, rounds, lp.n_rows, _time.perf_counter() - t0)
+    sol.passes = passes
+    return sol
 
 
 def _min_norm_point(lp: _Highs, scaled: _Scaled, H: np.ndarray, x_prev: np.ndarray | None,
@@ -480,7 +712,7 @@ def _initial_rows(scaled: _Scaled, initial: np.ndarray | None) -> np.ndarray:
     return flat if initial is None else np.union1d(flat, initial[initial < M * n])
 
 
-def _solution(prob: ConformanceProblem, scaled: _Scaled, x: np.ndarray, excited: np.ndarray, status: str,
+def _solution(prob: ConformanceProblem | ChunkedProblem, scaled: _Scaled, x: np.ndarray, excited: np.ndarray, status: str,
               norm: int, method: str, rounds: int, rows: int, elapsed: float) -> ConformanceSolution:
     """SI solution for all k generators and the paper's objective.
 
@@ -544,15 +776,43 @@ def _check_status(status: Any) -> bool:
     return True
 
 
-def conformance_objective(prob: ConformanceProblem, sol: ConformanceSolution, norm: int) -> float:
+def _chunk_si(Y: np.ndarray, Z: np.ndarray, b: np.ndarray, c: np.ndarray, r: np.ndarray, d_c: np.ndarray,
+              d_r: np.ndarray) -> tuple[float, float, np.ndarray]:
+    """One chunk's Σ widths, Σ widths² (SI) and largest excess per joint (n,) of the solution (c, r, d_c, d_r)."""
+    w = np.abs(Z) @ r + d_r
+    width = 2.0 * w
+    excess = np.max(np.abs(b - Z @ c + d_c) - w, axis=0, initial=-np.inf)
+    return float(width.sum()), float((width ** 2).sum()), excess
+
+
+def _si_pass(prob: ChunkedProblem, sol: ConformanceSolution) -> tuple[float, float, np.ndarray]:
+    """`_chunk_si` over every chunk: (Σ widths, Σ widths², largest excess per joint); kept for the same sol."""
+    key = b"".join(np.ascontiguousarray(a, dtype=float).tobytes() for a in (sol.c, sol.r, sol.d_c, sol.d_r))
+    held = getattr(prob, "_si", None)
+    if held is not None and held[0] == key:
+        return held[1]
+    parts = list(prob.map(_chunk_si, sol.c, sol.r, sol.d_c, sol.d_r))
+    out = (sum(part[0] for part in parts), sum(part[1] for part in parts),
+           np.max([part[2] for part in parts], axis=0))
+    object.__setattr__(prob, "_si", (key, out))
+    return out
+
+
+def conformance_objective(prob: ConformanceProblem | ChunkedProblem, sol: ConformanceSolution, norm: int) -> float:
     """The paper's cost of ``sol`` on ``prob``: Σ widths (norm 1) or Σ widths² (norm 2), SI."""
+    if isinstance(prob, ChunkedProblem):
+        total, squares, _ = _si_pass(prob, sol)
+        return float(total if norm == 1 else squares)
     width = 2.0 * (np.abs(prob.Z) @ sol.r + sol.d_r)
     return float(width.sum() if norm == 1 else (width ** 2).sum())
 
 
-def enforce_containment(prob: ConformanceProblem, sol: ConformanceSolution) -> None:
+def enforce_containment(prob: ConformanceProblem | ChunkedProblem, sol: ConformanceSolution) -> None:
     """Widen ``d_r`` per joint by any residual excess (solver tolerance), so every sample is inside."""
-    e = prob.b - prob.Z @ sol.c + sol.d_c
-    excess = np.max(np.abs(e) - (np.abs(prob.Z) @ sol.r + sol.d_r), axis=0)
+    if isinstance(prob, ChunkedProblem):
+        excess = _si_pass(prob, sol)[2]
+    else:
+        e = prob.b - prob.Z @ sol.c + sol.d_c
+        excess = np.max(np.abs(e) - (np.abs(prob.Z) @ sol.r + sol.d_r), axis=0)
     sol.adjustment = np.maximum(excess, 0.0) * (1 + 1e-9)
     sol.d_r = sol.d_r + sol.adjustment

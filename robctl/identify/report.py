@@ -21,9 +21,17 @@ from ..atomic import atomic_write_text
 from ..plain import to_plain
 from ..robots import Robot
 from ..uncertainty import PAYLOAD_GENERATOR, DisturbanceBox, ParameterZonotope, UncertaintySet, uncertainty_to_dict
-from .conformance import ConformanceProblem, ConformanceSolution, enforce_containment, highs_version, solve_conformance
+from .conformance import (
+    ConformanceProblem,
+    ConformanceSolution,
+    enforce_containment,
+    highs_version,
+    problem_sums,
+    solve_conformance,
+)
 from .data import Samples, regressor_stack
 from .spec import FitOptions
+from .stream import CHUNK_SAMPLES, IN_MEMORY_SAMPLES, ChunkedProblem, SampleRows
 from .structure import Structure
 
 
@@ -59,16 +67,62 @@ def predicted_interval(uset: UncertaintySet, Y: np.ndarray) -> tuple[np.ndarray,
     return mid - rad, mid + rad
 
 
+def interval_of(uset: UncertaintySet, robot: Robot, samples: Samples,
+                prob: ChunkedProblem | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """`predicted_interval` of the set at every sample, (lower, upper) each (M, n) N·m, chunk by chunk.
+
+    Up to `IN_MEMORY_SAMPLES` samples the regressor stack is built whole (as
+    before); beyond, `CHUNK_SAMPLES` at a time (from ``prob``'s regressor
+    cache where given), so memory stays one chunk's plus the (M, n) result.
+    """
+    M = samples.m
+    if M <= IN_MEMORY_SAMPLES and prob is None:
+        return predicted_interval(uset, regressor_stack(robot, samples))
+    lower, upper = np.empty((M, robot.n)), np.empty((M, robot.n))
+    for start in range(0, M, CHUNK_SAMPLES if prob is None else prob.chunk):
+        stop = min(M, start + (CHUNK_SAMPLES if prob is None else prob.chunk))
+        Y = (prob.regressors(start, stop) if prob is not None
+             else regressor_stack(robot, SampleRows(samples.q[start:stop], samples.dq[start:stop],
+                                                    samples.ddq[start:stop])))
+        lower[start:stop], upper[start:stop] = _interval_chunk(uset, Y)
+    return lower, upper
+
+
+def _interval_chunk(uset: UncertaintySet, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """`predicted_interval`, with ``Y G`` as a scaled column selection when each generator has one entry.
+
+    Then ``(Y G)_ij = Y_i,row(j) · G_row(j),j`` exactly (one product per entry,
+    the rest adds zeros), so the interval is the same as the matrix product's.
+    """
+    Z = uset.parameters
+    G = Z.generators
+    nonzero = G != 0
+    if G.size == 0 or np.any(nonzero.sum(axis=0) > 1):
+        return predicted_interval(uset, Y)
+    rows = np.argmax(nonzero, axis=0)
+    values = G[rows, np.arange(G.shape[1])]
+    mid = Y @ Z.center - uset.disturbance.center
+    rad = np.abs(Y[:, :, rows] * values).sum(axis=2) + uset.disturbance.radius
+    return mid - rad, mid + rad
+
+
 def sample_excess(tau: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> tuple[np.ndarray, float]:
     """Excess of each torque over its interval, N·m (≤ 0 inside), and the tolerance (N·m) of "outside".
 
     A non-finite torque or bound gives an infinite excess: NaN is never inside.
+    Computed with one (M, n) temporary besides the result (long recordings).
     """
-    finite = np.abs(tau[np.isfinite(tau)])
-    tol = 1e-9 * max(1.0, float(np.max(finite, initial=0.0)))
+    rows = max(1, (1 << 20) // max(1, tau.shape[-1] if tau.ndim else 1))
+    largest = 0.0
+    for start in range(0, max(1, len(tau)), rows):  # max |τ| over finite torques, a block at a time
+        block = np.abs(tau[start:start + rows])
+        largest = max(largest, float(np.max(block, where=np.isfinite(block), initial=0.0)))
+    tol = 1e-9 * max(1.0, largest)
     with np.errstate(invalid="ignore"):
-        excess = np.maximum(lower - tau, tau - upper)
-    return np.where(np.isnan(excess), np.inf, excess), tol
+        excess = np.subtract(lower, tau)
+        np.maximum(excess, np.subtract(tau, upper), out=excess)
+    excess[np.isnan(excess)] = np.inf
+    return excess, tol
 
 
 def containment(tau: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> dict[str, Any]:
@@ -85,7 +139,7 @@ def containment(tau: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> dict[s
             "max_excess": np.maximum(excess.max(axis=0, initial=-np.inf), 0.0).tolist()}
 
 
-def end_of_testing_table(prob: ConformanceProblem, norm: int, levels: int,
+def end_of_testing_table(prob: ConformanceProblem | ChunkedProblem, norm: int, levels: int,
                          final: ConformanceSolution) -> list[dict[str, Any]]:
     """Seed 001 §IV test-end criterion: fit on the first L samples, L = M/2^(levels−1) … M.
 
@@ -95,25 +149,46 @@ def end_of_testing_table(prob: ConformanceProblem, norm: int, levels: int,
     data no longer changes them ("a sufficient number of tests L has been
     conducted if the identification results are the same for all the
     additional tests", §III-C). Nested fits warm-start from the previous
-    fit's tight rows.
+    fit's tight rows. A `ChunkedProblem` is checked chunk by chunk
+    (`_chunk_test_end`), with the same tolerances.
     """
     M = prob.shape[0]
     counts = sorted({max(2, int(round(M / 2 ** i))) for i in range(levels)})
+    chunked = isinstance(prob, ChunkedProblem)
+    scale = max(1.0, problem_sums(prob)[1] if chunked else float(np.abs(prob.b).max()))
     rows, warm = [], None
     for L in counts:
         sol = final if L == M else solve_conformance(prob.head(L), norm, initial=warm)
         if L != M:
             enforce_containment(prob.head(L), sol)
-        width = 2.0 * (np.abs(prob.Z) @ sol.r + sol.d_r)
-        e = prob.b - prob.Z @ sol.c + sol.d_c
-        inside = np.abs(e) <= 0.5 * width + 1e-9 * max(1.0, float(np.abs(prob.b).max()))
-        tight = np.abs(np.abs(e) - 0.5 * width) <= 1e-6 * max(1.0, float(np.abs(prob.b).max()))
-        warm = np.flatnonzero(tight[:L].ravel())
-        rows.append({"samples": L, "mean_width": width.mean(axis=0).tolist(),
-                     "total_width_mean": float(width.sum(axis=1).mean()),
+        if chunked:
+            parts = list(prob.map(_chunk_test_end, sol.c, sol.r, sol.d_c, sol.d_r, scale))
+            width_sum = np.sum([part[0] for part in parts], axis=0)
+            total, inside = sum(part[1] for part in parts), sum(part[2] for part in parts)
+            tight = np.concatenate([part[3] for part in parts])
+            mean_width, total_mean, fraction = width_sum / M, total / M, inside / (M * prob.shape[1])
+        else:
+            width = 2.0 * (np.abs(prob.Z) @ sol.r + sol.d_r)
+            e = prob.b - prob.Z @ sol.c + sol.d_c
+            inside_rows = np.abs(e) <= 0.5 * width + 1e-9 * scale
+            tight = (np.abs(np.abs(e) - 0.5 * width) <= 1e-6 * scale).ravel()
+            mean_width, total_mean, fraction = width.mean(axis=0), width.sum(axis=1).mean(), inside_rows.mean()
+        warm = np.flatnonzero(tight[:L * prob.shape[1]])
+        rows.append({"samples": L, "mean_width": mean_width.tolist(),
+                     "total_width_mean": float(total_mean),
                      "disturbance_radius_sum": float(sol.d_r.sum()),
-                     "contained_fraction_all": float(inside.mean())})
+                     "contained_fraction_all": float(fraction)})
     return rows
+
+
+def _chunk_test_end(Y: np.ndarray, Z: np.ndarray, b: np.ndarray, c: np.ndarray, r: np.ndarray, d_c: np.ndarray,
+                    d_r: np.ndarray, scale: float) -> tuple[np.ndarray, float, int, np.ndarray]:
+    """One chunk's Σ width per joint (n,), Σ total width, rows inside, tight rows (flat mask) for the test end."""
+    width = 2.0 * (np.abs(Z) @ r + d_r)
+    e = np.abs(b - Z @ c + d_c)
+    inside = e <= 0.5 * width + 1e-9 * scale
+    tight = np.abs(e - 0.5 * width) <= 1e-6 * scale
+    return width.sum(axis=0), float(width.sum()), int(inside.sum()), tight.ravel()
 
 
 def provenance_of(train: Samples, validation: Samples | None, structure: Structure, options: FitOptions,
@@ -210,8 +285,7 @@ def _unit(param: str) -> str:
 
 def check_conformance(uset: UncertaintySet, robot: Robot, samples: Samples, worst: int = 20) -> dict[str, Any]:
     """Which samples fall outside the set's predicted interval, and by how much (``--check``)."""
-    Y = regressor_stack(robot, samples)
-    lower, upper = predicted_interval(uset, Y)
+    lower, upper = interval_of(uset, robot, samples)
     report = containment(samples.tau, lower, upper)
     excess, tol = sample_excess(samples.tau, lower, upper)
     flat = np.argsort(-excess, axis=None)[:worst]
