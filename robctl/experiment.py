@@ -30,6 +30,7 @@ from .disturbance import Disturbance
 from .errors import SpecError
 from .limits import check_run_size
 from .motors import MotorParameters, build_motor_box, choose_motor_parameters, robot_motors, substeps_for_motors
+from .plant import Unmodelled, plant_substeps, resolve_unmodelled
 from .robots import Dynamics, Robot, load_robot
 from .sensors import Sensors, SensorSpec
 from .spec import LoadedSpec
@@ -207,7 +208,9 @@ class Experiment:
     τ_max / (N K_T) of the true motors (inf where no torque limit; see
     `robctl.motors`, "Actuator limits"); both None on a torque-driven robot.
     ``setup`` holds what the simulator needs besides plant and reference
-    (sensors, disturbances, run limits: `SimulationSetup`).
+    (sensors, disturbances, run limits: `SimulationSetup`). ``unmodelled``
+    is the resolved ``unmodelled:`` section (None: the plain rigid plant),
+    which `robctl.plant.build_plant` turns into the plant a run integrates.
     """
 
     loaded: LoadedSpec
@@ -229,6 +232,7 @@ class Experiment:
     nominal_motors: MotorParameters | None = None
     current0: np.ndarray | None = None
     current_limit: np.ndarray | None = None
+    unmodelled: Unmodelled | None = None
 
     @property
     def spec(self) -> Any:
@@ -328,6 +332,7 @@ def _build(loaded: LoadedSpec, plant_theta: np.ndarray | None, shared: SharedPar
         substeps = spec.simulation.substeps or max(1, int(np.ceil(min(dt / MAX_SUBSTEP_S, 2.0**62) - 1e-9)))
     else:
         substeps = substeps_for_motors(dt, plant_motors, MAX_SUBSTEP_S, spec.simulation.substeps)
+    substeps = plant_substeps(spec.unmodelled, robot.n, dt, substeps, spec.simulation.substeps is not None)
     check_run_size(samples, substeps, robot.n, loaded.limits, robot.n_params, plant_motors is not None,
                    len(spec.disturbance_list), _samples_key(spec))
     n_samples = int(round(samples))
@@ -345,9 +350,10 @@ def _build(loaded: LoadedSpec, plant_theta: np.ndarray | None, shared: SharedPar
     in_set = uset.parameters.contains(plant_theta) and (
         plant_motors is None or uset.motors is None or uset.motors.contains(plant_motors.vector()))
     setup = build_simulation_setup(spec, robot.n, dt, n_samples, limit, plant_motors, current_limit)
+    unmodelled = resolve_unmodelled(spec.unmodelled, robot, dt / substeps, plant_motors is not None)
     return Experiment(loaded, robot, uset, plant, nominal, in_set,
                       trajectory, dt, substeps, time, reference, q0, dq0, limit, setup,
-                      plant_motors, nominal_motors, current0, current_limit)
+                      plant_motors, nominal_motors, current0, current_limit, unmodelled)
 
 
 def _samples_key(spec: Any) -> str:

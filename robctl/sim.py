@@ -46,6 +46,7 @@ from .experiment import Experiment
 from .integrators import RK4, InPlaceFriction
 from .interrupts import StopRequest, stop_on_signals
 from .motors import ElectromechanicalRK4
+from .plant import build_plant
 from .robots import Dynamics
 from .runlog import CHUNK_ROWS
 from .status import RunStatus
@@ -85,6 +86,7 @@ def simulate(exp: Experiment, controller: Controller, buffers: dict[str, np.ndar
     setup, n, dt = exp.setup, exp.robot.n, exp.dt
     drive = (_MotorDrive if exp.plant_motors is not None else _TorqueDrive)(exp, controller, buffers)
     q, v = drive.q, drive.v  # views of the integrated state, updated in place
+    q_sensed, v_sensed = drive.q_sensed, drive.v_sensed  # what the sensors read (q, v unless delayed or motor-side)
     sensors = setup.sensors(controller.measures)  # fresh per run: its noise stream starts over
     disturbance = setup.disturbance()
     d = disturbance.out  # zero unless active
@@ -105,7 +107,7 @@ def simulate(exp: Experiment, controller: Controller, buffers: dict[str, np.ndar
     step, measure, load_reference = controller.step, sensors.measure, reference.load
     sample_torque, apply, integrate = drive.sample_torque, drive.apply, drive.integrate
     controller.reset()
-    sensors.reset(q, v)
+    sensors.reset(q_sensed, v_sensed)
     start = clock()
     k = 0
     with (stop_on_signals() if stop is None else nullcontext(stop)) as interrupted:
@@ -120,7 +122,7 @@ def simulate(exp: Experiment, controller: Controller, buffers: dict[str, np.ndar
                 if not error2 <= max_error2:  # NaN fails too
                     return SimResult(RunStatus.DIVERGED, k, clock() - start, float(t), _lost_tracking(error2, max_error))
                 q_log[k], dq_log[k] = q, v
-                meas = measure(q, v, sample_torque(), drive.current)
+                meas = measure(q_sensed, v_sensed, sample_torque(), drive.current)
                 qm_log[k], dqm_log[k], taum_log[k] = meas.q, meas.dq, meas.tau
                 if need_error:
                     np.subtract(sample.dq, v, out=de)
@@ -181,12 +183,14 @@ class _ReferenceRows:
 
 
 class _TorqueDrive:
-    """Torque actuators and the rigid-body plant over one run.
+    """Torque actuators and the true plant over one run.
 
     Saturates the command at the torque limits (`SimulationLimits.torque_limit`,
     where finite), logs ``tau_command``, ``tau`` (the applied
     torque) and ``saturated``, and integrates the plant under the applied
-    torque plus the disturbance.
+    torque plus the disturbance. The plant is `robctl.plant.build_plant`'s
+    (the rigid-body RK4 without an ``unmodelled:`` section); the sensors read
+    its ``q_sensed``, ``v_sensed`` (delayed or motor-side where the section says so).
     """
 
     needs_error = False
@@ -194,12 +198,13 @@ class _TorqueDrive:
 
     def __init__(self, exp: Experiment, controller: Controller, buffers: dict[str, np.ndarray]) -> None:
         n = exp.robot.n
-        self.integrator = RK4(exp.plant, exp.dt / exp.substeps)
-        self.integrator.reset(exp.q0, exp.dq0)
-        self.q, self.v = self.integrator.q, self.integrator.v
+        # rigid, elastic or MuJoCo, with delays and lag (robctl.plant)
+        self.plant = build_plant(exp.plant, exp.dt / exp.substeps, exp.unmodelled)
+        self.plant.reset(exp.q0, exp.dq0)
+        self.q, self.v = self.plant.q, self.plant.v
+        self.q_sensed, self.v_sensed = self.plant.q_sensed, self.plant.v_sensed
         self.substeps = exp.substeps
         self.tau = np.zeros(n)          # applied over the current sample, N·m
-        self._tau_plant = np.zeros(n)   # plus the disturbance
         limit = exp.setup.limits.torque_limit
         self.upper, self.lower = limit, -limit
         self.limited = bool(np.any(np.isfinite(limit)))
@@ -225,12 +230,10 @@ class _TorqueDrive:
         self.applied[k] = tau
 
     def integrate(self, d: np.ndarray | None) -> None:
-        """Advance the plant over one sample under τ (+ d (n,) N·m, if given)."""
-        tau = self.tau
-        if d is not None:
-            tau = np.add(tau, d, out=self._tau_plant)
+        """Advance the plant over one sample under τ (+ d (n,) N·m at the joint, if given)."""
+        tau, step = self.tau, self.plant.step
         for _ in range(self.substeps):
-            self.integrator.step(tau)
+            step(tau, d)
 
 
 class _MotorDrive:
@@ -254,6 +257,7 @@ class _MotorDrive:
         self.current_limited = self.integrator.current_limit is not None
         self._saturated_row = None
         self.q, self.v, self.current = self.integrator.q, self.integrator.v, self.integrator.current
+        self.q_sensed, self.v_sensed = self.q, self.v
         self.substeps = exp.substeps
         self.kt = motors.torque_constant
         self.tau = np.zeros(n)

@@ -21,6 +21,7 @@ from .disturbance import DisturbanceSignal
 from .errors import SpecError
 from .identify.spec import IdentificationSpec
 from .limits import RunLimits
+from .plant.spec import UnmodelledSpec
 from .schema import PerJoint, Seed, SpecModel
 from .sensors import SensorSpec
 from .specio import apply_overrides, validation_error_to_spec_error
@@ -94,6 +95,9 @@ class ExperimentSpec(SpecModel):
     controller: ControllerSpec | None = None
     controllers: list[ControllerSpec] | None = Field(None, min_length=1, max_length=MAX_CONTROLLERS)
     simulation: SimulationSpec = SimulationSpec()
+    unmodelled: UnmodelledSpec | None = Field(
+        None, description="dynamics of the true plant only (delay, actuator lag, friction, elastic joints, "
+                          "MuJoCo): the nominal model and the controllers ignore it (robctl.plant)")
     identification: IdentificationSpec | None = Field(
         None, description="collect data, fit the bounds (seed 001 §III-C), run with the identified set")
 

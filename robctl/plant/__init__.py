@@ -1,0 +1,242 @@
+"""The true plant the simulator integrates, from one factory: `build_plant`.
+
+DESIGN.md, "The plant is not the model": the spec's ``unmodelled:`` section
+(`robctl.plant.spec.UnmodelledSpec`) adds what the controllers do not
+know, on the true plant only. The nominal model, the uncertainty set and
+every controller constant ignore it, and ``plant:`` keeps choosing the
+plant's θ. The simulator sees one object with one interface (`Plant`), built
+here in one stage; no flag of the simulator loop knows which effects it has.
+
+From the command to the joint, the stages are::
+
+    τ_c ─► ActuationDelay ─► ActuatorLag ─► plant (+ d) ─► SensingDelay ─► sensors
+
+with the plant rigid (`RigidPlant`, Pinocchio RK4, plus plant-only friction),
+elastic (`ElasticPlant`, Spong's 2n-state model) or MuJoCo
+(`robctl.plant.mujoco_engine.MujocoPlant`, ``engine: mujoco``). Every stage works
+on the integration substep h = ``sensors.dt / simulation.substeps``: delays
+must be whole multiples of h (else the spec is refused, naming the key), and
+with elastic joints the substep is chosen (or checked) so that the spring
+mode is resolved (`plant_substeps`).
+
+Without an ``unmodelled:`` section (or with one that adds nothing) the plant
+is `RigidPlant` without extra friction: `robctl.integrators.RK4`, bit for bit
+the simulator's plant before this section existed.
+
+What the run file logs does not change: ``q``, ``dq`` are the true link
+state, ``tau`` the saturated command the actuators receive (before delay and
+lag), and ``perturbation/true`` the rigid-body part that the controllers'
+bounds are about (the unmodelled effects are, by design, outside every bound).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Protocol
+
+import numpy as np
+
+from ..broadcast import per_joint
+from ..errors import SpecError
+from .elastic import MAX_STIFF_STEP, ElasticJoints, ElasticPlant, stiff_rate
+from .friction import PlantFriction, StribeckFriction
+from .rigid import RigidPlant
+from .spec import UnmodelledSpec
+from .wrappers import ActuationDelay, ActuatorLag, SensingDelay
+
+if TYPE_CHECKING:
+    from ..robots import Dynamics, Robot
+
+__all__ = ["Plant", "RigidPlant", "ElasticPlant", "Unmodelled", "UnmodelledSpec", "build_plant",
+           "plant_substeps", "resolve_unmodelled"]
+
+DELAY_TOLERANCE = 1e-6
+"""Relative tolerance for a delay to count as a whole number of substeps."""
+
+
+class Plant(Protocol):
+    """What the simulator integrates: one substep at a time, state as views updated in place."""
+
+    h: float
+    q: np.ndarray         # (n,) true link position, rad
+    v: np.ndarray         # (n,) true link velocity, rad/s
+    q_sensed: np.ndarray  # (n,) what the position sensors read, rad
+    v_sensed: np.ndarray  # (n,) what the velocity sensors read, rad/s
+
+    def reset(self, q0: np.ndarray, dq0: np.ndarray) -> None: ...
+
+    def step(self, tau: np.ndarray, d: np.ndarray | None = None) -> None: ...
+
+
+@dataclass(frozen=True)
+class Unmodelled:
+    """A resolved ``unmodelled:`` section: per-joint arrays and delays in substeps.
+
+    Attributes
+    ----------
+    engine : str
+        ``pinocchio`` or ``mujoco``.
+    h : float
+        Integration substep, s.
+    actuation_steps, sensing_steps : int
+        Delays in substeps.
+    bandwidth_hz : ndarray, shape (n,) or None
+        Actuator corner frequencies, Hz.
+    friction : PlantFriction or None
+        Plant-only friction.
+    elastic : ElasticJoints or None
+        Flexible joints.
+    """
+
+    engine: str
+    h: float
+    actuation_steps: int = 0
+    sensing_steps: int = 0
+    bandwidth_hz: np.ndarray | None = None
+    friction: PlantFriction | None = None
+    elastic: ElasticJoints | None = None
+
+
+def plant_substeps(spec: UnmodelledSpec | None, n: int, dt: float, substeps: int, given: bool) -> int:
+    """The RK4 substeps per sample with the section's elastic joints resolved.
+
+    Parameters
+    ----------
+    spec : UnmodelledSpec or None
+        The ``unmodelled:`` section.
+    n : int
+        Joints.
+    dt : float
+        Controller sampling time, s.
+    substeps : int
+        The substeps chosen without it (``simulation.substeps`` or step ≤ 1 ms).
+    given : bool
+        Whether ``simulation.substeps`` was set: then it is checked, not raised.
+
+    Returns
+    -------
+    int
+        ``substeps``, or (elastic joints, not given) the least count with
+        h · `stiff_rate` ≤ `MAX_STIFF_STEP`.
+
+    Raises
+    ------
+    SpecError
+        An explicit ``simulation.substeps`` too few for the spring mode (the least that works in the message).
+    """
+    if spec is None or spec.elastic is None:
+        return substeps
+    rate = stiff_rate(_elastic(spec, n))
+    needed = max(1, math.ceil(dt * rate / MAX_STIFF_STEP - 1e-9))
+    if substeps >= needed:
+        return substeps
+    if given:
+        raise SpecError(f"{substeps} substeps of {dt:g} s cannot resolve the joint spring (√(K/B) or D/B up to "
+                        f"{rate:.4g} rad/s needs h·rate ≤ {MAX_STIFF_STEP}): use at least {needed}",
+                        path="simulation.substeps")
+    return needed
+
+
+def resolve_unmodelled(spec: UnmodelledSpec | None, robot: "Robot", h: float,
+                       motor_driven: bool = False) -> Unmodelled | None:
+    """The resolved section (None when it adds nothing: the plain rigid plant).
+
+    Parameters
+    ----------
+    spec : UnmodelledSpec or None
+        The ``unmodelled:`` section.
+    robot : Robot
+        The robot (joint count).
+    h : float
+        Integration substep, s.
+    motor_driven : bool
+        Whether the robot is motor-driven (the section is refused there).
+
+    Raises
+    ------
+    SpecError
+        Wrong per-joint lengths, a delay that is not a whole number of
+        substeps, a motor-driven robot, or MuJoCo with elastic joints (each naming its key).
+    """
+    if spec is None:
+        return None
+    n = robot.n
+    actuation = _delay_steps(spec.delay.actuation, h, "unmodelled.delay.actuation")
+    sensing = _delay_steps(spec.delay.sensing, h, "unmodelled.delay.sensing")
+    bandwidth = None if spec.actuator_bandwidth is None else per_joint(
+        spec.actuator_bandwidth, n, "unmodelled.actuator_bandwidth")
+    friction = None if spec.friction is None else _friction(spec, n)
+    elastic = None if spec.elastic is None else _elastic(spec, n)
+    if (spec.engine == "pinocchio" and not actuation and not sensing and bandwidth is None
+            and friction is None and elastic is None):
+        return None
+    if motor_driven:
+        raise SpecError(f"robot {robot.name} is motor-driven: `unmodelled:` is for torque-driven robots "
+                        "(the motors' electrical dynamics are already in its plant)", path="unmodelled")
+    if spec.engine == "mujoco" and elastic is not None:
+        raise SpecError("elastic joints are a Pinocchio plant (2n states); MuJoCo's URDF joints are rigid",
+                        path="unmodelled.elastic")
+    return Unmodelled(spec.engine, h, actuation, sensing, bandwidth, friction, elastic)
+
+
+def build_plant(plant: "Dynamics", h: float, unmodelled: Unmodelled | None = None) -> Plant:
+    """The plant one run integrates: a fresh object (its own state and buffers), not yet reset.
+
+    Parameters
+    ----------
+    plant : Dynamics
+        The true rigid-body plant (the plant's θ; `robctl.experiment.Experiment.plant`).
+    h : float
+        Integration substep, s (``Experiment.dt / Experiment.substeps``).
+    unmodelled : Unmodelled, optional
+        The resolved ``unmodelled:`` section (`Experiment.unmodelled`); None: the plain rigid plant.
+    """
+    u = unmodelled
+    if u is None:
+        return RigidPlant(plant, h)
+    friction = None if u.friction is None else StribeckFriction(u.friction)
+    if u.engine == "mujoco":
+        from .mujoco_engine import MujocoPlant
+        out: Plant = MujocoPlant(plant, h, friction)
+    elif u.elastic is not None:
+        out = ElasticPlant(plant, u.elastic, h, friction)
+    else:
+        out = RigidPlant(plant, h, friction)
+    if u.bandwidth_hz is not None:
+        out = ActuatorLag(out, u.bandwidth_hz)
+    if u.actuation_steps:
+        out = ActuationDelay(out, u.actuation_steps)
+    if u.sensing_steps:
+        out = SensingDelay(out, u.sensing_steps)
+    return out
+
+
+def _delay_steps(delay: float, h: float, path: str) -> int:
+    """A delay (s) as a whole number of substeps of h (s), else a `SpecError` naming ``path``."""
+    steps = round(delay / h)
+    if abs(delay / h - steps) > DELAY_TOLERANCE * max(1, steps):
+        raise SpecError(f"delay {delay:g} s is not a whole number of integration substeps "
+                        f"(h = sensors.dt / simulation.substeps = {h:g} s): choose a multiple of h "
+                        "or set simulation.substeps so that it is one", path=path)
+    return int(steps)
+
+
+def _friction(spec: UnmodelledSpec, n: int) -> PlantFriction:
+    f = spec.friction
+    assert f is not None
+    stribeck_torque = np.zeros(n) if f.stribeck is None else per_joint(
+        f.stribeck.torque, n, "unmodelled.friction.stribeck.torque")
+    stribeck_velocity = np.ones(n) if f.stribeck is None else per_joint(
+        f.stribeck.velocity, n, "unmodelled.friction.stribeck.velocity")
+    return PlantFriction(per_joint(f.coulomb, n, "unmodelled.friction.coulomb"), stribeck_torque,
+                         stribeck_velocity, per_joint(f.viscous, n, "unmodelled.friction.viscous"),
+                         f.smoothing_velocity)
+
+
+def _elastic(spec: UnmodelledSpec, n: int) -> ElasticJoints:
+    e = spec.elastic
+    assert e is not None
+    return ElasticJoints(per_joint(e.stiffness, n, "unmodelled.elastic.stiffness"),
+                         per_joint(e.damping, n, "unmodelled.elastic.damping"),
+                         per_joint(e.motor_inertia, n, "unmodelled.elastic.motor_inertia"), e.measure)
