@@ -332,7 +332,9 @@ def _build(loaded: LoadedSpec, plant_theta: np.ndarray | None, shared: SharedPar
         substeps = spec.simulation.substeps or max(1, int(np.ceil(min(dt / MAX_SUBSTEP_S, 2.0**62) - 1e-9)))
     else:
         substeps = substeps_for_motors(dt, plant_motors, MAX_SUBSTEP_S, spec.simulation.substeps)
-    substeps = plant_substeps(spec.unmodelled, robot.n, dt, substeps, spec.simulation.substeps is not None)
+    if spec.unmodelled is not None:  # stiff plant-only modes (robctl.plant): q0 from the reference at t = 0
+        start, _ = _initial_state(spec, trajectory.evaluate(np.zeros(1)), robot.n)
+        substeps = plant_substeps(spec.unmodelled, plant, start, dt, substeps, spec.simulation.substeps is not None)
     check_run_size(samples, substeps, robot.n, loaded.limits, robot.n_params, plant_motors is not None,
                    len(spec.disturbance_list), _samples_key(spec))
     n_samples = int(round(samples))

@@ -98,15 +98,27 @@ class Unmodelled:
     elastic: ElasticJoints | None = None
 
 
-def plant_substeps(spec: UnmodelledSpec | None, n: int, dt: float, substeps: int, given: bool) -> int:
-    """The RK4 substeps per sample with the section's elastic joints resolved.
+def plant_substeps(spec: UnmodelledSpec | None, plant: "Dynamics", q0: np.ndarray, dt: float, substeps: int,
+                   given: bool) -> int:
+    """The RK4 substeps per sample with the section's stiff modes resolved.
+
+    Two plant-only effects are stiff. Elastic joints: the spring mode's rate
+    is about √(K/B) (and D/B), rad/s (`robctl.plant.elastic.stiff_rate`).
+    Smoothed friction: near zero velocity its slope is
+    c = (f_c + f_s) / v_ε + b (N·m·s/rad per joint), a decay rate of the
+    largest generalised eigenvalue of (diag(c), M(q0)) (1/s; M at the
+    initial position, armature included; on an elastic plant, where it acts
+    on the motor side, max c/B). The substep h = dt / substeps is
+    kept at h · rate ≤ `MAX_STIFF_STEP` for both.
 
     Parameters
     ----------
     spec : UnmodelledSpec or None
         The ``unmodelled:`` section.
-    n : int
-        Joints.
+    plant : Dynamics
+        The true plant (its M(q0) for the friction's rate).
+    q0 : ndarray, shape (n,)
+        Initial position, rad.
     dt : float
         Controller sampling time, s.
     substeps : int
@@ -117,24 +129,34 @@ def plant_substeps(spec: UnmodelledSpec | None, n: int, dt: float, substeps: int
     Returns
     -------
     int
-        ``substeps``, or (elastic joints, not given) the least count with
-        h · `stiff_rate` ≤ `MAX_STIFF_STEP`.
+        ``substeps``, or (not given) the least count that resolves the stiff modes.
 
     Raises
     ------
     SpecError
-        An explicit ``simulation.substeps`` too few for the spring mode (the least that works in the message).
+        An explicit ``simulation.substeps`` too few (the least that works in the message).
     """
-    if spec is None or spec.elastic is None:
+    if spec is None or (spec.elastic is None and spec.friction is None):
         return substeps
-    rate = stiff_rate(_elastic(spec, n))
+    n, rates = plant.n, []
+    if spec.elastic is not None:
+        rates.append(("the joint spring (√(K/B), D/B)", stiff_rate(_elastic(spec, n))))
+    if spec.friction is not None:
+        f = _friction(spec, n)
+        slope = f.breakaway / f.smoothing_velocity + f.viscous
+        if spec.elastic is not None:  # on the motor side: against B
+            rate = float(np.max(slope / _elastic(spec, n).motor_inertia))
+        else:
+            rate = float(np.max(np.linalg.eigvals(np.linalg.solve(plant.mass_matrix(q0), np.diag(slope))).real))
+        rates.append(("the smoothed friction ((f_c + f_s)/v_ε + b against M(q0), or B)", rate))
+    what, rate = max(rates, key=lambda item: item[1])
     needed = max(1, math.ceil(dt * rate / MAX_STIFF_STEP - 1e-9))
     if substeps >= needed:
         return substeps
     if given:
-        raise SpecError(f"{substeps} substeps of {dt:g} s cannot resolve the joint spring (√(K/B) or D/B up to "
-                        f"{rate:.4g} rad/s needs h·rate ≤ {MAX_STIFF_STEP}): use at least {needed}",
-                        path="simulation.substeps")
+        raise SpecError(f"{substeps} substeps of {dt:g} s cannot resolve {what}: its rate {rate:.4g} 1/s needs "
+                        f"h·rate ≤ {MAX_STIFF_STEP}: use at least {needed} (or a larger "
+                        "unmodelled.friction.smoothing_velocity / a softer spring)", path="simulation.substeps")
     return needed
 
 

@@ -1,0 +1,292 @@
+"""The true plant's factory and the plant-only effects of ``unmodelled:`` (robctl.plant): physics tests."""
+
+from __future__ import annotations
+
+import math
+import shutil
+
+import numpy as np
+import pytest
+import yaml
+from conftest import ROOT, motor_planar2, small_spec
+
+from robctl.errors import SpecError
+from robctl.experiment import build_experiment
+from robctl.integrators import RK4
+from robctl.plant import (ElasticPlant, RigidPlant, Unmodelled, build_plant, plant_substeps,
+                          resolve_unmodelled)
+from robctl.plant.elastic import ElasticJoints
+from robctl.plant.friction import PlantFriction
+from robctl.plant.spec import UnmodelledSpec
+from robctl.plant.wrappers import ActuatorLag
+from robctl.robots import Dynamics, load_robot
+from robctl.runlog import read_run
+from robctl.runner import run_loaded
+from robctl.spec import load_spec
+
+HANGING = np.array([-math.pi / 2, 0.0])  # planar2 (gravity −y) at rest: g(q) = 0 to rounding
+
+
+@pytest.fixture(scope="module")
+def planar2() -> Dynamics:
+    robot = load_robot("planar2")
+    return Dynamics(robot, robot.theta_urdf)
+
+
+@pytest.fixture(scope="module")
+def planar2_no_gravity(tmp_path_factory) -> Dynamics:
+    folder = tmp_path_factory.mktemp("nogravity")
+    shutil.copy(ROOT / "robots" / "planar2.urdf", folder / "flat2.urdf")
+    side = yaml.safe_load((ROOT / "robots" / "planar2.yaml").read_text())
+    side["gravity"] = [0.0, 0.0, 0.0]
+    (folder / "flat2.yaml").write_text(yaml.safe_dump(side))
+    robot = load_robot(str(folder / "flat2.urdf"))
+    return Dynamics(robot, robot.theta_urdf)
+
+
+def _torques(n_steps: int, n: int = 2) -> np.ndarray:
+    """A deterministic, varying torque sequence (N·m) with a step at the start."""
+    t = np.arange(n_steps)[:, None] * 1e-3
+    return 2.0 + np.sin(np.array([3.0, 5.0])[:n] * t) * np.array([1.5, 0.7])[:n]
+
+
+def _run(plant, q0, torques, d=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """States (q, v, sensed q) after each substep of ``plant`` under the torque rows."""
+    plant.reset(q0, np.zeros_like(q0))
+    qs, vs, sensed = [], [], []
+    for tau in torques:
+        plant.step(tau, d)
+        qs.append(plant.q.copy())
+        vs.append(plant.v.copy())
+        sensed.append(plant.q_sensed.copy())
+    return np.array(qs), np.array(vs), np.array(sensed)
+
+
+# -- the factory: no section, no change --------------------------------------------------------
+
+def test_without_a_section_the_plant_is_todays_rk4_bit_for_bit(planar2):
+    """build_plant(plant, h) steps exactly like robctl.integrators.RK4 under τ + d (added once)."""
+    h, torques, d = 1e-3, _torques(300), np.array([0.3, -0.2])
+    plant = build_plant(planar2, h)
+    assert isinstance(plant, RigidPlant)
+    q, v, sensed = _run(plant, np.array([0.2, 0.1]), torques, d)
+    rk4 = RK4(planar2, h)
+    rk4.reset(np.array([0.2, 0.1]), np.zeros(2))
+    for k, tau in enumerate(torques):
+        rk4.step(tau + d)
+        assert np.array_equal(rk4.q, q[k]) and np.array_equal(rk4.v, v[k])
+    assert np.array_equal(sensed, q)
+
+
+def test_an_empty_section_adds_nothing(planar2):
+    assert resolve_unmodelled(UnmodelledSpec(), planar2.robot, 1e-3) is None
+    assert resolve_unmodelled(UnmodelledSpec(delay={"actuation": 0.0, "sensing": 0.0}), planar2.robot, 1e-3) is None
+
+
+def test_an_empty_section_runs_bitwise_like_none(write_spec, tmp_path):
+    """A whole closed-loop run with ``unmodelled: {}`` equals the run without the section, bitwise."""
+    runs = {}
+    for name, extra in (("plain", {}), ("empty", {"unmodelled": {}})):
+        [result] = run_loaded(load_spec(write_spec(small_spec(**extra), f"{name}.yaml")), out_dir=tmp_path / name)
+        runs[name] = read_run(result.path, series=["q", "dq", "tau"]).series
+    for key in ("q", "dq", "tau"):
+        assert np.array_equal(runs["plain"][key], runs["empty"][key])
+
+
+def test_the_section_acts_on_the_plant_only(write_spec):
+    """Nominal model, uncertainty set and controller context are those of the spec without the section."""
+    base = build_experiment(load_spec(write_spec(small_spec(), "a.yaml")))
+    spec = small_spec(unmodelled={"delay": {"actuation": 0.002}, "elastic": {"stiffness": 2e3, "motor_inertia": 0.05}})
+    exp = build_experiment(load_spec(write_spec(spec, "b.yaml")))
+    assert exp.unmodelled is not None and exp.unmodelled.actuation_steps == 2
+    assert np.array_equal(exp.nominal.theta, base.nominal.theta)
+    assert np.array_equal(exp.plant.theta, base.plant.theta)
+    assert np.array_equal(exp.controller_context().nominal.theta, base.controller_context().nominal.theta)
+    assert np.array_equal(exp.uncertainty.parameters.center, base.uncertainty.parameters.center)
+
+
+def test_a_closed_loop_run_with_every_effect_tracks_and_differs(write_spec, tmp_path):
+    """Computed torque on planar2 with delay, lag, friction and elastic joints: runs, tracks, differs."""
+    plain = small_spec(plant="center")
+    spec = small_spec(plant="center", unmodelled={
+        "delay": {"actuation": 0.001, "sensing": 0.001}, "actuator_bandwidth": 200.0,
+        "friction": {"coulomb": 0.2, "stribeck": {"torque": 0.1, "velocity": 0.05}, "viscous": 0.05,
+                     "smoothing_velocity": 0.05},
+        "elastic": {"stiffness": 5e3, "damping": 5.0, "motor_inertia": 0.05}})
+    [a] = run_loaded(load_spec(write_spec(plain, "plain.yaml")), out_dir=tmp_path / "a")
+    [b] = run_loaded(load_spec(write_spec(spec, "full.yaml")), out_dir=tmp_path / "b")
+    assert a.status == b.status == "ok"
+    assert b.summary["max_error_rad"] < 0.2
+    assert b.summary["max_error_rad"] > 2 * a.summary["max_error_rad"]
+
+
+# -- delay -------------------------------------------------------------------------------------
+
+def test_actuation_delay_shifts_the_response_exactly(planar2):
+    """Delayed by m substeps, the run is the undelayed run shifted by m substeps (to rounding)."""
+    h, m = 1e-3, 4
+    torques = _torques(400)
+    q_ref, v_ref, _ = _run(build_plant(planar2, h), HANGING, torques)
+    delayed = build_plant(planar2, h, Unmodelled("pinocchio", h, actuation_steps=m))
+    q_del, v_del, _ = _run(delayed, HANGING, torques)
+    assert np.abs(q_del[:m] - HANGING).max() < 1e-12  # zero torque before t = 0: at rest
+    assert np.abs(q_del[m:] - q_ref[:-m]).max() < 1e-12
+    assert np.abs(v_del[m:] - v_ref[:-m]).max() < 1e-12
+    assert np.abs(q_ref[m:] - q_ref[:-m]).max() > 1e-3  # the shift is visible: the test can fail
+
+
+def test_sensing_delay_reads_the_state_of_m_substeps_ago(planar2):
+    h, m = 1e-3, 3
+    plant = build_plant(planar2, h, Unmodelled("pinocchio", h, sensing_steps=m))
+    q, _, sensed = _run(plant, HANGING, _torques(50))
+    assert np.array_equal(sensed[m:], q[:-m])
+    assert np.array_equal(sensed[:m], np.tile(HANGING, (m, 1)))
+
+
+def test_a_delay_that_is_not_whole_substeps_is_refused_naming_the_key(write_spec):
+    spec = small_spec(unmodelled={"delay": {"sensing": 0.0015}})
+    with pytest.raises(SpecError) as err:
+        build_experiment(load_spec(write_spec(spec)))
+    assert err.value.path == "unmodelled.delay.sensing" and err.value.line is not None
+    ok = small_spec(unmodelled={"delay": {"sensing": 0.0015}}, simulation={"substeps": 2})
+    assert build_experiment(load_spec(write_spec(ok, "ok.yaml"))).unmodelled.sensing_steps == 3
+
+
+# -- actuator bandwidth --------------------------------------------------------------------------
+
+class _Recorder:
+    """A plant that records the torque it is given (for the wrappers)."""
+
+    def __init__(self, n: int, h: float) -> None:
+        self.h, self.q, self.v = h, np.zeros(n), np.zeros(n)
+        self.q_sensed, self.v_sensed = self.q, self.v
+        self.applied: list[np.ndarray] = []
+
+    def reset(self, q0, dq0) -> None:
+        self.applied.clear()
+
+    def step(self, tau, d=None) -> None:
+        self.applied.append(tau.copy())
+
+
+def test_actuator_lag_is_the_exact_first_order_response():
+    """Constant command: the held torques integrate to ∫τ_c(1 − e^{−ωt}) dt and the state to τ_c(1 − e^{−ωt})."""
+    h, f_c, tau_c, steps = 1e-3, np.array([20.0, 80.0]), np.array([3.0, -2.0]), 100
+    lag = ActuatorLag(_Recorder(2, h), f_c)
+    lag.reset(np.zeros(2), np.zeros(2))
+    for _ in range(steps):
+        lag.step(tau_c)
+    omega, t = 2 * np.pi * f_c, steps * h
+    impulse = np.sum(lag.inner.applied, axis=0) * h
+    assert np.allclose(impulse, tau_c * (t - (1 - np.exp(-omega * t)) / omega), rtol=1e-12, atol=0)
+    assert np.allclose(lag.state, tau_c * (1 - np.exp(-omega * t)), rtol=1e-12, atol=0)
+    assert abs(lag.inner.applied[0][0]) < abs(tau_c[0]) / 2  # it lags: the test can fail
+
+
+# -- friction ------------------------------------------------------------------------------------
+
+FRICTION = PlantFriction(coulomb=np.array([1.0, 0.6]), stribeck_torque=np.array([0.5, 0.3]),
+                         stribeck_velocity=np.array([0.1, 0.1]), viscous=np.array([0.1, 0.1]),
+                         smoothing_velocity=1e-3)
+
+
+def test_friction_holds_a_joint_below_breakaway_within_the_creep(planar2_no_gravity):
+    """Below f_c + f_s (and above f_c: stiction by the Stribeck peak) the joints creep at ≤ v_ε·atanh(τ/τ_b)."""
+    h = 1e-4
+    plant = build_plant(planar2_no_gravity, h, Unmodelled("pinocchio", h, friction=FRICTION))
+    ratio = 0.9
+    tau = ratio * FRICTION.breakaway
+    assert np.all(tau > FRICTION.coulomb)
+    q, v, _ = _run(plant, np.zeros(2), np.tile(tau, (10000, 1)))  # 1 s
+    creep = FRICTION.smoothing_velocity * math.atanh(ratio)
+    assert np.abs(v).max() < 1.1 * creep
+    assert np.abs(q[-1]).max() < 1.1 * creep * 1.0
+
+
+@pytest.mark.parametrize("joint", [0, 1])
+def test_friction_lets_a_joint_go_above_breakaway(planar2_no_gravity, joint):
+    """1.5 × break-away on one joint (none on the other): it breaks away and slides on (1 s)."""
+    h = 1e-4
+    plant = build_plant(planar2_no_gravity, h, Unmodelled("pinocchio", h, friction=FRICTION))
+    tau = np.zeros(2)
+    tau[joint] = 1.5 * FRICTION.breakaway[joint]
+    q, v, _ = _run(plant, np.zeros(2), np.tile(tau, (10000, 1)))
+    assert abs(v[-1, joint]) > 20 * FRICTION.smoothing_velocity
+    assert abs(q[-1, joint]) > 0.005  # the creep bound below break-away is 1.5e-3 rad/s × 1 s
+
+
+def test_the_friction_substep_is_chosen_or_checked(write_spec, planar2):
+    section = UnmodelledSpec(friction={"coulomb": 1.0, "smoothing_velocity": 1e-3})
+    substeps = plant_substeps(section, planar2, HANGING, 1e-3, 1, given=False)
+    assert substeps > 1  # 1 ms would be unstable for a 1e-3 rad/s smoothing
+    spec = small_spec(unmodelled={"friction": {"coulomb": 1.0, "smoothing_velocity": 1e-3}},
+                      simulation={"substeps": 1})
+    with pytest.raises(SpecError) as err:
+        build_experiment(load_spec(write_spec(spec)))
+    assert err.value.path == "simulation.substeps" and "at least" in err.value.message
+
+
+# -- elastic joints ------------------------------------------------------------------------------
+
+def test_the_elastic_plant_converges_to_the_rigid_one_as_stiffness_grows(planar2):
+    """max |q_elastic − q_rigid| over 0.5 s falls monotonically over K = 1e3, 1e4, 1e5 N·m/rad.
+
+    The rigid reference has armature + B (the motor inertia behind a rigid spring).
+    """
+    h, B = 1e-4, np.array([0.05, 0.03])
+    theta = planar2.theta.copy()
+    theta[planar2.robot.joint_param_slice("armature")] += B
+    rigid = RigidPlant(Dynamics(planar2.robot, theta), h)
+    torques = np.repeat(_torques(500), 10, axis=0) * 0.3  # 0.5 s at h = 0.1 ms
+    q0 = HANGING + np.array([0.3, -0.2])
+    q_rigid, _, _ = _run(rigid, q0, torques)
+    errors = []
+    for K in (1e3, 1e4, 1e5):
+        elastic = ElasticPlant(planar2, ElasticJoints(np.full(2, K), np.full(2, 2.0), B), h)
+        q_el, _, _ = _run(elastic, q0, torques)
+        errors.append(np.abs(q_el - q_rigid).max())
+    assert errors[0] > errors[1] > errors[2]
+    assert errors[2] < 2e-3 and errors[0] > 5 * errors[2]
+
+
+def test_an_elastic_plant_can_measure_the_motor_side(planar2):
+    h = 1e-4
+    joints = ElasticJoints(np.full(2, 1e3), np.zeros(2), np.full(2, 0.05), measure="motor")
+    plant = ElasticPlant(planar2, joints, h)
+    _, _, sensed = _run(plant, HANGING + 0.3, _torques(50))
+    assert np.array_equal(sensed[-1], plant.theta) and not np.allclose(plant.theta, plant.q, atol=1e-6)
+
+
+def test_the_elastic_substep_is_chosen_or_refused(write_spec):
+    section = {"elastic": {"stiffness": 1e5, "motor_inertia": 0.01}}  # √(K/B) = 3162 rad/s
+    exp = build_experiment(load_spec(write_spec(small_spec(unmodelled=section), "auto.yaml")))
+    assert exp.substeps >= math.ceil(1e-3 * math.sqrt(1e7) / 0.5)
+    with pytest.raises(SpecError) as err:
+        build_experiment(load_spec(write_spec(small_spec(unmodelled=section, simulation={"substeps": 1}))))
+    assert err.value.path == "simulation.substeps"
+
+
+# -- refusals ------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("section, key", [
+    ({"delay": {"actuation": -0.001}}, "unmodelled.delay.actuation"),
+    ({"actuator_bandwidth": 0.0}, "unmodelled.actuator_bandwidth"),
+    ({"elastic": {"stiffness": 1e3}}, "unmodelled.elastic.motor_inertia"),
+    ({"friction": {"coulomb": [1.0, 2.0, 3.0]}}, "unmodelled.friction.coulomb"),
+    ({"friction": {"stribeck": {"torque": 1.0, "velocity": 0.0}}}, "unmodelled.friction.stribeck.velocity"),
+    ({"frictoin": {}}, "unmodelled.frictoin"),
+    ({"engine": "bullet"}, "unmodelled.engine"),
+])
+def test_bad_sections_are_refused_naming_the_key(write_spec, section, key):
+    with pytest.raises(SpecError) as err:
+        build_experiment(load_spec(write_spec(small_spec(unmodelled=section))))
+    assert key in str(err.value)
+
+
+def test_a_motor_driven_robot_refuses_the_section(write_spec, tmp_path):
+    urdf = motor_planar2(tmp_path)
+    spec = small_spec(robot=str(urdf), uncertainty=None, plant="center", unmodelled={"delay": {"actuation": 0.001}},
+                      controller={"kind": "pd", "kp": 10.0, "kd": 1.0})
+    with pytest.raises(SpecError) as err:
+        build_experiment(load_spec(write_spec(spec)))
+    assert err.value.path == "unmodelled"
