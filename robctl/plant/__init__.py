@@ -179,7 +179,8 @@ def resolve_unmodelled(spec: UnmodelledSpec | None, robot: "Robot", h: float,
     ------
     SpecError
         Wrong per-joint lengths, a delay that is not a whole number of
-        substeps, a motor-driven robot, or MuJoCo with elastic joints (each naming its key).
+        substeps, a motor-driven robot, MuJoCo with elastic joints or plant-only
+        friction, or MuJoCo not installed (each naming its key).
     """
     if spec is None:
         return None
@@ -196,9 +197,17 @@ def resolve_unmodelled(spec: UnmodelledSpec | None, robot: "Robot", h: float,
     if motor_driven:
         raise SpecError(f"robot {robot.name} is motor-driven: `unmodelled:` is for torque-driven robots "
                         "(the motors' electrical dynamics are already in its plant)", path="unmodelled")
-    if spec.engine == "mujoco" and elastic is not None:
-        raise SpecError("elastic joints are a Pinocchio plant (2n states); MuJoCo's URDF joints are rigid",
-                        path="unmodelled.elastic")
+    if spec.engine == "mujoco":
+        if elastic is not None:
+            raise SpecError("elastic joints are a Pinocchio plant (2n states); MuJoCo's URDF joints are rigid",
+                            path="unmodelled.elastic")
+        if friction is not None:
+            raise SpecError("plant-only friction is a Pinocchio plant; with engine: mujoco give Coulomb friction "
+                            "in the robot's sidecar (MuJoCo's frictionloss)", path="unmodelled.friction")
+        from .mujoco_engine import mujoco_available
+        if not mujoco_available():
+            raise SpecError("engine: mujoco needs the optional dependency mujoco: pip install 'robctl[mujoco]' "
+                            "(or pip install mujoco)", path="unmodelled.engine")
     return Unmodelled(spec.engine, h, actuation, sensing, bandwidth, friction, elastic)
 
 
