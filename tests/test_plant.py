@@ -359,11 +359,28 @@ def test_mujoco_with_the_plants_theta_and_joint_terms(write_spec):
         assert np.allclose(mj.data.qacc[mj._dof], a, rtol=1e-9, atol=1e-9 * np.abs(a).max())
 
 
-def test_panda_cross_check_needs_example_robot_data():
-    """The panda cross-check runs where example-robot-data is installed (optional extra robctl[robots])."""
+PANDA_READY = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
+
+
+def test_mujoco_and_pinocchio_agree_on_panda(write_spec, tmp_path):
+    """The same replay on the panda of Pinocchio's collection (fingers locked), where it is installed."""
     _mujoco_or_skip()
     pytest.importorskip("example_robot_data", reason="example-robot-data is not installed (robctl[robots])")
-    pytest.skip("the panda by name needs the robots branch's `example-robot-data:panda` loader")
+    from robctl.plant.mujoco_engine import MujocoPlant
+    spec = dict(UR5_HANGING, name="panda_xcheck", robot="example-robot-data:panda",
+                trajectory=dict(UR5_HANGING["trajectory"], offset=PANDA_READY, amplitude=0.1,
+                                omega=[1.0, 1.3, 1.6, 1.9, 2.2, 2.5, 2.8]))
+    try:
+        loaded = load_spec(write_spec(spec))
+        exp = build_experiment(loaded)
+    except SpecError as err:
+        pytest.skip(f"this robctl cannot load example-robot-data:panda: {err}")
+    [result] = run_loaded(loaded, out_dir=tmp_path)
+    tau = read_run(result.path, series=["tau"]).series["tau"]
+    h = exp.dt / exp.substeps
+    q_pin = _replay(RigidPlant(exp.plant, h), exp, tau)
+    q_mj = _replay(MujocoPlant(exp.plant, h), exp, tau)
+    assert np.abs(q_mj - q_pin).max() < 1e-6
 
 
 def test_a_closed_loop_run_on_mujoco_with_delay_tracks_like_pinocchio(write_spec, tmp_path):
@@ -385,4 +402,23 @@ def test_mujoco_refuses_what_is_a_pinocchio_plant(write_spec):
                          ({"engine": "mujoco", "friction": {"coulomb": 0.1}}, "unmodelled.friction")):
         with pytest.raises(SpecError) as err:
             build_experiment(load_spec(write_spec(small_spec(unmodelled=section))))
-        assert err.value.path in (key, "simulation.substeps") or key in str(err.value)
+        assert err.value.path == key
+
+
+def test_mujoco_locks_a_joint_the_pinocchio_model_does_not_move():
+    """A moving URDF joint outside Pinocchio's joints is fixed at its locked value (the reduced model)."""
+    mujoco = _mujoco_or_skip()
+    import pinocchio as pin
+    from robctl.plant.mujoco_engine import dynamics_urdf
+    path = ROOT / "robots" / "planar2.urdf"
+    model = mujoco.MjModel.from_xml_string(dynamics_urdf(path.read_text(), ["joint1"], {"joint2": 0.3}))
+    assert model.nq == 1
+    data = mujoco.MjData(model)
+    full = pin.buildModelFromUrdf(str(path))
+    full.gravity.linear = np.array([0.0, -9.81, 0.0])
+    model.opt.gravity[:] = full.gravity.linear
+    reduced = pin.buildReducedModel(full, [full.getJointId("joint2")], np.array([0.0, 0.3]))
+    data.qpos[0] = 0.2
+    mujoco.mj_forward(model, data)
+    g = pin.computeGeneralizedGravity(reduced, reduced.createData(), np.array([0.2]))
+    assert np.allclose(data.qfrc_bias, g, rtol=1e-10) and abs(g[0]) > 1.0

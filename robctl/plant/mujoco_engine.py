@@ -10,7 +10,9 @@ ABA, robctl's RK4). The model is built in three steps:
    ``<mujoco><compiler balanceinertia="false" discardvisual="true"
    fusestatic="true" inertiafromgeom="false"/></mujoco>`` tag is injected:
    MuJoCo keeps the inertias as given and merges links on fixed joints into
-   their parent, as Pinocchio does.
+   their parent, as Pinocchio does. A moving URDF joint the Pinocchio model
+   does not have (a locked gripper finger) is made fixed at its locked
+   position (``Robot.locked``, where the robot has it; else 0).
 2. **The plant's θ on every body.** For each Pinocchio joint (mapped onto
    MuJoCo's by name), the body it moves gets the plant's inertia of that
    joint (robctl.robots layout: mass, centre of mass and rotational inertia
@@ -66,24 +68,67 @@ def _import_mujoco():
     return mujoco
 
 
-def dynamics_urdf(text: str) -> str:
-    """URDF text with only the dynamics elements and MuJoCo's compiler settings (module docstring, step 1)."""
+def dynamics_urdf(text: str, joints: list[str] | None = None, locked: dict[str, float] | None = None) -> str:
+    """URDF text with only the dynamics elements and MuJoCo's compiler settings (module docstring, step 1).
+
+    Parameters
+    ----------
+    text : str
+        The URDF.
+    joints : list of str, optional
+        The joints the Pinocchio model moves: every other moving joint (a
+        locked gripper finger) becomes a fixed joint at ``locked[name]``
+        (rad or m; default 0), as in Pinocchio's reduced model.
+    locked : dict of str to float, optional
+        Positions of locked joints.
+    """
     root = ElementTree.fromstring(text)
     _prune(root)
+    if joints is not None:
+        for joint in root.iter("joint"):
+            if joint.get("type", "fixed") != "fixed" and joint.get("name") not in joints:
+                _lock(joint, (locked or {}).get(joint.get("name", ""), 0.0))
     extension = ElementTree.SubElement(root, "mujoco")
     ElementTree.SubElement(extension, "compiler", balanceinertia="false", discardvisual="true",
                            fusestatic="true", inertiafromgeom="false")
     return ElementTree.tostring(root, encoding="unicode")
 
 
+def _lock(joint: ElementTree.Element, value: float) -> None:
+    """Make a moving URDF joint fixed at ``value`` (rad or m) along its axis."""
+    import pinocchio as pin
+    origin = joint.find("origin")
+    xyz = np.array([float(x) for x in (origin.get("xyz", "0 0 0") if origin is not None else "0 0 0").split()])
+    rpy = np.array([float(x) for x in (origin.get("rpy", "0 0 0") if origin is not None else "0 0 0").split()])
+    axis_el = joint.find("axis")
+    axis = np.array([float(x) for x in (axis_el.get("xyz", "1 0 0") if axis_el is not None else "1 0 0").split()])
+    axis /= np.linalg.norm(axis)
+    placement = pin.SE3(pin.rpy.rpyToMatrix(*rpy), xyz)
+    if joint.get("type") == "prismatic":
+        motion = pin.SE3(np.eye(3), axis * value)
+    else:
+        motion = pin.SE3(pin.AngleAxis(value, axis).matrix(), np.zeros(3))
+    placement = placement * motion
+    if origin is None:
+        origin = ElementTree.SubElement(joint, "origin")
+    origin.set("xyz", " ".join(repr(float(x)) for x in placement.translation))
+    origin.set("rpy", " ".join(repr(float(x)) for x in pin.rpy.matrixToRpy(placement.rotation)))
+    joint.set("type", "fixed")
+    for child in list(joint):
+        if child.tag in ("axis", "limit", "mimic"):
+            joint.remove(child)
+
+
 def _prune(element: ElementTree.Element) -> None:
+    """Drop every child `_KEEP` does not list, recursively (leaf elements are kept as they are)."""
     keep = _KEEP.get(element.tag)
+    if keep is None:
+        return
     for child in list(element):
-        if keep is None or child.tag not in keep:
-            if keep is not None or element.tag not in ("joint",):
-                element.remove(child)
-                continue
-        _prune(child)
+        if child.tag in keep:
+            _prune(child)
+        else:
+            element.remove(child)
 
 
 def _principal_axes(inertia: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -121,7 +166,8 @@ def build_mujoco_model(plant: Dynamics, h: float):
     mujoco = _import_mujoco()
     robot = plant.robot
     try:
-        model = mujoco.MjModel.from_xml_string(dynamics_urdf(robot.urdf_path.read_text()))
+        text = dynamics_urdf(robot.urdf_path.read_text(), robot.joint_names, getattr(robot, "locked", None))
+        model = mujoco.MjModel.from_xml_string(text)
     except (ValueError, ElementTree.ParseError) as err:
         raise SpecError(f"MuJoCo cannot load URDF {robot.urdf_path}: {str(err).strip().splitlines()[0]}",
                         path="unmodelled.engine") from None
