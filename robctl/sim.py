@@ -5,7 +5,11 @@ the disturbance d_k is evaluated (and held over the sample), the controller
 computes its command, the actuators saturate it, the row is logged, and the
 plant is integrated over [t_k, t_k + dt] with ``substeps`` RK4 steps of
 ``M(q)q̈ + C q̇ + g + f(q̇) = τ + d`` (Pinocchio ABA, armature included;
-`robctl.integrators.RK4`). ‖q̇‖ above ``simulation.velocity_limit`` ends the
+`robctl.integrators.RK4`). That plant comes from one factory,
+`robctl.plant.build_plant`: the spec's ``unmodelled:`` section (delays,
+actuator lag, plant-only friction, elastic joints, MuJoCo) changes the
+object integrated and what the sensors read (``q_sensed``, ``v_sensed``),
+never the loop. ‖q̇‖ above ``simulation.velocity_limit`` ends the
 run as ``diverged``, and so does lost tracking: a tracking error norm
 ‖q_d − q‖ above ``simulation.max_error`` (rad) or a non-finite state.
 SIGINT and SIGTERM end it as ``interrupted`` (`robctl.interrupts`). The
