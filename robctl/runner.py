@@ -255,10 +255,13 @@ def _root_attrs(exp: Experiment, controller: Controller) -> dict[str, Any]:
 
 
 def _plant_sha256(exp: Experiment) -> str:
-    """Hash of the true plant: theta, then (motor-driven robots) the motor parameters phi."""
+    """Hash of the true plant: theta, then (motor-driven robots) the motor parameters phi,
+    then (a plant with unmodelled dynamics, robctl.plant) the ``unmodelled:`` section as JSON."""
     digest = hashlib.sha256(np.ascontiguousarray(exp.plant.theta).tobytes())
     if exp.plant_motors is not None:
         digest.update(np.ascontiguousarray(exp.plant_motors.vector()).tobytes())
+    if exp.unmodelled is not None:
+        digest.update(exp.spec.unmodelled.model_dump_json().encode())
     return digest.hexdigest()
 
 
@@ -278,6 +281,8 @@ def _groups(exp: Experiment, controller: Controller) -> dict[str, dict[str, Any]
                        "constant_units_json": json.dumps(controller.constant_units, ensure_ascii=False),
                        **{f"const.{k}": v for k, v in controller.constants().items()}},
     }
+    if exp.unmodelled is not None:  # what the controllers do not know (robctl.plant)
+        groups["plant"]["unmodelled_json"] = exp.spec.unmodelled.model_dump_json()
     if exp.plant_motors is not None:  # motor parameters phi = [R, L, K_B, K_T] (robctl.motors)
         groups["plant"].update({"motors": exp.plant_motors.vector(), "gear_ratio": exp.plant_motors.gear,
                                 "motor_param_names": motor_param_names(exp.robot.joint_names),

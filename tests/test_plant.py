@@ -422,3 +422,15 @@ def test_mujoco_locks_a_joint_the_pinocchio_model_does_not_move():
     mujoco.mj_forward(model, data)
     g = pin.computeGeneralizedGravity(reduced, reduced.createData(), np.array([0.2]))
     assert np.allclose(data.qfrc_bias, g, rtol=1e-10) and abs(g[0]) > 1.0
+
+
+def test_runs_with_different_unmodelled_dynamics_are_different_plants(write_spec, tmp_path):
+    """The plant hash (compare's identity check) and /plant attributes see the section; none: as before."""
+    import h5py
+    hashes = {}
+    for name, extra in (("plain", {}), ("empty", {"unmodelled": {}}), ("delayed", {"unmodelled": {"delay": {"actuation": 0.001}}})):
+        [result] = run_loaded(load_spec(write_spec(small_spec(**extra), f"{name}.yaml")), out_dir=tmp_path / name)
+        with h5py.File(result.path) as f:
+            hashes[name] = f.attrs["plant_sha256"]
+            assert ("unmodelled_json" in f["plant"].attrs) == (name == "delayed")
+    assert hashes["plain"] == hashes["empty"] != hashes["delayed"]
