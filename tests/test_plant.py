@@ -434,3 +434,14 @@ def test_runs_with_different_unmodelled_dynamics_are_different_plants(write_spec
             hashes[name] = f.attrs["plant_sha256"]
             assert ("unmodelled_json" in f["plant"].attrs) == (name == "delayed")
     assert hashes["plain"] == hashes["empty"] != hashes["delayed"]
+
+
+def test_validate_names_the_key_and_line_of_a_bad_section(cli, write_spec):
+    """Bad input in ``unmodelled:``: exit 2 and one line naming file, line and key; no traceback."""
+    text = yaml.safe_dump(small_spec(), sort_keys=False) + "unmodelled:\n  delay: {actuation: 0.0015}\n"
+    path = write_spec(text)
+    result = cli("validate", path)
+    assert result.exit_code == 2
+    line = len(text.splitlines())
+    assert f"spec.yaml:{line}: unmodelled.delay.actuation: delay 0.0015 s is not a whole number" in result.stderr
+    assert "Traceback" not in result.stderr
