@@ -196,6 +196,11 @@ def build_mujoco_model(plant: Dynamics, h: float):
     return model, qpos, dof
 
 
+def _consecutive(index: np.ndarray) -> bool:
+    """Whether an index array is a run of consecutive integers."""
+    return bool(np.all(np.diff(index) == 1))
+
+
 class MujocoPlant:
     """The plant integrated by MuJoCo (module docstring), with the plant interface (`robctl.plant.Plant`).
 
@@ -230,6 +235,9 @@ class MujocoPlant:
         self.q_sensed, self.v_sensed = self.q, self.v
         self._tau = np.zeros(n)
         self._mujoco = mujoco
+        # Pinocchio's order is MuJoCo's for a serial chain: then slices (views), not index arrays (copies)
+        self._qsel = slice(int(self._qpos[0]), int(self._qpos[0]) + n) if _consecutive(self._qpos) else self._qpos
+        self._dsel = slice(int(self._dof[0]), int(self._dof[0]) + n) if _consecutive(self._dof) else self._dof
 
     def reset(self, q0: np.ndarray, dq0: np.ndarray) -> None:
         """Start at q0 (n,) rad, q̇0 (n,) rad/s."""
@@ -239,11 +247,11 @@ class MujocoPlant:
 
     def step(self, tau: np.ndarray, d: np.ndarray | None = None) -> None:
         """Advance by h under joint torque tau (n,) N·m plus disturbance d (n,) N·m (MuJoCo RK4)."""
-        applied = self.data.qfrc_applied
+        data, dofs = self.data, self._dsel
         if d is None:
-            applied[self._dof] = tau
+            data.qfrc_applied[dofs] = tau
         else:
-            applied[self._dof] = np.add(tau, d, out=self._tau)
-        self._mj_step(self.model, self.data)
-        self.q[:] = self.data.qpos[self._qpos]
-        self.v[:] = self.data.qvel[self._dof]
+            data.qfrc_applied[dofs] = np.add(tau, d, out=self._tau)
+        self._mj_step(self.model, data)
+        self.q[:] = data.qpos[self._qsel]
+        self.v[:] = data.qvel[dofs]

@@ -37,7 +37,8 @@ class DelaySpec(SpecModel):
     actuation: float = Field(0.0, ge=0, le=10.0,
                              description="the torque applied at t is the (saturated) command of t − actuation, s")
     sensing: float = Field(0.0, ge=0, le=10.0,
-                           description="the sensors read at t the true state of t − sensing, s")
+                           description="the position and velocity sensors read at t the state of t − sensing, s "
+                                       "(the torque sensor is not delayed)")
 
 
 class StribeckSpec(SpecModel):
@@ -118,8 +119,10 @@ class UnmodelledSpec(SpecModel):
     delay: DelaySpec = DelaySpec()
     actuator_bandwidth: PerJoint | None = Field(
         None, description="first-order lag of the applied torque, corner frequency per joint, Hz (> 0)")
-    friction: FrictionSpec | None = None
-    elastic: ElasticSpec | None = None
+    friction: FrictionSpec | None = Field(
+        None, description="Coulomb–Stribeck–viscous friction of the plant only, N·m (smoothed near v = 0)")
+    elastic: ElasticSpec | None = Field(
+        None, description="flexible joints (Spong 1987): spring K N·m/rad, damper D N·m·s/rad, motor inertia B kg·m²")
 
     @field_validator("actuator_bandwidth")
     @classmethod
