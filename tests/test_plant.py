@@ -144,12 +144,21 @@ def test_sensing_delay_reads_the_state_of_m_substeps_ago(planar2):
 
 
 def test_a_delay_that_is_not_whole_substeps_is_refused_naming_the_key(write_spec):
-    spec = small_spec(unmodelled={"delay": {"sensing": 0.0015}})
+    spec = small_spec(unmodelled={"delay": {"sensing": 0.0015}}, simulation={"substeps": 1})
     with pytest.raises(SpecError) as err:
         build_experiment(load_spec(write_spec(spec)))
     assert err.value.path == "unmodelled.delay.sensing" and err.value.line is not None
     ok = small_spec(unmodelled={"delay": {"sensing": 0.0015}}, simulation={"substeps": 2})
     assert build_experiment(load_spec(write_spec(ok, "ok.yaml"))).unmodelled.sensing_steps == 3
+
+
+def test_without_explicit_substeps_the_delays_are_made_whole(write_spec):
+    """dt = 1 ms: 1.5 ms needs h = 0.5 ms; with elastic joints (15 substeps for the spring) 1.2 ms needs 20."""
+    exp = build_experiment(load_spec(write_spec(small_spec(unmodelled={"delay": {"actuation": 0.0015}}))))
+    assert exp.substeps == 2 and exp.unmodelled.actuation_steps == 3
+    section = {"delay": {"actuation": 0.0012}, "elastic": {"stiffness": 2e5, "motor_inertia": 0.01}}
+    exp = build_experiment(load_spec(write_spec(small_spec(unmodelled=section), "b.yaml")))
+    assert exp.substeps >= 9 and exp.substeps % 5 == 0 and exp.unmodelled.actuation_steps == exp.substeps * 6 // 5
 
 
 # -- actuator bandwidth --------------------------------------------------------------------------
@@ -438,7 +447,8 @@ def test_runs_with_different_unmodelled_dynamics_are_different_plants(write_spec
 
 def test_validate_names_the_key_and_line_of_a_bad_section(cli, write_spec):
     """Bad input in ``unmodelled:``: exit 2 and one line naming file, line and key; no traceback."""
-    text = yaml.safe_dump(small_spec(), sort_keys=False) + "unmodelled:\n  delay: {actuation: 0.0015}\n"
+    text = (yaml.safe_dump(small_spec(simulation={"substeps": 1}), sort_keys=False)
+            + "unmodelled:\n  delay: {actuation: 0.0015}\n")
     path = write_spec(text)
     result = cli("validate", path)
     assert result.exit_code == 2

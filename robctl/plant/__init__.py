@@ -14,10 +14,11 @@ From the command to the joint, the stages are::
 with the plant rigid (`RigidPlant`, Pinocchio RK4, plus plant-only friction),
 elastic (`ElasticPlant`, Spong's 2n-state model) or MuJoCo
 (`robctl.plant.mujoco_engine.MujocoPlant`, ``engine: mujoco``). Every stage works
-on the integration substep h = ``sensors.dt / simulation.substeps``: delays
-must be whole multiples of h (else the spec is refused, naming the key), and
-with elastic joints the substep is chosen (or checked) so that the spring
-mode is resolved (`plant_substeps`).
+on the integration substep h = ``sensors.dt / simulation.substeps``, which
+`plant_substeps` chooses (without ``simulation.substeps``) or checks (with
+it) so that the stiff modes of elastic joints and smoothed friction are
+resolved and every delay is a whole number of substeps; a delay that is not
+(with the substeps given) is refused, naming the key.
 
 Without an ``unmodelled:`` section (or with one that adds nothing) the plant
 is `RigidPlant` without extra friction: `robctl.integrators.RK4`, bit for bit
@@ -53,6 +54,8 @@ __all__ = ["Plant", "RigidPlant", "ElasticPlant", "Unmodelled", "UnmodelledSpec"
 
 DELAY_TOLERANCE = 1e-6
 """Relative tolerance for a delay to count as a whole number of substeps."""
+MAX_DELAY_SEARCH = 1000
+"""How many more substeps than the default `plant_substeps` tries to make the delays whole."""
 
 
 class Plant(Protocol):
@@ -100,7 +103,7 @@ class Unmodelled:
 
 def plant_substeps(spec: UnmodelledSpec | None, plant: "Dynamics", q0: np.ndarray, dt: float, substeps: int,
                    given: bool) -> int:
-    """The RK4 substeps per sample with the section's stiff modes resolved.
+    """The RK4 substeps per sample with the section's stiff modes resolved and its delays whole.
 
     Two plant-only effects are stiff. Elastic joints: the spring mode's rate
     is about √(K/B) (and D/B), rad/s (`robctl.plant.elastic.stiff_rate`).
@@ -109,7 +112,10 @@ def plant_substeps(spec: UnmodelledSpec | None, plant: "Dynamics", q0: np.ndarra
     largest generalised eigenvalue of (diag(c), M(q0)) (1/s; M at the
     initial position, armature included; on an elastic plant, where it acts
     on the motor side, max c/B). The substep h = dt / substeps is
-    kept at h · rate ≤ `MAX_STIFF_STEP` for both.
+    kept at h · rate ≤ `MAX_STIFF_STEP` for both. Without an explicit
+    ``simulation.substeps``, the count is then raised to the least one
+    (within `MAX_DELAY_SEARCH` more) that makes every delay a whole number of
+    substeps; an explicit count is only checked.
 
     Parameters
     ----------
@@ -129,14 +135,15 @@ def plant_substeps(spec: UnmodelledSpec | None, plant: "Dynamics", q0: np.ndarra
     Returns
     -------
     int
-        ``substeps``, or (not given) the least count that resolves the stiff modes.
+        ``substeps``, or (not given) the least count that resolves the stiff
+        modes and makes the delays whole (where one exists in the search).
 
     Raises
     ------
     SpecError
-        An explicit ``simulation.substeps`` too few (the least that works in the message).
+        An explicit ``simulation.substeps`` too few for a stiff mode (the least that works in the message).
     """
-    if spec is None or (spec.elastic is None and spec.friction is None):
+    if spec is None:
         return substeps
     n, rates = plant.n, []
     if spec.elastic is not None:
@@ -149,15 +156,22 @@ def plant_substeps(spec: UnmodelledSpec | None, plant: "Dynamics", q0: np.ndarra
         else:
             rate = float(np.max(np.linalg.eigvals(np.linalg.solve(plant.mass_matrix(q0), np.diag(slope))).real))
         rates.append(("the smoothed friction ((f_c + f_s)/v_ε + b against M(q0), or B)", rate))
-    what, rate = max(rates, key=lambda item: item[1])
-    needed = max(1, math.ceil(dt * rate / MAX_STIFF_STEP - 1e-9))
-    if substeps >= needed:
-        return substeps
+    needed = 1
+    if rates:
+        what, rate = max(rates, key=lambda item: item[1])
+        needed = max(1, math.ceil(dt * rate / MAX_STIFF_STEP - 1e-9))
+        if given and substeps < needed:
+            raise SpecError(f"{substeps} substeps of {dt:g} s cannot resolve {what}: its rate {rate:.4g} 1/s needs "
+                            f"h·rate ≤ {MAX_STIFF_STEP}: use at least {needed} (or a larger "
+                            "unmodelled.friction.smoothing_velocity / a softer spring)", path="simulation.substeps")
     if given:
-        raise SpecError(f"{substeps} substeps of {dt:g} s cannot resolve {what}: its rate {rate:.4g} 1/s needs "
-                        f"h·rate ≤ {MAX_STIFF_STEP}: use at least {needed} (or a larger "
-                        "unmodelled.friction.smoothing_velocity / a softer spring)", path="simulation.substeps")
-    return needed
+        return substeps  # the delays are checked by `resolve_unmodelled`
+    count = max(substeps, needed)
+    delays = [d for d in (spec.delay.actuation, spec.delay.sensing) if d > 0]
+    for candidate in range(count, count + MAX_DELAY_SEARCH + 1) if delays else ():
+        if all(_is_whole(d / (dt / candidate)) for d in delays):
+            return candidate
+    return count
 
 
 def resolve_unmodelled(spec: UnmodelledSpec | None, robot: "Robot", h: float,
@@ -246,11 +260,17 @@ def build_plant(plant: "Dynamics", h: float, unmodelled: Unmodelled | None = Non
 def _delay_steps(delay: float, h: float, path: str) -> int:
     """A delay (s) as a whole number of substeps of h (s), else a `SpecError` naming ``path``."""
     steps = round(delay / h)
-    if abs(delay / h - steps) > DELAY_TOLERANCE * max(1, steps):
+    if not _is_whole(delay / h):
         raise SpecError(f"delay {delay:g} s is not a whole number of integration substeps "
-                        f"(h = sensors.dt / simulation.substeps = {h:g} s): choose a multiple of h "
-                        "or set simulation.substeps so that it is one", path=path)
+                        f"(h = sensors.dt / simulation.substeps = {h:g} s): choose a multiple of h, "
+                        "or a simulation.substeps that makes it one", path=path)
     return int(steps)
+
+
+def _is_whole(ratio: float) -> bool:
+    """Whether a delay / substep ratio is a whole number (to `DELAY_TOLERANCE`)."""
+    steps = round(ratio)
+    return abs(ratio - steps) <= DELAY_TOLERANCE * max(1, steps)
 
 
 def _friction(spec: UnmodelledSpec, n: int) -> PlantFriction:

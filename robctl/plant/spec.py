@@ -28,10 +28,11 @@ def _check_sign(value: PerJoint | None, strict: bool) -> PerJoint | None:
 class DelaySpec(SpecModel):
     """Transport delays of the loop, s (each a multiple of the integration substep).
 
-    The integration substep is ``sensors.dt / simulation.substeps``; a delay
-    that is not a whole number of substeps is refused (set
-    ``simulation.substeps`` so that it is). Before t = 0 the actuators apply
-    zero torque and the sensors see the initial state.
+    They are exact on the integration substep ``sensors.dt / simulation.substeps``:
+    without ``simulation.substeps`` the least count (from the default, step
+    ≤ 1 ms) that makes each delay a whole number of substeps is chosen; with
+    it, a delay that is not a whole number is refused. Before t = 0 the
+    actuators apply zero torque and the sensors see the initial state.
     """
 
     actuation: float = Field(0.0, ge=0, le=10.0,
