@@ -139,7 +139,7 @@ def margins_block(name: str) -> str:
                 break
         curves[effect] = (unit, xs, outcomes)
     _margins_plot(curves, labels, epsilon, HERE / "robustness_margins.png")
-    lines = [f"| effect | unit | " + " | ".join(labels) + " |", "|---|---|" + "---:|" * len(labels)]
+    lines = ["| effect | unit | " + " | ".join(labels) + " |", "|---|---|" + "---:|" * len(labels)]
     for effect, (unit, xs, outcomes) in curves.items():
         cells = []
         for label in labels:

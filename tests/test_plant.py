@@ -13,8 +13,7 @@ from conftest import ROOT, motor_planar2, small_spec
 from robctl.errors import SpecError
 from robctl.experiment import build_experiment
 from robctl.integrators import RK4
-from robctl.plant import (ElasticPlant, RigidPlant, Unmodelled, build_plant, plant_substeps,
-                          resolve_unmodelled)
+from robctl.plant import ElasticPlant, RigidPlant, Unmodelled, build_plant, plant_substeps, resolve_unmodelled
 from robctl.plant.elastic import ElasticJoints
 from robctl.plant.friction import PlantFriction
 from robctl.plant.spec import UnmodelledSpec
@@ -418,6 +417,7 @@ def test_mujoco_locks_a_joint_the_pinocchio_model_does_not_move():
     """A moving URDF joint outside Pinocchio's joints is fixed at its locked value (the reduced model)."""
     mujoco = _mujoco_or_skip()
     import pinocchio as pin
+
     from robctl.plant.mujoco_engine import dynamics_urdf
     path = ROOT / "robots" / "planar2.urdf"
     model = mujoco.MjModel.from_xml_string(dynamics_urdf(path.read_text(), ["joint1"], {"joint2": 0.3}))

@@ -49,8 +49,16 @@ from .wrappers import ActuationDelay, ActuatorLag, SensingDelay
 if TYPE_CHECKING:
     from ..robots import Dynamics, Robot
 
-__all__ = ["Plant", "RigidPlant", "ElasticPlant", "Unmodelled", "UnmodelledSpec", "build_plant",
-           "plant_substeps", "resolve_unmodelled"]
+__all__ = [
+    "ElasticPlant",
+    "Plant",
+    "RigidPlant",
+    "Unmodelled",
+    "UnmodelledSpec",
+    "build_plant",
+    "plant_substeps",
+    "resolve_unmodelled",
+]
 
 DELAY_TOLERANCE = 1e-6
 """Relative tolerance for a delay to count as a whole number of substeps."""
@@ -101,7 +109,7 @@ class Unmodelled:
     elastic: ElasticJoints | None = None
 
 
-def plant_substeps(spec: UnmodelledSpec | None, plant: "Dynamics", q0: np.ndarray, dt: float, substeps: int,
+def plant_substeps(spec: UnmodelledSpec | None, plant: Dynamics, q0: np.ndarray, dt: float, substeps: int,
                    given: bool) -> int:
     """The RK4 substeps per sample with the section's stiff modes resolved and its delays whole.
 
@@ -174,7 +182,7 @@ def plant_substeps(spec: UnmodelledSpec | None, plant: "Dynamics", q0: np.ndarra
     return count
 
 
-def resolve_unmodelled(spec: UnmodelledSpec | None, robot: "Robot", h: float,
+def resolve_unmodelled(spec: UnmodelledSpec | None, robot: Robot, h: float,
                        motor_driven: bool = False) -> Unmodelled | None:
     """The resolved section (None when it adds nothing: the plain rigid plant).
 
@@ -225,7 +233,7 @@ def resolve_unmodelled(spec: UnmodelledSpec | None, robot: "Robot", h: float,
     return Unmodelled(spec.engine, h, actuation, sensing, bandwidth, friction, elastic)
 
 
-def build_plant(plant: "Dynamics", h: float, unmodelled: Unmodelled | None = None) -> Plant:
+def build_plant(plant: Dynamics, h: float, unmodelled: Unmodelled | None = None) -> Plant:
     """The plant one run integrates: a fresh object (its own state and buffers), not yet reset.
 
     Parameters
