@@ -21,13 +21,15 @@ resolved and every delay is a whole number of substeps; a delay that is not
 (with the substeps given) is refused, naming the key.
 
 Without an ``unmodelled:`` section (or with one that adds nothing) the plant
-is `RigidPlant` without extra friction: `robctl.integrators.RK4`, bit for bit
-the simulator's plant before this section existed.
+is `RigidPlant` without extra friction: `robctl.integrators.RK4` under τ + d,
+bit for bit.
 
-What the run file logs does not change: ``q``, ``dq`` are the true link
-state, ``tau`` the saturated command the actuators receive (before delay and
-lag), and ``perturbation/true`` the rigid-body part that the controllers'
-bounds are about (the unmodelled effects are, by design, outside every bound).
+In the run file, ``q`` and ``dq`` are the true link state, ``tau`` the
+saturated command the actuators receive (before delay and lag), and
+``perturbation/true`` the rigid-body part that the controllers' bounds are
+about (the unmodelled effects are, by design, outside every bound). The
+section itself is the ``/plant`` attribute ``unmodelled_json`` and is part of
+``plant_sha256`` (runs on different unmodelled plants do not compare as one plant).
 """
 
 from __future__ import annotations
