@@ -373,8 +373,10 @@ PANDA_READY = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
 def test_mujoco_and_pinocchio_agree_on_panda(write_spec, tmp_path):
     """The same replay on the panda of Pinocchio's collection (fingers locked), where it is installed."""
     _mujoco_or_skip()
-    pytest.importorskip("example_robot_data", reason="example-robot-data is not installed (robctl[robots])")
     from robctl.plant.mujoco_engine import MujocoPlant
+    from robctl.robot_collection import collection_dir
+    if collection_dir() is None:
+        pytest.skip("example-robot-data is not installed (robctl[robots])")
     spec = dict(UR5_HANGING, name="panda_xcheck", robot="example-robot-data:panda",
                 trajectory=dict(UR5_HANGING["trajectory"], offset=PANDA_READY, amplitude=0.1,
                                 omega=[1.0, 1.3, 1.6, 1.9, 2.2, 2.5, 2.8]))
