@@ -18,7 +18,7 @@ from robctl.plant.elastic import ElasticJoints
 from robctl.plant.friction import PlantFriction
 from robctl.plant.spec import UnmodelledSpec
 from robctl.plant.wrappers import ActuatorLag
-from robctl.robots import Dynamics, load_robot
+from robctl.robots import Dynamics, Robot, load_robot
 from robctl.runlog import read_run
 from robctl.runner import run_loaded
 from robctl.spec import load_spec
@@ -367,29 +367,79 @@ def test_mujoco_with_the_plants_theta_and_joint_terms(write_spec):
         assert np.allclose(mj.data.qacc[mj._dof], a, rtol=1e-9, atol=1e-9 * np.abs(a).max())
 
 
-PANDA_READY = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
+PANDA_STABLE = [0.0, 1.6, -0.18, -2.77, 2.75, 0.35, -0.86]
+"""A panda configuration (rad) inside the URDF limits (by more than the 0.1 rad amplitude) where gravity is a
+restoring stiffness: every eigenvalue of M⁻¹ ∂g/∂q but joint 1's (vertical axis, neutral) is positive, ≥ 2.2 s⁻²
+along the whole sinusoid. Found by a search of the joint box; the "ready" pose (0, −0.785, 0, −2.356, 0, 1.571,
+0.785) has four negative ones (an inverted arm held up by the replayed torques)."""
 
 
-def test_mujoco_and_pinocchio_agree_on_panda(write_spec, tmp_path):
-    """The same replay on the panda of Pinocchio's collection (fingers locked), where it is installed."""
-    _mujoco_or_skip()
-    from robctl.plant.mujoco_engine import MujocoPlant
+def _panda_or_skip() -> Robot:
     from robctl.robot_collection import collection_dir
     if collection_dir() is None:
         pytest.skip("example-robot-data is not installed (robctl[robots])")
-    spec = dict(UR5_HANGING, name="panda_xcheck", robot="example-robot-data:panda",
-                trajectory=dict(UR5_HANGING["trajectory"], offset=PANDA_READY, amplitude=0.1,
-                                omega=[1.0, 1.3, 1.6, 1.9, 2.2, 2.5, 2.8]))
     try:
-        loaded = load_spec(write_spec(spec))
-        exp = build_experiment(loaded)
+        return load_robot("example-robot-data:panda")
     except SpecError as err:
         pytest.skip(f"this robctl cannot load example-robot-data:panda: {err}")
+
+
+def test_mujoco_and_pinocchio_accelerations_agree_on_panda():
+    """The model mapping on the panda (fingers locked, hand and TCP merged): qacc at random states to 1e-9 relative.
+
+    This is the direct check of the mapping (the two engines' forward dynamics agree to ~1e-14 relative);
+    the replay below checks it along a motion.
+    """
+    mujoco = _mujoco_or_skip()
+    from robctl.plant.mujoco_engine import MujocoPlant
+    robot = _panda_or_skip()
+    plant = Dynamics(robot, robot.theta_urdf)
+    mj = MujocoPlant(plant, 1e-3)
+    assert mj.model.nv == robot.n == 7  # the fingers are fixed, as in Pinocchio's reduced model
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        q, v, tau = rng.normal(size=7), rng.normal(size=7), 5 * rng.normal(size=7)
+        mj.data.qpos[mj._qpos], mj.data.qvel[mj._dof], mj.data.qfrc_applied[mj._dof] = q, v, tau
+        mujoco.mj_forward(mj.model, mj.data)
+        a = plant.forward_dynamics(q, v, tau)
+        assert np.allclose(mj.data.qacc[mj._dof], a, rtol=1e-9, atol=1e-9 * np.abs(a).max())
+
+
+def _gravity_stiffness_modes(plant: Dynamics, q: np.ndarray) -> np.ndarray:
+    """Eigenvalues (s⁻², ascending) of M(q)⁻¹ ∂g/∂q: all ≥ 0 where gravity alone holds the arm near q."""
+    import pinocchio as pin
+    data = plant.model.createData()
+    stiffness = pin.computeGeneralizedGravityDerivatives(plant.model, data, q)
+    mass = pin.crba(plant.model, data, q)
+    mass = np.triu(mass) + np.triu(mass, 1).T
+    inv_chol = np.linalg.inv(np.linalg.cholesky(mass))
+    return np.linalg.eigvalsh(inv_chol @ (0.5 * (stiffness + stiffness.T)) @ inv_chol.T)
+
+
+def test_mujoco_and_pinocchio_agree_on_panda(write_spec, tmp_path):
+    """The ur5 replay on the panda of Pinocchio's collection (fingers locked): within 1e-6 rad over 5 s.
+
+    The motion is about `PANDA_STABLE`, where gravity restores every joint but the vertical first one.
+    About the "ready" pose the arm is inverted: open loop, the logged torques hold it on an unstable
+    trajectory, and a difference of one rounding (the accelerations agree to ~1e-14 relative, the test
+    above) grows by e^(6 t/s) to 7e-4 rad at 5 s, exactly as Pinocchio's own plant does from q0 + 1e-15 rad,
+    so that replay compares the chaos, not the models. About `PANDA_STABLE` the two agree to ~1e-14 rad.
+    """
+    _mujoco_or_skip()
+    from robctl.plant.mujoco_engine import MujocoPlant
+    _panda_or_skip()
+    spec = dict(UR5_HANGING, name="panda_xcheck", robot="example-robot-data:panda",
+                trajectory=dict(UR5_HANGING["trajectory"], offset=PANDA_STABLE, amplitude=0.1,
+                                omega=[1.0, 1.3, 1.6, 1.9, 2.2, 2.5, 2.8]))
+    loaded = load_spec(write_spec(spec))
+    exp = build_experiment(loaded)
+    assert _gravity_stiffness_modes(exp.plant, np.array(PANDA_STABLE))[1] > 1.0  # joint 1's is 0
     [result] = run_loaded(loaded, out_dir=tmp_path)
     tau = read_run(result.path, series=["tau"]).series["tau"]
     h = exp.dt / exp.substeps
     q_pin = _replay(RigidPlant(exp.plant, h), exp, tau)
     q_mj = _replay(MujocoPlant(exp.plant, h), exp, tau)
+    assert np.ptp(q_pin, axis=0).min() > 0.1  # the arm moved
     assert np.abs(q_mj - q_pin).max() < 1e-6
 
 
