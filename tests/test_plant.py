@@ -369,7 +369,7 @@ def test_mujoco_with_the_plants_theta_and_joint_terms(write_spec):
 
 PANDA_STABLE = [0.0, 1.6, -0.18, -2.77, 2.75, 0.35, -0.86]
 """A panda configuration (rad) inside the URDF limits (by more than the 0.1 rad amplitude) where gravity is a
-restoring stiffness: every eigenvalue of M⁻¹ ∂g/∂q but joint 1's (vertical axis, neutral) is positive, ≥ 2.2 s⁻²
+restoring stiffness: every eigenvalue of M⁻¹ ∂g/∂q but joint 1's (vertical axis, neutral) is positive, above 2 s⁻²
 along the whole sinusoid. Found by a search of the joint box; the "ready" pose (0, −0.785, 0, −2.356, 0, 1.571,
 0.785) has four negative ones (an inverted arm held up by the replayed torques)."""
 
