@@ -11,7 +11,10 @@ do not excite, the default batch of constraint generation).
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
 import time
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -27,7 +30,8 @@ from robctl.identify import (
     enforce_containment,
 )
 from robctl.identify import solve_conformance as solve
-from robctl.identify.conformance import _check_status, _Highs, _min_norm_point, _Scaled, _wolfe_minor
+from robctl.identify.conformance import _min_norm_point, _Scaled, _wolfe_minor
+from robctl.identify.highs import _check_status, _Highs
 
 INF = np.inf
 
@@ -446,6 +450,16 @@ def test_solver_status_is_compared_as_highs_model_status(name, expected):
             _check_status(status)
     with pytest.raises(RuntimeError, match="status: not infeasible"):  # no HiGHS status says this
         _check_status("not infeasible")
+
+
+@pytest.mark.slow
+def test_the_solver_modules_load_highspy_only_when_a_solver_is_built():
+    """`robctl.identify.highs` (and the conformance module on it) import highspy inside the functions."""
+    code = ("import sys, robctl.identify.conformance, robctl.identify.highs; print('highspy' in sys.modules); "
+            "robctl.identify.highs.highs_version(); print('highspy' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120,
+                         cwd=Path(__file__).resolve().parents[1])
+    assert out.stdout.split() == ["False", "True"]
 
 
 def test_an_option_highs_refuses_is_an_error_naming_it():

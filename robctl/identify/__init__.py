@@ -15,6 +15,11 @@ Modules, in the order the data flow through them:
 - `robctl.identify.data`: torque-timing alignment, zero-phase filtering per
   segment, derivatives (`Samples`);
 - `robctl.identify.structure`: generators and prior (`Structure`);
+- `robctl.identify.stream`: a long recording's problem by chunks
+  (`ChunkedProblem`) and the passes over them (scaling sums, violations,
+  objective);
+- `robctl.identify.highs`: the HiGHS model of the working set, its status
+  and version;
 - `robctl.identify.conformance`: the LP/QP of eq. (36), by constraint
   generation with HiGHS;
 - `robctl.identify.report`: the identified set, containment checks on the

@@ -32,7 +32,8 @@ bound, the last one is feasible for all rows). A long recording
 (`robctl.identify.stream.ChunkedProblem`, past
 `robctl.identify.stream.IN_MEMORY_SAMPLES` samples) is never held whole:
 the scaling sums and each violation check are passes over chunks of
-samples (`_StreamScaled`), the rows added are rebuilt from their samples'
+samples (`_StreamScaled`, whose per-chunk sums and violations are in
+`robctl.identify.stream`), the rows added are rebuilt from their samples'
 regressors, and since a pass costs more than a solve, the most violated
 rows of the last pass are kept in a pool (`POOL_BATCHES` batches) that the
 next rounds check first, `POOL_BATCH_FACTOR` batches at a time; a full
@@ -45,7 +46,8 @@ its regressor column, and the centre coefficients are whitened with the
 eigen-decomposition of the column Gram matrix, so that the identifiable
 directions (base parameters) are well conditioned. The 2-norm QP is solved
 by Wolfe's minimum-norm-point algorithm with HiGHS's simplex as the linear
-oracle (`_min_norm_point`); the intermediate rounds stop at a loose gap
+oracle (`_min_norm_point`; the HiGHS model of the working set is
+`robctl.identify.highs._Highs`); the intermediate rounds stop at a loose gap
 (`WOLFE_RTOL_ROUNDS`: they only choose the rows to add) and the working set
 that is feasible for every row is then solved to `WOLFE_RTOL`, so the result
 carries the same optimality certificate. HiGHS's own active-set QP solver stalls or
@@ -53,23 +55,20 @@ fails ("Solve error", 10⁵⁺ iterations) on this degenerate problem, measured
 on robctl data. `enforce_containment` then adds any residual excess of a
 training sample (solver tolerance, ~1e-12 N·m) to the disturbance radius.
 
-highspy is imported when a solver is built (`_new_highs`), so that loading
-a spec (`robctl.identify.spec`) never loads the solver.
+The HiGHS model, its status check and version are `robctl.identify.highs`,
+which imports highspy only when a solver is built, so that loading a spec
+(`robctl.identify.spec`) never loads the solver.
 """
 
 from __future__ import annotations
 
-import functools
-import os
-import sys
 import time as _time
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 
-from ..errors import SpecError
-from .stream import ChunkedProblem
+from .highs import _check_status, _Highs
+from .stream import ChunkedProblem, _chunk_violation, _si_pass, problem_sums
 from .structure import Structure
 
 EXCITED_RTOL = 1e-10
@@ -88,13 +87,9 @@ POOL_BATCHES = 128
 """A chunked problem keeps this many batches of the most violated rows of its last full pass (the pool)."""
 POOL_BATCH_FACTOR = 4
 """A chunked problem adds this many times the batch per round."""
-FEASIBILITY_TOL = 1e-9
-"""HiGHS primal/dual feasibility tolerance (normalised units)."""
 
 
 @dataclass
-
-
 class ConformanceProblem:
     """Eq. (36) on data: rows ``|b − Z c + d_c| ≤ |Z| r + d_r`` per sample and joint.
 
@@ -136,8 +131,6 @@ def build_problem(Y: np.ndarray, tau: np.ndarray, structure: Structure) -> Confo
 
 
 @dataclass
-
-
 class ConformanceSolution:
     """Optimal ``(c, r, d_c, d_r)`` and how it was found.
 
@@ -282,57 +275,6 @@ class _Scaled:
         return c, r, x[2 * k:2 * k + n] * self.s_b, x[2 * k + n:] * self.s_b
 
 
-def _chunk_sums(Y: np.ndarray, Z: np.ndarray, b: np.ndarray, second: bool) -> tuple[Any, ...]:
-    """One chunk's sums for `_StreamScaled`: Σb², max|b|, ΣZ² (k, diagonal of ZᵀZ), ZᵀZ, Σ|Z| (k,), |Z|ᵀ|Z|,
-    Σ_samples |Z| (n, k).
-
-    |Z|ᵀ|Z| (the QP's width metric) only when ``second`` (else None). The
-    Gram matrices are summed joint by joint over the columns that joint's
-    rows use (a serial chain's regressor is zero for the bodies before the
-    joint), which is the same sum without the zero products.
-    """
-    n, k = Z.shape[1:]
-    Ajoint = np.empty((n, k))
-    ZtZ = np.zeros((k, k))
-    AtA = np.zeros((k, k)) if second else None
-    for i in range(n):
-        Ajoint[i] = np.abs(Z[:, i]).sum(axis=0)
-        used = np.flatnonzero(Ajoint[i] > 0)
-        Zi = Z[:, i, used]
-        ZtZ[np.ix_(used, used)] += Zi.T @ Zi
-        if AtA is not None:
-            Ai = np.abs(Zi)
-            AtA[np.ix_(used, used)] += Ai.T @ Ai
-    return (float(np.sum(b * b)), float(np.max(np.abs(b), initial=0.0)), np.diag(ZtZ).copy(), ZtZ,
-            Ajoint.sum(axis=0), AtA, Ajoint)
-
-
-def problem_sums(prob: ChunkedProblem, second: bool = False) -> tuple[Any, ...]:
-    """`_chunk_sums` over every chunk (one pass), kept on the problem for the later passes."""
-    held = getattr(prob, "_sums", None)
-    if held is None or (second and held[5] is None):
-        total = None
-        for part in prob.map(_chunk_sums, second):
-            total = list(part) if total is None else [
-                None if t is None else (max(t, p) if i == 1 else t + p) for i, (t, p) in enumerate(zip(total, part))]
-        held = tuple(total)
-        object.__setattr__(prob, "_sums", held)
-    return held
-
-
-def _chunk_violation(Y: np.ndarray, Z: np.ndarray, b: np.ndarray, excited: np.ndarray | None, a: np.ndarray,
-                     rr: np.ndarray, d_c: np.ndarray, d_r: np.ndarray, s_b: float) -> tuple[np.ndarray, np.ndarray]:
-    """(|e| − w as float32, ±1 as int8) of one chunk's rows, flattened (`_Scaled.violations`, SI-scaled form).
-
-    float32 halves the (M·n) array a long recording keeps per pass; the violations only choose rows (the
-    test against the tolerance, the most violated), the last pass still finds none above it.
-    """
-    Ze = Z if excited is None else Z[:, :, excited]
-    e = b / s_b - Ze @ a + d_c
-    w = np.abs(Ze) @ rr + d_r
-    return (np.abs(e) - w).astype(np.float32).ravel(), np.where(e >= 0, 1, -1).astype(np.int8).ravel()
-
-
 class _StreamScaled(_Scaled):
     """`_Scaled` of a `ChunkedProblem`: the same normalisation from sums over chunks, rows gathered on demand.
 
@@ -464,84 +406,6 @@ class _StreamScaled(_Scaled):
         index[:, 2 * k + 1] = 2 * k + n + joint
         starts = np.arange(0, values.size, width, dtype=np.int32)
         return side * (b[inverse, joint] / self.s_b), starts, index.ravel(), values.ravel()
-
-
-
-class _Highs:
-    """The HiGHS LP of the working set: variables x, prior rows, eq.-(36) rows added in rounds."""
-
-    def __init__(self, scaled: _Scaled, cost: np.ndarray, time_limit_s: float | None,
-                 rescale: bool) -> None:
-        import highspy
-
-        self.highspy = highspy
-        self.nvar = scaled.nvar
-        self.h = h = _new_highs()
-        for option in ("primal_feasibility_tolerance", "dual_feasibility_tolerance"):
-            self.option(option, FEASIBILITY_TOL)
-        if time_limit_s is not None:
-            self.option("time_limit", float(time_limit_s))
-        inf = highspy.kHighsInf
-        k, n = scaled.k, scaled.n
-        lower = np.r_[np.full(k, -inf), np.zeros(k), np.full(n, -inf), np.zeros(n)]
-        h.addVars(scaled.nvar, lower, np.full(scaled.nvar, inf))
-        self.option("presolve", "off")  # re-solves start from the previous basis
-        if not rescale:  # the rows are normalised already (`_Scaled`)
-            self.option("simplex_scale_strategy", 0)
-        self.set_cost(cost)
-        for lo, hi, cols, vals in scaled.prior_rows():
-            h.addRow(float(lo), float(hi), cols.size, cols, vals)  # highspy.kHighsInf is np.inf
-        self.n_prior = h.getNumRow()
-
-    def option(self, name: str, value: Any) -> None:
-        """Set a HiGHS option; HiGHS answers an unknown name or a bad value with a status, not an exception."""
-        if self.h.setOptionValue(name, value) != self.highspy.HighsStatus.kOk:
-            raise RuntimeError(f"HiGHS refused the option {name} = {value!r}")
-
-    def add(self, lower: np.ndarray, starts: np.ndarray, index: np.ndarray, values: np.ndarray) -> None:
-        """Add rows ``lower ≤ a·x``."""
-        inf = self.highspy.kHighsInf
-        self.h.addRows(lower.size, lower, np.full(lower.size, inf), values.size, starts, index, values)
-
-    def set_cost(self, cost: np.ndarray) -> None:
-        """Replace the linear cost (n_var,)."""
-        self.h.changeColsCost(self.nvar, np.arange(self.nvar, dtype=np.int32), np.asarray(cost, dtype=float))
-
-    def solve(self, primal: bool = False) -> tuple[str, np.ndarray]:
-        """Run HiGHS from the current basis: dual simplex after adding rows, primal after a cost change."""
-        h = self.h
-        self.option("simplex_strategy", 4 if primal else 1)
-        h.run()
-        return h.modelStatusToString(h.getModelStatus()), np.array(h.getSolution().col_value)
-
-    @property
-    def n_rows(self) -> int:
-        """Rows of eq. (36) in the model."""
-        return self.h.getNumRow() - self.n_prior
-
-
-def _new_highs() -> Any:
-    """A silent ``highspy.Highs``; its one-time banner (C-level stdout) goes to /dev/null."""
-    import highspy
-
-    sys.stdout.flush()
-    saved = os.dup(1)
-    try:
-        with open(os.devnull, "w") as null:
-            os.dup2(null.fileno(), 1)
-            h = highspy.Highs()
-    finally:
-        os.dup2(saved, 1)
-        os.close(saved)
-    h.silent()
-    return h
-
-
-def highs_version() -> str:
-    """HiGHS's version, ``major.minor.patch``."""
-    import highspy
-
-    return f"{highspy.HIGHS_VERSION_MAJOR}.{highspy.HIGHS_VERSION_MINOR}.{highspy.HIGHS_VERSION_PATCH}"
 
 
 def solve_conformance(prob: ConformanceProblem | ChunkedProblem, norm: int = 1, method: str = "generation",
@@ -729,73 +593,6 @@ def _solution(prob: ConformanceProblem | ChunkedProblem, scaled: _Scaled, x: np.
                               2 * prob.shape[0] * n, elapsed, excited, identifiable=scaled.rank)
     sol.objective = conformance_objective(prob, sol, norm)
     return sol
-
-
-@functools.cache
-def _model_statuses() -> dict[str, Any]:
-    """HiGHS's text of each `highspy.HighsModelStatus` (what `_Highs.solve` reports) → the status."""
-    import highspy
-
-    h = _new_highs()
-    return {h.modelStatusToString(s): s for s in highspy.HighsModelStatus.__members__.values()}
-
-
-def _check_status(status: Any) -> bool:
-    """True when optimal, False at a time or iteration limit; raises otherwise (infeasible: a user error).
-
-    Parameters
-    ----------
-    status : highspy.HighsModelStatus or str
-        The model status, or HiGHS's text of it (``modelStatusToString``, as `_Highs.solve` returns it);
-        compared as `highspy.HighsModelStatus` values.
-
-    Returns
-    -------
-    bool
-        True for ``kOptimal``, False for ``kTimeLimit`` and ``kIterationLimit``.
-
-    Raises
-    ------
-    SpecError
-        ``kInfeasible`` or ``kUnboundedOrInfeasible``: the prior admits no conformant set.
-    RuntimeError
-        Any other status (or a text HiGHS does not give).
-    """
-    import highspy
-
-    model = highspy.HighsModelStatus
-    code = status if isinstance(status, model) else _model_statuses().get(status)
-    if code in (model.kInfeasible, model.kUnboundedOrInfeasible):
-        raise SpecError("infeasible prior: no parameter set inside the prior bounds (and disturbance bound) "
-                        "contains every measured torque; widen the prior or allow a disturbance",
-                        path="structure")
-    if code in (model.kTimeLimit, model.kIterationLimit):
-        return False
-    if code != model.kOptimal:
-        raise RuntimeError(f"HiGHS did not solve the identification problem (status: {status})")
-    return True
-
-
-def _chunk_si(Y: np.ndarray, Z: np.ndarray, b: np.ndarray, c: np.ndarray, r: np.ndarray, d_c: np.ndarray,
-              d_r: np.ndarray) -> tuple[float, float, np.ndarray]:
-    """One chunk's Σ widths, Σ widths² (SI) and largest excess per joint (n,) of the solution (c, r, d_c, d_r)."""
-    w = np.abs(Z) @ r + d_r
-    width = 2.0 * w
-    excess = np.max(np.abs(b - Z @ c + d_c) - w, axis=0, initial=-np.inf)
-    return float(width.sum()), float((width ** 2).sum()), excess
-
-
-def _si_pass(prob: ChunkedProblem, sol: ConformanceSolution) -> tuple[float, float, np.ndarray]:
-    """`_chunk_si` over every chunk: (Σ widths, Σ widths², largest excess per joint); kept for the same sol."""
-    key = b"".join(np.ascontiguousarray(a, dtype=float).tobytes() for a in (sol.c, sol.r, sol.d_c, sol.d_r))
-    held = getattr(prob, "_si", None)
-    if held is not None and held[0] == key:
-        return held[1]
-    parts = list(prob.map(_chunk_si, sol.c, sol.r, sol.d_c, sol.d_r))
-    out = (sum(part[0] for part in parts), sum(part[1] for part in parts),
-           np.max([part[2] for part in parts], axis=0))
-    object.__setattr__(prob, "_si", (key, out))
-    return out
 
 
 def conformance_objective(prob: ConformanceProblem | ChunkedProblem, sol: ConformanceSolution, norm: int) -> float:

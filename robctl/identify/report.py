@@ -21,17 +21,11 @@ from ..atomic import atomic_write_text
 from ..plain import to_plain
 from ..robots import Robot
 from ..uncertainty import PAYLOAD_GENERATOR, DisturbanceBox, ParameterZonotope, UncertaintySet, uncertainty_to_dict
-from .conformance import (
-    ConformanceProblem,
-    ConformanceSolution,
-    enforce_containment,
-    highs_version,
-    problem_sums,
-    solve_conformance,
-)
+from .conformance import ConformanceProblem, ConformanceSolution, enforce_containment, solve_conformance
 from .data import Samples, regressor_stack
+from .highs import highs_version
 from .spec import FitOptions
-from .stream import CHUNK_SAMPLES, IN_MEMORY_SAMPLES, ChunkedProblem, SampleRows
+from .stream import CHUNK_SAMPLES, IN_MEMORY_SAMPLES, ChunkedProblem, SampleRows, problem_sums
 from .structure import Structure
 
 

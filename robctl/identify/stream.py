@@ -5,9 +5,10 @@ The rows of the conformance problem at samples ``s … e`` need only the
 regressors ``Y_k`` of those samples (`robctl.identify.data.regressor_stack`),
 so every quantity the fit needs from *all* rows is a sum or a per-row value
 computed one chunk of `CHUNK_SAMPLES` samples at a time: the scaling sums of
-`robctl.identify.conformance._StreamScaled`, the violations of a
-constraint-generation round, the objective, the containment adjustment, the
-predicted interval, the test-end table. Memory is the chunk's (≈ 8 arrays
+`robctl.identify.conformance._StreamScaled` (`problem_sums`), the violations
+of a constraint-generation round (`_chunk_violation`), the objective and the
+containment adjustment (`_si_pass`), the predicted interval, the test-end
+table (`robctl.identify.report`). Memory is the chunk's (≈ 8 arrays
 of chunk × n × p float64) plus per-row scalars (M × n), independent of
 M × n × p.
 
@@ -205,3 +206,80 @@ def _on_cluster(prob: ChunkedProblem, func: Callable[..., Any], args: tuple[Any,
     futures = [client.submit(_remote, func, robot, rows, tau, G, theta0, args, pure=False)
                for rows, tau in chunks]
     return client.gather(futures)
+
+
+def _chunk_sums(Y: np.ndarray, Z: np.ndarray, b: np.ndarray, second: bool) -> tuple[Any, ...]:
+    """One chunk's sums for `robctl.identify.conformance._StreamScaled`.
+
+    Σb², max|b|, ΣZ² (k, diagonal of ZᵀZ), ZᵀZ, Σ|Z| (k,), |Z|ᵀ|Z|, Σ_samples |Z| (n, k).
+
+    |Z|ᵀ|Z| (the QP's width metric) only when ``second`` (else None). The
+    Gram matrices are summed joint by joint over the columns that joint's
+    rows use (a serial chain's regressor is zero for the bodies before the
+    joint), which is the same sum without the zero products.
+    """
+    n, k = Z.shape[1:]
+    Ajoint = np.empty((n, k))
+    ZtZ = np.zeros((k, k))
+    AtA = np.zeros((k, k)) if second else None
+    for i in range(n):
+        Ajoint[i] = np.abs(Z[:, i]).sum(axis=0)
+        used = np.flatnonzero(Ajoint[i] > 0)
+        Zi = Z[:, i, used]
+        ZtZ[np.ix_(used, used)] += Zi.T @ Zi
+        if AtA is not None:
+            Ai = np.abs(Zi)
+            AtA[np.ix_(used, used)] += Ai.T @ Ai
+    return (float(np.sum(b * b)), float(np.max(np.abs(b), initial=0.0)), np.diag(ZtZ).copy(), ZtZ,
+            Ajoint.sum(axis=0), AtA, Ajoint)
+
+
+def problem_sums(prob: ChunkedProblem, second: bool = False) -> tuple[Any, ...]:
+    """`_chunk_sums` over every chunk (one pass), kept on the problem for the later passes."""
+    held = getattr(prob, "_sums", None)
+    if held is None or (second and held[5] is None):
+        total = None
+        for part in prob.map(_chunk_sums, second):
+            total = list(part) if total is None else [
+                None if t is None else (max(t, p) if i == 1 else t + p) for i, (t, p) in enumerate(zip(total, part))]
+        held = tuple(total)
+        object.__setattr__(prob, "_sums", held)
+    return held
+
+
+def _chunk_violation(Y: np.ndarray, Z: np.ndarray, b: np.ndarray, excited: np.ndarray | None, a: np.ndarray,
+                     rr: np.ndarray, d_c: np.ndarray, d_r: np.ndarray, s_b: float) -> tuple[np.ndarray, np.ndarray]:
+    """(|e| − w as float32, ±1 as int8) of one chunk's rows, flattened (`conformance._Scaled.violations`, SI-scaled).
+
+    float32 halves the (M·n) array a long recording keeps per pass; the violations only choose rows (the
+    test against the tolerance, the most violated), the last pass still finds none above it.
+    """
+    Ze = Z if excited is None else Z[:, :, excited]
+    e = b / s_b - Ze @ a + d_c
+    w = np.abs(Ze) @ rr + d_r
+    return (np.abs(e) - w).astype(np.float32).ravel(), np.where(e >= 0, 1, -1).astype(np.int8).ravel()
+
+
+def _chunk_si(Y: np.ndarray, Z: np.ndarray, b: np.ndarray, c: np.ndarray, r: np.ndarray, d_c: np.ndarray,
+              d_r: np.ndarray) -> tuple[float, float, np.ndarray]:
+    """One chunk's Σ widths, Σ widths² (SI) and largest excess per joint (n,) of the solution (c, r, d_c, d_r)."""
+    w = np.abs(Z) @ r + d_r
+    width = 2.0 * w
+    excess = np.max(np.abs(b - Z @ c + d_c) - w, axis=0, initial=-np.inf)
+    return float(width.sum()), float((width ** 2).sum()), excess
+
+
+def _si_pass(prob: ChunkedProblem, sol: Any) -> tuple[float, float, np.ndarray]:
+    """`_chunk_si` over every chunk: (Σ widths, Σ widths², largest excess per joint); kept for the same sol.
+
+    ``sol`` is a `robctl.identify.conformance.ConformanceSolution` (its c, r, d_c, d_r are read).
+    """
+    key = b"".join(np.ascontiguousarray(a, dtype=float).tobytes() for a in (sol.c, sol.r, sol.d_c, sol.d_r))
+    held = getattr(prob, "_si", None)
+    if held is not None and held[0] == key:
+        return held[1]
+    parts = list(prob.map(_chunk_si, sol.c, sol.r, sol.d_c, sol.d_r))
+    out = (sum(part[0] for part in parts), sum(part[1] for part in parts),
+           np.max([part[2] for part in parts], axis=0))
+    object.__setattr__(prob, "_si", (key, out))
+    return out
