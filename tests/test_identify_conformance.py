@@ -455,8 +455,8 @@ def test_solver_status_is_compared_as_highs_model_status(name, expected):
 @pytest.mark.slow
 def test_the_solver_modules_load_highspy_only_when_a_solver_is_built():
     """`robctl.identify.highs` (and the conformance module on it) import highspy inside the functions."""
-    code = ("import sys, robctl.identify.conformance, robctl.identify.highs; print('highspy' in sys.modules); "
-            "robctl.identify.highs.highs_version(); print('highspy' in sys.modules)")
+    code = ("import sys, robctl.identify.conformance; from robctl.identify.highs import highs_version; "
+            "print('highspy' in sys.modules); highs_version(); print('highspy' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120,
                          cwd=Path(__file__).resolve().parents[1])
     assert out.stdout.split() == ["False", "True"]
