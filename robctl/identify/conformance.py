@@ -576,8 +576,8 @@ def _initial_rows(scaled: _Scaled, initial: np.ndarray | None) -> np.ndarray:
     return flat if initial is None else np.union1d(flat, initial[initial < M * n])
 
 
-def _solution(prob: ConformanceProblem | ChunkedProblem, scaled: _Scaled, x: np.ndarray, excited: np.ndarray, status: str,
-              norm: int, method: str, rounds: int, rows: int, elapsed: float) -> ConformanceSolution:
+def _solution(prob: ConformanceProblem | ChunkedProblem, scaled: _Scaled, x: np.ndarray, excited: np.ndarray,
+              status: str, norm: int, method: str, rounds: int, rows: int, elapsed: float) -> ConformanceSolution:
     """SI solution for all k generators and the paper's objective.
 
     Generators the data do not excite keep their prior: centre 0 and the
