@@ -341,18 +341,47 @@ def timing_metrics(step_time_s: np.ndarray, simulated_s: float, wall_s: float) -
     }
 
 
+BOUND_RELATIVE_SLACK = 1e-9
+"""Relative slack of `inside_bound` (of |lower| + |upper|): rounding in the bound's evaluation."""
+BOUND_ABSOLUTE_SLACK = 1e-12
+"""Absolute slack of `inside_bound`, N·m."""
+
+
+def inside_bound(true: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """Where the true perturbation lies in [lower, upper], up to rounding: bool array, shape of ``true``.
+
+    The one tolerance of robctl's soundness check, shared by `bound_metrics`
+    (``bound_soundness``) and the bound plot's "outside the bound" marks
+    (`robctl.plots.bound_figure`): a component is inside when
+    ``lower - slack <= true <= upper + slack`` with
+    ``slack = 1e-9 (|lower| + |upper|) + 1e-12`` N·m. A vertex plant sits on
+    the bound's edge and its perturbation lands a few ulps outside; that is
+    rounding, not a violation. A NaN component is not inside.
+
+    Parameters
+    ----------
+    true, lower, upper : ndarray, shape (N, n)
+        The logged perturbation and its bound, N·m.
+
+    Returns
+    -------
+    ndarray of bool, shape (N, n)
+    """
+    slack = BOUND_RELATIVE_SLACK * (np.abs(lower) + np.abs(upper)) + BOUND_ABSOLUTE_SLACK
+    return (true >= lower - slack) & (true <= upper + slack)
+
+
 def bound_metrics(true: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> dict[str, float]:
     """Soundness and conservatism of a logged perturbation bound, arrays (N, n) N·m.
 
     ``bound_soundness`` is the fraction of samples where every component of
-    the true perturbation lies in [lower, upper] (1e-9 relative slack);
+    the true perturbation lies in [lower, upper] (`inside_bound`'s slack);
     ``bound_conservatism`` the median over samples and joints of
     (upper − lower) / (2 |true| + 1e-6 N·m).
     """
     if len(true) == 0:
         return {}
-    slack = 1e-9 * (np.abs(lower) + np.abs(upper)) + 1e-12
-    inside = np.all((true >= lower - slack) & (true <= upper + slack), axis=1)
+    inside = np.all(inside_bound(true, lower, upper), axis=1)
     width = upper - lower
     return {
         "bound_soundness": float(inside.mean()),

@@ -1,25 +1,58 @@
-"""Headless PNG plots of runs, comparisons and campaigns (matplotlib, imported lazily, Agg).
+"""Headless plots of runs, comparisons and campaigns (matplotlib, imported lazily, Agg).
 
-Kinds (file names in the output directory):
+Kinds (file names in the output directory; ``.png``, ``.pdf`` or ``.svg``
+by `FigureOptions.format`):
 
-- ``tracking_error.png``: ‖e‖ (rad) and every joint's error e_i = q_des,i − q_i
-  (rad) over time, one line per run;
-- ``torques.png``: applied joint torques (N·m) per joint, one line per run;
-- ``currents.png`` and ``voltages.png`` (motor-driven robots): armature
+- ``tracking_error``: ‖e‖ (rad) with the ε band and the settle time, and
+  every joint's error e_i = q_des,i − q_i (rad) over time, one line per run;
+- ``joints``: q_i (rad) per joint against the reference q_des,i (dashed);
+- ``torques``: applied joint torques (N·m) per joint, one line per run, the
+  torque limits ±τ_max as grey dashed lines and the stretches where a run's
+  command was saturated as a strip in its colour along the panel's bottom;
+- ``currents`` and ``voltages`` (motor-driven robots): armature
   current I (A) per joint with the controller's desired current I* dashed,
   and applied armature voltage v (V) per joint with the commanded voltage
   dotted where the limit clipped it; the drive's current and voltage limits
   (``/plant`` attributes) as grey dashed lines when finite;
-- ``bounds-<controller>.png``: for controllers that bound a perturbation,
+- ``ultimate`` (controllers that declare an ultimate bound): the bounded
+  signal (‖r‖ of IA-PB) against its theoretical ultimate bound;
+- ``bounds-<controller>``: for controllers that bound a perturbation,
   the online bound band [/perturbation/lower, /perturbation/upper] (N·m)
   per joint with /perturbation/true drawn inside it, and the samples where
-  the true value leaves the band marked;
-- ``campaign_errors.png``: distributions over a campaign's plants of the
+  the true value leaves the band marked — with exactly the tolerance of the
+  ``bound_soundness`` metric (`robctl.metrics.inside_bound`);
+- ``campaign_errors``: distributions over a campaign's plants of the
   tracking-error metrics, one box (with the individual runs) per controller
   and setting (log scale when the values span more than a factor 30).
 
-Existing files are never overwritten: when a name is taken, all the plots of
-the call get one suffix, ``-1``, ``-2``… (``tracking_error-1.png``).
+Drawing rules, shared by every figure of a call (and of a report):
+
+- each label (controller, setting) has one colour and line style
+  (`label_styles`, the Okabe–Ito colour-blind-safe palette), in the order
+  the labels are given (the spec's controller order); box-plot medians are
+  neutral dark grey;
+- a trace with more samples than pixel columns that reverses direction
+  within most columns (a chattering command) is drawn as its min/max
+  envelope per pixel column with a line of its mean (`envelope`), never as
+  a solid band of overdrawn line;
+- the y range of a panel is set by the runs that did not diverge; a
+  diverged run's trace is clipped at the axis, with a triangle where it
+  leaves the range (`clip_diverged`);
+- the layout is constrained, and a y label longer than its panel is tall is
+  broken in two lines and shrunk until it fits (`fit_ylabel`): long joint
+  names (UR5's ``shoulder_pan_joint``) are never clipped;
+- dense traces are rasterised inside vector files (PDF, SVG), whose text
+  stays text (TrueType fonts, fonttype 42).
+
+`FigureOptions` gives the format, dpi, size and style: ``paper`` is serif
+(STIX, Times-like), 3.5 in wide (one column of a two-column paper), small
+fonts, legends above the panels and no titles (a paper's caption is the
+title).
+
+Existing files are never overwritten silently: ``exist="refuse"`` raises
+`robctl.errors.SpecError` naming the file (``robctl plot`` without
+``--force``), ``"overwrite"`` replaces it (``--force``), ``"suffix"`` gives
+all the plots of the call one suffix ``-1``, ``-2``… (``robctl compare --plot``).
 
 A run that did not complete is marked in every legend and title where it
 appears: ``pd (interrupted at 0.41 s)``, ``pd (diverged at 0.65 s)``
@@ -27,18 +60,23 @@ appears: ``pd (interrupted at 0.41 s)``, ``pd (diverged at 0.65 s)``
 
 matplotlib is imported inside the functions (robctl's import stays fast)
 and figures are drawn on their own Agg canvas, never through pyplot's
-global state.
+global state (styles apply through ``matplotlib.rc_context`` while a figure
+is built and saved).
 """
 
 from __future__ import annotations
 
+import contextlib
+import math
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Iterator, Mapping, Sequence
 
 import numpy as np
 
 from .compare import PLOT_IDENTITY_ATTRS, IncomparableRunsError, check_comparable, column_names
-from .metrics import Campaign, bound_metrics, campaign_metrics
+from .errors import SpecError
+from .metrics import Campaign, bound_metrics, campaign_metrics, inside_bound
 from .paths import safe_filename
 from .runlog import RunData, read_run
 from .status import RunStatus
@@ -47,67 +85,220 @@ DPI = 90
 MAX_POINTS = 4000
 """Samples drawn per line; longer series are strided (plots only)."""
 
-RUN_SERIES = ["time", "q", "q_des", "tau", "perturbation/true", "perturbation/lower", "perturbation/upper",
-              "current", "voltage", "voltage_command", "controller/current_des"]
+FORMATS = ("png", "pdf", "svg")
+"""Figure file formats (`FigureOptions.format`)."""
+
+PAPER_WIDTH_IN = 3.5
+"""Width of a ``paper`` figure, in: one column of a two-column paper."""
+
+RASTER_POINTS = 2000
+"""A line or band with more samples than this is rasterised inside vector files."""
+
+PALETTE = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000")
+"""Okabe & Ito's colour-blind-safe colours (blue, vermillion, bluish green, reddish purple, orange, sky blue,
+black; yellow left out: it does not show on white), one per label in order."""
+
+LINESTYLES = ("-", "--", "-.", ":")
+"""Line style per round through `PALETTE` (labels 1–7 solid, 8–14 dashed…)."""
+
+ENVELOPE_NOTE = "band: min–max of a chattering trace"
+"""Legend entry explaining the envelopes (`draw_traces`), added once to a figure that has one."""
+
+MEDIAN_COLOR = "0.15"
+"""Box-plot medians: neutral, never a label's colour."""
+
+RUN_SERIES = ["time", "q", "q_des", "tau", "saturated", "perturbation/true", "perturbation/lower",
+              "perturbation/upper", "current", "voltage", "voltage_command", "controller/current_des"]
 
 CAMPAIGN_METRICS = [(m.key, m.short_label, m.unit) for m in campaign_metrics(Campaign.PLOT)]
 """Panels of the campaign plot, (key, label, unit): the registry's `Campaign.PLOT` metrics."""
 
 
+@dataclass(frozen=True)
+class FigureOptions:
+    """How figures are drawn and saved.
+
+    Attributes
+    ----------
+    format : str
+        ``png``, ``pdf`` or ``svg`` (`FORMATS`).
+    dpi : float
+        Resolution, dots per inch (of the raster parts inside a vector file).
+    size : (float, float) or None
+        Width and height, in; None: 9 in wide (3.5 in for ``paper``), height by the number of panels.
+    paper : bool
+        Serif fonts, `PAPER_WIDTH_IN` wide, small fonts, legend above, no titles.
+    log_y : bool
+        A logarithmic ‖e‖ axis.
+    """
+
+    format: str = "png"
+    dpi: float = DPI
+    size: tuple[float, float] | None = None
+    paper: bool = False
+    log_y: bool = False
+
+    def __post_init__(self) -> None:
+        if self.format not in FORMATS:
+            raise SpecError(f"unknown figure format '{self.format}' (one of {', '.join(FORMATS)})", path="--format")
+        if not (math.isfinite(self.dpi) and self.dpi > 0):
+            raise SpecError(f"--dpi must be a positive number, not {self.dpi}", path="--dpi")
+        if self.size is not None and not all(math.isfinite(v) and v > 0 for v in self.size):
+            raise SpecError(f"--size must be two positive numbers of inches, not {self.size}", path="--size")
+
+    @property
+    def fonts(self) -> dict[str, float]:
+        """Font sizes, pt: ``tick``, ``label``, ``title``, ``legend``, ``note``."""
+        if self.paper:
+            return {"tick": 6.0, "label": 7.0, "title": 7.0, "legend": 6.0, "note": 6.0}
+        return {"tick": 7.0, "label": 8.0, "title": 9.0, "legend": 7.0, "note": 7.0}
+
+    def rc(self) -> dict[str, Any]:
+        """matplotlib rc settings of the style (text as text in vector files always)."""
+        rc: dict[str, Any] = {"pdf.fonttype": 42, "ps.fonttype": 42, "svg.fonttype": "none"}
+        if self.paper:
+            rc.update({"font.family": "serif", "font.serif": ["STIXGeneral", "DejaVu Serif"],
+                       "mathtext.fontset": "stix", "axes.linewidth": 0.6, "lines.linewidth": 0.9})
+        return rc
+
+
+DEFAULT_OPTIONS = FigureOptions()
+
+
+def parse_size(text: str | None) -> tuple[float, float] | None:
+    """``"WxH"`` (inches, ``3.5x2.6``) as (W, H); None passes. Raises `SpecError` (``--size``) otherwise."""
+    if text is None:
+        return None
+    parts = text.lower().replace("×", "x").split("x")
+    try:
+        w, h = (float(p) for p in parts)
+    except ValueError:
+        raise SpecError(f"--size must be WIDTHxHEIGHT in inches (e.g. 3.5x2.6), not '{text}'", path="--size") from None
+    if not (math.isfinite(w) and math.isfinite(h) and w > 0 and h > 0):
+        raise SpecError(f"--size must be two positive numbers of inches, not '{text}'", path="--size")
+    return w, h
+
+
+@dataclass(frozen=True)
+class LineStyle:
+    """The colour (hex) and line style of one label in every figure."""
+
+    color: str
+    linestyle: str
+
+
+def label_styles(labels: Sequence[str]) -> dict[str, LineStyle]:
+    """One fixed `LineStyle` per distinct label, in order of first appearance.
+
+    Label k (from 0) gets colour ``PALETTE[k % 7]`` and line style
+    ``LINESTYLES[k // 7 % 4]``; build it once for all the figures of a
+    report or campaign and pass it to each, so a label is drawn alike
+    everywhere.
+    """
+    styles: dict[str, LineStyle] = {}
+    for label in labels:
+        if label not in styles:
+            k = len(styles)
+            styles[label] = LineStyle(PALETTE[k % len(PALETTE)], LINESTYLES[k // len(PALETTE) % len(LINESTYLES)])
+    return styles
+
+
+@contextlib.contextmanager
+def styled(options: FigureOptions = DEFAULT_OPTIONS) -> Iterator[None]:
+    """The options' matplotlib rc settings while a figure is built or saved."""
+    import matplotlib
+
+    with matplotlib.rc_context(options.rc()):
+        yield
+
+
 def load_for_plot(path: Path) -> RunData:
-    """A run file with the series the plots need."""
-    return read_run(Path(path), series=RUN_SERIES)
+    """A run file with the series the plots need (and the signal of a declared ultimate bound)."""
+    path = Path(path)
+    head = read_run(path)
+    extra = head.summary.get("ultimate_signal")
+    wanted = [name for name in RUN_SERIES if name != "saturated" or name in head.units]  # synthetic files lack it
+    return read_run(path, series=wanted + ([f"controller/{extra}"] if isinstance(extra, str) and extra else []))
 
 
-def plot_run(path: Path, out_dir: Path) -> list[Path]:
-    """All plots of one run file; returns the PNG paths."""
-    return plot_comparison([path], out_dir)
+def plot_run(path: Path, out_dir: Path, options: FigureOptions = DEFAULT_OPTIONS, exist: str = "suffix") -> list[Path]:
+    """All plots of one run file; returns the paths written (see `plot_comparison`)."""
+    return plot_comparison([path], out_dir, options=options, exist=exist)
 
 
-def plot_comparison(paths: Sequence[Path], out_dir: Path, allow_different: bool = False) -> list[Path]:
-    """Tracking-error, torque, (motor-driven) current and voltage, and (per bounding run) bound plots.
+def plot_comparison(paths: Sequence[Path], out_dir: Path, allow_different: bool = False,
+                    options: FigureOptions = DEFAULT_OPTIONS, exist: str = "suffix") -> list[Path]:
+    """Tracking-error, joint, torque, (motor-driven) current and voltage, ultimate-bound and bound plots.
 
     Parameters
     ----------
     paths : sequence of Path
-        Run files (``.h5``); several runs share the error and torque figures.
+        Run files (``.h5``); several runs share the error, joint and torque figures.
     out_dir : Path
-        Created if needed. Existing files are kept: if a name is taken,
-        the call's plots all get a suffix ``-1``, ``-2``… (`unique_pngs`).
+        Created if needed.
     allow_different : bool
         Overlay runs of different robots or trajectories anyway (the joints
         of the first run's robot are drawn, each run on those it has).
+    options : FigureOptions
+        Format, dpi, size, style.
+    exist : {"suffix", "refuse", "overwrite"}
+        When a file name is taken: all the call's plots get one suffix
+        ``-1``, ``-2``…; or `SpecError` naming it; or it is replaced.
 
     Returns
     -------
     list of Path
-        The PNG files written.
+        The files written.
 
     Raises
     ------
     IncomparableRunsError
         The runs have different robots or trajectories and ``allow_different`` is False.
+    SpecError
+        ``exist="refuse"`` and a file is there.
     """
     runs = [load_for_plot(p) for p in paths]
     problems = check_comparable(runs, PLOT_IDENTITY_ATTRS)
     if problems and not allow_different:
         raise IncomparableRunsError("; ".join(problems) + " — one plot would overlay unrelated joints "
                                     "(pass --allow-different to plot anyway)")
-    columns = column_names(runs)
+    figures = run_figures(runs, column_names(runs), options)
+    targets = output_paths(Path(out_dir), [stem for stem, _, _ in figures], options.format, exist)
+    with styled(options):
+        return [save_figure(make(), path, options) for (_, _, make), path in zip(figures, targets)]
+
+
+def run_figures(runs: Sequence[RunData], columns: Sequence[str], options: FigureOptions = DEFAULT_OPTIONS
+                ) -> list[tuple[str, str, Callable[[], Any]]]:
+    """The figures of runs as (file stem, caption, maker), one `label_styles` shared by all.
+
+    ``columns`` are the runs' names (`robctl.compare.column_names`); the
+    legends mark incomplete runs (`run_label`). The report draws the same list.
+    """
     names = [run_label(run, name) for run, name in zip(runs, columns)]
-    figures: list[tuple[str, Callable[[], Any]]] = [
-        ("tracking_error", lambda: tracking_error_figure(runs, names)),
-        ("torques", lambda: torque_figure(runs, names))]
+    styles = label_styles(names)
+    kw = {"styles": styles, "options": options}
+    figures: list[tuple[str, str, Callable[[], Any]]] = [
+        ("tracking_error", "Tracking error: ‖e‖ (ε band shaded, settle time dotted) and e_i = q_des,i − q_i "
+                           "per joint", lambda: tracking_error_figure(runs, names, **kw)),
+        ("joints", "Joint positions q_i against the reference q_des,i (dashed)",
+         lambda: joint_figure(runs, names, **kw)),
+        ("torques", "Applied joint torques (limits dashed, saturated stretches shaded)",
+         lambda: torque_figure(runs, names, **kw))]
     motor = [(run, name) for run, name in zip(runs, names) if "current" in run.series]
     if motor:
         motor_runs, motor_names = [r for r, _ in motor], [m for _, m in motor]
-        figures += [("currents", lambda: current_figure(motor_runs, motor_names)),
-                    ("voltages", lambda: voltage_figure(motor_runs, motor_names))]
+        figures += [("currents", "Armature currents (desired dashed)",
+                     lambda: current_figure(motor_runs, motor_names, **kw)),
+                    ("voltages", "Armature voltages", lambda: voltage_figure(motor_runs, motor_names, **kw))]
+    if any(_ultimate(run) is not None for run in runs):
+        figures.append(("ultimate", "Signals with a theoretical ultimate bound against that bound (dashed)",
+                        lambda: ultimate_figure(runs, names, **kw)))
     for run, name, column in zip(runs, names, columns):
         if "perturbation/true" in run.series and len(run.series["perturbation/true"]):
-            figures.append((f"bounds-{safe_filename(column)}", lambda run=run, name=name: bound_figure(run, name)))
-    targets = unique_pngs(Path(out_dir), [stem for stem, _ in figures])
-    return [_save(make(), path) for (_, make), path in zip(figures, targets)]
+            figures.append((f"bounds-{safe_filename(column)}", f"{name}: online perturbation bound band",
+                            lambda run=run, name=name: bound_figure(run, name, options=options)))
+    return figures
 
 
 def run_label(run: RunData, name: str) -> str:
@@ -120,92 +311,207 @@ def run_label(run: RunData, name: str) -> str:
     return f"{name} ({status} at {float(end):.3g} s)"
 
 
-def unique_pngs(out_dir: Path, stems: Sequence[str]) -> list[Path]:
-    """``out_dir/<stem>.png`` for every stem, or all with one suffix ``-1``, ``-2``… if any is taken.
+def output_paths(out_dir: Path, stems: Sequence[str], fmt: str = "png", exist: str = "suffix") -> list[Path]:
+    """``out_dir/<stem>.<fmt>`` for every stem; ``out_dir`` is created.
 
-    Nothing is overwritten (as `robctl.runlog.unique_path` for run files),
-    and the plots of one call share their suffix. ``out_dir`` is created.
+    ``exist`` says what happens when a name is taken: ``"suffix"`` gives
+    all with one suffix ``-1``, ``-2``… (the plots of one call share it),
+    ``"refuse"`` raises `SpecError` naming the file (``--force`` to
+    overwrite), ``"overwrite"`` keeps the names.
     """
+    if exist not in ("suffix", "refuse", "overwrite"):
+        raise ValueError(f"exist must be suffix, refuse or overwrite, not {exist!r}")
     out_dir.mkdir(parents=True, exist_ok=True)
+    if exist != "suffix":
+        paths = [out_dir / f"{stem}.{fmt}" for stem in stems]
+        taken = [p for p in paths if p.exists()]
+        if taken and exist == "refuse":
+            raise SpecError(f"{taken[0]} exists" + (f" (and {len(taken) - 1} more)" if len(taken) > 1 else "")
+                            + "; pass --force to overwrite, or --out another directory", path="--out")
+        return paths
     i = 0
     while True:
         suffix = f"-{i}" if i else ""
-        paths = [out_dir / f"{stem}{suffix}.png" for stem in stems]
+        paths = [out_dir / f"{stem}{suffix}.{fmt}" for stem in stems]
         if not any(p.exists() for p in paths):
             return paths
         i += 1
 
 
-def tracking_error_figure(runs: Sequence[RunData], names: Sequence[str]) -> Any:
-    """Figure: ‖e‖ (rad) on top, then e_i (rad) per joint, all runs overlaid."""
+def unique_pngs(out_dir: Path, stems: Sequence[str]) -> list[Path]:
+    """``out_dir/<stem>.png`` for every stem, or all with one suffix ``-1``, ``-2``… if any is taken."""
+    return output_paths(out_dir, stems, "png", "suffix")
+
+
+def tracking_error_figure(runs: Sequence[RunData], names: Sequence[str],
+                          styles: Mapping[str, LineStyle] | None = None,
+                          options: FigureOptions = DEFAULT_OPTIONS) -> Any:
+    """Figure: ‖e‖ (rad) on top with the ε band and settle time, then e_i (rad) per joint, all runs overlaid.
+
+    ε (``epsilon_rad``) and the settle time (``settle_time_s``) are the first
+    run's summary settings; ``options.log_y`` draws ‖e‖ on a log axis.
+    """
+    styles = styles or label_styles(names)
     n = _n_joints(runs[0])
-    fig, axes = _figure(n + 1, height=1.5)
-    for run, name in zip(runs, names):
-        t, e = _error(run)
-        axes[0].plot(t, np.linalg.norm(e, axis=1), lw=1.0, label=name)
-        for j in range(min(n, e.shape[1])):  # another robot's run (--allow-different): shared joints
-            axes[j + 1].plot(t, e[:, j], lw=0.9, label=name)
-    axes[0].set_ylabel("‖e‖ [rad]", fontsize=8)
-    for ax in axes[1:]:
-        ax.axhline(0.0, color="0.6", lw=0.5)
-    _label_joint_axes(axes, runs[0], n, "e", "rad", "tracking error e = q_des − q")
+    with styled(options):
+        fig, axes = _figure(n + 1, height=1.5, options=options)
+        panels: list[list[_Trace]] = [[] for _ in range(n + 1)]
+        for run, name in zip(runs, names):
+            t, e = _error(run)
+            panels[0].append(_Trace(t, np.linalg.norm(e, axis=1), name, styles[name], _diverged(run)))
+            for j in range(min(n, e.shape[1])):  # another robot's run (--allow-different): shared joints
+                panels[j + 1].append(_Trace(t, e[:, j], name, styles[name], _diverged(run)))
+        for ax, traces in zip(axes, panels):
+            draw_traces(ax, traces, lw=1.0 if ax is axes[0] else 0.9)
+        _epsilon_and_settle(axes, runs[0], options)
+        if options.log_y:
+            axes[0].set_yscale("log")
+        axes[0].set_ylabel("‖e‖ [rad]", fontsize=options.fonts["label"])
+        for ax in axes[1:]:
+            ax.axhline(0.0, color="0.6", lw=0.5)
+        _label_joint_axes(axes, runs[0], n, "e", "rad", "tracking error e = q_des − q", options=options)
     return fig
 
 
-def torque_figure(runs: Sequence[RunData], names: Sequence[str]) -> Any:
-    """Figure: applied torque τ_i (N·m) per joint, all runs overlaid."""
+def joint_figure(runs: Sequence[RunData], names: Sequence[str], styles: Mapping[str, LineStyle] | None = None,
+                 options: FigureOptions = DEFAULT_OPTIONS) -> Any:
+    """Figure: q_i (rad) per joint of every run, with the first run's reference q_des,i dashed black."""
+    styles = styles or label_styles(names)
     n = _n_joints(runs[0])
-    fig, axes = _figure(n, height=1.6)
-    for run, name in zip(runs, names):
-        t, tau = _thin(run.series["time"], run.series["tau"])
-        z = 2.0 - np.tanh(np.abs(np.diff(tau, axis=0)).sum() / max(np.abs(tau).sum(), 1e-12))
-        for j in range(min(n, tau.shape[1])):  # chattering commands drawn behind smooth ones (z-order)
-            axes[j].plot(t, tau[:, j], lw=0.8, label=name, zorder=z)
-    _label_joint_axes(axes, runs[0], n, "τ", "N·m", "applied joint torques", framealpha=0.9)
+    with styled(options):
+        fig, axes = _figure(n, height=1.5, options=options)
+        t, q_des = _thin(runs[0].series["time"], runs[0].series["q_des"])
+        for j, ax in enumerate(axes):
+            ax.plot(t, q_des[:, j], color="k", lw=0.8, ls=(0, (4, 2)), label="q_des (reference)", zorder=3)
+        panels: list[list[_Trace]] = [[] for _ in range(n)]
+        for run, name in zip(runs, names):
+            for j in range(min(n, run.series["q"].shape[1])):
+                panels[j].append(_Trace(run.series["time"], run.series["q"][:, j], name, styles[name],
+                                        _diverged(run)))
+        for ax, traces in zip(axes, panels):
+            draw_traces(ax, traces, lw=0.9)
+        _label_joint_axes(axes, runs[0], n, "q", "rad", "joint positions q against q_des", options=options)
     return fig
 
 
-def current_figure(runs: Sequence[RunData], names: Sequence[str]) -> Any:
+def torque_figure(runs: Sequence[RunData], names: Sequence[str], styles: Mapping[str, LineStyle] | None = None,
+                  options: FigureOptions = DEFAULT_OPTIONS) -> Any:
+    """Figure: applied torque τ_i (N·m) per joint, all runs overlaid, limits and saturated stretches.
+
+    The limit ±τ_max (grey dashed) is the spec's ``actuators.torque_limit``
+    when given, else the torque of the saturated samples (where the
+    command was clipped, |τ| = τ_max); a run's saturated stretches
+    (``/saturated``, torque-driven robots) are a strip in its colour along
+    the bottom of the panel (`_shade_saturation`).
+    """
+    styles = styles or label_styles(names)
+    n = _n_joints(runs[0])
+    with styled(options):
+        fig, axes = _figure(n, height=1.6, options=options)
+        panels: list[list[_Trace]] = [[] for _ in range(n)]
+        for run, name in zip(runs, names):
+            tau = run.series["tau"]
+            for j in range(min(n, tau.shape[1])):
+                panels[j].append(_Trace(run.series["time"], tau[:, j], name, styles[name], _diverged(run)))
+        for ax, traces in zip(axes, panels):
+            draw_traces(ax, traces, lw=0.8)
+        for k, (run, name) in enumerate(zip(runs, names)):
+            _shade_saturation(axes, run, f"{name}: saturated (strip)", styles[name], k)
+        _torque_limit_lines(axes, runs)
+        _label_joint_axes(axes, runs[0], n, "τ", "N·m", "applied joint torques", framealpha=0.9, options=options)
+    return fig
+
+
+def current_figure(runs: Sequence[RunData], names: Sequence[str], styles: Mapping[str, LineStyle] | None = None,
+                   options: FigureOptions = DEFAULT_OPTIONS) -> Any:
     """Figure: armature current I_i (A) per joint, desired current I*_i dashed, all runs overlaid.
 
     I* is the controller's ``current_des`` signal (the current loop's, or the
     RLED controllers' desired current), drawn when logged; the current limit
     ±I_max = ±τ_max / (N K_T) when finite.
     """
+    styles = styles or label_styles(names)
     n = _n_joints(runs[0])
-    fig, axes = _figure(n, height=1.6)
-    for i, (run, name) in enumerate(zip(runs, names)):
-        t, current = _thin(run.series["time"], run.series["current"])
-        desired = run.series.get("controller/current_des")
-        for j in range(min(n, current.shape[1])):
-            axes[j].plot(t, current[:, j], lw=0.9, color=f"C{i}", label=f"{name}: I")
-        if desired is not None:
-            t, desired = _thin(run.series["time"], desired)
-            for j in range(min(n, desired.shape[1])):
-                axes[j].plot(t, desired[:, j], lw=0.8, ls="--", color=f"C{i}", label=f"{name}: I* (desired)")
-    _limit_lines(axes, runs[0], "current_limit", "current limit")
-    _label_joint_axes(axes, runs[0], n, "I", "A", "armature currents", framealpha=0.9)
+    with styled(options):
+        fig, axes = _figure(n, height=1.6, options=options)
+        for run, name in zip(runs, names):
+            color = styles[name].color
+            t, current = _thin(run.series["time"], run.series["current"])
+            desired = run.series.get("controller/current_des")
+            for j in range(min(n, current.shape[1])):
+                axes[j].plot(t, current[:, j], lw=0.9, color=color, label=f"{name}: I", rasterized=_dense(t))
+            if desired is not None:
+                t, desired = _thin(run.series["time"], desired)
+                for j in range(min(n, desired.shape[1])):
+                    axes[j].plot(t, desired[:, j], lw=0.8, ls="--", color=color, label=f"{name}: I* (desired)",
+                                 rasterized=_dense(t))
+        _limit_lines(axes, runs[0], "current_limit", "current limit")
+        _label_joint_axes(axes, runs[0], n, "I", "A", "armature currents", framealpha=0.9, options=options)
     return fig
 
 
-def voltage_figure(runs: Sequence[RunData], names: Sequence[str]) -> Any:
+def voltage_figure(runs: Sequence[RunData], names: Sequence[str], styles: Mapping[str, LineStyle] | None = None,
+                   options: FigureOptions = DEFAULT_OPTIONS) -> Any:
     """Figure: applied armature voltage v_i (V) per joint, all runs overlaid.
 
     The commanded voltage is drawn dotted for a run where the voltage limit
     clipped it; the limit ±v_max as grey dashed lines when finite.
     """
+    styles = styles or label_styles(names)
     n = _n_joints(runs[0])
-    fig, axes = _figure(n, height=1.6)
-    for i, (run, name) in enumerate(zip(runs, names)):
-        t, applied, command = _thin(run.series["time"], run.series["voltage"],
-                                    run.series.get("voltage_command", run.series["voltage"]))
-        clipped = bool(np.any(command != applied))
-        for j in range(min(n, applied.shape[1])):
-            axes[j].plot(t, applied[:, j], lw=0.9, color=f"C{i}", label=f"{name}: v applied")
-            if clipped:
-                axes[j].plot(t, command[:, j], lw=0.7, ls=":", color=f"C{i}", label=f"{name}: v commanded")
-    _limit_lines(axes, runs[0], "voltage_limit", "voltage limit")
-    _label_joint_axes(axes, runs[0], n, "v", "V", "armature voltages", framealpha=0.9)
+    with styled(options):
+        fig, axes = _figure(n, height=1.6, options=options)
+        for run, name in zip(runs, names):
+            color = styles[name].color
+            t, applied, command = _thin(run.series["time"], run.series["voltage"],
+                                        run.series.get("voltage_command", run.series["voltage"]))
+            clipped = bool(np.any(command != applied))
+            for j in range(min(n, applied.shape[1])):
+                axes[j].plot(t, applied[:, j], lw=0.9, color=color, label=f"{name}: v applied", rasterized=_dense(t))
+                if clipped:
+                    axes[j].plot(t, command[:, j], lw=0.7, ls=":", color=color, label=f"{name}: v commanded",
+                                 rasterized=_dense(t))
+        _limit_lines(axes, runs[0], "voltage_limit", "voltage limit")
+        _label_joint_axes(axes, runs[0], n, "v", "V", "armature voltages", framealpha=0.9, options=options)
+    return fig
+
+
+def ultimate_figure(runs: Sequence[RunData], names: Sequence[str], styles: Mapping[str, LineStyle] | None = None,
+                    options: FigureOptions = DEFAULT_OPTIONS) -> Any:
+    """Figure: each run's ultimately bounded signal (``ultimate_signal``, e.g. ‖r‖) against its bound.
+
+    The theoretical bound (``ultimate_bound``) is a dashed line in the run's
+    colour from the settle time on, where the theory says the signal stays
+    below it (seed 001 §III-B, GUUB); runs without a declared bound are left out.
+    """
+    styles = styles or label_styles(names)
+    with styled(options):
+        fig, axes = _figure(1, height=2.2, options=options)
+        ax = axes[0]
+        traces = []
+        units = []
+        for run, name in zip(runs, names):
+            found = _ultimate(run)
+            if found is None:
+                continue
+            signal, values, bound, unit = found
+            units.append(unit)
+            traces.append(_Trace(run.series["time"][:len(values)], values, f"{name}: {signal}", styles[name],
+                                 _diverged(run)))
+        draw_traces(ax, traces, lw=0.9)
+        settle = float(runs[0].summary.get("settle_time_s", 0.0) or 0.0)
+        for run, name in zip(runs, names):
+            found = _ultimate(run)
+            if found is not None and math.isfinite(found[2]):
+                t_end = float(run.series["time"][-1])
+                ax.plot([settle, t_end], [found[2], found[2]], color=styles[name].color, ls="--", lw=1.0,
+                        label=f"{name}: ultimate bound {found[2]:.4g}")
+        if settle > 0:
+            ax.axvline(settle, color="0.4", ls=":", lw=0.8)
+        unit = " / ".join(dict.fromkeys(u for u in units if u)) or "—"
+        ax.set_ylabel(f"bounded signal [{unit}]", fontsize=options.fonts["label"])
+        _label_joint_axes(axes, runs[0], 0, "", "", "ultimately bounded signal against its theoretical bound",
+                          options=options)
     return fig
 
 
@@ -214,39 +520,108 @@ def _limit_lines(axes: Sequence[Any], run: RunData, key: str, label: str) -> Non
     limit = run.groups.get("plant", {}).get(key)
     if limit is None:
         return
-    limit = np.atleast_1d(np.asarray(limit, dtype=float))
+    _hlines(axes, np.atleast_1d(np.asarray(limit, dtype=float)), label)
+
+
+def _hlines(axes: Sequence[Any], limit: np.ndarray, label: str) -> None:
+    labelled = False
     for j, ax in enumerate(axes[:limit.size]):
         if np.isfinite(limit[j]):
-            ax.axhline(limit[j], color="0.5", lw=0.7, ls="--", label=label if j == 0 else None)
+            ax.axhline(limit[j], color="0.5", lw=0.7, ls="--", label=None if labelled else label)
             ax.axhline(-limit[j], color="0.5", lw=0.7, ls="--")
+            labelled = True
 
 
-def bound_figure(run: RunData, name: str) -> Any:
+def torque_limits(runs: Sequence[RunData]) -> np.ndarray | None:
+    """The torque limits τ_max (n,) N·m of the runs' robot, NaN where unknown; None when none is known.
+
+    The spec's ``actuators.torque_limit`` (scalar or per joint) when the
+    spec gives one, else the largest |τ| at samples flagged ``/saturated``
+    of a torque-driven run (there the command was clipped to ±τ_max).
+    """
+    import yaml
+
+    n = _n_joints(runs[0])
+    limit = np.full(n, np.nan)
+    try:
+        spec = yaml.safe_load(str(runs[0].attrs.get("spec_yaml", ""))) or {}
+    except yaml.YAMLError:
+        spec = {}
+    actuators = spec.get("actuators") if isinstance(spec, dict) else None
+    if isinstance(actuators, dict) and actuators.get("torque_limit") is not None \
+            and actuators.get("saturate", True):
+        given = np.broadcast_to(np.asarray(actuators["torque_limit"], dtype=float), (n,))
+        limit[:] = given
+    for run in runs:
+        sat, tau = run.series.get("saturated"), run.series.get("tau")
+        if sat is None or tau is None or "current" in run.series or sat.shape != tau.shape:
+            continue
+        sat = sat.astype(bool)
+        for j in range(min(n, tau.shape[1])):
+            if np.isnan(limit[j]) and sat[:, j].any():
+                limit[j] = float(np.max(np.abs(tau[sat[:, j], j])))
+    return limit if np.isfinite(limit).any() else None
+
+
+def _torque_limit_lines(axes: Sequence[Any], runs: Sequence[RunData]) -> None:
+    limit = torque_limits(runs)
+    if limit is not None:
+        _hlines(axes, limit, "torque limit ±τ_max")
+
+
+def _shade_saturation(axes: Sequence[Any], run: RunData, label: str, style: LineStyle, k: int = 0) -> None:
+    """The stretches where ``/saturated`` flags joint j, as a strip in the run's colour along the bottom of axis j.
+
+    Run ``k`` (from 0) has the ``k``-th strip (5 % of the axes high each), so
+    the runs' strips never overlap; torque-driven runs only.
+    """
+    sat = run.series.get("saturated")
+    if sat is None or "current" in run.series or not len(sat):
+        return
+    sat = np.asarray(sat).astype(bool)
+    t = run.series["time"][:len(sat)]
+    labelled = False
+    for j, ax in enumerate(axes[:sat.shape[1]]):
+        if sat[:, j].any():
+            ax.fill_between(t, 0.05 * k, 0.05 * (k + 1), where=sat[:, j], transform=ax.get_xaxis_transform(),
+                            color=style.color, alpha=0.8, lw=0, step="mid", label=None if labelled else label,
+                            rasterized=_dense(t), gid="saturated")
+            labelled = True
+
+
+def bound_figure(run: RunData, name: str, options: FigureOptions = DEFAULT_OPTIONS) -> Any:
     """Figure: bound band [lower, upper] (N·m) per joint with the true perturbation inside.
 
     Samples where the true perturbation leaves the band are marked with red
-    crosses; the title gives the fraction of sound samples
-    (`robctl.metrics.bound_metrics`, over all samples).
+    crosses, by exactly the test of the ``bound_soundness`` metric
+    (`robctl.metrics.inside_bound`, its rounding slack included): the marks
+    and the title's fraction of sound samples (`robctl.metrics.bound_metrics`,
+    over all samples) never disagree.
     """
     s = run.series
     n = _n_joints(run)
     t, true, lower, upper = _thin(s["time"], s["perturbation/true"], s["perturbation/lower"],
                                   s["perturbation/upper"])
-    outside = np.isfinite(true) & ((true < lower) | (true > upper))
-    fig, axes = _figure(n, height=1.6)
-    for j, ax in enumerate(axes):
-        ax.fill_between(t, lower[:, j], upper[:, j], color="tab:blue", alpha=0.25, lw=0, label="bound [lower, upper]")
-        ax.plot(t, true[:, j], color="k", lw=0.8, label="true perturbation")
-        if outside[:, j].any():
-            ax.plot(t[outside[:, j]], true[outside[:, j], j], "x", color="tab:red", ms=3, label="outside the bound")
-    sound = bound_metrics(s["perturbation/true"], s["perturbation/lower"], s["perturbation/upper"]).get(
-        "bound_soundness", float("nan"))
-    _label_joint_axes(axes, run, n, "w", "N·m", f"{name}: online perturbation bound (sound on {sound:.1%} of samples)")
+    outside = np.isfinite(true) & ~inside_bound(true, lower, upper)
+    with styled(options):
+        fig, axes = _figure(n, height=1.6, options=options)
+        for j, ax in enumerate(axes):
+            ax.fill_between(t, lower[:, j], upper[:, j], color=PALETTE[0], alpha=0.25, lw=0,
+                            label="bound [lower, upper]", rasterized=_dense(t))
+            ax.plot(t, true[:, j], color="k", lw=0.8, label="true perturbation", rasterized=_dense(t))
+            if outside[:, j].any():
+                ax.plot(t[outside[:, j]], true[outside[:, j], j], "x", color=PALETTE[1], ms=3,
+                        label="outside the bound")
+        sound = bound_metrics(s["perturbation/true"], s["perturbation/lower"], s["perturbation/upper"]).get(
+            "bound_soundness", float("nan"))
+        _label_joint_axes(axes, run, n, "w", "N·m",
+                          f"{name}: online perturbation bound (sound on {sound:.1%} of samples)", options=options)
     return fig
 
 
 def plot_campaign(rows: Sequence[dict[str, Any]], out_dir: Path,
-                  metrics: Sequence[tuple[str, str, str]] = CAMPAIGN_METRICS) -> list[Path]:
+                  metrics: Sequence[tuple[str, str, str]] = CAMPAIGN_METRICS,
+                  options: FigureOptions = DEFAULT_OPTIONS, exist: str = "suffix") -> list[Path]:
     """Error distributions over a campaign's runs (one box per controller and setting).
 
     Parameters
@@ -258,80 +633,303 @@ def plot_campaign(rows: Sequence[dict[str, Any]], out_dir: Path,
         Created if needed.
     metrics : sequence of (key, label, unit)
         Panels, left to right.
+    options : FigureOptions
+        Format, dpi, size, style.
+    exist : {"suffix", "refuse", "overwrite"}
+        As `plot_comparison`.
 
     Returns
     -------
     list of Path
-        ``[out_dir / "campaign_errors.png"]`` (``campaign_errors-1.png``… if taken).
+        ``[out_dir / "campaign_errors.<format>"]``.
     """
-    (path,) = unique_pngs(Path(out_dir), ["campaign_errors"])
-    return [_save(campaign_figure(rows, metrics), path)]
+    (path,) = output_paths(Path(out_dir), ["campaign_errors"], options.format, exist)
+    with styled(options):
+        return [save_figure(campaign_figure(rows, metrics, options=options), path, options)]
 
 
-def campaign_figure(rows: Sequence[dict[str, Any]], metrics: Sequence[tuple[str, str, str]]) -> Any:
-    """Figure: per metric, a horizontal box plot over the completed runs of each group, runs as dots."""
+def campaign_figure(rows: Sequence[dict[str, Any]], metrics: Sequence[tuple[str, str, str]],
+                    styles: Mapping[str, LineStyle] | None = None,
+                    options: FigureOptions = DEFAULT_OPTIONS) -> Any:
+    """Figure: per metric, a horizontal box plot over the completed runs of each group, runs as dots.
+
+    Dots and box outlines take the group's colour (`label_styles` over the
+    groups in order), medians are neutral (`MEDIAN_COLOR`).
+    """
     groups = list(dict.fromkeys(str(r["group"]) for r in rows))
-    fig, axes = _figure(1, height=0.9 + 0.45 * len(groups), ncols=len(metrics), width=2.9 * len(metrics) + 2.2,
-                        sharey=True)
-    rng = np.random.default_rng(0)  # jitter of the dots only
-    positions = np.arange(len(groups), 0, -1)  # first group on top
-    for ax, (key, label, unit) in zip(axes, metrics):
-        data = [np.array([r[key] for r in rows if str(r["group"]) == g and r.get("status") == RunStatus.OK
-                          and r.get(key) is not None], dtype=float) for g in groups]
-        ax.boxplot([d if d.size else [np.nan] for d in data], positions=positions, orientation="horizontal",
-                   showfliers=False, widths=0.5)
-        for y, d in zip(positions, data):
-            ax.plot(d, y + rng.uniform(-0.15, 0.15, d.size), ".", ms=4, alpha=0.7)
-        if _spans_decades(data):
-            from matplotlib.ticker import NullFormatter
+    styles = styles or label_styles(groups)
+    with styled(options):
+        width = (options.size[0] if options.size else (PAPER_WIDTH_IN * 2 if options.paper
+                                                       else 2.9 * len(metrics) + 2.2))
+        fig, axes = _figure(1, height=0.9 + 0.45 * len(groups), ncols=len(metrics), width=width, sharey=True,
+                            options=options)
+        rng = np.random.default_rng(0)  # jitter of the dots only
+        positions = np.arange(len(groups), 0, -1)  # first group on top
+        fonts = options.fonts
+        for ax, (key, label, unit) in zip(axes, metrics):
+            data = [np.array([r[key] for r in rows if str(r["group"]) == g and r.get("status") == RunStatus.OK
+                              and r.get(key) is not None], dtype=float) for g in groups]
+            boxes = ax.boxplot([d if d.size else [np.nan] for d in data], positions=positions,
+                               orientation="horizontal", showfliers=False, widths=0.5, patch_artist=False,
+                               medianprops={"color": MEDIAN_COLOR, "lw": 1.2})
+            for k, g in enumerate(groups):
+                color = styles[g].color
+                boxes["boxes"][k].set_color(color)
+                for part in ("whiskers", "caps"):
+                    for artist in boxes[part][2 * k:2 * k + 2]:
+                        artist.set_color(color)
+            for y, d, g in zip(positions, data, groups):
+                ax.plot(d, y + rng.uniform(-0.15, 0.15, d.size), ".", ms=4, alpha=0.7, color=styles[g].color)
+            if _spans_decades(data):
+                from matplotlib.ticker import NullFormatter
 
-            ax.set_xscale("log")
-            ax.xaxis.set_minor_formatter(NullFormatter())  # labelled minor ticks overlap on a short span
-        ax.set_xlabel(f"{label} [{unit}]", fontsize=8)
-        ax.set_title(f"{label} over plants", fontsize=9)
-        ax.grid(axis="x", alpha=0.3)
-    axes[0].set_yticks(positions, [_group_tick(rows, g) for g in groups], fontsize=7)
-    diverged = sum(r.get("status") == RunStatus.DIVERGED for r in rows)
-    failed = sum(r.get("status") not in (RunStatus.OK, RunStatus.DIVERGED) for r in rows)
-    fig.suptitle(f"campaign: {len(rows)} runs, {diverged} diverged, {failed} failed "
-                 "(boxes and dots: completed runs)", fontsize=9)
+                ax.set_xscale("log")
+                ax.xaxis.set_minor_formatter(NullFormatter())  # labelled minor ticks overlap on a short span
+            ax.set_xlabel(f"{label} [{unit}]", fontsize=fonts["label"])
+            if not options.paper:
+                ax.set_title(f"{label} over plants", fontsize=fonts["title"])
+            ax.grid(axis="x", alpha=0.3)
+        axes[0].set_yticks(positions, [_group_tick(rows, g) for g in groups], fontsize=fonts["tick"])
+        diverged = sum(r.get("status") == RunStatus.DIVERGED for r in rows)
+        failed = sum(r.get("status") not in (RunStatus.OK, RunStatus.DIVERGED) for r in rows)
+        if not options.paper:
+            fig.suptitle(f"campaign: {len(rows)} runs, {diverged} diverged, {failed} failed "
+                         "(boxes and dots: completed runs)", fontsize=fonts["title"])
     return fig
+
+
+def save_figure(fig: Any, path: Path, options: FigureOptions = DEFAULT_OPTIONS) -> Path:
+    """Save ``fig`` to ``path`` in the options' format and dpi (no timestamp metadata); returns ``path``."""
+    metadata: dict[str, Any] = {"Software": None} if options.format == "png" else \
+        {"Creator": None, "Producer": None, "CreationDate": None} if options.format == "pdf" else {"Date": None}
+    with styled(options):
+        fig.savefig(path, format=options.format, dpi=options.dpi, metadata=metadata)
+    return path
+
+
+# -- traces: envelopes of chattering signals, clipped diverged runs ------------
+
+@dataclass
+class _Trace:
+    """One line to draw: time (N,) s, values (N,), legend label, style, whether its run diverged."""
+
+    t: np.ndarray
+    y: np.ndarray
+    label: str
+    style: LineStyle
+    diverged: bool = False
+
+
+def pixel_columns(ax: Any) -> int:
+    """About how many pixel columns the axes span (its width at the figure's dpi)."""
+    fig = ax.figure
+    return max(50, int(ax.get_position().width * fig.get_figwidth() * fig.dpi))
+
+
+def chatters(y: np.ndarray, columns: int) -> bool:
+    """Whether a trace would overdraw when drawn as a line: a chattering signal.
+
+    True when there are at least 4 samples per pixel column and, in most
+    columns, the trace travels at least 4 times its own range there (it
+    goes back and forth: a smooth or single-hump stretch travels at most
+    twice its range) over more than 1 % of the whole range (noise a pixel
+    wide is not overdraw).
+    """
+    y = np.asarray(y, dtype=float)
+    if len(y) < 4 * columns or not np.isfinite(y).all():
+        return False
+    span = float(y.max() - y.min())
+    if span == 0:
+        return False
+    edges = np.linspace(0, len(y), columns + 1).astype(int)[:-1]
+    travel = np.add.reduceat(np.append(np.abs(np.diff(y)), 0.0), edges)
+    spread = np.maximum.reduceat(y, edges) - np.minimum.reduceat(y, edges)
+    wide = spread > 0.01 * span
+    back_and_forth = wide & (travel >= 4 * spread)
+    return bool(back_and_forth.mean() > 0.5)
+
+
+def envelope(t: np.ndarray, y: np.ndarray, columns: int) -> tuple[np.ndarray, ...]:
+    """Per pixel column (``columns`` equal runs of samples): mean time, min, max and mean of ``y``."""
+    edges = np.linspace(0, len(y), columns + 1).astype(int)[:-1]
+    counts = np.diff(np.append(edges, len(y)))
+    return (np.add.reduceat(t, edges) / counts, np.minimum.reduceat(y, edges), np.maximum.reduceat(y, edges),
+            np.add.reduceat(y, edges) / counts)
+
+
+def draw_traces(ax: Any, traces: Sequence[_Trace], lw: float = 0.9) -> None:
+    """Draw traces on ``ax``: lines, or envelope and mean line where a trace `chatters`; then `clip_diverged`.
+
+    Chattering traces go behind smooth ones (z-order), so a band never hides a line.
+    """
+    columns = pixel_columns(ax)
+    for trace in traces:
+        style = trace.style
+        if chatters(trace.y, columns):
+            tb, lo, hi, mean = envelope(np.asarray(trace.t, dtype=float), np.asarray(trace.y, dtype=float), columns)
+            ax.fill_between(tb, lo, hi, color=style.color, alpha=0.3, lw=0, zorder=1.5, rasterized=_dense(tb),
+                            gid="envelope", label="_envelope")
+            ax.plot(tb, mean, color=style.color, ls=style.linestyle, lw=lw, zorder=1.6, label=trace.label,
+                    rasterized=_dense(tb), gid="envelope-mean")
+        else:
+            t, y = _thin(trace.t, trace.y)
+            ax.plot(t, y, color=style.color, ls=style.linestyle, lw=lw, zorder=2.0, label=trace.label,
+                    rasterized=_dense(t))
+    clip_diverged(ax, traces)
+
+
+def clip_diverged(ax: Any, traces: Sequence[_Trace], margin: float = 0.08) -> None:
+    """Y limits from the runs that did not diverge; a diverged trace leaving them is marked where it does.
+
+    The mark is a triangle at the axis edge (``gid="diverged-clip"``, up or
+    down) at the first sample outside the range. Nothing changes when every
+    run (or none) diverged.
+    """
+    kept = [tr.y[np.isfinite(tr.y)] for tr in traces if not tr.diverged]
+    kept = [k for k in kept if k.size]
+    if not kept or all(not tr.diverged for tr in traces):
+        return
+    lo = min(float(k.min()) for k in kept)
+    hi = max(float(k.max()) for k in kept)
+    pad = margin * (hi - lo) if hi > lo else max(abs(hi), 1.0) * margin
+    lo, hi = lo - pad, hi + pad
+    if ax.get_yscale() == "log":
+        return
+    clipped = False
+    for tr in traces:
+        if not tr.diverged:
+            continue
+        y = np.asarray(tr.y, dtype=float)
+        out = np.flatnonzero(~np.isfinite(y) | (y > hi) | (y < lo))
+        if out.size:
+            k = out[0]
+            up = not (np.isfinite(y[k]) and y[k] < lo)
+            ax.plot([tr.t[k]], [hi if up else lo], marker="^" if up else "v", ms=6, color=tr.style.color,
+                    clip_on=False, ls="none", zorder=4, gid="diverged-clip", label="_diverged")
+            clipped = True
+    if clipped:
+        ax.set_ylim(lo, hi)
+
+
+def _dense(t: np.ndarray) -> bool:
+    return len(t) > RASTER_POINTS
+
+
+def _diverged(run: RunData) -> bool:
+    return str(run.attrs.get("status", "")) == RunStatus.DIVERGED
+
+
+def _ultimate(run: RunData) -> tuple[str, np.ndarray, float, str] | None:
+    """(signal name, its series, the bound, the unit) of a run whose controller declares an ultimate bound."""
+    s = run.summary
+    name = s.get("ultimate_signal")
+    if not isinstance(name, str) or not name or f"controller/{name}" not in run.series:
+        return None
+    bound = s.get("ultimate_bound")
+    values = np.asarray(run.series[f"controller/{name}"], dtype=float).reshape(len(run.series[f"controller/{name}"]), -1)
+    return name, values[:, 0], float(bound) if bound is not None else math.nan, str(s.get("ultimate_unit", ""))
+
+
+def _epsilon_and_settle(axes: Sequence[Any], run: RunData, options: FigureOptions) -> None:
+    """The ε band [0, ε] shaded grey on the ‖e‖ axis and the settle time as a dotted line on every axis."""
+    s = run.summary
+    eps, settle = s.get("epsilon_rad"), s.get("settle_time_s")
+    fonts = options.fonts
+    if isinstance(eps, (int, float)) and math.isfinite(eps) and eps > 0:
+        axes[0].axhspan(1e-300 if options.log_y else 0.0, float(eps), color="0.85", lw=0, zorder=0.5,
+                        gid="epsilon-band")
+        axes[0].annotate(f"ε = {float(eps):.3g} rad", xy=(1.0, float(eps)), xycoords=("axes fraction", "data"),
+                         xytext=(-2, 1), textcoords="offset points", ha="right", va="bottom",
+                         fontsize=fonts["note"], color="0.35", annotation_clip=False)
+    if isinstance(settle, (int, float)) and math.isfinite(settle) and settle > 0:
+        for ax in axes:
+            ax.axvline(float(settle), color="0.4", ls=":", lw=0.8, zorder=0.6, gid="settle-time")
+        axes[0].annotate(f"settle {float(settle):.3g} s", xy=(float(settle), 1.0),
+                         xycoords=("data", "axes fraction"), xytext=(2, -2), textcoords="offset points",
+                         ha="left", va="top", fontsize=fonts["note"], color="0.35")
 
 
 # -- helpers --------------------------------------------------------------------
 
 def _figure(nrows: int, height: float, ncols: int = 1, width: float = 9.0,
-            sharey: bool = False) -> tuple[Any, list[Any]]:
+            sharey: bool = False, options: FigureOptions = DEFAULT_OPTIONS) -> tuple[Any, list[Any]]:
+    """A constrained-layout figure on its own Agg canvas, sized by ``options`` (size, paper) or the defaults."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(width, 0.8 + height * nrows), dpi=DPI, layout="constrained")
+    if options.size is not None:
+        size = options.size
+    elif options.paper:
+        size = (min(width, PAPER_WIDTH_IN) if ncols == 1 else width, 0.7 + 0.7 * height * nrows)
+    else:
+        size = (width, 0.8 + height * nrows)
+    fig = Figure(figsize=size, dpi=options.dpi, layout="constrained")
     FigureCanvasAgg(fig)
+    fig.robctl_options = options
     axes = fig.subplots(nrows, ncols, sharex=ncols == 1, sharey=sharey, squeeze=False).ravel().tolist()
     for ax in axes:
-        ax.tick_params(labelsize=7)
+        ax.tick_params(labelsize=options.fonts["tick"])
     return fig, axes
 
 
+def fit_ylabel(ax: Any, text: str, fontsize: float, min_fontsize: float = 4.5) -> None:
+    """Set the y label, broken into two lines and then shrunk until it is no taller than the axes.
+
+    A y label taller than its panel runs into the neighbours and out of the
+    figure (UR5's ``shoulder_pan_joint`` on a 1.5 in panel). The length is
+    measured from the text's glyph outlines (no renderer needed).
+    """
+    from matplotlib.textpath import TextPath
+
+    fig = ax.figure
+    available = 0.92 * ax.get_position().height * fig.get_figheight() * 72.0  # pt
+    lines = [text]
+    if " [" in text:
+        head, unit = text.rsplit(" [", 1)
+        candidates = [[text], [head, "[" + unit]]
+    else:
+        candidates = [[text]]
+
+    def length(line: str, size: float) -> float:
+        return float(TextPath((0, 0), line, size=size).get_extents().width)
+
+    size = fontsize
+    for lines in candidates:
+        if max(length(line, size) for line in lines) <= available:
+            break
+    while max(length(line, size) for line in lines) > available and size > min_fontsize:
+        size -= 0.5
+    ax.set_ylabel("\n".join(lines), fontsize=size)
+
+
 def _label_joint_axes(axes: Sequence[Any], run: RunData, n: int, symbol: str, unit: str, title: str,
-                      framealpha: float | None = None) -> None:
+                      framealpha: float | None = None, options: FigureOptions = DEFAULT_OPTIONS) -> None:
     """Y labels "<symbol> <joint> [<unit>]" on the last n axes; title and legend on the first; time below.
 
-    The legend sits beside the first axes (outside them), so it never covers data.
-
+    The legend sits beside the first axes (outside them), so it never covers
+    data; in the paper style it sits above them, and there is no title.
     ``framealpha`` is the legend's (None: matplotlib's default).
     """
-    for ax, joint in zip(axes[-n:], _joint_names(run, n)):
-        ax.set_ylabel(f"{symbol} {joint} [{unit}]", fontsize=8)
-    axes[0].set_title(_title(run, title), fontsize=9)
-    axes[0].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0,
-                   framealpha=framealpha)  # beside the axes, never over the data
-    axes[-1].set_xlabel("time [s]", fontsize=8)
+    fonts = options.fonts
+    if n:
+        for ax, joint in zip(axes[-n:], _joint_names(run, n)):
+            fit_ylabel(ax, f"{symbol} {joint} [{unit}]", fonts["label"])
+    handles, labels = axes[0].get_legend_handles_labels()
+    if any(c.get_gid() == "envelope" for ax in axes for c in ax.collections):
+        from matplotlib.patches import Patch
 
-
-def _save(fig: Any, path: Path) -> Path:
-    fig.savefig(path, format="png", dpi=DPI)
-    return path
+        handles.append(Patch(color="0.6", alpha=0.4, lw=0))
+        labels.append(ENVELOPE_NOTE)
+    if options.paper:
+        if labels:
+            axes[0].legend(handles, labels, fontsize=fonts["legend"], loc="lower left", bbox_to_anchor=(0.0, 1.02),
+                           borderaxespad=0.0, ncols=min(3, len(labels)), frameon=False, handlelength=1.8,
+                           columnspacing=1.0)
+    else:
+        axes[0].set_title(_title(run, title), fontsize=fonts["title"])
+        axes[0].legend(handles, labels, fontsize=fonts["legend"], loc="upper left", bbox_to_anchor=(1.01, 1.0),
+                       borderaxespad=0.0, framealpha=framealpha)  # beside the axes, never over the data
+    axes[-1].set_xlabel("time [s]", fontsize=fonts["label"])
 
 
 def _thin(time: np.ndarray, *series: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -342,8 +940,8 @@ def _thin(time: np.ndarray, *series: np.ndarray) -> tuple[np.ndarray, ...]:
 
 
 def _error(run: RunData) -> tuple[np.ndarray, np.ndarray]:
-    t, q_des, q = _thin(run.series["time"], run.series["q_des"], run.series["q"])
-    return t, q_des - q
+    rows = min(len(run.series["time"]), len(run.series["q_des"]), len(run.series["q"]))
+    return run.series["time"][:rows], run.series["q_des"][:rows] - run.series["q"][:rows]
 
 
 def _n_joints(run: RunData) -> int:
@@ -371,4 +969,3 @@ def _group_tick(rows: Sequence[dict[str, Any]], group: str) -> str:
     members = [r for r in rows if str(r["group"]) == group]
     ok = sum(r.get("status") == RunStatus.OK for r in members)
     return group if ok == len(members) else f"{group} — {ok}/{len(members)} completed"
-

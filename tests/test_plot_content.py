@@ -79,7 +79,7 @@ def test_plot_refuses_runs_of_different_robots_unless_allowed(cli, write_spec, t
         out = tmp_path / f"allowed-{len(list(tmp_path.glob('allowed-*')))}"
         allowed = cli("plot", first, second, "--out", out, "--allow-different")
         assert allowed.exit_code == 0, allowed.stderr
-        assert sorted(p.name for p in out.iterdir()) == ["torques.png", "tracking_error.png"]
+        assert sorted(p.name for p in out.iterdir()) == ["joints.png", "torques.png", "tracking_error.png"]
 
 
 def test_plot_refuses_runs_of_different_trajectories_and_compare_agrees(cli, write_spec, tmp_path):

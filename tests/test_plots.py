@@ -57,7 +57,7 @@ def test_run_plots_with_bound_band(tmp_path):
 
     run = _bounding_run(tmp_path / "ia_pb.h5")
     written = plot_run(run, tmp_path / "plots")
-    assert sorted(p.name for p in written) == ["bounds-ia_pb.png", "torques.png", "tracking_error.png"]
+    assert sorted(p.name for p in written) == ["bounds-ia_pb.png", "joints.png", "torques.png", "tracking_error.png"]
     for path in written:
         _assert_plot(path)
 
@@ -70,7 +70,7 @@ def test_plot_and_compare_cli_on_real_runs(cli, write_spec, tmp_path):
     files = [r["file"] for r in json.loads(result.stdout)["runs"]]
     single = cli("plot", files[0], "--out", tmp_path / "one")
     assert single.exit_code == 0, single.stderr
-    assert sorted(p.name for p in (tmp_path / "one").iterdir()) == ["torques.png", "tracking_error.png"]
+    assert sorted(p.name for p in (tmp_path / "one").iterdir()) == ["joints.png", "torques.png", "tracking_error.png"]
     compared = cli("compare", *files, "--plot", tmp_path / "cmp")
     assert compared.exit_code == 0, compared.stderr
     for name in ("tracking_error.png", "torques.png"):
@@ -80,25 +80,27 @@ def test_plot_and_compare_cli_on_real_runs(cli, write_spec, tmp_path):
     assert (Path(files[1]).with_name(Path(files[1]).stem + "-plots") / "torques.png").exists()
 
 
-def test_plot_and_compare_plot_never_overwrite(cli, tmp_path):
-    """A second plot into the same folder gets one shared suffix; the first PNGs stay as they were."""
+def test_plot_refuses_to_overwrite_without_force_and_compare_plot_takes_a_suffix(cli, tmp_path):
+    """A second `plot` into the same folder is refused (exit 2, the first figures untouched) unless --force;
+    `compare --plot` gives the call's figures one shared suffix."""
     run = _bounding_run(tmp_path / "ia_pb.h5")
     other = _bounding_run(tmp_path / "ia_pb_again.h5")
     out = tmp_path / "plots"
     first = cli("plot", run, "--out", out)
     assert first.exit_code == 0, first.stderr
     before = {p.name: p.read_bytes() for p in out.iterdir()}
-    assert sorted(before) == ["bounds-ia_pb.png", "torques.png", "tracking_error.png"]
+    assert sorted(before) == ["bounds-ia_pb.png", "joints.png", "torques.png", "tracking_error.png"]
     second = cli("plot", run, "--out", out)
-    assert second.exit_code == 0, second.stderr
-    assert {p.name for p in out.iterdir()} == set(before) | {"bounds-ia_pb-1.png", "torques-1.png",
-                                                             "tracking_error-1.png"}
-    assert all((out / name).read_bytes() == data for name, data in before.items())
-    assert "wrote" in second.stderr and "torques-1.png" in second.stderr
+    assert second.exit_code == 2 and "--force" in second.stderr and "exists" in second.stderr
+    assert "Traceback" not in second.stderr
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    forced = cli("plot", run, "--out", out, "--force")
+    assert forced.exit_code == 0, forced.stderr
+    assert {p.name for p in out.iterdir()} == set(before)
     compared = cli("compare", run, other, "--plot", out)
     assert compared.exit_code == 0, compared.stderr
-    assert (out / "torques-2.png").exists() and (out / "tracking_error-2.png").exists()
-    assert "torques-2.png" in compared.stderr
+    assert (out / "torques-1.png").exists() and (out / "tracking_error-1.png").exists()
+    assert "torques-1.png" in compared.stderr
 
 
 def test_campaign_error_distributions(cli, write_spec, tmp_path):
@@ -115,7 +117,9 @@ def test_campaign_error_distributions(cli, write_spec, tmp_path):
     mixed = cli("plot", directory, directory / "campaign.json")
     assert mixed.exit_code == 2
     again = cli("plot", directory)
-    assert again.exit_code == 0 and (directory / "plots" / "campaign_errors-1.png").exists()
+    assert again.exit_code == 2 and "--force" in again.stderr
+    forced = cli("plot", directory, "--force")
+    assert forced.exit_code == 0 and not (directory / "plots" / "campaign_errors-1.png").exists()
 
 
 def test_motor_run_plots_currents_and_voltages(cli, write_spec, tmp_path):
@@ -129,7 +133,7 @@ def test_motor_run_plots_currents_and_voltages(cli, write_spec, tmp_path):
     plotted = cli("plot", *files, "--out", tmp_path / "plots")
     assert plotted.exit_code == 0, plotted.stderr
     names = sorted(p.name for p in (tmp_path / "plots").iterdir())
-    assert names == ["currents.png", "torques.png", "tracking_error.png", "voltages.png"]
+    assert names == ["currents.png", "joints.png", "torques.png", "tracking_error.png", "voltages.png"]
     for name in names:
         _assert_plot(tmp_path / "plots" / name)
 
