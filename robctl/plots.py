@@ -671,7 +671,7 @@ def campaign_figure(rows: Sequence[dict[str, Any]], metrics: Sequence[tuple[str,
                               and r.get(key) is not None], dtype=float) for g in groups]
             boxes = ax.boxplot([d if d.size else [np.nan] for d in data], positions=positions,
                                orientation="horizontal", showfliers=False, widths=0.5, patch_artist=False,
-                               medianprops={"color": MEDIAN_COLOR, "lw": 1.2})
+                               medianprops={"color": MEDIAN_COLOR, "lw": 1.2, "gid": "median"})
             for k, g in enumerate(groups):
                 color = styles[g].color
                 boxes["boxes"][k].set_color(color)

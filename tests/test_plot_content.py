@@ -94,3 +94,180 @@ def test_plot_refuses_runs_of_different_trajectories_and_compare_agrees(cli, wri
     both = cli("compare", slow, fast, "--allow-different", "--plot", tmp_path / "c")
     assert both.exit_code == 0, both.stderr
     assert (tmp_path / "c" / "torques.png").exists()
+
+
+# -- issue 23: figures a paper can use ---------------------------------------------------------------------------
+
+def _synthetic(path, series, status="ok", summary=None, joint_names=None, controller="ctl", attrs=None):
+    """A run file with the given series ({name: (N, n) array}; "time" (N,)), for the plot tests."""
+    from robctl.runlog import RunWriter, Series
+
+    t = series["time"]
+    n = series["q"].shape[1]
+    units = {"time": "s", "q": "rad", "q_des": "rad", "tau": "N*m", "saturated": "1"}
+    layout = {name: Series(() if name == "time" else (np.shape(a)[1],), units.get(name, "N*m"),
+                           *(("bool",) if name == "saturated" else ())) for name, a in series.items()}
+    head = {"controller": controller, "spec_name": "synthetic", "robot": "synthetic", "n_joints": n,
+            "joint_names": joint_names or [f"joint{j + 1}" for j in range(n)], "plant_sha256": "p",
+            "reference_sha256": "r", **(attrs or {})}
+    writer = RunWriter(path, len(t), layout, head, {})
+    for name, values in series.items():
+        writer.buffers[name][:] = values
+    return load_for_plot(writer.finish(status, len(t), {}, {"status": status, **(summary or {})}))
+
+
+def _smooth(rows=800, n=2, scale=1.0):
+    t = np.arange(rows) * 1e-3
+    q_des = np.column_stack([np.sin((j + 1) * t) for j in range(n)])
+    return {"time": t, "q": q_des - 0.01 * scale, "q_des": q_des, "tau": scale * np.cos(t)[:, None] * np.ones(n)}
+
+
+def test_a_perturbation_a_rounding_error_outside_the_bound_gets_no_mark(tmp_path):
+    """The true perturbation 1e-13 N·m above the upper bound (a vertex plant): the metric says sound, the
+    plot agrees — no "outside the bound" mark (it used a strict comparison before)."""
+    from robctl.metrics import bound_metrics, inside_bound
+
+    series = _smooth()
+    true = np.column_stack([np.sin(3 * series["time"]), np.cos(series["time"])])
+    series.update({"perturbation/true": true + 1e-13, "perturbation/lower": true - 1.0,
+                   "perturbation/upper": true})
+    run = _synthetic(tmp_path / "vertex.h5", series)
+    s = run.series
+    assert bound_metrics(s["perturbation/true"], s["perturbation/lower"], s["perturbation/upper"])[
+        "bound_soundness"] == 1.0
+    assert inside_bound(s["perturbation/true"], s["perturbation/lower"], s["perturbation/upper"]).all()
+    fig = bound_figure(run, "ia_pb")
+    for ax in fig.axes:
+        assert "outside the bound" not in [line.get_label() for line in ax.get_lines()]
+    assert "sound on 100.0% of samples" in fig.axes[0].get_title()
+    # a real violation is still marked, by the same function
+    series["perturbation/true"] = true + 1e-3
+    marked = bound_figure(_synthetic(tmp_path / "outside.h5", series), "ia_pb")
+    assert "outside the bound" in [line.get_label() for line in marked.axes[0].get_lines()]
+
+
+def test_a_label_has_one_colour_in_every_figure_and_medians_are_neutral(tmp_path):
+    from matplotlib.colors import to_hex
+
+    from robctl.plots import MEDIAN_COLOR, PALETTE, campaign_figure, label_styles, run_figures
+
+    runs = [_synthetic(tmp_path / f"{name}.h5", _smooth(scale=k + 1.0), controller=name)
+            for k, name in enumerate(["r_alpha", "ia_pb", "pd"])]
+    styles = label_styles(["r_alpha", "ia_pb", "pd"])
+    assert [s.color for s in styles.values()] == list(PALETTE[:3])
+    assert label_styles(["x"] * 3 + [f"c{k}" for k in range(8)])["c7"].linestyle == "--"  # 8th label: 2nd round
+    seen = {}
+    for stem, _, make in run_figures(runs, ["r_alpha", "ia_pb", "pd"]):
+        for ax in make().axes:
+            for line in ax.get_lines():
+                if line.get_label() in styles:
+                    seen.setdefault(line.get_label(), set()).add(to_hex(line.get_color()))
+    assert seen == {name: {style.color.lower()} for name, style in styles.items()}
+    rows = [{"group": g, "status": "ok", "rms_error_rad": v} for g in ("ia_pb", "pd") for v in (0.1, 0.2, 0.3)]
+    fig = campaign_figure(rows, [("rms_error_rad", "RMS ‖e‖", "rad")])
+    ax = fig.axes[0]
+    dots = [line for line in ax.get_lines() if line.get_marker() == "."]
+    assert [to_hex(d.get_color()) for d in dots] == [PALETTE[0].lower(), PALETTE[1].lower()]
+    medians = [line for line in ax.get_lines() if line.get_gid() == "median"]
+    assert len(medians) == 2 and all(to_hex(m.get_color()) == to_hex(MEDIAN_COLOR) for m in medians)
+
+
+def test_long_joint_names_are_not_clipped(tmp_path):
+    """UR5's joint names on six 1.5 in panels: every y label lies inside the figure and is no taller than
+    its panel (constrained layout, `fit_ylabel`)."""
+    names = ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint", "wrist_2_joint",
+             "wrist_3_joint"]
+    run = _synthetic(tmp_path / "ur5.h5", _smooth(n=6), joint_names=names)
+    for fig in (tracking_error_figure([run], ["ia_pb"]), torque_figure([run], ["ia_pb"])):
+        fig.canvas.draw()
+        renderer = fig.canvas.get_renderer()
+        page = fig.bbox
+        for ax in fig.axes:
+            box = ax.yaxis.label.get_window_extent(renderer)
+            assert page.x0 <= box.x0 and box.x1 <= page.x1 and page.y0 <= box.y0 and box.y1 <= page.y1
+            assert box.height <= ax.get_window_extent(renderer).height * 1.001, ax.get_ylabel()
+        assert any("shoulder_pan_joint" in ax.get_ylabel() for ax in fig.axes)
+
+
+def test_chattering_trace_is_an_envelope_and_a_diverged_spike_is_clipped(tmp_path):
+    rows = 6000
+    smooth = _smooth(rows=rows)
+    chatter = _smooth(rows=rows)
+    chatter["tau"] = chatter["tau"] + 5.0 * (-1.0) ** np.arange(rows)[:, None]  # bang-bang on a cosine
+    spike = _smooth(rows=rows)
+    spike["tau"] = spike["tau"].copy()
+    spike["tau"][3000:, :] = 3e4
+    runs = [_synthetic(tmp_path / "smooth.h5", smooth, controller="ia_pb"),
+            _synthetic(tmp_path / "chatter.h5", chatter, controller="r_alpha"),
+            _synthetic(tmp_path / "spike.h5", spike, status="diverged", controller="pd",
+                       summary={"diverged_at_s": 3.0})]
+    fig = torque_figure(runs, ["ia_pb", "r_alpha", "pd"])
+    ax = fig.axes[0]
+    envelopes = [c for c in ax.collections if c.get_gid() == "envelope"]
+    assert len(envelopes) == 1                                  # r_alpha's, not ia_pb's
+    means = [line for line in ax.get_lines() if line.get_gid() == "envelope-mean"]
+    assert [m.get_label() for m in means] == ["r_alpha"] and len(means[0].get_xdata()) < rows / 4
+    x, mean = means[0].get_xdata(), means[0].get_ydata()
+    assert abs(np.mean(mean) - np.mean(np.cos(x))) < 0.05 and np.all(np.abs(mean - np.cos(x)) < 1.0)
+    (top,) = [p for p in envelopes[0].get_paths()]
+    assert top.vertices[:, 1].max() == pytest.approx(6.0, abs=0.01)   # max of cos + 5
+    smooth_line = [line for line in ax.get_lines() if line.get_label() == "ia_pb"]
+    assert len(smooth_line) == 1 and smooth_line[0].get_gid() is None
+    low, high = ax.get_ylim()
+    assert high < 100                                           # from the runs that did not diverge
+    clip = [line for line in ax.get_lines() if line.get_gid() == "diverged-clip"]
+    assert len(clip) == 1 and clip[0].get_xdata()[0] == pytest.approx(3.0) and clip[0].get_ydata()[0] == high
+    assert "band: min–max of a chattering trace" in [t.get_text() for t in ax.get_legend().get_texts()]
+
+
+def test_epsilon_band_settle_time_torque_limits_references_and_ultimate_bound(tmp_path):
+    from robctl.plots import joint_figure, ultimate_figure
+
+    series = _smooth()
+    tau = series["tau"] * 20.0
+    saturated = np.abs(tau) >= 15.0
+    series["tau"] = np.clip(tau, -15.0, 15.0)
+    series["saturated"] = saturated
+    series["controller/r_norm"] = np.exp(-series["time"])[:, None]
+    run = _synthetic(tmp_path / "sat.h5", series, summary={
+        "epsilon_rad": 0.02, "settle_time_s": 0.3, "ultimate_signal": "r_norm", "ultimate_bound": 0.9,
+        "ultimate_unit": "rad/s"})
+    fig = tracking_error_figure([run], ["ia_pb"])
+    (band,) = [p for p in fig.axes[0].patches if p.get_gid() == "epsilon-band"]
+    assert band.get_path().get_extents(band.get_transform()).height > 0
+    settle = [line for ax in fig.axes for line in ax.get_lines() if line.get_gid() == "settle-time"]
+    assert len(settle) == 3 and all(line.get_xdata()[0] == 0.3 for line in settle)
+    assert "ε = 0.02 rad" in [t.get_text() for t in fig.axes[0].texts]
+    torques = torque_figure([run], ["ia_pb"])
+    for ax in torques.axes:
+        limits = sorted(line.get_ydata()[0] for line in ax.get_lines() if line.get_linestyle() == "--")
+        assert limits == [-15.0, 15.0]
+        (strip,) = [c for c in ax.collections if c.get_gid() == "saturated"]
+    joints = joint_figure([run], ["ia_pb"])
+    ref = [line for line in joints.axes[1].get_lines() if line.get_label() == "q_des (reference)"]
+    np.testing.assert_array_equal(ref[0].get_ydata(), series["q_des"][:, 1])
+    ultimate = ultimate_figure([run], ["ia_pb"])
+    labels = {line.get_label(): line for line in ultimate.axes[0].get_lines()}
+    assert labels["ia_pb: ultimate bound 0.9"].get_ydata()[0] == 0.9
+    assert labels["ia_pb: ultimate bound 0.9"].get_xdata()[0] == 0.3
+    np.testing.assert_array_equal(labels["ia_pb: r_norm"].get_ydata(), series["controller/r_norm"][:, 0])
+    assert ultimate.axes[0].get_ylabel() == "bounded signal [rad/s]"
+
+
+def test_paper_pdf_is_a_column_wide_and_its_text_is_text(cli, tmp_path):
+    import re
+
+    run = _bounding_run(tmp_path / "ia_pb.h5")
+    result = cli("plot", run, "--out", tmp_path / "paper", "--style", "paper", "--format", "pdf")
+    assert result.exit_code == 0, result.stderr
+    pdf = (tmp_path / "paper" / "tracking_error.pdf").read_bytes()
+    (box,) = set(re.findall(rb"/MediaBox \[ *([0-9. ]+?) *\]", pdf))
+    x0, y0, x1, y1 = (float(v) for v in box.split())
+    assert x1 - x0 == pytest.approx(3.5 * 72)                   # 3.5 in
+    assert b"/CIDFontType2" in pdf and b"/Type3" not in pdf     # TrueType text (fonttype 42), not glyph paths
+    svg = cli("plot", run, "--out", tmp_path / "svg", "--style", "paper", "--format", "svg", "--size", "3.5x3")
+    assert svg.exit_code == 0, svg.stderr
+    text = (tmp_path / "svg" / "torques.svg").read_text()
+    assert "time [s]" in text and 'width="252pt"' in text and 'height="216pt"' in text
+    bad = cli("plot", run, "--out", tmp_path / "bad", "--size", "wide")
+    assert bad.exit_code == 2 and "--size" in bad.stderr and "Traceback" not in bad.stderr
