@@ -6,7 +6,8 @@ their own column, best value per row marked, `robctl.compare`), the
 guarantee checks (bound soundness, the theoretical ultimate bound — GUUB —
 against the observed one, the state box of the offline constants), the
 constants per controller, the plots of `robctl.plots` (tracking error,
-torques, bound bands, currents and voltages) and the resolved spec,
+joints, torques, ultimate bounds, bound bands, currents and voltages; one
+colour per run in all of them) and the resolved spec,
 collapsible. A campaign's page holds its aggregate statistics, the
 distributions over plants, the worst runs and every run with a relative
 link to its file. The page fetches nothing (`robctl.report_html`).
@@ -17,7 +18,7 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
-from typing import Any, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
 import yaml
@@ -39,6 +40,11 @@ from .report_html import Cell, collapsible, definition_list, esc, figure, page, 
 from .runlog import RunData
 from .status import PENDING, RunStatus
 
+if TYPE_CHECKING:
+    from .plots import FigureOptions
+
+REPORT_DPI = 110
+"""Resolution of the page's embedded PNG figures unless ``--dpi`` is given."""
 WORST_RUNS = 5
 """Rows of the campaign page's worst-runs table."""
 WORST_METRIC = "max_error_rad"
@@ -63,7 +69,7 @@ def check_report_target(path: Path, option: str, force: bool = False) -> None:
 # -- runs and comparisons ----------------------------------------------------------------
 
 def write_report(paths: Sequence[Path], out: Path, comparison: Comparison | None = None,
-                 allow_different: bool = False) -> Path:
+                 allow_different: bool = False, options: FigureOptions | None = None) -> Path:
     """Write the page of run files ``paths`` to ``out``; returns ``out``.
 
     Parameters
@@ -76,6 +82,8 @@ def write_report(paths: Sequence[Path], out: Path, comparison: Comparison | None
         The table to show (``robctl compare --report``); built from the runs' summaries otherwise.
     allow_different : bool
         Report runs whose plant or trajectory differ (a warning on the page).
+    options : FigureOptions, optional
+        Style, size and dpi of the figures (default: the screen style at `REPORT_DPI`).
     """
     from .plots import load_for_plot
 
@@ -92,7 +100,7 @@ def write_report(paths: Sequence[Path], out: Path, comparison: Comparison | None
     sections = [("Setup", setup_section(runs, names, out)),
                 ("Metrics", metrics_section(comparison, problems)),
                 ("Guarantee checks", guarantees_section(runs, names)),
-                ("Plots", plots_section(runs, names)),
+                ("Plots", plots_section(runs, names, options)),
                 ("Controller constants", constants_section(runs, names)),
                 ("Resolved spec", spec_section(runs))]
     meta = (f"robctl {__version__} · {len(runs)} run{'s' if len(runs) != 1 else ''} · "
@@ -305,21 +313,18 @@ def constants_section(runs: Sequence[RunData], names: Sequence[str]) -> str:
     return table(["controller", "constant", "unit", "value"], rows, starts)
 
 
-def plots_section(runs: Sequence[RunData], names: Sequence[str]) -> str:
-    """Tracking error, torques, (motor-driven) currents and voltages, and each bounding run's bound band."""
-    from .plots import bound_figure, current_figure, torque_figure, tracking_error_figure, voltage_figure
+def plots_section(runs: Sequence[RunData], names: Sequence[str], options: FigureOptions | None = None) -> str:
+    """The figures of `robctl.plots.run_figures`: one colour per run in all of them.
 
-    parts = [figure(tracking_error_figure(runs, names), "Tracking error: ‖e‖ and e_i = q_des,i − q_i per joint"),
-             figure(torque_figure(runs, names), "Applied joint torques")]
-    motor = [(r, n) for r, n in zip(runs, names) if "current" in r.series]
-    if motor:
-        motor_runs, motor_names = [r for r, _ in motor], [n for _, n in motor]
-        parts += [figure(current_figure(motor_runs, motor_names), "Armature currents (desired dashed)"),
-                  figure(voltage_figure(motor_runs, motor_names), "Armature voltages")]
-    for run, name in zip(runs, names):
-        if len(run.series.get("perturbation/true", [])):
-            parts.append(figure(bound_figure(run, name), f"{name}: online perturbation bound band"))
-    return "".join(parts)
+    Tracking error (ε band, settle time), joints against the reference,
+    torques (limits, saturation), currents and voltages (motor-driven),
+    ultimate bounds, and each bounding run's bound band.
+    """
+    from .plots import DEFAULT_OPTIONS, run_figures
+
+    chosen = options or DEFAULT_OPTIONS
+    dpi = chosen.dpi if options is not None else REPORT_DPI
+    return "".join(figure(make(), caption, dpi=dpi) for _, caption, make in run_figures(runs, names, chosen))
 
 
 def spec_section(runs: Sequence[RunData]) -> str:
@@ -469,9 +474,14 @@ def worst_section(directory: Path, records: Sequence[dict[str, Any]], out: Path)
         per_group.setdefault(str(r["group"]), r)
     runs = [load_for_plot(run_file(directory, r)) for r in per_group.values() if run_file(directory, r).exists()]
     if runs:
-        names = [f"{g} (plant {r['plant']})" for g, r in per_group.items() if run_file(directory, r).exists()]
-        text += figure(tracking_error_figure(runs, names), "Tracking error of the worst completed run "
-                                                          f"of each group (by {label.label})")
+        from .plots import label_styles
+
+        groups = label_styles(list(dict.fromkeys(str(r.get("group")) for r in records)))
+        shown = [(g, r) for g, r in per_group.items() if run_file(directory, r).exists()]
+        names = [f"{g} (plant {r['plant']})" for g, r in shown]
+        styles = {name: groups[g] for name, (g, _) in zip(names, shown)}  # the group's colour, as in the distributions
+        text += figure(tracking_error_figure(runs, names, styles=styles),
+                       f"Tracking error of the worst completed run of each group (by {label.label})")
     return text
 
 

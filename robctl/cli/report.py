@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Optional
 
 import typer
 
 from ..errors import SpecError
 from .common import err_console, handles_errors
+from .plot import SIZE_OPT, STYLE_OPT, Format, Style, figure_options
 
 
 @handles_errors
@@ -16,7 +18,10 @@ def report(inputs: list[Path] = typer.Argument(..., help="run files (.h5), or a 
            out: Path = typer.Option(Path("report.html"), "--out", dir_okay=False, help="the HTML file to write"),
            force: bool = typer.Option(False, "--force", help="overwrite --out if it exists"),
            allow_different: bool = typer.Option(
-               False, "--allow-different", help="report runs even if their plant or trajectory differ")) -> None:
+               False, "--allow-different", help="report runs even if their plant or trajectory differ"),
+           dpi: Optional[float] = typer.Option(None, "--dpi", help="resolution of the embedded figures "
+                                                                   "(default 110)"),
+           size: Optional[str] = SIZE_OPT, style: Style = STYLE_OPT) -> None:
     """Write one self-contained HTML page (no network access, figures embedded) of runs or a campaign.
 
     The page holds the resolved spec, the robot, plant, nominal and
@@ -27,11 +32,13 @@ def report(inputs: list[Path] = typer.Argument(..., help="run files (.h5), or a 
     from ..report import check_report_target, write_campaign_report, write_report
 
     check_report_target(out, "--out", force)
+    options = None if dpi is None and size is None and style is Style.screen else \
+        figure_options(Format.png, 110.0 if dpi is None else dpi, size, style)
     campaign = [p for p in inputs if p.is_dir() or p.suffix == ".json"]
     if campaign:
         if len(inputs) != 1:
             raise SpecError("give run files or one campaign, not both", path="INPUTS")
         write_campaign_report(campaign[0], out)
     else:
-        write_report(inputs, out, allow_different=allow_different)
+        write_report(inputs, out, allow_different=allow_different, options=options)
     err_console.print(f"wrote {out}")
