@@ -56,7 +56,10 @@ class MetricRow:
         One value per run (float, per-joint ndarray, or None where missing).
     best : int or None
         Index of the best run (None when not rankable: unknown direction,
-        fewer than two finite values, or all equal).
+        fewer than two finite values among the runs that may be best, or all equal).
+    best_all : list of int
+        Every run tied with the best one (`tied_best`): the terminal, the
+        HTML report and JSON (``best_all``) mark all of them.
     """
 
     name: str
@@ -64,6 +67,7 @@ class MetricRow:
     unit: str
     values: list[Any]
     best: int | None
+    best_all: list[int] = field(default_factory=list)
 
 
 @dataclass
@@ -82,8 +86,10 @@ class Comparison:
             "runs": [{"name": n, "file": f, "status": s}
                      for n, f, s in zip(self.names, self.files, self.statuses)],
             "metrics": {r.name: {"label": r.label, "unit": r.unit, "values": r.values,
-                                 "best": None if r.best is None else self.names[r.best]}
+                                 "best": None if r.best is None else self.names[r.best],
+                                 "best_all": [self.names[i] for i in r.best_all]}
                         for r in self.rows},
+            "best_rule": BEST_RULE,
             "warnings": self.warnings,
         }
 
@@ -124,6 +130,39 @@ def best_index(values: Sequence[Any], lower_is_better: bool) -> int | None:
     return int(np.argmin(masked))
 
 
+TRACKING_FACTOR = 10.0
+"""A completed run "did not track" when its RMS ‖e‖ (after settling, else over the run) exceeds this many times
+the smallest among the completed runs (`may_be_best`)."""
+
+BEST_RULE = ("best: the lowest value (highest where higher is better; a per-joint value by its largest joint) "
+             "among the runs that completed and tracked — a run that diverged, did not finish, or whose RMS ‖e‖ "
+             f"(after settling) is over {TRACKING_FACTOR:g}× the smallest is never best; ties are all marked")
+"""The documented rule of "best", printed with every comparison (terminal legend, HTML, JSON ``best_rule``)."""
+
+
+def may_be_best(summaries: Sequence[dict[str, Any]]) -> list[bool]:
+    """Which runs may be marked best: they completed (``status`` ok) and tracked (`TRACKING_FACTOR`)."""
+    def error(s: dict[str, Any]) -> float:
+        settled = scalar_score(s.get("rms_error_settled_rad"))
+        return settled if math.isfinite(settled) else scalar_score(s.get("rms_error_rad"))
+
+    ok = [str(s.get("status", RunStatus.OK)) == RunStatus.OK for s in summaries]
+    errors = [error(s) for s in summaries]
+    finite = [e for e, k in zip(errors, ok) if k and math.isfinite(e)]
+    if not finite:
+        return ok
+    floor = min(finite)
+    return [k and (not math.isfinite(e) or e <= TRACKING_FACTOR * max(floor, 1e-12)) for k, e in zip(ok, errors)]
+
+
+def tied_best(values: Sequence[Any], best: int | None) -> list[int]:
+    """Every index whose value scores as the best one's (`scalar_score`), in order; empty when ``best`` is None."""
+    if best is None:
+        return []
+    top = scalar_score(values[best])
+    return [i for i, v in enumerate(values) if scalar_score(v) == top]
+
+
 def metric_names(summaries: Sequence[dict[str, Any]]) -> list[str]:
     """Metric keys of the summaries (descriptions left out, `is_compared`): `METRICS` order, then the others,
     constants last."""
@@ -162,11 +201,14 @@ def build_comparison(summaries: Sequence[dict[str, Any]], names: Sequence[str],
     else:
         keys = available
     rows = []
+    eligible = may_be_best(summaries)
     for key in keys:
         info = METRICS.get(key)
         values = [plain_value(s.get(key)) for s in summaries]
-        best = best_index(values, info.lower_is_better) if info and info.ranked else None
-        rows.append(MetricRow(key, info.label if info else key, metric_unit(key, summaries), values, best))
+        contest = [v if eligible[i] else None for i, v in enumerate(values)]
+        best = best_index(contest, info.lower_is_better) if info and info.ranked else None
+        rows.append(MetricRow(key, info.label if info else key, metric_unit(key, summaries), values, best,
+                              tied_best(contest, best)))
     statuses = [str(s.get("status", "?")) for s in summaries]
     return Comparison(list(names), list(files) or [""] * len(names), statuses, rows)
 

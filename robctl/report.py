@@ -26,6 +26,7 @@ import yaml
 from . import __version__
 from .campaign.store import read_campaign
 from .compare import (
+    BEST_RULE,
     Comparison,
     IncomparableRunsError,
     best_index,
@@ -34,6 +35,7 @@ from .compare import (
     column_names,
     scalar_score,
 )
+from .compare import tied_best as compare_tied_best
 from .errors import SpecError
 from .metrics import METRICS, format_value
 from .report_html import Cell, collapsible, definition_list, esc, figure, page, preformatted, table
@@ -226,21 +228,17 @@ def metrics_section(comparison: Comparison, problems: Sequence[str] = ()) -> str
         if row.name.startswith("const."):
             continue  # the constants have their own section
         kind = "num vec" if any(isinstance(v, list) for v in row.values) else "num"
-        best = tied_best(row.values, row.best)
+        best = set(row.best_all)
         cells = [Cell(format_value(v), f"{kind} best" if i in best else kind) for i, v in enumerate(row.values)]
         rows.append([row.label, Cell(row.unit, "unit"), *cells])
     warnings = "".join(f'<p class="legend">warning: {esc(p)}</p>' for p in (*problems, *comparison.warnings))
-    legend = ('<p class="legend">Best value per row highlighted (lowest, or highest where higher is better; '
-              "per-joint values ranked by their largest joint). — : not available.</p>")
+    legend = f'<p class="legend">Highlighted, per row: {esc(BEST_RULE)}. — : not available.</p>'
     return warnings + table(["metric", "unit", *comparison.names], rows) + legend
 
 
 def tied_best(values: Sequence[Any], best: int | None) -> set[int]:
-    """Every index whose value scores as the best one (`robctl.compare.scalar_score`); a tie marks them all."""
-    if best is None:
-        return set()
-    top = scalar_score(values[best])
-    return {i for i, v in enumerate(values) if scalar_score(v) == top}
+    """Every index whose value scores as the best one (`robctl.compare.tied_best`); a tie marks them all."""
+    return set(compare_tied_best(values, best))
 
 
 def guarantee_rows(run: RunData, name: str) -> list[list[Cell | str]]:

@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Optional
+from typing import TYPE_CHECKING, Optional, Sequence
 
 import typer
-from rich import box
+from rich.console import Group
 from rich.table import Table
 from rich.text import Text
 
@@ -15,7 +15,7 @@ from ..paths import check_output_dir
 from ..status import RunStatus, status_color
 from .common import (EXIT_FAILED, EXIT_OK, MAX_MEMORY_OPT, MAX_STEPS_OPT, err_console, handles_errors, out_console,
                      print_json, print_warning, run_limits, styled)
-from .render import format_compact
+from .render import paged_tables, terminal_width, value_rows
 
 if TYPE_CHECKING:
     from ..compare import Comparison
@@ -86,7 +86,7 @@ def compare(inputs: list[Path] = typer.Argument(..., help="two or more run files
     if json_:
         print_json(comparison.to_dict())
     else:
-        out_console.print(comparison_table(comparison))
+        out_console.print(comparison_table(comparison), width=terminal_width(out_console))
     raise typer.Exit(EXIT_OK if all(s == RunStatus.OK for s in comparison.statuses) else EXIT_FAILED)
 
 
@@ -102,19 +102,29 @@ def best_cell(text: str, is_best: bool, mark: str) -> str | Text:
     return styled(f"{text}{mark}", "bold green") if is_best else text
 
 
-def comparison_table(comparison: Comparison) -> Table:
-    """Rich table: one row per metric, one column per run, best value in bold green (``*`` without colour)."""
+def comparison_tables(comparison: Comparison, width: int | None = None,
+                      joint_names: Sequence[str] = ()) -> list[Table]:
+    """Rich tables: one row per metric (per-joint values as sub-rows per joint), one column per run, paged to
+    the terminal width (`robctl.cli.render.paged_tables`); every run tied for best in bold green (``*``
+    without colour)."""
     mark, legend = best_marking()
-    table = Table(title=f"comparison ({legend}, per row)", title_justify="left", box=box.SIMPLE_HEAD, pad_edge=False)
-    table.add_column("metric")
-    table.add_column("unit", style="dim")
-    for name in comparison.names:
-        table.add_column(name, justify="right", overflow="fold")  # file stems that tell runs apart stay whole
-    table.add_row("status", "", *[styled(s, status_color(s)) for s in comparison.statuses])
+    key_rows: list[list[object]] = [["status", ""]]
+    rows: list[list[object]] = [[styled(s, status_color(s)) for s in comparison.statuses]]
     for row in comparison.rows:
-        cells = []
-        for i, value in enumerate(row.values):
-            text = format_compact(value)  # None: "—"
-            cells.append(best_cell(text, i == row.best, mark))
-        table.add_row(row.label, row.unit, *cells)
-    return table
+        best = set(row.best_all)
+
+        def cell(i: int, text: str, component: int | None, best: set[int] = best) -> object:
+            return best_cell(text, i in best, mark)
+
+        for keys, values in value_rows(row.label, row.unit, row.values, joint_names, cell):
+            key_rows.append(keys)
+            rows.append(values)
+    return paged_tables(f"comparison ({legend}, per row)", ["metric", "unit"], key_rows, comparison.names, rows,
+                        width or terminal_width(out_console), key_styles=[None, "dim"])
+
+
+def comparison_table(comparison: Comparison) -> Group:
+    """`comparison_tables` at the terminal's width, then the rule of "best"."""
+    from ..compare import BEST_RULE
+
+    return Group(*comparison_tables(comparison), Text(f"{BEST_RULE}.", style="dim"))

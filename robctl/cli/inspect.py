@@ -10,7 +10,7 @@ import typer
 from rich.table import Table
 
 from .common import EXIT_FAILED, err_console, handles_errors, out_console, print_json, print_warning, styled
-from .render import summary_table
+from .render import summary_table, terminal_width
 
 
 class What(str, Enum):
@@ -24,32 +24,52 @@ SINGULAR = {What.controllers: "controller", What.robots: "robot", What.trajector
 
 
 @handles_errors
-def show(run_file: Path = typer.Argument(..., help="run file (.h5)", exists=True, dir_okay=False),
-         json_: bool = typer.Option(False, "--json", help="print the summary as JSON on stdout")) -> None:
-    """Print the summary of a finished (or interrupted) run.
+def show(run_files: list[Path] = typer.Argument(..., help="run files (.h5), one or more", exists=True,
+                                                dir_okay=False),
+         json_: bool = typer.Option(False, "--json", help="print the summary as JSON on stdout (several files: "
+                                                          "{\"runs\": [...]})")) -> None:
+    """Print the summaries of finished (or interrupted) runs, side by side, with a diverged run's reason.
 
     A live ``.partial`` (a run still writing it) is refused with exit 2; one
-    left by a killed run has no summary (exit 1).
+    left by a killed run has no summary (exit 1, the other files still shown).
     """
     from ..runlog import read_run
 
-    data = read_run(run_file)
-    if "summary" not in data.groups:
-        status = data.attrs.get("status", "?")
-        why = (" — left by a run that was killed before it could finish the file" if status == "running" else "")
-        err_console.print(styled(f"{run_file}: no summary (status {status}, "
-                                 f"complete={data.attrs.get('complete')}){why}", "yellow"))
-        if json_:
-            print_json({"file": str(run_file), "attrs": _public_attrs(data.attrs), "summary": {}})
-        raise typer.Exit(EXIT_FAILED)
+    loaded = [(path, read_run(path)) for path in run_files]
+    documents, failed = [], False
+    for path, data in loaded:
+        if "summary" not in data.groups:
+            status = data.attrs.get("status", "?")
+            why = (" — left by a run that was killed before it could finish the file" if status == "running" else "")
+            err_console.print(styled(f"{path}: no summary (status {status}, "
+                                     f"complete={data.attrs.get('complete')}){why}", "yellow"))
+            documents.append({"file": str(path), "attrs": _public_attrs(data.attrs), "summary": {}})
+            failed = True
+            continue
+        documents.append({"file": str(path), "controller": data.attrs.get("controller"),
+                          "status": data.attrs.get("status"), "reason": data.attrs.get("reason", ""),
+                          "summary": data.summary})
     if json_:
-        print_json({"file": str(run_file), "controller": data.attrs.get("controller"),
-                    "status": data.attrs.get("status"), "summary": data.summary})
-        return
-    title = f"{data.attrs.get('spec_name', run_file.stem)}  ({run_file.name})"
-    units = json.loads(data.groups.get("controller", {}).get("constant_units_json", "{}"))
-    out_console.print(summary_table([data.summary], [str(data.attrs.get("controller", "run"))], title=title,
-                                    units=[units]))
+        print_json(documents[0] if len(documents) == 1 else {"runs": documents})
+    shown = [(path, data) for path, data in loaded if "summary" in data.groups]
+    if shown and not json_:
+        first_path, first = shown[0]
+        title = f"{first.attrs.get('spec_name', first_path.stem)}  ({first_path.name})" if len(shown) == 1 else \
+            f"{first.attrs.get('spec_name', first_path.stem)}  ({len(shown)} runs)"
+        units = [json.loads(d.groups.get("controller", {}).get("constant_units_json", "{}")) for _, d in shown]
+        names = _distinct([str(d.attrs.get("controller", "run")) for _, d in shown], [p.stem for p, _ in shown])
+        joints = first.attrs.get("joint_names")
+        out_console.print(summary_table([d.summary for _, d in shown], names, title=title, units=units,
+                                        joint_names=list(joints) if isinstance(joints, list) else (),
+                                        reasons=[str(d.attrs.get("reason", "") or "") for _, d in shown]),
+                          width=terminal_width(out_console))
+    if failed:
+        raise typer.Exit(EXIT_FAILED)
+
+
+def _distinct(names: list[str], stems: list[str]) -> list[str]:
+    """Column headers: the controller names, with the file stem where a name repeats."""
+    return [f"{n} ({s})" if names.count(n) > 1 else n for n, s in zip(names, stems)]
 
 
 def _public_attrs(attrs: dict) -> dict:
