@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import json
 from pathlib import Path
 
@@ -161,3 +162,103 @@ def _assert_clean_error(result, key: str, line: int | None, hint: str) -> None:
         assert f"spec.yaml:{line}:" in text, text
     assert hint in text, text
     assert len(text.splitlines()) <= 20
+
+
+# -- issue 23: terminal tables never cut a number ----------------------------------------------------------------
+
+TIMING = ("step_time_median_us", "step_time_p99_us", "realtime_factor")
+
+
+def _narrow(*args, columns=80):
+    from typer.testing import CliRunner
+
+    from robctl.cli import app
+
+    return CliRunner().invoke(app, [str(a) for a in args], env={"COLUMNS": str(columns)},
+                              terminal_width=columns, catch_exceptions=False)
+
+
+def _tokens(text):
+    return {t.strip("*") for line in text.splitlines() for t in line.split()}
+
+
+def _assert_whole(summary, text, names, skip=()):
+    """Every number of the summary appears whole (as `format_value` prints it), every run name too."""
+    from robctl.metrics import format_value
+
+    tokens = _tokens(text)
+    for key, value in summary.items():
+        if isinstance(value, bool) or value is None or isinstance(value, str) or key in skip:
+            continue
+        for v in (value if isinstance(value, list) else [value]):
+            if isinstance(v, (int, float)) and not isinstance(v, bool):
+                assert format_value(v) in tokens, (key, v, text)
+    for name in names:
+        assert name in tokens, (name, text)
+    assert "…" not in text and max(len(line.rstrip()) for line in text.splitlines()) <= 80
+
+
+def test_no_number_is_cut_at_80_columns_in_run_compare_and_show(write_spec, tmp_path):
+    spec = small_spec(controllers=[{"kind": "computed_torque", "label": "computed_torque_long_label"},
+                                   {"kind": "pd", "kp": 400, "kd": 40, "label": "proportional_derivative"},
+                                   {"kind": "r_alpha", "label": "r_alpha_tracker_of_seed_002"}])
+    del spec["controller"]
+    spec["trajectory"]["duration"] = 0.1
+    path = write_spec(spec)
+    runs = json.loads(_narrow("run", path, "--out", tmp_path / "json", "--json").stdout)["runs"]
+    names = [r["controller"] for r in runs]
+    text = _narrow("run", path, "--out", tmp_path / "text").stdout
+    for r in json.loads(_narrow("run", path, "--out", tmp_path / "again", "--json").stdout)["runs"]:
+        _assert_whole(r["summary"], text, names, skip=TIMING)  # same numbers (same seed and plant) but timing
+    files = [r["file"] for r in runs]
+    compared = _narrow("compare", *files)
+    data = json.loads(_narrow("compare", *files, "--json").stdout)
+    for key, row in data["metrics"].items():
+        _assert_whole({key: row["values"][i] for i in range(len(files))} if not isinstance(row["values"][0], list)
+                      else {f"{key}{i}": v for i, v in enumerate(row["values"])}, compared.stdout, names)
+    assert "columns 1–" in compared.stdout or all(n in compared.stdout for n in names)
+    shown = _narrow("show", *files)
+    assert shown.exit_code == 0, shown.stderr
+    for r in runs:
+        _assert_whole(r["summary"], shown.stdout, names)
+    one = json.loads(_narrow("show", files[0], "--json").stdout)
+    assert one["summary"] == runs[0]["summary"] and "reason" in one
+    several = json.loads(_narrow("show", *files, "--json").stdout)
+    assert [r["file"] for r in several["runs"]] == files
+
+
+def test_per_joint_values_are_labelled_sub_rows_and_wide_tables_are_paged():
+    from rich.console import Console
+
+    from robctl.cli.render import summary_table
+
+    summaries = [{"status": "ok", "rms_error_rad": 0.01 * (k + 1), "max_torque_Nm": [100.0 + k, 2e-5, 3.5]}
+                 for k in range(6)]
+    names = [f"controller_number_{k}" for k in range(6)]
+    out = io.StringIO()
+    Console(file=out, width=80, color_system=None).print(
+        summary_table(summaries, names, joint_names=["shoulder_pan_joint", "elbow", "wrist"], width=80))
+    text = out.getvalue()
+    assert "(columns 1–" in text and "of 6)" in text
+    assert all(name in text for name in names) and max(len(line) for line in text.splitlines()) <= 80
+    for joint, values in (("shoulder_pan_joint", [f"{100.0 + k:.4g}" for k in range(6)]),
+                          ("elbow", ["2.000e-05"] * 6)):
+        rows = [line for line in text.splitlines() if line.strip().startswith(joint)]
+        assert rows and sorted(v for row in rows for v in row.split()[1:]) == sorted(values)
+
+
+def test_best_skips_runs_that_diverged_or_did_not_track_and_ties_are_all_marked():
+    from robctl.compare import build_comparison
+
+    summaries = [{"status": "ok", "rms_error_rad": 0.02, "max_torque_Nm": 50.0, "chattering_Nm_per_s": 5.0},
+                 {"status": "ok", "rms_error_rad": 1.28, "max_torque_Nm": 10.0, "chattering_Nm_per_s": 1.0},
+                 {"status": "diverged", "rms_error_rad": 0.01, "max_torque_Nm": 1.0, "chattering_Nm_per_s": 0.1},
+                 {"status": "ok", "rms_error_rad": 0.03, "max_torque_Nm": 50.0, "chattering_Nm_per_s": 9.0},
+                 {"status": "ok", "rms_error_rad": 0.04, "max_torque_Nm": 60.0, "chattering_Nm_per_s": 9.0}]
+    comparison = build_comparison(summaries, ["ia_pb", "pd", "pd_diverged", "ia_id", "asm"])
+    rows = {r.name: r for r in comparison.rows}
+    assert rows["rms_error_rad"].best == 0                       # the diverged run's 0.01 does not count
+    assert rows["chattering_Nm_per_s"].best == 0                 # pd (1.28 rad: did not track) is never best
+    assert rows["max_torque_Nm"].best_all == [0, 3]              # a tie: both marked
+    data = comparison.to_dict()
+    assert data["metrics"]["max_torque_Nm"]["best_all"] == ["ia_pb", "ia_id"] and "did not" in data["best_rule"]

@@ -152,14 +152,17 @@ def test_three_controllers_fit_in_120_columns_without_wrapping(write_spec, tmp_p
     out = io.StringIO()
     Console(file=out, width=120, color_system=None).print(
         summary_table(summaries, [r.controller for r in results], title="three",
-                      units=[r.constant_units for r in results]))
+                      units=[r.constant_units for r in results], width=120))
     lines = out.getvalue().splitlines()
     assert max(len(line.rstrip()) for line in lines) <= 120
     metrics_part = lines[:next(i for i, line in enumerate(lines) if line.startswith("controller constants"))]
     rows = [line for line in metrics_part if line.strip() and not set(line.strip()) <= {"─", " "}]
-    shown = [k for k in summaries[0] if not k.startswith("const.")]  # every metric row is one line
-    expected = 2 + len({k for s in summaries for k in s if not k.startswith("const.")} - {
-        "status", "controller", "plant_in_set", "ultimate_unit"}) + 1  # title, header, rows, status
+    shown = [k for k in summaries[0] if not k.startswith("const.")]  # a scalar metric is one line, a per-joint
+    keys = {k for s in summaries for k in s if not k.startswith("const.")} - {  # one plus one line per joint
+        "status", "controller", "plant_in_set", "ultimate_unit"}
+    lines_of = {k: 1 + (np.size(s[k]) if isinstance(s[k], (list, np.ndarray)) else 0)
+                for s in summaries for k in s if k in keys}
+    expected = 2 + sum(lines_of.values()) + 1  # title, header, rows, status
     assert shown and len(rows) == expected, "\n".join(metrics_part)
     for line in rows:  # no unit inside a value column: the unit column holds them
         assert not re.search(r"\d\s*(rad|N·m|N\*m)\b", line.split("  ", 1)[-1].split("rad", 1)[-1]), line

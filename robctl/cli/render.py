@@ -116,13 +116,16 @@ def paged_tables(title: str, key_headers: Sequence[str], key_rows: Sequence[Sequ
     Notes
     -----
     Value columns are as wide as their widest cell or header and never wrap
-    or truncate; the first key column (labels) wraps down to `LABEL_MIN`.
+    or truncate; the first key column (labels) wraps down to `LABEL_MIN`
+    (or the longest per-joint sub-row label, which never wraps).
     A page holds as many value columns as fit beside the key columns (at
     least one).
     """
     value_widths = [max([_cell_len(h)] + [_cell_len(r[i]) for r in rows]) for i, h in enumerate(headers)]
     key_widths = [max([_cell_len(h)] + [_cell_len(r[i]) for r in key_rows]) for i, h in enumerate(key_headers)]
-    label_width = min(key_widths[0], max(LABEL_MIN, width - sum(key_widths[1:]) - 2 * len(key_widths)
+    sub_rows = [_cell_len(r[0]) for r in key_rows if isinstance(r[0], str) and r[0].startswith("  ")]
+    floor = max([LABEL_MIN] + sub_rows)  # a joint's sub-row label never wraps
+    label_width = min(key_widths[0], max(floor, width - sum(key_widths[1:]) - 2 * len(key_widths)
                                          - sum(w + 2 for w in value_widths)))
     fixed = label_width + sum(w + 2 for w in key_widths[1:])
     pages: list[list[int]] = [[]]
