@@ -309,7 +309,15 @@ def check_metric_names(metrics: Sequence[str] | None) -> None:
     known = compared_names()
     for name in metrics or ():
         if name not in known and not name.startswith("const."):
-            raise SpecError(f"unknown metric '{name}'" + did_you_mean(name, known), path="--metric")
+            raise SpecError(f"unknown metric '{name}'" + _suggest(name, known), path="--metric")
+
+
+def _suggest(name: str, known: Sequence[str]) -> str:
+    """A close name if there is one, else the whole list of names (never cut) and where to read them."""
+    close = did_you_mean(name, known)
+    if close and "did you mean" in close:
+        return close + " — `robctl list metrics` lists them all"
+    return f" (one of: {', '.join(known)}; `robctl list metrics` gives their labels and units)"
 
 
 def compare_spec(loaded: LoadedSpec, out_dir: Path, kinds: Sequence[str] = (),

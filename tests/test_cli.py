@@ -262,3 +262,29 @@ def test_best_skips_runs_that_diverged_or_did_not_track_and_ties_are_all_marked(
     assert rows["max_torque_Nm"].best_all == [0, 3]              # a tie: both marked
     data = comparison.to_dict()
     assert data["metrics"]["max_torque_Nm"]["best_all"] == ["ia_pb", "ia_id"] and "did not" in data["best_rule"]
+
+
+def test_list_metrics_and_json_lists(cli):
+    from robctl.metrics import METRICS, compared_names
+
+    table = _narrow("list", "metrics")
+    assert table.exit_code == 0
+    for key in compared_names():
+        assert key in table.stdout
+    data = json.loads(cli("list", "metrics", "--json").stdout)["metrics"]
+    rows = {m["key"]: m for m in data}
+    assert rows["rms_error_rad"] == {"key": "rms_error_rad", "label": METRICS["rms_error_rad"].label, "unit": "rad",
+                                     "better": "lower", "compared": True, "campaign": "plot"}
+    assert rows["bound_soundness"]["better"] == "higher" and "status" not in rows
+    robots = json.loads(cli("list", "robots", "--json").stdout)["robots"]
+    assert {"planar2", "ur5"} <= {r["name"] for r in robots}
+
+
+def test_metric_error_lists_every_name(cli, write_spec):
+    from robctl.compare import check_metric_names
+    from robctl.errors import SpecError
+    from robctl.metrics import compared_names
+
+    with pytest.raises(SpecError) as err:
+        check_metric_names(["qqqqqqqq"])
+    assert all(name in str(err.value) for name in compared_names()) and "..." not in str(err.value)

@@ -17,9 +17,11 @@ class What(str, Enum):
     controllers = "controllers"
     robots = "robots"
     trajectories = "trajectories"
+    metrics = "metrics"
 
 
-SINGULAR = {What.controllers: "controller", What.robots: "robot", What.trajectories: "trajectory"}
+SINGULAR = {What.controllers: "controller", What.robots: "robot", What.trajectories: "trajectory",
+            What.metrics: "metric"}
 """Column header of each listing."""
 
 
@@ -77,11 +79,16 @@ def _public_attrs(attrs: dict) -> dict:
 
 
 @handles_errors
-def list_available(what: What = typer.Argument(..., help="controllers | robots | trajectories")) -> None:
-    """List the available controllers, robots or trajectory kinds.
+def list_available(what: What = typer.Argument(..., help="controllers | robots | trajectories | metrics"),
+                   json_: bool = typer.Option(False, "--json", help="print the list as JSON on stdout")) -> None:
+    """List the available controllers, robots, trajectory kinds, or the metrics of run summaries.
 
-    Controllers cite their paper as "seed 00N"; docs/papers.md in the repository is the key.
+    Controllers cite their paper as "seed 00N"; docs/papers.md in the repository is the key. Metrics are the
+    registry's (key, label, unit, which way is better): the names ``compare --metric`` takes.
     """
+    if what is What.metrics:
+        _list_metrics(json_)
+        return
     if what is What.controllers:
         from ..controllers import REGISTRY
         from ..controllers import available_controllers as items
@@ -93,9 +100,36 @@ def list_available(what: What = typer.Argument(..., help="controllers | robots |
         from ..robots import available_robots as items
     else:
         from ..trajectories import available_trajectories as items
+    listed = items()
+    if json_:
+        print_json({what.value: [{"name": name, "description": desc} for name, desc in listed.items()]})
+        return
     table = Table(show_header=True)
-    table.add_column(SINGULAR[what])
+    table.add_column(SINGULAR[what], no_wrap=True)
     table.add_column("description")
-    for name, desc in items().items():
+    for name, desc in listed.items():
         table.add_row(name, desc)
     out_console.print(table)
+
+
+def _list_metrics(json_: bool) -> None:
+    """The metric registry `robctl.metrics.METRICS`: its compared rows (``--metric`` names) and summary rows."""
+    from ..metrics import METRICS, Shown
+
+    entries = [m for m in METRICS.values() if m.shown is not Shown.HIDDEN]
+    if json_:
+        print_json({"metrics": [{"key": m.key, "label": m.label, "unit": m.unit or (f"(from {m.unit_key})"
+                                                                                 if m.unit_key else ""),
+                                 "better": m.better.value, "compared": m.shown is Shown.ROW,
+                                 "campaign": m.campaign.value} for m in entries]})
+        return
+    table = Table(show_header=True, title="metrics (compare --metric KEY)", title_justify="left")
+    table.add_column("key", no_wrap=True)
+    table.add_column("label")
+    table.add_column("unit", no_wrap=True)
+    table.add_column("better", no_wrap=True)
+    for m in entries:
+        unit = m.unit or ("per run" if m.unit_key else "")
+        better = m.better.value if m.shown is Shown.ROW else f"{m.better.value} (summary only)"
+        table.add_row(m.key, m.label, unit, better)
+    out_console.print(table, width=terminal_width(out_console))
