@@ -242,6 +242,7 @@ def test_show_repeats_the_run_summary_in_the_same_order(files, cli):
     shown = cli("show", files["run"]).stdout
     lines = shown.splitlines()
     start = next(i for i, line in enumerate(lines) if line.strip().startswith("status"))
-    rows = [re.split(r"\s{2,}", line.strip())[0] for line in lines[start:start + 6]]
+    heads = [line for line in lines[start:] if not line.startswith("   ")]  # per-joint sub-rows are indented
+    rows = [re.split(r"\s{2,}", line.strip())[0] for line in heads[:6]]
     assert rows == ["status", "RMS ‖e‖", "RMS |e_i| per joint", "max ‖e‖", "max |e_i| per joint",
                     "RMS ‖e‖ after settling"], rows
