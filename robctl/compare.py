@@ -228,13 +228,124 @@ def check_comparable(runs: Sequence[RunData], identity: dict[str, str] = IDENTIT
         if len(groups) > 1:
             parts = "; ".join(f"{', '.join(files)} ({h[:12]})" for h, files in groups.items())
             problems.append(f"the runs have different {what}: {parts}")
+    if problems:
+        differ = spec_differences(runs, controllers=False)
+        if differ:
+            shown = "; ".join(f"{key}: " + ", ".join(_value_text(v) for v in values)
+                              for key, values in list(differ.items())[:6])
+            more = f" and {len(differ) - 6} more" if len(differ) > 6 else ""
+            problems.append(f"their specs differ in {shown}{more}")
     return problems
 
 
+UNIT_OF_KEY = {"mass": "kg", "duration": "s", "settle_time": "s", "epsilon": "rad", "dt": "s", "omega": "rad/s",
+               "amplitude": "rad", "offset": "rad"}
+"""Units printed after a differing spec value, by the key's last part (`spec_differences`)."""
+
+
+def _flatten(data: Any, prefix: str = "") -> dict[str, Any]:
+    if isinstance(data, dict):
+        out: dict[str, Any] = {}
+        for key, value in data.items():
+            out.update(_flatten(value, f"{prefix}{key}."))
+        return out
+    return {prefix[:-1]: data}
+
+
+def _run_settings(run: RunData) -> dict[str, Any]:
+    """A run's resolved spec as dotted keys, its controller's parameters under their own names.
+
+    The spec's controller list is left out (every run of a spec lists them
+    all); the run's controller parameters (``/controller`` ``params_json``)
+    stand for it.
+    """
+    import json
+
+    import yaml
+
+    try:
+        spec = yaml.safe_load(str(run.attrs.get("spec_yaml", ""))) or {}
+    except yaml.YAMLError:
+        spec = {}
+    if not isinstance(spec, dict):
+        spec = {}
+    spec = {k: v for k, v in spec.items() if k not in ("controller", "controllers", "name", "description")}
+    flat = _flatten(spec)
+    try:
+        params = json.loads((getattr(run, "groups", None) or {}).get("controller", {}).get("params_json", "{}"))
+    except ValueError:
+        params = {}
+    flat.update({k: v for k, v in _flatten(params).items() if k not in ("kind", "label")})
+    return flat
+
+
+def spec_differences(runs: Sequence[RunData], controllers: bool = True) -> dict[str, list[Any]]:
+    """The settings whose value differs among the runs: dotted key → one value per run (None where absent).
+
+    Parameters
+    ----------
+    runs : sequence of RunData
+        With their ``spec_yaml`` (resolved spec) and controller ``params_json``.
+    controllers : bool
+        Include the controllers' parameters (False: the spec's other sections only).
+    """
+    settings = [_run_settings(run) for run in runs]
+    if not controllers:
+        spec_keys = [set(_flatten({k: v for k, v in (_spec(run) or {}).items()
+                                   if k not in ("controller", "controllers", "name", "description")}))
+                     for run in runs]
+        settings = [{k: v for k, v in s.items() if k in keys} for s, keys in zip(settings, spec_keys)]
+    keys = list(dict.fromkeys(k for s in settings for k in s))
+    return {k: [s.get(k) for s in settings] for k in keys if len({repr(s.get(k)) for s in settings}) > 1}
+
+
+def _spec(run: RunData) -> dict[str, Any] | None:
+    import yaml
+
+    try:
+        spec = yaml.safe_load(str(run.attrs.get("spec_yaml", "")))
+    except yaml.YAMLError:
+        return None
+    return spec if isinstance(spec, dict) else None
+
+
+def setting_text(key: str, value: Any) -> str:
+    """``payload.mass=2.5 kg``-style text of one setting: the key's last two parts, the value, a known unit."""
+    parts = key.split(".")
+    short = ".".join(parts[-2:]) if len(parts) > 1 and parts[-1] in UNIT_OF_KEY else parts[-1]
+    text = value if isinstance(value, str) else _value_text(value)
+    unit = UNIT_OF_KEY.get(parts[-1], "")
+    return f"{short}={text}" + (f" {unit}" if unit and not isinstance(value, str) else "")
+
+
+def _value_text(value: Any) -> str:
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    if isinstance(value, list):
+        return "[" + ", ".join(_value_text(v) for v in value) + "]"
+    return str(value)
+
+
 def column_names(runs: Sequence[RunData]) -> list[str]:
-    """Controller names as column headers, made distinct with the file stem where repeated."""
+    """Column headers: the controller names, told apart by the settings that differ where a name repeats.
+
+    Runs of one controller name are labelled by how their resolved specs and
+    controller parameters differ (``ia_pb (k_r=15)``, ``pd (payload.mass=2.5 kg)``;
+    `spec_differences`), at most three settings; the file stem when nothing differs.
+    """
     names = [str(r.attrs.get("controller", r.path.stem)) for r in runs]
-    return [f"{n} ({r.path.stem})" if names.count(n) > 1 else n for n, r in zip(names, runs)]
+    out = list(names)
+    for name in dict.fromkeys(names):
+        members = [i for i, n in enumerate(names) if n == name]
+        if len(members) < 2:
+            continue
+        differ = spec_differences([runs[i] for i in members])
+        for k, i in enumerate(members):
+            parts = [setting_text(key, values[k]) for key, values in list(differ.items())[:3]]
+            out[i] = f"{name} ({', '.join(parts)})" if parts else f"{name} ({runs[i].path.stem})"
+    if len(set(out)) < len(out):  # the settings do not tell them apart: the file stems do
+        out = [f"{n} ({r.path.stem})" if out.count(n) > 1 else n for n, r in zip(out, runs)]
+    return out
 
 
 def compare_runs(paths: Sequence[Path], metrics: Sequence[str] | None = None,

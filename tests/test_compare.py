@@ -139,3 +139,33 @@ def test_check_comparable_names_the_difference():
     assert check_comparable([Run("a.h5", "p", "r"), Run("b.h5", "p", "r")]) == []
     [problem] = check_comparable([Run("a.h5", "p", "r"), Run("b.h5", "q", "r")])
     assert "plants" in problem and "a.h5" in problem and "b.h5" in problem
+
+
+def test_runs_of_one_controller_are_labelled_by_their_differing_settings(cli, write_spec, tmp_path):
+    """Two runs of ia_pb with different k_r, and of computed torque on different payloads: the columns say
+    ``k_r=…`` and ``payload…mass=… kg``, not file stems; refusing plants that differ names the setting."""
+    import json as _json
+
+    from conftest import small_spec
+
+    from robctl.compare import column_names
+    from robctl.runlog import read_run
+
+    files = []
+    for k_r in (5, 15):
+        spec = small_spec(name=f"kr{k_r}", controller={"kind": "ia_pb", "k_r": k_r})
+        spec["trajectory"]["duration"] = 0.05
+        files += [r["file"] for r in _json.loads(cli("run", write_spec(spec, f"kr{k_r}.yaml"), "--out",
+                                                     tmp_path / "r", "--json").stdout)["runs"]]
+    assert column_names([read_run(f) for f in files]) == ["ia_pb (k_r=5)", "ia_pb (k_r=15)"]
+    masses = []
+    for mass in (2.0, 4.0):
+        spec = small_spec(name="payload", plant="center",
+                          uncertainty={"payload": {"link": "tool", "mass": [0.0, mass]}})
+        spec["trajectory"]["duration"] = 0.05
+        masses += [r["file"] for r in _json.loads(cli("run", write_spec(spec, f"m{mass}.yaml"), "--out",
+                                                      tmp_path / "m", "--json").stdout)["runs"]]
+    names = column_names([read_run(f) for f in masses])
+    assert names == ["computed_torque (payload.mass=[0, 2] kg)", "computed_torque (payload.mass=[0, 4] kg)"]
+    refused = cli("compare", *masses)
+    assert refused.exit_code == 2 and "uncertainty.payload.mass" in refused.stderr
