@@ -283,7 +283,7 @@ def run_figures(runs: Sequence[RunData], columns: Sequence[str], options: Figure
                            "per joint", lambda: tracking_error_figure(runs, names, **kw)),
         ("joints", "Joint positions q_i against the reference q_des,i (dashed)",
          lambda: joint_figure(runs, names, **kw)),
-        ("torques", "Applied joint torques (limits dashed, saturated stretches shaded)",
+        ("torques", "Applied joint torques (limits dashed; saturated stretches as strips along the bottom)",
          lambda: torque_figure(runs, names, **kw))]
     motor = [(run, name) for run, name in zip(runs, names) if "current" in run.series]
     if motor:

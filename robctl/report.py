@@ -34,6 +34,7 @@ from .compare import (
     check_comparable,
     column_names,
     scalar_score,
+    spec_differences,
 )
 from .compare import tied_best as compare_tied_best
 from .errors import SpecError
@@ -126,6 +127,11 @@ def setup_section(runs: Sequence[RunData], names: Sequence[str], out: Path) -> s
     if spec.get("disturbance") is not None:
         items.append(("Disturbance", f"`disturbance: {_inline(spec['disturbance'])}`"))
     items += [(f"Controller {name}", _controller_words(r)) for name, r in zip(names, runs)]
+    differ = spec_differences(runs, controllers=False) if len(runs) > 1 else {}
+    if differ:  # the words above are the first run's: say where the others differ
+        items.append(("Where the runs differ", "; ".join(
+            f"`{key}`: " + ", ".join(f"{name} {_inline(v)}" for name, v in zip(names, values))
+            for key, values in differ.items())))
     files = table(["run", "file", "status"], [[name, Cell(r.path.name, href=relative_link(r.path, out)),
                                                str(r.attrs.get("status", "?"))] for name, r in zip(names, runs)])
     return definition_list(items) + "<h3>Files</h3>" + files
