@@ -66,150 +66,30 @@ is built and saved).
 
 from __future__ import annotations
 
-import contextlib
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Iterator, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
 from .compare import PLOT_IDENTITY_ATTRS, IncomparableRunsError, check_comparable, column_names
-from .errors import SpecError
-from .metrics import Campaign, bound_metrics, campaign_metrics, inside_bound
+from .metrics import bound_metrics, inside_bound
 from .paths import safe_filename
+from .plots_campaign import (CAMPAIGN_METRICS, ECDF_BELOW, campaign_figure, parameter_scatter_figure,  # noqa: F401
+                             plot_campaign)
+from .plotstyle import (DEFAULT_OPTIONS, DPI, ENVELOPE_NOTE, FORMATS, LINESTYLES, MEDIAN_COLOR,  # noqa: F401
+                        PALETTE, PAPER_WIDTH_IN, RASTER_POINTS, FigureOptions, LineStyle, dense, figure_title,
+                        fit_ylabel, joint_names, label_joint_axes, label_styles, new_figure, output_paths,
+                        parse_size, save_figure, styled, unique_pngs)
 from .runlog import RunData, read_run
 from .status import RunStatus
 
-DPI = 90
 MAX_POINTS = 4000
 """Samples drawn per line; longer series are strided (plots only)."""
 
-FORMATS = ("png", "pdf", "svg")
-"""Figure file formats (`FigureOptions.format`)."""
-
-PAPER_WIDTH_IN = 3.5
-"""Width of a ``paper`` figure, in: one column of a two-column paper."""
-
-RASTER_POINTS = 2000
-"""A line or band with more samples than this is rasterised inside vector files."""
-
-PALETTE = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000")
-"""Okabe & Ito's colour-blind-safe colours (blue, vermillion, bluish green, reddish purple, orange, sky blue,
-black; yellow left out: it does not show on white), one per label in order."""
-
-LINESTYLES = ("-", "--", "-.", ":")
-"""Line style per round through `PALETTE` (labels 1–7 solid, 8–14 dashed…)."""
-
-ENVELOPE_NOTE = "band: min–max of a chattering trace"
-"""Legend entry explaining the envelopes (`draw_traces`), added once to a figure that has one."""
-
-MEDIAN_COLOR = "0.15"
-"""Box-plot medians: neutral, never a label's colour."""
-
 RUN_SERIES = ["time", "q", "q_des", "tau", "saturated", "perturbation/true", "perturbation/lower",
               "perturbation/upper", "current", "voltage", "voltage_command", "controller/current_des"]
-
-CAMPAIGN_METRICS = [(m.key, m.short_label, m.unit) for m in campaign_metrics(Campaign.PLOT)]
-"""Panels of the campaign plot, (key, label, unit): the registry's `Campaign.PLOT` metrics."""
-
-
-@dataclass(frozen=True)
-class FigureOptions:
-    """How figures are drawn and saved.
-
-    Attributes
-    ----------
-    format : str
-        ``png``, ``pdf`` or ``svg`` (`FORMATS`).
-    dpi : float
-        Resolution, dots per inch (of the raster parts inside a vector file).
-    size : (float, float) or None
-        Width and height, in; None: 9 in wide (3.5 in for ``paper``), height by the number of panels.
-    paper : bool
-        Serif fonts, `PAPER_WIDTH_IN` wide, small fonts, legend above, no titles.
-    log_y : bool
-        A logarithmic ‖e‖ axis.
-    """
-
-    format: str = "png"
-    dpi: float = DPI
-    size: tuple[float, float] | None = None
-    paper: bool = False
-    log_y: bool = False
-
-    def __post_init__(self) -> None:
-        if self.format not in FORMATS:
-            raise SpecError(f"unknown figure format '{self.format}' (one of {', '.join(FORMATS)})", path="--format")
-        if not (math.isfinite(self.dpi) and self.dpi > 0):
-            raise SpecError(f"--dpi must be a positive number, not {self.dpi}", path="--dpi")
-        if self.size is not None and not all(math.isfinite(v) and v > 0 for v in self.size):
-            raise SpecError(f"--size must be two positive numbers of inches, not {self.size}", path="--size")
-
-    @property
-    def fonts(self) -> dict[str, float]:
-        """Font sizes, pt: ``tick``, ``label``, ``title``, ``legend``, ``note``."""
-        if self.paper:
-            return {"tick": 6.0, "label": 7.0, "title": 7.0, "legend": 6.0, "note": 6.0}
-        return {"tick": 7.0, "label": 8.0, "title": 9.0, "legend": 7.0, "note": 7.0}
-
-    def rc(self) -> dict[str, Any]:
-        """matplotlib rc settings of the style (text as text in vector files always)."""
-        rc: dict[str, Any] = {"pdf.fonttype": 42, "ps.fonttype": 42, "svg.fonttype": "none"}
-        if self.paper:
-            rc.update({"font.family": "serif", "font.serif": ["STIXGeneral", "DejaVu Serif"],
-                       "mathtext.fontset": "stix", "axes.linewidth": 0.6, "lines.linewidth": 0.9})
-        return rc
-
-
-DEFAULT_OPTIONS = FigureOptions()
-
-
-def parse_size(text: str | None) -> tuple[float, float] | None:
-    """``"WxH"`` (inches, ``3.5x2.6``) as (W, H); None passes. Raises `SpecError` (``--size``) otherwise."""
-    if text is None:
-        return None
-    parts = text.lower().replace("×", "x").split("x")
-    try:
-        w, h = (float(p) for p in parts)
-    except ValueError:
-        raise SpecError(f"--size must be WIDTHxHEIGHT in inches (e.g. 3.5x2.6), not '{text}'", path="--size") from None
-    if not (math.isfinite(w) and math.isfinite(h) and w > 0 and h > 0):
-        raise SpecError(f"--size must be two positive numbers of inches, not '{text}'", path="--size")
-    return w, h
-
-
-@dataclass(frozen=True)
-class LineStyle:
-    """The colour (hex) and line style of one label in every figure."""
-
-    color: str
-    linestyle: str
-
-
-def label_styles(labels: Sequence[str]) -> dict[str, LineStyle]:
-    """One fixed `LineStyle` per distinct label, in order of first appearance.
-
-    Label k (from 0) gets colour ``PALETTE[k % 7]`` and line style
-    ``LINESTYLES[k // 7 % 4]``; build it once for all the figures of a
-    report or campaign and pass it to each, so a label is drawn alike
-    everywhere.
-    """
-    styles: dict[str, LineStyle] = {}
-    for label in labels:
-        if label not in styles:
-            k = len(styles)
-            styles[label] = LineStyle(PALETTE[k % len(PALETTE)], LINESTYLES[k // len(PALETTE) % len(LINESTYLES)])
-    return styles
-
-
-@contextlib.contextmanager
-def styled(options: FigureOptions = DEFAULT_OPTIONS) -> Iterator[None]:
-    """The options' matplotlib rc settings while a figure is built or saved."""
-    import matplotlib
-
-    with matplotlib.rc_context(options.rc()):
-        yield
 
 
 def load_for_plot(path: Path) -> RunData:
@@ -311,38 +191,6 @@ def run_label(run: RunData, name: str) -> str:
     return f"{name} ({status} at {float(end):.3g} s)"
 
 
-def output_paths(out_dir: Path, stems: Sequence[str], fmt: str = "png", exist: str = "suffix") -> list[Path]:
-    """``out_dir/<stem>.<fmt>`` for every stem; ``out_dir`` is created.
-
-    ``exist`` says what happens when a name is taken: ``"suffix"`` gives
-    all with one suffix ``-1``, ``-2``… (the plots of one call share it),
-    ``"refuse"`` raises `SpecError` naming the file (``--force`` to
-    overwrite), ``"overwrite"`` keeps the names.
-    """
-    if exist not in ("suffix", "refuse", "overwrite"):
-        raise ValueError(f"exist must be suffix, refuse or overwrite, not {exist!r}")
-    out_dir.mkdir(parents=True, exist_ok=True)
-    if exist != "suffix":
-        paths = [out_dir / f"{stem}.{fmt}" for stem in stems]
-        taken = [p for p in paths if p.exists()]
-        if taken and exist == "refuse":
-            raise SpecError(f"{taken[0]} exists" + (f" (and {len(taken) - 1} more)" if len(taken) > 1 else "")
-                            + "; pass --force to overwrite, or --out another directory", path="--out")
-        return paths
-    i = 0
-    while True:
-        suffix = f"-{i}" if i else ""
-        paths = [out_dir / f"{stem}{suffix}.{fmt}" for stem in stems]
-        if not any(p.exists() for p in paths):
-            return paths
-        i += 1
-
-
-def unique_pngs(out_dir: Path, stems: Sequence[str]) -> list[Path]:
-    """``out_dir/<stem>.png`` for every stem, or all with one suffix ``-1``, ``-2``… if any is taken."""
-    return output_paths(out_dir, stems, "png", "suffix")
-
-
 def tracking_error_figure(runs: Sequence[RunData], names: Sequence[str],
                           styles: Mapping[str, LineStyle] | None = None,
                           options: FigureOptions = DEFAULT_OPTIONS) -> Any:
@@ -354,7 +202,7 @@ def tracking_error_figure(runs: Sequence[RunData], names: Sequence[str],
     styles = styles or label_styles(names)
     n = _n_joints(runs[0])
     with styled(options):
-        fig, axes = _figure(n + 1, height=1.5, options=options)
+        fig, axes = new_figure(n + 1, height=1.5, options=options)
         panels: list[list[_Trace]] = [[] for _ in range(n + 1)]
         for run, name in zip(runs, names):
             t, e = _error(run)
@@ -369,7 +217,7 @@ def tracking_error_figure(runs: Sequence[RunData], names: Sequence[str],
         axes[0].set_ylabel("‖e‖ [rad]", fontsize=options.fonts["label"])
         for ax in axes[1:]:
             ax.axhline(0.0, color="0.6", lw=0.5)
-        _label_joint_axes(axes, runs[0], n, "e", "rad", "tracking error e = q_des − q", options=options)
+        label_joint_axes(axes, runs[0], n, "e", "rad", "tracking error e = q_des − q", options=options)
     return fig
 
 
@@ -379,7 +227,7 @@ def joint_figure(runs: Sequence[RunData], names: Sequence[str], styles: Mapping[
     styles = styles or label_styles(names)
     n = _n_joints(runs[0])
     with styled(options):
-        fig, axes = _figure(n, height=1.5, options=options)
+        fig, axes = new_figure(n, height=1.5, options=options)
         t, q_des = _thin(runs[0].series["time"], runs[0].series["q_des"])
         for j, ax in enumerate(axes):
             ax.plot(t, q_des[:, j], color="k", lw=0.8, ls=(0, (4, 2)), label="q_des (reference)", zorder=3)
@@ -390,7 +238,7 @@ def joint_figure(runs: Sequence[RunData], names: Sequence[str], styles: Mapping[
                                         _diverged(run)))
         for ax, traces in zip(axes, panels):
             draw_traces(ax, traces, lw=0.9)
-        _label_joint_axes(axes, runs[0], n, "q", "rad", "joint positions q against q_des", options=options)
+        label_joint_axes(axes, runs[0], n, "q", "rad", "joint positions q against q_des", options=options)
     return fig
 
 
@@ -407,7 +255,7 @@ def torque_figure(runs: Sequence[RunData], names: Sequence[str], styles: Mapping
     styles = styles or label_styles(names)
     n = _n_joints(runs[0])
     with styled(options):
-        fig, axes = _figure(n, height=1.6, options=options)
+        fig, axes = new_figure(n, height=1.6, options=options)
         panels: list[list[_Trace]] = [[] for _ in range(n)]
         for run, name in zip(runs, names):
             tau = run.series["tau"]
@@ -418,7 +266,7 @@ def torque_figure(runs: Sequence[RunData], names: Sequence[str], styles: Mapping
         for k, (run, name) in enumerate(zip(runs, names)):
             _shade_saturation(axes, run, f"{name}: saturated (strip)", styles[name], k)
         _torque_limit_lines(axes, runs)
-        _label_joint_axes(axes, runs[0], n, "τ", "N·m", "applied joint torques", framealpha=0.9, options=options)
+        label_joint_axes(axes, runs[0], n, "τ", "N·m", "applied joint torques", framealpha=0.9, options=options)
     return fig
 
 
@@ -433,20 +281,20 @@ def current_figure(runs: Sequence[RunData], names: Sequence[str], styles: Mappin
     styles = styles or label_styles(names)
     n = _n_joints(runs[0])
     with styled(options):
-        fig, axes = _figure(n, height=1.6, options=options)
+        fig, axes = new_figure(n, height=1.6, options=options)
         for run, name in zip(runs, names):
             color = styles[name].color
             t, current = _thin(run.series["time"], run.series["current"])
             desired = run.series.get("controller/current_des")
             for j in range(min(n, current.shape[1])):
-                axes[j].plot(t, current[:, j], lw=0.9, color=color, label=f"{name}: I", rasterized=_dense(t))
+                axes[j].plot(t, current[:, j], lw=0.9, color=color, label=f"{name}: I", rasterized=dense(t))
             if desired is not None:
                 t, desired = _thin(run.series["time"], desired)
                 for j in range(min(n, desired.shape[1])):
                     axes[j].plot(t, desired[:, j], lw=0.8, ls="--", color=color, label=f"{name}: I* (desired)",
-                                 rasterized=_dense(t))
+                                 rasterized=dense(t))
         _limit_lines(axes, runs[0], "current_limit", "current limit")
-        _label_joint_axes(axes, runs[0], n, "I", "A", "armature currents", framealpha=0.9, options=options)
+        label_joint_axes(axes, runs[0], n, "I", "A", "armature currents", framealpha=0.9, options=options)
     return fig
 
 
@@ -460,19 +308,19 @@ def voltage_figure(runs: Sequence[RunData], names: Sequence[str], styles: Mappin
     styles = styles or label_styles(names)
     n = _n_joints(runs[0])
     with styled(options):
-        fig, axes = _figure(n, height=1.6, options=options)
+        fig, axes = new_figure(n, height=1.6, options=options)
         for run, name in zip(runs, names):
             color = styles[name].color
             t, applied, command = _thin(run.series["time"], run.series["voltage"],
                                         run.series.get("voltage_command", run.series["voltage"]))
             clipped = bool(np.any(command != applied))
             for j in range(min(n, applied.shape[1])):
-                axes[j].plot(t, applied[:, j], lw=0.9, color=color, label=f"{name}: v applied", rasterized=_dense(t))
+                axes[j].plot(t, applied[:, j], lw=0.9, color=color, label=f"{name}: v applied", rasterized=dense(t))
                 if clipped:
                     axes[j].plot(t, command[:, j], lw=0.7, ls=":", color=color, label=f"{name}: v commanded",
-                                 rasterized=_dense(t))
+                                 rasterized=dense(t))
         _limit_lines(axes, runs[0], "voltage_limit", "voltage limit")
-        _label_joint_axes(axes, runs[0], n, "v", "V", "armature voltages", framealpha=0.9, options=options)
+        label_joint_axes(axes, runs[0], n, "v", "V", "armature voltages", framealpha=0.9, options=options)
     return fig
 
 
@@ -486,7 +334,7 @@ def ultimate_figure(runs: Sequence[RunData], names: Sequence[str], styles: Mappi
     """
     styles = styles or label_styles(names)
     with styled(options):
-        fig, axes = _figure(1, height=2.2, options=options)
+        fig, axes = new_figure(1, height=2.2, options=options)
         ax = axes[0]
         traces = []
         units = []
@@ -510,7 +358,7 @@ def ultimate_figure(runs: Sequence[RunData], names: Sequence[str], styles: Mappi
             ax.axvline(settle, color="0.4", ls=":", lw=0.8)
         unit = " / ".join(dict.fromkeys(u for u in units if u)) or "—"
         ax.set_ylabel(f"bounded signal [{unit}]", fontsize=options.fonts["label"])
-        _label_joint_axes(axes, runs[0], 0, "", "", "ultimately bounded signal against its theoretical bound",
+        label_joint_axes(axes, runs[0], 0, "", "", "ultimately bounded signal against its theoretical bound",
                           options=options)
     return fig
 
@@ -585,7 +433,7 @@ def _shade_saturation(axes: Sequence[Any], run: RunData, label: str, style: Line
         if sat[:, j].any():
             ax.fill_between(t, 0.05 * k, 0.05 * (k + 1), where=sat[:, j], transform=ax.get_xaxis_transform(),
                             color=style.color, alpha=0.8, lw=0, step="mid", label=None if labelled else label,
-                            rasterized=_dense(t), gid="saturated")
+                            rasterized=dense(t), gid="saturated")
             labelled = True
 
 
@@ -604,110 +452,20 @@ def bound_figure(run: RunData, name: str, options: FigureOptions = DEFAULT_OPTIO
                                   s["perturbation/upper"])
     outside = np.isfinite(true) & ~inside_bound(true, lower, upper)
     with styled(options):
-        fig, axes = _figure(n, height=1.6, options=options)
+        fig, axes = new_figure(n, height=1.6, options=options)
         for j, ax in enumerate(axes):
             ax.fill_between(t, lower[:, j], upper[:, j], color=PALETTE[0], alpha=0.25, lw=0,
-                            label="bound [lower, upper]", rasterized=_dense(t))
-            ax.plot(t, true[:, j], color="k", lw=0.8, label="true perturbation", rasterized=_dense(t))
+                            label="bound [lower, upper]", rasterized=dense(t))
+            ax.plot(t, true[:, j], color="k", lw=0.8, label="true perturbation", rasterized=dense(t))
             if outside[:, j].any():
                 ax.plot(t[outside[:, j]], true[outside[:, j], j], "x", color=PALETTE[1], ms=3,
                         label="outside the bound")
         sound = bound_metrics(s["perturbation/true"], s["perturbation/lower"], s["perturbation/upper"]).get(
             "bound_soundness", float("nan"))
-        _label_joint_axes(axes, run, n, "w", "N·m",
+        label_joint_axes(axes, run, n, "w", "N·m",
                           f"{name}: online perturbation bound (sound on {sound:.1%} of samples)", options=options)
     return fig
 
-
-def plot_campaign(rows: Sequence[dict[str, Any]], out_dir: Path,
-                  metrics: Sequence[tuple[str, str, str]] = CAMPAIGN_METRICS,
-                  options: FigureOptions = DEFAULT_OPTIONS, exist: str = "suffix") -> list[Path]:
-    """Error distributions over a campaign's runs (one box per controller and setting).
-
-    Parameters
-    ----------
-    rows : sequence of dict
-        The campaign's per-run table (``campaign.json`` ``runs``): each with
-        ``group`` (controller and setting label), ``status`` and the metrics.
-    out_dir : Path
-        Created if needed.
-    metrics : sequence of (key, label, unit)
-        Panels, left to right.
-    options : FigureOptions
-        Format, dpi, size, style.
-    exist : {"suffix", "refuse", "overwrite"}
-        As `plot_comparison`.
-
-    Returns
-    -------
-    list of Path
-        ``[out_dir / "campaign_errors.<format>"]``.
-    """
-    (path,) = output_paths(Path(out_dir), ["campaign_errors"], options.format, exist)
-    with styled(options):
-        return [save_figure(campaign_figure(rows, metrics, options=options), path, options)]
-
-
-def campaign_figure(rows: Sequence[dict[str, Any]], metrics: Sequence[tuple[str, str, str]],
-                    styles: Mapping[str, LineStyle] | None = None,
-                    options: FigureOptions = DEFAULT_OPTIONS) -> Any:
-    """Figure: per metric, a horizontal box plot over the completed runs of each group, runs as dots.
-
-    Dots and box outlines take the group's colour (`label_styles` over the
-    groups in order), medians are neutral (`MEDIAN_COLOR`).
-    """
-    groups = list(dict.fromkeys(str(r["group"]) for r in rows))
-    styles = styles or label_styles(groups)
-    with styled(options):
-        width = (options.size[0] if options.size else (PAPER_WIDTH_IN * 2 if options.paper
-                                                       else 2.9 * len(metrics) + 2.2))
-        fig, axes = _figure(1, height=0.9 + 0.45 * len(groups), ncols=len(metrics), width=width, sharey=True,
-                            options=options)
-        rng = np.random.default_rng(0)  # jitter of the dots only
-        positions = np.arange(len(groups), 0, -1)  # first group on top
-        fonts = options.fonts
-        for ax, (key, label, unit) in zip(axes, metrics):
-            data = [np.array([r[key] for r in rows if str(r["group"]) == g and r.get("status") == RunStatus.OK
-                              and r.get(key) is not None], dtype=float) for g in groups]
-            boxes = ax.boxplot([d if d.size else [np.nan] for d in data], positions=positions,
-                               orientation="horizontal", showfliers=False, widths=0.5, patch_artist=False,
-                               medianprops={"color": MEDIAN_COLOR, "lw": 1.2, "gid": "median"})
-            for k, g in enumerate(groups):
-                color = styles[g].color
-                boxes["boxes"][k].set_color(color)
-                for part in ("whiskers", "caps"):
-                    for artist in boxes[part][2 * k:2 * k + 2]:
-                        artist.set_color(color)
-            for y, d, g in zip(positions, data, groups):
-                ax.plot(d, y + rng.uniform(-0.15, 0.15, d.size), ".", ms=4, alpha=0.7, color=styles[g].color)
-            if _spans_decades(data):
-                from matplotlib.ticker import NullFormatter
-
-                ax.set_xscale("log")
-                ax.xaxis.set_minor_formatter(NullFormatter())  # labelled minor ticks overlap on a short span
-            ax.set_xlabel(f"{label} [{unit}]", fontsize=fonts["label"])
-            if not options.paper:
-                ax.set_title(f"{label} over plants", fontsize=fonts["title"])
-            ax.grid(axis="x", alpha=0.3)
-        axes[0].set_yticks(positions, [_group_tick(rows, g) for g in groups], fontsize=fonts["tick"])
-        diverged = sum(r.get("status") == RunStatus.DIVERGED for r in rows)
-        failed = sum(r.get("status") not in (RunStatus.OK, RunStatus.DIVERGED) for r in rows)
-        if not options.paper:
-            fig.suptitle(f"campaign: {len(rows)} runs, {diverged} diverged, {failed} failed "
-                         "(boxes and dots: completed runs)", fontsize=fonts["title"])
-    return fig
-
-
-def save_figure(fig: Any, path: Path, options: FigureOptions = DEFAULT_OPTIONS) -> Path:
-    """Save ``fig`` to ``path`` in the options' format and dpi (no timestamp metadata); returns ``path``."""
-    metadata: dict[str, Any] = {"Software": None} if options.format == "png" else \
-        {"Creator": None, "Producer": None, "CreationDate": None} if options.format == "pdf" else {"Date": None}
-    with styled(options):
-        fig.savefig(path, format=options.format, dpi=options.dpi, metadata=metadata)
-    return path
-
-
-# -- traces: envelopes of chattering signals, clipped diverged runs ------------
 
 @dataclass
 class _Trace:
@@ -767,14 +525,14 @@ def draw_traces(ax: Any, traces: Sequence[_Trace], lw: float = 0.9) -> None:
         style = trace.style
         if chatters(trace.y, columns):
             tb, lo, hi, mean = envelope(np.asarray(trace.t, dtype=float), np.asarray(trace.y, dtype=float), columns)
-            ax.fill_between(tb, lo, hi, color=style.color, alpha=0.3, lw=0, zorder=1.5, rasterized=_dense(tb),
+            ax.fill_between(tb, lo, hi, color=style.color, alpha=0.3, lw=0, zorder=1.5, rasterized=dense(tb),
                             gid="envelope", label="_envelope")
             ax.plot(tb, mean, color=style.color, ls=style.linestyle, lw=lw, zorder=1.6, label=trace.label,
-                    rasterized=_dense(tb), gid="envelope-mean")
+                    rasterized=dense(tb), gid="envelope-mean")
         else:
             t, y = _thin(trace.t, trace.y)
             ax.plot(t, y, color=style.color, ls=style.linestyle, lw=lw, zorder=2.0, label=trace.label,
-                    rasterized=_dense(t))
+                    rasterized=dense(t))
     clip_diverged(ax, traces)
 
 
@@ -811,10 +569,6 @@ def clip_diverged(ax: Any, traces: Sequence[_Trace], margin: float = 0.08) -> No
         ax.set_ylim(lo, hi)
 
 
-def _dense(t: np.ndarray) -> bool:
-    return len(t) > RASTER_POINTS
-
-
 def _diverged(run: RunData) -> bool:
     return str(run.attrs.get("status", "")) == RunStatus.DIVERGED
 
@@ -826,7 +580,8 @@ def _ultimate(run: RunData) -> tuple[str, np.ndarray, float, str] | None:
     if not isinstance(name, str) or not name or f"controller/{name}" not in run.series:
         return None
     bound = s.get("ultimate_bound")
-    values = np.asarray(run.series[f"controller/{name}"], dtype=float).reshape(len(run.series[f"controller/{name}"]), -1)
+    series = np.asarray(run.series[f"controller/{name}"], dtype=float)
+    values = series.reshape(len(series), -1)
     return name, values[:, 0], float(bound) if bound is not None else math.nan, str(s.get("ultimate_unit", ""))
 
 
@@ -849,89 +604,6 @@ def _epsilon_and_settle(axes: Sequence[Any], run: RunData, options: FigureOption
                          ha="left", va="top", fontsize=fonts["note"], color="0.35")
 
 
-# -- helpers --------------------------------------------------------------------
-
-def _figure(nrows: int, height: float, ncols: int = 1, width: float = 9.0,
-            sharey: bool = False, options: FigureOptions = DEFAULT_OPTIONS) -> tuple[Any, list[Any]]:
-    """A constrained-layout figure on its own Agg canvas, sized by ``options`` (size, paper) or the defaults."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    if options.size is not None:
-        size = options.size
-    elif options.paper:
-        size = (min(width, PAPER_WIDTH_IN) if ncols == 1 else width, 0.7 + 0.7 * height * nrows)
-    else:
-        size = (width, 0.8 + height * nrows)
-    fig = Figure(figsize=size, dpi=options.dpi, layout="constrained")
-    FigureCanvasAgg(fig)
-    fig.robctl_options = options
-    axes = fig.subplots(nrows, ncols, sharex=ncols == 1, sharey=sharey, squeeze=False).ravel().tolist()
-    for ax in axes:
-        ax.tick_params(labelsize=options.fonts["tick"])
-    return fig, axes
-
-
-def fit_ylabel(ax: Any, text: str, fontsize: float, min_fontsize: float = 4.5) -> None:
-    """Set the y label, broken into two lines and then shrunk until it is no taller than the axes.
-
-    A y label taller than its panel runs into the neighbours and out of the
-    figure (UR5's ``shoulder_pan_joint`` on a 1.5 in panel). The length is
-    measured from the text's glyph outlines (no renderer needed).
-    """
-    from matplotlib.textpath import TextPath
-
-    fig = ax.figure
-    available = 0.92 * ax.get_position().height * fig.get_figheight() * 72.0  # pt
-    lines = [text]
-    if " [" in text:
-        head, unit = text.rsplit(" [", 1)
-        candidates = [[text], [head, "[" + unit]]
-    else:
-        candidates = [[text]]
-
-    def length(line: str, size: float) -> float:
-        return float(TextPath((0, 0), line, size=size).get_extents().width)
-
-    size = fontsize
-    for lines in candidates:
-        if max(length(line, size) for line in lines) <= available:
-            break
-    while max(length(line, size) for line in lines) > available and size > min_fontsize:
-        size -= 0.5
-    ax.set_ylabel("\n".join(lines), fontsize=size)
-
-
-def _label_joint_axes(axes: Sequence[Any], run: RunData, n: int, symbol: str, unit: str, title: str,
-                      framealpha: float | None = None, options: FigureOptions = DEFAULT_OPTIONS) -> None:
-    """Y labels "<symbol> <joint> [<unit>]" on the last n axes; title and legend on the first; time below.
-
-    The legend sits beside the first axes (outside them), so it never covers
-    data; in the paper style it sits above them, and there is no title.
-    ``framealpha`` is the legend's (None: matplotlib's default).
-    """
-    fonts = options.fonts
-    if n:
-        for ax, joint in zip(axes[-n:], _joint_names(run, n)):
-            fit_ylabel(ax, f"{symbol} {joint} [{unit}]", fonts["label"])
-    handles, labels = axes[0].get_legend_handles_labels()
-    if any(c.get_gid() == "envelope" for ax in axes for c in ax.collections):
-        from matplotlib.patches import Patch
-
-        handles.append(Patch(color="0.6", alpha=0.4, lw=0))
-        labels.append(ENVELOPE_NOTE)
-    if options.paper:
-        if labels:
-            axes[0].legend(handles, labels, fontsize=fonts["legend"], loc="lower left", bbox_to_anchor=(0.0, 1.02),
-                           borderaxespad=0.0, ncols=min(3, len(labels)), frameon=False, handlelength=1.8,
-                           columnspacing=1.0)
-    else:
-        axes[0].set_title(_title(run, title), fontsize=fonts["title"])
-        axes[0].legend(handles, labels, fontsize=fonts["legend"], loc="upper left", bbox_to_anchor=(1.01, 1.0),
-                       borderaxespad=0.0, framealpha=framealpha)  # beside the axes, never over the data
-    axes[-1].set_xlabel("time [s]", fontsize=fonts["label"])
-
-
 def _thin(time: np.ndarray, *series: np.ndarray) -> tuple[np.ndarray, ...]:
     """Series strided to at most `MAX_POINTS` samples (all cut to the shortest length)."""
     rows = min(len(time), *(len(s) for s in series))
@@ -946,26 +618,3 @@ def _error(run: RunData) -> tuple[np.ndarray, np.ndarray]:
 
 def _n_joints(run: RunData) -> int:
     return int(run.attrs.get("n_joints", run.series["q"].shape[1]))
-
-
-def _joint_names(run: RunData, n: int) -> list[str]:
-    names = run.attrs.get("joint_names")
-    return list(names) if isinstance(names, list) and len(names) == n else [f"q{j + 1}" for j in range(n)]
-
-
-def _title(run: RunData, what: str) -> str:
-    return f"{run.attrs.get('spec_name', '')} on {run.attrs.get('robot', '?')}: {what}"
-
-
-def _spans_decades(data: Sequence[np.ndarray], ratio: float = 30.0) -> bool:
-    """Whether positive values span more than ``ratio`` (then a log axis reads better)."""
-    values = np.concatenate([d for d in data if d.size] or [np.zeros(0)])
-    values = values[values > 0]
-    return values.size > 1 and values.max() / values.min() > ratio and values.size == sum(d.size for d in data)
-
-
-def _group_tick(rows: Sequence[dict[str, Any]], group: str) -> str:
-    """Tick label of a group: its name, plus how many runs completed when not all did."""
-    members = [r for r in rows if str(r["group"]) == group]
-    ok = sum(r.get("status") == RunStatus.OK for r in members)
-    return group if ok == len(members) else f"{group} — {ok}/{len(members)} completed"

@@ -16,6 +16,7 @@ link to its file. The page fetches nothing (`robctl.report_html`).
 from __future__ import annotations
 
 import json
+import math
 import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Sequence
@@ -387,11 +388,20 @@ def write_campaign_report(path: Path, out: Path) -> Path:
     records = data["runs"]
     out = Path(out)
     ok = [r for r in records if r.get("status") == RunStatus.OK]
-    sections = [("Campaign", campaign_overview(data, records)),
-                ("Statistics over plants", aggregate_section(data.get("aggregate") or [])),
-                ("Distributions", distributions_section(records)),
-                ("Worst runs", worst_section(directory, records, out)),
-                ("Every run", every_run_section(directory, records, out))]
+    firsts = first_runs(directory, records)
+    names = list(firsts)
+    runs = list(firsts.values())
+    sections = [("Campaign", campaign_overview(data, records))]
+    if runs:
+        sections.append(("Setup (the first plant's runs)", setup_section(runs, names, out)))
+    sections += [("Statistics over plants", aggregate_section(data.get("aggregate") or [])
+                  + bootstrap_section(records)),
+                 ("Distributions", distributions_section(records)),
+                 ("Drawn plants", plants_section(data, records, runs[0] if runs else None)),
+                 ("Worst runs", worst_section(directory, records, out)),
+                 ("Every run", every_run_section(directory, records, out))]
+    if runs:
+        sections += [("Controller constants", constants_section(runs, names)), ("Resolved spec", spec_section(runs))]
     meta = (f"robctl {__version__} · campaign {directory.name} · {len(records)} runs, {len(ok)} completed · "
             f"updated {data.get('updated', '?')}")
     out.write_text(page(f"{data.get('spec_name', directory.name)}: campaign", meta, sections), encoding="utf-8")
@@ -443,13 +453,107 @@ def aggregate_section(rows: Sequence[dict[str, Any]]) -> str:
     return counts + stats + legend
 
 
-def distributions_section(records: Sequence[dict[str, Any]]) -> str:
-    """The error distributions over plants (`robctl.plots.campaign_figure`)."""
-    from .plots import CAMPAIGN_METRICS, campaign_figure
+BOOTSTRAP_RESAMPLES = 2000
+"""Resamples of the bootstrap confidence intervals (percentile method, seeded: the page is reproducible)."""
+SCATTER_PARAMETERS = 8
+"""Drawn parameters plotted against the metric (those with the largest rank correlation)."""
 
-    rows = [{**{k: v for k, v in r.items() if k != "metrics"}, **(r.get("metrics") or {})} for r in records]
-    return figure(campaign_figure(rows, CAMPAIGN_METRICS), "Tracking-error metrics over the campaign's plants "
-                                                         "(one box per controller and setting)")
+
+def first_runs(directory: Path, records: Sequence[dict[str, Any]]) -> dict[str, RunData]:
+    """Each group's run on the first plant it completed on, read for Setup, constants and spec (group → run)."""
+    from .plots import load_for_plot
+
+    chosen: dict[str, RunData] = {}
+    for r in sorted(records, key=lambda r: (r.get("plant", 0), r.get("index", 0))):
+        group = str(r.get("group"))
+        if group in chosen or r.get("status") != RunStatus.OK:
+            continue
+        path = run_file(directory, r)
+        if path.exists():
+            chosen[group] = load_for_plot(path)
+    return chosen
+
+
+def _flat_rows(records: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    return [{**{k: v for k, v in r.items() if k != "metrics"}, **(r.get("metrics") or {})} for r in records]
+
+
+def bootstrap_ci(values: np.ndarray, statistic: Any = np.median, level: float = 0.95,
+                 resamples: int = BOOTSTRAP_RESAMPLES, seed: int = 0) -> tuple[float, float]:
+    """Percentile bootstrap confidence interval of ``statistic`` over ``values`` (NaN, NaN below 2 values)."""
+    values = np.asarray(values, dtype=float)
+    values = values[np.isfinite(values)]
+    if values.size < 2:
+        return math.nan, math.nan
+    rng = np.random.default_rng(seed)
+    stats = statistic(values[rng.integers(0, values.size, size=(resamples, values.size))], axis=1)
+    return float(np.quantile(stats, (1 - level) / 2)), float(np.quantile(stats, (1 + level) / 2))
+
+
+def bootstrap_section(records: Sequence[dict[str, Any]]) -> str:
+    """Median with its 95 % bootstrap interval and n, per group and plotted metric, over the completed runs."""
+    from .plots import CAMPAIGN_METRICS
+
+    rows = _flat_rows(records)
+    groups = list(dict.fromkeys(str(r["group"]) for r in rows))
+    body: list[list[Cell | str]] = []
+    starts = []
+    for key, label, unit in CAMPAIGN_METRICS:
+        starts.append(len(body))
+        for j, g in enumerate(groups):
+            values = np.array([scalar_score(r.get(key)) for r in rows if str(r["group"]) == g
+                               and r.get("status") == RunStatus.OK], dtype=float)
+            values = values[np.isfinite(values)]
+            low, high = bootstrap_ci(values)
+            median = float(np.median(values)) if values.size else math.nan
+            body.append([label if j == 0 else "", Cell(unit if j == 0 else "", "unit"), g,
+                         Cell(str(values.size), "num"), Cell(format_value(median), "num"),
+                         Cell(f"[{format_value(low)}, {format_value(high)}]", "num")])
+    if not body:
+        return ""
+    note = (f'<p class="legend">n: completed runs of the group; interval: 95 % percentile bootstrap of the median '
+            f"({BOOTSTRAP_RESAMPLES} resamples, seed 0). With few plants the interval is wide — and p95 and "
+            "worst above are single runs.</p>")
+    return "<h3>Median with a bootstrap interval</h3>" + table(
+        ["metric", "unit", "controller (setting)", "n", "median", "95 % interval"], body, starts) + note
+
+
+def distributions_section(records: Sequence[dict[str, Any]]) -> str:
+    """The error distributions over plants (`robctl.plots.campaign_figure`: ECDFs below 20 plants, boxes above)."""
+    from .plots import CAMPAIGN_METRICS, ECDF_BELOW, campaign_figure
+
+    rows = _flat_rows(records)
+    plants = len({r.get("plant") for r in rows})
+    kind = "empirical distribution functions, one step per plant" if plants < ECDF_BELOW else \
+        "one box per controller and setting"
+    return figure(campaign_figure(rows, CAMPAIGN_METRICS), f"Tracking-error metrics over the campaign's {plants} "
+                                                         f"plants ({kind})")
+
+
+def plants_section(data: dict[str, Any], records: Sequence[dict[str, Any]], run: RunData | None) -> str:
+    """Each plant's drawn coordinates δ_k ∈ [-1, 1] (per generator of the uncertainty set), then the metric
+    against the parameters that matter most (`robctl.plots.parameter_scatter_figure`)."""
+    plants = [p for p in data.get("plants") or [] if isinstance(p, dict)]
+    if not plants:
+        return "<p>No plants recorded.</p>"
+    names = list((run.groups.get("uncertainty", {}).get("generator_names") if run is not None else None) or [])
+    width = max(len(p.get("delta") or []) for p in plants)
+    if len(names) != width:
+        names = [f"δ{k + 1}" for k in range(width)]
+    rows = [[Cell(str(p.get("index")), "num"), str(p.get("kind", "")),
+             *[Cell(format_value(v), "num") for v in (p.get("delta") or [])]] for p in plants]
+    text = table(["plant", "drawn", *names], rows)
+    text += ('<p class="legend">δ_k: the plant\'s coordinate along generator k of the uncertainty set '
+             "(θ = θ_c + G δ; −1 and 1 are the set\'s faces).</p>")
+    if width:
+        from .plots import parameter_scatter_figure
+
+        fig = parameter_scatter_figure(_flat_rows(records), plants, names, "rms_error_rad",
+                                       limit=SCATTER_PARAMETERS)
+        if fig is not None:
+            text += figure(fig, "RMS ‖e‖ of every run against the drawn coordinates (the parameters with the "
+                                "largest rank correlation first)")
+    return text
 
 
 def worst_runs(records: Sequence[dict[str, Any]], limit: int = WORST_RUNS) -> list[dict[str, Any]]:

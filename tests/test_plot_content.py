@@ -164,7 +164,7 @@ def test_a_label_has_one_colour_in_every_figure_and_medians_are_neutral(tmp_path
                     seen.setdefault(line.get_label(), set()).add(to_hex(line.get_color()))
     assert seen == {name: {style.color.lower()} for name, style in styles.items()}
     rows = [{"group": g, "status": "ok", "rms_error_rad": v} for g in ("ia_pb", "pd") for v in (0.1, 0.2, 0.3)]
-    fig = campaign_figure(rows, [("rms_error_rad", "RMS ‖e‖", "rad")])
+    fig = campaign_figure(rows, [("rms_error_rad", "RMS ‖e‖", "rad")], kind="box")
     ax = fig.axes[0]
     dots = [line for line in ax.get_lines() if line.get_marker() == "."]
     assert [to_hex(d.get_color()) for d in dots] == [PALETTE[0].lower(), PALETTE[1].lower()]
