@@ -596,7 +596,9 @@ def _epsilon_and_settle(axes: Sequence[Any], run: RunData, options: FigureOption
         axes[0].annotate(f"ε = {float(eps):.3g} rad", xy=(1.0, float(eps)), xycoords=("axes fraction", "data"),
                          xytext=(-2, 1), textcoords="offset points", ha="right", va="bottom",
                          fontsize=fonts["note"], color="0.35", annotation_clip=False)
-    if isinstance(settle, (int, float)) and math.isfinite(settle) and settle > 0:
+    time = run.series.get("time")
+    end = float(time[-1]) if time is not None and len(time) else math.inf
+    if isinstance(settle, (int, float)) and math.isfinite(settle) and 0 < settle <= end:  # within the run
         for ax in axes:
             ax.axvline(float(settle), color="0.4", ls=":", lw=0.8, zorder=0.6, gid="settle-time")
         axes[0].annotate(f"settle {float(settle):.3g} s", xy=(float(settle), 1.0),

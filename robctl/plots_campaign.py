@@ -126,6 +126,9 @@ def _ecdf_figure(rows: Sequence[dict[str, Any]], metrics: Sequence[tuple[str, st
         for ax, (key, label, unit) in zip(axes, metrics):
             data = [np.sort(np.array([r[key] for r in rows if str(r["group"]) == g and r.get("status") == RunStatus.OK
                                       and r.get(key) is not None], dtype=float)) for g in groups]
+            if not any(d.size for d in data):
+                ax.text(0.5, 0.5, "no completed run\nhas this metric", transform=ax.transAxes, ha="center",
+                        va="center", fontsize=fonts["note"], color="0.4")
             for g, d in zip(groups, data):
                 if not d.size:
                     continue
@@ -195,11 +198,11 @@ def parameter_scatter_figure(rows: Sequence[dict[str, Any]], plants: Sequence[di
     x = np.array([p[1] for p in points])
     y = np.array([p[2] for p in points])
 
-    def ranks(v: np.ndarray) -> np.ndarray:
-        return np.argsort(np.argsort(v)).astype(float)
+    from scipy.stats import rankdata
 
     def correlation(k: int) -> float:
-        a, b = ranks(x[:, k]), ranks(y)
+        """Spearman's ρ: the correlation of the ranks (ties share their mean rank); 0 for a constant."""
+        a, b = rankdata(x[:, k]), rankdata(y)
         if np.ptp(a) == 0 or np.ptp(b) == 0:
             return 0.0
         return float(np.corrcoef(a, b)[0, 1])
@@ -219,6 +222,7 @@ def parameter_scatter_figure(rows: Sequence[dict[str, Any]], plants: Sequence[di
                 ax.plot(x[chosen, k], y[chosen], "o", ms=3.5, alpha=0.8, color=styles[g].color, label=g)
             ax.set_xlabel(f"δ {names[k]} (ρ = {rho[k]:+.2f})", fontsize=options.fonts["label"])
             ax.set_xlim(-1.05, 1.05)
+            ax.set_xticks([-1.0, -0.5, 0.0, 0.5, 1.0], ["−1", "", "0", "", "1"])
             ax.grid(alpha=0.3)
         for ax in axes[len(order):]:
             ax.set_visible(False)

@@ -455,6 +455,8 @@ def aggregate_section(rows: Sequence[dict[str, Any]]) -> str:
 
 BOOTSTRAP_RESAMPLES = 2000
 """Resamples of the bootstrap confidence intervals (percentile method, seeded: the page is reproducible)."""
+PLANT_COLUMNS = 12
+"""Up to this many plants, the drawn-plants table has a column per plant (a row per generator)."""
 SCATTER_PARAMETERS = 8
 """Drawn parameters plotted against the metric (those with the largest rank correlation)."""
 
@@ -540,9 +542,16 @@ def plants_section(data: dict[str, Any], records: Sequence[dict[str, Any]], run:
     width = max(len(p.get("delta") or []) for p in plants)
     if len(names) != width:
         names = [f"δ{k + 1}" for k in range(width)]
-    rows = [[Cell(str(p.get("index")), "num"), str(p.get("kind", "")),
-             *[Cell(format_value(v), "num") for v in (p.get("delta") or [])]] for p in plants]
-    text = table(["plant", "drawn", *names], rows)
+    if len(plants) <= PLANT_COLUMNS:  # few plants: one column each, a row per generator (the page stays narrow)
+        deltas = [list(p.get("delta") or []) + [None] * (width - len(p.get("delta") or [])) for p in plants]
+        rows = [[Cell(name, "unit"), *[Cell(format_value(d[k]), "num") for d in deltas]]
+                for k, name in enumerate(names)]
+        text = table(["generator", *[f"plant {p.get('index')} ({p.get('kind', '')})" for p in plants]], rows)
+    else:
+        rows = [[Cell(str(p.get("index")), "num"), str(p.get("kind", "")),
+                 *[Cell(format_value(v), "num") for v in (p.get("delta") or [])]] for p in plants]
+        text = table(["plant", "drawn", *names], rows)
+    text = f'<div style="overflow-x:auto">{text}</div>'
     text += ('<p class="legend">δ_k: the plant\'s coordinate along generator k of the uncertainty set '
              "(θ = θ_c + G δ; −1 and 1 are the set\'s faces).</p>")
     if width:

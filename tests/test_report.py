@@ -225,3 +225,49 @@ def test_compare_controller_takes_the_specs_entry_of_that_kind(cli, write_spec, 
     params = [json.loads(r.groups["controller"]["params_json"]) for r in runs]
     assert params[0]["kp"] == 123 and params[0]["label"] == "mine"  # the spec's pd entry
     assert params[1]["kind"] == "slotine_li"  # not in the spec: default parameters
+
+
+def test_campaign_report_has_setup_plants_scatter_bootstrap_and_ecdf(cli, campaign_dir, tmp_path):
+    """Issue 23: the campaign page has the run page's Setup, constants and resolved spec, the drawn plants
+    (δ per generator), the metric against them, n and a bootstrap interval beside the median, and ECDFs
+    (3 plants: below 20)."""
+    out = tmp_path / "campaign.html"
+    assert cli("report", campaign_dir, "--out", out).exit_code == 0
+    text = out.read_text()
+    page = Page(text)
+    for heading in ("Setup (the first plant", "Drawn plants", "Median with a bootstrap interval",
+                    "Controller constants", "Resolved spec"):
+        assert heading in text, heading
+    data = json.loads((campaign_dir / "campaign.json").read_text())
+    plants = page.table_with("generator")
+    assert [text for text, _ in plants[0][1:]] == [f"plant {p['index']} ({p['kind']})" for p in data["plants"]]
+    assert [text for text, _ in plants[1:][-1][:1]] == ["payload.mass"]
+    boot = page.table_with("metric", "unit", "controller (setting)", "n", "median", "95 % interval")
+    assert {cells[3][0] for cells in boot[1:]} == {"3"}
+    assert "empirical distribution functions" in text and "against the drawn coordinates" in text
+    check_self_contained(text, page, out, min_figures=3)   # distributions, scatter, worst runs
+
+
+def test_bootstrap_interval_and_ecdf_artists():
+    import numpy as np
+
+    from robctl.plots import campaign_figure, parameter_scatter_figure
+    from robctl.report import bootstrap_ci
+
+    values = np.array([1.0, 2.0, 3.0, 4.0, 5.0])
+    low, high = bootstrap_ci(values)
+    assert low <= np.median(values) <= high and (low, high) == bootstrap_ci(values)   # seeded
+    assert all(np.isnan(bootstrap_ci(np.array([1.0]))))
+    rows = [{"group": g, "plant": p, "status": "ok", "rms_error_rad": 0.1 * (p + 1) + (g == "b")}
+            for p in range(4) for g in ("a", "b")]
+    fig = campaign_figure(rows, [("rms_error_rad", "RMS ‖e‖", "rad")])
+    steps = [line for line in fig.axes[0].get_lines() if line.get_gid() == "ecdf"]
+    assert [s.get_label() for s in steps] == ["a (n=4)", "b (n=4)"]
+    np.testing.assert_allclose(steps[0].get_ydata(), [0, 0.25, 0.5, 0.75, 1.0])
+    many = [{**r, "plant": r["plant"] + 10 * k} for k in range(5) for r in rows]       # 20 plants: boxes
+    assert not [line for line in campaign_figure(many, [("rms_error_rad", "RMS", "rad")]).axes[0].get_lines()
+                if line.get_gid() == "ecdf"]
+    plants = [{"index": p, "delta": [p / 4.0, -p / 4.0, 0.3]} for p in range(4)]
+    scatter = parameter_scatter_figure(rows, plants, ["m", "c", "flat"], "rms_error_rad", limit=2)
+    labels = sorted(ax.get_xlabel() for ax in scatter.axes if ax.get_visible())
+    assert len(labels) == 2 and labels[0].startswith("δ c (ρ = -") and labels[1].startswith("δ m (ρ = +")
