@@ -102,7 +102,7 @@ def write_report(paths: Sequence[Path], out: Path, comparison: Comparison | None
     out = Path(out)
     title = _title(runs, len(runs) > 1)
     sections = [("Setup", setup_section(runs, names, out)),
-                ("Metrics", metrics_section(comparison, problems)),
+                ("Metrics", metrics_section(comparison, problems, _joint_list(runs[0]))),
                 ("Guarantee checks", guarantees_section(runs, names)),
                 ("Plots", plots_section(runs, names, options)),
                 ("Controller constants", constants_section(runs, names)),
@@ -111,6 +111,11 @@ def write_report(paths: Sequence[Path], out: Path, comparison: Comparison | None
             f"created {runs[0].attrs.get('created', '?')}")
     out.write_text(page(title, meta, sections), encoding="utf-8")
     return out
+
+
+def _joint_list(run: RunData) -> list[str]:
+    names = run.attrs.get("joint_names")
+    return [str(n) for n in names] if isinstance(names, list) else []
 
 
 def _title(runs: Sequence[RunData], several: bool) -> str:
@@ -228,16 +233,30 @@ def _controller_words(run: RunData) -> str:
     return f"`{kind}` ({settings})" if settings else f"`{kind}`"
 
 
-def metrics_section(comparison: Comparison, problems: Sequence[str] = ()) -> str:
-    """The metrics table: label, unit, one column per run; the best value per row highlighted."""
+def metrics_section(comparison: Comparison, problems: Sequence[str] = (), joint_names: Sequence[str] = ()) -> str:
+    """The metrics table: label, unit, one column per run; every run tied for best highlighted.
+
+    A per-joint value is a row with its label and unit, then one sub-row
+    per joint (``joint_names``), as in the terminal tables, so a joint reads
+    across the runs; numbers are `format_value`'s (4 significant figures).
+    """
     rows: list[list[Cell | str]] = [["status", Cell("", "unit"), *[Cell(s, "num") for s in comparison.statuses]]]
     for row in comparison.rows:
         if row.name.startswith("const."):
             continue  # the constants have their own section
-        kind = "num vec" if any(isinstance(v, list) for v in row.values) else "num"
         best = set(row.best_all)
-        cells = [Cell(format_value(v), f"{kind} best" if i in best else kind) for i, v in enumerate(row.values)]
-        rows.append([row.label, Cell(row.unit, "unit"), *cells])
+        arrays = [v for v in row.values if isinstance(v, list)]
+        if not arrays:
+            rows.append([row.label, Cell(row.unit, "unit"), *[Cell(format_value(v), "num best" if i in best
+                                                                   else "num") for i, v in enumerate(row.values)]])
+            continue
+        size = max(len(a) for a in arrays)
+        names = list(joint_names) if len(joint_names) == size else [f"joint {j + 1}" for j in range(size)]
+        rows.append([row.label, Cell(row.unit, "unit"), *[Cell("", "num") for _ in row.values]])
+        for j in range(size):
+            cells = [Cell(format_value(v[j]) if isinstance(v, list) and j < len(v) else "",
+                          "num best" if i in best else "num") for i, v in enumerate(row.values)]
+            rows.append([Cell(f"\u2003{names[j]}", "sub"), Cell("", "unit"), *cells])
     warnings = "".join(f'<p class="legend">warning: {esc(p)}</p>' for p in (*problems, *comparison.warnings))
     legend = f'<p class="legend">Highlighted, per row: {esc(BEST_RULE)}. — : not available.</p>'
     return warnings + table(["metric", "unit", *comparison.names], rows) + legend

@@ -25,6 +25,7 @@ table { border-collapse: collapse; margin: .4rem 0 1rem; font-size: .88rem; }
 th, td { border: 1px solid #d5d9de; padding: .25rem .55rem; vertical-align: top; }
 th { background: #eef1f4; text-align: left; }
 td.num { text-align: right; font-variant-numeric: tabular-nums; white-space: nowrap; }
+td.sub { color: #555; padding-left: 1.2em; }
 td.vec { white-space: normal; min-width: 9em; }
 td.unit { color: #5b6470; white-space: nowrap; }
 td.best { background: #dcf2e3; font-weight: 600; }
