@@ -253,7 +253,7 @@ def _flatten(data: Any, prefix: str = "") -> dict[str, Any]:
 
 
 def _run_settings(run: RunData) -> dict[str, Any]:
-    """A run's resolved spec as dotted keys, its controller's parameters under their own names.
+    """A run's resolved spec as dotted keys, its controller's parameters under ``controller.<name>``.
 
     The spec's controller list is left out (every run of a spec lists them
     all); the run's controller parameters (``/controller`` ``params_json``)
@@ -275,7 +275,7 @@ def _run_settings(run: RunData) -> dict[str, Any]:
         params = json.loads((getattr(run, "groups", None) or {}).get("controller", {}).get("params_json", "{}"))
     except ValueError:
         params = {}
-    flat.update({k: v for k, v in _flatten(params).items() if k not in ("kind", "label")})
+    flat.update({f"controller.{k}": v for k, v in _flatten(params).items() if k not in ("kind", "label")})
     return flat
 
 
@@ -291,22 +291,9 @@ def spec_differences(runs: Sequence[RunData], controllers: bool = True) -> dict[
     """
     settings = [_run_settings(run) for run in runs]
     if not controllers:
-        spec_keys = [set(_flatten({k: v for k, v in (_spec(run) or {}).items()
-                                   if k not in ("controller", "controllers", "name", "description")}))
-                     for run in runs]
-        settings = [{k: v for k, v in s.items() if k in keys} for s, keys in zip(settings, spec_keys)]
+        settings = [{k: v for k, v in s.items() if not k.startswith("controller.")} for s in settings]
     keys = list(dict.fromkeys(k for s in settings for k in s))
     return {k: [s.get(k) for s in settings] for k in keys if len({repr(s.get(k)) for s in settings}) > 1}
-
-
-def _spec(run: RunData) -> dict[str, Any] | None:
-    import yaml
-
-    try:
-        spec = yaml.safe_load(str(run.attrs.get("spec_yaml", "")))
-    except yaml.YAMLError:
-        return None
-    return spec if isinstance(spec, dict) else None
 
 
 def setting_text(key: str, value: Any) -> str:

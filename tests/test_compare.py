@@ -158,6 +158,10 @@ def test_runs_of_one_controller_are_labelled_by_their_differing_settings(cli, wr
         files += [r["file"] for r in _json.loads(cli("run", write_spec(spec, f"kr{k_r}.yaml"), "--out",
                                                      tmp_path / "r", "--json").stdout)["runs"]]
     assert column_names([read_run(f) for f in files]) == ["ia_pb (k_r=5)", "ia_pb (k_r=15)"]
+    from robctl.compare import spec_differences
+
+    differ = spec_differences([read_run(f) for f in files])
+    assert "controller.k_r" in differ and "seed" not in differ   # a parameter never stands for a spec key
     masses = []
     for mass in (2.0, 4.0):
         spec = small_spec(name="payload", plant="center",
