@@ -12,7 +12,7 @@ its own Agg canvas (no pyplot state).
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -36,8 +36,23 @@ def plot_torque_intervals(time: np.ndarray, tau: np.ndarray, lower: np.ndarray, 
         Output PNG.
     title : str
     """
+    fig = torque_interval_figure(time, tau, lower, upper, joint_names, title)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    return path
+
+
+def torque_interval_figure(time: np.ndarray, tau: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+                           joint_names: Sequence[str], title: str = "") -> Any:
+    """The Fig. 6 figure of one record (see `plot_torque_intervals`), not saved.
+
+    Samples outside use `robctl.identify.report.sample_excess`'s rule (beyond
+    1e-9 of the largest |τ|; NaN is outside), the rule of the containment figures.
+    """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
+
+    from .plotstyle import PALETTE, fit_ylabel
 
     n = tau.shape[1]
     step = max(1, time.size // MAX_POINTS)
@@ -47,18 +62,16 @@ def plot_torque_intervals(time: np.ndarray, tau: np.ndarray, lower: np.ndarray, 
     FigureCanvasAgg(fig)
     axes = fig.subplots(n, 1, sharex=True, squeeze=False)[:, 0]
     for i, ax in enumerate(axes):
-        ax.fill_between(t, lo[:, i], hi[:, i], color="tab:blue", alpha=0.3, linewidth=0,
+        ax.fill_between(t, lo[:, i], hi[:, i], color=PALETTE[0], alpha=0.3, linewidth=0,
                         label="predicted [τ*]")
         ax.plot(t, tm[:, i], color="black", linewidth=0.8, label="measured τ")
         out = ~(np.maximum(lo[:, i] - tm[:, i], tm[:, i] - hi[:, i]) <= tol)  # NaN is outside, as in containment
         if out.any():
-            ax.plot(t[out], tm[out, i], "o", color="tab:red", markersize=3, label="outside")
-        ax.set_ylabel(f"τ {joint_names[i]} [N·m]", fontsize=8)  # the labels of robctl.plots
+            ax.plot(t[out], tm[out, i], "o", color=PALETTE[1], markersize=3, label="outside")
+        fit_ylabel(ax, f"τ {joint_names[i]} [N·m]", 8)  # the labels of robctl.plots
         ax.tick_params(labelsize=7)
     axes[0].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)  # beside the data
     axes[-1].set_xlabel("time [s]", fontsize=8)
     if title:
         fig.suptitle(title, fontsize=9)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    return path
+    return fig

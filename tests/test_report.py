@@ -271,3 +271,36 @@ def test_bootstrap_interval_and_ecdf_artists():
     scatter = parameter_scatter_figure(rows, plants, ["m", "c", "flat"], "rms_error_rad", limit=2)
     labels = sorted(ax.get_xlabel() for ax in scatter.axes if ax.get_visible())
     assert len(labels) == 2 and labels[0].startswith("δ c (ρ = -") and labels[1].startswith("δ m (ρ = +")
+
+
+def test_report_of_an_identified_set(cli, write_spec, tmp_path):
+    """`robctl report bounds.yaml DATA...`: intervals, containment on the training files (pass) and on the given
+    file, a band plot for every data file; a YAML that is not a set is refused with exit 2."""
+    spec = {"name": "coll", "seed": 3, "robot": "planar2",
+            "uncertainty": {"payload": {"link": "tool", "mass": [0.0, 5.0]}}, "nominal": "center",
+            "plant": {"payload": 2.5},
+            "trajectory": {"kind": "fourier", "base_frequency": 0.25, "harmonics": 4, "amplitude": [0.8, 0.8],
+                           "offset": [0.0, 0.3], "seed": 2, "duration": 1.0},
+            "sensors": {"dt": 0.004, "torque_noise": 0.05},
+            "controller": {"kind": "computed_torque", "kp": 400, "kd": 40}}
+    files = []
+    for seed, payload in ((3, 2.5), (4, 3.0), (5, 2.0)):
+        result = cli("run", write_spec(spec, "coll.yaml"), "--set", f"seed={seed}", "--set",
+                     f"plant.payload={payload}", "--out", tmp_path / "runs", "--json")
+        assert result.exit_code == 0, result.stderr
+        files.append(json.loads(result.stdout)["runs"][0]["file"])
+    bounds = tmp_path / "bounds.yaml"
+    assert cli("identify", *files[:2], "--out", bounds).exit_code == 0
+    out = tmp_path / "ident.html"
+    result = cli("report", bounds, files[2], "--out", out)
+    assert result.exit_code == 0, result.stderr
+    text = out.read_text()
+    page = Page(text)
+    check_self_contained(text, page, out, min_figures=3)
+    rows = page.table_with("data", "file", "samples", "contained")[1:]
+    assert [r[0][0] for r in rows] == ["training", "training", "given"]
+    assert [r[-1][0] for r in rows[:2]] == ["pass", "pass"] and rows[0][3][0] == "1"
+    assert "Intervals" in text and "Disturbance box" in text and "HiGHS" in text
+    not_a_set = write_spec({"name": "x"}, "x.yaml")
+    refused = cli("report", not_a_set, "--out", tmp_path / "x.html")
+    assert refused.exit_code == 2 and "not a robctl uncertainty file" in refused.stderr

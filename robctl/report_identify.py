@@ -1,0 +1,154 @@
+"""``robctl report bounds.yaml [DATA...]``: one self-contained HTML page of an identified uncertainty set.
+
+The page holds the set's provenance (method, data with SHA-256, filter,
+solver), the identified intervals of every generator (centre ± radius, in
+the parameter's unit) beside the width of the prior where the set file
+records none (a zero radius: not excited, kept at the prior), the
+containment of the measured torques in the set's predicted interval on
+every data file — the training files named in the provenance, then the
+``DATA`` given (validation) — and the band plot of seed 001 Fig. 6 for
+every data file (`robctl.plots_identify.torque_interval_figure`). The
+numbers come from `robctl.identify` (`check_conformance`), the same as
+``robctl identify --check``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from . import __version__
+from .errors import SpecError
+from .metrics import format_value
+from .report_html import Cell, collapsible, definition_list, figure, page, preformatted, table
+
+
+def write_identification_report(set_path: Path, data: Sequence[Path], out: Path) -> Path:
+    """Write the page of the identified set ``set_path`` checked on its training files and ``data``.
+
+    Parameters
+    ----------
+    set_path : Path
+        An uncertainty file written by ``robctl identify --out`` (with provenance).
+    data : sequence of Path
+        More data files (validation): run files, CSV, bags.
+    out : Path
+        The HTML file.
+
+    Raises
+    ------
+    SpecError
+        The file is not an identified set, or no data file can be read.
+    """
+    import importlib
+
+    import yaml
+
+    from .identify import DerivativeFilter
+    from .uncertainty import load_uncertainty_file
+
+    ident = importlib.import_module("robctl.identify")  # the package (robctl.identify is the API function)
+    set_path = Path(set_path)
+    text = set_path.read_text(encoding="utf-8")
+    try:
+        raw = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        raise SpecError(f"not a YAML file: {err}", file=str(set_path)) from None
+    if not isinstance(raw, dict) or "parameters" not in raw or "robot" not in raw:
+        raise SpecError("not a robctl uncertainty file (no robot and parameters)", file=str(set_path))
+    provenance = raw.get("provenance") or {}
+    robot = ident.resolve_data_robot([], str(raw["robot"]))
+    uset = load_uncertainty_file(set_path, robot)
+    filt = DerivativeFilter(**(provenance.get("filter") or {}))
+    stride = int(provenance.get("stride", 1) or 1)
+    training = [Path(str(d.get("file"))) for d in provenance.get("data") or [] if isinstance(d, dict)]
+    files = [("training", p) for p in training if p.exists()] + [("given", Path(p)) for p in data]
+    missing = [p for p in training if not p.exists()]
+    checks = []
+    for role, path in files:
+        samples = ident.prepare_samples([path], robot, filt, stride)
+        report = ident.check_conformance(uset, robot, samples)
+        lower, upper = ident.predicted_interval(uset, ident.regressor_stack(robot, samples))
+        checks.append((role, path, samples, report, lower, upper))
+    sections = [("Identified set", _set_words(raw, provenance, set_path, missing)),
+                ("Intervals", _intervals(raw, uset)),
+                ("Containment", _containment(checks)),
+                ("Band plots", _bands(checks, robot)),
+                ("Set file", collapsible(set_path.name, preformatted(text)))]
+    meta = f"robctl {__version__} · identified set {set_path.name} · {len(checks)} data file(s)"
+    Path(out).write_text(page(f"{raw['robot']}: identified uncertainty set", meta, sections), encoding="utf-8")
+    return Path(out)
+
+
+def _set_words(raw: dict[str, Any], provenance: dict[str, Any], path: Path, missing: Sequence[Path]) -> str:
+    solver = provenance.get("solver") or {}
+    items = [("File", f"`{path}`"), ("Robot", f"`{raw.get('robot')}`"),
+             ("Method", str(provenance.get("method", "—"))),
+             ("Structure", str(provenance.get("structure", "—"))),
+             ("Fit", f"norm {provenance.get('norm', '?')}, safety factor {provenance.get('safety_factor', '?')}, "
+                     f"objective {format_value(provenance.get('objective'))} {provenance.get('objective_unit', '')}"),
+             ("Filter", ", ".join(f"{k} = {v}" for k, v in (provenance.get("filter") or {}).items()
+                                  if v is not None) + f"; stride {provenance.get('stride', 1)}"),
+             ("Solver", f"{solver.get('name', '?')} ({solver.get('status', '?')}, {solver.get('method', '?')}, "
+                        f"{solver.get('rounds', '?')} rounds, {solver.get('rows', '?')} of "
+                        f"{solver.get('total_rows', '?')} rows)"),
+             ("Training data", "; ".join(f"`{d.get('file')}` ({d.get('samples')} samples, sha256 "
+                                         f"{str(d.get('sha256', ''))[:12]})" for d in provenance.get("data") or [])
+              or "—")]
+    if missing:
+        items.append(("Not found here", ", ".join(f"`{p}`" for p in missing)
+                      + " — its containment is not recomputed"))
+    return definition_list(items)
+
+
+def _intervals(raw: dict[str, Any], uset: Any) -> str:
+    """Each generator: the parameters it moves and their interval centre ± radius."""
+    center = raw["parameters"].get("center") or {}
+    rows = []
+    for g in raw["parameters"].get("generators") or []:
+        column = g.get("column") or {}
+        for j, (name, step) in enumerate(column.items()):
+            c = float(center.get(name, 0.0))
+            r = abs(float(step))
+            rows.append([str(g.get("name")) if j == 0 else "", Cell(name, "unit"), Cell(format_value(c), "num"),
+                         Cell(format_value(r), "num"),
+                         Cell(f"[{format_value(c - r)}, {format_value(c + r)}]", "num")])
+    disturbance = raw.get("disturbance") or {}
+    text = table(["generator", "parameter", "centre", "radius", "interval"], rows) if rows else \
+        "<p>No generator: a single parameter point.</p>"
+    d_c = np.atleast_1d(np.asarray(disturbance.get("center", uset.disturbance.center), dtype=float))
+    d_r = np.atleast_1d(np.asarray(disturbance.get("radius", uset.disturbance.radius), dtype=float))
+    text += "<h3>Disturbance box [N·m]</h3>" + table(
+        ["joint", "centre", "radius"], [[Cell(str(i + 1), "num"), Cell(format_value(c), "num"),
+                                         Cell(format_value(r), "num")] for i, (c, r) in enumerate(zip(d_c, d_r))])
+    return text
+
+
+def _containment(checks: Sequence[tuple[Any, ...]]) -> str:
+    if not checks:
+        return "<p>No data file to check (the training files are not found here and none was given).</p>"
+    rows = []
+    for role, path, samples, report, _, _ in checks:
+        fraction = float(report.get("contained_fraction", float("nan")))
+        outside = int(np.sum(report.get("outside") or 0))
+        rows.append([role, Cell(path.name), Cell(str(int(samples.t.size)), "num"), Cell(format_value(fraction), "num"),
+                     Cell(str(outside), "num"),
+                     Cell("pass", "pass") if outside == 0 else Cell("outside", "fail" if role == "training"
+                                                                    else "info")])
+    legend = ('<p class="legend">Contained: the fraction of (sample, joint) pairs whose measured torque lies in the '
+              "set's predicted interval (1e-9 of the largest |τ| of rounding). Reachset conformance asks this of the "
+              "training data; on other data it is the validation (seed 001 §III-C).</p>")
+    return table(["data", "file", "samples", "contained", "outside (joint-samples)", "verdict"], rows) + legend
+
+
+def _bands(checks: Sequence[tuple[Any, ...]], robot: Any) -> str:
+    from .plots_identify import torque_interval_figure
+
+    parts = []
+    for role, path, samples, _, lower, upper in checks:
+        parts.append(figure(torque_interval_figure(samples.t, samples.tau, lower, upper, robot.joint_names,
+                                                   f"{robot.name}: {path.name} ({role})"),
+                            f"{path.name} ({role}): measured torque in the set's predicted interval"))
+    return "".join(parts) or "<p>No data file.</p>"
