@@ -634,7 +634,7 @@ def every_run_section(directory: Path, records: Sequence[dict[str, Any]], out: P
                      Cell(str(r.get("status")), "" if r.get("status") == RunStatus.OK else "fail"),
                      *[Cell(format_value(metrics.get(k)), "num") for k in keys],
                      Cell(format_value(r.get("wall_time_s")), "num"), _file_cell(directory, r, out)])
-    return table(headers, rows)
+    return table(headers, rows, cls="sortable") + '<p class="legend">Click a column header to sort.</p>'
 
 
 def _file_cell(directory: Path, record: dict[str, Any], out: Path) -> Cell:

@@ -109,10 +109,36 @@ def preformatted(text: str) -> str:
     return f"<pre>{esc(text)}</pre>"
 
 
+SORT_SCRIPT = """
+document.querySelectorAll("table.sortable").forEach(function (t) {
+  t.querySelectorAll("th").forEach(function (th, k) {
+    th.title = "click to sort"; th.style.cursor = "pointer";
+    th.addEventListener("click", function () {
+      var body = t.tBodies[0], rows = Array.prototype.slice.call(body.rows);
+      var up = th.dataset.order !== "up"; th.dataset.order = up ? "up" : "down";
+      function key(r) { var s = r.cells[k] ? r.cells[k].textContent : "", x = parseFloat(s);
+                        return isNaN(x) ? s : x; }
+      rows.sort(function (a, b) { var x = key(a), y = key(b);
+        var c = (typeof x === typeof y) ? (x < y ? -1 : x > y ? 1 : 0) : (typeof x === "number" ? -1 : 1);
+        return up ? c : -c; });
+      rows.forEach(function (r) { body.appendChild(r); });
+    });
+  });
+});
+"""
+"""The inline script (no network) that sorts a ``table.sortable`` by the column whose header is clicked."""
+
+
 def page(title: str, meta: str, sections: Sequence[tuple[str, str]]) -> str:
-    """The whole page: inline style, a title, a meta line, then (heading, HTML) sections."""
+    """The whole page: inline style, a title, a meta line, then (heading, HTML) sections.
+
+    A page with a sortable table (``table(..., cls="sortable")``) carries
+    `SORT_SCRIPT` inline: still one offline file.
+    """
     body = "".join(f'<section><h2 id="{esc(_anchor(h))}">{esc(h)}</h2>{content}</section>'
                    for h, content in sections)
+    if 'class="sortable"' in body:
+        body += f"<script>{SORT_SCRIPT}</script>"
     return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
             f'<meta name="viewport" content="width=device-width, initial-scale=1">'
             f"<title>{esc(title)}</title><style>{STYLE}</style></head>"

@@ -246,6 +246,7 @@ def test_campaign_report_has_setup_plants_scatter_bootstrap_and_ecdf(cli, campai
     assert {cells[3][0] for cells in boot[1:]} == {"3"}
     assert "empirical distribution functions" in text and "against the drawn coordinates" in text
     check_self_contained(text, page, out, min_figures=3)   # distributions, scatter, worst runs
+    assert '<table class="sortable">' in text and text.count("<script>") == 1
 
 
 def test_bootstrap_interval_and_ecdf_artists():
