@@ -56,7 +56,10 @@ class MetricRow:
         One value per run (float, per-joint ndarray, or None where missing).
     best : int or None
         Index of the best run (None when not rankable: unknown direction,
-        fewer than two finite values, or all equal).
+        fewer than two finite values among the runs that may be best, or all equal).
+    best_all : list of int
+        Every run tied with the best one (`tied_best`): the terminal, the
+        HTML report and JSON (``best_all``) mark all of them.
     """
 
     name: str
@@ -64,6 +67,7 @@ class MetricRow:
     unit: str
     values: list[Any]
     best: int | None
+    best_all: list[int] = field(default_factory=list)
 
 
 @dataclass
@@ -82,8 +86,10 @@ class Comparison:
             "runs": [{"name": n, "file": f, "status": s}
                      for n, f, s in zip(self.names, self.files, self.statuses)],
             "metrics": {r.name: {"label": r.label, "unit": r.unit, "values": r.values,
-                                 "best": None if r.best is None else self.names[r.best]}
+                                 "best": None if r.best is None else self.names[r.best],
+                                 "best_all": [self.names[i] for i in r.best_all]}
                         for r in self.rows},
+            "best_rule": BEST_RULE,
             "warnings": self.warnings,
         }
 
@@ -124,6 +130,39 @@ def best_index(values: Sequence[Any], lower_is_better: bool) -> int | None:
     return int(np.argmin(masked))
 
 
+TRACKING_FACTOR = 10.0
+"""A completed run "did not track" when its RMS ‖e‖ (after settling, else over the run) exceeds this many times
+the smallest among the completed runs (`may_be_best`)."""
+
+BEST_RULE = ("best: the lowest value (highest where higher is better; a per-joint value by its largest joint) "
+             "among the runs that completed and tracked — a run that diverged, did not finish, or whose RMS ‖e‖ "
+             f"(after settling) is over {TRACKING_FACTOR:g}× the smallest is never best; ties are all marked")
+"""The documented rule of "best", printed with every comparison (terminal legend, HTML, JSON ``best_rule``)."""
+
+
+def may_be_best(summaries: Sequence[dict[str, Any]]) -> list[bool]:
+    """Which runs may be marked best: they completed (``status`` ok) and tracked (`TRACKING_FACTOR`)."""
+    def error(s: dict[str, Any]) -> float:
+        settled = scalar_score(s.get("rms_error_settled_rad"))
+        return settled if math.isfinite(settled) else scalar_score(s.get("rms_error_rad"))
+
+    ok = [str(s.get("status", RunStatus.OK)) == RunStatus.OK for s in summaries]
+    errors = [error(s) for s in summaries]
+    finite = [e for e, k in zip(errors, ok) if k and math.isfinite(e)]
+    if not finite:
+        return ok
+    floor = min(finite)
+    return [k and (not math.isfinite(e) or e <= TRACKING_FACTOR * max(floor, 1e-12)) for k, e in zip(ok, errors)]
+
+
+def tied_best(values: Sequence[Any], best: int | None) -> list[int]:
+    """Every index whose value scores as the best one's (`scalar_score`), in order; empty when ``best`` is None."""
+    if best is None:
+        return []
+    top = scalar_score(values[best])
+    return [i for i, v in enumerate(values) if scalar_score(v) == top]
+
+
 def metric_names(summaries: Sequence[dict[str, Any]]) -> list[str]:
     """Metric keys of the summaries (descriptions left out, `is_compared`): `METRICS` order, then the others,
     constants last."""
@@ -162,11 +201,14 @@ def build_comparison(summaries: Sequence[dict[str, Any]], names: Sequence[str],
     else:
         keys = available
     rows = []
+    eligible = may_be_best(summaries)
     for key in keys:
         info = METRICS.get(key)
         values = [plain_value(s.get(key)) for s in summaries]
-        best = best_index(values, info.lower_is_better) if info and info.ranked else None
-        rows.append(MetricRow(key, info.label if info else key, metric_unit(key, summaries), values, best))
+        contest = [v if eligible[i] else None for i, v in enumerate(values)]
+        best = best_index(contest, info.lower_is_better) if info and info.ranked else None
+        rows.append(MetricRow(key, info.label if info else key, metric_unit(key, summaries), values, best,
+                              tied_best(contest, best)))
     statuses = [str(s.get("status", "?")) for s in summaries]
     return Comparison(list(names), list(files) or [""] * len(names), statuses, rows)
 
@@ -186,13 +228,111 @@ def check_comparable(runs: Sequence[RunData], identity: dict[str, str] = IDENTIT
         if len(groups) > 1:
             parts = "; ".join(f"{', '.join(files)} ({h[:12]})" for h, files in groups.items())
             problems.append(f"the runs have different {what}: {parts}")
+    if problems:
+        differ = spec_differences(runs, controllers=False)
+        if differ:
+            shown = "; ".join(f"{key}: " + ", ".join(_value_text(v) for v in values)
+                              for key, values in list(differ.items())[:6])
+            more = f" and {len(differ) - 6} more" if len(differ) > 6 else ""
+            problems.append(f"their specs differ in {shown}{more}")
     return problems
 
 
+UNIT_OF_KEY = {"mass": "kg", "duration": "s", "settle_time": "s", "epsilon": "rad", "dt": "s", "omega": "rad/s",
+               "amplitude": "rad", "offset": "rad"}
+"""Units printed after a differing spec value, by the key's last part (`spec_differences`)."""
+
+
+def _flatten(data: Any, prefix: str = "") -> dict[str, Any]:
+    if isinstance(data, dict):
+        out: dict[str, Any] = {}
+        for key, value in data.items():
+            out.update(_flatten(value, f"{prefix}{key}."))
+        return out
+    return {prefix[:-1]: data}
+
+
+def _run_settings(run: RunData) -> dict[str, Any]:
+    """A run's resolved spec as dotted keys, its controller's parameters under ``controller.<name>``.
+
+    The spec's controller list is left out (every run of a spec lists them
+    all); the run's controller parameters (``/controller`` ``params_json``)
+    stand for it.
+    """
+    import json
+
+    import yaml
+
+    try:
+        spec = yaml.safe_load(str(run.attrs.get("spec_yaml", ""))) or {}
+    except yaml.YAMLError:
+        spec = {}
+    if not isinstance(spec, dict):
+        spec = {}
+    spec = {k: v for k, v in spec.items() if k not in ("controller", "controllers", "name", "description")}
+    flat = _flatten(spec)
+    try:
+        params = json.loads((getattr(run, "groups", None) or {}).get("controller", {}).get("params_json", "{}"))
+    except ValueError:
+        params = {}
+    flat.update({f"controller.{k}": v for k, v in _flatten(params).items() if k not in ("kind", "label")})
+    return flat
+
+
+def spec_differences(runs: Sequence[RunData], controllers: bool = True) -> dict[str, list[Any]]:
+    """The settings whose value differs among the runs: dotted key → one value per run (None where absent).
+
+    Parameters
+    ----------
+    runs : sequence of RunData
+        With their ``spec_yaml`` (resolved spec) and controller ``params_json``.
+    controllers : bool
+        Include the controllers' parameters (False: the spec's other sections only).
+    """
+    settings = [_run_settings(run) for run in runs]
+    if not controllers:
+        settings = [{k: v for k, v in s.items() if not k.startswith("controller.")} for s in settings]
+    keys = list(dict.fromkeys(k for s in settings for k in s))
+    return {k: [s.get(k) for s in settings] for k in keys if len({repr(s.get(k)) for s in settings}) > 1}
+
+
+def setting_text(key: str, value: Any) -> str:
+    """``payload.mass=2.5 kg``-style text of one setting: the key's last two parts, the value, a known unit."""
+    parts = key.split(".")
+    short = ".".join(parts[-2:]) if len(parts) > 1 and parts[-1] in UNIT_OF_KEY else parts[-1]
+    text = value if isinstance(value, str) else _value_text(value)
+    unit = UNIT_OF_KEY.get(parts[-1], "")
+    return f"{short}={text}" + (f" {unit}" if unit and not isinstance(value, str) else "")
+
+
+def _value_text(value: Any) -> str:
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    if isinstance(value, list):
+        return "[" + ", ".join(_value_text(v) for v in value) + "]"
+    return str(value)
+
+
 def column_names(runs: Sequence[RunData]) -> list[str]:
-    """Controller names as column headers, made distinct with the file stem where repeated."""
+    """Column headers: the controller names, told apart by the settings that differ where a name repeats.
+
+    Runs of one controller name are labelled by how their resolved specs and
+    controller parameters differ (``ia_pb (k_r=15)``, ``pd (payload.mass=2.5 kg)``;
+    `spec_differences`), at most three settings; the file stem when nothing differs.
+    """
     names = [str(r.attrs.get("controller", r.path.stem)) for r in runs]
-    return [f"{n} ({r.path.stem})" if names.count(n) > 1 else n for n, r in zip(names, runs)]
+    out = list(names)
+    for name in dict.fromkeys(names):
+        members = [i for i, n in enumerate(names) if n == name]
+        if len(members) < 2:
+            continue
+        differ = spec_differences([runs[i] for i in members])
+        for k, i in enumerate(members):
+            parts = [setting_text(key, values[k]) for key, values in list(differ.items())[:3]]
+            out[i] = f"{name} ({', '.join(parts)})" if parts else f"{name} ({runs[i].path.stem})"
+    if len(set(out)) < len(out):  # the settings do not tell them apart: the file stems do
+        out = [f"{n} ({r.path.stem})" if out.count(n) > 1 else n for n, r in zip(out, runs)]
+    return out
 
 
 def compare_runs(paths: Sequence[Path], metrics: Sequence[str] | None = None,
@@ -267,7 +407,15 @@ def check_metric_names(metrics: Sequence[str] | None) -> None:
     known = compared_names()
     for name in metrics or ():
         if name not in known and not name.startswith("const."):
-            raise SpecError(f"unknown metric '{name}'" + did_you_mean(name, known), path="--metric")
+            raise SpecError(f"unknown metric '{name}'" + _suggest(name, known), path="--metric")
+
+
+def _suggest(name: str, known: Sequence[str]) -> str:
+    """A close name if there is one, else the whole list of names (never cut) and where to read them."""
+    close = did_you_mean(name, known)
+    if close and "did you mean" in close:
+        return close + " — `robctl list metrics` lists them all"
+    return f" (one of: {', '.join(known)}; `robctl list metrics` gives their labels and units)"
 
 
 def compare_spec(loaded: LoadedSpec, out_dir: Path, kinds: Sequence[str] = (),

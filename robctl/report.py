@@ -6,7 +6,8 @@ their own column, best value per row marked, `robctl.compare`), the
 guarantee checks (bound soundness, the theoretical ultimate bound — GUUB —
 against the observed one, the state box of the offline constants), the
 constants per controller, the plots of `robctl.plots` (tracking error,
-torques, bound bands, currents and voltages) and the resolved spec,
+joints, torques, ultimate bounds, bound bands, currents and voltages; one
+colour per run in all of them) and the resolved spec,
 collapsible. A campaign's page holds its aggregate statistics, the
 distributions over plants, the worst runs and every run with a relative
 link to its file. The page fetches nothing (`robctl.report_html`).
@@ -15,9 +16,10 @@ link to its file. The page fetches nothing (`robctl.report_html`).
 from __future__ import annotations
 
 import json
+import math
 import os
 from pathlib import Path
-from typing import Any, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
 
@@ -25,6 +27,7 @@ from . import __version__
 from .atomic import atomic_write_text, refuse_non_regular
 from .campaign.store import read_campaign
 from .compare import (
+    BEST_RULE,
     Comparison,
     IncomparableRunsError,
     best_index,
@@ -32,13 +35,20 @@ from .compare import (
     check_comparable,
     column_names,
     scalar_score,
+    spec_differences,
 )
+from .compare import tied_best as compare_tied_best
 from .errors import SpecError
 from .metrics import METRICS, format_value
 from .report_html import Cell, collapsible, definition_list, esc, figure, page, preformatted, table
 from .runlog import RunData, run_spec_data
 from .status import PENDING, RunStatus
 
+if TYPE_CHECKING:
+    from .plots import FigureOptions
+
+REPORT_DPI = 110
+"""Resolution of the page's embedded PNG figures unless ``--dpi`` is given."""
 WORST_RUNS = 5
 """Rows of the campaign page's worst-runs table."""
 WORST_METRIC = "max_error_rad"
@@ -63,7 +73,7 @@ def check_report_target(path: Path, option: str, force: bool = False) -> None:
 # -- runs and comparisons ----------------------------------------------------------------
 
 def write_report(paths: Sequence[Path], out: Path, comparison: Comparison | None = None,
-                 allow_different: bool = False) -> Path:
+                 allow_different: bool = False, options: FigureOptions | None = None) -> Path:
     """Write the page of run files ``paths`` to ``out``; returns ``out``.
 
     Parameters
@@ -76,6 +86,8 @@ def write_report(paths: Sequence[Path], out: Path, comparison: Comparison | None
         The table to show (``robctl compare --report``); built from the runs' summaries otherwise.
     allow_different : bool
         Report runs whose plant or trajectory differ (a warning on the page).
+    options : FigureOptions, optional
+        Style, size and dpi of the figures (default: the screen style at `REPORT_DPI`).
     """
     from .plots import load_for_plot
 
@@ -90,15 +102,20 @@ def write_report(paths: Sequence[Path], out: Path, comparison: Comparison | None
     out = Path(out)
     title = _title(runs, len(runs) > 1)
     sections = [("Setup", setup_section(runs, names, out)),
-                ("Metrics", metrics_section(comparison, problems)),
+                ("Metrics", metrics_section(comparison, problems, _joint_list(runs[0]))),
                 ("Guarantee checks", guarantees_section(runs, names)),
-                ("Plots", plots_section(runs, names)),
+                ("Plots", plots_section(runs, names, options)),
                 ("Controller constants", constants_section(runs, names)),
                 ("Resolved spec", spec_section(runs))]
     meta = (f"robctl {__version__} · {len(runs)} run{'s' if len(runs) != 1 else ''} · "
             f"created {runs[0].attrs.get('created', '?')}")
     atomic_write_text(out, page(title, meta, sections), "report")
     return out
+
+
+def _joint_list(run: RunData) -> list[str]:
+    names = run.attrs.get("joint_names")
+    return [str(n) for n in names] if isinstance(names, list) else []
 
 
 def _title(runs: Sequence[RunData], several: bool) -> str:
@@ -116,6 +133,11 @@ def setup_section(runs: Sequence[RunData], names: Sequence[str], out: Path) -> s
     if spec.get("disturbance") is not None:
         items.append(("Disturbance", f"`disturbance: {_inline(spec['disturbance'])}`"))
     items += [(f"Controller {name}", _controller_words(r)) for name, r in zip(names, runs)]
+    differ = spec_differences(runs, controllers=False) if len(runs) > 1 else {}
+    if differ:  # the words above are the first run's: say where the others differ
+        items.append(("Where the runs differ", "; ".join(
+            f"`{key}`: " + ", ".join(f"{name} {_inline(v)}" for name, v in zip(names, values))
+            for key, values in differ.items())))
     files = table(["run", "file", "status"], [[name, Cell(r.path.name, href=relative_link(r.path, out)),
                                                str(r.attrs.get("status", "?"))] for name, r in zip(names, runs)])
     return definition_list(items) + "<h3>Files</h3>" + files
@@ -211,28 +233,38 @@ def _controller_words(run: RunData) -> str:
     return f"`{kind}` ({settings})" if settings else f"`{kind}`"
 
 
-def metrics_section(comparison: Comparison, problems: Sequence[str] = ()) -> str:
-    """The metrics table: label, unit, one column per run; the best value per row highlighted."""
+def metrics_section(comparison: Comparison, problems: Sequence[str] = (), joint_names: Sequence[str] = ()) -> str:
+    """The metrics table: label, unit, one column per run; every run tied for best highlighted.
+
+    A per-joint value is a row with its label and unit, then one sub-row
+    per joint (``joint_names``), as in the terminal tables, so a joint reads
+    across the runs; numbers are `format_value`'s (4 significant figures).
+    """
     rows: list[list[Cell | str]] = [["status", Cell("", "unit"), *[Cell(s, "num") for s in comparison.statuses]]]
     for row in comparison.rows:
         if row.name.startswith("const."):
             continue  # the constants have their own section
-        kind = "num vec" if any(isinstance(v, list) for v in row.values) else "num"
-        best = tied_best(row.values, row.best)
-        cells = [Cell(format_value(v), f"{kind} best" if i in best else kind) for i, v in enumerate(row.values)]
-        rows.append([row.label, Cell(row.unit, "unit"), *cells])
+        best = set(row.best_all)
+        arrays = [v for v in row.values if isinstance(v, list)]
+        if not arrays:
+            rows.append([row.label, Cell(row.unit, "unit"), *[Cell(format_value(v), "num best" if i in best
+                                                                   else "num") for i, v in enumerate(row.values)]])
+            continue
+        size = max(len(a) for a in arrays)
+        names = list(joint_names) if len(joint_names) == size else [f"joint {j + 1}" for j in range(size)]
+        rows.append([row.label, Cell(row.unit, "unit"), *[Cell("", "num") for _ in row.values]])
+        for j in range(size):
+            cells = [Cell(format_value(v[j]) if isinstance(v, list) and j < len(v) else "",
+                          "num best" if i in best else "num") for i, v in enumerate(row.values)]
+            rows.append([Cell(f"\u2003{names[j]}", "sub"), Cell("", "unit"), *cells])
     warnings = "".join(f'<p class="legend">warning: {esc(p)}</p>' for p in (*problems, *comparison.warnings))
-    legend = ('<p class="legend">Best value per row highlighted (lowest, or highest where higher is better; '
-              "per-joint values ranked by their largest joint). — : not available.</p>")
+    legend = f'<p class="legend">Highlighted, per row: {esc(BEST_RULE)}. — : not available.</p>'
     return warnings + table(["metric", "unit", *comparison.names], rows) + legend
 
 
 def tied_best(values: Sequence[Any], best: int | None) -> set[int]:
-    """Every index whose value scores as the best one (`robctl.compare.scalar_score`); a tie marks them all."""
-    if best is None:
-        return set()
-    top = scalar_score(values[best])
-    return {i for i, v in enumerate(values) if scalar_score(v) == top}
+    """Every index whose value scores as the best one (`robctl.compare.tied_best`); a tie marks them all."""
+    return set(compare_tied_best(values, best))
 
 
 def guarantee_rows(run: RunData, name: str) -> list[list[Cell | str]]:
@@ -305,21 +337,18 @@ def constants_section(runs: Sequence[RunData], names: Sequence[str]) -> str:
     return table(["controller", "constant", "unit", "value"], rows, starts)
 
 
-def plots_section(runs: Sequence[RunData], names: Sequence[str]) -> str:
-    """Tracking error, torques, (motor-driven) currents and voltages, and each bounding run's bound band."""
-    from .plots import bound_figure, current_figure, torque_figure, tracking_error_figure, voltage_figure
+def plots_section(runs: Sequence[RunData], names: Sequence[str], options: FigureOptions | None = None) -> str:
+    """The figures of `robctl.plots.run_figures`: one colour per run in all of them.
 
-    parts = [figure(tracking_error_figure(runs, names), "Tracking error: ‖e‖ and e_i = q_des,i − q_i per joint"),
-             figure(torque_figure(runs, names), "Applied joint torques")]
-    motor = [(r, n) for r, n in zip(runs, names) if "current" in r.series]
-    if motor:
-        motor_runs, motor_names = [r for r, _ in motor], [n for _, n in motor]
-        parts += [figure(current_figure(motor_runs, motor_names), "Armature currents (desired dashed)"),
-                  figure(voltage_figure(motor_runs, motor_names), "Armature voltages")]
-    for run, name in zip(runs, names):
-        if len(run.series.get("perturbation/true", [])):
-            parts.append(figure(bound_figure(run, name), f"{name}: online perturbation bound band"))
-    return "".join(parts)
+    Tracking error (ε band, settle time), joints against the reference,
+    torques (limits, saturation), currents and voltages (motor-driven),
+    ultimate bounds, and each bounding run's bound band.
+    """
+    from .plots import DEFAULT_OPTIONS, run_figures
+
+    chosen = options or DEFAULT_OPTIONS
+    dpi = chosen.dpi if options is not None else REPORT_DPI
+    return "".join(figure(make(), caption, dpi=dpi) for _, caption, make in run_figures(runs, names, chosen))
 
 
 def spec_section(runs: Sequence[RunData]) -> str:
@@ -374,11 +403,20 @@ def write_campaign_report(path: Path, out: Path) -> Path:
     records = data["runs"]
     out = Path(out)
     ok = [r for r in records if r.get("status") == RunStatus.OK]
-    sections = [("Campaign", campaign_overview(data, records)),
-                ("Statistics over plants", aggregate_section(data.get("aggregate") or [])),
-                ("Distributions", distributions_section(records)),
-                ("Worst runs", worst_section(directory, records, out)),
-                ("Every run", every_run_section(directory, records, out))]
+    firsts = first_runs(directory, records)
+    names = list(firsts)
+    runs = list(firsts.values())
+    sections = [("Campaign", campaign_overview(data, records))]
+    if runs:
+        sections.append(("Setup (the first plant's runs)", setup_section(runs, names, out)))
+    sections += [("Statistics over plants", aggregate_section(data.get("aggregate") or [])
+                  + bootstrap_section(records)),
+                 ("Distributions", distributions_section(records)),
+                 ("Drawn plants", plants_section(data, records, runs[0] if runs else None)),
+                 ("Worst runs", worst_section(directory, records, out)),
+                 ("Every run", every_run_section(directory, records, out))]
+    if runs:
+        sections += [("Controller constants", constants_section(runs, names)), ("Resolved spec", spec_section(runs))]
     meta = (f"robctl {__version__} · campaign {directory.name} · {len(records)} runs, {len(ok)} completed · "
             f"updated {data.get('updated', '?')}")
     atomic_write_text(out, page(f"{data.get('spec_name', directory.name)}: campaign", meta, sections), "report")
@@ -430,13 +468,116 @@ def aggregate_section(rows: Sequence[dict[str, Any]]) -> str:
     return counts + stats + legend
 
 
-def distributions_section(records: Sequence[dict[str, Any]]) -> str:
-    """The error distributions over plants (`robctl.plots.campaign_figure`)."""
-    from .plots import CAMPAIGN_METRICS, campaign_figure
+BOOTSTRAP_RESAMPLES = 2000
+"""Resamples of the bootstrap confidence intervals (percentile method, seeded: the page is reproducible)."""
+PLANT_COLUMNS = 12
+"""Up to this many plants, the drawn-plants table has a column per plant (a row per generator)."""
+SCATTER_PARAMETERS = 8
+"""Drawn parameters plotted against the metric (those with the largest rank correlation)."""
 
-    rows = [{**{k: v for k, v in r.items() if k != "metrics"}, **(r.get("metrics") or {})} for r in records]
-    return figure(campaign_figure(rows, CAMPAIGN_METRICS), "Tracking-error metrics over the campaign's plants "
-                                                         "(one box per controller and setting)")
+
+def first_runs(directory: Path, records: Sequence[dict[str, Any]]) -> dict[str, RunData]:
+    """Each group's run on the first plant it completed on, read for Setup, constants and spec (group → run)."""
+    from .plots import load_for_plot
+
+    chosen: dict[str, RunData] = {}
+    for r in sorted(records, key=lambda r: (r.get("plant", 0), r.get("index", 0))):
+        group = str(r.get("group"))
+        if group in chosen or r.get("status") != RunStatus.OK:
+            continue
+        path = run_file(directory, r)
+        if path.exists():
+            chosen[group] = load_for_plot(path)
+    return chosen
+
+
+def _flat_rows(records: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    return [{**{k: v for k, v in r.items() if k != "metrics"}, **(r.get("metrics") or {})} for r in records]
+
+
+def bootstrap_ci(values: np.ndarray, statistic: Any = np.median, level: float = 0.95,
+                 resamples: int = BOOTSTRAP_RESAMPLES, seed: int = 0) -> tuple[float, float]:
+    """Percentile bootstrap confidence interval of ``statistic`` over ``values`` (NaN, NaN below 2 values)."""
+    values = np.asarray(values, dtype=float)
+    values = values[np.isfinite(values)]
+    if values.size < 2:
+        return math.nan, math.nan
+    rng = np.random.default_rng(seed)
+    stats = statistic(values[rng.integers(0, values.size, size=(resamples, values.size))], axis=1)
+    return float(np.quantile(stats, (1 - level) / 2)), float(np.quantile(stats, (1 + level) / 2))
+
+
+def bootstrap_section(records: Sequence[dict[str, Any]]) -> str:
+    """Median with its 95 % bootstrap interval and n, per group and plotted metric, over the completed runs."""
+    from .plots import CAMPAIGN_METRICS
+
+    rows = _flat_rows(records)
+    groups = list(dict.fromkeys(str(r["group"]) for r in rows))
+    body: list[list[Cell | str]] = []
+    starts = []
+    for key, label, unit in CAMPAIGN_METRICS:
+        starts.append(len(body))
+        for j, g in enumerate(groups):
+            values = np.array([scalar_score(r.get(key)) for r in rows if str(r["group"]) == g
+                               and r.get("status") == RunStatus.OK], dtype=float)
+            values = values[np.isfinite(values)]
+            low, high = bootstrap_ci(values)
+            median = float(np.median(values)) if values.size else math.nan
+            body.append([label if j == 0 else "", Cell(unit if j == 0 else "", "unit"), g,
+                         Cell(str(values.size), "num"), Cell(format_value(median), "num"),
+                         Cell(f"[{format_value(low)}, {format_value(high)}]", "num")])
+    if not body:
+        return ""
+    note = (f'<p class="legend">n: completed runs of the group; interval: 95 % percentile bootstrap of the median '
+            f"({BOOTSTRAP_RESAMPLES} resamples, seed 0). With few plants the interval is wide — and p95 and "
+            "worst above are single runs.</p>")
+    return "<h3>Median with a bootstrap interval</h3>" + table(
+        ["metric", "unit", "controller (setting)", "n", "median", "95 % interval"], body, starts) + note
+
+
+def distributions_section(records: Sequence[dict[str, Any]]) -> str:
+    """The error distributions over plants (`robctl.plots.campaign_figure`: ECDFs below 20 plants, boxes above)."""
+    from .plots import CAMPAIGN_METRICS, ECDF_BELOW, campaign_figure
+
+    rows = _flat_rows(records)
+    plants = len({r.get("plant") for r in rows})
+    kind = "empirical distribution functions, one step per plant" if plants < ECDF_BELOW else \
+        "one box per controller and setting"
+    return figure(campaign_figure(rows, CAMPAIGN_METRICS), f"Tracking-error metrics over the campaign's {plants} "
+                                                         f"plants ({kind})")
+
+
+def plants_section(data: dict[str, Any], records: Sequence[dict[str, Any]], run: RunData | None) -> str:
+    """Each plant's drawn coordinates δ_k ∈ [-1, 1] (per generator of the uncertainty set), then the metric
+    against the parameters that matter most (`robctl.plots.parameter_scatter_figure`)."""
+    plants = [p for p in data.get("plants") or [] if isinstance(p, dict)]
+    if not plants:
+        return "<p>No plants recorded.</p>"
+    names = list((run.groups.get("uncertainty", {}).get("generator_names") if run is not None else None) or [])
+    width = max(len(p.get("delta") or []) for p in plants)
+    if len(names) != width:
+        names = [f"δ{k + 1}" for k in range(width)]
+    if len(plants) <= PLANT_COLUMNS:  # few plants: one column each, a row per generator (the page stays narrow)
+        deltas = [list(p.get("delta") or []) + [None] * (width - len(p.get("delta") or [])) for p in plants]
+        rows = [[Cell(name, "unit"), *[Cell(format_value(d[k]), "num") for d in deltas]]
+                for k, name in enumerate(names)]
+        text = table(["generator", *[f"plant {p.get('index')} ({p.get('kind', '')})" for p in plants]], rows)
+    else:
+        rows = [[Cell(str(p.get("index")), "num"), str(p.get("kind", "")),
+                 *[Cell(format_value(v), "num") for v in (p.get("delta") or [])]] for p in plants]
+        text = table(["plant", "drawn", *names], rows)
+    text = f'<div style="overflow-x:auto">{text}</div>'
+    text += ('<p class="legend">δ_k: the plant\'s coordinate along generator k of the uncertainty set '
+             "(θ = θ_c + G δ; −1 and 1 are the set\'s faces).</p>")
+    if width:
+        from .plots import parameter_scatter_figure
+
+        fig = parameter_scatter_figure(_flat_rows(records), plants, names, "rms_error_rad",
+                                       limit=SCATTER_PARAMETERS)
+        if fig is not None:
+            text += figure(fig, "RMS ‖e‖ of every run against the drawn coordinates (the parameters with the "
+                                "largest rank correlation first)")
+    return text
 
 
 def worst_runs(records: Sequence[dict[str, Any]], limit: int = WORST_RUNS) -> list[dict[str, Any]]:
@@ -465,9 +606,14 @@ def worst_section(directory: Path, records: Sequence[dict[str, Any]], out: Path)
         per_group.setdefault(str(r["group"]), r)
     runs = [load_for_plot(run_file(directory, r)) for r in per_group.values() if run_file(directory, r).exists()]
     if runs:
-        names = [f"{g} (plant {r['plant']})" for g, r in per_group.items() if run_file(directory, r).exists()]
-        text += figure(tracking_error_figure(runs, names), "Tracking error of the worst completed run "
-                                                          f"of each group (by {label.label})")
+        from .plots import label_styles
+
+        groups = label_styles(list(dict.fromkeys(str(r.get("group")) for r in records)))
+        shown = [(g, r) for g, r in per_group.items() if run_file(directory, r).exists()]
+        names = [f"{g} (plant {r['plant']})" for g, r in shown]
+        styles = {name: groups[g] for name, (g, _) in zip(names, shown)}  # the group's colour, as in the distributions
+        text += figure(tracking_error_figure(runs, names, styles=styles),
+                       f"Tracking error of the worst completed run of each group (by {label.label})")
     return text
 
 
@@ -484,7 +630,7 @@ def every_run_section(directory: Path, records: Sequence[dict[str, Any]], out: P
                      Cell(str(r.get("status")), "" if r.get("status") == RunStatus.OK else "fail"),
                      *[Cell(format_value(metrics.get(k)), "num") for k in keys],
                      Cell(format_value(r.get("wall_time_s")), "num"), _file_cell(directory, r, out)])
-    return table(headers, rows)
+    return table(headers, rows, cls="sortable") + '<p class="legend">Click a column header to sort.</p>'
 
 
 def _file_cell(directory: Path, record: dict[str, Any], out: Path) -> Cell:
