@@ -73,7 +73,6 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from .atomic import atomic_save
 from .compare import PLOT_IDENTITY_ATTRS, IncomparableRunsError, check_comparable, column_names
 from .metrics import bound_metrics, inside_bound
 from .paths import safe_filename
