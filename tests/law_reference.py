@@ -1,4 +1,4 @@
-"""Independent reference computations for the printed-law tests (tests/test_printed_laws.py).
+"""Independent reference computations for the printed-law tests (tests/controllers/test_printed_laws.py).
 
 Nothing here calls robctl's regressors, bounds or controller helpers: the
 nominal model is rebuilt from the robot's Pinocchio model and a parameter

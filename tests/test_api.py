@@ -9,11 +9,11 @@ import sys
 import numpy as np
 import pytest
 import yaml
-from conftest import ROOT, small_spec
 
 import robctl
 from robctl.errors import SpecError
 from robctl.runlog import read_run
+from tests.helpers import ROOT, small_spec
 
 
 def spec_file(tmp_path, **overrides):

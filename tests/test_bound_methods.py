@@ -7,11 +7,10 @@ import itertools
 
 import numpy as np
 import pytest
-from conftest import small_spec
-from law_reference import Model, controller
-from test_printed_laws import STATES, UNCERTAINTY, arrays, spec_for, step
 
 from robctl.bounds import BoundSettings, PerturbationBound, inertia_eigen_range
+from tests.helpers import STATES, UNCERTAINTY, arrays, small_spec, spec_for
+from tests.law_reference import Model, controller, step
 
 SET = {"payload": {"link": "tool", "mass": [0.0, 5.0]}, "friction": {"viscous": [0.1, 0.3]},
        "disturbance": {"bound": [0.5, 0.3], "center": [0.1, -0.2]}}

@@ -8,11 +8,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import small_spec
 
 from robctl.cli.render import format_value
 from robctl.compare import best_index, build_comparison, check_comparable, scalar_score
 from robctl.runlog import read_run
+from tests.helpers import small_spec
 
 TWO_CONTROLLERS = [{"kind": "pd", "kp": 400, "kd": 40, "gravity_compensation": True},
                    {"kind": "computed_torque", "kp": 400, "kd": 40}]
@@ -146,10 +146,9 @@ def test_runs_of_one_controller_are_labelled_by_their_differing_settings(cli, wr
     ``k_r=…`` and ``payload…mass=… kg``, not file stems; refusing plants that differ names the setting."""
     import json as _json
 
-    from conftest import small_spec
-
     from robctl.compare import column_names
     from robctl.runlog import read_run
+    from tests.helpers import small_spec
 
     files = []
     for k_r in (5, 15):

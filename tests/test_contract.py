@@ -3,29 +3,22 @@
 Each kind of `robctl.controllers.REGISTRY` is built on its natural small robot
 (planar2 for torque controllers, rled1 for voltage controllers) from its
 default parameters and must pass every check; `robctl check-controller` runs
-the same checks on a plugin (tests/test_plugins.py).
+the same checks on a plugin (tests/controllers/test_plugins.py).
 """
 
 from __future__ import annotations
 
 import pytest
-from conftest import motor_planar2
 from pydantic import ValidationError
 
 from robctl import contract
 from robctl.controllers import REGISTRY, BoundingController
 from robctl.controllers.current_loop import CurrentLoop
-
-KINDS = sorted(REGISTRY)
+from tests.helpers import KINDS, motor_planar2
 
 
 def subject(kind: str) -> contract.Subject:
     return contract.subject(REGISTRY[kind])
-
-
-def robot_for(kind: str) -> str:
-    """The natural small robot of a controller kind."""
-    return contract.natural_robot(REGISTRY[kind])
 
 
 @pytest.mark.parametrize("kind", KINDS)

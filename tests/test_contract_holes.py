@@ -19,10 +19,10 @@ import types
 from pathlib import Path
 
 import pytest
-from conftest import ROOT
 
 from robctl import contract
 from robctl.controllers import REGISTRY
+from tests.helpers import ROOT
 
 DATA = ROOT / "tests" / "data"
 MODULE = "contract_holes"

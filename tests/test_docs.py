@@ -13,10 +13,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from conftest import ROOT
 
 import robctl
 from robctl.runlog import read_run
+from tests.helpers import ROOT
 
 FILE_BLOCK = re.compile(r"<!-- file: (\S+) -->\n```\w*\n(.*?)```", re.DOTALL)
 CONSOLE_BLOCK = re.compile(r"```console\n(.*?)```", re.DOTALL)

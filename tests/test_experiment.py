@@ -6,7 +6,6 @@ import dataclasses
 
 import numpy as np
 import pytest
-from conftest import small_spec
 
 from robctl.errors import SpecError
 from robctl.experiment import (
@@ -23,6 +22,7 @@ from robctl.robots import Dynamics, load_robot
 from robctl.runlog import read_run
 from robctl.runner import run_loaded
 from robctl.spec import load_spec, spec_from_data
+from tests.helpers import small_spec
 
 # A payload of 0–5 kg at (0.5, 0.2, 0) m from the tool, i.e. at (1.5, 0.2, 0) m in link2's frame (tool at x = 1 m).
 PAYLOAD = {"payload": {"link": "tool", "mass": [0.0, 5.0], "com": [0.5, 0.2, 0.0]}}

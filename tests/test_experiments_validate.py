@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import pytest
-from conftest import ROOT
+
+from tests.helpers import ROOT
 
 SPECS = sorted((ROOT / "experiments").glob("*.yaml"))
 

@@ -25,12 +25,12 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-from conftest import small_spec
 
 from robctl.controllers import Controller
 from robctl.experiment import build_experiment
 from robctl.runner import run_controller, run_loaded
 from robctl.spec import load_spec
+from tests.helpers import small_spec
 
 DEADLINE_S = 120.0
 ANSI = re.compile(r"\x1b\[[0-9;?]*[A-Za-z]")  # terminal control sequences (colours, cursor)

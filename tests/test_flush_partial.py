@@ -14,14 +14,13 @@ import sys
 
 import numpy as np
 import yaml
-from conftest import ROOT, small_spec
-from processes import partial_rows, wait_for
 
 from robctl.experiment import build_experiment
 from robctl.runlog import CHUNK_ROWS, read_run
 from robctl.runner import run_loaded, series_layout
 from robctl.sim import FLUSH_EVERY, simulate
 from robctl.spec import load_spec, spec_from_data
+from tests.helpers import ROOT, partial_rows, small_spec, wait_for
 
 WALL_CLOCK = {"controller/step_time_s"}  # measured per run: never equal between two runs
 

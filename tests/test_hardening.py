@@ -23,9 +23,6 @@ import h5py
 import numpy as np
 import pytest
 import yaml
-from conftest import ROOT, small_spec
-from processes import wait_for
-from test_identify import PRIOR, synthetic_csv
 
 from robctl.atomic import OutputWriteError, atomic_write, atomic_write_text, check_output_file
 from robctl.campaign.store import LOCK_FILE, lock_campaign
@@ -34,6 +31,7 @@ from robctl.limits import format_size
 from robctl.runner import run_loaded
 from robctl.spec import spec_from_data
 from robctl.text import escape_control
+from tests.helpers import PRIOR, ROOT, small_spec, synthetic_csv, wait_for
 
 TIMEOUT_S = 120  # generous on a shared machine; a hang is what this guards against
 ENV = {**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg", "COLUMNS": "200"}
@@ -431,7 +429,7 @@ def test_wrong_shapes_and_dtypes_are_exit_2_naming_the_key(cli, run_file, tmp_pa
 
 @pytest.mark.slow
 def test_an_alias_bomb_in_spec_yaml_is_refused(run_file, tmp_path):
-    from test_hostile_inputs import alias_bomb
+    from tests.helpers import alias_bomb
 
     path = copy_run(run_file, tmp_path)
     with h5py.File(path, "r+") as f:

@@ -8,7 +8,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from conftest import ROOT, small_spec
 
 from robctl.controllers.base import CapabilityTags, Controller, ControllerTags
 from robctl.errors import SpecError
@@ -20,6 +19,7 @@ from robctl.runner import run_controller, run_loaded
 from robctl.sensors import Sensors, SensorSpec
 from robctl.spec import load_spec
 from robctl.uncertainty import build_uncertainty
+from tests.helpers import ROOT, small_spec
 
 
 def rled_spec(**overrides) -> dict:

@@ -13,7 +13,6 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from law_reference import Model
 
 from robctl.errors import SpecError
 from robctl.offline_bounds import (
@@ -29,6 +28,7 @@ from robctl.offline_bounds import (
 )
 from robctl.robots import load_robot
 from robctl.uncertainty import UncertaintySpec, build_uncertainty
+from tests.law_reference import Model
 
 PLANAR2_SET = {"payload": {"link": "tool", "mass": [0.0, 2.0]},
                "friction": {"viscous": [[0.1, 0.3], [0.2, 0.5]], "coulomb": [0.05, 0.2]},

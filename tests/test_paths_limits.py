@@ -6,7 +6,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import ROOT
 
 from robctl.errors import SpecError
 from robctl.experiment import build_experiment
@@ -15,6 +14,7 @@ from robctl.paths import check_output_dir, safe_filename
 from robctl.runner import series_layout
 from robctl.schema import SpecModel, strict_numbers
 from robctl.spec import load_spec
+from tests.helpers import ROOT
 
 
 @pytest.mark.parametrize(("text", "name"), [

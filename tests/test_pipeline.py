@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import pytest
 import yaml
-from conftest import small_spec
-from test_identify import identification_spec
 
 from robctl.errors import SpecError
 from robctl.pipeline import IdentificationOutcome, run_spec
@@ -13,6 +11,7 @@ from robctl.robots import load_robot
 from robctl.runlog import read_run
 from robctl.spec import load_spec
 from robctl.uncertainty import load_uncertainty_file
+from tests.helpers import identification_spec, small_spec
 
 
 def test_run_spec_collects_fits_and_runs_with_the_identified_set(tmp_path):

@@ -8,7 +8,6 @@ import shutil
 import numpy as np
 import pytest
 import yaml
-from conftest import ROOT, motor_planar2, small_spec
 
 from robctl.errors import SpecError
 from robctl.experiment import build_experiment
@@ -22,6 +21,7 @@ from robctl.robots import Dynamics, Robot, load_robot
 from robctl.runlog import read_run
 from robctl.runner import run_loaded
 from robctl.spec import load_spec
+from tests.helpers import ROOT, motor_planar2, small_spec
 
 HANGING = np.array([-math.pi / 2, 0.0])  # planar2 (gravity −y) at rest: g(q) = 0 to rounding
 

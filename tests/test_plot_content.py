@@ -7,16 +7,15 @@ import json
 
 import numpy as np
 import pytest
-from conftest import small_spec
-from test_plots import _bounding_run
 
 from robctl.compare import IncomparableRunsError
 from robctl.plots import bound_figure, load_for_plot, plot_comparison, torque_figure, tracking_error_figure
+from tests.helpers import bounding_run, small_spec
 
 
 @pytest.fixture
 def bounding(tmp_path):
-    return load_for_plot(_bounding_run(tmp_path / "ia_pb.h5"))
+    return load_for_plot(bounding_run(tmp_path / "ia_pb.h5"))
 
 
 def test_bound_band_is_the_logged_interval_and_out_of_band_samples_are_marked(bounding):
@@ -257,7 +256,7 @@ def test_epsilon_band_settle_time_torque_limits_references_and_ultimate_bound(tm
 def test_paper_pdf_is_a_column_wide_and_its_text_is_text(cli, tmp_path):
     import re
 
-    run = _bounding_run(tmp_path / "ia_pb.h5")
+    run = bounding_run(tmp_path / "ia_pb.h5")
     result = cli("plot", run, "--out", tmp_path / "paper", "--style", "paper", "--format", "pdf")
     assert result.exit_code == 0, result.stderr
     pdf = (tmp_path / "paper" / "tracking_error.pdf").read_bytes()

@@ -7,9 +7,9 @@ import struct
 from pathlib import Path
 
 import numpy as np
-from conftest import small_spec
 
 from robctl.runlog import RunWriter, Series
+from tests.helpers import bounding_run, small_spec
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -28,34 +28,10 @@ def _assert_plot(path: Path) -> None:
     assert 8_000 < path.stat().st_size < 400_000, (path, path.stat().st_size)
 
 
-def _bounding_run(path: Path, n: int = 2, rows: int = 800) -> Path:
-    """A run file of a (synthetic) bounding controller: the true perturbation inside a band, mostly."""
-    t = np.arange(rows) * 1e-3
-    true = np.column_stack([np.sin(2 * np.pi * (j + 1) * t) for j in range(n)])
-    true[400:410, 0] = 3.0  # a few samples outside the bound
-    layout = {"time": Series((), "s"), "q": Series((n,), "rad"), "q_des": Series((n,), "rad"),
-              "tau": Series((n,), "N*m"), "perturbation/true": Series((n,), "N*m"),
-              "perturbation/lower": Series((n,), "N*m"), "perturbation/upper": Series((n,), "N*m")}
-    attrs = {"controller": "ia_pb", "spec_name": "synthetic", "robot": "planar2", "n_joints": n,
-             "joint_names": [f"joint{j + 1}" for j in range(n)], "plant_sha256": "p", "reference_sha256": "r"}
-    writer = RunWriter(path, rows, layout, attrs, {})
-    b = writer.buffers
-    b["time"][:] = t
-    b["q_des"][:] = np.sin(t)[:, None]
-    b["q"][:] = b["q_des"] - 0.01 * np.exp(-5 * t)[:, None]
-    b["tau"][:] = 10 * np.cos(t)[:, None]
-    b["perturbation/true"][:] = true
-    b["perturbation/lower"][:] = true - 0.5 - 0.3 * np.abs(np.cos(5 * t))[:, None]
-    b["perturbation/upper"][:] = true + 0.5 + 0.2 * np.abs(np.sin(3 * t))[:, None]
-    b["perturbation/lower"][400:410, 0] = -1.0
-    b["perturbation/upper"][400:410, 0] = 1.0
-    return writer.finish("ok", rows, {}, {"status": "ok", "rms_error_rad": 0.01})
-
-
 def test_run_plots_with_bound_band(tmp_path):
     from robctl.plots import plot_run
 
-    run = _bounding_run(tmp_path / "ia_pb.h5")
+    run = bounding_run(tmp_path / "ia_pb.h5")
     written = plot_run(run, tmp_path / "plots")
     assert sorted(p.name for p in written) == ["bounds-ia_pb.png", "joints.png", "torques.png", "tracking_error.png"]
     for path in written:
@@ -83,8 +59,8 @@ def test_plot_and_compare_cli_on_real_runs(cli, write_spec, tmp_path):
 def test_plot_refuses_to_overwrite_without_force_and_compare_plot_takes_a_suffix(cli, tmp_path):
     """A second `plot` into the same folder is refused (exit 2, the first figures untouched) unless --force;
     `compare --plot` gives the call's figures one shared suffix."""
-    run = _bounding_run(tmp_path / "ia_pb.h5")
-    other = _bounding_run(tmp_path / "ia_pb_again.h5")
+    run = bounding_run(tmp_path / "ia_pb.h5")
+    other = bounding_run(tmp_path / "ia_pb_again.h5")
     out = tmp_path / "plots"
     first = cli("plot", run, "--out", out)
     assert first.exit_code == 0, first.stderr

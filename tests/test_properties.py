@@ -11,16 +11,16 @@ import json
 import numpy as np
 import pytest
 import yaml
-from conftest import small_spec
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from law_reference import Model
 
 from robctl.bounds import PerturbationBound
 from robctl.errors import SpecError
 from robctl.robots import load_robot
 from robctl.specio import apply_overrides
 from robctl.uncertainty import DisturbanceBox, ParameterZonotope, UncertaintySet
+from tests.helpers import small_spec
+from tests.law_reference import Model
 
 FAST = settings(max_examples=25, deadline=None, derandomize=True,
                 suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])

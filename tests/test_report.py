@@ -9,9 +9,9 @@ from html.parser import HTMLParser
 from pathlib import Path
 
 import pytest
-from conftest import ROOT, small_spec
 
 from robctl.runlog import read_run
+from tests.helpers import ROOT, small_spec
 
 PUMA = ROOT / "experiments" / "mahmoud_hc_puma560.yaml"
 PUMA_NAMES = ["HC", "RNC_delta0.01", "RNC_delta0.1", "CT"]

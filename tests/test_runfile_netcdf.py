@@ -19,13 +19,13 @@ import numpy as np
 import pytest
 import xarray as xr
 import yaml
-from conftest import ROOT
 
 import robctl
 from robctl.robots import load_robot
 from robctl.runlog import read_run
 from robctl.runner import run_loaded
 from robctl.spec import load_spec
+from tests.helpers import ROOT
 
 ident = importlib.import_module("robctl.identify")  # the package (robctl.identify is the API function)
 

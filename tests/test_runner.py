@@ -8,13 +8,13 @@ import re
 
 import numpy as np
 import pytest
-from conftest import small_spec
 
 from robctl.experiment import build_experiment
 from robctl.runlog import REQUIRED_SERIES, read_run
 from robctl.runner import compute_summary, default_output_path, run_controller, run_loaded, series_layout
 from robctl.sim import SimResult
 from robctl.spec import spec_from_data
+from tests.helpers import small_spec
 
 PHYSICAL_UNITS = {"time": "s", "q": "rad", "dq": "rad/s", "q_des": "rad", "dq_des": "rad/s", "ddq_des": "rad/s^2",
                   "tau": "N*m", "tau_command": "N*m", "disturbance": "N*m", "q_meas": "rad", "dq_meas": "rad/s",

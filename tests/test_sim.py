@@ -6,13 +6,13 @@ import json
 
 import numpy as np
 import pytest
-from conftest import small_spec
 
 from robctl.controllers.base import Controller
 from robctl.experiment import build_experiment
 from robctl.runlog import read_run
 from robctl.runner import run_controller, run_loaded
 from robctl.spec import load_spec
+from tests.helpers import small_spec
 
 
 def test_energy_is_conserved_without_torque_or_friction(write_spec, tmp_path):
@@ -172,9 +172,8 @@ def test_the_simulator_takes_its_limits_from_the_experiment():
 @pytest.mark.parametrize("motors", [False, True])
 def test_runs_of_one_experiment_see_the_same_noise_and_disturbance(motors, tmp_path):
     """Sensors and disturbances are fresh per run: a rerun, and a second controller, are bitwise the same."""
-    from conftest import motor_planar2
-
     from robctl.spec import spec_from_data
+    from tests.helpers import motor_planar2
 
     spec = small_spec(sensors={"position_noise": 1e-4, "torque_noise": 0.01, "velocity_noise": 1e-3,
                                "current_noise": 0.01 if motors else 0.0},

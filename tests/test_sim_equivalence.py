@@ -19,7 +19,6 @@ from types import SimpleNamespace
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import ROOT, motor_planar2, small_spec
 
 from robctl.controllers import Measurement, ReferenceSample
 from robctl.disturbance import Disturbance
@@ -31,6 +30,7 @@ from robctl.runner import series_layout
 from robctl.sensors import Sensors, SensorSpec
 from robctl.sim import _BoundLog, simulate
 from robctl.spec import load_spec
+from tests.helpers import ROOT, motor_planar2, small_spec
 
 
 def identical(a: np.ndarray, b: np.ndarray) -> bool:

@@ -6,10 +6,10 @@ import copy
 
 import pytest
 import yaml
-from conftest import small_spec
 
 from robctl.errors import SpecError
 from robctl.spec import ExperimentSpec, load_spec, path_to_loc, spec_from_data
+from tests.helpers import small_spec
 
 # Line numbers below are those of this text.
 TEXT = """\

@@ -12,8 +12,6 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-from conftest import ROOT, small_spec
-from processes import wait_for
 
 from robctl.campaign import (
     aggregate,
@@ -28,6 +26,7 @@ from robctl.campaign import (
 from robctl.errors import SpecError
 from robctl.runlog import read_run
 from robctl.spec import load_spec
+from tests.helpers import ROOT, small_spec, wait_for
 
 
 def _spec(duration: float = 0.3, **overrides) -> dict:

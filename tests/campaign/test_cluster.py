@@ -17,11 +17,11 @@ from pathlib import Path
 
 import pytest
 import yaml
-from conftest import ROOT, small_spec
 
 from robctl.campaign import deterministic_metrics, plan_campaign, read_campaign, run_campaign
 from robctl.runlog import read_run
 from robctl.spec import load_spec
+from tests.helpers import ROOT, small_spec
 
 DEADLINE_S = 120.0
 
@@ -257,12 +257,12 @@ def test_local_workers_are_forked_copies_with_a_workers_signals(tmp_path):
     from robctl.campaign.cluster import DaskExecutor
     from robctl.interrupts import sigterm_as_keyboard_interrupt
 
-    assert "conftest" in sys.modules  # pytest's, in this process: a spawned worker would not import it
+    assert "tests.conftest" in sys.modules  # pytest's, in this process: a spawned worker would not import it
     with sigterm_as_keyboard_interrupt(), DaskExecutor(2, None, tmp_path) as executor:
         client = executor.client
         first = _worker_signals(client)
         assert len(first) == 2
-        assert set(client.run(eval, "'conftest' in __import__('sys').modules").values()) == {True}
+        assert set(client.run(eval, "'tests.conftest' in __import__('sys').modules").values()) == {True}
         assert set(first.values()) == {(signal.SIG_IGN, signal.SIG_DFL)}
         victim = next(iter(first))
         os.kill(victim, signal.SIGKILL)  # the nanny forks a new worker, with the client's handlers installed

@@ -17,15 +17,15 @@ from pathlib import Path
 
 import pytest
 import yaml
-from conftest import ROOT, small_spec
 
 from robctl.campaign import deterministic_metrics, plan_campaign, run_campaign
 from robctl.campaign.execute import clear_caches
 from robctl.spec import load_spec
+from tests.helpers import ROOT, small_spec
 
 MODULE = "robctl_reuse_plugins"
 PLUGINS = textwrap.dedent('''\
-    """Test plugins of tests/test_campaign_reuse.py: a PID whose reset() forgets its integrator, a thread probe.
+    """Test plugins of tests/campaign/test_reuse.py: a PID whose reset() forgets its integrator, a thread probe.
 
     The laws are PD (+ I) on e = q_d - q (seed 001_061f90cfaac33ab3.txt, Sec. II-B sign convention).
     """

@@ -1,7 +1,7 @@
 """Bad input to every command: exit code 2, one short screen naming the field or file, never a traceback.
 
-(Broken spec sections are in tests/test_cli.py, mismatched plants and
-trajectories in tests/test_compare.py; this file covers the rest: wrong files
+(Broken spec sections are in tests/cli/test_commands.py, mismatched plants
+and trajectories in tests/test_compare.py; this file covers the rest: wrong files
 for each command, bad controller values per controller kind, campaign
 options, and the ``--set`` paths into sections a spec leaves at defaults.)
 """
@@ -15,10 +15,10 @@ from pathlib import Path
 import h5py
 import pytest
 import yaml
-from conftest import small_spec
 from typer.testing import CliRunner
 
 from robctl.controllers import REGISTRY
+from tests.helpers import small_spec
 
 MAX_LINES = 20
 
@@ -124,9 +124,8 @@ def test_gain_table_covers_the_registry():
 
 def _controller_spec(kind: str, tmp_path: Path) -> tuple[Path, int]:
     """A short valid spec for ``kind`` on its natural robot, and the robot's joint count."""
-    from test_contract import robot_for
-
     from robctl.contract import SPECS
+    from tests.helpers import robot_for
 
     robot = robot_for(kind)
     spec = dict(SPECS[robot], controller={"kind": kind, **FAST.get(kind, {})})

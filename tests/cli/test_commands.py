@@ -9,7 +9,8 @@ from pathlib import Path
 import h5py
 import pytest
 import yaml
-from conftest import ROOT, small_spec
+
+from tests.helpers import ROOT, small_spec
 
 
 def test_run_writes_layout_and_show_repeats_summary(cli, write_spec, tmp_path):

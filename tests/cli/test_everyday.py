@@ -13,9 +13,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-from conftest import ROOT, small_spec
 from rich.console import Console
-from test_contract import KINDS, robot_for
 
 from robctl import __version__
 from robctl.cli.render import format_compact, summary_table
@@ -23,6 +21,7 @@ from robctl.contract import experiment
 from robctl.controllers import REGISTRY
 from robctl.metrics import tracking_metrics
 from robctl.runlog import read_run
+from tests.helpers import KINDS, ROOT, robot_for, small_spec
 
 HEAVY = ("pinocchio", "h5py", "dask", "matplotlib", "scipy", "highspy")
 
@@ -95,10 +94,10 @@ def test_old_files_with_a_unit_attribute_are_read(cli, write_spec, tmp_path):
 
 @pytest.mark.parametrize("kind", KINDS)
 def test_every_controller_signal_has_a_declared_unit(kind):
-    from test_constant_honesty import _small_params
+    from tests.helpers import small_params
 
     cls = REGISTRY[kind]
-    controller = cls(_small_params(cls), experiment(robot_for(kind)).controller_context())
+    controller = cls(small_params(cls), experiment(robot_for(kind)).controller_context())
     units = controller.signal_units
     missing = [name for name in controller.signals if not units.get(name)]
     assert not missing, f"{kind}: signals without a unit in signal_units: {missing}"
@@ -174,7 +173,7 @@ def test_three_controllers_fit_in_120_columns_without_wrapping(write_spec, tmp_p
 # -- the identification step, visible ------------------------------------------------------------
 
 def _identification_spec(payload: float) -> dict:
-    from test_identify import identification_spec
+    from tests.helpers import identification_spec
 
     spec = identification_spec()
     spec["plant"] = {"payload": payload}

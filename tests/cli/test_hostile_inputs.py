@@ -26,11 +26,11 @@ from pathlib import Path
 
 import pytest
 import yaml
-from conftest import ROOT, small_spec
 from typer.testing import CliRunner
 
 from robctl.cli import app
 from robctl.robots import load_robot
+from tests.helpers import ROOT, small_spec
 
 MAX_LINES = 12
 PLANAR2_URDF = (ROOT / "robots" / "planar2.urdf").read_text()

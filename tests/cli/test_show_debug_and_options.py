@@ -8,13 +8,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import small_spec
 
 from robctl.experiment import build_experiment
 from robctl.identify import DerivativeFilter, FitOptions, identify_files, load_structure
 from robctl.robots import load_robot
 from robctl.runner import run_controller
 from robctl.spec import load_spec
+from tests.helpers import small_spec
 
 
 def _run_with(write_spec, tmp_path, name: str, fault) -> tuple:

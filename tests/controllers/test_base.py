@@ -6,8 +6,6 @@ from typing import ClassVar, Literal
 
 import numpy as np
 import pytest
-from law_reference import experiment
-from test_printed_laws import spec_for
 
 from robctl.controllers.base import (
     BoundingController,
@@ -19,6 +17,8 @@ from robctl.controllers.base import (
     ReferenceSample,
     TheoryTags,
 )
+from tests.helpers import spec_for
+from tests.law_reference import experiment
 
 
 class EchoParams(ControllerParams):

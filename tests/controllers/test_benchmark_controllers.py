@@ -11,7 +11,6 @@ import math
 
 import numpy as np
 import pytest
-from conftest import small_spec
 
 from robctl.errors import SpecError
 from robctl.experiment import build_experiment
@@ -28,6 +27,7 @@ from robctl.runner import run_loaded
 from robctl.spec import load_spec
 from robctl.trajectories import Reference
 from robctl.uncertainty import UncertaintySpec, build_uncertainty
+from tests.helpers import small_spec
 
 SAMPLES = 4000
 PAYLOAD_0_5 = {"payload": {"link": "tool", "mass": [0.0, 5.0]}}

@@ -9,13 +9,10 @@ from __future__ import annotations
 
 import importlib.util
 import io
-from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import small_spec
 from rich.console import Console
-from test_contract import KINDS, robot_for
 
 from robctl.cli.render import row_label_unit, summary_table
 from robctl.contract import SPECS, experiment
@@ -23,10 +20,11 @@ from robctl.controllers import REGISTRY
 from robctl.offline_bounds import StateBox
 from robctl.runner import run_loaded
 from robctl.spec import load_spec
+from tests.helpers import KINDS, ROOT, robot_for, small_params, small_spec
 
 TRAJ = {"kind": "sinusoid", "amplitude": [0.5, 0.4], "omega": [2.0, 3.0], "duration": 0.3}
 TINY = {"q": [[0.0, 0.01], [0.0, 0.01]], "dq": [[0.0, 0.01], [0.0, 0.01]]}
-MAKE_README = Path(__file__).resolve().parents[1] / "experiments" / "make_readme.py"
+MAKE_README = ROOT / "experiments" / "make_readme.py"
 
 
 def run(write_spec, tmp_path, controller: dict):
@@ -69,16 +67,10 @@ def test_controllers_without_a_box_report_nothing(write_spec, tmp_path):
     assert "state_box_inside" not in result.summary
 
 
-def _small_params(cls):
-    """Default parameters, with few offline samples where the controller samples."""
-    fields = cls.Params.model_fields
-    return cls.Params(**({"samples": 300} if "samples" in fields else {}))
-
-
 @pytest.mark.parametrize("kind", KINDS)
 def test_every_constant_has_a_declared_unit(kind):
     cls = REGISTRY[kind]
-    controller = cls(_small_params(cls), experiment(robot_for(kind)).controller_context())
+    controller = cls(small_params(cls), experiment(robot_for(kind)).controller_context())
     missing = set(controller.constants()) - set(controller.tags.logging.constant_units)
     assert not missing, f"{kind}: constants without a unit in constant_units: {sorted(missing)}"
 

@@ -8,11 +8,11 @@ import re
 
 import numpy as np
 import pytest
-from law_reference import controller, error_matrix, lyapunov
-from test_printed_laws import STATES, arrays, close, spec_for, step
 
 from robctl.controllers.base import BoundingController
 from robctl.errors import SpecError
+from tests.helpers import STATES, arrays, close, spec_for
+from tests.law_reference import controller, error_matrix, lyapunov, step
 
 SMALL = {"payload": {"link": "tool", "mass": [0.0, 0.3]}}
 UNCERTAINTY_WIDE = {"payload": {"link": "tool", "mass": [0.0, 5.0]}}  # α_cr 4.9 with M0 = M(q, θ0)
@@ -64,7 +64,7 @@ def test_ia_id_constants_follow_the_gains_and_the_inflation():
 
 def test_ia_pb_with_interval_rnea_is_eq_19_around_its_own_enclosure():
     """seed 001 eq. (19), (29) with the IANEA enclosure: nominal torque by RNEA polarisation (here: M, C, g)."""
-    from law_reference import Model, vertex_hull
+    from tests.law_reference import Model, vertex_hull
 
     exp, ctrl = controller(spec_for({"kind": "ia_pb", "variant": "guub", "bounds": "interval_rnea", "k_r": 15.0}))
     q, dq, qd, dqd, ddqd, _ = arrays(STATES[0])
@@ -238,7 +238,7 @@ def test_spong_rho_without_generators_is_the_offset_of_the_nominal_model():
 
 def test_you_hall_postcompensation_is_zero_when_phi_and_eta_vanish():
     """seed 000 (6) with Φ̂ = ĉ(0) U = 0 and σ = 0: 0/0 is taken as 0, T = T̄_m."""
-    from law_reference import Model
+    from tests.law_reference import Model
 
     exp, ctrl = controller(spec_for({"kind": "you_hall", "sigma": 0.0}, uncertainty=SMALL))
     nominal = Model(exp.robot, exp.nominal.theta)
@@ -253,7 +253,7 @@ def test_you_hall_postcompensation_is_zero_when_phi_and_eta_vanish():
 
 def test_slotine_li_gamma_per_parameter():
     """θ̂̇ = −Γ Yᵀ s with a diagonal Γ given per parameter (zero: that parameter is not adapted)."""
-    from law_reference import passivity_regressor
+    from tests.law_reference import passivity_regressor
 
     exp, ctrl = controller(spec_for({"kind": "slotine_li", "gamma": [0.0] * 25 + [3.0]}, uncertainty=SMALL))
     q, dq, qd, dqd, ddqd, _ = arrays(STATES[0])
@@ -323,7 +323,7 @@ def test_classical_robust_refuses_alpha_cr_just_above_one_and_takes_an_explicit_
 
 def test_spong_rho_is_the_vertex_maximum_up_to_sixteen_generators():
     """seed 002 §5: for k ≤ 16 generators ρ is the exact maximum of ‖θ − θ0‖ over the 2^k vertices."""
-    from law_reference import vertices
+    from tests.law_reference import vertices
 
     sixteen = {"scale": 0.1, "friction": {"viscous": [0.1, 0.3], "coulomb": [0.0, 0.1], "armature": [0.0, 0.01]}}
     exp, ctrl = controller(spec_for({"kind": "spong_robust"}, nominal="lower", uncertainty=sixteen))
@@ -343,9 +343,8 @@ def test_you_hall_known_bounds_may_have_zero_coefficients():
 # -- the current loop around a torque controller (seed 004 eq. (2)-(3)) ---------------------------------
 
 def test_the_current_loop_presents_the_inner_controller_as_its_own():
-    from test_printed_laws import RLED_STATES, rled_spec
-
     from robctl.controllers import REGISTRY
+    from tests.helpers import RLED_STATES, rled_spec
 
     inner = {"kind": "ia_pb", "variant": "guub", "current_loop": {"kp": 5.0, "ki": 30.0}}
     exp, ctrl = controller(rled_spec(inner))
@@ -370,7 +369,7 @@ def test_the_current_loop_presents_the_inner_controller_as_its_own():
 
 def test_the_current_loop_limits_the_desired_current_and_freezes_its_integral_at_the_voltage_limit():
     """I* = sat(τ/(N K_T0), ±τ_max/(N K_T0)); the integral only runs while |v| < v_max (conditional integration)."""
-    from test_printed_laws import rled_spec
+    from tests.helpers import rled_spec
 
     gains = {"kind": "pd", "kp": 500.0, "kd": 0.0, "current_loop": {"kp": 200.0, "ki": 100.0}}
     exp, ctrl = controller({**rled_spec(gains), "actuators": {"torque_limit": 0.5}})
@@ -400,7 +399,7 @@ def test_the_current_loop_limits_the_desired_current_and_freezes_its_integral_at
      r"current_loop is for torque controllers; this one commands voltages", "controller.current_loop"),
 ])
 def test_actuators_refuse_a_command_the_robot_cannot_take(spec_ctrl, robot, message, path):
-    from test_printed_laws import rled_spec
+    from tests.helpers import rled_spec
 
     spec = rled_spec(spec_ctrl) if robot == "rled1" else spec_for(spec_ctrl, uncertainty=SMALL)
     with pytest.raises(SpecError) as err:
@@ -430,8 +429,8 @@ def test_slotine_li_refuses_a_gamma_of_the_wrong_length_naming_the_parameters():
 def test_the_current_loop_passes_time_params_and_signals_through_and_integrates():
     """The wrapper steps the inner controller at the same t, keeps its params, bound method, state-box
     flag and signals, and accumulates ∫(I* − I) over free samples."""
-    from law_reference import Measurement, ReferenceSample
-    from test_printed_laws import rled_spec
+    from tests.helpers import rled_spec
+    from tests.law_reference import Measurement, ReferenceSample
 
     inner = {"kind": "ia_pb", "epsilon": 1e-3, "integral_start": 0.001, "current_loop": {"kp": 1.0, "ki": 50.0}}
     exp, ctrl = controller(rled_spec(inner))

@@ -12,10 +12,10 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest import ROOT, small_spec
 
 from robctl.controllers import REGISTRY
 from robctl.spec import spec_from_data
+from tests.helpers import ROOT, small_spec
 
 SEEDS = Path("/work/shared/seeds") if Path("/work/shared/seeds").is_dir() else ROOT / "seeds"
 S000, S001, S002 = "000_3b4f5ed51169e167.txt", "001_061f90cfaac33ab3.txt", "002_116e717fbd0db67c.txt"

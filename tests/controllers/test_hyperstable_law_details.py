@@ -20,12 +20,11 @@ import math
 
 import numpy as np
 import pytest
-from conftest import small_spec
-from law_reference import Model, controller, error_matrix, experiment, lyapunov, step
-from test_printed_laws import close, spec_for
 
 from robctl.controllers.hyperstable import Hyperstable
 from robctl.errors import SpecError
+from tests.helpers import close, small_spec, spec_for
+from tests.law_reference import Model, controller, error_matrix, experiment, lyapunov, step
 
 BETA_TARGET, VERTEX_LIMIT, SAMPLED_VERTICES = 0.1, 10, 256   # documented in robctl/controllers/hyperstable.py
 

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import small_spec
 
 from robctl.controllers.ia_id import lyapunov_matrix
 from robctl.errors import SpecError
 from robctl.runlog import read_run
 from robctl.runner import run_loaded
 from robctl.spec import load_spec
+from tests.helpers import small_spec
 
 SET = {"scale": 0.1, "payload": {"link": "tool", "mass": [0.0, 2.0]},
        "friction": {"viscous": [0.0, 0.5], "armature": [0.0, 0.1]}, "disturbance": {"bound": 0.5}}

@@ -7,11 +7,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from law_reference import controller, passivity_regressor
-from test_printed_laws import STATES, arrays, close, spec_for, step
 
 from robctl.controllers.spong_robust import parameter_deviation_bound
 from robctl.uncertainty import ParameterZonotope
+from tests.helpers import STATES, arrays, close, spec_for
+from tests.law_reference import controller, passivity_regressor, step
 
 
 def test_slotine_li_projection_clips_an_update_that_leaves_the_box_upwards():

@@ -20,9 +20,9 @@ from pathlib import Path
 
 import pytest
 import yaml
-from conftest import ROOT
 
 from robctl.runlog import read_run
+from tests.helpers import ROOT
 
 EXAMPLE = ROOT / "examples" / "my_controller"
 TIMEOUT_S = 240
@@ -315,10 +315,9 @@ def test_which_kinds_name_a_module_and_class(kind, is_module):
 
 def test_spec_data_without_yaml_marks_reports_a_plugin_that_does_not_load():
     """`spec_from_data(data, None, …)` (the Python API, campaign workers): no line, still one clear error."""
-    from conftest import small_spec
-
     from robctl.errors import SpecError
     from robctl.spec import spec_from_data
+    from tests.helpers import small_spec
 
     with pytest.raises(SpecError) as caught:
         spec_from_data(small_spec(controller={"kind": "no_such_module:MyPD"}), None, "spec.yaml", None)

@@ -15,8 +15,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import small_spec
-from law_reference import (
+
+from tests.helpers import RLED_STATES, STATES, arrays, close, rled_spec, spec_for
+from tests.law_reference import (
     Model,
     controller,
     error_matrix,
@@ -29,29 +30,7 @@ from law_reference import (
     vertices,
 )
 
-UNCERTAINTY = {"payload": {"link": "tool", "mass": [0.0, 5.0]},
-               "friction": {"viscous": [0.1, 0.3], "coulomb": [0.05, 0.2], "armature": [0.01, 0.02]},
-               "disturbance": {"bound": [0.5, 0.3], "center": [0.1, -0.2]}}
-
-# (q, q̇) measured, (q_d, q̇_d, q̈_d, q⃛_d) desired: away from rest, both joints moving, errors of both signs
-STATES = [
-    ([0.3, -0.7], [0.4, -1.1], [0.25, -0.6], [0.9, -0.5], [-1.3, 2.1], [0.7, -0.4]),
-    ([-1.2, 2.0], [-0.05, 0.02], [-1.0, 2.3], [0.3, 0.6], [0.8, -0.2], [-1.5, 0.3]),
-]
 DT = 1e-3
-
-
-def spec_for(ctrl: dict, nominal="lower", uncertainty=UNCERTAINTY, **overrides) -> dict:
-    """planar2 with payload, friction, armature and disturbance uncertainty; nominal off-centre."""
-    return small_spec(uncertainty=uncertainty, nominal=nominal, controller=ctrl, **overrides)
-
-
-def close(actual, expected) -> None:
-    np.testing.assert_allclose(actual, expected, rtol=1e-10, atol=1e-10)
-
-
-def arrays(state):
-    return [np.asarray(x, float) for x in state]
 
 
 # -- seed 001 (Giusti, Liu, Althoff) ----------------------------------------------------------
@@ -402,19 +381,6 @@ def test_computed_torque_is_seed_001_eq_4_without_the_robust_term():
 
 
 # -- seed 004 (Trusca, Lazea, Dobra): motor-driven robots ---------------------------------------
-
-RLED_UNCERTAINTY = {"payload": {"link": "load", "mass": [0.0, 0.2]},
-                    "friction": {"viscous": [0.01, 0.025], "armature": [1.3e-3, 1.95e-3]},
-                    "motors": {"R": [4.0, 6.0], "L": [0.02, 0.03], "K_B": [0.81, 0.99], "K_T": [0.81, 0.99]}}
-RLED_STATES = [([1.1], [0.0], [1.0], [0.8], [-0.5], [-0.9], [0.7]),   # q, dq, q_d, q̇_d, q̈_d, q⃛_d, I
-               ([1.25], [0.0], [1.2], [0.6], [-0.9], [-0.6], [1.4])]
-
-
-def rled_spec(ctrl: dict) -> dict:
-    return small_spec(robot="rled1", uncertainty=RLED_UNCERTAINTY, nominal="center", plant="upper",
-                      trajectory={"kind": "sinusoid", "offset": 1.0, "amplitude": 1.0, "omega": 1.0,
-                                  "duration": 0.5}, controller=ctrl)
-
 
 def rled_step(ctrl, t, state):
     q, _, qd, dqd, ddqd, dddqd, current = state

@@ -1,6 +1,6 @@
 """Seed 004 (004_7707b4f7c75821ae.txt) §III-A adaptive backstepping over several samples, recomputed independently.
 
-tests/test_printed_laws.py checks the first sample of
+tests/controllers/test_printed_laws.py checks the first sample of
 `robctl.controllers.rled_adaptive_backstepping`; here four samples of a two-joint motor robot
 (planar2 with geared DC motors, k = 5 parameter generators, a nominal model off the set's centre)
 pin the observer, the adaptation laws (15), (16), (17) and the projections that follow them. The
@@ -15,10 +15,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import motor_planar2, small_spec
-from law_reference import controller, joint_torque_regressor, ramp_observer_step, step
 
 from robctl.errors import SpecError
+from tests.helpers import motor_planar2, small_spec
+from tests.law_reference import controller, joint_torque_regressor, ramp_observer_step, step
 
 # the motor box (per joint [lo, hi]) and the nominal coefficients: parameter generators
 # (payload, viscous ×2, armature ×2), then the motor ones (R ×2, L ×2, K_B ×2, K_T ×2)

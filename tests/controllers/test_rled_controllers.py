@@ -7,7 +7,6 @@ import dataclasses
 
 import numpy as np
 import pytest
-from conftest import small_spec
 
 from robctl.controllers.rled_adaptive_backstepping import HighPassObserver, RledAdaptiveBackstepping
 from robctl.controllers.rled_passivity_observer import RledPassivityObserver
@@ -16,6 +15,7 @@ from robctl.experiment import build_experiment
 from robctl.runlog import read_run
 from robctl.runner import run_controller, run_loaded
 from robctl.spec import load_spec
+from tests.helpers import small_spec
 
 ADAPTIVE = {"kind": "rled_adaptive_backstepping", "k1": 4.0, "gamma1": 20, "gamma2": 2, "gamma3": 5}
 PASSIVITY = {"kind": "rled_passivity_observer", "kd": 3.6}
@@ -201,7 +201,7 @@ def test_bad_gains_are_spec_errors(write_spec, change, path):
 
 
 def test_trusca_experiment_spec_is_valid_and_has_both_controllers():
-    from conftest import ROOT
+    from tests.helpers import ROOT
     loaded = load_spec(ROOT / "experiments" / "trusca_rled_adaptive.yaml")
     exp = build_experiment(loaded)
     kinds = [exp.make_controller(i).params.kind for i in range(2)]

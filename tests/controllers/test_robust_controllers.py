@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import small_spec
 
 from robctl.controllers.hyperstable import (
     error_model,
@@ -29,6 +28,7 @@ from robctl.runlog import read_run
 from robctl.runner import run_loaded
 from robctl.spec import load_spec
 from robctl.uncertainty import ParameterZonotope
+from tests.helpers import small_spec
 
 HYPERSTABLE = {"kind": "hyperstable", "kp": 100, "kd": 20, "Q": [1000, 100000, 10, 100],
                "bound_samples": 40}

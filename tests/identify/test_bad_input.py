@@ -3,39 +3,13 @@
 from __future__ import annotations
 
 import shutil
-from pathlib import Path
 
 import h5py
 import numpy as np
-import pytest
 import yaml
-from conftest import small_spec
-from test_identify import PRIOR, synthetic_csv
 
 from robctl.identify import containment
-from robctl.runner import run_loaded
-from robctl.spec import spec_from_data
-
-
-@pytest.fixture(scope="module")
-def run_file(tmp_path_factory) -> Path:
-    """A 1.5 s planar2 run with measured torque at 4 ms (enough samples to identify from)."""
-    folder = tmp_path_factory.mktemp("runs")
-    data = small_spec(sensors={"dt": 0.004, "torque_noise": 0.05},
-                      trajectory={"kind": "sinusoid", "amplitude": [0.5, 0.4], "omega": [2.0, 3.0],
-                                  "duration": 1.5})
-    (result,) = run_loaded(spec_from_data(data, None, "<input>", None), out_dir=folder)
-    assert result.status == "ok"
-    return result.path
-
-
-def refused(cli, *args) -> str:
-    """Run ``robctl identify ARGS``; assert exit 2 and a one-line message; return it."""
-    result = cli("identify", *args)
-    lines = [line for line in result.stderr.splitlines() if line.strip()]
-    assert result.exit_code == 2, result.stderr
-    assert len(lines) == 1 and "Traceback" not in result.stderr, result.stderr
-    return lines[0]
+from tests.helpers import PRIOR, refused, synthetic_csv
 
 
 def test_nan_in_a_csv_is_refused_naming_the_line_and_column(cli, tmp_path):

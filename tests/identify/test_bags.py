@@ -7,21 +7,18 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import test_identify_input
 import yaml
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
-from test_identify import PRIOR
-from test_identify_input import refused
 
 from robctl.identify import load_data
 from robctl.robots import load_robot
+from tests.helpers import PRIOR, refused
 
 TYPES = get_typestore(Stores.ROS2_HUMBLE)
 JointState = TYPES.types["sensor_msgs/msg/JointState"]
 Header, Time = TYPES.types["std_msgs/msg/Header"], TYPES.types["builtin_interfaces/msg/Time"]
 EPOCH_NS = 1_734_000_000_000_000_000  # a wall-clock stamp: must not cost precision
-run_file = test_identify_input.run_file  # the run-file fixture
 
 
 def write_bag(path: Path, t: np.ndarray, q: np.ndarray, tau: np.ndarray, names: list[str],

@@ -13,11 +13,11 @@ import importlib
 
 import numpy as np
 import pytest
-from test_identify import PRIOR, synthetic_csv
 
 from robctl.identify import fit
 from robctl.robots import load_robot
 from robctl.uncertainty import UncertaintySpec
+from tests.helpers import PRIOR, synthetic_csv
 
 ident = importlib.import_module("robctl.identify")  # the package (robctl.identify is the API function)
 

@@ -17,33 +17,10 @@ from robctl.errors import SpecError
 from robctl.pipeline import run_spec
 from robctl.robots import load_robot
 from robctl.spec import load_spec
-from robctl.uncertainty import UncertaintySpec, build_uncertainty, load_uncertainty_file, point_mass_parameters
+from robctl.uncertainty import UncertaintySpec, build_uncertainty, load_uncertainty_file
+from tests.helpers import PRIOR, TRUE_PAYLOAD_KG, identification_spec, synthetic_csv
 
 ident = importlib.import_module("robctl.identify")  # the package (robctl.identify is the API function)
-
-TRUE_PAYLOAD_KG = (1.0, 3.0)
-PRIOR = {"payload": {"link": "tool", "mass": [0.0, 5.0]}}
-
-
-def identification_spec() -> dict:
-    """planar2; plants with payloads drawn in [1, 3] kg (both ends included), torque and encoder noise."""
-    return {
-        "name": "ident", "seed": 3, "robot": "planar2",
-        "uncertainty": {"payload": {"link": "tool", "mass": list(TRUE_PAYLOAD_KG)}},
-        "nominal": "center", "plant": {"payload": 2.5},
-        "trajectory": {"kind": "sinusoid", "offset": [0.0, 0.5], "amplitude": [0.3, 0.3],
-                       "omega": [1.5, 2.0], "duration": 1.0},
-        "sensors": {"dt": 0.004, "torque_noise": 0.05, "position_noise": 1e-5},
-        "controller": {"kind": "computed_torque", "kp": 400, "kd": 40},
-        "identification": {
-            "excitation": {"kind": "fourier", "base_frequency": 0.25, "harmonics": 4,
-                           "amplitude": [0.8, 0.8], "offset": [0.0, 0.3], "seed": 2},
-            "controller": {"kind": "computed_torque", "kp": 400, "kd": 40},
-            "plants": [{"payload": 1.0}, {"payload": 3.0}, "random", "random"],
-            "validation_plants": 3,
-            "fit": {"structure": PRIOR, "norm": 1},
-        },
-    }
 
 
 @pytest.fixture(scope="module")
@@ -237,27 +214,6 @@ def test_zero_phase_derivatives(method, tmp_path):
     np.testing.assert_allclose(ddq[:, 0], -w ** 2 * np.sin(w * tt), atol=1e-2)
     np.testing.assert_allclose(ddq[:, 1], -0.5 * (1.3 * w) ** 2 * np.cos(1.3 * w * tt), atol=2e-2)
     np.testing.assert_allclose(tau, qf, atol=1e-12)  # the torque goes through the same filter
-
-
-def synthetic_csv(path: Path, payload_kg: float, rows: int = 1500, n_q: int = 2, n_tau: int = 2,
-                  noise: float = 0.02) -> Path:
-    """t, q1, q2, tau1, tau2 of planar2 carrying a payload (inverse dynamics + noise), 250 Hz."""
-    robot = load_robot("planar2")
-    theta = robot.theta_urdf.copy()
-    theta[robot.body_slice("tool")] += point_mass_parameters(
-        payload_kg, robot.link_placement("tool").translation)
-    dyn, rng = robot.dynamics(theta), np.random.default_rng(0)
-    t = np.arange(rows) * 0.004
-    q = np.c_[0.8 * np.sin(1.1 * t), 0.3 + 0.7 * np.sin(1.7 * t + 1)]
-    dq = np.c_[0.88 * np.cos(1.1 * t), 1.19 * np.cos(1.7 * t + 1)]
-    ddq = np.c_[-0.968 * np.sin(1.1 * t), -2.023 * np.sin(1.7 * t + 1)]
-    tau = np.array([dyn.inverse_dynamics(*x) for x in zip(q, dq, ddq)]) + rng.normal(0, noise, (rows, 2))
-    header = ["t", *[f"q{i + 1}" for i in range(n_q)], *[f"tau{i + 1}" for i in range(n_tau)]]
-    columns = [t, *[q[:, i % 2] for i in range(n_q)], *[tau[:, i % 2] for i in range(n_tau)]]
-    with path.open("w") as f:
-        f.write(",".join(header) + "\n")
-        np.savetxt(f, np.column_stack(columns), delimiter=",")
-    return path
 
 
 def test_csv_input_recovers_a_known_payload(cli, tmp_path):

@@ -20,7 +20,8 @@ import yaml
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 from scipy import signal
-from test_identify_input import refused
+
+from tests.helpers import ROOT, refused
 
 ident = importlib.import_module("robctl.identify")
 from robctl.errors import SpecError
@@ -202,7 +203,7 @@ def test_a_csv_missing_a_joint_is_refused_naming_it(arm7, cli, tmp_path):
 
 
 def test_an_ambiguous_positional_header_is_refused(cli, tmp_path):
-    from test_identify import synthetic_csv
+    from tests.helpers import synthetic_csv
 
     path = synthetic_csv(tmp_path / "d.csv", 1.0)
     text = path.read_text().splitlines()
@@ -223,7 +224,7 @@ def test_an_ambiguous_positional_header_is_refused(cli, tmp_path):
 
 @pytest.fixture(scope="module")
 def planar_run(tmp_path_factory) -> Path:
-    from conftest import small_spec
+    from tests.helpers import small_spec
 
     folder = tmp_path_factory.mktemp("planar")
     data = small_spec(sensors={"dt": 0.004, "torque_noise": 0.05},
@@ -404,7 +405,7 @@ def test_a_current_log_with_its_gains_gives_the_torque_logs_set(rled_run, cli, t
 
 def test_a_run_file_of_another_robot_is_refused_by_joint_name(planar_run, cli, tmp_path):
     urdf = tmp_path / "renamed.urdf"
-    text = (Path(__file__).parents[1] / "robots" / "planar2.urdf").read_text()
+    text = (ROOT / "robots" / "planar2.urdf").read_text()
     urdf.write_text(text.replace('"joint2"', '"elbow"'))
     message = refused(cli, planar_run, "--robot", urdf)
     assert "elbow" in message and "joint1, joint2" in message

@@ -16,7 +16,6 @@ from datetime import datetime, timedelta, timezone
 import numpy as np
 import pytest
 import yaml
-from test_identify import PRIOR, synthetic_csv
 
 import robctl
 from robctl.errors import SpecError
@@ -36,6 +35,7 @@ from robctl.identify import (
 from robctl.identify import solve_conformance as solve
 from robctl.robots import load_robot
 from robctl.uncertainty import DisturbanceBox, ParameterZonotope, UncertaintySet, UncertaintySpec
+from tests.helpers import PRIOR, synthetic_csv
 
 INF = np.inf
 
