@@ -24,6 +24,7 @@ def spec_file(tmp_path, **overrides):
     return path
 
 
+@pytest.mark.slow  # a Python subprocess
 def test_import_is_light_and_exports_the_interface():
     code = "import sys, robctl; print(sorted(m for m in ('numpy', 'pydantic', 'h5py', 'xarray') if m in sys.modules))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,

@@ -113,6 +113,7 @@ def test_no_module_over_700_lines():
     assert not long, f"modules over {MAX_LINES} lines: {long}"
 
 
+@pytest.mark.slow  # a Python subprocess
 def test_the_spec_schema_does_not_load_the_solver():
     code = "import sys, robctl.spec; print('highspy' in sys.modules, 'robctl.runner' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
@@ -120,6 +121,7 @@ def test_the_spec_schema_does_not_load_the_solver():
     assert out.stdout.split() == ["False", "False"]
 
 
+@pytest.mark.slow  # a Python subprocess
 def test_a_run_or_a_campaign_worker_does_not_load_what_only_identification_needs():
     """scipy.signal (the data filters, ≈ 0.5 s with scipy.stats), rosbags and numba (bounds) load on demand."""
     code = ("import sys, robctl.campaign.execute, robctl.runner, robctl.cli.main; "

@@ -124,6 +124,7 @@ def _runs(directory: Path) -> tuple[list[Path], list[Path]]:
 
 # -- signals -------------------------------------------------------------------------
 
+@pytest.mark.slow  # robctl subprocesses
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_signal_ends_a_run_cleanly(robctl, write_spec, tmp_path, sig):
     """SIGINT or SIGTERM mid-run: exit 1, no traceback, one finished file marked interrupted."""
@@ -145,6 +146,7 @@ def test_signal_ends_a_run_cleanly(robctl, write_spec, tmp_path, sig):
         assert 0 < rows < 120_000 and f["q"].shape[0] == rows
 
 
+@pytest.mark.slow  # robctl subprocesses
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_signal_stops_every_remaining_controller(robctl, write_spec, tmp_path, sig):
     """Three controllers; a signal during the second: the first file finished, the second interrupted, no third.
@@ -196,6 +198,7 @@ def _assert_left_files_readable(directory: Path) -> None:
             assert not f.attrs["complete"], path
 
 
+@pytest.mark.slow  # robctl subprocesses
 def test_write_failures_end_as_error_without_corrupt_files(robctl, write_spec, tmp_path):
     """A file-size limit at creation, mid-run and near the end: exit 1, one clear line, no corrupt file.
 
@@ -224,6 +227,7 @@ def test_write_failures_end_as_error_without_corrupt_files(robctl, write_spec, t
         assert not list(out.glob("*.h5")) and not list(out.glob("*.partial"))  # robctl removes them
 
 
+@pytest.mark.slow  # robctl subprocesses
 def test_write_failure_stops_the_remaining_controllers(robctl, write_spec, tmp_path):
     """The first controller's file cannot be written: the others are not started, and robctl says so."""
     spec = small_spec(controllers=[{"kind": "computed_torque", "kp": 400, "kd": 40, "label": "a"},
@@ -240,6 +244,7 @@ def test_write_failure_stops_the_remaining_controllers(robctl, write_spec, tmp_p
     assert not list(out.iterdir())
 
 
+@pytest.mark.slow  # robctl subprocesses
 def test_compare_spec_reports_a_write_failure(robctl, write_spec, tmp_path):
     spec = small_spec(controllers=[{"kind": "computed_torque", "kp": 400, "kd": 40}, {"kind": "pd", "kp": 400, "kd": 40}])
     del spec["controller"]
@@ -304,6 +309,7 @@ class _NaNAt(Controller):
 
 # -- partial results ----------------------------------------------------------------------
 
+@pytest.mark.slow  # robctl subprocesses
 def test_show_on_a_live_partial_says_it_is_being_written(robctl, write_spec, tmp_path):
     out = tmp_path / "out"
     run = robctl("run", write_spec(long_spec()), "--out", out)
@@ -319,6 +325,7 @@ def test_show_on_a_live_partial_says_it_is_being_written(robctl, write_spec, tmp
     assert len(show.stderr.strip().splitlines()) == 1
 
 
+@pytest.mark.slow  # robctl subprocesses
 def test_show_on_a_killed_runs_partial(robctl, write_spec, tmp_path, cli):
     """SIGKILL leaves a partial marked running: show reads it and says what happened (exit 1)."""
     out = tmp_path / "out"

@@ -13,6 +13,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 import yaml
 
 from robctl.experiment import build_experiment
@@ -61,6 +62,7 @@ def test_a_run_of_more_than_two_flush_blocks_matches_the_in_memory_signals_row_f
     assert np.all(data.series["controller/step_time_s"] > 0)
 
 
+@pytest.mark.slow  # a robctl subprocess, killed
 def test_a_sigkilled_run_leaves_a_partial_file_with_whole_blocks_equal_to_the_in_memory_rows(tmp_path):
     spec = long_spec(300.0)
     path = tmp_path / "long.yaml"

@@ -126,6 +126,7 @@ def test_random_nominal_is_pinned_to_the_single_run_draw(cli, write_spec, tmp_pa
 
 # -- execution -------------------------------------------------------------------------
 
+@pytest.mark.slow  # a local Dask cluster
 def test_eight_plants_in_process_and_on_a_local_cluster_agree(cli, write_spec, tmp_path):
     spec = write_spec(_spec())
     one = cli("run", spec, "--out", tmp_path / "w1", "--samples", "8", "--workers", "1")
@@ -145,6 +146,7 @@ def test_eight_plants_in_process_and_on_a_local_cluster_agree(cli, write_spec, t
     assert len({json.dumps(m["rms_error_rad"]) for m in _by_run(report1).values()}) == 8
 
 
+@pytest.mark.slow  # a local Dask cluster
 def test_existing_scheduler(cli, write_spec, tmp_path):
     import dask
     from distributed import LocalCluster
@@ -265,6 +267,7 @@ def test_interrupted_campaign_resumes(write_spec, tmp_path):
         run_campaign(plan)  # the directory holds runs: refuse to start over without --resume
 
 
+@pytest.mark.slow  # a robctl subprocess
 def test_killed_campaign_resumes_with_only_the_missing_runs(cli, write_spec, tmp_path):
     spec = write_spec(_spec(duration=3.0))
     out = tmp_path / "out"
@@ -438,6 +441,7 @@ def test_workers_auto_picks_in_process_for_short_campaigns(monkeypatch):
         choose_workers(0, tasks(2, 1.0))
 
 
+@pytest.mark.slow  # a local Dask cluster
 def test_workers_option(cli, write_spec, tmp_path):
     spec = write_spec(_spec())
     result, report = _campaign(cli, spec, tmp_path / "a", "--samples", "2", "--workers", "auto")
@@ -516,6 +520,7 @@ def test_malformed_campaign_json_is_a_clear_error(cli, write_spec, tmp_path):
         assert "Traceback" not in result.stderr
 
 
+@pytest.mark.slow  # a robctl subprocess
 def test_campaign_json_write_failure_keeps_the_old_file(write_spec, tmp_path):
     """A real write failure (RLIMIT_FSIZE in a subprocess): no truncated campaign.json, no .tmp left."""
     loaded = load_spec(write_spec(_spec()))

@@ -121,6 +121,7 @@ def in_process(campaign_spec, tmp_path_factory) -> dict:
     return _by_run({"runs": result.records})
 
 
+@pytest.mark.slow  # an external dask scheduler and workers
 def test_external_scheduler_with_two_dask_workers_equals_in_process(cli, campaign_spec, in_process, tmp_path,
                                                                     dask_cluster):
     result = cli("run", campaign_spec, "--out", tmp_path / "remote", "--samples", "6", "--scheduler", dask_cluster, "--json")
@@ -131,6 +132,7 @@ def test_external_scheduler_with_two_dask_workers_equals_in_process(cli, campaig
     assert _by_run(remote) == in_process
 
 
+@pytest.mark.slow  # an external dask scheduler and workers
 def test_killed_dask_worker_then_resume_gives_one_file_per_run(cli, campaign_spec, in_process, tmp_path,
                                                                dask_cluster):
     """SIGKILL the worker writing a run: Dask retries the task, which overwrites its own partial file."""
@@ -172,6 +174,7 @@ def test_killed_dask_worker_then_resume_gives_one_file_per_run(cli, campaign_spe
     assert _by_run(report) == in_process
 
 
+@pytest.mark.slow  # an external dask scheduler and workers
 def test_workers_that_do_not_see_the_campaign_directory_are_refused(cli, write_spec, tmp_path):
     """A worker in its own mount namespace (tmpfs over the test directory) cannot write the run files."""
     hidden = tmp_path / "hidden"
@@ -188,6 +191,7 @@ def test_workers_that_do_not_see_the_campaign_directory_are_refused(cli, write_s
     assert not list(hidden.rglob("*.h5"))
 
 
+@pytest.mark.slow  # robctl subprocesses with Dask workers
 @pytest.mark.parametrize("sig, workers, group", [(signal.SIGINT, 2, True), (signal.SIGTERM, 2, False),
                                                  (signal.SIGTERM, 1, False)])
 def test_a_signal_ends_a_running_campaign_cleanly(cli, write_spec, tmp_path, sig, workers, group):
@@ -246,6 +250,7 @@ def _worker_signals(client) -> dict[int, tuple]:
     return {pids[a]: (sigint[a], sigterm[a]) for a in pids}
 
 
+@pytest.mark.slow  # a local Dask cluster of two worker processes
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="workers are forked on Linux only")
 def test_local_workers_are_forked_copies_with_a_workers_signals(tmp_path):
     """Forked (they hold the client's modules), SIGINT ignored and SIGTERM default, a restarted worker too.

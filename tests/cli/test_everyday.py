@@ -45,6 +45,7 @@ def test_listing_headers_are_singular_words(cli):
     assert "trajectory" in text and "trajectorie " not in text and "trajectorie\n" not in text
 
 
+@pytest.mark.slow  # a Python subprocess
 def test_importing_the_cli_imports_no_numerics():
     """``robctl --help`` stays fast: the heavy libraries load inside the commands that need them."""
     code = ("import sys, robctl.cli.main; "
@@ -55,6 +56,7 @@ def test_importing_the_cli_imports_no_numerics():
     assert result.stdout.strip() == "", f"imported at CLI start: {result.stdout.strip()}"
 
 
+@pytest.mark.slow  # a Python subprocess
 def test_help_runs_without_the_numerics(tmp_path):
     result = subprocess.run([sys.executable, "-X", "importtime", "-m", "robctl", "run", "--help"],
                             capture_output=True, text=True, cwd=ROOT, timeout=60,

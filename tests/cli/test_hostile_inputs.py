@@ -382,6 +382,7 @@ SUBPROCESS_CASES = [
 ]
 
 
+@pytest.mark.slow  # robctl subprocesses with a timeout and a memory limit
 @pytest.mark.parametrize(("make", "args", "names"), [c[1:] for c in SUBPROCESS_CASES],
                          ids=[c[0] for c in SUBPROCESS_CASES])
 def test_hostile_input_is_refused_in_a_real_process(make, args, names, tmp_path: Path) -> None:
@@ -416,6 +417,7 @@ def read_only_directory(path: Path):
         subprocess.run(["chattr", "-i", str(path)], check=True)
 
 
+@pytest.mark.slow  # chattr subprocesses
 def test_read_only_out_is_refused(tmp_path: Path) -> None:
     (tmp_path / "spec.yaml").write_text(spec_text())
     with read_only_directory(tmp_path / "locked") as locked:

@@ -137,6 +137,7 @@ def write(tmp_path: Path, kind: str, text: str = SPEC) -> Path:
     return path
 
 
+@pytest.mark.slow  # robctl subprocesses
 def test_entry_point_is_listed(site):
     result = robctl(site, "list", "controllers")
     assert result.returncode == 0, result.stderr
@@ -144,6 +145,7 @@ def test_entry_point_is_listed(site):
     assert "example plugin" in result.stdout
 
 
+@pytest.mark.slow  # robctl subprocesses
 @pytest.mark.parametrize("kind", ["my_pd", "my_controller:MyPD"])
 def test_runs_by_entry_point_name_and_by_module_class(site, tmp_path, kind):
     result = robctl(site, "run", write(tmp_path, kind), "--out", tmp_path / "runs", "--json")
@@ -157,6 +159,7 @@ def test_runs_by_entry_point_name_and_by_module_class(site, tmp_path, kind):
     assert params["kp"] == 300 and params["kd"] == 30 and params["kind"] == kind
 
 
+@pytest.mark.slow  # robctl subprocesses
 def test_typo_in_a_plugin_parameter_is_refused_with_its_line(site, tmp_path):
     spec = write(tmp_path, "my_pd", SPEC.replace("  kd: 30", "  kdd: 30"))
     result = robctl(site, "validate", spec)  # a real process: the installed entry point
@@ -207,6 +210,7 @@ def test_unregistered_name_is_still_an_unknown_kind(in_process, tmp_path):
     assert result.exit_code == 2 and "controller.kind: unknown kind 'my_pdd'" in result.stderr
 
 
+@pytest.mark.slow  # a robctl subprocess with Dask workers
 def test_two_worker_campaign(site, tmp_path):
     result = robctl(site, "run", write(tmp_path, "my_pd"), "--out", tmp_path / "c", "--samples", "4",
                     "--workers", "2", "--json")
@@ -239,6 +243,7 @@ def dask_cluster(tmp_path: Path, env: dict[str, str]):
             proc.wait(timeout=30)
 
 
+@pytest.mark.slow  # a robctl subprocess with Dask workers
 @pytest.mark.parametrize("worker_has_plugin", [True, False])
 def test_external_scheduler(site, tmp_path, worker_has_plugin):
     """Workers of an existing scheduler run the plugin, or say that they cannot import it."""
@@ -257,6 +262,7 @@ def test_external_scheduler(site, tmp_path, worker_has_plugin):
                    and "Dask worker" in r["error"] for r in runs)
 
 
+@pytest.mark.slow  # the whole contract battery
 def test_check_controller_passes_on_the_example(in_process):
     result = in_process("check-controller", "my_controller:MyPD", "--json")
     assert result.exit_code == 0, result.stderr
@@ -269,6 +275,7 @@ def test_check_controller_passes_on_the_example(in_process):
     assert "pass" in on_ur5.stdout and "FAIL" not in on_ur5.stdout
 
 
+@pytest.mark.slow  # the whole contract battery
 @pytest.mark.parametrize("target, failing", [
     ("broken_controllers:Leaky", {"no_allocation_growth"}),
     ("broken_controllers:NaNs", {"outputs", "reset_reproduces"}),
@@ -284,6 +291,7 @@ def test_check_controller_fails_naming_the_check(in_process, target, failing):
         assert any(name in line and "FAIL" in line for line in table.stdout.splitlines()), table.stdout
 
 
+@pytest.mark.slow  # robctl subprocesses
 def test_check_controller_of_a_module_that_does_not_import_is_exit_2(site):
     result = robctl(site, "check-controller", "my_controller:MyPD", plugin=False)
     assert result.returncode == 2 and "TARGET: cannot import module 'my_controller'" in result.stderr
