@@ -1,4 +1,4 @@
-"""The contract's holes a plugin author falls into (issue 20, "The contract"), each through the real CLI.
+"""Mistakes a plugin author can make, each caught by the contract through the real CLI.
 
 Broken and correct third-party controllers live in tests/data/contract_holes.py
 (put on sys.path): NaN after step 100, an incomplete reset, an abstract class —

@@ -1,4 +1,4 @@
-"""Run files are NetCDF-4 (labelled dimensions, CF units) and files of the previous version still read.
+"""Run files are NetCDF-4 (labelled dimensions, CF units), and run files of the layout before dimension scales read.
 
 tests/data/run_main-9de4467.h5.gz is a run file written by robctl at commit
 9de4467 (before dimension scales; ``unit`` attributes, 2-D attributes) from
@@ -34,7 +34,7 @@ OLD = ROOT / "tests" / "data" / "run_main-9de4467.h5.gz"
 
 @pytest.fixture(scope="module")
 def files(tmp_path_factory) -> dict[str, Path]:
-    """The old file, and the same spec run now (plus ia_id, which logs /perturbation, and a motor robot)."""
+    """The stored file, and the same spec run by this code (plus ia_id, which logs /perturbation, and a motor robot)."""
     folder = tmp_path_factory.mktemp("netcdf")
     old = folder / "old.h5"
     with gzip.open(OLD) as src, old.open("wb") as dst:
@@ -122,8 +122,8 @@ def test_the_old_file_still_compares_plots_and_is_identification_data(files, cli
     assert list(tmp_path.glob("*.png"))
     robot = load_robot("planar2", None)
     old, new = ident.load_data(files["old"], robot), ident.load_data(files["new"], robot)
-    # spong_robust's passivity regressor now carries gravity in its two Pinocchio calls (faster,
-    # on purpose), so a run today differs from the old file in the last bits only.
+    # spong_robust's passivity regressor carries gravity in its two Pinocchio calls (faster, on
+    # purpose), unlike the code that wrote the stored file: the runs differ in the last bits only.
     np.testing.assert_allclose(old.q, new.q, rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(old.tau, new.tau, rtol=1e-12, atol=1e-12)
 

@@ -1,5 +1,5 @@
-"""CLI paths no other test took: `show` on interrupted, diverged and error runs; ROBCTL_DEBUG;
-campaign plants `--plants vertices|grid`; identify `--filter` and `--cutoff`."""
+"""`show` on interrupted, diverged and error runs; ROBCTL_DEBUG; campaign plants `--plants vertices|grid`;
+identify `--filter` and `--cutoff`."""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
 """What the controllers refuse (exit-2 errors naming the key) and the constants they report,
-recomputed independently: the non-law parts the printed-law tests leave open (mutation survivors)."""
+recomputed independently: the parts of each controller other than its printed law."""
 
 from __future__ import annotations
 

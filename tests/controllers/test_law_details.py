@@ -1,4 +1,5 @@
-"""Parts of the controllers' laws that the printed-law tests' states do not reach (mutation survivors).
+"""Parts of the controllers' laws that the printed-law tests' states do not reach: Slotine–Li's projection
+from above, Spong's spectral ρ term.
 
 Expected values are recomputed here: Pinocchio's regressor by linearity (`law_reference`), or by hand.
 """

@@ -1,4 +1,4 @@
-"""Third-party controllers for the contract's holes (tests/test_contract_holes.py): broken ones and a correct one.
+"""Third-party controllers for the contract tests (tests/test_contract_holes.py): broken ones and a correct one.
 
 The law of each is the PD law with nominal gravity compensation, τ = Kp e + Kd ė + ĝ(q)
 (Kelly, Santibáñez and Loría (2005), Control of Robot Manipulators in Joint Space, Springer, §7.1),
@@ -18,7 +18,7 @@ from robctl.controllers.base import CapabilityTags, ControllerTags
 NAN_FROM_STEP = 100
 """`LateNaN` turns NaN at this step (0-based)."""
 INTEGRATE_FROM_S = 0.05
-"""`ForgetfulReset` integrates the error from this time on, s (past the 25 steps the old check ran)."""
+"""`ForgetfulReset` integrates the error from this time on, s (well inside the contract horizon)."""
 
 
 class PaperPDParams(ControllerParams):
@@ -49,7 +49,7 @@ class PaperPD(Controller):
 
 
 class LateNaN(PaperPD):
-    """Broken: the command turns NaN from step `NAN_FROM_STEP` on (the old 25-step check missed it)."""
+    """Broken: the command turns NaN from step `NAN_FROM_STEP` on (late in the contract horizon)."""
 
     tags = PaperPD.tags.replace(description="NaN after step 100")
 

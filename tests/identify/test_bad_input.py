@@ -1,4 +1,4 @@
-"""Hostile and mistaken identification input (issue 11): exit 2, one clear line, no traceback."""
+"""Hostile and mistaken identification input: exit 2, one clear line, no traceback."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""ROS 2 bags (issue 12): identify from sensor_msgs/msg/JointState in sqlite3 and MCAP bags."""
+"""ROS 2 bags: identify from sensor_msgs/msg/JointState in sqlite3 and MCAP bags."""
 
 from __future__ import annotations
 
@@ -75,7 +75,7 @@ def test_another_topic_is_refused_and_irregular_stamps_resampled(run_file, cli, 
     bag = write_bag(tmp_path / "bag", raw.t, raw.q, raw.tau, robot.joint_names, StoragePlugin.MCAP, topic="/js")
     assert "no sensor_msgs/msg/JointState on topic /joint_states" in refused(cli, bag, "--robot", "planar2")
     t = raw.t.copy()
-    t[100:] += 0.001  # one late message: refused before issue 21 ("uniformly spaced"), resampled now
+    t[100:] += 0.001  # one late message: the segment is resampled, not refused
     jittery = write_bag(tmp_path / "jittery", t, raw.q, raw.tau, robot.joint_names, StoragePlugin.SQLITE3)
     result = cli("identify", jittery, "--robot", "planar2", "--json", "--test-end", "0")
     assert result.exit_code == 0, result.stderr

@@ -1,4 +1,4 @@
-"""Identification honesty (issue 15): containment is computed on the set, never assumed.
+"""Identification containment is computed on the fitted set, never assumed.
 
 A solver result with a known excess is injected: the fitted disturbance
 radius of joint 1 is cut by ``CUT`` N·m below the optimum, so the sample

@@ -1,4 +1,4 @@
-"""Identification from logs as real robots record them (issue 21): jittered stamps, gaps, named columns,
+"""Identification from logs as real robots record them: jittered stamps, gaps, named columns,
 non-finite values, mixed topics, motor current.
 
 The 7-DoF logs are made from one robctl run of a 7-joint arm sampled at 10 kHz: a "1 kHz" log with jitter
@@ -181,7 +181,8 @@ def test_a_jittered_bag_with_another_joint_order_and_a_gripper_publisher(storage
 
 
 def test_shuffled_csv_columns_give_the_same_set_and_extra_columns_a_note(arm7, cli, tmp_path):
-    """Before issue 21 the columns were taken by position: a shuffled header gave a wrong set with exit 0."""
+    """Columns are matched by their header names, not by position: a shuffled header gives the same set;
+    extra columns get a note."""
     joints, rows = arm7["robot"].joint_names, np.arange(0, 9000, 10)  # 0.9 s at 1 kHz, no gap
     ordered = write_csv(tmp_path / "ordered.csv", arm7["raw"], rows, joints)
     shuffled = write_csv(tmp_path / "shuffled.csv", arm7["raw"], rows, joints, order=[3, 6, 0, 2, 5, 1, 4])
@@ -274,7 +275,7 @@ def test_a_nan_is_refused_naming_the_sample_or_dropped_and_counted(kind, planar_
 
 
 def test_a_nan_in_a_bag_never_gives_a_set(planar_run, cli, tmp_path):
-    """Before issue 21 a NaN in a bag gave exit 0 and a YAML full of null."""
+    """A NaN in a bag is exit 2 and writes no set file (never a YAML full of null)."""
     path, _ = nan_files(planar_run, tmp_path)["bag"]
     out = tmp_path / "set.yaml"
     result = cli("identify", path, "--robot", "planar2", "--out", out)
@@ -284,7 +285,7 @@ def test_a_nan_in_a_bag_never_gives_a_set(planar_run, cli, tmp_path):
 # --- stamps: uniform is a no-op, duplicates, backwards, window, receive time ----------------------------
 
 def test_uniform_stamps_are_used_as_read_bit_for_bit(planar_run, tmp_path):
-    """No interpolation when stamps are uniform to rounding: the samples are today's, bitwise."""
+    """No interpolation when stamps are uniform to rounding: the samples are the file's, bitwise."""
     robot = load_robot("planar2")
     ingested = ident.load_segments(planar_run, robot)
     [segment] = ingested.segments
@@ -294,7 +295,7 @@ def test_uniform_stamps_are_used_as_read_bit_for_bit(planar_run, tmp_path):
     np.testing.assert_array_equal(segment.t, t[1:-1])
     np.testing.assert_array_equal(segment.q, q[1:-1])
     np.testing.assert_array_equal(segment.tau, 0.5 * (tau[1:-1] + tau[2:]))
-    # the pipeline before issue 21: one Butterworth sosfiltfilt over the whole file, np.gradient, trim
+    # uniform stamps: one Butterworth sosfiltfilt over the whole file, np.gradient, trim
     filt = ident.DerivativeFilter()
     dt = t[2] - t[1]
     sos = signal.butter(filt.order, filt.cutoff_hz, fs=1.0 / dt, output="sos")
