@@ -35,39 +35,43 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
-LAW_TESTS = ["tests/test_printed_laws.py", "tests/test_defaults_pinned.py", "tests/test_contract.py"]
-CONTROLLER_TESTS = LAW_TESTS + ["tests/test_controller_inputs.py", "tests/test_bad_input.py",
-                                "tests/test_hyperstable_mutants.py", "tests/test_controller_base.py",
-                                "tests/test_law_details.py"]  # fast: not the closed-loop suites
+LAW_TESTS = ["tests/controllers/test_printed_laws.py", "tests/controllers/test_defaults_pinned.py",
+             "tests/test_contract.py"]
+CONTROLLER_TESTS = LAW_TESTS + ["tests/controllers/test_controller_inputs.py", "tests/cli/test_bad_input.py",
+                                "tests/controllers/test_hyperstable_law_details.py", "tests/controllers/test_base.py",
+                                "tests/controllers/test_law_details.py"]  # fast: not the closed-loop suites
 BOUND_TESTS = ["tests/test_bounds.py", "tests/test_bound_methods.py", "tests/test_properties.py",
-               "tests/test_printed_laws.py"]
-# test_benchmark_controllers.py's offline-constant tests, not its closed-loop runs (half of its 8 s)
-OFFLINE_BOUND_TESTS = ["tests/test_offline_bounds.py", "tests/test_constant_honesty.py",
-                       "tests/test_printed_laws.py"] + [
-    f"tests/test_benchmark_controllers.py::{name}" for name in (
+               "tests/controllers/test_printed_laws.py"]
+# controllers/test_benchmark_controllers.py's offline-constant tests, not its closed-loop runs (half of its 8 s)
+OFFLINE_BOUND_TESTS = ["tests/test_offline_bounds.py", "tests/controllers/test_constant_honesty.py",
+                       "tests/controllers/test_printed_laws.py"] + [
+    f"tests/controllers/test_benchmark_controllers.py::{name}" for name in (
         "test_sampled_terms_match_pinocchio_on_ur5_with_friction",
         "test_offline_constants_are_deterministic_and_bound_every_sample",
         "test_scalar_nominal_inertia_of_footnote_5_gives_alpha_below_one",
         "test_r_alpha_bounds_reproduce_seed_002_section_6_in_its_coordinates",
         "test_state_box_from_reference_and_its_errors")]
-IDENTIFY_CORE_TESTS = ["tests/test_identify_conformance.py", "tests/test_identify_report.py",
-                       "tests/test_identify_honesty.py", "tests/test_identify.py"]  # fast: small problems
-IDENTIFY_TESTS = IDENTIFY_CORE_TESTS + ["tests/test_identify_input.py", "tests/test_identify_bags.py",
-                                       "tests/test_untested_paths.py"]
+IDENTIFY_CORE_TESTS = ["tests/identify/test_conformance.py", "tests/identify/test_report.py",
+                       "tests/identify/test_containment.py", "tests/identify/test_identify.py"]  # fast: small problems
+IDENTIFY_TESTS = IDENTIFY_CORE_TESTS + ["tests/identify/test_bad_input.py", "tests/identify/test_bags.py",
+                                       "tests/cli/test_show_debug_and_options.py"]
 
 MODULES: dict[str, list[str]] = {
     **{f"robctl/controllers/{name}.py": CONTROLLER_TESTS for name in (
         "ia_id", "ia_pb", "classical_robust", "r_alpha", "adaptive_sliding_mode", "spong_robust", "you_hall",
         "hyperstable", "slotine_li", "pd", "computed_torque", "rled_passivity_observer", "current_loop",
         "base")},
-    "robctl/controllers/__init__.py": ["tests/test_plugins.py", "tests/test_spec.py", "tests/test_cli.py",
+    "robctl/controllers/__init__.py": ["tests/controllers/test_plugins.py", "tests/test_spec.py",
+                                       "tests/cli/test_commands.py",
                                        "-k", "not two_worker and not external_scheduler"],
-    "robctl/controllers/plugins.py": ["tests/test_plugins.py", "tests/test_spec.py", "tests/test_contract.py",
+    "robctl/controllers/plugins.py": ["tests/controllers/test_plugins.py", "tests/test_spec.py",
+                                      "tests/test_contract.py",
                                       "-k", "not two_worker and not external_scheduler"],  # no Dask cluster here
     "robctl/bounds.py": BOUND_TESTS,
-    **{f"robctl/kernels/{name}.py": BOUND_TESTS + ["tests/test_kernels.py"] for name in (
+    **{f"robctl/kernels/{name}.py": BOUND_TESTS + ["tests/kernels/test_kernels.py"] for name in (
         "zonotope_hull", "passivity_regressor", "tracking_errors")},
-    "robctl/controllers/rled_adaptive_backstepping.py": CONTROLLER_TESTS + ["tests/test_rled_backstepping_law.py"],
+    "robctl/controllers/rled_adaptive_backstepping.py": CONTROLLER_TESTS + [
+        "tests/controllers/test_rled_adaptive_backstepping.py"],
     "robctl/offline_bounds.py": OFFLINE_BOUND_TESTS,
     "robctl/identify/conformance.py": IDENTIFY_CORE_TESTS,
     "robctl/identify/report.py": IDENTIFY_CORE_TESTS,
