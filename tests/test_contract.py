@@ -30,26 +30,31 @@ def test_params_are_frozen_strict_and_round_trip(kind):
         REGISTRY[kind].Params(kind="some_other_kind")
 
 
+@pytest.mark.slow  # the contract battery over every registered controller
 @pytest.mark.parametrize("kind", KINDS)
 def test_step_before_reset_raises(kind):
     contract.check_step_before_reset(subject(kind))
 
 
+@pytest.mark.slow  # the contract battery over every registered controller
 @pytest.mark.parametrize("kind", KINDS)
 def test_steps_give_finite_commands_and_fixed_signals(kind):
     contract.check_outputs(subject(kind))
 
 
+@pytest.mark.slow  # the contract battery over every registered controller
 @pytest.mark.parametrize("kind", KINDS)
 def test_reset_and_rebuild_reproduce_the_run(kind):
     contract.check_reset_reproduces(subject(kind))
 
 
+@pytest.mark.slow  # the contract battery over every registered controller
 @pytest.mark.parametrize("kind", KINDS)
 def test_no_allocation_growth_per_step(kind):
     contract.check_no_allocation_growth(subject(kind))
 
 
+@pytest.mark.slow  # the contract battery over every registered controller
 @pytest.mark.parametrize("kind", KINDS)
 def test_no_temporaries_per_step(kind):
     contract.check_no_per_step_allocation(subject(kind))
@@ -71,6 +76,7 @@ def test_a_torque_controller_in_its_current_loop_passes_the_contract_on_rled1(ki
     assert all(r.passed for r in results), [r for r in results if not r.passed]
 
 
+@pytest.mark.slow  # the contract battery over every registered controller
 @pytest.mark.parametrize("kind", KINDS)
 def test_context_and_controller_hold_no_true_plant(kind):
     contract.check_no_true_plant(subject(kind))

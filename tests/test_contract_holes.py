@@ -200,6 +200,7 @@ def _install_entry_points(root: Path, name: str, points: dict[str, str]) -> None
                                            + "".join(f"{k} = {v}\n" for k, v in points.items()))
 
 
+@pytest.mark.slow  # the whole contract battery (check-controller pd)
 def test_an_entry_point_named_like_a_built_in_is_ignored_with_a_warning(holes, tmp_path, monkeypatch):
     from robctl.controllers import available_controllers
 
