@@ -177,6 +177,16 @@ def refused(cli, *args) -> str:
     return lines[0]
 
 
+# -- hostile inputs ---------------------------------------------------------------------------
+
+def alias_bomb(levels: int = 9) -> str:
+    """The billion-laughs document: ``levels`` anchors, each nine aliases of the previous (a few hundred bytes)."""
+    lines = ['a0: &a0 ["lol","lol","lol","lol","lol","lol","lol","lol","lol"]']
+    for i in range(1, levels):
+        lines.append(f"a{i}: &a{i} [{', '.join([f'*a{i - 1}'] * 9)}]")
+    return "\n".join(lines) + "\n"
+
+
 # -- plots --------------------------------------------------------------------------------------
 
 def bounding_run(path: Path, n: int = 2, rows: int = 800) -> Path:

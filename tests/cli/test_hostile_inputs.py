@@ -30,7 +30,7 @@ from typer.testing import CliRunner
 
 from robctl.cli import app
 from robctl.robots import load_robot
-from tests.helpers import ROOT, small_spec
+from tests.helpers import ROOT, alias_bomb, small_spec
 
 MAX_LINES = 12
 PLANAR2_URDF = (ROOT / "robots" / "planar2.urdf").read_text()
@@ -69,14 +69,6 @@ def bad_urdf(old: str, new: str) -> str:
 
 LINK2_MASS = '<mass value="5"/>'
 LINK2_INERTIA = '<inertia ixx="0.00625" ixy="0" ixz="0" iyy="0.4166666666666667" iyz="0" izz="0.4166666666666667"/>'
-
-
-def alias_bomb(levels: int = 9) -> str:
-    """The billion-laughs document: ``levels`` anchors, each nine aliases of the previous (a few hundred bytes)."""
-    lines = ['a0: &a0 ["lol","lol","lol","lol","lol","lol","lol","lol","lol"]']
-    for i in range(1, levels):
-        lines.append(f"a{i}: &a{i} [{', '.join([f'*a{i - 1}'] * 9)}]")
-    return "\n".join(lines) + "\n"
 
 
 def alias_chain(depth: int = 200) -> str:
