@@ -14,7 +14,6 @@ import os
 import subprocess
 import sys
 import time
-from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -32,6 +31,7 @@ from robctl.identify import (
 from robctl.identify import solve_conformance as solve
 from robctl.identify.conformance import _min_norm_point, _Scaled, _wolfe_minor
 from robctl.identify.highs import _check_status, _Highs
+from tests.helpers import ROOT
 
 INF = np.inf
 
@@ -458,7 +458,7 @@ def test_the_solver_modules_load_highspy_only_when_a_solver_is_built():
     code = ("import sys, robctl.identify.conformance; from robctl.identify.highs import highs_version; "
             "print('highspy' in sys.modules); highs_version(); print('highspy' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120,
-                         cwd=Path(__file__).resolve().parents[1])
+                         cwd=ROOT)
     assert out.stdout.split() == ["False", "True"]
 
 
