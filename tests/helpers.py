@@ -27,6 +27,7 @@ T = TypeVar("T")
 
 # -- specs and robots ---------------------------------------------------------------------------
 
+
 def small_spec(**overrides) -> dict:
     """A short planar2 experiment (0.5 s at 1 kHz) as a dict; top-level keys overridable."""
     spec = {
@@ -36,8 +37,7 @@ def small_spec(**overrides) -> dict:
         "uncertainty": {"payload": {"link": "tool", "mass": [0.0, 5.0]}},
         "nominal": "center",
         "plant": "upper",
-        "trajectory": {"kind": "sinusoid", "amplitude": [0.5, 0.4], "omega": [2.0, 3.0],
-                       "duration": 0.5},
+        "trajectory": {"kind": "sinusoid", "amplitude": [0.5, 0.4], "omega": [2.0, 3.0], "duration": 0.5},
         "controller": {"kind": "computed_torque", "kp": 400, "kd": 40},
     }
     spec.update(overrides)
@@ -49,12 +49,15 @@ def motor_planar2(tmp_path: Path) -> Path:
     urdf = tmp_path / "motor2.urdf"
     shutil.copy(ROOT / "robots" / "planar2.urdf", urdf)
     side = yaml.safe_load((ROOT / "robots" / "planar2.yaml").read_text())
-    side["joints"] = {"joint1": {"viscous": 0.5, "coulomb": 0.2, "armature": 0.05},
-                      "joint2": {"viscous": 0.3, "coulomb": 0.1, "armature": 0.02}}
-    side["motors"] = {"joint1": {"R": 2.0, "L": 0.02, "K_B": 0.1, "K_T": 0.1, "gear_ratio": 50.0},
-                      "joint2": {"R": 3.0, "L": 0.03, "K_B": 0.08, "K_T": 0.09, "gear_ratio": 30.0}}
-    side["uncertainty"] = {"payload": {"link": "tool", "mass": [0.0, 2.0]}, "scale": 0.05,
-                           "motors": {"scale": 0.1}}
+    side["joints"] = {
+        "joint1": {"viscous": 0.5, "coulomb": 0.2, "armature": 0.05},
+        "joint2": {"viscous": 0.3, "coulomb": 0.1, "armature": 0.02},
+    }
+    side["motors"] = {
+        "joint1": {"R": 2.0, "L": 0.02, "K_B": 0.1, "K_T": 0.1, "gear_ratio": 50.0},
+        "joint2": {"R": 3.0, "L": 0.03, "K_B": 0.08, "K_T": 0.09, "gear_ratio": 30.0},
+    }
+    side["uncertainty"] = {"payload": {"link": "tool", "mass": [0.0, 2.0]}, "scale": 0.05, "motors": {"scale": 0.1}}
     urdf.with_suffix(".yaml").write_text(yaml.safe_dump(side))
     return urdf
 
@@ -80,9 +83,11 @@ def small_params(cls):
 
 # -- printed-law states (tests/controllers/test_printed_laws.py and the law-detail tests) -------
 
-UNCERTAINTY = {"payload": {"link": "tool", "mass": [0.0, 5.0]},
-               "friction": {"viscous": [0.1, 0.3], "coulomb": [0.05, 0.2], "armature": [0.01, 0.02]},
-               "disturbance": {"bound": [0.5, 0.3], "center": [0.1, -0.2]}}
+UNCERTAINTY = {
+    "payload": {"link": "tool", "mass": [0.0, 5.0]},
+    "friction": {"viscous": [0.1, 0.3], "coulomb": [0.05, 0.2], "armature": [0.01, 0.02]},
+    "disturbance": {"bound": [0.5, 0.3], "center": [0.1, -0.2]},
+}
 
 # (q, q̇) measured, (q_d, q̇_d, q̈_d, q⃛_d) desired: away from rest, both joints moving, errors of both signs
 STATES = [
@@ -104,17 +109,26 @@ def arrays(state):
     return [np.asarray(x, float) for x in state]
 
 
-RLED_UNCERTAINTY = {"payload": {"link": "load", "mass": [0.0, 0.2]},
-                    "friction": {"viscous": [0.01, 0.025], "armature": [1.3e-3, 1.95e-3]},
-                    "motors": {"R": [4.0, 6.0], "L": [0.02, 0.03], "K_B": [0.81, 0.99], "K_T": [0.81, 0.99]}}
-RLED_STATES = [([1.1], [0.0], [1.0], [0.8], [-0.5], [-0.9], [0.7]),   # q, dq, q_d, q̇_d, q̈_d, q⃛_d, I
-               ([1.25], [0.0], [1.2], [0.6], [-0.9], [-0.6], [1.4])]
+RLED_UNCERTAINTY = {
+    "payload": {"link": "load", "mass": [0.0, 0.2]},
+    "friction": {"viscous": [0.01, 0.025], "armature": [1.3e-3, 1.95e-3]},
+    "motors": {"R": [4.0, 6.0], "L": [0.02, 0.03], "K_B": [0.81, 0.99], "K_T": [0.81, 0.99]},
+}
+RLED_STATES = [
+    ([1.1], [0.0], [1.0], [0.8], [-0.5], [-0.9], [0.7]),  # q, dq, q_d, q̇_d, q̈_d, q⃛_d, I
+    ([1.25], [0.0], [1.2], [0.6], [-0.9], [-0.6], [1.4]),
+]
 
 
 def rled_spec(ctrl: dict) -> dict:
-    return small_spec(robot="rled1", uncertainty=RLED_UNCERTAINTY, nominal="center", plant="upper",
-                      trajectory={"kind": "sinusoid", "offset": 1.0, "amplitude": 1.0, "omega": 1.0,
-                                  "duration": 0.5}, controller=ctrl)
+    return small_spec(
+        robot="rled1",
+        uncertainty=RLED_UNCERTAINTY,
+        nominal="center",
+        plant="upper",
+        trajectory={"kind": "sinusoid", "offset": 1.0, "amplitude": 1.0, "omega": 1.0, "duration": 0.5},
+        controller=ctrl,
+    )
 
 
 # -- identification -----------------------------------------------------------------------------
@@ -126,16 +140,30 @@ PRIOR = {"payload": {"link": "tool", "mass": [0.0, 5.0]}}
 def identification_spec() -> dict:
     """planar2; plants with payloads drawn in [1, 3] kg (both ends included), torque and encoder noise."""
     return {
-        "name": "ident", "seed": 3, "robot": "planar2",
+        "name": "ident",
+        "seed": 3,
+        "robot": "planar2",
         "uncertainty": {"payload": {"link": "tool", "mass": list(TRUE_PAYLOAD_KG)}},
-        "nominal": "center", "plant": {"payload": 2.5},
-        "trajectory": {"kind": "sinusoid", "offset": [0.0, 0.5], "amplitude": [0.3, 0.3],
-                       "omega": [1.5, 2.0], "duration": 1.0},
+        "nominal": "center",
+        "plant": {"payload": 2.5},
+        "trajectory": {
+            "kind": "sinusoid",
+            "offset": [0.0, 0.5],
+            "amplitude": [0.3, 0.3],
+            "omega": [1.5, 2.0],
+            "duration": 1.0,
+        },
         "sensors": {"dt": 0.004, "torque_noise": 0.05, "position_noise": 1e-5},
         "controller": {"kind": "computed_torque", "kp": 400, "kd": 40},
         "identification": {
-            "excitation": {"kind": "fourier", "base_frequency": 0.25, "harmonics": 4,
-                           "amplitude": [0.8, 0.8], "offset": [0.0, 0.3], "seed": 2},
+            "excitation": {
+                "kind": "fourier",
+                "base_frequency": 0.25,
+                "harmonics": 4,
+                "amplitude": [0.8, 0.8],
+                "offset": [0.0, 0.3],
+                "seed": 2,
+            },
             "controller": {"kind": "computed_torque", "kp": 400, "kd": 40},
             "plants": [{"payload": 1.0}, {"payload": 3.0}, "random", "random"],
             "validation_plants": 3,
@@ -144,16 +172,16 @@ def identification_spec() -> dict:
     }
 
 
-def synthetic_csv(path: Path, payload_kg: float, rows: int = 1500, n_q: int = 2, n_tau: int = 2,
-                  noise: float = 0.02) -> Path:
+def synthetic_csv(
+    path: Path, payload_kg: float, rows: int = 1500, n_q: int = 2, n_tau: int = 2, noise: float = 0.02
+) -> Path:
     """t, q1, q2, tau1, tau2 of planar2 carrying a payload (inverse dynamics + noise), 250 Hz."""
     from robctl.robots import load_robot
     from robctl.uncertainty import point_mass_parameters
 
     robot = load_robot("planar2")
     theta = robot.theta_urdf.copy()
-    theta[robot.body_slice("tool")] += point_mass_parameters(
-        payload_kg, robot.link_placement("tool").translation)
+    theta[robot.body_slice("tool")] += point_mass_parameters(payload_kg, robot.link_placement("tool").translation)
     dyn, rng = robot.dynamics(theta), np.random.default_rng(0)
     t = np.arange(rows) * 0.004
     q = np.c_[0.8 * np.sin(1.1 * t), 0.3 + 0.7 * np.sin(1.7 * t + 1)]
@@ -179,6 +207,7 @@ def refused(cli, *args) -> str:
 
 # -- hostile inputs ---------------------------------------------------------------------------
 
+
 def alias_bomb(levels: int = 9) -> str:
     """The billion-laughs document: ``levels`` anchors, each nine aliases of the previous (a few hundred bytes)."""
     lines = ['a0: &a0 ["lol","lol","lol","lol","lol","lol","lol","lol","lol"]']
@@ -189,6 +218,7 @@ def alias_bomb(levels: int = 9) -> str:
 
 # -- plots --------------------------------------------------------------------------------------
 
+
 def bounding_run(path: Path, n: int = 2, rows: int = 800) -> Path:
     """A run file of a (synthetic) bounding controller: the true perturbation inside a band, mostly."""
     from robctl.runlog import RunWriter, Series
@@ -196,11 +226,24 @@ def bounding_run(path: Path, n: int = 2, rows: int = 800) -> Path:
     t = np.arange(rows) * 1e-3
     true = np.column_stack([np.sin(2 * np.pi * (j + 1) * t) for j in range(n)])
     true[400:410, 0] = 3.0  # a few samples outside the bound
-    layout = {"time": Series((), "s"), "q": Series((n,), "rad"), "q_des": Series((n,), "rad"),
-              "tau": Series((n,), "N*m"), "perturbation/true": Series((n,), "N*m"),
-              "perturbation/lower": Series((n,), "N*m"), "perturbation/upper": Series((n,), "N*m")}
-    attrs = {"controller": "ia_pb", "spec_name": "synthetic", "robot": "planar2", "n_joints": n,
-             "joint_names": [f"joint{j + 1}" for j in range(n)], "plant_sha256": "p", "reference_sha256": "r"}
+    layout = {
+        "time": Series((), "s"),
+        "q": Series((n,), "rad"),
+        "q_des": Series((n,), "rad"),
+        "tau": Series((n,), "N*m"),
+        "perturbation/true": Series((n,), "N*m"),
+        "perturbation/lower": Series((n,), "N*m"),
+        "perturbation/upper": Series((n,), "N*m"),
+    }
+    attrs = {
+        "controller": "ia_pb",
+        "spec_name": "synthetic",
+        "robot": "planar2",
+        "n_joints": n,
+        "joint_names": [f"joint{j + 1}" for j in range(n)],
+        "plant_sha256": "p",
+        "reference_sha256": "r",
+    }
     writer = RunWriter(path, rows, layout, attrs, {})
     b = writer.buffers
     b["time"][:] = t
