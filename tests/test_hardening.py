@@ -1,4 +1,4 @@
-"""Issue 24: atomic writers, locked campaign directories, terminal safety, bounded run-file readers, early caps.
+"""Hardening: atomic writers, locked campaign directories, terminal safety, bounded run-file readers, early caps.
 
 Faults use real processes where a regression would hang or exhaust memory
 (a FIFO, an external link, a 2²⁸-row dataset), each bounded in time; a full

@@ -95,7 +95,7 @@ def test_plot_refuses_runs_of_different_trajectories_and_compare_agrees(cli, wri
     assert (tmp_path / "c" / "torques.png").exists()
 
 
-# -- issue 23: figures a paper can use ---------------------------------------------------------------------------
+# -- figures a paper can use ------------------------------------------------------------------------------------
 
 def _synthetic(path, series, status="ok", summary=None, joint_names=None, controller="ctl", attrs=None):
     """A run file with the given series ({name: (N, n) array}; "time" (N,)), for the plot tests."""

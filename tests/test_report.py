@@ -228,7 +228,7 @@ def test_compare_controller_takes_the_specs_entry_of_that_kind(cli, write_spec, 
 
 
 def test_campaign_report_has_setup_plants_scatter_bootstrap_and_ecdf(cli, campaign_dir, tmp_path):
-    """Issue 23: the campaign page has the run page's Setup, constants and resolved spec, the drawn plants
+    """The campaign page has the run page's Setup, constants and resolved spec, the drawn plants
     (δ per generator), the metric against them, n and a bootstrap interval beside the median, and ECDFs
     (3 plants: below 20)."""
     out = tmp_path / "campaign.html"

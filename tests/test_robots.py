@@ -226,9 +226,9 @@ def test_puma_wrist_lumped_into_link3():
     assert robot.body_index("link6") == robot.body_index("tool") == 2
 
 
-# -- bitwise: the bundled robots build the model and θ they built before issue 22 (vendor URDF support) ----------
+# -- bitwise: the bundled robots build the model and θ of the baseline checkout (without vendor URDF support) --
 
-BUNDLED_MODEL_SHA256 = {  # from /work/baseline (main before issue 22); see _model_digest
+BUNDLED_MODEL_SHA256 = {  # from the baseline checkout /work/baseline; see _model_digest
     "planar2": "929cc3f81309a8445b2b688a8bce0fb7",
     "puma560": "b56755eabf2131968244d7c917d2b0b3",
     "rled1": "44fae211ec0cbdb0106155010dc77c36",

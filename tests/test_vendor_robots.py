@@ -1,4 +1,4 @@
-"""Vendor URDFs as they ship (issue 22): massless frames, continuous joints, locked and mimic joints, meshes,
+"""Vendor URDFs as they ship: massless frames, continuous joints, locked and mimic joints, meshes,
 xacro; and Pinocchio's robot collection (example-robot-data, the optional extra ``robctl[robots]``).
 
 The hand-written URDF below has what vendor files have: a massless root link, a ``continuous`` first joint, a

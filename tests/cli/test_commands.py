@@ -165,7 +165,7 @@ def _assert_clean_error(result, key: str, line: int | None, hint: str) -> None:
     assert len(text.splitlines()) <= 20
 
 
-# -- issue 23: terminal tables never cut a number ----------------------------------------------------------------
+# -- terminal tables never cut a number -------------------------------------------------------------------------
 
 TIMING = ("step_time_median_us", "step_time_p99_us", "realtime_factor")
 

@@ -302,7 +302,7 @@ def test_collection_errors_point_at_the_identification_section(tmp_path):
     assert err.value.path == "identification.excitation.offset" and err.value.line is not None
 
 
-# -- long recordings: the chunked problem (issue 21, bounded memory) -----------------------------------------------
+# -- long recordings: the chunked problem (bounded memory) ----------------------------------------------------------
 
 def chunked_and_whole(step, samples: int = 600):
     """(in-memory problem, the same as a ChunkedProblem of 97-sample chunks, the samples) on planar2, box."""
