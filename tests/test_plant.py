@@ -486,7 +486,7 @@ def test_mujoco_locks_a_joint_the_pinocchio_model_does_not_move():
 
 
 def test_runs_with_different_unmodelled_dynamics_are_different_plants(write_spec, tmp_path):
-    """The plant hash (compare's identity check) and /plant attributes see the section; none: as before."""
+    """The plant hash (compare's identity check) and /plant attributes see the section; an empty section is no section."""
     import h5py
     hashes = {}
     for name, extra in (("plain", {}), ("empty", {"unmodelled": {}}), ("delayed", {"unmodelled": {"delay": {"actuation": 0.001}}})):

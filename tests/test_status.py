@@ -25,7 +25,7 @@ def test_colors():
 
 
 def test_run_files_store_the_plain_string(tmp_path):
-    """The HDF5 ``status`` attributes (root and summary) are plain strings, as before the enum."""
+    """The HDF5 ``status`` attributes (root and summary) are plain strings, not enum members."""
     assert type(_attr(RunStatus.DIVERGED)) is str
     path = tmp_path / "r.h5"
     with h5py.File(path, "w") as f:
