@@ -81,7 +81,7 @@ def test_a_sigkilled_run_leaves_a_partial_file_with_whole_blocks_equal_to_the_in
     assert proc.returncode == -signal.SIGKILL
     assert not list(out.glob("*.h5")), "a killed run must not be published"
     data = read_run(partial, series=True)
-    assert data.attrs["status"] == "running" and not data.attrs["complete"]
+    assert data.abandoned and data.attrs["status"] == "interrupted" and not data.attrs["complete"]  # writer gone
     rows = data.series["time"].shape[0]
     assert rows % FLUSH_EVERY == 0 and 2 * FLUSH_EVERY <= rows < 300_000
     memory, _ = in_memory(spec, duration=rows * 1e-3)
