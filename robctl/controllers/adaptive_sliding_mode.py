@@ -17,7 +17,7 @@ Adaptation law. Seed 001 prints  dK̂_i/dt = ‖r‖ ‖ξ‖^i − α_i ‖ξ�
 leakage term does not scale with K̂_i: whenever ‖r‖ ‖ξ‖^i < α_i ‖ξ‖ —
 in sliding mode, where r ≈ 0, always — K̂_i decreases without bound,
 becomes negative, and ρ sgn(r) then pushes away from the sliding surface;
-no Lyapunov argument gives boundedness (tests/test_benchmark_controllers.py
+no Lyapunov argument gives boundedness (tests/controllers/test_benchmark_controllers.py
 shows K̂_1, K̂_2 crossing zero within 2 s on a well-tracked two-link arm). Reference [28] is not among the
 seeds; the adaptive-robust designs of its authors use the σ-modification
 form, which is robctl's default (``adaptation_law: leakage``):
