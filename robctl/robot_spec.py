@@ -17,7 +17,7 @@ resolves and builds.
 
 from __future__ import annotations
 
-from typing import Annotated, Union
+from typing import Annotated
 
 from pydantic import Field, model_validator
 
@@ -54,4 +54,4 @@ class RobotRef(SpecModel):
 
 
 #: What a spec's ``robot:`` holds.
-RobotReference = Union[Annotated[str, Field(min_length=1)], RobotRef]
+RobotReference = Annotated[str, Field(min_length=1)] | RobotRef

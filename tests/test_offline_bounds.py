@@ -73,7 +73,7 @@ def test_the_draw_is_the_documented_one_across_chunks(all_vertices):
     chunks = list(sample_chunks(robot, uset, box, theta0, samples, 7, all_vertices=all_vertices))
     expected = list(replayed_draw(robot, uset, box, samples, 7, all_vertices))
     assert [chunk.q.shape[0] for chunk in chunks] == [STATES_PER_CHUNK, 10]
-    for chunk, (q, dq, theta, d, delta) in zip(chunks, expected, strict=True):
+    for chunk, (q, dq, theta, d, _delta) in zip(chunks, expected, strict=True):
         np.testing.assert_array_equal(chunk.q, q)
         np.testing.assert_array_equal(chunk.dq, dq)
         np.testing.assert_allclose(chunk.theta, theta, rtol=1e-14, atol=1e-14)

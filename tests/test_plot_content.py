@@ -156,7 +156,7 @@ def test_a_label_has_one_colour_in_every_figure_and_medians_are_neutral(tmp_path
     assert [s.color for s in styles.values()] == list(PALETTE[:3])
     assert label_styles(["x"] * 3 + [f"c{k}" for k in range(8)])["c7"].linestyle == "--"  # 8th label: 2nd round
     seen = {}
-    for stem, _, make in run_figures(runs, ["r_alpha", "ia_pb", "pd"]):
+    for _stem, _, make in run_figures(runs, ["r_alpha", "ia_pb", "pd"]):
         for ax in make().axes:
             for line in ax.get_lines():
                 if line.get_label() in styles:

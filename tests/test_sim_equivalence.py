@@ -488,7 +488,7 @@ def test_rled_adaptive_backstepping_equals_its_formulas(write_spec, tmp_path, pr
     assert exp.robot.n == 2 and controller.G.shape[1] > 2
     logged = run_simulate(exp, controller)
     plain = TextbookBackstepping(controller)
-    ref, n = exp.reference, exp.robot.n
+    ref = exp.reference
     for k in range(exp.n_samples):
         meas = Measurement(logged["q_meas"][k], logged["dq_meas"][k], logged["tau_meas"][k], logged["current_meas"][k])
         v, signals = plain.step(meas, ReferenceSample(ref.q[k], ref.dq[k], ref.ddq[k], ref.dddq[k]))

@@ -137,7 +137,7 @@ def paged_tables(title: str, key_headers: Sequence[str], key_rows: Sequence[Sequ
         pages[-1].append(i)
         used += w + 2
     tables = []
-    for p, columns in enumerate(pages):
+    for columns in pages:
         heading = title
         if len(pages) > 1:
             heading = f"{title + ' ' if title else ''}(columns {columns[0] + 1}–{columns[-1] + 1} of {len(headers)})"

@@ -215,7 +215,7 @@ def test_no_number_is_cut_at_80_columns_in_run_compare_and_show(write_spec, tmp_
     compared = _narrow("compare", *files)
     data = json.loads(_narrow("compare", *files, "--json").stdout)
     for key, row in data["metrics"].items():
-        _assert_whole({key: row["values"][i] for i in range(len(files))} if not isinstance(row["values"][0], list)
+        _assert_whole({f"{key}{i}": row["values"][i] for i in range(len(files))} if not isinstance(row["values"][0], list)
                       else {f"{key}{i}": v for i, v in enumerate(row["values"])}, compared.stdout, names)
     assert "columns 1–" in compared.stdout or all(n in compared.stdout for n in names)
     shown = _narrow("show", *files)

@@ -49,7 +49,9 @@ def problem(M: int = 60, n: int = 2, k: int = 2, seed: int = 0, torque_scale: fl
 
 def with_prior(prob: ConformanceProblem, lower=None, upper=None, d_lower=None, d_upper=None) -> ConformanceProblem:
     """The same data under another prior (None keeps the current one)."""
-    pick = (lambda new, old: old if new is None else np.asarray(new, dtype=float))
+    def pick(new, old):
+        return old if new is None else np.asarray(new, dtype=float)
+
     return ConformanceProblem(prob.Z, prob.b, pick(lower, prob.lower), pick(upper, prob.upper),
                               pick(d_lower, prob.d_lower), pick(d_upper, prob.d_upper))
 

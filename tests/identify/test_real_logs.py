@@ -22,12 +22,12 @@ from rosbags.typesys import Stores, get_typestore
 from scipy import signal
 
 from tests.helpers import ROOT, refused
-
-ident = importlib.import_module("robctl.identify")
 from robctl.errors import SpecError
 from robctl.robots import load_robot
 from robctl.runner import run_loaded
 from robctl.spec import spec_from_data
+
+ident = importlib.import_module("robctl.identify")
 
 TYPES = get_typestore(Stores.ROS2_HUMBLE)
 JointState = TYPES.types["sensor_msgs/msg/JointState"]
