@@ -14,6 +14,7 @@ def test_there_are_experiments():
 
 
 @pytest.mark.parametrize("spec", SPECS, ids=[p.stem for p in SPECS])
+@pytest.mark.slow  # long: closed-loop runs or figures (over a second)
 def test_experiment_validates(spec, cli):
     result = cli("validate", spec)
     assert result.exit_code == 0, result.stderr

@@ -66,6 +66,7 @@ def _run(cli, write_spec, tmp_path, name, **overrides):
     return json.loads(result.stdout)["runs"][0]["file"]
 
 
+@pytest.mark.slow  # long: closed-loop runs or figures (over a second)
 def test_plot_refuses_runs_of_different_robots_unless_allowed(cli, write_spec, tmp_path):
     planar = _run(cli, write_spec, tmp_path, "planar")
     ur5 = _run(cli, write_spec, tmp_path, "arm6", robot="ur5", uncertainty=None, plant="center",
@@ -81,6 +82,7 @@ def test_plot_refuses_runs_of_different_robots_unless_allowed(cli, write_spec, t
         assert sorted(p.name for p in out.iterdir()) == ["joints.png", "torques.png", "tracking_error.png"]
 
 
+@pytest.mark.slow  # long: closed-loop runs or figures (over a second)
 def test_plot_refuses_runs_of_different_trajectories_and_compare_agrees(cli, write_spec, tmp_path):
     slow = _run(cli, write_spec, tmp_path, "slow")
     fast = _run(cli, write_spec, tmp_path, "fast",
@@ -171,6 +173,7 @@ def test_a_label_has_one_colour_in_every_figure_and_medians_are_neutral(tmp_path
     assert len(medians) == 2 and all(to_hex(m.get_color()) == to_hex(MEDIAN_COLOR) for m in medians)
 
 
+@pytest.mark.slow  # long: closed-loop runs or figures (over a second)
 def test_long_joint_names_are_not_clipped(tmp_path):
     """UR5's joint names on six 1.5 in panels: every y label lies inside the figure and is no taller than
     its panel (constrained layout, `fit_ylabel`)."""
@@ -253,6 +256,7 @@ def test_epsilon_band_settle_time_torque_limits_references_and_ultimate_bound(tm
     assert ultimate.axes[0].get_ylabel() == "bounded signal [rad/s]"
 
 
+@pytest.mark.slow  # long: closed-loop runs or figures (over a second)
 def test_paper_pdf_is_a_column_wide_and_its_text_is_text(cli, tmp_path):
     import re
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pytest
 import json
 import struct
 from pathlib import Path
@@ -28,6 +29,7 @@ def _assert_plot(path: Path) -> None:
     assert 8_000 < path.stat().st_size < 400_000, (path, path.stat().st_size)
 
 
+@pytest.mark.slow  # long: closed-loop runs or figures (over a second)
 def test_run_plots_with_bound_band(tmp_path):
     from robctl.plots import plot_run
 
@@ -38,6 +40,7 @@ def test_run_plots_with_bound_band(tmp_path):
         _assert_plot(path)
 
 
+@pytest.mark.slow  # long: closed-loop runs or figures (over a second)
 def test_plot_and_compare_cli_on_real_runs(cli, write_spec, tmp_path):
     spec = small_spec(controllers=[{"kind": "pd", "kp": 400, "kd": 40}, {"kind": "computed_torque"}])
     del spec["controller"]
@@ -56,6 +59,7 @@ def test_plot_and_compare_cli_on_real_runs(cli, write_spec, tmp_path):
     assert (Path(files[1]).with_name(Path(files[1]).stem + "-plots") / "torques.png").exists()
 
 
+@pytest.mark.slow  # long: closed-loop runs or figures (over a second)
 def test_plot_refuses_to_overwrite_without_force_and_compare_plot_takes_a_suffix(cli, tmp_path):
     """A second `plot` into the same folder is refused (exit 2, the first figures untouched) unless --force;
     `compare --plot` gives the call's figures one shared suffix."""
@@ -79,6 +83,7 @@ def test_plot_refuses_to_overwrite_without_force_and_compare_plot_takes_a_suffix
     assert "torques-1.png" in compared.stderr
 
 
+@pytest.mark.slow  # long: closed-loop runs or figures (over a second)
 def test_campaign_error_distributions(cli, write_spec, tmp_path):
     spec = small_spec(controllers=[{"kind": "pd", "kp": 400, "kd": 40}, {"kind": "computed_torque"}])
     del spec["controller"]
@@ -98,6 +103,7 @@ def test_campaign_error_distributions(cli, write_spec, tmp_path):
     assert forced.exit_code == 0 and not (directory / "plots" / "campaign_errors-1.png").exists()
 
 
+@pytest.mark.slow  # long: closed-loop runs or figures (over a second)
 def test_motor_run_plots_currents_and_voltages(cli, write_spec, tmp_path):
     """rled1, both RLED controllers: currents.png (A, I and I*) and voltages.png (V) next to the others."""
     spec = {"name": "rled_plots", "seed": 1, "robot": "rled1", "plant": "upper", "nominal": "center",

@@ -97,6 +97,7 @@ def puma_runs(tmp_path_factory):
     return [Path(r["file"]) for r in json.loads(result.stdout)["runs"]]
 
 
+@pytest.mark.slow  # long: closed-loop runs or figures (over a second)
 def test_report_of_the_puma560_runs(cli, puma_runs, tmp_path):
     out = tmp_path / "page" / "report.html"
     out.parent.mkdir()
@@ -127,6 +128,7 @@ def test_report_of_the_puma560_runs(cli, puma_runs, tmp_path):
     assert cli("report", *puma_runs, "--out", out, "--force").exit_code == 0
 
 
+@pytest.mark.slow  # long: closed-loop runs or figures (over a second)
 def test_report_of_a_bounding_run_checks_its_bound(cli, write_spec, tmp_path):
     spec = small_spec(controller={"kind": "ia_pb"}, plant="center",
                       uncertainty={"payload": {"link": "tool", "mass": [0.0, 0.5]}, "disturbance": {"bound": 0.1}})
@@ -154,6 +156,7 @@ def campaign_dir(cli, write_spec, tmp_path):
     return Path(json.loads(result.stdout)["campaign"]).parent
 
 
+@pytest.mark.slow  # long: closed-loop runs or figures (over a second)
 def test_report_of_a_campaign_directory(cli, campaign_dir, tmp_path):
     out = tmp_path / "campaign.html"
     result = cli("report", campaign_dir, "--out", out)
@@ -207,6 +210,7 @@ def test_compare_refuses_a_bad_metric_before_running(cli, write_spec, tmp_path):
     assert result.exit_code == 2 and not out.exists()
 
 
+@pytest.mark.slow  # long: closed-loop runs or figures (over a second)
 def test_compare_report_writes_the_page(cli, write_spec, tmp_path):
     out = tmp_path / "c.html"
     result = cli("compare", _two(tmp_path, write_spec), "--out", tmp_path / "runs", "--report", out)
@@ -227,6 +231,7 @@ def test_compare_controller_takes_the_specs_entry_of_that_kind(cli, write_spec, 
     assert params[1]["kind"] == "slotine_li"  # not in the spec: default parameters
 
 
+@pytest.mark.slow  # long: closed-loop runs or figures (over a second)
 def test_campaign_report_has_setup_plants_scatter_bootstrap_and_ecdf(cli, campaign_dir, tmp_path):
     """The campaign page has the run page's Setup, constants and resolved spec, the drawn plants
     (δ per generator), the metric against them, n and a bootstrap interval beside the median, and ECDFs
@@ -274,6 +279,7 @@ def test_bootstrap_interval_and_ecdf_artists():
     assert len(labels) == 2 and labels[0].startswith("δ c (ρ = -") and labels[1].startswith("δ m (ρ = +")
 
 
+@pytest.mark.slow  # long: closed-loop runs or figures (over a second)
 def test_report_of_an_identified_set(cli, write_spec, tmp_path):
     """`robctl report bounds.yaml DATA...`: intervals, containment on the training files (pass) and on the given
     file, a band plot for every data file; a YAML that is not a set is refused with exit 2."""

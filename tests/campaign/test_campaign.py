@@ -375,6 +375,7 @@ def test_random_nominal_of_a_motor_robot_is_pinned_in_campaigns(write_spec, tmp_
 
 # -- caches, batching, worker count ------------------------------------------------------
 
+@pytest.mark.slow  # long: closed-loop runs or figures (over a second)
 def test_cached_experiments_and_controllers_run_exactly_as_fresh_ones(write_spec, tmp_path, monkeypatch):
     """A worker builds the robot, set, reference and each controller once; the runs equal fresh single runs."""
     from robctl.campaign.execute import clear_caches

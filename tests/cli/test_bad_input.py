@@ -135,6 +135,7 @@ def _controller_spec(kind: str, tmp_path: Path) -> tuple[Path, int]:
 
 
 @pytest.mark.parametrize("kind", sorted(GAINS))
+@pytest.mark.slow  # long: closed-loop runs or figures (over a second)
 def test_controller_spec_is_valid_before_breaking_it(kind, cli, tmp_path):
     path, _ = _controller_spec(kind, tmp_path)
     result = cli("validate", path)

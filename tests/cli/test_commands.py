@@ -199,6 +199,7 @@ def _assert_whole(summary, text, names, skip=()):
     assert "…" not in text and max(len(line.rstrip()) for line in text.splitlines()) <= 80
 
 
+@pytest.mark.slow  # long: closed-loop runs or figures (over a second)
 def test_no_number_is_cut_at_80_columns_in_run_compare_and_show(write_spec, tmp_path):
     spec = small_spec(controllers=[{"kind": "computed_torque", "label": "computed_torque_long_label"},
                                    {"kind": "pd", "kp": 400, "kd": 40, "label": "proportional_derivative"},

@@ -185,6 +185,7 @@ def _identification_spec(payload: float) -> dict:
     return spec
 
 
+@pytest.mark.slow  # long: closed-loop runs or figures (over a second)
 def test_run_prints_the_identification_fit_report(cli, write_spec, tmp_path):
     out = tmp_path / "runs"
     result = cli("run", write_spec(_identification_spec(4.0)), "--out", out)  # 4 kg: outside [1, 3]

@@ -164,6 +164,7 @@ def test_r_alpha_tracks_the_exact_nominal_model(write_spec, tmp_path):
     {"kind": "adaptive_sliding_mode", "Lambda": 100, "Q": 20, "k_hat0": 5.0},
 ])
 @pytest.mark.parametrize("plant", ["lower", "upper"])
+@pytest.mark.slow  # long: closed-loop runs or figures (over a second)
 def test_stays_bounded_on_a_vertex_plant(write_spec, tmp_path, controller, plant):
     result, data = simulate(write_spec, tmp_path, controller, uncertainty=PAYLOAD_0_5, plant=plant,
                             initial={"q_offset": [0.05, -0.05]})

@@ -187,6 +187,7 @@ K_BOXES_SAMPLES = {"sub-boxes": (4, 16, 6), "budget": (3, 64, 6), "many generato
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
+@pytest.mark.slow  # long: closed-loop runs or figures (over a second)
 def test_hyperstable_constants_are_the_documented_sound_procedure(case):
     """seed 003 (18)-(21): c1…c4, the vertex estimate of c3, the samples and the sub-boxes, to 1e-10."""
     uncertainty, nominal, extra, *overrides = CASES[case]
@@ -214,6 +215,7 @@ VIOLATING = {  # (uncertainty, nominal, sub-box budget)
 
 
 @pytest.mark.parametrize("case", sorted(VIOLATING))
+@pytest.mark.slow  # long: closed-loop runs or figures (over a second)
 def test_a_set_violating_assumption_1_is_refused_with_the_sound_and_the_vertex_c3(case):
     """seed 003 Assumption 1 (18): c3 < 1. A 0-0.8 kg payload with the nominal model at its lower end breaks it;
     so does a 0-2 kg one about the centre in one box (alone or with nine more generators), where

@@ -81,6 +81,7 @@ def test_ia_id_beats_the_nominal_law_without_robust_term(write_spec, tmp_path):
     assert ia.summary["rms_error_rad"] < 0.8 * nominal.summary["rms_error_rad"]
 
 
+@pytest.mark.slow  # long: closed-loop runs or figures (over a second)
 def test_ia_pb_guub_stays_below_its_ultimate_bound_on_ten_plants(write_spec, tmp_path):
     """seed 001 §III-B-1: ultimately ‖r‖ ≤ (1/κP) sqrt(λM/λm); 10 random plants, 2 s each."""
     for seed in range(10):
@@ -94,6 +95,7 @@ def test_ia_pb_guub_stays_below_its_ultimate_bound_on_ten_plants(write_spec, tmp
         assert s["ultimate_within_bound"] and s["ultimate_observed"] < s["ultimate_bound"]
 
 
+@pytest.mark.slow  # long: closed-loop runs or figures (over a second)
 def test_robust_performance_meets_epsilon_in_the_last_run(write_spec, tmp_path):
     """ε = 3 mrad, three 2 s runs, integrals from the second: ‖e‖ < ε for ≥ 95 % of the last run.
 

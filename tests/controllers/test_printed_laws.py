@@ -299,6 +299,7 @@ def test_you_hall_with_known_bounds_keeps_c_fixed():
 # -- seed 003 (Mahmoud & Kotob) -----------------------------------------------------------------
 
 @pytest.mark.parametrize("boundary_layer", [0.0, 1e3])
+@pytest.mark.slow  # long: closed-loop runs or figures (over a second)
 def test_hyperstable_is_seed_003_eq_10_with_the_unit_vector_term_31(boundary_layer):
     """seed 003_9cfbf1fee71bece6.txt (9a), (10), (24)-(27), (31): T = D0(q)[a + u0] + C0 q̇ + g0 (+ f0),
     a = q̈_d − A1 e2 − A0 e1, v = BᵀPe, PA + AᵀP = −Q, u0 = −(v/‖v‖)(c1‖e‖ + c2‖e‖² + c4)/(1 − c3)

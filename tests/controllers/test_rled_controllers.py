@@ -55,6 +55,7 @@ def test_observer_converges_to_the_true_velocity_on_a_known_trajectory():
     assert errors[1] < errors[0] / 3.0
 
 
+@pytest.mark.slow  # long: closed-loop runs or figures (over a second)
 def test_adaptive_controller_tracks_and_its_error_falls(write_spec, tmp_path):
     """Seed 004 Fig. 1: the adaptive controller's error decays; the passivity one's does not."""
     spec = rled_spec(duration=6.0, disturbance=None, voltage_disturbance=None,
@@ -72,6 +73,7 @@ def test_adaptive_controller_tracks_and_its_error_falls(write_spec, tmp_path):
 
 
 @pytest.mark.parametrize("vertex", ["lower", "upper", [-1, 1, 1, 1, -1, -1, -1], [1, -1, -1, -1, 1, 1, 1]])
+@pytest.mark.slow  # long: closed-loop runs or figures (over a second)
 def test_both_controllers_keep_all_signals_bounded_on_vertex_plants(write_spec, tmp_path, vertex):
     plant = vertex if isinstance(vertex, str) else {"vertex": vertex}
     loaded = load_spec(write_spec(rled_spec(plant=plant)))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pytest
 import shutil
 
 import h5py
@@ -62,6 +63,7 @@ def test_the_same_file_twice_is_refused(cli, tmp_path):
     assert "held out" in refused(cli, data, "--validate", copy, "--robot", "planar2")
 
 
+@pytest.mark.slow  # long: closed-loop runs or figures (over a second)
 def test_the_minimum_sample_count_is_checked_after_the_stride(cli, tmp_path):
     data = synthetic_csv(tmp_path / "d.csv", 1.0, rows=400)  # 200 samples after trimming 100 per end
     message = refused(cli, data, "--robot", "planar2", "--stride", "20")

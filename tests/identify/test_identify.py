@@ -44,6 +44,7 @@ def payload_interval(uset) -> tuple[float, float]:
     return Z.payload_mid_kg - abs(half), Z.payload_mid_kg + abs(half)
 
 
+@pytest.mark.slow  # long: closed-loop runs or figures (over a second)
 def test_spec_step_covers_the_payload_range_and_logs_the_set(step):
     robot = load_robot("planar2")
     uset = load_uncertainty_file(step["set"], robot)
@@ -76,6 +77,7 @@ def test_identified_file_is_usable_as_uncertainty_from(step):
     assert built.provenance["method"].startswith("robctl identify")
 
 
+@pytest.mark.slow  # long: closed-loop runs or figures (over a second)
 def test_cli_report_json_out_and_plot(step, cli, tmp_path):
     prior = tmp_path / "prior.yaml"
     prior.write_text(yaml.safe_dump(PRIOR))

@@ -161,6 +161,7 @@ def check_like_uniform(report: dict, uniform: dict, spans: list[tuple[float, flo
     assert report["objective"] == pytest.approx(uniform["objective"], rel=0.01)
 
 
+@pytest.mark.slow  # long: closed-loop runs or figures (over a second)
 def test_a_jittered_log_with_gaps_identifies_like_its_uniform_samples(arm7, uniform_report, cli, tmp_path):
     path = write_csv(tmp_path / "jitter.csv", arm7["raw"], arm7["jitter"], arm7["robot"].joint_names)
     report = fit(cli, path, "--robot", arm7["urdf"], "--structure", arm7["prior"], "--rate", "1000", *FIT)
