@@ -9,6 +9,8 @@ example-robot-data is not installed (CI installs ``.[test,robots]``).
 
 from __future__ import annotations
 
+import json
+import shutil
 import sys
 
 import h5py
@@ -354,3 +356,41 @@ def test_collection_not_installed_says_how(monkeypatch, cli):
     assert err.value.path == "robot"
     listed = cli("list", "robots")
     assert listed.exit_code == 0 and "not installed" in listed.stdout and "robctl[robots]" in listed.stdout
+
+
+PANDA_READY = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
+"""Franka's ready pose, rad: inside every joint's limits."""
+
+
+@needs_collection
+@pytest.mark.slow  # long: a 7-joint closed loop and a fit (over a second)
+def test_a_users_panda_urdf_with_its_fingers_locked_identifies_from_a_7_joint_log(tmp_path, cli):
+    """The panda URDF as a user has it (a copy, outside the collection), fingers locked, fitted to a 7-joint log.
+
+    The log is a computed-torque run of the same arm with torque noise; the identified set contains every
+    measured torque and has no finger parameters.
+    """
+    source = collection_dir() / COLLECTION["panda"].urdf
+    urdf = tmp_path / "my_panda.urdf"
+    shutil.copy(source, urdf)  # mesh paths inside it point nowhere from here: never read
+    lock = {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0}
+    spec = tmp_path / "spec.yaml"
+    data = _spec({"urdf": str(urdf), "lock": lock}, {"offset": PANDA_READY, "amplitude": 0.3,
+                                                        "omega": [1.0, 1.3, 1.6, 1.9, 2.2, 2.5, 2.8]}, duration=1.0)
+    data["sensors"].update(dt=0.002, torque_noise=0.05)
+    spec.write_text(yaml.safe_dump(data))
+    [result] = run_loaded(load_spec(spec), tmp_path / "runs")
+    assert result.status == "ok"
+    ref = yaml.safe_dump({"urdf": str(urdf), "lock": lock}, default_flow_style=True).strip()
+    prior = tmp_path / "prior.yaml"
+    prior.write_text("payload: {link: panda_link7, mass: [0.0, 2.0]}\ndisturbance: {bound: 5.0}\n")
+    out = tmp_path / "set.yaml"
+    identified = cli("identify", result.path, "--robot", ref, "--structure", prior, "--out", out, "--json")
+    assert identified.exit_code == 0, identified.stderr
+    report = json.loads(identified.stdout)
+    assert report["training"]["contained_fraction"] == 1.0, report["training"]
+    fitted = yaml.safe_load(out.read_text())
+    names = fitted["parameters"]["center"]
+    assert len(names) == 7 * 10 + 7 * 3  # 7 bodies' dynamic parameters, then armature, viscous, Coulomb per joint
+    assert {name.split(".")[0] for name in list(names)[:70]} == {f"panda_link{i}" for i in range(1, 8)}
+    assert not any("finger" in name for name in names)
