@@ -1,5 +1,9 @@
 """The file-system boundary: files robctl reads, names and folders it writes.
 
+* `INPUT_LIMITS`, `check_input`, `read_input`: the one table of the input
+  files robctl reads (spec, URDF, CSV, run file, bag, ``campaign.json``,
+  uncertainty YAML), each kind with its size cap, and the one check every
+  reader goes through: a regular file (after links) under the cap.
 * `check_input_file`: a file robctl reads (a spec, a sidecar, a trajectory
   CSV) must be a regular file under a size cap. A device, FIFO or folder is
   refused from `os.stat` alone, before it is opened: reading ``/dev/zero``
@@ -20,6 +24,7 @@ import os
 import re
 import stat
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 
 from .errors import SpecError
@@ -28,6 +33,97 @@ MAX_NAME_CHARS = 100
 """Longest name part `safe_filename` returns (file systems allow 255 bytes)."""
 
 _UNSAFE = re.compile(r"[^A-Za-z0-9_.=+,-]+")
+
+
+@dataclass(frozen=True)
+class InputKind:
+    """One kind of input file: what messages call it and how large it may be.
+
+    Attributes
+    ----------
+    what : str
+        Its name in messages (``identification CSV``).
+    max_bytes : int
+        Size cap, bytes (checked from ``os.stat`` before the file is opened,
+        and again while it is read).
+    max_rows : int, optional
+        Row cap of a CSV (data rows, header excluded).
+    """
+
+    what: str
+    max_bytes: int
+    max_rows: int | None = None
+
+
+MAX_CSV_ROWS_ENV = "ROBCTL_MAX_CSV_ROWS"
+"""Environment variable raising (or lowering) the row cap of identification CSVs."""
+
+DEFAULT_MAX_CSV_ROWS = 5_000_000
+"""Rows an identification CSV may have by default: 83 min at 1 kHz, about 0.6 GB of float64 for 7 joints."""
+
+INPUT_LIMITS: dict[str, InputKind] = {
+    "yaml": InputKind("YAML file", 4 * 2**20),  # specs, sidecars, uncertainty sets, structures
+    "spec": InputKind("spec", 4 * 2**20),
+    "uncertainty": InputKind("stored uncertainty set", 4 * 2**20),
+    "bag metadata": InputKind("bag metadata.yaml", 4 * 2**20),
+    "urdf": InputKind("URDF", 32 * 2**20),
+    "trajectory": InputKind("trajectory file", 64 * 2**20),
+    "csv": InputKind("data CSV", 2 * 2**30, DEFAULT_MAX_CSV_ROWS),
+    "campaign": InputKind("campaign file", 256 * 2**20),
+    "run": InputKind("run file", 2**40),  # what is read is bounded by runlog's shape checks
+    "bag file": InputKind("bag storage file", 2**40),  # read message by message
+}
+"""Every kind of input file robctl reads and its caps: the one table of input limits (README lists it)."""
+
+
+def max_csv_rows() -> int:
+    """The row cap of identification CSVs: `DEFAULT_MAX_CSV_ROWS`, or ``$ROBCTL_MAX_CSV_ROWS``.
+
+    Raises
+    ------
+    SpecError
+        The variable is set but not a positive integer.
+    """
+    raw = os.environ.get(MAX_CSV_ROWS_ENV)
+    if raw is None or not raw.strip():
+        return DEFAULT_MAX_CSV_ROWS
+    try:
+        value = float(raw)  # 10000000 or 1e7
+    except ValueError:
+        value = 0.0
+    if not (value == value and value < 2**62) or value != int(value):  # NaN, inf, 2.5
+        value = 0.0
+    value = int(value)
+    if value <= 0:
+        raise SpecError(f"{raw!r} is not a positive number of rows", path=MAX_CSV_ROWS_ENV)
+    return value
+
+
+def check_input(path: Path, kind: str, key: str | None = None) -> int:
+    """Refuse anything but a regular file (links followed) within `kind`'s cap; return its size, bytes.
+
+    Parameters
+    ----------
+    path : Path
+        The file to read.
+    kind : str
+        A key of `INPUT_LIMITS` (``csv``, ``urdf``, ``bag metadata``...).
+    key : str, optional
+        The spec key or option that named the file (as for `check_input_file`).
+
+    Raises
+    ------
+    SpecError
+        As `check_input_file`.
+    """
+    limit = INPUT_LIMITS[kind]
+    return check_input_file(path, limit.max_bytes, limit.what, key)
+
+
+def read_input(path: Path, kind: str) -> bytes:
+    """The bytes of an input file of `kind` (see `check_input`), read with the cap enforced."""
+    limit = INPUT_LIMITS[kind]
+    return read_input_bytes(path, limit.max_bytes, limit.what)
 
 
 def check_input_file(path: Path, max_bytes: int, what: str = "file", key: str | None = None) -> int:
@@ -70,7 +166,7 @@ def check_input_file(path: Path, max_bytes: int, what: str = "file", key: str | 
     if not stat.S_ISREG(info.st_mode):
         raise refuse(f"not a regular file ({_file_kind(info.st_mode)}): a {what} must be a file on disk")
     if info.st_size > max_bytes:
-        raise refuse(f"{info.st_size} bytes: larger than the {max_bytes // 2**20} MiB a {what} may have")
+        raise refuse(f"{info.st_size} bytes: larger than the {format_bytes(max_bytes)} a {what} may have")
     return info.st_size
 
 
@@ -94,8 +190,16 @@ def read_input_bytes(path: Path, max_bytes: int, what: str = "file") -> bytes:
     except OSError as err:
         raise SpecError(f"cannot read file: {err.strerror}", file=str(path)) from None
     if len(data) > max_bytes:
-        raise SpecError(f"larger than the {max_bytes // 2**20} MiB a {what} may have", file=str(path))
+        raise SpecError(f"larger than the {format_bytes(max_bytes)} a {what} may have", file=str(path))
     return data
+
+
+def format_bytes(size: int) -> str:
+    """``4 MiB``, ``2 GiB``, ``1 TiB``: a size cap in the largest binary unit that divides it (else bytes)."""
+    for unit, scale in (("TiB", 2**40), ("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
+        if size >= scale and size % scale == 0:
+            return f"{size // scale} {unit}"
+    return f"{size} bytes"
 
 
 def safe_filename(text: str, fallback: str = "unnamed") -> str:

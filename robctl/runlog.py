@@ -65,13 +65,13 @@ import numpy as np
 from . import __version__
 from .errors import RunFileError, RunWriteError, SpecError
 from .limits import format_size
-from .paths import check_input_file, describe_file
+from .paths import INPUT_LIMITS, check_input_file, describe_file
 from .status import RunStatus
 
 LAYOUT_VERSION = 2
 """The run-file layout this robctl writes (root attribute ``layout_version``; the module docstring defines each)."""
 
-MAX_RUN_FILE_BYTES = 2**40
+MAX_RUN_FILE_BYTES = INPUT_LIMITS["run"].max_bytes
 """Largest run file read (1 TiB: a guard against devices, not a limit on real runs)."""
 
 MAX_JOINTS = 1024

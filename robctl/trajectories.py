@@ -41,7 +41,7 @@ from pydantic import BaseModel, Field, ValidationInfo, field_validator, model_va
 from scipy.interpolate import BSpline, make_interp_spline
 
 from .errors import SpecError
-from .paths import check_input_file
+from .paths import check_input
 from .schema import PerJoint, SpecModel
 
 Positive = Annotated[float, Field(gt=0)]
@@ -583,7 +583,7 @@ def _file_error(path: Path, message: str, line: int | None = None) -> SpecError:
 
 def _read_rows(path: Path) -> list[list[str]]:
     """Non-blank rows of the CSV at ``path`` (a regular file of at most 64 MiB), header included."""
-    check_input_file(path, 64 * 2**20, "trajectory file", key="trajectory.file")
+    check_input(path, "trajectory", key="trajectory.file")
     try:
         with path.open(newline="") as stream:
             return [row for row in csv.reader(stream) if row]

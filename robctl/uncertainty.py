@@ -262,7 +262,7 @@ def build_uncertainty(spec: UncertaintySpec | None, robot: Robot,
     if spec is None:
         spec = _sidecar_default(robot)
     if spec.from_file is not None:
-        base = load_uncertainty_file(_resolve(spec.from_file, base_dir), robot)
+        base = _load_from_file(_resolve(spec.from_file, base_dir), robot)
         builder = _Builder(base.parameters.center.copy(),
                            [c.copy() for c in base.parameters.generators.T],
                            list(base.parameters.names), base.parameters.payload_mid_kg)
@@ -304,6 +304,29 @@ def _sidecar_default(robot: Robot) -> UncertaintySpec:
     except ValidationError as err:
         raise SpecError(f"default uncertainty of robot {robot.name} is invalid: "
                         f"{err.errors()[0]['msg']}", path="uncertainty") from None
+
+
+FROM_KEY = "uncertainty.from"
+"""The spec key of a stored set (``uncertainty: {from: FILE}``), named by every error reading it."""
+
+
+def _load_from_file(path: Path, robot: Robot) -> UncertaintySet:
+    """`load_uncertainty_file` for ``uncertainty.from``: errors name the key (the spec adds its line).
+
+    The file's own problem (``set.yaml:3: ...``) stays in the message, after
+    the key: ``spec.yaml:7: uncertainty.from: set.yaml:3: not a robctl
+    uncertainty file (...)``.
+    """
+    if not path.exists():
+        raise SpecError(f"{path}: file not found (the set to start from: an uncertainty YAML of robctl identify)",
+                        path=FROM_KEY)
+    try:
+        return load_uncertainty_file(path, robot)
+    except SpecError as err:
+        if err.path == FROM_KEY:
+            raise
+        lines = [line if line.startswith(str(path)) else f"{path}: {line}" for line in err.errors]
+        raise SpecError("; ".join(lines), path=FROM_KEY) from None
 
 
 def _resolve(path: Path, base_dir: Path | None) -> Path:

@@ -29,9 +29,9 @@ import numpy as np
 import pinocchio as pin
 
 from .errors import SpecError
-from .paths import check_input_file
+from .paths import INPUT_LIMITS, check_input_file
 
-MAX_URDF_BYTES = 32 * 2**20
+MAX_URDF_BYTES = INPUT_LIMITS["urdf"].max_bytes
 """Largest URDF read (a bundled one is a few kB; meshes are separate files)."""
 
 

@@ -23,7 +23,7 @@ from yaml.events import AliasEvent
 from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 
 from .errors import SpecError
-from .paths import read_input_bytes
+from .paths import INPUT_LIMITS, read_input_bytes
 
 __all__ = [
     "MAX_DEPTH",
@@ -54,7 +54,7 @@ HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
 OVERRIDDEN = 0
 """Mark of a value set by `apply_overrides`: it has no line in the file."""
 
-MAX_YAML_BYTES = 4 * 2**20
+MAX_YAML_BYTES = INPUT_LIMITS["yaml"].max_bytes
 """Largest YAML file read (specs are a few kB; the biggest bundled sidecar is 6 kB)."""
 
 MAX_DEPTH = 64

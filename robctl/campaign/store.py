@@ -28,7 +28,7 @@ from .. import __version__
 from ..atomic import OutputWriteError, atomic_write_text, refuse_non_regular
 from ..compare import plain_value
 from ..errors import RunFileError, SpecError
-from ..paths import read_input_bytes
+from ..paths import INPUT_LIMITS, read_input_bytes
 from ..runlog import read_run
 from ..spec import LoadedSpec
 from ..specio import format_path
@@ -38,7 +38,7 @@ from .plan import CampaignPlan, PlantMode, RunTask, plan_campaign
 CAMPAIGN_FILE = "campaign.json"
 LOCK_FILE = "campaign.lock"
 """The campaign's lock file (`lock_campaign`): holds the PID of the robctl running the campaign."""
-MAX_CAMPAIGN_BYTES = 256 * 2**20
+MAX_CAMPAIGN_BYTES = INPUT_LIMITS["campaign"].max_bytes
 """Largest ``campaign.json`` read (a record is about 1 kB; `robctl.campaign.plan.MAX_RUNS` of them fit)."""
 FINISHED = (RunStatus.OK, RunStatus.DIVERGED)
 """Run statuses that are results (rerunning reproduces them); others are rerun on resume."""

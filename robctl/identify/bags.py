@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import SpecError
+from ..paths import check_input
 from ..robots import Robot
 
 JOINT_STATE = "sensor_msgs/msg/JointState"
@@ -65,8 +66,8 @@ class BagLog:
 
 
 def is_bag(path: Path) -> bool:
-    """True for a ROS 2 bag directory (one with ``metadata.yaml``)."""
-    return path.is_dir() and (path / "metadata.yaml").is_file()
+    """True for a ROS 2 bag directory (one with ``metadata.yaml``, of whatever file type: `check_bag_files` checks it)."""
+    return path.is_dir() and (path / "metadata.yaml").exists()
 
 
 def bag_sha256(path: Path) -> str:
@@ -93,6 +94,7 @@ def read_bag(path: Path, robot: Robot, topic: str = DEFAULT_TOPIC) -> BagLog:
     from rosbags.serde import SerdeError
     from rosbags.typesys import Stores, get_typestore
 
+    check_bag_files(path)
     typestore = get_typestore(Stores.ROS2_HUMBLE)
     header_ns, receive_ns, index, q, effort, source = [], [], [], [], [], []
     skipped, seen_names = 0, set()
@@ -136,6 +138,40 @@ def read_bag(path: Path, robot: Robot, topic: str = DEFAULT_TOPIC) -> BagLog:
     stamps = stamps[order]
     t = (stamps - stamps[0]) * 1e-9  # ns differences are exact, also for epoch stamps
     return BagLog(t, np.array(q)[order], np.array(effort)[order], np.array(index)[order], skipped, warnings)
+
+
+def check_bag_files(path: Path) -> None:
+    """Check a bag's files before `rosbags` opens them: ``metadata.yaml`` and its storage files.
+
+    ``metadata.yaml`` is parsed with robctl's bounded YAML loader
+    (`robctl.yamlio.load_yaml`: size, depth and alias caps), since `rosbags`
+    parses it with an unbounded one; every storage file it lists must be a
+    regular file inside the bag (a FIFO would block the open).
+
+    Raises
+    ------
+    SpecError
+        ``metadata.yaml`` not a regular file, too large, too deep, an alias
+        bomb or not a mapping; a storage file missing, outside the bag or not
+        a regular file.
+    """
+    from ..yamlio import load_yaml
+
+    metadata = path / "metadata.yaml"
+    check_input(metadata, "bag metadata")
+    data, _ = load_yaml(metadata)
+    info = data.get("rosbag2_bagfile_information") if isinstance(data, dict) else None
+    if not isinstance(info, dict):
+        raise SpecError("not a ROS 2 bag's metadata (no mapping rosbag2_bagfile_information)", file=str(metadata))
+    files = info.get("relative_file_paths") or []
+    if not isinstance(files, list):
+        raise SpecError("relative_file_paths is not a list", file=str(metadata))
+    root = path.resolve()
+    for name in files:
+        storage = (path / str(name))
+        if root not in storage.resolve().parents:
+            raise SpecError(f"storage file {name!s} is outside the bag directory", file=str(metadata))
+        check_input(storage, "bag file")
 
 
 def _columns(names: list[str], joints: list[str]) -> list[int] | None:

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import SpecError
+from ..paths import INPUT_LIMITS, MAX_CSV_ROWS_ENV, check_input, max_csv_rows
 from ..robots import Robot
 from ..runlog import read_run
 from ..status import RunStatus
@@ -31,6 +32,8 @@ RUN_SUFFIXES = (".h5", ".hdf5")
 """File name suffixes read as robctl run files (anything else is read as CSV)."""
 CSV_CHUNK_ROWS = 1 << 16
 """Rows parsed per call of numpy's C parser (`numpy.loadtxt`): memory is the data plus one chunk."""
+MAX_HEADER_CHARS = 1 << 20
+"""Longest CSV header line read (a header of 1000 joints is about 20 kB)."""
 _NAMED_COLUMN = re.compile(r"^(q|dq|tau|i|current)_(.+)$", re.IGNORECASE)
 _DEFAULT_DATA = DataOptions()
 
@@ -51,7 +54,8 @@ def _sha256_and_lines(path: Path) -> tuple[str, int]:
 
 
 def check_data_path(path: Path) -> None:
-    """Refuse a missing file, a directory that is not a bag and an unfinished run file (``.h5.partial``)."""
+    """Refuse a missing file, a directory that is not a bag, an unfinished run file (``.h5.partial``),
+    and anything that is not a regular file (a FIFO, ``/dev/zero``: `robctl.paths.check_input`)."""
     if path.is_dir() and not is_bag(path):
         raise SpecError(f"{path}: a directory, but not a ROS 2 bag (no metadata.yaml)")
     if not path.exists():
@@ -59,6 +63,8 @@ def check_data_path(path: Path) -> None:
     if path.suffix.lower() == ".partial" and Path(path.stem).suffix.lower() in RUN_SUFFIXES:
         raise SpecError(f"{path}: an unfinished run file (.partial: its run is still being written, or was "
                         "interrupted or killed); identify from complete run files (.h5)")
+    if not path.is_dir():
+        check_input(path, "run" if path.suffix.lower() in RUN_SUFFIXES else "csv")
 
 
 def read_log(path: Path, robot: Robot, topic: str = DEFAULT_TOPIC, data: DataOptions | None = None) -> Log:
@@ -245,31 +251,42 @@ def _positional_columns(path: Path, names: list[str], robot: Robot, effort: str)
 
 
 def _read_csv(path: Path, robot: Robot, data: DataOptions, gains: np.ndarray | None) -> Log:
+    check_input(path, "csv")
+    cap = max_csv_rows()
     sha, newlines = _sha256_and_lines(path)
+    if newlines > cap + 1:  # header + one line per row: refused before anything is parsed
+        raise _too_many_rows(path, f"{newlines} lines", cap)
     try:
-        with path.open(newline="") as stream:
-            header = next(csv.reader([stream.readline()]), [])
+        with path.open(newline="", encoding="utf-8-sig") as stream:  # -sig: a byte-order mark is dropped
+            first = stream.readline(MAX_HEADER_CHARS)
+            if len(first) >= MAX_HEADER_CHARS and not first.endswith("\n"):
+                raise SpecError(f"{path}:1: header longer than {MAX_HEADER_CHARS} characters (not a CSV header)")
+            header = next(csv.reader([first]), [])
             names = [name.strip() for name in header]
             if not names or names[0].lower() != "t":
-                raise SpecError(f"{path}:1: the first row must be a header starting with the column t")
+                raise SpecError(f"{path}:1: the first row must be a header starting with the column t"
+                                + (f" (it starts with {names[0][:40]!r})" if names and names[0] else ""))
             q_cols, e_cols, notes = _csv_columns(path, names, robot, data.effort)
             columns = [0, *q_cols, *e_cols]
-            chunks, rows = [], 0
+            table, rows = np.empty((max(newlines, 1), len(columns))), 0
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", UserWarning)  # "input contained no data" at the end
                 while True:
                     try:
                         block = np.loadtxt(stream, delimiter=",", usecols=columns, ndmin=2, max_rows=CSV_CHUNK_ROWS)
                     except ValueError as err:
-                        kind = "not a number" if "convert" in str(err) else "every row needs the header's columns"
-                        raise SpecError(f"{path}: {kind} (in the rows after line {rows + 1}: {err})") from None
+                        raise _bad_rows(path, names, columns, rows, err) from None
                     if not block.shape[0]:
                         break
-                    chunks.append(block)
+                    if rows + block.shape[0] > cap:  # the file grew while it was read
+                        raise _too_many_rows(path, f"more than {rows + block.shape[0] - 1} rows", cap)
+                    if rows + block.shape[0] > table.shape[0]:  # lines not ended by \n (\r only)
+                        table = np.resize(table, (max(2 * table.shape[0], rows + block.shape[0]), len(columns)))
+                    table[rows:rows + block.shape[0]] = block
                     rows += block.shape[0]
     except (OSError, UnicodeDecodeError, csv.Error) as err:
         raise SpecError(f"{path}: cannot read the data file ({err})") from None
-    table = np.concatenate(chunks) if chunks else np.empty((0, len(columns)))
+    table = table[:rows]
     n = robot.n
     exact_lines = newlines in (rows, rows + 1)  # header + one line per row: line numbers are exact
     where = (lambda k: f"line {k + 2}") if exact_lines else (lambda k: f"data row {k + 1}")
@@ -278,3 +295,44 @@ def _read_csv(path: Path, robot: Robot, data: DataOptions, gains: np.ndarray | N
     return Log(path, sha, table[:, 0].copy(), q, effort, where,
                [f"column {names[c]} (joint {j})" for c, j in zip(q_cols, robot.joint_names)],
                [f"column {names[c]} (joint {j})" for c, j in zip(e_cols, robot.joint_names)], notes=notes)
+
+
+def _too_many_rows(path: Path, found: str, cap: int) -> SpecError:
+    """The row cap's refusal, naming the cap and how to raise it."""
+    return SpecError(f"{path}: {found}, more than the {cap:,} rows a {INPUT_LIMITS['csv'].what} may have "
+                     f"(raise the cap with the environment variable {MAX_CSV_ROWS_ENV}=N, or split the file)")
+
+
+def _bad_rows(path: Path, names: list[str], columns: list[int], before: int, err: ValueError) -> SpecError:
+    """What numpy's parser refused in the rows after data row `before`: the line, row and column, found again.
+
+    The chunk is scanned once more with the `csv` module (error path only, at
+    most `CSV_CHUNK_ROWS` rows): the first row with fewer columns than the
+    header, or a used column that is not a number.
+    """
+    used = set(columns)
+    try:
+        with path.open(newline="", encoding="utf-8-sig") as stream:
+            reader = csv.reader(stream)
+            next(reader, None)
+            k = 0
+            for row in reader:
+                if not row or not any(cell.strip() for cell in row):
+                    continue
+                k += 1
+                if k <= before:
+                    continue
+                if k > before + CSV_CHUNK_ROWS + 1:
+                    break
+                if len(row) < len(names):
+                    return SpecError(f"{path}:{reader.line_num}: row {k} has {len(row)} columns, "
+                                     f"the header has {len(names)}")
+                for c in sorted(used):
+                    try:
+                        float(row[c])
+                    except ValueError:
+                        return SpecError(f"{path}:{reader.line_num}: row {k}, column {names[c]}: "
+                                         f"{row[c][:40]!r} is not a number")
+    except (OSError, UnicodeDecodeError, csv.Error):
+        pass
+    return SpecError(f"{path}: cannot parse the rows after data row {before} ({err})")

@@ -90,7 +90,7 @@ def load_structure(ref: str | None, robot: Robot) -> Structure:
     if ref is None or ref == "box":
         return box_structure(robot)
     path = Path(ref)
-    if not path.is_file():
+    if not path.exists():  # a FIFO or device exists: load_yaml says "not a regular file"
         raise SpecError(f"structure file not found: {path} (or give 'box')", path="structure")
     data, marks = load_yaml(path)
     if not isinstance(data, dict):
