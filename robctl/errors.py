@@ -64,6 +64,14 @@ class RunFileError(SpecError):
     """
 
 
+class FaultError(RobctlError):
+    """A fault outside the input that stopped the work (exit code 1): the Dask scheduler lost mid-campaign.
+
+    What finished before the fault is kept (run files and their records);
+    the message says what was lost and how to continue.
+    """
+
+
 class RunWriteError(RobctlError):
     """A run file could not be written (full disk, I/O error, file-size limit, read-only file system).
 

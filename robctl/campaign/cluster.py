@@ -25,6 +25,24 @@ included) get it from `_reset_worker_signals` right after the fork.
 `DaskExecutor.drain` sends the stop request to every worker (`robctl.campaign.execute.request_stop`): each open
 run ends between two samples as ``interrupted``, queued batches return
 without running, and their records are collected within `STOP_GRACE_S`.
+
+Faults (issue 24):
+
+- Losing the scheduler (``--scheduler`` killed, or its machine gone) ends
+  the execution with `SchedulerLost` (a `robctl.errors.FaultError`: exit 1,
+  one line): the runs whose files finished keep their ``ok`` records (read
+  back from the files, `robctl.campaign.store.finished_record`), the others
+  stay ``pending`` for ``--resume``. Dask's own log lines and tracebacks
+  about the lost connection are silenced while the executor is open
+  (`_quiet_dask_logs`).
+- A stalled worker (SIGSTOPped, swapping, hung in a system call) stops
+  sending heartbeats; after Dask's ``distributed.scheduler.worker-ttl``
+  (robctl's default `STALL_TIMEOUT_S` for the local cluster, a user's own
+  Dask setting wins) the scheduler restarts or removes it and its tasks are
+  rerun elsewhere. The scheduler's ``worker-ttl-timed-out`` event reaches
+  the client, which reports it (`DaskExecutor.notices`).
+- The local cluster's scratch files (``dask-scratch-space``, its lock files)
+  go inside the campaign directory, in `SCRATCH_DIR`, removed at the end.
 """
 
 from __future__ import annotations
@@ -32,6 +50,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
+import shutil
 import signal
 import socket
 import sys
@@ -44,7 +63,7 @@ from pathlib import Path
 from typing import Any
 
 from .. import __version__
-from ..errors import SpecError
+from ..errors import FaultError, SpecError
 from ..status import RunStatus
 from .execute import Batch, execute_batch, request_stop
 from .store import finished_record, record_head
@@ -52,6 +71,26 @@ from .store import finished_record, record_head
 STOP_GRACE_S = 30.0
 """How long a stopped campaign waits for the running runs to end as ``interrupted``, s."""
 PROBE_PREFIX = ".robctl-probe-"
+STALL_TIMEOUT_S = 60.0
+"""A local worker without a heartbeat for this long is restarted and its task rerun, s (Dask's worker-ttl)."""
+SCRATCH_DIR = ".dask-scratch"
+"""Folder of the campaign directory holding the local cluster's scratch files (removed when it closes)."""
+WORKER_TTL_KEY = "distributed.scheduler.worker-ttl"
+
+
+class SchedulerLost(FaultError):
+    """The Dask scheduler went away mid-campaign (exit code 1).
+
+    Attributes
+    ----------
+    records : list of dict
+        Records of the runs of the unfinished batches whose files finished
+        (read back from the files); the other runs stay ``pending``.
+    """
+
+    def __init__(self, message: str, records: list[dict[str, Any]] | None = None) -> None:
+        super().__init__(message)
+        self.records = records or []
 
 
 class DaskExecutor:
@@ -67,18 +106,27 @@ class DaskExecutor:
         The campaign directory the workers must see.
     """
 
-    def __init__(self, workers: int, scheduler: str | None, directory: Path) -> None:
+    def __init__(self, workers: int, scheduler: str | None, directory: Path,
+                 stall_timeout_s: float | None = None) -> None:
         self.cluster: Any = None
         self.client: Any = None
         self.pending: dict[Any, Batch] = {}
         self.workers = workers
         self.scheduler = scheduler
         self.directory = Path(directory)
+        self.stall_timeout_s = stall_timeout_s
+        self.notices: list[str] = []
+        """What went wrong on the cluster and was repaired (a stalled worker restarted), one line each."""
         self._settings = contextlib.ExitStack()  # the local cluster's Dask settings, until close()
 
     def __enter__(self) -> DaskExecutor:
+        import distributed  # noqa: F401  (its loggers exist, with their levels, before they are silenced)
+
         try:
+            self._settings.enter_context(_quiet_dask_logs())
             self.client = self._connect()
+            with contextlib.suppress(Exception):
+                self.client.subscribe_topic("scheduler", self._scheduler_event)
             check_workers(self.client, self.directory, self.scheduler or "the local cluster")
         except BaseException:
             self.close()
@@ -101,15 +149,20 @@ class DaskExecutor:
         # no dashboard, so no use for the workers' statistical profiler (it samples the run's stack every 10 ms)
         # both for the cluster's lifetime: the nannies read them again to restart a worker that died
         method = worker_start_method()
+        scratch = self.directory / SCRATCH_DIR
+        self._settings.callback(shutil.rmtree, scratch, ignore_errors=True)
         self._settings.enter_context(dask.config.set({"distributed.worker.profile.enabled": False,
-                                                      "distributed.worker.multiprocessing-method": method}))
+                                                      "distributed.worker.multiprocessing-method": method,
+                                                      "temporary-directory": str(scratch),
+                                                      WORKER_TTL_KEY: worker_ttl(self.stall_timeout_s)}))
         if method == "fork":
             _FORKING_WORKERS.add(id(self))
         with _sigint_ignored(), warnings.catch_warnings():
             # the scheduler's HTTP server (unused: no dashboard) moves to a free port when 8787 is taken
             warnings.filterwarnings("ignore", message=r"(?s)Port \d+ is already in use")
             self.cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
-                                        host="127.0.0.1", dashboard_address=None, silence_logs=logging.ERROR)
+                                        host="127.0.0.1", dashboard_address=None, silence_logs=logging.ERROR,
+                                        local_directory=str(scratch))
         return Client(self.cluster)
 
     def run(self, batches: Sequence[Batch]) -> Iterator[list[dict[str, Any]]]:
@@ -121,8 +174,47 @@ class DaskExecutor:
                         for i, b in enumerate(batches)}
         for future in as_completed(list(self.pending)):
             batch = self.pending.pop(future, None)
-            if batch is not None:
-                yield _batch_records(future, batch)
+            if batch is None:
+                continue
+            if self._scheduler_lost(future):
+                self.pending[future] = batch
+                raise self._lost()
+            yield _batch_records(future, batch)
+
+    def _scheduler_lost(self, future: Any) -> bool:
+        """True if ``future`` ended because the client lost its scheduler (not because its task failed)."""
+        if self.client is None or future.status != "cancelled":
+            return False
+        if getattr(self.client, "status", "running") != "running":
+            return True
+        try:
+            future.result(timeout=0)
+        except Exception as err:  # FutureCancelledError(reason="scheduler-connection-lost")
+            return "connection-lost" in str(err)
+        return False
+
+    def _lost(self) -> SchedulerLost:
+        """`SchedulerLost` with the records of the pending runs whose files finished (the rest stay pending)."""
+        records = []
+        for batch in self.pending.values():
+            for task in batch.tasks:
+                record = finished_record(task)
+                if record is not None:
+                    record["resumed"] = False
+                    records.append(record)
+        self.pending = {}
+        where = f"the Dask scheduler at {self.scheduler}" if self.scheduler else "the local Dask scheduler"
+        return SchedulerLost(f"lost {where} mid-campaign: finished runs are kept in {self.directory}; "
+                             f"continue with --resume {self.directory} once a scheduler is back", records)
+
+    def _scheduler_event(self, event: Any) -> None:
+        """Client side of the scheduler's events: a worker restarted for missing heartbeats is reported."""
+        with contextlib.suppress(Exception):
+            _, message = event
+            if isinstance(message, dict) and message.get("action") == "worker-ttl-timed-out":
+                workers = ", ".join(str(w) for w in message.get("workers", []))
+                self.notices.append(f"worker {workers} sent no heartbeat for {float(message.get('ttl', 0)):.0f} s "
+                                    "(stalled): restarted, its runs are rerun on the other workers")
 
     def drain(self, campaign: str) -> Iterator[list[dict[str, Any]]]:
         """After an interrupt: stop every worker's runs of ``campaign``, yield the records that come back."""
@@ -169,6 +261,38 @@ def _batch_records(future: Any, batch: Batch) -> list[dict[str, Any]]:
                 record["resumed"] = False
             records.append(record)
         return records
+
+
+def worker_ttl(stall_timeout_s: float | None) -> str:
+    """Dask's ``worker-ttl`` for the local cluster: `stall_timeout_s`, else the user's Dask setting, else 60 s.
+
+    Dask's own default (5 minutes) would leave a stalled worker's runs
+    waiting that long; a user's setting (a Dask config file or
+    ``DASK_DISTRIBUTED__SCHEDULER__WORKER_TTL=10s``) wins over robctl's
+    default. With ``--scheduler``, the scheduler's own setting applies.
+    """
+    import dask
+    import dask.config
+
+    if stall_timeout_s is not None:
+        return f"{float(stall_timeout_s)}s"
+    users = dask.config.get(WORKER_TTL_KEY, None, config=dask.config.collect())
+    return str(users) if users is not None else f"{STALL_TIMEOUT_S:g}s"
+
+
+@contextlib.contextmanager
+def _quiet_dask_logs() -> Iterator[None]:
+    """Dask's and tornado's loggers silenced (their lost-connection tracebacks), restored afterwards."""
+    names = [name for name in logging.root.manager.loggerDict if name.split(".")[0] in ("distributed", "tornado")]
+    loggers = [logging.getLogger(name) for name in {"distributed", "tornado", *names}]
+    levels = [logger.level for logger in loggers]
+    for logger in loggers:
+        logger.setLevel(logging.CRITICAL + 1)
+    try:
+        yield
+    finally:
+        for logger, level in zip(loggers, levels):
+            logger.setLevel(level)
 
 
 def worker_start_method() -> str:

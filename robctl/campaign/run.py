@@ -21,7 +21,7 @@ import os
 import time as _time
 import uuid
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -29,7 +29,7 @@ from ..errors import SpecError
 from ..interrupts import sigterm_as_keyboard_interrupt, stop_on_signals
 from ..status import RunStatus
 from .aggregate import aggregate
-from .cluster import DaskExecutor, worker_start_method
+from .cluster import DaskExecutor, SchedulerLost, worker_start_method
 from .execute import Batch, batch_tasks, clear_caches, execute_task
 from .plan import CampaignPlan, RunTask
 from .store import CAMPAIGN_FILE, CampaignWriteError, lock_campaign, record_head, resumable, write_campaign
@@ -54,6 +54,8 @@ class CampaignResult:
     skipped: int
     interrupted: bool = False
     workers: int = 1
+    notices: list[str] = field(default_factory=list)
+    """What went wrong on the cluster and was repaired (a stalled worker restarted), one line each."""
 
     @property
     def path(self) -> Path:
@@ -63,7 +65,7 @@ class CampaignResult:
     @property
     def warnings(self) -> list[str]:
         """The distinct ``warning`` texts of the run records, in plan order (each worker reports its own)."""
-        return list(dict.fromkeys(r["warning"] for r in self.records if r.get("warning")))
+        return list(dict.fromkeys([*self.notices, *(r["warning"] for r in self.records if r.get("warning"))]))
 
 
 def choose_workers(requested: int | str, tasks: Sequence[RunTask]) -> int:
@@ -147,9 +149,13 @@ def _run_locked(plan: CampaignPlan, workers: int | str, scheduler: str | None, r
     saver = _Saver(plan, records)
     saver.save(force=True)
     state = _Progress(plan, records, progress, len(plan.tasks) - len(todo))
-    state.interrupted = _execute(todo, count, scheduler, plan, state, saver)
+    try:
+        state.interrupted = _execute(todo, count, scheduler, plan, state, saver)
+    except SchedulerLost:  # the finished runs are recorded (_execute): campaign.json keeps them
+        saver.save(force=True)
+        raise
     result = CampaignResult(plan, records, aggregate(records), state.done - state.skipped, state.skipped,
-                            state.interrupted, count)
+                            state.interrupted, count, state.notices)
     saver.save(force=True, aggregate_rows=result.aggregate)
     return result
 
@@ -162,6 +168,7 @@ class _Progress:
         self.plan, self.records, self.progress = plan, records, progress
         self.skipped = self.done = skipped
         self.interrupted = False
+        self.notices: list[str] = []
         if progress is not None:
             progress(self.done, len(plan.tasks), {})
 
@@ -206,6 +213,11 @@ def _execute(todo: list[RunTask], workers: int, scheduler: str | None, plan: Cam
                 for batch_records in executor.drain(campaign):
                     state.add(batch_records)
             return True
+        except SchedulerLost as lost:
+            state.add(lost.records)
+            raise
+        finally:
+            state.notices.extend(executor.notices)
     return False
 
 

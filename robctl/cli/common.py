@@ -26,7 +26,7 @@ import typer
 from rich.text import Text
 from typer.core import TyperCommand, TyperGroup
 
-from ..errors import RobctlError, RunWriteError, SpecError
+from ..errors import FaultError, RobctlError, RunWriteError, SpecError
 from ..limits import DEFAULT_MAX_MEMORY, DEFAULT_MAX_STEPS, RunLimits, parse_count, parse_size
 from ..plain import to_plain
 from ..text import SafeConsole, escape_control
@@ -97,7 +97,7 @@ def handles_errors(func: F) -> F:
         except SpecError as err:
             print_spec_error(err)
             raise typer.Exit(EXIT_BAD_INPUT) from None
-        except RunWriteError as err:  # the experiment ran, its file could not be written
+        except (RunWriteError, FaultError) as err:  # the experiment ran, its file could not be written, or a fault
             err_console.print(tagged("error:", err))
             raise typer.Exit(EXIT_FAILED) from None
         except (RobctlError, FileNotFoundError, IsADirectoryError, NotADirectoryError, PermissionError) as err:
