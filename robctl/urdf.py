@@ -14,13 +14,21 @@ What `build_model` does to a URDF (docs/own_robot.md, "Vendor URDFs"):
   are refused unless locked;
 - meshes, ``package://`` URIs, ``<visual>`` and ``<collision>`` are never
   opened (only the kinematic and inertial model is built);
-- a ``.urdf.xacro`` is expanded with the xacro package where installed.
+- a ``.urdf.xacro`` is expanded with the xacro package where installed;
+- before Pinocchio reads it, a moving joint with a zero (or non-finite)
+  axis, a joint whose parent link is its own child and a loop of joints are
+  refused naming the joint (`check_structure`); urdfdom's own multi-line
+  messages on stderr are captured, and its first ``Error:`` line is the
+  reason the user reads (`_captured_stderr`).
 """
 
 from __future__ import annotations
 
+import contextlib
 import difflib
-from collections.abc import Iterable, Mapping
+import os
+import tempfile
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from xml.etree import ElementTree
@@ -301,14 +309,19 @@ def build_model(path: Path, lock: Mapping[str, float] | None = None) -> tuple[pi
             raise SpecError(f"URDF {path}: joint {name!r} mimics {leader!r}; robctl does not model mimic "
                             f"joints: lock it (robot: {{urdf: PATH or name: NAME, lock: {{{name}: POSITION}}}})",
                             path="robot.lock")
+    check_structure(path, root, lock)
     continuous = _continuous_as_revolute(root)
+    captured: list[str] = []
     try:
-        if continuous or text is not None:
-            model = pin.buildModelFromXML(ElementTree.tostring(root, encoding="unicode"))
-        else:  # the bundled robots: built exactly as before
-            model = pin.buildModelFromUrdf(str(path))
+        with _captured_stderr(captured):
+            if continuous or text is not None:
+                model = pin.buildModelFromXML(ElementTree.tostring(root, encoding="unicode"))
+            else:  # the bundled robots: built exactly as before
+                model = pin.buildModelFromUrdf(str(path))
     except Exception as exc:  # Pinocchio raises plain RuntimeError/ValueError
-        raise SpecError(f"cannot load URDF {path}: {str(exc).strip().splitlines()[0]}") from None
+        reason = next((line.split("Error:", 1)[1].strip() for line in captured if "Error:" in line), "")
+        first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+        raise SpecError(f"cannot load URDF {path}: {reason or first}") from None
     for name in continuous:
         if model.existJointName(name):
             index = model.idx_qs[model.getJointId(name)]
@@ -332,6 +345,84 @@ def build_model(path: Path, lock: Mapping[str, float] | None = None) -> tuple[pi
                    for link in root.findall("link")
                    if link.get("name") in parents and parents[link.get("name")][1] == "fixed")
     return model, UrdfReadout(types, merged, lock)
+
+
+def check_structure(path: Path | str, root: ElementTree.Element, locked: Iterable[str] = ()) -> None:
+    """Refuse what urdfdom or Pinocchio would report badly: zero axes, self-parented joints, loops.
+
+    Parameters
+    ----------
+    path : Path or str
+        The URDF, for messages.
+    root : Element
+        Its parsed ``<robot>``.
+    locked : iterable of str
+        Joints that will be locked (their axis does not matter).
+
+    Raises
+    ------
+    SpecError
+        A revolute, continuous or prismatic joint (not locked) whose
+        ``<axis xyz>`` is zero or not three finite numbers; a joint whose
+        parent link is its child; joints that form a loop.
+    """
+    locked = set(locked)
+    edges: dict[str, tuple[str, str]] = {}  # child link -> (joint, parent link)
+    for joint in root.findall("joint"):
+        name = joint.get("name", "?")
+        parent = (joint.find("parent").get("link", "") if joint.find("parent") is not None else "")
+        child = (joint.find("child").get("link", "") if joint.find("child") is not None else "")
+        if parent and parent == child:
+            raise SpecError(f"URDF {path}: joint {name!r} has link {child!r} as both its parent and its child",
+                            path="robot")
+        if child:
+            edges.setdefault(child, (name, parent))
+        if joint.get("type") in MOVING_TYPES and name not in locked:
+            axis = joint.find("axis")
+            raw = axis.get("xyz", "1 0 0") if axis is not None else "1 0 0"  # URDF's default axis
+            try:
+                xyz = np.array([float(v) for v in raw.split()])
+            except ValueError:
+                xyz = np.array([])
+            if xyz.size != 3 or not np.all(np.isfinite(xyz)) or not np.any(xyz):
+                raise SpecError(f"URDF {path}: joint {name!r} has axis xyz={raw!r}: a {joint.get('type')} joint "
+                                "needs three finite numbers, not all zero (its direction of motion)", path="robot")
+    rooted: set[str] = set()  # links whose chain of parents ends at a root: each link walked once
+    for start in edges:
+        seen, link = [start], start
+        while link in edges and link not in rooted:
+            link = edges[link][1]
+            if link in seen:
+                loop = seen[seen.index(link):]
+                joints = ", ".join(repr(edges[k][0]) for k in loop)
+                raise SpecError(f"URDF {path}: joints {joints} form a loop (link {link!r} is its own ancestor): "
+                                "a URDF is a tree", path="robot")
+            seen.append(link)
+        rooted.update(seen)
+
+
+@contextlib.contextmanager
+def _captured_stderr(lines: list[str]) -> Iterator[None]:
+    """File descriptor 2 redirected to a temporary file (urdfdom writes there from C++); its lines appended to `lines`."""
+    try:
+        sink = tempfile.TemporaryFile(mode="w+b")
+    except OSError:  # no descriptor left (ulimit -n): build without capturing
+        yield
+        return
+    with sink:
+        try:
+            saved = os.dup(2)
+        except OSError:
+            yield
+            return
+        try:
+            os.dup2(sink.fileno(), 2)
+            yield
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            sink.seek(0)
+            lines.extend(sink.read(1 << 16).decode("utf-8", "replace").splitlines())
 
 
 def _body_of_link(model: pin.Model, link: str) -> str:
