@@ -76,6 +76,8 @@ STALL_TIMEOUT_S = 60.0
 SCRATCH_DIR = ".dask-scratch"
 """Folder of the campaign directory holding the local cluster's scratch files (removed when it closes)."""
 WORKER_TTL_KEY = "distributed.scheduler.worker-ttl"
+FDS_BASE, FDS_PER_WORKER = 48, 12
+"""Open files a local cluster needs in this process: about 40 + 8 per worker measured (ulimit -n), with a margin."""
 
 
 class SchedulerLost(FaultError):
@@ -146,6 +148,7 @@ class DaskExecutor:
             except (OSError, ValueError) as err:  # unreachable (TimeoutError is an OSError) or a bad address
                 raise SpecError(f"cannot reach the Dask scheduler at {self.scheduler}: {err}",
                                 path="--scheduler") from None
+        check_open_files(self.workers)
         # no dashboard, so no use for the workers' statistical profiler (it samples the run's stack every 10 ms)
         # both for the cluster's lifetime: the nannies read them again to restart a worker that died
         method = worker_start_method()
@@ -263,6 +266,35 @@ def _batch_records(future: Any, batch: Batch) -> list[dict[str, Any]]:
         return records
 
 
+def check_open_files(workers: int) -> None:
+    """Make room for a local cluster's sockets and pipes under the open-file limit (``ulimit -n``).
+
+    The soft limit is raised towards the hard one where it is too low (any
+    process may); past the hard limit the cluster is not started.
+
+    Raises
+    ------
+    FaultError
+        The hard limit is below what ``workers`` local workers need
+        (`FDS_BASE` + `FDS_PER_WORKER` per worker).
+    """
+    try:
+        import resource
+    except ImportError:  # not on this platform (Windows)
+        return
+    need = FDS_BASE + FDS_PER_WORKER * workers
+    soft, hard = resource.getrlimit(resource.RLIMIT_NOFILE)
+    if soft == resource.RLIM_INFINITY or soft >= need:
+        return
+    if hard == resource.RLIM_INFINITY or hard >= need:
+        with contextlib.suppress(ValueError, OSError):
+            resource.setrlimit(resource.RLIMIT_NOFILE, (need if hard == resource.RLIM_INFINITY else
+                                                        min(hard, max(need, 1024)), hard))
+            return
+    raise FaultError(f"the open-file limit (ulimit -n {soft}) is too low for a local Dask cluster of {workers} "
+                     f"workers, which needs about {need} open files: raise it (ulimit -n 1024) or use --workers 1")
+
+
 def worker_ttl(stall_timeout_s: float | None) -> str:
     """Dask's ``worker-ttl`` for the local cluster: `stall_timeout_s`, else the user's Dask setting, else 60 s.
 
@@ -282,9 +314,9 @@ def worker_ttl(stall_timeout_s: float | None) -> str:
 
 @contextlib.contextmanager
 def _quiet_dask_logs() -> Iterator[None]:
-    """Dask's and tornado's loggers silenced (their lost-connection tracebacks), restored afterwards."""
+    """Dask's, tornado's and asyncio's loggers silenced (lost-connection tracebacks), restored afterwards."""
     names = [name for name in logging.root.manager.loggerDict if name.split(".")[0] in ("distributed", "tornado")]
-    loggers = [logging.getLogger(name) for name in {"distributed", "tornado", *names}]
+    loggers = [logging.getLogger(name) for name in {"distributed", "tornado", "asyncio", *names}]
     levels = [logger.level for logger in loggers]
     for logger in loggers:
         logger.setLevel(logging.CRITICAL + 1)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 from typing import Any, Optional
 
@@ -11,6 +12,7 @@ from rich.text import Text
 
 from ..atomic import refuse_non_regular
 from ..errors import SpecError
+from ..interrupts import sigterm_as_keyboard_interrupt
 from .common import EXIT_FAILED, EXIT_OK, err_console, handles_errors, out_console, print_json, print_warning, styled
 from .render import format_value
 
@@ -20,7 +22,19 @@ DATA_ARG = typer.Argument(..., help="run files (.h5, uses /q_meas, /tau_meas), R
                           exists=True, readable=True)
 
 
+def _sigterm_as_interrupt(func: Any) -> Any:
+    """Run ``func`` with SIGTERM raising KeyboardInterrupt, so that `handles_errors` ends it as ``run`` (exit 1, not 143)."""
+
+    @functools.wraps(func)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        with sigterm_as_keyboard_interrupt():
+            return func(*args, **kwargs)
+
+    return wrapper
+
+
 @handles_errors
+@_sigterm_as_interrupt
 def identify(
         data: list[Path] = DATA_ARG,
         robot: Optional[str] = typer.Option(None, "--robot", help="robot name or URDF (default: the run files')"),
