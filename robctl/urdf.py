@@ -403,7 +403,7 @@ def check_structure(path: Path | str, root: ElementTree.Element, locked: Iterabl
 
 @contextlib.contextmanager
 def _captured_stderr(lines: list[str]) -> Iterator[None]:
-    """File descriptor 2 redirected to a temporary file (urdfdom writes there from C++); its lines appended to `lines`."""
+    """File descriptor 2 redirected to a temporary file (urdfdom writes there from C++); its lines added to `lines`."""
     try:
         sink = tempfile.TemporaryFile(mode="w+b")
     except OSError:  # no descriptor left (ulimit -n): build without capturing

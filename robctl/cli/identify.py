@@ -23,7 +23,7 @@ DATA_ARG = typer.Argument(..., help="run files (.h5, uses /q_meas, /tau_meas), R
 
 
 def _sigterm_as_interrupt(func: Any) -> Any:
-    """Run ``func`` with SIGTERM raising KeyboardInterrupt, so that `handles_errors` ends it as ``run`` (exit 1, not 143)."""
+    """``func`` with SIGTERM raising KeyboardInterrupt: `handles_errors` ends it as ``run`` (exit 1, not 143)."""
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:

@@ -66,7 +66,7 @@ class BagLog:
 
 
 def is_bag(path: Path) -> bool:
-    """True for a ROS 2 bag directory (one with ``metadata.yaml``, of whatever file type: `check_bag_files` checks it)."""
+    """True for a ROS 2 bag directory (one with ``metadata.yaml``, of any file type: `check_bag_files` checks it)."""
     return path.is_dir() and (path / "metadata.yaml").exists()
 
 
