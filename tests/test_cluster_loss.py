@@ -12,6 +12,7 @@ import contextlib
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
 from pathlib import Path
@@ -20,9 +21,55 @@ import pytest
 import yaml
 from conftest import ROOT, small_spec
 from processes import wait_for
-from test_campaign_cluster import _env, _start_cluster, _stop
 
 DEADLINE_S = 120.0
+
+
+def _env() -> dict[str, str]:
+    return dict(os.environ, PYTHONPATH=str(ROOT), COLUMNS="100", MPLBACKEND="Agg")
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _stop(procs: list[subprocess.Popen]) -> None:
+    """End the processes this test started (SIGTERM, then SIGKILL after 30 s)."""
+    for proc in procs:
+        if proc.poll() is None:
+            proc.terminate()
+    for proc in procs:
+        try:
+            proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(timeout=10)
+
+
+def _start_cluster(workers: int, log_dir: Path) -> tuple[str, list[subprocess.Popen]]:
+    """A real `dask scheduler` and ``workers`` `dask worker` processes on 127.0.0.1 (a free port)."""
+    from distributed import Client
+
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    log_dir.mkdir(parents=True, exist_ok=True)
+    procs = [subprocess.Popen([sys.executable, "-m", "dask", "scheduler", "--host", "127.0.0.1", "--port", str(port),
+                               "--no-dashboard"], cwd=ROOT, env=_env(), stdout=subprocess.DEVNULL,
+                              stderr=open(log_dir / "scheduler.log", "w"))]
+    try:
+        for i in range(workers):
+            procs.append(subprocess.Popen([sys.executable, "-m", "dask", "worker", address, "--nworkers", "1",
+                                           "--nthreads", "1", "--host", "127.0.0.1", "--no-dashboard"], cwd=ROOT,
+                                          env=_env(), stdout=subprocess.DEVNULL,
+                                          stderr=open(log_dir / f"worker{i}.log", "w")))
+        with Client(address, timeout="60s") as client:
+            client.wait_for_workers(workers, timeout=DEADLINE_S)
+    except BaseException:
+        _stop(procs)
+        raise
+    return address, procs
 
 
 def _campaign_spec(folder: Path, duration: float) -> Path:
@@ -47,7 +94,7 @@ def test_a_killed_scheduler_ends_the_campaign_with_one_line_and_keeps_finished_r
     spec = _campaign_spec(tmp_path, 6.0)
     address, procs = _start_cluster(1, tmp_path / "logs")
     out = tmp_path / "out"
-    proc = _robctl(spec, "--out", out, "--samples", "8", "--scheduler", address)
+    proc = _robctl(spec, "--out", out, "--samples", "12", "--scheduler", address)
     try:
         wait_for(lambda: len(_finished(out)) >= 2, "two finished runs", proc, timeout=DEADLINE_S)
         before = {str(p) for p in _finished(out)}
