@@ -17,8 +17,8 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import ROOT, small_spec
-from test_identify import synthetic_csv
+from tests.helpers import ROOT, small_spec
+from tests.helpers import synthetic_csv
 
 from robctl.paths import DEFAULT_MAX_CSV_ROWS, INPUT_LIMITS, MAX_CSV_ROWS_ENV
 

@@ -19,8 +19,8 @@ from pathlib import Path
 
 import pytest
 import yaml
-from conftest import ROOT, small_spec
-from processes import wait_for
+from tests.helpers import ROOT, small_spec
+from tests.helpers import wait_for
 
 DEADLINE_S = 120.0
 
