@@ -254,6 +254,36 @@ def format_value(value: Any) -> str:
     return str(value)
 
 
+def format_fraction(value: Any, count: int | None = None, total: int | None = None) -> str:
+    """A fraction of samples as text: a percentage of `format_value`'s 4 significant figures, with the counts.
+
+    The one format of fractions and counts in the terminal, the HTML pages
+    and the figures: ``9593/9594 (99.99%)``, ``9594/9594 (100%)`` with
+    ``count`` and ``total``, ``99.99%`` without. A fraction below 1 never
+    prints as ``100%`` (``>99.99%``) and one above 0 never as ``0%``
+    (``<0.01%``), so the text never contradicts the counts; None or NaN is "—".
+
+    Parameters
+    ----------
+    value : float or None
+        The fraction, in [0, 1] (1: every sample).
+    count, total : int, optional
+        The samples counted and all samples (both or neither).
+    """
+    if value is None or isinstance(value, bool) or not np.isfinite(float(value)):
+        text = "—"
+    else:
+        v = float(value)
+        text = f"{100.0 * v:.4g}%"
+        if 0.0 < v < 1.0 and float(text[:-1]) >= 100.0:
+            text = ">99.99%"
+        elif 0.0 < v < 1.0 and float(text[:-1]) < 0.01:
+            text = "<0.01%"
+    if count is None or total is None:
+        return text
+    return f"{int(count)}/{int(total)} ({text})"
+
+
 def tracking_metrics(time: np.ndarray, e: np.ndarray, settle_time: float,
                      epsilon: float) -> dict[str, float]:
     """Error metrics from time (N,) s and tracking error e (N, n) rad.

@@ -139,7 +139,8 @@ def identification_step(exp: Experiment, out_dir: Path,
         raise loaded.locate(SpecError(err.message, path=_fit_path(err.path))) from None
     uset = result.uset
     uset.provenance["report"] = {key: result.report[key] for key in
-                                 ("training", "validation", "mean_width", "disturbance", "warnings")}
+                                 ("training", "validation", "mean_width", "disturbance", "warnings",
+                                  "test_end", "generators")}
     set_path = _write_set(uset, exp.robot, out_dir, exp.spec.name)
     try:
         nominal = choose_parameters(exp.spec.nominal, uset, exp.robot, rng_for(exp.spec.seed, STREAM_NOMINAL),

@@ -74,7 +74,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from .compare import PLOT_IDENTITY_ATTRS, IncomparableRunsError, check_comparable, column_names
-from .metrics import bound_metrics, inside_bound
+from .metrics import bound_metrics, format_fraction, inside_bound
 from .paths import safe_filename
 from .plots_campaign import (CAMPAIGN_METRICS, ECDF_BELOW, campaign_figure, parameter_scatter_figure,  # noqa: F401
                              plot_campaign)
@@ -462,8 +462,8 @@ def bound_figure(run: RunData, name: str, options: FigureOptions = DEFAULT_OPTIO
                         label="outside the bound")
         sound = bound_metrics(s["perturbation/true"], s["perturbation/lower"], s["perturbation/upper"]).get(
             "bound_soundness", float("nan"))
-        label_joint_axes(axes, run, n, "w", "N·m",
-                          f"{name}: online perturbation bound (sound on {sound:.1%} of samples)", options=options)
+        label_joint_axes(axes, run, n, "w", "N·m", f"{name}: online perturbation bound "
+                         f"(sound on {format_fraction(sound)} of samples)", options=options)
     return fig
 
 

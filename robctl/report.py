@@ -39,7 +39,7 @@ from .compare import (
 )
 from .compare import tied_best as compare_tied_best
 from .errors import SpecError
-from .metrics import METRICS, format_value
+from .metrics import METRICS, format_fraction, format_value
 from .report_html import Cell, collapsible, definition_list, esc, figure, page, preformatted, table
 from .runlog import RunData, run_spec_data
 from .status import PENDING, RunStatus
@@ -103,8 +103,11 @@ def write_report(paths: Sequence[Path], out: Path, comparison: Comparison | None
     title = _title(runs, len(runs) > 1)
     sections = [("Setup", setup_section(runs, names, out)),
                 ("Metrics", metrics_section(comparison, problems, _joint_list(runs[0]))),
-                ("Guarantee checks", guarantees_section(runs, names)),
-                ("Plots", plots_section(runs, names, options)),
+                ("Guarantee checks", guarantees_section(runs, names))]
+    identified = identification_section(runs)
+    if identified:
+        sections.append(("Identification", identified))
+    sections += [("Plots", plots_section(runs, names, options)),
                 ("Controller constants", constants_section(runs, names)),
                 ("Resolved spec", spec_section(runs))]
     meta = (f"robctl {__version__} · {len(runs)} run{'s' if len(runs) != 1 else ''} · "
@@ -174,7 +177,7 @@ def _nominal_words(spec: dict[str, Any], run: RunData) -> str:
     words = f"`nominal: {_inline(spec.get('nominal', 'center'))}` — the model the controllers use"
     if true.size and true.size == nominal.size and np.linalg.norm(true) > 0:
         rel = np.linalg.norm(nominal - true) / np.linalg.norm(true)
-        words += f"; ‖θ₀ − θ‖ / ‖θ‖ = {rel:.1%} against the true plant"
+        words += f"; ‖θ₀ − θ‖ / ‖θ‖ = {format_value(100.0 * rel)} % against the true plant"
     return words
 
 
@@ -217,12 +220,59 @@ def _provenance_words(provenance: dict[str, Any]) -> str:
         words += f", fitted on {len(data)} data file{'s' if len(data) != 1 else ''}"
     for key, what in (("training_containment", "training"), ("validation_containment", "validation")):
         if isinstance(provenance.get(key), (int, float)):
-            words += f"; contains {provenance[key]:.4%} of the {what} samples"
+            words += f"; contains {format_fraction(provenance[key])} of the {what} samples"
     if held and "validation_containment" not in provenance:
         words += f" ({len(held)} validation files)"
     if provenance.get("file"):
         words += f"; written to `{Path(str(provenance['file'])).name}`"
     return words
+
+
+def identification_section(runs: Sequence[RunData]) -> str:
+    """The identification report of the set the runs were told, when a spec's ``identification:`` step made it.
+
+    The sections of `robctl.report_identify.identification_sections` (the
+    page of ``robctl report bounds.yaml``) under sub-headings: the set in
+    words, its intervals against the prior, containment on the training and
+    validation files the step collected, the test-end table and a band plot
+    per data file. When the set file or its data files are not found here
+    (the runs moved without them), the containment the step recorded in the
+    run file's provenance; "" when no run was told an identified set.
+    """
+    from .report_identify import identification_sections, test_end_table
+
+    seen: set[str] = set()
+    parts = []
+    for run in runs:
+        provenance = _provenance(run)
+        if not str(provenance.get("method", "")).startswith("robctl identify") or not provenance.get("file"):
+            continue
+        set_file = _beside(Path(str(provenance["file"])), run.path)
+        if str(set_file) in seen:
+            continue  # several controllers told the same set: one section
+        seen.add(str(set_file))
+        recorded = provenance.get("report") or {}
+        if set_file.is_file():
+            sections, _ = identification_sections(set_file, test_end=recorded.get("test_end"))
+            parts.append("".join(f"<h3>{esc(h)}</h3>" + body.replace("<h3>", "<h4>").replace("</h3>", "</h4>")
+                                 for h, body in sections))
+            continue
+        rows = [[role, Cell(format_fraction(check.get("contained_fraction")), "num")]
+                for role, check in (("training", recorded.get("training")), ("validation", recorded.get("validation")))
+                if isinstance(check, dict)]
+        parts.append(f"<p>The set file <code>{esc(set_file)}</code> is not found here: the containment recorded "
+                     "in the run file follows (intervals and band plots need the set file).</p>"
+                     + (table(["data", "contained"], rows) if rows else "")
+                     + "<h3>Test-end table</h3>" + test_end_table(recorded.get("test_end") or []))
+    return "".join(parts)
+
+
+def _beside(path: Path, run_path: Path) -> Path:
+    """``path`` as recorded, or the file of that name beside the run file (the directory moved as a whole)."""
+    if path.is_file():
+        return path
+    local = run_path.parent / path.name
+    return local if local.is_file() else path
 
 
 def _controller_words(run: RunData) -> str:

@@ -20,8 +20,9 @@ from typing import Any, Sequence
 import numpy as np
 
 from . import __version__
+from .atomic import atomic_write_text
 from .errors import SpecError
-from .metrics import format_value
+from .metrics import format_fraction, format_value
 from .report_html import Cell, collapsible, definition_list, figure, page, preformatted, table
 
 
@@ -42,15 +43,18 @@ def write_identification_report(set_path: Path, data: Sequence[Path], out: Path)
     SpecError
         The file is not an identified set, or no data file can be read.
     """
-    import importlib
+    set_path = Path(set_path)
+    sections, checked = identification_sections(set_path, data)
+    meta = f"robctl {__version__} · identified set {set_path.name} · {checked} data file(s)"
+    robot = _read_set(set_path)[0].get("robot")
+    atomic_write_text(Path(out), page(f"{robot}: identified uncertainty set", meta, sections), "report")
+    return Path(out)
 
+
+def _read_set(set_path: Path) -> tuple[dict[str, Any], str]:
+    """The set file's mapping and text; `SpecError` unless it is an uncertainty file (robot and parameters)."""
     import yaml
 
-    from .identify import DerivativeFilter
-    from .uncertainty import load_uncertainty_file
-
-    ident = importlib.import_module("robctl.identify")  # the package (robctl.identify is the API function)
-    set_path = Path(set_path)
     text = set_path.read_text(encoding="utf-8")
     try:
         raw = yaml.safe_load(text)
@@ -58,28 +62,117 @@ def write_identification_report(set_path: Path, data: Sequence[Path], out: Path)
         raise SpecError(f"not a YAML file: {err}", file=str(set_path)) from None
     if not isinstance(raw, dict) or "parameters" not in raw or "robot" not in raw:
         raise SpecError("not a robctl uncertainty file (no robot and parameters)", file=str(set_path))
+    return raw, text
+
+
+def identification_sections(set_path: Path, data: Sequence[Path] = (),
+                            test_end: Sequence[dict[str, Any]] | None = None) -> tuple[list[tuple[str, str]], int]:
+    """The sections of an identified set's page, and how many data files were checked.
+
+    The set in words (provenance), its intervals against the prior, the
+    containment on the training files and the validation files named in
+    its provenance and on ``data`` (given), the test-end table, and a band
+    plot per data file. `robctl.report` puts the same sections in the run
+    report of a spec with an ``identification:`` step.
+
+    Parameters
+    ----------
+    set_path : Path
+        The uncertainty file (``robctl identify --out``, or the file a spec's step wrote).
+    data : sequence of Path
+        More data files to check (role "given").
+    test_end : sequence of dict, optional
+        The test-end rows (the fit report's ``test_end``); default: the set provenance's ``report.test_end``.
+    """
+    import importlib
+
+    from .identify import DerivativeFilter
+    from .uncertainty import load_uncertainty_file
+
+    ident = importlib.import_module("robctl.identify")  # the package (robctl.identify is the API function)
+    raw, text = _read_set(set_path)
     provenance = raw.get("provenance") or {}
     robot = ident.resolve_data_robot([], str(raw["robot"]))
     uset = load_uncertainty_file(set_path, robot)
     filt = DerivativeFilter(**(provenance.get("filter") or {}))
     stride = int(provenance.get("stride", 1) or 1)
-    training = [Path(str(d.get("file"))) for d in provenance.get("data") or [] if isinstance(d, dict)]
-    files = [("training", p) for p in training if p.exists()] + [("given", Path(p)) for p in data]
-    missing = [p for p in training if not p.exists()]
+    named = [("training", _beside(Path(str(d.get("file"))), set_path))
+             for d in provenance.get("data") or [] if isinstance(d, dict)]
+    named += [("validation", _beside(Path(str(d.get("file"))), set_path))
+              for d in provenance.get("validation_data") or [] if isinstance(d, dict)]
+    files, seen = [], set()
+    for role, path in [(r, p) for r, p in named if p.exists()] + [("given", Path(p)) for p in data]:
+        key = path.resolve()
+        if key not in seen:  # a validation file also given on the command line is checked once
+            seen.add(key)
+            files.append((role, path))
+    missing = [p for _, p in named if not p.exists()]
     checks = []
     for role, path in files:
         samples = ident.prepare_samples([path], robot, filt, stride)
         report = ident.check_conformance(uset, robot, samples)
         lower, upper = ident.predicted_interval(uset, ident.regressor_stack(robot, samples))
         checks.append((role, path, samples, report, lower, upper))
+    if test_end is None:
+        test_end = (provenance.get("report") or {}).get("test_end") or []
+    recorded = provenance.get("report") or {}
     sections = [("Identified set", _set_words(raw, provenance, set_path, missing)),
-                ("Intervals", _intervals(raw, uset)),
+                ("Intervals", prior_table(recorded.get("generators") or [], recorded.get("disturbance") or [])
+                 + _intervals(raw, uset)),
                 ("Containment", _containment(checks)),
+                ("Test-end table", test_end_table(test_end)),
                 ("Band plots", _bands(checks, robot)),
                 ("Set file", collapsible(set_path.name, preformatted(text)))]
-    meta = f"robctl {__version__} · identified set {set_path.name} · {len(checks)} data file(s)"
-    Path(out).write_text(page(f"{raw['robot']}: identified uncertainty set", meta, sections), encoding="utf-8")
-    return Path(out)
+    return sections, len(checks)
+
+
+def prior_table(generators: Sequence[dict[str, Any]], disturbance: Sequence[dict[str, Any]]) -> str:
+    """Each excited generator's identified interval against its prior, then the disturbance per joint.
+
+    The rows of the fit report (``robctl identify``'s "identified vs prior"
+    table), recorded in the set's provenance; "" when it records none.
+    The last column is the identified width as a share of the prior's.
+    """
+    rows = []
+    for g in [*generators, *[{**d, "parameter": f"disturbance, {d.get('joint')}", "unit": "N·m",
+                             "excited": True} for d in disturbance]]:
+        if not g.get("excited", True):
+            continue
+        lo, hi, plo, phi = (g.get(k) for k in ("lower", "upper", "prior_lower", "prior_upper"))
+        share = (hi - lo) / (phi - plo) if None not in (lo, hi, plo, phi) and phi > plo else None
+        rows.append([str(g.get("parameter")), Cell(str(g.get("unit", "")), "unit"), Cell(_interval(lo, hi), "num"),
+                     Cell(_interval(plo, phi), "num"), Cell(format_fraction(share), "num")])
+    if not rows:
+        return ""
+    skipped = sum(not g.get("excited", True) for g in generators)
+    legend = '<p class="legend">Width: the identified interval\'s width as a share of the prior\'s.'
+    legend += (f" {skipped} generator(s) not excited by the data (kept at the prior, not shown)." if skipped else "")
+    return ("<h3>Identified against the prior</h3>" + table(["generator", "unit", "identified", "prior", "width"],
+                                                              rows) + legend + "</p><h3>The set's parameters</h3>")
+
+
+def _interval(lo: float | None, hi: float | None) -> str:
+    """``[lo, hi]``, an unbounded side as ∓∞ (as the terminal's)."""
+    return f"[{'−∞' if lo is None else format_value(float(lo))}, {'+∞' if hi is None else format_value(float(hi))}]"
+
+
+def _beside(path: Path, set_path: Path) -> Path:
+    """A data file as recorded, or the file of that name beside the set (the directory moved as a whole)."""
+    local = set_path.parent / path.name
+    return local if not path.exists() and local.exists() else path
+
+
+def test_end_table(rows: Sequence[dict[str, Any]]) -> str:
+    """The test-end criterion of seed 001 §IV (the fit on the first L samples), as ``robctl identify`` prints it."""
+    if not rows:
+        return ("<p>Not computed (<code>robctl identify --test-end N</code>, or the step's "
+                "<code>identification.fit.test_end_levels</code>).</p>")
+    body = [[Cell(str(r.get("samples")), "num"), Cell(format_value(r.get("mean_width")), "num"),
+             Cell(format_value(r.get("disturbance_radius_sum")), "num"),
+             Cell(format_fraction(r.get("contained_fraction_all")), "num")] for r in rows]
+    legend = ('<p class="legend">Each row fits the set on the first L samples only and checks it on all of them: '
+              "when the containment stops growing, more data of the same kind adds little (seed 001 §IV).</p>")
+    return table(["L", "mean width per joint [N·m]", "Σ d_r [N·m]", "all samples inside"], body) + legend
 
 
 def _set_words(raw: dict[str, Any], provenance: dict[str, Any], path: Path, missing: Sequence[Path]) -> str:
@@ -133,7 +226,9 @@ def _containment(checks: Sequence[tuple[Any, ...]]) -> str:
     for role, path, samples, report, _, _ in checks:
         fraction = float(report.get("contained_fraction", float("nan")))
         outside = int(np.sum(report.get("outside") or 0))
-        rows.append([role, Cell(path.name), Cell(str(int(samples.t.size)), "num"), Cell(format_value(fraction), "num"),
+        pairs = int(samples.t.size) * int(np.size(report.get("outside") or [0]))
+        rows.append([role, Cell(path.name), Cell(str(int(samples.t.size)), "num"),
+                     Cell(format_fraction(fraction, pairs - outside, pairs), "num"),
                      Cell(str(outside), "num"),
                      Cell("pass", "pass") if outside == 0 else Cell("outside", "fail" if role == "training"
                                                                     else "info")])

@@ -300,7 +300,7 @@ def test_report_of_an_identified_set(cli, write_spec, tmp_path):
     check_self_contained(text, page, out, min_figures=3)
     rows = page.table_with("data", "file", "samples", "contained")[1:]
     assert [r[0][0] for r in rows] == ["training", "training", "given"]
-    assert [r[-1][0] for r in rows[:2]] == ["pass", "pass"] and rows[0][3][0] == "1"
+    assert [r[-1][0] for r in rows[:2]] == ["pass", "pass"] and rows[0][3][0].endswith("(100%)")
     assert "Intervals" in text and "Disturbance box" in text and "HiGHS" in text
     not_a_set = write_spec({"name": "x"}, "x.yaml")
     refused = cli("report", not_a_set, "--out", tmp_path / "x.html")

@@ -11,6 +11,7 @@ from rich.text import Text
 
 from ..atomic import refuse_non_regular
 from ..errors import SpecError
+from ..metrics import format_fraction
 from .common import EXIT_FAILED, EXIT_OK, err_console, handles_errors, out_console, print_json, print_warning, styled
 from .render import format_value
 
@@ -18,6 +19,9 @@ DATA_ARG = typer.Argument(..., help="run files (.h5, uses /q_meas, /tau_meas), R
                                     "(sensor_msgs/msg/JointState, sqlite3 or MCAP) or CSV (columns t, "
                                     "q_<joint>, tau_<joint>, in any order)",
                           exists=True, readable=True)
+
+REPORT_KEYS = ("training", "validation", "mean_width", "disturbance", "warnings", "test_end", "generators")
+"""The fit report's entries kept in the set file's provenance (``robctl report bounds.yaml`` shows them)."""
 
 
 @handles_errors
@@ -82,6 +86,7 @@ def identify(
         from ..identify.api import refuse_nonfinite_set
 
         refuse_nonfinite_set(result)
+        result.uset.provenance["report"] = {key: result.report[key] for key in REPORT_KEYS if key in result.report}
         ident.write_uncertainty_yaml(result.uset, rob, out)
         result.report["file"] = str(out)
     if plot is not None:
@@ -217,9 +222,9 @@ def print_identification_step(report: dict[str, Any], train_files: list[Path], v
     if not report.get("test_end"):
         out_console.print("test-end table: not computed (set identification.fit.test_end_levels, e.g. 4)")
     train, valid = report["training"], report.get("validation")
-    out_console.print(f"containment of the identified set: training {train['contained_fraction']:.4%} of "
-                      f"{train['samples']} samples" + (f", validation {valid['contained_fraction']:.4%} of "
-                                                       f"{valid['samples']}" if valid else ", no validation data"))
+    out_console.print("containment of the identified set (sample-joint pairs): training "
+                      + _pairs_inside(train) + (f", validation {_pairs_inside(valid)}" if valid
+                                                else ", no validation data"))
     out_console.print(f"identified set written to {set_file} (the controllers below run with it)")
     for line in report.get("warnings", []):
         print_warning(line)
@@ -249,6 +254,12 @@ def _print_report(report: dict[str, Any]) -> None:
         out_console.print(_test_end_table(report))
 
 
+def _pairs_inside(check: dict[str, Any]) -> str:
+    """``inside/all (p%)`` of a containment (``samples``, per-joint ``outside``), `format_fraction`'s format."""
+    pairs = int(check["samples"]) * len(check["outside"])
+    return format_fraction(check["contained_fraction"], pairs - int(sum(check["outside"])), pairs)
+
+
 def _joint_table(report: dict[str, Any]) -> Table:
     table = Table(title="per joint", title_justify="left")
     for column in ("joint", "disturbance d, N·m", "prior", "mean width, N·m", "training inside",
@@ -260,8 +271,8 @@ def _joint_table(report: dict[str, Any]) -> Table:
         table.add_row(row["joint"], _interval(row["lower"], row["upper"]),
                       _interval(row["prior_lower"], row["prior_upper"]), format_value(report["mean_width"][i]),
                       f"{train['samples'] - train['outside'][i]}/{train['samples']}", v)
-    table.caption = (f"training containment {train['contained_fraction']:.4%}"
-                     + (f", validation {valid['contained_fraction']:.4%}" if valid else ""))
+    table.caption = (f"sample-joint pairs inside: training {_pairs_inside(train)}"
+                     + (f", validation {_pairs_inside(valid)}" if valid else ""))
     return table
 
 
@@ -271,7 +282,7 @@ def _test_end_table(report: dict[str, Any]) -> Table:
         table.add_column(column, justify="right")
     for row in report["test_end"]:
         table.add_row(str(row["samples"]), format_value(row["mean_width"]),
-                      format_value(row["disturbance_radius_sum"]), f"{row['contained_fraction_all']:.4%}")
+                      format_value(row["disturbance_radius_sum"]), format_fraction(row["contained_fraction_all"]))
     return table
 
 
@@ -310,7 +321,7 @@ def _print_check(report: dict[str, Any]) -> None:
     for i, joint in enumerate(report["joints"]):
         table.add_row(joint, str(report["outside"][i]), format_value(report["max_excess"][i]),
                       format_value(report["mean_width"][i]))
-    table.caption = f"contained {report['contained_fraction']:.4%} of sample-joint pairs"
+    table.caption = f"sample-joint pairs inside: {_pairs_inside(report)}"
     out_console.print(table)
     if report["worst"]:
         worst = Table(title="worst samples", title_justify="left")
