@@ -119,12 +119,13 @@ def test_cli_report_json_out_and_plot(step, cli, tmp_path):
     first, *_, last = report["test_end"]
     assert first["samples"] < last["samples"] == report["samples"]
     assert first["contained_fraction_all"] < 0.9 and last["contained_fraction_all"] == 1.0
-    assert png.read_bytes()[:4] == b"\x89PNG"
-    first_png = png.read_bytes()
+    pngs = [tmp_path / f"fig6-{Path(p).stem}.png" for p in step["train"]]  # one band plot per data file
+    assert len(pngs) > 1 and all(p.read_bytes()[:4] == b"\x89PNG" for p in pngs)
+    first_png = pngs[0].read_bytes()
     again = cli("identify", *step["train"], "--structure", prior, "--plot", png)
     assert again.exit_code == 0, again.stderr
-    assert png.read_bytes() == first_png  # never overwritten: the second plot is fig6-1.png
-    assert (tmp_path / "fig6-1.png").read_bytes()[:4] == b"\x89PNG"
+    assert pngs[0].read_bytes() == first_png  # never overwritten: the second plots are fig6-<file>-1.png
+    assert (tmp_path / f"fig6-{Path(step['train'][0]).stem}-1.png").read_bytes()[:4] == b"\x89PNG"
     # the written set, checked independently of the solver: every training sample inside
     check = cli("identify", "--check", out, *step["train"], "--json")
     assert check.exit_code == 0, check.stderr

@@ -46,8 +46,9 @@ def identify(
         filter_: str = typer.Option("butterworth", "--filter", help="butterworth | savgol"),
         stride: int = typer.Option(1, "--stride", help="use every N-th sample"),
         test_end: int = typer.Option(4, "--test-end", help="rows of the test-end table (0: none)"),
-        plot: Optional[Path] = typer.Option(None, "--plot", dir_okay=False,
-                                            help="PNG of measured torque in the predicted band (seed 001 Fig. 6)"),
+        plot: Optional[Path] = typer.Option(
+            None, "--plot", dir_okay=False, help="PNG of measured torque in the predicted band (seed 001 Fig. 6), "
+                                                 "one per data file (FILE-<data file>.png when several)"),
         topic: str = typer.Option("/joint_states", "--topic", help="ROS 2 bags: the JointState topic"),
         rate: Optional[float] = typer.Option(
             None, "--rate", help="resample jittered stamps onto this rate, Hz (default: the median step's)"),
@@ -176,22 +177,42 @@ def _check(ident: Any, check: Path, data: list[Path], rob: Any, options: Any, js
 
 
 def _plot(result: Any, rob: Any, path: Path) -> None:
-    from ..plots import unique_pngs
-    from ..plots_identify import plot_torque_intervals
+    """The band plot of seed 001 Fig. 6 for every training data file (``--plot FILE.png``).
 
-    [path] = unique_pngs(path.parent, [path.stem])  # never overwrite: name-1.png, name-2.png…
-    import numpy as np
+    One data file: ``FILE.png``. Several: one PNG each, ``FILE-<data file's
+    stem>.png`` (with the file's position too, ``FILE-2-<stem>.png``, when
+    two data files share a stem). Nothing is overwritten: when any name is
+    taken, all get the next free suffix ``-1``, ``-2``… (`unique_pngs`).
+    """
+    from ..paths import safe_filename
+    from ..plots import unique_pngs
 
     train, (lower, upper) = result.training, result.training_interval
-    first = train.segment == 0
-    name = Path(train.files[0]["file"]).name
-    t, series = train.t[first], [train.tau[first], lower[first], upper[first]]
+    names = [Path(str(f["file"])).name for f in train.files]
+    stems = [safe_filename(Path(n).stem) for n in names]
+    if len(names) == 1:
+        wanted = [path.stem]
+    else:
+        shared = {s for s in stems if stems.count(s) > 1}
+        wanted = [f"{path.stem}-{k + 1}-{s}" if s in shared else f"{path.stem}-{s}" for k, s in enumerate(stems)]
+    for k, (name, target) in enumerate(zip(names, unique_pngs(path.parent, wanted))):
+        mine = train.segment == k  # Samples.segment: the index into files of each sample
+        if mine.any():
+            _plot_file(train.t[mine], [train.tau[mine], lower[mine], upper[mine]], rob,
+                       target, f"{rob.name}: measured torque in the identified interval\n{name}")
+
+
+def _plot_file(t: Any, series: list[Any], rob: Any, path: Path, title: str) -> None:
+    """One data file's band plot; gaps between its segments (and their trimmed edges) stay blank."""
+    import numpy as np
+
+    from ..plots_identify import plot_torque_intervals
+
     steps = np.diff(t)
     cuts = np.flatnonzero(steps > 1.5 * np.median(steps)) + 1 if steps.size else np.array([], dtype=int)
     t = np.insert(t, cuts, np.nan)  # a gap between segments (and their trimmed edges) stays blank;
     series = [np.insert(a, cuts, a[cuts - 1], axis=0) for a in series]  # finite values there: not "outside"
-    plot_torque_intervals(t, *series, rob.joint_names,
-                          path, f"{rob.name}: measured torque in the identified interval\n{name}")
+    plot_torque_intervals(t, *series, rob.joint_names, path, title)
     err_console.print(f"wrote {path}")
 
 
