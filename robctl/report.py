@@ -447,10 +447,32 @@ def run_file(directory: Path, record: dict[str, Any]) -> Path:
     return local if local.exists() else recorded
 
 
-def write_campaign_report(path: Path, out: Path) -> Path:
-    """Write the page of a campaign (its directory or ``campaign.json``) to ``out``; returns ``out``."""
+def grouped_by_controller(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Rows (runs or aggregate rows, with ``group`` and ``controller``) with each controller's settings together.
+
+    A campaign plans setting by setting, so its groups come interleaved
+    (``ia_pb (k_r=5)``, ``asm``, ``ia_pb (k_r=15)``, ``asm`` …); shown,
+    the controllers keep the order they first appear in and each one's
+    settings follow it, in their own order. The sort is stable: rows of one
+    group keep their order.
+    """
+    controllers: dict[str, int] = {}
+    groups: dict[str, int] = {}
+    for r in rows:
+        controllers.setdefault(str(r.get("controller", r.get("group"))), len(controllers))
+        groups.setdefault(str(r.get("group")), len(groups))
+    return sorted(rows, key=lambda r: (controllers[str(r.get("controller", r.get("group")))],
+                                       groups[str(r.get("group"))]))
+
+
+def write_campaign_report(path: Path, out: Path, options: FigureOptions | None = None) -> Path:
+    """Write the page of a campaign (its directory or ``campaign.json``) to ``out``; returns ``out``.
+
+    Every table and figure shows the groups per controller (`grouped_by_controller`);
+    ``options`` (``--style``, ``--size``, ``--dpi``) apply to every figure, as on the page of runs.
+    """
     directory, data = read_campaign_file(path)
-    records = data["runs"]
+    records = grouped_by_controller(data["runs"])
     out = Path(out)
     ok = [r for r in records if r.get("status") == RunStatus.OK]
     firsts = first_runs(directory, records)
@@ -459,11 +481,11 @@ def write_campaign_report(path: Path, out: Path) -> Path:
     sections = [("Campaign", campaign_overview(data, records))]
     if runs:
         sections.append(("Setup (the first plant's runs)", setup_section(runs, names, out)))
-    sections += [("Statistics over plants", aggregate_section(data.get("aggregate") or [])
+    sections += [("Statistics over plants", aggregate_section(grouped_by_controller(data.get("aggregate") or []))
                   + bootstrap_section(records)),
-                 ("Distributions", distributions_section(records)),
-                 ("Drawn plants", plants_section(data, records, runs[0] if runs else None)),
-                 ("Worst runs", worst_section(directory, records, out)),
+                 ("Distributions", distributions_section(records, options)),
+                 ("Drawn plants", plants_section(data, records, runs[0] if runs else None, options)),
+                 ("Worst runs", worst_section(directory, records, out, options)),
                  ("Every run", every_run_section(directory, records, out))]
     if runs:
         sections += [("Controller constants", constants_section(runs, names)), ("Resolved spec", spec_section(runs))]
@@ -585,19 +607,29 @@ def bootstrap_section(records: Sequence[dict[str, Any]]) -> str:
         ["metric", "unit", "controller (setting)", "n", "median", "95 % interval"], body, starts) + note
 
 
-def distributions_section(records: Sequence[dict[str, Any]]) -> str:
+def _figure_options(options: FigureOptions | None) -> tuple[FigureOptions, int]:
+    """The options of a page's figures and their dpi (default: the screen style at `REPORT_DPI`)."""
+    from .plots import DEFAULT_OPTIONS
+
+    return (options or DEFAULT_OPTIONS), int(options.dpi if options is not None else REPORT_DPI)
+
+
+def distributions_section(records: Sequence[dict[str, Any]], options: FigureOptions | None = None) -> str:
     """The error distributions over plants (`robctl.plots.campaign_figure`: ECDFs below 20 plants, boxes above)."""
     from .plots import CAMPAIGN_METRICS, ECDF_BELOW, campaign_figure
+
+    chosen, dpi = _figure_options(options)
 
     rows = _flat_rows(records)
     plants = len({r.get("plant") for r in rows})
     kind = "empirical distribution functions, one step per plant" if plants < ECDF_BELOW else \
         "one box per controller and setting"
-    return figure(campaign_figure(rows, CAMPAIGN_METRICS), f"Tracking-error metrics over the campaign's {plants} "
-                                                         f"plants ({kind})")
+    return figure(campaign_figure(rows, CAMPAIGN_METRICS, options=chosen),
+                  f"Tracking-error metrics over the campaign's {plants} plants ({kind})", dpi=dpi)
 
 
-def plants_section(data: dict[str, Any], records: Sequence[dict[str, Any]], run: RunData | None) -> str:
+def plants_section(data: dict[str, Any], records: Sequence[dict[str, Any]], run: RunData | None,
+                   options: FigureOptions | None = None) -> str:
     """Each plant's drawn coordinates δ_k ∈ [-1, 1] (per generator of the uncertainty set), then the metric
     against the parameters that matter most (`robctl.plots.parameter_scatter_figure`)."""
     plants = [p for p in data.get("plants") or [] if isinstance(p, dict)]
@@ -622,11 +654,12 @@ def plants_section(data: dict[str, Any], records: Sequence[dict[str, Any]], run:
     if width:
         from .plots import parameter_scatter_figure
 
+        chosen, dpi = _figure_options(options)
         fig = parameter_scatter_figure(_flat_rows(records), plants, names, "rms_error_rad",
-                                       limit=SCATTER_PARAMETERS)
+                                       limit=SCATTER_PARAMETERS, options=chosen)
         if fig is not None:
             text += figure(fig, "RMS ‖e‖ of every run against the drawn coordinates (the parameters with the "
-                                "largest rank correlation first)")
+                                "largest rank correlation first)", dpi=dpi)
     return text
 
 
@@ -639,7 +672,8 @@ def worst_runs(records: Sequence[dict[str, Any]], limit: int = WORST_RUNS) -> li
     return (bad + ok)[:limit]
 
 
-def worst_section(directory: Path, records: Sequence[dict[str, Any]], out: Path) -> str:
+def worst_section(directory: Path, records: Sequence[dict[str, Any]], out: Path,
+                  options: FigureOptions | None = None) -> str:
     """The worst runs in a table, and the tracking error of the worst completed run of each group."""
     from .plots import load_for_plot, tracking_error_figure
 
@@ -654,6 +688,8 @@ def worst_section(directory: Path, records: Sequence[dict[str, Any]], out: Path)
     per_group: dict[str, dict[str, Any]] = {}
     for r in worst_runs([r for r in records if r.get("status") == RunStatus.OK], len(records)):
         per_group.setdefault(str(r["group"]), r)
+    order = list(dict.fromkeys(str(r.get("group")) for r in grouped_by_controller(records)))
+    per_group = {g: per_group[g] for g in order if g in per_group}  # per controller, as the other sections
     runs = [load_for_plot(run_file(directory, r)) for r in per_group.values() if run_file(directory, r).exists()]
     if runs:
         from .plots import label_styles
@@ -662,8 +698,9 @@ def worst_section(directory: Path, records: Sequence[dict[str, Any]], out: Path)
         shown = [(g, r) for g, r in per_group.items() if run_file(directory, r).exists()]
         names = [f"{g} (plant {r['plant']})" for g, r in shown]
         styles = {name: groups[g] for name, (g, _) in zip(names, shown)}  # the group's colour, as in the distributions
-        text += figure(tracking_error_figure(runs, names, styles=styles),
-                       f"Tracking error of the worst completed run of each group (by {label.label})")
+        chosen, dpi = _figure_options(options)
+        text += figure(tracking_error_figure(runs, names, styles=styles, options=chosen),
+                       f"Tracking error of the worst completed run of each group (by {label.label})", dpi=dpi)
     return text
 
 

@@ -48,7 +48,7 @@ def report(inputs: list[Path] = typer.Argument(..., help="run files (.h5); or a 
     if campaign:
         if len(inputs) != 1:
             raise SpecError("give run files or one campaign, not both", path="INPUTS")
-        write_campaign_report(campaign[0], out)
+        write_campaign_report(campaign[0], out, options)
     else:
         write_report(inputs, out, allow_different=allow_different, options=options)
     err_console.print(f"wrote {out}")
