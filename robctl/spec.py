@@ -181,13 +181,34 @@ def spec_from_data(data: Any, marks: Any, filename: str, base_dir: Path | None,
                         file=filename, line=1)
     if overrides:
         data = apply_overrides(data, overrides, marks, ExperimentSpec)
-    checked = resolve_plugin_entries(data, ExperimentSpec, marks, filename, REGISTRY)
+    try:
+        checked = resolve_plugin_entries(data, ExperimentSpec, marks, filename, REGISTRY)
+    except SpecError as err:  # an unknown controller kind: the other sections' schema errors too, at once
+        raise _with_schema_errors(err, data, marks, filename) from None
     try:
         spec = ExperimentSpec.model_validate(checked)
     except ValidationError as err:
         raise validation_error_to_spec_error(err, marks, filename, model=ExperimentSpec) from None
     return LoadedSpec(spec=spec, path=path, base_dir=base_dir, resolved_yaml=dump_yaml(data), data=data,
                       marks=marks, filename=filename, limits=limits or RunLimits())
+
+
+def _with_schema_errors(first: SpecError, data: dict[str, Any], marks: Any, filename: str) -> SpecError:
+    """``first`` (a controller entry's error) with the schema's errors of every other key, one line each.
+
+    The schema errors under the entry ``first`` names (its ``kind``, or
+    anything under it) are left out: ``first`` says more about them.
+    """
+    try:
+        ExperimentSpec.model_validate(data)
+    except ValidationError as err:
+        others = validation_error_to_spec_error(err, marks, filename, model=ExperimentSpec)
+    else:
+        return first
+    entry = (first.path or "").removesuffix(".kind")
+    lines = [line for line in others.errors if not entry or not any(
+        f" {entry}{end}" in line for end in (":", ".", "["))]
+    return SpecError(first.message, first.path, first.file, first.line, [*first.errors, *lines])
 
 
 def path_to_loc(path: str) -> tuple[str | int, ...]:

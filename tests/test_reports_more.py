@@ -196,3 +196,52 @@ def test_campaign_report_figures_follow_dpi_and_size(cli, sweep_campaign, tmp_pa
     narrow = [png_width(s) for s in Page(small.read_text()).images]
     assert len(wide) == len(narrow) >= 3
     assert all(n == 200 for n in narrow) and all(w > 400 for w in wide), (wide, narrow)
+
+
+# -- validate: every independent stage's errors at once; run's first line ----------------
+
+def test_validate_reports_the_set_and_the_trajectory_errors_together(cli, write_spec):
+    """The uncertainty set and the trajectory are built independently: both errors in one go, then what
+    could not be checked."""
+    spec = small_spec(uncertainty={"payload": {"link": "nolink", "mass": [0.0, 5.0]}})
+    spec["trajectory"]["amplitude"] = [0.5, 0.4, 0.3]
+    result = cli("validate", write_spec(spec))
+    assert result.exit_code == 2
+    errors = [line for line in result.stderr.splitlines() if line.startswith("error:")]
+    assert len(errors) == 2, result.stderr
+    assert "uncertainty.payload.link" in errors[0] and "trajectory.amplitude" in errors[1]
+    assert "not checked: the plant, nominal model and controllers" in result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_validate_reports_every_controllers_errors(cli, write_spec):
+    spec = small_spec(controllers=[{"kind": "pd", "kp": [1, 2, 3], "kd": 40},
+                                   {"kind": "computed_torque", "kp": -4, "kd": 40}])
+    del spec["controller"]
+    result = cli("validate", write_spec(spec))
+    assert result.exit_code == 2
+    errors = [line for line in result.stderr.splitlines() if line.startswith("error:")]
+    assert [e.split(": ")[2] for e in errors] == ["controllers[0].kp", "controllers[1].kp"], result.stderr
+
+
+def test_an_unknown_controller_kind_does_not_hide_the_other_sections_schema_errors(cli, write_spec):
+    spec = small_spec(controller={"kind": "nosuch"}, sensors={"dt": -0.004})
+    spec["trajectory"]["duration"] = -1
+    result = cli("validate", write_spec(spec))
+    assert result.exit_code == 2
+    keys = [line.split(": ")[2] for line in result.stderr.splitlines() if line.startswith("error:")]
+    assert keys == ["controller.kind", "trajectory.duration", "sensors.dt"], result.stderr
+
+
+def test_validate_still_says_ok_on_a_good_spec(cli, write_spec):
+    result = cli("validate", write_spec(small_spec()))
+    assert result.exit_code == 0 and result.stderr.startswith("ok:"), result.stderr
+
+
+def test_run_prints_a_first_line_before_loading_the_robot(cli, write_spec, tmp_path):
+    spec = small_spec()
+    spec["trajectory"]["duration"] = 0.05
+    result = cli("run", write_spec(spec), "--out", tmp_path / "runs", "--json")
+    assert result.exit_code == 0, result.stderr
+    assert result.stderr.splitlines()[0].startswith("reading ") and "loading its robot" in result.stderr
+    json.loads(result.stdout)  # stdout stays data only

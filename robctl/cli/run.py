@@ -19,8 +19,9 @@ from ..interrupts import sigterm_as_keyboard_interrupt
 from ..metrics import Campaign, campaign_metrics
 from ..paths import check_output_dir
 from ..status import RunStatus
-from .common import (EXIT_FAILED, EXIT_OK, MAX_MEMORY_OPT, MAX_STEPS_OPT, err_console, handles_errors, out_console,
-                     print_json, print_warning, run_limits, styled, tagged, warn_shadowed_kinds)
+from .common import (EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, MAX_MEMORY_OPT, MAX_STEPS_OPT, err_console, handles_errors,
+                     out_console, print_json, print_spec_error, print_warning, run_limits, styled, tagged,
+                     warn_shadowed_kinds)
 from .identify import print_identification_step
 from .render import format_value, summary_table
 
@@ -66,10 +67,12 @@ def run(spec: Path = SPEC_ARG,
     it runs a campaign: every (plant, setting, controller) in a directory
     with campaign.json, then prints aggregate statistics.
     """
+    count = _workers(workers)
+    # the first line, within the first second: before the imports (Pinocchio) and the robot load take seconds
+    err_console.print(f"reading {spec} and loading its robot …", markup=False, highlight=False)
     from ..pipeline import run_spec
     from ..spec import load_spec
 
-    count = _workers(workers)
     loaded = load_spec(spec, set_ or [], run_limits(max_memory, max_steps))
     warn_shadowed_kinds(c.kind for c in loaded.spec.controller_list)
     check_output_dir(resume if resume is not None and resume.is_dir() else out)
@@ -132,14 +135,16 @@ def validate(spec: Path = SPEC_ARG, set_: Optional[list[str]] = SET_OPT,
     links merged into their parent body, torque and velocity limits, gravity
     and parameter count, and the run's samples.
     """
-    from ..experiment import build_experiment
     from ..spec import load_spec
 
-    loaded = load_spec(spec, set_ or [], run_limits(max_memory, max_steps))
+    loaded = load_spec(spec, set_ or [], run_limits(max_memory, max_steps))  # the schema: every key at once
     warn_shadowed_kinds(c.kind for c in loaded.spec.controller_list)
-    exp = build_experiment(loaded)
-    for i in range(len(loaded.spec.controller_list)):
-        exp.make_controller(i)
+    exp, problems, unchecked = check_stages(loaded)
+    if problems:  # every independent stage's errors, then what could not be checked
+        print_spec_error(SpecError(problems[0], errors=problems))
+        for note in unchecked:
+            err_console.print(tagged("not checked:", note, "yellow"))
+        raise typer.Exit(EXIT_BAD_INPUT)
     robot = exp.robot
     err_console.print(tagged("ok:", f"{spec} — robot {robot.name} ({robot.n} joint{'s' if robot.n != 1 else ''}), "
                       f"{exp.n_samples} samples at {exp.dt:g} s × {exp.substeps} substep(s), "
@@ -150,6 +155,54 @@ def validate(spec: Path = SPEC_ARG, set_: Optional[list[str]] = SET_OPT,
         err_console.print(f"  {line}")
     err_console.print(f"  torque limit {_limits_text(exp.torque_limit, 'N·m', _limit_source(loaded, robot))}, "
                       f"velocity limit {_limits_text(robot.velocity_limit, 'rad/s', 'URDF')}")
+
+
+def check_stages(loaded: LoadedSpec) -> tuple[Any, list[str], list[str]]:
+    """Build a validated spec's parts stage by stage, collecting every stage's errors (``validate``).
+
+    The robot first (everything needs it); then the uncertainty set and the
+    trajectory, each on its own, so an error in one does not hide the
+    other's; then the experiment (plant, nominal, durations, limits) from
+    them (`robctl.experiment.build_experiment` with these parts), and every
+    controller on its own.
+
+    Returns
+    -------
+    experiment : Experiment or None
+        None when any stage failed.
+    problems : list of str
+        The rendered error lines (``file:line: key: message``), in stage order.
+    unchecked : list of str
+        The stages not built because one they need failed, in words.
+    """
+    from ..experiment import SharedParts, build_experiment
+    from ..robots import load_robot
+    from ..trajectories import build_trajectory
+    from ..uncertainty import build_uncertainty
+
+    spec, problems = loaded.spec, []
+
+    def attempt(build: Any) -> Any:
+        try:
+            return build()
+        except SpecError as err:
+            problems.extend(loaded.locate(err).errors)
+            return None
+
+    robot = attempt(lambda: load_robot(spec.robot, loaded.base_dir))
+    if robot is None:
+        return None, problems, ["the uncertainty set, trajectory, plant and controllers (they need the robot)"]
+    uset = attempt(lambda: build_uncertainty(spec.uncertainty, robot, loaded.base_dir))
+    trajectory = attempt(lambda: build_trajectory(spec.trajectory, robot.n, loaded.base_dir))
+    if uset is None or trajectory is None:
+        return None, problems, ["the plant, nominal model and controllers (they need the uncertainty set and "
+                                "the trajectory)"]
+    exp = attempt(lambda: build_experiment(loaded, shared=SharedParts(robot, uset, trajectory)))
+    if exp is None:
+        return None, problems, ["the controllers (they need the experiment)"]
+    for i in range(len(spec.controller_list)):
+        attempt(lambda i=i: exp.make_controller(i))
+    return (None if problems else exp), problems, []
 
 
 def _limits_text(values: np.ndarray, unit: str, source: str) -> str:
