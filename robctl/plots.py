@@ -74,7 +74,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from .compare import PLOT_IDENTITY_ATTRS, IncomparableRunsError, check_comparable, column_names
-from .metrics import bound_metrics, format_fraction, inside_bound
+from .metrics import bound_metrics, format_fraction, format_value, inside_bound
 from .paths import safe_filename
 from .plots_campaign import (CAMPAIGN_METRICS, ECDF_BELOW, campaign_figure, parameter_scatter_figure,  # noqa: F401
                              plot_campaign)
@@ -353,7 +353,7 @@ def ultimate_figure(runs: Sequence[RunData], names: Sequence[str], styles: Mappi
             if found is not None and math.isfinite(found[2]):
                 t_end = float(run.series["time"][-1])
                 ax.plot([settle, t_end], [found[2], found[2]], color=styles[name].color, ls="--", lw=1.0,
-                        label=f"{name}: ultimate bound {found[2]:.4g}")
+                        label=f"{name}: ultimate bound {format_value(found[2])}")
         if settle > 0:
             ax.axvline(settle, color="0.4", ls=":", lw=0.8)
         unit = " / ".join(dict.fromkeys(u for u in units if u)) or "—"

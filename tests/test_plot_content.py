@@ -42,7 +42,7 @@ def test_bound_band_is_the_logged_interval_and_out_of_band_samples_are_marked(bo
             assert "outside the bound" not in lines
         assert ax.get_ylabel() == f"w joint{j + 1} [N·m]"
     assert fig.axes[-1].get_xlabel() == "time [s]"
-    assert "sound on 98.8% of samples" in fig.axes[0].get_title()   # 10 of 800 samples have a joint outside
+    assert "sound on 98.75% of samples" in fig.axes[0].get_title()   # 10 of 800 samples have a joint outside
 
 
 def test_tracking_error_and_torque_figures_draw_the_logged_series_with_units(bounding):
@@ -139,7 +139,7 @@ def test_a_perturbation_a_rounding_error_outside_the_bound_gets_no_mark(tmp_path
     fig = bound_figure(run, "ia_pb")
     for ax in fig.axes:
         assert "outside the bound" not in [line.get_label() for line in ax.get_lines()]
-    assert "sound on 100.0% of samples" in fig.axes[0].get_title()
+    assert "sound on 100% of samples" in fig.axes[0].get_title()
     # a real violation is still marked, by the same function
     series["perturbation/true"] = true + 1e-3
     marked = bound_figure(_synthetic(tmp_path / "outside.h5", series), "ia_pb")
