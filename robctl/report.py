@@ -167,8 +167,10 @@ def _plant_words(spec: dict[str, Any], run: RunData) -> str:
     plant = run.groups.get("plant", {})
     theta = np.atleast_1d(np.asarray(plant.get("theta", []), dtype=float))
     inside = "inside" if plant.get("in_set", True) else "outside"
-    return (f"`plant: {_inline(spec.get('plant', 'center'))}` — {theta.size} dynamic parameters, "
-            f"{inside} the uncertainty set the controllers are told")
+    choice = spec.get("plant", "center")
+    said = "`plant: {delta: …}`, a plant by its coordinates δ in the set (a campaign's: see Drawn plants)" \
+        if isinstance(choice, dict) and "delta" in choice else f"`plant: {_inline(choice)}`"  # no digit cut off
+    return f"{said} — {theta.size} dynamic parameters, {inside} the uncertainty set the controllers are told"
 
 
 def _nominal_words(spec: dict[str, Any], run: RunData) -> str:
@@ -329,10 +331,13 @@ def guarantee_rows(run: RunData, name: str) -> list[list[Cell | str]]:
                      "1 (every sample)" if guaranteed else "— (sampling)", Cell(format_value(sound), "num"), verdict])
     if "ultimate_bound" in s:
         unit = s.get("ultimate_unit", "")
+        observed = s.get("ultimate_observed")
+        seen = isinstance(observed, (int, float)) and math.isfinite(observed)
         rows.append([name, f"ultimate bound (GUUB) of {s.get('ultimate_signal', '?')}",
                      f"≤ {format_value(s['ultimate_bound'])} {unit}",
-                     Cell(f"{format_value(s.get('ultimate_observed'))} {unit}", "num"),
-                     _verdict(bool(s.get("ultimate_within_bound")), True, "")])
+                     Cell(f"{format_value(observed)} {unit}" if seen else "—", "num"),
+                     _verdict(_is_true(s.get("ultimate_within_bound")), True, "") if seen else  # NaN: no pass
+                     Cell("not checked: no sample after the settle time", "info")])
     if "state_box_inside" in s:
         inside = float(s["state_box_inside"])
         rows.append([name, "true (q, q̇) in the state box of the offline constants", "1 (always inside)",
@@ -340,6 +345,11 @@ def guarantee_rows(run: RunData, name: str) -> list[list[Cell | str]]:
                      Cell("pass", "pass") if inside >= 1.0 else Cell("left the box: constants not valid there",
                                                                      "fail")])
     return rows
+
+
+def _is_true(value: Any) -> bool:
+    """A stored yes/no that is yes (a NaN — nothing to check — is not)."""
+    return isinstance(value, (bool, np.bool_)) and bool(value)
 
 
 def _verdict(ok: bool, guaranteed: bool, info: str) -> Cell:
@@ -560,7 +570,8 @@ def first_runs(directory: Path, records: Sequence[dict[str, Any]]) -> dict[str, 
         path = run_file(directory, r)
         if path.exists():
             chosen[group] = load_for_plot(path)
-    return chosen
+    order = dict.fromkeys(str(r.get("group")) for r in grouped_by_controller(records))
+    return {g: chosen[g] for g in order if g in chosen}  # per controller, its settings together
 
 
 def _flat_rows(records: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -648,7 +659,6 @@ def plants_section(data: dict[str, Any], records: Sequence[dict[str, Any]], run:
         rows = [[Cell(str(p.get("index")), "num"), str(p.get("kind", "")),
                  *[Cell(format_value(v), "num") for v in (p.get("delta") or [])]] for p in plants]
         text = table(["plant", "drawn", *names], rows)
-    text = f'<div style="overflow-x:auto">{text}</div>'
     text += ('<p class="legend">δ_k: the plant\'s coordinate along generator k of the uncertainty set '
              "(θ = θ_c + G δ; −1 and 1 are the set\'s faces).</p>")
     if width:

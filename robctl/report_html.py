@@ -22,6 +22,7 @@ h2 { font-size: 1.2rem; margin: 2rem 0 .6rem; padding-bottom: .2rem; border-bott
 h3 { font-size: 1.02rem; margin: 1.2rem 0 .4rem; }
 .meta { color: #5b6470; font-size: .9rem; margin: 0 0 .8rem; }
 table { border-collapse: collapse; margin: .4rem 0 1rem; font-size: .88rem; }
+div.wide { overflow-x: auto; max-width: 100%; }
 th, td { border: 1px solid #d5d9de; padding: .25rem .55rem; vertical-align: top; }
 th { background: #eef1f4; text-align: left; }
 td.num { text-align: right; font-variant-numeric: tabular-nums; white-space: nowrap; }
@@ -59,14 +60,19 @@ def esc(text: Any) -> str:
 
 def table(headers: Sequence[str], rows: Sequence[Sequence[Cell | str]], section_rows: Sequence[int] = (),
           cls: str = "") -> str:
-    """An HTML table; ``section_rows``: indices of rows that start a new group (a heavier top border)."""
+    """An HTML table; ``section_rows``: indices of rows that start a new group (a heavier top border).
+
+    The table sits in a ``div.wide`` that scrolls sideways when the table is wider than the page (the
+    every-run table of a campaign with long group names), so no column is cut off at the page's edge.
+    """
     head = "".join(f"<th>{esc(h)}</th>" for h in headers)
     body = []
     for i, row in enumerate(rows):
         cells = "".join(_cell(c) for c in row)
         body.append(f'<tr class="section">{cells}</tr>' if i in section_rows and i else f"<tr>{cells}</tr>")
     cls_attr = f' class="{esc(cls)}"' if cls else ""
-    return f"<table{cls_attr}><thead><tr>{head}</tr></thead><tbody>{''.join(body)}</tbody></table>"
+    return (f'<div class="wide"><table{cls_attr}><thead><tr>{head}</tr></thead><tbody>{"".join(body)}</tbody>'
+            "</table></div>")  # a table wider than the page scrolls on its own, never clipped
 
 
 def _cell(cell: Cell | str) -> str:

@@ -245,3 +245,20 @@ def test_run_prints_a_first_line_before_loading_the_robot(cli, write_spec, tmp_p
     assert result.exit_code == 0, result.stderr
     assert result.stderr.splitlines()[0].startswith("reading ") and "loading its robot" in result.stderr
     json.loads(result.stdout)  # stdout stays data only
+
+
+def test_a_guub_check_with_no_sample_after_settling_is_not_a_pass(tmp_path):
+    """A run shorter than the settle time has no observed ultimate bound (NaN): "not checked", never "pass"
+    beside an observed "—" (the giusti report shortened to 20 s showed exactly that)."""
+    from types import SimpleNamespace
+
+    from robctl.report import guarantee_rows
+
+    summary = {"ultimate_bound": 5.65, "ultimate_unit": "rad/s", "ultimate_signal": "r_norm",
+               "ultimate_observed": float("nan"), "ultimate_within_bound": float("nan")}
+    [row] = guarantee_rows(SimpleNamespace(summary=summary), "ia_pb")
+    assert row[3].text == "—" and row[4].cls == "info" and "not checked" in row[4].text
+    summary.update(ultimate_observed=0.6, ultimate_within_bound=True)
+    assert guarantee_rows(SimpleNamespace(summary=summary), "ia_pb")[0][4].text == "pass"
+    summary.update(ultimate_observed=6.0, ultimate_within_bound=False)
+    assert guarantee_rows(SimpleNamespace(summary=summary), "ia_pb")[0][4].text == "FAIL"
