@@ -491,7 +491,11 @@ def chatters(y: np.ndarray, columns: int) -> bool:
     columns, the trace travels at least 4 times its own range there (it
     goes back and forth: a smooth or single-hump stretch travels at most
     twice its range) over more than 1 % of the whole range (noise a pixel
-    wide is not overdraw).
+    wide is not overdraw). Also true when it turns back more often than
+    there are pixel columns while most columns span more than 10 % of the
+    range (a noisy but smooth torque, a 2 % fuzz, stays a line): a chattering command with a period of a few samples (r-α's wrist
+    torques at 4 ms, ~10 samples a period) travels under 4 ranges per
+    column, yet as a line it is a solid band over the other runs.
     """
     y = np.asarray(y, dtype=float)
     if len(y) < 4 * columns or not np.isfinite(y).all():
@@ -504,15 +508,28 @@ def chatters(y: np.ndarray, columns: int) -> bool:
     spread = np.maximum.reduceat(y, edges) - np.minimum.reduceat(y, edges)
     wide = spread > 0.01 * span
     back_and_forth = wide & (travel >= 4 * spread)
-    return bool(back_and_forth.mean() > 0.5)
+    if back_and_forth.mean() > 0.5:
+        return True
+    steps = np.diff(y)
+    steps = steps[steps != 0]
+    reversals = int(np.count_nonzero(np.sign(steps[1:]) != np.sign(steps[:-1])))
+    return bool(reversals > columns and (spread > 0.1 * span).mean() > 0.5)
 
 
 def envelope(t: np.ndarray, y: np.ndarray, columns: int) -> tuple[np.ndarray, ...]:
-    """Per pixel column (``columns`` equal runs of samples): mean time, min, max and mean of ``y``."""
+    """Per pixel column (``columns`` equal runs of samples): mean time, min, max and mean of ``y``.
+
+    The mean is over the column and its two neighbours: a command chattering
+    with a period of a few samples aliases in a one-column mean (a column
+    holds an odd count of ±A half-periods), which drew the "mean" as a
+    chattering line of its own.
+    """
     edges = np.linspace(0, len(y), columns + 1).astype(int)[:-1]
     counts = np.diff(np.append(edges, len(y)))
-    return (np.add.reduceat(t, edges) / counts, np.minimum.reduceat(y, edges), np.maximum.reduceat(y, edges),
-            np.add.reduceat(y, edges) / counts)
+    window = np.ones(3)
+    mean = (np.convolve(np.add.reduceat(y, edges), window, mode="same")
+            / np.convolve(counts.astype(float), window, mode="same"))
+    return (np.add.reduceat(t, edges) / counts, np.minimum.reduceat(y, edges), np.maximum.reduceat(y, edges), mean)
 
 
 def draw_traces(ax: Any, traces: Sequence[_Trace], lw: float = 0.9) -> None:

@@ -9,6 +9,7 @@ import json
 import struct
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 from conftest import small_spec
@@ -262,3 +263,22 @@ def test_a_guub_check_with_no_sample_after_settling_is_not_a_pass(tmp_path):
     assert guarantee_rows(SimpleNamespace(summary=summary), "ia_pb")[0][4].text == "pass"
     summary.update(ultimate_observed=6.0, ultimate_within_bound=False)
     assert guarantee_rows(SimpleNamespace(summary=summary), "ia_pb")[0][4].text == "FAIL"
+
+
+# -- figures: a fast chattering command is an envelope, a fuzzy smooth one a line ---------
+
+def test_a_command_chattering_every_few_samples_is_drawn_as_an_envelope():
+    """r-α's wrist torque on ur5 at 4 ms: ±28 N·m with a period of ~10 samples, ~8 samples per pixel
+    column (under 4 ranges of travel per column). It overdrew every other run as a solid band."""
+    from robctl.plots import chatters, envelope
+
+    n = 5000
+    t = np.arange(n) * 0.004
+    chatter = 28.0 * np.clip(1.6 * np.sin(2 * np.pi * t / 0.04), -1.0, 1.0)  # 10 samples a period, clipped
+    assert chatters(chatter, 600)
+    rng = np.random.default_rng(0)
+    fuzzy = np.sin(t) + 0.01 * rng.standard_normal(n)  # a noisy but smooth torque stays a line
+    assert not chatters(fuzzy, 600) and not chatters(np.sin(t), 600)
+    _, lo, hi, mean = envelope(t, chatter, 600)
+    assert lo.min() == -28.0 and hi.max() == 28.0
+    assert np.abs(mean[1:-1]).max() < 0.5 * 28.0  # the mean of a symmetric chatter does not chatter itself
