@@ -348,14 +348,20 @@ def ultimate_figure(runs: Sequence[RunData], names: Sequence[str], styles: Mappi
                                  _diverged(run)))
         draw_traces(ax, traces, lw=0.9)
         settle = float(runs[0].summary.get("settle_time_s", 0.0) or 0.0)
+        last = 0.0
         for run, name in zip(runs, names):
             found = _ultimate(run)
-            if found is not None and math.isfinite(found[2]):
-                t_end = float(run.series["time"][-1])
+            t_end = float(run.series["time"][-1])
+            last = max(last, t_end)
+            if found is not None and math.isfinite(found[2]) and settle < t_end:  # none after the run's end
                 ax.plot([settle, t_end], [found[2], found[2]], color=styles[name].color, ls="--", lw=1.0,
                         label=f"{name}: ultimate bound {format_value(found[2])}")
-        if settle > 0:
+        if 0 < settle < last:
             ax.axvline(settle, color="0.4", ls=":", lw=0.8)
+        elif settle >= last > 0:
+            ax.text(0.01, 0.96, f"settle time {format_value(settle)} s is after the run's end: no bound to check",
+                    transform=ax.transAxes, va="top", fontsize=options.fonts["legend"], color="0.3",
+                    gid="settle-after-end")
         unit = " / ".join(dict.fromkeys(u for u in units if u)) or "—"
         ax.set_ylabel(f"bounded signal [{unit}]", fontsize=options.fonts["label"])
         label_joint_axes(axes, runs[0], 0, "", "", "ultimately bounded signal against its theoretical bound",

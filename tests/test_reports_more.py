@@ -282,3 +282,22 @@ def test_a_command_chattering_every_few_samples_is_drawn_as_an_envelope():
     _, lo, hi, mean = envelope(t, chatter, 600)
     assert lo.min() == -28.0 and hi.max() == 28.0
     assert np.abs(mean[1:-1]).max() < 0.5 * 28.0  # the mean of a symmetric chatter does not chatter itself
+
+
+def test_the_ultimate_bound_is_not_drawn_past_the_end_of_a_run_shorter_than_the_settle_time(tmp_path):
+    """giusti shortened to 20 s (settle time 40 s): the bound was a dashed line over 20–40 s, where the
+    run has no sample, and the axis ran to 40 s."""
+    from test_plot_content import _smooth, _synthetic
+
+    from robctl.plots import ultimate_figure
+
+    data = _smooth(rows=400)
+    t = data["time"]
+    data["controller/r_norm"] = (0.5 + 0.0 * t)[:, None]
+    run = _synthetic(tmp_path / "short.h5", data, controller="ia_pb",
+                     summary={"settle_time_s": 2 * float(t[-1]), "ultimate_bound": 5.65,
+                              "ultimate_signal": "r_norm", "ultimate_unit": "rad/s"})
+    ax = ultimate_figure([run], ["ia_pb"]).axes[0]
+    assert not [line for line in ax.get_lines() if "ultimate bound" in str(line.get_label())]
+    assert ax.get_xlim()[1] < 1.5 * float(t[-1])
+    assert [txt for txt in ax.texts if txt.get_gid() == "settle-after-end"]
