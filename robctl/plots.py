@@ -359,9 +359,8 @@ def ultimate_figure(runs: Sequence[RunData], names: Sequence[str], styles: Mappi
         if 0 < settle < last:
             ax.axvline(settle, color="0.4", ls=":", lw=0.8)
         elif settle >= last > 0:
-            ax.text(0.01, 0.96, f"settle time {format_value(settle)} s is after the run's end: no bound to check",
-                    transform=ax.transAxes, va="top", fontsize=options.fonts["legend"], color="0.3",
-                    gid="settle-after-end")
+            ax.plot([], [], ls="none", gid="settle-after-end",  # a legend entry: over the traces it overdrew
+                    label=f"settle time {format_value(settle)} s is after\nthe run's end: no bound to check")
         unit = " / ".join(dict.fromkeys(u for u in units if u)) or "—"
         ax.set_ylabel(f"bounded signal [{unit}]", fontsize=options.fonts["label"])
         label_joint_axes(axes, runs[0], 0, "", "", "ultimately bounded signal against its theoretical bound",

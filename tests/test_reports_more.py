@@ -300,4 +300,4 @@ def test_the_ultimate_bound_is_not_drawn_past_the_end_of_a_run_shorter_than_the_
     ax = ultimate_figure([run], ["ia_pb"]).axes[0]
     assert not [line for line in ax.get_lines() if "ultimate bound" in str(line.get_label())]
     assert ax.get_xlim()[1] < 1.5 * float(t[-1])
-    assert [txt for txt in ax.texts if txt.get_gid() == "settle-after-end"]
+    assert "after\nthe run's end" in [t.get_text() for t in ax.get_legend().get_texts()][-1]
