@@ -253,7 +253,7 @@ def test_bootstrap_interval_and_ecdf_artists():
     import numpy as np
 
     from robctl.plots import campaign_figure, parameter_scatter_figure
-    from robctl.report import bootstrap_ci
+    from robctl.report_campaign import bootstrap_ci
 
     values = np.array([1.0, 2.0, 3.0, 4.0, 5.0])
     low, high = bootstrap_ci(values)

@@ -16,7 +16,7 @@ from conftest import small_spec
 from test_report import Page, check_self_contained
 
 from robctl.metrics import format_fraction
-from robctl.report import grouped_by_controller
+from robctl.report_campaign import grouped_by_controller
 
 IDENT_SPEC = {
     "name": "ident", "seed": 1, "robot": "planar2",

@@ -33,7 +33,8 @@ def report(inputs: list[Path] = typer.Argument(..., help="run files (.h5); or a 
     intervals, the containment on its training data and on the DATA files
     given after it, and the band plot of each.
     """
-    from ..report import check_report_target, write_campaign_report, write_report
+    from ..report import check_report_target, write_report
+    from ..report_campaign import write_campaign_report
 
     check_report_target(out, "--out", force)
     options = None if dpi is None and size is None and style is Style.screen else \

@@ -312,12 +312,12 @@ CAMPAIGN_METRICS = [(m.key, m.short_label, m.unit) for m in campaign_metrics(Cam
 def campaign_table(rows: list[dict], title: str) -> Group:
     """Aggregate statistics: run counts per group, then median / p95 / worst per metric and group.
 
-    Groups are shown per controller (`robctl.report.grouped_by_controller`), its settings together.
+    Groups are shown per controller (`robctl.report_campaign.grouped_by_controller`), its settings together.
 
     The best group per metric and statistic is in bold green (``*`` without colour).
     """
     from ..campaign import best_groups
-    from ..report import grouped_by_controller
+    from ..report_campaign import grouped_by_controller
     from .compare import best_cell, best_marking
 
     rows = grouped_by_controller(rows)  # each controller's sweep settings together
