@@ -498,9 +498,10 @@ def chatters(y: np.ndarray, columns: int) -> bool:
     twice its range) over more than 1 % of the whole range (noise a pixel
     wide is not overdraw). Also true when it turns back more often than
     there are pixel columns while most columns span more than 10 % of the
-    range (a noisy but smooth torque, a 2 % fuzz, stays a line): a chattering command with a period of a few samples (r-α's wrist
-    torques at 4 ms, ~10 samples a period) travels under 4 ranges per
-    column, yet as a line it is a solid band over the other runs.
+    range (a noisy but smooth torque, a 2 % fuzz, stays a line): a
+    chattering command with a period of a few samples (r-α's wrist torques
+    at 4 ms, ~10 samples a period) travels under 4 ranges per column, yet
+    as a line it is a solid band over the other runs.
     """
     y = np.asarray(y, dtype=float)
     if len(y) < 4 * columns or not np.isfinite(y).all():
