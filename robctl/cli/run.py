@@ -131,6 +131,10 @@ def validate(spec: Path = SPEC_ARG, set_: Optional[list[str]] = SET_OPT,
              max_memory: Optional[str] = MAX_MEMORY_OPT, max_steps: Optional[str] = MAX_STEPS_OPT) -> None:
     """Check a spec (schema, files, robot, set, controller constants, size caps) without running it.
 
+    Every independent stage's errors are reported at once: the schema of
+    every section; then, once the robot loads, the uncertainty set and the
+    trajectory each on its own; then the experiment and every controller.
+
     Prints what was read: the robot's joints and their types, locked joints,
     links merged into their parent body, torque and velocity limits, gravity
     and parameter count, and the run's samples.
