@@ -74,7 +74,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from .compare import PLOT_IDENTITY_ATTRS, IncomparableRunsError, check_comparable, column_names
-from .metrics import bound_metrics, inside_bound
+from .metrics import bound_metrics, format_fraction, format_value, inside_bound
 from .paths import safe_filename
 from .plots_campaign import (CAMPAIGN_METRICS, ECDF_BELOW, campaign_figure, parameter_scatter_figure,  # noqa: F401
                              plot_campaign)
@@ -348,14 +348,19 @@ def ultimate_figure(runs: Sequence[RunData], names: Sequence[str], styles: Mappi
                                  _diverged(run)))
         draw_traces(ax, traces, lw=0.9)
         settle = float(runs[0].summary.get("settle_time_s", 0.0) or 0.0)
+        last = 0.0
         for run, name in zip(runs, names):
             found = _ultimate(run)
-            if found is not None and math.isfinite(found[2]):
-                t_end = float(run.series["time"][-1])
+            t_end = float(run.series["time"][-1])
+            last = max(last, t_end)
+            if found is not None and math.isfinite(found[2]) and settle < t_end:  # none after the run's end
                 ax.plot([settle, t_end], [found[2], found[2]], color=styles[name].color, ls="--", lw=1.0,
-                        label=f"{name}: ultimate bound {found[2]:.4g}")
-        if settle > 0:
+                        label=f"{name}: ultimate bound {format_value(found[2])}")
+        if 0 < settle < last:
             ax.axvline(settle, color="0.4", ls=":", lw=0.8)
+        elif settle >= last > 0:
+            ax.plot([], [], ls="none", gid="settle-after-end",  # a legend entry: over the traces it overdrew
+                    label=f"settle time {format_value(settle)} s is after\nthe run's end: no bound to check")
         unit = " / ".join(dict.fromkeys(u for u in units if u)) or "—"
         ax.set_ylabel(f"bounded signal [{unit}]", fontsize=options.fonts["label"])
         label_joint_axes(axes, runs[0], 0, "", "", "ultimately bounded signal against its theoretical bound",
@@ -462,8 +467,8 @@ def bound_figure(run: RunData, name: str, options: FigureOptions = DEFAULT_OPTIO
                         label="outside the bound")
         sound = bound_metrics(s["perturbation/true"], s["perturbation/lower"], s["perturbation/upper"]).get(
             "bound_soundness", float("nan"))
-        label_joint_axes(axes, run, n, "w", "N·m",
-                          f"{name}: online perturbation bound (sound on {sound:.1%} of samples)", options=options)
+        label_joint_axes(axes, run, n, "w", "N·m", f"{name}: online perturbation bound "
+                         f"(sound on {format_fraction(sound)} of samples)", options=options)
     return fig
 
 
@@ -491,7 +496,12 @@ def chatters(y: np.ndarray, columns: int) -> bool:
     columns, the trace travels at least 4 times its own range there (it
     goes back and forth: a smooth or single-hump stretch travels at most
     twice its range) over more than 1 % of the whole range (noise a pixel
-    wide is not overdraw).
+    wide is not overdraw). Also true when it turns back more often than
+    there are pixel columns while most columns span more than 10 % of the
+    range (a noisy but smooth torque, a 2 % fuzz, stays a line): a
+    chattering command with a period of a few samples (r-α's wrist torques
+    at 4 ms, ~10 samples a period) travels under 4 ranges per column, yet
+    as a line it is a solid band over the other runs.
     """
     y = np.asarray(y, dtype=float)
     if len(y) < 4 * columns or not np.isfinite(y).all():
@@ -504,15 +514,28 @@ def chatters(y: np.ndarray, columns: int) -> bool:
     spread = np.maximum.reduceat(y, edges) - np.minimum.reduceat(y, edges)
     wide = spread > 0.01 * span
     back_and_forth = wide & (travel >= 4 * spread)
-    return bool(back_and_forth.mean() > 0.5)
+    if back_and_forth.mean() > 0.5:
+        return True
+    steps = np.diff(y)
+    steps = steps[steps != 0]
+    reversals = int(np.count_nonzero(np.sign(steps[1:]) != np.sign(steps[:-1])))
+    return bool(reversals > columns and (spread > 0.1 * span).mean() > 0.5)
 
 
 def envelope(t: np.ndarray, y: np.ndarray, columns: int) -> tuple[np.ndarray, ...]:
-    """Per pixel column (``columns`` equal runs of samples): mean time, min, max and mean of ``y``."""
+    """Per pixel column (``columns`` equal runs of samples): mean time, min, max and mean of ``y``.
+
+    The mean is over the column and its two neighbours: a command chattering
+    with a period of a few samples aliases in a one-column mean (a column
+    holds an odd count of ±A half-periods), which drew the "mean" as a
+    chattering line of its own.
+    """
     edges = np.linspace(0, len(y), columns + 1).astype(int)[:-1]
     counts = np.diff(np.append(edges, len(y)))
-    return (np.add.reduceat(t, edges) / counts, np.minimum.reduceat(y, edges), np.maximum.reduceat(y, edges),
-            np.add.reduceat(y, edges) / counts)
+    window = np.ones(3)
+    mean = (np.convolve(np.add.reduceat(y, edges), window, mode="same")
+            / np.convolve(counts.astype(float), window, mode="same"))
+    return (np.add.reduceat(t, edges) / counts, np.minimum.reduceat(y, edges), np.maximum.reduceat(y, edges), mean)
 
 
 def draw_traces(ax: Any, traces: Sequence[_Trace], lw: float = 0.9) -> None:

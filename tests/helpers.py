@@ -8,9 +8,12 @@ The independent reference implementations of the control laws are in
 
 from __future__ import annotations
 
+import base64
+import re
 import shutil
 import time
 from collections.abc import Callable
+from html.parser import HTMLParser
 from pathlib import Path
 from typing import TypeVar
 
@@ -291,3 +294,74 @@ def partial_rows(path: Path) -> int:
             return int(f["time"].shape[0])
     except (OSError, KeyError):
         return 0
+
+
+# -- HTML reports ---------------------------------------------------------------------
+
+EXTERNAL = re.compile(r"(?i)\b(?:https?|ftp|wss?):|(?:src|href|url)\s*[=(]\s*[\"']?\s*//|@import")
+"""A network reference: a scheme, a protocol-relative link, a CSS import."""
+
+
+class Page(HTMLParser):
+    """The parts of a page the tests look at: tables (rows of (text, class)), images, links, details."""
+
+    def __init__(self, text: str) -> None:
+        super().__init__()
+        self.tables: list[list[list[tuple[str, str]]]] = []
+        self.images: list[str] = []
+        self.links: list[str] = []
+        self.details: list[str] = []
+        self._cell: list[str] | None = None
+        self._cls = ""
+        self._in_details = 0
+        self.feed(text)
+
+    def handle_starttag(self, tag, attrs):
+        a = dict(attrs)
+        if tag == "table":
+            self.tables.append([])
+        elif tag == "tr":
+            self.tables[-1].append([])
+        elif tag in ("td", "th"):
+            self._cell, self._cls = [], a.get("class") or ""
+        elif tag == "img":
+            self.images.append(a.get("src", ""))
+        elif tag == "a":
+            self.links.append(a.get("href", ""))
+        elif tag == "details":
+            self._in_details += 1
+            self.details.append("")
+
+    def handle_endtag(self, tag):
+        if tag in ("td", "th") and self._cell is not None:
+            self.tables[-1][-1].append(("".join(self._cell).strip(), self._cls))
+            self._cell = None
+        elif tag == "details":
+            self._in_details -= 1
+
+    def handle_data(self, data):
+        if self._cell is not None:
+            self._cell.append(data)
+        if self._in_details:
+            self.details[-1] += data
+
+    def table_with(self, *headers: str) -> list[list[tuple[str, str]]]:
+        """The first table whose header row starts with ``headers``."""
+        for t in self.tables:
+            if t and [text for text, _ in t[0][:len(headers)]] == list(headers):
+                return t
+        raise AssertionError(f"no table with headers {headers}")
+
+    def table_having(self, header: str) -> list[list[tuple[str, str]]]:
+        """The first table with a column ``header``."""
+        return next(t for t in self.tables if t and header in [text for text, _ in t[0]])
+
+
+def check_self_contained(text: str, page: Page, out: Path, min_figures: int = 2) -> None:
+    assert not EXTERNAL.search(text), EXTERNAL.search(text).group(0)
+    figures = [src for src in page.images if src.startswith("data:image/png;base64,")]
+    assert len(figures) >= min_figures and len(figures) == len(page.images)
+    for src in figures:
+        assert base64.b64decode(src.split(",", 1)[1])[:8] == b"\x89PNG\r\n\x1a\n"
+    for href in page.links:  # relative links to files that exist
+        assert not href.startswith("/") and (out.parent / href).exists(), href

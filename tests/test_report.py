@@ -2,88 +2,17 @@
 
 from __future__ import annotations
 
-import base64
 import json
 import re
-from html.parser import HTMLParser
 from pathlib import Path
 
 import pytest
 
 from robctl.runlog import read_run
-from tests.helpers import ROOT, small_spec
+from tests.helpers import ROOT, Page, check_self_contained, small_spec
 
 PUMA = ROOT / "experiments" / "mahmoud_hc_puma560.yaml"
 PUMA_NAMES = ["HC", "RNC_delta0.01", "RNC_delta0.1", "CT"]
-EXTERNAL = re.compile(r"(?i)\b(?:https?|ftp|wss?):|(?:src|href|url)\s*[=(]\s*[\"']?\s*//|@import")
-"""A network reference: a scheme, a protocol-relative link, a CSS import."""
-
-
-class Page(HTMLParser):
-    """The parts of a page the tests look at: tables (rows of (text, class)), images, links, details."""
-
-    def __init__(self, text: str) -> None:
-        super().__init__()
-        self.tables: list[list[list[tuple[str, str]]]] = []
-        self.images: list[str] = []
-        self.links: list[str] = []
-        self.details: list[str] = []
-        self._cell: list[str] | None = None
-        self._cls = ""
-        self._in_details = 0
-        self.feed(text)
-
-    def handle_starttag(self, tag, attrs):
-        a = dict(attrs)
-        if tag == "table":
-            self.tables.append([])
-        elif tag == "tr":
-            self.tables[-1].append([])
-        elif tag in ("td", "th"):
-            self._cell, self._cls = [], a.get("class") or ""
-        elif tag == "img":
-            self.images.append(a.get("src", ""))
-        elif tag == "a":
-            self.links.append(a.get("href", ""))
-        elif tag == "details":
-            self._in_details += 1
-            self.details.append("")
-
-    def handle_endtag(self, tag):
-        if tag in ("td", "th") and self._cell is not None:
-            self.tables[-1][-1].append(("".join(self._cell).strip(), self._cls))
-            self._cell = None
-        elif tag == "details":
-            self._in_details -= 1
-
-    def handle_data(self, data):
-        if self._cell is not None:
-            self._cell.append(data)
-        if self._in_details:
-            self.details[-1] += data
-
-    def table_with(self, *headers: str) -> list[list[tuple[str, str]]]:
-        """The first table whose header row starts with ``headers``."""
-        for t in self.tables:
-            if t and [text for text, _ in t[0][:len(headers)]] == list(headers):
-                return t
-        raise AssertionError(f"no table with headers {headers}")
-
-    def table_having(self, header: str) -> list[list[tuple[str, str]]]:
-        """The first table with a column ``header``."""
-        return next(t for t in self.tables if t and header in [text for text, _ in t[0]])
-
-
-def check_self_contained(text: str, page: Page, out: Path, min_figures: int = 2) -> None:
-    assert not EXTERNAL.search(text), EXTERNAL.search(text).group(0)
-    figures = [src for src in page.images if src.startswith("data:image/png;base64,")]
-    assert len(figures) >= min_figures and len(figures) == len(page.images)
-    for src in figures:
-        assert base64.b64decode(src.split(",", 1)[1])[:8] == b"\x89PNG\r\n\x1a\n"
-    for href in page.links:  # relative links to files that exist
-        assert not href.startswith("/") and (out.parent / href).exists(), href
-
-
 @pytest.fixture(scope="module")
 def puma_runs(tmp_path_factory):
     from typer.testing import CliRunner
@@ -258,7 +187,7 @@ def test_bootstrap_interval_and_ecdf_artists():
     import numpy as np
 
     from robctl.plots import campaign_figure, parameter_scatter_figure
-    from robctl.report import bootstrap_ci
+    from robctl.report_campaign import bootstrap_ci
 
     values = np.array([1.0, 2.0, 3.0, 4.0, 5.0])
     low, high = bootstrap_ci(values)
@@ -306,7 +235,7 @@ def test_report_of_an_identified_set(cli, write_spec, tmp_path):
     check_self_contained(text, page, out, min_figures=3)
     rows = page.table_with("data", "file", "samples", "contained")[1:]
     assert [r[0][0] for r in rows] == ["training", "training", "given"]
-    assert [r[-1][0] for r in rows[:2]] == ["pass", "pass"] and rows[0][3][0] == "1"
+    assert [r[-1][0] for r in rows[:2]] == ["pass", "pass"] and rows[0][3][0].endswith("(100%)")
     assert "Intervals" in text and "Disturbance box" in text and "HiGHS" in text
     not_a_set = write_spec({"name": "x"}, "x.yaml")
     refused = cli("report", not_a_set, "--out", tmp_path / "x.html")

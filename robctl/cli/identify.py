@@ -13,6 +13,7 @@ from rich.text import Text
 from ..atomic import refuse_non_regular
 from ..errors import SpecError
 from ..interrupts import sigterm_as_keyboard_interrupt
+from ..metrics import format_fraction
 from .common import EXIT_FAILED, EXIT_OK, err_console, handles_errors, out_console, print_json, print_warning, styled
 from .render import format_value
 
@@ -20,6 +21,9 @@ DATA_ARG = typer.Argument(..., help="run files (.h5, uses /q_meas, /tau_meas), R
                                     "(sensor_msgs/msg/JointState, sqlite3 or MCAP) or CSV (columns t, "
                                     "q_<joint>, tau_<joint>, in any order)",
                           exists=True, readable=True)
+
+REPORT_KEYS = ("training", "validation", "mean_width", "disturbance", "warnings", "test_end", "generators")
+"""The fit report's entries kept in the set file's provenance (``robctl report bounds.yaml`` shows them)."""
 
 
 def _sigterm_as_interrupt(func: Any) -> Any:
@@ -56,8 +60,9 @@ def identify(
         filter_: str = typer.Option("butterworth", "--filter", help="butterworth | savgol"),
         stride: int = typer.Option(1, "--stride", help="use every N-th sample"),
         test_end: int = typer.Option(4, "--test-end", help="rows of the test-end table (0: none)"),
-        plot: Optional[Path] = typer.Option(None, "--plot", dir_okay=False,
-                                            help="PNG of measured torque in the predicted band (seed 001 Fig. 6)"),
+        plot: Optional[Path] = typer.Option(
+            None, "--plot", dir_okay=False, help="PNG of measured torque in the predicted band (seed 001 Fig. 6), "
+                                                 "one per data file (FILE-<data file>.png when several)"),
         topic: str = typer.Option("/joint_states", "--topic", help="ROS 2 bags: the JointState topic"),
         rate: Optional[float] = typer.Option(
             None, "--rate", help="resample jittered stamps onto this rate, Hz (default: the median step's)"),
@@ -96,6 +101,7 @@ def identify(
         from ..identify.api import refuse_nonfinite_set
 
         refuse_nonfinite_set(result)
+        result.uset.provenance["report"] = {key: result.report[key] for key in REPORT_KEYS if key in result.report}
         ident.write_uncertainty_yaml(result.uset, rob, out)
         result.report["file"] = str(out)
     if plot is not None:
@@ -185,22 +191,42 @@ def _check(ident: Any, check: Path, data: list[Path], rob: Any, options: Any, js
 
 
 def _plot(result: Any, rob: Any, path: Path) -> None:
-    from ..plots import unique_pngs
-    from ..plots_identify import plot_torque_intervals
+    """The band plot of seed 001 Fig. 6 for every training data file (``--plot FILE.png``).
 
-    [path] = unique_pngs(path.parent, [path.stem])  # never overwrite: name-1.png, name-2.png…
-    import numpy as np
+    One data file: ``FILE.png``. Several: one PNG each, ``FILE-<data file's
+    stem>.png`` (with the file's position too, ``FILE-2-<stem>.png``, when
+    two data files share a stem). Nothing is overwritten: when any name is
+    taken, all get the next free suffix ``-1``, ``-2``… (`unique_pngs`).
+    """
+    from ..paths import safe_filename
+    from ..plots import unique_pngs
 
     train, (lower, upper) = result.training, result.training_interval
-    first = train.segment == 0
-    name = Path(train.files[0]["file"]).name
-    t, series = train.t[first], [train.tau[first], lower[first], upper[first]]
+    names = [Path(str(f["file"])).name for f in train.files]
+    stems = [safe_filename(Path(n).stem) for n in names]
+    if len(names) == 1:
+        wanted = [path.stem]
+    else:
+        shared = {s for s in stems if stems.count(s) > 1}
+        wanted = [f"{path.stem}-{k + 1}-{s}" if s in shared else f"{path.stem}-{s}" for k, s in enumerate(stems)]
+    for k, (name, target) in enumerate(zip(names, unique_pngs(path.parent, wanted))):
+        mine = train.segment == k  # Samples.segment: the index into files of each sample
+        if mine.any():
+            _plot_file(train.t[mine], [train.tau[mine], lower[mine], upper[mine]], rob,
+                       target, f"{rob.name}: measured torque in the identified interval\n{name}")
+
+
+def _plot_file(t: Any, series: list[Any], rob: Any, path: Path, title: str) -> None:
+    """One data file's band plot; gaps between its segments (and their trimmed edges) stay blank."""
+    import numpy as np
+
+    from ..plots_identify import plot_torque_intervals
+
     steps = np.diff(t)
     cuts = np.flatnonzero(steps > 1.5 * np.median(steps)) + 1 if steps.size else np.array([], dtype=int)
     t = np.insert(t, cuts, np.nan)  # a gap between segments (and their trimmed edges) stays blank;
     series = [np.insert(a, cuts, a[cuts - 1], axis=0) for a in series]  # finite values there: not "outside"
-    plot_torque_intervals(t, *series, rob.joint_names,
-                          path, f"{rob.name}: measured torque in the identified interval\n{name}")
+    plot_torque_intervals(t, *series, rob.joint_names, path, title)
     err_console.print(f"wrote {path}")
 
 
@@ -231,9 +257,9 @@ def print_identification_step(report: dict[str, Any], train_files: list[Path], v
     if not report.get("test_end"):
         out_console.print("test-end table: not computed (set identification.fit.test_end_levels, e.g. 4)")
     train, valid = report["training"], report.get("validation")
-    out_console.print(f"containment of the identified set: training {train['contained_fraction']:.4%} of "
-                      f"{train['samples']} samples" + (f", validation {valid['contained_fraction']:.4%} of "
-                                                       f"{valid['samples']}" if valid else ", no validation data"))
+    out_console.print("containment of the identified set (sample-joint pairs): training "
+                      + _pairs_inside(train) + (f", validation {_pairs_inside(valid)}" if valid
+                                                else ", no validation data"))
     out_console.print(f"identified set written to {set_file} (the controllers below run with it)")
     for line in report.get("warnings", []):
         print_warning(line)
@@ -263,6 +289,12 @@ def _print_report(report: dict[str, Any]) -> None:
         out_console.print(_test_end_table(report))
 
 
+def _pairs_inside(check: dict[str, Any]) -> str:
+    """``inside/all (p%)`` of a containment (``samples``, per-joint ``outside``), `format_fraction`'s format."""
+    pairs = int(check["samples"]) * len(check["outside"])
+    return format_fraction(check["contained_fraction"], pairs - int(sum(check["outside"])), pairs)
+
+
 def _joint_table(report: dict[str, Any]) -> Table:
     table = Table(title="per joint", title_justify="left")
     for column in ("joint", "disturbance d, N·m", "prior", "mean width, N·m", "training inside",
@@ -274,8 +306,8 @@ def _joint_table(report: dict[str, Any]) -> Table:
         table.add_row(row["joint"], _interval(row["lower"], row["upper"]),
                       _interval(row["prior_lower"], row["prior_upper"]), format_value(report["mean_width"][i]),
                       f"{train['samples'] - train['outside'][i]}/{train['samples']}", v)
-    table.caption = (f"training containment {train['contained_fraction']:.4%}"
-                     + (f", validation {valid['contained_fraction']:.4%}" if valid else ""))
+    table.caption = (f"sample-joint pairs inside: training {_pairs_inside(train)}"
+                     + (f", validation {_pairs_inside(valid)}" if valid else ""))
     return table
 
 
@@ -285,7 +317,7 @@ def _test_end_table(report: dict[str, Any]) -> Table:
         table.add_column(column, justify="right")
     for row in report["test_end"]:
         table.add_row(str(row["samples"]), format_value(row["mean_width"]),
-                      format_value(row["disturbance_radius_sum"]), f"{row['contained_fraction_all']:.4%}")
+                      format_value(row["disturbance_radius_sum"]), format_fraction(row["contained_fraction_all"]))
     return table
 
 
@@ -324,7 +356,7 @@ def _print_check(report: dict[str, Any]) -> None:
     for i, joint in enumerate(report["joints"]):
         table.add_row(joint, str(report["outside"][i]), format_value(report["max_excess"][i]),
                       format_value(report["mean_width"][i]))
-    table.caption = f"contained {report['contained_fraction']:.4%} of sample-joint pairs"
+    table.caption = f"sample-joint pairs inside: {_pairs_inside(report)}"
     out_console.print(table)
     if report["worst"]:
         worst = Table(title="worst samples", title_justify="left")
