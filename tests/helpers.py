@@ -365,3 +365,31 @@ def check_self_contained(text: str, page: Page, out: Path, min_figures: int = 2)
         assert base64.b64decode(src.split(",", 1)[1])[:8] == b"\x89PNG\r\n\x1a\n"
     for href in page.links:  # relative links to files that exist
         assert not href.startswith("/") and (out.parent / href).exists(), href
+
+
+# -- synthetic run files (plot and report tests) -------------------------------------------
+
+def synthetic_run(path, series, status="ok", summary=None, joint_names=None, controller="ctl", attrs=None):
+    """A run file with the given series ({name: (N, n) array}; "time" (N,)), for the plot tests."""
+    from robctl.plots import load_for_plot
+    from robctl.runlog import RunWriter, Series
+
+    t = series["time"]
+    n = series["q"].shape[1]
+    units = {"time": "s", "q": "rad", "q_des": "rad", "tau": "N*m", "saturated": "1"}
+    layout = {name: Series(() if name == "time" else (np.shape(a)[1],), units.get(name, "N*m"),
+                           *(("bool",) if name == "saturated" else ())) for name, a in series.items()}
+    head = {"controller": controller, "spec_name": "synthetic", "robot": "synthetic", "n_joints": n,
+            "joint_names": joint_names or [f"joint{j + 1}" for j in range(n)], "plant_sha256": "p",
+            "reference_sha256": "r", **(attrs or {})}
+    writer = RunWriter(path, len(t), layout, head, {})
+    for name, values in series.items():
+        writer.buffers[name][:] = values
+    return load_for_plot(writer.finish(status, len(t), {}, {"status": status, **(summary or {})}))
+
+
+def smooth_series(rows=800, n=2, scale=1.0):
+    """A smooth tracking run's series (q_des = sin, a constant 0.01·scale error, cosine torques), for plot tests."""
+    t = np.arange(rows) * 1e-3
+    q_des = np.column_stack([np.sin((j + 1) * t) for j in range(n)])
+    return {"time": t, "q": q_des - 0.01 * scale, "q_des": q_des, "tau": scale * np.cos(t)[:, None] * np.ones(n)}

@@ -10,7 +10,7 @@ import pytest
 
 from robctl.compare import IncomparableRunsError
 from robctl.plots import bound_figure, load_for_plot, plot_comparison, torque_figure, tracking_error_figure
-from tests.helpers import bounding_run, small_spec
+from tests.helpers import bounding_run, small_spec, smooth_series, synthetic_run
 
 
 @pytest.fixture
@@ -99,40 +99,16 @@ def test_plot_refuses_runs_of_different_trajectories_and_compare_agrees(cli, wri
 
 # -- figures a paper can use ------------------------------------------------------------------------------------
 
-def _synthetic(path, series, status="ok", summary=None, joint_names=None, controller="ctl", attrs=None):
-    """A run file with the given series ({name: (N, n) array}; "time" (N,)), for the plot tests."""
-    from robctl.runlog import RunWriter, Series
-
-    t = series["time"]
-    n = series["q"].shape[1]
-    units = {"time": "s", "q": "rad", "q_des": "rad", "tau": "N*m", "saturated": "1"}
-    layout = {name: Series(() if name == "time" else (np.shape(a)[1],), units.get(name, "N*m"),
-                           *(("bool",) if name == "saturated" else ())) for name, a in series.items()}
-    head = {"controller": controller, "spec_name": "synthetic", "robot": "synthetic", "n_joints": n,
-            "joint_names": joint_names or [f"joint{j + 1}" for j in range(n)], "plant_sha256": "p",
-            "reference_sha256": "r", **(attrs or {})}
-    writer = RunWriter(path, len(t), layout, head, {})
-    for name, values in series.items():
-        writer.buffers[name][:] = values
-    return load_for_plot(writer.finish(status, len(t), {}, {"status": status, **(summary or {})}))
-
-
-def _smooth(rows=800, n=2, scale=1.0):
-    t = np.arange(rows) * 1e-3
-    q_des = np.column_stack([np.sin((j + 1) * t) for j in range(n)])
-    return {"time": t, "q": q_des - 0.01 * scale, "q_des": q_des, "tau": scale * np.cos(t)[:, None] * np.ones(n)}
-
-
 def test_a_perturbation_a_rounding_error_outside_the_bound_gets_no_mark(tmp_path):
     """The true perturbation 1e-13 N·m above the upper bound (a vertex plant): the metric says sound, the
     plot agrees — no "outside the bound" mark (it used a strict comparison before)."""
     from robctl.metrics import bound_metrics, inside_bound
 
-    series = _smooth()
+    series = smooth_series()
     true = np.column_stack([np.sin(3 * series["time"]), np.cos(series["time"])])
     series.update({"perturbation/true": true + 1e-13, "perturbation/lower": true - 1.0,
                    "perturbation/upper": true})
-    run = _synthetic(tmp_path / "vertex.h5", series)
+    run = synthetic_run(tmp_path / "vertex.h5", series)
     s = run.series
     assert bound_metrics(s["perturbation/true"], s["perturbation/lower"], s["perturbation/upper"])[
         "bound_soundness"] == 1.0
@@ -143,7 +119,7 @@ def test_a_perturbation_a_rounding_error_outside_the_bound_gets_no_mark(tmp_path
     assert "sound on 100% of samples" in fig.axes[0].get_title()
     # a real violation is still marked, by the same function
     series["perturbation/true"] = true + 1e-3
-    marked = bound_figure(_synthetic(tmp_path / "outside.h5", series), "ia_pb")
+    marked = bound_figure(synthetic_run(tmp_path / "outside.h5", series), "ia_pb")
     assert "outside the bound" in [line.get_label() for line in marked.axes[0].get_lines()]
 
 
@@ -152,7 +128,7 @@ def test_a_label_has_one_colour_in_every_figure_and_medians_are_neutral(tmp_path
 
     from robctl.plots import MEDIAN_COLOR, PALETTE, campaign_figure, label_styles, run_figures
 
-    runs = [_synthetic(tmp_path / f"{name}.h5", _smooth(scale=k + 1.0), controller=name)
+    runs = [synthetic_run(tmp_path / f"{name}.h5", smooth_series(scale=k + 1.0), controller=name)
             for k, name in enumerate(["r_alpha", "ia_pb", "pd"])]
     styles = label_styles(["r_alpha", "ia_pb", "pd"])
     assert [s.color for s in styles.values()] == list(PALETTE[:3])
@@ -179,7 +155,7 @@ def test_long_joint_names_are_not_clipped(tmp_path):
     its panel (constrained layout, `fit_ylabel`)."""
     names = ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint", "wrist_2_joint",
              "wrist_3_joint"]
-    run = _synthetic(tmp_path / "ur5.h5", _smooth(n=6), joint_names=names)
+    run = synthetic_run(tmp_path / "ur5.h5", smooth_series(n=6), joint_names=names)
     for fig in (tracking_error_figure([run], ["ia_pb"]), torque_figure([run], ["ia_pb"])):
         fig.canvas.draw()
         renderer = fig.canvas.get_renderer()
@@ -193,15 +169,15 @@ def test_long_joint_names_are_not_clipped(tmp_path):
 
 def test_chattering_trace_is_an_envelope_and_a_diverged_spike_is_clipped(tmp_path):
     rows = 6000
-    smooth = _smooth(rows=rows)
-    chatter = _smooth(rows=rows)
+    smooth = smooth_series(rows=rows)
+    chatter = smooth_series(rows=rows)
     chatter["tau"] = chatter["tau"] + 5.0 * (-1.0) ** np.arange(rows)[:, None]  # bang-bang on a cosine
-    spike = _smooth(rows=rows)
+    spike = smooth_series(rows=rows)
     spike["tau"] = spike["tau"].copy()
     spike["tau"][3000:, :] = 3e4
-    runs = [_synthetic(tmp_path / "smooth.h5", smooth, controller="ia_pb"),
-            _synthetic(tmp_path / "chatter.h5", chatter, controller="r_alpha"),
-            _synthetic(tmp_path / "spike.h5", spike, status="diverged", controller="pd",
+    runs = [synthetic_run(tmp_path / "smooth.h5", smooth, controller="ia_pb"),
+            synthetic_run(tmp_path / "chatter.h5", chatter, controller="r_alpha"),
+            synthetic_run(tmp_path / "spike.h5", spike, status="diverged", controller="pd",
                        summary={"diverged_at_s": 3.0})]
     fig = torque_figure(runs, ["ia_pb", "r_alpha", "pd"])
     ax = fig.axes[0]
@@ -225,13 +201,13 @@ def test_chattering_trace_is_an_envelope_and_a_diverged_spike_is_clipped(tmp_pat
 def test_epsilon_band_settle_time_torque_limits_references_and_ultimate_bound(tmp_path):
     from robctl.plots import joint_figure, ultimate_figure
 
-    series = _smooth()
+    series = smooth_series()
     tau = series["tau"] * 20.0
     saturated = np.abs(tau) >= 15.0
     series["tau"] = np.clip(tau, -15.0, 15.0)
     series["saturated"] = saturated
     series["controller/r_norm"] = np.exp(-series["time"])[:, None]
-    run = _synthetic(tmp_path / "sat.h5", series, summary={
+    run = synthetic_run(tmp_path / "sat.h5", series, summary={
         "epsilon_rad": 0.02, "settle_time_s": 0.3, "ultimate_signal": "r_norm", "ultimate_bound": 0.9,
         "ultimate_unit": "rad/s"})
     fig = tracking_error_figure([run], ["ia_pb"])

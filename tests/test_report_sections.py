@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from tests.helpers import Page, check_self_contained, small_spec
+from tests.helpers import Page, check_self_contained, small_spec, smooth_series, synthetic_run
 
 from robctl.metrics import format_fraction
 from robctl.report_campaign import grouped_by_controller
@@ -286,14 +286,13 @@ def test_a_command_chattering_every_few_samples_is_drawn_as_an_envelope():
 def test_the_ultimate_bound_is_not_drawn_past_the_end_of_a_run_shorter_than_the_settle_time(tmp_path):
     """giusti shortened to 20 s (settle time 40 s): the bound was a dashed line over 20–40 s, where the
     run has no sample, and the axis ran to 40 s."""
-    from test_plot_content import _smooth, _synthetic
 
     from robctl.plots import ultimate_figure
 
-    data = _smooth(rows=400)
+    data = smooth_series(rows=400)
     t = data["time"]
     data["controller/r_norm"] = (0.5 + 0.0 * t)[:, None]
-    run = _synthetic(tmp_path / "short.h5", data, controller="ia_pb",
+    run = synthetic_run(tmp_path / "short.h5", data, controller="ia_pb",
                      summary={"settle_time_s": 2 * float(t[-1]), "ultimate_bound": 5.65,
                               "ultimate_signal": "r_norm", "ultimate_unit": "rad/s"})
     ax = ultimate_figure([run], ["ia_pb"]).axes[0]
