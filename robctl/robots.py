@@ -68,6 +68,82 @@ THETA_UNITS = ("per parameter (names in /plant param_names): kg (m), kg*m (mx, m
                "armature), N*m*s/rad (viscous), N*m (coulomb)")
 """The ``units`` text of a logged parameter vector θ (mixed units, in `Robot.param_names` order)."""
 
+PRISMATIC_UNITS = {
+    "rad": "m", "rad/s": "m/s", "rad/s^2": "m/s^2", "rad/s²": "m/s²",
+    "N*m": "N", "N·m": "N", "N*m/s": "N/s", "N·m/s": "N/s",
+    "N*m/rad": "N/m", "N·m/rad": "N/m", "N*m*s/rad": "N*s/m", "N·m·s/rad": "N·s/m",
+    "kg*m^2": "kg", "kg·m²": "kg",
+}
+"""A rotational joint unit → the same quantity's unit at a prismatic joint (position rad → m, effort N·m → N,
+viscous N·m·s/rad → N·s/m, armature kg·m² → kg, the reflected mass); both the UDUNITS (``N*m``) and the display
+(``N·m``) spellings."""
+
+
+def joint_unit(unit: str, joint_type: str) -> str:
+    """The unit of a per-joint quantity at a joint of ``joint_type``.
+
+    Parameters
+    ----------
+    unit : str
+        The quantity's unit at a revolute joint (``rad``, ``N*m``, ``N·m·s/rad``...).
+    joint_type : str
+        The URDF type (``revolute``, ``continuous``, ``prismatic``).
+
+    Returns
+    -------
+    str
+        ``unit`` for a rotational joint; its prismatic counterpart (`PRISMATIC_UNITS`)
+        for a prismatic one; ``unit`` unchanged when it has none (``s``, ``A``, ``V``).
+    """
+    return PRISMATIC_UNITS.get(unit, unit) if joint_type == "prismatic" else unit
+
+
+@dataclass(frozen=True)
+class JointUnits:
+    """The SI units of one joint's quantities (UDUNITS spelling, ``N*m``), by its type.
+
+    Attributes
+    ----------
+    position, velocity, acceleration : str
+        ``rad``, ``rad/s``, ``rad/s^2`` (revolute, continuous) or ``m``, ``m/s``, ``m/s^2`` (prismatic).
+    effort : str
+        ``N*m`` or ``N``.
+    viscous : str
+        ``N*m*s/rad`` or ``N*s/m``.
+    stiffness : str
+        ``N*m/rad`` or ``N/m``.
+    armature : str
+        ``kg*m^2`` (reflected rotor inertia) or ``kg`` (reflected mass).
+    """
+
+    position: str
+    velocity: str
+    acceleration: str
+    effort: str
+    viscous: str
+    stiffness: str
+    armature: str
+
+    @classmethod
+    def of(cls, joint_type: str) -> "JointUnits":
+        """The units of a joint of URDF type ``joint_type``."""
+        rot = ("rad", "rad/s", "rad/s^2", "N*m", "N*m*s/rad", "N*m/rad", "kg*m^2")
+        return cls(*(joint_unit(u, joint_type) for u in rot))
+
+
+def display_unit(unit: str) -> str:
+    """A UDUNITS unit as tables print it: ``N*m*s/rad`` → ``N·m·s/rad``, ``rad/s^2`` → ``rad/s²``."""
+    return unit.replace("*", "·").replace("^2", "²").replace("^3", "³")
+
+
+def joint_units_text(unit: str, joint_types: "list[str] | tuple[str, ...]") -> str:
+    """The unit of a per-joint (or joint-mixing) quantity over joints of ``joint_types``.
+
+    ``unit`` where every joint has it (rotational robots: always), the one
+    prismatic unit for an all-prismatic robot, else both, ``"rad, m"``.
+    """
+    return ", ".join(dict.fromkeys(joint_unit(unit, t) for t in joint_types)) or unit
+
 
 class JointSidecar(SpecModel):
     """Per-joint data the URDF does not carry."""
@@ -161,7 +237,18 @@ class Robot:
         self.torque_limit_source = sources[0] if len(set(sources)) == 1 else ", ".join(sources)
         """Where `torque_limit` came from (``sidecar``, ``URDF``, ``none``, or one word per joint)."""
         self.velocity_limit = _urdf_limits(self.model.velocityLimit)
-        """|q̇| limit per joint from the URDF's ``velocity``, rad/s (inf where not given); not enforced."""
+        """|q̇| limit per joint from the URDF's ``velocity``, rad/s or m/s (inf where not given); not enforced
+        (`robctl.reference_limits` warns of a reference past it)."""
+        self.joint_types = [self.readout.joint_types.get(j, "revolute") for j in self.joint_names]
+        """URDF type of each joint (``revolute``, ``continuous``, ``prismatic``)."""
+        self.joint_units = [JointUnits.of(t) for t in self.joint_types]
+        """`JointUnits` of each joint: rad, rad/s, N·m... or, for a prismatic joint, m, m/s, N, N·s/m, kg."""
+        lower, upper = (np.array(self.model.lowerPositionLimit, dtype=float),
+                        np.array(self.model.upperPositionLimit, dtype=float))
+        unset = ~(lower < upper) | (lower < -1e300) | (upper > 1e300)  # no <limit>, or a continuous joint
+        lower[unset], upper[unset] = -np.inf, np.inf
+        self.position_limit = (lower, upper)
+        """URDF ``lower``/``upper`` per joint, rad or m (±inf for continuous joints and where not given)."""
         self.coulomb_velocity_scale = sidecar.coulomb_velocity_scale
         self.n_body_params = N_BODY_PARAMS * len(self.bodies)
         self.n_params = self.n_body_params + len(JOINT_PARAM_NAMES) * self.n

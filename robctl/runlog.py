@@ -17,14 +17,31 @@ Layout versions. The root attribute ``layout_version`` (an integer,
 - **1**: no dimension scales (not NetCDF-4), a ``unit`` attribute per
   series, matrix attributes stored 2-D. Written by robctl 0.1 before run
   files were NetCDF-4; such files have no ``layout_version``.
-- **2**: today's layout, described here: dimension scales ``time`` and
-  ``joint``, CF ``units``, flattened matrix attributes with ``<name>_shape``.
-  Files of robctl 0.1 written after the NetCDF-4 change have this layout but
-  no attribute yet: a file without ``layout_version`` is layout 2 when
-  ``/time`` is a dimension scale, else 1.
+- **2**: dimension scales ``time`` and ``joint``, CF ``units``, flattened
+  matrix attributes with ``<name>_shape``; flags (``/saturated``, the root
+  ``complete``, ``/plant`` ``in_set``...) stored as HDF5 booleans (an enum
+  that ``ncdump`` and netCDF-C hide). Files of robctl 0.1 written after the
+  NetCDF-4 change have this layout but no attribute yet: a file without
+  ``layout_version`` is layout 2 when ``/time`` is a dimension scale, else 1.
+- **3**: today's layout, described here: layout 2 readable by every NetCDF
+  tool. Flags are ``int8``: the series ``/saturated`` with CF
+  ``flag_values = [0, 1]`` and ``flag_meanings``, a flag attribute (root
+  ``complete``, ``/plant`` ``in_set``, ``/summary`` ``plant_in_set``...) as
+  0/1, its name listed in the attribute ``robctl_flags`` of its group (or
+  the root), so `read_run` gives ``bool`` again. The root has
+  ``Conventions = "CF-1.10"``. Every ``units`` parses with UDUNITS
+  (`udunits_parseable`): a signal whose unit is free text ("s/rad per N*m",
+  a plugin's "‖Yᵀσ‖ (mixed units)") has no ``units`` but ``long_name``
+  ``"<signal> [<text>]"`` and the text in ``robctl_units``. A per-joint
+  series of a robot with prismatic and revolute joints has each joint's
+  unit in ``joint_units`` (one string per joint, rad / m, N*m / N...) and no
+  single ``units``; the root attribute ``joint_types`` (only for robots with
+  a prismatic joint) gives each joint's URDF type.
 
 A file of a later layout than `LAYOUT_VERSION` is refused (`RunFileError`)
-rather than misread. `read_run` reads layouts 1 and 2 alike.
+rather than misread. `read_run` reads layouts 1, 2 and 3 alike: booleans
+and 0/1 flags both read as ``bool``, a unit from ``units``, ``robctl_units``
+or (layout 1) ``unit``.
 
 The file is also NetCDF-4: ``/time`` is the (unlimited) dimension ``time``
 and ``/joint`` (the URDF joint names) the dimension ``joint``, attached as
@@ -54,6 +71,7 @@ import contextlib
 import errno
 import fcntl
 import os
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -68,7 +86,7 @@ from .limits import format_size
 from .paths import check_input_file, describe_file
 from .status import RunStatus
 
-LAYOUT_VERSION = 2
+LAYOUT_VERSION = 3
 """The run-file layout this robctl writes (root attribute ``layout_version``; the module docstring defines each)."""
 
 MAX_RUN_FILE_BYTES = 2**40
@@ -99,13 +117,100 @@ NETCDF_DIMENSION_ONLY = "This is a netCDF dimension but not a netCDF variable."
 """NAME of a scale that is only a dimension (netCDF-C's convention, followed by the length in %10d)."""
 
 
+CONVENTIONS = "CF-1.10"
+"""The root attribute ``Conventions`` (layout 3)."""
+
+FLAG_DTYPE = "i1"
+"""Dtype of a flag series (int8 0/1 with CF ``flag_values``/``flag_meanings``: netCDF-C hides HDF5 booleans)."""
+
+SATURATED_MEANINGS = ("not_saturated", "saturated")
+"""CF ``flag_meanings`` of ``/saturated`` (values 0, 1)."""
+
+FLAGS_ATTR = "robctl_flags"
+"""Attribute listing a group's (or the root's) flag attributes, stored 0/1 and read back as ``bool``."""
+
+UNITS_TEXT_ATTR = "robctl_units"
+"""Attribute holding a unit UDUNITS cannot parse (free text), which is then no ``units``."""
+
+#: Unit symbols robctl's UDUNITS check accepts (SI, with the SI prefixes below), and dimensionless ``1``.
+_UDUNITS_SYMBOLS = {"s", "m", "g", "kg", "N", "A", "V", "W", "J", "Hz", "rad", "sr", "ohm", "H", "F", "C", "K",
+                    "Pa", "T", "Wb", "S", "min", "h", "degree", "percent", "count"}
+_PREFIXES = ("", "m", "u", "n", "k", "M", "G", "c", "d", "p", "µ")
+_UNIT_TOKEN = re.compile(r"\s*(?:([A-Za-zµ]+)|([0-9]+(?:\.[0-9]*)?(?:[eE][+-]?[0-9]+)?)|(\*\*|[*./^()\-]))")
+
+
+def udunits_parseable(unit: str) -> bool:
+    """Whether ``unit`` is a unit UDUNITS-2 parses (products, quotients, integer powers of SI symbols).
+
+    A conservative subset of the UDUNITS grammar: symbols of
+    ``_UDUNITS_SYMBOLS`` with an SI prefix, numbers, ``*``, ``.``, spaces,
+    ``/``, ``^`` or ``**`` with an integer exponent, parentheses. Anything
+    else (``‖e‖``, "per", commas, words) is free text: the run file then
+    moves it to ``long_name`` (`cf_unit_attrs`).
+    """
+    text, pos, depth, expect_operand = unit.strip(), 0, 0, True
+    if not text:
+        return False
+    while pos < len(text):
+        match = _UNIT_TOKEN.match(text, pos)
+        if not match or match.end() == pos:
+            return False
+        pos = match.end()
+        word, number, op = match.groups()
+        if word is not None:
+            if not any(word.startswith(p) and word[len(p):] in _UDUNITS_SYMBOLS for p in _PREFIXES):
+                return False
+            expect_operand = False
+        elif number is not None:
+            expect_operand = False
+        elif op == "(":
+            depth += 1
+            expect_operand = True
+        elif op == ")":
+            depth -= 1
+            if depth < 0 or expect_operand:
+                return False
+        elif op == "-":
+            if not expect_operand:  # a sign, only before a number (an exponent)
+                return False
+        else:  # * . / ^ **
+            if expect_operand:
+                return False
+            expect_operand = True
+    return depth == 0 and not expect_operand
+
+
+def cf_unit_attrs(name: str, unit: str) -> dict[str, str]:
+    """The unit attributes of series ``name``: ``units``, or (free text) ``long_name`` and `UNITS_TEXT_ATTR`."""
+    if unit in ("", "1") or udunits_parseable(unit):
+        return {"units": unit}
+    return {"long_name": f"{name.rsplit('/', 1)[-1]} [{unit}]", UNITS_TEXT_ATTR: unit}
+
+
 @dataclass(frozen=True)
 class Series:
-    """A logged time series: per-sample shape, unit, and dtype (``"f8"``, or ``"bool"`` for flags)."""
+    """A logged time series.
+
+    Attributes
+    ----------
+    shape : tuple of int
+        Per-sample shape.
+    unit : str
+        Its unit (UDUNITS where it can be; free text goes to ``long_name``: `cf_unit_attrs`).
+    dtype : str
+        ``"f8"``, or `FLAG_DTYPE` for flags.
+    joint_units : tuple of str
+        Per-joint units where they differ across joints (a robot with prismatic and revolute joints); empty
+        when ``unit`` holds for every joint.
+    flag_meanings : tuple of str
+        CF ``flag_meanings`` of a flag series (values 0, 1, ...); empty for data.
+    """
 
     shape: tuple[int, ...]
     unit: str
     dtype: str = "f8"
+    joint_units: tuple[str, ...] = ()
+    flag_meanings: tuple[str, ...] = ()
 
 
 def unique_path(path: Path, reserved: Path | None = None) -> Path:
@@ -155,9 +260,8 @@ class RunWriter:
         self.flushed = 0
         self.io = _GuardedFile.create(self.partial)
         self.file = h5py.File(self.io, "w")
-        for key, value in {"robctl_version": __version__, "layout_version": LAYOUT_VERSION, **attrs,
-                           "complete": False, "status": "running"}.items():
-            self.file.attrs[key] = _attr(value)
+        self._set_attrs(self.file, {"robctl_version": __version__, "layout_version": LAYOUT_VERSION,
+                                    "Conventions": CONVENTIONS, **attrs, "complete": False, "status": "running"})
         for group, group_attrs in groups.items():
             self.write_group(group, group_attrs)
         for name, s in series.items():
@@ -165,7 +269,7 @@ class RunWriter:
             ds = self.file.create_dataset(name, shape=(0, *s.shape), maxshape=(None, *s.shape),
                                           dtype=s.dtype, chunks=(chunk_rows, *s.shape),
                                           compression="gzip", compression_opts=4, shuffle=True)
-            ds.attrs["units"] = s.unit
+            _series_attrs(ds, name, s)
         label_dimensions(self.file, joint_names)
         self.file.flush()
         self._check("create")
@@ -173,12 +277,22 @@ class RunWriter:
     def write_group(self, group: str, group_attrs: dict[str, Any]) -> None:
         """Create (or extend) an attribute-only group."""
         g = self.file[group] if group in self.file else self.file.create_group(group, track_order=True)
-        for key, value in group_attrs.items():
+        self._set_attrs(g, group_attrs)
+
+    @staticmethod
+    def _set_attrs(obj: Any, values: dict[str, Any]) -> None:
+        """Set attributes (flags as int8 0/1 listed in `FLAGS_ATTR`; matrices flattened with ``<name>_shape``)."""
+        flags = list(_py(obj.attrs.get(FLAGS_ATTR, [])) or [])
+        for key, value in values.items():
+            if isinstance(value, (bool, np.bool_)):
+                flags += [key] if key not in flags else []
             value = _attr(value)
             if isinstance(value, np.ndarray) and value.ndim > 1:  # NetCDF attributes are 1-D
-                g.attrs[key + SHAPE_SUFFIX] = np.array(value.shape, dtype=np.int64)
+                obj.attrs[key + SHAPE_SUFFIX] = np.array(value.shape, dtype=np.int64)
                 value = value.ravel()
-            g.attrs[key] = value
+            obj.attrs[key] = value
+        if flags:
+            obj.attrs[FLAGS_ATTR] = np.array(flags, dtype=h5py.string_dtype())
 
     def flush(self, upto: int) -> None:
         """Write buffered rows [flushed, upto) to the file and flush it."""
@@ -200,10 +314,7 @@ class RunWriter:
         """
         self.flush(n_rows)
         self.write_group("summary", summary)
-        for key, value in attrs.items():
-            self.file.attrs[key] = _attr(value)
-        self.file.attrs["status"] = _attr(status)
-        self.file.attrs["complete"] = status == RunStatus.OK
+        self._set_attrs(self.file, {**attrs, "status": status, "complete": status == RunStatus.OK})
         self.file.close()
         self._check("finish")
         self.io.close()
@@ -213,8 +324,7 @@ class RunWriter:
         """Close after an error: rows so far, ``complete = False``; `RunWriteError` if that fails to reach the disk."""
         try:
             self.flush(n_rows)
-            for key, value in {**attrs, "status": status, "complete": False}.items():
-                self.file.attrs[key] = _attr(value)
+            self._set_attrs(self.file, {**attrs, "status": status, "complete": False})
         finally:
             self.file.close()
         self._check("finish")
@@ -373,10 +483,27 @@ def _dimension_only(ds: h5py.Dataset, axis: int, size: int) -> h5py.Dataset:
     return scale
 
 
+def _series_attrs(ds: h5py.Dataset, name: str, s: Series) -> None:
+    """A series' CF attributes: ``units`` (or free text in ``long_name``), per-joint units, flag values."""
+    if s.flag_meanings:
+        ds.attrs["units"] = s.unit
+        ds.attrs["flag_values"] = np.arange(len(s.flag_meanings), dtype=np.int8)
+        ds.attrs["flag_meanings"] = " ".join(s.flag_meanings)
+        return
+    if s.joint_units:  # a prismatic and a revolute joint: no one unit
+        ds.attrs["long_name"] = f"{name.rsplit('/', 1)[-1]} (units per joint: joint_units)"
+        ds.attrs["joint_units"] = np.array(list(s.joint_units), dtype=h5py.string_dtype())
+        return
+    for key, value in cf_unit_attrs(name, s.unit).items():
+        ds.attrs[key] = value
+
+
 def _attr(value: Any) -> Any:
-    """An HDF5-storable form of an attribute value."""
+    """An HDF5-storable form of an attribute value (a flag as int8 0/1: netCDF-C hides HDF5 booleans)."""
     if value is None:
         return "none"
+    if isinstance(value, (bool, np.bool_)):
+        return np.int8(bool(value))
     if isinstance(value, str):
         return str(value)  # a str subclass (a RunStatus) as plain text: h5py stores exact str only
     if isinstance(value, (list, tuple)) and value and all(isinstance(v, str) for v in value):
@@ -400,11 +527,22 @@ class RunData:
     groups: dict[str, dict[str, Any]]
     series: dict[str, np.ndarray]
     units: dict[str, str] = field(default_factory=dict)
+    """Every series' unit: ``units`` (a mixed per-joint series: its distinct units, ``"rad, m"``)."""
     layout: int = LAYOUT_VERSION
     """The file's layout version (module docstring): 1 without dimension scales, 2 NetCDF-4."""
     abandoned: bool = False
     """The file says ``running`` but no robctl writes it: its writer was killed (``status`` then reads
     ``interrupted``, with a ``reason``)."""
+
+    joint_units: dict[str, list[str]] = field(default_factory=dict)
+    """Per-joint units of the series whose joints differ (prismatic and revolute joints, layout 3)."""
+
+    @property
+    def joint_types(self) -> list[str]:
+        """Each joint's URDF type (``revolute`` where the file does not say: rotational robots, old files)."""
+        types = self.attrs.get("joint_types")
+        n = int(self.attrs.get("n_joints", 0) or 0)
+        return list(types) if isinstance(types, list) and len(types) == n else ["revolute"] * n
 
     @property
     def labelled(self) -> bool:
@@ -469,19 +607,28 @@ def read_run(path: Path, series: bool | list[str] = False) -> RunData:
         missing = [key for key in REQUIRED_ATTRS if key not in f.attrs]
         if missing:
             raise RunFileError(f"malformed robctl run file (no root attribute {', '.join(missing)})", file=str(path))
-        attrs = {k: _py(v) for k, v in f.attrs.items()}
+        attrs = _flags_as_bool({k: _py(v) for k, v in f.attrs.items()})
         _check_layout(f, Path(path), attrs)
         groups: dict[str, dict[str, Any]] = {}
         data: dict[str, np.ndarray] = {}
         units: dict[str, str] = {}
+        joint_units: dict[str, list[str]] = {}
 
         def visit(name: str, obj: Any) -> None:
             if isinstance(obj, h5py.Group) and len(obj.attrs):
-                groups[name] = _unflatten({k: _py(v) for k, v in obj.attrs.items()}, Path(path), name)
+                groups[name] = _unflatten(_flags_as_bool({k: _py(v) for k, v in obj.attrs.items()}), Path(path), name)
             elif isinstance(obj, h5py.Dataset) and not _is_dimension(obj, name):
-                units[name] = str(_py(obj.attrs.get("units", obj.attrs.get("unit", ""))))
+                a = obj.attrs
+                per_joint = _py(a["joint_units"]) if "joint_units" in a else None
+                if isinstance(per_joint, list):
+                    joint_units[name] = [str(u) for u in per_joint]
+                    units[name] = ", ".join(dict.fromkeys(joint_units[name]))
+                else:
+                    units[name] = str(_py(a.get("units", a.get(UNITS_TEXT_ATTR, a.get("unit", "")))))
                 if series is True or (series and name in series):
                     data[name] = obj[()]
+                    if "flag_values" in a:
+                        data[name] = data[name] != 0  # read as bool, like the boolean-era files
 
         f.visititems(visit)
     _check_series(Path(path), data, series)
@@ -489,7 +636,16 @@ def read_run(path: Path, series: bool | list[str] = False) -> RunData:
     if abandoned:
         attrs["status"] = RunStatus.INTERRUPTED.value
         attrs.setdefault("reason", "the robctl writing this file was killed before it could finish it")
-    return RunData(Path(path), attrs, groups, data, units, layout, abandoned)
+    return RunData(Path(path), attrs, groups, data, units, layout, abandoned, joint_units)
+
+
+def _flags_as_bool(attrs: dict[str, Any]) -> dict[str, Any]:
+    """Attributes with the flags `FLAGS_ATTR` lists (int8 0/1, layout 3) as ``bool``, the list itself dropped."""
+    flags = attrs.pop(FLAGS_ATTR, None)
+    for key in flags if isinstance(flags, list) else []:
+        if key in attrs and isinstance(attrs[key], (int, np.integer, bool)):
+            attrs[key] = bool(attrs[key])
+    return attrs
 
 
 def _check_layout(f: h5py.File, path: Path, attrs: dict[str, Any]) -> None:

@@ -35,7 +35,8 @@ from .metrics import (
 )
 from .motors import motor_param_names
 from .paths import safe_filename
-from .runlog import RunWriter, Series
+from .robots import PRISMATIC_UNITS, joint_unit
+from .runlog import FLAG_DTYPE, SATURATED_MEANINGS, RunWriter, Series
 from .sim import SimResult, simulate
 from .spec import LoadedSpec
 from .status import RunStatus
@@ -73,26 +74,39 @@ def default_output_path(out_dir: Path, name: str, label: str | None = None) -> P
 
 
 def series_layout(exp: Experiment, controller: Controller) -> dict[str, Series]:
-    """The time series a run of ``controller`` logs (docs/architecture.md, "The run file")."""
+    """The time series a run of ``controller`` logs (docs/architecture.md, "The run file").
+
+    A per-joint series has each joint's unit (`robctl.robots.joint_unit`: m, m/s, N at a prismatic joint);
+    a rotational robot's are the revolute units throughout.
+    """
     n = exp.robot.n
     js = (n,)
+    types = tuple(exp.robot.joint_types)
+
+    def per_joint(unit: str, dtype: str = "f8") -> Series:
+        units = tuple(joint_unit(unit, t) for t in types)
+        return Series(js, unit, dtype, units if any(u != unit for u in units) else ())
+
     layout = {
         "time": Series((), "s"),
-        "q": Series(js, "rad"), "dq": Series(js, "rad/s"),
-        "q_des": Series(js, "rad"), "dq_des": Series(js, "rad/s"), "ddq_des": Series(js, "rad/s^2"),
-        "tau": Series(js, "N*m"), "tau_command": Series(js, "N*m"), "saturated": Series(js, "1", "bool"),
-        "disturbance": Series(js, "N*m"),
-        "q_meas": Series(js, "rad"), "dq_meas": Series(js, "rad/s"), "tau_meas": Series(js, "N*m"),
+        "q": per_joint("rad"), "dq": per_joint("rad/s"),
+        "q_des": per_joint("rad"), "dq_des": per_joint("rad/s"), "ddq_des": per_joint("rad/s^2"),
+        "tau": per_joint("N*m"), "tau_command": per_joint("N*m"),
+        "saturated": Series(js, "1", FLAG_DTYPE, flag_meanings=SATURATED_MEANINGS),
+        "disturbance": per_joint("N*m"),
+        "q_meas": per_joint("rad"), "dq_meas": per_joint("rad/s"), "tau_meas": per_joint("N*m"),
         "controller/step_time_s": Series((), "s"),
     }
     bounding = isinstance(controller, BoundingController)
     for name, value in controller.signals.items():
         if bounding and name in controller.BOUND_SIGNALS:  # logged under /perturbation
             continue
-        layout[f"controller/{name}"] = Series(value.shape, controller.signal_units[name])
+        unit = controller.signal_units[name]
+        layout[f"controller/{name}"] = (per_joint(unit) if value.shape == js and unit in PRISMATIC_UNITS
+                                        else Series(value.shape, unit))
     if bounding:
         for part in ("true", "lower", "upper"):
-            layout[f"perturbation/{part}"] = Series(js, "N*m")
+            layout[f"perturbation/{part}"] = per_joint("N*m")
     if exp.plant_motors is not None:  # motor-driven: /tau is N K_T I, /saturated the voltage's
         layout.update({"current": Series(js, "A"), "current_meas": Series(js, "A"),
                        "voltage": Series(js, "V"), "voltage_command": Series(js, "V"),
@@ -251,6 +265,7 @@ def _root_attrs(exp: Experiment, controller: Controller) -> dict[str, Any]:
         "substeps": exp.substeps,
         "n_joints": exp.robot.n,
         "joint_names": exp.robot.joint_names,
+        **({"joint_types": list(exp.robot.joint_types)} if "prismatic" in exp.robot.joint_types else {}),
         "plant_sha256": _plant_sha256(exp),
         "reference_sha256": hashlib.sha256(np.ascontiguousarray(exp.reference.q).tobytes()).hexdigest(),
     }

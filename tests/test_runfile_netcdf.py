@@ -69,7 +69,8 @@ def test_xarray_opens_a_run_file_with_named_dimensions_joint_names_and_units(fil
 def test_groups_open_with_group_and_every_variable_has_units(files, key, group):
     with xr.open_dataset(files[key], engine="h5netcdf", group=group) as ds:
         assert "time" in ds.dims and ds.sizes["time"] == 20
-        assert ds.data_vars and all("units" in ds[name].attrs for name in ds.data_vars)
+        assert ds.data_vars and all("units" in ds[name].attrs or "robctl_units" in ds[name].attrs  # free text:
+                                    for name in ds.data_vars)                               # in long_name (layout 3)
         if group == "perturbation":
             assert set(ds.data_vars) == {"true", "lower", "upper"} and ds.lower.dims == ("time", "joint")
             assert ds.lower.attrs["units"] == "N*m"
