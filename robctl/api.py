@@ -29,7 +29,7 @@ from .compare import compare as _compare
 from .errors import RunFileError, SpecError
 from .identify.api import identify_data as identify
 from .pipeline import run_spec
-from .runlog import JOINT_DIM, TIME_DIM, RunData, read_run
+from .runlog import FLAGS_ATTR, JOINT_DIM, TIME_DIM, RunData, read_run
 from .runner import RunResult
 from .spec import LoadedSpec, spec_from_data
 from .spec import load_spec as _load_spec
@@ -131,9 +131,12 @@ def open_run(path: Path | str, group: str | None = None) -> xr.Dataset:
     Returns
     -------
     xarray.Dataset
-        Dimensions ``time`` (s) and ``joint`` (coordinate: the joint names);
-        the root's (or the group's) attributes as ``attrs``, ``units`` on
-        every variable. A group gets the root's ``time`` and ``joint``
+        Dimensions ``time`` (s) and ``joint`` (coordinate: the joint names;
+        with a prismatic joint also ``joint_type``, and a per-joint series'
+        units in its ``joint_units`` attribute: rad / m, N*m / N); the root's
+        (or the group's) attributes as ``attrs`` (flags such as ``complete``
+        as bool), ``units`` on every variable whose unit UDUNITS reads (free
+        text in ``long_name``, `robctl.runlog` layout 3). A group gets the root's ``time`` and ``joint``
         coordinates. Files of layout 1 (robctl 0.1, no dimension scales) are
         labelled the same way from their layout (`robctl.runlog`).
 
@@ -157,9 +160,15 @@ def open_run(path: Path | str, group: str | None = None) -> xr.Dataset:
         return _dataset_from_layout(read_run(path, series=True), group)
     with xr.open_dataset(path, engine="h5netcdf", group=group) as ds:
         ds = ds.load()
+    ds.attrs = {k: v for k, v in ds.attrs.items() if k != FLAGS_ATTR}
+    flags = run.attrs if group is None else run.groups.get(group, {})
+    ds.attrs.update({k: v for k, v in flags.items() if isinstance(v, bool) and k in ds.attrs})  # 0/1 → bool
     coords = {TIME_DIM: xr.Variable(TIME_DIM, run.series[TIME_DIM], {"units": run.units.get(TIME_DIM, "s")}),
               JOINT_DIM: list(run.attrs.get("joint_names") or [])}
-    return ds.assign_coords({k: v for k, v in coords.items() if k in ds.dims and k not in ds.coords})
+    ds = ds.assign_coords({k: v for k, v in coords.items() if k in ds.dims and k not in ds.coords})
+    if JOINT_DIM in ds.dims and "joint_types" in run.attrs:  # a robot with a prismatic joint
+        ds = ds.assign_coords(joint_type=(JOINT_DIM, run.joint_types))
+    return ds
 
 
 def compare(inputs: Path | str | Sequence[Path | str], *, metrics: Sequence[str] | None = None,

@@ -18,6 +18,8 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from .units import joint_unit, joint_units_text
+
 
 class Better(str, Enum):
     """Which way a metric is better: `LOWER`, `HIGHER`, or `NONE` (a setting, a text, a flag: never ranked)."""
@@ -94,6 +96,10 @@ class MetricInfo:
     unit_key : str
         The summary entry that holds the unit when it depends on the run
         (the ultimate bound's signal); ``unit`` is then empty.
+    per_joint_unit : bool
+        ``unit`` is a revolute joint's (rad, N·m): a prismatic joint's value
+        is in m, N (`robctl.units.joint_unit`), and a value mixing joints of
+        both kinds in both (`metric_unit`, ``"rad, m"``).
     """
 
     key: str
@@ -105,6 +111,7 @@ class MetricInfo:
     campaign_order: int = 0
     campaign_label: str = ""
     unit_key: str = ""
+    per_joint_unit: bool = False
 
     @property
     def lower_is_better(self) -> bool:
@@ -133,25 +140,26 @@ METRICS: dict[str, MetricInfo] = _registry(
     MetricInfo("status", "status", "", _N, Shown.HIDDEN),
     MetricInfo("controller", "controller", "", _N, Shown.HIDDEN),
     MetricInfo("plant_in_set", "true plant inside the uncertainty set", "", _N, Shown.HIDDEN),
+    MetricInfo("joint_types", "URDF type of each joint (robots with a prismatic joint)", "", _N, Shown.HIDDEN),
     # tracking (robctl.metrics.tracking_metrics)
-    MetricInfo("rms_error_rad", "RMS ‖e‖", "rad", campaign=Campaign.PLOT, campaign_order=1),
-    MetricInfo("rms_error_per_joint_rad", "RMS |e_i| per joint", "rad"),
-    MetricInfo("max_error_rad", "max ‖e‖", "rad", campaign=Campaign.PLOT, campaign_order=3),
-    MetricInfo("max_abs_error_per_joint_rad", "max |e_i| per joint", "rad"),
-    MetricInfo("rms_error_settled_rad", "RMS ‖e‖ after settling", "rad"),
-    MetricInfo("max_error_settled_rad", "max ‖e‖ after settling", "rad", campaign=Campaign.PLOT, campaign_order=2),
-    MetricInfo("final_error_rad", "final ‖e‖", "rad", campaign=Campaign.STATS),
-    MetricInfo("epsilon_rad", "ε (ball radius, a setting)", "rad", _N),
+    MetricInfo("rms_error_rad", "RMS ‖e‖", "rad", campaign=Campaign.PLOT, campaign_order=1, per_joint_unit=True),
+    MetricInfo("rms_error_per_joint_rad", "RMS |e_i| per joint", "rad", per_joint_unit=True),
+    MetricInfo("max_error_rad", "max ‖e‖", "rad", campaign=Campaign.PLOT, campaign_order=3, per_joint_unit=True),
+    MetricInfo("max_abs_error_per_joint_rad", "max |e_i| per joint", "rad", per_joint_unit=True),
+    MetricInfo("rms_error_settled_rad", "RMS ‖e‖ after settling", "rad", per_joint_unit=True),
+    MetricInfo("max_error_settled_rad", "max ‖e‖ after settling", "rad", campaign=Campaign.PLOT, campaign_order=2, per_joint_unit=True),
+    MetricInfo("final_error_rad", "final ‖e‖", "rad", campaign=Campaign.STATS, per_joint_unit=True),
+    MetricInfo("epsilon_rad", "ε (ball radius, a setting)", "rad", _N, per_joint_unit=True),
     MetricInfo("settle_time_s", "settling time (a setting)", "s", _N),
     MetricInfo("time_to_epsilon_s", "time to stay in ε-ball", "s"),
     MetricInfo("within_epsilon_settled", "‖e‖ < ε after settling", "fraction", _H),
     # effort
-    MetricInfo("rms_torque_Nm", "RMS torque per joint", "N·m"),
+    MetricInfo("rms_torque_Nm", "RMS torque per joint", "N·m", per_joint_unit=True),
     MetricInfo("max_torque_Nm", "max |torque| per joint", "N·m", campaign=Campaign.TABLE, campaign_order=4,
-               campaign_label="max |τ| (worst joint)"),
+               campaign_label="max |τ| (worst joint)", per_joint_unit=True),
     MetricInfo("saturation_fraction", "saturated samples", "fraction"),
     MetricInfo("chattering_Nm_per_s", "command total variation per second", "N·m/s", campaign=Campaign.TABLE,
-               campaign_order=5, campaign_label="chattering"),
+               campaign_order=5, campaign_label="chattering", per_joint_unit=True),
     # timing
     MetricInfo("step_time_median_us", "controller step, median", "µs"),
     MetricInfo("step_time_p99_us", "controller step, p99", "µs"),
@@ -175,7 +183,7 @@ METRICS: dict[str, MetricInfo] = _registry(
                campaign=Campaign.TABLE, campaign_order=6, campaign_label="bound soundness"),
     MetricInfo("bound_conservatism", "bound width / (2|true|), median", "×", campaign=Campaign.TABLE,
                campaign_order=7, campaign_label="bound conservatism"),
-    MetricInfo("bound_width_median_Nm", "bound width, median", "N·m"),
+    MetricInfo("bound_width_median_Nm", "bound width, median", "N·m", per_joint_unit=True),
     MetricInfo("bound_method", "perturbation bound method", "", _N, Shown.SUMMARY),
     MetricInfo("bound_guaranteed", "bound is a guarantee (not sampling)", "", _H),
     MetricInfo("state_box_inside", "true (q, q̇) in the constants' state box", "fraction", _H),
@@ -223,14 +231,32 @@ def metric_unit(key: str, summaries: Sequence[Mapping[str, Any]] = ()) -> str:
     """The unit of metric ``key`` (`METRICS`); a run-dependent unit is read from the summaries.
 
     Distinct run-dependent units (two controllers bounding different signals)
-    are joined with " / ".
+    are joined with " / ". A joint quantity (`MetricInfo.per_joint_unit`) of
+    runs whose summaries give ``joint_types`` (a robot with a prismatic
+    joint) has each joint kind's unit, ``"rad, m"`` (`metric_joint_units` per joint).
     """
     info = METRICS.get(key)
     if info is None:
         return ""
+    if info.per_joint_unit:
+        types = [t for s in summaries for t in (s.get("joint_types") or [])]
+        return joint_units_text(info.unit, types) if types else info.unit
     if not info.unit_key:
         return info.unit
     return " / ".join(dict.fromkeys(str(s[info.unit_key]) for s in summaries if s.get(info.unit_key)))
+
+
+def metric_joint_units(key: str, summaries: Sequence[Mapping[str, Any]] = ()) -> list[str]:
+    """The unit of each joint's component of metric ``key``: empty unless the runs give ``joint_types``.
+
+    Only for a joint quantity (`MetricInfo.per_joint_unit`) of a robot with
+    a prismatic joint (its summary's hidden ``joint_types``): ``["rad", "m"]``.
+    """
+    info = METRICS.get(key)
+    types = next((list(s["joint_types"]) for s in summaries if s.get("joint_types")), [])
+    if info is None or not info.per_joint_unit or not types:
+        return []
+    return [joint_unit(info.unit, t) for t in types]
 
 
 def format_value(value: Any) -> str:

@@ -50,6 +50,7 @@ from .robot_collection import (
 from .robot_spec import COLLECTION_PREFIX, RobotRef
 from .schema import SpecModel
 from .specio import validation_error_to_spec_error
+from .units import JointUnits, joint_unit  # noqa: F401  (re-exported: the per-joint unit helpers)
 from .urdf import (  # MAX_URDF_BYTES, UrdfReadout, check_inertials: re-exported from robctl.urdf
     MAX_URDF_BYTES,  # noqa: F401
     XACRO_SUFFIX,
@@ -67,82 +68,6 @@ JOINT_PARAM_NAMES = ("armature", "viscous", "coulomb")
 THETA_UNITS = ("per parameter (names in /plant param_names): kg (m), kg*m (mx, my, mz), kg*m^2 (inertias, "
                "armature), N*m*s/rad (viscous), N*m (coulomb)")
 """The ``units`` text of a logged parameter vector θ (mixed units, in `Robot.param_names` order)."""
-
-PRISMATIC_UNITS = {
-    "rad": "m", "rad/s": "m/s", "rad/s^2": "m/s^2", "rad/s²": "m/s²",
-    "N*m": "N", "N·m": "N", "N*m/s": "N/s", "N·m/s": "N/s",
-    "N*m/rad": "N/m", "N·m/rad": "N/m", "N*m*s/rad": "N*s/m", "N·m·s/rad": "N·s/m",
-    "kg*m^2": "kg", "kg·m²": "kg",
-}
-"""A rotational joint unit → the same quantity's unit at a prismatic joint (position rad → m, effort N·m → N,
-viscous N·m·s/rad → N·s/m, armature kg·m² → kg, the reflected mass); both the UDUNITS (``N*m``) and the display
-(``N·m``) spellings."""
-
-
-def joint_unit(unit: str, joint_type: str) -> str:
-    """The unit of a per-joint quantity at a joint of ``joint_type``.
-
-    Parameters
-    ----------
-    unit : str
-        The quantity's unit at a revolute joint (``rad``, ``N*m``, ``N·m·s/rad``...).
-    joint_type : str
-        The URDF type (``revolute``, ``continuous``, ``prismatic``).
-
-    Returns
-    -------
-    str
-        ``unit`` for a rotational joint; its prismatic counterpart (`PRISMATIC_UNITS`)
-        for a prismatic one; ``unit`` unchanged when it has none (``s``, ``A``, ``V``).
-    """
-    return PRISMATIC_UNITS.get(unit, unit) if joint_type == "prismatic" else unit
-
-
-@dataclass(frozen=True)
-class JointUnits:
-    """The SI units of one joint's quantities (UDUNITS spelling, ``N*m``), by its type.
-
-    Attributes
-    ----------
-    position, velocity, acceleration : str
-        ``rad``, ``rad/s``, ``rad/s^2`` (revolute, continuous) or ``m``, ``m/s``, ``m/s^2`` (prismatic).
-    effort : str
-        ``N*m`` or ``N``.
-    viscous : str
-        ``N*m*s/rad`` or ``N*s/m``.
-    stiffness : str
-        ``N*m/rad`` or ``N/m``.
-    armature : str
-        ``kg*m^2`` (reflected rotor inertia) or ``kg`` (reflected mass).
-    """
-
-    position: str
-    velocity: str
-    acceleration: str
-    effort: str
-    viscous: str
-    stiffness: str
-    armature: str
-
-    @classmethod
-    def of(cls, joint_type: str) -> "JointUnits":
-        """The units of a joint of URDF type ``joint_type``."""
-        rot = ("rad", "rad/s", "rad/s^2", "N*m", "N*m*s/rad", "N*m/rad", "kg*m^2")
-        return cls(*(joint_unit(u, joint_type) for u in rot))
-
-
-def display_unit(unit: str) -> str:
-    """A UDUNITS unit as tables print it: ``N*m*s/rad`` → ``N·m·s/rad``, ``rad/s^2`` → ``rad/s²``."""
-    return unit.replace("*", "·").replace("^2", "²").replace("^3", "³")
-
-
-def joint_units_text(unit: str, joint_types: "list[str] | tuple[str, ...]") -> str:
-    """The unit of a per-joint (or joint-mixing) quantity over joints of ``joint_types``.
-
-    ``unit`` where every joint has it (rotational robots: always), the one
-    prismatic unit for an all-prismatic robot, else both, ``"rad, m"``.
-    """
-    return ", ".join(dict.fromkeys(joint_unit(unit, t) for t in joint_types)) or unit
 
 
 class JointSidecar(SpecModel):

@@ -35,7 +35,7 @@ from .metrics import (
 )
 from .motors import motor_param_names
 from .paths import safe_filename
-from .robots import PRISMATIC_UNITS, joint_unit
+from .units import PRISMATIC_UNITS, joint_unit
 from .runlog import FLAG_DTYPE, SATURATED_MEANINGS, RunWriter, Series
 from .sim import SimResult, simulate
 from .spec import LoadedSpec
@@ -218,6 +218,8 @@ def compute_summary(exp: Experiment, controller: Controller, buffers: dict[str, 
     e = buffers["q_des"][:rows] - buffers["q"][:rows]
     summary: dict[str, Any] = {"status": str(result.status), "controller": controller.params.display_name,
                                "plant_in_set": bool(exp.plant_in_set)}
+    if "prismatic" in exp.robot.joint_types:  # the tables' units per joint (robctl.metrics.metric_unit)
+        summary["joint_types"] = list(exp.robot.joint_types)
     summary.update(tracking_metrics(time, e, sim_spec.settle_time, sim_spec.epsilon))
     summary.update(effort_metrics(time, buffers["tau"][:rows], buffers["tau_command"][:rows],
                                   buffers["saturated"][:rows] > 0))

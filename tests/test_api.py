@@ -303,15 +303,15 @@ def test_run_files_carry_their_layout_and_readers_branch_on_it(tmp_path):
 
     [result] = robctl.run(spec_file(tmp_path), out=tmp_path / "runs")
     with h5py.File(result.path) as f:
-        assert f.attrs["layout_version"] == LAYOUT_VERSION == 2 and f.attrs["robctl_version"] == robctl.__version__
-    assert read_run(result.path).layout == 2
+        assert f.attrs["layout_version"] == LAYOUT_VERSION == 3 and f.attrs["robctl_version"] == robctl.__version__
+    assert read_run(result.path).layout == 3
     with h5py.File(result.path, "r+") as f:  # a file of robctl 0.1 with dimension scales: layout 2
         del f.attrs["layout_version"]
     assert read_run(result.path).layout == 2 and robctl.open_run(result.path).q.dims == ("time", "joint")
     with h5py.File(result.path, "r+") as f:
-        f.attrs["layout_version"] = 3
-    with pytest.raises(RunFileError, match=r"a run file of layout 3, written by robctl .*: this robctl \(.*\) reads "
-                                           r"layouts up to 2; upgrade robctl"):
+        f.attrs["layout_version"] = 4
+    with pytest.raises(RunFileError, match=r"a run file of layout 4, written by robctl .*: this robctl \(.*\) reads "
+                                           r"layouts up to 3; upgrade robctl"):
         robctl.open_run(result.path)
 
 

@@ -22,7 +22,7 @@ from rich.console import Group, RenderableType
 from rich.table import Table
 from rich.text import Text
 
-from ..metrics import METRICS, format_value, metric_unit, shown_in_summary
+from ..metrics import METRICS, format_value, metric_joint_units, metric_unit, shown_in_summary
 from ..status import status_color
 
 __all__ = ["format_compact", "format_value", "paged_tables", "row_label_unit", "shown_in_summary", "summary_table",
@@ -159,13 +159,15 @@ def paged_tables(title: str, key_headers: Sequence[str], key_rows: Sequence[Sequ
 
 
 def value_rows(label: str, unit: str, values: Sequence[Any], joint_names: Sequence[str] = (),
-               cell: Any = None) -> list[tuple[list[Any], list[Any]]]:
+               cell: Any = None, joint_units: Sequence[str] = ()) -> list[tuple[list[Any], list[Any]]]:
     """The key cells and value cells of one metric: one row, or a head row and one sub-row per joint.
 
     A per-joint value (array) gets a row with its label and unit and no
     values, then a row per component, labelled ``  <joint>`` (``joint_names``,
     else ``joint k``). ``cell(i, text, component)`` styles a value cell (run
-    ``i``; component None for a scalar row).
+    ``i``; component None for a scalar row). ``joint_units`` (one per
+    component: a robot with a prismatic joint, `robctl.metrics.metric_joint_units`)
+    fills the sub-rows' unit cells.
     """
     cell = cell or (lambda i, text, component: text)
     arrays = [np.asarray(v, dtype=float).ravel() if isinstance(v, (list, tuple, np.ndarray)) else None
@@ -185,7 +187,7 @@ def value_rows(label: str, unit: str, values: Sequence[Any], joint_names: Sequen
                 cells.append(cell(i, format_value(v), None))
             else:
                 cells.append("")
-        out.append(([f"  {names[j]}", ""], cells))
+        out.append(([f"  {names[j]}", joint_units[j] if len(joint_units) == size else ""], cells))
     return out
 
 
@@ -243,7 +245,7 @@ def metrics_tables(summaries: Sequence[dict[str, Any]], names: Sequence[str], ti
     for key in metric_keys(summaries):
         label, unit = row_label_unit(key, (), summaries)
         for keys, values in value_rows(label, unit, [s.get(key) if key in s else None for s in summaries],
-                                       joint_names):
+                                       joint_names, joint_units=metric_joint_units(key, summaries)):
             key_rows.append(keys)
             rows.append(values)
     if any(not s.get("plant_in_set", True) for s in summaries):
