@@ -84,6 +84,7 @@ from .plotstyle import (DEFAULT_OPTIONS, DPI, ENVELOPE_NOTE, FORMATS, LINESTYLES
                         parse_size, save_figure, styled, unique_pngs)
 from .runlog import RunData, read_run
 from .status import RunStatus
+from .units import joint_units_text
 
 MAX_POINTS = 4000
 """Samples drawn per line; longer series are strided (plots only)."""
@@ -214,7 +215,7 @@ def tracking_error_figure(runs: Sequence[RunData], names: Sequence[str],
         _epsilon_and_settle(axes, runs[0], options)
         if options.log_y:
             axes[0].set_yscale("log")
-        axes[0].set_ylabel("‖e‖ [rad]", fontsize=options.fonts["label"])
+        axes[0].set_ylabel(f"‖e‖ [{joint_units_text('rad', runs[0].joint_types)}]", fontsize=options.fonts["label"])
         for ax in axes[1:]:
             ax.axhline(0.0, color="0.6", lw=0.5)
         label_joint_axes(axes, runs[0], n, "e", "rad", "tracking error e = q_des − q", options=options)
@@ -593,7 +594,7 @@ def _epsilon_and_settle(axes: Sequence[Any], run: RunData, options: FigureOption
     if isinstance(eps, (int, float)) and math.isfinite(eps) and eps > 0:
         axes[0].axhspan(1e-300 if options.log_y else 0.0, float(eps), color="0.85", lw=0, zorder=0.5,
                         gid="epsilon-band")
-        axes[0].annotate(f"ε = {float(eps):.3g} rad", xy=(1.0, float(eps)), xycoords=("axes fraction", "data"),
+        axes[0].annotate(f"ε = {float(eps):.3g} {joint_units_text('rad', run.joint_types)}", xy=(1.0, float(eps)), xycoords=("axes fraction", "data"),
                          xytext=(-2, 1), textcoords="offset points", ha="right", va="bottom",
                          fontsize=fonts["note"], color="0.35", annotation_clip=False)
     time = run.series.get("time")

@@ -20,6 +20,7 @@ from typing import Any, Iterator, Sequence
 from .atomic import atomic_save
 from .errors import SpecError
 from .runlog import RunData
+from .units import joint_unit
 
 DPI = 90
 
@@ -239,14 +240,19 @@ def label_joint_axes(axes: Sequence[Any], run: RunData, n: int, symbol: str, uni
                       framealpha: float | None = None, options: FigureOptions = DEFAULT_OPTIONS) -> None:
     """Y labels "<symbol> <joint> [<unit>]" on the last n axes; title and legend on the first; time below.
 
+    ``unit`` is a revolute joint's (rad, N·m): a prismatic joint's axis is
+    labelled in its own unit (m, N: `robctl.units.joint_unit`).
+
     The legend sits beside the first axes (outside them), so it never covers
     data; in the paper style it sits above them, and there is no title.
     ``framealpha`` is the legend's (None: matplotlib's default).
     """
     fonts = options.fonts
     if n:
-        for ax, joint in zip(axes[-n:], joint_names(run, n)):
-            fit_ylabel(ax, f"{symbol} {joint} [{unit}]", fonts["label"])
+        types = run.joint_types
+        for j, (ax, joint) in enumerate(zip(axes[-n:], joint_names(run, n))):
+            fit_ylabel(ax, f"{symbol} {joint} [{joint_unit(unit, types[j]) if j < len(types) else unit}]",
+                       fonts["label"])
     handles, labels = axes[0].get_legend_handles_labels()
     if any(c.get_gid() == "envelope" for ax in axes for c in ax.collections):
         from matplotlib.patches import Patch

@@ -11,6 +11,7 @@ from rich.text import Text
 
 from ..atomic import refuse_non_regular
 from ..errors import SpecError
+from ..units import display_unit
 from .common import EXIT_FAILED, EXIT_OK, err_console, handles_errors, out_console, print_json, print_warning, styled
 from .render import format_value
 
@@ -251,13 +252,15 @@ def _print_report(report: dict[str, Any]) -> None:
 
 def _joint_table(report: dict[str, Any]) -> Table:
     table = Table(title="per joint", title_justify="left")
-    for column in ("joint", "disturbance d, N·m", "prior", "mean width, N·m", "training inside",
+    joint_units = [display_unit(row.get("unit", "N*m")) for row in report["disturbance"]]  # N at a prismatic joint
+    unit = ", ".join(dict.fromkeys(joint_units)) or "N·m"
+    for column in ("joint", f"disturbance d, {unit}", "prior", f"mean width, {unit}", "training inside",
                    "validation inside"):
         table.add_column(column, justify="right" if column != "joint" else "left")
     train, valid = report["training"], report.get("validation")
     for i, row in enumerate(report["disturbance"]):
         v = "—" if not valid else f"{valid['samples'] - valid['outside'][i]}/{valid['samples']}"
-        table.add_row(row["joint"], _interval(row["lower"], row["upper"]),
+        table.add_row(row["joint"] + (f" [{joint_units[i]}]" if len(set(joint_units)) > 1 else ""), _interval(row["lower"], row["upper"]),
                       _interval(row["prior_lower"], row["prior_upper"]), format_value(report["mean_width"][i]),
                       f"{train['samples'] - train['outside'][i]}/{train['samples']}", v)
     table.caption = (f"training containment {train['contained_fraction']:.4%}"
@@ -267,7 +270,8 @@ def _joint_table(report: dict[str, Any]) -> Table:
 
 def _test_end_table(report: dict[str, Any]) -> Table:
     table = Table(title="test-end criterion (seed 001 §IV): fit on the first L samples", title_justify="left")
-    for column in ("L", "mean width per joint, N·m", "Σ d_r, N·m", "all samples inside"):
+    unit = ", ".join(dict.fromkeys(display_unit(row.get("unit", "N*m")) for row in report["disturbance"])) or "N·m"
+    for column in ("L", f"mean width per joint, {unit}", f"Σ d_r, {unit}", "all samples inside"):
         table.add_column(column, justify="right")
     for row in report["test_end"]:
         table.add_row(str(row["samples"]), format_value(row["mean_width"]),

@@ -215,7 +215,7 @@ def identification_report(robot: Robot, structure: Structure, sol: ConformanceSo
     beta = options.safety_factor
     generators = [_generator_row(robot, structure, j, sol, beta) for j in range(structure.k)]
     d_lo, d_hi = uset.disturbance.center - uset.disturbance.radius, uset.disturbance.center + uset.disturbance.radius
-    disturbance = [{"joint": name, "lower": float(d_lo[i]), "upper": float(d_hi[i]),
+    disturbance = [{"joint": name, "unit": robot.joint_units[i].effort, "lower": float(d_lo[i]), "upper": float(d_hi[i]),
                     "prior_lower": _num(structure.d_lower[i]), "prior_upper": _num(structure.d_upper[i])}
                    for i, name in enumerate(robot.joint_names)]
     warnings = []
@@ -257,7 +257,7 @@ def _generator_row(robot: Robot, structure: Structure, j: int, sol: ConformanceS
     elif nonzero.size == 1:
         i = int(nonzero[0])
         offset, scale = structure.theta0[i], column[i]
-        parameter, unit = robot.param_names[i], _unit(robot.param_names[i])
+        parameter, unit = robot.param_names[i], _unit(robot.param_names[i], robot)
     else:
         offset, scale, unit, parameter = 0.0, 1.0, "coefficient", name
     values = sorted((offset + scale * lo, offset + scale * hi))
@@ -267,13 +267,21 @@ def _generator_row(robot: Robot, structure: Structure, j: int, sol: ConformanceS
             "excited": bool(sol.excited[j])}
 
 
-def _unit(param: str) -> str:
-    """SI unit of a parameter by its name (robctl.robots layout)."""
-    suffix = param.rsplit(".", 1)[-1]
+def _unit(param: str, robot: Robot | None = None) -> str:
+    """SI unit of a parameter by its name (robctl.robots layout).
+
+    A joint parameter of a prismatic joint is in the joint's units
+    (`robctl.units.JointUnits`): armature kg (reflected mass), viscous
+    N*s/m, Coulomb N; a revolute joint's kg*m^2, N*m*s/rad, N*m.
+    """
+    prefix, suffix = param.rsplit(".", 1) if "." in param else ("", param)
     if suffix == "m":
         return "kg"
     if suffix in ("mx", "my", "mz"):
         return "kg*m"
+    if robot is not None and suffix in ("armature", "viscous", "coulomb") and prefix in robot.joint_names:
+        units = robot.joint_units[robot.joint_names.index(prefix)]
+        return {"armature": units.armature, "viscous": units.viscous, "coulomb": units.effort}[suffix]
     return {"viscous": "N*m*s/rad", "coulomb": "N*m"}.get(suffix, "kg*m^2")  # inertias and armature
 
 
