@@ -31,6 +31,7 @@ from .errors import SpecError
 from .limits import check_run_size
 from .motors import MotorParameters, build_motor_box, choose_motor_parameters, robot_motors, substeps_for_motors
 from .plant import Unmodelled, plant_substeps, resolve_unmodelled
+from .reference_limits import reference_limit_violations
 from .robots import Dynamics, Robot, load_robot
 from .sensors import Sensors, SensorSpec
 from .spec import LoadedSpec
@@ -233,6 +234,9 @@ class Experiment:
     current0: np.ndarray | None = None
     current_limit: np.ndarray | None = None
     unmodelled: Unmodelled | None = None
+    limit_warnings: tuple[str, ...] = ()
+    """The reference outside the URDF's position or velocity limits: one line per joint and limit
+    (`robctl.reference_limits`); ``robctl validate`` and ``robctl run`` print them."""
 
     @property
     def spec(self) -> Any:
@@ -341,6 +345,7 @@ def _build(loaded: LoadedSpec, plant_theta: np.ndarray | None, shared: SharedPar
     current0 = _initial_current(spec, plant_motors, robot.n)
     time = np.arange(n_samples) * dt
     reference = trajectory.evaluate(time)
+    limit_warnings = _reference_limit_warnings(spec, robot, time, reference)
     q0, dq0 = _initial_state(spec, reference, robot.n)
     limit = robot.torque_limit if spec.actuators.torque_limit is None else per_joint(
         spec.actuators.torque_limit, robot.n, "actuators.torque_limit")
@@ -355,7 +360,18 @@ def _build(loaded: LoadedSpec, plant_theta: np.ndarray | None, shared: SharedPar
     unmodelled = resolve_unmodelled(spec.unmodelled, robot, dt / substeps, plant_motors is not None)
     return Experiment(loaded, robot, uset, plant, nominal, in_set,
                       trajectory, dt, substeps, time, reference, q0, dq0, limit, setup,
-                      plant_motors, nominal_motors, current0, current_limit, unmodelled)
+                      plant_motors, nominal_motors, current0, current_limit, unmodelled, limit_warnings)
+
+
+def _reference_limit_warnings(spec: Any, robot: Robot, time: np.ndarray, reference: Reference) -> tuple[str, ...]:
+    """The reference's excursions past the URDF limits as warnings; `SpecError` with ``simulation.enforce_limits``."""
+    found = reference_limit_violations(robot.joint_names, robot.joint_types, time, reference.q, reference.dq,
+                                       robot.position_limit, robot.velocity_limit)
+    if found and spec.simulation.enforce_limits:
+        more = f" (and {len(found) - 1} more)" if len(found) > 1 else ""
+        raise SpecError(f"{found[0].message()}{more}; simulation.enforce_limits is true: change the trajectory, "
+                        "or set simulation.enforce_limits: false to run with a warning", path="trajectory")
+    return tuple(v.message() for v in found)
 
 
 def _samples_key(spec: Any) -> str:

@@ -60,6 +60,8 @@ class RunResult:
     constants: dict[str, Any] = field(default_factory=dict)
     reason: str = ""
     constant_units: dict[str, str] = field(default_factory=dict)
+    warnings: tuple[str, ...] = ()
+    """The experiment's warnings (a reference outside the URDF limits: `Experiment.limit_warnings`)."""
 
 
 def default_output_path(out_dir: Path, name: str, label: str | None = None) -> Path:
@@ -192,7 +194,8 @@ def run_controller(exp: Experiment, controller: Controller, path: Path,
     except RunWriteError as err:
         return _unwritten(controller, writer.path, err)
     return RunResult(final, controller.params.display_name, controller.params.kind, result.status,
-                     summary, controller.constants(), result.reason, dict(controller.tags.logging.constant_units))
+                     summary, controller.constants(), result.reason, dict(controller.tags.logging.constant_units),
+                     exp.limit_warnings)
 
 
 def _unwritten(controller: Controller, path: Path, err: RunWriteError) -> RunResult:

@@ -74,6 +74,8 @@ class SimulationSpec(SpecModel):
     epsilon: float = Field(0.01, gt=0, description="ε-ball radius for the time-to-ε metric, rad")
     max_error: float | None = Field(math.pi, gt=0, description="‖q_d − q‖ beyond this ends the run as diverged "
                                                                 "(lost tracking), rad; null: no limit")
+    enforce_limits: bool = Field(False, description="a reference outside the URDF's position or velocity limits "
+                                                     "is an error (exit 2) instead of a warning")
 
 
 class ExperimentSpec(SpecModel):

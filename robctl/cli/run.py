@@ -19,6 +19,7 @@ from ..interrupts import sigterm_as_keyboard_interrupt
 from ..metrics import Campaign, campaign_metrics
 from ..paths import check_output_dir
 from ..status import RunStatus
+from ..units import joint_units_text
 from .common import (EXIT_FAILED, EXIT_OK, MAX_MEMORY_OPT, MAX_STEPS_OPT, err_console, handles_errors, out_console,
                      print_json, print_warning, run_limits, styled, tagged, warn_shadowed_kinds)
 from .identify import print_identification_step
@@ -79,6 +80,8 @@ def run(spec: Path = SPEC_ARG,
     with sigterm_as_keyboard_interrupt(), _ProgressBar() as bar:
         outcome = run_spec(loaded, out_dir=out, progress=bar.update)
     results, step = outcome.runs, outcome.identification  # step: robctl.pipeline.IdentificationOutcome
+    for warning in dict.fromkeys(w for r in results for w in r.warnings):  # the reference past the URDF limits
+        print_warning(warning)
     not_run = [c.display_name for c in loaded.spec.controller_list[len(results):]]
     if json_:
         print_json({"spec": str(spec), **({"identification": identification_json(step)} if step else {}),
@@ -148,8 +151,11 @@ def validate(spec: Path = SPEC_ARG, set_: Optional[list[str]] = SET_OPT,
                       f"{format_value(robot.model.gravity.linear)} m/s²")
     for line in robot.readout.lines():  # joints and types, locked joints, merged links (robctl.robots)
         err_console.print(f"  {line}")
-    err_console.print(f"  torque limit {_limits_text(exp.torque_limit, 'N·m', _limit_source(loaded, robot))}, "
-                      f"velocity limit {_limits_text(robot.velocity_limit, 'rad/s', 'URDF')}")
+    effort, speed = joint_units_text("N·m", robot.joint_types), joint_units_text("rad/s", robot.joint_types)
+    err_console.print(f"  torque limit {_limits_text(exp.torque_limit, effort, _limit_source(loaded, robot))}, "
+                      f"velocity limit {_limits_text(robot.velocity_limit, speed, 'URDF')}")
+    for warning in exp.limit_warnings:  # the reference past the URDF limits (robctl.reference_limits)
+        print_warning(warning)
 
 
 def _limits_text(values: np.ndarray, unit: str, source: str) -> str:
