@@ -57,7 +57,7 @@ interrupted or diverged run leaves a readable file with ``complete = False``.
 An existing file is never overwritten.
 
 Write failures (full disk, I/O error, file-size limit) never reach HDF5:
-the library writes through `_GuardedFile`, which records the first failed
+the library writes through `GuardedFile`, which records the first failed
 write and drops the later ones, so HDF5's state stays consistent and the
 file closes cleanly. The writer then removes the partial file, which may be
 inconsistent on disk, and raises `RunWriteError`: a run file on disk is
@@ -69,9 +69,7 @@ from __future__ import annotations
 
 import contextlib
 import errno
-import fcntl
 import os
-import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -81,9 +79,11 @@ import h5py
 import numpy as np
 
 from . import __version__
+from .cf import UNITS_TEXT_ATTR, cf_unit_attrs, udunits_parseable  # noqa: F401  (udunits_parseable re-exported)
 from .errors import RunFileError, RunWriteError, SpecError
 from .limits import format_size
 from .paths import check_input_file, describe_file
+from .runfile_io import UNWRITABLE, GuardedFile, being_written, is_lock_error
 from .status import RunStatus
 
 LAYOUT_VERSION = 3
@@ -128,64 +128,6 @@ SATURATED_MEANINGS = ("not_saturated", "saturated")
 
 FLAGS_ATTR = "robctl_flags"
 """Attribute listing a group's (or the root's) flag attributes, stored 0/1 and read back as ``bool``."""
-
-UNITS_TEXT_ATTR = "robctl_units"
-"""Attribute holding a unit UDUNITS cannot parse (free text), which is then no ``units``."""
-
-#: Unit symbols robctl's UDUNITS check accepts (SI, with the SI prefixes below), and dimensionless ``1``.
-_UDUNITS_SYMBOLS = {"s", "m", "g", "kg", "N", "A", "V", "W", "J", "Hz", "rad", "sr", "ohm", "H", "F", "C", "K",
-                    "Pa", "T", "Wb", "S", "min", "h", "degree", "percent", "count"}
-_PREFIXES = ("", "m", "u", "n", "k", "M", "G", "c", "d", "p", "µ")
-_UNIT_TOKEN = re.compile(r"\s*(?:([A-Za-zµ]+)|([0-9]+(?:\.[0-9]*)?(?:[eE][+-]?[0-9]+)?)|(\*\*|[*./^()\-]))")
-
-
-def udunits_parseable(unit: str) -> bool:
-    """Whether ``unit`` is a unit UDUNITS-2 parses (products, quotients, integer powers of SI symbols).
-
-    A conservative subset of the UDUNITS grammar: symbols of
-    ``_UDUNITS_SYMBOLS`` with an SI prefix, numbers, ``*``, ``.``, spaces,
-    ``/``, ``^`` or ``**`` with an integer exponent, parentheses. Anything
-    else (``‖e‖``, "per", commas, words) is free text: the run file then
-    moves it to ``long_name`` (`cf_unit_attrs`).
-    """
-    text, pos, depth, expect_operand = unit.strip(), 0, 0, True
-    if not text:
-        return False
-    while pos < len(text):
-        match = _UNIT_TOKEN.match(text, pos)
-        if not match or match.end() == pos:
-            return False
-        pos = match.end()
-        word, number, op = match.groups()
-        if word is not None:
-            if not any(word.startswith(p) and word[len(p):] in _UDUNITS_SYMBOLS for p in _PREFIXES):
-                return False
-            expect_operand = False
-        elif number is not None:
-            expect_operand = False
-        elif op == "(":
-            depth += 1
-            expect_operand = True
-        elif op == ")":
-            depth -= 1
-            if depth < 0 or expect_operand:
-                return False
-        elif op == "-":
-            if not expect_operand:  # a sign, only before a number (an exponent)
-                return False
-        else:  # * . / ^ **
-            if expect_operand:
-                return False
-            expect_operand = True
-    return depth == 0 and not expect_operand
-
-
-def cf_unit_attrs(name: str, unit: str) -> dict[str, str]:
-    """The unit attributes of series ``name``: ``units``, or (free text) ``long_name`` and `UNITS_TEXT_ATTR`."""
-    if unit in ("", "1") or udunits_parseable(unit):
-        return {"units": unit}
-    return {"long_name": f"{name.rsplit('/', 1)[-1]} [{unit}]", UNITS_TEXT_ATTR: unit}
-
 
 @dataclass(frozen=True)
 class Series:
@@ -258,7 +200,7 @@ class RunWriter:
         self.partial = self.path.with_name(self.path.name + ".partial")
         self.buffers = {name: np.zeros((n_samples, *s.shape), dtype=s.dtype) for name, s in series.items()}
         self.flushed = 0
-        self.io = _GuardedFile.create(self.partial)
+        self.io = GuardedFile.create(self.partial)
         self.file = h5py.File(self.io, "w")
         self._set_attrs(self.file, {"robctl_version": __version__, "layout_version": LAYOUT_VERSION,
                                     "Conventions": CONVENTIONS, **attrs, "complete": False, "status": "running"})
@@ -365,87 +307,18 @@ class RunWriter:
         return final
 
 
-#: errno values that mean "this directory cannot take files": a bad ``--out``, not a failed write.
-_UNWRITABLE = {errno.EACCES, errno.EPERM, errno.EROFS, errno.ENOTDIR}
-
-
 def _output_dir(path: Path) -> Path:
     """``path``, after creating its directory; `SpecError` (``--out``) if it cannot hold files."""
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
     except OSError as err:
         message = f"cannot create the output directory {path.parent}: {err.strerror or err}"
-        if err.errno in _UNWRITABLE | {errno.EEXIST, errno.ENOENT}:  # a file in the way, a pseudo file system
+        if err.errno in UNWRITABLE | {errno.EEXIST, errno.ENOENT}:  # a file in the way, a pseudo file system
             raise SpecError(message, path="--out") from None
         raise RunWriteError(message) from None
     if not os.access(path.parent, os.W_OK | os.X_OK):
         raise SpecError(f"{path.parent}: output directory is not writable", path="--out")
     return path
-
-
-class _GuardedFile:
-    """The run file as HDF5 writes it (h5py's file-object driver), shielding HDF5 from write failures.
-
-    Reads, seeks and writes go to an unbuffered file opened exclusively
-    (``x``) and locked with ``flock`` (HDF5 readers cannot open it). The first
-    failed write, truncate or flush is kept in `error`; it and every later
-    write are then reported to HDF5 as done, so HDF5 never meets an error
-    it cannot recover from (it would leave the file open and crash at exit).
-    """
-
-    def __init__(self, raw: Any) -> None:
-        self.raw = raw
-        self.error: OSError | None = None
-
-    @classmethod
-    def create(cls, path: Path) -> "_GuardedFile":
-        """Create ``path`` (never overwriting) and lock it; `SpecError` if the directory refuses, else `RunWriteError`."""
-        try:
-            raw = open(path, "x+b", buffering=0)
-        except OSError as err:
-            if err.errno in _UNWRITABLE:
-                raise SpecError(f"cannot create {path}: {err.strerror or err}", path="--out") from None
-            raise RunWriteError(f"cannot create run file {path}: {err.strerror or err}") from None
-        with contextlib.suppress(OSError):  # a file system without locks: readers then see a partial file
-            fcntl.flock(raw.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-        return cls(raw)
-
-    def seek(self, offset: int, whence: int = 0) -> int:
-        return self.raw.seek(offset, whence)
-
-    def tell(self) -> int:
-        return self.raw.tell()
-
-    def readinto(self, buffer: Any) -> int:
-        return self.raw.readinto(buffer)
-
-    def read(self, size: int = -1) -> bytes:
-        return self.raw.read(size)
-
-    def write(self, data: Any) -> int:
-        view = memoryview(data).cast("B")
-        size = len(view)
-        while self.error is None and len(view):
-            try:
-                view = view[self.raw.write(view):]  # an unbuffered write may be short
-            except OSError as err:
-                self.error = err
-        return size
-
-    def truncate(self, size: int | None = None) -> int:
-        if self.error is None:
-            try:
-                return self.raw.truncate(size)
-            except OSError as err:
-                self.error = err
-        return self.raw.tell() if size is None else size
-
-    def flush(self) -> None:
-        return None  # unbuffered: every write went to the OS already
-
-    def close(self) -> None:
-        """Close (and unlock) the file."""
-        self.raw.close()
 
 
 def label_dimensions(f: h5py.File, joint_names: Sequence[str]) -> None:
@@ -587,12 +460,12 @@ def read_run(path: Path, series: bool | list[str] = False) -> RunData:
     check_input_file(path, MAX_RUN_FILE_BYTES, "run file")
     busy = RunFileError("still being written by a running robctl (its file is complete when the run ends)",
                         file=str(path))
-    if _being_written(Path(path)):
+    if being_written(Path(path)):
         raise busy
     try:
         f = h5py.File(path, "r")
     except OSError as err:
-        if _is_lock_error(err):
+        if is_lock_error(err):
             raise busy from None
         raise RunFileError(f"not a robctl run file: {describe_file(Path(path))}", file=str(path)) from None
     with f:
@@ -797,26 +670,6 @@ def _check_series(path: Path, data: dict[str, np.ndarray], requested: bool | lis
         if rows is not None and values is not None and (values.ndim == 0 or len(values) != rows):
             raise RunFileError(f"malformed robctl run file (/{name} has {len(values) if values.ndim else 0} rows, "
                                f"/time {rows})", file=str(path))
-
-
-def _being_written(path: Path) -> bool:
-    """Whether a `RunWriter` holds the file's lock (whatever HDF5's own file locking is set to)."""
-    try:
-        with open(path, "rb") as f:
-            fcntl.flock(f.fileno(), fcntl.LOCK_SH | fcntl.LOCK_NB)  # released when f closes
-    except BlockingIOError:
-        return True
-    except OSError:  # missing, unreadable, no locks: h5py's open says what is wrong
-        return False
-    return False
-
-
-def _is_lock_error(err: OSError) -> bool:
-    """Whether opening failed because a writer holds the file's lock.
-
-    HDF5 says ``unable to lock file``; a truncated file's ``sblock`` (superblock) message is no lock error.
-    """
-    return err.errno in (errno.EAGAIN, errno.EWOULDBLOCK) or "unable to lock file" in str(err).lower()
 
 
 def _py(value: Any) -> Any:

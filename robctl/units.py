@@ -14,8 +14,8 @@ column gives the unit. A pure module (no Pinocchio): `robctl.robots`
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 PRISMATIC_UNITS = {
     "rad": "m", "rad/s": "m/s", "rad/s^2": "m/s^2", "rad/s²": "m/s²",
@@ -74,7 +74,7 @@ class JointUnits:
     armature: str
 
     @classmethod
-    def of(cls, joint_type: str) -> "JointUnits":
+    def of(cls, joint_type: str) -> JointUnits:
         """The units of a joint of URDF type ``joint_type``."""
         rot = ("rad", "rad/s", "rad/s^2", "N*m", "N*m*s/rad", "N*m/rad", "kg*m^2")
         return cls(*(joint_unit(u, joint_type) for u in rot))

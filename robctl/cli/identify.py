@@ -252,7 +252,7 @@ def _print_report(report: dict[str, Any]) -> None:
 
 def _joint_table(report: dict[str, Any]) -> Table:
     table = Table(title="per joint", title_justify="left")
-    joint_units = [display_unit(row.get("unit", "N*m")) for row in report["disturbance"]]  # N at a prismatic joint
+    joint_units = [display_unit(u) for u in report.get("effort_units") or []]  # N at a prismatic joint
     unit = ", ".join(dict.fromkeys(joint_units)) or "N·m"
     for column in ("joint", f"disturbance d, {unit}", "prior", f"mean width, {unit}", "training inside",
                    "validation inside"):
@@ -260,7 +260,8 @@ def _joint_table(report: dict[str, Any]) -> Table:
     train, valid = report["training"], report.get("validation")
     for i, row in enumerate(report["disturbance"]):
         v = "—" if not valid else f"{valid['samples'] - valid['outside'][i]}/{valid['samples']}"
-        table.add_row(row["joint"] + (f" [{joint_units[i]}]" if len(set(joint_units)) > 1 else ""), _interval(row["lower"], row["upper"]),
+        joint = row["joint"] + (f" [{joint_units[i]}]" if len(set(joint_units)) > 1 else "")
+        table.add_row(joint, _interval(row["lower"], row["upper"]),
                       _interval(row["prior_lower"], row["prior_upper"]), format_value(report["mean_width"][i]),
                       f"{train['samples'] - train['outside'][i]}/{train['samples']}", v)
     table.caption = (f"training containment {train['contained_fraction']:.4%}"
@@ -270,7 +271,7 @@ def _joint_table(report: dict[str, Any]) -> Table:
 
 def _test_end_table(report: dict[str, Any]) -> Table:
     table = Table(title="test-end criterion (seed 001 §IV): fit on the first L samples", title_justify="left")
-    unit = ", ".join(dict.fromkeys(display_unit(row.get("unit", "N*m")) for row in report["disturbance"])) or "N·m"
+    unit = ", ".join(dict.fromkeys(display_unit(u) for u in report.get("effort_units") or [])) or "N·m"
     for column in ("L", f"mean width per joint, {unit}", f"Σ d_r, {unit}", "all samples inside"):
         table.add_column(column, justify="right")
     for row in report["test_end"]:

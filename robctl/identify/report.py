@@ -215,7 +215,7 @@ def identification_report(robot: Robot, structure: Structure, sol: ConformanceSo
     beta = options.safety_factor
     generators = [_generator_row(robot, structure, j, sol, beta) for j in range(structure.k)]
     d_lo, d_hi = uset.disturbance.center - uset.disturbance.radius, uset.disturbance.center + uset.disturbance.radius
-    disturbance = [{"joint": name, "unit": robot.joint_units[i].effort, "lower": float(d_lo[i]), "upper": float(d_hi[i]),
+    disturbance = [{"joint": name, "lower": float(d_lo[i]), "upper": float(d_hi[i]),
                     "prior_lower": _num(structure.d_lower[i]), "prior_upper": _num(structure.d_upper[i])}
                    for i, name in enumerate(robot.joint_names)]
     warnings = []
@@ -236,6 +236,8 @@ def identification_report(robot: Robot, structure: Structure, sol: ConformanceSo
         "training": containment(tau, lower, upper),
         "mean_width": (upper - lower).mean(axis=0).tolist(),
         "validation": None, "test_end": [], "warnings": warnings,
+        # a robot with a prismatic joint: each joint's effort unit (N*m, N) for the per-joint tables
+        **({"effort_units": [u.effort for u in robot.joint_units]} if "prismatic" in robot.joint_types else {}),
     }
 
 
