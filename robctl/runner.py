@@ -36,6 +36,7 @@ from .metrics import (
 from .motors import motor_param_names
 from .paths import safe_filename
 from .units import PRISMATIC_UNITS, joint_unit
+from .cf import udunits_parseable
 from .runlog import FLAG_DTYPE, SATURATED_MEANINGS, RunWriter, Series
 from .sim import SimResult, simulate
 from .spec import LoadedSpec
@@ -195,7 +196,24 @@ def run_controller(exp: Experiment, controller: Controller, path: Path,
         return _unwritten(controller, writer.path, err)
     return RunResult(final, controller.params.display_name, controller.params.kind, result.status,
                      summary, controller.constants(), result.reason, dict(controller.tags.logging.constant_units),
-                     exp.limit_warnings)
+                     exp.limit_warnings + unit_warnings(controller))
+
+
+def unit_warnings(controller: Controller) -> tuple[str, ...]:
+    """A plugin controller's signal units that UDUNITS cannot parse, as warnings (`robctl.cf`).
+
+    The run file keeps such a unit as text in ``long_name`` (no ``units``),
+    so NetCDF tools see no wrong unit; the built-in controllers' free-text
+    units (mixed-unit norms) are deliberate and not warned about.
+    """
+    if type(controller).__module__.startswith("robctl."):
+        return ()
+    free = [f"{name} ({unit!r})" for name, unit in controller.signal_units.items()
+            if unit not in ("", "1") and not udunits_parseable(unit)]
+    if not free:
+        return ()
+    return (f"controller {controller.params.display_name}: unit(s) UDUNITS cannot parse, written as text in "
+            f"long_name (no CF units): {', '.join(free)}; declare units such as 'N*m', 'rad/s^2', 'A/(N*m)'",)
 
 
 def _unwritten(controller: Controller, path: Path, err: RunWriteError) -> RunResult:
