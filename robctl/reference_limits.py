@@ -37,7 +37,7 @@ class LimitViolation:
     time_s : float
         First sample time at which the reference is outside, s.
     value : float
-        The reference's extreme value outside the limit (rad or m, rad/s or m/s).
+        The reference's value farthest past the limit (rad or m, rad/s or m/s).
     lower, upper : float
         The limit (the velocity limit is ``[-v_max, v_max]``).
     unit : str
@@ -93,7 +93,8 @@ def reference_limit_violations(joint_names: Sequence[str], joint_types: Sequence
         for j in np.flatnonzero(outside.any(axis=0)):
             k = int(np.argmax(outside[:, j]))
             column = values[:, j]
-            worst = float(column.max()) if column.max() > hi[j] else float(column.min())
+            above, below = column.max() - hi[j], lo[j] - column.min()  # the farther past its limit
+            worst = float(column.max()) if above >= below else float(column.min())
             out.append(LimitViolation(str(joint_names[j]), kind, float(time[k]), worst, float(lo[j]), float(hi[j]),
                                       joint_unit(base, joint_types[j])))
     return out
