@@ -77,11 +77,11 @@ def test_every_dataset_has_units_and_flags_are_boolean(cli, write_spec, tmp_path
         assert datasets
         for name in datasets:
             assert "units" in f[name].attrs, name
-        assert f["saturated"].dtype == np.bool_
+        assert f["saturated"].dtype == np.int8 and list(f["saturated"].attrs["flag_values"]) == [0, 1]  # layout 3:
         assert f["controller/e"].attrs["units"] == "rad"  # computed torque's tracking error
         assert f["q"].attrs["units"] == "rad" and f["tau"].attrs["units"] == "N*m"
-    run = read_run(Path(path))
-    assert run.units["q"] == "rad" and run.units["controller/e"] == "rad"
+    run = read_run(Path(path), series=["saturated"])  # CF flags on disk (ncdump shows them), bool when read
+    assert run.units["q"] == "rad" and run.units["controller/e"] == "rad" and run.series["saturated"].dtype == bool
 
 
 def test_old_files_with_a_unit_attribute_are_read(cli, write_spec, tmp_path):
