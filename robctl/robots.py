@@ -50,6 +50,7 @@ from .robot_collection import (
 from .robot_spec import COLLECTION_PREFIX, RobotRef
 from .schema import SpecModel
 from .specio import validation_error_to_spec_error
+from .units import JointUnits, joint_unit  # noqa: F401  (re-exported: the per-joint unit helpers)
 from .urdf import (  # MAX_URDF_BYTES, UrdfReadout, check_inertials: re-exported from robctl.urdf
     MAX_URDF_BYTES,  # noqa: F401
     XACRO_SUFFIX,
@@ -161,7 +162,18 @@ class Robot:
         self.torque_limit_source = sources[0] if len(set(sources)) == 1 else ", ".join(sources)
         """Where `torque_limit` came from (``sidecar``, ``URDF``, ``none``, or one word per joint)."""
         self.velocity_limit = _urdf_limits(self.model.velocityLimit)
-        """|q̇| limit per joint from the URDF's ``velocity``, rad/s (inf where not given); not enforced."""
+        """|q̇| limit per joint from the URDF's ``velocity``, rad/s or m/s (inf where not given); not enforced
+        (`robctl.reference_limits` warns of a reference past it)."""
+        self.joint_types = [self.readout.joint_types.get(j, "revolute") for j in self.joint_names]
+        """URDF type of each joint (``revolute``, ``continuous``, ``prismatic``)."""
+        self.joint_units = [JointUnits.of(t) for t in self.joint_types]
+        """`JointUnits` of each joint: rad, rad/s, N·m... or, for a prismatic joint, m, m/s, N, N·s/m, kg."""
+        lower, upper = (np.array(self.model.lowerPositionLimit, dtype=float),
+                        np.array(self.model.upperPositionLimit, dtype=float))
+        unset = ~(lower < upper) | (lower < -1e300) | (upper > 1e300)  # no <limit>, or a continuous joint
+        lower[unset], upper[unset] = -np.inf, np.inf
+        self.position_limit = (lower, upper)
+        """URDF ``lower``/``upper`` per joint, rad or m (±inf for continuous joints and where not given)."""
         self.coulomb_velocity_scale = sidecar.coulomb_velocity_scale
         self.n_body_params = N_BODY_PARAMS * len(self.bodies)
         self.n_params = self.n_body_params + len(JOINT_PARAM_NAMES) * self.n

@@ -17,14 +17,31 @@ Layout versions. The root attribute ``layout_version`` (an integer,
 - **1**: no dimension scales (not NetCDF-4), a ``unit`` attribute per
   series, matrix attributes stored 2-D. Written by robctl 0.1 before run
   files were NetCDF-4; such files have no ``layout_version``.
-- **2**: today's layout, described here: dimension scales ``time`` and
-  ``joint``, CF ``units``, flattened matrix attributes with ``<name>_shape``.
-  Files of robctl 0.1 written after the NetCDF-4 change have this layout but
-  no attribute yet: a file without ``layout_version`` is layout 2 when
-  ``/time`` is a dimension scale, else 1.
+- **2**: dimension scales ``time`` and ``joint``, CF ``units``, flattened
+  matrix attributes with ``<name>_shape``; flags (``/saturated``, the root
+  ``complete``, ``/plant`` ``in_set``...) stored as HDF5 booleans (an enum
+  that ``ncdump`` and netCDF-C hide). Files of robctl 0.1 written after the
+  NetCDF-4 change have this layout but no attribute yet: a file without
+  ``layout_version`` is layout 2 when ``/time`` is a dimension scale, else 1.
+- **3**: today's layout, described here: layout 2 readable by every NetCDF
+  tool. Flags are ``int8``: the series ``/saturated`` with CF
+  ``flag_values = [0, 1]`` and ``flag_meanings``, a flag attribute (root
+  ``complete``, ``/plant`` ``in_set``, ``/summary`` ``plant_in_set``...) as
+  0/1, its name listed in the attribute ``robctl_flags`` of its group (or
+  the root), so `read_run` gives ``bool`` again. The root has
+  ``Conventions = "CF-1.10"``. Every ``units`` parses with UDUNITS
+  (`udunits_parseable`): a signal whose unit is free text ("s/rad per N*m",
+  a plugin's "‖Yᵀσ‖ (mixed units)") has no ``units`` but ``long_name``
+  ``"<signal> [<text>]"`` and the text in ``robctl_units``. A per-joint
+  series of a robot with prismatic and revolute joints has each joint's
+  unit in ``joint_units`` (one string per joint, rad / m, N*m / N...) and no
+  single ``units``; the root attribute ``joint_types`` (only for robots with
+  a prismatic joint) gives each joint's URDF type.
 
 A file of a later layout than `LAYOUT_VERSION` is refused (`RunFileError`)
-rather than misread. `read_run` reads layouts 1 and 2 alike.
+rather than misread. `read_run` reads layouts 1, 2 and 3 alike: booleans
+and 0/1 flags both read as ``bool``, a unit from ``units``, ``robctl_units``
+or (layout 1) ``unit``.
 
 The file is also NetCDF-4: ``/time`` is the (unlimited) dimension ``time``
 and ``/joint`` (the URDF joint names) the dimension ``joint``, attached as
@@ -40,7 +57,7 @@ interrupted or diverged run leaves a readable file with ``complete = False``.
 An existing file is never overwritten.
 
 Write failures (full disk, I/O error, file-size limit) never reach HDF5:
-the library writes through `_GuardedFile`, which records the first failed
+the library writes through `GuardedFile`, which records the first failed
 write and drops the later ones, so HDF5's state stays consistent and the
 file closes cleanly. The writer then removes the partial file, which may be
 inconsistent on disk, and raises `RunWriteError`: a run file on disk is
@@ -52,7 +69,6 @@ from __future__ import annotations
 
 import contextlib
 import errno
-import fcntl
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -63,12 +79,14 @@ import h5py
 import numpy as np
 
 from . import __version__
+from .cf import UNITS_TEXT_ATTR, cf_unit_attrs, udunits_parseable  # noqa: F401  (udunits_parseable re-exported)
 from .errors import RunFileError, RunWriteError, SpecError
 from .limits import format_size
 from .paths import INPUT_LIMITS, check_input_file, describe_file
+from .runfile_io import UNWRITABLE, GuardedFile, being_written, is_lock_error
 from .status import RunStatus
 
-LAYOUT_VERSION = 2
+LAYOUT_VERSION = 3
 """The run-file layout this robctl writes (root attribute ``layout_version``; the module docstring defines each)."""
 
 MAX_RUN_FILE_BYTES = INPUT_LIMITS["run"].max_bytes
@@ -99,13 +117,42 @@ NETCDF_DIMENSION_ONLY = "This is a netCDF dimension but not a netCDF variable."
 """NAME of a scale that is only a dimension (netCDF-C's convention, followed by the length in %10d)."""
 
 
+CONVENTIONS = "CF-1.10"
+"""The root attribute ``Conventions`` (layout 3)."""
+
+FLAG_DTYPE = "i1"
+"""Dtype of a flag series (int8 0/1 with CF ``flag_values``/``flag_meanings``: netCDF-C hides HDF5 booleans)."""
+
+SATURATED_MEANINGS = ("not_saturated", "saturated")
+"""CF ``flag_meanings`` of ``/saturated`` (values 0, 1)."""
+
+FLAGS_ATTR = "robctl_flags"
+"""Attribute listing a group's (or the root's) flag attributes, stored 0/1 and read back as ``bool``."""
+
 @dataclass(frozen=True)
 class Series:
-    """A logged time series: per-sample shape, unit, and dtype (``"f8"``, or ``"bool"`` for flags)."""
+    """A logged time series.
+
+    Attributes
+    ----------
+    shape : tuple of int
+        Per-sample shape.
+    unit : str
+        Its unit (UDUNITS where it can be; free text goes to ``long_name``: `cf_unit_attrs`).
+    dtype : str
+        ``"f8"``, or `FLAG_DTYPE` for flags.
+    joint_units : tuple of str
+        Per-joint units where they differ across joints (a robot with prismatic and revolute joints); empty
+        when ``unit`` holds for every joint.
+    flag_meanings : tuple of str
+        CF ``flag_meanings`` of a flag series (values 0, 1, ...); empty for data.
+    """
 
     shape: tuple[int, ...]
     unit: str
     dtype: str = "f8"
+    joint_units: tuple[str, ...] = ()
+    flag_meanings: tuple[str, ...] = ()
 
 
 def unique_path(path: Path, reserved: Path | None = None) -> Path:
@@ -153,11 +200,10 @@ class RunWriter:
         self.partial = self.path.with_name(self.path.name + ".partial")
         self.buffers = {name: np.zeros((n_samples, *s.shape), dtype=s.dtype) for name, s in series.items()}
         self.flushed = 0
-        self.io = _GuardedFile.create(self.partial)
+        self.io = GuardedFile.create(self.partial)
         self.file = h5py.File(self.io, "w")
-        for key, value in {"robctl_version": __version__, "layout_version": LAYOUT_VERSION, **attrs,
-                           "complete": False, "status": "running"}.items():
-            self.file.attrs[key] = _attr(value)
+        self._set_attrs(self.file, {"robctl_version": __version__, "layout_version": LAYOUT_VERSION,
+                                    "Conventions": CONVENTIONS, **attrs, "complete": False, "status": "running"})
         for group, group_attrs in groups.items():
             self.write_group(group, group_attrs)
         for name, s in series.items():
@@ -165,7 +211,7 @@ class RunWriter:
             ds = self.file.create_dataset(name, shape=(0, *s.shape), maxshape=(None, *s.shape),
                                           dtype=s.dtype, chunks=(chunk_rows, *s.shape),
                                           compression="gzip", compression_opts=4, shuffle=True)
-            ds.attrs["units"] = s.unit
+            _series_attrs(ds, name, s)
         label_dimensions(self.file, joint_names)
         self.file.flush()
         self._check("create")
@@ -173,12 +219,22 @@ class RunWriter:
     def write_group(self, group: str, group_attrs: dict[str, Any]) -> None:
         """Create (or extend) an attribute-only group."""
         g = self.file[group] if group in self.file else self.file.create_group(group, track_order=True)
-        for key, value in group_attrs.items():
+        self._set_attrs(g, group_attrs)
+
+    @staticmethod
+    def _set_attrs(obj: Any, values: dict[str, Any]) -> None:
+        """Set attributes (flags as int8 0/1 listed in `FLAGS_ATTR`; matrices flattened with ``<name>_shape``)."""
+        flags = list(_py(obj.attrs.get(FLAGS_ATTR, [])) or [])
+        for key, value in values.items():
+            if isinstance(value, (bool, np.bool_)):
+                flags += [key] if key not in flags else []
             value = _attr(value)
             if isinstance(value, np.ndarray) and value.ndim > 1:  # NetCDF attributes are 1-D
-                g.attrs[key + SHAPE_SUFFIX] = np.array(value.shape, dtype=np.int64)
+                obj.attrs[key + SHAPE_SUFFIX] = np.array(value.shape, dtype=np.int64)
                 value = value.ravel()
-            g.attrs[key] = value
+            obj.attrs[key] = value
+        if flags:
+            obj.attrs[FLAGS_ATTR] = np.array(flags, dtype=h5py.string_dtype())
 
     def flush(self, upto: int) -> None:
         """Write buffered rows [flushed, upto) to the file and flush it."""
@@ -200,10 +256,7 @@ class RunWriter:
         """
         self.flush(n_rows)
         self.write_group("summary", summary)
-        for key, value in attrs.items():
-            self.file.attrs[key] = _attr(value)
-        self.file.attrs["status"] = _attr(status)
-        self.file.attrs["complete"] = status == RunStatus.OK
+        self._set_attrs(self.file, {**attrs, "status": status, "complete": status == RunStatus.OK})
         self.file.close()
         self._check("finish")
         self.io.close()
@@ -213,8 +266,7 @@ class RunWriter:
         """Close after an error: rows so far, ``complete = False``; `RunWriteError` if that fails to reach the disk."""
         try:
             self.flush(n_rows)
-            for key, value in {**attrs, "status": status, "complete": False}.items():
-                self.file.attrs[key] = _attr(value)
+            self._set_attrs(self.file, {**attrs, "status": status, "complete": False})
         finally:
             self.file.close()
         self._check("finish")
@@ -255,87 +307,18 @@ class RunWriter:
         return final
 
 
-#: errno values that mean "this directory cannot take files": a bad ``--out``, not a failed write.
-_UNWRITABLE = {errno.EACCES, errno.EPERM, errno.EROFS, errno.ENOTDIR}
-
-
 def _output_dir(path: Path) -> Path:
     """``path``, after creating its directory; `SpecError` (``--out``) if it cannot hold files."""
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
     except OSError as err:
         message = f"cannot create the output directory {path.parent}: {err.strerror or err}"
-        if err.errno in _UNWRITABLE | {errno.EEXIST, errno.ENOENT}:  # a file in the way, a pseudo file system
+        if err.errno in UNWRITABLE | {errno.EEXIST, errno.ENOENT}:  # a file in the way, a pseudo file system
             raise SpecError(message, path="--out") from None
         raise RunWriteError(message) from None
     if not os.access(path.parent, os.W_OK | os.X_OK):
         raise SpecError(f"{path.parent}: output directory is not writable", path="--out")
     return path
-
-
-class _GuardedFile:
-    """The run file as HDF5 writes it (h5py's file-object driver), shielding HDF5 from write failures.
-
-    Reads, seeks and writes go to an unbuffered file opened exclusively
-    (``x``) and locked with ``flock`` (HDF5 readers cannot open it). The first
-    failed write, truncate or flush is kept in `error`; it and every later
-    write are then reported to HDF5 as done, so HDF5 never meets an error
-    it cannot recover from (it would leave the file open and crash at exit).
-    """
-
-    def __init__(self, raw: Any) -> None:
-        self.raw = raw
-        self.error: OSError | None = None
-
-    @classmethod
-    def create(cls, path: Path) -> "_GuardedFile":
-        """Create ``path`` (never overwriting) and lock it; `SpecError` if the directory refuses, else `RunWriteError`."""
-        try:
-            raw = open(path, "x+b", buffering=0)
-        except OSError as err:
-            if err.errno in _UNWRITABLE:
-                raise SpecError(f"cannot create {path}: {err.strerror or err}", path="--out") from None
-            raise RunWriteError(f"cannot create run file {path}: {err.strerror or err}") from None
-        with contextlib.suppress(OSError):  # a file system without locks: readers then see a partial file
-            fcntl.flock(raw.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-        return cls(raw)
-
-    def seek(self, offset: int, whence: int = 0) -> int:
-        return self.raw.seek(offset, whence)
-
-    def tell(self) -> int:
-        return self.raw.tell()
-
-    def readinto(self, buffer: Any) -> int:
-        return self.raw.readinto(buffer)
-
-    def read(self, size: int = -1) -> bytes:
-        return self.raw.read(size)
-
-    def write(self, data: Any) -> int:
-        view = memoryview(data).cast("B")
-        size = len(view)
-        while self.error is None and len(view):
-            try:
-                view = view[self.raw.write(view):]  # an unbuffered write may be short
-            except OSError as err:
-                self.error = err
-        return size
-
-    def truncate(self, size: int | None = None) -> int:
-        if self.error is None:
-            try:
-                return self.raw.truncate(size)
-            except OSError as err:
-                self.error = err
-        return self.raw.tell() if size is None else size
-
-    def flush(self) -> None:
-        return None  # unbuffered: every write went to the OS already
-
-    def close(self) -> None:
-        """Close (and unlock) the file."""
-        self.raw.close()
 
 
 def label_dimensions(f: h5py.File, joint_names: Sequence[str]) -> None:
@@ -373,10 +356,27 @@ def _dimension_only(ds: h5py.Dataset, axis: int, size: int) -> h5py.Dataset:
     return scale
 
 
+def _series_attrs(ds: h5py.Dataset, name: str, s: Series) -> None:
+    """A series' CF attributes: ``units`` (or free text in ``long_name``), per-joint units, flag values."""
+    if s.flag_meanings:
+        ds.attrs["units"] = s.unit
+        ds.attrs["flag_values"] = np.arange(len(s.flag_meanings), dtype=np.int8)
+        ds.attrs["flag_meanings"] = " ".join(s.flag_meanings)
+        return
+    if s.joint_units:  # a prismatic and a revolute joint: no one unit
+        ds.attrs["long_name"] = f"{name.rsplit('/', 1)[-1]} (units per joint: joint_units)"
+        ds.attrs["joint_units"] = np.array(list(s.joint_units), dtype=h5py.string_dtype())
+        return
+    for key, value in cf_unit_attrs(name, s.unit).items():
+        ds.attrs[key] = value
+
+
 def _attr(value: Any) -> Any:
-    """An HDF5-storable form of an attribute value."""
+    """An HDF5-storable form of an attribute value (a flag as int8 0/1: netCDF-C hides HDF5 booleans)."""
     if value is None:
         return "none"
+    if isinstance(value, (bool, np.bool_)):
+        return np.int8(bool(value))
     if isinstance(value, str):
         return str(value)  # a str subclass (a RunStatus) as plain text: h5py stores exact str only
     if isinstance(value, (list, tuple)) and value and all(isinstance(v, str) for v in value):
@@ -400,11 +400,22 @@ class RunData:
     groups: dict[str, dict[str, Any]]
     series: dict[str, np.ndarray]
     units: dict[str, str] = field(default_factory=dict)
+    """Every series' unit: ``units`` (a mixed per-joint series: its distinct units, ``"rad, m"``)."""
     layout: int = LAYOUT_VERSION
     """The file's layout version (module docstring): 1 without dimension scales, 2 NetCDF-4."""
     abandoned: bool = False
     """The file says ``running`` but no robctl writes it: its writer was killed (``status`` then reads
     ``interrupted``, with a ``reason``)."""
+
+    joint_units: dict[str, list[str]] = field(default_factory=dict)
+    """Per-joint units of the series whose joints differ (prismatic and revolute joints, layout 3)."""
+
+    @property
+    def joint_types(self) -> list[str]:
+        """Each joint's URDF type (``revolute`` where the file does not say: rotational robots, old files)."""
+        types = self.attrs.get("joint_types")
+        n = int(self.attrs.get("n_joints", 0) or 0)
+        return list(types) if isinstance(types, list) and len(types) == n else ["revolute"] * n
 
     @property
     def labelled(self) -> bool:
@@ -449,12 +460,12 @@ def read_run(path: Path, series: bool | list[str] = False) -> RunData:
     check_input_file(path, MAX_RUN_FILE_BYTES, "run file")
     busy = RunFileError("still being written by a running robctl (its file is complete when the run ends)",
                         file=str(path))
-    if _being_written(Path(path)):
+    if being_written(Path(path)):
         raise busy
     try:
         f = h5py.File(path, "r")
     except OSError as err:
-        if _is_lock_error(err):
+        if is_lock_error(err):
             raise busy from None
         raise RunFileError(f"not a robctl run file: {describe_file(Path(path))}", file=str(path)) from None
     with f:
@@ -469,19 +480,28 @@ def read_run(path: Path, series: bool | list[str] = False) -> RunData:
         missing = [key for key in REQUIRED_ATTRS if key not in f.attrs]
         if missing:
             raise RunFileError(f"malformed robctl run file (no root attribute {', '.join(missing)})", file=str(path))
-        attrs = {k: _py(v) for k, v in f.attrs.items()}
+        attrs = _flags_as_bool({k: _py(v) for k, v in f.attrs.items()})
         _check_layout(f, Path(path), attrs)
         groups: dict[str, dict[str, Any]] = {}
         data: dict[str, np.ndarray] = {}
         units: dict[str, str] = {}
+        joint_units: dict[str, list[str]] = {}
 
         def visit(name: str, obj: Any) -> None:
             if isinstance(obj, h5py.Group) and len(obj.attrs):
-                groups[name] = _unflatten({k: _py(v) for k, v in obj.attrs.items()}, Path(path), name)
+                groups[name] = _unflatten(_flags_as_bool({k: _py(v) for k, v in obj.attrs.items()}), Path(path), name)
             elif isinstance(obj, h5py.Dataset) and not _is_dimension(obj, name):
-                units[name] = str(_py(obj.attrs.get("units", obj.attrs.get("unit", ""))))
+                a = obj.attrs
+                per_joint = _py(a["joint_units"]) if "joint_units" in a else None
+                if isinstance(per_joint, list):
+                    joint_units[name] = [str(u) for u in per_joint]
+                    units[name] = ", ".join(dict.fromkeys(joint_units[name]))
+                else:
+                    units[name] = str(_py(a.get("units", a.get(UNITS_TEXT_ATTR, a.get("unit", "")))))
                 if series is True or (series and name in series):
                     data[name] = obj[()]
+                    if "flag_values" in a:
+                        data[name] = data[name] != 0  # read as bool, like the boolean-era files
 
         f.visititems(visit)
     _check_series(Path(path), data, series)
@@ -489,7 +509,16 @@ def read_run(path: Path, series: bool | list[str] = False) -> RunData:
     if abandoned:
         attrs["status"] = RunStatus.INTERRUPTED.value
         attrs.setdefault("reason", "the robctl writing this file was killed before it could finish it")
-    return RunData(Path(path), attrs, groups, data, units, layout, abandoned)
+    return RunData(Path(path), attrs, groups, data, units, layout, abandoned, joint_units)
+
+
+def _flags_as_bool(attrs: dict[str, Any]) -> dict[str, Any]:
+    """Attributes with the flags `FLAGS_ATTR` lists (int8 0/1, layout 3) as ``bool``, the list itself dropped."""
+    flags = attrs.pop(FLAGS_ATTR, None)
+    for key in flags if isinstance(flags, list) else []:
+        if key in attrs and isinstance(attrs[key], (int, np.integer, bool)):
+            attrs[key] = bool(attrs[key])
+    return attrs
 
 
 def _check_layout(f: h5py.File, path: Path, attrs: dict[str, Any]) -> None:
@@ -641,26 +670,6 @@ def _check_series(path: Path, data: dict[str, np.ndarray], requested: bool | lis
         if rows is not None and values is not None and (values.ndim == 0 or len(values) != rows):
             raise RunFileError(f"malformed robctl run file (/{name} has {len(values) if values.ndim else 0} rows, "
                                f"/time {rows})", file=str(path))
-
-
-def _being_written(path: Path) -> bool:
-    """Whether a `RunWriter` holds the file's lock (whatever HDF5's own file locking is set to)."""
-    try:
-        with open(path, "rb") as f:
-            fcntl.flock(f.fileno(), fcntl.LOCK_SH | fcntl.LOCK_NB)  # released when f closes
-    except BlockingIOError:
-        return True
-    except OSError:  # missing, unreadable, no locks: h5py's open says what is wrong
-        return False
-    return False
-
-
-def _is_lock_error(err: OSError) -> bool:
-    """Whether opening failed because a writer holds the file's lock.
-
-    HDF5 says ``unable to lock file``; a truncated file's ``sblock`` (superblock) message is no lock error.
-    """
-    return err.errno in (errno.EAGAIN, errno.EWOULDBLOCK) or "unable to lock file" in str(err).lower()
 
 
 def _py(value: Any) -> Any:

@@ -35,7 +35,9 @@ from .metrics import (
 )
 from .motors import motor_param_names
 from .paths import safe_filename
-from .runlog import RunWriter, Series
+from .units import PRISMATIC_UNITS, joint_unit
+from .cf import udunits_parseable
+from .runlog import FLAG_DTYPE, SATURATED_MEANINGS, RunWriter, Series
 from .sim import SimResult, simulate
 from .spec import LoadedSpec
 from .status import RunStatus
@@ -59,6 +61,8 @@ class RunResult:
     constants: dict[str, Any] = field(default_factory=dict)
     reason: str = ""
     constant_units: dict[str, str] = field(default_factory=dict)
+    warnings: tuple[str, ...] = ()
+    """The experiment's warnings (a reference outside the URDF limits: `Experiment.limit_warnings`)."""
 
 
 def default_output_path(out_dir: Path, name: str, label: str | None = None) -> Path:
@@ -73,26 +77,39 @@ def default_output_path(out_dir: Path, name: str, label: str | None = None) -> P
 
 
 def series_layout(exp: Experiment, controller: Controller) -> dict[str, Series]:
-    """The time series a run of ``controller`` logs (docs/architecture.md, "The run file")."""
+    """The time series a run of ``controller`` logs (docs/architecture.md, "The run file").
+
+    A per-joint series has each joint's unit (`robctl.robots.joint_unit`: m, m/s, N at a prismatic joint);
+    a rotational robot's are the revolute units throughout.
+    """
     n = exp.robot.n
     js = (n,)
+    types = tuple(exp.robot.joint_types)
+
+    def per_joint(unit: str, dtype: str = "f8") -> Series:
+        units = tuple(joint_unit(unit, t) for t in types)
+        return Series(js, unit, dtype, units if any(u != unit for u in units) else ())
+
     layout = {
         "time": Series((), "s"),
-        "q": Series(js, "rad"), "dq": Series(js, "rad/s"),
-        "q_des": Series(js, "rad"), "dq_des": Series(js, "rad/s"), "ddq_des": Series(js, "rad/s^2"),
-        "tau": Series(js, "N*m"), "tau_command": Series(js, "N*m"), "saturated": Series(js, "1", "bool"),
-        "disturbance": Series(js, "N*m"),
-        "q_meas": Series(js, "rad"), "dq_meas": Series(js, "rad/s"), "tau_meas": Series(js, "N*m"),
+        "q": per_joint("rad"), "dq": per_joint("rad/s"),
+        "q_des": per_joint("rad"), "dq_des": per_joint("rad/s"), "ddq_des": per_joint("rad/s^2"),
+        "tau": per_joint("N*m"), "tau_command": per_joint("N*m"),
+        "saturated": Series(js, "1", FLAG_DTYPE, flag_meanings=SATURATED_MEANINGS),
+        "disturbance": per_joint("N*m"),
+        "q_meas": per_joint("rad"), "dq_meas": per_joint("rad/s"), "tau_meas": per_joint("N*m"),
         "controller/step_time_s": Series((), "s"),
     }
     bounding = isinstance(controller, BoundingController)
     for name, value in controller.signals.items():
         if bounding and name in controller.BOUND_SIGNALS:  # logged under /perturbation
             continue
-        layout[f"controller/{name}"] = Series(value.shape, controller.signal_units[name])
+        unit = controller.signal_units[name]
+        layout[f"controller/{name}"] = (per_joint(unit) if value.shape == js and unit in PRISMATIC_UNITS
+                                        else Series(value.shape, unit))
     if bounding:
         for part in ("true", "lower", "upper"):
-            layout[f"perturbation/{part}"] = Series(js, "N*m")
+            layout[f"perturbation/{part}"] = per_joint("N*m")
     if exp.plant_motors is not None:  # motor-driven: /tau is N K_T I, /saturated the voltage's
         layout.update({"current": Series(js, "A"), "current_meas": Series(js, "A"),
                        "voltage": Series(js, "V"), "voltage_command": Series(js, "V"),
@@ -178,7 +195,25 @@ def run_controller(exp: Experiment, controller: Controller, path: Path,
     except RunWriteError as err:
         return _unwritten(controller, writer.path, err)
     return RunResult(final, controller.params.display_name, controller.params.kind, result.status,
-                     summary, controller.constants(), result.reason, dict(controller.tags.logging.constant_units))
+                     summary, controller.constants(), result.reason, dict(controller.tags.logging.constant_units),
+                     exp.limit_warnings + unit_warnings(controller))
+
+
+def unit_warnings(controller: Controller) -> tuple[str, ...]:
+    """A plugin controller's signal units that UDUNITS cannot parse, as warnings (`robctl.cf`).
+
+    The run file keeps such a unit as text in ``long_name`` (no ``units``),
+    so NetCDF tools see no wrong unit; the built-in controllers' free-text
+    units (mixed-unit norms) are deliberate and not warned about.
+    """
+    if type(controller).__module__.startswith("robctl."):
+        return ()
+    free = [f"{name} ({unit!r})" for name, unit in controller.signal_units.items()
+            if unit not in ("", "1") and not udunits_parseable(unit)]
+    if not free:
+        return ()
+    return (f"controller {controller.params.display_name}: unit(s) UDUNITS cannot parse, written as text in "
+            f"long_name (no CF units): {', '.join(free)}; declare units such as 'N*m', 'rad/s^2', 'A/(N*m)'",)
 
 
 def _unwritten(controller: Controller, path: Path, err: RunWriteError) -> RunResult:
@@ -204,6 +239,8 @@ def compute_summary(exp: Experiment, controller: Controller, buffers: dict[str, 
     e = buffers["q_des"][:rows] - buffers["q"][:rows]
     summary: dict[str, Any] = {"status": str(result.status), "controller": controller.params.display_name,
                                "plant_in_set": bool(exp.plant_in_set)}
+    if "prismatic" in exp.robot.joint_types:  # the tables' units per joint (robctl.metrics.metric_unit)
+        summary["joint_types"] = list(exp.robot.joint_types)
     summary.update(tracking_metrics(time, e, sim_spec.settle_time, sim_spec.epsilon))
     summary.update(effort_metrics(time, buffers["tau"][:rows], buffers["tau_command"][:rows],
                                   buffers["saturated"][:rows] > 0))
@@ -251,6 +288,7 @@ def _root_attrs(exp: Experiment, controller: Controller) -> dict[str, Any]:
         "substeps": exp.substeps,
         "n_joints": exp.robot.n,
         "joint_names": exp.robot.joint_names,
+        **({"joint_types": list(exp.robot.joint_types)} if "prismatic" in exp.robot.joint_types else {}),
         "plant_sha256": _plant_sha256(exp),
         "reference_sha256": hashlib.sha256(np.ascontiguousarray(exp.reference.q).tobytes()).hexdigest(),
     }

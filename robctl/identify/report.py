@@ -236,6 +236,8 @@ def identification_report(robot: Robot, structure: Structure, sol: ConformanceSo
         "training": containment(tau, lower, upper),
         "mean_width": (upper - lower).mean(axis=0).tolist(),
         "validation": None, "test_end": [], "warnings": warnings,
+        # a robot with a prismatic joint: each joint's effort unit (N*m, N) for the per-joint tables
+        **({"effort_units": [u.effort for u in robot.joint_units]} if "prismatic" in robot.joint_types else {}),
     }
 
 
@@ -257,7 +259,7 @@ def _generator_row(robot: Robot, structure: Structure, j: int, sol: ConformanceS
     elif nonzero.size == 1:
         i = int(nonzero[0])
         offset, scale = structure.theta0[i], column[i]
-        parameter, unit = robot.param_names[i], _unit(robot.param_names[i])
+        parameter, unit = robot.param_names[i], _unit(robot.param_names[i], robot)
     else:
         offset, scale, unit, parameter = 0.0, 1.0, "coefficient", name
     values = sorted((offset + scale * lo, offset + scale * hi))
@@ -267,13 +269,21 @@ def _generator_row(robot: Robot, structure: Structure, j: int, sol: ConformanceS
             "excited": bool(sol.excited[j])}
 
 
-def _unit(param: str) -> str:
-    """SI unit of a parameter by its name (robctl.robots layout)."""
-    suffix = param.rsplit(".", 1)[-1]
+def _unit(param: str, robot: Robot | None = None) -> str:
+    """SI unit of a parameter by its name (robctl.robots layout).
+
+    A joint parameter of a prismatic joint is in the joint's units
+    (`robctl.units.JointUnits`): armature kg (reflected mass), viscous
+    N*s/m, Coulomb N; a revolute joint's kg*m^2, N*m*s/rad, N*m.
+    """
+    prefix, suffix = param.rsplit(".", 1) if "." in param else ("", param)
     if suffix == "m":
         return "kg"
     if suffix in ("mx", "my", "mz"):
         return "kg*m"
+    if robot is not None and suffix in ("armature", "viscous", "coulomb") and prefix in robot.joint_names:
+        units = robot.joint_units[robot.joint_names.index(prefix)]
+        return {"armature": units.armature, "viscous": units.viscous, "coulomb": units.effort}[suffix]
     return {"viscous": "N*m*s/rad", "coulomb": "N*m"}.get(suffix, "kg*m^2")  # inertias and armature
 
 
