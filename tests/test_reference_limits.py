@@ -13,7 +13,7 @@ import pytest
 import yaml
 
 from robctl.reference_limits import LimitViolation, reference_limit_violations
-from tests.test_units import prism2_spec, write_prism2
+from tests.helpers import prism2_spec, write_prism2
 
 # slide: offset 0.1 + 0.6 sin(2t) leaves [-0.5, 0.5] m first at sin(2t) = 2/3, t = asin(2/3)/2 = 0.3649 s,
 # and its velocity 1.2 cos(2t) m/s exceeds 1 m/s from t = 0.

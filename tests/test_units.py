@@ -21,57 +21,7 @@ import robctl
 from robctl.robots import load_robot
 from robctl.runlog import read_run
 from robctl.units import JointUnits, joint_unit, joint_units_text
-
-PRISM2_URDF = """<?xml version="1.0"?>
-<robot name="prism2">
-  <link name="base_link"/>
-  <joint name="shoulder" type="JOINT1_TYPE">
-    <parent link="base_link"/><child link="link1"/>
-    <origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/>
-    <limit lower="-3.0" upper="3.0" effort="0" velocity="2.0"/>
-  </joint>
-  <link name="link1">
-    <inertial><origin xyz="0.5 0 0" rpy="0 0 0"/><mass value="10"/>
-      <inertia ixx="0.0125" ixy="0" ixz="0" iyy="0.8333333333333334" iyz="0" izz="0.8333333333333334"/></inertial>
-  </link>
-  <joint name="slide" type="prismatic">
-    <parent link="link1"/><child link="link2"/>
-    <origin xyz="1 0 0" rpy="0 0 0"/><axis xyz="1 0 0"/>
-    <limit lower="-0.5" upper="0.5" effort="0" velocity="1.0"/>
-  </joint>
-  <link name="link2">
-    <inertial><origin xyz="0.25 0 0" rpy="0 0 0"/><mass value="5"/>
-      <inertia ixx="0.00625" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial>
-  </link>
-</robot>
-"""
-
-PRISM2_SIDECAR = """gravity: [0.0, -9.81, 0.0]
-joints:
-  shoulder: {viscous: 0.1, coulomb: 0.0, armature: 0.01}
-  slide: {viscous: 0.2, coulomb: 0.0, armature: 0.5}
-"""
-
-
-def prism2_spec(duration: float = 0.2, amplitude: tuple[float, float] = (0.3, 0.1), **simulation) -> dict:
-    """A computed-torque run on prism2 (the reference inside the URDF limits unless told)."""
-    return {"name": "prism", "seed": 1, "robot": "prism2.urdf",
-            "uncertainty": {"payload": {"link": "link2", "mass": [0.0, 1.0]}},
-            "nominal": "center", "plant": "upper",
-            "trajectory": {"kind": "sinusoid", "offset": [0.0, 0.1], "amplitude": list(amplitude),
-                           "omega": [1.0, 2.0], "duration": duration},
-            "sensors": {"dt": 0.001}, "controller": {"kind": "computed_torque", "kp": 400, "kd": 40},
-            "simulation": {"settle_time": 0.1, **simulation}}
-
-
-def write_prism2(directory: Path, spec: dict | None = None, joint1: str = "revolute") -> Path:
-    """prism2.urdf, its sidecar and a spec in ``directory``; returns the spec's path."""
-    (directory / "prism2.urdf").write_text(PRISM2_URDF.replace("JOINT1_TYPE", joint1))
-    (directory / "prism2.yaml").write_text(PRISM2_SIDECAR)
-    path = directory / "spec.yaml"
-    path.write_text(yaml.safe_dump(spec or prism2_spec(), sort_keys=False))
-    return path
-
+from tests.helpers import prism2_spec, write_prism2
 
 @pytest.fixture(scope="module")
 def prism_run(tmp_path_factory) -> Path:
