@@ -40,14 +40,17 @@ from robctl.spec import load_spec
 
 SPEC = Path(__file__).resolve().parents[1] / "experiments" / "giusti_ia_pb_vs_benchmarks.yaml"
 METHODS = ("exact", "interval_rnea", "sampling")
-PANDA = ["robot=example-robot-data:panda", "uncertainty.payload.link=panda_hand",
-         "uncertainty.friction.viscous=[[1.8,2.2],[1.8,2.2],[1.8,2.2],[1.8,2.2],[0.9,1.1],[0.9,1.1],[0.9,1.1]]",
-         "trajectory.offset=[0.0,-0.785,0.0,-2.356,0.0,1.571,0.785]",
-         "trajectory.amplitude=[0.9,0.5,0.7,0.6,0.8,1.0,0.8]",
-         "controllers[2].Lambda=[25,40,25,25,25,25,25]", "controllers[2].Q=[25,40,25,25,25,25,25]"]
+PANDA = [
+    "robot=example-robot-data:panda",
+    "uncertainty.payload.link=panda_hand",
+    "uncertainty.friction.viscous=[[1.8,2.2],[1.8,2.2],[1.8,2.2],[1.8,2.2],[0.9,1.1],[0.9,1.1],[0.9,1.1]]",
+    "trajectory.offset=[0.0,-0.785,0.0,-2.356,0.0,1.571,0.785]",
+    "trajectory.amplitude=[0.9,0.5,0.7,0.6,0.8,1.0,0.8]",
+    "controllers[2].Lambda=[25,40,25,25,25,25,25]",
+    "controllers[2].Q=[25,40,25,25,25,25,25]",
+]
 """Overrides that move the spec onto the panda (the ASM's gains get a 7th joint so that the spec validates)."""
-CASES = {"ur5": ([], "exact median < 25 µs, p99 < 60 µs (in a run)"),
-         "panda": (PANDA, "exact median < 30 µs")}
+CASES = {"ur5": ([], "exact median < 25 µs, p99 < 60 µs (in a run)"), "panda": (PANDA, "exact median < 30 µs")}
 """Robot → (overrides of SPEC, target)."""
 
 
@@ -55,6 +58,7 @@ def case_available(robot: str) -> str | None:
     """None if the case can run, else why not (the panda needs example-robot-data)."""
     if robot == "panda":
         from robctl.robot_collection import collection_dir
+
         if collection_dir() is None:
             return "example-robot-data is not installed (pip install 'robctl[robots]')"
     return None
@@ -114,12 +118,14 @@ def step_breakdown(steps: int, overrides: list[str]) -> dict[str, float]:
         for name, dt in zip(parts, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4)):
             parts[name].append(dt * 1e6)
     med = {name: float(np.median(times)) for name, times in parts.items()}
-    return {"2 Pinocchio regressor calls": med["pinocchio"],
-            "Y assembly (compiled, around them)": med["regressor"] - med["pinocchio"],
-            "hull, interval, ρ, Y θ0 (compiled)": med["hull"],
-            "bound's Python overhead": med["bound"] - med["regressor"] - med["hull"],
-            "law, signals, step overhead": med["step"] - med["bound"],
-            "whole step": med["step"]}
+    return {
+        "2 Pinocchio regressor calls": med["pinocchio"],
+        "Y assembly (compiled, around them)": med["regressor"] - med["pinocchio"],
+        "hull, interval, ρ, Y θ0 (compiled)": med["hull"],
+        "bound's Python overhead": med["bound"] - med["regressor"] - med["hull"],
+        "law, signals, step overhead": med["step"] - med["bound"],
+        "whole step": med["step"],
+    }
 
 
 def floor_times(steps: int, overrides: list[str]) -> np.ndarray:
@@ -148,16 +154,17 @@ def report(robot: str, steps: int) -> None:
     for method in METHODS:
         times, widths[method], k = step_times(method, steps, overrides)
         us = times * 1e6
-        print(f"{method:<15}{np.median(us):9.1f}{np.percentile(us, 99):9.1f}"
-              f"{np.median(us) / np.median(floor):9.2f}")
+        print(f"{method:<15}{np.median(us):9.1f}{np.percentile(us, 99):9.1f}{np.median(us) / np.median(floor):9.2f}")
     print(f"{'floor':<15}{np.median(floor):9.1f}{np.percentile(floor, 99):9.1f}    (bare Pinocchio calls of exact)")
     print(f"generators k = {k}; target: {target}")
     exact = widths["exact"]
     for method in ("interval_rnea", "sampling"):
         ratio = widths[method] / exact
-        print(f"width ratio {method}/exact: median {np.median(ratio):.3f}, "
-              f"per joint {np.array2string(np.median(ratio, axis=0), precision=3)}, "
-              f"min {ratio.min():.3f}, max {ratio.max():.3f}")
+        print(
+            f"width ratio {method}/exact: median {np.median(ratio):.3f}, "
+            f"per joint {np.array2string(np.median(ratio, axis=0), precision=3)}, "
+            f"min {ratio.min():.3f}, max {ratio.max():.3f}"
+        )
     breakdown = step_breakdown(steps, overrides)
     whole = breakdown["whole step"]
     print("where an exact step's time goes (median µs of each part, timed alone):")

@@ -52,11 +52,19 @@ from robctl.spec import spec_from_data
 def spec_data(duration: float) -> dict:
     """The benchmark experiment (planar2, payload 0-5 kg, computed torque)."""
     return {
-        "name": "campaign_scaling", "seed": 1, "robot": "planar2",
+        "name": "campaign_scaling",
+        "seed": 1,
+        "robot": "planar2",
         "uncertainty": {"payload": {"link": "tool", "mass": [0.0, 5.0]}},
-        "nominal": "center", "plant": "upper",
-        "trajectory": {"kind": "sinusoid", "offset": [0.0, 0.5], "amplitude": [0.8, 0.6],
-                       "omega": [1.5, 2.0], "duration": duration},
+        "nominal": "center",
+        "plant": "upper",
+        "trajectory": {
+            "kind": "sinusoid",
+            "offset": [0.0, 0.5],
+            "amplitude": [0.8, 0.6],
+            "omega": [1.5, 2.0],
+            "duration": duration,
+        },
         "sensors": {"dt": 0.001, "position_noise": 1e-4},
         "controller": {"kind": "computed_torque", "kp": 400, "kd": 40},
     }
@@ -68,8 +76,9 @@ def measure(workers: int, scheduler: str | None, runs: int, duration: float, roo
     plan = plan_campaign(loaded, root, runs)
     stamps: list[float] = []
     start = time.perf_counter()
-    result = run_campaign(plan, workers, scheduler, progress=lambda done, total, record: record and stamps.append(
-        time.perf_counter()))
+    result = run_campaign(
+        plan, workers, scheduler, progress=lambda done, total, record: record and stamps.append(time.perf_counter())
+    )
     total = time.perf_counter() - start
     bad = [r for r in result.records if r["status"] != "ok"]
     if bad:
@@ -78,8 +87,7 @@ def measure(workers: int, scheduler: str | None, runs: int, duration: float, roo
     cpu_per_run = float(np.median([r["cpu_time_s"] for r in result.records]))
     w = min(workers, runs)
     steady = (runs - w) / (stamps[-1] - stamps[w - 1]) * 60 if runs > w else float("nan")
-    return {"end_to_end": runs / total * 60, "steady": steady, "total_s": total, "run_s": per_run,
-            "cpu_s": cpu_per_run}
+    return {"end_to_end": runs / total * 60, "steady": steady, "total_s": total, "run_s": per_run, "cpu_s": cpu_per_run}
 
 
 class ExternalCluster:
@@ -92,11 +100,42 @@ class ExternalCluster:
         self.address = f"tcp://127.0.0.1:{port}"
         env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
         quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "env": env}
-        self.procs = [subprocess.Popen([sys.executable, "-m", "dask", "scheduler", "--host", "127.0.0.1",
-                                        "--port", str(port), "--no-dashboard"], **quiet)]
-        self.procs += [subprocess.Popen([sys.executable, "-m", "dask", "worker", self.address, "--nworkers", "1",
-                                         "--nthreads", "1", "--host", "127.0.0.1", "--no-dashboard"], **quiet)
-                       for _ in range(workers)]
+        self.procs = [
+            subprocess.Popen(
+                [
+                    sys.executable,
+                    "-m",
+                    "dask",
+                    "scheduler",
+                    "--host",
+                    "127.0.0.1",
+                    "--port",
+                    str(port),
+                    "--no-dashboard",
+                ],
+                **quiet,
+            )
+        ]
+        self.procs += [
+            subprocess.Popen(
+                [
+                    sys.executable,
+                    "-m",
+                    "dask",
+                    "worker",
+                    self.address,
+                    "--nworkers",
+                    "1",
+                    "--nthreads",
+                    "1",
+                    "--host",
+                    "127.0.0.1",
+                    "--no-dashboard",
+                ],
+                **quiet,
+            )
+            for _ in range(workers)
+        ]
         from distributed import Client
 
         with Client(self.address, timeout="60s") as client:
@@ -113,14 +152,21 @@ class ExternalCluster:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=32, help="plants (runs) per campaign")
-    parser.add_argument("--duration", type=float, default=37.0,
-                        help="simulated seconds per run (37 s: about one wall second per run)")
+    parser.add_argument(
+        "--duration", type=float, default=37.0, help="simulated seconds per run (37 s: about one wall second per run)"
+    )
     parser.add_argument("--modes", nargs="+", default=["1", "2", "external"])
-    parser.add_argument("--repeat", type=int, default=1,
-                        help="rounds of every mode, interleaved (1, 2, external, 1, 2, ...); the median is printed")
+    parser.add_argument(
+        "--repeat",
+        type=int,
+        default=1,
+        help="rounds of every mode, interleaved (1, 2, external, 1, 2, ...); the median is printed",
+    )
     args = parser.parse_args()
-    print(f"campaign of {args.runs} runs, {args.duration:g} s simulated each (planar2, computed torque, 1 kHz); "
-          f"{os.cpu_count()} CPUs, load average {_load()}")
+    print(
+        f"campaign of {args.runs} runs, {args.duration:g} s simulated each (planar2, computed torque, 1 kHz); "
+        f"{os.cpu_count()} CPUs, load average {_load()}"
+    )
     rounds: list[dict[str, dict[str, float]]] = []
     with tempfile.TemporaryDirectory(prefix="robctl-bench-") as tmp:
         for i in range(args.repeat):
@@ -148,12 +194,16 @@ def print_table(title: str, rows: dict[str, dict[str, float]]) -> None:
     base = rows.get("1", next(iter(rows.values())))
     if title:
         print(title)
-    print(f"{'W':>12} {'runs/min end-to-end':>20} {'speed-up':>9} {'runs/min steady':>16} {'speed-up':>9} "
-          f"{'wall s':>7} {'s per run':>10} {'CPU s per run':>14}")
+    print(
+        f"{'W':>12} {'runs/min end-to-end':>20} {'speed-up':>9} {'runs/min steady':>16} {'speed-up':>9} "
+        f"{'wall s':>7} {'s per run':>10} {'CPU s per run':>14}"
+    )
     for w, r in rows.items():
-        print(f"{w:>12} {r['end_to_end']:>20.1f} {r['end_to_end'] / base['end_to_end']:>8.2f}× "
-              f"{r['steady']:>16.1f} {r['steady'] / base['steady']:>8.2f}× {r['total_s']:>7.1f} {r['run_s']:>10.2f} "
-              f"{r['cpu_s']:>14.2f}")
+        print(
+            f"{w:>12} {r['end_to_end']:>20.1f} {r['end_to_end'] / base['end_to_end']:>8.2f}× "
+            f"{r['steady']:>16.1f} {r['steady'] / base['steady']:>8.2f}× {r['total_s']:>7.1f} {r['run_s']:>10.2f} "
+            f"{r['cpu_s']:>14.2f}"
+        )
 
 
 def _load() -> str:

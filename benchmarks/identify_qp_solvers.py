@@ -64,8 +64,14 @@ def clarabel_qp(P: np.ndarray, A: np.ndarray, lo: np.ndarray, hi: np.ndarray, no
     settings.verbose = False
     settings.tol_gap_abs = settings.tol_gap_rel = settings.tol_feas = 1e-9
     rhs = np.concatenate(b)
-    solver = clarabel.DefaultSolver(sp.triu(sp.csc_matrix(P)).tocsc(), np.zeros(nv), sp.vstack(blocks).tocsc(),
-                                    rhs, [clarabel.NonnegativeConeT(rhs.size)], settings)
+    solver = clarabel.DefaultSolver(
+        sp.triu(sp.csc_matrix(P)).tocsc(),
+        np.zeros(nv),
+        sp.vstack(blocks).tocsc(),
+        rhs,
+        [clarabel.NonnegativeConeT(rhs.size)],
+        settings,
+    )
     return np.array(solver.solve().x)
 
 
@@ -78,15 +84,24 @@ def proxsuite_qp(P: np.ndarray, A: np.ndarray, lo: np.ndarray, hi: np.ndarray, n
     qp.settings.eps_abs, qp.settings.eps_rel, qp.settings.verbose = 1e-9, 0.0, False
     lbox = np.full(nv, -BIG)
     lbox[nonneg] = 0.0
-    qp.init(P, np.zeros(nv), None, None, A, np.nan_to_num(lo, neginf=-BIG), np.nan_to_num(hi, posinf=BIG),
-            lbox, np.full(nv, BIG))
+    qp.init(
+        P,
+        np.zeros(nv),
+        None,
+        None,
+        A,
+        np.nan_to_num(lo, neginf=-BIG),
+        np.nan_to_num(hi, posinf=BIG),
+        lbox,
+        np.full(nv, BIG),
+    )
     qp.solve()
     return qp.results.x.copy()
 
 
 def generation(prob: ident.ConformanceProblem, qp, tol: float = 1e-7) -> tuple[float, int]:
     """Constraint generation as in `solve_conformance`, each round's QP by ``qp``; (objective, rounds)."""
-    rms = np.sqrt(np.mean(prob.Z ** 2, axis=(0, 1)))
+    rms = np.sqrt(np.mean(prob.Z**2, axis=(0, 1)))
     excited = rms > core.EXCITED_RTOL * rms.max()
     scaled = core._Scaled(prob, excited)
     wi = scaled.width_index
@@ -128,12 +143,16 @@ def main() -> None:
     lp, t_lp = timed(ident.solve_conformance, prob, 1)
     print(f"LP (HiGHS simplex)              {t_lp:8.2f} s   {lp.rounds} rounds")
     wolfe, t_wolfe = timed(ident.solve_conformance, prob, 2)
-    print(f"QP, Wolfe + HiGHS oracle        {t_wolfe:8.2f} s   {wolfe.rounds} rounds  objective {wolfe.objective:.12e}"
-          f"  ({t_wolfe / t_lp:.1f}× LP)")
+    print(
+        f"QP, Wolfe + HiGHS oracle        {t_wolfe:8.2f} s   {wolfe.rounds} rounds  objective {wolfe.objective:.12e}"
+        f"  ({t_wolfe / t_lp:.1f}× LP)"
+    )
     for name, qp in (("Clarabel", clarabel_qp), ("proxsuite ProxQP dense", proxsuite_qp)):
         (objective, rounds), t = timed(generation, prob, qp)
-        print(f"QP, {name:<27s} {t:8.2f} s   {rounds} rounds  objective {objective:.12e}  ({t / t_lp:.1f}× LP, "
-              f"relative difference {(objective - wolfe.objective) / wolfe.objective:+.1e})")
+        print(
+            f"QP, {name:<27s} {t:8.2f} s   {rounds} rounds  objective {objective:.12e}  ({t / t_lp:.1f}× LP, "
+            f"relative difference {(objective - wolfe.objective) / wolfe.objective:+.1e})"
+        )
 
 
 if __name__ == "__main__":

@@ -63,15 +63,23 @@ def collect(out_dir: Path) -> list[Path]:
     paths = []
     for i, payload in enumerate(PAYLOADS_KG):
         data = {
-            "name": f"identify-bench-{i}", "seed": 10 + i, "robot": "ur5",
-            "uncertainty": {"payload": {"link": "tool", "mass": [0.0, 3.0]},
-                            "friction": {"armature": [0.27, 0.33],
-                                         "viscous": [[1.8, 2.2]] * 3 + [[0.9, 1.1]] * 3}},
+            "name": f"identify-bench-{i}",
+            "seed": 10 + i,
+            "robot": "ur5",
+            "uncertainty": {
+                "payload": {"link": "tool", "mass": [0.0, 3.0]},
+                "friction": {"armature": [0.27, 0.33], "viscous": [[1.8, 2.2]] * 3 + [[0.9, 1.1]] * 3},
+            },
             "plant": {"payload": payload},
             "disturbance": {"kind": "sinusoid", "amplitude": 0.3, "omega": 2.0},
-            "trajectory": {"kind": "fourier", "base_frequency": 0.05, "harmonics": 4, "seed": 7,
-                           "amplitude": [0.9, 0.5, 0.7, 0.8, 0.8, 1.0],
-                           "offset": [0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0]},
+            "trajectory": {
+                "kind": "fourier",
+                "base_frequency": 0.05,
+                "harmonics": 4,
+                "seed": 7,
+                "amplitude": [0.9, 0.5, 0.7, 0.8, 0.8, 1.0],
+                "offset": [0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0],
+            },
             "sensors": {"dt": 0.004, "quantization": 1e-5, "torque_noise": 0.05},
             "controller": {"kind": "computed_torque", "kp": 400, "kd": 40},
         }
@@ -101,11 +109,12 @@ def main_seed(args: argparse.Namespace) -> None:
     Y, t_reg = timed(f"regressor at {samples.m} samples", ident.regressor_stack, robot, samples)
     prob, t_build = timed("problem (Y G, τ − Y θ0)", ident.build_problem, Y, samples.tau, structure)
     M, n, k = prob.shape
-    print(f"problem: {M} samples × {n} joints, {k} generators, {2 * M * n} two-sided rows, "
-          f"{2 * k + 2 * n} variables")
+    print(f"problem: {M} samples × {n} joints, {k} generators, {2 * M * n} two-sided rows, {2 * k + 2 * n} variables")
     lp, t_lp = timed("LP (norm 1), constraint generation", ident.solve_conformance, prob, 1)
-    print(f"    {lp.status}, {lp.rounds} rounds, {lp.rows} rows used, objective {lp.objective:.6e} N·m, "
-          f"{int(lp.excited.sum())} excited generators, {lp.identifiable} identifiable directions")
+    print(
+        f"    {lp.status}, {lp.rounds} rounds, {lp.rows} rows used, objective {lp.objective:.6e} N·m, "
+        f"{int(lp.excited.sum())} excited generators, {lp.identifiable} identifiable directions"
+    )
     qp, t_qp = timed("QP (norm 2), constraint generation", ident.solve_conformance, prob, 2)
     print(f"    {qp.status}, {qp.rounds} rounds, {qp.rows} rows used, objective {qp.objective:.6e} (N·m)²")
     prep = t_filter + t_reg + t_build
@@ -116,16 +125,28 @@ def main_seed(args: argparse.Namespace) -> None:
         sub = prob.head(size)
         full, t_full = timed(f"full LP at {size} samples (for the trend)", ident.solve_conformance, sub, 1, "full")
         cg = ident.solve_conformance(sub, 1)
-        print(f"    full {full.objective:.9e}, generation {cg.objective:.9e}, "
-              f"relative difference {abs(full.objective - cg.objective) / full.objective:.1e}")
-    full, t_full = timed(f"full LP at {M} samples (cap {args.full_cap:g} s)", ident.solve_conformance, prob, 1,
-                         "full", time_limit_s=args.full_cap)
+        print(
+            f"    full {full.objective:.9e}, generation {cg.objective:.9e}, "
+            f"relative difference {abs(full.objective - cg.objective) / full.objective:.1e}"
+        )
+    full, t_full = timed(
+        f"full LP at {M} samples (cap {args.full_cap:g} s)",
+        ident.solve_conformance,
+        prob,
+        1,
+        "full",
+        time_limit_s=args.full_cap,
+    )
     if full.status == "Optimal":
-        print(f"    Optimal, objective {full.objective:.9e}; relative difference to generation "
-              f"{abs(full.objective - lp.objective) / full.objective:.1e}; speed-up {t_full / t_lp:.0f}×")
+        print(
+            f"    Optimal, objective {full.objective:.9e}; relative difference to generation "
+            f"{abs(full.objective - lp.objective) / full.objective:.1e}; speed-up {t_full / t_lp:.0f}×"
+        )
     else:
-        print(f"    stopped: {full.status} after {t_full:.0f} s (the full LP takes longer than the cap; "
-              f"constraint generation solved it in {t_lp:.2f} s)")
+        print(
+            f"    stopped: {full.status} after {t_full:.0f} s (the full LP takes longer than the cap; "
+            f"constraint generation solved it in {t_lp:.2f} s)"
+        )
 
 
 LAP_S = 40.0
@@ -136,15 +157,23 @@ RATE_HZ = 1000.0
 def lap_spec(i: int, payload: float) -> dict:
     """Lap i of the scale benchmark: the seed-mode set-up at 1 kHz, LAP_S long, its own excitation seed."""
     return {
-        "name": f"identify-scale-{i}", "seed": 20 + i, "robot": "ur5",
-        "uncertainty": {"payload": {"link": "tool", "mass": [0.0, 3.0]},
-                        "friction": {"armature": [0.27, 0.33],
-                                     "viscous": [[1.8, 2.2]] * 3 + [[0.9, 1.1]] * 3}},
+        "name": f"identify-scale-{i}",
+        "seed": 20 + i,
+        "robot": "ur5",
+        "uncertainty": {
+            "payload": {"link": "tool", "mass": [0.0, 3.0]},
+            "friction": {"armature": [0.27, 0.33], "viscous": [[1.8, 2.2]] * 3 + [[0.9, 1.1]] * 3},
+        },
         "plant": {"payload": payload},
         "disturbance": {"kind": "sinusoid", "amplitude": 0.3, "omega": 2.0},
-        "trajectory": {"kind": "fourier", "base_frequency": 1.0 / LAP_S, "harmonics": 5, "seed": 7 + i,
-                       "amplitude": [0.9, 0.5, 0.7, 0.8, 0.8, 1.0],
-                       "offset": [0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0]},
+        "trajectory": {
+            "kind": "fourier",
+            "base_frequency": 1.0 / LAP_S,
+            "harmonics": 5,
+            "seed": 7 + i,
+            "amplitude": [0.9, 0.5, 0.7, 0.8, 0.8, 1.0],
+            "offset": [0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0],
+        },
         "sensors": {"dt": 1.0 / RATE_HZ, "quantization": 1e-5, "torque_noise": 0.05},
         "simulation": {"duration": LAP_S},
         "controller": {"kind": "computed_torque", "kp": 400, "kd": 40},
@@ -165,8 +194,10 @@ def make_laps(cache: Path) -> list[Path]:
             (result,) = run_loaded(loaded, out_dir=Path(tmp))
             s = ident.prepare_samples([result.path], robot, ident.DerivativeFilter(cutoff_hz=10.0))
             np.savez(path, t=s.t, q=s.q, dq=s.dq, ddq=s.ddq, tau=s.tau)
-    print(f"made {len(laps)} laps of {LAP_S:g} s at {RATE_HZ:g} Hz in {time.perf_counter() - t0:.1f} s "
-          f"(kept in {cache})", flush=True)
+    print(
+        f"made {len(laps)} laps of {LAP_S:g} s at {RATE_HZ:g} Hz in {time.perf_counter() - t0:.1f} s (kept in {cache})",
+        flush=True,
+    )
     return laps
 
 
@@ -206,17 +237,30 @@ def run_one(laps: list[Path], duration_s: float, noise: float, reference: bool) 
     result = ident.identify(robot, samples, structure, options)
     elapsed, cpu = time.perf_counter() - t0, time.process_time() - cpu0
     sol = result.solution
-    out = {"duration_s": duration_s, "samples": samples.m, "time_s": elapsed, "cpu_s": cpu, "objective": sol.objective,
-           "rounds": sol.rounds, "passes": sol.passes, "rows": sol.rows, "status": sol.status, "solve_time_s": sol.solve_time_s,
-           "training_containment": result.report["training"]["contained_fraction"],
-           "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}
+    out = {
+        "duration_s": duration_s,
+        "samples": samples.m,
+        "time_s": elapsed,
+        "cpu_s": cpu,
+        "objective": sol.objective,
+        "rounds": sol.rounds,
+        "passes": sol.passes,
+        "rows": sol.rows,
+        "status": sol.status,
+        "solve_time_s": sol.solve_time_s,
+        "training_containment": result.report["training"]["contained_fraction"],
+        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+    }
     if reference:
         t0 = time.perf_counter()
         prob = ident.build_problem(ident.regressor_stack(robot, samples), samples.tau, structure)
         whole = ident.solve_conformance(prob, 1)
-        out.update(reference_objective=whole.objective, reference_time_s=time.perf_counter() - t0,
-                   relative_difference=abs(whole.objective - sol.objective) / whole.objective,
-                   reference_peak_rss_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)
+        out.update(
+            reference_objective=whole.objective,
+            reference_time_s=time.perf_counter() - t0,
+            relative_difference=abs(whole.objective - sol.objective) / whole.objective,
+            reference_peak_rss_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+        )
     return out
 
 
@@ -224,24 +268,39 @@ def main_scale(args: argparse.Namespace) -> None:
     """The long-recording benchmark (``--mode scale``): one child process per duration."""
     make_laps(Path(args.cache))
     print(f"load: {Path('/proc/loadavg').read_text().split()[:3]} (1, 5, 15 min)")
-    print(f"{'duration':>9s} {'samples':>9s} {'time':>8s} {'CPU':>8s} {'peak RSS':>9s} {'rounds':>6s} {'passes':>6s} "
-          f"{'rows':>6s}  objective")
+    print(
+        f"{'duration':>9s} {'samples':>9s} {'time':>8s} {'CPU':>8s} {'peak RSS':>9s} {'rounds':>6s} {'passes':>6s} "
+        f"{'rows':>6s}  objective"
+    )
     for duration in args.durations:
-        command = [sys.executable, __file__, "--one", str(duration), "--cache", str(args.cache),
-                   "--noise", str(args.noise)] + (["--reference"] if args.reference and duration <= 200 else [])
+        command = [
+            sys.executable,
+            __file__,
+            "--one",
+            str(duration),
+            "--cache",
+            str(args.cache),
+            "--noise",
+            str(args.noise),
+        ] + (["--reference"] if args.reference and duration <= 200 else [])
         done = subprocess.run(command, capture_output=True, text=True, check=False)
         if done.returncode != 0:
             print(done.stderr)
             raise SystemExit(done.returncode)
         row = json.loads(done.stdout.strip().splitlines()[-1])
-        print(f"{row['duration_s']:8.0f}s {row['samples']:9d} {row['time_s']:7.1f}s {row['cpu_s']:7.1f}s "
-              f"{row['peak_rss_mb']:7.0f}MB "
-              f"{row['rounds']:6d} {row['passes']:6d} {row['rows']:6d}  {row['objective']:.15e} N·m ({row['status']}, training "
-              f"containment {row['training_containment']:.4%})", flush=True)
+        print(
+            f"{row['duration_s']:8.0f}s {row['samples']:9d} {row['time_s']:7.1f}s {row['cpu_s']:7.1f}s "
+            f"{row['peak_rss_mb']:7.0f}MB "
+            f"{row['rounds']:6d} {row['passes']:6d} {row['rows']:6d}  {row['objective']:.15e} N·m ({row['status']}, training "
+            f"containment {row['training_containment']:.4%})",
+            flush=True,
+        )
         if "reference_objective" in row:
-            print(f"{'':9s} whole problem (pre-issue-21): objective {row['reference_objective']:.15e} N·m, "
-                  f"{row['reference_time_s']:.1f} s, peak RSS {row['reference_peak_rss_mb']:.0f} MB; relative "
-                  f"difference {row['relative_difference']:.1e}")
+            print(
+                f"{'':9s} whole problem (pre-issue-21): objective {row['reference_objective']:.15e} N·m, "
+                f"{row['reference_time_s']:.1f} s, peak RSS {row['reference_peak_rss_mb']:.0f} MB; relative "
+                f"difference {row['relative_difference']:.1e}"
+            )
     print(f"load: {Path('/proc/loadavg').read_text().split()[:3]} (1, 5, 15 min)")
 
 
@@ -250,13 +309,20 @@ def main() -> None:
     parser.add_argument("--mode", choices=("seed", "scale"), default="seed")
     parser.add_argument("--full-cap", type=float, default=120.0, help="seed: time limit of the full LP, s")
     parser.add_argument("--skip-full", action="store_true", help="seed: skip the full-LP comparison")
-    parser.add_argument("--durations", type=float, nargs="+", default=[200.0, 1000.0, 3600.0],
-                        help="scale: recording lengths, s")
-    parser.add_argument("--cache", default=str(Path(tempfile.gettempdir()) / "robctl-identify-scale"),
-                        help="scale: where the simulated laps are kept")
+    parser.add_argument(
+        "--durations", type=float, nargs="+", default=[200.0, 1000.0, 3600.0], help="scale: recording lengths, s"
+    )
+    parser.add_argument(
+        "--cache",
+        default=str(Path(tempfile.gettempdir()) / "robctl-identify-scale"),
+        help="scale: where the simulated laps are kept",
+    )
     parser.add_argument("--noise", type=float, default=0.02, help="scale: torque noise of repetitions, N·m")
-    parser.add_argument("--reference", action="store_true",
-                        help="scale: also solve the ≤ 200 s problem whole and compare the objectives")
+    parser.add_argument(
+        "--reference",
+        action="store_true",
+        help="scale: also solve the ≤ 200 s problem whole and compare the objectives",
+    )
     parser.add_argument("--one", type=float, help=argparse.SUPPRESS)  # a child process of --mode scale
     args = parser.parse_args()
     if args.one is not None:

@@ -37,9 +37,12 @@ def planar2_table(samples: int) -> None:
     seed = r_alpha_bounds(robot, uset, box, samples, seed=0, joint_map=SEED002_JOINT_MAP)
     print(f"planar2, payload 0-5 kg, {samples} samples, q over [-pi, pi]^2")
     print(f"{'':6} {'robctl (q2 relative)':>22} {'robctl (seed 002 coords)':>26} {'seed 002':>10}")
-    for name, a, b, paper in zip(("beta0", "beta1", "beta2", "beta3"),
-                                 (own.beta0, own.beta1, own.beta2, own.beta3),
-                                 (seed.beta0, seed.beta1, seed.beta2, seed.beta3), PAPER_BETAS):
+    for name, a, b, paper in zip(
+        ("beta0", "beta1", "beta2", "beta3"),
+        (own.beta0, own.beta1, own.beta2, own.beta3),
+        (seed.beta0, seed.beta1, seed.beta2, seed.beta3),
+        PAPER_BETAS,
+    ):
         print(f"{name:6} {a:22.4f} {b:26.4f} {paper:10.2f}")
     print(f"beta3 at seed 002's g = 9.8: {seed.beta3 * 9.8 / 9.81:.2f}")
     m2l1lc2 = 10.0 * 1.0 * 0.75  # loaded link 2: sup ‖C(q, v)‖/‖v‖ in seed coordinates = m2 l1 lc2
@@ -48,8 +51,9 @@ def planar2_table(samples: int) -> None:
 
 def ur5_timing(samples: int) -> None:
     robot = load_robot("ur5")
-    uset = build_uncertainty(UncertaintySpec.model_validate(
-        {"scale": 0.1, "payload": {"link": "tool", "mass": [0, 3]}}), robot)
+    uset = build_uncertainty(
+        UncertaintySpec.model_validate({"scale": 0.1, "payload": {"link": "tool", "mass": [0, 3]}}), robot
+    )
     box = build_state_box(StateBoxSpec(q="full", dq=[[-1.5, 1.5]] * 6, ddq_norm=2.0), 6, None)
     print(f"ur5, ±10 % body parameters + 0-3 kg payload ({uset.parameters.k} generators), {samples} samples")
     t0 = time.perf_counter()
@@ -59,8 +63,10 @@ def ur5_timing(samples: int) -> None:
         t0 = time.perf_counter()
         c = classical_robust_constants(robot, uset, box, uset.parameters.center, samples, 0, scalar)
         label = "scalar M0" if scalar else "model M0 "
-        print(f"  classical {label}   {time.perf_counter() - t0:6.2f} s   alpha_cr = {c.alpha:.6g}, "
-              f"B_m = {c.B_m:.4g}, B_M = {c.B_M:.4g}, eta = {c.eta:.4g}")
+        print(
+            f"  classical {label}   {time.perf_counter() - t0:6.2f} s   alpha_cr = {c.alpha:.6g}, "
+            f"B_m = {c.B_m:.4g}, B_M = {c.B_M:.4g}, eta = {c.eta:.4g}"
+        )
 
 
 def main() -> None:

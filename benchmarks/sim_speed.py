@@ -37,9 +37,9 @@ import os
 import tempfile
 import time
 from collections import Counter
+from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Iterator
 
 import numpy as np
 import pinocchio as pin
@@ -66,10 +66,16 @@ FLOOR_CALLS = {
 
 def computed_torque_spec(robot: str, seconds: float, tmp: Path) -> LoadedSpec:
     """Computed torque on ``robot`` at 1 kHz, ±10 % parameters, plant at the upper corner."""
-    spec = {"name": f"bench-{robot}", "robot": robot, "uncertainty": {"scale": 0.1},
-            "nominal": "center", "plant": "upper",
-            "trajectory": {"kind": "sinusoid", "amplitude": 0.3, "omega": 1.0, "duration": seconds},
-            "sensors": {"dt": 0.001}, "controller": {"kind": "computed_torque", "kp": 400, "kd": 40}}
+    spec = {
+        "name": f"bench-{robot}",
+        "robot": robot,
+        "uncertainty": {"scale": 0.1},
+        "nominal": "center",
+        "plant": "upper",
+        "trajectory": {"kind": "sinusoid", "amplitude": 0.3, "omega": 1.0, "duration": seconds},
+        "sensors": {"dt": 0.001},
+        "controller": {"kind": "computed_torque", "kp": 400, "kd": 40},
+    }
     path = tmp / f"{robot}.yaml"
     path.write_text(yaml.safe_dump(spec))
     return load_spec(path)
@@ -79,8 +85,14 @@ def ia_pb_spec(seconds: float) -> LoadedSpec:
     """The IA-PB controller of seed 001's §IV-C experiment (exact bounds) on ur5, at 1 kHz."""
     data = yaml.safe_load(IA_PB_SPEC.read_text())
     [ia_pb] = [c for c in data["controllers"] if c["kind"] == "ia_pb"]
-    return load_spec(IA_PB_SPEC, ["sensors.dt=0.001", f"simulation.duration={seconds}",
-                                  f"controllers=[{yaml.safe_dump(ia_pb, default_flow_style=True).strip()}]"])
+    return load_spec(
+        IA_PB_SPEC,
+        [
+            "sensors.dt=0.001",
+            f"simulation.duration={seconds}",
+            f"controllers=[{yaml.safe_dump(ia_pb, default_flow_style=True).strip()}]",
+        ],
+    )
 
 
 def cpu_time(run) -> float:
@@ -119,6 +131,7 @@ def counting_pinocchio_calls() -> Iterator[Counter]:
         def wrapper(*args, **kwargs):
             counts[name] += 1
             return fn(*args, **kwargs)
+
         return wrapper
 
     for name, fn in originals.items():
@@ -132,8 +145,15 @@ def counting_pinocchio_calls() -> Iterator[Counter]:
 
 def calls_per_sample(loaded: LoadedSpec) -> dict[str, int]:
     """Pinocchio calls per sample of the closed loop of a one-controller spec (counted over 50 samples)."""
-    exp = build_experiment(loaded.model_copy(update={"spec": loaded.spec.model_copy(
-        update={"simulation": loaded.spec.simulation.model_copy(update={"duration": 0.05})})}))
+    exp = build_experiment(
+        loaded.model_copy(
+            update={
+                "spec": loaded.spec.model_copy(
+                    update={"simulation": loaded.spec.simulation.model_copy(update={"duration": 0.05})}
+                )
+            }
+        )
+    )
     controller = exp.make_controller(0)
     buffers = {name: np.zeros((exp.n_samples, *s.shape)) for name, s in series_layout(exp, controller).items()}
     with counting_pinocchio_calls() as counts:
@@ -147,8 +167,11 @@ def floor_runner(robot_model: pin.Model, calls: dict[str, int], samples: int):
     """A bare loop making ``calls`` (per sample) Pinocchio calls ``samples`` times, as a function."""
     data = robot_model.createData()
     q, v = pin.neutral(robot_model), np.zeros(robot_model.nv)
-    plan = [(getattr(pin, name), FLOOR_CALLS[name](robot_model, data, q, v)) for name, count in calls.items()
-            for _ in range(count)]
+    plan = [
+        (getattr(pin, name), FLOOR_CALLS[name](robot_model, data, q, v))
+        for name, count in calls.items()
+        for _ in range(count)
+    ]
 
     def run() -> None:
         for _ in range(samples):
@@ -180,20 +203,28 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=5, help="repetitions per figure (best is kept)")
     args = parser.parse_args()
     load0 = os.getloadavg()
-    print(f"1 kHz control, RK4 with 1 substep, {args.seconds:g} s simulated per row, best of {args.repeats}, "
-          f"CPU time; load average at start {load0[0]:.2f} (1 min), {os.cpu_count()} cores\n")
-    print(f"{'case':22s} {'loop ×RT':>9s} {'run ×RT':>9s} {'floor ×RT':>10s} {'floor/loop':>11s} "
-          f"{'floor/run':>10s} {'step µs':>8s}")
+    print(
+        f"1 kHz control, RK4 with 1 substep, {args.seconds:g} s simulated per row, best of {args.repeats}, "
+        f"CPU time; load average at start {load0[0]:.2f} (1 min), {os.cpu_count()} cores\n"
+    )
+    print(
+        f"{'case':22s} {'loop ×RT':>9s} {'run ×RT':>9s} {'floor ×RT':>10s} {'floor/loop':>11s} "
+        f"{'floor/run':>10s} {'step µs':>8s}"
+    )
     with tempfile.TemporaryDirectory() as tmp:
-        cases = [(f"{r} computed_torque", computed_torque_spec(r, args.seconds, Path(tmp)))
-                 for r in ("planar2", "puma560", "ur5")]
+        cases = [
+            (f"{r} computed_torque", computed_torque_spec(r, args.seconds, Path(tmp)))
+            for r in ("planar2", "puma560", "ur5")
+        ]
         cases.append(("ur5 ia_pb (exact)", ia_pb_spec(args.seconds)))
         mixes = {}
         for label, loaded in cases:
             loop_s, run_s, floor_s, step_s, samples, mixes[label] = measure(loaded, args.repeats, Path(tmp))
             simulated = samples * loaded.spec.sensors.dt
-            print(f"{label:22s} {simulated / loop_s:9.1f} {simulated / run_s:9.1f} {simulated / floor_s:10.1f} "
-                  f"{loop_s / floor_s:10.2f}× {run_s / floor_s:9.2f}× {step_s * 1e6:8.1f}")
+            print(
+                f"{label:22s} {simulated / loop_s:9.1f} {simulated / run_s:9.1f} {simulated / floor_s:10.1f} "
+                f"{loop_s / floor_s:10.2f}× {run_s / floor_s:9.2f}× {step_s * 1e6:8.1f}"
+            )
     print("\n×RT = simulated seconds per CPU second; issue 2's target: floor/loop ≤ 3 (computed torque)")
     print("Pinocchio calls per sample (the floor):")
     for label, calls in mixes.items():

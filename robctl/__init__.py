@@ -50,8 +50,21 @@ _LAZY = {
     "identify": "robctl.api",
 }
 
-__all__ = ["Controller", "ControllerContext", "ControllerParams", "Measurement", "ReferenceSample",
-           "RobctlError", "SpecError", "__version__", "compare", "identify", "load_spec", "open_run", "run"]
+__all__ = [
+    "Controller",
+    "ControllerContext",
+    "ControllerParams",
+    "Measurement",
+    "ReferenceSample",
+    "RobctlError",
+    "SpecError",
+    "__version__",
+    "compare",
+    "identify",
+    "load_spec",
+    "open_run",
+    "run",
+]
 
 
 def _import_lazily(name: str) -> None:

@@ -67,8 +67,12 @@ def load_spec(path: Path | str, overrides: Overrides = ()) -> LoadedSpec:
     return _load_spec(Path(path), _override_list(overrides))
 
 
-def run(spec_or_path: LoadedSpec | Mapping[str, Any] | Path | str, out: Path | str = "runs",
-        overrides: Overrides = (), progress: Callable[[str, int, int], None] | None = None) -> list[RunResult]:
+def run(
+    spec_or_path: LoadedSpec | Mapping[str, Any] | Path | str,
+    out: Path | str = "runs",
+    overrides: Overrides = (),
+    progress: Callable[[str, int, int], None] | None = None,
+) -> list[RunResult]:
     """Run a spec (``robctl run`` without campaign options): its ``identification:`` step, then every controller.
 
     Parameters
@@ -103,16 +107,18 @@ def run(spec_or_path: LoadedSpec | Mapping[str, Any] | Path | str, out: Path | s
     override_list = _override_list(overrides)
     if isinstance(spec_or_path, LoadedSpec):
         if override_list:
-            raise SpecError("overrides apply to a spec file or dict; pass them to load_spec for a LoadedSpec",
-                            path="overrides")
+            raise SpecError(
+                "overrides apply to a spec file or dict; pass them to load_spec for a LoadedSpec", path="overrides"
+            )
         loaded = spec_or_path
     elif isinstance(spec_or_path, Mapping):
         loaded = spec_from_dict(spec_or_path, override_list)
     elif isinstance(spec_or_path, (str, Path)):
         loaded = load_spec(spec_or_path, override_list)
     else:
-        raise SpecError(f"expected a spec file, a LoadedSpec or a dict, not {type(spec_or_path).__name__}",
-                        path="spec_or_path")
+        raise SpecError(
+            f"expected a spec file, a LoadedSpec or a dict, not {type(spec_or_path).__name__}", path="spec_or_path"
+        )
     return run_spec(loaded, out_dir=Path(out), progress=progress).runs
 
 
@@ -154,8 +160,9 @@ def open_run(path: Path | str, group: str | None = None) -> xr.Dataset:
         group = group.strip("/")
         if group not in run_groups(run):
             have = ", ".join(run_groups(run)) or "none"
-            raise RunFileError(f"no group {group!r} in this run file (its groups: {have})", path="group",
-                               file=str(path))
+            raise RunFileError(
+                f"no group {group!r} in this run file (its groups: {have})", path="group", file=str(path)
+            )
     if run.layout == 1:
         return _dataset_from_layout(read_run(path, series=True), group)
     with xr.open_dataset(path, engine="h5netcdf", group=group) as ds:
@@ -163,17 +170,25 @@ def open_run(path: Path | str, group: str | None = None) -> xr.Dataset:
     ds.attrs = {k: v for k, v in ds.attrs.items() if k != FLAGS_ATTR}
     flags = run.attrs if group is None else run.groups.get(group, {})
     ds.attrs.update({k: v for k, v in flags.items() if isinstance(v, bool) and k in ds.attrs})  # 0/1 → bool
-    coords = {TIME_DIM: xr.Variable(TIME_DIM, run.series[TIME_DIM], {"units": run.units.get(TIME_DIM, "s")}),
-              JOINT_DIM: list(run.attrs.get("joint_names") or [])}
+    coords = {
+        TIME_DIM: xr.Variable(TIME_DIM, run.series[TIME_DIM], {"units": run.units.get(TIME_DIM, "s")}),
+        JOINT_DIM: list(run.attrs.get("joint_names") or []),
+    }
     ds = ds.assign_coords({k: v for k, v in coords.items() if k in ds.dims and k not in ds.coords})
     if JOINT_DIM in ds.dims and "joint_types" in run.attrs:  # a robot with a prismatic joint
         ds = ds.assign_coords(joint_type=(JOINT_DIM, run.joint_types))
     return ds
 
 
-def compare(inputs: Path | str | Sequence[Path | str], *, metrics: Sequence[str] | None = None,
-            allow_different: bool = False, controllers: Sequence[str] = (), overrides: Overrides = (),
-            out: Path | str = "runs") -> Comparison:
+def compare(
+    inputs: Path | str | Sequence[Path | str],
+    *,
+    metrics: Sequence[str] | None = None,
+    allow_different: bool = False,
+    controllers: Sequence[str] = (),
+    overrides: Overrides = (),
+    out: Path | str = "runs",
+) -> Comparison:
     """Compare run files, or run one spec's controllers on the identical plant and compare (``robctl compare``).
 
     Parameters
@@ -207,11 +222,18 @@ def compare(inputs: Path | str | Sequence[Path | str], *, metrics: Sequence[str]
     RunWriteError
         With a spec: a run file could not be written.
     """
-    return _compare(inputs, metrics=metrics, allow_different=allow_different, controllers=controllers,
-                    overrides=_override_list(overrides), out=out)
+    return _compare(
+        inputs,
+        metrics=metrics,
+        allow_different=allow_different,
+        controllers=controllers,
+        overrides=_override_list(overrides),
+        out=out,
+    )
 
 
 # -- helpers ------------------------------------------------------------------------
+
 
 def spec_from_dict(data: Mapping[str, Any], overrides: Sequence[str] = ()) -> LoadedSpec:
     """Validate a spec given as data exactly as the same spec in a file (through its YAML text).
@@ -238,9 +260,12 @@ def spec_from_dict(data: Mapping[str, Any], overrides: Sequence[str] = ()) -> Lo
     where = _not_yaml(data, "")
     if where is not None:
         key, value = where
-        raise SpecError(f"a {type(value).__module__}.{type(value).__qualname__}, not YAML data (str, int, float, "
-                        "bool, None, a list or a mapping): convert it (float(x), array.tolist())",
-                        path=key or None, file=DICT_SPEC_NAME)
+        raise SpecError(
+            f"a {type(value).__module__}.{type(value).__qualname__}, not YAML data (str, int, float, "
+            "bool, None, a list or a mapping): convert it (float(x), array.tolist())",
+            path=key or None,
+            file=DICT_SPEC_NAME,
+        )
     parsed, marks = load_yaml_text(dump_yaml(_as_dict(data)), DICT_SPEC_NAME)
     # The key paths tell the errors' keys from union tags; the lines are the generated text's: none shown.
     keys_without_lines = {key: None for key in marks}
@@ -270,13 +295,15 @@ def _override_list(overrides: Overrides | None) -> list[str]:
     if isinstance(overrides, str):
         return [overrides]
     if isinstance(overrides, (bytes, Mapping)) or not isinstance(overrides, Sequence | set | frozenset):
-        raise SpecError(f"expected a str or a list of str (\"key.path=value\"), not {type(overrides).__name__}",
-                        path="overrides")
+        raise SpecError(
+            f'expected a str or a list of str ("key.path=value"), not {type(overrides).__name__}', path="overrides"
+        )
     items = list(overrides)
     bad = [item for item in items if not isinstance(item, str)]
     if bad:
-        raise SpecError(f"expected str items (\"key.path=value\"), got {type(bad[0]).__name__} {bad[0]!r}",
-                        path="overrides")
+        raise SpecError(
+            f'expected str items ("key.path=value"), got {type(bad[0]).__name__} {bad[0]!r}', path="overrides"
+        )
     return items
 
 
@@ -319,11 +346,13 @@ def _dataset_from_layout(run: RunData, group: str | None) -> xr.Dataset:
     prefix = f"{group}/" if group else ""
     variables = {}
     for name, values in run.series.items():
-        local = name[len(prefix):]
+        local = name[len(prefix) :]
         if name == TIME_DIM or not name.startswith(prefix) or "/" in local:
             continue
-        dims = [TIME_DIM] + [JOINT_DIM if axis == 1 and size == len(joints) else f"{local}_dim{axis}"
-                             for axis, size in enumerate(values.shape[1:], start=1)]
+        dims = [TIME_DIM] + [
+            JOINT_DIM if axis == 1 and size == len(joints) else f"{local}_dim{axis}"
+            for axis, size in enumerate(values.shape[1:], start=1)
+        ]
         variables[local] = xr.Variable(dims, values, {"units": run.units.get(name, "")})
     time = xr.Variable(TIME_DIM, run.series[TIME_DIM], {"units": run.units.get(TIME_DIM, "s")})
     attrs = dict(run.groups.get(group, {})) if group else {k: v for k, v in run.attrs.items()}

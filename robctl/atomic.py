@@ -28,8 +28,15 @@ from pathlib import Path
 
 from .errors import RunWriteError, SpecError
 
-__all__ = ["OutputWriteError", "atomic_save", "atomic_write", "atomic_write_bytes", "atomic_write_text",
-           "check_output_file", "refuse_non_regular"]
+__all__ = [
+    "OutputWriteError",
+    "atomic_save",
+    "atomic_write",
+    "atomic_write_bytes",
+    "atomic_write_text",
+    "check_output_file",
+    "refuse_non_regular",
+]
 
 
 class OutputWriteError(RunWriteError):
@@ -83,14 +90,21 @@ def refuse_non_regular(path: Path, option: str = "--out") -> bool:
     if stat.S_ISDIR(info.st_mode):
         raise SpecError(f"{path} is a directory, not a file to write", path=option)
     if not stat.S_ISREG(info.st_mode):
-        raise SpecError(f"{path} exists and is not a regular file ({_kind(info.st_mode)}): "
-                        "robctl writes only regular files, even with --force", path=option)
+        raise SpecError(
+            f"{path} exists and is not a regular file ({_kind(info.st_mode)}): "
+            "robctl writes only regular files, even with --force",
+            path=option,
+        )
     return True
 
 
 def _kind(mode: int) -> str:
-    kinds = ((stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
-             (stat.S_ISSOCK, "a socket"))
+    kinds = (
+        (stat.S_ISFIFO, "a FIFO"),
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+        (stat.S_ISSOCK, "a socket"),
+    )
     return next((name for test, name in kinds if test(mode)), "not a regular file")
 
 
@@ -136,8 +150,9 @@ def atomic_write(path: Path, what: str = "file") -> Iterator[Path]:
     except OSError as err:
         with contextlib.suppress(OSError):
             tmp.unlink()
-        raise OutputWriteError(f"cannot write the {what} {path}: {err.strerror or err} (nothing was written "
-                               "under that name)") from None
+        raise OutputWriteError(
+            f"cannot write the {what} {path}: {err.strerror or err} (nothing was written under that name)"
+        ) from None
     except BaseException:
         with contextlib.suppress(OSError):
             tmp.unlink()

@@ -89,6 +89,7 @@ class BoundSettings(SpecModel):
 
 # -- regressors -------------------------------------------------------------------
 
+
 class PassivityRegressor(RegressorWorkspace):
     """Passivity-form regressor ``Y(q, v, v_a, a_a)`` (n, p), armature and friction included.
 
@@ -134,14 +135,23 @@ class PassivityRegressor(RegressorWorkspace):
         plus, minus, a2, a2neg = self._input_rows
         first = self._first
         first[:] = pinocchio(m_plus, d_plus, q, plus, a2)  # one of Pinocchio's returned copies alive at a time
-        self._fill_regressor(first, pinocchio(m_minus, d_minus, q, minus, a2neg),
-                             0.25, v, a_a, self._coulomb_scale, self._fill, self.Y)
+        self._fill_regressor(
+            first, pinocchio(m_minus, d_minus, q, minus, a2neg), 0.25, v, a_a, self._coulomb_scale, self._fill, self.Y
+        )
         return self.Y
 
     def inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """Y (n, p) of ``M(q) a + C(q, v) v + g(q) + f(v)`` (``v_a = v``): one Pinocchio call."""
-        self._fill_regressor(self._pinocchio(self.model, self.data, q, v, a), self._no_regressor,
-                             1.0, v, a, self._coulomb_scale, self._fill, self.Y)
+        self._fill_regressor(
+            self._pinocchio(self.model, self.data, q, v, a),
+            self._no_regressor,
+            1.0,
+            v,
+            a,
+            self._coulomb_scale,
+            self._fill,
+            self.Y,
+        )
         return self.Y
 
 
@@ -152,8 +162,16 @@ def _with_gravity(model: pin.Model, scale: float) -> tuple[pin.Model, pin.Data]:
     return copy, copy.createData()
 
 
-def passivity_torque(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray, v_a: np.ndarray,
-                     a_a: np.ndarray, out: np.ndarray, work: np.ndarray) -> np.ndarray:
+def passivity_torque(
+    model: pin.Model,
+    data: pin.Data,
+    q: np.ndarray,
+    v: np.ndarray,
+    v_a: np.ndarray,
+    a_a: np.ndarray,
+    out: np.ndarray,
+    work: np.ndarray,
+) -> np.ndarray:
     """``M(q) a_a + C(q, v) v_a + g(q)`` (n,) N·m without friction, by polarisation.
 
     ``(rnea(q, v+v_a, 2a_a) - rnea(q, v-v_a, -2a_a)) / 4 + g(q)`` (module
@@ -174,6 +192,7 @@ def passivity_torque(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndar
 # -- the exact hull -----------------------------------------------------------------
 
 # -- interval RNEA (the paper's IANEA) ------------------------------------------------
+
 
 def _skew(x: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -x[2], x[1]], [x[2], 0.0, -x[0]], [-x[1], x[0], 0.0]])
@@ -250,8 +269,8 @@ class IntervalRNEA:
         body = slice(0, robot.n_body_params)
         self.pi_c = dtheta_center[body].reshape(nb, N_BODY_PARAMS, 1).copy()
         self.pi_r = np.abs(dtheta_radius[body]).reshape(nb, N_BODY_PARAMS, 1).copy()
-        self.joint_c = dtheta_center[robot.n_body_params:].reshape(3, n).copy()  # armature, viscous, coulomb
-        self.joint_r = np.abs(dtheta_radius[robot.n_body_params:]).reshape(3, n).copy()
+        self.joint_c = dtheta_center[robot.n_body_params :].reshape(3, n).copy()  # armature, viscous, coulomb
+        self.joint_r = np.abs(dtheta_radius[robot.n_body_params :]).reshape(3, n).copy()
         self.Z0 = np.zeros((6, 3))
         self.Z0[:, 2] = -model.gravity.vector  # base "acceleration" -g carries gravity (as Pinocchio's rnea)
         self.X = np.zeros((nb, 6, 6))
@@ -283,8 +302,7 @@ class IntervalRNEA:
             out[i] = self.data.v[jid].vector
         return out
 
-    def __call__(self, q: np.ndarray, v: np.ndarray, v_a: np.ndarray,
-                 a_a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def __call__(self, q: np.ndarray, v: np.ndarray, v_a: np.ndarray, a_a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(centre, radius), each (n,) N·m, of the interval torque difference at one point."""
         self._kinematics(q, v, v_a, a_a)
         self._body_forces()
@@ -345,6 +363,7 @@ class IntervalRNEA:
 
 # -- the bound every controller uses -------------------------------------------------------
 
+
 class PerturbationBound:
     """Interval ``[lower, upper]`` (n,) N·m enclosing ``w = Y(q, v, v_a, a_a)(theta - theta_0) - d``.
 
@@ -371,8 +390,16 @@ class PerturbationBound:
         Draw of the ``sampling`` method.
     """
 
-    def __init__(self, robot: Robot, uncertainty: UncertaintySet, theta0: np.ndarray,
-                 method: BoundMethod = "exact", inflate: float = 1.0, samples: int = 1000, seed: int = 0) -> None:
+    def __init__(
+        self,
+        robot: Robot,
+        uncertainty: UncertaintySet,
+        theta0: np.ndarray,
+        method: BoundMethod = "exact",
+        inflate: float = 1.0,
+        samples: int = 1000,
+        seed: int = 0,
+    ) -> None:
         if method not in ("exact", "interval_rnea", "sampling"):
             raise ValueError(f"unknown bound method {method!r}")
         uset = uncertainty.inflate(inflate) if inflate != 1.0 else uncertainty
@@ -452,21 +479,26 @@ def _joint_kinds_used(robot: Robot, *thetas: np.ndarray) -> tuple[str, ...]:
     Y's other joint columns multiply zeros in every product the bound forms
     (Y θ0, Y dθ, Y G, Y θ_s), so leaving them zero changes no result.
     """
-    return tuple(kind for kind in JOINT_PARAM_NAMES
-                 if any(np.any(theta[robot.joint_param_slice(kind)]) for theta in thetas))
+    return tuple(
+        kind for kind in JOINT_PARAM_NAMES if any(np.any(theta[robot.joint_param_slice(kind)]) for theta in thetas)
+    )
 
 
-def perturbation_bound(robot: Robot, uncertainty: UncertaintySet, theta0: np.ndarray,
-                       settings: BoundSettings) -> PerturbationBound:
+def perturbation_bound(
+    robot: Robot, uncertainty: UncertaintySet, theta0: np.ndarray, settings: BoundSettings
+) -> PerturbationBound:
     """The `PerturbationBound` a controller's `BoundSettings` ask for."""
-    return PerturbationBound(robot, uncertainty, theta0, settings.bounds, settings.inflate,
-                             settings.bound_samples, settings.bound_seed)
+    return PerturbationBound(
+        robot, uncertainty, theta0, settings.bounds, settings.inflate, settings.bound_samples, settings.bound_seed
+    )
 
 
 # -- inertia eigenvalue range (for theoretical ultimate bounds) ------------------------------
 
-def inertia_eigen_range(robot: Robot, uncertainty: UncertaintySet, n_configurations: int = 256,
-                        seed: int = 0, iterations: int = 4) -> tuple[float, float]:
+
+def inertia_eigen_range(
+    robot: Robot, uncertainty: UncertaintySet, n_configurations: int = 256, seed: int = 0, iterations: int = 4
+) -> tuple[float, float]:
     """Estimated (λ_m, λ_M), kg·m², of M(q, theta) over q and the parameter set (seed 001 eq. (3)).
 
     q is drawn uniformly within the joint limits clipped to [-π, π]; for

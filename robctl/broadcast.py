@@ -29,8 +29,9 @@ def per_joint(value: float | Sequence[float], n: int, name: str) -> np.ndarray:
     return arr.copy()
 
 
-def positive_per_joint(values: Mapping[str, float | Sequence[float]], n: int, *,
-                       allow_zero: bool = False) -> list[np.ndarray]:
+def positive_per_joint(
+    values: Mapping[str, float | Sequence[float]], n: int, *, allow_zero: bool = False
+) -> list[np.ndarray]:
     """Gains as (n,) arrays (`per_joint`), each checked positive (non-negative with ``allow_zero``).
 
     Parameters

@@ -22,8 +22,34 @@ UNITS_TEXT_ATTR = "robctl_units"
 """Attribute holding a unit UDUNITS cannot parse (free text), which is then no ``units``."""
 
 #: Unit symbols robctl's UDUNITS check accepts (SI, with the SI prefixes below), and dimensionless ``1``.
-_UDUNITS_SYMBOLS = {"s", "m", "g", "kg", "N", "A", "V", "W", "J", "Hz", "rad", "sr", "ohm", "H", "F", "C", "K",
-                    "Pa", "T", "Wb", "S", "min", "h", "degree", "percent", "count"}
+_UDUNITS_SYMBOLS = {
+    "s",
+    "m",
+    "g",
+    "kg",
+    "N",
+    "A",
+    "V",
+    "W",
+    "J",
+    "Hz",
+    "rad",
+    "sr",
+    "ohm",
+    "H",
+    "F",
+    "C",
+    "K",
+    "Pa",
+    "T",
+    "Wb",
+    "S",
+    "min",
+    "h",
+    "degree",
+    "percent",
+    "count",
+}
 _PREFIXES = ("", "m", "u", "n", "k", "M", "G", "c", "d", "p", "µ")
 _UNIT_TOKEN = re.compile(r"\s*(?:([A-Za-zµ]+)|([0-9]+(?:\.[0-9]*)?(?:[eE][+-]?[0-9]+)?)|(\*\*|[*./^()\-]))")
 
@@ -47,7 +73,7 @@ def udunits_parseable(unit: str) -> bool:
         pos = match.end()
         word, number, op = match.groups()
         if word is not None:
-            if not any(word.startswith(p) and word[len(p):] in _UDUNITS_SYMBOLS for p in _PREFIXES):
+            if not any(word.startswith(p) and word[len(p) :] in _UDUNITS_SYMBOLS for p in _PREFIXES):
                 return False
             expect_operand = False
         elif number is not None:

@@ -15,9 +15,10 @@ from __future__ import annotations
 
 import copy
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -37,6 +38,7 @@ SPEC_SUFFIXES = (".yaml", ".yml")
 
 PLOT_IDENTITY_ATTRS = {"robot": "robots", "reference_sha256": "trajectories"}
 """Root attributes that must agree for runs overlaid in one plot (joint by joint, on one time axis)."""
+
 
 class IncomparableRunsError(RobctlError):
     """Runs whose plant or trajectory differ (exit code 2 unless ``--allow-different``)."""
@@ -83,12 +85,17 @@ class Comparison:
     def to_dict(self) -> dict[str, Any]:
         """Plain data for ``--json``: the same numbers as the table."""
         return {
-            "runs": [{"name": n, "file": f, "status": s}
-                     for n, f, s in zip(self.names, self.files, self.statuses)],
-            "metrics": {r.name: {"label": r.label, "unit": r.unit, "values": r.values,
-                                 "best": None if r.best is None else self.names[r.best],
-                                 "best_all": [self.names[i] for i in r.best_all]}
-                        for r in self.rows},
+            "runs": [{"name": n, "file": f, "status": s} for n, f, s in zip(self.names, self.files, self.statuses)],
+            "metrics": {
+                r.name: {
+                    "label": r.label,
+                    "unit": r.unit,
+                    "values": r.values,
+                    "best": None if r.best is None else self.names[r.best],
+                    "best_all": [self.names[i] for i in r.best_all],
+                }
+                for r in self.rows
+            },
             "best_rule": BEST_RULE,
             "warnings": self.warnings,
         }
@@ -134,14 +141,17 @@ TRACKING_FACTOR = 10.0
 """A completed run "did not track" when its RMS ‖e‖ (after settling, else over the run) exceeds this many times
 the smallest among the completed runs (`may_be_best`)."""
 
-BEST_RULE = ("best: the lowest value (highest where higher is better; a per-joint value by its largest joint) "
-             "among the runs that completed and tracked — a run that diverged, did not finish, or whose RMS ‖e‖ "
-             f"(after settling) is over {TRACKING_FACTOR:g}× the smallest is never best; ties are all marked")
+BEST_RULE = (
+    "best: the lowest value (highest where higher is better; a per-joint value by its largest joint) "
+    "among the runs that completed and tracked — a run that diverged, did not finish, or whose RMS ‖e‖ "
+    f"(after settling) is over {TRACKING_FACTOR:g}× the smallest is never best; ties are all marked"
+)
 """The documented rule of "best", printed with every comparison (terminal legend, HTML, JSON ``best_rule``)."""
 
 
 def may_be_best(summaries: Sequence[dict[str, Any]]) -> list[bool]:
     """Which runs may be marked best: they completed (``status`` ok) and tracked (`TRACKING_FACTOR`)."""
+
     def error(s: dict[str, Any]) -> float:
         settled = scalar_score(s.get("rms_error_settled_rad"))
         return settled if math.isfinite(settled) else scalar_score(s.get("rms_error_rad"))
@@ -173,8 +183,12 @@ def metric_names(summaries: Sequence[dict[str, Any]]) -> list[str]:
     return sorted(keys, key=lambda k: (order.get(k, len(order)), k.startswith("const."), keys.index(k)))
 
 
-def build_comparison(summaries: Sequence[dict[str, Any]], names: Sequence[str],
-                     files: Sequence[str] = (), metrics: Sequence[str] | None = None) -> Comparison:
+def build_comparison(
+    summaries: Sequence[dict[str, Any]],
+    names: Sequence[str],
+    files: Sequence[str] = (),
+    metrics: Sequence[str] | None = None,
+) -> Comparison:
     """Tabulate summaries side by side.
 
     Parameters
@@ -207,8 +221,11 @@ def build_comparison(summaries: Sequence[dict[str, Any]], names: Sequence[str],
         values = [plain_value(s.get(key)) for s in summaries]
         contest = [v if eligible[i] else None for i, v in enumerate(values)]
         best = best_index(contest, info.lower_is_better) if info and info.ranked else None
-        rows.append(MetricRow(key, info.label if info else key, metric_unit(key, summaries), values, best,
-                              tied_best(contest, best)))
+        rows.append(
+            MetricRow(
+                key, info.label if info else key, metric_unit(key, summaries), values, best, tied_best(contest, best)
+            )
+        )
     statuses = [str(s.get("status", "?")) for s in summaries]
     return Comparison(list(names), list(files) or [""] * len(names), statuses, rows)
 
@@ -231,15 +248,24 @@ def check_comparable(runs: Sequence[RunData], identity: dict[str, str] = IDENTIT
     if problems:
         differ = spec_differences(runs, controllers=False)
         if differ:
-            shown = "; ".join(f"{key}: " + ", ".join(_value_text(v) for v in values)
-                              for key, values in list(differ.items())[:6])
+            shown = "; ".join(
+                f"{key}: " + ", ".join(_value_text(v) for v in values) for key, values in list(differ.items())[:6]
+            )
             more = f" and {len(differ) - 6} more" if len(differ) > 6 else ""
             problems.append(f"their specs differ in {shown}{more}")
     return problems
 
 
-UNIT_OF_KEY = {"mass": "kg", "duration": "s", "settle_time": "s", "epsilon": "rad", "dt": "s", "omega": "rad/s",
-               "amplitude": "rad", "offset": "rad"}
+UNIT_OF_KEY = {
+    "mass": "kg",
+    "duration": "s",
+    "settle_time": "s",
+    "epsilon": "rad",
+    "dt": "s",
+    "omega": "rad/s",
+    "amplitude": "rad",
+    "offset": "rad",
+}
 """Units printed after a differing spec value, by the key's last part (`spec_differences`)."""
 
 
@@ -335,8 +361,9 @@ def column_names(runs: Sequence[RunData]) -> list[str]:
     return out
 
 
-def compare_runs(paths: Sequence[Path], metrics: Sequence[str] | None = None,
-                 allow_different: bool = False) -> tuple[Comparison, list[RunData]]:
+def compare_runs(
+    paths: Sequence[Path], metrics: Sequence[str] | None = None, allow_different: bool = False
+) -> tuple[Comparison, list[RunData]]:
     """Read run files and compare them.
 
     Raises
@@ -352,11 +379,11 @@ def compare_runs(paths: Sequence[Path], metrics: Sequence[str] | None = None,
     runs = [read_run(Path(p)) for p in paths]
     problems = check_comparable(runs)
     if problems and not allow_different:
-        raise IncomparableRunsError("; ".join(problems) + " — not a like-for-like comparison "
-                                    "(pass --allow-different to compare anyway)")
+        raise IncomparableRunsError(
+            "; ".join(problems) + " — not a like-for-like comparison (pass --allow-different to compare anyway)"
+        )
     missing = [r.path.name for r in runs if "summary" not in r.groups]
-    comparison = build_comparison([r.summary for r in runs], column_names(runs),
-                                  [str(r.path) for r in runs], metrics)
+    comparison = build_comparison([r.summary for r in runs], column_names(runs), [str(r.path) for r in runs], metrics)
     comparison.warnings += problems
     comparison.warnings += [f"{name}: no summary (the run did not finish)" for name in missing]
     return comparison, runs
@@ -418,9 +445,13 @@ def _suggest(name: str, known: Sequence[str]) -> str:
     return f" (one of: {', '.join(known)}; `robctl list metrics` gives their labels and units)"
 
 
-def compare_spec(loaded: LoadedSpec, out_dir: Path, kinds: Sequence[str] = (),
-                 metrics: Sequence[str] | None = None,
-                 progress: Any = None) -> tuple[Comparison, list[RunData]]:
+def compare_spec(
+    loaded: LoadedSpec,
+    out_dir: Path,
+    kinds: Sequence[str] = (),
+    metrics: Sequence[str] | None = None,
+    progress: Any = None,
+) -> tuple[Comparison, list[RunData]]:
     """Run every controller of a spec (or ``kinds``) on the identical plant and compare.
 
     Parameters
@@ -447,8 +478,10 @@ def compare_spec(loaded: LoadedSpec, out_dir: Path, kinds: Sequence[str] = (),
     if kinds:
         loaded = with_controllers(loaded, kinds)
     if len(loaded.spec.controller_list) < 2:
-        raise SpecError("the spec has one controller: list several under `controllers:` "
-                        "or pass --controller KIND more than once", path="controllers")
+        raise SpecError(
+            "the spec has one controller: list several under `controllers:` or pass --controller KIND more than once",
+            path="controllers",
+        )
     results = run_spec(loaded, out_dir=out_dir, progress=progress).runs
     if results[-1].status == RunStatus.ERROR and not results[-1].path.exists():
         raise RunWriteError(results[-1].reason)
@@ -462,9 +495,15 @@ def plain_value(value: Any) -> Any:
     return to_plain(value)
 
 
-def compare(inputs: Path | str | Sequence[Path | str], *, metrics: Sequence[str] | None = None,
-            allow_different: bool = False, controllers: Sequence[str] = (),
-            overrides: Sequence[str] = (), out: Path | str = "runs") -> Comparison:
+def compare(
+    inputs: Path | str | Sequence[Path | str],
+    *,
+    metrics: Sequence[str] | None = None,
+    allow_different: bool = False,
+    controllers: Sequence[str] = (),
+    overrides: Sequence[str] = (),
+    out: Path | str = "runs",
+) -> Comparison:
     """Compare run files, or run one spec's controllers on the identical plant and compare (``robctl compare``).
 
     Parameters
@@ -496,4 +535,3 @@ def compare(inputs: Path | str | Sequence[Path | str], *, metrics: Sequence[str]
     if controllers or overrides:
         raise SpecError("controllers and overrides need a spec, not run files", path="controllers")
     return compare_runs(paths, metrics, allow_different)[0]
-

@@ -62,14 +62,18 @@ LOOP_GAINS = CurrentLoopSpec(kp=5.0, ki=30.0)
 
 SPECS: dict[str, dict[str, Any]] = {
     "planar2": {
-        "name": "contract", "robot": "planar2",
+        "name": "contract",
+        "robot": "planar2",
         "uncertainty": {"payload": {"link": "tool", "mass": [0.0, 0.5]}, "disturbance": {"bound": 0.2}},
-        "nominal": "center", "plant": "upper",
+        "nominal": "center",
+        "plant": "upper",
         "trajectory": {"kind": "sinusoid", "amplitude": [0.5, 0.4], "omega": [2.0, 3.0], "duration": HORIZON_S},
         "controller": {"kind": "pd"},
     },
     "rled1": {  # the sidecar's set: viscous, armature, payload, R, L, K_B, K_T
-        "name": "contract", "robot": "rled1", "nominal": "center",
+        "name": "contract",
+        "robot": "rled1",
+        "nominal": "center",
         "plant": {"vertex": [-1, 1, 1, 1, -1, -1, -1]},
         "trajectory": {"kind": "sinusoid", "offset": 1.0, "amplitude": 1.0, "omega": 1.0, "duration": HORIZON_S},
         "controller": {"kind": "rled_passivity_observer"},
@@ -86,8 +90,10 @@ REFERENCE_CITATIONS: dict[str, re.Pattern[str]] = {
     "DOI": re.compile(r"\b10\.\d{4,9}/\S+"),
     "arXiv id": re.compile(r"\barXiv:\s*(?:\d{4}\.\d{4,5}|[a-z-]+(?:\.[A-Z]{2})?/\d{7})", re.IGNORECASE),
     "URL": re.compile(r"\bhttps?://\S+"),
-    "Author (Year)": re.compile(r"\b[A-Z][\w'’-]+(?:(?:,| and| &)\s+[A-Z][\w'’-]+)*(?:\s+et al\.)?"
-                                r"(?:\s*\((?:1[89]|20)\d\d[a-z]?\)|,\s*(?:1[89]|20)\d\d[a-z]?\b)"),
+    "Author (Year)": re.compile(
+        r"\b[A-Z][\w'’-]+(?:(?:,| and| &)\s+[A-Z][\w'’-]+)*(?:\s+et al\.)?"
+        r"(?:\s*\((?:1[89]|20)\d\d[a-z]?\)|,\s*(?:1[89]|20)\d\d[a-z]?\b)"
+    ),
     "Author et al.": re.compile(r"\b[A-Z][\w'’-]+ et al\."),
     "References section": re.compile(r"^\s*References\s*\n\s*-{3,}\s*\n\s*\S", re.MULTILINE),
 }
@@ -136,10 +142,15 @@ def robot_spec(robot: str) -> dict[str, Any]:
     """Experiment data for ``robot``: a natural robot's, else ±20 % on every body parameter."""
     if robot in SPECS:
         return SPECS[robot]
-    return {"name": "contract", "robot": robot, "nominal": "center", "plant": "upper",
-            "uncertainty": {"scale": 0.2, "disturbance": {"bound": 0.2}},
-            "trajectory": {"kind": "sinusoid", "amplitude": 0.1, "omega": 2.0, "duration": HORIZON_S},
-            "controller": {"kind": "pd"}}
+    return {
+        "name": "contract",
+        "robot": robot,
+        "nominal": "center",
+        "plant": "upper",
+        "uncertainty": {"scale": 0.2, "disturbance": {"bound": 0.2}},
+        "trajectory": {"kind": "sinusoid", "amplitude": 0.1, "omega": 2.0, "duration": HORIZON_S},
+        "controller": {"kind": "pd"},
+    }
 
 
 @functools.cache
@@ -165,8 +176,12 @@ def inputs(exp: Experiment, controller: Controller, k: int) -> tuple[Measurement
     n, ref = exp.robot.n, exp.reference
     k = k % len(exp.time)
     j = np.arange(n)
-    meas = Measurement(q=ref.q[k] + 0.02 * np.sin(0.3 * k + j), dq=ref.dq[k] + 0.05 * np.cos(0.2 * k + j),
-                       tau=np.full(n, 0.5), current=np.full(n, 0.3) if exp.plant_motors is not None else None)
+    meas = Measurement(
+        q=ref.q[k] + 0.02 * np.sin(0.3 * k + j),
+        dq=ref.dq[k] + 0.05 * np.cos(0.2 * k + j),
+        tau=np.full(n, 0.5),
+        current=np.full(n, 0.3) if exp.plant_motors is not None else None,
+    )
     for channel in CHANNELS:
         if channel not in controller.tags.capability.measures and getattr(meas, channel) is not None:
             getattr(meas, channel)[:] = np.nan
@@ -187,6 +202,7 @@ def run_log(controller: Controller, exp: Experiment, steps: int = STEPS) -> list
 
 # -- the checks ---------------------------------------------------------------------
 
+
 def check_instantiable(s: Subject) -> None:
     """The class can be built: not abstract, default parameters valid, ``cls(params, ctx)`` does not raise."""
     missing = abstract_methods(s.cls)
@@ -195,8 +211,10 @@ def check_instantiable(s: Subject) -> None:
         params = s.cls.Params()
     except ValidationError as err:
         fields = sorted({str(e["loc"][0]) for e in err.errors() if e["loc"]})
-        raise ContractError(f"Params() without arguments fails (every parameter needs a default): "
-                            f"{', '.join(fields) or err.errors()[0]['msg']}") from None
+        raise ContractError(
+            f"Params() without arguments fails (every parameter needs a default): "
+            f"{', '.join(fields) or err.errors()[0]['msg']}"
+        ) from None
     try:
         s.cls(params, s.exp.controller_context())
     except Exception as err:  # noqa: BLE001  (whatever the constructor raised)
@@ -208,8 +226,10 @@ def check_params(s: Subject) -> None:
     cls = s.cls
     _check(issubclass(cls.Params, ControllerParams), "Params is not a ControllerParams subclass")
     config = cls.Params.model_config
-    _check(bool(config.get("frozen")) and config.get("extra") == "forbid" and config.get("allow_inf_nan") is False,
-           "Params must be frozen, refuse unknown keys and refuse NaN/inf (inherit ControllerParams' config)")
+    _check(
+        bool(config.get("frozen")) and config.get("extra") == "forbid" and config.get("allow_inf_nan") is False,
+        "Params must be frozen, refuse unknown keys and refuse NaN/inf (inherit ControllerParams' config)",
+    )
     params = cls.Params()
     try:
         params.label = "renamed"
@@ -228,8 +248,10 @@ def check_params(s: Subject) -> None:
     description, kind, measures = tags.description, tags.capability.command_kind, tags.capability.measures
     _check(bool(description) and "\n" not in description, "tags.description must be one non-empty line")
     _check(kind in ("torque", "voltage"), f"tags.capability.command_kind {kind!r} is not torque/voltage")
-    _check(set(measures) <= set(CHANNELS) and "q" in measures,
-           f"tags.capability.measures {measures} must include 'q' and only name {CHANNELS}")
+    _check(
+        set(measures) <= set(CHANNELS) and "q" in measures,
+        f"tags.capability.measures {measures} must include 'q' and only name {CHANNELS}",
+    )
 
 
 def check_step_before_reset(s: Subject) -> None:
@@ -263,41 +285,61 @@ def check_outputs(s: Subject) -> None:
     controller.reset()
     for k in range(horizon(exp)):
         meas, ref = inputs(exp, controller, k)
-        arrays = [a for a in (meas.q, meas.dq, meas.tau, meas.current, ref.q, ref.dq, ref.ddq, ref.dddq)
-                  if a is not None]
+        arrays = [
+            a for a in (meas.q, meas.dq, meas.tau, meas.current, ref.q, ref.dq, ref.ddq, ref.dddq) if a is not None
+        ]
         before = [np.copy(a) for a in arrays]
         out = controller.step(exp.time[k], meas, ref)
         for old, new in zip(before, arrays):
             _check(np.array_equal(old, new, equal_nan=True), f"step {k}: the controller mutated its inputs")
-        _check(out.command.shape == (n,) and out.command.dtype == np.float64,
-               f"step {k}: command has shape {out.command.shape}, dtype {out.command.dtype} (want ({n},) float64)")
+        _check(
+            out.command.shape == (n,) and out.command.dtype == np.float64,
+            f"step {k}: command has shape {out.command.shape}, dtype {out.command.dtype} (want ({n},) float64)",
+        )
         _check(bool(np.all(np.isfinite(out.command))), f"step {k}: non-finite command {out.command}")
         _check(out.command is controller.command, "step returned a new command array (fill self.command)")
         _check(list(out.signals) == list(buffers), "signal names changed after construction")
         for name, buf in buffers.items():
             _check(out.signals[name] is buf, f"signal {name} rebound (the log would go stale)")
-            _check(np.shape(buf) == shapes[name] and bool(np.all(np.isfinite(buf))),
-                   f"step {k}: signal {name} changed shape or is not finite: {buf}")
+            _check(
+                np.shape(buf) == shapes[name] and bool(np.all(np.isfinite(buf))),
+                f"step {k}: signal {name} changed shape or is not finite: {buf}",
+            )
         if isinstance(controller, BoundingController):
-            _check(bool(np.all(controller.perturbation_lower <= controller.perturbation_upper)),
-                   f"step {k}: perturbation_lower > perturbation_upper")
+            _check(
+                bool(np.all(controller.perturbation_lower <= controller.perturbation_upper)),
+                f"step {k}: perturbation_lower > perturbation_upper",
+            )
             point = controller.perturbation_point()
-            _check(point is not None and len(point) == 4
-                   and all(np.shape(x) == (n,) and np.all(np.isfinite(x)) for x in point),
-                   f"step {k}: perturbation_point is not four finite ({n},) arrays")
+            _check(
+                point is not None
+                and len(point) == 4
+                and all(np.shape(x) == (n,) and np.all(np.isfinite(x)) for x in point),
+                f"step {k}: perturbation_point is not four finite ({n},) arrays",
+            )
     method = controller.tags.theory.bound_method
     if isinstance(controller, BoundingController):
-        _check(method in BOUND_METHODS, f"tags.theory.bound_method {method!r} is not one of {BOUND_METHODS} "
-               "(call add_bound in __init__)")
-        _check(all(buffers.get(name) is buf for name, buf in zip(
-            controller.BOUND_SIGNALS, (controller.perturbation_lower, controller.perturbation_upper))),
-               "the perturbation bound is not registered as signals (call add_bound in __init__)")
+        _check(
+            method in BOUND_METHODS,
+            f"tags.theory.bound_method {method!r} is not one of {BOUND_METHODS} (call add_bound in __init__)",
+        )
+        _check(
+            all(
+                buffers.get(name) is buf
+                for name, buf in zip(
+                    controller.BOUND_SIGNALS, (controller.perturbation_lower, controller.perturbation_upper)
+                )
+            ),
+            "the perturbation bound is not registered as signals (call add_bound in __init__)",
+        )
     else:
         _check(method is None, f"tags.theory.bound_method is {method!r} but the controller is no BoundingController")
     _check(set(controller.signal_units) == set(buffers), "signals without a unit (register them with add_signal)")
     constants = to_plain(controller.constants())  # logged and shown: plain JSON, every one with a unit
-    _check(json.loads(json.dumps(constants, allow_nan=False)) == constants,
-           "constants() must be plain JSON values (no NaN, no arrays that do not round-trip)")
+    _check(
+        json.loads(json.dumps(constants, allow_nan=False)) == constants,
+        "constants() must be plain JSON values (no NaN, no arrays that do not round-trip)",
+    )
     missing = sorted(set(constants) - set(controller.tags.logging.constant_units))
     _check(not missing, f"constants without a unit in tags.logging.constant_units: {', '.join(missing)}")
 
@@ -317,10 +359,13 @@ def check_reset_reproduces(s: Subject) -> None:
     for k, (a, b, c) in enumerate(zip(first, again, rebuilt)):
         for name in a:
             _check(np.array_equal(a[name], b[name], equal_nan=True), f"reset kept state ({name} differs at step {k})")
-            _check(np.array_equal(a[name], c[name], equal_nan=True),
-                   f"a rebuilt controller differs ({name} at step {k})")
-    _check(any(not np.array_equal(first[0]["command"], entry["command"], equal_nan=True) for entry in first),
-           "the command never changes along the run (the reproduction check would be vacuous)")
+            _check(
+                np.array_equal(a[name], c[name], equal_nan=True), f"a rebuilt controller differs ({name} at step {k})"
+            )
+    _check(
+        any(not np.array_equal(first[0]["command"], entry["command"], equal_nan=True) for entry in first),
+        "the command never changes along the run (the reproduction check would be vacuous)",
+    )
 
 
 def check_no_allocation_growth(s: Subject) -> None:
@@ -347,9 +392,11 @@ def check_no_allocation_growth(s: Subject) -> None:
         if not was_tracing:
             tracemalloc.stop()
     per_step = growth / ALLOC_STEPS
-    _check(per_step <= ALLOC_BYTES_PER_STEP,
-           f"traced memory grew by {growth} bytes over {ALLOC_STEPS} steps ({per_step:.0f} B/step): "
-           "something is kept per step")
+    _check(
+        per_step <= ALLOC_BYTES_PER_STEP,
+        f"traced memory grew by {growth} bytes over {ALLOC_STEPS} steps ({per_step:.0f} B/step): "
+        "something is kept per step",
+    )
 
 
 @functools.cache
@@ -416,10 +463,12 @@ def check_no_per_step_allocation(s: Subject) -> None:
     finally:
         if not was_tracing:
             tracemalloc.stop()
-    _check(worst <= limit,
-           f"step {worst_k} allocated {worst} bytes of temporaries (traced-memory peak above the step's start; "
-           f"at most {limit} = {TEMPORARY_BYTES_PER_STEP} + numpy's own {limit - TEMPORARY_BYTES_PER_STEP}): "
-           "preallocate buffers in __init__ and use out= in compute")
+    _check(
+        worst <= limit,
+        f"step {worst_k} allocated {worst} bytes of temporaries (traced-memory peak above the step's start; "
+        f"at most {limit} = {TEMPORARY_BYTES_PER_STEP} + numpy's own {limit - TEMPORARY_BYTES_PER_STEP}): "
+        "preallocate buffers in __init__ and use out= in compute",
+    )
 
 
 def _holds_plant(value: Any, exp: Experiment, depth: int = 0) -> bool:
@@ -450,8 +499,10 @@ def check_no_true_plant(s: Subject) -> None:
     _check(not np.array_equal(exp.plant.theta, exp.nominal.theta), "plant equals nominal: the check is vacuous")
     ctx = controller.ctx
     _check(not [name for name in dir(ctx) if "plant" in name.lower()], "the context has a plant attribute")
-    _check(ctx.nominal is not exp.nominal and ctx.nominal.model is not exp.plant.model,
-           "the context shares the experiment's model objects")
+    _check(
+        ctx.nominal is not exp.nominal and ctx.nominal.model is not exp.plant.model,
+        "the context shares the experiment's model objects",
+    )
     _check(not _holds_plant(ctx, exp), "the context holds the true plant")
     controller.reset()
     _check(not _holds_plant(controller, exp), "the controller holds the true plant")
@@ -473,20 +524,27 @@ def check_cites_source(s: Subject) -> None:
     module_doc = (module.__doc__ if module is not None else None) or ""
     doc = module_doc + "\n" + (s.cls.__dict__.get("__doc__") or "")  # the class's own docstring, not inherited
     if SEED_CITATION.search(doc):
-        _check(bool(PLACE_CITATION.search(doc)),
-               "the docstring cites a seed but no equation or section in it (eq., §, Sec., Fig.)")
+        _check(
+            bool(PLACE_CITATION.search(doc)),
+            "the docstring cites a seed but no equation or section in it (eq., §, Sec., Fig.)",
+        )
         return
-    _check(any(pattern.search(doc) for pattern in REFERENCE_CITATIONS.values()),
-           "neither the module nor the class docstring cites a source: give a seed file with its equation "
-           "(seeds/00N_… eq. (n)), a DOI, an arXiv id, a URL or a paper (Author (Year), Author et al.)")
+    _check(
+        any(pattern.search(doc) for pattern in REFERENCE_CITATIONS.values()),
+        "neither the module nor the class docstring cites a source: give a seed file with its equation "
+        "(seeds/00N_… eq. (n)), a DOI, an arXiv id, a URL or a paper (Author (Year), Author et al.)",
+    )
 
 
 def check_params_documented(s: Subject) -> None:
     """Each parameter has a description, or is quoted (```name``) in a docstring of its model."""
     params_cls = s.cls.Params
     docs = [inspect.getdoc(c) or "" for c in params_cls.__mro__ if issubclass(c, BaseModel) and c is not BaseModel]
-    missing = [name for name, info in params_cls.model_fields.items()
-               if not info.description and not any(re.search(rf"`{re.escape(name)}\b", doc) for doc in docs)]
+    missing = [
+        name
+        for name, info in params_cls.model_fields.items()
+        if not info.description and not any(re.search(rf"`{re.escape(name)}\b", doc) for doc in docs)
+    ]
     _check(not missing, f"undocumented parameters {missing}")
 
 
@@ -521,8 +579,7 @@ def run_contract(cls: type[Controller], robot: str | None = None) -> list[CheckR
     results: list[CheckResult] = []
     for name, check in CHECKS.items():
         if name not in WITHOUT_INSTANCE and any(r.name == "instantiable" and not r.passed for r in results):
-            results.append(CheckResult(name, False, "skipped (not instantiable)",
-                                       skipped=True))
+            results.append(CheckResult(name, False, "skipped (not instantiable)", skipped=True))
             continue
         try:
             check(s)

@@ -54,7 +54,8 @@ class ErrorPolynomialDisturbance(SpecModel):
     coefficients: list[float] = Field(min_length=1, description="c0, c1, …, N·m/rad^i")
     direction: PerJoint = Field(1.0, description="direction (normalised to unit length)")
     argument: Literal["position", "state"] = Field(
-        "position", description="‖e‖ (position) or ‖[e; ė]‖ (state, seed 000 [A4])")
+        "position", description="‖e‖ (position) or ‖[e; ė]‖ (state, seed 000 [A4])"
+    )
 
 
 DisturbanceSignal = Annotated[
@@ -80,8 +81,15 @@ class Disturbance:
         The spec key of each signal, for errors (default ``disturbance[i]``).
     """
 
-    def __init__(self, signals: list, n: int, dt: float, n_samples: int,
-                 rng: np.random.Generator, paths: Sequence[str] | None = None) -> None:
+    def __init__(
+        self,
+        signals: list,
+        n: int,
+        dt: float,
+        n_samples: int,
+        rng: np.random.Generator,
+        paths: Sequence[str] | None = None,
+    ) -> None:
         self.n = n
         self.out = np.zeros(n)
         self.constant = np.zeros(n)
@@ -93,16 +101,16 @@ class Disturbance:
             if s.kind == "constant":
                 self.constant += per_joint(s.value, n, f"{path}.value")
             elif s.kind == "sinusoid":
-                self.sinusoids.append((per_joint(s.amplitude, n, path), per_joint(s.omega, n, path),
-                                       per_joint(s.phase, n, path)))
+                self.sinusoids.append(
+                    (per_joint(s.amplitude, n, path), per_joint(s.omega, n, path), per_joint(s.phase, n, path))
+                )
             elif s.kind == "random":
                 noise = _band_limited(per_joint(s.std, n, path), s.bandwidth, dt, n_samples, rng)
                 self.random = noise if self.random.size == 0 else self.random + noise
             else:
                 direction = per_joint(s.direction, n, path)
                 direction = direction / max(np.linalg.norm(direction), 1e-300)
-                self.polynomials.append((np.asarray(s.coefficients, dtype=float), direction,
-                                         s.argument == "state"))
+                self.polynomials.append((np.asarray(s.coefficients, dtype=float), direction, s.argument == "state"))
         self.active = bool(self.sinusoids or self.polynomials or self.random.size or np.any(self.constant))
 
     def __call__(self, k: int, t: float, e: np.ndarray, de: np.ndarray | None = None) -> np.ndarray:
@@ -123,8 +131,7 @@ class Disturbance:
         return out
 
 
-def _band_limited(std: np.ndarray, bandwidth: float, dt: float, n_samples: int,
-                  rng: np.random.Generator) -> np.ndarray:
+def _band_limited(std: np.ndarray, bandwidth: float, dt: float, n_samples: int, rng: np.random.Generator) -> np.ndarray:
     """Gaussian noise (n_samples, n) low-passed (zero-phase Butterworth), rescaled to ``std``."""
     from scipy.signal import butter, sosfiltfilt
 

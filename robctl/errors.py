@@ -34,9 +34,14 @@ class SpecError(ValueError, RobctlError):
         Every problem, one rendered line each (default: this one).
     """
 
-    def __init__(self, message: str, path: str | None = None,
-                 file: str | None = None, line: int | None = None,
-                 errors: list[str] | None = None) -> None:
+    def __init__(
+        self,
+        message: str,
+        path: str | None = None,
+        file: str | None = None,
+        line: int | None = None,
+        errors: list[str] | None = None,
+    ) -> None:
         self.message = message
         self.path = path
         self.file = file
@@ -45,8 +50,7 @@ class SpecError(ValueError, RobctlError):
         super().__init__("\n".join(self.errors))
 
     @staticmethod
-    def render_one(message: str, path: str | None, file: str | None,
-                   line: int | None) -> str:
+    def render_one(message: str, path: str | None, file: str | None, line: int | None) -> str:
         where = ""
         if file:
             where = f"{file}:{line}: " if line else f"{file}: "

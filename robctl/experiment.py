@@ -132,23 +132,42 @@ class SimulationSetup:
 
         ``measures``: the channels the run's controller reads (`Controller.measures`).
         """
-        return Sensors(self.sensor_settings, self.n, rng_for(self.seed, STREAM_SENSORS),
-                       motors=self.motors, measures=measures)
+        return Sensors(
+            self.sensor_settings, self.n, rng_for(self.seed, STREAM_SENSORS), motors=self.motors, measures=measures
+        )
 
     def disturbance(self) -> Disturbance:
         """A fresh joint-torque disturbance d for one run (random signals drawn from the stream's start)."""
-        return Disturbance(list(self.disturbance_signals), self.n, self.dt, self.n_samples,
-                           rng_for(self.seed, STREAM_DISTURBANCE), paths=self.disturbance_paths)
+        return Disturbance(
+            list(self.disturbance_signals),
+            self.n,
+            self.dt,
+            self.n_samples,
+            rng_for(self.seed, STREAM_DISTURBANCE),
+            paths=self.disturbance_paths,
+        )
 
     def voltage_disturbance(self) -> Disturbance:
         """A fresh armature-voltage disturbance d₂ for one run (none on a torque-driven robot)."""
-        return Disturbance(list(self.voltage_disturbance_signals), self.n, self.dt, self.n_samples,
-                           rng_for(self.seed, STREAM_VOLTAGE_DISTURBANCE), paths=self.voltage_disturbance_paths)
+        return Disturbance(
+            list(self.voltage_disturbance_signals),
+            self.n,
+            self.dt,
+            self.n_samples,
+            rng_for(self.seed, STREAM_VOLTAGE_DISTURBANCE),
+            paths=self.voltage_disturbance_paths,
+        )
 
 
-def build_simulation_setup(spec: Any, n: int, dt: float, n_samples: int, torque_limit: np.ndarray,
-                           plant_motors: MotorParameters | None = None,
-                           current_limit: np.ndarray | None = None) -> SimulationSetup:
+def build_simulation_setup(
+    spec: Any,
+    n: int,
+    dt: float,
+    n_samples: int,
+    torque_limit: np.ndarray,
+    plant_motors: MotorParameters | None = None,
+    current_limit: np.ndarray | None = None,
+) -> SimulationSetup:
     """The `SimulationSetup` of a validated `ExperimentSpec`.
 
     Parameters
@@ -183,14 +202,18 @@ def build_simulation_setup(spec: Any, n: int, dt: float, n_samples: int, torque_
         max_error=spec.simulation.max_error or math.inf,
         torque_limit=torque_limit if saturate else np.full(n, np.inf),
         voltage_limit=voltage_limit,
-        current_limit=current_limit if saturate else None)
+        current_limit=current_limit if saturate else None,
+    )
     torque = tuple(spec.disturbance_list), tuple(_signal_paths(spec.disturbance, "disturbance"))
-    voltage = tuple(spec.voltage_disturbance_list), tuple(_signal_paths(spec.voltage_disturbance,
-                                                                        "voltage_disturbance"))
+    voltage = (
+        tuple(spec.voltage_disturbance_list),
+        tuple(_signal_paths(spec.voltage_disturbance, "voltage_disturbance")),
+    )
     for signals, paths in (torque, voltage):  # checked here, before any run (no samples drawn)
         Disturbance(list(signals), n, dt, 0, np.random.default_rng(0), paths=paths)
-    return SimulationSetup(limits, spec.sensors, spec.seed, n, dt, n_samples, plant_motors is not None,
-                           *torque, *voltage)
+    return SimulationSetup(
+        limits, spec.sensors, spec.seed, n, dt, n_samples, plant_motors is not None, *torque, *voltage
+    )
 
 
 def _signal_paths(value: Any, key: str) -> list[str]:
@@ -256,8 +279,15 @@ class Experiment:
         (robctl.offline_bounds).
         """
         nominal = Dynamics(self.robot, self.nominal.theta)  # a private copy
-        return ControllerContext(self.robot, nominal, self.uncertainty, self.dt, self.torque_limit.copy(),
-                                 reference=self.reference, motors=self.nominal_motors)
+        return ControllerContext(
+            self.robot,
+            nominal,
+            self.uncertainty,
+            self.dt,
+            self.torque_limit.copy(),
+            reference=self.reference,
+            motors=self.nominal_motors,
+        )
 
     def make_controller(self, index: int) -> Controller:
         """Controller ``index`` of the spec, constructed (not yet reset).
@@ -296,8 +326,9 @@ def build_shared(loaded: LoadedSpec) -> SharedParts:
         raise loaded.locate(err) from None
 
 
-def build_experiment(loaded: LoadedSpec, plant_theta: np.ndarray | None = None,
-                     shared: SharedParts | None = None) -> Experiment:
+def build_experiment(
+    loaded: LoadedSpec, plant_theta: np.ndarray | None = None, shared: SharedParts | None = None
+) -> Experiment:
     """Build the experiment of a loaded spec.
 
     ``plant_theta`` overrides ``plant:``; ``shared``: parts already built by
@@ -322,8 +353,9 @@ def _build(loaded: LoadedSpec, plant_theta: np.ndarray | None, shared: SharedPar
     robot, uset, trajectory = shared.robot, shared.uncertainty, shared.trajectory
     if plant_theta is None:
         plant_theta = choose_parameters(spec.plant, uset, robot, rng_for(spec.seed, STREAM_PLANT), None, "plant")
-    nominal_theta = choose_parameters(spec.nominal, uset, robot, rng_for(spec.seed, STREAM_NOMINAL),
-                                      plant_theta, "nominal")
+    nominal_theta = choose_parameters(
+        spec.nominal, uset, robot, rng_for(spec.seed, STREAM_NOMINAL), plant_theta, "nominal"
+    )
     plant = _dynamics(robot, plant_theta, "plant")
     nominal = _dynamics(robot, nominal_theta, "nominal")
     dt = spec.sensors.dt
@@ -339,38 +371,82 @@ def _build(loaded: LoadedSpec, plant_theta: np.ndarray | None, shared: SharedPar
     if spec.unmodelled is not None:  # stiff plant-only modes (robctl.plant): q0 from the reference at t = 0
         start, _ = _initial_state(spec, trajectory.evaluate(np.zeros(1)), robot.n)
         substeps = plant_substeps(spec.unmodelled, plant, start, dt, substeps, spec.simulation.substeps is not None)
-    check_run_size(samples, substeps, robot.n, loaded.limits, robot.n_params, plant_motors is not None,
-                   len(spec.disturbance_list), _samples_key(spec), spec.sensors.velocity_estimator.window)
+    check_run_size(
+        samples,
+        substeps,
+        robot.n,
+        loaded.limits,
+        robot.n_params,
+        plant_motors is not None,
+        len(spec.disturbance_list),
+        _samples_key(spec),
+        spec.sensors.velocity_estimator.window,
+    )
     n_samples = int(round(samples))
     current0 = _initial_current(spec, plant_motors, robot.n)
     time = np.arange(n_samples) * dt
     reference = trajectory.evaluate(time)
     limit_warnings = _reference_limit_warnings(spec, robot, time, reference)
     q0, dq0 = _initial_state(spec, reference, robot.n)
-    limit = robot.torque_limit if spec.actuators.torque_limit is None else per_joint(
-        spec.actuators.torque_limit, robot.n, "actuators.torque_limit")
+    limit = (
+        robot.torque_limit
+        if spec.actuators.torque_limit is None
+        else per_joint(spec.actuators.torque_limit, robot.n, "actuators.torque_limit")
+    )
     limit = np.asarray(limit, dtype=float)
     current_limit = None if plant_motors is None else current_limit_of(limit, plant_motors)
     if current_limit is not None and spec.actuators.saturate and np.any(np.abs(current0) > current_limit):
-        raise SpecError("initial current exceeds the current limit τ_max / (N K_T) of the torque limit",
-                        path="initial.current")
+        raise SpecError(
+            "initial current exceeds the current limit τ_max / (N K_T) of the torque limit", path="initial.current"
+        )
     in_set = uset.parameters.contains(plant_theta) and (
-        plant_motors is None or uset.motors is None or uset.motors.contains(plant_motors.vector()))
+        plant_motors is None or uset.motors is None or uset.motors.contains(plant_motors.vector())
+    )
     setup = build_simulation_setup(spec, robot.n, dt, n_samples, limit, plant_motors, current_limit)
     unmodelled = resolve_unmodelled(spec.unmodelled, robot, dt / substeps, plant_motors is not None)
-    return Experiment(loaded, robot, uset, plant, nominal, in_set,
-                      trajectory, dt, substeps, time, reference, q0, dq0, limit, setup,
-                      plant_motors, nominal_motors, current0, current_limit, unmodelled, limit_warnings)
+    return Experiment(
+        loaded,
+        robot,
+        uset,
+        plant,
+        nominal,
+        in_set,
+        trajectory,
+        dt,
+        substeps,
+        time,
+        reference,
+        q0,
+        dq0,
+        limit,
+        setup,
+        plant_motors,
+        nominal_motors,
+        current0,
+        current_limit,
+        unmodelled,
+        limit_warnings,
+    )
 
 
 def _reference_limit_warnings(spec: Any, robot: Robot, time: np.ndarray, reference: Reference) -> tuple[str, ...]:
     """The reference's excursions past the URDF limits as warnings; `SpecError` with ``simulation.enforce_limits``."""
-    found = reference_limit_violations(robot.joint_names, robot.joint_types, time, reference.q, reference.dq,
-                                       robot.position_limit, robot.velocity_limit)
+    found = reference_limit_violations(
+        robot.joint_names,
+        robot.joint_types,
+        time,
+        reference.q,
+        reference.dq,
+        robot.position_limit,
+        robot.velocity_limit,
+    )
     if found and spec.simulation.enforce_limits:
         more = f" (and {len(found) - 1} more)" if len(found) > 1 else ""
-        raise SpecError(f"{found[0].message()}{more}; simulation.enforce_limits is true: change the trajectory, "
-                        "or set simulation.enforce_limits: false to run with a warning", path="trajectory")
+        raise SpecError(
+            f"{found[0].message()}{more}; simulation.enforce_limits is true: change the trajectory, "
+            "or set simulation.enforce_limits: false to run with a warning",
+            path="trajectory",
+        )
     return tuple(v.message() for v in found)
 
 
@@ -381,27 +457,31 @@ def _samples_key(spec: Any) -> str:
     return "sensors.dt" if "dt" in spec.sensors.model_fields_set else "trajectory.duration"
 
 
-def _motors(spec: Any, robot: Robot, uset: UncertaintySet) -> tuple[MotorParameters | None,
-                                                                    MotorParameters | None]:
+def _motors(spec: Any, robot: Robot, uset: UncertaintySet) -> tuple[MotorParameters | None, MotorParameters | None]:
     """True and nominal motor parameters (both None for a torque-driven robot)."""
     sidecar = robot_motors(robot)
     if sidecar is None:
         if spec.voltage_disturbance_list:
-            raise SpecError(f"robot {robot.name} has no motors: a voltage disturbance needs them",
-                            path="voltage_disturbance")
+            raise SpecError(
+                f"robot {robot.name} has no motors: a voltage disturbance needs them", path="voltage_disturbance"
+            )
         if spec.actuators.voltage_limit is not None:
-            raise SpecError(f"robot {robot.name} has no motors: a voltage limit needs them",
-                            path="actuators.voltage_limit")
+            raise SpecError(
+                f"robot {robot.name} has no motors: a voltage limit needs them", path="actuators.voltage_limit"
+            )
         return None, None
     if spec.actuators.voltage_limit is not None:  # a known constant: plant and nominal alike
-        sidecar = replace(sidecar, voltage_limit=per_joint(spec.actuators.voltage_limit, robot.n,
-                                                           "actuators.voltage_limit"))
+        sidecar = replace(
+            sidecar, voltage_limit=per_joint(spec.actuators.voltage_limit, robot.n, "actuators.voltage_limit")
+        )
     box = uset.motors if uset.motors is not None else build_motor_box(None, sidecar, robot.joint_names)
     k = uset.parameters.k
-    plant_phi = choose_motor_parameters(spec.plant, box, sidecar.vector(), k,
-                                        rng_for(spec.seed, STREAM_MOTORS), None, "plant")
-    nominal_phi = choose_motor_parameters(spec.nominal, box, sidecar.vector(), k,
-                                          rng_for(spec.seed, STREAM_NOMINAL_MOTORS), plant_phi, "nominal")
+    plant_phi = choose_motor_parameters(
+        spec.plant, box, sidecar.vector(), k, rng_for(spec.seed, STREAM_MOTORS), None, "plant"
+    )
+    nominal_phi = choose_motor_parameters(
+        spec.nominal, box, sidecar.vector(), k, rng_for(spec.seed, STREAM_NOMINAL_MOTORS), plant_phi, "nominal"
+    )
     for phi, path in ((plant_phi, "plant"), (nominal_phi, "nominal")):
         if not np.all(np.isfinite(phi)) or np.any(phi <= 0):
             raise SpecError("motor parameters must be finite and positive", path=path)
@@ -422,8 +502,7 @@ def _initial_current(spec: Any, motors: MotorParameters | None, n: int) -> np.nd
     current = per_joint(spec.initial.current, n, "initial.current")
     if motors is None:
         if np.any(current != 0.0):
-            raise SpecError("the robot has no motors: an initial armature current needs them",
-                            path="initial.current")
+            raise SpecError("the robot has no motors: an initial armature current needs them", path="initial.current")
         return None
     return current
 

@@ -35,8 +35,22 @@ The bundled controllers log at most 6 per-joint signals, 4 scalars and one
 parameter estimate (at most one value per robot parameter).
 """
 
-_UNITS = {"": 1, "b": 1, "k": 2**10, "kb": 2**10, "kib": 2**10, "m": 2**20, "mb": 2**20, "mib": 2**20,
-          "g": 2**30, "gb": 2**30, "gib": 2**30, "t": 2**40, "tb": 2**40, "tib": 2**40}
+_UNITS = {
+    "": 1,
+    "b": 1,
+    "k": 2**10,
+    "kb": 2**10,
+    "kib": 2**10,
+    "m": 2**20,
+    "mb": 2**20,
+    "mib": 2**20,
+    "g": 2**30,
+    "gb": 2**30,
+    "gib": 2**30,
+    "t": 2**40,
+    "tb": 2**40,
+    "tib": 2**40,
+}
 _SIZE = re.compile(r"^\s*([0-9]+(?:\.[0-9]*)?(?:[eE][+-]?[0-9]+)?)\s*([A-Za-z]*)\s*$")
 
 
@@ -88,8 +102,9 @@ def parse_count(text: str, option: str = "--max-steps") -> int:
     return int(value)
 
 
-def estimate_run_bytes(n_samples: int, n_joints: int, n_params: int = 0, motors: bool = False,
-                       n_disturbances: int = 0) -> int:
+def estimate_run_bytes(
+    n_samples: int, n_joints: int, n_params: int = 0, motors: bool = False, n_disturbances: int = 0
+) -> int:
     """Bytes of a run's arrays on its time grid (an estimate, within the caps' purpose).
 
     Parameters
@@ -119,9 +134,17 @@ def estimate_run_bytes(n_samples: int, n_joints: int, n_params: int = 0, motors:
     return BYTES_PER_VALUE * int(n_samples) * columns
 
 
-def check_run_size(n_samples: float, substeps: float, n_joints: int, limits: RunLimits, n_params: int = 0,
-                   motors: bool = False, n_disturbances: int = 0, path: str = "simulation.duration",
-                   window: int = 0) -> None:
+def check_run_size(
+    n_samples: float,
+    substeps: float,
+    n_joints: int,
+    limits: RunLimits,
+    n_params: int = 0,
+    motors: bool = False,
+    n_disturbances: int = 0,
+    path: str = "simulation.duration",
+    window: int = 0,
+) -> None:
     """Refuse a run whose arrays or integration work exceed `limits`.
 
     Parameters
@@ -149,19 +172,28 @@ def check_run_size(n_samples: float, substeps: float, n_joints: int, limits: Run
     """
     window_bytes = BYTES_PER_VALUE * int(window) * int(n_joints)
     if window_bytes > limits.max_memory // 2:  # the filter alone: name its key, not the duration's
-        raise SpecError(f"a velocity filter of {int(window)} samples needs about {_size(window_bytes)} of memory, "
-                        f"over half the {_size(limits.max_memory)} cap: use a shorter window (a few samples), or "
-                        "raise the cap with --max-memory", path="sensors.velocity.window")
+        raise SpecError(
+            f"a velocity filter of {int(window)} samples needs about {_size(window_bytes)} of memory, "
+            f"over half the {_size(limits.max_memory)} cap: use a shorter window (a few samples), or "
+            "raise the cap with --max-memory",
+            path="sensors.velocity.window",
+        )
     need = estimate_run_bytes(min(n_samples, 2**62), n_joints, n_params, motors, n_disturbances) + window_bytes
     if need > limits.max_memory:
-        raise SpecError(f"{n_samples:.3g} samples need about {_size(need)} of memory, over the "
-                        f"{_size(limits.max_memory)} cap: shorten simulation.duration (or the trajectory's "
-                        "duration), raise sensors.dt, or raise the cap with --max-memory", path=path)
+        raise SpecError(
+            f"{n_samples:.3g} samples need about {_size(need)} of memory, over the "
+            f"{_size(limits.max_memory)} cap: shorten simulation.duration (or the trajectory's "
+            "duration), raise sensors.dt, or raise the cap with --max-memory",
+            path=path,
+        )
     steps = float(n_samples) * float(substeps)
     if steps > limits.max_steps:
-        raise SpecError(f"{n_samples:.3g} samples × {substeps:.3g} substeps = {steps:.3g} RK4 steps, over the "
-                        f"{limits.max_steps:.3g} cap: lower simulation.substeps, shorten simulation.duration, "
-                        "or raise the cap with --max-steps", path="simulation.substeps")
+        raise SpecError(
+            f"{n_samples:.3g} samples × {substeps:.3g} substeps = {steps:.3g} RK4 steps, over the "
+            f"{limits.max_steps:.3g} cap: lower simulation.substeps, shorten simulation.duration, "
+            "or raise the cap with --max-steps",
+            path="simulation.substeps",
+        )
 
 
 def check_campaign_size(samples: int | None, sweep_sizes: list[int], n_controllers: int, max_runs: int) -> None:
@@ -192,8 +224,11 @@ def check_campaign_size(samples: int | None, sweep_sizes: list[int], n_controlle
     total = plants * settings * max(1, int(n_controllers))
     if total > max_runs:
         where = f"{plants} plant(s) × " if samples is not None else ""
-        raise SpecError(f"{where}{settings} sweep setting(s) × {n_controllers} controller(s) = {total} runs: more "
-                        f"than the {max_runs} a campaign may have", path="--sweep" if settings > 1 else "--samples")
+        raise SpecError(
+            f"{where}{settings} sweep setting(s) × {n_controllers} controller(s) = {total} runs: more "
+            f"than the {max_runs} a campaign may have",
+            path="--sweep" if settings > 1 else "--samples",
+        )
 
 
 _UNIT_NAMES = ("B", "KiB", "MiB", "GiB", "TiB", "PiB", "EiB", "ZiB", "YiB")

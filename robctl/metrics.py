@@ -12,9 +12,10 @@ other samples.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from enum import Enum
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -147,7 +148,14 @@ METRICS: dict[str, MetricInfo] = _registry(
     MetricInfo("max_error_rad", "max ‖e‖", "rad", campaign=Campaign.PLOT, campaign_order=3, per_joint_unit=True),
     MetricInfo("max_abs_error_per_joint_rad", "max |e_i| per joint", "rad", per_joint_unit=True),
     MetricInfo("rms_error_settled_rad", "RMS ‖e‖ after settling", "rad", per_joint_unit=True),
-    MetricInfo("max_error_settled_rad", "max ‖e‖ after settling", "rad", campaign=Campaign.PLOT, campaign_order=2, per_joint_unit=True),
+    MetricInfo(
+        "max_error_settled_rad",
+        "max ‖e‖ after settling",
+        "rad",
+        campaign=Campaign.PLOT,
+        campaign_order=2,
+        per_joint_unit=True,
+    ),
     MetricInfo("final_error_rad", "final ‖e‖", "rad", campaign=Campaign.STATS, per_joint_unit=True),
     MetricInfo("epsilon_rad", "ε (ball radius, a setting)", "rad", _N, per_joint_unit=True),
     MetricInfo("settle_time_s", "settling time (a setting)", "s", _N),
@@ -155,11 +163,25 @@ METRICS: dict[str, MetricInfo] = _registry(
     MetricInfo("within_epsilon_settled", "‖e‖ < ε after settling", "fraction", _H),
     # effort
     MetricInfo("rms_torque_Nm", "RMS torque per joint", "N·m", per_joint_unit=True),
-    MetricInfo("max_torque_Nm", "max |torque| per joint", "N·m", campaign=Campaign.TABLE, campaign_order=4,
-               campaign_label="max |τ| (worst joint)", per_joint_unit=True),
+    MetricInfo(
+        "max_torque_Nm",
+        "max |torque| per joint",
+        "N·m",
+        campaign=Campaign.TABLE,
+        campaign_order=4,
+        campaign_label="max |τ| (worst joint)",
+        per_joint_unit=True,
+    ),
     MetricInfo("saturation_fraction", "saturated samples", "fraction"),
-    MetricInfo("chattering_Nm_per_s", "command total variation per second", "N·m/s", campaign=Campaign.TABLE,
-               campaign_order=5, campaign_label="chattering", per_joint_unit=True),
+    MetricInfo(
+        "chattering_Nm_per_s",
+        "command total variation per second",
+        "N·m/s",
+        campaign=Campaign.TABLE,
+        campaign_order=5,
+        campaign_label="chattering",
+        per_joint_unit=True,
+    ),
     # timing
     MetricInfo("step_time_median_us", "controller step, median", "µs"),
     MetricInfo("step_time_p99_us", "controller step, p99", "µs"),
@@ -179,10 +201,23 @@ METRICS: dict[str, MetricInfo] = _registry(
     MetricInfo("ultimate_observed", "its max after settling", "", unit_key="ultimate_unit"),
     MetricInfo("ultimate_within_bound", "observed ≤ theoretical ultimate bound", "", _H),
     # perturbation bounds
-    MetricInfo("bound_soundness", "samples with true perturbation in bound", "fraction", _H,
-               campaign=Campaign.TABLE, campaign_order=6, campaign_label="bound soundness"),
-    MetricInfo("bound_conservatism", "bound width / (2|true|), median", "×", campaign=Campaign.TABLE,
-               campaign_order=7, campaign_label="bound conservatism"),
+    MetricInfo(
+        "bound_soundness",
+        "samples with true perturbation in bound",
+        "fraction",
+        _H,
+        campaign=Campaign.TABLE,
+        campaign_order=6,
+        campaign_label="bound soundness",
+    ),
+    MetricInfo(
+        "bound_conservatism",
+        "bound width / (2|true|), median",
+        "×",
+        campaign=Campaign.TABLE,
+        campaign_order=7,
+        campaign_label="bound conservatism",
+    ),
     MetricInfo("bound_width_median_Nm", "bound width, median", "N·m", per_joint_unit=True),
     MetricInfo("bound_method", "perturbation bound method", "", _N, Shown.SUMMARY),
     MetricInfo("bound_guaranteed", "bound is a guarantee (not sampling)", "", _H),
@@ -310,8 +345,7 @@ def format_fraction(value: Any, count: int | None = None, total: int | None = No
     return f"{int(count)}/{int(total)} ({text})"
 
 
-def tracking_metrics(time: np.ndarray, e: np.ndarray, settle_time: float,
-                     epsilon: float) -> dict[str, float]:
+def tracking_metrics(time: np.ndarray, e: np.ndarray, settle_time: float, epsilon: float) -> dict[str, float]:
     """Error metrics from time (N,) s and tracking error e (N, n) rad.
 
     The norms ‖e‖ (``rms_error_rad``, ``max_error_rad``…) sit beside the
@@ -349,8 +383,7 @@ def tracking_metrics(time: np.ndarray, e: np.ndarray, settle_time: float,
     }
 
 
-def effort_metrics(time: np.ndarray, tau: np.ndarray, command: np.ndarray,
-                   saturated: np.ndarray) -> dict[str, object]:
+def effort_metrics(time: np.ndarray, tau: np.ndarray, command: np.ndarray, saturated: np.ndarray) -> dict[str, object]:
     """Torque metrics from applied torque tau (N, n), command (N, n), saturated (N, n) bool.
 
     Chattering is the total variation of the command per second of run,
@@ -366,8 +399,9 @@ def effort_metrics(time: np.ndarray, tau: np.ndarray, command: np.ndarray,
     }
 
 
-def electrical_metrics(time: np.ndarray, voltage: np.ndarray, command: np.ndarray,
-                       current: np.ndarray) -> dict[str, object]:
+def electrical_metrics(
+    time: np.ndarray, voltage: np.ndarray, command: np.ndarray, current: np.ndarray
+) -> dict[str, object]:
     """Motor metrics from applied voltage (N, n) V, commanded voltage (N, n) V, current (N, n) A.
 
     Per joint RMS and max of |I| and |v| (applied, after saturation); the
@@ -446,8 +480,9 @@ def bound_metrics(true: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> dic
     }
 
 
-def ultimate_metrics(name: str, time: np.ndarray, signal: np.ndarray, settle_time: float,
-                     bound: float, unit: str = "") -> dict[str, object]:
+def ultimate_metrics(
+    name: str, time: np.ndarray, signal: np.ndarray, settle_time: float, bound: float, unit: str = ""
+) -> dict[str, object]:
     """A theoretical ultimate bound next to the observed one.
 
     ``signal`` (N,) is the logged scalar ``name`` (unit ``unit``) the theory

@@ -129,13 +129,13 @@ class MotorParameters:
         """phi = [R, L, K_B, K_T] (4n,) in the layout of the module docstring."""
         return np.concatenate([self.R, self.L, self.K_B, self.K_T])
 
-    def with_vector(self, phi: np.ndarray) -> "MotorParameters":
+    def with_vector(self, phi: np.ndarray) -> MotorParameters:
         """Same gears and limits, parameters from phi (4n,)."""
         phi = np.asarray(phi, dtype=float)
         n = self.n
         if phi.shape != (4 * n,):
             raise ValueError(f"motor parameter vector has shape {phi.shape}, expected ({4 * n},)")
-        R, L, K_B, K_T = (phi[i * n:(i + 1) * n].copy() for i in range(4))
+        R, L, K_B, K_T = (phi[i * n : (i + 1) * n].copy() for i in range(4))
         return MotorParameters(R, L, K_B, K_T, self.gear.copy(), self.voltage_limit.copy())
 
     def current_derivative(self, current: np.ndarray, dq: np.ndarray, voltage: np.ndarray) -> np.ndarray:
@@ -159,8 +159,11 @@ def robot_motors(robot: Robot) -> MotorParameters | None:
     specs: dict[str, MotorSpec] = {}
     for joint, value in raw.items():
         if joint not in robot.joint_names:
-            raise SpecError(f"unknown joint {joint!r} (joints: {', '.join(robot.joint_names)})",
-                            path=f"motors.{joint}", file=_sidecar_file(robot))
+            raise SpecError(
+                f"unknown joint {joint!r} (joints: {', '.join(robot.joint_names)})",
+                path=f"motors.{joint}",
+                file=_sidecar_file(robot),
+            )
         try:
             specs[joint] = MotorSpec.model_validate(value)
         except ValidationError as err:
@@ -169,16 +172,18 @@ def robot_motors(robot: Robot) -> MotorParameters | None:
             raise SpecError(first["msg"], path=f"motors.{where}", file=_sidecar_file(robot)) from None
     missing = [j for j in robot.joint_names if j not in specs]
     if missing:
-        raise SpecError(f"joint {missing[0]!r} has no motor: a motor-driven robot needs one per joint",
-                        path="motors", file=_sidecar_file(robot))
+        raise SpecError(
+            f"joint {missing[0]!r} has no motor: a motor-driven robot needs one per joint",
+            path="motors",
+            file=_sidecar_file(robot),
+        )
     ordered = [specs[j] for j in robot.joint_names]
 
     def column(attr: str) -> np.ndarray:
         return np.array([getattr(m, attr) for m in ordered], dtype=float)
 
     limit = np.array([np.inf if m.voltage_limit is None else m.voltage_limit for m in ordered])
-    return MotorParameters(column("R"), column("L"), column("K_B"), column("K_T"),
-                           column("gear_ratio"), limit)
+    return MotorParameters(column("R"), column("L"), column("K_B"), column("K_T"), column("gear_ratio"), limit)
 
 
 def _sidecar_file(robot: Robot) -> str:
@@ -186,6 +191,7 @@ def _sidecar_file(robot: Robot) -> str:
 
 
 # -- uncertainty ------------------------------------------------------------------
+
 
 class MotorIntervals(SpecModel):
     """``uncertainty.motors``: intervals on the motor parameters (others stay at the sidecar value).
@@ -251,13 +257,14 @@ class MotorBox:
         slack = tol * np.maximum(np.abs(self.center), 1e-12)
         return bool(np.all(np.abs(np.asarray(phi) - self.center) <= self.radius + slack))
 
-    def inflate(self, beta: float) -> "MotorBox":
+    def inflate(self, beta: float) -> MotorBox:
         """The box enlarged about its centre by factor beta."""
         return MotorBox(self.center, beta * self.radius, self.param_names)
 
 
-def build_motor_box(spec: MotorIntervals | None, motors: MotorParameters,
-                    joint_names: list[str], path: str = "uncertainty.motors") -> MotorBox:
+def build_motor_box(
+    spec: MotorIntervals | None, motors: MotorParameters, joint_names: list[str], path: str = "uncertainty.motors"
+) -> MotorBox:
     """The box of ``spec`` around the sidecar motors (a point box when ``spec`` is None)."""
     n = motors.n
     center = motors.vector()
@@ -269,15 +276,22 @@ def build_motor_box(spec: MotorIntervals | None, motors: MotorParameters,
         if value is None:
             continue
         intervals = per_joint_intervals(value, n, f"{path}.{kind}")
-        lo[i * n:(i + 1) * n], hi[i * n:(i + 1) * n] = intervals[:, 0], intervals[:, 1]
+        lo[i * n : (i + 1) * n], hi[i * n : (i + 1) * n] = intervals[:, 0], intervals[:, 1]
     if np.any(lo <= 0):
         bad = MOTOR_PARAM_NAMES[int(np.flatnonzero(lo <= 0)[0]) // n]
         raise SpecError("motor parameters must stay positive over the whole interval", path=f"{path}.{bad}")
     return MotorBox(0.5 * (lo + hi), 0.5 * (hi - lo), tuple(motor_param_names(joint_names)))
 
 
-def choose_motor_parameters(choice: Any, box: MotorBox, sidecar_phi: np.ndarray, theta_k: int,
-                            rng: np.random.Generator, plant_phi: np.ndarray | None, path: str) -> np.ndarray:
+def choose_motor_parameters(
+    choice: Any,
+    box: MotorBox,
+    sidecar_phi: np.ndarray,
+    theta_k: int,
+    rng: np.random.Generator,
+    plant_phi: np.ndarray | None,
+    path: str,
+) -> np.ndarray:
     """Motor parameters phi (4n,) for a ``plant:`` / ``nominal:`` choice (see `choose_parameters`).
 
     ``center`` / ``lower`` / ``upper`` / ``random`` apply to the motor box as
@@ -314,6 +328,7 @@ def choose_motor_parameters(choice: Any, box: MotorBox, sidecar_phi: np.ndarray,
 
 # -- the plant step --------------------------------------------------------------
 
+
 class ElectromechanicalRK4:
     """Classical RK4 for (q, q̇, I) of an RLED robot under a held voltage, step h (seed 004 eq. (1)-(3)).
 
@@ -346,8 +361,9 @@ class ElectromechanicalRK4:
         |I| limit, A (inf where none; None: no limit).
     """
 
-    def __init__(self, plant: Dynamics, motors: MotorParameters, h: float,
-                 current_limit: np.ndarray | None = None) -> None:
+    def __init__(
+        self, plant: Dynamics, motors: MotorParameters, h: float, current_limit: np.ndarray | None = None
+    ) -> None:
         n = plant.n
         self.model, self.data, self.h = plant.model, plant.data, h
         self.friction = InPlaceFriction(plant)
@@ -369,17 +385,16 @@ class ElectromechanicalRK4:
         """Set the state to q (n,) rad, q̇ (n,) rad/s, I (n,) A."""
         self.q[:], self.v[:], self.current[:] = q, v, current
 
-    def _derivatives(self, stage: tuple[np.ndarray, ...], voltage: np.ndarray,
-                     tau_d: np.ndarray | None) -> None:
+    def _derivatives(self, stage: tuple[np.ndarray, ...], voltage: np.ndarray, tau_d: np.ndarray | None) -> None:
         """q̈_i and İ_i of one stage into its row."""
         q, current, v, dcurrent, a = stage
-        tau = np.multiply(self.kt, current, out=self._tau)   # N K_T I − f(q̇) + d₁
+        tau = np.multiply(self.kt, current, out=self._tau)  # N K_T I − f(q̇) + d₁
         if self.friction.active:
             tau -= self.friction(v)
         if tau_d is not None:
             tau += tau_d
         a[:] = pin.aba(self.model, self.data, q, v, tau)
-        np.multiply(self.R, current, out=dcurrent)            # İ = (v − R I − N K_B q̇) / L
+        np.multiply(self.R, current, out=dcurrent)  # İ = (v − R I − N K_B q̇) / L
         np.subtract(voltage, dcurrent, out=dcurrent)
         dcurrent -= np.multiply(self.emf, v, out=self._emf_v)
         dcurrent /= self.L
@@ -414,8 +429,7 @@ class ElectromechanicalRK4:
             np.greater_equal(np.abs(self.current, out=self._abs), self.current_limit, out=self.at_limit)
 
 
-def substeps_for_motors(dt: float, motors: MotorParameters, max_substep_s: float,
-                        substeps: int | None) -> int:
+def substeps_for_motors(dt: float, motors: MotorParameters, max_substep_s: float, substeps: int | None) -> int:
     """RK4 substeps per sample dt (s) resolving the fastest electrical time constant.
 
     Default: the step is at most ``max_substep_s`` and at most
@@ -429,7 +443,9 @@ def substeps_for_motors(dt: float, motors: MotorParameters, max_substep_s: float
         return max(1, int(np.ceil(dt / h_max - 1e-9)))
     if dt / substeps > MAX_STEP_TIME_CONSTANTS * tau_e:
         need = int(np.ceil(dt / (tau_e / STEPS_PER_TIME_CONSTANT) - 1e-9))
-        raise SpecError(f"RK4 step {dt / substeps:g} s is longer than the electrical time constant "
-                        f"L/R = {tau_e:g} s; use about {need} substeps (or leave it unset)",
-                        path="simulation.substeps")
+        raise SpecError(
+            f"RK4 step {dt / substeps:g} s is longer than the electrical time constant "
+            f"L/R = {tau_e:g} s; use about {need} substeps (or leave it unset)",
+            path="simulation.substeps",
+        )
     return substeps

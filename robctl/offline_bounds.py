@@ -37,8 +37,9 @@ seed 002 §6 computes them).
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import Iterator, Literal
+from typing import Literal
 
 import numpy as np
 from pydantic import Field
@@ -62,6 +63,7 @@ STATES_PER_CHUNK = 250
 
 
 # -- the state box --------------------------------------------------------------
+
 
 class StateBoxSpec(SpecModel):
     """Where the offline constants are sampled: joint positions, velocities, Q_M.
@@ -98,6 +100,7 @@ class StateBox:
 
         Returns a bool array (N,); a relative slack of 1e-12 absorbs rounding.
         """
+
         def within(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
             slack = 1e-12 * (1.0 + np.maximum(np.abs(lo), np.abs(hi)))
             return np.all((x >= lo - slack) & (x <= hi + slack), axis=1)
@@ -109,8 +112,12 @@ class StateBox:
 
     def as_constants(self) -> dict[str, list[float] | float]:
         """The box as loggable constants (lists of floats)."""
-        return {"box_q_lo": self.q_lo.tolist(), "box_q_hi": self.q_hi.tolist(),
-                "box_dq_lo": self.dq_lo.tolist(), "box_dq_hi": self.dq_hi.tolist()}
+        return {
+            "box_q_lo": self.q_lo.tolist(),
+            "box_q_hi": self.q_hi.tolist(),
+            "box_dq_lo": self.dq_lo.tolist(),
+            "box_dq_hi": self.dq_hi.tolist(),
+        }
 
 
 def build_state_box(spec: StateBoxSpec, n: int, reference: object | None, path: str = "state_box") -> StateBox:
@@ -133,10 +140,13 @@ def build_state_box(spec: StateBoxSpec, n: int, reference: object | None, path: 
         A ``reference`` entry without a reference, a wrong number of
         intervals, or an interval with lo > hi.
     """
+
     def need_reference(key: str) -> object:
         if reference is None:
-            raise SpecError("'reference' needs the experiment's reference trajectory; give explicit "
-                            "per-joint intervals", path=f"{path}.{key}")
+            raise SpecError(
+                "'reference' needs the experiment's reference trajectory; give explicit per-joint intervals",
+                path=f"{path}.{key}",
+            )
         return reference
 
     if spec.q == "full":
@@ -170,6 +180,7 @@ def _intervals(value: list[Interval], n: int, path: str) -> tuple[np.ndarray, np
 
 
 # -- sampling -----------------------------------------------------------------
+
 
 @dataclass
 class SampleChunk:
@@ -212,9 +223,16 @@ class SampleChunk:
     christoffel: np.ndarray | None
 
 
-def sample_chunks(robot: Robot, uset: UncertaintySet, box: StateBox, theta0: np.ndarray,
-                  samples: int, seed: int, christoffel: bool = False,
-                  all_vertices: bool = False) -> Iterator[SampleChunk]:
+def sample_chunks(
+    robot: Robot,
+    uset: UncertaintySet,
+    box: StateBox,
+    theta0: np.ndarray,
+    samples: int,
+    seed: int,
+    christoffel: bool = False,
+    all_vertices: bool = False,
+) -> Iterator[SampleChunk]:
     """Draw ``samples`` (state, parameter) pairs and evaluate the model terms, chunk by chunk.
 
     Deterministic for fixed (``samples``, ``seed``): one generator, drawn in
@@ -256,8 +274,15 @@ def sample_chunks(robot: Robot, uset: UncertaintySet, box: StateBox, theta0: np.
         yield _evaluate(tensors, q, dq, theta, d, np.asarray(theta0, dtype=float), christoffel)
 
 
-def _evaluate(tensors: "_RegressorTensors", q: np.ndarray, dq: np.ndarray, theta: np.ndarray,
-              d: np.ndarray, theta0: np.ndarray, christoffel: bool) -> SampleChunk:
+def _evaluate(
+    tensors: _RegressorTensors,
+    q: np.ndarray,
+    dq: np.ndarray,
+    theta: np.ndarray,
+    d: np.ndarray,
+    theta0: np.ndarray,
+    christoffel: bool,
+) -> SampleChunk:
     c, n = q.shape
     YM = np.zeros((c, n, n, tensors.p))
     Ygf = np.zeros((c, n, tensors.p))
@@ -272,7 +297,7 @@ def _evaluate(tensors: "_RegressorTensors", q: np.ndarray, dq: np.ndarray, theta
     gamma = None
     if YC is not None:
         theta_c = theta_t[:, :, :CHRISTOFFEL_PARAMS_PER_STATE]
-        gamma = np.moveaxis((YC.reshape(c, n ** 3, -1) @ theta_c).reshape(c, n, n, n, -1), -1, 1)
+        gamma = np.moveaxis((YC.reshape(c, n**3, -1) @ theta_c).reshape(c, n, n, n, -1), -1, 1)
     return SampleChunk(q, dq, theta, d, M, gf, nle, YM @ theta0, Yn @ theta0, gamma)
 
 
@@ -294,8 +319,9 @@ class _RegressorTensors:
         self._viscous = self.nb + n
         self._coulomb = self.nb + 2 * n
 
-    def fill(self, q: np.ndarray, dq: np.ndarray, YM: np.ndarray, Ygf: np.ndarray, Yn: np.ndarray,
-             YC: np.ndarray | None) -> None:
+    def fill(
+        self, q: np.ndarray, dq: np.ndarray, YM: np.ndarray, Ygf: np.ndarray, Yn: np.ndarray, YC: np.ndarray | None
+    ) -> None:
         """Fill YM (n, n, p), Ygf (n, p), Yn (n, p) and, if given, YC (n, n, n, p) at (q, q̇)."""
         nb, idx, body = self.nb, self._diag, self.body
         g = body(q, body.zero, body.zero)
@@ -310,6 +336,7 @@ class _RegressorTensors:
 
 
 # -- the constants ----------------------------------------------------------------
+
 
 @dataclass(frozen=True)
 class ClassicalRobustConstants:
@@ -341,8 +368,9 @@ class ClassicalRobustConstants:
     scalar_inertia: float | None
 
 
-def classical_robust_constants(robot: Robot, uset: UncertaintySet, box: StateBox, theta0: np.ndarray,
-                               samples: int, seed: int, scalar: bool) -> ClassicalRobustConstants:
+def classical_robust_constants(
+    robot: Robot, uset: UncertaintySet, box: StateBox, theta0: np.ndarray, samples: int, seed: int, scalar: bool
+) -> ClassicalRobustConstants:
     """B_m, B_M, α_cr, η_cr, Q_M, β_d of seed 001 §IV-A-1 by sampling.
 
     With ``scalar`` the nominal inertia is M0 = 2/(B_M + B_m) I (seed 001
@@ -385,8 +413,9 @@ class RAlphaBounds:
     beta3: float
 
 
-def r_alpha_bounds(robot: Robot, uset: UncertaintySet, box: StateBox, samples: int, seed: int,
-                   joint_map: np.ndarray | None = None) -> RAlphaBounds:
+def r_alpha_bounds(
+    robot: Robot, uset: UncertaintySet, box: StateBox, samples: int, seed: int, joint_map: np.ndarray | None = None
+) -> RAlphaBounds:
     """β0…β3 of the r-α tracker by sampling (seed 002 §3 Assumption, §4; seed 001 §IV-A-2).
 
     β2 follows seed 002 §4: with (C(q, q̇) ν)_i = q̇ᵀ L_i(q, θ) ν,
@@ -418,7 +447,7 @@ def r_alpha_bounds(robot: Robot, uset: UncertaintySet, box: StateBox, samples: i
         beta0 = min(beta0, float(eig[..., 0].min()))
         beta1 = max(beta1, float(eig[..., -1].max()))
         L_norm = np.abs(np.linalg.eigvalsh(gamma)).max(axis=-1)  # (c, K, n): ‖L_i‖
-        beta2 = max(beta2, float(np.sqrt((L_norm ** 2).sum(axis=-1)).max()))
+        beta2 = max(beta2, float(np.sqrt((L_norm**2).sum(axis=-1)).max()))
         beta3 = max(beta3, float(np.linalg.norm(gfd, axis=-1).max()))
     return RAlphaBounds(beta0, beta1, beta2, beta3)
 

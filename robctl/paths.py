@@ -152,6 +152,7 @@ def check_input_file(path: Path, max_bytes: int, what: str = "file", key: str | 
         Not found, a folder, a device, FIFO or socket, or larger than the cap
         (``file`` is set to `path`, unless `key` is given).
     """
+
     def refuse(message: str) -> SpecError:
         return SpecError(f"{path}: {message}", path=key) if key else SpecError(message, file=str(path))
 
@@ -172,8 +173,12 @@ def check_input_file(path: Path, max_bytes: int, what: str = "file", key: str | 
 
 def _file_kind(mode: int) -> str:
     """``a FIFO``, ``a character device``... for a non-regular file mode."""
-    kinds = ((stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
-             (stat.S_ISSOCK, "a socket"))
+    kinds = (
+        (stat.S_ISFIFO, "a FIFO"),
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+        (stat.S_ISSOCK, "a socket"),
+    )
     return next((name for test, name in kinds if test(mode)), "not a regular file")
 
 
@@ -267,9 +272,14 @@ def check_output_dir(path: Path, option: str = "--out") -> Path:
 
 
 #: File signatures `describe_file` recognises (first bytes → what the file is).
-_SIGNATURES = {b"\x1f\x8b": "a gzip-compressed file (decompress it first: gunzip)",
-               b"PK\x03\x04": "a zip archive", b"CDF\x01": "a NetCDF-3 file", b"CDF\x02": "a NetCDF-3 file",
-               b"\x89PNG": "a PNG image", b"%PDF": "a PDF document"}
+_SIGNATURES = {
+    b"\x1f\x8b": "a gzip-compressed file (decompress it first: gunzip)",
+    b"PK\x03\x04": "a zip archive",
+    b"CDF\x01": "a NetCDF-3 file",
+    b"CDF\x02": "a NetCDF-3 file",
+    b"\x89PNG": "a PNG image",
+    b"%PDF": "a PDF document",
+}
 
 
 def describe_file(path: Path) -> str:

@@ -44,8 +44,6 @@ from .yamlio import dump_yaml, format_path
 
 
 @dataclass(frozen=True)
-
-
 class IdentificationOutcome:
     """What the spec's ``identification:`` step did, for the CLI to print.
 
@@ -83,8 +81,6 @@ class IdentificationOutcome:
 
 
 @dataclass(frozen=True)
-
-
 class SpecResult:
     """What `run_spec` returns: one `RunResult` per controller, and the identification step's outcome."""
 
@@ -118,8 +114,9 @@ def run_spec(loaded: LoadedSpec, out_dir: Path = Path("runs"), progress: Progres
     return SpecResult(run_experiment(exp, out_dir, progress=progress), outcome)
 
 
-def identification_step(exp: Experiment, out_dir: Path,
-                        progress: Progress | None = None) -> tuple[Experiment, IdentificationOutcome]:
+def identification_step(
+    exp: Experiment, out_dir: Path, progress: Progress | None = None
+) -> tuple[Experiment, IdentificationOutcome]:
     """The ``identification:`` step of a spec: collect, fit, and hand back the experiment to run.
 
     Data are collected on each plant of the plan (`collect_data`, one run
@@ -131,28 +128,40 @@ def identification_step(exp: Experiment, out_dir: Path,
     loaded, ident = exp.loaded, exp.spec.identification
     structure = _plan_structure(exp, ident.fit)
     train = collect_data(exp, ident.plants, "train", out_dir, progress)
-    held = collect_data(exp, ident.validation_plants, "validation", out_dir, progress) \
-        if ident.validation_plants else []
+    held = (
+        collect_data(exp, ident.validation_plants, "validation", out_dir, progress) if ident.validation_plants else []
+    )
     try:
         result = identify_files(train, exp.robot, structure, ident.fit, held or None)
     except SpecError as err:
         raise loaded.locate(SpecError(err.message, path=_fit_path(err.path))) from None
     uset = result.uset
-    uset.provenance["report"] = {key: result.report[key] for key in
-                                 ("training", "validation", "mean_width", "disturbance", "warnings",
-                                  "test_end", "generators")}
+    uset.provenance["report"] = {
+        key: result.report[key]
+        for key in ("training", "validation", "mean_width", "disturbance", "warnings", "test_end", "generators")
+    }
     set_path = _write_set(uset, exp.robot, out_dir, exp.spec.name)
     try:
-        nominal = choose_parameters(exp.spec.nominal, uset, exp.robot, rng_for(exp.spec.seed, STREAM_NOMINAL),
-                                    exp.plant.theta, "nominal")
+        nominal = choose_parameters(
+            exp.spec.nominal, uset, exp.robot, rng_for(exp.spec.seed, STREAM_NOMINAL), exp.plant.theta, "nominal"
+        )
     except SpecError as err:
         raise loaded.locate(err) from None
     validation = result.report.get("validation")
-    outcome = IdentificationOutcome(tuple(train), tuple(held), result.report["training"]["contained_fraction"],
-                                    validation["contained_fraction"] if validation else None,
-                                    result.report, set_path)
-    return replace(exp, uncertainty=uset, nominal=Dynamics(exp.robot, nominal),
-                   plant_in_set=bool(uset.parameters.contains(exp.plant.theta))), outcome
+    outcome = IdentificationOutcome(
+        tuple(train),
+        tuple(held),
+        result.report["training"]["contained_fraction"],
+        validation["contained_fraction"] if validation else None,
+        result.report,
+        set_path,
+    )
+    return replace(
+        exp,
+        uncertainty=uset,
+        nominal=Dynamics(exp.robot, nominal),
+        plant_in_set=bool(uset.parameters.contains(exp.plant.theta)),
+    ), outcome
 
 
 def _fit_path(path: str | None) -> str:
@@ -167,15 +176,19 @@ def _plan_structure(exp: Experiment, fit: FitOptions) -> Structure:
         bounded = spec is not None and (spec.disturbance is not None or spec.from_file is not None)
         return structure_from_set(exp.uncertainty, bounded, "the spec's uncertainty set")
     try:
-        return structure_from_spec(fit.structure, exp.robot, exp.loaded.base_dir,
-                                   "identification.fit.structure")
+        return structure_from_spec(fit.structure, exp.robot, exp.loaded.base_dir, "identification.fit.structure")
     except SpecError as err:
-        raise exp.loaded.locate(SpecError(err.message, path=f"identification.fit.structure.{err.path}"
-                                          if err.path else "identification.fit.structure")) from None
+        raise exp.loaded.locate(
+            SpecError(
+                err.message,
+                path=f"identification.fit.structure.{err.path}" if err.path else "identification.fit.structure",
+            )
+        ) from None
 
 
-def collect_data(exp: Experiment, plants: list[Any] | int | None, role: str, out_dir: Path,
-                 progress: Progress | None = None) -> list[Path]:
+def collect_data(
+    exp: Experiment, plants: list[Any] | int | None, role: str, out_dir: Path, progress: Progress | None = None
+) -> list[Path]:
     """Run the driving controller on the excitation for each plant; the run files' paths.
 
     Each plant gets its own spec (`collection_spec`: the original with
@@ -199,16 +212,20 @@ def collect_data(exp: Experiment, plants: list[Any] | int | None, role: str, out
         try:
             sub = collection_spec(loaded, choice, _collection_seed(spec.seed, role, i), f"{loaded.filename}: {where}")
             sub_exp = build_experiment(sub)
-            result = run_controller(sub_exp, sub_exp.make_controller(0),
-                                    default_output_path(out_dir, spec.name, label), cb)
+            result = run_controller(
+                sub_exp, sub_exp.make_controller(0), default_output_path(out_dir, spec.name, label), cb
+            )
         except SpecError as err:
-            raise loaded.locate(SpecError(f"{where}: {err.message}",
-                                          path=_source_path(err.path, sections))) from None
+            raise loaded.locate(SpecError(f"{where}: {err.message}", path=_source_path(err.path, sections))) from None
         if result.status != RunStatus.OK:
-            raise loaded.locate(SpecError(
-                f"data collection on {role} plant {i + 1} ended {result.status}"
-                f"{': ' + result.reason if result.reason else ''} (driving controller too weak, or excitation "
-                "too aggressive?)", path="identification.controller"))
+            raise loaded.locate(
+                SpecError(
+                    f"data collection on {role} plant {i + 1} ended {result.status}"
+                    f"{': ' + result.reason if result.reason else ''} (driving controller too weak, or excitation "
+                    "too aggressive?)",
+                    path="identification.controller",
+                )
+            )
         paths.append(result.path)
     return paths
 
@@ -248,8 +265,14 @@ def collection_spec(loaded: LoadedSpec, plant: Any, seed: int, filename: str) ->
     ident = spec.identification
     excitation = _validated(ident.excitation, {"repeat": ident.excitation.repeat * ident.repeats}, "trajectory")
     update: dict[str, Any] = {
-        "name": f"{spec.name}-identify", "trajectory": excitation, "controller": ident.controller,
-        "controllers": None, "identification": None, "initial": InitialSpec(), "plant": plant, "seed": seed,
+        "name": f"{spec.name}-identify",
+        "trajectory": excitation,
+        "controller": ident.controller,
+        "controllers": None,
+        "identification": None,
+        "initial": InitialSpec(),
+        "plant": plant,
+        "seed": seed,
     }
     if spec.simulation.duration is not None:
         update["simulation"] = _validated(spec.simulation, {}, "simulation", drop="duration")
@@ -259,8 +282,16 @@ def collection_spec(loaded: LoadedSpec, plant: Any, seed: int, filename: str) ->
     data = sub.model_dump(mode="json", by_alias=True, exclude_unset=True)
     for key in ("controllers", "identification", "initial"):  # unset in the collection spec: dropped
         data.pop(key, None)
-    return LoadedSpec(spec=sub, path=None, base_dir=loaded.base_dir, resolved_yaml=dump_yaml(data), data=data,
-                      marks=None, filename=filename, limits=loaded.limits)
+    return LoadedSpec(
+        spec=sub,
+        path=None,
+        base_dir=loaded.base_dir,
+        resolved_yaml=dump_yaml(data),
+        data=data,
+        marks=None,
+        filename=filename,
+        limits=loaded.limits,
+    )
 
 
 def _validated(model: Any, update: dict[str, Any], path: str, drop: str | None = None) -> Any:
@@ -269,8 +300,7 @@ def _validated(model: Any, update: dict[str, Any], path: str, drop: str | None =
     The copy has the keys set that ``model`` had (plus ``update``'s), so that
     validators reading ``model_fields_set`` judge it as they judged ``model``.
     """
-    data = {key: value for key, value in model.model_dump(by_alias=True, exclude_unset=True).items()
-            if key != drop}
+    data = {key: value for key, value in model.model_dump(by_alias=True, exclude_unset=True).items() if key != drop}
     try:
         return type(model).model_validate({**data, **update})
     except ValidationError as err:
@@ -279,8 +309,9 @@ def _validated(model: Any, update: dict[str, Any], path: str, drop: str | None =
         raise SpecError(first["msg"], path=loc) from None
 
 
-def _collection_sections(ident: Any, plants: list[Any] | int | None, role: str,
-                         index: int) -> dict[str, tuple[str | int, ...]]:
+def _collection_sections(
+    ident: Any, plants: list[Any] | int | None, role: str, index: int
+) -> dict[str, tuple[str | int, ...]]:
     """Where each section of collection run ``index`` comes from in the spec (key-path tuples)."""
     key = "plants" if role == "train" else "validation_plants"
     if plants is None:
@@ -289,8 +320,11 @@ def _collection_sections(ident: Any, plants: list[Any] | int | None, role: str,
         plant = ("identification", key)
     else:
         plant = ("identification", key, index)
-    sections = {"trajectory": ("identification", "excitation"), "controller": ("identification", "controller"),
-                "plant": plant}
+    sections = {
+        "trajectory": ("identification", "excitation"),
+        "controller": ("identification", "controller"),
+        "plant": plant,
+    }
     if ident.sensors is not None:
         sections["sensors"] = ("identification", "sensors")
     return sections

@@ -67,21 +67,42 @@ is built and saved).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
 from .compare import PLOT_IDENTITY_ATTRS, IncomparableRunsError, check_comparable, column_names
 from .metrics import bound_metrics, format_fraction, format_value, inside_bound
 from .paths import safe_filename
-from .plots_campaign import (CAMPAIGN_METRICS, ECDF_BELOW, campaign_figure, parameter_scatter_figure,  # noqa: F401
-                             plot_campaign)
-from .plotstyle import (DEFAULT_OPTIONS, DPI, ENVELOPE_NOTE, FORMATS, LINESTYLES, MEDIAN_COLOR,  # noqa: F401
-                        PALETTE, PAPER_WIDTH_IN, RASTER_POINTS, FigureOptions, LineStyle, dense, figure_title,
-                        fit_ylabel, joint_names, label_joint_axes, label_styles, new_figure, output_paths,
-                        parse_size, save_figure, styled, unique_pngs)
+from .plots_campaign import CAMPAIGN_METRICS, ECDF_BELOW, campaign_figure, parameter_scatter_figure, plot_campaign  # noqa: F401
+from .plotstyle import (  # noqa: F401
+    DEFAULT_OPTIONS,
+    DPI,
+    ENVELOPE_NOTE,
+    FORMATS,
+    LINESTYLES,
+    MEDIAN_COLOR,
+    PALETTE,
+    PAPER_WIDTH_IN,
+    RASTER_POINTS,
+    FigureOptions,
+    LineStyle,
+    dense,
+    figure_title,
+    fit_ylabel,
+    joint_names,
+    label_joint_axes,
+    label_styles,
+    new_figure,
+    output_paths,
+    parse_size,
+    save_figure,
+    styled,
+    unique_pngs,
+)
 from .runlog import RunData, read_run
 from .status import RunStatus
 from .units import joint_units_text
@@ -89,8 +110,20 @@ from .units import joint_units_text
 MAX_POINTS = 4000
 """Samples drawn per line; longer series are strided (plots only)."""
 
-RUN_SERIES = ["time", "q", "q_des", "tau", "saturated", "perturbation/true", "perturbation/lower",
-              "perturbation/upper", "current", "voltage", "voltage_command", "controller/current_des"]
+RUN_SERIES = [
+    "time",
+    "q",
+    "q_des",
+    "tau",
+    "saturated",
+    "perturbation/true",
+    "perturbation/lower",
+    "perturbation/upper",
+    "current",
+    "voltage",
+    "voltage_command",
+    "controller/current_des",
+]
 
 
 def load_for_plot(path: Path) -> RunData:
@@ -107,8 +140,13 @@ def plot_run(path: Path, out_dir: Path, options: FigureOptions = DEFAULT_OPTIONS
     return plot_comparison([path], out_dir, options=options, exist=exist)
 
 
-def plot_comparison(paths: Sequence[Path], out_dir: Path, allow_different: bool = False,
-                    options: FigureOptions = DEFAULT_OPTIONS, exist: str = "suffix") -> list[Path]:
+def plot_comparison(
+    paths: Sequence[Path],
+    out_dir: Path,
+    allow_different: bool = False,
+    options: FigureOptions = DEFAULT_OPTIONS,
+    exist: str = "suffix",
+) -> list[Path]:
     """Tracking-error, joint, torque, (motor-driven) current and voltage, ultimate-bound and bound plots.
 
     Parameters
@@ -141,16 +179,18 @@ def plot_comparison(paths: Sequence[Path], out_dir: Path, allow_different: bool 
     runs = [load_for_plot(p) for p in paths]
     problems = check_comparable(runs, PLOT_IDENTITY_ATTRS)
     if problems and not allow_different:
-        raise IncomparableRunsError("; ".join(problems) + " — one plot would overlay unrelated joints "
-                                    "(pass --allow-different to plot anyway)")
+        raise IncomparableRunsError(
+            "; ".join(problems) + " — one plot would overlay unrelated joints (pass --allow-different to plot anyway)"
+        )
     figures = run_figures(runs, column_names(runs), options)
     targets = output_paths(Path(out_dir), [stem for stem, _, _ in figures], options.format, exist)
     with styled(options):
         return [save_figure(make(), path, options) for (_, _, make), path in zip(figures, targets)]
 
 
-def run_figures(runs: Sequence[RunData], columns: Sequence[str], options: FigureOptions = DEFAULT_OPTIONS
-                ) -> list[tuple[str, str, Callable[[], Any]]]:
+def run_figures(
+    runs: Sequence[RunData], columns: Sequence[str], options: FigureOptions = DEFAULT_OPTIONS
+) -> list[tuple[str, str, Callable[[], Any]]]:
     """The figures of runs as (file stem, caption, maker), one `label_styles` shared by all.
 
     ``columns`` are the runs' names (`robctl.compare.column_names`); the
@@ -160,25 +200,46 @@ def run_figures(runs: Sequence[RunData], columns: Sequence[str], options: Figure
     styles = label_styles(names)
     kw = {"styles": styles, "options": options}
     figures: list[tuple[str, str, Callable[[], Any]]] = [
-        ("tracking_error", "Tracking error: ‖e‖ (ε band shaded, settle time dotted) and e_i = q_des,i − q_i "
-                           "per joint", lambda: tracking_error_figure(runs, names, **kw)),
-        ("joints", "Joint positions q_i against the reference q_des,i (dashed)",
-         lambda: joint_figure(runs, names, **kw)),
-        ("torques", "Applied joint torques (limits dashed; saturated stretches as strips along the bottom)",
-         lambda: torque_figure(runs, names, **kw))]
+        (
+            "tracking_error",
+            "Tracking error: ‖e‖ (ε band shaded, settle time dotted) and e_i = q_des,i − q_i per joint",
+            lambda: tracking_error_figure(runs, names, **kw),
+        ),
+        (
+            "joints",
+            "Joint positions q_i against the reference q_des,i (dashed)",
+            lambda: joint_figure(runs, names, **kw),
+        ),
+        (
+            "torques",
+            "Applied joint torques (limits dashed; saturated stretches as strips along the bottom)",
+            lambda: torque_figure(runs, names, **kw),
+        ),
+    ]
     motor = [(run, name) for run, name in zip(runs, names) if "current" in run.series]
     if motor:
         motor_runs, motor_names = [r for r, _ in motor], [m for _, m in motor]
-        figures += [("currents", "Armature currents (desired dashed)",
-                     lambda: current_figure(motor_runs, motor_names, **kw)),
-                    ("voltages", "Armature voltages", lambda: voltage_figure(motor_runs, motor_names, **kw))]
+        figures += [
+            ("currents", "Armature currents (desired dashed)", lambda: current_figure(motor_runs, motor_names, **kw)),
+            ("voltages", "Armature voltages", lambda: voltage_figure(motor_runs, motor_names, **kw)),
+        ]
     if any(_ultimate(run) is not None for run in runs):
-        figures.append(("ultimate", "Signals with a theoretical ultimate bound against that bound (dashed)",
-                        lambda: ultimate_figure(runs, names, **kw)))
+        figures.append(
+            (
+                "ultimate",
+                "Signals with a theoretical ultimate bound against that bound (dashed)",
+                lambda: ultimate_figure(runs, names, **kw),
+            )
+        )
     for run, name, column in zip(runs, names, columns):
         if "perturbation/true" in run.series and len(run.series["perturbation/true"]):
-            figures.append((f"bounds-{safe_filename(column)}", f"{name}: online perturbation bound band",
-                            lambda run=run, name=name: bound_figure(run, name, options=options)))
+            figures.append(
+                (
+                    f"bounds-{safe_filename(column)}",
+                    f"{name}: online perturbation bound band",
+                    lambda run=run, name=name: bound_figure(run, name, options=options),
+                )
+            )
     return figures
 
 
@@ -192,9 +253,12 @@ def run_label(run: RunData, name: str) -> str:
     return f"{name} ({status} at {float(end):.3g} s)"
 
 
-def tracking_error_figure(runs: Sequence[RunData], names: Sequence[str],
-                          styles: Mapping[str, LineStyle] | None = None,
-                          options: FigureOptions = DEFAULT_OPTIONS) -> Any:
+def tracking_error_figure(
+    runs: Sequence[RunData],
+    names: Sequence[str],
+    styles: Mapping[str, LineStyle] | None = None,
+    options: FigureOptions = DEFAULT_OPTIONS,
+) -> Any:
     """Figure: ‖e‖ (rad) on top with the ε band and settle time, then e_i (rad) per joint, all runs overlaid.
 
     ε (``epsilon_rad``) and the settle time (``settle_time_s``) are the first
@@ -222,8 +286,12 @@ def tracking_error_figure(runs: Sequence[RunData], names: Sequence[str],
     return fig
 
 
-def joint_figure(runs: Sequence[RunData], names: Sequence[str], styles: Mapping[str, LineStyle] | None = None,
-                 options: FigureOptions = DEFAULT_OPTIONS) -> Any:
+def joint_figure(
+    runs: Sequence[RunData],
+    names: Sequence[str],
+    styles: Mapping[str, LineStyle] | None = None,
+    options: FigureOptions = DEFAULT_OPTIONS,
+) -> Any:
     """Figure: q_i (rad) per joint of every run, with the first run's reference q_des,i dashed black."""
     styles = styles or label_styles(names)
     n = _n_joints(runs[0])
@@ -235,16 +303,19 @@ def joint_figure(runs: Sequence[RunData], names: Sequence[str], styles: Mapping[
         panels: list[list[_Trace]] = [[] for _ in range(n)]
         for run, name in zip(runs, names):
             for j in range(min(n, run.series["q"].shape[1])):
-                panels[j].append(_Trace(run.series["time"], run.series["q"][:, j], name, styles[name],
-                                        _diverged(run)))
+                panels[j].append(_Trace(run.series["time"], run.series["q"][:, j], name, styles[name], _diverged(run)))
         for ax, traces in zip(axes, panels):
             draw_traces(ax, traces, lw=0.9)
         label_joint_axes(axes, runs[0], n, "q", "rad", "joint positions q against q_des", options=options)
     return fig
 
 
-def torque_figure(runs: Sequence[RunData], names: Sequence[str], styles: Mapping[str, LineStyle] | None = None,
-                  options: FigureOptions = DEFAULT_OPTIONS) -> Any:
+def torque_figure(
+    runs: Sequence[RunData],
+    names: Sequence[str],
+    styles: Mapping[str, LineStyle] | None = None,
+    options: FigureOptions = DEFAULT_OPTIONS,
+) -> Any:
     """Figure: applied torque τ_i (N·m) per joint, all runs overlaid, limits and saturated stretches.
 
     The limit ±τ_max (grey dashed) is the spec's ``actuators.torque_limit``
@@ -271,8 +342,12 @@ def torque_figure(runs: Sequence[RunData], names: Sequence[str], styles: Mapping
     return fig
 
 
-def current_figure(runs: Sequence[RunData], names: Sequence[str], styles: Mapping[str, LineStyle] | None = None,
-                   options: FigureOptions = DEFAULT_OPTIONS) -> Any:
+def current_figure(
+    runs: Sequence[RunData],
+    names: Sequence[str],
+    styles: Mapping[str, LineStyle] | None = None,
+    options: FigureOptions = DEFAULT_OPTIONS,
+) -> Any:
     """Figure: armature current I_i (A) per joint, desired current I*_i dashed, all runs overlaid.
 
     I* is the controller's ``current_des`` signal (the current loop's, or the
@@ -292,15 +367,26 @@ def current_figure(runs: Sequence[RunData], names: Sequence[str], styles: Mappin
             if desired is not None:
                 t, desired = _thin(run.series["time"], desired)
                 for j in range(min(n, desired.shape[1])):
-                    axes[j].plot(t, desired[:, j], lw=0.8, ls="--", color=color, label=f"{name}: I* (desired)",
-                                 rasterized=dense(t))
+                    axes[j].plot(
+                        t,
+                        desired[:, j],
+                        lw=0.8,
+                        ls="--",
+                        color=color,
+                        label=f"{name}: I* (desired)",
+                        rasterized=dense(t),
+                    )
         _limit_lines(axes, runs[0], "current_limit", "current limit")
         label_joint_axes(axes, runs[0], n, "I", "A", "armature currents", framealpha=0.9, options=options)
     return fig
 
 
-def voltage_figure(runs: Sequence[RunData], names: Sequence[str], styles: Mapping[str, LineStyle] | None = None,
-                   options: FigureOptions = DEFAULT_OPTIONS) -> Any:
+def voltage_figure(
+    runs: Sequence[RunData],
+    names: Sequence[str],
+    styles: Mapping[str, LineStyle] | None = None,
+    options: FigureOptions = DEFAULT_OPTIONS,
+) -> Any:
     """Figure: applied armature voltage v_i (V) per joint, all runs overlaid.
 
     The commanded voltage is drawn dotted for a run where the voltage limit
@@ -312,21 +398,27 @@ def voltage_figure(runs: Sequence[RunData], names: Sequence[str], styles: Mappin
         fig, axes = new_figure(n, height=1.6, options=options)
         for run, name in zip(runs, names):
             color = styles[name].color
-            t, applied, command = _thin(run.series["time"], run.series["voltage"],
-                                        run.series.get("voltage_command", run.series["voltage"]))
+            t, applied, command = _thin(
+                run.series["time"], run.series["voltage"], run.series.get("voltage_command", run.series["voltage"])
+            )
             clipped = bool(np.any(command != applied))
             for j in range(min(n, applied.shape[1])):
                 axes[j].plot(t, applied[:, j], lw=0.9, color=color, label=f"{name}: v applied", rasterized=dense(t))
                 if clipped:
-                    axes[j].plot(t, command[:, j], lw=0.7, ls=":", color=color, label=f"{name}: v commanded",
-                                 rasterized=dense(t))
+                    axes[j].plot(
+                        t, command[:, j], lw=0.7, ls=":", color=color, label=f"{name}: v commanded", rasterized=dense(t)
+                    )
         _limit_lines(axes, runs[0], "voltage_limit", "voltage limit")
         label_joint_axes(axes, runs[0], n, "v", "V", "armature voltages", framealpha=0.9, options=options)
     return fig
 
 
-def ultimate_figure(runs: Sequence[RunData], names: Sequence[str], styles: Mapping[str, LineStyle] | None = None,
-                    options: FigureOptions = DEFAULT_OPTIONS) -> Any:
+def ultimate_figure(
+    runs: Sequence[RunData],
+    names: Sequence[str],
+    styles: Mapping[str, LineStyle] | None = None,
+    options: FigureOptions = DEFAULT_OPTIONS,
+) -> Any:
     """Figure: each run's ultimately bounded signal (``ultimate_signal``, e.g. ‖r‖) against its bound.
 
     The theoretical bound (``ultimate_bound``) is a dashed line in the run's
@@ -345,8 +437,9 @@ def ultimate_figure(runs: Sequence[RunData], names: Sequence[str], styles: Mappi
                 continue
             signal, values, bound, unit = found
             units.append(unit)
-            traces.append(_Trace(run.series["time"][:len(values)], values, f"{name}: {signal}", styles[name],
-                                 _diverged(run)))
+            traces.append(
+                _Trace(run.series["time"][: len(values)], values, f"{name}: {signal}", styles[name], _diverged(run))
+            )
         draw_traces(ax, traces, lw=0.9)
         settle = float(runs[0].summary.get("settle_time_s", 0.0) or 0.0)
         last = 0.0
@@ -355,17 +448,29 @@ def ultimate_figure(runs: Sequence[RunData], names: Sequence[str], styles: Mappi
             t_end = float(run.series["time"][-1])
             last = max(last, t_end)
             if found is not None and math.isfinite(found[2]) and settle < t_end:  # none after the run's end
-                ax.plot([settle, t_end], [found[2], found[2]], color=styles[name].color, ls="--", lw=1.0,
-                        label=f"{name}: ultimate bound {format_value(found[2])}")
+                ax.plot(
+                    [settle, t_end],
+                    [found[2], found[2]],
+                    color=styles[name].color,
+                    ls="--",
+                    lw=1.0,
+                    label=f"{name}: ultimate bound {format_value(found[2])}",
+                )
         if 0 < settle < last:
             ax.axvline(settle, color="0.4", ls=":", lw=0.8)
         elif settle >= last > 0:
-            ax.plot([], [], ls="none", gid="settle-after-end",  # a legend entry: over the traces it overdrew
-                    label=f"settle time {format_value(settle)} s is after\nthe run's end: no bound to check")
+            ax.plot(
+                [],
+                [],
+                ls="none",
+                gid="settle-after-end",  # a legend entry: over the traces it overdrew
+                label=f"settle time {format_value(settle)} s is after\nthe run's end: no bound to check",
+            )
         unit = " / ".join(dict.fromkeys(u for u in units if u)) or "—"
         ax.set_ylabel(f"bounded signal [{unit}]", fontsize=options.fonts["label"])
-        label_joint_axes(axes, runs[0], 0, "", "", "ultimately bounded signal against its theoretical bound",
-                          options=options)
+        label_joint_axes(
+            axes, runs[0], 0, "", "", "ultimately bounded signal against its theoretical bound", options=options
+        )
     return fig
 
 
@@ -379,7 +484,7 @@ def _limit_lines(axes: Sequence[Any], run: RunData, key: str, label: str) -> Non
 
 def _hlines(axes: Sequence[Any], limit: np.ndarray, label: str) -> None:
     labelled = False
-    for j, ax in enumerate(axes[:limit.size]):
+    for j, ax in enumerate(axes[: limit.size]):
         if np.isfinite(limit[j]):
             ax.axhline(limit[j], color="0.5", lw=0.7, ls="--", label=None if labelled else label)
             ax.axhline(-limit[j], color="0.5", lw=0.7, ls="--")
@@ -402,8 +507,7 @@ def torque_limits(runs: Sequence[RunData]) -> np.ndarray | None:
     except yaml.YAMLError:
         spec = {}
     actuators = spec.get("actuators") if isinstance(spec, dict) else None
-    if isinstance(actuators, dict) and actuators.get("torque_limit") is not None \
-            and actuators.get("saturate", True):
+    if isinstance(actuators, dict) and actuators.get("torque_limit") is not None and actuators.get("saturate", True):
         given = np.broadcast_to(np.asarray(actuators["torque_limit"], dtype=float), (n,))
         limit[:] = given
     for run in runs:
@@ -433,13 +537,24 @@ def _shade_saturation(axes: Sequence[Any], run: RunData, label: str, style: Line
     if sat is None or "current" in run.series or not len(sat):
         return
     sat = np.asarray(sat).astype(bool)
-    t = run.series["time"][:len(sat)]
+    t = run.series["time"][: len(sat)]
     labelled = False
-    for j, ax in enumerate(axes[:sat.shape[1]]):
+    for j, ax in enumerate(axes[: sat.shape[1]]):
         if sat[:, j].any():
-            ax.fill_between(t, 0.05 * k, 0.05 * (k + 1), where=sat[:, j], transform=ax.get_xaxis_transform(),
-                            color=style.color, alpha=0.8, lw=0, step="mid", label=None if labelled else label,
-                            rasterized=dense(t), gid="saturated")
+            ax.fill_between(
+                t,
+                0.05 * k,
+                0.05 * (k + 1),
+                where=sat[:, j],
+                transform=ax.get_xaxis_transform(),
+                color=style.color,
+                alpha=0.8,
+                lw=0,
+                step="mid",
+                label=None if labelled else label,
+                rasterized=dense(t),
+                gid="saturated",
+            )
             labelled = True
 
 
@@ -454,22 +569,38 @@ def bound_figure(run: RunData, name: str, options: FigureOptions = DEFAULT_OPTIO
     """
     s = run.series
     n = _n_joints(run)
-    t, true, lower, upper = _thin(s["time"], s["perturbation/true"], s["perturbation/lower"],
-                                  s["perturbation/upper"])
+    t, true, lower, upper = _thin(s["time"], s["perturbation/true"], s["perturbation/lower"], s["perturbation/upper"])
     outside = np.isfinite(true) & ~inside_bound(true, lower, upper)
     with styled(options):
         fig, axes = new_figure(n, height=1.6, options=options)
         for j, ax in enumerate(axes):
-            ax.fill_between(t, lower[:, j], upper[:, j], color=PALETTE[0], alpha=0.25, lw=0,
-                            label="bound [lower, upper]", rasterized=dense(t))
+            ax.fill_between(
+                t,
+                lower[:, j],
+                upper[:, j],
+                color=PALETTE[0],
+                alpha=0.25,
+                lw=0,
+                label="bound [lower, upper]",
+                rasterized=dense(t),
+            )
             ax.plot(t, true[:, j], color="k", lw=0.8, label="true perturbation", rasterized=dense(t))
             if outside[:, j].any():
-                ax.plot(t[outside[:, j]], true[outside[:, j], j], "x", color=PALETTE[1], ms=3,
-                        label="outside the bound")
+                ax.plot(
+                    t[outside[:, j]], true[outside[:, j], j], "x", color=PALETTE[1], ms=3, label="outside the bound"
+                )
         sound = bound_metrics(s["perturbation/true"], s["perturbation/lower"], s["perturbation/upper"]).get(
-            "bound_soundness", float("nan"))
-        label_joint_axes(axes, run, n, "w", "N·m", f"{name}: online perturbation bound "
-                         f"(sound on {format_fraction(sound)} of samples)", options=options)
+            "bound_soundness", float("nan")
+        )
+        label_joint_axes(
+            axes,
+            run,
+            n,
+            "w",
+            "N·m",
+            f"{name}: online perturbation bound (sound on {format_fraction(sound)} of samples)",
+            options=options,
+        )
     return fig
 
 
@@ -534,8 +665,9 @@ def envelope(t: np.ndarray, y: np.ndarray, columns: int) -> tuple[np.ndarray, ..
     edges = np.linspace(0, len(y), columns + 1).astype(int)[:-1]
     counts = np.diff(np.append(edges, len(y)))
     window = np.ones(3)
-    mean = (np.convolve(np.add.reduceat(y, edges), window, mode="same")
-            / np.convolve(counts.astype(float), window, mode="same"))
+    mean = np.convolve(np.add.reduceat(y, edges), window, mode="same") / np.convolve(
+        counts.astype(float), window, mode="same"
+    )
     return (np.add.reduceat(t, edges) / counts, np.minimum.reduceat(y, edges), np.maximum.reduceat(y, edges), mean)
 
 
@@ -549,14 +681,34 @@ def draw_traces(ax: Any, traces: Sequence[_Trace], lw: float = 0.9) -> None:
         style = trace.style
         if chatters(trace.y, columns):
             tb, lo, hi, mean = envelope(np.asarray(trace.t, dtype=float), np.asarray(trace.y, dtype=float), columns)
-            ax.fill_between(tb, lo, hi, color=style.color, alpha=0.3, lw=0, zorder=1.5, rasterized=dense(tb),
-                            gid="envelope", label="_envelope")
-            ax.plot(tb, mean, color=style.color, ls=style.linestyle, lw=lw, zorder=1.6, label=trace.label,
-                    rasterized=dense(tb), gid="envelope-mean")
+            ax.fill_between(
+                tb,
+                lo,
+                hi,
+                color=style.color,
+                alpha=0.3,
+                lw=0,
+                zorder=1.5,
+                rasterized=dense(tb),
+                gid="envelope",
+                label="_envelope",
+            )
+            ax.plot(
+                tb,
+                mean,
+                color=style.color,
+                ls=style.linestyle,
+                lw=lw,
+                zorder=1.6,
+                label=trace.label,
+                rasterized=dense(tb),
+                gid="envelope-mean",
+            )
         else:
             t, y = _thin(trace.t, trace.y)
-            ax.plot(t, y, color=style.color, ls=style.linestyle, lw=lw, zorder=2.0, label=trace.label,
-                    rasterized=dense(t))
+            ax.plot(
+                t, y, color=style.color, ls=style.linestyle, lw=lw, zorder=2.0, label=trace.label, rasterized=dense(t)
+            )
     clip_diverged(ax, traces)
 
 
@@ -586,8 +738,18 @@ def clip_diverged(ax: Any, traces: Sequence[_Trace], margin: float = 0.08) -> No
         if out.size:
             k = out[0]
             up = not (np.isfinite(y[k]) and y[k] < lo)
-            ax.plot([tr.t[k]], [hi if up else lo], marker="^" if up else "v", ms=6, color=tr.style.color,
-                    clip_on=False, ls="none", zorder=4, gid="diverged-clip", label="_diverged")
+            ax.plot(
+                [tr.t[k]],
+                [hi if up else lo],
+                marker="^" if up else "v",
+                ms=6,
+                color=tr.style.color,
+                clip_on=False,
+                ls="none",
+                zorder=4,
+                gid="diverged-clip",
+                label="_diverged",
+            )
             clipped = True
     if clipped:
         ax.set_ylim(lo, hi)
@@ -615,19 +777,37 @@ def _epsilon_and_settle(axes: Sequence[Any], run: RunData, options: FigureOption
     eps, settle = s.get("epsilon_rad"), s.get("settle_time_s")
     fonts = options.fonts
     if isinstance(eps, (int, float)) and math.isfinite(eps) and eps > 0:
-        axes[0].axhspan(1e-300 if options.log_y else 0.0, float(eps), color="0.85", lw=0, zorder=0.5,
-                        gid="epsilon-band")
-        axes[0].annotate(f"ε = {float(eps):.3g} {joint_units_text('rad', run.joint_types)}", xy=(1.0, float(eps)), xycoords=("axes fraction", "data"),
-                         xytext=(-2, 1), textcoords="offset points", ha="right", va="bottom",
-                         fontsize=fonts["note"], color="0.35", annotation_clip=False)
+        axes[0].axhspan(
+            1e-300 if options.log_y else 0.0, float(eps), color="0.85", lw=0, zorder=0.5, gid="epsilon-band"
+        )
+        axes[0].annotate(
+            f"ε = {float(eps):.3g} {joint_units_text('rad', run.joint_types)}",
+            xy=(1.0, float(eps)),
+            xycoords=("axes fraction", "data"),
+            xytext=(-2, 1),
+            textcoords="offset points",
+            ha="right",
+            va="bottom",
+            fontsize=fonts["note"],
+            color="0.35",
+            annotation_clip=False,
+        )
     time = run.series.get("time")
     end = float(time[-1]) if time is not None and len(time) else math.inf
     if isinstance(settle, (int, float)) and math.isfinite(settle) and 0 < settle <= end:  # within the run
         for ax in axes:
             ax.axvline(float(settle), color="0.4", ls=":", lw=0.8, zorder=0.6, gid="settle-time")
-        axes[0].annotate(f"settle {float(settle):.3g} s", xy=(float(settle), 1.0),
-                         xycoords=("data", "axes fraction"), xytext=(2, -2), textcoords="offset points",
-                         ha="left", va="top", fontsize=fonts["note"], color="0.35")
+        axes[0].annotate(
+            f"settle {float(settle):.3g} s",
+            xy=(float(settle), 1.0),
+            xycoords=("data", "axes fraction"),
+            xytext=(2, -2),
+            textcoords="offset points",
+            ha="left",
+            va="top",
+            fontsize=fonts["note"],
+            color="0.35",
+        )
 
 
 def _thin(time: np.ndarray, *series: np.ndarray) -> tuple[np.ndarray, ...]:

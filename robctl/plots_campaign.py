@@ -8,14 +8,25 @@ figure of a campaign report.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
 from .metrics import Campaign, campaign_metrics
-from .plotstyle import (DEFAULT_OPTIONS, MEDIAN_COLOR, PAPER_WIDTH_IN, FigureOptions, LineStyle, label_styles,
-                        new_figure, output_paths, save_figure, styled)
+from .plotstyle import (
+    DEFAULT_OPTIONS,
+    MEDIAN_COLOR,
+    PAPER_WIDTH_IN,
+    FigureOptions,
+    LineStyle,
+    label_styles,
+    new_figure,
+    output_paths,
+    save_figure,
+    styled,
+)
 from .status import RunStatus
 
 ECDF_BELOW = 20
@@ -25,9 +36,13 @@ CAMPAIGN_METRICS = [(m.key, m.short_label, m.unit) for m in campaign_metrics(Cam
 """Panels of the campaign plot, (key, label, unit): the registry's `Campaign.PLOT` metrics."""
 
 
-def plot_campaign(rows: Sequence[dict[str, Any]], out_dir: Path,
-                  metrics: Sequence[tuple[str, str, str]] = CAMPAIGN_METRICS,
-                  options: FigureOptions = DEFAULT_OPTIONS, exist: str = "suffix") -> list[Path]:
+def plot_campaign(
+    rows: Sequence[dict[str, Any]],
+    out_dir: Path,
+    metrics: Sequence[tuple[str, str, str]] = CAMPAIGN_METRICS,
+    options: FigureOptions = DEFAULT_OPTIONS,
+    exist: str = "suffix",
+) -> list[Path]:
     """Error distributions over a campaign's runs (one box per controller and setting).
 
     Parameters
@@ -54,9 +69,13 @@ def plot_campaign(rows: Sequence[dict[str, Any]], out_dir: Path,
         return [save_figure(campaign_figure(rows, metrics, options=options), path, options)]
 
 
-def campaign_figure(rows: Sequence[dict[str, Any]], metrics: Sequence[tuple[str, str, str]],
-                    styles: Mapping[str, LineStyle] | None = None,
-                    options: FigureOptions = DEFAULT_OPTIONS, kind: str = "auto") -> Any:
+def campaign_figure(
+    rows: Sequence[dict[str, Any]],
+    metrics: Sequence[tuple[str, str, str]],
+    styles: Mapping[str, LineStyle] | None = None,
+    options: FigureOptions = DEFAULT_OPTIONS,
+    kind: str = "auto",
+) -> Any:
     """Figure: per metric, the distribution over the completed runs of each group.
 
     ``kind="box"``: a horizontal box plot per group with the runs as dots;
@@ -70,30 +89,48 @@ def campaign_figure(rows: Sequence[dict[str, Any]], metrics: Sequence[tuple[str,
     groups = list(dict.fromkeys(str(r["group"]) for r in rows))
     styles = styles or label_styles(groups)
     if kind == "auto":
-        plants = len({r.get("plant") for r in rows}) if all("plant" in r for r in rows) else max(
-            (sum(str(r["group"]) == g for r in rows) for g in groups), default=0)
+        plants = (
+            len({r.get("plant") for r in rows})
+            if all("plant" in r for r in rows)
+            else max((sum(str(r["group"]) == g for r in rows) for g in groups), default=0)
+        )
         kind = "ecdf" if plants < ECDF_BELOW else "box"
     if kind == "ecdf":
         return _ecdf_figure(rows, metrics, groups, styles, options)
     with styled(options):
-        width = (options.size[0] if options.size else (PAPER_WIDTH_IN * 2 if options.paper
-                                                       else 2.9 * len(metrics) + 2.2))
-        fig, axes = new_figure(1, height=0.9 + 0.45 * len(groups), ncols=len(metrics), width=width, sharey=True,
-                            options=options)
+        width = options.size[0] if options.size else (PAPER_WIDTH_IN * 2 if options.paper else 2.9 * len(metrics) + 2.2)
+        fig, axes = new_figure(
+            1, height=0.9 + 0.45 * len(groups), ncols=len(metrics), width=width, sharey=True, options=options
+        )
         rng = np.random.default_rng(0)  # jitter of the dots only
         positions = np.arange(len(groups), 0, -1)  # first group on top
         fonts = options.fonts
         for ax, (key, label, unit) in zip(axes, metrics):
-            data = [np.array([r[key] for r in rows if str(r["group"]) == g and r.get("status") == RunStatus.OK
-                              and r.get(key) is not None], dtype=float) for g in groups]
-            boxes = ax.boxplot([d if d.size else [np.nan] for d in data], positions=positions,
-                               orientation="horizontal", showfliers=False, widths=0.5, patch_artist=False,
-                               medianprops={"color": MEDIAN_COLOR, "lw": 1.2, "gid": "median"})
+            data = [
+                np.array(
+                    [
+                        r[key]
+                        for r in rows
+                        if str(r["group"]) == g and r.get("status") == RunStatus.OK and r.get(key) is not None
+                    ],
+                    dtype=float,
+                )
+                for g in groups
+            ]
+            boxes = ax.boxplot(
+                [d if d.size else [np.nan] for d in data],
+                positions=positions,
+                orientation="horizontal",
+                showfliers=False,
+                widths=0.5,
+                patch_artist=False,
+                medianprops={"color": MEDIAN_COLOR, "lw": 1.2, "gid": "median"},
+            )
             for k, g in enumerate(groups):
                 color = styles[g].color
                 boxes["boxes"][k].set_color(color)
                 for part in ("whiskers", "caps"):
-                    for artist in boxes[part][2 * k:2 * k + 2]:
+                    for artist in boxes[part][2 * k : 2 * k + 2]:
                         artist.set_color(color)
             for y, d, g in zip(positions, data, groups):
                 ax.plot(d, y + rng.uniform(-0.15, 0.15, d.size), ".", ms=4, alpha=0.7, color=styles[g].color)
@@ -110,32 +147,64 @@ def campaign_figure(rows: Sequence[dict[str, Any]], metrics: Sequence[tuple[str,
         diverged = sum(r.get("status") == RunStatus.DIVERGED for r in rows)
         failed = sum(r.get("status") not in (RunStatus.OK, RunStatus.DIVERGED) for r in rows)
         if not options.paper:
-            fig.suptitle(f"campaign: {len(rows)} runs, {diverged} diverged, {failed} failed "
-                         "(boxes and dots: completed runs)", fontsize=fonts["title"])
+            fig.suptitle(
+                f"campaign: {len(rows)} runs, {diverged} diverged, {failed} failed (boxes and dots: completed runs)",
+                fontsize=fonts["title"],
+            )
     return fig
 
 
-def _ecdf_figure(rows: Sequence[dict[str, Any]], metrics: Sequence[tuple[str, str, str]], groups: Sequence[str],
-                 styles: Mapping[str, LineStyle], options: FigureOptions) -> Any:
+def _ecdf_figure(
+    rows: Sequence[dict[str, Any]],
+    metrics: Sequence[tuple[str, str, str]],
+    groups: Sequence[str],
+    styles: Mapping[str, LineStyle],
+    options: FigureOptions,
+) -> Any:
     """Figure: per metric, each group's empirical distribution function over its completed runs."""
     with styled(options):
-        width = (options.size[0] if options.size else (PAPER_WIDTH_IN * 2 if options.paper
-                                                       else 2.9 * len(metrics) + 2.2))
+        width = options.size[0] if options.size else (PAPER_WIDTH_IN * 2 if options.paper else 2.9 * len(metrics) + 2.2)
         fig, axes = new_figure(1, height=2.4, ncols=len(metrics), width=width, sharey=True, options=options)
         fonts = options.fonts
         for ax, (key, label, unit) in zip(axes, metrics):
-            data = [np.sort(np.array([r[key] for r in rows if str(r["group"]) == g and r.get("status") == RunStatus.OK
-                                      and r.get(key) is not None], dtype=float)) for g in groups]
+            data = [
+                np.sort(
+                    np.array(
+                        [
+                            r[key]
+                            for r in rows
+                            if str(r["group"]) == g and r.get("status") == RunStatus.OK and r.get(key) is not None
+                        ],
+                        dtype=float,
+                    )
+                )
+                for g in groups
+            ]
             if not any(d.size for d in data):
-                ax.text(0.5, 0.5, "no completed run\nhas this metric", transform=ax.transAxes, ha="center",
-                        va="center", fontsize=fonts["note"], color="0.4")
+                ax.text(
+                    0.5,
+                    0.5,
+                    "no completed run\nhas this metric",
+                    transform=ax.transAxes,
+                    ha="center",
+                    va="center",
+                    fontsize=fonts["note"],
+                    color="0.4",
+                )
             for g, d in zip(groups, data):
                 if not d.size:
                     continue
                 y = np.arange(1, d.size + 1) / d.size
-                ax.step(np.concatenate([[d[0]], d]), np.concatenate([[0.0], y]), where="post",
-                        color=styles[g].color, ls=styles[g].linestyle, lw=1.1, label=f"{g} (n={d.size})",
-                        gid="ecdf")
+                ax.step(
+                    np.concatenate([[d[0]], d]),
+                    np.concatenate([[0.0], y]),
+                    where="post",
+                    color=styles[g].color,
+                    ls=styles[g].linestyle,
+                    lw=1.1,
+                    label=f"{g} (n={d.size})",
+                    gid="ecdf",
+                )
                 ax.plot(d, y, ".", color=styles[g].color, ms=4)
             if _spans_decades(data):
                 from matplotlib.ticker import NullFormatter
@@ -150,21 +219,39 @@ def _ecdf_figure(rows: Sequence[dict[str, Any]], metrics: Sequence[tuple[str, st
         axes[0].set_ylabel("fraction of plants ≤ value", fontsize=fonts["label"])
         handles, labels = axes[0].get_legend_handles_labels()
         ticks = {g: _group_tick(rows, g) for g in groups}
-        labels = [ticks.get(label.rsplit(" (n=", 1)[0], label) + " (n=" + label.rsplit(" (n=", 1)[1]
-                  if " (n=" in label else label for label in labels]
-        fig.legend(handles, labels, loc="outside lower center", ncols=min(4, len(labels)), fontsize=fonts["legend"],
-                   frameon=False)
+        labels = [
+            ticks.get(label.rsplit(" (n=", 1)[0], label) + " (n=" + label.rsplit(" (n=", 1)[1]
+            if " (n=" in label
+            else label
+            for label in labels
+        ]
+        fig.legend(
+            handles,
+            labels,
+            loc="outside lower center",
+            ncols=min(4, len(labels)),
+            fontsize=fonts["legend"],
+            frameon=False,
+        )
         diverged = sum(r.get("status") == RunStatus.DIVERGED for r in rows)
         failed = sum(r.get("status") not in (RunStatus.OK, RunStatus.DIVERGED) for r in rows)
         if not options.paper:
-            fig.suptitle(f"campaign: {len(rows)} runs, {diverged} diverged, {failed} failed "
-                         "(empirical distribution of the completed runs)", fontsize=fonts["title"])
+            fig.suptitle(
+                f"campaign: {len(rows)} runs, {diverged} diverged, {failed} failed "
+                "(empirical distribution of the completed runs)",
+                fontsize=fonts["title"],
+            )
     return fig
 
 
-def parameter_scatter_figure(rows: Sequence[dict[str, Any]], plants: Sequence[dict[str, Any]],
-                             names: Sequence[str], key: str, limit: int = 8,
-                             options: FigureOptions = DEFAULT_OPTIONS) -> Any | None:
+def parameter_scatter_figure(
+    rows: Sequence[dict[str, Any]],
+    plants: Sequence[dict[str, Any]],
+    names: Sequence[str],
+    key: str,
+    limit: int = 8,
+    options: FigureOptions = DEFAULT_OPTIONS,
+) -> Any | None:
     """Figure: metric ``key`` of every completed run against each plant's drawn coordinate δ_k.
 
     Parameters
@@ -190,8 +277,11 @@ def parameter_scatter_figure(rows: Sequence[dict[str, Any]], plants: Sequence[di
     from .metrics import METRICS
 
     delta = {int(p["index"]): np.asarray(p.get("delta") or [], dtype=float) for p in plants if "index" in p}
-    points = [(str(r["group"]), delta[int(r["plant"])], scalar_score(r.get(key))) for r in rows
-              if r.get("status") == RunStatus.OK and r.get("plant") in delta]
+    points = [
+        (str(r["group"]), delta[int(r["plant"])], scalar_score(r.get(key)))
+        for r in rows
+        if r.get("status") == RunStatus.OK and r.get("plant") in delta
+    ]
     points = [p for p in points if math.isfinite(p[2]) and p[1].size == len(names)]
     if not points:
         return None
@@ -224,14 +314,21 @@ def parameter_scatter_figure(rows: Sequence[dict[str, Any]], plants: Sequence[di
             ax.set_xlim(-1.05, 1.05)
             ax.set_xticks([-1.0, -0.5, 0.0, 0.5, 1.0], ["−1", "", "0", "", "1"])
             ax.grid(alpha=0.3)
-        for ax in axes[len(order):]:
+        for ax in axes[len(order) :]:
             ax.set_visible(False)
         for row in range(nrows):
-            axes[row * ncols].set_ylabel(f"{info.label if info else key} [{info.unit if info else ''}]",
-                                         fontsize=options.fonts["label"])
+            axes[row * ncols].set_ylabel(
+                f"{info.label if info else key} [{info.unit if info else ''}]", fontsize=options.fonts["label"]
+            )
         handles, labels = axes[0].get_legend_handles_labels()
-        fig.legend(handles, labels, loc="outside lower center", ncols=min(4, len(labels)),
-                   fontsize=options.fonts["legend"], frameon=False)
+        fig.legend(
+            handles,
+            labels,
+            loc="outside lower center",
+            ncols=min(4, len(labels)),
+            fontsize=options.fonts["legend"],
+            frameon=False,
+        )
     return fig
 
 

@@ -11,8 +11,9 @@ its own Agg canvas (no pyplot state).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -23,8 +24,15 @@ MAX_POINTS = 4000
 """Samples drawn per joint; longer records are strided (plot only)."""
 
 
-def plot_torque_intervals(time: np.ndarray, tau: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-                          joint_names: Sequence[str], path: Path, title: str = "") -> Path:
+def plot_torque_intervals(
+    time: np.ndarray,
+    tau: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    joint_names: Sequence[str],
+    path: Path,
+    title: str = "",
+) -> Path:
     """Write the Fig. 6 plot of one record to ``path`` (PNG) and return it.
 
     Parameters
@@ -43,8 +51,9 @@ def plot_torque_intervals(time: np.ndarray, tau: np.ndarray, lower: np.ndarray, 
     return atomic_save(path, lambda tmp: fig.savefig(tmp, format=path.suffix.lstrip(".") or None), "plot")
 
 
-def torque_interval_figure(time: np.ndarray, tau: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-                           joint_names: Sequence[str], title: str = "") -> Any:
+def torque_interval_figure(
+    time: np.ndarray, tau: np.ndarray, lower: np.ndarray, upper: np.ndarray, joint_names: Sequence[str], title: str = ""
+) -> Any:
     """The Fig. 6 figure of one record (see `plot_torque_intervals`), not saved.
 
     Samples outside use `robctl.identify.report.sample_excess`'s rule (beyond
@@ -63,8 +72,7 @@ def torque_interval_figure(time: np.ndarray, tau: np.ndarray, lower: np.ndarray,
     FigureCanvasAgg(fig)
     axes = fig.subplots(n, 1, sharex=True, squeeze=False)[:, 0]
     for i, ax in enumerate(axes):
-        ax.fill_between(t, lo[:, i], hi[:, i], color=PALETTE[0], alpha=0.3, linewidth=0,
-                        label="predicted [τ*]")
+        ax.fill_between(t, lo[:, i], hi[:, i], color=PALETTE[0], alpha=0.3, linewidth=0, label="predicted [τ*]")
         ax.plot(t, tm[:, i], color="black", linewidth=0.8, label="measured τ")
         out = ~(np.maximum(lo[:, i] - tm[:, i], tm[:, i] - hi[:, i]) <= tol)  # NaN is outside, as in containment
         if out.any():

@@ -13,9 +13,10 @@ from __future__ import annotations
 
 import contextlib
 import math
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterator, Sequence
+from typing import Any
 
 from .atomic import atomic_save
 from .errors import SpecError
@@ -90,8 +91,15 @@ class FigureOptions:
         """matplotlib rc settings of the style (text as text in vector files always)."""
         rc: dict[str, Any] = {"pdf.fonttype": 42, "ps.fonttype": 42, "svg.fonttype": "none"}
         if self.paper:
-            rc.update({"font.family": "serif", "font.serif": ["STIXGeneral", "DejaVu Serif"],
-                       "mathtext.fontset": "stix", "axes.linewidth": 0.6, "lines.linewidth": 0.9})
+            rc.update(
+                {
+                    "font.family": "serif",
+                    "font.serif": ["STIXGeneral", "DejaVu Serif"],
+                    "mathtext.fontset": "stix",
+                    "axes.linewidth": 0.6,
+                    "lines.linewidth": 0.9,
+                }
+            )
         return rc
 
 
@@ -160,8 +168,12 @@ def output_paths(out_dir: Path, stems: Sequence[str], fmt: str = "png", exist: s
         paths = [out_dir / f"{stem}.{fmt}" for stem in stems]
         taken = [p for p in paths if p.exists()]
         if taken and exist == "refuse":
-            raise SpecError(f"{taken[0]} exists" + (f" (and {len(taken) - 1} more)" if len(taken) > 1 else "")
-                            + "; pass --force to overwrite, or --out another directory", path="--out")
+            raise SpecError(
+                f"{taken[0]} exists"
+                + (f" (and {len(taken) - 1} more)" if len(taken) > 1 else "")
+                + "; pass --force to overwrite, or --out another directory",
+                path="--out",
+            )
         return paths
     i = 0
     while True:
@@ -179,15 +191,27 @@ def unique_pngs(out_dir: Path, stems: Sequence[str]) -> list[Path]:
 
 def save_figure(fig: Any, path: Path, options: FigureOptions = DEFAULT_OPTIONS) -> Path:
     """Save ``fig`` to ``path`` in the options' format and dpi (no timestamp metadata), atomically; returns ``path``."""
-    metadata: dict[str, Any] = {"Software": None} if options.format == "png" else \
-        {"Creator": None, "Producer": None, "CreationDate": None} if options.format == "pdf" else {"Date": None}
+    metadata: dict[str, Any] = (
+        {"Software": None}
+        if options.format == "png"
+        else {"Creator": None, "Producer": None, "CreationDate": None}
+        if options.format == "pdf"
+        else {"Date": None}
+    )
     with styled(options):
-        return atomic_save(path, lambda tmp: fig.savefig(tmp, format=options.format, dpi=options.dpi,
-                                                         metadata=metadata), "plot")
+        return atomic_save(
+            path, lambda tmp: fig.savefig(tmp, format=options.format, dpi=options.dpi, metadata=metadata), "plot"
+        )
 
 
-def new_figure(nrows: int, height: float, ncols: int = 1, width: float = 9.0,
-            sharey: bool = False, options: FigureOptions = DEFAULT_OPTIONS) -> tuple[Any, list[Any]]:
+def new_figure(
+    nrows: int,
+    height: float,
+    ncols: int = 1,
+    width: float = 9.0,
+    sharey: bool = False,
+    options: FigureOptions = DEFAULT_OPTIONS,
+) -> tuple[Any, list[Any]]:
     """A constrained-layout figure on its own Agg canvas, sized by ``options`` (size, paper) or the defaults."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -236,8 +260,16 @@ def fit_ylabel(ax: Any, text: str, fontsize: float, min_fontsize: float = 4.5) -
     ax.set_ylabel("\n".join(lines), fontsize=size)
 
 
-def label_joint_axes(axes: Sequence[Any], run: RunData, n: int, symbol: str, unit: str, title: str,
-                      framealpha: float | None = None, options: FigureOptions = DEFAULT_OPTIONS) -> None:
+def label_joint_axes(
+    axes: Sequence[Any],
+    run: RunData,
+    n: int,
+    symbol: str,
+    unit: str,
+    title: str,
+    framealpha: float | None = None,
+    options: FigureOptions = DEFAULT_OPTIONS,
+) -> None:
     """Y labels "<symbol> <joint> [<unit>]" on the last n axes; title and legend on the first; time below.
 
     ``unit`` is a revolute joint's (rad, N·m): a prismatic joint's axis is
@@ -251,8 +283,9 @@ def label_joint_axes(axes: Sequence[Any], run: RunData, n: int, symbol: str, uni
     if n:
         types = run.joint_types
         for j, (ax, joint) in enumerate(zip(axes[-n:], joint_names(run, n))):
-            fit_ylabel(ax, f"{symbol} {joint} [{joint_unit(unit, types[j]) if j < len(types) else unit}]",
-                       fonts["label"])
+            fit_ylabel(
+                ax, f"{symbol} {joint} [{joint_unit(unit, types[j]) if j < len(types) else unit}]", fonts["label"]
+            )
     handles, labels = axes[0].get_legend_handles_labels()
     if any(c.get_gid() == "envelope" for ax in axes for c in ax.collections):
         from matplotlib.patches import Patch
@@ -261,13 +294,29 @@ def label_joint_axes(axes: Sequence[Any], run: RunData, n: int, symbol: str, uni
         labels.append(ENVELOPE_NOTE)
     if options.paper:
         if labels:
-            axes[0].legend(handles, labels, fontsize=fonts["legend"], loc="lower left", bbox_to_anchor=(0.0, 1.02),
-                           borderaxespad=0.0, ncols=min(3, len(labels)), frameon=False, handlelength=1.8,
-                           columnspacing=1.0)
+            axes[0].legend(
+                handles,
+                labels,
+                fontsize=fonts["legend"],
+                loc="lower left",
+                bbox_to_anchor=(0.0, 1.02),
+                borderaxespad=0.0,
+                ncols=min(3, len(labels)),
+                frameon=False,
+                handlelength=1.8,
+                columnspacing=1.0,
+            )
     else:
         axes[0].set_title(figure_title(run, title), fontsize=fonts["title"])
-        axes[0].legend(handles, labels, fontsize=fonts["legend"], loc="upper left", bbox_to_anchor=(1.01, 1.0),
-                       borderaxespad=0.0, framealpha=framealpha)  # beside the axes, never over the data
+        axes[0].legend(
+            handles,
+            labels,
+            fontsize=fonts["legend"],
+            loc="upper left",
+            bbox_to_anchor=(1.01, 1.0),
+            borderaxespad=0.0,
+            framealpha=framealpha,
+        )  # beside the axes, never over the data
     axes[-1].set_xlabel("time [s]", fontsize=fonts["label"])
 
 

@@ -55,15 +55,26 @@ class LimitViolation:
     def message(self) -> str:
         """One line: ``reference position of joint slide leaves its URDF limits [-0.5, 0.5] m at t = 1.2 s``."""
         what = "position" if self.kind == "position" else "velocity"
-        bound = (f"[{self.lower:g}, {self.upper:g}] {self.unit}" if self.kind == "position"
-                 else f"|{what}| ≤ {self.upper:g} {self.unit}")
-        return (f"reference {what} of joint {self.joint} leaves its URDF limit {bound} at t = {self.time_s:g} s "
-                f"(reaches {self.value:.6g} {self.unit})")
+        bound = (
+            f"[{self.lower:g}, {self.upper:g}] {self.unit}"
+            if self.kind == "position"
+            else f"|{what}| ≤ {self.upper:g} {self.unit}"
+        )
+        return (
+            f"reference {what} of joint {self.joint} leaves its URDF limit {bound} at t = {self.time_s:g} s "
+            f"(reaches {self.value:.6g} {self.unit})"
+        )
 
 
-def reference_limit_violations(joint_names: Sequence[str], joint_types: Sequence[str], time: np.ndarray,
-                               q: np.ndarray, dq: np.ndarray, position_limit: tuple[np.ndarray, np.ndarray],
-                               velocity_limit: np.ndarray) -> list[LimitViolation]:
+def reference_limit_violations(
+    joint_names: Sequence[str],
+    joint_types: Sequence[str],
+    time: np.ndarray,
+    q: np.ndarray,
+    dq: np.ndarray,
+    position_limit: tuple[np.ndarray, np.ndarray],
+    velocity_limit: np.ndarray,
+) -> list[LimitViolation]:
     """The joints whose reference leaves their position or velocity limits, with the first time.
 
     Parameters
@@ -87,14 +98,22 @@ def reference_limit_violations(joint_names: Sequence[str], joint_types: Sequence
     out: list[LimitViolation] = []
     lower, upper = (np.asarray(a, dtype=float) for a in position_limit)
     vmax = np.asarray(velocity_limit, dtype=float)
-    for kind, values, lo, hi, base in (("position", q, lower, upper, "rad"),
-                                       ("velocity", dq, -vmax, vmax, "rad/s")):
+    for kind, values, lo, hi, base in (("position", q, lower, upper, "rad"), ("velocity", dq, -vmax, vmax, "rad/s")):
         outside = (values < lo) | (values > hi)
         for j in np.flatnonzero(outside.any(axis=0)):
             k = int(np.argmax(outside[:, j]))
             column = values[:, j]
             above, below = column.max() - hi[j], lo[j] - column.min()  # the farther past its limit
             worst = float(column.max()) if above >= below else float(column.min())
-            out.append(LimitViolation(str(joint_names[j]), kind, float(time[k]), worst, float(lo[j]), float(hi[j]),
-                                      joint_unit(base, joint_types[j])))
+            out.append(
+                LimitViolation(
+                    str(joint_names[j]),
+                    kind,
+                    float(time[k]),
+                    worst,
+                    float(lo[j]),
+                    float(hi[j]),
+                    joint_unit(base, joint_types[j]),
+                )
+            )
     return out

@@ -18,8 +18,9 @@ from __future__ import annotations
 import json
 import math
 import os
+from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -45,12 +46,18 @@ if TYPE_CHECKING:
 
 REPORT_DPI = 110
 """Resolution of the page's embedded PNG figures unless ``--dpi`` is given."""
+
+
 def check_report_target(path: Path, option: str, force: bool = False) -> None:
     """`SpecError` unless ``path`` can be written: its directory exists and (without ``force``) it does not."""
     path = Path(path)
     if refuse_non_regular(path, option) and not force:  # a FIFO or device is refused even with force
-        raise SpecError(f"{path} exists (use --force to overwrite)" if option == "--out"
-                        else f"{path} exists: choose another file name", path=option)
+        raise SpecError(
+            f"{path} exists (use --force to overwrite)"
+            if option == "--out"
+            else f"{path} exists: choose another file name",
+            path=option,
+        )
     if path.is_dir():
         raise SpecError(f"{path} is a directory", path=option)
     if not path.parent.is_dir():
@@ -59,8 +66,14 @@ def check_report_target(path: Path, option: str, force: bool = False) -> None:
 
 # -- runs and comparisons ----------------------------------------------------------------
 
-def write_report(paths: Sequence[Path], out: Path, comparison: Comparison | None = None,
-                 allow_different: bool = False, options: FigureOptions | None = None) -> Path:
+
+def write_report(
+    paths: Sequence[Path],
+    out: Path,
+    comparison: Comparison | None = None,
+    allow_different: bool = False,
+    options: FigureOptions | None = None,
+) -> Path:
     """Write the page of run files ``paths`` to ``out``; returns ``out``.
 
     Parameters
@@ -81,24 +94,31 @@ def write_report(paths: Sequence[Path], out: Path, comparison: Comparison | None
     runs = [load_for_plot(Path(p)) for p in paths]
     problems = check_comparable(runs) if len(runs) > 1 else []
     if problems and not allow_different and comparison is None:
-        raise IncomparableRunsError("; ".join(problems) + " — not a like-for-like comparison "
-                                    "(pass --allow-different to report them anyway)")
+        raise IncomparableRunsError(
+            "; ".join(problems) + " — not a like-for-like comparison (pass --allow-different to report them anyway)"
+        )
     names = column_names(runs)
     if comparison is None:
         comparison = build_comparison([r.summary for r in runs], names, [str(r.path) for r in runs])
     out = Path(out)
     title = _title(runs, len(runs) > 1)
-    sections = [("Setup", setup_section(runs, names, out)),
-                ("Metrics", metrics_section(comparison, problems, _joint_list(runs[0]))),
-                ("Guarantee checks", guarantees_section(runs, names))]
+    sections = [
+        ("Setup", setup_section(runs, names, out)),
+        ("Metrics", metrics_section(comparison, problems, _joint_list(runs[0]))),
+        ("Guarantee checks", guarantees_section(runs, names)),
+    ]
     identified = identification_section(runs)
     if identified:
         sections.append(("Identification", identified))
-    sections += [("Plots", plots_section(runs, names, options)),
-                ("Controller constants", constants_section(runs, names)),
-                ("Resolved spec", spec_section(runs))]
-    meta = (f"robctl {__version__} · {len(runs)} run{'s' if len(runs) != 1 else ''} · "
-            f"created {runs[0].attrs.get('created', '?')}")
+    sections += [
+        ("Plots", plots_section(runs, names, options)),
+        ("Controller constants", constants_section(runs, names)),
+        ("Resolved spec", spec_section(runs)),
+    ]
+    meta = (
+        f"robctl {__version__} · {len(runs)} run{'s' if len(runs) != 1 else ''} · "
+        f"created {runs[0].attrs.get('created', '?')}"
+    )
     atomic_write_text(out, page(title, meta, sections), "report")
     return out
 
@@ -117,37 +137,60 @@ def setup_section(runs: Sequence[RunData], names: Sequence[str], out: Path) -> s
     """The setup in words, then the files (relative links)."""
     run = runs[0]
     spec = _spec_data(run)
-    items = [("Robot", _robot_words(run)), ("Reference", _reference_words(spec, run)),
-             ("True plant", _plant_words(spec, run)), ("Nominal model", _nominal_words(spec, run)),
-             ("Uncertainty set", _uncertainty_words(spec, run))]
+    items = [
+        ("Robot", _robot_words(run)),
+        ("Reference", _reference_words(spec, run)),
+        ("True plant", _plant_words(spec, run)),
+        ("Nominal model", _nominal_words(spec, run)),
+        ("Uncertainty set", _uncertainty_words(spec, run)),
+    ]
     if spec.get("disturbance") is not None:
         items.append(("Disturbance", f"`disturbance: {_inline(spec['disturbance'])}`"))
     items += [(f"Controller {name}", _controller_words(r)) for name, r in zip(names, runs)]
     differ = spec_differences(runs, controllers=False) if len(runs) > 1 else {}
     if differ:  # the words above are the first run's: say where the others differ
-        items.append(("Where the runs differ", "; ".join(
-            f"`{key}`: " + ", ".join(f"{name} {_inline(v)}" for name, v in zip(names, values))
-            for key, values in differ.items())))
-    files = table(["run", "file", "status"], [[name, Cell(r.path.name, href=relative_link(r.path, out)),
-                                               str(r.attrs.get("status", "?"))] for name, r in zip(names, runs)])
+        items.append(
+            (
+                "Where the runs differ",
+                "; ".join(
+                    f"`{key}`: " + ", ".join(f"{name} {_inline(v)}" for name, v in zip(names, values))
+                    for key, values in differ.items()
+                ),
+            )
+        )
+    files = table(
+        ["run", "file", "status"],
+        [
+            [name, Cell(r.path.name, href=relative_link(r.path, out)), str(r.attrs.get("status", "?"))]
+            for name, r in zip(names, runs)
+        ],
+    )
     return definition_list(items) + "<h3>Files</h3>" + files
 
 
 def _robot_words(run: RunData) -> str:
     joints = ", ".join(run.attrs.get("joint_names") or [])
-    motor = " driven by DC motors (RLED: armature current and voltage are logged)" \
-        if "motors" in run.groups.get("plant", {}) else ""
-    return (f"`{run.attrs.get('robot', '?')}`, {run.attrs.get('n_joints', '?')} joints ({joints}){motor}; "
-            f"controller sample time {format_value(run.attrs.get('dt'))} s, "
-            f"{run.attrs.get('substeps', '?')} integration substeps per sample")
+    motor = (
+        " driven by DC motors (RLED: armature current and voltage are logged)"
+        if "motors" in run.groups.get("plant", {})
+        else ""
+    )
+    return (
+        f"`{run.attrs.get('robot', '?')}`, {run.attrs.get('n_joints', '?')} joints ({joints}){motor}; "
+        f"controller sample time {format_value(run.attrs.get('dt'))} s, "
+        f"{run.attrs.get('substeps', '?')} integration substeps per sample"
+    )
 
 
 def _reference_words(spec: dict[str, Any], run: RunData) -> str:
     traj = spec.get("trajectory") or {}
     kind = traj.get("kind", "?") if isinstance(traj, dict) else traj
     simulated = run.summary.get("simulated_time_s")
-    return (f"`{kind}` trajectory (`trajectory: {_inline(traj)}`); "
-            f"{format_value(simulated)} s simulated" if simulated is not None else f"`{kind}` trajectory")
+    return (
+        f"`{kind}` trajectory (`trajectory: {_inline(traj)}`); {format_value(simulated)} s simulated"
+        if simulated is not None
+        else f"`{kind}` trajectory"
+    )
 
 
 def _plant_words(spec: dict[str, Any], run: RunData) -> str:
@@ -155,8 +198,11 @@ def _plant_words(spec: dict[str, Any], run: RunData) -> str:
     theta = np.atleast_1d(np.asarray(plant.get("theta", []), dtype=float))
     inside = "inside" if plant.get("in_set", True) else "outside"
     choice = spec.get("plant", "center")
-    said = "`plant: {delta: …}`, a plant by its coordinates δ in the set (a campaign's: see Drawn plants)" \
-        if isinstance(choice, dict) and "delta" in choice else f"`plant: {_inline(choice)}`"  # no digit cut off
+    said = (
+        "`plant: {delta: …}`, a plant by its coordinates δ in the set (a campaign's: see Drawn plants)"
+        if isinstance(choice, dict) and "delta" in choice
+        else f"`plant: {_inline(choice)}`"
+    )  # no digit cut off
     return f"{said} — {theta.size} dynamic parameters, {inside} the uncertainty set the controllers are told"
 
 
@@ -243,16 +289,25 @@ def identification_section(runs: Sequence[RunData]) -> str:
         recorded = provenance.get("report") or {}
         if set_file.is_file():
             sections, _ = identification_sections(set_file, test_end=recorded.get("test_end"))
-            parts.append("".join(f"<h3>{esc(h)}</h3>" + body.replace("<h3>", "<h4>").replace("</h3>", "</h4>")
-                                 for h, body in sections))
+            parts.append(
+                "".join(
+                    f"<h3>{esc(h)}</h3>" + body.replace("<h3>", "<h4>").replace("</h3>", "</h4>")
+                    for h, body in sections
+                )
+            )
             continue
-        rows = [[role, Cell(format_fraction(check.get("contained_fraction")), "num")]
-                for role, check in (("training", recorded.get("training")), ("validation", recorded.get("validation")))
-                if isinstance(check, dict)]
-        parts.append(f"<p>The set file <code>{esc(set_file)}</code> is not found here: the containment recorded "
-                     "in the run file follows (intervals and band plots need the set file).</p>"
-                     + (table(["data", "contained"], rows) if rows else "")
-                     + "<h3>Test-end table</h3>" + test_end_table(recorded.get("test_end") or []))
+        rows = [
+            [role, Cell(format_fraction(check.get("contained_fraction")), "num")]
+            for role, check in (("training", recorded.get("training")), ("validation", recorded.get("validation")))
+            if isinstance(check, dict)
+        ]
+        parts.append(
+            f"<p>The set file <code>{esc(set_file)}</code> is not found here: the containment recorded "
+            "in the run file follows (intervals and band plots need the set file).</p>"
+            + (table(["data", "contained"], rows) if rows else "")
+            + "<h3>Test-end table</h3>"
+            + test_end_table(recorded.get("test_end") or [])
+        )
     return "".join(parts)
 
 
@@ -286,15 +341,24 @@ def metrics_section(comparison: Comparison, problems: Sequence[str] = (), joint_
         best = set(row.best_all)
         arrays = [v for v in row.values if isinstance(v, list)]
         if not arrays:
-            rows.append([row.label, Cell(row.unit, "unit"), *[Cell(format_value(v), "num best" if i in best
-                                                                   else "num") for i, v in enumerate(row.values)]])
+            rows.append(
+                [
+                    row.label,
+                    Cell(row.unit, "unit"),
+                    *[Cell(format_value(v), "num best" if i in best else "num") for i, v in enumerate(row.values)],
+                ]
+            )
             continue
         size = max(len(a) for a in arrays)
         names = list(joint_names) if len(joint_names) == size else [f"joint {j + 1}" for j in range(size)]
         rows.append([row.label, Cell(row.unit, "unit"), *[Cell("", "num") for _ in row.values]])
         for j in range(size):
-            cells = [Cell(format_value(v[j]) if isinstance(v, list) and j < len(v) else "",
-                          "num best" if i in best else "num") for i, v in enumerate(row.values)]
+            cells = [
+                Cell(
+                    format_value(v[j]) if isinstance(v, list) and j < len(v) else "", "num best" if i in best else "num"
+                )
+                for i, v in enumerate(row.values)
+            ]
             rows.append([Cell(f"\u2003{names[j]}", "sub"), Cell("", "unit"), *cells])
     warnings = "".join(f'<p class="legend">warning: {esc(p)}</p>' for p in (*problems, *comparison.warnings))
     legend = f'<p class="legend">Highlighted, per row: {esc(BEST_RULE)}. — : not available.</p>'
@@ -314,23 +378,42 @@ def guarantee_rows(run: RunData, name: str) -> list[list[Cell | str]]:
         guaranteed = s.get("bound_guaranteed") is not False
         sound = float(s["bound_soundness"])
         verdict = _verdict(sound >= 1.0, guaranteed, "sampled bound: not a guarantee")
-        rows.append([name, f"perturbation bound soundness ({s.get('bound_method', '?')})",
-                     "1 (every sample)" if guaranteed else "— (sampling)", Cell(format_value(sound), "num"), verdict])
+        rows.append(
+            [
+                name,
+                f"perturbation bound soundness ({s.get('bound_method', '?')})",
+                "1 (every sample)" if guaranteed else "— (sampling)",
+                Cell(format_value(sound), "num"),
+                verdict,
+            ]
+        )
     if "ultimate_bound" in s:
         unit = s.get("ultimate_unit", "")
         observed = s.get("ultimate_observed")
         seen = isinstance(observed, (int, float)) and math.isfinite(observed)
-        rows.append([name, f"ultimate bound (GUUB) of {s.get('ultimate_signal', '?')}",
-                     f"≤ {format_value(s['ultimate_bound'])} {unit}",
-                     Cell(f"{format_value(observed)} {unit}" if seen else "—", "num"),
-                     _verdict(_is_true(s.get("ultimate_within_bound")), True, "") if seen else  # NaN: no pass
-                     Cell("not checked: no sample after the settle time", "info")])
+        rows.append(
+            [
+                name,
+                f"ultimate bound (GUUB) of {s.get('ultimate_signal', '?')}",
+                f"≤ {format_value(s['ultimate_bound'])} {unit}",
+                Cell(f"{format_value(observed)} {unit}" if seen else "—", "num"),
+                _verdict(_is_true(s.get("ultimate_within_bound")), True, "")
+                if seen
+                # NaN: no pass
+                else Cell("not checked: no sample after the settle time", "info"),
+            ]
+        )
     if "state_box_inside" in s:
         inside = float(s["state_box_inside"])
-        rows.append([name, "true (q, q̇) in the state box of the offline constants", "1 (always inside)",
-                     Cell(format_value(inside), "num"),
-                     Cell("pass", "pass") if inside >= 1.0 else Cell("left the box: constants not valid there",
-                                                                     "fail")])
+        rows.append(
+            [
+                name,
+                "true (q, q̇) in the state box of the offline constants",
+                "1 (always inside)",
+                Cell(format_value(inside), "num"),
+                Cell("pass", "pass") if inside >= 1.0 else Cell("left the box: constants not valid there", "fail"),
+            ]
+        )
     return rows
 
 
@@ -355,16 +438,21 @@ def guarantees_section(runs: Sequence[RunData], names: Sequence[str]) -> str:
     outside = [name for run, name in zip(runs, names) if not run.groups.get("plant", {}).get("in_set", True)]
     note = ""
     if outside:
-        note = (f'<p class="legend">The true plant is outside the told uncertainty set for {esc(", ".join(outside))}: '
-                "the guarantees assume it inside, so a failure here is not a contradiction.")
+        note = (
+            f'<p class="legend">The true plant is outside the told uncertainty set for {esc(", ".join(outside))}: '
+            "the guarantees assume it inside, so a failure here is not a contradiction."
+        )
         if any(str(_provenance(r).get("method", "")).startswith("robctl identify") for r in runs):
-            note += (" The set was identified from measured torques: reachset conformance (seed 001 §III-C) "
-                     "asks it to contain every measured torque, not the true parameters, so a true plant "
-                     "outside the parameter set is expected and not by itself a failure.")
+            note += (
+                " The set was identified from measured torques: reachset conformance (seed 001 §III-C) "
+                "asks it to contain every measured torque, not the true parameters, so a true plant "
+                "outside the parameter set is expected and not by itself a failure."
+            )
         note += "</p>"
     if not rows:
-        return note + ("<p>None of these controllers states a checkable guarantee "
-                       "(bound, ultimate bound or state box).</p>")
+        return note + (
+            "<p>None of these controllers states a checkable guarantee (bound, ultimate bound or state box).</p>"
+        )
     return table(["controller", "check", "expected", "observed", "verdict"], rows, starts) + note
 
 
@@ -377,8 +465,10 @@ def constants_section(runs: Sequence[RunData], names: Sequence[str]) -> str:
         units = json.loads(group.get("constant_units_json", "{}"))
         constants = [(k.removeprefix("const."), v) for k, v in group.items() if k.startswith("const.")]
         starts.append(len(rows))
-        rows += [[name if j == 0 else "", key, Cell(units.get(key, ""), "unit"), Cell(format_value(v), "num")]
-                 for j, (key, v) in enumerate(constants)]
+        rows += [
+            [name if j == 0 else "", key, Cell(units.get(key, ""), "unit"), Cell(format_value(v), "num")]
+            for j, (key, v) in enumerate(constants)
+        ]
     if not rows:
         return "<p>No offline constants.</p>"
     return table(["controller", "constant", "unit", "value"], rows, starts)
@@ -404,8 +494,12 @@ def spec_section(runs: Sequence[RunData]) -> str:
     for run in runs:
         seen.setdefault(str(run.attrs.get("spec_yaml", "")), []).append(run.path.name)
     several = len(seen) > 1
-    return "".join(collapsible(f"resolved spec{' of ' + ', '.join(files) if several else ''} (YAML, click to open)",
-                               preformatted(text)) for text, files in seen.items())
+    return "".join(
+        collapsible(
+            f"resolved spec{' of ' + ', '.join(files) if several else ''} (YAML, click to open)", preformatted(text)
+        )
+        for text, files in seen.items()
+    )
 
 
 def _spec_data(run: RunData) -> dict[str, Any]:
@@ -420,7 +514,7 @@ def _inline(value: Any) -> str:
 
 
 def shorten(text: str, limit: int) -> str:
-    return text if len(text) <= limit else text[:limit - 1] + "…"
+    return text if len(text) <= limit else text[: limit - 1] + "…"
 
 
 def relative_link(target: Path, page_path: Path) -> str:

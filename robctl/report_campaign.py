@@ -13,8 +13,9 @@ and ``--dpi`` reach every figure. The page fetches nothing.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -35,10 +36,14 @@ WORST_RUNS = 5
 """Rows of the campaign page's worst-runs table."""
 WORST_METRIC = "max_error_rad"
 """The metric the worst runs are ranked by (the largest ‖e‖ of the run)."""
-RUN_TABLE_METRICS = ("rms_error_rad", "max_error_rad", "max_abs_error_per_joint_rad", "max_torque_Nm",
-                     "bound_soundness")
+RUN_TABLE_METRICS = (
+    "rms_error_rad",
+    "max_error_rad",
+    "max_abs_error_per_joint_rad",
+    "max_torque_Nm",
+    "bound_soundness",
+)
 """Columns of the campaign page's table of every run."""
-
 
 
 def read_campaign_file(path: Path) -> tuple[Path, dict[str, Any]]:
@@ -69,8 +74,9 @@ def grouped_by_controller(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]
     for r in rows:
         controllers.setdefault(str(r.get("controller", r.get("group"))), len(controllers))
         groups.setdefault(str(r.get("group")), len(groups))
-    return sorted(rows, key=lambda r: (controllers[str(r.get("controller", r.get("group")))],
-                                       groups[str(r.get("group"))]))
+    return sorted(
+        rows, key=lambda r: (controllers[str(r.get("controller", r.get("group")))], groups[str(r.get("group"))])
+    )
 
 
 def write_campaign_report(path: Path, out: Path, options: FigureOptions | None = None) -> Path:
@@ -89,16 +95,22 @@ def write_campaign_report(path: Path, out: Path, options: FigureOptions | None =
     sections = [("Campaign", campaign_overview(data, records))]
     if runs:
         sections.append(("Setup (the first plant's runs)", setup_section(runs, names, out)))
-    sections += [("Statistics over plants", aggregate_section(grouped_by_controller(data.get("aggregate") or []))
-                  + bootstrap_section(records)),
-                 ("Distributions", distributions_section(records, options)),
-                 ("Drawn plants", plants_section(data, records, runs[0] if runs else None, options)),
-                 ("Worst runs", worst_section(directory, records, out, options)),
-                 ("Every run", every_run_section(directory, records, out))]
+    sections += [
+        (
+            "Statistics over plants",
+            aggregate_section(grouped_by_controller(data.get("aggregate") or [])) + bootstrap_section(records),
+        ),
+        ("Distributions", distributions_section(records, options)),
+        ("Drawn plants", plants_section(data, records, runs[0] if runs else None, options)),
+        ("Worst runs", worst_section(directory, records, out, options)),
+        ("Every run", every_run_section(directory, records, out)),
+    ]
     if runs:
         sections += [("Controller constants", constants_section(runs, names)), ("Resolved spec", spec_section(runs))]
-    meta = (f"robctl {__version__} · campaign {directory.name} · {len(records)} runs, {len(ok)} completed · "
-            f"updated {data.get('updated', '?')}")
+    meta = (
+        f"robctl {__version__} · campaign {directory.name} · {len(records)} runs, {len(ok)} completed · "
+        f"updated {data.get('updated', '?')}"
+    )
     atomic_write_text(out, page(f"{data.get('spec_name', directory.name)}: campaign", meta, sections), "report")
     return out
 
@@ -109,11 +121,16 @@ def campaign_overview(data: dict[str, Any], records: Sequence[dict[str, Any]]) -
     statuses: dict[str, int] = {}
     for r in records:
         statuses[str(r.get("status"))] = statuses.get(str(r.get("status")), 0) + 1
-    items = [("Spec", f"`{data.get('spec_file', '?')}` (`{data.get('spec_name', '?')}`)"),
-             ("Plants", f"{len(data.get('plants') or [])} true plants drawn from the uncertainty set "
-                        f"(`--plants {options.get('plants', '?')}`, `--samples {options.get('samples')}`)"),
-             ("Settings", "; ".join(" ".join(s) or "(the spec's)" for s in data.get("settings") or [[]])),
-             ("Runs", ", ".join(f"{n} {s}" for s, n in statuses.items()))]
+    items = [
+        ("Spec", f"`{data.get('spec_file', '?')}` (`{data.get('spec_name', '?')}`)"),
+        (
+            "Plants",
+            f"{len(data.get('plants') or [])} true plants drawn from the uncertainty set "
+            f"(`--plants {options.get('plants', '?')}`, `--samples {options.get('samples')}`)",
+        ),
+        ("Settings", "; ".join(" ".join(s) or "(the spec's)" for s in data.get("settings") or [[]])),
+        ("Runs", ", ".join(f"{n} {s}" for s, n in statuses.items())),
+    ]
     notes = "".join(f'<p class="legend">note: {esc(n)}</p>' for n in data.get("notes") or [])
     return definition_list(items) + notes
 
@@ -122,10 +139,22 @@ def aggregate_section(rows: Sequence[dict[str, Any]]) -> str:
     """Median, p95 (bad side) and worst per metric and group; the best group per statistic highlighted."""
     if not rows:
         return "<p>No statistics yet.</p>"
-    counts = table(["controller (setting)", "runs", "completed", "diverged", "failed", "guarantee broken"],
-                   [[str(r["group"]), *[Cell(str(r.get(k, 0)), "num" + (" fail" if r.get(k) and k in
-                                                                       ("diverged", "failed", "violated") else ""))
-                                        for k in ("runs", "ok", "diverged", "failed", "violated")]] for r in rows])
+    counts = table(
+        ["controller (setting)", "runs", "completed", "diverged", "failed", "guarantee broken"],
+        [
+            [
+                str(r["group"]),
+                *[
+                    Cell(
+                        str(r.get(k, 0)),
+                        "num" + (" fail" if r.get(k) and k in ("diverged", "failed", "violated") else ""),
+                    )
+                    for k in ("runs", "ok", "diverged", "failed", "violated")
+                ],
+            ]
+            for r in rows
+        ],
+    )
     keys = list(dict.fromkeys(k for r in rows for k in r.get("stats", {})))
     body: list[list[Cell | str]] = []
     starts = []
@@ -133,16 +162,25 @@ def aggregate_section(rows: Sequence[dict[str, Any]]) -> str:
         info = METRICS.get(key)
         lower = info.lower_is_better if info else True
         present = [i for i, r in enumerate(rows) if key in r.get("stats", {})]
-        best = {stat: best_index([rows[i]["stats"][key][stat] for i in present], lower)
-                for stat in ("median", "p95", "worst")}
+        best = {
+            stat: best_index([rows[i]["stats"][key][stat] for i in present], lower)
+            for stat in ("median", "p95", "worst")
+        }
         starts.append(len(body))
         best = {stat: tied_best([rows[i]["stats"][key][stat] for i in present], b) for stat, b in best.items()}
         for j, i in enumerate(present):
             values = rows[i]["stats"][key]
-            body.append([info.label if info and j == 0 else (key if j == 0 else ""),
-                         Cell(info.unit if info and j == 0 else "", "unit"), str(rows[i]["group"]),
-                         *[Cell(format_value(values[stat]), "num best" if j in best[stat] else "num")
-                           for stat in ("median", "p95", "worst")]])
+            body.append(
+                [
+                    info.label if info and j == 0 else (key if j == 0 else ""),
+                    Cell(info.unit if info and j == 0 else "", "unit"),
+                    str(rows[i]["group"]),
+                    *[
+                        Cell(format_value(values[stat]), "num best" if j in best[stat] else "num")
+                        for stat in ("median", "p95", "worst")
+                    ],
+                ]
+            )
     stats = table(["metric", "unit", "controller (setting)", "median", "p95 (bad side)", "worst"], body, starts)
     legend = '<p class="legend">Over the completed runs; the best group per metric and statistic highlighted.</p>'
     return counts + stats + legend
@@ -176,8 +214,13 @@ def _flat_rows(records: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     return [{**{k: v for k, v in r.items() if k != "metrics"}, **(r.get("metrics") or {})} for r in records]
 
 
-def bootstrap_ci(values: np.ndarray, statistic: Any = np.median, level: float = 0.95,
-                 resamples: int = BOOTSTRAP_RESAMPLES, seed: int = 0) -> tuple[float, float]:
+def bootstrap_ci(
+    values: np.ndarray,
+    statistic: Any = np.median,
+    level: float = 0.95,
+    resamples: int = BOOTSTRAP_RESAMPLES,
+    seed: int = 0,
+) -> tuple[float, float]:
     """Percentile bootstrap confidence interval of ``statistic`` over ``values`` (NaN, NaN below 2 values)."""
     values = np.asarray(values, dtype=float)
     values = values[np.isfinite(values)]
@@ -199,21 +242,35 @@ def bootstrap_section(records: Sequence[dict[str, Any]]) -> str:
     for key, label, unit in CAMPAIGN_METRICS:
         starts.append(len(body))
         for j, g in enumerate(groups):
-            values = np.array([scalar_score(r.get(key)) for r in rows if str(r["group"]) == g
-                               and r.get("status") == RunStatus.OK], dtype=float)
+            values = np.array(
+                [scalar_score(r.get(key)) for r in rows if str(r["group"]) == g and r.get("status") == RunStatus.OK],
+                dtype=float,
+            )
             values = values[np.isfinite(values)]
             low, high = bootstrap_ci(values)
             median = float(np.median(values)) if values.size else math.nan
-            body.append([label if j == 0 else "", Cell(unit if j == 0 else "", "unit"), g,
-                         Cell(str(values.size), "num"), Cell(format_value(median), "num"),
-                         Cell(f"[{format_value(low)}, {format_value(high)}]", "num")])
+            body.append(
+                [
+                    label if j == 0 else "",
+                    Cell(unit if j == 0 else "", "unit"),
+                    g,
+                    Cell(str(values.size), "num"),
+                    Cell(format_value(median), "num"),
+                    Cell(f"[{format_value(low)}, {format_value(high)}]", "num"),
+                ]
+            )
     if not body:
         return ""
-    note = (f'<p class="legend">n: completed runs of the group; interval: 95 % percentile bootstrap of the median '
-            f"({BOOTSTRAP_RESAMPLES} resamples, seed 0). With few plants the interval is wide — and p95 and "
-            "worst above are single runs.</p>")
-    return "<h3>Median with a bootstrap interval</h3>" + table(
-        ["metric", "unit", "controller (setting)", "n", "median", "95 % interval"], body, starts) + note
+    note = (
+        f'<p class="legend">n: completed runs of the group; interval: 95 % percentile bootstrap of the median '
+        f"({BOOTSTRAP_RESAMPLES} resamples, seed 0). With few plants the interval is wide — and p95 and "
+        "worst above are single runs.</p>"
+    )
+    return (
+        "<h3>Median with a bootstrap interval</h3>"
+        + table(["metric", "unit", "controller (setting)", "n", "median", "95 % interval"], body, starts)
+        + note
+    )
 
 
 def _figure_options(options: FigureOptions | None) -> tuple[FigureOptions, int]:
@@ -231,14 +288,21 @@ def distributions_section(records: Sequence[dict[str, Any]], options: FigureOpti
 
     rows = _flat_rows(records)
     plants = len({r.get("plant") for r in rows})
-    kind = "empirical distribution functions, one step per plant" if plants < ECDF_BELOW else \
-        "one box per controller and setting"
-    return figure(campaign_figure(rows, CAMPAIGN_METRICS, options=chosen),
-                  f"Tracking-error metrics over the campaign's {plants} plants ({kind})", dpi=dpi)
+    kind = (
+        "empirical distribution functions, one step per plant"
+        if plants < ECDF_BELOW
+        else "one box per controller and setting"
+    )
+    return figure(
+        campaign_figure(rows, CAMPAIGN_METRICS, options=chosen),
+        f"Tracking-error metrics over the campaign's {plants} plants ({kind})",
+        dpi=dpi,
+    )
 
 
-def plants_section(data: dict[str, Any], records: Sequence[dict[str, Any]], run: RunData | None,
-                   options: FigureOptions | None = None) -> str:
+def plants_section(
+    data: dict[str, Any], records: Sequence[dict[str, Any]], run: RunData | None, options: FigureOptions | None = None
+) -> str:
     """Each plant's drawn coordinates δ_k ∈ [-1, 1] (per generator of the uncertainty set), then the metric
     against the parameters that matter most (`robctl.plots.parameter_scatter_figure`)."""
     plants = [p for p in data.get("plants") or [] if isinstance(p, dict)]
@@ -250,49 +314,76 @@ def plants_section(data: dict[str, Any], records: Sequence[dict[str, Any]], run:
         names = [f"δ{k + 1}" for k in range(width)]
     if len(plants) <= PLANT_COLUMNS:  # few plants: one column each, a row per generator (the page stays narrow)
         deltas = [list(p.get("delta") or []) + [None] * (width - len(p.get("delta") or [])) for p in plants]
-        rows = [[Cell(name, "unit"), *[Cell(format_value(d[k]), "num") for d in deltas]]
-                for k, name in enumerate(names)]
+        rows = [
+            [Cell(name, "unit"), *[Cell(format_value(d[k]), "num") for d in deltas]] for k, name in enumerate(names)
+        ]
         text = table(["generator", *[f"plant {p.get('index')} ({p.get('kind', '')})" for p in plants]], rows)
     else:
-        rows = [[Cell(str(p.get("index")), "num"), str(p.get("kind", "")),
-                 *[Cell(format_value(v), "num") for v in (p.get("delta") or [])]] for p in plants]
+        rows = [
+            [
+                Cell(str(p.get("index")), "num"),
+                str(p.get("kind", "")),
+                *[Cell(format_value(v), "num") for v in (p.get("delta") or [])],
+            ]
+            for p in plants
+        ]
         text = table(["plant", "drawn", *names], rows)
-    text += ('<p class="legend">δ_k: the plant\'s coordinate along generator k of the uncertainty set '
-             "(θ = θ_c + G δ; −1 and 1 are the set\'s faces).</p>")
+    text += (
+        '<p class="legend">δ_k: the plant\'s coordinate along generator k of the uncertainty set '
+        "(θ = θ_c + G δ; −1 and 1 are the set's faces).</p>"
+    )
     if width:
         from .plots import parameter_scatter_figure
 
         chosen, dpi = _figure_options(options)
-        fig = parameter_scatter_figure(_flat_rows(records), plants, names, "rms_error_rad",
-                                       limit=SCATTER_PARAMETERS, options=chosen)
+        fig = parameter_scatter_figure(
+            _flat_rows(records), plants, names, "rms_error_rad", limit=SCATTER_PARAMETERS, options=chosen
+        )
         if fig is not None:
-            text += figure(fig, "RMS ‖e‖ of every run against the drawn coordinates (the parameters with the "
-                                "largest rank correlation first)", dpi=dpi)
+            text += figure(
+                fig,
+                "RMS ‖e‖ of every run against the drawn coordinates (the parameters with the "
+                "largest rank correlation first)",
+                dpi=dpi,
+            )
     return text
 
 
 def worst_runs(records: Sequence[dict[str, Any]], limit: int = WORST_RUNS) -> list[dict[str, Any]]:
     """Runs that did not complete, then the completed ones with the largest `WORST_METRIC`, at most ``limit``."""
     bad = [r for r in records if r.get("status") not in (RunStatus.OK, PENDING)]
-    ok = [r for r in records if r.get("status") == RunStatus.OK
-          and np.isfinite(scalar_score((r.get("metrics") or {}).get(WORST_METRIC)))]
+    ok = [
+        r
+        for r in records
+        if r.get("status") == RunStatus.OK and np.isfinite(scalar_score((r.get("metrics") or {}).get(WORST_METRIC)))
+    ]
     ok.sort(key=lambda r: -scalar_score(r["metrics"][WORST_METRIC]))
     return (bad + ok)[:limit]
 
 
-def worst_section(directory: Path, records: Sequence[dict[str, Any]], out: Path,
-                  options: FigureOptions | None = None) -> str:
+def worst_section(
+    directory: Path, records: Sequence[dict[str, Any]], out: Path, options: FigureOptions | None = None
+) -> str:
     """The worst runs in a table, and the tracking error of the worst completed run of each group."""
     from .plots import load_for_plot, tracking_error_figure
 
     worst = worst_runs(records)
     label = METRICS[WORST_METRIC]
-    rows = [[Cell(str(r.get("index")), "num"), str(r.get("group")), Cell(str(r.get("plant")), "num"),
-             str(r.get("status")), Cell(format_value((r.get("metrics") or {}).get(WORST_METRIC)), "num"),
-             shorten(str(r.get("error") or r.get("reason") or ""), 160), _file_cell(directory, r, out)]
-            for r in worst]
-    text = table(["run", "controller (setting)", "plant", "status", f"{label.label} [{label.unit}]", "error",
-                  "file"], rows)
+    rows = [
+        [
+            Cell(str(r.get("index")), "num"),
+            str(r.get("group")),
+            Cell(str(r.get("plant")), "num"),
+            str(r.get("status")),
+            Cell(format_value((r.get("metrics") or {}).get(WORST_METRIC)), "num"),
+            shorten(str(r.get("error") or r.get("reason") or ""), 160),
+            _file_cell(directory, r, out),
+        ]
+        for r in worst
+    ]
+    text = table(
+        ["run", "controller (setting)", "plant", "status", f"{label.label} [{label.unit}]", "error", "file"], rows
+    )
     per_group: dict[str, dict[str, Any]] = {}
     for r in worst_runs([r for r in records if r.get("status") == RunStatus.OK], len(records)):
         per_group.setdefault(str(r["group"]), r)
@@ -307,8 +398,11 @@ def worst_section(directory: Path, records: Sequence[dict[str, Any]], out: Path,
         names = [f"{g} (plant {r['plant']})" for g, r in shown]
         styles = {name: groups[g] for name, (g, _) in zip(names, shown)}  # the group's colour, as in the distributions
         chosen, dpi = _figure_options(options)
-        text += figure(tracking_error_figure(runs, names, styles=styles, options=chosen),
-                       f"Tracking error of the worst completed run of each group (by {label.label})", dpi=dpi)
+        text += figure(
+            tracking_error_figure(runs, names, styles=styles, options=chosen),
+            f"Tracking error of the worst completed run of each group (by {label.label})",
+            dpi=dpi,
+        )
     return text
 
 
@@ -321,10 +415,17 @@ def every_run_section(directory: Path, records: Sequence[dict[str, Any]], out: P
     rows = []
     for r in records:
         metrics = r.get("metrics") or {}
-        rows.append([Cell(str(r.get("index")), "num"), str(r.get("group")), Cell(str(r.get("plant")), "num"),
-                     Cell(str(r.get("status")), "" if r.get("status") == RunStatus.OK else "fail"),
-                     *[Cell(format_value(metrics.get(k)), "num") for k in keys],
-                     Cell(format_value(r.get("wall_time_s")), "num"), _file_cell(directory, r, out)])
+        rows.append(
+            [
+                Cell(str(r.get("index")), "num"),
+                str(r.get("group")),
+                Cell(str(r.get("plant")), "num"),
+                Cell(str(r.get("status")), "" if r.get("status") == RunStatus.OK else "fail"),
+                *[Cell(format_value(metrics.get(k)), "num") for k in keys],
+                Cell(format_value(r.get("wall_time_s")), "num"),
+                _file_cell(directory, r, out),
+            ]
+        )
     return table(headers, rows, cls="sortable") + '<p class="legend">Click a column header to sort.</p>'
 
 

@@ -10,8 +10,9 @@ from __future__ import annotations
 import base64
 import html
 import io
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any
 
 STYLE = """
 body { font-family: system-ui, -apple-system, "Segoe UI", Roboto, sans-serif; margin: 0; color: #1d2125;
@@ -58,8 +59,9 @@ def esc(text: Any) -> str:
     return html.escape(str(text), quote=True)
 
 
-def table(headers: Sequence[str], rows: Sequence[Sequence[Cell | str]], section_rows: Sequence[int] = (),
-          cls: str = "") -> str:
+def table(
+    headers: Sequence[str], rows: Sequence[Sequence[Cell | str]], section_rows: Sequence[int] = (), cls: str = ""
+) -> str:
     """An HTML table; ``section_rows``: indices of rows that start a new group (a heavier top border).
 
     The table sits in a ``div.wide`` that scrolls sideways when the table is wider than the page (the
@@ -71,8 +73,10 @@ def table(headers: Sequence[str], rows: Sequence[Sequence[Cell | str]], section_
         cells = "".join(_cell(c) for c in row)
         body.append(f'<tr class="section">{cells}</tr>' if i in section_rows and i else f"<tr>{cells}</tr>")
     cls_attr = f' class="{esc(cls)}"' if cls else ""
-    return (f'<div class="wide"><table{cls_attr}><thead><tr>{head}</tr></thead><tbody>{"".join(body)}</tbody>'
-            "</table></div>")  # a table wider than the page scrolls on its own, never clipped
+    return (
+        f'<div class="wide"><table{cls_attr}><thead><tr>{head}</tr></thead><tbody>{"".join(body)}</tbody>'
+        "</table></div>"
+    )  # a table wider than the page scrolls on its own, never clipped
 
 
 def _cell(cell: Cell | str) -> str:
@@ -101,8 +105,10 @@ def figure(fig: Any, caption: str, dpi: int = 110) -> str:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None})
     data = base64.b64encode(buf.getvalue()).decode("ascii")
-    return (f'<figure><img alt="{esc(caption)}" src="data:image/png;base64,{data}">'
-            f"<figcaption>{esc(caption)}</figcaption></figure>")
+    return (
+        f'<figure><img alt="{esc(caption)}" src="data:image/png;base64,{data}">'
+        f"<figcaption>{esc(caption)}</figcaption></figure>"
+    )
 
 
 def collapsible(summary: str, body_html: str) -> str:
@@ -141,14 +147,15 @@ def page(title: str, meta: str, sections: Sequence[tuple[str, str]]) -> str:
     A page with a sortable table (``table(..., cls="sortable")``) carries
     `SORT_SCRIPT` inline: still one offline file.
     """
-    body = "".join(f'<section><h2 id="{esc(_anchor(h))}">{esc(h)}</h2>{content}</section>'
-                   for h, content in sections)
+    body = "".join(f'<section><h2 id="{esc(_anchor(h))}">{esc(h)}</h2>{content}</section>' for h, content in sections)
     if 'class="sortable"' in body:
         body += f"<script>{SORT_SCRIPT}</script>"
-    return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
-            f'<meta name="viewport" content="width=device-width, initial-scale=1">'
-            f"<title>{esc(title)}</title><style>{STYLE}</style></head>"
-            f'<body><main><h1>{esc(title)}</h1><p class="meta">{esc(meta)}</p>{body}</main></body></html>\n')
+    return (
+        f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
+        f'<meta name="viewport" content="width=device-width, initial-scale=1">'
+        f"<title>{esc(title)}</title><style>{STYLE}</style></head>"
+        f'<body><main><h1>{esc(title)}</h1><p class="meta">{esc(meta)}</p>{body}</main></body></html>\n'
+    )
 
 
 def _anchor(heading: str) -> str:

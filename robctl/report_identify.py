@@ -14,8 +14,9 @@ numbers come from `robctl.identify` (`check_conformance`), the same as
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -65,8 +66,9 @@ def _read_set(set_path: Path) -> tuple[dict[str, Any], str]:
     return raw, text
 
 
-def identification_sections(set_path: Path, data: Sequence[Path] = (),
-                            test_end: Sequence[dict[str, Any]] | None = None) -> tuple[list[tuple[str, str]], int]:
+def identification_sections(
+    set_path: Path, data: Sequence[Path] = (), test_end: Sequence[dict[str, Any]] | None = None
+) -> tuple[list[tuple[str, str]], int]:
     """The sections of an identified set's page, and how many data files were checked.
 
     The set in words (provenance), its intervals against the prior, the
@@ -96,10 +98,16 @@ def identification_sections(set_path: Path, data: Sequence[Path] = (),
     uset = load_uncertainty_file(set_path, robot)
     filt = DerivativeFilter(**(provenance.get("filter") or {}))
     stride = int(provenance.get("stride", 1) or 1)
-    named = [("training", _beside(Path(str(d.get("file"))), set_path))
-             for d in provenance.get("data") or [] if isinstance(d, dict)]
-    named += [("validation", _beside(Path(str(d.get("file"))), set_path))
-              for d in provenance.get("validation_data") or [] if isinstance(d, dict)]
+    named = [
+        ("training", _beside(Path(str(d.get("file"))), set_path))
+        for d in provenance.get("data") or []
+        if isinstance(d, dict)
+    ]
+    named += [
+        ("validation", _beside(Path(str(d.get("file"))), set_path))
+        for d in provenance.get("validation_data") or []
+        if isinstance(d, dict)
+    ]
     files, seen = [], set()
     for role, path in [(r, p) for r, p in named if p.exists()] + [("given", Path(p)) for p in data]:
         key = path.resolve()
@@ -116,13 +124,17 @@ def identification_sections(set_path: Path, data: Sequence[Path] = (),
     if test_end is None:
         test_end = (provenance.get("report") or {}).get("test_end") or []
     recorded = provenance.get("report") or {}
-    sections = [("Identified set", _set_words(raw, provenance, set_path, missing)),
-                ("Intervals", prior_table(recorded.get("generators") or [], recorded.get("disturbance") or [])
-                 + _intervals(raw, uset)),
-                ("Containment", _containment(checks)),
-                ("Test-end table", test_end_table(test_end)),
-                ("Band plots", _bands(checks, robot)),
-                ("Set file", collapsible(set_path.name, preformatted(text)))]
+    sections = [
+        ("Identified set", _set_words(raw, provenance, set_path, missing)),
+        (
+            "Intervals",
+            prior_table(recorded.get("generators") or [], recorded.get("disturbance") or []) + _intervals(raw, uset),
+        ),
+        ("Containment", _containment(checks)),
+        ("Test-end table", test_end_table(test_end)),
+        ("Band plots", _bands(checks, robot)),
+        ("Set file", collapsible(set_path.name, preformatted(text))),
+    ]
     return sections, len(checks)
 
 
@@ -134,21 +146,34 @@ def prior_table(generators: Sequence[dict[str, Any]], disturbance: Sequence[dict
     The last column is the identified width as a share of the prior's.
     """
     rows = []
-    for g in [*generators, *[{**d, "parameter": f"disturbance, {d.get('joint')}", "unit": "N·m",
-                             "excited": True} for d in disturbance]]:
+    for g in [
+        *generators,
+        *[{**d, "parameter": f"disturbance, {d.get('joint')}", "unit": "N·m", "excited": True} for d in disturbance],
+    ]:
         if not g.get("excited", True):
             continue
         lo, hi, plo, phi = (g.get(k) for k in ("lower", "upper", "prior_lower", "prior_upper"))
         share = (hi - lo) / (phi - plo) if None not in (lo, hi, plo, phi) and phi > plo else None
-        rows.append([str(g.get("parameter")), Cell(str(g.get("unit", "")), "unit"), Cell(_interval(lo, hi), "num"),
-                     Cell(_interval(plo, phi), "num"), Cell(format_fraction(share), "num")])
+        rows.append(
+            [
+                str(g.get("parameter")),
+                Cell(str(g.get("unit", "")), "unit"),
+                Cell(_interval(lo, hi), "num"),
+                Cell(_interval(plo, phi), "num"),
+                Cell(format_fraction(share), "num"),
+            ]
+        )
     if not rows:
         return ""
     skipped = sum(not g.get("excited", True) for g in generators)
-    legend = '<p class="legend">Width: the identified interval\'s width as a share of the prior\'s.'
-    legend += (f" {skipped} generator(s) not excited by the data (kept at the prior, not shown)." if skipped else "")
-    return ("<h3>Identified against the prior</h3>" + table(["generator", "unit", "identified", "prior", "width"],
-                                                              rows) + legend + "</p><h3>The set's parameters</h3>")
+    legend = "<p class=\"legend\">Width: the identified interval's width as a share of the prior's."
+    legend += f" {skipped} generator(s) not excited by the data (kept at the prior, not shown)." if skipped else ""
+    return (
+        "<h3>Identified against the prior</h3>"
+        + table(["generator", "unit", "identified", "prior", "width"], rows)
+        + legend
+        + "</p><h3>The set's parameters</h3>"
+    )
 
 
 def _interval(lo: float | None, hi: float | None) -> str:
@@ -165,34 +190,60 @@ def _beside(path: Path, set_path: Path) -> Path:
 def test_end_table(rows: Sequence[dict[str, Any]]) -> str:
     """The test-end criterion of seed 001 §IV (the fit on the first L samples), as ``robctl identify`` prints it."""
     if not rows:
-        return ("<p>Not computed (<code>robctl identify --test-end N</code>, or the step's "
-                "<code>identification.fit.test_end_levels</code>).</p>")
-    body = [[Cell(str(r.get("samples")), "num"), Cell(format_value(r.get("mean_width")), "num"),
-             Cell(format_value(r.get("disturbance_radius_sum")), "num"),
-             Cell(format_fraction(r.get("contained_fraction_all")), "num")] for r in rows]
-    legend = ('<p class="legend">Each row fits the set on the first L samples only and checks it on all of them: '
-              "when the containment stops growing, more data of the same kind adds little (seed 001 §IV).</p>")
+        return (
+            "<p>Not computed (<code>robctl identify --test-end N</code>, or the step's "
+            "<code>identification.fit.test_end_levels</code>).</p>"
+        )
+    body = [
+        [
+            Cell(str(r.get("samples")), "num"),
+            Cell(format_value(r.get("mean_width")), "num"),
+            Cell(format_value(r.get("disturbance_radius_sum")), "num"),
+            Cell(format_fraction(r.get("contained_fraction_all")), "num"),
+        ]
+        for r in rows
+    ]
+    legend = (
+        '<p class="legend">Each row fits the set on the first L samples only and checks it on all of them: '
+        "when the containment stops growing, more data of the same kind adds little (seed 001 §IV).</p>"
+    )
     return table(["L", "mean width per joint [N·m]", "Σ d_r [N·m]", "all samples inside"], body) + legend
 
 
 def _set_words(raw: dict[str, Any], provenance: dict[str, Any], path: Path, missing: Sequence[Path]) -> str:
     solver = provenance.get("solver") or {}
-    items = [("File", f"`{path}`"), ("Robot", f"`{raw.get('robot')}`"),
-             ("Method", str(provenance.get("method", "—"))),
-             ("Structure", str(provenance.get("structure", "—"))),
-             ("Fit", f"norm {provenance.get('norm', '?')}, safety factor {provenance.get('safety_factor', '?')}, "
-                     f"objective {format_value(provenance.get('objective'))} {provenance.get('objective_unit', '')}"),
-             ("Filter", ", ".join(f"{k} = {v}" for k, v in (provenance.get("filter") or {}).items()
-                                  if v is not None) + f"; stride {provenance.get('stride', 1)}"),
-             ("Solver", f"{solver.get('name', '?')} ({solver.get('status', '?')}, {solver.get('method', '?')}, "
-                        f"{solver.get('rounds', '?')} rounds, {solver.get('rows', '?')} of "
-                        f"{solver.get('total_rows', '?')} rows)"),
-             ("Training data", "; ".join(f"`{d.get('file')}` ({d.get('samples')} samples, sha256 "
-                                         f"{str(d.get('sha256', ''))[:12]})" for d in provenance.get("data") or [])
-              or "—")]
+    items = [
+        ("File", f"`{path}`"),
+        ("Robot", f"`{raw.get('robot')}`"),
+        ("Method", str(provenance.get("method", "—"))),
+        ("Structure", str(provenance.get("structure", "—"))),
+        (
+            "Fit",
+            f"norm {provenance.get('norm', '?')}, safety factor {provenance.get('safety_factor', '?')}, "
+            f"objective {format_value(provenance.get('objective'))} {provenance.get('objective_unit', '')}",
+        ),
+        (
+            "Filter",
+            ", ".join(f"{k} = {v}" for k, v in (provenance.get("filter") or {}).items() if v is not None)
+            + f"; stride {provenance.get('stride', 1)}",
+        ),
+        (
+            "Solver",
+            f"{solver.get('name', '?')} ({solver.get('status', '?')}, {solver.get('method', '?')}, "
+            f"{solver.get('rounds', '?')} rounds, {solver.get('rows', '?')} of "
+            f"{solver.get('total_rows', '?')} rows)",
+        ),
+        (
+            "Training data",
+            "; ".join(
+                f"`{d.get('file')}` ({d.get('samples')} samples, sha256 {str(d.get('sha256', ''))[:12]})"
+                for d in provenance.get("data") or []
+            )
+            or "—",
+        ),
+    ]
     if missing:
-        items.append(("Not found here", ", ".join(f"`{p}`" for p in missing)
-                      + " — its containment is not recomputed"))
+        items.append(("Not found here", ", ".join(f"`{p}`" for p in missing) + " — its containment is not recomputed"))
     return definition_list(items)
 
 
@@ -205,17 +256,30 @@ def _intervals(raw: dict[str, Any], uset: Any) -> str:
         for j, (name, step) in enumerate(column.items()):
             c = float(center.get(name, 0.0))
             r = abs(float(step))
-            rows.append([str(g.get("name")) if j == 0 else "", Cell(name, "unit"), Cell(format_value(c), "num"),
-                         Cell(format_value(r), "num"),
-                         Cell(f"[{format_value(c - r)}, {format_value(c + r)}]", "num")])
+            rows.append(
+                [
+                    str(g.get("name")) if j == 0 else "",
+                    Cell(name, "unit"),
+                    Cell(format_value(c), "num"),
+                    Cell(format_value(r), "num"),
+                    Cell(f"[{format_value(c - r)}, {format_value(c + r)}]", "num"),
+                ]
+            )
     disturbance = raw.get("disturbance") or {}
-    text = table(["generator", "parameter", "centre", "radius", "interval"], rows) if rows else \
-        "<p>No generator: a single parameter point.</p>"
+    text = (
+        table(["generator", "parameter", "centre", "radius", "interval"], rows)
+        if rows
+        else "<p>No generator: a single parameter point.</p>"
+    )
     d_c = np.atleast_1d(np.asarray(disturbance.get("center", uset.disturbance.center), dtype=float))
     d_r = np.atleast_1d(np.asarray(disturbance.get("radius", uset.disturbance.radius), dtype=float))
     text += "<h3>Disturbance box [N·m]</h3>" + table(
-        ["joint", "centre", "radius"], [[Cell(str(i + 1), "num"), Cell(format_value(c), "num"),
-                                         Cell(format_value(r), "num")] for i, (c, r) in enumerate(zip(d_c, d_r))])
+        ["joint", "centre", "radius"],
+        [
+            [Cell(str(i + 1), "num"), Cell(format_value(c), "num"), Cell(format_value(r), "num")]
+            for i, (c, r) in enumerate(zip(d_c, d_r))
+        ],
+    )
     return text
 
 
@@ -227,14 +291,21 @@ def _containment(checks: Sequence[tuple[Any, ...]]) -> str:
         fraction = float(report.get("contained_fraction", float("nan")))
         outside = int(np.sum(report.get("outside") or 0))
         pairs = int(samples.t.size) * int(np.size(report.get("outside") or [0]))
-        rows.append([role, Cell(path.name), Cell(str(int(samples.t.size)), "num"),
-                     Cell(format_fraction(fraction, pairs - outside, pairs), "num"),
-                     Cell(str(outside), "num"),
-                     Cell("pass", "pass") if outside == 0 else Cell("outside", "fail" if role == "training"
-                                                                    else "info")])
-    legend = ('<p class="legend">Contained: the fraction of (sample, joint) pairs whose measured torque lies in the '
-              "set's predicted interval (1e-9 of the largest |τ| of rounding). Reachset conformance asks this of the "
-              "training data; on other data it is the validation (seed 001 §III-C).</p>")
+        rows.append(
+            [
+                role,
+                Cell(path.name),
+                Cell(str(int(samples.t.size)), "num"),
+                Cell(format_fraction(fraction, pairs - outside, pairs), "num"),
+                Cell(str(outside), "num"),
+                Cell("pass", "pass") if outside == 0 else Cell("outside", "fail" if role == "training" else "info"),
+            ]
+        )
+    legend = (
+        '<p class="legend">Contained: the fraction of (sample, joint) pairs whose measured torque lies in the '
+        "set's predicted interval (1e-9 of the largest |τ| of rounding). Reachset conformance asks this of the "
+        "training data; on other data it is the validation (seed 001 §III-C).</p>"
+    )
     return table(["data", "file", "samples", "contained", "outside (joint-samples)", "verdict"], rows) + legend
 
 
@@ -243,7 +314,12 @@ def _bands(checks: Sequence[tuple[Any, ...]], robot: Any) -> str:
 
     parts = []
     for role, path, samples, _, lower, upper in checks:
-        parts.append(figure(torque_interval_figure(samples.t, samples.tau, lower, upper, robot.joint_names,
-                                                   f"{robot.name}: {path.name} ({role})"),
-                            f"{path.name} ({role}): measured torque in the set's predicted interval"))
+        parts.append(
+            figure(
+                torque_interval_figure(
+                    samples.t, samples.tau, lower, upper, robot.joint_names, f"{robot.name}: {path.name} ({role})"
+                ),
+                f"{path.name} ({role}): measured torque in the set's predicted interval",
+            )
+        )
     return "".join(parts) or "<p>No data file.</p>"

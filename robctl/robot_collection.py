@@ -36,25 +36,30 @@ class CollectionRobot:
 
 
 COLLECTION: dict[str, CollectionRobot] = {
-    "panda": CollectionRobot("panda_description/urdf/panda.urdf",
-                             "Franka Emika Panda, 7 DoF (fingers locked at 0 m)",
-                             (("panda_finger_joint1", 0.0), ("panda_finger_joint2", 0.0))),
-    "kinova": CollectionRobot("kinova_description/robots/kinova.urdf",
-                              "Kinova Jaco 2 j2s6s200, 6 DoF (joints 1, 4, 6 continuous)"),
+    "panda": CollectionRobot(
+        "panda_description/urdf/panda.urdf",
+        "Franka Emika Panda, 7 DoF (fingers locked at 0 m)",
+        (("panda_finger_joint1", 0.0), ("panda_finger_joint2", 0.0)),
+    ),
+    "kinova": CollectionRobot(
+        "kinova_description/robots/kinova.urdf", "Kinova Jaco 2 j2s6s200, 6 DoF (joints 1, 4, 6 continuous)"
+    ),
     "xarm7": CollectionRobot("xarm_description/urdf/xarm7.urdf", "UFactory xArm 7, 7 DoF"),
     "ur3": CollectionRobot("ur_description/urdf/ur3_robot.urdf", "Universal Robots UR3, 6 DoF"),
     "ur5": CollectionRobot("ur_description/urdf/ur5_robot.urdf", "Universal Robots UR5, 6 DoF"),
-    "ur10": CollectionRobot("ur_description/urdf/ur10_robot.urdf",
-                            "Universal Robots UR10, 6 DoF"),
-    "z1": CollectionRobot("z1_description/urdf/z1.urdf", "Unitree Z1, 6 DoF (gripper locked at 0 rad)",
-                          (("jointGripper", 0.0),)),
-    "so101": CollectionRobot("so_arm_description/urdf/so101.urdf",
-                             "SO-ARM101, 5 DoF (gripper locked at 0 rad)", (("gripper", 0.0),)),
-    "double_pendulum": CollectionRobot("double_pendulum_description/urdf/double_pendulum.urdf",
-                                       "double pendulum, 2 DoF"),
+    "ur10": CollectionRobot("ur_description/urdf/ur10_robot.urdf", "Universal Robots UR10, 6 DoF"),
+    "z1": CollectionRobot(
+        "z1_description/urdf/z1.urdf", "Unitree Z1, 6 DoF (gripper locked at 0 rad)", (("jointGripper", 0.0),)
+    ),
+    "so101": CollectionRobot(
+        "so_arm_description/urdf/so101.urdf", "SO-ARM101, 5 DoF (gripper locked at 0 rad)", (("gripper", 0.0),)
+    ),
+    "double_pendulum": CollectionRobot(
+        "double_pendulum_description/urdf/double_pendulum.urdf", "double pendulum, 2 DoF"
+    ),
     "double_pendulum_continuous": CollectionRobot(
-        "double_pendulum_description/urdf/double_pendulum_continuous.urdf",
-        "double pendulum, 2 continuous joints"),
+        "double_pendulum_description/urdf/double_pendulum_continuous.urdf", "double pendulum, 2 continuous joints"
+    ),
 }
 """The fixed-base arms of example-robot-data robctl knows (names as ``example-robot-data:NAME``)."""
 
@@ -76,6 +81,7 @@ def collection_dir() -> Path | None:
         candidates.append(Path(str(dist.locate_file("cmeel.prefix/share/example-robot-data/robots"))))
     try:
         from example_robot_data.path import EXAMPLE_ROBOT_DATA_MODEL_DIR
+
         candidates.append(Path(EXAMPLE_ROBOT_DATA_MODEL_DIR))
     except Exception:  # not installed, or a version without that module
         pass
@@ -97,18 +103,23 @@ def collection_robots() -> dict[str, str]:
 
 def collection_entry(ref: str) -> tuple[str, CollectionRobot, Path]:
     """Name, entry and URDF path of ``example-robot-data:NAME``."""
-    name = ref[len(COLLECTION_PREFIX):]
+    name = ref[len(COLLECTION_PREFIX) :]
     if name not in COLLECTION:
-        raise SpecError(f"unknown robot {ref!r}{did_you_mean(ref, list(collection_robots()))}; Pinocchio's "
-                        f"collection (example-robot-data) offers: {', '.join(COLLECTION)}", path="robot")
+        raise SpecError(
+            f"unknown robot {ref!r}{did_you_mean(ref, list(collection_robots()))}; Pinocchio's "
+            f"collection (example-robot-data) offers: {', '.join(COLLECTION)}",
+            path="robot",
+        )
     root = collection_dir()
     if root is None:
-        raise SpecError(f"robot {ref!r} needs Pinocchio's robot collection, which is not installed: "
-                        f"{COLLECTION_INSTALL}", path="robot")
+        raise SpecError(
+            f"robot {ref!r} needs Pinocchio's robot collection, which is not installed: {COLLECTION_INSTALL}",
+            path="robot",
+        )
     path = root / COLLECTION[name].urdf
     if not path.is_file():
-        raise SpecError(f"robot {ref!r}: {path} is not in the installed example-robot-data "
-                        f"{collection_version() or '?'}", path="robot")
+        raise SpecError(
+            f"robot {ref!r}: {path} is not in the installed example-robot-data {collection_version() or '?'}",
+            path="robot",
+        )
     return name, COLLECTION[name], path
-
-

@@ -36,13 +36,13 @@ class RobotRef(SpecModel):
     """
 
     urdf: str | None = Field(None, min_length=1, description="URDF (or .urdf.xacro) path, relative to the spec")
-    name: str | None = Field(None, min_length=1,
-                             description="bundled robot name or example-robot-data:NAME")
+    name: str | None = Field(None, min_length=1, description="bundled robot name or example-robot-data:NAME")
     lock: dict[str, float] | None = Field(
-        None, description="joints held fixed at these positions (rad or m), removed from the model")
+        None, description="joints held fixed at these positions (rad or m), removed from the model"
+    )
 
     @model_validator(mode="after")
-    def _one_source(self) -> "RobotRef":
+    def _one_source(self) -> RobotRef:
         if (self.urdf is None) == (self.name is None):
             raise ValueError("give exactly one of `urdf:` or `name:`")
         return self

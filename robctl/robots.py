@@ -65,8 +65,10 @@ from .yamlio import load_yaml
 N_BODY_PARAMS = 10
 BODY_PARAM_NAMES = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
 JOINT_PARAM_NAMES = ("armature", "viscous", "coulomb")
-THETA_UNITS = ("per parameter (names in /plant param_names): kg (m), kg*m (mx, my, mz), kg*m^2 (inertias, "
-               "armature), N*m*s/rad (viscous), N*m (coulomb)")
+THETA_UNITS = (
+    "per parameter (names in /plant param_names): kg (m), kg*m (mx, my, mz), kg*m^2 (inertias, "
+    "armature), N*m*s/rad (viscous), N*m (coulomb)"
+)
 """The ``units`` text of a logged parameter vector θ (mixed units, in `Robot.param_names` order)."""
 
 
@@ -78,8 +80,10 @@ class JointSidecar(SpecModel):
     armature: float = Field(0.0, ge=0, description="reflected rotor inertia, kg·m²")
     torque_limit: float | None = Field(None, gt=0, description="|tau| limit, N·m")
     torque_per_amp: float | None = Field(
-        None, description="signed gain from logged motor current to joint torque (K_T × gear ratio), N·m/A; "
-                          "read by `robctl identify --effort current`")
+        None,
+        description="signed gain from logged motor current to joint torque (K_T × gear ratio), N·m/A; "
+        "read by `robctl identify --effort current`",
+    )
 
 
 class RobotSidecar(SpecModel):
@@ -93,8 +97,7 @@ class RobotSidecar(SpecModel):
     description: str = ""
     source: str = ""
     gravity: tuple[float, float, float] = (0.0, 0.0, -9.81)
-    coulomb_velocity_scale: float = Field(
-        1e-2, gt=0, description="v_s of fc·tanh(v/v_s), rad/s")
+    coulomb_velocity_scale: float = Field(1e-2, gt=0, description="v_s of fc·tanh(v/v_s), rad/s")
     joints: dict[str, JointSidecar] = Field(default_factory=dict)
     uncertainty: dict[str, Any] | None = None
     motors: dict[str, Any] | None = None
@@ -130,8 +133,14 @@ class Robot:
         `reference` (default: the URDF path).
     """
 
-    def __init__(self, urdf_path: Path, sidecar: RobotSidecar, name: str,
-                 lock: Mapping[str, float] | None = None, reference: str | dict | None = None) -> None:
+    def __init__(
+        self,
+        urdf_path: Path,
+        sidecar: RobotSidecar,
+        name: str,
+        lock: Mapping[str, float] | None = None,
+        reference: str | dict | None = None,
+    ) -> None:
         self.name = name
         self.urdf_path = Path(urdf_path)
         self.sidecar = sidecar
@@ -144,21 +153,28 @@ class Robot:
         self.model.gravity.linear = np.asarray(sidecar.gravity, dtype=float)
         self.n = self.model.nv
         self.joint_names = [self.model.names[j] for j in range(1, self.model.njoints)]
-        self.bodies = [BodyInfo(j, self.model.names[j], link_of_joint(self.model, j))
-                       for j in range(1, self.model.njoints)]
+        self.bodies = [
+            BodyInfo(j, self.model.names[j], link_of_joint(self.model, j)) for j in range(1, self.model.njoints)
+        ]
         unknown = set(sidecar.joints) - set(self.joint_names) - set(self.locked)
         if unknown:
             name0 = sorted(unknown)[0]
-            raise SpecError(f"unknown joint {name0!r}{did_you_mean(name0, self.joint_names)}"
-                            f" (joints: {', '.join(self.joint_names)})",
-                            path=f"joints.{name0}", file=str(_sidecar_path(self.urdf_path)))
+            raise SpecError(
+                f"unknown joint {name0!r}{did_you_mean(name0, self.joint_names)}"
+                f" (joints: {', '.join(self.joint_names)})",
+                path=f"joints.{name0}",
+                file=str(_sidecar_path(self.urdf_path)),
+            )
         joint_data = [sidecar.joints.get(j, JointSidecar()) for j in self.joint_names]
         urdf_effort = _urdf_limits(self.model.effortLimit)
-        self.torque_limit = np.array([effort if jd.torque_limit is None else jd.torque_limit
-                                      for jd, effort in zip(joint_data, urdf_effort)])
+        self.torque_limit = np.array(
+            [effort if jd.torque_limit is None else jd.torque_limit for jd, effort in zip(joint_data, urdf_effort)]
+        )
         """|τ| limit per joint, N·m: the sidecar's, else the URDF's ``effort``, else inf."""
-        sources = ["sidecar" if jd.torque_limit is not None else "URDF" if np.isfinite(effort) else "none"
-                   for jd, effort in zip(joint_data, urdf_effort)]
+        sources = [
+            "sidecar" if jd.torque_limit is not None else "URDF" if np.isfinite(effort) else "none"
+            for jd, effort in zip(joint_data, urdf_effort)
+        ]
         self.torque_limit_source = sources[0] if len(set(sources)) == 1 else ", ".join(sources)
         """Where `torque_limit` came from (``sidecar``, ``URDF``, ``none``, or one word per joint)."""
         self.velocity_limit = _urdf_limits(self.model.velocityLimit)
@@ -168,8 +184,10 @@ class Robot:
         """URDF type of each joint (``revolute``, ``continuous``, ``prismatic``)."""
         self.joint_units = [JointUnits.of(t) for t in self.joint_types]
         """`JointUnits` of each joint: rad, rad/s, N·m... or, for a prismatic joint, m, m/s, N, N·s/m, kg."""
-        lower, upper = (np.array(self.model.lowerPositionLimit, dtype=float),
-                        np.array(self.model.upperPositionLimit, dtype=float))
+        lower, upper = (
+            np.array(self.model.lowerPositionLimit, dtype=float),
+            np.array(self.model.upperPositionLimit, dtype=float),
+        )
         unset = ~(lower < upper) | (lower < -1e300) | (upper > 1e300)  # no <limit>, or a continuous joint
         lower[unset], upper[unset] = -np.inf, np.inf
         self.position_limit = (lower, upper)
@@ -216,8 +234,7 @@ class Robot:
     def _frame_id(self, link: str) -> int:
         if not self.model.existFrame(link) or link == "universe":
             names = [f.name for f in self.model.frames if f.type == pin.FrameType.BODY]
-            raise KeyError(f"no link {link!r} in robot {self.name}"
-                           f"{did_you_mean(link, names)}")
+            raise KeyError(f"no link {link!r} in robot {self.name}{did_you_mean(link, names)}")
         return self.model.getFrameId(link)
 
     def joint_param_slice(self, kind: str) -> slice:
@@ -233,11 +250,11 @@ class Robot:
         except ValueError:
             raise KeyError(f"no parameter {name!r}{did_you_mean(name, self.param_names)}") from None
 
-    def dynamics(self, theta: np.ndarray) -> "Dynamics":
+    def dynamics(self, theta: np.ndarray) -> Dynamics:
         """A `Dynamics` bound to parameter vector ``theta``."""
         return Dynamics(self, theta)
 
-    def regressor(self) -> "Regressor":
+    def regressor(self) -> Regressor:
         """A new `Regressor` workspace for this robot."""
         return Regressor(self)
 
@@ -266,7 +283,7 @@ class Dynamics:
         self.n = robot.n
         self.model = robot.model.copy()
         for i, body in enumerate(robot.bodies):
-            pi = theta[N_BODY_PARAMS * i: N_BODY_PARAMS * (i + 1)]
+            pi = theta[N_BODY_PARAMS * i : N_BODY_PARAMS * (i + 1)]
             self.model.inertias[body.joint_id] = pin.Inertia.FromDynamicParameters(pi)
         self.model.armature = theta[robot.joint_param_slice("armature")].copy()
         self.viscous = theta[robot.joint_param_slice("viscous")].copy()
@@ -315,8 +332,7 @@ class Dynamics:
         tau += self._friction(v)
         return tau
 
-    def passivity_inverse_dynamics(self, q: np.ndarray, v: np.ndarray, v_a: np.ndarray,
-                                   a_a: np.ndarray) -> np.ndarray:
+    def passivity_inverse_dynamics(self, q: np.ndarray, v: np.ndarray, v_a: np.ndarray, a_a: np.ndarray) -> np.ndarray:
         """M(q) a_a + C(q, v) v_a + g(q) + f(v), N·m: the form of seed 001 eq. (23).
 
         Equals `inverse_dynamics` when v_a = v and a_a is the acceleration.
@@ -351,8 +367,8 @@ class RegressorWorkspace:
         flat, stride = self.Y.reshape(-1), robot.n_params + 1
         self._body = self.Y[:, :nb]
         self._armature = flat[nb::stride][:n]
-        self._viscous = flat[nb + n::stride][:n]
-        self._coulomb = flat[nb + 2 * n::stride][:n]
+        self._viscous = flat[nb + n :: stride][:n]
+        self._coulomb = flat[nb + 2 * n :: stride][:n]
 
 
 class Regressor(RegressorWorkspace):
@@ -375,6 +391,7 @@ class Regressor(RegressorWorkspace):
 
 
 # -- loading ------------------------------------------------------------------
+
 
 def _urdf_limits(values: np.ndarray) -> np.ndarray:
     """URDF ``effort``/``velocity`` limits (n,), inf where not given (0, as the bundled URDFs write it)."""
@@ -435,12 +452,16 @@ def collection_sidecar(name: str, entry: CollectionRobot, model: pin.Model) -> R
         description=entry.description,
         source=f"example-robot-data {collection_version() or '?'}: {entry.urdf}",
         uncertainty={"scale": COLLECTION_SCALE, "payload": {"link": last, "mass": [0.0, payload]}},
-        notes=["No robctl sidecar ships with example-robot-data: no friction or armature, torque limits from the "
-               "URDF's effort limits, default uncertainty ±10 % on every body parameter plus a payload of 0 to "
-               "10 % of the moving mass at the last link."])
+        notes=[
+            "No robctl sidecar ships with example-robot-data: no friction or armature, torque limits from the "
+            "URDF's effort limits, default uncertainty ±10 % on every body parameter plus a payload of 0 to "
+            "10 % of the moving mass at the last link."
+        ],
+    )
 
 
 # -- references ------------------------------------------------------------------
+
 
 def resolve_robot_path(ref: str, spec_dir: Path | None) -> Path:
     """URDF path for a robot reference: a bundled name, ``example-robot-data:NAME`` or a path (relative to the spec)."""
@@ -452,9 +473,12 @@ def resolve_robot_path(ref: str, spec_dir: Path | None) -> Path:
         if (folder / f"{ref}.urdf").is_file():
             return folder / f"{ref}.urdf"
     names = list(available_robots())
-    raise SpecError(f"unknown robot {ref!r}{did_you_mean(ref, names)}; "
-                    f"available: {', '.join(names)}, {COLLECTION_PREFIX}NAME (robctl list robots), "
-                    "or give a .urdf path", path="robot")
+    raise SpecError(
+        f"unknown robot {ref!r}{did_you_mean(ref, names)}; "
+        f"available: {', '.join(names)}, {COLLECTION_PREFIX}NAME (robctl list robots), "
+        "or give a .urdf path",
+        path="robot",
+    )
 
 
 def _urdf_file(ref: str, spec_dir: Path | None, key: str) -> Path:

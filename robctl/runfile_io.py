@@ -19,7 +19,6 @@ from .errors import RunWriteError, SpecError
 UNWRITABLE = {errno.EACCES, errno.EPERM, errno.EROFS, errno.ENOTDIR}
 
 
-
 class GuardedFile:
     """The run file as HDF5 writes it (h5py's file-object driver), shielding HDF5 from write failures.
 
@@ -67,7 +66,7 @@ class GuardedFile:
         size = len(view)
         while self.error is None and len(view):
             try:
-                view = view[self.raw.write(view):]  # an unbuffered write may be short
+                view = view[self.raw.write(view) :]  # an unbuffered write may be short
             except OSError as err:
                 self.error = err
         return size

@@ -129,6 +129,7 @@ SATURATED_MEANINGS = ("not_saturated", "saturated")
 FLAGS_ATTR = "robctl_flags"
 """Attribute listing a group's (or the root's) flag attributes, stored 0/1 and read back as ``bool``."""
 
+
 @dataclass(frozen=True)
 class Series:
     """A logged time series.
@@ -194,23 +195,46 @@ class RunWriter:
         dimension ``joint``); without them, no ``joint`` dimension.
     """
 
-    def __init__(self, path: Path, n_samples: int, series: dict[str, Series], attrs: dict[str, Any],
-                 groups: dict[str, dict[str, Any]], joint_names: Sequence[str] = ()) -> None:
+    def __init__(
+        self,
+        path: Path,
+        n_samples: int,
+        series: dict[str, Series],
+        attrs: dict[str, Any],
+        groups: dict[str, dict[str, Any]],
+        joint_names: Sequence[str] = (),
+    ) -> None:
         self.path = unique_path(_output_dir(path))
         self.partial = self.path.with_name(self.path.name + ".partial")
         self.buffers = {name: np.zeros((n_samples, *s.shape), dtype=s.dtype) for name, s in series.items()}
         self.flushed = 0
         self.io = GuardedFile.create(self.partial)
         self.file = h5py.File(self.io, "w")
-        self._set_attrs(self.file, {"robctl_version": __version__, "layout_version": LAYOUT_VERSION,
-                                    "Conventions": CONVENTIONS, **attrs, "complete": False, "status": "running"})
+        self._set_attrs(
+            self.file,
+            {
+                "robctl_version": __version__,
+                "layout_version": LAYOUT_VERSION,
+                "Conventions": CONVENTIONS,
+                **attrs,
+                "complete": False,
+                "status": "running",
+            },
+        )
         for group, group_attrs in groups.items():
             self.write_group(group, group_attrs)
         for name, s in series.items():
             chunk_rows = max(1, min(n_samples, CHUNK_ROWS))
-            ds = self.file.create_dataset(name, shape=(0, *s.shape), maxshape=(None, *s.shape),
-                                          dtype=s.dtype, chunks=(chunk_rows, *s.shape),
-                                          compression="gzip", compression_opts=4, shuffle=True)
+            ds = self.file.create_dataset(
+                name,
+                shape=(0, *s.shape),
+                maxshape=(None, *s.shape),
+                dtype=s.dtype,
+                chunks=(chunk_rows, *s.shape),
+                compression="gzip",
+                compression_opts=4,
+                shuffle=True,
+            )
             _series_attrs(ds, name, s)
         label_dimensions(self.file, joint_names)
         self.file.flush()
@@ -243,13 +267,12 @@ class RunWriter:
         for name, buf in self.buffers.items():
             ds = self.file[name]
             ds.resize(upto, axis=0)
-            ds[self.flushed:upto] = buf[self.flushed:upto]
+            ds[self.flushed : upto] = buf[self.flushed : upto]
         self.flushed = upto
         self.file.flush()
         self._check("write")
 
-    def finish(self, status: str, n_rows: int, attrs: dict[str, Any],
-               summary: dict[str, Any]) -> Path:
+    def finish(self, status: str, n_rows: int, attrs: dict[str, Any], summary: dict[str, Any]) -> Path:
         """Flush ``n_rows`` rows, set status and summary, close, rename; returns the path.
 
         Raises `RunWriteError` (the partial file removed) if any of it fails to reach the disk.
@@ -385,11 +408,13 @@ def _attr(value: Any) -> Any:
         return np.asarray(value, dtype=float)
     if isinstance(value, dict):
         import json
+
         return json.dumps(value, default=float)
     return value
 
 
 # -- reading ----------------------------------------------------------------------
+
 
 @dataclass
 class RunData:
@@ -458,8 +483,9 @@ def read_run(path: Path, series: bool | list[str] = False) -> RunData:
         Missing, or no regular file (a FIFO would block the open forever).
     """
     check_input_file(path, MAX_RUN_FILE_BYTES, "run file")
-    busy = RunFileError("still being written by a running robctl (its file is complete when the run ends)",
-                        file=str(path))
+    busy = RunFileError(
+        "still being written by a running robctl (its file is complete when the run ends)", file=str(path)
+    )
     if being_written(Path(path)):
         raise busy
     try:
@@ -474,9 +500,11 @@ def read_run(path: Path, series: bool | list[str] = False) -> RunData:
         _check_links(f, Path(path))
         layout = _layout(f)
         if layout > LAYOUT_VERSION:
-            raise RunFileError(f"a run file of layout {layout}, written by robctl {_py(f.attrs['robctl_version'])}: "
-                               f"this robctl ({__version__}) reads layouts up to {LAYOUT_VERSION}; upgrade robctl",
-                               file=str(path))
+            raise RunFileError(
+                f"a run file of layout {layout}, written by robctl {_py(f.attrs['robctl_version'])}: "
+                f"this robctl ({__version__}) reads layouts up to {LAYOUT_VERSION}; upgrade robctl",
+                file=str(path),
+            )
         missing = [key for key in REQUIRED_ATTRS if key not in f.attrs]
         if missing:
             raise RunFileError(f"malformed robctl run file (no root attribute {', '.join(missing)})", file=str(path))
@@ -533,6 +561,7 @@ def _check_layout(f: h5py.File, path: Path, attrs: dict[str, Any]) -> None:
     series whose rows are not N, and more declared data than the file can
     hold (`MAX_EXPANSION`, `MAX_DECLARED_SLACK`).
     """
+
     def refuse(message: str) -> RunFileError:
         return RunFileError(f"malformed robctl run file ({message})", file=str(path))
 
@@ -563,7 +592,9 @@ def _check_layout(f: h5py.File, path: Path, attrs: dict[str, Any]) -> None:
         declared += int(np.prod(shape, dtype=object)) * ds.dtype.itemsize
     size = os.stat(path).st_size
     if declared > MAX_EXPANSION * size + MAX_DECLARED_SLACK:
-        raise refuse(f"its datasets declare {format_size(declared)} of data, more than a file of {format_size(size)} can hold")
+        raise refuse(
+            f"its datasets declare {format_size(declared)} of data, more than a file of {format_size(size)} can hold"
+        )
 
 
 def _check_links(f: h5py.File, path: Path) -> None:
@@ -572,11 +603,16 @@ def _check_links(f: h5py.File, path: Path) -> None:
     f.visititems_links(lambda name, link: links.append((name, link)) if len(links) < 100_000 else True)
     for name, link in links:
         if isinstance(link, h5py.ExternalLink):
-            raise RunFileError(f"malformed robctl run file (/{name} is an external link to {link.filename}:"
-                               f"{link.path}; run files have no links, and robctl does not follow one)", file=str(path))
+            raise RunFileError(
+                f"malformed robctl run file (/{name} is an external link to {link.filename}:"
+                f"{link.path}; run files have no links, and robctl does not follow one)",
+                file=str(path),
+            )
         if isinstance(link, h5py.SoftLink):
-            raise RunFileError(f"malformed robctl run file (/{name} is a soft link to {link.path}; run files "
-                               "have no links)", file=str(path))
+            raise RunFileError(
+                f"malformed robctl run file (/{name} is a soft link to {link.path}; run files have no links)",
+                file=str(path),
+            )
 
 
 def _short(value: Any) -> str:
@@ -613,8 +649,9 @@ def run_spec_data(run: RunData) -> dict[str, Any]:
     try:
         data, _ = load_yaml_text(text, f"{run.path} (spec_yaml)")
     except SpecError as err:
-        raise RunFileError(f"malformed robctl run file (root attribute spec_yaml: {err.message})",
-                           file=str(run.path), line=err.line) from None
+        raise RunFileError(
+            f"malformed robctl run file (root attribute spec_yaml: {err.message})", file=str(run.path), line=err.line
+        ) from None
     return data if isinstance(data, dict) else {}
 
 
@@ -631,8 +668,8 @@ def _unflatten(attrs: dict[str, Any], path: Path | None = None, group: str = "")
     `RunFileError` (naming the file and ``group/key``) if a ``<name>_shape``
     is not a list of non-negative integers whose product is the size of ``<name>``.
     """
-    for key in [k for k in attrs if k.endswith(SHAPE_SUFFIX) and k[:-len(SHAPE_SUFFIX)] in attrs]:
-        name = key[:-len(SHAPE_SUFFIX)]
+    for key in [k for k in attrs if k.endswith(SHAPE_SUFFIX) and k[: -len(SHAPE_SUFFIX)] in attrs]:
+        name = key[: -len(SHAPE_SUFFIX)]
         shape, value = attrs.pop(key), attrs[name]
         try:
             dims = tuple(int(x) for x in np.atleast_1d(np.asarray(shape)).tolist())
@@ -640,9 +677,11 @@ def _unflatten(attrs: dict[str, Any], path: Path | None = None, group: str = "")
                 raise ValueError
             attrs[name] = np.reshape(np.asarray(value), dims)
         except (TypeError, ValueError, OverflowError):
-            raise RunFileError(f"malformed robctl run file (/{group} attribute {key} = {_short(shape)} is not "
-                               f"the shape of {name}, {np.size(value)} values)",
-                               file=str(path) if path else None) from None
+            raise RunFileError(
+                f"malformed robctl run file (/{group} attribute {key} = {_short(shape)} is not "
+                f"the shape of {name}, {np.size(value)} values)",
+                file=str(path) if path else None,
+            ) from None
     return attrs
 
 
@@ -654,8 +693,21 @@ def _is_dimension(ds: h5py.Dataset, name: str) -> bool:
 #: Root attributes every run file has from its first flush (readers rely on them).
 REQUIRED_ATTRS = ("status", "complete", "controller", "n_joints")
 #: Series every run file has; the others (controller signals, bounds, motors) depend on the run.
-REQUIRED_SERIES = ("time", "q", "dq", "q_des", "dq_des", "ddq_des", "tau", "tau_command", "saturated",
-                   "disturbance", "q_meas", "dq_meas", "tau_meas")
+REQUIRED_SERIES = (
+    "time",
+    "q",
+    "dq",
+    "q_des",
+    "dq_des",
+    "ddq_des",
+    "tau",
+    "tau_command",
+    "saturated",
+    "disturbance",
+    "q_meas",
+    "dq_meas",
+    "tau_meas",
+)
 
 
 def _check_series(path: Path, data: dict[str, np.ndarray], requested: bool | list[str]) -> None:
@@ -668,8 +720,10 @@ def _check_series(path: Path, data: dict[str, np.ndarray], requested: bool | lis
     for name in REQUIRED_SERIES:
         values = data.get(name)
         if rows is not None and values is not None and (values.ndim == 0 or len(values) != rows):
-            raise RunFileError(f"malformed robctl run file (/{name} has {len(values) if values.ndim else 0} rows, "
-                               f"/time {rows})", file=str(path))
+            raise RunFileError(
+                f"malformed robctl run file (/{name} has {len(values) if values.ndim else 0} rows, /time {rows})",
+                file=str(path),
+            )
 
 
 def _py(value: Any) -> Any:

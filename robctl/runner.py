@@ -14,13 +14,15 @@ import datetime as _dt
 import hashlib
 import json
 import time as _time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
 from . import __version__
+from .cf import udunits_parseable
 from .controllers import BoundingController, Controller
 from .errors import RunWriteError
 from .experiment import Experiment, build_experiment
@@ -35,12 +37,11 @@ from .metrics import (
 )
 from .motors import motor_param_names
 from .paths import safe_filename
-from .units import PRISMATIC_UNITS, joint_unit
-from .cf import udunits_parseable
 from .runlog import FLAG_DTYPE, SATURATED_MEANINGS, RunWriter, Series
 from .sim import SimResult, simulate
 from .spec import LoadedSpec
 from .status import RunStatus
+from .units import PRISMATIC_UNITS, joint_unit
 
 Progress = Callable[[str, int, int], None]
 
@@ -92,12 +93,18 @@ def series_layout(exp: Experiment, controller: Controller) -> dict[str, Series]:
 
     layout = {
         "time": Series((), "s"),
-        "q": per_joint("rad"), "dq": per_joint("rad/s"),
-        "q_des": per_joint("rad"), "dq_des": per_joint("rad/s"), "ddq_des": per_joint("rad/s^2"),
-        "tau": per_joint("N*m"), "tau_command": per_joint("N*m"),
+        "q": per_joint("rad"),
+        "dq": per_joint("rad/s"),
+        "q_des": per_joint("rad"),
+        "dq_des": per_joint("rad/s"),
+        "ddq_des": per_joint("rad/s^2"),
+        "tau": per_joint("N*m"),
+        "tau_command": per_joint("N*m"),
         "saturated": Series(js, "1", FLAG_DTYPE, flag_meanings=SATURATED_MEANINGS),
         "disturbance": per_joint("N*m"),
-        "q_meas": per_joint("rad"), "dq_meas": per_joint("rad/s"), "tau_meas": per_joint("N*m"),
+        "q_meas": per_joint("rad"),
+        "dq_meas": per_joint("rad/s"),
+        "tau_meas": per_joint("N*m"),
         "controller/step_time_s": Series((), "s"),
     }
     bounding = isinstance(controller, BoundingController)
@@ -105,20 +112,32 @@ def series_layout(exp: Experiment, controller: Controller) -> dict[str, Series]:
         if bounding and name in controller.BOUND_SIGNALS:  # logged under /perturbation
             continue
         unit = controller.signal_units[name]
-        layout[f"controller/{name}"] = (per_joint(unit) if value.shape == js and unit in PRISMATIC_UNITS
-                                        else Series(value.shape, unit))
+        layout[f"controller/{name}"] = (
+            per_joint(unit) if value.shape == js and unit in PRISMATIC_UNITS else Series(value.shape, unit)
+        )
     if bounding:
         for part in ("true", "lower", "upper"):
             layout[f"perturbation/{part}"] = per_joint("N*m")
     if exp.plant_motors is not None:  # motor-driven: /tau is N K_T I, /saturated the voltage's
-        layout.update({"current": Series(js, "A"), "current_meas": Series(js, "A"),
-                       "voltage": Series(js, "V"), "voltage_command": Series(js, "V"),
-                       "voltage_disturbance": Series(js, "V")})
+        layout.update(
+            {
+                "current": Series(js, "A"),
+                "current_meas": Series(js, "A"),
+                "voltage": Series(js, "V"),
+                "voltage_command": Series(js, "V"),
+                "voltage_disturbance": Series(js, "V"),
+            }
+        )
     return layout
 
 
-def run_loaded(loaded: LoadedSpec, out_dir: Path | None = None, out_paths: list[Path] | None = None,
-               progress: Progress | None = None, plant_theta: np.ndarray | None = None) -> list[RunResult]:
+def run_loaded(
+    loaded: LoadedSpec,
+    out_dir: Path | None = None,
+    out_paths: list[Path] | None = None,
+    progress: Progress | None = None,
+    plant_theta: np.ndarray | None = None,
+) -> list[RunResult]:
     """Run every controller of a loaded spec; one run file each.
 
     A spec's ``identification:`` step is not run here: `robctl.pipeline.run_spec` runs it first,
@@ -129,8 +148,9 @@ def run_loaded(loaded: LoadedSpec, out_dir: Path | None = None, out_paths: list[
     return run_experiment(build_experiment(loaded, plant_theta), out_dir, out_paths, progress)
 
 
-def run_experiment(exp: Experiment, out_dir: Path | None = None, out_paths: list[Path] | None = None,
-                   progress: Progress | None = None) -> list[RunResult]:
+def run_experiment(
+    exp: Experiment, out_dir: Path | None = None, out_paths: list[Path] | None = None, progress: Progress | None = None
+) -> list[RunResult]:
     """Run every controller of a built experiment; one run file each (``out_paths`` or in ``out_dir``).
 
     Stops after a run that was interrupted (SIGINT, SIGTERM) or could not
@@ -155,9 +175,13 @@ def run_experiment(exp: Experiment, out_dir: Path | None = None, out_paths: list
     return results
 
 
-def run_controller(exp: Experiment, controller: Controller, path: Path,
-                   progress: Callable[[int, int], None] | None = None,
-                   stop: StopRequest | None = None) -> RunResult:
+def run_controller(
+    exp: Experiment,
+    controller: Controller,
+    path: Path,
+    progress: Callable[[int, int], None] | None = None,
+    stop: StopRequest | None = None,
+) -> RunResult:
     """Simulate one controller on ``exp`` and write its run file.
 
     ``stop`` is checked once per sample (`robctl.sim.simulate`; without one,
@@ -165,8 +189,14 @@ def run_controller(exp: Experiment, controller: Controller, path: Path,
     gives a result with status ``error`` and no file (`RunResult`).
     """
     try:
-        writer = RunWriter(path, exp.n_samples, series_layout(exp, controller), _root_attrs(exp, controller),
-                           _groups(exp, controller), list(exp.robot.joint_names))
+        writer = RunWriter(
+            path,
+            exp.n_samples,
+            series_layout(exp, controller),
+            _root_attrs(exp, controller),
+            _groups(exp, controller),
+            list(exp.robot.joint_names),
+        )
     except RunWriteError as err:
         return _unwritten(controller, path, err)
     buffers = writer.buffers
@@ -179,8 +209,11 @@ def run_controller(exp: Experiment, controller: Controller, path: Path,
     except BaseException as err:  # an error inside a controller: keep what was logged
         rows = int(np.count_nonzero(buffers["controller/step_time_s"]))
         try:
-            writer.abort(RunStatus.ERROR, rows, {"error": f"{type(err).__name__}: {err}",
-                                         "wall_time_s": _time.perf_counter() - wall0})
+            writer.abort(
+                RunStatus.ERROR,
+                rows,
+                {"error": f"{type(err).__name__}: {err}", "wall_time_s": _time.perf_counter() - wall0},
+            )
         except RunWriteError:
             pass  # the partial file is removed; the controller's error is the one to report
         raise
@@ -194,9 +227,17 @@ def run_controller(exp: Experiment, controller: Controller, path: Path,
         final = writer.finish(result.status, result.n_rows, attrs, summary)
     except RunWriteError as err:
         return _unwritten(controller, writer.path, err)
-    return RunResult(final, controller.params.display_name, controller.params.kind, result.status,
-                     summary, controller.constants(), result.reason, dict(controller.tags.logging.constant_units),
-                     exp.limit_warnings + unit_warnings(controller))
+    return RunResult(
+        final,
+        controller.params.display_name,
+        controller.params.kind,
+        result.status,
+        summary,
+        controller.constants(),
+        result.reason,
+        dict(controller.tags.logging.constant_units),
+        exp.limit_warnings + unit_warnings(controller),
+    )
 
 
 def unit_warnings(controller: Controller) -> tuple[str, ...]:
@@ -208,19 +249,30 @@ def unit_warnings(controller: Controller) -> tuple[str, ...]:
     """
     if type(controller).__module__.startswith("robctl."):
         return ()
-    free = [f"{name} ({unit!r})" for name, unit in controller.signal_units.items()
-            if unit not in ("", "1") and not udunits_parseable(unit)]
+    free = [
+        f"{name} ({unit!r})"
+        for name, unit in controller.signal_units.items()
+        if unit not in ("", "1") and not udunits_parseable(unit)
+    ]
     if not free:
         return ()
-    return (f"controller {controller.params.display_name}: unit(s) UDUNITS cannot parse, written as text in "
-            f"long_name (no CF units): {', '.join(free)}; declare units such as 'N*m', 'rad/s^2', 'A/(N*m)'",)
+    return (
+        f"controller {controller.params.display_name}: unit(s) UDUNITS cannot parse, written as text in "
+        f"long_name (no CF units): {', '.join(free)}; declare units such as 'N*m', 'rad/s^2', 'A/(N*m)'",
+    )
 
 
 def _unwritten(controller: Controller, path: Path, err: RunWriteError) -> RunResult:
     """The result of a run whose file could not be written (status ``error``, no metrics)."""
     name = controller.params.display_name
-    return RunResult(path, name, controller.params.kind, RunStatus.ERROR,
-                     {"status": str(RunStatus.ERROR), "controller": name}, reason=str(err))
+    return RunResult(
+        path,
+        name,
+        controller.params.kind,
+        RunStatus.ERROR,
+        {"status": str(RunStatus.ERROR), "controller": name},
+        reason=str(err),
+    )
 
 
 def _fill_reference(exp: Experiment, buffers: dict[str, np.ndarray]) -> None:
@@ -230,35 +282,55 @@ def _fill_reference(exp: Experiment, buffers: dict[str, np.ndarray]) -> None:
     buffers["ddq_des"][:] = exp.reference.ddq
 
 
-def compute_summary(exp: Experiment, controller: Controller, buffers: dict[str, np.ndarray],
-                    result: SimResult) -> dict[str, Any]:
+def compute_summary(
+    exp: Experiment, controller: Controller, buffers: dict[str, np.ndarray], result: SimResult
+) -> dict[str, Any]:
     """The ``/summary`` metrics of a (possibly partial) run."""
     rows = result.n_rows
     sim_spec = exp.spec.simulation
     time = buffers["time"][:rows]
     e = buffers["q_des"][:rows] - buffers["q"][:rows]
-    summary: dict[str, Any] = {"status": str(result.status), "controller": controller.params.display_name,
-                               "plant_in_set": bool(exp.plant_in_set)}
+    summary: dict[str, Any] = {
+        "status": str(result.status),
+        "controller": controller.params.display_name,
+        "plant_in_set": bool(exp.plant_in_set),
+    }
     if "prismatic" in exp.robot.joint_types:  # the tables' units per joint (robctl.metrics.metric_unit)
         summary["joint_types"] = list(exp.robot.joint_types)
     summary.update(tracking_metrics(time, e, sim_spec.settle_time, sim_spec.epsilon))
-    summary.update(effort_metrics(time, buffers["tau"][:rows], buffers["tau_command"][:rows],
-                                  buffers["saturated"][:rows] > 0))
+    summary.update(
+        effort_metrics(time, buffers["tau"][:rows], buffers["tau_command"][:rows], buffers["saturated"][:rows] > 0)
+    )
     if exp.plant_motors is not None:
-        summary.update(electrical_metrics(time, buffers["voltage"][:rows], buffers["voltage_command"][:rows],
-                                          buffers["current"][:rows]))
+        summary.update(
+            electrical_metrics(
+                time, buffers["voltage"][:rows], buffers["voltage_command"][:rows], buffers["current"][:rows]
+            )
+        )
     summary.update(timing_metrics(buffers["controller/step_time_s"][:rows], rows * exp.dt, result.wall_time_s))
     theory = controller.tags.theory
     if isinstance(controller, BoundingController) and rows:
-        summary.update(bound_metrics(buffers["perturbation/true"][:rows], buffers["perturbation/lower"][:rows],
-                                     buffers["perturbation/upper"][:rows]))
+        summary.update(
+            bound_metrics(
+                buffers["perturbation/true"][:rows],
+                buffers["perturbation/lower"][:rows],
+                buffers["perturbation/upper"][:rows],
+            )
+        )
         summary["bound_method"] = theory.bound_method
         summary["bound_guaranteed"] = summary["bound_method"] != "sampling"
     ultimate = theory.ultimate_signal
     if ultimate and rows:
-        summary.update(ultimate_metrics(ultimate, time, buffers[f"controller/{ultimate}"][:rows],
-                                        sim_spec.settle_time, theory.ultimate_bound,
-                                        controller.signal_units.get(ultimate, "")))
+        summary.update(
+            ultimate_metrics(
+                ultimate,
+                time,
+                buffers[f"controller/{ultimate}"][:rows],
+                sim_spec.settle_time,
+                theory.ultimate_bound,
+                controller.signal_units.get(ultimate, ""),
+            )
+        )
     box = controller.state_box()
     if box is not None and rows:  # the offline constants hold only inside their state box
         ddq = buffers["ddq_des"][:rows] if theory.state_box_covers_ddq else None
@@ -308,29 +380,40 @@ def _plant_sha256(exp: Experiment) -> str:
 def _groups(exp: Experiment, controller: Controller) -> dict[str, dict[str, Any]]:
     uset = exp.uncertainty
     groups = {
-        "plant": {"theta": exp.plant.theta, "gravity": exp.robot.model.gravity.linear.copy(),
-                  "in_set": bool(exp.plant_in_set), "param_names": exp.robot.param_names},
+        "plant": {
+            "theta": exp.plant.theta,
+            "gravity": exp.robot.model.gravity.linear.copy(),
+            "in_set": bool(exp.plant_in_set),
+            "param_names": exp.robot.param_names,
+        },
         "nominal": {"theta": exp.nominal.theta},
-        "uncertainty": {"theta_center": uset.parameters.center,
-                        "generators": uset.parameters.generators,
-                        "generator_names": list(uset.parameters.names) or ["none"],
-                        "disturbance_center": uset.disturbance.center,
-                        "disturbance_radius": uset.disturbance.radius,
-                        **({"provenance": uset.provenance} if uset.provenance else {})},
-        "controller": {"params_json": controller.params.model_dump_json(),
-                       "constant_units_json": json.dumps(dict(controller.tags.logging.constant_units),
-                                                         ensure_ascii=False),
-                       **{f"const.{k}": v for k, v in controller.constants().items()}},
+        "uncertainty": {
+            "theta_center": uset.parameters.center,
+            "generators": uset.parameters.generators,
+            "generator_names": list(uset.parameters.names) or ["none"],
+            "disturbance_center": uset.disturbance.center,
+            "disturbance_radius": uset.disturbance.radius,
+            **({"provenance": uset.provenance} if uset.provenance else {}),
+        },
+        "controller": {
+            "params_json": controller.params.model_dump_json(),
+            "constant_units_json": json.dumps(dict(controller.tags.logging.constant_units), ensure_ascii=False),
+            **{f"const.{k}": v for k, v in controller.constants().items()},
+        },
     }
     if exp.unmodelled is not None:  # what the controllers do not know (robctl.plant)
         groups["plant"]["unmodelled_json"] = exp.spec.unmodelled.model_dump_json()
     if exp.plant_motors is not None:  # motor parameters phi = [R, L, K_B, K_T] (robctl.motors)
-        groups["plant"].update({"motors": exp.plant_motors.vector(), "gear_ratio": exp.plant_motors.gear,
-                                "motor_param_names": motor_param_names(exp.robot.joint_names),
-                                "voltage_limit": exp.plant_motors.voltage_limit,
-                                "current_limit": exp.current_limit})
+        groups["plant"].update(
+            {
+                "motors": exp.plant_motors.vector(),
+                "gear_ratio": exp.plant_motors.gear,
+                "motor_param_names": motor_param_names(exp.robot.joint_names),
+                "voltage_limit": exp.plant_motors.voltage_limit,
+                "current_limit": exp.current_limit,
+            }
+        )
         groups["nominal"]["motors"] = exp.nominal_motors.vector()
         if uset.motors is not None:
-            groups["uncertainty"].update({"motors_center": uset.motors.center,
-                                          "motors_radius": uset.motors.radius})
+            groups["uncertainty"].update({"motors_center": uset.motors.center, "motors_radius": uset.motors.radius})
     return groups

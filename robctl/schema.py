@@ -25,7 +25,6 @@ SEED_MAX = 2**63 - 1
 """Largest seed: numpy's `SeedSequence` takes any non-negative int, an HDF5 attribute an int64."""
 
 
-
 def _refuse_bool(value: Any) -> Any:
     """A boolean is an error; anything else goes on to pydantic's int validation."""
     if isinstance(value, bool):

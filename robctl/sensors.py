@@ -71,14 +71,19 @@ class Sensors:
     only what the spec needs (ideal channels are plain copies).
     """
 
-    def __init__(self, spec: SensorSpec, n: int, rng: np.random.Generator, motors: bool = False,
-                 measures: tuple[str, ...] = ("q", "dq", "tau", "current")) -> None:
+    def __init__(
+        self,
+        spec: SensorSpec,
+        n: int,
+        rng: np.random.Generator,
+        motors: bool = False,
+        measures: tuple[str, ...] = ("q", "dq", "tau", "current"),
+    ) -> None:
         self.spec = spec
         self.n = n
         self.rng = rng
         self.estimator = spec.velocity_estimator
-        self.meas = Measurement(q=np.zeros(n), dq=np.zeros(n), tau=np.zeros(n),
-                                current=np.zeros(n) if motors else None)
+        self.meas = Measurement(q=np.zeros(n), dq=np.zeros(n), tau=np.zeros(n), current=np.zeros(n) if motors else None)
         self.hide_dq = "dq" not in measures
         self.hide_tau = "tau" not in measures
         self.hide_current = "current" not in measures
@@ -104,8 +109,9 @@ class Sensors:
             np.rint(out, out=out)  # what np.round does for 0 decimals
             np.multiply(out, self.spec.quantization, out=out)
 
-    def measure(self, q: np.ndarray, dq: np.ndarray, tau_applied: np.ndarray,
-                current: np.ndarray | None = None) -> Measurement:
+    def measure(
+        self, q: np.ndarray, dq: np.ndarray, tau_applied: np.ndarray, current: np.ndarray | None = None
+    ) -> Measurement:
         """Measurement of true state (q rad, dq rad/s), last applied torque (N·m), current (A)."""
         m = self.meas
         self._position(q, m.q)

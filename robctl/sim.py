@@ -38,9 +38,9 @@ from __future__ import annotations
 
 import math
 import time as _time
+from collections.abc import Callable
 from contextlib import nullcontext
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
@@ -75,9 +75,14 @@ class SimResult:
     reason: str = ""
 
 
-def simulate(exp: Experiment, controller: Controller, buffers: dict[str, np.ndarray],
-             flush: Callable[[int], None] = lambda k: None,
-             progress: Callable[[int, int], None] | None = None, stop: StopRequest | None = None) -> SimResult:
+def simulate(
+    exp: Experiment,
+    controller: Controller,
+    buffers: dict[str, np.ndarray],
+    flush: Callable[[int], None] = lambda k: None,
+    progress: Callable[[int, int], None] | None = None,
+    stop: StopRequest | None = None,
+) -> SimResult:
     """Run the closed loop of ``exp`` with ``controller``, writing rows into ``buffers``.
 
     ``buffers`` maps run-log series names to preallocated (N, ...) arrays
@@ -99,8 +104,11 @@ def simulate(exp: Experiment, controller: Controller, buffers: dict[str, np.ndar
     sample = reference.sample
     e, de = np.zeros(n), np.zeros(n)  # tracking error q_d − q, q̇_d − q̇ (error-dependent disturbances)
     need_error = disturbance.active or drive.needs_error
-    signal_buffers = [(buffers[f"controller/{name}"], value)
-                      for name, value in controller.signals.items() if f"controller/{name}" in buffers]
+    signal_buffers = [
+        (buffers[f"controller/{name}"], value)
+        for name, value in controller.signals.items()
+        if f"controller/{name}" in buffers
+    ]
     bound_log = _BoundLog(exp, controller, buffers) if isinstance(controller, BoundingController) else None
     step_time, d_log = buffers["controller/step_time_s"], buffers["disturbance"]
     q_log, dq_log = buffers["q"], buffers["dq"]
@@ -114,7 +122,7 @@ def simulate(exp: Experiment, controller: Controller, buffers: dict[str, np.ndar
     sensors.reset(q_sensed, v_sensed)
     start = clock()
     k = 0
-    with (stop_on_signals() if stop is None else nullcontext(stop)) as interrupted:
+    with stop_on_signals() if stop is None else nullcontext(stop) as interrupted:
         try:
             for k in range(exp.n_samples):
                 if interrupted.is_set():
@@ -124,7 +132,9 @@ def simulate(exp: Experiment, controller: Controller, buffers: dict[str, np.ndar
                 np.subtract(sample.q, q, out=e)
                 error2 = e.dot(e)
                 if not error2 <= max_error2:  # NaN fails too
-                    return SimResult(RunStatus.DIVERGED, k, clock() - start, float(t), _lost_tracking(error2, max_error))
+                    return SimResult(
+                        RunStatus.DIVERGED, k, clock() - start, float(t), _lost_tracking(error2, max_error)
+                    )
                 q_log[k], dq_log[k] = q, v
                 meas = measure(q_sensed, v_sensed, sample_torque(), drive.current)
                 qm_log[k], dqm_log[k], taum_log[k] = meas.q, meas.dq, meas.tau
@@ -179,7 +189,7 @@ class _ReferenceRows:
         ref, n = exp.reference, exp.robot.n
         self.rows = np.concatenate([ref.q, ref.dq, ref.ddq, ref.dddq], axis=1)
         self.buffer = np.zeros(4 * n)
-        self.sample = ReferenceSample(*(self.buffer[i * n:(i + 1) * n] for i in range(4)))
+        self.sample = ReferenceSample(*(self.buffer[i * n : (i + 1) * n] for i in range(4)))
 
     def load(self, k: int) -> None:
         """Refill `sample` with the reference at sample k."""
@@ -208,7 +218,7 @@ class _TorqueDrive:
         self.q, self.v = self.plant.q, self.plant.v
         self.q_sensed, self.v_sensed = self.plant.q_sensed, self.plant.v_sensed
         self.substeps = exp.substeps
-        self.tau = np.zeros(n)          # applied over the current sample, N·m
+        self.tau = np.zeros(n)  # applied over the current sample, N·m
         limit = exp.setup.limits.torque_limit
         self.upper, self.lower = limit, -limit
         self.limited = bool(np.any(np.isfinite(limit)))
@@ -220,8 +230,7 @@ class _TorqueDrive:
         """The torque applied over the last interval (n,) N·m, what the torque sensor sees."""
         return self.tau
 
-    def apply(self, k: int, t: float, command: np.ndarray, meas: Measurement, e: np.ndarray,
-              de: np.ndarray) -> None:
+    def apply(self, k: int, t: float, command: np.ndarray, meas: Measurement, e: np.ndarray, de: np.ndarray) -> None:
         """Saturate and log the commanded torque (n,) N·m of sample k."""
         self.commanded[k] = command
         tau = self.tau
@@ -273,9 +282,16 @@ class _MotorDrive:
         self.d2 = exp.setup.voltage_disturbance()
         self.needs_error = self.d2.active
         self.torque_command = controller.torque_command
-        self.logs = (buffers["current"], buffers["voltage"], buffers["voltage_command"],
-                     buffers["voltage_disturbance"], buffers["saturated"], buffers["tau_command"],
-                     buffers["current_meas"], buffers["tau"])
+        self.logs = (
+            buffers["current"],
+            buffers["voltage"],
+            buffers["voltage_command"],
+            buffers["voltage_disturbance"],
+            buffers["saturated"],
+            buffers["tau_command"],
+            buffers["current_meas"],
+            buffers["tau"],
+        )
         buffers["voltage_disturbance"][:] = 0.0
         if not (self.limited or self.current_limited):
             buffers["saturated"][:] = 0.0
@@ -284,8 +300,7 @@ class _MotorDrive:
         """The motor torque N K_T I (n,) N·m at the sample."""
         return np.multiply(self.kt, self.current, out=self.tau)
 
-    def apply(self, k: int, t: float, command: np.ndarray, meas: Measurement, e: np.ndarray,
-              de: np.ndarray) -> None:
+    def apply(self, k: int, t: float, command: np.ndarray, meas: Measurement, e: np.ndarray, de: np.ndarray) -> None:
         """Saturate and log the commanded voltage (n,) V of sample k; add d₂ for the plant.
 
         ``meas.current`` is the controller's current measurement (A), ``e``

@@ -52,7 +52,8 @@ class ActuatorSpec(SpecModel):
 
     torque_limit: PerJoint | None = Field(None, description="N·m (> 0), overrides the robot's")
     voltage_limit: PerJoint | None = Field(
-        None, description="|v| limit, V (> 0), overrides the sidecar motors' (motor-driven robots)")
+        None, description="|v| limit, V (> 0), overrides the sidecar motors' (motor-driven robots)"
+    )
     saturate: bool = True
 
     @field_validator("torque_limit", "voltage_limit")
@@ -72,10 +73,14 @@ class SimulationSpec(SpecModel):
     velocity_limit: float = Field(1e3, gt=0, description="‖q̇‖ beyond this ends the run as diverged, rad/s")
     settle_time: float = Field(0.0, ge=0, description="metrics 'after settling' start here, s")
     epsilon: float = Field(0.01, gt=0, description="ε-ball radius for the time-to-ε metric, rad")
-    max_error: float | None = Field(math.pi, gt=0, description="‖q_d − q‖ beyond this ends the run as diverged "
-                                                                "(lost tracking), rad; null: no limit")
-    enforce_limits: bool = Field(False, description="a reference outside the URDF's position or velocity limits "
-                                                     "is an error (exit 2) instead of a warning")
+    max_error: float | None = Field(
+        math.pi, gt=0, description="‖q_d − q‖ beyond this ends the run as diverged (lost tracking), rad; null: no limit"
+    )
+    enforce_limits: bool = Field(
+        False,
+        description="a reference outside the URDF's position or velocity limits "
+        "is an error (exit 2) instead of a warning",
+    )
 
 
 class ExperimentSpec(SpecModel):
@@ -84,8 +89,10 @@ class ExperimentSpec(SpecModel):
     name: str = Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.\-]*$", max_length=100)
     description: str = ""
     seed: Seed = Field(0, description="seeds every random stream (0 to 2⁶³ − 1)")
-    robot: RobotReference = Field(description="bundled robot name, URDF path, example-robot-data:NAME, or "
-                                                "{urdf: PATH | name: NAME, lock: {joint: value}} (robctl.robot_spec)")
+    robot: RobotReference = Field(
+        description="bundled robot name, URDF path, example-robot-data:NAME, or "
+        "{urdf: PATH | name: NAME, lock: {joint: value}} (robctl.robot_spec)"
+    )
     uncertainty: UncertaintySpec | None = None
     nominal: ParameterChoice = "center"
     plant: ParameterChoice = "center"
@@ -93,20 +100,24 @@ class ExperimentSpec(SpecModel):
     initial: InitialSpec = InitialSpec()
     disturbance: list[DisturbanceSignal] | DisturbanceSignal | None = None
     voltage_disturbance: list[DisturbanceSignal] | DisturbanceSignal | None = Field(
-        None, description="d₂ of seed 004 eq. (2), V, added to the armature voltage (motor-driven robots)")
+        None, description="d₂ of seed 004 eq. (2), V, added to the armature voltage (motor-driven robots)"
+    )
     sensors: SensorSpec = SensorSpec()
     actuators: ActuatorSpec = ActuatorSpec()
     controller: ControllerSpec | None = None
     controllers: list[ControllerSpec] | None = Field(None, min_length=1, max_length=MAX_CONTROLLERS)
     simulation: SimulationSpec = SimulationSpec()
     unmodelled: UnmodelledSpec | None = Field(
-        None, description="dynamics of the true plant only (delay, actuator lag, friction, elastic joints, "
-                          "MuJoCo): the nominal model and the controllers ignore it (robctl.plant)")
+        None,
+        description="dynamics of the true plant only (delay, actuator lag, friction, elastic joints, "
+        "MuJoCo): the nominal model and the controllers ignore it (robctl.plant)",
+    )
     identification: IdentificationSpec | None = Field(
-        None, description="collect data, fit the bounds (seed 001 §III-C), run with the identified set")
+        None, description="collect data, fit the bounds (seed 001 §III-C), run with the identified set"
+    )
 
     @model_validator(mode="after")
-    def _one_controller_key(self) -> "ExperimentSpec":
+    def _one_controller_key(self) -> ExperimentSpec:
         if (self.controller is None) == (self.controllers is None):
             raise ValueError("give exactly one of `controller:` or `controllers:`")
         labels = [c.display_name for c in self.controller_list]
@@ -174,13 +185,18 @@ def load_spec(path: Path, overrides: list[str] | None = None, limits: RunLimits 
     return spec_from_data(data, marks, str(path), path.resolve().parent, overrides, path, limits)
 
 
-def spec_from_data(data: Any, marks: Any, filename: str, base_dir: Path | None,
-                   overrides: list[str] | None = None, path: Path | None = None,
-                   limits: RunLimits | None = None) -> LoadedSpec:
+def spec_from_data(
+    data: Any,
+    marks: Any,
+    filename: str,
+    base_dir: Path | None,
+    overrides: list[str] | None = None,
+    path: Path | None = None,
+    limits: RunLimits | None = None,
+) -> LoadedSpec:
     """Validate already-loaded spec data (used by `load_spec` and campaigns)."""
     if not isinstance(data, dict):
-        raise SpecError("a spec must be a YAML mapping of keys (name, robot, trajectory, …)",
-                        file=filename, line=1)
+        raise SpecError("a spec must be a YAML mapping of keys (name, robot, trajectory, …)", file=filename, line=1)
     if overrides:
         data = apply_overrides(data, overrides, marks, ExperimentSpec)
     try:
@@ -191,8 +207,16 @@ def spec_from_data(data: Any, marks: Any, filename: str, base_dir: Path | None,
         spec = ExperimentSpec.model_validate(checked)
     except ValidationError as err:
         raise validation_error_to_spec_error(err, marks, filename, model=ExperimentSpec) from None
-    return LoadedSpec(spec=spec, path=path, base_dir=base_dir, resolved_yaml=dump_yaml(data), data=data,
-                      marks=marks, filename=filename, limits=limits or RunLimits())
+    return LoadedSpec(
+        spec=spec,
+        path=path,
+        base_dir=base_dir,
+        resolved_yaml=dump_yaml(data),
+        data=data,
+        marks=marks,
+        filename=filename,
+        limits=limits or RunLimits(),
+    )
 
 
 def _with_schema_errors(first: SpecError, data: dict[str, Any], marks: Any, filename: str) -> SpecError:
@@ -208,8 +232,9 @@ def _with_schema_errors(first: SpecError, data: dict[str, Any], marks: Any, file
     else:
         return first
     entry = (first.path or "").removesuffix(".kind")
-    lines = [line for line in others.errors if not entry or not any(
-        f" {entry}{end}" in line for end in (":", ".", "["))]
+    lines = [
+        line for line in others.errors if not entry or not any(f" {entry}{end}" in line for end in (":", ".", "["))
+    ]
     return SpecError(first.message, first.path, first.file, first.line, [*first.errors, *lines])
 
 

@@ -74,8 +74,7 @@ def _model_keys(model: type[pydantic.BaseModel]) -> dict[str, Any]:
     """Input key (alias if set) → annotation of every field of `model`."""
     keys: dict[str, Any] = {}
     for name, info in model.model_fields.items():
-        alias = info.validation_alias if isinstance(info.validation_alias, str) \
-            else info.alias
+        alias = info.validation_alias if isinstance(info.validation_alias, str) else info.alias
         keys[alias or name] = info.annotation
     return keys
 
@@ -84,8 +83,7 @@ def _member_labels(member: Any) -> set[str]:
     """Labels pydantic may put in a loc for a union member."""
     labels: set[str] = set()
     if typing.get_origin(member) is typing.Annotated:
-        labels |= {str(m.tag) for m in member.__metadata__
-                   if isinstance(m, pydantic.Tag)}
+        labels |= {str(m.tag) for m in member.__metadata__ if isinstance(m, pydantic.Tag)}
     inner = _strip(member)
     if _is_model(inner):
         labels.add(inner.__name__)
@@ -126,8 +124,7 @@ def _descend_container(tp: Any, elem: Any) -> Any:
     return args[0] if issubclass(origin, (Sequence, set, frozenset)) else tp
 
 
-def field_names_at(model_cls: type[pydantic.BaseModel],
-                   loc: Sequence[Any]) -> list[str] | None:
+def field_names_at(model_cls: type[pydantic.BaseModel], loc: Sequence[Any]) -> list[str] | None:
     """Keys a model accepts at a pydantic error location.
 
     Parameters
@@ -187,8 +184,7 @@ def _closest(word: str, choices: Sequence[str]) -> str | None:
     related_choices = [c for c in by_lower if related(c)]
     if not related_choices:
         return None
-    best = max(related_choices,
-               key=lambda c: difflib.SequenceMatcher(None, low, c).ratio())
+    best = max(related_choices, key=lambda c: difflib.SequenceMatcher(None, low, c).ratio())
     return by_lower[best]
 
 
@@ -223,18 +219,15 @@ def _shorten(text: str, limit: int = MAX_MESSAGE) -> str:
     return text if len(text) <= limit else text[: limit - 1] + "…"
 
 
-def _error_message(error: Mapping[str, Any],
-                   allowed: list[str] | None) -> tuple[str, str]:
+def _error_message(error: Mapping[str, Any], allowed: list[str] | None) -> tuple[str, str]:
     """Short human message for one pydantic error dict, and ``(got ...)``."""
     kind, loc, ctx = error["type"], error["loc"], error.get("ctx") or {}
     if kind == "extra_forbidden":
         return f"unknown key '{loc[-1]}'" + did_you_mean(str(loc[-1]), allowed or []), ""
     if kind == "union_tag_invalid" and "tag" in ctx:
-        expected = [t.strip().strip("'") for t in
-                    str(ctx.get("expected_tags", "")).split(",") if t.strip()]
+        expected = [t.strip().strip("'") for t in str(ctx.get("expected_tags", "")).split(",") if t.strip()]
         what = str(ctx.get("discriminator", "tag")).strip("'")
-        return (f"unknown {what} '{ctx['tag']}'"
-                + did_you_mean(str(ctx["tag"]), expected)), ""
+        return (f"unknown {what} '{ctx['tag']}'" + did_you_mean(str(ctx["tag"]), expected)), ""
     if kind == "missing":
         return "required key missing", ""
     if kind == "int_parsing_size":
@@ -263,8 +256,9 @@ def _error_got(error: Mapping[str, Any]) -> str:
     return ""
 
 
-def _error_path(error: Mapping[str, Any], marks: Mapping[KeyPath, int],
-                allowed_here: Callable[[tuple[Any, ...]], list[str] | None]) -> KeyPath:
+def _error_path(
+    error: Mapping[str, Any], marks: Mapping[KeyPath, int], allowed_here: Callable[[tuple[Any, ...]], list[str] | None]
+) -> KeyPath:
     """Data path of one pydantic error: its loc without tags and labels.
 
     The last loc element is kept when the data has it, and also when the
@@ -277,8 +271,7 @@ def _error_path(error: Mapping[str, Any], marks: Mapping[KeyPath, int],
         return ()
     head, last = match_marks(marks, loc[:-1]), loc[-1]
     path = head
-    if has_mark(marks, head + (last,)) or error["type"] == "missing" \
-            or last in (allowed_here(loc[:-1]) or []):
+    if has_mark(marks, head + (last,)) or error["type"] == "missing" or last in (allowed_here(loc[:-1]) or []):
         path = head + (last,)
     if error["type"] == "union_tag_invalid":
         key = str((error.get("ctx") or {}).get("discriminator", "")).strip("'")
@@ -288,10 +281,14 @@ def _error_path(error: Mapping[str, Any], marks: Mapping[KeyPath, int],
 
 
 def validation_error_to_spec_error(
-        err: pydantic.ValidationError, marks: Mapping[KeyPath, int], file: str,
-        prefix: tuple[Any, ...] = (), *,
-        model: type[pydantic.BaseModel] | None = None,
-        allowed_keys: AllowedKeys | None = None) -> SpecError:
+    err: pydantic.ValidationError,
+    marks: Mapping[KeyPath, int],
+    file: str,
+    prefix: tuple[Any, ...] = (),
+    *,
+    model: type[pydantic.BaseModel] | None = None,
+    allowed_keys: AllowedKeys | None = None,
+) -> SpecError:
     """One ``file:line: key.path: message`` line per pydantic error.
 
     Parameters
@@ -318,6 +315,7 @@ def validation_error_to_spec_error(
         `MAX_ERRORS`, then ``... and N more``); ``message``, ``path`` and
         ``line`` are those of the first.
     """
+
     def allowed_here(loc: tuple[Any, ...]) -> list[str] | None:
         if allowed_keys is not None:
             return allowed_keys(loc)
@@ -330,16 +328,28 @@ def validation_error_to_spec_error(
         loc = tuple(error["loc"])
         message, got = _error_message(error, allowed_here(loc[:-1]) if loc else None)
         mark = marks.get(match_marks(marks, path))
-        messages, gots = entries.setdefault(
-            (format_path(tuple(prefix) + path), mark or None), ([], []))
+        messages, gots = entries.setdefault((format_path(tuple(prefix) + path), mark or None), ([], []))
         if message not in messages:  # union alternatives share one line
             messages.append(message)
         gots.append(got + (" (from --set)" if mark == OVERRIDDEN else ""))
     return _spec_error(entries, file)
 
 
-_TYPE_MISMATCH = {"float_type", "int_type", "list_type", "tuple_type", "string_type", "dict_type",
-                  "model_type", "model_attributes_type", "float_parsing", "int_parsing", "bool_type"}
+_TYPE_MISMATCH = {
+    "float_type",
+    "int_type",
+    "list_type",
+    "tuple_type",
+    "string_type",
+    "dict_type",
+    "model_type",
+    "model_attributes_type",
+    "float_parsing",
+    "int_parsing",
+    "bool_type",
+}
+
+
 def _bool_for_number(error: Mapping[str, Any]) -> bool:
     """A boolean where a number is expected (`robctl.schema`'s strict float refused it)."""
     return error["type"] == "float_type" and isinstance(error.get("input"), bool)
@@ -370,12 +380,10 @@ def _relevant(located: list[tuple[Any, KeyPath]]) -> list[tuple[Any, KeyPath]]:
     return kept or located
 
 
-def _spec_error(entries: dict[tuple[str, int | None], tuple[list[str], list[str]]],
-                file: str) -> SpecError:
+def _spec_error(entries: dict[tuple[str, int | None], tuple[list[str], list[str]]], file: str) -> SpecError:
     """Build the `SpecError` from (path, line) → (messages, got), by line."""
     items = sorted(entries.items(), key=lambda kv: (kv[0][1] is None, kv[0][1] or 0))
-    rendered = [(path or None, line, _shorten("; or ".join(msgs) + gots[0]))
-                for (path, line), (msgs, gots) in items]
+    rendered = [(path or None, line, _shorten("; or ".join(msgs) + gots[0])) for (path, line), (msgs, gots) in items]
     lines = [SpecError.render_one(msg, path, file, line) for path, line, msg in rendered]
     if len(lines) > MAX_ERRORS:
         lines = lines[:MAX_ERRORS] + [f"... and {len(lines) - MAX_ERRORS} more"]
@@ -431,23 +439,21 @@ def _child_key(node: Any, piece: str | int, done: KeyPath, override: str) -> Any
     where = format_path(done) or "the spec"
     if isinstance(node, dict):
         if isinstance(piece, int):
-            raise _override_error(override, f"'{where}' is a mapping, not a list",
-                                  format_path(done))
+            raise _override_error(override, f"'{where}' is a mapping, not a list", format_path(done))
         if piece not in node and piece.lstrip("-").isdigit() and int(piece) in node:
             return int(piece)
         return piece
     if isinstance(node, list):
         index = int(piece) if str(piece).lstrip("-").isdigit() else None
         if index is None:
-            raise _override_error(override, f"'{where}' is a list: use an index, "
-                                  f"like {where}[0]", format_path(done))
+            raise _override_error(override, f"'{where}' is a list: use an index, like {where}[0]", format_path(done))
         if not -len(node) <= index < len(node):
-            raise _override_error(override, f"index {index} out of range for "
-                                  f"'{where}' ({len(node)} items)", format_path(done))
+            raise _override_error(
+                override, f"index {index} out of range for '{where}' ({len(node)} items)", format_path(done)
+            )
         return index % len(node)
     hint = f" (set it whole: --set {where}={{...}})" if node is None else ""
-    raise _override_error(override, f"'{where}' is {_kind(node)}, not a mapping"
-                          + hint, format_path(done))
+    raise _override_error(override, f"'{where}' is {_kind(node)}, not a mapping" + hint, format_path(done))
 
 
 def _default_is_section(model: type[pydantic.BaseModel], loc: Sequence[Any], key: str) -> bool:
@@ -465,9 +471,13 @@ def _default_is_section(model: type[pydantic.BaseModel], loc: Sequence[Any], key
     return info is not None and isinstance(info.default, pydantic.BaseModel)
 
 
-def _walk_to_parent(data: dict, pieces: list[str | int], override: str,
-                    model: type[pydantic.BaseModel] | None = None,
-                    marks: dict[KeyPath, int] | None = None) -> tuple[Any, KeyPath]:
+def _walk_to_parent(
+    data: dict,
+    pieces: list[str | int],
+    override: str,
+    model: type[pydantic.BaseModel] | None = None,
+    marks: dict[KeyPath, int] | None = None,
+) -> tuple[Any, KeyPath]:
     """Container that will hold the last piece, and the path to it (see `_add_default_section`)."""
     node: Any = data
     done: KeyPath = ()
@@ -479,8 +489,14 @@ def _walk_to_parent(data: dict, pieces: list[str | int], override: str,
     return node, done
 
 
-def _add_default_section(node: dict, key: Any, done: KeyPath, override: str,
-                         model: type[pydantic.BaseModel] | None, marks: dict[KeyPath, int] | None) -> None:
+def _add_default_section(
+    node: dict,
+    key: Any,
+    done: KeyPath,
+    override: str,
+    model: type[pydantic.BaseModel] | None,
+    marks: dict[KeyPath, int] | None,
+) -> None:
     """Create the omitted section ``node[key]`` empty if `model` defaults it to a model, else raise.
 
     So ``sensors.dt=0.002`` works on a spec without ``sensors:``; the new
@@ -495,8 +511,12 @@ def _add_default_section(node: dict, key: Any, done: KeyPath, override: str,
         raise _override_error(override, f"unknown key '{key}'" + did_you_mean(str(key), choices), where)
     if not _default_is_section(model, done + tag, key):
         near = _closest(str(key), [str(k) for k in node if k != key])
-        raise _override_error(override, f"'{where}' is not in the spec: set it whole, --set {where}=..."
-                              + (f" (did you mean '{near}'?)" if near else ""), where)
+        raise _override_error(
+            override,
+            f"'{where}' is not in the spec: set it whole, --set {where}=..."
+            + (f" (did you mean '{near}'?)" if near else ""),
+            where,
+        )
     node[key] = {}
     if marks is not None:
         marks[done + (key,)] = OVERRIDDEN
@@ -524,9 +544,12 @@ def _mark_overridden(marks: dict[KeyPath, int], path: KeyPath) -> None:
     marks[path] = OVERRIDDEN
 
 
-def apply_overrides(data: dict, overrides: Sequence[str],
-                    marks: dict[KeyPath, int] | None = None,
-                    model: type[pydantic.BaseModel] | None = None) -> dict:
+def apply_overrides(
+    data: dict,
+    overrides: Sequence[str],
+    marks: dict[KeyPath, int] | None = None,
+    model: type[pydantic.BaseModel] | None = None,
+) -> dict:
     """Apply ``key.path=VALUE`` overrides (``--set``) to spec data.
 
     Parameters
@@ -569,8 +592,9 @@ def apply_overrides(data: dict, overrides: Sequence[str],
     return result
 
 
-def _apply_one(data: dict, override: str, marks: dict[KeyPath, int] | None,
-               model: type[pydantic.BaseModel] | None = None) -> None:
+def _apply_one(
+    data: dict, override: str, marks: dict[KeyPath, int] | None, model: type[pydantic.BaseModel] | None = None
+) -> None:
     """Apply one override to `data` in place."""
     key_text, sep, value_text = override.partition("=")
     if not sep or not key_text.strip():

@@ -149,8 +149,7 @@ class Sinusoid:
         arg = np.outer(_time_grid(t), self.omega) + self.phase
         sin, cos = np.sin(arg), np.cos(arg)
         a, w = self.amplitude, self.omega
-        return Reference(q=self.offset + a * sin, dq=a * w * cos,
-                         ddq=-a * w**2 * sin, dddq=-a * w**3 * cos)
+        return Reference(q=self.offset + a * sin, dq=a * w * cos, ddq=-a * w**2 * sin, dddq=-a * w**3 * cos)
 
 
 @dataclass(frozen=True)
@@ -191,9 +190,12 @@ class CriticallyDampedStep:
         s = np.outer(np.maximum(t, 0.0), self.omega_n)
         decay = np.exp(-s)
         a, w = self.amplitude, self.omega_n
-        ref = Reference(q=self.start + a * (1.0 - (1.0 + s) * decay),
-                        dq=a * w * s * decay, ddq=a * w**2 * (1.0 - s) * decay,
-                        dddq=a * w**3 * (s - 2.0) * decay)
+        ref = Reference(
+            q=self.start + a * (1.0 - (1.0 + s) * decay),
+            dq=a * w * s * decay,
+            ddq=a * w**2 * (1.0 - s) * decay,
+            dddq=a * w**3 * (s - 2.0) * decay,
+        )
         return _zero_rates(ref, t < 0.0)
 
 
@@ -238,7 +240,8 @@ class QuinticWaypoints:
             q=self.points[k] + step * s**3 * (10.0 - 15.0 * s + 6.0 * s**2),
             dq=step * 30.0 * s**2 * (1.0 - s) ** 2 / h,
             ddq=step * 60.0 * s * (1.0 - s) * (1.0 - 2.0 * s) / h**2,
-            dddq=step * 60.0 * (1.0 - 6.0 * s + 6.0 * s**2) / h**3)
+            dddq=step * 60.0 * (1.0 - 6.0 * s + 6.0 * s**2) / h**3,
+        )
         return _zero_rates(ref, outside)
 
 
@@ -314,10 +317,12 @@ class Fourier:
         arg = np.outer(_time_grid(t), w)
         sin, cos = np.sin(arg), np.cos(arg)
         a, b = self.a.T, self.b.T
-        return Reference(q=self.offset + sin @ (a / w) - cos @ (b / w),
-                         dq=cos @ a + sin @ b,
-                         ddq=-sin @ (a * w) + cos @ (b * w),
-                         dddq=-cos @ (a * w**2) - sin @ (b * w**2))
+        return Reference(
+            q=self.offset + sin @ (a / w) - cos @ (b / w),
+            dq=cos @ a + sin @ b,
+            ddq=-sin @ (a * w) + cos @ (b * w),
+            dddq=-cos @ (a * w**2) - sin @ (b * w**2),
+        )
 
 
 @dataclass(frozen=True)
@@ -343,8 +348,9 @@ class Constant:
     def evaluate(self, t: np.ndarray) -> Reference:
         """Reference at the times ``t`` (shape (N,), s)."""
         shape = (_time_grid(t).size, self.n)
-        return Reference(q=np.tile(self.position, (shape[0], 1)), dq=np.zeros(shape),
-                         ddq=np.zeros(shape), dddq=np.zeros(shape))
+        return Reference(
+            q=np.tile(self.position, (shape[0], 1)), dq=np.zeros(shape), ddq=np.zeros(shape), dddq=np.zeros(shape)
+        )
 
 
 @dataclass(frozen=True)
@@ -418,8 +424,10 @@ class QuinticSpec(_TrajectoryModel):
     points: list[PerJoint] = Field(min_length=2, description="waypoints, rad")
     times: list[float] = Field(description="waypoint times, s: first 0, strictly increasing")
     interpolation: Literal["stop", "spline"] = Field(
-        "stop", description="stop: rest at every waypoint; spline: one quintic spline, "
-                            "rest at the first and last waypoint only")
+        "stop",
+        description="stop: rest at every waypoint; spline: one quintic spline, "
+        "rest at the first and last waypoint only",
+    )
 
     @field_validator("times")
     @classmethod
@@ -427,8 +435,7 @@ class QuinticSpec(_TrajectoryModel):
         """One time per waypoint, the first 0, strictly increasing."""
         points = info.data.get("points")
         if points is not None and len(times) != len(points):
-            raise ValueError(
-                f"need one time per waypoint: {len(points)} points, {len(times)} times")
+            raise ValueError(f"need one time per waypoint: {len(points)} points, {len(times)} times")
         if times and times[0] != 0.0:
             raise ValueError(f"the first time must be 0, got {times[0]}")
         if np.any(np.diff(times) <= 0.0):
@@ -453,8 +460,7 @@ class FourierSpec(_TrajectoryModel):
     @classmethod
     def _check_rectangular(cls, rows: list[list[float]] | None) -> list[list[float]] | None:
         """Coefficients form a non-empty rectangular table (joints × harmonics)."""
-        if rows is not None and (not rows or {len(row) for row in rows} != {len(rows[0])}
-                                 or not rows[0]):
+        if rows is not None and (not rows or {len(row) for row in rows} != {len(rows[0])} or not rows[0]):
             raise ValueError("must be n rows (one per joint) of L coefficients each, L >= 1")
         return rows
 
@@ -491,7 +497,8 @@ class ConstantSpec(_TrajectoryModel):
 
 TrajectorySpec = Annotated[
     SinusoidSpec | CriticallyDampedStepSpec | QuinticSpec | FourierSpec | FromFileSpec | ConstantSpec,
-    Field(discriminator="kind")]
+    Field(discriminator="kind"),
+]
 """The ``trajectory:`` key of an experiment spec, chosen by ``kind``."""
 
 
@@ -506,8 +513,8 @@ def _per_joint(value: float | list[float], n: int, field: str) -> np.ndarray:
         return np.full(n, float(array))
     if array.shape != (n,):
         raise SpecError(
-            f"expected a number or a list of {n} (one per joint), got {array.size} values",
-            path=f"trajectory.{field}")
+            f"expected a number or a list of {n} (one per joint), got {array.size} values", path=f"trajectory.{field}"
+        )
     return array
 
 
@@ -518,19 +525,15 @@ def _joint_arrays(spec: BaseModel, n: int, *fields: str) -> list[np.ndarray]:
 
 def _build_sinusoid(spec: SinusoidSpec, n: int, base_dir: Path | None) -> Sinusoid:
     """`Sinusoid` from its spec."""
-    return Sinusoid(*_joint_arrays(spec, n, "offset", "amplitude", "omega", "phase"),
-                    duration=spec.duration)
+    return Sinusoid(*_joint_arrays(spec, n, "offset", "amplitude", "omega", "phase"), duration=spec.duration)
 
 
-def _build_step(spec: CriticallyDampedStepSpec, n: int,
-                base_dir: Path | None) -> CriticallyDampedStep:
+def _build_step(spec: CriticallyDampedStepSpec, n: int, base_dir: Path | None) -> CriticallyDampedStep:
     """`CriticallyDampedStep` from its spec."""
-    return CriticallyDampedStep(*_joint_arrays(spec, n, "start", "amplitude", "omega_n"),
-                                duration=spec.duration)
+    return CriticallyDampedStep(*_joint_arrays(spec, n, "start", "amplitude", "omega_n"), duration=spec.duration)
 
 
-def _build_quintic(spec: QuinticSpec, n: int,
-                   base_dir: Path | None) -> QuinticWaypoints | SplineTrajectory:
+def _build_quintic(spec: QuinticSpec, n: int, base_dir: Path | None) -> QuinticWaypoints | SplineTrajectory:
     """`QuinticWaypoints` (``stop``) or a C4 `SplineTrajectory` at rest at its ends (``spline``)."""
     times = np.asarray(spec.times, dtype=np.float64)
     points = np.stack([_per_joint(p, n, f"points.{i}") for i, p in enumerate(spec.points)])
@@ -541,8 +544,9 @@ def _build_quintic(spec: QuinticSpec, n: int,
     return SplineTrajectory.from_spline(spline)
 
 
-def _random_fourier_coefficients(amplitude: np.ndarray, harmonics: int, omega_f: float,
-                                 seed: int) -> tuple[np.ndarray, np.ndarray]:
+def _random_fourier_coefficients(
+    amplitude: np.ndarray, harmonics: int, omega_f: float, seed: int
+) -> tuple[np.ndarray, np.ndarray]:
     """Uniform random a, b (n×L, rad/s) scaled so that |q − q0| <= amplitude (rad).
 
     |q_i − q0_i| <= Σ_l sqrt(a_il² + b_il²)/(ω_f l) for all t (triangle
@@ -558,8 +562,7 @@ def _random_fourier_coefficients(amplitude: np.ndarray, harmonics: int, omega_f:
 def _fourier_coefficients(rows: list[list[float]], n: int, field: str) -> np.ndarray:
     """Given a or b as an ``(n, L)`` array (rad/s)."""
     if len(rows) != n:
-        raise SpecError(f"expected {n} rows (one per joint), got {len(rows)}",
-                        path=f"trajectory.{field}")
+        raise SpecError(f"expected {n} rows (one per joint), got {len(rows)}", path=f"trajectory.{field}")
     return np.asarray(rows, dtype=np.float64)
 
 
@@ -596,8 +599,7 @@ def _parse_samples(rows: list[list[str]], n: int, path: Path) -> np.ndarray:
     samples = np.empty((len(rows), n + 1))
     for i, row in enumerate(rows):
         if len(row) != n + 1:
-            raise _file_error(path, f"expected {n + 1} values (t and {n} joints), got {len(row)}",
-                              i + 2)
+            raise _file_error(path, f"expected {n + 1} values (t and {n} joints), got {len(row)}", i + 2)
         try:
             samples[i] = [float(value) for value in row]
         except ValueError:

@@ -36,6 +36,7 @@ PAYLOAD_GENERATOR = "payload.mass"
 
 # -- the set ------------------------------------------------------------------
 
+
 @dataclass(frozen=True)
 class ParameterZonotope:
     """``theta = center + generators @ delta``, ``delta ∈ [-1, 1]^k``.
@@ -69,7 +70,7 @@ class ParameterZonotope:
         """The parameter vector at coefficients delta (k,)."""
         return self.center + self.generators @ np.asarray(delta, dtype=float)
 
-    def inflate(self, beta: float) -> "ParameterZonotope":
+    def inflate(self, beta: float) -> ParameterZonotope:
         """The set enlarged about its centre by factor beta (seed 001, §IV-D)."""
         return ParameterZonotope(self.center, beta * self.generators, self.names, self.payload_mid_kg)
 
@@ -91,9 +92,13 @@ class ParameterZonotope:
         if self.k == 0:
             return np.zeros(0) if np.allclose(theta, self.center, rtol=1e-9, atol=1e-12) else None
         scale = np.maximum(np.abs(self.center), 1e-9)
-        result = linprog(np.zeros(self.k), A_eq=self.generators / scale[:, None],
-                         b_eq=(theta - self.center) / scale, bounds=[(-1, 1)] * self.k,
-                         method="highs")
+        result = linprog(
+            np.zeros(self.k),
+            A_eq=self.generators / scale[:, None],
+            b_eq=(theta - self.center) / scale,
+            bounds=[(-1, 1)] * self.k,
+            method="highs",
+        )
         return result.x if result.status == 0 else None
 
     def contains(self, theta: np.ndarray, tol: float = 1e-9) -> bool:
@@ -134,7 +139,7 @@ class UncertaintySet:
         """
         return tuple(self.parameters.names) + (self.motors.names if self.motors is not None else ())
 
-    def inflate(self, beta: float) -> "UncertaintySet":
+    def inflate(self, beta: float) -> UncertaintySet:
         """Enlarge parameters, motor box and disturbance about their centres by beta."""
         box = DisturbanceBox(self.disturbance.center, beta * self.disturbance.radius)
         motors = None if self.motors is None else self.motors.inflate(beta)
@@ -142,6 +147,7 @@ class UncertaintySet:
 
 
 # -- spec models ---------------------------------------------------------------
+
 
 def _check_interval(value: Interval, what: str) -> Interval:
     lo, hi = value
@@ -216,6 +222,7 @@ class UncertaintySpec(SpecModel):
 
 # -- building ------------------------------------------------------------------
 
+
 @dataclass
 class _Builder:
     """Accumulates centre and generator columns while a set is built."""
@@ -242,15 +249,13 @@ class _Builder:
 
     def zonotope(self) -> ParameterZonotope:
         keep = [i for i, c in enumerate(self.columns) if np.any(c != 0)]
-        G = (np.column_stack([self.columns[i] for i in keep]) if keep
-             else np.zeros((self.center.size, 0)))
+        G = np.column_stack([self.columns[i] for i in keep]) if keep else np.zeros((self.center.size, 0))
         names = tuple(self.names[i] for i in keep)
         payload = self.payload_mid_kg if PAYLOAD_GENERATOR in names else None
         return ParameterZonotope(self.center.copy(), G, names, payload)
 
 
-def build_uncertainty(spec: UncertaintySpec | None, robot: Robot,
-                      base_dir: Path | None = None) -> UncertaintySet:
+def build_uncertainty(spec: UncertaintySpec | None, robot: Robot, base_dir: Path | None = None) -> UncertaintySet:
     """The uncertainty set a spec describes, for ``robot``.
 
     Order of composition: the base set (``from:`` file, else the robot's
@@ -263,9 +268,12 @@ def build_uncertainty(spec: UncertaintySpec | None, robot: Robot,
         spec = _sidecar_default(robot)
     if spec.from_file is not None:
         base = _load_from_file(_resolve(spec.from_file, base_dir), robot)
-        builder = _Builder(base.parameters.center.copy(),
-                           [c.copy() for c in base.parameters.generators.T],
-                           list(base.parameters.names), base.parameters.payload_mid_kg)
+        builder = _Builder(
+            base.parameters.center.copy(),
+            [c.copy() for c in base.parameters.generators.T],
+            list(base.parameters.names),
+            base.parameters.payload_mid_kg,
+        )
         disturbance, provenance = base.disturbance, base.provenance
     else:
         builder = _Builder(robot.theta_urdf.copy())
@@ -282,7 +290,8 @@ def build_uncertainty(spec: UncertaintySpec | None, robot: Robot,
     if spec.disturbance is not None:
         disturbance = DisturbanceBox(
             per_joint(spec.disturbance.center, robot.n, "uncertainty.disturbance.center"),
-            np.abs(per_joint(spec.disturbance.bound, robot.n, "uncertainty.disturbance.bound")))
+            np.abs(per_joint(spec.disturbance.bound, robot.n, "uncertainty.disturbance.bound")),
+        )
     return UncertaintySet(builder.zonotope(), disturbance, provenance, _motor_box(spec, robot))
 
 
@@ -291,8 +300,7 @@ def _motor_box(spec: UncertaintySpec, robot: Robot) -> MotorBox | None:
     motors = robot_motors(robot)
     if motors is None:
         if spec.motors is not None:
-            raise SpecError(f"robot {robot.name} declares no motors (sidecar `motors:`)",
-                            path="uncertainty.motors")
+            raise SpecError(f"robot {robot.name} declares no motors (sidecar `motors:`)", path="uncertainty.motors")
         return None
     return build_motor_box(spec.motors, motors, robot.joint_names)
 
@@ -302,8 +310,9 @@ def _sidecar_default(robot: Robot) -> UncertaintySpec:
     try:
         return UncertaintySpec.model_validate(raw)
     except ValidationError as err:
-        raise SpecError(f"default uncertainty of robot {robot.name} is invalid: "
-                        f"{err.errors()[0]['msg']}", path="uncertainty") from None
+        raise SpecError(
+            f"default uncertainty of robot {robot.name} is invalid: {err.errors()[0]['msg']}", path="uncertainty"
+        ) from None
 
 
 FROM_KEY = "uncertainty.from"
@@ -318,8 +327,9 @@ def _load_from_file(path: Path, robot: Robot) -> UncertaintySet:
     uncertainty file (...)``.
     """
     if not path.exists():
-        raise SpecError(f"{path}: file not found (the set to start from: an uncertainty YAML of robctl identify)",
-                        path=FROM_KEY)
+        raise SpecError(
+            f"{path}: file not found (the set to start from: an uncertainty YAML of robctl identify)", path=FROM_KEY
+        )
     try:
         return load_uncertainty_file(path, robot)
     except SpecError as err:
@@ -374,8 +384,9 @@ def _set_link_box(builder: _Builder, robot: Robot, link: str, intervals: LinkInt
     builder.set_box(index, lo, hi, [robot.param_names[i] for i in index])
 
 
-def enclose_body_parameters(intervals: LinkIntervals, current: pin.Inertia,
-                            placement: pin.SE3) -> tuple[np.ndarray, np.ndarray]:
+def enclose_body_parameters(
+    intervals: LinkIntervals, current: pin.Inertia, placement: pin.SE3
+) -> tuple[np.ndarray, np.ndarray]:
     """Sound interval enclosure (lo, hi), each (10,), of the dynamic parameters.
 
     Physical intervals (mass, centre of mass and inertia about it, in the link
@@ -465,12 +476,10 @@ def _set_friction_box(builder: _Builder, robot: Robot, friction: FrictionInterva
             continue
         intervals = per_joint_intervals(value, robot.n, f"uncertainty.friction.{kind}")
         if np.any(intervals[:, 0] < 0):
-            raise SpecError("friction and armature must be non-negative",
-                            path=f"uncertainty.friction.{kind}")
+            raise SpecError("friction and armature must be non-negative", path=f"uncertainty.friction.{kind}")
         sl = robot.joint_param_slice(kind)
         index = np.arange(sl.start, sl.stop)
-        builder.set_box(index, intervals[:, 0], intervals[:, 1],
-                        [robot.param_names[i] for i in index])
+        builder.set_box(index, intervals[:, 0], intervals[:, 1], [robot.param_names[i] for i in index])
 
 
 # -- choosing a point of the set: nominal model and true plant -------------------
@@ -491,8 +500,14 @@ class DeltaChoice(SpecModel):
 ParameterChoice = Annotated[Named | float | DeltaChoice, Field(union_mode="left_to_right")]
 
 
-def choose_parameters(choice: Named | float | DeltaChoice, uset: UncertaintySet, robot: Robot,
-                      rng: np.random.Generator, plant_theta: np.ndarray | None, path: str) -> np.ndarray:
+def choose_parameters(
+    choice: Named | float | DeltaChoice,
+    uset: UncertaintySet,
+    robot: Robot,
+    rng: np.random.Generator,
+    plant_theta: np.ndarray | None,
+    path: str,
+) -> np.ndarray:
     """A parameter vector (p,) picked from (or relative to) the set.
 
     ``center`` / ``lower`` / ``upper`` are delta = 0 / -1 / +1; ``random`` is
@@ -517,8 +532,9 @@ def choose_parameters(choice: Named | float | DeltaChoice, uset: UncertaintySet,
         choice = DeltaChoice(fraction=float(choice))
     given = [k for k in ("delta", "vertex", "payload", "theta", "fraction") if getattr(choice, k) is not None]
     if len(given) != 1:
-        raise SpecError(f"give exactly one of delta, vertex, payload, theta, fraction (got {given or 'none'})",
-                        path=path)
+        raise SpecError(
+            f"give exactly one of delta, vertex, payload, theta, fraction (got {given or 'none'})", path=path
+        )
     if choice.fraction is not None:
         if plant_theta is None:
             raise SpecError("a fraction is relative to the plant: use it for `nominal`, not `plant`", path=path)
@@ -538,9 +554,11 @@ def choose_parameters(choice: Named | float | DeltaChoice, uset: UncertaintySet,
     delta = np.asarray(choice.delta if choice.delta is not None else choice.vertex, dtype=float)
     names = uset.generator_names
     if delta.shape != (len(names),):
-        raise SpecError(f"expected {len(names)} coefficients (one per generator: {', '.join(names) or 'none'}),"
-                        f" got {delta.size}", path=path)
-    return Z.point(delta[:Z.k])
+        raise SpecError(
+            f"expected {len(names)} coefficients (one per generator: {', '.join(names) or 'none'}), got {delta.size}",
+            path=path,
+        )
+    return Z.point(delta[: Z.k])
 
 
 def _payload_delta(Z: ParameterZonotope, mass: float, path: str) -> np.ndarray:
@@ -556,6 +574,7 @@ def _payload_delta(Z: ParameterZonotope, mass: float, path: str) -> np.ndarray:
 
 # -- files ---------------------------------------------------------------------
 
+
 def uncertainty_to_dict(uset: UncertaintySet, robot: Robot) -> dict[str, Any]:
     """Serialisable form (for ``robctl identify --out`` and ``uncertainty: {from: ...}``)."""
     names = robot.param_names
@@ -569,8 +588,10 @@ def uncertainty_to_dict(uset: UncertaintySet, robot: Robot) -> dict[str, Any]:
             ],
         },
         "payload_mid_kg": uset.parameters.payload_mid_kg,
-        "disturbance": {"center": [float(x) for x in uset.disturbance.center],
-                        "radius": [float(x) for x in uset.disturbance.radius]},
+        "disturbance": {
+            "center": [float(x) for x in uset.disturbance.center],
+            "radius": [float(x) for x in uset.disturbance.radius],
+        },
         "provenance": uset.provenance,
     }
 
@@ -590,16 +611,16 @@ def uncertainty_from_dict(data: dict[str, Any], robot: Robot, source: str = "") 
             columns.append(column)
             gnames.append(str(g.get("name", f"g{len(gnames)}")))
         dist = data.get("disturbance", {})
-        box = DisturbanceBox(per_joint(dist.get("center", 0.0), robot.n, "disturbance.center"),
-                             np.abs(per_joint(dist.get("radius", 0.0), robot.n, "disturbance.radius")))
+        box = DisturbanceBox(
+            per_joint(dist.get("center", 0.0), robot.n, "disturbance.center"),
+            np.abs(per_joint(dist.get("radius", 0.0), robot.n, "disturbance.radius")),
+        )
     except (KeyError, TypeError, ValueError) as err:
         raise SpecError(f"not a robctl uncertainty file ({err})", file=source or None) from None
     G = np.column_stack(columns) if columns else np.zeros((robot.n_params, 0))
     payload = data.get("payload_mid_kg")
-    zonotope = ParameterZonotope(center, G, tuple(gnames),
-                                 None if payload is None else float(payload))
-    return UncertaintySet(zonotope, box,
-                          dict(data.get("provenance") or {}))
+    zonotope = ParameterZonotope(center, G, tuple(gnames), None if payload is None else float(payload))
+    return UncertaintySet(zonotope, box, dict(data.get("provenance") or {}))
 
 
 def load_uncertainty_file(path: Path, robot: Robot) -> UncertaintySet:
@@ -608,6 +629,5 @@ def load_uncertainty_file(path: Path, robot: Robot) -> UncertaintySet:
     if not isinstance(data, dict):
         raise SpecError("not a robctl uncertainty file", file=str(path))
     if data.get("robot") not in (None, robot.name):
-        raise SpecError(f"uncertainty file is for robot {data.get('robot')!r}, not {robot.name!r}",
-                        file=str(path))
+        raise SpecError(f"uncertainty file is for robot {data.get('robot')!r}, not {robot.name!r}", file=str(path))
     return uncertainty_from_dict(data, robot, str(path))

@@ -18,10 +18,20 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 PRISMATIC_UNITS = {
-    "rad": "m", "rad/s": "m/s", "rad/s^2": "m/s^2", "rad/s²": "m/s²",
-    "N*m": "N", "N·m": "N", "N*m/s": "N/s", "N·m/s": "N/s",
-    "N*m/rad": "N/m", "N·m/rad": "N/m", "N*m*s/rad": "N*s/m", "N·m·s/rad": "N·s/m",
-    "kg*m^2": "kg", "kg·m²": "kg",
+    "rad": "m",
+    "rad/s": "m/s",
+    "rad/s^2": "m/s^2",
+    "rad/s²": "m/s²",
+    "N*m": "N",
+    "N·m": "N",
+    "N*m/s": "N/s",
+    "N·m/s": "N/s",
+    "N*m/rad": "N/m",
+    "N·m/rad": "N/m",
+    "N*m*s/rad": "N*s/m",
+    "N·m·s/rad": "N·s/m",
+    "kg*m^2": "kg",
+    "kg·m²": "kg",
 }
 """A rotational joint unit → the same quantity's unit at a prismatic joint (position rad → m, effort N·m → N,
 viscous N·m·s/rad → N·s/m, armature kg·m² → kg, the reflected mass); both the UDUNITS (``N*m``) and the display

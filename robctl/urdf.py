@@ -100,8 +100,7 @@ def _parent_joints(root: ElementTree.Element) -> dict[str, tuple[str, str]]:
     return out
 
 
-def check_inertials(path: Path | str, root: ElementTree.Element | None = None,
-                    locked: Iterable[str] = ()) -> None:
+def check_inertials(path: Path | str, root: ElementTree.Element | None = None, locked: Iterable[str] = ()) -> None:
     """Refuse a URDF whose ``<inertial>`` is not physically possible, naming the link.
 
     A link that moves (its parent joint is revolute, continuous or
@@ -143,8 +142,7 @@ def check_inertials(path: Path | str, root: ElementTree.Element | None = None,
         moving = kind in MOVING_TYPES and joint not in locked
         problem = _inertial_problem(inertial, moving)
         if problem and moving:
-            problem += (f" — it moves with joint {joint!r} ({kind}); only links on fixed joints may be "
-                        "massless frames")
+            problem += f" — it moves with joint {joint!r} ({kind}); only links on fixed joints may be massless frames"
         if problem:
             raise SpecError(f"URDF {path}: link {link.get('name', '?')!r}: {problem}", path="robot")
 
@@ -179,8 +177,7 @@ def _inertial_problem(inertial: ElementTree.Element, moving: bool = True) -> str
     if principal[0] <= 0 if moving else principal[0] < -1e-12 * scale:
         return f"inertia is not positive definite (principal moments {_moments(principal)} kg·m²)"
     if principal[0] + principal[1] < principal[2] * (1 - 1e-9) - 1e-12 * scale:
-        return (f"inertia breaks the triangle inequality I₁ + I₂ ≥ I₃ (principal moments "
-                f"{_moments(principal)} kg·m²)")
+        return f"inertia breaks the triangle inequality I₁ + I₂ ≥ I₃ (principal moments {_moments(principal)} kg·m²)"
     return None
 
 
@@ -226,14 +223,17 @@ def _urdf_text(path: Path) -> str | None:
     try:
         import xacro
     except ImportError:
-        raise SpecError(f"{path} is a xacro file and the xacro package is not installed: install it "
-                        f"({XACRO_INSTALL}) or expand the file yourself (xacro {path.name} > robot.urdf)",
-                        path="robot") from None
+        raise SpecError(
+            f"{path} is a xacro file and the xacro package is not installed: install it "
+            f"({XACRO_INSTALL}) or expand the file yourself (xacro {path.name} > robot.urdf)",
+            path="robot",
+        ) from None
     try:
         return xacro.process_file(str(path)).toprettyxml(indent="  ")
     except Exception as exc:  # xacro raises its own XacroException, xml errors, OSError...
-        raise SpecError(f"cannot expand xacro file {path}: {str(exc).strip().splitlines()[0] if str(exc) else exc!r}",
-                        path="robot") from None
+        raise SpecError(
+            f"cannot expand xacro file {path}: {str(exc).strip().splitlines()[0] if str(exc) else exc!r}", path="robot"
+        ) from None
 
 
 def _continuous_as_revolute(root: ElementTree.Element) -> list[str]:
@@ -306,9 +306,11 @@ def build_model(path: Path, lock: Mapping[str, float] | None = None) -> tuple[pi
     for name, joint in joints.items():
         if joint.find("mimic") is not None and name not in lock:
             leader = joint.find("mimic").get("joint", "?")
-            raise SpecError(f"URDF {path}: joint {name!r} mimics {leader!r}; robctl does not model mimic "
-                            f"joints: lock it (robot: {{urdf: PATH or name: NAME, lock: {{{name}: POSITION}}}})",
-                            path="robot.lock")
+            raise SpecError(
+                f"URDF {path}: joint {name!r} mimics {leader!r}; robctl does not model mimic "
+                f"joints: lock it (robot: {{urdf: PATH or name: NAME, lock: {{{name}: POSITION}}}})",
+                path="robot.lock",
+            )
     check_structure(path, root, lock)
     continuous = _continuous_as_revolute(root)
     captured: list[str] = []
@@ -327,11 +329,16 @@ def build_model(path: Path, lock: Mapping[str, float] | None = None) -> tuple[pi
             index = model.idx_qs[model.getJointId(name)]
             model.lowerPositionLimit[index] = -np.inf
             model.upperPositionLimit[index] = np.inf
-    bad = [model.names[j] for j in range(1, model.njoints) if model.joints[j].nq != model.joints[j].nv
-           or model.joints[j].nv != 1]
+    bad = [
+        model.names[j]
+        for j in range(1, model.njoints)
+        if model.joints[j].nq != model.joints[j].nv or model.joints[j].nv != 1
+    ]
     if bad:
-        raise SpecError(f"URDF {path}: joint {bad[0]!r} is not a 1-DoF revolute/prismatic joint "
-                        "(robctl supports fixed-base serial chains of such joints)")
+        raise SpecError(
+            f"URDF {path}: joint {bad[0]!r} is not a 1-DoF revolute/prismatic joint "
+            "(robctl supports fixed-base serial chains of such joints)"
+        )
     if lock:
         model = _locked_model(model, lock, path)
     if model.nv == 0:
@@ -340,10 +347,16 @@ def build_model(path: Path, lock: Mapping[str, float] | None = None) -> tuple[pi
     names = [model.names[j] for j in range(1, model.njoints)]
     types = {j: ("continuous" if j in continuous else urdf_types.get(j, "?")) for j in names}
     parents = _parent_joints(root)
-    merged = tuple((link.get("name", "?"), parents[link.get("name")][0], _link_mass(link),
-                    _body_of_link(model, link.get("name", "")))
-                   for link in root.findall("link")
-                   if link.get("name") in parents and parents[link.get("name")][1] == "fixed")
+    merged = tuple(
+        (
+            link.get("name", "?"),
+            parents[link.get("name")][0],
+            _link_mass(link),
+            _body_of_link(model, link.get("name", "")),
+        )
+        for link in root.findall("link")
+        if link.get("name") in parents and parents[link.get("name")][1] == "fixed"
+    )
     return model, UrdfReadout(types, merged, lock)
 
 
@@ -370,11 +383,12 @@ def check_structure(path: Path | str, root: ElementTree.Element, locked: Iterabl
     edges: dict[str, tuple[str, str]] = {}  # child link -> (joint, parent link)
     for joint in root.findall("joint"):
         name = joint.get("name", "?")
-        parent = (joint.find("parent").get("link", "") if joint.find("parent") is not None else "")
-        child = (joint.find("child").get("link", "") if joint.find("child") is not None else "")
+        parent = joint.find("parent").get("link", "") if joint.find("parent") is not None else ""
+        child = joint.find("child").get("link", "") if joint.find("child") is not None else ""
         if parent and parent == child:
-            raise SpecError(f"URDF {path}: joint {name!r} has link {child!r} as both its parent and its child",
-                            path="robot")
+            raise SpecError(
+                f"URDF {path}: joint {name!r} has link {child!r} as both its parent and its child", path="robot"
+            )
         if child:
             edges.setdefault(child, (name, parent))
         if joint.get("type") in MOVING_TYPES and name not in locked:
@@ -385,18 +399,23 @@ def check_structure(path: Path | str, root: ElementTree.Element, locked: Iterabl
             except ValueError:
                 xyz = np.array([])
             if xyz.size != 3 or not np.all(np.isfinite(xyz)) or not np.any(xyz):
-                raise SpecError(f"URDF {path}: joint {name!r} has axis xyz={raw!r}: a {joint.get('type')} joint "
-                                "needs three finite numbers, not all zero (its direction of motion)", path="robot")
+                raise SpecError(
+                    f"URDF {path}: joint {name!r} has axis xyz={raw!r}: a {joint.get('type')} joint "
+                    "needs three finite numbers, not all zero (its direction of motion)",
+                    path="robot",
+                )
     rooted: set[str] = set()  # links whose chain of parents ends at a root: each link walked once
     for start in edges:
         seen, link = [start], start
         while link in edges and link not in rooted:
             link = edges[link][1]
             if link in seen:
-                loop = seen[seen.index(link):]
+                loop = seen[seen.index(link) :]
                 joints = ", ".join(repr(edges[k][0]) for k in loop)
-                raise SpecError(f"URDF {path}: joints {joints} form a loop (link {link!r} is its own ancestor): "
-                                "a URDF is a tree", path="robot")
+                raise SpecError(
+                    f"URDF {path}: joints {joints} form a loop (link {link!r} is its own ancestor): a URDF is a tree",
+                    path="robot",
+                )
             seen.append(link)
         rooted.update(seen)
 
@@ -440,12 +459,15 @@ def _check_lock_names(lock: Mapping[str, float], urdf_types: Mapping[str, str], 
     moving = [name for name, kind in urdf_types.items() if kind in MOVING_TYPES]
     for name in lock:
         if name not in urdf_types:
-            raise SpecError(f"cannot lock joint {name!r}: no such joint in {path.name}"
-                            f"{did_you_mean(name, moving)} (moving joints: {', '.join(moving)})",
-                            path=f"robot.lock.{name}")
+            raise SpecError(
+                f"cannot lock joint {name!r}: no such joint in {path.name}"
+                f"{did_you_mean(name, moving)} (moving joints: {', '.join(moving)})",
+                path=f"robot.lock.{name}",
+            )
         if urdf_types[name] not in MOVING_TYPES:
-            raise SpecError(f"cannot lock joint {name!r}: it is {urdf_types[name]!r}, not a moving joint",
-                            path=f"robot.lock.{name}")
+            raise SpecError(
+                f"cannot lock joint {name!r}: it is {urdf_types[name]!r}, not a moving joint", path=f"robot.lock.{name}"
+            )
 
 
 def _locked_model(model: pin.Model, lock: Mapping[str, float], path: Path) -> pin.Model:
@@ -457,24 +479,31 @@ def _locked_model(model: pin.Model, lock: Mapping[str, float], path: Path) -> pi
         index = model.idx_qs[joint_id]
         lo, hi = model.lowerPositionLimit[index], model.upperPositionLimit[index]
         if lo < hi and not lo - 1e-12 <= value <= hi + 1e-12:
-            raise SpecError(f"lock position {value:g} of joint {name!r} is outside its URDF limits "
-                            f"[{lo:g}, {hi:g}]", path=f"robot.lock.{name}")
+            raise SpecError(
+                f"lock position {value:g} of joint {name!r} is outside its URDF limits [{lo:g}, {hi:g}]",
+                path=f"robot.lock.{name}",
+            )
         q_ref[index] = value
         ids.append(joint_id)
     try:
         return pin.buildReducedModel(model, sorted(ids), q_ref)
     except Exception as exc:  # Pinocchio raises plain ValueError/RuntimeError
-        raise SpecError(f"URDF {path}: Pinocchio cannot lock {', '.join(lock)}: "
-                        f"{str(exc).strip().splitlines()[0]}", path="robot.lock") from None
+        raise SpecError(
+            f"URDF {path}: Pinocchio cannot lock {', '.join(lock)}: {str(exc).strip().splitlines()[0]}",
+            path="robot.lock",
+        ) from None
 
 
 def _check_body_masses(model: pin.Model, path: Path) -> None:
     """Refuse a moving body without mass (its links and fixed children together), naming link and joint."""
     for j in range(1, model.njoints):
         if not model.inertias[j].mass > 0:
-            raise SpecError(f"URDF {path}: the body of joint {model.names[j]!r} (link "
-                            f"{link_of_joint(model, j)!r}) has no mass: a moving body needs a positive mass "
-                            "(give the link an <inertial>)", path="robot")
+            raise SpecError(
+                f"URDF {path}: the body of joint {model.names[j]!r} (link "
+                f"{link_of_joint(model, j)!r}) has no mass: a moving body needs a positive mass "
+                "(give the link an <inertial>)",
+                path="robot",
+            )
 
 
 def link_of_joint(model: pin.Model, joint_id: int) -> str:
@@ -484,9 +513,6 @@ def link_of_joint(model: pin.Model, joint_id: int) -> str:
     return model.names[joint_id]
 
 
-
 def did_you_mean(word: str, candidates: list[str]) -> str:
     close = difflib.get_close_matches(word, candidates, n=1)
     return f" (did you mean {close[0]!r}?)" if close else ""
-
-

@@ -97,8 +97,9 @@ class _SpecLoader(yaml.SafeLoader):
         self._depth += 1
         try:
             if self._depth > MAX_DEPTH:
-                raise _LimitError(problem=f"nested deeper than {MAX_DEPTH} levels",
-                                  problem_mark=self.peek_event().start_mark)
+                raise _LimitError(
+                    problem=f"nested deeper than {MAX_DEPTH} levels", problem_mark=self.peek_event().start_mark
+                )
             node = super().compose_node(parent, index)
         finally:
             self._depth -= 1
@@ -117,11 +118,14 @@ class _SpecLoader(yaml.SafeLoader):
         size = 1 + sum(e[0] for e in extents)
         depth = 1 + max((e[1] for e in extents), default=0)
         if size > MAX_NODES:
-            raise _LimitError(problem=f"document too large: more than {MAX_NODES} nodes with aliases expanded",
-                              problem_mark=node.start_mark)
+            raise _LimitError(
+                problem=f"document too large: more than {MAX_NODES} nodes with aliases expanded",
+                problem_mark=node.start_mark,
+            )
         if depth > MAX_DEPTH:
-            raise _LimitError(problem=f"nested deeper than {MAX_DEPTH} levels (aliases expanded)",
-                              problem_mark=node.start_mark)
+            raise _LimitError(
+                problem=f"nested deeper than {MAX_DEPTH} levels (aliases expanded)", problem_mark=node.start_mark
+            )
         self._extent[id(node)] = (size, depth)
 
 
@@ -213,8 +217,9 @@ def load_yaml_text(text: str, filename: str) -> tuple[Any, Marks]:
     return data, marks
 
 
-def _collect_marks(loader: yaml.SafeLoader, node: Node, path: KeyPath,
-                   marks: Marks, visited: set[int], filename: str) -> None:
+def _collect_marks(
+    loader: yaml.SafeLoader, node: Node, path: KeyPath, marks: Marks, visited: set[int], filename: str
+) -> None:
     """Record the line of every child of `node`; reject duplicate keys.
 
     Each node is walked once: below a second reference to an anchored node
@@ -244,12 +249,15 @@ def _check_text(node: Node, path: KeyPath, filename: str) -> None:
     """`SpecError` on the key if a scalar holds a lone surrogate (``"\\ud800"``): no text encoding holds one."""
     found = _SURROGATE.search(node.value) if isinstance(node, ScalarNode) and isinstance(node.value, str) else None
     if found is not None:
-        raise SpecError(f"a lone surrogate (\\u{ord(found.group()):04x}) in a string: not valid text",
-                        path=format_path(path) or None, file=filename, line=node.start_mark.line + 1)
+        raise SpecError(
+            f"a lone surrogate (\\u{ord(found.group()):04x}) in a string: not valid text",
+            path=format_path(path) or None,
+            file=filename,
+            line=node.start_mark.line + 1,
+        )
 
 
-def _check_duplicates(loader: yaml.SafeLoader, node: MappingNode,
-                      path: KeyPath, filename: str) -> None:
+def _check_duplicates(loader: yaml.SafeLoader, node: MappingNode, path: KeyPath, filename: str) -> None:
     """Raise `SpecError` if a key occurs twice in the mapping `node`."""
     seen: dict[Any, int] = {}
     for key_node, _ in node.value:
@@ -260,13 +268,16 @@ def _check_duplicates(loader: yaml.SafeLoader, node: MappingNode,
         try:
             hash(key)
         except TypeError:
-            raise SpecError("a mapping key must be a plain scalar",
-                            path=format_path(path) or None, file=filename,
-                            line=line) from None
+            raise SpecError(
+                "a mapping key must be a plain scalar", path=format_path(path) or None, file=filename, line=line
+            ) from None
         if key in seen:
-            raise SpecError(f"duplicate key {key!r} (first on line {seen[key]})",
-                            path=format_path(path + (key,)), file=filename,
-                            line=line)
+            raise SpecError(
+                f"duplicate key {key!r} (first on line {seen[key]})",
+                path=format_path(path + (key,)),
+                file=filename,
+                line=line,
+            )
         seen[key] = line
 
 
@@ -275,8 +286,7 @@ def _yaml_error(err: yaml.YAMLError, filename: str, text: str) -> SpecError:
     if not isinstance(err, yaml.MarkedYAMLError):
         position = getattr(err, "position", None)  # yaml.reader.ReaderError
         line = text.count("\n", 0, position) + 1 if isinstance(position, int) else None
-        return SpecError(f"invalid YAML: {str(err).splitlines()[0]}",
-                         file=filename, line=line)
+        return SpecError(f"invalid YAML: {str(err).splitlines()[0]}", file=filename, line=line)
     problem = err.problem or "invalid YAML"
     mark, context = err.problem_mark, err.context
     if context == "while scanning a simple key" and err.context_mark is not None:
@@ -289,16 +299,13 @@ def _yaml_error(err: yaml.YAMLError, filename: str, text: str) -> SpecError:
     if isinstance(err, yaml.constructor.ConstructorError):
         return SpecError(_constructor_message(problem), file=filename, line=line)
     if "'\\t'" in problem:
-        return SpecError("invalid YAML: tab character (indent with spaces)",
-                         file=filename, line=line)
+        return SpecError("invalid YAML: tab character (indent with spaces)", file=filename, line=line)
     if problem == "but found another document":
-        return SpecError("invalid YAML: more than one document ('---')",
-                         file=filename, line=line)
+        return SpecError("invalid YAML: more than one document ('---')", file=filename, line=line)
     message = f"invalid YAML: {problem}"
     if context:
         cline = err.context_mark.line + 1 if err.context_mark else None
-        message += f" ({context} on line {cline})" if cline and cline != line \
-            else f" ({context})"
+        message += f" ({context} on line {cline})" if cline and cline != line else f" ({context})"
     return SpecError(message, file=filename, line=line)
 
 
@@ -308,8 +315,9 @@ def _constructor_message(problem: str) -> str:
     if not found:
         return f"invalid YAML: {problem}"
     tag = found.group(1).replace("tag:yaml.org,2002:", "!!")
-    return (f"unsupported YAML tag '{tag}' (specs hold plain data only: "
-            "mappings, lists, strings, numbers, booleans, null)")
+    return (
+        f"unsupported YAML tag '{tag}' (specs hold plain data only: mappings, lists, strings, numbers, booleans, null)"
+    )
 
 
 # --------------------------------------------------------------------------
@@ -407,5 +415,4 @@ def dump_yaml(data: Any) -> str:
         Block style with short lists of scalars in flow style, unicode
         kept; `load_yaml_text` reads it back to equal data.
     """
-    return yaml.dump(data, Dumper=_SpecDumper, sort_keys=False,
-                     default_flow_style=None, allow_unicode=True, width=100)
+    return yaml.dump(data, Dumper=_SpecDumper, sort_keys=False, default_flow_style=None, allow_unicode=True, width=100)

@@ -348,7 +348,7 @@ class Page(HTMLParser):
     def table_with(self, *headers: str) -> list[list[tuple[str, str]]]:
         """The first table whose header row starts with ``headers``."""
         for t in self.tables:
-            if t and [text for text, _ in t[0][:len(headers)]] == list(headers):
+            if t and [text for text, _ in t[0][: len(headers)]] == list(headers):
                 return t
         raise AssertionError(f"no table with headers {headers}")
 
@@ -369,6 +369,7 @@ def check_self_contained(text: str, page: Page, out: Path, min_figures: int = 2)
 
 # -- synthetic run files (plot and report tests) -------------------------------------------
 
+
 def synthetic_run(path, series, status="ok", summary=None, joint_names=None, controller="ctl", attrs=None):
     """A run file with the given series ({name: (N, n) array}; "time" (N,)), for the plot tests."""
     from robctl.plots import load_for_plot
@@ -377,11 +378,24 @@ def synthetic_run(path, series, status="ok", summary=None, joint_names=None, con
     t = series["time"]
     n = series["q"].shape[1]
     units = {"time": "s", "q": "rad", "q_des": "rad", "tau": "N*m", "saturated": "1"}
-    layout = {name: Series(() if name == "time" else (np.shape(a)[1],), units.get(name, "N*m"),
-                           *(("bool",) if name == "saturated" else ())) for name, a in series.items()}
-    head = {"controller": controller, "spec_name": "synthetic", "robot": "synthetic", "n_joints": n,
-            "joint_names": joint_names or [f"joint{j + 1}" for j in range(n)], "plant_sha256": "p",
-            "reference_sha256": "r", **(attrs or {})}
+    layout = {
+        name: Series(
+            () if name == "time" else (np.shape(a)[1],),
+            units.get(name, "N*m"),
+            *(("bool",) if name == "saturated" else ()),
+        )
+        for name, a in series.items()
+    }
+    head = {
+        "controller": controller,
+        "spec_name": "synthetic",
+        "robot": "synthetic",
+        "n_joints": n,
+        "joint_names": joint_names or [f"joint{j + 1}" for j in range(n)],
+        "plant_sha256": "p",
+        "reference_sha256": "r",
+        **(attrs or {}),
+    }
     writer = RunWriter(path, len(t), layout, head, {})
     for name, values in series.items():
         writer.buffers[name][:] = values
@@ -430,13 +444,24 @@ joints:
 
 def prism2_spec(duration: float = 0.2, amplitude: tuple[float, float] = (0.3, 0.1), **simulation) -> dict:
     """A computed-torque run on prism2 (the reference inside the URDF limits unless told)."""
-    return {"name": "prism", "seed": 1, "robot": "prism2.urdf",
-            "uncertainty": {"payload": {"link": "link2", "mass": [0.0, 1.0]}},
-            "nominal": "center", "plant": "upper",
-            "trajectory": {"kind": "sinusoid", "offset": [0.0, 0.1], "amplitude": list(amplitude),
-                           "omega": [1.0, 2.0], "duration": duration},
-            "sensors": {"dt": 0.001}, "controller": {"kind": "computed_torque", "kp": 400, "kd": 40},
-            "simulation": {"settle_time": 0.1, **simulation}}
+    return {
+        "name": "prism",
+        "seed": 1,
+        "robot": "prism2.urdf",
+        "uncertainty": {"payload": {"link": "link2", "mass": [0.0, 1.0]}},
+        "nominal": "center",
+        "plant": "upper",
+        "trajectory": {
+            "kind": "sinusoid",
+            "offset": [0.0, 0.1],
+            "amplitude": list(amplitude),
+            "omega": [1.0, 2.0],
+            "duration": duration,
+        },
+        "sensors": {"dt": 0.001},
+        "controller": {"kind": "computed_torque", "kp": 400, "kd": 40},
+        "simulation": {"settle_time": 0.1, **simulation},
+    }
 
 
 def write_prism2(directory: Path, spec: dict | None = None, joint1: str = "revolute") -> Path:

@@ -46,11 +46,18 @@ def controller(spec: dict, index: int = 0):
 def step(ctrl, t: float, q, dq, ref_q, ref_dq, ref_ddq, ref_dddq=None, tau=None, current=None) -> np.ndarray:
     """One controller step at t (s); returns a copy of the command."""
     n = len(q)
-    meas = Measurement(np.array(q, float), np.array(dq, float),
-                       np.full(n, np.nan) if tau is None else np.array(tau, float),
-                       None if current is None else np.array(current, float))
-    ref = ReferenceSample(np.array(ref_q, float), np.array(ref_dq, float), np.array(ref_ddq, float),
-                          np.zeros(n) if ref_dddq is None else np.array(ref_dddq, float))
+    meas = Measurement(
+        np.array(q, float),
+        np.array(dq, float),
+        np.full(n, np.nan) if tau is None else np.array(tau, float),
+        None if current is None else np.array(current, float),
+    )
+    ref = ReferenceSample(
+        np.array(ref_q, float),
+        np.array(ref_dq, float),
+        np.array(ref_ddq, float),
+        np.zeros(n) if ref_dddq is None else np.array(ref_dddq, float),
+    )
     return ctrl.step(t, meas, ref).command.copy()
 
 
@@ -84,8 +91,8 @@ class Model:
         self.n, self.v_s = n, robot.coulomb_velocity_scale
         self.model = robot.model.copy()
         for i, body in enumerate(robot.bodies):
-            self.model.inertias[body.joint_id] = pin.Inertia.FromDynamicParameters(theta[10 * i: 10 * i + 10])
-        joint = np.asarray(theta[10 * nb:], float).reshape(3, n)
+            self.model.inertias[body.joint_id] = pin.Inertia.FromDynamicParameters(theta[10 * i : 10 * i + 10])
+        joint = np.asarray(theta[10 * nb :], float).reshape(3, n)
         self.model.armature = joint[0].copy()
         self.viscous, self.coulomb = joint[1].copy(), joint[2].copy()
         self.data = self.model.createData()
@@ -171,7 +178,12 @@ def ramp_observer_step(eta0, x1_prev, x1_now, p, k0, dt) -> np.ndarray:
     out = []
     for e0, a, b, pj, kj in zip(eta0, x1_prev, x1_now, p, k0):
         c = pj * kj - kj * kj
-        integral, _ = quad(lambda s, kj=kj, c=c, a=a, b=b: np.exp(-kj * (dt - s)) * c * (a + (b - a) * s / dt), 0.0, dt,
-                           epsabs=1e-15, epsrel=1e-13)
+        integral, _ = quad(
+            lambda s, kj=kj, c=c, a=a, b=b: np.exp(-kj * (dt - s)) * c * (a + (b - a) * s / dt),
+            0.0,
+            dt,
+            epsabs=1e-15,
+            epsrel=1e-13,
+        )
         out.append(np.exp(-kj * dt) * e0 + integral)
     return np.array(out)

@@ -27,12 +27,18 @@ def spec_file(tmp_path, **overrides):
 @pytest.mark.slow  # a Python subprocess
 def test_import_is_light_and_exports_the_interface():
     code = "import sys, robctl; print(sorted(m for m in ('numpy', 'pydantic', 'h5py', 'xarray') if m in sys.modules))"
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
-                         env={"PYTHONPATH": str(ROOT)}).stdout
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, env={"PYTHONPATH": str(ROOT)}
+    ).stdout
     assert out.strip() == "[]"
     from robctl.controllers.base import Controller, ControllerParams, Measurement, ReferenceSample
+
     assert (robctl.Controller, robctl.ControllerParams, robctl.Measurement, robctl.ReferenceSample) == (
-        Controller, ControllerParams, Measurement, ReferenceSample)
+        Controller,
+        ControllerParams,
+        Measurement,
+        ReferenceSample,
+    )
     with pytest.raises(AttributeError):
         _ = robctl.not_a_name
 
@@ -46,8 +52,10 @@ def test_load_spec_with_overrides_and_errors(tmp_path):
 
 
 def test_run_returns_paths_statuses_and_summaries(tmp_path):
-    path = spec_file(tmp_path, controllers=[{"kind": "pd", "gravity_compensation": True},
-                                            {"kind": "computed_torque", "kp": 400, "kd": 40}])
+    path = spec_file(
+        tmp_path,
+        controllers=[{"kind": "pd", "gravity_compensation": True}, {"kind": "computed_torque", "kp": 400, "kd": 40}],
+    )
     data = yaml.safe_load(path.read_text())
     del data["controller"]
     path.write_text(yaml.safe_dump(data))
@@ -79,23 +87,25 @@ def test_open_run_gives_a_labelled_dataset(tmp_path):
 
 def test_compare_run_files_and_a_spec(tmp_path):
     path = spec_file(tmp_path)
-    results = robctl.run(path, out=tmp_path / "a") + robctl.run(path, out=tmp_path / "b",
-                                                                  overrides=["controller.kp=100"])
+    results = robctl.run(path, out=tmp_path / "a") + robctl.run(
+        path, out=tmp_path / "b", overrides=["controller.kp=100"]
+    )
     comparison = robctl.compare([r.path for r in results])
     assert comparison.statuses == ["ok", "ok"] and comparison.files == [str(r.path) for r in results]
     rms = next(row for row in comparison.rows if row.name == "rms_error_rad")
     assert rms.best == int(np.argmin(rms.values))
-    by_spec = robctl.compare(path, controllers=["pd", "computed_torque"], out=tmp_path / "c",
-                             metrics=["rms_error_rad"])
+    by_spec = robctl.compare(path, controllers=["pd", "computed_torque"], out=tmp_path / "c", metrics=["rms_error_rad"])
     assert [row.name for row in by_spec.rows] == ["rms_error_rad"] and len(by_spec.names) == 2
     with pytest.raises(SpecError, match="need a spec"):
         robctl.compare([r.path for r in results], controllers=["pd"])
 
 
 def test_identify_from_run_files_is_the_cli_fit(tmp_path, cli):
-    spec = small_spec(sensors={"dt": 0.002, "torque_noise": 0.01},
-                      trajectory={"kind": "sinusoid", "amplitude": [0.6, 0.6], "omega": [2.0, 3.0],
-                                  "duration": 2.0}, plant={"payload": 2.0})
+    spec = small_spec(
+        sensors={"dt": 0.002, "torque_noise": 0.01},
+        trajectory={"kind": "sinusoid", "amplitude": [0.6, 0.6], "omega": [2.0, 3.0], "duration": 2.0},
+        plant={"payload": 2.0},
+    )
     path = tmp_path / "spec.yaml"
     path.write_text(yaml.safe_dump(spec))
     [result] = robctl.run(path, out=tmp_path / "runs")
@@ -145,8 +155,13 @@ print("ok")
 @pytest.mark.slow
 @pytest.mark.parametrize("imports", list(IMPORT_ORDERS.values()), ids=list(IMPORT_ORDERS))
 def test_compare_and_identify_are_functions_whatever_was_imported_first(imports):
-    done = subprocess.run([sys.executable, "-c", f"{imports}\n{CHECK_FUNCTIONS}"], capture_output=True, text=True,
-                          env={"PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg"}, check=False)
+    done = subprocess.run(
+        [sys.executable, "-c", f"{imports}\n{CHECK_FUNCTIONS}"],
+        capture_output=True,
+        text=True,
+        env={"PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg"},
+        check=False,
+    )
     assert done.returncode == 0 and done.stdout.strip() == "ok", done.stderr
 
 
@@ -154,7 +169,13 @@ def test_compare_and_identify_show_their_parameters():
     import inspect
 
     assert list(inspect.signature(robctl.compare).parameters) == [
-        "inputs", "metrics", "allow_different", "controllers", "overrides", "out"]
+        "inputs",
+        "metrics",
+        "allow_different",
+        "controllers",
+        "overrides",
+        "out",
+    ]
     params = inspect.signature(robctl.identify).parameters
     assert list(params)[:3] == ["data", "robot", "structure"] and params["norm"].default == 1
     assert "metrics : sequence of str" in robctl.compare.__doc__
@@ -175,6 +196,7 @@ def test_the_identification_package_gives_every_name_it_lists():
 
 # -- overrides: one string or several ------------------------------------------------
 
+
 def test_one_override_is_a_string_not_its_characters(tmp_path):
     path = spec_file(tmp_path)
     assert robctl.load_spec(path, overrides="controller.kp=50").spec.controller.kp == 50
@@ -185,14 +207,17 @@ def test_one_override_is_a_string_not_its_characters(tmp_path):
     assert comparison.statuses == ["ok", "ok"]
 
 
-@pytest.mark.parametrize("overrides, message", [
-    (b"seed=3", "not bytes"), ({"seed": 3}, "not dict"), (3, "not int"), (["seed=3", 4], "got int 4")])
+@pytest.mark.parametrize(
+    "overrides, message",
+    [(b"seed=3", "not bytes"), ({"seed": 3}, "not dict"), (3, "not int"), (["seed=3", 4], "got int 4")],
+)
 def test_overrides_of_another_type_are_refused_naming_the_argument(tmp_path, overrides, message):
     with pytest.raises(SpecError, match=rf"^overrides: .*{message}"):
         robctl.load_spec(spec_file(tmp_path), overrides=overrides)
 
 
 # -- run: a path, a LoadedSpec or a dict -------------------------------------------------
+
 
 def test_run_takes_a_spec_as_a_dict_validated_like_a_file(tmp_path):
     data = small_spec()
@@ -206,12 +231,17 @@ def test_run_takes_a_spec_as_a_dict_validated_like_a_file(tmp_path):
     assert read_run(from_dict.path).attrs["spec_sha256"] == read_run(from_file.path).attrs["spec_sha256"]
 
 
-@pytest.mark.parametrize("change, message", [
-    ({"controller": {"kind": "pd", "kpp": 1}}, r"<spec dict>: controller.kpp: unknown key 'kpp'"),
-    ({"seed": np.int64(3)}, r"<spec dict>: seed: a numpy.int64, not YAML data"),
-    ({"trajectory": {"kind": "sinusoid", "amplitude": [0.5, np.float64(0.4)]}},
-     r"<spec dict>: trajectory.amplitude\[1\]: a numpy.float64"),
-])
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        ({"controller": {"kind": "pd", "kpp": 1}}, r"<spec dict>: controller.kpp: unknown key 'kpp'"),
+        ({"seed": np.int64(3)}, r"<spec dict>: seed: a numpy.int64, not YAML data"),
+        (
+            {"trajectory": {"kind": "sinusoid", "amplitude": [0.5, np.float64(0.4)]}},
+            r"<spec dict>: trajectory.amplitude\[1\]: a numpy.float64",
+        ),
+    ],
+)
 def test_a_bad_spec_dict_names_the_key(tmp_path, change, message):
     with pytest.raises(SpecError, match=message):
         robctl.run({**small_spec(), **change}, out=tmp_path)
@@ -226,6 +256,7 @@ def test_run_refuses_other_inputs_as_robctl_errors(tmp_path):
 
 # -- one error base ---------------------------------------------------------------------
 
+
 def test_every_robctl_error_is_a_robctl_error_exported_at_the_top():
     from robctl import errors
     from robctl.compare import IncomparableRunsError
@@ -239,6 +270,7 @@ def test_every_robctl_error_is_a_robctl_error_exported_at_the_top():
 
 # -- open_run: what a file is when it is no run file ---------------------------------------
 
+
 def _foreign_files(tmp_path):
     import gzip
 
@@ -251,9 +283,13 @@ def _foreign_files(tmp_path):
         f["x"] = [1.0]
     (tmp_path / "data.csv").write_text("t,q\n0,1\n")
     (tmp_path / "noise.bin").write_bytes(bytes(range(256)) * 4)
-    return {"spec": (spec, r"a YAML file \(a spec\?"), "gzip": (gz, "gzip-compressed"),
-            "foreign HDF5": (tmp_path / "foreign.h5", "an HDF5 file without robctl's attributes"),
-            "CSV": (tmp_path / "data.csv", "a CSV file"), "binary": (tmp_path / "noise.bin", "binary data")}
+    return {
+        "spec": (spec, r"a YAML file \(a spec\?"),
+        "gzip": (gz, "gzip-compressed"),
+        "foreign HDF5": (tmp_path / "foreign.h5", "an HDF5 file without robctl's attributes"),
+        "CSV": (tmp_path / "data.csv", "a CSV file"),
+        "binary": (tmp_path / "noise.bin", "binary data"),
+    }
 
 
 def test_open_run_says_what_a_file_is_when_it_is_no_run_file(tmp_path):
@@ -276,14 +312,18 @@ def test_open_run_names_the_groups_a_file_has(tmp_path):
     from robctl.errors import RunFileError
 
     [result] = robctl.run(spec_file(tmp_path, controller={"kind": "ia_id"}), out=tmp_path / "runs")
-    with pytest.raises(RunFileError, match=r"group: no group 'nope' in this run file \(its groups: controller, "
-                                           r"nominal, perturbation, plant, summary, uncertainty\)"):
+    with pytest.raises(
+        RunFileError,
+        match=r"group: no group 'nope' in this run file \(its groups: controller, "
+        r"nominal, perturbation, plant, summary, uncertainty\)",
+    ):
         robctl.open_run(result.path, group="nope")
     assert robctl.open_run(result.path, group="/controller").sizes["time"] == 100
     assert robctl.open_run(result.path, group="summary").attrs["status"] == "ok"
 
 
 # -- versions: the package's and the run file's layout ------------------------------------
+
 
 def test_the_package_version_has_one_source():
     tomllib = pytest.importorskip("tomllib")  # Python 3.11
@@ -311,8 +351,11 @@ def test_run_files_carry_their_layout_and_readers_branch_on_it(tmp_path):
     assert read_run(result.path).layout == 2 and robctl.open_run(result.path).q.dims == ("time", "joint")
     with h5py.File(result.path, "r+") as f:
         f.attrs["layout_version"] = 4
-    with pytest.raises(RunFileError, match=r"a run file of layout 4, written by robctl .*: this robctl \(.*\) reads "
-                                           r"layouts up to 3; upgrade robctl"):
+    with pytest.raises(
+        RunFileError,
+        match=r"a run file of layout 4, written by robctl .*: this robctl \(.*\) reads "
+        r"layouts up to 3; upgrade robctl",
+    ):
         robctl.open_run(result.path)
 
 

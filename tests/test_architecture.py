@@ -46,8 +46,7 @@ def imported(name: str, path: Path, known: set[str]) -> set[str]:
                 head = ".".join(base + ([node.module] if node.module else []))
             else:
                 head = node.module or ""
-            targets = [f"{head}.{alias.name}" if f"{head}.{alias.name}" in known else head
-                       for alias in node.names]
+            targets = [f"{head}.{alias.name}" if f"{head}.{alias.name}" in known else head for alias in node.names]
         else:
             continue
         for target in targets:
@@ -75,7 +74,7 @@ def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
         stack.append(node)
         for nxt in sorted(graph.get(node, ())):
             if state.get(nxt) == 1:
-                return stack[stack.index(nxt):] + [nxt]
+                return stack[stack.index(nxt) :] + [nxt]
             if nxt not in state:
                 found = visit(nxt)
                 if found:
@@ -110,24 +109,27 @@ def test_no_import_cycle_among_robctl_modules():
 
 
 def test_no_module_over_700_lines():
-    long = {name: n for name, path in modules().items()
-            if (n := len(path.read_text().splitlines())) > MAX_LINES}
+    long = {name: n for name, path in modules().items() if (n := len(path.read_text().splitlines())) > MAX_LINES}
     assert not long, f"modules over {MAX_LINES} lines: {long}"
 
 
 @pytest.mark.slow  # a Python subprocess
 def test_the_spec_schema_does_not_load_the_solver():
     code = "import sys, robctl.spec; print('highspy' in sys.modules, 'robctl.runner' in sys.modules)"
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
-                         cwd=ROOT.parent, timeout=120)
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT.parent, timeout=120
+    )
     assert out.stdout.split() == ["False", "False"]
 
 
 @pytest.mark.slow  # a Python subprocess
 def test_a_run_or_a_campaign_worker_does_not_load_what_only_identification_needs():
     """scipy.signal (the data filters, ≈ 0.5 s with scipy.stats), rosbags and numba (bounds) load on demand."""
-    code = ("import sys, robctl.campaign.execute, robctl.runner, robctl.cli.main; "
-            "print(*(m in sys.modules for m in ('scipy.signal', 'scipy.stats', 'rosbags', 'numba', 'highspy')))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
-                         cwd=ROOT.parent, timeout=120)
+    code = (
+        "import sys, robctl.campaign.execute, robctl.runner, robctl.cli.main; "
+        "print(*(m in sys.modules for m in ('scipy.signal', 'scipy.stats', 'rosbags', 'numba', 'highspy')))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT.parent, timeout=120
+    )
     assert out.stdout.split() == ["False"] * 5

@@ -15,9 +15,12 @@ ROBOTS = ["planar2", "puma560", "ur5"]
 
 def _set(robot, **spec):
     """A set with every kind of generator: ±10 % scale, payload, friction, armature, disturbance."""
-    base = {"scale": 0.1, "friction": {"viscous": [0.1, 0.5], "coulomb": [0.0, 0.3], "armature": [0.0, 0.05]},
-            "payload": {"link": robot.bodies[-1].link_name, "mass": [0.0, 2.0]},
-            "disturbance": {"bound": 0.2, "center": 0.05}}
+    base = {
+        "scale": 0.1,
+        "friction": {"viscous": [0.1, 0.5], "coulomb": [0.0, 0.3], "armature": [0.0, 0.05]},
+        "payload": {"link": robot.bodies[-1].link_name, "mass": [0.0, 2.0]},
+        "disturbance": {"bound": 0.2, "center": 0.05},
+    }
     base.update(spec)
     return build_uncertainty(UncertaintySpec.model_validate(base), robot)
 
@@ -45,8 +48,7 @@ def test_pinocchio_coriolis_matrix_is_the_christoffel_one(name):
 
     eps = 1e-6
     dM = np.array([(mass(q + eps * e) - mass(q - eps * e)) / (2 * eps) for e in np.eye(n)])  # dM[k] = ∂M/∂q_k
-    christoffel = 0.5 * (np.einsum("kij,k->ij", dM, v) + np.einsum("jik,k->ij", dM, v)
-                         - np.einsum("ijk,k->ij", dM, v))
+    christoffel = 0.5 * (np.einsum("kij,k->ij", dM, v) + np.einsum("jik,k->ij", dM, v) - np.einsum("ijk,k->ij", dM, v))
     np.testing.assert_allclose(Cv, christoffel, atol=1e-7 * max(1.0, np.abs(Cv).max()))
 
 
@@ -62,14 +64,17 @@ def test_passivity_regressor_matches_pinocchio(name):
         dyn = robot.dynamics(theta)
         q, v, v_a, a_a = _point(rng, robot.n)
         scale = 1.0 + np.abs(dyn.inverse_dynamics(q, v, a_a)).max()
-        np.testing.assert_allclose(reg(q, v, v_a, a_a) @ theta, dyn.passivity_inverse_dynamics(q, v, v_a, a_a),
-                                   atol=1e-12 * scale)
+        np.testing.assert_allclose(
+            reg(q, v, v_a, a_a) @ theta, dyn.passivity_inverse_dynamics(q, v, v_a, a_a), atol=1e-12 * scale
+        )
         np.testing.assert_allclose(reg(q, v, v, a_a) @ theta, dyn.inverse_dynamics(q, v, a_a), atol=1e-12 * scale)
-        np.testing.assert_allclose(reg.inverse_dynamics(q, v, a_a) @ theta, dyn.inverse_dynamics(q, v, a_a),
-                                   atol=1e-12 * scale)
+        np.testing.assert_allclose(
+            reg.inverse_dynamics(q, v, a_a) @ theta, dyn.inverse_dynamics(q, v, a_a), atol=1e-12 * scale
+        )
         out = passivity_torque(dyn.model, dyn.data, q, v, v_a, a_a, np.zeros(robot.n), np.zeros((robot.n, 4)))
-        np.testing.assert_allclose(out + dyn.friction(v), dyn.passivity_inverse_dynamics(q, v, v_a, a_a),
-                                   atol=1e-12 * scale)
+        np.testing.assert_allclose(
+            out + dyn.friction(v), dyn.passivity_inverse_dynamics(q, v, v_a, a_a), atol=1e-12 * scale
+        )
 
 
 def test_exact_bound_is_the_hull_over_all_vertices():
@@ -120,8 +125,7 @@ def test_interval_rnea_contains_exact_and_sampling_is_inside_exact(name):
     uset = _set(robot)
     rng = np.random.default_rng(4)
     theta0 = uset.parameters.point(rng.uniform(-1, 1, uset.parameters.k))
-    bounds = {m: PerturbationBound(robot, uset, theta0, m, samples=500) for m in
-              ("exact", "interval_rnea", "sampling")}
+    bounds = {m: PerturbationBound(robot, uset, theta0, m, samples=500) for m in ("exact", "interval_rnea", "sampling")}
     wider = False
     for _ in range(10):
         q, v, v_a, a_a = _point(rng, robot.n)
@@ -148,8 +152,9 @@ def test_interval_rnea_with_a_point_box_is_the_torque_difference():
     ianea = IntervalRNEA(robot, theta - theta0, np.zeros(robot.n_params))
     q, v, v_a, a_a = _point(rng, robot.n)
     center, radius = ianea(q, v, v_a, a_a)
-    expected = (robot.dynamics(theta).passivity_inverse_dynamics(q, v, v_a, a_a)
-                - robot.dynamics(theta0).passivity_inverse_dynamics(q, v, v_a, a_a))
+    expected = robot.dynamics(theta).passivity_inverse_dynamics(q, v, v_a, a_a) - robot.dynamics(
+        theta0
+    ).passivity_inverse_dynamics(q, v, v_a, a_a)
     np.testing.assert_allclose(center, expected, atol=1e-10)
     assert np.all(radius == 0)
 
@@ -185,7 +190,7 @@ def test_the_regressor_of_a_one_joint_robot(form):
     """rled1 has one joint, whose Pinocchio regressor eigenpy returns as (10,), not (1, 10)."""
     robot = load_robot("rled1")
     theta = robot.theta_urdf.copy()
-    theta[robot.n_body_params:] = [0.02, 0.3, 0.1]  # armature, viscous, Coulomb
+    theta[robot.n_body_params :] = [0.02, 0.3, 0.1]  # armature, viscous, Coulomb
     reg = PassivityRegressor(robot)
     q, v, v_a, a_a = np.array([0.4]), np.array([-0.7]), np.array([0.3]), np.array([1.1])
     if form == "passivity":
@@ -230,8 +235,9 @@ def test_interval_rnea_on_joints_about_every_axis_and_a_prismatic_one(tmp_path):
     theta, theta0 = (Z.point(rng.uniform(-1, 1, Z.k)) for _ in range(2))
     q, v, v_a, a_a = _point(rng, robot.n)
     center, radius = IntervalRNEA(robot, theta - theta0, np.zeros(robot.n_params))(q, v, v_a, a_a)
-    expected = (robot.dynamics(theta).passivity_inverse_dynamics(q, v, v_a, a_a)
-                - robot.dynamics(theta0).passivity_inverse_dynamics(q, v, v_a, a_a))
+    expected = robot.dynamics(theta).passivity_inverse_dynamics(q, v, v_a, a_a) - robot.dynamics(
+        theta0
+    ).passivity_inverse_dynamics(q, v, v_a, a_a)
     np.testing.assert_allclose(center, expected, atol=1e-10)
     assert np.all(radius == 0)
     bound = PerturbationBound(robot, uset, theta0, "interval_rnea")

@@ -14,13 +14,16 @@ from robctl.compare import best_index, build_comparison, check_comparable, scala
 from robctl.runlog import read_run
 from tests.helpers import small_spec
 
-TWO_CONTROLLERS = [{"kind": "pd", "kp": 400, "kd": 40, "gravity_compensation": True},
-                   {"kind": "computed_torque", "kp": 400, "kd": 40}]
+TWO_CONTROLLERS = [
+    {"kind": "pd", "kp": 400, "kd": 40, "gravity_compensation": True},
+    {"kind": "computed_torque", "kp": 400, "kd": 40},
+]
 
 
 def _spec(**overrides) -> dict:
-    spec = small_spec(controller=None, controllers=TWO_CONTROLLERS,
-                      sensors={"dt": 0.001, "position_noise": 1e-4}, **overrides)
+    spec = small_spec(
+        controller=None, controllers=TWO_CONTROLLERS, sensors={"dt": 0.001, "position_noise": 1e-4}, **overrides
+    )
     del spec["controller"]
     spec["trajectory"]["duration"] = 0.3
     return spec
@@ -82,8 +85,21 @@ def test_spec_mode_runs_controllers_on_the_identical_plant(cli, write_spec, tmp_
     spec = small_spec(sensors={"dt": 0.001, "position_noise": 1e-3})
     spec["trajectory"]["duration"] = 0.3
     out = tmp_path / "cmp"
-    result = cli("compare", write_spec(spec), "--controller", "pd", "--controller", "computed_torque",
-                 "--out", out, "--metric", "rms_error_rad", "--metric", "max_error_rad", "--json")
+    result = cli(
+        "compare",
+        write_spec(spec),
+        "--controller",
+        "pd",
+        "--controller",
+        "computed_torque",
+        "--out",
+        out,
+        "--metric",
+        "rms_error_rad",
+        "--metric",
+        "max_error_rad",
+        "--json",
+    )
     assert result.exit_code == 0, result.stderr
     report = json.loads(result.stdout)
     assert list(report["metrics"]) == ["rms_error_rad", "max_error_rad"]
@@ -122,8 +138,10 @@ def test_best_index_direction_ties_and_missing():
 
 
 def test_build_comparison_orders_and_ranks():
-    summaries = [{"status": "ok", "realtime_factor": 10.0, "rms_error_rad": 0.2, "extra": 1.0},
-                 {"status": "ok", "realtime_factor": 20.0, "rms_error_rad": 0.1, "extra": 0.5}]
+    summaries = [
+        {"status": "ok", "realtime_factor": 10.0, "rms_error_rad": 0.2, "extra": 1.0},
+        {"status": "ok", "realtime_factor": 20.0, "rms_error_rad": 0.1, "extra": 0.5},
+    ]
     comparison = build_comparison(summaries, ["a", "b"])
     names = [r.name for r in comparison.rows]
     assert names == ["rms_error_rad", "realtime_factor", "extra"]
@@ -154,20 +172,29 @@ def test_runs_of_one_controller_are_labelled_by_their_differing_settings(cli, wr
     for k_r in (5, 15):
         spec = small_spec(name=f"kr{k_r}", controller={"kind": "ia_pb", "k_r": k_r})
         spec["trajectory"]["duration"] = 0.05
-        files += [r["file"] for r in _json.loads(cli("run", write_spec(spec, f"kr{k_r}.yaml"), "--out",
-                                                     tmp_path / "r", "--json").stdout)["runs"]]
+        files += [
+            r["file"]
+            for r in _json.loads(
+                cli("run", write_spec(spec, f"kr{k_r}.yaml"), "--out", tmp_path / "r", "--json").stdout
+            )["runs"]
+        ]
     assert column_names([read_run(f) for f in files]) == ["ia_pb (k_r=5)", "ia_pb (k_r=15)"]
     from robctl.compare import spec_differences
 
     differ = spec_differences([read_run(f) for f in files])
-    assert "controller.k_r" in differ and "seed" not in differ   # a parameter never stands for a spec key
+    assert "controller.k_r" in differ and "seed" not in differ  # a parameter never stands for a spec key
     masses = []
     for mass in (2.0, 4.0):
-        spec = small_spec(name="payload", plant="center",
-                          uncertainty={"payload": {"link": "tool", "mass": [0.0, mass]}})
+        spec = small_spec(
+            name="payload", plant="center", uncertainty={"payload": {"link": "tool", "mass": [0.0, mass]}}
+        )
         spec["trajectory"]["duration"] = 0.05
-        masses += [r["file"] for r in _json.loads(cli("run", write_spec(spec, f"m{mass}.yaml"), "--out",
-                                                      tmp_path / "m", "--json").stdout)["runs"]]
+        masses += [
+            r["file"]
+            for r in _json.loads(
+                cli("run", write_spec(spec, f"m{mass}.yaml"), "--out", tmp_path / "m", "--json").stdout
+            )["runs"]
+        ]
     names = column_names([read_run(f) for f in masses])
     assert names == ["computed_torque (payload.mass=[0, 2] kg)", "computed_torque (payload.mass=[0, 4] kg)"]
     refused = cli("compare", *masses)

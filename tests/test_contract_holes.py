@@ -64,6 +64,7 @@ def failing(checks: dict) -> set[str]:
 
 # -- check-controller catches each broken controller, naming the check ------------------------------------
 
+
 @pytest.mark.slow
 def test_a_correct_third_party_controller_citing_a_paper_passes(holes):
     checks = checks_of(holes, f"{MODULE}:PaperPD")
@@ -72,11 +73,14 @@ def test_a_correct_third_party_controller_citing_a_paper_passes(holes):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("target, check, says", [
-    ("LateNaN", "outputs", "step 100: non-finite command"),
-    ("ForgetfulReset", "reset_reproduces", "reset kept state"),
-    ("Abstract", "instantiable", "abstract class: compute not implemented"),
-])
+@pytest.mark.parametrize(
+    "target, check, says",
+    [
+        ("LateNaN", "outputs", "step 100: non-finite command"),
+        ("ForgetfulReset", "reset_reproduces", "reset kept state"),
+        ("Abstract", "instantiable", "abstract class: compute not implemented"),
+    ],
+)
 def test_check_controller_catches_a_broken_controller_naming_the_check(holes, target, check, says):
     checks = checks_of(holes, f"{MODULE}:{target}")
     assert checks["exit_code"] == 1
@@ -120,27 +124,34 @@ def test_a_reset_that_forgets_late_state_fails_reset_reproduces(plugins):
 
 # -- cites_source: any reference ----------------------------------------------------------------------------
 
-@pytest.mark.parametrize("doc", [
-    "PD law (seed 001_061f90cfaac33ab3.txt, eq. (12)).",
-    "From seeds/003_9cfbf1fee71bece6.txt §3.",
-    "See doi:10.1109/TRO.2020.1234567 for the law.",
-    "The law of arXiv:2101.01234, Theorem 2.",
-    "Documented at https://example.org/papers/pd.pdf.",
-    "Slotine and Li (1987), On the adaptive control of robot manipulators.",
-    "Spong, 1992: robust control.",
-    "As in Kelly et al., the gravity term is nominal.",
-    "Robust PD.\n\nReferences\n----------\n.. [1] A book on robot control.",
-])
+
+@pytest.mark.parametrize(
+    "doc",
+    [
+        "PD law (seed 001_061f90cfaac33ab3.txt, eq. (12)).",
+        "From seeds/003_9cfbf1fee71bece6.txt §3.",
+        "See doi:10.1109/TRO.2020.1234567 for the law.",
+        "The law of arXiv:2101.01234, Theorem 2.",
+        "Documented at https://example.org/papers/pd.pdf.",
+        "Slotine and Li (1987), On the adaptive control of robot manipulators.",
+        "Spong, 1992: robust control.",
+        "As in Kelly et al., the gravity term is nominal.",
+        "Robust PD.\n\nReferences\n----------\n.. [1] A book on robot control.",
+    ],
+)
 def test_cites_source_accepts_any_reference(doc):
     contract.check_cites_source(_subject_with_doc(doc))
 
 
-@pytest.mark.parametrize("doc, says", [
-    ("", "cites a source"),
-    ("A PD controller with gravity compensation.", "cites a source"),
-    ("In 2020 we wrote this controller.", "cites a source"),
-    ("The PD law of seed 001.", "no equation or section"),
-])
+@pytest.mark.parametrize(
+    "doc, says",
+    [
+        ("", "cites a source"),
+        ("A PD controller with gravity compensation.", "cites a source"),
+        ("In 2020 we wrote this controller.", "cites a source"),
+        ("The PD law of seed 001.", "no equation or section"),
+    ],
+)
 def test_cites_source_refuses_no_reference_and_a_seed_without_its_place(doc, says):
     with pytest.raises(contract.ContractError, match=says):
         contract.check_cites_source(_subject_with_doc(doc))
@@ -158,6 +169,7 @@ def _subject_with_doc(doc: str) -> contract.Subject:
 
 # -- an abstract or unbuildable plugin is bad input naming the key --------------------------------------------
 
+
 @pytest.mark.parametrize("command", ["validate", "run"])
 def test_an_abstract_plugin_is_exit_2_naming_controller_kind(holes, tmp_path, command):
     spec = write(tmp_path, f"{MODULE}:Abstract")
@@ -171,17 +183,21 @@ def test_an_abstract_plugin_is_exit_2_naming_controller_kind(holes, tmp_path, co
 
 def test_a_plugin_whose_constructor_raises_is_exit_2_naming_controller_kind(holes, tmp_path):
     module = tmp_path / "raising_plugin.py"
-    module.write_text('"""Raises (Smith (2020))."""\nfrom contract_holes import PaperPD\n\n\n'
-                      "class Raises(PaperPD):\n    def __init__(self, params, ctx):\n"
-                      f"        raise TypeError({MARKUP!r})\n")
+    module.write_text(
+        '"""Raises (Smith (2020))."""\nfrom contract_holes import PaperPD\n\n\n'
+        "class Raises(PaperPD):\n    def __init__(self, params, ctx):\n"
+        f"        raise TypeError({MARKUP!r})\n"
+    )
     sys.path.insert(0, str(tmp_path))
     try:
         spec = write(tmp_path, "raising_plugin:Raises")
         for command, extra in (("validate", []), ("run", ["--out", str(tmp_path / "runs")])):
             result = holes(command, spec, *extra)
             assert result.exit_code == 2, result.stderr
-            assert f"{spec}:6: controller.kind: 'raising_plugin:Raises' cannot be built: TypeError: {MARKUP}" \
+            assert (
+                f"{spec}:6: controller.kind: 'raising_plugin:Raises' cannot be built: TypeError: {MARKUP}"
                 in result.stderr
+            )
         checks = checks_of(holes, "raising_plugin:Raises")
         assert checks["exit_code"] == 1 and failing(checks) == {"instantiable"}
         assert f"raised TypeError: {MARKUP}" in checks["instantiable"]["message"]
@@ -191,13 +207,15 @@ def test_a_plugin_whose_constructor_raises_is_exit_2_naming_controller_kind(hole
 
 # -- an entry point named like a built-in ------------------------------------------------------------------------
 
+
 def _install_entry_points(root: Path, name: str, points: dict[str, str]) -> None:
     """A dist-info under ``root`` registering ``points`` in the group robctl.controllers."""
     info = root / f"{name}-1.0.dist-info"
     info.mkdir()
     (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {name}\nVersion: 1.0\n")
-    (info / "entry_points.txt").write_text("[robctl.controllers]\n"
-                                           + "".join(f"{k} = {v}\n" for k, v in points.items()))
+    (info / "entry_points.txt").write_text(
+        "[robctl.controllers]\n" + "".join(f"{k} = {v}\n" for k, v in points.items())
+    )
 
 
 @pytest.mark.slow  # the whole contract battery (check-controller pd)
@@ -213,8 +231,10 @@ def test_an_entry_point_named_like_a_built_in_is_ignored_with_a_warning(holes, t
     assert listed.exit_code == 0
     pd_rows = [line for line in listed.stdout.splitlines() if [c.strip() for c in line.split("│")[1:2]] == ["pd"]]
     assert len(pd_rows) == 1 and REGISTRY["pd"].tags.description.split()[0] in pd_rows[0], listed.stdout
-    assert (f"warning: entry point 'pd' = '{MODULE}:PaperPD' of distribution 'byoctl' in group "
-            "'robctl.controllers' is ignored: 'pd' is a built-in controller kind") in listed.stderr
+    assert (
+        f"warning: entry point 'pd' = '{MODULE}:PaperPD' of distribution 'byoctl' in group "
+        "'robctl.controllers' is ignored: 'pd' is a built-in controller kind"
+    ) in listed.stderr
     validated = holes("validate", write(tmp_path, "pd"))  # the built-in, with the warning
     assert validated.exit_code == 0 and "warning: entry point 'pd'" in validated.stderr
     assert "entry point" not in holes("validate", write(tmp_path, "computed_torque")).stderr
@@ -223,6 +243,7 @@ def test_an_entry_point_named_like_a_built_in_is_ignored_with_a_warning(holes, t
 
 
 # -- messages print verbatim -----------------------------------------------------------------------------------
+
 
 def test_markup_and_emoji_codes_print_verbatim_in_errors(holes, tmp_path):
     key = MARKUP.replace(" ", "_")
@@ -260,6 +281,7 @@ def test_tagged_and_styled_text_is_never_parsed():
 
 # -- did-you-mean --------------------------------------------------------------------------------------------------
 
+
 def test_did_you_mean_knows_module_class_and_plugin_names(holes, tmp_path, monkeypatch):
     dotted = holes("validate", write(tmp_path, f"{MODULE}.PaperPD"))
     assert dotted.exit_code == 2
@@ -268,8 +290,9 @@ def test_did_you_mean_knows_module_class_and_plugin_names(holes, tmp_path, monke
     monkeypatch.syspath_prepend(str(tmp_path))
     typo = holes("validate", write(tmp_path, "holes_paper_pdd"))
     assert typo.exit_code == 2
-    assert "spec.yaml:6: controller.kind: unknown kind 'holes_paper_pdd' (did you mean 'holes_paper_pd'?)" \
-        in typo.stderr
+    assert (
+        "spec.yaml:6: controller.kind: unknown kind 'holes_paper_pdd' (did you mean 'holes_paper_pd'?)" in typo.stderr
+    )
     assert "(did you mean 'pd'?)" in holes("validate", write(tmp_path, "pdd")).stderr
     target = holes("check-controller", f"{MODULE}.PaperPD")
     assert target.exit_code == 2 and f"did you mean '{MODULE}:PaperPD'?" in target.stderr
@@ -288,5 +311,7 @@ def test_every_built_in_is_instantiable(kind):
 
 def test_check_controller_of_an_unknown_kind_suggests_a_built_in(holes):
     result = holes("check-controller", "computed_torqe")
-    assert result.exit_code == 2 and "TARGET: unknown kind 'computed_torqe' (did you mean 'computed_torque'?)" \
-        in result.stderr
+    assert (
+        result.exit_code == 2
+        and "TARGET: unknown kind 'computed_torqe' (did you mean 'computed_torque'?)" in result.stderr
+    )

@@ -47,9 +47,17 @@ def _added_mass(theta: np.ndarray) -> np.ndarray:
     return delta[LINK2]
 
 
-@pytest.mark.parametrize(("choice", "mass"), [("center", 2.5), ("upper", 5.0), ("lower", 0.0),
-                                              ({"payload": 1.2}, 1.2), ({"delta": [0.5]}, 3.75),
-                                              ({"vertex": [-1]}, 0.0)])
+@pytest.mark.parametrize(
+    ("choice", "mass"),
+    [
+        ("center", 2.5),
+        ("upper", 5.0),
+        ("lower", 0.0),
+        ({"payload": 1.2}, 1.2),
+        ({"delta": [0.5]}, 3.75),
+        ({"vertex": [-1]}, 0.0),
+    ],
+)
 def test_plant_choices_put_the_payload_mass_on_its_link(choice, mass):
     exp = _build(plant=choice)
     np.testing.assert_allclose(_added_mass(exp.plant.theta), mass * UNIT_PAYLOAD, atol=1e-14)
@@ -85,8 +93,14 @@ def test_a_plant_with_a_non_positive_mass_is_refused():
 
 
 def test_random_streams_are_deterministic_and_distinct():
-    streams = (STREAM_PLANT, STREAM_SENSORS, STREAM_DISTURBANCE, STREAM_CONTROLLER, STREAM_MOTORS,
-               STREAM_VOLTAGE_DISTURBANCE)
+    streams = (
+        STREAM_PLANT,
+        STREAM_SENSORS,
+        STREAM_DISTURBANCE,
+        STREAM_CONTROLLER,
+        STREAM_MOTORS,
+        STREAM_VOLTAGE_DISTURBANCE,
+    )
     assert len(set(streams)) == 6
     draws = [rng_for(3, s).random(4) for s in streams]
     for s, d in zip(streams, draws):
@@ -107,8 +121,14 @@ def test_the_sensor_noise_does_not_depend_on_the_plant_drawn(tmp_path):
     """A random plant draws from its own stream: the noise realisation is that of a fixed plant."""
     noise = []
     for plant in ("random", "upper"):
-        spec = small_spec(plant=plant, uncertainty=PAYLOAD, trajectory=SHORT, sensors={"position_noise": 1e-3},
-                          controller={"kind": "pd", "kp": 100, "kd": 10}, seed=5)
+        spec = small_spec(
+            plant=plant,
+            uncertainty=PAYLOAD,
+            trajectory=SHORT,
+            sensors={"position_noise": 1e-3},
+            controller={"kind": "pd", "kp": 100, "kd": 10},
+            seed=5,
+        )
         [result] = run_loaded(spec_from_data(spec, None, "<test>", None), out_dir=tmp_path / plant)
         s = read_run(result.path, series=["q", "q_meas"]).series
         noise.append(s["q_meas"] - s["q"])
@@ -175,8 +195,21 @@ def _arrays(obj, depth: int = 0, seen=None):
         yield from _arrays(child, depth + 1, seen)
 
 
-@pytest.mark.parametrize("kind", ["pd", "computed_torque", "spong_robust", "you_hall", "slotine_li", "ia_id",
-                                  "ia_pb", "classical_robust", "r_alpha", "adaptive_sliding_mode"])
+@pytest.mark.parametrize(
+    "kind",
+    [
+        "pd",
+        "computed_torque",
+        "spong_robust",
+        "you_hall",
+        "slotine_li",
+        "ia_id",
+        "ia_pb",
+        "classical_robust",
+        "r_alpha",
+        "adaptive_sliding_mode",
+    ],
+)
 def test_the_controller_context_carries_no_true_plant(kind):
     """Plant at 3.7 kg of payload, nominal at the centre: nothing a controller gets or keeps holds the plant's θ."""
     exp = _build(plant={"payload": 3.7}, nominal="center", controller={"kind": kind})
@@ -205,10 +238,16 @@ MOTOR_BOX = {"motors": {"R": [4.0, 6.0], "L": [0.02, 0.03], "K_B": [0.81, 0.99],
 
 
 def _rled(**overrides):
-    data = {"name": "rled", "seed": 2, "robot": "rled1", "plant": "center", "nominal": "center",
-            "uncertainty": MOTOR_BOX,
-            "trajectory": {"kind": "sinusoid", "offset": 1.0, "amplitude": 1.0, "omega": 1.0, "duration": 0.05},
-            "controller": {"kind": "pd", "kp": 40, "kd": 4, "current_loop": {"kp": 20.0, "ki": 100.0}}}
+    data = {
+        "name": "rled",
+        "seed": 2,
+        "robot": "rled1",
+        "plant": "center",
+        "nominal": "center",
+        "uncertainty": MOTOR_BOX,
+        "trajectory": {"kind": "sinusoid", "offset": 1.0, "amplitude": 1.0, "omega": 1.0, "duration": 0.05},
+        "controller": {"kind": "pd", "kp": 40, "kd": 4, "current_loop": {"kp": 20.0, "ki": 100.0}},
+    }
     data.update(overrides)
     return build_experiment(spec_from_data(data, None, "<test>", None))
 
@@ -220,8 +259,9 @@ def test_motor_choices_pick_points_of_the_motor_box():
     np.testing.assert_allclose(exp.nominal_motors.vector(), [5.0, 0.025, 0.9, 0.9], rtol=1e-15)
     np.testing.assert_allclose(exp.current_limit, [1.8 / 0.99], rtol=1e-15)  # τ_max / (N K_T), N = 1, true K_T
     assert exp.plant_in_set
-    np.testing.assert_allclose(_rled(plant={"vertex": [1, -1, 1, -1]}).plant_motors.vector(),
-                               [6.0, 0.02, 0.99, 0.81], rtol=1e-15)
+    np.testing.assert_allclose(
+        _rled(plant={"vertex": [1, -1, 1, -1]}).plant_motors.vector(), [6.0, 0.02, 0.99, 0.81], rtol=1e-15
+    )
     outside = _rled(plant={"theta": {"joint1.R": 7.0}})
     np.testing.assert_allclose(outside.plant_motors.vector(), [7.0, 0.025, 0.9, 0.9], rtol=1e-15)
     assert not outside.plant_in_set
@@ -231,10 +271,11 @@ def test_motor_settings_are_refused_where_they_cannot_hold():
     with pytest.raises(SpecError, match="exceeds the current limit") as err:
         _rled(actuators={"torque_limit": 1.8}, initial={"current": 3.0})  # 3 A > 1.8 / 0.9 A
     assert err.value.path == "initial.current"
-    for overrides, path in (({"initial": {"current": 1.0}}, "initial.current"),
-                            ({"actuators": {"voltage_limit": 12.0}}, "actuators.voltage_limit"),
-                            ({"voltage_disturbance": {"kind": "sinusoid", "amplitude": 0.5, "omega": 7.0}},
-                             "voltage_disturbance")):
+    for overrides, path in (
+        ({"initial": {"current": 1.0}}, "initial.current"),
+        ({"actuators": {"voltage_limit": 12.0}}, "actuators.voltage_limit"),
+        ({"voltage_disturbance": {"kind": "sinusoid", "amplitude": 0.5, "omega": 7.0}}, "voltage_disturbance"),
+    ):
         with pytest.raises(SpecError, match="no motors") as err:
             _build(**overrides)  # planar2 is torque-driven
         assert err.value.path == path
@@ -250,8 +291,9 @@ def test_a_random_nominal_is_not_the_random_plant():
 
 def test_the_simulation_setup_resolves_the_run_limits():
     """velocity and error limits from ``simulation:``; saturation off: infinite torque limit; null: no limit."""
-    limits = _build(simulation={"velocity_limit": 7.0, "max_error": 0.25},
-                    actuators={"torque_limit": [30.0, 20.0]}).setup.limits
+    limits = _build(
+        simulation={"velocity_limit": 7.0, "max_error": 0.25}, actuators={"torque_limit": [30.0, 20.0]}
+    ).setup.limits
     assert (limits.velocity_limit, limits.max_error) == (7.0, 0.25)
     np.testing.assert_array_equal(limits.torque_limit, [30.0, 20.0])
     assert limits.voltage_limit is None and limits.current_limit is None
@@ -268,8 +310,10 @@ def test_the_simulation_setup_resolves_the_run_limits():
 
 def test_the_setup_hands_out_fresh_sensors_and_disturbances_per_run():
     """Each run starts the noise stream over: two sensor models of one setup measure the same noise."""
-    exp = _build(sensors={"position_noise": 1e-3, "velocity": {"kind": "moving_average", "window": 3}},
-                 disturbance={"kind": "random", "std": 0.5})
+    exp = _build(
+        sensors={"position_noise": 1e-3, "velocity": {"kind": "moving_average", "window": 3}},
+        disturbance={"kind": "random", "std": 0.5},
+    )
     q, dq, tau = np.array([0.1, 0.2]), np.array([0.0, 1.0]), np.zeros(2)
     first, second = exp.setup.sensors(("q", "dq")), exp.setup.sensors(("q", "dq"))
     assert first is not second

@@ -45,12 +45,18 @@ class Robctl:
 
     def __init__(self, args: list[str], cwd: Path, preexec_fn=None) -> None:
         master, slave = pty.openpty()
-        env = {**os.environ, "PYTHONUNBUFFERED": "1", "PYTHONDONTWRITEBYTECODE": "1", "TERM": "xterm",
-               "COLUMNS": "200"}
+        env = {**os.environ, "PYTHONUNBUFFERED": "1", "PYTHONDONTWRITEBYTECODE": "1", "TERM": "xterm", "COLUMNS": "200"}
         env.pop("ROBCTL_DEBUG", None)
-        self.proc = subprocess.Popen([sys.executable, "-m", "robctl", *args], stdout=subprocess.PIPE,
-                                     stderr=slave, stdin=subprocess.DEVNULL, env=env, cwd=cwd, text=True,
-                                     preexec_fn=preexec_fn)
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "robctl", *args],
+            stdout=subprocess.PIPE,
+            stderr=slave,
+            stdin=subprocess.DEVNULL,
+            env=env,
+            cwd=cwd,
+            text=True,
+            preexec_fn=preexec_fn,
+        )
         os.close(slave)
         self.master = master
         self.raw = b""
@@ -114,8 +120,11 @@ def robctl(tmp_path):
 def long_spec(**overrides) -> dict:
     """A planar2 run that takes minutes (120 s simulated, 20 RK4 substeps per sample) unless interrupted."""
     simulation = {"substeps": 20, **overrides.pop("simulation", {})}
-    return small_spec(trajectory={"kind": "sinusoid", "amplitude": [0.5, 0.4], "omega": [2.0, 3.0],
-                                  "duration": 120.0}, simulation=simulation, **overrides)
+    return small_spec(
+        trajectory={"kind": "sinusoid", "amplitude": [0.5, 0.4], "omega": [2.0, 3.0], "duration": 120.0},
+        simulation=simulation,
+        **overrides,
+    )
 
 
 def _runs(directory: Path) -> tuple[list[Path], list[Path]]:
@@ -123,6 +132,7 @@ def _runs(directory: Path) -> tuple[list[Path], list[Path]]:
 
 
 # -- signals -------------------------------------------------------------------------
+
 
 @pytest.mark.slow  # robctl subprocesses
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
@@ -154,10 +164,14 @@ def test_signal_stops_every_remaining_controller(robctl, write_spec, tmp_path, s
     The first (no torque, the arm falls) loses tracking within a fraction of
     a second; the second tracks for 120 s unless stopped.
     """
-    spec = long_spec(controllers=[{"kind": "pd", "kp": 1e-9, "kd": 0.0, "label": "first"},
-                                  {"kind": "computed_torque", "kp": 400, "kd": 40, "label": "second"},
-                                  {"kind": "computed_torque", "kp": 100, "kd": 20, "label": "third"}],
-                     simulation={"max_error": 0.3})
+    spec = long_spec(
+        controllers=[
+            {"kind": "pd", "kp": 1e-9, "kd": 0.0, "label": "first"},
+            {"kind": "computed_torque", "kp": 400, "kd": 40, "label": "second"},
+            {"kind": "computed_torque", "kp": 100, "kd": 20, "label": "third"},
+        ],
+        simulation={"max_error": 0.3},
+    )
     del spec["controller"]
     out = tmp_path / "out"
     run = robctl("run", write_spec(spec), "--out", out)
@@ -180,6 +194,7 @@ def test_signal_stops_every_remaining_controller(robctl, write_spec, tmp_path, s
 
 
 # -- write failures --------------------------------------------------------------------
+
 
 def _file_size_limit(limit: int):
     """A preexec_fn: writes past ``limit`` bytes fail with EFBIG (SIGXFSZ ignored), as on a full disk."""
@@ -207,8 +222,9 @@ def test_write_failures_end_as_error_without_corrupt_files(robctl, write_spec, t
     4 kB (the file cannot even be created), S/2 (a row flush fails) and
     S − 16 kB (the run's last write, when it finishes the file, fails).
     """
-    spec = write_spec(small_spec(trajectory={"kind": "sinusoid", "amplitude": [0.5, 0.4], "omega": [2.0, 3.0],
-                                             "duration": 10.0}))
+    spec = write_spec(
+        small_spec(trajectory={"kind": "sinusoid", "amplitude": [0.5, 0.4], "omega": [2.0, 3.0], "duration": 10.0})
+    )
     full = robctl("run", spec, "--out", tmp_path / "full")
     code, _, err = full.finish()
     assert code == 0, err
@@ -230,8 +246,12 @@ def test_write_failures_end_as_error_without_corrupt_files(robctl, write_spec, t
 @pytest.mark.slow  # robctl subprocesses
 def test_write_failure_stops_the_remaining_controllers(robctl, write_spec, tmp_path):
     """The first controller's file cannot be written: the others are not started, and robctl says so."""
-    spec = small_spec(controllers=[{"kind": "computed_torque", "kp": 400, "kd": 40, "label": "a"},
-                                   {"kind": "pd", "kp": 400, "kd": 40, "label": "b"}])
+    spec = small_spec(
+        controllers=[
+            {"kind": "computed_torque", "kp": 400, "kd": 40, "label": "a"},
+            {"kind": "pd", "kp": 400, "kd": 40, "label": "b"},
+        ]
+    )
     del spec["controller"]
     out = tmp_path / "out"
     run = robctl("run", write_spec(spec), "--out", out, "--json", preexec_fn=_file_size_limit(4096))
@@ -246,7 +266,9 @@ def test_write_failure_stops_the_remaining_controllers(robctl, write_spec, tmp_p
 
 @pytest.mark.slow  # robctl subprocesses
 def test_compare_spec_reports_a_write_failure(robctl, write_spec, tmp_path):
-    spec = small_spec(controllers=[{"kind": "computed_torque", "kp": 400, "kd": 40}, {"kind": "pd", "kp": 400, "kd": 40}])
+    spec = small_spec(
+        controllers=[{"kind": "computed_torque", "kp": 400, "kd": 40}, {"kind": "pd", "kp": 400, "kd": 40}]
+    )
     del spec["controller"]
     run = robctl("compare", write_spec(spec), "--out", tmp_path / "out", preexec_fn=_file_size_limit(4096))
     code, _, err = run.finish()
@@ -267,10 +289,13 @@ def test_unwritable_output_directory_is_bad_input(cli, write_spec, tmp_path):
 
 # -- lost tracking -----------------------------------------------------------------------
 
+
 def test_lost_tracking_ends_the_run_as_diverged(cli, write_spec, tmp_path):
     """No torque: the arm falls; ‖e‖ passes max_error (default π rad) long before ‖q̇‖ passes its limit."""
-    spec = small_spec(controller={"kind": "pd", "kp": 1e-9, "kd": 0.0},
-                      trajectory={"kind": "constant", "position": [1.5, 0.0], "duration": 10.0})
+    spec = small_spec(
+        controller={"kind": "pd", "kp": 1e-9, "kd": 0.0},
+        trajectory={"kind": "constant", "position": [1.5, 0.0], "duration": 10.0},
+    )
     result = cli("run", write_spec(spec), "--out", tmp_path, "--json")
     assert result.exit_code == 1, result.stderr
     [run] = json.loads(result.stdout)["runs"]
@@ -293,9 +318,11 @@ def test_non_finite_state_is_lost_tracking(write_spec, tmp_path):
 
 
 def test_max_error_null_disables_the_check(write_spec, tmp_path):
-    spec = small_spec(controller={"kind": "pd", "kp": 1e-9, "kd": 0.0},
-                      trajectory={"kind": "constant", "position": [1.5, 0.0], "duration": 3.0},
-                      simulation={"max_error": None})
+    spec = small_spec(
+        controller={"kind": "pd", "kp": 1e-9, "kd": 0.0},
+        trajectory={"kind": "constant", "position": [1.5, 0.0], "duration": 3.0},
+        simulation={"max_error": None},
+    )
     [result] = run_loaded(load_spec(write_spec(spec)), out_dir=tmp_path)
     assert result.status == "ok" and result.summary["max_error_rad"] > np.pi
 
@@ -309,14 +336,21 @@ class _NaNAt(Controller):
 
 # -- partial results ----------------------------------------------------------------------
 
+
 @pytest.mark.slow  # robctl subprocesses
 def test_show_on_a_live_partial_says_it_is_being_written(robctl, write_spec, tmp_path):
     out = tmp_path / "out"
     run = robctl("run", write_spec(long_spec()), "--out", out)
     run.wait_for("%")
     [partial] = out.glob("*.h5.partial")
-    show = subprocess.run([sys.executable, "-m", "robctl", "show", str(partial)], capture_output=True, text=True,
-                          check=False, timeout=DEADLINE_S, env={**os.environ, "COLUMNS": "200"})
+    show = subprocess.run(
+        [sys.executable, "-m", "robctl", "show", str(partial)],
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=DEADLINE_S,
+        env={**os.environ, "COLUMNS": "200"},
+    )
     run.proc.send_signal(signal.SIGINT)
     code, _, err = run.finish()
     assert code == 1, err
@@ -341,9 +375,11 @@ def test_show_on_a_killed_runs_partial(robctl, write_spec, tmp_path, cli):
 def test_plot_marks_incomplete_runs(write_spec, tmp_path):
     from robctl.plots import load_for_plot, run_label, tracking_error_figure
 
-    spec = small_spec(controller={"kind": "pd", "kp": 1e-9, "kd": 0.0},
-                      trajectory={"kind": "constant", "position": [1.5, 0.0], "duration": 3.0},
-                      simulation={"max_error": 0.5})
+    spec = small_spec(
+        controller={"kind": "pd", "kp": 1e-9, "kd": 0.0},
+        trajectory={"kind": "constant", "position": [1.5, 0.0], "duration": 3.0},
+        simulation={"max_error": 0.5},
+    )
     [falls] = run_loaded(load_spec(write_spec(spec)), out_dir=tmp_path)
     [tracks] = run_loaded(load_spec(write_spec(small_spec(), "ok.yaml")), out_dir=tmp_path)
     runs = [load_for_plot(falls.path), load_for_plot(tracks.path)]
@@ -358,9 +394,17 @@ def test_plot_marks_incomplete_runs(write_spec, tmp_path):
 def test_malformed_run_file_is_refused_cleanly(write_spec, tmp_path, cli, damage):
     """A robctl-like file with an attribute or dataset removed (or cut short): exit 2 and one line, for show,
     plot and compare."""
-    [a, b] = run_loaded(load_spec(write_spec(small_spec(controllers=[
-        {"kind": "computed_torque", "kp": 400, "kd": 40}, {"kind": "pd", "kp": 400, "kd": 40}], controller=None))),
-        out_dir=tmp_path)
+    [a, b] = run_loaded(
+        load_spec(
+            write_spec(
+                small_spec(
+                    controllers=[{"kind": "computed_torque", "kp": 400, "kd": 40}, {"kind": "pd", "kp": 400, "kd": 40}],
+                    controller=None,
+                )
+            )
+        ),
+        out_dir=tmp_path,
+    )
     what, name = damage.split(":")
     with h5py.File(a.path, "r+") as f:
         if what == "attr":

@@ -41,9 +41,11 @@ def in_memory(spec: dict, duration: float | None = None):
 
 
 def long_spec(duration: float) -> dict:
-    return small_spec(name="long", trajectory={"kind": "sinusoid", "amplitude": [0.5, 0.4], "omega": [2.0, 3.0],
-                                               "duration": duration},
-                      sensors={"dt": 1e-3, "position_noise": 1e-4, "torque_noise": 0.01})
+    return small_spec(
+        name="long",
+        trajectory={"kind": "sinusoid", "amplitude": [0.5, 0.4], "omega": [2.0, 3.0], "duration": duration},
+        sensors={"dt": 1e-3, "position_noise": 1e-4, "torque_noise": 0.01},
+    )
 
 
 def test_a_run_of_more_than_two_flush_blocks_matches_the_in_memory_signals_row_for_row(write_spec, tmp_path):
@@ -68,9 +70,13 @@ def test_a_sigkilled_run_leaves_a_partial_file_with_whole_blocks_equal_to_the_in
     path = tmp_path / "long.yaml"
     path.write_text(yaml.safe_dump(spec, sort_keys=False))
     out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "robctl", "run", str(path), "--out", str(out)], cwd=ROOT,
-                            env={**os.environ, "PYTHONPATH": str(ROOT)},
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "robctl", "run", str(path), "--out", str(out)],
+        cwd=ROOT,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     try:
         partial = wait_for(lambda: next(out.glob("*.h5.partial"), None), "the .partial file", proc)
         wait_for(lambda: partial_rows(partial) >= 2 * FLUSH_EVERY, "two flushed blocks", proc)

@@ -40,14 +40,23 @@ ENV.pop("ROBCTL_DEBUG", None)
 
 def robctl_process(*args, cwd: Path, preexec=None, timeout: float = TIMEOUT_S) -> subprocess.CompletedProcess:
     """``python -m robctl ARGS`` in a subprocess, with a timeout."""
-    return subprocess.run([sys.executable, "-m", "robctl", *map(str, args)], cwd=cwd, env=ENV, capture_output=True,
-                          text=True, timeout=timeout, preexec_fn=preexec, check=False)
+    return subprocess.run(
+        [sys.executable, "-m", "robctl", *map(str, args)],
+        cwd=cwd,
+        env=ENV,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        preexec_fn=preexec,
+        check=False,
+    )
 
 
 def file_size_limit(limit: int):
     def apply() -> None:
         resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # the write fails with EFBIG instead of killing
+
     return apply
 
 
@@ -75,6 +84,7 @@ def copy_run(run_file: Path, tmp_path: Path, name: str = "run.h5") -> Path:
 
 
 # -- atomic writers ----------------------------------------------------------------------------------
+
 
 def test_atomic_write_replaces_only_on_success(tmp_path):
     path = tmp_path / "r.html"
@@ -111,16 +121,21 @@ def test_report_and_identify_to_a_fifo_are_refused_not_hung(run_file, tmp_path):
     os.mkfifo(fifo)  # nobody reads: opening it to write would block forever
     one_screen(robctl_process("report", run_file, "--out", fifo, "--force", cwd=tmp_path), 2, "out.fifo", "FIFO")
     data = synthetic_csv(tmp_path / "d.csv", 1.0, rows=400)
-    one_screen(robctl_process("identify", data, "--robot", "planar2", "--out", fifo, "--force", cwd=tmp_path),
-               2, "out.fifo", "FIFO")
+    one_screen(
+        robctl_process("identify", data, "--robot", "planar2", "--out", fifo, "--force", cwd=tmp_path),
+        2,
+        "out.fifo",
+        "FIFO",
+    )
 
 
 @pytest.mark.slow
 def test_full_disk_during_report_plot_and_identify_leaves_nothing_under_the_name(run_file, tmp_path):
     """RLIMIT_FSIZE below each output's size: exit 1 naming the file; no file, no temporary left."""
     before = set(os.listdir(tmp_path))
-    report = robctl_process("report", run_file, "--out", tmp_path / "r.html", cwd=tmp_path,
-                            preexec=file_size_limit(8192))
+    report = robctl_process(
+        "report", run_file, "--out", tmp_path / "r.html", cwd=tmp_path, preexec=file_size_limit(8192)
+    )
     one_screen(report, 1, "r.html")
     plots = tmp_path / "plots"
     plots.mkdir()
@@ -131,8 +146,18 @@ def test_full_disk_during_report_plot_and_identify_leaves_nothing_under_the_name
     prior = tmp_path / "prior.yaml"
     prior.write_text(yaml.safe_dump(PRIOR))
     before = set(os.listdir(tmp_path))
-    identify = robctl_process("identify", data, "--robot", "planar2", "--structure", prior, "--out",
-                              tmp_path / "set.yaml", cwd=tmp_path, preexec=file_size_limit(256))
+    identify = robctl_process(
+        "identify",
+        data,
+        "--robot",
+        "planar2",
+        "--structure",
+        prior,
+        "--out",
+        tmp_path / "set.yaml",
+        cwd=tmp_path,
+        preexec=file_size_limit(256),
+    )
     one_screen(identify, 1, "set.yaml")
     assert set(os.listdir(tmp_path)) == before and not (tmp_path / "r.html").exists()
 
@@ -144,14 +169,16 @@ def test_full_disk_on_campaign_json_is_exit_1_and_keeps_the_old_file(cli, write_
     assert first.exit_code == 0, first.stderr
     directory = Path(json.loads(first.stdout)["campaign"]).parent
     stored = (directory / "campaign.json").read_bytes()
-    resumed = robctl_process("run", spec, "--out", tmp_path, "--resume", directory, cwd=tmp_path,
-                             preexec=file_size_limit(len(stored) // 2))  # nothing to rerun: only campaign.json
+    resumed = robctl_process(
+        "run", spec, "--out", tmp_path, "--resume", directory, cwd=tmp_path, preexec=file_size_limit(len(stored) // 2)
+    )  # nothing to rerun: only campaign.json
     one_screen(resumed, 1, "campaign.json", "previous one is kept")
     assert (directory / "campaign.json").read_bytes() == stored
     assert sorted(p.name for p in directory.iterdir()) == ["campaign.json", "runs"]
 
 
 # -- the campaign lock ---------------------------------------------------------------------------------
+
 
 def _campaign_spec(duration: float = 0.3, **overrides) -> dict:
     spec = small_spec(sensors={"dt": 0.001, "position_noise": 1e-4}, **overrides)
@@ -172,9 +199,14 @@ def test_the_lock_refuses_a_second_holder_naming_the_pid_and_is_removed(tmp_path
 
 
 def _resume(spec: Path, out: Path, directory: Path) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "robctl", "run", str(spec), "--out", str(out), "--resume",
-                             str(directory)], cwd=out, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
+    return subprocess.Popen(
+        [sys.executable, "-m", "robctl", "run", str(spec), "--out", str(out), "--resume", str(directory)],
+        cwd=out,
+        env=ENV,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 def _locked_by(directory: Path, proc: subprocess.Popen) -> bool:
@@ -335,8 +367,14 @@ def test_the_html_report_shows_hostile_strings_as_text(cli, tmp_path):
 
 # -- run files: links, virtual datasets, declared sizes, shapes, spec_yaml --------------------------------
 
-ROOT_ATTRS = {"robctl_version": "0.1", "layout_version": 2, "status": "ok", "complete": True,
-              "controller": "pd", "n_joints": 2}
+ROOT_ATTRS = {
+    "robctl_version": "0.1",
+    "layout_version": 2,
+    "status": "ok",
+    "complete": True,
+    "controller": "pd",
+    "n_joints": 2,
+}
 
 
 def bare_run_file(path: Path, **attrs) -> h5py.File:
@@ -348,13 +386,22 @@ def bare_run_file(path: Path, **attrs) -> h5py.File:
 
 def measured(args, cwd: Path, timeout: float = TIMEOUT_S) -> tuple[subprocess.CompletedProcess, float, int]:
     """``robctl ARGS`` in a subprocess: the result, its wall time (s) and its peak memory (bytes)."""
-    script = ("import resource, subprocess, sys, json\n"
-              "r = subprocess.run(sys.argv[1:], capture_output=True, text=True)\n"
-              "peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024\n"
-              "print(json.dumps([r.returncode, r.stdout, r.stderr, peak]))\n")
+    script = (
+        "import resource, subprocess, sys, json\n"
+        "r = subprocess.run(sys.argv[1:], capture_output=True, text=True)\n"
+        "peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024\n"
+        "print(json.dumps([r.returncode, r.stdout, r.stderr, peak]))\n"
+    )
     start = time.monotonic()
-    done = subprocess.run([sys.executable, "-c", script, sys.executable, "-m", "robctl", *map(str, args)], cwd=cwd,
-                          env=ENV, capture_output=True, text=True, timeout=timeout, check=True)
+    done = subprocess.run(
+        [sys.executable, "-c", script, sys.executable, "-m", "robctl", *map(str, args)],
+        cwd=cwd,
+        env=ENV,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        check=True,
+    )
     code, out, err, peak = json.loads(done.stdout)
     return subprocess.CompletedProcess(args, code, out, err), time.monotonic() - start, peak
 
@@ -390,8 +437,11 @@ def test_huge_declared_datasets_are_refused_fast_and_small(command, tmp_path):
         for name in ("q", "dq", "tau"):
             f.create_dataset(name, shape=(rows, 2), dtype="f8", chunks=(4096, 2))
     assert (tmp_path / "run.h5").stat().st_size < 200_000
-    args = {"show": ["show", tmp_path / "run.h5"], "report": ["report", tmp_path / "run.h5", "--out", "r.html"],
-            "plot": ["plot", tmp_path / "run.h5", "--out", "plots"]}[command]
+    args = {
+        "show": ["show", tmp_path / "run.h5"],
+        "report": ["report", tmp_path / "run.h5", "--out", "r.html"],
+        "plot": ["plot", tmp_path / "run.h5", "--out", "plots"],
+    }[command]
     result, wall, peak = measured(args, tmp_path)
     one_screen(result, 2, "run.h5", "declare")
     assert wall < 10 and peak < 2**30, (wall, peak)
@@ -406,16 +456,27 @@ def test_a_huge_n_joints_is_refused(cli, run_file, tmp_path):
         assert result.exit_code == 2 and "n_joints" in result.stderr, result.stderr
 
 
-@pytest.mark.parametrize(("damage", "names"), [
-    (lambda f: (f.__delitem__("q"), f.create_dataset("q", data=np.array([["a", "b"]] * len(f["time"]), dtype="S1"))),
-     ("/q", "dtype")),
-    (lambda f: (f.__delitem__("tau"), f.create_dataset("tau", data=np.zeros((len(f["time"]), 3)))),
-     ("/tau", "n_joints = 2")),
-    (lambda f: f["uncertainty"].attrs.__setitem__("generators_shape", np.array([1000, 1000])),
-     ("uncertainty", "generators_shape")),
-    (lambda f: f["uncertainty"].attrs.__setitem__("generators_shape", np.array([-1, 3])),
-     ("generators_shape",)),
-])
+@pytest.mark.parametrize(
+    ("damage", "names"),
+    [
+        (
+            lambda f: (
+                f.__delitem__("q"),
+                f.create_dataset("q", data=np.array([["a", "b"]] * len(f["time"]), dtype="S1")),
+            ),
+            ("/q", "dtype"),
+        ),
+        (
+            lambda f: (f.__delitem__("tau"), f.create_dataset("tau", data=np.zeros((len(f["time"]), 3)))),
+            ("/tau", "n_joints = 2"),
+        ),
+        (
+            lambda f: f["uncertainty"].attrs.__setitem__("generators_shape", np.array([1000, 1000])),
+            ("uncertainty", "generators_shape"),
+        ),
+        (lambda f: f["uncertainty"].attrs.__setitem__("generators_shape", np.array([-1, 3])), ("generators_shape",)),
+    ],
+)
 def test_wrong_shapes_and_dtypes_are_exit_2_naming_the_key(cli, run_file, tmp_path, damage, names):
     path = copy_run(run_file, tmp_path)
     with h5py.File(path, "r+") as f:
@@ -479,14 +540,23 @@ def test_a_fifo_campaign_json_is_refused_not_hung(write_spec, tmp_path):
     directory = tmp_path / "c"
     directory.mkdir()
     os.mkfifo(directory / "campaign.json")
-    one_screen(robctl_process("report", directory, "--out", tmp_path / "r.html", cwd=tmp_path, timeout=60),
-               2, "campaign.json", "FIFO")
+    one_screen(
+        robctl_process("report", directory, "--out", tmp_path / "r.html", cwd=tmp_path, timeout=60),
+        2,
+        "campaign.json",
+        "FIFO",
+    )
     spec = write_spec(_campaign_spec())
-    one_screen(robctl_process("run", spec, "--out", tmp_path, "--resume", directory, cwd=tmp_path, timeout=60),
-               2, "campaign.json", "FIFO")
+    one_screen(
+        robctl_process("run", spec, "--out", tmp_path, "--resume", directory, cwd=tmp_path, timeout=60),
+        2,
+        "campaign.json",
+        "FIFO",
+    )
 
 
 # -- caps before anything is built -------------------------------------------------------------------------
+
 
 def _must_not_build(*_, **__):
     raise AssertionError("built something before the cap was checked")
@@ -507,8 +577,18 @@ def test_a_huge_sweep_is_refused_without_its_combinations(cli, write_spec, tmp_p
     monkeypatch.setattr(plan, "expand_sweeps", _must_not_build)
     monkeypatch.setattr(plan, "load_robot", _must_not_build)
     values = ",".join(str(i + 1) for i in range(1000))
-    result = cli("run", write_spec(small_spec()), "--out", tmp_path, "--sweep", f"controller.kp={values}",
-                 "--sweep", f"controller.kd={values}", "--sweep", f"controller.label={values}")
+    result = cli(
+        "run",
+        write_spec(small_spec()),
+        "--out",
+        tmp_path,
+        "--sweep",
+        f"controller.kp={values}",
+        "--sweep",
+        f"controller.kd={values}",
+        "--sweep",
+        f"controller.label={values}",
+    )
     assert result.exit_code == 2 and "--sweep" in result.stderr and "1000000000" in result.stderr, result.stderr
 
 

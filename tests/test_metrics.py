@@ -146,12 +146,14 @@ def test_timing_metrics_of_a_run_without_wall_time_stay_finite():
 def test_bound_metrics_soundness_and_conservatism_on_a_constructed_band():
     lower = np.array([[-1.0, -1.0], [-1.0, -1.0], [-2.0, -2.0], [0.0, 0.0]])
     upper = np.array([[1.0, 1.0], [1.0, 1.0], [2.0, 2.0], [4.0, 4.0]])
-    true = np.array([
-        [0.5, -0.5],   # inside
-        [1.0, -1.0],   # on the band's edges: inside
-        [1.0, 2.5],    # one joint out: the sample is not sound
-        [1.0, 2.0],    # inside
-    ])
+    true = np.array(
+        [
+            [0.5, -0.5],  # inside
+            [1.0, -1.0],  # on the band's edges: inside
+            [1.0, 2.5],  # one joint out: the sample is not sound
+            [1.0, 2.0],  # inside
+        ]
+    )
     m = bound_metrics(true, lower, upper)
     assert m["bound_soundness"] == pytest.approx(3 / 4)
     # width / (2|true| + 1e-6): 2/1, 2/1, 2/2, 2/2, 4/2, 4/5, 4/2, 4/4 → sorted median (1 + 2)/2 ≈ 1.5
@@ -188,8 +190,11 @@ def test_every_metric_has_its_display_info():
     """Tables and `robctl compare` label metrics from the registry METRICS: no metric without an entry."""
     t, x = TIME, ERROR
     produced = {
-        **tracking_metrics(t, x, 0.2, 0.1), **effort_metrics(t, x, x, x > 1), **electrical_metrics(t, x, x, x),
-        **timing_metrics(t, 1.0, 1.0), **bound_metrics(x, x - 1, x + 1),
+        **tracking_metrics(t, x, 0.2, 0.1),
+        **effort_metrics(t, x, x, x > 1),
+        **electrical_metrics(t, x, x, x),
+        **timing_metrics(t, 1.0, 1.0),
+        **bound_metrics(x, x - 1, x + 1),
     }
     for key in ("ultimate_signal", "ultimate_bound", "ultimate_observed", "ultimate_within_bound"):
         assert key in ultimate_metrics("r", t, x[:, 0], 0.0, 1.0)
@@ -220,11 +225,22 @@ def test_the_registry_says_which_way_is_better():
 def test_campaign_metrics_come_from_the_registry_in_their_orders():
     """Statistics in registry order (campaign.json's), the campaign table and plot in campaign order."""
     stats = [m.key for m in campaign_metrics(Campaign.STATS)]
-    assert stats == ["rms_error_rad", "max_error_rad", "max_error_settled_rad", "final_error_rad",
-                     "max_torque_Nm", "chattering_Nm_per_s", "bound_soundness", "bound_conservatism"]
+    assert stats == [
+        "rms_error_rad",
+        "max_error_rad",
+        "max_error_settled_rad",
+        "final_error_rad",
+        "max_torque_Nm",
+        "chattering_Nm_per_s",
+        "bound_soundness",
+        "bound_conservatism",
+    ]
     table = [(m.key, m.short_label) for m in campaign_metrics(Campaign.TABLE)]
-    assert table[:3] == [("rms_error_rad", "RMS ‖e‖"), ("max_error_settled_rad", "max ‖e‖ after settling"),
-                         ("max_error_rad", "max ‖e‖")]
+    assert table[:3] == [
+        ("rms_error_rad", "RMS ‖e‖"),
+        ("max_error_settled_rad", "max ‖e‖ after settling"),
+        ("max_error_rad", "max ‖e‖"),
+    ]
     assert ("max_torque_Nm", "max |τ| (worst joint)") in table and "final_error_rad" not in dict(table)
     assert [m.key for m in campaign_metrics(Campaign.PLOT)] == [k for k, _ in table[:3]]
 

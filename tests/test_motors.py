@@ -24,9 +24,15 @@ from tests.helpers import ROOT, small_spec
 
 def rled_spec(**overrides) -> dict:
     """A short rled1 experiment driven by a constant armature voltage (test controller below)."""
-    spec = {"name": "rled", "seed": 2, "robot": "rled1", "plant": "center", "nominal": "center",
-            "trajectory": {"kind": "constant", "position": 0.0, "duration": 1.0},
-            "controller": {"kind": "pd", "kp": 0.0, "kd": 0.0, "current_loop": {"kp": 1.0}}}
+    spec = {
+        "name": "rled",
+        "seed": 2,
+        "robot": "rled1",
+        "plant": "center",
+        "nominal": "center",
+        "trajectory": {"kind": "constant", "position": 0.0, "duration": 1.0},
+        "controller": {"kind": "pd", "kp": 0.0, "kd": 0.0, "current_loop": {"kp": 1.0}},
+    }
     spec.update(overrides)
     return spec
 
@@ -68,8 +74,7 @@ def test_torque_driven_robot_has_no_motors_and_rejects_motor_settings(write_spec
     with pytest.raises(SpecError, match="declares no motors"):
         build_experiment(load_spec(write_spec(bad)))
     with pytest.raises(SpecError, match="voltage disturbance"):
-        build_experiment(load_spec(write_spec(small_spec(
-            voltage_disturbance={"kind": "constant", "value": 1.0}))))
+        build_experiment(load_spec(write_spec(small_spec(voltage_disturbance={"kind": "constant", "value": 1.0}))))
 
 
 def _robot_copy(tmp_path: Path, motors: dict) -> Path:
@@ -83,12 +88,15 @@ def _robot_copy(tmp_path: Path, motors: dict) -> Path:
     return urdf
 
 
-@pytest.mark.parametrize("motors, message", [
-    ({"joint9": {"R": 1, "L": 1e-3, "K_B": 0.1, "K_T": 0.1}}, "unknown joint"),
-    ({"joint1": {"R": -1, "L": 1e-3, "K_B": 0.1, "K_T": 0.1}}, "greater than 0"),
-    ({"joint1": {"R": 1, "L": 1e-3, "K_B": 0.1}}, "Field required"),
-    ({"joint1": {"R": 1, "L": 1e-3, "K_B": 0.1, "K_T": 0.1, "kv": 3}}, "Extra inputs"),
-])
+@pytest.mark.parametrize(
+    "motors, message",
+    [
+        ({"joint9": {"R": 1, "L": 1e-3, "K_B": 0.1, "K_T": 0.1}}, "unknown joint"),
+        ({"joint1": {"R": -1, "L": 1e-3, "K_B": 0.1, "K_T": 0.1}}, "greater than 0"),
+        ({"joint1": {"R": 1, "L": 1e-3, "K_B": 0.1}}, "Field required"),
+        ({"joint1": {"R": 1, "L": 1e-3, "K_B": 0.1, "K_T": 0.1, "kv": 3}}, "Extra inputs"),
+    ],
+)
 def test_bad_sidecar_motors_are_spec_errors(tmp_path, motors, message):
     urdf = _robot_copy(tmp_path, motors)
     with pytest.raises(SpecError, match=message) as err:
@@ -108,7 +116,8 @@ def test_current_derivative_signs_and_stall_current():
 def test_stall_current_is_v_over_r_in_closed_loop(write_spec, tmp_path):
     """Constant 1 V on the hanging arm: it settles where K_T I = N sin q with I = v/R (q̇ → 0)."""
     exp, result, data = run_constant_voltage(
-        write_spec, tmp_path, 1.0, trajectory={"kind": "constant", "position": 0.0, "duration": 8.0})
+        write_spec, tmp_path, 1.0, trajectory={"kind": "constant", "position": 0.0, "duration": 8.0}
+    )
     assert result.status == "ok"
     current, q = data.series["current"][-1, 0], data.series["q"][-1, 0]
     R = exp.plant_motors.R[0]
@@ -121,8 +130,13 @@ def test_stall_current_is_v_over_r_in_closed_loop(write_spec, tmp_path):
 
 def test_back_emf_opposes_the_motion(write_spec, tmp_path):
     """Shorted motor (v = 0), arm swinging: current opposite to q̇, dissipating energy."""
-    _, result, data = run_constant_voltage(write_spec, tmp_path, 0.0, initial={"dq": 3.0},
-                                           trajectory={"kind": "constant", "position": 0.0, "duration": 0.5})
+    _, result, data = run_constant_voltage(
+        write_spec,
+        tmp_path,
+        0.0,
+        initial={"dq": 3.0},
+        trajectory={"kind": "constant", "position": 0.0, "duration": 0.5},
+    )
     current, dq = data.series["current"][:, 0], data.series["dq"][:, 0]
     moving = np.abs(dq) > 0.5
     moving[:20] = False  # the current needs a few L/R to build up from zero
@@ -143,9 +157,14 @@ def _energy_residual(exp, data, volts: float) -> tuple[float, float]:
 
 
 def _frictionless_run(write_spec, tmp_path):
-    return run_constant_voltage(write_spec, tmp_path, 12.0, plant={"theta": {"joint1.viscous": 0.0}},
-                                sensors={"dt": 2e-4}, trajectory={"kind": "constant", "position": 0.3,
-                                                                  "duration": 1.0})
+    return run_constant_voltage(
+        write_spec,
+        tmp_path,
+        12.0,
+        plant={"theta": {"joint1.viscous": 0.0}},
+        sensors={"dt": 2e-4},
+        trajectory={"kind": "constant", "position": 0.3, "duration": 1.0},
+    )
 
 
 def test_energy_balance_of_the_electromechanical_plant(write_spec, tmp_path):
@@ -169,22 +188,23 @@ def test_energy_balance_fails_when_the_back_emf_is_dropped(write_spec, tmp_path,
 
 
 def test_voltage_saturation_and_voltage_disturbance_are_applied(write_spec, tmp_path):
-    exp, _, data = run_constant_voltage(write_spec, tmp_path, 100.0,
-                                        voltage_disturbance={"kind": "constant", "value": -2.0})
+    exp, _, data = run_constant_voltage(
+        write_spec, tmp_path, 100.0, voltage_disturbance={"kind": "constant", "value": -2.0}
+    )
     limit = exp.plant_motors.voltage_limit[0]
     assert np.all(data.series["voltage_command"] == 100.0)
     assert np.all(data.series["voltage"] == limit) and np.all(data.series["saturated"])
     assert np.all(data.series["voltage_disturbance"] == -2.0)
     # the arm starts at rest: over the first sample I = (v + d₂)/R · (1 − e^(−R dt / L))
     R, L = exp.plant_motors.R[0], exp.plant_motors.L[0]
-    assert data.series["current"][1, 0] == pytest.approx((limit - 2.0) / R * (1 - np.exp(-R * exp.dt / L)),
-                                                         rel=1e-3)
+    assert data.series["current"][1, 0] == pytest.approx((limit - 2.0) / R * (1 - np.exp(-R * exp.dt / L)), rel=1e-3)
 
 
 def test_motor_box_from_intervals_and_scale():
     robot = load_robot("rled1")
     motors = robot_motors(robot)
     from robctl.motors import MotorIntervals
+
     box = build_motor_box(MotorIntervals(scale=0.1, R=(4.0, 8.0)), motors, robot.joint_names)
     np.testing.assert_allclose(box.lower, [4.0, 0.0225, 0.81, 0.81])
     np.testing.assert_allclose(box.upper, [8.0, 0.0275, 0.99, 0.99])
@@ -207,8 +227,9 @@ def test_plant_and_nominal_motor_choices(write_spec):
     np.testing.assert_allclose(exp.plant_motors.vector(), [4.0, 0.03, 0.81, 0.99])
     with pytest.raises(SpecError, match="expected 7 coefficients.*joint1.K_T"):
         build_experiment(load_spec(write_spec({**base, "plant": {"vertex": [1, 1, 1]}})))
-    exp = build_experiment(load_spec(write_spec({**base, "plant": {"theta": {"joint1.R": 5.5, "link1.m": 1.0}},
-                                                 "nominal": 0.8})))
+    exp = build_experiment(
+        load_spec(write_spec({**base, "plant": {"theta": {"joint1.R": 5.5, "link1.m": 1.0}}, "nominal": 0.8}))
+    )
     assert exp.plant_motors.R[0] == 5.5 and exp.plant.theta[0] == 1.0
     np.testing.assert_allclose(exp.nominal_motors.vector(), 0.8 * exp.plant_motors.vector())
     exp = build_experiment(load_spec(write_spec({**base, "plant": {"theta": {"joint1.R": 9.0}}})))
@@ -231,8 +252,9 @@ def test_substeps_resolve_the_electrical_time_constant(write_spec, tmp_path):
 
 
 def test_sensors_hide_the_channels_a_controller_does_not_measure():
-    sensors = Sensors(SensorSpec(velocity_noise=0.1), 2, np.random.default_rng(0), motors=True,
-                      measures=("q", "current"))
+    sensors = Sensors(
+        SensorSpec(velocity_noise=0.1), 2, np.random.default_rng(0), motors=True, measures=("q", "current")
+    )
     meas = sensors.measure(np.ones(2), np.ones(2), np.ones(2), np.array([0.5, -0.5]))
     assert np.all(np.isnan(meas.dq)) and np.all(np.isnan(meas.tau))
     np.testing.assert_array_equal(meas.current, [0.5, -0.5])
@@ -242,8 +264,16 @@ def test_sensors_hide_the_channels_a_controller_does_not_measure():
 
 
 def test_torque_robot_run_logs_no_motor_series(write_spec, tmp_path):
-    [result] = run_loaded(load_spec(write_spec(small_spec(trajectory={
-        "kind": "sinusoid", "amplitude": [0.5, 0.4], "omega": [2.0, 3.0], "duration": 0.1}))), out_dir=tmp_path)
+    [result] = run_loaded(
+        load_spec(
+            write_spec(
+                small_spec(
+                    trajectory={"kind": "sinusoid", "amplitude": [0.5, 0.4], "omega": [2.0, 3.0], "duration": 0.1}
+                )
+            )
+        ),
+        out_dir=tmp_path,
+    )
     data = read_run(result.path, series=True)
     assert "current" not in data.series and "voltage" not in data.series
     assert "rms_current_A" not in result.summary and data.attrs["command_kind"] == "torque"
@@ -251,9 +281,15 @@ def test_torque_robot_run_logs_no_motor_series(write_spec, tmp_path):
 
 # -- actuator limits and the initial current ------------------------------------------
 
+
 def test_voltage_limit_of_the_spec_overrides_the_sidecar(write_spec, tmp_path):
-    exp, _, data = run_constant_voltage(write_spec, tmp_path, 100.0, actuators={"voltage_limit": 10.0},
-                                        trajectory={"kind": "constant", "position": 0.0, "duration": 0.05})
+    exp, _, data = run_constant_voltage(
+        write_spec,
+        tmp_path,
+        100.0,
+        actuators={"voltage_limit": 10.0},
+        trajectory={"kind": "constant", "position": 0.0, "duration": 0.05},
+    )
     assert exp.plant_motors.voltage_limit[0] == exp.nominal_motors.voltage_limit[0] == 10.0
     assert np.all(data.series["voltage"] == 10.0) and np.all(data.series["saturated"])
     np.testing.assert_array_equal(data.groups["plant"]["voltage_limit"], [10.0])
@@ -271,8 +307,14 @@ def test_torque_limit_of_a_motor_robot_is_a_current_limit(write_spec, tmp_path):
     A held current adds no electrical damping: a damped link (0.5 N·m·s/rad) settles in 2 s.
     """
     trajectory = {"kind": "constant", "position": 0.0, "duration": 2.0}
-    exp, result, data = run_constant_voltage(write_spec, tmp_path, 24.0, actuators={"torque_limit": 1.0},
-                                             trajectory=trajectory, plant={"theta": {"joint1.viscous": 0.5}})
+    exp, result, data = run_constant_voltage(
+        write_spec,
+        tmp_path,
+        24.0,
+        actuators={"torque_limit": 1.0},
+        trajectory=trajectory,
+        plant={"theta": {"joint1.viscous": 0.5}},
+    )
     assert result.status == "ok"
     i_max = 1.0 / exp.plant_motors.K_T[0]
     np.testing.assert_allclose(exp.current_limit, [i_max])
@@ -285,20 +327,28 @@ def test_torque_limit_of_a_motor_robot_is_a_current_limit(write_spec, tmp_path):
     assert data.series["q"][-1, 0] == pytest.approx(np.arcsin(1.0 / N), abs=1e-3)
     np.testing.assert_allclose(data.groups["plant"]["current_limit"], [i_max])
     # the same run without the limit goes far beyond it (so the checks above can fail)
-    _, _, free = run_constant_voltage(write_spec, tmp_path, 24.0, name="free.h5",
-                                      trajectory={**trajectory, "duration": 0.1})
+    _, _, free = run_constant_voltage(
+        write_spec, tmp_path, 24.0, name="free.h5", trajectory={**trajectory, "duration": 0.1}
+    )
     assert free.series["current"][:, 0].max() > 3 * i_max
     # no saturation: no current limit either
-    off, _, unlimited = run_constant_voltage(write_spec, tmp_path, 24.0, name="off.h5",
-                                             actuators={"torque_limit": 1.0, "saturate": False},
-                                             trajectory={**trajectory, "duration": 0.1})
+    off, _, unlimited = run_constant_voltage(
+        write_spec,
+        tmp_path,
+        24.0,
+        name="off.h5",
+        actuators={"torque_limit": 1.0, "saturate": False},
+        trajectory={**trajectory, "duration": 0.1},
+    )
     assert unlimited.series["current"][:, 0].max() > 3 * i_max
 
 
 def test_current_loop_limits_its_desired_current(write_spec, tmp_path):
-    spec = rled_spec(actuators={"torque_limit": 0.5}, trajectory={"kind": "constant", "position": 1.0,
-                                                                  "duration": 0.2},
-                     controller={"kind": "pd", "kp": 400, "kd": 10, "current_loop": {"kp": 20.0, "ki": 100.0}})
+    spec = rled_spec(
+        actuators={"torque_limit": 0.5},
+        trajectory={"kind": "constant", "position": 1.0, "duration": 0.2},
+        controller={"kind": "pd", "kp": 400, "kd": 10, "current_loop": {"kp": 20.0, "ki": 100.0}},
+    )
     [result] = run_loaded(load_spec(write_spec(spec)), out_dir=tmp_path)
     data = read_run(result.path, series=True)
     nominal_limit = 0.5 / 0.9  # τ_max / (N K_T0), A
@@ -310,14 +360,20 @@ def test_current_loop_limits_its_desired_current(write_spec, tmp_path):
 
 def test_initial_current(write_spec, tmp_path):
     """I(0) = 2 A, v = 0: the current decays as I(0) e^(−R t / L) over the first sample."""
-    exp, _, data = run_constant_voltage(write_spec, tmp_path, 0.0, initial={"current": 2.0},
-                                        trajectory={"kind": "constant", "position": 0.0, "duration": 0.05})
+    exp, _, data = run_constant_voltage(
+        write_spec,
+        tmp_path,
+        0.0,
+        initial={"current": 2.0},
+        trajectory={"kind": "constant", "position": 0.0, "duration": 0.05},
+    )
     current = data.series["current"][:, 0]
     R, L = exp.plant_motors.R[0], exp.plant_motors.L[0]
     assert current[0] == 2.0 and data.series["tau"][0, 0] == pytest.approx(2.0 * exp.plant_motors.K_T[0])
     assert current[1] == pytest.approx(2.0 * np.exp(-R * exp.dt / L), rel=2e-3)
-    _, _, rest = run_constant_voltage(write_spec, tmp_path, 0.0, name="rest.h5",
-                                      trajectory={"kind": "constant", "position": 0.0, "duration": 0.05})
+    _, _, rest = run_constant_voltage(
+        write_spec, tmp_path, 0.0, name="rest.h5", trajectory={"kind": "constant", "position": 0.0, "duration": 0.05}
+    )
     assert np.all(rest.series["current"] == 0.0)  # default 0 A
     with pytest.raises(SpecError, match="no motors") as err:
         build_experiment(load_spec(write_spec(small_spec(initial={"current": 1.0}))))

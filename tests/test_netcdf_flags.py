@@ -31,11 +31,16 @@ from robctl.runlog import LAYOUT_VERSION, read_run
 ROOT = Path(__file__).resolve().parents[1]
 OLD_FILE = ROOT / "tests" / "data" / "run_main-9de4467.h5.gz"
 
-SPEC = {"name": "flags", "seed": 1, "robot": "planar2",
-        "uncertainty": {"payload": {"link": "tool", "mass": [0.0, 5.0]}},
-        "trajectory": {"kind": "sinusoid", "amplitude": [0.5, 0.4], "omega": [2.0, 3.0], "duration": 0.05},
-        "sensors": {"dt": 0.001}, "actuators": {"torque_limit": 20.0},
-        "controllers": [{"kind": "computed_torque"}, {"kind": "ia_pb"}]}
+SPEC = {
+    "name": "flags",
+    "seed": 1,
+    "robot": "planar2",
+    "uncertainty": {"payload": {"link": "tool", "mass": [0.0, 5.0]}},
+    "trajectory": {"kind": "sinusoid", "amplitude": [0.5, 0.4], "omega": [2.0, 3.0], "duration": 0.05},
+    "sensors": {"dt": 0.001},
+    "actuators": {"torque_limit": 20.0},
+    "controllers": [{"kind": "computed_torque"}, {"kind": "ia_pb"}],
+}
 
 
 @pytest.fixture(scope="module")
@@ -111,8 +116,13 @@ def test_ncdump_hid_the_boolean_era_flags(runs, tmp_path):
 def every_units(path: Path) -> dict[str, str]:
     found: dict[str, str] = {}
     with h5py.File(path) as f:
-        f.visititems(lambda name, obj: found.__setitem__(name, obj.attrs["units"])
-                     if isinstance(obj, h5py.Dataset) and "units" in obj.attrs else None)
+        f.visititems(
+            lambda name, obj: (
+                found.__setitem__(name, obj.attrs["units"])
+                if isinstance(obj, h5py.Dataset) and "units" in obj.attrs
+                else None
+            )
+        )
     return {k: v.decode() if isinstance(v, bytes) else str(v) for k, v in found.items()}
 
 
@@ -128,10 +138,37 @@ def test_every_units_attribute_parses_and_free_text_is_in_long_name(runs):
     assert read_run(runs["ia_pb"]).units["controller/kappa"] == "s/rad per N*m"  # the text still reads back
 
 
-UNITS = ["rad", "rad/s", "rad/s^2", "N*m", "N*m*s/rad", "kg*m^2", "A/(N*m)", "N*s/m", "m/s^2", "1/s", "V", "A",
-         "us", "s", "kg", "kg*m", "N*m*rad/s", "1"]
-FREE_TEXT = ["s/rad per N*m", "‖Yᵀσ‖ (mixed units)", "N*m, N*m per ‖ξ‖", "B^T P e (e mixes rad, rad/s)",
-             "[ohm]*n, [V*s/rad]*n, [H]*n", "fraction", "rad/", "(N*m", "N*m per ‖z̄‖^i"]
+UNITS = [
+    "rad",
+    "rad/s",
+    "rad/s^2",
+    "N*m",
+    "N*m*s/rad",
+    "kg*m^2",
+    "A/(N*m)",
+    "N*s/m",
+    "m/s^2",
+    "1/s",
+    "V",
+    "A",
+    "us",
+    "s",
+    "kg",
+    "kg*m",
+    "N*m*rad/s",
+    "1",
+]
+FREE_TEXT = [
+    "s/rad per N*m",
+    "‖Yᵀσ‖ (mixed units)",
+    "N*m, N*m per ‖ξ‖",
+    "B^T P e (e mixes rad, rad/s)",
+    "[ohm]*n, [V*s/rad]*n, [H]*n",
+    "fraction",
+    "rad/",
+    "(N*m",
+    "N*m per ‖z̄‖^i",
+]
 
 
 def test_udunits_subset():
@@ -192,8 +229,12 @@ def test_a_plugin_unit_udunits_cannot_parse_is_written_as_long_name_with_a_warni
     (tmp_path / "prose_pd.py").write_text(textwrap.dedent(PLUGIN))
     monkeypatch.syspath_prepend(str(tmp_path))
     spec = tmp_path / "spec.yaml"
-    spec.write_text(yaml.safe_dump({**{k: v for k, v in SPEC.items() if k != "controllers"},
-                                    "controller": {"kind": "prose_pd:ProsePD"}}, sort_keys=False))
+    spec.write_text(
+        yaml.safe_dump(
+            {**{k: v for k, v in SPEC.items() if k != "controllers"}, "controller": {"kind": "prose_pd:ProsePD"}},
+            sort_keys=False,
+        )
+    )
     result = cli("run", spec, "--out", tmp_path / "runs")
     assert result.exit_code == 0, result.output
     assert "warning:" in result.stderr and "e_norm ('‖e‖ (mixed units)')" in result.stderr

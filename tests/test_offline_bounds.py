@@ -30,11 +30,16 @@ from robctl.robots import load_robot
 from robctl.uncertainty import UncertaintySpec, build_uncertainty
 from tests.law_reference import Model
 
-PLANAR2_SET = {"payload": {"link": "tool", "mass": [0.0, 2.0]},
-               "friction": {"viscous": [[0.1, 0.3], [0.2, 0.5]], "coulomb": [0.05, 0.2]},
-               "disturbance": {"bound": [0.5, 0.3], "center": [0.1, -0.2]}}
-RLED1_SET = {"payload": {"link": "load", "mass": [0.0, 0.2]}, "friction": {"viscous": [0.01, 0.025]},
-             "disturbance": {"bound": [0.05], "center": [0.02]}}
+PLANAR2_SET = {
+    "payload": {"link": "tool", "mass": [0.0, 2.0]},
+    "friction": {"viscous": [[0.1, 0.3], [0.2, 0.5]], "coulomb": [0.05, 0.2]},
+    "disturbance": {"bound": [0.5, 0.3], "center": [0.1, -0.2]},
+}
+RLED1_SET = {
+    "payload": {"link": "load", "mass": [0.0, 0.2]},
+    "friction": {"viscous": [0.01, 0.025]},
+    "disturbance": {"bound": [0.05], "center": [0.02]},
+}
 
 
 def robot_and_set(name: str, spec: dict):
@@ -78,8 +83,8 @@ def test_the_draw_is_the_documented_one_across_chunks(all_vertices):
         np.testing.assert_array_equal(chunk.dq, dq)
         np.testing.assert_allclose(chunk.theta, theta, rtol=1e-14, atol=1e-14)
         np.testing.assert_array_equal(chunk.d, d)
-        assert chunk.christoffel is None                      # only when requested
-    interior = np.abs(expected[0][4]).max(axis=-1) < 1        # (c, K): a parameter vector inside the set
+        assert chunk.christoffel is None  # only when requested
+    interior = np.abs(expected[0][4]).max(axis=-1) < 1  # (c, K): a parameter vector inside the set
     assert interior[:, 1::2].all() != all_vertices and not interior[:, ::2].any()
     q_all = np.concatenate([chunk.q for chunk in chunks])
     assert (q_all.min(axis=0) < box.q_lo + 0.1).all() and (q_all.max(axis=0) > box.q_hi - 0.1).all()
@@ -93,6 +98,7 @@ def test_one_state_when_fewer_samples_than_parameters_per_state():
 
 
 # -- the constants, from the replayed samples ------------------------------------------------
+
 
 def christoffel(model: Model, q: np.ndarray, T: np.ndarray) -> np.ndarray:
     """Γ[i, j, k] (n, n, n) of the coordinates q = T q' by polarisation of h(v) = Tᵀ C(q, T v) T v."""
@@ -120,8 +126,13 @@ def farthest_disturbance(uset) -> float:
 
 
 CASES = {  # robot, set, box (q, dq), nominal coefficients, samples
-    "planar2": ("planar2", PLANAR2_SET, ([[-0.5, 2.0], [-1.0, 0.3]], [[-1.0, 1.5], [0.2, 0.7]]),
-                [0.4, -0.7, 0.2, 0.9, -0.3], 3 * PARAMS_PER_STATE),
+    "planar2": (
+        "planar2",
+        PLANAR2_SET,
+        ([[-0.5, 2.0], [-1.0, 0.3]], [[-1.0, 1.5], [0.2, 0.7]]),
+        [0.4, -0.7, 0.2, 0.9, -0.3],
+        3 * PARAMS_PER_STATE,
+    ),
     "rled1": ("rled1", RLED1_SET, ([[-0.1, 0.1]], [[-1.0, 1.0]]), [0.6, -0.2], 2 * PARAMS_PER_STATE),
 }
 
@@ -152,8 +163,14 @@ def test_classical_robust_constants_are_the_extremes_over_the_samples(case, scal
     B_m, B_M = 1 / eig.max(), 1 / eig.min()
     m0 = 2 / (B_M + B_m)
     alpha = np.abs(1 - m0 / eig).max() if scalar else max(residual_norm)
-    expected = {"B_m": B_m, "B_M": B_M, "alpha": alpha, "eta": max(nle_gap), "Q_M": 2.5,
-                "beta_d": farthest_disturbance(uset)}
+    expected = {
+        "B_m": B_m,
+        "B_M": B_M,
+        "alpha": alpha,
+        "eta": max(nle_gap),
+        "Q_M": 2.5,
+        "beta_d": farthest_disturbance(uset),
+    }
     assert got.scalar_inertia == (pytest.approx(m0, rel=1e-12) if scalar else None)
     assert {key: getattr(got, key) for key in expected} == pytest.approx(expected, rel=1e-9)
     if case == "rled1":
@@ -193,7 +210,7 @@ def test_r_alpha_bounds_are_the_extremes_over_the_vertex_samples(case, joint_map
     got = r_alpha_bounds(robot, uset, box, samples, 5, joint_map=joint_map)
     expected = expected_r_alpha(robot, uset, box, samples, 5, T)
     assert vars(got) == pytest.approx(expected, rel=1e-9, abs=1e-12)
-    if case == "rled1":   # below the initial values a wrong start of the running maxima would show
+    if case == "rled1":  # below the initial values a wrong start of the running maxima would show
         assert got.beta1 < 1 and got.beta2 == 0 and got.beta3 < 1
 
 
@@ -214,19 +231,27 @@ def test_r_alpha_christoffel_bound_on_six_joints():
     robot, uset = robot_and_set("ur5", {"scale": 0.1})
     box = box_of([[-1.0, 1.0]] * 6, [[-1.0, 1.0]] * 6)
     got = r_alpha_bounds(robot, uset, box, PARAMS_PER_STATE, 2)
-    assert vars(got) == pytest.approx(expected_r_alpha(robot, uset, box, PARAMS_PER_STATE, 2, np.eye(6)),
-                                      rel=1e-9)
+    assert vars(got) == pytest.approx(expected_r_alpha(robot, uset, box, PARAMS_PER_STATE, 2, np.eye(6)), rel=1e-9)
 
 
 # -- the state box ----------------------------------------------------------------------------
 
+
 def test_contains_allows_a_relative_slack_of_1e_12_at_both_ends():
     """slack = 1e-12 (1 + max(|lo|, |hi|)) per joint, inclusive; ‖q̈‖ ≤ Q_M (1 + 1e-12) + 1e-12."""
     box = StateBox(np.array([-1.0, 0.0]), np.array([2.0, 0.5]), np.array([0.0, -3.0]), np.array([1.0, 3.0]), 0.0)
-    slack = 1e-12 * (1.0 + 2.0)   # joint 1: max(|−1|, |2|) = 2
+    slack = 1e-12 * (1.0 + 2.0)  # joint 1: max(|−1|, |2|) = 2
     inside_dq = np.array([[0.5, 0.0]])
-    for q1, inside in ((-1.0, True), (2.0, True), (-1.0 - slack, True), (2.0 + slack, True),
-                       (-1.0 - 2e-12, True), (2.0 + 2e-12, True), (-1.0 - 3.5e-12, False), (2.0 + 3.5e-12, False)):
+    for q1, inside in (
+        (-1.0, True),
+        (2.0, True),
+        (-1.0 - slack, True),
+        (2.0 + slack, True),
+        (-1.0 - 2e-12, True),
+        (2.0 + 2e-12, True),
+        (-1.0 - 3.5e-12, False),
+        (2.0 + 3.5e-12, False),
+    ):
         assert box.contains(np.array([[q1, 0.25]]), inside_dq)[0] == inside, q1
     # Q_M = 0: the ddq test is ‖q̈‖ ≤ 1e-12, inclusive
     q = np.array([[0.0, 0.25]] * 3)
@@ -235,15 +260,24 @@ def test_contains_allows_a_relative_slack_of_1e_12_at_both_ends():
 
 
 def test_explicit_intervals_and_their_errors():
-    box = build_state_box(StateBoxSpec(q=[[0.5, 0.5], [-1.0, 2.0]], dq=[[-3.0, -1.0], [0.0, 4.0]], ddq_norm=1.5),
-                          2, None)
-    np.testing.assert_array_equal([box.q_lo, box.q_hi, box.dq_lo, box.dq_hi],
-                                  [[0.5, -1.0], [0.5, 2.0], [-3.0, 0.0], [-1.0, 4.0]])   # lo = hi allowed
+    box = build_state_box(
+        StateBoxSpec(q=[[0.5, 0.5], [-1.0, 2.0]], dq=[[-3.0, -1.0], [0.0, 4.0]], ddq_norm=1.5), 2, None
+    )
+    np.testing.assert_array_equal(
+        [box.q_lo, box.q_hi, box.dq_lo, box.dq_hi], [[0.5, -1.0], [0.5, 2.0], [-3.0, 0.0], [-1.0, 4.0]]
+    )  # lo = hi allowed
     for spec, path, message in (
-            (StateBoxSpec(q=[[0.0, 1.0]], dq=[[0.0, 1.0]] * 2, ddq_norm=1.0), "state_box.q",
-             "expected 2 intervals [lo, hi] (one per joint), got 1"),
-            (StateBoxSpec(q=[[0.0, 1.0]] * 2, dq=[[0.0, 1.0], [2.0, 1.0]], ddq_norm=1.0), "state_box.dq",
-             "an interval has its lower bound above its upper bound")):
+        (
+            StateBoxSpec(q=[[0.0, 1.0]], dq=[[0.0, 1.0]] * 2, ddq_norm=1.0),
+            "state_box.q",
+            "expected 2 intervals [lo, hi] (one per joint), got 1",
+        ),
+        (
+            StateBoxSpec(q=[[0.0, 1.0]] * 2, dq=[[0.0, 1.0], [2.0, 1.0]], ddq_norm=1.0),
+            "state_box.dq",
+            "an interval has its lower bound above its upper bound",
+        ),
+    ):
         with pytest.raises(SpecError) as err:
             build_state_box(spec, 2, None)
         assert (err.value.path, err.value.message) == (path, message)
@@ -252,12 +286,13 @@ def test_explicit_intervals_and_their_errors():
 def test_reference_entries_without_a_reference_and_a_negative_q_m_are_refused_naming_the_key():
     explicit = [[0.0, 1.0]] * 2
     message = "'reference' needs the experiment's reference trajectory; give explicit per-joint intervals"
-    for spec, path, text in ((StateBoxSpec(q=explicit, dq="reference", ddq_norm=1.0), "box.dq", message),
-                             (StateBoxSpec(q=explicit, dq=explicit), "box.ddq_norm", message),
-                             (StateBoxSpec(q=explicit, dq=explicit, ddq_norm=-0.5), "box.ddq_norm",
-                              "must be non-negative")):
+    for spec, path, text in (
+        (StateBoxSpec(q=explicit, dq="reference", ddq_norm=1.0), "box.dq", message),
+        (StateBoxSpec(q=explicit, dq=explicit), "box.ddq_norm", message),
+        (StateBoxSpec(q=explicit, dq=explicit, ddq_norm=-0.5), "box.ddq_norm", "must be non-negative"),
+    ):
         with pytest.raises(SpecError) as err:
             build_state_box(spec, 2, None, path="box")
         assert (err.value.path, err.value.message) == (path, text)
-    for q_m in (0.0, 0.5):   # zero and below one are fine
+    for q_m in (0.0, 0.5):  # zero and below one are fine
         assert build_state_box(StateBoxSpec(q=explicit, dq=explicit, ddq_norm=q_m), 2, None).ddq_norm_max == q_m

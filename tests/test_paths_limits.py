@@ -17,10 +17,19 @@ from robctl.spec import load_spec
 from tests.helpers import ROOT
 
 
-@pytest.mark.parametrize(("text", "name"), [
-    ("pd", "pd"), ("/../../x", "x"), ("..", "unnamed"), ("a b/c", "a_b_c"), ("kp=100,kd=10", "kp=100,kd=10"),
-    (".hidden", "hidden"), ("ü", "unnamed"), ("x" * 300, "x" * 100),
-])
+@pytest.mark.parametrize(
+    ("text", "name"),
+    [
+        ("pd", "pd"),
+        ("/../../x", "x"),
+        ("..", "unnamed"),
+        ("a b/c", "a_b_c"),
+        ("kp=100,kd=10", "kp=100,kd=10"),
+        (".hidden", "hidden"),
+        ("ü", "unnamed"),
+        ("x" * 300, "x" * 100),
+    ],
+)
 def test_safe_filename(text: str, name: str) -> None:
     assert safe_filename(text) == name
 
@@ -36,8 +45,10 @@ def test_check_output_dir_creates_and_refuses(tmp_path: Path) -> None:
     assert list((tmp_path / "a" / "b").iterdir()) == []  # the write probe leaves nothing
 
 
-@pytest.mark.parametrize(("text", "value"), [("512M", 512 * 2**20), ("8G", 8 * 2**30), ("2GiB", 2 * 2**30),
-                                             ("1.5e9", 1_500_000_000), ("1t", 2**40)])
+@pytest.mark.parametrize(
+    ("text", "value"),
+    [("512M", 512 * 2**20), ("8G", 8 * 2**30), ("2GiB", 2 * 2**30), ("1.5e9", 1_500_000_000), ("1t", 2**40)],
+)
 def test_parse_size(text: str, value: int) -> None:
     assert parse_size(text) == value
 
@@ -90,10 +101,12 @@ def test_estimate_bounds_the_arrays_a_run_allocates(name: str) -> None:
     """The time-grid arrays of every controller's run (reference plus logged series) fit the estimate."""
     loaded = load_spec(ROOT / "experiments" / f"{name}.yaml", ["simulation.duration=0.05"])
     exp = build_experiment(loaded)
-    estimate = estimate_run_bytes(exp.n_samples, exp.robot.n, exp.robot.n_params, exp.plant_motors is not None,
-                                  len(loaded.spec.disturbance_list))
-    reference = sum(a.nbytes for a in (exp.time, exp.reference.q, exp.reference.dq, exp.reference.ddq,
-                                       exp.reference.dddq))
+    estimate = estimate_run_bytes(
+        exp.n_samples, exp.robot.n, exp.robot.n_params, exp.plant_motors is not None, len(loaded.spec.disturbance_list)
+    )
+    reference = sum(
+        a.nbytes for a in (exp.time, exp.reference.q, exp.reference.dq, exp.reference.ddq, exp.reference.dddq)
+    )
     for i in range(len(loaded.spec.controller_list)):
         layout = series_layout(exp, exp.make_controller(i))
         logged = 8 * exp.n_samples * sum(int(np.prod(s.shape)) for s in layout.values())

@@ -87,7 +87,8 @@ def test_the_identification_step_reads_the_validated_spec_not_the_yaml(tmp_path)
     bare = loaded.model_copy(update={"data": {}})
     (first, second), (bare_first, bare_second) = (
         collect_data(build_experiment(spec), spec.spec.identification.plants, "train", tmp_path / name)
-        for spec, name in ((loaded, "yaml"), (bare, "bare")))
+        for spec, name in ((loaded, "yaml"), (bare, "bare"))
+    )
     for a, b in ((first, bare_first), (second, bare_second)):
         ra, rb = read_run(a, series=True), read_run(b, series=True)
         for name in ("q", "tau_meas", "q_meas"):

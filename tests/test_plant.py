@@ -63,6 +63,7 @@ def _run(plant, q0, torques, d=None) -> tuple[np.ndarray, np.ndarray, np.ndarray
 
 # -- the factory: no section, no change --------------------------------------------------------
 
+
 def test_without_a_section_the_plant_is_todays_rk4_bit_for_bit(planar2):
     """build_plant(plant, h) steps exactly like robctl.integrators.RK4 under τ + d (added once)."""
     h, torques, d = 1e-3, _torques(300), np.array([0.3, -0.2])
@@ -107,11 +108,20 @@ def test_the_section_acts_on_the_plant_only(write_spec):
 def test_a_closed_loop_run_with_every_effect_tracks_and_differs(write_spec, tmp_path):
     """Computed torque on planar2 with delay, lag, friction and elastic joints: runs, tracks, differs."""
     plain = small_spec(plant="center")
-    spec = small_spec(plant="center", unmodelled={
-        "delay": {"actuation": 0.001, "sensing": 0.001}, "actuator_bandwidth": 200.0,
-        "friction": {"coulomb": 0.2, "stribeck": {"torque": 0.1, "velocity": 0.05}, "viscous": 0.05,
-                     "smoothing_velocity": 0.05},
-        "elastic": {"stiffness": 5e3, "damping": 5.0, "motor_inertia": 0.05}})
+    spec = small_spec(
+        plant="center",
+        unmodelled={
+            "delay": {"actuation": 0.001, "sensing": 0.001},
+            "actuator_bandwidth": 200.0,
+            "friction": {
+                "coulomb": 0.2,
+                "stribeck": {"torque": 0.1, "velocity": 0.05},
+                "viscous": 0.05,
+                "smoothing_velocity": 0.05,
+            },
+            "elastic": {"stiffness": 5e3, "damping": 5.0, "motor_inertia": 0.05},
+        },
+    )
     [a] = run_loaded(load_spec(write_spec(plain, "plain.yaml")), out_dir=tmp_path / "a")
     [b] = run_loaded(load_spec(write_spec(spec, "full.yaml")), out_dir=tmp_path / "b")
     assert a.status == b.status == "ok"
@@ -120,6 +130,7 @@ def test_a_closed_loop_run_with_every_effect_tracks_and_differs(write_spec, tmp_
 
 
 # -- delay -------------------------------------------------------------------------------------
+
 
 def test_actuation_delay_shifts_the_response_exactly(planar2):
     """Delayed by m substeps, the run is the undelayed run shifted by m substeps (to rounding)."""
@@ -162,6 +173,7 @@ def test_without_explicit_substeps_the_delays_are_made_whole(write_spec):
 
 # -- actuator bandwidth --------------------------------------------------------------------------
 
+
 class _Recorder:
     """A plant that records the torque it is given (for the wrappers)."""
 
@@ -193,9 +205,13 @@ def test_actuator_lag_is_the_exact_first_order_response():
 
 # -- friction ------------------------------------------------------------------------------------
 
-FRICTION = PlantFriction(coulomb=np.array([1.0, 0.6]), stribeck_torque=np.array([0.5, 0.3]),
-                         stribeck_velocity=np.array([0.1, 0.1]), viscous=np.array([0.1, 0.1]),
-                         smoothing_velocity=1e-3)
+FRICTION = PlantFriction(
+    coulomb=np.array([1.0, 0.6]),
+    stribeck_torque=np.array([0.5, 0.3]),
+    stribeck_velocity=np.array([0.1, 0.1]),
+    viscous=np.array([0.1, 0.1]),
+    smoothing_velocity=1e-3,
+)
 
 
 def test_friction_holds_a_joint_below_breakaway_within_the_creep(planar2_no_gravity):
@@ -227,14 +243,14 @@ def test_the_friction_substep_is_chosen_or_checked(write_spec, planar2):
     section = UnmodelledSpec(friction={"coulomb": 1.0, "smoothing_velocity": 1e-3})
     substeps = plant_substeps(section, planar2, HANGING, 1e-3, 1, given=False)
     assert substeps > 1  # 1 ms would be unstable for a 1e-3 rad/s smoothing
-    spec = small_spec(unmodelled={"friction": {"coulomb": 1.0, "smoothing_velocity": 1e-3}},
-                      simulation={"substeps": 1})
+    spec = small_spec(unmodelled={"friction": {"coulomb": 1.0, "smoothing_velocity": 1e-3}}, simulation={"substeps": 1})
     with pytest.raises(SpecError) as err:
         build_experiment(load_spec(write_spec(spec)))
     assert err.value.path == "simulation.substeps" and "at least" in err.value.message
 
 
 # -- elastic joints ------------------------------------------------------------------------------
+
 
 def test_the_elastic_plant_converges_to_the_rigid_one_as_stiffness_grows(planar2):
     """max |q_elastic − q_rigid| over 0.5 s falls monotonically over K = 1e3, 1e4, 1e5 N·m/rad.
@@ -276,15 +292,19 @@ def test_the_elastic_substep_is_chosen_or_refused(write_spec):
 
 # -- refusals ------------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("section, key", [
-    ({"delay": {"actuation": -0.001}}, "unmodelled.delay.actuation"),
-    ({"actuator_bandwidth": 0.0}, "unmodelled.actuator_bandwidth"),
-    ({"elastic": {"stiffness": 1e3}}, "unmodelled.elastic.motor_inertia"),
-    ({"friction": {"coulomb": [1.0, 2.0, 3.0]}}, "unmodelled.friction.coulomb"),
-    ({"friction": {"stribeck": {"torque": 1.0, "velocity": 0.0}}}, "unmodelled.friction.stribeck.velocity"),
-    ({"frictoin": {}}, "unmodelled.frictoin"),
-    ({"engine": "bullet"}, "unmodelled.engine"),
-])
+
+@pytest.mark.parametrize(
+    "section, key",
+    [
+        ({"delay": {"actuation": -0.001}}, "unmodelled.delay.actuation"),
+        ({"actuator_bandwidth": 0.0}, "unmodelled.actuator_bandwidth"),
+        ({"elastic": {"stiffness": 1e3}}, "unmodelled.elastic.motor_inertia"),
+        ({"friction": {"coulomb": [1.0, 2.0, 3.0]}}, "unmodelled.friction.coulomb"),
+        ({"friction": {"stribeck": {"torque": 1.0, "velocity": 0.0}}}, "unmodelled.friction.stribeck.velocity"),
+        ({"frictoin": {}}, "unmodelled.frictoin"),
+        ({"engine": "bullet"}, "unmodelled.engine"),
+    ],
+)
 def test_bad_sections_are_refused_naming_the_key(write_spec, section, key):
     with pytest.raises(SpecError) as err:
         build_experiment(load_spec(write_spec(small_spec(unmodelled=section))))
@@ -293,8 +313,13 @@ def test_bad_sections_are_refused_naming_the_key(write_spec, section, key):
 
 def test_a_motor_driven_robot_refuses_the_section(write_spec, tmp_path):
     urdf = motor_planar2(tmp_path)
-    spec = small_spec(robot=str(urdf), uncertainty=None, plant="center", unmodelled={"delay": {"actuation": 0.001}},
-                      controller={"kind": "pd", "kp": 10.0, "kd": 1.0})
+    spec = small_spec(
+        robot=str(urdf),
+        uncertainty=None,
+        plant="center",
+        unmodelled={"delay": {"actuation": 0.001}},
+        controller={"kind": "pd", "kp": 10.0, "kd": 1.0},
+    )
     with pytest.raises(SpecError) as err:
         build_experiment(load_spec(write_spec(spec)))
     assert err.value.path == "unmodelled"
@@ -302,15 +327,26 @@ def test_a_motor_driven_robot_refuses_the_section(write_spec, tmp_path):
 
 # -- MuJoCo --------------------------------------------------------------------------------------
 
+
 def _mujoco_or_skip():
-    return pytest.importorskip("mujoco", reason="mujoco is not installed (optional extra robctl[mujoco]; CI installs it)")
+    return pytest.importorskip(
+        "mujoco", reason="mujoco is not installed (optional extra robctl[mujoco]; CI installs it)"
+    )
 
 
 UR5_HANGING = {
-    "name": "ur5_xcheck", "seed": 1, "robot": "ur5", "plant": "center", "nominal": "center",
-    "trajectory": {"kind": "sinusoid", "offset": [0.0, math.pi / 2, 0.0, 0.0, 0.0, 0.0],
-                   "amplitude": [0.4, 0.3, 0.3, 0.3, 0.3, 0.3], "omega": [1.0, 1.3, 1.6, 1.9, 2.2, 2.5],
-                   "duration": 5.0},
+    "name": "ur5_xcheck",
+    "seed": 1,
+    "robot": "ur5",
+    "plant": "center",
+    "nominal": "center",
+    "trajectory": {
+        "kind": "sinusoid",
+        "offset": [0.0, math.pi / 2, 0.0, 0.0, 0.0, 0.0],
+        "amplitude": [0.4, 0.3, 0.3, 0.3, 0.3, 0.3],
+        "omega": [1.0, 1.3, 1.6, 1.9, 2.2, 2.5],
+        "duration": 5.0,
+    },
     "sensors": {"dt": 0.001},
     "controller": {"kind": "computed_torque", "kp": 100, "kd": 20},
 }
@@ -336,6 +372,7 @@ def test_mujoco_and_pinocchio_agree_under_the_same_logged_torques_on_ur5(write_s
     """
     _mujoco_or_skip()
     from robctl.plant.mujoco_engine import MujocoPlant
+
     loaded = load_spec(write_spec(UR5_HANGING))
     [result] = run_loaded(loaded, out_dir=tmp_path)
     tau = read_run(result.path, series=["tau"]).series["tau"]
@@ -351,6 +388,7 @@ def test_mujoco_with_the_plants_theta_and_joint_terms(write_spec):
     """θ's masses, armature, damping land on MuJoCo's bodies/dofs; the joint order is mapped by name."""
     mujoco = _mujoco_or_skip()
     from robctl.plant.mujoco_engine import MujocoPlant
+
     robot = load_robot("ur5")
     theta = robot.theta_urdf.copy()
     theta[robot.joint_param_slice("armature")] = 0.01
@@ -376,6 +414,7 @@ along the whole sinusoid. Found by a search of the joint box; the "ready" pose (
 
 def _panda_or_skip() -> Robot:
     from robctl.robot_collection import collection_dir
+
     if collection_dir() is None:
         pytest.skip("example-robot-data is not installed (robctl[robots])")
     try:
@@ -392,6 +431,7 @@ def test_mujoco_and_pinocchio_accelerations_agree_on_panda():
     """
     mujoco = _mujoco_or_skip()
     from robctl.plant.mujoco_engine import MujocoPlant
+
     robot = _panda_or_skip()
     plant = Dynamics(robot, robot.theta_urdf)
     mj = MujocoPlant(plant, 1e-3)
@@ -408,6 +448,7 @@ def test_mujoco_and_pinocchio_accelerations_agree_on_panda():
 def _gravity_stiffness_modes(plant: Dynamics, q: np.ndarray) -> np.ndarray:
     """Eigenvalues (s⁻², ascending) of M(q)⁻¹ ∂g/∂q: all ≥ 0 where gravity alone holds the arm near q."""
     import pinocchio as pin
+
     data = plant.model.createData()
     stiffness = pin.computeGeneralizedGravityDerivatives(plant.model, data, q)
     mass = pin.crba(plant.model, data, q)
@@ -427,10 +468,16 @@ def test_mujoco_and_pinocchio_agree_on_panda(write_spec, tmp_path):
     """
     _mujoco_or_skip()
     from robctl.plant.mujoco_engine import MujocoPlant
+
     _panda_or_skip()
-    spec = dict(UR5_HANGING, name="panda_xcheck", robot="example-robot-data:panda",
-                trajectory=dict(UR5_HANGING["trajectory"], offset=PANDA_STABLE, amplitude=0.1,
-                                omega=[1.0, 1.3, 1.6, 1.9, 2.2, 2.5, 2.8]))
+    spec = dict(
+        UR5_HANGING,
+        name="panda_xcheck",
+        robot="example-robot-data:panda",
+        trajectory=dict(
+            UR5_HANGING["trajectory"], offset=PANDA_STABLE, amplitude=0.1, omega=[1.0, 1.3, 1.6, 1.9, 2.2, 2.5, 2.8]
+        ),
+    )
     loaded = load_spec(write_spec(spec))
     exp = build_experiment(loaded)
     assert _gravity_stiffness_modes(exp.plant, np.array(PANDA_STABLE))[1] > 1.0  # joint 1's is 0
@@ -457,9 +504,10 @@ def test_a_closed_loop_run_on_mujoco_with_delay_tracks_like_pinocchio(write_spec
 
 
 def test_mujoco_refuses_what_is_a_pinocchio_plant(write_spec):
-    for section, key in (({"engine": "mujoco", "elastic": {"stiffness": 1e3, "motor_inertia": 0.1}},
-                          "unmodelled.elastic"),
-                         ({"engine": "mujoco", "friction": {"coulomb": 0.1}}, "unmodelled.friction")):
+    for section, key in (
+        ({"engine": "mujoco", "elastic": {"stiffness": 1e3, "motor_inertia": 0.1}}, "unmodelled.elastic"),
+        ({"engine": "mujoco", "friction": {"coulomb": 0.1}}, "unmodelled.friction"),
+    ):
         with pytest.raises(SpecError) as err:
             build_experiment(load_spec(write_spec(small_spec(unmodelled=section))))
         assert err.value.path == key
@@ -471,6 +519,7 @@ def test_mujoco_locks_a_joint_the_pinocchio_model_does_not_move():
     import pinocchio as pin
 
     from robctl.plant.mujoco_engine import dynamics_urdf
+
     path = ROOT / "robots" / "planar2.urdf"
     model = mujoco.MjModel.from_xml_string(dynamics_urdf(path.read_text(), ["joint1"], {"joint2": 0.3}))
     assert model.nq == 1
@@ -488,8 +537,13 @@ def test_mujoco_locks_a_joint_the_pinocchio_model_does_not_move():
 def test_runs_with_different_unmodelled_dynamics_are_different_plants(write_spec, tmp_path):
     """The plant hash (compare's identity check) and /plant attributes see the section; an empty section is no section."""
     import h5py
+
     hashes = {}
-    for name, extra in (("plain", {}), ("empty", {"unmodelled": {}}), ("delayed", {"unmodelled": {"delay": {"actuation": 0.001}}})):
+    for name, extra in (
+        ("plain", {}),
+        ("empty", {"unmodelled": {}}),
+        ("delayed", {"unmodelled": {"delay": {"actuation": 0.001}}}),
+    ):
         [result] = run_loaded(load_spec(write_spec(small_spec(**extra), f"{name}.yaml")), out_dir=tmp_path / name)
         with h5py.File(result.path) as f:
             hashes[name] = f.attrs["plant_sha256"]
@@ -499,8 +553,10 @@ def test_runs_with_different_unmodelled_dynamics_are_different_plants(write_spec
 
 def test_validate_names_the_key_and_line_of_a_bad_section(cli, write_spec):
     """Bad input in ``unmodelled:``: exit 2 and one line naming file, line and key; no traceback."""
-    text = (yaml.safe_dump(small_spec(simulation={"substeps": 1}), sort_keys=False)
-            + "unmodelled:\n  delay: {actuation: 0.0015}\n")
+    text = (
+        yaml.safe_dump(small_spec(simulation={"substeps": 1}), sort_keys=False)
+        + "unmodelled:\n  delay: {actuation: 0.0015}\n"
+    )
     path = write_spec(text)
     result = cli("validate", path)
     assert result.exit_code == 2

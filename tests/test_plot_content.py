@@ -27,7 +27,7 @@ def test_bound_band_is_the_logged_interval_and_out_of_band_samples_are_marked(bo
     for j, ax in enumerate(fig.axes):
         (band,) = ax.collections
         vertices = band.get_paths()[0].vertices
-        for k in (0, 123, 405, 799):   # at sample k the polygon spans exactly [lower, upper]
+        for k in (0, 123, 405, 799):  # at sample k the polygon spans exactly [lower, upper]
             ys = vertices[np.isclose(vertices[:, 0], t[k]), 1]
             assert ys.min() == pytest.approx(lower[k, j]) and ys.max() == pytest.approx(upper[k, j])
         lines = {line.get_label(): line for line in ax.get_lines()}
@@ -41,7 +41,7 @@ def test_bound_band_is_the_logged_interval_and_out_of_band_samples_are_marked(bo
             assert "outside the bound" not in lines
         assert ax.get_ylabel() == f"w joint{j + 1} [N·m]"
     assert fig.axes[-1].get_xlabel() == "time [s]"
-    assert "sound on 98.75% of samples" in fig.axes[0].get_title()   # 10 of 800 samples have a joint outside
+    assert "sound on 98.75% of samples" in fig.axes[0].get_title()  # 10 of 800 samples have a joint outside
 
 
 def test_tracking_error_and_torque_figures_draw_the_logged_series_with_units(bounding):
@@ -69,8 +69,16 @@ def _run(cli, write_spec, tmp_path, name, **overrides):
 @pytest.mark.slow  # long: closed-loop runs or figures (over a second)
 def test_plot_refuses_runs_of_different_robots_unless_allowed(cli, write_spec, tmp_path):
     planar = _run(cli, write_spec, tmp_path, "planar")
-    ur5 = _run(cli, write_spec, tmp_path, "arm6", robot="ur5", uncertainty=None, plant="center",
-               trajectory={"kind": "sinusoid", "amplitude": 0.3, "omega": 1.0, "duration": 0.1})
+    ur5 = _run(
+        cli,
+        write_spec,
+        tmp_path,
+        "arm6",
+        robot="ur5",
+        uncertainty=None,
+        plant="center",
+        trajectory={"kind": "sinusoid", "amplitude": 0.3, "omega": 1.0, "duration": 0.1},
+    )
     refused = cli("plot", planar, ur5, "--out", tmp_path / "refused")
     assert refused.exit_code == 2
     assert "different robots" in refused.stderr and "--allow-different" in refused.stderr
@@ -85,8 +93,13 @@ def test_plot_refuses_runs_of_different_robots_unless_allowed(cli, write_spec, t
 @pytest.mark.slow  # long: closed-loop runs or figures (over a second)
 def test_plot_refuses_runs_of_different_trajectories_and_compare_agrees(cli, write_spec, tmp_path):
     slow = _run(cli, write_spec, tmp_path, "slow")
-    fast = _run(cli, write_spec, tmp_path, "fast",
-                trajectory={"kind": "sinusoid", "amplitude": [0.5, 0.4], "omega": [4.0, 6.0], "duration": 0.1})
+    fast = _run(
+        cli,
+        write_spec,
+        tmp_path,
+        "fast",
+        trajectory={"kind": "sinusoid", "amplitude": [0.5, 0.4], "omega": [4.0, 6.0], "duration": 0.1},
+    )
     with pytest.raises(IncomparableRunsError, match="different trajectories"):
         plot_comparison([slow, fast], tmp_path / "p")
     assert cli("plot", slow, fast, "--out", tmp_path / "p").exit_code == 2
@@ -99,6 +112,7 @@ def test_plot_refuses_runs_of_different_trajectories_and_compare_agrees(cli, wri
 
 # -- figures a paper can use ------------------------------------------------------------------------------------
 
+
 def test_a_perturbation_a_rounding_error_outside_the_bound_gets_no_mark(tmp_path):
     """The true perturbation 1e-13 N·m above the upper bound (a vertex plant): the metric says sound, the
     plot agrees — no "outside the bound" mark (it used a strict comparison before)."""
@@ -106,12 +120,13 @@ def test_a_perturbation_a_rounding_error_outside_the_bound_gets_no_mark(tmp_path
 
     series = smooth_series()
     true = np.column_stack([np.sin(3 * series["time"]), np.cos(series["time"])])
-    series.update({"perturbation/true": true + 1e-13, "perturbation/lower": true - 1.0,
-                   "perturbation/upper": true})
+    series.update({"perturbation/true": true + 1e-13, "perturbation/lower": true - 1.0, "perturbation/upper": true})
     run = synthetic_run(tmp_path / "vertex.h5", series)
     s = run.series
-    assert bound_metrics(s["perturbation/true"], s["perturbation/lower"], s["perturbation/upper"])[
-        "bound_soundness"] == 1.0
+    assert (
+        bound_metrics(s["perturbation/true"], s["perturbation/lower"], s["perturbation/upper"])["bound_soundness"]
+        == 1.0
+    )
     assert inside_bound(s["perturbation/true"], s["perturbation/lower"], s["perturbation/upper"]).all()
     fig = bound_figure(run, "ia_pb")
     for ax in fig.axes:
@@ -128,8 +143,10 @@ def test_a_label_has_one_colour_in_every_figure_and_medians_are_neutral(tmp_path
 
     from robctl.plots import MEDIAN_COLOR, PALETTE, campaign_figure, label_styles, run_figures
 
-    runs = [synthetic_run(tmp_path / f"{name}.h5", smooth_series(scale=k + 1.0), controller=name)
-            for k, name in enumerate(["r_alpha", "ia_pb", "pd"])]
+    runs = [
+        synthetic_run(tmp_path / f"{name}.h5", smooth_series(scale=k + 1.0), controller=name)
+        for k, name in enumerate(["r_alpha", "ia_pb", "pd"])
+    ]
     styles = label_styles(["r_alpha", "ia_pb", "pd"])
     assert [s.color for s in styles.values()] == list(PALETTE[:3])
     assert label_styles(["x"] * 3 + [f"c{k}" for k in range(8)])["c7"].linestyle == "--"  # 8th label: 2nd round
@@ -153,8 +170,14 @@ def test_a_label_has_one_colour_in_every_figure_and_medians_are_neutral(tmp_path
 def test_long_joint_names_are_not_clipped(tmp_path):
     """UR5's joint names on six 1.5 in panels: every y label lies inside the figure and is no taller than
     its panel (constrained layout, `fit_ylabel`)."""
-    names = ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint", "wrist_2_joint",
-             "wrist_3_joint"]
+    names = [
+        "shoulder_pan_joint",
+        "shoulder_lift_joint",
+        "elbow_joint",
+        "wrist_1_joint",
+        "wrist_2_joint",
+        "wrist_3_joint",
+    ]
     run = synthetic_run(tmp_path / "ur5.h5", smooth_series(n=6), joint_names=names)
     for fig in (tracking_error_figure([run], ["ia_pb"]), torque_figure([run], ["ia_pb"])):
         fig.canvas.draw()
@@ -175,24 +198,25 @@ def test_chattering_trace_is_an_envelope_and_a_diverged_spike_is_clipped(tmp_pat
     spike = smooth_series(rows=rows)
     spike["tau"] = spike["tau"].copy()
     spike["tau"][3000:, :] = 3e4
-    runs = [synthetic_run(tmp_path / "smooth.h5", smooth, controller="ia_pb"),
-            synthetic_run(tmp_path / "chatter.h5", chatter, controller="r_alpha"),
-            synthetic_run(tmp_path / "spike.h5", spike, status="diverged", controller="pd",
-                       summary={"diverged_at_s": 3.0})]
+    runs = [
+        synthetic_run(tmp_path / "smooth.h5", smooth, controller="ia_pb"),
+        synthetic_run(tmp_path / "chatter.h5", chatter, controller="r_alpha"),
+        synthetic_run(tmp_path / "spike.h5", spike, status="diverged", controller="pd", summary={"diverged_at_s": 3.0}),
+    ]
     fig = torque_figure(runs, ["ia_pb", "r_alpha", "pd"])
     ax = fig.axes[0]
     envelopes = [c for c in ax.collections if c.get_gid() == "envelope"]
-    assert len(envelopes) == 1                                  # r_alpha's, not ia_pb's
+    assert len(envelopes) == 1  # r_alpha's, not ia_pb's
     means = [line for line in ax.get_lines() if line.get_gid() == "envelope-mean"]
     assert [m.get_label() for m in means] == ["r_alpha"] and len(means[0].get_xdata()) < rows / 4
     x, mean = means[0].get_xdata(), means[0].get_ydata()
     assert abs(np.mean(mean) - np.mean(np.cos(x))) < 0.05 and np.all(np.abs(mean - np.cos(x)) < 1.0)
     (top,) = [p for p in envelopes[0].get_paths()]
-    assert top.vertices[:, 1].max() == pytest.approx(6.0, abs=0.01)   # max of cos + 5
+    assert top.vertices[:, 1].max() == pytest.approx(6.0, abs=0.01)  # max of cos + 5
     smooth_line = [line for line in ax.get_lines() if line.get_label() == "ia_pb"]
     assert len(smooth_line) == 1 and smooth_line[0].get_gid() is None
     low, high = ax.get_ylim()
-    assert high < 100                                           # from the runs that did not diverge
+    assert high < 100  # from the runs that did not diverge
     clip = [line for line in ax.get_lines() if line.get_gid() == "diverged-clip"]
     assert len(clip) == 1 and clip[0].get_xdata()[0] == pytest.approx(3.0) and clip[0].get_ydata()[0] == high
     assert "band: min–max of a chattering trace" in [t.get_text() for t in ax.get_legend().get_texts()]
@@ -207,9 +231,17 @@ def test_epsilon_band_settle_time_torque_limits_references_and_ultimate_bound(tm
     series["tau"] = np.clip(tau, -15.0, 15.0)
     series["saturated"] = saturated
     series["controller/r_norm"] = np.exp(-series["time"])[:, None]
-    run = synthetic_run(tmp_path / "sat.h5", series, summary={
-        "epsilon_rad": 0.02, "settle_time_s": 0.3, "ultimate_signal": "r_norm", "ultimate_bound": 0.9,
-        "ultimate_unit": "rad/s"})
+    run = synthetic_run(
+        tmp_path / "sat.h5",
+        series,
+        summary={
+            "epsilon_rad": 0.02,
+            "settle_time_s": 0.3,
+            "ultimate_signal": "r_norm",
+            "ultimate_bound": 0.9,
+            "ultimate_unit": "rad/s",
+        },
+    )
     fig = tracking_error_figure([run], ["ia_pb"])
     (band,) = [p for p in fig.axes[0].patches if p.get_gid() == "epsilon-band"]
     assert band.get_path().get_extents(band.get_transform()).height > 0
@@ -242,8 +274,8 @@ def test_paper_pdf_is_a_column_wide_and_its_text_is_text(cli, tmp_path):
     pdf = (tmp_path / "paper" / "tracking_error.pdf").read_bytes()
     (box,) = set(re.findall(rb"/MediaBox \[ *([0-9. ]+?) *\]", pdf))
     x0, y0, x1, y1 = (float(v) for v in box.split())
-    assert x1 - x0 == pytest.approx(3.5 * 72)                   # 3.5 in
-    assert b"/CIDFontType2" in pdf and b"/Type3" not in pdf     # TrueType text (fonttype 42), not glyph paths
+    assert x1 - x0 == pytest.approx(3.5 * 72)  # 3.5 in
+    assert b"/CIDFontType2" in pdf and b"/Type3" not in pdf  # TrueType text (fonttype 42), not glyph paths
     svg = cli("plot", run, "--out", tmp_path / "svg", "--style", "paper", "--format", "svg", "--size", "3.5x3")
     assert svg.exit_code == 0, svg.stderr
     text = (tmp_path / "svg" / "torques.svg").read_text()

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import pytest
 import json
 import struct
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from robctl.runlog import RunWriter, Series
 from tests.helpers import bounding_run, small_spec
@@ -106,9 +106,15 @@ def test_campaign_error_distributions(cli, write_spec, tmp_path):
 @pytest.mark.slow  # long: closed-loop runs or figures (over a second)
 def test_motor_run_plots_currents_and_voltages(cli, write_spec, tmp_path):
     """rled1, both RLED controllers: currents.png (A, I and I*) and voltages.png (V) next to the others."""
-    spec = {"name": "rled_plots", "seed": 1, "robot": "rled1", "plant": "upper", "nominal": "center",
-            "trajectory": {"kind": "sinusoid", "offset": 1.0, "amplitude": 1.0, "omega": 1.0, "duration": 0.3},
-            "controllers": [{"kind": "rled_adaptive_backstepping"}, {"kind": "rled_passivity_observer"}]}
+    spec = {
+        "name": "rled_plots",
+        "seed": 1,
+        "robot": "rled1",
+        "plant": "upper",
+        "nominal": "center",
+        "trajectory": {"kind": "sinusoid", "offset": 1.0, "amplitude": 1.0, "omega": 1.0, "duration": 0.3},
+        "controllers": [{"kind": "rled_adaptive_backstepping"}, {"kind": "rled_passivity_observer"}],
+    }
     result = cli("run", write_spec(spec), "--out", tmp_path / "runs", "--json")
     assert result.exit_code == 0, result.stderr
     files = [r["file"] for r in json.loads(result.stdout)["runs"]]
@@ -125,13 +131,32 @@ def test_current_and_voltage_figures_label_units_limits_and_controllers(tmp_path
 
     rows, n = 300, 1
     t = np.arange(rows) * 1e-3
-    layout = {"time": Series((), "s"), "q": Series((n,), "rad"), "q_des": Series((n,), "rad"),
-              "tau": Series((n,), "N*m"), "current": Series((n,), "A"), "voltage": Series((n,), "V"),
-              "voltage_command": Series((n,), "V"), "controller/current_des": Series((n,), "A")}
-    attrs = {"controller": "pd", "spec_name": "synthetic", "robot": "rled1", "n_joints": n,
-             "joint_names": ["joint1"], "plant_sha256": "p", "reference_sha256": "r"}
-    writer = RunWriter(tmp_path / "m.h5", rows, layout, attrs,
-                       {"plant": {"voltage_limit": np.array([24.0]), "current_limit": np.array([np.inf])}})
+    layout = {
+        "time": Series((), "s"),
+        "q": Series((n,), "rad"),
+        "q_des": Series((n,), "rad"),
+        "tau": Series((n,), "N*m"),
+        "current": Series((n,), "A"),
+        "voltage": Series((n,), "V"),
+        "voltage_command": Series((n,), "V"),
+        "controller/current_des": Series((n,), "A"),
+    }
+    attrs = {
+        "controller": "pd",
+        "spec_name": "synthetic",
+        "robot": "rled1",
+        "n_joints": n,
+        "joint_names": ["joint1"],
+        "plant_sha256": "p",
+        "reference_sha256": "r",
+    }
+    writer = RunWriter(
+        tmp_path / "m.h5",
+        rows,
+        layout,
+        attrs,
+        {"plant": {"voltage_limit": np.array([24.0]), "current_limit": np.array([np.inf])}},
+    )
     b = writer.buffers
     b["time"][:] = t
     b["current"][:] = np.sin(20 * t)[:, None]
@@ -146,5 +171,4 @@ def test_current_and_voltage_figures_label_units_limits_and_controllers(tmp_path
     voltage = voltage_figure([run], ["pd"])
     ax = voltage.axes[0]
     assert ax.get_ylabel() == "v joint1 [V]"
-    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["pd: v applied", "pd: v commanded",
-                                                                  "voltage limit"]
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["pd: v applied", "pd: v commanded", "voltage limit"]

@@ -22,8 +22,12 @@ from robctl.uncertainty import DisturbanceBox, ParameterZonotope, UncertaintySet
 from tests.helpers import small_spec
 from tests.law_reference import Model
 
-FAST = settings(max_examples=25, deadline=None, derandomize=True,
-                suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+FAST = settings(
+    max_examples=25,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+)
 ROBOT = load_robot("planar2")
 THETA0 = ROBOT.theta_urdf
 NON_MASS = [j for j in range(ROBOT.n_params) if not (j < ROBOT.n_body_params and j % 10 == 0)]
@@ -52,12 +56,11 @@ def zonotopes(draw):
 def _w(uset, delta, d, q, v, v_a, a_a):
     """The true perturbation at θ = c + G δ and disturbance d: independent of robctl (law_reference)."""
     theta = uset.parameters.center + uset.parameters.generators @ delta
-    return (Model(ROBOT, theta).passivity(q, v, v_a, a_a) - Model(ROBOT, THETA0).passivity(q, v, v_a, a_a) - d)
+    return Model(ROBOT, theta).passivity(q, v, v_a, a_a) - Model(ROBOT, THETA0).passivity(q, v, v_a, a_a) - d
 
 
 @FAST
-@given(uset=zonotopes(), q=joint_values, v=joint_values, v_a=joint_values, a_a=joint_values,
-       seed=st.integers(0, 2**16))
+@given(uset=zonotopes(), q=joint_values, v=joint_values, v_a=joint_values, a_a=joint_values, seed=st.integers(0, 2**16))
 def test_exact_bound_contains_sampled_perturbations_and_is_touched_at_a_vertex(uset, q, v, v_a, a_a, seed):
     bound = PerturbationBound(ROBOT, uset, THETA0, "exact")
     bound.passivity(q, v, v_a, a_a)
@@ -68,8 +71,11 @@ def test_exact_bound_contains_sampled_perturbations_and_is_touched_at_a_vertex(u
     for _ in range(8):
         w = _w(uset, rng.uniform(-1, 1, k), box.center + rng.uniform(-1, 1, 2) * box.radius, q, v, v_a, a_a)
         assert np.all(w >= lower - scale) and np.all(w <= upper + scale)
-    corners = [_w(uset, np.array(s), box.center + np.array(e) * box.radius, q, v, v_a, a_a)
-               for s in itertools.product([-1.0, 1.0], repeat=k) for e in itertools.product([-1.0, 1.0], repeat=2)]
+    corners = [
+        _w(uset, np.array(s), box.center + np.array(e) * box.radius, q, v, v_a, a_a)
+        for s in itertools.product([-1.0, 1.0], repeat=k)
+        for e in itertools.product([-1.0, 1.0], repeat=2)
+    ]
     corners = np.array(corners)
     np.testing.assert_allclose(corners.max(axis=0), upper, atol=scale)
     np.testing.assert_allclose(corners.min(axis=0), lower, atol=scale)
@@ -132,8 +138,10 @@ def test_set_overrides_merge_mappings_and_replace_the_rest_in_order(data, overri
 
 # -- random spec mutations: exit 2 and one clear message, never a traceback ---------------------------
 
-BASE = small_spec(sensors={"dt": 0.002, "position_noise": 1e-5},
-                  controllers=[{"kind": "ia_pb", "k_r": 15.0}, {"kind": "pd", "kp": [100.0, 50.0]}])
+BASE = small_spec(
+    sensors={"dt": 0.002, "position_noise": 1e-5},
+    controllers=[{"kind": "ia_pb", "k_r": 15.0}, {"kind": "pd", "kp": [100.0, 50.0]}],
+)
 del BASE["controller"]
 BASE["trajectory"]["duration"] = 0.05
 FREE_TEXT = {("name",)}  # any string is a valid name
@@ -154,7 +162,8 @@ def _paths(node, prefix=()):
 LEAVES = [p for p, _ in _paths(BASE) if p not in FREE_TEXT]
 SECTIONS = [()] + [p[:-1] for p in LEAVES if len(p) > 1]
 JUNK = st.sampled_from(["banana", "-1e9x", "[", "{}", "", "NaN-ish", "🙂"]) | st.dictionaries(
-    st.sampled_from(["zz", "kind"]), st.integers(), min_size=1, max_size=1)
+    st.sampled_from(["zz", "kind"]), st.integers(), min_size=1, max_size=1
+)
 
 
 def _set(data, path, value):
@@ -185,8 +194,7 @@ def mutations(draw):
     return data, key
 
 
-@settings(max_examples=30, deadline=None, derandomize=True,
-          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=30, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(case=mutations())
 def test_random_spec_mutations_exit_2_with_a_message_never_a_traceback(cli, tmp_path, case):
     data, _key = case

@@ -24,25 +24,45 @@ def test_violations_name_joint_kind_first_time_and_extreme():
     t = np.array([0.0, 0.1, 0.2, 0.3, 0.4])
     q = np.array([[0.0, 0.0], [0.5, 0.1], [1.5, 0.2], [0.2, -2.0], [0.0, 0.0]])
     dq = np.array([[0.0, 0.0], [0.0, 3.0], [0.0, 0.0], [0.0, -4.0], [0.0, 0.0]])
-    found = reference_limit_violations(["a", "b"], ["revolute", "prismatic"], t, q, dq,
-                                       (np.array([-1.0, -1.0]), np.array([1.0, 1.0])), np.array([np.inf, 2.0]))
-    assert found == [LimitViolation("a", "position", 0.2, 1.5, -1.0, 1.0, "rad"),
-                     LimitViolation("b", "position", 0.3, -2.0, -1.0, 1.0, "m"),
-                     LimitViolation("b", "velocity", 0.1, -4.0, -2.0, 2.0, "m/s")]
-    assert found[1].message() == ("reference position of joint b leaves its URDF limit [-1, 1] m at t = 0.3 s "
-                                  "(reaches -2 m)")
-    none = reference_limit_violations(["a"], ["continuous"], t, q[:, :1] * 100, dq[:, :1],
-                                      (np.array([-np.inf]), np.array([np.inf])), np.array([np.inf]))
+    found = reference_limit_violations(
+        ["a", "b"],
+        ["revolute", "prismatic"],
+        t,
+        q,
+        dq,
+        (np.array([-1.0, -1.0]), np.array([1.0, 1.0])),
+        np.array([np.inf, 2.0]),
+    )
+    assert found == [
+        LimitViolation("a", "position", 0.2, 1.5, -1.0, 1.0, "rad"),
+        LimitViolation("b", "position", 0.3, -2.0, -1.0, 1.0, "m"),
+        LimitViolation("b", "velocity", 0.1, -4.0, -2.0, 2.0, "m/s"),
+    ]
+    assert found[1].message() == (
+        "reference position of joint b leaves its URDF limit [-1, 1] m at t = 0.3 s (reaches -2 m)"
+    )
+    none = reference_limit_violations(
+        ["a"],
+        ["continuous"],
+        t,
+        q[:, :1] * 100,
+        dq[:, :1],
+        (np.array([-np.inf]), np.array([np.inf])),
+        np.array([np.inf]),
+    )
     assert none == []
 
 
 def test_validate_warns_naming_the_joint_and_the_time(tmp_path, cli):
     result = cli("validate", write_prism2(tmp_path, OUTSIDE))
     assert result.exit_code == 0, result.output
-    assert ("warning: reference position of joint slide leaves its URDF limit [-0.5, 0.5] m at t = 0.365 s"
-            in result.stderr)
-    assert "warning: reference velocity of joint slide leaves its URDF limit |velocity| ≤ 1 m/s at t = 0 s" \
+    assert (
+        "warning: reference position of joint slide leaves its URDF limit [-0.5, 0.5] m at t = 0.365 s" in result.stderr
+    )
+    assert (
+        "warning: reference velocity of joint slide leaves its URDF limit |velocity| ≤ 1 m/s at t = 0 s"
         in result.stderr
+    )
     assert "shoulder" not in result.stderr.split("velocity limit")[-1]  # shoulder stays inside its limits
 
 
@@ -72,8 +92,16 @@ def test_enforce_limits_is_exit_2_with_the_line(tmp_path, cli, command):
 
 
 def test_continuous_joints_have_no_position_limit(tmp_path, cli):
-    spec = {**prism2_spec(), "trajectory": {
-        "kind": "sinusoid", "offset": [4.0, 0.1], "amplitude": [0.1, 0.1], "omega": [1.0, 2.0], "duration": 0.3}}
+    spec = {
+        **prism2_spec(),
+        "trajectory": {
+            "kind": "sinusoid",
+            "offset": [4.0, 0.1],
+            "amplitude": [0.1, 0.1],
+            "omega": [1.0, 2.0],
+            "duration": 0.3,
+        },
+    }
     inside = cli("validate", write_prism2(tmp_path, spec, joint1="continuous"))
     assert inside.exit_code == 0 and "warning" not in inside.stderr, inside.stderr
     revolute = cli("validate", write_prism2(tmp_path, spec))

@@ -13,6 +13,8 @@ from tests.helpers import ROOT, Page, check_self_contained, small_spec
 
 PUMA = ROOT / "experiments" / "mahmoud_hc_puma560.yaml"
 PUMA_NAMES = ["HC", "RNC_delta0.01", "RNC_delta0.1", "CT"]
+
+
 @pytest.fixture(scope="module")
 def puma_runs(tmp_path_factory):
     from typer.testing import CliRunner
@@ -20,8 +22,9 @@ def puma_runs(tmp_path_factory):
     from robctl.cli import app
 
     out = tmp_path_factory.mktemp("puma")
-    result = CliRunner().invoke(app, ["run", str(PUMA), "--set", "simulation.duration=0.1", "--out", str(out),
-                                      "--json"], catch_exceptions=False)
+    result = CliRunner().invoke(
+        app, ["run", str(PUMA), "--set", "simulation.duration=0.1", "--out", str(out), "--json"], catch_exceptions=False
+    )
     assert result.exit_code == 0, result.stderr
     return [Path(r["file"]) for r in json.loads(result.stdout)["runs"]]
 
@@ -59,8 +62,11 @@ def test_report_of_the_puma560_runs(cli, puma_runs, tmp_path):
 
 @pytest.mark.slow  # long: closed-loop runs or figures (over a second)
 def test_report_of_a_bounding_run_checks_its_bound(cli, write_spec, tmp_path):
-    spec = small_spec(controller={"kind": "ia_pb"}, plant="center",
-                      uncertainty={"payload": {"link": "tool", "mass": [0.0, 0.5]}, "disturbance": {"bound": 0.1}})
+    spec = small_spec(
+        controller={"kind": "ia_pb"},
+        plant="center",
+        uncertainty={"payload": {"link": "tool", "mass": [0.0, 0.5]}, "disturbance": {"bound": 0.1}},
+    )
     spec["trajectory"]["duration"] = 0.1
     run = cli("run", write_spec(spec), "--out", tmp_path, "--json")
     assert run.exit_code in (0, 1), run.stderr
@@ -76,8 +82,12 @@ def test_report_of_a_bounding_run_checks_its_bound(cli, write_spec, tmp_path):
 
 @pytest.fixture
 def campaign_dir(cli, write_spec, tmp_path):
-    spec = small_spec(controllers=[{"kind": "pd", "kp": 400, "kd": 40, "gravity_compensation": True},
-                                   {"kind": "computed_torque", "kp": 400, "kd": 40}])
+    spec = small_spec(
+        controllers=[
+            {"kind": "pd", "kp": 400, "kd": 40, "gravity_compensation": True},
+            {"kind": "computed_torque", "kp": 400, "kd": 40},
+        ]
+    )
     del spec["controller"]
     spec["trajectory"]["duration"] = 0.2
     result = cli("run", write_spec(spec), "--samples", "3", "--out", tmp_path / "c", "--json")
@@ -116,9 +126,14 @@ def test_report_bad_input_exits_2(cli, tmp_path, write_spec):
 
 # -- compare: options checked first, --report, --controller takes the spec's entry ---------------
 
+
 def _two(tmp_path, write_spec) -> Path:
-    spec = small_spec(controllers=[{"kind": "pd", "kp": 123, "kd": 21, "label": "mine"},
-                                   {"kind": "computed_torque", "kp": 400, "kd": 40}])
+    spec = small_spec(
+        controllers=[
+            {"kind": "pd", "kp": 123, "kd": 21, "label": "mine"},
+            {"kind": "computed_torque", "kp": 400, "kd": 40},
+        ]
+    )
     del spec["controller"]
     spec["trajectory"]["duration"] = 0.1
     return write_spec(spec)
@@ -126,12 +141,12 @@ def _two(tmp_path, write_spec) -> Path:
 
 def test_compare_refuses_a_bad_metric_before_running(cli, write_spec, tmp_path):
     out = tmp_path / "runs"
-    result = cli("compare", _two(tmp_path, write_spec), "--metric", "nonsense", "--out", out,
-                 "--report", tmp_path / "c.html")
+    result = cli(
+        "compare", _two(tmp_path, write_spec), "--metric", "nonsense", "--out", out, "--report", tmp_path / "c.html"
+    )
     assert result.exit_code == 2 and "unknown metric 'nonsense'" in result.stderr
     assert not out.exists() and not (tmp_path / "c.html").exists()
-    result = cli("compare", _two(tmp_path, write_spec), "--controller", "pd", "--controller", "nonsense",
-                 "--out", out)
+    result = cli("compare", _two(tmp_path, write_spec), "--controller", "pd", "--controller", "nonsense", "--out", out)
     assert result.exit_code == 2 and "nonsense" in result.stderr and not out.exists()
     taken = tmp_path / "taken.html"
     taken.write_text("")
@@ -151,8 +166,17 @@ def test_compare_report_writes_the_page(cli, write_spec, tmp_path):
 
 
 def test_compare_controller_takes_the_specs_entry_of_that_kind(cli, write_spec, tmp_path):
-    result = cli("compare", _two(tmp_path, write_spec), "--controller", "pd", "--controller", "slotine_li",
-                 "--out", tmp_path / "runs", "--json")
+    result = cli(
+        "compare",
+        _two(tmp_path, write_spec),
+        "--controller",
+        "pd",
+        "--controller",
+        "slotine_li",
+        "--out",
+        tmp_path / "runs",
+        "--json",
+    )
     assert result.exit_code in (0, 1), result.stderr
     runs = [read_run(Path(r["file"])) for r in json.loads(result.stdout)["runs"]]
     params = [json.loads(r.groups["controller"]["params_json"]) for r in runs]
@@ -169,8 +193,13 @@ def test_campaign_report_has_setup_plants_scatter_bootstrap_and_ecdf(cli, campai
     assert cli("report", campaign_dir, "--out", out).exit_code == 0
     text = out.read_text()
     page = Page(text)
-    for heading in ("Setup (the first plant", "Drawn plants", "Median with a bootstrap interval",
-                    "Controller constants", "Resolved spec"):
+    for heading in (
+        "Setup (the first plant",
+        "Drawn plants",
+        "Median with a bootstrap interval",
+        "Controller constants",
+        "Resolved spec",
+    ):
         assert heading in text, heading
     data = json.loads((campaign_dir / "campaign.json").read_text())
     plants = page.table_with("generator")
@@ -179,7 +208,7 @@ def test_campaign_report_has_setup_plants_scatter_bootstrap_and_ecdf(cli, campai
     boot = page.table_with("metric", "unit", "controller (setting)", "n", "median", "95 % interval")
     assert {cells[3][0] for cells in boot[1:]} == {"3"}
     assert "empirical distribution functions" in text and "against the drawn coordinates" in text
-    check_self_contained(text, page, out, min_figures=3)   # distributions, scatter, worst runs
+    check_self_contained(text, page, out, min_figures=3)  # distributions, scatter, worst runs
     assert '<table class="sortable">' in text and text.count("<script>") == 1
 
 
@@ -191,17 +220,23 @@ def test_bootstrap_interval_and_ecdf_artists():
 
     values = np.array([1.0, 2.0, 3.0, 4.0, 5.0])
     low, high = bootstrap_ci(values)
-    assert low <= np.median(values) <= high and (low, high) == bootstrap_ci(values)   # seeded
+    assert low <= np.median(values) <= high and (low, high) == bootstrap_ci(values)  # seeded
     assert all(np.isnan(bootstrap_ci(np.array([1.0]))))
-    rows = [{"group": g, "plant": p, "status": "ok", "rms_error_rad": 0.1 * (p + 1) + (g == "b")}
-            for p in range(4) for g in ("a", "b")]
+    rows = [
+        {"group": g, "plant": p, "status": "ok", "rms_error_rad": 0.1 * (p + 1) + (g == "b")}
+        for p in range(4)
+        for g in ("a", "b")
+    ]
     fig = campaign_figure(rows, [("rms_error_rad", "RMS ‖e‖", "rad")])
     steps = [line for line in fig.axes[0].get_lines() if line.get_gid() == "ecdf"]
     assert [s.get_label() for s in steps] == ["a (n=4)", "b (n=4)"]
     np.testing.assert_allclose(steps[0].get_ydata(), [0, 0.25, 0.5, 0.75, 1.0])
-    many = [{**r, "plant": r["plant"] + 10 * k} for k in range(5) for r in rows]       # 20 plants: boxes
-    assert not [line for line in campaign_figure(many, [("rms_error_rad", "RMS", "rad")]).axes[0].get_lines()
-                if line.get_gid() == "ecdf"]
+    many = [{**r, "plant": r["plant"] + 10 * k} for k in range(5) for r in rows]  # 20 plants: boxes
+    assert not [
+        line
+        for line in campaign_figure(many, [("rms_error_rad", "RMS", "rad")]).axes[0].get_lines()
+        if line.get_gid() == "ecdf"
+    ]
     plants = [{"index": p, "delta": [p / 4.0, -p / 4.0, 0.3]} for p in range(4)]
     scatter = parameter_scatter_figure(rows, plants, ["m", "c", "flat"], "rms_error_rad", limit=2)
     labels = sorted(ax.get_xlabel() for ax in scatter.axes if ax.get_visible())
@@ -212,17 +247,38 @@ def test_bootstrap_interval_and_ecdf_artists():
 def test_report_of_an_identified_set(cli, write_spec, tmp_path):
     """`robctl report bounds.yaml DATA...`: intervals, containment on the training files (pass) and on the given
     file, a band plot for every data file; a YAML that is not a set is refused with exit 2."""
-    spec = {"name": "coll", "seed": 3, "robot": "planar2",
-            "uncertainty": {"payload": {"link": "tool", "mass": [0.0, 5.0]}}, "nominal": "center",
-            "plant": {"payload": 2.5},
-            "trajectory": {"kind": "fourier", "base_frequency": 0.25, "harmonics": 4, "amplitude": [0.8, 0.8],
-                           "offset": [0.0, 0.3], "seed": 2, "duration": 1.0},
-            "sensors": {"dt": 0.004, "torque_noise": 0.05},
-            "controller": {"kind": "computed_torque", "kp": 400, "kd": 40}}
+    spec = {
+        "name": "coll",
+        "seed": 3,
+        "robot": "planar2",
+        "uncertainty": {"payload": {"link": "tool", "mass": [0.0, 5.0]}},
+        "nominal": "center",
+        "plant": {"payload": 2.5},
+        "trajectory": {
+            "kind": "fourier",
+            "base_frequency": 0.25,
+            "harmonics": 4,
+            "amplitude": [0.8, 0.8],
+            "offset": [0.0, 0.3],
+            "seed": 2,
+            "duration": 1.0,
+        },
+        "sensors": {"dt": 0.004, "torque_noise": 0.05},
+        "controller": {"kind": "computed_torque", "kp": 400, "kd": 40},
+    }
     files = []
     for seed, payload in ((3, 2.5), (4, 3.0), (5, 2.0)):
-        result = cli("run", write_spec(spec, "coll.yaml"), "--set", f"seed={seed}", "--set",
-                     f"plant.payload={payload}", "--out", tmp_path / "runs", "--json")
+        result = cli(
+            "run",
+            write_spec(spec, "coll.yaml"),
+            "--set",
+            f"seed={seed}",
+            "--set",
+            f"plant.payload={payload}",
+            "--out",
+            tmp_path / "runs",
+            "--json",
+        )
         assert result.exit_code == 0, result.stderr
         files.append(json.loads(result.stdout)["runs"][0]["file"])
     bounds = tmp_path / "bounds.yaml"

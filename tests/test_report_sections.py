@@ -12,26 +12,43 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from tests.helpers import Page, check_self_contained, small_spec, smooth_series, synthetic_run
 
 from robctl.metrics import format_fraction
 from robctl.report_campaign import grouped_by_controller
+from tests.helpers import Page, check_self_contained, small_spec, smooth_series, synthetic_run
 
 IDENT_SPEC = {
-    "name": "ident", "seed": 1, "robot": "planar2",
+    "name": "ident",
+    "seed": 1,
+    "robot": "planar2",
     "uncertainty": {"payload": {"link": "tool", "mass": [0.0, 5.0]}, "disturbance": {"bound": 0.5}},
-    "nominal": "center", "plant": {"payload": 2.0},
-    "trajectory": {"kind": "fourier", "base_frequency": 0.5, "harmonics": 3, "amplitude": [0.8, 0.8],
-                   "offset": [0.0, 0.3], "seed": 2},
+    "nominal": "center",
+    "plant": {"payload": 2.0},
+    "trajectory": {
+        "kind": "fourier",
+        "base_frequency": 0.5,
+        "harmonics": 3,
+        "amplitude": [0.8, 0.8],
+        "offset": [0.0, 0.3],
+        "seed": 2,
+    },
     "sensors": {"dt": 0.004, "torque_noise": 0.05},
     "simulation": {"duration": 0.5},
     "controller": {"kind": "computed_torque", "kp": 400, "kd": 40},
     "identification": {
-        "excitation": {"kind": "fourier", "base_frequency": 0.5, "harmonics": 4, "amplitude": [0.8, 0.8],
-                       "offset": [0.0, 0.3], "seed": 5},
+        "excitation": {
+            "kind": "fourier",
+            "base_frequency": 0.5,
+            "harmonics": 4,
+            "amplitude": [0.8, 0.8],
+            "offset": [0.0, 0.3],
+            "seed": 5,
+        },
         "controller": {"kind": "computed_torque", "kp": 100, "kd": 20},
-        "plants": [{"payload": 0.0}, {"payload": 3.0}], "validation_plants": [{"payload": 1.5}],
-        "fit": {"structure": "uncertainty", "test_end_levels": 2}},
+        "plants": [{"payload": 0.0}, {"payload": 3.0}],
+        "validation_plants": [{"payload": 1.5}],
+        "fit": {"structure": "uncertainty", "test_end_levels": 2},
+    },
 }
 
 
@@ -43,17 +60,29 @@ def png_width(src: str) -> int:
 
 # -- one format for fractions and counts ------------------------------------------------
 
-@pytest.mark.parametrize(("value", "counts", "text"), [
-    (1.0, (), "100%"), (0.5, (), "50%"), (0.0, (), "0%"), (None, (), "—"), (float("nan"), (), "—"),
-    (9593 / 9594, (9593, 9594), "9593/9594 (99.99%)"), (1.0, (9594, 9594), "9594/9594 (100%)"),
-    (1 - 1e-9, (), ">99.99%"), (1e-9, (), "<0.01%"), (0.123456, (), "12.35%"),
-])
+
+@pytest.mark.parametrize(
+    ("value", "counts", "text"),
+    [
+        (1.0, (), "100%"),
+        (0.5, (), "50%"),
+        (0.0, (), "0%"),
+        (None, (), "—"),
+        (float("nan"), (), "—"),
+        (9593 / 9594, (9593, 9594), "9593/9594 (99.99%)"),
+        (1.0, (9594, 9594), "9594/9594 (100%)"),
+        (1 - 1e-9, (), ">99.99%"),
+        (1e-9, (), "<0.01%"),
+        (0.123456, (), "12.35%"),
+    ],
+)
 def test_format_fraction_never_contradicts_its_counts(value, counts, text):
     """4 significant figures as `format_value`; a fraction below 1 never reads 100 % (nor above 0, 0 %)."""
     assert format_fraction(value, *counts) == text
 
 
 # -- a spec's identification step in its run report --------------------------------------
+
 
 @pytest.fixture(scope="module")
 def identified_run(tmp_path_factory):
@@ -65,8 +94,9 @@ def identified_run(tmp_path_factory):
     folder = tmp_path_factory.mktemp("ident_report")
     spec = folder / "ident.yaml"
     spec.write_text(yaml.safe_dump(IDENT_SPEC, sort_keys=False))
-    result = CliRunner().invoke(app, ["run", str(spec), "--out", str(folder / "runs"), "--json"],
-                                catch_exceptions=False)
+    result = CliRunner().invoke(
+        app, ["run", str(spec), "--out", str(folder / "runs"), "--json"], catch_exceptions=False
+    )
     assert result.exit_code == 0, result.stderr
     run = Path(json.loads(result.stdout)["runs"][0]["file"])
     return run, folder / "runs"
@@ -119,8 +149,7 @@ def test_run_report_without_the_set_file_shows_the_recorded_containment(cli, ide
     assert len(page.table_with("L", "mean width per joint [N·m]")) == 3
 
 
-def test_report_of_an_identified_set_checks_the_validation_files_of_its_provenance(cli, identified_run,
-                                                                                   tmp_path):
+def test_report_of_an_identified_set_checks_the_validation_files_of_its_provenance(cli, identified_run, tmp_path):
     """`robctl report SET.yaml`: the training and the validation files it names (given ones once)."""
     _, runs = identified_run
     set_file = next(runs.glob("ident-identified-*.yaml"))
@@ -133,6 +162,7 @@ def test_report_of_an_identified_set_checks_the_validation_files_of_its_provenan
 
 
 # -- identify --plot: every data file ---------------------------------------------------
+
 
 def test_identify_plot_draws_every_data_file(cli, identified_run, tmp_path):
     _, runs = identified_run
@@ -149,9 +179,12 @@ def test_identify_plot_draws_every_data_file(cli, identified_run, tmp_path):
 
 # -- campaign reports ------------------------------------------------------------------
 
+
 def test_grouped_by_controller_keeps_each_controllers_settings_together():
-    rows = [{"group": g, "controller": c} for g, c in
-            (("ia (k=1)", "ia"), ("pd", "pd"), ("ia (k=2)", "ia"), ("pd", "pd"), ("ia (k=1)", "ia"))]
+    rows = [
+        {"group": g, "controller": c}
+        for g, c in (("ia (k=1)", "ia"), ("pd", "pd"), ("ia (k=2)", "ia"), ("pd", "pd"), ("ia (k=1)", "ia"))
+    ]
     assert [r["group"] for r in grouped_by_controller(rows)] == ["ia (k=1)", "ia (k=1)", "ia (k=2)", "pd", "pd"]
 
 
@@ -163,14 +196,31 @@ def sweep_campaign(tmp_path_factory):
     from robctl.cli import app
 
     folder = tmp_path_factory.mktemp("sweep")
-    spec = small_spec(controllers=[{"kind": "pd", "kp": 400, "kd": 40, "gravity_compensation": True},
-                                   {"kind": "computed_torque", "kp": 400, "kd": 40}])
+    spec = small_spec(
+        controllers=[
+            {"kind": "pd", "kp": 400, "kd": 40, "gravity_compensation": True},
+            {"kind": "computed_torque", "kp": 400, "kd": 40},
+        ]
+    )
     del spec["controller"]
     spec["trajectory"]["duration"] = 0.2
     path = folder / "spec.yaml"
     path.write_text(yaml.safe_dump(spec, sort_keys=False))
-    result = CliRunner().invoke(app, ["run", str(path), "--samples", "2", "--sweep", "controllers.0.kp=100,400",
-                                      "--out", str(folder / "c"), "--json"], catch_exceptions=False)
+    result = CliRunner().invoke(
+        app,
+        [
+            "run",
+            str(path),
+            "--samples",
+            "2",
+            "--sweep",
+            "controllers.0.kp=100,400",
+            "--out",
+            str(folder / "c"),
+            "--json",
+        ],
+        catch_exceptions=False,
+    )
     assert result.exit_code == 0, result.stderr
     return Path(json.loads(result.stdout)["campaign"]).parent
 
@@ -200,6 +250,7 @@ def test_campaign_report_figures_follow_dpi_and_size(cli, sweep_campaign, tmp_pa
 
 # -- validate: every independent stage's errors at once; run's first line ----------------
 
+
 def test_validate_reports_the_set_and_the_trajectory_errors_together(cli, write_spec):
     """The uncertainty set and the trajectory are built independently: both errors in one go, then what
     could not be checked."""
@@ -215,8 +266,9 @@ def test_validate_reports_the_set_and_the_trajectory_errors_together(cli, write_
 
 
 def test_validate_reports_every_controllers_errors(cli, write_spec):
-    spec = small_spec(controllers=[{"kind": "pd", "kp": [1, 2, 3], "kd": 40},
-                                   {"kind": "computed_torque", "kp": -4, "kd": 40}])
+    spec = small_spec(
+        controllers=[{"kind": "pd", "kp": [1, 2, 3], "kd": 40}, {"kind": "computed_torque", "kp": -4, "kd": 40}]
+    )
     del spec["controller"]
     result = cli("validate", write_spec(spec))
     assert result.exit_code == 2
@@ -254,8 +306,13 @@ def test_a_guub_check_with_no_sample_after_settling_is_not_a_pass(tmp_path):
 
     from robctl.report import guarantee_rows
 
-    summary = {"ultimate_bound": 5.65, "ultimate_unit": "rad/s", "ultimate_signal": "r_norm",
-               "ultimate_observed": float("nan"), "ultimate_within_bound": float("nan")}
+    summary = {
+        "ultimate_bound": 5.65,
+        "ultimate_unit": "rad/s",
+        "ultimate_signal": "r_norm",
+        "ultimate_observed": float("nan"),
+        "ultimate_within_bound": float("nan"),
+    }
     [row] = guarantee_rows(SimpleNamespace(summary=summary), "ia_pb")
     assert row[3].text == "—" and row[4].cls == "info" and "not checked" in row[4].text
     summary.update(ultimate_observed=0.6, ultimate_within_bound=True)
@@ -265,6 +322,7 @@ def test_a_guub_check_with_no_sample_after_settling_is_not_a_pass(tmp_path):
 
 
 # -- figures: a fast chattering command is an envelope, a fuzzy smooth one a line ---------
+
 
 def test_a_command_chattering_every_few_samples_is_drawn_as_an_envelope():
     """r-α's wrist torque on ur5 at 4 ms: ±28 N·m with a period of ~10 samples, ~8 samples per pixel
@@ -292,9 +350,17 @@ def test_the_ultimate_bound_is_not_drawn_past_the_end_of_a_run_shorter_than_the_
     data = smooth_series(rows=400)
     t = data["time"]
     data["controller/r_norm"] = (0.5 + 0.0 * t)[:, None]
-    run = synthetic_run(tmp_path / "short.h5", data, controller="ia_pb",
-                     summary={"settle_time_s": 2 * float(t[-1]), "ultimate_bound": 5.65,
-                              "ultimate_signal": "r_norm", "ultimate_unit": "rad/s"})
+    run = synthetic_run(
+        tmp_path / "short.h5",
+        data,
+        controller="ia_pb",
+        summary={
+            "settle_time_s": 2 * float(t[-1]),
+            "ultimate_bound": 5.65,
+            "ultimate_signal": "r_norm",
+            "ultimate_unit": "rad/s",
+        },
+    )
     ax = ultimate_figure([run], ["ia_pb"]).axes[0]
     assert not [line for line in ax.get_lines() if "ultimate bound" in str(line.get_label())]
     assert ax.get_xlim()[1] < 1.5 * float(t[-1])

@@ -22,16 +22,28 @@ ROBOTS = {"planar2": 2, "puma560": 3, "ur5": 6}
 
 # Published totals of the moving links, kg (see each sidecar's `source`).
 PUBLISHED_MASS = {
-    "planar2": 10.0 + 5.0,                                 # Spong: m1 + m2
-    "puma560": 17.4 + 4.8 + 0.82 + 0.34 + 0.09 + 0.001,   # AKB links 2-6 + link-1 placeholder
-    "ur5": 3.7 + 8.393 + 2.275 + 1.219 + 1.219 + 0.1879,   # urcontrol.conf
+    "planar2": 10.0 + 5.0,  # Spong: m1 + m2
+    "puma560": 17.4 + 4.8 + 0.82 + 0.34 + 0.09 + 0.001,  # AKB links 2-6 + link-1 placeholder
+    "ur5": 3.7 + 8.393 + 2.275 + 1.219 + 1.219 + 0.1879,  # urcontrol.conf
 }
 
 # Standard DH (d, a, alpha) per joint, as in the URDF headers.
-PUMA_DH = [(0.0, 0.0, np.pi / 2), (0.0, 0.4318, 0.0), (0.15005, 0.0203, -np.pi / 2),
-           (0.4318, 0.0, np.pi / 2), (0.0, 0.0, -np.pi / 2), (0.0, 0.0, 0.0)]
-UR5_DH = [(0.089159, 0.0, np.pi / 2), (0.0, -0.425, 0.0), (0.0, -0.39225, 0.0),
-          (0.10915, 0.0, np.pi / 2), (0.09465, 0.0, -np.pi / 2), (0.0823, 0.0, 0.0)]
+PUMA_DH = [
+    (0.0, 0.0, np.pi / 2),
+    (0.0, 0.4318, 0.0),
+    (0.15005, 0.0203, -np.pi / 2),
+    (0.4318, 0.0, np.pi / 2),
+    (0.0, 0.0, -np.pi / 2),
+    (0.0, 0.0, 0.0),
+]
+UR5_DH = [
+    (0.089159, 0.0, np.pi / 2),
+    (0.0, -0.425, 0.0),
+    (0.0, -0.39225, 0.0),
+    (0.10915, 0.0, np.pi / 2),
+    (0.09465, 0.0, -np.pi / 2),
+    (0.0823, 0.0, 0.0),
+]
 
 
 @pytest.fixture(scope="module", params=sorted(ROBOTS))
@@ -41,7 +53,7 @@ def robot(request):
 
 def _random_state(rng, n):
     q = rng.uniform(-np.pi, np.pi, n)
-    v = rng.normal(0.0, 1.0, n) * rng.choice([0.01, 1.0], n)   # both sides of tanh's knee
+    v = rng.normal(0.0, 1.0, n) * rng.choice([0.01, 1.0], n)  # both sides of tanh's knee
     a = rng.normal(0.0, 2.0, n)
     return q, v, a
 
@@ -56,10 +68,9 @@ def _theta_with_joint_terms(robot, rng):
 
 def _dh(theta, d, a, alpha):
     ct, st, ca, sa = np.cos(theta), np.sin(theta), np.cos(alpha), np.sin(alpha)
-    return np.array([[ct, -st * ca, st * sa, a * ct],
-                     [st, ct * ca, -ct * sa, a * st],
-                     [0.0, sa, ca, d],
-                     [0.0, 0.0, 0.0, 1.0]])
+    return np.array(
+        [[ct, -st * ca, st * sa, a * ct], [st, ct * ca, -ct * sa, a * st], [0.0, sa, ca, d], [0.0, 0.0, 0.0, 1.0]]
+    )
 
 
 def _tool_pose(robot, q):
@@ -70,6 +81,7 @@ def _tool_pose(robot, q):
 
 
 # -- loading ---------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("name, n", sorted(ROBOTS.items()))
 def test_robot_loads_with_dof(name, n):
@@ -90,16 +102,17 @@ def test_gravity_from_sidecar():
 
 def test_sidecar_joint_data():
     puma = load_robot("puma560")
-    jm, gear = 200e-6, np.array([-62.6111, 107.815, -53.7063])   # toolbox Jm, G
+    jm, gear = 200e-6, np.array([-62.6111, 107.815, -53.7063])  # toolbox Jm, G
     assert np.allclose(puma.theta_urdf[puma.joint_param_slice("armature")], jm * gear**2)
     assert np.all(np.isinf(puma.torque_limit))
     ur5 = load_robot("ur5")
     assert np.array_equal(ur5.torque_limit, [150, 150, 150, 28, 28, 28])
     planar2 = load_robot("planar2")
-    assert not planar2.theta_urdf[planar2.n_body_params:].any()
+    assert not planar2.theta_urdf[planar2.n_body_params :].any()
 
 
 # -- regressor and dynamics ----------------------------------------------------------
+
 
 def test_regressor_times_theta_is_inverse_dynamics(robot):
     rng = np.random.default_rng(20240601 + robot.n)
@@ -190,13 +203,14 @@ def test_planar2_tool_at_tip():
 
 # -- kinematics from DH --------------------------------------------------------------------
 
+
 @pytest.mark.parametrize("name, table", [("puma560", PUMA_DH), ("ur5", UR5_DH)])
 def test_tool_frame_matches_dh(name, table):
     robot = load_robot(name)
     rng = np.random.default_rng(3)
     for _ in range(5):
         q = rng.uniform(-np.pi, np.pi, robot.n)
-        q_dh = np.concatenate([q, np.zeros(len(table) - robot.n)])   # PUMA wrist locked at 0
+        q_dh = np.concatenate([q, np.zeros(len(table) - robot.n)])  # PUMA wrist locked at 0
         T = np.eye(4)
         for qi, row in zip(q_dh, table):
             T = T @ _dh(qi, *row)
@@ -205,13 +219,14 @@ def test_tool_frame_matches_dh(name, table):
 
 # -- physical consistency -----------------------------------------------------------------
 
+
 def test_bodies_physically_consistent(robot):
     for body in robot.bodies:
         inertia = robot.model.inertias[body.joint_id]
         assert inertia.mass > 0, body
-        eig = np.linalg.eigvalsh(inertia.inertia)   # about the CoM
+        eig = np.linalg.eigvalsh(inertia.inertia)  # about the CoM
         assert eig.min() > 0, body
-        assert eig[0] + eig[1] > eig[2] * (1 + 1e-9), body   # strict triangle inequality
+        assert eig[0] + eig[1] > eig[2] * (1 + 1e-9), body  # strict triangle inequality
 
 
 def test_total_mass_matches_published(robot):
@@ -240,9 +255,15 @@ BASELINE = Path("/work/baseline")
 def _model_digest(robot) -> str:
     """sha256 (32 hex) of θ, torque/velocity/position limits, joint placements, joint and parameter names."""
     import hashlib
+
     m, h = robot.model, hashlib.sha256()
-    for values in (robot.theta_urdf, robot.torque_limit, robot.velocity_limit, m.lowerPositionLimit,
-                   m.upperPositionLimit):
+    for values in (
+        robot.theta_urdf,
+        robot.torque_limit,
+        robot.velocity_limit,
+        m.lowerPositionLimit,
+        m.upperPositionLimit,
+    ):
         h.update(np.asarray(values).tobytes())
     for j in range(m.njoints):
         h.update(m.jointPlacements[j].homogeneous.tobytes())
@@ -262,13 +283,22 @@ def test_bundled_robot_theta_equals_baseline_checkout(tmp_path):
     import json
     import subprocess
     import sys
+
     names = sorted(BUNDLED_MODEL_SHA256)
-    script = ("import json; from robctl.robots import load_robot; import robctl; "
-              f"assert robctl.__file__.startswith({str(BASELINE)!r}); "
-              "print(json.dumps({n: [load_robot(n).theta_urdf.tobytes().hex(), load_robot(n).joint_names] "
-              f"for n in {names!r}}}))")
-    out = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, capture_output=True, text=True, check=True,
-                         env={**os.environ, "PYTHONPATH": str(BASELINE)})
+    script = (
+        "import json; from robctl.robots import load_robot; import robctl; "
+        f"assert robctl.__file__.startswith({str(BASELINE)!r}); "
+        "print(json.dumps({n: [load_robot(n).theta_urdf.tobytes().hex(), load_robot(n).joint_names] "
+        f"for n in {names!r}}}))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", script],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        check=True,
+        env={**os.environ, "PYTHONPATH": str(BASELINE)},
+    )
     for name, (theta_hex, joints) in json.loads(out.stdout).items():
         robot = load_robot(name)
         assert robot.theta_urdf.tobytes().hex() == theta_hex and robot.joint_names == joints, name

@@ -44,9 +44,13 @@ def files(tmp_path_factory) -> dict[str, Path]:
     spec["controllers"] = [spec.pop("controller"), {"kind": "ia_id"}]
     (folder / "spec.yaml").write_text(yaml.safe_dump(spec))
     new, bounded = run_loaded(load_spec(folder / "spec.yaml"), out_dir=folder / "runs")
-    rled = {"name": "rled", "robot": "rled1", "plant": {"vertex": [-1, 1, 1, 1, -1, -1, -1]},
-            "trajectory": {"kind": "sinusoid", "offset": 1.0, "amplitude": 1.0, "omega": 1.0, "duration": 0.02},
-            "controller": {"kind": "rled_adaptive_backstepping"}}
+    rled = {
+        "name": "rled",
+        "robot": "rled1",
+        "plant": {"vertex": [-1, 1, 1, 1, -1, -1, -1]},
+        "trajectory": {"kind": "sinusoid", "offset": 1.0, "amplitude": 1.0, "omega": 1.0, "duration": 0.02},
+        "controller": {"kind": "rled_adaptive_backstepping"},
+    }
     (folder / "rled.yaml").write_text(yaml.safe_dump(rled))
     [motor] = run_loaded(load_spec(folder / "rled.yaml"), out_dir=folder / "runs")
     return {"old": old, "new": new.path, "bounded": bounded.path, "motor": motor.path, "folder": folder}
@@ -64,13 +68,16 @@ def test_xarray_opens_a_run_file_with_named_dimensions_joint_names_and_units(fil
         np.testing.assert_array_equal(ds.q.values, read_run(files["new"], series=["q"]).series["q"])
 
 
-@pytest.mark.parametrize("key, group", [("bounded", "perturbation"), ("bounded", "controller"),
-                                        ("motor", "controller")])
+@pytest.mark.parametrize(
+    "key, group", [("bounded", "perturbation"), ("bounded", "controller"), ("motor", "controller")]
+)
 def test_groups_open_with_group_and_every_variable_has_units(files, key, group):
     with xr.open_dataset(files[key], engine="h5netcdf", group=group) as ds:
         assert "time" in ds.dims and ds.sizes["time"] == 20
-        assert ds.data_vars and all("units" in ds[name].attrs or "robctl_units" in ds[name].attrs  # free text:
-                                    for name in ds.data_vars)                               # in long_name (layout 3)
+        assert ds.data_vars and all(
+            "units" in ds[name].attrs or "robctl_units" in ds[name].attrs  # free text:
+            for name in ds.data_vars
+        )  # in long_name (layout 3)
         if group == "perturbation":
             assert set(ds.data_vars) == {"true", "lower", "upper"} and ds.lower.dims == ("time", "joint")
             assert ds.lower.attrs["units"] == "N*m"

@@ -15,16 +15,20 @@ UNITS = {"time": "s", "q": "rad", "dq": "rad/s", "ddq_des": "rad/s^2", "tau": "N
 
 def _layout() -> dict[str, Series]:
     """Every required series plus a matrix-valued controller signal."""
-    layout = {name: Series(() if name == "time" else (N_JOINTS,), UNITS.get(name, "rad"))
-              for name in REQUIRED_SERIES}
+    layout = {name: Series(() if name == "time" else (N_JOINTS,), UNITS.get(name, "rad")) for name in REQUIRED_SERIES}
     layout["controller/P"] = Series((N_JOINTS, N_JOINTS), "1")
     return layout
 
 
 def _writer(path, rows: int = ROWS, seed: int = 0) -> RunWriter:
     """A writer whose buffers hold distinct random rows (time: 0, 0.1 … s)."""
-    writer = RunWriter(path, rows, _layout(), {"controller": "pd", "n_joints": N_JOINTS, "seed": seed},
-                       {"plant": {"theta": np.arange(3.0)}})
+    writer = RunWriter(
+        path,
+        rows,
+        _layout(),
+        {"controller": "pd", "n_joints": N_JOINTS, "seed": seed},
+        {"plant": {"theta": np.arange(3.0)}},
+    )
     rng = np.random.default_rng(seed)
     for buf in writer.buffers.values():
         buf[:] = rng.normal(size=buf.shape)
@@ -36,8 +40,13 @@ def _units(path) -> dict[str, str]:
     """The unit attribute of every dataset (``units``, the CF name, or ``unit``)."""
     units = {}
     with h5py.File(path, "r") as f:
-        f.visititems(lambda name, obj: units.__setitem__(name, obj.attrs.get("units", obj.attrs.get("unit")))
-                     if isinstance(obj, h5py.Dataset) and ("units" in obj.attrs or "unit" in obj.attrs) else None)
+        f.visititems(
+            lambda name, obj: (
+                units.__setitem__(name, obj.attrs.get("units", obj.attrs.get("unit")))
+                if isinstance(obj, h5py.Dataset) and ("units" in obj.attrs or "unit" in obj.attrs)
+                else None
+            )
+        )
     return {k: v.decode() if isinstance(v, bytes) else str(v) for k, v in units.items()}
 
 
@@ -71,9 +80,12 @@ def test_flush_writes_the_buffered_rows_once(tmp_path):
 def test_finish_keeps_the_rows_run_and_marks_the_file_complete(tmp_path):
     writer = _writer(tmp_path / "run.h5")
     buffers = {name: buf.copy() for name, buf in writer.buffers.items()}
-    path = writer.finish("ok", 6, {"wall_time_s": 1.5, "n_samples": 6},
-                         {"rms_error_rad": 0.25, "max_torque_Nm": np.array([1.0, 2.0]), "plant_in_set": True,
-                          "controller": "pd"})
+    path = writer.finish(
+        "ok",
+        6,
+        {"wall_time_s": 1.5, "n_samples": 6},
+        {"rms_error_rad": 0.25, "max_torque_Nm": np.array([1.0, 2.0]), "plant_in_set": True, "controller": "pd"},
+    )
     data = read_run(path, series=True)
     assert set(data.series) == set(_layout())
     for name, values in data.series.items():
@@ -141,11 +153,29 @@ def test_two_writers_of_one_name_get_two_files(tmp_path):
 
 
 def test_attributes_round_trip_as_python_values(tmp_path):
-    attrs = {"controller": "pd", "n_joints": N_JOINTS, "seed": 7, "dt": 0.001, "flag": False, "nothing": None,
-             "joint_names": ["joint1", "joint2"], "limits": [1.5, 2.5], "spec_yaml": "name: x\nseed: 7\n"}
-    writer = RunWriter(tmp_path / "run.h5", 2, _layout(), attrs,
-                       {"uncertainty": {"generators": np.array([[1.0, 0.0], [0.0, 2.0], [3.0, 4.0]]),
-                                        "generator_names": ["payload.mass", "link2.m"]}})
+    attrs = {
+        "controller": "pd",
+        "n_joints": N_JOINTS,
+        "seed": 7,
+        "dt": 0.001,
+        "flag": False,
+        "nothing": None,
+        "joint_names": ["joint1", "joint2"],
+        "limits": [1.5, 2.5],
+        "spec_yaml": "name: x\nseed: 7\n",
+    }
+    writer = RunWriter(
+        tmp_path / "run.h5",
+        2,
+        _layout(),
+        attrs,
+        {
+            "uncertainty": {
+                "generators": np.array([[1.0, 0.0], [0.0, 2.0], [3.0, 4.0]]),
+                "generator_names": ["payload.mass", "link2.m"],
+            }
+        },
+    )
     data = read_run(writer.finish("ok", 2, {}, {}))
     for key in ("controller", "n_joints", "seed", "dt", "flag", "spec_yaml"):
         assert data.attrs[key] == attrs[key] and type(data.attrs[key]) is type(attrs[key]), key

@@ -16,11 +16,22 @@ from robctl.sim import SimResult
 from robctl.spec import spec_from_data
 from tests.helpers import small_spec
 
-PHYSICAL_UNITS = {"time": "s", "q": "rad", "dq": "rad/s", "q_des": "rad", "dq_des": "rad/s", "ddq_des": "rad/s^2",
-                  "tau": "N*m", "tau_command": "N*m", "disturbance": "N*m", "q_meas": "rad", "dq_meas": "rad/s",
-                  "tau_meas": "N*m", "controller/step_time_s": "s"}
-MOTOR_UNITS = {"current": "A", "current_meas": "A", "voltage": "V", "voltage_command": "V",
-               "voltage_disturbance": "V"}
+PHYSICAL_UNITS = {
+    "time": "s",
+    "q": "rad",
+    "dq": "rad/s",
+    "q_des": "rad",
+    "dq_des": "rad/s",
+    "ddq_des": "rad/s^2",
+    "tau": "N*m",
+    "tau_command": "N*m",
+    "disturbance": "N*m",
+    "q_meas": "rad",
+    "dq_meas": "rad/s",
+    "tau_meas": "N*m",
+    "controller/step_time_s": "s",
+}
+MOTOR_UNITS = {"current": "A", "current_meas": "A", "voltage": "V", "voltage_command": "V", "voltage_disturbance": "V"}
 
 
 def _experiment(**overrides):
@@ -28,9 +39,15 @@ def _experiment(**overrides):
 
 
 def _rled_experiment():
-    data = {"name": "rled", "seed": 2, "robot": "rled1", "plant": "center", "nominal": "center",
-            "trajectory": {"kind": "sinusoid", "offset": 1.0, "amplitude": 1.0, "omega": 1.0, "duration": 0.05},
-            "controller": {"kind": "pd", "kp": 40, "kd": 4, "current_loop": {"kp": 20.0, "ki": 100.0}}}
+    data = {
+        "name": "rled",
+        "seed": 2,
+        "robot": "rled1",
+        "plant": "center",
+        "nominal": "center",
+        "trajectory": {"kind": "sinusoid", "offset": 1.0, "amplitude": 1.0, "omega": 1.0, "duration": 0.05},
+        "controller": {"kind": "pd", "kp": 40, "kd": 4, "current_loop": {"kp": 20.0, "ki": 100.0}},
+    }
     return build_experiment(spec_from_data(data, None, "<test>", None))
 
 
@@ -53,7 +70,9 @@ def test_only_a_bounding_controller_logs_the_perturbation_group():
     assert "controller/perturbation_lower" not in layout and "controller/perturbation_upper" not in layout
     assert layout["controller/r_norm"].shape == () and layout["controller/r_norm"].unit == "rad/s"
     assert {f"controller/{name}" for name in controller.signals} - set(layout) == {
-        "controller/perturbation_lower", "controller/perturbation_upper"}
+        "controller/perturbation_lower",
+        "controller/perturbation_upper",
+    }
 
 
 def test_only_a_motor_driven_robot_logs_the_motor_series():
@@ -73,10 +92,14 @@ def _norms(data, rows=None):
 
 def test_summary_of_a_short_run_from_its_logged_series(tmp_path):
     """The /summary of a 0.2 s saturating run, recomputed by hand from the run file's series."""
-    exp = _experiment(plant="upper", nominal="lower", actuators={"torque_limit": [200.0, 40.0]},
-                      trajectory={"kind": "sinusoid", "amplitude": [0.5, 0.4], "omega": [2.0, 3.0],
-                                  "duration": 0.2},
-                      initial={"q_offset": [0.05, 0.0]}, simulation={"settle_time": 0.1, "epsilon": 0.02})
+    exp = _experiment(
+        plant="upper",
+        nominal="lower",
+        actuators={"torque_limit": [200.0, 40.0]},
+        trajectory={"kind": "sinusoid", "amplitude": [0.5, 0.4], "omega": [2.0, 3.0], "duration": 0.2},
+        initial={"q_offset": [0.05, 0.0]},
+        simulation={"settle_time": 0.1, "epsilon": 0.02},
+    )
     result = run_controller(exp, exp.make_controller(0), tmp_path / "run.h5")
     data = read_run(result.path, series=True)
     s, norm = _norms(data)
@@ -114,14 +137,20 @@ def test_summary_of_a_partial_run_uses_only_its_rows(tmp_path):
 
 
 def test_summary_of_a_bounding_controller(tmp_path):
-    exp = _experiment(controller={"kind": "ia_pb", "variant": "guub"}, plant={"payload": 3.7},
-                      simulation={"settle_time": 0.2, "duration": 0.3})
+    exp = _experiment(
+        controller={"kind": "ia_pb", "variant": "guub"},
+        plant={"payload": 3.7},
+        simulation={"settle_time": 0.2, "duration": 0.3},
+    )
     controller = exp.make_controller(0)
     result = run_controller(exp, controller, tmp_path / "run.h5")
     data = read_run(result.path, series=True)
     s = data.series
-    inside = np.all((s["perturbation/true"] >= s["perturbation/lower"] - 1e-9)
-                    & (s["perturbation/true"] <= s["perturbation/upper"] + 1e-9), axis=1)
+    inside = np.all(
+        (s["perturbation/true"] >= s["perturbation/lower"] - 1e-9)
+        & (s["perturbation/true"] <= s["perturbation/upper"] + 1e-9),
+        axis=1,
+    )
     assert result.summary["bound_soundness"] == pytest.approx(inside.mean()) == 1.0
     assert result.summary["bound_method"] == "exact" and result.summary["bound_guaranteed"] is True
     observed = s["controller/r_norm"][s["time"] >= 0.2].max()
@@ -149,10 +178,19 @@ def test_default_output_path_names_spec_label_and_utc_time(tmp_path):
 
 
 def test_controllers_of_one_spec_share_plant_and_reference(tmp_path):
-    loaded = spec_from_data(small_spec(controller=None, trajectory={
-        "kind": "sinusoid", "amplitude": [0.5, 0.4], "omega": [2.0, 3.0], "duration": 0.05}, controllers=[
-            {"kind": "computed_torque", "kp": 400, "kd": 40}, {"kind": "pd", "kp": 100, "kd": 10, "label": "soft"}]),
-        None, "<test>", None)
+    loaded = spec_from_data(
+        small_spec(
+            controller=None,
+            trajectory={"kind": "sinusoid", "amplitude": [0.5, 0.4], "omega": [2.0, 3.0], "duration": 0.05},
+            controllers=[
+                {"kind": "computed_torque", "kp": 400, "kd": 40},
+                {"kind": "pd", "kp": 100, "kd": 10, "label": "soft"},
+            ],
+        ),
+        None,
+        "<test>",
+        None,
+    )
     results = run_loaded(loaded, out_dir=tmp_path)
     assert [r.controller for r in results] == ["computed_torque", "soft"]
     assert re.fullmatch(r"small-soft-.*\.h5", results[1].path.name) and results[1].path.parent == tmp_path

@@ -11,8 +11,9 @@ from robctl.sensors import Sensors, SensorSpec, VelocityEstimator
 DT = 0.25  # with positions k/2 rad, every finite difference is exactly 2 rad/s in binary
 
 
-def _sensors(n: int = 2, seed: int = 0, motors: bool = False, measures=("q", "dq", "tau", "current"),
-             **spec) -> Sensors:
+def _sensors(
+    n: int = 2, seed: int = 0, motors: bool = False, measures=("q", "dq", "tau", "current"), **spec
+) -> Sensors:
     return Sensors(SensorSpec(dt=DT, **spec), n, np.random.default_rng(seed), motors, measures)
 
 
@@ -174,11 +175,16 @@ def test_reset_restarts_the_estimators():
 
 
 def test_velocity_setting_accepts_a_name_or_a_model():
-    assert SensorSpec(velocity="moving_average").velocity_estimator == VelocityEstimator(kind="moving_average",
-                                                                                        window=5)
+    assert SensorSpec(velocity="moving_average").velocity_estimator == VelocityEstimator(
+        kind="moving_average", window=5
+    )
     assert SensorSpec(velocity={"kind": "moving_average", "window": 2}).velocity_estimator.window == 2
     assert SensorSpec().velocity_estimator.kind == "exact"
-    for bad in ({"dt": 0.0}, {"position_noise": -1.0}, {"velocity": {"kind": "moving_average", "window": 0}},
-                {"velocity": "kalman"}):
+    for bad in (
+        {"dt": 0.0},
+        {"position_noise": -1.0},
+        {"velocity": {"kind": "moving_average", "window": 0}},
+        {"velocity": "kalman"},
+    ):
         with pytest.raises(ValidationError):
             SensorSpec(**bad)

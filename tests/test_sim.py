@@ -17,10 +17,14 @@ from tests.helpers import small_spec
 
 def test_energy_is_conserved_without_torque_or_friction(write_spec, tmp_path):
     """Torque-free frictionless planar2 under gravity: |ΔE| / E_scale < 1e-7 over 2 s (RK4, 1 ms)."""
-    spec = small_spec(plant="center", nominal="center", uncertainty=None,
-                      trajectory={"kind": "constant", "position": [0.3, -0.2], "duration": 2.0},
-                      initial={"dq": [1.0, -2.0]},
-                      controller={"kind": "pd", "kp": 0.0, "kd": 0.0})
+    spec = small_spec(
+        plant="center",
+        nominal="center",
+        uncertainty=None,
+        trajectory={"kind": "constant", "position": [0.3, -0.2], "duration": 2.0},
+        initial={"dq": [1.0, -2.0]},
+        controller={"kind": "pd", "kp": 0.0, "kd": 0.0},
+    )
     loaded = load_spec(write_spec(spec))
     results = run_loaded(loaded, out_dir=tmp_path)
     data = read_run(results[0].path, series=["q", "dq"])
@@ -50,9 +54,11 @@ def test_computed_torque_with_wrong_model_has_visible_error(write_spec, tmp_path
 
 
 def test_divergence_ends_cleanly_with_readable_file(write_spec, tmp_path):
-    spec = small_spec(controller={"kind": "pd", "kp": 0.0, "kd": 0.0},
-                      trajectory={"kind": "constant", "position": [1.2, 0.0], "duration": 3.0},
-                      simulation={"velocity_limit": 2.0})
+    spec = small_spec(
+        controller={"kind": "pd", "kp": 0.0, "kd": 0.0},
+        trajectory={"kind": "constant", "position": [1.2, 0.0], "duration": 3.0},
+        simulation={"velocity_limit": 2.0},
+    )
     [result] = run_loaded(load_spec(write_spec(spec)), out_dir=tmp_path)
     assert result.status == "diverged"
     data = read_run(result.path, series=["time", "q"])
@@ -148,9 +154,12 @@ def test_the_simulator_reads_no_spec():
 
     assert not [p for p in inspect.signature(sim.simulate).parameters if "spec" in p]
     tree = ast.parse(inspect.getsource(sim))
-    reads = [node.lineno for node in ast.walk(tree)
-             if (isinstance(node, ast.Attribute) and "spec" in node.attr)
-             or (isinstance(node, ast.Name) and "spec" in node.id)]
+    reads = [
+        node.lineno
+        for node in ast.walk(tree)
+        if (isinstance(node, ast.Attribute) and "spec" in node.attr)
+        or (isinstance(node, ast.Name) and "spec" in node.id)
+    ]
     assert reads == []
 
 
@@ -175,22 +184,32 @@ def test_runs_of_one_experiment_see_the_same_noise_and_disturbance(motors, tmp_p
     from robctl.spec import spec_from_data
     from tests.helpers import motor_planar2
 
-    spec = small_spec(sensors={"position_noise": 1e-4, "torque_noise": 0.01, "velocity_noise": 1e-3,
-                               "current_noise": 0.01 if motors else 0.0},
-                      disturbance=[{"kind": "random", "std": 0.2}, {"kind": "sinusoid", "amplitude": 0.1}],
-                      trajectory={"kind": "sinusoid", "amplitude": [0.5, 0.4], "omega": [2.0, 3.0],
-                                  "duration": 0.1})
+    spec = small_spec(
+        sensors={
+            "position_noise": 1e-4,
+            "torque_noise": 0.01,
+            "velocity_noise": 1e-3,
+            "current_noise": 0.01 if motors else 0.0,
+        },
+        disturbance=[{"kind": "random", "std": 0.2}, {"kind": "sinusoid", "amplitude": 0.1}],
+        trajectory={"kind": "sinusoid", "amplitude": [0.5, 0.4], "omega": [2.0, 3.0], "duration": 0.1},
+    )
     if motors:
-        spec.update(robot=str(motor_planar2(tmp_path)), uncertainty=None, plant="center",
-                    voltage_disturbance={"kind": "random", "std": 0.1},
-                    controller={"kind": "pd", "kp": 40, "kd": 4, "current_loop": {"kp": 20.0, "ki": 100.0}})
+        spec.update(
+            robot=str(motor_planar2(tmp_path)),
+            uncertainty=None,
+            plant="center",
+            voltage_disturbance={"kind": "random", "std": 0.1},
+            controller={"kind": "pd", "kp": 40, "kd": 4, "current_loop": {"kp": 20.0, "ki": 100.0}},
+        )
     exp = build_experiment(spec_from_data(spec, None, "<test>", None))
     controller = exp.make_controller(0)
     _, first = _simulate_in_memory(exp, controller)
     _, again = _simulate_in_memory(exp, controller)  # the same controller, reset by the simulator
     _, other = _simulate_in_memory(exp, exp.make_controller(0))
-    noisy = ["q_meas", "dq_meas", "tau_meas", "disturbance"] + (["current_meas", "voltage_disturbance"]
-                                                                 if motors else [])
+    noisy = ["q_meas", "dq_meas", "tau_meas", "disturbance"] + (
+        ["current_meas", "voltage_disturbance"] if motors else []
+    )
     for name in first:
         if name != "controller/step_time_s":
             np.testing.assert_array_equal(again[name], first[name], err_msg=name)

@@ -49,8 +49,10 @@ def with_friction(robot_name: str, viscous: float, coulomb: float):
 
 # -- textbook versions -----------------------------------------------------------------
 
+
 def textbook_rk4(plant, q, v, tau, h):
     """One classical RK4 step of q̈ = ABA(q, q̇, τ − f(q̇)); returns the new (q, q̇)."""
+
     def acc(q, v):
         return pin.aba(plant.model, plant.data, q, v, tau - plant.friction(v))
 
@@ -71,12 +73,15 @@ def textbook_electromechanical_rk4(plant, motors, q, v, current, voltage, tau_d,
 
     q̈ = ABA(q, q̇, N K_T I + d₁ − f(q̇)), İ = (v − R I − N K_B q̇) / L.
     """
+
     def derivatives(q, v, current):
         tau = motors.torque_constant * current - plant.friction(v)
         if tau_d is not None:
             tau = tau + tau_d
-        return (pin.aba(plant.model, plant.data, q, v, tau),
-                (voltage - motors.R * current - motors.emf_constant * v) / motors.L)
+        return (
+            pin.aba(plant.model, plant.data, q, v, tau),
+            (voltage - motors.R * current - motors.emf_constant * v) / motors.L,
+        )
 
     hh = 0.5 * h
     a1, c1 = derivatives(q, v, current)
@@ -87,8 +92,11 @@ def textbook_electromechanical_rk4(plant, motors, q, v, current, voltage, tau_d,
     v4, i4 = v + h * a3, current + h * c3
     a4, c4 = derivatives(q + h * v3, v4, i4)
     h6 = h / 6.0
-    return (q + h6 * (v + v4 + 2.0 * (v2 + v3)), v + h6 * (a1 + a4 + 2.0 * (a2 + a3)),
-            current + h6 * (c1 + c4 + 2.0 * (c2 + c3)))
+    return (
+        q + h6 * (v + v4 + 2.0 * (v2 + v3)),
+        v + h6 * (a1 + a4 + 2.0 * (a2 + a3)),
+        current + h6 * (c1 + c4 + 2.0 * (c2 + c3)),
+    )
 
 
 class TextbookSensors:
@@ -113,13 +121,15 @@ class TextbookSensors:
         qm = self.position(q)
         im = None
         if self.motors:
-            im = current + self.rng.normal(0.0, self.spec.current_noise, self.n) if self.spec.current_noise \
+            im = (
+                current + self.rng.normal(0.0, self.spec.current_noise, self.n)
+                if self.spec.current_noise
                 else current.copy()
+            )
             if "current" not in self.measures:
                 im = np.full(self.n, np.nan)
         if self.est.kind == "exact":
-            dqm = dq + self.rng.normal(0.0, self.spec.velocity_noise, self.n) if self.spec.velocity_noise \
-                else dq.copy()
+            dqm = dq + self.rng.normal(0.0, self.spec.velocity_noise, self.n) if self.spec.velocity_noise else dq.copy()
         else:
             diff = (qm - self.q_prev) / self.spec.dt if self.count else self.diffs[-1].copy()
             if self.est.kind == "finite_difference":
@@ -141,11 +151,15 @@ def textbook_closed_loop(exp, controller) -> dict[str, np.ndarray]:
     """The closed loop of robctl/sim.py's docstring for a torque-driven robot, written plainly."""
     spec, n, N = exp.spec, exp.robot.n, exp.n_samples
     h = exp.dt / exp.substeps
-    sensors = TextbookSensors(spec.sensors, n, rng_for(spec.seed, STREAM_SENSORS), False, controller.tags.capability.measures)
+    sensors = TextbookSensors(
+        spec.sensors, n, rng_for(spec.seed, STREAM_SENSORS), False, controller.tags.capability.measures
+    )
     disturbance = Disturbance(spec.disturbance_list, n, exp.dt, N, rng_for(spec.seed, STREAM_DISTURBANCE))
     limit = exp.torque_limit if spec.actuators.saturate else np.full(n, np.inf)
-    log = {name: np.zeros((N, n)) for name in ("q", "dq", "q_meas", "dq_meas", "tau_meas", "tau", "tau_command",
-                                             "saturated", "disturbance")}
+    log = {
+        name: np.zeros((N, n))
+        for name in ("q", "dq", "q_meas", "dq_meas", "tau_meas", "tau", "tau_command", "saturated", "disturbance")
+    }
     log.update({f"controller/{name}": np.zeros((N, *value.shape)) for name, value in controller.signals.items()})
     q, v, tau = exp.q0.copy(), exp.dq0.copy(), np.zeros(n)
     ref = exp.reference
@@ -157,8 +171,9 @@ def textbook_closed_loop(exp, controller) -> dict[str, np.ndarray]:
         log["q_meas"][k], log["dq_meas"][k], log["tau_meas"][k] = qm, dqm, taum
         d = disturbance(k, exp.time[k], ref.q[k] - q, ref.dq[k] - v) if disturbance.active else np.zeros(n)
         log["disturbance"][k] = d
-        out = controller.step(exp.time[k], Measurement(qm, dqm, taum),
-                              ReferenceSample(ref.q[k], ref.dq[k], ref.ddq[k], ref.dddq[k]))
+        out = controller.step(
+            exp.time[k], Measurement(qm, dqm, taum), ReferenceSample(ref.q[k], ref.dq[k], ref.ddq[k], ref.dddq[k])
+        )
         log["tau_command"][k] = out.command
         tau = np.clip(out.command, -limit, limit)
         log["saturated"][k] = tau != out.command
@@ -174,12 +189,28 @@ def textbook_motor_closed_loop(exp, controller) -> dict[str, np.ndarray]:
     """The closed loop of robctl/sim.py's docstring for a motor-driven robot, written plainly."""
     spec, n, N, motors = exp.spec, exp.robot.n, exp.n_samples, exp.plant_motors
     h = exp.dt / exp.substeps
-    sensors = TextbookSensors(spec.sensors, n, rng_for(spec.seed, STREAM_SENSORS), True, controller.tags.capability.measures)
+    sensors = TextbookSensors(
+        spec.sensors, n, rng_for(spec.seed, STREAM_SENSORS), True, controller.tags.capability.measures
+    )
     d1 = Disturbance(spec.disturbance_list, n, exp.dt, N, rng_for(spec.seed, STREAM_DISTURBANCE))
     d2 = Disturbance(spec.voltage_disturbance_list, n, exp.dt, N, rng_for(spec.seed, STREAM_VOLTAGE_DISTURBANCE))
     limit = motors.voltage_limit if spec.actuators.saturate else np.full(n, np.inf)
-    names = ("q", "dq", "q_meas", "dq_meas", "tau_meas", "current_meas", "tau", "tau_command", "saturated",
-             "disturbance", "current", "voltage", "voltage_command", "voltage_disturbance")
+    names = (
+        "q",
+        "dq",
+        "q_meas",
+        "dq_meas",
+        "tau_meas",
+        "current_meas",
+        "tau",
+        "tau_command",
+        "saturated",
+        "disturbance",
+        "current",
+        "voltage",
+        "voltage_command",
+        "voltage_disturbance",
+    )
     log = {name: np.zeros((N, n)) for name in names}
     log.update({f"controller/{name}": np.zeros((N, *value.shape)) for name, value in controller.signals.items()})
     q, v, current = exp.q0.copy(), exp.dq0.copy(), np.zeros(n)
@@ -194,8 +225,9 @@ def textbook_motor_closed_loop(exp, controller) -> dict[str, np.ndarray]:
         log["q_meas"][k], log["dq_meas"][k], log["tau_meas"][k], log["current_meas"][k] = qm, dqm, taum, im
         d = d1(k, t, e, de) if d1.active else np.zeros(n)
         log["disturbance"][k] = d
-        out = controller.step(t, Measurement(qm, dqm, taum, im),
-                              ReferenceSample(ref.q[k], ref.dq[k], ref.ddq[k], ref.dddq[k]))
+        out = controller.step(
+            t, Measurement(qm, dqm, taum, im), ReferenceSample(ref.q[k], ref.dq[k], ref.ddq[k], ref.dddq[k])
+        )
         voltage = np.clip(out.command, -limit, limit)
         log["voltage_command"][k], log["voltage"][k] = out.command, voltage
         log["saturated"][k] = voltage != out.command
@@ -206,8 +238,9 @@ def textbook_motor_closed_loop(exp, controller) -> dict[str, np.ndarray]:
         for name, value in out.signals.items():
             log[f"controller/{name}"][k] = value
         for _ in range(exp.substeps):
-            q, v, current = textbook_electromechanical_rk4(exp.plant, motors, q, v, current, voltage + vd,
-                                                           d if d1.active else None, h)
+            q, v, current = textbook_electromechanical_rk4(
+                exp.plant, motors, q, v, current, voltage + vd, d if d1.active else None, h
+            )
     return log
 
 
@@ -219,6 +252,7 @@ def run_simulate(exp, controller) -> dict[str, np.ndarray]:
 
 
 # -- integrators -----------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("robot_name, viscous, coulomb", [("planar2", 0.0, 0.0), ("ur5", 1.0, 0.0), ("ur5", 0.5, 0.3)])
 def test_rk4_steps_equal_the_textbook_formulas_bitwise(robot_name, viscous, coulomb):
@@ -267,8 +301,15 @@ def test_electromechanical_rk4_equals_the_textbook_formulas_bitwise(robot_name, 
 
 SENSOR_CASES = [
     ({}, ("q", "dq", "tau", "current")),
-    ({"position_noise": 1e-3, "quantization": 1e-4, "velocity": {"kind": "moving_average", "window": 5},
-      "torque_noise": 0.1}, ("q", "dq")),
+    (
+        {
+            "position_noise": 1e-3,
+            "quantization": 1e-4,
+            "velocity": {"kind": "moving_average", "window": 5},
+            "torque_noise": 0.1,
+        },
+        ("q", "dq"),
+    ),
     ({"position_noise": 1e-4, "velocity": "finite_difference", "current_noise": 0.01}, ("q", "dq", "tau", "current")),
     ({"velocity_noise": 0.02, "current_noise": 0.05, "quantization": 1e-3}, ("q", "current")),
 ]
@@ -292,18 +333,29 @@ def test_sensors_equal_a_direct_computation_bitwise(settings, measures):
 
 # -- the closed loop -------------------------------------------------------------------
 
+
 def test_closed_loop_equals_the_textbook_loop_bitwise(write_spec):
     """planar2 with noise, quantisation, moving-average velocity, four disturbances, saturating limits, 2 substeps."""
     spec = small_spec(
-        seed=11, trajectory={"kind": "sinusoid", "amplitude": [0.8, 0.6], "omega": [1.5, 2.0], "duration": 0.3},
+        seed=11,
+        trajectory={"kind": "sinusoid", "amplitude": [0.8, 0.6], "omega": [1.5, 2.0], "duration": 0.3},
         initial={"q_offset": [0.05, -0.05]},
-        disturbance=[{"kind": "sinusoid", "amplitude": [3.0, 1.0], "omega": 5.0},
-                     {"kind": "random", "std": 2.0, "bandwidth": 10.0},
-                     {"kind": "error_polynomial", "coefficients": [0.5, 20.0], "argument": "state"},
-                     {"kind": "constant", "value": [0.5, -0.3]}],
-        sensors={"dt": 0.002, "position_noise": 1e-4, "quantization": 1e-5, "torque_noise": 0.2,
-                 "velocity": {"kind": "moving_average", "window": 5}},
-        actuators={"torque_limit": [150.0, 40.0]}, simulation={"substeps": 2})
+        disturbance=[
+            {"kind": "sinusoid", "amplitude": [3.0, 1.0], "omega": 5.0},
+            {"kind": "random", "std": 2.0, "bandwidth": 10.0},
+            {"kind": "error_polynomial", "coefficients": [0.5, 20.0], "argument": "state"},
+            {"kind": "constant", "value": [0.5, -0.3]},
+        ],
+        sensors={
+            "dt": 0.002,
+            "position_noise": 1e-4,
+            "quantization": 1e-5,
+            "torque_noise": 0.2,
+            "velocity": {"kind": "moving_average", "window": 5},
+        },
+        actuators={"torque_limit": [150.0, 40.0]},
+        simulation={"substeps": 2},
+    )
     exp = build_experiment(load_spec(write_spec(spec)))
     fast = run_simulate(exp, exp.make_controller(0))
     plain = textbook_closed_loop(exp, exp.make_controller(0))
@@ -315,8 +367,12 @@ def test_closed_loop_equals_the_textbook_loop_bitwise(write_spec):
 def test_ideal_sensor_loop_with_friction_equals_the_textbook_loop_bitwise(write_spec):
     """ur5 (its torque limits), viscous friction and armature in plant and nominal, ideal sensors, no disturbance."""
     friction = {"viscous": [0.5, 1.0], "armature": [0.2, 0.3]}
-    spec = small_spec(robot="ur5", uncertainty={"scale": 0.1, "friction": friction},
-                      plant="random", trajectory={"kind": "sinusoid", "amplitude": 0.3, "omega": 1.0, "duration": 0.2})
+    spec = small_spec(
+        robot="ur5",
+        uncertainty={"scale": 0.1, "friction": friction},
+        plant="random",
+        trajectory={"kind": "sinusoid", "amplitude": 0.3, "omega": 1.0, "duration": 0.2},
+    )
     exp = build_experiment(load_spec(write_spec(spec)))
     assert exp.plant.has_friction and exp.nominal.has_friction
     fast = run_simulate(exp, exp.make_controller(0))
@@ -324,18 +380,29 @@ def test_ideal_sensor_loop_with_friction_equals_the_textbook_loop_bitwise(write_
         assert identical(fast[name], series), name
 
 
-@pytest.mark.parametrize("controller", [
-    {"kind": "rled_adaptive_backstepping", "k1": 4.0, "gamma1": 20, "gamma2": 2, "gamma3": 5},
-    {"kind": "computed_torque", "kp": 400, "kd": 40, "current_loop": {"kp": 20.0, "ki": 100.0}}])
+@pytest.mark.parametrize(
+    "controller",
+    [
+        {"kind": "rled_adaptive_backstepping", "k1": 4.0, "gamma1": 20, "gamma2": 2, "gamma3": 5},
+        {"kind": "computed_torque", "kp": 400, "kd": 40, "current_loop": {"kp": 20.0, "ki": 100.0}},
+    ],
+)
 def test_motor_closed_loop_equals_the_textbook_loop_bitwise(write_spec, controller):
     """rled1 with d₁, d₂, current noise, 3 substeps and a voltage limit that acts (seed 004 Sec. IV, 0.2 s)."""
-    spec = {"name": "rled", "seed": 5, "robot": "rled1", "nominal": "center", "plant": "upper",
-            "trajectory": {"kind": "sinusoid", "offset": 1.0, "amplitude": 1.0, "omega": 1.0, "duration": 0.2},
-            "initial": {"q_offset": 0.3},
-            "disturbance": {"kind": "sinusoid", "amplitude": 0.05, "omega": 3.0},
-            "voltage_disturbance": {"kind": "sinusoid", "amplitude": 0.5, "omega": 7.0},
-            "sensors": {"dt": 0.001, "current_noise": 0.01, "position_noise": 1e-5},
-            "simulation": {"substeps": 3}, "controller": controller}
+    spec = {
+        "name": "rled",
+        "seed": 5,
+        "robot": "rled1",
+        "nominal": "center",
+        "plant": "upper",
+        "trajectory": {"kind": "sinusoid", "offset": 1.0, "amplitude": 1.0, "omega": 1.0, "duration": 0.2},
+        "initial": {"q_offset": 0.3},
+        "disturbance": {"kind": "sinusoid", "amplitude": 0.05, "omega": 3.0},
+        "voltage_disturbance": {"kind": "sinusoid", "amplitude": 0.5, "omega": 7.0},
+        "sensors": {"dt": 0.001, "current_noise": 0.01, "position_noise": 1e-5},
+        "simulation": {"substeps": 3},
+        "controller": controller,
+    }
     exp = build_experiment(load_spec(write_spec(spec)))
     fast = run_simulate(exp, exp.make_controller(0))
     plain = textbook_motor_closed_loop(exp, exp.make_controller(0))
@@ -350,8 +417,9 @@ def test_logged_true_perturbation_equals_the_matrix_form():
     assert exp.plant.has_friction
     n, rng = exp.robot.n, np.random.default_rng(4)
     point = [rng.uniform(-1, 1, n) for _ in range(4)]
-    controller = SimpleNamespace(perturbation_lower=-np.ones(n), perturbation_upper=np.ones(n),
-                                 perturbation_point=lambda: tuple(point))
+    controller = SimpleNamespace(
+        perturbation_lower=-np.ones(n), perturbation_upper=np.ones(n), perturbation_point=lambda: tuple(point)
+    )
     buffers = {f"perturbation/{part}": np.zeros((3, n)) for part in ("true", "lower", "upper")}
     log = _BoundLog(exp, controller, buffers)
     d = rng.uniform(-0.5, 0.5, n)
@@ -367,11 +435,15 @@ def test_logged_true_perturbation_equals_the_matrix_form():
 
 # -- controllers and the regressor -----------------------------------------------------
 
+
 def test_computed_torque_equals_its_formula_bitwise(write_spec):
     friction = {"viscous": [0.5, 1.0], "coulomb": [0.1, 0.3]}
-    spec = small_spec(robot="ur5", uncertainty={"scale": 0.1, "friction": friction},
-                      trajectory={"kind": "sinusoid", "amplitude": 0.3, "omega": 1.0, "duration": 0.1},
-                      controller={"kind": "computed_torque", "kp": [400, 300, 200, 100, 100, 50], "kd": 40})
+    spec = small_spec(
+        robot="ur5",
+        uncertainty={"scale": 0.1, "friction": friction},
+        trajectory={"kind": "sinusoid", "amplitude": 0.3, "omega": 1.0, "duration": 0.1},
+        controller={"kind": "computed_torque", "kp": [400, 300, 200, 100, 100, 50], "kd": 40},
+    )
     exp = build_experiment(load_spec(write_spec(spec)))
     controller, nominal = exp.make_controller(0), exp.nominal
     controller.reset()
@@ -457,10 +529,16 @@ class TextbookBackstepping:
         di_des = np.where(free, -g2 * x2h * w, 0.0) * w + theta_t * dw
         y_e = np.concatenate([meas.current, ref.dq - c.p * x1, di_des])
         th = self.theta_e
-        v = th[:n] * y_e[:n] + (th[n:2 * n] * y_e[n:2 * n] + th[2 * n:] * y_e[2 * n:]) - c.k2 * x3
-        signals = {"e": -x1, "dq_hat": x2h - c.p * x1 + ref.dq, "current_des": current_des, "current_error": x3,
-                   "theta_hat": c.G @ delta + c.theta0, "inv_torque_constant_hat": theta_t,
-                   "electrical_hat": th.copy()}
+        v = th[:n] * y_e[:n] + (th[n : 2 * n] * y_e[n : 2 * n] + th[2 * n :] * y_e[2 * n :]) - c.k2 * x3
+        signals = {
+            "e": -x1,
+            "dq_hat": x2h - c.p * x1 + ref.dq,
+            "current_des": current_des,
+            "current_error": x3,
+            "theta_hat": c.G @ delta + c.theta0,
+            "inv_torque_constant_hat": theta_t,
+            "electrical_hat": th.copy(),
+        }
         dt = c.ctx.dt
         self.delta = self.delta + dt * g1 * (2.0 * (dYd.T @ x1) - 2.0 * (Yd.T @ (c.p * x1)) + Yd.T @ x2h)
         self.theta_t = self.theta_t + dt * g2 * ((x2h - 2.0 * c.p * x1) * w + 2.0 * x1 * dw)
@@ -477,12 +555,26 @@ def test_rled_adaptive_backstepping_equals_its_formulas(write_spec, tmp_path, pr
     Bitwise except the matrix-vector products (numpy's dot and matmul may sum in another order):
     1e-12 of the signal's scale.
     """
-    spec = {"name": "rled2", "seed": 2, "robot": str(motor_planar2(tmp_path)), "nominal": "center",
-            "plant": "upper", "trajectory": {"kind": "sinusoid", "amplitude": [0.6, 0.4], "omega": [2.0, 3.0],
-                                             "duration": 0.3},
-            "sensors": {"dt": 0.001, "current_noise": 0.01},
-            "controller": {"kind": "rled_adaptive_backstepping", "p": 10, "k0": 200, "k1": 0.5, "k2": 5,
-                           "gamma1": gammas[0], "gamma2": gammas[1], "gamma3": gammas[2], "projection": projection}}
+    spec = {
+        "name": "rled2",
+        "seed": 2,
+        "robot": str(motor_planar2(tmp_path)),
+        "nominal": "center",
+        "plant": "upper",
+        "trajectory": {"kind": "sinusoid", "amplitude": [0.6, 0.4], "omega": [2.0, 3.0], "duration": 0.3},
+        "sensors": {"dt": 0.001, "current_noise": 0.01},
+        "controller": {
+            "kind": "rled_adaptive_backstepping",
+            "p": 10,
+            "k0": 200,
+            "k1": 0.5,
+            "k2": 5,
+            "gamma1": gammas[0],
+            "gamma2": gammas[1],
+            "gamma3": gammas[2],
+            "projection": projection,
+        },
+    }
     exp = build_experiment(load_spec(write_spec(spec)))
     controller = exp.make_controller(0)
     assert exp.robot.n == 2 and controller.G.shape[1] > 2

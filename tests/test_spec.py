@@ -62,9 +62,18 @@ def test_exactly_one_of_controller_and_controllers(write_spec):
 def test_controller_list_in_order_with_display_names(write_spec):
     one = load_spec(write_spec(small_spec()))
     assert [c.display_name for c in one.spec.controller_list] == ["computed_torque"]
-    many = load_spec(write_spec(small_spec(controller=None, controllers=[
-        {"kind": "pd", "kp": 10, "kd": 1, "label": "soft"}, {"kind": "pd", "kp": 100, "kd": 10},
-        {"kind": "computed_torque"}])))
+    many = load_spec(
+        write_spec(
+            small_spec(
+                controller=None,
+                controllers=[
+                    {"kind": "pd", "kp": 10, "kd": 1, "label": "soft"},
+                    {"kind": "pd", "kp": 100, "kd": 10},
+                    {"kind": "computed_torque"},
+                ],
+            )
+        )
+    )
     assert [c.display_name for c in many.spec.controller_list] == ["soft", "pd", "computed_torque"]
     assert [c.kp for c in many.spec.controller_list[:2]] == [10, 100]
 
@@ -88,13 +97,16 @@ def test_disturbance_lists():
     assert ExperimentSpec.model_validate({**base, "voltage_disturbance": one}).voltage_disturbance_list[0].omega == 3.0
 
 
-@pytest.mark.parametrize(("path", "loc"), [
-    ("seed", ("seed",)),
-    ("controller.kp", ("controller", "kp")),
-    ("controllers[1].kp", ("controllers", 1, "kp")),
-    ("trajectory.waypoints[2][0]", ("trajectory", "waypoints", 2, 0)),
-    ("uncertainty.payload.mass.1", ("uncertainty", "payload", "mass", 1)),
-])
+@pytest.mark.parametrize(
+    ("path", "loc"),
+    [
+        ("seed", ("seed",)),
+        ("controller.kp", ("controller", "kp")),
+        ("controllers[1].kp", ("controllers", 1, "kp")),
+        ("trajectory.waypoints[2][0]", ("trajectory", "waypoints", 2, 0)),
+        ("uncertainty.payload.mass.1", ("uncertainty", "payload", "mass", 1)),
+    ],
+)
 def test_path_to_loc(path, loc):
     assert path_to_loc(path) == loc
 
@@ -109,8 +121,7 @@ def test_resolved_yaml_round_trips_to_the_same_spec(write_spec):
 
 
 def test_set_overrides_are_applied_and_the_file_is_not(write_spec, tmp_path):
-    loaded = _load(write_spec, overrides=["controller.kp=100", "sensors.dt=0.002", "seed=9",
-                                          "trajectory.omega[1]=4.5"])
+    loaded = _load(write_spec, overrides=["controller.kp=100", "sensors.dt=0.002", "seed=9", "trajectory.omega[1]=4.5"])
     spec = loaded.spec
     assert (spec.controller.kp, spec.controller.kd, spec.sensors.dt, spec.seed) == (100, 40, 0.002, 9)
     assert spec.trajectory.omega == [2.0, 4.5]
@@ -200,8 +211,12 @@ def test_every_spec_models_numbers_are_strict():
 
     models = _spec_models()
     assert len(models) > 30
-    lax = [f"{cls.__qualname__}.{name}" for cls in models for name, field in cls.model_fields.items()
-           if strict_numbers(field.annotation) is not field.annotation]
+    lax = [
+        f"{cls.__qualname__}.{name}"
+        for cls in models
+        for name, field in cls.model_fields.items()
+        if strict_numbers(field.annotation) is not field.annotation
+    ]
     assert not lax
 
 

@@ -145,8 +145,7 @@ def test_plain_types_and_exponent_floats() -> None:
         n: null
         q: '1e-3'
         """)
-    assert data == {"a": 1, "b": 1.5, "dt": 0.001, "big": 2.0e6, "s": "hello",
-                    "t": True, "n": None, "q": "1e-3"}
+    assert data == {"a": 1, "b": 1.5, "dt": 0.001, "big": 2.0e6, "s": "hello", "t": True, "n": None, "q": "1e-3"}
     assert type(data["dt"]) is float
 
 
@@ -183,8 +182,7 @@ def test_duplicate_key_is_an_error() -> None:
 
 
 def test_duplicate_top_level_key() -> None:
-    assert spec_error("a: 1\nb: 2\na: 3\n").errors == [
-        "spec.yaml:3: a: duplicate key 'a' (first on line 1)"]
+    assert spec_error("a: 1\nb: 2\na: 3\n").errors == ["spec.yaml:3: a: duplicate key 'a' (first on line 1)"]
 
 
 def test_syntax_error_names_the_line() -> None:
@@ -206,19 +204,21 @@ def test_unclosed_flow_list() -> None:
 
 
 def test_tab_indentation() -> None:
-    assert spec_error("a:\n\t- 1\n").errors == [
-        "spec.yaml:2: invalid YAML: tab character (indent with spaces)"]
+    assert spec_error("a:\n\t- 1\n").errors == ["spec.yaml:2: invalid YAML: tab character (indent with spaces)"]
 
 
 def test_several_documents_are_refused() -> None:
     assert spec_error("a: 1\n---\nb: 2\n").line == 2
 
 
-@pytest.mark.parametrize("text", [
-    "x: !!python/object/apply:os.system [echo hi]\n",
-    "x: !!python/object:collections.OrderedDict {}\n",
-    "x: !!python/name:os.system\n",
-])
+@pytest.mark.parametrize(
+    "text",
+    [
+        "x: !!python/object/apply:os.system [echo hi]\n",
+        "x: !!python/object:collections.OrderedDict {}\n",
+        "x: !!python/name:os.system\n",
+    ],
+)
 def test_safe_loader_refuses_python_tags(text: str) -> None:
     err = spec_error(text)
     assert err.line == 1
@@ -301,8 +301,7 @@ def test_line_for_unhashable_loc_element() -> None:
 
 
 def test_field_names_at_follows_models_unions_lists_dicts() -> None:
-    assert field_names_at(Spec, ()) == ["name", "seed", "controller", "links",
-                                        "extra", "by_name", "either"]
+    assert field_names_at(Spec, ()) == ["name", "seed", "controller", "links", "extra", "by_name", "either"]
     assert field_names_at(Spec, ("controller", "pd")) == ["kind", "kp", "kd"]
     assert field_names_at(Spec, ("controller", "computed_torque")) == ["kind", "wn"]
     assert field_names_at(Spec, ("controller", "PD")) == ["kind", "kp", "kd"]
@@ -328,8 +327,7 @@ def test_field_names_at_uses_aliases_and_tags() -> None:
         return "a" if isinstance(v, dict) and "gain" in v else "b"
 
     class Top(_Strict):
-        part: Annotated[Annotated[A, Tag("a")] | Annotated[B, Tag("b")],
-                        Discriminator(pick)]
+        part: Annotated[Annotated[A, Tag("a")] | Annotated[B, Tag("b")], Discriminator(pick)]
         parts: list[tuple[A, B]] | None = None
 
     assert field_names_at(Top, ("part", "a")) == ["gain"]
@@ -392,9 +390,11 @@ def test_model_validator_inside_tagged_union_drops_the_tag() -> None:
 
 def test_bad_and_missing_union_tag() -> None:
     assert rendered("name: x\ncontroller:\n  kind: pdd\n") == [
-        "spec.yaml:3: controller.kind: unknown kind 'pdd' (did you mean 'pd'?)"]
+        "spec.yaml:3: controller.kind: unknown kind 'pdd' (did you mean 'pd'?)"
+    ]
     assert rendered("name: x\ncontroller:\n  kp: [1]\n") == [
-        "spec.yaml:2: controller: required key 'kind' missing (it selects the type)"]
+        "spec.yaml:2: controller: required key 'kind' missing (it selects the type)"
+    ]
 
 
 def test_missing_key_in_tagged_member_and_top_level() -> None:
@@ -413,8 +413,9 @@ def test_wrong_container_and_unknown_top_level_key() -> None:
 
 def test_prefix_is_prepended_to_paths() -> None:
     lines = rendered("name: x\ncontroller: {kind: ct}\n", prefix=("robot", "sidecar"))
-    assert lines == ["spec.yaml:2: robot.sidecar.controller.kind: unknown kind 'ct' "
-                     "(expected one of: pd, computed_torque)"]
+    assert lines == [
+        "spec.yaml:2: robot.sidecar.controller.kind: unknown kind 'ct' (expected one of: pd, computed_torque)"
+    ]
 
 
 def test_spec_error_fields_and_limit() -> None:
@@ -456,9 +457,18 @@ BASE = {
 
 
 def test_override_value_types() -> None:
-    out = apply_overrides(BASE, ["controller.kp=[100,100]", "seed=3", "name=foo",
-                                 "controller.kind='pd'", "links[0].mass=1e-3",
-                                 "disturbance=", "name2=on"])
+    out = apply_overrides(
+        BASE,
+        [
+            "controller.kp=[100,100]",
+            "seed=3",
+            "name=foo",
+            "controller.kind='pd'",
+            "links[0].mass=1e-3",
+            "disturbance=",
+            "name2=on",
+        ],
+    )
     assert out["controller"]["kp"] == [100, 100]
     assert out["seed"] == 3 and type(out["seed"]) is int
     assert out["name"] == "foo"
@@ -476,8 +486,7 @@ def test_override_does_not_mutate_input() -> None:
 
 
 def test_override_lists_replaced_mappings_merged() -> None:
-    out = apply_overrides(BASE, ["controller.kp=[7]",
-                                 "controller.gains={b: {d: 4}, e: 5}"])
+    out = apply_overrides(BASE, ["controller.kp=[7]", "controller.gains={b: {d: 4}, e: 5}"])
     assert out["controller"]["kp"] == [7]
     assert out["controller"]["gains"] == {"a": 1, "b": {"c": 2, "d": 4}, "e": 5}
     out = apply_overrides(BASE, ["controller.gains=[1]"])
@@ -488,16 +497,14 @@ def test_override_lists_replaced_mappings_merged() -> None:
 
 
 def test_override_list_index_both_spellings() -> None:
-    out = apply_overrides(BASE, ["links[1].mass=3", "links.0.name=base",
-                                 "controller.kp[0]=10", "controller.kp.-1=20"])
+    out = apply_overrides(BASE, ["links[1].mass=3", "links.0.name=base", "controller.kp[0]=10", "controller.kp.-1=20"])
     assert [link["mass"] for link in out["links"]] == [1.0, 3]
     assert out["links"][0]["name"] == "base"
     assert out["controller"]["kp"] == [10, 20]
 
 
 def test_override_adds_new_leaf_keys() -> None:
-    out = apply_overrides(BASE, ["controller.kd=[3, 3]", "simulation={t_end: 2}",
-                                 "controller.kpp=1"])
+    out = apply_overrides(BASE, ["controller.kd=[3, 3]", "simulation={t_end: 2}", "controller.kpp=1"])
     assert out["controller"]["kd"] == [3, 3]
     assert out["simulation"] == {"t_end": 2}
     assert out["controller"]["kpp"] == 1  # left to schema validation
@@ -508,22 +515,28 @@ def test_override_unicode() -> None:
     assert out["name"] == "Bahnverfolgung θ ✓" and out["θ"] == 1
 
 
-@pytest.mark.parametrize(("override", "line"), [
-    ("controller.kpp.x=1", "--set controller.kpp.x=1: unknown key 'kpp' (did you mean 'kp'?)"),
-    ("contrller.kp=1", "--set contrller.kp=1: unknown key 'contrller' "
-                       "(did you mean 'controller'?)"),
-    ("seed", "--set seed: expected KEY.PATH=VALUE"),
-    ("=3", "--set =3: expected KEY.PATH=VALUE"),
-    ("a..b=1", "--set a..b=1: bad key path 'a..b'"),
-    ("controller.kp.x=1", "--set controller.kp.x=1: 'controller.kp' is a list: "
-                          "use an index, like controller.kp[0]"),
-    ("links[5].mass=1", "--set links[5].mass=1: index 5 out of range for 'links' (2 items)"),
-    ("links[2]=1", "--set links[2]=1: index 2 out of range for 'links' (2 items)"),
-    ("seed.x=1", "--set seed.x=1: 'seed' is a number, not a mapping"),
-    ("disturbance.bound=1", "--set disturbance.bound=1: 'disturbance' is null, "
-                            "not a mapping (set it whole: --set disturbance={...})"),
-    ("controller[0]=1", "--set controller[0]=1: 'controller' is a mapping, not a list"),
-])
+@pytest.mark.parametrize(
+    ("override", "line"),
+    [
+        ("controller.kpp.x=1", "--set controller.kpp.x=1: unknown key 'kpp' (did you mean 'kp'?)"),
+        ("contrller.kp=1", "--set contrller.kp=1: unknown key 'contrller' (did you mean 'controller'?)"),
+        ("seed", "--set seed: expected KEY.PATH=VALUE"),
+        ("=3", "--set =3: expected KEY.PATH=VALUE"),
+        ("a..b=1", "--set a..b=1: bad key path 'a..b'"),
+        (
+            "controller.kp.x=1",
+            "--set controller.kp.x=1: 'controller.kp' is a list: use an index, like controller.kp[0]",
+        ),
+        ("links[5].mass=1", "--set links[5].mass=1: index 5 out of range for 'links' (2 items)"),
+        ("links[2]=1", "--set links[2]=1: index 2 out of range for 'links' (2 items)"),
+        ("seed.x=1", "--set seed.x=1: 'seed' is a number, not a mapping"),
+        (
+            "disturbance.bound=1",
+            "--set disturbance.bound=1: 'disturbance' is null, not a mapping (set it whole: --set disturbance={...})",
+        ),
+        ("controller[0]=1", "--set controller[0]=1: 'controller' is a mapping, not a list"),
+    ],
+)
 def test_override_errors(override: str, line: str) -> None:
     with pytest.raises(SpecError) as info:
         apply_overrides(BASE, [override])
@@ -556,8 +569,7 @@ def test_override_updates_marks() -> None:
 
 def test_errors_in_overridden_values_say_so() -> None:
     data, marks = load("name: x\ncontroller:\n  kind: pd\n  kp: [1]\n")
-    data = apply_overrides(data, ["seed=oops", "controller.kpp=2",
-                                  "controller={kd: 5}"], marks)
+    data = apply_overrides(data, ["seed=oops", "controller.kpp=2", "controller={kd: 5}"], marks)
     with pytest.raises(ValidationError) as info:
         Spec.model_validate(data)
     err = validation_error_to_spec_error(info.value, marks, "spec.yaml", model=Spec)
@@ -578,9 +590,14 @@ def test_override_of_non_mapping_spec() -> None:
 
 
 def test_dump_is_deterministic_and_round_trips() -> None:
-    data = {"name": "demo", "b": 1, "a": {"kp": [1.5, 2.0], "text": "1e-3",
-                                          "tiny": 1e-10, "t": (1, 2)},
-            "none": None, "flag": False, "items": [{"x": 1}, {"y": [1, 2]}]}
+    data = {
+        "name": "demo",
+        "b": 1,
+        "a": {"kp": [1.5, 2.0], "text": "1e-3", "tiny": 1e-10, "t": (1, 2)},
+        "none": None,
+        "flag": False,
+        "items": [{"x": 1}, {"y": [1, 2]}],
+    }
     text = dump_yaml(data)
     assert text == dump_yaml(data)
     assert text.splitlines()[:2] == ["name: demo", "b: 1"]  # key order kept
@@ -606,7 +623,7 @@ def test_alias_marks_are_not_expanded() -> None:
 
 
 def test_alias_bomb_is_refused_while_composing() -> None:
-    levels = ['a0: &a0 [x, x, x, x, x, x, x, x, x, x]']
+    levels = ["a0: &a0 [x, x, x, x, x, x, x, x, x, x]"]
     levels += [f"a{i}: &a{i} [{', '.join([f'*a{i - 1}'] * 10)}]" for i in range(1, 7)]
     err = spec_error("\n".join(levels) + "\n")
     assert "more than 200000 nodes with aliases expanded" in err.message and err.line == 6

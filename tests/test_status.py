@@ -20,8 +20,13 @@ def test_a_status_equals_prints_and_serialises_as_its_string():
 
 
 def test_colors():
-    assert [status_color(s) for s in ("ok", "diverged", "interrupted", "error", "?")] == \
-        ["green", "red", "yellow", "red", "white"]
+    assert [status_color(s) for s in ("ok", "diverged", "interrupted", "error", "?")] == [
+        "green",
+        "red",
+        "yellow",
+        "red",
+        "white",
+    ]
 
 
 def test_run_files_store_the_plain_string(tmp_path):

@@ -15,20 +15,42 @@ SPEC = TypeAdapter(TrajectorySpec)
 N = 3
 
 KINDS = {
-    "sinusoid": {"kind": "sinusoid", "offset": [0.1, -0.2, 0.3], "amplitude": [0.5, 1.0, 0.2],
-                 "omega": [1.0, 2.5, 4.0], "phase": 0.3, "duration": 5.0},
-    "critically_damped_step": {"kind": "critically_damped_step", "start": [0.0, 0.5, -0.5],
-                               "amplitude": 1.5707963267948966, "omega_n": [5.0, 3.0, 8.0],
-                               "duration": 3.0},
-    "quintic": {"kind": "quintic", "points": [0.0, [1.0, -1.0, 0.5], [0.2, 0.3, 0.4]],
-                "times": [0.0, 1.0, 2.5]},
-    "quintic_spline": {"kind": "quintic", "points": [0.0, [1.0, -1.0, 0.5], [0.2, 0.3, 0.4], 0.0],
-                       "times": [0.0, 1.0, 2.5, 3.0], "interpolation": "spline"},
-    "fourier": {"kind": "fourier", "base_frequency": 0.2, "offset": [0.0, 0.3, -0.3],
-                "a": [[0.2, 0.1], [0.0, 0.3], [0.1, -0.1]],
-                "b": [[0.1, 0.0], [-0.2, 0.1], [0.0, 0.2]]},
-    "fourier_random": {"kind": "fourier", "base_frequency": 0.1, "harmonics": 5,
-                       "amplitude": [0.5, 1.0, 0.25], "seed": 7},
+    "sinusoid": {
+        "kind": "sinusoid",
+        "offset": [0.1, -0.2, 0.3],
+        "amplitude": [0.5, 1.0, 0.2],
+        "omega": [1.0, 2.5, 4.0],
+        "phase": 0.3,
+        "duration": 5.0,
+    },
+    "critically_damped_step": {
+        "kind": "critically_damped_step",
+        "start": [0.0, 0.5, -0.5],
+        "amplitude": 1.5707963267948966,
+        "omega_n": [5.0, 3.0, 8.0],
+        "duration": 3.0,
+    },
+    "quintic": {"kind": "quintic", "points": [0.0, [1.0, -1.0, 0.5], [0.2, 0.3, 0.4]], "times": [0.0, 1.0, 2.5]},
+    "quintic_spline": {
+        "kind": "quintic",
+        "points": [0.0, [1.0, -1.0, 0.5], [0.2, 0.3, 0.4], 0.0],
+        "times": [0.0, 1.0, 2.5, 3.0],
+        "interpolation": "spline",
+    },
+    "fourier": {
+        "kind": "fourier",
+        "base_frequency": 0.2,
+        "offset": [0.0, 0.3, -0.3],
+        "a": [[0.2, 0.1], [0.0, 0.3], [0.1, -0.1]],
+        "b": [[0.1, 0.0], [-0.2, 0.1], [0.0, 0.2]],
+    },
+    "fourier_random": {
+        "kind": "fourier",
+        "base_frequency": 0.1,
+        "harmonics": 5,
+        "amplitude": [0.5, 1.0, 0.25],
+        "seed": 7,
+    },
     "constant": {"kind": "constant", "position": [0.1, 0.2, 0.3], "duration": 1.0},
 }
 
@@ -58,8 +80,13 @@ def assert_consistent_derivatives(traj, t: np.ndarray, h: float = 1e-5) -> None:
     for lower, higher in (("q", "dq"), ("dq", "ddq"), ("ddq", "dddq")):
         fd = (getattr(plus, lower) - getattr(minus, lower)) / (2 * h)
         exact = getattr(ref, higher)
-        np.testing.assert_allclose(fd, exact, rtol=1e-6, atol=1e-6 * (1 + np.abs(exact).max()),
-                                   err_msg=f"{higher} vs finite difference of {lower}")
+        np.testing.assert_allclose(
+            fd,
+            exact,
+            rtol=1e-6,
+            atol=1e-6 * (1 + np.abs(exact).max()),
+            err_msg=f"{higher} vs finite difference of {lower}",
+        )
 
 
 @pytest.mark.parametrize("name", KINDS)
@@ -89,8 +116,9 @@ def test_from_file_derivatives_match_finite_differences(tmp_path):
 
 
 def test_sinusoid_values():
-    traj = build({"kind": "sinusoid", "offset": 1.0, "amplitude": 2.0, "omega": 3.0,
-                  "phase": 0.5, "duration": 1.0}, n=2)
+    traj = build(
+        {"kind": "sinusoid", "offset": 1.0, "amplitude": 2.0, "omega": 3.0, "phase": 0.5, "duration": 1.0}, n=2
+    )
     ref = traj.evaluate(np.array([0.2]))
     np.testing.assert_allclose(ref.q, 1.0 + 2.0 * np.sin(3.0 * 0.2 + 0.5) * np.ones((1, 2)))
     np.testing.assert_allclose(ref.dq, 6.0 * np.cos(3.0 * 0.2 + 0.5) * np.ones((1, 2)))
@@ -158,8 +186,7 @@ def test_fourier_random_is_reproducible():
 
 
 def test_fourier_given_coefficients():
-    traj = build({"kind": "fourier", "base_frequency": 0.5, "offset": 0.1,
-                  "a": [[0.3]], "b": [[0.2]]}, n=1)
+    traj = build({"kind": "fourier", "base_frequency": 0.5, "offset": 0.1, "a": [[0.3]], "b": [[0.2]]}, n=1)
     w = 2 * np.pi * 0.5
     t = 0.4
     ref = traj.evaluate(np.array([t]))
@@ -170,9 +197,13 @@ def test_fourier_given_coefficients():
 @pytest.mark.parametrize("name", ["sinusoid_periodic", "fourier", "quintic_closed"])
 def test_repeat_multiplies_duration_and_repeats(name):
     bases = {
-        "sinusoid_periodic": {"kind": "sinusoid", "amplitude": 0.5,
-                              "omega": [np.pi, 2 * np.pi, 3 * np.pi],
-                              "phase": [0.0, 0.4, 1.0], "duration": 2.0},
+        "sinusoid_periodic": {
+            "kind": "sinusoid",
+            "amplitude": 0.5,
+            "omega": [np.pi, 2 * np.pi, 3 * np.pi],
+            "phase": [0.0, 0.4, 1.0],
+            "duration": 2.0,
+        },
         "fourier": {**KINDS["fourier"], "duration": 10.0},
         "quintic_closed": {"kind": "quintic", "points": [0.0, 1.0, 0.0], "times": [0.0, 1.0, 2.0]},
     }
@@ -230,37 +261,39 @@ def test_from_file_times_relative_to_first_row(tmp_path):
 
 def test_available_trajectories_lists_every_kind():
     kinds = available_trajectories()
-    assert set(kinds) == {"sinusoid", "critically_damped_step", "quintic", "fourier", "from_file",
-                          "constant"}
+    assert set(kinds) == {"sinusoid", "critically_damped_step", "quintic", "fourier", "from_file", "constant"}
     assert all(isinstance(text, str) and text and "\n" not in text for text in kinds.values())
 
 
-@pytest.mark.parametrize("data", [
-    {"kind": "spiral", "duration": 1.0},
-    {"kind": "constant", "position": 0.0, "duration": 1.0, "speed": 2.0},
-    {"kind": "constant", "position": 0.0, "duration": 0.0},
-    {"kind": "constant", "position": 0.0, "duration": -1.0},
-    {"kind": "constant", "position": float("nan"), "duration": 1.0},
-    {"kind": "constant", "position": [0.0, float("inf")], "duration": 1.0},
-    {"kind": "constant", "position": 0.0, "duration": 1.0, "repeat": 0},
-    {"kind": "sinusoid", "amplitude": 1.0, "duration": 1.0},
-    {"kind": "critically_damped_step", "amplitude": 1.0, "omega_n": [5.0, -1.0], "duration": 1.0},
-    {"kind": "quintic", "points": [], "times": []},
-    {"kind": "quintic", "points": [0.0], "times": [0.0]},
-    {"kind": "quintic", "points": [0.0, 1.0], "times": [0.5, 1.0]},
-    {"kind": "quintic", "points": [0.0, 1.0, 2.0], "times": [0.0, 1.0, 1.0]},
-    {"kind": "quintic", "points": [0.0, 1.0, 2.0], "times": [0.0, 1.0]},
-    {"kind": "quintic", "points": [0.0, 1.0], "times": [0.0, 1.0], "interpolation": "linear"},
-    {"kind": "fourier", "base_frequency": 0.1},
-    {"kind": "fourier", "base_frequency": 0.0, "harmonics": 2, "amplitude": 1.0},
-    {"kind": "fourier", "base_frequency": 0.1, "a": [[1.0]]},
-    {"kind": "fourier", "base_frequency": 0.1, "a": [[1.0, 2.0], [1.0]], "b": [[1.0, 2.0], [1.0]]},
-    {"kind": "fourier", "base_frequency": 0.1, "a": [[1.0, 2.0]], "b": [[1.0]]},
-    {"kind": "fourier", "base_frequency": 0.1, "a": [[1.0]], "b": [[1.0]], "amplitude": 1.0},
-    {"kind": "fourier", "base_frequency": 0.1, "harmonics": 3},
-    {"kind": "fourier", "base_frequency": 0.1, "harmonics": 3, "amplitude": 1.0, "a": [[1.0]]},
-    {"kind": "from_file", "file": ""},
-])
+@pytest.mark.parametrize(
+    "data",
+    [
+        {"kind": "spiral", "duration": 1.0},
+        {"kind": "constant", "position": 0.0, "duration": 1.0, "speed": 2.0},
+        {"kind": "constant", "position": 0.0, "duration": 0.0},
+        {"kind": "constant", "position": 0.0, "duration": -1.0},
+        {"kind": "constant", "position": float("nan"), "duration": 1.0},
+        {"kind": "constant", "position": [0.0, float("inf")], "duration": 1.0},
+        {"kind": "constant", "position": 0.0, "duration": 1.0, "repeat": 0},
+        {"kind": "sinusoid", "amplitude": 1.0, "duration": 1.0},
+        {"kind": "critically_damped_step", "amplitude": 1.0, "omega_n": [5.0, -1.0], "duration": 1.0},
+        {"kind": "quintic", "points": [], "times": []},
+        {"kind": "quintic", "points": [0.0], "times": [0.0]},
+        {"kind": "quintic", "points": [0.0, 1.0], "times": [0.5, 1.0]},
+        {"kind": "quintic", "points": [0.0, 1.0, 2.0], "times": [0.0, 1.0, 1.0]},
+        {"kind": "quintic", "points": [0.0, 1.0, 2.0], "times": [0.0, 1.0]},
+        {"kind": "quintic", "points": [0.0, 1.0], "times": [0.0, 1.0], "interpolation": "linear"},
+        {"kind": "fourier", "base_frequency": 0.1},
+        {"kind": "fourier", "base_frequency": 0.0, "harmonics": 2, "amplitude": 1.0},
+        {"kind": "fourier", "base_frequency": 0.1, "a": [[1.0]]},
+        {"kind": "fourier", "base_frequency": 0.1, "a": [[1.0, 2.0], [1.0]], "b": [[1.0, 2.0], [1.0]]},
+        {"kind": "fourier", "base_frequency": 0.1, "a": [[1.0, 2.0]], "b": [[1.0]]},
+        {"kind": "fourier", "base_frequency": 0.1, "a": [[1.0]], "b": [[1.0]], "amplitude": 1.0},
+        {"kind": "fourier", "base_frequency": 0.1, "harmonics": 3},
+        {"kind": "fourier", "base_frequency": 0.1, "harmonics": 3, "amplitude": 1.0, "a": [[1.0]]},
+        {"kind": "from_file", "file": ""},
+    ],
+)
 def test_bad_specs_fail_validation(data):
     with pytest.raises(ValidationError):
         SPEC.validate_python(data)
@@ -272,32 +305,38 @@ def test_spec_models_are_frozen():
         spec.duration = 2.0
 
 
-@pytest.mark.parametrize(("data", "path"), [
-    ({"kind": "sinusoid", "amplitude": [1.0, 2.0], "omega": 1.0, "duration": 1.0},
-     "trajectory.amplitude"),
-    ({"kind": "critically_damped_step", "amplitude": 1.0, "omega_n": [1.0] * 4, "duration": 1.0},
-     "trajectory.omega_n"),
-    ({"kind": "quintic", "points": [0.0, [1.0, 2.0]], "times": [0.0, 1.0]}, "trajectory.points.1"),
-    ({"kind": "fourier", "base_frequency": 0.1, "a": [[1.0]], "b": [[1.0]]}, "trajectory.a"),
-    ({"kind": "fourier", "base_frequency": 0.1, "harmonics": 2, "amplitude": [1.0, 1.0]},
-     "trajectory.amplitude"),
-    ({"kind": "constant", "position": [], "duration": 1.0}, "trajectory.position"),
-])
+@pytest.mark.parametrize(
+    ("data", "path"),
+    [
+        ({"kind": "sinusoid", "amplitude": [1.0, 2.0], "omega": 1.0, "duration": 1.0}, "trajectory.amplitude"),
+        (
+            {"kind": "critically_damped_step", "amplitude": 1.0, "omega_n": [1.0] * 4, "duration": 1.0},
+            "trajectory.omega_n",
+        ),
+        ({"kind": "quintic", "points": [0.0, [1.0, 2.0]], "times": [0.0, 1.0]}, "trajectory.points.1"),
+        ({"kind": "fourier", "base_frequency": 0.1, "a": [[1.0]], "b": [[1.0]]}, "trajectory.a"),
+        ({"kind": "fourier", "base_frequency": 0.1, "harmonics": 2, "amplitude": [1.0, 1.0]}, "trajectory.amplitude"),
+        ({"kind": "constant", "position": [], "duration": 1.0}, "trajectory.position"),
+    ],
+)
 def test_per_joint_length_errors_name_the_field(data, path):
     with pytest.raises(SpecError) as info:
         build(data)
     assert info.value.path == path
 
 
-@pytest.mark.parametrize(("header", "rows", "message"), [
-    ("t,a,b", [f"{0.1 * k},0,0" for k in range(8)], "joint columns"),
-    ("time,a,b,c", [f"{0.1 * k},0,0,0" for k in range(8)], "header"),
-    ("t,a,b,c", [f"{0.1 * k},0,0,0" for k in range(7)] + ["0.8,0,0"], "expected 4 values"),
-    ("t,a,b,c", [f"{0.1 * k},0,0,0" for k in range(7)] + ["0.8,0,nan,0"], "NaN"),
-    ("t,a,b,c", [f"{0.1 * k},0,0,0" for k in range(7)] + ["0.8,0,x,0"], "not a number"),
-    ("t,a,b,c", [f"{0.1 * k},0,0,0" for k in range(7)] + ["0.6,0,0,0"], "strictly increasing"),
-    ("t,a,b,c", [f"{0.1 * k},0,0,0" for k in range(3)], "at least"),
-])
+@pytest.mark.parametrize(
+    ("header", "rows", "message"),
+    [
+        ("t,a,b", [f"{0.1 * k},0,0" for k in range(8)], "joint columns"),
+        ("time,a,b,c", [f"{0.1 * k},0,0,0" for k in range(8)], "header"),
+        ("t,a,b,c", [f"{0.1 * k},0,0,0" for k in range(7)] + ["0.8,0,0"], "expected 4 values"),
+        ("t,a,b,c", [f"{0.1 * k},0,0,0" for k in range(7)] + ["0.8,0,nan,0"], "NaN"),
+        ("t,a,b,c", [f"{0.1 * k},0,0,0" for k in range(7)] + ["0.8,0,x,0"], "not a number"),
+        ("t,a,b,c", [f"{0.1 * k},0,0,0" for k in range(7)] + ["0.6,0,0,0"], "strictly increasing"),
+        ("t,a,b,c", [f"{0.1 * k},0,0,0" for k in range(3)], "at least"),
+    ],
+)
 def test_bad_files_raise_spec_error_on_file(tmp_path, header, rows, message):
     write_csv(tmp_path / "bad.csv", header, rows)
     with pytest.raises(SpecError, match=message) as info:

@@ -24,8 +24,7 @@ def planar2():
 
 
 def test_payload_is_one_exact_generator(planar2):
-    uset = build_uncertainty(UncertaintySpec.model_validate(
-        {"payload": {"link": "tool", "mass": [0.0, 5.0]}}), planar2)
+    uset = build_uncertainty(UncertaintySpec.model_validate({"payload": {"link": "tool", "mass": [0.0, 5.0]}}), planar2)
     Z = uset.parameters
     assert Z.k == 1 and Z.names == ("payload.mass",)
     # delta = +1 is the robot with a 5 kg point mass at the tool (x = 1 m in link 2's body frame).
@@ -39,21 +38,27 @@ def test_payload_is_one_exact_generator(planar2):
 
 
 def test_payload_choice_maps_mass_to_coefficient(planar2):
-    uset = build_uncertainty(UncertaintySpec.model_validate(
-        {"payload": {"link": "tool", "mass": [1.0, 5.0]}}), planar2)
+    uset = build_uncertainty(UncertaintySpec.model_validate({"payload": {"link": "tool", "mass": [1.0, 5.0]}}), planar2)
     rng = np.random.default_rng(0)
     theta = choose_parameters(DeltaChoice(payload=2.0), uset, planar2, rng, None, "plant")
     np.testing.assert_allclose(theta, uset.parameters.point([-0.5]))
     with pytest.raises(SpecError):
-        choose_parameters(DeltaChoice(payload=2.0), build_uncertainty(None, planar2), planar2, rng,
-                          None, "plant")
+        choose_parameters(DeltaChoice(payload=2.0), build_uncertainty(None, planar2), planar2, rng, None, "plant")
 
 
 def test_physical_intervals_are_enclosed(planar2):
     """Sampled physical parameters always map inside the enclosure (nonlinear map)."""
-    spec = UncertaintySpec.model_validate({"links": {"link2": {
-        "mass": [4.0, 6.0], "com": [[0.4, 0.6], [-0.05, 0.05], [-0.02, 0.02]],
-        "inertia": {"izz": [0.3, 0.5], "ixx": [0.01, 0.02], "iyy": [0.3, 0.5]}}}})
+    spec = UncertaintySpec.model_validate(
+        {
+            "links": {
+                "link2": {
+                    "mass": [4.0, 6.0],
+                    "com": [[0.4, 0.6], [-0.05, 0.05], [-0.02, 0.02]],
+                    "inertia": {"izz": [0.3, 0.5], "ixx": [0.01, 0.02], "iyy": [0.3, 0.5]},
+                }
+            }
+        }
+    )
     Z = build_uncertainty(spec, planar2).parameters
     sl = planar2.body_slice("link2")
     lo, hi = Z.center[sl] - Z.radius[sl], Z.center[sl] + Z.radius[sl]
@@ -70,8 +75,9 @@ def test_physical_intervals_are_enclosed(planar2):
 
 
 def test_scale_friction_and_disturbance(planar2):
-    spec = UncertaintySpec.model_validate({"scale": 0.2, "friction": {"viscous": [0.0, 1.0]},
-                                           "disturbance": {"bound": [1.0, 2.0]}})
+    spec = UncertaintySpec.model_validate(
+        {"scale": 0.2, "friction": {"viscous": [0.0, 1.0]}, "disturbance": {"bound": [1.0, 2.0]}}
+    )
     uset = build_uncertainty(spec, planar2)
     body = planar2.theta_urdf[: planar2.n_body_params]
     np.testing.assert_allclose(uset.parameters.radius[: planar2.n_body_params], 0.2 * np.abs(body))
@@ -93,8 +99,13 @@ def test_named_choices_and_containment(planar2):
 
 def test_uncertainty_file_round_trip(planar2, tmp_path):
     import yaml
-    uset = build_uncertainty(UncertaintySpec.model_validate(
-        {"payload": {"link": "tool", "mass": [0.0, 2.0]}, "disturbance": {"bound": 0.5}}), planar2)
+
+    uset = build_uncertainty(
+        UncertaintySpec.model_validate(
+            {"payload": {"link": "tool", "mass": [0.0, 2.0]}, "disturbance": {"bound": 0.5}}
+        ),
+        planar2,
+    )
     path = tmp_path / "bounds.yaml"
     path.write_text(yaml.safe_dump(uncertainty_to_dict(uset, planar2)))
     back = load_uncertainty_file(path, planar2)

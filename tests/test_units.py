@@ -23,6 +23,7 @@ from robctl.runlog import read_run
 from robctl.units import JointUnits, joint_unit, joint_units_text
 from tests.helpers import prism2_spec, write_prism2
 
+
 @pytest.fixture(scope="module")
 def prism_run(tmp_path_factory) -> Path:
     directory = tmp_path_factory.mktemp("prism2")
@@ -35,18 +36,28 @@ def prism_run(tmp_path_factory) -> Path:
 def planar2_run(tmp_path_factory) -> Path:
     directory = tmp_path_factory.mktemp("planar2")
     spec = directory / "spec.yaml"
-    spec.write_text(yaml.safe_dump({
-        "name": "rot", "seed": 1, "robot": "planar2", "uncertainty": {"payload": {"link": "tool", "mass": [0, 5]}},
-        "trajectory": {"kind": "sinusoid", "amplitude": [0.5, 0.4], "omega": [2.0, 3.0], "duration": 0.05},
-        "sensors": {"dt": 0.001}, "controller": {"kind": "computed_torque"}}))
+    spec.write_text(
+        yaml.safe_dump(
+            {
+                "name": "rot",
+                "seed": 1,
+                "robot": "planar2",
+                "uncertainty": {"payload": {"link": "tool", "mass": [0, 5]}},
+                "trajectory": {"kind": "sinusoid", "amplitude": [0.5, 0.4], "omega": [2.0, 3.0], "duration": 0.05},
+                "sensors": {"dt": 0.001},
+                "controller": {"kind": "computed_torque"},
+            }
+        )
+    )
     [result] = robctl.run(spec, out=directory / "runs")
     return result.path
 
 
 def test_joint_unit_maps_every_rotational_unit_of_a_prismatic_joint():
-    assert [joint_unit(u, "prismatic") for u in ("rad", "rad/s", "rad/s^2", "N*m", "N·m", "N*m*s/rad",
-                                                 "N·m·s/rad", "kg*m^2", "N·m/s", "s", "A")] == \
-        ["m", "m/s", "m/s^2", "N", "N", "N*s/m", "N·s/m", "kg", "N/s", "s", "A"]
+    assert [
+        joint_unit(u, "prismatic")
+        for u in ("rad", "rad/s", "rad/s^2", "N*m", "N·m", "N*m*s/rad", "N·m·s/rad", "kg*m^2", "N·m/s", "s", "A")
+    ] == ["m", "m/s", "m/s^2", "N", "N", "N*s/m", "N·s/m", "kg", "N/s", "s", "A"]
     for kind in ("revolute", "continuous"):
         assert joint_unit("N*m*s/rad", kind) == "N*m*s/rad" and joint_unit("rad", kind) == "rad"
     assert JointUnits.of("prismatic") == JointUnits("m", "m/s", "m/s^2", "N", "N*s/m", "N/m", "kg")
@@ -71,8 +82,14 @@ def test_robot_gives_each_joint_its_type_units_and_limits(tmp_path):
 def test_run_file_stores_per_joint_units_and_xarray_shows_them(prism_run):
     run = read_run(prism_run)
     assert run.attrs["joint_types"] == ["revolute", "prismatic"]
-    for name, units in (("q", ["rad", "m"]), ("dq", ["rad/s", "m/s"]), ("ddq_des", ["rad/s^2", "m/s^2"]),
-                        ("tau", ["N*m", "N"]), ("tau_meas", ["N*m", "N"]), ("controller/e", ["rad", "m"])):
+    for name, units in (
+        ("q", ["rad", "m"]),
+        ("dq", ["rad/s", "m/s"]),
+        ("ddq_des", ["rad/s^2", "m/s^2"]),
+        ("tau", ["N*m", "N"]),
+        ("tau_meas", ["N*m", "N"]),
+        ("controller/e", ["rad", "m"]),
+    ):
         assert run.joint_units[name] == units, name
         assert run.units[name] == ", ".join(units), name
     assert run.units["time"] == "s" and "time" not in run.joint_units

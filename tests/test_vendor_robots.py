@@ -27,14 +27,21 @@ from robctl.runner import run_loaded
 from robctl.spec import load_spec
 
 MESH = '<geometry><mesh filename="{}"/></geometry>'
-VISUALS = ("<visual>" + MESH.format("package://nowhere_description/meshes/{0}.dae") + "</visual>"
-           "<collision>" + MESH.format("/nonexistent/meshes/{0}.stl") + "</collision>")
+VISUALS = (
+    "<visual>" + MESH.format("package://nowhere_description/meshes/{0}.dae") + "</visual>"
+    "<collision>" + MESH.format("/nonexistent/meshes/{0}.stl") + "</collision>"
+)
 
 
 def _link(name: str, mass: float | None, inertia: float = 0.0, com: str = "0 0 0") -> str:
-    inertial = "" if mass is None else (
-        f'<inertial><origin xyz="{com}" rpy="0 0 0"/><mass value="{mass}"/>'
-        f'<inertia ixx="{inertia}" ixy="0" ixz="0" iyy="{inertia}" iyz="0" izz="{inertia}"/></inertial>')
+    inertial = (
+        ""
+        if mass is None
+        else (
+            f'<inertial><origin xyz="{com}" rpy="0 0 0"/><mass value="{mass}"/>'
+            f'<inertia ixx="{inertia}" ixy="0" ixz="0" iyy="{inertia}" iyz="0" izz="{inertia}"/></inertial>'
+        )
+    )
     return f'<link name="{name}">{inertial}{VISUALS.format(name)}</link>'
 
 
@@ -85,7 +92,7 @@ def urdf(tmp_path):
 def test_vendor_urdf_loads_with_fingers_locked(urdf):
     robot = load_robot({"urdf": str(urdf), "lock": LOCK})
     assert robot.n == 2 and robot.joint_names == ["joint1", "joint2"]
-    assert robot.model.nq == robot.model.nv == 2                      # continuous: one angle, not (cos, sin)
+    assert robot.model.nq == robot.model.nv == 2  # continuous: one angle, not (cos, sin)
     assert robot.readout.joint_types == {"joint1": "continuous", "joint2": "revolute"}
     assert robot.readout.locked == LOCK and robot.locked == LOCK
     assert robot.model.lowerPositionLimit[0] == -np.inf and robot.model.upperPositionLimit[0] == np.inf
@@ -106,8 +113,8 @@ def test_locked_finger_position_moves_the_merged_centre_of_mass(urdf):
     closed = load_robot({"urdf": str(urdf), "lock": {"finger_joint1": 0.0, "finger_joint2": 0.0}})
     opened = load_robot({"urdf": str(urdf), "lock": LOCK})
     sl = closed.body_slice("link2")
-    assert closed.theta_urdf[sl][2] == pytest.approx(0.0, abs=1e-12)            # fingers opposite: sum 0
-    assert opened.theta_urdf[sl][0] == closed.theta_urdf[sl][0]                 # same mass
+    assert closed.theta_urdf[sl][2] == pytest.approx(0.0, abs=1e-12)  # fingers opposite: sum 0
+    assert opened.theta_urdf[sl][0] == closed.theta_urdf[sl][0]  # same mass
     assert not np.allclose(opened.theta_urdf[sl][4:], closed.theta_urdf[sl][4:])  # other inertia
 
 
@@ -125,11 +132,14 @@ def test_mimic_locked_but_leader_free_is_a_prismatic_robot(urdf):
     assert robot.readout.joint_types["finger_joint1"] == "prismatic"
 
 
-@pytest.mark.parametrize(("lock", "key", "words"), [
-    ({"finger_joint3": 0.0, "finger_joint2": 0.0}, "robot.lock.finger_joint3", "did you mean 'finger_joint"),
-    ({"tcp_joint": 0.0, **LOCK}, "robot.lock.tcp_joint", "not a moving joint"),
-    ({"finger_joint1": 0.5, "finger_joint2": 0.0}, "robot.lock.finger_joint1", "outside its URDF limits"),
-])
+@pytest.mark.parametrize(
+    ("lock", "key", "words"),
+    [
+        ({"finger_joint3": 0.0, "finger_joint2": 0.0}, "robot.lock.finger_joint3", "did you mean 'finger_joint"),
+        ({"tcp_joint": 0.0, **LOCK}, "robot.lock.tcp_joint", "not a moving joint"),
+        ({"finger_joint1": 0.5, "finger_joint2": 0.0}, "robot.lock.finger_joint1", "outside its URDF limits"),
+    ],
+)
 def test_bad_lock_names_the_key(urdf, lock, key, words):
     with pytest.raises(SpecError, match=words) as err:
         load_robot({"urdf": str(urdf), "lock": lock})
@@ -168,7 +178,7 @@ def test_meshes_are_never_read(urdf):
 
 def test_reference_forms():
     assert parse_robot_ref("planar2") == "planar2"
-    ref = parse_robot_ref("{name: planar2, lock: {joint2: 0.1}}")   # --robot on the command line
+    ref = parse_robot_ref("{name: planar2, lock: {joint2: 0.1}}")  # --robot on the command line
     assert ref.name == "planar2" and ref.lock == {"joint2": 0.1}
     robot = load_robot(ref)
     assert robot.joint_names == ["joint1"] and robot.reference == {"name": "planar2", "lock": {"joint2": 0.1}}
@@ -177,9 +187,16 @@ def test_reference_forms():
 
 
 def _spec(robot, trajectory: dict, duration: float = 0.3) -> dict:
-    return {"name": "vendor", "seed": 0, "robot": robot, "nominal": "center", "plant": "center",
-            "trajectory": {"kind": "sinusoid", "duration": duration, **trajectory},
-            "sensors": {"dt": 0.001}, "controller": {"kind": "computed_torque", "kp": 400, "kd": 40}}
+    return {
+        "name": "vendor",
+        "seed": 0,
+        "robot": robot,
+        "nominal": "center",
+        "plant": "center",
+        "trajectory": {"kind": "sinusoid", "duration": duration, **trajectory},
+        "sensors": {"dt": 0.001},
+        "controller": {"kind": "computed_torque", "kp": 400, "kd": 40},
+    }
 
 
 def _tracks(spec_path, out_dir) -> tuple[str, float, int]:
@@ -212,8 +229,12 @@ def test_validate_shows_what_was_read(urdf, tmp_path, cli):
     result = cli("validate", spec)
     assert result.exit_code == 0, result.stderr
     text = " ".join(result.stderr.split())
-    for words in ("joint1 (continuous)", "joint2 (revolute)", "locked: finger_joint1 = 0.02",
-                  "massless links on fixed joints merged: flange (into joint2)"):
+    for words in (
+        "joint1 (continuous)",
+        "joint2 (revolute)",
+        "locked: finger_joint1 = 0.02",
+        "massless links on fixed joints merged: flange (into joint2)",
+    ):
         assert words in text
 
 
@@ -237,9 +258,10 @@ def test_xacro_missing_says_how_to_install(tmp_path, monkeypatch, cli):
 
 def test_xacro_is_expanded(tmp_path):
     pytest.importorskip("xacro", reason="the xacro package is not installed")
-    text = vendor_urdf().replace('<robot name="vendor">',
-                                 '<robot name="vendor" xmlns:xacro="http://www.ros.org/wiki/xacro">'
-                                 '<xacro:property name="m2" value="2.5"/>')
+    text = vendor_urdf().replace(
+        '<robot name="vendor">',
+        '<robot name="vendor" xmlns:xacro="http://www.ros.org/wiki/xacro"><xacro:property name="m2" value="2.5"/>',
+    )
     text = text.replace(_link("link2", 2.0, 0.01, "0.2 0 0"), _link("link2", "${m2}", 0.01, "0.2 0 0"))
     (tmp_path / "arm.urdf.xacro").write_text(text)
     robot = load_robot({"urdf": str(tmp_path / "arm.urdf.xacro"), "lock": LOCK})
@@ -248,8 +270,9 @@ def test_xacro_is_expanded(tmp_path):
 
 # -- Pinocchio's collection ----------------------------------------------------------
 
-needs_collection = pytest.mark.skipif(collection_dir() is None, reason="example-robot-data is not installed "
-                                      "(pip install 'robctl[robots]')")
+needs_collection = pytest.mark.skipif(
+    collection_dir() is None, reason="example-robot-data is not installed (pip install 'robctl[robots]')"
+)
 
 ARMS = {  # name: (joints robctl sees, locked joints, continuous joints, a massless link merged)
     "panda": (7, {"panda_finger_joint1", "panda_finger_joint2"}, set(), "panda_link8"),
@@ -332,8 +355,11 @@ def test_identify_a_locked_robot_from_its_log(tmp_path, cli):
     """A vendor URDF with its fingers locked identifies from a 2-joint log (--robot as a YAML mapping)."""
     (tmp_path / "vendor.urdf").write_text(vendor_urdf())
     spec = tmp_path / "spec.yaml"
-    data = _spec({"urdf": "vendor.urdf", "lock": LOCK}, {"offset": [0.0, 0.3], "amplitude": 0.5,
-                                                            "omega": [3.0, 4.0]}, duration=1.2)
+    data = _spec(
+        {"urdf": "vendor.urdf", "lock": LOCK},
+        {"offset": [0.0, 0.3], "amplitude": 0.5, "omega": [3.0, 4.0]},
+        duration=1.2,
+    )
     data["sensors"]["dt"] = 0.002
     spec.write_text(yaml.safe_dump(data))
     [result] = run_loaded(load_spec(spec), tmp_path / "runs")
@@ -350,6 +376,7 @@ def test_identify_a_locked_robot_from_its_log(tmp_path, cli):
 
 def test_collection_not_installed_says_how(monkeypatch, cli):
     import robctl.robot_collection as collection
+
     monkeypatch.setattr(collection, "collection_dir", lambda: None)
     with pytest.raises(SpecError, match=r"not installed: pip install 'robctl\[robots\]'") as err:
         load_robot("example-robot-data:panda")
@@ -375,8 +402,11 @@ def test_a_users_panda_urdf_with_its_fingers_locked_identifies_from_a_7_joint_lo
     shutil.copy(source, urdf)  # mesh paths inside it point nowhere from here: never read
     lock = {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0}
     spec = tmp_path / "spec.yaml"
-    data = _spec({"urdf": str(urdf), "lock": lock}, {"offset": PANDA_READY, "amplitude": 0.3,
-                                                        "omega": [1.0, 1.3, 1.6, 1.9, 2.2, 2.5, 2.8]}, duration=1.0)
+    data = _spec(
+        {"urdf": str(urdf), "lock": lock},
+        {"offset": PANDA_READY, "amplitude": 0.3, "omega": [1.0, 1.3, 1.6, 1.9, 2.2, 2.5, 2.8]},
+        duration=1.0,
+    )
     data["sensors"].update(dt=0.002, torque_noise=0.05)
     spec.write_text(yaml.safe_dump(data))
     [result] = run_loaded(load_spec(spec), tmp_path / "runs")

@@ -39,7 +39,10 @@ def aggregate(records: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     for group, members in groups.items():
         ok = [r for r in members if r["status"] == RunStatus.OK]
         row: dict[str, Any] = {
-            "group": group, "controller": members[0]["controller"], "runs": len(members), "ok": len(ok),
+            "group": group,
+            "controller": members[0]["controller"],
+            "runs": len(members),
+            "ok": len(ok),
             "diverged": sum(r["status"] == RunStatus.DIVERGED for r in members),
             "failed": sum(r["status"] in FAILED for r in members),
             "pending": sum(r["status"] == PENDING for r in members),
@@ -77,10 +80,12 @@ def _lower_is_better(key: str) -> bool:
 
 
 def _stats(values: np.ndarray, lower_is_better: bool) -> dict[str, float]:
-    return {"median": float(np.median(values)),
-            "p95": float(np.percentile(values, 95 if lower_is_better else 5)),
-            "worst": float(values.max() if lower_is_better else values.min()),
-            "n": int(values.size)}
+    return {
+        "median": float(np.median(values)),
+        "p95": float(np.percentile(values, 95 if lower_is_better else 5)),
+        "worst": float(values.max() if lower_is_better else values.min()),
+        "n": int(values.size),
+    }
 
 
 def best_groups(rows: Sequence[dict[str, Any]], key: str, stat: str) -> int | None:

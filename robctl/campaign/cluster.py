@@ -108,8 +108,9 @@ class DaskExecutor:
         The campaign directory the workers must see.
     """
 
-    def __init__(self, workers: int, scheduler: str | None, directory: Path,
-                 stall_timeout_s: float | None = None) -> None:
+    def __init__(
+        self, workers: int, scheduler: str | None, directory: Path, stall_timeout_s: float | None = None
+    ) -> None:
         self.cluster: Any = None
         self.client: Any = None
         self.pending: dict[Any, Batch] = {}
@@ -146,26 +147,39 @@ class DaskExecutor:
             try:
                 return Client(self.scheduler)  # timeout: Dask's distributed.comm.timeouts.connect
             except (OSError, ValueError) as err:  # unreachable (TimeoutError is an OSError) or a bad address
-                raise SpecError(f"cannot reach the Dask scheduler at {self.scheduler}: {err}",
-                                path="--scheduler") from None
+                raise SpecError(
+                    f"cannot reach the Dask scheduler at {self.scheduler}: {err}", path="--scheduler"
+                ) from None
         check_open_files(self.workers)
         # no dashboard, so no use for the workers' statistical profiler (it samples the run's stack every 10 ms)
         # both for the cluster's lifetime: the nannies read them again to restart a worker that died
         method = worker_start_method()
         scratch = self.directory / SCRATCH_DIR
         self._settings.callback(shutil.rmtree, scratch, ignore_errors=True)
-        self._settings.enter_context(dask.config.set({"distributed.worker.profile.enabled": False,
-                                                      "distributed.worker.multiprocessing-method": method,
-                                                      "temporary-directory": str(scratch),
-                                                      WORKER_TTL_KEY: worker_ttl(self.stall_timeout_s)}))
+        self._settings.enter_context(
+            dask.config.set(
+                {
+                    "distributed.worker.profile.enabled": False,
+                    "distributed.worker.multiprocessing-method": method,
+                    "temporary-directory": str(scratch),
+                    WORKER_TTL_KEY: worker_ttl(self.stall_timeout_s),
+                }
+            )
+        )
         if method == "fork":
             _FORKING_WORKERS.add(id(self))
         with _sigint_ignored(), warnings.catch_warnings():
             # the scheduler's HTTP server (unused: no dashboard) moves to a free port when 8787 is taken
             warnings.filterwarnings("ignore", message=r"(?s)Port \d+ is already in use")
-            self.cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
-                                        host="127.0.0.1", dashboard_address=None, silence_logs=logging.ERROR,
-                                        local_directory=str(scratch))
+            self.cluster = LocalCluster(
+                n_workers=self.workers,
+                threads_per_worker=1,
+                processes=True,
+                host="127.0.0.1",
+                dashboard_address=None,
+                silence_logs=logging.ERROR,
+                local_directory=str(scratch),
+            )
         return Client(self.cluster)
 
     def run(self, batches: Sequence[Batch]) -> Iterator[list[dict[str, Any]]]:
@@ -173,8 +187,10 @@ class DaskExecutor:
         from distributed import as_completed
 
         tag = uuid.uuid4().hex[:8]
-        self.pending = {self.client.submit(execute_batch, b, pure=False, key=f"robctl-run-{tag}-{i}"): b
-                        for i, b in enumerate(batches)}
+        self.pending = {
+            self.client.submit(execute_batch, b, pure=False, key=f"robctl-run-{tag}-{i}"): b
+            for i, b in enumerate(batches)
+        }
         for future in as_completed(list(self.pending)):
             batch = self.pending.pop(future, None)
             if batch is None:
@@ -207,8 +223,11 @@ class DaskExecutor:
                     records.append(record)
         self.pending = {}
         where = f"the Dask scheduler at {self.scheduler}" if self.scheduler else "the local Dask scheduler"
-        return SchedulerLost(f"lost {where} mid-campaign: finished runs are kept in {self.directory}; "
-                             f"continue with --resume {self.directory} once a scheduler is back", records)
+        return SchedulerLost(
+            f"lost {where} mid-campaign: finished runs are kept in {self.directory}; "
+            f"continue with --resume {self.directory} once a scheduler is back",
+            records,
+        )
 
     def _scheduler_event(self, event: Any) -> None:
         """Client side of the scheduler's events: a worker restarted for missing heartbeats is reported."""
@@ -216,8 +235,10 @@ class DaskExecutor:
             _, message = event
             if isinstance(message, dict) and message.get("action") == "worker-ttl-timed-out":
                 workers = ", ".join(str(w) for w in message.get("workers", []))
-                self.notices.append(f"worker {workers} sent no heartbeat for {float(message.get('ttl', 0)):.0f} s "
-                                    "(stalled): restarted, its runs are rerun on the other workers")
+                self.notices.append(
+                    f"worker {workers} sent no heartbeat for {float(message.get('ttl', 0)):.0f} s "
+                    "(stalled): restarted, its runs are rerun on the other workers"
+                )
 
     def drain(self, campaign: str) -> Iterator[list[dict[str, Any]]]:
         """After an interrupt: stop every worker's runs of ``campaign``, yield the records that come back."""
@@ -288,11 +309,14 @@ def check_open_files(workers: int) -> None:
         return
     if hard == resource.RLIM_INFINITY or hard >= need:
         with contextlib.suppress(ValueError, OSError):
-            resource.setrlimit(resource.RLIMIT_NOFILE, (need if hard == resource.RLIM_INFINITY else
-                                                        min(hard, max(need, 1024)), hard))
+            resource.setrlimit(
+                resource.RLIMIT_NOFILE, (need if hard == resource.RLIM_INFINITY else min(hard, max(need, 1024)), hard)
+            )
             return
-    raise FaultError(f"the open-file limit (ulimit -n {soft}) is too low for a local Dask cluster of {workers} "
-                     f"workers, which needs about {need} open files: raise it (ulimit -n 1024) or use --workers 1")
+    raise FaultError(
+        f"the open-file limit (ulimit -n {soft}) is too low for a local Dask cluster of {workers} "
+        f"workers, which needs about {need} open files: raise it (ulimit -n 1024) or use --workers 1"
+    )
 
 
 def worker_ttl(stall_timeout_s: float | None) -> str:
@@ -383,6 +407,7 @@ def _sigint_ignored() -> Iterator[None]:
 
 # -- worker checks -----------------------------------------------------------------
 
+
 def check_workers(client: Any, directory: Path, where: str) -> None:
     """Refuse workers that cannot write run files into ``directory`` or run another robctl.
 
@@ -411,13 +436,19 @@ def check_workers(client: Any, directory: Path, where: str) -> None:
         raise SpecError(f"{where} has no workers", path="--scheduler")
     blind = [f"{addr} ({a['host']})" for addr, a in answers.items() if not a["sees"] or not written.get(addr)]
     if blind:
-        raise SpecError(f"worker(s) {', '.join(sorted(blind))} cannot read and write {directory}: workers write "
-                        "the run files into the campaign directory, so it must be on a filesystem they share "
-                        "with this machine, at the same path (see docs/cluster.md)", path="--scheduler")
+        raise SpecError(
+            f"worker(s) {', '.join(sorted(blind))} cannot read and write {directory}: workers write "
+            "the run files into the campaign directory, so it must be on a filesystem they share "
+            "with this machine, at the same path (see docs/cluster.md)",
+            path="--scheduler",
+        )
     other = [f"{addr} (robctl {a['version']})" for addr, a in answers.items() if a["version"] != __version__]
     if other:
-        raise SpecError(f"worker(s) {', '.join(sorted(other))} run another robctl than this one ({__version__}): "
-                        "start the workers with the same environment (see docs/cluster.md)", path="--scheduler")
+        raise SpecError(
+            f"worker(s) {', '.join(sorted(other))} run another robctl than this one ({__version__}): "
+            "start the workers with the same environment (see docs/cluster.md)",
+            path="--scheduler",
+        )
 
 
 def probe_worker(path: str, token: str) -> dict[str, Any]:

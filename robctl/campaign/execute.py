@@ -112,6 +112,7 @@ def request_stop(campaign: str) -> None:
 
 # -- running -----------------------------------------------------------------------
 
+
 def execute_batch(batch: Batch) -> list[dict[str, Any]]:
     """Run a batch's tasks in order; records of the runs that ran (stops early on a stop request)."""
     records = []
@@ -163,8 +164,13 @@ def execute_task(task: RunTask, stop: StopRequest | None = None, scope: str = ""
         message = "; ".join(err.errors) if isinstance(err, SpecError) else str(err)
         record.update(status=RunStatus.ERROR, error=f"{type(err).__name__}: {message}")
     else:
-        record.update(status=result.status, file=str(result.path), reason=result.reason, warning=warning,
-                      metrics=summary_metrics(result.summary))
+        record.update(
+            status=result.status,
+            file=str(result.path),
+            reason=result.reason,
+            warning=warning,
+            metrics=summary_metrics(result.summary),
+        )
         if result.status == RunStatus.ERROR:  # the run file could not be written (robctl.runner)
             record["error"] = result.reason
     record.update(wall_time_s=_time.perf_counter() - start, cpu_time_s=_time.process_time() - cpu)
@@ -179,8 +185,9 @@ def _discard_leftovers(path: Path) -> None:
 
 def _run(task: RunTask, stop: StopRequest | None, scope: str) -> tuple[RunResult, str]:
     """The run of ``task`` and the warning of its record (``""``: none)."""
-    loaded = spec_from_data(task.data, {}, task.filename, Path(task.base_dir) if task.base_dir else None,
-                            limits=task.limits)
+    loaded = spec_from_data(
+        task.data, {}, task.filename, Path(task.base_dir) if task.base_dir else None, limits=task.limits
+    )
     shared_key = f"{scope}:{task.shared_key}:{task.base_dir}"
     exp = build_experiment(loaded, shared=_cached(_EXPERIMENTS, shared_key, lambda: build_shared(loaded)))
     lease = _CONTROLLERS.lease(_controller_key(loaded, exp, shared_key), exp)

@@ -132,6 +132,7 @@ class CampaignPlan:
 
 # -- plants ------------------------------------------------------------------------
 
+
 def plant_seed_sequence(spec_seed: int, index: int) -> tuple[np.random.SeedSequence, np.random.SeedSequence]:
     """The (plant draw, run seed) streams of plant ``index`` of a campaign with ``spec_seed``."""
     plant_ss, run_ss = np.random.SeedSequence([spec_seed, STREAM_CAMPAIGN, index]).spawn(2)
@@ -171,8 +172,7 @@ def draw_plants(samples: int | None, mode: PlantMode, k: int, spec_seed: int) ->
     if samples is None and mode == "random":
         return [PlantDraw(0, None, spec_seed, "spec")], notes
     if k == 0:
-        raise SpecError("the uncertainty set has no generators: every plant would be the same",
-                        path="uncertainty")
+        raise SpecError("the uncertainty set has no generators: every plant would be the same", path="uncertainty")
     deltas: list[tuple[list[float], str]] = []
     if mode == "vertices":
         deltas = [(v, "vertex") for v in _vertices(samples, k, spec_seed, notes)]
@@ -215,6 +215,7 @@ def _vertices(samples: int | None, k: int, spec_seed: int, notes: list[str]) -> 
 
 
 # -- sweeps ------------------------------------------------------------------------
+
 
 def parse_sweep(text: str) -> list[str]:
     """``controller.kp=1,3,[10,20]`` → ``["controller.kp=1", "controller.kp=3", "controller.kp=[10,20]"]``.
@@ -292,14 +293,21 @@ def _check_sweep_keys(sweeps: Sequence[str], spec: Any, listed: bool) -> None:
             name = str(loc[1])
             fields = sorted({f for k in kinds for f in controller_class(k).Params.model_fields})
             if name not in fields:
-                raise SpecError(f"no controller of the spec has parameter '{name}'" + did_you_mean(name, fields),
-                                path="--sweep")
+                raise SpecError(
+                    f"no controller of the spec has parameter '{name}'" + did_you_mean(name, fields), path="--sweep"
+                )
 
 
 # -- the plan ----------------------------------------------------------------------
 
-def plan_campaign(loaded: LoadedSpec, directory: Path, samples: int | None = None,
-                  plants: PlantMode = "random", sweeps: Sequence[str] = ()) -> CampaignPlan:
+
+def plan_campaign(
+    loaded: LoadedSpec,
+    directory: Path,
+    samples: int | None = None,
+    plants: PlantMode = "random",
+    sweeps: Sequence[str] = (),
+) -> CampaignPlan:
     """Every run of a campaign, validated, before anything runs.
 
     Parameters
@@ -324,14 +332,18 @@ def plan_campaign(loaded: LoadedSpec, directory: Path, samples: int | None = Non
         Bad options, or a setting that makes the spec invalid.
     """
     if plants not in PLANT_MODES:
-        raise SpecError(f"unknown plant mode {plants!r} (expected one of: {', '.join(PLANT_MODES)})",
-                        path="--plants")
+        raise SpecError(f"unknown plant mode {plants!r} (expected one of: {', '.join(PLANT_MODES)})", path="--plants")
     spec = loaded.spec
     check_campaign_size(samples, [len(parse_sweep(s)) for s in sweeps], len(spec.controller_list), MAX_RUNS)
     if spec.identification is not None:  # the runs of a campaign use a fixed set (robctl.pipeline identifies)
-        raise loaded.locate(SpecError("a campaign does not run the identification: step; run the spec once "
-                                      "with `robctl run`, then use the identified set "
-                                      "(uncertainty: {from: FILE}) in the campaign", path="identification"))
+        raise loaded.locate(
+            SpecError(
+                "a campaign does not run the identification: step; run the spec once "
+                "with `robctl run`, then use the identified set "
+                "(uncertainty: {from: FILE}) in the campaign",
+                path="identification",
+            )
+        )
     robot = load_robot(spec.robot, loaded.base_dir)
     uset = build_uncertainty(spec.uncertainty, robot, loaded.base_dir)
     draws, notes = draw_plants(samples, plants, len(uset.generator_names), spec.seed)
@@ -361,13 +373,36 @@ def plan_campaign(loaded: LoadedSpec, directory: Path, samples: int | None = Non
                 stem = f"p{plant.index:03d}-{safe_filename(group)}"
                 path = run_dir / (f"{stem}.h5" if stem not in stems else f"{stem}-{len(tasks)}.h5")
                 stems.add(stem)
-                tasks.append(RunTask(len(tasks), plant.index, group, name, tuple(applied), data,
-                                     loaded.filename, str(loaded.base_dir) if loaded.base_dir else None,
-                                     str(path), sha256_text(task_loaded.resolved_yaml), shared_key(data),
-                                     costs[group], loaded.limits))
+                tasks.append(
+                    RunTask(
+                        len(tasks),
+                        plant.index,
+                        group,
+                        name,
+                        tuple(applied),
+                        data,
+                        loaded.filename,
+                        str(loaded.base_dir) if loaded.base_dir else None,
+                        str(path),
+                        sha256_text(task_loaded.resolved_yaml),
+                        shared_key(data),
+                        costs[group],
+                        loaded.limits,
+                    )
+                )
     options = {"samples": samples, "plants": plants, "sweep": list(sweeps)}
-    return CampaignPlan(Path(directory).resolve(), spec.name, str(loaded.path or loaded.filename), options,
-                        draws, settings, tasks, notes, campaign_identity(loaded, options), loaded.data)
+    return CampaignPlan(
+        Path(directory).resolve(),
+        spec.name,
+        str(loaded.path or loaded.filename),
+        options,
+        draws,
+        settings,
+        tasks,
+        notes,
+        campaign_identity(loaded, options),
+        loaded.data,
+    )
 
 
 def campaign_identity(loaded: LoadedSpec, options: dict[str, Any]) -> dict[str, Any]:
@@ -376,8 +411,12 @@ def campaign_identity(loaded: LoadedSpec, options: dict[str, Any]) -> dict[str, 
     A resume must match it (`robctl.campaign.store.check_resume`); the
     number of workers and the scheduler do not shape the plan.
     """
-    return {"spec_sha256": sha256_text(loaded.resolved_yaml), "samples": options["samples"],
-            "plants": options["plants"], "sweep": list(options["sweep"])}
+    return {
+        "spec_sha256": sha256_text(loaded.resolved_yaml),
+        "samples": options["samples"],
+        "plants": options["plants"],
+        "sweep": list(options["sweep"]),
+    }
 
 
 def shared_key(data: dict[str, Any]) -> str:
@@ -400,14 +439,19 @@ def _pinned_base(loaded: LoadedSpec, k: int, k_motors: int) -> dict[str, Any]:
     data = copy.deepcopy(loaded.data)
     if loaded.spec.nominal == "random":
         seed = loaded.spec.seed
-        delta = np.concatenate([rng_for(seed, STREAM_NOMINAL).uniform(-1.0, 1.0, k),
-                                rng_for(seed, STREAM_NOMINAL_MOTORS).uniform(-1.0, 1.0, k_motors)])
+        delta = np.concatenate(
+            [
+                rng_for(seed, STREAM_NOMINAL).uniform(-1.0, 1.0, k),
+                rng_for(seed, STREAM_NOMINAL_MOTORS).uniform(-1.0, 1.0, k_motors),
+            ]
+        )
         data["nominal"] = {"delta": delta.tolist()}
     return data
 
 
-def _task_data(base: dict[str, Any], spec: Any, c: int, setting: tuple[str, ...], plant: PlantDraw,
-               listed: bool) -> tuple[dict[str, Any], list[str]]:
+def _task_data(
+    base: dict[str, Any], spec: Any, c: int, setting: tuple[str, ...], plant: PlantDraw, listed: bool
+) -> tuple[dict[str, Any], list[str]]:
     """Single-controller spec data of controller ``c`` under ``setting`` on ``plant``."""
     data = copy.deepcopy(base)
     if plant.delta is not None:
@@ -438,8 +482,9 @@ def _validate(data: dict[str, Any], loaded: LoadedSpec, setting: tuple[str, ...]
         raise SpecError(err.message, path=err.path, errors=[where + line for line in err.errors]) from None
 
 
-def _check_constructs(task_loaded: LoadedSpec, loaded: LoadedSpec, c: int, setting: tuple[str, ...],
-                      listed: bool) -> float:
+def _check_constructs(
+    task_loaded: LoadedSpec, loaded: LoadedSpec, c: int, setting: tuple[str, ...], listed: bool
+) -> float:
     """Construct the task's controller once (first plant), so a value only its constructor rejects is exit 2.
 
     Called once per (setting, controller): controllers with expensive offline
@@ -462,8 +507,9 @@ def _check_constructs(task_loaded: LoadedSpec, loaded: LoadedSpec, c: int, setti
         exp.make_controller(0)
     except SpecError as err:
         if setting:
-            raise SpecError(err.message, path=err.path,
-                            errors=[f"--sweep {', '.join(setting)}: {line}" for line in err.errors]) from None
+            raise SpecError(
+                err.message, path=err.path, errors=[f"--sweep {', '.join(setting)}: {line}" for line in err.errors]
+            ) from None
         loc = path_to_loc(err.path) if err.path else ()
         if listed and loc[:1] == ("controller",):  # the task's controller is controllers[c] of the spec
             loc = ("controllers", c, *loc[1:])

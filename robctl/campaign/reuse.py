@@ -170,9 +170,11 @@ def reset_warning(controller: Controller, problem: str) -> str:
     """The warning recorded when ``controller`` is rebuilt per run because its reset keeps state."""
     params: Any = controller.params
     kind = getattr(params, "kind", type(controller).__name__)
-    return (f"controller {params.display_name!r} ({kind}): {problem}; it is rebuilt for every run instead of "
-            f"reused, so the results are those of fresh controllers, at the cost of a construction per run "
-            f"(`robctl check-controller {kind}` runs the contract's reset check)")
+    return (
+        f"controller {params.display_name!r} ({kind}): {problem}; it is rebuilt for every run instead of "
+        f"reused, so the results are those of fresh controllers, at the cost of a construction per run "
+        f"(`robctl check-controller {kind}` runs the contract's reset check)"
+    )
 
 
 def _checked(controller: Controller, exp: Experiment, fresh: Log | None) -> tuple[Log, str]:

@@ -88,8 +88,13 @@ def choose_workers(requested: int | str, tasks: Sequence[RunTask]) -> int:
     return requested
 
 
-def run_campaign(plan: CampaignPlan, workers: int | str = 1, scheduler: str | None = None,
-                 resume: bool = False, progress: Progress | None = None) -> CampaignResult:
+def run_campaign(
+    plan: CampaignPlan,
+    workers: int | str = 1,
+    scheduler: str | None = None,
+    resume: bool = False,
+    progress: Progress | None = None,
+) -> CampaignResult:
     """Execute a planned campaign and write ``campaign.json``.
 
     Parameters
@@ -132,8 +137,9 @@ def run_campaign(plan: CampaignPlan, workers: int | str = 1, scheduler: str | No
         return _run_locked(plan, workers, scheduler, resume, progress)
 
 
-def _run_locked(plan: CampaignPlan, workers: int | str, scheduler: str | None, resume: bool,
-                progress: Progress | None) -> CampaignResult:
+def _run_locked(
+    plan: CampaignPlan, workers: int | str, scheduler: str | None, resume: bool, progress: Progress | None
+) -> CampaignResult:
     """`run_campaign` with the directory's lock held."""
     (plan.directory / "runs").mkdir(parents=True, exist_ok=True)
     records: list[dict[str, Any]] = [record_head(t) for t in plan.tasks]
@@ -142,8 +148,10 @@ def _run_locked(plan: CampaignPlan, workers: int | str, scheduler: str | None, r
     else:
         clash = [t.path for t in plan.tasks if Path(t.path).exists()]
         if clash:
-            raise SpecError(f"{plan.directory} already holds runs ({Path(clash[0]).name}…): "
-                            "use --resume to continue it", path="--resume")
+            raise SpecError(
+                f"{plan.directory} already holds runs ({Path(clash[0]).name}…): use --resume to continue it",
+                path="--resume",
+            )
         todo = list(plan.tasks)
     count = 1 if scheduler is None and not todo else choose_workers(workers, todo)
     saver = _Saver(plan, records)
@@ -154,8 +162,16 @@ def _run_locked(plan: CampaignPlan, workers: int | str, scheduler: str | None, r
     except SchedulerLost:  # the finished runs are recorded (_execute): campaign.json keeps them
         saver.save(force=True)
         raise
-    result = CampaignResult(plan, records, aggregate(records), state.done - state.skipped, state.skipped,
-                            state.interrupted, count, state.notices)
+    result = CampaignResult(
+        plan,
+        records,
+        aggregate(records),
+        state.done - state.skipped,
+        state.skipped,
+        state.interrupted,
+        count,
+        state.notices,
+    )
     saver.save(force=True, aggregate_rows=result.aggregate)
     return result
 
@@ -163,8 +179,9 @@ def _run_locked(plan: CampaignPlan, workers: int | str, scheduler: str | None, r
 class _Progress:
     """Records runs as they complete and reports them."""
 
-    def __init__(self, plan: CampaignPlan, records: list[dict[str, Any]], progress: Progress | None,
-                 skipped: int) -> None:
+    def __init__(
+        self, plan: CampaignPlan, records: list[dict[str, Any]], progress: Progress | None, skipped: int
+    ) -> None:
         self.plan, self.records, self.progress = plan, records, progress
         self.skipped = self.done = skipped
         self.interrupted = False
@@ -184,8 +201,9 @@ class _Progress:
         return stopped
 
 
-def _execute(todo: list[RunTask], workers: int, scheduler: str | None, plan: CampaignPlan,
-             state: _Progress, saver: _Saver) -> bool:
+def _execute(
+    todo: list[RunTask], workers: int, scheduler: str | None, plan: CampaignPlan, state: _Progress, saver: _Saver
+) -> bool:
     """Run ``todo``; True if the campaign was interrupted."""
     if not todo:
         return False
@@ -237,8 +255,9 @@ class _Saver:
             return
         self.last = now
         try:
-            write_campaign(self.plan, self.records, aggregate_rows if aggregate_rows is not None
-                           else aggregate(self.records))
+            write_campaign(
+                self.plan, self.records, aggregate_rows if aggregate_rows is not None else aggregate(self.records)
+            )
         except CampaignWriteError:
             if force:
                 raise

@@ -59,9 +59,14 @@ def campaign_directory(out_dir: Path, name: str) -> Path:
     return path
 
 
-def prepare_campaign(loaded: LoadedSpec, out_dir: Path, samples: int | None = None,
-                     plants: PlantMode | None = None, sweeps: Sequence[str] = (),
-                     resume: Path | None = None) -> CampaignPlan:
+def prepare_campaign(
+    loaded: LoadedSpec,
+    out_dir: Path,
+    samples: int | None = None,
+    plants: PlantMode | None = None,
+    sweeps: Sequence[str] = (),
+    resume: Path | None = None,
+) -> CampaignPlan:
     """The plan of a new campaign under ``out_dir``, or of the stored campaign ``resume``.
 
     On resume, options not given are taken from ``campaign.json``; the plan
@@ -74,17 +79,22 @@ def prepare_campaign(loaded: LoadedSpec, out_dir: Path, samples: int | None = No
         that differs (each difference named).
     """
     if resume is None:
-        return plan_campaign(loaded, campaign_directory(out_dir, loaded.spec.name), samples,
-                             plants or "random", sweeps)
+        return plan_campaign(loaded, campaign_directory(out_dir, loaded.spec.name), samples, plants or "random", sweeps)
     if not Path(resume).is_dir():
         raise SpecError(f"{resume}: no such campaign directory", path="--resume")
     stored = read_campaign(resume)
     if stored.get("spec_name") != loaded.spec.name:
-        raise SpecError(f"{resume} is a campaign of spec '{stored.get('spec_name')}', "
-                        f"not '{loaded.spec.name}'", path="--resume")
+        raise SpecError(
+            f"{resume} is a campaign of spec '{stored.get('spec_name')}', not '{loaded.spec.name}'", path="--resume"
+        )
     options = stored.get("options") or {}
-    plan = plan_campaign(loaded, Path(resume), samples if samples is not None else options.get("samples"),
-                         plants or options.get("plants") or "random", list(sweeps) or options.get("sweep") or [])
+    plan = plan_campaign(
+        loaded,
+        Path(resume),
+        samples if samples is not None else options.get("samples"),
+        plants or options.get("plants") or "random",
+        list(sweeps) or options.get("sweep") or [],
+    )
     check_resume(stored, plan)
     return plan
 
@@ -97,25 +107,31 @@ def check_resume(stored: dict[str, Any], plan: CampaignPlan) -> None:
     (which also covers files of older robctl versions without ``identity``).
     """
     differences = []
-    old = stored.get("identity") or {"samples": (stored.get("options") or {}).get("samples"),
-                                     "plants": (stored.get("options") or {}).get("plants"),
-                                     "sweep": (stored.get("options") or {}).get("sweep") or []}
+    old = stored.get("identity") or {
+        "samples": (stored.get("options") or {}).get("samples"),
+        "plants": (stored.get("options") or {}).get("plants"),
+        "sweep": (stored.get("options") or {}).get("sweep") or [],
+    }
     for key in ("samples", "plants", "sweep"):
         if old.get(key) != plan.identity[key]:
-            differences.append(f"--{key}: the campaign has {_show(old.get(key))}, "
-                               f"this resume {_show(plan.identity[key])}")
+            differences.append(
+                f"--{key}: the campaign has {_show(old.get(key))}, this resume {_show(plan.identity[key])}"
+            )
     spec_differs = "spec_sha256" in old and old["spec_sha256"] != plan.identity["spec_sha256"]
     runs = stored.get("runs") if isinstance(stored.get("runs"), list) else []
     if not differences and len(runs) == len(plan.tasks):
-        spec_differs |= any(isinstance(r, dict) and r.get("spec_sha256") not in (None, t.spec_sha256)
-                            for r, t in zip(runs, plan.tasks))
+        spec_differs |= any(
+            isinstance(r, dict) and r.get("spec_sha256") not in (None, t.spec_sha256) for r, t in zip(runs, plan.tasks)
+        )
     if spec_differs:
         keys = data_differences(stored.get("spec"), plan.spec_data) if isinstance(stored.get("spec"), dict) else []
-        differences.append("the spec differs" + (f" at {', '.join(keys)}" if keys else "")
-                           + " (edited spec or other --set)")
+        differences.append(
+            "the spec differs" + (f" at {', '.join(keys)}" if keys else "") + " (edited spec or other --set)"
+        )
     if differences:
-        raise SpecError(f"{plan.directory} is another campaign; refusing to resume: " + "; ".join(differences),
-                        path="--resume")
+        raise SpecError(
+            f"{plan.directory} is another campaign; refusing to resume: " + "; ".join(differences), path="--resume"
+        )
 
 
 def _show(value: Any) -> str:
@@ -141,18 +157,35 @@ def data_differences(old: Any, new: Any, path: tuple[Any, ...] = ()) -> list[str
 
 # -- run records ---------------------------------------------------------------------
 
+
 def record_head(task: RunTask) -> dict[str, Any]:
     """The record of a run not run yet (status ``pending``)."""
-    return {"index": task.index, "plant": task.plant, "group": task.group, "controller": task.controller,
-            "overrides": list(task.overrides), "file": task.path, "spec_sha256": task.spec_sha256,
-            "status": PENDING, "error": "", "reason": "", "warning": "", "resumed": False, "wall_time_s": None,
-            "cpu_time_s": None, "metrics": {}}
+    return {
+        "index": task.index,
+        "plant": task.plant,
+        "group": task.group,
+        "controller": task.controller,
+        "overrides": list(task.overrides),
+        "file": task.path,
+        "spec_sha256": task.spec_sha256,
+        "status": PENDING,
+        "error": "",
+        "reason": "",
+        "warning": "",
+        "resumed": False,
+        "wall_time_s": None,
+        "cpu_time_s": None,
+        "metrics": {},
+    }
 
 
 def summary_metrics(summary: dict[str, Any]) -> dict[str, Any]:
     """A run's summary as JSON-ready metrics (no status, controller or ``const.*`` keys)."""
-    return {k: plain_value(v) for k, v in summary.items()
-            if k not in ("status", "controller") and not k.startswith("const.")}
+    return {
+        k: plain_value(v)
+        for k, v in summary.items()
+        if k not in ("status", "controller") and not k.startswith("const.")
+    }
 
 
 def finished_record(task: RunTask) -> dict[str, Any] | None:
@@ -170,8 +203,13 @@ def finished_record(task: RunTask) -> dict[str, Any] | None:
     if "summary" not in run.groups or (attrs.get("status") == RunStatus.OK and not attrs.get("complete")):
         return None
     record = record_head(task)
-    record.update(status=attrs["status"], reason=str(attrs.get("reason", "")), resumed=True,
-                  wall_time_s=attrs.get("wall_time_s"), metrics=summary_metrics(run.summary))
+    record.update(
+        status=attrs["status"],
+        reason=str(attrs.get("reason", "")),
+        resumed=True,
+        wall_time_s=attrs.get("wall_time_s"),
+        metrics=summary_metrics(run.summary),
+    )
     return record
 
 
@@ -209,6 +247,7 @@ def resumable(plan: CampaignPlan, records: list[dict[str, Any]]) -> list[RunTask
 
 # -- the lock ------------------------------------------------------------------------
 
+
 @contextlib.contextmanager
 def lock_campaign(directory: Path) -> Iterator[Path]:
     """Hold the campaign directory's advisory lock for the block; refuse if another process holds it.
@@ -243,18 +282,23 @@ def lock_campaign(directory: Path) -> Iterator[Path]:
         try:
             fd = os.open(path, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o644)
         except OSError as err:
-            raise SpecError(f"{path}: cannot create the campaign's lock file: {err.strerror or err}",
-                            path="--resume") from None
+            raise SpecError(
+                f"{path}: cannot create the campaign's lock file: {err.strerror or err}", path="--resume"
+            ) from None
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError as err:
             holder = _lock_holder(fd)
             os.close(fd)
             if err.errno not in (errno.EAGAIN, errno.EWOULDBLOCK, errno.EACCES):
-                raise SpecError(f"{path}: cannot lock the campaign directory: {err.strerror or err}",
-                                path="--resume") from None
-            raise SpecError(f"{directory} is in use by another robctl (PID {holder}, lock file {path}): "
-                            "wait for it to finish, or stop it, then resume", path="--resume") from None
+                raise SpecError(
+                    f"{path}: cannot lock the campaign directory: {err.strerror or err}", path="--resume"
+                ) from None
+            raise SpecError(
+                f"{directory} is in use by another robctl (PID {holder}, lock file {path}): "
+                "wait for it to finish, or stop it, then resume",
+                path="--resume",
+            ) from None
         try:
             same = os.path.samestat(os.fstat(fd), os.stat(path, follow_symlinks=False))
         except FileNotFoundError:
@@ -286,6 +330,7 @@ def _lock_holder(fd: int) -> str:
 
 
 # -- campaign.json -------------------------------------------------------------------
+
 
 def write_campaign(plan: CampaignPlan, records: list[dict[str, Any]], aggregate_rows: list[dict[str, Any]]) -> Path:
     """Write ``campaign.json`` atomically: a complete new file replaces the old one, or nothing changes.
@@ -341,7 +386,10 @@ def read_campaign(directory: Path) -> dict[str, Any]:
         raise SpecError(f"{path}: not a campaign file ({err})") from None
     except RecursionError:
         raise SpecError(f"{path}: not a campaign file (nested too deep)") from None
-    if not isinstance(data, dict) or not isinstance(data.get("runs"), list) or not all(
-            isinstance(r, dict) for r in data["runs"]):
+    if (
+        not isinstance(data, dict)
+        or not isinstance(data.get("runs"), list)
+        or not all(isinstance(r, dict) for r in data["runs"])
+    ):
         raise SpecError(f"{path}: not a campaign file (no list of run records)")
     return data

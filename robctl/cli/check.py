@@ -11,10 +11,12 @@ from .common import EXIT_FAILED, EXIT_OK, handles_errors, out_console, print_jso
 
 @handles_errors
 def check_controller(
-        target: str = typer.Argument(..., help="package.module:ClassName, an entry-point name or a built-in kind"),
-        robot: str | None = typer.Option(None, "--robot", help="robot name or URDF (default: planar2, "
-                                                                  "rled1 for voltage controllers)"),
-        json_: bool = typer.Option(False, "--json", help="print the results as JSON on stdout")) -> None:
+    target: str = typer.Argument(..., help="package.module:ClassName, an entry-point name or a built-in kind"),
+    robot: str | None = typer.Option(
+        None, "--robot", help="robot name or URDF (default: planar2, rled1 for voltage controllers)"
+    ),
+    json_: bool = typer.Option(False, "--json", help="print the results as JSON on stdout"),
+) -> None:
     """Check a controller against the interface: reset, shapes, finite outputs, allocation, no true plant.
 
     Exit 0 if every check passes, 1 if one fails (a class that cannot be
@@ -26,8 +28,11 @@ def check_controller(
     from ..controllers.plugins import ENTRY_POINT_GROUP, load_plugin_class, plugin_target, unknown_kind_message
 
     if target not in REGISTRY and plugin_target(target) is None:
-        raise SpecError(unknown_kind_message(target, list(REGISTRY)) + f"; a controller is a built-in kind, an "
-                        f"'{ENTRY_POINT_GROUP}' entry point or 'package.module:ClassName'", path="TARGET")
+        raise SpecError(
+            unknown_kind_message(target, list(REGISTRY)) + f"; a controller is a built-in kind, an "
+            f"'{ENTRY_POINT_GROUP}' entry point or 'package.module:ClassName'",
+            path="TARGET",
+        )
     try:
         cls = REGISTRY[target] if target in REGISTRY else load_plugin_class(target)
     except SpecError as err:
@@ -41,8 +46,13 @@ def check_controller(
         for column in ("check", "result", "why"):
             table.add_column(column)
         for r in results:
-            result = (styled("pass", "green") if r.passed else styled("skip", "yellow") if r.skipped
-                      else styled("FAIL", "bold red"))
+            result = (
+                styled("pass", "green")
+                if r.passed
+                else styled("skip", "yellow")
+                if r.skipped
+                else styled("FAIL", "bold red")
+            )
             table.add_row(r.name, result, r.message)
         out_console.print(table)
     raise typer.Exit(EXIT_OK if all(r.passed for r in results) else EXIT_FAILED)

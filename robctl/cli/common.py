@@ -20,7 +20,8 @@ import functools
 import json
 import os
 import sys
-from typing import Any, Callable, TypeVar
+from collections.abc import Callable
+from typing import Any, TypeVar
 
 import typer
 from rich.text import Text
@@ -59,6 +60,7 @@ def warn_shadowed_kinds(kinds: Any) -> None:
 
     for line in shadowing_warnings([k for k in kinds if isinstance(k, str) and k in REGISTRY]):
         print_warning(line)
+
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -116,18 +118,26 @@ def handles_errors(func: F) -> F:
 
 
 MAX_MEMORY_OPT = typer.Option(
-    None, "--max-memory", metavar="SIZE",
-    help=f"cap on one run's estimated memory, e.g. 8G (default {DEFAULT_MAX_MEMORY // 2**30}G)")
+    None,
+    "--max-memory",
+    metavar="SIZE",
+    help=f"cap on one run's estimated memory, e.g. 8G (default {DEFAULT_MAX_MEMORY // 2**30}G)",
+)
 MAX_STEPS_OPT = typer.Option(
-    None, "--max-steps", metavar="N",
-    help=f"cap on one run's RK4 steps, samples × substeps (default {DEFAULT_MAX_STEPS:.0e})")
+    None,
+    "--max-steps",
+    metavar="N",
+    help=f"cap on one run's RK4 steps, samples × substeps (default {DEFAULT_MAX_STEPS:.0e})",
+)
 
 
 def run_limits(max_memory: str | None, max_steps: str | None) -> RunLimits:
     """The caps of ``--max-memory`` and ``--max-steps`` (defaults where not given)."""
     defaults = RunLimits()
-    return RunLimits(parse_size(max_memory) if max_memory is not None else defaults.max_memory,
-                     parse_count(max_steps) if max_steps is not None else defaults.max_steps)
+    return RunLimits(
+        parse_size(max_memory) if max_memory is not None else defaults.max_memory,
+        parse_count(max_steps) if max_steps is not None else defaults.max_steps,
+    )
 
 
 def print_spec_error(err: SpecError, limit: int = 15) -> None:

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Optional, Sequence
+from typing import TYPE_CHECKING
 
 import typer
 from rich.console import Group
@@ -13,8 +14,19 @@ from rich.text import Text
 from ..errors import SpecError
 from ..paths import check_output_dir
 from ..status import RunStatus, status_color
-from .common import (EXIT_FAILED, EXIT_OK, MAX_MEMORY_OPT, MAX_STEPS_OPT, err_console, handles_errors, out_console,
-                     print_json, print_warning, run_limits, styled)
+from .common import (
+    EXIT_FAILED,
+    EXIT_OK,
+    MAX_MEMORY_OPT,
+    MAX_STEPS_OPT,
+    err_console,
+    handles_errors,
+    out_console,
+    print_json,
+    print_warning,
+    run_limits,
+    styled,
+)
 from .render import paged_tables, terminal_width, value_rows
 
 if TYPE_CHECKING:
@@ -22,25 +34,34 @@ if TYPE_CHECKING:
 
 
 @handles_errors
-def compare(inputs: list[Path] = typer.Argument(..., help="two or more run files (.h5), or one spec (.yaml)",
-                                                exists=True, dir_okay=False, readable=True),
-            controller: Optional[list[str]] = typer.Option(
-                None, "--controller", help="with a spec: run this controller kind (the spec's entry of that kind "
-                                           "if it has one, else default parameters); repeatable"),
-            metric: Optional[list[str]] = typer.Option(None, "--metric", help="show only this metric; repeatable"),
-            plot: Optional[Path] = typer.Option(None, "--plot", file_okay=False,
-                                                 help="write comparison plots (PNG) to this directory"),
-            report: Optional[Path] = typer.Option(None, "--report", dir_okay=False,
-                                                  help="write a self-contained HTML report of the comparison"),
-            json_: bool = typer.Option(False, "--json", help="print the comparison as JSON on stdout"),
-            allow_different: bool = typer.Option(
-                False, "--allow-different", help="compare runs even if their plant or trajectory differ"),
-            set_: Optional[list[str]] = typer.Option(None, "--set", help="with a spec: override KEY.PATH=VALUE"),
-            out: Path = typer.Option(Path("runs"), "--out", file_okay=False,
-                                            help="with a spec: output directory for run files"),
-            max_memory: Optional[str] = MAX_MEMORY_OPT,
-            max_steps: Optional[str] = MAX_STEPS_OPT,
-            ) -> None:
+def compare(
+    inputs: list[Path] = typer.Argument(
+        ..., help="two or more run files (.h5), or one spec (.yaml)", exists=True, dir_okay=False, readable=True
+    ),
+    controller: list[str] | None = typer.Option(
+        None,
+        "--controller",
+        help="with a spec: run this controller kind (the spec's entry of that kind "
+        "if it has one, else default parameters); repeatable",
+    ),
+    metric: list[str] | None = typer.Option(None, "--metric", help="show only this metric; repeatable"),
+    plot: Path | None = typer.Option(
+        None, "--plot", file_okay=False, help="write comparison plots (PNG) to this directory"
+    ),
+    report: Path | None = typer.Option(
+        None, "--report", dir_okay=False, help="write a self-contained HTML report of the comparison"
+    ),
+    json_: bool = typer.Option(False, "--json", help="print the comparison as JSON on stdout"),
+    allow_different: bool = typer.Option(
+        False, "--allow-different", help="compare runs even if their plant or trajectory differ"
+    ),
+    set_: list[str] | None = typer.Option(None, "--set", help="with a spec: override KEY.PATH=VALUE"),
+    out: Path = typer.Option(
+        Path("runs"), "--out", file_okay=False, help="with a spec: output directory for run files"
+    ),
+    max_memory: str | None = MAX_MEMORY_OPT,
+    max_steps: str | None = MAX_STEPS_OPT,
+) -> None:
     """Compare runs side by side (best value per metric highlighted).
 
     With run files, they must share plant and trajectory (unless --allow-different).
@@ -102,8 +123,7 @@ def best_cell(text: str, is_best: bool, mark: str) -> str | Text:
     return styled(f"{text}{mark}", "bold green") if is_best else text
 
 
-def comparison_tables(comparison: Comparison, width: int | None = None,
-                      joint_names: Sequence[str] = ()) -> list[Table]:
+def comparison_tables(comparison: Comparison, width: int | None = None, joint_names: Sequence[str] = ()) -> list[Table]:
     """Rich tables: one row per metric (per-joint values as sub-rows per joint), one column per run, paged to
     the terminal width (`robctl.cli.render.paged_tables`); every run tied for best in bold green (``*``
     without colour)."""
@@ -119,8 +139,15 @@ def comparison_tables(comparison: Comparison, width: int | None = None,
         for keys, values in value_rows(row.label, row.unit, row.values, joint_names, cell):
             key_rows.append(keys)
             rows.append(values)
-    return paged_tables(f"comparison ({legend}, per row)", ["metric", "unit"], key_rows, comparison.names, rows,
-                        width or terminal_width(out_console), key_styles=[None, "dim"])
+    return paged_tables(
+        f"comparison ({legend}, per row)",
+        ["metric", "unit"],
+        key_rows,
+        comparison.names,
+        rows,
+        width or terminal_width(out_console),
+        key_styles=[None, "dim"],
+    )
 
 
 def comparison_table(comparison: Comparison) -> Group:

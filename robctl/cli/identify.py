@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import functools
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any
 
 import typer
 from rich.table import Table
@@ -18,10 +18,14 @@ from ..units import display_unit
 from .common import EXIT_FAILED, EXIT_OK, err_console, handles_errors, out_console, print_json, print_warning, styled
 from .render import format_value
 
-DATA_ARG = typer.Argument(..., help="run files (.h5, uses /q_meas, /tau_meas), ROS 2 bag directories "
-                                    "(sensor_msgs/msg/JointState, sqlite3 or MCAP) or CSV (columns t, "
-                                    "q_<joint>, tau_<joint>, in any order)",
-                          exists=True, readable=True)
+DATA_ARG = typer.Argument(
+    ...,
+    help="run files (.h5, uses /q_meas, /tau_meas), ROS 2 bag directories "
+    "(sensor_msgs/msg/JointState, sqlite3 or MCAP) or CSV (columns t, "
+    "q_<joint>, tau_<joint>, in any order)",
+    exists=True,
+    readable=True,
+)
 
 REPORT_KEYS = ("training", "validation", "mean_width", "disturbance", "warnings", "test_end", "generators")
 """The fit report's entries kept in the set file's provenance (``robctl report bounds.yaml`` shows them)."""
@@ -41,45 +45,66 @@ def _sigterm_as_interrupt(func: Any) -> Any:
 @handles_errors
 @_sigterm_as_interrupt
 def identify(
-        data: list[Path] = DATA_ARG,
-        robot: Optional[str] = typer.Option(None, "--robot", help="robot name or URDF (default: the run files')"),
-        structure: Optional[str] = typer.Option(
-            None, "--structure", help="'box' (default: one generator per parameter), an uncertainty YAML "
-                                      "(robctl identify output), a spec or an uncertainty section: its "
-                                      "generators and bounds are the structure and the prior"),
-        norm: int = typer.Option(1, "--norm", help="1: summed width (LP); 2: summed squared width (QP)"),
-        safety_factor: float = typer.Option(1.0, "--safety-factor", help="β ≥ 1: enlarge the fitted set"),
-        validate: Optional[list[Path]] = typer.Option(
-            None, "--validate", exists=True, help="held-out data to check; repeatable"),
-        out: Optional[Path] = typer.Option(None, "--out", dir_okay=False,
-                                           help="write the set here (uncertainty YAML for `uncertainty: {from: …}`)"),
-        force: bool = typer.Option(False, "--force", help="overwrite --out if it exists"),
-        check: Optional[Path] = typer.Option(
-            None, "--check", exists=True, dir_okay=False,
-            help="only check this uncertainty YAML against DATA: which samples fall outside, by how much"),
-        cutoff: float = typer.Option(10.0, "--cutoff", help="zero-phase low-pass cut-off, Hz"),
-        filter_: str = typer.Option("butterworth", "--filter", help="butterworth | savgol"),
-        stride: int = typer.Option(1, "--stride", help="use every N-th sample"),
-        test_end: int = typer.Option(4, "--test-end", help="rows of the test-end table (0: none)"),
-        plot: Optional[Path] = typer.Option(
-            None, "--plot", dir_okay=False, help="PNG of measured torque in the predicted band (seed 001 Fig. 6), "
-                                                 "one per data file (FILE-<data file>.png when several)"),
-        topic: str = typer.Option("/joint_states", "--topic", help="ROS 2 bags: the JointState topic"),
-        rate: Optional[float] = typer.Option(
-            None, "--rate", help="resample jittered stamps onto this rate, Hz (default: the median step's)"),
-        max_gap: Optional[float] = typer.Option(
-            None, "--max-gap", help="a longer step splits the data into segments, s (default: 3 nominal steps)"),
-        window: Optional[str] = typer.Option(None, "--window", help="START:END, s: crop each file to this time"),
-        drop_nonfinite: bool = typer.Option(
-            False, "--drop-nonfinite", help="drop samples with NaN or Inf (a gap) instead of refusing the file"),
-        effort: str = typer.Option("torque", "--effort",
-                                   help="torque (N·m) | current (A, times --torque-per-amp or the sidecar's)"),
-        torque_per_amp: Optional[list[str]] = typer.Option(
-            None, "--torque-per-amp", help="JOINT=GAIN, signed N·m/A (K_T × gear ratio); repeatable"),
-        scheduler: Optional[str] = typer.Option(
-            None, "--scheduler", help="address of a Dask scheduler, tcp://host:port: run the violation checks "
-                                      "of the fit there, chunk by chunk"),
-        json_: bool = typer.Option(False, "--json", help="print the report as JSON on stdout")) -> None:
+    data: list[Path] = DATA_ARG,
+    robot: str | None = typer.Option(None, "--robot", help="robot name or URDF (default: the run files')"),
+    structure: str | None = typer.Option(
+        None,
+        "--structure",
+        help="'box' (default: one generator per parameter), an uncertainty YAML "
+        "(robctl identify output), a spec or an uncertainty section: its "
+        "generators and bounds are the structure and the prior",
+    ),
+    norm: int = typer.Option(1, "--norm", help="1: summed width (LP); 2: summed squared width (QP)"),
+    safety_factor: float = typer.Option(1.0, "--safety-factor", help="β ≥ 1: enlarge the fitted set"),
+    validate: list[Path] | None = typer.Option(
+        None, "--validate", exists=True, help="held-out data to check; repeatable"
+    ),
+    out: Path | None = typer.Option(
+        None, "--out", dir_okay=False, help="write the set here (uncertainty YAML for `uncertainty: {from: …}`)"
+    ),
+    force: bool = typer.Option(False, "--force", help="overwrite --out if it exists"),
+    check: Path | None = typer.Option(
+        None,
+        "--check",
+        exists=True,
+        dir_okay=False,
+        help="only check this uncertainty YAML against DATA: which samples fall outside, by how much",
+    ),
+    cutoff: float = typer.Option(10.0, "--cutoff", help="zero-phase low-pass cut-off, Hz"),
+    filter_: str = typer.Option("butterworth", "--filter", help="butterworth | savgol"),
+    stride: int = typer.Option(1, "--stride", help="use every N-th sample"),
+    test_end: int = typer.Option(4, "--test-end", help="rows of the test-end table (0: none)"),
+    plot: Path | None = typer.Option(
+        None,
+        "--plot",
+        dir_okay=False,
+        help="PNG of measured torque in the predicted band (seed 001 Fig. 6), "
+        "one per data file (FILE-<data file>.png when several)",
+    ),
+    topic: str = typer.Option("/joint_states", "--topic", help="ROS 2 bags: the JointState topic"),
+    rate: float | None = typer.Option(
+        None, "--rate", help="resample jittered stamps onto this rate, Hz (default: the median step's)"
+    ),
+    max_gap: float | None = typer.Option(
+        None, "--max-gap", help="a longer step splits the data into segments, s (default: 3 nominal steps)"
+    ),
+    window: str | None = typer.Option(None, "--window", help="START:END, s: crop each file to this time"),
+    drop_nonfinite: bool = typer.Option(
+        False, "--drop-nonfinite", help="drop samples with NaN or Inf (a gap) instead of refusing the file"
+    ),
+    effort: str = typer.Option(
+        "torque", "--effort", help="torque (N·m) | current (A, times --torque-per-amp or the sidecar's)"
+    ),
+    torque_per_amp: list[str] | None = typer.Option(
+        None, "--torque-per-amp", help="JOINT=GAIN, signed N·m/A (K_T × gear ratio); repeatable"
+    ),
+    scheduler: str | None = typer.Option(
+        None,
+        "--scheduler",
+        help="address of a Dask scheduler, tcp://host:port: run the violation checks of the fit there, chunk by chunk",
+    ),
+    json_: bool = typer.Option(False, "--json", help="print the report as JSON on stdout"),
+) -> None:
     """Fit the tightest parameter and disturbance set that contains every measured torque.
 
     Reachset conformance (seed 001 §III-C, eq. (36)) solved globally: an LP
@@ -96,8 +121,16 @@ def identify(
         raise typer.Exit(_check(ident, check, data, rob, options, json_, topic, ingest))
     if out is not None and refuse_non_regular(out, "--out") and not force:  # a FIFO: refused even with --force
         raise SpecError(f"{out} exists (use --force to overwrite)", path="--out")
-    result = ident.identify_files(data, rob, ident.load_structure(structure, rob), options, validate, topic=topic,
-                                  data=ingest, scheduler=scheduler)
+    result = ident.identify_files(
+        data,
+        rob,
+        ident.load_structure(structure, rob),
+        options,
+        validate,
+        topic=topic,
+        data=ingest,
+        scheduler=scheduler,
+    )
     if out is not None:
         from ..identify.api import refuse_nonfinite_set
 
@@ -130,17 +163,30 @@ def _options(norm: int, beta: float, cutoff: float, method: str, stride: int, te
 
     try:
         filt = DerivativeFilter(method=method, cutoff_hz=cutoff)
-        return FitOptions(structure="box", norm=norm, safety_factor=beta, filter=filt, stride=stride,
-                          test_end_levels=test_end)
+        return FitOptions(
+            structure="box", norm=norm, safety_factor=beta, filter=filt, stride=stride, test_end_levels=test_end
+        )
     except ValidationError as err:
         first = err.errors()[0]
-        option = {"norm": "--norm", "safety_factor": "--safety-factor", "method": "--filter",
-                  "cutoff_hz": "--cutoff", "stride": "--stride", "test_end_levels": "--test-end"}
+        option = {
+            "norm": "--norm",
+            "safety_factor": "--safety-factor",
+            "method": "--filter",
+            "cutoff_hz": "--cutoff",
+            "stride": "--stride",
+            "test_end_levels": "--test-end",
+        }
         raise SpecError(first["msg"], path=option.get(str(first["loc"][-1]), str(first["loc"][-1]))) from None
 
 
-def _data_options(rate: float | None, max_gap: float | None, window: str | None, drop_nonfinite: bool,
-                  effort: str, torque_per_amp: list[str] | None) -> Any:
+def _data_options(
+    rate: float | None,
+    max_gap: float | None,
+    window: str | None,
+    drop_nonfinite: bool,
+    effort: str,
+    torque_per_amp: list[str] | None,
+) -> Any:
     """`robctl.identify.DataOptions` from the ingest options (errors name the option)."""
     from pydantic import ValidationError
 
@@ -163,21 +209,33 @@ def _data_options(rate: float | None, max_gap: float | None, window: str | None,
         except ValueError:
             sep = ""
         if not sep or not joint.strip():
-            raise SpecError(f"--torque-per-amp {item!r}: give JOINT=GAIN (signed N·m/A), e.g. joint1=0.9",
-                            path="--torque-per-amp")
+            raise SpecError(
+                f"--torque-per-amp {item!r}: give JOINT=GAIN (signed N·m/A), e.g. joint1=0.9", path="--torque-per-amp"
+            )
     try:
-        return DataOptions(rate_hz=rate, max_gap_s=max_gap, window=span, drop_nonfinite=drop_nonfinite,
-                           effort=effort, torque_per_amp=gains or None)
+        return DataOptions(
+            rate_hz=rate,
+            max_gap_s=max_gap,
+            window=span,
+            drop_nonfinite=drop_nonfinite,
+            effort=effort,
+            torque_per_amp=gains or None,
+        )
     except ValidationError as err:
         first = err.errors()[0]
-        option = {"rate_hz": "--rate", "max_gap_s": "--max-gap", "effort": "--effort",
-                  "torque_per_amp": "--torque-per-amp"}
+        option = {
+            "rate_hz": "--rate",
+            "max_gap_s": "--max-gap",
+            "effort": "--effort",
+            "torque_per_amp": "--torque-per-amp",
+        }
         loc = [str(part) for part in first["loc"]]
         raise SpecError(first["msg"], path=next((option[p] for p in loc if p in option), "--window")) from None
 
 
-def _check(ident: Any, check: Path, data: list[Path], rob: Any, options: Any, json_: bool, topic: str,
-           ingest: Any) -> int:
+def _check(
+    ident: Any, check: Path, data: list[Path], rob: Any, options: Any, json_: bool, topic: str, ingest: Any
+) -> int:
     from ..uncertainty import load_uncertainty_file
 
     uset = load_uncertainty_file(check, rob)
@@ -213,8 +271,13 @@ def _plot(result: Any, rob: Any, path: Path) -> None:
     for k, (name, target) in enumerate(zip(names, unique_pngs(path.parent, wanted))):
         mine = train.segment == k  # Samples.segment: the index into files of each sample
         if mine.any():
-            _plot_file(train.t[mine], [train.tau[mine], lower[mine], upper[mine]], rob,
-                       target, f"{rob.name}: measured torque in the identified interval\n{name}")
+            _plot_file(
+                train.t[mine],
+                [train.tau[mine], lower[mine], upper[mine]],
+                rob,
+                target,
+                f"{rob.name}: measured torque in the identified interval\n{name}",
+            )
 
 
 def _plot_file(t: Any, series: list[Any], rob: Any, path: Path, title: str) -> None:
@@ -238,8 +301,9 @@ def _interval(lo: float | None, hi: float | None) -> str:
     return f"[{low}, {high}]"
 
 
-def print_identification_step(report: dict[str, Any], train_files: list[Path], validation_files: list[Path],
-                               set_file: Path) -> None:
+def print_identification_step(
+    report: dict[str, Any], train_files: list[Path], validation_files: list[Path], set_file: Path
+) -> None:
     """The fit report of a spec's ``identification:`` step (``robctl run``), on stdout.
 
     The files collected, the identified intervals against their priors, the
@@ -258,9 +322,11 @@ def print_identification_step(report: dict[str, Any], train_files: list[Path], v
     if not report.get("test_end"):
         out_console.print("test-end table: not computed (set identification.fit.test_end_levels, e.g. 4)")
     train, valid = report["training"], report.get("validation")
-    out_console.print("containment of the identified set (sample-joint pairs): training "
-                      + _pairs_inside(train) + (f", validation {_pairs_inside(valid)}" if valid
-                                                else ", no validation data"))
+    out_console.print(
+        "containment of the identified set (sample-joint pairs): training "
+        + _pairs_inside(train)
+        + (f", validation {_pairs_inside(valid)}" if valid else ", no validation data")
+    )
     out_console.print(f"identified set written to {set_file} (the controllers below run with it)")
     for line in report.get("warnings", []):
         print_warning(line)
@@ -268,19 +334,27 @@ def print_identification_step(report: dict[str, Any], train_files: list[Path], v
 
 def _print_report(report: dict[str, Any]) -> None:
     solver = report["solver"]
-    out_console.print(styled(report["robot"], "bold") + Text(
-        f": {report['samples']} samples × {len(report['joints'])} joints, "
-        f"{report['structure']}, norm {report['norm']}, β = {format_value(report['safety_factor'])}\n"
-        f"{solver['name']} {solver['status']} ({solver['method']}: {solver['rounds']} rounds, "
-        f"{solver['rows']} of {solver['total_rows']} rows, {solver['time_s']:.2f} s); "
-        f"objective {format_value(report['objective'])}"))
+    out_console.print(
+        styled(report["robot"], "bold")
+        + Text(
+            f": {report['samples']} samples × {len(report['joints'])} joints, "
+            f"{report['structure']}, norm {report['norm']}, β = {format_value(report['safety_factor'])}\n"
+            f"{solver['name']} {solver['status']} ({solver['method']}: {solver['rounds']} rounds, "
+            f"{solver['rows']} of {solver['total_rows']} rows, {solver['time_s']:.2f} s); "
+            f"objective {format_value(report['objective'])}"
+        )
+    )
     table = Table(title="parameters: identified vs prior", title_justify="left")
     for column in ("generator", "unit", "identified", "prior"):
         table.add_column(column, justify="left" if column != "identified" else "right")
     for row in report["generators"]:
         if row["excited"]:
-            table.add_row(row["parameter"], row["unit"], _interval(row["lower"], row["upper"]),
-                          _interval(row["prior_lower"], row["prior_upper"]))
+            table.add_row(
+                row["parameter"],
+                row["unit"],
+                _interval(row["lower"], row["upper"]),
+                _interval(row["prior_lower"], row["prior_upper"]),
+            )
     skipped = sum(not row["excited"] for row in report["generators"])
     if skipped:
         table.caption = f"{skipped} generator(s) not excited by the data (not shown)"
@@ -300,18 +374,30 @@ def _joint_table(report: dict[str, Any]) -> Table:
     table = Table(title="per joint", title_justify="left")
     joint_units = [display_unit(u) for u in report.get("effort_units") or []]  # N at a prismatic joint
     unit = ", ".join(dict.fromkeys(joint_units)) or "N·m"
-    for column in ("joint", f"disturbance d, {unit}", "prior", f"mean width, {unit}", "training inside",
-                   "validation inside"):
+    for column in (
+        "joint",
+        f"disturbance d, {unit}",
+        "prior",
+        f"mean width, {unit}",
+        "training inside",
+        "validation inside",
+    ):
         table.add_column(column, justify="right" if column != "joint" else "left")
     train, valid = report["training"], report.get("validation")
     for i, row in enumerate(report["disturbance"]):
         v = "—" if not valid else f"{valid['samples'] - valid['outside'][i]}/{valid['samples']}"
         joint = row["joint"] + (f" [{joint_units[i]}]" if len(set(joint_units)) > 1 else "")
-        table.add_row(joint, _interval(row["lower"], row["upper"]),
-                      _interval(row["prior_lower"], row["prior_upper"]), format_value(report["mean_width"][i]),
-                      f"{train['samples'] - train['outside'][i]}/{train['samples']}", v)
-    table.caption = (f"sample-joint pairs inside: training {_pairs_inside(train)}"
-                     + (f", validation {_pairs_inside(valid)}" if valid else ""))
+        table.add_row(
+            joint,
+            _interval(row["lower"], row["upper"]),
+            _interval(row["prior_lower"], row["prior_upper"]),
+            format_value(report["mean_width"][i]),
+            f"{train['samples'] - train['outside'][i]}/{train['samples']}",
+            v,
+        )
+    table.caption = f"sample-joint pairs inside: training {_pairs_inside(train)}" + (
+        f", validation {_pairs_inside(valid)}" if valid else ""
+    )
     return table
 
 
@@ -321,8 +407,12 @@ def _test_end_table(report: dict[str, Any]) -> Table:
     for column in ("L", f"mean width per joint, {unit}", f"Σ d_r, {unit}", "all samples inside"):
         table.add_column(column, justify="right")
     for row in report["test_end"]:
-        table.add_row(str(row["samples"]), format_value(row["mean_width"]),
-                      format_value(row["disturbance_radius_sum"]), format_fraction(row["contained_fraction_all"]))
+        table.add_row(
+            str(row["samples"]),
+            format_value(row["mean_width"]),
+            format_value(row["disturbance_radius_sum"]),
+            format_fraction(row["contained_fraction_all"]),
+        )
     return table
 
 
@@ -331,16 +421,32 @@ def _print_ingest(files: list[dict[str, Any]]) -> None:
     if not files:
         return
     table = Table(title="data: stamps and segments", title_justify="left")
-    for column in ("file", "samples", "step median / p99 / max, ms", "segments", "resampled", "duplicates",
-                   "non-finite dropped", "messages skipped"):
+    for column in (
+        "file",
+        "samples",
+        "step median / p99 / max, ms",
+        "segments",
+        "resampled",
+        "duplicates",
+        "non-finite dropped",
+        "messages skipped",
+    ):
         table.add_column(column, justify="left" if column == "file" else "right", overflow="fold")
     for row in files:
         stamps = row.get("stamps", {})
-        steps = " / ".join(f"{1e3 * stamps[k]:.3g}" for k in ("median_step_s", "p99_step_s", "max_step_s")
-                           if k in stamps)
-        table.add_row(Path(row["file"]).name, str(row["samples"]), steps, str(len(row.get("segments", []))),
-                      str(stamps.get("resampled_segments", 0)), str(row.get("duplicates", 0)),
-                      str(row.get("dropped_nonfinite", 0)), str(row.get("skipped_messages", 0)))
+        steps = " / ".join(
+            f"{1e3 * stamps[k]:.3g}" for k in ("median_step_s", "p99_step_s", "max_step_s") if k in stamps
+        )
+        table.add_row(
+            Path(row["file"]).name,
+            str(row["samples"]),
+            steps,
+            str(len(row.get("segments", []))),
+            str(stamps.get("resampled_segments", 0)),
+            str(row.get("duplicates", 0)),
+            str(row.get("dropped_nonfinite", 0)),
+            str(row.get("skipped_messages", 0)),
+        )
     out_console.print(table)
     several = [row for row in files if len(row.get("segments", [])) > 1]
     if several:
@@ -349,8 +455,13 @@ def _print_ingest(files: list[dict[str, Any]]) -> None:
             segments.add_column(column, justify="left" if column == "file" else "right")
         for row in several:
             for seg in row["segments"]:
-                segments.add_row(Path(row["file"]).name, f"{seg['start_s']:.6g}", f"{seg['end_s']:.6g}",
-                                 str(seg["samples"]), "yes" if seg["resampled"] else "no")
+                segments.add_row(
+                    Path(row["file"]).name,
+                    f"{seg['start_s']:.6g}",
+                    f"{seg['end_s']:.6g}",
+                    str(seg["samples"]),
+                    "yes" if seg["resampled"] else "no",
+                )
         out_console.print(segments)
 
 
@@ -359,8 +470,12 @@ def _print_check(report: dict[str, Any]) -> None:
     for column in ("joint", "outside", "max excess, N·m", "mean width, N·m"):
         table.add_column(column, justify="right" if column != "joint" else "left")
     for i, joint in enumerate(report["joints"]):
-        table.add_row(joint, str(report["outside"][i]), format_value(report["max_excess"][i]),
-                      format_value(report["mean_width"][i]))
+        table.add_row(
+            joint,
+            str(report["outside"][i]),
+            format_value(report["max_excess"][i]),
+            format_value(report["mean_width"][i]),
+        )
     table.caption = f"sample-joint pairs inside: {_pairs_inside(report)}"
     out_console.print(table)
     if report["worst"]:
@@ -368,6 +483,12 @@ def _print_check(report: dict[str, Any]) -> None:
         for column in ("file", "t, s", "joint", "τ", "interval", "excess"):
             worst.add_column(column)
         for row in report["worst"]:
-            worst.add_row(Path(row["file"]).name, format_value(row["t"]), row["joint"], format_value(row["tau"]),
-                          _interval(row["lower"], row["upper"]), format_value(row["excess"]))
+            worst.add_row(
+                Path(row["file"]).name,
+                format_value(row["t"]),
+                row["joint"],
+                format_value(row["tau"]),
+                _interval(row["lower"], row["upper"]),
+                format_value(row["excess"]),
+            )
         out_console.print(worst)

@@ -20,16 +20,22 @@ class What(str, Enum):
     metrics = "metrics"
 
 
-SINGULAR = {What.controllers: "controller", What.robots: "robot", What.trajectories: "trajectory",
-            What.metrics: "metric"}
+SINGULAR = {
+    What.controllers: "controller",
+    What.robots: "robot",
+    What.trajectories: "trajectory",
+    What.metrics: "metric",
+}
 """Column header of each listing."""
 
 
 @handles_errors
-def show(run_files: list[Path] = typer.Argument(..., help="run files (.h5), one or more", exists=True,
-                                                dir_okay=False),
-         json_: bool = typer.Option(False, "--json", help="print the summary as JSON on stdout (several files: "
-                                                          "{\"runs\": [...]})")) -> None:
+def show(
+    run_files: list[Path] = typer.Argument(..., help="run files (.h5), one or more", exists=True, dir_okay=False),
+    json_: bool = typer.Option(
+        False, "--json", help='print the summary as JSON on stdout (several files: {"runs": [...]})'
+    ),
+) -> None:
     """Print the summaries of finished (or interrupted) runs, side by side, with a diverged run's reason.
 
     A live ``.partial`` (a run still writing it) is refused with exit 2; one
@@ -46,28 +52,45 @@ def show(run_files: list[Path] = typer.Argument(..., help="run files (.h5), one 
         if "summary" not in data.groups:
             status = "running" if data.abandoned else data.attrs.get("status", "?")
             why = " — left by a run that was killed before it could finish the file" if data.abandoned else ""
-            err_console.print(styled(f"{path}: no summary (status {status}, "
-                                     f"complete={data.attrs.get('complete')}){why}", "yellow"))
+            err_console.print(
+                styled(f"{path}: no summary (status {status}, complete={data.attrs.get('complete')}){why}", "yellow")
+            )
             documents.append({"file": str(path), "attrs": _public_attrs(data.attrs), "summary": {}})
             failed = True
             continue
-        documents.append({"file": str(path), "controller": data.attrs.get("controller"),
-                          "status": data.attrs.get("status"), "reason": data.attrs.get("reason", ""),
-                          "summary": data.summary})
+        documents.append(
+            {
+                "file": str(path),
+                "controller": data.attrs.get("controller"),
+                "status": data.attrs.get("status"),
+                "reason": data.attrs.get("reason", ""),
+                "summary": data.summary,
+            }
+        )
     if json_:
         print_json(documents[0] if len(documents) == 1 else {"runs": documents})
     shown = [(path, data) for path, data in loaded if "summary" in data.groups]
     if shown and not json_:
         first_path, first = shown[0]
-        title = f"{first.attrs.get('spec_name', first_path.stem)}  ({first_path.name})" if len(shown) == 1 else \
-            f"{first.attrs.get('spec_name', first_path.stem)}  ({len(shown)} runs)"
+        title = (
+            f"{first.attrs.get('spec_name', first_path.stem)}  ({first_path.name})"
+            if len(shown) == 1
+            else f"{first.attrs.get('spec_name', first_path.stem)}  ({len(shown)} runs)"
+        )
         units = [json.loads(d.groups.get("controller", {}).get("constant_units_json", "{}")) for _, d in shown]
         names = _distinct([str(d.attrs.get("controller", "run")) for _, d in shown], [p.stem for p, _ in shown])
         joints = first.attrs.get("joint_names")
-        out_console.print(summary_table([d.summary for _, d in shown], names, title=title, units=units,
-                                        joint_names=list(joints) if isinstance(joints, list) else (),
-                                        reasons=[str(d.attrs.get("reason", "") or "") for _, d in shown]),
-                          width=terminal_width(out_console))
+        out_console.print(
+            summary_table(
+                [d.summary for _, d in shown],
+                names,
+                title=title,
+                units=units,
+                joint_names=list(joints) if isinstance(joints, list) else (),
+                reasons=[str(d.attrs.get("reason", "") or "") for _, d in shown],
+            ),
+            width=terminal_width(out_console),
+        )
     if failed:
         raise typer.Exit(EXIT_FAILED)
 
@@ -82,8 +105,10 @@ def _public_attrs(attrs: dict) -> dict:
 
 
 @handles_errors
-def list_available(what: What = typer.Argument(..., help="controllers | robots | trajectories | metrics"),
-                   json_: bool = typer.Option(False, "--json", help="print the list as JSON on stdout")) -> None:
+def list_available(
+    what: What = typer.Argument(..., help="controllers | robots | trajectories | metrics"),
+    json_: bool = typer.Option(False, "--json", help="print the list as JSON on stdout"),
+) -> None:
     """List the available controllers, robots, trajectory kinds, or the metrics of run summaries.
 
     Controllers cite their paper as "seed 00N"; docs/papers.md in the repository is the key. Metrics are the
@@ -122,9 +147,11 @@ def _add_collection_rows(table: Table) -> None:
     from ..robot_collection import COLLECTION_INSTALL, collection_dir, collection_robots, collection_version
 
     if collection_dir() is None:
-        table.add_row("example-robot-data:NAME",
-                      f"Pinocchio's robot collection (panda, kinova, xarm7, ur3, ur10, z1, so101, ...): "
-                      f"not installed; {COLLECTION_INSTALL}")
+        table.add_row(
+            "example-robot-data:NAME",
+            f"Pinocchio's robot collection (panda, kinova, xarm7, ur3, ur10, z1, so101, ...): "
+            f"not installed; {COLLECTION_INSTALL}",
+        )
         return
     version = collection_version() or "?"
     for name, desc in collection_robots().items():
@@ -137,10 +164,21 @@ def _list_metrics(json_: bool) -> None:
 
     entries = [m for m in METRICS.values() if m.shown is not Shown.HIDDEN]
     if json_:
-        print_json({"metrics": [{"key": m.key, "label": m.label, "unit": m.unit or (f"(from {m.unit_key})"
-                                                                                 if m.unit_key else ""),
-                                 "better": m.better.value, "compared": m.shown is Shown.ROW,
-                                 "campaign": m.campaign.value} for m in entries]})
+        print_json(
+            {
+                "metrics": [
+                    {
+                        "key": m.key,
+                        "label": m.label,
+                        "unit": m.unit or (f"(from {m.unit_key})" if m.unit_key else ""),
+                        "better": m.better.value,
+                        "compared": m.shown is Shown.ROW,
+                        "campaign": m.campaign.value,
+                    }
+                    for m in entries
+                ]
+            }
+        )
         return
     table = Table(show_header=True, title="metrics (compare --metric KEY)", title_justify="left")
     table.add_column("key", no_wrap=True)

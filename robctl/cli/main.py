@@ -36,15 +36,25 @@ def _print_version(value: bool) -> None:
 
 
 @app.callback()
-def _root(version: bool = typer.Option(False, "--version", is_eager=True, callback=_print_version,
-                                       help="print the version and exit")) -> None:
+def _root(
+    version: bool = typer.Option(
+        False, "--version", is_eager=True, callback=_print_version, help="print the version and exit"
+    ),
+) -> None:
     """Experiment runner for robust tracking control of robot manipulators."""
 
 
-for _name, _func in (("run", run_cmd.run), ("validate", run_cmd.validate), ("show", inspect_cmds.show),
-                     ("list", inspect_cmds.list_available), ("compare", compare_cmd.compare),
-                     ("plot", plot_cmd.plot), ("report", report_cmd.report), ("identify", identify_cmd.identify),
-                     ("check-controller", check_cmd.check_controller)):
+for _name, _func in (
+    ("run", run_cmd.run),
+    ("validate", run_cmd.validate),
+    ("show", inspect_cmds.show),
+    ("list", inspect_cmds.list_available),
+    ("compare", compare_cmd.compare),
+    ("plot", plot_cmd.plot),
+    ("report", report_cmd.report),
+    ("identify", identify_cmd.identify),
+    ("check-controller", check_cmd.check_controller),
+):
     app.command(_name, cls=FlagCommand)(_func)
 
 

@@ -14,7 +14,8 @@ and column headers never do.
 from __future__ import annotations
 
 import math
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from rich import box
@@ -25,13 +26,23 @@ from rich.text import Text
 from ..metrics import METRICS, format_value, metric_joint_units, metric_unit, shown_in_summary
 from ..status import status_color
 
-__all__ = ["format_compact", "format_value", "paged_tables", "row_label_unit", "shown_in_summary", "summary_table",
-           "terminal_width", "value_rows"]
+__all__ = [
+    "format_compact",
+    "format_value",
+    "paged_tables",
+    "row_label_unit",
+    "shown_in_summary",
+    "summary_table",
+    "terminal_width",
+    "value_rows",
+]
 
-IDENTIFIED_NOTE = ("the plant is outside an identified set. Reachset conformance (seed 001 §III-C) asks the set "
-                   "to contain every measured torque, not the true parameters, so a true plant outside the "
-                   "parameter set is expected and not by itself a failure: the containment on training and "
-                   "validation data (above) is the check.")
+IDENTIFIED_NOTE = (
+    "the plant is outside an identified set. Reachset conformance (seed 001 §III-C) asks the set "
+    "to contain every measured torque, not the true parameters, so a true plant outside the "
+    "parameter set is expected and not by itself a failure: the containment on training and "
+    "validation data (above) is the check."
+)
 """Why "plant outside the uncertainty set" is expected after an ``identification:`` step."""
 
 
@@ -60,8 +71,9 @@ def _short_number(v: float) -> str:
     return "0" if v == 0 else f"{v:.3g}"
 
 
-def row_label_unit(key: str, units: Sequence[dict[str, str]] = (),
-                   summaries: Sequence[dict[str, Any]] = ()) -> tuple[str, str]:
+def row_label_unit(
+    key: str, units: Sequence[dict[str, str]] = (), summaries: Sequence[dict[str, Any]] = ()
+) -> tuple[str, str]:
     """Label and unit of a summary row: the registry `METRICS`, else a ``const.*`` key's declared unit.
 
     ``units`` holds each run's controller ``constant_units`` (constant name
@@ -91,9 +103,16 @@ def _cell_len(cell: Any) -> int:
     return Text(cell).cell_len if isinstance(cell, str) else cell.cell_len if isinstance(cell, Text) else len(str(cell))
 
 
-def paged_tables(title: str, key_headers: Sequence[str], key_rows: Sequence[Sequence[Any]],
-                 headers: Sequence[str], rows: Sequence[Sequence[Any]], width: int,
-                 sections: Sequence[int] = (), key_styles: Sequence[str | None] = ()) -> list[Table]:
+def paged_tables(
+    title: str,
+    key_headers: Sequence[str],
+    key_rows: Sequence[Sequence[Any]],
+    headers: Sequence[str],
+    rows: Sequence[Sequence[Any]],
+    width: int,
+    sections: Sequence[int] = (),
+    key_styles: Sequence[str | None] = (),
+) -> list[Table]:
     """Tables of ``key`` columns then value columns, split into pages of value columns to fit ``width``.
 
     Parameters
@@ -125,8 +144,9 @@ def paged_tables(title: str, key_headers: Sequence[str], key_rows: Sequence[Sequ
     key_widths = [max([_cell_len(h)] + [_cell_len(r[i]) for r in key_rows]) for i, h in enumerate(key_headers)]
     sub_rows = [_cell_len(r[0]) for r in key_rows if isinstance(r[0], str) and r[0].startswith("  ")]
     floor = max([LABEL_MIN] + sub_rows)  # a joint's sub-row label never wraps
-    label_width = min(key_widths[0], max(floor, width - sum(key_widths[1:]) - 2 * len(key_widths)
-                                         - sum(w + 2 for w in value_widths)))
+    label_width = min(
+        key_widths[0], max(floor, width - sum(key_widths[1:]) - 2 * len(key_widths) - sum(w + 2 for w in value_widths))
+    )
     fixed = label_width + sum(w + 2 for w in key_widths[1:])
     pages: list[list[int]] = [[]]
     used = fixed
@@ -141,13 +161,13 @@ def paged_tables(title: str, key_headers: Sequence[str], key_rows: Sequence[Sequ
         heading = title
         if len(pages) > 1:
             heading = f"{title + ' ' if title else ''}(columns {columns[0] + 1}–{columns[-1] + 1} of {len(headers)})"
-        table = Table(title=heading or None, title_justify="left", box=box.SIMPLE_HEAD, pad_edge=False,
-                      expand=False)
+        table = Table(title=heading or None, title_justify="left", box=box.SIMPLE_HEAD, pad_edge=False, expand=False)
         for k, header in enumerate(key_headers):
             style = key_styles[k] if k < len(key_styles) else None
             if k == 0:
-                table.add_column(header, no_wrap=False, max_width=label_width, min_width=min(label_width, 8),
-                                 style=style)
+                table.add_column(
+                    header, no_wrap=False, max_width=label_width, min_width=min(label_width, 8), style=style
+                )
             else:
                 table.add_column(header, no_wrap=True, min_width=key_widths[k], style=style)
         for i in columns:
@@ -158,8 +178,14 @@ def paged_tables(title: str, key_headers: Sequence[str], key_rows: Sequence[Sequ
     return tables
 
 
-def value_rows(label: str, unit: str, values: Sequence[Any], joint_names: Sequence[str] = (),
-               cell: Any = None, joint_units: Sequence[str] = ()) -> list[tuple[list[Any], list[Any]]]:
+def value_rows(
+    label: str,
+    unit: str,
+    values: Sequence[Any],
+    joint_names: Sequence[str] = (),
+    cell: Any = None,
+    joint_units: Sequence[str] = (),
+) -> list[tuple[list[Any], list[Any]]]:
     """The key cells and value cells of one metric: one row, or a head row and one sub-row per joint.
 
     A per-joint value (array) gets a row with its label and unit and no
@@ -170,12 +196,12 @@ def value_rows(label: str, unit: str, values: Sequence[Any], joint_names: Sequen
     fills the sub-rows' unit cells.
     """
     cell = cell or (lambda i, text, component: text)
-    arrays = [np.asarray(v, dtype=float).ravel() if isinstance(v, (list, tuple, np.ndarray)) else None
-              for v in values]
+    arrays = [np.asarray(v, dtype=float).ravel() if isinstance(v, (list, tuple, np.ndarray)) else None for v in values]
     size = max((a.size for a in arrays if a is not None), default=0)
     if not size:
-        return [([label, unit], [cell(i, format_value(v) if v is not None else "", None)
-                                 for i, v in enumerate(values)])]
+        return [
+            ([label, unit], [cell(i, format_value(v) if v is not None else "", None) for i, v in enumerate(values)])
+        ]
     names = list(joint_names) if len(joint_names) == size else [f"joint {j + 1}" for j in range(size)]
     out: list[tuple[list[Any], list[Any]]] = [([label, unit], ["" for _ in values])]
     for j in range(size):
@@ -191,10 +217,16 @@ def value_rows(label: str, unit: str, values: Sequence[Any], joint_names: Sequen
     return out
 
 
-def summary_table(summaries: Sequence[dict[str, Any]], names: Sequence[str], title: str = "",
-                  units: Sequence[dict[str, str]] = (), identified: bool = False,
-                  joint_names: Sequence[str] = (), width: int | None = None,
-                  reasons: Sequence[str] = ()) -> RenderableType:
+def summary_table(
+    summaries: Sequence[dict[str, Any]],
+    names: Sequence[str],
+    title: str = "",
+    units: Sequence[dict[str, str]] = (),
+    identified: bool = False,
+    joint_names: Sequence[str] = (),
+    width: int | None = None,
+    reasons: Sequence[str] = (),
+) -> RenderableType:
     """The metrics table, then the constants grouped per controller.
 
     Parameters
@@ -234,8 +266,14 @@ def metric_keys(summaries: Sequence[dict[str, Any]]) -> list[str]:
     return keys
 
 
-def metrics_tables(summaries: Sequence[dict[str, Any]], names: Sequence[str], title: str = "",
-                   joint_names: Sequence[str] = (), width: int = 80, reasons: Sequence[str] = ()) -> list[Table]:
+def metrics_tables(
+    summaries: Sequence[dict[str, Any]],
+    names: Sequence[str],
+    title: str = "",
+    joint_names: Sequence[str] = (),
+    width: int = 80,
+    reasons: Sequence[str] = (),
+) -> list[Table]:
     """One row per metric (per-joint values as sub-rows) with its unit, one column per run, paged to ``width``."""
     key_rows: list[list[Any]] = [["status", ""]]
     rows: list[list[Any]] = [[_status(s.get("status", "?")) for s in summaries]]
@@ -244,8 +282,13 @@ def metrics_tables(summaries: Sequence[dict[str, Any]], names: Sequence[str], ti
         rows.append([Text(str(r or "")) for r in reasons] + [""] * (len(summaries) - len(reasons)))
     for key in metric_keys(summaries):
         label, unit = row_label_unit(key, (), summaries)
-        for keys, values in value_rows(label, unit, [s.get(key) if key in s else None for s in summaries],
-                                       joint_names, joint_units=metric_joint_units(key, summaries)):
+        for keys, values in value_rows(
+            label,
+            unit,
+            [s.get(key) if key in s else None for s in summaries],
+            joint_names,
+            joint_units=metric_joint_units(key, summaries),
+        ):
             key_rows.append(keys)
             rows.append(values)
     if any(not s.get("plant_in_set", True) for s in summaries):
@@ -259,14 +302,20 @@ def metrics_table(summaries: Sequence[dict[str, Any]], names: Sequence[str], tit
     return metrics_tables(summaries, names, title, width=10**6)[0]
 
 
-def constants_table(summaries: Sequence[dict[str, Any]], names: Sequence[str],
-                    units: Sequence[dict[str, str]] = (), joint_names: Sequence[str] = ()) -> Table | None:
+def constants_table(
+    summaries: Sequence[dict[str, Any]],
+    names: Sequence[str],
+    units: Sequence[dict[str, str]] = (),
+    joint_names: Sequence[str] = (),
+) -> Table | None:
     """The controllers' constants, grouped per controller, each with its own unit (None when no run has any).
 
     A per-joint constant is a row per joint (``  <joint>``) beneath its name.
     """
-    groups = [(name, [(k, v) for k, v in s.items() if k.startswith("const.")],
-               units[i] if i < len(units) else {}) for i, (name, s) in enumerate(zip(names, summaries))]
+    groups = [
+        (name, [(k, v) for k, v in s.items() if k.startswith("const.")], units[i] if i < len(units) else {})
+        for i, (name, s) in enumerate(zip(names, summaries))
+    ]
     groups = [g for g in groups if g[1]]
     if not groups:
         return None
@@ -283,7 +332,6 @@ def constants_table(summaries: Sequence[dict[str, Any]], names: Sequence[str],
         for j, (label, unit, value) in enumerate(lines):
             table.add_row(name if j == 0 else "", label, unit, value, end_section=j == len(lines) - 1)
     return table
-
 
 
 def _status(status: str) -> Text:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Optional
 
 import typer
 
@@ -13,16 +12,23 @@ from .plot import SIZE_OPT, STYLE_OPT, Format, Style, figure_options
 
 
 @handles_errors
-def report(inputs: list[Path] = typer.Argument(..., help="run files (.h5); or a campaign directory / campaign.json; "
-                                                         "or an identified set (.yaml) then more data files",
-                                               exists=True, readable=True),
-           out: Path = typer.Option(Path("report.html"), "--out", dir_okay=False, help="the HTML file to write"),
-           force: bool = typer.Option(False, "--force", help="overwrite --out if it exists"),
-           allow_different: bool = typer.Option(
-               False, "--allow-different", help="report runs even if their plant or trajectory differ"),
-           dpi: Optional[float] = typer.Option(None, "--dpi", help="resolution of the embedded figures "
-                                                                   "(default 110)"),
-           size: Optional[str] = SIZE_OPT, style: Style = STYLE_OPT) -> None:
+def report(
+    inputs: list[Path] = typer.Argument(
+        ...,
+        help="run files (.h5); or a campaign directory / campaign.json; "
+        "or an identified set (.yaml) then more data files",
+        exists=True,
+        readable=True,
+    ),
+    out: Path = typer.Option(Path("report.html"), "--out", dir_okay=False, help="the HTML file to write"),
+    force: bool = typer.Option(False, "--force", help="overwrite --out if it exists"),
+    allow_different: bool = typer.Option(
+        False, "--allow-different", help="report runs even if their plant or trajectory differ"
+    ),
+    dpi: float | None = typer.Option(None, "--dpi", help="resolution of the embedded figures (default 110)"),
+    size: str | None = SIZE_OPT,
+    style: Style = STYLE_OPT,
+) -> None:
     """Write one self-contained HTML page (no network access, figures embedded) of runs or a campaign.
 
     The page holds the resolved spec, the robot, plant, nominal and
@@ -37,8 +43,11 @@ def report(inputs: list[Path] = typer.Argument(..., help="run files (.h5); or a 
     from ..report_campaign import write_campaign_report
 
     check_report_target(out, "--out", force)
-    options = None if dpi is None and size is None and style is Style.screen else \
-        figure_options(Format.png, 110.0 if dpi is None else dpi, size, style)
+    options = (
+        None
+        if dpi is None and size is None and style is Style.screen
+        else figure_options(Format.png, 110.0 if dpi is None else dpi, size, style)
+    )
     if inputs[0].suffix.lower() in (".yaml", ".yml"):
         from ..report_identify import write_identification_report
 

@@ -6,7 +6,7 @@ import sys
 import time
 from enum import Enum
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Optional
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import typer
@@ -20,9 +20,23 @@ from ..metrics import Campaign, campaign_metrics
 from ..paths import check_output_dir
 from ..status import RunStatus
 from ..units import joint_units_text
-from .common import (EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, MAX_MEMORY_OPT, MAX_STEPS_OPT, err_console, handles_errors,
-                     out_console, print_json, print_spec_error, print_warning, run_limits, styled, tagged,
-                     warn_shadowed_kinds)
+from .common import (
+    EXIT_BAD_INPUT,
+    EXIT_FAILED,
+    EXIT_OK,
+    MAX_MEMORY_OPT,
+    MAX_STEPS_OPT,
+    err_console,
+    handles_errors,
+    out_console,
+    print_json,
+    print_spec_error,
+    print_warning,
+    run_limits,
+    styled,
+    tagged,
+    warn_shadowed_kinds,
+)
 from .identify import print_identification_step
 from .render import format_value, summary_table
 
@@ -41,27 +55,38 @@ SET_OPT = typer.Option(None, "--set", help="override KEY.PATH=VALUE (VALUE parse
 
 
 @handles_errors
-def run(spec: Path = SPEC_ARG,
-        set_: Optional[list[str]] = SET_OPT,
-        out: Path = typer.Option(Path("runs"), "--out", file_okay=False, help="output directory for run files"),
-        json_: bool = typer.Option(False, "--json", help="print the summary as JSON on stdout"),
-        samples: Optional[int] = typer.Option(None, "--samples", min=1,
-                                              help="campaign: number of true plants drawn from the uncertainty set"),
-        plants: Optional[PlantChoice] = typer.Option(None, "--plants",
-                                           help="campaign: how plants are drawn (random | vertices | grid)"),
-        sweep: Optional[list[str]] = typer.Option(
-            None, "--sweep", help="campaign: KEY.PATH=V1,V2,... (e.g. controller.kp=100,400); repeatable, "
-                                  "settings are the cartesian product"),
-        workers: str = typer.Option("1", "--workers",
-                                    help="campaign: worker processes (Dask) or 'auto' (one per core when the "
-                                         "campaign is long enough to pay for starting them)"),
-        scheduler: Optional[str] = typer.Option(None, "--scheduler",
-                                                help="campaign: address of a Dask scheduler, tcp://host:port"),
-        resume: Optional[Path] = typer.Option(None, "--resume", file_okay=False,
-                                              help="campaign: continue the campaign in this directory"),
-        max_memory: Optional[str] = MAX_MEMORY_OPT,
-        max_steps: Optional[str] = MAX_STEPS_OPT,
-        ) -> None:
+def run(
+    spec: Path = SPEC_ARG,
+    set_: list[str] | None = SET_OPT,
+    out: Path = typer.Option(Path("runs"), "--out", file_okay=False, help="output directory for run files"),
+    json_: bool = typer.Option(False, "--json", help="print the summary as JSON on stdout"),
+    samples: int | None = typer.Option(
+        None, "--samples", min=1, help="campaign: number of true plants drawn from the uncertainty set"
+    ),
+    plants: PlantChoice | None = typer.Option(
+        None, "--plants", help="campaign: how plants are drawn (random | vertices | grid)"
+    ),
+    sweep: list[str] | None = typer.Option(
+        None,
+        "--sweep",
+        help="campaign: KEY.PATH=V1,V2,... (e.g. controller.kp=100,400); repeatable, "
+        "settings are the cartesian product",
+    ),
+    workers: str = typer.Option(
+        "1",
+        "--workers",
+        help="campaign: worker processes (Dask) or 'auto' (one per core when the "
+        "campaign is long enough to pay for starting them)",
+    ),
+    scheduler: str | None = typer.Option(
+        None, "--scheduler", help="campaign: address of a Dask scheduler, tcp://host:port"
+    ),
+    resume: Path | None = typer.Option(
+        None, "--resume", file_okay=False, help="campaign: continue the campaign in this directory"
+    ),
+    max_memory: str | None = MAX_MEMORY_OPT,
+    max_steps: str | None = MAX_STEPS_OPT,
+) -> None:
     """Run an experiment: simulate, write one HDF5 file per controller, print the summary.
 
     With --samples, --plants, --sweep, --workers > 1, --scheduler or --resume
@@ -78,27 +103,48 @@ def run(spec: Path = SPEC_ARG,
     warn_shadowed_kinds(c.kind for c in loaded.spec.controller_list)
     check_output_dir(resume if resume is not None and resume.is_dir() else out)
     if samples is not None or plants or sweep or count != 1 or scheduler or resume is not None:
-        raise typer.Exit(_campaign(loaded, out, json_, samples, plants.value if plants else None,
-                                   sweep or [], count, scheduler, resume))
+        raise typer.Exit(
+            _campaign(
+                loaded, out, json_, samples, plants.value if plants else None, sweep or [], count, scheduler, resume
+            )
+        )
     with sigterm_as_keyboard_interrupt(), _ProgressBar() as bar:
         outcome = run_spec(loaded, out_dir=out, progress=bar.update)
     results, step = outcome.runs, outcome.identification  # step: robctl.pipeline.IdentificationOutcome
     for warning in dict.fromkeys(w for r in results for w in r.warnings):  # the reference past the URDF limits
         print_warning(warning)
-    not_run = [c.display_name for c in loaded.spec.controller_list[len(results):]]
+    not_run = [c.display_name for c in loaded.spec.controller_list[len(results) :]]
     if json_:
-        print_json({"spec": str(spec), **({"identification": identification_json(step)} if step else {}),
-                    "runs": [{"file": str(r.path) if r.path.exists() else None, "controller": r.controller,
-                              "kind": r.kind, "status": r.status, "reason": r.reason, "summary": r.summary}
-                             for r in results],
-                    "not_run": not_run})
+        print_json(
+            {
+                "spec": str(spec),
+                **({"identification": identification_json(step)} if step else {}),
+                "runs": [
+                    {
+                        "file": str(r.path) if r.path.exists() else None,
+                        "controller": r.controller,
+                        "kind": r.kind,
+                        "status": r.status,
+                        "reason": r.reason,
+                        "summary": r.summary,
+                    }
+                    for r in results
+                ],
+                "not_run": not_run,
+            }
+        )
     else:
         if step is not None:
-            print_identification_step(step.report, list(step.train_files), list(step.validation_files),
-                                      step.set_path)
-        out_console.print(summary_table([r.summary for r in results], [r.controller for r in results],
-                                        title=f"{loaded.spec.name}", units=[r.constant_units for r in results],
-                                        identified=step is not None))
+            print_identification_step(step.report, list(step.train_files), list(step.validation_files), step.set_path)
+        out_console.print(
+            summary_table(
+                [r.summary for r in results],
+                [r.controller for r in results],
+                title=f"{loaded.spec.name}",
+                units=[r.constant_units for r in results],
+                identified=step is not None,
+            )
+        )
     _report_files(results, not_run)
     failed = [r for r in results if r.status != RunStatus.OK]
     raise typer.Exit(EXIT_FAILED if failed or not_run else EXIT_OK)
@@ -122,16 +168,23 @@ def identification_json(step: Any) -> dict[str, Any]:
     The files collected, the containment on training and validation data, the
     set's file, and the fit report (as ``robctl identify --json``).
     """
-    return {"train_files": [str(p) for p in step.train_files],
-            "validation_files": [str(p) for p in step.validation_files],
-            "training_containment": step.training_containment,
-            "validation_containment": step.validation_containment,
-            "set_file": str(step.set_path), "report": {**step.report, "file": str(step.set_path)}}
+    return {
+        "train_files": [str(p) for p in step.train_files],
+        "validation_files": [str(p) for p in step.validation_files],
+        "training_containment": step.training_containment,
+        "validation_containment": step.validation_containment,
+        "set_file": str(step.set_path),
+        "report": {**step.report, "file": str(step.set_path)},
+    }
 
 
 @handles_errors
-def validate(spec: Path = SPEC_ARG, set_: Optional[list[str]] = SET_OPT,
-             max_memory: Optional[str] = MAX_MEMORY_OPT, max_steps: Optional[str] = MAX_STEPS_OPT) -> None:
+def validate(
+    spec: Path = SPEC_ARG,
+    set_: list[str] | None = SET_OPT,
+    max_memory: str | None = MAX_MEMORY_OPT,
+    max_steps: str | None = MAX_STEPS_OPT,
+) -> None:
     """Check a spec (schema, files, robot, set, controller constants, size caps) without running it.
 
     Every independent stage's errors are reported at once: the schema of
@@ -153,16 +206,26 @@ def validate(spec: Path = SPEC_ARG, set_: Optional[list[str]] = SET_OPT,
             err_console.print(tagged("not checked:", note, "yellow"))
         raise typer.Exit(EXIT_BAD_INPUT)
     robot = exp.robot
-    err_console.print(tagged("ok:", f"{spec} — robot {robot.name} ({robot.n} joint{'s' if robot.n != 1 else ''}), "
-                      f"{exp.n_samples} samples at {exp.dt:g} s × {exp.substeps} substep(s), "
-                      f"{len(loaded.spec.controller_list)} controller(s)", "green"))
-    err_console.print(f"  robot {robot.urdf_path}: {robot.n_params} parameters, gravity "
-                      f"{format_value(robot.model.gravity.linear)} m/s²")
+    err_console.print(
+        tagged(
+            "ok:",
+            f"{spec} — robot {robot.name} ({robot.n} joint{'s' if robot.n != 1 else ''}), "
+            f"{exp.n_samples} samples at {exp.dt:g} s × {exp.substeps} substep(s), "
+            f"{len(loaded.spec.controller_list)} controller(s)",
+            "green",
+        )
+    )
+    err_console.print(
+        f"  robot {robot.urdf_path}: {robot.n_params} parameters, gravity "
+        f"{format_value(robot.model.gravity.linear)} m/s²"
+    )
     for line in robot.readout.lines():  # joints and types, locked joints, merged links (robctl.robots)
         err_console.print(f"  {line}")
     effort, speed = joint_units_text("N·m", robot.joint_types), joint_units_text("rad/s", robot.joint_types)
-    err_console.print(f"  torque limit {_limits_text(exp.torque_limit, effort, _limit_source(loaded, robot))}, "
-                      f"velocity limit {_limits_text(robot.velocity_limit, speed, 'URDF')}")
+    err_console.print(
+        f"  torque limit {_limits_text(exp.torque_limit, effort, _limit_source(loaded, robot))}, "
+        f"velocity limit {_limits_text(robot.velocity_limit, speed, 'URDF')}"
+    )
     for warning in exp.limit_warnings:  # the reference past the URDF limits (robctl.reference_limits)
         print_warning(warning)
 
@@ -205,8 +268,11 @@ def check_stages(loaded: LoadedSpec) -> tuple[Any, list[str], list[str]]:
     uset = attempt(lambda: build_uncertainty(spec.uncertainty, robot, loaded.base_dir))
     trajectory = attempt(lambda: build_trajectory(spec.trajectory, robot.n, loaded.base_dir))
     if uset is None or trajectory is None:
-        return None, problems, ["the plant, nominal model and controllers (they need the uncertainty set and "
-                                "the trajectory)"]
+        return (
+            None,
+            problems,
+            ["the plant, nominal model and controllers (they need the uncertainty set and the trajectory)"],
+        )
     exp = attempt(lambda: build_experiment(loaded, shared=SharedParts(robot, uset, trajectory)))
     if exp is None:
         return None, problems, ["the controllers (they need the experiment)"]
@@ -238,16 +304,21 @@ class _ProgressBar:
         self.progress: Progress | None = None
         self.tasks: dict[str, int] = {}
 
-    def __enter__(self) -> "_ProgressBar":
+    def __enter__(self) -> _ProgressBar:
         return self
 
     def update(self, label: str, done: int, total: int) -> None:
         if not self.enabled or (self.progress is None and time.monotonic() - self.start < 1.0):
             return
         if self.progress is None:
-            self.progress = Progress(TextColumn("{task.description}", markup=False), BarColumn(),
-                                     TextColumn("{task.percentage:>3.0f}%"), TimeRemainingColumn(),
-                                     console=err_console, transient=True)
+            self.progress = Progress(
+                TextColumn("{task.description}", markup=False),
+                BarColumn(),
+                TextColumn("{task.percentage:>3.0f}%"),
+                TimeRemainingColumn(),
+                console=err_console,
+                transient=True,
+            )
             self.progress.start()
         if label not in self.tasks:
             self.tasks[label] = self.progress.add_task(label, total=total)
@@ -263,8 +334,17 @@ class _ProgressBar:
 MAX_ERRORS_SHOWN = 10
 
 
-def _campaign(loaded: LoadedSpec, out: Path, json_: bool, samples: int | None, plants: str | None, sweep: list[str],
-              workers: int | str, scheduler: str | None, resume: Path | None) -> int:
+def _campaign(
+    loaded: LoadedSpec,
+    out: Path,
+    json_: bool,
+    samples: int | None,
+    plants: str | None,
+    sweep: list[str],
+    workers: int | str,
+    scheduler: str | None,
+    resume: Path | None,
+) -> int:
     """Plan, run and summarise a campaign; exit code 1 if a run failed, diverged or broke a guarantee.
 
     Also 1 when interrupted (Ctrl-C, SIGTERM): ``--resume DIR`` continues it.
@@ -275,24 +355,42 @@ def _campaign(loaded: LoadedSpec, out: Path, json_: bool, samples: int | None, p
     for note in plan.notes:
         err_console.print(tagged("note:", note, "yellow"))
     where = f"scheduler {scheduler}" if scheduler else f"{workers} worker{'s' if workers != 1 else ''}"
-    err_console.print(f"campaign {plan.directory}: {len(plan.plants)} plant(s) × {len(plan.settings)} "
-                      f"setting(s) → {len(plan.tasks)} runs on {where}")
+    err_console.print(
+        f"campaign {plan.directory}: {len(plan.plants)} plant(s) × {len(plan.settings)} "
+        f"setting(s) → {len(plan.tasks)} runs on {where}"
+    )
     with _ProgressBar() as bar:
-        result = run_campaign(plan, workers, scheduler, resume is not None,
-                              lambda done, total, _r: bar.update("runs", done, total))
+        result = run_campaign(
+            plan, workers, scheduler, resume is not None, lambda done, total, _r: bar.update("runs", done, total)
+        )
     if json_:
-        print_json({"campaign": str(result.path), "ran": result.ran, "skipped": result.skipped,
-                    "interrupted": result.interrupted, "workers": result.workers,
-                    "aggregate": result.aggregate, "runs": result.records})
+        print_json(
+            {
+                "campaign": str(result.path),
+                "ran": result.ran,
+                "skipped": result.skipped,
+                "interrupted": result.interrupted,
+                "workers": result.workers,
+                "aggregate": result.aggregate,
+                "runs": result.records,
+            }
+        )
     else:
-        out_console.print(campaign_table(result.aggregate, f"{loaded.spec.name}: {len(plan.tasks)} runs "
-                                         f"({result.ran} run now, {result.skipped} resumed)"))
+        out_console.print(
+            campaign_table(
+                result.aggregate,
+                f"{loaded.spec.name}: {len(plan.tasks)} runs ({result.ran} run now, {result.skipped} resumed)",
+            )
+        )
     for warning in result.warnings:
         print_warning(warning)
     errors = [r for r in result.records if r["status"] == RunStatus.ERROR]
     for record in errors[:MAX_ERRORS_SHOWN]:
-        err_console.print(tagged(f"run {record['index']} ({record['group']}, plant {record['plant']}) failed:",
-                                 record["error"], "red"))
+        err_console.print(
+            tagged(
+                f"run {record['index']} ({record['group']}, plant {record['plant']}) failed:", record["error"], "red"
+            )
+        )
     if len(errors) > MAX_ERRORS_SHOWN:
         err_console.print(f"... and {len(errors) - MAX_ERRORS_SHOWN} more failed runs (see {result.path})")
     err_console.print(f"wrote {result.path}")
@@ -341,19 +439,31 @@ def campaign_table(rows: list[dict], title: str) -> Group:
     for key in keys:
         counts.add_column(headers.get(key, key), justify="right")
     for r in rows:
-        counts.add_row(r["group"], *[styled(r[k], "red") if r[k] and k not in ("runs", "ok") else str(r[k])
-                                     for k in keys])
-    stats = Table(title=f"over the completed runs ({legend} per metric and column; p95 on the bad side)",
-                  title_justify="left")
-    for header, justify in (("metric", "left"), ("unit", "left"), ("controller (setting)", "left"),
-                            ("median", "right"), ("p95", "right"), ("worst", "right")):
+        counts.add_row(
+            r["group"], *[styled(r[k], "red") if r[k] and k not in ("runs", "ok") else str(r[k]) for k in keys]
+        )
+    stats = Table(
+        title=f"over the completed runs ({legend} per metric and column; p95 on the bad side)", title_justify="left"
+    )
+    for header, justify in (
+        ("metric", "left"),
+        ("unit", "left"),
+        ("controller (setting)", "left"),
+        ("median", "right"),
+        ("p95", "right"),
+        ("worst", "right"),
+    ):
         stats.add_column(header, justify=justify, style="dim" if header == "unit" else None)
     for key, label, unit in CAMPAIGN_METRICS:
         present = [i for i, r in enumerate(rows) if key in r["stats"]]
         best = {stat: best_groups(rows, key, stat) for stat in ("median", "p95", "worst")}
         for j, i in enumerate(present):
             values = rows[i]["stats"][key]
-            stats.add_row(label if j == 0 else "", unit if j == 0 else "", rows[i]["group"],
-                          *[best_cell(format_value(values[stat]), best[stat] == i, mark)
-                            for stat in ("median", "p95", "worst")], end_section=j == len(present) - 1)
+            stats.add_row(
+                label if j == 0 else "",
+                unit if j == 0 else "",
+                rows[i]["group"],
+                *[best_cell(format_value(values[stat]), best[stat] == i, mark) for stat in ("median", "p95", "worst")],
+                end_section=j == len(present) - 1,
+            )
     return Group(counts, stats)

@@ -58,15 +58,13 @@ CONTROLLER_CLASSES: list[type[Controller]] = [
     RledPassivityObserver,
 ]
 
-REGISTRY: dict[str, type[Controller]] = {
-    cls.Params.model_fields["kind"].default: cls for cls in CONTROLLER_CLASSES
-}
+REGISTRY: dict[str, type[Controller]] = {cls.Params.model_fields["kind"].default: cls for cls in CONTROLLER_CLASSES}
 
 
 #: The spec's ``controller:`` entry: the parameter models of `REGISTRY`, told apart by ``kind``;
 #: plugin parameters, validated beforehand (`robctl.controllers.plugins.resolve_plugin_entries`), pass.
 ControllerSpec = Annotated[
-    Union[tuple(cls.Params for cls in REGISTRY.values())],  # type: ignore[valid-type]
+    Union[tuple(cls.Params for cls in REGISTRY.values())],  # type: ignore[valid-type]  # noqa: UP007 (a runtime union of the registry's models)
     Field(discriminator="kind"),
     WrapValidator(passthrough_plugin_params),
 ]
@@ -94,5 +92,20 @@ def available_controllers() -> dict[str, str]:
     return found
 
 
-__all__ = ["Controller", "ControllerContext", "ControllerParams", "Measurement", "ReferenceSample",
-           "StepOut", "ControllerTags", "CapabilityTags", "LoggingTags", "TheoryTags", "BoundingController", "REGISTRY", "ControllerSpec", "controller_class", "available_controllers"]
+__all__ = [
+    "Controller",
+    "ControllerContext",
+    "ControllerParams",
+    "Measurement",
+    "ReferenceSample",
+    "StepOut",
+    "ControllerTags",
+    "CapabilityTags",
+    "LoggingTags",
+    "TheoryTags",
+    "BoundingController",
+    "REGISTRY",
+    "ControllerSpec",
+    "controller_class",
+    "available_controllers",
+]

@@ -65,7 +65,8 @@ class AdaptiveSlidingModeParams(ControllerParams):
     adaptive: bool = Field(True, description="false: u_asm,1 = Λ r only")
     adaptive_start: float = Field(0.0, ge=0, description="time from which the adaptive term acts, s")
     adaptation_law: Literal["leakage", "printed"] = Field(
-        "leakage", description="leakage: dK̂_i = ‖r‖‖ξ‖^i − α_i K̂_i; printed: − α_i ‖ξ‖ (seed 001 as printed)")
+        "leakage", description="leakage: dK̂_i = ‖r‖‖ξ‖^i − α_i K̂_i; printed: − α_i ‖ξ‖ (seed 001 as printed)"
+    )
 
 
 def _three_positive(value: float | list[float], name: str) -> np.ndarray:
@@ -85,8 +86,9 @@ def switching_gain(k_hat: np.ndarray, xi_norm: float) -> float:
     return float(k_hat[0] + xi_norm * (k_hat[1] + xi_norm * k_hat[2]))
 
 
-def adaptation_rate(k_hat: np.ndarray, r_norm: float, xi_norm: float, alpha: np.ndarray, law: str,
-                    out: np.ndarray) -> np.ndarray:
+def adaptation_rate(
+    k_hat: np.ndarray, r_norm: float, xi_norm: float, alpha: np.ndarray, law: str, out: np.ndarray
+) -> np.ndarray:
     """dK̂/dt (3,) into ``out``: ‖r‖‖ξ‖^i minus α_i K̂_i (leakage) or α_i‖ξ‖ (printed, seed 001)."""
     out[0], out[1], out[2] = r_norm, r_norm * xi_norm, r_norm * xi_norm * xi_norm
     out -= alpha * (k_hat if law == "leakage" else xi_norm)
@@ -106,9 +108,16 @@ class AdaptiveSlidingMode(Controller):
     Params = AdaptiveSlidingModeParams
     tags = ControllerTags(
         description="adaptive sliding mode, no model, no a priori bounds (seed 001 §IV-A-3, eq. (37))",
-        logging=LoggingTags(constant_units={
-            "Lambda": "N*m*s/rad", "Q": "1/s", "alpha_adapt": "adaptation rates of K̂_0…K̂_2",
-            "k_hat0": "K̂_0(0), K̂_1(0), K̂_2(0) (N·m, N·m/‖ξ‖, N·m/‖ξ‖²)", "adaptation_law": ""}))
+        logging=LoggingTags(
+            constant_units={
+                "Lambda": "N*m*s/rad",
+                "Q": "1/s",
+                "alpha_adapt": "adaptation rates of K̂_0…K̂_2",
+                "k_hat0": "K̂_0(0), K̂_1(0), K̂_2(0) (N·m, N·m/‖ξ‖, N·m/‖ξ‖²)",
+                "adaptation_law": "",
+            }
+        ),
+    )
 
     def __init__(self, params: AdaptiveSlidingModeParams, ctx: ControllerContext) -> None:
         super().__init__(params, ctx)
@@ -154,5 +163,10 @@ class AdaptiveSlidingMode(Controller):
 
     def constants(self) -> dict[str, object]:
         """The design: Λ, Q, α, K̂(0), adaptation law."""
-        return {"Lambda": self.Lambda.tolist(), "Q": self.Q.tolist(), "alpha_adapt": self.alpha.tolist(),
-                "k_hat0": self.k_hat0.tolist(), "adaptation_law": self.params.adaptation_law}
+        return {
+            "Lambda": self.Lambda.tolist(),
+            "Q": self.Q.tolist(),
+            "alpha_adapt": self.alpha.tolist(),
+            "k_hat0": self.k_hat0.tolist(),
+            "adaptation_law": self.params.adaptation_law,
+        }

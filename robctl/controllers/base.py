@@ -206,7 +206,7 @@ FLAT_ATTRIBUTES = {
     "signal_units": "add_signal(name, shape, unit=...)",
     "ultimate_signal": "tags = ControllerTags(theory=TheoryTags(ultimate_signal=...))",
     "ultimate_bound": "tags = ControllerTags(theory=TheoryTags(ultimate_bound=...)) "
-                      "(or self.tags = self.tags.replace(theory={...}) in __init__)",
+    "(or self.tags = self.tags.replace(theory={...}) in __init__)",
     "state_box_covers_ddq": "tags = ControllerTags(theory=TheoryTags(state_box_covers_ddq=...))",
     "bound_method": "BoundingController.add_bound(lower, upper, method)",
     "bounds_perturbation": "derive from BoundingController and call add_bound(lower, upper, method)",
@@ -354,8 +354,9 @@ class _Tags:
 
     def __set__(self, obj: Any, value: ControllerTags) -> None:
         if obj.__dict__.get("_sealed"):
-            raise AttributeError(f"{type(obj).__name__}.tags are fixed once the controller is built "
-                                 "(replace them in __init__)")
+            raise AttributeError(
+                f"{type(obj).__name__}.tags are fixed once the controller is built (replace them in __init__)"
+            )
         if not isinstance(value, ControllerTags):
             raise TypeError(f"{type(obj).__name__}.tags must be a ControllerTags")
         obj.__dict__["_tags"] = value
@@ -394,20 +395,25 @@ class Controller(ABC, metaclass=_ControllerMeta):
         old = [name for name in FLAT_ATTRIBUTES if name in vars(cls)]
         if old:
             spelled = "; ".join(f"{name} → {FLAT_ATTRIBUTES[name]}" for name in old)
-            raise TypeError(f"controller class {cls.__module__}.{cls.__qualname__} sets the class attribute(s) "
-                            f"{', '.join(old)}, which robctl no longer reads; write instead: {spelled}")
+            raise TypeError(
+                f"controller class {cls.__module__}.{cls.__qualname__} sets the class attribute(s) "
+                f"{', '.join(old)}, which robctl no longer reads; write instead: {spelled}"
+            )
         declared = vars(cls).get("tags")
         if declared is not None and not isinstance(declared, _Tags):
             if not isinstance(declared, ControllerTags):
-                raise TypeError(f"{cls.__qualname__}.tags must be a robctl ControllerTags, "
-                                f"not {type(declared).__name__}")
+                raise TypeError(
+                    f"{cls.__qualname__}.tags must be a robctl ControllerTags, not {type(declared).__name__}"
+                )
             cls._class_tags = declared
             cls.tags = _TAGS
 
     def __init__(self, params: ControllerParams, ctx: ControllerContext) -> None:
         if self.tags.capability.command_kind == "voltage" and ctx.motors is None:
-            raise SpecError(f"{type(self).__name__} commands armature voltages; robot {ctx.robot.name} "
-                            "declares no motors (sidecar `motors:`)")
+            raise SpecError(
+                f"{type(self).__name__} commands armature voltages; robot {ctx.robot.name} "
+                "declares no motors (sidecar `motors:`)"
+            )
         self.params = params
         self.ctx = ctx
         self.n = ctx.n
@@ -430,8 +436,9 @@ class Controller(ABC, metaclass=_ControllerMeta):
         self.__dict__["signal_units"] = MappingProxyType(self._signal_units)
         self.__dict__["_out"] = StepOut(self.command, self.signals)
 
-    def add_signal(self, name: str, shape: tuple[int, ...] = (), unit: str = "",
-                   buffer: np.ndarray | None = None) -> np.ndarray:
+    def add_signal(
+        self, name: str, shape: tuple[int, ...] = (), unit: str = "", buffer: np.ndarray | None = None
+    ) -> np.ndarray:
         """Register a logged signal (call in ``__init__`` only); the one way to declare a signal.
 
         Parameters

@@ -57,11 +57,13 @@ class ClassicalRobustParams(ControllerParams):
     kind: Literal["classical_robust"] = "classical_robust"
     kp: PerJoint = Field(225.0, description="K_P (diagonal), 1/s²")
     kd: PerJoint = Field(19.5, description="K_D (diagonal), 1/s")
-    q_weights: list[float] = Field([10.0, 1.0], description="Q of eq. (13): [q_e, q_ė] = diag(q_e I, q_ė I), "
-                                   "or 2n diagonal entries")
+    q_weights: list[float] = Field(
+        [10.0, 1.0], description="Q of eq. (13): [q_e, q_ė] = diag(q_e I, q_ė I), or 2n diagonal entries"
+    )
     delta: float = Field(0.4, description="boundary layer δ on ‖z‖ = ‖BᵀPξ‖")
     nominal_inertia: Literal["scalar", "model"] = Field(
-        "scalar", description="the scalar M0 = 2/(B_M + B_m) I of seed 001 footnote 5, or M0 = M(q, θ0)")
+        "scalar", description="the scalar M0 = 2/(B_M + B_m) I of seed 001 footnote 5, or M0 = M(q, θ0)"
+    )
     samples: int = Field(100_000, ge=1, description="(state, parameter) samples for the offline constants")
     seed: Seed = Field(0, description="seed of the offline sampling")
     state_box: StateBoxSpec = Field(StateBoxSpec(), description="where the constants are sampled")
@@ -87,12 +89,24 @@ class ClassicalRobust(Controller):
     Params = ClassicalRobustParams
     tags = ControllerTags(
         description="classical robust inverse dynamics, Spong–Vidyasagar, sampled bounds (seed 001 §IV-A-1)",
-        logging=LoggingTags(constant_units={
-            "bound_method": "", "samples": "count", "B_m": "1/(kg*m^2)", "B_M": "1/(kg*m^2)",
-            "alpha_cr": "", "eta_cr": "N*m", "Q_M": "rad/s^2", "beta_d": "N*m",
-            "rho_cr_0": "rad/s^2", "rho_cr_per_xi": "rad/s^2 per ‖ξ‖", "M0_scalar": "kg*m^2",
-            **StateBox.CONSTANT_UNITS}),
-        theory=TheoryTags(state_box_covers_ddq=True))  # Q_M bounds ‖q̈_d‖
+        logging=LoggingTags(
+            constant_units={
+                "bound_method": "",
+                "samples": "count",
+                "B_m": "1/(kg*m^2)",
+                "B_M": "1/(kg*m^2)",
+                "alpha_cr": "",
+                "eta_cr": "N*m",
+                "Q_M": "rad/s^2",
+                "beta_d": "N*m",
+                "rho_cr_0": "rad/s^2",
+                "rho_cr_per_xi": "rad/s^2 per ‖ξ‖",
+                "M0_scalar": "kg*m^2",
+                **StateBox.CONSTANT_UNITS,
+            }
+        ),
+        theory=TheoryTags(state_box_covers_ddq=True),
+    )  # Q_M bounds ‖q̈_d‖
 
     def __init__(self, params: ClassicalRobustParams, ctx: ControllerContext) -> None:
         super().__init__(params, ctx)
@@ -103,14 +117,17 @@ class ClassicalRobust(Controller):
         box = build_state_box(params.state_box, n, ctx.reference)
         self.box = box
         scalar = params.nominal_inertia == "scalar"
-        self.bounds = classical_robust_constants(ctx.robot, ctx.uncertainty, box, ctx.nominal.theta,
-                                                 params.samples, params.seed, scalar)
+        self.bounds = classical_robust_constants(
+            ctx.robot, ctx.uncertainty, box, ctx.nominal.theta, params.samples, params.seed, scalar
+        )
         b = self.bounds
         if not b.alpha < 1.0:
-            raise SpecError(f"the sampled set gives α_cr = max‖I − M⁻¹M0‖ = {b.alpha:.4g} ≥ 1; the design needs "
-                            "α_cr < 1 (try nominal_inertia: scalar, footnote 5, or a smaller set)",
-                            path="nominal_inertia")
-        gain_norm = float(np.sqrt(self.kp ** 2 + self.kd ** 2).max())  # ‖(K_P, K_D)‖ for diagonal gains
+            raise SpecError(
+                f"the sampled set gives α_cr = max‖I − M⁻¹M0‖ = {b.alpha:.4g} ≥ 1; the design needs "
+                "α_cr < 1 (try nominal_inertia: scalar, footnote 5, or a smaller set)",
+                path="nominal_inertia",
+            )
+        gain_norm = float(np.sqrt(self.kp**2 + self.kd**2).max())  # ‖(K_P, K_D)‖ for diagonal gains
         scale = 1.0 / (1.0 - b.alpha)
         self.rho_0 = scale * (b.alpha * b.Q_M + b.B_M * (b.eta + b.beta_d))
         self.rho_xi = scale * b.alpha * gain_norm
@@ -159,9 +176,16 @@ class ClassicalRobust(Controller):
         """B_m, B_M, α_cr, η_cr, Q_M, β_d, ρ_cr(0) and the sampled box (seed 001 §IV-A-1)."""
         b = self.bounds
         out: dict[str, object] = {
-            "bound_method": "sampling", "samples": self.params.samples, "B_m": b.B_m, "B_M": b.B_M,
-            "alpha_cr": b.alpha, "eta_cr": b.eta, "Q_M": b.Q_M, "beta_d": b.beta_d,
-            "rho_cr_0": self.rho_0, "rho_cr_per_xi": self.rho_xi,
+            "bound_method": "sampling",
+            "samples": self.params.samples,
+            "B_m": b.B_m,
+            "B_M": b.B_M,
+            "alpha_cr": b.alpha,
+            "eta_cr": b.eta,
+            "Q_M": b.Q_M,
+            "beta_d": b.beta_d,
+            "rho_cr_0": self.rho_0,
+            "rho_cr_per_xi": self.rho_xi,
         }
         if b.scalar_inertia is not None:
             out["M0_scalar"] = b.scalar_inertia

@@ -63,15 +63,19 @@ def loop_tags(inner: ControllerTags) -> ControllerTags:
     and the current; the inner constant units plus the loop's gains.
     """
     measures = tuple(dict.fromkeys((*inner.capability.measures, "q", "dq", "current")))
-    return inner.replace(capability={"command_kind": "voltage", "measures": measures},
-                         logging={"constant_units": {**inner.logging.constant_units, **LOOP_CONSTANT_UNITS}})
+    return inner.replace(
+        capability={"command_kind": "voltage", "measures": measures},
+        logging={"constant_units": {**inner.logging.constant_units, **LOOP_CONSTANT_UNITS}},
+    )
 
 
 class CurrentLoop(Controller):
     """v = R0 I* + N K_B0 q̇ + kp (I* − I) + ki ∫(I* − I) dt, I* = sat(τ/(N K_T0)), V (seed 004 eq. (2)-(3))."""
 
-    tags = ControllerTags(description="PI current loop around a torque controller (seed 004 eq. (2)-(3))",
-                          capability=CapabilityTags(command_kind="voltage"))
+    tags = ControllerTags(
+        description="PI current loop around a torque controller (seed 004 eq. (2)-(3))",
+        capability=CapabilityTags(command_kind="voltage"),
+    )
 
     def __init__(self, inner: Controller, ctx: ControllerContext) -> None:
         spec = inner.params.current_loop
@@ -123,8 +127,8 @@ class CurrentLoop(Controller):
         v += np.multiply(self.kp, error, out=term)
         v += np.multiply(self.ki, integral, out=term)
         free = np.less(np.abs(v, out=term), self.voltage_limit, out=self._free)  # conditional integration:
-        step = np.multiply(self.dt, error, out=self._step)                      # dt (I* − I) where |v| is
-        np.copyto(step, 0.0, where=np.logical_not(free, out=self._held))      # below the limit, else 0
+        step = np.multiply(self.dt, error, out=self._step)  # dt (I* − I) where |v| is
+        np.copyto(step, 0.0, where=np.logical_not(free, out=self._held))  # below the limit, else 0
         integral += step
 
     def constants(self) -> dict[str, Any]:
@@ -161,15 +165,17 @@ def adapt_to_actuators(controller: Controller, ctx: ControllerContext) -> Contro
     name = ctx.robot.name
     if controller.tags.capability.command_kind == "voltage":  # on a motor-driven robot (the Controller base checks)
         if loop is not None:
-            raise SpecError("current_loop is for torque controllers; this one commands voltages",
-                            path="current_loop")
+            raise SpecError("current_loop is for torque controllers; this one commands voltages", path="current_loop")
         return controller
     if ctx.motors is None:
         if loop is not None:
-            raise SpecError(f"robot {name} is torque-driven (no sidecar `motors:`): remove current_loop",
-                            path="current_loop")
+            raise SpecError(
+                f"robot {name} is torque-driven (no sidecar `motors:`): remove current_loop", path="current_loop"
+            )
         return controller
     if loop is None:
-        raise SpecError(f"robot {name} is driven by DC motors and {controller.params.kind} commands "
-                        "torques: give `current_loop: {kp: ..., ki: ...}` (V/A, V/(A·s))")
+        raise SpecError(
+            f"robot {name} is driven by DC motors and {controller.params.kind} commands "
+            "torques: give `current_loop: {kp: ..., ki: ...}` (V/A, V/(A·s))"
+        )
     return current_loop(controller, ctx)

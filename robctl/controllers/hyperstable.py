@@ -91,19 +91,22 @@ class HyperstableParams(ControllerParams):
     kind: Literal["hyperstable"] = "hyperstable"
     kp: PerJoint = Field(100.0, description="A0 of the error model (8), 1/s²")
     kd: PerJoint = Field(20.0, description="A1 of the error model (8), 1/s")
-    Q: PerJoint = Field(1.0, description="diagonal of Q in PA + AᵀP = −Q (27): 1 or 2n values "
-                                         "(position errors first)")
+    Q: PerJoint = Field(1.0, description="diagonal of Q in PA + AᵀP = −Q (27): 1 or 2n values (position errors first)")
     boundary_layer: float = Field(0.0, ge=0, description="δ on ‖v‖ (0: the paper's unit vector)")
-    bound_samples: int = Field(400, ge=1, le=20000,
-                               description="desired-trajectory samples over which c1…c4 are maximised")
-    subboxes: int = Field(SUBBOX_BUDGET, ge=1, le=4096,
-                          description="most sub-boxes of the parameter set for the sound D⁻¹ bounds")
+    bound_samples: int = Field(
+        400, ge=1, le=20000, description="desired-trajectory samples over which c1…c4 are maximised"
+    )
+    subboxes: int = Field(
+        SUBBOX_BUDGET, ge=1, le=4096, description="most sub-boxes of the parameter set for the sound D⁻¹ bounds"
+    )
 
 
 # -- the equations -------------------------------------------------------------------
 
-def unit_vector_term(v: np.ndarray, e_norm: float, c: tuple[float, float, float, float],
-                     boundary_layer: float, out: np.ndarray) -> np.ndarray:
+
+def unit_vector_term(
+    v: np.ndarray, e_norm: float, c: tuple[float, float, float, float], boundary_layer: float, out: np.ndarray
+) -> np.ndarray:
     """u0 (n,) of eq. (31) into ``out``, from v (n,) and ‖e‖; c = (c1, c2, c3, c4)."""
     c1, c2, c3, c4 = c
     gain = (c1 * e_norm + c2 * e_norm * e_norm + c4) / (1.0 - c3)
@@ -118,6 +121,7 @@ def unit_vector_term(v: np.ndarray, e_norm: float, c: tuple[float, float, float,
 
 
 # -- the constants (18)-(21) ------------------------------------------------------------
+
 
 def max_norm_affine(c: np.ndarray, G: np.ndarray) -> float:
     """max over δ ∈ [−1, 1]^k of ‖c + G δ‖₂ for c (m,), G (m, k); sound, exact for small k."""
@@ -185,9 +189,16 @@ class _RegressorParts:
         return self.reg(q, dq, ddq).copy()
 
 
-def hyperstable_constants(robot: Robot, theta0: np.ndarray, uset: UncertaintySet, reference: Reference,
-                          A0A1_norm: float, max_samples: int, subbox_budget: int = SUBBOX_BUDGET,
-                          rng: np.random.Generator | None = None) -> HyperstableConstants:
+def hyperstable_constants(
+    robot: Robot,
+    theta0: np.ndarray,
+    uset: UncertaintySet,
+    reference: Reference,
+    A0A1_norm: float,
+    max_samples: int,
+    subbox_budget: int = SUBBOX_BUDGET,
+    rng: np.random.Generator | None = None,
+) -> HyperstableConstants:
     """c1…c4 of eq. (19) via (18)-(21), maximised over the told set and the desired motion.
 
     Where the Neumann series of `_InverseBound` is loose (β = max‖Dc⁻¹ΔD‖ >
@@ -235,9 +246,14 @@ def hyperstable_constants(robot: Robot, theta0: np.ndarray, uset: UncertaintySet
         c3_sampled = max(c3_sampled, float(np.linalg.norm(Ev, 2, axis=(1, 2)).max()))
         whole = _SubsetBounds(robot, YM, YC, Yd, theta0, Z.center, G, q)
         pieces = min(max_pieces, int(np.ceil(whole.inv.beta / BETA_TARGET))) if Z.k else 1
-        subsets = [whole] if pieces <= 1 else [
-            _SubsetBounds(robot, YM, YC, Yd, theta0, Z.center + G @ centre, G / pieces, q)
-            for centre in _subbox_centres(Z.k, pieces)]
+        subsets = (
+            [whole]
+            if pieces <= 1
+            else [
+                _SubsetBounds(robot, YM, YC, Yd, theta0, Z.center + G @ centre, G / pieces, q)
+                for centre in _subbox_centres(Z.k, pieces)
+            ]
+        )
         most_boxes = max(most_boxes, len(subsets))
         for sub in subsets:
             c3 = max(c3, sub.c3)
@@ -246,9 +262,11 @@ def hyperstable_constants(robot: Robot, theta0: np.ndarray, uset: UncertaintySet
             c5 = max(c5, 2.0 * k_c * float(np.linalg.norm(dq)) + sub.viscous())
             c4 = max(c4, sub.residual(d_abs))
     if c3 >= 1.0:
-        raise SpecError(f"c3 = max‖D⁻¹D0 − I‖ ≤ {c3:.3g} is not below 1 (seed 003 Assumption 1, "
-                        f"eq. (18); at the vertices: {c3_sampled:.3g}): the nominal model is too far "
-                        "from the set, or the set too wide, for the hyperstable controller")
+        raise SpecError(
+            f"c3 = max‖D⁻¹D0 − I‖ ≤ {c3:.3g} is not below 1 (seed 003 Assumption 1, "
+            f"eq. (18); at the vertices: {c3_sampled:.3g}): the nominal model is too far "
+            "from the set, or the set too wide, for the hyperstable controller"
+        )
     c1 = c5 + c3 * A0A1_norm
     return HyperstableConstants(c1, c2, c3, c4, c5, c3_sampled, len(indices), most_boxes)
 
@@ -262,10 +280,19 @@ def _subbox_centres(k: int, pieces: int) -> np.ndarray:
 class _SubsetBounds:
     """The per-configuration bounds of (18)-(21) over one sub-box θ = θc + G δ, δ ∈ [−1, 1]^k."""
 
-    def __init__(self, robot: Robot, YM: np.ndarray, YC: np.ndarray, Yd: np.ndarray, theta0: np.ndarray,
-                 center: np.ndarray, G: np.ndarray, q: np.ndarray) -> None:
+    def __init__(
+        self,
+        robot: Robot,
+        YM: np.ndarray,
+        YC: np.ndarray,
+        Yd: np.ndarray,
+        theta0: np.ndarray,
+        center: np.ndarray,
+        G: np.ndarray,
+        q: np.ndarray,
+    ) -> None:
         self.robot, self.YC, self.Yd = robot, YC, Yd
-        self.t0, self.G = theta0 - center, G        # θ̃ = θ0 − θ = t0 − G δ
+        self.t0, self.G = theta0 - center, G  # θ̃ = θ0 − θ = t0 − G δ
         DG = YM @ G
         self.inv = _InverseBound(YM @ center, DG, q)
         D0 = YM @ theta0
@@ -313,8 +340,10 @@ class _InverseBound:
         else:
             self.lam = float(np.linalg.eigvalsh(Dc)[0]) - max_norm_affine_matrix(np.zeros_like(Dc), DG)
         if self.beta >= 1.0 and self.lam <= 0.0:
-            raise SpecError(f"the parameter set is too wide to bound D⁻¹ at q = {np.round(q, 3).tolist()} "
-                            f"(λmin(D) ≥ {self.lam:.3g}, ‖Dc⁻¹ΔD‖ ≤ {self.beta:.3g})")
+            raise SpecError(
+                f"the parameter set is too wide to bound D⁻¹ at q = {np.round(q, 3).tolist()} "
+                f"(λmin(D) ≥ {self.lam:.3g}, ‖Dc⁻¹ΔD‖ ≤ {self.beta:.3g})"
+            )
 
     def combine(self, centred: float, plain: float) -> float:
         """The smaller sound bound from max‖Dc⁻¹L‖ (``centred``) and max‖L‖ (``plain``)."""
@@ -333,8 +362,9 @@ class _InverseBound:
         """Bound on ‖D⁻¹ x‖ over the box |x| ≤ radius (n,)."""
         return self.combine(float(np.linalg.norm(np.abs(self.Dc_inv) @ radius)), float(np.linalg.norm(radius)))
 
-    def matrix(self, L0: np.ndarray, LG: np.ndarray, identity_offset: bool = False,
-               D0: np.ndarray | None = None) -> float:
+    def matrix(
+        self, L0: np.ndarray, LG: np.ndarray, identity_offset: bool = False, D0: np.ndarray | None = None
+    ) -> float:
         """Bound on ‖D⁻¹(L0 + Σ δ_i LG_i)‖, L0 (n, m), LG (n, m, k).
 
         With ``identity_offset`` (L0 = D0 − Dc, LG = −D_i, so the quantity is
@@ -356,6 +386,7 @@ def _christoffel_bound(inv: _InverseBound, YC: np.ndarray, t0: np.ndarray, G: np
     ‖T_i‖ is bounded through the entrywise interval hull over δ, once with
     T = Dc⁻¹Γ̃ (then divided by 1 − β) and once with T = Γ̃ (then divided by λ_lo).
     """
+
     def tensor_bound(A: np.ndarray) -> float:
         T0 = np.einsum("ai,ijkp,p->ajk", A, YC, t0)
         TG = np.einsum("ai,ijkp,pg->ajkg", A, YC, G)
@@ -369,12 +400,15 @@ def _sample_indices(reference: Reference, max_samples: int) -> np.ndarray:
     """Evenly spaced sample indices plus those of largest ‖q̇_d‖ and ‖q̈_d‖."""
     N = reference.q.shape[0]
     even = np.linspace(0, N - 1, min(N, max_samples)).round().astype(int)
-    extra = [int(np.argmax(np.linalg.norm(reference.dq, axis=1))),
-             int(np.argmax(np.linalg.norm(reference.ddq, axis=1)))]
+    extra = [
+        int(np.argmax(np.linalg.norm(reference.dq, axis=1))),
+        int(np.argmax(np.linalg.norm(reference.ddq, axis=1))),
+    ]
     return np.unique(np.concatenate([even, extra]))
 
 
 # -- the controller ---------------------------------------------------------------------------
+
 
 class Hyperstable(Controller):
     """T = D0(q)[a + u0] + C0 q̇ + g0 (+ f0), N·m (seed 003 eq. (10), (24)-(31))."""
@@ -382,9 +416,18 @@ class Hyperstable(Controller):
     Params = HyperstableParams
     tags = ControllerTags(
         description="hyperstable robust inverse dynamics, unit-vector term, c1…c4 from the set (seed 003)",
-        logging=LoggingTags(constant_units={
-            "c1": "rad/s^2 per ‖e‖ (e mixes rad, rad/s)", "c2": "rad/s^2 per ‖e‖²", "c3": "", "c4": "rad/s^2",
-            "c3_sampled": "", "bound_samples": "count", "bound_subboxes": "count"}))
+        logging=LoggingTags(
+            constant_units={
+                "c1": "rad/s^2 per ‖e‖ (e mixes rad, rad/s)",
+                "c2": "rad/s^2 per ‖e‖²",
+                "c3": "",
+                "c4": "rad/s^2",
+                "c3_sampled": "",
+                "bound_samples": "count",
+                "bound_subboxes": "count",
+            }
+        ),
+    )
 
     def __init__(self, params: HyperstableParams, ctx: ControllerContext) -> None:
         super().__init__(params, ctx)
@@ -400,8 +443,9 @@ class Hyperstable(Controller):
         if reference is None:
             raise SpecError("needs the desired trajectory in the controller context (c4, eq. (20))")
         A0A1 = float(np.linalg.norm(np.hstack([np.diag(self.A0), np.diag(self.A1)]), 2))
-        self.bounds = hyperstable_constants(ctx.robot, ctx.nominal.theta, ctx.uncertainty, reference,
-                                            A0A1, params.bound_samples, params.subboxes)
+        self.bounds = hyperstable_constants(
+            ctx.robot, ctx.nominal.theta, ctx.uncertainty, reference, A0A1, params.bound_samples, params.subboxes
+        )
         b = self.bounds
         self.c = (b.c1, b.c2, b.c3, b.c4)
         nominal = ctx.nominal
@@ -415,14 +459,14 @@ class Hyperstable(Controller):
 
     def compute(self, t: float, meas: Measurement, ref: ReferenceSample) -> None:
         n, e = self.n, self._e
-        np.subtract(meas.q, ref.q, out=e[:n])        # e1 = q − q_d (eq. (7), (14))
-        np.subtract(meas.dq, ref.dq, out=e[n:])      # e2 = q̇ − q̇_d
-        np.dot(self._BtP, e, out=self.v)             # v = BᵀP e (24), (26)
+        np.subtract(meas.q, ref.q, out=e[:n])  # e1 = q − q_d (eq. (7), (14))
+        np.subtract(meas.dq, ref.dq, out=e[n:])  # e2 = q̇ − q̇_d
+        np.dot(self._BtP, e, out=self.v)  # v = BᵀP e (24), (26)
         unit_vector_term(self.v, float(np.sqrt(e.dot(e))), self.c, self.params.boundary_layer, self.u0)
         y = self._y
         np.multiply(self.A1, e[n:], out=y)
         y += np.multiply(self.A0, e[:n], out=self._tmp)
-        np.subtract(ref.ddq, y, out=y)               # a = q̈_d − A1 e2 − A0 e1 (9a)
+        np.subtract(ref.ddq, y, out=y)  # a = q̈_d − A1 e2 − A0 e1 (9a)
         y += self.u0
         self.command[:] = pin.rnea(self._model, self._data, meas.q, meas.dq, y)  # (10)
         if self._friction.active:
@@ -432,5 +476,12 @@ class Hyperstable(Controller):
     def constants(self) -> dict[str, object]:
         """c1…c4 of eq. (19), the vertex estimate of c3, the number of motion samples."""
         b = self.bounds
-        return {"c1": b.c1, "c2": b.c2, "c3": b.c3, "c4": b.c4, "c3_sampled": b.c3_sampled,
-                "bound_samples": b.samples, "bound_subboxes": b.subboxes}
+        return {
+            "c1": b.c1,
+            "c2": b.c2,
+            "c3": b.c3,
+            "c4": b.c4,
+            "c3_sampled": b.c3_sampled,
+            "bound_samples": b.samples,
+            "bound_subboxes": b.subboxes,
+        }

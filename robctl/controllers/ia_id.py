@@ -47,8 +47,9 @@ class IaIdParams(ControllerParams, BoundSettings):
     kind: Literal["ia_id"] = "ia_id"
     kp: PerJoint = Field(225.0, description="KP, 1/s²")
     kd: PerJoint = Field(19.5, description="KD, 1/s")
-    q_weights: list[float] = Field([10.0, 1.0], min_length=2,
-                                   description="Q = diag: 2 values (e block, ė block) or 2n values")
+    q_weights: list[float] = Field(
+        [10.0, 1.0], min_length=2, description="Q = diag: 2 values (e block, ė block) or 2n values"
+    )
     kappa_p: float = Field(3.0, gt=0, description="κP of eq. (17), 1/(N·m)²")
 
 
@@ -64,9 +65,14 @@ class IaInverseDynamics(Controller, BoundingController):
     Params = IaIdParams
     tags = ControllerTags(
         description="interval-arithmetic inverse dynamics, GUUB (Giusti et al., seed 001 eq. (4), (17))",
-        logging=LoggingTags(constant_units={"P_eig_min": "eigenvalue of the Lyapunov P (weights ξ = (e, ė))",
-                                            "P_eig_max": "eigenvalue of the Lyapunov P (weights ξ = (e, ė))",
-                                            "inflate": ""}))
+        logging=LoggingTags(
+            constant_units={
+                "P_eig_min": "eigenvalue of the Lyapunov P (weights ξ = (e, ė))",
+                "P_eig_max": "eigenvalue of the Lyapunov P (weights ξ = (e, ė))",
+                "inflate": "",
+            }
+        ),
+    )
 
     def __init__(self, params: IaIdParams, ctx: ControllerContext) -> None:
         super().__init__(params, ctx)

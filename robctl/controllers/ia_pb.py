@@ -50,7 +50,8 @@ class IaPbParams(ControllerParams, BoundSettings):
 
     kind: Literal["ia_pb"] = "ia_pb"
     variant: Literal["guub", "robust_performance"] = Field(
-        "robust_performance", description="guub: eq. (29); robust_performance: eq. (30)")
+        "robust_performance", description="guub: eq. (29); robust_performance: eq. (30)"
+    )
     k_r: PerJoint = Field(15.0, description="Kr (diagonal), 1/s")
     kappa_p: float = Field(1.0, gt=0, description="κP, s/rad per N·m of ‖ρ‖ (the paper takes ≥ 1)")
     phi_p: float = Field(1.0, gt=0, description="φP, N·m·s/rad (the paper takes ≥ 1)")
@@ -112,9 +113,10 @@ class IaPassivityBased(Controller, BoundingController):
     Params = IaPbParams
     tags = ControllerTags(
         description="interval-arithmetic passivity-based, GUUB / robust performance "
-                    "(Giusti et al., seed 001 (19), (29), (30))",
+        "(Giusti et al., seed 001 (19), (29), (30))",
         logging=LoggingTags(constant_units={"lambda_m": "kg*m^2", "lambda_M": "kg*m^2", "inflate": ""}),
-        theory=TheoryTags(ultimate_signal="r_norm"))
+        theory=TheoryTags(ultimate_signal="r_norm"),
+    )
 
     def __init__(self, params: IaPbParams, ctx: ControllerContext) -> None:
         super().__init__(params, ctx)
@@ -127,8 +129,15 @@ class IaPassivityBased(Controller, BoundingController):
         self._model, self._data, self._friction = nominal.model, nominal.model.createData(), InPlaceFriction(nominal)
         self.bound = perturbation_bound(ctx.robot, ctx.uncertainty, nominal.theta, params)
         self.lambda_m, self.lambda_M = inertia_eigen_range(ctx.robot, ctx.uncertainty)
-        self.tags = self.tags.replace(theory={"ultimate_bound": (
-            float(np.sqrt(self.lambda_M / self.lambda_m) / params.kappa_p) if self.lambda_m > 0 else float("nan"))})
+        self.tags = self.tags.replace(
+            theory={
+                "ultimate_bound": (
+                    float(np.sqrt(self.lambda_M / self.lambda_m) / params.kappa_p)
+                    if self.lambda_m > 0
+                    else float("nan")
+                )
+            }
+        )
         self._rows = np.zeros((5, n))  # e, ė, r, q̇_a, q̈_a (robctl.kernels.tracking_errors)
         self.e, self.de, self.r, self.dq_a, self.ddq_a = self._rows
         self._reference = compile_kernel(passivity_reference, REFERENCE_SIGNATURE)
@@ -175,8 +184,9 @@ class IaPassivityBased(Controller, BoundingController):
 
     def _rnea_nominal(self) -> np.ndarray:
         """M0 q̈_a + C0 q̇_a + f0 + g0 (n,) N·m by RNEA and polarisation (when the bound built no Y)."""
-        torque = passivity_torque(self._model, self._data, self._q, self._dq, self.dq_a, self.ddq_a,
-                                  self._passivity, self._work)
+        torque = passivity_torque(
+            self._model, self._data, self._q, self._dq, self.dq_a, self.ddq_a, self._passivity, self._work
+        )
         torque += self._friction(self._dq)
         return torque
 
@@ -187,4 +197,3 @@ class IaPassivityBased(Controller, BoundingController):
     def constants(self) -> dict[str, Any]:
         """λm, λM (estimated over the told set, kg·m²) behind the ultimate bound, and β."""
         return {"lambda_m": self.lambda_m, "lambda_M": self.lambda_M, "inflate": self.params.inflate}
-

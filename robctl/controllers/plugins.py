@@ -56,8 +56,7 @@ def entry_points(builtin: Collection[str] = ()) -> dict[str, importlib.metadata.
         Built-in kinds: entry points of these names are left out (a built-in
         kind always wins; `shadowing_entry_points` lists them).
     """
-    return {ep.name: ep for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP)
-            if ep.name not in builtin}
+    return {ep.name: ep for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP) if ep.name not in builtin}
 
 
 def shadowing_entry_points(builtin: Collection[str]) -> dict[str, importlib.metadata.EntryPoint]:
@@ -71,9 +70,11 @@ def shadowing_warnings(builtin: Collection[str]) -> list[str]:
     for name, ep in sorted(shadowing_entry_points(builtin).items()):
         dist = getattr(ep, "dist", None)
         source = f" of distribution '{dist.name}'" if dist is not None and getattr(dist, "name", None) else ""
-        lines.append(f"entry point '{name}' = '{ep.value}'{source} in group '{ENTRY_POINT_GROUP}' is ignored: "
-                     f"'{name}' is a built-in controller kind, which always wins (name it with kind: "
-                     f"'{ep.value}', or register it under another name)")
+        lines.append(
+            f"entry point '{name}' = '{ep.value}'{source} in group '{ENTRY_POINT_GROUP}' is ignored: "
+            f"'{name}' is a built-in controller kind, which always wins (name it with kind: "
+            f"'{ep.value}', or register it under another name)"
+        )
     return lines
 
 
@@ -94,8 +95,10 @@ def unknown_kind_message(kind: str, builtin: Collection[str]) -> str:
     head = f"unknown kind '{kind}'"
     module, dot, name = kind.rpartition(".")
     if dot and module and name and ":" not in kind and kind not in builtin:
-        return (f"{head} (did you mean '{module}:{name}'? a class outside robctl is named "
-                "'package.module:ClassName', with a colon before the class)")
+        return (
+            f"{head} (did you mean '{module}:{name}'? a class outside robctl is named "
+            "'package.module:ClassName', with a colon before the class)"
+        )
     known = list(builtin) + sorted(set(entry_points(builtin)) - set(builtin))
     return head + did_you_mean(kind, known)
 
@@ -124,8 +127,9 @@ def load_plugin(kind: str) -> type[Controller]:
     if missing:
         target = plugin_target(kind)
         named = f"'{target}'" + (f" (controller '{kind}')" if target != kind else "")
-        raise SpecError(f"{named} is an abstract class: it does not implement {', '.join(missing)}, "
-                        "so it cannot be built")
+        raise SpecError(
+            f"{named} is an abstract class: it does not implement {', '.join(missing)}, so it cannot be built"
+        )
     return cls
 
 
@@ -142,16 +146,20 @@ def load_plugin_class(kind: str) -> type[Controller]:
     """
     target = plugin_target(kind)
     if target is None:
-        raise SpecError(unknown_kind_message(kind, ()) + f"; a controller is a built-in kind, an "
-                        f"'{ENTRY_POINT_GROUP}' entry point or 'package.module:ClassName'")
+        raise SpecError(
+            unknown_kind_message(kind, ()) + f"; a controller is a built-in kind, an "
+            f"'{ENTRY_POINT_GROUP}' entry point or 'package.module:ClassName'"
+        )
     module_name, _, attr = target.partition(":")
     try:
         module = importlib.import_module(module_name)
     except Exception as err:  # noqa: BLE001  (any failure importing the user's module is bad input)
-        raise SpecError(f"cannot import module '{module_name}' of controller '{kind}' "
-                        f"({type(err).__name__}: {err}) in {sys.executable} on host {platform.node()}; "
-                        "it must be importable where the run "
-                        "executes (on a Dask worker: in the worker's environment)") from None
+        raise SpecError(
+            f"cannot import module '{module_name}' of controller '{kind}' "
+            f"({type(err).__name__}: {err}) in {sys.executable} on host {platform.node()}; "
+            "it must be importable where the run "
+            "executes (on a Dask worker: in the worker's environment)"
+        ) from None
     obj: Any = module
     for part in attr.split("."):
         obj = getattr(obj, part, None)
@@ -193,8 +201,9 @@ def construct_controller(cls: type[Controller], params: ControllerParams, ctx: A
 def plugin_params_model(kind: str) -> type[ControllerParams]:
     """The plugin's ``Params`` with ``kind: Literal[kind]`` added (or replaced), for validation."""
     cls = load_plugin(kind)
-    model = pydantic.create_model(cls.Params.__name__, __base__=cls.Params, __module__=cls.Params.__module__,
-                                  kind=(Literal[kind], kind))  # type: ignore[valid-type]
+    model = pydantic.create_model(
+        cls.Params.__name__, __base__=cls.Params, __module__=cls.Params.__module__, kind=(Literal[kind], kind)
+    )  # type: ignore[valid-type]
     _PLUGIN_MODELS.add(model)
     return model
 
@@ -209,8 +218,9 @@ def passthrough_plugin_params(value: Any, handler: Callable[[Any], Any]) -> Any:
     return handler(value)
 
 
-def validate_entry(entry: Mapping[str, Any], kind: str, marks: Mapping[KeyPath, int] | None,
-                   filename: str, where: KeyPath) -> ControllerParams:
+def validate_entry(
+    entry: Mapping[str, Any], kind: str, marks: Mapping[KeyPath, int] | None, filename: str, where: KeyPath
+) -> ControllerParams:
     """Validate one controller entry (mapping with ``kind: <plugin>``) found at key path ``where``.
 
     Raises
@@ -223,16 +233,20 @@ def validate_entry(entry: Mapping[str, Any], kind: str, marks: Mapping[KeyPath, 
         model = plugin_params_model(kind)
     except SpecError as err:
         raise _located(err.message, where + ("kind",), marks, filename) from None
-    sub_marks = {p[len(where):]: line for p, line in (marks or {}).items() if p[:len(where)] == where}
+    sub_marks = {p[len(where) :]: line for p, line in (marks or {}).items() if p[: len(where)] == where}
     try:
         return model.model_validate(dict(entry))
     except pydantic.ValidationError as err:
         raise validation_error_to_spec_error(err, sub_marks, filename, where, model=model) from None
 
 
-def resolve_plugin_entries(data: dict[str, Any], model: type[pydantic.BaseModel],
-                           marks: Mapping[KeyPath, int] | None, filename: str,
-                           builtin: Mapping[str, Any]) -> dict[str, Any]:
+def resolve_plugin_entries(
+    data: dict[str, Any],
+    model: type[pydantic.BaseModel],
+    marks: Mapping[KeyPath, int] | None,
+    filename: str,
+    builtin: Mapping[str, Any],
+) -> dict[str, Any]:
     """A copy of spec ``data`` with every plugin controller entry replaced by its validated parameters.
 
     Parameters
@@ -279,8 +293,13 @@ def _located(message: str, path: KeyPath, marks: Mapping[KeyPath, int] | None, f
     return SpecError(message, path=format_path(path), file=filename, line=line_for(marks, path) if marks else None)
 
 
-def _collect(data: Any, model: type[pydantic.BaseModel], where: KeyPath,
-             found: list[tuple[KeyPath, dict[str, Any]]], builtin: Mapping[str, Any]) -> None:
+def _collect(
+    data: Any,
+    model: type[pydantic.BaseModel],
+    where: KeyPath,
+    found: list[tuple[KeyPath, dict[str, Any]]],
+    builtin: Mapping[str, Any],
+) -> None:
     """Append (key path, entry) of every plugin controller entry under ``data``."""
     if not isinstance(data, dict):
         return
@@ -297,8 +316,9 @@ def _collect(data: Any, model: type[pydantic.BaseModel], where: KeyPath,
             _collect(value, tp, where + (name,), found, builtin)
 
 
-def _add_if_plugin(entry: Any, path: KeyPath, found: list[tuple[KeyPath, dict[str, Any]]],
-                   builtin: Mapping[str, Any]) -> None:
+def _add_if_plugin(
+    entry: Any, path: KeyPath, found: list[tuple[KeyPath, dict[str, Any]]], builtin: Mapping[str, Any]
+) -> None:
     """Append ``(path, entry)`` if ``entry`` names a plugin; an unknown string kind is an `_UnknownKind`."""
     if not (isinstance(entry, dict) and isinstance(entry.get("kind"), str)) or entry["kind"] in builtin:
         return

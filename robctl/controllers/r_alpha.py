@@ -54,8 +54,9 @@ class RAlphaParams(ControllerParams):
     r: float = Field(0.3, description="prescribed tolerance r on ‖e‖, rad")
     Lambda: PerJoint | None = Field(None, description="Λ (diagonal), 1/s; default α; must be ≥ α")
     Q: PerJoint | None = Field(None, description="Q (diagonal), N·m·s/rad; default α β1; must be ≥ α β1")
-    delta: float | None = Field(None, description="δ, N·m·rad/s (units of ρ‖r‖); default and maximum "
-                                "(α r)² λ_min(Q) β0/β1")
+    delta: float | None = Field(
+        None, description="δ, N·m·rad/s (units of ρ‖r‖); default and maximum (α r)² λ_min(Q) β0/β1"
+    )
     samples: int = Field(100_000, ge=1, description="(state, parameter) samples for β0…β3")
     seed: Seed = Field(0, description="seed of the offline sampling")
     state_box: StateBoxSpec = Field(StateBoxSpec(), description="where β0…β3 are sampled")
@@ -76,8 +77,11 @@ def r_alpha_delta_max(alpha: float, r: float, q_min: float, bounds: RAlphaBounds
 
 def r_alpha_rho(beta: RAlphaBounds, ddq_a: np.ndarray, dq_a: np.ndarray, dq: np.ndarray) -> float:
     """ρ = β1‖q̈_a‖ + β2‖q̇_a‖‖q̇‖ + β3, N·m (seed 001 §IV-A-2)."""
-    return (beta.beta1 * float(np.sqrt(ddq_a.dot(ddq_a)))
-            + beta.beta2 * float(np.sqrt(dq_a.dot(dq_a) * dq.dot(dq))) + beta.beta3)
+    return (
+        beta.beta1 * float(np.sqrt(ddq_a.dot(ddq_a)))
+        + beta.beta2 * float(np.sqrt(dq_a.dot(dq_a) * dq.dot(dq)))
+        + beta.beta3
+    )
 
 
 class RAlpha(Controller):
@@ -86,10 +90,24 @@ class RAlpha(Controller):
     Params = RAlphaParams
     tags = ControllerTags(
         description="Zenieh–Corless r-α robust tracker, sampled β0…β3 (seed 002 §3, seed 001 §IV-A-2)",
-        logging=LoggingTags(constant_units={
-            "bound_method": "", "samples": "count", "beta0": "kg*m^2", "beta1": "kg*m^2",
-            "beta2": "kg*m^2", "beta3": "N*m", "alpha": "1/s", "r": "rad", "Lambda": "1/s",
-            "Q": "N*m*s/rad", "delta": "N*m*rad/s", "delta_max": "N*m*rad/s", **StateBox.CONSTANT_UNITS}))
+        logging=LoggingTags(
+            constant_units={
+                "bound_method": "",
+                "samples": "count",
+                "beta0": "kg*m^2",
+                "beta1": "kg*m^2",
+                "beta2": "kg*m^2",
+                "beta3": "N*m",
+                "alpha": "1/s",
+                "r": "rad",
+                "Lambda": "1/s",
+                "Q": "N*m*s/rad",
+                "delta": "N*m*rad/s",
+                "delta_max": "N*m*rad/s",
+                **StateBox.CONSTANT_UNITS,
+            }
+        ),
+    )
 
     def __init__(self, params: RAlphaParams, ctx: ControllerContext) -> None:
         super().__init__(params, ctx)
@@ -97,8 +115,7 @@ class RAlpha(Controller):
         self.box = build_state_box(params.state_box, n, ctx.reference)
         self.beta = r_alpha_bounds(ctx.robot, ctx.uncertainty, self.box, params.samples, params.seed)
         if not self.beta.beta0 > 0:
-            raise SpecError("the sampled λ_min(M) is not positive: the set admits a singular inertia",
-                            path="samples")
+            raise SpecError("the sampled λ_min(M) is not positive: the set admits a singular inertia", path="samples")
         self.Lambda = self._gain(params.Lambda, params.alpha, params.alpha, "Lambda", "α")
         alpha_beta1 = params.alpha * self.beta.beta1
         self.Q = self._gain(params.Q, alpha_beta1, alpha_beta1, "Q", "α β1")
@@ -125,10 +142,10 @@ class RAlpha(Controller):
         np.subtract(ref.q, meas.q, out=e)
         np.subtract(ref.dq, meas.dq, out=de)
         np.multiply(self.Lambda, e, out=self._dq_a)
-        np.add(de, self._dq_a, out=r)               # r = ė + Λe
-        self._dq_a += ref.dq                        # q̇_a = q̇_d + Λe
+        np.add(de, self._dq_a, out=r)  # r = ė + Λe
+        self._dq_a += ref.dq  # q̇_a = q̇_d + Λe
         np.multiply(self.Lambda, de, out=self._ddq_a)
-        self._ddq_a += ref.ddq                      # q̈_a = q̈_d + Λė
+        self._ddq_a += ref.ddq  # q̈_a = q̈_d + Λė
         rho = r_alpha_rho(self.beta, self._ddq_a, self._dq_a, meas.dq)
         r_norm = float(np.sqrt(r.dot(r)))
         np.multiply(self.Q, r, out=self.command)
@@ -145,9 +162,17 @@ class RAlpha(Controller):
         """β0…β3, the design (Λ, Q, δ) and the sampled box."""
         b, p = self.beta, self.params
         out: dict[str, object] = {
-            "bound_method": "sampling", "samples": p.samples, "beta0": b.beta0, "beta1": b.beta1,
-            "beta2": b.beta2, "beta3": b.beta3, "alpha": p.alpha, "r": p.r,
-            "Lambda": self.Lambda.tolist(), "Q": self.Q.tolist(), "delta": self.delta,
+            "bound_method": "sampling",
+            "samples": p.samples,
+            "beta0": b.beta0,
+            "beta1": b.beta1,
+            "beta2": b.beta2,
+            "beta3": b.beta3,
+            "alpha": p.alpha,
+            "r": p.r,
+            "Lambda": self.Lambda.tolist(),
+            "Q": self.Q.tolist(),
+            "delta": self.delta,
             "delta_max": self.delta_max,
         }
         out.update(self.box.as_constants())

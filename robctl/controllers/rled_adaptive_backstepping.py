@@ -138,8 +138,8 @@ class HighPassObserver:
         self.p, self.k0 = p, k0
         a = np.exp(-k0 * dt)
         c = p * k0 - k0 * k0
-        i0 = (1.0 - a) / k0                       # ∫₀^dt e^{−k0(dt−τ)} dτ
-        i1 = (dt / k0 - (1.0 - a) / k0**2) / dt   # ∫₀^dt e^{−k0(dt−τ)} τ dτ / dt
+        i0 = (1.0 - a) / k0  # ∫₀^dt e^{−k0(dt−τ)} dτ
+        i1 = (dt / k0 - (1.0 - a) / k0**2) / dt  # ∫₀^dt e^{−k0(dt−τ)} τ dτ / dt
         self.a, self.b_prev, self.b_new = a, c * (i0 - i1), c * i1
         self.p_minus_k0 = p - k0
         self.out = np.zeros(p.size)
@@ -180,11 +180,11 @@ class RledAdaptiveBacksteppingParams(ControllerParams):
     k0: PerJoint = Field(200.0, description="observer gain k0 of eq. (18), 1/s")
     k1: PerJoint = Field(2.0, description="damping of the desired current, eq. (13), A·s/rad")
     k2: PerJoint = Field(10.0, description="current-error feedback of the voltage, eq. (19), V/A")
-    gamma1: float | list[float] = Field(1.0, description="mechanical adaptation γ1, one or one per "
-                                                         "generator of the told parameter set")
+    gamma1: float | list[float] = Field(
+        1.0, description="mechanical adaptation γ1, one or one per generator of the told parameter set"
+    )
     gamma2: float = Field(1.0, ge=0, description="adaptation γ2 of Θ_T = 1/K_T")
-    gamma3: float | list[float] = Field(1.0, description="electrical adaptation γ3: one, or three "
-                                                         "(for R, K_B, L)")
+    gamma3: float | list[float] = Field(1.0, description="electrical adaptation γ3: one, or three (for R, K_B, L)")
     projection: bool = Field(True, description="keep the estimates in the told set")
 
 
@@ -210,13 +210,15 @@ class RledAdaptiveBackstepping(PositionCurrentVoltageController):
     Params = RledAdaptiveBacksteppingParams
     tags = PositionCurrentVoltageController.tags.replace(
         description="adaptive backstepping for DC-motor-driven robots from q and I (seed 004 §III-A)",
-        logging={"constant_units": {"n_estimates": "count", "observer_pole_per_s": "1/s"}})
+        logging={"constant_units": {"n_estimates": "count", "observer_pole_per_s": "1/s"}},
+    )
 
     def __init__(self, params: RledAdaptiveBacksteppingParams, ctx: ControllerContext) -> None:
         super().__init__(params, ctx)
         n = self.n
         self.p, self.k0, self.k1, self.k2 = positive_per_joint(
-            {"p": params.p, "k0": params.k0, "k1": params.k1, "k2": params.k2}, n)
+            {"p": params.p, "k0": params.k0, "k1": params.k1, "k2": params.k2}, n
+        )
         Z = ctx.uncertainty.parameters
         self.G, self.theta0 = Z.generators, ctx.nominal.theta.copy()
         self.gamma1 = non_negative_values(params.gamma1, Z.k, "gamma1", "generator")
@@ -242,10 +244,11 @@ class RledAdaptiveBackstepping(PositionCurrentVoltageController):
         # δ is measured from θ0 = centre + G δ0: the set is δ ∈ [−1 − δ0, 1 − δ0] (unbounded if θ0 ∉ set)
         d0 = ctx.uncertainty.parameters.coefficients(self.theta0)
         k = self.G.shape[1]
-        self.delta_bounds = ((-1.0 - d0, 1.0 - d0) if d0 is not None
-                             else (np.full(k, -np.inf), np.full(k, np.inf)))
-        self.theta_e_bounds = (np.concatenate([lower[R], gear * lower[K_B], lower[L]]),
-                               np.concatenate([upper[R], gear * upper[K_B], upper[L]]))
+        self.delta_bounds = (-1.0 - d0, 1.0 - d0) if d0 is not None else (np.full(k, -np.inf), np.full(k, np.inf))
+        self.theta_e_bounds = (
+            np.concatenate([lower[R], gear * lower[K_B], lower[L]]),
+            np.concatenate([upper[R], gear * upper[K_B], upper[L]]),
+        )
 
     def _buffers(self, n: int, k: int, p: int) -> None:
         """Every array `compute` writes, allocated once (the step makes no temporaries but Pinocchio's)."""
@@ -266,8 +269,8 @@ class RledAdaptiveBackstepping(PositionCurrentVoltageController):
         self._free, self._clamped = np.ones(n, dtype=bool), np.zeros(n, dtype=bool)
         self._rate, self._emf_term = np.zeros(n), np.zeros(n)
         self._theta_e_step = np.zeros(3 * n)
-        self._theta_e_step_rows = self._theta_e_step.reshape(3, n)   # rows R, K_B, L
-        self._shifted = np.zeros((6, n))    # reference ± h·(q̇_d, q̈_d, q⃛_d) for Ẏ_d
+        self._theta_e_step_rows = self._theta_e_step.reshape(3, n)  # rows R, K_B, L
+        self._shifted = np.zeros((6, n))  # reference ± h·(q̇_d, q̈_d, q⃛_d) for Ẏ_d
         self._Y_plus = np.zeros((n, p))
         self.e = self.add_signal("e", (n,), unit="rad")
         self.dq_hat = self.add_signal("dq_hat", (n,), unit="rad/s")
@@ -279,9 +282,12 @@ class RledAdaptiveBackstepping(PositionCurrentVoltageController):
 
     def initial_state(self) -> RledAdaptiveBacksteppingState:
         """Estimates at the nominal values; the observer and the auxiliary states start at the first sample."""
-        return RledAdaptiveBacksteppingState(observer=self.observer.initial_state(),
-                                             delta=np.zeros(self.G.shape[1]), theta_t=self.inv_kt0.copy(),
-                                             theta_e=self.theta_e0.copy())
+        return RledAdaptiveBacksteppingState(
+            observer=self.observer.initial_state(),
+            delta=np.zeros(self.G.shape[1]),
+            theta_t=self.inv_kt0.copy(),
+            theta_e=self.theta_e0.copy(),
+        )
 
     def _desired_regressor(self, ref: ReferenceSample) -> None:
         """Y_dG, y0 and their time derivatives along the reference (into buffers)."""
@@ -290,10 +296,13 @@ class RledAdaptiveBackstepping(PositionCurrentVoltageController):
         np.dot(Yf, self.theta0, out=self.y0)
         h, s = REGRESSOR_DIFF_STEP_S, self._shifted
         q_p, dq_p, ddq_p, q_m, dq_m, ddq_m = s
-        for x, dx, plus, minus in ((ref.q, ref.dq, q_p, q_m), (ref.dq, ref.ddq, dq_p, dq_m),
-                                   (ref.ddq, ref.dddq, ddq_p, ddq_m)):
-            np.multiply(dx, h, out=minus)     # h·ẋ
-            np.add(x, minus, out=plus)        # x + h·ẋ
+        for x, dx, plus, minus in (
+            (ref.q, ref.dq, q_p, q_m),
+            (ref.dq, ref.ddq, dq_p, dq_m),
+            (ref.ddq, ref.dddq, ddq_p, ddq_m),
+        ):
+            np.multiply(dx, h, out=minus)  # h·ẋ
+            np.add(x, minus, out=plus)  # x + h·ẋ
             np.subtract(x, minus, out=minus)  # x − h·ẋ
         Yp = self._Y_plus
         Yp[:] = self.regressor(q_p, dq_p, ddq_p)
@@ -313,14 +322,14 @@ class RledAdaptiveBackstepping(PositionCurrentVoltageController):
             st.theta_t += np.multiply(self._two_g2 * x1, self.y0, out=work)
             st.started = True
         delta = self.delta_used
-        np.subtract(st.delta, psi_m, out=delta)                        # δ̌ = δ̂ − Ψ_M
+        np.subtract(st.delta, psi_m, out=delta)  # δ̌ = δ̂ − Ψ_M
         if self.params.projection:  # project the corrected estimate, move the auxiliary with it
             np.clip(delta, *self.delta_bounds, out=delta)
             np.add(delta, psi_m, out=st.delta)
-        np.add(self.y0, np.dot(Yd, delta, out=work), out=w)               # w = y0 + Y_d δ̌
-        psi_t = np.multiply(x1, self._two_g2, out=self._psi_t)            # Ψ_T = 2γ2 x̄1 ∘ w
+        np.add(self.y0, np.dot(Yd, delta, out=work), out=w)  # w = y0 + Y_d δ̌
+        psi_t = np.multiply(x1, self._two_g2, out=self._psi_t)  # Ψ_T = 2γ2 x̄1 ∘ w
         psi_t *= w
-        theta_t = np.subtract(st.theta_t, psi_t, out=self._theta_t)   # Θ̌_T = Θ̂_T − Ψ_T
+        theta_t = np.subtract(st.theta_t, psi_t, out=self._theta_t)  # Θ̌_T = Θ̂_T − Ψ_T
         if self.params.projection:
             lo, hi = self.theta_t_bounds
             free = np.greater(theta_t, lo, out=self._free)
@@ -330,39 +339,40 @@ class RledAdaptiveBackstepping(PositionCurrentVoltageController):
             np.add(theta_t, psi_t, out=st.theta_t)
         current_des = self.current_des
         np.multiply(theta_t, w, out=current_des)
-        current_des -= np.multiply(self.k1, x2h, out=work)               # (13)
-        x3 = np.subtract(meas.current, current_des, out=self.current_error)   # x̄3
+        current_des -= np.multiply(self.k1, x2h, out=work)  # (13)
+        x3 = np.subtract(meas.current, current_des, out=self.current_error)  # x̄3
         # computable part of dI*/dt (x̄2 -> x̂̄2, ē2 -> 0)
         yd_x2h = np.dot(Yd.T, x2h, out=self._yd_x2h)
         ddelta_c = np.multiply(self._neg_g1, yd_x2h, out=self._ddelta_c)
         np.add(self.dy0, np.dot(self.dYd, delta, out=work), out=self.dw)
-        self.dw += np.dot(Yd, ddelta_c, out=work)                        # ẇ_c
+        self.dw += np.dot(Yd, ddelta_c, out=work)  # ẇ_c
         dtheta_t_c = np.multiply(x2h, self._neg_g2, out=self._dtheta_t)
         dtheta_t_c *= w
         if self.params.projection:
-            np.copyto(dtheta_t_c, 0.0, where=self._clamped)               # frozen where Θ̌_T is clamped
-        di_des = dtheta_t_c                                               # İ*_c, in place
+            np.copyto(dtheta_t_c, 0.0, where=self._clamped)  # frozen where Θ̌_T is clamped
+        di_des = dtheta_t_c  # İ*_c, in place
         di_des *= w
         di_des += np.multiply(theta_t, self.dw, out=work)
         y_e, theta_e = self.y_e, st.theta_e
-        y_e[:n], y_e[2 * n:] = meas.current, di_des
-        y_dq = y_e[n:2 * n]
+        y_e[:n], y_e[2 * n :] = meas.current, di_des
+        y_dq = y_e[n : 2 * n]
         np.multiply(self.p, x1, out=y_dq)
         np.subtract(ref.dq, y_dq, out=y_dq)
         v, emf = self.command, self._emf_term
-        np.multiply(theta_e[:n], y_e[:n], out=v)                         # Y_E Θ̂_E
-        np.multiply(theta_e[n:2 * n], y_dq, out=emf)
-        emf += np.multiply(theta_e[2 * n:], y_e[2 * n:], out=work)
+        np.multiply(theta_e[:n], y_e[:n], out=v)  # Y_E Θ̂_E
+        np.multiply(theta_e[n : 2 * n], y_dq, out=emf)
+        emf += np.multiply(theta_e[2 * n :], y_e[2 * n :], out=work)
         v += emf
-        v -= np.multiply(self.k2, x3, out=work)                           # (19)
+        v -= np.multiply(self.k2, x3, out=work)  # (19)
         self._log(x1, x2h, ref, delta, theta_t, theta_e)
         self._update(x1, x2h, yd_x2h, w, x3, theta_e)
 
-    def _update(self, x1: np.ndarray, x2h: np.ndarray, yd_x2h: np.ndarray, w: np.ndarray, x3: np.ndarray,
-                theta_e: np.ndarray) -> None:
+    def _update(
+        self, x1: np.ndarray, x2h: np.ndarray, yd_x2h: np.ndarray, w: np.ndarray, x3: np.ndarray, theta_e: np.ndarray
+    ) -> None:
         """Explicit-Euler step of (15), (16), (17); ``yd_x2h`` is Y_dᵀ x̂̄2 (k,)."""
         st, Yd, work, k_work = self.state, self.Yd, self._n_work, self._k_work
-        step = np.dot(self.dYd.T, x1, out=k_work)                         # (15)
+        step = np.dot(self.dYd.T, x1, out=k_work)  # (15)
         step *= 2.0
         px1 = np.dot(Yd.T, np.multiply(self.p, x1, out=work), out=self._k_work2)
         px1 *= 2.0
@@ -370,7 +380,7 @@ class RledAdaptiveBackstepping(PositionCurrentVoltageController):
         step += yd_x2h
         step *= self._dt_g1
         st.delta += step
-        rate = np.multiply(self._two_p, x1, out=self._rate)               # (16)
+        rate = np.multiply(self._two_p, x1, out=self._rate)  # (16)
         np.subtract(x2h, rate, out=rate)
         rate *= w
         two_x1 = np.multiply(x1, 2.0, out=work)
@@ -379,13 +389,20 @@ class RledAdaptiveBackstepping(PositionCurrentVoltageController):
         rate *= self._dt_g2
         st.theta_t += rate
         change = np.multiply(self._dt_g3, self.y_e, out=self._theta_e_step)  # (17)
-        self._theta_e_step_rows *= x3                                     # x̄3 once for each of R, K_B, L
+        self._theta_e_step_rows *= x3  # x̄3 once for each of R, K_B, L
         theta_e -= change
         if self.params.projection:
             np.clip(theta_e, *self.theta_e_bounds, out=theta_e)
 
-    def _log(self, x1: np.ndarray, x2h: np.ndarray, ref: ReferenceSample, delta: np.ndarray,
-             theta_t: np.ndarray, theta_e: np.ndarray) -> None:
+    def _log(
+        self,
+        x1: np.ndarray,
+        x2h: np.ndarray,
+        ref: ReferenceSample,
+        delta: np.ndarray,
+        theta_t: np.ndarray,
+        theta_e: np.ndarray,
+    ) -> None:
         np.negative(x1, out=self.e)
         np.subtract(x2h, np.multiply(self.p, x1, out=self._n_work), out=self.dq_hat)
         self.dq_hat += ref.dq

@@ -61,13 +61,15 @@ class RledPassivityObserver(PositionCurrentVoltageController):
 
     Params = RledPassivityObserverParams
     tags = PositionCurrentVoltageController.tags.replace(
-        description="passivity-based tracking with the eq. (18) observer, nominal motor model (seed 004 Fig. 1)")
+        description="passivity-based tracking with the eq. (18) observer, nominal motor model (seed 004 Fig. 1)"
+    )
 
     def __init__(self, params: RledPassivityObserverParams, ctx: ControllerContext) -> None:
         super().__init__(params, ctx)
         n = self.n
         self.p, self.k0, self.kd, self.k2 = positive_per_joint(
-            {"p": params.p, "k0": params.k0, "kd": params.kd, "k2": params.k2}, n)
+            {"p": params.p, "k0": params.k0, "kd": params.kd, "k2": params.k2}, n
+        )
         motors = ctx.motors
         self.R0, self.L0 = motors.R.copy(), motors.L.copy()
         self.kt0, self.kb0 = motors.torque_constant, motors.emf_constant
@@ -94,10 +96,10 @@ class RledPassivityObserver(PositionCurrentVoltageController):
         np.subtract(meas.q, ref.q, out=x1)
         x2h = self.observer.estimate(x1, st.observer)
         dq_hat = self.dq_hat
-        np.subtract(ref.dq, np.multiply(self.p, x1, out=tmp), out=self.v_r)       # q̇_r
-        np.add(self.v_r, x2h, out=dq_hat)                                          # q̂̇
+        np.subtract(ref.dq, np.multiply(self.p, x1, out=tmp), out=self.v_r)  # q̇_r
+        np.add(self.v_r, x2h, out=dq_hat)  # q̂̇
         np.subtract(dq_hat, ref.dq, out=tmp)
-        np.subtract(ref.ddq, np.multiply(self.p, tmp, out=tmp), out=self.a_r)     # q̈_r
+        np.subtract(ref.ddq, np.multiply(self.p, tmp, out=tmp), out=self.a_r)  # q̈_r
         tau = self._passivity_torque(meas.q, dq_hat)
         tau -= np.multiply(self.kd, x2h, out=tmp)
         current_des = self.current_des
@@ -113,7 +115,7 @@ class RledPassivityObserver(PositionCurrentVoltageController):
         np.subtract(meas.current, current_des, out=self.current_error)
         v, terms = self.command, self._terms
         np.multiply(self.R0, meas.current, out=v)
-        np.multiply(self.kb0, dq_hat, out=terms)                      # N K_B0 q̂̇ + L0 İ* − k2 (I − I*)
+        np.multiply(self.kb0, dq_hat, out=terms)  # N K_B0 q̂̇ + L0 İ* − k2 (I − I*)
         terms += np.multiply(self.L0, di_des, out=tmp)
         terms -= np.multiply(self.k2, self.current_error, out=tmp)
         v += terms
@@ -129,9 +131,9 @@ class RledPassivityObserver(PositionCurrentVoltageController):
         crba = pin.crba(nominal.model, nominal.data, q)
         upper, lower = self._M_parts
         upper.fill(0.0)
-        np.copyto(upper, crba, where=self._upper)                     # triu(M)
+        np.copyto(upper, crba, where=self._upper)  # triu(M)
         lower.fill(0.0)
-        np.copyto(lower, crba.T, where=self._strict_lower)            # triu(M, 1).T
+        np.copyto(lower, crba.T, where=self._strict_lower)  # triu(M, 1).T
         np.add(upper, lower, out=M)
         C = pin.computeCoriolisMatrix(nominal.model, nominal.data, q, dq_hat)
         np.matmul(M, self.a_r, out=tau)

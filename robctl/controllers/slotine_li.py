@@ -72,13 +72,13 @@ class SlidingReference:
     def update(self, meas: Measurement, ref: ReferenceSample) -> None:
         """Refill the buffers from meas.q, meas.dq and ref.q, ref.dq, ref.ddq."""
         e, de, v, a, lam = self.e, self.de, self.v, self.a, self.Lambda
-        np.subtract(meas.q, ref.q, out=e)            # q̃
+        np.subtract(meas.q, ref.q, out=e)  # q̃
         np.subtract(meas.dq, ref.dq, out=de)
         np.multiply(lam, e, out=v)
-        np.subtract(ref.dq, v, out=v)                # q̇_r = q̇_d − Λq̃
+        np.subtract(ref.dq, v, out=v)  # q̇_r = q̇_d − Λq̃
         np.multiply(lam, de, out=a)
-        np.subtract(ref.ddq, a, out=a)               # q̈_r = q̈_d − Λq̃̇
-        np.subtract(meas.dq, v, out=self.s)          # s = q̇ − q̇_r
+        np.subtract(ref.ddq, a, out=a)  # q̈_r = q̈_d − Λq̃̇
+        np.subtract(meas.dq, v, out=self.s)  # s = q̇ − q̇_r
 
 
 class SlotineLiParams(ControllerParams):
@@ -87,8 +87,9 @@ class SlotineLiParams(ControllerParams):
     kind: Literal["slotine_li"] = "slotine_li"
     Lambda: PerJoint = Field(5.0, description="Λ of q̇_r = q̇_d − Λq̃ (diagonal), 1/s")
     K: PerJoint = Field(20.0, description="K_D of −K_D s, N·m·s/rad")
-    gamma: float | list[float] = Field(1.0, description="adaptation gain Γ: one value or one per "
-                                                        "parameter of θ (diagonal)")
+    gamma: float | list[float] = Field(
+        1.0, description="adaptation gain Γ: one value or one per parameter of θ (diagonal)"
+    )
     projection: bool = Field(False, description="clip θ̂ to the told set's interval hull")
 
 
@@ -109,8 +110,9 @@ class SlotineLi(Controller):
         super().__init__(params, ctx)
         n, p = self.n, ctx.robot.n_params
         self.Lambda, self.K = positive_per_joint({"Lambda": params.Lambda, "K": params.K}, n)
-        self.gamma = non_negative_values(params.gamma, p, "gamma",
-                                         f"parameter: {', '.join(ctx.robot.param_names[:3])}, …")
+        self.gamma = non_negative_values(
+            params.gamma, p, "gamma", f"parameter: {', '.join(ctx.robot.param_names[:3])}, …"
+        )
         self.theta0 = ctx.nominal.theta.copy()
         Z = ctx.uncertainty.parameters
         self.lower, self.upper = Z.center - Z.radius, Z.center + Z.radius

@@ -88,8 +88,9 @@ def parameter_deviation_bound(Z: ParameterZonotope, theta0: np.ndarray) -> tuple
     if Z.k <= VERTEX_LIMIT:
         vertices = Z.vertices() - np.asarray(theta0, dtype=float)
         return float(np.linalg.norm(vertices, axis=1).max()), "vertices"
-    spread = min(float(np.linalg.norm(Z.generators, axis=0).sum()),
-                 float(np.linalg.norm(Z.generators, 2)) * np.sqrt(Z.k))
+    spread = min(
+        float(np.linalg.norm(Z.generators, axis=0).sum()), float(np.linalg.norm(Z.generators, 2)) * np.sqrt(Z.k)
+    )
     return float(np.linalg.norm(offset)) + spread, "triangle"
 
 
@@ -110,8 +111,10 @@ class SpongRobust(Controller):
     Params = SpongRobustParams
     tags = ControllerTags(
         description="Spong (1992) regressor-based robust control, ρ from the set (seed 002 §5)",
-        logging=LoggingTags(constant_units={"rho": "‖θ − θ0‖ (θ's mixed units)", "rho_method": "",
-                                            "epsilon": "on ‖Yᵀσ‖ (mixed units)"}))
+        logging=LoggingTags(
+            constant_units={"rho": "‖θ − θ0‖ (θ's mixed units)", "rho_method": "", "epsilon": "on ‖Yᵀσ‖ (mixed units)"}
+        ),
+    )
 
     def __init__(self, params: SpongRobustParams, ctx: ControllerContext) -> None:
         super().__init__(params, ctx)
@@ -131,9 +134,9 @@ class SpongRobust(Controller):
 
     def compute(self, t: float, meas: Measurement, ref: ReferenceSample) -> None:
         sliding = self.sliding
-        sliding.update(meas, ref)                    # q̃ = q − q_d, v = q̇_d − Λq̃, a, σ = q̇ − v (eq. (5))
+        sliding.update(meas, ref)  # q̃ = q − q_d, v = q̇_d − Λq̃, a, σ = q̇ − v (eq. (5))
         Y = self.regressor(meas.q, meas.dq, sliding.v, sliding.a)
-        w = np.dot(self.sigma, Y, out=self._w)       # Yᵀσ
+        w = np.dot(self.sigma, Y, out=self._w)  # Yᵀσ
         spong_robust_term(w, self.rho, self.params.epsilon, self._u_r)
         np.add(self.theta0, self._u_r, out=self._theta)
         np.dot(Y, self._theta, out=self.command)

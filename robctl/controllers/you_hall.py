@@ -56,8 +56,7 @@ class YouHallParams(ControllerParams):
     sigma: float = Field(0.1, ge=0, description="η(0) of η = σ e^(−κt) (6), N·m")
     kappa: float = Field(0.0, ge=0, description="decay rate κ of η (6), 1/s")
     adaptive: bool = Field(True, description="adapt the bound coefficients by (5); else use `c`")
-    c: list[float] | None = Field(None, description="known bound coefficients c0…c_m (non-adaptive), "
-                                                    "N·m/rad^i")
+    c: list[float] | None = Field(None, description="known bound coefficients c0…c_m (non-adaptive), N·m/rad^i")
     P_s: list[float] = Field([15.0, 5.0, 5.0], min_length=1, description="adaptation gains (diagonal)")
     omega_s: float = Field(0.1, ge=0, description="σ-modification leakage ω_s of (5)")
     c_hat0: list[float] | None = Field(None, description="ĉ(0) (default zeros)")
@@ -66,8 +65,9 @@ class YouHallParams(ControllerParams):
     @classmethod
     def _known_bounds(cls, value: list[float] | None, info: ValidationInfo) -> list[float] | None:
         if value is not None and info.data.get("adaptive"):
-            raise ValueError("known bound coefficients are only used with adaptive: false "
-                             "(the adaptive law starts from c_hat0)")
+            raise ValueError(
+                "known bound coefficients are only used with adaptive: false (the adaptive law starts from c_hat0)"
+            )
         if value is not None and any(v < 0 for v in value):
             raise ValueError("bound coefficients must be non-negative")
         return value
@@ -117,7 +117,8 @@ class YouHall(Controller):
 
     Params = YouHallParams
     tags = ControllerTags(
-        description="You & Hall feedforward + PD + VS postcompensation, known or adaptive bounds (seed 000)")
+        description="You & Hall feedforward + PD + VS postcompensation, known or adaptive bounds (seed 000)"
+    )
 
     def __init__(self, params: YouHallParams, ctx: ControllerContext) -> None:
         super().__init__(params, ctx)
@@ -153,7 +154,7 @@ class YouHall(Controller):
 
     def compute(self, t: float, meas: Measurement, ref: ReferenceSample) -> None:
         p, sliding = self.params, self.sliding
-        sliding.update(meas, ref)                    # e_p = q − q_d, ė_r = q̇_d − F e_p, ë_r, e_s = q̇ − ė_r
+        sliding.update(meas, ref)  # e_p = q − q_d, ė_r = q̇_d − F e_p, ë_r, e_s = q̇ − ė_r
         e, de = sliding.e, sliding.de
         passivity_torque(self._model, self._data, ref.q, ref.dq, sliding.v, sliding.a, self.command, self._work)
         if self._friction.active:
@@ -166,7 +167,7 @@ class YouHall(Controller):
         self.command += postcompensation(self.e_s, phi, eta, self._tn)  # T̂_n (6)
         self.c_hat[:] = c
         self.phi_hat[...] = phi
-        if p.adaptive:                               # ĉ̇ = P_s(U_sᵀ‖e_s‖ − ω_s ĉ) (5)
+        if p.adaptive:  # ĉ̇ = P_s(U_sᵀ‖e_s‖ − ω_s ĉ) (5)
             s_norm = float(np.sqrt(self.e_s.dot(self.e_s)))
             rate = np.multiply(U, s_norm, out=self._rate)
             rate -= np.multiply(c, p.omega_s, out=self._leak)

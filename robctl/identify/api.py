@@ -24,14 +24,28 @@ from .spec import DataOptions, DerivativeFilter, FitOptions
 from .structure import load_structure
 
 
-def identify_data(data: Path | str | list[Path | str], robot: str | None = None, structure: str | None = None, *,
-                  norm: int = 1, safety_factor: float = 1.0, cutoff_hz: float = 10.0,
-                  filter: Literal["butterworth", "savgol"] = "butterworth", stride: int = 1, test_end: int = 0,
-                  validate: list[Path | str] | None = None, topic: str = "/joint_states",
-                  out: Path | str | None = None, force: bool = False, rate_hz: float | None = None,
-                  max_gap_s: float | None = None, window: tuple[float, float] | None = None,
-                  drop_nonfinite: bool = False, effort: Literal["torque", "current"] = "torque",
-                  torque_per_amp: dict[str, float] | None = None) -> IdentificationResult:
+def identify_data(
+    data: Path | str | list[Path | str],
+    robot: str | None = None,
+    structure: str | None = None,
+    *,
+    norm: int = 1,
+    safety_factor: float = 1.0,
+    cutoff_hz: float = 10.0,
+    filter: Literal["butterworth", "savgol"] = "butterworth",
+    stride: int = 1,
+    test_end: int = 0,
+    validate: list[Path | str] | None = None,
+    topic: str = "/joint_states",
+    out: Path | str | None = None,
+    force: bool = False,
+    rate_hz: float | None = None,
+    max_gap_s: float | None = None,
+    window: tuple[float, float] | None = None,
+    drop_nonfinite: bool = False,
+    effort: Literal["torque", "current"] = "torque",
+    torque_per_amp: dict[str, float] | None = None,
+) -> IdentificationResult:
     """``robctl identify`` as a function: fit the tightest set containing every measured torque.
 
     Parameters
@@ -82,18 +96,37 @@ def identify_data(data: Path | str | list[Path | str], robot: str | None = None,
     """
     paths = [Path(data)] if isinstance(data, (str, Path)) else [Path(p) for p in data]
     try:
-        options = FitOptions(structure="box", norm=norm, safety_factor=safety_factor, stride=stride,
-                             test_end_levels=test_end, filter=DerivativeFilter(method=filter, cutoff_hz=cutoff_hz))
-        ingest = DataOptions(rate_hz=rate_hz, max_gap_s=max_gap_s, window=window, drop_nonfinite=drop_nonfinite,
-                             effort=effort, torque_per_amp=torque_per_amp)
+        options = FitOptions(
+            structure="box",
+            norm=norm,
+            safety_factor=safety_factor,
+            stride=stride,
+            test_end_levels=test_end,
+            filter=DerivativeFilter(method=filter, cutoff_hz=cutoff_hz),
+        )
+        ingest = DataOptions(
+            rate_hz=rate_hz,
+            max_gap_s=max_gap_s,
+            window=window,
+            drop_nonfinite=drop_nonfinite,
+            effort=effort,
+            torque_per_amp=torque_per_amp,
+        )
     except ValidationError as err:
         first = err.errors()[0]
         raise SpecError(first["msg"], path=str(first["loc"][-1]) if first["loc"] else "window") from None
     rob = resolve_data_robot(paths, robot)
     if out is not None and refuse_non_regular(Path(out), "out") and not force:  # a FIFO: even with force
         raise SpecError(f"{out} exists (pass force=True to overwrite)", path="out")
-    result = identify_files(paths, rob, load_structure(structure, rob), options,
-                            [Path(p) for p in validate] if validate else None, topic=topic, data=ingest)
+    result = identify_files(
+        paths,
+        rob,
+        load_structure(structure, rob),
+        options,
+        [Path(p) for p in validate] if validate else None,
+        topic=topic,
+        data=ingest,
+    )
     if out is not None:
         refuse_nonfinite_set(result)
         write_uncertainty_yaml(result.uset, rob, Path(out))
@@ -107,9 +140,15 @@ def refuse_nonfinite_set(result: IdentificationResult) -> None:
     Ingest (`robctl.identify.ingest`) hands the fit finite data only; this is the last line of defence.
     """
     uset = result.uset
-    parts = {"parameter centre": uset.parameters.center, "generators": uset.parameters.generators,
-             "disturbance centre": uset.disturbance.center, "disturbance radius": uset.disturbance.radius}
+    parts = {
+        "parameter centre": uset.parameters.center,
+        "generators": uset.parameters.generators,
+        "disturbance centre": uset.disturbance.center,
+        "disturbance radius": uset.disturbance.radius,
+    }
     bad = [name for name, values in parts.items() if not np.all(np.isfinite(values))]
     if bad:
-        raise SpecError(f"the identified set has non-finite values ({', '.join(bad)}; solver status "
-                        f"{result.solution.status}): not written")
+        raise SpecError(
+            f"the identified set has non-finite values ({', '.join(bad)}; solver status "
+            f"{result.solution.status}): not written"
+        )

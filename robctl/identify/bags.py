@@ -113,8 +113,10 @@ def read_bag(path: Path, robot: Robot, topic: str = DEFAULT_TOPIC) -> BagLog:
                     seen_names.update(names)
                     continue
                 if len(msg.effort) != len(names) or len(msg.position) != len(names):
-                    raise SpecError(f"{path}: message {k} lacks position or effort for its joints "
-                                    "(identification needs measured torque)")
+                    raise SpecError(
+                        f"{path}: message {k} lacks position or effort for its joints "
+                        "(identification needs measured torque)"
+                    )
                 header_ns.append(int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec))
                 receive_ns.append(int(received))
                 index.append(k)
@@ -129,11 +131,14 @@ def read_bag(path: Path, robot: Robot, topic: str = DEFAULT_TOPIC) -> BagLog:
         if not skipped:
             raise SpecError(f"{path}: no messages on topic {topic}")
         missing = [name for name in robot.joint_names if name not in seen_names]
-        raise SpecError(f"{path}: no message on {topic} carries all joints of robot {robot.name} "
-                        f"(no joint {', '.join(missing) or 'set complete in one message'}; "
-                        f"joints in the bag: {', '.join(sorted(seen_names)) or 'none'})")
-    stamps, warnings = _stamps(np.array(header_ns, dtype=np.int64), np.array(receive_ns, dtype=np.int64),
-                               np.array(index), np.array(source))
+        raise SpecError(
+            f"{path}: no message on {topic} carries all joints of robot {robot.name} "
+            f"(no joint {', '.join(missing) or 'set complete in one message'}; "
+            f"joints in the bag: {', '.join(sorted(seen_names)) or 'none'})"
+        )
+    stamps, warnings = _stamps(
+        np.array(header_ns, dtype=np.int64), np.array(receive_ns, dtype=np.int64), np.array(index), np.array(source)
+    )
     order = np.argsort(stamps, kind="stable")  # publishers merged by stamp (receive order on ties)
     stamps = stamps[order]
     t = (stamps - stamps[0]) * 1e-9  # ns differences are exact, also for epoch stamps
@@ -168,7 +173,7 @@ def check_bag_files(path: Path) -> None:
         raise SpecError("relative_file_paths is not a list", file=str(metadata))
     root = path.resolve()
     for name in files:
-        storage = (path / str(name))
+        storage = path / str(name)
         if root not in storage.resolve().parents:
             raise SpecError(f"storage file {name!s} is outside the bag directory", file=str(metadata))
         check_input(storage, "bag file")
@@ -182,8 +187,9 @@ def _columns(names: list[str], joints: list[str]) -> list[int] | None:
         return None
 
 
-def _stamps(header: np.ndarray, receive: np.ndarray, index: np.ndarray,
-            source: np.ndarray) -> tuple[np.ndarray, list[str]]:
+def _stamps(
+    header: np.ndarray, receive: np.ndarray, index: np.ndarray, source: np.ndarray
+) -> tuple[np.ndarray, list[str]]:
     """Header stamps (ns), or the receive times where a header stamp is zero or goes backwards.
 
     "Backwards" is judged per connection (one recorded subscription, in
@@ -197,6 +203,9 @@ def _stamps(header: np.ndarray, receive: np.ndarray, index: np.ndarray,
     back.sort()
     if not zero.size and not back.size:
         return header, []
-    why = (f"header stamp zero in {zero.size} message(s) (first: message {index[zero[0]]})" if zero.size else
-           f"header stamps go backwards at message {index[back[0]]}")
+    why = (
+        f"header stamp zero in {zero.size} message(s) (first: message {index[zero[0]]})"
+        if zero.size
+        else f"header stamps go backwards at message {index[back[0]]}"
+    )
     return receive, [f"{why}: using the receive time the recorder logged for every message of this bag"]

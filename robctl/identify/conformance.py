@@ -119,8 +119,7 @@ class ConformanceProblem:
 
     def head(self, count: int) -> ConformanceProblem:
         """The problem on the first ``count`` samples."""
-        return ConformanceProblem(self.Z[:count], self.b[:count], self.lower, self.upper,
-                                  self.d_lower, self.d_upper)
+        return ConformanceProblem(self.Z[:count], self.b[:count], self.lower, self.upper, self.d_lower, self.d_upper)
 
 
 def build_problem(Y: np.ndarray, tau: np.ndarray, structure: Structure) -> ConformanceProblem:
@@ -172,8 +171,8 @@ class _Scaled:
         Z = prob.Z[:, :, excited]
         M, n, k = Z.shape
         self.M, self.n, self.k = M, n, k
-        self.s_b = float(np.sqrt(np.mean(prob.b ** 2))) or 1.0
-        self.sigma = np.sqrt(np.mean(Z ** 2, axis=(0, 1)))
+        self.s_b = float(np.sqrt(np.mean(prob.b**2))) or 1.0
+        self.sigma = np.sqrt(np.mean(Z**2, axis=(0, 1)))
         self.Zn = Z / self.sigma
         self.absZ = np.abs(self.Zn)
         self.b = prob.b / self.s_b
@@ -194,8 +193,8 @@ class _Scaled:
         """Mean width (normalised) as a linear cost on x."""
         k, n = self.k, self.n
         cost = np.zeros(self.nvar)
-        cost[k:2 * k] = 2.0 * self.absZ.mean(axis=(0, 1))
-        cost[2 * k + n:] = 2.0 / n
+        cost[k : 2 * k] = 2.0 * self.absZ.mean(axis=(0, 1))
+        cost[2 * k + n :] = 2.0 / n
         return cost
 
     @property
@@ -219,8 +218,8 @@ class _Scaled:
     def violations(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(|e| − w, sign(e)) per (sample, joint), flattened; e = b − Zc + d_c, w = |Z| r + d_r."""
         k, n = self.k, self.n
-        e = self.b - self.W @ x[:k] + x[2 * k:2 * k + n]
-        w = self.absZ @ x[k:2 * k] + x[2 * k + n:]
+        e = self.b - self.W @ x[:k] + x[2 * k : 2 * k + n]
+        w = self.absZ @ x[k : 2 * k] + x[2 * k + n :]
         return (np.abs(e) - w).ravel(), np.where(e >= 0, 1.0, -1.0).ravel()
 
     @staticmethod
@@ -239,11 +238,11 @@ class _Scaled:
         width = 2 * k + 2
         values = np.empty((flat.size, width))
         values[:, :k] = side[:, None] * self.W[sample, joint]
-        values[:, k:2 * k] = self.absZ[sample, joint]
+        values[:, k : 2 * k] = self.absZ[sample, joint]
         values[:, 2 * k] = -side
         values[:, 2 * k + 1] = 1.0
         index = np.empty((flat.size, width), dtype=np.int32)
-        index[:, :2 * k] = np.arange(2 * k)
+        index[:, : 2 * k] = np.arange(2 * k)
         index[:, 2 * k] = 2 * k + joint
         index[:, 2 * k + 1] = 2 * k + n + joint
         starts = np.arange(0, values.size, width, dtype=np.int32)
@@ -271,8 +270,8 @@ class _Scaled:
         """(c, r, d_c, d_r) in SI units from normalised x."""
         k, n = self.k, self.n
         c = self.T @ x[:k] * self.s_b / self.sigma
-        r = x[k:2 * k] * self.s_b / self.sigma
-        return c, r, x[2 * k:2 * k + n] * self.s_b, x[2 * k + n:] * self.s_b
+        r = x[k : 2 * k] * self.s_b / self.sigma
+        return c, r, x[2 * k : 2 * k + n] * self.s_b, x[2 * k + n :] * self.s_b
 
 
 class _StreamScaled(_Scaled):
@@ -317,8 +316,8 @@ class _StreamScaled(_Scaled):
         """Mean width (normalised) as a linear cost on x."""
         k, n = self.k, self.n
         cost = np.zeros(self.nvar)
-        cost[k:2 * k] = 2.0 * self._abs_mean
-        cost[2 * k + n:] = 2.0 / n
+        cost[k : 2 * k] = 2.0 * self._abs_mean
+        cost[2 * k + n :] = 2.0 / n
         return cost
 
     def width_metric(self) -> np.ndarray:
@@ -337,10 +336,16 @@ class _StreamScaled(_Scaled):
         excited = None if self.excited.all() else self.excited
         v, sign = np.empty(self.M * n, dtype=np.float32), np.empty(self.M * n, dtype=np.int8)
         start = 0
-        for part_v, part_sign in self.prob.map(_chunk_violation, excited, (self.T @ x[:k]) / self.sigma,
-                                               x[k:2 * k] / self.sigma, x[2 * k:2 * k + n], x[2 * k + n:],
-                                               self.s_b):
-            v[start:start + part_v.size], sign[start:start + part_v.size] = part_v, part_sign
+        for part_v, part_sign in self.prob.map(
+            _chunk_violation,
+            excited,
+            (self.T @ x[:k]) / self.sigma,
+            x[k : 2 * k] / self.sigma,
+            x[2 * k : 2 * k + n],
+            x[2 * k + n :],
+            self.s_b,
+        ):
+            v[start : start + part_v.size], sign[start : start + part_v.size] = part_v, part_sign
             start += part_v.size
         if self.pool_size:
             self._refresh_pool(v)
@@ -381,8 +386,8 @@ class _StreamScaled(_Scaled):
             return np.zeros(0, dtype=int), np.zeros(0), np.zeros(0, dtype=np.int8)
         k, n = self.k, self.n
         ids, joint, W, A, b = self._pool
-        e = b - W @ x[:k] + x[2 * k:2 * k + n][joint]
-        w = A @ x[k:2 * k] + x[2 * k + n:][joint]
+        e = b - W @ x[:k] + x[2 * k : 2 * k + n][joint]
+        w = A @ x[k : 2 * k] + x[2 * k + n :][joint]
         return ids, np.abs(e) - w, np.where(e >= 0, 1, -1).astype(np.int8)
 
     def rows(self, flat: np.ndarray, side: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -397,20 +402,27 @@ class _StreamScaled(_Scaled):
         width = 2 * k + 2
         values = np.empty((flat.size, width))
         values[:, :k] = side[:, None] * W[inverse, joint]
-        values[:, k:2 * k] = absZ[inverse, joint]
+        values[:, k : 2 * k] = absZ[inverse, joint]
         values[:, 2 * k] = -side
         values[:, 2 * k + 1] = 1.0
         index = np.empty((flat.size, width), dtype=np.int32)
-        index[:, :2 * k] = np.arange(2 * k)
+        index[:, : 2 * k] = np.arange(2 * k)
         index[:, 2 * k] = 2 * k + joint
         index[:, 2 * k + 1] = 2 * k + n + joint
         starts = np.arange(0, values.size, width, dtype=np.int32)
         return side * (b[inverse, joint] / self.s_b), starts, index.ravel(), values.ravel()
 
 
-def solve_conformance(prob: ConformanceProblem | ChunkedProblem, norm: int = 1, method: str = "generation",
-                      batch: int | None = None, max_rounds: int = 500, tol: float = 1e-7,
-                      time_limit_s: float | None = None, initial: np.ndarray | None = None) -> ConformanceSolution:
+def solve_conformance(
+    prob: ConformanceProblem | ChunkedProblem,
+    norm: int = 1,
+    method: str = "generation",
+    batch: int | None = None,
+    max_rounds: int = 500,
+    tol: float = 1e-7,
+    time_limit_s: float | None = None,
+    initial: np.ndarray | None = None,
+) -> ConformanceSolution:
     """Minimum-width reachset-conformant set (seed 001 eq. (36), cost after it, Remark 5).
 
     Parameters
@@ -449,7 +461,7 @@ def solve_conformance(prob: ConformanceProblem | ChunkedProblem, norm: int = 1, 
     if isinstance(prob, ChunkedProblem):  # a long recording: sums and violations chunk by chunk
         rms = np.sqrt(problem_sums(prob, norm == 2)[2] / (M * n)) if k_all else np.zeros(0)
     else:
-        rms = np.sqrt(np.mean(prob.Z ** 2, axis=(0, 1))) if k_all else np.zeros(0)
+        rms = np.sqrt(np.mean(prob.Z**2, axis=(0, 1))) if k_all else np.zeros(0)
     excited = rms > EXCITED_RTOL * max(float(rms.max(initial=0.0)), 1e-300)
     if isinstance(prob, ChunkedProblem):
         scaled: _Scaled = _StreamScaled(prob, excited, norm == 2)
@@ -499,8 +511,9 @@ def solve_conformance(prob: ConformanceProblem | ChunkedProblem, norm: int = 1, 
     return sol
 
 
-def _min_norm_point(lp: _Highs, scaled: _Scaled, H: np.ndarray, x_prev: np.ndarray | None,
-                    rtol: float = WOLFE_RTOL) -> tuple[str, np.ndarray]:
+def _min_norm_point(
+    lp: _Highs, scaled: _Scaled, H: np.ndarray, x_prev: np.ndarray | None, rtol: float = WOLFE_RTOL
+) -> tuple[str, np.ndarray]:
     """Minimise wᵀHw (mean squared width) over the working set: Wolfe's algorithm, HiGHS as oracle.
 
     P. Wolfe, "Finding the nearest point in a polytope", Math. Programming
@@ -549,8 +562,7 @@ def _min_norm_point(lp: _Highs, scaled: _Scaled, H: np.ndarray, x_prev: np.ndarr
     return "Iteration limit reached", x
 
 
-def _wolfe_minor(corral: np.ndarray, lam: np.ndarray, H: np.ndarray,
-                 wi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _wolfe_minor(corral: np.ndarray, lam: np.ndarray, H: np.ndarray, wi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Wolfe's minor cycles: move the weights λ to the affine H-minimiser of the corral, dropping points."""
     while True:
         P = corral[:, wi]
@@ -576,8 +588,18 @@ def _initial_rows(scaled: _Scaled, initial: np.ndarray | None) -> np.ndarray:
     return flat if initial is None else np.union1d(flat, initial[initial < M * n])
 
 
-def _solution(prob: ConformanceProblem | ChunkedProblem, scaled: _Scaled, x: np.ndarray, excited: np.ndarray,
-              status: str, norm: int, method: str, rounds: int, rows: int, elapsed: float) -> ConformanceSolution:
+def _solution(
+    prob: ConformanceProblem | ChunkedProblem,
+    scaled: _Scaled,
+    x: np.ndarray,
+    excited: np.ndarray,
+    status: str,
+    norm: int,
+    method: str,
+    rounds: int,
+    rows: int,
+    elapsed: float,
+) -> ConformanceSolution:
     """SI solution for all k generators and the paper's objective.
 
     Generators the data do not excite keep their prior: centre 0 and the
@@ -589,8 +611,22 @@ def _solution(prob: ConformanceProblem | ChunkedProblem, scaled: _Scaled, x: np.
     r_all = np.minimum(-prob.lower, prob.upper)
     r_all[~np.isfinite(r_all)] = 0.0
     c_all[excited], r_all[excited] = c, r
-    sol = ConformanceSolution(c_all, r_all, d_c, d_r, 0.0, status, norm, method, rounds, rows,
-                              2 * prob.shape[0] * n, elapsed, excited, identifiable=scaled.rank)
+    sol = ConformanceSolution(
+        c_all,
+        r_all,
+        d_c,
+        d_r,
+        0.0,
+        status,
+        norm,
+        method,
+        rounds,
+        rows,
+        2 * prob.shape[0] * n,
+        elapsed,
+        excited,
+        identifiable=scaled.rank,
+    )
     sol.objective = conformance_objective(prob, sol, norm)
     return sol
 
@@ -601,7 +637,7 @@ def conformance_objective(prob: ConformanceProblem | ChunkedProblem, sol: Confor
         total, squares, _ = _si_pass(prob, sol)
         return float(total if norm == 1 else squares)
     width = 2.0 * (np.abs(prob.Z) @ sol.r + sol.d_r)
-    return float(width.sum() if norm == 1 else (width ** 2).sum())
+    return float(width.sum() if norm == 1 else (width**2).sum())
 
 
 def enforce_containment(prob: ConformanceProblem | ChunkedProblem, sol: ConformanceSolution) -> None:

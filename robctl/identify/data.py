@@ -41,9 +41,26 @@ from .ingest import UNIFORM_RTOL, IngestedFile, Log, RawData, ingest, resample_s
 from .readers import RUN_SUFFIXES, check_data_path, effort_gains, file_sha256, read_log
 
 __all__ = [  # the readers' and the ingest's names are also this module's (they lived here before issue 21)
-    "MIN_SAMPLES", "RUN_SUFFIXES", "SAVGOL_ORDER", "UNIFORM_RTOL", "IngestedFile", "Log", "RawData", "Samples",
-    "attach_ingest", "check_data_path", "effort_gains", "estimate_derivatives", "file_sha256", "ingest",
-    "load_data", "load_segments", "prepare_samples", "read_log", "regressor_stack", "resample_segment",
+    "MIN_SAMPLES",
+    "RUN_SUFFIXES",
+    "SAVGOL_ORDER",
+    "UNIFORM_RTOL",
+    "IngestedFile",
+    "Log",
+    "RawData",
+    "Samples",
+    "attach_ingest",
+    "check_data_path",
+    "effort_gains",
+    "estimate_derivatives",
+    "file_sha256",
+    "ingest",
+    "load_data",
+    "load_segments",
+    "prepare_samples",
+    "read_log",
+    "regressor_stack",
+    "resample_segment",
     "resolve_data_robot",
 ]
 from .spec import DataOptions, DerivativeFilter
@@ -56,8 +73,6 @@ _DEFAULT_DATA = DataOptions()
 
 
 @dataclass(frozen=True)
-
-
 class Samples:
     """Processed samples of one or more files, concatenated in time order.
 
@@ -97,8 +112,16 @@ class Samples:
 
     def head(self, count: int) -> Samples:
         """The first ``count`` samples."""
-        return Samples(self.t[:count], self.q[:count], self.dq[:count], self.ddq[:count],
-                       self.tau[:count], self.segment[:count], self.files, self.segments)
+        return Samples(
+            self.t[:count],
+            self.q[:count],
+            self.dq[:count],
+            self.ddq[:count],
+            self.tau[:count],
+            self.segment[:count],
+            self.files,
+            self.segments,
+        )
 
 
 def load_data(path: Path, robot: Robot, topic: str = DEFAULT_TOPIC, data: DataOptions | None = None) -> RawData:
@@ -120,13 +143,15 @@ def load_data(path: Path, robot: Robot, topic: str = DEFAULT_TOPIC, data: DataOp
     ingested = load_segments(path, robot, topic, data)
     if len(ingested.segments) != 1:
         starts = ", ".join(f"{s['start_s']:g}–{s['end_s']:g} s" for s in ingested.info["segments"])
-        raise SpecError(f"{path}: {len(ingested.segments)} segments split at gaps ({starts}); "
-                        "read it with load_segments")
+        raise SpecError(
+            f"{path}: {len(ingested.segments)} segments split at gaps ({starts}); read it with load_segments"
+        )
     return ingested.segments[0]
 
 
-def load_segments(path: Path, robot: Robot, topic: str = DEFAULT_TOPIC,
-                  data: DataOptions | None = None) -> IngestedFile:
+def load_segments(
+    path: Path, robot: Robot, topic: str = DEFAULT_TOPIC, data: DataOptions | None = None
+) -> IngestedFile:
     """Read a data file (`read_log`) and ingest it into uniform segments (module docstring, steps 1–5).
 
     Raises
@@ -166,13 +191,18 @@ def estimate_derivatives(raw: RawData, filt: DerivativeFilter) -> tuple[np.ndarr
     dt = raw.dt
     nyquist = 0.5 / dt
     if filt.cutoff_hz >= nyquist:
-        raise SpecError(f"{raw.path}: filter cut-off {filt.cutoff_hz:g} Hz is not below the Nyquist "
-                        f"frequency {nyquist:g} Hz of the data", path="filter.cutoff_hz")
+        raise SpecError(
+            f"{raw.path}: filter cut-off {filt.cutoff_hz:g} Hz is not below the Nyquist "
+            f"frequency {nyquist:g} Hz of the data",
+            path="filter.cutoff_hz",
+        )
     trim = _trim_count(filt, dt)
     if raw.t.size < 2 * trim + MIN_SAMPLES:
-        raise SpecError(f"{raw.path}: too few samples: {raw.t.size}, need at least {2 * trim + MIN_SAMPLES} "
-                        f"({MIN_SAMPLES} after dropping {trim} samples at each end for the filter); "
-                        "record longer data or raise the cut-off")
+        raise SpecError(
+            f"{raw.path}: too few samples: {raw.t.size}, need at least {2 * trim + MIN_SAMPLES} "
+            f"({MIN_SAMPLES} after dropping {trim} samples at each end for the filter); "
+            "record longer data or raise the cut-off"
+        )
     if filt.method == "butterworth":
         sos = signal.butter(filt.order, filt.cutoff_hz, fs=1.0 / dt, output="sos")
         q = signal.sosfiltfilt(sos, raw.q, axis=0)
@@ -198,8 +228,7 @@ def _savgol_window(filt: DerivativeFilter, dt: float, size: int) -> int:
         window = 2 * int(np.ceil(((SAVGOL_ORDER + 1) / fc + 4.6) / 3.2)) + 1
     window += 1 - window % 2
     if window > size:
-        raise SpecError(f"Savitzky–Golay window {window} longer than the data ({size} samples)",
-                        path="filter.window")
+        raise SpecError(f"Savitzky–Golay window {window} longer than the data ({size} samples)", path="filter.window")
     return window
 
 
@@ -209,8 +238,14 @@ def _filterable(raw: RawData, filt: DerivativeFilter) -> bool:
     return raw.t.size >= 2 * _trim_count(filt, dt) + MIN_SAMPLES and filt.cutoff_hz < 0.5 / dt
 
 
-def prepare_samples(paths: list[Path], robot: Robot, filt: DerivativeFilter, stride: int = 1,
-                    topic: str = DEFAULT_TOPIC, data: DataOptions | None = None) -> Samples:
+def prepare_samples(
+    paths: list[Path],
+    robot: Robot,
+    filt: DerivativeFilter,
+    stride: int = 1,
+    topic: str = DEFAULT_TOPIC,
+    data: DataOptions | None = None,
+) -> Samples:
     """Ingest (`load_segments`), filter and differentiate each segment, and concatenate (in the given order).
 
     A segment too short for the filter's edge trimming is skipped with a
@@ -237,25 +272,46 @@ def prepare_samples(paths: list[Path], robot: Robot, filt: DerivativeFilter, str
             t, q, dq, ddq, tau = (a[::stride] for a in filtered)
             parts.append((t, q, dq, ddq, tau, np.full(t.size, index)))
             row = info["segments"][k]
-            rows.append({"start_s": row["start_s"], "end_s": row["end_s"], "samples": int(t.size),
-                         "resampled": row["resampled"]})
+            rows.append(
+                {
+                    "start_s": row["start_s"],
+                    "end_s": row["end_s"],
+                    "samples": int(t.size),
+                    "resampled": row["resampled"],
+                }
+            )
             count, before = count + t.size, before + filtered[0].size
         if count < MIN_SAMPLES:
-            raise SpecError(f"{path}: {count} samples left after stride {stride} (of {before} after "
-                            f"the filter's edge trimming), need at least {MIN_SAMPLES}: lower the stride or "
-                            "record longer data", path="stride")
+            raise SpecError(
+                f"{path}: {count} samples left after stride {stride} (of {before} after "
+                f"the filter's edge trimming), need at least {MIN_SAMPLES}: lower the stride or "
+                "record longer data",
+                path="stride",
+            )
         warns = list(info["warnings"])
         if len(usable) < len(ingested.segments):
             short = len(ingested.segments) - len(usable)
             need = 2 * _trim_count(filt, ingested.segments[0].dt) + MIN_SAMPLES
-            warns.append(f"{Path(path).name}: {short} of {len(ingested.segments)} segments shorter than the {need} "
-                         "samples the filter's edge trimming needs: skipped (raise --cutoff to keep shorter ones)")
-        files.append({"file": str(path), "sha256": ingested.sha256, "samples": int(count), "segments": rows,
-                      "stamps": {**info["stamps"], "resampled_segments": sum(row["resampled"] for row in rows)},
-                      "duplicates": info["duplicates"],
-                      "dropped_nonfinite": info["dropped_nonfinite"], "skipped_messages": info["skipped_messages"],
-                      "skipped_segments": len(ingested.segments) - len(usable), "window_s": info["window_s"],
-                      "notes": info["notes"], "warnings": warns})
+            warns.append(
+                f"{Path(path).name}: {short} of {len(ingested.segments)} segments shorter than the {need} "
+                "samples the filter's edge trimming needs: skipped (raise --cutoff to keep shorter ones)"
+            )
+        files.append(
+            {
+                "file": str(path),
+                "sha256": ingested.sha256,
+                "samples": int(count),
+                "segments": rows,
+                "stamps": {**info["stamps"], "resampled_segments": sum(row["resampled"] for row in rows)},
+                "duplicates": info["duplicates"],
+                "dropped_nonfinite": info["dropped_nonfinite"],
+                "skipped_messages": info["skipped_messages"],
+                "skipped_segments": len(ingested.segments) - len(usable),
+                "window_s": info["window_s"],
+                "notes": info["notes"],
+                "warnings": warns,
+            }
+        )
         segments += [{"file": str(path), **row} for row in rows]
     arrays = [np.concatenate(column) for column in zip(*parts)]
     return Samples(*arrays[:5], arrays[5].astype(int), files, segments)
@@ -285,8 +341,10 @@ def resolve_data_robot(paths: list[Path], ref: str | None) -> Robot:
             try:
                 return load_run_robot(attrs, first.resolve().parent)
             except SpecError:
-                raise SpecError(f"{first} was recorded on robot {name!r}, which is not found here; "
-                                "give --robot NAME|URDF", path="--robot") from None
+                raise SpecError(
+                    f"{first} was recorded on robot {name!r}, which is not found here; give --robot NAME|URDF",
+                    path="--robot",
+                ) from None
     raise SpecError("give the robot: --robot NAME|URDF (CSV data and bags do not name it)", path="--robot")
 
 

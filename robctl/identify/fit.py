@@ -36,8 +36,6 @@ from .structure import Structure
 
 
 @dataclass
-
-
 class IdentificationResult:
     """What `identify` returns: the set, the solution, the report (JSON-ready), the plot data."""
 
@@ -67,9 +65,14 @@ def _dask_client(scheduler: Any) -> Iterator[Any]:
         client.close()
 
 
-def training_problem(robot: Robot, train: Samples, structure: Structure, chunk: int | None = None,
-                     cache_dir: Path | None = None,
-                     client: Any = None) -> tuple[ConformanceProblem | ChunkedProblem, np.ndarray | None]:
+def training_problem(
+    robot: Robot,
+    train: Samples,
+    structure: Structure,
+    chunk: int | None = None,
+    cache_dir: Path | None = None,
+    client: Any = None,
+) -> tuple[ConformanceProblem | ChunkedProblem, np.ndarray | None]:
     """The conformance problem of ``train``: whole (and its regressor stack) up to `IN_MEMORY_SAMPLES` samples.
 
     Beyond that, or on a Dask ``client``, a `ChunkedProblem` of ``chunk``
@@ -79,14 +82,22 @@ def training_problem(robot: Robot, train: Samples, structure: Structure, chunk: 
     if train.m <= IN_MEMORY_SAMPLES and client is None:
         Y = regressor_stack(robot, train)
         return build_problem(Y, train.tau, structure), Y
-    return ChunkedProblem(robot, train.q, train.dq, train.ddq, train.tau, structure, chunk or CHUNK_SAMPLES,
-                          cache_dir, client), None
+    return ChunkedProblem(
+        robot, train.q, train.dq, train.ddq, train.tau, structure, chunk or CHUNK_SAMPLES, cache_dir, client
+    ), None
 
 
-def identify(robot: Robot, train: Samples, structure: Structure, options: FitOptions,
-             validation: Samples | None = None, method: str = "generation",
-             time_limit_s: float | None = None, scheduler: Any = None,
-             cache: bool = True) -> IdentificationResult:
+def identify(
+    robot: Robot,
+    train: Samples,
+    structure: Structure,
+    options: FitOptions,
+    validation: Samples | None = None,
+    method: str = "generation",
+    time_limit_s: float | None = None,
+    scheduler: Any = None,
+    cache: bool = True,
+) -> IdentificationResult:
     """Fit the tightest reachset-conformant set to ``train`` (seed 001 §III-C).
 
     Steps: regressors, problem, LP/QP (`solve_conformance`), containment
@@ -130,15 +141,24 @@ def identify(robot: Robot, train: Samples, structure: Structure, options: FitOpt
             report["validation"]["mean_width"] = (hi_v - lo_v).mean(axis=0).tolist()
         if options.test_end_levels:
             report["test_end"] = end_of_testing_table(prob, options.norm, options.test_end_levels, sol)
-    provenance.update(training_containment=report["training"]["contained_fraction"],
-                      validation_containment=(report.get("validation") or {}).get("contained_fraction"))
+    provenance.update(
+        training_containment=report["training"]["contained_fraction"],
+        validation_containment=(report.get("validation") or {}).get("contained_fraction"),
+    )
     return IdentificationResult(uset, sol, report, structure, train, (lower, upper))
 
 
-def identify_files(paths: list[Path], robot: Robot, structure: Structure, options: FitOptions,
-                   validate: list[Path] | None = None, method: str = "generation",
-                   topic: str = DEFAULT_TOPIC, data: DataOptions | None = None,
-                   scheduler: str | None = None) -> IdentificationResult:
+def identify_files(
+    paths: list[Path],
+    robot: Robot,
+    structure: Structure,
+    options: FitOptions,
+    validate: list[Path] | None = None,
+    method: str = "generation",
+    topic: str = DEFAULT_TOPIC,
+    data: DataOptions | None = None,
+    scheduler: str | None = None,
+) -> IdentificationResult:
     """`identify` on data files (run files, CSV or ROS 2 bags, whose JointState messages are on ``topic``).
 
     ``data``: how the logs are ingested (`DataOptions`: resampling, gaps, window, non-finite, current).
@@ -150,8 +170,10 @@ def identify_files(paths: list[Path], robot: Robot, structure: Structure, option
         fitted = {row["sha256"]: row["file"] for row in train.files}
         for row in validation.files:
             if row["sha256"] in fitted:
-                raise SpecError(f"{row['file']}: the same data as training file {fitted[row['sha256']]}; "
-                                "validation data must be held out")
+                raise SpecError(
+                    f"{row['file']}: the same data as training file {fitted[row['sha256']]}; "
+                    "validation data must be held out"
+                )
     result = identify(robot, train, structure, options, validation, method, scheduler=scheduler)
     attach_ingest(result.report, train, validation)  # what ingest did to each file (segments, stamps)
     return result

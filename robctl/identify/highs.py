@@ -31,8 +31,7 @@ FEASIBILITY_TOL = 1e-9
 class _Highs:
     """The HiGHS LP of the working set: variables x, prior rows, eq.-(36) rows added in rounds."""
 
-    def __init__(self, scaled: Any, cost: np.ndarray, time_limit_s: float | None,
-                 rescale: bool) -> None:
+    def __init__(self, scaled: Any, cost: np.ndarray, time_limit_s: float | None, rescale: bool) -> None:
         """The LP of ``scaled``'s prior rows and linear ``cost``, no eq.-(36) row yet.
 
         Parameters
@@ -153,9 +152,11 @@ def _check_status(status: Any) -> bool:
     model = highspy.HighsModelStatus
     code = status if isinstance(status, model) else _model_statuses().get(status)
     if code in (model.kInfeasible, model.kUnboundedOrInfeasible):
-        raise SpecError("infeasible prior: no parameter set inside the prior bounds (and disturbance bound) "
-                        "contains every measured torque; widen the prior or allow a disturbance",
-                        path="structure")
+        raise SpecError(
+            "infeasible prior: no parameter set inside the prior bounds (and disturbance bound) "
+            "contains every measured torque; widen the prior or allow a disturbance",
+            path="structure",
+        )
     if code in (model.kTimeLimit, model.kIterationLimit):
         return False
     if code != model.kOptimal:

@@ -26,8 +26,6 @@ _DEFAULT_DATA = DataOptions()
 
 
 @dataclass(frozen=True)
-
-
 class RawData:
     """One uniformly sampled stretch of data: t (N,) s, q (N, n) rad, τ (N, n) N·m.
 
@@ -49,8 +47,6 @@ class RawData:
 
 
 @dataclass(frozen=True)
-
-
 class Log:
     """One data file as read, columns matched to the robot's joints by name, before ingest.
 
@@ -87,8 +83,6 @@ class Log:
 
 
 @dataclass(frozen=True)
-
-
 class IngestedFile:
     """A file after ingest: uniform segments (`RawData`) and what was done (``info``, JSON-ready)."""
 
@@ -107,8 +101,10 @@ def _nonfinite_error(log: Log, k: int) -> SpecError:
         j = int(np.flatnonzero(bad_q)[0] if bad_q.any() else np.flatnonzero(bad_tau)[0])
         label, value = (log.q_names[j], log.q[k, j]) if bad_q.any() else (log.tau_names[j], log.tau[k, j])
     at = f" (t = {log.t[k]:g} s)" if np.isfinite(log.t[k]) else ""
-    return SpecError(f"{log.path}: non-finite value {value} in {label} at {log.where(k)}{at}; identification "
-                     "needs finite data (or --drop-nonfinite: such samples are dropped, leaving a gap)")
+    return SpecError(
+        f"{log.path}: non-finite value {value} in {label} at {log.where(k)}{at}; identification "
+        "needs finite data (or --drop-nonfinite: such samples are dropped, leaving a gap)"
+    )
 
 
 def ingest(log: Log, data: DataOptions | None = None) -> IngestedFile:
@@ -144,15 +140,19 @@ def ingest(log: Log, data: DataOptions | None = None) -> IngestedFile:
         idx = None  # every sample kept, in file order
     kept = t if idx is None else t[idx]
     if kept.size < 3:
-        raise SpecError(f"{path}: too few samples ({kept.size})"
-                        + (f" in the window {data.window[0]:g}:{data.window[1]:g} s" if data.window else ""))
+        raise SpecError(
+            f"{path}: too few samples ({kept.size})"
+            + (f" in the window {data.window[0]:g}:{data.window[1]:g} s" if data.window else "")
+        )
     steps = np.diff(kept)
     back = np.flatnonzero(steps < 0)
     if back.size:
         k = int(back[0] + 1) if idx is None else int(idx[back[0] + 1])
         before = int(back[0]) if idx is None else int(idx[back[0]])
-        raise SpecError(f"{path}: time goes backwards at {log.where(k)}: t = {t[k]:.9g} s after "
-                        f"{t[before]:.9g} s ({log.where(before)}); sort the log or crop it with --window")
+        raise SpecError(
+            f"{path}: time goes backwards at {log.where(k)}: t = {t[k]:.9g} s after "
+            f"{t[before]:.9g} s ({log.where(before)}); sort the log or crop it with --window"
+        )
     dup = np.flatnonzero(steps == 0) + 1
     if dup.size:
         idx = np.delete(np.arange(t.size) if idx is None else idx, dup)
@@ -177,18 +177,33 @@ def ingest(log: Log, data: DataOptions | None = None) -> IngestedFile:
             ts, q, tau, step = *resample_segment(ts, q, tau, dt), dt
         else:
             step = None
-        rows.append({"start_s": float(kept[a]), "end_s": float(kept[b - 1]), "raw_samples": int(b - a),
-                     "resampled": step is not None})
+        rows.append(
+            {
+                "start_s": float(kept[a]),
+                "end_s": float(kept[b - 1]),
+                "raw_samples": int(b - a),
+                "resampled": step is not None,
+            }
+        )
         segments.append(RawData(path, log.sha256, ts, q, tau, step))
     all_steps = np.diff(kept)
     info = {
-        "stamps": {"median_step_s": float(np.median(all_steps)), "p99_step_s": float(np.percentile(all_steps, 99)),
-                   "max_step_s": float(all_steps.max()), "min_step_s": float(all_steps.min()),
-                   "nominal_rate_hz": 1.0 / dt, "max_gap_s": float(max_gap),
-                   "resampled_segments": sum(row["resampled"] for row in rows)},
-        "segments": rows, "duplicates": int(dup.size), "dropped_nonfinite": int(bad.sum()),
+        "stamps": {
+            "median_step_s": float(np.median(all_steps)),
+            "p99_step_s": float(np.percentile(all_steps, 99)),
+            "max_step_s": float(all_steps.max()),
+            "min_step_s": float(all_steps.min()),
+            "nominal_rate_hz": 1.0 / dt,
+            "max_gap_s": float(max_gap),
+            "resampled_segments": sum(row["resampled"] for row in rows),
+        },
+        "segments": rows,
+        "duplicates": int(dup.size),
+        "dropped_nonfinite": int(bad.sum()),
         "window_s": list(data.window) if data.window is not None else None,
-        "skipped_messages": int(log.skipped_messages), "notes": list(log.notes), "warnings": list(log.warnings),
+        "skipped_messages": int(log.skipped_messages),
+        "notes": list(log.notes),
+        "warnings": list(log.warnings),
     }
     if dup.size:
         info["notes"].append(f"{path.name}: {dup.size} duplicated stamp(s): the first sample of each kept")
@@ -197,8 +212,9 @@ def ingest(log: Log, data: DataOptions | None = None) -> IngestedFile:
     return IngestedFile(path, log.sha256, segments, info)
 
 
-def resample_segment(t: np.ndarray, q: np.ndarray, tau: np.ndarray,
-                     dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def resample_segment(
+    t: np.ndarray, q: np.ndarray, tau: np.ndarray, dt: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A segment with jittered stamps on the uniform grid ``t[0] + k·dt`` up to ``t[-1]``.
 
     Position: interpolating cubic spline (``scipy.interpolate.make_interp_spline``,

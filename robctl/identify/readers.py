@@ -61,8 +61,10 @@ def check_data_path(path: Path) -> None:
     if not path.exists():
         raise SpecError(f"data file not found: {path}")
     if path.suffix.lower() == ".partial" and Path(path.stem).suffix.lower() in RUN_SUFFIXES:
-        raise SpecError(f"{path}: an unfinished run file (.partial: its run is still being written, or was "
-                        "interrupted or killed); identify from complete run files (.h5)")
+        raise SpecError(
+            f"{path}: an unfinished run file (.partial: its run is still being written, or was "
+            "interrupted or killed); identify from complete run files (.h5)"
+        )
     if not path.is_dir():
         check_input(path, "run" if path.suffix.lower() in RUN_SUFFIXES else "csv")
 
@@ -87,12 +89,23 @@ def read_log(path: Path, robot: Robot, topic: str = DEFAULT_TOPIC, data: DataOpt
         bag = read_bag(path, robot, topic)
         effort = bag.effort if gains is None else bag.effort * gains
         kind = "effort" if gains is None else "effort (current)"
-        return Log(path, bag_sha256(path), bag.t, bag.q, effort, lambda k: f"message {bag.message[k]}",
-                   [f"position of joint {j}" for j in robot.joint_names],
-                   [f"{kind} of joint {j}" for j in robot.joint_names],
-                   warnings=list(bag.warnings), skipped_messages=bag.skipped,
-                   notes=[(f"{path.name}: {bag.skipped} message(s) on {topic} without all joints of robot "
-                           f"{robot.name} skipped")] if bag.skipped else [])
+        return Log(
+            path,
+            bag_sha256(path),
+            bag.t,
+            bag.q,
+            effort,
+            lambda k: f"message {bag.message[k]}",
+            [f"position of joint {j}" for j in robot.joint_names],
+            [f"{kind} of joint {j}" for j in robot.joint_names],
+            warnings=list(bag.warnings),
+            skipped_messages=bag.skipped,
+            notes=[
+                (f"{path.name}: {bag.skipped} message(s) on {topic} without all joints of robot {robot.name} skipped")
+            ]
+            if bag.skipped
+            else [],
+        )
     if path.suffix.lower() in RUN_SUFFIXES:
         return _read_run_file(path, robot, data)
     return _read_csv(path, robot, data, gains)
@@ -102,30 +115,38 @@ def effort_gains(robot: Robot, data: DataOptions) -> np.ndarray | None:
     """Per-joint torque per amp (n,), N·m/A, for ``effort="current"`` (options, else the sidecar); None for torque."""
     if data.effort == "torque":
         if data.torque_per_amp:
-            raise SpecError("torque_per_amp given, but the effort is torque: add --effort current",
-                            path="--torque-per-amp")
+            raise SpecError(
+                "torque_per_amp given, but the effort is torque: add --effort current", path="--torque-per-amp"
+            )
         return None
     given = dict(data.torque_per_amp or {})
     unknown = [name for name in given if name not in robot.joint_names]
     if unknown:
-        raise SpecError(f"torque_per_amp of joint {unknown[0]}, which robot {robot.name} does not have "
-                        f"(joints: {', '.join(robot.joint_names)})", path="--torque-per-amp")
+        raise SpecError(
+            f"torque_per_amp of joint {unknown[0]}, which robot {robot.name} does not have "
+            f"(joints: {', '.join(robot.joint_names)})",
+            path="--torque-per-amp",
+        )
     gains = []
     for name in robot.joint_names:
         gain = given.get(name, robot.sidecar.joints.get(name) and robot.sidecar.joints[name].torque_per_amp)
         if gain is None:
-            raise SpecError(f"--effort current needs the torque per amp of joint {name} (N·m/A, signed): "
-                            f"--torque-per-amp {name}=GAIN or joints.{name}.torque_per_amp in the robot's sidecar",
-                            path="--torque-per-amp")
+            raise SpecError(
+                f"--effort current needs the torque per amp of joint {name} (N·m/A, signed): "
+                f"--torque-per-amp {name}=GAIN or joints.{name}.torque_per_amp in the robot's sidecar",
+                path="--torque-per-amp",
+            )
         if gain == 0 or not np.isfinite(gain):
-            raise SpecError(f"torque_per_amp of joint {name} is {gain}: a finite, non-zero N·m/A",
-                            path="--torque-per-amp")
+            raise SpecError(
+                f"torque_per_amp of joint {name} is {gain}: a finite, non-zero N·m/A", path="--torque-per-amp"
+            )
         gains.append(float(gain))
     return np.array(gains)
 
 
-def _check_finite(path: Path, t: np.ndarray, named: dict[str, np.ndarray], joints: list[str] | None,
-                  where: Callable[[int], str]) -> None:
+def _check_finite(
+    path: Path, t: np.ndarray, named: dict[str, np.ndarray], joints: list[str] | None, where: Callable[[int], str]
+) -> None:
     """Refuse non-finite samples, naming the first one: its series, sample (``where``) and joint."""
     for name, values in {"time": t[:, None], **named}.items():
         bad = ~np.isfinite(values)
@@ -133,8 +154,10 @@ def _check_finite(path: Path, t: np.ndarray, named: dict[str, np.ndarray], joint
             k, j = (int(i) for i in np.argwhere(bad)[0])
             joint = "" if name == "time" or joints is None else f", joint {joints[j]}"
             at = f" (t = {t[k]:g} s)" if np.isfinite(t[k]) else ""
-            raise SpecError(f"{path}: non-finite value {values[k, j]} in {name} at {where(k)}{at}{joint}; "
-                            "identification needs finite data (or --drop-nonfinite: such samples leave a gap)")
+            raise SpecError(
+                f"{path}: non-finite value {values[k, j]} in {name} at {where(k)}{at}{joint}; "
+                "identification needs finite data (or --drop-nonfinite: such samples leave a gap)"
+            )
 
 
 def _file_joints(run: Any) -> list[str] | None:
@@ -147,22 +170,29 @@ def _file_joints(run: Any) -> list[str] | None:
 
 def _read_run_file(path: Path, robot: Robot, data: DataOptions) -> Log:
     if data.effort != "torque":
-        raise SpecError(f"{path}: a run file records joint torque (/tau_meas); --effort current is for CSV "
-                        "files and bags", path="--effort")
+        raise SpecError(
+            f"{path}: a run file records joint torque (/tau_meas); --effort current is for CSV files and bags",
+            path="--effort",
+        )
     run = read_run(path, series=["time", "q_meas", "tau_meas"])
     n_file = run.attrs.get("n_joints")
     if n_file is not None and int(n_file) != robot.n:
-        raise SpecError(f"{path}: run of a {int(n_file)}-joint robot ({run.attrs.get('robot', '?')}), "
-                        f"but robot {robot.name} has {robot.n} joints")
+        raise SpecError(
+            f"{path}: run of a {int(n_file)}-joint robot ({run.attrs.get('robot', '?')}), "
+            f"but robot {robot.name} has {robot.n} joints"
+        )
     joints = _file_joints(run)
     if joints is not None and sorted(joints) != sorted(robot.joint_names):
         missing = [name for name in robot.joint_names if name not in joints]
-        raise SpecError(f"{path}: run of robot {run.attrs.get('robot', '?')} with joints {', '.join(joints)}; "
-                        f"robot {robot.name} has joint {', '.join(missing)}, which the file does not record "
-                        "(give the run's own robot with --robot)")
+        raise SpecError(
+            f"{path}: run of robot {run.attrs.get('robot', '?')} with joints {', '.join(joints)}; "
+            f"robot {robot.name} has joint {', '.join(missing)}, which the file does not record "
+            "(give the run's own robot with --robot)"
+        )
     if run.attrs.get("status", RunStatus.OK) != RunStatus.OK:
-        raise SpecError(f"{path}: run did not complete (status {run.attrs.get('status')}); "
-                        "identify from complete runs only")
+        raise SpecError(
+            f"{path}: run did not complete (status {run.attrs.get('status')}); identify from complete runs only"
+        )
     if "tau_meas" not in run.series:
         raise SpecError(f"{path}: no measured torque (/tau_meas) in this run file")
     t, q, tau = run.series.get("time"), run.series.get("q_meas"), run.series["tau_meas"]
@@ -181,9 +211,17 @@ def _read_run_file(path: Path, robot: Robot, data: DataOptions) -> Log:
         t, q, tau = t[1:-1], q[1:-1], tau[1:-1]
     else:
         t, q, tau = t[1:-1], q[1:-1], 0.5 * (tau[1:-1] + tau[2:])
-    return Log(path, file_sha256(path), t, q, tau, lambda k: f"sample {k + 1}",
-               [f"/q_meas, joint {j}" for j in robot.joint_names],
-               [f"/tau_meas, joint {j}" for j in robot.joint_names], checked_finite=not data.drop_nonfinite)
+    return Log(
+        path,
+        file_sha256(path),
+        t,
+        q,
+        tau,
+        lambda k: f"sample {k + 1}",
+        [f"/q_meas, joint {j}" for j in robot.joint_names],
+        [f"/tau_meas, joint {j}" for j in robot.joint_names],
+        checked_finite=not data.drop_nonfinite,
+    )
 
 
 def _csv_columns(path: Path, names: list[str], robot: Robot, effort: str) -> tuple[list[int], list[int], list[str]]:
@@ -207,29 +245,45 @@ def _csv_columns(path: Path, names: list[str], robot: Robot, effort: str) -> tup
         q_cols.append(q_col)
         e_cols.append(e_col)
     if not any(k in kinds for k, _ in named):
-        what = ("no torque columns (tau_<joint>, N·m): identification needs measured torque" if effort == "torque"
-                else "no current columns (i_<joint> or current_<joint>, A) for --effort current")
+        what = (
+            "no torque columns (tau_<joint>, N·m): identification needs measured torque"
+            if effort == "torque"
+            else "no current columns (i_<joint> or current_<joint>, A) for --effort current"
+        )
         other = [names[i] for (k, _), i in named.items() if k in (("i", "current") if effort == "torque" else ("tau",))]
-        hint = ("; it has current columns: add --effort current" if effort == "torque" else
-                "; it has torque columns: drop --effort current") if other else ""
+        hint = (
+            (
+                "; it has current columns: add --effort current"
+                if effort == "torque"
+                else "; it has torque columns: drop --effort current"
+            )
+            if other
+            else ""
+        )
         raise SpecError(f"{path}:1: {what}{hint}")
     if missing:
         absent = [j for j, q_col, e_col in zip(robot.joint_names, q_cols, e_cols) if q_col is None or e_col is None]
-        raise SpecError(f"{path}:1: no column {', '.join(missing)} for joint {', '.join(absent)} of robot "
-                        f"{robot.name} (columns: {', '.join(names)})")
+        raise SpecError(
+            f"{path}:1: no column {', '.join(missing)} for joint {', '.join(absent)} of robot "
+            f"{robot.name} (columns: {', '.join(names)})"
+        )
     used = {0, *q_cols, *e_cols}
     unused_dq = [names[named[("dq", j)]] for j in robot.joint_names if ("dq", j) in named]
     extra = [name for i, name in enumerate(names) if i not in used and name not in unused_dq]
     notes = []
     if extra:
-        notes.append(f"{path.name}: {len(extra)} column(s) not of robot {robot.name}'s joints ignored: "
-                     f"{', '.join(extra[:10])}{', …' if len(extra) > 10 else ''}")
+        notes.append(
+            f"{path.name}: {len(extra)} column(s) not of robot {robot.name}'s joints ignored: "
+            f"{', '.join(extra[:10])}{', …' if len(extra) > 10 else ''}"
+        )
     if unused_dq:
         notes.append(f"{path.name}: dq_<joint> columns not used (q̇ comes from the zero-phase filter of q)")
     return q_cols, e_cols, notes
 
 
-def _positional_columns(path: Path, names: list[str], robot: Robot, effort: str) -> tuple[list[int], list[int], list[str]]:
+def _positional_columns(
+    path: Path, names: list[str], robot: Robot, effort: str
+) -> tuple[list[int], list[int], list[str]]:
     """Today's positional header ``t, q1…qn, tau1…taun``, accepted only when it is exactly that."""
     lower = [name.lower() for name in names[1:]]
     tau_cols = [i + 1 for i, name in enumerate(lower) if name.startswith("tau")]
@@ -237,16 +291,22 @@ def _positional_columns(path: Path, names: list[str], robot: Robot, effort: str)
     if not tau_cols:
         raise SpecError(f"{path}:1: no torque columns (tau_<joint>, N·m): identification needs measured torque")
     if len(q_cols) != robot.n or len(tau_cols) != robot.n:
-        raise SpecError(f"{path}:1: {len(q_cols)} position and {len(tau_cols)} torque columns, "
-                        f"robot {robot.name} has {robot.n} joints")
+        raise SpecError(
+            f"{path}:1: {len(q_cols)} position and {len(tau_cols)} torque columns, "
+            f"robot {robot.name} has {robot.n} joints"
+        )
     forms = [[f"q{k + base}" for k in range(robot.n)] + [f"tau{k + base}" for k in range(robot.n)] for base in (1, 0)]
     if lower not in forms or effort != "torque":
         example = ", ".join(["t", *(f"q_{j}" for j in robot.joint_names), *(f"tau_{j}" for j in robot.joint_names)])
-        raise SpecError(f"{path}:1: the header names no joint of robot {robot.name} and is not the positional "
-                        f"form t, q1…q{robot.n}, tau1…tau{robot.n}: name the columns by joint, e.g. {example}"
-                        + ("" if effort == "torque" else " (with i_<joint> for current)"))
-    note = (f"{path.name}: columns read by position (t, q1…q{robot.n}, tau1…tau{robot.n}) as joints "
-            f"{', '.join(robot.joint_names)}")
+        raise SpecError(
+            f"{path}:1: the header names no joint of robot {robot.name} and is not the positional "
+            f"form t, q1…q{robot.n}, tau1…tau{robot.n}: name the columns by joint, e.g. {example}"
+            + ("" if effort == "torque" else " (with i_<joint> for current)")
+        )
+    note = (
+        f"{path.name}: columns read by position (t, q1…q{robot.n}, tau1…tau{robot.n}) as joints "
+        f"{', '.join(robot.joint_names)}"
+    )
     return q_cols, tau_cols, [note]
 
 
@@ -264,8 +324,10 @@ def _read_csv(path: Path, robot: Robot, data: DataOptions, gains: np.ndarray | N
             header = next(csv.reader([first]), [])
             names = [name.strip() for name in header]
             if not names or names[0].lower() != "t":
-                raise SpecError(f"{path}:1: the first row must be a header starting with the column t"
-                                + (f" (it starts with {names[0][:40]!r})" if names and names[0] else ""))
+                raise SpecError(
+                    f"{path}:1: the first row must be a header starting with the column t"
+                    + (f" (it starts with {names[0][:40]!r})" if names and names[0] else "")
+                )
             q_cols, e_cols, notes = _csv_columns(path, names, robot, data.effort)
             columns = [0, *q_cols, *e_cols]
             table, rows = np.empty((max(newlines, 1), len(columns))), 0
@@ -282,7 +344,7 @@ def _read_csv(path: Path, robot: Robot, data: DataOptions, gains: np.ndarray | N
                         raise _too_many_rows(path, f"more than {rows + block.shape[0] - 1} rows", cap)
                     if rows + block.shape[0] > table.shape[0]:  # lines not ended by \n (\r only)
                         table = np.resize(table, (max(2 * table.shape[0], rows + block.shape[0]), len(columns)))
-                    table[rows:rows + block.shape[0]] = block
+                    table[rows : rows + block.shape[0]] = block
                     rows += block.shape[0]
     except (OSError, UnicodeDecodeError, csv.Error) as err:
         raise SpecError(f"{path}: cannot read the data file ({err})") from None
@@ -290,17 +352,27 @@ def _read_csv(path: Path, robot: Robot, data: DataOptions, gains: np.ndarray | N
     n = robot.n
     exact_lines = newlines in (rows, rows + 1)  # header + one line per row: line numbers are exact
     where = (lambda k: f"line {k + 2}") if exact_lines else (lambda k: f"data row {k + 1}")
-    q = np.ascontiguousarray(table[:, 1:1 + n])
-    effort = np.ascontiguousarray(table[:, 1 + n:]) if gains is None else table[:, 1 + n:] * gains
-    return Log(path, sha, table[:, 0].copy(), q, effort, where,
-               [f"column {names[c]} (joint {j})" for c, j in zip(q_cols, robot.joint_names)],
-               [f"column {names[c]} (joint {j})" for c, j in zip(e_cols, robot.joint_names)], notes=notes)
+    q = np.ascontiguousarray(table[:, 1 : 1 + n])
+    effort = np.ascontiguousarray(table[:, 1 + n :]) if gains is None else table[:, 1 + n :] * gains
+    return Log(
+        path,
+        sha,
+        table[:, 0].copy(),
+        q,
+        effort,
+        where,
+        [f"column {names[c]} (joint {j})" for c, j in zip(q_cols, robot.joint_names)],
+        [f"column {names[c]} (joint {j})" for c, j in zip(e_cols, robot.joint_names)],
+        notes=notes,
+    )
 
 
 def _too_many_rows(path: Path, found: str, cap: int) -> SpecError:
     """The row cap's refusal, naming the cap and how to raise it."""
-    return SpecError(f"{path}: {found}, more than the {cap:,} rows a {INPUT_LIMITS['csv'].what} may have "
-                     f"(raise the cap with the environment variable {MAX_CSV_ROWS_ENV}=N, or split the file)")
+    return SpecError(
+        f"{path}: {found}, more than the {cap:,} rows a {INPUT_LIMITS['csv'].what} may have "
+        f"(raise the cap with the environment variable {MAX_CSV_ROWS_ENV}=N, or split the file)"
+    )
 
 
 def _bad_rows(path: Path, names: list[str], columns: list[int], before: int, err: ValueError) -> SpecError:
@@ -325,14 +397,16 @@ def _bad_rows(path: Path, names: list[str], columns: list[int], before: int, err
                 if k > before + CSV_CHUNK_ROWS + 1:
                     break
                 if len(row) < len(names):
-                    return SpecError(f"{path}:{reader.line_num}: row {k} has {len(row)} columns, "
-                                     f"the header has {len(names)}")
+                    return SpecError(
+                        f"{path}:{reader.line_num}: row {k} has {len(row)} columns, the header has {len(names)}"
+                    )
                 for c in sorted(used):
                     try:
                         float(row[c])
                     except ValueError:
-                        return SpecError(f"{path}:{reader.line_num}: row {k}, column {names[c]}: "
-                                         f"{row[c][:40]!r} is not a number")
+                        return SpecError(
+                            f"{path}:{reader.line_num}: row {k}, column {names[c]}: {row[c][:40]!r} is not a number"
+                        )
     except (OSError, UnicodeDecodeError, csv.Error):
         pass
     return SpecError(f"{path}: cannot parse the rows after data row {before} ({err})")

@@ -29,8 +29,9 @@ from .stream import CHUNK_SAMPLES, IN_MEMORY_SAMPLES, ChunkedProblem, SampleRows
 from .structure import Structure
 
 
-def identified_set(structure: Structure, sol: ConformanceSolution, beta: float,
-                   provenance: dict[str, Any]) -> UncertaintySet:
+def identified_set(
+    structure: Structure, sol: ConformanceSolution, beta: float, provenance: dict[str, Any]
+) -> UncertaintySet:
     """``θ_c = θ0 + G c``, generators ``β·G_j·r_j`` (zero ones dropped), disturbance ``d_c ± β d_r``."""
     center = structure.theta0 + structure.G @ sol.c
     keep = np.flatnonzero(sol.r > 0)
@@ -61,8 +62,9 @@ def predicted_interval(uset: UncertaintySet, Y: np.ndarray) -> tuple[np.ndarray,
     return mid - rad, mid + rad
 
 
-def interval_of(uset: UncertaintySet, robot: Robot, samples: Samples,
-                prob: ChunkedProblem | None = None) -> tuple[np.ndarray, np.ndarray]:
+def interval_of(
+    uset: UncertaintySet, robot: Robot, samples: Samples, prob: ChunkedProblem | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """`predicted_interval` of the set at every sample, (lower, upper) each (M, n) N·m, chunk by chunk.
 
     Up to `IN_MEMORY_SAMPLES` samples the regressor stack is built whole (as
@@ -75,9 +77,13 @@ def interval_of(uset: UncertaintySet, robot: Robot, samples: Samples,
     lower, upper = np.empty((M, robot.n)), np.empty((M, robot.n))
     for start in range(0, M, CHUNK_SAMPLES if prob is None else prob.chunk):
         stop = min(M, start + (CHUNK_SAMPLES if prob is None else prob.chunk))
-        Y = (prob.regressors(start, stop) if prob is not None
-             else regressor_stack(robot, SampleRows(samples.q[start:stop], samples.dq[start:stop],
-                                                    samples.ddq[start:stop])))
+        Y = (
+            prob.regressors(start, stop)
+            if prob is not None
+            else regressor_stack(
+                robot, SampleRows(samples.q[start:stop], samples.dq[start:stop], samples.ddq[start:stop])
+            )
+        )
         lower[start:stop], upper[start:stop] = _interval_chunk(uset, Y)
     return lower, upper
 
@@ -109,7 +115,7 @@ def sample_excess(tau: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> tupl
     rows = max(1, (1 << 20) // max(1, tau.shape[-1] if tau.ndim else 1))
     largest = 0.0
     for start in range(0, max(1, len(tau)), rows):  # max |τ| over finite torques, a block at a time
-        block = np.abs(tau[start:start + rows])
+        block = np.abs(tau[start : start + rows])
         largest = max(largest, float(np.max(block, where=np.isfinite(block), initial=0.0)))
     tol = 1e-9 * max(1.0, largest)
     with np.errstate(invalid="ignore"):
@@ -126,15 +132,18 @@ def containment(tau: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> dict[s
     """
     excess, tol = sample_excess(tau, lower, upper)
     outside = excess > tol
-    return {"samples": int(tau.shape[0]),
-            "contained_fraction": float(1.0 - outside.mean()) if outside.size else 1.0,
-            "samples_all_joints_inside": float(1.0 - outside.any(axis=1).mean()) if outside.size else 1.0,
-            "outside": outside.sum(axis=0).astype(int).tolist(),
-            "max_excess": np.maximum(excess.max(axis=0, initial=-np.inf), 0.0).tolist()}
+    return {
+        "samples": int(tau.shape[0]),
+        "contained_fraction": float(1.0 - outside.mean()) if outside.size else 1.0,
+        "samples_all_joints_inside": float(1.0 - outside.any(axis=1).mean()) if outside.size else 1.0,
+        "outside": outside.sum(axis=0).astype(int).tolist(),
+        "max_excess": np.maximum(excess.max(axis=0, initial=-np.inf), 0.0).tolist(),
+    }
 
 
-def end_of_testing_table(prob: ConformanceProblem | ChunkedProblem, norm: int, levels: int,
-                         final: ConformanceSolution) -> list[dict[str, Any]]:
+def end_of_testing_table(
+    prob: ConformanceProblem | ChunkedProblem, norm: int, levels: int, final: ConformanceSolution
+) -> list[dict[str, Any]]:
     """Seed 001 §IV test-end criterion: fit on the first L samples, L = M/2^(levels−1) … M.
 
     Per L: mean predicted width per joint over *all* M samples, summed
@@ -147,7 +156,7 @@ def end_of_testing_table(prob: ConformanceProblem | ChunkedProblem, norm: int, l
     (`_chunk_test_end`), with the same tolerances.
     """
     M = prob.shape[0]
-    counts = sorted({max(2, int(round(M / 2 ** i))) for i in range(levels)})
+    counts = sorted({max(2, int(round(M / 2**i))) for i in range(levels)})
     chunked = isinstance(prob, ChunkedProblem)
     scale = max(1.0, problem_sums(prob)[1] if chunked else float(np.abs(prob.b).max()))
     rows, warm = [], None
@@ -167,16 +176,29 @@ def end_of_testing_table(prob: ConformanceProblem | ChunkedProblem, norm: int, l
             inside_rows = np.abs(e) <= 0.5 * width + 1e-9 * scale
             tight = (np.abs(np.abs(e) - 0.5 * width) <= 1e-6 * scale).ravel()
             mean_width, total_mean, fraction = width.mean(axis=0), width.sum(axis=1).mean(), inside_rows.mean()
-        warm = np.flatnonzero(tight[:L * prob.shape[1]])
-        rows.append({"samples": L, "mean_width": mean_width.tolist(),
-                     "total_width_mean": float(total_mean),
-                     "disturbance_radius_sum": float(sol.d_r.sum()),
-                     "contained_fraction_all": float(fraction)})
+        warm = np.flatnonzero(tight[: L * prob.shape[1]])
+        rows.append(
+            {
+                "samples": L,
+                "mean_width": mean_width.tolist(),
+                "total_width_mean": float(total_mean),
+                "disturbance_radius_sum": float(sol.d_r.sum()),
+                "contained_fraction_all": float(fraction),
+            }
+        )
     return rows
 
 
-def _chunk_test_end(Y: np.ndarray, Z: np.ndarray, b: np.ndarray, c: np.ndarray, r: np.ndarray, d_c: np.ndarray,
-                    d_r: np.ndarray, scale: float) -> tuple[np.ndarray, float, int, np.ndarray]:
+def _chunk_test_end(
+    Y: np.ndarray,
+    Z: np.ndarray,
+    b: np.ndarray,
+    c: np.ndarray,
+    r: np.ndarray,
+    d_c: np.ndarray,
+    d_r: np.ndarray,
+    scale: float,
+) -> tuple[np.ndarray, float, int, np.ndarray]:
     """One chunk's Σ width per joint (n,), Σ total width, rows inside, tight rows (flat mask) for the test end."""
     width = 2.0 * (np.abs(Z) @ r + d_r)
     e = np.abs(b - Z @ c + d_c)
@@ -185,8 +207,9 @@ def _chunk_test_end(Y: np.ndarray, Z: np.ndarray, b: np.ndarray, c: np.ndarray, 
     return width.sum(axis=0), float(width.sum()), int(inside.sum()), tight.ravel()
 
 
-def provenance_of(train: Samples, validation: Samples | None, structure: Structure, options: FitOptions,
-                sol: ConformanceSolution) -> dict[str, Any]:
+def provenance_of(
+    train: Samples, validation: Samples | None, structure: Structure, options: FitOptions, sol: ConformanceSolution
+) -> dict[str, Any]:
     """The set's provenance: method, data files (with SHA-256), options and the solver's account."""
     return {
         "method": "robctl identify: reachset conformance, seeds/001_061f90cfaac33ab3.txt §III-C eq. (36)",
@@ -202,40 +225,73 @@ def provenance_of(train: Samples, validation: Samples | None, structure: Structu
         "objective_unit": "N*m (sum of widths)" if options.norm == 1 else "(N*m)^2 (sum of squared widths)",
         "filter": options.filter.model_dump(),
         "stride": int(options.stride),
-        "solver": {"name": f"HiGHS {highs_version()}", "status": sol.status,
-                   "method": sol.method, "rounds": int(sol.rounds), "rows": int(sol.rows),
-                   "total_rows": int(sol.total_rows), "time_s": float(sol.solve_time_s),
-                   "tolerance_adjustment": [float(a) for a in sol.adjustment]},
+        "solver": {
+            "name": f"HiGHS {highs_version()}",
+            "status": sol.status,
+            "method": sol.method,
+            "rounds": int(sol.rounds),
+            "rows": int(sol.rows),
+            "total_rows": int(sol.total_rows),
+            "time_s": float(sol.solve_time_s),
+            "tolerance_adjustment": [float(a) for a in sol.adjustment],
+        },
     }
 
 
-def identification_report(robot: Robot, structure: Structure, sol: ConformanceSolution, uset: UncertaintySet,
-            options: FitOptions, tau: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> dict[str, Any]:
+def identification_report(
+    robot: Robot,
+    structure: Structure,
+    sol: ConformanceSolution,
+    uset: UncertaintySet,
+    options: FitOptions,
+    tau: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+) -> dict[str, Any]:
     """The JSON-ready report: identified vs prior intervals, disturbance, containment on (lower, upper)."""
     beta = options.safety_factor
     generators = [_generator_row(robot, structure, j, sol, beta) for j in range(structure.k)]
     d_lo, d_hi = uset.disturbance.center - uset.disturbance.radius, uset.disturbance.center + uset.disturbance.radius
-    disturbance = [{"joint": name, "lower": float(d_lo[i]), "upper": float(d_hi[i]),
-                    "prior_lower": _num(structure.d_lower[i]), "prior_upper": _num(structure.d_upper[i])}
-                   for i, name in enumerate(robot.joint_names)]
+    disturbance = [
+        {
+            "joint": name,
+            "lower": float(d_lo[i]),
+            "upper": float(d_hi[i]),
+            "prior_lower": _num(structure.d_lower[i]),
+            "prior_upper": _num(structure.d_upper[i]),
+        }
+        for i, name in enumerate(robot.joint_names)
+    ]
     warnings = []
     body_mass = uset.parameters.center[: robot.n_body_params].reshape(-1, 10)[:, 0]
     if np.any(body_mass <= 0):
         warnings.append("a body mass of the identified centre is not positive: give a prior (--structure)")
     if sol.identifiable < int(sol.excited.sum()):
-        warnings.append(f"the data determine {sol.identifiable} combinations of the {int(sol.excited.sum())} "
-                        "excited generators (base parameters): values along the others are the solver's choice")
+        warnings.append(
+            f"the data determine {sol.identifiable} combinations of the {int(sol.excited.sum())} "
+            "excited generators (base parameters): values along the others are the solver's choice"
+        )
     if not sol.excited.all():
-        warnings.append(f"{int((~sol.excited).sum())} generator(s) not excited by the data: kept at the prior "
-                        "(zero radius where the prior is unbounded)")
+        warnings.append(
+            f"{int((~sol.excited).sum())} generator(s) not excited by the data: kept at the prior "
+            "(zero radius where the prior is unbounded)"
+        )
     return {
-        "robot": robot.name, "joints": robot.joint_names, "samples": int(tau.shape[0]),
-        "structure": structure.description, "norm": options.norm, "safety_factor": beta,
-        "objective": sol.objective, "solver": uset.provenance["solver"],
-        "generators": generators, "disturbance": disturbance,
+        "robot": robot.name,
+        "joints": robot.joint_names,
+        "samples": int(tau.shape[0]),
+        "structure": structure.description,
+        "norm": options.norm,
+        "safety_factor": beta,
+        "objective": sol.objective,
+        "solver": uset.provenance["solver"],
+        "generators": generators,
+        "disturbance": disturbance,
         "training": containment(tau, lower, upper),
         "mean_width": (upper - lower).mean(axis=0).tolist(),
-        "validation": None, "test_end": [], "warnings": warnings,
+        "validation": None,
+        "test_end": [],
+        "warnings": warnings,
         # a robot with a prismatic joint: each joint's effort unit (N*m, N) for the per-joint tables
         **({"effort_units": [u.effort for u in robot.joint_units]} if "prismatic" in robot.joint_types else {}),
     }
@@ -246,8 +302,7 @@ def _num(value: float) -> float | None:
     return float(value) if np.isfinite(value) else None
 
 
-def _generator_row(robot: Robot, structure: Structure, j: int, sol: ConformanceSolution,
-                   beta: float) -> dict[str, Any]:
+def _generator_row(robot: Robot, structure: Structure, j: int, sol: ConformanceSolution, beta: float) -> dict[str, Any]:
     """Identified and prior interval of generator j, in SI units where it has one."""
     lo, hi = sol.c[j] - beta * sol.r[j], sol.c[j] + beta * sol.r[j]
     plo, phi = structure.lower[j], structure.upper[j]
@@ -264,9 +319,16 @@ def _generator_row(robot: Robot, structure: Structure, j: int, sol: ConformanceS
         offset, scale, unit, parameter = 0.0, 1.0, "coefficient", name
     values = sorted((offset + scale * lo, offset + scale * hi))
     prior = sorted((offset + scale * plo, offset + scale * phi))  # scale ≠ 0: an infinite bound stays infinite
-    return {"name": name, "parameter": parameter, "unit": unit, "lower": values[0], "upper": values[1],
-            "prior_lower": _num(prior[0]), "prior_upper": _num(prior[1]),
-            "excited": bool(sol.excited[j])}
+    return {
+        "name": name,
+        "parameter": parameter,
+        "unit": unit,
+        "lower": values[0],
+        "upper": values[1],
+        "prior_lower": _num(prior[0]),
+        "prior_upper": _num(prior[1]),
+        "excited": bool(sol.excited[j]),
+    }
 
 
 def _unit(param: str, robot: Robot | None = None) -> str:
@@ -298,11 +360,24 @@ def check_conformance(uset: UncertaintySet, robot: Robot, samples: Samples, wors
         k, i = np.unravel_index(f, excess.shape)
         if excess[k, i] <= tol:
             break
-        rows.append({"file": samples.files[samples.segment[k]]["file"], "t": float(samples.t[k]),
-                     "joint": robot.joint_names[i], "tau": float(samples.tau[k, i]),
-                     "lower": float(lower[k, i]), "upper": float(upper[k, i]), "excess": float(excess[k, i])})
-    report.update(robot=robot.name, joints=robot.joint_names, files=samples.files, worst=rows,
-                  mean_width=(upper - lower).mean(axis=0).tolist())
+        rows.append(
+            {
+                "file": samples.files[samples.segment[k]]["file"],
+                "t": float(samples.t[k]),
+                "joint": robot.joint_names[i],
+                "tau": float(samples.tau[k, i]),
+                "lower": float(lower[k, i]),
+                "upper": float(upper[k, i]),
+                "excess": float(excess[k, i]),
+            }
+        )
+    report.update(
+        robot=robot.name,
+        joints=robot.joint_names,
+        files=samples.files,
+        worst=rows,
+        mean_width=(upper - lower).mean(axis=0).tolist(),
+    )
     return report
 
 

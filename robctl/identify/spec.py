@@ -45,9 +45,11 @@ class FitOptions(SpecModel):
     """How the bounds are fitted (``identification.fit`` of a spec; ``robctl identify`` options)."""
 
     structure: Literal["box", "uncertainty"] | UncertaintySpec = Field(
-        "uncertainty", description="box: one generator per parameter; uncertainty: the spec's "
-                                   "`uncertainty:` set (its generators and bounds are the prior); or an "
-                                   "uncertainty section")
+        "uncertainty",
+        description="box: one generator per parameter; uncertainty: the spec's "
+        "`uncertainty:` set (its generators and bounds are the prior); or an "
+        "uncertainty section",
+    )
     norm: Literal[1, 2] = Field(1, description="1: summed width (LP); 2: summed squared width (QP)")
     safety_factor: float = Field(1.0, ge=1.0, description="β: the fitted set is enlarged by β (seed 001 §IV-D)")
     filter: DerivativeFilter = DerivativeFilter()
@@ -72,14 +74,17 @@ class DataOptions(SpecModel):
     """
 
     rate_hz: float | None = Field(None, gt=0, description="resampling rate, Hz (default: the median step's)")
-    max_gap_s: float | None = Field(None, gt=0, description="longest step inside a segment, s "
-                                                            f"(default: {GAP_STEPS:g} nominal steps)")
+    max_gap_s: float | None = Field(
+        None, gt=0, description=f"longest step inside a segment, s (default: {GAP_STEPS:g} nominal steps)"
+    )
     window: tuple[float, float] | None = Field(None, description="crop each file to [start, end], s")
     drop_nonfinite: bool = Field(False, description="drop non-finite samples (a gap) instead of refusing")
-    effort: Literal["torque", "current"] = Field("torque", description="what the effort columns hold: "
-                                                 "torque (N·m) or motor current (A, times torque_per_amp)")
+    effort: Literal["torque", "current"] = Field(
+        "torque", description="what the effort columns hold: torque (N·m) or motor current (A, times torque_per_amp)"
+    )
     torque_per_amp: dict[str, float] | None = Field(
-        None, description="signed N·m/A per joint (default: the sidecar's joints.<joint>.torque_per_amp)")
+        None, description="signed N·m/A per joint (default: the sidecar's joints.<joint>.torque_per_amp)"
+    )
 
     @field_validator("torque_per_amp")
     @classmethod
@@ -111,8 +116,10 @@ class IdentificationSpec(SpecModel):
     controller: ControllerSpec
     repeats: int = Field(1, ge=1, description="laps of the excitation per plant")
     plants: list[ParameterChoice] | int | None = Field(
-        None, description="plant variations (default: the spec's plant); N: N random draws")
+        None, description="plant variations (default: the spec's plant); N: N random draws"
+    )
     validation_plants: list[ParameterChoice] | int = Field(
-        0, description="further plants whose data only check the fit (held out)")
+        0, description="further plants whose data only check the fit (held out)"
+    )
     sensors: SensorSpec | None = Field(None, description="sensors during data collection")
     fit: FitOptions = FitOptions()

@@ -62,8 +62,9 @@ def chunk_regressors(robot: Any, rows: SampleRows) -> np.ndarray:
     return regressor_stack(robot, rows)
 
 
-def chunk_block(robot: Any, rows: SampleRows, tau: np.ndarray, G: np.ndarray,
-                theta0: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def chunk_block(
+    robot: Any, rows: SampleRows, tau: np.ndarray, G: np.ndarray, theta0: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(Y (m, n, p), Z = Y G (m, n, k), b = τ − Y θ0 (m, n)) of one chunk, as `build_problem` computes them."""
     Y = chunk_regressors(robot, rows)
     return Y, times_generators(Y, G), tau - Y @ theta0
@@ -76,8 +77,15 @@ def times_generators(Y: np.ndarray, G: np.ndarray) -> np.ndarray:
     return Y @ G
 
 
-def _remote(func: Callable[..., Any], robot: Any, rows: SampleRows, tau: np.ndarray, G: np.ndarray,
-            theta0: np.ndarray, args: tuple[Any, ...]) -> Any:
+def _remote(
+    func: Callable[..., Any],
+    robot: Any,
+    rows: SampleRows,
+    tau: np.ndarray,
+    G: np.ndarray,
+    theta0: np.ndarray,
+    args: tuple[Any, ...],
+) -> Any:
     """A Dask task: the chunk's regressors on the worker, then ``func(Y, Z, b, *args)``."""
     return func(*chunk_block(robot, rows, tau, G, theta0), *args)
 
@@ -178,8 +186,10 @@ class ChunkedProblem:
 
     def gather(self, samples: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(Z, b) at the given sample indices (their regressors computed afresh, at most a chunk at a time)."""
-        parts = [chunk_block(self.robot, self._rows(part), self.tau[part], self.structure.G, self.structure.theta0)
-                 for part in np.array_split(samples, max(1, -(-samples.size // self.chunk)))]
+        parts = [
+            chunk_block(self.robot, self._rows(part), self.tau[part], self.structure.G, self.structure.theta0)
+            for part in np.array_split(samples, max(1, -(-samples.size // self.chunk)))
+        ]
         if len(parts) == 1:
             return parts[0][1], parts[0][2]
         return np.concatenate([part[1] for part in parts]), np.concatenate([part[2] for part in parts])
@@ -199,12 +209,12 @@ def _on_cluster(prob: ChunkedProblem, func: Callable[..., Any], args: tuple[Any,
     client = prob.client
     if not prob.scattered:
         prob.scattered.append(client.scatter(prob.robot, broadcast=True))
-        prob.scattered.extend((client.scatter(prob._rows(slice(s, e))), client.scatter(prob.tau[s:e]))
-                              for s, e in prob.ranges())
+        prob.scattered.extend(
+            (client.scatter(prob._rows(slice(s, e))), client.scatter(prob.tau[s:e])) for s, e in prob.ranges()
+        )
     robot, chunks = prob.scattered[0], prob.scattered[1:]
     G, theta0 = prob.structure.G, prob.structure.theta0
-    futures = [client.submit(_remote, func, robot, rows, tau, G, theta0, args, pure=False)
-               for rows, tau in chunks]
+    futures = [client.submit(_remote, func, robot, rows, tau, G, theta0, args, pure=False) for rows, tau in chunks]
     return client.gather(futures)
 
 
@@ -230,8 +240,15 @@ def _chunk_sums(Y: np.ndarray, Z: np.ndarray, b: np.ndarray, second: bool) -> tu
         if AtA is not None:
             Ai = np.abs(Zi)
             AtA[np.ix_(used, used)] += Ai.T @ Ai
-    return (float(np.sum(b * b)), float(np.max(np.abs(b), initial=0.0)), np.diag(ZtZ).copy(), ZtZ,
-            Ajoint.sum(axis=0), AtA, Ajoint)
+    return (
+        float(np.sum(b * b)),
+        float(np.max(np.abs(b), initial=0.0)),
+        np.diag(ZtZ).copy(),
+        ZtZ,
+        Ajoint.sum(axis=0),
+        AtA,
+        Ajoint,
+    )
 
 
 def problem_sums(prob: ChunkedProblem, second: bool = False) -> tuple[Any, ...]:
@@ -240,15 +257,29 @@ def problem_sums(prob: ChunkedProblem, second: bool = False) -> tuple[Any, ...]:
     if held is None or (second and held[5] is None):
         total = None
         for part in prob.map(_chunk_sums, second):
-            total = list(part) if total is None else [
-                None if t is None else (max(t, p) if i == 1 else t + p) for i, (t, p) in enumerate(zip(total, part))]
+            total = (
+                list(part)
+                if total is None
+                else [
+                    None if t is None else (max(t, p) if i == 1 else t + p) for i, (t, p) in enumerate(zip(total, part))
+                ]
+            )
         held = tuple(total)
         object.__setattr__(prob, "_sums", held)
     return held
 
 
-def _chunk_violation(Y: np.ndarray, Z: np.ndarray, b: np.ndarray, excited: np.ndarray | None, a: np.ndarray,
-                     rr: np.ndarray, d_c: np.ndarray, d_r: np.ndarray, s_b: float) -> tuple[np.ndarray, np.ndarray]:
+def _chunk_violation(
+    Y: np.ndarray,
+    Z: np.ndarray,
+    b: np.ndarray,
+    excited: np.ndarray | None,
+    a: np.ndarray,
+    rr: np.ndarray,
+    d_c: np.ndarray,
+    d_r: np.ndarray,
+    s_b: float,
+) -> tuple[np.ndarray, np.ndarray]:
     """(|e| − w as float32, ±1 as int8) of one chunk's rows, flattened (`conformance._Scaled.violations`, SI-scaled).
 
     float32 halves the (M·n) array a long recording keeps per pass; the violations only choose rows (the
@@ -260,13 +291,14 @@ def _chunk_violation(Y: np.ndarray, Z: np.ndarray, b: np.ndarray, excited: np.nd
     return (np.abs(e) - w).astype(np.float32).ravel(), np.where(e >= 0, 1, -1).astype(np.int8).ravel()
 
 
-def _chunk_si(Y: np.ndarray, Z: np.ndarray, b: np.ndarray, c: np.ndarray, r: np.ndarray, d_c: np.ndarray,
-              d_r: np.ndarray) -> tuple[float, float, np.ndarray]:
+def _chunk_si(
+    Y: np.ndarray, Z: np.ndarray, b: np.ndarray, c: np.ndarray, r: np.ndarray, d_c: np.ndarray, d_r: np.ndarray
+) -> tuple[float, float, np.ndarray]:
     """One chunk's Σ widths, Σ widths² (SI) and largest excess per joint (n,) of the solution (c, r, d_c, d_r)."""
     w = np.abs(Z) @ r + d_r
     width = 2.0 * w
     excess = np.max(np.abs(b - Z @ c + d_c) - w, axis=0, initial=-np.inf)
-    return float(width.sum()), float((width ** 2).sum()), excess
+    return float(width.sum()), float((width**2).sum()), excess
 
 
 def _si_pass(prob: ChunkedProblem, sol: Any) -> tuple[float, float, np.ndarray]:
@@ -279,7 +311,6 @@ def _si_pass(prob: ChunkedProblem, sol: Any) -> tuple[float, float, np.ndarray]:
     if held is not None and held[0] == key:
         return held[1]
     parts = list(prob.map(_chunk_si, sol.c, sol.r, sol.d_c, sol.d_r))
-    out = (sum(part[0] for part in parts), sum(part[1] for part in parts),
-           np.max([part[2] for part in parts], axis=0))
+    out = (sum(part[0] for part in parts), sum(part[1] for part in parts), np.max([part[2] for part in parts], axis=0))
     object.__setattr__(prob, "_si", (key, out))
     return out

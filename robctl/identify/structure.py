@@ -23,8 +23,6 @@ SIGN_CONSTRAINED = (".m", ".armature", ".viscous", ".coulomb")
 
 
 @dataclass(frozen=True)
-
-
 class Structure:
     """Directions that may vary, and the prior that bounds them.
 
@@ -62,9 +60,17 @@ def box_structure(robot: Robot) -> Structure:
     for i, name in enumerate(robot.param_names):
         if name.endswith(SIGN_CONSTRAINED):
             lower[i] = -theta0[i]
-    return Structure(theta0, np.eye(p), tuple(robot.param_names), lower, np.full(p, np.inf),
-                     np.full(n, -np.inf), np.full(n, np.inf), None,
-                     f"box over all {p} parameters (masses, armature, friction ≥ 0)")
+    return Structure(
+        theta0,
+        np.eye(p),
+        tuple(robot.param_names),
+        lower,
+        np.full(p, np.inf),
+        np.full(n, -np.inf),
+        np.full(n, np.inf),
+        None,
+        f"box over all {p} parameters (masses, armature, friction ≥ 0)",
+    )
 
 
 def structure_from_set(uset: UncertaintySet, bounded_disturbance: bool, description: str) -> Structure:
@@ -73,12 +79,23 @@ def structure_from_set(uset: UncertaintySet, bounded_disturbance: bool, descript
     box = uset.disturbance
     d_lo = box.center - box.radius if bounded_disturbance else np.full(n, -np.inf)
     d_hi = box.center + box.radius if bounded_disturbance else np.full(n, np.inf)
-    return Structure(Z.center.copy(), Z.generators.copy(), Z.names, -np.ones(Z.k), np.ones(Z.k),
-                     d_lo, d_hi, Z.payload_mid_kg, description, uset.motors)
+    return Structure(
+        Z.center.copy(),
+        Z.generators.copy(),
+        Z.names,
+        -np.ones(Z.k),
+        np.ones(Z.k),
+        d_lo,
+        d_hi,
+        Z.payload_mid_kg,
+        description,
+        uset.motors,
+    )
 
 
-def structure_from_spec(spec: UncertaintySpec, robot: Robot, base_dir: Path | None,
-                        description: str = "uncertainty spec") -> Structure:
+def structure_from_spec(
+    spec: UncertaintySpec, robot: Robot, base_dir: Path | None, description: str = "uncertainty spec"
+) -> Structure:
     """The set an uncertainty spec describes as structure and prior (disturbance bounded if given)."""
     uset = build_uncertainty(spec, robot, base_dir)
     bounded = spec.disturbance is not None or spec.from_file is not None
@@ -97,8 +114,7 @@ def load_structure(ref: str | None, robot: Robot) -> Structure:
         raise SpecError("a structure is an uncertainty file, a spec or an uncertainty section", file=str(path))
     if "parameters" in data:
         if data.get("robot") not in (None, robot.name):
-            raise SpecError(f"uncertainty file is for robot {data.get('robot')!r}, not {robot.name!r}",
-                            file=str(path))
+            raise SpecError(f"uncertainty file is for robot {data.get('robot')!r}, not {robot.name!r}", file=str(path))
         uset = uncertainty_from_dict(data, robot, str(path))
         return structure_from_set(uset, True, f"set of {path.name}")
     nested = "robot" in data or "uncertainty" in data
@@ -117,5 +133,8 @@ def load_structure(ref: str | None, robot: Robot) -> Structure:
 def _check_same_robot(theirs: Robot, ours: Robot, path: Path) -> None:
     """Refuse a structure written for another robot than the data's."""
     if theirs.name != ours.name or theirs.param_names != ours.param_names:
-        raise SpecError(f"structure is a spec for robot {theirs.name!r} ({theirs.n} joints), but the data are "
-                        f"of robot {ours.name!r} ({ours.n} joints)", file=str(path))
+        raise SpecError(
+            f"structure is a spec for robot {theirs.name!r} ({theirs.n} joints), but the data are "
+            f"of robot {ours.name!r} ({ours.n} joints)",
+            file=str(path),
+        )

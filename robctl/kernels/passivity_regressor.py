@@ -21,8 +21,9 @@ import math
 import numpy as np
 
 POLARISED_INPUTS_SIGNATURE = "void(float64[:], float64[:], float64[:], float64[:, :])"
-FILL_SIGNATURE = ("void(float64[:, :], float64[:, :], float64, float64[:], float64[:], float64, boolean[:], "
-                  "float64[:, :])")
+FILL_SIGNATURE = (
+    "void(float64[:, :], float64[:, :], float64, float64[:], float64[:], float64, boolean[:], float64[:, :])"
+)
 
 
 def polarised_inputs(v: np.ndarray, v_a: np.ndarray, a_a: np.ndarray, out: np.ndarray) -> None:
@@ -34,8 +35,16 @@ def polarised_inputs(v: np.ndarray, v_a: np.ndarray, a_a: np.ndarray, out: np.nd
         out[3, i] = a_a[i] * -2.0
 
 
-def fill_regressor(first: np.ndarray, second: np.ndarray, scale: float, v: np.ndarray, a: np.ndarray,
-                   coulomb_scale: float, fill: np.ndarray, Y: np.ndarray) -> None:
+def fill_regressor(
+    first: np.ndarray,
+    second: np.ndarray,
+    scale: float,
+    v: np.ndarray,
+    a: np.ndarray,
+    coulomb_scale: float,
+    fill: np.ndarray,
+    Y: np.ndarray,
+) -> None:
     """Y (n, p) ← [(first − second) · scale | diag(a) | diag(v) | diag(tanh(v/v_s))] (module docstring).
 
     Parameters

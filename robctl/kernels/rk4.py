@@ -53,7 +53,7 @@ class StageTable:
     def __init__(self, n: int, blocks: int, state_blocks: int, h: float) -> None:
         m, start = state_blocks * n, (blocks - state_blocks) * n
         rows = np.zeros((4, blocks * n))
-        self.parts = tuple(tuple(row[j * n:(j + 1) * n] for j in range(blocks)) for row in rows)
+        self.parts = tuple(tuple(row[j * n : (j + 1) * n] for j in range(blocks)) for row in rows)
         self.x = tuple(row[:m] for row in rows)
         self.k = tuple(row[start:] for row in rows)
         self.c = (np.full(m, 0.5 * h), np.full(m, 0.5 * h), np.full(m, h))

@@ -21,11 +21,13 @@ import math
 
 import numpy as np
 
-REFERENCE_SIGNATURE = ("UniTuple(float64, 2)(float64[:], float64[:], float64[:], float64[:], float64[:], "
-                       "float64[:], float64[:, :])")
+REFERENCE_SIGNATURE = (
+    "UniTuple(float64, 2)(float64[:], float64[:], float64[:], float64[:], float64[:], float64[:], float64[:, :])"
+)
 
-OUTER_LOOP_SIGNATURE = ("void(float64[:], float64[:], float64[:], float64[:], float64[:], float64[:], float64[:], "
-                        "float64[:, :])")
+OUTER_LOOP_SIGNATURE = (
+    "void(float64[:], float64[:], float64[:], float64[:], float64[:], float64[:], float64[:], float64[:, :])"
+)
 
 ROBUST_COMMAND_SIGNATURE = "void(float64[:], float64[:], float64, float64[:])"
 
@@ -33,8 +35,15 @@ E, DE, R, DQ_A, DDQ_A = range(5)  # rows of passivity_reference's output
 Y = 2  # row of outer_loop_acceleration's output after E, DE
 
 
-def passivity_reference(q: np.ndarray, dq: np.ndarray, q_d: np.ndarray, dq_d: np.ndarray, ddq_d: np.ndarray,
-                        gain: np.ndarray, out: np.ndarray) -> tuple[float, float]:
+def passivity_reference(
+    q: np.ndarray,
+    dq: np.ndarray,
+    q_d: np.ndarray,
+    dq_d: np.ndarray,
+    ddq_d: np.ndarray,
+    gain: np.ndarray,
+    out: np.ndarray,
+) -> tuple[float, float]:
     """Fill ``out`` (5, n) with e, ė, r, q̇_a, q̈_a (module docstring); return (‖e‖ rad, ‖r‖ rad/s).
 
     q, q_d in rad, dq, dq_d in rad/s, ddq_d in rad/s², ``gain`` the diagonal of Λ (1/s), each (n,).
@@ -53,8 +62,16 @@ def passivity_reference(q: np.ndarray, dq: np.ndarray, q_d: np.ndarray, dq_d: np
     return math.sqrt(e_squared), math.sqrt(r_squared)
 
 
-def outer_loop_acceleration(q: np.ndarray, dq: np.ndarray, q_d: np.ndarray, dq_d: np.ndarray,
-                            ddq_d: np.ndarray, kp: np.ndarray, kd: np.ndarray, out: np.ndarray) -> None:
+def outer_loop_acceleration(
+    q: np.ndarray,
+    dq: np.ndarray,
+    q_d: np.ndarray,
+    dq_d: np.ndarray,
+    ddq_d: np.ndarray,
+    kp: np.ndarray,
+    kd: np.ndarray,
+    out: np.ndarray,
+) -> None:
     """Fill ``out`` (3, n) with e (rad), ė (rad/s) and y = (K_P e + K_D ė) + q̈_d (rad/s²) (module docstring).
 
     ``kp`` (1/s²) and ``kd`` (1/s) are the diagonals of K_P and K_D, each (n,).

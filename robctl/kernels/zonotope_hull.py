@@ -32,8 +32,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-HULL_SIGNATURE = ("float64(float64[:, :], float64[:, ::1], int64[::1], float64[::1], int64[::1], float64[:, :], "
-                  "float64[::1], float64[:, :])")
+HULL_SIGNATURE = (
+    "float64(float64[:, :], float64[:, ::1], int64[::1], float64[::1], int64[::1], float64[:, :], "
+    "float64[::1], float64[:, :])"
+)
 
 NOMINAL, CENTER, RADIUS, LOWER, UPPER, RHO = range(6)  # rows of the hull's output
 
@@ -73,8 +75,16 @@ def hull_parameters(theta0: np.ndarray, dtheta: np.ndarray, G: np.ndarray) -> Hu
     return HullParameters(dense, box_row, np.ascontiguousarray(box_value), dense_column)
 
 
-def zonotope_hull(Y: np.ndarray, dense: np.ndarray, box_row: np.ndarray, box_value: np.ndarray,
-                  dense_column: np.ndarray, disturbance: np.ndarray, products: np.ndarray, out: np.ndarray) -> float:
+def zonotope_hull(
+    Y: np.ndarray,
+    dense: np.ndarray,
+    box_row: np.ndarray,
+    box_value: np.ndarray,
+    dense_column: np.ndarray,
+    disturbance: np.ndarray,
+    products: np.ndarray,
+    out: np.ndarray,
+) -> float:
     """Fill ``out`` (6, n) with Y θ0, c, r, c − r, c + r, ρ (N·m) (module docstring); return ‖ρ‖ (N·m).
 
     Parameters

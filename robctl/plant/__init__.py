@@ -72,8 +72,8 @@ class Plant(Protocol):
     """What the simulator integrates: one substep at a time, state as views updated in place."""
 
     h: float
-    q: np.ndarray         # (n,) true link position, rad
-    v: np.ndarray         # (n,) true link velocity, rad/s
+    q: np.ndarray  # (n,) true link position, rad
+    v: np.ndarray  # (n,) true link velocity, rad/s
     q_sensed: np.ndarray  # (n,) what the position sensors read, rad
     v_sensed: np.ndarray  # (n,) what the velocity sensors read, rad/s
 
@@ -111,8 +111,9 @@ class Unmodelled:
     elastic: ElasticJoints | None = None
 
 
-def plant_substeps(spec: UnmodelledSpec | None, plant: Dynamics, q0: np.ndarray, dt: float, substeps: int,
-                   given: bool) -> int:
+def plant_substeps(
+    spec: UnmodelledSpec | None, plant: Dynamics, q0: np.ndarray, dt: float, substeps: int, given: bool
+) -> int:
     """The RK4 substeps per sample with the section's stiff modes resolved and its delays whole.
 
     Two plant-only effects are stiff. Elastic joints: the spring mode's rate
@@ -171,9 +172,12 @@ def plant_substeps(spec: UnmodelledSpec | None, plant: Dynamics, q0: np.ndarray,
         what, rate = max(rates, key=lambda item: item[1])
         needed = max(1, math.ceil(dt * rate / MAX_STIFF_STEP - 1e-9))
         if given and substeps < needed:
-            raise SpecError(f"{substeps} substeps of {dt:g} s cannot resolve {what}: its rate {rate:.4g} 1/s needs "
-                            f"h·rate ≤ {MAX_STIFF_STEP}: use at least {needed} (or a larger "
-                            "unmodelled.friction.smoothing_velocity / a softer spring)", path="simulation.substeps")
+            raise SpecError(
+                f"{substeps} substeps of {dt:g} s cannot resolve {what}: its rate {rate:.4g} 1/s needs "
+                f"h·rate ≤ {MAX_STIFF_STEP}: use at least {needed} (or a larger "
+                "unmodelled.friction.smoothing_velocity / a softer spring)",
+                path="simulation.substeps",
+            )
     if given:
         return substeps  # the delays are checked by `resolve_unmodelled`
     count = max(substeps, needed)
@@ -184,8 +188,9 @@ def plant_substeps(spec: UnmodelledSpec | None, plant: Dynamics, q0: np.ndarray,
     return count
 
 
-def resolve_unmodelled(spec: UnmodelledSpec | None, robot: Robot, h: float,
-                       motor_driven: bool = False) -> Unmodelled | None:
+def resolve_unmodelled(
+    spec: UnmodelledSpec | None, robot: Robot, h: float, motor_driven: bool = False
+) -> Unmodelled | None:
     """The resolved section (None when it adds nothing: the plain rigid plant).
 
     Parameters
@@ -211,27 +216,48 @@ def resolve_unmodelled(spec: UnmodelledSpec | None, robot: Robot, h: float,
     n = robot.n
     actuation = _delay_steps(spec.delay.actuation, h, "unmodelled.delay.actuation")
     sensing = _delay_steps(spec.delay.sensing, h, "unmodelled.delay.sensing")
-    bandwidth = None if spec.actuator_bandwidth is None else per_joint(
-        spec.actuator_bandwidth, n, "unmodelled.actuator_bandwidth")
+    bandwidth = (
+        None
+        if spec.actuator_bandwidth is None
+        else per_joint(spec.actuator_bandwidth, n, "unmodelled.actuator_bandwidth")
+    )
     friction = None if spec.friction is None else _friction(spec, n)
     elastic = None if spec.elastic is None else _elastic(spec, n)
-    if (spec.engine == "pinocchio" and not actuation and not sensing and bandwidth is None
-            and friction is None and elastic is None):
+    if (
+        spec.engine == "pinocchio"
+        and not actuation
+        and not sensing
+        and bandwidth is None
+        and friction is None
+        and elastic is None
+    ):
         return None
     if motor_driven:
-        raise SpecError(f"robot {robot.name} is motor-driven: `unmodelled:` is for torque-driven robots "
-                        "(the motors' electrical dynamics are already in its plant)", path="unmodelled")
+        raise SpecError(
+            f"robot {robot.name} is motor-driven: `unmodelled:` is for torque-driven robots "
+            "(the motors' electrical dynamics are already in its plant)",
+            path="unmodelled",
+        )
     if spec.engine == "mujoco":
         if elastic is not None:
-            raise SpecError("elastic joints are a Pinocchio plant (2n states); MuJoCo's URDF joints are rigid",
-                            path="unmodelled.elastic")
+            raise SpecError(
+                "elastic joints are a Pinocchio plant (2n states); MuJoCo's URDF joints are rigid",
+                path="unmodelled.elastic",
+            )
         if friction is not None:
-            raise SpecError("plant-only friction is a Pinocchio plant; with engine: mujoco give Coulomb friction "
-                            "in the robot's sidecar (MuJoCo's frictionloss)", path="unmodelled.friction")
+            raise SpecError(
+                "plant-only friction is a Pinocchio plant; with engine: mujoco give Coulomb friction "
+                "in the robot's sidecar (MuJoCo's frictionloss)",
+                path="unmodelled.friction",
+            )
         from .mujoco_engine import mujoco_available
+
         if not mujoco_available():
-            raise SpecError("engine: mujoco needs the optional dependency mujoco: pip install 'robctl[mujoco]' "
-                            "(or pip install mujoco)", path="unmodelled.engine")
+            raise SpecError(
+                "engine: mujoco needs the optional dependency mujoco: pip install 'robctl[mujoco]' "
+                "(or pip install mujoco)",
+                path="unmodelled.engine",
+            )
     return Unmodelled(spec.engine, h, actuation, sensing, bandwidth, friction, elastic)
 
 
@@ -253,6 +279,7 @@ def build_plant(plant: Dynamics, h: float, unmodelled: Unmodelled | None = None)
     friction = None if u.friction is None else StribeckFriction(u.friction)
     if u.engine == "mujoco":
         from .mujoco_engine import MujocoPlant
+
         out: Plant = MujocoPlant(plant, h, friction)
     elif u.elastic is not None:
         out = ElasticPlant(plant, u.elastic, h, friction)
@@ -271,9 +298,12 @@ def _delay_steps(delay: float, h: float, path: str) -> int:
     """A delay (s) as a whole number of substeps of h (s), else a `SpecError` naming ``path``."""
     steps = round(delay / h)
     if not _is_whole(delay / h):
-        raise SpecError(f"delay {delay:g} s is not a whole number of integration substeps "
-                        f"(h = sensors.dt / simulation.substeps = {h:g} s): choose a multiple of h, "
-                        "or a simulation.substeps that makes it one", path=path)
+        raise SpecError(
+            f"delay {delay:g} s is not a whole number of integration substeps "
+            f"(h = sensors.dt / simulation.substeps = {h:g} s): choose a multiple of h, "
+            "or a simulation.substeps that makes it one",
+            path=path,
+        )
     return int(steps)
 
 
@@ -286,18 +316,27 @@ def _is_whole(ratio: float) -> bool:
 def _friction(spec: UnmodelledSpec, n: int) -> PlantFriction:
     f = spec.friction
     assert f is not None
-    stribeck_torque = np.zeros(n) if f.stribeck is None else per_joint(
-        f.stribeck.torque, n, "unmodelled.friction.stribeck.torque")
-    stribeck_velocity = np.ones(n) if f.stribeck is None else per_joint(
-        f.stribeck.velocity, n, "unmodelled.friction.stribeck.velocity")
-    return PlantFriction(per_joint(f.coulomb, n, "unmodelled.friction.coulomb"), stribeck_torque,
-                         stribeck_velocity, per_joint(f.viscous, n, "unmodelled.friction.viscous"),
-                         f.smoothing_velocity)
+    stribeck_torque = (
+        np.zeros(n) if f.stribeck is None else per_joint(f.stribeck.torque, n, "unmodelled.friction.stribeck.torque")
+    )
+    stribeck_velocity = (
+        np.ones(n) if f.stribeck is None else per_joint(f.stribeck.velocity, n, "unmodelled.friction.stribeck.velocity")
+    )
+    return PlantFriction(
+        per_joint(f.coulomb, n, "unmodelled.friction.coulomb"),
+        stribeck_torque,
+        stribeck_velocity,
+        per_joint(f.viscous, n, "unmodelled.friction.viscous"),
+        f.smoothing_velocity,
+    )
 
 
 def _elastic(spec: UnmodelledSpec, n: int) -> ElasticJoints:
     e = spec.elastic
     assert e is not None
-    return ElasticJoints(per_joint(e.stiffness, n, "unmodelled.elastic.stiffness"),
-                         per_joint(e.damping, n, "unmodelled.elastic.damping"),
-                         per_joint(e.motor_inertia, n, "unmodelled.elastic.motor_inertia"), e.measure)
+    return ElasticJoints(
+        per_joint(e.stiffness, n, "unmodelled.elastic.stiffness"),
+        per_joint(e.damping, n, "unmodelled.elastic.damping"),
+        per_joint(e.motor_inertia, n, "unmodelled.elastic.motor_inertia"),
+        e.measure,
+    )

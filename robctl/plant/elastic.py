@@ -64,8 +64,9 @@ class ElasticJoints:
 
 def stiff_rate(joints: ElasticJoints) -> float:
     """The fastest rate of the motor-side spring mode, rad/s: max over joints of √(K/B) and D/B."""
-    return float(np.max(np.maximum(np.sqrt(joints.stiffness / joints.motor_inertia),
-                                   joints.damping / joints.motor_inertia)))
+    return float(
+        np.max(np.maximum(np.sqrt(joints.stiffness / joints.motor_inertia), joints.damping / joints.motor_inertia))
+    )
 
 
 class ElasticPlant:

@@ -45,8 +45,12 @@ from ..robots import Dynamics
 
 __all__ = ["MujocoPlant", "build_mujoco_model", "mujoco_available"]
 
-_KEEP = {"robot": {"link", "joint"}, "link": {"inertial"}, "inertial": {"origin", "mass", "inertia"},
-         "joint": {"origin", "parent", "child", "axis", "limit", "mimic"}}
+_KEEP = {
+    "robot": {"link", "joint"},
+    "link": {"inertial"},
+    "inertial": {"origin", "mass", "inertia"},
+    "joint": {"origin", "parent", "child", "axis", "limit", "mimic"},
+}
 """The URDF elements MuJoCo reads for dynamics (everything else is dropped)."""
 
 
@@ -63,8 +67,11 @@ def _import_mujoco():
     try:
         import mujoco
     except ImportError:
-        raise SpecError("unmodelled.engine: mujoco needs the optional dependency mujoco: "
-                        "pip install 'robctl[mujoco]' (or pip install mujoco)", path="unmodelled.engine") from None
+        raise SpecError(
+            "unmodelled.engine: mujoco needs the optional dependency mujoco: "
+            "pip install 'robctl[mujoco]' (or pip install mujoco)",
+            path="unmodelled.engine",
+        ) from None
     return mujoco
 
 
@@ -89,14 +96,16 @@ def dynamics_urdf(text: str, joints: list[str] | None = None, locked: dict[str, 
             if joint.get("type", "fixed") != "fixed" and joint.get("name") not in joints:
                 _lock(joint, (locked or {}).get(joint.get("name", ""), 0.0))
     extension = ElementTree.SubElement(root, "mujoco")
-    ElementTree.SubElement(extension, "compiler", balanceinertia="false", discardvisual="true",
-                           fusestatic="true", inertiafromgeom="false")
+    ElementTree.SubElement(
+        extension, "compiler", balanceinertia="false", discardvisual="true", fusestatic="true", inertiafromgeom="false"
+    )
     return ElementTree.tostring(root, encoding="unicode")
 
 
 def _lock(joint: ElementTree.Element, value: float) -> None:
     """Make a moving URDF joint fixed at ``value`` (rad or m) along its axis."""
     import pinocchio as pin
+
     origin = joint.find("origin")
     xyz = np.array([float(x) for x in (origin.get("xyz", "0 0 0") if origin is not None else "0 0 0").split()])
     rpy = np.array([float(x) for x in (origin.get("rpy", "0 0 0") if origin is not None else "0 0 0").split()])
@@ -138,6 +147,7 @@ def _principal_axes(inertia: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         axes[:, 2] *= -1.0
     quat = np.zeros(4)
     import mujoco
+
     mujoco.mju_mat2Quat(quat, np.ascontiguousarray(axes).reshape(-1))
     return moments, quat
 
@@ -169,15 +179,17 @@ def build_mujoco_model(plant: Dynamics, h: float):
         text = dynamics_urdf(robot.urdf_path.read_text(), robot.joint_names, getattr(robot, "locked", None))
         model = mujoco.MjModel.from_xml_string(text)
     except (ValueError, ElementTree.ParseError) as err:
-        raise SpecError(f"MuJoCo cannot load URDF {robot.urdf_path}: {str(err).strip().splitlines()[0]}",
-                        path="unmodelled.engine") from None
+        raise SpecError(
+            f"MuJoCo cannot load URDF {robot.urdf_path}: {str(err).strip().splitlines()[0]}", path="unmodelled.engine"
+        ) from None
     n = robot.n
     qpos, dof = np.zeros(n, dtype=int), np.zeros(n, dtype=int)
     for i, body in enumerate(robot.bodies):
         jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, body.joint_name)
         if jid < 0:
-            raise SpecError(f"MuJoCo's model of {robot.urdf_path.name} has no joint {body.joint_name!r}",
-                            path="unmodelled.engine")
+            raise SpecError(
+                f"MuJoCo's model of {robot.urdf_path.name} has no joint {body.joint_name!r}", path="unmodelled.engine"
+            )
         qpos[i], dof[i] = model.jnt_qposadr[jid], model.jnt_dofadr[jid]
         inertia = plant.model.inertias[body.joint_id]
         bid = model.jnt_bodyid[jid]
@@ -223,8 +235,11 @@ class MujocoPlant:
 
     def __init__(self, plant: Dynamics, h: float, friction=None) -> None:
         if friction is not None:
-            raise SpecError("plant-only friction is a Pinocchio plant; with engine: mujoco give Coulomb friction "
-                            "in the robot's sidecar (MuJoCo's frictionloss)", path="unmodelled.friction")
+            raise SpecError(
+                "plant-only friction is a Pinocchio plant; with engine: mujoco give Coulomb friction "
+                "in the robot's sidecar (MuJoCo's frictionloss)",
+                path="unmodelled.friction",
+            )
         mujoco = _import_mujoco()
         self.model, self._qpos, self._dof = build_mujoco_model(plant, h)
         mujoco.mj_setConst(self.model, mujoco.MjData(self.model))

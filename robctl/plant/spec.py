@@ -35,18 +35,24 @@ class DelaySpec(SpecModel):
     actuators apply zero torque and the sensors see the initial state.
     """
 
-    actuation: float = Field(0.0, ge=0, le=10.0,
-                             description="the torque applied at t is the (saturated) command of t − actuation, s")
-    sensing: float = Field(0.0, ge=0, le=10.0,
-                           description="the position and velocity sensors read at t the state of t − sensing, s "
-                                       "(the torque sensor is not delayed)")
+    actuation: float = Field(
+        0.0, ge=0, le=10.0, description="the torque applied at t is the (saturated) command of t − actuation, s"
+    )
+    sensing: float = Field(
+        0.0,
+        ge=0,
+        le=10.0,
+        description="the position and velocity sensors read at t the state of t − sensing, s "
+        "(the torque sensor is not delayed)",
+    )
 
 
 class StribeckSpec(SpecModel):
     """The Stribeck peak: break-away torque above the Coulomb level and its velocity scale."""
 
-    torque: PerJoint = Field(description="peak above the Coulomb level at zero velocity, N·m (≥ 0); "
-                                         "break-away torque = coulomb + torque")
+    torque: PerJoint = Field(
+        description="peak above the Coulomb level at zero velocity, N·m (≥ 0); break-away torque = coulomb + torque"
+    )
     velocity: PerJoint = Field(description="Stribeck velocity v_st of exp(−(v/v_st)²), rad/s (> 0)")
 
     @field_validator("torque")
@@ -71,8 +77,11 @@ class FrictionSpec(SpecModel):
     coulomb: PerJoint = Field(0.0, description="Coulomb level, N·m (≥ 0)")
     stribeck: StribeckSpec | None = None
     viscous: PerJoint = Field(0.0, description="viscous coefficient, N·m·s/rad (≥ 0)")
-    smoothing_velocity: float = Field(1e-3, gt=0, description="v_ε of tanh(v/v_ε): below break-away "
-                                                               "the joint creeps at |v| ≤ v_ε·atanh(τ/τ_break), rad/s")
+    smoothing_velocity: float = Field(
+        1e-3,
+        gt=0,
+        description="v_ε of tanh(v/v_ε): below break-away the joint creeps at |v| ≤ v_ε·atanh(τ/τ_break), rad/s",
+    )
 
     @field_validator("coulomb", "viscous")
     @classmethod
@@ -91,8 +100,10 @@ class ElasticSpec(SpecModel):
 
     stiffness: PerJoint = Field(description="K, N·m/rad (> 0)")
     damping: PerJoint = Field(0.0, description="D, N·m·s/rad (≥ 0)")
-    motor_inertia: PerJoint = Field(description="B, the rotor inertia reflected through the gear, kg·m² (> 0); "
-                                                "it adds to the plant's armature as K → ∞")
+    motor_inertia: PerJoint = Field(
+        description="B, the rotor inertia reflected through the gear, kg·m² (> 0); "
+        "it adds to the plant's armature as K → ∞"
+    )
     measure: Literal["link", "motor"] = Field("link", description="which side the position/velocity sensors read")
 
     @field_validator("stiffness", "motor_inertia")
@@ -115,15 +126,20 @@ class UnmodelledSpec(SpecModel):
     """
 
     engine: Literal["pinocchio", "mujoco"] = Field(
-        "pinocchio", description="physics of the plant: Pinocchio RK4, or MuJoCo built from the same URDF "
-                                 "(optional extra robctl[mujoco])")
+        "pinocchio",
+        description="physics of the plant: Pinocchio RK4, or MuJoCo built from the same URDF "
+        "(optional extra robctl[mujoco])",
+    )
     delay: DelaySpec = DelaySpec()
     actuator_bandwidth: PerJoint | None = Field(
-        None, description="first-order lag of the applied torque, corner frequency per joint, Hz (> 0)")
+        None, description="first-order lag of the applied torque, corner frequency per joint, Hz (> 0)"
+    )
     friction: FrictionSpec | None = Field(
-        None, description="Coulomb–Stribeck–viscous friction of the plant only, N·m (smoothed near v = 0)")
+        None, description="Coulomb–Stribeck–viscous friction of the plant only, N·m (smoothed near v = 0)"
+    )
     elastic: ElasticSpec | None = Field(
-        None, description="flexible joints (Spong 1987): spring K N·m/rad, damper D N·m·s/rad, motor inertia B kg·m²")
+        None, description="flexible joints (Spong 1987): spring K N·m/rad, damper D N·m·s/rad, motor inertia B kg·m²"
+    )
 
     @field_validator("actuator_bandwidth")
     @classmethod

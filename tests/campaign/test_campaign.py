@@ -36,8 +36,13 @@ def _spec(duration: float = 0.3, **overrides) -> dict:
 
 
 def _two_controllers(**overrides) -> dict:
-    spec = _spec(controllers=[{"kind": "pd", "kp": 400, "kd": 40, "gravity_compensation": True},
-                              {"kind": "computed_torque", "kp": 400, "kd": 40}], **overrides)
+    spec = _spec(
+        controllers=[
+            {"kind": "pd", "kp": 400, "kd": 40, "gravity_compensation": True},
+            {"kind": "computed_torque", "kp": 400, "kd": 40},
+        ],
+        **overrides,
+    )
     del spec["controller"]
     return spec
 
@@ -53,6 +58,7 @@ def _by_run(report) -> dict:
 
 
 # -- planning ------------------------------------------------------------------------
+
 
 def test_plant_draws_are_per_index_streams():
     plants, notes = draw_plants(8, "random", 3, spec_seed=5)
@@ -126,6 +132,7 @@ def test_random_nominal_is_pinned_to_the_single_run_draw(cli, write_spec, tmp_pa
 
 # -- execution -------------------------------------------------------------------------
 
+
 @pytest.mark.slow  # a local Dask cluster
 def test_eight_plants_in_process_and_on_a_local_cluster_agree(cli, write_spec, tmp_path):
     spec = write_spec(_spec())
@@ -153,11 +160,13 @@ def test_existing_scheduler(cli, write_spec, tmp_path):
 
     spec = write_spec(_spec())
     _, local = _campaign(cli, spec, tmp_path / "local", "--samples", "3")
-    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tcp", host="127.0.0.1",
-                      dashboard_address=None) as cluster:
+    with LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=False, protocol="tcp", host="127.0.0.1", dashboard_address=None
+    ) as cluster:
         assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
-        result, remote = _campaign(cli, spec, tmp_path / "remote", "--samples", "3",
-                                   "--scheduler", cluster.scheduler_address)
+        result, remote = _campaign(
+            cli, spec, tmp_path / "remote", "--samples", "3", "--scheduler", cluster.scheduler_address
+        )
     assert result.exit_code == 0, result.stderr
     assert len(list(Path(remote["campaign"]).parent.glob("runs/*.h5"))) == 3
     assert _by_run(remote) == _by_run(local)
@@ -178,8 +187,9 @@ def test_failed_runs_are_recorded_and_do_not_stop_the_campaign(cli, write_spec, 
         original(self, t, meas, ref)
 
     monkeypatch.setattr(PD, "compute", failing)
-    result, report = _campaign(cli, write_spec(_two_controllers()), tmp_path, "--samples", "2",
-                               "--sweep", "controller.kp=400,300")
+    result, report = _campaign(
+        cli, write_spec(_two_controllers()), tmp_path, "--samples", "2", "--sweep", "controller.kp=400,300"
+    )
     assert result.exit_code == 1
     status = {(r["plant"], r["group"]): r["status"] for r in report["runs"]}
     assert len(status) == 8
@@ -205,15 +215,17 @@ def test_sweep_value_a_constructor_rejects_is_exit_2_before_running(cli, write_s
         original(self, params, ctx)
 
     monkeypatch.setattr(ComputedTorque, "__init__", counting)
-    result, report = _campaign(cli, write_spec(_spec()), tmp_path / "out", "--samples", "3",
-                               "--sweep", "controller.kp=100,-1")
+    result, report = _campaign(
+        cli, write_spec(_spec()), tmp_path / "out", "--samples", "3", "--sweep", "controller.kp=100,-1"
+    )
     assert result.exit_code == 2 and report is None
     assert "--sweep controller.kp=-1" in result.stderr and "controller.kp" in result.stderr
     assert "Traceback" not in result.stderr
     assert built == [100, -1]  # first plant only, one construction per setting
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").rglob("*.h5"))
-    overridden = cli("run", write_spec(_spec()), "--out", tmp_path / "out", "--samples", "2",
-                     "--set", "controller.kd=-1")
+    overridden = cli(
+        "run", write_spec(_spec()), "--out", tmp_path / "out", "--samples", "2", "--set", "controller.kd=-1"
+    )
     assert overridden.exit_code == 2 and "controller.kd" in overridden.stderr
     assert "(from --set)" in overridden.stderr
 
@@ -223,12 +235,12 @@ def test_resume_after_damage_runs_only_the_missing(cli, write_spec, tmp_path):
     _, report = _campaign(cli, spec, tmp_path, "--samples", "6")
     directory = Path(report["campaign"]).parent
     files = sorted(directory.glob("runs/*.h5"))
-    files[0].unlink()                                   # deleted
-    files[1].write_bytes(b"not hdf5")                   # corrupt
-    with h5py.File(files[2], "r+") as f:                # interrupted
+    files[0].unlink()  # deleted
+    files[1].write_bytes(b"not hdf5")  # corrupt
+    with h5py.File(files[2], "r+") as f:  # interrupted
         f.attrs["status"], f.attrs["complete"] = "interrupted", False
     files[3].with_name(files[3].name + ".partial").write_bytes(b"")  # a leftover of a killed writer
-    with h5py.File(files[4], "r+") as f:                # another spec
+    with h5py.File(files[4], "r+") as f:  # another spec
         f.attrs["spec_sha256"] = "0" * 64
     untouched = files[5]
     before = untouched.stat()
@@ -240,7 +252,8 @@ def test_resume_after_damage_runs_only_the_missing(cli, write_spec, tmp_path):
     assert untouched.stat().st_mtime_ns == before.st_mtime_ns and untouched.stat().st_ino == before.st_ino
     assert all(read_run(f).attrs["complete"] for f in files)
     assert sorted(p.name for p in (directory / "stale").iterdir()) == sorted(
-        [files[1].name, files[2].name, files[3].name + ".partial", files[4].name])
+        [files[1].name, files[2].name, files[3].name + ".partial", files[4].name]
+    )
     assert _by_run(resumed) == _by_run(report)
 
 
@@ -272,9 +285,13 @@ def test_killed_campaign_resumes_with_only_the_missing_runs(cli, write_spec, tmp
     spec = write_spec(_spec(duration=3.0))
     out = tmp_path / "out"
     env = dict(os.environ, COLUMNS="100")
-    proc = subprocess.Popen([sys.executable, "-m", "robctl.cli.main", "run", str(spec), "--out", str(out),
-                             "--samples", "8"], cwd=ROOT, env=env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "robctl.cli.main", "run", str(spec), "--out", str(out), "--samples", "8"],
+        cwd=ROOT,
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     try:
         wait_for(lambda: len(list(out.glob("*/runs/*.h5"))) >= 2, "two finished campaign runs", proc)
         proc.send_signal(signal.SIGKILL)
@@ -318,15 +335,23 @@ def test_aggregate_statistics_and_violations():
 
 # -- motor-driven robots ---------------------------------------------------------------
 
+
 def _rled_spec(**overrides) -> dict:
     """A short rled1 run (0.1 s) with link and motor uncertainty (7 coefficients)."""
-    spec = {"name": "rled_campaign", "seed": 11, "robot": "rled1", "nominal": "center", "plant": "center",
-            "uncertainty": {"payload": {"link": "load", "mass": [0.0, 0.2]},
-                            "friction": {"viscous": [0.01, 0.025], "armature": [1.3e-3, 1.95e-3]},
-                            "motors": {"R": [4.0, 6.0], "L": [0.02, 0.03], "K_B": [0.81, 0.99],
-                                       "K_T": [0.81, 0.99]}},
-            "trajectory": {"kind": "sinusoid", "offset": 1.0, "amplitude": 1.0, "omega": 1.0, "duration": 0.1},
-            "controller": {"kind": "pd", "kp": 40, "kd": 4, "current_loop": {"kp": 20.0, "ki": 100.0}}}
+    spec = {
+        "name": "rled_campaign",
+        "seed": 11,
+        "robot": "rled1",
+        "nominal": "center",
+        "plant": "center",
+        "uncertainty": {
+            "payload": {"link": "load", "mass": [0.0, 0.2]},
+            "friction": {"viscous": [0.01, 0.025], "armature": [1.3e-3, 1.95e-3]},
+            "motors": {"R": [4.0, 6.0], "L": [0.02, 0.03], "K_B": [0.81, 0.99], "K_T": [0.81, 0.99]},
+        },
+        "trajectory": {"kind": "sinusoid", "offset": 1.0, "amplitude": 1.0, "omega": 1.0, "duration": 0.1},
+        "controller": {"kind": "pd", "kp": 40, "kd": 4, "current_loop": {"kp": 20.0, "ki": 100.0}},
+    }
     spec.update(overrides)
     return spec
 
@@ -375,6 +400,7 @@ def test_random_nominal_of_a_motor_robot_is_pinned_in_campaigns(write_spec, tmp_
 
 # -- caches, batching, worker count ------------------------------------------------------
 
+
 @pytest.mark.slow  # long: closed-loop runs or figures (over a second)
 def test_cached_experiments_and_controllers_run_exactly_as_fresh_ones(write_spec, tmp_path, monkeypatch):
     """A worker builds the robot, set, reference and each controller once; the runs equal fresh single runs."""
@@ -384,10 +410,14 @@ def test_cached_experiments_and_controllers_run_exactly_as_fresh_ones(write_spec
     from robctl.runner import run_loaded
     from robctl.spec import spec_from_data
 
-    spec = _spec(controllers=[{"kind": "adaptive_sliding_mode", "Lambda": 100, "Q": 25, "alpha": [0.07, 0.3, 0.3]},
-                              {"kind": "slotine_li", "Lambda": 5.0, "K": 40.0, "gamma": 0.5},
-                              {"kind": "r_alpha", "r": 0.3, "alpha": 2},
-                              {"kind": "computed_torque", "kp": 400, "kd": 40}])
+    spec = _spec(
+        controllers=[
+            {"kind": "adaptive_sliding_mode", "Lambda": 100, "Q": 25, "alpha": [0.07, 0.3, 0.3]},
+            {"kind": "slotine_li", "Lambda": 5.0, "K": 40.0, "gamma": 0.5},
+            {"kind": "r_alpha", "r": 0.3, "alpha": 2},
+            {"kind": "computed_torque", "kp": 400, "kd": 40},
+        ]
+    )
     del spec["controller"]
     plan = plan_campaign(load_spec(write_spec(spec)), tmp_path / "c", 3)
     built = []
@@ -401,16 +431,18 @@ def test_cached_experiments_and_controllers_run_exactly_as_fresh_ones(write_spec
         fresh_loaded = spec_from_data(task.data, {}, task.filename, Path(task.base_dir))
         (fresh,) = run_loaded(fresh_loaded, out_paths=[tmp_path / "fresh" / Path(task.path).name])
         assert deterministic_metrics(summary_metrics(fresh.summary)) == deterministic_metrics(record["metrics"])
-        np.testing.assert_array_equal(read_run(fresh.path, ["tau"]).series["tau"],
-                                      read_run(record["file"], ["tau"]).series["tau"])
+        np.testing.assert_array_equal(
+            read_run(fresh.path, ["tau"]).series["tau"], read_run(record["file"], ["tau"]).series["tau"]
+        )
 
 
 def test_short_runs_are_batched_by_estimated_cost():
     from robctl.campaign import RunTask, batch_tasks
 
     def tasks(costs):
-        return [RunTask(i, i, "g", "pd", (), {}, "<spec>", None, f"/x/{i}.h5", "0", "k", c)
-                for i, c in enumerate(costs)]
+        return [
+            RunTask(i, i, "g", "pd", (), {}, "<spec>", None, f"/x/{i}.h5", "0", "k", c) for i, c in enumerate(costs)
+        ]
 
     short = batch_tasks("c", tasks([0.05] * 40), workers=2)
     assert [len(b.tasks) for b in short] == [5] * 8  # 0.25 s each: at least 4 batches per worker
@@ -454,6 +486,7 @@ def test_workers_option(cli, write_spec, tmp_path):
 
 # -- idempotent tasks, identity, campaign.json ----------------------------------------------
 
+
 def test_a_retried_task_owns_its_path(write_spec, tmp_path):
     """A dead attempt's .partial is overwritten (no -1 copy); a finished file of the task is taken over."""
     from robctl.campaign import execute_task
@@ -480,10 +513,12 @@ def test_resume_of_another_campaign_is_refused_and_changes_nothing(cli, write_sp
     files = {f.name: f.stat().st_mtime_ns for f in directory.glob("runs/*")}
     edited = _spec()
     edited["controller"]["kp"] = 300
-    cases = [(write_spec(edited, "edited.yaml"), [], "controller.kp"),
-             (spec, ["--set", "controller.kd=30"], "controller.kd"),
-             (spec, ["--samples", "2"], "--samples: the campaign has 3, this resume 2"),
-             (spec, ["--plants", "vertices"], "--plants: the campaign has random, this resume vertices")]
+    cases = [
+        (write_spec(edited, "edited.yaml"), [], "controller.kp"),
+        (spec, ["--set", "controller.kd=30"], "controller.kd"),
+        (spec, ["--samples", "2"], "--samples: the campaign has 3, this resume 2"),
+        (spec, ["--plants", "vertices"], "--plants: the campaign has random, this resume vertices"),
+    ]
     for path, extra, what in cases:
         result = cli("run", path, "--out", tmp_path, "--resume", directory, *extra)
         assert result.exit_code == 2, (extra, result.stderr)
@@ -542,9 +577,16 @@ def test_campaign_json_write_failure_keeps_the_old_file(write_spec, tmp_path):
         "    write_campaign(plan, records + records, [])\n"
         "except CampaignWriteError as err:\n"
         "    print(err)\n"
-        "    sys.exit(3)\n")
-    done = subprocess.run([sys.executable, "-c", script], cwd=ROOT, capture_output=True, text=True, timeout=60,
-                          env=dict(os.environ, PYTHONPATH=str(ROOT)))
+        "    sys.exit(3)\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", script],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env=dict(os.environ, PYTHONPATH=str(ROOT)),
+    )
     assert done.returncode == 3, done.stderr
     assert "cannot write the campaign file" in done.stdout and "previous one is kept" in done.stdout
     assert path.read_bytes() == before

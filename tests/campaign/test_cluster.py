@@ -71,15 +71,40 @@ def _start_cluster(workers: int, log_dir: Path, wrap: list[str] | None = None) -
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
     log_dir.mkdir(parents=True, exist_ok=True)
-    procs = [subprocess.Popen([sys.executable, "-m", "dask", "scheduler", "--host", "127.0.0.1", "--port", str(port),
-                               "--no-dashboard"], cwd=ROOT, env=_env(), stdout=subprocess.DEVNULL,
-                              stderr=open(log_dir / "scheduler.log", "w"))]
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-m", "dask", "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
+            cwd=ROOT,
+            env=_env(),
+            stdout=subprocess.DEVNULL,
+            stderr=open(log_dir / "scheduler.log", "w"),
+        )
+    ]
     try:
         for i in range(workers):
-            command = [sys.executable, "-m", "dask", "worker", address, "--nworkers", "1", "--nthreads", "1",
-                       "--host", "127.0.0.1", "--no-dashboard"]
-            procs.append(subprocess.Popen((wrap or []) + command, cwd=ROOT, env=_env(), stdout=subprocess.DEVNULL,
-                                          stderr=open(log_dir / f"worker{i}.log", "w")))
+            command = [
+                sys.executable,
+                "-m",
+                "dask",
+                "worker",
+                address,
+                "--nworkers",
+                "1",
+                "--nthreads",
+                "1",
+                "--host",
+                "127.0.0.1",
+                "--no-dashboard",
+            ]
+            procs.append(
+                subprocess.Popen(
+                    (wrap or []) + command,
+                    cwd=ROOT,
+                    env=_env(),
+                    stdout=subprocess.DEVNULL,
+                    stderr=open(log_dir / f"worker{i}.log", "w"),
+                )
+            )
         with Client(address, timeout="60s") as client:
             client.wait_for_workers(workers, timeout=DEADLINE_S)
     except BaseException:
@@ -97,8 +122,15 @@ def dask_cluster(tmp_path_factory):
 
 
 def _robctl(*args, **kwargs) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "robctl", "run", *map(str, args)], cwd=ROOT, env=_env(),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kwargs)
+    return subprocess.Popen(
+        [sys.executable, "-m", "robctl", "run", *map(str, args)],
+        cwd=ROOT,
+        env=_env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        **kwargs,
+    )
 
 
 def _by_run(report: dict) -> dict:
@@ -122,9 +154,12 @@ def in_process(campaign_spec, tmp_path_factory) -> dict:
 
 
 @pytest.mark.slow  # an external dask scheduler and workers
-def test_external_scheduler_with_two_dask_workers_equals_in_process(cli, campaign_spec, in_process, tmp_path,
-                                                                    dask_cluster):
-    result = cli("run", campaign_spec, "--out", tmp_path / "remote", "--samples", "6", "--scheduler", dask_cluster, "--json")
+def test_external_scheduler_with_two_dask_workers_equals_in_process(
+    cli, campaign_spec, in_process, tmp_path, dask_cluster
+):
+    result = cli(
+        "run", campaign_spec, "--out", tmp_path / "remote", "--samples", "6", "--scheduler", dask_cluster, "--json"
+    )
     assert result.exit_code == 0, result.stderr
     remote = json.loads(result.stdout)
     files = sorted(Path(remote["campaign"]).parent.glob("runs/*"))
@@ -133,8 +168,7 @@ def test_external_scheduler_with_two_dask_workers_equals_in_process(cli, campaig
 
 
 @pytest.mark.slow  # an external dask scheduler and workers
-def test_killed_dask_worker_then_resume_gives_one_file_per_run(cli, campaign_spec, in_process, tmp_path,
-                                                               dask_cluster):
+def test_killed_dask_worker_then_resume_gives_one_file_per_run(cli, campaign_spec, in_process, tmp_path, dask_cluster):
     """SIGKILL the worker writing a run: Dask retries the task, which overwrites its own partial file."""
     from distributed import Client
 
@@ -144,6 +178,7 @@ def test_killed_dask_worker_then_resume_gives_one_file_per_run(cli, campaign_spe
         pids = set(client.run(os.getpid).values())
     proc = _robctl(spec, "--out", out, "--samples", "6", "--scheduler", dask_cluster)
     try:
+
         def writer() -> int | None:
             """A worker process with a run's partial file open."""
             for pid in pids:
@@ -179,8 +214,15 @@ def test_workers_that_do_not_see_the_campaign_directory_are_refused(cli, write_s
     """A worker in its own mount namespace (tmpfs over the test directory) cannot write the run files."""
     hidden = tmp_path / "hidden"
     hidden.mkdir()
-    wrap = ["unshare", "--mount", "--propagation", "private", "sh", "-c",
-            f'mount -t tmpfs tmpfs "{hidden}" && exec "$0" "$@"']
+    wrap = [
+        "unshare",
+        "--mount",
+        "--propagation",
+        "private",
+        "sh",
+        "-c",
+        f'mount -t tmpfs tmpfs "{hidden}" && exec "$0" "$@"',
+    ]
     address, procs = _start_cluster(1, tmp_path / "logs", wrap=wrap)
     try:
         result = cli("run", write_spec(_spec(0.2)), "--out", hidden / "out", "--samples", "2", "--scheduler", address)
@@ -192,8 +234,9 @@ def test_workers_that_do_not_see_the_campaign_directory_are_refused(cli, write_s
 
 
 @pytest.mark.slow  # robctl subprocesses with Dask workers
-@pytest.mark.parametrize("sig, workers, group", [(signal.SIGINT, 2, True), (signal.SIGTERM, 2, False),
-                                                 (signal.SIGTERM, 1, False)])
+@pytest.mark.parametrize(
+    "sig, workers, group", [(signal.SIGINT, 2, True), (signal.SIGTERM, 2, False), (signal.SIGTERM, 1, False)]
+)
 def test_a_signal_ends_a_running_campaign_cleanly(cli, write_spec, tmp_path, sig, workers, group):
     """Ctrl-C (SIGINT to the process group) or SIGTERM: runs finished as interrupted, campaign.json, exit 1."""
     spec = write_spec(_spec(10.0))
@@ -242,6 +285,7 @@ def _children_alive(session: int) -> bool:
 
 
 # -- the local cluster's workers: forked, with a worker's signals --------------------
+
 
 def _worker_signals(client) -> dict[int, tuple]:
     """Each worker's pid → its SIGINT and SIGTERM dispositions."""

@@ -19,8 +19,8 @@ from pathlib import Path
 
 import pytest
 import yaml
-from tests.helpers import ROOT, small_spec
-from tests.helpers import wait_for
+
+from tests.helpers import ROOT, small_spec, wait_for
 
 DEADLINE_S = 120.0
 
@@ -55,15 +55,39 @@ def _start_cluster(workers: int, log_dir: Path) -> tuple[str, list[subprocess.Po
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
     log_dir.mkdir(parents=True, exist_ok=True)
-    procs = [subprocess.Popen([sys.executable, "-m", "dask", "scheduler", "--host", "127.0.0.1", "--port", str(port),
-                               "--no-dashboard"], cwd=ROOT, env=_env(), stdout=subprocess.DEVNULL,
-                              stderr=open(log_dir / "scheduler.log", "w"))]
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-m", "dask", "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
+            cwd=ROOT,
+            env=_env(),
+            stdout=subprocess.DEVNULL,
+            stderr=open(log_dir / "scheduler.log", "w"),
+        )
+    ]
     try:
         for i in range(workers):
-            procs.append(subprocess.Popen([sys.executable, "-m", "dask", "worker", address, "--nworkers", "1",
-                                           "--nthreads", "1", "--host", "127.0.0.1", "--no-dashboard"], cwd=ROOT,
-                                          env=_env(), stdout=subprocess.DEVNULL,
-                                          stderr=open(log_dir / f"worker{i}.log", "w")))
+            procs.append(
+                subprocess.Popen(
+                    [
+                        sys.executable,
+                        "-m",
+                        "dask",
+                        "worker",
+                        address,
+                        "--nworkers",
+                        "1",
+                        "--nthreads",
+                        "1",
+                        "--host",
+                        "127.0.0.1",
+                        "--no-dashboard",
+                    ],
+                    cwd=ROOT,
+                    env=_env(),
+                    stdout=subprocess.DEVNULL,
+                    stderr=open(log_dir / f"worker{i}.log", "w"),
+                )
+            )
         with Client(address, timeout="60s") as client:
             client.wait_for_workers(workers, timeout=DEADLINE_S)
     except BaseException:
@@ -81,8 +105,14 @@ def _campaign_spec(folder: Path, duration: float) -> Path:
 
 
 def _robctl(*args, env=None) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "robctl", "run", *map(str, args)], cwd=ROOT, env=env or _env(),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(
+        [sys.executable, "-m", "robctl", "run", *map(str, args)],
+        cwd=ROOT,
+        env=env or _env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 def _finished(out: Path) -> list[Path]:
@@ -151,8 +181,9 @@ def test_a_stalled_local_worker_is_reported_and_its_run_rerun_with_scratch_in_th
     proc = _robctl(spec, "--out", out, "--samples", "6", "--workers", "2", "--json", env=env)
     stopped = None
     try:
-        stopped = wait_for(lambda: _writer(_children(proc.pid), out), "a worker writing a run", proc,
-                           timeout=DEADLINE_S)
+        stopped = wait_for(
+            lambda: _writer(_children(proc.pid), out), "a worker writing a run", proc, timeout=DEADLINE_S
+        )
         inside = wait_for(lambda: list(out.glob("*-campaign-*/.dask-scratch")), "the scratch folder", proc)
         os.kill(stopped, signal.SIGSTOP)
         stdout, stderr = proc.communicate(timeout=DEADLINE_S)

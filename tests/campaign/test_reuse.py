@@ -168,8 +168,9 @@ def test_a_correct_controller_is_reused_without_a_warning(tmp_path, monkeypatch)
     built = []
     original = Experiment.make_controller
     monkeypatch.setattr(Experiment, "make_controller", lambda self, i: built.append(i) or original(self, i))
-    plan = plan_campaign(load_spec(_write(tmp_path, _spec({"kind": "computed_torque", "kp": 400, "kd": 40}))),
-                         tmp_path / "c", 4)
+    plan = plan_campaign(
+        load_spec(_write(tmp_path, _spec({"kind": "computed_torque", "kp": 400, "kd": 40}))), tmp_path / "c", 4
+    )
     built.clear()
     clear_caches()
     result = run_campaign(plan)
@@ -231,6 +232,7 @@ def test_a_controller_that_raises_in_the_reset_check_still_runs_fresh(tmp_path, 
 
 # -- real Dask workers ---------------------------------------------------------------------
 
+
 def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -276,14 +278,23 @@ def test_a_two_thread_worker_never_steps_one_controller_from_two_threads(plugins
     address = f"tcp://127.0.0.1:{port}"
     env = dict(os.environ, MPLBACKEND="Agg")  # PYTHONPATH: the plugins and this checkout (the fixture)
     spec = load_spec(_write(tmp_path, _spec({"kind": f"{MODULE}:ThreadProbe"}, duration=0.2)))
-    commands = [["scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
-                ["worker", address, "--nworkers", "1", "--nthreads", "2", "--host", "127.0.0.1", "--no-dashboard"]]
+    commands = [
+        ["scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
+        ["worker", address, "--nworkers", "1", "--nthreads", "2", "--host", "127.0.0.1", "--no-dashboard"],
+    ]
     procs: list[subprocess.Popen] = []
     with open(tmp_path / "dask.log", "w") as log:
         try:
             for command in commands:
-                procs.append(subprocess.Popen([sys.executable, "-m", "dask", *command], cwd=ROOT, env=env,
-                                              stdout=subprocess.DEVNULL, stderr=log))
+                procs.append(
+                    subprocess.Popen(
+                        [sys.executable, "-m", "dask", *command],
+                        cwd=ROOT,
+                        env=env,
+                        stdout=subprocess.DEVNULL,
+                        stderr=log,
+                    )
+                )
             with Client(address, timeout="60s") as client:
                 client.wait_for_workers(1, timeout=60)
                 assert list(client.nthreads().values()) == [2]

@@ -76,21 +76,46 @@ def files(tmp_path_factory) -> dict[str, Path]:
         f["x"] = [1.0, 2.0]
         f.attrs["status"] = "ok"
     (tmp / "emptydir").mkdir()
-    return {"run": run, "spec": spec_path, "notes": tmp / "notes.txt", "binary": tmp / "binary.yaml",
-            "garbage": tmp / "garbage.h5", "truncated": tmp / "truncated.h5", "foreign": tmp / "foreign.h5",
-            "dir": tmp / "emptydir", "missing": tmp / "missing.yaml", "missing_h5": tmp / "missing.h5"}
+    return {
+        "run": run,
+        "spec": spec_path,
+        "notes": tmp / "notes.txt",
+        "binary": tmp / "binary.yaml",
+        "garbage": tmp / "garbage.h5",
+        "truncated": tmp / "truncated.h5",
+        "foreign": tmp / "foreign.h5",
+        "dir": tmp / "emptydir",
+        "missing": tmp / "missing.yaml",
+        "missing_h5": tmp / "missing.h5",
+    }
 
 
 # -- files that are not what the command reads -------------------------------------------
 
-@pytest.mark.parametrize(("command", "which"), [
-    ("run", "missing"), ("run", "dir"), ("run", "notes"), ("run", "binary"), ("run", "run"),
-    ("compare", "dir"),
-    ("validate", "missing"), ("validate", "run"),
-    ("show", "spec"), ("show", "missing_h5"), ("show", "truncated"), ("show", "garbage"), ("show", "foreign"),
-    ("show", "dir"),
-    ("plot", "garbage"), ("plot", "foreign"), ("plot", "spec"), ("plot", "missing_h5"),
-])
+
+@pytest.mark.parametrize(
+    ("command", "which"),
+    [
+        ("run", "missing"),
+        ("run", "dir"),
+        ("run", "notes"),
+        ("run", "binary"),
+        ("run", "run"),
+        ("compare", "dir"),
+        ("validate", "missing"),
+        ("validate", "run"),
+        ("show", "spec"),
+        ("show", "missing_h5"),
+        ("show", "truncated"),
+        ("show", "garbage"),
+        ("show", "foreign"),
+        ("show", "dir"),
+        ("plot", "garbage"),
+        ("plot", "foreign"),
+        ("plot", "spec"),
+        ("plot", "missing_h5"),
+    ],
+)
 def test_wrong_file_names_the_file(command, which, files, cli):
     assert_bad_input(cli(command, files[which]), files[which].name)
 
@@ -115,6 +140,7 @@ def test_foreign_hdf5_is_called_what_it_is(files, cli):
 
 
 # -- bad controller values, per kind -----------------------------------------------------
+
 
 def test_gain_table_covers_the_registry():
     assert set(GAINS) == set(REGISTRY)
@@ -159,17 +185,21 @@ def test_constructor_errors_say_where_the_value_came_from(cli, write_spec):
     assert_bad_input(overridden, "controller.kp: gains must be positive (from --set)")
 
 
-@pytest.mark.parametrize(("controller", "field"), [
-    ({"kind": "you_hall", "adaptive": True, "c": [1.0, 2.0, 3.0]}, "controller.c"),
-    ({"kind": "you_hall", "adaptive": False, "c": [1.0, 2.0, 3.0], "P_s": [1.0, 1.0, 1.0]}, "controller.P_s"),
-    ({"kind": "you_hall", "adaptive": False, "c": [1.0, 2.0, 3.0], "c_hat0": [0.0, 0.0, 0.0]}, "controller.c_hat0"),
-])
+@pytest.mark.parametrize(
+    ("controller", "field"),
+    [
+        ({"kind": "you_hall", "adaptive": True, "c": [1.0, 2.0, 3.0]}, "controller.c"),
+        ({"kind": "you_hall", "adaptive": False, "c": [1.0, 2.0, 3.0], "P_s": [1.0, 1.0, 1.0]}, "controller.P_s"),
+        ({"kind": "you_hall", "adaptive": False, "c": [1.0, 2.0, 3.0], "c_hat0": [0.0, 0.0, 0.0]}, "controller.c_hat0"),
+    ],
+)
 def test_parameters_the_variant_ignores_are_refused(controller, field, cli, write_spec):
     """A value typed in but unused by the chosen variant is an error, not silently dropped."""
     assert_bad_input(cli("validate", write_spec(small_spec(controller=controller))), field, "only used")
 
 
 # -- --set into sections the spec leaves at their defaults -------------------------------
+
 
 def test_set_reaches_sections_the_spec_omits(cli, write_spec):
     data = small_spec()  # no sensors:, simulation:, actuators: sections
@@ -193,18 +223,22 @@ def test_set_reaches_sections_the_spec_omits(cli, write_spec):
 
 # -- campaign options ---------------------------------------------------------------------
 
-@pytest.mark.parametrize(("args", "names"), [
-    (["--samples", "0"], ["--samples"]),
-    (["--samples", "many"], ["--samples"]),
-    (["--workers", "0"], ["--workers"]),
-    (["--plants", "nonsense"], ["--plants", "nonsense"]),
-    (["--sweep", "controller.kp"], ["--sweep", "KEY.PATH=V1,V2"]),
-    (["--sweep", "controller.kp="], ["--sweep"]),
-    (["--sweep", "controller.kp=1,,2"], ["--sweep", "empty value"]),
-    (["--sweep", "controller.kp=[1,2"], ["--sweep controller.kp=[1,2", "invalid YAML"]),
-    (["--sweep", "controller.kpp=1,2"], ["--sweep", "did you mean 'kp'"]),
-    (["--sweep", "controller.kp=.nan,2"], ["--sweep", "controller.kp"]),
-])
+
+@pytest.mark.parametrize(
+    ("args", "names"),
+    [
+        (["--samples", "0"], ["--samples"]),
+        (["--samples", "many"], ["--samples"]),
+        (["--workers", "0"], ["--workers"]),
+        (["--plants", "nonsense"], ["--plants", "nonsense"]),
+        (["--sweep", "controller.kp"], ["--sweep", "KEY.PATH=V1,V2"]),
+        (["--sweep", "controller.kp="], ["--sweep"]),
+        (["--sweep", "controller.kp=1,,2"], ["--sweep", "empty value"]),
+        (["--sweep", "controller.kp=[1,2"], ["--sweep controller.kp=[1,2", "invalid YAML"]),
+        (["--sweep", "controller.kpp=1,2"], ["--sweep", "did you mean 'kp'"]),
+        (["--sweep", "controller.kp=.nan,2"], ["--sweep", "controller.kp"]),
+    ],
+)
 def test_bad_campaign_options(args, names, files, cli, tmp_path):
     result = cli("run", files["spec"], "--out", tmp_path, *args)
     assert_bad_input(result, *names)
@@ -231,6 +265,7 @@ def test_output_directory_that_is_a_file(command, files, cli, tmp_path):
 
 # -- list ---------------------------------------------------------------------------------
 
+
 def test_list_with_a_bad_word(cli):
     assert_bad_input(cli("list", "controlers"), "controlers", "controllers", "robots", "trajectories")
     assert_bad_input(cli("list"), "controllers")
@@ -238,11 +273,18 @@ def test_list_with_a_bad_word(cli):
 
 # -- what a good file shows (found by hand, kept) --------------------------------------------
 
+
 def test_show_repeats_the_run_summary_in_the_same_order(files, cli):
     shown = cli("show", files["run"]).stdout
     lines = shown.splitlines()
     start = next(i for i, line in enumerate(lines) if line.strip().startswith("status"))
     heads = [line for line in lines[start:] if not line.startswith("   ")]  # per-joint sub-rows are indented
     rows = [re.split(r"\s{2,}", line.strip())[0] for line in heads[:6]]
-    assert rows == ["status", "RMS ‖e‖", "RMS |e_i| per joint", "max ‖e‖", "max |e_i| per joint",
-                    "RMS ‖e‖ after settling"], rows
+    assert rows == [
+        "status",
+        "RMS ‖e‖",
+        "RMS |e_i| per joint",
+        "max ‖e‖",
+        "max |e_i| per joint",
+        "RMS ‖e‖ after settling",
+    ], rows

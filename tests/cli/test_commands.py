@@ -22,8 +22,16 @@ def test_run_writes_layout_and_show_repeats_summary(cli, write_spec, tmp_path):
     path = Path(run["file"])
     assert path.parent == out and path.name.startswith("small-") and path.suffix == ".h5"
     with h5py.File(path) as f:
-        for key in ("robctl_version", "spec_yaml", "spec_sha256", "seed", "created", "complete",
-                    "status", "wall_time_s"):
+        for key in (
+            "robctl_version",
+            "spec_yaml",
+            "spec_sha256",
+            "seed",
+            "created",
+            "complete",
+            "status",
+            "wall_time_s",
+        ):
             assert key in f.attrs, key
         assert f.attrs["complete"] and f.attrs["status"] == "ok"
         n = f["time"].shape[0]
@@ -55,8 +63,19 @@ def test_run_never_overwrites(cli, write_spec, tmp_path):
 
 def test_set_overrides_values_parsed_as_yaml(cli, write_spec, tmp_path):
     spec = write_spec(small_spec())
-    result = cli("run", spec, "--out", tmp_path, "--json", "--set", "controller.kp=[100, 200]",
-                 "--set", "seed=11", "--set", "controller.label=soft")
+    result = cli(
+        "run",
+        spec,
+        "--out",
+        tmp_path,
+        "--json",
+        "--set",
+        "controller.kp=[100, 200]",
+        "--set",
+        "seed=11",
+        "--set",
+        "controller.label=soft",
+    )
     assert result.exit_code == 0, result.stderr
     run = json.loads(result.stdout)["runs"][0]
     assert run["controller"] == "soft"
@@ -69,9 +88,11 @@ def test_set_overrides_values_parsed_as_yaml(cli, write_spec, tmp_path):
 
 
 def test_diverged_run_exits_1(cli, write_spec, tmp_path):
-    spec = small_spec(controller={"kind": "pd", "kp": 0.0, "kd": 0.0},
-                      trajectory={"kind": "constant", "position": [1.2, 0.0], "duration": 2.0},
-                      simulation={"velocity_limit": 2.0})
+    spec = small_spec(
+        controller={"kind": "pd", "kp": 0.0, "kd": 0.0},
+        trajectory={"kind": "constant", "position": [1.2, 0.0], "duration": 2.0},
+        simulation={"velocity_limit": 2.0},
+    )
     result = cli("run", write_spec(spec), "--out", tmp_path)
     assert result.exit_code == 1
     assert "diverged" in result.stdout + result.stderr
@@ -80,8 +101,7 @@ def test_diverged_run_exits_1(cli, write_spec, tmp_path):
 def test_validate_and_list(cli):
     result = cli("validate", ROOT / "experiments" / "quickstart.yaml")
     assert result.exit_code == 0 and "ok" in result.stderr
-    for what, expected in (("controllers", "computed_torque"), ("robots", "planar2"),
-                           ("trajectories", "sinusoid")):
+    for what, expected in (("controllers", "computed_torque"), ("robots", "planar2"), ("trajectories", "sinusoid")):
         listed = cli("list", what)
         assert listed.exit_code == 0 and expected in listed.stdout
     assert cli("list", "nonsense").exit_code == 2
@@ -113,28 +133,54 @@ def test_broken_controller_sections(case, cli, write_spec):
 
 
 OTHER_BROKEN = {
-    "empty trajectory": ("name: b\nrobot: planar2\ntrajectory:\n  kind: quintic\n  times: []\n  points: []\n"
-                         "controller: {kind: pd}\n", "trajectory", None),
-    "missing robot file": ("name: b\nrobot: nowhere/arm.urdf\ntrajectory: {kind: constant, position: 0, duration: 1}\n"
-                           "controller: {kind: pd}\n", "robot", 2),
-    "unknown robot": ("name: b\nrobot: planarr2\ntrajectory: {kind: constant, position: 0, duration: 1}\n"
-                      "controller: {kind: pd}\n", "robot", 2),
-    "bad URDF": ("name: b\nrobot: bad.urdf\ntrajectory: {kind: constant, position: 0, duration: 1}\n"
-                 "controller: {kind: pd}\n", "bad.urdf", None),
-    "missing key": ("name: b\ntrajectory: {kind: constant, position: 0, duration: 1}\ncontroller: {kind: pd}\n",
-                    "robot", None),
+    "empty trajectory": (
+        "name: b\nrobot: planar2\ntrajectory:\n  kind: quintic\n  times: []\n  points: []\ncontroller: {kind: pd}\n",
+        "trajectory",
+        None,
+    ),
+    "missing robot file": (
+        "name: b\nrobot: nowhere/arm.urdf\ntrajectory: {kind: constant, position: 0, duration: 1}\n"
+        "controller: {kind: pd}\n",
+        "robot",
+        2,
+    ),
+    "unknown robot": (
+        "name: b\nrobot: planarr2\ntrajectory: {kind: constant, position: 0, duration: 1}\ncontroller: {kind: pd}\n",
+        "robot",
+        2,
+    ),
+    "bad URDF": (
+        "name: b\nrobot: bad.urdf\ntrajectory: {kind: constant, position: 0, duration: 1}\ncontroller: {kind: pd}\n",
+        "bad.urdf",
+        None,
+    ),
+    "missing key": (
+        "name: b\ntrajectory: {kind: constant, position: 0, duration: 1}\ncontroller: {kind: pd}\n",
+        "robot",
+        None,
+    ),
     "YAML syntax": ("name: b\nrobot: [planar2\ntrajectory: {}\n", "spec.yaml:", None),
     "duplicate key": ("name: b\nname: c\nrobot: planar2\n", "duplicate", 2),
     "not a mapping": ("- just\n- a list\n", "mapping", None),
-    "two controller keys": ("name: b\nrobot: planar2\ntrajectory: {kind: constant, position: 0, duration: 1}\n"
-                            "controller: {kind: pd}\ncontrollers: [{kind: pd}]\n", "exactly one", None),
-    "bad payload link": ("name: b\nrobot: planar2\nuncertainty:\n  payload: {link: toool, mass: [0, 1]}\n"
-                         "trajectory: {kind: constant, position: 0, duration: 1}\ncontroller: {kind: pd}\n",
-                         "uncertainty.payload.link", 4),
-    "plant vertex length": ("name: b\nrobot: planar2\nuncertainty:\n  payload: {link: tool, mass: [0, 1]}\n"
-                            "plant: {vertex: [1, -1]}\n"
-                            "trajectory: {kind: constant, position: 0, duration: 1}\ncontroller: {kind: pd}\n",
-                            "plant", 5),
+    "two controller keys": (
+        "name: b\nrobot: planar2\ntrajectory: {kind: constant, position: 0, duration: 1}\n"
+        "controller: {kind: pd}\ncontrollers: [{kind: pd}]\n",
+        "exactly one",
+        None,
+    ),
+    "bad payload link": (
+        "name: b\nrobot: planar2\nuncertainty:\n  payload: {link: toool, mass: [0, 1]}\n"
+        "trajectory: {kind: constant, position: 0, duration: 1}\ncontroller: {kind: pd}\n",
+        "uncertainty.payload.link",
+        4,
+    ),
+    "plant vertex length": (
+        "name: b\nrobot: planar2\nuncertainty:\n  payload: {link: tool, mass: [0, 1]}\n"
+        "plant: {vertex: [1, -1]}\n"
+        "trajectory: {kind: constant, position: 0, duration: 1}\ncontroller: {kind: pd}\n",
+        "plant",
+        5,
+    ),
 }
 
 
@@ -175,8 +221,9 @@ def _narrow(*args, columns=80):
 
     from robctl.cli import app
 
-    return CliRunner().invoke(app, [str(a) for a in args], env={"COLUMNS": str(columns)},
-                              terminal_width=columns, catch_exceptions=False)
+    return CliRunner().invoke(
+        app, [str(a) for a in args], env={"COLUMNS": str(columns)}, terminal_width=columns, catch_exceptions=False
+    )
 
 
 def _tokens(text):
@@ -191,7 +238,7 @@ def _assert_whole(summary, text, names, skip=()):
     for key, value in summary.items():
         if isinstance(value, bool) or value is None or isinstance(value, str) or key in skip:
             continue
-        for v in (value if isinstance(value, list) else [value]):
+        for v in value if isinstance(value, list) else [value]:
             if isinstance(v, (int, float)) and not isinstance(v, bool):
                 assert format_value(v) in tokens, (key, v, text)
     for name in names:
@@ -201,9 +248,13 @@ def _assert_whole(summary, text, names, skip=()):
 
 @pytest.mark.slow  # long: closed-loop runs or figures (over a second)
 def test_no_number_is_cut_at_80_columns_in_run_compare_and_show(write_spec, tmp_path):
-    spec = small_spec(controllers=[{"kind": "computed_torque", "label": "computed_torque_long_label"},
-                                   {"kind": "pd", "kp": 400, "kd": 40, "label": "proportional_derivative"},
-                                   {"kind": "r_alpha", "label": "r_alpha_tracker_of_seed_002"}])
+    spec = small_spec(
+        controllers=[
+            {"kind": "computed_torque", "label": "computed_torque_long_label"},
+            {"kind": "pd", "kp": 400, "kd": 40, "label": "proportional_derivative"},
+            {"kind": "r_alpha", "label": "r_alpha_tracker_of_seed_002"},
+        ]
+    )
     del spec["controller"]
     spec["trajectory"]["duration"] = 0.1
     path = write_spec(spec)
@@ -216,8 +267,13 @@ def test_no_number_is_cut_at_80_columns_in_run_compare_and_show(write_spec, tmp_
     compared = _narrow("compare", *files)
     data = json.loads(_narrow("compare", *files, "--json").stdout)
     for key, row in data["metrics"].items():
-        _assert_whole({f"{key}{i}": row["values"][i] for i in range(len(files))} if not isinstance(row["values"][0], list)
-                      else {f"{key}{i}": v for i, v in enumerate(row["values"])}, compared.stdout, names)
+        _assert_whole(
+            {f"{key}{i}": row["values"][i] for i in range(len(files))}
+            if not isinstance(row["values"][0], list)
+            else {f"{key}{i}": v for i, v in enumerate(row["values"])},
+            compared.stdout,
+            names,
+        )
     assert "columns 1–" in compared.stdout or all(n in compared.stdout for n in names)
     shown = _narrow("show", *files)
     assert shown.exit_code == 0, shown.stderr
@@ -234,17 +290,18 @@ def test_per_joint_values_are_labelled_sub_rows_and_wide_tables_are_paged():
 
     from robctl.cli.render import summary_table
 
-    summaries = [{"status": "ok", "rms_error_rad": 0.01 * (k + 1), "max_torque_Nm": [100.0 + k, 2e-5, 3.5]}
-                 for k in range(6)]
+    summaries = [
+        {"status": "ok", "rms_error_rad": 0.01 * (k + 1), "max_torque_Nm": [100.0 + k, 2e-5, 3.5]} for k in range(6)
+    ]
     names = [f"controller_number_{k}" for k in range(6)]
     out = io.StringIO()
     Console(file=out, width=80, color_system=None).print(
-        summary_table(summaries, names, joint_names=["shoulder_pan_joint", "elbow", "wrist"], width=80))
+        summary_table(summaries, names, joint_names=["shoulder_pan_joint", "elbow", "wrist"], width=80)
+    )
     text = out.getvalue()
     assert "(columns 1–" in text and "of 6)" in text
     assert all(name in text for name in names) and max(len(line) for line in text.splitlines()) <= 80
-    for joint, values in (("shoulder_pan_joint", [f"{100.0 + k:.4g}" for k in range(6)]),
-                          ("elbow", ["2.000e-05"] * 6)):
+    for joint, values in (("shoulder_pan_joint", [f"{100.0 + k:.4g}" for k in range(6)]), ("elbow", ["2.000e-05"] * 6)):
         rows = [line for line in text.splitlines() if line.strip().startswith(joint)]
         assert rows and sorted(v for row in rows for v in row.split()[1:]) == sorted(values)
 
@@ -252,16 +309,18 @@ def test_per_joint_values_are_labelled_sub_rows_and_wide_tables_are_paged():
 def test_best_skips_runs_that_diverged_or_did_not_track_and_ties_are_all_marked():
     from robctl.compare import build_comparison
 
-    summaries = [{"status": "ok", "rms_error_rad": 0.02, "max_torque_Nm": 50.0, "chattering_Nm_per_s": 5.0},
-                 {"status": "ok", "rms_error_rad": 1.28, "max_torque_Nm": 10.0, "chattering_Nm_per_s": 1.0},
-                 {"status": "diverged", "rms_error_rad": 0.01, "max_torque_Nm": 1.0, "chattering_Nm_per_s": 0.1},
-                 {"status": "ok", "rms_error_rad": 0.03, "max_torque_Nm": 50.0, "chattering_Nm_per_s": 9.0},
-                 {"status": "ok", "rms_error_rad": 0.04, "max_torque_Nm": 60.0, "chattering_Nm_per_s": 9.0}]
+    summaries = [
+        {"status": "ok", "rms_error_rad": 0.02, "max_torque_Nm": 50.0, "chattering_Nm_per_s": 5.0},
+        {"status": "ok", "rms_error_rad": 1.28, "max_torque_Nm": 10.0, "chattering_Nm_per_s": 1.0},
+        {"status": "diverged", "rms_error_rad": 0.01, "max_torque_Nm": 1.0, "chattering_Nm_per_s": 0.1},
+        {"status": "ok", "rms_error_rad": 0.03, "max_torque_Nm": 50.0, "chattering_Nm_per_s": 9.0},
+        {"status": "ok", "rms_error_rad": 0.04, "max_torque_Nm": 60.0, "chattering_Nm_per_s": 9.0},
+    ]
     comparison = build_comparison(summaries, ["ia_pb", "pd", "pd_diverged", "ia_id", "asm"])
     rows = {r.name: r for r in comparison.rows}
-    assert rows["rms_error_rad"].best == 0                       # the diverged run's 0.01 does not count
-    assert rows["chattering_Nm_per_s"].best == 0                 # pd (1.28 rad: did not track) is never best
-    assert rows["max_torque_Nm"].best_all == [0, 3]              # a tie: both marked
+    assert rows["rms_error_rad"].best == 0  # the diverged run's 0.01 does not count
+    assert rows["chattering_Nm_per_s"].best == 0  # pd (1.28 rad: did not track) is never best
+    assert rows["max_torque_Nm"].best_all == [0, 3]  # a tie: both marked
     data = comparison.to_dict()
     assert data["metrics"]["max_torque_Nm"]["best_all"] == ["ia_pb", "ia_id"] and "did not" in data["best_rule"]
 
@@ -275,8 +334,14 @@ def test_list_metrics_and_json_lists(cli):
         assert key in table.stdout
     data = json.loads(cli("list", "metrics", "--json").stdout)["metrics"]
     rows = {m["key"]: m for m in data}
-    assert rows["rms_error_rad"] == {"key": "rms_error_rad", "label": METRICS["rms_error_rad"].label, "unit": "rad",
-                                     "better": "lower", "compared": True, "campaign": "plot"}
+    assert rows["rms_error_rad"] == {
+        "key": "rms_error_rad",
+        "label": METRICS["rms_error_rad"].label,
+        "unit": "rad",
+        "better": "lower",
+        "compared": True,
+        "campaign": "plot",
+    }
     assert rows["bound_soundness"]["better"] == "higher" and "status" not in rows
     robots = json.loads(cli("list", "robots", "--json").stdout)["robots"]
     assert {"planar2", "ur5"} <= {r["name"] for r in robots}

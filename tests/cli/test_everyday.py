@@ -48,25 +48,36 @@ def test_listing_headers_are_singular_words(cli):
 @pytest.mark.slow  # a Python subprocess
 def test_importing_the_cli_imports_no_numerics():
     """``robctl --help`` stays fast: the heavy libraries load inside the commands that need them."""
-    code = ("import sys, robctl.cli.main; "
-            f"print(','.join(m for m in {HEAVY!r} if m in sys.modules))")
-    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=60,
-                            env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"})
+    code = f"import sys, robctl.cli.main; print(','.join(m for m in {HEAVY!r} if m in sys.modules))"
+    result = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=60,
+        env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"},
+    )
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == "", f"imported at CLI start: {result.stdout.strip()}"
 
 
 @pytest.mark.slow  # a Python subprocess
 def test_help_runs_without_the_numerics(tmp_path):
-    result = subprocess.run([sys.executable, "-X", "importtime", "-m", "robctl", "run", "--help"],
-                            capture_output=True, text=True, cwd=ROOT, timeout=60,
-                            env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin", "COLUMNS": "100"})
+    result = subprocess.run(
+        [sys.executable, "-X", "importtime", "-m", "robctl", "run", "--help"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=60,
+        env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin", "COLUMNS": "100"},
+    )
     assert result.returncode == 0
     imported = {line.split("|")[-1].strip() for line in result.stderr.splitlines() if "|" in line}
     assert not imported & set(HEAVY), imported & set(HEAVY)
 
 
 # -- run files: units and dtypes ---------------------------------------------------------------
+
 
 def test_every_dataset_has_units_and_flags_are_boolean(cli, write_spec, tmp_path):
     result = cli("run", write_spec(small_spec()), "--out", tmp_path, "--json")
@@ -107,6 +118,7 @@ def test_every_controller_signal_has_a_declared_unit(kind):
 
 # -- per-joint metrics ---------------------------------------------------------------------------
 
+
 def test_per_joint_error_metrics_beside_the_norms():
     t = np.linspace(0.0, 1.0, 5)
     e = np.array([[0.0, 0.0], [0.1, -0.3], [0.0, 0.2], [-0.2, 0.0], [0.0, 0.0]])
@@ -131,6 +143,7 @@ def test_run_json_carries_the_per_joint_metrics(cli, write_spec, tmp_path):
 
 # -- summary tables ------------------------------------------------------------------------------
 
+
 def test_compact_per_joint_cells():
     assert format_compact([318.24, 363.0, 58.31]) == "318 363 58.3"
     assert format_compact([0.00205, 0.00225, 0.001114]) == "(2.05 2.25 1.11)e-3"
@@ -142,37 +155,53 @@ def test_three_controllers_fit_in_120_columns_without_wrapping(write_spec, tmp_p
     from robctl.runner import run_loaded
     from robctl.spec import load_spec
 
-    spec = small_spec(controllers=[{"kind": "classical_robust", "label": "RNC_delta0.01", "samples": 300},
-                                   {"kind": "hyperstable", "label": "HC", "bound_samples": 40, "subboxes": 1},
-                                   {"kind": "computed_torque", "label": "CT"}],
-                      uncertainty={"payload": {"link": "tool", "mass": [0.0, 0.5]}})
+    spec = small_spec(
+        controllers=[
+            {"kind": "classical_robust", "label": "RNC_delta0.01", "samples": 300},
+            {"kind": "hyperstable", "label": "HC", "bound_samples": 40, "subboxes": 1},
+            {"kind": "computed_torque", "label": "CT"},
+        ],
+        uncertainty={"payload": {"link": "tool", "mass": [0.0, 0.5]}},
+    )
     del spec["controller"]
     spec["trajectory"]["duration"] = 0.1
     results = run_loaded(load_spec(write_spec(spec)), out_dir=tmp_path)
     summaries = [r.summary for r in results]
     out = io.StringIO()
     Console(file=out, width=120, color_system=None).print(
-        summary_table(summaries, [r.controller for r in results], title="three",
-                      units=[r.constant_units for r in results], width=120))
+        summary_table(
+            summaries,
+            [r.controller for r in results],
+            title="three",
+            units=[r.constant_units for r in results],
+            width=120,
+        )
+    )
     lines = out.getvalue().splitlines()
     assert max(len(line.rstrip()) for line in lines) <= 120
-    metrics_part = lines[:next(i for i, line in enumerate(lines) if line.startswith("controller constants"))]
+    metrics_part = lines[: next(i for i, line in enumerate(lines) if line.startswith("controller constants"))]
     rows = [line for line in metrics_part if line.strip() and not set(line.strip()) <= {"─", " "}]
     shown = [k for k in summaries[0] if not k.startswith("const.")]  # a scalar metric is one line, a per-joint
     keys = {k for s in summaries for k in s if not k.startswith("const.")} - {  # one plus one line per joint
-        "status", "controller", "plant_in_set", "ultimate_unit"}
-    lines_of = {k: 1 + (np.size(s[k]) if isinstance(s[k], (list, np.ndarray)) else 0)
-                for s in summaries for k in s if k in keys}
+        "status",
+        "controller",
+        "plant_in_set",
+        "ultimate_unit",
+    }
+    lines_of = {
+        k: 1 + (np.size(s[k]) if isinstance(s[k], (list, np.ndarray)) else 0) for s in summaries for k in s if k in keys
+    }
     expected = 2 + sum(lines_of.values()) + 1  # title, header, rows, status
     assert shown and len(rows) == expected, "\n".join(metrics_part)
     for line in rows:  # no unit inside a value column: the unit column holds them
         assert not re.search(r"\d\s*(rad|N·m|N\*m)\b", line.split("  ", 1)[-1].split("rad", 1)[-1]), line
-    const_part = "\n".join(lines[len(metrics_part):])
+    const_part = "\n".join(lines[len(metrics_part) :])
     assert "const.c1" in const_part and "HC" in const_part and "RNC_delta0.01" in const_part
     assert not any(line.startswith(" const.") for line in metrics_part)
 
 
 # -- the identification step, visible ------------------------------------------------------------
+
 
 def _identification_spec(payload: float) -> dict:
     from tests.helpers import identification_spec
@@ -217,8 +246,9 @@ def test_run_json_carries_the_identification_step(cli, write_spec, tmp_path):
     assert len(step["train_files"]) == 2 and len(step["validation_files"]) == 1
     assert step["report"]["training"]["contained_fraction"] == 1.0
     assert data["runs"][0]["summary"]["plant_in_set"] is True
-    assert [row["samples"] for row in step["report"]["test_end"]] == sorted(r["samples"] for r in
-                                                                          step["report"]["test_end"])
+    assert [row["samples"] for row in step["report"]["test_end"]] == sorted(
+        r["samples"] for r in step["report"]["test_end"]
+    )
 
 
 def test_the_fit_report_says_how_to_get_the_test_end_table(cli, write_spec, tmp_path):

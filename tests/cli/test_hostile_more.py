@@ -17,10 +17,9 @@ import time
 from pathlib import Path
 
 import pytest
-from tests.helpers import ROOT, small_spec
-from tests.helpers import synthetic_csv
 
 from robctl.paths import DEFAULT_MAX_CSV_ROWS, INPUT_LIMITS, MAX_CSV_ROWS_ENV
+from tests.helpers import ROOT, small_spec, synthetic_csv
 
 TIMEOUT_S = 60.0
 """Subprocess deadline (the promise is 10 s; the margin is for a loaded CI machine, the check is the exit)."""
@@ -30,15 +29,24 @@ def _env(**extra: str) -> dict[str, str]:
     return dict(os.environ, PYTHONPATH=str(ROOT), COLUMNS="200", MPLBACKEND="Agg", **extra)
 
 
-def _robctl(*args, env: dict[str, str] | None = None, limit_files: int | None = None,
-            timeout: float = TIMEOUT_S) -> subprocess.CompletedProcess:
+def _robctl(
+    *args, env: dict[str, str] | None = None, limit_files: int | None = None, timeout: float = TIMEOUT_S
+) -> subprocess.CompletedProcess:
     """``robctl ARGS`` in a subprocess (open-file limit set if asked), within `timeout`."""
+
     def limit() -> None:
         if limit_files is not None:
             resource.setrlimit(resource.RLIMIT_NOFILE, (limit_files, limit_files))
 
-    return subprocess.run([sys.executable, "-m", "robctl", *map(str, args)], cwd=ROOT, env=env or _env(),
-                          capture_output=True, text=True, timeout=timeout, preexec_fn=limit)
+    return subprocess.run(
+        [sys.executable, "-m", "robctl", *map(str, args)],
+        cwd=ROOT,
+        env=env or _env(),
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        preexec_fn=limit,
+    )
 
 
 def _one_line(stderr: str) -> str:
@@ -62,29 +70,35 @@ def good_csv(tmp_path) -> Path:
 
 # -- one table of input limits -------------------------------------------------------
 
+
 def test_every_input_kind_has_one_cap_and_the_readers_use_the_table():
     from robctl.campaign.store import MAX_CAMPAIGN_BYTES
     from robctl.runlog import MAX_RUN_FILE_BYTES
     from robctl.urdf import MAX_URDF_BYTES
     from robctl.yamlio import MAX_YAML_BYTES
 
-    kinds = {"spec", "yaml", "uncertainty", "bag metadata", "urdf", "trajectory", "csv", "campaign", "run",
-             "bag file"}
+    kinds = {"spec", "yaml", "uncertainty", "bag metadata", "urdf", "trajectory", "csv", "campaign", "run", "bag file"}
     assert kinds <= set(INPUT_LIMITS)
     assert (MAX_YAML_BYTES, MAX_URDF_BYTES, MAX_CAMPAIGN_BYTES, MAX_RUN_FILE_BYTES) == tuple(
-        INPUT_LIMITS[k].max_bytes for k in ("yaml", "urdf", "campaign", "run"))
+        INPUT_LIMITS[k].max_bytes for k in ("yaml", "urdf", "campaign", "run")
+    )
     assert INPUT_LIMITS["csv"].max_rows == DEFAULT_MAX_CSV_ROWS < 10_000_000
 
 
 # -- identification CSVs -------------------------------------------------------------
+
 
 @pytest.mark.slow
 @pytest.mark.parametrize("case", ["fifo", "dev-zero", "validate-dev-zero", "validate-fifo"])
 def test_a_fifo_or_device_as_identification_data_is_refused_without_blocking(case, tmp_path, good_csv):
     fifo = tmp_path / "fifo.csv"
     os.mkfifo(fifo)
-    args = {"fifo": [fifo], "dev-zero": ["/dev/zero"], "validate-dev-zero": [good_csv, "--validate", "/dev/zero"],
-            "validate-fifo": [good_csv, "--validate", fifo]}[case]
+    args = {
+        "fifo": [fifo],
+        "dev-zero": ["/dev/zero"],
+        "validate-dev-zero": [good_csv, "--validate", "/dev/zero"],
+        "validate-fifo": [good_csv, "--validate", fifo],
+    }[case]
     start = time.monotonic()
     result = _robctl("identify", *args, "--robot", "planar2")
     assert time.monotonic() - start < TIMEOUT_S
@@ -157,6 +171,7 @@ def test_a_fifo_structure_is_not_called_missing(cli, good_csv, tmp_path):
 
 # -- bags ----------------------------------------------------------------------------
 
+
 def _bag(tmp_path: Path, metadata: str) -> Path:
     bag = tmp_path / "bag"
     bag.mkdir()
@@ -164,15 +179,23 @@ def _bag(tmp_path: Path, metadata: str) -> Path:
     return bag
 
 
-@pytest.mark.parametrize("metadata, expected", [
-    ("a: &a [x, x, x, x, x, x, x, x, x, x]\n" + "".join(
-        f"{chr(98 + i)}: &{chr(98 + i)} [*{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, "
-        f"*{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}]\n"
-        for i in range(8)), "aliases expanded"),
-    ("x: " + "[" * 200 + "]" * 200 + "\n", "nested deeper"),
-    ("rosbag2_bagfile_information: {relative_file_paths: [../../etc/passwd]}\n", "outside the bag"),
-    ("just: text\n", "not a ROS 2 bag"),
-])
+@pytest.mark.parametrize(
+    "metadata, expected",
+    [
+        (
+            "a: &a [x, x, x, x, x, x, x, x, x, x]\n"
+            + "".join(
+                f"{chr(98 + i)}: &{chr(98 + i)} [*{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, "
+                f"*{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}]\n"
+                for i in range(8)
+            ),
+            "aliases expanded",
+        ),
+        ("x: " + "[" * 200 + "]" * 200 + "\n", "nested deeper"),
+        ("rosbag2_bagfile_information: {relative_file_paths: [../../etc/passwd]}\n", "outside the bag"),
+        ("just: text\n", "not a ROS 2 bag"),
+    ],
+)
 def test_a_hostile_bag_metadata_is_refused_by_the_bounded_loader(cli, tmp_path, metadata, expected):
     bag = _bag(tmp_path, metadata)
     line = _refused(cli, "identify", bag, "--robot", "planar2")
@@ -188,8 +211,10 @@ def test_a_bag_whose_storage_file_is_a_fifo_is_refused(cli, tmp_path):
 
 # -- uncertainty.from ----------------------------------------------------------------
 
-@pytest.mark.parametrize("content, expected", [(None, "file not found"), ("[1, 2]\n", "not a robctl uncertainty"),
-                                               ("a: [\n", "set.yaml:")])
+
+@pytest.mark.parametrize(
+    "content, expected", [(None, "file not found"), ("[1, 2]\n", "not a robctl uncertainty"), ("a: [\n", "set.yaml:")]
+)
 def test_uncertainty_from_errors_name_the_key_and_the_specs_line(cli, write_spec, tmp_path, content, expected):
     if content is not None:
         (tmp_path / "set.yaml").write_text(content)
@@ -202,9 +227,11 @@ def test_uncertainty_from_errors_name_the_key_and_the_specs_line(cli, write_spec
 
 # -- URDF structure ------------------------------------------------------------------
 
-_LINK = ('<link name="{}"><inertial><mass value="1"/><origin xyz="0 0 0"/>'
-         '<inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial></link>')
-_JOINT = ('<joint name="{}" type="revolute"><parent link="{}"/><child link="{}"/><axis xyz="{}"/>{}</joint>')
+_LINK = (
+    '<link name="{}"><inertial><mass value="1"/><origin xyz="0 0 0"/>'
+    '<inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial></link>'
+)
+_JOINT = '<joint name="{}" type="revolute"><parent link="{}"/><child link="{}"/><axis xyz="{}"/>{}</joint>'
 _LIMIT = '<limit effort="10" velocity="1" lower="-1" upper="1"/>'
 
 
@@ -216,19 +243,27 @@ def _urdf(tmp_path: Path, joints: list[tuple[str, str, str, str, str]], links=("
 
 
 def _urdf_spec(write_spec, urdf: Path) -> Path:
-    spec = small_spec(robot={"urdf": str(urdf)}, uncertainty={"scale": 0.1},
-                      trajectory={"kind": "sinusoid", "amplitude": 0.1, "omega": 1.0, "duration": 0.2},
-                      controller={"kind": "pd", "kp": 10, "kd": 1})
+    spec = small_spec(
+        robot={"urdf": str(urdf)},
+        uncertainty={"scale": 0.1},
+        trajectory={"kind": "sinusoid", "amplitude": 0.1, "omega": 1.0, "duration": 0.2},
+        controller={"kind": "pd", "kp": 10, "kd": 1},
+    )
     return write_spec(spec, "experiment.yaml")
 
 
-@pytest.mark.parametrize("joints, expected", [
-    ([("j1", "base", "a", "0 0 0", _LIMIT)], "joint 'j1' has axis xyz='0 0 0'"),
-    ([("j1", "base", "a", "0 0 nan", _LIMIT)], "joint 'j1' has axis"),
-    ([("j1", "base", "a", "0 0 1", _LIMIT), ("j2", "a", "a", "0 0 1", _LIMIT)],
-     "joint 'j2' has link 'a' as both its parent and its child"),
-    ([("j1", "b", "a", "0 0 1", _LIMIT), ("j2", "a", "b", "0 0 1", _LIMIT)], "form a loop"),
-])
+@pytest.mark.parametrize(
+    "joints, expected",
+    [
+        ([("j1", "base", "a", "0 0 0", _LIMIT)], "joint 'j1' has axis xyz='0 0 0'"),
+        ([("j1", "base", "a", "0 0 nan", _LIMIT)], "joint 'j1' has axis"),
+        (
+            [("j1", "base", "a", "0 0 1", _LIMIT), ("j2", "a", "a", "0 0 1", _LIMIT)],
+            "joint 'j2' has link 'a' as both its parent and its child",
+        ),
+        ([("j1", "b", "a", "0 0 1", _LIMIT), ("j2", "a", "b", "0 0 1", _LIMIT)], "form a loop"),
+    ],
+)
 def test_a_zero_axis_or_a_self_parented_joint_is_refused_at_validate(cli, write_spec, tmp_path, joints, expected):
     line = _refused(cli, "validate", _urdf_spec(write_spec, _urdf(tmp_path, joints)))
     assert "arm.urdf" in line and expected in line, line
@@ -247,6 +282,7 @@ def test_urdfdoms_multi_line_errors_do_not_reach_stderr(write_spec, tmp_path):
 
 # -- signals and descriptor limits ---------------------------------------------------
 
+
 @pytest.mark.slow
 def test_identify_under_sigterm_exits_like_run(tmp_path):
     """SIGTERM while identify reads its data: exit 1 and "interrupted", not the shell's 143."""
@@ -257,8 +293,14 @@ def test_identify_under_sigterm_exits_like_run(tmp_path):
         stream.write(head + "\n")
         for _ in range(800):
             stream.write("\n".join(rows) + "\n")
-    proc = subprocess.Popen([sys.executable, "-m", "robctl", "identify", str(path), "--robot", "planar2"], cwd=ROOT,
-                            env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "robctl", "identify", str(path), "--robot", "planar2"],
+        cwd=ROOT,
+        env=_env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         deadline = time.monotonic() + TIMEOUT_S
         while time.monotonic() < deadline and proc.poll() is None:  # the CSV open: inside identify
@@ -281,8 +323,9 @@ def test_identify_under_sigterm_exits_like_run(tmp_path):
 
 @pytest.mark.slow
 def test_a_low_open_file_limit_with_two_workers_is_one_line(write_spec, tmp_path):
-    spec = write_spec(small_spec(trajectory={"kind": "sinusoid", "amplitude": [0.5, 0.4], "omega": [2.0, 3.0],
-                                             "duration": 0.2}))
+    spec = write_spec(
+        small_spec(trajectory={"kind": "sinusoid", "amplitude": [0.5, 0.4], "omega": [2.0, 3.0], "duration": 0.2})
+    )
     result = _robctl("run", spec, "--samples", "4", "--workers", "2", "--out", tmp_path / "out", limit_files=20)
     assert result.returncode == 1, result.stderr
     assert "Traceback" not in result.stderr, result.stderr

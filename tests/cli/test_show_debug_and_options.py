@@ -79,8 +79,9 @@ def test_show_of_an_error_run_says_it_has_no_summary(cli, write_spec, tmp_path):
 def test_robctl_debug_shows_the_traceback_of_an_unexpected_error(cli, write_spec, tmp_path, monkeypatch):
     import robctl.runlog
 
-    (run,) = [r["file"] for r in json.loads(cli("run", write_spec(small_spec()), "--out", tmp_path,
-                                                 "--json").stdout)["runs"]]
+    (run,) = [
+        r["file"] for r in json.loads(cli("run", write_spec(small_spec()), "--out", tmp_path, "--json").stdout)["runs"]
+    ]
 
     def broken(*args, **kwargs):
         raise ZeroDivisionError("a bug")
@@ -96,12 +97,18 @@ def test_robctl_debug_shows_the_traceback_of_an_unexpected_error(cli, write_spec
         cli("show", run)
 
 
-@pytest.mark.parametrize("mode, expected", [("vertices", [[-1.0, -1.0], [-1.0, 1.0], [1.0, -1.0], [1.0, 1.0]]),
-                                            ("grid", [[a, b] for a in (-1.0, 0.0, 1.0) for b in (-1.0, 0.0, 1.0)])])
+@pytest.mark.parametrize(
+    "mode, expected",
+    [
+        ("vertices", [[-1.0, -1.0], [-1.0, 1.0], [1.0, -1.0], [1.0, 1.0]]),
+        ("grid", [[a, b] for a in (-1.0, 0.0, 1.0) for b in (-1.0, 0.0, 1.0)]),
+    ],
+)
 def test_campaign_plants_vertices_and_grid_through_the_cli(cli, write_spec, tmp_path, mode, expected):
     """Two generators (payload, joint-1 viscous friction): 2² vertices, or a 3 × 3 grid of coefficients."""
-    spec = small_spec(uncertainty={"payload": {"link": "tool", "mass": [0.0, 5.0]},
-                                   "friction": {"viscous": [[0.0, 0.5], [0.0, 0.0]]}})
+    spec = small_spec(
+        uncertainty={"payload": {"link": "tool", "mass": [0.0, 5.0]}, "friction": {"viscous": [[0.0, 0.5], [0.0, 0.0]]}}
+    )
     spec["trajectory"]["duration"] = 0.05
     result = cli("run", write_spec(spec), "--out", tmp_path, "--plants", mode, "--json")
     assert result.exit_code == 0, result.stderr
@@ -118,8 +125,10 @@ def test_campaign_plants_vertices_and_grid_through_the_cli(cli, write_spec, tmp_
 def data_file(tmp_path_factory):
     """One noisy planar2 run (torque and encoder noise) to identify from."""
     folder = tmp_path_factory.mktemp("ident-cli")
-    spec = small_spec(sensors={"dt": 0.002, "torque_noise": 0.05, "position_noise": 1e-5},
-                      trajectory={"kind": "sinusoid", "amplitude": [0.8, 0.6], "omega": [2.0, 3.0], "duration": 3.0})
+    spec = small_spec(
+        sensors={"dt": 0.002, "torque_noise": 0.05, "position_noise": 1e-5},
+        trajectory={"kind": "sinusoid", "amplitude": [0.8, 0.6], "omega": [2.0, 3.0], "duration": 3.0},
+    )
     path = folder / "data.yaml"
     path.write_text(json.dumps(spec))
     from robctl.runner import run_loaded
@@ -139,8 +148,11 @@ def test_identify_filter_and_cutoff_reach_the_fit(cli, data_file, method, cutoff
     assert report["objective"] == pytest.approx(direct.report["objective"], rel=1e-9)
     assert report["samples"] == direct.report["samples"]
     other = FitOptions(structure="box", filter=DerivativeFilter(method=method, cutoff_hz=2 * cutoff))
-    assert not np.isclose(identify_files([data_file], robot, load_structure(None, robot), other)
-                          .report["objective"], report["objective"], rtol=1e-6)
+    assert not np.isclose(
+        identify_files([data_file], robot, load_structure(None, robot), other).report["objective"],
+        report["objective"],
+        rtol=1e-6,
+    )
 
 
 @pytest.mark.parametrize("args, option", [(("--filter", "median"), "--filter"), (("--cutoff", "-1"), "--cutoff")])

@@ -85,6 +85,7 @@ def test_step_needs_reset_and_returns_views_of_the_buffers():
 
 def test_a_class_with_the_old_flat_attributes_is_refused_naming_the_new_spelling():
     with pytest.raises(TypeError) as err:
+
         class Old(Controller):  # robctl < 0.2 style
             Params = EchoParams
             description = "old style"
@@ -92,11 +93,13 @@ def test_a_class_with_the_old_flat_attributes_is_refused_naming_the_new_spelling
 
             def compute(self, t, meas, ref):
                 pass
+
     message = str(err.value)
     assert "Old sets the class attribute(s) description, measures" in message
     assert "tags = ControllerTags(description=...)" in message
     assert "CapabilityTags(measures=...)" in message
     with pytest.raises(TypeError, match="must be a robctl ControllerTags"):
+
         class Wrong(Controller):
             tags: ClassVar = {"description": "a dict"}
 
@@ -161,7 +164,8 @@ def test_a_plugin_written_for_the_flat_attributes_does_not_load_and_says_why(tmp
         "    Params = ControllerParams\n"
         "    command_kind = 'torque'\n\n"
         "    def compute(self, t, meas, ref):\n"
-        "        pass\n")
+        "        pass\n"
+    )
     monkeypatch.syspath_prepend(str(tmp_path))
     with pytest.raises(SpecError) as err:
         controller_class("old_style_plugin:Old")

@@ -56,11 +56,14 @@ def planar2_set(spec: dict):
 
 # -- offline bounds ---------------------------------------------------------------
 
+
 def test_sampled_terms_match_pinocchio_on_ur5_with_friction():
     """M, g + f, n and the Christoffel tensor of a chunk equal Pinocchio's on the sampled (q, q̇, θ)."""
     robot = load_robot("ur5")
-    uset = build_uncertainty(UncertaintySpec.model_validate(
-        {"scale": 0.1, "friction": {"viscous": [0.1, 0.5], "coulomb": [0.2, 1.0]}}), robot)
+    uset = build_uncertainty(
+        UncertaintySpec.model_validate({"scale": 0.1, "friction": {"viscous": [0.1, 0.5], "coulomb": [0.2, 1.0]}}),
+        robot,
+    )
     box = build_state_box(StateBoxSpec(q="full", dq=[[-2.0, 2.0]] * 6, ddq_norm=1.0), 6, None)
     chunk = next(sample_chunks(robot, uset, box, uset.parameters.center, 40, seed=5, christoffel=True))
     rng = np.random.default_rng(0)
@@ -70,8 +73,7 @@ def test_sampled_terms_match_pinocchio_on_ur5_with_friction():
         np.testing.assert_allclose(chunk.gf[s, k], dyn.gravity(q) + dyn.friction(dq), atol=1e-9)
         np.testing.assert_allclose(chunk.nle[s, k], dyn.nonlinear_effects(q, dq), atol=1e-9)
         C = np.einsum("ijk,k->ij", chunk.christoffel[s, k], dq)
-        np.testing.assert_allclose(C @ dq, dyn.nonlinear_effects(q, dq) - dyn.gravity(q) - dyn.friction(dq),
-                                   atol=1e-9)
+        np.testing.assert_allclose(C @ dq, dyn.nonlinear_effects(q, dq) - dyn.gravity(q) - dyn.friction(dq), atol=1e-9)
         C_pin = dyn.coriolis_matrix(q, dq)
         np.testing.assert_allclose(C + C.T, C_pin + C_pin.T, atol=1e-9)  # both equal Ṁ
         np.testing.assert_allclose(chunk.christoffel[s, k], np.swapaxes(chunk.christoffel[s, k], 1, 2))
@@ -83,9 +85,12 @@ def test_offline_constants_are_deterministic_and_bound_every_sample():
     beta = r_alpha_bounds(robot, uset, box, SAMPLES, seed=3)
     assert beta == r_alpha_bounds(robot, uset, box, SAMPLES, seed=3)
     assert beta != r_alpha_bounds(robot, uset, box, SAMPLES, seed=4)
-    eig = np.concatenate([np.linalg.eigvalsh(c.M).reshape(-1, 2)
-                          for c in sample_chunks(robot, uset, box, uset.parameters.center, SAMPLES, 3,
-                                                 all_vertices=True)])
+    eig = np.concatenate(
+        [
+            np.linalg.eigvalsh(c.M).reshape(-1, 2)
+            for c in sample_chunks(robot, uset, box, uset.parameters.center, SAMPLES, 3, all_vertices=True)
+        ]
+    )
     assert eig[:, 0].min() == pytest.approx(beta.beta0, rel=1e-12)  # attained: the sampled minimum
     assert eig[:, 1].max() == pytest.approx(beta.beta1, rel=1e-12)
     assert np.all(eig[:, 0] >= beta.beta0) and np.all(eig[:, 1] <= beta.beta1)
@@ -141,10 +146,17 @@ def test_state_box_from_reference_and_its_errors():
 
 # -- controllers on planar2 ---------------------------------------------------------
 
+
 def test_classical_robust_tracks_the_exact_nominal_model(write_spec, tmp_path):
     """M0 = M(q, θ0) on a plant equal to the nominal: near-zero error; the robust term stays active."""
-    result, data = simulate(write_spec, tmp_path, {"kind": "classical_robust", "nominal_inertia": "model"},
-                            uncertainty=PAYLOAD_2_3, plant="center", nominal="center")
+    result, data = simulate(
+        write_spec,
+        tmp_path,
+        {"kind": "classical_robust", "nominal_inertia": "model"},
+        uncertainty=PAYLOAD_2_3,
+        plant="center",
+        nominal="center",
+    )
     assert result.status == "ok"
     assert result.summary["max_error_rad"] < 1e-3
     assert np.all(data.series["controller/rho"] > result.summary["const.rho_cr_0"] * (1 - 1e-9))
@@ -152,34 +164,52 @@ def test_classical_robust_tracks_the_exact_nominal_model(write_spec, tmp_path):
 
 
 def test_r_alpha_tracks_the_exact_nominal_model(write_spec, tmp_path):
-    result, data = simulate(write_spec, tmp_path, {"kind": "r_alpha", "alpha": 2.0, "r": 0.05},
-                            uncertainty=PAYLOAD_2_3, plant="center", nominal="center", sensors={"dt": 2e-4})
+    result, data = simulate(
+        write_spec,
+        tmp_path,
+        {"kind": "r_alpha", "alpha": 2.0, "r": 0.05},
+        uncertainty=PAYLOAD_2_3,
+        plant="center",
+        nominal="center",
+        sensors={"dt": 2e-4},
+    )
     assert result.status == "ok"
     assert error_norm(data).max() < 0.05 / 3
 
 
-@pytest.mark.parametrize("controller", [
-    {"kind": "classical_robust"},
-    {"kind": "r_alpha", "alpha": 1.0, "r": 0.3},
-    {"kind": "adaptive_sliding_mode", "Lambda": 100, "Q": 20, "k_hat0": 5.0},
-])
+@pytest.mark.parametrize(
+    "controller",
+    [
+        {"kind": "classical_robust"},
+        {"kind": "r_alpha", "alpha": 1.0, "r": 0.3},
+        {"kind": "adaptive_sliding_mode", "Lambda": 100, "Q": 20, "k_hat0": 5.0},
+    ],
+)
 @pytest.mark.parametrize("plant", ["lower", "upper"])
 @pytest.mark.slow  # long: closed-loop runs or figures (over a second)
 def test_stays_bounded_on_a_vertex_plant(write_spec, tmp_path, controller, plant):
-    result, data = simulate(write_spec, tmp_path, controller, uncertainty=PAYLOAD_0_5, plant=plant,
-                            initial={"q_offset": [0.05, -0.05]})
+    result, data = simulate(
+        write_spec, tmp_path, controller, uncertainty=PAYLOAD_0_5, plant=plant, initial={"q_offset": [0.05, -0.05]}
+    )
     assert result.status == "ok" and result.summary["plant_in_set"]
     e = error_norm(data)
-    assert e[len(e) // 2:].max() < 0.3
+    assert e[len(e) // 2 :].max() < 0.3
     assert np.all(np.isfinite(data.series["tau"]))
 
 
 def test_r_alpha_property_holds_on_a_vertex_plant(write_spec, tmp_path):
     """‖e(t)‖ ≤ (‖e0‖ + R0 t) e^(−αt) + r with R0 = sqrt(β1/β0) ‖r(0)‖ (Λ = αI; seed 002 §2-3)."""
     alpha, r = 2.0, 0.05
-    result, data = simulate(write_spec, tmp_path, {"kind": "r_alpha", "alpha": alpha, "r": r},
-                            uncertainty=PAYLOAD_0_5, plant="upper", nominal="center",
-                            initial={"q_offset": [0.15, -0.1]}, sensors={"dt": 2e-4})
+    result, data = simulate(
+        write_spec,
+        tmp_path,
+        {"kind": "r_alpha", "alpha": alpha, "r": r},
+        uncertainty=PAYLOAD_0_5,
+        plant="upper",
+        nominal="center",
+        initial={"q_offset": [0.15, -0.1]},
+        sensors={"dt": 2e-4},
+    )
     assert result.status == "ok"
     t, e = data.series["time"], error_norm(data)
     s = result.summary
@@ -190,18 +220,27 @@ def test_r_alpha_property_holds_on_a_vertex_plant(write_spec, tmp_path):
 
 
 def test_r_alpha_design_follows_the_conditions(write_spec, tmp_path):
-    result, _ = simulate(write_spec, tmp_path, {"kind": "r_alpha", "alpha": 1.0, "r": 0.3},
-                         uncertainty=PAYLOAD_0_5, trajectory={**TRAJ, "duration": 0.05})
+    result, _ = simulate(
+        write_spec,
+        tmp_path,
+        {"kind": "r_alpha", "alpha": 1.0, "r": 0.3},
+        uncertainty=PAYLOAD_0_5,
+        trajectory={**TRAJ, "duration": 0.05},
+    )
     s = result.summary
     assert s["const.Lambda"] == pytest.approx([1.0, 1.0])
     assert s["const.Q"] == pytest.approx([s["const.beta1"]] * 2)
-    assert s["const.delta"] == pytest.approx(0.3 ** 2 * s["const.beta1"] * s["const.beta0"] / s["const.beta1"])
+    assert s["const.delta"] == pytest.approx(0.3**2 * s["const.beta1"] * s["const.beta0"] / s["const.beta1"])
 
 
 def test_asm_without_adaptation_is_lambda_r(write_spec, tmp_path):
     lam, qg = np.array([100.0, 60.0]), np.array([20.0, 15.0])
-    _, data = simulate(write_spec, tmp_path, {"kind": "adaptive_sliding_mode", "Lambda": lam.tolist(),
-                                              "Q": qg.tolist(), "adaptive": False}, uncertainty=PAYLOAD_0_5)
+    _, data = simulate(
+        write_spec,
+        tmp_path,
+        {"kind": "adaptive_sliding_mode", "Lambda": lam.tolist(), "Q": qg.tolist(), "adaptive": False},
+        uncertainty=PAYLOAD_0_5,
+    )
     se = data.series
     r = (se["dq_des"] - se["dq_meas"]) + qg * (se["q_des"] - se["q_meas"])
     np.testing.assert_allclose(se["tau_command"], lam * r, atol=1e-9)
@@ -222,19 +261,37 @@ def test_asm_adaptation_starts_at_adaptive_start_and_lowers_the_error(write_spec
 
 def test_asm_printed_law_drives_gains_negative_where_leakage_does_not(write_spec, tmp_path):
     """Good tracking (‖r‖‖ξ‖^i < α_i‖ξ‖): the printed law's K̂_1, K̂_2 cross zero; σ-modification stays > 0."""
-    traj = {"kind": "sinusoid", "offset": [-math.pi / 2, 0.0], "amplitude": [0.2, 0.2], "omega": [2.0, 3.0],
-            "duration": 2.0}
+    traj = {
+        "kind": "sinusoid",
+        "offset": [-math.pi / 2, 0.0],
+        "amplitude": [0.2, 0.2],
+        "omega": [2.0, 3.0],
+        "duration": 2.0,
+    }
     k_min = {}
     for law in ("printed", "leakage"):
-        _, data = simulate(write_spec, tmp_path, {"kind": "adaptive_sliding_mode", "Lambda": 100, "Q": 20,
-                                                  "k_hat0": 0.01, "alpha": 1.0, "adaptation_law": law},
-                           uncertainty=PAYLOAD_0_5, plant="upper", trajectory=traj)
+        _, data = simulate(
+            write_spec,
+            tmp_path,
+            {
+                "kind": "adaptive_sliding_mode",
+                "Lambda": 100,
+                "Q": 20,
+                "k_hat0": 0.01,
+                "alpha": 1.0,
+                "adaptation_law": law,
+            },
+            uncertainty=PAYLOAD_0_5,
+            plant="upper",
+            trajectory=traj,
+        )
         k_min[law] = data.series["controller/k_hat"].min(axis=0)
     assert k_min["printed"][2] < 0 and k_min["printed"][1] < 0
     assert np.all(k_min["leakage"] > 0)
 
 
 # -- one step against the printed laws ---------------------------------------------
+
 
 def one_step(write_spec, controller: dict, uncertainty: dict = PAYLOAD_0_5):
     """(controller, nominal Dynamics, measurement, reference sample, command) after one step off the reference."""
@@ -254,16 +311,22 @@ def one_step(write_spec, controller: dict, uncertainty: dict = PAYLOAD_0_5):
 def test_classical_robust_step_is_the_printed_law(write_spec, inertia):
     from scipy.linalg import solve_continuous_lyapunov
 
-    ctrl, nominal, meas, ref, u = one_step(write_spec, {"kind": "classical_robust", "samples": 2000, "delta": 0.05,
-                                                        "nominal_inertia": inertia}, PAYLOAD_2_3)
+    ctrl, nominal, meas, ref, u = one_step(
+        write_spec,
+        {"kind": "classical_robust", "samples": 2000, "delta": 0.05, "nominal_inertia": inertia},
+        PAYLOAD_2_3,
+    )
     s = ctrl.constants()
     kp, kd = 225.0, 19.5
     e, de = ref.q - meas.q, ref.dq - meas.dq
     A = np.block([[np.zeros((2, 2)), np.eye(2)], [-kp * np.eye(2), -kd * np.eye(2)]])
     P = solve_continuous_lyapunov(A.T, -np.diag([10.0, 10.0, 1.0, 1.0]))
     z = P[2:] @ np.concatenate([e, de])
-    rho = (s["alpha_cr"] * s["Q_M"] + s["alpha_cr"] * math.hypot(kp, kd) * math.hypot(*e, *de)
-           + s["B_M"] * (s["eta_cr"] + s["beta_d"])) / (1 - s["alpha_cr"])
+    rho = (
+        s["alpha_cr"] * s["Q_M"]
+        + s["alpha_cr"] * math.hypot(kp, kd) * math.hypot(*e, *de)
+        + s["B_M"] * (s["eta_cr"] + s["beta_d"])
+    ) / (1 - s["alpha_cr"])
     nu = rho * z / max(np.linalg.norm(z), 0.05)
     M0 = s["M0_scalar"] * np.eye(2) if inertia == "scalar" else nominal.mass_matrix(meas.q)
     expected = M0 @ (ref.ddq + kd * de + kp * e + nu) + nominal.nonlinear_effects(meas.q, meas.dq)
@@ -276,17 +339,17 @@ def test_r_alpha_step_is_the_printed_law(write_spec):
     lam, Q, delta = np.array(s["Lambda"]), np.array(s["Q"]), s["delta"]
     e, de = ref.q - meas.q, ref.dq - meas.dq
     r, dq_a, ddq_a = de + lam * e, ref.dq + lam * e, ref.ddq + lam * de
-    rho = s["beta1"] * np.linalg.norm(ddq_a) + s["beta2"] * np.linalg.norm(dq_a) * np.linalg.norm(meas.dq) \
-        + s["beta3"]
-    np.testing.assert_allclose(u, Q * r + rho ** 2 * r / (rho * np.linalg.norm(r) + delta), rtol=1e-12)
+    rho = s["beta1"] * np.linalg.norm(ddq_a) + s["beta2"] * np.linalg.norm(dq_a) * np.linalg.norm(meas.dq) + s["beta3"]
+    np.testing.assert_allclose(u, Q * r + rho**2 * r / (rho * np.linalg.norm(r) + delta), rtol=1e-12)
 
 
 def test_asm_step_is_eq_37_and_integrates_the_law(write_spec):
-    ctrl, _, meas, ref, u = one_step(write_spec, {"kind": "adaptive_sliding_mode", "Lambda": [30, 20],
-                                                  "Q": [5, 8], "k_hat0": [1.0, 2.0, 3.0]})
+    ctrl, _, meas, ref, u = one_step(
+        write_spec, {"kind": "adaptive_sliding_mode", "Lambda": [30, 20], "Q": [5, 8], "k_hat0": [1.0, 2.0, 3.0]}
+    )
     e, de = ref.q - meas.q, ref.dq - meas.dq
     r, xi = de + np.array([5, 8]) * e, math.hypot(*e, *de)
-    rho = 1.0 + 2.0 * xi + 3.0 * xi ** 2
+    rho = 1.0 + 2.0 * xi + 3.0 * xi**2
     np.testing.assert_allclose(u, np.array([30, 20]) * r + rho * np.sign(r), rtol=1e-12)
     rate = np.linalg.norm(r) * xi ** np.arange(3) - np.array([0.07, 0.3, 0.3]) * np.array([1.0, 2.0, 3.0])
     np.testing.assert_allclose(ctrl.state.k_hat, [1.0, 2.0, 3.0] + 1e-3 * rate, rtol=1e-12)
@@ -294,23 +357,27 @@ def test_asm_step_is_eq_37_and_integrates_the_law(write_spec):
 
 # -- parameter validation ------------------------------------------------------------
 
-@pytest.mark.parametrize("controller, path", [
-    ({"kind": "classical_robust", "kp": [100, -1]}, "controller.kp"),
-    ({"kind": "classical_robust", "delta": 0.0}, "controller.delta"),
-    ({"kind": "classical_robust", "q_weights": [1, 1, 1]}, "controller.q_weights"),
-    ({"kind": "classical_robust", "nominal_inertia": "model"}, "controller.nominal_inertia"),
-    ({"kind": "classical_robust", "state_box": {"q": [[0, 1]]}}, "controller.state_box.q"),
-    ({"kind": "classical_robust", "samples": 0}, "controller.samples"),
-    ({"kind": "r_alpha", "alpha": -1.0}, "controller.alpha"),
-    ({"kind": "r_alpha", "r": 0.0}, "controller.r"),
-    ({"kind": "r_alpha", "Lambda": 0.5}, "controller.Lambda"),
-    ({"kind": "r_alpha", "Q": 1.0}, "controller.Q"),
-    ({"kind": "r_alpha", "delta": 10.0}, "controller.delta"),
-    ({"kind": "adaptive_sliding_mode", "Lambda": [10, 0]}, "controller.Lambda"),
-    ({"kind": "adaptive_sliding_mode", "Q": -2}, "controller.Q"),
-    ({"kind": "adaptive_sliding_mode", "alpha": [0.1, 0.2]}, "controller.alpha"),
-    ({"kind": "adaptive_sliding_mode", "k_hat0": [1, 0, 1]}, "controller.k_hat0"),
-])
+
+@pytest.mark.parametrize(
+    "controller, path",
+    [
+        ({"kind": "classical_robust", "kp": [100, -1]}, "controller.kp"),
+        ({"kind": "classical_robust", "delta": 0.0}, "controller.delta"),
+        ({"kind": "classical_robust", "q_weights": [1, 1, 1]}, "controller.q_weights"),
+        ({"kind": "classical_robust", "nominal_inertia": "model"}, "controller.nominal_inertia"),
+        ({"kind": "classical_robust", "state_box": {"q": [[0, 1]]}}, "controller.state_box.q"),
+        ({"kind": "classical_robust", "samples": 0}, "controller.samples"),
+        ({"kind": "r_alpha", "alpha": -1.0}, "controller.alpha"),
+        ({"kind": "r_alpha", "r": 0.0}, "controller.r"),
+        ({"kind": "r_alpha", "Lambda": 0.5}, "controller.Lambda"),
+        ({"kind": "r_alpha", "Q": 1.0}, "controller.Q"),
+        ({"kind": "r_alpha", "delta": 10.0}, "controller.delta"),
+        ({"kind": "adaptive_sliding_mode", "Lambda": [10, 0]}, "controller.Lambda"),
+        ({"kind": "adaptive_sliding_mode", "Q": -2}, "controller.Q"),
+        ({"kind": "adaptive_sliding_mode", "alpha": [0.1, 0.2]}, "controller.alpha"),
+        ({"kind": "adaptive_sliding_mode", "k_hat0": [1, 0, 1]}, "controller.k_hat0"),
+    ],
+)
 def test_bad_parameters_are_spec_errors_with_their_key_path(write_spec, controller, path):
     if controller["kind"] != "adaptive_sliding_mode":
         controller = {"samples": 2000, **controller}

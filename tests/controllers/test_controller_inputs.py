@@ -31,8 +31,7 @@ def test_lyapunov_weights_two_n_values_or_two_blocks(kind):
     """Q of seed 001 eq. (13): [q_e, q_ė] for the two blocks, or its 2n diagonal entries."""
     extra = {"samples": 200} if kind == "classical_robust" else {}
     weights = [10.0, 4.0, 1.0, 2.0]
-    _, ctrl = controller(spec_for({"kind": kind, "q_weights": weights, **extra}, nominal="center",
-                                    uncertainty=SMALL))
+    _, ctrl = controller(spec_for({"kind": kind, "q_weights": weights, **extra}, nominal="center", uncertainty=SMALL))
     P = lyapunov(error_matrix(np.full(2, 225.0), np.full(2, 19.5)), np.diag(weights))
     q, dq, qd, dqd, ddqd, _ = arrays(STATES[0])
     z = P[2:, :2] @ (qd - q) + P[2:, 2:] @ (dqd - dq)
@@ -44,23 +43,32 @@ def test_lyapunov_weights_two_n_values_or_two_blocks(kind):
         eig = np.linalg.eigvalsh(P)
         close([c["P_eig_min"], c["P_eig_max"]], [eig[0], eig[-1]])
         assert c["inflate"] == 1.0
-    for bad, message in (([1.0, 2.0, 3.0], r"expected 2 values \(e block, ė block\) or 4, got 3"),
-                         ([1.0, 0.0], r"Q must be positive definite: weights > 0"),
-                         ([1.0, 1.0, -1.0, 1.0], r"Q must be positive definite: weights > 0")):
+    for bad, message in (
+        ([1.0, 2.0, 3.0], r"expected 2 values \(e block, ė block\) or 4, got 3"),
+        ([1.0, 0.0], r"Q must be positive definite: weights > 0"),
+        ([1.0, 1.0, -1.0, 1.0], r"Q must be positive definite: weights > 0"),
+    ):
         refused({"kind": kind, "q_weights": bad, **extra}, message, "controller.q_weights")
 
 
 def test_ia_id_constants_follow_the_gains_and_the_inflation():
-    _, ctrl = controller(spec_for({"kind": "ia_id", "kp": [100.0, 50.0], "kd": [30.0, 12.0], "inflate": 1.5},
-                                    nominal="center", uncertainty=SMALL))
+    _, ctrl = controller(
+        spec_for(
+            {"kind": "ia_id", "kp": [100.0, 50.0], "kd": [30.0, 12.0], "inflate": 1.5},
+            nominal="center",
+            uncertainty=SMALL,
+        )
+    )
     P = lyapunov(error_matrix(np.array([100.0, 50.0]), np.array([30.0, 12.0])), np.diag([10.0, 10.0, 1.0, 1.0]))
     c = ctrl.constants()
-    assert c == pytest.approx({"P_eig_min": np.linalg.eigvalsh(P)[0], "P_eig_max": np.linalg.eigvalsh(P)[-1],
-                               "inflate": 1.5})
+    assert c == pytest.approx(
+        {"P_eig_min": np.linalg.eigvalsh(P)[0], "P_eig_max": np.linalg.eigvalsh(P)[-1], "inflate": 1.5}
+    )
     assert set(c) == set(ctrl.tags.logging.constant_units)
 
 
 # -- IA-PB (seed 001 §III-B) ------------------------------------------------------------------------
+
 
 def test_ia_pb_with_interval_rnea_is_eq_19_around_its_own_enclosure():
     """seed 001 eq. (19), (29) with the IANEA enclosure: nominal torque by RNEA polarisation (here: M, C, g)."""
@@ -85,7 +93,7 @@ def test_ia_pb_integral_stops_at_integral_stop():
     for t in (0.0, 0.001, 0.002, 0.003, 0.004):
         step(ctrl, t, *STATES[0][:5])
     e_norm = np.linalg.norm(np.subtract(STATES[0][2], STATES[0][0]))
-    integral = 2 * e_norm * 1e-3          # the samples at t = 0 and 0.001 only
+    integral = 2 * e_norm * 1e-3  # the samples at t = 0 and 0.001 only
     close(ctrl.signals["kappa"], 1.0 + 2.0 * integral)
     close(ctrl.signals["phi"], 1.0 + 500.0 * integral)
 
@@ -107,68 +115,135 @@ def test_ia_pb_ultimate_bound_is_sqrt_lambda_ratio_over_kappa_p():
     assert set(c) == set(ctrl.tags.logging.constant_units)
 
 
-@pytest.mark.parametrize("ctrl, message, path", [
-    ({"kind": "ia_pb", "k_r": [15.0, 0.0]}, r"Kr must be positive definite: every k_r > 0", "controller.k_r"),
-    ({"kind": "ia_pb", "k_r": -1.0}, r"Kr must be positive definite: every k_r > 0", "controller.k_r"),
-    ({"kind": "ia_pb", "variant": "guub", "kappa_i": 3.0},
-     r"kappa_i is only used by variant: robust_performance", "controller.kappa_i"),
-    ({"kind": "ia_pb", "variant": "guub", "integral_stop": 3.0},
-     r"integral_stop is only used by variant: robust_performance", "controller.integral_stop"),
-    ({"kind": "ia_pb", "integral_start": 2.0, "integral_stop": 2.0},
-     r"integral_stop must come after integral_start", "controller.integral_stop"),
-])
+@pytest.mark.parametrize(
+    "ctrl, message, path",
+    [
+        ({"kind": "ia_pb", "k_r": [15.0, 0.0]}, r"Kr must be positive definite: every k_r > 0", "controller.k_r"),
+        ({"kind": "ia_pb", "k_r": -1.0}, r"Kr must be positive definite: every k_r > 0", "controller.k_r"),
+        (
+            {"kind": "ia_pb", "variant": "guub", "kappa_i": 3.0},
+            r"kappa_i is only used by variant: robust_performance",
+            "controller.kappa_i",
+        ),
+        (
+            {"kind": "ia_pb", "variant": "guub", "integral_stop": 3.0},
+            r"integral_stop is only used by variant: robust_performance",
+            "controller.integral_stop",
+        ),
+        (
+            {"kind": "ia_pb", "integral_start": 2.0, "integral_stop": 2.0},
+            r"integral_stop must come after integral_start",
+            "controller.integral_stop",
+        ),
+    ],
+)
 def test_ia_pb_refuses_inconsistent_parameters(ctrl, message, path):
     refused(ctrl, message, path)
 
 
 def test_ia_pb_guub_accepts_its_own_parameters():
-    _, ctrl = controller(spec_for({"kind": "ia_pb", "variant": "guub", "kappa_p": 2.0, "phi_p": 3.0, "k_r": 5.0},
-                                  uncertainty=SMALL))
+    _, ctrl = controller(
+        spec_for({"kind": "ia_pb", "variant": "guub", "kappa_p": 2.0, "phi_p": 3.0, "k_r": 5.0}, uncertainty=SMALL)
+    )
     step(ctrl, 0.0, *STATES[0][:5])
     step(ctrl, 0.001, *STATES[0][:5])
-    assert ctrl.signals["kappa"] == 2.0 and ctrl.signals["phi"] == 3.0   # no integral in the GUUB variant
+    assert ctrl.signals["kappa"] == 2.0 and ctrl.signals["phi"] == 3.0  # no integral in the GUUB variant
 
 
 # -- refusals of the other controllers: one message naming the key ------------------------------------
 
 REFUSED = [
     ({"kind": "classical_robust", "delta": 0.0, "samples": 50}, r"the boundary layer must be positive", "delta"),
-    ({"kind": "classical_robust", "nominal_inertia": "model", "samples": 200},
-     (r"the sampled set gives α_cr = max‖I − M⁻¹M0‖ = 4\.9\d* ≥ 1; the design needs α_cr < 1 "
-      r"\(try nominal_inertia: scalar, footnote 5, or a smaller set\)"), "nominal_inertia"),
+    (
+        {"kind": "classical_robust", "nominal_inertia": "model", "samples": 200},
+        (
+            r"the sampled set gives α_cr = max‖I − M⁻¹M0‖ = 4\.9\d* ≥ 1; the design needs α_cr < 1 "
+            r"\(try nominal_inertia: scalar, footnote 5, or a smaller set\)"
+        ),
+        "nominal_inertia",
+    ),
     ({"kind": "r_alpha", "alpha": 0.0, "samples": 50}, r"the convergence rate must be positive", "alpha"),
     ({"kind": "r_alpha", "r": -0.1, "samples": 50}, r"the tolerance must be positive", "r"),
-    ({"kind": "r_alpha", "alpha": 2.0, "Lambda": [2.0, 1.9], "samples": 50},
-     r"must be ≥ α = 2 on every joint \(seed 001 §IV-A-2\)", "Lambda"),
-    ({"kind": "r_alpha", "Q": 1e-3, "samples": 50}, r"must be ≥ α β1 = [0-9.]+ on every joint \(seed 001 §IV-A-2\)", "Q"),
-    ({"kind": "r_alpha", "delta": 1e9, "samples": 50}, r"must satisfy 0 < δ ≤ \(α r\)² λ_min\(Q\) β0/β1 = 0\.0\d+", "delta"),
-    ({"kind": "r_alpha", "delta": -1.0, "samples": 50}, r"must satisfy 0 < δ ≤ \(α r\)² λ_min\(Q\) β0/β1 = [0-9.]+",
-     "delta"),
-    ({"kind": "adaptive_sliding_mode", "alpha": [0.1, 0.2]}, r"expected one value or 3 \(for K̂0, K̂1, K̂2\), got 2",
-     "alpha"),
+    (
+        {"kind": "r_alpha", "alpha": 2.0, "Lambda": [2.0, 1.9], "samples": 50},
+        r"must be ≥ α = 2 on every joint \(seed 001 §IV-A-2\)",
+        "Lambda",
+    ),
+    (
+        {"kind": "r_alpha", "Q": 1e-3, "samples": 50},
+        r"must be ≥ α β1 = [0-9.]+ on every joint \(seed 001 §IV-A-2\)",
+        "Q",
+    ),
+    (
+        {"kind": "r_alpha", "delta": 1e9, "samples": 50},
+        r"must satisfy 0 < δ ≤ \(α r\)² λ_min\(Q\) β0/β1 = 0\.0\d+",
+        "delta",
+    ),
+    (
+        {"kind": "r_alpha", "delta": -1.0, "samples": 50},
+        r"must satisfy 0 < δ ≤ \(α r\)² λ_min\(Q\) β0/β1 = [0-9.]+",
+        "delta",
+    ),
+    (
+        {"kind": "adaptive_sliding_mode", "alpha": [0.1, 0.2]},
+        r"expected one value or 3 \(for K̂0, K̂1, K̂2\), got 2",
+        "alpha",
+    ),
     ({"kind": "adaptive_sliding_mode", "k_hat0": [0.1, 0.0, 0.1]}, r"must be positive", "k_hat0"),
     ({"kind": "adaptive_sliding_mode", "alpha": -0.1}, r"must be positive", "alpha"),
-    ({"kind": "you_hall", "c": [1.0, 1.0, 1.0]}, (r"known bound coefficients are only used with adaptive: false "
-                                                  r"\(the adaptive law starts from c_hat0\)"), "c"),
-    ({"kind": "you_hall", "adaptive": False, "c": [1.0], "P_s": [1.0]}, r"P_s is only used with adaptive: true",
-     "P_s"),
-    ({"kind": "you_hall", "adaptive": False, "c": [1.0], "omega_s": 0.2}, r"omega_s is only used with adaptive: true",
-     "omega_s"),
-    ({"kind": "you_hall", "adaptive": False, "c": [1.0], "c_hat0": [0.0]}, r"c_hat0 is only used with adaptive: true",
-     "c_hat0"),
+    (
+        {"kind": "you_hall", "c": [1.0, 1.0, 1.0]},
+        (
+            r"known bound coefficients are only used with adaptive: false "
+            r"\(the adaptive law starts from c_hat0\)"
+        ),
+        "c",
+    ),
+    ({"kind": "you_hall", "adaptive": False, "c": [1.0], "P_s": [1.0]}, r"P_s is only used with adaptive: true", "P_s"),
+    (
+        {"kind": "you_hall", "adaptive": False, "c": [1.0], "omega_s": 0.2},
+        r"omega_s is only used with adaptive: true",
+        "omega_s",
+    ),
+    (
+        {"kind": "you_hall", "adaptive": False, "c": [1.0], "c_hat0": [0.0]},
+        r"c_hat0 is only used with adaptive: true",
+        "c_hat0",
+    ),
     ({"kind": "you_hall", "adaptive": False}, r"the non-adaptive controller needs the bound coefficients `c`", "c"),
     ({"kind": "you_hall", "adaptive": False, "c": [1.0, -0.1]}, r"bound coefficients must be non-negative", "c"),
     ({"kind": "you_hall", "P_s": [1.0, 0.0]}, r"adaptation gains must be positive", "P_s"),
-    ({"kind": "you_hall", "P_s": [1.0, 2.0], "c_hat0": [0.0]}, r"ĉ\(0\) needs 2 values \(one per entry of P_s\)",
-     "c_hat0"),
-    ({"kind": "hyperstable", "Q": [1.0, 2.0, 3.0], "bound_samples": 5}, r"Q needs one positive value or 4 \(2n\) positive values",
-     "Q"),
-    ({"kind": "hyperstable", "Q": 0.0, "bound_samples": 5}, r"Q needs one positive value or 4 \(2n\) positive values",
-     "Q"),
-    ({"kind": "rled_passivity_observer"}, (r"RledPassivityObserver commands armature voltages; robot planar2 "
-                                           r"declares no motors \(sidecar `motors:`\)"), None),
-    ({"kind": "rled_adaptive_backstepping"}, (r"RledAdaptiveBackstepping commands armature voltages; robot "
-                                              r"planar2 declares no motors \(sidecar `motors:`\)"), None),
+    (
+        {"kind": "you_hall", "P_s": [1.0, 2.0], "c_hat0": [0.0]},
+        r"ĉ\(0\) needs 2 values \(one per entry of P_s\)",
+        "c_hat0",
+    ),
+    (
+        {"kind": "hyperstable", "Q": [1.0, 2.0, 3.0], "bound_samples": 5},
+        r"Q needs one positive value or 4 \(2n\) positive values",
+        "Q",
+    ),
+    (
+        {"kind": "hyperstable", "Q": 0.0, "bound_samples": 5},
+        r"Q needs one positive value or 4 \(2n\) positive values",
+        "Q",
+    ),
+    (
+        {"kind": "rled_passivity_observer"},
+        (
+            r"RledPassivityObserver commands armature voltages; robot planar2 "
+            r"declares no motors \(sidecar `motors:`\)"
+        ),
+        None,
+    ),
+    (
+        {"kind": "rled_adaptive_backstepping"},
+        (
+            r"RledAdaptiveBackstepping commands armature voltages; robot "
+            r"planar2 declares no motors \(sidecar `motors:`\)"
+        ),
+        None,
+    ),
 ]
 
 
@@ -180,9 +255,15 @@ def test_controllers_refuse_bad_parameters_naming_the_key(ctrl, message, key):
 
 # -- constants and corner cases of the other laws ---------------------------------------------------
 
+
 def test_classical_robust_constants_are_the_rho_cr_of_section_iv_a_1():
-    _, ctrl = controller(spec_for({"kind": "classical_robust", "kp": [225.0, 100.0], "kd": [19.5, 30.0],
-                                   "samples": 300}, nominal="center", uncertainty=SMALL))
+    _, ctrl = controller(
+        spec_for(
+            {"kind": "classical_robust", "kp": [225.0, 100.0], "kd": [19.5, 30.0], "samples": 300},
+            nominal="center",
+            uncertainty=SMALL,
+        )
+    )
     c = ctrl.constants()
     gain_norm = np.linalg.norm(np.hstack([np.diag([225.0, 100.0]), np.diag([19.5, 30.0])]), 2)
     a = c["alpha_cr"]
@@ -193,8 +274,13 @@ def test_classical_robust_constants_are_the_rho_cr_of_section_iv_a_1():
 
 
 def test_r_alpha_constants_report_the_design():
-    _, ctrl = controller(spec_for({"kind": "r_alpha", "alpha": 1.5, "r": 0.2, "Lambda": [2.0, 3.0], "samples": 300},
-                                  nominal="center", uncertainty=SMALL))
+    _, ctrl = controller(
+        spec_for(
+            {"kind": "r_alpha", "alpha": 1.5, "r": 0.2, "Lambda": [2.0, 3.0], "samples": 300},
+            nominal="center",
+            uncertainty=SMALL,
+        )
+    )
     c = ctrl.constants()
     assert c["Lambda"] == [2.0, 3.0] and c["alpha"] == 1.5 and c["r"] == 0.2
     close(c["Q"], [1.5 * c["beta1"]] * 2)
@@ -203,32 +289,51 @@ def test_r_alpha_constants_report_the_design():
 
 
 def test_adaptive_sliding_mode_constants_and_one_value_for_three_gains():
-    _, ctrl = controller(spec_for({"kind": "adaptive_sliding_mode", "Lambda": [25.0, 40.0], "k_hat0": 0.2,
-                                   "alpha": 0.5}, uncertainty=SMALL))
-    assert ctrl.constants() == {"Lambda": [25.0, 40.0], "Q": [25.0, 25.0], "alpha_adapt": [0.5, 0.5, 0.5],
-                                "k_hat0": [0.2, 0.2, 0.2], "adaptation_law": "leakage"}
+    _, ctrl = controller(
+        spec_for(
+            {"kind": "adaptive_sliding_mode", "Lambda": [25.0, 40.0], "k_hat0": 0.2, "alpha": 0.5}, uncertainty=SMALL
+        )
+    )
+    assert ctrl.constants() == {
+        "Lambda": [25.0, 40.0],
+        "Q": [25.0, 25.0],
+        "alpha_adapt": [0.5, 0.5, 0.5],
+        "k_hat0": [0.2, 0.2, 0.2],
+        "adaptation_law": "leakage",
+    }
     assert set(ctrl.constants()) == set(ctrl.tags.logging.constant_units)
 
 
 def test_spong_rho_with_many_generators_is_the_sound_triangle_bound():
     """seed 002 §5: ρ ≥ ‖θ − θ0‖; beyond 16 generators ‖c − θ0‖ + min(Σ‖g_i‖, ‖G‖₂ √k)."""
-    exp, ctrl = controller(spec_for({"kind": "spong_robust", "rho_scale": 2.0}, nominal="lower",
-                                    uncertainty={"scale": 0.1, **UNCERTAINTY_WIDE,
-                                                 "friction": {"viscous": [0.1, 0.3], "coulomb": [0.0, 0.1],
-                                                              "armature": [0.0, 0.01]}}))
+    exp, ctrl = controller(
+        spec_for(
+            {"kind": "spong_robust", "rho_scale": 2.0},
+            nominal="lower",
+            uncertainty={
+                "scale": 0.1,
+                **UNCERTAINTY_WIDE,
+                "friction": {"viscous": [0.1, 0.3], "coulomb": [0.0, 0.1], "armature": [0.0, 0.01]},
+            },
+        )
+    )
     Z = exp.uncertainty.parameters
     assert Z.k > 16
     G = Z.generators
-    rho = np.linalg.norm(Z.center - exp.nominal.theta) + min(np.linalg.norm(G, axis=0).sum(),
-                                                             np.linalg.norm(G, 2) * np.sqrt(Z.k))
+    rho = np.linalg.norm(Z.center - exp.nominal.theta) + min(
+        np.linalg.norm(G, axis=0).sum(), np.linalg.norm(G, 2) * np.sqrt(Z.k)
+    )
     c = ctrl.constants()
     assert c["rho_method"] == "triangle" and c["epsilon"] == 0.07
     close(c["rho"], 2.0 * rho)
 
 
 def test_spong_rho_without_generators_is_the_offset_of_the_nominal_model():
-    exp, ctrl = controller(spec_for({"kind": "spong_robust"}, nominal={"theta": {"link2.m": 5.5}},
-                                    uncertainty={"disturbance": {"bound": 0.1}}))
+    exp, ctrl = controller(
+        spec_for(
+            {"kind": "spong_robust"}, nominal={"theta": {"link2.m": 5.5}}, uncertainty={"disturbance": {"bound": 0.1}}
+        )
+    )
     assert exp.uncertainty.parameters.k == 0
     c = ctrl.constants()
     assert c["rho_method"] == "vertices"
@@ -245,8 +350,7 @@ def test_you_hall_postcompensation_is_zero_when_phi_and_eta_vanish():
     q, dq, qd, dqd, ddqd, _ = arrays(STATES[0])
     e_p, de_p = q - qd, dq - dqd
     de_r, dde_r = dqd - 2.0 * e_p, ddqd - 2.0 * de_p
-    expected = (nominal.M(qd) @ dde_r + nominal.C(qd, dqd) @ de_r + nominal.g(qd) + nominal.f(dqd)
-                - 200.0 * (dq - de_r))
+    expected = nominal.M(qd) @ dde_r + nominal.C(qd, dqd) @ de_r + nominal.g(qd) + nominal.f(dqd) - 200.0 * (dq - de_r)
     close(step(ctrl, 0.0, q, dq, qd, dqd, ddqd), expected)
     assert ctrl.signals["phi_hat"] == 0.0
 
@@ -276,7 +380,7 @@ def test_hyperstable_constants_have_units_and_a_sound_c3():
 def test_ia_pb_accepts_any_positive_k_r_and_integrates_on_the_epsilon_sphere():
     """Kr > 0 (not ≥ 1) is all eq. (20) needs; f(‖e‖) acts from ‖e‖ = ε on (‖e‖ ≥ ε, eq. (30))."""
     exp, ctrl = controller(spec_for({"kind": "ia_pb", "k_r": [0.5, 0.25], "epsilon": 0.5}, uncertainty=SMALL))
-    state = ([0.0, 0.3], [0.0, 0.0], [0.5, 0.3], [0.0, 0.0], [0.0, 0.0])   # ‖e‖ = 0.5 = ε exactly
+    state = ([0.0, 0.3], [0.0, 0.0], [0.5, 0.3], [0.0, 0.0], [0.0, 0.0])  # ‖e‖ = 0.5 = ε exactly
     step(ctrl, 0.0, *state)
     step(ctrl, exp.dt, *state)
     close(ctrl.signals["kappa"], 1.0 + 2.0 * 0.5 * exp.dt)
@@ -292,17 +396,24 @@ def test_ia_pb_ultimate_bound_is_nan_when_the_set_holds_a_non_positive_inertia()
 
 def test_r_alpha_refuses_a_zero_tolerance_or_boundary_layer_and_a_singular_set():
     refused({"kind": "r_alpha", "r": 0.0, "samples": 50}, r"the tolerance must be positive", "controller.r")
-    refused({"kind": "r_alpha", "delta": 0.0, "samples": 50},
-            r"must satisfy 0 < δ ≤ \(α r\)² λ_min\(Q\) β0/β1 = [0-9.]+", "controller.delta")
-    refused({"kind": "r_alpha", "samples": 200},
-            r"the sampled λ_min\(M\) is not positive: the set admits a singular inertia", "controller.samples",
-            uncertainty_override={"links": {"link2": {"mass": [-8.0, 12.0]}}})
+    refused(
+        {"kind": "r_alpha", "delta": 0.0, "samples": 50},
+        r"must satisfy 0 < δ ≤ \(α r\)² λ_min\(Q\) β0/β1 = [0-9.]+",
+        "controller.delta",
+    )
+    refused(
+        {"kind": "r_alpha", "samples": 200},
+        r"the sampled λ_min\(M\) is not positive: the set admits a singular inertia",
+        "controller.samples",
+        uncertainty_override={"links": {"link2": {"mass": [-8.0, 12.0]}}},
+    )
 
 
 def test_r_alpha_takes_an_explicit_state_box():
     box = {"q": [[-1.0, 1.0], [0.0, 2.0]], "dq": [[-1.0, 1.0], [-2.0, 2.0]]}
-    _, ctrl = controller(spec_for({"kind": "r_alpha", "samples": 100, "state_box": box}, nominal="center",
-                                  uncertainty=SMALL))
+    _, ctrl = controller(
+        spec_for({"kind": "r_alpha", "samples": 100, "state_box": box}, nominal="center", uncertainty=SMALL)
+    )
     b = ctrl.state_box()
     np.testing.assert_array_equal(np.column_stack([b.q_lo, b.q_hi]), box["q"])
     np.testing.assert_array_equal(np.column_stack([b.dq_lo, b.dq_hi]), box["dq"])
@@ -310,12 +421,16 @@ def test_r_alpha_takes_an_explicit_state_box():
 
 def test_classical_robust_refuses_alpha_cr_just_above_one_and_takes_an_explicit_state_box():
     """1/(1 − α_cr) needs α_cr < 1 strictly: a 0–1.5 kg payload with M0 = M(q, θ0) gives α_cr ≈ 1.5."""
-    refused({"kind": "classical_robust", "nominal_inertia": "model", "samples": 200},
-            r"the sampled set gives α_cr = max‖I − M⁻¹M0‖ = 1\.4\d* ≥ 1; .*", "controller.nominal_inertia",
-            uncertainty_override={"payload": {"link": "tool", "mass": [0.0, 1.5]}})
+    refused(
+        {"kind": "classical_robust", "nominal_inertia": "model", "samples": 200},
+        r"the sampled set gives α_cr = max‖I − M⁻¹M0‖ = 1\.4\d* ≥ 1; .*",
+        "controller.nominal_inertia",
+        uncertainty_override={"payload": {"link": "tool", "mass": [0.0, 1.5]}},
+    )
     box = {"q": [[-1.0, 1.0], [0.0, 2.0]], "dq": [[-1.0, 1.0], [-2.0, 2.0]], "ddq_norm": 3.0}
-    _, ctrl = controller(spec_for({"kind": "classical_robust", "samples": 100, "state_box": box}, nominal="center",
-                                  uncertainty=SMALL))
+    _, ctrl = controller(
+        spec_for({"kind": "classical_robust", "samples": 100, "state_box": box}, nominal="center", uncertainty=SMALL)
+    )
     b = ctrl.state_box()
     np.testing.assert_array_equal(np.column_stack([b.q_lo, b.q_hi]), box["q"])
     assert ctrl.constants()["Q_M"] == 3.0
@@ -341,6 +456,7 @@ def test_you_hall_known_bounds_may_have_zero_coefficients():
 
 
 # -- the current loop around a torque controller (seed 004 eq. (2)-(3)) ---------------------------------
+
 
 def test_the_current_loop_presents_the_inner_controller_as_its_own():
     from robctl.controllers import REGISTRY
@@ -390,14 +506,32 @@ def test_the_current_loop_limits_the_desired_current_and_freezes_its_integral_at
     assert clipped and frozen and np.all(integral != 0)  # every branch taken
 
 
-@pytest.mark.parametrize("spec_ctrl, robot, message, path", [
-    ({"kind": "pd"}, "rled1", (r"robot rled1 is driven by DC motors and pd commands torques: give "
-                               r"`current_loop: \{kp: \.\.\., ki: \.\.\.\}` \(V/A, V/\(A·s\)\)"), "controller"),
-    ({"kind": "pd", "current_loop": {"kp": 5.0}}, "planar2",
-     r"robot planar2 is torque-driven \(no sidecar `motors:`\): remove current_loop", "controller.current_loop"),
-    ({"kind": "rled_passivity_observer", "current_loop": {"kp": 5.0}}, "rled1",
-     r"current_loop is for torque controllers; this one commands voltages", "controller.current_loop"),
-])
+@pytest.mark.parametrize(
+    "spec_ctrl, robot, message, path",
+    [
+        (
+            {"kind": "pd"},
+            "rled1",
+            (
+                r"robot rled1 is driven by DC motors and pd commands torques: give "
+                r"`current_loop: \{kp: \.\.\., ki: \.\.\.\}` \(V/A, V/\(A·s\)\)"
+            ),
+            "controller",
+        ),
+        (
+            {"kind": "pd", "current_loop": {"kp": 5.0}},
+            "planar2",
+            r"robot planar2 is torque-driven \(no sidecar `motors:`\): remove current_loop",
+            "controller.current_loop",
+        ),
+        (
+            {"kind": "rled_passivity_observer", "current_loop": {"kp": 5.0}},
+            "rled1",
+            r"current_loop is for torque controllers; this one commands voltages",
+            "controller.current_loop",
+        ),
+    ],
+)
 def test_actuators_refuse_a_command_the_robot_cannot_take(spec_ctrl, robot, message, path):
     from tests.helpers import rled_spec
 
@@ -434,7 +568,11 @@ def test_the_current_loop_passes_time_params_and_signals_through_and_integrates(
 
     inner = {"kind": "ia_pb", "epsilon": 1e-3, "integral_start": 0.001, "current_loop": {"kp": 1.0, "ki": 50.0}}
     exp, ctrl = controller(rled_spec(inner))
-    assert ctrl.params.kind == "ia_pb" and ctrl.tags.theory.bound_method == "exact" and not ctrl.tags.theory.state_box_covers_ddq
+    assert (
+        ctrl.params.kind == "ia_pb"
+        and ctrl.tags.theory.bound_method == "exact"
+        and not ctrl.tags.theory.state_box_covers_ddq
+    )
     mot = exp.nominal_motors
     kt0, kb0 = mot.gear * mot.K_T, mot.gear * mot.K_B
     integral, kappas = np.zeros(1), []
@@ -447,6 +585,6 @@ def test_the_current_loop_passes_time_params_and_signals_through_and_integrates(
         assert np.all(np.abs(out.command) < mot.voltage_limit)
         integral = integral + exp.dt * (i_des - 0.2)
         kappas.append(float(ctrl.signals["kappa"]))
-    assert kappas[0] == kappas[1] == 1.0 < kappas[2] < kappas[3]   # the inner integral starts at t = 0.001 s
+    assert kappas[0] == kappas[1] == 1.0 < kappas[2] < kappas[3]  # the inner integral starts at t = 0.001 s
     _, classical = controller(rled_spec({"kind": "classical_robust", "samples": 100, "current_loop": {"kp": 1.0}}))
     assert classical.tags.theory.state_box_covers_ddq and classical.state_box() is not None

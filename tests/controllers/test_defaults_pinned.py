@@ -43,13 +43,25 @@ DEFAULTS = [
     ("ia_pb", "epsilon", 0.015, S001, "§IV-C, Fig. 8", r"\varepsilon = 0.015 \, rad"),
     ("ia_pb", "variant", "robust_performance", S001, "§IV-C: (30) from the second run", r"uses (30)"),
     ("ia_pb", "f", "norm", S001, "§III-B-2: f(‖e‖) = ‖e‖ outside the ε-ball", None),
-    ("adaptive_sliding_mode", "Lambda", 25.0, S001, "§IV-C (diag(25, 40, 25, ...): the common 25)",
-     r"\mathbf{\Lambda}_{asm} = \text{diag}(25,40,25"),
+    (
+        "adaptive_sliding_mode",
+        "Lambda",
+        25.0,
+        S001,
+        "§IV-C (diag(25, 40, 25, ...): the common 25)",
+        r"\mathbf{\Lambda}_{asm} = \text{diag}(25,40,25",
+    ),
     ("adaptive_sliding_mode", "Q", 25.0, S001, "§IV-C", r"\mathbf{Q}_{asm} = \text{diag}(25,40,25"),
     ("adaptive_sliding_mode", "alpha", [0.07, 0.3, 0.3], S001, "§IV-C", r"\alpha_1 = 0.07$ , and  $\alpha_{2,3} = 0.3"),
     ("adaptive_sliding_mode", "k_hat0", 0.1, ROBCTL, "K̂_i(0) > 0 (the seed prints no value)", None),
-    ("adaptive_sliding_mode", "adaptation_law", "leakage", ROBCTL,
-     "σ-modification; the printed law diverges (module docstring)", None),
+    (
+        "adaptive_sliding_mode",
+        "adaptation_law",
+        "leakage",
+        ROBCTL,
+        "σ-modification; the printed law diverges (module docstring)",
+        None,
+    ),
     ("r_alpha", "samples", 100_000, S001, "§IV-C", r"by taking  $10^5$"),
     # seed 002 §6: r-α (α = 1, r = 0.3; the OCR reads r as T) and Spong's ε
     ("r_alpha", "alpha", 1.0, S002, "§6", r"The parameters we chose for the 1 ,"),
@@ -105,8 +117,9 @@ def default_params(kind: str):
     return spec_from_data(spec, None, "<defaults>", None).spec.controller
 
 
-@pytest.mark.parametrize("kind, key, value, source, section, printed", DEFAULTS,
-                         ids=[f"{row[0]}.{row[1]}" for row in DEFAULTS])
+@pytest.mark.parametrize(
+    "kind, key, value, source, section, printed", DEFAULTS, ids=[f"{row[0]}.{row[1]}" for row in DEFAULTS]
+)
 def test_default_comes_from_its_source(kind, key, value, source, section, printed):
     assert getattr(default_params(kind), key) == value, f"{kind}.{key}: {source} {section}"
     if source == ROBCTL:
@@ -119,8 +132,19 @@ def test_default_comes_from_its_source(kind, key, value, source, section, printe
 
 def test_the_table_covers_every_controller_and_every_gain():
     """Every registered controller has rows; every numeric default of its own is in the table."""
-    shared = {"label", "current_loop", "kind", "inflate", "bound_samples", "bound_seed", "seed",
-              "state_box", "subboxes", "integral_start", "adaptive_start"}
+    shared = {
+        "label",
+        "current_loop",
+        "kind",
+        "inflate",
+        "bound_samples",
+        "bound_seed",
+        "seed",
+        "state_box",
+        "subboxes",
+        "integral_start",
+        "adaptive_start",
+    }
     table = {(row[0], row[1]) for row in DEFAULTS}
     for kind, cls in REGISTRY.items():
         assert any(row[0] == kind for row in DEFAULTS), kind

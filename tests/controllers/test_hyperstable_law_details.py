@@ -26,7 +26,7 @@ from robctl.errors import SpecError
 from tests.helpers import close, small_spec, spec_for
 from tests.law_reference import Model, controller, error_matrix, experiment, lyapunov, step
 
-BETA_TARGET, VERTEX_LIMIT, SAMPLED_VERTICES = 0.1, 10, 256   # documented in robctl/controllers/hyperstable.py
+BETA_TARGET, VERTEX_LIMIT, SAMPLED_VERTICES = 0.1, 10, 256  # documented in robctl/controllers/hyperstable.py
 
 
 def spectral(A: np.ndarray) -> float:
@@ -58,8 +58,13 @@ def affine_max(L0: np.ndarray, Li: list[np.ndarray], norm) -> float:
 def quantities(m: Model, q, dq, ddq) -> dict[str, np.ndarray]:
     """What the constants are made of at one sample, for one parameter vector (all affine in θ)."""
     n = len(q)
-    return {"M": m.M(q), "Gamma": np.stack([m.C(q, e) for e in np.eye(n)], axis=1),  # Γ[i, j, k] = C(q, e_j)[i, k]
-            "tau": m.inverse_dynamics(q, dq, ddq), "viscous": np.diag(m.viscous), "coulomb": m.coulomb}
+    return {
+        "M": m.M(q),
+        "Gamma": np.stack([m.C(q, e) for e in np.eye(n)], axis=1),  # Γ[i, j, k] = C(q, e_j)[i, k]
+        "tau": m.inverse_dynamics(q, dq, ddq),
+        "viscous": np.diag(m.viscous),
+        "coulomb": m.coulomb,
+    }
 
 
 class SubBox:
@@ -75,7 +80,7 @@ class SubBox:
             self.lam = np.linalg.eigvalsh(self.Dc)[0]
         elif len(Di) <= VERTEX_LIMIT:
             self.lam = np.linalg.eigvalsh(at_vertices(self.Dc, Di))[:, 0].min()
-        else:                                                   # Weyl
+        else:  # Weyl
             self.lam = np.linalg.eigvalsh(self.Dc)[0] - spectral(sum(np.abs(x) for x in Di))
 
     def value(self, name: str) -> np.ndarray:
@@ -87,7 +92,9 @@ class SubBox:
         return self.nom[name] - self.value(name), [-self.half * x[name] for x in self.diff]
 
     def combine(self, centred: float, plain: float) -> float:
-        return min(([centred / (1 - self.beta)] if self.beta < 1 else []) + ([plain / self.lam] if self.lam > 0 else []))
+        return min(
+            ([centred / (1 - self.beta)] if self.beta < 1 else []) + ([plain / self.lam] if self.lam > 0 else [])
+        )
 
     def inverse(self, name: str, norm) -> float:
         """Bound on ‖D⁻¹ (θ0 − θ)-part of ``name``‖ over the sub-box."""
@@ -122,8 +129,11 @@ def reference_constants(exp, A0A1: float, max_samples: int, budget: int) -> dict
     N = ref.q.shape[0]
     samples = set(np.linspace(0, N - 1, min(N, max_samples)).round().astype(int).tolist())
     samples |= {int(np.argmax(np.linalg.norm(ref.dq, axis=1))), int(np.argmax(np.linalg.norm(ref.ddq, axis=1)))}
-    signs = (np.array(sign_vectors(k)) if k <= VERTEX_LIMIT
-             else np.random.default_rng(0).choice([-1.0, 1.0], size=(SAMPLED_VERTICES, k)))
+    signs = (
+        np.array(sign_vectors(k))
+        if k <= VERTEX_LIMIT
+        else np.random.default_rng(0).choice([-1.0, 1.0], size=(SAMPLED_VERTICES, k))
+    )
     max_pieces = max(1, math.floor(budget ** (1.0 / max(k, 1)) + 1e-9))
     out = {"c2": 0.0, "c3": 0.0, "c4": 0.0, "c5": 0.0, "c3_sampled": 0.0}
     boxes = 1
@@ -132,48 +142,72 @@ def reference_constants(exp, A0A1: float, max_samples: int, budget: int) -> dict
         nom, cen = quantities(nominal, q, dq, ddq), quantities(centre, q, dq, ddq)
         diff = [{key: value - cen[key] for key, value in quantities(m, q, dq, ddq).items()} for m in plus]
         D = cen["M"] + np.tensordot(signs, np.array([x["M"] for x in diff]), axes=1) if k else cen["M"][None]
-        E = np.linalg.solve(D, np.broadcast_to(nom["M"], D.shape)) - np.eye(robot.n)   # at the (sampled) vertices
+        E = np.linalg.solve(D, np.broadcast_to(nom["M"], D.shape)) - np.eye(robot.n)  # at the (sampled) vertices
         out["c3_sampled"] = max(out["c3_sampled"], max(spectral(x) for x in E))
         whole = SubBox(nom, cen, diff, np.zeros(k), 1.0)
         pieces = min(max_pieces, math.ceil(whole.beta / BETA_TARGET)) if k else 1
         mids = [-1.0 + (2 * j + 1) / pieces for j in range(pieces)]
-        subs = [whole] if pieces <= 1 else [SubBox(nom, cen, diff, np.array(c), 1.0 / pieces)
-                                            for c in itertools.product(mids, repeat=k)]
+        subs = (
+            [whole]
+            if pieces <= 1
+            else [SubBox(nom, cen, diff, np.array(c), 1.0 / pieces) for c in itertools.product(mids, repeat=k)]
+        )
         boxes = max(boxes, len(subs))
         for sub in subs:
             k_c = sub.christoffel()
-            out["c3"] = max(out["c3"], sub.inverse("M", spectral))           # (18)
-            out["c2"] = max(out["c2"], k_c)                                  # (21)
+            out["c3"] = max(out["c3"], sub.inverse("M", spectral))  # (18)
+            out["c2"] = max(out["c2"], k_c)  # (21)
             out["c5"] = max(out["c5"], 2.0 * k_c * euclid(dq) + sub.inverse("viscous", spectral))
-            out["c4"] = max(out["c4"], sub.residual(d_abs))                  # (20)
-    out["c1"] = out["c5"] + out["c3"] * A0A1                                 # (20)
+            out["c4"] = max(out["c4"], sub.residual(d_abs))  # (20)
+    out["c1"] = out["c5"] + out["c3"] * A0A1  # (20)
     return out | {"bound_samples": len(samples), "bound_subboxes": boxes}
 
 
 GAINS = {"kind": "hyperstable", "kp": [100.0, 80.0], "kd": [20.0, 25.0], "bound_samples": 6}
-A0A1 = max(math.hypot(100.0, 20.0), math.hypot(80.0, 25.0))   # ‖[diag A0, diag A1]‖₂ (c1 of (20))
+A0A1 = max(math.hypot(100.0, 20.0), math.hypot(80.0, 25.0))  # ‖[diag A0, diag A1]‖₂ (c1 of (20))
 FRICTION = {"viscous": [0.1, 0.3], "coulomb": [[0.05, 0.2], [0.1, 0.1]]}
 DISTURBANCE = {"bound": [0.5, 0.3], "center": [0.1, -0.2]}
 CASES = {  # (uncertainty, nominal, extra gains[, spec overrides]): each reaches other branches of the procedure
     # k = 4 ≤ 10: vertices; β > 0.1 splits the box (2 pieces per generator, 16 sub-boxes); θ0 off-centre
-    "sub-boxes": ({"payload": {"link": "tool", "mass": [0.0, 0.5]}, "friction": FRICTION,
-                   "disturbance": DISTURBANCE}, {"delta": [-0.4, 0.7, -0.5, 0.3]}, {}),
+    "sub-boxes": (
+        {"payload": {"link": "tool", "mass": [0.0, 0.5]}, "friction": FRICTION, "disturbance": DISTURBANCE},
+        {"delta": [-0.4, 0.7, -0.5, 0.3]},
+        {},
+    ),
     # k = 3, budget 64 = 4³ (the cube root rounds to 3.9999…: 4 pieces), β/0.1 asks for more
-    "budget": ({"payload": {"link": "tool", "mass": [0.0, 0.6]}, "friction": {"viscous": [0.1, 0.3]}},
-               {"delta": [0.2, -0.3, 0.4]}, {"subboxes": 64}),
+    "budget": (
+        {"payload": {"link": "tool", "mass": [0.0, 0.6]}, "friction": {"viscous": [0.1, 0.3]}},
+        {"delta": [0.2, -0.3, 0.4]},
+        {"subboxes": 64},
+    ),
     # k = 1: a budget of 9 allows 9 pieces, β/0.1 asks for 5
     "one generator": ({"payload": {"link": "tool", "mass": [0.0, 0.6]}}, {"delta": [0.3]}, {"subboxes": 9}),
     # k = 10: still the vertices (2^10), no split (32^(1/10) < 2)
-    "ten generators": ({"links": {"link1": {"inertia": {"izz": [0.82, 0.85]}}, "link2": {"mass": [4.9, 5.1]}},
-                        "payload": {"link": "tool", "mass": [0.0, 0.1]},
-                        "friction": {"armature": [0.01, 0.02], "viscous": [[0.1, 0.3], [0.2, 0.2]],
-                                     "coulomb": FRICTION["coulomb"]}}, "upper", {"bound_samples": 3}),
+    "ten generators": (
+        {
+            "links": {"link1": {"inertia": {"izz": [0.82, 0.85]}}, "link2": {"mass": [4.9, 5.1]}},
+            "payload": {"link": "tool", "mass": [0.0, 0.1]},
+            "friction": {"armature": [0.01, 0.02], "viscous": [[0.1, 0.3], [0.2, 0.2]], "coulomb": FRICTION["coulomb"]},
+        },
+        "upper",
+        {"bound_samples": 3},
+    ),
     # k = 14 > 10: interval hulls, Weyl's λmin, 256 random vertices for c3_sampled; a phase-shifted motion
     # whose largest ‖q̇_d‖ and ‖q̈_d‖ (samples 165 and 389) lie off the six evenly spaced samples
-    "many generators": ({"scale": 0.03, "friction": {"viscous": [0.1, 0.3], "armature": [0.01, 0.02]},
-                         "disturbance": DISTURBANCE}, "upper", {},
-                        {"trajectory": {"kind": "sinusoid", "amplitude": [0.5, 0.4], "omega": [4.0, 6.0],
-                                        "phase": [-1.5, -0.75], "duration": 0.5}}),
+    "many generators": (
+        {"scale": 0.03, "friction": {"viscous": [0.1, 0.3], "armature": [0.01, 0.02]}, "disturbance": DISTURBANCE},
+        "upper",
+        {},
+        {
+            "trajectory": {
+                "kind": "sinusoid",
+                "amplitude": [0.5, 0.4],
+                "omega": [4.0, 6.0],
+                "phase": [-1.5, -0.75],
+                "duration": 0.5,
+            }
+        },
+    ),
     # k = 0: a point set off the nominal model only through the disturbance
     "point": ({"disturbance": DISTURBANCE}, "center", {"bound_samples": 4}),
     # k = 0 with the nominal model outside the set: 80 % of the plant (seed 003's choice), viscous friction known
@@ -182,8 +216,15 @@ CASES = {  # (uncertainty, nominal, extra gains[, spec overrides]): each reaches
 
 
 # generators, most sub-boxes, samples (the evenly spaced ones, plus the two largest-rate ones when they are off them)
-K_BOXES_SAMPLES = {"sub-boxes": (4, 16, 6), "budget": (3, 64, 6), "many generators": (14, 1, 8), "point": (0, 1, 4),
-                   "ten generators": (10, 1, 3), "one generator": (1, 5, 6), "point, 80 % nominal": (0, 1, 4)}
+K_BOXES_SAMPLES = {
+    "sub-boxes": (4, 16, 6),
+    "budget": (3, 64, 6),
+    "many generators": (14, 1, 8),
+    "point": (0, 1, 4),
+    "ten generators": (10, 1, 3),
+    "one generator": (1, 5, 6),
+    "point, 80 % nominal": (0, 1, 4),
+}
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
@@ -195,7 +236,9 @@ def test_hyperstable_constants_are_the_documented_sound_procedure(case):
     exp, ctrl = controller(spec_for(gains, nominal=nominal, uncertainty=uncertainty, **(overrides or [{}])[0]))
     expected = reference_constants(exp, A0A1, gains["bound_samples"], gains.get("subboxes", 32))
     c = ctrl.constants() | {"c5": ctrl.bounds.c5}
-    assert (exp.uncertainty.parameters.k, expected["bound_subboxes"], expected["bound_samples"]) == K_BOXES_SAMPLES[case]
+    assert (exp.uncertainty.parameters.k, expected["bound_subboxes"], expected["bound_samples"]) == K_BOXES_SAMPLES[
+        case
+    ]
     assert {key: c[key] for key in expected} == pytest.approx(expected, rel=1e-10, abs=1e-12)
 
 
@@ -221,25 +264,39 @@ def test_a_set_violating_assumption_1_is_refused_with_the_sound_and_the_vertex_c
     so does a 0-2 kg one about the centre in one box (alone or with nine more generators), where
     β = max‖Dc⁻¹ΔD‖ > 1 leaves only max‖L‖/min λmin(D)."""
     uncertainty, nominal, budget = VIOLATING[case]
-    expected = reference_constants(experiment(spec_for({"kind": "pd"}, nominal=nominal, uncertainty=uncertainty)),
-                                   A0A1, GAINS["bound_samples"], budget)
+    expected = reference_constants(
+        experiment(spec_for({"kind": "pd"}, nominal=nominal, uncertainty=uncertainty)),
+        A0A1,
+        GAINS["bound_samples"],
+        budget,
+    )
     assert expected["c3"] > 1.0
     with pytest.raises(SpecError) as err:
         controller(spec_for({**GAINS, "subboxes": budget}, nominal=nominal, uncertainty=uncertainty))
     assert err.value.message == (
         f"c3 = max‖D⁻¹D0 − I‖ ≤ {expected['c3']:.3g} is not below 1 (seed 003 Assumption 1, eq. (18); at the "
         f"vertices: {expected['c3_sampled']:.3g}): the nominal model is too far from the set, or the set too wide, "
-        "for the hyperstable controller")
+        "for the hyperstable controller"
+    )
 
 
 RLED_WIDE = {"links": {"load": {"mass": [0.434 - 2.5 * 0.434, 0.434 + 2.5 * 0.434]}}}
 TOO_WIDE = {  # (spec, β range): planar2 with a link mass from −8 kg; the 1-joint rled1 (D scalar: λ ≤ 0 ⇔ β ≥ 1)
-    "planar2": (spec_for({**GAINS}, nominal="center", uncertainty={"links": {"link2": {"mass": [-8.0, 12.0]}}}),
-                (10.0, 20.0)),
-    "rled1": (small_spec(robot="rled1", uncertainty=RLED_WIDE, nominal="center", plant="center",
-                         trajectory={"kind": "sinusoid", "offset": 0.123456, "amplitude": 1.0, "omega": 1.0,
-                                     "duration": 0.5},
-                         controller={**GAINS, "kp": 100.0, "kd": 20.0, "current_loop": {"kp": 5.0}}), (1.0, 2.0)),
+    "planar2": (
+        spec_for({**GAINS}, nominal="center", uncertainty={"links": {"link2": {"mass": [-8.0, 12.0]}}}),
+        (10.0, 20.0),
+    ),
+    "rled1": (
+        small_spec(
+            robot="rled1",
+            uncertainty=RLED_WIDE,
+            nominal="center",
+            plant="center",
+            trajectory={"kind": "sinusoid", "offset": 0.123456, "amplitude": 1.0, "omega": 1.0, "duration": 0.5},
+            controller={**GAINS, "kp": 100.0, "kd": 20.0, "current_loop": {"kp": 5.0}},
+        ),
+        (1.0, 2.0),
+    ),
 }
 
 
@@ -250,16 +307,24 @@ def test_a_set_admitting_a_singular_inertia_cannot_bound_the_inverse(case):
     exp = experiment({**spec, "controller": {"kind": "pd"}})
     Z, q = exp.uncertainty.parameters, exp.reference.q[0]
     zero = quantities(Model(exp.robot, Z.center), q, q, q)
-    box = SubBox(zero, zero, [{key: value - zero[key] for key, value in
-                               quantities(Model(exp.robot, Z.center + g), q, q, q).items()} for g in Z.generators.T],
-                 np.zeros(Z.k), 1.0)
+    box = SubBox(
+        zero,
+        zero,
+        [
+            {key: value - zero[key] for key, value in quantities(Model(exp.robot, Z.center + g), q, q, q).items()}
+            for g in Z.generators.T
+        ],
+        np.zeros(Z.k),
+        1.0,
+    )
     assert beta_lo <= box.beta < beta_hi and box.lam <= 0
     with pytest.raises(SpecError) as err:
         controller(spec)
     assert err.value.path == "controller"
     assert err.value.message == (
         f"the parameter set is too wide to bound D⁻¹ at q = {np.round(q, 3).tolist()} "
-        f"(λmin(D) ≥ {box.lam:.3g}, ‖Dc⁻¹ΔD‖ ≤ {box.beta:.3g})")
+        f"(λmin(D) ≥ {box.lam:.3g}, ‖Dc⁻¹ΔD‖ ≤ {box.beta:.3g})"
+    )
 
 
 def test_a_set_whose_centre_has_a_massless_link_is_refused():
@@ -277,15 +342,16 @@ def test_the_constants_need_the_desired_trajectory():
     assert err.value.message == "needs the desired trajectory in the controller context (c4, eq. (20))"
 
 
-POINT = {"disturbance": DISTURBANCE}   # k = 0: c1 = c2 = c3 = 0, c4 = ‖D⁻¹|d|‖ bound > 0
+POINT = {"disturbance": DISTURBANCE}  # k = 0: c1 = c2 = c3 = 0, c4 = ‖D⁻¹|d|‖ bound > 0
 
 
 @pytest.mark.parametrize("boundary_layer", [0.0, 0.5])
 def test_no_error_no_unit_vector_term(boundary_layer):
     """e = 0: v = BᵀPe = 0 and u0 = 0 (31) both with the unit vector (its direction undefined: robctl takes 0)
     and inside a boundary layer; T = D0 q̈_d + C0 q̇ + g0 + f0 (10)."""
-    exp, ctrl = controller(spec_for({**GAINS, "bound_samples": 4, "boundary_layer": boundary_layer},
-                                    nominal="center", uncertainty=POINT))
+    exp, ctrl = controller(
+        spec_for({**GAINS, "bound_samples": 4, "boundary_layer": boundary_layer}, nominal="center", uncertainty=POINT)
+    )
     assert ctrl.constants()["c4"] > 0
     q, dq, ddq = np.array([0.3, -0.7]), np.array([0.4, -1.1]), np.array([-1.3, 2.1])
     nominal = Model(exp.robot, exp.nominal.theta)
@@ -295,8 +361,9 @@ def test_no_error_no_unit_vector_term(boundary_layer):
 
 def test_inside_a_boundary_layer_below_one_the_term_is_v_over_delta():
     """‖v‖ < δ = 0.5: u0 = −v (c4/(1 − c3))/δ (robctl's boundary layer on (31)), here with c1 = c2 = c3 = 0."""
-    _, ctrl = controller(spec_for({**GAINS, "bound_samples": 4, "boundary_layer": 0.5, "Q": 1.0},
-                                  nominal="center", uncertainty=POINT))
+    _, ctrl = controller(
+        spec_for({**GAINS, "bound_samples": 4, "boundary_layer": 0.5, "Q": 1.0}, nominal="center", uncertainty=POINT)
+    )
     c4 = ctrl.constants()["c4"]
     P = lyapunov(error_matrix([100.0, 80.0], [20.0, 25.0]), np.eye(4))
     q, dq, qd, dqd, ddqd = [0.3, -0.7], [0.4, -1.1], [0.301, -0.7], [0.4, -1.102], [-1.3, 2.1]
@@ -307,11 +374,18 @@ def test_inside_a_boundary_layer_below_one_the_term_is_v_over_delta():
     close(ctrl.signals["v"], v)
 
 
-UR5_TRAJECTORY = {"kind": "sinusoid", "amplitude": [0.5, 0.4, 0.3, 0.3, 0.3, 0.3], "omega": [2.0, 3.0, 1.0, 1.0, 1.0, 1.0],
-                  "duration": 0.2}
+UR5_TRAJECTORY = {
+    "kind": "sinusoid",
+    "amplitude": [0.5, 0.4, 0.3, 0.3, 0.3, 0.3],
+    "omega": [2.0, 3.0, 1.0, 1.0, 1.0, 1.0],
+    "duration": 0.2,
+}
 UR5_SETS = {  # D(q) of the 6-joint arm varies along many directions: 256 random vertices miss the largest ‖E‖
-    10: {"links": {"wrist_1_link": {"mass": [1.15, 1.25]}}, "payload": {"link": "tool", "mass": [0.0, 0.1]},
-         "friction": {"armature": [[0.01, 0.02]] * 2 + [[0.0, 0.0]] * 4}},
+    10: {
+        "links": {"wrist_1_link": {"mass": [1.15, 1.25]}},
+        "payload": {"link": "tool", "mass": [0.0, 0.1]},
+        "friction": {"armature": [[0.01, 0.02]] * 2 + [[0.0, 0.0]] * 4},
+    },
     40: {"scale": 0.02},
 }
 
@@ -320,18 +394,31 @@ UR5_SETS = {  # D(q) of the 6-joint arm varies along many directions: 256 random
 def test_the_vertex_estimate_of_c3_takes_every_vertex_up_to_ten_generators_else_256_seeded_ones(k):
     """c3_sampled = max ‖D⁻¹D0 − I‖ (18) at the desired samples, over all 2^k vertices for k ≤ 10, else over
     256 sign vectors of numpy's default_rng(0) (the documented lower estimate next to the sound c3); ur5."""
-    spec = small_spec(robot="ur5", uncertainty=UR5_SETS[k], nominal="upper" if k > VERTEX_LIMIT else "center",
-                      plant="center", trajectory=UR5_TRAJECTORY,
-                      controller={"kind": "hyperstable", "bound_samples": 2, "subboxes": 1})
+    spec = small_spec(
+        robot="ur5",
+        uncertainty=UR5_SETS[k],
+        nominal="upper" if k > VERTEX_LIMIT else "center",
+        plant="center",
+        trajectory=UR5_TRAJECTORY,
+        controller={"kind": "hyperstable", "bound_samples": 2, "subboxes": 1},
+    )
     exp, ctrl = controller(spec)
     Z, ref = exp.uncertainty.parameters, exp.reference
     assert Z.k == k
-    signs = (np.array(sign_vectors(k)) if k <= VERTEX_LIMIT
-             else np.random.default_rng(0).choice([-1.0, 1.0], size=(SAMPLED_VERTICES, k)))
+    signs = (
+        np.array(sign_vectors(k))
+        if k <= VERTEX_LIMIT
+        else np.random.default_rng(0).choice([-1.0, 1.0], size=(SAMPLED_VERTICES, k))
+    )
     nominal, centre = Model(exp.robot, exp.nominal.theta), Model(exp.robot, Z.center)
     plus = [Model(exp.robot, Z.center + g) for g in Z.generators.T]
     N = ref.q.shape[0]
-    samples = {0, N - 1, int(np.argmax(np.linalg.norm(ref.dq, axis=1))), int(np.argmax(np.linalg.norm(ref.ddq, axis=1)))}
+    samples = {
+        0,
+        N - 1,
+        int(np.argmax(np.linalg.norm(ref.dq, axis=1))),
+        int(np.argmax(np.linalg.norm(ref.ddq, axis=1))),
+    }
     worst = 0.0
     for i in samples:
         q = ref.q[i]

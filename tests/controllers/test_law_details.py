@@ -44,7 +44,7 @@ def test_spong_rho_takes_the_spectral_term_for_many_generators_of_equal_norm():
     G[np.arange(k), np.arange(k)] = 0.5
     center = np.linspace(1.0, 2.0, p)
     theta0 = center.copy()
-    theta0[[3, 24]] += [0.3, -0.4]                # ‖c − θ0‖ = 0.5
+    theta0[[3, 24]] += [0.3, -0.4]  # ‖c − θ0‖ = 0.5
     rho, method = parameter_deviation_bound(ParameterZonotope(center, G), theta0)
     assert method == "triangle"
     assert rho == pytest.approx(0.5 + 0.5 * np.sqrt(20), rel=1e-12)

@@ -113,14 +113,24 @@ def toml_section(path: Path, header: str) -> dict[str, str]:
 
 
 def env_with(*paths: Path) -> dict[str, str]:
-    return {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), *map(str, paths)]), "MPLBACKEND": "Agg",
-            "COLUMNS": "200"}
+    return {
+        **os.environ,
+        "PYTHONPATH": os.pathsep.join([str(ROOT), *map(str, paths)]),
+        "MPLBACKEND": "Agg",
+        "COLUMNS": "200",
+    }
 
 
 def robctl(site: Path, *args, cwd: Path | None = None, plugin: bool = True) -> subprocess.CompletedProcess:
     paths = (EXAMPLE / "src", site) if plugin else (site,)
-    return subprocess.run([sys.executable, "-m", "robctl", *map(str, args)], env=env_with(*paths), cwd=cwd,
-                          capture_output=True, text=True, timeout=TIMEOUT_S)
+    return subprocess.run(
+        [sys.executable, "-m", "robctl", *map(str, args)],
+        env=env_with(*paths),
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=TIMEOUT_S,
+    )
 
 
 @pytest.fixture
@@ -191,12 +201,17 @@ def test_plugins_in_a_controllers_list_and_with_set(in_process, tmp_path):
     assert in_process("validate", spec, "--set", "controllers[1].kp=50").exit_code == 0
 
 
-@pytest.mark.parametrize("kind, says", [
-    ("no_such_module:MyPD", "cannot import module 'no_such_module'"),
-    ("my_controller:Missing", "module 'my_controller' has no attribute 'Missing'"),
-    ("broken_controllers:NotAController", ("'broken_controllers:NotAController' in module 'broken_controllers' "
-                                           "is not a robctl.Controller subclass")),
-])
+@pytest.mark.parametrize(
+    "kind, says",
+    [
+        ("no_such_module:MyPD", "cannot import module 'no_such_module'"),
+        ("my_controller:Missing", "module 'my_controller' has no attribute 'Missing'"),
+        (
+            "broken_controllers:NotAController",
+            ("'broken_controllers:NotAController' in module 'broken_controllers' is not a robctl.Controller subclass"),
+        ),
+    ],
+)
 def test_a_plugin_that_does_not_load_is_exit_2_naming_the_key_and_module(in_process, tmp_path, kind, says):
     spec = write(tmp_path, kind)
     result = in_process("validate", spec)
@@ -212,8 +227,9 @@ def test_unregistered_name_is_still_an_unknown_kind(in_process, tmp_path):
 
 @pytest.mark.slow  # a robctl subprocess with Dask workers
 def test_two_worker_campaign(site, tmp_path):
-    result = robctl(site, "run", write(tmp_path, "my_pd"), "--out", tmp_path / "c", "--samples", "4",
-                    "--workers", "2", "--json")
+    result = robctl(
+        site, "run", write(tmp_path, "my_pd"), "--out", tmp_path / "c", "--samples", "4", "--workers", "2", "--json"
+    )
     assert result.returncode == 0, result.stderr
     runs = json.loads(result.stdout)["runs"]
     assert len(runs) == 4 and all(r["status"] == "ok" for r in runs)
@@ -226,16 +242,46 @@ def dask_cluster(tmp_path: Path, env: dict[str, str]):
     """A real ``dask scheduler`` and one real ``dask worker`` process with ``env``; yields the address."""
     file = tmp_path / "scheduler.json"
     module = [sys.executable, "-m"]
-    procs = [subprocess.Popen([*module, "distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", "0",
-                               "--no-dashboard", "--scheduler-file", str(file)], env=env,
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    procs = [
+        subprocess.Popen(
+            [
+                *module,
+                "distributed.cli.dask_scheduler",
+                "--host",
+                "127.0.0.1",
+                "--port",
+                "0",
+                "--no-dashboard",
+                "--scheduler-file",
+                str(file),
+            ],
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+    ]
     try:
         deadline = time.monotonic() + 60
         while not file.exists() and time.monotonic() < deadline:
             time.sleep(0.1)
-        procs.append(subprocess.Popen([*module, "distributed.cli.dask_worker", "--scheduler-file", str(file),
-                                       "--nthreads", "1", "--no-nanny", "--no-dashboard"], env=env, cwd=tmp_path,
-                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        procs.append(
+            subprocess.Popen(
+                [
+                    *module,
+                    "distributed.cli.dask_worker",
+                    "--scheduler-file",
+                    str(file),
+                    "--nthreads",
+                    "1",
+                    "--no-nanny",
+                    "--no-dashboard",
+                ],
+                env=env,
+                cwd=tmp_path,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+            )
+        )
         yield json.loads(file.read_text())["address"]
     finally:
         for proc in reversed(procs):
@@ -249,8 +295,18 @@ def test_external_scheduler(site, tmp_path, worker_has_plugin):
     """Workers of an existing scheduler run the plugin, or say that they cannot import it."""
     env = env_with(EXAMPLE / "src", site) if worker_has_plugin else env_with(site)
     with dask_cluster(tmp_path, env) as address:
-        result = robctl(site, "run", write(tmp_path, "my_pd"), "--out", tmp_path / "c", "--samples", "2",
-                        "--scheduler", address, "--json")
+        result = robctl(
+            site,
+            "run",
+            write(tmp_path, "my_pd"),
+            "--out",
+            tmp_path / "c",
+            "--samples",
+            "2",
+            "--scheduler",
+            address,
+            "--json",
+        )
     runs = json.loads(result.stdout)["runs"]
     assert len(runs) == 2
     if worker_has_plugin:
@@ -258,8 +314,12 @@ def test_external_scheduler(site, tmp_path, worker_has_plugin):
         assert all(r["status"] == "ok" for r in runs)
     else:
         assert result.returncode == 1, result.stderr
-        assert all(r["status"] == "error" and "cannot import module 'my_controller'" in r["error"]
-                   and "Dask worker" in r["error"] for r in runs)
+        assert all(
+            r["status"] == "error"
+            and "cannot import module 'my_controller'" in r["error"]
+            and "Dask worker" in r["error"]
+            for r in runs
+        )
 
 
 @pytest.mark.slow  # the whole contract battery
@@ -267,8 +327,14 @@ def test_check_controller_passes_on_the_example(in_process):
     result = in_process("check-controller", "my_controller:MyPD", "--json")
     assert result.exit_code == 0, result.stderr
     checks = json.loads(result.stdout)["checks"]
-    assert {c["name"] for c in checks} >= {"params", "step_before_reset", "outputs", "reset_reproduces",
-                                           "no_allocation_growth", "no_true_plant"}
+    assert {c["name"] for c in checks} >= {
+        "params",
+        "step_before_reset",
+        "outputs",
+        "reset_reproduces",
+        "no_allocation_growth",
+        "no_true_plant",
+    }
     assert all(c["passed"] for c in checks), checks
     on_ur5 = in_process("check-controller", "my_pd", "--robot", "ur5")
     assert on_ur5.exit_code == 0, on_ur5.stdout
@@ -276,11 +342,14 @@ def test_check_controller_passes_on_the_example(in_process):
 
 
 @pytest.mark.slow  # the whole contract battery
-@pytest.mark.parametrize("target, failing", [
-    ("broken_controllers:Leaky", {"no_allocation_growth"}),
-    ("broken_controllers:NaNs", {"outputs", "reset_reproduces"}),
-    ("broken_controllers:Temporaries", {"no_per_step_allocation"}),
-])
+@pytest.mark.parametrize(
+    "target, failing",
+    [
+        ("broken_controllers:Leaky", {"no_allocation_growth"}),
+        ("broken_controllers:NaNs", {"outputs", "reset_reproduces"}),
+        ("broken_controllers:Temporaries", {"no_per_step_allocation"}),
+    ],
+)
 def test_check_controller_fails_naming_the_check(in_process, target, failing):
     result = in_process("check-controller", target, "--json")
     assert result.exit_code == 1, result.stderr
@@ -299,9 +368,10 @@ def test_check_controller_of_a_module_that_does_not_import_is_exit_2(site):
 
 def test_a_plugin_drives_the_identification_section(in_process, tmp_path):
     spec = yaml.safe_load(SPEC.replace("KIND", "my_pd"))
-    spec["identification"] = {"excitation": {"kind": "fourier", "base_frequency": 0.5, "harmonics": 2,
-                                             "amplitude": [0.3, 0.3], "seed": 1},
-                              "controller": {"kind": "my_pd", "kp": 300, "kdd": 30}}
+    spec["identification"] = {
+        "excitation": {"kind": "fourier", "base_frequency": 0.5, "harmonics": 2, "amplitude": [0.3, 0.3], "seed": 1},
+        "controller": {"kind": "my_pd", "kp": 300, "kdd": 30},
+    }
     path = tmp_path / "spec.yaml"
     path.write_text(yaml.safe_dump(spec, sort_keys=False))
     result = in_process("validate", path)
@@ -312,9 +382,18 @@ def test_a_plugin_drives_the_identification_section(in_process, tmp_path):
     assert in_process("validate", path).exit_code == 0
 
 
-@pytest.mark.parametrize("kind, is_module", [
-    ("my_controller:MyPD", True), ("pkg.mod:Outer.Inner", True), ("a:b:", True),  # the first ':' splits
-    (":MyPD", False), ("my_controller:", False), ("my_pd", False), (":", False)])
+@pytest.mark.parametrize(
+    "kind, is_module",
+    [
+        ("my_controller:MyPD", True),
+        ("pkg.mod:Outer.Inner", True),
+        ("a:b:", True),  # the first ':' splits
+        (":MyPD", False),
+        ("my_controller:", False),
+        ("my_pd", False),
+        (":", False),
+    ],
+)
 def test_which_kinds_name_a_module_and_class(kind, is_module):
     from robctl.controllers.plugins import is_module_kind
 
@@ -352,6 +431,8 @@ def test_the_list_of_controllers_names_each_plugin_and_why_one_does_not_load(in_
     found = available_controllers()
     assert found["my_pd"] == f"{my_controller.MyPD.tags.description} (plugin my_controller:MyPD)"
     said = found["no_such_plugin"]
-    assert said.startswith("(plugin no_such_module:Missing: cannot import module 'no_such_module' of controller "
-                           "'no_such_plugin' (ModuleNotFoundError") and said.endswith(")")
+    assert said.startswith(
+        "(plugin no_such_module:Missing: cannot import module 'no_such_module' of controller "
+        "'no_such_plugin' (ModuleNotFoundError"
+    ) and said.endswith(")")
     assert {kind: found[kind] for kind in REGISTRY} == {kind: cls.tags.description for kind, cls in REGISTRY.items()}

@@ -19,21 +19,28 @@ from tests.helpers import small_spec
 
 ADAPTIVE = {"kind": "rled_adaptive_backstepping", "k1": 4.0, "gamma1": 20, "gamma2": 2, "gamma3": 5}
 PASSIVITY = {"kind": "rled_passivity_observer", "kd": 3.6}
-UNCERTAINTY = {"payload": {"link": "load", "mass": [0.0, 0.2]},
-               "friction": {"viscous": [0.01, 0.025], "armature": [1.3e-3, 1.95e-3]},
-               "motors": {"R": [4.0, 6.0], "L": [0.02, 0.03], "K_B": [0.81, 0.99], "K_T": [0.81, 0.99]}}
+UNCERTAINTY = {
+    "payload": {"link": "load", "mass": [0.0, 0.2]},
+    "friction": {"viscous": [0.01, 0.025], "armature": [1.3e-3, 1.95e-3]},
+    "motors": {"R": [4.0, 6.0], "L": [0.02, 0.03], "K_B": [0.81, 0.99], "K_T": [0.81, 0.99]},
+}
 
 
 def rled_spec(duration: float = 2.0, **overrides) -> dict:
     """rled1 tracking 1 + sin t (seed 004 Sec. IV) with both controllers, bounded d₁ and d₂."""
-    spec = {"name": "rled", "seed": 5, "robot": "rled1", "uncertainty": UNCERTAINTY,
-            "nominal": "center", "plant": "upper",
-            "trajectory": {"kind": "sinusoid", "offset": 1.0, "amplitude": 1.0, "omega": 1.0,
-                           "duration": duration},
-            "initial": {"q_offset": 0.1},
-            "disturbance": {"kind": "sinusoid", "amplitude": 0.05, "omega": 3.0},
-            "voltage_disturbance": {"kind": "sinusoid", "amplitude": 0.5, "omega": 7.0},
-            "controllers": [ADAPTIVE, PASSIVITY]}
+    spec = {
+        "name": "rled",
+        "seed": 5,
+        "robot": "rled1",
+        "uncertainty": UNCERTAINTY,
+        "nominal": "center",
+        "plant": "upper",
+        "trajectory": {"kind": "sinusoid", "offset": 1.0, "amplitude": 1.0, "omega": 1.0, "duration": duration},
+        "initial": {"q_offset": 0.1},
+        "disturbance": {"kind": "sinusoid", "amplitude": 0.05, "omega": 3.0},
+        "voltage_disturbance": {"kind": "sinusoid", "amplitude": 0.5, "omega": 7.0},
+        "controllers": [ADAPTIVE, PASSIVITY],
+    }
     spec.update(overrides)
     return spec
 
@@ -58,8 +65,9 @@ def test_observer_converges_to_the_true_velocity_on_a_known_trajectory():
 @pytest.mark.slow  # long: closed-loop runs or figures (over a second)
 def test_adaptive_controller_tracks_and_its_error_falls(write_spec, tmp_path):
     """Seed 004 Fig. 1: the adaptive controller's error decays; the passivity one's does not."""
-    spec = rled_spec(duration=6.0, disturbance=None, voltage_disturbance=None,
-                     plant={"vertex": [-1, 1, 1, 1, -1, -1, -1]})
+    spec = rled_spec(
+        duration=6.0, disturbance=None, voltage_disturbance=None, plant={"vertex": [-1, 1, 1, 1, -1, -1, -1]}
+    )
     adaptive, passivity = run_loaded(load_spec(write_spec(spec)), out_dir=tmp_path)
     windows = {}
     for result in (adaptive, passivity):
@@ -67,7 +75,7 @@ def test_adaptive_controller_tracks_and_its_error_falls(write_spec, tmp_path):
         data = read_run(result.path, series=["time", "q", "q_des"])
         t, e = data.series["time"], np.abs(data.series["q_des"] - data.series["q"])[:, 0]
         windows[result.kind] = [e[(t >= a) & (t < a + 2)].max() for a in (1.0, 4.0)]
-    early, late = windows["rled_adaptive_backstepping"]   # measured: 4.7e-3, 6.4e-4 rad
+    early, late = windows["rled_adaptive_backstepping"]  # measured: 4.7e-3, 6.4e-4 rad
     assert late < 0.3 * early and late < 1e-3
     assert late < 0.1 * min(windows["rled_passivity_observer"])
 
@@ -86,8 +94,8 @@ def test_both_controllers_keep_all_signals_bounded_on_vertex_plants(write_spec, 
                 assert np.all(np.isfinite(series)), name
         assert np.abs(data.series["q_des"] - data.series["q"]).max() <= 0.1 + 1e-9
         assert np.abs(data.series["q_des"] - data.series["q"])[-500:].max() < 0.05  # no drift
-        assert np.abs(data.series["current"]).max() < 5.0      # A; 1 + sin t needs about 2.7 A
-        assert np.abs(data.series["voltage"]).max() <= 24.0    # the motor's limit
+        assert np.abs(data.series["current"]).max() < 5.0  # A; 1 + sin t needs about 2.7 A
+        assert np.abs(data.series["voltage"]).max() <= 24.0  # the motor's limit
         if result.kind == "rled_adaptive_backstepping":  # estimates stay in the told set (projection)
             electrical = data.series["controller/electrical_hat"]
             assert np.all(electrical >= [4.0, 0.81, 0.02]) and np.all(electrical <= [6.0, 0.99, 0.03])
@@ -97,8 +105,7 @@ def test_both_controllers_keep_all_signals_bounded_on_vertex_plants(write_spec, 
 
 def test_projection_keeps_the_mechanical_estimate_in_the_set_from_an_off_centre_nominal(write_spec, tmp_path):
     """Nominal at the lower vertex, plant at the upper one: θ̂ stays in the set's interval hull."""
-    spec = rled_spec(duration=1.0, nominal="lower", controllers=None,
-                     controller={**ADAPTIVE, "gamma1": 2000.0})
+    spec = rled_spec(duration=1.0, nominal="lower", controllers=None, controller={**ADAPTIVE, "gamma1": 2000.0})
     exp = build_experiment(load_spec(write_spec(spec)))
     result = run_controller(exp, exp.make_controller(0), tmp_path / "p.h5")
     theta_hat = read_run(result.path, series=["controller/theta_hat"]).series["controller/theta_hat"]
@@ -123,6 +130,7 @@ class _Spy:
             self.tau.append(meas.tau.copy())
             self.current.append(meas.current.copy())
             compute(t, meas, ref)
+
         controller.compute = spy
         return controller
 
@@ -163,8 +171,9 @@ def test_rerun_after_reset_is_identical(write_spec, tmp_path):
 
 def test_computed_torque_with_current_loop_runs_on_rled1(write_spec, tmp_path):
     ct = {"kind": "computed_torque", "kp": 100, "kd": 20, "current_loop": {"kp": 20.0, "ki": 200.0}}
-    [result] = run_loaded(load_spec(write_spec(rled_spec(controllers=None, controller=ct, plant="center"))),
-                          out_dir=tmp_path)
+    [result] = run_loaded(
+        load_spec(write_spec(rled_spec(controllers=None, controller=ct, plant="center"))), out_dir=tmp_path
+    )
     assert result.status == "ok"
     data = read_run(result.path, series=True)
     assert data.attrs["command_kind"] == "voltage"
@@ -189,12 +198,15 @@ def test_actuator_mismatches_are_spec_errors(write_spec):
         build_experiment(load_spec(write_spec(small_spec(controller=looped)))).make_controller(0)
     assert err.value.path == "controller.current_loop"
     with pytest.raises(SpecError, match="commands voltages"):
-        build_experiment(load_spec(write_spec(rled_spec(
-            controllers=None, controller={**ADAPTIVE, "current_loop": {"kp": 5.0}})))).make_controller(0)
+        build_experiment(
+            load_spec(write_spec(rled_spec(controllers=None, controller={**ADAPTIVE, "current_loop": {"kp": 5.0}})))
+        ).make_controller(0)
 
 
-@pytest.mark.parametrize("change, path", [({"k0": 0.0}, "k0"), ({"k2": -1.0}, "k2"),
-                                          ({"gamma1": [1.0, 2.0]}, "gamma1"), ({"gamma3": [1.0, 1.0]}, "gamma3")])
+@pytest.mark.parametrize(
+    "change, path",
+    [({"k0": 0.0}, "k0"), ({"k2": -1.0}, "k2"), ({"gamma1": [1.0, 2.0]}, "gamma1"), ({"gamma3": [1.0, 1.0]}, "gamma3")],
+)
 def test_bad_gains_are_spec_errors(write_spec, change, path):
     spec = rled_spec(controllers=None, controller={**ADAPTIVE, **change})
     with pytest.raises(SpecError) as err:
@@ -204,6 +216,7 @@ def test_bad_gains_are_spec_errors(write_spec, change, path):
 
 def test_trusca_experiment_spec_is_valid_and_has_both_controllers():
     from tests.helpers import ROOT
+
     loaded = load_spec(ROOT / "experiments" / "trusca_rled_adaptive.yaml")
     exp = build_experiment(loaded)
     kinds = [exp.make_controller(i).params.kind for i in range(2)]

@@ -30,8 +30,7 @@ from robctl.spec import load_spec
 from robctl.uncertainty import ParameterZonotope
 from tests.helpers import small_spec
 
-HYPERSTABLE = {"kind": "hyperstable", "kp": 100, "kd": 20, "Q": [1000, 100000, 10, 100],
-               "bound_samples": 40}
+HYPERSTABLE = {"kind": "hyperstable", "kp": 100, "kd": 20, "Q": [1000, 100000, 10, 100], "bound_samples": 40}
 CONTROLLERS = {
     "spong_robust": {"kind": "spong_robust", "Lambda": 5.0, "K": 40.0, "epsilon": 0.05},
     "you_hall_known": {"kind": "you_hall", "adaptive": False, "c": [20.0, 50.0, 100.0]},
@@ -52,11 +51,13 @@ def _run(write_spec, tmp_path, **overrides):
 
 # -- closed loop -----------------------------------------------------------------------
 
+
 @pytest.mark.parametrize("name", list(CONTROLLERS))
 def test_exact_nominal_model_tracks_to_near_zero(name, write_spec, tmp_path):
     """Plant = nominal model: the robust terms stay (almost) idle and the error is O(dt)."""
-    [result] = _run(write_spec, tmp_path, uncertainty=SMALL_PAYLOAD, plant="center", nominal="center",
-                    controller=CONTROLLERS[name])
+    [result] = _run(
+        write_spec, tmp_path, uncertainty=SMALL_PAYLOAD, plant="center", nominal="center", controller=CONTROLLERS[name]
+    )
     assert result.status == "ok"
     # the discontinuous unit-vector term of seed 003 chatters at the sampling rate, O(ρ dt²);
     # seed 000's feedforward is evaluated on q_d, not q, and Slotine-Li adapts on the O(dt)
@@ -69,8 +70,15 @@ def test_exact_nominal_model_tracks_to_near_zero(name, write_spec, tmp_path):
 def test_vertex_plant_stays_bounded(name, write_spec, tmp_path):
     """Nominal at the centre, true plant at a vertex, started off the reference: bounded, small error."""
     uncertainty = SMALL_PAYLOAD if name == "hyperstable" else {"payload": {"link": "tool", "mass": [0.0, 5.0]}}
-    [result] = _run(write_spec, tmp_path, uncertainty=uncertainty, plant="upper", nominal="center",
-                    initial={"q_offset": [0.05, -0.05]}, controller=CONTROLLERS[name])
+    [result] = _run(
+        write_spec,
+        tmp_path,
+        uncertainty=uncertainty,
+        plant="upper",
+        nominal="center",
+        initial={"q_offset": [0.05, -0.05]},
+        controller=CONTROLLERS[name],
+    )
     assert result.status == "ok"
     assert result.summary["max_error_rad"] < 0.1
     assert result.summary["final_error_rad"] < 0.05
@@ -87,18 +95,25 @@ def test_robust_terms_beat_the_wrong_model(write_spec, tmp_path):
 
 def test_you_hall_adaptive_estimates_stay_bounded(write_spec, tmp_path):
     """ĉ of eq. (5) stays finite, non-negative and under the σ-modification bound max(U_s‖e_s‖)/ω_s."""
-    disturbance = {"kind": "error_polynomial", "coefficients": [5.0, 20.0, 200.0], "direction": [1, 1],
-                   "argument": "state"}
+    disturbance = {
+        "kind": "error_polynomial",
+        "coefficients": [5.0, 20.0, 200.0],
+        "direction": [1, 1],
+        "argument": "state",
+    }
     controller = dict(CONTROLLERS["you_hall_adaptive"], P_s=[200.0, 50.0, 50.0], omega_s=2.0)
-    [result] = _run(write_spec, tmp_path, plant="upper", nominal="lower", disturbance=disturbance,
-                    controller=controller)
+    [result] = _run(
+        write_spec, tmp_path, plant="upper", nominal="lower", disturbance=disturbance, controller=controller
+    )
     assert result.status == "ok"
     data = read_run(result.path, ["controller/c_hat", "controller/e_s", "q", "q_des", "dq", "dq_des"])
     c_hat = data.series["controller/c_hat"]
     assert np.all(np.isfinite(c_hat)) and np.all(c_hat >= 0)
-    assert c_hat[-1, 0] > 0.01                                 # it did adapt
-    z = np.hypot(np.linalg.norm(data.series["q"] - data.series["q_des"], axis=1),
-                 np.linalg.norm(data.series["dq"] - data.series["dq_des"], axis=1))
+    assert c_hat[-1, 0] > 0.01  # it did adapt
+    z = np.hypot(
+        np.linalg.norm(data.series["q"] - data.series["q_des"], axis=1),
+        np.linalg.norm(data.series["dq"] - data.series["dq_des"], axis=1),
+    )
     drive = np.linalg.norm(data.series["controller/e_s"], axis=1)[:, None] * z[:, None] ** np.arange(3)
     assert np.all(c_hat.max(axis=0) <= drive.max(axis=0) / 2.0 * (1 + 1e-9) + 1e-12)
 
@@ -112,17 +127,20 @@ def test_slotine_li_logs_estimates_and_projection_keeps_them_in_the_hull(write_s
     Z = exp.uncertainty.parameters
     theta = read_run(result.path, ["controller/theta_hat"]).series["controller/theta_hat"]
     assert theta.shape[1] == exp.robot.n_params
-    assert np.ptp(theta, axis=0).max() > 1e-3                  # it adapted
+    assert np.ptp(theta, axis=0).max() > 1e-3  # it adapted
     tol = 1e-12 * (1 + np.abs(Z.center))
     assert np.all(theta >= Z.center - Z.radius - tol) and np.all(theta <= Z.center + Z.radius + tol)
 
 
 # -- seed 003: constants and refusal -----------------------------------------------------
 
+
 def test_hyperstable_rejects_a_set_violating_assumption_1(cli, write_spec):
     """A 0-5 kg payload makes c3 = max‖D⁻¹D0 − I‖ ≈ 4.9 > 1: exit 2, naming the controller key."""
-    spec = small_spec(uncertainty={"payload": {"link": "tool", "mass": [0.0, 5.0]}},
-                      controllers=[{"kind": "computed_torque"}, HYPERSTABLE])
+    spec = small_spec(
+        uncertainty={"payload": {"link": "tool", "mass": [0.0, 5.0]}},
+        controllers=[{"kind": "computed_torque"}, HYPERSTABLE],
+    )
     spec.pop("controller")
     result = cli("run", write_spec(spec))
     assert result.exit_code == 2
@@ -132,8 +150,7 @@ def test_hyperstable_rejects_a_set_violating_assumption_1(cli, write_spec):
 
 def test_hyperstable_constants_are_sound_and_tight(write_spec):
     """The sound c3 bounds ‖D⁻¹D0 − I‖ on a dense sweep of the set, within 15 % of it."""
-    loaded = load_spec(write_spec(small_spec(uncertainty=SMALL_PAYLOAD, nominal="center",
-                                             controller=HYPERSTABLE)))
+    loaded = load_spec(write_spec(small_spec(uncertainty=SMALL_PAYLOAD, nominal="center", controller=HYPERSTABLE)))
     exp = build_experiment(loaded)
     Z, robot, ref = exp.uncertainty.parameters, exp.robot, exp.reference
     c = hyperstable_constants(robot, exp.nominal.theta, exp.uncertainty, ref, 100.0, 40)
@@ -150,8 +167,7 @@ def test_hyperstable_constants_are_sound_and_tight(write_spec):
 
 def test_hyperstable_without_uncertainty_has_zero_c3_and_tiny_c4(write_spec):
     """A point set at the nominal model: nothing to bound except rounding."""
-    loaded = load_spec(write_spec(small_spec(uncertainty={}, plant="center", nominal="center",
-                                             controller=HYPERSTABLE)))
+    loaded = load_spec(write_spec(small_spec(uncertainty={}, plant="center", nominal="center", controller=HYPERSTABLE)))
     exp = build_experiment(loaded)
     c = hyperstable_constants(exp.robot, exp.nominal.theta, exp.uncertainty, exp.reference, 100.0, 20)
     assert c.c3 < 1e-12 and c.c4 < 1e-9 and c.c2 < 1e-9
@@ -198,6 +214,7 @@ def test_max_norm_affine_is_exact_for_few_and_sound_for_many_generators():
 
 # -- seed 002: Spong ---------------------------------------------------------------------
 
+
 def test_parameter_deviation_bound_vertices_and_triangle():
     """ρ: the exact vertex maximum for few generators, a sound larger bound for many."""
     rng = np.random.default_rng(7)
@@ -221,6 +238,7 @@ def test_spong_robust_term_inside_and_outside_the_boundary_layer():
 
 # -- seed 000: You & Hall -----------------------------------------------------------------
 
+
 def test_postcompensation_and_bound_regressor():
     """T̂_n = −Φ²e_s/(‖e_s‖Φ + η) (6); U_s = [1, ‖z̄‖, ‖z̄‖²]; 0/0 → 0."""
     out = np.zeros(2)
@@ -238,8 +256,12 @@ def test_you_hall_non_adaptive_needs_coefficients(cli, write_spec):
 
 def test_error_polynomial_state_argument_uses_the_extended_error():
     """[A4]: |T_u| = Σ b_i ‖[e; ė]‖^i with ``argument: state``; ‖e‖ alone by default."""
-    signals = [ErrorPolynomialDisturbance(kind="error_polynomial", coefficients=[1.0, 2.0, 3.0],
-                                          direction=[1.0, 0.0], argument=arg) for arg in ("state", "position")]
+    signals = [
+        ErrorPolynomialDisturbance(
+            kind="error_polynomial", coefficients=[1.0, 2.0, 3.0], direction=[1.0, 0.0], argument=arg
+        )
+        for arg in ("state", "position")
+    ]
     e, de = np.array([0.3, 0.0]), np.array([0.0, 0.4])
     state = Disturbance(signals[:1], 2, 1e-3, 10, np.random.default_rng(0))(0, 0.0, e, de).copy()
     position = Disturbance(signals[1:], 2, 1e-3, 10, np.random.default_rng(0))(0, 0.0, e, de).copy()

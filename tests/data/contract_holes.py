@@ -32,8 +32,9 @@ class PaperPD(Controller):
     """A correct third-party controller: PD with nominal gravity, citing a paper (not a seed)."""
 
     Params = PaperPDParams
-    tags = ControllerTags(description="PD with nominal gravity (Kelly et al. 2005)",
-                          capability=CapabilityTags(measures=("q", "dq")))
+    tags = ControllerTags(
+        description="PD with nominal gravity (Kelly et al. 2005)", capability=CapabilityTags(measures=("q", "dq"))
+    )
 
     def __init__(self, params, ctx):
         super().__init__(params, ctx)

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import pytest
 import shutil
 
 import h5py
 import numpy as np
+import pytest
 import yaml
 
 from robctl.identify import containment

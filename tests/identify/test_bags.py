@@ -21,18 +21,29 @@ Header, Time = TYPES.types["std_msgs/msg/Header"], TYPES.types["builtin_interfac
 EPOCH_NS = 1_734_000_000_000_000_000  # a wall-clock stamp: must not cost precision
 
 
-def write_bag(path: Path, t: np.ndarray, q: np.ndarray, tau: np.ndarray, names: list[str],
-              storage: StoragePlugin, topic: str = "/joint_states", order: list[int] | None = None) -> Path:
+def write_bag(
+    path: Path,
+    t: np.ndarray,
+    q: np.ndarray,
+    tau: np.ndarray,
+    names: list[str],
+    storage: StoragePlugin,
+    topic: str = "/joint_states",
+    order: list[int] | None = None,
+) -> Path:
     """A bag of JointState messages (joints in ``order``, plus an extra joint) stamped EPOCH_NS + t."""
     order = order if order is not None else list(range(len(names)))
     with Writer(path, version=9, storage_plugin=storage) as writer:
         connection = writer.add_connection(topic, JointState.__msgtype__, typestore=TYPES)
         for k in range(t.size):
             ns = EPOCH_NS + int(round(t[k] * 1e9))
-            msg = JointState(header=Header(stamp=Time(sec=ns // 10**9, nanosec=ns % 10**9), frame_id=""),
-                             name=[names[i] for i in order] + ["gripper"],
-                             position=np.r_[q[k, order], 0.0], velocity=np.zeros(len(order) + 1),
-                             effort=np.r_[tau[k, order], 0.0])
+            msg = JointState(
+                header=Header(stamp=Time(sec=ns // 10**9, nanosec=ns % 10**9), frame_id=""),
+                name=[names[i] for i in order] + ["gripper"],
+                position=np.r_[q[k, order], 0.0],
+                velocity=np.zeros(len(order) + 1),
+                effort=np.r_[tau[k, order], 0.0],
+            )
             writer.write(connection, ns, TYPES.serialize_cdr(msg, JointState.__msgtype__))
     return path
 
@@ -41,8 +52,9 @@ def bag_of_run(run_path: Path, folder: Path, storage: StoragePlugin, **kwargs) -
     """The run file's measured data (its torque aligned to the stamps, `load_data`) as a bag."""
     robot = load_robot("planar2")
     raw = load_data(run_path, robot)
-    return write_bag(folder / f"bag-{storage.name.lower()}", raw.t, raw.q, raw.tau, robot.joint_names, storage,
-                     **kwargs)
+    return write_bag(
+        folder / f"bag-{storage.name.lower()}", raw.t, raw.q, raw.tau, robot.joint_names, storage, **kwargs
+    )
 
 
 @pytest.mark.parametrize("storage", [StoragePlugin.SQLITE3, StoragePlugin.MCAP])
@@ -81,7 +93,9 @@ def test_another_topic_is_refused_and_irregular_stamps_resampled(run_file, cli, 
     assert result.exit_code == 0, result.stderr
     [data] = json.loads(result.stdout)["data"]
     assert data["stamps"]["resampled_segments"] == 1 and len(data["segments"]) == 1
-    assert data["stamps"]["max_step_s"] == pytest.approx(0.005) and data["stamps"]["median_step_s"] == pytest.approx(0.004)
+    assert data["stamps"]["max_step_s"] == pytest.approx(0.005) and data["stamps"]["median_step_s"] == pytest.approx(
+        0.004
+    )
     assert data["skipped_messages"] == 0  # the extra joint in each message is ignored, not a skip
     assert "not a ROS 2 bag" in refused(cli, tmp_path, "--robot", "planar2")
 
@@ -96,10 +110,18 @@ def test_header_stamps_going_backwards_fall_back_to_the_receive_time(run_file, c
         connection = writer.add_connection("/joint_states", JointState.__msgtype__, typestore=TYPES)
         for k in range(t.size):
             ns = EPOCH_NS + int(round(t[k] * 1e9))
-            msg = JointState(header=Header(stamp=Time(sec=ns // 10**9, nanosec=ns % 10**9), frame_id=""),
-                             name=robot.joint_names, position=raw.q[k], velocity=np.zeros(2), effort=raw.tau[k])
-            writer.write(connection, EPOCH_NS + int(round(raw.t[k] * 1e9)) + 1000,
-                         TYPES.serialize_cdr(msg, JointState.__msgtype__))
+            msg = JointState(
+                header=Header(stamp=Time(sec=ns // 10**9, nanosec=ns % 10**9), frame_id=""),
+                name=robot.joint_names,
+                position=raw.q[k],
+                velocity=np.zeros(2),
+                effort=raw.tau[k],
+            )
+            writer.write(
+                connection,
+                EPOCH_NS + int(round(raw.t[k] * 1e9)) + 1000,
+                TYPES.serialize_cdr(msg, JointState.__msgtype__),
+            )
     result = cli("identify", bag, "--robot", "planar2", "--json", "--test-end", "0")
     assert result.exit_code == 0, result.stderr
     assert "go backwards at message 200" in result.stderr and "receive time" in result.stderr

@@ -36,24 +36,36 @@ from tests.helpers import ROOT
 INF = np.inf
 
 
-def problem(M: int = 60, n: int = 2, k: int = 2, seed: int = 0, torque_scale: float = 1.0,
-            column_scale: tuple[float, ...] = (5.0, 2.0)) -> ConformanceProblem:
+def problem(
+    M: int = 60,
+    n: int = 2,
+    k: int = 2,
+    seed: int = 0,
+    torque_scale: float = 1.0,
+    column_scale: tuple[float, ...] = (5.0, 2.0),
+) -> ConformanceProblem:
     """Random regressors (columns of different scale), torques from a varying parameter plus a box disturbance."""
     rng = np.random.default_rng(seed)
     Z = rng.normal(size=(M, n, k)) * np.resize(np.asarray(column_scale), k)
     theta = np.linspace(0.4, -1.2, k) * (1 + 0.5 * rng.uniform(-1, 1, (M, k)))
     b = np.einsum("mik,mk->mi", Z, theta) + np.linspace(1.0, -2.0, n) + 0.5 * rng.uniform(-1, 1, (M, n))
-    return ConformanceProblem(Z, torque_scale * b, np.full(k, -INF), np.full(k, INF), np.full(n, -INF),
-                              np.full(n, INF))
+    return ConformanceProblem(Z, torque_scale * b, np.full(k, -INF), np.full(k, INF), np.full(n, -INF), np.full(n, INF))
 
 
 def with_prior(prob: ConformanceProblem, lower=None, upper=None, d_lower=None, d_upper=None) -> ConformanceProblem:
     """The same data under another prior (None keeps the current one)."""
+
     def pick(new, old):
         return old if new is None else np.asarray(new, dtype=float)
 
-    return ConformanceProblem(prob.Z, prob.b, pick(lower, prob.lower), pick(upper, prob.upper),
-                              pick(d_lower, prob.d_lower), pick(d_upper, prob.d_upper))
+    return ConformanceProblem(
+        prob.Z,
+        prob.b,
+        pick(lower, prob.lower),
+        pick(upper, prob.upper),
+        pick(d_lower, prob.d_lower),
+        pick(d_upper, prob.d_upper),
+    )
 
 
 def reference(prob: ConformanceProblem, cost_w: np.ndarray | None = None):
@@ -64,9 +76,14 @@ def reference(prob: ConformanceProblem, cost_w: np.ndarray | None = None):
     b = prob.b.ravel()
     Ik, In = np.eye(k), np.eye(n)
     # |b − Zc + d_c| ≤ |Z|r + d_r, as two rows ≤; then the prior c ∓ r, d_c ∓ d_r inside its box
-    A_ub = [np.hstack([-Z, -A, E, -E]), np.hstack([Z, -A, -E, -E]),
-            np.hstack([-Ik, Ik, np.zeros((k, 2 * n))]), np.hstack([Ik, Ik, np.zeros((k, 2 * n))]),
-            np.hstack([np.zeros((n, 2 * k)), -In, In]), np.hstack([np.zeros((n, 2 * k)), In, In])]
+    A_ub = [
+        np.hstack([-Z, -A, E, -E]),
+        np.hstack([Z, -A, -E, -E]),
+        np.hstack([-Ik, Ik, np.zeros((k, 2 * n))]),
+        np.hstack([Ik, Ik, np.zeros((k, 2 * n))]),
+        np.hstack([np.zeros((n, 2 * k)), -In, In]),
+        np.hstack([np.zeros((n, 2 * k)), In, In]),
+    ]
     b_ub = np.r_[-b, b, -prob.lower, prob.upper, -prob.d_lower, prob.d_upper]
     A_ub = np.vstack(A_ub)
     finite = np.isfinite(b_ub)
@@ -77,7 +94,7 @@ def reference(prob: ConformanceProblem, cost_w: np.ndarray | None = None):
     res = linprog(cost, A_ub=A_ub[finite], b_ub=b_ub[finite], bounds=bounds, method="highs")
     assert res.status == 0, res.message
     x = res.x
-    return res.fun, x[:k], x[k:2 * k], x[2 * k:2 * k + n], x[2 * k + n:]
+    return res.fun, x[:k], x[k : 2 * k], x[2 * k : 2 * k + n], x[2 * k + n :]
 
 
 def worst_excess(prob: ConformanceProblem, c, r, d_c, d_r) -> float:
@@ -88,7 +105,7 @@ def worst_excess(prob: ConformanceProblem, c, r, d_c, d_r) -> float:
 
 def assert_feasible(prob: ConformanceProblem, sol: ConformanceSolution, rtol: float = 1e-6) -> None:
     """Every sample inside (to rtol × rms(b)) and the box c ± r, d_c ± d_r inside the prior."""
-    scale = float(np.sqrt(np.mean(prob.b ** 2)))
+    scale = float(np.sqrt(np.mean(prob.b**2)))
     assert worst_excess(prob, sol.c, sol.r, sol.d_c, sol.d_r) <= rtol * scale
     assert np.all(sol.r >= 0) and np.all(sol.d_r >= 0)
     assert np.all(sol.c - sol.r >= prob.lower - rtol * scale)
@@ -106,8 +123,14 @@ def prior_cases():
     yield "c both", with_prior(prob, lower=[-INF, c[1] - 0.4 * r[1]], upper=[c[0] + 0.3 * r[0], c[1] + 0.6 * r[1]])
     yield "d lower", with_prior(prob, d_lower=[-INF, d_c[1] - 0.5 * d_r[1]])
     yield "d upper", with_prior(prob, d_upper=[d_c[0] + 0.5 * d_r[0], INF])
-    yield "d both", with_prior(prob, d_lower=[d_c[0] - 0.8 * d_r[0], d_c[1] - 0.9 * d_r[1]],
-                               d_upper=[d_c[0] + 0.9 * d_r[0], d_c[1] + 0.7 * d_r[1]])
+    yield (
+        "d both",
+        with_prior(
+            prob,
+            d_lower=[d_c[0] - 0.8 * d_r[0], d_c[1] - 0.9 * d_r[1]],
+            d_upper=[d_c[0] + 0.9 * d_r[0], d_c[1] + 0.7 * d_r[1]],
+        ),
+    )
     c_both = with_prior(prob, lower=[-INF, c[1] - 0.4 * r[1]], upper=[c[0] + 0.3 * r[0], c[1] + 0.6 * r[1]])
     _, c, r, d_c, d_r = reference(c_both)
     yield "all", with_prior(c_both, d_lower=d_c - 1.5 * d_r, d_upper=d_c + 1.2 * d_r)  # d finite, not binding
@@ -154,8 +177,9 @@ def test_qp_with_a_binding_prior_is_feasible_and_first_order_optimal(case):
 def test_torque_units_do_not_matter(scale):
     """The tolerance is relative to rms(τ − Yθ0): nN·m and 10⁵ N·m data give the same (scaled) optimum."""
     prob = PRIORS["all"]
-    scaled = ConformanceProblem(prob.Z, scale * prob.b, scale * prob.lower, scale * prob.upper,
-                                scale * prob.d_lower, scale * prob.d_upper)
+    scaled = ConformanceProblem(
+        prob.Z, scale * prob.b, scale * prob.lower, scale * prob.upper, scale * prob.d_lower, scale * prob.d_upper
+    )
     expected = reference(prob)[0] * scale
     for norm in (1, 2):
         sol = solve(scaled, norm)
@@ -163,7 +187,7 @@ def test_torque_units_do_not_matter(scale):
         if norm == 1:
             assert sol.objective == pytest.approx(expected, rel=1e-6)
         else:
-            assert sol.objective == pytest.approx(solve(prob, 2).objective * scale ** 2, rel=1e-6)
+            assert sol.objective == pytest.approx(solve(prob, 2).objective * scale**2, rel=1e-6)
 
 
 def test_qp_optimum_of_a_problem_with_many_active_rows():
@@ -195,19 +219,22 @@ def test_identifiable_threshold_is_relative_to_the_largest_gram_eigenvalue():
     M, n = 200, 1
     u, v = np.linalg.qr(rng.normal(size=(M, 2)))[0].T * np.sqrt(M)  # orthogonal, unit RMS
     rho = 1.0 - 1e-12
-    Z = np.stack([u, rho * u + np.sqrt(1 - rho ** 2) * v], axis=1)[:, None, :]
+    Z = np.stack([u, rho * u + np.sqrt(1 - rho**2) * v], axis=1)[:, None, :]
     b = 3.0 * u[:, None] + rng.uniform(-1, 1, (M, n))
     prob = ConformanceProblem(Z, b, np.full(2, -INF), np.full(2, INF), np.full(n, -INF), np.full(n, INF))
     assert solve(prob).identifiable == 1
     rho = 1.0 - 1e-11  # 1e-11 > 2e-12: kept
-    Z = np.stack([u, rho * u + np.sqrt(1 - rho ** 2) * v], axis=1)[:, None, :]
+    Z = np.stack([u, rho * u + np.sqrt(1 - rho**2) * v], axis=1)[:, None, :]
     assert solve(ConformanceProblem(Z, b, prob.lower, prob.upper, prob.d_lower, prob.d_upper)).identifiable == 2
 
 
-@pytest.mark.parametrize("big, weak, excited", [
-    (1e3, 1e-9, False),   # 1e-9 < 1e-10 · 1e3: not excited
-    (1e-3, 1e-12, True),  # 1e-12 > 1e-10 · 1e-3: excited, however small the regressors are
-])
+@pytest.mark.parametrize(
+    "big, weak, excited",
+    [
+        (1e3, 1e-9, False),  # 1e-9 < 1e-10 · 1e3: not excited
+        (1e-3, 1e-12, True),  # 1e-12 > 1e-10 · 1e-3: excited, however small the regressors are
+    ],
+)
 def test_a_generator_is_excited_relative_to_the_largest_column(big, weak, excited):
     prob = problem(k=3, column_scale=(big, weak, big))
     prob = with_prior(prob, lower=[-INF, -2.0, -INF], upper=[INF, 3.0, INF])
@@ -266,20 +293,22 @@ def test_an_infeasible_prior_is_a_spec_error():
     with pytest.raises(SpecError) as err:
         solve(prob)
     assert err.value.path == "structure"
-    assert str(err.value) == ("structure: infeasible prior: no parameter set inside the prior bounds (and disturbance "
-                              "bound) contains every measured torque; widen the prior or allow a disturbance")
+    assert str(err.value) == (
+        "structure: infeasible prior: no parameter set inside the prior bounds (and disturbance "
+        "bound) contains every measured torque; widen the prior or allow a disturbance"
+    )
 
 
 def test_objective_is_the_sum_of_widths_or_of_squared_widths():
     """Σ_ki 2(|Z_ki|·r + d_r,i) and Σ_ki (2(|Z_ki|·r + d_r,i))², written out for 2 samples, 2 joints, 1 generator."""
     Z = np.array([[[1.0], [-2.0]], [[0.5], [3.0]]])
-    prob = ConformanceProblem(Z, np.zeros((2, 2)), np.full(1, -INF), np.full(1, INF), np.full(2, -INF),
-                              np.full(2, INF))
-    sol = ConformanceSolution(np.zeros(1), np.array([0.5]), np.zeros(2), np.array([0.1, 0.2]), 0.0, "", 1, "", 0,
-                              0, 0, 0.0, np.ones(1, bool))
+    prob = ConformanceProblem(Z, np.zeros((2, 2)), np.full(1, -INF), np.full(1, INF), np.full(2, -INF), np.full(2, INF))
+    sol = ConformanceSolution(
+        np.zeros(1), np.array([0.5]), np.zeros(2), np.array([0.1, 0.2]), 0.0, "", 1, "", 0, 0, 0, 0.0, np.ones(1, bool)
+    )
     widths = 2 * np.array([0.5 + 0.1, 1.0 + 0.2, 0.25 + 0.1, 1.5 + 0.2])
     assert conformance_objective(prob, sol, 1) == pytest.approx(widths.sum(), rel=1e-15)
-    assert conformance_objective(prob, sol, 2) == pytest.approx((widths ** 2).sum(), rel=1e-15)
+    assert conformance_objective(prob, sol, 2) == pytest.approx((widths**2).sum(), rel=1e-15)
 
 
 def test_enforce_containment_widens_each_joint_by_its_excess():
@@ -288,8 +317,21 @@ def test_enforce_containment_widens_each_joint_by_its_excess():
     b = np.array([[1.8, 0.0], [0.2, 0.4]])
     prob = ConformanceProblem(Z, b, np.full(1, -INF), np.full(1, INF), np.full(2, -INF), np.full(2, INF))
     # c = 1, r = 0.5, d_c = 0, d_r = 0: |e| = |b − Z| = [[0.8, 2], [1.2, 0.1]], w = [[0.5, 1], [0.5, 0.25]]
-    sol = ConformanceSolution(np.array([1.0]), np.array([0.5]), np.zeros(2), np.array([0.4, 1.0]), 0.0, "", 1, "",
-                              0, 0, 0, 0.0, np.ones(1, bool))
+    sol = ConformanceSolution(
+        np.array([1.0]),
+        np.array([0.5]),
+        np.zeros(2),
+        np.array([0.4, 1.0]),
+        0.0,
+        "",
+        1,
+        "",
+        0,
+        0,
+        0,
+        0.0,
+        np.ones(1, bool),
+    )
     enforce_containment(prob, sol)
     excess = 1.2 - (0.5 + 0.4)
     assert sol.adjustment[0] >= excess and sol.adjustment[0] == pytest.approx(excess * (1 + 1e-9), rel=1e-12)
@@ -375,12 +417,16 @@ def test_wolfe_reports_its_major_iteration_limit(monkeypatch):
     assert status == "Iteration limit reached"
 
 
-@pytest.mark.parametrize("size, gap, status, solves", [
-    (1.0, 1e-7, "Optimal", 5), (1.0, 1e-5, "Iteration limit reached", 5),
-    (10.0, 1e-10, "Optimal", 2),     # objective 100: gap 1e-9 ≤ 1e-9 × 100 at once
-    (10.0, 1e-7, "Optimal", 5),      # gap 1e-6 ≤ 1e-6 × 100 after the stall
-    (0.1, 1e-9, "Optimal", 5),       # objective 0.01: gap 1e-10 > 1e-9 × 0.01, stalls, ≤ 1e-6 × 0.01
-])
+@pytest.mark.parametrize(
+    "size, gap, status, solves",
+    [
+        (1.0, 1e-7, "Optimal", 5),
+        (1.0, 1e-5, "Iteration limit reached", 5),
+        (10.0, 1e-10, "Optimal", 2),  # objective 100: gap 1e-9 ≤ 1e-9 × 100 at once
+        (10.0, 1e-7, "Optimal", 5),  # gap 1e-6 ≤ 1e-6 × 100 after the stall
+        (0.1, 1e-9, "Optimal", 5),  # objective 0.01: gap 1e-10 > 1e-9 × 0.01, stalls, ≤ 1e-6 × 0.01
+    ],
+)
 def test_wolfe_stops_on_its_gap_or_after_three_rounds_without_progress(size, gap, status, solves):
     """The oracle's offer never closes the gap (gap × size, relative to the objective size²) at machine
     precision: stop at once when the gap is below 1e-9 × objective; otherwise after three stalled rounds,
@@ -389,7 +435,7 @@ def test_wolfe_stops_on_its_gap_or_after_three_rounds_without_progress(size, gap
     got, x = _min_norm_point(oracle, WIDTHS, np.eye(2), None)
     assert got == status
     assert len(oracle.primal) == solves  # the start, one round that sets the best, three stalled rounds
-    assert float(x[1:] @ x[1:]) == pytest.approx(size ** 2, rel=1e-9)
+    assert float(x[1:] @ x[1:]) == pytest.approx(size**2, rel=1e-9)
 
 
 def test_wolfe_minor_cycle_drops_an_old_point_whose_weight_reaches_zero():
@@ -425,10 +471,18 @@ def test_building_a_solver_leaves_stdout_and_stderr_as_they_were(capfd):
     assert (captured.out, captured.err) == ("out\n", "err\n")
 
 
-@pytest.mark.parametrize("status, expected", [
-    ("Optimal", True), ("Time limit reached", False), ("Iteration limit reached", False),
-    ("Infeasible", SpecError), ("Primal infeasible or unbounded", SpecError), ("Unbounded", RuntimeError),
-    ("Solve error", RuntimeError)])
+@pytest.mark.parametrize(
+    "status, expected",
+    [
+        ("Optimal", True),
+        ("Time limit reached", False),
+        ("Iteration limit reached", False),
+        ("Infeasible", SpecError),
+        ("Primal infeasible or unbounded", SpecError),
+        ("Unbounded", RuntimeError),
+        ("Solve error", RuntimeError),
+    ],
+)
 def test_solver_status_is_optimal_limited_or_an_error(status, expected):
     if isinstance(expected, bool):
         assert _check_status(status) is expected
@@ -437,9 +491,18 @@ def test_solver_status_is_optimal_limited_or_an_error(status, expected):
             _check_status(status)
 
 
-@pytest.mark.parametrize("name, expected", [
-    ("kOptimal", True), ("kTimeLimit", False), ("kIterationLimit", False), ("kInfeasible", SpecError),
-    ("kUnboundedOrInfeasible", SpecError), ("kUnbounded", RuntimeError), ("kNotset", RuntimeError)])
+@pytest.mark.parametrize(
+    "name, expected",
+    [
+        ("kOptimal", True),
+        ("kTimeLimit", False),
+        ("kIterationLimit", False),
+        ("kInfeasible", SpecError),
+        ("kUnboundedOrInfeasible", SpecError),
+        ("kUnbounded", RuntimeError),
+        ("kNotset", RuntimeError),
+    ],
+)
 def test_solver_status_is_compared_as_highs_model_status(name, expected):
     """The check takes `highspy.HighsModelStatus` values, and a text is read as one (not by substring)."""
     import highspy
@@ -457,10 +520,13 @@ def test_solver_status_is_compared_as_highs_model_status(name, expected):
 @pytest.mark.slow
 def test_the_solver_modules_load_highspy_only_when_a_solver_is_built():
     """`robctl.identify.highs` (and the conformance module on it) import highspy inside the functions."""
-    code = ("import sys, robctl.identify.conformance; from robctl.identify.highs import highs_version; "
-            "print('highspy' in sys.modules); highs_version(); print('highspy' in sys.modules)")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120,
-                         cwd=ROOT)
+    code = (
+        "import sys, robctl.identify.conformance; from robctl.identify.highs import highs_version; "
+        "print('highspy' in sys.modules); highs_version(); print('highspy' in sys.modules)"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120, cwd=ROOT
+    )
     assert out.stdout.split() == ["False", "True"]
 
 
@@ -483,7 +549,7 @@ def test_a_round_with_exactly_batch_violated_rows_adds_them_all():
     first = solve(prob, 1, max_rounds=1)
     e = prob.b - prob.Z @ first.c + first.d_c
     excess = np.abs(e) - (np.abs(prob.Z) @ first.r + first.d_r)
-    violated = int(np.sum(excess > 1e-7 * np.sqrt(np.mean(prob.b ** 2))))  # tol is in units of rms(τ − Yθ0)
+    violated = int(np.sum(excess > 1e-7 * np.sqrt(np.mean(prob.b**2))))  # tol is in units of rms(τ − Yθ0)
     assert violated > 10
     two = solve(prob, 1, batch=violated, max_rounds=2)
     assert two.rows - first.rows == violated

@@ -31,9 +31,13 @@ def step(tmp_path_factory):
     spec.write_text(yaml.safe_dump(identification_spec(), sort_keys=False))
     (result,) = run_spec(load_spec(spec), out_dir=folder / "runs").runs
     runs = folder / "runs"
-    return {"folder": folder, "result": result, "train": sorted(runs.glob("ident-identify-train*.h5")),
-            "validation": sorted(runs.glob("ident-identify-validation*.h5")),
-            "set": next(runs.glob("ident-identified-*.yaml"))}
+    return {
+        "folder": folder,
+        "result": result,
+        "train": sorted(runs.glob("ident-identify-train*.h5")),
+        "validation": sorted(runs.glob("ident-identify-validation*.h5")),
+        "set": next(runs.glob("ident-identified-*.yaml")),
+    }
 
 
 def payload_interval(uset) -> tuple[float, float]:
@@ -139,8 +143,11 @@ def test_containment_is_checked_on_the_set_not_assumed(step):
 def problem_from(step, structure_name: str, samples: int):
     robot = load_robot("planar2")
     data = ident.prepare_samples(step["train"], robot, ident.DerivativeFilter()).head(samples)
-    structure = (ident.box_structure(robot) if structure_name == "box"
-                 else ident.structure_from_spec(UncertaintySpec.model_validate(PRIOR), robot, None))
+    structure = (
+        ident.box_structure(robot)
+        if structure_name == "box"
+        else ident.structure_from_spec(UncertaintySpec.model_validate(PRIOR), robot, None)
+    )
     Y = ident.regressor_stack(robot, data)
     return ident.build_problem(Y, data.tau, structure)
 
@@ -154,8 +161,11 @@ def independent_lp(prob, cost_w: np.ndarray):
     # −(Z c − d_c + |Z| r + d_r) ≤ −b ;  −(−Z c + d_c + |Z| r + d_r) ≤ b
     A_ub = np.vstack([np.hstack([-Z, -A, E, -E]), np.hstack([Z, -A, -E, -E])])
     b_ub = np.r_[-b, b]
-    prior = [(np.r_[np.eye(k)[j], -np.eye(k)[j], np.zeros(2 * n)], prob.lower[j]) for j in range(k)
-             if np.isfinite(prob.lower[j])]
+    prior = [
+        (np.r_[np.eye(k)[j], -np.eye(k)[j], np.zeros(2 * n)], prob.lower[j])
+        for j in range(k)
+        if np.isfinite(prob.lower[j])
+    ]
     for row, lo in prior:  # c_j − r_j ≥ lower_j
         A_ub, b_ub = np.vstack([A_ub, -row]), np.r_[b_ub, -lo]
     cost = np.r_[np.zeros(k), cost_w[:k], np.zeros(n), cost_w[k:]]
@@ -214,7 +224,7 @@ def test_zero_phase_derivatives(method, tmp_path):
     tt, qf, dq, ddq, tau = ident.estimate_derivatives(raw, filt)
     assert tt[0] == pytest.approx(0.8) and tt.size == 2000 - 2 * 200  # 4/cutoff trimmed at each end
     np.testing.assert_allclose(dq[:, 0], w * np.cos(w * tt), atol=2e-3)
-    np.testing.assert_allclose(ddq[:, 0], -w ** 2 * np.sin(w * tt), atol=1e-2)
+    np.testing.assert_allclose(ddq[:, 0], -(w**2) * np.sin(w * tt), atol=1e-2)
     np.testing.assert_allclose(ddq[:, 1], -0.5 * (1.3 * w) ** 2 * np.cos(1.3 * w * tt), atol=2e-2)
     np.testing.assert_allclose(tau, qf, atol=1e-12)  # the torque goes through the same filter
 
@@ -253,22 +263,26 @@ def bad_input(kind: str, step, tmp_path: Path) -> list:
         return [synthetic_csv(tmp_path / "d.csv", 1.0, rows=150), "--robot", "planar2"]
     if kind == "infeasible prior":
         prior = tmp_path / "tight.yaml"
-        prior.write_text(yaml.safe_dump({"payload": {"link": "tool", "mass": [0.0, 0.5]},
-                                         "disturbance": {"bound": 0.0}}))
+        prior.write_text(
+            yaml.safe_dump({"payload": {"link": "tool", "mass": [0.0, 0.5]}, "disturbance": {"bound": 0.0}})
+        )
         return [*step["train"], "--structure", prior]
     if kind == "norm":
         return [step["train"][0], "--norm", "3"]
     raise AssertionError(kind)
 
 
-@pytest.mark.parametrize("kind, message", [
-    ("no torque", "no torque columns"),
-    ("joint count", "robot planar2 has 2 joints"),
-    ("run of another robot", "but robot ur5 has 6 joints"),
-    ("too few samples", "too few samples"),
-    ("infeasible prior", "infeasible prior"),
-    ("norm", "--norm"),
-])
+@pytest.mark.parametrize(
+    "kind, message",
+    [
+        ("no torque", "no torque columns"),
+        ("joint count", "robot planar2 has 2 joints"),
+        ("run of another robot", "but robot ur5 has 6 joints"),
+        ("too few samples", "too few samples"),
+        ("infeasible prior", "infeasible prior"),
+        ("norm", "--norm"),
+    ],
+)
 def test_bad_input_exits_2_with_a_clear_message(kind, message, step, cli, tmp_path):
     result = cli("identify", *bad_input(kind, step, tmp_path))
     assert result.exit_code == 2
@@ -286,8 +300,10 @@ def test_infeasible_prior_in_a_spec_names_the_fit(tmp_path):
     spec = identification_spec()
     spec["identification"]["plants"] = [{"payload": 3.0}]
     spec["identification"]["validation_plants"] = 0
-    spec["identification"]["fit"]["structure"] = {"payload": {"link": "tool", "mass": [0.0, 0.5]},
-                                                  "disturbance": {"bound": 0.0}}
+    spec["identification"]["fit"]["structure"] = {
+        "payload": {"link": "tool", "mass": [0.0, 0.5]},
+        "disturbance": {"bound": 0.0},
+    }
     path = tmp_path / "spec.yaml"
     path.write_text(yaml.safe_dump(spec, sort_keys=False))
     with pytest.raises(SpecError, match="infeasible prior") as err:
@@ -306,6 +322,7 @@ def test_collection_errors_point_at_the_identification_section(tmp_path):
 
 
 # -- long recordings: the chunked problem (bounded memory) ----------------------------------------------------------
+
 
 def chunked_and_whole(step, samples: int = 600):
     """(in-memory problem, the same as a ChunkedProblem of 97-sample chunks, the samples) on planar2, box."""
@@ -412,16 +429,22 @@ def test_violation_checks_on_a_dask_cluster_give_the_local_fit(step):
     distributed = pytest.importorskip("distributed")
     whole, chunked, data = chunked_and_whole(step, 400)
     local = ident.solve_conformance(chunked, 1)
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+    with (
+        distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+        ) as cluster,
+        distributed.Client(cluster) as client,
+    ):
         from robctl.identify.stream import ChunkedProblem
 
-        remote = ChunkedProblem(chunked.robot, data.q, data.dq, data.ddq, data.tau, chunked.structure, 97,
-                                client=client)
+        remote = ChunkedProblem(
+            chunked.robot, data.q, data.dq, data.ddq, data.tau, chunked.structure, 97, client=client
+        )
         on_cluster = ident.solve_conformance(remote, 1)
         robot = load_robot("planar2")
-        result = ident.identify(robot, data, ident.box_structure(robot),
-                                ident.FitOptions(structure="box", norm=1), scheduler=client)
+        result = ident.identify(
+            robot, data, ident.box_structure(robot), ident.FitOptions(structure="box", norm=1), scheduler=client
+        )
     assert on_cluster.objective == local.objective  # the same chunk functions on the same data
     assert result.solution.objective == pytest.approx(ident.solve_conformance(whole, 1).objective, rel=1e-9)
     assert result.report["training"]["contained_fraction"] == 1.0
@@ -431,7 +454,17 @@ def test_an_unreachable_scheduler_is_exit_2_naming_the_option(step, cli, tmp_pat
     import dask
 
     with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
-        result = cli("identify", step["train"][0], "--robot", "planar2", "--structure", "box",
-                     "--scheduler", "tcp://127.0.0.1:9", "--test-end", "0")
+        result = cli(
+            "identify",
+            step["train"][0],
+            "--robot",
+            "planar2",
+            "--structure",
+            "box",
+            "--scheduler",
+            "tcp://127.0.0.1:9",
+            "--test-end",
+            "0",
+        )
     assert result.exit_code == 2
     assert "--scheduler" in result.stderr and "Dask scheduler" in result.stderr

@@ -21,11 +21,11 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 from scipy import signal
 
-from tests.helpers import ROOT, refused
 from robctl.errors import SpecError
 from robctl.robots import load_robot
 from robctl.runner import run_loaded
 from robctl.spec import spec_from_data
+from tests.helpers import ROOT, refused
 
 ident = importlib.import_module("robctl.identify")
 
@@ -47,10 +47,13 @@ def arm7_urdf(path: Path) -> Path:
             '<limit lower="-3" upper="3" effort="200" velocity="5"/></joint>'
             f'<link name="l{i + 1}"><inertial><origin xyz="0.12 0 0"/><mass value="{m}"/>'
             f'<inertia ixx="{0.01 * m}" ixy="0" ixz="0" iyy="{0.02 * m}" iyz="0" izz="{0.02 * m}"/>'
-            '</inertial></link>')
+            "</inertial></link>"
+        )
         parent = f"l{i + 1}"
-    parts.append(f'<joint name="tool_mount" type="fixed"><parent link="{parent}"/><child link="tool"/>'
-                 '<origin xyz="0.2 0 0"/></joint><link name="tool"/>')
+    parts.append(
+        f'<joint name="tool_mount" type="fixed"><parent link="{parent}"/><child link="tool"/>'
+        '<origin xyz="0.2 0 0"/></joint><link name="tool"/>'
+    )
     path.write_text('<?xml version="1.0"?>\n<robot name="arm7">\n' + "\n".join(parts) + "\n</robot>\n")
     return path
 
@@ -61,13 +64,23 @@ def arm7(tmp_path_factory) -> dict:
     and the jittered and uniform index sets into its samples."""
     folder = tmp_path_factory.mktemp("arm7")
     urdf = arm7_urdf(folder / "arm7.urdf")
-    spec = {"name": "arm7", "seed": 1, "robot": str(urdf),
-            "uncertainty": {"payload": {"link": "tool", "mass": [0.0, 3.0]}}, "nominal": "center",
-            "plant": {"payload": 1.5}, "disturbance": {"kind": "sinusoid", "amplitude": 0.3, "omega": 3.0},
-            "trajectory": {"kind": "sinusoid", "amplitude": [0.4] * 7,
-                           "omega": [1.0, 1.3, 1.6, 1.9, 2.2, 2.5, 2.8], "duration": 2.0},
-            "sensors": {"dt": 1e-4, "torque_noise": 0.02},
-            "controller": {"kind": "computed_torque", "kp": 400, "kd": 40}}
+    spec = {
+        "name": "arm7",
+        "seed": 1,
+        "robot": str(urdf),
+        "uncertainty": {"payload": {"link": "tool", "mass": [0.0, 3.0]}},
+        "nominal": "center",
+        "plant": {"payload": 1.5},
+        "disturbance": {"kind": "sinusoid", "amplitude": 0.3, "omega": 3.0},
+        "trajectory": {
+            "kind": "sinusoid",
+            "amplitude": [0.4] * 7,
+            "omega": [1.0, 1.3, 1.6, 1.9, 2.2, 2.5, 2.8],
+            "duration": 2.0,
+        },
+        "sensors": {"dt": 1e-4, "torque_noise": 0.02},
+        "controller": {"kind": "computed_torque", "kp": 400, "kd": 40},
+    }
     (result,) = run_loaded(spec_from_data(spec, None, "<input>", None), out_dir=folder)
     assert result.status == "ok"
     robot = load_robot(str(urdf))
@@ -84,12 +97,22 @@ def arm7(tmp_path_factory) -> dict:
         uniform = uniform[~((raw.t[uniform] > a) & (raw.t[uniform] < b))]
     prior = folder / "prior.yaml"
     prior.write_text(yaml.safe_dump({"payload": {"link": "tool", "mass": [0.0, 5.0]}}))
-    return {"folder": folder, "urdf": urdf, "robot": robot, "run": result.path, "raw": raw, "jitter": jitter,
-            "uniform": uniform, "spans": spans, "prior": prior}
+    return {
+        "folder": folder,
+        "urdf": urdf,
+        "robot": robot,
+        "run": result.path,
+        "raw": raw,
+        "jitter": jitter,
+        "uniform": uniform,
+        "spans": spans,
+        "prior": prior,
+    }
 
 
-def write_csv(path: Path, raw, rows: np.ndarray, joints: list[str], order: list[int] | None = None,
-              extra: bool = False) -> Path:
+def write_csv(
+    path: Path, raw, rows: np.ndarray, joints: list[str], order: list[int] | None = None, extra: bool = False
+) -> Path:
     """Columns t, q_<joint>…, tau_<joint>… (joints in ``order``), full precision; optionally an extra column."""
     order = list(range(len(joints))) if order is None else order
     names = ["t", *(f"q_{joints[j]}" for j in order), *(f"tau_{joints[j]}" for j in order)]
@@ -103,8 +126,16 @@ def write_csv(path: Path, raw, rows: np.ndarray, joints: list[str], order: list[
     return path
 
 
-def write_bag(path: Path, raw, rows: np.ndarray, joints: list[str], storage: StoragePlugin, order: list[int],
-              gripper: bool = True, stamps_ns: np.ndarray | None = None) -> Path:
+def write_bag(
+    path: Path,
+    raw,
+    rows: np.ndarray,
+    joints: list[str],
+    storage: StoragePlugin,
+    order: list[int],
+    gripper: bool = True,
+    stamps_ns: np.ndarray | None = None,
+) -> Path:
     """JointState messages at the rows' stamps (joints in ``order``), and a second publisher's gripper-only
     messages between them on the same topic."""
     stamps = EPOCH_NS + np.round(raw.t[rows] * 1e9).astype(np.int64) if stamps_ns is None else stamps_ns
@@ -112,8 +143,13 @@ def write_bag(path: Path, raw, rows: np.ndarray, joints: list[str], storage: Sto
         connection = writer.add_connection("/joint_states", JointState.__msgtype__, typestore=TYPES)
 
         def put(ns: int, names: list[str], q: np.ndarray, tau: np.ndarray, received: int) -> None:
-            msg = JointState(header=Header(stamp=Time(sec=int(ns) // 10**9, nanosec=int(ns) % 10**9), frame_id=""),
-                             name=names, position=q, velocity=np.zeros(len(names)), effort=tau)
+            msg = JointState(
+                header=Header(stamp=Time(sec=int(ns) // 10**9, nanosec=int(ns) % 10**9), frame_id=""),
+                name=names,
+                position=q,
+                velocity=np.zeros(len(names)),
+                effort=tau,
+            )
             writer.write(connection, received, TYPES.serialize_cdr(msg, JointState.__msgtype__))
 
         for k, row in enumerate(rows):
@@ -137,10 +173,14 @@ def uniform_report(arm7, tmp_path_factory) -> dict:
 
     from robctl.cli import app
 
-    path = write_csv(tmp_path_factory.mktemp("uniform") / "uniform.csv", arm7["raw"], arm7["uniform"],
-                     arm7["robot"].joint_names)
-    result = CliRunner().invoke(app, [str(a) for a in ("identify", path, "--robot", arm7["urdf"], "--structure",
-                                                       arm7["prior"], *FIT)], catch_exceptions=False)
+    path = write_csv(
+        tmp_path_factory.mktemp("uniform") / "uniform.csv", arm7["raw"], arm7["uniform"], arm7["robot"].joint_names
+    )
+    result = CliRunner().invoke(
+        app,
+        [str(a) for a in ("identify", path, "--robot", arm7["urdf"], "--structure", arm7["prior"], *FIT)],
+        catch_exceptions=False,
+    )
     assert result.exit_code == 0, result.stderr
     report = json.loads(result.stdout)
     assert len(report["data"][0]["segments"]) == 4 and report["data"][0]["stamps"]["resampled_segments"] == 0
@@ -170,8 +210,7 @@ def test_a_jittered_log_with_gaps_identifies_like_its_uniform_samples(arm7, unif
 
 
 @pytest.mark.parametrize("storage", [StoragePlugin.SQLITE3, StoragePlugin.MCAP])
-def test_a_jittered_bag_with_another_joint_order_and_a_gripper_publisher(storage, arm7, uniform_report, cli,
-                                                                          tmp_path):
+def test_a_jittered_bag_with_another_joint_order_and_a_gripper_publisher(storage, arm7, uniform_report, cli, tmp_path):
     joints = arm7["robot"].joint_names
     bag = write_bag(tmp_path / "bag", arm7["raw"], arm7["jitter"], joints, storage, order=[6, 2, 0, 5, 1, 4, 3])
     report = fit(cli, bag, "--robot", arm7["urdf"], "--structure", arm7["prior"], "--rate", "1000", *FIT)
@@ -191,15 +230,19 @@ def test_shuffled_csv_columns_give_the_same_set_and_extra_columns_a_note(arm7, c
     a, b = fit(cli, ordered, *common), fit(cli, shuffled, *common)
     assert a["objective"] == b["objective"] and a["generators"] == b["generators"]
     assert a["disturbance"] == b["disturbance"]
-    extra = fit(cli, write_csv(tmp_path / "extra.csv", arm7["raw"], rows, joints, order=[6, 5, 4, 3, 2, 1, 0],
-                               extra=True), *common)
+    extra = fit(
+        cli,
+        write_csv(tmp_path / "extra.csv", arm7["raw"], rows, joints, order=[6, 5, 4, 3, 2, 1, 0], extra=True),
+        *common,
+    )
     assert extra["objective"] == a["objective"]
     assert any("temperature_C" in note and "ignored" in note for note in extra["notes"])
 
 
 def test_a_csv_missing_a_joint_is_refused_naming_it(arm7, cli, tmp_path):
-    path = write_csv(tmp_path / "six.csv", arm7["raw"], arm7["uniform"][:300], arm7["robot"].joint_names,
-                     order=[0, 1, 2, 4, 5, 6])
+    path = write_csv(
+        tmp_path / "six.csv", arm7["raw"], arm7["uniform"][:300], arm7["robot"].joint_names, order=[0, 1, 2, 4, 5, 6]
+    )
     message = refused(cli, path, "--robot", arm7["urdf"])
     assert "q_j4" in message and "tau_j4" in message and "joint j4" in message
 
@@ -224,14 +267,16 @@ def test_an_ambiguous_positional_header_is_refused(cli, tmp_path):
 
 # --- non-finite values: one rule for every reader ------------------------------------------------------
 
+
 @pytest.fixture(scope="module")
 def planar_run(tmp_path_factory) -> Path:
     from tests.helpers import small_spec
 
     folder = tmp_path_factory.mktemp("planar")
-    data = small_spec(sensors={"dt": 0.004, "torque_noise": 0.05},
-                      trajectory={"kind": "sinusoid", "amplitude": [0.5, 0.4], "omega": [2.0, 3.0],
-                                  "duration": 3.0})
+    data = small_spec(
+        sensors={"dt": 0.004, "torque_noise": 0.05},
+        trajectory={"kind": "sinusoid", "amplitude": [0.5, 0.4], "omega": [2.0, 3.0], "duration": 3.0},
+    )
     (result,) = run_loaded(spec_from_data(data, None, "<input>", None), out_dir=folder)
     return result.path
 
@@ -252,8 +297,15 @@ def nan_files(planar_run: Path, folder: Path) -> dict[str, tuple[Path, str]]:
     csv.write_text("\n".join(lines) + "\n")
     tau = raw.tau.copy()
     tau[300, 1] = np.nan
-    bag = write_bag(folder / "nan-bag", type(raw)(raw.path, "", raw.t, raw.q, tau), np.arange(raw.t.size),
-                    robot.joint_names, StoragePlugin.SQLITE3, order=[1, 0], gripper=False)
+    bag = write_bag(
+        folder / "nan-bag",
+        type(raw)(raw.path, "", raw.t, raw.q, tau),
+        np.arange(raw.t.size),
+        robot.joint_names,
+        StoragePlugin.SQLITE3,
+        order=[1, 0],
+        gripper=False,
+    )
     return {"run": (run, "sample 300"), "csv": (csv, "line 301"), "bag": (bag, "message 300")}
 
 
@@ -266,7 +318,9 @@ def test_a_nan_is_refused_naming_the_sample_or_dropped_and_counted(kind, planar_
     out = tmp_path / "set.yaml"
     report = fit(cli, path, "--robot", "planar2", "--drop-nonfinite", "--out", out, "--test-end", "0", "--json")
     [data] = report["data"]
-    assert data["dropped_nonfinite"] == 1  # (a run file's NaN torque would spoil two: it is averaged over two intervals)
+    assert (
+        data["dropped_nonfinite"] == 1
+    )  # (a run file's NaN torque would spoil two: it is averaged over two intervals)
     assert len(data["segments"]) == 2  # the dropped sample is a gap: never interpolated across
     assert np.isfinite(report["objective"]) and report["training"]["contained_fraction"] == 1.0
     assert ".nan" not in out.read_text().lower()
@@ -284,6 +338,7 @@ def test_a_nan_in_a_bag_never_gives_a_set(planar_run, cli, tmp_path):
 
 
 # --- stamps: uniform is a no-op, duplicates, backwards, window, receive time ----------------------------
+
 
 def test_uniform_stamps_are_used_as_read_bit_for_bit(planar_run, tmp_path):
     """No interpolation when stamps are uniform to rounding: the samples are the file's, bitwise."""
@@ -325,8 +380,15 @@ def test_duplicated_stamps_keep_the_first_and_backwards_time_is_refused(planar_r
     path = write_csv(tmp_path / "dup.csv", raw, rows, robot.joint_names)
     report = fit(cli, path, "--robot", "planar2", "--json", "--test-end", "0")
     assert report["data"][0]["duplicates"] == 2 and len(report["data"][0]["segments"]) == 1
-    plain = fit(cli, write_csv(tmp_path / "plain.csv", raw, np.arange(raw.t.size), robot.joint_names),
-                "--robot", "planar2", "--json", "--test-end", "0")
+    plain = fit(
+        cli,
+        write_csv(tmp_path / "plain.csv", raw, np.arange(raw.t.size), robot.joint_names),
+        "--robot",
+        "planar2",
+        "--json",
+        "--test-end",
+        "0",
+    )
     assert report["objective"] == plain["objective"]
     back = np.r_[np.arange(400), 390, np.arange(400, raw.t.size)]
     path = write_csv(tmp_path / "back.csv", raw, back, robot.joint_names)
@@ -349,8 +411,16 @@ def test_zero_header_stamps_fall_back_to_the_receive_time(planar_run, cli, tmp_p
     rows = np.arange(raw.t.size)
     stamps = EPOCH_NS + np.round(raw.t * 1e9).astype(np.int64)
     stamps[50:60] = 0  # a driver that did not fill the header
-    bag = write_bag(tmp_path / "zero", raw, rows, robot.joint_names, StoragePlugin.MCAP, order=[0, 1],
-                    gripper=False, stamps_ns=stamps)
+    bag = write_bag(
+        tmp_path / "zero",
+        raw,
+        rows,
+        robot.joint_names,
+        StoragePlugin.MCAP,
+        order=[0, 1],
+        gripper=False,
+        stamps_ns=stamps,
+    )
     result = cli("identify", bag, "--robot", "planar2", "--json", "--test-end", "0")
     assert result.exit_code == 0, result.stderr
     assert "receive time" in result.stderr and "message 50" in result.stderr
@@ -360,14 +430,21 @@ def test_zero_header_stamps_fall_back_to_the_receive_time(planar_run, cli, tmp_p
 
 # --- motor current instead of torque ----------------------------------------------------------------------
 
+
 @pytest.fixture(scope="module")
 def rled_run(tmp_path_factory) -> Path:
     """3 s of rled1 (brushed DC motor, gain 0.9 N·m/A) under PD with a current loop; /current_meas in A."""
     folder = tmp_path_factory.mktemp("rled")
-    spec = {"name": "rled", "seed": 2, "robot": "rled1", "nominal": "center", "plant": "center",
-            "trajectory": {"kind": "sinusoid", "offset": 1.0, "amplitude": 1.0, "omega": 2.0, "duration": 3.0},
-            "sensors": {"dt": 0.002},
-            "controller": {"kind": "pd", "kp": 40, "kd": 4, "current_loop": {"kp": 20.0, "ki": 100.0}}}
+    spec = {
+        "name": "rled",
+        "seed": 2,
+        "robot": "rled1",
+        "nominal": "center",
+        "plant": "center",
+        "trajectory": {"kind": "sinusoid", "offset": 1.0, "amplitude": 1.0, "omega": 2.0, "duration": 3.0},
+        "sensors": {"dt": 0.002},
+        "controller": {"kind": "pd", "kp": 40, "kd": 4, "current_loop": {"kp": 20.0, "ki": 100.0}},
+    }
     (result,) = run_loaded(spec_from_data(spec, None, "<input>", None), out_dir=folder)
     assert result.status == "ok"
     return result.path
@@ -388,8 +465,9 @@ def test_a_current_log_with_its_gains_gives_the_torque_logs_set(rled_run, cli, t
     by_current = fit(cli, current, "--effort", "current", *common)  # the gain from robots/rled1.yaml
     assert by_current["samples"] == by_torque["samples"]
     assert by_current["objective"] == pytest.approx(by_torque["objective"], rel=1e-9)
-    for a, b in zip(by_current["generators"] + by_current["disturbance"],
-                    by_torque["generators"] + by_torque["disturbance"]):
+    for a, b in zip(
+        by_current["generators"] + by_current["disturbance"], by_torque["generators"] + by_torque["disturbance"]
+    ):
         assert (a["lower"], a["upper"]) == pytest.approx((b["lower"], b["upper"]), rel=1e-9, abs=1e-12)
     reversed_ = tmp_path / "reversed.csv"  # a motor wired the other way: a negative gain on the command line
     with reversed_.open("w") as f:
@@ -400,8 +478,7 @@ def test_a_current_log_with_its_gains_gives_the_torque_logs_set(rled_run, cli, t
     assert "--effort current" in refused(cli, current, "--robot", "rled1")  # amperes are not N·m
     message = refused(cli, current, "--robot", "planar2", "--effort", "current")
     assert "torque per amp of joint joint1" in message
-    assert "JOINT=GAIN" in refused(cli, current, "--robot", "rled1", "--effort", "current",
-                                   "--torque-per-amp", "0.9")
+    assert "JOINT=GAIN" in refused(cli, current, "--robot", "rled1", "--effort", "current", "--torque-per-amp", "0.9")
     assert "run file records joint torque" in refused(cli, rled_run, "--effort", "current")
 
 
@@ -435,8 +512,10 @@ def test_a_set_with_non_finite_values_is_never_written():
 
     from robctl.identify.api import refuse_nonfinite_set
 
-    finite = SimpleNamespace(parameters=SimpleNamespace(center=np.zeros(3), generators=np.eye(3)),
-                             disturbance=SimpleNamespace(center=np.zeros(2), radius=np.ones(2)))
+    finite = SimpleNamespace(
+        parameters=SimpleNamespace(center=np.zeros(3), generators=np.eye(3)),
+        disturbance=SimpleNamespace(center=np.zeros(2), radius=np.ones(2)),
+    )
     refuse_nonfinite_set(SimpleNamespace(uset=finite, solution=SimpleNamespace(status="Optimal")))
     finite.disturbance.radius[1] = np.nan
     with pytest.raises(SpecError, match="disturbance radius.*not written"):

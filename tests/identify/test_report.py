@@ -43,8 +43,7 @@ INF = np.inf
 def disturbance_only(b: np.ndarray) -> ConformanceProblem:
     """No generators: the fit is the per-joint box of the torques."""
     M, n = b.shape
-    return ConformanceProblem(np.zeros((M, n, 0)), b, np.zeros(0), np.zeros(0), np.full(n, -INF),
-                              np.full(n, INF))
+    return ConformanceProblem(np.zeros((M, n, 0)), b, np.zeros(0), np.zeros(0), np.full(n, -INF), np.full(n, INF))
 
 
 def growing_torques(M: int = 64, scale: float = 1.0) -> np.ndarray:
@@ -59,8 +58,13 @@ def box_row(b: np.ndarray, L: int, tol: float) -> dict:
     lo, hi = b[:L].min(axis=0), b[:L].max(axis=0)
     d_r, mid = (hi - lo) / 2, (hi + lo) / 2
     inside = np.abs(b - mid) <= d_r + tol
-    return {"samples": L, "mean_width": (2 * d_r).tolist(), "total_width_mean": float(2 * d_r.sum()),
-            "disturbance_radius_sum": float(d_r.sum()), "contained_fraction_all": float(inside.mean())}
+    return {
+        "samples": L,
+        "mean_width": (2 * d_r).tolist(),
+        "total_width_mean": float(2 * d_r.sum()),
+        "disturbance_radius_sum": float(d_r.sum()),
+        "contained_fraction_all": float(inside.mean()),
+    }
 
 
 def assert_rows(rows: list[dict], expected: list[dict]) -> None:
@@ -100,11 +104,14 @@ def test_the_full_row_is_the_given_final_fit():
     assert row["disturbance_radius_sum"] == pytest.approx(float((hi - lo).sum()), rel=1e-9)
 
 
-@pytest.mark.parametrize("scale, gap, fraction", [
-    (1e3, 1e-7, 1.0),        # 1e-7 < 1e-9 · max|τ| = 1e-6: inside
-    (0.5, 0.5e-9, 1.0),      # below 1 N·m the tolerance is 1e-9 N·m: inside
-    (0.5, 1.5e-9, 31 / 32),  # ... and 1.5e-9 N·m is outside
-])
+@pytest.mark.parametrize(
+    "scale, gap, fraction",
+    [
+        (1e3, 1e-7, 1.0),  # 1e-7 < 1e-9 · max|τ| = 1e-6: inside
+        (0.5, 0.5e-9, 1.0),  # below 1 N·m the tolerance is 1e-9 N·m: inside
+        (0.5, 1.5e-9, 31 / 32),  # ... and 1.5e-9 N·m is outside
+    ],
+)
 def test_test_end_containment_tolerance_scales_with_the_largest_torque(scale, gap, fraction):
     """One sample ``gap`` above the half-data box: inside iff gap ≤ 1e-9 · max(1, max|τ|) N·m."""
     b = np.zeros((16, 2))
@@ -156,8 +163,11 @@ def planar2_set(provenance: dict) -> tuple:
     robot = load_robot("planar2")
     G = np.zeros((robot.n_params, 1))
     G[robot.param_index("link2.m"), 0] = 0.25
-    uset = UncertaintySet(ParameterZonotope(robot.theta_urdf.copy(), G, ("link2.m",)),
-                          DisturbanceBox(np.array([0.1, -0.2]), np.array([0.3, 0.4])), provenance)
+    uset = UncertaintySet(
+        ParameterZonotope(robot.theta_urdf.copy(), G, ("link2.m",)),
+        DisturbanceBox(np.array([0.1, -0.2]), np.array([0.3, 0.4])),
+        provenance,
+    )
     return robot, uset
 
 
@@ -166,8 +176,9 @@ def test_the_yaml_file_keeps_order_unicode_and_its_header(tmp_path):
     path = tmp_path / "deep" / "er" / "set.yaml"  # parent folders are created
     report.write_uncertainty_yaml(uset, robot, path)
     text = path.read_text(encoding="utf-8")
-    assert text.startswith("# Identified by robctl identify (reachset conformance, seed 001 §III-C); "
-                           "provenance below.\n")
+    assert text.startswith(
+        "# Identified by robctl identify (reachset conformance, seed 001 §III-C); provenance below.\n"
+    )
     assert "method: seed 001 §III-C eq. (36)" in text  # unicode as is, not escaped
     data = yaml.safe_load(text)
     assert list(data) == ["robot", "parameters", "payload_mid_kg", "disturbance", "provenance"]
@@ -182,21 +193,42 @@ def hand_structure(robot) -> Structure:
     idx = robot.param_index
     G = np.zeros((p, 5))
     G[[idx("link2.m"), idx("link2.mx")], 0] = [2.0, 1.4]  # payload.mass: 2 kg per unit, at 0.7 m
-    G[idx("link1.m"), 1] = -0.5                            # a negative scale flips the interval
+    G[idx("link1.m"), 1] = -0.5  # a negative scale flips the interval
     G[idx("joint1.viscous"), 2] = 0.1
     G[[idx("link1.Izz"), idx("link2.Izz")], 3] = [1.0, 1.0]  # a combination: no SI unit
     G[idx("link2.mx"), 4] = 0.2
-    return Structure(robot.theta_urdf.copy(), G, ("payload.mass", "link1.m", "joint1.viscous", "both Izz", "link2.mx"),
-                     lower=np.array([-1.0, -2.0, -INF, -3.0, -1.0]), upper=np.array([1.0, 4.0, 5.0, INF, 1.0]),
-                     d_lower=np.array([-1.0, -INF]), d_upper=np.array([2.0, INF]), payload_mid_kg=3.0,
-                     description="hand")
+    return Structure(
+        robot.theta_urdf.copy(),
+        G,
+        ("payload.mass", "link1.m", "joint1.viscous", "both Izz", "link2.mx"),
+        lower=np.array([-1.0, -2.0, -INF, -3.0, -1.0]),
+        upper=np.array([1.0, 4.0, 5.0, INF, 1.0]),
+        d_lower=np.array([-1.0, -INF]),
+        d_upper=np.array([2.0, INF]),
+        payload_mid_kg=3.0,
+        description="hand",
+    )
 
 
 def hand_solution(structure: Structure) -> ConformanceSolution:
     c = np.array([0.2, 1.0, -2.0, 0.5, 0.0])
     r = np.array([0.3, 0.5, 1.0, 0.25, 0.0])  # the last generator is not needed: dropped from the set
-    sol = ConformanceSolution(c, r, np.array([0.1, -0.2]), np.array([0.3, 0.4]), 12.5, "Optimal", 1, "generation",
-                              3, 40, 400, 0.01, np.array([True, True, True, True, False]), identifiable=3)
+    sol = ConformanceSolution(
+        c,
+        r,
+        np.array([0.1, -0.2]),
+        np.array([0.3, 0.4]),
+        12.5,
+        "Optimal",
+        1,
+        "generation",
+        3,
+        40,
+        400,
+        0.01,
+        np.array([True, True, True, True, False]),
+        identifiable=3,
+    )
     sol.adjustment = np.array([1e-12, 0.0])
     return sol
 
@@ -215,11 +247,27 @@ def test_identified_set_scales_the_radii_by_beta_and_moves_the_payload():
     np.testing.assert_allclose(uset.disturbance.radius, [0.45, 0.6])
     assert uset.provenance == {"x": 1}
     motors = object()  # the motor box of a motor-driven robot, passed through as is
-    with_motors = Structure(structure.theta0, structure.G, structure.names, structure.lower, structure.upper,
-                            structure.d_lower, structure.d_upper, motors=motors)
+    with_motors = Structure(
+        structure.theta0,
+        structure.G,
+        structure.names,
+        structure.lower,
+        structure.upper,
+        structure.d_lower,
+        structure.d_upper,
+        motors=motors,
+    )
     assert report.identified_set(with_motors, sol, beta, {}).motors is motors and uset.motors is None
-    without = Structure(structure.theta0, structure.G, structure.names, structure.lower, structure.upper,
-                        structure.d_lower, structure.d_upper, payload_mid_kg=None)
+    without = Structure(
+        structure.theta0,
+        structure.G,
+        structure.names,
+        structure.lower,
+        structure.upper,
+        structure.d_lower,
+        structure.d_upper,
+        payload_mid_kg=None,
+    )
     assert report.identified_set(without, sol, beta, {}).parameters.payload_mid_kg is None
 
 
@@ -229,9 +277,18 @@ def hand_samples(robot, M: int = 30, files: tuple[str, str] = ("a.csv", "b.csv")
     dq, ddq = np.c_[np.cos(t), -2 * np.sin(2 * t)], np.c_[-np.sin(t), -4 * np.cos(2 * t)]
     dyn = robot.dynamics(robot.theta_urdf)
     tau = np.array([dyn.inverse_dynamics(*x) for x in zip(q, dq, ddq)])
-    return Samples(t, q, dq, ddq, tau, np.r_[np.zeros(M // 2, int), np.ones(M - M // 2, int)],
-                   [{"file": files[0], "sha256": "0" * 64, "samples": M // 2},
-                    {"file": files[1], "sha256": "1" * 64, "samples": M - M // 2}])
+    return Samples(
+        t,
+        q,
+        dq,
+        ddq,
+        tau,
+        np.r_[np.zeros(M // 2, int), np.ones(M - M // 2, int)],
+        [
+            {"file": files[0], "sha256": "0" * 64, "samples": M // 2},
+            {"file": files[1], "sha256": "1" * 64, "samples": M - M // 2},
+        ],
+    )
 
 
 def test_report_rows_are_the_identified_intervals_in_si_units():
@@ -249,11 +306,23 @@ def test_report_rows_are_the_identified_intervals_in_si_units():
     expected = {  # (parameter, unit, lower, upper, prior lower, prior upper): θ0 + scale · (c ∓ β r), sorted
         "payload.mass": ("payload mass", "kg", 3 + 2 * (0.2 - 0.6), 3 + 2 * (0.2 + 0.6), 1.0, 5.0),
         "link1.m": ("link1.m", "kg", m1 - 0.5 * (1.0 + 1.0), m1 - 0.5 * (1.0 - 1.0), m1 - 2.0, m1 + 1.0),
-        "joint1.viscous": ("joint1.viscous", "N*m*s/rad", visc + 0.1 * (-2 - 2), visc + 0.1 * (-2 + 2), None,
-                           visc + 0.5),
+        "joint1.viscous": (
+            "joint1.viscous",
+            "N*m*s/rad",
+            visc + 0.1 * (-2 - 2),
+            visc + 0.1 * (-2 + 2),
+            None,
+            visc + 0.5,
+        ),
         "both Izz": ("both Izz", "coefficient", 0.5 - 0.5, 0.5 + 0.5, -3.0, None),
-        "link2.mx": ("link2.mx", "kg*m", th[robot.param_index("link2.mx")], th[robot.param_index("link2.mx")],
-                     th[robot.param_index("link2.mx")] - 0.2, th[robot.param_index("link2.mx")] + 0.2),
+        "link2.mx": (
+            "link2.mx",
+            "kg*m",
+            th[robot.param_index("link2.mx")],
+            th[robot.param_index("link2.mx")],
+            th[robot.param_index("link2.mx")] - 0.2,
+            th[robot.param_index("link2.mx")] + 0.2,
+        ),
     }
     assert list(rows) == list(expected)
     for name, (parameter, unit, lo, hi, plo, phi) in expected.items():
@@ -264,25 +333,48 @@ def test_report_rows_are_the_identified_intervals_in_si_units():
             assert got == (None if want is None else pytest.approx(want, abs=1e-12))
         assert row["excited"] is (name != "link2.mx")
     assert rep["disturbance"] == [
-        {"joint": robot.joint_names[0], "lower": pytest.approx(0.1 - 0.6), "upper": pytest.approx(0.1 + 0.6),
-         "prior_lower": -1.0, "prior_upper": 2.0},
-        {"joint": robot.joint_names[1], "lower": pytest.approx(-0.2 - 0.8), "upper": pytest.approx(-0.2 + 0.8),
-         "prior_lower": None, "prior_upper": None}]
-    assert (rep["robot"], rep["joints"], rep["samples"], rep["structure"]) == ("planar2", robot.joint_names, 30,
-                                                                               "hand")
+        {
+            "joint": robot.joint_names[0],
+            "lower": pytest.approx(0.1 - 0.6),
+            "upper": pytest.approx(0.1 + 0.6),
+            "prior_lower": -1.0,
+            "prior_upper": 2.0,
+        },
+        {
+            "joint": robot.joint_names[1],
+            "lower": pytest.approx(-0.2 - 0.8),
+            "upper": pytest.approx(-0.2 + 0.8),
+            "prior_lower": None,
+            "prior_upper": None,
+        },
+    ]
+    assert (rep["robot"], rep["joints"], rep["samples"], rep["structure"]) == ("planar2", robot.joint_names, 30, "hand")
     assert (rep["norm"], rep["safety_factor"], rep["objective"]) == (1, 2.0, 12.5)
     assert rep["solver"] == {"status": "Optimal"} and rep["validation"] is None and rep["test_end"] == []
     np.testing.assert_allclose(rep["mean_width"], (upper - lower).mean(axis=0))
     assert rep["training"]["samples"] == 30
     assert rep["warnings"] == [
-        ("the data determine 3 combinations of the 4 excited generators (base parameters): values along the "
-        "others are the solver's choice"),
-        "1 generator(s) not excited by the data: kept at the prior (zero radius where the prior is unbounded)"]
+        (
+            "the data determine 3 combinations of the 4 excited generators (base parameters): values along the "
+            "others are the solver's choice"
+        ),
+        "1 generator(s) not excited by the data: kept at the prior (zero radius where the prior is unbounded)",
+    ]
 
 
-@pytest.mark.parametrize("param, unit", [
-    ("link1.m", "kg"), ("link1.mx", "kg*m"), ("link1.my", "kg*m"), ("link1.mz", "kg*m"), ("link1.Ixy", "kg*m^2"),
-    ("joint1.armature", "kg*m^2"), ("joint2.viscous", "N*m*s/rad"), ("joint1.coulomb", "N*m")])
+@pytest.mark.parametrize(
+    "param, unit",
+    [
+        ("link1.m", "kg"),
+        ("link1.mx", "kg*m"),
+        ("link1.my", "kg*m"),
+        ("link1.mz", "kg*m"),
+        ("link1.Ixy", "kg*m^2"),
+        ("joint1.armature", "kg*m^2"),
+        ("joint2.viscous", "N*m*s/rad"),
+        ("joint1.coulomb", "N*m"),
+    ],
+)
 def test_parameter_units_by_name(param, unit):
     assert report._unit(param) == unit
     assert report._unit(f"arm.{param}") == unit  # a link name with a dot: the unit is the last part's
@@ -303,7 +395,8 @@ def test_a_non_positive_identified_mass_is_warned_about():
         sol.c[1] = (m1 - mass) / 0.5
         uset = report.identified_set(structure, sol, 1.0, {"solver": {}})
         warnings = report.identification_report(robot, structure, sol, uset, FitOptions(), tau, tau - 1, tau + 1)[
-            "warnings"]
+            "warnings"
+        ]
         assert uset.parameters.center[robot.param_index("link1.m")] == mass
         assert bool(warnings) is warned
 
@@ -315,8 +408,13 @@ def test_containment_counts_by_hand_and_nan_is_outside():
     upper = np.array([[1.0, 6.0], [1.0, 9.0], [0.5, 2.0], [1.0, 2.0]])
     got = report.containment(tau, lower, upper)
     # outside: (1, 0) by 1.0, (1, 1) NaN, (2, 0) by 0.5; (3, 1) is 4e-9 above, within 5e-9 = 1e-9 · 5
-    assert got == {"samples": 4, "contained_fraction": 5 / 8, "samples_all_joints_inside": 0.5,
-                   "outside": [2, 1], "max_excess": [1.0, np.inf]}
+    assert got == {
+        "samples": 4,
+        "contained_fraction": 5 / 8,
+        "samples_all_joints_inside": 0.5,
+        "outside": [2, 1],
+        "max_excess": [1.0, np.inf],
+    }
     assert all(type(count) is int for count in got["outside"])  # counts, "2" not "2.0" in the JSON report
     got = report.containment(tau[[0, 3]], lower[[0, 3]], upper[[0, 3]] - [[0, 0], [0, 2e-9]])
     assert got["outside"] == [0, 1] and got["max_excess"][0] == 0.0  # 6e-9 > tol: outside; excess ≥ 0
@@ -347,8 +445,10 @@ def test_check_lists_the_worst_samples_first_and_at_most_twenty_by_default():
     samples = hand_samples(robot)
     true_tau = samples.tau.copy()
     samples.tau[:, 0] += 0.01 * np.arange(30) + 0.005
-    uset = UncertaintySet(ParameterZonotope(robot.theta_urdf.copy(), np.zeros((robot.n_params, 0))),
-                          DisturbanceBox(np.zeros(2), np.array([0.03, 0.5])))
+    uset = UncertaintySet(
+        ParameterZonotope(robot.theta_urdf.copy(), np.zeros((robot.n_params, 0))),
+        DisturbanceBox(np.zeros(2), np.array([0.03, 0.5])),
+    )
     got = report.check_conformance(uset, robot, samples)
     assert got["outside"] == [27, 0] and got["contained_fraction"] == pytest.approx(33 / 60)
     assert (got["robot"], got["joints"], got["files"]) == ("planar2", robot.joint_names, samples.files)
@@ -377,13 +477,29 @@ def test_provenance_records_the_data_options_and_the_solver():
     assert abs(datetime.fromisoformat(created) - datetime.now(timezone.utc)) < timedelta(minutes=5)
     solver = prov.pop("solver")
     assert solver.pop("name").startswith("HiGHS 1.")
-    assert solver == {"status": "Optimal", "method": "generation", "rounds": 3, "rows": 40, "total_rows": 400,
-                      "time_s": 0.01, "tolerance_adjustment": [1e-12, 0.0]}
+    assert solver == {
+        "status": "Optimal",
+        "method": "generation",
+        "rounds": 3,
+        "rows": 40,
+        "total_rows": 400,
+        "time_s": 0.01,
+        "tolerance_adjustment": [1e-12, 0.0],
+    }
     assert prov == {
         "method": "robctl identify: reachset conformance, seeds/001_061f90cfaac33ab3.txt §III-C eq. (36)",
-        "robctl_version": robctl.__version__, "data": train.files, "validation_data": validation.files,
-        "samples": 30, "structure": "hand", "norm": 2, "safety_factor": 1.5, "objective": 12.5,
-        "objective_unit": "(N*m)^2 (sum of squared widths)", "filter": options.filter.model_dump(), "stride": 3}
+        "robctl_version": robctl.__version__,
+        "data": train.files,
+        "validation_data": validation.files,
+        "samples": 30,
+        "structure": "hand",
+        "norm": 2,
+        "safety_factor": 1.5,
+        "objective": 12.5,
+        "objective_unit": "(N*m)^2 (sum of squared widths)",
+        "filter": options.filter.model_dump(),
+        "stride": 3,
+    }
     one = report.provenance_of(train, None, structure, FitOptions(), sol)
     assert one["validation_data"] == [] and one["objective_unit"] == "N*m (sum of widths)" and one["norm"] == 1
 
@@ -409,8 +525,9 @@ def test_identify_passes_its_options_and_checks_on_the_set():
     assert (result.solution.method, result.solution.norm, result.solution.rounds) == ("full", 2, 1)
     assert result.uset.provenance["solver"]["method"] == "full" and result.report["norm"] == 2
     assert result.structure is structure and result.training is train
-    for interval, got in zip(report.predicted_interval(result.uset, report.regressor_stack(robot, train)),
-                             result.training_interval):
+    for interval, got in zip(
+        report.predicted_interval(result.uset, report.regressor_stack(robot, train)), result.training_interval
+    ):
         np.testing.assert_array_equal(got, interval)
     lo_v, hi_v = report.predicted_interval(result.uset, report.regressor_stack(robot, validation))
     val = result.report["validation"]
@@ -420,11 +537,13 @@ def test_identify_passes_its_options_and_checks_on_the_set():
     assert [row["samples"] for row in result.report["test_end"]] == [20, 40]
     prob = build_problem(report.regressor_stack(robot, train), train.tau, structure)
     half = full_fit(prob.head(20), 2)  # the test-end fit in the options' norm
-    np.testing.assert_allclose(result.report["test_end"][0]["mean_width"],
-                               (2 * (np.abs(prob.Z) @ half.r + half.d_r)).mean(axis=0), rtol=1e-6)
+    np.testing.assert_allclose(
+        result.report["test_end"][0]["mean_width"], (2 * (np.abs(prob.Z) @ half.r + half.d_r)).mean(axis=0), rtol=1e-6
+    )
     lp = full_fit(prob.head(20), 1)
-    assert not np.allclose((np.abs(prob.Z) @ lp.r + lp.d_r).mean(axis=0),
-                           (np.abs(prob.Z) @ half.r + half.d_r).mean(axis=0), rtol=1e-3)
+    assert not np.allclose(
+        (np.abs(prob.Z) @ lp.r + lp.d_r).mean(axis=0), (np.abs(prob.Z) @ half.r + half.d_r).mean(axis=0), rtol=1e-3
+    )
     alone = identify(robot, train, structure, FitOptions(), time_limit_s=0.0)
     assert alone.solution.status == "Time limit reached" and alone.report["test_end"] == []
     assert alone.solution.method == "generation"
@@ -442,18 +561,20 @@ def test_identify_files_fits_training_files_and_checks_held_out_ones(tmp_path):
     assert [f["file"] for f in prov["validation_data"]] == [str(held_out)]
     assert prov["solver"]["method"] == "generation" == result.solution.method
     assert result.report["validation"]["samples"] == result.report["samples"]  # same length, filter, stride
-    assert result.report["samples"] == identify_files([train], robot, structure, FitOptions(structure=PRIOR)).report[
-        "samples"] // 2
+    assert (
+        result.report["samples"]
+        == identify_files([train], robot, structure, FitOptions(structure=PRIOR)).report["samples"] // 2
+    )
     assert identify_files([train], robot, structure, options, method="full").solution.method == "full"
     copy = tmp_path / "copy.csv"
     copy.write_bytes(train.read_bytes())
-    with pytest.raises(SpecError, match=f"{copy}: the same data as training file {train}; validation data must "
-                                        "be held out"):
+    with pytest.raises(
+        SpecError, match=f"{copy}: the same data as training file {train}; validation data must be held out"
+    ):
         identify_files([train], robot, structure, options, validate=[copy])
 
 
-@pytest.mark.parametrize("scale, gap, near_is_tight", [(1e3, 1e-5, True), (0.1, 0.5e-6, True),
-                                                      (0.1, 1.5e-6, False)])
+@pytest.mark.parametrize("scale, gap, near_is_tight", [(1e3, 1e-5, True), (0.1, 0.5e-6, True), (0.1, 1.5e-6, False)])
 def test_each_nested_fit_starts_from_the_rows_the_previous_fit_touches(monkeypatch, scale, gap, near_is_tight):
     """Warm start of the test-end fits: the flat ids (sample·n + joint) of the previous fit's tight rows, by hand
     the samples at the minimum or maximum of each joint's box within 1e-6 · max(1, max|τ|) N·m."""

@@ -150,8 +150,9 @@ def test_a_kernel_compiles_without_a_writable_cache(monkeypatch):
         return real_njit(*args, cache=cache, **options)
 
     monkeypatch.setattr(numba, "njit", njit)
-    kernel = compile_kernel.__wrapped__(regressor_kernels.polarised_inputs,
-                                        regressor_kernels.POLARISED_INPUTS_SIGNATURE)
+    kernel = compile_kernel.__wrapped__(
+        regressor_kernels.polarised_inputs, regressor_kernels.POLARISED_INPUTS_SIGNATURE
+    )
     out = np.zeros((4, 2))
     kernel(np.array([1.0, 2.0]), np.array([0.5, 0.25]), np.array([3.0, -1.0]), out)
     np.testing.assert_array_equal(out, [[1.5, 2.25], [0.5, 1.75], [6.0, -2.0], [-6.0, 2.0]])
@@ -178,7 +179,8 @@ def test_the_robust_command(compiled):
     gain = float(rng.uniform(0.5, 50.0))
     out = np.full(6, np.nan)
     _kernel(tracking_errors.robust_command, tracking_errors.ROBUST_COMMAND_SIGNATURE, compiled)(
-        nominal, direction, gain, out)
+        nominal, direction, gain, out
+    )
     np.testing.assert_array_equal(out, np.add(nominal, np.multiply(direction, gain)))
 
 

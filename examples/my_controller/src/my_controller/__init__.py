@@ -29,8 +29,9 @@ class MyPD(Controller):
     """PD with nominal gravity compensation."""
 
     Params = MyPDParams
-    tags = ControllerTags(description="PD with nominal gravity (example plugin)",
-                          capability=CapabilityTags(measures=("q", "dq")))
+    tags = ControllerTags(
+        description="PD with nominal gravity (example plugin)", capability=CapabilityTags(measures=("q", "dq"))
+    )
 
     def __init__(self, params: MyPDParams, ctx) -> None:
         super().__init__(params, ctx)
