@@ -284,7 +284,8 @@ def test_unwritable_output_directory_is_bad_input(cli, write_spec, tmp_path):
     result = cli("run", write_spec(small_spec()), "--out", blocker / "runs")
     assert result.exit_code == 2, result.stderr
     assert "--out" in result.stderr and "Traceback" not in result.stderr
-    assert len(result.stderr.strip().splitlines()) == 1
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 2 and lines[0].startswith("reading ") and "--out" in lines[1]  # the first line, the error
 
 
 # -- lost tracking -----------------------------------------------------------------------

@@ -225,7 +225,8 @@ def test_run_prints_the_identification_fit_report(cli, write_spec, tmp_path):
     assert len(collected) == 3
     for path in [set_file, *collected]:
         assert path.name in text.replace(" ", ""), path.name
-    assert "containment of the identified set: training 100.0000%" in text
+    assert "containment of the identified set (sample-joint pairs): training" in text
+    assert "(100%)" in text.split("containment of the identified set")[1].split("\n")[0]
     assert "validation" in text and "payload mass" in text and "identified vs prior" in text
     assert "test-end criterion" in text
     assert "plant outside the uncertainty set" in text and "not by itself a failure" in text

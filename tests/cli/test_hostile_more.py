@@ -50,7 +50,8 @@ def _robctl(
 
 
 def _one_line(stderr: str) -> str:
-    lines = [line for line in stderr.splitlines() if line.strip()]
+    """The one error line of ``stderr`` (validate's "not checked: …" note on the stages it skipped aside)."""
+    lines = [line for line in stderr.splitlines() if line.strip() and not line.startswith("not checked:")]
     assert "Traceback" not in stderr, stderr
     assert len(lines) == 1, stderr
     return lines[0]
