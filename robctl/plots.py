@@ -33,11 +33,11 @@ Drawing rules, shared by every figure of a call (and of a report):
   neutral dark grey;
 - a trace with more samples than pixel columns that reverses direction
   within most columns (a chattering command) is drawn as its min/max
-  envelope per pixel column with a line of its mean (`envelope`), never as
-  a solid band of overdrawn line;
+  envelope per pixel column with a line of its mean
+  (`robctl.plots_traces.envelope`), never as a solid band of overdrawn line;
 - the y range of a panel is set by the runs that did not diverge; a
   diverged run's trace is clipped at the axis, with a triangle where it
-  leaves the range (`clip_diverged`);
+  leaves the range (`robctl.plots_traces.clip_diverged`);
 - the layout is constrained, and a y label longer than its panel is tall is
   broken in two lines and shrunk until it fits (`fit_ylabel`): long joint
   names (UR5's ``shoulder_pan_joint``) are never clipped;
@@ -68,7 +68,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -78,6 +77,7 @@ from .compare import PLOT_IDENTITY_ATTRS, IncomparableRunsError, check_comparabl
 from .metrics import bound_metrics, format_fraction, format_value, inside_bound
 from .paths import safe_filename
 from .plots_campaign import CAMPAIGN_METRICS, ECDF_BELOW, campaign_figure, parameter_scatter_figure, plot_campaign  # noqa: F401
+from .plots_traces import Trace, draw_traces, thin
 from .plotstyle import (  # noqa: F401
     DEFAULT_OPTIONS,
     DPI,
@@ -106,9 +106,6 @@ from .plotstyle import (  # noqa: F401
 from .runlog import RunData, read_run
 from .status import RunStatus
 from .units import joint_units_text
-
-MAX_POINTS = 4000
-"""Samples drawn per line; longer series are strided (plots only)."""
 
 RUN_SERIES = [
     "time",
@@ -268,12 +265,12 @@ def tracking_error_figure(
     n = _n_joints(runs[0])
     with styled(options):
         fig, axes = new_figure(n + 1, height=1.5, options=options)
-        panels: list[list[_Trace]] = [[] for _ in range(n + 1)]
+        panels: list[list[Trace]] = [[] for _ in range(n + 1)]
         for run, name in zip(runs, names):
             t, e = _error(run)
-            panels[0].append(_Trace(t, np.linalg.norm(e, axis=1), name, styles[name], _diverged(run)))
+            panels[0].append(Trace(t, np.linalg.norm(e, axis=1), name, styles[name], _diverged(run)))
             for j in range(min(n, e.shape[1])):  # another robot's run (--allow-different): shared joints
-                panels[j + 1].append(_Trace(t, e[:, j], name, styles[name], _diverged(run)))
+                panels[j + 1].append(Trace(t, e[:, j], name, styles[name], _diverged(run)))
         for ax, traces in zip(axes, panels):
             draw_traces(ax, traces, lw=1.0 if ax is axes[0] else 0.9)
         _epsilon_and_settle(axes, runs[0], options)
@@ -297,13 +294,13 @@ def joint_figure(
     n = _n_joints(runs[0])
     with styled(options):
         fig, axes = new_figure(n, height=1.5, options=options)
-        t, q_des = _thin(runs[0].series["time"], runs[0].series["q_des"])
+        t, q_des = thin(runs[0].series["time"], runs[0].series["q_des"])
         for j, ax in enumerate(axes):
             ax.plot(t, q_des[:, j], color="k", lw=0.8, ls=(0, (4, 2)), label="q_des (reference)", zorder=3)
-        panels: list[list[_Trace]] = [[] for _ in range(n)]
+        panels: list[list[Trace]] = [[] for _ in range(n)]
         for run, name in zip(runs, names):
             for j in range(min(n, run.series["q"].shape[1])):
-                panels[j].append(_Trace(run.series["time"], run.series["q"][:, j], name, styles[name], _diverged(run)))
+                panels[j].append(Trace(run.series["time"], run.series["q"][:, j], name, styles[name], _diverged(run)))
         for ax, traces in zip(axes, panels):
             draw_traces(ax, traces, lw=0.9)
         label_joint_axes(axes, runs[0], n, "q", "rad", "joint positions q against q_des", options=options)
@@ -328,11 +325,11 @@ def torque_figure(
     n = _n_joints(runs[0])
     with styled(options):
         fig, axes = new_figure(n, height=1.6, options=options)
-        panels: list[list[_Trace]] = [[] for _ in range(n)]
+        panels: list[list[Trace]] = [[] for _ in range(n)]
         for run, name in zip(runs, names):
             tau = run.series["tau"]
             for j in range(min(n, tau.shape[1])):
-                panels[j].append(_Trace(run.series["time"], tau[:, j], name, styles[name], _diverged(run)))
+                panels[j].append(Trace(run.series["time"], tau[:, j], name, styles[name], _diverged(run)))
         for ax, traces in zip(axes, panels):
             draw_traces(ax, traces, lw=0.8)
         for k, (run, name) in enumerate(zip(runs, names)):
@@ -360,12 +357,12 @@ def current_figure(
         fig, axes = new_figure(n, height=1.6, options=options)
         for run, name in zip(runs, names):
             color = styles[name].color
-            t, current = _thin(run.series["time"], run.series["current"])
+            t, current = thin(run.series["time"], run.series["current"])
             desired = run.series.get("controller/current_des")
             for j in range(min(n, current.shape[1])):
                 axes[j].plot(t, current[:, j], lw=0.9, color=color, label=f"{name}: I", rasterized=dense(t))
             if desired is not None:
-                t, desired = _thin(run.series["time"], desired)
+                t, desired = thin(run.series["time"], desired)
                 for j in range(min(n, desired.shape[1])):
                     axes[j].plot(
                         t,
@@ -398,7 +395,7 @@ def voltage_figure(
         fig, axes = new_figure(n, height=1.6, options=options)
         for run, name in zip(runs, names):
             color = styles[name].color
-            t, applied, command = _thin(
+            t, applied, command = thin(
                 run.series["time"], run.series["voltage"], run.series.get("voltage_command", run.series["voltage"])
             )
             clipped = bool(np.any(command != applied))
@@ -438,7 +435,7 @@ def ultimate_figure(
             signal, values, bound, unit = found
             units.append(unit)
             traces.append(
-                _Trace(run.series["time"][: len(values)], values, f"{name}: {signal}", styles[name], _diverged(run))
+                Trace(run.series["time"][: len(values)], values, f"{name}: {signal}", styles[name], _diverged(run))
             )
         draw_traces(ax, traces, lw=0.9)
         settle = float(runs[0].summary.get("settle_time_s", 0.0) or 0.0)
@@ -569,7 +566,7 @@ def bound_figure(run: RunData, name: str, options: FigureOptions = DEFAULT_OPTIO
     """
     s = run.series
     n = _n_joints(run)
-    t, true, lower, upper = _thin(s["time"], s["perturbation/true"], s["perturbation/lower"], s["perturbation/upper"])
+    t, true, lower, upper = thin(s["time"], s["perturbation/true"], s["perturbation/lower"], s["perturbation/upper"])
     outside = np.isfinite(true) & ~inside_bound(true, lower, upper)
     with styled(options):
         fig, axes = new_figure(n, height=1.6, options=options)
@@ -602,157 +599,6 @@ def bound_figure(run: RunData, name: str, options: FigureOptions = DEFAULT_OPTIO
             options=options,
         )
     return fig
-
-
-@dataclass
-class _Trace:
-    """One line to draw: time (N,) s, values (N,), legend label, style, whether its run diverged."""
-
-    t: np.ndarray
-    y: np.ndarray
-    label: str
-    style: LineStyle
-    diverged: bool = False
-
-
-def pixel_columns(ax: Any) -> int:
-    """About how many pixel columns the axes span (its width at the figure's dpi)."""
-    fig = ax.figure
-    return max(50, int(ax.get_position().width * fig.get_figwidth() * fig.dpi))
-
-
-def chatters(y: np.ndarray, columns: int) -> bool:
-    """Whether a trace would overdraw when drawn as a line: a chattering signal.
-
-    True when there are at least 4 samples per pixel column and, in most
-    columns, the trace travels at least 4 times its own range there (it
-    goes back and forth: a smooth or single-hump stretch travels at most
-    twice its range) over more than 1 % of the whole range (noise a pixel
-    wide is not overdraw). Also true when it turns back more often than
-    there are pixel columns while most columns span more than 10 % of the
-    range (a noisy but smooth torque, a 2 % fuzz, stays a line): a
-    chattering command with a period of a few samples (r-α's wrist torques
-    at 4 ms, ~10 samples a period) travels under 4 ranges per column, yet
-    as a line it is a solid band over the other runs.
-    """
-    y = np.asarray(y, dtype=float)
-    if len(y) < 4 * columns or not np.isfinite(y).all():
-        return False
-    span = float(y.max() - y.min())
-    if span == 0:
-        return False
-    edges = np.linspace(0, len(y), columns + 1).astype(int)[:-1]
-    travel = np.add.reduceat(np.append(np.abs(np.diff(y)), 0.0), edges)
-    spread = np.maximum.reduceat(y, edges) - np.minimum.reduceat(y, edges)
-    wide = spread > 0.01 * span
-    back_and_forth = wide & (travel >= 4 * spread)
-    if back_and_forth.mean() > 0.5:
-        return True
-    steps = np.diff(y)
-    steps = steps[steps != 0]
-    reversals = int(np.count_nonzero(np.sign(steps[1:]) != np.sign(steps[:-1])))
-    return bool(reversals > columns and (spread > 0.1 * span).mean() > 0.5)
-
-
-def envelope(t: np.ndarray, y: np.ndarray, columns: int) -> tuple[np.ndarray, ...]:
-    """Per pixel column (``columns`` equal runs of samples): mean time, min, max and mean of ``y``.
-
-    The mean is over the column and its two neighbours: a command chattering
-    with a period of a few samples aliases in a one-column mean (a column
-    holds an odd count of ±A half-periods), which drew the "mean" as a
-    chattering line of its own.
-    """
-    edges = np.linspace(0, len(y), columns + 1).astype(int)[:-1]
-    counts = np.diff(np.append(edges, len(y)))
-    window = np.ones(3)
-    mean = np.convolve(np.add.reduceat(y, edges), window, mode="same") / np.convolve(
-        counts.astype(float), window, mode="same"
-    )
-    return (np.add.reduceat(t, edges) / counts, np.minimum.reduceat(y, edges), np.maximum.reduceat(y, edges), mean)
-
-
-def draw_traces(ax: Any, traces: Sequence[_Trace], lw: float = 0.9) -> None:
-    """Draw traces on ``ax``: lines, or envelope and mean line where a trace `chatters`; then `clip_diverged`.
-
-    Chattering traces go behind smooth ones (z-order), so a band never hides a line.
-    """
-    columns = pixel_columns(ax)
-    for trace in traces:
-        style = trace.style
-        if chatters(trace.y, columns):
-            tb, lo, hi, mean = envelope(np.asarray(trace.t, dtype=float), np.asarray(trace.y, dtype=float), columns)
-            ax.fill_between(
-                tb,
-                lo,
-                hi,
-                color=style.color,
-                alpha=0.3,
-                lw=0,
-                zorder=1.5,
-                rasterized=dense(tb),
-                gid="envelope",
-                label="_envelope",
-            )
-            ax.plot(
-                tb,
-                mean,
-                color=style.color,
-                ls=style.linestyle,
-                lw=lw,
-                zorder=1.6,
-                label=trace.label,
-                rasterized=dense(tb),
-                gid="envelope-mean",
-            )
-        else:
-            t, y = _thin(trace.t, trace.y)
-            ax.plot(
-                t, y, color=style.color, ls=style.linestyle, lw=lw, zorder=2.0, label=trace.label, rasterized=dense(t)
-            )
-    clip_diverged(ax, traces)
-
-
-def clip_diverged(ax: Any, traces: Sequence[_Trace], margin: float = 0.08) -> None:
-    """Y limits from the runs that did not diverge; a diverged trace leaving them is marked where it does.
-
-    The mark is a triangle at the axis edge (``gid="diverged-clip"``, up or
-    down) at the first sample outside the range. Nothing changes when every
-    run (or none) diverged.
-    """
-    kept = [tr.y[np.isfinite(tr.y)] for tr in traces if not tr.diverged]
-    kept = [k for k in kept if k.size]
-    if not kept or all(not tr.diverged for tr in traces):
-        return
-    lo = min(float(k.min()) for k in kept)
-    hi = max(float(k.max()) for k in kept)
-    pad = margin * (hi - lo) if hi > lo else max(abs(hi), 1.0) * margin
-    lo, hi = lo - pad, hi + pad
-    if ax.get_yscale() == "log":
-        return
-    clipped = False
-    for tr in traces:
-        if not tr.diverged:
-            continue
-        y = np.asarray(tr.y, dtype=float)
-        out = np.flatnonzero(~np.isfinite(y) | (y > hi) | (y < lo))
-        if out.size:
-            k = out[0]
-            up = not (np.isfinite(y[k]) and y[k] < lo)
-            ax.plot(
-                [tr.t[k]],
-                [hi if up else lo],
-                marker="^" if up else "v",
-                ms=6,
-                color=tr.style.color,
-                clip_on=False,
-                ls="none",
-                zorder=4,
-                gid="diverged-clip",
-                label="_diverged",
-            )
-            clipped = True
-    if clipped:
-        ax.set_ylim(lo, hi)
 
 
 def _diverged(run: RunData) -> bool:
@@ -808,13 +654,6 @@ def _epsilon_and_settle(axes: Sequence[Any], run: RunData, options: FigureOption
             fontsize=fonts["note"],
             color="0.35",
         )
-
-
-def _thin(time: np.ndarray, *series: np.ndarray) -> tuple[np.ndarray, ...]:
-    """Series strided to at most `MAX_POINTS` samples (all cut to the shortest length)."""
-    rows = min(len(time), *(len(s) for s in series))
-    step = max(1, int(np.ceil(rows / MAX_POINTS)))
-    return tuple(np.asarray(a[:rows:step]) for a in (time, *series))
 
 
 def _error(run: RunData) -> tuple[np.ndarray, np.ndarray]:

@@ -5,8 +5,8 @@
 every figure of a report or campaign), `new_figure` (a constrained-layout
 figure on its own Agg canvas), `fit_ylabel` (a y label that never outgrows
 its panel), `label_joint_axes`, `output_paths` (never overwrite silently)
-and `save_figure`. `robctl.plots` (runs) and `robctl.plots_campaign`
-(campaigns) draw with them.
+and `save_figure`. `robctl.plots` (runs, their traces drawn by
+`robctl.plots_traces`) and `robctl.plots_campaign` (campaigns) draw with them.
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ LINESTYLES = ("-", "--", "-.", ":")
 """Line style per round through `PALETTE` (labels 1–7 solid, 8–14 dashed…)."""
 
 ENVELOPE_NOTE = "band: min–max of a chattering trace"
-"""Legend entry explaining the envelopes (`draw_traces`), added once to a figure that has one."""
+"""Legend entry explaining the envelopes (`robctl.plots_traces.draw_traces`), added once to a figure that has one."""
 
 MEDIAN_COLOR = "0.15"
 """Box-plot medians: neutral, never a label's colour."""

@@ -327,7 +327,7 @@ def test_a_guub_check_with_no_sample_after_settling_is_not_a_pass(tmp_path):
 def test_a_command_chattering_every_few_samples_is_drawn_as_an_envelope():
     """r-α's wrist torque on ur5 at 4 ms: ±28 N·m with a period of ~10 samples, ~8 samples per pixel
     column (under 4 ranges of travel per column). It overdrew every other run as a solid band."""
-    from robctl.plots import chatters, envelope
+    from robctl.plots_traces import chatters, envelope
 
     n = 5000
     t = np.arange(n) * 0.004
