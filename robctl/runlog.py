@@ -63,6 +63,9 @@ file closes cleanly. The writer then removes the partial file, which may be
 inconsistent on disk, and raises `RunWriteError`: a run file on disk is
 always readable. While it is written, the partial file holds an exclusive
 lock: `read_run` says that it is still being written.
+
+The constants, `Series`, `unique_path` and the h5py-free attribute helpers
+live in `robctl.runfile_layout`; every name there is re-exported here.
 """
 
 from __future__ import annotations
@@ -82,96 +85,32 @@ from . import __version__
 from .cf import UNITS_TEXT_ATTR, cf_unit_attrs, udunits_parseable  # noqa: F401  (udunits_parseable re-exported)
 from .errors import RunFileError, RunWriteError, SpecError
 from .limits import format_size
-from .paths import INPUT_LIMITS, check_input_file, describe_file
+from .paths import check_input_file, describe_file
 from .runfile_io import UNWRITABLE, GuardedFile, being_written, is_lock_error
+from .runfile_layout import (
+    CHUNK_ROWS,
+    CONVENTIONS,
+    FLAG_DTYPE,  # noqa: F401  (re-exported)
+    FLAGS_ATTR,
+    JOINT_DIM,
+    LAYOUT_VERSION,
+    MAX_DECLARED_SLACK,
+    MAX_EXPANSION,
+    MAX_JOINTS,
+    MAX_RUN_FILE_BYTES,
+    NETCDF_DIMENSION_ONLY,
+    REQUIRED_ATTRS,
+    REQUIRED_SERIES,
+    SATURATED_MEANINGS,  # noqa: F401  (re-exported)
+    SHAPE_SUFFIX,
+    TIME_DIM,
+    Series,
+    _py,
+    _short,
+    _unflatten,
+    unique_path,
+)
 from .status import RunStatus
-
-LAYOUT_VERSION = 3
-"""The run-file layout this robctl writes (root attribute ``layout_version``; the module docstring defines each)."""
-
-MAX_RUN_FILE_BYTES = INPUT_LIMITS["run"].max_bytes
-"""Largest run file read (1 TiB: a guard against devices, not a limit on real runs)."""
-
-MAX_JOINTS = 1024
-"""Most joints a run file may declare (``n_joints``; the bundled robots have at most 7)."""
-
-MAX_EXPANSION = 1100
-"""Most bytes of data a run file may declare per byte it holds (gzip cannot compress more than 1032:1).
-
-A run file's datasets are written whole, so what they declare is what
-they hold, compressed. A file declaring more (chunked datasets of 2²⁸ rows
-never written, in a file of 136 kB) is refused before anything is read.
-"""
-
-MAX_DECLARED_SLACK = 64 * 2**20
-"""Bytes a run file may declare beyond `MAX_EXPANSION` times its size (small files, unwritten scales)."""
-
-#: Rows per HDF5 chunk of a time series (writers should flush whole chunks).
-CHUNK_ROWS = 4096
-
-TIME_DIM, JOINT_DIM = "time", "joint"
-"""The NetCDF dimensions every series uses (the root datasets of these names are their scales)."""
-SHAPE_SUFFIX = "_shape"
-"""An attribute ``<name>_shape`` gives the shape of the matrix stored flattened (row-major) in ``<name>``."""
-NETCDF_DIMENSION_ONLY = "This is a netCDF dimension but not a netCDF variable."
-"""NAME of a scale that is only a dimension (netCDF-C's convention, followed by the length in %10d)."""
-
-
-CONVENTIONS = "CF-1.10"
-"""The root attribute ``Conventions`` (layout 3)."""
-
-FLAG_DTYPE = "i1"
-"""Dtype of a flag series (int8 0/1 with CF ``flag_values``/``flag_meanings``: netCDF-C hides HDF5 booleans)."""
-
-SATURATED_MEANINGS = ("not_saturated", "saturated")
-"""CF ``flag_meanings`` of ``/saturated`` (values 0, 1)."""
-
-FLAGS_ATTR = "robctl_flags"
-"""Attribute listing a group's (or the root's) flag attributes, stored 0/1 and read back as ``bool``."""
-
-
-@dataclass(frozen=True)
-class Series:
-    """A logged time series.
-
-    Attributes
-    ----------
-    shape : tuple of int
-        Per-sample shape.
-    unit : str
-        Its unit (UDUNITS where it can be; free text goes to ``long_name``: `cf_unit_attrs`).
-    dtype : str
-        ``"f8"``, or `FLAG_DTYPE` for flags.
-    joint_units : tuple of str
-        Per-joint units where they differ across joints (a robot with prismatic and revolute joints); empty
-        when ``unit`` holds for every joint.
-    flag_meanings : tuple of str
-        CF ``flag_meanings`` of a flag series (values 0, 1, ...); empty for data.
-    """
-
-    shape: tuple[int, ...]
-    unit: str
-    dtype: str = "f8"
-    joint_units: tuple[str, ...] = ()
-    flag_meanings: tuple[str, ...] = ()
-
-
-def unique_path(path: Path, reserved: Path | None = None) -> Path:
-    """``path``, or ``stem-1.h5``, ``stem-2.h5``… if taken (nothing is overwritten).
-
-    A name is taken when the file or its ``.partial`` exists (``reserved``,
-    the caller's own partial file, does not count).
-    """
-    candidate, i = path, 0
-
-    def taken(p: Path) -> bool:
-        partial = p.with_name(p.name + ".partial")
-        return p.exists() or (partial.exists() and partial != reserved)
-
-    while taken(candidate):
-        i += 1
-        candidate = path.with_name(f"{path.stem}-{i}{path.suffix}")
-    return candidate
 
 
 class RunWriter:
@@ -615,12 +554,6 @@ def _check_links(f: h5py.File, path: Path) -> None:
             )
 
 
-def _short(value: Any) -> str:
-    """A value for a message, cut to 40 characters."""
-    text = repr(value)
-    return text if len(text) <= 40 else text[:37] + "..."
-
-
 def run_spec_data(run: RunData) -> dict[str, Any]:
     """The run's resolved spec (root attribute ``spec_yaml``), parsed with the bounded loader.
 
@@ -662,52 +595,9 @@ def _layout(f: h5py.File) -> int:
     return 2 if TIME_DIM in f and _py(f[TIME_DIM].attrs.get("CLASS", "")) == "DIMENSION_SCALE" else 1
 
 
-def _unflatten(attrs: dict[str, Any], path: Path | None = None, group: str = "") -> dict[str, Any]:
-    """Group attributes with every flattened matrix (``<name>_shape`` present) reshaped.
-
-    `RunFileError` (naming the file and ``group/key``) if a ``<name>_shape``
-    is not a list of non-negative integers whose product is the size of ``<name>``.
-    """
-    for key in [k for k in attrs if k.endswith(SHAPE_SUFFIX) and k[: -len(SHAPE_SUFFIX)] in attrs]:
-        name = key[: -len(SHAPE_SUFFIX)]
-        shape, value = attrs.pop(key), attrs[name]
-        try:
-            dims = tuple(int(x) for x in np.atleast_1d(np.asarray(shape)).tolist())
-            if any(d < 0 for d in dims) or len(dims) > 8:
-                raise ValueError
-            attrs[name] = np.reshape(np.asarray(value), dims)
-        except (TypeError, ValueError, OverflowError):
-            raise RunFileError(
-                f"malformed robctl run file (/{group} attribute {key} = {_short(shape)} is not "
-                f"the shape of {name}, {np.size(value)} values)",
-                file=str(path) if path else None,
-            ) from None
-    return attrs
-
-
 def _is_dimension(ds: h5py.Dataset, name: str) -> bool:
     """Whether ``ds`` is a dimension scale other than ``time`` (``joint``, dimension-only scales)."""
     return name != TIME_DIM and _py(ds.attrs.get("CLASS", "")) == "DIMENSION_SCALE"
-
-
-#: Root attributes every run file has from its first flush (readers rely on them).
-REQUIRED_ATTRS = ("status", "complete", "controller", "n_joints")
-#: Series every run file has; the others (controller signals, bounds, motors) depend on the run.
-REQUIRED_SERIES = (
-    "time",
-    "q",
-    "dq",
-    "q_des",
-    "dq_des",
-    "ddq_des",
-    "tau",
-    "tau_command",
-    "saturated",
-    "disturbance",
-    "q_meas",
-    "dq_meas",
-    "tau_meas",
-)
 
 
 def _check_series(path: Path, data: dict[str, np.ndarray], requested: bool | list[str]) -> None:
@@ -724,15 +614,3 @@ def _check_series(path: Path, data: dict[str, np.ndarray], requested: bool | lis
                 f"malformed robctl run file (/{name} has {len(values) if values.ndim else 0} rows, /time {rows})",
                 file=str(path),
             )
-
-
-def _py(value: Any) -> Any:
-    if isinstance(value, bytes):
-        return value.decode()
-    if isinstance(value, np.ndarray):
-        if value.dtype.kind in "OSU":
-            return [v.decode() if isinstance(v, bytes) else str(v) for v in value.tolist()]
-        return value
-    if isinstance(value, np.generic):
-        return value.item()
-    return value
