@@ -9,8 +9,12 @@ The independent reference implementations of the control laws are in
 from __future__ import annotations
 
 import base64
+import os
 import re
 import shutil
+import socket
+import subprocess
+import sys
 import time
 from collections.abc import Callable
 from html.parser import HTMLParser
@@ -471,3 +475,91 @@ def write_prism2(directory: Path, spec: dict | None = None, joint1: str = "revol
     path = directory / "spec.yaml"
     path.write_text(yaml.safe_dump(spec or prism2_spec(), sort_keys=False))
     return path
+
+
+# -- real Dask processes ----------------------------------------------------------------------
+
+
+def subprocess_env(**extra: str) -> dict[str, str]:
+    """The environment of a test's subprocesses: this checkout first on PYTHONPATH, no display, 100 columns."""
+    return dict(os.environ, PYTHONPATH=str(ROOT), COLUMNS="100", MPLBACKEND="Agg", **extra)
+
+
+def free_port() -> int:
+    """A TCP port on 127.0.0.1 that nothing listens on now."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def stop_processes(procs: list[subprocess.Popen]) -> None:
+    """Terminate the processes (in the order given) and wait for them, killing any that lingers past 30 s."""
+    for proc in procs:
+        if proc.poll() is None:
+            proc.terminate()
+    for proc in procs:
+        try:
+            proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(timeout=10)
+
+
+def start_dask_cluster(
+    workers: int,
+    log_dir: Path,
+    *,
+    nthreads: int = 1,
+    env: dict[str, str] | None = None,
+    wrap: list[str] | None = None,
+    timeout: float = DEADLINE_S,
+) -> tuple[str, list[subprocess.Popen]]:
+    """A real `dask scheduler` and ``workers`` `dask worker` processes on 127.0.0.1 (a free port).
+
+    ``wrap`` prefixes each worker's command (e.g. a ``prlimit``); logs go to ``log_dir``. Returns the
+    scheduler's address and the processes, scheduler first; `stop_processes` ends them.
+    """
+    from distributed import Client
+
+    port = free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    env = subprocess_env() if env is None else env
+    log_dir.mkdir(parents=True, exist_ok=True)
+    scheduler = ["scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"]
+    worker = [
+        "worker",
+        address,
+        "--nworkers",
+        "1",
+        "--nthreads",
+        str(nthreads),
+        "--host",
+        "127.0.0.1",
+        "--no-dashboard",
+    ]
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-m", "dask", *scheduler],
+            cwd=ROOT,
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=open(log_dir / "scheduler.log", "w"),
+        )
+    ]
+    try:
+        for i in range(workers):
+            procs.append(
+                subprocess.Popen(
+                    (wrap or []) + [sys.executable, "-m", "dask", *worker],
+                    cwd=ROOT,
+                    env=env,
+                    stdout=subprocess.DEVNULL,
+                    stderr=open(log_dir / f"worker{i}.log", "w"),
+                )
+            )
+        with Client(address, timeout="60s") as client:
+            client.wait_for_workers(workers, timeout=timeout)
+    except BaseException:
+        stop_processes(procs)
+        raise
+    return address, procs

@@ -9,7 +9,6 @@ from __future__ import annotations
 import json
 import os
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -21,7 +20,7 @@ import yaml
 from robctl.campaign import deterministic_metrics, plan_campaign, read_campaign, run_campaign
 from robctl.runlog import read_run
 from robctl.spec import load_spec
-from tests.helpers import ROOT, small_spec
+from tests.helpers import ROOT, small_spec, start_dask_cluster, stop_processes, subprocess_env
 
 DEADLINE_S = 120.0
 
@@ -30,16 +29,6 @@ def _spec(duration: float) -> dict:
     spec = small_spec(sensors={"dt": 0.001, "position_noise": 1e-4})
     spec["trajectory"]["duration"] = duration
     return spec
-
-
-def _env() -> dict[str, str]:
-    return dict(os.environ, PYTHONPATH=str(ROOT), COLUMNS="100", MPLBACKEND="Agg")
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _wait_for(condition, what: str, timeout: float = DEADLINE_S, every: float = 0.05):
@@ -52,80 +41,19 @@ def _wait_for(condition, what: str, timeout: float = DEADLINE_S, every: float = 
     raise AssertionError(f"timed out waiting for {what}")
 
 
-def _stop(procs: list[subprocess.Popen]) -> None:
-    for proc in procs:
-        if proc.poll() is None:
-            proc.terminate()
-    for proc in procs:
-        try:
-            proc.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout=10)
-
-
-def _start_cluster(workers: int, log_dir: Path, wrap: list[str] | None = None) -> tuple[str, list[subprocess.Popen]]:
-    """A real `dask scheduler` and ``workers`` `dask worker` processes on 127.0.0.1 (free ports)."""
-    from distributed import Client
-
-    port = _free_port()
-    address = f"tcp://127.0.0.1:{port}"
-    log_dir.mkdir(parents=True, exist_ok=True)
-    procs = [
-        subprocess.Popen(
-            [sys.executable, "-m", "dask", "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
-            cwd=ROOT,
-            env=_env(),
-            stdout=subprocess.DEVNULL,
-            stderr=open(log_dir / "scheduler.log", "w"),
-        )
-    ]
-    try:
-        for i in range(workers):
-            command = [
-                sys.executable,
-                "-m",
-                "dask",
-                "worker",
-                address,
-                "--nworkers",
-                "1",
-                "--nthreads",
-                "1",
-                "--host",
-                "127.0.0.1",
-                "--no-dashboard",
-            ]
-            procs.append(
-                subprocess.Popen(
-                    (wrap or []) + command,
-                    cwd=ROOT,
-                    env=_env(),
-                    stdout=subprocess.DEVNULL,
-                    stderr=open(log_dir / f"worker{i}.log", "w"),
-                )
-            )
-        with Client(address, timeout="60s") as client:
-            client.wait_for_workers(workers, timeout=DEADLINE_S)
-    except BaseException:
-        _stop(procs)
-        raise
-    return address, procs
-
-
 @pytest.fixture(scope="module")
 def dask_cluster(tmp_path_factory):
     """A scheduler and two workers, shared by this module's tests."""
-    address, procs = _start_cluster(2, tmp_path_factory.mktemp("dask-logs"))
+    address, procs = start_dask_cluster(2, tmp_path_factory.mktemp("dask-logs"))
     yield address
-    _stop(procs[1:] + procs[:1])
+    stop_processes(procs[1:] + procs[:1])
 
 
 def _robctl(*args, **kwargs) -> subprocess.Popen:
     return subprocess.Popen(
         [sys.executable, "-m", "robctl", "run", *map(str, args)],
         cwd=ROOT,
-        env=_env(),
+        env=subprocess_env(),
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -223,11 +151,11 @@ def test_workers_that_do_not_see_the_campaign_directory_are_refused(cli, write_s
         "-c",
         f'mount -t tmpfs tmpfs "{hidden}" && exec "$0" "$@"',
     ]
-    address, procs = _start_cluster(1, tmp_path / "logs", wrap=wrap)
+    address, procs = start_dask_cluster(1, tmp_path / "logs", wrap=wrap)
     try:
         result = cli("run", write_spec(_spec(0.2)), "--out", hidden / "out", "--samples", "2", "--scheduler", address)
     finally:
-        _stop(procs[1:] + procs[:1])
+        stop_processes(procs[1:] + procs[:1])
     assert result.exit_code == 2, result.stderr
     assert "cannot read and write" in result.stderr and "docs/cluster.md" in result.stderr
     assert not list(hidden.rglob("*.h5"))

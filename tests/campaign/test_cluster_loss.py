@@ -12,7 +12,6 @@ import contextlib
 import json
 import os
 import signal
-import socket
 import subprocess
 import sys
 from pathlib import Path
@@ -20,80 +19,9 @@ from pathlib import Path
 import pytest
 import yaml
 
-from tests.helpers import ROOT, small_spec, wait_for
+from tests.helpers import ROOT, small_spec, start_dask_cluster, stop_processes, subprocess_env, wait_for
 
 DEADLINE_S = 120.0
-
-
-def _env() -> dict[str, str]:
-    return dict(os.environ, PYTHONPATH=str(ROOT), COLUMNS="100", MPLBACKEND="Agg")
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def _stop(procs: list[subprocess.Popen]) -> None:
-    """End the processes this test started (SIGTERM, then SIGKILL after 30 s)."""
-    for proc in procs:
-        if proc.poll() is None:
-            proc.terminate()
-    for proc in procs:
-        try:
-            proc.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout=10)
-
-
-def _start_cluster(workers: int, log_dir: Path) -> tuple[str, list[subprocess.Popen]]:
-    """A real `dask scheduler` and ``workers`` `dask worker` processes on 127.0.0.1 (a free port)."""
-    from distributed import Client
-
-    port = _free_port()
-    address = f"tcp://127.0.0.1:{port}"
-    log_dir.mkdir(parents=True, exist_ok=True)
-    procs = [
-        subprocess.Popen(
-            [sys.executable, "-m", "dask", "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
-            cwd=ROOT,
-            env=_env(),
-            stdout=subprocess.DEVNULL,
-            stderr=open(log_dir / "scheduler.log", "w"),
-        )
-    ]
-    try:
-        for i in range(workers):
-            procs.append(
-                subprocess.Popen(
-                    [
-                        sys.executable,
-                        "-m",
-                        "dask",
-                        "worker",
-                        address,
-                        "--nworkers",
-                        "1",
-                        "--nthreads",
-                        "1",
-                        "--host",
-                        "127.0.0.1",
-                        "--no-dashboard",
-                    ],
-                    cwd=ROOT,
-                    env=_env(),
-                    stdout=subprocess.DEVNULL,
-                    stderr=open(log_dir / f"worker{i}.log", "w"),
-                )
-            )
-        with Client(address, timeout="60s") as client:
-            client.wait_for_workers(workers, timeout=DEADLINE_S)
-    except BaseException:
-        _stop(procs)
-        raise
-    return address, procs
 
 
 def _campaign_spec(folder: Path, duration: float) -> Path:
@@ -108,7 +36,7 @@ def _robctl(*args, env=None) -> subprocess.Popen:
     return subprocess.Popen(
         [sys.executable, "-m", "robctl", "run", *map(str, args)],
         cwd=ROOT,
-        env=env or _env(),
+        env=env or subprocess_env(),
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -122,7 +50,7 @@ def _finished(out: Path) -> list[Path]:
 @pytest.mark.slow
 def test_a_killed_scheduler_ends_the_campaign_with_one_line_and_keeps_finished_runs(tmp_path):
     spec = _campaign_spec(tmp_path, 6.0)
-    address, procs = _start_cluster(1, tmp_path / "logs")
+    address, procs = start_dask_cluster(1, tmp_path / "logs")
     out = tmp_path / "out"
     proc = _robctl(spec, "--out", out, "--samples", "12", "--scheduler", address)
     try:
@@ -135,7 +63,7 @@ def test_a_killed_scheduler_ends_the_campaign_with_one_line_and_keeps_finished_r
         if proc.poll() is None:
             proc.kill()
             proc.wait(timeout=10)
-        _stop(procs)
+        stop_processes(procs)
     lines = [line for line in stderr.splitlines() if line.strip()]
     assert proc.returncode == 1, stderr
     assert "Traceback" not in stderr, stderr
@@ -176,7 +104,7 @@ def test_a_stalled_local_worker_is_reported_and_its_run_rerun_with_scratch_in_th
     spec = _campaign_spec(tmp_path, 8.0)
     scratch = tmp_path / "tmp"
     scratch.mkdir()
-    env = dict(_env(), TMPDIR=str(scratch), DASK_DISTRIBUTED__SCHEDULER__WORKER_TTL="2s")
+    env = dict(subprocess_env(), TMPDIR=str(scratch), DASK_DISTRIBUTED__SCHEDULER__WORKER_TTL="2s")
     out = tmp_path / "out"
     proc = _robctl(spec, "--out", out, "--samples", "6", "--workers", "2", "--json", env=env)
     stopped = None

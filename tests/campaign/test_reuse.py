@@ -9,9 +9,6 @@ two threads step one instance at once.
 from __future__ import annotations
 
 import os
-import socket
-import subprocess
-import sys
 import textwrap
 from pathlib import Path
 
@@ -21,7 +18,7 @@ import yaml
 from robctl.campaign import deterministic_metrics, plan_campaign, run_campaign
 from robctl.campaign.execute import clear_caches
 from robctl.spec import load_spec
-from tests.helpers import ROOT, small_spec
+from tests.helpers import ROOT, small_spec, start_dask_cluster, stop_processes
 
 MODULE = "robctl_reuse_plugins"
 PLUGINS = textwrap.dedent('''\
@@ -233,25 +230,6 @@ def test_a_controller_that_raises_in_the_reset_check_still_runs_fresh(tmp_path, 
 # -- real Dask workers ---------------------------------------------------------------------
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def _stop(procs: list[subprocess.Popen]) -> None:
-    """Terminate the processes (workers first, as given) and wait for them, killing any that lingers."""
-    for proc in procs:
-        if proc.poll() is None:
-            proc.terminate()
-    for proc in procs:
-        try:
-            proc.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout=10)
-
-
 @pytest.mark.slow
 def test_results_do_not_depend_on_the_number_of_workers(plugins, tmp_path):
     """A controller whose reset() keeps its integrator: --workers 1 and --workers 2 give the same runs."""
@@ -274,33 +252,15 @@ def test_a_two_thread_worker_never_steps_one_controller_from_two_threads(plugins
     """
     from distributed import Client
 
-    port = _free_port()
-    address = f"tcp://127.0.0.1:{port}"
     env = dict(os.environ, MPLBACKEND="Agg")  # PYTHONPATH: the plugins and this checkout (the fixture)
     spec = load_spec(_write(tmp_path, _spec({"kind": f"{MODULE}:ThreadProbe"}, duration=0.2)))
-    commands = [
-        ["scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
-        ["worker", address, "--nworkers", "1", "--nthreads", "2", "--host", "127.0.0.1", "--no-dashboard"],
-    ]
-    procs: list[subprocess.Popen] = []
-    with open(tmp_path / "dask.log", "w") as log:
-        try:
-            for command in commands:
-                procs.append(
-                    subprocess.Popen(
-                        [sys.executable, "-m", "dask", *command],
-                        cwd=ROOT,
-                        env=env,
-                        stdout=subprocess.DEVNULL,
-                        stderr=log,
-                    )
-                )
-            with Client(address, timeout="60s") as client:
-                client.wait_for_workers(1, timeout=60)
-                assert list(client.nthreads().values()) == [2]
-            result = run_campaign(plan_campaign(spec, tmp_path / "c", 6), scheduler=address)
-        finally:
-            _stop(procs[1:] + procs[:1])
+    address, procs = start_dask_cluster(1, tmp_path / "dask-logs", nthreads=2, env=env, timeout=60)
+    try:
+        with Client(address, timeout="60s") as client:
+            assert list(client.nthreads().values()) == [2]
+        result = run_campaign(plan_campaign(spec, tmp_path / "c", 6), scheduler=address)
+    finally:
+        stop_processes(procs[1:] + procs[:1])
     errors = [r["error"] for r in result.records if r["status"] != "ok"]
     assert errors == [], errors
     assert result.warnings == []
