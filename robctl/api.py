@@ -6,9 +6,9 @@
 >>> ds.q.sel(joint="joint1").plot()
 
 `load_spec`, `run`, `open_run`, `compare` and `identify` are the top level
-of `robctl` (``robctl.compare(...)`` is `compare` here, which calls
-`robctl.compare.compare`; ``robctl.identify(...)`` is
-`robctl.identify.api.identify_data`, re-exported here as `identify`). Every error they raise for bad
+of `robctl` (``robctl.compare(...)`` is `robctl.compare.compare` and
+``robctl.identify(...)`` is `robctl.identify.api.identify_data`, both
+re-exported here with their own signatures). Every error they raise for bad
 input or a failed operation is a `robctl.errors.RobctlError` with the
 message the CLI prints (`robctl.errors.SpecError` for bad input, naming the
 key and, in a file, its line).
@@ -24,8 +24,7 @@ from typing import Any
 
 import xarray as xr
 
-from .compare import Comparison
-from .compare import compare as _compare
+from .compare import compare
 from .errors import RunFileError, SpecError
 from .identify.api import identify_data as identify
 from .pipeline import run_spec
@@ -33,9 +32,9 @@ from .runlog import FLAGS_ATTR, JOINT_DIM, TIME_DIM, RunData, read_run
 from .runner import RunResult
 from .spec import LoadedSpec, spec_from_data
 from .spec import load_spec as _load_spec
+from .specio import Overrides, override_list
 from .yamlio import dump_yaml, load_yaml_text
 
-Overrides = str | Sequence[str]
 """``--set`` overrides: one (``"seed=3"``) or several (``["seed=3", "controller.kp=50"]``)."""
 
 DICT_SPEC_NAME = "<spec dict>"
@@ -64,7 +63,7 @@ def load_spec(path: Path | str, overrides: Overrides = ()) -> LoadedSpec:
         The file is missing or no spec, or a key is unknown or invalid (the
         message names the key and its line).
     """
-    return _load_spec(Path(path), _override_list(overrides))
+    return _load_spec(Path(path), override_list(overrides))
 
 
 def run(
@@ -104,17 +103,17 @@ def run(
     SpecError
         A bad spec (naming the key), a bad ``out`` or ``overrides``.
     """
-    override_list = _override_list(overrides)
+    overrides_given = override_list(overrides)
     if isinstance(spec_or_path, LoadedSpec):
-        if override_list:
+        if overrides_given:
             raise SpecError(
                 "overrides apply to a spec file or dict; pass them to load_spec for a LoadedSpec", path="overrides"
             )
         loaded = spec_or_path
     elif isinstance(spec_or_path, Mapping):
-        loaded = spec_from_dict(spec_or_path, override_list)
+        loaded = spec_from_dict(spec_or_path, overrides_given)
     elif isinstance(spec_or_path, (str, Path)):
-        loaded = load_spec(spec_or_path, override_list)
+        loaded = load_spec(spec_or_path, overrides_given)
     else:
         raise SpecError(
             f"expected a spec file, a LoadedSpec or a dict, not {type(spec_or_path).__name__}", path="spec_or_path"
@@ -180,61 +179,6 @@ def open_run(path: Path | str, group: str | None = None) -> xr.Dataset:
     return ds
 
 
-def compare(
-    inputs: Path | str | Sequence[Path | str],
-    *,
-    metrics: Sequence[str] | None = None,
-    allow_different: bool = False,
-    controllers: Sequence[str] = (),
-    overrides: Overrides = (),
-    out: Path | str = "runs",
-) -> Comparison:
-    """Compare run files, or run one spec's controllers on the identical plant and compare (``robctl compare``).
-
-    Parameters
-    ----------
-    inputs : path or sequence of paths
-        Two or more run files, or one spec (``.yaml``/``.yml``).
-    metrics : sequence of str, optional
-        Only these metrics (summary keys, ``rms_error_rad``).
-    allow_different : bool
-        Compare run files even if their plant or trajectory differ.
-    controllers : sequence of str, optional
-        With a spec: run these kinds (default parameters) instead of its controllers.
-    overrides : str or sequence of str
-        With a spec: ``--set`` overrides, ``"controllers[0].kp=50"``.
-    out : path
-        With a spec: directory of the run files.
-
-    Returns
-    -------
-    Comparison
-        ``names``, ``files``, ``statuses``, ``rows`` (one `MetricRow` per
-        metric, ``best`` its best column), ``warnings``; ``to_dict()`` is the
-        ``--json`` output.
-
-    Raises
-    ------
-    IncomparableRunsError
-        Run files of different plants or trajectories (unless ``allow_different``).
-    SpecError
-        A bad input file, spec, metric name or override.
-    RunWriteError
-        With a spec: a run file could not be written.
-    """
-    return _compare(
-        inputs,
-        metrics=metrics,
-        allow_different=allow_different,
-        controllers=controllers,
-        overrides=_override_list(overrides),
-        out=out,
-    )
-
-
-# -- helpers ------------------------------------------------------------------------
-
-
 def spec_from_dict(data: Mapping[str, Any], overrides: Sequence[str] = ()) -> LoadedSpec:
     """Validate a spec given as data exactly as the same spec in a file (through its YAML text).
 
@@ -286,25 +230,6 @@ def run_groups(run: RunData) -> list[str]:
         Sorted group paths (``controller``, ``perturbation``, ``plant``, ``summary``...).
     """
     return sorted({name.rsplit("/", 1)[0] for name in run.units if "/" in name} | set(run.groups))
-
-
-def _override_list(overrides: Overrides | None) -> list[str]:
-    """``overrides`` as a list: one string is one override (not its characters)."""
-    if overrides is None:
-        return []
-    if isinstance(overrides, str):
-        return [overrides]
-    if isinstance(overrides, (bytes, Mapping)) or not isinstance(overrides, Sequence | set | frozenset):
-        raise SpecError(
-            f'expected a str or a list of str ("key.path=value"), not {type(overrides).__name__}', path="overrides"
-        )
-    items = list(overrides)
-    bad = [item for item in items if not isinstance(item, str)]
-    if bad:
-        raise SpecError(
-            f'expected str items ("key.path=value"), got {type(bad[0]).__name__} {bad[0]!r}', path="overrides"
-        )
-    return items
 
 
 _YAML_SCALARS = (str, int, float, bool, type(None), _dt.date)

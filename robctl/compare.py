@@ -27,7 +27,7 @@ from .metrics import METRICS, compared_names, is_compared, metric_unit
 from .plain import to_plain
 from .runlog import RunData, read_run
 from .spec import LoadedSpec, load_spec, spec_from_data
-from .specio import did_you_mean
+from .specio import Overrides, did_you_mean, override_list
 from .status import RunStatus
 
 IDENTITY_ATTRS = {"plant_sha256": "plants", "reference_sha256": "trajectories"}
@@ -501,7 +501,7 @@ def compare(
     metrics: Sequence[str] | None = None,
     allow_different: bool = False,
     controllers: Sequence[str] = (),
-    overrides: Sequence[str] = (),
+    overrides: Overrides = (),
     out: Path | str = "runs",
 ) -> Comparison:
     """Compare run files, or run one spec's controllers on the identical plant and compare (``robctl compare``).
@@ -516,7 +516,7 @@ def compare(
         Compare run files even if their plant or trajectory differ.
     controllers : sequence of str, optional
         With a spec: run these kinds (default parameters) instead of its controllers.
-    overrides : sequence of str, optional
+    overrides : str or sequence of str
         With a spec: ``--set`` overrides, ``"controllers[0].kp=50"``.
     out : path
         With a spec: directory of the run files.
@@ -530,7 +530,7 @@ def compare(
     """
     paths = [Path(inputs)] if isinstance(inputs, (str, Path)) else [Path(p) for p in inputs]
     if len(paths) == 1 and paths[0].suffix.lower() in SPEC_SUFFIXES:
-        comparison, _ = compare_spec(load_spec(paths[0], list(overrides)), Path(out), controllers, metrics)
+        comparison, _ = compare_spec(load_spec(paths[0], override_list(overrides)), Path(out), controllers, metrics)
         return comparison
     if controllers or overrides:
         raise SpecError("controllers and overrides need a spec, not run files", path="controllers")

@@ -610,3 +610,26 @@ def _apply_one(
         parent[key] = _merge(parent[key], value, done + (key,), replaced)
     for path in replaced if marks is not None else []:
         _mark_overridden(marks, path)
+
+
+Overrides = str | Sequence[str]
+"""What the Python API takes as ``--set`` overrides: one ``"key.path=value"`` string or a sequence of them."""
+
+
+def override_list(overrides: Overrides | None) -> list[str]:
+    """``overrides`` (``--set`` ``key.path=value`` strings) as a list: one string is one override, not its characters."""
+    if overrides is None:
+        return []
+    if isinstance(overrides, str):
+        return [overrides]
+    if isinstance(overrides, (bytes, Mapping)) or not isinstance(overrides, Sequence | set | frozenset):
+        raise SpecError(
+            f'expected a str or a list of str ("key.path=value"), not {type(overrides).__name__}', path="overrides"
+        )
+    items = list(overrides)
+    bad = [item for item in items if not isinstance(item, str)]
+    if bad:
+        raise SpecError(
+            f'expected str items ("key.path=value"), got {type(bad[0]).__name__} {bad[0]!r}', path="overrides"
+        )
+    return items
