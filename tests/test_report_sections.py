@@ -168,12 +168,15 @@ def test_identify_plot_draws_every_data_file(cli, identified_run, tmp_path):
     _, runs = identified_run
     train = sorted(runs.glob("ident-identify-train*.h5"))
     png = tmp_path / "fig6.png"
-    result = cli("identify", *train, "--plot", png)
+    prior = tmp_path / "prior.yaml"
+    prior.write_text("payload: {link: tool, mass: [0.0, 5.0]}\n")  # one generator: the fit takes milliseconds
+    fast = ("--structure", prior, "--test-end", "0")
+    result = cli("identify", *train, *fast, "--plot", png)
     assert result.exit_code == 0, result.stderr
     written = sorted(tmp_path.glob("fig6*.png"))
     assert [p.name for p in written] == [f"fig6-{p.stem}.png" for p in train]
     assert all(p.read_bytes()[:4] == b"\x89PNG" for p in written)
-    one = cli("identify", train[0], "--plot", tmp_path / "one.png")
+    one = cli("identify", train[0], *fast, "--plot", tmp_path / "one.png")
     assert one.exit_code == 0 and (tmp_path / "one.png").exists()  # one data file: the name given
 
 

@@ -17,9 +17,10 @@ import time
 from pathlib import Path
 
 import pytest
+import yaml
 
 from robctl.paths import DEFAULT_MAX_CSV_ROWS, INPUT_LIMITS, MAX_CSV_ROWS_ENV
-from tests.helpers import ROOT, small_spec, synthetic_csv
+from tests.helpers import PRIOR, ROOT, small_spec, synthetic_csv
 
 TIMEOUT_S = 60.0
 """Subprocess deadline (the promise is 10 s; the margin is for a loaded CI machine, the check is the exit)."""
@@ -67,6 +68,14 @@ def _refused(cli, *args) -> str:
 @pytest.fixture
 def good_csv(tmp_path) -> Path:
     return synthetic_csv(tmp_path / "good.csv", 1.0, rows=400)
+
+
+@pytest.fixture
+def payload_prior(tmp_path) -> Path:
+    """A one-generator structure (the payload), so that a fit of good.csv takes milliseconds."""
+    path = tmp_path / "prior.yaml"
+    path.write_text(yaml.safe_dump(PRIOR))
+    return path
 
 
 # -- one table of input limits -------------------------------------------------------
@@ -123,21 +132,22 @@ def test_a_csv_past_the_row_cap_is_refused_before_parsing_naming_the_cap(cli, tm
     assert "long.csv" in line and f"{DEFAULT_MAX_CSV_ROWS:,}" in line and MAX_CSV_ROWS_ENV in line, line
 
 
-def test_the_row_cap_is_raised_or_lowered_by_its_environment_variable(cli, good_csv, monkeypatch):
+def test_the_row_cap_is_raised_or_lowered_by_its_environment_variable(cli, good_csv, payload_prior, monkeypatch):
     monkeypatch.setenv(MAX_CSV_ROWS_ENV, "100")
     line = _refused(cli, "identify", good_csv, "--robot", "planar2")
     assert "good.csv" in line and "more than the 100 rows" in line, line
     monkeypatch.setenv(MAX_CSV_ROWS_ENV, "1e6")
-    assert cli("identify", good_csv, "--robot", "planar2", "--json").exit_code == 0
+    fit = cli("identify", good_csv, "--robot", "planar2", "--structure", payload_prior, "--test-end", "0", "--json")
+    assert fit.exit_code == 0, fit.stderr
     monkeypatch.setenv(MAX_CSV_ROWS_ENV, "many")
     assert MAX_CSV_ROWS_ENV in _refused(cli, "identify", good_csv, "--robot", "planar2")
 
 
-def test_a_csv_with_a_byte_order_mark_reads_like_one_without(cli, good_csv, tmp_path):
+def test_a_csv_with_a_byte_order_mark_reads_like_one_without(cli, good_csv, payload_prior, tmp_path):
     bom = tmp_path / "bom.csv"
     bom.write_bytes(b"\xef\xbb\xbf" + good_csv.read_bytes())
-    plain = cli("identify", good_csv, "--robot", "planar2", "--json")
-    marked = cli("identify", bom, "--robot", "planar2", "--json")
+    options = ("--robot", "planar2", "--structure", payload_prior, "--test-end", "0", "--json")
+    plain, marked = cli("identify", good_csv, *options), cli("identify", bom, *options)
     assert marked.exit_code == plain.exit_code == 0, marked.stderr
     same = ("samples", "objective", "generators", "disturbance", "mean_width")
     ours, theirs = json.loads(marked.stdout), json.loads(plain.stdout)
