@@ -102,6 +102,7 @@ def identified_run(tmp_path_factory):
     return run, folder / "runs"
 
 
+@pytest.mark.slow  # long: figures or whole reports (over a second)
 def test_run_report_of_an_identification_step_has_the_identification_sections(cli, identified_run, tmp_path):
     """Intervals against the prior, containment on the 2 training and 1 validation files, the test-end table
     and a band plot per data file, in the run's own page."""
@@ -239,6 +240,7 @@ def test_campaign_report_groups_sweep_settings_per_controller(cli, sweep_campaig
     assert stats == counts
 
 
+@pytest.mark.slow  # long: figures or whole reports (over a second)
 def test_campaign_report_figures_follow_dpi_and_size(cli, sweep_campaign, tmp_path):
     """`--dpi` and `--size` reach every figure of a campaign page (they were the run page's only)."""
     default, small = tmp_path / "default.html", tmp_path / "small.html"

@@ -450,6 +450,7 @@ def test_violation_checks_on_a_dask_cluster_give_the_local_fit(step):
     assert result.report["training"]["contained_fraction"] == 1.0
 
 
+@pytest.mark.slow  # a Dask client waiting for a scheduler that is not there
 def test_an_unreachable_scheduler_is_exit_2_naming_the_option(step, cli, tmp_path):
     import dask
 
