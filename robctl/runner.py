@@ -64,6 +64,8 @@ class RunResult:
     constant_units: dict[str, str] = field(default_factory=dict)
     warnings: tuple[str, ...] = ()
     """The experiment's warnings (a reference outside the URDF limits: `Experiment.limit_warnings`)."""
+    joint_names: tuple[str, ...] = ()
+    """The robot's joints, in the order of every per-joint value (labels of the summary's sub-rows)."""
 
 
 def default_output_path(out_dir: Path, name: str, label: str | None = None) -> Path:
@@ -237,6 +239,7 @@ def run_controller(
         result.reason,
         dict(controller.tags.logging.constant_units),
         exp.limit_warnings + unit_warnings(controller),
+        tuple(exp.robot.joint_names),
     )
 
 

@@ -143,6 +143,7 @@ def run(
                 title=f"{loaded.spec.name}",
                 units=[r.constant_units for r in results],
                 identified=step is not None,
+                joint_names=next((r.joint_names for r in results if r.joint_names), ()),
             )
         )
     _report_files(results, not_run)

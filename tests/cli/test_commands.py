@@ -355,3 +355,11 @@ def test_metric_error_lists_every_name(cli, write_spec):
     with pytest.raises(SpecError) as err:
         check_metric_names(["qqqqqqqq"])
     assert all(name in str(err.value) for name in compared_names()) and "..." not in str(err.value)
+
+
+def test_run_labels_per_joint_rows_with_the_robots_joint_names(cli, write_spec, tmp_path):
+    """The per-joint sub-rows of `robctl run`'s table carry the URDF's joint names (as `show` does)."""
+    result = cli("run", write_spec(small_spec()), "--out", tmp_path / "runs")
+    assert result.exit_code == 0, result.stderr
+    rows = [line.split() for line in result.stdout.splitlines() if line.startswith("   ") and line.strip()]
+    assert ["joint1", "joint2"] == [r[0] for r in rows][:2], result.stdout
