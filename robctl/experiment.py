@@ -138,25 +138,16 @@ class SimulationSetup:
 
     def disturbance(self) -> Disturbance:
         """A fresh joint-torque disturbance d for one run (random signals drawn from the stream's start)."""
-        return Disturbance(
-            list(self.disturbance_signals),
-            self.n,
-            self.dt,
-            self.n_samples,
-            rng_for(self.seed, STREAM_DISTURBANCE),
-            paths=self.disturbance_paths,
-        )
+        return self._disturbance(self.disturbance_signals, self.disturbance_paths, STREAM_DISTURBANCE)
 
     def voltage_disturbance(self) -> Disturbance:
         """A fresh armature-voltage disturbance d₂ for one run (none on a torque-driven robot)."""
-        return Disturbance(
-            list(self.voltage_disturbance_signals),
-            self.n,
-            self.dt,
-            self.n_samples,
-            rng_for(self.seed, STREAM_VOLTAGE_DISTURBANCE),
-            paths=self.voltage_disturbance_paths,
+        return self._disturbance(
+            self.voltage_disturbance_signals, self.voltage_disturbance_paths, STREAM_VOLTAGE_DISTURBANCE
         )
+
+    def _disturbance(self, signals: Any, paths: Any, stream: int) -> Disturbance:
+        return Disturbance(list(signals), self.n, self.dt, self.n_samples, rng_for(self.seed, stream), paths=paths)
 
 
 def build_simulation_setup(

@@ -563,3 +563,15 @@ def start_dask_cluster(
         stop_processes(procs)
         raise
     return address, procs
+
+
+def process_writing_run(pids, out: Path) -> int | None:
+    """The process among ``pids`` that has a run's ``.h5.partial`` under ``out`` open (Linux /proc), else None."""
+    for pid in pids:
+        try:
+            links = [os.readlink(fd) for fd in Path(f"/proc/{pid}/fd").iterdir()]
+        except OSError:
+            continue
+        if any(link.endswith(".h5.partial") and link.startswith(str(out)) for link in links):
+            return pid
+    return None

@@ -20,7 +20,7 @@ import yaml
 from robctl.campaign import deterministic_metrics, plan_campaign, read_campaign, run_campaign
 from robctl.runlog import read_run
 from robctl.spec import load_spec
-from tests.helpers import ROOT, small_spec, start_dask_cluster, stop_processes, subprocess_env
+from tests.helpers import ROOT, process_writing_run, small_spec, start_dask_cluster, stop_processes, subprocess_env
 
 DEADLINE_S = 120.0
 
@@ -106,19 +106,7 @@ def test_killed_dask_worker_then_resume_gives_one_file_per_run(cli, campaign_spe
         pids = set(client.run(os.getpid).values())
     proc = _robctl(spec, "--out", out, "--samples", "6", "--scheduler", dask_cluster)
     try:
-
-        def writer() -> int | None:
-            """A worker process with a run's partial file open."""
-            for pid in pids:
-                try:
-                    links = [os.readlink(fd) for fd in Path(f"/proc/{pid}/fd").iterdir()]
-                except OSError:
-                    continue
-                if any(link.endswith(".h5.partial") and link.startswith(str(out)) for link in links):
-                    return pid
-            return None
-
-        victim = _wait_for(writer, "the worker holding the partial file")
+        victim = _wait_for(lambda: process_writing_run(pids, out), "the worker holding the partial file")
         os.kill(victim, signal.SIGKILL)
         stdout, stderr = proc.communicate(timeout=DEADLINE_S)
     finally:

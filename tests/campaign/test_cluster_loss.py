@@ -19,7 +19,15 @@ from pathlib import Path
 import pytest
 import yaml
 
-from tests.helpers import ROOT, small_spec, start_dask_cluster, stop_processes, subprocess_env, wait_for
+from tests.helpers import (
+    ROOT,
+    process_writing_run,
+    small_spec,
+    start_dask_cluster,
+    stop_processes,
+    subprocess_env,
+    wait_for,
+)
 
 DEADLINE_S = 120.0
 
@@ -87,18 +95,6 @@ def _children(pid: int) -> list[int]:
     return children
 
 
-def _writer(pids: list[int], out: Path) -> int | None:
-    """The process among ``pids`` with a run's partial file of ``out`` open."""
-    for pid in pids:
-        try:
-            links = [os.readlink(fd) for fd in Path(f"/proc/{pid}/fd").iterdir()]
-        except OSError:
-            continue
-        if any(link.endswith(".h5.partial") and link.startswith(str(out)) for link in links):
-            return pid
-    return None
-
-
 @pytest.mark.slow
 def test_a_stalled_local_worker_is_reported_and_its_run_rerun_with_scratch_in_the_campaign(tmp_path):
     spec = _campaign_spec(tmp_path, 8.0)
@@ -110,7 +106,7 @@ def test_a_stalled_local_worker_is_reported_and_its_run_rerun_with_scratch_in_th
     stopped = None
     try:
         stopped = wait_for(
-            lambda: _writer(_children(proc.pid), out), "a worker writing a run", proc, timeout=DEADLINE_S
+            lambda: process_writing_run(_children(proc.pid), out), "a worker writing a run", proc, timeout=DEADLINE_S
         )
         inside = wait_for(lambda: list(out.glob("*-campaign-*/.dask-scratch")), "the scratch folder", proc)
         os.kill(stopped, signal.SIGSTOP)
