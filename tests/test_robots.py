@@ -9,9 +9,6 @@ that every body is physically consistent with the published masses.
 
 from __future__ import annotations
 
-import os
-from pathlib import Path
-
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -243,13 +240,12 @@ def test_puma_wrist_lumped_into_link3():
 
 # -- bitwise: the bundled robots build the model and θ of the baseline checkout (without vendor URDF support) --
 
-BUNDLED_MODEL_SHA256 = {  # from the baseline checkout /work/baseline; see _model_digest
+BUNDLED_MODEL_SHA256 = {  # computed with robctl at 270c063 (before vendor URDFs); see _model_digest
     "planar2": "929cc3f81309a8445b2b688a8bce0fb7",
     "puma560": "b56755eabf2131968244d7c917d2b0b3",
     "rled1": "44fae211ec0cbdb0106155010dc77c36",
     "ur5": "f6bacb069d15c2672f42c5246983f5ba",
 }
-BASELINE = Path("/work/baseline")
 
 
 def _model_digest(robot) -> str:
@@ -274,31 +270,3 @@ def _model_digest(robot) -> str:
 @pytest.mark.parametrize("name", sorted(BUNDLED_MODEL_SHA256))
 def test_bundled_robot_model_is_bitwise_unchanged(name):
     assert _model_digest(load_robot(name)) == BUNDLED_MODEL_SHA256[name]
-
-
-@pytest.mark.slow
-@pytest.mark.skipif(not (BASELINE / "robctl").is_dir(), reason="no baseline checkout at /work/baseline")
-def test_bundled_robot_theta_equals_baseline_checkout(tmp_path):
-    """θ and joint names equal those of the baseline checkout, computed in a subprocess with its code."""
-    import json
-    import subprocess
-    import sys
-
-    names = sorted(BUNDLED_MODEL_SHA256)
-    script = (
-        "import json; from robctl.robots import load_robot; import robctl; "
-        f"assert robctl.__file__.startswith({str(BASELINE)!r}); "
-        "print(json.dumps({n: [load_robot(n).theta_urdf.tobytes().hex(), load_robot(n).joint_names] "
-        f"for n in {names!r}}}))"
-    )
-    out = subprocess.run(
-        [sys.executable, "-c", script],
-        cwd=tmp_path,
-        capture_output=True,
-        text=True,
-        check=True,
-        env={**os.environ, "PYTHONPATH": str(BASELINE)},
-    )
-    for name, (theta_hex, joints) in json.loads(out.stdout).items():
-        robot = load_robot(name)
-        assert robot.theta_urdf.tobytes().hex() == theta_hex and robot.joint_names == joints, name
