@@ -74,7 +74,7 @@ from .plan import (
     plan_campaign,
     plant_seed_sequence,
 )
-from .run import CampaignResult, choose_workers, run_campaign
+from .run import CampaignResult, choose_workers, execute_tasks, run_campaign, run_tasks
 from .store import (
     CAMPAIGN_FILE,
     CampaignWriteError,
@@ -106,6 +106,7 @@ __all__ = [
     "draw_plants",
     "execute_batch",
     "execute_task",
+    "execute_tasks",
     "expand_sweeps",
     "finished_record",
     "flat_rows",
@@ -115,5 +116,6 @@ __all__ = [
     "prepare_campaign",
     "read_campaign",
     "run_campaign",
+    "run_tasks",
     "write_campaign",
 ]

@@ -205,38 +205,124 @@ def _execute(
     todo: list[RunTask], workers: int, scheduler: str | None, plan: CampaignPlan, state: _Progress, saver: _Saver
 ) -> bool:
     """Run ``todo``; True if the campaign was interrupted."""
+
+    def store(batch_records: list[dict[str, Any]]) -> bool:
+        stopped = state.add(batch_records)
+        if not stopped:
+            saver.save()
+        return stopped
+
     if not todo:
         return False
-    campaign = f"{plan.directory}#{uuid.uuid4().hex[:8]}"
-    if scheduler is None and workers == 1:
+    try:
+        return execute_tasks(todo, workers, scheduler, plan.directory, store, state.notices)
+    except SchedulerLost as lost:
+        state.add(lost.records)
+        raise
+
+
+def execute_tasks(
+    tasks: Sequence[RunTask],
+    workers: int,
+    scheduler: str | None,
+    directory: Path,
+    store: Callable[[list[dict[str, Any]]], bool],
+    notices: list[str] | None = None,
+    executor: DaskExecutor | None = None,
+) -> bool:
+    """Run ``tasks`` in this process or on Dask, handing each batch's records to ``store`` as they complete.
+
+    Parameters
+    ----------
+    tasks : sequence of RunTask
+    workers : int
+        1 (and no ``scheduler``, no ``executor``): in this process, in task
+        order; more: a `DaskExecutor` local cluster of this many workers.
+    scheduler : str, optional
+        Address of a running Dask scheduler (``tcp://host:port``).
+    directory : Path
+        Where the runs write (the workers must see it; the local cluster's scratch files go there).
+    store : callable
+        ``store(records)`` after each batch (in process: each run); True asks to stop (an interrupted run).
+        Records come in completion order; each names its task by ``index``.
+    notices : list of str, optional
+        What went wrong on the cluster and was repaired is appended here.
+    executor : DaskExecutor, optional
+        An open executor to run on (kept open, e.g. for several rounds of tasks); default: one opened
+        for these tasks when ``workers > 1`` or ``scheduler``.
+
+    Returns
+    -------
+    bool
+        True if interrupted (Ctrl-C, SIGTERM, or ``store`` asked to stop); the runs of the open
+        batches then end as ``interrupted`` and the records that come back are still stored.
+
+    Raises
+    ------
+    SchedulerLost
+        The scheduler went away; its ``records`` hold the runs whose files finished (not yet stored).
+    """
+    scope = f"{directory}#{uuid.uuid4().hex[:8]}"
+    if executor is None and scheduler is None and workers == 1:
         with stop_on_signals() as stop:
             try:
-                for task in todo:
-                    if stop.is_set() or state.add([execute_task(task, stop, campaign)]):
+                for task in tasks:
+                    if stop.is_set() or store([execute_task(task, stop, scope)]):
                         return True
-                    saver.save()
             except KeyboardInterrupt:  # raised by a progress callback or a handler of the caller's
                 return True
             finally:
                 clear_caches()
             return stop.is_set()
-    with sigterm_as_keyboard_interrupt(), DaskExecutor(workers, scheduler, plan.directory) as executor:
+    with contextlib.ExitStack() as stack:
+        stack.enter_context(sigterm_as_keyboard_interrupt())
+        if executor is None:
+            executor = stack.enter_context(DaskExecutor(workers, scheduler, directory))
+        before = len(executor.notices)
         try:
-            for batch_records in executor.run(batch_tasks(campaign, todo, workers)):
-                if state.add(batch_records):
+            for batch_records in executor.run(batch_tasks(scope, tasks, executor.workers)):
+                if store(batch_records):
                     raise KeyboardInterrupt  # a worker was interrupted: stop the others too
-                saver.save()
         except KeyboardInterrupt:
             with contextlib.suppress(KeyboardInterrupt):  # a second Ctrl-C stops waiting
-                for batch_records in executor.drain(campaign):
-                    state.add(batch_records)
+                for batch_records in executor.drain(scope):
+                    store(batch_records)
             return True
-        except SchedulerLost as lost:
-            state.add(lost.records)
-            raise
         finally:
-            state.notices.extend(executor.notices)
+            if notices is not None:
+                notices.extend(executor.notices[before:])
     return False
+
+
+def run_tasks(
+    tasks: Sequence[RunTask],
+    workers: int = 1,
+    scheduler: str | None = None,
+    directory: Path = Path("."),
+    executor: DaskExecutor | None = None,
+) -> list[dict[str, Any]]:
+    """Run these tasks (`execute_tasks`) and return their records in task order.
+
+    A task not run (the execution was interrupted before it) keeps its
+    ``pending`` record (`robctl.campaign.store.record_head`); an interrupted
+    execution raises `KeyboardInterrupt` after the open runs have ended.
+    Tasks must have distinct ``index`` values.
+    """
+    position = {task.index: i for i, task in enumerate(tasks)}
+    if len(position) != len(tasks):
+        raise ValueError("run_tasks: the tasks' indices are not distinct")
+    records = [record_head(task) for task in tasks]
+
+    def store(batch_records: list[dict[str, Any]]) -> bool:
+        stopped = False
+        for record in batch_records:
+            records[position[record["index"]]] = record
+            stopped |= record["status"] == RunStatus.INTERRUPTED
+        return stopped
+
+    if execute_tasks(tasks, workers, scheduler, directory, store, executor=executor):
+        raise KeyboardInterrupt
+    return records
 
 
 class _Saver:
@@ -263,4 +349,4 @@ class _Saver:
                 raise
 
 
-__all__ = ["Batch", "CampaignResult", "choose_workers", "run_campaign"]
+__all__ = ["Batch", "CampaignResult", "choose_workers", "execute_tasks", "run_campaign", "run_tasks"]
