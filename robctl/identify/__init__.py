@@ -54,12 +54,14 @@ _EXPORTS = {
         "enforce_containment",
         "solve_conformance",
     ),
+    "active": ("Space", "SelectionResult", "ViolationModel", "build_space", "next_tests", "select_tests", "violation"),
     "data": (
         "IngestedFile",
         "Log",
         "RawData",
         "Samples",
         "attach_ingest",
+        "concatenate_samples",
         "estimate_derivatives",
         "load_data",
         "load_segments",
@@ -78,7 +80,7 @@ _EXPORTS = {
         "predicted_interval",
         "write_uncertainty_yaml",
     ),
-    "spec": ("DataOptions", "DerivativeFilter", "FitOptions", "IdentificationSpec"),
+    "spec": ("DataOptions", "DerivativeFilter", "FitOptions", "IdentificationSpec", "SelectOptions", "TestSpace"),
     "structure": ("Structure", "box_structure", "load_structure", "structure_from_set", "structure_from_spec"),
 }
 """Submodule → the names the package re-exports from it."""

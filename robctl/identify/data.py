@@ -317,6 +317,19 @@ def prepare_samples(
     return Samples(*arrays[:5], arrays[5].astype(int), files, segments)
 
 
+def concatenate_samples(parts: list[Samples]) -> Samples:
+    """Several `Samples` as one, in the given order (``segment`` renumbered into the joined ``files``)."""
+    if len(parts) == 1:
+        return parts[0]
+    offsets = np.cumsum([0] + [len(part.files) for part in parts[:-1]])
+    return Samples(
+        *(np.concatenate([getattr(part, name) for part in parts]) for name in ("t", "q", "dq", "ddq", "tau")),
+        np.concatenate([part.segment + offset for part, offset in zip(parts, offsets)]),
+        [row for part in parts for row in part.files],
+        [row for part in parts for row in part.segments],
+    )
+
+
 def attach_ingest(report: dict[str, Any], train: Samples, validation: Samples | None = None) -> dict[str, Any]:
     """Add what ingest did to a fit report: ``data`` (per training file), ``validation_data``, warnings, notes."""
     report["data"] = train.files

@@ -7,7 +7,7 @@ module; the solver lives in `robctl.identify.conformance`.
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Any, Literal
 
 from pydantic import Field, field_validator, model_validator
 
@@ -98,6 +98,75 @@ class DataOptions(SpecModel):
     def _window_order(self) -> DataOptions:
         if self.window is not None and not self.window[0] < self.window[1]:
             raise ValueError(f"window start {self.window[0]:g} s is not before its end {self.window[1]:g} s")
+        return self
+
+
+class TestSpace(SpecModel):
+    """The family of tests active identification chooses from (``identification.select.space``).
+
+    ``trajectory`` is a trajectory spec without the searched parameters
+    (e.g. ``{kind: sinusoid, offset: 0.0, duration: 4.0}``); ``bounds`` gives
+    each searched parameter its range, which `robctl.identify.active.build_space`
+    turns into the dimensions of the space:
+
+    - ``param: [low, high]``: one dimension; the parameter is that one number
+      (a per-joint parameter is the same on every joint);
+    - ``param: [[low, high], ...]`` with one pair per joint: one dimension per joint;
+    - for ``fourier``'s coefficient tables ``a`` and ``b`` (joints × harmonics,
+      ``harmonics: L`` in ``trajectory``): ``[low, high]`` gives every entry its
+      own dimension.
+
+    Any trajectory parameter that is a number (or one number per joint) can
+    be searched. Source: seeds/001_061f90cfaac33ab3.txt §IV (before Fig. 6):
+    "choose test cases that bring the most probable improvements using
+    Bayesian optimization".
+    """
+
+    __test__ = False  # not a pytest test class, despite its name
+
+    trajectory: dict[str, Any] = Field(description="trajectory spec without the searched parameters (kind: ...)")
+    bounds: dict[str, list[Any]] = Field(
+        min_length=1, description="{param: [low, high]} or {param: [[low, high] per joint]}"
+    )
+
+
+class SelectOptions(SpecModel):
+    """Active identification: which tests to run and when to stop (``identification.select``; ``--space`` file).
+
+    Source: seeds/001_061f90cfaac33ab3.txt §IV (before Fig. 6), which names the
+    method without building it: choose the tests by Bayesian optimisation,
+    and use the Gaussian process "as a test end criterion by defining a
+    lower threshold for the probability of a failing test case". robctl's
+    loop (`robctl.identify.active.select_tests`): ``initial`` scrambled-Sobol
+    tests are run and fitted; then ``batch`` tests per round are chosen
+    (``bayesian``: the largest probability of violating the current set under
+    a Gaussian process of the falsification objective; ``random``: uniform
+    draws), a violating test's data join the training set and the set is
+    refitted; testing stops when the largest probability of a violation over
+    the space falls below ``stop_probability`` or ``budget`` tests have run.
+    """
+
+    kind: Literal["bayesian", "random"] = Field("bayesian", description="how the next tests are chosen")
+    space: TestSpace
+    budget: int = Field(20, ge=1, description="tests in all, the initial ones included")
+    initial: int = Field(4, ge=1, description="space-filling (scrambled Sobol) tests fitted before the GP is used")
+    batch: int = Field(1, ge=1, description="tests chosen per round and run in parallel (constant liar)")
+    stop_probability: float = Field(
+        0.05, gt=0, lt=1, description="stop when the largest P(violation) over the space falls below this"
+    )
+    length_scale: float = Field(
+        0.25,
+        gt=0,
+        le=1,
+        description="longest correlation length of the GP, as a fraction of each parameter's range: "
+        "a violation region narrower than about this can be missed",
+    )
+    seed: int = Field(0, ge=0, description="seed of the Sobol scramble, random selection and GP restarts")
+
+    @model_validator(mode="after")
+    def _budget_holds_initial(self) -> SelectOptions:
+        if self.budget < self.initial:
+            raise ValueError(f"budget {self.budget} is smaller than initial {self.initial} (budget counts them)")
         return self
 
 
