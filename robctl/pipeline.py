@@ -11,25 +11,43 @@ the identification step when the spec has one (each data-collection run is
 built with `robctl.experiment.build_experiment` and run with
 `robctl.runner.run_controller`), then runs every controller with
 `robctl.runner.run_experiment`. The runner knows nothing of identification.
+
+With ``identification.select`` (issue 25; seed 001 §IV: "choose test cases
+that bring the most probable improvements using Bayesian optimization") the
+training data are chosen by `robctl.identify.active.select_tests`: each test
+is one run of the driving controller on the spec's ``plant:`` with the test
+space's trajectory at the chosen point (`test_spec`), run as a campaign task
+(`robctl.campaign.run_tasks`: in process, on a local Dask cluster or on a
+scheduler), read back with the fit's filter, and the set refitted on the
+baseline (the excitation's collection runs, when given) and the tests whose
+data joined the training set.
 """
 
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
-from dataclasses import dataclass, replace
+import json
+import os
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydantic import ValidationError
+from pydantic import TypeAdapter, ValidationError
 
 from .errors import SpecError
 from .experiment import STREAM_NOMINAL, Experiment, build_experiment, rng_for
 from .identify import (
     FitOptions,
+    IdentificationResult,
+    Samples,
     Structure,
+    attach_ingest,
     box_structure,
+    identify,
     identify_files,
+    prepare_samples,
     structure_from_set,
     structure_from_spec,
     write_uncertainty_yaml,
@@ -39,6 +57,7 @@ from .runlog import unique_path
 from .runner import Progress, RunResult, default_output_path, run_controller, run_experiment
 from .spec import InitialSpec, LoadedSpec, path_to_loc
 from .status import RunStatus
+from .trajectories import TrajectorySpec
 from .uncertainty import UncertaintySet, choose_parameters
 from .yamlio import dump_yaml, format_path
 
@@ -66,10 +85,16 @@ class IdentificationOutcome:
         ``samples``, ``structure``, ``norm``, ``objective``, ``solver``,
         ``generators`` (identified vs prior intervals), ``disturbance``,
         ``training`` / ``validation`` (containment dicts), ``mean_width``
-        (N·m per joint), ``test_end``, ``warnings``.
+        (N·m per joint), ``test_end``, ``warnings``; with
+        ``identification.select``, ``select``: the test selection's block
+        (`robctl.identify.active.SelectionResult.report`).
     set_path : Path
         The identified set, written as an uncertainty YAML
         (``<name>-identified-<stamp>.yaml``, usable as ``uncertainty: {from: …}``).
+    test_files : tuple of Path
+        With ``identification.select``: every test's run file, in test order
+        (``<name>-identify-test<i>-<stamp>.h5``, i the test's 0-based index);
+        those whose data joined the training set are in ``train_files`` too.
     """
 
     train_files: tuple[Path, ...]
@@ -78,6 +103,7 @@ class IdentificationOutcome:
     validation_containment: float | None
     report: dict[str, Any]
     set_path: Path
+    test_files: tuple[Path, ...] = field(default=())
 
 
 @dataclass(frozen=True)
@@ -88,7 +114,13 @@ class SpecResult:
     identification: IdentificationOutcome | None = None
 
 
-def run_spec(loaded: LoadedSpec, out_dir: Path = Path("runs"), progress: Progress | None = None) -> SpecResult:
+def run_spec(
+    loaded: LoadedSpec,
+    out_dir: Path = Path("runs"),
+    progress: Progress | None = None,
+    workers: int = 1,
+    scheduler: str | None = None,
+) -> SpecResult:
     """Run a loaded spec: its identification step if it has one, then every controller.
 
     Parameters
@@ -99,6 +131,12 @@ def run_spec(loaded: LoadedSpec, out_dir: Path = Path("runs"), progress: Progres
         Directory of the run files, the collection runs and the identified set.
     progress : callable, optional
         ``progress(label, done, total)`` per run (collection runs included).
+    workers : int
+        With ``identification.select``: 1 runs each batch of tests in this
+        process, more on a local Dask cluster of this many workers.
+    scheduler : str, optional
+        With ``identification.select``: a Dask scheduler address
+        (``tcp://host:port``) whose workers run the tests (they must see ``out_dir``).
 
     Raises
     ------
@@ -110,12 +148,16 @@ def run_spec(loaded: LoadedSpec, out_dir: Path = Path("runs"), progress: Progres
     exp = build_experiment(loaded)
     outcome = None
     if exp.spec.identification is not None:
-        exp, outcome = identification_step(exp, out_dir, progress)
+        exp, outcome = identification_step(exp, out_dir, progress, workers, scheduler)
     return SpecResult(run_experiment(exp, out_dir, progress=progress), outcome)
 
 
 def identification_step(
-    exp: Experiment, out_dir: Path, progress: Progress | None = None
+    exp: Experiment,
+    out_dir: Path,
+    progress: Progress | None = None,
+    workers: int = 1,
+    scheduler: str | None = None,
 ) -> tuple[Experiment, IdentificationOutcome]:
     """The ``identification:`` step of a spec: collect, fit, and hand back the experiment to run.
 
@@ -123,22 +165,29 @@ def identification_step(
     file each, in ``out_dir``), the bounds fitted (`robctl.identify.identify`),
     the set written to ``<out_dir>/<name>-identified-<stamp>.yaml``, and the
     experiment returned with the identified set as its uncertainty and
-    ``nominal:`` re-chosen from it. The true plant is untouched.
+    ``nominal:`` re-chosen from it. The true plant is untouched. With
+    ``identification.select`` the training data are the excitation's runs
+    (when given) and the tests chosen by `select_step` (``workers``,
+    ``scheduler``: where they run).
     """
     loaded, ident = exp.loaded, exp.spec.identification
+    _check_plan(exp)
     structure = _plan_structure(exp, ident.fit)
-    train = collect_data(exp, ident.plants, "train", out_dir, progress)
+    train = collect_data(exp, ident.plants, "train", out_dir, progress) if ident.excitation is not None else []
     held = (
         collect_data(exp, ident.validation_plants, "validation", out_dir, progress) if ident.validation_plants else []
     )
-    try:
-        result = identify_files(train, exp.robot, structure, ident.fit, held or None)
-    except SpecError as err:
-        raise loaded.locate(SpecError(err.message, path=_fit_path(err.path))) from None
+    tests: list[Path] = []
+    if ident.select is not None:
+        result, added, tests = select_step(exp, structure, train, held, out_dir, progress, workers, scheduler)
+        train = [*train, *added]
+    else:
+        result = _fit_files(exp, train, structure, held)
     uset = result.uset
     uset.provenance["report"] = {
         key: result.report[key]
-        for key in ("training", "validation", "mean_width", "disturbance", "warnings", "test_end", "generators")
+        for key in ("training", "validation", "mean_width", "disturbance", "warnings", "test_end", "generators", "select")
+        if key in result.report
     }
     set_path = _write_set(uset, exp.robot, out_dir, exp.spec.name)
     try:
@@ -155,6 +204,7 @@ def identification_step(
         validation["contained_fraction"] if validation else None,
         result.report,
         set_path,
+        tuple(tests),
     )
     return replace(
         exp,
@@ -162,6 +212,32 @@ def identification_step(
         nominal=Dynamics(exp.robot, nominal),
         plant_in_set=bool(uset.parameters.contains(exp.plant.theta)),
     ), outcome
+
+
+def _check_plan(exp: Experiment) -> None:
+    """Without ``excitation`` (a ``select`` step of tests only) nothing collects on ``plants``/``validation_plants``."""
+    ident = exp.spec.identification
+    if ident.excitation is not None:
+        return
+    for key, value in (("plants", ident.plants), ("validation_plants", ident.validation_plants)):
+        if value:
+            raise exp.loaded.locate(
+                SpecError(
+                    f"{key} are the plants the excitation is collected on: give identification.excitation "
+                    f"too, or drop {key} (the tests of identification.select run on the spec's plant:)",
+                    path=f"identification.{key}",
+                )
+            )
+
+
+def _fit_files(
+    exp: Experiment, train: list[Path], structure: Structure, held: list[Path]
+) -> IdentificationResult:
+    """`identify_files` with the spec's ``identification.fit``; an error names its ``identification.fit…`` key."""
+    try:
+        return identify_files(train, exp.robot, structure, exp.spec.identification.fit, held or None)
+    except SpecError as err:
+        raise exp.loaded.locate(SpecError(err.message, path=_fit_path(err.path))) from None
 
 
 def _fit_path(path: str | None) -> str:
@@ -261,12 +337,53 @@ def collection_spec(loaded: LoadedSpec, plant: Any, seed: int, filename: str) ->
         The repeated excitation does not validate (path ``trajectory…`` of
         the collection spec).
     """
+    ident = loaded.spec.identification
+    excitation = _validated(ident.excitation, {"repeat": ident.excitation.repeat * ident.repeats}, "trajectory")
+    return _derived_spec(loaded, excitation, plant, seed, filename)
+
+
+def test_spec(loaded: LoadedSpec, trajectory: dict[str, Any], seed: int, filename: str) -> LoadedSpec:
+    """The spec of one test of ``identification.select``: as `collection_spec`, with the test's trajectory.
+
+    Parameters
+    ----------
+    loaded : LoadedSpec
+        The spec with an ``identification.select`` section.
+    trajectory : dict
+        The test's trajectory spec data (`robctl.identify.active.Space.trajectory` at its point).
+    seed : int
+        The test's seed (`test_seed`: from the spec's seed and the test's index).
+    filename : str
+        How errors name the test spec.
+
+    Returns
+    -------
+    LoadedSpec
+        ``trajectory`` = the test's (once, not repeated), ``controller`` =
+        the driving controller, ``plant`` = the spec's ``plant:``, and the
+        rest as `collection_spec`.
+
+    Raises
+    ------
+    SpecError
+        The trajectory does not validate (path ``trajectory…`` of the test spec).
+    """
+    try:
+        validated = TypeAdapter(TrajectorySpec).validate_python(trajectory)
+    except ValidationError as err:
+        first = err.errors()[0]
+        loc = [part for part in first["loc"] if part != trajectory.get("kind")]
+        raise SpecError(first["msg"], path=format_path(["trajectory", *loc])) from None
+    return _derived_spec(loaded, validated, loaded.spec.plant, seed, filename)
+
+
+def _derived_spec(loaded: LoadedSpec, trajectory: Any, plant: Any, seed: int, filename: str) -> LoadedSpec:
+    """The spec of one run of the driving controller on ``trajectory`` (`collection_spec`, `test_spec`)."""
     spec = loaded.spec
     ident = spec.identification
-    excitation = _validated(ident.excitation, {"repeat": ident.excitation.repeat * ident.repeats}, "trajectory")
     update: dict[str, Any] = {
         "name": f"{spec.name}-identify",
-        "trajectory": excitation,
+        "trajectory": trajectory,
         "controller": ident.controller,
         "controllers": None,
         "identification": None,
@@ -359,3 +476,219 @@ def _write_set(uset: UncertaintySet, robot: Robot, out_dir: Path, name: str) -> 
     write_uncertainty_yaml(uset, robot, path)
     uset.provenance["file"] = str(path)
     return path
+
+
+# -- identification.select: tests chosen by the loop, each a campaign task ---------------------------------
+
+TEST_STREAM = 3000
+"""SeedSequence key of test i is ``[spec seed, TEST_STREAM + i]`` (train plants 1000 + i, validation 2000 + i)."""
+
+
+def test_seed(seed: int, index: int) -> int:
+    """The seed of test ``index`` (0-based) of a spec with ``seed``: from the index, never from completion order."""
+    return int(np.random.SeedSequence([seed, TEST_STREAM + index]).generate_state(1)[0])
+
+
+def select_step(
+    exp: Experiment,
+    structure: Structure,
+    baseline: list[Path],
+    held: list[Path],
+    out_dir: Path,
+    progress: Progress | None = None,
+    workers: int = 1,
+    scheduler: str | None = None,
+) -> tuple[IdentificationResult, list[Path], list[Path]]:
+    """Choose, run and fit the tests of ``identification.select`` (`robctl.identify.active.select_tests`).
+
+    Parameters
+    ----------
+    exp : Experiment
+        The spec's experiment (its robot, ``plant:`` and ``identification``).
+    structure : Structure
+        The fit's generators and prior.
+    baseline : list of Path
+        Run files of the excitation's collection runs (training data from the start; may be empty).
+    held : list of Path
+        Run files of the validation plants (only checked).
+    out_dir : Path
+        Where the tests' run files go (``<name>-identify-test<i>-<stamp>.h5``).
+    progress : callable, optional
+        ``progress("identify-tests", done, budget)`` after each batch.
+    workers, scheduler
+        Where the tests run (`robctl.campaign.run_tasks`): in process for one worker and no scheduler,
+        else a local Dask cluster of ``workers`` workers or the scheduler at ``scheduler``, opened once
+        for the whole loop.
+
+    Returns
+    -------
+    result : IdentificationResult
+        The final fit, its report with ``select`` (the loop's JSON block) and the tests' limit warnings.
+    added : list of Path
+        Run files of the tests whose data joined the training set, in test order.
+    tests : list of Path
+        Every test's run file, in test order.
+
+    Raises
+    ------
+    SpecError
+        A bad ``identification.select`` section, a test that does not build
+        or run, or data that cannot be fitted, each naming its spec key and line.
+    """
+    from .campaign import run_tasks
+    from .campaign.cluster import DaskExecutor
+    from .identify.active import build_space, select_tests
+
+    loaded, ident = exp.loaded, exp.spec.identification
+    try:
+        space = build_space(ident.select.space, exp.robot.n, "identification.select.space")
+    except SpecError as err:
+        raise loaded.locate(err) from None
+    out_dir.mkdir(parents=True, exist_ok=True)
+    tests = _TestRunner(exp, space, out_dir)
+    baseline_samples = [tests.read(path, "identification.excitation") for path in baseline]
+
+    fit_options = ident.fit
+    validation = tests.read_all(held, "identification.validation_plants") if held else None
+
+    def fit(training: Samples) -> IdentificationResult:
+        """`identify` with ``identification.fit`` (as `identify_files` does, on samples read once)."""
+        try:
+            result = identify(exp.robot, training, structure, fit_options, validation)
+        except SpecError as err:
+            raise loaded.locate(SpecError(err.message, path=_fit_path(err.path))) from None
+        attach_ingest(result.report, training, validation)
+        return result
+
+    with contextlib.ExitStack() as stack:
+        executor = None
+        if scheduler is not None or workers > 1:
+            executor = stack.enter_context(DaskExecutor(workers, scheduler, out_dir))
+
+        def run_batch(points: list[np.ndarray], first_index: int) -> list[Samples]:
+            batch = tests.run(points, first_index, lambda tasks: run_tasks(tasks, executor=executor))
+            if progress is not None:
+                progress("identify-tests", len(tests.files), ident.select.budget)
+            return batch
+
+        selection = select_tests(
+            space, ident.select, run_batch, fit, exp.robot, baseline_samples, lambda i: str(tests.files[i])
+        )
+    result = selection.fit
+    result.report["select"] = _plain(selection.report())
+    result.report["warnings"] = list(result.report.get("warnings", [])) + tests.warnings + selection.warnings
+    added = [tests.files[t.index] for t in selection.tests if t.added]
+    return result, added, list(tests.files)
+
+
+class _TestRunner:
+    """Builds the tests of ``identification.select`` as campaign tasks, runs them, reads their data."""
+
+    def __init__(self, exp: Experiment, space: Any, out_dir: Path) -> None:
+        self.exp, self.space, self.out_dir = exp, space, out_dir
+        self.files: list[Path] = []
+        self.warnings: list[str] = []
+        self.sections = {
+            "trajectory": ("identification", "select", "space", "trajectory"),
+            "controller": ("identification", "controller"),
+            "plant": ("plant",),
+        }
+        if exp.spec.identification.sensors is not None:
+            self.sections["sensors"] = ("identification", "sensors")
+
+    def run(self, points: list[np.ndarray], first_index: int, execute: Any) -> list[Samples]:
+        """Run the tests ``first_index``, ``first_index + 1``, … at ``points``; their samples in order."""
+        if first_index != len(self.files):
+            raise ValueError(f"test {first_index} asked for after {len(self.files)} tests")
+        tasks = [self.task(x, first_index + k) for k, x in enumerate(points)]
+        records = execute(tasks)
+        samples = []
+        for task, record in zip(tasks, records):
+            self.check(task.index, record)
+            self.files.append(Path(record["file"]))
+            samples.append(self.read(Path(record["file"]), f"identification.select (test {task.index})"))
+        return samples
+
+    def task(self, x: np.ndarray, index: int) -> Any:
+        """The campaign task of test ``index`` at point ``x``; built here first (errors, limit warnings)."""
+        from .campaign.plan import RunTask, sha256_text, shared_key
+        from .spec import spec_from_data
+
+        exp = self.exp
+        loaded, spec = exp.loaded, exp.spec
+        where = f"identification (test {index})"
+        try:
+            sub = test_spec(loaded, self.space.trajectory(x), test_seed(spec.seed, index), f"{loaded.filename}: {where}")
+            checked = spec_from_data(sub.data, None, sub.filename, loaded.base_dir, limits=loaded.limits)
+            built = build_experiment(checked)
+        except SpecError as err:
+            raise loaded.locate(SpecError(f"{where}: {err.message}", path=self._source(err.path))) from None
+        self.warnings += [f"{where}: {w}" for w in built.limit_warnings]
+        path = default_output_path(self.out_dir, spec.name, f"identify-test{index}")
+        return RunTask(
+            index,
+            0,
+            "identify-test",
+            checked.spec.controller.display_name,
+            (),
+            checked.data,
+            checked.filename,
+            str(loaded.base_dir) if loaded.base_dir else None,
+            str(unique_path(path)),
+            sha256_text(checked.resolved_yaml),
+            shared_key(checked.data),
+            1.0,
+            loaded.limits,
+        )
+
+    def _source(self, path: str | None) -> str:
+        """The spec key of a test spec's error: a searched parameter's bound, or the section it came from."""
+        loc = path_to_loc(path or "")
+        bounds = self.exp.spec.identification.select.space.bounds
+        if len(loc) >= 2 and loc[0] == "trajectory" and loc[1] in bounds:
+            return format_path(("identification", "select", "space", "bounds", loc[1]))
+        return _source_path(path, self.sections)
+
+    def check(self, index: int, record: dict[str, Any]) -> None:
+        """Refuse a test that did not end ``ok`` (as a collection run)."""
+        if record["status"] == RunStatus.OK:
+            return
+        if record["status"] == RunStatus.INTERRUPTED:
+            raise KeyboardInterrupt
+        why = record.get("error") or record.get("reason") or ""
+        hint = (
+            " (driving controller too weak, or the test space too aggressive?)"
+            if record["status"] == RunStatus.DIVERGED
+            else ""
+        )
+        raise self.exp.loaded.locate(
+            SpecError(
+                f"identification test {index} ended {record['status']}{': ' + why if why else ''}{hint}",
+                path="identification.controller" if record["status"] == RunStatus.DIVERGED else "identification.select",
+            )
+        )
+
+    def read(self, path: Path, where: str) -> Samples:
+        """A run file's samples, read with the fit's filter and stride (`prepare_samples`, as `identify_files`)."""
+        return self.read_all([path], where)
+
+    def read_all(self, paths: list[Path], where: str) -> Samples:
+        """Run files' samples, concatenated in order (`prepare_samples`)."""
+        fit = self.exp.spec.identification.fit
+        try:
+            return prepare_samples(paths, self.exp.robot, fit.filter, fit.stride)
+        except SpecError as err:
+            raise self.exp.loaded.locate(SpecError(f"{where}: {err.message}", path=_fit_path(err.path))) from None
+
+
+def _plain(value: Any) -> Any:
+    """``value`` as plain JSON data (numpy scalars and arrays to floats and lists)."""
+    return json.loads(json.dumps(value, default=lambda v: v.tolist() if hasattr(v, "tolist") else str(v)))
+
+
+def select_workers(requested: int | str, batch: int) -> int:
+    """Worker processes for a ``select`` step: ``requested``, or for ``"auto"`` one per core up to ``batch``."""
+    if requested != "auto":
+        return int(requested)
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    return max(1, min(cores, batch))

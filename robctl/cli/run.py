@@ -13,6 +13,7 @@ import typer
 from rich.console import Group
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
+from rich.text import Text
 
 from ..errors import SpecError
 from ..interrupts import sigterm_as_keyboard_interrupt
@@ -76,10 +77,15 @@ def run(
         "1",
         "--workers",
         help="campaign: worker processes (Dask) or 'auto' (one per core when the "
-        "campaign is long enough to pay for starting them)",
+        "campaign is long enough to pay for starting them). For a spec with identification.select "
+        "and no --samples/--plants/--sweep/--resume: the workers that run each batch of its tests "
+        "('auto': one per core, at most select.batch)",
     ),
     scheduler: str | None = typer.Option(
-        None, "--scheduler", help="campaign: address of a Dask scheduler, tcp://host:port"
+        None,
+        "--scheduler",
+        help="campaign: address of a Dask scheduler, tcp://host:port (with identification.select "
+        "and no campaign option: its workers run the tests)",
     ),
     resume: Path | None = typer.Option(
         None, "--resume", file_okay=False, help="campaign: continue the campaign in this directory"
@@ -91,25 +97,32 @@ def run(
 
     With --samples, --plants, --sweep, --workers > 1, --scheduler or --resume
     it runs a campaign: every (plant, setting, controller) in a directory
-    with campaign.json, then prints aggregate statistics.
+    with campaign.json, then prints aggregate statistics. A spec with
+    identification.select is the exception: without --samples, --plants,
+    --sweep or --resume, --workers and --scheduler say where its tests run
+    (in process, a local Dask cluster, a scheduler), and the spec runs once.
     """
     count = _workers(workers)
     # the first line, within the first second: before the imports (Pinocchio) and the robot load take seconds
     err_console.print(f"reading {spec} and loading its robot …", markup=False, highlight=False)
-    from ..pipeline import run_spec
+    from ..pipeline import run_spec, select_workers
     from ..spec import load_spec
 
     loaded = load_spec(spec, set_ or [], run_limits(max_memory, max_steps))
     warn_shadowed_kinds(c.kind for c in loaded.spec.controller_list)
     check_output_dir(resume if resume is not None and resume.is_dir() else out)
-    if samples is not None or plants or sweep or count != 1 or scheduler or resume is not None:
+    campaign_options = samples is not None or plants or sweep or resume is not None
+    ident = loaded.spec.identification
+    selecting = ident is not None and ident.select is not None and not campaign_options
+    if campaign_options or (not selecting and (count != 1 or scheduler)):
         raise typer.Exit(
             _campaign(
                 loaded, out, json_, samples, plants.value if plants else None, sweep or [], count, scheduler, resume
             )
         )
+    test_workers = select_workers(count, ident.select.batch) if selecting else 1
     with sigterm_as_keyboard_interrupt(), _ProgressBar() as bar:
-        outcome = run_spec(loaded, out_dir=out, progress=bar.update)
+        outcome = run_spec(loaded, out_dir=out, progress=bar.update, workers=test_workers, scheduler=scheduler)
     results, step = outcome.runs, outcome.identification  # step: robctl.pipeline.IdentificationOutcome
     for warning in dict.fromkeys(w for r in results for w in r.warnings):  # the reference past the URDF limits
         print_warning(warning)
@@ -136,6 +149,8 @@ def run(
     else:
         if step is not None:
             print_identification_step(step.report, list(step.train_files), list(step.validation_files), step.set_path)
+            if step.report.get("select"):
+                out_console.print(selection_table(step.report["select"]))
         out_console.print(
             summary_table(
                 [r.summary for r in results],
@@ -166,12 +181,15 @@ def _report_files(results: list, not_run: list[str]) -> None:
 def identification_json(step: Any) -> dict[str, Any]:
     """The ``identification`` entry of ``run --json`` (a `robctl.pipeline.IdentificationOutcome`).
 
-    The files collected, the containment on training and validation data, the
-    set's file, and the fit report (as ``robctl identify --json``).
+    The files collected (``test_files``: the tests of ``identification.select``,
+    in test order), the containment on training and validation data, the
+    set's file, and the fit report (as ``robctl identify --json``; its
+    ``select`` holds the test selection's block).
     """
     return {
         "train_files": [str(p) for p in step.train_files],
         "validation_files": [str(p) for p in step.validation_files],
+        "test_files": [str(p) for p in step.test_files],
         "training_containment": step.training_containment,
         "validation_containment": step.validation_containment,
         "set_file": str(step.set_path),
@@ -468,3 +486,58 @@ def campaign_table(rows: list[dict], title: str) -> Group:
                 end_section=j == len(present) - 1,
             )
     return Group(counts, stats)
+
+
+# -- identification.select ------------------------------------------------------------------------------------
+
+
+def selection_table(block: dict[str, Any]) -> Group:
+    """The tests of an ``identification.select`` step and its stop line (the ``select`` block of the report).
+
+    One row per test: index (0-based), origin (``sobol``, ``bayesian``,
+    ``random``), parameters (``name=value``, unit in the legend), the
+    objective when it ran (the set's worst normalised violation on its
+    samples: > 0 falsified), violated, added (its data joined the training
+    set). Numbers are whole (`format_value`): a long parameter list wraps
+    between its ``name=value`` items, never inside one.
+    """
+    dims = block.get("dimensions") or []
+    units = ", ".join(f"{d['name']} [{d['unit']}]" for d in dims if d.get("unit"))
+    title = f"identification.select ({block.get('kind')}): tests" + (f"; {units}" if units else "")
+    table = Table(title=title, title_justify="left")
+    table.add_column("#", justify="right", no_wrap=True)
+    table.add_column("origin", no_wrap=True)
+    items = [
+        [f"{name}={format_value(value)}" for name, value in (t.get("parameters") or {}).items()]
+        for t in block.get("tests", [])
+    ]
+    widest = max((len(i) for row in items for i in row), default=10)
+    table.add_column("parameters", min_width=widest, overflow="fold")
+    table.add_column("objective", justify="right", no_wrap=True)
+    table.add_column("violated", no_wrap=True)
+    table.add_column("added", no_wrap=True)
+    for t, row in zip(block.get("tests", []), items):
+        table.add_row(
+            str(t.get("index")),
+            str(t.get("origin")),
+            "  ".join(row),
+            format_value(t.get("objective_when_run")),
+            styled("yes", "red") if t.get("violated") else "no",
+            "yes" if t.get("added") else "no",
+        )
+    return Group(table, Text(stop_line(block)))
+
+
+def stop_line(block: dict[str, Any]) -> str:
+    """``stop: probability after 12 tests (budget 20): max P(violation) 0.03 (< 0.05), mean 0.004; …``."""
+    stop = block.get("stop") or {}
+    reason = stop.get("reason")
+    why = {"probability": "the stop rule held", "budget": "the budget was spent"}.get(reason, str(reason))
+    first = block.get("first_violation")
+    return (
+        f"stop: {reason} ({why}) after {stop.get('tests')} tests (budget {block.get('budget')}): "
+        f"max P(violation) {format_value(stop.get('max_probability'))} (stop below "
+        f"{format_value(block.get('stop_probability'))}), mean P(violation) "
+        f"{format_value(stop.get('mean_probability'))}; first violation "
+        + (f"at test number {first}" if first else "none")
+    )

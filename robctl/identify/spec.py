@@ -179,9 +179,18 @@ class IdentificationSpec(SpecModel):
     N random draws), with ``sensors`` (default: the spec's). The bounds are
     fitted with ``fit``; the spec's controllers then run with the identified
     set (and ``nominal:`` chosen from it) on the spec's ``plant:``.
+
+    With ``select`` (`SelectOptions`, seed 001 §IV) the training data are
+    chosen test by test: each test is one run of the driving controller on
+    the spec's ``plant:`` with the trajectory of ``select.space`` at the
+    chosen point (`robctl.pipeline.select_step`). ``excitation`` is then
+    optional; given, its collection runs are baseline training data. A
+    section with neither is refused naming ``identification.excitation``.
     """
 
-    excitation: TrajectorySpec
+    excitation: TrajectorySpec | None = Field(
+        ..., description="the excitation trajectory (optional with `select`: baseline data)"
+    )
     controller: ControllerSpec
     repeats: int = Field(1, ge=1, description="laps of the excitation per plant")
     plants: list[ParameterChoice] | int | None = Field(
@@ -192,3 +201,14 @@ class IdentificationSpec(SpecModel):
     )
     sensors: SensorSpec | None = Field(None, description="sensors during data collection")
     fit: FitOptions = FitOptions()
+    select: SelectOptions | None = Field(
+        None, description="choose the tests by Bayesian optimisation (or at random) and stop on P(violation)"
+    )
+
+    @model_validator(mode="before")
+    @classmethod
+    def _excitation_optional_with_select(cls, data: Any) -> Any:
+        """``excitation`` may be left out when ``select`` is given (the field is required otherwise)."""
+        if isinstance(data, dict) and "excitation" not in data and data.get("select") is not None:
+            return {**data, "excitation": None}
+        return data
