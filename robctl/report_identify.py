@@ -24,7 +24,7 @@ from . import __version__
 from .atomic import atomic_write_text
 from .errors import SpecError
 from .metrics import format_fraction, format_value
-from .report_html import Cell, collapsible, definition_list, figure, page, preformatted, table
+from .report_html import Cell, collapsible, definition_list, esc, figure, page, preformatted, table
 
 
 def write_identification_report(set_path: Path, data: Sequence[Path], out: Path) -> Path:
@@ -132,6 +132,7 @@ def identification_sections(
         ),
         ("Containment", _containment(checks)),
         ("Test-end table", test_end_table(test_end)),
+        *([("Test selection", selection_section(recorded["select"]))] if recorded.get("select") else []),
         ("Band plots", _bands(checks, robot)),
         ("Set file", collapsible(set_path.name, preformatted(text))),
     ]
@@ -208,6 +209,58 @@ def test_end_table(rows: Sequence[dict[str, Any]]) -> str:
         "when the containment stops growing, more data of the same kind adds little (seed 001 §IV).</p>"
     )
     return table(["L", "mean width per joint [N·m]", "Σ d_r [N·m]", "all samples inside"], body) + legend
+
+
+def selection_section(block: dict[str, Any]) -> str:
+    """The tests of an ``identification.select`` step and why it stopped (the report's ``select`` block).
+
+    One row per test: index, origin, parameters, P(violation) when chosen,
+    the objective when it ran (the set of that moment's worst normalised
+    violation on its samples; > 0: falsified), violated, added to the
+    training data, and the objective against the final set; then the stop
+    line (reason, tests, max and mean P(violation) over the space).
+    """
+    units = {d.get("name"): d.get("unit", "") for d in block.get("dimensions") or []}
+    rows = []
+    for t in block.get("tests") or []:
+        parameters = ", ".join(
+            f"{name} = {format_value(value)}" + (f" {units[name]}" if units.get(name) else "")
+            for name, value in (t.get("parameters") or {}).items()
+        )
+        rows.append(
+            [
+                Cell(str(t.get("index")), "num"),
+                str(t.get("origin")),
+                parameters,
+                Cell(format_value(t.get("probability_when_chosen")), "num"),
+                Cell(format_value(t.get("objective_when_run")), "num"),
+                Cell("yes", "fail") if t.get("violated") else Cell("no", "pass"),
+                "yes" if t.get("added") else "no",
+                Cell(format_value(t.get("objective")), "num"),
+            ]
+        )
+    stop = block.get("stop") or {}
+    first = block.get("first_violation")
+    words = (
+        f"<p>Stopped by <b>{esc(str(stop.get('reason')))}</b> after {esc(str(stop.get('tests')))} tests "
+        f"(budget {esc(str(block.get('budget')))}, {esc(str(block.get('initial')))} Sobol tests first, "
+        f"{esc(str(block.get('batch')))} per round, selection {esc(str(block.get('kind')))}, seed "
+        f"{esc(str(block.get('seed')))}): max P(violation) over the space "
+        f"{format_value(stop.get('max_probability'))} (the rule stops below "
+        f"{format_value(block.get('stop_probability'))}), mean P(violation) "
+        f"{format_value(stop.get('mean_probability'))}; first violation "
+        + (f"at test number {esc(str(first))}" if first else "none")
+        + ".</p>"
+    )
+    legend = (
+        '<p class="legend">Objective: the worst normalised excess of the measured torque over the set\'s '
+        "predicted interval on the test's samples (&gt; 0: the test falsifies the set), against the set when "
+        "the test ran and against the final set. A violating test's data join the training set and the set "
+        "is refitted (seed 001 §IV: tests chosen by Bayesian optimisation, stopped on the probability of a "
+        "failing test).</p>"
+    )
+    headers = ["#", "origin", "parameters", "P(violation) when chosen", "objective when run", "violated", "added"]
+    return words + table([*headers, "objective, final set"], rows) + legend
 
 
 def _set_words(raw: dict[str, Any], provenance: dict[str, Any], path: Path, missing: Sequence[Path]) -> str:
