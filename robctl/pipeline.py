@@ -186,7 +186,16 @@ def identification_step(
     uset = result.uset
     uset.provenance["report"] = {
         key: result.report[key]
-        for key in ("training", "validation", "mean_width", "disturbance", "warnings", "test_end", "generators", "select")
+        for key in (
+            "training",
+            "validation",
+            "mean_width",
+            "disturbance",
+            "warnings",
+            "test_end",
+            "generators",
+            "select",
+        )
         if key in result.report
     }
     set_path = _write_set(uset, exp.robot, out_dir, exp.spec.name)
@@ -230,9 +239,7 @@ def _check_plan(exp: Experiment) -> None:
             )
 
 
-def _fit_files(
-    exp: Experiment, train: list[Path], structure: Structure, held: list[Path]
-) -> IdentificationResult:
+def _fit_files(exp: Experiment, train: list[Path], structure: Structure, held: list[Path]) -> IdentificationResult:
     """`identify_files` with the spec's ``identification.fit``; an error names its ``identification.fit…`` key."""
     try:
         return identify_files(train, exp.robot, structure, exp.spec.identification.fit, held or None)
@@ -618,7 +625,9 @@ class _TestRunner:
         loaded, spec = exp.loaded, exp.spec
         where = f"identification (test {index})"
         try:
-            sub = test_spec(loaded, self.space.trajectory(x), test_seed(spec.seed, index), f"{loaded.filename}: {where}")
+            sub = test_spec(
+                loaded, self.space.trajectory(x), test_seed(spec.seed, index), f"{loaded.filename}: {where}"
+            )
             checked = spec_from_data(sub.data, None, sub.filename, loaded.base_dir, limits=loaded.limits)
             built = build_experiment(checked)
         except SpecError as err:

@@ -1,0 +1,247 @@
+"""``identification.select`` of a spec, end to end: each test a robctl run, the loop, the report (issue 25).
+
+The planted violation region (measured on planar2, 4 ms, tests of 0.02 rad
+amplitude, omega in [4, 30] rad/s): the driving loop is a lightly damped
+computed torque (kp 225, kd 3, so ζ = 0.1) on a nominal model with a 1 kg
+payload for the plant's 2.5 kg, so its tracking error ‖e‖ peaks near 13 rad/s
+(0.18 rad, against 0.04 at 4 rad/s and 0.1 above 17 rad/s); the true plant
+has an unmodelled error-dependent disturbance (``disturbance:
+error_polynomial``, 1e5 N·m/rad⁵ · ‖e‖⁵, seed 000's class of uncertainties
+bounded by a polynomial in the error norm) that is negligible except where
+‖e‖ is large. A set fitted to tests outside the band is violated from 11.6
+to 14.8 rad/s (objective up to +1.5) and nowhere else; without the
+disturbance no test of that sweep violates (max objective −0.07).
+
+Elastic joints (``unmodelled: elastic``) were measured first: with the
+link-side sensors of the driving loop, joints soft enough to resonate inside
+the space destabilise the loop, and stiff ones act only at the top of the
+frequency range, where the rigid plant's own extrapolation also violates a
+set fitted below it: no band the rigid plant does not have.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+
+import pytest
+import yaml
+
+from robctl.pipeline import run_spec
+from robctl.spec import load_spec
+
+BAND_RAD_S = (11.0, 15.0)
+"""Test frequencies where the planted disturbance violates a set fitted outside them (measured, module docstring)."""
+
+
+def select_spec(**select) -> dict:
+    """planar2 with the planted disturbance; an identification step of tests only (no excitation)."""
+    options = {
+        "kind": "bayesian",
+        "budget": 20,
+        "initial": 4,
+        "length_scale": 0.1,
+        "space": {
+            "trajectory": {
+                "kind": "sinusoid",
+                "offset": [0.0, 0.5],
+                "amplitude": [0.02, 0.02],
+                "phase": 0.0,
+                "duration": 2.0,
+            },
+            "bounds": {"omega": [4.0, 30.0]},
+        },
+    }
+    options.update(select)
+    controller = {"kind": "computed_torque", "kp": 225, "kd": 3}
+    return {
+        "name": "sel",
+        "seed": 3,
+        "robot": "planar2",
+        "uncertainty": {"payload": {"link": "tool", "mass": [0.0, 5.0]}},
+        "nominal": {"payload": 1.0},
+        "plant": {"payload": 2.5},
+        "disturbance": {"kind": "error_polynomial", "coefficients": [0, 0, 0, 0, 0, 1.0e5]},
+        "trajectory": {
+            "kind": "sinusoid",
+            "offset": [0.0, 0.5],
+            "amplitude": [0.3, 0.3],
+            "omega": 1.5,
+            "duration": 0.2,
+        },
+        "sensors": {"dt": 0.004, "torque_noise": 0.05, "position_noise": 1.0e-5},
+        "controller": controller,
+        "identification": {
+            "controller": controller,
+            "fit": {"structure": {"payload": {"link": "tool", "mass": [0.0, 5.0]}}, "safety_factor": 1.5},
+            "select": options,
+        },
+    }
+
+
+def _comparable(block: dict) -> dict:
+    """The select block without what depends on where and when it ran (file names)."""
+    block = copy.deepcopy(block)
+    for row in block["tests"]:
+        row.pop("file")
+    return block
+
+
+def test_the_loop_finds_the_planted_band_and_stops_below_p(write_spec, tmp_path):
+    outcome = run_spec(load_spec(write_spec(select_spec())), out_dir=tmp_path / "runs").identification
+    block = outcome.report["select"]
+    tests = block["tests"]
+    low, high = BAND_RAD_S
+    inside = [t for t in tests if low <= t["parameters"]["omega"] <= high]
+    # a test in the band violates the set of its time and its data join the training set; none outside does
+    assert any(t["violated"] and t["added"] for t in inside), tests
+    assert all(low <= t["parameters"]["omega"] <= high for t in tests if t["violated"]), tests
+    assert all(t["origin"] == "bayesian" for t in tests[block["initial"] :])
+    added = {t["file"] for t in tests if t["added"]}
+    assert added == {str(p) for p in outcome.train_files}
+    assert [str(p) for p in outcome.test_files] == [t["file"] for t in tests]
+    assert all(f"sel-identify-test{t['index']}-" in t["file"] for t in tests)
+    # the stop rule fired before the budget was spent, with the GP's max P(violation) below p
+    stop = block["stop"]
+    assert stop["reason"] == "probability" and stop["tests"] == len(tests) < block["budget"], stop
+    assert stop["max_probability"] < block["stop_probability"]
+    # the final set contains every test (each objective against it is <= 0)
+    assert all(t["objective"] <= 0 for t in tests), tests
+    assert outcome.training_containment == 1.0
+
+
+def test_a_test_has_its_own_seed_from_its_index():
+    from robctl.pipeline import test_seed
+
+    assert test_seed(3, 0) == test_seed(3, 0) != test_seed(3, 1)
+    assert len({test_seed(3, i) for i in range(20)}) == 20
+
+
+@pytest.mark.slow  # a local Dask cluster of two worker processes
+def test_results_do_not_depend_on_the_number_of_workers(write_spec, tmp_path, cli):
+    spec = write_spec(select_spec(batch=2, budget=10))
+    alone = run_spec(load_spec(spec), out_dir=tmp_path / "one").identification.report["select"]
+    result = cli("run", spec, "--workers", "2", "--json", "--out", tmp_path / "two")
+    assert result.exit_code == 0, result.stderr
+    assert "campaign" not in result.stderr  # --workers went to the tests, not to a campaign
+    two = json.loads(result.stdout)["identification"]["report"]["select"]
+    assert len(alone["tests"]) > alone["initial"]  # a round of two tests ran in parallel at least once
+    assert _comparable(alone) == _comparable(two)
+    assert all("/two/" in t["file"] for t in two["tests"])
+
+
+def test_run_json_and_terminal_table(write_spec, tmp_path, cli):
+    spec = write_spec(select_spec(budget=6))
+    result = cli("run", spec, "--json", "--out", tmp_path / "runs")
+    assert result.exit_code == 0, result.stderr
+    step = json.loads(result.stdout)["identification"]
+    block = step["report"]["select"]
+    assert {"kind", "budget", "dimensions", "tests", "rounds", "stop", "first_violation"} <= set(block)
+    assert step["test_files"] == [t["file"] for t in block["tests"]]
+    assert block["dimensions"] == [{"name": "omega", "low": 4.0, "high": 30.0, "unit": "rad/s"}]
+
+
+def test_the_tests_table_never_cuts_a_number_at_80_columns(write_spec, tmp_path):
+    from typer.testing import CliRunner
+
+    from robctl.cli import app
+    from robctl.metrics import format_value
+
+    spec = select_spec(budget=5)
+    spec["identification"]["select"]["space"]["trajectory"].pop("amplitude")
+    spec["identification"]["select"]["space"]["bounds"] = {
+        "omega": [4.0, 30.0],
+        "amplitude": [[0.0123456, 0.0234567], [0.0111111, 0.0199999]],
+    }
+    result = CliRunner().invoke(
+        app,
+        ["run", str(write_spec(spec)), "--out", str(tmp_path / "runs")],
+        env={"COLUMNS": "80"},
+        terminal_width=80,
+        catch_exceptions=False,
+    )
+    assert result.exit_code == 0, result.stderr
+    text = result.stdout
+    start = text.index("identification.select")
+    table = text[start : text.index("first violation", start)]
+    tokens = {t.strip("│┃") for line in table.splitlines() for t in line.split()}
+    outcome_files = sorted((tmp_path / "runs").glob("sel-identified-*.yaml"))
+    raw = yaml.safe_load(outcome_files[-1].read_text())
+    block = raw["provenance"]["report"]["select"]
+    assert len(block["tests"]) == 5
+    for t in block["tests"]:
+        for name, value in t["parameters"].items():
+            assert f"{name}={format_value(value)}" in tokens, (name, value, table)
+        if t["objective_when_run"] is not None:
+            assert format_value(t["objective_when_run"]) in tokens
+    assert format_value(block["stop"]["max_probability"]) in text.split()
+    assert "…" not in table and max(len(line.rstrip()) for line in table.splitlines()) <= 80
+
+
+def _line_of(text: str, key: str, after: str | None = None) -> int:
+    """1-based line of ``key:`` in ``text`` (the first after the line holding ``after:``)."""
+    lines = text.splitlines()
+    start = next(i for i, line in enumerate(lines) if f"{after}:" in line) if after else 0
+    return next(i for i, line in enumerate(lines) if i >= start and line.strip().startswith(f"{key}:")) + 1
+
+
+@pytest.mark.parametrize(
+    ("change", "key", "line_key", "hint"),
+    [
+        ({"space.bounds": {"omega": [44.0, 4.0]}}, "identification.select.space.bounds.omega", "omega", "low < high"),
+        ({"space.bounds": {"omegaa": [4.0, 44.0]}}, "identification.select.space.bounds.omegaa", "omegaa", "omega"),
+        ({"budget": 3, "initial": 4}, "identification.select", "select", "budget 3"),
+    ],
+    ids=["low-above-high", "unknown-parameter", "budget-below-initial"],
+)
+def test_a_bad_select_section_exits_2_naming_the_key_and_line(write_spec, tmp_path, cli, change, key, line_key, hint):
+    spec = select_spec()
+    select = spec["identification"]["select"]
+    for path, value in change.items():
+        if path == "space.bounds":
+            select["space"]["bounds"] = value
+        else:
+            select[path] = value
+    path = write_spec(spec)
+    text = path.read_text()
+    result = cli("run", path, "--out", tmp_path / "runs")
+    assert result.exit_code == 2, (result.exit_code, result.stderr)
+    err = result.stderr
+    assert key in err and hint in err, err
+    assert f"spec.yaml:{_line_of(text, line_key, 'select')}:" in err, err
+    assert "Traceback" not in err and len(err.splitlines()) <= 20
+    assert not list((tmp_path / "runs").glob("*-identify-test*"))  # refused before any test ran
+
+
+def test_neither_excitation_nor_select_is_refused_naming_the_excitation(write_spec, tmp_path, cli):
+    spec = select_spec()
+    del spec["identification"]["select"]
+    result = cli("run", write_spec(spec), "--out", tmp_path / "runs")
+    assert result.exit_code == 2
+    assert "identification.excitation" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_plants_without_an_excitation_are_refused(write_spec, tmp_path, cli):
+    spec = select_spec()
+    spec["identification"]["validation_plants"] = 2
+    result = cli("run", write_spec(spec), "--out", tmp_path / "runs")
+    assert result.exit_code == 2
+    assert "identification.validation_plants" in result.stderr and "excitation" in result.stderr
+
+
+def test_an_excitation_is_baseline_training_data(write_spec, tmp_path):
+    spec = select_spec(budget=5)
+    spec["identification"]["excitation"] = {
+        "kind": "sinusoid",
+        "offset": [0.0, 0.5],
+        "amplitude": [0.01, 0.01],
+        "omega": 10.0,
+        "duration": 2.0,
+    }
+    outcome = run_spec(load_spec(write_spec(spec)), out_dir=tmp_path / "runs").identification
+    baseline = [p for p in outcome.train_files if "-identify-train1-" in p.name]
+    assert len(baseline) == 1 and baseline[0] not in outcome.test_files
+    tests = outcome.report["select"]["tests"]
+    # with a baseline set, the initial tests are judged against it when they run
+    assert all(t["objective_when_run"] is not None for t in tests)
+    assert [row["file"] for row in outcome.report["data"]][0] == str(baseline[0])
