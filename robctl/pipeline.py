@@ -16,19 +16,22 @@ With ``identification.select`` (issue 25; seed 001 §IV: "choose test cases
 that bring the most probable improvements using Bayesian optimization") the
 training data are chosen by `robctl.identify.active.select_tests`: each test
 is one run of the driving controller on the spec's ``plant:`` with the test
-space's trajectory at the chosen point (`test_spec`), run as a campaign task
-(`robctl.campaign.run_tasks`: in process, on a local Dask cluster or on a
-scheduler), read back with the fit's filter, and the set refitted on the
-baseline (the excitation's collection runs, when given) and the tests whose
-data joined the training set.
+space's trajectory at the chosen point (`test_spec`), built as a campaign
+task (`robctl.campaign.RunTask`) and run by the caller's task runner
+(``robctl run`` passes `robctl.campaign.task_runner`: in process, on a local
+Dask cluster or on a scheduler; without one, each test runs here, in order),
+read back with the fit's filter, and the set refitted on the baseline (the
+excitation's collection runs, when given) and the tests whose data joined
+the training set. The pipeline never imports the campaign executor (which
+sits above it: campaigns aggregate with `robctl.compare`, which runs specs
+with `run_spec`).
 """
 
 from __future__ import annotations
 
-import contextlib
 import datetime as _dt
 import json
-import os
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -118,8 +121,7 @@ def run_spec(
     loaded: LoadedSpec,
     out_dir: Path = Path("runs"),
     progress: Progress | None = None,
-    workers: int = 1,
-    scheduler: str | None = None,
+    run_tasks: TaskRunner | None = None,
 ) -> SpecResult:
     """Run a loaded spec: its identification step if it has one, then every controller.
 
@@ -131,12 +133,11 @@ def run_spec(
         Directory of the run files, the collection runs and the identified set.
     progress : callable, optional
         ``progress(label, done, total)`` per run (collection runs included).
-    workers : int
-        With ``identification.select``: 1 runs each batch of tests in this
-        process, more on a local Dask cluster of this many workers.
-    scheduler : str, optional
-        With ``identification.select``: a Dask scheduler address
-        (``tcp://host:port``) whose workers run the tests (they must see ``out_dir``).
+    run_tasks : callable, optional
+        With ``identification.select``: ``run_tasks(tasks) -> records`` runs
+        a batch of tests (campaign tasks, `RunTask`) and returns their records in
+        task order, e.g. `robctl.campaign.task_runner` (Dask); default: each
+        test runs in this process (`run_test_tasks`).
 
     Raises
     ------
@@ -148,7 +149,7 @@ def run_spec(
     exp = build_experiment(loaded)
     outcome = None
     if exp.spec.identification is not None:
-        exp, outcome = identification_step(exp, out_dir, progress, workers, scheduler)
+        exp, outcome = identification_step(exp, out_dir, progress, run_tasks)
     return SpecResult(run_experiment(exp, out_dir, progress=progress), outcome)
 
 
@@ -156,8 +157,7 @@ def identification_step(
     exp: Experiment,
     out_dir: Path,
     progress: Progress | None = None,
-    workers: int = 1,
-    scheduler: str | None = None,
+    run_tasks: TaskRunner | None = None,
 ) -> tuple[Experiment, IdentificationOutcome]:
     """The ``identification:`` step of a spec: collect, fit, and hand back the experiment to run.
 
@@ -167,8 +167,7 @@ def identification_step(
     experiment returned with the identified set as its uncertainty and
     ``nominal:`` re-chosen from it. The true plant is untouched. With
     ``identification.select`` the training data are the excitation's runs
-    (when given) and the tests chosen by `select_step` (``workers``,
-    ``scheduler``: where they run).
+    (when given) and the tests chosen by `select_step` (``run_tasks``: how they run).
     """
     loaded, ident = exp.loaded, exp.spec.identification
     _check_plan(exp)
@@ -179,7 +178,7 @@ def identification_step(
     )
     tests: list[Path] = []
     if ident.select is not None:
-        result, added, tests = select_step(exp, structure, train, held, out_dir, progress, workers, scheduler)
+        result, added, tests = select_step(exp, structure, train, held, out_dir, progress, run_tasks)
         train = [*train, *added]
     else:
         result = _fit_files(exp, train, structure, held)
@@ -226,17 +225,10 @@ def identification_step(
 def _check_plan(exp: Experiment) -> None:
     """Without ``excitation`` (a ``select`` step of tests only) nothing collects on ``plants``/``validation_plants``."""
     ident = exp.spec.identification
-    if ident.excitation is not None:
-        return
-    for key, value in (("plants", ident.plants), ("validation_plants", ident.validation_plants)):
-        if value:
-            raise exp.loaded.locate(
-                SpecError(
-                    f"{key} are the plants the excitation is collected on: give identification.excitation "
-                    f"too, or drop {key} (the tests of identification.select run on the spec's plant:)",
-                    path=f"identification.{key}",
-                )
-            )
+    for key in [k for k in ("plants", "validation_plants") if getattr(ident, k)] if ident.excitation is None else []:
+        message = f"{key} are the plants the excitation is collected on: give identification.excitation too, "
+        message += f"or drop {key} (the tests of identification.select run on the spec's plant:)"
+        raise exp.loaded.locate(SpecError(message, path=f"identification.{key}"))
 
 
 def _fit_files(exp: Experiment, train: list[Path], structure: Structure, held: list[Path]) -> IdentificationResult:
@@ -487,6 +479,9 @@ def _write_set(uset: UncertaintySet, robot: Robot, out_dir: Path, name: str) -> 
 
 # -- identification.select: tests chosen by the loop, each a campaign task ---------------------------------
 
+TaskRunner = Callable[[Sequence[Any]], list[dict[str, Any]]]
+"""``run_tasks(tasks) -> records``: run campaign tasks (`RunTask`), their records (``status``, ``file``…) in task order."""
+
 TEST_STREAM = 3000
 """SeedSequence key of test i is ``[spec seed, TEST_STREAM + i]`` (train plants 1000 + i, validation 2000 + i)."""
 
@@ -503,17 +498,14 @@ def select_step(
     held: list[Path],
     out_dir: Path,
     progress: Progress | None = None,
-    workers: int = 1,
-    scheduler: str | None = None,
+    run_tasks: TaskRunner | None = None,
 ) -> tuple[IdentificationResult, list[Path], list[Path]]:
     """Choose, run and fit the tests of ``identification.select`` (`robctl.identify.active.select_tests`).
 
     Parameters
     ----------
-    exp : Experiment
-        The spec's experiment (its robot, ``plant:`` and ``identification``).
-    structure : Structure
-        The fit's generators and prior.
+    exp, structure : Experiment, Structure
+        The spec's experiment (robot, ``plant:``, ``identification``); the fit's generators and prior.
     baseline : list of Path
         Run files of the excitation's collection runs (training data from the start; may be empty).
     held : list of Path
@@ -522,28 +514,21 @@ def select_step(
         Where the tests' run files go (``<name>-identify-test<i>-<stamp>.h5``).
     progress : callable, optional
         ``progress("identify-tests", done, budget)`` after each batch.
-    workers, scheduler
-        Where the tests run (`robctl.campaign.run_tasks`): in process for one worker and no scheduler,
-        else a local Dask cluster of ``workers`` workers or the scheduler at ``scheduler``, opened once
-        for the whole loop.
+    run_tasks : callable, optional
+        ``run_tasks(tasks) -> records`` in task order (`robctl.campaign.task_runner`); default
+        `run_test_tasks` (in this process, in order).
 
     Returns
     -------
-    result : IdentificationResult
-        The final fit, its report with ``select`` (the loop's JSON block) and the tests' limit warnings.
-    added : list of Path
-        Run files of the tests whose data joined the training set, in test order.
-    tests : list of Path
-        Every test's run file, in test order.
+    result, added, tests : IdentificationResult, list of Path, list of Path
+        The final fit (its report with ``select``, the loop's JSON block, and the tests' limit warnings),
+        the run files of the tests whose data joined the training set, and every test's run file (test order).
 
     Raises
     ------
     SpecError
-        A bad ``identification.select`` section, a test that does not build
-        or run, or data that cannot be fitted, each naming its spec key and line.
+        A bad ``select`` section, a test that does not build or run, or data that cannot be fitted (key, line).
     """
-    from .campaign import run_tasks
-    from .campaign.cluster import DaskExecutor
     from .identify.active import build_space, select_tests
 
     loaded, ident = exp.loaded, exp.spec.identification
@@ -567,20 +552,15 @@ def select_step(
         attach_ingest(result.report, training, validation)
         return result
 
-    with contextlib.ExitStack() as stack:
-        executor = None
-        if scheduler is not None or workers > 1:
-            executor = stack.enter_context(DaskExecutor(workers, scheduler, out_dir))
+    def run_batch(points: list[np.ndarray], first_index: int) -> list[Samples]:
+        batch = tests.run(points, first_index, run_tasks or run_test_tasks)
+        if progress is not None:
+            progress("identify-tests", len(tests.files), ident.select.budget)
+        return batch
 
-        def run_batch(points: list[np.ndarray], first_index: int) -> list[Samples]:
-            batch = tests.run(points, first_index, lambda tasks: run_tasks(tasks, executor=executor))
-            if progress is not None:
-                progress("identify-tests", len(tests.files), ident.select.budget)
-            return batch
-
-        selection = select_tests(
-            space, ident.select, run_batch, fit, exp.robot, baseline_samples, lambda i: str(tests.files[i])
-        )
+    selection = select_tests(
+        space, ident.select, run_batch, fit, exp.robot, baseline_samples, lambda i: str(tests.files[i])
+    )
     result = selection.fit
     result.report["select"] = _plain(selection.report())
     result.report["warnings"] = list(result.report.get("warnings", [])) + tests.warnings + selection.warnings
@@ -660,22 +640,15 @@ class _TestRunner:
 
     def check(self, index: int, record: dict[str, Any]) -> None:
         """Refuse a test that did not end ``ok`` (as a collection run)."""
-        if record["status"] == RunStatus.OK:
-            return
-        if record["status"] == RunStatus.INTERRUPTED:
+        status, why = record["status"], record.get("error") or record.get("reason") or ""
+        if status == RunStatus.INTERRUPTED:
             raise KeyboardInterrupt
-        why = record.get("error") or record.get("reason") or ""
-        hint = (
-            " (driving controller too weak, or the test space too aggressive?)"
-            if record["status"] == RunStatus.DIVERGED
-            else ""
-        )
-        raise self.exp.loaded.locate(
-            SpecError(
-                f"identification test {index} ended {record['status']}{': ' + why if why else ''}{hint}",
-                path="identification.controller" if record["status"] == RunStatus.DIVERGED else "identification.select",
-            )
-        )
+        if status != RunStatus.OK:
+            diverged = status == RunStatus.DIVERGED
+            hint = " (driving controller too weak, or the test space too aggressive?)" if diverged else ""
+            message = f"identification test {index} ended {status}{': ' + why if why else ''}{hint}"
+            path = "identification.controller" if diverged else "identification.select"
+            raise self.exp.loaded.locate(SpecError(message, path=path))
 
     def read(self, path: Path, where: str) -> Samples:
         """A run file's samples, read with the fit's filter and stride (`prepare_samples`, as `identify_files`)."""
@@ -690,14 +663,33 @@ class _TestRunner:
             raise self.exp.loaded.locate(SpecError(f"{where}: {err.message}", path=_fit_path(err.path))) from None
 
 
+def run_test_tasks(tasks: Sequence[Any]) -> list[dict[str, Any]]:
+    """Run test tasks one after the other in this process (the default `TaskRunner`).
+
+    Each task's spec is built and run as `robctl.campaign.execute_task` does
+    (`spec_from_data`, `build_experiment`, `run_controller` with a fresh
+    controller), so its run file is the same whichever runner ran it. An
+    error is a record (``status: error``), as on the campaign executor.
+    """
+    from .spec import spec_from_data
+
+    records = []
+    for task in tasks:
+        record = {"index": task.index, "file": task.path, "status": RunStatus.ERROR, "error": "", "reason": ""}
+        try:
+            loaded = spec_from_data(
+                task.data, {}, task.filename, Path(task.base_dir) if task.base_dir else None, limits=task.limits
+            )
+            exp = build_experiment(loaded)
+            result = run_controller(exp, exp.make_controller(0), Path(task.path))
+        except SpecError as err:
+            record["error"] = f"SpecError: {'; '.join(err.errors)}"
+        else:
+            record.update(status=result.status, file=str(result.path), reason=result.reason)
+        records.append(record)
+    return records
+
+
 def _plain(value: Any) -> Any:
     """``value`` as plain JSON data (numpy scalars and arrays to floats and lists)."""
     return json.loads(json.dumps(value, default=lambda v: v.tolist() if hasattr(v, "tolist") else str(v)))
-
-
-def select_workers(requested: int | str, batch: int) -> int:
-    """Worker processes for a ``select`` step: ``requested``, or for ``"auto"`` one per core up to ``batch``."""
-    if requested != "auto":
-        return int(requested)
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    return max(1, min(cores, batch))

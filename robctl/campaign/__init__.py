@@ -74,7 +74,7 @@ from .plan import (
     plan_campaign,
     plant_seed_sequence,
 )
-from .run import CampaignResult, choose_workers, execute_tasks, run_campaign, run_tasks
+from .run import CampaignResult, choose_workers, execute_tasks, run_campaign, run_tasks, task_runner
 from .store import (
     CAMPAIGN_FILE,
     CampaignWriteError,
@@ -117,5 +117,6 @@ __all__ = [
     "read_campaign",
     "run_campaign",
     "run_tasks",
+    "task_runner",
     "write_campaign",
 ]

@@ -20,7 +20,7 @@ import math
 import os
 import time as _time
 import uuid
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -294,6 +294,24 @@ def execute_tasks(
     return False
 
 
+@contextlib.contextmanager
+def task_runner(
+    workers: int = 1, scheduler: str | None = None, directory: Path = Path(".")
+) -> Iterator[Callable[[Sequence[RunTask]], list[dict[str, Any]]]]:
+    """``run(tasks) -> records`` (`run_tasks`) on one executor kept open for every call (rounds of tasks).
+
+    In process for one worker and no scheduler; else a `DaskExecutor` (a
+    local cluster of ``workers`` workers, or the scheduler at ``scheduler``)
+    started on entry and closed on exit. ``directory``: where the runs write.
+    """
+    if scheduler is None and workers == 1:
+        yield lambda tasks: run_tasks(tasks, 1, None, directory)
+        return
+    Path(directory).mkdir(parents=True, exist_ok=True)
+    with DaskExecutor(workers, scheduler, directory) as executor:
+        yield lambda tasks: run_tasks(tasks, workers, scheduler, directory, executor)
+
+
 def run_tasks(
     tasks: Sequence[RunTask],
     workers: int = 1,
@@ -349,4 +367,4 @@ class _Saver:
                 raise
 
 
-__all__ = ["Batch", "CampaignResult", "choose_workers", "execute_tasks", "run_campaign", "run_tasks"]
+__all__ = ["Batch", "CampaignResult", "choose_workers", "execute_tasks", "run_campaign", "run_tasks", "task_runner"]

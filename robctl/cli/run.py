@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import os
 import sys
 import time
 from enum import Enum
@@ -105,7 +107,7 @@ def run(
     count = _workers(workers)
     # the first line, within the first second: before the imports (Pinocchio) and the robot load take seconds
     err_console.print(f"reading {spec} and loading its robot …", markup=False, highlight=False)
-    from ..pipeline import run_spec, select_workers
+    from ..pipeline import run_spec
     from ..spec import load_spec
 
     loaded = load_spec(spec, set_ or [], run_limits(max_memory, max_steps))
@@ -120,9 +122,15 @@ def run(
                 loaded, out, json_, samples, plants.value if plants else None, sweep or [], count, scheduler, resume
             )
         )
-    test_workers = select_workers(count, ident.select.batch) if selecting else 1
-    with sigterm_as_keyboard_interrupt(), _ProgressBar() as bar:
-        outcome = run_spec(loaded, out_dir=out, progress=bar.update, workers=test_workers, scheduler=scheduler)
+    with contextlib.ExitStack() as stack:
+        stack.enter_context(sigterm_as_keyboard_interrupt())
+        bar = stack.enter_context(_ProgressBar())
+        runner = None
+        if selecting:  # the tests of identification.select run on the campaign executor (robctl.campaign)
+            from ..campaign import task_runner
+
+            runner = stack.enter_context(task_runner(select_workers(count, ident.select.batch), scheduler, out))
+        outcome = run_spec(loaded, out_dir=out, progress=bar.update, run_tasks=runner)
     results, step = outcome.runs, outcome.identification  # step: robctl.pipeline.IdentificationOutcome
     for warning in dict.fromkeys(w for r in results for w in r.warnings):  # the reference past the URDF limits
         print_warning(warning)
@@ -541,3 +549,11 @@ def stop_line(block: dict[str, Any]) -> str:
         f"{format_value(stop.get('mean_probability'))}; first violation "
         + (f"at test number {first}" if first else "none")
     )
+
+
+def select_workers(requested: int | str, batch: int) -> int:
+    """Worker processes for a ``select`` step: ``requested``, or for ``"auto"`` one per core up to ``batch``."""
+    if requested != "auto":
+        return int(requested)
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    return max(1, min(cores, batch))
