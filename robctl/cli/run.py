@@ -263,8 +263,8 @@ def check_stages(loaded: LoadedSpec) -> tuple[Any, list[str], list[str]]:
     The robot first (everything needs it); then the uncertainty set and the
     trajectory, each on its own, so an error in one does not hide the
     other's; then the experiment (plant, nominal, durations, limits) from
-    them (`robctl.experiment.build_experiment` with these parts), and every
-    controller on its own.
+    them (`robctl.experiment.build_experiment` with these parts), every
+    controller on its own, and the test space of ``identification.select``.
 
     Returns
     -------
@@ -305,6 +305,10 @@ def check_stages(loaded: LoadedSpec) -> tuple[Any, list[str], list[str]]:
         return None, problems, ["the controllers (they need the experiment)"]
     for i in range(len(spec.controller_list)):
         attempt(lambda i=i: exp.make_controller(i))
+    if spec.identification is not None and spec.identification.select is not None:  # the test space's bounds
+        from ..identify.active import build_space
+
+        attempt(lambda: build_space(spec.identification.select.space, robot.n, "identification.select.space"))
     return (None if problems else exp), problems, []
 
 

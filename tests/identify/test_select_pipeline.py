@@ -245,3 +245,11 @@ def test_an_excitation_is_baseline_training_data(write_spec, tmp_path):
     # with a baseline set, the initial tests are judged against it when they run
     assert all(t["objective_when_run"] is not None for t in tests)
     assert [row["file"] for row in outcome.report["data"]][0] == str(baseline[0])
+
+
+def test_validate_checks_the_test_space(write_spec, cli):
+    spec = select_spec()
+    spec["identification"]["select"]["space"]["bounds"] = {"omega": [30.0, 4.0]}
+    result = cli("validate", write_spec(spec))
+    assert result.exit_code == 2
+    assert "identification.select.space.bounds.omega" in result.stderr and "Traceback" not in result.stderr
