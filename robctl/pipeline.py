@@ -538,7 +538,7 @@ def select_step(
         raise loaded.locate(err) from None
     out_dir.mkdir(parents=True, exist_ok=True)
     tests = _TestRunner(exp, space, out_dir)
-    baseline_samples = [tests.read(path, "identification.excitation") for path in baseline]
+    baseline_samples = [tests.read(path, "identification.excitation", "identification.excitation") for path in baseline]
 
     fit_options = ident.fit
     validation = tests.read_all(held, "identification.validation_plants") if held else None
@@ -610,6 +610,8 @@ class _TestRunner:
             )
             checked = spec_from_data(sub.data, None, sub.filename, loaded.base_dir, limits=loaded.limits)
             built = build_experiment(checked)
+            if index == 0:  # the driving controller's settings, once (an error names identification.controller)
+                built.make_controller(0)
         except SpecError as err:
             raise loaded.locate(SpecError(f"{where}: {err.message}", path=self._source(err.path))) from None
         self.warnings += [f"{where}: {w}" for w in built.limit_warnings]
@@ -650,17 +652,18 @@ class _TestRunner:
             path = "identification.controller" if diverged else "identification.select"
             raise self.exp.loaded.locate(SpecError(message, path=path))
 
-    def read(self, path: Path, where: str) -> Samples:
-        """A run file's samples, read with the fit's filter and stride (`prepare_samples`, as `identify_files`)."""
-        return self.read_all([path], where)
+    def read(self, path: Path, where: str, short: str = "identification.select.space") -> Samples:
+        """A run file's samples with the fit's filter (as `identify_files`); too short: an error naming ``short``."""
+        return self.read_all([path], where, short)
 
-    def read_all(self, paths: list[Path], where: str) -> Samples:
+    def read_all(self, paths: list[Path], where: str, short: str | None = None) -> Samples:
         """Run files' samples, concatenated in order (`prepare_samples`)."""
         fit = self.exp.spec.identification.fit
         try:
             return prepare_samples(paths, self.exp.robot, fit.filter, fit.stride)
         except SpecError as err:
-            raise self.exp.loaded.locate(SpecError(f"{where}: {err.message}", path=_fit_path(err.path))) from None
+            path = short if err.path is None and short else _fit_path(err.path)
+            raise self.exp.loaded.locate(SpecError(f"{where}: {err.message}", path=path)) from None
 
 
 def run_test_tasks(tasks: Sequence[Any]) -> list[dict[str, Any]]:

@@ -253,3 +253,19 @@ def test_validate_checks_the_test_space(write_spec, cli):
     result = cli("validate", write_spec(spec))
     assert result.exit_code == 2
     assert "identification.select.space.bounds.omega" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_errors_of_a_test_name_the_spec_key_they_come_from(write_spec, tmp_path, cli):
+    spec = select_spec()
+    spec["identification"]["controller"] = {"kind": "computed_torque", "kp": -5, "kd": 3}
+    path = write_spec(spec)
+    result = cli("run", path, "--out", tmp_path / "runs")
+    assert result.exit_code == 2 and "Traceback" not in result.stderr
+    assert "identification.controller.kp" in result.stderr and "test 0" in result.stderr, result.stderr
+    assert f"spec.yaml:{_line_of(path.read_text(), 'kp', 'identification')}:" in result.stderr
+    # a test too short for the fit's filter: the test space's key
+    spec = select_spec()
+    spec["identification"]["select"]["space"]["trajectory"]["duration"] = 0.4
+    result = cli("run", write_spec(spec, "short.yaml"), "--out", tmp_path / "short")
+    assert result.exit_code == 2 and "Traceback" not in result.stderr
+    assert "identification.select.space" in result.stderr and "too few samples" in result.stderr, result.stderr
