@@ -112,6 +112,7 @@ def paged_tables(
     width: int,
     sections: Sequence[int] = (),
     key_styles: Sequence[str | None] = (),
+    text_rows: Sequence[int] = (),
 ) -> list[Table]:
     """Tables of ``key`` columns then value columns, split into pages of value columns to fit ``width``.
 
@@ -131,16 +132,23 @@ def paged_tables(
         Row indices after which a section line is drawn.
     key_styles : sequence of str or None
         Style of each key column.
+    text_rows : sequence of int
+        Rows of free text (a run's ``reason``) whose value cells wrap
+        instead of widening their column.
 
     Notes
     -----
-    Value columns are as wide as their widest cell or header and never wrap
-    or truncate; the first key column (labels) wraps down to `LABEL_MIN`
-    (or the longest per-joint sub-row label, which never wraps).
+    Value columns are as wide as their widest cell or header (``text_rows``
+    aside) and never wrap or truncate a number; a free-text cell wraps in
+    its column, which takes the page's spare width; the first key column
+    (labels) wraps down to `LABEL_MIN` (or the longest per-joint sub-row
+    label, which never wraps).
     A page holds as many value columns as fit beside the key columns (at
     least one).
     """
-    value_widths = [max([_cell_len(h)] + [_cell_len(r[i]) for r in rows]) for i, h in enumerate(headers)]
+    texts = set(text_rows)
+    fixed_rows = [r for k, r in enumerate(rows) if k not in texts]
+    value_widths = [max([_cell_len(h)] + [_cell_len(r[i]) for r in fixed_rows]) for i, h in enumerate(headers)]
     key_widths = [max([_cell_len(h)] + [_cell_len(r[i]) for r in key_rows]) for i, h in enumerate(key_headers)]
     sub_rows = [_cell_len(r[0]) for r in key_rows if isinstance(r[0], str) and r[0].startswith("  ")]
     floor = max([LABEL_MIN] + sub_rows)  # a joint's sub-row label never wraps
@@ -170,8 +178,16 @@ def paged_tables(
                 )
             else:
                 table.add_column(header, no_wrap=True, min_width=key_widths[k], style=style)
+        wrapping = [i for i in columns if any(_cell_len(rows[k][i]) > value_widths[i] for k in texts)]
+        spare = max(0, width - fixed - sum(value_widths[i] + 2 for i in columns)) // max(1, len(wrapping))
         for i in columns:
-            table.add_column(headers[i], justify="right", no_wrap=True, min_width=value_widths[i])
+            table.add_column(
+                headers[i],
+                justify="right",
+                no_wrap=i not in wrapping,
+                min_width=value_widths[i],
+                max_width=value_widths[i] + spare if i in wrapping else None,
+            )
         for r, (keys, values) in enumerate(zip(key_rows, rows)):
             table.add_row(*keys, *[values[i] for i in columns], end_section=r in sections)
         tables.append(table)
@@ -294,7 +310,16 @@ def metrics_tables(
     if any(not s.get("plant_in_set", True) for s in summaries):
         key_rows.append([Text("plant outside the uncertainty set", "yellow"), ""])
         rows.append([Text("yes", "yellow") if not s.get("plant_in_set", True) else "no" for s in summaries])
-    return paged_tables(title, ["metric", "unit"], key_rows, list(names), rows, width, key_styles=[None, "dim"])
+    return paged_tables(
+        title,
+        ["metric", "unit"],
+        key_rows,
+        list(names),
+        rows,
+        width,
+        key_styles=[None, "dim"],
+        text_rows=[1] if any(reasons) else [],
+    )
 
 
 def metrics_table(summaries: Sequence[dict[str, Any]], names: Sequence[str], title: str = "") -> Table:

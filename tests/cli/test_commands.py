@@ -285,6 +285,28 @@ def test_no_number_is_cut_at_80_columns_in_run_compare_and_show(write_spec, tmp_
     assert [r["file"] for r in several["runs"]] == files
 
 
+def test_a_long_reason_wraps_and_leaves_the_labels_whole_at_80_columns():
+    """A diverged run's reason is free text: it wraps in its column instead of squeezing the metric labels away."""
+    from rich.console import Console
+
+    from robctl.cli.render import summary_table
+
+    joints = ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint"]
+    reason = "lost tracking (‖e‖ = 3.2 rad > simulation.max_error = 3.14159 rad)"
+    summary = {"status": "diverged", "rms_error_rad": 1.733, "rms_error_per_joint_rad": [3.7e-4, 0.0012, 0.0049, 1.7]}
+    out = io.StringIO()
+    Console(file=out, width=80, color_system=None).print(
+        summary_table([summary], ["pd"], joint_names=joints, reasons=[reason], width=80)
+    )
+    text = out.getvalue()
+    assert max(len(line.rstrip()) for line in text.splitlines()) <= 80
+    for label in ["status", "reason", "RMS ‖e‖", *joints]:
+        assert f" {label} " in text or f" {label}\n" in text, (label, text)
+    assert _tokens(reason) <= _tokens(text)  # every word of the reason, none cut
+    for value in ("3.700e-04", "0.0012", "0.0049", "1.7", "1.733"):
+        assert value in _tokens(text), (value, text)
+
+
 def test_per_joint_values_are_labelled_sub_rows_and_wide_tables_are_paged():
     from rich.console import Console
 
