@@ -7,6 +7,9 @@
 # inverse dynamics of seed 001 Sec. IV-A-1, same structure as RNC) with a small and
 # a larger boundary layer, and `computed_torque` (no robust term). Paper: max
 # tracking error 0.0016 rad (HC), 0.0042 (RNC), 0.007 (AMFC). See experiments/README.md.
+# The seed's step takes joint 3 to pi/2 rad, past the real arm's joint-3 range [-225, 45] deg
+# (the toolbox's qlim, in robots/puma560.urdf): `robctl validate` and `robctl run` warn of it.
+# The seed's simulation study ignores the range; robctl follows the seed, and the URDF the robot.
 name: mahmoud_hc_puma560
 description: seed 003 case 2, PUMA 560 (3 joints), nominal 80 % of actual, HC vs classical robust vs CT
 seed: 0

@@ -2,6 +2,9 @@
 # nominal model at 80 % of the actual parameters, tracking the critically damped
 # step reference of seed 003 (Mahmoud & Kotob), case 2:
 #   q_d,i(t) = (pi/2) [1 - (1 + 5 t) e^(-5 t)],  i = 1, 2, 3.
+# The seed's step takes joint 3 to pi/2 rad, past the real arm's joint-3 range [-225, 45] deg
+# (the toolbox's qlim, in robots/puma560.urdf): `robctl validate` and `robctl run` warn of it.
+# The seed's simulation study ignores the range; robctl follows the seed, and the URDF the robot.
 name: puma560_computed_torque
 description: seed 003 case-2 reference, computed torque on a nominal model at 80 % of actual
 seed: 0
