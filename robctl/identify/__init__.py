@@ -25,6 +25,10 @@ Modules, in the order the data flow through them:
 - `robctl.identify.report`: the identified set, containment checks on the
   set itself, the report, the test-end table, the YAML file;
 - `robctl.identify.fit`: `identify` and `identify_files`, the whole fit;
+- `robctl.identify.space`: the test space of active identification (`Space`);
+- `robctl.identify.active`: active identification (seed 001 §IV): the
+  falsification objective, the Gaussian process, the loop that chooses the
+  next test and stops on a probability of failure;
 - `robctl.identify.api`: `identify_data`, ``robctl identify`` as a function
   (``robctl.identify(paths, ...)`` of `robctl.api` calls it).
 
@@ -54,7 +58,8 @@ _EXPORTS = {
         "enforce_containment",
         "solve_conformance",
     ),
-    "active": ("Space", "SelectionResult", "ViolationModel", "build_space", "next_tests", "select_tests", "violation"),
+    "active": ("SelectionResult", "ViolationModel", "choose_tests", "next_tests", "select_tests", "violation"),
+    "space": ("Space", "build_space", "space_limit_violations"),
     "data": (
         "IngestedFile",
         "Log",
