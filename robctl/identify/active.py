@@ -368,6 +368,121 @@ Fit = Callable[[Samples], IdentificationResult]
 """``fit(training)``: the identification of the training samples."""
 
 
+class TestSelection:
+    """The loop's state, asked for tests and told their data (scikit-optimize's ask/tell): `select_tests` drives it.
+
+    ``ask(count)`` gives the next tests (`Choice`: the first ``options.initial``
+    from the scrambled Sobol sequence, then the model's or random choice, with
+    the model's `Assessment`); ``tell(choice_or_points, samples)`` records a
+    round of tests run with their data. The rule (seed 001 §IV; module
+    docstring for the choices):
+
+    - the baseline and the first round (the ``initial`` Sobol tests) are
+      fitted together;
+    - every later test is checked against the set fitted before its round; a
+      test that violates it (v > 0) joins the training set and the set is
+      refitted. A refit moves the set, so an earlier test that was inside may
+      now be outside: such a test joins the training set too and the set is
+      refitted again, until every test that falsifies the set is training
+      data. Tests that held stay out of the fit, so the model learns from
+      their objectives as from held-out tests;
+    - every test's objective is recomputed against each new set.
+
+    ``propose``/``status`` on a real robot replay the recorded tests through
+    the same object, so they apply exactly this rule.
+    """
+
+    __test__ = False  # not a pytest test class, despite its name
+
+    def __init__(
+        self, space: Space, options: SelectOptions, fit: Fit, robot: Robot, baseline: Sequence[Samples] = ()
+    ) -> None:
+        self.space, self.options, self._fit, self.robot = space, options, fit, robot
+        self.baseline = list(baseline)
+        self.tests: list[TestRecord] = []
+        self.data: list[Samples] = []
+        self.objectives: list[float] = []
+        self.training: list[Samples] = list(self.baseline)
+        self.result: IdentificationResult | None = None
+        self.rounds: list[dict[str, Any]] = []
+
+    def ask(self, count: int) -> Choice:
+        """The next ``count`` tests and the model's view of the tests so far (none before ``initial`` are told)."""
+        X = np.array([rec.x for rec in self.tests]).reshape(-1, self.space.d)
+        return choose_tests(self.space, self.options, X, np.array(self.objectives), count)
+
+    def tell(self, choice: Choice | np.ndarray, samples: Sequence[Samples], files: Sequence[str | None] = ()) -> None:
+        """Record a round of tests (a `Choice` from `ask`, or their points) with their data, in order."""
+        if isinstance(choice, Choice):
+            points, origin, chances = choice.points, choice.origin, choice.probabilities
+        else:
+            points, origin, chances = np.asarray(choice, dtype=float).reshape(-1, self.space.d), None, None
+        if len(points) != len(samples):
+            raise ValueError(f"{len(points)} tests told with {len(samples)} samples")
+        first = len(self.tests)
+        if self.result is None and self.baseline:
+            self.result = self._fit(concatenate_samples(self.baseline))
+        initial = first < self.options.initial  # the first round: fitted whole, checked against the baseline's set
+        added = []
+        for k, (x, s) in enumerate(zip(points, samples)):
+            v = None if self.result is None else violation(self.result.uset, self.robot, s)
+            joins = initial or (v is not None and v > 0)
+            rec = TestRecord(
+                first + k,
+                np.asarray(x, dtype=float),
+                origin or ("sobol" if initial else self.options.kind),
+                v,
+                v is not None and v > 0,
+                joins,
+                files[k] if k < len(files) else None,
+                None if chances is None else float(chances[k]),
+            )
+            self.tests.append(rec)
+            self.data.append(s)
+            self.objectives.append(math.nan if v is None else v)
+            if joins:
+                added.append(s)
+        if added:
+            self._refit(added)
+
+    def _refit(self, added: list[Samples]) -> None:
+        """Fit ``training + added``, then add every test still outside and fit again, until none is.
+
+        Terminates: each repetition adds at least one of the finitely many tests.
+        """
+        self.training += added
+        while True:
+            self.result = self._fit(concatenate_samples(self.training))
+            self.objectives = [violation(self.result.uset, self.robot, s) for s in self.data]
+            outside = [i for i, v in enumerate(self.objectives) if v > 0 and not self.tests[i].added]
+            if not outside:
+                return
+            for i in outside:
+                self.tests[i].added = True
+                self.training.append(self.data[i])
+
+    def record_round(self, assessment: Assessment) -> None:
+        """Keep the model's view after a round (``rounds`` of the report)."""
+        self.rounds.append(_round_row(self.space, len(self.tests), assessment))
+
+    def warnings(self) -> list[str]:
+        """Notes on the loop's settings (β = 1)."""
+        if self.result is not None and self.result.report.get("safety_factor") == 1.0:
+            return [
+                "safety factor β = 1: the fitted set touches its training tests, so P(violation) stays near 1/2 "
+                "beside them and the stop rule can hardly fire; use a safety factor > 1 (seed 001 §IV-D)"
+            ]
+        return []
+
+    def finish(self, reason: str) -> SelectionResult:
+        """The result: every test's objective against the final set, the stop (from the last round), the fit."""
+        for rec, v in zip(self.tests, self.objectives):
+            rec.objective = v
+        last = self.rounds[-1]
+        stop = {"reason": reason, "tests": len(self.tests), **{key: last[key] for key in last if key != "tests"}}
+        return SelectionResult(self.space, self.options, self.tests, self.rounds, stop, self.result, self.warnings())
+
+
 def select_tests(
     space: Space,
     options: SelectOptions,
@@ -377,20 +492,17 @@ def select_tests(
     baseline: Sequence[Samples] = (),
     files: Callable[[int], str | None] | None = None,
 ) -> SelectionResult:
-    """The active identification loop (seed 001 §IV; module docstring for the choices).
+    """The active identification loop (seed 001 §IV; the rule is `TestSelection`'s).
 
     1. Run ``options.initial`` scrambled-Sobol tests and fit the set to the
        baseline and all of them.
     2. Fit the Gaussian process to every test's objective against the current
-       set (`next_tests`); stop if its largest P(v > 0) over the space is below
+       set; stop if its largest P(v > 0) over the space is below
        ``options.stop_probability``.
     3. Run the next ``options.batch`` tests (``bayesian``: the model's choice;
        ``random``: uniform draws) — ``run_batch`` may run them in parallel.
-    4. A test that violates the set (v > 0) joins the training set; the set is
-       refitted and every test's objective recomputed against it. A refit
-       moves the set, so an earlier test that was inside may now be outside:
-       such a test joins the training set too, and the set is refitted again,
-       until every test that falsifies the set is training data.
+    4. A test that violates the set joins the training set and the set is
+       refitted (`TestSelection.tell`).
     5. Repeat from 2 until the budget is spent; the model is fitted and
        assessed once more at the end, so ``stop`` always says what it predicts.
 
@@ -415,82 +527,25 @@ def select_tests(
         Deterministic given its inputs: it depends on the tests' data, never
         on the order in which ``run_batch`` finished them.
     """
-    base = list(baseline)
-    points = space.sobol(options.initial, options.seed)
-    data = run_batch(list(points), 0)
-    baseline_set = fit(concatenate_samples(base)).uset if base else None
-    tests = []
-    for i, (x, s) in enumerate(zip(points, data)):
-        v = None if baseline_set is None else violation(baseline_set, robot, s)
-        tests.append(TestRecord(i, x, "sobol", v, v is not None and v > 0, True, files(i) if files else None))
-    training = base + list(data)
-    result, objectives = _refit(tests, data, training, [], fit, robot)
-    rounds: list[dict[str, Any]] = []
-    reason = "budget"
+    selection = TestSelection(space, options, fit, robot, baseline)
+    count = options.initial
     while True:
-        count = min(options.batch, options.budget - len(tests))
-        choice = choose_tests(space, options, np.array([rec.x for rec in tests]), np.array(objectives), count)
-        rounds.append(_round_row(space, len(tests), choice.assessment))
-        if choice.assessment.stop:
-            reason = "probability"
-            break
+        choice = selection.ask(count)
+        if choice.assessment is not None:
+            selection.record_round(choice.assessment)
+            if choice.assessment.stop:
+                return selection.finish("probability")
         if count <= 0:
-            break
-        first = len(tests)
-        new = run_batch(list(choice.points), first)
-        added = []
-        for k, (x, s) in enumerate(zip(choice.points, new)):
-            v = violation(result.uset, robot, s)
-            chance = None if choice.probabilities is None else float(choice.probabilities[k])
-            tests.append(
-                TestRecord(first + k, x, choice.origin, v, v > 0, v > 0, files(first + k) if files else None, chance)
-            )
-            data.append(s)
-            objectives.append(v)
-            if v > 0:
-                added.append(s)
-        if added:
-            result, objectives = _refit(tests, data, training, added, fit, robot)
-    for rec, v in zip(tests, objectives):
-        rec.objective = v
-    last = rounds[-1]
-    stop = {"reason": reason, "tests": len(tests), **{key: last[key] for key in last if key != "tests"}}
-    notes = []
-    if result.report.get("safety_factor") == 1.0:
-        notes.append(
-            "safety factor β = 1: the fitted set touches its training tests, so P(violation) stays near 1/2 beside "
-            "them and the stop rule can hardly fire; use a safety factor > 1 (seed 001 §IV-D)"
-        )
-    return SelectionResult(space, options, tests, rounds, stop, result, notes)
-
-
-def _refit(
-    tests: list[TestRecord],
-    data: list[Samples],
-    training: list[Samples],
-    added: list[Samples],
-    fit: Fit,
-    robot: Robot,
-) -> tuple[IdentificationResult, list[float]]:
-    """Fit ``training + added`` (appended in place), then add every test still outside and fit again, until none.
-
-    Returns the fit and every test's objective against its set. Terminates:
-    each repetition adds at least one of the finitely many tests.
-    """
-    training += added
-    while True:
-        result = fit(concatenate_samples(training))
-        objectives = [violation(result.uset, robot, s) for s in data]
-        outside = [i for i, v in enumerate(objectives) if v > 0 and not tests[i].added]
-        if not outside:
-            return result, objectives
-        for i in outside:
-            tests[i].added = True
-            training.append(data[i])
+            return selection.finish("budget")
+        first = len(selection.tests)
+        samples = run_batch(list(choice.points), first)
+        selection.tell(choice, samples, [files(first + k) if files else None for k in range(len(samples))])
+        count = min(options.batch, options.budget - len(selection.tests))
 
 
 __all__ = [
     "Assessment",
+    "TestSelection",
     "Choice",
     "Dimension",
     "SelectionResult",
