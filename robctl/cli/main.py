@@ -12,7 +12,7 @@ import typer
 from .. import __version__
 from . import check as check_cmd
 from . import compare as compare_cmd
-from . import identify as identify_cmd
+from . import identify_active as identify_group
 from . import inspect as inspect_cmds
 from . import plot as plot_cmd
 from . import report as report_cmd
@@ -52,10 +52,10 @@ for _name, _func in (
     ("compare", compare_cmd.compare),
     ("plot", plot_cmd.plot),
     ("report", report_cmd.report),
-    ("identify", identify_cmd.identify),
     ("check-controller", check_cmd.check_controller),
 ):
     app.command(_name, cls=FlagCommand)(_func)
+app.add_typer(identify_group.app, name="identify")  # `robctl identify DATA...` is its default command, the fit
 
 
 def main() -> None:

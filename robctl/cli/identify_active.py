@@ -1,0 +1,676 @@
+"""``robctl identify propose`` and ``robctl identify status``: active identification on a real robot.
+
+Source: seeds/001_061f90cfaac33ab3.txt (Giusti, Liu, Althoff), §IV, before
+Fig. 6: "choose test cases that bring the most probable improvements using
+Bayesian optimization. The resulting Gaussian process model is then also
+used as a test end criterion by defining a lower threshold for the
+probability of a failing test case". robctl cannot run a test on the user's
+robot, so the loop of `robctl.identify.active.select_tests` is cut at the
+robot: ``propose`` fits the set on the data so far, asks
+`robctl.identify.active.next_tests` for the next test and writes it
+(``next.yaml``: a trajectory spec and a ``test:`` block; ``next.csv``: the
+reference q, q̇, q̈ at the robot's rate); the user runs it and calls
+``propose`` again with ``--test next.yaml=LOG``. ``status`` prints the tests
+and the Gaussian process's probability of a failing test (the stop rule).
+
+``robctl identify`` stays the fit (`robctl.cli.identify.identify`):
+`DefaultCommandGroup` sends any first argument that is not ``propose``,
+``status`` or ``fit`` to the fit, so ``robctl identify DATA... [options]``
+works as before.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+import typer
+from rich.table import Table
+
+from ..errors import SpecError
+from .common import EXIT_OK, FlagCommand, FlagGroup, err_console, handles_errors, out_console, print_json
+from .identify import DATA_ARG, _data_options, _options, _sigterm_as_interrupt
+from .identify import identify as fit_command
+from .render import format_value
+
+DEFAULT_COMMAND = "fit"
+"""The subcommand ``robctl identify ARG...`` runs when ARG is not a subcommand's name."""
+PROPOSAL_ORIGINS = ("sobol", "bayesian", "random")
+
+
+class DefaultCommandGroup(FlagGroup):
+    """A group that runs `DEFAULT_COMMAND` when the first argument is not one of its commands.
+
+    ``robctl identify DATA... [options]`` is ``robctl identify fit DATA...``;
+    ``robctl identify propose ...`` and ``status ...`` are the subcommands.
+    A data file named like a subcommand is given as ``./propose``. With no
+    argument the fit runs (and says that DATA is missing, exit 2, as before
+    the group). ``--help`` shows the subcommands, then the fit's help.
+    """
+
+    def parse_args(self, ctx: Any, args: list[str]) -> list[str]:
+        help_names = set(self.get_help_option_names(ctx))
+        if not args or (args[0] not in self.commands and args[0] not in help_names):
+            args = [DEFAULT_COMMAND, *args]
+        return super().parse_args(ctx, args)
+
+    def format_help(self, ctx: Any, formatter: Any) -> None:
+        super().format_help(ctx, formatter)
+        command = self.commands[DEFAULT_COMMAND]
+        with command.make_context(DEFAULT_COMMAND, ["--help"], parent=ctx, resilient_parsing=True) as sub:
+            command.format_help(sub, formatter)
+
+
+def sha256_of_space(space: Any) -> str:
+    """sha256 of a test space (`robctl.identify.TestSpace`): its validated mapping as canonical JSON.
+
+    Comments, key order and formatting of SPACE.yaml do not change it, nor do
+    the loop's settings (budget, batch, stop_probability, seed); any change
+    of the trajectory family or of a bound does.
+    """
+    text = json.dumps(space.model_dump(mode="json"), sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def load_select_options(path: Path, robot: Any) -> tuple[Any, Any, str]:
+    """SPACE.yaml as (`SelectOptions`, built `Space`, space sha256); errors name the key and line of the file."""
+    from pydantic import ValidationError
+
+    from ..identify.active import build_space
+    from ..identify.spec import SelectOptions
+    from ..specio import load_yaml, validation_error_to_spec_error
+    from ..yamlio import line_for
+
+    data, marks = load_yaml(path)
+    if not isinstance(data, dict):
+        raise SpecError(
+            "not a test-space file: give a mapping with space: {trajectory: ..., bounds: ...} "
+            "(the keys of a spec's identification.select)",
+            file=str(path),
+        )
+    try:
+        options = SelectOptions.model_validate(data)
+    except ValidationError as err:
+        raise validation_error_to_spec_error(err, marks, str(path), model=SelectOptions) from None
+    try:
+        space = build_space(options.space, robot.n, where="space")
+    except SpecError as err:
+        keys = [part for part in (err.path or "").replace("[", ".").replace("]", "").split(".") if part]
+        loc = [int(part) if part.isdigit() else part for part in keys]
+        raise SpecError(err.message, path=err.path, file=str(path), line=line_for(marks, loc)) from None
+    return options, space, sha256_of_space(options.space)
+
+
+@dataclass
+class RobotTest:
+    """One test run on the robot: its proposal file, the log recorded when it ran, what the proposal says."""
+
+    proposal: Path
+    log: Path
+    index: int
+    x: Any
+    origin: str
+    probability: float | None
+    created: str
+    key: str
+
+
+def parse_test_option(item: str) -> tuple[Path, Path]:
+    """``PROPOSAL.yaml=LOG`` of ``--test`` as two existing paths (split at the first ``=`` after a .yaml/.yml)."""
+    cut = -1
+    for suffix in (".yaml=", ".yml="):
+        at = item.lower().find(suffix)
+        if at >= 0 and (cut < 0 or at < cut):
+            cut = at + len(suffix) - 1
+    if cut < 0:
+        cut = item.find("=")
+    if cut <= 0 or cut == len(item) - 1:
+        raise SpecError(
+            f"--test {item!r}: give PROPOSAL=LOG, the proposal file (next.yaml) and the log recorded when "
+            "it ran, e.g. --test next.yaml=run5.csv",
+            path="--test",
+        )
+    proposal, log = Path(item[:cut]), Path(item[cut + 1 :])
+    for path in (proposal, log):
+        if not path.exists():
+            raise SpecError(f"--test {item!r}: {path} does not exist", path="--test")
+    return proposal, log
+
+
+def read_proposal(path: Path, log: Path, space: Any, space_sha: str) -> RobotTest:
+    """A proposal file written by ``propose`` as a `RobotTest`; refused (naming the file) if of another space."""
+    import numpy as np
+
+    from ..specio import load_yaml
+    from ..yamlio import line_for
+
+    data, marks = load_yaml(path)
+    test = data.get("test") if isinstance(data, dict) else None
+    if not isinstance(test, dict):
+        raise SpecError("not a proposal of robctl identify propose (no test: block)", path="--test", file=str(path))
+
+    def need(key: str, kind: type | tuple[type, ...]) -> Any:
+        value = test.get(key)
+        if not isinstance(value, kind) or isinstance(value, bool):
+            line = line_for(marks, ("test", key))
+            raise SpecError(f"missing or not a {getattr(kind, '__name__', 'value')}", f"test.{key}", str(path), line)
+        return value
+
+    sha = need("space_sha256", str)
+    if sha != space_sha:
+        raise SpecError(
+            f"a proposal of another test space (space_sha256 {sha[:12]}…, --space's is {space_sha[:12]}…): "
+            "tests of different spaces are never mixed; give the SPACE.yaml it was proposed from",
+            path="test.space_sha256",
+            file=str(path),
+            line=line_for(marks, ("test", "space_sha256")),
+        )
+    index = need("index", int)
+    parameters = need("parameters", dict)
+    names = [dim.name for dim in space.dimensions]
+    if sorted(parameters) != sorted(names):
+        raise SpecError(
+            f"parameters {sorted(parameters)} are not the space's dimensions {names}",
+            "test.parameters",
+            str(path),
+            line_for(marks, ("test", "parameters")),
+        )
+    try:
+        x = np.array([float(parameters[name]) for name in names])
+    except (TypeError, ValueError):
+        raise SpecError(
+            "a parameter is not a number", "test.parameters", str(path), line_for(marks, ("test", "parameters"))
+        ) from None
+    origin = need("origin", str)
+    probability = test.get("probability")
+    created = str(test.get("created", ""))
+    key = hashlib.sha256(json.dumps([index, names, x.tolist(), origin, created]).encode()).hexdigest()
+    return RobotTest(path, log, index, x, origin, probability, created, key)
+
+
+def read_tests(items: list[str], space: Any, space_sha: str) -> list[RobotTest]:
+    """The ``--test`` options as `RobotTest` in index order; the same proposal (or proposal file) twice is refused."""
+    tests, seen = [], {}
+    for item in items:
+        proposal, log = parse_test_option(item)
+        test = read_proposal(proposal, log, space, space_sha)
+        for key in (str(proposal.resolve()), test.key):
+            if key in seen:
+                raise SpecError(
+                    f"{proposal}: the same proposal as {seen[key]} (test {test.index}): each test is given once",
+                    path="--test",
+                )
+            seen[key] = proposal
+        tests.append(test)
+    return sorted(tests, key=lambda test: (test.index, test.created))
+
+
+def samples_of(samples: Any, k: int) -> Any:
+    """The samples of the ``k``-th file of ``samples`` (a `robctl.identify.Samples`)."""
+    from ..identify.data import Samples
+
+    mine = samples.segment == k
+    rows = [row for row in samples.segments if row["file"] == samples.files[k]["file"]]
+    return Samples(
+        samples.t[mine],
+        samples.q[mine],
+        samples.dq[mine],
+        samples.ddq[mine],
+        samples.tau[mine],
+        samples.segment[mine] * 0,
+        [samples.files[k]],
+        rows,
+    )
+
+
+@dataclass
+class State:
+    """What both subcommands compute: the robot, the space, the tests, the set fitted on everything and the GP."""
+
+    robot: Any
+    options: Any
+    space: Any
+    space_sha: str
+    tests: list[RobotTest]
+    result: Any  # IdentificationResult on DATA + every test log, or None (no data yet)
+    objectives: Any  # (k,) each test's objective against `result`'s set
+    rate_hz: float | None
+
+
+def gather(
+    data: list[Path] | None,
+    space_file: Path,
+    test_items: list[str] | None,
+    robot_ref: str | None,
+    structure: str | None,
+    fit_options: Any,
+    ingest: Any,
+    topic: str,
+) -> State:
+    """Read SPACE.yaml and the tests, fit the set on DATA + every test log, the tests' objectives against it."""
+    import importlib
+
+    import numpy as np
+
+    ident = importlib.import_module("robctl.identify")
+    from ..identify.active import violation
+
+    data = list(data or [])
+    logs_given = data + [parse_test_option(item)[1] for item in test_items or []]
+    if not logs_given and robot_ref is None:
+        raise SpecError("give the robot: --robot NAME|URDF (no data yet)", path="--robot")
+    robot = ident.resolve_data_robot(logs_given, robot_ref)
+    options, space, space_sha = load_select_options(space_file, robot)
+    tests = read_tests(list(test_items or []), space, space_sha)
+    paths = data + [test.log for test in tests]
+    result, objectives, rate = None, np.empty(0), ingest.rate_hz
+    if paths:
+        result = ident.identify_files(paths, robot, ident.load_structure(structure, robot), fit_options, topic=topic, data=ingest)
+        train = result.training
+        objectives = np.array(
+            [violation(result.uset, robot, samples_of(train, len(data) + i)) for i in range(len(tests))]
+        )
+        if rate is None:
+            steps = [row["stamps"]["median_step_s"] for row in train.files if row.get("stamps", {}).get("median_step_s")]
+            rate = float(1.0 / np.median(steps)) if steps else None
+    return State(robot, options, space, space_sha, tests, result, objectives, rate)
+
+
+def objectives_when_run(
+    state: State, data: list[Path], structure: str | None, fit_options: Any, ingest: Any, topic: str
+) -> list[float | None]:
+    """Each test's objective against the set fitted on DATA and the tests before it (None: no data before it)."""
+    import importlib
+
+    ident = importlib.import_module("robctl.identify")
+    from ..identify.active import violation
+
+    values: list[float | None] = []
+    for i, test in enumerate(state.tests):
+        before = list(data) + [earlier.log for earlier in state.tests[:i]]
+        if not before:
+            values.append(None)
+            continue
+        result = ident.identify_files(
+            before, state.robot, ident.load_structure(structure, state.robot), fit_options, topic=topic, data=ingest
+        )
+        mine = ident.prepare_samples([test.log], state.robot, fit_options.filter, fit_options.stride, topic, ingest)
+        values.append(float(violation(result.uset, state.robot, mine)))
+    return values
+
+
+def assessment_of(state: State) -> tuple[Any, Any, Any]:
+    """(X (k, d), y (k,), the GP's `Assessment` or None) of the tests so far."""
+    import numpy as np
+
+    from ..identify.active import ViolationModel
+
+    X = np.array([test.x for test in state.tests]).reshape(len(state.tests), len(state.space.dimensions))
+    y = np.asarray(state.objectives, dtype=float)
+    if len(state.tests) < state.options.initial:
+        return X, y, None
+    model = ViolationModel(state.space, state.options.seed).fit(X, y)
+    return X, y, model.assess(state.options.stop_probability)
+
+
+def status_report(state: State, assessment: Any, when_run: list[float | None] | None = None) -> dict[str, Any]:
+    """The tests and the stop rule as JSON-ready data (the fields of `SelectionResult.report`)."""
+    opts = state.options
+    tests = []
+    for i, test in enumerate(state.tests):
+        row = {
+            "index": test.index,
+            "origin": test.origin,
+            "parameters": state.space.parameters(test.x),
+            "objective": float(state.objectives[i]),
+            "proposal": str(test.proposal),
+            "file": str(test.log),
+            "probability_when_chosen": test.probability,
+        }
+        if when_run is not None:
+            row["objective_when_run"] = when_run[i]
+            row["violated"] = None if when_run[i] is None else bool(when_run[i] > 0)
+        tests.append(row)
+    stop: dict[str, Any] = {"holds": False, "reason": None, "tests": len(tests)}
+    if assessment is not None:
+        stop.update(
+            holds=bool(assessment.stop),
+            reason="probability" if assessment.stop else None,
+            max_probability=float(assessment.max_probability),
+            mean_probability=float(assessment.mean_probability),
+            argmax=state.space.parameters(assessment.argmax),
+        )
+    if not stop["holds"] and len(tests) >= opts.budget:
+        stop.update(holds=True, reason="budget")
+    return {
+        "kind": opts.kind,
+        "budget": opts.budget,
+        "initial": opts.initial,
+        "batch": opts.batch,
+        "stop_probability": opts.stop_probability,
+        "seed": opts.seed,
+        "robot": state.robot.name,
+        "space_sha256": state.space_sha,
+        "dimensions": [
+            {"name": dim.name, "low": dim.low, "high": dim.high, "unit": dim.unit} for dim in state.space.dimensions
+        ],
+        "tests": tests,
+        "stop": stop,
+    }
+
+
+def proposal_paths(out: Path, count: int) -> list[tuple[Path, Path]]:
+    """(YAML, CSV) of each proposal: ``out`` and ``out``'s .csv, or ``<stem>-1.yaml`` … ``<stem>-b.yaml`` (batch b)."""
+    stems = [out.stem] if count == 1 else [f"{out.stem}-{k + 1}" for k in range(count)]
+    suffix = out.suffix or ".yaml"
+    return [(out.with_name(stem + suffix), out.with_name(stem + ".csv")) for stem in stems]
+
+
+def reference_csv(trajectory: Any, joints: list[str], rate_hz: float) -> tuple[str, Any, Any]:
+    """The reference t, q, q̇, q̈ of ``trajectory`` (a `TrajectorySpec`) at ``rate_hz``: (CSV text, t, `Reference`).
+
+    t_k = k / rate_hz for k = 0 … ⌊duration · rate_hz⌋, s; q rad, q̇ rad/s,
+    q̈ rad/s² (m, m/s, m/s² at a prismatic joint), each printed with 17
+    significant digits (read back bit for bit).
+    """
+    import numpy as np
+
+    from ..trajectories import build_trajectory
+
+    traj = build_trajectory(trajectory, len(joints))
+    count = int(np.floor(traj.duration * rate_hz + 1e-9)) + 1
+    t = np.arange(count) / rate_hz
+    ref = traj.evaluate(t)
+    header = ["t", *[f"{kind}_{joint}" for kind in ("q", "dq", "ddq") for joint in joints]]
+    table = np.column_stack([t, ref.q, ref.dq, ref.ddq])
+    lines = [",".join(header)] + [",".join(f"{value:.17g}" for value in row) for row in table]
+    return "\n".join(lines) + "\n", t, ref
+
+
+def proposal_document(
+    state: State, x: Any, index: int, origin: str, probability: float | None, space_file: Path, csv: Path
+) -> tuple[dict[str, Any], Any]:
+    """next.yaml's data (``trajectory:`` and ``test:``) and the validated `TrajectorySpec` of the test at ``x``."""
+    from pydantic import TypeAdapter
+
+    from ..trajectories import TrajectorySpec
+
+    trajectory = state.space.trajectory(x)
+    spec = TypeAdapter(TrajectorySpec).validate_python(trajectory)
+    document = {
+        "trajectory": _plain(trajectory),
+        "test": {
+            "index": int(index),
+            "parameters": {name: float(value) for name, value in state.space.parameters(x).items()},
+            "origin": origin,
+            "probability": None if probability is None else float(probability),
+            "space": str(space_file),
+            "space_sha256": state.space_sha,
+            "robot": state.robot.name,
+            "rate_hz": float(state.rate_hz),
+            "csv": csv.name,
+            "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        },
+    }
+    return document, spec
+
+
+def _plain(value: Any) -> Any:
+    """Numpy scalars and arrays in a trajectory mapping as plain floats and lists (YAML-ready)."""
+    from ..plain import to_plain
+
+    return to_plain(value)
+
+
+OPTIONAL_DATA_ARG = typer.Argument(
+    None,
+    help="baseline logs fitted with the tests' (formats as robctl identify: run files, bags, CSV); "
+    "none before the first test",
+    exists=True,
+    readable=True,
+)
+SPACE_OPT = typer.Option(
+    ...,
+    "--space",
+    exists=True,
+    dir_okay=False,
+    help="the test space: a mapping as a spec's identification.select "
+    "(space: {trajectory: ..., bounds: ...}, kind, budget, initial, batch, stop_probability, seed)",
+)
+TEST_OPT = typer.Option(
+    None,
+    "--test",
+    metavar="PROPOSAL=LOG",
+    help="an earlier proposal (next.yaml) and the log recorded when it ran on the robot; repeatable",
+)
+ROBOT_OPT = typer.Option(None, "--robot", help="robot name or URDF (default: the run files')")
+STRUCTURE_OPT = typer.Option(
+    None, "--structure", help="'box' (default), an uncertainty YAML or a spec: the structure and prior (as identify)"
+)
+RATE_OPT = typer.Option(
+    None,
+    "--rate",
+    help="the robot's rate, Hz: the logs are resampled onto it and next.csv written at it (default: the logs' median)",
+)
+MAX_GAP_OPT = typer.Option(None, "--max-gap", help="a longer step splits a log into segments, s")
+DROP_OPT = typer.Option(False, "--drop-nonfinite", help="drop samples with NaN or Inf (a gap) instead of refusing")
+EFFORT_OPT = typer.Option("torque", "--effort", help="torque (N·m) | current (A, times --torque-per-amp)")
+GAIN_OPT = typer.Option(None, "--torque-per-amp", help="JOINT=GAIN, signed N·m/A; repeatable")
+CUTOFF_OPT = typer.Option(10.0, "--cutoff", help="zero-phase low-pass cut-off, Hz")
+FILTER_OPT = typer.Option("butterworth", "--filter", help="butterworth | savgol")
+NORM_OPT = typer.Option(1, "--norm", help="1: summed width (LP); 2: summed squared width (QP)")
+BETA_OPT = typer.Option(1.0, "--safety-factor", help="β ≥ 1: enlarge the fitted set (the tests are checked against it)")
+TOPIC_OPT = typer.Option("/joint_states", "--topic", help="ROS 2 bags: the JointState topic")
+JSON_OPT = typer.Option(False, "--json", help="print the report as JSON on stdout")
+
+
+def _setup(
+    data: list[Path] | None,
+    space: Path,
+    test: list[str] | None,
+    robot: str | None,
+    structure: str | None,
+    norm: int,
+    safety_factor: float,
+    cutoff: float,
+    filter_: str,
+    rate: float | None,
+    max_gap: float | None,
+    drop_nonfinite: bool,
+    effort: str,
+    torque_per_amp: list[str] | None,
+    topic: str,
+) -> tuple[State, Any, Any]:
+    fit_options = _options(norm, safety_factor, cutoff, filter_, 1, 0)
+    ingest = _data_options(rate, max_gap, None, drop_nonfinite, effort, torque_per_amp)
+    return gather(data, space, test, robot, structure, fit_options, ingest, topic), fit_options, ingest
+
+
+@handles_errors
+@_sigterm_as_interrupt
+def propose(
+    data: list[Path] | None = OPTIONAL_DATA_ARG,
+    space: Path = SPACE_OPT,
+    out: Path = typer.Option(
+        ...,
+        "--out",
+        dir_okay=False,
+        help="the proposal (trajectory spec + test block); its reference next.csv beside it "
+        "(batch b > 1: OUT-1.yaml … OUT-b.yaml and their CSVs)",
+    ),
+    test: list[str] | None = TEST_OPT,
+    force: bool = typer.Option(False, "--force", help="overwrite the proposal files if they exist"),
+    robot: str | None = ROBOT_OPT,
+    structure: str | None = STRUCTURE_OPT,
+    norm: int = NORM_OPT,
+    safety_factor: float = BETA_OPT,
+    cutoff: float = CUTOFF_OPT,
+    filter_: str = FILTER_OPT,
+    rate: float | None = RATE_OPT,
+    max_gap: float | None = MAX_GAP_OPT,
+    drop_nonfinite: bool = DROP_OPT,
+    effort: str = EFFORT_OPT,
+    torque_per_amp: list[str] | None = GAIN_OPT,
+    topic: str = TOPIC_OPT,
+    json_: bool = JSON_OPT,
+) -> None:
+    """Propose the next test(s) to run on the robot, from the data and the tests run so far.
+
+    Fits the set on DATA and every --test log, computes each test's
+    falsification objective against it and chooses the next test: the next
+    scrambled-Sobol point for the first `initial` tests, then the maximum of
+    the Gaussian process's probability of a violation (seed 001 §IV), or a
+    uniform draw (kind: random). Writes OUT (a trajectory spec, usable as a
+    spec's trajectory:, and a test: block) and OUT's .csv (t, q_<joint>,
+    dq_<joint>, ddq_<joint> at the robot's rate). Run it, then call propose
+    again with --test OUT=LOG. A data file named propose is given as ./propose.
+    """
+    from ..atomic import atomic_write_text, check_output_file
+    from ..identify.active import ViolationModel, next_tests
+    from ..yamlio import dump_yaml
+
+    state, _, _ = _setup(
+        data, space, test, robot, structure, norm, safety_factor, cutoff, filter_, rate, max_gap,
+        drop_nonfinite, effort, torque_per_amp, topic,
+    )
+    if state.rate_hz is None:
+        raise SpecError("give the robot's rate: --rate HZ (no logs yet to take it from)", path="--rate")
+    opts = state.options
+    paths = proposal_paths(out, opts.batch)
+    for yaml_path, csv_path in paths:
+        check_output_file(yaml_path, "--out", force)
+        check_output_file(csv_path, "--out", force)
+    X, y, assessment = assessment_of(state)
+    points, origin, _ = next_tests(state.space, opts, X, y, opts.batch)
+    probabilities = [None] * len(points)
+    if origin == "bayesian" and len(X):
+        model = ViolationModel(state.space, opts.seed).fit(X, y)
+        probabilities = [float(p) for p in model.probability(points)]
+    first = max((t.index for t in state.tests), default=-1) + 1
+    written = []
+    for k, ((yaml_path, csv_path), x) in enumerate(zip(paths, points)):
+        document, spec = proposal_document(state, x, first + k, origin, probabilities[k], space, csv_path)
+        text, _, _ = reference_csv(spec, list(state.robot.joint_names), state.rate_hz)
+        atomic_write_text(csv_path, text, "reference")
+        header = (
+            f"# robctl identify propose: test {first + k} of {space.name} ({origin}); run {csv_path.name} "
+            f"on the robot, then: robctl identify propose ... --test {yaml_path.name}=LOG\n"
+        )
+        atomic_write_text(yaml_path, header + dump_yaml(document), "proposal")
+        written.append({"file": str(yaml_path), "csv": str(csv_path), **document["test"]})
+    report = status_report(state, assessment)
+    report["proposals"] = written
+    if json_:
+        print_json(report)
+    else:
+        _print_status(report)
+    for row in written:
+        chance = "" if row["probability"] is None else f", P(violation) {format_value(row['probability'])}"
+        values = ", ".join(f"{name} = {format_value(v)}" for name, v in row["parameters"].items())
+        err_console.print(f"test {row['index']} ({row['origin']}{chance}): {values}", markup=False)
+        err_console.print(f"wrote {row['file']} and {row['csv']} ({format_value(row['rate_hz'])} Hz)", markup=False)
+    if report["stop"]["holds"]:
+        err_console.print(f"note: {_stop_line(report)}", markup=False)
+    raise typer.Exit(EXIT_OK)
+
+
+@handles_errors
+@_sigterm_as_interrupt
+def status(
+    data: list[Path] | None = OPTIONAL_DATA_ARG,
+    space: Path = SPACE_OPT,
+    test: list[str] | None = TEST_OPT,
+    robot: str | None = ROBOT_OPT,
+    structure: str | None = STRUCTURE_OPT,
+    norm: int = NORM_OPT,
+    safety_factor: float = BETA_OPT,
+    cutoff: float = CUTOFF_OPT,
+    filter_: str = FILTER_OPT,
+    rate: float | None = RATE_OPT,
+    max_gap: float | None = MAX_GAP_OPT,
+    drop_nonfinite: bool = DROP_OPT,
+    effort: str = EFFORT_OPT,
+    torque_per_amp: list[str] | None = GAIN_OPT,
+    topic: str = TOPIC_OPT,
+    json_: bool = JSON_OPT,
+) -> None:
+    """The tests run so far, the probability of a failing test and whether to stop testing.
+
+    Each test's objective against the set fitted on everything, and against
+    the set fitted before it (DATA and the tests of lower index: violated when
+    > 0); the Gaussian process's max and mean probability of a violation over
+    the space, and the stop rule (max < stop_probability, or the budget
+    spent). Exit 0 whatever it says.
+    """
+    state, fit_options, ingest = _setup(
+        data, space, test, robot, structure, norm, safety_factor, cutoff, filter_, rate, max_gap,
+        drop_nonfinite, effort, torque_per_amp, topic,
+    )
+    _, _, assessment = assessment_of(state)
+    when_run = objectives_when_run(state, list(data or []), structure, fit_options, ingest, topic)
+    report = status_report(state, assessment, when_run)
+    if json_:
+        print_json(report)
+    else:
+        _print_status(report)
+        out_console.print(_stop_line(report), markup=False)
+    raise typer.Exit(EXIT_OK)
+
+
+def _stop_line(report: dict[str, Any]) -> str:
+    stop, p = report["stop"], report["stop_probability"]
+    if "max_probability" not in stop:
+        line = (
+            f"{stop['tests']} of the {report['initial']} space-filling tests run: the Gaussian process "
+            "is fitted from then on"
+        )
+    else:
+        where = ", ".join(f"{name} = {format_value(v)}" for name, v in stop["argmax"].items())
+        line = (
+            f"P(a test violates the set): max {format_value(stop['max_probability'])} at {where}, "
+            f"mean {format_value(stop['mean_probability'])} over the space; stop below {format_value(p)}"
+        )
+    if stop["reason"] == "probability":
+        return line + f" — the stop rule holds after {stop['tests']} tests"
+    if stop["reason"] == "budget":
+        return line + f" — the budget of {report['budget']} tests is spent"
+    return line + f" — keep testing ({stop['tests']} of at most {report['budget']} tests)"
+
+
+def _print_status(report: dict[str, Any]) -> None:
+    table = Table(title=f"tests of the space ({report['kind']}, {report['robot']})", title_justify="left")
+    names = [dim["name"] for dim in report["dimensions"]]
+    units = {dim["name"]: dim["unit"] for dim in report["dimensions"]}
+    for column in ("test", "origin", *[f"{n}, {units[n]}" if units[n] else n for n in names], "objective"):
+        table.add_column(column, justify="left" if column == "origin" else "right")
+    when = any("objective_when_run" in row for row in report["tests"])
+    if when:
+        table.add_column("when run", justify="right")
+        table.add_column("violated")
+    for row in report["tests"]:
+        cells = [str(row["index"]), row["origin"], *[format_value(row["parameters"][n]) for n in names]]
+        cells.append(format_value(row["objective"]))
+        if when:
+            before = row.get("objective_when_run")
+            cells += ["—" if before is None else format_value(before), {True: "yes", False: "no"}.get(row["violated"], "—")]
+        table.add_row(*cells)
+    table.caption = "objective: worst normalised excess of the test's torque over the set (> 0: falsified)"
+    out_console.print(table)
+
+
+app = typer.Typer(
+    name="identify",
+    cls=DefaultCommandGroup,
+    help="Fit guaranteed parameter bounds to measured data (the default command: robctl identify DATA... "
+    "runs the fit, whose options are below), or, for a real robot, propose the next identification test and "
+    "report the probability of a failing one. A data file named propose or status is given as ./propose.",
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+app.command(DEFAULT_COMMAND, cls=FlagCommand)(fit_command)
+app.command("propose", cls=FlagCommand)(propose)
+app.command("status", cls=FlagCommand)(status)

@@ -1,0 +1,131 @@
+"""``robctl identify propose`` / ``status`` (issue 25): active identification on an emulated real robot.
+
+The robot is planar2 carrying a payload (Pinocchio's inverse dynamics on the
+proposed reference), with an unmodelled torque bump on joint 1 that acts only
+when the test's frequency lies in a narrow band: a test there falsifies a set
+fitted on tests outside it. Its logs are written the way robots write them:
+jittered stamps, joints in another column order, a gap.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+BAND = (3.0, 3.6)
+"""Frequencies, rad/s, where the unmodelled torque acts (the planted violation region)."""
+BUMP_NM = 2.0
+"""Amplitude of the unmodelled torque on joint 1, N·m."""
+RATE_HZ = 200.0
+
+SPACE = {
+    "kind": "bayesian",
+    "budget": 9,
+    "initial": 3,
+    "batch": 1,
+    "stop_probability": 0.2,
+    "seed": 0,
+    "space": {
+        "trajectory": {"kind": "sinusoid", "amplitude": [0.6, 0.5], "offset": [0.0, 0.3], "phase": 0.0, "duration": 3.0},
+        "bounds": {"omega": [0.5, 6.0]},
+    },
+}
+
+
+def write_space(path: Path, options: dict | None = None) -> Path:
+    path.write_text(yaml.safe_dump(options or SPACE, sort_keys=False))
+    return path
+
+
+def run_on_robot(proposal: Path, log: Path, seed: int = 0) -> Path:
+    """Run a proposal on the emulated robot; write its log as a robot does; return the log's path.
+
+    The robot tracks the reference exactly and samples at jittered stamps
+    (±20 % of a step), so the log holds the reference at those stamps and the
+    true plant's torque (planar2 with a 1.5 kg payload: Pinocchio RNEA) plus
+    the unmodelled bump (when the test's omega is in `BAND`) plus noise;
+    columns ``tau_joint2, q_joint1, t, tau_joint1, q_joint2``; 25 samples
+    dropped in the middle (a gap).
+    """
+    from pydantic import TypeAdapter
+
+    from robctl.robots import load_robot
+    from robctl.trajectories import TrajectorySpec, build_trajectory
+    from robctl.uncertainty import point_mass_parameters
+
+    document = yaml.safe_load(proposal.read_text())
+    reference = np.genfromtxt(proposal.with_name(document["test"]["csv"]), delimiter=",", names=True)
+    robot = load_robot("planar2")
+    theta = robot.theta_urdf.copy()
+    theta[robot.body_slice("tool")] += point_mass_parameters(1.5, robot.link_placement("tool").translation)
+    dynamics = robot.dynamics(theta)
+    rng = np.random.default_rng(seed)
+    t_nominal = reference["t"]
+    dt = t_nominal[1] - t_nominal[0]
+    stamps = t_nominal + rng.uniform(-0.2, 0.2, t_nominal.size) * dt
+    stamps[0] = 0.0
+    traj = build_trajectory(TypeAdapter(TrajectorySpec).validate_python(document["trajectory"]), robot.n)
+    ref = traj.evaluate(stamps)
+    tau = np.array([dynamics.inverse_dynamics(q, dq, ddq) for q, dq, ddq in zip(ref.q, ref.dq, ref.ddq)])
+    omega = document["test"]["parameters"]["omega"]
+    if BAND[0] <= omega <= BAND[1]:
+        tau[:, 0] += BUMP_NM * np.sin(2.0 * stamps) ** 2
+    tau += rng.normal(0.0, 0.02, tau.shape)
+    keep = np.ones(stamps.size, dtype=bool)
+    keep[stamps.size // 2 : stamps.size // 2 + 25] = False
+    columns = {
+        "tau_joint2": tau[:, 1],
+        "q_joint1": ref.q[:, 0],
+        "t": stamps,
+        "tau_joint1": tau[:, 0],
+        "q_joint2": ref.q[:, 1],
+    }
+    with log.open("w") as stream:
+        stream.write(",".join(columns) + "\n")
+        np.savetxt(stream, np.column_stack(list(columns.values()))[keep], delimiter=",", fmt="%.17g")
+    return log
+
+
+def propose(cli, folder: Path, space: Path, tests: list[tuple[Path, Path]], name: str, *extra):
+    args = ["identify", "propose", "--space", space, "--robot", "planar2", "--rate", RATE_HZ]
+    for proposal, log in tests:
+        args += ["--test", f"{proposal}={log}"]
+    result = cli(*args, "--out", folder / f"{name}.yaml", "--json", *extra)
+    assert result.exit_code == 0, result.stderr
+    return json.loads(result.stdout), folder / f"{name}.yaml"
+
+
+def status(cli, space: Path, tests: list[tuple[Path, Path]]) -> dict:
+    args = ["identify", "status", "--space", space, "--robot", "planar2", "--rate", RATE_HZ]
+    for proposal, log in tests:
+        args += ["--test", f"{proposal}={log}"]
+    result = cli(*args, "--json")
+    assert result.exit_code == 0, result.stderr
+    return json.loads(result.stdout)
+
+
+@pytest.mark.slow  # a dozen fits and Gaussian processes: the whole propose → robot → propose loop
+def test_the_loop_finds_the_band_and_the_stop_rule_fires(cli, tmp_path):
+    space = write_space(tmp_path / "space.yaml")
+    tests: list[tuple[Path, Path]] = []
+    found = None
+    for k in range(SPACE["budget"]):
+        report, proposal = propose(cli, tmp_path, space, tests, f"next{k}")
+        (made,) = report["proposals"]
+        assert made["index"] == k and made["origin"] == ("sobol" if k < SPACE["initial"] else "bayesian")
+        tests.append((proposal, run_on_robot(proposal, tmp_path / f"log{k}.csv", seed=k)))
+        if found is None and BAND[0] <= made["parameters"]["omega"] <= BAND[1]:
+            found = k
+        now = status(cli, space, tests)
+        if now["stop"]["reason"] == "probability":
+            break
+    assert found is not None, "no test in the planted band"
+    rows = {row["index"]: row for row in now["tests"]}
+    assert rows[found]["violated"] and rows[found]["objective_when_run"] > 0  # it falsified the set before it
+    assert all(not row["violated"] for row in now["tests"] if row["index"] < found and row["index"] > 0)
+    assert now["stop"]["holds"] and now["stop"]["reason"] == "probability"
+    assert now["stop"]["max_probability"] < SPACE["stop_probability"]
