@@ -42,14 +42,22 @@ def write_space(path: Path, options: dict | None = None) -> Path:
 
 
 def run_on_robot(proposal: Path, log: Path, seed: int = 0) -> Path:
-    """Run a proposal on the emulated robot; write its log as a robot does; return the log's path.
+    """Run a proposal (next.yaml and its next.csv) on the emulated robot; return the log's path (`robot_log`)."""
+    document = yaml.safe_load(proposal.read_text())
+    reference = np.genfromtxt(proposal.with_name(document["test"]["csv"]), delimiter=",", names=True)
+    omega = document["test"]["parameters"]["omega"]
+    return robot_log(document["trajectory"], reference["t"], BAND[0] <= omega <= BAND[1], log, seed)
+
+
+def robot_log(trajectory: dict, times: np.ndarray, in_band: bool, log: Path, seed: int) -> Path:
+    """The log the emulated robot writes when it tracks ``trajectory`` at the nominal ``times``, s.
 
     The robot tracks the reference exactly and samples at jittered stamps
     (±20 % of a step), so the log holds the reference at those stamps and the
-    true plant's torque (planar2 with a 1.5 kg payload: Pinocchio RNEA) plus
-    the unmodelled bump (when the test's omega is in `BAND`) plus noise;
-    columns ``tau_joint2, q_joint1, t, tau_joint1, q_joint2``; 25 samples
-    dropped in the middle (a gap).
+    true plant's torque (planar2 with a 1.5 kg payload: Pinocchio RNEA), plus
+    the unmodelled bump on joint 1 when ``in_band``, plus noise; columns
+    ``t, tau_joint2, q_joint2, tau_joint1, q_joint1``; 25 samples dropped in
+    the middle (a gap).
     """
     from pydantic import TypeAdapter
 
@@ -57,37 +65,40 @@ def run_on_robot(proposal: Path, log: Path, seed: int = 0) -> Path:
     from robctl.trajectories import TrajectorySpec, build_trajectory
     from robctl.uncertainty import point_mass_parameters
 
-    document = yaml.safe_load(proposal.read_text())
-    reference = np.genfromtxt(proposal.with_name(document["test"]["csv"]), delimiter=",", names=True)
     robot = load_robot("planar2")
     theta = robot.theta_urdf.copy()
     theta[robot.body_slice("tool")] += point_mass_parameters(1.5, robot.link_placement("tool").translation)
     dynamics = robot.dynamics(theta)
     rng = np.random.default_rng(seed)
-    t_nominal = reference["t"]
-    dt = t_nominal[1] - t_nominal[0]
-    stamps = t_nominal + rng.uniform(-0.2, 0.2, t_nominal.size) * dt
-    stamps[0] = 0.0
-    traj = build_trajectory(TypeAdapter(TrajectorySpec).validate_python(document["trajectory"]), robot.n)
+    stamps = times + rng.uniform(-0.2, 0.2, times.size) * (times[1] - times[0])
+    stamps[0] = times[0]
+    traj = build_trajectory(TypeAdapter(TrajectorySpec).validate_python(trajectory), robot.n)
     ref = traj.evaluate(stamps)
     tau = np.array([dynamics.inverse_dynamics(q, dq, ddq) for q, dq, ddq in zip(ref.q, ref.dq, ref.ddq)])
-    omega = document["test"]["parameters"]["omega"]
-    if BAND[0] <= omega <= BAND[1]:
+    if in_band:
         tau[:, 0] += BUMP_NM * np.sin(2.0 * stamps) ** 2
     tau += rng.normal(0.0, 0.02, tau.shape)
     keep = np.ones(stamps.size, dtype=bool)
     keep[stamps.size // 2 : stamps.size // 2 + 25] = False
     columns = {
-        "tau_joint2": tau[:, 1],
-        "q_joint1": ref.q[:, 0],
         "t": stamps,
-        "tau_joint1": tau[:, 0],
+        "tau_joint2": tau[:, 1],
         "q_joint2": ref.q[:, 1],
+        "tau_joint1": tau[:, 0],
+        "q_joint1": ref.q[:, 0],
     }
     with log.open("w") as stream:
         stream.write(",".join(columns) + "\n")
         np.savetxt(stream, np.column_stack(list(columns.values()))[keep], delimiter=",", fmt="%.17g")
     return log
+
+
+EXCITATION = {"kind": "fourier", "base_frequency": 0.2, "harmonics": 4, "amplitude": [0.8, 0.8], "seed": 2}
+"""The baseline: a Fourier excitation (no omega: outside the band), 5 s."""
+
+
+def baseline(folder: Path) -> Path:
+    return robot_log(EXCITATION, np.arange(1001) / RATE_HZ, False, folder / "baseline.csv", 99)
 
 
 def propose(cli, folder: Path, space: Path, tests: list[tuple[Path, Path]], name: str, *extra):
