@@ -33,7 +33,7 @@ from rich.table import Table
 
 from ..errors import SpecError
 from .common import EXIT_OK, FlagCommand, FlagGroup, err_console, handles_errors, out_console, print_json
-from .identify import DATA_ARG, _data_options, _options, _sigterm_as_interrupt
+from .identify import _data_options, _options, _sigterm_as_interrupt
 from .identify import identify as fit_command
 from .render import format_value
 
@@ -209,35 +209,19 @@ def read_tests(items: list[str], space: Any, space_sha: str) -> list[RobotTest]:
     return sorted(tests, key=lambda test: (test.index, test.created))
 
 
-def samples_of(samples: Any, k: int) -> Any:
-    """The samples of the ``k``-th file of ``samples`` (a `robctl.identify.Samples`)."""
-    from ..identify.data import Samples
-
-    mine = samples.segment == k
-    rows = [row for row in samples.segments if row["file"] == samples.files[k]["file"]]
-    return Samples(
-        samples.t[mine],
-        samples.q[mine],
-        samples.dq[mine],
-        samples.ddq[mine],
-        samples.tau[mine],
-        samples.segment[mine] * 0,
-        [samples.files[k]],
-        rows,
-    )
-
-
 @dataclass
 class State:
-    """What both subcommands compute: the robot, the space, the tests, the set fitted on everything and the GP."""
+    """What both subcommands compute: the robot, the space, the tests replayed, the current set."""
 
     robot: Any
     options: Any
     space: Any
     space_sha: str
     tests: list[RobotTest]
-    result: Any  # IdentificationResult on DATA + every test log, or None (no data yet)
+    result: Any  # IdentificationResult of the current training set, or None (no data yet)
     objectives: Any  # (k,) each test's objective against `result`'s set
+    when_run: list[float | None]  # each test's objective against the set fitted before it (None: no set yet)
+    added: list[bool]  # whether each test's data are in the training set
     rate_hz: float | None
 
 
@@ -251,13 +235,24 @@ def gather(
     ingest: Any,
     topic: str,
 ) -> State:
-    """Read SPACE.yaml and the tests, fit the set on DATA + every test log, the tests' objectives against it."""
+    """Read SPACE.yaml and the tests, then replay the loop of `robctl.identify.active.select_tests` on the logs.
+
+    The rule of the loop, with the recorded tests in index order: DATA and
+    the first ``initial`` (space-filling) tests are fitted; each later test is
+    checked against the set fitted before it (its round of ``batch`` tests
+    against the same set), and a test that violates it (objective > 0) joins
+    the training data, the set is refitted and any earlier test now outside
+    joins too, until none is. The tests that held stay out of the fit, so
+    their objectives against the current set are those of held-out tests —
+    what the Gaussian process learns from.
+    """
     import importlib
 
     import numpy as np
 
     ident = importlib.import_module("robctl.identify")
     from ..identify.active import violation
+    from ..identify.data import concatenate_samples
 
     data = list(data or [])
     logs_given = data + [parse_test_option(item)[1] for item in test_items or []]
@@ -266,55 +261,64 @@ def gather(
     robot = ident.resolve_data_robot(logs_given, robot_ref)
     options, space, space_sha = load_select_options(space_file, robot)
     tests = read_tests(list(test_items or []), space, space_sha)
-    paths = data + [test.log for test in tests]
-    result, objectives, rate = None, np.empty(0), ingest.rate_hz
-    if paths:
-        result = ident.identify_files(paths, robot, ident.load_structure(structure, robot), fit_options, topic=topic, data=ingest)
-        train = result.training
-        objectives = np.array(
-            [violation(result.uset, robot, samples_of(train, len(data) + i)) for i in range(len(tests))]
-        )
-        if rate is None:
-            steps = [row["stamps"]["median_step_s"] for row in train.files if row.get("stamps", {}).get("median_step_s")]
-            rate = float(1.0 / np.median(steps)) if steps else None
-    return State(robot, options, space, space_sha, tests, result, objectives, rate)
+    structure_ = ident.load_structure(structure, robot) if data or tests else None
+
+    def prepare(paths: list[Path]) -> Any:
+        return ident.prepare_samples(paths, robot, fit_options.filter, fit_options.stride, topic, ingest)
+
+    def fit(training: list[Any]) -> Any:
+        return ident.identify(robot, concatenate_samples(training), structure_, fit_options)
+
+    base = [prepare(data)] if data else []
+    samples = [prepare([test.log]) for test in tests]
+    seen: dict[str, Path] = {}
+    for part in base + samples:  # a log given twice would count twice
+        for row in part.files:
+            if row["sha256"] in seen:
+                raise SpecError(f"{row['file']}: the same data as {seen[row['sha256']]}", path="--test")
+            seen[row["sha256"]] = Path(row["file"])
+    first = min(options.initial, len(tests))
+    result = fit(base) if base else None
+    when_run: list[float | None] = [
+        None if result is None else float(violation(result.uset, robot, s)) for s in samples[:first]
+    ]
+    added = [True] * first
+    training = base + samples[:first]
+    if training:
+        result = fit(training)
+    for start in range(first, len(tests), options.batch):
+        chunk = range(start, min(start + options.batch, len(tests)))
+        values = [float(violation(result.uset, robot, samples[i])) for i in chunk]
+        when_run += values
+        added += [v > 0 for v in values]
+        if any(v > 0 for v in values):
+            training += [samples[i] for i, v in zip(chunk, values) if v > 0]
+            while True:  # as select_tests: refit until no test seen so far is outside and left out
+                result = fit(training)
+                outside = [
+                    i for i in range(len(added)) if not added[i] and violation(result.uset, robot, samples[i]) > 0
+                ]
+                if not outside:
+                    break
+                for i in outside:
+                    added[i] = True
+                    training.append(samples[i])
+    objectives = np.array([violation(result.uset, robot, s) for s in samples]) if samples else np.empty(0)
+    rate = ingest.rate_hz
+    if rate is None:
+        steps = [row["stamps"]["median_step_s"] for part in base + samples for row in part.files]
+        rate = float(1.0 / np.median(steps)) if steps else None
+    return State(robot, options, space, space_sha, tests, result, objectives, when_run, added, rate)
 
 
-def objectives_when_run(
-    state: State, data: list[Path], structure: str | None, fit_options: Any, ingest: Any, topic: str
-) -> list[float | None]:
-    """Each test's objective against the set fitted on DATA and the tests before it (None: no data before it)."""
-    import importlib
-
-    ident = importlib.import_module("robctl.identify")
-    from ..identify.active import violation
-
-    values: list[float | None] = []
-    for i, test in enumerate(state.tests):
-        before = list(data) + [earlier.log for earlier in state.tests[:i]]
-        if not before:
-            values.append(None)
-            continue
-        result = ident.identify_files(
-            before, state.robot, ident.load_structure(structure, state.robot), fit_options, topic=topic, data=ingest
-        )
-        mine = ident.prepare_samples([test.log], state.robot, fit_options.filter, fit_options.stride, topic, ingest)
-        values.append(float(violation(result.uset, state.robot, mine)))
-    return values
-
-
-def assessment_of(state: State) -> tuple[Any, Any, Any]:
-    """(X (k, d), y (k,), the GP's `Assessment` or None) of the tests so far."""
+def choose(state: State, count: int) -> Any:
+    """`robctl.identify.active.choose_tests` on the tests so far: the next ``count`` points and the GP's view."""
     import numpy as np
 
-    from ..identify.active import ViolationModel
+    from ..identify.active import choose_tests
 
-    X = np.array([test.x for test in state.tests]).reshape(len(state.tests), len(state.space.dimensions))
-    y = np.asarray(state.objectives, dtype=float)
-    if len(state.tests) < state.options.initial:
-        return X, y, None
-    model = ViolationModel(state.space, state.options.seed).fit(X, y)
-    return X, y, model.assess(state.options.stop_probability)
+    X = np.array([test.x for test in state.tests]).reshape(len(state.tests), state.space.d)
+    return choose_tests(state.space, state.options, X, np.asarray(state.objectives, dtype=float), count)
 
 
 def status_report(state: State, assessment: Any, when_run: list[float | None] | None = None) -> dict[str, Any]:
@@ -334,6 +338,7 @@ def status_report(state: State, assessment: Any, when_run: list[float | None] | 
         if when_run is not None:
             row["objective_when_run"] = when_run[i]
             row["violated"] = None if when_run[i] is None else bool(when_run[i] > 0)
+            row["added"] = bool(state.added[i])
         tests.append(row)
     stop: dict[str, Any] = {"holds": False, "reason": None, "tests": len(tests)}
     if assessment is not None:
@@ -363,9 +368,9 @@ def status_report(state: State, assessment: Any, when_run: list[float | None] | 
     }
 
 
-def proposal_paths(out: Path, count: int) -> list[tuple[Path, Path]]:
-    """(YAML, CSV) of each proposal: ``out`` and ``out``'s .csv, or ``<stem>-1.yaml`` … ``<stem>-b.yaml`` (batch b)."""
-    stems = [out.stem] if count == 1 else [f"{out.stem}-{k + 1}" for k in range(count)]
+def proposal_paths(out: Path, count: int, numbered: bool) -> list[tuple[Path, Path]]:
+    """(YAML, CSV) of each proposal: ``out`` and ``out``'s .csv, or (``numbered``, batch > 1) ``<stem>-1.yaml`` …"""
+    stems = [f"{out.stem}-{k + 1}" for k in range(count)] if numbered else [out.stem][:count]
     suffix = out.suffix or ".yaml"
     return [(out.with_name(stem + suffix), out.with_name(stem + ".csv")) for stem in stems]
 
@@ -530,26 +535,36 @@ def propose(
     again with --test OUT=LOG. A data file named propose is given as ./propose.
     """
     from ..atomic import atomic_write_text, check_output_file
-    from ..identify.active import ViolationModel, next_tests
     from ..yamlio import dump_yaml
 
     state, _, _ = _setup(
-        data, space, test, robot, structure, norm, safety_factor, cutoff, filter_, rate, max_gap,
-        drop_nonfinite, effort, torque_per_amp, topic,
+        data,
+        space,
+        test,
+        robot,
+        structure,
+        norm,
+        safety_factor,
+        cutoff,
+        filter_,
+        rate,
+        max_gap,
+        drop_nonfinite,
+        effort,
+        torque_per_amp,
+        topic,
     )
     if state.rate_hz is None:
         raise SpecError("give the robot's rate: --rate HZ (no logs yet to take it from)", path="--rate")
     opts = state.options
-    paths = proposal_paths(out, opts.batch)
+    count = max(0, min(opts.batch, opts.budget - len(state.tests)))
+    paths = proposal_paths(out, count, numbered=opts.batch > 1)
     for yaml_path, csv_path in paths:
         check_output_file(yaml_path, "--out", force)
         check_output_file(csv_path, "--out", force)
-    X, y, assessment = assessment_of(state)
-    points, origin, _ = next_tests(state.space, opts, X, y, opts.batch)
-    probabilities = [None] * len(points)
-    if origin == "bayesian" and len(X):
-        model = ViolationModel(state.space, opts.seed).fit(X, y)
-        probabilities = [float(p) for p in model.probability(points)]
+    choice = choose(state, count)
+    points, origin, assessment = choice.points, choice.origin, choice.assessment
+    probabilities = [None] * len(points) if choice.probabilities is None else [float(p) for p in choice.probabilities]
     first = max((t.index for t in state.tests), default=-1) + 1
     written = []
     for k, ((yaml_path, csv_path), x) in enumerate(zip(paths, points)):
@@ -562,7 +577,7 @@ def propose(
         )
         atomic_write_text(yaml_path, header + dump_yaml(document), "proposal")
         written.append({"file": str(yaml_path), "csv": str(csv_path), **document["test"]})
-    report = status_report(state, assessment)
+    report = status_report(state, assessment, state.when_run)
     report["proposals"] = written
     if json_:
         print_json(report)
@@ -573,9 +588,25 @@ def propose(
         values = ", ".join(f"{name} = {format_value(v)}" for name, v in row["parameters"].items())
         err_console.print(f"test {row['index']} ({row['origin']}{chance}): {values}", markup=False)
         err_console.print(f"wrote {row['file']} and {row['csv']} ({format_value(row['rate_hz'])} Hz)", markup=False)
+    _notes(report, safety_factor)
+    if not written:
+        err_console.print(
+            f"note: the budget of {opts.budget} tests is spent: nothing proposed (raise budget in {space} to go on)",
+            markup=False,
+        )
+    raise typer.Exit(EXIT_OK)
+
+
+def _notes(report: dict[str, Any], safety_factor: float) -> None:
+    """The stop rule's verdict and, with β = 1, why it can hardly fire (on stderr)."""
     if report["stop"]["holds"]:
         err_console.print(f"note: {_stop_line(report)}", markup=False)
-    raise typer.Exit(EXIT_OK)
+    if safety_factor == 1.0 and report["tests"]:
+        err_console.print(
+            "note: safety factor β = 1: the fitted set touches its training tests, so P(violation) stays near 1/2 "
+            "beside them and the stop rule can hardly fire; give --safety-factor > 1 (seed 001 §IV-D), e.g. 1.2",
+            markup=False,
+        )
 
 
 @handles_errors
@@ -606,18 +637,32 @@ def status(
     the space, and the stop rule (max < stop_probability, or the budget
     spent). Exit 0 whatever it says.
     """
-    state, fit_options, ingest = _setup(
-        data, space, test, robot, structure, norm, safety_factor, cutoff, filter_, rate, max_gap,
-        drop_nonfinite, effort, torque_per_amp, topic,
+    state, _, _ = _setup(
+        data,
+        space,
+        test,
+        robot,
+        structure,
+        norm,
+        safety_factor,
+        cutoff,
+        filter_,
+        rate,
+        max_gap,
+        drop_nonfinite,
+        effort,
+        torque_per_amp,
+        topic,
     )
-    _, _, assessment = assessment_of(state)
-    when_run = objectives_when_run(state, list(data or []), structure, fit_options, ingest, topic)
-    report = status_report(state, assessment, when_run)
+    assessment = choose(state, 0).assessment
+    report = status_report(state, assessment, state.when_run)
     if json_:
         print_json(report)
     else:
         _print_status(report)
         out_console.print(_stop_line(report), markup=False)
+    if safety_factor == 1.0 and report["tests"]:
+        _notes({**report, "stop": {"holds": False}}, safety_factor)
     raise typer.Exit(EXIT_OK)
 
 
@@ -656,7 +701,10 @@ def _print_status(report: dict[str, Any]) -> None:
         cells.append(format_value(row["objective"]))
         if when:
             before = row.get("objective_when_run")
-            cells += ["—" if before is None else format_value(before), {True: "yes", False: "no"}.get(row["violated"], "—")]
+            cells += [
+                "—" if before is None else format_value(before),
+                {True: "yes", False: "no"}.get(row["violated"], "—"),
+            ]
         table.add_row(*cells)
     table.caption = "objective: worst normalised excess of the test's torque over the set (> 0: falsified)"
     out_console.print(table)

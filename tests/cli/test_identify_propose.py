@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 import yaml
 
-BAND = (3.0, 3.6)
+BAND = (3.4, 3.9)
 """Frequencies, rad/s, where the unmodelled torque acts (the planted violation region)."""
 BUMP_NM = 2.0
 """Amplitude of the unmodelled torque on joint 1, N·m."""
@@ -27,10 +27,16 @@ SPACE = {
     "budget": 9,
     "initial": 3,
     "batch": 1,
-    "stop_probability": 0.2,
+    "stop_probability": 0.01,
     "seed": 0,
     "space": {
-        "trajectory": {"kind": "sinusoid", "amplitude": [0.6, 0.5], "offset": [0.0, 0.3], "phase": 0.0, "duration": 3.0},
+        "trajectory": {
+            "kind": "sinusoid",
+            "amplitude": [0.6, 0.5],
+            "offset": [0.0, 0.3],
+            "phase": 0.0,
+            "duration": 3.0,
+        },
         "bounds": {"omega": [0.5, 6.0]},
     },
 }
@@ -101,25 +107,38 @@ def baseline(folder: Path) -> Path:
     return robot_log(EXCITATION, np.arange(1001) / RATE_HZ, False, folder / "baseline.csv", 99)
 
 
-def propose(cli, folder: Path, space: Path, tests: list[tuple[Path, Path]], name: str, *extra):
-    args = ["identify", "propose", "--space", space, "--robot", "planar2", "--rate", RATE_HZ]
+PRIOR = "payload: {link: tool, mass: [0.0, 5.0]}\n"
+"""The structure and prior fitted: the payload's mass, and the disturbance."""
+
+
+def common(folder: Path, space: Path, tests: list[tuple[Path, Path]]) -> list:
+    """The options every call shares: space, robot, rate, prior, β = 1.2, the baseline log, the tests."""
+    prior = folder / "prior.yaml"
+    if not prior.exists():
+        prior.write_text(PRIOR)
+    args = ["--space", space, "--robot", "planar2", "--rate", RATE_HZ, "--structure", prior, "--safety-factor", 1.2]
+    base = folder / "baseline.csv"
+    args.append(base if base.exists() else baseline(folder))
     for proposal, log in tests:
         args += ["--test", f"{proposal}={log}"]
-    result = cli(*args, "--out", folder / f"{name}.yaml", "--json", *extra)
+    return args
+
+
+def propose(cli, folder: Path, space: Path, tests: list[tuple[Path, Path]], name: str, *extra):
+    result = cli(
+        "identify", "propose", *common(folder, space, tests), "--out", folder / f"{name}.yaml", "--json", *extra
+    )
     assert result.exit_code == 0, result.stderr
     return json.loads(result.stdout), folder / f"{name}.yaml"
 
 
-def status(cli, space: Path, tests: list[tuple[Path, Path]]) -> dict:
-    args = ["identify", "status", "--space", space, "--robot", "planar2", "--rate", RATE_HZ]
-    for proposal, log in tests:
-        args += ["--test", f"{proposal}={log}"]
-    result = cli(*args, "--json")
+def status(cli, folder: Path, space: Path, tests: list[tuple[Path, Path]]) -> dict:
+    result = cli("identify", "status", *common(folder, space, tests), "--json")
     assert result.exit_code == 0, result.stderr
     return json.loads(result.stdout)
 
 
-@pytest.mark.slow  # a dozen fits and Gaussian processes: the whole propose → robot → propose loop
+@pytest.mark.slow  # nine rounds of fits and Gaussian processes: the whole propose → robot → propose loop
 def test_the_loop_finds_the_band_and_the_stop_rule_fires(cli, tmp_path):
     space = write_space(tmp_path / "space.yaml")
     tests: list[tuple[Path, Path]] = []
@@ -131,12 +150,95 @@ def test_the_loop_finds_the_band_and_the_stop_rule_fires(cli, tmp_path):
         tests.append((proposal, run_on_robot(proposal, tmp_path / f"log{k}.csv", seed=k)))
         if found is None and BAND[0] <= made["parameters"]["omega"] <= BAND[1]:
             found = k
-        now = status(cli, space, tests)
-        if now["stop"]["reason"] == "probability":
-            break
+    now = status(cli, tmp_path, space, tests)
     assert found is not None, "no test in the planted band"
     rows = {row["index"]: row for row in now["tests"]}
-    assert rows[found]["violated"] and rows[found]["objective_when_run"] > 0  # it falsified the set before it
-    assert all(not row["violated"] for row in now["tests"] if row["index"] < found and row["index"] > 0)
-    assert now["stop"]["holds"] and now["stop"]["reason"] == "probability"
-    assert now["stop"]["max_probability"] < SPACE["stop_probability"]
+    assert rows[found]["violated"] and rows[found]["objective_when_run"] > 1.0  # it falsified the set before it
+    assert rows[found]["added"] and rows[found]["objective"] < 0  # its data joined: the set now holds there
+    assert [row["index"] for row in now["tests"]] == list(range(SPACE["budget"]))
+    assert now["stop"]["holds"] and now["stop"]["max_probability"] < SPACE["stop_probability"]
+    done = propose(cli, tmp_path, space, tests, "after")[0]
+    assert done["proposals"] == [] and not (tmp_path / "after.yaml").exists()  # the budget is spent
+
+
+def test_a_bad_space_file_names_the_key_and_line(cli, tmp_path):
+    bad = tmp_path / "space.yaml"
+    bad.write_text(
+        "budget: 6\nspace:\n  trajectory: {kind: sinusoid, amplitude: 0.5, duration: 2.0}\n"
+        "  bounds:\n    omega: [6.0, 0.5]\n"
+    )
+    result = cli(
+        "identify", "propose", "--space", bad, "--robot", "planar2", "--rate", 100, "--out", tmp_path / "n.yaml"
+    )
+    assert result.exit_code == 2 and "Traceback" not in result.stderr
+    assert f"{bad}:5: space.bounds.omega" in result.stderr, result.stderr
+    bad.write_text(
+        "budgte: 6\nspace: {trajectory: {kind: sinusoid, amplitude: 0.5, duration: 2.0}, bounds: {omega: [1, 2]}}\n"
+    )
+    result = cli("identify", "status", "--space", bad, "--robot", "planar2")
+    assert result.exit_code == 2 and f"{bad}:1: budgte" in result.stderr, result.stderr
+
+
+def test_the_csv_is_the_trajectory_at_the_rate_and_other_spaces_are_refused(cli, tmp_path):
+    from pydantic import TypeAdapter
+
+    from robctl.trajectories import TrajectorySpec, build_trajectory
+
+    space = write_space(tmp_path / "space.yaml")
+    result = cli(
+        "identify", "propose", "--space", space, "--robot", "planar2", "--rate", 50, "--out", tmp_path / "next.yaml"
+    )
+    assert result.exit_code == 0, result.stderr
+    document = yaml.safe_load((tmp_path / "next.yaml").read_text())
+    table = np.genfromtxt(tmp_path / "next.csv", delimiter=",", names=True)
+    assert list(table.dtype.names) == [
+        "t",
+        "q_joint1",
+        "q_joint2",
+        "dq_joint1",
+        "dq_joint2",
+        "ddq_joint1",
+        "ddq_joint2",
+    ]
+    assert np.array_equal(table["t"], np.arange(151) / 50.0)  # 3 s at 50 Hz, both ends
+    ref = build_trajectory(TypeAdapter(TrajectorySpec).validate_python(document["trajectory"]), 2).evaluate(table["t"])
+    for kind, values in (("q", ref.q), ("dq", ref.dq), ("ddq", ref.ddq)):
+        for j in range(2):
+            assert np.array_equal(table[f"{kind}_joint{j + 1}"], values[:, j])  # 17 digits: bit for bit
+    assert document["test"]["index"] == 0 and document["test"]["origin"] == "sobol"
+    assert document["trajectory"]["omega"] == document["test"]["parameters"]["omega"]
+    again = cli(
+        "identify", "propose", "--space", space, "--robot", "planar2", "--rate", 50, "--out", tmp_path / "next.yaml"
+    )
+    assert again.exit_code == 2 and "exists" in again.stderr  # never overwritten without --force
+    log = run_on_robot(tmp_path / "next.yaml", tmp_path / "log.csv")
+    other = dict(SPACE, space={**SPACE["space"], "bounds": {"omega": [0.5, 5.0]}})
+    other_file = write_space(tmp_path / "other.yaml", other)
+    result = cli(
+        "identify", "status", "--space", other_file, "--robot", "planar2", "--test", f"{tmp_path / 'next.yaml'}={log}"
+    )
+    assert (
+        result.exit_code == 2 and f"{tmp_path / 'next.yaml'}" in result.stderr and "another test space" in result.stderr
+    )
+    twice = [f"--test={tmp_path / 'next.yaml'}={log}"] * 2
+    result = cli("identify", "status", "--space", space, "--robot", "planar2", *twice)
+    assert result.exit_code == 2 and "the same proposal" in result.stderr, result.stderr
+    shown = cli(
+        "identify", "status", "--space", space, "--robot", "planar2", "--test", f"{tmp_path / 'next.yaml'}={log}"
+    )
+    assert shown.exit_code == 0 and "1 of the 3 space-filling tests" in shown.stdout, shown.stderr
+
+
+def test_identify_stays_the_fit_and_lists_its_subcommands(cli, tmp_path, monkeypatch):
+    data = baseline(tmp_path)
+    fitted = cli("identify", data, "--robot", "planar2", "--test-end", "0", "--json")
+    assert fitted.exit_code == 0 and json.loads(fitted.stdout)["robot"] == "planar2"
+    shown = cli("identify", "--help")
+    assert shown.exit_code == 0
+    for word in ("propose", "status", "fit", "--safety-factor", "./propose"):
+        assert word in shown.stdout, word
+    (tmp_path / "propose").mkdir()
+    (tmp_path / "propose" / "log.csv").write_bytes(data.read_bytes())
+    monkeypatch.chdir(tmp_path)
+    as_file = cli("identify", "./propose/log.csv", "--robot", "planar2", "--test-end", "0", "--json")
+    assert as_file.exit_code == 0, as_file.stderr
