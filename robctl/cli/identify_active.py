@@ -687,6 +687,8 @@ def _stop_line(report: dict[str, Any]) -> str:
 
 
 def _print_status(report: dict[str, Any]) -> None:
+    if not report["tests"]:
+        return
     table = Table(title=f"tests of the space ({report['kind']}, {report['robot']})", title_justify="left")
     names = [dim["name"] for dim in report["dimensions"]]
     units = {dim["name"]: dim["unit"] for dim in report["dimensions"]}
