@@ -30,7 +30,7 @@ import typer
 from rich.table import Table
 
 from ..errors import SpecError
-from .common import EXIT_OK, FlagCommand, FlagGroup, err_console, handles_errors, out_console, print_json
+from .common import EXIT_OK, FlagCommand, FlagGroup, err_console, handles_errors, out_console, print_json, print_warning
 from .identify import _data_options, _options, _sigterm_as_interrupt
 from .identify import identify as fit_command
 from .identify_proposals import RobotTest, load_select_options, parse_test_option, read_tests
@@ -389,9 +389,11 @@ def propose(
     dq_<joint>, ddq_<joint> at the robot's rate). Run it, then call propose
     again with --test OUT=LOG. A data file named propose is given as ./propose.
     """
-    from ..atomic import atomic_write_text, check_output_file
+    from ..atomic import atomic_write_text, check_output_file, refuse_non_regular
     from ..yamlio import dump_yaml
 
+    if refuse_non_regular(out, "--out") and not force:  # before the fit; each file is checked again below
+        raise SpecError(f"{out} exists (use --force to overwrite)", path="--out")
     state, _, _ = _setup(
         data,
         space,
@@ -421,17 +423,20 @@ def propose(
     points, origin, assessment = choice.points, choice.origin, choice.assessment
     probabilities = [None] * len(points) if choice.probabilities is None else [float(p) for p in choice.probabilities]
     first = max((t.index for t in state.tests), default=-1) + 1
-    written = []
+    if origin == "sobol":  # the Sobol points after the last index (= choose_tests' when no test was left out)
+        points = state.space.sobol(count, opts.seed, skip=first)
+    written, limits = [], []
     for k, ((yaml_path, csv_path), x) in enumerate(zip(paths, points)):
         document, spec = proposal_document(state, x, first + k, origin, probabilities[k], space, csv_path)
-        text, _, _ = reference_csv(spec, list(state.robot.joint_names), state.rate_hz)
+        text, t, ref = reference_csv(spec, list(state.robot.joint_names), state.rate_hz)
+        limits.extend(f"test {first + k}: {hit}" for hit in _limit_messages(state.robot, t, ref))
         atomic_write_text(csv_path, text, "reference")
         header = (
             f"# robctl identify propose: test {first + k} of {space.name} ({origin}); run {csv_path.name} "
             f"on the robot, then: robctl identify propose ... --test {yaml_path.name}=LOG\n"
         )
         atomic_write_text(yaml_path, header + dump_yaml(document), "proposal")
-        written.append({"file": str(yaml_path), "csv": str(csv_path), **document["test"]})
+        written.append({**document["test"], "file": str(yaml_path), "csv": str(csv_path)})
     report = status_report(state, assessment, state.when_run)
     report["proposals"] = written
     if json_:
@@ -443,6 +448,8 @@ def propose(
         values = ", ".join(f"{name} = {format_value(v)}" for name, v in row["parameters"].items())
         err_console.print(f"test {row['index']} ({row['origin']}{chance}): {values}", markup=False)
         err_console.print(f"wrote {row['file']} and {row['csv']} ({format_value(row['rate_hz'])} Hz)", markup=False)
+    for line in limits:
+        print_warning(line)
     _notes(report, safety_factor)
     if not written:
         err_console.print(
@@ -450,6 +457,16 @@ def propose(
             markup=False,
         )
     raise typer.Exit(EXIT_OK)
+
+
+def _limit_messages(robot: Any, t: Any, ref: Any) -> list[str]:
+    """Where a proposal's reference leaves the URDF's position or velocity limits (`robctl.reference_limits`)."""
+    from ..reference_limits import reference_limit_violations
+
+    hits = reference_limit_violations(
+        robot.joint_names, robot.joint_types, t, ref.q, ref.dq, robot.position_limit, robot.velocity_limit
+    )
+    return [hit.message() for hit in hits]
 
 
 def _notes(report: dict[str, Any], safety_factor: float) -> None:

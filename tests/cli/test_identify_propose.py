@@ -242,3 +242,35 @@ def test_identify_stays_the_fit_and_lists_its_subcommands(cli, tmp_path, monkeyp
     monkeypatch.chdir(tmp_path)
     as_file = cli("identify", "./propose/log.csv", "--robot", "planar2", "--test-end", "0", "--json")
     assert as_file.exit_code == 0, as_file.stderr
+
+
+def test_a_batch_writes_numbered_proposals_and_a_proposal_past_the_limits_is_flagged(cli, tmp_path):
+    options = dict(
+        SPACE, batch=2, space={**SPACE["space"], "trajectory": {"kind": "sinusoid", "amplitude": 1.0, "duration": 2.0}}
+    )
+    space = write_space(tmp_path / "space.yaml", options)
+    result = cli(
+        "identify",
+        "propose",
+        "--space",
+        space,
+        "--robot",
+        "ur5",
+        "--rate",
+        20,
+        "--out",
+        tmp_path / "next.yaml",
+        "--json",
+    )
+    assert result.exit_code == 0, result.stderr
+    made = json.loads(result.stdout)["proposals"]
+    assert [row["index"] for row in made] == [0, 1] and [Path(row["file"]).name for row in made] == [
+        "next-1.yaml",
+        "next-2.yaml",
+    ]
+    assert (
+        all((tmp_path / name).exists() for name in ("next-1.csv", "next-2.csv"))
+        and not (tmp_path / "next.yaml").exists()
+    )
+    assert made[0]["parameters"] != made[1]["parameters"]
+    assert "leaves its URDF limit" in result.stderr  # |dq| up to 6 rad/s > ur5's 3.15
