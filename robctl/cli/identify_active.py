@@ -6,8 +6,9 @@ Bayesian optimization. The resulting Gaussian process model is then also
 used as a test end criterion by defining a lower threshold for the
 probability of a failing test case". robctl cannot run a test on the user's
 robot, so the loop of `robctl.identify.active.select_tests` is cut at the
-robot: ``propose`` fits the set on the data so far, asks
-`robctl.identify.active.next_tests` for the next test and writes it
+robot: ``propose`` replays the loop on the logs so far (`gather`: which
+tests join the fit, the current set, every test's objective), asks
+`robctl.identify.active.choose_tests` for the next test and writes it
 (``next.yaml``: a trajectory spec and a ``test:`` block; ``next.csv``: the
 reference q, q̇, q̈ at the robot's rate); the user runs it and calls
 ``propose`` again with ``--test next.yaml=LOG``. ``status`` prints the tests
@@ -38,7 +39,6 @@ from .render import format_value
 
 DEFAULT_COMMAND = "fit"
 """The subcommand ``robctl identify ARG...`` runs when ARG is not a subcommand's name."""
-PROPOSAL_ORIGINS = ("sobol", "bayesian", "random")
 
 
 class DefaultCommandGroup(FlagGroup):
@@ -100,6 +100,33 @@ def gather(
     joins too, until none is. The tests that held stay out of the fit, so
     their objectives against the current set are those of held-out tests —
     what the Gaussian process learns from.
+
+    Parameters
+    ----------
+    data : list of Path or None
+        Baseline logs (always fitted).
+    space_file : Path
+        SPACE.yaml (`load_select_options`).
+    test_items : list of str or None
+        The ``--test PROPOSAL=LOG`` values.
+    robot_ref : str or None
+        ``--robot`` (default: the first run file's robot).
+    structure : str or None
+        ``--structure`` (`robctl.identify.load_structure`).
+    fit_options, ingest : FitOptions, DataOptions
+        How the logs are fitted and read.
+    topic : str
+        ROS 2 bags' JointState topic.
+
+    Returns
+    -------
+    State
+        ``rate_hz`` (Hz) is ``ingest.rate_hz`` or the logs' median rate (None without logs).
+
+    Raises
+    ------
+    SpecError
+        A bad SPACE.yaml, proposal or log (naming the file), a log given twice, no robot.
     """
     import importlib
 
