@@ -407,14 +407,17 @@ def propose(
 ) -> None:
     """Propose the next test(s) to run on the robot, from the data and the tests run so far.
 
-    Fits the set on DATA and every --test log, computes each test's
-    falsification objective against it and chooses the next test: the next
-    scrambled-Sobol point for the first `initial` tests, then the maximum of
-    the Gaussian process's probability of a violation (seed 001 §IV), or a
-    uniform draw (kind: random). Writes OUT (a trajectory spec, usable as a
-    spec's trajectory:, and a test: block) and OUT's .csv (t, q_<joint>,
-    dq_<joint>, ddq_<joint> at the robot's rate). Run it, then call propose
-    again with --test OUT=LOG. A data file named propose is given as ./propose.
+    Replays the loop of a spec's identification.select on DATA and the --test
+    logs (DATA and the first `initial` tests are fitted; a later test joins
+    the fit when it violated the set fitted before it), computes each test's
+    falsification objective against the current set and chooses the next
+    test: the next scrambled-Sobol point for the first `initial` tests, then
+    the maximum of the Gaussian process's probability of a violation (seed
+    001 §IV), or a uniform draw (kind: random). Writes OUT (a trajectory
+    spec, usable as a spec's trajectory:, and a test: block) and OUT's .csv
+    (t, q_<joint>, dq_<joint>, ddq_<joint> at the robot's rate). Run it, then
+    call propose again with --test OUT=LOG. docs/active_identification.md
+    walks through it.
     """
     from ..atomic import atomic_write_text, check_output_file, refuse_non_regular
     from ..yamlio import dump_yaml
