@@ -533,11 +533,11 @@ def status(
 ) -> None:
     """The tests run so far, the probability of a failing test and whether to stop testing.
 
-    Each test's objective against the set fitted on everything, and against
-    the set fitted before it (DATA and the tests of lower index: violated when
-    > 0); the Gaussian process's max and mean probability of a violation over
-    the space, and the stop rule (max < stop_probability, or the budget
-    spent). Exit 0 whatever it says.
+    The same replay as propose: each test's objective against the current
+    set and against the set fitted before it ("when run"; violated when > 0,
+    and then its data joined the fit); the Gaussian process's max and mean
+    probability of a violation over the space, and the stop rule (max <
+    stop_probability, or the budget spent). Exit 0 whatever it says.
     """
     state, _, _ = _setup(
         data,
