@@ -92,14 +92,15 @@ def gather(
 ) -> State:
     """Read SPACE.yaml and the tests, then replay the loop of `robctl.identify.active.select_tests` on the logs.
 
-    The rule of the loop, with the recorded tests in index order: DATA and
-    the first ``initial`` (space-filling) tests are fitted; each later test is
-    checked against the set fitted before it (its round of ``batch`` tests
-    against the same set), and a test that violates it (objective > 0) joins
-    the training data, the set is refitted and any earlier test now outside
-    joins too, until none is. The tests that held stay out of the fit, so
-    their objectives against the current set are those of held-out tests —
-    what the Gaussian process learns from.
+    The recorded tests are told, in index order and in the rounds the loop
+    ran them (the first ``initial``, then rounds of ``batch``), to a
+    `robctl.identify.active.TestSelection`, so the rule is the loop's own:
+    DATA and the first ``initial`` (space-filling) tests are fitted; each
+    later test is checked against the set fitted before its round, and a
+    test that violates it (objective > 0) joins the training data (and any
+    earlier test a refit leaves outside). The tests that held stay out of the
+    fit, so their objectives against the current set are those of held-out
+    tests — what the Gaussian process learns from.
 
     Parameters
     ----------
@@ -133,8 +134,7 @@ def gather(
     import numpy as np
 
     ident = importlib.import_module("robctl.identify")
-    from ..identify.active import violation
-    from ..identify.data import concatenate_samples
+    from ..identify.active import Choice, TestSelection
 
     data = list(data or [])
     logs_given = data + [parse_test_option(item)[1] for item in test_items or []]
@@ -148,8 +148,8 @@ def gather(
     def prepare(paths: list[Path]) -> Any:
         return ident.prepare_samples(paths, robot, fit_options.filter, fit_options.stride, topic, ingest)
 
-    def fit(training: list[Any]) -> Any:
-        return ident.identify(robot, concatenate_samples(training), structure_, fit_options)
+    def fit(training: Any) -> Any:
+        return ident.identify(robot, training, structure_, fit_options)
 
     base = [prepare(data)] if data else []
     samples = [prepare([test.log]) for test in tests]
@@ -159,33 +159,24 @@ def gather(
             if row["sha256"] in seen:
                 raise SpecError(f"{row['file']}: the same data as {seen[row['sha256']]}", path="--test")
             seen[row["sha256"]] = Path(row["file"])
+    selection = TestSelection(space, options, fit, robot, base)
     first = min(options.initial, len(tests))
-    result = fit(base) if base else None
-    when_run: list[float | None] = [
-        None if result is None else float(violation(result.uset, robot, s)) for s in samples[:first]
+    groups = [range(0, first)] + [
+        range(start, min(start + options.batch, len(tests))) for start in range(first, len(tests), options.batch)
     ]
-    added = [True] * first
-    training = base + samples[:first]
-    if training:
-        result = fit(training)
-    for start in range(first, len(tests), options.batch):
-        chunk = range(start, min(start + options.batch, len(tests)))
-        values = [float(violation(result.uset, robot, samples[i])) for i in chunk]
-        when_run += values
-        added += [v > 0 for v in values]
-        if any(v > 0 for v in values):
-            training += [samples[i] for i, v in zip(chunk, values) if v > 0]
-            while True:  # as select_tests: refit until no test seen so far is outside and left out
-                result = fit(training)
-                outside = [
-                    i for i in range(len(added)) if not added[i] and violation(result.uset, robot, samples[i]) > 0
-                ]
-                if not outside:
-                    break
-                for i in outside:
-                    added[i] = True
-                    training.append(samples[i])
-    objectives = np.array([violation(result.uset, robot, s) for s in samples]) if samples else np.empty(0)
+    for group in (g for g in groups if len(g)):  # the rounds as the loop ran them: initial, then batches
+        points = np.array([tests[i].x for i in group])
+        chances = [tests[i].probability for i in group]
+        origin = tests[group[0]].origin
+        probabilities = (
+            None if all(c is None for c in chances) else np.array([np.nan if c is None else c for c in chances])
+        )
+        selection.tell(Choice(points, origin, None, probabilities), [samples[i] for i in group])
+    records = selection.tests
+    objectives = np.array(selection.objectives) if records else np.empty(0)
+    when_run = [rec.objective_when_run for rec in records]
+    added = [rec.added for rec in records]
+    result = selection.result
     rate = ingest.rate_hz
     if rate is None:
         steps = [row["stamps"]["median_step_s"] for part in base + samples for row in part.files]
