@@ -269,3 +269,47 @@ def test_errors_of_a_test_name_the_spec_key_they_come_from(write_spec, tmp_path,
     result = cli("run", write_spec(spec, "short.yaml"), "--out", tmp_path / "short")
     assert result.exit_code == 2 and "Traceback" not in result.stderr
     assert "identification.select.space" in result.stderr and "too few samples" in result.stderr, result.stderr
+
+
+def test_the_run_report_has_the_tests_table_and_the_stop_line():
+    from robctl.report_identify import selection_section
+    from tests.helpers import Page
+
+    block = {
+        "kind": "bayesian",
+        "budget": 8,
+        "initial": 2,
+        "batch": 1,
+        "seed": 0,
+        "stop_probability": 0.05,
+        "dimensions": [{"name": "omega", "low": 4.0, "high": 30.0, "unit": "rad/s"}],
+        "tests": [
+            {
+                "index": 0,
+                "origin": "sobol",
+                "parameters": {"omega": 4.9},
+                "objective_when_run": None,
+                "violated": False,
+                "added": True,
+                "probability_when_chosen": None,
+                "objective": -0.29,
+            },
+            {
+                "index": 1,
+                "origin": "bayesian",
+                "parameters": {"omega": 12.68},
+                "objective_when_run": 0.676,
+                "violated": True,
+                "added": True,
+                "probability_when_chosen": 0.088,
+                "objective": -0.17,
+            },
+        ],
+        "first_violation": 2,
+        "stop": {"reason": "probability", "tests": 2, "max_probability": 0.0031, "mean_probability": 0.0002},
+    }
+    html = selection_section(block)
+    rows = [[cell for cell, _ in row] for row in Page(html).table_having("origin")]
+    assert rows[0][:3] == ["#", "origin", "parameters"]
+    assert rows[2][:7] == ["1", "bayesian", "omega = 12.68 rad/s", "0.088", "0.676", "yes", "yes"]
+    assert "<b>probability</b> after 2 tests" in html and "0.0031" in html and "test number 2" in html
