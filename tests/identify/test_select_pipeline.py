@@ -313,3 +313,18 @@ def test_the_run_report_has_the_tests_table_and_the_stop_line():
     assert rows[0][:3] == ["#", "origin", "parameters"]
     assert rows[2][:7] == ["1", "bayesian", "omega = 12.68 rad/s", "0.088", "0.676", "yes", "yes"]
     assert "<b>probability</b> after 2 tests" in html and "0.0031" in html and "test number 2" in html
+
+
+@pytest.mark.slow  # an external Dask scheduler and two worker processes
+def test_the_tests_run_on_a_dask_scheduler(write_spec, tmp_path, cli):
+    from tests.helpers import start_dask_cluster, stop_processes
+
+    spec = write_spec(select_spec(batch=2, budget=8))
+    alone = run_spec(load_spec(spec), out_dir=tmp_path / "one").identification.report["select"]
+    address, procs = start_dask_cluster(2, tmp_path / "dask-logs")
+    try:
+        result = cli("run", spec, "--scheduler", address, "--json", "--out", tmp_path / "sched")
+    finally:
+        stop_processes(procs[1:] + procs[:1])
+    assert result.exit_code == 0, result.stderr
+    assert _comparable(json.loads(result.stdout)["identification"]["report"]["select"]) == _comparable(alone)
