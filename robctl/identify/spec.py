@@ -183,7 +183,7 @@ class IdentificationSpec(SpecModel):
     With ``select`` (`SelectOptions`, seed 001 §IV) the training data are
     chosen test by test: each test is one run of the driving controller on
     the spec's ``plant:`` with the trajectory of ``select.space`` at the
-    chosen point (`robctl.pipeline.select_step`). ``excitation`` is then
+    chosen point (`robctl.pipeline_select.select_step`). ``excitation`` is then
     optional; given, its collection runs are baseline training data. A
     section with neither is refused naming ``identification.excitation``.
     """

@@ -111,7 +111,7 @@ def test_the_loop_finds_the_planted_band_and_stops_below_p(write_spec, tmp_path)
 
 
 def test_a_test_has_its_own_seed_from_its_index():
-    from robctl.pipeline import test_seed
+    from robctl.pipeline_specs import test_seed
 
     assert test_seed(3, 0) == test_seed(3, 0) != test_seed(3, 1)
     assert len({test_seed(3, i) for i in range(20)}) == 20
