@@ -249,7 +249,7 @@ def selection_section(block: dict[str, Any]) -> str:
         f"{format_value(stop.get('max_probability'))} (the rule stops below "
         f"{format_value(block.get('stop_probability'))}), mean P(violation) "
         f"{format_value(stop.get('mean_probability'))}; first violation "
-        + (f"at test number {esc(str(first))}" if first else "none")
+        + (f"test #{first - 1}" if first else "none")
         + ".</p>"
     )
     legend = (

@@ -551,8 +551,14 @@ def stop_line(block: dict[str, Any]) -> str:
         f"max P(violation) {format_value(stop.get('max_probability'))} (stop below "
         f"{format_value(block.get('stop_probability'))}), mean P(violation) "
         f"{format_value(stop.get('mean_probability'))}; first violation "
-        + (f"at test number {first}" if first else "none")
+        + (f"test #{first - 1}, the {_ordinal(first)} run" if first else "none")
     )
+
+
+def _ordinal(k: int) -> str:
+    """1st, 2nd, 3rd, 4th, …, 11th, 12th, 13th, 21st."""
+    suffix = "th" if 10 <= k % 100 <= 20 else {1: "st", 2: "nd", 3: "rd"}.get(k % 10, "th")
+    return f"{k}{suffix}"
 
 
 def select_workers(requested: int | str, batch: int) -> int:

@@ -1,4 +1,4 @@
-"""``identification.select`` of a spec, end to end: each test a robctl run, the loop, the report (issue 25).
+"""``identification.select`` of a spec, end to end: each test a robctl run, the loop, the report.
 
 The planted violation region (measured on planar2, 4 ms, tests of 0.02 rad
 amplitude, omega in [4, 30] rad/s): the driving loop is a lightly damped
@@ -175,6 +175,9 @@ def test_the_tests_table_never_cuts_a_number_at_80_columns(write_spec, tmp_path)
         if t["objective_when_run"] is not None:
             assert format_value(t["objective_when_run"]) in tokens
     assert format_value(block["stop"]["max_probability"]) in text.split()
+    first = block["first_violation"]
+    expected = f"test #{first - 1}, the" if first else "first violation none"
+    assert expected in " ".join(text.split()), text  # the table's # column, whatever the line breaks
     assert "…" not in table and max(len(line.rstrip()) for line in table.splitlines()) <= 80
 
 
@@ -312,7 +315,7 @@ def test_the_run_report_has_the_tests_table_and_the_stop_line():
     rows = [[cell for cell, _ in row] for row in Page(html).table_having("origin")]
     assert rows[0][:3] == ["#", "origin", "parameters"]
     assert rows[2][:7] == ["1", "bayesian", "omega = 12.68 rad/s", "0.088", "0.676", "yes", "yes"]
-    assert "<b>probability</b> after 2 tests" in html and "0.0031" in html and "test number 2" in html
+    assert "<b>probability</b> after 2 tests" in html and "0.0031" in html and "first violation test #1" in html
 
 
 @pytest.mark.slow  # an external Dask scheduler and two worker processes
