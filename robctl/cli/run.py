@@ -211,6 +211,9 @@ def validate(
     set_: list[str] | None = SET_OPT,
     max_memory: str | None = MAX_MEMORY_OPT,
     max_steps: str | None = MAX_STEPS_OPT,
+    json_: bool = typer.Option(
+        False, "--json", help="print the result as JSON on stdout (valid, errors, not_checked, robot, warnings)"
+    ),
 ) -> None:
     """Check a spec (schema, files, robot, set, controller constants, size caps) without running it.
 
@@ -220,18 +223,33 @@ def validate(
 
     Prints what was read: the robot's joints and their types, locked joints,
     links merged into their parent body, torque and velocity limits, gravity
-    and parameter count, and the run's samples.
+    and parameter count, and the run's samples. With --json the same as one
+    JSON object on stdout (exit 2 when the spec is invalid, as without it).
     """
     from ..spec import load_spec
 
-    loaded = load_spec(spec, set_ or [], run_limits(max_memory, max_steps))  # the schema: every key at once
+    try:
+        loaded = load_spec(spec, set_ or [], run_limits(max_memory, max_steps))  # the schema: every key at once
+    except SpecError as err:
+        if not json_:
+            raise
+        print_json(
+            {"spec": str(spec), "valid": False, "errors": err.errors, "not_checked": ["everything past the schema"]}
+        )
+        raise typer.Exit(EXIT_BAD_INPUT) from None
     warn_shadowed_kinds(c.kind for c in loaded.spec.controller_list)
     exp, problems, unchecked = check_stages(loaded)
     if problems:  # every independent stage's errors, then what could not be checked
+        if json_:
+            print_json({"spec": str(spec), "valid": False, "errors": problems, "not_checked": unchecked})
+            raise typer.Exit(EXIT_BAD_INPUT)
         print_spec_error(SpecError(problems[0], errors=problems))
         for note in unchecked:
             err_console.print(tagged("not checked:", note, "yellow"))
         raise typer.Exit(EXIT_BAD_INPUT)
+    if json_:
+        print_json(validation_json(spec, loaded, exp))
+        return
     robot = exp.robot
     err_console.print(
         tagged(
@@ -255,6 +273,36 @@ def validate(
     )
     for warning in exp.limit_warnings:  # the reference past the URDF limits (robctl.reference_limits)
         print_warning(warning)
+
+
+def validation_json(spec: Path, loaded: LoadedSpec, exp: Any) -> dict[str, Any]:
+    """``validate --json`` of a valid spec: what was read (robot, samples, limits, controllers) and the warnings."""
+    robot = exp.robot
+
+    def limits(values: Any) -> list[float | None]:
+        return [float(v) if v is not None and float(v) > 0 and float(v) != float("inf") else None for v in values]
+
+    return {
+        "spec": str(spec),
+        "valid": True,
+        "errors": [],
+        "not_checked": [],
+        "robot": {
+            "name": robot.name,
+            "urdf": str(robot.urdf_path),
+            "joints": list(robot.joint_names),
+            "joint_types": list(robot.joint_types),
+            "parameters": int(robot.n_params),
+            "gravity_m_s2": [float(g) for g in robot.model.gravity.linear],
+            "torque_limit": limits(exp.torque_limit) if exp.torque_limit is not None else [None] * robot.n,
+            "velocity_limit": limits(robot.velocity_limit),
+        },
+        "samples": int(exp.n_samples),
+        "dt_s": float(exp.dt),
+        "substeps": int(exp.substeps),
+        "controllers": [c.display_name for c in loaded.spec.controller_list],
+        "warnings": list(exp.limit_warnings),
+    }
 
 
 def check_stages(loaded: LoadedSpec) -> tuple[Any, list[str], list[str]]:

@@ -107,6 +107,22 @@ def test_validate_and_list(cli):
     assert cli("list", "nonsense").exit_code == 2
 
 
+def test_validate_json_says_what_was_read_or_every_error(cli, write_spec):
+    ok = cli("validate", ROOT / "experiments" / "puma560_computed_torque.yaml", "--json")
+    data = json.loads(ok.stdout)
+    assert ok.exit_code == 0 and data["valid"] and data["errors"] == []
+    assert data["robot"]["joints"] == ["joint1", "joint2", "joint3"] and data["robot"]["parameters"] > 0
+    assert data["samples"] > 0 and data["controllers"] and "joint3" in data["warnings"][0]
+    schema = cli("validate", write_spec(yaml.safe_load(HEAD + BROKEN["unknown key"][0])), "--json")
+    assert schema.exit_code == 2 and "Traceback" not in schema.stdout + schema.stderr
+    bad = json.loads(schema.stdout)
+    assert not bad["valid"] and any("controller.kpp" in e for e in bad["errors"])
+    stages = small_spec(uncertainty={"scale": -1.0}, trajectory={"kind": "sinusoid", "amplitude": 0.1, "omega": 1.0})
+    late = cli("validate", write_spec(stages), "--json")
+    errors = json.loads(late.stdout)["errors"]
+    assert late.exit_code == 2 and len(errors) >= 2, errors  # every independent stage's errors at once
+
+
 def test_spec_copied_elsewhere_still_finds_robot(cli, tmp_path):
     copy = tmp_path / "elsewhere" / "quick.yaml"
     copy.parent.mkdir()
