@@ -62,6 +62,8 @@ def run_block(name: str, sets: list[str]) -> str:
     spec_name = name.split("@")[0]
     if spec_name == "robustness_margins" and not sets:
         return margins_block(name)
+    if spec_name == ACTIVE_SPEC and not sets:
+        return active_block(name)
     loaded = load_spec(HERE / f"{spec_name}.yaml", sets)
     out_dir = HERE.parent / "runs" / "readme"
     results = run_spec(loaded, out_dir=out_dir).runs
@@ -212,6 +214,391 @@ def _margins_plot(curves: dict, labels: list[str], epsilon: float, path: Path) -
         ax.set_xlabel(f"{effect} [{unit}]")
     axes[0].legend(fontsize=7)
     fig.suptitle("robctl: seed-001 controllers on ur5 against unmodelled dynamics (× = diverged)", fontsize=9)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+# -- active identification: Bayesian vs random test selection over experiments/giusti_active_identification.yaml -----
+
+ACTIVE_SPEC = "giusti_active_identification"
+"""The experiment whose ``identification.select`` loop `active_block` runs (experiments/ACTIVE_SPEC.yaml)."""
+ACTIVE_RULES = ("bayesian", "random")
+"""The selection rules compared (``identification.select.kind``), in table order."""
+ACTIVE_SEEDS = tuple(range(10))
+"""``identification.select.seed`` of the loops (Sobol scramble, random draws, GP restarts), per rule."""
+ACTIVE_HELD_OUT = 50
+"""Held-out tests: uniformly random points of the space, run once and scored against every final set."""
+ACTIVE_HELD_OUT_SEED = 25
+"""Seed of the held-out points (`Space.uniform`); their runs' noise seeds come from stream `ACTIVE_HELD_OUT_STREAM`."""
+ACTIVE_TEST_STREAM = 3000
+"""Test i of a loop runs with noise seed ``SeedSequence([spec seed, ACTIVE_TEST_STREAM + i])`` (any rule, any seed)."""
+ACTIVE_HELD_OUT_STREAM = 4000
+"""Held-out test j runs with noise seed ``SeedSequence([spec seed, ACTIVE_HELD_OUT_STREAM + j])``."""
+ACTIVE_KEYS = (
+    "rule",
+    "seed",
+    "budget",
+    "tests",
+    "stop_reason",
+    "first_violation",
+    "violated",
+    "pairs_inside",
+    "pairs",
+    "falsified",
+    "held_out",
+    "summed_width",
+    "disturbance_width",
+    "max_probability",
+    "mean_probability",
+    "curve",
+)
+"""The keys of one loop's outcome (`active_outcome`), all required by `active_tables`."""
+
+
+def _test_seed(seed: int, stream: int) -> int:
+    import numpy as np
+
+    return int(np.random.SeedSequence([seed, stream]).generate_state(1)[0])
+
+
+def _active_test_spec(loaded, trajectory: dict, seed: int, label: str):
+    """The spec of one test run: the driving controller on the spec's plant, tracking ``trajectory``.
+
+    Built like a data-collection run (`robctl.pipeline.collection_spec`): the spec's data with
+    ``trajectory``, ``controller`` = ``identification.controller``, ``seed``, and without
+    ``identification`` and ``controllers``; validated again, so a test records how it was made.
+    """
+    from robctl.spec import spec_from_data
+
+    data = {key: value for key, value in loaded.data.items() if key not in ("identification", "controllers")}
+    ident = loaded.spec.identification
+    data.update(
+        name=f"{loaded.spec.name}-{label}",
+        trajectory=trajectory,
+        controller=ident.controller.model_dump(mode="json", by_alias=True, exclude_unset=True),
+        seed=seed,
+    )
+    if ident.sensors is not None:
+        data["sensors"] = ident.sensors.model_dump(mode="json", by_alias=True, exclude_unset=True)
+    return spec_from_data(data, None, f"{loaded.filename}: {label}", loaded.base_dir)
+
+
+def _run_test(loaded, trajectory: dict, seed: int, label: str, out_dir: Path):
+    """Run one test (`_active_test_spec`) and return its `Samples`, filtered as the fit filters them."""
+    from robctl.experiment import build_experiment
+    from robctl.identify import prepare_samples
+    from robctl.runner import default_output_path, run_controller
+
+    sub = build_experiment(_active_test_spec(loaded, trajectory, seed, label))
+    result = run_controller(sub, sub.make_controller(0), default_output_path(out_dir, loaded.spec.name, label), None)
+    if result.status != "ok":
+        raise RuntimeError(f"{label}: the test run ended {result.status} ({result.reason})")
+    fit = loaded.spec.identification.fit
+    return prepare_samples([result.path], sub.robot, fit.filter, fit.stride)
+
+
+def _concatenated(samples: list):
+    """One `Samples` of several tests' samples, in order (as `prepare_samples` of their files would give)."""
+    import numpy as np
+
+    from robctl.identify import Samples
+
+    if len(samples) == 1:
+        return samples[0]
+    offsets = np.cumsum([0] + [len(s.files) for s in samples[:-1]])
+    arrays = [np.concatenate([getattr(s, key) for s in samples]) for key in ("t", "q", "dq", "ddq", "tau")]
+    segment = np.concatenate([s.segment + offset for s, offset in zip(samples, offsets)])
+    return Samples(*arrays, segment, [f for s in samples for f in s.files], [g for s in samples for g in s.segments])
+
+
+def _active_selection(rule: str, seed: int, out_dir: Path):
+    """One selection loop of experiments/ACTIVE_SPEC.yaml with ``select.kind = rule`` and ``select.seed = seed``.
+
+    Returns the `SelectionResult` and the robot.
+    """
+    from robctl.experiment import build_experiment
+    from robctl.identify import identify, structure_from_set
+    from robctl.identify.active import build_space, select_tests
+
+    loaded = load_spec(
+        HERE / f"{ACTIVE_SPEC}.yaml", [f"identification.select.kind={rule}", f"identification.select.seed={seed}"]
+    )
+    exp = build_experiment(loaded)
+    ident = exp.spec.identification
+    space = build_space(ident.select.space, exp.robot.n)
+    structure = structure_from_set(exp.uncertainty, True, "the spec's uncertainty set")
+
+    def run_batch(points, first: int):
+        return [
+            _run_test(
+                loaded,
+                space.trajectory(x),
+                _test_seed(exp.spec.seed, ACTIVE_TEST_STREAM + first + i),
+                f"{rule}{seed}-test{first + i}",
+                out_dir,
+            )
+            for i, x in enumerate(points)
+        ]
+
+    def fit(samples):
+        return identify(exp.robot, _concatenated(list(samples)), structure, ident.fit)
+
+    return select_tests(space, ident.select, run_batch, fit, exp.robot), exp.robot
+
+
+def _held_out(out_dir: Path):
+    """The `ACTIVE_HELD_OUT` held-out tests: (points (m, d), their `Samples`), run once."""
+    import numpy as np
+
+    from robctl.experiment import build_experiment
+    from robctl.identify.active import build_space
+
+    loaded = load_spec(HERE / f"{ACTIVE_SPEC}.yaml")
+    exp = build_experiment(loaded)
+    space = build_space(loaded.spec.identification.select.space, exp.robot.n)
+    points = space.uniform(ACTIVE_HELD_OUT, np.random.default_rng(ACTIVE_HELD_OUT_SEED))
+    samples = [
+        _run_test(
+            loaded,
+            space.trajectory(x),
+            _test_seed(loaded.spec.seed, ACTIVE_HELD_OUT_STREAM + j),
+            f"heldout{j}",
+            out_dir,
+        )
+        for j, x in enumerate(points)
+    ]
+    return points, samples
+
+
+def held_out_scores(uset, robot, held: list) -> list[tuple[int, int, float]]:
+    """Per held-out test: (sample-joint pairs inside the set's interval, pairs, falsification objective).
+
+    Pairs inside by `robctl.identify.containment` (NaN outside); the objective by
+    `robctl.identify.active.violation` (> 0: the test falsifies the set).
+    """
+    from robctl.identify import containment
+    from robctl.identify.active import violation
+    from robctl.identify.report import interval_of
+
+    scores = []
+    for samples in held:
+        lower, upper = interval_of(uset, robot, samples)
+        outside = int(sum(containment(samples.tau, lower, upper)["outside"]))
+        scores.append((samples.tau.size - outside, samples.tau.size, float(violation(uset, robot, samples))))
+    return scores
+
+
+def active_outcome(rule: str, seed: int, select: dict, fit_report: dict, scores: list[tuple[int, int, float]]) -> dict:
+    """One loop's row of the tables (keys `ACTIVE_KEYS`) from its reports and its held-out scores.
+
+    Parameters
+    ----------
+    rule, seed : str, int
+        ``identification.select.kind`` and ``.seed`` of the loop.
+    select : dict
+        `SelectionResult.report()`: ``budget``, ``tests``, ``rounds``, ``first_violation``, ``stop``.
+    fit_report : dict
+        The final fit's identification report (``generators`` and ``disturbance``, in its units).
+    scores : list of (int, int, float)
+        `held_out_scores` of the final set.
+
+    Returns
+    -------
+    dict
+        ``summed_width``: sum over generators of ``upper − lower`` (the report's units: kg, kg·m,
+        kg·m², N·m·s/rad); ``disturbance_width``: sum over joints, N·m; ``pairs_inside``/``pairs``:
+        held-out sample-joint pairs; ``falsified``: held-out tests with objective > 0; ``curve``:
+        (tests run, max P(violation)) after each GP fit; ``max_probability``/``mean_probability``:
+        the GP's at stop.
+    """
+    if not scores:
+        raise ValueError("no held-out scores: the held-out tests did not run")
+    stop = select["stop"]
+    return {
+        "rule": rule,
+        "seed": seed,
+        "budget": int(select["budget"]),
+        "tests": int(stop["tests"]),
+        "stop_reason": stop["reason"],
+        "first_violation": select["first_violation"],
+        "violated": sum(1 for test in select["tests"] if test["violated"]),
+        "pairs_inside": sum(s[0] for s in scores),
+        "pairs": sum(s[1] for s in scores),
+        "falsified": sum(1 for s in scores if s[2] > 0),
+        "held_out": len(scores),
+        "summed_width": float(sum(g["upper"] - g["lower"] for g in fit_report["generators"])),
+        "disturbance_width": float(sum(d["upper"] - d["lower"] for d in fit_report["disturbance"])),
+        "max_probability": stop["max_probability"],
+        "mean_probability": stop["mean_probability"],
+        "curve": [(int(r["tests"]), r["max_probability"]) for r in select["rounds"]],
+    }
+
+
+def _check_outcomes(outcomes: list[dict]) -> None:
+    """Refuse outcomes the tables would misreport: missing keys, non-finite numbers, unequal seeds per rule."""
+    import math
+
+    if not outcomes:
+        raise ValueError("no selection loops to tabulate")
+    for o in outcomes:
+        missing = [key for key in ACTIVE_KEYS if key not in o]
+        if missing:
+            raise ValueError(f"{o.get('rule')} seed {o.get('seed')}: missing {', '.join(missing)}")
+        numbers = [o[k] for k in ("summed_width", "disturbance_width", "max_probability", "mean_probability")]
+        if not all(isinstance(x, (int, float)) and math.isfinite(x) for x in numbers):
+            raise ValueError(f"{o['rule']} seed {o['seed']}: a non-finite or missing number {numbers}")
+        if o["held_out"] <= 0 or o["pairs"] <= 0:
+            raise ValueError(f"{o['rule']} seed {o['seed']}: no held-out tests scored")
+    seeds = {rule: sorted(o["seed"] for o in outcomes if o["rule"] == rule) for rule in _rules(outcomes)}
+    if len({tuple(s) for s in seeds.values()}) != 1:
+        raise ValueError(f"the rules ran different seeds: {seeds}")
+    held = {o["held_out"] for o in outcomes}
+    if len(held) != 1:
+        raise ValueError(f"the loops were scored on different held-out sets: {sorted(held)} tests")
+
+
+def _rules(outcomes: list[dict]) -> list[str]:
+    rules = [rule for rule in ACTIVE_RULES if any(o["rule"] == rule for o in outcomes)]
+    return rules + sorted({o["rule"] for o in outcomes} - set(rules))
+
+
+def _median_range(values: list[float], fmt: str = "{:.3g}") -> str:
+    """``median (min–max)``; None counts as +∞ (a loop that found no violation: censored) and shows as "none"."""
+    import statistics
+
+    keyed = sorted(float("inf") if v is None else float(v) for v in values)
+
+    def show(v: float) -> str:
+        return "none" if v == float("inf") else fmt.format(v)
+
+    return f"{show(statistics.median(keyed))} ({show(keyed[0])}–{show(keyed[-1])})"
+
+
+ACTIVE_ROWS = (
+    ("tests run", "count", lambda o: o["tests"], "{:g}"),
+    ("tests until the first violation (none: not found)", "count", lambda o: o["first_violation"], "{:g}"),
+    ("tests that violated (joined the training data)", "count", lambda o: o["violated"], "{:g}"),
+    ("held-out pairs inside the final set", "fraction", lambda o: o["pairs_inside"] / o["pairs"], "{:.5f}"),
+    ("held-out tests falsifying the final set", "fraction", lambda o: o["falsified"] / o["held_out"], "{:.3g}"),
+    ("summed width of the final set (generators)", "report units", lambda o: o["summed_width"], "{:.4g}"),
+    ("summed width of the disturbance box", "N·m", lambda o: o["disturbance_width"], "{:.4g}"),
+    ("GP: max P(violation) at stop", "probability", lambda o: o["max_probability"], "{:.3g}"),
+    (
+        "GP: mean P(violation) at stop (predicted failure rate)",
+        "probability",
+        lambda o: o["mean_probability"],
+        "{:.3g}",
+    ),
+    (
+        "observed − predicted failure rate",
+        "fraction",
+        lambda o: o["falsified"] / o["held_out"] - o["mean_probability"],
+        "{:+.3g}",
+    ),
+)
+"""(row label, unit, value of one outcome, format) of the summary table: median (min–max) over seeds, per rule."""
+
+
+def active_tables(outcomes: list[dict]) -> str:
+    """The summary table (median and range over seeds per rule) and the per-loop table, as Markdown.
+
+    Raises
+    ------
+    ValueError
+        An outcome lacks a key of `ACTIVE_KEYS` or has a non-finite number, the rules ran different
+        seeds, or the loops were scored on different held-out sets (`_check_outcomes`).
+    """
+    _check_outcomes(outcomes)
+    rules = _rules(outcomes)
+    n_seeds = len([o for o in outcomes if o["rule"] == rules[0]])
+    lines = [
+        "| metric | unit | " + " | ".join(f"{rule}: median (range), {n_seeds} seeds" for rule in rules) + " |",
+        "|---|---|" + "---:|" * len(rules),
+    ]
+    for label, unit, value, fmt in ACTIVE_ROWS:
+        cells = [_median_range([value(o) for o in outcomes if o["rule"] == rule], fmt) for rule in rules]
+        lines.append(f"| {label} | {unit} | " + " | ".join(cells) + " |")
+    stopped = [f"{sum(o['stop_reason'] == 'probability' for o in outcomes if o['rule'] == r)}/{n_seeds}" for r in rules]
+    lines.append("| stopped by the probability rule (else: budget) | loops | " + " | ".join(stopped) + " |")
+    found = [f"{sum(o['first_violation'] is not None for o in outcomes if o['rule'] == r)}/{n_seeds}" for r in rules]
+    lines.append("| loops that found a violation | loops | " + " | ".join(found) + " |")
+    detail = [
+        "| seed | rule | tests run | stop | first violation | violated | held-out pairs inside | held-out tests "
+        "falsifying | summed width | disturbance width, N·m | max P at stop | mean P at stop |",
+        "|---:|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for o in sorted(outcomes, key=lambda o: (o["seed"], rules.index(o["rule"]))):
+        detail.append(
+            f"| {o['seed']} | {o['rule']} | {o['tests']}/{o['budget']} | {o['stop_reason']} | "
+            f"{o['first_violation'] if o['first_violation'] is not None else 'none'} | {o['violated']} | "
+            f"{o['pairs_inside'] / o['pairs']:.5f} ({o['pairs_inside']}/{o['pairs']}) | "
+            f"{o['falsified'] / o['held_out']:.2f} ({o['falsified']}/{o['held_out']}) | {o['summed_width']:.4g} | "
+            f"{o['disturbance_width']:.4g} | {o['max_probability']:.3g} | {o['mean_probability']:.3g} |"
+        )
+    return "\n".join(lines) + "\n\nPer loop:\n\n" + "\n".join(detail)
+
+
+def active_block(name: str) -> str:
+    """Run both rules × `ACTIVE_SEEDS`, score them on the held-out tests, draw the plot, return the README block."""
+    out_dir = HERE.parent / "runs" / "readme" / ACTIVE_SPEC
+    loaded = load_spec(HERE / f"{ACTIVE_SPEC}.yaml")
+    select = loaded.spec.identification.select
+    print(f"  {ACTIVE_HELD_OUT} held-out tests ...", file=sys.stderr)
+    _, held = _held_out(out_dir)
+    outcomes = []
+    for seed in ACTIVE_SEEDS:
+        for rule in ACTIVE_RULES:
+            print(f"  {rule} selection, seed {seed} ...", file=sys.stderr)
+            result, robot = _active_selection(rule, seed, out_dir)
+            scores = held_out_scores(result.fit.uset, robot, held)
+            outcomes.append(active_outcome(rule, seed, result.report(), result.fit.report, scores))
+    tables = active_tables(outcomes)
+    _active_plot(outcomes, select.stop_probability, HERE / "active_identification.png")
+    return (
+        f"<!-- robctl:begin {name} -->\n_Generated by `python experiments/make_readme.py {name}` "
+        f"(`identification.select` of experiments/{ACTIVE_SPEC}.yaml with `kind` in {' and '.join(ACTIVE_RULES)} "
+        f"and `seed` 0–{len(ACTIVE_SEEDS) - 1}, against {ACTIVE_HELD_OUT} held-out random tests run once); "
+        f"{_versions()}._\n\nBudget {select.budget} tests ({select.initial} Sobol tests first, {select.batch} per "
+        f"round after), stop when the GP's max P(violation) < {select.stop_probability:g}:\n\n{tables}"
+        f"\n\n![active identification](active_identification.png)\n<!-- robctl:end {name} -->"
+    )
+
+
+def _active_plot(outcomes: list[dict], stop_probability: float, path: Path) -> None:
+    """Left: the GP's max P(violation) against tests run, per loop. Right: held-out failure rate vs predicted."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    colours = {rule: f"C{i}" for i, rule in enumerate(_rules(outcomes))}
+    fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
+    for o in outcomes:
+        xs, ys = zip(*o["curve"]) if o["curve"] else ((), ())
+        left.plot(xs, ys, marker=".", color=colours[o["rule"]], alpha=0.6, linewidth=1)
+    for rule, colour in colours.items():
+        left.plot([], [], color=colour, label=rule)
+    left.axhline(stop_probability, color="k", linestyle="--", linewidth=0.8, label=f"stop below {stop_probability:g}")
+    left.set_xlabel("tests run")
+    left.set_ylabel("GP: max P(violation) over the space")
+    left.set_ylim(-0.02, 1.02)
+    left.legend(fontsize=8)
+    for rule, colour in colours.items():
+        mine = [o for o in outcomes if o["rule"] == rule]
+        right.scatter(
+            [o["mean_probability"] for o in mine],
+            [o["falsified"] / o["held_out"] for o in mine],
+            color=colour,
+            label=f"{rule} (one point per seed)",
+        )
+    top = max([0.05] + [max(o["mean_probability"], o["falsified"] / o["held_out"]) for o in outcomes]) * 1.1
+    right.plot([0, top], [0, top], color="k", linewidth=0.8, linestyle=":", label="calibrated")
+    right.set_xlim(-0.01 * top, top)
+    right.set_ylim(-0.01 * top, top)
+    right.set_xlabel("GP at stop: mean P(violation) over the space (predicted)")
+    right.set_ylabel(f"held-out tests falsifying the final set ({outcomes[0]['held_out']})")
+    right.legend(fontsize=8)
+    fig.suptitle("robctl: active identification on ur5 (seed 001 §IV), Bayesian vs random test selection", fontsize=9)
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
