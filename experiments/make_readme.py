@@ -297,36 +297,28 @@ def _run_test(loaded, trajectory: dict, seed: int, label: str, out_dir: Path):
     return prepare_samples([result.path], sub.robot, fit.filter, fit.stride)
 
 
-def _concatenated(samples: list):
-    """One `Samples` of several tests' samples, in order (as `prepare_samples` of their files would give)."""
-    import numpy as np
-
-    from robctl.identify import Samples
-
-    if len(samples) == 1:
-        return samples[0]
-    offsets = np.cumsum([0] + [len(s.files) for s in samples[:-1]])
-    arrays = [np.concatenate([getattr(s, key) for s in samples]) for key in ("t", "q", "dq", "ddq", "tau")]
-    segment = np.concatenate([s.segment + offset for s, offset in zip(samples, offsets)])
-    return Samples(*arrays, segment, [f for s in samples for f in s.files], [g for s in samples for g in s.segments])
+def _active_loaded(rule: str | None = None, seed: int | None = None):
+    """experiments/ACTIVE_SPEC.yaml with ``identification.select.kind = rule`` and ``.seed = seed``; its options."""
+    sets = [] if rule is None else [f"identification.select.kind={rule}", f"identification.select.seed={seed}"]
+    loaded = load_spec(HERE / f"{ACTIVE_SPEC}.yaml", sets)
+    return loaded, loaded.spec.identification.select
 
 
-def _active_selection(rule: str, seed: int, out_dir: Path):
-    """One selection loop of experiments/ACTIVE_SPEC.yaml with ``select.kind = rule`` and ``select.seed = seed``.
+def active_selection(loaded, options, out_dir: Path):
+    """One selection loop (`robctl.identify.active.select_tests`) of ``loaded`` with ``options``; and the robot.
 
-    Returns the `SelectionResult` and the robot.
+    Test i runs with noise seed ``SeedSequence([spec seed, ACTIVE_TEST_STREAM + i])`` (`_run_test`), so the
+    i-th test of every rule and seed sees the same noise stream; the fit is ``identification.fit`` on the
+    spec's uncertainty set as structure (as the spec's identification step fits).
     """
     from robctl.experiment import build_experiment
-    from robctl.identify import identify, structure_from_set
-    from robctl.identify.active import build_space, select_tests
+    from robctl.identify import build_space, identify, select_tests, structure_from_set
 
-    loaded = load_spec(
-        HERE / f"{ACTIVE_SPEC}.yaml", [f"identification.select.kind={rule}", f"identification.select.seed={seed}"]
-    )
     exp = build_experiment(loaded)
     ident = exp.spec.identification
-    space = build_space(ident.select.space, exp.robot.n)
+    space = build_space(options.space, exp.robot.n)
     structure = structure_from_set(exp.uncertainty, True, "the spec's uncertainty set")
+    label = f"{options.kind}{options.seed}"
 
     def run_batch(points, first: int):
         return [
@@ -334,30 +326,28 @@ def _active_selection(rule: str, seed: int, out_dir: Path):
                 loaded,
                 space.trajectory(x),
                 _test_seed(exp.spec.seed, ACTIVE_TEST_STREAM + first + i),
-                f"{rule}{seed}-test{first + i}",
+                f"{label}-test{first + i}",
                 out_dir,
             )
             for i, x in enumerate(points)
         ]
 
     def fit(samples):
-        return identify(exp.robot, _concatenated(list(samples)), structure, ident.fit)
+        return identify(exp.robot, samples, structure, ident.fit)
 
-    return select_tests(space, ident.select, run_batch, fit, exp.robot), exp.robot
+    return select_tests(space, options, run_batch, fit, exp.robot), exp.robot
 
 
-def _held_out(out_dir: Path):
-    """The `ACTIVE_HELD_OUT` held-out tests: (points (m, d), their `Samples`), run once."""
+def held_out_tests(loaded, options, out_dir: Path) -> list:
+    """The `ACTIVE_HELD_OUT` held-out tests' `Samples`: uniform points of the space, run once."""
     import numpy as np
 
     from robctl.experiment import build_experiment
-    from robctl.identify.active import build_space
+    from robctl.identify import build_space
 
-    loaded = load_spec(HERE / f"{ACTIVE_SPEC}.yaml")
-    exp = build_experiment(loaded)
-    space = build_space(loaded.spec.identification.select.space, exp.robot.n)
+    space = build_space(options.space, build_experiment(loaded).robot.n)
     points = space.uniform(ACTIVE_HELD_OUT, np.random.default_rng(ACTIVE_HELD_OUT_SEED))
-    samples = [
+    return [
         _run_test(
             loaded,
             space.trajectory(x),
@@ -367,7 +357,6 @@ def _held_out(out_dir: Path):
         )
         for j, x in enumerate(points)
     ]
-    return points, samples
 
 
 def held_out_scores(uset, robot, held: list) -> list[tuple[int, int, float]]:
@@ -541,15 +530,14 @@ def active_tables(outcomes: list[dict]) -> str:
 def active_block(name: str) -> str:
     """Run both rules × `ACTIVE_SEEDS`, score them on the held-out tests, draw the plot, return the README block."""
     out_dir = HERE.parent / "runs" / "readme" / ACTIVE_SPEC
-    loaded = load_spec(HERE / f"{ACTIVE_SPEC}.yaml")
-    select = loaded.spec.identification.select
+    loaded, select = _active_loaded()
     print(f"  {ACTIVE_HELD_OUT} held-out tests ...", file=sys.stderr)
-    _, held = _held_out(out_dir)
+    held = held_out_tests(loaded, select, out_dir)
     outcomes = []
     for seed in ACTIVE_SEEDS:
         for rule in ACTIVE_RULES:
             print(f"  {rule} selection, seed {seed} ...", file=sys.stderr)
-            result, robot = _active_selection(rule, seed, out_dir)
+            result, robot = active_selection(*_active_loaded(rule, seed), out_dir)
             scores = held_out_scores(result.fit.uset, robot, held)
             outcomes.append(active_outcome(rule, seed, result.report(), result.fit.report, scores))
     tables = active_tables(outcomes)
