@@ -305,7 +305,9 @@ def _active_loaded(rule: str | None = None, seed: int | None = None):
 
 
 def active_selection(loaded, options, out_dir: Path):
-    """One selection loop (`robctl.identify.active.select_tests`) of ``loaded`` with ``options``; and the robot.
+    """One selection loop (`robctl.identify.active.select_tests`) of ``loaded`` with ``options``.
+
+    Returns the loop's report (`SelectionResult.report`), the final fit (`IdentificationResult`) and the robot.
 
     Test i runs with noise seed ``SeedSequence([spec seed, ACTIVE_TEST_STREAM + i])`` (`_run_test`), so the
     i-th test of every rule and seed sees the same noise stream; the fit is ``identification.fit`` on the
@@ -335,7 +337,8 @@ def active_selection(loaded, options, out_dir: Path):
     def fit(samples):
         return identify(exp.robot, samples, structure, ident.fit)
 
-    return select_tests(space, options, run_batch, fit, exp.robot), exp.robot
+    selection = select_tests(space, options, run_batch, fit, exp.robot)
+    return selection.report(), selection.fit, exp.robot
 
 
 def held_out_tests(loaded, options, out_dir: Path) -> list:
@@ -537,9 +540,9 @@ def active_block(name: str) -> str:
     for seed in ACTIVE_SEEDS:
         for rule in ACTIVE_RULES:
             print(f"  {rule} selection, seed {seed} ...", file=sys.stderr)
-            result, robot = active_selection(*_active_loaded(rule, seed), out_dir)
-            scores = held_out_scores(result.fit.uset, robot, held)
-            outcomes.append(active_outcome(rule, seed, result.report(), result.fit.report, scores))
+            select, fit, robot = active_selection(*_active_loaded(rule, seed), out_dir)
+            scores = held_out_scores(fit.uset, robot, held)
+            outcomes.append(active_outcome(rule, seed, select, fit.report, scores))
     tables = active_tables(outcomes)
     _active_plot(outcomes, select.stop_probability, HERE / "active_identification.png")
     return (

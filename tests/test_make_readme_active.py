@@ -125,3 +125,39 @@ def test_the_plot_is_written(make_readme, tmp_path):
     path = tmp_path / "active.png"
     make_readme._active_plot(outcomes(make_readme), 0.05, path)
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.slow  # two tiny selection loops and held-out runs on planar2 (a few seconds)
+def test_a_real_loop_on_planar2_fills_every_column(make_readme, tmp_path, monkeypatch):
+    from robctl.spec import spec_from_data
+    from tests.helpers import identification_spec
+
+    data = identification_spec()
+    ident = data["identification"]
+    for key in ("excitation", "plants", "validation_plants"):
+        ident.pop(key)
+    ident["fit"]["safety_factor"] = 1.2
+    ident["select"] = {
+        "space": {
+            "trajectory": {"kind": "sinusoid", "offset": [0.0, 0.5], "duration": 1.0},
+            "bounds": {"omega": [1.0, 3.0], "amplitude": [0.1, 0.5]},
+        },
+        "budget": 4,
+        "initial": 2,
+    }
+    monkeypatch.setattr(make_readme, "ACTIVE_HELD_OUT", 3)
+    rows = []
+    held = None
+    for rule in make_readme.ACTIVE_RULES:
+        ident["select"]["kind"] = rule
+        loaded = spec_from_data(data, None, "<planar2>", None)
+        options = loaded.spec.identification.select
+        if held is None:
+            held = make_readme.held_out_tests(loaded, options, tmp_path)
+        select, fit, robot = make_readme.active_selection(loaded, options, tmp_path)
+        scores = make_readme.held_out_scores(fit.uset, robot, held)
+        rows.append(make_readme.active_outcome(rule, 0, select, fit.report, scores))
+    assert len(held) == 3 and all(o["held_out"] == 3 and o["pairs"] == held[0].tau.size * 3 for o in rows)
+    assert all(2 <= o["tests"] <= 4 and o["curve"] and o["curve"][0][0] == 2 for o in rows)
+    text = make_readme.active_tables(rows)
+    assert "| 0 | bayesian |" in text and "| 0 | random |" in text
