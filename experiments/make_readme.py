@@ -229,11 +229,10 @@ ACTIVE_SEEDS = tuple(range(10))
 ACTIVE_HELD_OUT = 50
 """Held-out tests: uniformly random points of the space, run once and scored against every final set."""
 ACTIVE_HELD_OUT_SEED = 25
-"""Seed of the held-out points (`Space.uniform`); their runs' noise seeds come from stream `ACTIVE_HELD_OUT_STREAM`."""
-ACTIVE_TEST_STREAM = 3000
-"""Test i of a loop runs with noise seed ``SeedSequence([spec seed, ACTIVE_TEST_STREAM + i])`` (any rule, any seed)."""
+"""Seed of the held-out points' generator (`Space.uniform`)."""
 ACTIVE_HELD_OUT_STREAM = 4000
-"""Held-out test j runs with noise seed ``SeedSequence([spec seed, ACTIVE_HELD_OUT_STREAM + j])``."""
+"""Held-out test j runs with noise seed ``SeedSequence([spec seed, ACTIVE_HELD_OUT_STREAM + j])`` (the loops'
+tests use `robctl.pipeline.TEST_STREAM` + i = 3000 + i)."""
 ACTIVE_KEYS = (
     "rule",
     "seed",
@@ -255,48 +254,6 @@ ACTIVE_KEYS = (
 """The keys of one loop's outcome (`active_outcome`), all required by `active_tables`."""
 
 
-def _test_seed(seed: int, stream: int) -> int:
-    import numpy as np
-
-    return int(np.random.SeedSequence([seed, stream]).generate_state(1)[0])
-
-
-def _active_test_spec(loaded, trajectory: dict, seed: int, label: str):
-    """The spec of one test run: the driving controller on the spec's plant, tracking ``trajectory``.
-
-    Built like a data-collection run (`robctl.pipeline.collection_spec`): the spec's data with
-    ``trajectory``, ``controller`` = ``identification.controller``, ``seed``, and without
-    ``identification`` and ``controllers``; validated again, so a test records how it was made.
-    """
-    from robctl.spec import spec_from_data
-
-    data = {key: value for key, value in loaded.data.items() if key not in ("identification", "controllers")}
-    ident = loaded.spec.identification
-    data.update(
-        name=f"{loaded.spec.name}-{label}",
-        trajectory=trajectory,
-        controller=ident.controller.model_dump(mode="json", by_alias=True, exclude_unset=True),
-        seed=seed,
-    )
-    if ident.sensors is not None:
-        data["sensors"] = ident.sensors.model_dump(mode="json", by_alias=True, exclude_unset=True)
-    return spec_from_data(data, None, f"{loaded.filename}: {label}", loaded.base_dir)
-
-
-def _run_test(loaded, trajectory: dict, seed: int, label: str, out_dir: Path):
-    """Run one test (`_active_test_spec`) and return its `Samples`, filtered as the fit filters them."""
-    from robctl.experiment import build_experiment
-    from robctl.identify import prepare_samples
-    from robctl.runner import default_output_path, run_controller
-
-    sub = build_experiment(_active_test_spec(loaded, trajectory, seed, label))
-    result = run_controller(sub, sub.make_controller(0), default_output_path(out_dir, loaded.spec.name, label), None)
-    if result.status != "ok":
-        raise RuntimeError(f"{label}: the test run ended {result.status} ({result.reason})")
-    fit = loaded.spec.identification.fit
-    return prepare_samples([result.path], sub.robot, fit.filter, fit.stride)
-
-
 def _active_loaded(rule: str | None = None, seed: int | None = None):
     """experiments/ACTIVE_SPEC.yaml with ``identification.select.kind = rule`` and ``.seed = seed``; its options."""
     sets = [] if rule is None else [f"identification.select.kind={rule}", f"identification.select.seed={seed}"]
@@ -305,61 +262,58 @@ def _active_loaded(rule: str | None = None, seed: int | None = None):
 
 
 def active_selection(loaded, options, out_dir: Path):
-    """One selection loop (`robctl.identify.active.select_tests`) of ``loaded`` with ``options``.
+    """The spec's identification step with its selection loop, as `robctl run` runs it (in process).
 
-    Returns the loop's report (`SelectionResult.report`), the final fit (`IdentificationResult`) and the robot.
+    `robctl.pipeline.identification_step`: the tests chosen and run by `robctl.pipeline.select_step`
+    (test i with the seed `robctl.pipeline.test_seed` gives it, so the i-th test of every rule and
+    seed sees the same noise stream), fitted with ``identification.fit``. ``options`` must be
+    ``loaded``'s ``identification.select`` (`_active_loaded` sets kind and seed in the spec itself,
+    so the loop is exactly ``robctl run … --set identification.select.kind=…``).
 
-    Test i runs with noise seed ``SeedSequence([spec seed, ACTIVE_TEST_STREAM + i])`` (`_run_test`), so the
-    i-th test of every rule and seed sees the same noise stream; the fit is ``identification.fit`` on the
-    spec's uncertainty set as structure (as the spec's identification step fits).
+    Returns
+    -------
+    report : dict
+        The final fit's identification report; ``report["select"]`` is the loop's
+        (`SelectionResult.report`: tests, rounds, first violation, stop).
+    uset : UncertaintySet
+        The final set.
+    robot : Robot
     """
     from robctl.experiment import build_experiment
-    from robctl.identify import build_space, identify, select_tests, structure_from_set
+    from robctl.pipeline import identification_step
 
-    exp = build_experiment(loaded)
-    ident = exp.spec.identification
-    space = build_space(options.space, exp.robot.n)
-    structure = structure_from_set(exp.uncertainty, True, "the spec's uncertainty set")
-    label = f"{options.kind}{options.seed}"
-
-    def run_batch(points, first: int):
-        return [
-            _run_test(
-                loaded,
-                space.trajectory(x),
-                _test_seed(exp.spec.seed, ACTIVE_TEST_STREAM + first + i),
-                f"{label}-test{first + i}",
-                out_dir,
-            )
-            for i, x in enumerate(points)
-        ]
-
-    def fit(samples):
-        return identify(exp.robot, samples, structure, ident.fit)
-
-    selection = select_tests(space, options, run_batch, fit, exp.robot)
-    return selection.report(), selection.fit, exp.robot
+    if loaded.spec.identification.select != options:
+        raise ValueError("active_selection: options are not the spec's identification.select")
+    identified, outcome = identification_step(build_experiment(loaded), out_dir)
+    return outcome.report, identified.uncertainty, identified.robot
 
 
 def held_out_tests(loaded, options, out_dir: Path) -> list:
-    """The `ACTIVE_HELD_OUT` held-out tests' `Samples`: uniform points of the space, run once."""
+    """The `ACTIVE_HELD_OUT` held-out tests' `Samples`: uniform points of the space, run once.
+
+    Each is a test run as the loop runs one (`robctl.pipeline.test_spec`), with a noise seed from
+    stream `ACTIVE_HELD_OUT_STREAM` (no loop's test uses it), read with the fit's filter and stride.
+    """
     import numpy as np
 
     from robctl.experiment import build_experiment
-    from robctl.identify import build_space
+    from robctl.identify import build_space, prepare_samples
+    from robctl.pipeline import test_spec
+    from robctl.runner import default_output_path, run_controller
 
+    fit = loaded.spec.identification.fit
     space = build_space(options.space, build_experiment(loaded).robot.n)
     points = space.uniform(ACTIVE_HELD_OUT, np.random.default_rng(ACTIVE_HELD_OUT_SEED))
-    return [
-        _run_test(
-            loaded,
-            space.trajectory(x),
-            _test_seed(loaded.spec.seed, ACTIVE_HELD_OUT_STREAM + j),
-            f"heldout{j}",
-            out_dir,
-        )
-        for j, x in enumerate(points)
-    ]
+    held = []
+    for j, x in enumerate(points):
+        seed = int(np.random.SeedSequence([loaded.spec.seed, ACTIVE_HELD_OUT_STREAM + j]).generate_state(1)[0])
+        sub = build_experiment(test_spec(loaded, space.trajectory(x), seed, f"{loaded.filename}: held-out test {j}"))
+        path = default_output_path(out_dir, loaded.spec.name, f"heldout{j}")
+        result = run_controller(sub, sub.make_controller(0), path, None)
+        if result.status != "ok":
+            raise RuntimeError(f"held-out test {j} ended {result.status} ({result.reason})")
+        held.append(prepare_samples([result.path], sub.robot, fit.filter, fit.stride))
+    return held
 
 
 def held_out_scores(uset, robot, held: list) -> list[tuple[int, int, float]]:
@@ -540,9 +494,9 @@ def active_block(name: str) -> str:
     for seed in ACTIVE_SEEDS:
         for rule in ACTIVE_RULES:
             print(f"  {rule} selection, seed {seed} ...", file=sys.stderr)
-            select, fit, robot = active_selection(*_active_loaded(rule, seed), out_dir)
-            scores = held_out_scores(fit.uset, robot, held)
-            outcomes.append(active_outcome(rule, seed, select, fit.report, scores))
+            report, uset, robot = active_selection(*_active_loaded(rule, seed), out_dir)
+            scores = held_out_scores(uset, robot, held)
+            outcomes.append(active_outcome(rule, seed, report["select"], report, scores))
     tables = active_tables(outcomes)
     _active_plot(outcomes, select.stop_probability, HERE / "active_identification.png")
     return (

@@ -154,9 +154,9 @@ def test_a_real_loop_on_planar2_fills_every_column(make_readme, tmp_path, monkey
         options = loaded.spec.identification.select
         if held is None:
             held = make_readme.held_out_tests(loaded, options, tmp_path)
-        select, fit, robot = make_readme.active_selection(loaded, options, tmp_path)
-        scores = make_readme.held_out_scores(fit.uset, robot, held)
-        rows.append(make_readme.active_outcome(rule, 0, select, fit.report, scores))
+        report, uset, robot = make_readme.active_selection(loaded, options, tmp_path)
+        scores = make_readme.held_out_scores(uset, robot, held)
+        rows.append(make_readme.active_outcome(rule, 0, report["select"], report, scores))
     assert len(held) == 3 and all(o["held_out"] == 3 and o["pairs"] == held[0].tau.size * 3 for o in rows)
     assert all(2 <= o["tests"] <= 4 and o["curve"] and o["curve"][0][0] == 2 for o in rows)
     text = make_readme.active_tables(rows)
