@@ -423,7 +423,7 @@ def _median_range(values: list[float], fmt: str = "{:.3g}") -> str:
 ACTIVE_ROWS = (
     ("tests run", "count", lambda o: o["tests"], "{:g}"),
     ("tests until the first violation (none: not found)", "count", lambda o: o["first_violation"], "{:g}"),
-    ("tests that violated (joined the training data)", "count", lambda o: o["violated"], "{:g}"),
+    ("tests that falsified the set when run", "count", lambda o: o["violated"], "{:g}"),
     ("held-out pairs inside the final set", "fraction", lambda o: o["pairs_inside"] / o["pairs"], "{:.5f}"),
     ("held-out tests falsifying the final set", "fraction", lambda o: o["falsified"] / o["held_out"], "{:.3g}"),
     ("summed width of the final set (generators)", "report units", lambda o: o["summed_width"], "{:.4g}"),
