@@ -10,7 +10,7 @@
 # joint, tracked by computed torque on the prior's centre (the "arbitrary controller"). The test
 # space has two dimensions, amplitude 0.05–1 rad and ω 0.5–3 rad/s: two dimensions keep a
 # 20-test budget meaningful for a Gaussian process, and the corner (1 rad, 3 rad/s) stays
-# inside ur5's limits (|q̇| ≤ 3 rad/s of 3.15, |τ| ≤ 120 of 150 N·m, no saturation). Each test
+# inside ur5's limits (|q̇| ≤ 3 rad/s of 3.15, |τ| at most 121 of 150 N·m, no saturation). Each test
 # is checked against the current set (the falsification objective: the worst normalised
 # excess over samples and joints); a falsifying test joins the training data and the set is
 # refitted. Where violations come from on this plant, measured: motions faster than the
