@@ -232,7 +232,7 @@ ACTIVE_HELD_OUT_SEED = 25
 """Seed of the held-out points' generator (`Space.uniform`)."""
 ACTIVE_HELD_OUT_STREAM = 4000
 """Held-out test j runs with noise seed ``SeedSequence([spec seed, ACTIVE_HELD_OUT_STREAM + j])`` (the loops'
-tests use `robctl.pipeline.TEST_STREAM` + i = 3000 + i)."""
+tests use `robctl.pipeline_specs.TEST_STREAM` + i = 3000 + i)."""
 ACTIVE_KEYS = (
     "rule",
     "seed",
@@ -264,8 +264,8 @@ def _active_loaded(rule: str | None = None, seed: int | None = None):
 def active_selection(loaded, options, out_dir: Path):
     """The spec's identification step with its selection loop, as `robctl run` runs it (in process).
 
-    `robctl.pipeline.identification_step`: the tests chosen and run by `robctl.pipeline.select_step`
-    (test i with the seed `robctl.pipeline.test_seed` gives it, so the i-th test of every rule and
+    `robctl.pipeline.identification_step`: the tests chosen and run by `robctl.pipeline_select.select_step`
+    (test i with the seed `robctl.pipeline_specs.test_seed` gives it, so the i-th test of every rule and
     seed sees the same noise stream), fitted with ``identification.fit``. ``options`` must be
     ``loaded``'s ``identification.select`` (`_active_loaded` sets kind and seed in the spec itself,
     so the loop is exactly ``robctl run … --set identification.select.kind=…``).
@@ -291,14 +291,14 @@ def active_selection(loaded, options, out_dir: Path):
 def held_out_tests(loaded, options, out_dir: Path) -> list:
     """The `ACTIVE_HELD_OUT` held-out tests' `Samples`: uniform points of the space, run once.
 
-    Each is a test run as the loop runs one (`robctl.pipeline.test_spec`), with a noise seed from
+    Each is a test run as the loop runs one (`robctl.pipeline_specs.test_spec`), with a noise seed from
     stream `ACTIVE_HELD_OUT_STREAM` (no loop's test uses it), read with the fit's filter and stride.
     """
     import numpy as np
 
     from robctl.experiment import build_experiment
     from robctl.identify import build_space, prepare_samples
-    from robctl.pipeline import test_spec
+    from robctl.pipeline_specs import test_spec
     from robctl.runner import default_output_path, run_controller
 
     fit = loaded.spec.identification.fit
