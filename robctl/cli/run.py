@@ -271,8 +271,19 @@ def validate(
         f"  torque limit {_limits_text(exp.torque_limit, effort, _limit_source(loaded, robot))}, "
         f"velocity limit {_limits_text(robot.velocity_limit, speed, 'URDF')}"
     )
-    for warning in exp.limit_warnings:  # the reference past the URDF limits (robctl.reference_limits)
+    for warning in [*exp.limit_warnings, *space_warnings(loaded, exp)]:  # references past the URDF limits
         print_warning(warning)
+
+
+def space_warnings(loaded: LoadedSpec, exp: Any) -> list[str]:
+    """Points of ``identification.select.space`` whose reference leaves the URDF limits (corners and Sobol points)."""
+    select = loaded.spec.identification.select if loaded.spec.identification is not None else None
+    if select is None:
+        return []
+    from ..identify.space import build_space, space_limit_violations
+
+    space = build_space(select.space, exp.robot.n, "identification.select.space")
+    return [f"identification.select.space {line}" for line in space_limit_violations(space, exp.robot)]
 
 
 def validation_json(spec: Path, loaded: LoadedSpec, exp: Any) -> dict[str, Any]:
@@ -301,7 +312,7 @@ def validation_json(spec: Path, loaded: LoadedSpec, exp: Any) -> dict[str, Any]:
         "dt_s": float(exp.dt),
         "substeps": int(exp.substeps),
         "controllers": [c.display_name for c in loaded.spec.controller_list],
-        "warnings": list(exp.limit_warnings),
+        "warnings": [*exp.limit_warnings, *space_warnings(loaded, exp)],
     }
 
 

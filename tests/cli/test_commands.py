@@ -123,6 +123,17 @@ def test_validate_json_says_what_was_read_or_every_error(cli, write_spec):
     assert late.exit_code == 2 and len(errors) >= 2, errors  # every independent stage's errors at once
 
 
+def test_validate_warns_of_a_test_space_past_the_urdf_limits(cli):
+    spec = ROOT / "experiments" / "giusti_active_identification.yaml"
+    inside = cli("validate", spec, "--json")
+    assert inside.exit_code == 0 and json.loads(inside.stdout)["warnings"] == []
+    past = cli("validate", spec, "--set", "identification.select.space.bounds.omega=[0.5,5.0]", "--json")
+    warnings = json.loads(past.stdout)["warnings"]
+    assert past.exit_code == 0 and warnings, past.stdout
+    assert all(w.startswith("identification.select.space at amplitude = 1, omega = 5:") for w in warnings)
+    assert "velocity" in warnings[0] and "3.2 rad/s" in warnings[-1]
+
+
 def test_spec_copied_elsewhere_still_finds_robot(cli, tmp_path):
     copy = tmp_path / "elsewhere" / "quick.yaml"
     copy.parent.mkdir()
