@@ -28,7 +28,7 @@ from pathlib import Path
 from typing import Any
 
 import typer
-from rich.table import Table
+from rich.text import Text
 
 from ..errors import SpecError
 from .common import EXIT_OK, FlagCommand, FlagGroup, err_console, handles_errors, out_console, print_json, print_warning
@@ -36,6 +36,7 @@ from .identify import _data_options, _options, _sigterm_as_interrupt
 from .identify import identify as fit_command
 from .identify_proposals import RobotTest, load_select_options, parse_test_option, read_tests
 from .render import format_value
+from .render_select import selection_table, stop_line
 
 DEFAULT_COMMAND = "fit"
 """The subcommand ``robctl identify ARG...`` runs when ARG is not a subcommand's name."""
@@ -237,6 +238,7 @@ def status_report(state: State, assessment: Any, when_run: list[float | None] | 
             {"name": dim.name, "low": dim.low, "high": dim.high, "unit": dim.unit} for dim in state.space.dimensions
         ],
         "tests": tests,
+        "first_violation": next((row["index"] + 1 for row in tests if row.get("violated")), None),
         "stop": stop,
     }
 
@@ -462,8 +464,8 @@ def propose(
     report["proposals"] = written
     if json_:
         print_json(report)
-    else:
-        _print_status(report)
+    elif report["tests"]:  # no empty table before the first test
+        out_console.print(_tests_table(report))
     for row in written:
         chance = "" if row["probability"] is None else f", P(violation) {format_value(row['probability'])}"
         values = ", ".join(f"{name} = {format_value(v)}" for name, v in row["parameters"].items())
@@ -480,6 +482,11 @@ def propose(
     raise typer.Exit(EXIT_OK)
 
 
+def _tests_table(report: dict[str, Any]) -> Any:
+    """The tests and the stop line, as ``robctl run`` prints a spec's (`robctl.cli.render_select`)."""
+    return selection_table(report, f"tests of the space ({report['kind']}, {report['robot']})")
+
+
 def _limit_messages(robot: Any, t: Any, ref: Any) -> list[str]:
     """Where a proposal's reference leaves the URDF's position or velocity limits (`robctl.reference_limits`)."""
     from ..reference_limits import reference_limit_violations
@@ -493,7 +500,7 @@ def _limit_messages(robot: Any, t: Any, ref: Any) -> list[str]:
 def _notes(report: dict[str, Any], safety_factor: float) -> None:
     """The stop rule's verdict and, with β = 1, why it can hardly fire (on stderr)."""
     if report["stop"]["holds"]:
-        err_console.print(f"note: {_stop_line(report)}", markup=False)
+        err_console.print(f"note: {stop_line(report)}", markup=False)
     if safety_factor == 1.0 and report["tests"]:
         err_console.print(
             "note: safety factor β = 1: the fitted set touches its training tests, so P(violation) stays near 1/2 "
@@ -552,57 +559,10 @@ def status(
     if json_:
         print_json(report)
     else:
-        _print_status(report)
-        out_console.print(_stop_line(report), markup=False)
+        out_console.print(_tests_table(report) if report["tests"] else Text(stop_line(report)))
     if safety_factor == 1.0 and report["tests"]:
         _notes({**report, "stop": {"holds": False}}, safety_factor)
     raise typer.Exit(EXIT_OK)
-
-
-def _stop_line(report: dict[str, Any]) -> str:
-    stop, p = report["stop"], report["stop_probability"]
-    if "max_probability" not in stop:
-        line = (
-            f"{stop['tests']} of the {report['initial']} space-filling tests run: the Gaussian process "
-            "is fitted from then on"
-        )
-    else:
-        where = ", ".join(f"{name} = {format_value(v)}" for name, v in stop["argmax"].items())
-        line = (
-            f"P(a test violates the set): max {format_value(stop['max_probability'])} at {where}, "
-            f"mean {format_value(stop['mean_probability'])} over the space; stop below {format_value(p)}"
-        )
-    if stop["reason"] == "probability":
-        return line + f" — the stop rule holds after {stop['tests']} tests"
-    if stop["reason"] == "budget":
-        return line + f" — the budget of {report['budget']} tests is spent"
-    return line + f" — keep testing ({stop['tests']} of at most {report['budget']} tests)"
-
-
-def _print_status(report: dict[str, Any]) -> None:
-    if not report["tests"]:
-        return
-    table = Table(title=f"tests of the space ({report['kind']}, {report['robot']})", title_justify="left")
-    names = [dim["name"] for dim in report["dimensions"]]
-    units = {dim["name"]: dim["unit"] for dim in report["dimensions"]}
-    for column in ("test", "origin", *[f"{n}, {units[n]}" if units[n] else n for n in names], "objective"):
-        table.add_column(column, justify="left" if column == "origin" else "right")
-    when = any("objective_when_run" in row for row in report["tests"])
-    if when:
-        table.add_column("when run", justify="right")
-        table.add_column("violated")
-    for row in report["tests"]:
-        cells = [str(row["index"]), row["origin"], *[format_value(row["parameters"][n]) for n in names]]
-        cells.append(format_value(row["objective"]))
-        if when:
-            before = row.get("objective_when_run")
-            cells += [
-                "—" if before is None else format_value(before),
-                {True: "yes", False: "no"}.get(row["violated"], "—"),
-            ]
-        table.add_row(*cells)
-    table.caption = "objective: worst normalised excess of the test's torque over the set (> 0: falsified)"
-    out_console.print(table)
 
 
 app = typer.Typer(

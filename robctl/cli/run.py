@@ -15,7 +15,6 @@ import typer
 from rich.console import Group
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
-from rich.text import Text
 
 from ..errors import SpecError
 from ..interrupts import sigterm_as_keyboard_interrupt
@@ -42,6 +41,7 @@ from .common import (
 )
 from .identify import print_identification_step
 from .render import format_value, summary_table
+from .render_select import selection_table
 
 if TYPE_CHECKING:
     from ..spec import LoadedSpec
@@ -560,64 +560,6 @@ def campaign_table(rows: list[dict], title: str) -> Group:
 
 
 # -- identification.select ------------------------------------------------------------------------------------
-
-
-def selection_table(block: dict[str, Any]) -> Group:
-    """The tests of an ``identification.select`` step and its stop line (the ``select`` block of the report).
-
-    One row per test: index (0-based), origin (``sobol``, ``bayesian``,
-    ``random``), parameters (``name=value``, unit in the legend), the
-    objective when it ran (the set's worst normalised violation on its
-    samples: > 0 falsified), violated, added (its data joined the training
-    set). Numbers are whole (`format_value`): a long parameter list wraps
-    between its ``name=value`` items, never inside one.
-    """
-    dims = block.get("dimensions") or []
-    units = ", ".join(f"{d['name']} [{d['unit']}]" for d in dims if d.get("unit"))
-    title = f"identification.select ({block.get('kind')}): tests" + (f"; {units}" if units else "")
-    table = Table(title=title, title_justify="left")
-    table.add_column("#", justify="right", no_wrap=True)
-    table.add_column("origin", no_wrap=True)
-    items = [
-        [f"{name}={format_value(value)}" for name, value in (t.get("parameters") or {}).items()]
-        for t in block.get("tests", [])
-    ]
-    widest = max((len(i) for row in items for i in row), default=10)
-    table.add_column("parameters", min_width=widest, overflow="fold")
-    table.add_column("objective", justify="right", no_wrap=True)
-    table.add_column("violated", no_wrap=True)
-    table.add_column("added", no_wrap=True)
-    for t, row in zip(block.get("tests", []), items):
-        table.add_row(
-            str(t.get("index")),
-            str(t.get("origin")),
-            "  ".join(row),
-            format_value(t.get("objective_when_run")),
-            styled("yes", "red") if t.get("violated") else "no",
-            "yes" if t.get("added") else "no",
-        )
-    return Group(table, Text(stop_line(block)))
-
-
-def stop_line(block: dict[str, Any]) -> str:
-    """``stop: probability after 12 tests (budget 20): max P(violation) 0.03 (< 0.05), mean 0.004; …``."""
-    stop = block.get("stop") or {}
-    reason = stop.get("reason")
-    why = {"probability": "the stop rule held", "budget": "the budget was spent"}.get(reason, str(reason))
-    first = block.get("first_violation")
-    return (
-        f"stop: {reason} ({why}) after {stop.get('tests')} tests (budget {block.get('budget')}): "
-        f"max P(violation) {format_value(stop.get('max_probability'))} (stop below "
-        f"{format_value(block.get('stop_probability'))}), mean P(violation) "
-        f"{format_value(stop.get('mean_probability'))}; first violation "
-        + (f"test #{first - 1}, the {_ordinal(first)} run" if first else "none")
-    )
-
-
-def _ordinal(k: int) -> str:
-    """1st, 2nd, 3rd, 4th, …, 11th, 12th, 13th, 21st."""
-    suffix = "th" if 10 <= k % 100 <= 20 else {1: "st", 2: "nd", 3: "rd"}.get(k % 10, "th")
-    return f"{k}{suffix}"
 
 
 def select_workers(requested: int | str, batch: int) -> int:

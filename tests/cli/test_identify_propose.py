@@ -226,7 +226,8 @@ def test_the_csv_is_the_trajectory_at_the_rate_and_other_spaces_are_refused(cli,
     shown = cli(
         "identify", "status", "--space", space, "--robot", "planar2", "--test", f"{tmp_path / 'next.yaml'}={log}"
     )
-    assert shown.exit_code == 0 and "1 of the 3 space-filling tests" in shown.stdout, shown.stderr
+    said = " ".join(shown.stdout.split())  # whatever the line breaks
+    assert shown.exit_code == 0 and "the Gaussian process is fitted once the 3 space-filling tests have run" in said
 
 
 def test_identify_stays_the_fit_and_lists_its_subcommands(cli, tmp_path, monkeypatch):
