@@ -140,13 +140,54 @@ def read_proposal(path: Path, log: Path, space: Any, space_sha: str) -> RobotTes
     origin = need("origin", str)
     probability = test.get("probability")
     created = str(test.get("created", ""))
+
+    def refuse(message: str, key: str) -> SpecError:
+        return SpecError(message, f"test.{key}", str(path), line_for(marks, ("test", key)))
+
+    if index < 0:
+        raise refuse(f"index {index} is negative: tests are numbered from 0", "index")
+    if origin not in ORIGINS:
+        raise refuse(f"origin {origin!r} is not one of {', '.join(ORIGINS)}", "origin")
+    outside = [dim.name for dim, v in zip(space.dimensions, x) if not dim.low <= v <= dim.high]
+    if not np.all(np.isfinite(x)) or outside:
+        raise refuse(f"parameters outside the space's bounds: {', '.join(outside) or 'not finite'}", "parameters")
+    if probability is not None and (
+        isinstance(probability, bool) or not isinstance(probability, (int, float)) or not 0 <= probability <= 1
+    ):
+        raise refuse(f"probability {probability!r} is not a number in [0, 1] (or null)", "probability")
+    if _trajectory(data.get("trajectory")) != _trajectory(space.trajectory(x)):
+        raise SpecError(
+            "the trajectory is not the space's at the test's parameters (edited after propose wrote it?): "
+            "the log must come from the proposal as written",
+            "trajectory",
+            str(path),
+            line_for(marks, ("trajectory",)),
+        )
     key = hashlib.sha256(json.dumps([index, names, x.tolist(), origin, created]).encode()).hexdigest()
     return RobotTest(path, log, index, x, origin, probability, created, key)
 
 
+ORIGINS = ("sobol", "bayesian", "random")
+"""How a proposal's test was chosen (`robctl.identify.active.choose_tests`)."""
+
+
+def _trajectory(data: Any) -> Any:
+    """A trajectory mapping as its validated spec's plain data (None when it does not validate)."""
+    from pydantic import TypeAdapter, ValidationError
+
+    from ..trajectories import TrajectorySpec
+
+    try:
+        return TypeAdapter(TrajectorySpec).validate_python(data).model_dump(mode="json")
+    except ValidationError:
+        return None
+
+
 def read_tests(items: list[str], space: Any, space_sha: str) -> list[RobotTest]:
     """The ``--test`` options as `RobotTest` in index order; the same proposal (or proposal file) twice is refused."""
-    tests, seen = [], {}
+    tests: list[RobotTest] = []
+    seen: dict[str, Path] = {}
+    indices: dict[int, Path] = {}
     for item in items:
         proposal, log = parse_test_option(item)
         test = read_proposal(proposal, log, space, space_sha)
@@ -157,5 +198,12 @@ def read_tests(items: list[str], space: Any, space_sha: str) -> list[RobotTest]:
                     path="--test",
                 )
             seen[key] = proposal
+        if test.index in indices:
+            raise SpecError(
+                f"{proposal}: test {test.index} is also {indices[test.index]}: give each test index once "
+                "(the proposal that was run on the robot)",
+                path="--test",
+            )
+        indices[test.index] = proposal
         tests.append(test)
-    return sorted(tests, key=lambda test: (test.index, test.created))
+    return sorted(tests, key=lambda test: test.index)

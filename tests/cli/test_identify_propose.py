@@ -275,3 +275,56 @@ def test_a_batch_writes_numbered_proposals_and_a_proposal_past_the_limits_is_fla
     )
     assert made[0]["parameters"] != made[1]["parameters"]
     assert "leaves its URDF limit" in result.stderr  # |dq| up to 6 rad/s > ur5's 3.15
+
+
+@pytest.mark.parametrize(
+    ("edit", "words"),
+    [
+        (("index: 0", "index: -5"), "test.index: index -5 is negative"),
+        (("origin: sobol", "origin: guess"), "test.origin: origin 'guess' is not one of sobol, bayesian, random"),
+        (("probability: null", "probability: 1.5"), "test.probability: probability 1.5 is not a number in [0, 1]"),
+        (("  duration: 3.0", "  duration: 4.0"), "trajectory: the trajectory is not the space's"),
+    ],
+)
+def test_an_edited_proposal_is_refused_naming_the_key(cli, tmp_path, edit, words):
+    space = write_space(tmp_path / "space.yaml")
+    made = cli(
+        "identify", "propose", "--space", space, "--robot", "planar2", "--rate", 100, "--out", tmp_path / "n.yaml"
+    )
+    assert made.exit_code == 0, made.stderr
+    text = (tmp_path / "n.yaml").read_text()
+    assert edit[0] in text
+    (tmp_path / "n.yaml").write_text(text.replace(edit[0], edit[1]))
+    log = baseline(tmp_path)
+    result = cli("identify", "status", "--space", space, "--robot", "planar2", "--test", f"{tmp_path / 'n.yaml'}={log}")
+    assert result.exit_code == 2 and "Traceback" not in result.stderr
+    assert words in " ".join(result.stderr.split()), result.stderr
+
+
+def test_two_proposals_of_one_index_are_refused(cli, tmp_path):
+    space = write_space(tmp_path / "space.yaml")
+    for name in ("a", "b"):  # proposed twice before the first ran: both are test 0
+        assert (
+            cli(
+                "identify",
+                "propose",
+                "--space",
+                space,
+                "--robot",
+                "planar2",
+                "--rate",
+                100,
+                "--out",
+                tmp_path / f"{name}.yaml",
+            ).exit_code
+            == 0
+        )
+    b = tmp_path / "b.yaml"
+    b.write_text(
+        b.read_text().replace("created:", "created: '2000-01-01'\n  was:")
+    )  # another time stamp: not "the same"
+    log, other = baseline(tmp_path), tmp_path / "other.csv"
+    other.write_bytes(log.read_bytes() + b"\n")
+    tests = ["--test", f"{tmp_path / 'a.yaml'}={log}", "--test", f"{b}={other}"]
+    result = cli("identify", "status", "--space", space, "--robot", "planar2", *tests)
+    assert result.exit_code == 2 and "test 0 is also" in result.stderr, result.stderr
