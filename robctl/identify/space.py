@@ -19,6 +19,8 @@ from ..errors import SpecError
 from ..robots import Robot
 from .spec import TestSpace
 
+MAX_DIMENSIONS = 64
+"""Largest number of searched numbers (one length scale each in the Gaussian process)."""
 _TABLES = {"fourier": ("a", "b")}
 """Trajectory parameters that are tables (joints × harmonics): ``[low, high]`` bounds every entry."""
 _NOT_SEARCHED = frozenset({"kind", "repeat", "file", "points", "times", "seed", "harmonics", "interpolation"})
@@ -157,6 +159,12 @@ def build_space(spec: TestSpace, n_joints: int, where: str = "identification.sel
             low, high = pairs[index] if shape and pairs.ndim > 1 else pairs
             label = param + ("[" + ",".join(str(i + 1) for i in index) + "]" if index else "")
             dims.append(Dimension(label, float(low), float(high), unit, param, tuple(index)))
+    if len(dims) > MAX_DIMENSIONS:
+        raise SpecError(
+            f"{len(dims)} dimensions: at most {MAX_DIMENSIONS} (a Gaussian process over more needs far more tests "
+            "than a budget allows; bound fewer parameters, or one number for every joint)",
+            path=f"{where}.bounds",
+        )
     space = Space(dict(spec.trajectory), tuple(dims), shapes)
     from pydantic import TypeAdapter, ValidationError
 

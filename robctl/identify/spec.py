@@ -130,6 +130,12 @@ class TestSpace(SpecModel):
     )
 
 
+MAX_TESTS = 5000
+"""Largest ``select.budget``: the Gaussian process's fit grows as the cube of the tests (5000: about 200 MB)."""
+MAX_BATCH = 256
+"""Largest ``select.batch`` (tests chosen at once by the constant liar)."""
+
+
 class SelectOptions(SpecModel):
     """Active identification: which tests to run and when to stop (``identification.select``; ``--space`` file).
 
@@ -148,9 +154,13 @@ class SelectOptions(SpecModel):
 
     kind: Literal["bayesian", "random"] = Field("bayesian", description="how the next tests are chosen")
     space: TestSpace
-    budget: int = Field(20, ge=1, description="tests in all, the initial ones included")
+    budget: int = Field(
+        20, ge=1, le=MAX_TESTS, description=f"tests in all, the initial ones included (at most {MAX_TESTS})"
+    )
     initial: int = Field(4, ge=1, description="space-filling (scrambled Sobol) tests fitted before the GP is used")
-    batch: int = Field(1, ge=1, description="tests chosen per round and run in parallel (constant liar)")
+    batch: int = Field(
+        1, ge=1, le=MAX_BATCH, description=f"tests chosen per round and run in parallel (constant liar; ≤ {MAX_BATCH})"
+    )
     stop_probability: float = Field(
         0.05, gt=0, lt=1, description="stop when the largest P(violation) over the space falls below this"
     )

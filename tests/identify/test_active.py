@@ -254,3 +254,21 @@ def test_a_refit_that_moves_the_set_off_an_earlier_test_adds_that_test(monkeypat
     assert [rec.added for rec in result.tests] == [True, True, True, True]
     assert [rec.violated for rec in result.tests] == [False, False, False, True]
     assert all(rec.objective < 0 for rec in result.tests)
+
+
+def test_sizes_are_capped_with_the_key_named():
+    with pytest.raises(ValueError, match="less than or equal to 5000"):
+        options(budget=10**9)
+    with pytest.raises(ValueError, match="less than or equal to 256"):
+        options(batch=10**6)
+    spec = SelectOptions.model_validate(
+        {
+            "space": {
+                "trajectory": {"kind": "fourier", "base_frequency": 0.5, "harmonics": 40, "amplitude": 0.5},
+                "bounds": {"a": [-0.2, 0.2], "b": [-0.1, 0.1]},
+            }
+        }
+    ).space
+    with pytest.raises(SpecError, match="160 dimensions: at most 64") as err:
+        build_space(spec, 2)
+    assert err.value.path == "identification.select.space.bounds"
