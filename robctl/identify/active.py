@@ -40,7 +40,10 @@ What robctl chose where the seed is silent:
   the fitted set touches its training data (v = 0 at the tests whose samples
   are active constraints), so P(v > 0) stays near 1/2 next to them and the
   rule cannot fire: use β > 1 (seed 001 §IV-D), which leaves each training test
-  about (β − 1)/(2β) widths inside (`select_tests` warns).
+  about (β − 1)/(2β) widths inside (`select_tests` warns). A test that
+  falsified the set is training data after the refit, with that objective:
+  the model learns where the set now holds, not where it had to grow, so the
+  rule can fire right after a violation once the tests cover the space.
 """
 
 from __future__ import annotations
