@@ -1,6 +1,6 @@
 """Cost of active identification's model per round: fit the Gaussian process, assess the space, choose tests.
 
-What one round of `robctl.identify.active.choose_tests` costs on this machine,
+What one round of `robctl.identification.active.choose_tests` costs on this machine,
 without running any test: the Gaussian process fitted by maximum likelihood
 (scikit-learn, Matérn 5/2 with a length scale per dimension, 4 seeded
 restarts) to k tests of a d-dimensional space, the space assessed (the
@@ -23,9 +23,9 @@ import time
 
 import numpy as np
 
-from robctl.identify.active import choose_tests
-from robctl.identify.space import build_space
-from robctl.identify.spec import SelectOptions
+from robctl.identification.active import choose_tests
+from robctl.identification.space import build_space
+from robctl.identification.spec import SelectOptions
 
 
 def options(d: int, batch: int) -> SelectOptions:

@@ -2,7 +2,7 @@
 
 Issue 13 asks for ``--norm 2`` in at most 2× the LP's time at the size of
 seed 001 §IV (22254 samples × 6 joints, `identify_speed.py`). This script
-runs the same constraint generation as `robctl.identify.solve_conformance`
+runs the same constraint generation as `robctl.identification.solve_conformance`
 (same scaling, start rows, batch and tolerance) with each round's QP solved
 by Clarabel (interior point) or proxsuite's dense ProxQP, next to robctl's
 LP and its Wolfe minimum-norm-point QP, and prints times and optima.
@@ -13,7 +13,6 @@ this. Run: ``.venv/bin/python benchmarks/identify_qp_solvers.py [--samples N]``.
 from __future__ import annotations
 
 import argparse
-import importlib
 import tempfile
 import time
 from pathlib import Path
@@ -22,10 +21,9 @@ import numpy as np
 import scipy.sparse as sp
 from identify_speed import L_PAPER, collect
 
-from robctl.identify import conformance as core
+import robctl.identification as ident
+from robctl.identification import conformance as core
 from robctl.robots import load_robot
-
-ident = importlib.import_module("robctl.identify")  # the package (robctl.identify is the API function)
 
 BIG = 1e20  # proxsuite's infinity
 

@@ -13,7 +13,7 @@ constraint generation, and the full LP (all 2·L·n rows at once) — capped by
 trend.
 
 ``--mode scale --durations 200 1000 3600``: the box-structure LP fit
-(`robctl.identify.identify`, norm 1, no test-end table) of 200 s, 1,000 s
+(`robctl.identification.identify`, norm 1, no test-end table) of 200 s, 1,000 s
 and 3,600 s of 1 kHz 6-DoF data, each in its own process, printing wall
 time, the solver's account and the peak resident memory of that process
 (``resource.getrusage``, which includes the samples themselves) and the
@@ -26,8 +26,8 @@ the first 196 k samples (≈ 200 s, as measured); a longer recording repeats
 those laps in turn, each repetition with fresh white torque noise (σ
 ``--noise`` N·m, default 0.02, seeded), so that every repetition brings new
 extreme samples to the conformance LP. A recording longer than
-`robctl.identify.stream.IN_MEMORY_SAMPLES` samples is fitted chunk by chunk
-(`robctl.identify.stream`, regressors cached on disk for the passes);
+`robctl.identification.stream.IN_MEMORY_SAMPLES` samples is fitted chunk by chunk
+(`robctl.identification.stream`, regressors cached on disk for the passes);
 ``--reference`` also solves the 200 s problem whole (the pre-issue-21 way,
 ≈ 4.6 GB) and prints the relative difference of the objectives.
 
@@ -37,7 +37,6 @@ Run: ``.venv/bin/python benchmarks/identify_speed.py [--mode scale]``.
 from __future__ import annotations
 
 import argparse
-import importlib
 import json
 import resource
 import subprocess
@@ -48,11 +47,10 @@ from pathlib import Path
 
 import numpy as np
 
+import robctl.identification as ident
 from robctl.robots import load_robot
 from robctl.runner import run_loaded
 from robctl.spec import spec_from_data
-
-ident = importlib.import_module("robctl.identify")  # the package (robctl.identify is the API function)
 
 L_PAPER = 22254
 PAYLOADS_KG = (0.0, 0.75, 1.5, 2.25, 3.0)

@@ -69,14 +69,14 @@ OFFLINE_BOUND_TESTS = [
     )
 ]
 IDENTIFY_CORE_TESTS = [
-    "tests/identify/test_conformance.py",
-    "tests/identify/test_report.py",
-    "tests/identify/test_containment.py",
-    "tests/identify/test_identify.py",
+    "tests/identification/test_conformance.py",
+    "tests/identification/test_report.py",
+    "tests/identification/test_containment.py",
+    "tests/identification/test_identify.py",
 ]  # fast: small problems
 IDENTIFY_TESTS = IDENTIFY_CORE_TESTS + [
-    "tests/identify/test_bad_input.py",
-    "tests/identify/test_bags.py",
+    "tests/identification/test_bad_input.py",
+    "tests/identification/test_bags.py",
     "tests/cli/test_show_debug_and_options.py",
 ]
 
@@ -122,9 +122,9 @@ MODULES: dict[str, list[str]] = {
     "robctl/controllers/rled_adaptive_backstepping.py": CONTROLLER_TESTS
     + ["tests/controllers/test_rled_adaptive_backstepping.py"],
     "robctl/offline_bounds.py": OFFLINE_BOUND_TESTS,
-    "robctl/identify/conformance.py": IDENTIFY_CORE_TESTS,
-    "robctl/identify/report.py": IDENTIFY_CORE_TESTS,
-    "robctl/identify/fit.py": IDENTIFY_TESTS,
+    "robctl/identification/conformance.py": IDENTIFY_CORE_TESTS,
+    "robctl/identification/report.py": IDENTIFY_CORE_TESTS,
+    "robctl/identification/fit.py": IDENTIFY_TESTS,
 }
 COPIED = ["robctl", "tests", "robots", "experiments", "examples", "README.md"]  # examples/: the plugin tests
 TIMEOUT_MULTIPLIER = 3.0

@@ -297,7 +297,7 @@ def held_out_tests(loaded, options, out_dir: Path) -> list:
     import numpy as np
 
     from robctl.experiment import build_experiment
-    from robctl.identify import build_space, prepare_samples
+    from robctl.identification import build_space, prepare_samples
     from robctl.pipeline_specs import test_spec
     from robctl.runner import default_output_path, run_controller
 
@@ -319,12 +319,12 @@ def held_out_tests(loaded, options, out_dir: Path) -> list:
 def held_out_scores(uset, robot, held: list) -> list[tuple[int, int, float]]:
     """Per held-out test: (sample-joint pairs inside the set's interval, pairs, falsification objective).
 
-    Pairs inside by `robctl.identify.containment` (NaN outside); the objective by
-    `robctl.identify.active.violation` (> 0: the test falsifies the set).
+    Pairs inside by `robctl.identification.containment` (NaN outside); the objective by
+    `robctl.identification.active.violation` (> 0: the test falsifies the set).
     """
-    from robctl.identify import containment
-    from robctl.identify.active import violation
-    from robctl.identify.report import interval_of
+    from robctl.identification import containment
+    from robctl.identification.active import violation
+    from robctl.identification.report import interval_of
 
     scores = []
     for samples in held:

@@ -6,8 +6,8 @@
 >>> ds.q.sel(joint="joint1").plot()
 
 `load_spec`, `run`, `open_run`, `compare` and `identify` are the top level
-of `robctl` (``robctl.compare(...)`` is `robctl.compare.compare` and
-``robctl.identify(...)`` is `robctl.identify.api.identify_data`, both
+of `robctl` (``robctl.compare(...)`` is `robctl.comparison.compare` and
+``robctl.identify(...)`` is `robctl.identification.api.identify_data`, both
 re-exported here with their own signatures). Every error they raise for bad
 input or a failed operation is a `robctl.errors.RobctlError` with the
 message the CLI prints (`robctl.errors.SpecError` for bad input, naming the
@@ -24,9 +24,9 @@ from typing import Any
 
 import xarray as xr
 
-from .compare import compare
+from .comparison import compare
 from .errors import RunFileError, SpecError
-from .identify.api import identify_data as identify
+from .identification.api import identify_data as identify
 from .pipeline import run_spec
 from .runlog import FLAGS_ATTR, JOINT_DIM, TIME_DIM, RunData, read_run
 from .runner import RunResult

@@ -3,7 +3,7 @@
 Source of the identification step: seeds/001_061f90cfaac33ab3.txt (Giusti,
 Liu, Althoff), §III-C and §IV: an arbitrary controller tracks an excitation
 trajectory on the true robot, the tightest reachset-conformant set is fitted
-to the measured positions and torques (`robctl.identify`), and the
+to the measured positions and torques (`robctl.identification`), and the
 controllers then run with the identified set.
 
 This module sits above the runner: `run_spec` builds the experiment, runs
@@ -26,7 +26,7 @@ from typing import Any
 
 from .errors import SpecError
 from .experiment import STREAM_NOMINAL, Experiment, build_experiment, rng_for
-from .identify import (
+from .identification import (
     FitOptions,
     IdentificationResult,
     Structure,
@@ -61,17 +61,17 @@ class IdentificationOutcome:
     training_containment : float
         Fraction (0…1) of training (sample, joint) pairs inside the identified
         set's predicted torque interval, computed on the set itself
-        (`robctl.identify.containment`); NaN counts as outside.
+        (`robctl.identification.containment`); NaN counts as outside.
     validation_containment : float or None
         The same on the held-out data; None without validation plants.
     report : dict
-        The JSON-ready report of `robctl.identify.identify`: ``robot``,
+        The JSON-ready report of `robctl.identification.identify`: ``robot``,
         ``samples``, ``structure``, ``norm``, ``objective``, ``solver``,
         ``generators`` (identified vs prior intervals), ``disturbance``,
         ``training`` / ``validation`` (containment dicts), ``mean_width``
         (N·m per joint), ``test_end``, ``warnings``; with
         ``identification.select``, ``select``: the test selection's block
-        (`robctl.identify.active.SelectionResult.report`).
+        (`robctl.identification.active.SelectionResult.report`).
     set_path : Path
         The identified set, written as an uncertainty YAML
         (``<name>-identified-<stamp>.yaml``, usable as ``uncertainty: {from: …}``).
@@ -143,7 +143,7 @@ def identification_step(
     """The ``identification:`` step of a spec: collect, fit, and hand back the experiment to run.
 
     Data are collected on each plant of the plan (`collect_data`, one run
-    file each, in ``out_dir``), the bounds fitted (`robctl.identify.identify`),
+    file each, in ``out_dir``), the bounds fitted (`robctl.identification.identify`),
     the set written to ``<out_dir>/<name>-identified-<stamp>.yaml``, and the
     experiment returned with the identified set as its uncertainty and
     ``nominal:`` re-chosen from it. The true plant is untouched. With

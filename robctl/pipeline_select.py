@@ -2,7 +2,7 @@
 
 Source: seeds/001_061f90cfaac33ab3.txt §IV ("choose test cases that bring the
 most probable improvements using Bayesian optimization"). The loop is
-`robctl.identify.active.select_tests`; this module makes each of its tests a
+`robctl.identification.active.select_tests`; this module makes each of its tests a
 run of the driving controller on the spec's ``plant:`` with the test space's
 trajectory at the chosen point (`robctl.pipeline_specs.test_spec`), built as
 a campaign task (`robctl.campaign.RunTask`) and run by the caller's task
@@ -11,7 +11,7 @@ local Dask cluster or on a scheduler; without one, `run_test_tasks` runs each
 here, in order), read back with the fit's filter, and the set refitted on the
 baseline and the tests whose data joined the training set. It never imports
 the campaign executor, which sits above it (campaigns aggregate with
-`robctl.compare`, which runs specs with `robctl.pipeline.run_spec`).
+`robctl.comparison`, which runs specs with `robctl.pipeline.run_spec`).
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ import numpy as np
 
 from .errors import SpecError
 from .experiment import Experiment, build_experiment
-from .identify import IdentificationResult, Samples, Structure, attach_ingest, identify, prepare_samples
+from .identification import IdentificationResult, Samples, Structure, attach_ingest, identify, prepare_samples
 from .pipeline_specs import fit_path, source_path, test_seed, test_spec
 from .runlog import unique_path
 from .runner import Progress, default_output_path, run_controller
@@ -46,7 +46,7 @@ def select_step(
     progress: Progress | None = None,
     run_tasks: TaskRunner | None = None,
 ) -> tuple[IdentificationResult, list[Path], list[Path]]:
-    """Choose, run and fit the tests of ``identification.select`` (`robctl.identify.active.select_tests`).
+    """Choose, run and fit the tests of ``identification.select`` (`robctl.identification.active.select_tests`).
 
     Parameters
     ----------
@@ -75,7 +75,7 @@ def select_step(
     SpecError
         A bad ``select`` section, a test that does not build or run, or data that cannot be fitted (key, line).
     """
-    from .identify.active import build_space, select_tests
+    from .identification.active import build_space, select_tests
 
     loaded, ident = exp.loaded, exp.spec.identification
     try:

@@ -67,7 +67,7 @@ def test_spec(loaded: LoadedSpec, trajectory: dict[str, Any], seed: int, filenam
     loaded : LoadedSpec
         The spec with an ``identification.select`` section.
     trajectory : dict
-        The test's trajectory spec data (`robctl.identify.active.Space.trajectory` at its point).
+        The test's trajectory spec data (`robctl.identification.active.Space.trajectory` at its point).
     seed : int
         The test's seed (`test_seed`: from the spec's seed and the test's index).
     filename : str

@@ -73,7 +73,7 @@ from typing import Any
 
 import numpy as np
 
-from .compare import PLOT_IDENTITY_ATTRS, IncomparableRunsError, check_comparable, column_names
+from .comparison import PLOT_IDENTITY_ATTRS, IncomparableRunsError, check_comparable, column_names
 from .metrics import bound_metrics, format_fraction, format_value, inside_bound
 from .paths import safe_filename
 from .plots_campaign import CAMPAIGN_METRICS, ECDF_BELOW, campaign_figure, parameter_scatter_figure, plot_campaign  # noqa: F401
@@ -190,7 +190,7 @@ def run_figures(
 ) -> list[tuple[str, str, Callable[[], Any]]]:
     """The figures of runs as (file stem, caption, maker), one `label_styles` shared by all.
 
-    ``columns`` are the runs' names (`robctl.compare.column_names`); the
+    ``columns`` are the runs' names (`robctl.comparison.column_names`); the
     legends mark incomplete runs (`run_label`). The report draws the same list.
     """
     names = [run_label(run, name) for run, name in zip(runs, columns)]

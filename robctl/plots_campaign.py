@@ -273,7 +273,7 @@ def parameter_scatter_figure(
     Figure or None
         None when no completed run has the metric.
     """
-    from .compare import scalar_score
+    from .comparison import scalar_score
     from .metrics import METRICS
 
     delta = {int(p["index"]): np.asarray(p.get("delta") or [], dtype=float) for p in plants if "index" in p}

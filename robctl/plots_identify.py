@@ -56,7 +56,7 @@ def torque_interval_figure(
 ) -> Any:
     """The Fig. 6 figure of one record (see `plot_torque_intervals`), not saved.
 
-    Samples outside use `robctl.identify.report.sample_excess`'s rule (beyond
+    Samples outside use `robctl.identification.report.sample_excess`'s rule (beyond
     1e-9 of the largest |τ|; NaN is outside), the rule of the containment figures.
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg

@@ -2,7 +2,7 @@
 
 The page of runs holds the setup in words (robot, reference, true plant,
 nominal model, uncertainty set, controllers), the metrics table (units in
-their own column, best value per row marked, `robctl.compare`), the
+their own column, best value per row marked, `robctl.comparison`), the
 guarantee checks (bound soundness, the theoretical ultimate bound — GUUB —
 against the observed one, the state box of the offline constants), the
 constants per controller, the plots of `robctl.plots` (tracking error,
@@ -26,7 +26,7 @@ import numpy as np
 
 from . import __version__
 from .atomic import atomic_write_text, refuse_non_regular
-from .compare import (
+from .comparison import (
     BEST_RULE,
     Comparison,
     IncomparableRunsError,
@@ -35,7 +35,7 @@ from .compare import (
     column_names,
     spec_differences,
 )
-from .compare import tied_best as compare_tied_best
+from .comparison import tied_best as compare_tied_best
 from .errors import SpecError
 from .metrics import format_fraction, format_value
 from .report_html import Cell, collapsible, definition_list, esc, figure, page, preformatted, table
@@ -366,7 +366,7 @@ def metrics_section(comparison: Comparison, problems: Sequence[str] = (), joint_
 
 
 def tied_best(values: Sequence[Any], best: int | None) -> set[int]:
-    """Every index whose value scores as the best one (`robctl.compare.tied_best`); a tie marks them all."""
+    """Every index whose value scores as the best one (`robctl.comparison.tied_best`); a tie marks them all."""
     return set(compare_tied_best(values, best))
 
 

@@ -22,7 +22,7 @@ import numpy as np
 from . import __version__
 from .atomic import atomic_write_text
 from .campaign.store import read_campaign
-from .compare import best_index, scalar_score
+from .comparison import best_index, scalar_score
 from .metrics import METRICS, format_value
 from .report import REPORT_DPI, constants_section, relative_link, setup_section, shorten, spec_section, tied_best
 from .report_html import Cell, definition_list, esc, figure, page, table

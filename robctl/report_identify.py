@@ -8,7 +8,7 @@ containment of the measured torques in the set's predicted interval on
 every data file — the training files named in the provenance, then the
 ``DATA`` given (validation) — and the band plot of seed 001 Fig. 6 for
 every data file (`robctl.plots_identify.torque_interval_figure`). The
-numbers come from `robctl.identify` (`check_conformance`), the same as
+numbers come from `robctl.identification` (`check_conformance`), the same as
 ``robctl identify --check``.
 """
 
@@ -86,12 +86,12 @@ def identification_sections(
     test_end : sequence of dict, optional
         The test-end rows (the fit report's ``test_end``); default: the set provenance's ``report.test_end``.
     """
-    import importlib
 
-    from .identify import DerivativeFilter
+    import robctl.identification as ident
+
+    from .identification import DerivativeFilter
     from .uncertainty import load_uncertainty_file
 
-    ident = importlib.import_module("robctl.identify")  # the package (robctl.identify is the API function)
     raw, text = _read_set(set_path)
     provenance = raw.get("provenance") or {}
     robot = ident.resolve_data_robot([], str(raw["robot"]))

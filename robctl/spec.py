@@ -19,7 +19,7 @@ from .controllers import REGISTRY, ControllerSpec
 from .controllers.plugins import resolve_plugin_entries
 from .disturbance import DisturbanceSignal
 from .errors import SpecError
-from .identify.spec import IdentificationSpec
+from .identification.spec import IdentificationSpec
 from .limits import RunLimits
 from .plant.spec import UnmodelledSpec
 from .robot_spec import RobotReference

@@ -129,9 +129,9 @@ def test_identify_from_run_files_is_the_cli_fit(tmp_path, cli):
 # -- real functions, not callable modules ---------------------------------------------
 
 IMPORT_ORDERS = {
-    "the package first": "import robctl; from robctl.compare import compare_runs; import robctl.identify.fit",
-    "the submodules first": "from robctl.compare import compare_runs; import robctl.identify.fit; import robctl",
-    "the spec first (it imports robctl.identify.spec)": "import robctl.spec; import robctl.compare; import robctl",
+    "the package first": "import robctl; from robctl.comparison import compare_runs; import robctl.identification.fit",
+    "the submodules first": "from robctl.comparison import compare_runs; import robctl.identification.fit; import robctl",
+    "the spec first (it imports robctl.identification.spec)": "import robctl.spec; import robctl.comparison; import robctl",
     "the CLI first": "import robctl.cli.main, robctl.cli.compare, robctl.cli.identify; import robctl",
     "the API module first": "import robctl.api; import robctl",
 }
@@ -142,12 +142,15 @@ for name, first in (("compare", "inputs"), ("identify", "data")):
     function = getattr(robctl, name)
     assert inspect.isfunction(function) and function is getattr(robctl.api, name), (name, function)
     assert list(inspect.signature(function).parameters)[0] == first, inspect.signature(function)
-    assert isinstance(importlib.import_module(f"robctl.{name}"), types.ModuleType)
-from robctl.compare import compare_runs
-from robctl.identify import FitOptions, prepare_samples
-package = sys.modules["robctl.identify"]
-assert package.FitOptions is sys.modules["robctl.identify.spec"].FitOptions  # each submodule ran once
+assert isinstance(importlib.import_module("robctl.comparison"), types.ModuleType)
+assert isinstance(importlib.import_module("robctl.identification"), types.ModuleType)
+from robctl.comparison import compare_runs
+from robctl.identification import FitOptions, prepare_samples
+package = sys.modules["robctl.identification"]
+assert package.FitOptions is sys.modules["robctl.identification.spec"].FitOptions  # each submodule ran once
 assert robctl.compare is robctl.api.compare and robctl.identify is robctl.api.identify
+import robctl.identification as imported
+assert imported is package and robctl.identify is robctl.api.identify  # importing the package leaves the function
 print("ok")
 """
 
@@ -184,12 +187,12 @@ def test_compare_and_identify_show_their_parameters():
 def test_the_identification_package_gives_every_name_it_lists():
     import importlib
 
-    package = importlib.import_module("robctl.identify")
+    package = importlib.import_module("robctl.identification")
     assert sorted(package.__all__) == sorted(package._MODULE_OF)
     for name in package.__all__:
         value = getattr(package, name)
-        assert getattr(value, "__module__", "").startswith("robctl.identify."), name
-    assert package.fit is importlib.import_module("robctl.identify.fit")
+        assert getattr(value, "__module__", "").startswith("robctl.identification."), name
+    assert package.fit is importlib.import_module("robctl.identification.fit")
     with pytest.raises(AttributeError):
         _ = package.not_a_name
 
@@ -259,7 +262,7 @@ def test_run_refuses_other_inputs_as_robctl_errors(tmp_path):
 
 def test_every_robctl_error_is_a_robctl_error_exported_at_the_top():
     from robctl import errors
-    from robctl.compare import IncomparableRunsError
+    from robctl.comparison import IncomparableRunsError
 
     assert robctl.RobctlError is errors.RobctlError and robctl.SpecError is errors.SpecError
     for cls in (errors.SpecError, errors.RunFileError, errors.RunWriteError, IncomparableRunsError):

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from robctl.cli.render import format_value
-from robctl.compare import best_index, build_comparison, check_comparable, scalar_score
+from robctl.comparison import best_index, build_comparison, check_comparable, scalar_score
 from robctl.runlog import read_run
 from tests.helpers import small_spec
 
@@ -164,7 +164,7 @@ def test_runs_of_one_controller_are_labelled_by_their_differing_settings(cli, wr
     ``k_r=…`` and ``payload…mass=… kg``, not file stems; refusing plants that differ names the setting."""
     import json as _json
 
-    from robctl.compare import column_names
+    from robctl.comparison import column_names
     from robctl.runlog import read_run
     from tests.helpers import small_spec
 
@@ -179,7 +179,7 @@ def test_runs_of_one_controller_are_labelled_by_their_differing_settings(cli, wr
             )["runs"]
         ]
     assert column_names([read_run(f) for f in files]) == ["ia_pb (k_r=5)", "ia_pb (k_r=15)"]
-    from robctl.compare import spec_differences
+    from robctl.comparison import spec_differences
 
     differ = spec_differences([read_run(f) for f in files])
     assert "controller.k_r" in differ and "seed" not in differ  # a parameter never stands for a spec key

@@ -1,6 +1,6 @@
 """The active-identification block of experiments/make_readme.py: its outcome rows and tables (stubbed loops).
 
-The loops themselves (`robctl.identify.active.select_tests`) are tested with the core; here the
+The loops themselves (`robctl.identification.active.select_tests`) are tested with the core; here the
 block's own code: what one loop's reports become (`active_outcome`), the two tables
 (`active_tables`: the columns, censored first violations, nothing dropped) and its refusals.
 """

@@ -195,7 +195,7 @@ def test_boolean_era_files_still_read_show_and_compare(runs, tmp_path, cli):
     assert robctl.open_run(old).attrs["complete"]
     assert cli("show", old).exit_code == 0
     assert cli("compare", old, runs["ct"]).exit_code == 0
-    ident = importlib.import_module("robctl.identify")
+    ident = importlib.import_module("robctl.identification")
     robot = load_robot("planar2")
     np.testing.assert_array_equal(ident.load_data(old, robot).tau, ident.load_data(runs["ct"], robot).tau)
 
@@ -206,7 +206,7 @@ def test_the_layout_1_file_still_reads_and_identifies(tmp_path, cli):
     run = read_run(old, series=True)
     assert run.layout == 1 and run.attrs["complete"] is True and run.series["saturated"].shape[1] == 2
     assert cli("show", old).exit_code == 0
-    data = importlib.import_module("robctl.identify").load_data(old, load_robot("planar2"))  # identification data
+    data = importlib.import_module("robctl.identification").load_data(old, load_robot("planar2"))  # identification data
     assert data.q.shape == (18, 2) and np.isfinite(data.tau).all()
 
 

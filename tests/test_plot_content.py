@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from robctl.compare import IncomparableRunsError
+from robctl.comparison import IncomparableRunsError
 from robctl.plots import bound_figure, load_for_plot, plot_comparison, torque_figure, tracking_error_figure
 from tests.helpers import bounding_run, small_spec, smooth_series, synthetic_run
 

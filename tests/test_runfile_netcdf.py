@@ -8,7 +8,6 @@ the spec stored in it (planar2, spong_robust, 20 samples), gzipped.
 from __future__ import annotations
 
 import gzip
-import importlib
 import json
 import shutil
 from pathlib import Path
@@ -21,13 +20,12 @@ import xarray as xr
 import yaml
 
 import robctl
+import robctl.identification as ident
 from robctl.robots import load_robot
 from robctl.runlog import read_run
 from robctl.runner import run_loaded
 from robctl.spec import load_spec
 from tests.helpers import ROOT
-
-ident = importlib.import_module("robctl.identify")  # the package (robctl.identify is the API function)
 
 OLD = ROOT / "tests" / "data" / "run_main-9de4467.h5.gz"
 

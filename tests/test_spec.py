@@ -193,7 +193,7 @@ def test_data_without_line_marks_gets_a_spec_error_not_a_crash():
 def _spec_models() -> list[type]:
     """Every `SpecModel` subclass robctl defines (the spec, its sections, the controllers' parameters)."""
     import robctl.controllers  # the controllers' parameter models
-    import robctl.identify.spec  # noqa: F401
+    import robctl.identification.spec  # noqa: F401
     from robctl.schema import SpecModel
 
     found: list[type] = []

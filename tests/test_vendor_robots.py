@@ -20,7 +20,7 @@ import yaml
 
 from robctl.errors import SpecError
 from robctl.experiment import build_experiment
-from robctl.identify.data import resolve_data_robot
+from robctl.identification.data import resolve_data_robot
 from robctl.robot_collection import COLLECTION, collection_dir
 from robctl.robots import load_robot, parse_robot_ref
 from robctl.runner import run_loaded

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from ..compare import best_index, scalar_score
+from ..comparison import best_index, scalar_score
 from ..metrics import METRICS, Campaign, campaign_metrics
 from ..status import FAILED, PENDING, RunStatus
 

@@ -26,7 +26,7 @@ from typing import Any
 
 from .. import __version__
 from ..atomic import OutputWriteError, atomic_write_text, refuse_non_regular
-from ..compare import plain_value
+from ..comparison import plain_value
 from ..errors import RunFileError, SpecError
 from ..paths import INPUT_LIMITS, read_input_bytes
 from ..runlog import read_run

@@ -30,7 +30,7 @@ from .common import (
 from .render import paged_tables, terminal_width, value_rows
 
 if TYPE_CHECKING:
-    from ..compare import Comparison
+    from ..comparison import Comparison
 
 
 @handles_errors
@@ -69,7 +69,7 @@ def compare(
     disturbance and noise realisation, then the runs are compared.
     Every option is checked before anything runs.
     """
-    from ..compare import SPEC_SUFFIXES, check_metric_names, compare_runs, compare_spec, with_controllers
+    from ..comparison import SPEC_SUFFIXES, check_metric_names, compare_runs, compare_spec, with_controllers
     from ..report import check_report_target
 
     check_metric_names(metric)
@@ -152,6 +152,6 @@ def comparison_tables(comparison: Comparison, width: int | None = None, joint_na
 
 def comparison_table(comparison: Comparison) -> Group:
     """`comparison_tables` at the terminal's width, then the rule of "best"."""
-    from ..compare import BEST_RULE
+    from ..comparison import BEST_RULE
 
     return Group(*comparison_tables(comparison), Text(f"{BEST_RULE}.", style="dim"))

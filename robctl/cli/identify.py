@@ -110,9 +110,8 @@ def identify(
     Reachset conformance (seed 001 §III-C, eq. (36)) solved globally: an LP
     (--norm 1) or QP (--norm 2) with HiGHS, by constraint generation.
     """
-    import importlib
 
-    ident = importlib.import_module("robctl.identify")  # the package (robctl.identify is the API function)
+    import robctl.identification as ident
 
     options = _options(norm, safety_factor, cutoff, filter_, stride, test_end)
     ingest = _data_options(rate, max_gap, window, drop_nonfinite, effort, torque_per_amp)
@@ -132,7 +131,7 @@ def identify(
         scheduler=scheduler,
     )
     if out is not None:
-        from ..identify.api import refuse_nonfinite_set
+        from ..identification.api import refuse_nonfinite_set
 
         refuse_nonfinite_set(result)
         result.uset.provenance["report"] = {key: result.report[key] for key in REPORT_KEYS if key in result.report}
@@ -159,7 +158,7 @@ def identify(
 def _options(norm: int, beta: float, cutoff: float, method: str, stride: int, test_end: int) -> Any:
     from pydantic import ValidationError
 
-    from ..identify import DerivativeFilter, FitOptions
+    from ..identification import DerivativeFilter, FitOptions
 
     try:
         filt = DerivativeFilter(method=method, cutoff_hz=cutoff)
@@ -187,10 +186,10 @@ def _data_options(
     effort: str,
     torque_per_amp: list[str] | None,
 ) -> Any:
-    """`robctl.identify.DataOptions` from the ingest options (errors name the option)."""
+    """`robctl.identification.DataOptions` from the ingest options (errors name the option)."""
     from pydantic import ValidationError
 
-    from ..identify import DataOptions
+    from ..identification import DataOptions
 
     span = None
     if window is not None:
@@ -309,7 +308,7 @@ def print_identification_step(
     The files collected, the identified intervals against their priors, the
     containment on training and validation data, the test-end table and
     where the set was written. Takes plain values (an
-    `robctl.identify.IdentifiedStep`'s fields), so any caller that has them can print it.
+    `robctl.identification.IdentifiedStep`'s fields), so any caller that has them can print it.
     """
     files = Table(title="identification: data collected", title_justify="left")
     files.add_column("role")

@@ -5,10 +5,10 @@ Fig. 6: "choose test cases that bring the most probable improvements using
 Bayesian optimization. The resulting Gaussian process model is then also
 used as a test end criterion by defining a lower threshold for the
 probability of a failing test case". robctl cannot run a test on the user's
-robot, so the loop of `robctl.identify.active.select_tests` is cut at the
+robot, so the loop of `robctl.identification.active.select_tests` is cut at the
 robot: ``propose`` replays the loop on the logs so far (`gather`: which
 tests join the fit, the current set, every test's objective), asks
-`robctl.identify.active.choose_tests` for the next test and writes it
+`robctl.identification.active.choose_tests` for the next test and writes it
 (``next.yaml``: a trajectory spec and a ``test:`` block; ``next.csv``: the
 reference q, q̇, q̈ at the robot's rate); the user runs it and calls
 ``propose`` again with ``--test next.yaml=LOG``. ``status`` prints the tests
@@ -91,11 +91,11 @@ def gather(
     ingest: Any,
     topic: str,
 ) -> State:
-    """Read SPACE.yaml and the tests, then replay the loop of `robctl.identify.active.select_tests` on the logs.
+    """Read SPACE.yaml and the tests, then replay the loop of `robctl.identification.active.select_tests` on the logs.
 
     The recorded tests are told, in index order and in the rounds the loop
     ran them (the first ``initial``, then rounds of ``batch``), to a
-    `robctl.identify.active.TestSelection`, so the rule is the loop's own:
+    `robctl.identification.active.TestSelection`, so the rule is the loop's own:
     DATA and the first ``initial`` (space-filling) tests are fitted; each
     later test is checked against the set fitted before its round, and a
     test that violates it (objective > 0) joins the training data (and any
@@ -114,7 +114,7 @@ def gather(
     robot_ref : str or None
         ``--robot`` (default: the first run file's robot).
     structure : str or None
-        ``--structure`` (`robctl.identify.load_structure`).
+        ``--structure`` (`robctl.identification.load_structure`).
     fit_options, ingest : FitOptions, DataOptions
         How the logs are fitted and read.
     topic : str
@@ -130,12 +130,12 @@ def gather(
     SpecError
         A bad SPACE.yaml, proposal or log (naming the file), a log given twice, no robot.
     """
-    import importlib
 
     import numpy as np
 
-    ident = importlib.import_module("robctl.identify")
-    from ..identify.active import Choice, TestSelection
+    import robctl.identification as ident
+
+    from ..identification.active import Choice, TestSelection
 
     data = list(data or [])
     logs_given = data + [parse_test_option(item)[1] for item in test_items or []]
@@ -186,10 +186,10 @@ def gather(
 
 
 def choose(state: State, count: int) -> Any:
-    """`robctl.identify.active.choose_tests` on the tests so far: the next ``count`` points and the GP's view."""
+    """`robctl.identification.active.choose_tests` on the tests so far: the next ``count`` points and the GP's view."""
     import numpy as np
 
-    from ..identify.active import choose_tests
+    from ..identification.active import choose_tests
 
     X = np.array([test.x for test in state.tests]).reshape(len(state.tests), state.space.d)
     return choose_tests(state.space, state.options, X, np.asarray(state.objectives, dtype=float), count)

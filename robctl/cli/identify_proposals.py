@@ -18,7 +18,7 @@ from ..errors import SpecError
 
 
 def sha256_of_space(space: Any) -> str:
-    """sha256 of a test space (`robctl.identify.TestSpace`): its validated mapping as canonical JSON.
+    """sha256 of a test space (`robctl.identification.TestSpace`): its validated mapping as canonical JSON.
 
     Comments, key order and formatting of SPACE.yaml do not change it, nor do
     the loop's settings (budget, batch, stop_probability, seed); any change
@@ -32,8 +32,8 @@ def load_select_options(path: Path, robot: Any) -> tuple[Any, Any, str]:
     """SPACE.yaml as (`SelectOptions`, built `Space`, space sha256); errors name the key and line of the file."""
     from pydantic import ValidationError
 
-    from ..identify.active import build_space
-    from ..identify.spec import SelectOptions
+    from ..identification.active import build_space
+    from ..identification.spec import SelectOptions
     from ..specio import load_yaml, validation_error_to_spec_error
     from ..yamlio import line_for
 
@@ -168,7 +168,7 @@ def read_proposal(path: Path, log: Path, space: Any, space_sha: str) -> RobotTes
 
 
 ORIGINS = ("sobol", "bayesian", "random")
-"""How a proposal's test was chosen (`robctl.identify.active.choose_tests`)."""
+"""How a proposal's test was chosen (`robctl.identification.active.choose_tests`)."""
 
 
 def _trajectory(data: Any) -> Any:

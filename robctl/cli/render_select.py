@@ -1,6 +1,6 @@
 """The terminal table of active identification's tests and its stop line (``run`` and ``identify status``).
 
-Both commands print the same block (`robctl.identify.active.SelectionResult.report`
+Both commands print the same block (`robctl.identification.active.SelectionResult.report`
 in a run; `robctl.cli.identify_active.status_report` for a real robot's
 tests), so one renderer serves them: one row per test, numbers whole
 (`robctl.cli.render.format_value`), a long parameter list wrapping between

@@ -280,7 +280,7 @@ def space_warnings(loaded: LoadedSpec, exp: Any) -> list[str]:
     select = loaded.spec.identification.select if loaded.spec.identification is not None else None
     if select is None:
         return []
-    from ..identify.space import build_space, space_limit_violations
+    from ..identification.space import build_space, space_limit_violations
 
     space = build_space(select.space, exp.robot.n, "identification.select.space")
     return [f"identification.select.space {line}" for line in space_limit_violations(space, exp.robot)]
@@ -365,7 +365,7 @@ def check_stages(loaded: LoadedSpec) -> tuple[Any, list[str], list[str]]:
     for i in range(len(spec.controller_list)):
         attempt(lambda i=i: exp.make_controller(i))
     if spec.identification is not None and spec.identification.select is not None:  # the test space's bounds
-        from ..identify.active import build_space
+        from ..identification.active import build_space
 
         attempt(lambda: build_space(spec.identification.select.space, robot.n, "identification.select.space"))
     return (None if problems else exp), problems, []

@@ -356,7 +356,7 @@ def test_per_joint_values_are_labelled_sub_rows_and_wide_tables_are_paged():
 
 
 def test_best_skips_runs_that_diverged_or_did_not_track_and_ties_are_all_marked():
-    from robctl.compare import build_comparison
+    from robctl.comparison import build_comparison
 
     summaries = [
         {"status": "ok", "rms_error_rad": 0.02, "max_torque_Nm": 50.0, "chattering_Nm_per_s": 5.0},
@@ -397,7 +397,7 @@ def test_list_metrics_and_json_lists(cli):
 
 
 def test_metric_error_lists_every_name(cli, write_spec):
-    from robctl.compare import check_metric_names
+    from robctl.comparison import check_metric_names
     from robctl.errors import SpecError
     from robctl.metrics import compared_names
 

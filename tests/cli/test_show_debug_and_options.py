@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from robctl.experiment import build_experiment
-from robctl.identify import DerivativeFilter, FitOptions, identify_files, load_structure
+from robctl.identification import DerivativeFilter, FitOptions, identify_files, load_structure
 from robctl.robots import load_robot
 from robctl.runner import run_controller
 from robctl.spec import load_spec

@@ -1,10 +1,10 @@
 """``robctl identify`` as a Python function: `identify_data` (``robctl.identify(...)``).
 
 It composes the package's public steps exactly as the CLI does: the robot
-(`robctl.identify.data.resolve_data_robot`), the structure
-(`robctl.identify.structure.load_structure`), the fit
-(`robctl.identify.fit.identify_files`, seed 001 §III-C) and the set file
-(`robctl.identify.report.write_uncertainty_yaml`).
+(`robctl.identification.data.resolve_data_robot`), the structure
+(`robctl.identification.structure.load_structure`), the fit
+(`robctl.identification.fit.identify_files`, seed 001 §III-C) and the set file
+(`robctl.identification.report.write_uncertainty_yaml`).
 """
 
 from __future__ import annotations
@@ -137,7 +137,7 @@ def identify_data(
 def refuse_nonfinite_set(result: IdentificationResult) -> None:
     """Refuse to write a set with a non-finite centre, generator or disturbance (never a YAML of nulls).
 
-    Ingest (`robctl.identify.ingest`) hands the fit finite data only; this is the last line of defence.
+    Ingest (`robctl.identification.ingest`) hands the fit finite data only; this is the last line of defence.
     """
     uset = result.uset
     parts = {

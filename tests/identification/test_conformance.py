@@ -21,16 +21,16 @@ import pytest
 from scipy.optimize import linprog
 
 from robctl.errors import SpecError
-from robctl.identify import (
+from robctl.identification import (
     ConformanceProblem,
     ConformanceSolution,
     conformance,
     conformance_objective,
     enforce_containment,
 )
-from robctl.identify import solve_conformance as solve
-from robctl.identify.conformance import _min_norm_point, _Scaled, _wolfe_minor
-from robctl.identify.highs import _check_status, _Highs
+from robctl.identification import solve_conformance as solve
+from robctl.identification.conformance import _min_norm_point, _Scaled, _wolfe_minor
+from robctl.identification.highs import _check_status, _Highs
 from tests.helpers import ROOT
 
 INF = np.inf
@@ -519,9 +519,9 @@ def test_solver_status_is_compared_as_highs_model_status(name, expected):
 
 @pytest.mark.slow
 def test_the_solver_modules_load_highspy_only_when_a_solver_is_built():
-    """`robctl.identify.highs` (and the conformance module on it) import highspy inside the functions."""
+    """`robctl.identification.highs` (and the conformance module on it) import highspy inside the functions."""
     code = (
-        "import sys, robctl.identify.conformance; from robctl.identify.highs import highs_version; "
+        "import sys, robctl.identification.conformance; from robctl.identification.highs import highs_version; "
         "print('highspy' in sys.modules); highs_version(); print('highspy' in sys.modules)"
     )
     out = subprocess.run(

@@ -7,8 +7,8 @@ Fig. 6. The seed collects its data by repeating one trajectory and stops
 optimization. The resulting Gaussian process model is then also used as a
 test end criterion by defining a lower threshold for the probability of a
 failing test case". This module builds that loop for robctl's
-reachset-conformant fit (`robctl.identify.fit`) over a test space
-(`robctl.identify.space`).
+reachset-conformant fit (`robctl.identification.fit`) over a test space
+(`robctl.identification.space`).
 
 What robctl chose where the seed is silent:
 
@@ -87,7 +87,7 @@ def violation(uset: UncertaintySet, robot: Robot, samples: Samples) -> float:
 
     ``max over samples k and joints j of max(l_kj − τ_kj, τ_kj − u_kj) / (u_kj − l_kj)``,
     with [l, u] the set's predicted torque interval at the sample
-    (`robctl.identify.report.interval_of`): > 0 where the test falsifies the
+    (`robctl.identification.report.interval_of`): > 0 where the test falsifies the
     set (by that many interval widths), ≤ 0 inside. A width below
     1e-9·max(1, max|τ|) N·m counts as that; a non-finite torque gives +inf.
     """

@@ -8,7 +8,7 @@ is *reachset conformant* on measured samples k = 1…L when every measured
 torque lies in the interval the model predicts for the measured state
 (eq. (36)). robctl's model is linear in the parameters, so with the
 regressor ``Y_k = Y(q_k, q̇_k, q̈_k)`` (`robctl.robots.Regressor`), a
-structure ``θ = θ0 + G·δ`` (generators G, p×k, `robctl.identify.structure`)
+structure ``θ = θ0 + G·δ`` (generators G, p×k, `robctl.identification.structure`)
 and the per-joint disturbance box ``d ∈ d_c ± d_r``, the identified set is
 
     θ = θ_c + G·diag(r)·δ,  δ ∈ [-1, 1]^k,   θ_c = θ0 + G·c,   r ≥ 0
@@ -29,11 +29,11 @@ both problems are solved by constraint generation — solve on a subset of
 rows, add the most violated rows, repeat until no row is violated; the
 result is the optimum of the full problem (each round's optimum is a lower
 bound, the last one is feasible for all rows). A long recording
-(`robctl.identify.stream.ChunkedProblem`, past
-`robctl.identify.stream.IN_MEMORY_SAMPLES` samples) is never held whole:
+(`robctl.identification.stream.ChunkedProblem`, past
+`robctl.identification.stream.IN_MEMORY_SAMPLES` samples) is never held whole:
 the scaling sums and each violation check are passes over chunks of
 samples (`_StreamScaled`, whose per-chunk sums and violations are in
-`robctl.identify.stream`), the rows added are rebuilt from their samples'
+`robctl.identification.stream`), the rows added are rebuilt from their samples'
 regressors, and since a pass costs more than a solve, the most violated
 rows of the last pass are kept in a pool (`POOL_BATCHES` batches) that the
 next rounds check first, `POOL_BATCH_FACTOR` batches at a time; a full
@@ -47,7 +47,7 @@ eigen-decomposition of the column Gram matrix, so that the identifiable
 directions (base parameters) are well conditioned. The 2-norm QP is solved
 by Wolfe's minimum-norm-point algorithm with HiGHS's simplex as the linear
 oracle (`_min_norm_point`; the HiGHS model of the working set is
-`robctl.identify.highs._Highs`); the intermediate rounds stop at a loose gap
+`robctl.identification.highs._Highs`); the intermediate rounds stop at a loose gap
 (`WOLFE_RTOL_ROUNDS`: they only choose the rows to add) and the working set
 that is feasible for every row is then solved to `WOLFE_RTOL`, so the result
 carries the same optimality certificate. HiGHS's own active-set QP solver stalls or
@@ -55,9 +55,9 @@ fails ("Solve error", 10⁵⁺ iterations) on this degenerate problem, measured
 on robctl data. `enforce_containment` then adds any residual excess of a
 training sample (solver tolerance, ~1e-12 N·m) to the disturbance radius.
 
-The HiGHS model, its status check and version are `robctl.identify.highs`,
+The HiGHS model, its status check and version are `robctl.identification.highs`,
 which imports highspy only when a solver is built, so that loading a spec
-(`robctl.identify.spec`) never loads the solver.
+(`robctl.identification.spec`) never loads the solver.
 """
 
 from __future__ import annotations
@@ -429,7 +429,7 @@ def solve_conformance(
     ----------
     prob : ConformanceProblem or ChunkedProblem
         In memory, or (a long recording) by chunk: each round's violation
-        check is then one pass over the chunks (`robctl.identify.stream`).
+        check is then one pass over the chunks (`robctl.identification.stream`).
     norm : {1, 2}
         1: minimise the summed interval width (LP); 2: the summed squared
         width (the paper's cost; QP, by `_min_norm_point` on each working set).

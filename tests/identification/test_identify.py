@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import hashlib
-import importlib
 import json
 from pathlib import Path
 
@@ -13,14 +12,13 @@ import pytest
 import yaml
 from scipy.optimize import linprog
 
+import robctl.identification as ident
 from robctl.errors import SpecError
 from robctl.pipeline import run_spec
 from robctl.robots import load_robot
 from robctl.spec import load_spec
 from robctl.uncertainty import UncertaintySpec, build_uncertainty, load_uncertainty_file
 from tests.helpers import PRIOR, TRUE_PAYLOAD_KG, identification_spec, synthetic_csv
-
-ident = importlib.import_module("robctl.identify")  # the package (robctl.identify is the API function)
 
 
 @pytest.fixture(scope="module")
@@ -326,7 +324,7 @@ def test_collection_errors_point_at_the_identification_section(tmp_path):
 
 def chunked_and_whole(step, samples: int = 600):
     """(in-memory problem, the same as a ChunkedProblem of 97-sample chunks, the samples) on planar2, box."""
-    from robctl.identify.stream import ChunkedProblem
+    from robctl.identification.stream import ChunkedProblem
 
     robot = load_robot("planar2")
     data = ident.prepare_samples(step["train"], robot, ident.DerivativeFilter()).head(samples)
@@ -337,7 +335,7 @@ def chunked_and_whole(step, samples: int = 600):
 
 
 def test_regressor_stack_of_a_chunk_is_the_rows_of_the_whole_stack(step):
-    from robctl.identify.stream import SampleRows
+    from robctl.identification.stream import SampleRows
 
     robot = load_robot("planar2")
     data = ident.prepare_samples(step["train"], robot, ident.DerivativeFilter()).head(300)
@@ -376,8 +374,8 @@ def test_chunked_test_end_table_is_the_whole_problems(step):
 
 def test_a_long_recording_is_fitted_without_its_regressor_stack(step, monkeypatch, tmp_path):
     """Past IN_MEMORY_SAMPLES no call builds more than a chunk's regressors; the set and checks are the same."""
-    from robctl.identify import data as data_module
-    from robctl.identify import fit, report, stream
+    from robctl.identification import data as data_module
+    from robctl.identification import fit, report, stream
 
     robot = load_robot("planar2")
     train = ident.prepare_samples(step["train"], robot, ident.DerivativeFilter()).head(900)
@@ -410,7 +408,7 @@ def test_a_long_recording_is_fitted_without_its_regressor_stack(step, monkeypatc
 
 
 def test_regressor_cache_is_read_back_identically(step, tmp_path):
-    from robctl.identify.stream import ChunkedProblem
+    from robctl.identification.stream import ChunkedProblem
 
     whole, chunked, data = chunked_and_whole(step, 300)
     cached = ChunkedProblem(chunked.robot, data.q, data.dq, data.ddq, data.tau, chunked.structure, 97, tmp_path)
@@ -435,7 +433,7 @@ def test_violation_checks_on_a_dask_cluster_give_the_local_fit(step):
         ) as cluster,
         distributed.Client(cluster) as client,
     ):
-        from robctl.identify.stream import ChunkedProblem
+        from robctl.identification.stream import ChunkedProblem
 
         remote = ChunkedProblem(
             chunked.robot, data.q, data.dq, data.ddq, data.tau, chunked.structure, 97, client=client

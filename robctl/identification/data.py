@@ -7,12 +7,12 @@ identification, Swevers et al. 1997, so that torque and acceleration see the
 same frequency response).
 
 Ingest runs in one place for run files, CSV and ROS 2 bags (DESIGN.md, "Real
-logs"; options: `robctl.identify.spec.DataOptions`), `load_segments`:
+logs"; options: `robctl.identification.spec.DataOptions`), `load_segments`:
 
-1. name-matched columns (`robctl.identify.readers.read_log`: CSV ``q_<joint>``, ``tau_<joint>``;
+1. name-matched columns (`robctl.identification.readers.read_log`: CSV ``q_<joint>``, ``tau_<joint>``;
    run files by their joint names; bags by the message's names), motor
    current times ``torque_per_amp`` where the effort is a current;
-2. (`robctl.identify.ingest.ingest`) the ``window`` crop, then finiteness: a NaN or Inf is refused naming the
+2. (`robctl.identification.ingest.ingest`) the ``window`` crop, then finiteness: a NaN or Inf is refused naming the
    file, sample and joint, or (``drop_nonfinite``) dropped, leaving a gap;
 3. time order: duplicated stamps keep the first sample (counted), time going
    backwards is refused naming the sample;
@@ -365,7 +365,7 @@ def regressor_stack(robot: Robot, samples: Samples) -> np.ndarray:
     """Y (M, n, p) at every sample (`robctl.robots.Regressor`, friction/armature columns).
 
     ``samples`` is anything with ``q``, ``dq``, ``ddq`` arrays (M, n): a `Samples`
-    or one chunk of them (`robctl.identify.stream`).
+    or one chunk of them (`robctl.identification.stream`).
     """
     reg = robot.regressor()
     Y = np.empty((samples.q.shape[0], robot.n, robot.n_params))

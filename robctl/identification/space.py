@@ -1,9 +1,9 @@
 """The space active identification searches: a trajectory family with bounded parameters.
 
-`build_space` turns an ``identification.select.space`` section (`robctl.identify.spec.TestSpace`)
+`build_space` turns an ``identification.select.space`` section (`robctl.identification.spec.TestSpace`)
 into a `Space`: its dimensions (one per searched number), a point's trajectory spec, scrambled
 Sobol and uniform points, and a check of the space against the robot's URDF limits
-(`space_limit_violations`). The loop that searches it is `robctl.identify.active`.
+(`space_limit_violations`). The loop that searches it is `robctl.identification.active`.
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
 Source: seeds/001_061f90cfaac33ab3.txt (Giusti, Liu, Althoff), §III-C,
 Remark 5: the 1-norm conformance problem is an LP, solved globally. The
-rows and the cost are those of `robctl.identify.conformance` in normalised
+rows and the cost are those of `robctl.identification.conformance` in normalised
 units (its ``_Scaled``); this module only holds them in a HiGHS model
 (`_Highs`: variables, the prior's rows, eq.-(36) rows added round by round,
 warm-started re-solves), reads HiGHS's model status (`_check_status`: an
@@ -10,7 +10,7 @@ infeasible prior is a user error, `robctl.errors.SpecError`) and names the
 solver's version for the identification report.
 
 highspy is imported when a solver is built (`_new_highs`), so that loading
-a spec (`robctl.identify.spec`) never loads the solver.
+a spec (`robctl.identification.spec`) never loads the solver.
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ class _Highs:
 
         Parameters
         ----------
-        scaled : robctl.identify.conformance._Scaled
+        scaled : robctl.identification.conformance._Scaled
             The normalised problem: ``nvar``, ``k``, ``n`` and its ``prior_rows()``.
         cost : ndarray, shape (nvar,)
             Linear cost on x (normalised units).

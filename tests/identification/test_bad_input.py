@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import yaml
 
-from robctl.identify import containment
+from robctl.identification import containment
 from tests.helpers import PRIOR, refused, synthetic_csv
 
 

@@ -1,4 +1,4 @@
-"""The identification report (robctl/identify/report.py) on small hand-checkable cases.
+"""The identification report (robctl/identification/report.py) on small hand-checkable cases.
 
 Source: seeds/001_061f90cfaac33ab3.txt §III-C (eq. (36), the test-end
 criterion) and §IV-D (safety factor β). Expected values are written out by
@@ -19,7 +19,7 @@ import yaml
 
 import robctl
 from robctl.errors import SpecError
-from robctl.identify import (
+from robctl.identification import (
     ConformanceProblem,
     ConformanceSolution,
     FitOptions,
@@ -32,7 +32,7 @@ from robctl.identify import (
     report,
     structure_from_spec,
 )
-from robctl.identify import solve_conformance as solve
+from robctl.identification import solve_conformance as solve
 from robctl.robots import load_robot
 from robctl.uncertainty import DisturbanceBox, ParameterZonotope, UncertaintySet, UncertaintySpec
 from tests.helpers import PRIOR, synthetic_csv

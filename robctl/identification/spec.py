@@ -2,7 +2,7 @@
 
 Source: seeds/001_061f90cfaac33ab3.txt (Giusti, Liu, Althoff), §III-C and §IV
 (zero-phase filtering; safety factor β of §IV-D). `robctl.spec` imports this
-module; the solver lives in `robctl.identify.conformance`.
+module; the solver lives in `robctl.identification.conformance`.
 """
 
 from __future__ import annotations
@@ -62,7 +62,7 @@ GAP_STEPS = 3.0
 
 
 class DataOptions(SpecModel):
-    """How measured logs are read (``robctl identify`` options; `robctl.identify.data.load_segments`).
+    """How measured logs are read (``robctl identify`` options; `robctl.identification.data.load_segments`).
 
     Ingest runs in one place, in this order: name-matched columns
     (``effort``, ``torque_per_amp``), the ``window`` crop, finiteness
@@ -106,7 +106,7 @@ class TestSpace(SpecModel):
 
     ``trajectory`` is a trajectory spec without the searched parameters
     (e.g. ``{kind: sinusoid, offset: 0.0, duration: 4.0}``); ``bounds`` gives
-    each searched parameter its range, which `robctl.identify.active.build_space`
+    each searched parameter its range, which `robctl.identification.active.build_space`
     turns into the dimensions of the space:
 
     - ``param: [low, high]``: one dimension; the parameter is that one number
@@ -143,7 +143,7 @@ class SelectOptions(SpecModel):
     method without building it: choose the tests by Bayesian optimisation,
     and use the Gaussian process "as a test end criterion by defining a
     lower threshold for the probability of a failing test case". robctl's
-    loop (`robctl.identify.active.select_tests`): ``initial`` scrambled-Sobol
+    loop (`robctl.identification.active.select_tests`): ``initial`` scrambled-Sobol
     tests are run and fitted; then ``batch`` tests per round are chosen
     (``bayesian``: the largest probability of violating the current set under
     a Gaussian process of the falsification objective; ``random``: uniform

@@ -9,17 +9,14 @@ provenance must record the widening.
 
 from __future__ import annotations
 
-import importlib
-
 import numpy as np
 import pytest
 
-from robctl.identify import fit
+import robctl.identification as ident
+from robctl.identification import fit
 from robctl.robots import load_robot
 from robctl.uncertainty import UncertaintySpec
 from tests.helpers import PRIOR, synthetic_csv
-
-ident = importlib.import_module("robctl.identify")  # the package (robctl.identify is the API function)
 
 CUT = 0.01  # N·m taken off the optimal disturbance radius of joint 1
 

@@ -1,4 +1,4 @@
-"""Active identification's core (robctl.identify.active): the space, the objective, the model, the loop.
+"""Active identification's core (robctl.identification.active): the space, the objective, the model, the loop.
 
 The loop runs on planar2 with tests made in Python: each test is a sinusoid of one frequency ω; its
 "measured" torque is the URDF model's plus 0.01 N·m noise, plus an unmodelled 0.5 sin(3t) N·m torque
@@ -14,12 +14,12 @@ import pytest
 from pydantic import TypeAdapter
 
 from robctl.errors import SpecError
-from robctl.identify.active import ViolationModel, build_space, next_tests, select_tests, violation
-from robctl.identify.data import Samples, regressor_stack
-from robctl.identify.fit import identify
-from robctl.identify.report import predicted_interval
-from robctl.identify.spec import FitOptions, SelectOptions
-from robctl.identify.structure import box_structure
+from robctl.identification.active import ViolationModel, build_space, next_tests, select_tests, violation
+from robctl.identification.data import Samples, regressor_stack
+from robctl.identification.fit import identify
+from robctl.identification.report import predicted_interval
+from robctl.identification.spec import FitOptions, SelectOptions
+from robctl.identification.structure import box_structure
 from robctl.robots import load_robot
 from robctl.trajectories import TrajectorySpec, build_trajectory
 
@@ -227,7 +227,7 @@ def test_a_refit_that_moves_the_set_off_an_earlier_test_adds_that_test(monkeypat
     outside, so test 2 joins too (violation and fit are stand-ins keyed by which tests are training)."""
     from types import SimpleNamespace
 
-    active = importlib.import_module("robctl.identify.active")
+    active = importlib.import_module("robctl.identification.active")
 
     def one(index):  # a test's samples, marked by t = index
         z = np.zeros((5, 2))

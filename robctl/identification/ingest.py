@@ -1,10 +1,10 @@
 """Ingest of measured logs: window, finiteness, time order, segments at gaps, resampling (DESIGN.md "Real logs").
 
-Every reader (`robctl.identify.readers`) hands a `Log` (columns already
+Every reader (`robctl.identification.readers`) hands a `Log` (columns already
 matched to the robot's joints by name) to `ingest`, which applies one rule
 set to run files, CSV and bags alike and returns uniform segments
-(`RawData`) for the zero-phase filter of `robctl.identify.data`. Options:
-`robctl.identify.spec.DataOptions`.
+(`RawData`) for the zero-phase filter of `robctl.identification.data`. Options:
+`robctl.identification.spec.DataOptions`.
 """
 
 from __future__ import annotations

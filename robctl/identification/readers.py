@@ -1,8 +1,8 @@
 """Readers of identification data: run files, CSV and ROS 2 bags, columns matched to the robot's joints by name.
 
-Each returns a `robctl.identify.ingest.Log` (t, q, τ in the robot's joint
+Each returns a `robctl.identification.ingest.Log` (t, q, τ in the robot's joint
 order, and how to name a sample and a column in messages); the common
-ingest (`robctl.identify.ingest.ingest`) does the rest. A CSV is parsed by
+ingest (`robctl.identification.ingest.ingest`) does the rest. A CSV is parsed by
 numpy's C parser (`numpy.loadtxt`) in chunks of `CSV_CHUNK_ROWS` rows, never
 through Python lists.
 """
@@ -80,7 +80,7 @@ def read_log(path: Path, robot: Robot, topic: str = DEFAULT_TOPIC, data: DataOpt
     names no joint is read by position only in the unambiguous form
     ``t, q1…qn, tau1…taun``. Run files must list the robot's joints
     (``joint_names``); bags are matched by the message's names
-    (`robctl.identify.bags`). Rows and messages are synchronous.
+    (`robctl.identification.bags`). Rows and messages are synchronous.
     """
     data = data or _DEFAULT_DATA
     check_data_path(path)

@@ -2,13 +2,13 @@
 
 Source: seeds/001_061f90cfaac33ab3.txt (Giusti, Liu, Althoff), §III-C, eq. (36).
 The rows of the conformance problem at samples ``s … e`` need only the
-regressors ``Y_k`` of those samples (`robctl.identify.data.regressor_stack`),
+regressors ``Y_k`` of those samples (`robctl.identification.data.regressor_stack`),
 so every quantity the fit needs from *all* rows is a sum or a per-row value
 computed one chunk of `CHUNK_SAMPLES` samples at a time: the scaling sums of
-`robctl.identify.conformance._StreamScaled` (`problem_sums`), the violations
+`robctl.identification.conformance._StreamScaled` (`problem_sums`), the violations
 of a constraint-generation round (`_chunk_violation`), the objective and the
 containment adjustment (`_si_pass`), the predicted interval, the test-end
-table (`robctl.identify.report`). Memory is the chunk's (≈ 8 arrays
+table (`robctl.identification.report`). Memory is the chunk's (≈ 8 arrays
 of chunk × n × p float64) plus per-row scalars (M × n), independent of
 M × n × p.
 
@@ -38,7 +38,7 @@ from .structure import Structure
 CHUNK_SAMPLES = 8192
 """Samples per chunk: ≈ 30 MB per chunk × n × p array for a 6-DoF arm (p = 78)."""
 IN_MEMORY_SAMPLES = 32768
-"""Up to this many samples the problem is built whole (`robctl.identify.conformance.build_problem`), as before."""
+"""Up to this many samples the problem is built whole (`robctl.identification.conformance.build_problem`), as before."""
 
 
 @dataclass(frozen=True)
@@ -56,7 +56,7 @@ class SampleRows:
 
 
 def chunk_regressors(robot: Any, rows: SampleRows) -> np.ndarray:
-    """Y (m, n, p) of one chunk (`robctl.identify.data.regressor_stack`)."""
+    """Y (m, n, p) of one chunk (`robctl.identification.data.regressor_stack`)."""
     from .data import regressor_stack
 
     return regressor_stack(robot, rows)
@@ -92,7 +92,7 @@ def _remote(
 
 @dataclass
 class ChunkedProblem:
-    """The conformance problem of `robctl.identify.conformance.ConformanceProblem`, rows computed by chunk.
+    """The conformance problem of `robctl.identification.conformance.ConformanceProblem`, rows computed by chunk.
 
     Attributes
     ----------
@@ -219,7 +219,7 @@ def _on_cluster(prob: ChunkedProblem, func: Callable[..., Any], args: tuple[Any,
 
 
 def _chunk_sums(Y: np.ndarray, Z: np.ndarray, b: np.ndarray, second: bool) -> tuple[Any, ...]:
-    """One chunk's sums for `robctl.identify.conformance._StreamScaled`.
+    """One chunk's sums for `robctl.identification.conformance._StreamScaled`.
 
     Σb², max|b|, ΣZ² (k, diagonal of ZᵀZ), ZᵀZ, Σ|Z| (k,), |Z|ᵀ|Z|, Σ_samples |Z| (n, k).
 
@@ -304,7 +304,7 @@ def _chunk_si(
 def _si_pass(prob: ChunkedProblem, sol: Any) -> tuple[float, float, np.ndarray]:
     """`_chunk_si` over every chunk: (Σ widths, Σ widths², largest excess per joint); kept for the same sol.
 
-    ``sol`` is a `robctl.identify.conformance.ConformanceSolution` (its c, r, d_c, d_r are read).
+    ``sol`` is a `robctl.identification.conformance.ConformanceSolution` (its c, r, d_c, d_r are read).
     """
     key = b"".join(np.ascontiguousarray(a, dtype=float).tobytes() for a in (sol.c, sol.r, sol.d_c, sol.d_r))
     held = getattr(prob, "_si", None)

@@ -11,7 +11,7 @@ import yaml
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from robctl.identify import load_data
+from robctl.identification import load_data
 from robctl.robots import load_robot
 from tests.helpers import PRIOR, refused
 

@@ -6,39 +6,35 @@ filtering, safety factor β of §IV-D).
 
 Modules, in the order the data flow through them:
 
-- `robctl.identify.spec`: the ``identification:`` spec section and the fit
+- `robctl.identification.spec`: the ``identification:`` spec section and the fit
   options (schema only; `robctl.spec` imports it);
-- `robctl.identify.readers`: run files, CSV and bags read by joint name
+- `robctl.identification.readers`: run files, CSV and bags read by joint name
   (`Log`);
-- `robctl.identify.ingest`: one rule for every reader: window, finiteness,
+- `robctl.identification.ingest`: one rule for every reader: window, finiteness,
   duplicated stamps, segments split at gaps, resampling of jittered stamps;
-- `robctl.identify.data`: torque-timing alignment, zero-phase filtering per
+- `robctl.identification.data`: torque-timing alignment, zero-phase filtering per
   segment, derivatives (`Samples`);
-- `robctl.identify.structure`: generators and prior (`Structure`);
-- `robctl.identify.stream`: a long recording's problem by chunks
+- `robctl.identification.structure`: generators and prior (`Structure`);
+- `robctl.identification.stream`: a long recording's problem by chunks
   (`ChunkedProblem`) and the passes over them (scaling sums, violations,
   objective);
-- `robctl.identify.highs`: the HiGHS model of the working set, its status
+- `robctl.identification.highs`: the HiGHS model of the working set, its status
   and version;
-- `robctl.identify.conformance`: the LP/QP of eq. (36), by constraint
+- `robctl.identification.conformance`: the LP/QP of eq. (36), by constraint
   generation with HiGHS;
-- `robctl.identify.report`: the identified set, containment checks on the
+- `robctl.identification.report`: the identified set, containment checks on the
   set itself, the report, the test-end table, the YAML file;
-- `robctl.identify.fit`: `identify` and `identify_files`, the whole fit;
-- `robctl.identify.space`: the test space of active identification (`Space`);
-- `robctl.identify.active`: active identification (seed 001 §IV): the
+- `robctl.identification.fit`: `identify` and `identify_files`, the whole fit;
+- `robctl.identification.space`: the test space of active identification (`Space`);
+- `robctl.identification.active`: active identification (seed 001 §IV): the
   falsification objective, the Gaussian process, the loop that chooses the
   next test and stops on a probability of failure;
-- `robctl.identify.api`: `identify_data`, ``robctl identify`` as a function
+- `robctl.identification.api`: `identify_data`, ``robctl identify`` as a function
   (``robctl.identify(paths, ...)`` of `robctl.api` calls it).
 
 The names below are imported on first use (PEP 562), so importing the
 package (which ``import robctl`` does, see `robctl`) stays light:
-``from robctl.identify import prepare_samples`` imports `robctl.identify.data`.
-Since ``robctl.identify`` is the API function, reach the package itself by
-``importlib.import_module("robctl.identify")`` (``import robctl.identify as
-m`` binds the package attribute, the function).
-
+``from robctl.identification import prepare_samples`` imports `robctl.identification.data`.
 The spec's ``identification:`` step (collect data, fit, run) is
 `robctl.pipeline.run_spec`, above the runner.
 """

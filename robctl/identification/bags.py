@@ -10,14 +10,14 @@ does not carry all the robot's joints (a gripper publishing on the same
 topic) is skipped and counted; if no message carries them all, the missing
 joints are named. ``velocity`` is not used: q̇ and q̈ come from the same
 zero-phase filtering and differentiation as for run files
-(`robctl.identify.data`). The effort is taken as measured at the stamp
+(`robctl.identification.data`). The effort is taken as measured at the stamp
 (synchronous, as a CSV row).
 
 Stamps: the header stamp of each message, in nanoseconds (exact for
 wall-clock epochs). Where header stamps are zero or go backwards (a driver
 that does not fill them, or publishers with unsynchronised clocks), the whole
 bag falls back to the receive time the recorder logged, with a warning. The
-common ingest (`robctl.identify.data.load_segments`) then drops duplicated
+common ingest (`robctl.identification.data.load_segments`) then drops duplicated
 stamps, splits at gaps and resamples jittered stamps onto a uniform grid.
 """
 

@@ -106,8 +106,8 @@ def identify(
     and validation containment, mean predicted width per joint, and the
     optional test-end table.
 
-    A recording longer than `robctl.identify.stream.IN_MEMORY_SAMPLES`
-    samples is fitted chunk by chunk (`robctl.identify.stream`): memory
+    A recording longer than `robctl.identification.stream.IN_MEMORY_SAMPLES`
+    samples is fitted chunk by chunk (`robctl.identification.stream`): memory
     stays bounded by a chunk and the working set. ``cache`` keeps each
     chunk's regressors in a temporary directory for the later passes
     (about M × n × p × 8 bytes on disk, e.g. 13.5 GB for an hour of a

@@ -8,7 +8,6 @@ reference takes every 10th sample (1 kHz) with the same gaps cut out.
 
 from __future__ import annotations
 
-import importlib
 import json
 import shutil
 from pathlib import Path
@@ -21,13 +20,12 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 from scipy import signal
 
+import robctl.identification as ident
 from robctl.errors import SpecError
 from robctl.robots import load_robot
 from robctl.runner import run_loaded
 from robctl.spec import spec_from_data
 from tests.helpers import ROOT, refused
-
-ident = importlib.import_module("robctl.identify")
 
 TYPES = get_typestore(Stores.ROS2_HUMBLE)
 JointState = TYPES.types["sensor_msgs/msg/JointState"]
@@ -510,7 +508,7 @@ def test_the_python_api_takes_the_ingest_options(planar_run, tmp_path):
 def test_a_set_with_non_finite_values_is_never_written():
     from types import SimpleNamespace
 
-    from robctl.identify.api import refuse_nonfinite_set
+    from robctl.identification.api import refuse_nonfinite_set
 
     finite = SimpleNamespace(
         parameters=SimpleNamespace(center=np.zeros(3), generators=np.eye(3)),
