@@ -104,9 +104,17 @@ def select_step(
             progress("identify-tests", len(tests.files), ident.select.budget)
         return batch
 
-    selection = select_tests(
-        space, ident.select, run_batch, fit, exp.robot, baseline_samples, lambda i: str(tests.files[i])
-    )
+    try:
+        selection = select_tests(
+            space, ident.select, run_batch, fit, exp.robot, baseline_samples, lambda i: str(tests.files[i])
+        )
+    except KeyboardInterrupt:  # say what is kept: the finished tests' files, the interrupted ones (readable), no set
+        stopped = [path for path in tests.running if Path(path).exists()]
+        raise KeyboardInterrupt(
+            f"{len(tests.files)} identification test(s) finished"
+            + (f", {len(stopped)} interrupted (its file marked interrupted)" if stopped else "")
+            + f"; their run files are kept in {out_dir} ({exp.spec.name}-identify-test<i>-….h5); no set was written"
+        ) from None
     result = selection.fit
     result.report["select"] = _plain(selection.report())
     result.report["warnings"] = list(result.report.get("warnings", [])) + tests.warnings + selection.warnings
@@ -120,6 +128,7 @@ class _TestRunner:
     def __init__(self, exp: Experiment, space: Any, out_dir: Path) -> None:
         self.exp, self.space, self.out_dir = exp, space, out_dir
         self.files: list[Path] = []
+        self.running: list[str] = []  # the run files of the batch being run (an interrupt leaves them partial)
         self.warnings: list[str] = []
         self.sections = {
             "trajectory": ("identification", "select", "space", "trajectory"),
@@ -134,12 +143,14 @@ class _TestRunner:
         if first_index != len(self.files):
             raise ValueError(f"test {first_index} asked for after {len(self.files)} tests")
         tasks = [self.task(x, first_index + k) for k, x in enumerate(points)]
+        self.running = [task.path for task in tasks]
         records = execute(tasks)
         samples = []
         for task, record in zip(tasks, records):
             self.check(task.index, record)
             self.files.append(Path(record["file"]))
             samples.append(self.read(Path(record["file"]), f"identification.select (test {task.index})"))
+        self.running = []
         return samples
 
     def task(self, x: np.ndarray, index: int) -> Any:

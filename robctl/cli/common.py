@@ -105,8 +105,10 @@ def handles_errors(func: F) -> F:
         except (RobctlError, FileNotFoundError, IsADirectoryError, NotADirectoryError, PermissionError) as err:
             err_console.print(tagged("error:", err))
             raise typer.Exit(EXIT_BAD_INPUT) from None
-        except KeyboardInterrupt:
-            err_console.print(styled("interrupted", "yellow"))
+        except KeyboardInterrupt as err:  # a message, where the interrupted code says what it kept
+            err_console.print(
+                tagged("interrupted:", str(err), "yellow") if str(err) else styled("interrupted", "yellow")
+            )
             raise typer.Exit(EXIT_FAILED) from None
         except Exception as err:  # a bug or a numerical failure: say so briefly
             if os.environ.get("ROBCTL_DEBUG"):

@@ -23,12 +23,18 @@ from __future__ import annotations
 
 import copy
 import json
+import signal
+import subprocess
+import sys
+import time
 
+import h5py
 import pytest
 import yaml
 
 from robctl.pipeline import run_spec
 from robctl.spec import load_spec
+from tests.helpers import subprocess_env, wait_for
 
 BAND_RAD_S = (11.0, 15.0)
 """Test frequencies where the planted disturbance violates a set fitted outside them (measured, module docstring)."""
@@ -331,3 +337,33 @@ def test_the_tests_run_on_a_dask_scheduler(write_spec, tmp_path, cli):
         stop_processes(procs[1:] + procs[:1])
     assert result.exit_code == 0, result.stderr
     assert _comparable(json.loads(result.stdout)["identification"]["report"]["select"]) == _comparable(alone)
+
+
+@pytest.mark.slow  # a robctl subprocess and a real signal
+def test_sigterm_during_the_tests_ends_cleanly_and_says_what_is_kept(write_spec, tmp_path):
+    """SIGTERM while the first test runs: exit 1, one line naming what is kept, its file readable and interrupted."""
+    spec = select_spec()
+    spec["identification"]["select"]["space"]["trajectory"]["duration"] = 120.0  # minutes unless stopped
+    spec["simulation"] = {"substeps": 20}
+    out = tmp_path / "runs"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "robctl", "run", str(write_spec(spec)), "--out", str(out)],
+        env=subprocess_env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        wait_for(lambda: list(out.glob("sel-identify-test0-*")), "the first test's run file", proc)
+        time.sleep(0.5)
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert proc.returncode == 1 and "Traceback" not in err, err
+    said = " ".join(err.split())
+    assert "interrupted: 0 identification test(s) finished, 1 interrupted" in said and "no set was written" in said
+    assert not list(out.glob("*-identified-*.yaml")) and not list(out.glob("*.partial"))
+    (test0,) = out.glob("sel-identify-test0-*.h5")
+    with h5py.File(test0) as f:
+        assert f.attrs["status"] == "interrupted" and 0 < f["time"].shape[0]
