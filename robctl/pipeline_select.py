@@ -16,7 +16,6 @@ the campaign executor, which sits above it (campaigns aggregate with
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -27,6 +26,7 @@ from .errors import SpecError
 from .experiment import Experiment, build_experiment
 from .identification import IdentificationResult, Samples, Structure, attach_ingest, identify, prepare_samples
 from .pipeline_specs import fit_path, source_path, test_seed, test_spec
+from .plain import to_plain
 from .runlog import unique_path
 from .runner import Progress, default_output_path, run_controller
 from .spec import path_to_loc
@@ -116,7 +116,7 @@ def select_step(
             + f"; their run files are kept in {out_dir} ({exp.spec.name}-identify-test<i>-….h5); no set was written"
         ) from None
     result = selection.fit
-    result.report["select"] = _plain(selection.report())
+    result.report["select"] = to_plain(selection.report())
     result.report["warnings"] = list(result.report.get("warnings", [])) + tests.warnings + selection.warnings
     added = [tests.files[t.index] for t in selection.tests if t.added]
     return result, added, list(tests.files)
@@ -248,8 +248,3 @@ def run_test_tasks(tasks: Sequence[Any]) -> list[dict[str, Any]]:
             record.update(status=result.status, file=str(result.path), reason=result.reason)
         records.append(record)
     return records
-
-
-def _plain(value: Any) -> Any:
-    """``value`` as plain JSON data (numpy scalars and arrays to floats and lists)."""
-    return json.loads(json.dumps(value, default=lambda v: v.tolist() if hasattr(v, "tolist") else str(v)))
