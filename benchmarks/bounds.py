@@ -17,9 +17,9 @@ timed alone at the same points (the two Pinocchio regressor calls, the
 compiled assembly of Y around them, the compiled hull with the interval, ρ
 and Y θ0, and the rest: the law's arithmetic and signal writes, the step's
 Python overhead).
-Targets: ur5 (issue 13) exact median < 25 µs and p99 < 60 µs (as logged by a
+Targets: ur5 exact median < 25 µs and p99 < 60 µs (as logged by a
 run in ``/controller/step_time_s``; this loop has no simulator around it);
-panda (issue 22) exact median < 30 µs. The machine's load average is printed.
+panda: exact median < 30 µs. The machine's load average is printed.
 
     python benchmarks/bounds.py [--steps 5000] [--robot ur5|panda|all]
 """

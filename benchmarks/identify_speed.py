@@ -1,4 +1,4 @@
-"""Speed of `robctl identify`: at the size of seed 001 §IV, and on long 1 kHz recordings (issue 21).
+"""Speed of `robctl identify`: at the size of seed 001 §IV, and on long 1 kHz recordings.
 
 ``--mode seed`` (default): L = 22254 samples × 6 joints, the paper's size.
 Data: robctl simulations of ``ur5`` (computed torque tracking a random

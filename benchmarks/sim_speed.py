@@ -3,7 +3,7 @@
 Rows (1 kHz control, RK4 with one substep per sample, ``--seconds`` of
 simulated time each):
 
-- planar2, puma560, ur5 with computed torque (issue 2);
+- planar2, puma560, ur5 with computed torque;
 - ur5 with IA-PB and exact bounds (the headline case of docs/architecture.md: the
   ``ia_pb`` controller and uncertainty set of
   experiments/giusti_ia_pb_vs_benchmarks.yaml at 1 kHz instead of 4 ms,
@@ -17,7 +17,7 @@ bound logging, RK4, divergence check); ``run`` the whole `run_loaded`
 series, summary); ``floor`` a bare Python loop making, per sample, exactly
 the Pinocchio calls the run made (counted during one short run: 4 ABA per
 RK4 step plus the controller's and the bound logging's calls). The ratios
-floor/loop and floor/run are the overhead factors; issue 2's target is
+floor/loop and floor/run are the overhead factors; the target is
 loop within 3× of the floor. ``step`` is the median controller step (µs,
 as logged in ``/controller/step_time_s``).
 
@@ -225,7 +225,7 @@ def main() -> None:
                 f"{label:22s} {simulated / loop_s:9.1f} {simulated / run_s:9.1f} {simulated / floor_s:10.1f} "
                 f"{loop_s / floor_s:10.2f}× {run_s / floor_s:9.2f}× {step_s * 1e6:8.1f}"
             )
-    print("\n×RT = simulated seconds per CPU second; issue 2's target: floor/loop ≤ 3 (computed torque)")
+    print("\n×RT = simulated seconds per CPU second; target: floor/loop ≤ 3 (computed torque)")
     print("Pinocchio calls per sample (the floor):")
     for label, calls in mixes.items():
         print(f"  {label:22s} " + ", ".join(f"{count} {name}" for name, count in calls.items()))

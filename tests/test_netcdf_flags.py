@@ -1,4 +1,4 @@
-"""Run files readable by every NetCDF tool (issue 22): int8 flags with CF flag_values, Conventions, UDUNITS units.
+"""Run files readable by every NetCDF tool: int8 flags with CF flag_values, Conventions, UDUNITS units.
 
 ``ncdump -h`` (netcdf-bin) used to hide the HDF5 booleans ``/saturated``,
 the root ``complete`` and ``/plant`` ``in_set``; layout 3 stores them as

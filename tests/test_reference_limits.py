@@ -1,4 +1,4 @@
-"""A reference outside the URDF's position or velocity limits (issue 22): a warning, or exit 2 when enforced.
+"""A reference outside the URDF's position or velocity limits: a warning, or exit 2 when enforced.
 
 ``validate`` and ``run`` name the joint, the limit and the first time;
 ``simulation.enforce_limits: true`` refuses the spec with its YAML line.

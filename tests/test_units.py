@@ -1,4 +1,4 @@
-"""Prismatic joints in their units (issue 22): m, m/s, N, N·s/m, kg everywhere a per-joint quantity appears.
+"""Prismatic joints in their units: m, m/s, N, N·s/m, kg everywhere a per-joint quantity appears.
 
 A planar2-like arm whose second joint slides (``prism2``, written here):
 the run file's per-joint units (``joint_units``, ``joint_types``, xarray's

@@ -26,7 +26,7 @@ included) get it from `_reset_worker_signals` right after the fork.
 run ends between two samples as ``interrupted``, queued batches return
 without running, and their records are collected within `STOP_GRACE_S`.
 
-Faults (issue 24):
+Faults:
 
 - Losing the scheduler (``--scheduler`` killed, or its machine gone) ends
   the execution with `SchedulerLost` (a `robctl.errors.FaultError`: exit 1,

@@ -467,7 +467,7 @@ def solve_conformance(
         scaled: _Scaled = _StreamScaled(prob, excited, norm == 2)
     else:
         scaled = _Scaled(prob, excited)
-    # the QP's oracle re-solves run faster without HiGHS's own scaling (measured, issue 13)
+    # the QP's oracle re-solves run faster without HiGHS's own scaling (measured)
     lp = _Highs(scaled, scaled.lp_cost(), time_limit_s, rescale=norm == 1)
     H = scaled.width_metric() if norm == 2 else None
     flat = np.arange(M * n) if method == "full" else _initial_rows(scaled, initial)

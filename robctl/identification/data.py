@@ -40,7 +40,7 @@ from .bags import DEFAULT_TOPIC
 from .ingest import UNIFORM_RTOL, IngestedFile, Log, RawData, ingest, resample_segment
 from .readers import RUN_SUFFIXES, check_data_path, effort_gains, file_sha256, read_log
 
-__all__ = [  # the readers' and the ingest's names are also this module's (they lived here before issue 21)
+__all__ = [  # the readers' and the ingest's names are also this module's (callers import them from here)
     "MIN_SAMPLES",
     "RUN_SUFFIXES",
     "SAVGOL_ORDER",

@@ -1,4 +1,4 @@
-"""Losing the Dask scheduler or a worker mid-campaign (issue 24), with real processes, bounded in time.
+"""Losing the Dask scheduler or a worker mid-campaign, with real processes, bounded in time.
 
 A SIGKILLed `dask scheduler` ends the campaign with one line and exit 1,
 every finished run keeping its ``ok`` record; a SIGSTOPped local worker is

@@ -1,4 +1,4 @@
-"""Hostile input, second sweep (issue 24): every input file opened one way, URDF structure, signals, fd limits.
+"""Hostile input, second sweep: every input file opened one way, URDF structure, signals, fd limits.
 
 Each case ends with exit 2 (bad input) or 1 (a fault) and one line naming
 the file and key. Cases where a hang is possible (FIFOs, devices, signals,

@@ -1,4 +1,4 @@
-"""``robctl identify propose`` / ``status`` (issue 25): active identification on an emulated real robot.
+"""``robctl identify propose`` / ``status``: active identification on an emulated real robot.
 
 The robot is planar2 carrying a payload (Pinocchio's inverse dynamics on the
 proposed reference), with an unmodelled torque bump on joint 1 that acts only
