@@ -40,7 +40,15 @@ from .pipeline_select import TaskRunner, select_step
 from .pipeline_specs import collection_sections, collection_seed, collection_spec, fit_path, source_path
 from .robots import Dynamics, Robot
 from .runlog import unique_path
-from .runner import Progress, RunResult, default_output_path, run_controller, run_experiment
+from .runner import (
+    Progress,
+    RunResult,
+    default_output_path,
+    finished_output,
+    run_controller,
+    run_experiment,
+    spec_sha256,
+)
 from .spec import LoadedSpec
 from .status import RunStatus
 from .uncertainty import UncertaintySet, choose_parameters
@@ -79,6 +87,9 @@ class IdentificationOutcome:
         With ``identification.select``: every test's run file, in test order
         (``<name>-identify-test<i>-<stamp>.h5``, i the test's 0-based index);
         those whose data joined the training set are in ``train_files`` too.
+    reused : tuple of Path
+        With ``reuse``: the collection and test runs taken from finished run
+        files already in the output directory instead of being run again.
     """
 
     train_files: tuple[Path, ...]
@@ -88,6 +99,7 @@ class IdentificationOutcome:
     report: dict[str, Any]
     set_path: Path
     test_files: tuple[Path, ...] = field(default=())
+    reused: tuple[Path, ...] = field(default=())
 
 
 @dataclass(frozen=True)
@@ -103,6 +115,7 @@ def run_spec(
     out_dir: Path = Path("runs"),
     progress: Progress | None = None,
     run_tasks: TaskRunner | None = None,
+    reuse: bool = False,
 ) -> SpecResult:
     """Run a loaded spec: its identification step if it has one, then every controller.
 
@@ -119,6 +132,12 @@ def run_spec(
         a batch of tests (campaign tasks, `RunTask`) and returns their records in
         task order, e.g. `robctl.campaign.task_runner` (Dask); default: each
         test runs in this process (`run_test_tasks`).
+    reuse : bool
+        Resume the identification step in ``out_dir``: a collection run or
+        test whose resolved spec matches a finished run file there
+        (`robctl.runner.finished_output`) is read from that file, not run
+        again, so an interrupted step continues where it stopped with the same
+        choices and the same set. The controllers' runs always run.
 
     Raises
     ------
@@ -130,7 +149,7 @@ def run_spec(
     exp = build_experiment(loaded)
     outcome = None
     if exp.spec.identification is not None:
-        exp, outcome = identification_step(exp, out_dir, progress, run_tasks)
+        exp, outcome = identification_step(exp, out_dir, progress, run_tasks, reuse)
     return SpecResult(run_experiment(exp, out_dir, progress=progress), outcome)
 
 
@@ -139,6 +158,7 @@ def identification_step(
     out_dir: Path,
     progress: Progress | None = None,
     run_tasks: TaskRunner | None = None,
+    reuse: bool = False,
 ) -> tuple[Experiment, IdentificationOutcome]:
     """The ``identification:`` step of a spec: collect, fit, and hand back the experiment to run.
 
@@ -149,17 +169,21 @@ def identification_step(
     ``nominal:`` re-chosen from it. The true plant is untouched. With
     ``identification.select`` the training data are the excitation's runs
     (when given) and the tests chosen by `select_step` (``run_tasks``: how they run).
+    ``reuse``: finished runs in ``out_dir`` stand for the runs they are (`run_spec`).
     """
     loaded, ident = exp.loaded, exp.spec.identification
     _check_plan(exp)
     structure = _plan_structure(exp, ident.fit)
-    train = collect_data(exp, ident.plants, "train", out_dir, progress) if ident.excitation is not None else []
+    reused: list[Path] | None = [] if reuse else None  # the finished runs a resume takes, appended as taken
+    train = collect_data(exp, ident.plants, "train", out_dir, progress, reused) if ident.excitation is not None else []
     held = (
-        collect_data(exp, ident.validation_plants, "validation", out_dir, progress) if ident.validation_plants else []
+        collect_data(exp, ident.validation_plants, "validation", out_dir, progress, reused)
+        if ident.validation_plants
+        else []
     )
     tests: list[Path] = []
     if ident.select is not None:
-        result, added, tests = select_step(exp, structure, train, held, out_dir, progress, run_tasks)
+        result, added, tests = select_step(exp, structure, train, held, out_dir, progress, run_tasks, reused)
         train = [*train, *added]
     else:
         result = _fit_files(exp, train, structure, held)
@@ -194,6 +218,7 @@ def identification_step(
         result.report,
         set_path,
         tuple(tests),
+        tuple(reused or ()),
     )
     return replace(
         exp,
@@ -239,7 +264,12 @@ def _plan_structure(exp: Experiment, fit: FitOptions) -> Structure:
 
 
 def collect_data(
-    exp: Experiment, plants: list[Any] | int | None, role: str, out_dir: Path, progress: Progress | None = None
+    exp: Experiment,
+    plants: list[Any] | int | None,
+    role: str,
+    out_dir: Path,
+    progress: Progress | None = None,
+    reused: list[Path] | None = None,
 ) -> list[Path]:
     """Run the driving controller on the excitation for each plant; the run files' paths.
 
@@ -251,7 +281,9 @@ def collect_data(
     records exactly how its data were made (its ``spec_yaml``: the
     collection spec dumped from the model). Each is built and run directly
     (`build_experiment`, `run_controller`); an error names the
-    ``identification.…`` key it comes from, with its YAML line.
+    ``identification.…`` key it comes from, with its YAML line. Given
+    ``reused`` (a resume), a finished run of the same collection spec in
+    ``out_dir`` is taken instead of running it again, and appended there.
     """
     loaded, spec = exp.loaded, exp.spec
     choices = _plant_choices(plants, spec.plant)
@@ -263,6 +295,11 @@ def collect_data(
         sections = collection_sections(spec.identification, plants, role, i)
         try:
             sub = collection_spec(loaded, choice, collection_seed(spec.seed, role, i), f"{loaded.filename}: {where}")
+            done = finished_output(out_dir, spec.name, label, spec_sha256(sub)) if reused is not None else None
+            if done is not None and done.attrs["status"] == RunStatus.OK:
+                reused.append(done.path)
+                paths.append(done.path)
+                continue
             sub_exp = build_experiment(sub)
             result = run_controller(
                 sub_exp, sub_exp.make_controller(0), default_output_path(out_dir, spec.name, label), cb

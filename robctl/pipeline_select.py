@@ -28,7 +28,7 @@ from .identification import IdentificationResult, Samples, Structure, attach_ing
 from .pipeline_specs import fit_path, source_path, test_seed, test_spec
 from .plain import to_plain
 from .runlog import unique_path
-from .runner import Progress, default_output_path, run_controller
+from .runner import Progress, default_output_path, finished_output, run_controller
 from .spec import path_to_loc
 from .status import RunStatus
 from .yamlio import format_path
@@ -45,6 +45,7 @@ def select_step(
     out_dir: Path,
     progress: Progress | None = None,
     run_tasks: TaskRunner | None = None,
+    reused: list[Path] | None = None,
 ) -> tuple[IdentificationResult, list[Path], list[Path]]:
     """Choose, run and fit the tests of ``identification.select`` (`robctl.identification.active.select_tests`).
 
@@ -63,6 +64,11 @@ def select_step(
     run_tasks : callable, optional
         ``run_tasks(tasks) -> records`` in task order (`robctl.campaign.task_runner`); default
         `run_test_tasks` (in this process, in order).
+    reused : list of Path, optional
+        A resume: a test whose resolved spec matches a finished run file in
+        ``out_dir`` (`robctl.runner.finished_output`) is read from it, not run,
+        and its file appended here. The loop is deterministic in the tests'
+        data, so it replays the same choices up to the first test not found.
 
     Returns
     -------
@@ -83,7 +89,7 @@ def select_step(
     except SpecError as err:
         raise loaded.locate(err) from None
     out_dir.mkdir(parents=True, exist_ok=True)
-    tests = _TestRunner(exp, space, out_dir)
+    tests = _TestRunner(exp, space, out_dir, reused)
     baseline_samples = [tests.read(path, "identification.excitation", "identification.excitation") for path in baseline]
 
     fit_options = ident.fit
@@ -113,7 +119,8 @@ def select_step(
         raise KeyboardInterrupt(
             f"{len(tests.files)} identification test(s) finished"
             + (f", {len(stopped)} interrupted (its file marked interrupted)" if stopped else "")
-            + f"; their run files are kept in {out_dir} ({exp.spec.name}-identify-test<i>-….h5); no set was written"
+            + f"; their run files are kept in {out_dir} ({exp.spec.name}-identify-test<i>-….h5); no set was written;"
+            f" continue with robctl run {exp.loaded.filename} --resume {out_dir}"
         ) from None
     result = selection.fit
     result.report["select"] = to_plain(selection.report())
@@ -125,8 +132,8 @@ def select_step(
 class _TestRunner:
     """Builds the tests of ``identification.select`` as campaign tasks, runs them, reads their data."""
 
-    def __init__(self, exp: Experiment, space: Any, out_dir: Path) -> None:
-        self.exp, self.space, self.out_dir = exp, space, out_dir
+    def __init__(self, exp: Experiment, space: Any, out_dir: Path, reused: list[Path] | None = None) -> None:
+        self.exp, self.space, self.out_dir, self.reused = exp, space, out_dir, reused
         self.files: list[Path] = []
         self.running: list[str] = []  # the run files of the batch being run (an interrupt leaves them partial)
         self.warnings: list[str] = []
@@ -143,8 +150,11 @@ class _TestRunner:
         if first_index != len(self.files):
             raise ValueError(f"test {first_index} asked for after {len(self.files)} tests")
         tasks = [self.task(x, first_index + k) for k, x in enumerate(points)]
-        self.running = [task.path for task in tasks]
-        records = execute(tasks)
+        found = {task.index: self.finished(task) for task in tasks} if self.reused is not None else {}
+        todo = [task for task in tasks if found.get(task.index) is None]
+        self.running = [task.path for task in todo]
+        ran = iter(execute(todo) if todo else [])
+        records = [found.get(task.index) or next(ran) for task in tasks]
         samples = []
         for task, record in zip(tasks, records):
             self.check(task.index, record)
@@ -172,7 +182,7 @@ class _TestRunner:
         except SpecError as err:
             raise loaded.locate(SpecError(f"{where}: {err.message}", path=self._source(err.path))) from None
         self.warnings += [f"{where}: {w}" for w in built.limit_warnings]
-        path = default_output_path(self.out_dir, spec.name, f"identify-test{index}")
+        path = default_output_path(self.out_dir, spec.name, identify_test_label(index))
         return RunTask(
             index,
             0,
@@ -188,6 +198,19 @@ class _TestRunner:
             1.0,
             loaded.limits,
         )
+
+    def finished(self, task: Any) -> dict[str, Any] | None:
+        """The record of a finished run file of ``task`` in the output directory (a resume), or None."""
+        run = finished_output(self.out_dir, self.exp.spec.name, identify_test_label(task.index), task.spec_sha256)
+        if run is None:
+            return None
+        self.reused.append(run.path)  # type: ignore[union-attr]
+        return {
+            "index": task.index,
+            "file": str(run.path),
+            "status": run.attrs["status"],
+            "reason": run.attrs.get("reason", ""),
+        }
 
     def _source(self, path: str | None) -> str:
         """The spec key of a test spec's error: a searched parameter's bound, or the section it came from."""
@@ -221,6 +244,11 @@ class _TestRunner:
         except SpecError as err:
             path = short if err.path is None and short else fit_path(err.path)
             raise self.exp.loaded.locate(SpecError(f"{where}: {err.message}", path=path)) from None
+
+
+def identify_test_label(index: int) -> str:
+    """The label in test ``index``'s run file name (``<name>-identify-test<index>-<stamp>.h5``)."""
+    return f"identify-test{index}"
 
 
 def run_test_tasks(tasks: Sequence[Any]) -> list[dict[str, Any]]:

@@ -110,7 +110,7 @@ from .runfile_layout import (
     _unflatten,
     unique_path,
 )
-from .status import RunStatus
+from .status import FINISHED, RunStatus
 
 
 class RunWriter:
@@ -477,6 +477,24 @@ def read_run(path: Path, series: bool | list[str] = False) -> RunData:
         attrs["status"] = RunStatus.INTERRUPTED.value
         attrs.setdefault("reason", "the robctl writing this file was killed before it could finish it")
     return RunData(Path(path), attrs, groups, data, units, layout, abandoned, joint_units)
+
+
+def finished_run(path: Path, spec_sha256: str) -> RunData | None:
+    """``path`` read (attributes only) if it is a finished run of the run spec with this sha256, else None.
+
+    Finished: status in `robctl.status.FINISHED` with its summary written,
+    and complete when ``ok`` (a resume keeps such a file: rerunning the same
+    resolved spec reproduces it). Anything else (another spec, an
+    interrupted or unreadable file, a live ``.partial``) is None.
+    """
+    try:
+        run = read_run(path)
+    except (RunFileError, SpecError, OSError):
+        return None
+    status = run.attrs.get("status")
+    if run.attrs.get("spec_sha256") != spec_sha256 or status not in FINISHED or "summary" not in run.groups:
+        return None
+    return run if status != RunStatus.OK or run.attrs.get("complete") else None
 
 
 def _flags_as_bool(attrs: dict[str, Any]) -> dict[str, Any]:

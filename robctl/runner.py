@@ -11,6 +11,7 @@ partial file removed: `robctl.runlog`).
 from __future__ import annotations
 
 import datetime as _dt
+import glob
 import hashlib
 import json
 import time as _time
@@ -37,7 +38,7 @@ from .metrics import (
 )
 from .motors import motor_param_names
 from .paths import safe_filename
-from .runlog import FLAG_DTYPE, SATURATED_MEANINGS, RunWriter, Series
+from .runlog import FLAG_DTYPE, SATURATED_MEANINGS, RunData, RunWriter, Series, finished_run
 from .sim import SimResult, simulate
 from .spec import LoadedSpec
 from .status import RunStatus
@@ -77,6 +78,27 @@ def default_output_path(out_dir: Path, name: str, label: str | None = None) -> P
     stamp = _dt.datetime.now(_dt.timezone.utc).strftime("%Y%m%dT%H%M%S.%fZ")
     middle = f"-{safe_filename(label)}" if label else ""
     return out_dir / f"{safe_filename(name)}{middle}-{stamp}.h5"
+
+
+def finished_output(out_dir: Path, name: str, label: str, sha256: str) -> RunData | None:
+    """A finished run of the run spec whose sha256 is ``sha256`` among ``out_dir``'s ``<name>-<label>-*.h5``, or None.
+
+    What a resume reuses (`robctl.runlog.finished_run`: same resolved spec,
+    ``ok`` and complete, or ``diverged``) among the files `default_output_path`
+    names for ``name`` and ``label``; the oldest name first. Interrupted runs,
+    runs of another spec and foreign files are left where they are.
+    """
+    pattern = f"{glob.escape(safe_filename(name))}-{glob.escape(safe_filename(label))}-*.h5"
+    for path in sorted(out_dir.glob(pattern)):
+        run = finished_run(path, sha256)
+        if run is not None:
+            return run
+    return None
+
+
+def spec_sha256(loaded: LoadedSpec) -> str:
+    """The sha256 of a spec's resolved YAML: the ``spec_sha256`` its run files carry."""
+    return hashlib.sha256(loaded.resolved_yaml.encode()).hexdigest()
 
 
 def series_layout(exp: Experiment, controller: Controller) -> dict[str, Series]:
@@ -350,7 +372,7 @@ def _root_attrs(exp: Experiment, controller: Controller) -> dict[str, Any]:
     return {
         "robctl_version": __version__,
         "spec_yaml": loaded.resolved_yaml,
-        "spec_sha256": hashlib.sha256(loaded.resolved_yaml.encode()).hexdigest(),
+        "spec_sha256": spec_sha256(loaded),
         "spec_name": exp.spec.name,
         "spec_file": str(loaded.path) if loaded.path else "",
         "seed": exp.spec.seed,

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from enum import Enum
 
-__all__ = ["FAILED", "PENDING", "RunStatus", "status_color"]
+__all__ = ["FAILED", "FINISHED", "PENDING", "RunStatus", "status_color"]
 
 
 class RunStatus(str, Enum):
@@ -37,6 +37,9 @@ class RunStatus(str, Enum):
 
 FAILED = (RunStatus.ERROR, RunStatus.INTERRUPTED)
 """Statuses counted as failed in campaign statistics (neither a result nor a divergence)."""
+
+FINISHED = (RunStatus.OK, RunStatus.DIVERGED)
+"""Statuses that are results: rerunning the same run spec reproduces them (a resume keeps such files)."""
 
 PENDING = "pending"
 """The status of a campaign record that has not run (`robctl.campaign.store`), never of a run file."""

@@ -27,12 +27,12 @@ from typing import Any
 from .. import __version__
 from ..atomic import OutputWriteError, atomic_write_text, refuse_non_regular
 from ..comparison import plain_value
-from ..errors import RunFileError, SpecError
+from ..errors import SpecError
 from ..paths import INPUT_LIMITS, read_input_bytes
-from ..runlog import read_run
+from ..runlog import finished_run
 from ..spec import LoadedSpec
 from ..specio import format_path
-from ..status import PENDING, RunStatus
+from ..status import PENDING
 from .plan import CampaignPlan, PlantMode, RunTask, plan_campaign
 
 CAMPAIGN_FILE = "campaign.json"
@@ -40,8 +40,6 @@ LOCK_FILE = "campaign.lock"
 """The campaign's lock file (`lock_campaign`): holds the PID of the robctl running the campaign."""
 MAX_CAMPAIGN_BYTES = INPUT_LIMITS["campaign"].max_bytes
 """Largest ``campaign.json`` read (a record is about 1 kB; `robctl.campaign.plan.MAX_RUNS` of them fit)."""
-FINISHED = (RunStatus.OK, RunStatus.DIVERGED)
-"""Run statuses that are results (rerunning reproduces them); others are rerun on resume."""
 MAX_DIFFERENCES_SHOWN = 5
 
 
@@ -190,18 +188,10 @@ def summary_metrics(summary: dict[str, Any]) -> dict[str, Any]:
 
 def finished_record(task: RunTask) -> dict[str, Any] | None:
     """The record of ``task`` from its run file, if that file is a finished run of this very task."""
-    path = Path(task.path)
-    if not path.exists():
-        return None
-    try:
-        run = read_run(path)
-    except (RunFileError, OSError):
+    run = finished_run(Path(task.path), task.spec_sha256)
+    if run is None:
         return None
     attrs = run.attrs
-    if attrs.get("spec_sha256") != task.spec_sha256 or attrs.get("status") not in FINISHED:
-        return None
-    if "summary" not in run.groups or (attrs.get("status") == RunStatus.OK and not attrs.get("complete")):
-        return None
     record = record_head(task)
     record.update(
         status=attrs["status"],

@@ -90,7 +90,12 @@ def run(
         "and no campaign option: its workers run the tests)",
     ),
     resume: Path | None = typer.Option(
-        None, "--resume", file_okay=False, help="campaign: continue the campaign in this directory"
+        None,
+        "--resume",
+        file_okay=False,
+        help="campaign: continue the campaign in this directory. For a spec with identification: and no "
+        "--samples/--plants/--sweep: run it in this directory, taking the identification runs it already holds "
+        "finished (same resolved run spec) instead of running them again",
     ),
     max_memory: str | None = MAX_MEMORY_OPT,
     max_steps: str | None = MAX_STEPS_OPT,
@@ -103,6 +108,8 @@ def run(
     identification.select is the exception: without --samples, --plants,
     --sweep or --resume, --workers and --scheduler say where its tests run
     (in process, a local Dask cluster, a scheduler), and the spec runs once.
+    For a spec with identification:, --resume DIR (without --samples, --plants
+    or --sweep) continues an interrupted identification step in DIR.
     """
     count = _workers(workers)
     # the first line, within the first second: before the imports (Pinocchio) and the robot load take seconds
@@ -113,8 +120,11 @@ def run(
     loaded = load_spec(spec, set_ or [], run_limits(max_memory, max_steps))
     warn_shadowed_kinds(c.kind for c in loaded.spec.controller_list)
     check_output_dir(resume if resume is not None and resume.is_dir() else out)
-    campaign_options = samples is not None or plants or sweep or resume is not None
     ident = loaded.spec.identification
+    resuming = resume is not None and ident is not None and not (samples is not None or plants or sweep)
+    if resuming:
+        out = _resume_directory(resume)
+    campaign_options = samples is not None or plants or sweep or (resume is not None and not resuming)
     selecting = ident is not None and ident.select is not None and not campaign_options
     if campaign_options or (not selecting and (count != 1 or scheduler)):
         raise typer.Exit(
@@ -130,8 +140,11 @@ def run(
             from ..campaign import task_runner
 
             runner = stack.enter_context(task_runner(select_workers(count, ident.select.batch), scheduler, out))
-        outcome = run_spec(loaded, out_dir=out, progress=bar.update, run_tasks=runner)
+        outcome = run_spec(loaded, out_dir=out, progress=bar.update, run_tasks=runner, reuse=resuming)
     results, step = outcome.runs, outcome.identification  # step: robctl.pipeline.IdentificationOutcome
+    if resuming:
+        reused = len(step.reused) if step else 0
+        err_console.print(f"resumed in {out}: {reused} finished identification run(s) taken, not run again")
     for warning in dict.fromkeys(w for r in results for w in r.warnings):  # the reference past the URDF limits
         print_warning(warning)
     not_run = [c.display_name for c in loaded.spec.controller_list[len(results) :]]
@@ -186,11 +199,22 @@ def _report_files(results: list, not_run: list[str]) -> None:
         err_console.print(tagged(f"not run ({why}):", ", ".join(not_run), "yellow"))
 
 
+def _resume_directory(resume: Path) -> Path:
+    """The directory ``--resume`` names for an identification step: it must hold the step's run files."""
+    if not resume.is_dir():
+        raise SpecError(
+            f"{resume} is not a directory: --resume continues the identification step whose run files are there",
+            path="--resume",
+        )
+    return resume
+
+
 def identification_json(step: Any) -> dict[str, Any]:
     """The ``identification`` entry of ``run --json`` (a `robctl.pipeline.IdentificationOutcome`).
 
     The files collected (``test_files``: the tests of ``identification.select``,
-    in test order), the containment on training and validation data, the
+    in test order; ``reused_files``: those ``--resume`` took from finished
+    runs instead of running them), the containment on training and validation data, the
     set's file, and the fit report (as ``robctl identify --json``; its
     ``select`` holds the test selection's block).
     """
@@ -198,6 +222,7 @@ def identification_json(step: Any) -> dict[str, Any]:
         "train_files": [str(p) for p in step.train_files],
         "validation_files": [str(p) for p in step.validation_files],
         "test_files": [str(p) for p in step.test_files],
+        "reused_files": [str(p) for p in step.reused],
         "training_containment": step.training_containment,
         "validation_containment": step.validation_containment,
         "set_file": str(step.set_path),

@@ -363,6 +363,7 @@ def test_sigterm_during_the_tests_ends_cleanly_and_says_what_is_kept(write_spec,
     assert proc.returncode == 1 and "Traceback" not in err, err
     said = " ".join(err.split())
     assert "interrupted: 0 identification test(s) finished, 1 interrupted" in said and "no set was written" in said
+    assert f"--resume {out}" in said
     assert not list(out.glob("*-identified-*.yaml")) and not list(out.glob("*.partial"))
     (test0,) = out.glob("sel-identify-test0-*.h5")
     with h5py.File(test0) as f:
