@@ -10,12 +10,17 @@ from __future__ import annotations
 
 import json
 import shutil
+import signal
+import subprocess
+import sys
 
 import h5py
+import pytest
 
 from robctl.pipeline import run_spec
 from robctl.pipeline_select import run_test_tasks
 from robctl.spec import load_spec
+from tests.helpers import subprocess_env, wait_for
 from tests.identification.test_select_pipeline import _comparable, select_spec
 
 
@@ -27,6 +32,11 @@ def _recording(executed: list[int]):
         return run_test_tasks(tasks)
 
     return run
+
+
+def _status(path) -> str:
+    with h5py.File(path) as f:
+        return f.attrs["status"]
 
 
 def test_a_resume_takes_the_finished_tests_and_ends_as_an_uninterrupted_run(write_spec, tmp_path):
@@ -102,3 +112,34 @@ def test_a_larger_budget_continues_a_finished_loop_as_a_fresh_one(write_spec, tm
     fresh = run_spec(load_spec(path, larger), out_dir=tmp_path / "fresh").identification
     assert executed == [5, 6]
     assert _comparable(resumed.identification.report["select"]) == _comparable(fresh.report["select"])
+
+
+@pytest.mark.slow  # two robctl subprocesses and a real signal
+def test_sigterm_then_resume_ends_as_an_uninterrupted_run(write_spec, tmp_path):
+    """SIGTERM once two tests have finished; ``--resume`` takes them and the rest equals a run never interrupted."""
+    data = select_spec(budget=6)
+    data["simulation"] = {"substeps": 40}  # about 0.5 s a test, so the signal lands inside the loop
+    path = write_spec(data)
+    out = tmp_path / "runs"
+    command = [sys.executable, "-m", "robctl", "run", str(path)]
+    proc = subprocess.Popen([*command, "--out", str(out)], env=subprocess_env(), stderr=subprocess.PIPE, text=True)
+    try:
+        wait_for(lambda: list(out.glob("sel-identify-test1-*.h5")), "the second test's run file", proc)
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert proc.returncode == 1 and f"--resume {out}" in " ".join(err.split()), err
+    finished = [p for p in out.glob("sel-identify-test*.h5") if _status(p) == "ok"]
+    assert 2 <= len(finished) < 6, finished
+
+    resumed = subprocess.run(
+        [*command, "--resume", str(out), "--json"], env=subprocess_env(), capture_output=True, text=True, timeout=120
+    )
+
+    assert resumed.returncode == 0, resumed.stderr
+    step = json.loads(resumed.stdout)["identification"]
+    assert sorted(step["reused_files"]) == sorted(str(p) for p in finished)
+    whole = run_spec(load_spec(path), out_dir=tmp_path / "whole").identification
+    assert _comparable(step["report"]["select"]) == _comparable(whole.report["select"])
+    assert step["report"]["generators"] == whole.report["generators"]
