@@ -270,11 +270,13 @@ def identification_section(runs: Sequence[RunData]) -> str:
     page of ``robctl report bounds.yaml``) under sub-headings: the set in
     words, its intervals against the prior, containment on the training and
     validation files the step collected, the test-end table and a band plot
-    per data file. When the set file or its data files are not found here
-    (the runs moved without them), the containment the step recorded in the
-    run file's provenance; "" when no run was told an identified set.
+    per data file, the test selection's tests (``identification.select``).
+    When the set file or its data files are not found here (the runs moved
+    without them), what the step recorded in the run file's provenance (the
+    containment, the test-end table, the test selection); "" when no run was
+    told an identified set.
     """
-    from .report_identify import identification_sections, test_end_table
+    from .report_identify import identification_sections, selection_section, test_end_table
 
     seen: set[str] = set()
     parts = []
@@ -307,6 +309,7 @@ def identification_section(runs: Sequence[RunData]) -> str:
             + (table(["data", "contained"], rows) if rows else "")
             + "<h3>Test-end table</h3>"
             + test_end_table(recorded.get("test_end") or [])
+            + (f"<h3>Test selection</h3>{selection_section(recorded['select'])}" if recorded.get("select") else "")
         )
     return "".join(parts)
 

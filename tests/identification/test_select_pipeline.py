@@ -324,6 +324,23 @@ def test_the_run_report_has_the_tests_table_and_the_stop_line():
     assert "<b>probability</b> after 2 tests" in html and "0.0031" in html and "first violation test #1" in html
 
 
+def test_a_report_of_the_run_file_alone_keeps_the_tests_table(write_spec, tmp_path, cli):
+    """The set file not found beside a run (the run file copied alone): the test selection it recorded."""
+    from tests.helpers import Page
+
+    outcome = run_spec(load_spec(write_spec(select_spec(budget=5))), out_dir=tmp_path / "runs")
+    alone = tmp_path / "alone" / outcome.runs[0].path.name
+    alone.parent.mkdir()
+    alone.write_bytes(outcome.runs[0].path.read_bytes())
+    outcome.identification.set_path.rename(tmp_path / "moved.yaml")
+    result = cli("report", alone, "--out", tmp_path / "alone.html")
+    assert result.exit_code == 0, result.stderr
+    html = (tmp_path / "alone.html").read_text()
+    assert "is not found here" in html and "<h3>Test selection</h3>" in html
+    rows = Page(html).table_having("origin")
+    assert len(rows) == 1 + len(outcome.identification.report["select"]["tests"])
+
+
 @pytest.mark.slow  # an external Dask scheduler and two worker processes
 def test_the_tests_run_on_a_dask_scheduler(write_spec, tmp_path, cli):
     from tests.helpers import start_dask_cluster, stop_processes
