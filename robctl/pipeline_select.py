@@ -150,8 +150,10 @@ class _TestRunner:
         if first_index != len(self.files):
             raise ValueError(f"test {first_index} asked for after {len(self.files)} tests")
         tasks = [self.task(x, first_index + k) for k, x in enumerate(points)]
-        found = {task.index: self.finished(task) for task in tasks} if self.reused is not None else {}
-        todo = [task for task in tasks if found.get(task.index) is None]
+        found = {} if self.reused is None else {t.index: r for t in tasks if (r := self.finished(t)) is not None}
+        if self.reused is not None:
+            self.reused += [Path(record["file"]) for record in found.values()]
+        todo = [task for task in tasks if task.index not in found]
         self.running = [task.path for task in todo]
         ran = iter(execute(todo) if todo else [])
         records = [found.get(task.index) or next(ran) for task in tasks]
@@ -204,7 +206,6 @@ class _TestRunner:
         run = finished_output(self.out_dir, self.exp.spec.name, identify_test_label(task.index), task.spec_sha256)
         if run is None:
             return None
-        self.reused.append(run.path)  # type: ignore[union-attr]
         return {
             "index": task.index,
             "file": str(run.path),
