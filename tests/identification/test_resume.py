@@ -21,7 +21,7 @@ from robctl.pipeline import run_spec
 from robctl.pipeline_select import run_test_tasks
 from robctl.spec import load_spec
 from tests.helpers import subprocess_env, wait_for
-from tests.identification.test_select_pipeline import _comparable, select_spec
+from tests.identification.test_select_pipeline import _comparable, select_spec, with_excitation
 
 
 def _recording(executed: list[int]):
@@ -71,15 +71,7 @@ def test_a_resume_takes_the_finished_tests_and_ends_as_an_uninterrupted_run(writ
 
 
 def test_a_resume_of_a_finished_step_runs_no_identification_run(write_spec, tmp_path, cli):
-    data = select_spec(budget=5)
-    data["identification"]["excitation"] = {
-        "kind": "sinusoid",
-        "offset": [0.0, 0.5],
-        "amplitude": [0.01, 0.01],
-        "omega": 10.0,
-        "duration": 2.0,
-    }
-    path = write_spec(data)
+    path = write_spec(with_excitation(select_spec(budget=5)))
     out = tmp_path / "runs"
     first = run_spec(load_spec(path), out_dir=out).identification
     files = set(out.glob("sel-identify-*.h5"))

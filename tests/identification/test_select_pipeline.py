@@ -238,8 +238,8 @@ def test_plants_without_an_excitation_are_refused(write_spec, tmp_path, cli):
     assert "identification.validation_plants" in result.stderr and "excitation" in result.stderr
 
 
-def test_an_excitation_is_baseline_training_data(write_spec, tmp_path):
-    spec = select_spec(budget=5)
+def with_excitation(spec: dict) -> dict:
+    """``spec`` with an excitation (a slow small sinusoid) whose run is baseline training data."""
     spec["identification"]["excitation"] = {
         "kind": "sinusoid",
         "offset": [0.0, 0.5],
@@ -247,6 +247,11 @@ def test_an_excitation_is_baseline_training_data(write_spec, tmp_path):
         "omega": 10.0,
         "duration": 2.0,
     }
+    return spec
+
+
+def test_an_excitation_is_baseline_training_data(write_spec, tmp_path):
+    spec = with_excitation(select_spec(budget=5))
     outcome = run_spec(load_spec(write_spec(spec)), out_dir=tmp_path / "runs").identification
     baseline = [p for p in outcome.train_files if "-identify-train1-" in p.name]
     assert len(baseline) == 1 and baseline[0] not in outcome.test_files
