@@ -80,7 +80,7 @@ def run(
         "--workers",
         help="campaign: worker processes (Dask) or 'auto' (one per core when the "
         "campaign is long enough to pay for starting them). For a spec with identification.select "
-        "and no --samples/--plants/--sweep/--resume: the workers that run each batch of its tests "
+        "and no --samples, --plants or --sweep: the workers that run each batch of its tests "
         "('auto': one per core, at most select.batch)",
     ),
     scheduler: str | None = typer.Option(
@@ -94,8 +94,8 @@ def run(
         "--resume",
         file_okay=False,
         help="campaign: continue the campaign in this directory. For a spec with identification: and no "
-        "--samples/--plants/--sweep: run it in this directory, taking the identification runs it already holds "
-        "finished (same resolved run spec) instead of running them again",
+        "--samples, --plants or --sweep: run it in this directory, taking the finished identification runs "
+        "there (same resolved run spec) instead of running them again",
     ),
     max_memory: str | None = MAX_MEMORY_OPT,
     max_steps: str | None = MAX_STEPS_OPT,
@@ -105,11 +105,11 @@ def run(
     With --samples, --plants, --sweep, --workers > 1, --scheduler or --resume
     it runs a campaign: every (plant, setting, controller) in a directory
     with campaign.json, then prints aggregate statistics. A spec with
-    identification.select is the exception: without --samples, --plants,
-    --sweep or --resume, --workers and --scheduler say where its tests run
-    (in process, a local Dask cluster, a scheduler), and the spec runs once.
-    For a spec with identification:, --resume DIR (without --samples, --plants
-    or --sweep) continues an interrupted identification step in DIR.
+    identification: is the exception: without --samples, --plants or
+    --sweep it runs once; --workers and --scheduler say where the tests of
+    identification.select run (in process, a local Dask cluster, a
+    scheduler), and --resume DIR continues an interrupted identification
+    step in DIR, taking its finished runs.
     """
     count = _workers(workers)
     # the first line, within the first second: before the imports (Pinocchio) and the robot load take seconds
