@@ -31,6 +31,10 @@ What robctl chose where the seed is silent:
   holds: either it falsifies the set there, or the model learns that it does
   not and the largest probability falls. Expected violation E[max(v, 0)]
   would prefer large violations; for a guarantee any violation counts the same.
+- **The chosen point** is snapped to a grid of 1/`CHOICE_GRID` of each
+  range, so that the loop makes the same choices on every machine (the
+  floating-point round-off of another CPU's BLAS kernels moves the
+  optimiser's point by about 1e-9 of a range, and the loop amplifies it).
 - **Batches** of ``batch`` tests (run in parallel) by the constant liar
   (Ginsbourger et al., 2010): each chosen test is added to the model with
   the lowest objective seen so far ("it did not violate") and the next one
@@ -77,6 +81,11 @@ NOISE_VARIANCE = (1e-8, 1.0)
 """Bounds of the white-noise variance (sensor noise makes a test's objective noisy)."""
 POLISHED = 4
 """Best candidates refined by L-BFGS-B."""
+CHOICE_GRID = 1000
+"""A chosen test lies on a grid of 1/CHOICE_GRID of each range (`ViolationModel.propose`), so round-off does not
+steer the loop: one machine's BLAS kernel moves the optimiser's point by about 1e-9 of a range and, unsnapped, the
+loop's later choices drift apart (measured with ``OPENBLAS_CORETYPE``); a tenth of a per cent of a range is far
+below what a test's tracking reproduces."""
 MEAN_POINTS = 1024
 """Sobol points over which the mean probability of a failing test is averaged."""
 # -- the objective -------------------------------------------------------------------
@@ -205,7 +214,7 @@ class ViolationModel:
         X_lied, y_lied = np.asarray(X, dtype=float), np.asarray(y, dtype=float)
         for _ in range(count):
             u, _z = model._maximise()
-            x = self.space.from_unit(u)
+            x = self.space.from_unit(np.round(u * CHOICE_GRID) / CHOICE_GRID)
             chosen.append(x)
             X_lied, y_lied = np.vstack([X_lied, x]), np.append(y_lied, np.min(y))
             model = ViolationModel(self.space, self.seed, self.length_scale).fit(X_lied, y_lied, kernel=self.gp.kernel_)

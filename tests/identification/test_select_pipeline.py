@@ -508,3 +508,24 @@ def test_sigterm_then_resume_ends_as_an_uninterrupted_run(write_spec, tmp_path):
     whole = run_spec(load_spec(path), out_dir=tmp_path / "whole").identification
     assert _comparable(step["report"]["select"]) == _comparable(whole.report["select"])
     assert step["report"]["generators"] == whole.report["generators"]
+
+
+@pytest.mark.slow  # a robctl subprocess on another BLAS kernel
+def test_the_choices_do_not_depend_on_the_cpus_linear_algebra_kernels(write_spec, tmp_path):
+    """OpenBLAS's SSE3 kernels (``OPENBLAS_CORETYPE=Prescott``) round otherwise than this CPU's: same tests chosen."""
+    path = write_spec(select_spec(budget=12, stop_probability=1e-6))
+    here = run_spec(load_spec(path), out_dir=tmp_path / "here").identification.report["select"]
+    other = subprocess.run(
+        [sys.executable, "-m", "robctl", "run", str(path), "--out", str(tmp_path / "other"), "--json"],
+        env={**subprocess_env(), "OPENBLAS_CORETYPE": "Prescott"},
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert other.returncode == 0, other.stderr
+    there = json.loads(other.stdout)["identification"]["report"]["select"]
+    assert len(here["tests"]) == len(there["tests"]) == 12
+    assert [t["parameters"] for t in here["tests"]] == [t["parameters"] for t in there["tests"]]
+    for mine, theirs in zip(here["tests"], there["tests"]):
+        assert (mine["violated"], mine["added"]) == (theirs["violated"], theirs["added"])
+        assert mine["objective"] == pytest.approx(theirs["objective"], rel=1e-9, abs=1e-12)
