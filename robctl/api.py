@@ -71,6 +71,7 @@ def run(
     out: Path | str = "runs",
     overrides: Overrides = (),
     progress: Callable[[str, int, int], None] | None = None,
+    resume: bool = False,
 ) -> list[RunResult]:
     """Run a spec (``robctl run`` without campaign options): its ``identification:`` step, then every controller.
 
@@ -87,6 +88,11 @@ def run(
         overrides from `load_spec`).
     progress : callable, optional
         ``progress(controller_label, samples_done, samples_total)``.
+    resume : bool
+        ``robctl run --resume out``: the identification step takes the
+        finished collection runs and tests already in ``out`` (same resolved
+        run spec) instead of running them again (`robctl.pipeline.run_spec`'s
+        ``reuse``).
 
     Returns
     -------
@@ -118,7 +124,7 @@ def run(
         raise SpecError(
             f"expected a spec file, a LoadedSpec or a dict, not {type(spec_or_path).__name__}", path="spec_or_path"
         )
-    return run_spec(loaded, out_dir=Path(out), progress=progress).runs
+    return run_spec(loaded, out_dir=Path(out), progress=progress, reuse=resume).runs
 
 
 def open_run(path: Path | str, group: str | None = None) -> xr.Dataset:

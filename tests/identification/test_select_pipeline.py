@@ -529,3 +529,15 @@ def test_the_choices_do_not_depend_on_the_cpus_linear_algebra_kernels(write_spec
     for mine, theirs in zip(here["tests"], there["tests"]):
         assert (mine["violated"], mine["added"]) == (theirs["violated"], theirs["added"])
         assert mine["objective"] == pytest.approx(theirs["objective"], rel=1e-9, abs=1e-12)
+
+
+def test_the_api_resumes_as_the_cli(write_spec, tmp_path):
+    import robctl
+
+    path, out = write_spec(select_spec(budget=5)), tmp_path / "runs"
+    robctl.run(path, out=out)
+    files = sorted(out.glob("sel-identify-*.h5"))
+    robctl.run(path, out=out, resume=True)
+    assert sorted(out.glob("sel-identify-*.h5")) == files and len(files) == 5
+    robctl.run(path, out=out)  # without resume every test runs again, in new files beside the old
+    assert len(list(out.glob("sel-identify-*.h5"))) == 10
