@@ -16,6 +16,7 @@ the campaign executor, which sits above it (campaigns aggregate with
 
 from __future__ import annotations
 
+import shlex
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -120,7 +121,7 @@ def select_step(
             f"{len(tests.files)} identification test(s) finished"
             + (f", {len(stopped)} interrupted (its file marked interrupted)" if stopped else "")
             + f"; their run files are kept in {out_dir} ({exp.spec.name}-identify-test<i>-….h5); no set was written;"
-            f" continue with robctl run {exp.loaded.filename} --resume {out_dir}"
+            f" continue with robctl run {shlex.quote(exp.loaded.filename)} --resume {shlex.quote(str(out_dir))}"
         ) from None
     result = selection.fit
     result.report["select"] = to_plain(selection.report())
