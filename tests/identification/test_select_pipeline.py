@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import copy
 import json
+import os
 import shutil
 import signal
 import subprocess
@@ -417,11 +418,13 @@ def test_a_resume_takes_the_finished_tests_and_ends_as_an_uninterrupted_run(writ
     whole = run_spec(spec, out_dir=tmp_path / "whole").identification
     n = len(whole.test_files)
     assert n > 6, whole.report["select"]["stop"]
-    # what an interrupted step leaves: tests 0-3 finished, test 4 of an edited spec, test 5 interrupted
+    # what an interrupted step leaves: tests 0-3 finished, test 4 of an edited spec, test 5 interrupted,
+    # and a FIFO under a test's name (never opened: reading it would block)
     left = tmp_path / "left"
     left.mkdir()
     for path in whole.test_files[:6]:
         shutil.copy(path, left)
+    os.mkfifo(left / "sel-identify-test4-00000000T000000.000000Z.h5")
     edited, interrupted = left / whole.test_files[4].name, left / whole.test_files[5].name
     with h5py.File(edited, "r+") as f:
         f.attrs["spec_sha256"] = "0" * 64
