@@ -197,6 +197,8 @@ def choose(state: State, count: int) -> Any:
 
 def status_report(state: State, assessment: Any, when_run: list[float | None] | None = None) -> dict[str, Any]:
     """The tests and the stop rule as JSON-ready data (the fields of `SelectionResult.report`)."""
+    from ..identification.active import settings_block
+
     opts = state.options
     tests = []
     for i, test in enumerate(state.tests):
@@ -226,17 +228,9 @@ def status_report(state: State, assessment: Any, when_run: list[float | None] | 
     if not stop["holds"] and len(tests) >= opts.budget:
         stop.update(holds=True, reason="budget")
     return {
-        "kind": opts.kind,
-        "budget": opts.budget,
-        "initial": opts.initial,
-        "batch": opts.batch,
-        "stop_probability": opts.stop_probability,
-        "seed": opts.seed,
+        **settings_block(opts, state.space),
         "robot": state.robot.name,
         "space_sha256": state.space_sha,
-        "dimensions": [
-            {"name": dim.name, "low": dim.low, "high": dim.high, "unit": dim.unit} for dim in state.space.dimensions
-        ],
         "tests": tests,
         "first_violation": next((row["index"] + 1 for row in tests if row.get("violated")), None),
         "stop": stop,

@@ -328,23 +328,27 @@ class SelectionResult:
 
     def report(self) -> dict[str, Any]:
         """The JSON-ready block (``report["select"]`` of an identification report)."""
-        opts = self.options
         return {
-            "kind": opts.kind,
-            "budget": opts.budget,
-            "initial": opts.initial,
-            "batch": opts.batch,
-            "stop_probability": opts.stop_probability,
-            "seed": opts.seed,
-            "dimensions": [
-                {"name": dim.name, "low": dim.low, "high": dim.high, "unit": dim.unit} for dim in self.space.dimensions
-            ],
+            **settings_block(self.options, self.space),
             "tests": [_test_row(self.space, rec) for rec in self.tests],
             "rounds": self.rounds,
             "first_violation": self.first_violation,
             "stop": self.stop,
             "warnings": list(self.warnings),
         }
+
+
+def settings_block(options: SelectOptions, space: Space) -> dict[str, Any]:
+    """The loop's settings and the space's dimensions: the head of every ``select`` block (run report, ``status``)."""
+    return {
+        "kind": options.kind,
+        "budget": options.budget,
+        "initial": options.initial,
+        "batch": options.batch,
+        "stop_probability": options.stop_probability,
+        "seed": options.seed,
+        "dimensions": [{"name": d.name, "low": d.low, "high": d.high, "unit": d.unit} for d in space.dimensions],
+    }
 
 
 def _test_row(space: Space, rec: TestRecord) -> dict[str, Any]:
