@@ -28,7 +28,7 @@ from .experiment import Experiment, build_experiment
 from .identification import IdentificationResult, Samples, Structure, attach_ingest, identify, prepare_samples
 from .pipeline_specs import fit_path, source_path, test_seed, test_spec
 from .plain import to_plain
-from .runlog import unique_path
+from .runlog import finished_run, unique_path
 from .runner import Progress, default_output_path, finished_output, run_controller
 from .spec import path_to_loc
 from .status import RunStatus
@@ -116,10 +116,12 @@ def select_step(
             space, ident.select, run_batch, fit, exp.robot, baseline_samples, lambda i: str(tests.files[i])
         )
     except KeyboardInterrupt:  # say what is kept: the finished tests' files, the interrupted ones (readable), no set
-        stopped = [path for path in tests.running if Path(path).exists()]
+        batch = [task for task in tests.running if Path(task.path).exists()]  # finished or cut short by the signal
+        done = [task for task in batch if finished_run(Path(task.path), task.spec_sha256) is not None]
+        stopped = len(batch) - len(done)
         raise KeyboardInterrupt(
-            f"{len(tests.files)} identification test(s) finished"
-            + (f", {len(stopped)} interrupted (its file marked interrupted)" if stopped else "")
+            f"{len(tests.files) + len(done)} identification test(s) finished"
+            + (f", {stopped} interrupted (marked interrupted in its file)" if stopped else "")
             + f"; their run files are kept in {out_dir} ({exp.spec.name}-identify-test<i>-….h5); no set was written;"
             f" continue with robctl run {shlex.quote(exp.loaded.filename)} --resume {shlex.quote(str(out_dir))}"
         ) from None
@@ -136,7 +138,7 @@ class _TestRunner:
     def __init__(self, exp: Experiment, space: Any, out_dir: Path, reused: list[Path] | None = None) -> None:
         self.exp, self.space, self.out_dir, self.reused = exp, space, out_dir, reused
         self.files: list[Path] = []
-        self.running: list[str] = []  # the run files of the batch being run (an interrupt leaves them partial)
+        self.running: list[Any] = []  # the tasks of the batch being run (an interrupt leaves some finished, some not)
         self.warnings: list[str] = []
         self.sections = {
             "trajectory": ("identification", "select", "space", "trajectory"),
@@ -155,7 +157,7 @@ class _TestRunner:
         if self.reused is not None:
             self.reused += [Path(record["file"]) for record in found.values()]
         todo = [task for task in tasks if task.index not in found]
-        self.running = [task.path for task in todo]
+        self.running = todo
         ran = iter(execute(todo) if todo else [])
         records = [found.get(task.index) or next(ran) for task in tasks]
         samples = []

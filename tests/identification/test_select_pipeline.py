@@ -500,6 +500,7 @@ def test_sigterm_then_resume_ends_as_an_uninterrupted_run(write_spec, tmp_path):
     assert proc.returncode == 1 and f"--resume {out}" in " ".join(err.split()), err
     finished = [p for p in out.glob("sel-identify-test*.h5") if _status(p) == "ok"]
     assert 2 <= len(finished) < 6, finished
+    assert f"interrupted: {len(finished)} identification test(s) finished" in " ".join(err.split()), err
 
     resumed = subprocess.run(
         [*command, "--resume", str(out), "--json"], env=subprocess_env(), capture_output=True, text=True, timeout=120
